@@ -1,0 +1,23 @@
+"""Spherical harmonics core: evaluation, projection, rotation, convolution, products.
+
+Conventions are in docs/conventions.md; the short version: real orthonormal
+SH, index k = l(l+1)+m, no Condon-Shortley phase, glTF frame with +Y as the
+polar axis, band 1 proportional to (x, y, z).
+"""
+
+from .basis import MAX_ORDER, band_of, bands, eval_basis, project, reconstruct, sh_index
+from .convolution import (clamped_cosine, convolve, factors_from_zonal, funk_hecke, phong,
+                          window, zonal_from_factors)
+from .frames import GLTF_TO_ZUP, ZUP_TO_GLTF, axis_angle, euler_yxz, gltf_to_zup, zup_to_gltf
+from .product import MAX_PRODUCT_ORDER, gaunt_tensor, product, product_matrix
+from .rotation import rotate, rotate_about_up, rotate_zonal, rotation_matrix
+from .sampling import SampleSet, fibonacci, from_weighted, gauss_legendre, stratified
+
+__all__ = [
+    "MAX_ORDER", "MAX_PRODUCT_ORDER", "band_of", "bands", "eval_basis", "project", "reconstruct",
+    "sh_index", "clamped_cosine", "convolve", "factors_from_zonal", "funk_hecke", "phong", "window",
+    "zonal_from_factors", "GLTF_TO_ZUP", "ZUP_TO_GLTF", "axis_angle", "euler_yxz", "gltf_to_zup",
+    "zup_to_gltf", "gaunt_tensor", "product", "product_matrix", "rotate", "rotate_about_up",
+    "rotate_zonal", "rotation_matrix", "SampleSet", "fibonacci", "from_weighted",
+    "gauss_legendre", "stratified",
+]

@@ -1,0 +1,64 @@
+"""Argument checks shared by the SH modules: every failure is a ValueError naming the argument."""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Tolerance on |d| - 1 for a direction to count as a unit vector.
+UNIT_TOL = 1e-5
+
+
+def check_order(order, name: str = "order", max_order: int | None = None) -> int:
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)):
+        raise ValueError(f"{name}: expected an integer order, got {order!r}")
+    if order < 1 or (max_order is not None and order > max_order):
+        hi = f"..{max_order}" if max_order is not None else " or more"
+        raise ValueError(f"{name}: order must be 1{hi}, got {order}")
+    return int(order)
+
+
+def check_dirs(dirs, name: str = "dirs"):
+    """Return (dirs as (N,3) float64, was_single_vector)."""
+    d = np.asarray(dirs, dtype=float)
+    single = d.ndim == 1
+    if single:
+        d = d[None, :]
+    if d.ndim != 2 or d.shape[1] != 3:
+        raise ValueError(f"{name}: expected shape (N, 3) or (3,), got {np.shape(dirs)}")
+    if not np.all(np.isfinite(d)):
+        raise ValueError(f"{name}: contains NaN or Inf")
+    norm = np.linalg.norm(d, axis=1)
+    bad = np.abs(norm - 1.0) > UNIT_TOL
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise ValueError(f"{name}: directions must be unit vectors (row {i} has length {norm[i]:.6g})")
+    return d, single
+
+
+def check_coeffs(coeffs, name: str = "coeffs"):
+    """Return (coeffs as float64 array with leading axis order**2, order)."""
+    c = np.asarray(coeffs, dtype=float)
+    if c.ndim < 1:
+        raise ValueError(f"{name}: expected an array with a leading axis of length order**2")
+    n = c.shape[0]
+    order = int(np.sqrt(n) + 0.5)
+    if n == 0 or order * order != n:
+        raise ValueError(f"{name}: leading length {n} is not order**2 for any order")
+    if not np.all(np.isfinite(c)):
+        raise ValueError(f"{name}: contains NaN or Inf")
+    return c, order
+
+
+def check_rotation(R, name: str = "R"):
+    r = np.asarray(R, dtype=float)
+    if r.shape[-2:] != (3, 3):
+        raise ValueError(f"{name}: expected a 3x3 rotation matrix (or a stack (..., 3, 3)), got shape {r.shape}")
+    if not np.all(np.isfinite(r)):
+        raise ValueError(f"{name}: contains NaN or Inf")
+    eye = np.eye(3)
+    err = np.abs(np.einsum("...ji,...jk->...ik", r, r) - eye).max()
+    if err > 1e-5:
+        raise ValueError(f"{name}: matrix is not orthonormal (|R^T R - I| = {err:.3g})")
+    if np.any(np.linalg.det(r) < 0):
+        raise ValueError(f"{name}: matrix is a reflection (det < 0), not a rotation")
+    return r

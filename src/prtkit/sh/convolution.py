@@ -1,0 +1,133 @@
+"""Zonal convolution (Funk-Hecke) and windowing.
+
+A rotationally symmetric kernel k(w . n) acts on an SH function band by band:
+(k * f)_lm = a_l f_lm with the Funk-Hecke factor
+
+    a_l = 2 pi * integral_{-1}^{1} k(t) P_l(t) dt
+
+(Ramamoorthi & Hanrahan 2001, "An Efficient Representation for Irradiance
+Environment Maps", eq. 7-9; Sloan, "Stupid SH Tricks", section 3).  Kernels
+here are given by these factors, an array (order,).  The relation to the
+kernel's own zonal SH coefficients z_l is a_l = sqrt(4 pi / (2l+1)) z_l.
+
+Irradiance: E = clamped_cosine(order) applied to radiance L; with albedo rho a
+diffuse surface's exit radiance is rho / pi * E.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._checks import check_coeffs, check_order
+from .basis import MAX_ORDER
+
+_MAX_KERNEL_ORDER = 256
+
+
+def clamped_cosine(order: int) -> np.ndarray:
+    """Funk-Hecke factors A_l of max(cos, 0): A0 = pi, A1 = 2pi/3, A2 = pi/4, odd l > 1 are 0.
+
+    Closed form (Ramamoorthi & Hanrahan 2001, eq. 8), evaluated in log space:
+    A_l = 2 pi (-1)^(l/2-1) / ((l+2)(l-1)) * l! / (2^l ((l/2)!)^2) for even l.
+    """
+    order = check_order(order, "order", _MAX_KERNEL_ORDER)
+    a = np.zeros(order)
+    a[0] = math.pi
+    if order > 1:
+        a[1] = 2.0 * math.pi / 3.0
+    for l in range(2, order, 2):
+        log_ratio = math.lgamma(l + 1) - l * math.log(2.0) - 2.0 * math.lgamma(l // 2 + 1)
+        sign = -1.0 if (l // 2 - 1) % 2 else 1.0
+        a[l] = sign * 2.0 * math.pi / ((l + 2) * (l - 1)) * math.exp(log_ratio)
+    return a
+
+
+def funk_hecke(profile, order: int, *, support=(-1.0, 1.0), n_points: int = 512) -> np.ndarray:
+    """Funk-Hecke factors of a kernel given as a function k(t) of t = cos(angle).
+
+    ``support`` bounds where k is non-zero (put kinks at its ends, e.g.
+    (0, 1) for clamped lobes); Gauss-Legendre with ``n_points`` nodes there.
+    """
+    order = check_order(order, "order", _MAX_KERNEL_ORDER)
+    lo, hi = float(support[0]), float(support[1])
+    if not (-1.0 <= lo < hi <= 1.0):
+        raise ValueError(f"support: expected -1 <= lo < hi <= 1, got {support!r}")
+    x, w = np.polynomial.legendre.leggauss(int(n_points))
+    t = 0.5 * (hi - lo) * x + 0.5 * (hi + lo)
+    w = w * 0.5 * (hi - lo)
+    k = np.asarray(profile(t), dtype=float)
+    if k.shape != t.shape or not np.all(np.isfinite(k)):
+        raise ValueError("profile: must return finite values of the same shape as its input")
+    p = np.polynomial.legendre.legvander(t, order - 1)  # (n, order) P_l(t)
+    return 2.0 * math.pi * (p.T @ (w * k))
+
+
+def phong(order: int, exponent: float) -> np.ndarray:
+    """Funk-Hecke factors of the normalised Phong lobe (n+1)/(2 pi) max(cos, 0)^n.
+
+    a_0 = 1 (the lobe integrates to one), so convolving radiance with it gives
+    the lobe-weighted average radiance.  Exact for integer exponents
+    (Gauss-Legendre with enough nodes for the polynomial degree).
+    """
+    order = check_order(order, "order", _MAX_KERNEL_ORDER)
+    if not np.isfinite(exponent) or exponent < 0:
+        raise ValueError(f"exponent: must be finite and >= 0, got {exponent!r}")
+    n = float(exponent)
+    npts = int(math.ceil((n + order) / 2.0)) + 2 if n == int(n) else 2048
+    return funk_hecke(lambda t: (n + 1.0) / (2.0 * math.pi) * t ** n, order,
+                      support=(0.0, 1.0), n_points=npts)
+
+
+def window(order: int, kind: str = "hanning", width: float | None = None) -> np.ndarray:
+    """Per-band window factors (order,) against ringing.
+
+    kind "hanning": w_l = (1 + cos(pi l / width)) / 2 for l <= width, else 0.
+    kind "lanczos": w_l = sinc(l / width) = sin(pi l / width) / (pi l / width).
+    kind "none":    all ones.
+    ``width`` defaults to ``order`` (Sloan, "Stupid SH Tricks", section 4).
+    """
+    order = check_order(order, "order", _MAX_KERNEL_ORDER)
+    w = float(order if width is None else width)
+    if not np.isfinite(w) or w <= 0:
+        raise ValueError(f"width: must be > 0, got {width!r}")
+    l = np.arange(order, dtype=float)
+    if kind == "hanning":
+        return np.where(l <= w, 0.5 * (1.0 + np.cos(math.pi * l / w)), 0.0)
+    if kind == "lanczos":
+        return np.sinc(l / w)
+    if kind == "none":
+        return np.ones(order)
+    raise ValueError(f"kind: unknown window {kind!r} (expected hanning, lanczos or none)")
+
+
+def convolve(coeffs, factors) -> np.ndarray:
+    """Apply per-band factors (order,) to coefficients (order**2,) or (order**2, C)."""
+    c, order = check_coeffs(coeffs, "coeffs")
+    f = np.asarray(factors, dtype=float)
+    if f.ndim != 1 or f.size < order:
+        raise ValueError(f"factors: expected shape (>= {order},), got {f.shape}")
+    if not np.all(np.isfinite(f)):
+        raise ValueError("factors: contains NaN or Inf")
+    l = np.repeat(np.arange(order), 2 * np.arange(order) + 1)
+    scale = f[l]
+    return c * scale.reshape((-1,) + (1,) * (c.ndim - 1))
+
+
+def zonal_from_factors(factors) -> np.ndarray:
+    """Kernel zonal coefficients z_l = a_l sqrt((2l+1) / (4 pi)) from Funk-Hecke factors."""
+    f = np.asarray(factors, dtype=float)
+    l = np.arange(f.size)
+    return f * np.sqrt((2 * l + 1) / (4.0 * math.pi))
+
+
+def factors_from_zonal(zonal) -> np.ndarray:
+    """Inverse of :func:`zonal_from_factors`."""
+    z = np.asarray(zonal, dtype=float)
+    l = np.arange(z.size)
+    return z * np.sqrt(4.0 * math.pi / (2 * l + 1))
+
+
+__all__ = ["clamped_cosine", "funk_hecke", "phong", "window", "convolve",
+           "zonal_from_factors", "factors_from_zonal", "MAX_ORDER"]

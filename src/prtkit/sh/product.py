@@ -1,0 +1,89 @@
+"""SH triple products: the SH of the product of two SH functions.
+
+With Gaunt (triple-product) coefficients G_ijk = integral Y_i Y_j Y_k dw, the
+product h = f g projects to h_k = sum_ij G_ijk f_i g_j (Ng, Ramamoorthi,
+Hanrahan 2004, "Triple Product Wavelet Integrals", section 3; Snyder 2006,
+"Code Generation and Factoring for Fast Evaluation of Low-order SH Products
+and Squares").  The result is the exact projection of f g onto the output
+order (the true product has bands up to deg f + deg g).
+
+The tensor is computed once per order triple by a Gauss-Legendre product
+quadrature that is exact for spherical polynomials of the total degree, so
+the coefficients are exact to rounding; it is cached.
+"""
+
+from __future__ import annotations
+
+
+from functools import lru_cache
+
+import numpy as np
+
+from ._checks import check_coeffs, check_order
+from .basis import eval_basis
+from .sampling import gauss_legendre
+
+#: Largest order accepted by the triple-product routines (tensor size grows as order**6).
+MAX_PRODUCT_ORDER = 10
+
+
+@lru_cache(maxsize=16)
+def _gaunt(order_a: int, order_b: int, order_c: int) -> np.ndarray:
+    deg = (order_a - 1) + (order_b - 1) + (order_c - 1)
+    q = gauss_legendre(deg // 2 + 1)
+    n = max(order_a, order_b, order_c)
+    y = eval_basis(q.dirs, n)
+    ya, yb, yc = y[:, :order_a ** 2], y[:, :order_b ** 2], y[:, :order_c ** 2]
+    g = np.einsum("q,qi,qj,qk->ijk", q.weights, ya, yb, yc, optimize=True)
+    g[np.abs(g) < 1e-13] = 0.0
+    g.setflags(write=False)
+    return g
+
+
+def gaunt_tensor(order_a: int, order_b: int | None = None, order_c: int | None = None) -> np.ndarray:
+    """Real Gaunt coefficients G[i, j, k] = integral Y_i Y_j Y_k, shape (na**2, nb**2, nc**2). Read-only."""
+    order_b = order_a if order_b is None else order_b
+    order_c = order_a if order_c is None else order_c
+    for name, o in (("order_a", order_a), ("order_b", order_b), ("order_c", order_c)):
+        check_order(o, name, MAX_PRODUCT_ORDER)
+    return _gaunt(int(order_a), int(order_b), int(order_c))
+
+
+def product(a, b, order: int | None = None) -> np.ndarray:
+    """SH coefficients of the pointwise product of SH functions ``a`` and ``b``.
+
+    a : (na**2,) or (na**2, C); b : (nb**2,) or (nb**2, C) (channels multiply
+    element-wise).  ``order`` of the result defaults to max(na, nb).
+    """
+    a, na = check_coeffs(a, "a")
+    b, nb = check_coeffs(b, "b")
+    if a.ndim > 2 or b.ndim > 2:
+        raise ValueError("a, b: expected 1-D or 2-D (coeffs, channels) arrays")
+    order = max(na, nb) if order is None else check_order(order, "order", MAX_PRODUCT_ORDER)
+    g = gaunt_tensor(na, nb, order)
+    if a.ndim == 1 and b.ndim == 1:
+        return np.einsum("ijk,i,j->k", g, a, b)
+    a2 = a if a.ndim == 2 else a[:, None]
+    b2 = b if b.ndim == 2 else b[:, None]
+    if a2.shape[1] != b2.shape[1] and 1 not in (a2.shape[1], b2.shape[1]):
+        raise ValueError(f"a, b: channel counts differ ({a2.shape[1]} vs {b2.shape[1]})")
+    return np.einsum("ijk,ic,jc->kc", g, a2, b2)
+
+
+def product_matrix(a, order: int | None = None) -> np.ndarray:
+    """Matrix T (order**2, nb**2) with T @ b = product(a, b) for a fixed 1-D ``a``.
+
+    This is the "transfer matrix" of multiplying by a function (e.g. a
+    visibility) used by shadowed glossy transfer.  ``order`` is both the
+    input and output order of b; defaults to a's order.
+    """
+    a, na = check_coeffs(a, "a")
+    if a.ndim != 1:
+        raise ValueError(f"a: expected shape (order**2,), got {a.shape}")
+    order = na if order is None else check_order(order, "order", MAX_PRODUCT_ORDER)
+    g = gaunt_tensor(na, order, order)
+    return np.einsum("ijk,i->kj", g, a)
+
+
+__all__ = ["gaunt_tensor", "product", "product_matrix", "MAX_PRODUCT_ORDER"]
+
