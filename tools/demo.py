@@ -1,0 +1,52 @@
+"""`make demo`: run the main job on bundled data and say where the outputs are.
+
+Each step runs the public CLI or example script exactly as a user would.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def run(cmd: list[str]) -> None:
+    print("$ " + " ".join(str(c) for c in cmd), flush=True)
+    t = time.perf_counter()
+    subprocess.run([str(c) for c in cmd], check=True, cwd=ROOT)
+    print(f"  ({time.perf_counter() - t:.1f} s)", flush=True)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--out", default="out", type=Path)
+    args = ap.parse_args()
+    out = (ROOT / args.out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    py = sys.executable
+    prt = [py, "-m", "prtkit"]
+    written: list[tuple[str, Path]] = []
+
+    # 1. The seed's chapter 2: basis fitting figures.
+    run([py, "examples/seed_fitting.py", "--out", out / "fitting"])
+    written.append(("basis-fitting figures (seed chapter 2)", out / "fitting"))
+
+    hdri = sorted((ROOT / "assets" / "hdri").glob("*.exr"))
+    if hdri:
+        # 2. Light: project a bundled HDRI to SH, with a preview picture.
+        run(prt + ["light", hdri[0], "-o", out / "light.json", "--order", "5",
+                   "--preview", out / "light_preview.png"])
+        written.append(("SH light (order 5) and its preview", out / "light.json"))
+
+    print("\nprtkit demo finished. Outputs:")
+    for what, p in written:
+        print(f"  {what}: {p}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
