@@ -1,0 +1,115 @@
+"""Basis functions for the general least-squares fit, and their design matrix.
+
+Seed, chapter 2, "一般化された最小二乗法 (1)-(2)": data g_k is approximated by
+a linear combination of n arbitrary functions,
+
+    g_k ≈ Σ_t c_t f_t(x_k),
+
+and the quadratic a x² + b x + c is the special case f_0 = x², f_1 = x, f_2 = 1.
+Here a *basis* is a sequence of callables ``f(x) -> array``; evaluated at N
+samples they give the design matrix F of shape (N, n), F[k, t] = f_t(x_k).
+
+The helpers build the two bases the seed fits with: the polynomial of degree n
+(section "n次関数の最小二乗法") and the powers cos^t(x), t = 1..n (section
+"フィッティング例", g_k ≈ Σ_{t=1}^n c_t cos^t(k)).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._checks import check_coeffs, check_int, check_samples
+
+Basis = Sequence[Callable[[np.ndarray], np.ndarray]]
+
+#: Highest polynomial degree / cos power the helpers build.  Beyond this the
+#: monomials are numerically useless in float64 anyway (see IllConditionedWarning).
+MAX_DEGREE = 64
+
+
+@dataclass(frozen=True)
+class Monomial:
+    """f(x) = x**power (a callable with a readable repr, and picklable unlike a lambda)."""
+
+    power: int
+
+    def __call__(self, x):
+        x = np.asarray(x, dtype=float)
+        # x**0 is 1 everywhere, including 0**0, which is what the constant term needs.
+        return np.ones_like(x) if self.power == 0 else x ** self.power
+
+    def __repr__(self):
+        return f"x^{self.power}"
+
+
+@dataclass(frozen=True)
+class CosPower:
+    """f(x) = cos(x)**power, x in radians."""
+
+    power: int
+
+    def __call__(self, x):
+        return np.cos(np.asarray(x, dtype=float)) ** self.power
+
+    def __repr__(self):
+        return f"cos^{self.power}(x)"
+
+
+def polynomial_basis(degree: int, descending: bool = False) -> list[Monomial]:
+    """The degree+1 monomials of a polynomial of degree ``degree``.
+
+    ``descending=False`` (default) gives [1, x, ..., x^degree], so coefficient
+    t multiplies x^t.  ``descending=True`` gives the seed's order
+    [x^degree, ..., x, 1] (its normal matrix has Σ x^{2n} in the top-left
+    corner and Σ 1 in the bottom-right), which is also numpy.polyfit's order.
+    """
+    d = check_int(degree, "degree", 0, MAX_DEGREE)
+    powers = range(d, -1, -1) if descending else range(d + 1)
+    return [Monomial(p) for p in powers]
+
+
+def cos_power_basis(n: int) -> list[CosPower]:
+    """The seed's basis [cos^1(x), ..., cos^n(x)] (t = 1..n; note: no constant term)."""
+    n = check_int(n, "n", 1, MAX_DEGREE)
+    return [CosPower(t) for t in range(1, n + 1)]
+
+
+def design_matrix(basis: Basis, x) -> np.ndarray:
+    """F[k, t] = basis[t](x[k]), shape (N, n).
+
+    ``x`` has shape (N,) or (N, d); each callable receives the whole array and
+    must return N values (or a scalar, which is broadcast, e.g. ``lambda x: 1``).
+    For (N, d) samples each callable must return shape (N,).
+    """
+    x = check_samples(x, "x")
+    if isinstance(basis, np.ndarray) or not isinstance(basis, Sequence) or len(basis) == 0:
+        raise ValueError("basis: expected a non-empty sequence of callables")
+    n_samples = x.shape[0]
+    cols = []
+    for t, f in enumerate(basis):
+        if not callable(f):
+            raise ValueError(f"basis[{t}]: is not callable ({f!r})")
+        v = np.asarray(f(x), dtype=float)
+        if v.ndim == 0:
+            v = np.full(n_samples, float(v))
+        if v.shape != (n_samples,):
+            raise ValueError(f"basis[{t}]: returned shape {v.shape} for x of shape {x.shape}, "
+                             f"expected ({n_samples},)")
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"basis[{t}]: returned NaN or Inf at these samples")
+        cols.append(v)
+    return np.stack(cols, axis=1)
+
+
+def evaluate(basis: Basis, coeffs, x) -> np.ndarray:
+    """The fitted combination Σ_t coeffs[t] basis[t](x).
+
+    ``coeffs`` has shape (n,) or (n, C) with n == len(basis); the result has
+    shape (M,) or (M, C) for M samples ``x``.
+    """
+    F = design_matrix(basis, x)
+    c = check_coeffs(coeffs, "coeffs", F.shape[1])
+    return F @ c

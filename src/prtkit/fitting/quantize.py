@@ -1,0 +1,237 @@
+"""Lossy compression of a coefficient vector: truncation and uniform quantisation.
+
+Seed, chapter 2 "圧縮の手順": fit with as many coefficients as needed for a
+(near) zero error, then compress by setting the unimportant coefficients to 0
+(:func:`truncate_first`, :func:`truncate_largest`) or, as MP3 and JPEG do, by
+giving the less important coefficients fewer quantisation bits
+(:func:`quantize` with per-coefficient ``bits``).
+
+Every function returns a :class:`CompressionResult` with the compressed
+coefficients and the error, measured on the coefficients and, when the
+basis evaluated at the samples (``design``, shape (N, n)) is given, on the
+reconstructed function.  For an orthonormal basis on its nodes (weights
+included) the two agree: Σ_k w_k r_k² = Σ_i (c_i − c'_i)² (Parseval), so
+truncation error is the energy of the dropped coefficients.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._checks import check_coeffs, check_design, check_finite, check_int, check_weights
+
+#: Most bits per coefficient :func:`quantize` accepts (codes fit a uint32).
+MAX_BITS = 32
+#: Bits :attr:`CompressionResult.stored_bits` counts per kept float coefficient or scale.
+FLOAT_BITS = 64
+
+
+@dataclass(frozen=True)
+class CompressionResult:
+    """A compressed coefficient vector and its error.
+
+    Attributes
+    ----------
+    coeffs : (n,) or (n, C) array
+        Compressed coefficients (dropped ones are 0; quantised ones are the
+        reconstruction levels), same shape as the input.
+    coeff_rms_error, coeff_max_error : float
+        RMS and max of |c − c'| over all n·C entries.
+    recon_rms_error : float or None
+        sqrt(Σ_k w_k |F(c − c')|_k² / (C Σ_k w_k)), RMS over samples (weighted) and
+        channels, when ``design`` F was given.
+    recon_sse : float or None
+        Σ_k w_k |F(c − c')|_k² summed over channels (the function-space squared error).
+    stored_bits : int
+        Storage of the compressed vector: truncation counts FLOAT_BITS per kept
+        value (plus an n-bit mask for :func:`truncate_largest`); quantisation
+        counts Σ_i bits_i per channel plus FLOAT_BITS per stored scale.
+    kept : (n,) bool array or None
+        Which coefficients truncation kept.
+    codes : integer array or None
+        Quantisation codes 0 .. 2^bits − 1, same shape as coeffs.
+    bits, step : (n,) arrays or None
+        Bits and quantisation step Δ_i = 2 s_i / 2^bits_i per coefficient.
+    scale : (n,) array or None
+        Quantisation range half-width s_i (codes cover [−s_i, s_i]).
+    """
+
+    coeffs: np.ndarray
+    coeff_rms_error: float
+    coeff_max_error: float
+    recon_rms_error: float | None
+    recon_sse: float | None
+    stored_bits: int
+    kept: np.ndarray | None = None
+    codes: np.ndarray | None = None
+    bits: np.ndarray | None = None
+    step: np.ndarray | None = None
+    scale: np.ndarray | None = None
+
+
+def _check_design_for(design, weights, n: int):
+    if design is None:
+        if weights is not None:
+            raise ValueError("weights: only meaningful together with design")
+        return None, None
+    F = check_design(design, "design")
+    if F.shape[1] != n:
+        raise ValueError(f"design: has {F.shape[1]} columns, expected {n} (one per coefficient)")
+    return F, check_weights(weights, F.shape[0], "weights")
+
+
+def _errors(c, c2, F, w):
+    d = c - c2
+    coeff_rms = float(np.sqrt(np.mean(d * d)))
+    coeff_max = float(np.abs(d).max())
+    if F is None:
+        return coeff_rms, coeff_max, None, None
+    r = F @ d
+    r2 = (r * r).reshape(r.shape[0], -1).sum(axis=1)
+    channels = 1 if c.ndim == 1 else c.shape[1]
+    wsum = float(r.shape[0]) if w is None else float(w.sum())
+    sse = float(r2.sum() if w is None else w @ r2)
+    return coeff_rms, coeff_max, float(np.sqrt(sse / (channels * wsum))), sse
+
+
+def _truncated(c, keep, F, w, extra_bits):
+    c2 = np.where(keep[:, None], c, 0.0) if c.ndim == 2 else np.where(keep, c, 0.0)
+    channels = 1 if c.ndim == 1 else c.shape[1]
+    errs = _errors(c, c2, F, w)
+    return CompressionResult(c2, *errs, stored_bits=int(keep.sum()) * channels * FLOAT_BITS + extra_bits,
+                             kept=keep)
+
+
+def truncate_first(coeffs, k: int, *, design=None, weights=None) -> CompressionResult:
+    """Keep the first ``k`` coefficients (the low orders), zero the rest.
+
+    The "fix the number of coefficients in advance" compression the seed
+    compares to JPEG (SH keeping only the low bands).  ``coeffs`` is (n,) or
+    (n, C); 0 <= k <= n.  ``design`` (N, n) and ``weights`` (N,) enable the
+    function-space error.
+    """
+    c = check_coeffs(coeffs, "coeffs")
+    n = c.shape[0]
+    k = check_int(k, "k", 0, n)
+    F, w = _check_design_for(design, weights, n)
+    keep = np.arange(n) < k
+    return _truncated(c, keep, F, w, 0)
+
+
+def truncate_largest(coeffs, k: int, *, design=None, weights=None, norms=None) -> CompressionResult:
+    """Keep the ``k`` coefficients of largest magnitude, zero the rest (non-linear approximation).
+
+    For (n, C) coefficients a row is kept or dropped as a whole, ranked by its
+    norm over channels.  ``norms`` (n,) (e.g. an orthogonal family's h_i) ranks
+    by the function-space energy h_i c_i² instead of c_i², which is the right
+    order for an orthogonal but not orthonormal basis.  Ties keep the lower index.
+    """
+    c = check_coeffs(coeffs, "coeffs")
+    n = c.shape[0]
+    k = check_int(k, "k", 0, n)
+    F, w = _check_design_for(design, weights, n)
+    energy = (c * c).reshape(n, -1).sum(axis=1)
+    if norms is not None:
+        h = check_finite(norms, "norms", (1,))
+        if h.shape[0] != n:
+            raise ValueError(f"norms: has length {h.shape[0]}, expected {n}")
+        if np.any(h <= 0):
+            raise ValueError("norms: must be > 0")
+        energy = energy * h
+    order = np.argsort(-energy, kind="stable")
+    keep = np.zeros(n, dtype=bool)
+    keep[order[:k]] = True
+    return _truncated(c, keep, F, w, n)
+
+
+def _check_bits(bits, n: int) -> np.ndarray:
+    try:
+        b = np.asarray(bits)
+    except (TypeError, ValueError):
+        raise ValueError(f"bits: expected an integer or {n} integers, got {bits!r}") from None
+    if b.ndim == 0:
+        b = np.full(n, b, dtype=b.dtype)
+    if b.ndim != 1 or b.shape[0] != n:
+        raise ValueError(f"bits: expected an integer or {n} integers (one per coefficient), got shape {b.shape}")
+    if b.dtype == bool or not np.issubdtype(b.dtype, np.integer):
+        if np.issubdtype(b.dtype, np.floating) and np.all(np.isfinite(b)) and np.all(b == np.round(b)):
+            b = b.astype(int)
+        else:
+            raise ValueError(f"bits: expected integers, got {np.asarray(bits)!r}")
+    if np.any(b < 1) or np.any(b > MAX_BITS):
+        bad = int(b[(b < 1) | (b > MAX_BITS)][0])
+        raise ValueError(f"bits: each must be 1..{MAX_BITS}, got {bad} (drop a coefficient with truncate_* instead of 0 bits)")
+    return b.astype(np.int64)
+
+
+def _check_scale(scale, c: np.ndarray) -> np.ndarray:
+    n = c.shape[0]
+    if scale is None:
+        s = float(np.abs(c).max())
+        # An all-zero vector quantises to ±Δ/2 under any range; pick 1 so the step is defined.
+        return np.full(n, s if s > 0 else 1.0)
+    s = check_finite(scale, "scale", (0, 1))
+    if s.ndim == 0:
+        s = np.full(n, float(s))
+    if s.shape[0] != n:
+        raise ValueError(f"scale: has length {s.shape[0]}, expected {n} (one per coefficient) or a scalar")
+    if np.any(s <= 0):
+        raise ValueError("scale: must be > 0")
+    return s
+
+
+def dequantize(codes, bits, scale) -> np.ndarray:
+    """Reconstruction levels −s_i + (q + ½) Δ_i, Δ_i = 2 s_i / 2^bits_i, for codes q of shape (n,) or (n, C)."""
+    q = check_finite(codes, "codes", (1, 2))
+    n = q.shape[0]
+    b = _check_bits(bits, n)
+    s = check_finite(scale, "scale", (0, 1))
+    s = np.full(n, float(s)) if s.ndim == 0 else s
+    if s.shape[0] != n:
+        raise ValueError(f"scale: has length {s.shape[0]}, expected {n}")
+    if np.any(s <= 0):
+        raise ValueError("scale: must be > 0")
+    levels = 2.0 ** b
+    if np.any(q < 0) or np.any(q >= (levels[:, None] if q.ndim == 2 else levels)) or np.any(q != np.round(q)):
+        raise ValueError("codes: must be integers 0 .. 2^bits - 1")
+    step = 2 * s / levels
+    if q.ndim == 2:
+        return -s[:, None] + (q + 0.5) * step[:, None]
+    return -s + (q + 0.5) * step
+
+
+def quantize(coeffs, bits, scale=None, *, design=None, weights=None) -> CompressionResult:
+    """Uniform (mid-rise) quantisation of each coefficient to ``bits`` bits.
+
+    Coefficient i is mapped to one of 2^b_i cells of width Δ_i = 2 s_i / 2^b_i
+    covering [−s_i, s_i] and replaced by the cell centre, so |c_i − c'_i| <= Δ_i/2
+    for |c_i| <= s_i (values outside are clamped to the end cells).
+
+    Parameters
+    ----------
+    coeffs : (n,) or (n, C)
+    bits : int or (n,) ints, each 1..MAX_BITS.  Per-coefficient counts give the
+        MP3/JPEG scheme: fewer bits for less important coefficients.
+    scale : None, float or (n,) floats > 0.  Default: one shared s = max |c|
+        (stored once, so it costs FLOAT_BITS).  A per-coefficient array is like
+        a JPEG quantisation table.
+    design, weights : optional (N, n) basis-at-samples and (N,) weights for the
+        function-space error.
+    """
+    c = check_coeffs(coeffs, "coeffs")
+    n = c.shape[0]
+    b = _check_bits(bits, n)
+    shared_scale = scale is None or np.ndim(scale) == 0
+    s = _check_scale(scale, c)
+    F, w = _check_design_for(design, weights, n)
+    levels = 2.0 ** b
+    step = 2 * s / levels
+    col = (lambda v: v[:, None]) if c.ndim == 2 else (lambda v: v)
+    q = np.clip(np.floor((c + col(s)) / col(step)), 0, col(levels) - 1).astype(np.int64)
+    c2 = -col(s) + (q + 0.5) * col(step)
+    channels = 1 if c.ndim == 1 else c.shape[1]
+    stored = int(b.sum()) * channels + FLOAT_BITS * (1 if shared_scale else n)
+    errs = _errors(c, c2, F, w)
+    return CompressionResult(c2, *errs, stored_bits=stored, codes=q, bits=b, step=step, scale=s)
