@@ -1,0 +1,355 @@
+"""Environment-map layouts: direction <-> pixel mappings, exact texel solid angles, loading.
+
+Two layouts are held in memory (an :class:`Environment`):
+
+* ``"equirect"``: pixels (H, W, 3) with W = 2H, the three.js / Poly Haven
+  lat-long map.  Pixel (row j, column i) has its centre at
+  u = (i + 0.5) / W, v = (j + 0.5) / H (v from the top) and looks along
+
+      theta = pi v           (polar angle from +Y, so the top row is "up")
+      alpha = 2 pi (u - 1/2) (= atan2(z, x); the centre column looks along +X)
+      d = (sin theta cos alpha, cos theta, sin theta sin alpha)
+
+  which is three.js's ``equirectUv`` (u = atan(z, x) / 2pi + 1/2,
+  v_up = asin(y) / pi + 1/2) with the image's top row at v_up = 1, and
+  Blender's world mapping under the glTF exporter's axis change.
+
+* ``"cube"``: faces (6, S, S, 3) in the order +X, -X, +Y, -Y, +Z, -Z of the
+  OpenGL cube-map table (file names px, nx, py, ny, pz, nz), each face with
+  row 0 at its top (t = 0).  A glTF direction d is looked up in the GL table
+  at g = (-dx, dy, dz), exactly as three.js samples a ``CubeTexture``
+  (``flipEnvMap = -1``): a set of faces that looks right as a three.js
+  background looks right here, every face is seen un-mirrored from inside,
+  and the face *named* px covers glTF -X.
+
+Cross images (one file) are cut into faces: a horizontal cross is 4S x 3S
+with +Y above +Z and the middle row -X, +Z, +X, -Z; a vertical cross is
+3S x 4S with +Y, then -X +Z +X, then -Y, then -Z turned by 180 degrees.
+docs/environment-maps.md has the pictures.
+
+Solid angles are exact: an equirect pixel in the band theta0..theta1 spans
+(cos theta0 - cos theta1) 2pi / W sr; a cube texel with face-plane corners
+(x0, y0)-(x1, y1) spans A(x0,y0) - A(x0,y1) - A(x1,y0) + A(x1,y1) with
+A(x, y) = atan2(x y, sqrt(x^2 + y^2 + 1)) (the area of a projected
+rectangle; e.g. Driscoll, "Cubemap texel solid angle", 2012).  Both sum to
+4 pi to rounding.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..io.images import IMAGE_EXTS, read_image
+
+LAYOUTS = ("auto", "equirect", "cross-h", "cross-v", "faces")
+#: Face order (and file-name stems) of a cube: the GL faces +X, -X, +Y, -Y, +Z, -Z.
+FACE_NAMES = ("px", "nx", "py", "ny", "pz", "nz")
+_FACE_ALIASES = {
+    "px": ("px", "posx", "right", "+x"), "nx": ("nx", "negx", "left", "-x"),
+    "py": ("py", "posy", "top", "up", "+y"), "ny": ("ny", "negy", "bottom", "down", "-y"),
+    "pz": ("pz", "posz", "front", "+z"), "nz": ("nz", "negz", "back", "-z"),
+}
+
+
+@dataclass(frozen=True)
+class Environment:
+    """An environment map of radiance in one of the two in-memory layouts.
+
+    ``pixels``: (H, 2H, 3) for ``layout == "equirect"``, (6, S, S, 3) for
+    ``"cube"``; float32 linear RGB.  ``source`` names the file(s) it came
+    from, ``n_clamped`` counts negative values clamped on reading.
+    """
+
+    layout: str
+    pixels: np.ndarray
+    source: str = ""
+    n_clamped: int = 0
+
+    def __post_init__(self):
+        p = self.pixels
+        if self.layout == "equirect":
+            if p.ndim != 3 or p.shape[2] != 3 or p.shape[1] != 2 * p.shape[0] or p.shape[0] < 1:
+                raise ValueError(f"equirect pixels: expected shape (H, 2H, 3), got {p.shape}")
+        elif self.layout == "cube":
+            if p.ndim != 4 or p.shape[0] != 6 or p.shape[3] != 3 or p.shape[1] != p.shape[2] or p.shape[1] < 1:
+                raise ValueError(f"cube pixels: expected shape (6, S, S, 3), got {p.shape}")
+        else:
+            raise ValueError(f"layout: expected 'equirect' or 'cube', got {self.layout!r}")
+
+    @classmethod
+    def from_array(cls, pixels, source: str = "") -> "Environment":
+        """Wrap an array: (H, 2H, 3) is equirect, (6, S, S, 3) is a cube."""
+        a = np.asarray(pixels, dtype=np.float32)
+        if not np.all(np.isfinite(a)):
+            raise ValueError("pixels: contains NaN or Inf")
+        layout = "cube" if a.ndim == 4 else "equirect"
+        return cls(layout, np.ascontiguousarray(a), source)
+
+
+# ------------------------------------------------------------------ equirect
+
+
+def equirect_directions(height: int, width: int | None = None) -> np.ndarray:
+    """Unit directions (H, W, 3) at equirect pixel centres (W defaults to 2H)."""
+    h, w = _check_size(height, "height"), _check_size(2 * height if width is None else width, "width")
+    theta = math.pi * (np.arange(h) + 0.5) / h
+    alpha = 2.0 * math.pi * ((np.arange(w) + 0.5) / w - 0.5)
+    st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
+    return np.stack([st * np.cos(alpha)[None, :], np.broadcast_to(ct, (h, w)),
+                     st * np.sin(alpha)[None, :]], axis=-1)
+
+
+def equirect_row_solid_angles(height: int, width: int | None = None) -> np.ndarray:
+    """Exact solid angle (H,) of one pixel in each row: (cos theta0 - cos theta1) 2 pi / W."""
+    h = _check_size(height, "height")
+    w = _check_size(2 * h if width is None else width, "width")
+    edges = np.cos(math.pi * np.arange(h + 1) / h)
+    return (edges[:-1] - edges[1:]) * (2.0 * math.pi / w)
+
+
+def direction_to_equirect(dirs) -> tuple[np.ndarray, np.ndarray]:
+    """(u, v) in [0, 1] for unit directions (..., 3); v = 0 at the top (+Y)."""
+    d = np.asarray(dirs, dtype=float)
+    u = np.mod(np.arctan2(d[..., 2], d[..., 0]) / (2.0 * math.pi) + 0.5, 1.0)
+    v = np.arccos(np.clip(d[..., 1], -1.0, 1.0)) / math.pi
+    return u, v
+
+
+def sample_equirect(pixels, dirs) -> np.ndarray:
+    """Bilinear lookup of an equirect image (H, W, C) at directions (..., 3); wraps in azimuth."""
+    img = np.asarray(pixels)
+    h, w = img.shape[:2]
+    u, v = direction_to_equirect(dirs)
+    x = u * w - 0.5
+    y = np.clip(v * h - 0.5, 0.0, h - 1.0)
+    x0 = np.floor(x).astype(np.int64)
+    y0 = np.minimum(np.floor(y).astype(np.int64), h - 1)
+    fx, fy = (x - x0)[..., None], (y - y0)[..., None]
+    x0 %= w
+    x1 = (x0 + 1) % w
+    y1 = np.minimum(y0 + 1, h - 1)
+    top = img[y0, x0] * (1 - fx) + img[y0, x1] * fx
+    bot = img[y1, x0] * (1 - fx) + img[y1, x1] * fx
+    return top * (1 - fy) + bot * fy
+
+
+# ---------------------------------------------------------------------- cube
+
+
+def _face_gl_dirs(face: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Unnormalised GL lookup vectors of face ``face`` at face coords a = 2s-1, b = 2t-1."""
+    one = np.ones_like(a)
+    table = {
+        0: (one, -b, -a), 1: (-one, -b, a),
+        2: (a, one, b), 3: (a, -one, -b),
+        4: (a, -b, one), 5: (-a, -b, -one),
+    }
+    return np.stack(table[face], axis=-1)
+
+
+def cube_directions(size: int) -> np.ndarray:
+    """Unit glTF directions (6, S, S, 3) at the texel centres of each face."""
+    s = _check_size(size, "size")
+    c = (np.arange(s) + 0.5) / s * 2.0 - 1.0
+    a, b = np.meshgrid(c, c, indexing="xy")  # a along columns (s), b along rows (t)
+    out = np.empty((6, s, s, 3))
+    for f in range(6):
+        g = _face_gl_dirs(f, a, b)
+        g[..., 0] = -g[..., 0]  # GL lookup vector -> glTF direction (three.js flipEnvMap)
+        out[f] = g / np.linalg.norm(g, axis=-1, keepdims=True)
+    return out
+
+
+def cube_texel_solid_angles(size: int) -> np.ndarray:
+    """Exact solid angle (S, S) of each texel of one face (the same for all six)."""
+    s = _check_size(size, "size")
+    e = np.arange(s + 1) / s * 2.0 - 1.0
+    x, y = np.meshgrid(e, e, indexing="xy")
+    area = np.arctan2(x * y, np.sqrt(x * x + y * y + 1.0))
+    return area[1:, 1:] - area[:-1, 1:] - area[1:, :-1] + area[:-1, :-1]
+
+
+def direction_to_cube(dirs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(face, s, t) for unit directions (..., 3): face 0..5 as :data:`FACE_NAMES`, s, t in [0, 1]."""
+    d = np.asarray(dirs, dtype=float)
+    gx, gy, gz = -d[..., 0], d[..., 1], d[..., 2]
+    ax, ay, az = np.abs(gx), np.abs(gy), np.abs(gz)
+    face = np.where((ax >= ay) & (ax >= az), np.where(gx > 0, 0, 1),
+                    np.where(ay >= az, np.where(gy > 0, 2, 3), np.where(gz > 0, 4, 5)))
+    sc = np.select([face == 0, face == 1, face == 4, face == 5], [-gz, gz, gx, -gx], gx)
+    tc = np.select([face == 2, face == 3], [gz, -gz], -gy)
+    ma = np.select([face < 2, face < 4], [ax, ay], az)
+    ma = np.where(ma == 0, 1.0, ma)
+    return face, 0.5 * (sc / ma + 1.0), 0.5 * (tc / ma + 1.0)
+
+
+def sample_cube(faces, dirs) -> np.ndarray:
+    """Bilinear lookup inside the face each direction hits (edges clamped) of faces (6, S, S, C)."""
+    f = np.asarray(faces)
+    s = f.shape[1]
+    face, u, v = direction_to_cube(dirs)
+    x = np.clip(u * s - 0.5, 0.0, s - 1.0)
+    y = np.clip(v * s - 0.5, 0.0, s - 1.0)
+    x0 = np.minimum(np.floor(x).astype(np.int64), s - 1)
+    y0 = np.minimum(np.floor(y).astype(np.int64), s - 1)
+    x1, y1 = np.minimum(x0 + 1, s - 1), np.minimum(y0 + 1, s - 1)
+    fx, fy = (x - x0)[..., None], (y - y0)[..., None]
+    top = f[face, y0, x0] * (1 - fx) + f[face, y0, x1] * fx
+    bot = f[face, y1, x0] * (1 - fx) + f[face, y1, x1] * fx
+    return top * (1 - fy) + bot * fy
+
+
+# Cross layouts: (column, row) cell of each face in units of S, and quarter turns (k for np.rot90).
+_CROSS_CELLS = {
+    "cross-h": ((4, 3), {0: (2, 1, 0), 1: (0, 1, 0), 2: (1, 0, 0), 3: (1, 2, 0), 4: (1, 1, 0), 5: (3, 1, 0)}),
+    "cross-v": ((3, 4), {0: (2, 1, 0), 1: (0, 1, 0), 2: (1, 0, 0), 3: (1, 2, 0), 4: (1, 1, 0), 5: (1, 3, 2)}),
+}
+
+
+def cross_to_faces(pixels, kind: str) -> np.ndarray:
+    """Cut a cross image into faces (6, S, S, C); ``kind`` is "cross-h" (4:3) or "cross-v" (3:4)."""
+    img = np.asarray(pixels)
+    (cw, ch), cells = _CROSS_CELLS[kind]
+    h, w = img.shape[:2]
+    if w * ch != h * cw or w % cw:
+        raise ValueError(f"{kind}: image is {w} x {h}, expected {cw}:{ch} with a whole face size")
+    s = w // cw
+    faces = np.empty((6, s, s) + img.shape[2:], dtype=img.dtype)
+    for f, (c, r, k) in cells.items():
+        faces[f] = np.rot90(img[r * s:(r + 1) * s, c * s:(c + 1) * s], k)
+    return faces
+
+
+def faces_to_cross(faces, kind: str, fill: float = 0.0) -> np.ndarray:
+    """Inverse of :func:`cross_to_faces`; unused cells are ``fill``."""
+    f = np.asarray(faces)
+    (cw, ch), cells = _CROSS_CELLS[kind]
+    s = f.shape[1]
+    img = np.full((ch * s, cw * s) + f.shape[3:], fill, dtype=f.dtype)
+    for i, (c, r, k) in cells.items():
+        img[r * s:(r + 1) * s, c * s:(c + 1) * s] = np.rot90(f[i], -k)
+    return img
+
+
+# ------------------------------------------------------------------ resampling
+
+
+def to_equirect(env: Environment, height: int) -> np.ndarray:
+    """Resample an environment (bilinear) to an equirect image (height, 2 height, 3) float32."""
+    d = equirect_directions(height)
+    if env.layout == "equirect" and env.pixels.shape[0] == height:
+        return env.pixels
+    src = sample_equirect if env.layout == "equirect" else sample_cube
+    return src(env.pixels, d).astype(np.float32)
+
+
+def to_cube(env: Environment, size: int) -> np.ndarray:
+    """Resample an environment (bilinear) to cube faces (6, size, size, 3) float32."""
+    d = cube_directions(size)
+    if env.layout == "cube" and env.pixels.shape[1] == size:
+        return env.pixels
+    src = sample_equirect if env.layout == "equirect" else sample_cube
+    return src(env.pixels, d).astype(np.float32)
+
+
+# -------------------------------------------------------------------- loading
+
+
+def _face_paths(path) -> list[Path] | None:
+    """Six face files for ``path`` if it names a cube set, else None."""
+    if isinstance(path, (list, tuple)):
+        if len(path) != 6:
+            raise InputError(", ".join(map(str, path)) or "(no files)",
+                             f"a cube needs 6 face files ({', '.join(FACE_NAMES)}), got {len(path)}")
+        return [Path(p) for p in path]
+    s = str(path)
+    if "{face}" in s:
+        return [Path(s.replace("{face}", n)) for n in FACE_NAMES]
+    p = Path(s)
+    if p.is_dir():
+        found = []
+        files = {f.stem.lower(): f for f in sorted(p.iterdir())
+                 if f.is_file() and f.suffix.lower() in IMAGE_EXTS}
+        for n in FACE_NAMES:
+            hit = next((files[a] for a in _FACE_ALIASES[n] if a in files), None)
+            if hit is None:
+                raise InputError(p, f"directory has no cube face {n} (expected files named "
+                                    f"{'/'.join(_FACE_ALIASES[n][:3])}.<ext>)")
+            found.append(hit)
+        return found
+    return None
+
+
+def load_environment(path, layout: str = "auto") -> Environment:
+    """Read an environment map from disk.
+
+    ``path``: one image file (equirect or cross), a directory holding six
+    face images (px/nx/py/ny/pz/nz or posx/negx/...), a string with
+    ``{face}`` in it, or a list of six face files in :data:`FACE_NAMES`
+    order.  ``layout``: "auto" (from the aspect ratio: 2:1 equirect, 4:3
+    horizontal cross, 3:4 vertical cross), "equirect", "cross-h", "cross-v"
+    or "faces".  Any mismatch is an :class:`InputError` naming the file.
+    """
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout: expected one of {', '.join(LAYOUTS)}, got {layout!r}")
+    faces = _face_paths(path)
+    if faces is not None:
+        if layout not in ("auto", "faces"):
+            raise InputError(path, f"six face files given but layout is {layout!r}")
+        return _load_faces(faces)
+    if layout == "faces":
+        raise InputError(path, "layout 'faces' needs a directory, a '{face}' pattern or six files")
+    img = read_image(path)
+    h, w = img.height, img.width
+    shape = f"{w} x {h}"
+    if layout == "auto":
+        if w == 2 * h:
+            layout = "equirect"
+        elif 3 * w == 4 * h and w % 4 == 0:
+            layout = "cross-h"
+        elif 4 * w == 3 * h and w % 3 == 0:
+            layout = "cross-v"
+        else:
+            raise InputError(path, f"image is {shape}, which fits no environment layout (equirect needs "
+                                   f"2:1, a horizontal cross 4:3, a vertical cross 3:4)")
+    if layout == "equirect":
+        if w != 2 * h:
+            raise InputError(path, f"image is {shape}; an equirect map needs width = 2 x height")
+        return Environment("equirect", img.pixels, str(path), img.n_clamped)
+    cw, ch = _CROSS_CELLS[layout][0]
+    if w * ch != h * cw or w % cw:
+        raise InputError(path, f"image is {shape}; a {layout} cubemap needs {cw}:{ch} with a whole face size")
+    return Environment("cube", np.ascontiguousarray(cross_to_faces(img.pixels, layout)),
+                       str(path), img.n_clamped)
+
+
+def _load_faces(paths: list[Path]) -> Environment:
+    imgs = []
+    for name, p in zip(FACE_NAMES, paths):
+        im = read_image(p)
+        if im.height != im.width:
+            raise InputError(p, f"cube face {name} is {im.width} x {im.height}, faces must be square")
+        if imgs and im.height != imgs[0].height:
+            raise InputError(p, f"cube face {name} is {im.width} x {im.height} but face "
+                                f"{FACE_NAMES[0]} ({imgs[0].path}) is {imgs[0].width} x {imgs[0].height}; "
+                                f"all faces must be the same size")
+        imgs.append(im)
+    px = np.stack([im.pixels for im in imgs])
+    return Environment("cube", px, ", ".join(str(p) for p in paths), sum(im.n_clamped for im in imgs))
+
+
+def _check_size(n, name):
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"{name}: expected a positive integer, got {n!r}")
+    return int(n)
+
+
+__all__ = ["Environment", "LAYOUTS", "FACE_NAMES", "equirect_directions", "equirect_row_solid_angles",
+           "direction_to_equirect", "sample_equirect", "cube_directions", "cube_texel_solid_angles",
+           "direction_to_cube", "sample_cube", "cross_to_faces", "faces_to_cross", "to_equirect",
+           "to_cube", "load_environment"]

@@ -1,0 +1,88 @@
+"""Projection of environment maps onto SH: c_k = sum_pixels L(p) Y_k(d_p) dOmega_p.
+
+Each pixel is a point sample at its centre weighted by its **exact** solid
+angle (:mod:`prtkit.lights.envmap`), not 4 pi / N, so a constant map
+projects to exactly its value and band-limited maps come back to their
+coefficients up to the midpoint-rule error in the polar angle.
+
+Equirect maps use the separable form of the basis: with prtkit's azimuth
+phi = atan2(x, z) and Y_{l,+-m}(theta, phi) = K_lm(theta) (cos m phi, sin m phi),
+the sum over a row is a small Fourier sum (one matrix product over all rows)
+followed by a weighted sum over rows, O(H W order + H order^2) instead of
+O(H W order^2).  Cube maps evaluate the basis in chunks.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import sh
+from .envmap import Environment, cube_directions, cube_texel_solid_angles, equirect_row_solid_angles
+
+#: Orders accepted for environment projection.
+MAX_LIGHT_ORDER = 16
+_CHUNK = 1 << 15
+
+
+def _check_light_order(order) -> int:
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= MAX_LIGHT_ORDER:
+        raise ValueError(f"order: must be an integer 1..{MAX_LIGHT_ORDER}, got {order!r}")
+    return int(order)
+
+
+def project_equirect(pixels, order: int) -> np.ndarray:
+    """SH coefficients (order**2, C) of an equirect image (H, 2H, C) of radiance."""
+    order = _check_light_order(order)
+    img = np.asarray(pixels)
+    h, w = img.shape[:2]
+    c = img.shape[2]
+    theta = math.pi * (np.arange(h) + 0.5) / h
+    # Basis along the phi = 0 meridian gives K_lm(theta) at the k = l(l+1)+|m| slots.
+    meridian = np.stack([np.zeros(h), np.cos(theta), np.sin(theta)], axis=1)
+    k_row = sh.eval_basis(meridian, order)  # (H, n)
+    alpha = 2.0 * math.pi * ((np.arange(w) + 0.5) / w - 0.5)
+    phi = 0.5 * math.pi - alpha  # prtkit azimuth atan2(x, z) of each column
+    m = np.arange(order)
+    trig = np.concatenate([np.cos(np.outer(phi, m)), np.sin(np.outer(phi, m[1:]))], axis=1)  # (W, 2*order-1)
+    # Per-row Fourier sums, float64 accumulation: (H, C, W) @ (W, M) -> (H, C, M).
+    four = np.matmul(np.ascontiguousarray(img.transpose(0, 2, 1), dtype=np.float64), trig)
+    four *= equirect_row_solid_angles(h, w)[:, None, None]
+    l_of = sh.bands(order)
+    m_of = np.arange(order * order) - l_of * (l_of + 1)
+    col = np.where(m_of >= 0, m_of, order - 1 + (-m_of))  # trig column of each k
+    kk = l_of * (l_of + 1) + np.abs(m_of)  # where K_l|m| sits in k_row
+    weights = k_row[:, kk]  # (H, n)
+    # c[k, ch] = sum_j weights[j, k] * four[j, ch, col[k]]
+    return np.einsum("jk,jck->kc", weights, four[:, :, col])
+
+
+def project_cube(faces, order: int) -> np.ndarray:
+    """SH coefficients (order**2, C) of cube faces (6, S, S, C) of radiance."""
+    order = _check_light_order(order)
+    f = np.asarray(faces)
+    s, c = f.shape[1], f.shape[3]
+    dirs = cube_directions(s).reshape(-1, 3)
+    w = np.tile(cube_texel_solid_angles(s).ravel(), 6)
+    vals = f.reshape(-1, c).astype(np.float64) * w[:, None]
+    out = np.zeros((order * order, c))
+    for i in range(0, dirs.shape[0], _CHUNK):
+        out += sh.eval_basis(dirs[i:i + _CHUNK], order).T @ vals[i:i + _CHUNK]
+    return out
+
+
+def project_environment(env, order: int) -> np.ndarray:
+    """Project an :class:`Environment` (or an array: (H, 2H, 3) equirect, (6, S, S, 3) cube).
+
+    Returns SH radiance coefficients (order**2, 3), float64, in prtkit's
+    convention (docs/conventions.md); order 1..16.
+    """
+    if not isinstance(env, Environment):
+        env = Environment.from_array(env)
+    if env.layout == "equirect":
+        return project_equirect(env.pixels, order)
+    return project_cube(env.pixels, order)
+
+
+__all__ = ["MAX_LIGHT_ORDER", "project_equirect", "project_cube", "project_environment"]
