@@ -17,6 +17,7 @@ Everything is vectorised over a stack of rotations R of shape (..., 3, 3).
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -146,3 +147,70 @@ def rotate_zonal(zonal, axis) -> np.ndarray:
     l = np.repeat(np.arange(order), 2 * np.arange(order) + 1)
     scale = np.sqrt(4.0 * math.pi / (2 * l + 1)) * z[l]
     return eval_basis(axis, order) * scale
+
+
+@lru_cache(maxsize=32)
+def _q_matrix(order: int) -> np.ndarray:
+    # Q = rotation about +Z by -90 deg takes +Y to +X, so Rx(b) = Q Ry(b) Q^T.
+    q = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    m = rotation_matrix(q, order)
+    m.setflags(write=False)
+    return m
+
+
+def _rotate_y_batch(c: np.ndarray, angle: np.ndarray, order: int) -> np.ndarray:
+    out = c.copy()
+    for l in range(1, order):
+        base = l * (l + 1)
+        for m in range(1, l + 1):
+            cs = np.cos(m * angle)[:, None]
+            sn = np.sin(m * angle)[:, None]
+            a, b = c[:, base + m], c[:, base - m]
+            out[:, base + m] = a * cs - b * sn
+            out[:, base - m] = a * sn + b * cs
+    return out
+
+
+def rotate_euler_yxy(coeffs, alpha, beta, gamma) -> np.ndarray:
+    """Rotate many coefficient vectors, each by its own R = Ry(alpha) Rx(beta) Ry(gamma).
+
+    coeffs : (N, order**2) or (N, order**2, C); alpha, beta, gamma : (N,)
+    radians.  Cost is O(N order**3) in a few vectorised steps: three cheap
+    rotations about the polar axis and two products with one fixed matrix
+    (the "zxzxz" factorisation, here y-x-y because +Y is prtkit's polar axis;
+    Kautz, Sloan & Snyder 2002, "Fast, Arbitrary BRDF Shading", section 3.2).
+    Use it to carry per-vertex local-frame SH to the global frame.
+    """
+    c = np.asarray(coeffs, dtype=float)
+    if c.ndim not in (2, 3):
+        raise ValueError(f"coeffs: expected shape (N, order**2) or (N, order**2, C), got {c.shape}")
+    _, order = check_coeffs(c[0], "coeffs")
+    n = c.shape[0]
+    angles = []
+    for name, a in (("alpha", alpha), ("beta", beta), ("gamma", gamma)):
+        a = np.broadcast_to(np.asarray(a, dtype=float), (n,))
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"{name}: contains NaN or Inf")
+        angles.append(a)
+    alpha, beta, gamma = angles
+    flat = c.reshape(n, order * order, -1)
+    q = _q_matrix(order)
+    out = _rotate_y_batch(flat, gamma, order)
+    out = np.einsum("ji,njc->nic", q, out)     # Q^T
+    out = _rotate_y_batch(out, beta, order)
+    out = np.einsum("ij,njc->nic", q, out)     # Q
+    out = _rotate_y_batch(out, alpha, order)
+    return out.reshape(c.shape)
+
+
+def euler_yxy_matrix(alpha, beta, gamma) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) of Ry(alpha) Rx(beta) Ry(gamma) for arrays of angles (radians)."""
+    a, b, g = (np.asarray(x, dtype=float) for x in (alpha, beta, gamma))
+    ca, sa, cb, sb, cg, sg = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(g), np.sin(g)
+    z, o = np.zeros_like(a), np.ones_like(a)
+
+    def ry(c, s):
+        return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+
+    rx = np.stack([np.stack([o, z, z], -1), np.stack([z, cb, -sb], -1), np.stack([z, sb, cb], -1)], -2)
+    return ry(ca, sa) @ rx @ ry(cg, sg)

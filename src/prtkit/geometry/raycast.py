@@ -1,0 +1,89 @@
+"""Ray casting on Embree 4 (through embreex), spread over threads.
+
+One embreex call runs on one core but releases the GIL, so batches are split
+across a thread pool.  Rays are float32 (Embree's precision).  Origins should
+already be offset off the surface by the caller (see :func:`ray_epsilon`).
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from .mesh import face_normals
+
+
+def default_threads() -> int:
+    """All cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - non-Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def ray_epsilon(diagonal: float) -> float:
+    """Ray origin offset: scales with the model (1e-4 of its bounding-box diagonal) so there is no acne."""
+    return 1e-4 * max(diagonal, 1e-30)
+
+
+class RayScene:
+    """An Embree scene of one triangle soup.
+
+    positions (V, 3), faces (F, 3).  Degenerate faces may be passed; they
+    are never hit.  ``face_normal`` holds unit geometric normals of the
+    counter-clockwise triangles, used to tell front hits from back hits.
+    """
+
+    def __init__(self, positions: np.ndarray, faces: np.ndarray):
+        from embreex import rtcore_scene
+        from embreex.mesh_construction import TriangleMesh
+
+        self.positions = np.ascontiguousarray(positions, dtype=np.float32)
+        self.faces = np.ascontiguousarray(faces, dtype=np.int32)
+        self._scene = rtcore_scene.EmbreeScene()
+        TriangleMesh(self._scene, self.positions, self.faces)
+        self.face_normal, _ = face_normals(np.asarray(positions, float), np.asarray(faces))
+
+    # Single-threaded primitives (the GIL is released inside embreex).
+    def _occluded(self, o, d, tfar):
+        return self._scene.run(o, d, dists=tfar, query="OCCLUDED") >= 0
+
+    def _intersect(self, o, d, tfar):
+        r = self._scene.run(o, d, dists=tfar, query="INTERSECT", output=1)
+        return r["primID"], r["u"], r["v"], r["tfar"]
+
+    def occluded(self, origins, dirs, tfar=None, threads: int = 1) -> np.ndarray:
+        """Bool (N,): does any triangle lie along each ray within ``tfar`` (default infinity)?"""
+        o, d, t = _prep(origins, dirs, tfar)
+        return _split(lambda s: self._occluded(o[s], d[s], t[s]), len(o), threads, np.concatenate)
+
+    def intersect(self, origins, dirs, tfar=None, threads: int = 1):
+        """Closest hits: (prim (N,) int32, -1 for a miss; u, v barycentrics; t distance)."""
+        o, d, t = _prep(origins, dirs, tfar)
+        parts = _split(lambda s: self._intersect(o[s], d[s], t[s]), len(o), threads, list)
+        if isinstance(parts, tuple):
+            return parts
+        return tuple(np.concatenate([p[i] for p in parts]) for i in range(4))
+
+
+def _prep(origins, dirs, tfar):
+    o = np.ascontiguousarray(origins, dtype=np.float32)
+    d = np.ascontiguousarray(dirs, dtype=np.float32)
+    if tfar is None:
+        t = np.full(len(o), np.inf, dtype=np.float32)
+    else:
+        t = np.ascontiguousarray(np.broadcast_to(np.asarray(tfar, dtype=np.float32), (len(o),)))
+    return o, d, t
+
+
+def _split(fn, n: int, threads: int, join):
+    threads = max(1, int(threads))
+    if threads == 1 or n < 4096:
+        return fn(slice(0, n))
+    edges = np.linspace(0, n, threads + 1).astype(int)
+    slices = [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]
+    with ThreadPoolExecutor(threads) as ex:
+        parts = list(ex.map(fn, slices))
+    return join(parts)

@@ -1,0 +1,305 @@
+"""Bake files: ``.npz`` and ``.glb`` holding per-vertex PRT transfer (docs/format-bake.md).
+
+Both formats hold the mesh (positions, normals, faces), the transfer of the
+baked mode (V, C, order**2) float32 and the metadata; optional extra
+transfer sets (e.g. the shadowed set of an interreflected bake) ride along
+under their mode names.  Writes are atomic and byte-for-byte deterministic.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError, PrtkitError
+from .atomic import atomic_path
+
+#: Names the SH convention of every prtkit file (docs/conventions.md).
+CONVENTION = "prtkit-sh-v1"
+FORMAT = "prtkit-bake"
+VERSION = 1
+BAKE_SUFFIXES = (".npz", ".glb")
+
+
+@dataclass
+class Bake:
+    """A baked mesh.
+
+    positions (V, 3), normals (V, 3), faces (F, 3) int, transfer (V, C, order**2)
+    float32 for ``mode``; ``sets`` maps mode names to further (V, C, order**2)
+    arrays (always including ``mode`` itself).  ``meta`` holds the rest
+    (bounces, rays, seed, albedo source ...).
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+    transfer: np.ndarray
+    order: int
+    mode: str
+    sets: dict = field(default_factory=dict)
+    meta: dict = field(default_factory=dict)
+    convention: str = CONVENTION
+
+    @property
+    def channels(self) -> int:
+        return int(self.transfer.shape[1])
+
+    @property
+    def n_vertices(self) -> int:
+        return int(self.positions.shape[0])
+
+    def transfer_set(self, name: str | None = None) -> np.ndarray:
+        if name is None or name == self.mode:
+            return self.transfer
+        if name not in self.sets:
+            raise PrtkitError(f"transfer set {name!r} is not in this bake (it holds: {', '.join(self.sets)})")
+        return self.sets[name]
+
+
+# ---------------------------------------------------------------------------
+# validation
+
+def validate(bake: Bake, path="bake") -> Bake:
+    """Check shapes and values; raise InputError naming ``path``."""
+    v = bake.positions.shape[0] if bake.positions.ndim == 2 else -1
+    if bake.positions.ndim != 2 or bake.positions.shape[1] != 3 or v == 0:
+        raise InputError(path, f"positions must be (V, 3), got {bake.positions.shape}")
+    if bake.normals.shape != bake.positions.shape:
+        raise InputError(path, f"normals {bake.normals.shape} do not match positions {bake.positions.shape}")
+    if bake.faces.ndim != 2 or bake.faces.shape[1] != 3:
+        raise InputError(path, f"faces must be (F, 3), got {bake.faces.shape}")
+    if bake.faces.size and (bake.faces.min() < 0 or bake.faces.max() >= v):
+        raise InputError(path, "face index out of range")
+    if not isinstance(bake.order, (int, np.integer)) or not 1 <= bake.order <= 32:
+        raise InputError(path, f"order must be 1..32, got {bake.order!r}")
+    for name, t in {bake.mode: bake.transfer, **bake.sets}.items():
+        if t.ndim != 3 or t.shape[0] != v or t.shape[1] not in (1, 3) or t.shape[2] != bake.order ** 2:
+            raise InputError(path, f"transfer set {name!r} has shape {t.shape}, expected ({v}, 1|3, {bake.order ** 2})")
+        if not np.all(np.isfinite(t)):
+            raise InputError(path, f"transfer set {name!r} contains NaN or Inf")
+    if bake.convention != CONVENTION:
+        raise InputError(path, f"unknown SH convention {bake.convention!r} (expected {CONVENTION!r})")
+    return bake
+
+
+# ---------------------------------------------------------------------------
+# npz
+
+def _deterministic_npz(arrays: dict[str, np.ndarray]) -> bytes:
+    # numpy.savez stamps the current time into the zip; a fixed date keeps output bytes reproducible.
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name, arr in arrays.items():
+            info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            b = io.BytesIO()
+            np.lib.format.write_array(b, np.asanyarray(arr), allow_pickle=False)
+            zf.writestr(info, b.getvalue())
+    return buf.getvalue()
+
+
+def save_npz(path, bake: Bake) -> None:
+    validate(bake, path)
+    arrays = {
+        "format": np.array(FORMAT), "version": np.array(VERSION), "convention": np.array(bake.convention),
+        "positions": bake.positions.astype(np.float32), "normals": bake.normals.astype(np.float32),
+        "faces": bake.faces.astype(np.uint32), "transfer": bake.transfer.astype(np.float32),
+        "order": np.array(bake.order), "mode": np.array(bake.mode),
+        "meta": np.array(json.dumps(bake.meta, sort_keys=True)),
+    }
+    for key in ("bounces", "rays", "seed"):
+        if key in bake.meta:
+            arrays[key] = np.array(bake.meta[key])
+    for name, t in bake.sets.items():
+        if name != bake.mode:
+            arrays[f"transfer_{name}"] = t.astype(np.float32)
+    data = _deterministic_npz(arrays)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def load_npz(path) -> Bake:
+    p = Path(path)
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            d = {k: z[k] for k in z.files}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise InputError(p, f"cannot read bake file ({type(exc).__name__})") from None
+    missing = [k for k in ("positions", "normals", "faces", "transfer", "order", "mode") if k not in d]
+    if missing:
+        raise InputError(p, f"not a prtkit bake: missing {', '.join(missing)}")
+    try:
+        meta = json.loads(str(d["meta"])) if "meta" in d else {}
+    except json.JSONDecodeError:
+        raise InputError(p, "metadata is not valid JSON") from None
+    for key in ("bounces", "rays", "seed"):
+        if key in d:
+            meta.setdefault(key, int(d[key]))
+    mode = str(d["mode"])
+    sets = {k[len("transfer_"):]: d[k] for k in d if k.startswith("transfer_")}
+    sets[mode] = d["transfer"]
+    bake = Bake(d["positions"].astype(np.float64), d["normals"].astype(np.float64), d["faces"].astype(np.int64),
+                d["transfer"].astype(np.float32), int(d["order"]), mode, sets, meta,
+                str(d["convention"]) if "convention" in d else "unknown")
+    return validate(bake, p)
+
+
+# ---------------------------------------------------------------------------
+# glb
+
+def _attr_names(set_name: str | None, count: int) -> list[str]:
+    stem = "_PRT" if set_name is None else f"_PRT_{set_name.upper()}_"
+    return [f"{stem}{i}" for i in range(count)]
+
+
+def _pack_vec4(t: np.ndarray) -> np.ndarray:
+    """(V, C, n2) -> (V, 4k) channel-major, zero padded."""
+    v = t.shape[0]
+    flat = t.reshape(v, -1).astype(np.float32)
+    pad = (-flat.shape[1]) % 4
+    return np.hstack([flat, np.zeros((v, pad), np.float32)]) if pad else flat
+
+
+def save_glb(path, bake: Bake, colors: np.ndarray | None = None) -> None:
+    """Write the mesh with transfer as custom VEC4 vertex attributes (docs/format-bake.md).
+
+    ``colors`` (V, 3) in [0, 1], linear, becomes COLOR_0 (used by relight).
+    """
+    import pygltflib as g
+
+    validate(bake, path)
+    blob = bytearray()
+    views, accessors = [], []
+
+    def add(arr: np.ndarray, kind: str, ctype: int, target: int | None, minmax=False):
+        arr = np.ascontiguousarray(arr)
+        while len(blob) % 4:
+            blob.append(0)
+        off = len(blob)
+        blob.extend(arr.tobytes())
+        views.append(g.BufferView(buffer=0, byteOffset=off, byteLength=arr.nbytes, target=target))
+        acc = g.Accessor(bufferView=len(views) - 1, componentType=ctype, count=arr.shape[0], type=kind)
+        if minmax:
+            acc.min = [float(x) for x in arr.min(0)]
+            acc.max = [float(x) for x in arr.max(0)]
+        accessors.append(acc)
+        return len(accessors) - 1
+
+    attrs = {
+        "POSITION": add(bake.positions.astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER, minmax=True),
+        "NORMAL": add(bake.normals.astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER),
+    }
+    if colors is not None:
+        attrs["COLOR_0"] = add(np.clip(colors, 0, 1).astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER)
+    sets_meta = {}
+    for name in [bake.mode] + [s for s in bake.sets if s != bake.mode]:
+        packed = _pack_vec4(bake.transfer_set(name))
+        names = _attr_names(None if name == bake.mode else name, packed.shape[1] // 4)
+        for i, an in enumerate(names):
+            attrs[an] = add(packed[:, 4 * i:4 * i + 4], "VEC4", g.FLOAT, g.ARRAY_BUFFER)
+        sets_meta[name] = names
+    indices = add(bake.faces.astype(np.uint32).reshape(-1, 1), "SCALAR", g.UNSIGNED_INT, g.ELEMENT_ARRAY_BUFFER)
+    extras = {"prtkit": {
+        "format": FORMAT, "version": VERSION, "convention": bake.convention, "order": int(bake.order),
+        "channels": bake.channels, "mode": bake.mode, "sets": sets_meta,
+        "layout": "per vertex: channel-major, then SH index k=l(l+1)+m, packed 4 per VEC4 attribute, zero padded",
+        "meta": bake.meta,
+    }}
+    gltf = g.GLTF2(
+        asset=g.Asset(version="2.0", generator="prtkit"),
+        scene=0, scenes=[g.Scene(nodes=[0])], nodes=[g.Node(mesh=0, name="prtkit")],
+        meshes=[g.Mesh(name="prtkit", primitives=[g.Primitive(attributes=g.Attributes(**{}), indices=indices, mode=4)],
+                       extras=extras)],
+        accessors=accessors, bufferViews=views, buffers=[g.Buffer(byteLength=len(blob))],
+    )
+    prim = gltf.meshes[0].primitives[0]
+    for k, v in attrs.items():
+        setattr(prim.attributes, k, v)
+    gltf.set_binary_blob(bytes(blob))
+    data = b"".join(gltf.save_to_bytes())
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def load_glb(path) -> Bake:
+    import pygltflib as g
+
+    from ..geometry.mesh import _read_accessor
+
+    p = Path(path)
+    try:
+        gltf = g.GLTF2().load(str(p))
+    except Exception as exc:
+        raise InputError(p, f"cannot read glTF ({type(exc).__name__})") from None
+    if gltf is None or not gltf.meshes:
+        raise InputError(p, "glTF holds no mesh")
+    mesh = gltf.meshes[0]
+    info = (mesh.extras or {}).get("prtkit") if isinstance(mesh.extras, dict) else None
+    if not info:
+        raise InputError(p, "not a prtkit bake (no extras.prtkit block on its mesh)")
+    try:
+        order, channels, mode, sets_meta = int(info["order"]), int(info["channels"]), str(info["mode"]), info["sets"]
+    except (KeyError, TypeError, ValueError):
+        raise InputError(p, "extras.prtkit is incomplete (needs order, channels, mode, sets)") from None
+    prim = mesh.primitives[0]
+    cache: dict = {}
+    attrs = prim.attributes
+    raw_attrs = {k: v for k, v in vars(attrs).items() if v is not None}
+    if "POSITION" not in raw_attrs or prim.indices is None:
+        raise InputError(p, "mesh primitive needs POSITION and indices")
+    pos = _read_accessor(gltf, p, attrs.POSITION, cache)
+    nrm = _read_accessor(gltf, p, attrs.NORMAL, cache) if attrs.NORMAL is not None else None
+    faces = _read_accessor(gltf, p, prim.indices, cache).astype(np.int64).reshape(-1, 3)
+    n2 = order * order
+    sets = {}
+    for name, names in sets_meta.items():
+        cols = []
+        for an in names:
+            if an not in raw_attrs:
+                raise InputError(p, f"attribute {an} named in extras.prtkit is missing")
+            cols.append(_read_accessor(gltf, p, raw_attrs[an], cache))
+        flat = np.hstack(cols) if cols else np.zeros((len(pos), 0))
+        if flat.shape[1] < channels * n2:
+            raise InputError(p, f"transfer set {name!r} has {flat.shape[1]} values per vertex, "
+                                f"expected {channels * n2}")
+        sets[name] = flat[:, :channels * n2].reshape(len(pos), channels, n2).astype(np.float32)
+    if mode not in sets:
+        raise InputError(p, f"mode {mode!r} has no attributes")
+    if nrm is None:
+        from ..geometry.mesh import angle_weighted_normals
+        nrm = angle_weighted_normals(pos, faces)
+    bake = Bake(pos, nrm, faces, sets[mode], order, mode, sets, dict(info.get("meta") or {}),
+                str(info.get("convention", "unknown")))
+    return validate(bake, p)
+
+
+# ---------------------------------------------------------------------------
+
+def save_bake(path, bake: Bake) -> None:
+    """Write ``bake`` as .npz or .glb (by suffix), atomically."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".npz":
+        save_npz(path, bake)
+    elif suffix == ".glb":
+        save_glb(path, bake)
+    else:
+        raise PrtkitError(f"{path}: unknown bake format {suffix!r} (use .npz or .glb)")
+
+
+def load_bake(path) -> Bake:
+    """Read a bake written by :func:`save_bake`; InputError naming the file otherwise."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(p, "no such file")
+    suffix = p.suffix.lower()
+    if suffix == ".npz":
+        return load_npz(p)
+    if suffix == ".glb":
+        return load_glb(p)
+    raise InputError(p, f"unknown bake format {suffix!r} (expected .npz or .glb)")
