@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out
-APT_PACKAGES ?=
+APT_PACKAGES ?= libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri
 JOBS   ?= auto
 
 .PHONY: all demo test bench lock clean sysdeps help

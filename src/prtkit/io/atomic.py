@@ -14,7 +14,9 @@ from pathlib import Path
 from ..errors import PrtkitError
 
 
-def _check_dir(path: Path) -> None:
+def check_writable(path) -> None:
+    """Fail early (before long work) when ``path`` cannot be written."""
+    path = Path(path)
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
         raise PrtkitError(f"{path}: cannot write, directory {parent} does not exist")
@@ -33,7 +35,7 @@ def atomic_path(path, suffix: str | None = None):
     target's suffix so libraries that pick a format by extension still work.
     """
     path = Path(path)
-    _check_dir(path)
+    check_writable(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=(path.suffix if suffix is None else suffix),
                                dir=str(path.parent if str(path.parent) else "."))
     os.close(fd)

@@ -1,0 +1,48 @@
+"""prtkit info: what a prtkit file holds."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("info", help="print what a bake, light or mesh file holds")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=run)
+
+
+def describe(path) -> dict:
+    from ..io.bakefile import load_bake
+
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(p, "no such file")
+    if p.suffix.lower() == ".json":
+        from ..lights.io import load_light
+
+        L = load_light(p)
+        return {"file": str(p), "kind": "SH light", "order": int(round(L.shape[0] ** 0.5)),
+                "dc_radiance_rgb": [float(x) for x in L[0] / (2 * np.sqrt(np.pi))]}
+    b = load_bake(p)
+    t = b.transfer
+    return {"file": str(p), "kind": "PRT bake", "vertices": b.n_vertices, "faces": int(b.faces.shape[0]),
+            "order": b.order, "coefficients": b.order ** 2, "channels": b.channels, "mode": b.mode,
+            "sets": {k: list(v.shape) for k, v in b.sets.items()}, "convention": b.convention,
+            "transfer_bytes": int(sum(v.nbytes for v in b.sets.values())),
+            "mean_dc": float(t[:, :, 0].mean()), **{k: v for k, v in b.meta.items()}}
+
+
+def run(args) -> int:
+    d = describe(args.file)
+    if args.json:
+        print(json.dumps(d, indent=2))
+    else:
+        for k, v in d.items():
+            print(f"{k:>15}: {v}")
+    return 0

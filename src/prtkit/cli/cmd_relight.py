@@ -1,0 +1,65 @@
+"""prtkit relight: per-vertex exit radiance of a bake under a light."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import PrtkitError
+from ._args import floats
+
+OUT_SUFFIXES = (".npz", ".ply", ".glb")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("relight", help="exit radiance per vertex (T . L) under a light",
+                       description="Per-vertex exit radiance of BAKED under an SH light or environment map.")
+    p.add_argument("baked", metavar="BAKED", help="a .npz or .glb written by prtkit bake")
+    p.add_argument("--light", required=True, metavar="LIGHT", help="light.json or an environment map (.exr/.hdr/...)")
+    p.add_argument("--rotate", type=floats((1, 2, 3), "--rotate"), metavar="Y,P,R",
+                   help="rotate the light: yaw,pitch,roll in degrees")
+    p.add_argument("--set", dest="set_name", metavar="NAME", help="transfer set to use (default: the baked mode)")
+    p.add_argument("--exposure", type=float, default=0.0, metavar="EV",
+                   help="exposure for the vertex colours of .ply/.glb output (radiance * 2**EV)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.npz (radiance), OUT.ply or OUT.glb")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..io.atomic import atomic_path, check_writable
+    from ..io.bakefile import _deterministic_npz, load_bake, save_glb
+    from ..render import relight, resolve_light
+
+    out = Path(args.output)
+    if out.suffix.lower() not in OUT_SUFFIXES:
+        raise PrtkitError(f"{out}: unknown output format {out.suffix!r} (use {', '.join(OUT_SUFFIXES)})")
+    check_writable(out)
+    bake = load_bake(args.baked)
+    light = resolve_light(args.light, bake.order, args.rotate)
+    radiance = relight(bake.transfer_set(args.set_name), light)
+    suffix = out.suffix.lower()
+    if suffix == ".npz":
+        data = _deterministic_npz({"radiance": radiance, "positions": bake.positions.astype(np.float32),
+                                   "faces": bake.faces.astype(np.uint32)})
+        with atomic_path(out) as tmp:
+            tmp.write_bytes(data)
+    else:
+        colours = np.clip(radiance * 2.0 ** args.exposure, 0.0, 1.0)
+        if suffix == ".glb":
+            save_glb(out, bake, colors=colours)  # COLOR_0 is linear in glTF
+        else:
+            import trimesh
+
+            from ..io.images import linear_to_srgb
+
+            srgb = np.round(linear_to_srgb(colours) * 255).astype(np.uint8)
+            m = trimesh.Trimesh(bake.positions, bake.faces, vertex_normals=bake.normals,
+                                vertex_colors=np.hstack([srgb, np.full((len(srgb), 1), 255, np.uint8)]),
+                                process=False)
+            with atomic_path(out) as tmp:
+                tmp.write_bytes(m.export(file_type="ply", encoding="binary"))
+    print(f"wrote {out} ({bake.n_vertices} vertices, mean radiance "
+          f"{', '.join(f'{x:.3g}' for x in radiance.mean(0))})", file=sys.stderr)
+    return 0
