@@ -1,14 +1,37 @@
-"""Lighting in SH: environment maps and analytic lights, as radiance coefficients (order**2, 3)."""
+"""Lighting in SH: environment maps and analytic lights, as radiance coefficients (order**2, 3).
 
+* :mod:`.envmap` -- layouts (equirect, cube faces, crosses), direction <-> pixel
+  mappings, exact texel solid angles, :func:`load_environment`.
+* :mod:`.projection` -- :func:`project_environment` (orders 1..16).
+* :mod:`.analytic` -- closed-form :func:`directional`, :func:`cone`,
+  :func:`sphere_light`, :func:`hemisphere`, :func:`constant`.
+* :mod:`.ops` -- rotation, windowing, exposure, irradiance.
+* :mod:`.io` -- the JSON light file, :func:`save_light` / :func:`load_light`.
+* :mod:`.preview` -- a picture of map, reconstruction and diffuse response.
+
+Conventions (frame, SH basis, units) are in docs/conventions.md; pixel
+mappings in docs/environment-maps.md; the file format in docs/format-light.md.
+"""
+
+from .analytic import cap_zonal, cone, constant, diffuse_facing_response, directional, hemisphere, sphere_light
 from .envmap import (FACE_NAMES, LAYOUTS, Environment, cube_directions, cube_texel_solid_angles,
                      direction_to_cube, direction_to_equirect, equirect_directions,
                      equirect_row_solid_angles, load_environment, sample_cube, sample_equirect,
                      to_cube, to_equirect)
+from .io import CONVENTION, load_light, save_light
+from .ops import diffuse_exit_radiance, expose, irradiance, parse_window, rotate_light, rotation_from, window_light
+from .preview import preview_image, write_preview
 from .projection import MAX_LIGHT_ORDER, project_cube, project_environment, project_equirect
 
 __all__ = [
+    "cap_zonal", "cone", "constant", "diffuse_facing_response", "directional", "hemisphere",
+    "sphere_light",
     "FACE_NAMES", "LAYOUTS", "Environment", "cube_directions", "cube_texel_solid_angles",
     "direction_to_cube", "direction_to_equirect", "equirect_directions", "equirect_row_solid_angles",
     "load_environment", "sample_cube", "sample_equirect", "to_cube", "to_equirect",
+    "CONVENTION", "load_light", "save_light",
+    "diffuse_exit_radiance", "expose", "irradiance", "parse_window", "rotate_light", "rotation_from",
+    "window_light",
+    "preview_image", "write_preview",
     "MAX_LIGHT_ORDER", "project_cube", "project_environment", "project_equirect",
 ]

@@ -1,0 +1,169 @@
+"""``prtkit light``: turn an environment map and/or analytic lights into an SH light JSON.
+
+    prtkit light INPUT -o light.json [--order N] [--rotate Y,P,R] [--window KIND[:WIDTH]]
+                 [--exposure EV] [--preview out.png]
+    prtkit light --sun X,Y,Z --intensity I [--sun-radius DEG] --sky R,G,B[:R,G,B]
+                 --constant R,G,B -o light.json
+
+Every source given is summed (a map plus a sun is fine); then the whole
+light is rotated, windowed and exposed, in that order.  Outputs (the JSON,
+docs/format-light.md, and the optional preview PNG) are computed first and
+written atomically, so a failed run leaves no file behind.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import PrtkitError
+from ..lights import analytic, envmap, io as light_io, ops, preview, projection
+from ..io.images import write_image
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "light", help="project an environment map / analytic lights onto SH (light JSON)",
+        description="Project an HDR environment map (equirect, cross or six faces) and/or analytic "
+                    "lights onto SH radiance coefficients and write them as a prtkit light JSON.")
+    p.add_argument("input", nargs="?", metavar="INPUT",
+                   help="environment map: .hdr/.exr/.png/.jpg (equirect 2:1, cross 4:3 or 3:4), a "
+                        "directory of six faces px/nx/py/ny/pz/nz, or a path with '{face}' in it")
+    p.add_argument("-o", "--output", metavar="LIGHT.json", help="light JSON to write")
+    p.add_argument("--order", type=int, default=3, metavar="N",
+                   help=f"SH order 1..{projection.MAX_LIGHT_ORDER} (N bands, N^2 coefficients; default 3)")
+    p.add_argument("--layout", choices=envmap.LAYOUTS, default="auto",
+                   help="layout of INPUT (default: from the aspect ratio)")
+    p.add_argument("--rotate", metavar="Y,P,R", help="rotate the light: yaw,pitch,roll degrees (R = Ry Rx Rz); write --rotate=-90,0,0 for negatives")
+    p.add_argument("--window", metavar="KIND[:WIDTH]",
+                   help="band window against ringing: hanning, lanczos or none, width in bands (default: order)")
+    p.add_argument("--exposure", type=float, default=0.0, metavar="EV", help="scale the light by 2^EV")
+    p.add_argument("--sun", metavar="X,Y,Z", help="add a directional light toward X,Y,Z (glTF frame, +Y up; --sun=-1,1,0 for negatives)")
+    p.add_argument("--intensity", metavar="I|R,G,B",
+                   help="sun intensity: white diffuse facing it reflects I (default 1)")
+    p.add_argument("--sun-radius", type=float, metavar="DEG",
+                   help="make the sun a disc of this angular radius (same normalisation)")
+    p.add_argument("--sky", metavar="R,G,B[:R,G,B]",
+                   help="add a hemisphere light: sky radiance above the horizon, optional ground radiance below")
+    p.add_argument("--constant", metavar="R,G,B", help="add a uniform radiance from all directions")
+    p.add_argument("--preview", metavar="OUT.png",
+                   help="write a picture: original map, SH reconstruction, diffuse response")
+    p.add_argument("--preview-height", type=int, default=256, metavar="H", help="preview panel height (default 256)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(func=run)
+
+
+def _numbers(text: str | None, option: str, counts=(3,)) -> np.ndarray:
+    parts = [t for t in str(text).replace(" ", "").split(",")]
+    try:
+        vals = np.array([float(t) for t in parts])
+    except ValueError:
+        raise PrtkitError(f"{option}: expected {' or '.join(map(str, counts))} comma-separated numbers, "
+                          f"got {text!r}") from None
+    if vals.size not in counts:
+        raise PrtkitError(f"{option}: expected {' or '.join(map(str, counts))} comma-separated numbers, "
+                          f"got {vals.size} in {text!r}")
+    if not np.all(np.isfinite(vals)):
+        raise PrtkitError(f"{option}: values must be finite, got {text!r}")
+    return vals
+
+
+def _colour(text: str, option: str) -> np.ndarray:
+    v = _numbers(text, option, (1, 3))
+    return np.full(3, v[0]) if v.size == 1 else v
+
+
+def _check_out_dir(path: str, option: str) -> None:
+    parent = Path(path).parent
+    if not parent.is_dir():
+        raise PrtkitError(f"{path}: cannot write {option}, directory {parent} does not exist")
+    if Path(path).is_dir():
+        raise PrtkitError(f"{path}: cannot write {option}, it is a directory")
+    if not os.access(parent, os.W_OK):
+        raise PrtkitError(f"{path}: cannot write {option}, directory {parent} is not writable")
+
+
+def run(args) -> int:
+    order = args.order
+    if not 1 <= order <= projection.MAX_LIGHT_ORDER:
+        raise PrtkitError(f"--order: must be 1..{projection.MAX_LIGHT_ORDER}, got {order}")
+    if not args.output and not args.preview:
+        raise PrtkitError("nothing to write: give -o LIGHT.json and/or --preview OUT.png")
+    analytic_given = any(v is not None for v in (args.sun, args.sky, args.constant))
+    if args.input is None and not analytic_given:
+        raise PrtkitError("no light given: pass an environment map INPUT, or --sun / --sky / --constant")
+    if args.sun is None and (args.intensity is not None or args.sun_radius is not None):
+        raise PrtkitError("--intensity and --sun-radius need --sun X,Y,Z")
+    if not (args.exposure == args.exposure and abs(args.exposure) < 1e3):
+        raise PrtkitError(f"--exposure: must be a finite number of stops, got {args.exposure}")
+    if args.preview_height < 8 or args.preview_height > 4096:
+        raise PrtkitError(f"--preview-height: must be 8..4096, got {args.preview_height}")
+    rotation = None
+    if args.rotate is not None:
+        rotation = ops.rotation_from(_numbers(args.rotate, "--rotate", (1, 2, 3)))
+    window = ops.parse_window(args.window) if args.window is not None else None
+    for path, opt in ((args.output, "the light"), (args.preview, "the preview")):
+        if path:
+            _check_out_dir(path, opt)
+
+    coeffs = np.zeros((order * order, 3))
+    env = None
+    sources = {}
+    if args.input is not None:
+        env = envmap.load_environment(args.input, args.layout)
+        coeffs += projection.project_environment(env, order)
+        sources["environment"] = {"path": str(args.input), "layout": env.layout,
+                                  "size": list(env.pixels.shape[:-1])}
+    if args.sun is not None:
+        d = _numbers(args.sun, "--sun")
+        if not np.any(d):
+            raise PrtkitError("--sun: direction must not be 0,0,0")
+        inten = _colour(args.intensity, "--intensity") if args.intensity is not None else np.ones(3)
+        if args.sun_radius is None:
+            coeffs += analytic.directional(d, inten, order)
+        else:
+            coeffs += analytic.sphere_light(d, args.sun_radius, inten, order)
+        sources["sun"] = {"direction": d.tolist(), "intensity": inten.tolist(),
+                          **({"radius_deg": args.sun_radius} if args.sun_radius is not None else {})}
+    if args.sky is not None:
+        sky_text, _, ground_text = args.sky.partition(":")
+        sky = _colour(sky_text, "--sky")
+        ground = _colour(ground_text, "--sky (ground)") if ground_text else np.zeros(3)
+        coeffs += analytic.hemisphere(sky, ground, order)
+        sources["sky"] = {"sky": sky.tolist(), "ground": ground.tolist()}
+    if args.constant is not None:
+        const = _colour(args.constant, "--constant")
+        coeffs += analytic.constant(const, order)
+        sources["constant"] = const.tolist()
+
+    if rotation is not None:
+        coeffs = ops.rotate_light(coeffs, rotation)
+        sources["rotate"] = args.rotate
+    if window is not None:
+        coeffs = ops.window_light(coeffs, *window)
+        sources["window"] = args.window
+    if args.exposure:
+        coeffs = ops.expose(coeffs, args.exposure)
+        sources["exposure_ev"] = args.exposure
+
+    # Compute everything before writing anything.
+    picture = None
+    if args.preview:
+        picture = preview.preview_image(coeffs, env, args.preview_height, rotation=rotation,
+                                        env_scale=2.0 ** args.exposure)
+    if args.output:
+        light_io.save_light(args.output, coeffs, sources)
+    if picture is not None:
+        write_image(args.preview, picture, encoded=True)
+
+    if not args.quiet:
+        if env is not None and env.n_clamped:
+            print(f"prtkit: note: {env.n_clamped} negative pixel values in {args.input} were clamped to 0 "
+                  f"(lossy EXR compression rings around bright spots)", file=sys.stderr)
+        wrote = " and ".join(p for p in (args.output, args.preview) if p)
+        print(f"wrote {wrote}: order {order} ({order * order} coefficients), "
+              f"{', '.join(k for k in sources if k in ('environment', 'sun', 'sky', 'constant'))}")
+    return 0

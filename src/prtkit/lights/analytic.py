@@ -1,0 +1,170 @@
+"""Analytic lights in closed form, as SH radiance coefficients (order**2, 3).
+
+All constructors take a colour (a scalar or an RGB triple, linear) and an
+order 1..16, and return float64 arrays (order**2, 3) in prtkit's convention
+(docs/conventions.md).  Directions are glTF-frame vectors (normalised here).
+
+Normalisation of the "light-like" constructors (:func:`directional`,
+:func:`sphere_light`) follows D3DX's ``D3DXSHEvalDirectionalLight`` /
+``D3DXSHEvalConeLight`` (Sloan, "Stupid Spherical Harmonics (SH) Tricks",
+GDC 2008, section 2.3 / appendix): a white (albedo 1) diffuse surface facing
+the light has exit radiance equal to the intensity, **for the truncated
+order actually returned**.  Exit radiance of a white diffuse surface is
+B(n) = (1/pi) sum_lm A_l L_lm Y_lm(n) (Ramamoorthi & Hanrahan 2001, eq. 7-8,
+A_l the clamped-cosine factors).  A light whose unnormalised coefficients
+are g_l-zonal about d, L_lm = s_l Y_lm(d), gives facing d
+
+    B(d) = (1/pi) sum_{l<order} A_l s_l (2l+1) / (4 pi)
+
+by the addition theorem, so the coefficients are scaled by I / B(d).  For a
+directional light s_l = 1 (the projection of a delta is Y(d)) and
+B(d) = CosWtInt / pi with D3DX's ``CosWtInt`` = sum A_l (2l+1) / (4 pi) =
+1/4, 3/4, 17/16, 17/16, 31/32, ... for orders 1, 2, 3, 4, 5, i.e. the
+coefficients are I pi Y(d) / CosWtInt.  D3DX sums bands up to l = 4 only
+(and requires order >= 2), which equals this up to order 6 since A_5 = 0;
+prtkit sums every band below the requested order, so the "facing = I"
+property holds at every order 1..16.
+
+:func:`cone` is physical instead: uniform **radiance** inside a cone, zero
+outside, with the exact zonal coefficients of the cap indicator
+
+    z_0 = sqrt(pi) (1 - c),  z_l = sqrt(pi / (2l+1)) (P_{l-1}(c) - P_{l+1}(c)),
+
+c = cos(half angle), from  integral_c^1 P_l = (P_{l-1}(c) - P_{l+1}(c)) / (2l+1);
+it is pointed with :func:`prtkit.sh.rotate_zonal`.  :func:`hemisphere` and
+:func:`constant` are radiance too.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import sh
+from .projection import _check_light_order
+
+
+def _color(value, name: str) -> np.ndarray:
+    c = np.asarray(value, dtype=float)
+    if c.ndim == 0:
+        c = np.full(3, float(c))
+    if c.shape != (3,):
+        raise ValueError(f"{name}: expected a number or an RGB triple, got shape {c.shape}")
+    if not np.all(np.isfinite(c)):
+        raise ValueError(f"{name}: must be finite")
+    return c
+
+
+def _unit(direction, name: str = "direction") -> np.ndarray:
+    d = np.asarray(direction, dtype=float)
+    if d.shape != (3,) or not np.all(np.isfinite(d)):
+        raise ValueError(f"{name}: expected a finite 3-vector, got {direction!r}")
+    n = float(np.linalg.norm(d))
+    if n == 0.0:
+        raise ValueError(f"{name}: must not be the zero vector")
+    return d / n
+
+
+def _legendre(x: float, lmax: int) -> np.ndarray:
+    """P_0..P_lmax at x by the Bonnet recurrence."""
+    p = np.empty(lmax + 1)
+    p[0] = 1.0
+    if lmax >= 1:
+        p[1] = x
+    for l in range(1, lmax):
+        p[l + 1] = ((2 * l + 1) * x * p[l] - l * p[l - 1]) / (l + 1)
+    return p
+
+
+def cap_zonal(cos_half_angle: float, order: int) -> np.ndarray:
+    """Zonal coefficients z_l (order,) about +Y of the indicator of the cap y >= cos_half_angle."""
+    order = _check_light_order(order)
+    c = float(cos_half_angle)
+    if not -1.0 <= c <= 1.0:
+        raise ValueError(f"cos_half_angle: must be in [-1, 1], got {cos_half_angle!r}")
+    p = _legendre(c, order)
+    z = np.empty(order)
+    z[0] = math.sqrt(math.pi) * (1.0 - c)
+    l = np.arange(1, order)
+    z[1:] = np.sqrt(math.pi / (2 * l + 1)) * (p[l - 1] - p[l + 1])
+    return z
+
+
+def diffuse_facing_response(zonal_scale) -> float:
+    """Exit radiance of a white diffuse surface facing a light with L_lm = s_l Y_lm(d).
+
+    ``zonal_scale``: the s_l (order,).  Returns (1/pi) sum A_l s_l (2l+1)/(4 pi).
+    """
+    s = np.asarray(zonal_scale, dtype=float)
+    l = np.arange(s.size)
+    return float(np.sum(sh.clamped_cosine(s.size) * s * (2 * l + 1)) / (4.0 * math.pi * math.pi))
+
+
+def directional(direction, intensity=1.0, order: int = 3) -> np.ndarray:
+    """Directional light toward ``direction`` (the direction *to* the light), D3DX-normalised.
+
+    Coefficients Y(d) (x) I * pi / CosWtInt(order); a white diffuse surface
+    with normal d then has exit radiance I per channel (at this order).
+    """
+    order = _check_light_order(order)
+    d = _unit(direction)
+    col = _color(intensity, "intensity")
+    y = sh.eval_basis(d, order)
+    norm = diffuse_facing_response(np.ones(order))
+    return np.outer(y / norm, col)
+
+
+def cone(direction, half_angle_deg: float, radiance=1.0, order: int = 3) -> np.ndarray:
+    """Uniform ``radiance`` inside a cone of ``half_angle_deg`` (0 < a <= 180) about ``direction``."""
+    order = _check_light_order(order)
+    d = _unit(direction)
+    col = _color(radiance, "radiance")
+    a = float(half_angle_deg)
+    if not (np.isfinite(a) and 0.0 < a <= 180.0):
+        raise ValueError(f"half_angle_deg: must be in (0, 180], got {half_angle_deg!r}")
+    z = cap_zonal(math.cos(math.radians(a)), order)
+    return np.outer(sh.rotate_zonal(z, d), col)
+
+
+def sphere_light(direction, angular_radius_deg: float, intensity=1.0, order: int = 3) -> np.ndarray:
+    """A disc/sphere light of angular radius ``angular_radius_deg``, D3DX-normalised.
+
+    A uniform cone (as :func:`cone`) scaled so that a white diffuse surface
+    facing it has exit radiance ``intensity`` at this order, like
+    ``D3DXSHEvalConeLight``; as the radius goes to 0 it becomes
+    :func:`directional`.  Radius in (0, 90] degrees (a light larger than a
+    hemisphere has no well-defined "facing" normalisation).
+    """
+    order = _check_light_order(order)
+    d = _unit(direction)
+    col = _color(intensity, "intensity")
+    a = float(angular_radius_deg)
+    if not (np.isfinite(a) and 0.0 < a <= 90.0):
+        raise ValueError(f"angular_radius_deg: must be in (0, 90], got {angular_radius_deg!r}")
+    z = cap_zonal(math.cos(math.radians(a)), order)
+    scale = z * np.sqrt(4.0 * math.pi / (2 * np.arange(order) + 1))  # L_lm = scale_l Y_lm(d)
+    return np.outer(sh.rotate_zonal(z, d) / diffuse_facing_response(scale), col)
+
+
+def hemisphere(sky=1.0, ground=0.0, order: int = 3, up=(0.0, 1.0, 0.0)) -> np.ndarray:
+    """Radiance ``sky`` over the hemisphere around ``up`` (+Y by default), ``ground`` below it."""
+    order = _check_light_order(order)
+    s, g = _color(sky, "sky"), _color(ground, "ground")
+    u = _unit(up, "up")
+    upper = sh.rotate_zonal(cap_zonal(0.0, order), u)
+    out = np.outer(upper, s - g)
+    out[0] += g * (2.0 * math.sqrt(math.pi))
+    return out
+
+
+def constant(radiance=1.0, order: int = 3) -> np.ndarray:
+    """Uniform radiance from every direction: only c_0 = 2 sqrt(pi) L is non-zero."""
+    order = _check_light_order(order)
+    out = np.zeros((order * order, 3))
+    out[0] = _color(radiance, "radiance") * (2.0 * math.sqrt(math.pi))
+    return out
+
+
+__all__ = ["cap_zonal", "diffuse_facing_response", "directional", "cone", "sphere_light",
+           "hemisphere", "constant"]

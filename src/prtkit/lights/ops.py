@@ -1,0 +1,88 @@
+"""Operations on SH light arrays (order**2, 3): rotation, windowing, exposure, irradiance.
+
+Rotation follows docs/conventions.md: rotating a light by R gives
+L'(w) = L(R^T w), so a feature at direction d moves to R d; angles are
+yaw/pitch/roll degrees through :func:`prtkit.sh.euler_yxz`
+(R = Ry(yaw) Rx(pitch) Rz(roll)).
+
+Windowing scales band l by w_l (:func:`prtkit.sh.window`) to tame ringing
+of a truncated expansion (Sloan, "Stupid SH Tricks", section 4).
+
+Irradiance is E = sum A_l L_lm Y_lm(n) (Ramamoorthi & Hanrahan 2001): the
+light convolved with the clamped cosine; a white diffuse surface's exit
+radiance is E / pi.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+
+from .. import sh
+from ..sh._checks import check_rotation
+
+
+def rotation_from(rotate) -> np.ndarray:
+    """A 3x3 rotation from ``(yaw, pitch, roll)`` degrees or a matrix (returned as is, checked)."""
+    r = np.asarray(rotate, dtype=float)
+    if r.shape == (3, 3):
+        return check_rotation(r, "rotate")
+    if r.shape in ((1,), (2,), (3,)):
+        return sh.euler_yxz(*[float(v) for v in r])
+    raise ValueError(f"rotate: expected yaw[,pitch[,roll]] degrees or a 3x3 matrix, got shape {r.shape}")
+
+
+def rotate_light(coeffs, rotate) -> np.ndarray:
+    """Rotate light coefficients (order**2, C) by ``rotate`` (degrees triple or 3x3 matrix)."""
+    return sh.rotate(coeffs, rotation_from(rotate))
+
+
+def window_light(coeffs, kind: str = "hanning", width: float | None = None) -> np.ndarray:
+    """Scale each band by :func:`prtkit.sh.window` factors (kind hanning/lanczos/none, width in bands)."""
+    c = np.asarray(coeffs, dtype=float)
+    order = int(round(math.sqrt(c.shape[0])))
+    return sh.convolve(c, sh.window(order, kind, width))
+
+
+def parse_window(text: str) -> tuple[str, float | None]:
+    """Parse ``KIND[:WIDTH]`` (e.g. ``hanning:6``, ``lanczos``) into (kind, width)."""
+    m = re.fullmatch(r"\s*([A-Za-z]+)\s*(?::\s*([^\s]+)\s*)?", text or "")
+    if not m:
+        raise ValueError(f"--window: expected KIND[:WIDTH] such as hanning:6, got {text!r}")
+    kind = m.group(1).lower()
+    if kind not in ("hanning", "lanczos", "none"):
+        raise ValueError(f"--window: unknown window {kind!r} (expected hanning, lanczos or none)")
+    width = None
+    if m.group(2) is not None:
+        try:
+            width = float(m.group(2))
+        except ValueError:
+            raise ValueError(f"--window: width {m.group(2)!r} is not a number") from None
+        if not (np.isfinite(width) and width > 0):
+            raise ValueError(f"--window: width must be > 0, got {m.group(2)}")
+    return kind, width
+
+
+def expose(coeffs, ev: float) -> np.ndarray:
+    """Multiply a light by 2**ev (photographic exposure in stops)."""
+    if not np.isfinite(ev):
+        raise ValueError("exposure: must be finite")
+    return np.asarray(coeffs, dtype=float) * (2.0 ** float(ev))
+
+
+def irradiance(coeffs) -> np.ndarray:
+    """Irradiance SH E_lm = A_l L_lm (order**2, C); evaluate with :func:`prtkit.sh.reconstruct`."""
+    c = np.asarray(coeffs, dtype=float)
+    order = int(round(math.sqrt(c.shape[0])))
+    return sh.convolve(c, sh.clamped_cosine(order))
+
+
+def diffuse_exit_radiance(coeffs, normals) -> np.ndarray:
+    """Exit radiance (N, C) of a white unshadowed diffuse surface with unit ``normals`` (N, 3): E / pi."""
+    return sh.reconstruct(irradiance(coeffs), normals) / math.pi
+
+
+__all__ = ["rotation_from", "rotate_light", "window_light", "parse_window", "expose",
+           "irradiance", "diffuse_exit_radiance"]
