@@ -296,29 +296,51 @@ def test_reconstruct_inverts_projection():
 # ----------------------------------------------------------------------------- compression
 
 
+def expected_step(s, bits, mode):
+    return 2 * s / (2.0 ** bits - (1 if mode == "midtread" else 0))
+
+
+@pytest.mark.parametrize("mode", ["midtread", "midrise"])
 @pytest.mark.parametrize("bits", [1, 2, 3, 5, 8, 12])
-def test_quantisation_error_within_half_step(rng, bits):
+def test_quantisation_error_within_half_step(rng, bits, mode):
     c = rng.normal(size=50)
-    q = F.quantize(c, bits)
-    step = 2 * np.abs(c).max() / 2 ** bits
+    q = F.quantize(c, bits, mode=mode)
+    step = expected_step(np.abs(c).max(), bits, mode)
+    np.testing.assert_allclose(q.step, step, rtol=1e-15)
     assert np.all(np.abs(q.coeffs - c) <= step / 2 * (1 + 1e-12))
     assert q.coeff_max_error <= step / 2 * (1 + 1e-12)
-    assert np.all((q.codes >= 0) & (q.codes < 2 ** bits))
-    assert len(np.unique(q.coeffs)) <= 2 ** bits
-    np.testing.assert_allclose(F.dequantize(q.codes, bits, q.scale), q.coeffs, rtol=1e-15)
+    assert len(np.unique(q.coeffs)) <= 2 ** bits - (1 if mode == "midtread" else 0)
+    assert len(np.unique(q.codes)) <= 2 ** bits
+    # The levels are the uniform grid: reconstruction minus its offset is an integer number of steps.
+    offset = 0.0 if mode == "midtread" else -np.abs(c).max() + step / 2
+    np.testing.assert_allclose((q.coeffs - offset) / step, np.round((q.coeffs - offset) / step), atol=1e-9)
+    np.testing.assert_allclose(F.dequantize(q.codes, bits, q.scale, mode=mode), q.coeffs, rtol=1e-15)
     assert q.stored_bits == 50 * bits + 64
 
 
-def test_per_coefficient_bits_and_scale(rng):
+def test_midtread_keeps_zero_and_one_bit_drops():
+    c = np.array([0.0, 1.0, -0.3, 0.0])
+    np.testing.assert_array_equal(F.quantize(c, 4).coeffs[[0, 3]], 0.0)
+    np.testing.assert_array_equal(F.quantize(c, 1).coeffs, 0.0)
+    assert np.all(F.quantize(c, 4, mode="midrise").coeffs != 0.0)
+    # the extremes ±s are inside the range: error within half a step there too
+    q = F.quantize(np.array([-2.0, 2.0, 0.7]), 3)
+    assert q.coeff_max_error <= expected_step(2.0, 3, "midtread") / 2 * (1 + 1e-12)
+
+
+@pytest.mark.parametrize("mode", ["midtread", "midrise"])
+def test_per_coefficient_bits_and_scale(rng, mode):
     c = rng.normal(size=(6, 3))
-    bits = [8, 6, 4, 3, 2, 1]
-    q = F.quantize(c, bits, scale=4.0)
-    step = 2 * 4.0 / 2.0 ** np.array(bits)
+    bits = np.array([8, 6, 4, 3, 2, 1])
+    q = F.quantize(c, bits, scale=4.0, mode=mode)
+    step = expected_step(4.0, bits, mode)
     assert np.all(np.abs(q.coeffs - c) <= step[:, None] / 2 * (1 + 1e-12))
-    assert q.stored_bits == sum(bits) * 3 + 64
+    assert q.stored_bits == bits.sum() * 3 + 64
+    np.testing.assert_allclose(F.dequantize(q.codes, bits, 4.0, mode=mode), q.coeffs, rtol=1e-15)
     s = np.abs(c).max(axis=1)
-    q2 = F.quantize(c, 3, scale=s)
-    assert np.all(np.abs(q2.coeffs - c) <= (2 * s / 8)[:, None] / 2 * (1 + 1e-12))
+    q2 = F.quantize(c, 3, scale=s, mode=mode)
+    assert np.all(np.abs(q2.coeffs - c) <= expected_step(s, 3, mode)[:, None] / 2 * (1 + 1e-12))
+    assert q2.stored_bits == 6 * 3 * 3 + 6 * 64
 
 
 def test_truncation_error_is_dropped_energy_parseval(rng):
@@ -401,6 +423,8 @@ BAD = [
     (lambda: F.truncate_largest([1.0, 2.0], -1), "k"),
     (lambda: F.truncate_largest([1.0, 2.0], 1, norms=[1.0]), "norms"),
     (lambda: F.dequantize([0, 5], 2, 1.0), "codes"),
+    (lambda: F.dequantize([0, -1], 2, 1.0, mode="midrise"), "codes"),
+    (lambda: F.quantize([1.0, 2.0], 4, mode="log"), "mode"),
     (lambda: F.truncate_first([], 0), "coeffs"),
 ]
 

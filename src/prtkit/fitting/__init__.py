@@ -13,7 +13,8 @@ from .lstsq import (COND_WARN_THRESHOLD, METHODS, FitResult, IllConditionedWarni
                     fit_line_seed, line_normal_matrix, normal_equations)
 from .orthogonal import (FAMILIES, MAX_FUNCTIONS, MAX_NODES, ORTHO_TOL, NotOrthogonalWarning,
                          OrthogonalFamily, get_family, gram, project, project_function, reconstruct)
-from .quantize import (CompressionResult, dequantize, quantize, truncate_first, truncate_largest)
+from .quantize import MODES as QUANTIZE_MODES
+from .quantize import CompressionResult, dequantize, quantize, truncate_first, truncate_largest
 
 __all__ = [
     "CosPower", "Monomial", "cos_power_basis", "design_matrix", "evaluate", "polynomial_basis",
@@ -21,5 +22,5 @@ __all__ = [
     "line_normal_matrix", "normal_equations",
     "FAMILIES", "MAX_FUNCTIONS", "MAX_NODES", "ORTHO_TOL", "NotOrthogonalWarning", "OrthogonalFamily",
     "get_family", "gram", "project", "project_function", "reconstruct",
-    "CompressionResult", "dequantize", "quantize", "truncate_first", "truncate_largest",
+    "QUANTIZE_MODES", "CompressionResult", "dequantize", "quantize", "truncate_first", "truncate_largest",
 ]

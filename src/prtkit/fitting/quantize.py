@@ -24,6 +24,8 @@ from ._checks import check_coeffs, check_design, check_finite, check_int, check_
 
 #: Most bits per coefficient :func:`quantize` accepts (codes fit a uint32).
 MAX_BITS = 32
+#: The uniform quantisers :func:`quantize` offers.
+MODES = ("midtread", "midrise")
 #: Bits :attr:`CompressionResult.stored_bits` counts per kept float coefficient or scale.
 FLOAT_BITS = 64
 
@@ -51,9 +53,9 @@ class CompressionResult:
     kept : (n,) bool array or None
         Which coefficients truncation kept.
     codes : integer array or None
-        Quantisation codes 0 .. 2^bits − 1, same shape as coeffs.
+        Quantisation codes (see :func:`quantize` for their range), same shape as coeffs.
     bits, step : (n,) arrays or None
-        Bits and quantisation step Δ_i = 2 s_i / 2^bits_i per coefficient.
+        Bits and quantisation step Δ_i per coefficient.
     scale : (n,) array or None
         Quantisation range half-width s_i (codes cover [−s_i, s_i]).
     """
@@ -162,7 +164,8 @@ def _check_bits(bits, n: int) -> np.ndarray:
             raise ValueError(f"bits: expected integers, got {np.asarray(bits)!r}")
     if np.any(b < 1) or np.any(b > MAX_BITS):
         bad = int(b[(b < 1) | (b > MAX_BITS)][0])
-        raise ValueError(f"bits: each must be 1..{MAX_BITS}, got {bad} (drop a coefficient with truncate_* instead of 0 bits)")
+        raise ValueError(f"bits: each must be 1..{MAX_BITS}, got {bad} "
+                         f"(drop a coefficient with truncate_* or 1 midtread bit instead of 0 bits)")
     return b.astype(np.int64)
 
 
@@ -182,8 +185,35 @@ def _check_scale(scale, c: np.ndarray) -> np.ndarray:
     return s
 
 
-def dequantize(codes, bits, scale) -> np.ndarray:
-    """Reconstruction levels −s_i + (q + ½) Δ_i, Δ_i = 2 s_i / 2^bits_i, for codes q of shape (n,) or (n, C)."""
+def _check_mode(mode: str) -> str:
+    if mode not in MODES:
+        raise ValueError(f"mode: unknown quantiser {mode!r}, expected one of {', '.join(MODES)}")
+    return mode
+
+
+def _steps(bits: np.ndarray, s: np.ndarray, mode: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(step Δ_i, lowest code, highest code) per coefficient for range [−s_i, s_i]."""
+    levels = 2.0 ** bits
+    if mode == "midrise":
+        return 2 * s / levels, np.zeros_like(levels), levels - 1
+    # midtread: 2^b − 1 levels q Δ, |q| <= 2^(b−1) − 1, whose cells exactly tile [−s, s].
+    top = 2.0 ** (bits - 1) - 1
+    return 2 * s / (levels - 1), -top, top
+
+
+def _levels(q, s, step, mode, col):
+    if mode == "midrise":
+        return -col(s) + (q + 0.5) * col(step)
+    return q * col(step)
+
+
+def dequantize(codes, bits, scale, mode: str = "midtread") -> np.ndarray:
+    """Reconstruction levels of :func:`quantize` codes q (shape (n,) or (n, C)).
+
+    midtread: q Δ_i with Δ_i = 2 s_i / (2^b_i − 1), q in −(2^(b_i−1) − 1) .. 2^(b_i−1) − 1;
+    midrise: −s_i + (q + ½) Δ_i with Δ_i = 2 s_i / 2^b_i, q in 0 .. 2^b_i − 1.
+    """
+    mode = _check_mode(mode)
     q = check_finite(codes, "codes", (1, 2))
     n = q.shape[0]
     b = _check_bits(bits, n)
@@ -193,21 +223,26 @@ def dequantize(codes, bits, scale) -> np.ndarray:
         raise ValueError(f"scale: has length {s.shape[0]}, expected {n}")
     if np.any(s <= 0):
         raise ValueError("scale: must be > 0")
-    levels = 2.0 ** b
-    if np.any(q < 0) or np.any(q >= (levels[:, None] if q.ndim == 2 else levels)) or np.any(q != np.round(q)):
-        raise ValueError("codes: must be integers 0 .. 2^bits - 1")
-    step = 2 * s / levels
-    if q.ndim == 2:
-        return -s[:, None] + (q + 0.5) * step[:, None]
-    return -s + (q + 0.5) * step
+    step, lo, hi = _steps(b, s, mode)
+    col = (lambda v: v[:, None]) if q.ndim == 2 else (lambda v: v)
+    if np.any(q < col(lo)) or np.any(q > col(hi)) or np.any(q != np.round(q)):
+        raise ValueError(f"codes: must be integers in the {mode} code range for these bits")
+    return _levels(q, s, step, mode, col)
 
 
-def quantize(coeffs, bits, scale=None, *, design=None, weights=None) -> CompressionResult:
-    """Uniform (mid-rise) quantisation of each coefficient to ``bits`` bits.
+def quantize(coeffs, bits, scale=None, *, mode: str = "midtread", design=None,
+             weights=None) -> CompressionResult:
+    """Uniform quantisation of each coefficient to ``bits`` bits over [−s_i, s_i].
 
-    Coefficient i is mapped to one of 2^b_i cells of width Δ_i = 2 s_i / 2^b_i
-    covering [−s_i, s_i] and replaced by the cell centre, so |c_i − c'_i| <= Δ_i/2
-    for |c_i| <= s_i (values outside are clamped to the end cells).
+    Two uniform quantisers (both give |c_i − c'_i| <= Δ_i / 2 for |c_i| <= s_i;
+    values outside the range are clamped to the end levels):
+
+    * ``"midtread"`` (default, JPEG/MP3 style): levels q Δ_i, q = −(2^(b−1) − 1) ..
+      2^(b−1) − 1 (2^b − 1 levels, one code unused), Δ_i = 2 s_i / (2^b_i − 1).
+      Zero is a level, so small or already-dropped coefficients stay exactly 0;
+      with b = 1 the only level is 0 (the coefficient is dropped).
+    * ``"midrise"``: 2^b cells of width Δ_i = 2 s_i / 2^b_i, each replaced by its
+      centre, codes 0 .. 2^b − 1.  Uses every code but cannot represent 0.
 
     Parameters
     ----------
@@ -216,21 +251,25 @@ def quantize(coeffs, bits, scale=None, *, design=None, weights=None) -> Compress
         MP3/JPEG scheme: fewer bits for less important coefficients.
     scale : None, float or (n,) floats > 0.  Default: one shared s = max |c|
         (stored once, so it costs FLOAT_BITS).  A per-coefficient array is like
-        a JPEG quantisation table.
+        a JPEG quantisation table (and costs FLOAT_BITS each).
     design, weights : optional (N, n) basis-at-samples and (N,) weights for the
         function-space error.
     """
+    mode = _check_mode(mode)
     c = check_coeffs(coeffs, "coeffs")
     n = c.shape[0]
     b = _check_bits(bits, n)
     shared_scale = scale is None or np.ndim(scale) == 0
     s = _check_scale(scale, c)
     F, w = _check_design_for(design, weights, n)
-    levels = 2.0 ** b
-    step = 2 * s / levels
+    step, lo, hi = _steps(b, s, mode)
     col = (lambda v: v[:, None]) if c.ndim == 2 else (lambda v: v)
-    q = np.clip(np.floor((c + col(s)) / col(step)), 0, col(levels) - 1).astype(np.int64)
-    c2 = -col(s) + (q + 0.5) * col(step)
+    if mode == "midrise":
+        raw = np.floor((c + col(s)) / col(step))
+    else:
+        raw = np.round(c / col(step))
+    q = np.clip(raw, col(lo), col(hi)).astype(np.int64)
+    c2 = _levels(q, s, step, mode, col)
     channels = 1 if c.ndim == 1 else c.shape[1]
     stored = int(b.sum()) * channels + FLOAT_BITS * (1 if shared_scale else n)
     errs = _errors(c, c2, F, w)
