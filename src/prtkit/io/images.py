@@ -36,6 +36,7 @@ atomically via :func:`prtkit.io.atomic.atomic_path`.
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import sys
 import tempfile
@@ -107,6 +108,7 @@ def _captured_native_stderr():
     except OSError:  # pragma: no cover - no std fds (embedded interpreters)
         yield lambda: ""
         return
+    py_out = io.StringIO()  # pybind11's py::print goes to the Python-level sys.stdout
     with tempfile.TemporaryFile(mode="w+b") as tmp:
         os.dup2(tmp.fileno(), 1)
         os.dup2(tmp.fileno(), 2)
@@ -116,11 +118,12 @@ def _captured_native_stderr():
             if text["v"] is None:
                 tmp.flush()
                 tmp.seek(0)
-                text["v"] = tmp.read().decode("utf-8", "replace")
+                text["v"] = tmp.read().decode("utf-8", "replace") + py_out.getvalue()
             return text["v"]
 
         try:
-            yield said
+            with contextlib.redirect_stdout(py_out), contextlib.redirect_stderr(py_out):
+                yield said
         finally:
             os.dup2(saved[0], 1)
             os.dup2(saved[1], 2)
