@@ -433,3 +433,25 @@ BAD = [
 def test_bad_input_raises_value_error_naming_argument(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+# ----------------------------------------------------------------------------- example script
+
+
+def test_seed_fitting_example_writes_pngs(tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "seed_fitting.py"
+    spec = importlib.util.spec_from_file_location("seed_fitting_example", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--out", str(tmp_path / "fig")]) == 0
+    names = {"line_fit.png", "polynomial_fit.png", "cos_power_fit.png", "legendre_projection.png",
+             "compression.png"}
+    written = {p.name for p in (tmp_path / "fig").iterdir()}
+    assert written == names  # and no temporary files left behind
+    for name in names:
+        assert (tmp_path / "fig" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    printed = capsys.readouterr().out
+    assert all(str(tmp_path / "fig" / n) in printed for n in names)
