@@ -222,6 +222,66 @@ def _run_blocks(fn, blocks, threads, bar, rays_per_vertex):
     return results
 
 
+def _bounce_passes(tracer, blocks, hit_cache, faces, direct, rho, bounces, threads, quiet):
+    """Sum direct + all bounces (float64).  Each bounce gathers the previous one at every
+    front hit (barycentric interpolation on the hit triangle) times albedo / R."""
+    n_trace, C, n2 = direct.shape
+    rays = tracer.R
+    block_index = {lo: i for i, (lo, _) in enumerate(blocks)}
+    total = direct.astype(np.float64)
+    prev = direct.astype(np.float32)
+    for b in range(1, bounces + 1):
+        flat_prev = prev.reshape(n_trace, C * n2)
+
+        def bounce_block(lo, hi):
+            hits = hit_cache[block_index[lo]] if hit_cache is not None else None
+            if hits is None:
+                hits = tracer.hits(lo, hi)[1]  # same rays again: deterministic
+            owner, prim, u, v = hits
+            acc = np.zeros((hi - lo, C * n2))
+            if len(owner):
+                f = faces[prim]
+                val = ((1 - u - v)[:, None] * flat_prev[f[:, 0]] + u[:, None] * flat_prev[f[:, 1]]
+                       + v[:, None] * flat_prev[f[:, 2]])
+                # Hits are grouped by owner vertex, so a segmented sum replaces a slow np.add.at.
+                starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+                acc[owner[starts] - lo] = np.add.reduceat(val.astype(np.float64), starts, axis=0)
+            return acc
+
+        with progress(n_trace * rays, f"bounce {b}", unit="ray", quiet=quiet) as bar:
+            parts = _run_blocks(bounce_block, blocks, threads, bar, rays)
+        gathered = np.vstack(parts).reshape(n_trace, C, n2) / rays
+        prev = (rho[:, :, None] * gathered).astype(np.float32)
+        total += prev
+    return total
+
+
+def interreflect(mesh: Mesh, direct, bounces: int, *, rays: int = 256, seed: int = 0, threads: int | None = None,
+                 albedo=None, max_distance: float | None = None, quiet: bool = True) -> np.ndarray:
+    """Add ``bounces`` diffuse interreflection bounces to a given direct transfer.
+
+    direct : (V, C, n^2) transfer of ``mesh``'s vertices (any source: a shadowed
+    bake, a subsurface pass, an emission-like test input).  Returns direct +
+    bounce 1 + ... + bounce N, (V, C, n^2) float64.  Lets other transfer
+    passes reuse the interreflection gather (Sloan 2002 section 5).
+    """
+    d = np.asarray(direct, dtype=np.float32)
+    if d.ndim != 3 or d.shape[0] != mesh.n_vertices or d.shape[1] not in (1, 3):
+        raise ValueError(f"direct: expected shape ({mesh.n_vertices}, 1|3, order**2), got {d.shape}")
+    opt = BakeOptions(mode="interreflected", order=max(1, int(round(d.shape[2] ** 0.5))), rays=rays,
+                      bounces=bounces, channels=d.shape[1], seed=seed, threads=threads,
+                      max_distance=max_distance).check()
+    rho = _albedo(mesh, d.shape[1], albedo)
+    scene = RayScene(mesh.positions, mesh.faces)
+    alpha, beta, gamma = vertex_frames(mesh.normals, seed)
+    tracer = _Tracer(scene, mesh.positions, mesh.normals, sh.euler_yxy_matrix(alpha, beta, gamma),
+                     hemisphere_pattern(rays, seed), ray_epsilon(mesh.bounds_diagonal()), max_distance)
+    blocks = _blocks(mesh.n_vertices, rays)
+    with threadpool_limits(1, user_api="blas"):
+        return _bounce_passes(tracer, blocks, None, mesh.faces, d, rho, opt.bounces,
+                              threads or default_threads(), quiet)
+
+
 def bake_diffuse(mesh: Mesh, options: BakeOptions | None = None, *, blockers: list[Mesh] = (),
                  albedo=None) -> BakeResult:
     """Bake diffuse transfer for every vertex of ``mesh``.
@@ -275,7 +335,6 @@ def _bake_diffuse(mesh: Mesh, options: BakeOptions | None = None, *, blockers: l
     blocks = _blocks(n_trace, opt.rays)
     stats.update(rays_per_vertex=opt.rays, ray_epsilon=eps, traced_vertices=n_trace)
 
-    block_index = {lo: i for i, (lo, _) in enumerate(blocks)}
     cache_ok = bouncing and n_trace * opt.rays * 16 <= HIT_CACHE_BYTES
 
     def shadow_block(lo, hi):
@@ -298,33 +357,7 @@ def _bake_diffuse(mesh: Mesh, options: BakeOptions | None = None, *, blockers: l
             sets["interreflected"] = sets["shadowed"]
         return BakeResult(sets[opt.mode], sets, opt, stats)
 
-    # Interreflection: gather the previous bounce at each front hit (barycentric interpolation).
-    total = t_sh_all.astype(np.float64)
-    prev = t_sh_all
-    for b in range(1, opt.bounces + 1):
-        flat_prev = prev.reshape(n_trace, C * n2)
-
-        def bounce_block(lo, hi):
-            hits = None
-            if hit_cache is not None:
-                hits = hit_cache[block_index[lo]]
-            if hits is None:
-                hits = tracer.hits(lo, hi)[1]
-            owner, prim, u, v = hits
-            acc = np.zeros((hi - lo, C * n2))
-            if len(owner):
-                f = faces[prim]
-                val = ((1 - u - v)[:, None] * flat_prev[f[:, 0]] + u[:, None] * flat_prev[f[:, 1]]
-                       + v[:, None] * flat_prev[f[:, 2]])
-                starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
-                acc[owner[starts] - lo] = np.add.reduceat(val.astype(np.float64), starts, axis=0)
-            return acc
-
-        with progress(n_trace * opt.rays, f"bounce {b}", unit="ray", quiet=opt.quiet) as bar:
-            parts = _run_blocks(bounce_block, blocks, threads, bar, opt.rays)
-        gathered = np.vstack(parts).reshape(n_trace, C, n2) / opt.rays
-        prev = (rho_all[:, :, None] * gathered).astype(np.float32)
-        total += prev
+    total = _bounce_passes(tracer, blocks, hit_cache, faces, t_sh_all, rho_all, opt.bounces, threads, opt.quiet)
     sets["interreflected"] = total[:n_main].astype(np.float32)
     stats["hit_cache"] = bool(cache_ok)
     return BakeResult(sets["interreflected"], sets, opt, stats)
