@@ -61,7 +61,8 @@ class Environment:
     """An environment map of radiance in one of the two in-memory layouts.
 
     ``pixels``: (H, 2H, 3) for ``layout == "equirect"``, (6, S, S, 3) for
-    ``"cube"``; float32 linear RGB.  ``source`` names the file(s) it came
+    ``"cube"``; linear RGB, float32 as read from files (float64 arrays given
+    to :meth:`from_array` are kept).  ``source`` names the file(s) it came
     from, ``n_clamped`` counts negative values clamped on reading.
     """
 
@@ -84,7 +85,9 @@ class Environment:
     @classmethod
     def from_array(cls, pixels, source: str = "") -> "Environment":
         """Wrap an array: (H, 2H, 3) is equirect, (6, S, S, 3) is a cube."""
-        a = np.asarray(pixels, dtype=np.float32)
+        a = np.asarray(pixels)
+        if a.dtype not in (np.float32, np.float64):
+            a = a.astype(np.float64)
         if not np.all(np.isfinite(a)):
             raise ValueError("pixels: contains NaN or Inf")
         layout = "cube" if a.ndim == 4 else "equirect"
