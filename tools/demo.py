@@ -42,6 +42,20 @@ def main() -> int:
                    "--preview", out / "light_preview.png"])
         written.append(("SH light (order 5) and its preview", out / "light.json"))
 
+    # 3. Bake the bundled Stanford bunny (shadowed and interreflected) and relight it under the HDRI.
+    bunny = ROOT / "assets" / "meshes" / "bunny.ply"
+    run(prt + ["bake", bunny, "-o", out / "bunny_shadowed.npz", "--mode", "shadowed", "--order", "4",
+               "--rays", "256"])
+    run(prt + ["bake", bunny, "-o", out / "bunny_interreflected.glb", "--mode", "interreflected", "--order", "4",
+               "--rays", "256", "--bounces", "2", "--channels", "3", "--albedo", "0.85,0.7,0.55", "--store-all"])
+    written.append(("bunny bakes (.npz and .glb with all transfer sets)", out / "bunny_interreflected.glb"))
+    if hdri:
+        run(prt + ["relight", out / "bunny_interreflected.glb", "--light", hdri[0], "-o",
+                   out / "bunny_relit.ply"])
+        run(prt + ["relight", out / "bunny_shadowed.npz", "--light", hdri[0], "-o",
+                   out / "bunny_shadowed_relit.npz"])
+        written.append(("relit vertex colours (PLY, opens in any mesh viewer)", out / "bunny_relit.ply"))
+
     print("\nprtkit demo finished. Outputs:")
     for what, p in written:
         print(f"  {what}: {p}")
