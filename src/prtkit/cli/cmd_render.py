@@ -1,0 +1,198 @@
+"""prtkit render: offscreen pictures of bakes under a light (docs/rendering.md).
+
+    prtkit render BAKED --light LIGHT -o image.png
+    prtkit render --compare A.npz B.npz:shadowed ... --light LIGHT -o grid.png
+    prtkit render BAKED --light LIGHT --turntable 24 -o anim.gif
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import PrtkitError
+
+IMAGE_SUFFIXES = (".png", ".exr", ".hdr")
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "render", help="offscreen image of a bake under a light (GPU or Mesa llvmpipe)",
+        description="Render BAKED (or several bakes with --compare) under an SH light or environment map "
+                    "with the vertex-shader dot product T . L; headless EGL through moderngl.  Negative "
+                    "values need '=': --camera=-30,10,3.")
+    p.add_argument("baked", nargs="?", metavar="BAKED", help="a .npz or .glb written by prtkit bake")
+    p.add_argument("--compare", nargs="+", metavar="BAKE[:SET]",
+                   help="render several bakes (or BAKE:SET for one of a bake's transfer sets) side by side, "
+                        "labelled, under the same light")
+    p.add_argument("--light", required=True, metavar="LIGHT",
+                   help="light.json (order must match the bake) or an environment map (.exr/.hdr/...)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT",
+                   help="OUT.png (tone-mapped), OUT.exr/.hdr (linear radiance * 2^EV); OUT.gif with --turntable")
+    p.add_argument("--size", default="512x512", metavar="WxH", help="image size in pixels (default 512x512)")
+    p.add_argument("--camera", default="auto", metavar="auto|YAW,PITCH[,DIST]",
+                   help="auto frames the bounding sphere (yaw 0, pitch 15); else degrees about +Y (0 = on +Z), "
+                        "elevation degrees, distance in bounding radii")
+    p.add_argument("--fov", default="35", metavar="DEG", help="vertical field of view in degrees (default 35)")
+    p.add_argument("--rotate-light", metavar="Y,P,R",
+                   help="rotate the light (and the environment background): yaw,pitch,roll degrees, R = Ry Rx Rz")
+    p.add_argument("--exposure", default="0", metavar="EV", help="scale radiance by 2^EV before the tone map")
+    p.add_argument("--background", metavar="env|R,G,B",
+                   help="env: the environment map along each camera ray (default when --light is a map); "
+                        "R,G,B: a solid colour, display values in 0..1 (default 0.2,0.2,0.2)")
+    p.add_argument("--set", dest="set_name", metavar="NAME",
+                   help="transfer set (unshadowed, shadowed, interreflected; default: the baked mode)")
+    p.add_argument("--turntable", metavar="N", help="N frames with the camera turning once around +Y (GIF)")
+    p.add_argument("--fps", default="24", metavar="FPS", help="turntable frame rate (default 24)")
+    p.add_argument("--samples", default="4", metavar="N", help="MSAA samples per pixel, 1 = off (default 4)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(func=run)
+
+
+# ------------------------------------------------------------------ argument checks
+# Parsed here rather than as argparse types so each mistake is one line and exit 2.
+
+
+def _float(text: str, name: str, lo: float | None = None, hi: float | None = None) -> float:
+    try:
+        v = float(text)
+    except (TypeError, ValueError):
+        v = float("nan")
+    if not np.isfinite(v) or (lo is not None and v < lo) or (hi is not None and v > hi):
+        rng = f" in {lo:g}..{hi:g}" if lo is not None and hi is not None else ""
+        raise ValueError(f"{name}: expected a finite number{rng}, got {text!r}")
+    return v
+
+
+def _int(text: str, name: str, lo: int, hi: int) -> int:
+    try:
+        v = int(text)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected an integer in {lo}..{hi}, got {text!r}") from None
+    if not lo <= v <= hi:
+        raise ValueError(f"{name}: expected an integer in {lo}..{hi}, got {v}")
+    return v
+
+
+def _triple(text: str, name: str) -> list[float]:
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        vals = []
+    if not 1 <= len(vals) <= 3 or not all(np.isfinite(vals)):
+        raise ValueError(f"{name}: expected 1 to 3 comma-separated degrees (yaw[,pitch[,roll]]), got {text!r}")
+    return vals
+
+
+def _background(text: str | None, light_is_env: bool):
+    if text is None:
+        return "env" if light_is_env else (0.2, 0.2, 0.2)
+    if text.strip().lower() == "env":
+        if not light_is_env:
+            raise ValueError("--background env needs an environment map as --light (a light JSON holds "
+                             "only SH coefficients); give R,G,B instead")
+        return "env"
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) == 1:
+        vals = vals * 3
+    if len(vals) != 3 or not all(np.isfinite(vals)) or min(vals) < 0 or max(vals) > 1:
+        raise ValueError(f"--background: expected env or R,G,B display values in 0..1, got {text!r}")
+    return tuple(vals)
+
+
+def _split_set(spec: str, default_set: str | None) -> tuple[Path, str | None]:
+    """``BAKE`` or ``BAKE:SET`` (the split is taken only when BAKE alone names an existing file)."""
+    p = Path(spec)
+    if not p.exists() and ":" in spec:
+        head, tail = spec.rsplit(":", 1)
+        if Path(head).exists() and tail:
+            return Path(head), tail
+    return p, default_set
+
+
+# ----------------------------------------------------------------------------- run
+
+
+def run(args) -> int:
+    from ..io.atomic import check_writable
+    from ..io.bakefile import load_bake
+    from ..lights.ops import rotation_from
+    from ..render import gl
+    from ..render.relight import resolve_light
+
+    out = Path(args.output)
+    suffix = out.suffix.lower()
+    turntable = None if args.turntable is None else _int(args.turntable, "--turntable", 1, 3600)
+    if turntable is not None:
+        gl.check_animation_writer(out)
+    elif suffix not in IMAGE_SUFFIXES:
+        hint = " (animations need --turntable N)" if suffix in gl.ANIMATION_SUFFIXES else ""
+        raise PrtkitError(f"{out}: unknown image format {suffix!r} (use {', '.join(IMAGE_SUFFIXES)}){hint}")
+    check_writable(out)
+    width, height = gl.parse_size(args.size)
+    yaw, pitch, dist = gl.parse_camera(args.camera)
+    fov = _float(args.fov, "--fov", 1.0, 170.0)
+    exposure = _float(args.exposure, "--exposure", -64.0, 64.0)
+    fps = _float(args.fps, "--fps", 0.1, 100.0)
+    samples = _int(args.samples, "--samples", 1, 64)
+    rotate = None if args.rotate_light is None else _triple(args.rotate_light, "--rotate-light")
+    rot = None if rotate is None else rotation_from(rotate)
+
+    specs = ([args.baked] if args.baked else []) + list(args.compare or [])
+    if not specs:
+        raise PrtkitError("render: give BAKED or --compare BAKE [BAKE ...]")
+    compare = args.compare is not None
+    if compare and suffix in (".exr", ".hdr"):
+        raise PrtkitError(f"{out}: a --compare grid is a labelled display image; write .png")
+
+    light_path = Path(args.light)
+    light_is_env = light_path.suffix.lower() != ".json"
+    background = _background(args.background, light_is_env)
+
+    # Load everything (and fail on mismatched orders) before any rendering.
+    items = []
+    lights: dict[int, np.ndarray] = {}
+    for spec in specs:
+        path, set_name = _split_set(spec, args.set_name)
+        bake = load_bake(path)
+        transfer = bake.transfer_set(set_name)
+        if bake.order not in lights:
+            lights[bake.order] = resolve_light(light_path, bake.order, rotate)
+        label = f"{path.name} {set_name or bake.mode}, order {bake.order}, {bake.channels} ch"
+        items.append((bake, transfer, label))
+    env = None
+    if background == "env":
+        from ..lights import load_environment
+
+        env = load_environment(light_path)
+        background = env
+
+    def camera(positions, frame_yaw):
+        return gl.orbit_camera(positions, width, height, frame_yaw, pitch, dist, fov)
+
+    yaws = gl.turntable_yaws(turntable, yaw) if turntable is not None else [yaw]
+    linear = suffix in (".exr", ".hdr")
+    frames = []
+    with gl.OffscreenRenderer(width, height, samples=samples) as r:
+        meshes = [r.mesh(b.positions, b.faces, t) for b, t, _ in items]
+        for fy in yaws:
+            shots = [r.render(m, lights[b.order], camera(b.positions, fy), exposure=exposure,
+                              background=background, env_rotation=rot, linear=linear)
+                     for m, (b, _, _) in zip(meshes, items)]
+            frames.append(gl.compare_grid(shots, [lab for _, _, lab in items]) if compare else shots[0])
+    if turntable is not None:
+        gl.write_animation(out, np.stack(frames), fps)
+    else:
+        from ..io.images import write_image
+
+        write_image(out, frames[0] if linear else frames[0].astype(np.float32) / 255.0, encoded=not linear)
+    if not args.quiet:
+        what = f"{len(frames)} frames" if turntable is not None else f"{frames[0].shape[1]}x{frames[0].shape[0]}"
+        print(f"wrote {out} ({what}, {len(items)} bake{'s' if len(items) > 1 else ''}, "
+              f"light {light_path.name})", file=sys.stderr)
+    return 0
