@@ -80,3 +80,31 @@ def test_bad_option_values_exit_2(capsys):
         main(["bake", BUNNY, "-o", "x.npz", "--order", "11"])
     assert exc.value.code == 2
     assert "--order: must be 1..10" in capsys.readouterr().err
+
+
+def test_ctrl_c_stops_cleanly(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "big.npz"
+    proc = subprocess.Popen([sys.executable, "-m", "prtkit", "bake", BUNNY, "-o", str(out), "--rays", "100000"],
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(2.5)  # well into the ray casting (loading takes < 1 s)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130
+    assert err.strip().splitlines()[-1] == "prtkit: interrupted"
+    assert list(tmp_path.iterdir()) == []  # no output, no temporary file
+
+
+def test_progress_quiet_when_piped(tmp_path):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "prtkit", "bake", BUNNY, "-o", str(tmp_path / "b.npz"), "--rays", "32",
+                        "--order", "2"], capture_output=True, text=True)
+    assert r.returncode == 0
+    assert "%|" not in r.stderr and "\r" not in r.stderr  # no bar, only the summary lines
+    assert "baked 28088 vertices" in r.stderr
