@@ -126,6 +126,7 @@ def run(args) -> int:
     from ..render.relight import resolve_light
 
     out = Path(args.output)
+    check_writable(out)
     suffix = out.suffix.lower()
     turntable = None if args.turntable is None else _int(args.turntable, "--turntable", 1, 3600)
     if turntable is not None:
@@ -133,7 +134,6 @@ def run(args) -> int:
     elif suffix not in IMAGE_SUFFIXES:
         hint = " (animations need --turntable N)" if suffix in gl.ANIMATION_SUFFIXES else ""
         raise PrtkitError(f"{out}: unknown image format {suffix!r} (use {', '.join(IMAGE_SUFFIXES)}){hint}")
-    check_writable(out)
     width, height = gl.parse_size(args.size)
     yaw, pitch, dist = gl.parse_camera(args.camera)
     fov = _float(args.fov, "--fov", 1.0, 170.0)

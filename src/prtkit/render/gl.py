@@ -491,7 +491,7 @@ class OffscreenRenderer:
         img = img.reshape(self.height, self.width, 3)[::-1].copy()
         if not depth:
             return img
-        d = np.frombuffer(resolve.read(attachment=-1, dtype="f4"), np.float32)
+        d = np.frombuffer(resolve.read(components=1, attachment=-1, dtype="f4"), np.float32)
         return img, d.reshape(self.height, self.width)[::-1].copy()
 
     def release(self) -> None:
