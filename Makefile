@@ -6,10 +6,19 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out
-APT_PACKAGES ?= libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri
+APT_PACKAGES ?= libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri chromium
 JOBS   ?= auto
 
-.PHONY: all demo test bench lock clean sysdeps help
+.PHONY: all demo test bench lock clean sysdeps help viewer
+
+# The web viewer (viewer/, TypeScript + Vite + three.js) is built when missing or out of date.
+ifneq ($(wildcard viewer/package.json),)
+VIEWER := viewer/dist/index.html
+$(VIEWER): viewer/package.json viewer/package-lock.json $(shell find viewer/src viewer/index.html src/prtkit/shaders -type f 2>/dev/null)
+	cd viewer && npm ci --no-audit --no-fund --loglevel=error && npm run build
+	@touch $@
+endif
+viewer: $(VIEWER)
 
 all: help
 
@@ -30,10 +39,10 @@ $(STAMP): requirements.lock pyproject.toml
 sysdeps:
 	@bash tools/ensure-apt.sh $(APT_PACKAGES)
 
-demo: $(STAMP) sysdeps
+demo: $(STAMP) sysdeps $(VIEWER)
 	$(BIN)/python tools/demo.py --out $(OUT)
 
-test: $(STAMP) sysdeps
+test: $(STAMP) sysdeps $(VIEWER)
 	$(BIN)/python -m pytest -n $(JOBS) -q
 
 bench: $(STAMP) sysdeps
