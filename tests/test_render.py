@@ -22,11 +22,9 @@ import numpy as np
 import pytest
 
 from prtkit.cli import main as cli_main
-from prtkit.io.bakefile import Bake, save_bake
 from prtkit.lights import sample_equirect, save_light
 from prtkit.lights.ops import rotation_from
-from prtkit.render import relight
-from prtkit.render import gl
+from prtkit.render import gl, relight
 
 ROOT = Path(__file__).resolve().parent.parent
 BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"

@@ -73,26 +73,27 @@ def _shader_file(name: str) -> str:
         raise PrtkitError(f"shader {name!r} is missing from prtkit/shaders") from None
 
 
-def resolve_includes(name: str, _seen: tuple = ()) -> str:
+def resolve_includes(name: str) -> str:
     """Text of shader file ``name`` with each ``#include "f.glsl"`` line replaced by that file, recursively.
 
-    Each file is included at most once per program (later includes of the
-    same file become nothing), the way ``#pragma once`` works.
+    Each file is included at most once per program (later includes of it,
+    direct or nested, become a comment), the way ``#pragma once`` works, so
+    include cycles end too.
     """
-    if name in _seen:
-        return ""
-    seen = _seen + (name,)
+    done: set[str] = set()
 
-    def sub(m):
-        nonlocal seen
-        inc = m.group(1)
-        if inc in seen:
-            return f"// (already included: {inc})"
-        text = resolve_includes(inc, seen)
-        seen = seen + (inc,)
-        return f"// begin {inc}\n{text}\n// end {inc}"
+    def expand(fname: str) -> str:
+        done.add(fname)
 
-    return _INCLUDE.sub(sub, _shader_file(name))
+        def sub(m):
+            inc = m.group(1)
+            if inc in done:
+                return f"// (already included: {inc})"
+            return f"// begin {inc}\n{expand(inc)}\n// end {inc}"
+
+        return _INCLUDE.sub(sub, _shader_file(fname))
+
+    return expand(name)
 
 
 def shader_source(name: str, target: str = "gl330", defines: dict | None = None) -> str:
