@@ -30,7 +30,7 @@ def register(sub) -> None:
 def run(args) -> int:
     from ..io.atomic import atomic_path, check_writable
     from ..io.bakefile import _deterministic_npz, load_bake, save_glb
-    from ..render import relight, resolve_light
+    from ..render import relight_bake, resolve_light
 
     out = Path(args.output)
     if out.suffix.lower() not in OUT_SUFFIXES:
@@ -38,7 +38,7 @@ def run(args) -> int:
     check_writable(out)
     bake = load_bake(args.baked)
     light = resolve_light(args.light, bake.order, args.rotate)
-    radiance = relight(bake.transfer_set(args.set_name), light)
+    radiance = relight_bake(bake, light, args.set_name)
     suffix = out.suffix.lower()
     if suffix == ".npz":
         data = _deterministic_npz({"radiance": radiance, "positions": bake.positions.astype(np.float32),

@@ -45,6 +45,9 @@ class Bake:
     sets: dict = field(default_factory=dict)
     meta: dict = field(default_factory=dict)
     convention: str = CONVENTION
+    #: Set for a file written by ``prtkit compress``: the CPCA form, which relighting uses directly;
+    #: ``transfer`` then holds its decompression (for renderers that want plain vectors).
+    compressed: object | None = None
 
     @property
     def channels(self) -> int:
@@ -116,9 +119,13 @@ def save_npz(path, bake: Bake) -> None:
     for key in ("bounces", "rays", "seed"):
         if key in bake.meta:
             arrays[key] = np.array(bake.meta[key])
-    for name, t in bake.sets.items():
-        if name != bake.mode:
-            arrays[f"transfer_{name}"] = t.astype(np.float32)
+    if bake.compressed is not None:
+        del arrays["transfer"]
+        arrays.update(_cpca_arrays(bake.compressed))
+    else:
+        for name, t in bake.sets.items():
+            if name != bake.mode:
+                arrays[f"transfer_{name}"] = t.astype(np.float32)
     data = _deterministic_npz(arrays)
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
@@ -131,6 +138,10 @@ def load_npz(path) -> Bake:
             d = {k: z[k] for k in z.files}
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
         raise InputError(p, f"cannot read bake file ({type(exc).__name__})") from None
+    compressed = None
+    if "cpca_labels" in d:
+        compressed = _cpca_from_arrays(d, p)
+        d["transfer"] = compressed.decompress()
     missing = [k for k in ("positions", "normals", "faces", "transfer", "order", "mode") if k not in d]
     if missing:
         raise InputError(p, f"not a prtkit bake: missing {', '.join(missing)}")
@@ -146,8 +157,36 @@ def load_npz(path) -> Bake:
     sets[mode] = d["transfer"]
     bake = Bake(d["positions"].astype(np.float64), d["normals"].astype(np.float64), d["faces"].astype(np.int64),
                 d["transfer"].astype(np.float32), int(d["order"]), mode, sets, meta,
-                str(d["convention"]) if "convention" in d else "unknown")
+                str(d["convention"]) if "convention" in d else "unknown", compressed)
+    if compressed is not None and compressed.n_vertices != bake.n_vertices:
+        raise InputError(p, f"compressed transfer has {compressed.n_vertices} vertices, the mesh {bake.n_vertices}")
     return validate(bake, p)
+
+
+_CPCA_FIELDS = ("labels", "weights", "means", "bases", "weight_scale", "mean_scale", "basis_scale")
+
+
+def _cpca_arrays(ct) -> dict:
+    out = {"compression": np.array("cpca"), "cpca_bits": np.array(ct.bits), "cpca_shape": np.array(ct.shape)}
+    for f in _CPCA_FIELDS:
+        v = getattr(ct, f)
+        if v is not None:
+            out[f"cpca_{f}"] = v
+    return out
+
+
+def _cpca_from_arrays(d: dict, p):
+    from ..compress.cpca import CompressedTransfer, validate_compressed
+
+    try:
+        ct = CompressedTransfer(
+            labels=d["cpca_labels"], weights=d["cpca_weights"], means=d["cpca_means"], bases=d["cpca_bases"],
+            shape=tuple(int(x) for x in d["cpca_shape"]), bits=int(d["cpca_bits"]),
+            weight_scale=d.get("cpca_weight_scale"), mean_scale=d.get("cpca_mean_scale"),
+            basis_scale=d.get("cpca_basis_scale"))
+    except KeyError as exc:
+        raise InputError(p, f"compressed bake is missing {exc.args[0]}") from None
+    return validate_compressed(ct, p)
 
 
 # ---------------------------------------------------------------------------

@@ -39,6 +39,19 @@ def relight(transfer, light) -> np.ndarray:
     return np.einsum("vck,kc->vc", t.astype(np.float32, copy=False), L).astype(np.float32)
 
 
+def relight_bake(bake, light, set_name: str | None = None) -> np.ndarray:
+    """Exit radiance (V, 3) of a :class:`prtkit.io.bakefile.Bake`; a compressed bake is relit
+    straight from its CPCA form (Sloan 2003 eq. 4), without decompressing."""
+    if bake.compressed is not None and (set_name is None or set_name == bake.mode):
+        n2 = bake.order ** 2
+        L = np.asarray(light)
+        if L.shape[0] != n2:
+            raise ValueError(f"light: order {int(round(L.shape[0] ** 0.5))} does not match the transfer's order "
+                             f"{bake.order}")
+        return bake.compressed.relight(L)
+    return relight(bake.transfer_set(set_name), light)
+
+
 def resolve_light(path, order: int, rotate=None) -> np.ndarray:
     """An SH light (order**2, 3) from a light JSON or an environment map, optionally rotated.
 

@@ -1,0 +1,48 @@
+"""How good is a compression: exit-radiance error under realistic lights, not just coefficient error."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+ASSETS = Path(__file__).resolve().parents[3] / "assets" / "hdri"
+
+
+def test_lights(order: int, rotations: int = 4, seed: int = 0, hdri_dir=None) -> list[tuple[str, np.ndarray]]:
+    """SH lights (order**2, 3) from the bundled HDRIs, each at ``rotations`` random orientations (seeded)."""
+    from .. import sh
+    from ..lights import load_environment, project_environment
+    from scipy.spatial.transform import Rotation
+
+    paths = sorted(Path(hdri_dir or ASSETS).glob("*.exr"))
+    if not paths:
+        raise FileNotFoundError(f"no .exr environment maps in {hdri_dir or ASSETS}")
+    rots = Rotation.random(rotations, random_state=seed).as_matrix()
+    out = []
+    for p in paths:
+        L = project_environment(load_environment(p), order)
+        for i, R in enumerate(rots):
+            out.append((f"{p.stem}@{i}", sh.rotate(L, R)))
+    return out
+
+
+def radiance_error(reference_transfer, compressed, lights) -> dict:
+    """RMS and worst error of exit radiance, relative to the mean exit radiance, over ``lights``.
+
+    rms_rel = sqrt(mean |B - B_ref|^2) / mean(B_ref); worst_rel = max |B - B_ref| / mean(B_ref),
+    each over all vertices, colours and lights (relative to the mean, not per vertex, so dark
+    shadowed vertices do not turn tiny absolute errors into huge ratios).
+    """
+    from ..render.relight import relight
+
+    sq, worst, mean = [], [], []
+    for _, L in lights:
+        ref = relight(reference_transfer, L)
+        got = compressed.relight(L)
+        d = got - ref
+        sq.append(np.mean(d * d))
+        worst.append(np.max(np.abs(d)))
+        mean.append(np.mean(np.abs(ref)))
+    m = float(np.mean(mean))
+    return {"rms_rel": float(np.sqrt(np.mean(sq)) / m), "worst_rel": float(np.max(worst) / m), "lights": len(lights)}

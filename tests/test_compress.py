@@ -1,0 +1,156 @@
+"""PCA, VQ and CPCA against exact subspaces, sklearn, and the uncompressed relight."""
+
+import numpy as np
+import pytest
+
+from prtkit.cli import main
+from prtkit.compress import compress_transfer, cpca, pca
+from prtkit.errors import InputError
+from prtkit.io.bakefile import Bake, load_bake, save_bake
+from prtkit.render import relight
+from meshes import icosphere
+
+
+def subspace_data(rng, n=500, d=12, m=3, noise=0.0):
+    basis, _ = np.linalg.qr(rng.normal(size=(d, m)))
+    mean = rng.normal(size=d)
+    x = mean + rng.normal(size=(n, m)) * [5, 2, 1][:m] @ basis.T
+    return x + noise * rng.normal(size=x.shape), basis, mean
+
+
+@pytest.mark.parametrize("method", ["eig", "svd"])
+def test_pca_recovers_known_subspace(rng, method):
+    x, basis, _ = subspace_data(rng)
+    r = pca(x, 3, method=method)
+    # The principal subspace equals the generating one: projector difference ~ 0.
+    assert np.allclose(r.components.T @ r.components, basis @ basis.T, atol=1e-10)
+    assert np.allclose(r.reconstruct(r.weights(x)), x, atol=1e-10)
+    assert np.isclose(r.explained_ratio.sum(), 1.0)
+    assert np.all(np.diff(r.explained_variance) <= 1e-12)
+
+
+def test_pca_eig_and_svd_agree_with_sklearn(rng):
+    from sklearn.decomposition import PCA
+
+    x, _, _ = subspace_data(rng, noise=0.1)
+    a, b = pca(x, 4, method="eig"), pca(x, 4, method="svd")
+    ref = PCA(4).fit(x)
+    assert np.allclose(a.explained_variance, b.explained_variance)
+    assert np.allclose(b.explained_variance * len(x) / (len(x) - 1), ref.explained_variance_)
+    for u, v, w in zip(a.components, b.components, ref.components_):
+        assert abs(abs(u @ w) - 1) < 1e-8 and abs(abs(v @ w) - 1) < 1e-8
+
+
+def test_cpca_k1_equals_pca(rng):
+    x, _, _ = subspace_data(rng, noise=0.2)
+    labels, means, bases, w, _ = cpca(x, 1, 2)
+    r = pca(x, 2)
+    assert np.all(labels == 0)
+    assert np.allclose(means[0], r.mean)
+    assert np.allclose(np.abs(bases[0] @ r.components.T), np.eye(2), atol=1e-8)
+
+
+def test_vq_matches_kmeans(rng):
+    from sklearn.cluster import KMeans
+
+    x, _, _ = subspace_data(rng, noise=0.2)
+    labels, means, _, _, _ = cpca(x, 5, 0, seed=3)
+    km = KMeans(5, n_init=1, random_state=3).fit(x)
+    assert np.allclose(np.sort(means, axis=0), np.sort(km.cluster_centers_, axis=0), atol=1e-6)
+
+
+def test_full_rank_reconstructs_exactly(rng):
+    t = rng.normal(size=(200, 3, 4)).astype(np.float32)
+    ct = compress_transfer(t, 3, 12)
+    assert np.allclose(ct.decompress(), t, atol=1e-5)
+
+
+def test_error_falls_with_k_and_m(rng):
+    # Piecewise-low-rank data: 4 clusters, each on its own 2-D affine subspace.
+    parts = [subspace_data(np.random.default_rng(i), n=150, d=9, m=2)[0] + 10 * i for i in range(4)]
+    x = np.vstack(parts).reshape(-1, 1, 9)
+    errs = {}
+    for k, m in [(1, 1), (1, 2), (2, 2), (4, 1), (4, 2)]:
+        ct = compress_transfer(x, k, m, seed=1)
+        errs[(k, m)] = float(np.mean((ct.decompress() - x) ** 2))
+    assert errs[(1, 2)] < errs[(1, 1)] and errs[(2, 2)] < errs[(1, 2)] and errs[(4, 2)] < errs[(4, 1)]
+    assert errs[(4, 2)] < 1e-8 * errs[(1, 1)]  # the true structure is found exactly
+
+
+def sample_bake(rng, c=3, order=3):
+    m = icosphere(2)
+    t = (rng.normal(size=(m.n_vertices, c, order * order)) * np.linspace(1, 0.1, order * order)).astype(np.float32)
+    return Bake(m.positions, m.normals, m.faces, t, order, "shadowed", {"shadowed": t}, {})
+
+
+@pytest.mark.parametrize("bits", [32, 16, 8])
+def test_compressed_relight_equals_decompress_then_relight(rng, bits):
+    b = sample_bake(rng)
+    L = rng.normal(size=(9, 3))
+    ct = compress_transfer(b.transfer, 8, 3, bits=bits)
+    assert np.allclose(ct.relight(L), relight(ct.decompress(), L), atol=1e-5)
+
+
+@pytest.mark.parametrize("bits", [16, 8])
+def test_quantised_round_trip_within_stated_error(tmp_path, rng, bits):
+    b = sample_bake(rng)
+    ct32 = compress_transfer(b.transfer, 8, 3, bits=32)
+    ctq = compress_transfer(b.transfer, 8, 3, bits=bits)
+    qmax = 2 ** (bits - 1) - 1
+    # Each stored value is off by at most half a step of its scale.
+    assert np.all(np.abs(ctq.vertex_weights() - ct32.weights) <= 0.5 * ctq.weight_scale[ctq.labels] + 1e-6)
+    assert np.all(np.abs(ctq.cluster_bases() - ct32.bases) <= 0.5 * ctq.basis_scale[:, None, None] + 1e-6)
+    assert ctq.nbytes() < ct32.nbytes()
+    b.compressed = ctq
+    b.transfer = ctq.decompress()
+    b.sets = {b.mode: b.transfer}
+    save_bake(tmp_path / "q.npz", b)
+    r = load_bake(tmp_path / "q.npz")
+    assert r.compressed.bits == bits
+    assert np.array_equal(r.compressed.weights, ctq.weights)
+    assert np.allclose(r.transfer, ct32.decompress(), atol=4 * np.abs(b.transfer).max() / qmax)
+
+
+def test_corrupt_compressed_files_rejected(tmp_path, rng):
+    b = sample_bake(rng)
+    ct = compress_transfer(b.transfer, 4, 2, bits=16)
+    b.compressed, b.transfer = ct, ct.decompress()
+    b.sets = {b.mode: b.transfer}
+    save_bake(tmp_path / "ok.npz", b)
+    d = dict(np.load(tmp_path / "ok.npz"))
+    bad = dict(d, cpca_labels=d["cpca_labels"].copy())
+    bad["cpca_labels"][3] = 7  # only 4 clusters
+    np.savez(tmp_path / "labels.npz", **bad)
+    bad = dict(d, cpca_weights=d["cpca_weights"][:, :1])
+    np.savez(tmp_path / "vectors.npz", **bad)
+    bad = {k: v for k, v in d.items() if k != "cpca_weight_scale"}
+    np.savez(tmp_path / "scale.npz", **bad)
+    for name, match in [("labels.npz", "cluster index out of range"), ("vectors.npz", "weights"),
+                        ("scale.npz", "weight_scale")]:
+        with pytest.raises(InputError, match=match):
+            load_bake(tmp_path / name)
+
+
+def test_compress_cli(tmp_path, capsys):
+    assert main(["bake", "assets/meshes/bunny.ply", "-o", str(tmp_path / "b.npz"), "--rays", "16", "--order", "3",
+                 "--quiet", "--channels", "3"]) == 0
+    capsys.readouterr()
+    assert main(["compress", str(tmp_path / "b.npz"), "-o", str(tmp_path / "s.npz"), "--clusters", "16",
+                 "--pca", "3", "--bits", "16"]) == 0
+    err = capsys.readouterr().err
+    assert "smaller" in err and "RMS" in err and "multiply-adds" in err
+    assert main(["info", str(tmp_path / "s.npz")]) == 0
+    assert "compression_ratio" in capsys.readouterr().out
+    assert main(["compress", str(tmp_path / "b.npz"), "-o", str(tmp_path / "x.npz"), "--pca", "99"]) == 2
+    assert "--pca" in capsys.readouterr().err and not (tmp_path / "x.npz").exists()
+
+
+def test_bad_arguments(rng):
+    with pytest.raises(ValueError, match="clusters"):
+        cpca(rng.normal(size=(5, 3)), 6, 1)
+    with pytest.raises(ValueError, match="pca"):
+        cpca(rng.normal(size=(5, 3)), 1, 4)
+    with pytest.raises(ValueError, match="bits"):
+        compress_transfer(rng.normal(size=(5, 1, 4)), 1, 1, bits=12)
+    with pytest.raises(ValueError, match="method"):
+        pca(rng.normal(size=(5, 3)), 1, method="nipals")
