@@ -74,3 +74,14 @@ def test_bad_bake_files(tmp_path):
         with pytest.raises(InputError, match=match) as exc:
             load_bake(tmp_path / name)
         assert str(exc.value).startswith(str(tmp_path / name))
+
+
+def test_outputs_get_normal_permissions(tmp_path):
+    import os
+
+    old = os.umask(0o022)
+    try:
+        save_bake(tmp_path / "p.npz", make_bake())
+    finally:
+        os.umask(old)
+    assert (tmp_path / "p.npz").stat().st_mode & 0o777 == 0o644  # not mkstemp's 0600

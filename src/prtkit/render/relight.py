@@ -36,7 +36,13 @@ def relight(transfer, light) -> np.ndarray:
                          f"{int(round(t.shape[2] ** 0.5))}")
     if t.shape[1] == 1:
         return (t[:, 0, :].astype(np.float32, copy=False) @ L).astype(np.float32)
-    return np.einsum("vck,kc->vc", t.astype(np.float32, copy=False), L).astype(np.float32)
+    # One matrix product against a block-diagonal light (C*n^2, 3) runs at BLAS speed;
+    # the equivalent einsum measured 3x slower (benchmarks/bench_cost_table.py).
+    n2 = t.shape[2]
+    block = np.zeros((3 * n2, 3), np.float32)
+    for c in range(3):
+        block[c * n2:(c + 1) * n2, c] = L[:, c]
+    return t.reshape(t.shape[0], 3 * n2).astype(np.float32, copy=False) @ block
 
 
 def relight_bake(bake, light, set_name: str | None = None) -> np.ndarray:
