@@ -56,9 +56,28 @@ def main() -> int:
                    out / "bunny_shadowed_relit.npz"])
         written.append(("relit vertex colours (PLY, opens in any mesh viewer)", out / "bunny_relit.ply"))
 
+        # 4. Pictures: the three transfer sets side by side, and a turntable.
+        env = ROOT / "assets" / "hdri" / "venice_sunset_512.exr"
+        run(prt + ["render", "--compare", f"{out / 'bunny_interreflected.glb'}:unshadowed",
+                   f"{out / 'bunny_interreflected.glb'}:shadowed", f"{out / 'bunny_interreflected.glb'}:interreflected",
+                   "--light", env, "--size", "384x384", "--exposure=-1", "-o", out / "bunny_compare.png", "-q"])
+        written.append(("unshadowed | shadowed | interreflected under one HDRI", out / "bunny_compare.png"))
+        run(prt + ["render", out / "bunny_interreflected.glb", "--light", env, "--exposure=-1", "--size", "320x320",
+                   "--turntable", "24", "-o", out / "bunny_turntable.gif", "-q"])
+        written.append(("turntable of the interreflected bunny", out / "bunny_turntable.gif"))
+
+        # 5. Compression: clustered PCA, relit straight from the compressed form.
+        run(prt + ["compress", out / "bunny_interreflected.glb", "-o", out / "bunny_cpca.npz", "--clusters", "32",
+                   "--pca", "6", "--bits", "16"])
+        written.append(("CPCA-compressed bake (32 clusters x 6 vectors, 16-bit)", out / "bunny_cpca.npz"))
+
     print("\nprtkit demo finished. Outputs:")
     for what, p in written:
         print(f"  {what}: {p}")
+    if (ROOT / "viewer" / "dist" / "index.html").exists():
+        print("\nOpen the real-time viewer on the demo bake with:\n"
+              f"  .venv/bin/prtkit view {(out / 'bunny_interreflected.glb').relative_to(ROOT)} "
+              "--light assets/hdri/venice_sunset_512.exr")
     return 0
 
 
