@@ -1,0 +1,115 @@
+"""prtkit view: real-time PRT relighting of a bake in the web browser (docs/viewer.md).
+
+    prtkit view BAKED.glb [--light ENVMAP|light.json] [--port P] [--no-open]
+
+Serves the built viewer (viewer/dist) and exactly the given files on
+127.0.0.1 (:mod:`prtkit.viewer_server`), prints the page URL, opens a
+browser unless --no-open, and runs until Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+from pathlib import Path
+
+from ..errors import PrtkitError
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "view", help="real-time relighting of a bake in the web browser (local server)",
+        description="Serve the web viewer for BAKED on http://127.0.0.1 (this machine only) and open it: "
+                    "orbit the camera, rotate the environment, change exposure and transfer set in real "
+                    "time.  Stop with Ctrl-C.  The viewer must be built first (make demo, or "
+                    "cd viewer && npm ci && npm run build).")
+    p.add_argument("baked", metavar="BAKED", help="a .glb (or .npz) written by prtkit bake")
+    p.add_argument("--light", metavar="ENVMAP|LIGHT.json",
+                   help="an environment map (.exr/.hdr/..., also drawn as the background) or a light JSON; "
+                        "default: the first bundled HDRI, others selectable in the page")
+    p.add_argument("--port", default="8765", metavar="P",
+                   help="TCP port on 127.0.0.1 (default 8765; 0 picks a free one)")
+    p.add_argument("--no-open", action="store_true", help="do not open a web browser, just print the URL")
+    p.set_defaults(func=run)
+
+
+def _port(text: str) -> int:
+    try:
+        v = int(text)
+    except (TypeError, ValueError):
+        v = -1
+    if not 0 <= v <= 65535:
+        raise PrtkitError(f"--port: expected an integer in 0..65535, got {text!r}")
+    return v
+
+
+def _check_inputs(baked: Path, light: Path | None) -> None:
+    """Fail early (one line, exit 2) on inputs the page could not use; warn on a bake it will reject."""
+    from ..io.bakefile import load_bake
+
+    if not baked.is_file():
+        raise PrtkitError(f"{baked}: no such file")
+    suffix = baked.suffix.lower()
+    if suffix not in (".glb", ".npz"):
+        raise PrtkitError(f"{baked}: the viewer shows .glb (or .npz) bakes, not {suffix or 'this file'!r}; "
+                          f"write one with prtkit bake MESH -o {baked.stem}.glb")
+    order = None
+    try:
+        order = load_bake(baked).order
+    except PrtkitError as exc:
+        if suffix == ".npz":
+            raise
+        # Served anyway: the page shows the same problem in words (and this keeps it testable).
+        print(f"prtkit: warning: {str(exc).splitlines()[0]}; the page will show this error", file=sys.stderr)
+    if light is None:
+        return
+    if light.suffix.lower() == ".json":
+        from ..lights import load_light
+
+        L = load_light(light)
+        n = int(round(L.shape[0] ** 0.5))
+        if order is not None and n != order:
+            raise PrtkitError(f"{light}: light has order {n} but the bake has order {order}; "
+                              f"re-project it with 'prtkit light SOURCE --order {order}' (or pass the map itself)")
+    else:
+        from ..lights import load_environment
+
+        load_environment(light)
+
+
+def run(args) -> int:
+    from .. import viewer_server as vs
+
+    port = _port(args.port)
+    dist = vs.find_dist()
+    baked = Path(args.baked)
+    light = Path(args.light) if args.light else None
+    _check_inputs(baked, light)
+    server = vs.ViewerServer(baked, light, port=port, dist=dist)
+    url = server.page_url()
+    print(url, flush=True)
+    print(f"prtkit view: serving {baked.name}"
+          f"{f' under {light.name}' if light else ''} on {server.origin} (this machine only); "
+          f"press Ctrl-C to stop", file=sys.stderr, flush=True)
+    if not args.no_open:
+        import webbrowser
+
+        threading.Thread(target=webbrowser.open, args=(url,), daemon=True).start()
+
+    def _terminate(signum, frame):  # SIGTERM stops as cleanly as Ctrl-C
+        raise KeyboardInterrupt
+
+    old = None
+    if threading.current_thread() is threading.main_thread():
+        old = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.httpd.server_close()
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
+    print("prtkit view: stopped", file=sys.stderr, flush=True)
+    return 0
