@@ -154,3 +154,11 @@ def test_bad_arguments(rng):
         compress_transfer(rng.normal(size=(5, 1, 4)), 1, 1, bits=12)
     with pytest.raises(ValueError, match="method"):
         pca(rng.normal(size=(5, 3)), 1, method="nipals")
+
+
+def test_cluster_order_relight_is_a_permutation(rng):
+    b = sample_bake(rng)
+    L = rng.normal(size=(9, 3))
+    ct = compress_transfer(b.transfer, 6, 2)
+    assert np.allclose(ct.relight(L, cluster_order=True), ct.relight(L)[ct.cluster_permutation()])
+    assert np.all(np.diff(ct.labels[ct.cluster_permutation()]) >= 0)

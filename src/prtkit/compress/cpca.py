@@ -117,15 +117,37 @@ class CompressedTransfer:
             basis_l = basis_l * self.weight_scale[:, :, None]
         return mean_l.astype(np.float32), basis_l.astype(np.float32)
 
-    def relight(self, light) -> np.ndarray:
-        """Exit radiance (N, 3) straight from the compressed form: M multiply-adds per colour per vertex."""
+    def _cluster_order(self):
+        # Vertices grouped by cluster (computed once; the data is fixed while the light changes every frame),
+        # so each cluster is one small contiguous product instead of a per-vertex gather of its vectors.
+        key = (self.labels.ctypes.data, self.labels.shape, self.weights.ctypes.data)
+        if getattr(self, "_order_key", None) != key:
+            perm = np.argsort(self.labels, kind="stable")
+            counts = np.bincount(self.labels, minlength=self.n_clusters)
+            self._order = (perm, np.argsort(perm), np.concatenate([[0], np.cumsum(counts)]),
+                           np.ascontiguousarray(self.weights[perm], dtype=np.float32))
+            self._order_key = key
+        return self._order
+
+    def relight(self, light, cluster_order: bool = False) -> np.ndarray:
+        """Exit radiance (N, 3) straight from the compressed form: M multiply-adds per colour per vertex.
+
+        Rows are in the mesh's vertex order, or with ``cluster_order=True`` grouped by cluster
+        (vertex ``cluster_permutation()[i]`` in row i) -- the order a renderer that sorts its
+        vertex buffer by cluster uses (Sloan 2003 section 5), which skips the final reorder.
+        """
         mean_l, basis_l = self.cluster_light(light)
-        out = mean_l[self.labels]
-        w = self.weights
-        lab = self.labels
-        for j in range(self.n_components):
-            out += w[:, j:j + 1].astype(np.float32) * basis_l[lab, j]
-        return out
+        _, inv, starts, w = self._cluster_order()
+        sorted_out = np.empty((self.n_vertices, 3), np.float32)
+        for k in np.flatnonzero(np.diff(starts)):
+            a, b = starts[k], starts[k + 1]
+            np.dot(w[a:b], basis_l[k], out=sorted_out[a:b])
+            sorted_out[a:b] += mean_l[k]
+        return sorted_out if cluster_order else sorted_out[inv]
+
+    def cluster_permutation(self) -> np.ndarray:
+        """Vertex indices grouped by cluster (stable): the row order of ``relight(..., cluster_order=True)``."""
+        return self._cluster_order()[0]
 
     def nbytes(self) -> int:
         """Stored size in bytes: labels, weights, cluster data and scales."""
