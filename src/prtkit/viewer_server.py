@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
-from urllib.parse import parse_qs, quote, unquote, urlsplit
+from urllib.parse import parse_qs, quote, unquote
 
 import numpy as np
 
@@ -344,12 +344,13 @@ def _make_handler(server: ViewerServer):
             host = (self.headers.get("Host") or "").strip().lower()
             if host not in allowed_hosts:
                 return self._send(403, b"403 Forbidden: unexpected Host header\n", _MIME[".txt"], head)
-            parts = urlsplit(self.path)
-            if not self.path.startswith("/") or is_traversal(parts.path):
+            # Split by hand: urlsplit would read "//host/x" as a network location.
+            raw_path, _, query = self.path.split("#", 1)[0].partition("?")
+            if not raw_path.startswith("/") or is_traversal(raw_path):
                 return self._send(403, None, "", head)
-            path = unquote(parts.path)
+            path = unquote(raw_path)
             try:
-                status, body, ctype = server.resolve(path, parse_qs(parts.query))
+                status, body, ctype = server.resolve(path, parse_qs(query))
             except PrtkitError as exc:
                 status, body, ctype = 500, f"{str(exc).splitlines()[0]}\n".encode(), _MIME[".txt"]
             except OSError as exc:

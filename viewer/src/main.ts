@@ -61,6 +61,15 @@ function showError(title: string, message: string): void {
   p.className = "message";
   p.textContent = message;
   box.append(h, p);
+  if (window.prtkitReady) {
+    // After the first frame (e.g. a failed environment switch): keep the view, offer to dismiss.
+    const close = document.createElement("button");
+    close.textContent = "Dismiss";
+    close.addEventListener("click", () => { box.hidden = true; });
+    box.append(close);
+  } else {
+    document.body.classList.add("failed"); // no half-built controls or blank canvas behind the message
+  }
   box.hidden = false;
   $("loading").hidden = true;
   window.prtkitError = `${title}: ${message}`;

@@ -88,22 +88,22 @@ def run(args) -> int:
     _check_inputs(baked, light)
     server = vs.ViewerServer(baked, light, port=port, dist=dist)
     url = server.page_url()
-    print(url, flush=True)
-    print(f"prtkit view: serving {baked.name}"
-          f"{f' under {light.name}' if light else ''} on {server.origin} (this machine only); "
-          f"press Ctrl-C to stop", file=sys.stderr, flush=True)
-    if not args.no_open:
-        import webbrowser
-
-        threading.Thread(target=webbrowser.open, args=(url,), daemon=True).start()
 
     def _terminate(signum, frame):  # SIGTERM stops as cleanly as Ctrl-C
         raise KeyboardInterrupt
 
     old = None
-    if threading.current_thread() is threading.main_thread():
-        old = signal.signal(signal.SIGTERM, _terminate)
     try:
+        if threading.current_thread() is threading.main_thread():
+            old = signal.signal(signal.SIGTERM, _terminate)
+        print(url, flush=True)
+        print(f"prtkit view: serving {baked.name}"
+              f"{f' under {light.name}' if light else ''} on {server.origin} (this machine only); "
+              f"press Ctrl-C to stop", file=sys.stderr, flush=True)
+        if not args.no_open:
+            import webbrowser
+
+            threading.Thread(target=webbrowser.open, args=(url,), daemon=True).start()
         server.serve_forever()
     except KeyboardInterrupt:
         pass

@@ -1,0 +1,420 @@
+"""The web viewer (docs/viewer.md): prtkit view's server, its CLI, the JS SH rotation, and the page in a real browser.
+
+* Server and CLI tests need neither a browser nor the built viewer (they
+  serve a stand-in dist folder).
+* test_js_sh_rotation_matches_python runs ``node --test viewer/tests/``
+  against vectors freshly written by tools/make_sh_vectors.py.
+* test_viewer_in_browser bakes a small bunny, starts ``prtkit view`` (and a
+  few in-process servers), drives headless Chromium (SwiftShader) with
+  viewer/tests/e2e.mjs and compares its screenshots with ``prtkit render``
+  of the same camera and light.  Skipped only when /usr/bin/chromium or
+  viewer/dist is missing (``make test`` builds the viewer first).
+"""
+
+from __future__ import annotations
+
+import http.client
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from prtkit import viewer_server as vs
+from prtkit.cli import main as cli_main
+
+ROOT = Path(__file__).resolve().parents[1]
+VIEWER = ROOT / "viewer"
+DIST = VIEWER / "dist"
+CHROMIUM = Path("/usr/bin/chromium")
+HDRI = ROOT / "assets" / "hdri" / "venice_sunset_512.exr"
+BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"
+PRTKIT = [sys.executable, "-m", "prtkit"]
+NODE = shutil.which("node")
+
+#: Screenshot vs prtkit render, over the object's pixels (8-bit display values).
+MEAN_TOL = 3.0
+P99_TOL = 20.0
+
+
+# ------------------------------------------------------------------ helpers
+
+
+def small_bake(path: Path, order: int = 3, channels: int = 3, sets=("unshadowed",)) -> Path:
+    """A tiny octahedron bake written with prtkit's own save_glb (no ray casting)."""
+    from prtkit.io.bakefile import Bake, save_glb
+
+    v = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], np.float32)
+    f = np.array([[0, 2, 4], [4, 2, 1], [1, 2, 5], [5, 2, 0], [4, 3, 0], [1, 3, 4], [5, 3, 1], [0, 3, 5]])
+    rng = np.random.default_rng(0)
+    t = {s: rng.uniform(0, 0.3, (6, channels, order * order)).astype(np.float32) for s in sets}
+    save_glb(path, Bake(v, v.copy(), f, t[sets[0]], order, sets[0], t, {"source": "octahedron"}))
+    return path
+
+
+@pytest.fixture
+def fake_dist(tmp_path):
+    d = tmp_path / "dist"
+    (d / "assets").mkdir(parents=True)
+    (d / "index.html").write_text("<!doctype html><title>stand-in</title>")
+    (d / "assets" / "app.js").write_text("console.log('hi')")
+    (tmp_path / "secret.txt").write_text("not for the browser")
+    return d
+
+
+def request(port: int, path: str, method: str = "GET", host: str | None = None):
+    c = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+    c.putrequest(method, path, skip_host=True, skip_accept_encoding=True)
+    c.putheader("Host", host or f"127.0.0.1:{port}")
+    c.endheaders()
+    r = c.getresponse()
+    body = r.read()
+    c.close()
+    return r.status, dict(r.getheaders()), body
+
+
+# ------------------------------------------------------------------ server
+
+
+def test_server_serves_exactly_its_files(tmp_path, fake_dist):
+    from prtkit.lights import load_environment, project_environment
+
+    bake = small_bake(tmp_path / "model.glb")
+    with vs.ViewerServer(bake, HDRI, port=0, dist=fake_dist) as srv:
+        srv.start()
+        p = srv.port
+        assert srv.page_url() == f"http://127.0.0.1:{p}/?model=data/model.glb&env=user"
+        st, h, body = request(p, "/")
+        assert st == 200 and b"stand-in" in body and h["Content-Type"].startswith("text/html")
+        st, h, body = request(p, "/assets/app.js")
+        assert st == 200 and h["Content-Type"].startswith("text/javascript")
+        st, h, body = request(p, "/data/model.glb")
+        assert st == 200 and body == bake.read_bytes() and h["Content-Type"] == "model/gltf-binary"
+        assert request(p, "/data/env.exr")[2] == HDRI.read_bytes()
+        assert request(p, "/hdri/lebombo_512.exr")[0] == 200
+        assert request(p, "/data/light.json")[0] == 404  # no light JSON was given
+        idx = json.loads(request(p, "/env/index.json")[2])
+        names = [e["name"] for e in idx["environments"]]
+        assert names[0] == "user" and {"lebombo_512", "studio_small_03_512", "venice_sunset_512"} <= set(names)
+        # The SH light is prtkit.lights.project_environment's, bit for bit (floats round-trip through JSON).
+        st, _, body = request(p, "/env/user/sh.json?order=3")
+        doc = json.loads(body)
+        env = load_environment(HDRI)
+        assert st == 200 and doc["order"] == 3 and doc["convention"].startswith("prtkit-sh-v1")
+        np.testing.assert_array_equal(np.array(doc["coefficients"]), project_environment(env, 3))
+        st, _, body = request(p, "/env/lebombo_512/pixels.f32")
+        w, hgt, ch = np.frombuffer(body[4:16], "<u4")
+        assert st == 200 and body[:4] == b"PRTE" and (w, hgt, ch) == (512, 256, 3)
+        lebombo = load_environment(ROOT / "assets" / "hdri" / "lebombo_512.exr")
+        np.testing.assert_array_equal(np.frombuffer(body[16:], "<f4").reshape(256, 512, 3), lebombo.pixels)
+        assert request(p, "/env/user/sh.json?order=99")[0] == 400
+        assert request(p, "/env/user/sh.json?order=x")[0] == 400
+        assert request(p, "/env/nope/sh.json?order=3")[0] == 404
+        assert request(p, "/env/user/other")[0] == 404
+        assert request(p, "/nothing.html")[0] == 404
+        assert request(p, "/data/model.glb", method="HEAD")[0] == 200
+        assert request(p, "/data/model.glb", method="POST")[0] == 405
+        # DNS rebinding guard: only this server's loopback Host is answered.
+        assert request(p, "/", host="evil.example:80")[0] == 403
+        assert request(p, "/", host=f"localhost:{p}")[0] == 200
+
+
+TRAVERSALS = [
+    "/../secret.txt", "/../../etc/passwd", "/assets/../../secret.txt",
+    "/%2e%2e/secret.txt", "/%2E%2E/%2E%2E/etc/passwd", "/.%2e/secret.txt", "/%2e./secret.txt",
+    "/assets/..%2f..%2fsecret.txt", "/assets/%2e%2e%2f%2e%2e%2fsecret.txt", "/%252e%252e/secret.txt",
+    "/%25252e%25252e%25252fsecret.txt", "/hdri/..%2f..%2f..%2fpyproject.toml", "/hdri/../../pyproject.toml",
+    "/data/..%2fsecret.txt", "/data/../secret.txt", "/env/..%2f..%2fsecret.txt/sh.json",
+    "/..\\secret.txt", "/assets/%5c..%5csecret.txt", "/index.html%00.png",
+    "//etc/passwd", "/%2fetc%2fpasswd", "/assets/%2fetc%2fpasswd", "secret.txt",
+]
+
+
+@pytest.mark.parametrize("path", TRAVERSALS)
+def test_server_refuses_paths_outside_what_it_serves(tmp_path, fake_dist, path):
+    bake = small_bake(tmp_path / "model.glb")
+    with vs.ViewerServer(bake, None, port=0, dist=fake_dist) as srv:
+        srv.start()
+        st, _, body = request(srv.port, path)
+    assert st in (400, 403, 404), (path, st)
+    assert b"not for the browser" not in body and b"root:" not in body and b"[project]" not in body
+
+
+def test_server_symlink_out_of_dist_is_not_followed(tmp_path, fake_dist):
+    (fake_dist / "assets" / "leak.txt").symlink_to(tmp_path / "secret.txt")
+    with vs.ViewerServer(small_bake(tmp_path / "m.glb"), None, port=0, dist=fake_dist) as srv:
+        srv.start()
+        assert request(srv.port, "/assets/leak.txt")[0] == 404
+
+
+def test_server_light_json_and_npz(tmp_path, fake_dist):
+    from prtkit.io.bakefile import load_bake, save_npz
+
+    light = tmp_path / "l.json"
+    assert cli_main(["light", "--constant", "1,1,1", "--order", "3", "-o", str(light)]) == 0
+    glb = small_bake(tmp_path / "m.glb")
+    npz = tmp_path / "m.npz"
+    save_npz(npz, load_bake(glb))
+    with vs.ViewerServer(npz, light, port=0, dist=fake_dist) as srv:
+        srv.start()
+        assert srv.page_url().endswith("?model=data/model.glb&light=data/light.json")
+        assert request(srv.port, "/data/light.json")[2] == light.read_bytes()
+        st, _, body = request(srv.port, "/data/model.glb")
+        assert st == 200 and body[:4] == b"glTF"  # the .npz converted in memory
+        assert request(srv.port, "/data/env.exr")[0] == 404
+
+
+def test_find_dist_error_says_how_to_build(tmp_path, monkeypatch):
+    monkeypatch.setenv(vs.DIST_ENV, str(tmp_path / "nowhere"))
+    with pytest.raises(vs.PrtkitError, match=r"run make demo or cd viewer && npm ci && npm run build"):
+        vs.find_dist()
+
+
+# ------------------------------------------------------------------ CLI
+
+
+@pytest.mark.parametrize("args, message", [
+    (["missing.glb"], "missing.glb: no such file"),
+    (["{bake}", "--port", "http"], "--port: expected an integer in 0..65535"),
+    (["{bake}", "--port", "70000"], "--port: expected an integer in 0..65535"),
+    (["{bake}", "--light", "nope.exr"], "nope.exr"),
+    (["{bake}", "--light", "{light2}"], "light has order 2 but the bake has order 3"),
+    (["{mesh}"], "the viewer shows .glb (or .npz) bakes"),
+])
+def test_cli_errors_are_one_line(tmp_path, fake_dist, monkeypatch, capsys, args, message):
+    monkeypatch.setenv(vs.DIST_ENV, str(fake_dist))
+    monkeypatch.chdir(tmp_path)
+    bake = small_bake(tmp_path / "b.glb")
+    light2 = tmp_path / "l2.json"
+    assert cli_main(["light", "--constant", "1,1,1", "--order", "2", "-o", str(light2), "-q"]) == 0
+    (tmp_path / "m.ply").write_text("ply\n")
+    capsys.readouterr()
+    args = [a.format(bake=bake, light2=light2, mesh=tmp_path / "m.ply") for a in args]
+    assert cli_main(["view", *args, "--no-open"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("prtkit: error: ") and message in err[0], err
+
+
+def test_cli_not_built(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv(vs.DIST_ENV, str(tmp_path / "dist"))
+    assert cli_main(["view", str(small_bake(tmp_path / "b.glb")), "--no-open"]) == 2
+    err = capsys.readouterr().err
+    assert "the web viewer is not built" in err and "run make demo or cd viewer && npm ci && npm run build" in err
+
+
+def test_cli_port_in_use(tmp_path, fake_dist, monkeypatch, capsys):
+    monkeypatch.setenv(vs.DIST_ENV, str(fake_dist))
+    bake = small_bake(tmp_path / "b.glb")
+    with vs.ViewerServer(bake, None, port=0, dist=fake_dist) as busy:
+        assert cli_main(["view", str(bake), "--port", str(busy.port), "--no-open"]) == 2
+    assert "cannot listen on 127.0.0.1" in capsys.readouterr().err
+
+
+def start_view(args, env=None) -> tuple[subprocess.Popen, str]:
+    """Run prtkit view in a subprocess; returns (process, the URL it printed)."""
+    proc = subprocess.Popen(PRTKIT + ["view", *args, "--port", "0", "--no-open"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, **(env or {})})
+    line = proc.stdout.readline().strip()
+    if not line.startswith("http://127.0.0.1:"):
+        proc.kill()
+        raise AssertionError(f"prtkit view printed {line!r}; stderr: {proc.stderr.read()}")
+    return proc, line
+
+
+def stop_view(proc: subprocess.Popen) -> tuple[int, str]:
+    proc.send_signal(signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise
+    return proc.returncode, err
+
+
+def test_cli_serves_then_stops_cleanly_on_ctrl_c(tmp_path, fake_dist):
+    bake = small_bake(tmp_path / "b.glb")
+    proc, url = start_view([str(bake), "--light", str(HDRI)], {vs.DIST_ENV: str(fake_dist)})
+    try:
+        assert url.endswith("/?model=data/model.glb&env=user")
+        port = int(url.split(":")[2].split("/")[0])
+        assert request(port, "/")[0] == 200
+        assert request(port, "/data/model.glb")[2] == bake.read_bytes()
+    finally:
+        rc, err = stop_view(proc)
+    assert rc == 0, err
+    assert "press Ctrl-C to stop" in err and err.strip().endswith("prtkit view: stopped") and "Traceback" not in err
+
+
+def test_cli_warns_but_serves_a_non_prt_gltf(tmp_path, fake_dist):
+    bad = tmp_path / "bad.glb"
+    bad.write_bytes(b"definitely not glTF")
+    proc, _ = start_view([str(bad)], {vs.DIST_ENV: str(fake_dist)})
+    rc, err = stop_view(proc)
+    assert rc == 0 and "prtkit: warning: " in err and "the page will show this error" in err
+
+
+# ------------------------------------------------------------------ JS SH rotation
+
+
+@pytest.mark.skipif(NODE is None, reason="node is not installed (the viewer needs Node 20)")
+def test_js_sh_rotation_matches_python(tmp_path):
+    vectors = tmp_path / "vectors.json"
+    subprocess.run([sys.executable, str(ROOT / "tools" / "make_sh_vectors.py"), "-o", str(vectors)], check=True,
+                   capture_output=True)
+    r = subprocess.run([NODE, "--test", "viewer/tests/"], cwd=ROOT, capture_output=True, text=True, timeout=60,
+                       env={**os.environ, "PRTKIT_SH_VECTORS": str(vectors)})
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
+    assert "# fail 0" in r.stdout and "# pass 5" in r.stdout, r.stdout[-2000:]
+
+
+# ------------------------------------------------------------------ in the browser
+
+
+def _object_mask(bake_path, camera_arg: str, size: int) -> np.ndarray:
+    """Pixels covered by the mesh (window depth < 1), from prtkit's offscreen renderer without MSAA."""
+    from prtkit.io.bakefile import load_bake
+    from prtkit.render import gl
+
+    bake = load_bake(bake_path)
+    yaw, pitch, dist = gl.parse_camera(camera_arg)
+    cam = gl.orbit_camera(bake.positions, size, size, yaw, pitch, dist)
+    light = np.zeros((bake.order ** 2, 3))
+    with gl.OffscreenRenderer(size, size, samples=1) as r:
+        _, depth = r.render(r.mesh(bake.positions, bake.faces, bake.transfer), light, cam, depth=True)
+    return depth < 1.0
+
+
+def _diff_stats(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> dict:
+    d = np.abs(a.astype(np.int16) - b.astype(np.int16))
+    obj = d[mask]
+    out = {"mean": float(obj.mean()), "p99": float(np.percentile(obj, 99)), "max": int(obj.max()),
+           "pixels": int(mask.sum())}
+    if (~mask).any():
+        bg = d[~mask]
+        out.update(bg_mean=float(bg.mean()), bg_p99=float(np.percentile(bg, 99)))
+    return out
+
+
+def _read_png(path) -> np.ndarray:
+    import imageio.v3 as iio
+
+    return np.asarray(iio.imread(path))[..., :3]
+
+
+@pytest.mark.skipif(not CHROMIUM.exists() or not (DIST / "index.html").is_file(),
+                    reason="needs /usr/bin/chromium and the built viewer (cd viewer && npm ci && npm run build)")
+def test_viewer_in_browser(tmp_path):
+    assert NODE is not None, "node is needed for the browser test"
+    assert (VIEWER / "node_modules" / "playwright-core").is_dir(), "viewer/node_modules is missing: cd viewer && npm ci"
+    t_start = time.monotonic()
+    size = 256
+    bake = tmp_path / "bunny.glb"
+    subprocess.run(PRTKIT + ["bake", str(BUNNY), "-o", str(bake), "--mode", "interreflected", "--order", "4",
+                             "--rays", "16", "--channels", "3", "--store-all"], check=True, capture_output=True)
+    sun = tmp_path / "sun.json"
+    subprocess.run(PRTKIT + ["light", "--sun", "1,0,0", "--intensity", "0.8",
+                             "--order", "4", "-o", str(sun), "-q"], check=True, capture_output=True)
+    broken = {"garbage": tmp_path / "garbage.glb", "truncated": tmp_path / "truncated.glb",
+              "not_prt": tmp_path / "plain.glb"}
+    broken["garbage"].write_bytes(b"this is not a glTF file\n" * 20)
+    broken["truncated"].write_bytes(bake.read_bytes()[:5000])
+    import trimesh
+
+    broken["not_prt"].write_bytes(trimesh.creation.box().export(file_type="glb"))
+
+    # Exposures below 0 keep most of the bunny under the tone map's clamp, where differences would hide.
+    cases = {
+        "env_default": {"camera": "30,15", "exposure": -1},
+        "env_rotated": {"camera": "30,15", "rot": [60, 20, 0], "exposure": -0.5, "set": "shadowed"},
+        "bundled": {"env": "lebombo_512", "set": "interreflected", "exposure": -1},
+        "sun": {"camera": "0,0", "bg": "0,0,0", "set": "unshadowed"},
+    }
+    out = tmp_path / "shots"
+    out.mkdir()
+    # References from prtkit render, started now to run alongside the browser.
+    refs = {
+        "env_default": ["--light", str(HDRI), "--camera=30,15", "--exposure=-1"],
+        "env_rotated": ["--light", str(HDRI), "--camera=30,15", "--rotate-light=60,20,0", "--exposure=-0.5",
+                        "--set", "shadowed"],
+        "bundled": ["--light", str(ROOT / "assets/hdri/lebombo_512.exr"), "--camera=30,15", "--exposure=-1"],
+        "sun_0": ["--light", str(sun), "--camera=0,0", "--background", "0,0,0", "--set", "unshadowed"],
+        "sun_180": ["--light", str(sun), "--camera=0,0", "--background", "0,0,0", "--set", "unshadowed",
+                    "--rotate-light=180,0,0"],
+    }
+    renders = {k: subprocess.Popen(PRTKIT + ["render", str(bake), *a, "--size", f"{size}x{size}", "-q",
+                                             "-o", str(out / f"ref_{k}.png")], stderr=subprocess.PIPE)
+               for k, a in refs.items()}
+
+    main_proc, main_url = start_view([str(bake), "--light", str(HDRI)])
+    servers = [vs.ViewerServer(bake, sun, port=0).start()]
+    servers += [vs.ViewerServer(p, HDRI, port=0).start() for p in broken.values()]
+    try:
+        config = {"chromium": str(CHROMIUM), "out": str(out), "size": f"{size}x{size}",
+                  "env": main_url.split("/?")[0], "sun": servers[0].origin,
+                  "broken": {k: s.origin for k, s in zip(broken, servers[1:])}, "cases": cases}
+        (tmp_path / "e2e.json").write_text(json.dumps(config))
+        r = subprocess.run([NODE, str(VIEWER / "tests" / "e2e.mjs"), str(tmp_path / "e2e.json")], cwd=VIEWER,
+                           capture_output=True, text=True, timeout=150)
+    finally:
+        for s in servers:
+            s.close()
+        rc, err = stop_view(main_proc)
+    assert r.returncode == 0, f"e2e.mjs failed:\n{r.stdout[-3000:]}\n{r.stderr[-4000:]}"
+    assert rc == 0, err
+    results = json.loads((out / "results.json").read_text())
+    for k, p in renders.items():
+        assert p.wait(timeout=60) == 0, f"prtkit render {k}: {p.stderr.read().decode()}"
+
+    # (1) Screenshots against prtkit render, over the object's pixels.
+    masks = {"30,15": _object_mask(bake, "30,15", size), "0,0": _object_mask(bake, "0,0", size)}
+    report = {}
+    for name, cam in [("env_default", "30,15"), ("env_rotated", "30,15"), ("bundled", "30,15"),
+                      ("sun_0", "0,0"), ("sun_180", "0,0")]:
+        shot, ref = _read_png(out / f"{name}.png"), _read_png(out / f"ref_{name}.png")
+        assert shot.shape == ref.shape == (size, size, 3), (name, shot.shape, ref.shape)
+        report[name] = _diff_stats(shot, ref, masks[cam])
+    summary = "; ".join(f"{k}: mean {v['mean']:.2f}, p99 {v['p99']:.0f}, max {v['max']}"
+                        + (f", background mean {v['bg_mean']:.2f}" if "bg_mean" in v else "") for k, v in report.items())
+    print(f"\nviewer vs prtkit render (8-bit, object pixels): {summary}")
+    for name, st in report.items():
+        assert st["mean"] < MEAN_TOL and st["p99"] < P99_TOL, f"{name}: {st} (all: {summary}); shots in {out}"
+        if "bg_mean" in st and name.startswith(("env", "bundled")):
+            assert st["bg_mean"] < MEAN_TOL and st["bg_p99"] < P99_TOL, f"{name} background: {st}"
+    # The URL parameters give the same frame as the page API.
+    d = np.abs(_read_png(out / "env_rotated_url.png").astype(int) - _read_png(out / "env_rotated.png").astype(int))
+    assert d.max() <= 1, f"URL-parameter view differs from the API view by up to {d.max()}"
+
+    # (2) Sun from +X, seen from +Z: the right half (+X) is lit; turned by yaw 180 the left half is.
+    mask = masks["0,0"]
+    cols = np.nonzero(mask.any(0))[0]
+    mid = (cols.min() + cols.max()) // 2
+    left, right = mask.copy(), mask.copy()
+    left[:, mid:] = False
+    right[:, :mid] = False
+
+    def brightness(img, m):
+        return float(img.astype(float).mean(2)[m].mean())
+
+    s0, s180 = _read_png(out / "sun_0.png"), _read_png(out / "sun_180.png")
+    b = {k: (brightness(img, left), brightness(img, right)) for k, img in (("sun_0", s0), ("sun_180", s180))}
+    print(f"sun brightness (left half, right half): {b}")
+    # (The bunny is no sphere: its head and chest on the left catch some +X light through the order-4 SH
+    # blur, so the halves differ by ~1.5x rather than light/dark; the swap is what is tested.)
+    r0, r180 = b["sun_0"][1] / b["sun_0"][0], b["sun_180"][1] / b["sun_180"][0]
+    assert r0 > 1.25, f"sun from +X should light the right half more: (left, right) = {b}"
+    assert r180 < 0.8, f"turned by yaw 180 the left half should be the brighter: (left, right) = {b}"
+    assert r0 / r180 > 2, f"the lit side should swap: (left, right) = {b}"
+
+    # (3) Unusable files give a readable message.
+    errors = results["errors"]
+    assert "is not a readable glTF file" in errors["garbage"], errors
+    assert "is not a readable glTF file" in errors["truncated"], errors
+    assert "holds no PRT data" in errors["not_prt"] and "prtkit bake" in errors["not_prt"], errors
+    assert "fps" in results["fps_text"], results["fps_text"]
+    assert time.monotonic() - t_start < 90, f"the browser test took {time.monotonic() - t_start:.0f} s"
