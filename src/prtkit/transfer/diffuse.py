@@ -39,7 +39,7 @@ from ..geometry.mesh import Mesh, combine
 from ..geometry.raycast import RayScene, default_threads, ray_epsilon
 from ..progress import progress
 
-MODES = ("unshadowed", "shadowed", "interreflected")
+MODES = ("unshadowed", "shadowed", "interreflected", "subsurface")
 MAX_BAKE_ORDER = 10
 #: Rays per work block (one Embree call); bounds memory independently of mesh size.
 BLOCK_RAYS = 1 << 17
