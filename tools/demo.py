@@ -71,6 +71,16 @@ def main() -> int:
                    "--pca", "6", "--bits", "16"])
         written.append(("CPCA-compressed bake (32 clusters x 6 vectors, 16-bit)", out / "bunny_cpca.npz"))
 
+    # 6. Translucency: a marble bunny next to the diffuse one, lit from behind.
+    run(prt + ["bake", bunny, "-o", out / "bunny_marble.npz", "--mode", "subsurface", "--material-preset", "marble",
+               "--length-scale", "100", "--order", "4", "--rays", "256", "--bounces", "0"])
+    run(prt + ["light", "--sun", "0.3,0.5,-1", "--intensity", "3", "--sky", "0.05,0.05,0.06:0.02,0.02,0.02",
+               "--order", "4", "-o", out / "back_light.json"])
+    run(prt + ["render", "--compare", out / "bunny_shadowed.npz", out / "bunny_marble.npz", "--light",
+               out / "back_light.json", "--background", "0.05,0.05,0.06", "--size", "384x384",
+               "-o", out / "bunny_translucent.png", "-q"])
+    written.append(("diffuse | marble (subsurface) bunny under a back light", out / "bunny_translucent.png"))
+
     print("\nprtkit demo finished. Outputs:")
     for what, p in written:
         print(f"  {what}: {p}")
