@@ -10,9 +10,7 @@ bytes (32-bit floats here, so the methods differ only in structure).  Writes rep
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -20,6 +18,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from prtkit.io.atomic import atomic_path  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -76,10 +76,8 @@ def main(argv=None) -> int:
     ax.legend()
     fig.tight_layout()
     png = args.out / "report.png"
-    fd, tmp = tempfile.mkstemp(suffix=".png", dir=args.out)
-    os.close(fd)
-    fig.savefig(tmp, dpi=120)
-    os.replace(tmp, png)
+    with atomic_path(png) as tmp:
+        fig.savefig(tmp, dpi=120)
 
     lines = ["| method | K | M (MADs/vertex/colour) | size (kB) | ratio | RMS error | worst error |",
              "|---|---|---|---|---|---|---|"]

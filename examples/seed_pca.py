@@ -13,9 +13,7 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -23,6 +21,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from prtkit.io.atomic import atomic_path  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -89,10 +89,8 @@ def main(argv=None) -> int:
     ax.set_ylabel("second principal axis")
     fig.tight_layout()
     png = args.out / "seed_pca.png"
-    fd, tmp = tempfile.mkstemp(suffix=".png", dir=args.out)
-    os.close(fd)
-    fig.savefig(tmp, dpi=110)
-    os.replace(tmp, png)
+    with atomic_path(png) as tmp:
+        fig.savefig(tmp, dpi=110)
     print(f"wrote {png}")
     return 0
 
