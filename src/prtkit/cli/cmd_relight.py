@@ -20,6 +20,8 @@ def register(sub) -> None:
     p.add_argument("--light", required=True, metavar="LIGHT", help="light.json or an environment map (.exr/.hdr/...)")
     p.add_argument("--rotate", type=floats((1, 2, 3), "--rotate"), metavar="Y,P,R",
                    help="rotate the light: yaw,pitch,roll in degrees")
+    p.add_argument("--view", type=floats((3,), "--view"), metavar="X,Y,Z",
+                   help="eye point for a glossy bake (each vertex is seen from it); ignored for diffuse bakes")
     p.add_argument("--set", dest="set_name", metavar="NAME", help="transfer set to use (default: the baked mode)")
     p.add_argument("--exposure", type=float, default=0.0, metavar="EV",
                    help="exposure for the vertex colours of .ply/.glb output (radiance * 2**EV)")
@@ -29,7 +31,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..io.atomic import atomic_path, check_writable
-    from ..io.bakefile import _deterministic_npz, load_bake, save_glb
+    from ..io.bakefile import _deterministic_npz, is_matrix_bake, load_bake, save_glb
     from ..render import relight_bake, resolve_light
 
     out = Path(args.output)
@@ -37,8 +39,16 @@ def run(args) -> int:
         raise PrtkitError(f"{out}: unknown output format {out.suffix!r} (use {', '.join(OUT_SUFFIXES)})")
     check_writable(out)
     bake = load_bake(args.baked)
+    glossy = is_matrix_bake(bake)
+    if glossy and args.view is None:
+        raise PrtkitError(f"{args.baked}: a glossy bake is view-dependent; give the eye point with --view X,Y,Z")
     light = resolve_light(args.light, bake.order, args.rotate)
-    radiance = relight_bake(bake, light, args.set_name)
+    if glossy:
+        from ..render.glossy import relight_glossy_bake
+
+        radiance = relight_glossy_bake(bake, light, args.view, args.set_name)
+    else:
+        radiance = relight_bake(bake, light, args.set_name)
     suffix = out.suffix.lower()
     if suffix == ".npz":
         data = _deterministic_npz({"radiance": radiance, "positions": bake.positions.astype(np.float32),

@@ -115,6 +115,16 @@ def _split_set(spec: str, default_set: str | None) -> tuple[Path, str | None]:
     return p, default_set
 
 
+def _upload(renderer, bake, transfer):
+    """A diffuse bake as gl.PrtMesh; a glossy one (transfer matrices) as render.glossy.GlossyPrtMesh, shaded
+    per vertex toward each frame's camera eye (docs/glossy.md)."""
+    if np.ndim(transfer) == 4:
+        from ..render.glossy import GlossyPrtMesh, material_of
+
+        return GlossyPrtMesh(renderer, bake.positions, bake.normals, bake.faces, transfer, material_of(bake))
+    return renderer.mesh(bake.positions, bake.faces, transfer)
+
+
 # ----------------------------------------------------------------------------- run
 
 
@@ -164,6 +174,9 @@ def run(args) -> int:
         if bake.order not in lights:
             lights[bake.order] = resolve_light(light_path, bake.order, rotate)
         label = f"{path.name} {set_name or bake.mode}, order {bake.order}, {bake.channels} ch"
+        if np.ndim(transfer) == 4:
+            mat = bake.meta["material"]
+            label += f", {mat['lobe']}:{mat['exponent']:g}"
         items.append((bake, transfer, label))
     env = None
     if background == "env":
@@ -179,7 +192,7 @@ def run(args) -> int:
     linear = suffix in (".exr", ".hdr")
     frames = []
     with gl.OffscreenRenderer(width, height, samples=samples) as r:
-        meshes = [r.mesh(b.positions, b.faces, t) for b, t, _ in items]
+        meshes = [_upload(r, b, t) for b, t, _ in items]
         for fy in yaws:
             shots = [r.render(m, lights[b.order], camera(b.positions, fy), exposure=exposure,
                               background=background, env_rotation=rot, linear=linear)

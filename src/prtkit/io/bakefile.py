@@ -1,7 +1,9 @@
 """Bake files: ``.npz`` and ``.glb`` holding per-vertex PRT transfer (docs/format-bake.md).
 
 Both formats hold the mesh (positions, normals, faces), the transfer of the
-baked mode (V, C, order**2) float32 and the metadata; optional extra
+baked mode (V, C, order**2) float32 -- or, for a glossy bake, transfer
+matrices (V, C, order**2, order**2) with ``meta["material"]`` (docs/glossy.md) --
+and the metadata; optional extra
 transfer sets (e.g. the shadowed set of an interreflected bake) ride along
 under their mode names.  Writes are atomic and byte-for-byte deterministic.
 """
@@ -33,7 +35,9 @@ class Bake:
     positions (V, 3), normals (V, 3), faces (F, 3) int, transfer (V, C, order**2)
     float32 for ``mode``; ``sets`` maps mode names to further (V, C, order**2)
     arrays (always including ``mode`` itself).  ``meta`` holds the rest
-    (bounces, rays, seed, albedo source ...).
+    (bounces, rays, seed, albedo source ...).  A glossy bake holds transfer
+    matrices (V, C, order**2, order**2) instead and ``meta["material"]``
+    (prtkit.transfer.glossy.GlossyMaterial.to_meta; docs/glossy.md).
     """
 
     positions: np.ndarray
@@ -68,6 +72,12 @@ class Bake:
 # ---------------------------------------------------------------------------
 # validation
 
+def is_matrix_bake(bake: Bake) -> bool:
+    """True for glossy bakes: transfer matrices (V, C, n^2, n^2) with ``meta["material"]`` (docs/glossy.md)."""
+    mat = (bake.meta or {}).get("material")
+    return np.ndim(bake.transfer) == 4 or (isinstance(mat, dict) and mat.get("type") == "glossy")
+
+
 def validate(bake: Bake, path="bake") -> Bake:
     """Check shapes and values; raise InputError naming ``path``."""
     v = bake.positions.shape[0] if bake.positions.ndim == 2 else -1
@@ -81,9 +91,22 @@ def validate(bake: Bake, path="bake") -> Bake:
         raise InputError(path, "face index out of range")
     if not isinstance(bake.order, (int, np.integer)) or not 1 <= bake.order <= 32:
         raise InputError(path, f"order must be 1..32, got {bake.order!r}")
+    glossy = is_matrix_bake(bake)
+    if glossy:
+        from ..transfer.glossy import GlossyMaterial
+
+        try:
+            GlossyMaterial.from_meta(bake.meta.get("material"))
+        except ValueError as exc:
+            raise InputError(path, f"matrix transfer needs a glossy material in meta: {exc}") from None
+    n2 = bake.order ** 2
     for name, t in {bake.mode: bake.transfer, **bake.sets}.items():
-        if t.ndim != 3 or t.shape[0] != v or t.shape[1] not in (1, 3) or t.shape[2] != bake.order ** 2:
-            raise InputError(path, f"transfer set {name!r} has shape {t.shape}, expected ({v}, 1|3, {bake.order ** 2})")
+        if glossy:
+            if t.ndim != 4 or t.shape[0] != v or t.shape[1] not in (1, 3) or t.shape[2:] != (n2, n2):
+                raise InputError(path, f"transfer set {name!r} has shape {t.shape}, expected matrices "
+                                       f"({v}, 1|3, {n2}, {n2})")
+        elif t.ndim != 3 or t.shape[0] != v or t.shape[1] not in (1, 3) or t.shape[2] != n2:
+            raise InputError(path, f"transfer set {name!r} has shape {t.shape}, expected ({v}, 1|3, {n2})")
         if not np.all(np.isfinite(t)):
             raise InputError(path, f"transfer set {name!r} contains NaN or Inf")
     if bake.convention != CONVENTION:
@@ -247,7 +270,9 @@ def save_glb(path, bake: Bake, colors: np.ndarray | None = None) -> None:
     extras = {"prtkit": {
         "format": FORMAT, "version": VERSION, "convention": bake.convention, "order": int(bake.order),
         "channels": bake.channels, "mode": bake.mode, "sets": sets_meta,
-        "layout": "per vertex: channel-major, then SH index k=l(l+1)+m, packed 4 per VEC4 attribute, zero padded",
+        "layout": ("per vertex: channel-major, then matrix row i, then column j (SH indices k=l(l+1)+m), "
+                   "packed 4 per VEC4 attribute, zero padded") if is_matrix_bake(bake) else
+                  "per vertex: channel-major, then SH index k=l(l+1)+m, packed 4 per VEC4 attribute, zero padded",
         "meta": bake.meta,
     }}
     gltf = g.GLTF2(
@@ -296,6 +321,9 @@ def load_glb(path) -> Bake:
     nrm = _read_accessor(gltf, p, attrs.NORMAL, cache) if attrs.NORMAL is not None else None
     faces = _read_accessor(gltf, p, prim.indices, cache).astype(np.int64).reshape(-1, 3)
     n2 = order * order
+    meta = dict(info.get("meta") or {})
+    per = n2 * n2 if isinstance(meta.get("material"), dict) and meta["material"].get("type") == "glossy" else n2
+    shape = (channels, n2, n2) if per != n2 else (channels, n2)
     sets = {}
     for name, names in sets_meta.items():
         cols = []
@@ -304,17 +332,16 @@ def load_glb(path) -> Bake:
                 raise InputError(p, f"attribute {an} named in extras.prtkit is missing")
             cols.append(_read_accessor(gltf, p, raw_attrs[an], cache))
         flat = np.hstack(cols) if cols else np.zeros((len(pos), 0))
-        if flat.shape[1] < channels * n2:
+        if flat.shape[1] < channels * per:
             raise InputError(p, f"transfer set {name!r} has {flat.shape[1]} values per vertex, "
-                                f"expected {channels * n2}")
-        sets[name] = flat[:, :channels * n2].reshape(len(pos), channels, n2).astype(np.float32)
+                                f"expected {channels * per}")
+        sets[name] = flat[:, :channels * per].reshape((len(pos),) + shape).astype(np.float32)
     if mode not in sets:
         raise InputError(p, f"mode {mode!r} has no attributes")
     if nrm is None:
         from ..geometry.mesh import angle_weighted_normals
         nrm = angle_weighted_normals(pos, faces)
-    bake = Bake(pos, nrm, faces, sets[mode], order, mode, sets, dict(info.get("meta") or {}),
-                str(info.get("convention", "unknown")))
+    bake = Bake(pos, nrm, faces, sets[mode], order, mode, sets, meta, str(info.get("convention", "unknown")))
     return validate(bake, p)
 
 

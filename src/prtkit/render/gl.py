@@ -287,6 +287,25 @@ def _pack_transfer(transfer, quads: int) -> np.ndarray:
 # ------------------------------------------------------------------------- renderer
 
 
+def transfer_texture(ctx, texels, what: str = "transfer"):
+    """Upload texels (N, 4) float32 as an RGBA32F texture read row-major by index: (texture, width in texels).
+
+    Width :data:`TRANSFER_TEXTURE_WIDTH` (or the GL maximum if more rows are needed); NEAREST filtering.
+    """
+    width = TRANSFER_TEXTURE_WIDTH
+    max_size = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
+    if -(-len(texels) // width) > max_size:
+        width = max_size
+    rows = -(-len(texels) // width)
+    if rows > max_size:
+        raise PrtkitError(f"transfer of {what} does not fit a {max_size}^2 texture")
+    data = np.zeros((rows * width, 4), np.float32)
+    data[:len(texels)] = texels
+    texture = ctx.texture((width, rows), 4, data.tobytes(), dtype="f4")
+    texture.filter = (0x2600, 0x2600)  # GL_NEAREST: texels are fetched by index, never filtered
+    return texture, width
+
+
 def create_context():
     """A standalone (headless) moderngl context on EGL, OpenGL >= 3.3; PrtkitError saying what to install."""
     try:
@@ -329,20 +348,8 @@ class PrtMesh:
         self.bounds = bounding_sphere(p)
         self.program = renderer.program("prt_diffuse.vert", "prt.frag",
                                         {"PRT_CHANNELS": self.channels, "PRT_QUADS": self.quads})
-        texels = _pack_transfer(t, self.quads)
-        width = TRANSFER_TEXTURE_WIDTH
-        max_size = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
-        if -(-len(texels) // width) > max_size:
-            width = max_size
-        rows = -(-len(texels) // width)
-        if rows > max_size:
-            raise PrtkitError(f"transfer of {len(p)} vertices x {self.channels * self.quads} texels does not "
-                              f"fit a {max_size}^2 texture")
-        data = np.zeros((rows * width, 4), np.float32)
-        data[:len(texels)] = texels
-        self.texture = ctx.texture((width, rows), 4, data.tobytes(), dtype="f4")
-        self.texture.filter = (0x2600, 0x2600)  # GL_NEAREST: texels are fetched by index, never filtered
-        self.tex_width = width
+        self.texture, self.tex_width = transfer_texture(
+            ctx, _pack_transfer(t, self.quads), f"{len(p)} vertices x {self.channels * self.quads} texels")
         self.vbo = ctx.buffer(p.tobytes())
         self.ibo = ctx.buffer(f.astype(np.uint32).tobytes())
         self.vao = ctx.vertex_array(self.program, [(self.vbo, "3f", "aPosition")], index_buffer=self.ibo,
@@ -625,5 +632,5 @@ def write_animation(path, frames, fps: float = 24.0) -> None:
 
 __all__ = ["Camera", "OffscreenRenderer", "PrtMesh", "bounding_sphere", "look_at", "perspective",
            "orbit_camera", "parse_camera", "parse_size", "tone_map", "shader_source", "resolve_includes",
-           "create_context", "compare_grid", "turntable_yaws", "check_animation_writer", "write_animation",
+           "create_context", "transfer_texture", "compare_grid", "turntable_yaws", "check_animation_writer", "write_animation",
            "TRANSFER_TEXTURE_WIDTH", "ANIMATION_SUFFIXES"]

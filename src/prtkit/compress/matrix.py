@@ -1,0 +1,88 @@
+"""Relighting CPCA-compressed glossy transfer matrices (Sloan, Hall, Hart & Snyder 2003, section 4).
+
+:func:`prtkit.compress.compress_transfer` flattens any per-vertex shape, so a
+matrix bake (V, C, n^2, n^2) compresses as vectors of length C n^4: in
+cluster k, M(x) ~ M_k0 + sum_j w_j(x) M_kj.  Because shading is linear in
+M L, the per-frame work follows Sloan 2003 eq. 4 with matrices:
+
+1. per cluster, the mean and each principal matrix times the light, once:
+   u_k0 = M_k0 L, u_kj = M_kj L (K (P + 1) matrix-vector products, n^2 x 3 each);
+2. per vertex, the transferred-radiance vector M(x) L = u_k0 + sum_j w_j u_kj
+   (P multiply-adds per SH coefficient and colour);
+3. per vertex, the lobe at R and the clamped cosine at n (prtkit.render.glossy.shade).
+
+These functions take a :class:`prtkit.compress.cpca.CompressedTransfer`
+whose per-vertex ``shape`` is (C, n^2, n^2); quantisation scales are folded
+into the per-cluster products, as for vectors.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..render.glossy import shade, view_directions
+
+__all__ = ["cluster_incident", "incident_radiance_compressed", "relight_compressed"]
+
+
+def _matrix_shape(ct) -> tuple[int, int]:
+    shape = tuple(ct.shape)
+    if len(shape) != 3 or shape[0] not in (1, 3) or shape[1] != shape[2]:
+        raise ValueError(f"compressed transfer: expected per-vertex matrices (C, n^2, n^2), got shape {shape}")
+    return shape[0], shape[1]
+
+
+def _times_light(m: np.ndarray, L: np.ndarray, c: int) -> np.ndarray:
+    """m (..., C, n2, n2) times L (n2, 3) -> (..., 3, n2): colour k uses channel k (or 0 if C = 1)."""
+    if c == 1:
+        out = m[..., 0, :, :] @ L  # (..., n2, 3)
+        return np.swapaxes(out, -1, -2)
+    return np.stack([m[..., k, :, :] @ L[:, k] for k in range(3)], axis=-2)
+
+
+def cluster_incident(ct, light) -> tuple[np.ndarray, np.ndarray]:
+    """Per-cluster transferred-radiance vectors: mean (K, 3, n^2) and principal (K, P, 3, n^2), float32.
+
+    The weights' quantisation scales are folded into the principal ones, so a
+    vertex's M L is ``mean[k] + sum_j weights[v, j] * principal[k, j]`` with the
+    stored (possibly integer) weights.
+    """
+    c, n2 = _matrix_shape(ct)
+    L = np.asarray(light, dtype=np.float32)
+    if L.shape != (n2, 3):
+        raise ValueError(f"light: expected shape ({n2}, 3) for order {int(round(n2 ** 0.5))}, got {L.shape}")
+    k, p = ct.n_clusters, ct.n_components
+    mean = _times_light(ct.cluster_means().reshape(k, c, n2, n2), L, c)
+    basis = _times_light(ct.cluster_bases().reshape(k, p, c, n2, n2), L, c)
+    if ct.weight_scale is not None:
+        basis = basis * ct.weight_scale[:, :, None, None]
+    return mean.astype(np.float32), basis.astype(np.float32)
+
+
+def incident_radiance_compressed(ct, light) -> np.ndarray:
+    """M(x) L for every vertex (N, 3, n^2) float32, from the per-cluster products (no decompression)."""
+    mean, basis = cluster_incident(ct, light)
+    k, p = basis.shape[:2]
+    n2 = mean.shape[-1]
+    perm = ct.cluster_permutation()
+    counts = np.bincount(ct.labels, minlength=k)
+    starts = np.concatenate([[0], np.cumsum(counts)])
+    w = np.asarray(ct.weights, dtype=np.float32)[perm]
+    flat_basis = basis.reshape(k, p, 3 * n2)
+    out = np.empty((ct.n_vertices, 3 * n2), np.float32)
+    for c in np.flatnonzero(counts):
+        a, b = starts[c], starts[c + 1]
+        if p:
+            np.dot(w[a:b], flat_basis[c], out=out[a:b])
+            out[a:b] += mean[c].reshape(-1)
+        else:
+            out[a:b] = mean[c].reshape(-1)
+    res = np.empty_like(out)
+    res[perm] = out
+    return res.reshape(ct.n_vertices, 3, n2)
+
+
+def relight_compressed(ct, light, normals, positions, eye, material) -> np.ndarray:
+    """Exit radiance (N, 3) toward ``eye`` of compressed glossy matrices (equal, to float rounding, to
+    :func:`prtkit.render.glossy.relight_glossy` of ``ct.decompress()``)."""
+    return shade(incident_radiance_compressed(ct, light), normals, view_directions(positions, eye), material)

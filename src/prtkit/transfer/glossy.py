@@ -1,0 +1,343 @@
+"""Glossy PRT: per-vertex transfer matrices (Sloan, Kautz & Snyder 2002, section 6).
+
+A transfer matrix M(x) (n^2 x n^2) maps the distant light's SH vector L to
+the SH vector of the *transferred incident radiance* at x, L_in = M L, in the
+**global** frame (docs/glossy.md):
+
+* unshadowed:     M = I (the light itself arrives unchanged);
+* shadowed:       M_ij = integral_{S^2} V(x, w) y_i(w) y_j(w) dw, with V = 0
+                  below the tangent plane (Sloan: the surface blocks the lower
+                  hemisphere of an opaque object) and for occluded rays;
+* interreflected: M = M^0 + M^1 + ... + M^N, M^0 the shadowed matrix and
+                  M^b_ij(x) = integral_{occluded w} y_i(w) [b(h, -w)^T M^{b-1}(h)]_j dw
+                  where h is the hit point and b(h, v) the exit-radiance row of
+                  the hit surface toward the gathering vertex (view direction
+                  v = -w there): b_k = D_h/pi A_l y_k(n_h) + S_h a_l y_k(R_h(v)),
+                  i.e. the diffuse part exactly and the glossy lobe at the
+                  reflection of the actual gathering direction.
+
+Exit radiance from L_in (prtkit.render.glossy):
+
+    B(x, v) = D/pi sum_k A_l (M L)_k y_k(n) + S sum_k a_l (M L)_k y_k(R),  R = 2 (n.v) n - v
+
+with A_l the clamped-cosine Funk-Hecke factors and a_l those of the
+normalised Phong lobe ((e + 1) / 2 pi) max(cos, 0)^e (prtkit.sh.phong).
+
+Estimation: a shared stratified pattern per vertex (diffuse baker's
+Hammersley + concentric map, lifted to the *uniform* hemisphere because the
+matrix integrand carries no cosine), spun per vertex; the local-frame sums are
+one matrix product (V x R) @ (R x n^2(n^2+1)/2) and the move to the global
+frame is M = Q M_local Q^T with Q the SH rotation of the vertex frame.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from .. import sh
+from ..geometry.mesh import Mesh, combine
+from ..geometry.raycast import RayScene, default_threads, ray_epsilon
+from ..progress import progress
+from .diffuse import BakeOptions, BakeResult, _albedo, _run_blocks, _Tracer, hemisphere_pattern, vertex_frames
+
+#: SH orders a glossy bake accepts (order 5 = 625 floats per vertex per channel).
+GLOSSY_ORDERS = (3, 4, 5, 6)
+LOBES = ("phong", "blinn")
+GLOSSY_MODES = ("unshadowed", "shadowed", "interreflected")
+#: Rays per block of the direct pass and of a bounce (a bounce keeps an n^2 x n^2 outer product per hit).
+BLOCK_RAYS = 1 << 16
+BOUNCE_BLOCK_RAYS = 1 << 13
+MAX_EXPONENT = 1e5
+
+
+# --------------------------------------------------------------------------- material
+
+def _colour(value, name: str) -> tuple:
+    a = np.asarray(value, dtype=float).reshape(-1)
+    if a.size == 1:
+        a = np.repeat(a, 3)
+    if a.size != 3 or not np.all(np.isfinite(a)) or np.any(a < 0) or np.any(a > 1):
+        raise ValueError(f"{name}: expected 1 or 3 values in 0..1, got {value!r}")
+    return tuple(float(x) for x in a)
+
+
+def parse_lobe(text: str) -> tuple[str, float]:
+    """``"phong:EXPONENT"`` or ``"blinn:EXPONENT"`` -> (kind, exponent); ValueError naming --lobe."""
+    m = re.fullmatch(r"\s*([A-Za-z]+)\s*:\s*([^\s]+)\s*", text or "")
+    kind, exp = (m.group(1).lower(), m.group(2)) if m else (None, None)
+    try:
+        e = float(exp) if exp is not None else float("nan")
+    except ValueError:
+        e = float("nan")
+    if kind not in LOBES or not (0.0 <= e <= MAX_EXPONENT):
+        raise ValueError(f"--lobe: expected phong:EXPONENT or blinn:EXPONENT with EXPONENT in 0..{MAX_EXPONENT:g}, "
+                         f"got {text!r}")
+    return kind, e
+
+
+@dataclass(frozen=True)
+class GlossyMaterial:
+    """Diffuse + glossy material of a glossy bake (stored in the bake's ``meta["material"]``).
+
+    lobe "phong": the normalised lobe (e + 1)/(2 pi) max(R.w, 0)^e about the
+    reflected view direction R, integrating to 1 over the sphere.
+    lobe "blinn": Blinn-Phong (n.h)^e, approximated by the Phong lobe of
+    exponent e/4 about R (the half-angle relation; rotationally symmetric, so
+    it convolves band by band).  ``diffuse`` D and ``specular`` S are linear
+    RGB in 0..1 (D + S <= 1 conserves energy).
+    """
+
+    lobe: str = "phong"
+    exponent: float = 16.0
+    diffuse: tuple = (0.5, 0.5, 0.5)
+    specular: tuple = (0.5, 0.5, 0.5)
+
+    def __post_init__(self):
+        if self.lobe not in LOBES:
+            raise ValueError(f"lobe: expected one of {', '.join(LOBES)}, got {self.lobe!r}")
+        if not (0.0 <= float(self.exponent) <= MAX_EXPONENT):
+            raise ValueError(f"exponent: must be in 0..{MAX_EXPONENT:g}, got {self.exponent!r}")
+        object.__setattr__(self, "exponent", float(self.exponent))
+        object.__setattr__(self, "diffuse", _colour(self.diffuse, "diffuse"))
+        object.__setattr__(self, "specular", _colour(self.specular, "specular"))
+
+    @property
+    def phong_exponent(self) -> float:
+        return self.exponent if self.lobe == "phong" else self.exponent / 4.0
+
+    def lobe_factors(self, order: int) -> np.ndarray:
+        """Funk-Hecke factors a_l (order,) of the normalised lobe (a_0 = 1): alpha_l G*_l of the seed."""
+        return sh.phong(order, self.phong_exponent)
+
+    @staticmethod
+    def diffuse_factors(order: int) -> np.ndarray:
+        """A_l / pi (order,): the clamped cosine with the Lambertian 1/pi."""
+        return sh.clamped_cosine(order) / math.pi
+
+    def grey(self) -> "GlossyMaterial":
+        """Rec. 709 luminance of both colours (what a 1-channel bake's bounces use)."""
+        w = np.array([0.2126, 0.7152, 0.0722])
+        return GlossyMaterial(self.lobe, self.exponent, (float(np.dot(w, self.diffuse)),) * 3,
+                              (float(np.dot(w, self.specular)),) * 3)
+
+    def to_meta(self) -> dict:
+        return {"type": "glossy", "lobe": self.lobe, "exponent": self.exponent, "diffuse": list(self.diffuse),
+                "specular": list(self.specular), "phong_exponent": self.phong_exponent}
+
+    @classmethod
+    def from_meta(cls, meta) -> "GlossyMaterial":
+        if not isinstance(meta, dict) or meta.get("type") != "glossy":
+            raise ValueError(f"material: expected a glossy material block, got {meta!r}")
+        try:
+            return cls(str(meta["lobe"]), float(meta["exponent"]), meta["diffuse"], meta["specular"])
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"material: incomplete glossy material ({exc})") from None
+
+    @classmethod
+    def parse(cls, lobe: str = "phong:16", specular=0.5, diffuse=0.5) -> "GlossyMaterial":
+        kind, e = parse_lobe(lobe)
+        return cls(kind, e, diffuse if diffuse is not None else 0.5, specular if specular is not None else 0.5)
+
+
+# --------------------------------------------------------------------------- sampling
+
+def uniform_hemisphere_pattern(n: int, seed: int = 0) -> np.ndarray:
+    """``n`` uniformly distributed unit directions (n, 3) about +Y, stratified.
+
+    The diffuse baker's cosine pattern lifted to the uniform hemisphere by the
+    equal-area map y' = y^2, (x, z) * sqrt(1 + y^2) (both are lifts of the same
+    concentric-disk points, so the stratification carries over); each sample
+    has weight 2 pi / n.
+    """
+    d = hemisphere_pattern(n, seed)
+    y = d[:, 1]
+    s = np.sqrt(1.0 + y * y)
+    out = np.stack([d[:, 0] * s, y * y, d[:, 2] * s], axis=1)
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+def _sym_products(y: np.ndarray):
+    """y (R, n2) -> (R, n2(n2+1)/2) products y_i y_j for i <= j, and the triu indices."""
+    iu = np.triu_indices(y.shape[1])
+    return y[:, iu[0]] * y[:, iu[1]], iu
+
+
+def _unpack_sym(packed: np.ndarray, iu, n2: int) -> np.ndarray:
+    out = np.empty(packed.shape[:-1] + (n2, n2), packed.dtype)
+    out[..., iu[0], iu[1]] = packed
+    out[..., iu[1], iu[0]] = packed
+    return out
+
+
+def hemisphere_matrix(normals, order: int) -> np.ndarray:
+    """Closed-form-quality reference (N, n2, n2): integral over the hemisphere about n of y_i y_j
+    (the shadowed matrix of a convex object), by Gauss-Legendre quadrature in the +Y frame rotated to n."""
+    n2 = order * order
+    # Gauss-Legendre in cos(theta) on (0, 1) (exact for the polynomial integrand) x uniform azimuths.
+    x, w = np.polynomial.legendre.leggauss(4 * order + 16)
+    ct = 0.5 * (x + 1.0)
+    w = 0.5 * w
+    nphi = 4 * order + 16
+    phi = (np.arange(nphi) + 0.5) * 2 * math.pi / nphi
+    c, p = np.meshgrid(ct, phi, indexing="ij")
+    st = np.sqrt(1 - c * c)
+    d = np.stack([st * np.sin(p), c, st * np.cos(p)], -1).reshape(-1, 3)
+    wt = np.repeat(w, nphi) * 2 * math.pi / nphi
+    y = sh.eval_basis(d, order)
+    up = (y * wt[:, None]).T @ y  # (n2, n2) about +Y
+    nrm = np.asarray(normals, dtype=float).reshape(-1, 3)
+    alpha, beta, gamma = vertex_frames(nrm, 0)
+    rot = sh.rotation_matrix(sh.euler_yxy_matrix(alpha, beta, np.zeros_like(gamma)), order)
+    return rot @ up[None] @ np.swapaxes(rot, 1, 2)
+
+
+# --------------------------------------------------------------------------- baking
+
+class _GlossyTracer(_Tracer):
+    def front_hits(self, lo, hi):
+        """Visibility (vb, R) and the front hits: (owner vertex, pattern index, prim, u, v, direction)."""
+        o, d = self.rays(lo, hi)
+        prim, u, v, _ = self.scene._intersect(o, d, np.full(len(o), self.tfar, np.float32))
+        hit = prim >= 0
+        vis = (~hit).reshape(hi - lo, self.R)
+        idx = np.flatnonzero(hit)
+        p = prim[idx]
+        front = np.einsum("ij,ij->i", self.scene.face_normal[p], d[idx]) < 0
+        idx, p = idx[front], p[front]
+        return vis, (idx // self.R + lo, idx % self.R, p, u[idx], v[idx], d[idx].astype(np.float64))
+
+
+def _blocks(n_vertices: int, rays: int, block_rays: int):
+    per = max(1, block_rays // rays)
+    return [(lo, min(lo + per, n_vertices)) for lo in range(0, n_vertices, per)]
+
+
+def check_glossy_order(order) -> int:
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order not in GLOSSY_ORDERS:
+        raise ValueError(f"order: a glossy bake needs an SH order in {GLOSSY_ORDERS[0]}..{GLOSSY_ORDERS[-1]}, "
+                         f"got {order!r}")
+    return int(order)
+
+
+def bake_glossy(mesh: Mesh, material: GlossyMaterial, options: BakeOptions | None = None, *,
+                blockers: list[Mesh] = ()) -> BakeResult:
+    """Bake glossy transfer matrices for every vertex of ``mesh``.
+
+    Returns a :class:`~prtkit.transfer.BakeResult` with transfer
+    (V, C, order**2, order**2) float32 in the global frame (C = options.channels;
+    the matrices are colourless except for the interreflected bounces, which
+    use the material's colours, their luminance for C = 1).  ``blockers``
+    occlude and, in interreflected mode, reflect diffusely with their own
+    albedo (vertex/material colour, else 1) and no gloss.
+    """
+    opt = (options or BakeOptions(order=5)).check()
+    check_glossy_order(opt.order)
+    if opt.mode not in GLOSSY_MODES:
+        raise ValueError(f"mode: a glossy bake takes one of {', '.join(GLOSSY_MODES)}, got {opt.mode!r}")
+    if not isinstance(material, GlossyMaterial):
+        raise ValueError(f"material: expected a GlossyMaterial, got {type(material).__name__}")
+    with threadpool_limits(1, user_api="blas"):
+        return _bake_glossy(mesh, material, opt, list(blockers))
+
+
+def _bake_glossy(mesh, material, opt, blockers) -> BakeResult:
+    order, n2, C = opt.order, opt.order ** 2, opt.channels
+    threads = opt.threads or default_threads()
+    V = mesh.n_vertices
+    stats = {"vertices": V, "faces": mesh.n_faces, "threads": threads}
+    sets: dict[str, np.ndarray] = {}
+    eye = np.broadcast_to(np.eye(n2, dtype=np.float32), (V, C, n2, n2))
+    sets["unshadowed"] = eye
+    if opt.mode == "unshadowed":
+        return BakeResult(eye, sets, opt, stats)
+
+    all_meshes = [mesh] + blockers
+    positions, faces, _ = combine(all_meshes)
+    normals = np.vstack([m.normals for m in all_meshes])
+    scene = RayScene(positions, faces)
+    bouncing = opt.mode == "interreflected" and opt.bounces > 0
+    n_trace = positions.shape[0] if bouncing else V
+    eps = ray_epsilon(float(np.linalg.norm(positions.max(0) - positions.min(0))))
+    alpha, beta, gamma = vertex_frames(normals[:n_trace], opt.seed)
+    frames = sh.euler_yxy_matrix(alpha, beta, gamma)
+    pattern = uniform_hemisphere_pattern(opt.rays, opt.seed)
+    y_local = sh.eval_basis(pattern, order)
+    prods, iu = _sym_products(y_local)
+    prods = prods.astype(np.float32)
+    weight = 2.0 * math.pi / opt.rays
+    tracer = _GlossyTracer(scene, positions[:n_trace], normals[:n_trace], frames, pattern, eps, opt.max_distance)
+    stats.update(rays_per_vertex=opt.rays, ray_epsilon=eps, traced_vertices=n_trace)
+
+    def shadow_block(lo, hi):
+        vis = tracer.visibility(lo, hi)
+        local = _unpack_sym((vis.astype(np.float32) @ prods).astype(np.float64) * weight, iu, n2)
+        q = sh.rotation_matrix(frames[lo:hi], order)
+        return (q @ local @ np.swapaxes(q, 1, 2)).astype(np.float32)
+
+    blocks = _blocks(n_trace, opt.rays, BLOCK_RAYS)
+    with progress(n_trace * opt.rays, "shadow rays", unit="ray", quiet=opt.quiet) as bar:
+        direct = np.concatenate(_run_blocks(shadow_block, blocks, threads, bar, opt.rays))  # (n_trace, n2, n2)
+    direct = np.ascontiguousarray(np.broadcast_to(direct[:, None], (n_trace, C, n2, n2)))
+    sets["shadowed"] = direct[:V]
+    if not bouncing:
+        if opt.mode == "interreflected":
+            sets["interreflected"] = sets["shadowed"]
+        return BakeResult(sets[opt.mode], sets, opt, stats)
+
+    # Per-vertex materials of everything traced: the mesh's own, blockers diffuse-only.
+    mat = material if C == 3 else material.grey()
+    dif = [np.tile(np.asarray(mat.diffuse)[:C], (V, 1))]
+    spec = [np.tile(np.asarray(mat.specular)[:C], (V, 1))]
+    for b in blockers:
+        dif.append(_albedo(b, C, None))
+        spec.append(np.zeros((b.n_vertices, C)))
+    dif, spec = np.vstack(dif), np.vstack(spec)
+    l_of_k = sh.bands(order)
+    fd = GlossyMaterial.diffuse_factors(order)[l_of_k]
+    fs = mat.lobe_factors(order)[l_of_k]
+    total = direct.astype(np.float32).copy()
+    prev = direct
+    bblocks = _blocks(n_trace, opt.rays, BOUNCE_BLOCK_RAYS)
+    for b in range(1, opt.bounces + 1):
+        def bounce_block(lo, hi, prev=prev):
+            _, (owner, _r, prim, u, v, d) = tracer.front_hits(lo, hi)
+            acc = np.zeros((hi - lo, C, n2, n2), np.float32)
+            if not len(owner):
+                return acc
+            f = faces[prim]
+            w = np.stack([1 - u - v, u, v], 1).astype(np.float64)  # (h, 3)
+            nh = np.einsum("hk,hkx->hx", w, normals[f])
+            nh /= np.maximum(np.linalg.norm(nh, axis=1, keepdims=True), 1e-30)
+            view = -d  # toward the gathering vertex
+            refl = 2.0 * np.einsum("hx,hx->h", nh, view)[:, None] * nh - view
+            refl /= np.maximum(np.linalg.norm(refl, axis=1, keepdims=True), 1e-30)
+            yn, yr = sh.eval_basis(nh, order), sh.eval_basis(refl, order)
+            dh = np.einsum("hk,hkc->hc", w, dif[f])
+            sph = np.einsum("hk,hkc->hc", w, spec[f])
+            row = (dh[:, :, None] * (fd * yn)[:, None, :] + sph[:, :, None] * (fs * yr)[:, None, :])  # (h, C, n2)
+            row = row.astype(np.float32)
+            out = np.zeros((len(owner), C, n2), np.float32)
+            for k in range(3):
+                out += w[:, k, None, None].astype(np.float32) * np.matmul(row[:, :, None, :],
+                                                                          prev[f[:, k]])[:, :, 0, :]
+            yd = sh.eval_basis(d, order).astype(np.float32)  # global y_i(w) of the gathering direction
+            outer = yd[:, None, :, None] * out[:, :, None, :]  # (h, C, n2, n2)
+            starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+            acc[owner[starts] - lo] = np.add.reduceat(outer, starts, axis=0)
+            return acc * np.float32(weight)
+
+        with progress(n_trace * opt.rays, f"bounce {b}", unit="ray", quiet=opt.quiet) as bar:
+            prev = np.concatenate(_run_blocks(bounce_block, bblocks, threads, bar, opt.rays))
+        total += prev
+    sets["interreflected"] = total[:V]
+    stats["bounces"] = opt.bounces
+    return BakeResult(sets["interreflected"], sets, opt, stats)
+
+
+__all__ = ["GLOSSY_ORDERS", "LOBES", "GlossyMaterial", "bake_glossy", "check_glossy_order", "hemisphere_matrix",
+           "parse_lobe", "uniform_hemisphere_pattern"]
