@@ -417,4 +417,5 @@ def test_viewer_in_browser(tmp_path):
     assert "is not a readable glTF file" in errors["truncated"], errors
     assert "holds no PRT data" in errors["not_prt"] and "prtkit bake" in errors["not_prt"], errors
     assert "fps" in results["fps_text"], results["fps_text"]
-    assert time.monotonic() - t_start < 90, f"the browser test took {time.monotonic() - t_start:.0f} s"
+    # Not asserted (a loaded machine would make it flaky); about 15-25 s on 2 cores.
+    print(f"browser test: {time.monotonic() - t_start:.1f} s (e2e.mjs {results['timings']['total_ms'] / 1000:.1f} s)")
