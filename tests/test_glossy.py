@@ -383,9 +383,17 @@ def _light(order):
     return resolve_light(ROOT / "assets" / "hdri" / "lebombo_512.exr", order)
 
 
+def test_lobe_factors():
+    for e in (3, 65, 300):
+        np.testing.assert_allclose(GlossyMaterial("phong", e).lobe_factors(6), sh.phong(6, e), atol=1e-10)
+    np.testing.assert_allclose(GlossyMaterial("blinn", 40).lobe_factors(5), sh.phong(5, 10), atol=1e-12)
+    mirror = GlossyMaterial("phong", 1e6).lobe_factors(6)  # fast (no e/2-node rule), and a delta: a_l -> 1
+    np.testing.assert_allclose(mirror, 1.0, atol=1e-4)
+
+
 def test_parse_lobe():
     assert parse_lobe("phong:32") == ("phong", 32.0) and parse_lobe("Blinn:7.5") == ("blinn", 7.5)
-    for bad in ("phong", "phong:", "phong:-1", "ward:3", "phong:nan", "phong:1e9", ""):
+    for bad in ("phong", "phong:", "phong:-1", "ward:3", "phong:nan", "phong:1e9", "phong:inf", ""):
         with pytest.raises(ValueError, match="--lobe"):
             parse_lobe(bad)
 

@@ -52,7 +52,7 @@ GLOSSY_MODES = ("unshadowed", "shadowed", "interreflected")
 #: Rays per block of the direct pass and of a bounce (a bounce keeps an n^2 x n^2 outer product per hit).
 BLOCK_RAYS = 1 << 16
 BOUNCE_BLOCK_RAYS = 1 << 13
-MAX_EXPONENT = 1e5
+MAX_EXPONENT = 1e6
 
 
 # --------------------------------------------------------------------------- material
@@ -112,7 +112,13 @@ class GlossyMaterial:
 
     def lobe_factors(self, order: int) -> np.ndarray:
         """Funk-Hecke factors a_l (order,) of the normalised lobe (a_0 = 1): alpha_l G*_l of the seed."""
-        return sh.phong(order, self.phong_exponent)
+        e = self.phong_exponent
+        if e <= 64:
+            return sh.phong(order, e)
+        # Sharp lobes: t^e is below 1e-17 for t < exp(-40/e), so integrate only there (sh.phong's exact rule
+        # would need e/2 Gauss-Legendre nodes).
+        return sh.funk_hecke(lambda t: (e + 1.0) / (2.0 * math.pi) * t ** e, order,
+                             support=(math.exp(-40.0 / e), 1.0), n_points=256)
 
     @staticmethod
     def diffuse_factors(order: int) -> np.ndarray:
