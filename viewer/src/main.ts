@@ -239,6 +239,11 @@ async function loadBake(url: string): Promise<Bake> {
   if (!Number.isInteger(order) || order < 1 || order > 32) throw bad(`order ${JSON.stringify(meta.order)} is not an integer in 1..32`);
   if (channels !== 1 && channels !== 3) throw bad(`channels ${JSON.stringify(meta.channels)} must be 1 or 3`);
   if (!meta.sets || typeof meta.sets !== "object" || !Object.keys(meta.sets).length) throw bad("sets is missing or empty");
+  const material = (meta.meta as { material?: { type?: string } } | undefined)?.material;
+  if (material?.type === "glossy") {
+    throw new ViewerError(`${name} is a glossy bake`,
+      `It holds transfer matrices (docs/glossy.md), which this viewer does not shade yet: it draws diffuse bakes (transfer vectors). Use prtkit render for it, or bake with the default diffuse material.`);
+  }
   if (!mesh) throw bad("no mesh");
   const m = mesh as THREE.Mesh;
   const geom = m.geometry as THREE.BufferGeometry;
