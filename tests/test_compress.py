@@ -162,3 +162,14 @@ def test_cluster_order_relight_is_a_permutation(rng):
     ct = compress_transfer(b.transfer, 6, 2)
     assert np.allclose(ct.relight(L, cluster_order=True), ct.relight(L)[ct.cluster_permutation()])
     assert np.all(np.diff(ct.labels[ct.cluster_permutation()]) >= 0)
+
+
+def test_compress_cli_glossy_matrices(tmp_path, capsys):
+    assert main(["bake", "assets/meshes/bunny.ply", "--material", "glossy", "--order", "3", "--rays", "8", "--quiet",
+                 "-o", str(tmp_path / "g.npz")]) == 0
+    capsys.readouterr()
+    assert main(["compress", str(tmp_path / "g.npz"), "-o", str(tmp_path / "gs.npz"), "--clusters", "4", "--pca", "2",
+                 "--iterations", "2"]) == 0
+    assert "RMS" in capsys.readouterr().err
+    small = load_bake(tmp_path / "gs.npz")
+    assert small.compressed is not None and small.transfer.shape[2:] == (9, 9)

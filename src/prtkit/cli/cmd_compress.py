@@ -57,7 +57,12 @@ def run(args) -> int:
     small.sets = {bake.mode: small.transfer}
     save_bake(out, small)
     if not args.quiet:
-        err = radiance_error(bake.transfer, ct, test_lights(bake.order))
+        glossy = None
+        if bake.transfer.ndim == 4:
+            from ..render.glossy import material_of
+
+            glossy = (bake.normals, bake.positions, material_of(bake))
+        err = radiance_error(bake.transfer, ct, test_lights(bake.order, rotations=2 if glossy else 4), glossy)
         raw = bake.transfer.astype(np.float32).nbytes
         c = bake.channels
         print(f"compressed {bake.n_vertices} vertices x {d} values: K={ct.n_clusters} clusters, M={ct.n_components} "
@@ -67,7 +72,8 @@ def run(args) -> int:
         print(f"  exit radiance error over {err['lights']} test lights (bundled HDRIs, random rotations): "
               f"RMS {100 * err['rms_rel']:.2f}%, worst {100 * err['worst_rel']:.1f}% of the mean radiance",
               file=sys.stderr)
-        print(f"  relight cost per vertex: {ct.n_components} multiply-adds per colour (uncompressed: "
-              f"{bake.order ** 2}{' per channel' if c == 3 else ''})", file=sys.stderr)
+        dense = bake.order ** 2 * (bake.order ** 2 if glossy else 1)
+        print(f"  relight cost per vertex: {ct.n_components} multiply-adds per {'coefficient' if glossy else 'colour'} "
+              f"(uncompressed: {dense}{' per channel' if c == 3 else ''})", file=sys.stderr)
         print(f"wrote {out}", file=sys.stderr)
     return 0

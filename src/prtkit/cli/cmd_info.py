@@ -35,7 +35,9 @@ def describe(path) -> dict:
             "order": b.order, "coefficients": b.order ** 2, "channels": b.channels, "mode": b.mode,
             "sets": {k: list(v.shape) for k, v in b.sets.items()}, "convention": b.convention,
             "transfer_bytes": int(sum(v.nbytes for v in b.sets.values())),
-            "mean_dc": float(t[:, :, 0].mean()), **{k: v for k, v in b.meta.items()},
+            **({"mean_dc": float(t[:, :, 0].mean())} if t.ndim == 3 else
+               {"transfer": "matrices (order**2 x order**2 per channel)", "mean_trace": float(
+                   np.trace(t, axis1=2, axis2=3).mean())}), **{k: v for k, v in b.meta.items()},
             **({"compressed_bytes": b.compressed.nbytes(),
                 "compression_ratio": round(t.astype(np.float32).nbytes / b.compressed.nbytes(), 2)}
                if b.compressed is not None else {})}

@@ -27,8 +27,11 @@ def test_lights(order: int, rotations: int = 4, seed: int = 0, hdri_dir=None) ->
     return out
 
 
-def radiance_error(reference_transfer, compressed, lights) -> dict:
+def radiance_error(reference_transfer, compressed, lights, glossy=None) -> dict:
     """RMS and worst error of exit radiance, relative to the mean exit radiance, over ``lights``.
+
+    For glossy transfer matrices pass ``glossy=(normals, positions, material)``: the radiance is
+    compared toward three eye points around the mesh.
 
     rms_rel = sqrt(mean |B - B_ref|^2) / mean(B_ref); worst_rel = max |B - B_ref| / mean(B_ref),
     each over all vertices, colours and lights (relative to the mean, not per vertex, so dark
@@ -38,11 +41,24 @@ def radiance_error(reference_transfer, compressed, lights) -> dict:
 
     sq, worst, mean = [], [], []
     for _, L in lights:
-        ref = relight(reference_transfer, L)
-        got = compressed.relight(L)
-        d = got - ref
-        sq.append(np.mean(d * d))
-        worst.append(np.max(np.abs(d)))
-        mean.append(np.mean(np.abs(ref)))
+        if glossy is None:
+            ref, got = relight(reference_transfer, L), compressed.relight(L)
+            pairs = [(ref, got)]
+        else:
+            # Matrices: exit radiance is view dependent; compare toward a few eye points around the mesh.
+            from ..compress.matrix import relight_compressed
+            from ..render.glossy import relight_glossy
+
+            normals, positions, material = glossy
+            centre = positions.mean(0)
+            radius = 3 * float(np.linalg.norm(positions - centre, axis=1).max())
+            eyes = [centre + radius * np.array(e) for e in ((0, 0.3, 1), (1, 0.3, 0), (-0.6, 0.5, -0.6))]
+            pairs = [(relight_glossy(reference_transfer, L, normals, positions, e, material),
+                      relight_compressed(compressed, L, normals, positions, e, material)) for e in eyes]
+        for ref, got in pairs:
+            d = got - ref
+            sq.append(np.mean(d * d))
+            worst.append(np.max(np.abs(d)))
+            mean.append(np.mean(np.abs(ref)))
     m = float(np.mean(mean))
     return {"rms_rel": float(np.sqrt(np.mean(sq)) / m), "worst_rel": float(np.max(worst) / m), "lights": len(lights)}
