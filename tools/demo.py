@@ -81,6 +81,14 @@ def main() -> int:
                "-o", out / "bunny_translucent.png", "-q"])
     written.append(("diffuse | marble (subsurface) bunny under a back light", out / "bunny_translucent.png"))
 
+    # 7. Glossy PRT: transfer matrices, view-dependent shading, turntable.
+    run(prt + ["bake", bunny, "-o", out / "bunny_glossy.npz", "--material", "glossy", "--lobe", "phong:16",
+               "--specular", "0.5", "--diffuse", "0.4", "--order", "5", "--rays", "64", "--quiet"])
+    run(prt + ["render", out / "bunny_glossy.npz", "--light", ROOT / "assets" / "hdri" / "venice_sunset_512.exr",
+               "--exposure=-1", "--size", "320x320", "--turntable", "24", "-o", out / "bunny_glossy_turntable.gif",
+               "-q"])
+    written.append(("glossy bunny (order-5 transfer matrices), turntable", out / "bunny_glossy_turntable.gif"))
+
     print("\nprtkit demo finished. Outputs:")
     for what, p in written:
         print(f"  {what}: {p}")
