@@ -173,3 +173,58 @@ def test_compress_cli_glossy_matrices(tmp_path, capsys):
     assert "RMS" in capsys.readouterr().err
     small = load_bake(tmp_path / "gs.npz")
     assert small.compressed is not None and small.transfer.shape[2:] == (9, 9)
+
+
+@pytest.mark.parametrize("bits", [32, 8])
+def test_gl_render_from_compressed_form_equals_decompressed(rng, bits):
+    # The vertex shader's M multiply-adds on the compressed data give the same image as the dense
+    # shader on the decompressed transfer (linear output, no MSAA, so pixels compare exactly).
+    from prtkit.render.cpca_gl import CpcaPrtMesh
+    from prtkit.render.gl import OffscreenRenderer, orbit_camera
+
+    b = sample_bake(rng)
+    ct = compress_transfer(b.transfer, 8, 3, bits=bits)
+    L = rng.normal(size=(9, 3)) * 0.3
+    L[0] += 2.0
+    with OffscreenRenderer(96, 96, samples=0) as r:
+        cam = orbit_camera(b.positions, 96, 96)
+        got = r.render(CpcaPrtMesh(r, b.positions, b.faces, ct), L, cam, linear=True, background=(0, 0, 0))
+        ref = r.render(r.mesh(b.positions, b.faces, ct.decompress()), L, cam, linear=True, background=(0, 0, 0))
+    assert np.abs(ref).max() > 0.1
+    assert np.max(np.abs(got - ref)) < 1e-4 * np.abs(ref).max() + 1e-5
+
+
+def test_render_cli_uses_compressed_form(tmp_path, capsys, monkeypatch):
+    import prtkit.render.cpca_gl as cg
+
+    calls = []
+    orig = cg.CpcaPrtMesh.__init__
+    monkeypatch.setattr(cg.CpcaPrtMesh, "__init__", lambda self, *a, **k: (calls.append(1), orig(self, *a, **k))[1])
+    assert main(["bake", "assets/meshes/bunny.ply", "-o", str(tmp_path / "b.npz"), "--rays", "8", "--order", "3",
+                 "--quiet"]) == 0
+    assert main(["compress", str(tmp_path / "b.npz"), "-o", str(tmp_path / "s.npz"), "--clusters", "8", "--pca", "2",
+                 "--quiet"]) == 0
+    assert main(["render", str(tmp_path / "s.npz"), "--light", "assets/hdri/lebombo_512.exr", "--size", "64x64",
+                 "-o", str(tmp_path / "s.png"), "-q"]) == 0
+    assert calls and (tmp_path / "s.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("bits", [32, 16, 8])
+def test_compressed_glb_round_trip(tmp_path, rng, bits):
+    b = sample_bake(rng)
+    ct = compress_transfer(b.transfer, 5, 3, bits=bits)
+    b.compressed, b.transfer = ct, ct.decompress()
+    b.sets = {b.mode: b.transfer}
+    save_bake(tmp_path / "c.glb", b)
+    r = load_bake(tmp_path / "c.glb")
+    assert r.compressed is not None and r.compressed.bits == bits
+    assert np.array_equal(r.compressed.weights, ct.weights) and r.compressed.weights.dtype == ct.weights.dtype
+    assert np.array_equal(r.compressed.labels, ct.labels) and np.array_equal(r.compressed.bases, ct.bases)
+    L = rng.normal(size=(9, 3))
+    assert np.allclose(r.compressed.relight(L), ct.relight(L), atol=1e-6)
+    # Stored in the file's own precision: 8-bit data makes a smaller file than 32-bit.
+    if bits == 8:
+        ct32 = compress_transfer(b.transfer, 5, 3, bits=32)
+        b.compressed = ct32
+        save_bake(tmp_path / "c32.glb", b)
+        assert (tmp_path / "c.glb").stat().st_size < (tmp_path / "c32.glb").stat().st_size

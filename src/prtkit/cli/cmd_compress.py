@@ -17,7 +17,7 @@ def register(sub) -> None:
                        description="Compress BAKED with CPCA: K clusters, each a mean and M principal vectors. "
                                    "--clusters 1 is plain PCA, --pca 0 is VQ (k-means).")
     p.add_argument("baked", metavar="BAKED")
-    p.add_argument("-o", "--output", required=True, metavar="SMALL.npz")
+    p.add_argument("-o", "--output", required=True, metavar="SMALL.npz|SMALL.glb")
     p.add_argument("--clusters", type=positive_int("--clusters", 1), default=64, help="K (default 64)")
     p.add_argument("--pca", type=positive_int("--pca", 0), default=8, help="M principal vectors per cluster (default 8)")
     p.add_argument("--bits", type=int, choices=[8, 16, 32], default=16, help="storage precision (default 16)")
@@ -34,9 +34,8 @@ def run(args) -> int:
     from ..io.bakefile import Bake, load_bake, save_bake
 
     out = Path(args.output)
-    if out.suffix.lower() != ".npz":
-        raise PrtkitError(f"{out}: compressed bakes are written as .npz (glTF output of compressed "
-                          "transfer is not implemented yet)")
+    if out.suffix.lower() not in (".npz", ".glb"):
+        raise PrtkitError(f"{out}: unknown output format {out.suffix!r} (use .npz or .glb)")
     check_writable(out)
     bake = load_bake(args.baked)
     if bake.compressed is not None:

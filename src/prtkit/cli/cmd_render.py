@@ -122,6 +122,11 @@ def _upload(renderer, bake, transfer):
         from ..render.glossy import GlossyPrtMesh, material_of
 
         return GlossyPrtMesh(renderer, bake.positions, bake.normals, bake.faces, transfer, material_of(bake))
+    if bake.compressed is not None and transfer is bake.transfer:
+        # A CPCA file renders from its compressed form: M multiply-adds per vertex (docs/compression.md).
+        from ..render.cpca_gl import CpcaPrtMesh
+
+        return CpcaPrtMesh(renderer, bake.positions, bake.faces, bake.compressed)
     return renderer.mesh(bake.positions, bake.faces, transfer)
 
 

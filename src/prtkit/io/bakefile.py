@@ -260,7 +260,10 @@ def save_glb(path, bake: Bake, colors: np.ndarray | None = None) -> None:
     if colors is not None:
         attrs["COLOR_0"] = add(np.clip(colors, 0, 1).astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER)
     sets_meta = {}
-    for name in [bake.mode] + [s for s in bake.sets if s != bake.mode]:
+    compression = None
+    if bake.compressed is not None:
+        compression = _glb_add_cpca(bake.compressed, add, attrs, g)
+    for name in ([] if compression else [bake.mode]) + [s for s in bake.sets if s != bake.mode]:
         packed = _pack_vec4(bake.transfer_set(name))
         names = _attr_names(None if name == bake.mode else name, packed.shape[1] // 4)
         for i, an in enumerate(names):
@@ -275,6 +278,8 @@ def save_glb(path, bake: Bake, colors: np.ndarray | None = None) -> None:
                   "per vertex: channel-major, then SH index k=l(l+1)+m, packed 4 per VEC4 attribute, zero padded",
         "meta": bake.meta,
     }}
+    if compression:
+        extras["prtkit"]["compression"] = compression
     gltf = g.GLTF2(
         asset=g.Asset(version="2.0", generator="prtkit"),
         scene=0, scenes=[g.Scene(nodes=[0])], nodes=[g.Node(mesh=0, name="prtkit")],
@@ -308,7 +313,9 @@ def load_glb(path) -> Bake:
     if not info:
         raise InputError(p, "not a prtkit bake (no extras.prtkit block on its mesh)")
     try:
-        order, channels, mode, sets_meta = int(info["order"]), int(info["channels"]), str(info["mode"]), info["sets"]
+        # pygltflib drops empty dicts on writing, so a compressed bake with no extra sets has no "sets".
+        order, channels, mode = int(info["order"]), int(info["channels"]), str(info["mode"])
+        sets_meta = info.get("sets") or {}
     except (KeyError, TypeError, ValueError):
         raise InputError(p, "extras.prtkit is incomplete (needs order, channels, mode, sets)") from None
     prim = mesh.primitives[0]
@@ -325,6 +332,10 @@ def load_glb(path) -> Bake:
     per = n2 * n2 if isinstance(meta.get("material"), dict) and meta["material"].get("type") == "glossy" else n2
     shape = (channels, n2, n2) if per != n2 else (channels, n2)
     sets = {}
+    compressed = None
+    if isinstance(info.get("compression"), dict):
+        compressed = _glb_read_cpca(info["compression"], gltf, p, cache, raw_attrs, len(pos))
+        sets[mode] = compressed.decompress()
     for name, names in sets_meta.items():
         cols = []
         for an in names:
@@ -341,8 +352,63 @@ def load_glb(path) -> Bake:
     if nrm is None:
         from ..geometry.mesh import angle_weighted_normals
         nrm = angle_weighted_normals(pos, faces)
-    bake = Bake(pos, nrm, faces, sets[mode], order, mode, sets, meta, str(info.get("convention", "unknown")))
+    bake = Bake(pos, nrm, faces, sets[mode], order, mode, sets, meta, str(info.get("convention", "unknown")),
+                compressed)
     return validate(bake, p)
+
+
+_GLB_INT = {np.dtype(np.int8): 5120, np.dtype(np.int16): 5122, np.dtype(np.float32): 5126}
+
+
+def _glb_add_cpca(ct, add, attrs, g) -> dict:
+    """Write CPCA data into a glb: per-vertex attributes and cluster tables (docs/compression.md)."""
+    m = ct.n_components
+    attrs["_PRTCLUSTER"] = add(ct.labels.astype(np.float32).reshape(-1, 1), "SCALAR", g.FLOAT, g.ARRAY_BUFFER)
+    w = ct.weights
+    pad = (-m) % 4
+    if pad:
+        w = np.hstack([w, np.zeros((len(w), pad), w.dtype)])
+    ctype = _GLB_INT[w.dtype]
+    names = []
+    for i in range(w.shape[1] // 4):
+        names.append(f"_PRTW{i}")
+        attrs[names[-1]] = add(np.ascontiguousarray(w[:, 4 * i:4 * i + 4]), "VEC4", ctype, g.ARRAY_BUFFER)
+    out = {"method": "cpca", "clusters": ct.n_clusters, "pca": m, "bits": ct.bits, "shape": list(ct.shape),
+           "cluster_attribute": "_PRTCLUSTER", "weight_attributes": names,
+           "layout": "means (K*D) and bases (K*M*D) as SCALAR accessors, row-major; value = stored * scale"}
+    for key in ("means", "bases"):
+        a = getattr(ct, key)
+        out[key] = add(np.ascontiguousarray(a.reshape(-1, 1)), "SCALAR", _GLB_INT[a.dtype], None)
+    for key in ("weight_scale", "mean_scale", "basis_scale"):
+        a = getattr(ct, key)
+        if a is not None:
+            out[key] = add(np.ascontiguousarray(a.astype(np.float32).reshape(-1, 1)), "SCALAR", g.FLOAT, None)
+    return out
+
+
+def _glb_read_cpca(info: dict, gltf, p, cache, raw_attrs, n_vertices):
+    from ..compress.cpca import CompressedTransfer, validate_compressed
+    from ..geometry.mesh import _read_accessor
+
+    try:
+        k, m, bits, shape = int(info["clusters"]), int(info["pca"]), int(info["bits"]), tuple(info["shape"])
+        d = int(np.prod(shape))
+        labels = _read_accessor(gltf, p, raw_attrs[info["cluster_attribute"]], cache)
+        cols = [np.atleast_2d(_read_accessor(gltf, p, raw_attrs[a], cache)) for a in info["weight_attributes"]]
+        dtype = np.float32 if bits == 32 else (np.int8 if bits == 8 else np.int16)
+        weights = (np.hstack(cols)[:, :m] if cols else np.zeros((n_vertices, 0))).astype(dtype)
+        means = _read_accessor(gltf, p, info["means"], cache).reshape(k, d).astype(dtype)
+        bases = _read_accessor(gltf, p, info["bases"], cache).reshape(k, m, d).astype(dtype)
+        scales = {key: _read_accessor(gltf, p, info[key], cache).astype(np.float32)
+                  for key in ("weight_scale", "mean_scale", "basis_scale") if key in info}
+        if "weight_scale" in scales:
+            scales["weight_scale"] = scales["weight_scale"].reshape(k, m)
+    except (KeyError, ValueError, TypeError, IndexError) as exc:
+        raise InputError(p, f"compressed transfer block is incomplete or inconsistent ({type(exc).__name__})") from None
+    if np.any(labels != np.round(labels)):
+        raise InputError(p, "cluster attribute holds non-integer values")
+    ct = CompressedTransfer(np.round(labels).astype(np.int64), weights, means, bases, shape, bits, **scales)
+    return validate_compressed(ct, p)
 
 
 # ---------------------------------------------------------------------------
