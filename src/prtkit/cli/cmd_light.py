@@ -37,11 +37,11 @@ def register(subparsers) -> None:
                    help=f"SH order 1..{projection.MAX_LIGHT_ORDER} (N bands, N^2 coefficients; default 3)")
     p.add_argument("--layout", choices=envmap.LAYOUTS, default="auto",
                    help="layout of INPUT (default: from the aspect ratio)")
-    p.add_argument("--rotate", metavar="Y,P,R", help="rotate the light: yaw,pitch,roll degrees (R = Ry Rx Rz); write --rotate=-90,0,0 for negatives")
+    p.add_argument("--rotate", metavar="Y,P,R", help="rotate the light: yaw,pitch,roll degrees (R = Ry Rx Rz)")
     p.add_argument("--window", metavar="KIND[:WIDTH]",
                    help="band window against ringing: hanning, lanczos or none, width in bands (default: order)")
     p.add_argument("--exposure", type=float, default=0.0, metavar="EV", help="scale the light by 2^EV")
-    p.add_argument("--sun", metavar="X,Y,Z", help="add a directional light toward X,Y,Z (glTF frame, +Y up; --sun=-1,1,0 for negatives)")
+    p.add_argument("--sun", metavar="X,Y,Z", help="add a directional light toward X,Y,Z (glTF frame, +Y up)")
     p.add_argument("--intensity", metavar="I|R,G,B",
                    help="sun intensity: white diffuse facing it reflects I (default 1)")
     p.add_argument("--sun-radius", type=float, metavar="DEG",

@@ -21,8 +21,7 @@ def register(sub) -> None:
     p = sub.add_parser(
         "render", help="offscreen image of a bake under a light (GPU or Mesa llvmpipe)",
         description="Render BAKED (or several bakes with --compare) under an SH light or environment map "
-                    "with the vertex-shader dot product T . L; headless EGL through moderngl.  Negative "
-                    "values need '=': --camera=-30,10,3.")
+                    "with the vertex-shader dot product T . L; headless EGL through moderngl.")
     p.add_argument("baked", nargs="?", metavar="BAKED", help="a .npz or .glb written by prtkit bake")
     p.add_argument("--compare", nargs="+", metavar="BAKE[:SET]",
                    help="render several bakes (or BAKE:SET for one of a bake's transfer sets) side by side, "
