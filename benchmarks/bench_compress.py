@@ -15,12 +15,16 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _best(fn, repeats=7):
-    best = np.inf
+def _best_interleaved(fns, repeats=9):
+    """Best time of each function, calls alternated so machine noise hits all alike (one warm-up each)."""
+    for f in fns:
+        f()
+    best = [np.inf] * len(fns)
     for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
+        for i, f in enumerate(fns):
+            t = time.perf_counter()
+            f()
+            best[i] = min(best[i], time.perf_counter() - t)
     return best
 
 
@@ -43,10 +47,9 @@ def run() -> dict:
                 reps = int(np.ceil(len(tt) / len(t)))
                 ct.labels = np.tile(ct.labels, reps)[:len(tt)]
                 ct.weights = np.tile(ct.weights, (reps, 1))[:len(tt)]
-            full = _best(lambda: relight(tt, L))
             ct.relight(L)  # builds the cached cluster grouping once, as a renderer would at load time
-            comp = _best(lambda: ct.relight(L))
-            comp_sorted = _best(lambda: ct.relight(L, cluster_order=True))
+            full, comp, comp_sorted = _best_interleaved([lambda: relight(tt, L), lambda: ct.relight(L),
+                                                         lambda: ct.relight(L, cluster_order=True)])
             out[f"{name} K={K} M={M}"] = {"uncompressed_s": full, "compressed_s": comp,
                                          "compressed_cluster_order_s": comp_sorted, "speedup": full / comp,
                                          "speedup_cluster_order": full / comp_sorted,
