@@ -2,12 +2,12 @@
 
 * Server and CLI tests need neither a browser nor the built viewer (they
   serve a stand-in dist folder).
-* test_js_sh_rotation_matches_python runs ``node --test viewer/tests/``
-  against vectors freshly written by tools/make_sh_vectors.py.
+* test_js_sh_rotation_and_glossy_factors_match_python runs ``node --test viewer/tests/``
+  against vectors freshly written by tools/make_sh_vectors.py and write_glossy_vectors.
 * test_viewer_in_browser bakes a small bunny, starts ``prtkit view`` (and a
   few in-process servers), drives headless Chromium (SwiftShader) with
   viewer/tests/e2e.mjs and compares its screenshots with ``prtkit render``
-  of the same camera and light.  Skipped only when /usr/bin/chromium or
+  of the same camera and light, for a diffuse and a glossy bake.  Skipped only when /usr/bin/chromium or
   viewer/dist is missing (``make test`` builds the viewer first).
 """
 
@@ -41,6 +41,13 @@ NODE = shutil.which("node")
 #: Screenshot vs prtkit render, over the object's pixels (8-bit display values).
 MEAN_TOL = 3.0
 P99_TOL = 20.0
+#: The glossy bake of the browser test, its camera yaws/pitches and exposure.
+GLOSSY_LOBE = "phong:8"
+GLOSSY_CAMERAS = [(-30, 10), (30, 10)]
+GLOSSY_SUN = "0.5,0.5,1"
+GLOSSY_EXPOSURE = {"sun": -2.0, "env": -1.5}  # no clamped highlights
+#: Highlight position (brightest spot of the blurred image), viewer vs prtkit render, in pixels.
+HIGHLIGHT_TOL_PX = 4.0
 
 
 # ------------------------------------------------------------------ helpers
@@ -55,6 +62,28 @@ def small_bake(path: Path, order: int = 3, channels: int = 3, sets=("unshadowed"
     rng = np.random.default_rng(0)
     t = {s: rng.uniform(0, 0.3, (6, channels, order * order)).astype(np.float32) for s in sets}
     save_glb(path, Bake(v, v.copy(), f, t[sets[0]], order, sets[0], t, {"source": "octahedron"}))
+    return path
+
+
+def small_glossy_bake(path: Path, order: int = 3, channels: int = 1, material=None) -> Path:
+    """A tiny octahedron glossy bake (random transfer matrices), written with save_glb or save_npz;
+    ``material`` overrides fields of the stored glossy material (to make unusable ones)."""
+    from prtkit.io.bakefile import Bake, save_bake
+    from prtkit.transfer.glossy import GlossyMaterial
+
+    v = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], np.float32)
+    f = np.array([[0, 2, 4], [4, 2, 1], [1, 2, 5], [5, 2, 0], [4, 3, 0], [1, 3, 4], [5, 3, 1], [0, 3, 5]])
+    n2 = order * order
+    t = np.random.default_rng(1).uniform(-0.2, 0.2, (6, channels, n2, n2)).astype(np.float32)
+    meta = {"source": "octahedron", "frame": "global",
+            "material": GlossyMaterial("blinn", 24, 0.25, (0.5, 0.4, 0.3)).to_meta()}
+    save_bake(path, Bake(v, v.copy(), f, t, order, "shadowed", {"shadowed": t}, meta))
+    if material:  # prtkit refuses to write a bad material: patch the written .glb's extras
+        import pygltflib
+
+        gltf = pygltflib.GLTF2().load(str(path))
+        gltf.meshes[0].extras["prtkit"]["meta"]["material"].update(material)
+        path.write_bytes(b"".join(gltf.save_to_bytes()))
     return path
 
 
@@ -170,6 +199,26 @@ def test_server_light_json_and_npz(tmp_path, fake_dist):
         assert request(srv.port, "/data/env.exr")[0] == 404
 
 
+def test_server_converts_a_glossy_npz(tmp_path, fake_dist):
+    """A glossy .npz is served as the .glb the page reads: the material in extras, matrices as VEC4s."""
+    import pygltflib
+
+    from prtkit.io.bakefile import load_bake
+
+    npz = small_glossy_bake(tmp_path / "g.npz", order=3, channels=3)
+    with vs.ViewerServer(npz, None, port=0, dist=fake_dist) as srv:
+        srv.start()
+        st, _, body = request(srv.port, "/data/model.glb")
+    assert st == 200 and body[:4] == b"glTF"
+    (tmp_path / "served.glb").write_bytes(body)
+    extras = pygltflib.GLTF2().load(str(tmp_path / "served.glb")).meshes[0].extras["prtkit"]
+    assert extras["meta"]["material"]["lobe"] == "blinn" and extras["meta"]["material"]["exponent"] == 24
+    assert len(extras["sets"]["shadowed"]) == -(-3 * 81 // 4)  # 3 channels x 9 x 9, 4 per VEC4
+    back, orig = load_bake(tmp_path / "served.glb"), load_bake(npz)
+    np.testing.assert_array_equal(back.transfer, orig.transfer)
+    np.testing.assert_array_equal(back.normals, orig.normals)
+
+
 def test_find_dist_error_says_how_to_build(tmp_path, monkeypatch):
     monkeypatch.setenv(vs.DIST_ENV, str(tmp_path / "nowhere"))
     with pytest.raises(vs.PrtkitError, match=r"run make demo or cd viewer && npm ci && npm run build"):
@@ -262,22 +311,57 @@ def test_cli_warns_but_serves_a_non_prt_gltf(tmp_path, fake_dist):
 # ------------------------------------------------------------------ JS SH rotation
 
 
+GLOSSY_VECTORS = VIEWER / "tests" / "glossy_vectors.json"
+
+
+def write_glossy_vectors(path: Path) -> None:
+    """Vectors for viewer/tests/glossy.test.mjs: GlossyMaterial's lobe and diffuse factors (phong and blinn,
+    exponents 0 to 1e6, orders 1..8) and material blocks from_meta refuses.  The committed copy is
+
+        .venv/bin/python -c "import sys; sys.path.insert(0, 'tests'); import test_viewer as t; \
+            t.write_glossy_vectors(t.GLOSSY_VECTORS)"
+    """
+    from prtkit.transfer.glossy import GlossyMaterial
+
+    cases = []
+    for lobe in ("phong", "blinn"):
+        for e in (0, 0.5, 1, 2.5, 4, 8, 16, 33.3, 64, 65, 100, 256.5, 1000, 4000, 1e6):
+            for order in (1, 3, 4, 5, 6, 8):
+                meta = {"type": "glossy", "lobe": lobe, "exponent": e,
+                        "diffuse": 0.25 if order % 2 else [0.1, 0.2, 0.3], "specular": [0.5, 0.4, 0.3]}
+                m = GlossyMaterial.from_meta(meta)
+                cases.append({"meta": meta, "order": order, "phong_exponent": m.phong_exponent,
+                              "lobe_factors": m.lobe_factors(order).tolist(),
+                              "diffuse_factors": m.diffuse_factors(order).tolist(),
+                              "diffuse": list(m.diffuse), "specular": list(m.specular)})
+    good = {"type": "glossy", "lobe": "phong", "exponent": 8, "diffuse": 0.5, "specular": 0.5}
+    refused = [{**good, "type": "diffuse"}, {**good, "lobe": "ward"}, {**good, "exponent": -1},
+               {**good, "exponent": 2e6}, {**good, "diffuse": [1.5, 0, 0]}, {**good, "specular": [0.1, 0.2]},
+               {k: v for k, v in good.items() if k != "specular"}, "glossy", None]
+    for meta in refused:
+        with pytest.raises(ValueError):
+            GlossyMaterial.from_meta(meta)
+    path.write_text(json.dumps({"cases": cases, "refused": refused}, indent=None) + "\n")
+
+
 @pytest.mark.skipif(NODE is None, reason="node is not installed (the viewer needs Node 20)")
-def test_js_sh_rotation_matches_python(tmp_path):
-    vectors = tmp_path / "vectors.json"
+def test_js_sh_rotation_and_glossy_factors_match_python(tmp_path):
+    vectors, glossy = tmp_path / "vectors.json", tmp_path / "glossy.json"
     subprocess.run([sys.executable, str(ROOT / "tools" / "make_sh_vectors.py"), "-o", str(vectors)], check=True,
                    capture_output=True)
+    write_glossy_vectors(glossy)
     r = subprocess.run([NODE, "--test", "viewer/tests/"], cwd=ROOT, capture_output=True, text=True, timeout=60,
-                       env={**os.environ, "PRTKIT_SH_VECTORS": str(vectors)})
+                       env={**os.environ, "PRTKIT_SH_VECTORS": str(vectors), "PRTKIT_GLOSSY_VECTORS": str(glossy)})
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
-    assert "# fail 0" in r.stdout and "# pass 5" in r.stdout, r.stdout[-2000:]
+    assert "# fail 0" in r.stdout and "# pass 7" in r.stdout, r.stdout[-2000:]
 
 
 # ------------------------------------------------------------------ in the browser
 
 
-def _object_mask(bake_path, camera_arg: str, size: int) -> np.ndarray:
-    """Pixels covered by the mesh (window depth < 1), from prtkit's offscreen renderer without MSAA."""
+def _object_depth(bake_path, camera_arg: str, size: int):
+    """(window depth (size, size), camera) of a diffuse bake's mesh, from prtkit's offscreen renderer
+    without MSAA; depth < 1 marks the object's pixels."""
     from prtkit.io.bakefile import load_bake
     from prtkit.render import gl
 
@@ -287,7 +371,20 @@ def _object_mask(bake_path, camera_arg: str, size: int) -> np.ndarray:
     light = np.zeros((bake.order ** 2, 3))
     with gl.OffscreenRenderer(size, size, samples=1) as r:
         _, depth = r.render(r.mesh(bake.positions, bake.faces, bake.transfer), light, cam, depth=True)
-    return depth < 1.0
+    return depth, cam
+
+
+def _object_mask(bake_path, camera_arg: str, size: int) -> np.ndarray:
+    """Pixels covered by the mesh (window depth < 1)."""
+    return _object_depth(bake_path, camera_arg, size)[0] < 1.0
+
+
+def _surface_point(pixel, depth: np.ndarray, cam) -> np.ndarray:
+    """The world point seen at image pixel (x, y) (row 0 at the top), unprojected through cam's matrices."""
+    x, y = int(pixel[0]), int(pixel[1])
+    ndc = np.array([2 * (x + 0.5) / cam.width - 1, 1 - 2 * (y + 0.5) / cam.height, 2 * depth[y, x] - 1, 1])
+    w = np.linalg.inv(cam.view_projection) @ ndc
+    return w[:3] / w[3]
 
 
 def _diff_stats(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> dict:
@@ -301,6 +398,18 @@ def _diff_stats(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> dict:
     return out
 
 
+def _highlight(img: np.ndarray, mask: np.ndarray, sigma: float = 8.0) -> np.ndarray:
+    """Image position (x, y) of the highlight: the brightest object pixel of the image blurred over the
+    object (Gaussian, ``sigma`` px).  The single brightest pixel jumps between near ties on the bunny's
+    bumpy surface; the blurred maximum finds the bright region and moves smoothly with the camera."""
+    from scipy.ndimage import gaussian_filter
+
+    lum = img.astype(float).mean(2) * mask
+    blurred = gaussian_filter(lum, sigma) / np.maximum(gaussian_filter(mask.astype(float), sigma), 1e-3)
+    y, x = np.unravel_index(np.argmax(np.where(mask, blurred, -1.0)), mask.shape)
+    return np.array([float(x), float(y)])
+
+
 def _read_png(path) -> np.ndarray:
     import imageio.v3 as iio
 
@@ -312,16 +421,26 @@ def _read_png(path) -> np.ndarray:
 def test_viewer_in_browser(tmp_path):
     assert NODE is not None, "node is needed for the browser test"
     assert (VIEWER / "node_modules" / "playwright-core").is_dir(), "viewer/node_modules is missing: cd viewer && npm ci"
+    from prtkit.io.bakefile import load_bake
+    from prtkit.render import gl
+
     t_start = time.monotonic()
     size = 256
     bake = tmp_path / "bunny.glb"
     subprocess.run(PRTKIT + ["bake", str(BUNNY), "-o", str(bake), "--mode", "interreflected", "--order", "4",
                              "--rays", "16", "--channels", "3", "--store-all"], check=True, capture_output=True)
-    sun = tmp_path / "sun.json"
-    subprocess.run(PRTKIT + ["light", "--sun", "1,0,0", "--intensity", "0.8",
-                             "--order", "4", "-o", str(sun), "-q"], check=True, capture_output=True)
+    # A glossy bake (transfer matrices, docs/glossy.md) as .npz, which the server converts to .glb in memory.
+    glossy = tmp_path / "glossy.npz"
+    subprocess.run(PRTKIT + ["bake", str(BUNNY), "-o", str(glossy), "--material", "glossy", "--mode", "shadowed",
+                             "--order", "4", "--rays", "16", "--lobe", GLOSSY_LOBE, "--diffuse", "0.3",
+                             "--specular", "0.6", "--quiet"], check=True, capture_output=True)
+    sun, glossy_sun = tmp_path / "sun.json", tmp_path / "glossy_sun.json"
+    for path, direction in ((sun, "1,0,0"), (glossy_sun, GLOSSY_SUN)):
+        subprocess.run(PRTKIT + ["light", "--sun", direction, "--intensity", "0.8",
+                                 "--order", "4", "-o", str(path), "-q"], check=True, capture_output=True)
     broken = {"garbage": tmp_path / "garbage.glb", "truncated": tmp_path / "truncated.glb",
-              "not_prt": tmp_path / "plain.glb"}
+              "not_prt": tmp_path / "plain.glb", "bad_lobe": tmp_path / "bad_lobe.glb"}
+    small_glossy_bake(broken["bad_lobe"], material={"lobe": "ward"})
     broken["garbage"].write_bytes(b"this is not a glTF file\n" * 20)
     broken["truncated"].write_bytes(bake.read_bytes()[:5000])
     import trimesh
@@ -334,6 +453,8 @@ def test_viewer_in_browser(tmp_path):
         "env_rotated": {"camera": "30,15", "rot": [60, 20, 0], "exposure": -0.5, "set": "shadowed"},
         "bundled": {"env": "lebombo_512", "set": "interreflected", "exposure": -1},
         "sun": {"camera": "0,0", "bg": "0,0,0", "set": "unshadowed"},
+        "glossy": {"cameras": GLOSSY_CAMERAS, "bg": "0,0,0", "sun_exposure": GLOSSY_EXPOSURE["sun"],
+                   "env": "venice_sunset_512", "env_exposure": GLOSSY_EXPOSURE["env"]},
     }
     out = tmp_path / "shots"
     out.mkdir()
@@ -347,17 +468,23 @@ def test_viewer_in_browser(tmp_path):
         "sun_180": ["--light", str(sun), "--camera=0,0", "--background", "0,0,0", "--set", "unshadowed",
                     "--rotate-light=180,0,0"],
     }
-    renders = {k: subprocess.Popen(PRTKIT + ["render", str(bake), *a, "--size", f"{size}x{size}", "-q",
-                                             "-o", str(out / f"ref_{k}.png")], stderr=subprocess.PIPE)
+    for ab, (yaw, pitch) in zip("ab", GLOSSY_CAMERAS):
+        for light_name, light in (("sun", glossy_sun), ("env", HDRI)):
+            refs[f"glossy_{light_name}_{ab}"] = [str(glossy), "--light", str(light), f"--camera={yaw},{pitch}",
+                                                 "--background", "0,0,0",
+                                                 f"--exposure={GLOSSY_EXPOSURE[light_name]}"]
+    renders = {k: subprocess.Popen(PRTKIT + ["render", *([] if k.startswith("glossy") else [str(bake)]), *a,
+                                             "--size", f"{size}x{size}", "-q", "-o", str(out / f"ref_{k}.png")],
+                                   stderr=subprocess.PIPE)
                for k, a in refs.items()}
 
     main_proc, main_url = start_view([str(bake), "--light", str(HDRI)])
-    servers = [vs.ViewerServer(bake, sun, port=0).start()]
+    servers = [vs.ViewerServer(bake, sun, port=0).start(), vs.ViewerServer(glossy, glossy_sun, port=0).start()]
     servers += [vs.ViewerServer(p, HDRI, port=0).start() for p in broken.values()]
     try:
         config = {"chromium": str(CHROMIUM), "out": str(out), "size": f"{size}x{size}",
-                  "env": main_url.split("/?")[0], "sun": servers[0].origin,
-                  "broken": {k: s.origin for k, s in zip(broken, servers[1:])}, "cases": cases}
+                  "env": main_url.split("/?")[0], "sun": servers[0].origin, "glossy": servers[1].origin,
+                  "broken": {k: s.origin for k, s in zip(broken, servers[2:])}, "cases": cases}
         (tmp_path / "e2e.json").write_text(json.dumps(config))
         r = subprocess.run([NODE, str(VIEWER / "tests" / "e2e.mjs"), str(tmp_path / "e2e.json")], cwd=VIEWER,
                            capture_output=True, text=True, timeout=150)
@@ -372,10 +499,14 @@ def test_viewer_in_browser(tmp_path):
         assert p.wait(timeout=60) == 0, f"prtkit render {k}: {p.stderr.read().decode()}"
 
     # (1) Screenshots against prtkit render, over the object's pixels.
-    masks = {"30,15": _object_mask(bake, "30,15", size), "0,0": _object_mask(bake, "0,0", size)}
+    # (The glossy bake has the same mesh, so the diffuse bake gives its masks too.)
+    glossy_cams = [f"{y},{p}" for y, p in GLOSSY_CAMERAS]
+    depths = {c: _object_depth(bake, c, size) for c in ["30,15", "0,0", *glossy_cams]}
+    masks = {c: d < 1.0 for c, (d, _) in depths.items()}
     report = {}
     for name, cam in [("env_default", "30,15"), ("env_rotated", "30,15"), ("bundled", "30,15"),
-                      ("sun_0", "0,0"), ("sun_180", "0,0")]:
+                      ("sun_0", "0,0"), ("sun_180", "0,0"),
+                      *[(f"glossy_{lt}_{ab}", c) for ab, c in zip("ab", glossy_cams) for lt in ("sun", "env")]]:
         shot, ref = _read_png(out / f"{name}.png"), _read_png(out / f"ref_{name}.png")
         assert shot.shape == ref.shape == (size, size, 3), (name, shot.shape, ref.shape)
         report[name] = _diff_stats(shot, ref, masks[cam])
@@ -411,11 +542,32 @@ def test_viewer_in_browser(tmp_path):
     assert r180 < 0.8, f"turned by yaw 180 the left half should be the brighter: (left, right) = {b}"
     assert r0 / r180 > 2, f"the lit side should swap: (left, right) = {b}"
 
+    # (2b) Glossy: the highlight moves over the surface as the camera orbits, the same way in both renderers.
+    st = results["state_glossy"]
+    assert st["material"]["lobe"] == GLOSSY_LOBE.split(":")[0] and st["order"] == 4, st
+    assert "glossy " + GLOSSY_LOBE in results["info_glossy"], results["info_glossy"]
+    hl = {f"{p}{ab}": _highlight(_read_png(out / f"{p}glossy_sun_{ab}.png"), masks[c])
+          for p in ("", "ref_") for ab, c in zip("ab", glossy_cams)}
+    # Where on the mesh the highlight is: a fixed surface point would also move on screen as the camera
+    # orbits, so the test is that the highlight's *surface point* moves (from the chest toward the haunch).
+    surf = {k: _surface_point(v, *depths[glossy_cams["ab".index(k[-1])]]) for k, v in hl.items()}
+    radius = float(gl.bounding_sphere(load_bake(bake).positions)[1])
+    print("glossy highlight (x, y): " + ", ".join(f"{k} {v.astype(int).tolist()}" for k, v in hl.items())
+          + f"; moved over the surface by {np.linalg.norm(surf['b'] - surf['a']) / radius:.2f} (viewer), "
+          f"{np.linalg.norm(surf['ref_b'] - surf['ref_a']) / radius:.2f} (prtkit render) bounding radii")
+    for ab in "ab":
+        assert np.linalg.norm(hl[ab] - hl["ref_" + ab]) < HIGHLIGHT_TOL_PX, f"highlight at {ab}: {hl}"
+    assert np.linalg.norm((hl["b"] - hl["a"]) - (hl["ref_b"] - hl["ref_a"])) < HIGHLIGHT_TOL_PX, hl
+    for p in ("", "ref_"):
+        moved = np.linalg.norm(surf[p + "b"] - surf[p + "a"]) / radius
+        assert moved > 0.3, f"the highlight should move over the surface with the camera ({p or 'viewer'}): {surf}"
+
     # (3) Unusable files give a readable message.
     errors = results["errors"]
     assert "is not a readable glTF file" in errors["garbage"], errors
     assert "is not a readable glTF file" in errors["truncated"], errors
     assert "holds no PRT data" in errors["not_prt"] and "prtkit bake" in errors["not_prt"], errors
+    assert "unusable prtkit metadata" in errors["bad_lobe"] and '"ward"' in errors["bad_lobe"], errors
     assert "fps" in results["fps_text"], results["fps_text"]
     # Not asserted (a loaded machine would make it flaky); about 15-25 s on 2 cores.
     print(f"browser test: {time.monotonic() - t_start:.1f} s (e2e.mjs {results['timings']['total_ms'] / 1000:.1f} s)")

@@ -1,4 +1,5 @@
-// prtkit web viewer: real-time diffuse PRT relighting of a `prtkit bake` .glb.
+// prtkit web viewer: real-time PRT relighting of a `prtkit bake` .glb, diffuse
+// (transfer vectors) or glossy (transfer matrices, docs/glossy.md).
 //
 // What is computed where (docs/viewer.md):
 // * prtkit (Python, `prtkit view`) serves the bake, the light JSON or the SH
@@ -6,12 +7,16 @@
 //   the map's decoded pixels.
 // * This page rotates the SH light every frame with the Ivanic-Ruedenberg
 //   band rotation (sh_rotation.js), never re-projecting it.
-// * The GPU evaluates B = T . L per vertex and draws the environment behind
-//   the mesh with the same GLSL files as `prtkit render`
-//   (src/prtkit/shaders), fed the way prtkit/render/gl.py feeds them.
+// * The GPU evaluates B = T . L per vertex (prt_diffuse.vert) or, for a
+//   glossy bake, B = D sum (A_l/pi) (M L)_k y_k(n) + S sum a_l (M L)_k y_k(R)
+//   per vertex toward the camera's eye (prt_glossy.vert), and draws the
+//   environment behind the mesh with the same GLSL files as `prtkit render`
+//   (src/prtkit/shaders), fed the way prtkit/render/gl.py and
+//   prtkit/render/glossy.py feed them.
 import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
+import { diffuseFactors, lobeFactors, materialFromMeta, type GlossyMaterial } from "./glossy.js";
 import { eulerYXZ, rotateSH } from "./sh_rotation.js";
 import { shaderSource } from "./shaders";
 import "./style.css";
@@ -199,7 +204,13 @@ interface Bake {
   order: number;
   channels: number;
   quads: number;
+  /** the glossy material (meta.material) of a matrix bake, null for a diffuse one */
+  glossy: GlossyMaterial | null;
+  /** floats per vertex and channel in a set: order^2 (vectors) or order^4 (matrices) */
+  perChannel: number;
   positions: Float32Array;
+  /** unit vertex normals (NORMAL), needed by glossy bakes only */
+  normals: Float32Array | null;
   index: THREE.BufferAttribute;
   nVertices: number;
   centre: THREE.Vector3;
@@ -239,10 +250,18 @@ async function loadBake(url: string): Promise<Bake> {
   if (!Number.isInteger(order) || order < 1 || order > 32) throw bad(`order ${JSON.stringify(meta.order)} is not an integer in 1..32`);
   if (channels !== 1 && channels !== 3) throw bad(`channels ${JSON.stringify(meta.channels)} must be 1 or 3`);
   if (!meta.sets || typeof meta.sets !== "object" || !Object.keys(meta.sets).length) throw bad("sets is missing or empty");
+  // The material as prtkit.render.glossy.material_of reads it: none or type "diffuse" = transfer vectors.
   const material = (meta.meta as { material?: { type?: string } } | undefined)?.material;
-  if (material?.type === "glossy") {
-    throw new ViewerError(`${name} is a glossy bake`,
-      `It holds transfer matrices (docs/glossy.md), which this viewer does not shade yet: it draws diffuse bakes (transfer vectors). Use prtkit render for it, or bake with the default diffuse material.`);
+  let glossy: GlossyMaterial | null = null;
+  if (material && typeof material === "object" && (material.type ?? "diffuse") !== "diffuse") {
+    if (material.type !== "glossy") throw bad(`material type ${JSON.stringify(material.type)} is not one this viewer shades (diffuse or glossy)`);
+    try {
+      glossy = materialFromMeta(material);
+    } catch (e) {
+      throw bad(`glossy material: ${e instanceof Error ? e.message : e}`);
+    }
+    // prt_glossy.vert evaluates SH with sh_basis.glsl (orders 1..8); prtkit bakes glossy at 3..6.
+    if (order > 8) throw bad(`a glossy bake of order ${order}: the shader evaluates SH up to order 8`);
   }
   if (!mesh) throw bad("no mesh");
   const m = mesh as THREE.Mesh;
@@ -251,6 +270,18 @@ async function loadBake(url: string): Promise<Bake> {
   if (!pos || pos.itemSize !== 3) throw bad("the mesh has no POSITION attribute");
   if (!geom.index) throw bad("the mesh has no indices");
   const n2 = order * order;
+  const perChannel = glossy ? n2 * n2 : n2;
+  let normals: Float32Array | null = null;
+  if (glossy) {
+    const nrm = geom.getAttribute("normal");
+    if (!nrm || nrm.itemSize !== 3 || nrm.count !== pos.count) throw bad("a glossy bake needs vertex normals (NORMAL) for its view-dependent shading");
+    normals = new Float32Array(pos.count * 3);
+    for (let i = 0; i < pos.count; i++) {
+      normals[3 * i] = nrm.getX(i);
+      normals[3 * i + 1] = nrm.getY(i);
+      normals[3 * i + 2] = nrm.getZ(i);
+    }
+  }
   for (const [set, names] of Object.entries(meta.sets)) {
     if (!Array.isArray(names)) throw bad(`set ${set}: expected a list of attribute names`);
     for (const an of names) {
@@ -258,7 +289,7 @@ async function loadBake(url: string): Promise<Bake> {
       if (!a) throw bad(`attribute ${an} named in extras.prtkit is missing`);
       if (a.itemSize !== 4 || a.count !== pos.count) throw bad(`attribute ${an} is not a VEC4 per vertex`);
     }
-    if (names.length * 4 < channels * n2) throw bad(`transfer set ${set} has ${names.length * 4} values per vertex, expected ${channels * n2}`);
+    if (names.length * 4 < channels * perChannel) throw bad(`transfer set ${set} has ${names.length * 4} values per vertex, expected ${channels * perChannel}${glossy ? ` (${channels} x ${n2}x${n2} matrices)` : ""}`);
   }
   if (!(meta.mode in meta.sets)) throw bad(`mode ${JSON.stringify(meta.mode)} has no attributes`);
   const positions = new Float32Array(pos.count * 3);
@@ -285,21 +316,28 @@ async function loadBake(url: string): Promise<Bake> {
     if (!(v >= 0 && v < pos.count)) throw bad(`index ${v} at ${i} is out of range (${pos.count} vertices)`);
   }
   return {
-    name, meta, order, channels, quads: Math.ceil(n2 / 4), positions, index, nVertices: pos.count,
+    name, meta, order, channels, quads: Math.ceil(n2 / 4), glossy, perChannel, positions, normals, index, nVertices: pos.count,
     centre: new THREE.Vector3(c[0], c[1], c[2]), radius: r2 > 0 ? Math.sqrt(r2) : 1, geometry: geom,
   };
 }
 
-/** Transfer texels of one set in the layout of prt_diffuse.vert (prtkit.render.gl._pack_transfer). */
+/**
+ * Transfer texels of one set (prtkit.render.gl.transfer_texture): vectors in the layout of
+ * prt_diffuse.vert (prtkit.render.gl._pack_transfer), matrices in that of prt_glossy.vert
+ * (prtkit.render.glossy.pack_matrices).  Both are "rows" of order^2 floats, each padded to
+ * whole texels: C rows a vertex (T[v, c]) or C * order^2 (M[v, c, i]).  The VEC4 attributes
+ * hold the same rows back to back (docs/format-bake.md).
+ */
 function transferTexture(bake: Bake, set: string, maxSize: number): { tex: THREE.DataTexture; width: number } {
   const names = bake.meta.sets[set].map((n) => n.toLowerCase());
   const attrs = names.map((n) => bake.geometry.getAttribute(n) as THREE.BufferAttribute);
   const V = bake.nVertices, C = bake.channels, Q = bake.quads, n2 = bake.order * bake.order;
-  const texels = V * C * Q;
+  const rowsPerVertex = bake.glossy ? C * n2 : C;
+  const texels = V * rowsPerVertex * Q;
   let width = TRANSFER_TEXTURE_WIDTH;
   if (Math.ceil(texels / width) > maxSize) width = maxSize;
   const rows = Math.ceil(texels / width);
-  if (rows > maxSize) throw new ViewerError("The model is too large", `transfer of ${V} vertices x ${C * Q} texels does not fit a ${maxSize}^2 texture`);
+  if (rows > maxSize) throw new ViewerError("The model is too large", `transfer of ${V} vertices x ${rowsPerVertex * Q} texels does not fit a ${maxSize}^2 texture`);
   const data = new Float32Array(rows * width * 4);
   const flat = new Float32Array(attrs.length * 4);
   const fast = attrs.map((a) => (a.array instanceof Float32Array && !(a as unknown as THREE.InterleavedBufferAttribute).isInterleavedBufferAttribute && !a.normalized ? a.array : null));
@@ -309,8 +347,8 @@ function transferTexture(bake: Bake, set: string, maxSize: number): { tex: THREE
       if (arr) for (let j = 0; j < 4; j++) flat[4 * a + j] = arr[4 * v + j];
       else for (let j = 0; j < 4; j++) flat[4 * a + j] = attrs[a].getComponent(v, j);
     }
-    const base = v * C * Q * 4;
-    for (let c = 0; c < C; c++) for (let k = 0; k < n2; k++) data[base + c * Q * 4 + k] = flat[c * n2 + k];
+    const base = v * rowsPerVertex * Q * 4;
+    for (let r = 0; r < rowsPerVertex; r++) for (let k = 0; k < n2; k++) data[base + r * Q * 4 + k] = flat[r * n2 + k];
   }
   const tex = new THREE.DataTexture(data, width, rows, THREE.RGBAFormat, THREE.FloatType);
   tex.minFilter = tex.magFilter = THREE.NearestFilter;
@@ -410,6 +448,8 @@ interface ViewerApi {
   state(): Record<string, unknown>;
 }
 
+const fmtColour = (c: number[]) => (c[0] === c[1] && c[1] === c[2] ? `${c[0]}` : c.join(","));
+
 async function main(): Promise<void> {
   const params = parseParams(location.search);
   if (!params.ui) document.body.classList.add("noui");
@@ -443,8 +483,10 @@ async function main(): Promise<void> {
 
   const maxTex = gl.getParameter(gl.MAX_TEXTURE_SIZE) as number;
   const maxVecs = gl.getParameter(gl.MAX_VERTEX_UNIFORM_VECTORS) as number;
-  if (3 * bake.quads + 8 > maxVecs) {
-    throw new ViewerError("The bake's order is too high for this GPU", `order ${bake.order} needs ${3 * bake.quads} vec4 uniforms, the GPU has ${maxVecs}`);
+  // uLight, plus uDiffuseFactors/uLobeFactors (a vector each element, conservatively) for glossy.
+  const uniformVecs = 3 * bake.quads + (bake.glossy ? 2 * bake.order + 3 : 0);
+  if (uniformVecs + 8 > maxVecs) {
+    throw new ViewerError("The bake's order is too high for this GPU", `order ${bake.order} needs ${uniformVecs} vec4 uniforms, the GPU has ${maxVecs}`);
   }
 
   // Transfer sets: one texture each, built on first use.
@@ -465,22 +507,37 @@ async function main(): Promise<void> {
   // Scene: background triangle + PRT mesh, both RawShaderMaterials on prtkit's GLSL.
   const quads = bake.quads;
   const lightUniform = new Float32Array(3 * quads * 4);
+  const glossy = bake.glossy;
+  // The defines and uniforms of prtkit.render.gl.PrtMesh / prtkit.render.glossy.GlossyPrtMesh.draw.
+  const defines: Record<string, number> = glossy
+    ? { PRT_CHANNELS: bake.channels, PRT_QUADS: quads, PRT_ORDER: bake.order }
+    : { PRT_CHANNELS: bake.channels, PRT_QUADS: quads };
+  const uniforms: Record<string, THREE.IUniform> = {
+    uViewProj: { value: new THREE.Matrix4() },
+    uTransfer: { value: textureOf(currentSet).tex },
+    uTexWidth: { value: textureOf(currentSet).width },
+    uLight: { value: lightUniform },
+    uExposureScale: { value: 1 },
+    uOutputLinear: { value: 0 },
+  };
+  if (glossy) {
+    // float32 like GlossyPrtMesh.draw's .astype(np.float32); uEye follows the camera every frame.
+    uniforms.uEye = { value: new THREE.Vector3() };
+    uniforms.uDiffuseFactors = { value: Float32Array.from(diffuseFactors(bake.order)) };
+    uniforms.uLobeFactors = { value: Float32Array.from(lobeFactors(glossy, bake.order)) };
+    uniforms.uDiffuse = { value: new THREE.Vector3(...glossy.diffuse) };
+    uniforms.uSpecular = { value: new THREE.Vector3(...glossy.specular) };
+  }
   const prtMaterial = new THREE.RawShaderMaterial({
     glslVersion: THREE.GLSL3,
-    vertexShader: shaderSource("prt_diffuse.vert", { PRT_CHANNELS: bake.channels, PRT_QUADS: quads }),
-    fragmentShader: shaderSource("prt.frag", { PRT_CHANNELS: bake.channels, PRT_QUADS: quads }),
-    uniforms: {
-      uViewProj: { value: new THREE.Matrix4() },
-      uTransfer: { value: textureOf(currentSet).tex },
-      uTexWidth: { value: textureOf(currentSet).width },
-      uLight: { value: lightUniform },
-      uExposureScale: { value: 1 },
-      uOutputLinear: { value: 0 },
-    },
+    vertexShader: shaderSource(glossy ? "prt_glossy.vert" : "prt_diffuse.vert", defines),
+    fragmentShader: shaderSource("prt.frag", defines),
+    uniforms,
     side: THREE.DoubleSide, // prtkit render draws without face culling
   });
   const prtGeometry = new THREE.BufferGeometry();
   prtGeometry.setAttribute("aPosition", new THREE.BufferAttribute(bake.positions, 3));
+  if (bake.normals) prtGeometry.setAttribute("aNormal", new THREE.BufferAttribute(bake.normals, 3));
   prtGeometry.setIndex(bake.index);
   const prtMesh = new THREE.Mesh(prtGeometry, prtMaterial);
   prtMesh.frustumCulled = false;
@@ -606,6 +663,8 @@ async function main(): Promise<void> {
     prtMaterial.uniforms.uViewProj.value.copy(viewProj);
     bgMaterial.uniforms.uInvViewProj.value.copy(viewProj).invert();
     bgMaterial.uniforms.uEye.value.copy(camera.position);
+    // Glossy: each vertex's view direction is toward the eye (GlossyPrtMesh.draw: uEye = camera.eye).
+    if (glossy) prtMaterial.uniforms.uEye.value.copy(camera.position);
   }
 
   // UI.
@@ -752,6 +811,7 @@ async function main(): Promise<void> {
     state: () => ({
       ready: window.prtkitReady, frame: window.prtkitFrame, rot: [...state.rot], exposure: state.exposure,
       set: currentSet, sets: setNames, source: state.source, order: bake.order, channels: bake.channels,
+      material: glossy ? { ...glossy } : "diffuse",
       vertices: bake.nVertices, camera: camera.position.toArray(), target: bake.centre.toArray(),
       canvas: [canvas.width, canvas.height], error: window.prtkitError,
     }),
@@ -760,7 +820,8 @@ async function main(): Promise<void> {
 
   function updateInfo(): void {
     const src = bake.meta.meta?.source ? `${bake.meta.meta.source} · ` : "";
-    $("info").textContent = `${bake.name}: ${src}${bake.nVertices} vertices · order ${bake.order} · ${bake.channels} channel${bake.channels > 1 ? "s" : ""} · set ${currentSet}${light?.note ?? ""}`;
+    const mat = glossy ? ` · glossy ${glossy.lobe}:${glossy.exponent} (D ${fmtColour(glossy.diffuse)}, S ${fmtColour(glossy.specular)})` : "";
+    $("info").textContent = `${bake.name}: ${src}${bake.nVertices} vertices · order ${bake.order} · ${bake.channels} channel${bake.channels > 1 ? "s" : ""}${mat} · set ${currentSet}${light?.note ?? ""}`;
   }
 
   light = await loadSource(initialSource);

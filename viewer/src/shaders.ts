@@ -12,6 +12,8 @@ import backgroundVert from "@prtkit-shaders/background.vert?raw";
 import equirectGlsl from "@prtkit-shaders/equirect.glsl?raw";
 import prtFrag from "@prtkit-shaders/prt.frag?raw";
 import prtDiffuseVert from "@prtkit-shaders/prt_diffuse.vert?raw";
+import prtGlossyVert from "@prtkit-shaders/prt_glossy.vert?raw";
+import shBasisGlsl from "@prtkit-shaders/sh_basis.glsl?raw";
 import tonemapGlsl from "@prtkit-shaders/tonemap.glsl?raw";
 
 const FILES: Record<string, string> = {
@@ -20,6 +22,8 @@ const FILES: Record<string, string> = {
   "equirect.glsl": equirectGlsl,
   "prt.frag": prtFrag,
   "prt_diffuse.vert": prtDiffuseVert,
+  "prt_glossy.vert": prtGlossyVert,
+  "sh_basis.glsl": shBasisGlsl,
   "tonemap.glsl": tonemapGlsl,
 };
 

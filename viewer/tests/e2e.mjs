@@ -8,6 +8,7 @@
 // CONFIG: {"chromium": "/usr/bin/chromium", "out": DIR, "size": "256x256",
 //          "env": BASE_URL (a bake served with --light MAP),
 //          "sun": BASE_URL (the same bake with a sun light JSON),
+//          "glossy": BASE_URL (a glossy bake, served with the sun light JSON),
 //          "broken": {"name": BASE_URL, ...} (servers of unusable .glb files),
 //          "cases": {...} (camera/rotation/exposure per screenshot, see below)}
 //
@@ -107,6 +108,28 @@ try {
     await page.evaluate(async () => { await window.prtkit.setLightRotation(180, 0, 0); });
     await shot(page, "sun_180");
     check("no script errors (sun page)", problems.length === 0, problems.join(" | "));
+    await page.close();
+  }
+  // (2b) A glossy bake (transfer matrices): the sun seen from two camera yaws (the caller checks the
+  // highlight moves as in prtkit render), then a bundled HDRI from the same two yaws, the camera
+  // moved through the page API so the per-frame view direction (uEye) is what changes.
+  if (config.glossy) {
+    const g = C.glossy;
+    const { page, problems, ms } = await open(`${config.glossy}/?${q({ model: "data/model.glb", light: "data/light.json", size, camera: g.cameras[0].join(","), bg: g.bg, exposure: g.sun_exposure, ui: 0, loop: 0 })}`);
+    results.timings.glossy_load_ms = ms;
+    await shot(page, "glossy_sun_a");
+    await page.evaluate(async (c) => { await window.prtkit.setCamera(...c); }, g.cameras[1]);
+    await shot(page, "glossy_sun_b");
+    await page.evaluate(async (g) => {
+      await window.prtkit.setEnvironment(g.env);
+      await window.prtkit.setExposure(g.env_exposure);
+    }, g);
+    await shot(page, "glossy_env_b");
+    await page.evaluate(async (c) => { await window.prtkit.setCamera(...c); }, g.cameras[0]);
+    await shot(page, "glossy_env_a");
+    results.state_glossy = await page.evaluate(() => window.prtkit.state());
+    results.info_glossy = await page.textContent("#info");
+    check("no script errors (glossy page)", problems.length === 0, problems.join(" | "));
     await page.close();
   }
   // Interaction: the full UI, continuous rendering, FPS readout, mouse drags.
