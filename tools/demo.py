@@ -34,6 +34,8 @@ def main() -> int:
     # 1. The seed's chapter 2: basis fitting figures.
     run([py, "examples/seed_fitting.py", "--out", out / "fitting"])
     written.append(("basis-fitting figures (seed chapter 2)", out / "fitting"))
+    run([py, "examples/seed_pca.py", "--out", out / "pca"])
+    written.append(("the seed's PCA demonstration (chapter 4)", out / "pca" / "seed_pca.png"))
 
     hdri = sorted((ROOT / "assets" / "hdri").glob("*.exr"))
     if hdri:
