@@ -185,8 +185,9 @@ class _Tracer:
         occ = self.scene._occluded(o, d, np.full(len(o), self.tfar, np.float32))
         return (~occ).reshape(hi - lo, self.R)
 
-    def hits(self, lo, hi):
-        """Visibility (vb, R) and front hits (owner vertex, prim, u, v), owners ascending."""
+    def front_hit_rays(self, lo, hi):
+        """Visibility (vb, R), and for the rays that hit the front of a triangle: their index in the
+        block (ascending), prim, barycentrics u, v and direction.  Back hits occlude but carry nothing."""
         o, d = self.rays(lo, hi)
         prim, u, v, _ = self.scene._intersect(o, d, np.full(len(o), self.tfar, np.float32))
         hit = prim >= 0
@@ -195,8 +196,12 @@ class _Tracer:
         p = prim[idx]
         front = np.einsum("ij,ij->i", self.scene.face_normal[p], d[idx]) < 0
         idx, p = idx[front], p[front]
-        owner = (idx // self.R).astype(np.int32) + lo
-        return vis, (owner, p.astype(np.int32), u[idx], v[idx])
+        return vis, idx, p, u[idx], v[idx], d[idx]
+
+    def hits(self, lo, hi):
+        """Visibility (vb, R) and front hits (owner vertex, prim, u, v), owners ascending."""
+        vis, idx, p, u, v, _ = self.front_hit_rays(lo, hi)
+        return vis, ((idx // self.R).astype(np.int32) + lo, p.astype(np.int32), u, v)
 
 
 def _blocks(n_vertices: int, rays: int):

@@ -207,15 +207,8 @@ def hemisphere_matrix(normals, order: int) -> np.ndarray:
 class _GlossyTracer(_Tracer):
     def front_hits(self, lo, hi):
         """Visibility (vb, R) and the front hits: (owner vertex, pattern index, prim, u, v, direction)."""
-        o, d = self.rays(lo, hi)
-        prim, u, v, _ = self.scene._intersect(o, d, np.full(len(o), self.tfar, np.float32))
-        hit = prim >= 0
-        vis = (~hit).reshape(hi - lo, self.R)
-        idx = np.flatnonzero(hit)
-        p = prim[idx]
-        front = np.einsum("ij,ij->i", self.scene.face_normal[p], d[idx]) < 0
-        idx, p = idx[front], p[front]
-        return vis, (idx // self.R + lo, idx % self.R, p, u[idx], v[idx], d[idx].astype(np.float64))
+        vis, idx, p, u, v, d = self.front_hit_rays(lo, hi)
+        return vis, (idx // self.R + lo, idx % self.R, p, u, v, d.astype(np.float64))
 
 
 def _blocks(n_vertices: int, rays: int, block_rays: int):
