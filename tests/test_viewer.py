@@ -2,12 +2,14 @@
 
 * Server and CLI tests need neither a browser nor the built viewer (they
   serve a stand-in dist folder).
-* test_js_sh_rotation_and_glossy_factors_match_python runs ``node --test viewer/tests/``
-  against vectors freshly written by tools/make_sh_vectors.py and write_glossy_vectors.
+* test_js_sh_rotation_glossy_factors_and_cpca_match_python runs ``node --test viewer/tests/``
+  against vectors freshly written by tools/make_sh_vectors.py, tools/make_cpca_vectors.py and
+  write_glossy_vectors.
 * test_viewer_in_browser bakes a small bunny, starts ``prtkit view`` (and a
   few in-process servers), drives headless Chromium (SwiftShader) with
   viewer/tests/e2e.mjs and compares its screenshots with ``prtkit render``
-  of the same camera and light, for a diffuse and a glossy bake.  Skipped only when /usr/bin/chromium or
+  of the same camera and light, for a diffuse, a glossy and two CPCA-compressed bakes (8 and 32 bits,
+  drawn from the compressed form with prt_cpca.vert).  Skipped only when /usr/bin/chromium or
   viewer/dist is missing (``make test`` builds the viewer first).
 """
 
@@ -48,6 +50,9 @@ GLOSSY_SUN = "0.5,0.5,1"
 GLOSSY_EXPOSURE = {"sun": -2.0, "env": -1.5}  # no clamped highlights
 #: Highlight position (brightest spot of the blurred image), viewer vs prtkit render, in pixels.
 HIGHLIGHT_TOL_PX = 4.0
+#: The CPCA-compressed bakes of the browser test: name -> (bits, file suffix; .npz is converted by the server).
+COMPRESSED = {"cpca8": (8, ".npz"), "cpca32": (32, ".glb")}
+CPCA_CLUSTERS, CPCA_PCA = 16, 4
 
 
 # ------------------------------------------------------------------ helpers
@@ -85,6 +90,27 @@ def small_glossy_bake(path: Path, order: int = 3, channels: int = 1, material=No
         gltf.meshes[0].extras["prtkit"]["meta"]["material"].update(material)
         path.write_bytes(b"".join(gltf.save_to_bytes()))
     return path
+
+
+def small_compressed_bake(path: Path, bits: int = 8, patch=None, glossy: bool = False):
+    """A tiny octahedron bake (diffuse, or glossy matrices) CPCA-compressed (K 2, M 3), written with save_bake
+    (.npz or .glb); ``patch`` updates the written .glb's extras.prtkit.compression (to make unusable ones).
+    Returns the CompressedTransfer."""
+    from prtkit.compress import compress_transfer
+    from prtkit.io.bakefile import Bake, load_bake, save_bake
+
+    dense_path = path.with_name(path.stem + "_dense.glb")
+    dense = load_bake(small_glossy_bake(dense_path) if glossy else small_bake(dense_path, order=3, channels=3))
+    ct = compress_transfer(dense.transfer, 2, 3, bits=bits)
+    save_bake(path, Bake(dense.positions, dense.normals, dense.faces, ct.decompress(), dense.order, dense.mode,
+                         {dense.mode: ct.decompress()}, dense.meta, dense.convention, ct))
+    if patch:
+        import pygltflib
+
+        gltf = pygltflib.GLTF2().load(str(path))
+        gltf.meshes[0].extras["prtkit"]["compression"].update(patch)
+        path.write_bytes(b"".join(gltf.save_to_bytes()))
+    return ct
 
 
 @pytest.fixture
@@ -219,6 +245,34 @@ def test_server_converts_a_glossy_npz(tmp_path, fake_dist):
     np.testing.assert_array_equal(back.normals, orig.normals)
 
 
+def test_server_serves_a_compressed_npz_compressed(tmp_path, fake_dist):
+    """A CPCA .npz is served as the compressed .glb (cluster + stored weights, cluster tables), not as
+    decompressed vectors: the page draws it from the compressed form."""
+    import pygltflib
+
+    from prtkit.io.bakefile import load_bake
+
+    ct = small_compressed_bake(tmp_path / "c.npz", bits=8)
+    with vs.ViewerServer(tmp_path / "c.npz", None, port=0, dist=fake_dist) as srv:
+        srv.start()
+        st, _, body = request(srv.port, "/data/model.glb")
+    assert st == 200 and body[:4] == b"glTF"
+    (tmp_path / "served.glb").write_bytes(body)
+    gltf = pygltflib.GLTF2().load(str(tmp_path / "served.glb"))
+    extras = gltf.meshes[0].extras["prtkit"]
+    attrs = {k for k, v in vars(gltf.meshes[0].primitives[0].attributes).items() if v is not None}
+    comp = extras["compression"]
+    assert comp["clusters"] == ct.n_clusters and comp["pca"] == 3 and comp["bits"] == 8, comp
+    assert {"_PRTCLUSTER", "_PRTW0"} <= attrs and not any(a.startswith("_PRT0") for a in attrs), attrs
+    assert gltf.accessors[gltf.meshes[0].primitives[0].attributes._PRTW0].componentType == 5120  # BYTE: as stored
+    back = load_bake(tmp_path / "served.glb").compressed
+    np.testing.assert_array_equal(back.labels, ct.labels)
+    np.testing.assert_array_equal(back.weights, ct.weights)
+    np.testing.assert_array_equal(back.means, ct.means)
+    np.testing.assert_array_equal(back.bases, ct.bases)
+    np.testing.assert_array_equal(back.weight_scale, ct.weight_scale)
+
+
 def test_find_dist_error_says_how_to_build(tmp_path, monkeypatch):
     monkeypatch.setenv(vs.DIST_ENV, str(tmp_path / "nowhere"))
     with pytest.raises(vs.PrtkitError, match=r"run make demo or cd viewer && npm ci && npm run build"):
@@ -345,15 +399,16 @@ def write_glossy_vectors(path: Path) -> None:
 
 
 @pytest.mark.skipif(NODE is None, reason="node is not installed (the viewer needs Node 20)")
-def test_js_sh_rotation_and_glossy_factors_match_python(tmp_path):
-    vectors, glossy = tmp_path / "vectors.json", tmp_path / "glossy.json"
-    subprocess.run([sys.executable, str(ROOT / "tools" / "make_sh_vectors.py"), "-o", str(vectors)], check=True,
-                   capture_output=True)
+def test_js_sh_rotation_glossy_factors_and_cpca_match_python(tmp_path):
+    vectors, glossy, cpca = tmp_path / "vectors.json", tmp_path / "glossy.json", tmp_path / "cpca.json"
+    for tool, out in (("make_sh_vectors.py", vectors), ("make_cpca_vectors.py", cpca)):
+        subprocess.run([sys.executable, str(ROOT / "tools" / tool), "-o", str(out)], check=True, capture_output=True)
     write_glossy_vectors(glossy)
     r = subprocess.run([NODE, "--test", "viewer/tests/"], cwd=ROOT, capture_output=True, text=True, timeout=60,
-                       env={**os.environ, "PRTKIT_SH_VECTORS": str(vectors), "PRTKIT_GLOSSY_VECTORS": str(glossy)})
+                       env={**os.environ, "PRTKIT_SH_VECTORS": str(vectors), "PRTKIT_GLOSSY_VECTORS": str(glossy),
+                            "PRTKIT_CPCA_VECTORS": str(cpca)})
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
-    assert "# fail 0" in r.stdout and "# pass 7" in r.stdout, r.stdout[-2000:]
+    assert "# fail 0" in r.stdout and "# pass 10" in r.stdout, r.stdout[-2000:]
 
 
 # ------------------------------------------------------------------ in the browser
@@ -429,6 +484,13 @@ def test_viewer_in_browser(tmp_path):
     bake = tmp_path / "bunny.glb"
     subprocess.run(PRTKIT + ["bake", str(BUNNY), "-o", str(bake), "--mode", "interreflected", "--order", "4",
                              "--rays", "16", "--channels", "3", "--store-all"], check=True, capture_output=True)
+    # CPCA-compressed copies of the diffuse bake (its interreflected mode), drawn from the compressed form
+    # (compressed while the glossy bake runs).
+    compressed = {name: tmp_path / f"{name}{suffix}" for name, (_, suffix) in COMPRESSED.items()}
+    compressing = [subprocess.Popen(PRTKIT + ["compress", str(bake), "-o", str(compressed[name]), "--clusters",
+                                              str(CPCA_CLUSTERS), "--pca", str(CPCA_PCA), "--bits", str(bits), "--quiet"],
+                                    stderr=subprocess.PIPE)
+                   for name, (bits, _) in COMPRESSED.items()]
     # A glossy bake (transfer matrices, docs/glossy.md) as .npz, which the server converts to .glb in memory.
     glossy = tmp_path / "glossy.npz"
     subprocess.run(PRTKIT + ["bake", str(BUNNY), "-o", str(glossy), "--material", "glossy", "--mode", "shadowed",
@@ -439,8 +501,11 @@ def test_viewer_in_browser(tmp_path):
         subprocess.run(PRTKIT + ["light", "--sun", direction, "--intensity", "0.8",
                                  "--order", "4", "-o", str(path), "-q"], check=True, capture_output=True)
     broken = {"garbage": tmp_path / "garbage.glb", "truncated": tmp_path / "truncated.glb",
-              "not_prt": tmp_path / "plain.glb", "bad_lobe": tmp_path / "bad_lobe.glb"}
+              "not_prt": tmp_path / "plain.glb", "bad_lobe": tmp_path / "bad_lobe.glb",
+              "bad_cpca": tmp_path / "bad_cpca.glb", "cpca_glossy": tmp_path / "cpca_glossy.glb"}
     small_glossy_bake(broken["bad_lobe"], material={"lobe": "ward"})
+    small_compressed_bake(broken["bad_cpca"], patch={"means": 999})  # a cluster table that is not there
+    small_compressed_bake(broken["cpca_glossy"], glossy=True)  # compressed matrices: not drawn compressed
     broken["garbage"].write_bytes(b"this is not a glTF file\n" * 20)
     broken["truncated"].write_bytes(bake.read_bytes()[:5000])
     import trimesh
@@ -455,6 +520,7 @@ def test_viewer_in_browser(tmp_path):
         "sun": {"camera": "0,0", "bg": "0,0,0", "set": "unshadowed"},
         "glossy": {"cameras": GLOSSY_CAMERAS, "bg": "0,0,0", "sun_exposure": GLOSSY_EXPOSURE["sun"],
                    "env": "venice_sunset_512", "env_exposure": GLOSSY_EXPOSURE["env"]},
+        "compressed": {"camera": "30,15", "exposure": -1, "rot": [60, 20, 0]},
     }
     out = tmp_path / "shots"
     out.mkdir()
@@ -473,18 +539,27 @@ def test_viewer_in_browser(tmp_path):
             refs[f"glossy_{light_name}_{ab}"] = [str(glossy), "--light", str(light), f"--camera={yaw},{pitch}",
                                                  "--background", "0,0,0",
                                                  f"--exposure={GLOSSY_EXPOSURE[light_name]}"]
-    renders = {k: subprocess.Popen(PRTKIT + ["render", *([] if k.startswith("glossy") else [str(bake)]), *a,
+    for p in compressing:
+        assert p.wait(timeout=60) == 0, f"prtkit compress: {p.stderr.read().decode()}"
+    for name, path in compressed.items():
+        refs[f"{name}_default"] = [str(path), "--light", str(HDRI), "--camera=30,15", "--exposure=-1"]
+        refs[f"{name}_rotated"] = refs[f"{name}_default"] + ["--rotate-light=60,20,0"]
+    renders = {k: subprocess.Popen(PRTKIT + ["render", *([] if k.startswith(("glossy", "cpca")) else [str(bake)]), *a,
                                              "--size", f"{size}x{size}", "-q", "-o", str(out / f"ref_{k}.png")],
                                    stderr=subprocess.PIPE)
                for k, a in refs.items()}
 
     main_proc, main_url = start_view([str(bake), "--light", str(HDRI)])
     servers = [vs.ViewerServer(bake, sun, port=0).start(), vs.ViewerServer(glossy, glossy_sun, port=0).start()]
-    servers += [vs.ViewerServer(p, HDRI, port=0).start() for p in broken.values()]
+    cpca_servers = {name: vs.ViewerServer(p, HDRI, port=0).start() for name, p in compressed.items()}
+    servers += list(cpca_servers.values())
+    broken_servers = {k: vs.ViewerServer(p, HDRI, port=0).start() for k, p in broken.items()}
+    servers += list(broken_servers.values())
     try:
         config = {"chromium": str(CHROMIUM), "out": str(out), "size": f"{size}x{size}",
                   "env": main_url.split("/?")[0], "sun": servers[0].origin, "glossy": servers[1].origin,
-                  "broken": {k: s.origin for k, s in zip(broken, servers[2:])}, "cases": cases}
+                  "compressed": {k: s.origin for k, s in cpca_servers.items()},
+                  "broken": {k: s.origin for k, s in broken_servers.items()}, "cases": cases}
         (tmp_path / "e2e.json").write_text(json.dumps(config))
         r = subprocess.run([NODE, str(VIEWER / "tests" / "e2e.mjs"), str(tmp_path / "e2e.json")], cwd=VIEWER,
                            capture_output=True, text=True, timeout=150)
@@ -506,7 +581,8 @@ def test_viewer_in_browser(tmp_path):
     report = {}
     for name, cam in [("env_default", "30,15"), ("env_rotated", "30,15"), ("bundled", "30,15"),
                       ("sun_0", "0,0"), ("sun_180", "0,0"),
-                      *[(f"glossy_{lt}_{ab}", c) for ab, c in zip("ab", glossy_cams) for lt in ("sun", "env")]]:
+                      *[(f"glossy_{lt}_{ab}", c) for ab, c in zip("ab", glossy_cams) for lt in ("sun", "env")],
+                      *[(f"{n}_{v}", "30,15") for n in COMPRESSED for v in ("default", "rotated")]]:
         shot, ref = _read_png(out / f"{name}.png"), _read_png(out / f"ref_{name}.png")
         assert shot.shape == ref.shape == (size, size, 3), (name, shot.shape, ref.shape)
         report[name] = _diff_stats(shot, ref, masks[cam])
@@ -515,7 +591,7 @@ def test_viewer_in_browser(tmp_path):
     print(f"\nviewer vs prtkit render (8-bit, object pixels): {summary}")
     for name, st in report.items():
         assert st["mean"] < MEAN_TOL and st["p99"] < P99_TOL, f"{name}: {st} (all: {summary}); shots in {out}"
-        if "bg_mean" in st and name.startswith(("env", "bundled")):
+        if "bg_mean" in st and name.startswith(("env", "bundled", "cpca")):
             assert st["bg_mean"] < MEAN_TOL and st["bg_p99"] < P99_TOL, f"{name} background: {st}"
     # The URL parameters give the same frame as the page API.
     d = np.abs(_read_png(out / "env_rotated_url.png").astype(int) - _read_png(out / "env_rotated.png").astype(int))
@@ -562,12 +638,23 @@ def test_viewer_in_browser(tmp_path):
         moved = np.linalg.norm(surf[p + "b"] - surf[p + "a"]) / radius
         assert moved > 0.3, f"the highlight should move over the surface with the camera ({p or 'viewer'}): {surf}"
 
+    # (2c) The compressed bakes were drawn from their compressed form (prt_cpca.vert), K, M and bits shown.
+    for name, (bits, _) in COMPRESSED.items():
+        st = results[f"state_{name}"]
+        assert st["compression"] == {"method": "cpca", "clusters": CPCA_CLUSTERS, "pca": CPCA_PCA, "bits": bits,
+                                     "set": "interreflected"}, st
+        assert st["set"] == "interreflected" and st["sets"] == ["interreflected"], st
+        info = results[f"info_{name}"]
+        assert f"compressed: CPCA K {CPCA_CLUSTERS}, M {CPCA_PCA}, {bits}-bit" in info, info
+
     # (3) Unusable files give a readable message.
     errors = results["errors"]
     assert "is not a readable glTF file" in errors["garbage"], errors
     assert "is not a readable glTF file" in errors["truncated"], errors
     assert "holds no PRT data" in errors["not_prt"] and "prtkit bake" in errors["not_prt"], errors
     assert "unusable prtkit metadata" in errors["bad_lobe"] and '"ward"' in errors["bad_lobe"], errors
+    assert "unusable prtkit metadata" in errors["bad_cpca"] and "accessor means" in errors["bad_cpca"], errors
+    assert "compressed glossy bake" in errors["cpca_glossy"], errors
     assert "fps" in results["fps_text"], results["fps_text"]
     # Not asserted (a loaded machine would make it flaky); about 15-25 s on 2 cores.
     print(f"browser test: {time.monotonic() - t_start:.1f} s (e2e.mjs {results['timings']['total_ms'] / 1000:.1f} s)")

@@ -9,7 +9,9 @@ URL                             content
 ==============================  ==============================================
 ``/`` and ``/assets/...``       the built viewer (``viewer/dist``, static files)
 ``/data/model.glb``             the bake given on the command line (a ``.npz``
-                                bake is converted to ``.glb`` once, in memory)
+                                bake is converted to ``.glb`` once, in memory;
+                                a CPCA-compressed one stays compressed: the
+                                page draws it from the compressed form)
 ``/data/light.json``            the light JSON given with ``--light``
 ``/data/env.<ext>``             the environment map given with ``--light``, as is
 ``/hdri/<file>``                the bundled HDRIs (``assets/hdri/*.exr``), as is
@@ -299,6 +301,8 @@ class ViewerServer:
 
 
 def _npz_as_glb(path: Path) -> bytes:
+    """The .glb the page reads.  A compressed bake keeps ``bake.compressed``, which save_glb writes as the
+    compressed .glb (cluster and stored weights per vertex, cluster tables; docs/compression.md)."""
     import tempfile
 
     from .io.bakefile import load_bake, save_glb

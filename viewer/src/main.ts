@@ -13,9 +13,15 @@
 //   environment behind the mesh with the same GLSL files as `prtkit render`
 //   (src/prtkit/shaders), fed the way prtkit/render/gl.py and
 //   prtkit/render/glossy.py feed them.
+// * A CPCA-compressed diffuse bake (docs/compression.md) is drawn from its
+//   compressed form: per vertex a cluster and M weights on the GPU, per frame
+//   the K * (M + 1) per-cluster light products computed here (cpca.js) and
+//   uploaded; prt_cpca.vert does M multiply-adds per colour, as
+//   prtkit/render/cpca_gl.py.
 import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
+import { clusterLightTexels, clusterTables, vertexTexels, type Cpca, type CpcaTables } from "./cpca.js";
 import { diffuseFactors, lobeFactors, materialFromMeta, type GlossyMaterial } from "./glossy.js";
 import { eulerYXZ, rotateSH } from "./sh_rotation.js";
 import { shaderSource } from "./shaders";
@@ -194,8 +200,19 @@ interface PrtMeta {
   order: number;
   channels: number;
   mode: string;
-  sets: Record<string, string[]>;
+  sets?: Record<string, string[]>;
   meta?: Record<string, unknown>;
+  compression?: Record<string, unknown>;
+}
+
+/** The compressed form of a CPCA bake's mode (extras.prtkit.compression), as read from the .glb. */
+interface Compressed {
+  ct: Cpca;
+  tables: CpcaTables;
+  bits: number;
+  /** per-vertex texels of prt_cpca.vert's uVertexData: (cluster, w_0..w_{M-1}) padded to vec4s */
+  vertexData: Float32Array;
+  vquads: number;
 }
 
 interface Bake {
@@ -216,6 +233,10 @@ interface Bake {
   centre: THREE.Vector3;
   radius: number;
   geometry: THREE.BufferGeometry;
+  /** the dense sets' attribute names (a compressed bake's mode is not among them) */
+  sets: Record<string, string[]>;
+  /** the CPCA data of the mode's set, null for an uncompressed bake */
+  compressed: Compressed | null;
 }
 
 const BAKE_HINT = "Bake one with: prtkit bake MESH.ply -o model.glb";
@@ -249,7 +270,11 @@ async function loadBake(url: string): Promise<Bake> {
   const order = Number(meta.order), channels = Number(meta.channels);
   if (!Number.isInteger(order) || order < 1 || order > 32) throw bad(`order ${JSON.stringify(meta.order)} is not an integer in 1..32`);
   if (channels !== 1 && channels !== 3) throw bad(`channels ${JSON.stringify(meta.channels)} must be 1 or 3`);
-  if (!meta.sets || typeof meta.sets !== "object" || !Object.keys(meta.sets).length) throw bad("sets is missing or empty");
+  const isCompressed = meta.compression !== undefined;
+  // pygltflib drops empty dicts, so a compressed bake without further sets has no "sets" (bakefile.load_glb).
+  if (meta.sets !== undefined && (!meta.sets || typeof meta.sets !== "object" || Array.isArray(meta.sets))) throw bad("sets is not an object");
+  const sets: Record<string, string[]> = { ...(meta.sets ?? {}) };
+  if (!isCompressed && !Object.keys(sets).length) throw bad("sets is missing or empty");
   // The material as prtkit.render.glossy.material_of reads it: none or type "diffuse" = transfer vectors.
   const material = (meta.meta as { material?: { type?: string } } | undefined)?.material;
   let glossy: GlossyMaterial | null = null;
@@ -282,7 +307,7 @@ async function loadBake(url: string): Promise<Bake> {
       normals[3 * i + 2] = nrm.getZ(i);
     }
   }
-  for (const [set, names] of Object.entries(meta.sets)) {
+  for (const [set, names] of Object.entries(sets)) {
     if (!Array.isArray(names)) throw bad(`set ${set}: expected a list of attribute names`);
     for (const an of names) {
       const a = geom.getAttribute(String(an).toLowerCase());
@@ -291,7 +316,13 @@ async function loadBake(url: string): Promise<Bake> {
     }
     if (names.length * 4 < channels * perChannel) throw bad(`transfer set ${set} has ${names.length * 4} values per vertex, expected ${channels * perChannel}${glossy ? ` (${channels} x ${n2}x${n2} matrices)` : ""}`);
   }
-  if (!(meta.mode in meta.sets)) throw bad(`mode ${JSON.stringify(meta.mode)} has no attributes`);
+  if (typeof meta.mode !== "string") throw bad("mode is missing");
+  let compressed: Compressed | null = null;
+  if (isCompressed) {
+    if (glossy) throw bad("a compressed glossy bake (CPCA of transfer matrices): the viewer draws compressed diffuse bakes only; view the uncompressed glossy bake");
+    compressed = await readCompressed(gltf.parser, geom, meta.compression, order, channels, pos.count, bad);
+    delete sets[meta.mode]; // the mode is drawn from its compressed form
+  } else if (!(meta.mode in sets)) throw bad(`mode ${JSON.stringify(meta.mode)} has no attributes`);
   const positions = new Float32Array(pos.count * 3);
   for (let i = 0; i < pos.count; i++) {
     positions[3 * i] = pos.getX(i);
@@ -317,8 +348,94 @@ async function loadBake(url: string): Promise<Bake> {
   }
   return {
     name, meta, order, channels, quads: Math.ceil(n2 / 4), glossy, perChannel, positions, normals, index, nVertices: pos.count,
-    centre: new THREE.Vector3(c[0], c[1], c[2]), radius: r2 > 0 ? Math.sqrt(r2) : 1, geometry: geom,
+    centre: new THREE.Vector3(c[0], c[1], c[2]), radius: r2 > 0 ? Math.sqrt(r2) : 1, geometry: geom, sets, compressed,
   };
+}
+
+/**
+ * The CPCA block of a compressed .glb (bakefile._glb_add_cpca; checked as _glb_read_cpca and
+ * compress.cpca.validate_compressed check it): the cluster and weight attributes of the primitive and
+ * the cluster tables, accessors the primitive does not reference, loaded through the GLTFLoader parser.
+ */
+async function readCompressed(parser: { getDependency(type: string, index: number): Promise<unknown> }, geom: THREE.BufferGeometry,
+  block: unknown, order: number, channels: number, V: number, bad: (msg: string) => ViewerError): Promise<Compressed> {
+  if (!block || typeof block !== "object") throw bad("compression is not an object");
+  const b = block as Record<string, unknown>;
+  if (b.method !== undefined && b.method !== "cpca") throw bad(`compression method ${JSON.stringify(b.method)} is not cpca`);
+  const K = Number(b.clusters), M = Number(b.pca), bits = Number(b.bits);
+  if (!Number.isInteger(K) || K < 1) throw bad(`compression: clusters ${JSON.stringify(b.clusters)} is not a positive integer`);
+  if (!Number.isInteger(M) || M < 0) throw bad(`compression: pca ${JSON.stringify(b.pca)} is not an integer >= 0`);
+  if (![8, 16, 32].includes(bits)) throw bad(`compression: bits ${JSON.stringify(b.bits)} is not 8, 16 or 32`);
+  const n2 = order * order, D = channels * n2;
+  const shape = b.shape;
+  if (!Array.isArray(shape) || shape.length !== 2 || shape[0] !== channels || shape[1] !== n2) {
+    throw bad(`compression: per-vertex shape ${JSON.stringify(shape)} is not [${channels}, ${n2}] (channels, order^2)`);
+  }
+  if (M > D) throw bad(`compression: pca ${M} is more than the transfer's ${D} values`);
+  const attr = (name: unknown, what: string) => {
+    const a = typeof name === "string" ? geom.getAttribute(name.toLowerCase()) : undefined;
+    if (!a) throw bad(`compression: the ${what} attribute ${JSON.stringify(name)} is missing`);
+    if (a.count !== V) throw bad(`compression: attribute ${name} has ${a.count} values, the mesh ${V} vertices`);
+    return a;
+  };
+  const labels = attr(b.cluster_attribute, "cluster");
+  if (labels.itemSize !== 1) throw bad(`compression: the cluster attribute ${b.cluster_attribute} is not SCALAR`);
+  if (!Array.isArray(b.weight_attributes)) throw bad("compression: weight_attributes is not a list");
+  const wAttrs = b.weight_attributes.map((n) => attr(n, "weight"));
+  if (wAttrs.some((a) => a.itemSize !== 4)) throw bad("compression: a weight attribute is not VEC4");
+  if (4 * wAttrs.length < M) throw bad(`compression: ${4 * wAttrs.length} weights per vertex, pca is ${M}`);
+  const table = async (key: string, count: number): Promise<ArrayLike<number>> => {
+    const idx = b[key];
+    if (!Number.isInteger(idx)) throw bad(`compression: ${key} is not an accessor index`);
+    let a: THREE.BufferAttribute;
+    try {
+      a = (await parser.getDependency("accessor", idx as number)) as THREE.BufferAttribute;
+    } catch (e) {
+      throw bad(`compression: accessor ${key} (${idx}) cannot be read (${e instanceof Error ? e.message : e})`);
+    }
+    if (!a || a.count * a.itemSize !== count) throw bad(`compression: ${key} holds ${a ? a.count * a.itemSize : 0} values, expected ${count}`);
+    const out = new Float64Array(count);
+    for (let i = 0; i < count; i++) {
+      out[i] = a.getComponent(Math.floor(i / a.itemSize), i % a.itemSize);
+      if (!Number.isFinite(out[i])) throw bad(`compression: ${key} contain NaN or Inf`);
+    }
+    return out;
+  };
+  const quantised = bits !== 32;
+  const scale = async (key: string, count: number) => {
+    if (!quantised) return null;
+    if (b[key] === undefined) throw bad(`compression: ${key} missing for ${bits}-bit data`);
+    return table(key, count);
+  };
+  const [means, bases, weightScale, meanScale, basisScale] = await Promise.all([
+    table("means", K * D), table("bases", K * M * D), scale("weight_scale", K * M), scale("mean_scale", K), scale("basis_scale", K)]);
+  const label = (v: number) => labels.getX(v);
+  for (let v = 0; v < V; v++) {
+    const k = label(v);
+    if (!(Number.isInteger(k) && k >= 0 && k < K)) throw bad(`compression: cluster index ${k} of vertex ${v} is out of range (${K} clusters)`);
+  }
+  const weight = (v: number, j: number) => wAttrs[j >> 2].getComponent(v, j & 3);
+  const vertexData = vertexTexels(V, M, label, weight);
+  for (let i = 0; i < vertexData.length; i++) if (!Number.isFinite(vertexData[i])) throw bad("compression: weights contain NaN or Inf");
+  const ct: Cpca = { clusters: K, pca: M, channels, n2, means, bases, weightScale, meanScale, basisScale };
+  return { ct, tables: clusterTables(ct), bits, vertexData, vquads: Math.ceil((M + 1) / 4) };
+}
+
+/** An RGBA32F texture of `texels` read row-major by index (prtkit.render.gl.transfer_texture: 2048 wide). */
+function indexTexture(data: Float32Array, maxSize: number, what: string): { tex: THREE.DataTexture; width: number; data: Float32Array } {
+  const texels = data.length / 4;
+  let width = TRANSFER_TEXTURE_WIDTH;
+  if (Math.ceil(texels / width) > maxSize) width = maxSize;
+  const rows = Math.max(1, Math.ceil(texels / width));
+  if (rows > maxSize) throw new ViewerError("The model is too large", `${what} does not fit a ${maxSize}^2 texture`);
+  const full = new Float32Array(rows * width * 4);
+  full.set(data);
+  const tex = new THREE.DataTexture(full, width, rows, THREE.RGBAFormat, THREE.FloatType);
+  tex.minFilter = tex.magFilter = THREE.NearestFilter;
+  tex.generateMipmaps = false;
+  tex.flipY = false;
+  tex.needsUpdate = true;
+  return { tex, width, data: full };
 }
 
 /**
@@ -329,7 +446,7 @@ async function loadBake(url: string): Promise<Bake> {
  * hold the same rows back to back (docs/format-bake.md).
  */
 function transferTexture(bake: Bake, set: string, maxSize: number): { tex: THREE.DataTexture; width: number } {
-  const names = bake.meta.sets[set].map((n) => n.toLowerCase());
+  const names = bake.sets[set].map((n) => n.toLowerCase());
   const attrs = names.map((n) => bake.geometry.getAttribute(n) as THREE.BufferAttribute);
   const V = bake.nVertices, C = bake.channels, Q = bake.quads, n2 = bake.order * bake.order;
   const rowsPerVertex = bake.glossy ? C * n2 : C;
@@ -489,14 +606,18 @@ async function main(): Promise<void> {
     throw new ViewerError("The bake's order is too high for this GPU", `order ${bake.order} needs ${uniformVecs} vec4 uniforms, the GPU has ${maxVecs}`);
   }
 
-  // Transfer sets: one texture each, built on first use.
-  const setNames = Object.keys(bake.meta.sets);
+  // Transfer sets: one texture each, built on first use.  A compressed bake's mode is drawn from its
+  // CPCA form (prt_cpca.vert); any further set it holds is dense (prt_diffuse.vert).
+  const compressed = bake.compressed;
+  const isCompressedSet = (s: string) => compressed !== null && s === bake.meta.mode;
+  const setNames = [...(compressed ? [bake.meta.mode] : []), ...Object.keys(bake.sets)];
+  const hasSet = (s: string) => setNames.includes(s);
   const setSelect = $<HTMLSelectElement>("set");
   const setOrder = ["unshadowed", "shadowed", "interreflected"];
   setNames.sort((a, b) => (setOrder.indexOf(a) + 1 || 99) - (setOrder.indexOf(b) + 1 || 99));
-  for (const s of setNames) setSelect.add(new Option(s + (s === bake.meta.mode ? " (baked mode)" : ""), s));
+  for (const s of setNames) setSelect.add(new Option(s + (s === bake.meta.mode ? " (baked mode)" : "") + (isCompressedSet(s) ? " · compressed" : ""), s));
   let currentSet = params.set ?? bake.meta.mode;
-  if (!(currentSet in bake.meta.sets)) throw new ViewerError("Unknown transfer set", `set=${currentSet}: ${bake.name} holds ${setNames.join(", ")}`);
+  if (!hasSet(currentSet)) throw new ViewerError("Unknown transfer set", `set=${currentSet}: ${bake.name} holds ${setNames.join(", ")}`);
   setSelect.value = currentSet;
   const textures = new Map<string, { tex: THREE.DataTexture; width: number }>();
   const textureOf = (s: string) => {
@@ -508,38 +629,76 @@ async function main(): Promise<void> {
   const quads = bake.quads;
   const lightUniform = new Float32Array(3 * quads * 4);
   const glossy = bake.glossy;
-  // The defines and uniforms of prtkit.render.gl.PrtMesh / prtkit.render.glossy.GlossyPrtMesh.draw.
-  const defines: Record<string, number> = glossy
-    ? { PRT_CHANNELS: bake.channels, PRT_QUADS: quads, PRT_ORDER: bake.order }
-    : { PRT_CHANNELS: bake.channels, PRT_QUADS: quads };
-  const uniforms: Record<string, THREE.IUniform> = {
+  // Shared by the dense and the compressed material.
+  const common: Record<string, THREE.IUniform> = {
     uViewProj: { value: new THREE.Matrix4() },
-    uTransfer: { value: textureOf(currentSet).tex },
-    uTexWidth: { value: textureOf(currentSet).width },
-    uLight: { value: lightUniform },
     uExposureScale: { value: 1 },
     uOutputLinear: { value: 0 },
   };
-  if (glossy) {
-    // float32 like GlossyPrtMesh.draw's .astype(np.float32); uEye follows the camera every frame.
-    uniforms.uEye = { value: new THREE.Vector3() };
-    uniforms.uDiffuseFactors = { value: Float32Array.from(diffuseFactors(bake.order)) };
-    uniforms.uLobeFactors = { value: Float32Array.from(lobeFactors(glossy, bake.order)) };
-    uniforms.uDiffuse = { value: new THREE.Vector3(...glossy.diffuse) };
-    uniforms.uSpecular = { value: new THREE.Vector3(...glossy.specular) };
+  // The dense material: the defines and uniforms of prtkit.render.gl.PrtMesh / prtkit.render.glossy.GlossyPrtMesh.draw.
+  let denseMaterial: THREE.RawShaderMaterial | null = null;
+  const denseMaterialFor = (set: string) => {
+    if (!denseMaterial) {
+      const defines: Record<string, number> = glossy
+        ? { PRT_CHANNELS: bake.channels, PRT_QUADS: quads, PRT_ORDER: bake.order }
+        : { PRT_CHANNELS: bake.channels, PRT_QUADS: quads };
+      const uniforms: Record<string, THREE.IUniform> = {
+        ...common,
+        uTransfer: { value: null },
+        uTexWidth: { value: 0 },
+        uLight: { value: lightUniform },
+      };
+      if (glossy) {
+        // float32 like GlossyPrtMesh.draw's .astype(np.float32); uEye follows the camera every frame.
+        uniforms.uEye = { value: new THREE.Vector3() };
+        uniforms.uDiffuseFactors = { value: Float32Array.from(diffuseFactors(bake.order)) };
+        uniforms.uLobeFactors = { value: Float32Array.from(lobeFactors(glossy, bake.order)) };
+        uniforms.uDiffuse = { value: new THREE.Vector3(...glossy.diffuse) };
+        uniforms.uSpecular = { value: new THREE.Vector3(...glossy.specular) };
+      }
+      denseMaterial = new THREE.RawShaderMaterial({
+        glslVersion: THREE.GLSL3,
+        vertexShader: shaderSource(glossy ? "prt_glossy.vert" : "prt_diffuse.vert", defines),
+        fragmentShader: shaderSource("prt.frag", defines),
+        uniforms,
+        side: THREE.DoubleSide, // prtkit render draws without face culling
+      });
+    }
+    const t = textureOf(set);
+    denseMaterial.uniforms.uTransfer.value = t.tex;
+    denseMaterial.uniforms.uTexWidth.value = t.width;
+    return denseMaterial;
+  };
+  // The compressed material: prt_cpca.vert fed as prtkit.render.cpca_gl.CpcaPrtMesh feeds it. The
+  // per-vertex texture (cluster, weights as stored) is uploaded once; the cluster-light texture
+  // (K * (M + 1) texels) is refilled from the rotated light every frame (updateLight).
+  let cpcaMaterial: THREE.RawShaderMaterial | null = null;
+  let clusterTex: { tex: THREE.DataTexture; width: number; data: Float32Array } | null = null;
+  if (compressed) {
+    const { clusters: K, pca: M } = compressed.ct;
+    const vertexTex = indexTexture(compressed.vertexData, maxTex, `the compressed data of ${bake.nVertices} vertices`);
+    clusterTex = indexTexture(new Float32Array(K * (M + 1) * 4), maxTex, "the cluster light");
+    const defines = { PRT_PCA: M, PRT_VQUADS: compressed.vquads };
+    cpcaMaterial = new THREE.RawShaderMaterial({
+      glslVersion: THREE.GLSL3,
+      vertexShader: shaderSource("prt_cpca.vert", defines),
+      fragmentShader: shaderSource("prt.frag", defines),
+      uniforms: {
+        ...common,
+        uVertexData: { value: vertexTex.tex },
+        uTexWidth: { value: vertexTex.width },
+        uClusterLight: { value: clusterTex.tex },
+        uClusterTexWidth: { value: clusterTex.width },
+      },
+      side: THREE.DoubleSide,
+    });
   }
-  const prtMaterial = new THREE.RawShaderMaterial({
-    glslVersion: THREE.GLSL3,
-    vertexShader: shaderSource(glossy ? "prt_glossy.vert" : "prt_diffuse.vert", defines),
-    fragmentShader: shaderSource("prt.frag", defines),
-    uniforms,
-    side: THREE.DoubleSide, // prtkit render draws without face culling
-  });
+  const materialFor = (set: string) => (isCompressedSet(set) ? cpcaMaterial! : denseMaterialFor(set));
   const prtGeometry = new THREE.BufferGeometry();
   prtGeometry.setAttribute("aPosition", new THREE.BufferAttribute(bake.positions, 3));
   if (bake.normals) prtGeometry.setAttribute("aNormal", new THREE.BufferAttribute(bake.normals, 3));
   prtGeometry.setIndex(bake.index);
-  const prtMesh = new THREE.Mesh(prtGeometry, prtMaterial);
+  const prtMesh = new THREE.Mesh(prtGeometry, materialFor(currentSet));
   prtMesh.frustumCulled = false;
 
   const bgMaterial = new THREE.RawShaderMaterial({
@@ -647,6 +806,11 @@ async function main(): Promise<void> {
     const L = rotateSH(light.coeffs, 3, R);
     lightUniform.fill(0);
     for (let c = 0; c < 3; c++) for (let k = 0; k < n2; k++) lightUniform[c * quads * 4 + k] = L[3 * k + c];
+    if (compressed && clusterTex && isCompressedSet(currentSet)) {
+      // The per-frame CPU work of a compressed bake: K * (M + 1) products (CpcaPrtMesh.draw's cluster_light).
+      clusterLightTexels(compressed.ct, L, clusterTex.data, compressed.tables);
+      clusterTex.tex.needsUpdate = true;
+    }
     // Matrix3.elements is column-major: filling it with R's rows makes the GLSL matrix R^T = uEnvFromWorld.
     rotation.fromArray(R);
     bgMaterial.uniforms.uEnvFromWorld.value = rotation;
@@ -660,11 +824,11 @@ async function main(): Promise<void> {
     camera.far = (dist + 1) * bake.radius * 1.1;
     camera.updateProjectionMatrix();
     viewProj.multiplyMatrices(camera.projectionMatrix, camera.matrixWorldInverse);
-    prtMaterial.uniforms.uViewProj.value.copy(viewProj);
+    common.uViewProj.value.copy(viewProj);
     bgMaterial.uniforms.uInvViewProj.value.copy(viewProj).invert();
     bgMaterial.uniforms.uEye.value.copy(camera.position);
     // Glossy: each vertex's view direction is toward the eye (GlossyPrtMesh.draw: uEye = camera.eye).
-    if (glossy) prtMaterial.uniforms.uEye.value.copy(camera.position);
+    if (glossy && denseMaterial) denseMaterial.uniforms.uEye.value.copy(camera.position);
   }
 
   // UI.
@@ -722,7 +886,7 @@ async function main(): Promise<void> {
     updateCamera();
     updateLight();
     const scale = Math.pow(2, state.exposure);
-    prtMaterial.uniforms.uExposureScale.value = scale;
+    common.uExposureScale.value = scale;
     bgMaterial.uniforms.uExposureScale.value = scale;
     const env = light.envTexture;
     const bgIsEnv = params.background === "env" || (params.background === null && env !== null && state.showBackground);
@@ -780,12 +944,10 @@ async function main(): Promise<void> {
       return nextFrame();
     },
     async setSet(name) {
-      if (!(name in bake.meta.sets)) throw new ViewerError("Unknown transfer set", `${name}: ${bake.name} holds ${setNames.join(", ")}`);
+      if (!hasSet(name)) throw new ViewerError("Unknown transfer set", `${name}: ${bake.name} holds ${setNames.join(", ")}`);
       currentSet = name;
       setSelect.value = name;
-      const t = textureOf(name);
-      prtMaterial.uniforms.uTransfer.value = t.tex;
-      prtMaterial.uniforms.uTexWidth.value = t.width;
+      prtMesh.material = materialFor(name);
       updateInfo();
       return nextFrame();
     },
@@ -812,6 +974,7 @@ async function main(): Promise<void> {
       ready: window.prtkitReady, frame: window.prtkitFrame, rot: [...state.rot], exposure: state.exposure,
       set: currentSet, sets: setNames, source: state.source, order: bake.order, channels: bake.channels,
       material: glossy ? { ...glossy } : "diffuse",
+      compression: compressed ? { method: "cpca", clusters: compressed.ct.clusters, pca: compressed.ct.pca, bits: compressed.bits, set: bake.meta.mode } : null,
       vertices: bake.nVertices, camera: camera.position.toArray(), target: bake.centre.toArray(),
       canvas: [canvas.width, canvas.height], error: window.prtkitError,
     }),
@@ -821,7 +984,9 @@ async function main(): Promise<void> {
   function updateInfo(): void {
     const src = bake.meta.meta?.source ? `${bake.meta.meta.source} · ` : "";
     const mat = glossy ? ` · glossy ${glossy.lobe}:${glossy.exponent} (D ${fmtColour(glossy.diffuse)}, S ${fmtColour(glossy.specular)})` : "";
-    $("info").textContent = `${bake.name}: ${src}${bake.nVertices} vertices · order ${bake.order} · ${bake.channels} channel${bake.channels > 1 ? "s" : ""}${mat} · set ${currentSet}${light?.note ?? ""}`;
+    const cpca = isCompressedSet(currentSet) && compressed
+      ? ` (compressed: CPCA K ${compressed.ct.clusters}, M ${compressed.ct.pca}, ${compressed.bits}-bit)` : "";
+    $("info").textContent = `${bake.name}: ${src}${bake.nVertices} vertices · order ${bake.order} · ${bake.channels} channel${bake.channels > 1 ? "s" : ""}${mat} · set ${currentSet}${cpca}${light?.note ?? ""}`;
   }
 
   light = await loadSource(initialSource);

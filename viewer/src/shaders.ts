@@ -11,6 +11,7 @@ import backgroundFrag from "@prtkit-shaders/background.frag?raw";
 import backgroundVert from "@prtkit-shaders/background.vert?raw";
 import equirectGlsl from "@prtkit-shaders/equirect.glsl?raw";
 import prtFrag from "@prtkit-shaders/prt.frag?raw";
+import prtCpcaVert from "@prtkit-shaders/prt_cpca.vert?raw";
 import prtDiffuseVert from "@prtkit-shaders/prt_diffuse.vert?raw";
 import prtGlossyVert from "@prtkit-shaders/prt_glossy.vert?raw";
 import shBasisGlsl from "@prtkit-shaders/sh_basis.glsl?raw";
@@ -21,6 +22,7 @@ const FILES: Record<string, string> = {
   "background.vert": backgroundVert,
   "equirect.glsl": equirectGlsl,
   "prt.frag": prtFrag,
+  "prt_cpca.vert": prtCpcaVert,
   "prt_diffuse.vert": prtDiffuseVert,
   "prt_glossy.vert": prtGlossyVert,
   "sh_basis.glsl": shBasisGlsl,

@@ -9,6 +9,7 @@
 //          "env": BASE_URL (a bake served with --light MAP),
 //          "sun": BASE_URL (the same bake with a sun light JSON),
 //          "glossy": BASE_URL (a glossy bake, served with the sun light JSON),
+//          "compressed": {"name": BASE_URL, ...} (CPCA-compressed bakes served with --light MAP),
 //          "broken": {"name": BASE_URL, ...} (servers of unusable .glb files),
 //          "cases": {...} (camera/rotation/exposure per screenshot, see below)}
 //
@@ -130,6 +131,20 @@ try {
     results.state_glossy = await page.evaluate(() => window.prtkit.state());
     results.info_glossy = await page.textContent("#info");
     check("no script errors (glossy page)", problems.length === 0, problems.join(" | "));
+    await page.close();
+  }
+  // (2c) CPCA-compressed bakes, drawn from the compressed form (prt_cpca.vert, cluster light per frame):
+  // the map as given, then rotated through the page API (only the per-frame cluster products change).
+  for (const [name, base] of Object.entries(config.compressed ?? {})) {
+    const c = C.compressed;
+    const { page, problems, ms } = await open(`${base}/?${q({ model: "data/model.glb", env: "user", size, camera: c.camera, exposure: c.exposure, ui: 0, loop: 0 })}`);
+    results.timings[`${name}_load_ms`] = ms;
+    await shot(page, `${name}_default`);
+    await page.evaluate(async (r) => { await window.prtkit.setLightRotation(...r); }, c.rot);
+    await shot(page, `${name}_rotated`);
+    results[`state_${name}`] = await page.evaluate(() => window.prtkit.state());
+    results[`info_${name}`] = await page.textContent("#info");
+    check(`no script errors (${name} page)`, problems.length === 0, problems.join(" | "));
     await page.close();
   }
   // Interaction: the full UI, continuous rendering, FPS readout, mouse drags.

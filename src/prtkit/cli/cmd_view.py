@@ -56,12 +56,17 @@ def _check_inputs(baked: Path, light: Path | None) -> None:
                           f"write one with prtkit bake MESH -o {baked.stem}.glb")
     order = None
     try:
-        order = load_bake(baked).order
+        bake = load_bake(baked)
+        order = bake.order
     except PrtkitError as exc:
         if suffix == ".npz":
             raise
         # Served anyway: the page shows the same problem in words (and this keeps it testable).
         print(f"prtkit: warning: {str(exc).splitlines()[0]}; the page will show this error", file=sys.stderr)
+    else:
+        if bake.compressed is not None and len(bake.compressed.shape) != 2:
+            print(f"prtkit: warning: {baked}: a compressed glossy bake; the viewer draws compressed diffuse bakes "
+                  f"only (view the uncompressed bake); the page will show this error", file=sys.stderr)
     if light is None:
         return
     if light.suffix.lower() == ".json":
