@@ -14,8 +14,6 @@ Deterministic: the same seed writes the same bytes.
 
 from __future__ import annotations
 
-import argparse
-import json
 from pathlib import Path
 
 import numpy as np
@@ -58,16 +56,9 @@ def build(seed: int = 0, n_vertices: int = 40) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("-o", "--output", default=str(DEFAULT_OUT), help="JSON to write (default: %(default)s)")
-    ap.add_argument("--seed", type=int, default=0)
-    args = ap.parse_args(argv)
-    out = Path(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    doc = build(args.seed)
-    out.write_text(json.dumps(doc, separators=(",", ":")) + "\n", encoding="utf-8")
-    print(f"wrote {out} ({len(doc['cases'])} compressed transfers)")
-    return 0
+    from _vectors import vectors_main
+
+    return vectors_main(__doc__.splitlines()[0], DEFAULT_OUT, build, lambda doc: f"{len(doc['cases'])} compressed transfers", argv)
 
 
 if __name__ == "__main__":

@@ -13,8 +13,6 @@ Deterministic: the same seed writes the same bytes.
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 from pathlib import Path
 
@@ -61,16 +59,9 @@ def build(seed: int = 0, per_order: int = 6) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("-o", "--output", default=str(DEFAULT_OUT), help="JSON to write (default: %(default)s)")
-    ap.add_argument("--seed", type=int, default=0)
-    args = ap.parse_args(argv)
-    out = Path(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    doc = build(args.seed)
-    out.write_text(json.dumps(doc, separators=(",", ":")) + "\n", encoding="utf-8")
-    print(f"wrote {out} ({len(doc['cases'])} rotation cases, orders {ORDERS.start}..{ORDERS.stop - 1})")
-    return 0
+    from _vectors import vectors_main
+
+    return vectors_main(__doc__.splitlines()[0], DEFAULT_OUT, build, lambda doc: f"{len(doc['cases'])} rotation cases, orders {ORDERS.start}..{ORDERS.stop - 1}", argv)
 
 
 if __name__ == "__main__":
