@@ -43,8 +43,15 @@ def _embree_only(rays: int, threads: int = 2) -> float:
     m = load_mesh(BUNNY)
     scene = RayScene(m.positions, m.faces)
     a, b, g = vertex_frames(m.normals, 0)
-    tracer = _Tracer(scene, m.positions, m.normals, sh.euler_yxy_matrix(a, b, g), hemisphere_pattern(rays),
-                     ray_epsilon(m.bounds_diagonal()), None)
+    tracer = _Tracer(
+        scene,
+        m.positions,
+        m.normals,
+        sh.euler_yxy_matrix(a, b, g),
+        hemisphere_pattern(rays),
+        ray_epsilon(m.bounds_diagonal()),
+        None,
+    )
     with threadpool_limits(1, user_api="blas"):
         batches = [tracer.rays(lo, hi) for lo, hi in _blocks(m.n_vertices, rays)]
     tf = [np.full(len(o), np.inf, np.float32) for o, _ in batches]
@@ -55,8 +62,9 @@ def _embree_only(rays: int, threads: int = 2) -> float:
 
 
 def _bake_child(rays: int) -> dict:
-    out = subprocess.run([sys.executable, "-c", _CHILD, str(BUNNY), str(rays)], check=True, capture_output=True,
-                         text=True, cwd=ROOT)
+    out = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(BUNNY), str(rays)], check=True, capture_output=True, text=True, cwd=ROOT
+    )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -74,8 +82,10 @@ def _convergence() -> dict:
     rows = {}
     for rays in (256, 1024, 4096):
         t = bake_diffuse(m, BakeOptions(mode="shadowed", order=4, rays=rays)).transfer
-        rows[rays] = {"transfer_rms": float(np.sqrt(np.mean((t - ref) ** 2))),
-                      "radiance_rms_rel": float(np.sqrt(np.mean((relight(t, L) - ref_b) ** 2)) / np.mean(ref_b))}
+        rows[rays] = {
+            "transfer_rms": float(np.sqrt(np.mean((t - ref) ** 2))),
+            "radiance_rms_rel": float(np.sqrt(np.mean((relight(t, L) - ref_b) ** 2)) / np.mean(ref_b)),
+        }
     return {"light": hdri.name, "rows": rows}
 
 
@@ -91,13 +101,23 @@ def run() -> dict:
     bake = min(b["seconds"] for b in bakes)
     ratio = bake / emb
     print(f"bunny shadowed order 4, {rays} rays/vertex, 2 threads ({n_rays / 1e6:.1f} M rays), best of 3:")
-    print(f"  whole bake   {bake:6.2f} s  {n_rays / bake / 1e6:6.2f} Mrays/s   peak RSS "
-          f"{max(b['peak_rss_mb'] for b in bakes):.0f} MB")
+    print(
+        f"  whole bake   {bake:6.2f} s  {n_rays / bake / 1e6:6.2f} Mrays/s   peak RSS "
+        f"{max(b['peak_rss_mb'] for b in bakes):.0f} MB"
+    )
     print(f"  Embree only  {emb:6.2f} s  {n_rays / emb / 1e6:6.2f} Mrays/s")
     print(f"  ratio bake / Embree = {ratio:.3f}  (target <= 1.25: {'met' if ratio <= 1.25 else 'NOT met'})")
     conv = _convergence()
     print(f"  error against a 16384-ray bake (relit under {conv['light']}):")
     for r, row in conv["rows"].items():
-        print(f"    {r:5d} rays: transfer RMS {row['transfer_rms']:.2e}, radiance RMS {100 * row['radiance_rms_rel']:.2f}% of mean")
-    return {"bake_seconds": bake, "embree_seconds": emb, "ratio": ratio, "mrays_per_s": n_rays / bake / 1e6,
-            "peak_rss_mb": max(b["peak_rss_mb"] for b in bakes), "convergence": conv}
+        print(
+            f"    {r:5d} rays: transfer RMS {row['transfer_rms']:.2e}, radiance RMS {100 * row['radiance_rms_rel']:.2f}% of mean"
+        )
+    return {
+        "bake_seconds": bake,
+        "embree_seconds": emb,
+        "ratio": ratio,
+        "mrays_per_s": n_rays / bake / 1e6,
+        "peak_rss_mb": max(b["peak_rss_mb"] for b in bakes),
+        "convergence": conv,
+    }

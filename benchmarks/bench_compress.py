@@ -36,8 +36,9 @@ def run() -> dict:
     from prtkit.transfer import BakeOptions, bake_diffuse
 
     m = load_mesh(ROOT / "assets" / "meshes" / "bunny.ply")
-    t = bake_diffuse(m, BakeOptions(mode="interreflected", order=5, rays=128, bounces=1, channels=3),
-                     albedo=[0.85, 0.7, 0.55]).transfer
+    t = bake_diffuse(
+        m, BakeOptions(mode="interreflected", order=5, rays=128, bounces=1, channels=3), albedo=[0.85, 0.7, 0.55]
+    ).transfer
     L = resolve_light(ROOT / "assets" / "hdri" / "venice_sunset_512.exr", 5).astype(np.float32)
     out = {}
     for name, tt in (("bunny", t), ("1M", np.tile(t, (int(np.ceil(1e6 / len(t))), 1, 1))[:1_000_000])):
@@ -45,23 +46,40 @@ def run() -> dict:
             ct = compress_transfer(tt if name == "bunny" else t, K, M, bits=16)
             if name != "bunny":  # the same clusters, labels and weights tiled to 1M vertices
                 reps = int(np.ceil(len(tt) / len(t)))
-                ct.labels = np.tile(ct.labels, reps)[:len(tt)]
-                ct.weights = np.tile(ct.weights, (reps, 1))[:len(tt)]
+                ct.labels = np.tile(ct.labels, reps)[: len(tt)]
+                ct.weights = np.tile(ct.weights, (reps, 1))[: len(tt)]
             ct.relight(L)  # builds the cached cluster grouping once, as a renderer would at load time
-            full, comp, comp_sorted = _best_interleaved([lambda: relight(tt, L), lambda: ct.relight(L),
-                                                         lambda: ct.relight(L, cluster_order=True)])
-            out[f"{name} K={K} M={M}"] = {"uncompressed_s": full, "compressed_s": comp,
-                                         "compressed_cluster_order_s": comp_sorted, "speedup": full / comp,
-                                         "speedup_cluster_order": full / comp_sorted,
-                                         "bytes_ratio": tt.astype(np.float32).nbytes / ct.nbytes()}
+            full, comp, comp_sorted = _best_interleaved(
+                [lambda: relight(tt, L), lambda: ct.relight(L), lambda: ct.relight(L, cluster_order=True)]
+            )
+            out[f"{name} K={K} M={M}"] = {
+                "uncompressed_s": full,
+                "compressed_s": comp,
+                "compressed_cluster_order_s": comp_sorted,
+                "speedup": full / comp,
+                "speedup_cluster_order": full / comp_sorted,
+                "bytes_ratio": tt.astype(np.float32).nbytes / ct.nbytes(),
+            }
             n = len(tt)
-            print(f"  {name:5s} K={K:3d} M={M}: uncompressed {1e9 * full / n:5.1f} ns/vertex; CPCA "
-                  f"{1e9 * comp / n:5.1f} ns/vertex in mesh order ({full / comp:4.2f}x), "
-                  f"{1e9 * comp_sorted / n:5.1f} in cluster order ({full / comp_sorted:4.2f}x); "
-                  f"data {tt.astype(np.float32).nbytes / ct.nbytes():5.1f}x smaller", flush=True)
+            print(
+                f"  {name:5s} K={K:3d} M={M}: uncompressed {1e9 * full / n:5.1f} ns/vertex; CPCA "
+                f"{1e9 * comp / n:5.1f} ns/vertex in mesh order ({full / comp:4.2f}x), "
+                f"{1e9 * comp_sorted / n:5.1f} in cluster order ({full / comp_sorted:4.2f}x); "
+                f"data {tt.astype(np.float32).nbytes / ct.nbytes():5.1f}x smaller",
+                flush=True,
+            )
     import subprocess
     import sys
 
-    subprocess.run([sys.executable, str(ROOT / "examples" / "compression_report.py"), "--quick", "--out",
-                    str(ROOT / "out" / "bench" / "compression")], check=True, cwd=ROOT)
+    subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "examples" / "compression_report.py"),
+            "--quick",
+            "--out",
+            str(ROOT / "out" / "bench" / "compression"),
+        ],
+        check=True,
+        cwd=ROOT,
+    )
     return out

@@ -55,8 +55,7 @@ SEED = {
     "SH 2 bands, 3 ch": (1.57, 2.00),
     "SH 5 bands, 3 ch": (None, None),
 }
-ROWS = [("SH 2 bands, 1 ch", 2, 1), ("SH 4 bands, 1 ch", 4, 1), ("SH 2 bands, 3 ch", 2, 3),
-        ("SH 5 bands, 3 ch", 5, 3)]
+ROWS = [("SH 2 bands, 1 ch", 2, 1), ("SH 4 bands, 1 ch", 4, 1), ("SH 2 bands, 3 ch", 2, 3), ("SH 5 bands, 3 ch", 5, 3)]
 
 
 def _conventional(normals, dirs, colours, ambient):
@@ -111,33 +110,50 @@ def run(vertices: int = V, repeats: int = REPEATS) -> dict:
         read_gbs = src.nbytes / best[name] / 1e9
         moved_gbs = (src.nbytes + vertices * 3 * 4) / best[name] / 1e9
         copy_gbs = 2 * src.nbytes / best_copy[name] / 1e9
-        rows.append({
-            "row": name, "values_per_vertex": per_vertex_in, "seconds": best[name],
-            "ns_per_vertex": best[name] / vertices * 1e9,
-            "time_ratio": best[name] / base_t, "seed_speed_ratio": SEED[name][0],
-            "data_size_ratio": size_ratio, "seed_data_size_ratio": SEED[name][1],
-            "input_only_ratio": per_vertex_in / 3,
-            "bytes_read_float32": src.nbytes, "read_GBps": read_gbs, "moved_GBps": moved_gbs,
-            "copy_GBps": copy_gbs, "read_over_copy_read": read_gbs / (copy_gbs / 2),
-            "moved_over_copy": moved_gbs / copy_gbs,
-        })
+        rows.append(
+            {
+                "row": name,
+                "values_per_vertex": per_vertex_in,
+                "seconds": best[name],
+                "ns_per_vertex": best[name] / vertices * 1e9,
+                "time_ratio": best[name] / base_t,
+                "seed_speed_ratio": SEED[name][0],
+                "data_size_ratio": size_ratio,
+                "seed_data_size_ratio": SEED[name][1],
+                "input_only_ratio": per_vertex_in / 3,
+                "bytes_read_float32": src.nbytes,
+                "read_GBps": read_gbs,
+                "moved_GBps": moved_gbs,
+                "copy_GBps": copy_gbs,
+                "read_over_copy_read": read_gbs / (copy_gbs / 2),
+                "moved_over_copy": moved_gbs / copy_gbs,
+            }
+        )
 
     def f(v, fmt):
         return "  -" if v is None else format(v, fmt)
 
     print(f"{vertices} vertices, float32, numpy, best of {repeats} (interleaved)")
-    print(f"{'':30s} {'vals':>4s} {'ns/vert':>8s} {'time':>6s} {'seed':>5s} {'size':>6s} {'seed':>5s} "
-          f"{'input':>6s} {'read':>6s} {'moved':>6s} {'copy':>6s} {'moved':>6s}")
-    print(f"{'':30s} {'/vtx':>4s} {'':>8s} {'ratio':>6s} {'speed':>5s} {'ratio':>6s} {'size':>5s} "
-          f"{'only':>6s} {'GB/s':>6s} {'GB/s':>6s} {'GB/s':>6s} {'/copy':>6s}")
+    print(
+        f"{'':30s} {'vals':>4s} {'ns/vert':>8s} {'time':>6s} {'seed':>5s} {'size':>6s} {'seed':>5s} "
+        f"{'input':>6s} {'read':>6s} {'moved':>6s} {'copy':>6s} {'moved':>6s}"
+    )
+    print(
+        f"{'':30s} {'/vtx':>4s} {'':>8s} {'ratio':>6s} {'speed':>5s} {'ratio':>6s} {'size':>5s} "
+        f"{'only':>6s} {'GB/s':>6s} {'GB/s':>6s} {'GB/s':>6s} {'/copy':>6s}"
+    )
     for r in rows:
-        print(f"{r['row']:30s} {r['values_per_vertex']:4d} {r['ns_per_vertex']:8.2f} {r['time_ratio']:6.2f} "
-              f"{f(r['seed_speed_ratio'], '5.2f'):>5s} {r['data_size_ratio']:6.2f} "
-              f"{f(r['seed_data_size_ratio'], '5.2f'):>5s} {r['input_only_ratio']:6.2f} {r['read_GBps']:6.2f} "
-              f"{r['moved_GBps']:6.2f} {r['copy_GBps']:6.2f} {r['moved_over_copy']:6.2f}")
-    print("size ratio: (position + lighting input) / (position + normal), same width for every value; "
-          "input only: coefficients / normal; read: lighting input bytes / time; moved: input + result; "
-          "copy: np.copyto of the same array, read + write")
+        print(
+            f"{r['row']:30s} {r['values_per_vertex']:4d} {r['ns_per_vertex']:8.2f} {r['time_ratio']:6.2f} "
+            f"{f(r['seed_speed_ratio'], '5.2f'):>5s} {r['data_size_ratio']:6.2f} "
+            f"{f(r['seed_data_size_ratio'], '5.2f'):>5s} {r['input_only_ratio']:6.2f} {r['read_GBps']:6.2f} "
+            f"{r['moved_GBps']:6.2f} {r['copy_GBps']:6.2f} {r['moved_over_copy']:6.2f}"
+        )
+    print(
+        "size ratio: (position + lighting input) / (position + normal), same width for every value; "
+        "input only: coefficients / normal; read: lighting input bytes / time; moved: input + result; "
+        "copy: np.copyto of the same array, read + write"
+    )
     return {"vertices": vertices, "repeats": repeats, "rows": rows}
 
 

@@ -43,8 +43,11 @@ def run() -> dict:
         s = time.perf_counter() - t
         bakes[mode] = r.transfer
         out[f"bake_{mode}_s"] = s
-        print(f"  bake {mode:14s} {rays:3d} rays{f', {bounces} bounce' if bounces else ''}: {s:6.2f} s "
-              f"({m.n_vertices * rays / s / 1e6:.2f} Mrays/s of the first pass)", flush=True)
+        print(
+            f"  bake {mode:14s} {rays:3d} rays{f', {bounces} bounce' if bounces else ''}: {s:6.2f} s "
+            f"({m.n_vertices * rays / s / 1e6:.2f} Mrays/s of the first pass)",
+            flush=True,
+        )
     L = resolve_light(ROOT / "assets" / "hdri" / "venice_sunset_512.exr", 5).astype(np.float32)
     eye = np.array([0.0, 0.12, 0.45])
     T = bakes["shadowed"]
@@ -59,10 +62,18 @@ def run() -> dict:
         relight_compressed(ct, L, m.normals, m.positions, eye, mat)  # builds the cluster grouping once
         comp = _best(lambda: relight_compressed(ct, L, m.normals, m.positions, eye, mat))
         got = relight_compressed(ct, L, m.normals, m.positions, eye, mat)
-        rel = float(np.sqrt(np.mean((got - ref) ** 2)) / np.sqrt(np.mean(ref ** 2)))
+        rel = float(np.sqrt(np.mean((got - ref) ** 2)) / np.sqrt(np.mean(ref**2)))
         ratio = T.astype(np.float32).nbytes / ct.nbytes()
-        out[f"K={K} P={P}"] = {"compress_s": cs, "relight_s": comp, "speedup": full / comp, "bytes_ratio": ratio,
-                               "relative_rms_error": rel}
-        print(f"  CPCA K={K:3d} P={P}: compress {cs:5.1f} s; relight {1e3 * comp:6.1f} ms ({full / comp:4.1f}x); "
-              f"data {ratio:5.1f}x smaller; exit radiance RMS error {100 * rel:.2f} %", flush=True)
+        out[f"K={K} P={P}"] = {
+            "compress_s": cs,
+            "relight_s": comp,
+            "speedup": full / comp,
+            "bytes_ratio": ratio,
+            "relative_rms_error": rel,
+        }
+        print(
+            f"  CPCA K={K:3d} P={P}: compress {cs:5.1f} s; relight {1e3 * comp:6.1f} ms ({full / comp:4.1f}x); "
+            f"data {ratio:5.1f}x smaller; exit radiance RMS error {100 * rel:.2f} %",
+            flush=True,
+        )
     return out

@@ -32,14 +32,14 @@ def _direct(img, order, chunk=1 << 16):
     vals = img.reshape(-1, 3).astype(np.float64)
     out = np.zeros((order * order, 3))
     for i in range(0, dirs.shape[0], chunk):
-        out += sh.eval_basis(dirs[i:i + chunk], order).T @ (wts[i:i + chunk, None] * vals[i:i + chunk])
+        out += sh.eval_basis(dirs[i : i + chunk], order).T @ (wts[i : i + chunk, None] * vals[i : i + chunk])
     return out
 
 
 def run() -> dict:
     rng = np.random.default_rng(0)
     order = 5
-    img = (rng.random((1024, 2048, 3), dtype=np.float32) * 4.0)
+    img = rng.random((1024, 2048, 3), dtype=np.float32) * 4.0
     t_sep, c_sep = _best(lambda: project_equirect(img, order))
     t_dir, c_dir = _best(lambda: _direct(img, order), repeat=1)
     faces = rng.random((6, 512, 512, 3), dtype=np.float32)
@@ -51,9 +51,11 @@ def run() -> dict:
         "max_abs_difference": float(np.abs(c_sep - c_dir).max()),
         "cube_6x512x512_order5_s": t_cube,
     }
-    print(f"project 2048x1024 equirect, order 5: {t_sep * 1e3:.1f} ms separable vs "
-          f"{t_dir * 1e3:.0f} ms direct ({res['speedup_separable_vs_direct']:.0f}x, "
-          f"max diff {res['max_abs_difference']:.1e}); 6x512^2 cube: {t_cube * 1e3:.0f} ms")
+    print(
+        f"project 2048x1024 equirect, order 5: {t_sep * 1e3:.1f} ms separable vs "
+        f"{t_dir * 1e3:.0f} ms direct ({res['speedup_separable_vs_direct']:.0f}x, "
+        f"max diff {res['max_abs_difference']:.1e}); 6x512^2 cube: {t_cube * 1e3:.0f} ms"
+    )
     return res
 
 

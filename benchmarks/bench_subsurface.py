@@ -39,8 +39,10 @@ def run() -> dict:
     _, st = scatter_transfer(m.positions, m.faces, sh, d, length_scale=100.0)
     dt = time.perf_counter() - t
     out["bunny"] = {"vertices": m.n_vertices, "seconds": dt, "cutoff_mm": st["cutoff_mm"]}
-    print(f"  bunny ({m.n_vertices} vertices, marble, 100 mm/unit, order 4): {dt:.2f} s; cut-off "
-          f"{st['cutoff_mm']:.1f} mm (ignores 0.1% of R_d's energy)")
+    print(
+        f"  bunny ({m.n_vertices} vertices, marble, 100 mm/unit, order 4): {dt:.2f} s; cut-off "
+        f"{st['cutoff_mm']:.1f} mm (ignores 0.1% of R_d's energy)"
+    )
     rng = np.random.default_rng(0)
     for n in (99, 172, 315):  # 10k, 30k, 100k vertices
         p = _plane(n)
@@ -48,10 +50,17 @@ def run() -> dict:
         t = time.perf_counter()
         _, st = scatter_transfer(p.positions, p.faces, tin, d, length_scale=25.0)
         dt = time.perf_counter() - t
-        out[f"plane_{p.n_vertices}"] = {"vertices": p.n_vertices, "seconds": dt,
-                                        "us_per_vertex": 1e6 * dt / p.n_vertices,
-                                        "exact_pairs": st["exact_pairs"], "aggregate_pairs": st["aggregate_pairs"]}
-        print(f"  plane {p.n_vertices:6d} vertices: {dt:6.2f} s, {1e6 * dt / p.n_vertices:6.1f} us/vertex "
-              f"({st['exact_pairs'] / p.n_vertices:.0f} exact + {st['aggregate_pairs'] / p.n_vertices:.0f} "
-              f"aggregate pairs per vertex)", flush=True)
+        out[f"plane_{p.n_vertices}"] = {
+            "vertices": p.n_vertices,
+            "seconds": dt,
+            "us_per_vertex": 1e6 * dt / p.n_vertices,
+            "exact_pairs": st["exact_pairs"],
+            "aggregate_pairs": st["aggregate_pairs"],
+        }
+        print(
+            f"  plane {p.n_vertices:6d} vertices: {dt:6.2f} s, {1e6 * dt / p.n_vertices:6.1f} us/vertex "
+            f"({st['exact_pairs'] / p.n_vertices:.0f} exact + {st['aggregate_pairs'] / p.n_vertices:.0f} "
+            f"aggregate pairs per vertex)",
+            flush=True,
+        )
     return out

@@ -84,8 +84,13 @@ def fig_polynomial(out, k, g):
     ax.plot(k, g, "o", ms=4, color="0.35", label="data $g_k$")
     for d, col in ((1, "C0"), (3, "C2"), (degree, "C3")):
         r = res if d == degree else fitting.fit(k, g, fitting.polynomial_basis(d), method="qr")
-        ax.plot(k, fitting.evaluate(fitting.polynomial_basis(d), r.coeffs, k), color=col, lw=2,
-                label=f"degree {d} (RMS {r.residual_rms:.3f})")
+        ax.plot(
+            k,
+            fitting.evaluate(fitting.polynomial_basis(d), r.coeffs, k),
+            color=col,
+            lw=2,
+            label=f"degree {d} (RMS {r.residual_rms:.3f})",
+        )
     ax.set(xlabel="k", ylabel="g", title="Polynomial least squares (QR)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
@@ -93,8 +98,12 @@ def fig_polynomial(out, k, g):
     bx.bar(t - 0.2, np.abs(res.coeffs), width=0.4, color="C3", label="$|c_t|$")
     bx.bar(t + 0.2, np.abs(res.coeffs) * float(N) ** t, width=0.4, color="C7", label="$|c_t|\\,N^t$ (term size at k=N)")
     bx.set_yscale("log")
-    bx.set(xlabel="power t of $k^t$", ylabel="magnitude (log)", xticks=t,
-           title="High-order coefficients are small\n(because $k^t$ is large)")
+    bx.set(
+        xlabel="power t of $k^t$",
+        ylabel="magnitude (log)",
+        xticks=t,
+        title="High-order coefficients are small\n(because $k^t$ is large)",
+    )
     bx.legend(fontsize=8, loc="lower left")
     bx.grid(alpha=0.3, axis="y")
     fig.tight_layout()
@@ -109,11 +118,23 @@ def fig_cos(out, k, g):
     res_t = fitting.fit(theta, g, basis, method="qr")
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.2), gridspec_kw={"width_ratios": [1.4, 1]})
     ax.plot(k, g, "o", ms=4, color="0.35", label="data $g_k$")
-    ax.plot(k, fitting.evaluate(basis, res.coeffs, k), "x", color="C1", ms=5,
-            label=f"$\\sum c_t\\cos^t(k)$, k in radians (RMS {res.residual_rms:.3f})")
+    ax.plot(
+        k,
+        fitting.evaluate(basis, res.coeffs, k),
+        "x",
+        color="C1",
+        ms=5,
+        label=f"$\\sum c_t\\cos^t(k)$, k in radians (RMS {res.residual_rms:.3f})",
+    )
     kk = np.linspace(1, N, 400)
-    ax.plot(kk, fitting.evaluate(basis, res_t.coeffs, np.pi * (kk - 1) / (N - 1)), "-", color="C4", lw=2,
-            label=f"$\\sum c_t\\cos^t(\\theta_k)$, $\\theta_k=\\pi(k-1)/(N-1)$ (RMS {res_t.residual_rms:.3f})")
+    ax.plot(
+        kk,
+        fitting.evaluate(basis, res_t.coeffs, np.pi * (kk - 1) / (N - 1)),
+        "-",
+        color="C4",
+        lw=2,
+        label=f"$\\sum c_t\\cos^t(\\theta_k)$, $\\theta_k=\\pi(k-1)/(N-1)$ (RMS {res_t.residual_rms:.3f})",
+    )
     ax.set(xlabel="k", ylabel="g", title=f"Generalised least squares, basis $\\cos^t$, t = 1..{n}")
     ax.set_ylim(-0.6, 1.35)  # room for the legend below the data
     ax.legend(fontsize=8, loc="lower left")
@@ -152,10 +173,17 @@ def fig_legendre(out, rng):
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.2), gridspec_kw={"width_ratios": [1.2, 1]})
     xx = np.linspace(-1, 1, 400)
     ax.plot(to_k(x), g, "o", ms=5, color="0.35", label=f"data at {m} Gauss–Legendre nodes")
-    ax.plot(to_k(xx), fitting.reconstruct(fam, c_proj, xx), "-", color="C0", lw=2,
-            label=f"projection, {n} Legendre terms")
-    ax.plot(to_k(xx), fitting.reconstruct(fam, c_uniform, xx), "--", color="C3", lw=1.2,
-            label="projection on uniform samples (not orthogonal: wrong)")
+    ax.plot(
+        to_k(xx), fitting.reconstruct(fam, c_proj, xx), "-", color="C0", lw=2, label=f"projection, {n} Legendre terms"
+    )
+    ax.plot(
+        to_k(xx),
+        fitting.reconstruct(fam, c_uniform, xx),
+        "--",
+        color="C3",
+        lw=1.2,
+        label="projection on uniform samples (not orthogonal: wrong)",
+    )
     ax.set(xlabel="k", ylabel="g", title="Orthogonal projection (no inverse)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
@@ -164,8 +192,7 @@ def fig_legendre(out, rng):
     bx.bar(i, c_lsq, width=0.27, color="C2", label="least squares (normal equations)")
     bx.bar(i + 0.27, c_uniform, width=0.27, color="C3", alpha=0.6, label="projection, uniform samples")
     bx.axhline(0, color="k", lw=0.8)
-    bx.set(xlabel="i (Legendre $P_i$)", ylabel="$c_i$", xticks=i,
-           title=f"Same coefficients: max diff {diff:.1e}")
+    bx.set(xlabel="i (Legendre $P_i$)", ylabel="$c_i$", xticks=i, title=f"Same coefficients: max diff {diff:.1e}")
     bx.legend(fontsize=7)
     bx.grid(alpha=0.3, axis="y")
     fig.tight_layout()
@@ -188,23 +215,34 @@ def fig_compression(out, rng):
     # MP3/JPEG-like: b bits for the largest coefficient, one bit less per halving of |c_i|
     # (midtread, so a coefficient left with 1 bit is dropped to exactly 0).
     rel = np.log2(np.abs(c) / np.abs(c).max() + 1e-300)
-    var = [fitting.quantize(c, np.clip(np.round(b + rel), 1, None).astype(int), design=Fm, weights=w)
-           for b in bits]
+    var = [fitting.quantize(c, np.clip(np.round(b + rel), 1, None).astype(int), design=Fm, weights=w) for b in bits]
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.2))
     ax.semilogy(ks, np.maximum(first, 1e-17), "o-", ms=3, label="keep first K (low orders)")
     ax.semilogy(ks, np.maximum(largest, 1e-17), "s-", ms=3, label="keep K largest")
-    ax.set(xlabel="coefficients kept K", ylabel="reconstruction RMS error over [-1, 1]",
-           title=f"Truncation of {n} orthonormal Legendre coefficients", ylim=(1e-4, 1))
+    ax.set(
+        xlabel="coefficients kept K",
+        ylabel="reconstruction RMS error over [-1, 1]",
+        title=f"Truncation of {n} orthonormal Legendre coefficients",
+        ylim=(1e-4, 1),
+    )
     ax.legend()
     ax.grid(alpha=0.3, which="both")
     avg = lambda qs: [q.stored_bits / n for q in qs]  # noqa: E731
     bx.semilogy(avg(uni), [q.recon_rms_error for q in uni], "o-", ms=3, label="same bits for every $c_i$")
     bx.semilogy(avg(var), [q.recon_rms_error for q in var], "s-", ms=3, label="fewer bits for small $|c_i|$")
     # Parseval: with every coefficient off by at most Δ/2, RMS <= sqrt(n / Σw) Δ/2.
-    bx.semilogy(avg(uni), [np.sqrt(n / w.sum()) * q.step[0] / 2 for q in uni], "k--", lw=0.8,
-                label="bound: all errors = Δ/2 (uniform)")
-    bx.set(xlabel="stored bits per coefficient (incl. one 64-bit scale)", ylabel="reconstruction RMS error",
-           title="Uniform (midtread) quantisation of the coefficients")
+    bx.semilogy(
+        avg(uni),
+        [np.sqrt(n / w.sum()) * q.step[0] / 2 for q in uni],
+        "k--",
+        lw=0.8,
+        label="bound: all errors = Δ/2 (uniform)",
+    )
+    bx.set(
+        xlabel="stored bits per coefficient (incl. one 64-bit scale)",
+        ylabel="reconstruction RMS error",
+        title="Uniform (midtread) quantisation of the coefficients",
+    )
     bx.legend(fontsize=8)
     bx.grid(alpha=0.3, which="both")
     fig.tight_layout()

@@ -53,12 +53,18 @@ def main(argv=None) -> int:
     area, larea = float(np.prod(hi - lo)), float(np.prod(lhi - llo))
     bits = [int_bits(lo[i], hi[i]) for i in range(2)]
     lbits = [int_bits(llo[i], lhi[i]) for i in range(2)]
-    print(f"data box      ({lo[0]:.2f}, {lo[1]:.2f})-({hi[0]:.2f}, {hi[1]:.2f}), area {area:.1f}, "
-          f"integer bits x {bits[0]}, y {bits[1]}")
-    print(f"principal box ({llo[0]:.2f}, {llo[1]:.2f})-({lhi[0]:.2f}, {lhi[1]:.2f}), area {larea:.1f}, "
-          f"integer bits x {lbits[0]}, y {lbits[1]}")
-    print(f"eigenvalues (variances along the axes) {lam[0]:.1f}, {lam[1]:.1f}; "
-          f"area ratio {larea / area:.2f}, bits saved {sum(bits) - sum(lbits)}")
+    print(
+        f"data box      ({lo[0]:.2f}, {lo[1]:.2f})-({hi[0]:.2f}, {hi[1]:.2f}), area {area:.1f}, "
+        f"integer bits x {bits[0]}, y {bits[1]}"
+    )
+    print(
+        f"principal box ({llo[0]:.2f}, {llo[1]:.2f})-({lhi[0]:.2f}, {lhi[1]:.2f}), area {larea:.1f}, "
+        f"integer bits x {lbits[0]}, y {lbits[1]}"
+    )
+    print(
+        f"eigenvalues (variances along the axes) {lam[0]:.1f}, {lam[1]:.1f}; "
+        f"area ratio {larea / area:.2f}, bits saved {sum(bits) - sum(lbits)}"
+    )
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 5))
     ax = axes[0]

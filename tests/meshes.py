@@ -35,7 +35,7 @@ def ray_triangle_hits(origins, dirs, tris):
     hit = np.zeros(len(origins), bool)
     v0, e1, e2 = tris[:, 0], tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
     for s in range(0, len(origins), 2000):
-        o, d = origins[s:s + 2000, None, :], dirs[s:s + 2000, None, :]
+        o, d = origins[s : s + 2000, None, :], dirs[s : s + 2000, None, :]
         p = np.cross(d, e2[None])
         det = np.einsum("rtk,tk->rt", p, e1)
         ok = np.abs(det) > 1e-12
@@ -46,5 +46,5 @@ def ray_triangle_hits(origins, dirs, tris):
         v = np.einsum("rtk,rtk->rt", d, q) * inv
         t = np.einsum("rtk,tk->rt", q, e2) * inv
         h = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-6)
-        hit[s:s + 2000] = h.any(1)
+        hit[s : s + 2000] = h.any(1)
     return hit

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import prtkit.sh as sh
+from meshes import grid_plane, icosphere, ray_triangle_hits
 from prtkit.geometry import load_mesh
 from prtkit.transfer import BakeOptions, bake_diffuse, hemisphere_pattern, interreflect
-from meshes import grid_plane, icosphere, ray_triangle_hits
 
 BUNNY = "assets/meshes/bunny.ply"
 
@@ -74,7 +74,7 @@ def test_shadowed_against_independent_monte_carlo():
     # Uniform hemisphere directions about +Y (pdf 1 / 2pi): B = (1/pi) * mean(V L cos) * 2pi.
     u1, u2 = rng.random(n), rng.random(n)
     cos_t, phi = u1, 2 * math.pi * u2
-    sin_t = np.sqrt(1 - cos_t ** 2)
+    sin_t = np.sqrt(1 - cos_t**2)
     dirs = np.stack([sin_t * np.sin(phi), cos_t, sin_t * np.cos(phi)], 1)
     checked = 0
     for v in np.argsort(np.linalg.norm(plane.positions[:, [0, 2]] - [0.3, -0.2], axis=1))[:6]:
@@ -94,8 +94,9 @@ def test_blocker_and_max_distance():
     centre = int(np.argmin(np.linalg.norm(plane.positions, axis=1)))
     free = bake_diffuse(plane, BakeOptions(mode="shadowed", order=2, rays=512)).transfer[centre, 0, 0]
     shadow = bake_diffuse(plane, BakeOptions(mode="shadowed", order=2, rays=512), blockers=[ball]).transfer
-    near = bake_diffuse(plane, BakeOptions(mode="shadowed", order=2, rays=512, max_distance=0.2),
-                        blockers=[ball]).transfer
+    near = bake_diffuse(
+        plane, BakeOptions(mode="shadowed", order=2, rays=512, max_distance=0.2), blockers=[ball]
+    ).transfer
     assert shadow.shape[0] == plane.n_vertices  # the blocker gets no transfer of its own
     assert shadow[centre, 0, 0] < 0.7 * free
     assert near[centre, 0, 0] == pytest.approx(free, rel=1e-6)  # the ball is 0.3 away: beyond max distance
@@ -121,13 +122,14 @@ def test_interreflection_grows_and_converges_with_colour_bleeding():
     m = load_mesh(BUNNY)
     dc = []
     for b in (0, 1, 2, 3):
-        r = bake_diffuse(m, BakeOptions(mode="interreflected", order=2, rays=64, bounces=b, channels=3),
-                         albedo=[0.9, 0.5, 0.1])
+        r = bake_diffuse(
+            m, BakeOptions(mode="interreflected", order=2, rays=64, bounces=b, channels=3), albedo=[0.9, 0.5, 0.1]
+        )
         dc.append(r.transfer[:, :, 0].mean(0))
     dc = np.array(dc)
     steps = np.diff(dc, axis=0)
-    assert np.all(steps > 0)                       # radiance grows with bounces
-    assert np.all(steps[1:] < 0.6 * steps[:-1])    # and converges
+    assert np.all(steps > 0)  # radiance grows with bounces
+    assert np.all(steps[1:] < 0.6 * steps[:-1])  # and converges
     # Colour bleeding: the red channel gains relatively more (albedo^2 vs albedo) than the blue one.
     gain = dc[-1] / dc[0]
     assert gain[0] > gain[1] > gain[2]
@@ -146,9 +148,14 @@ def test_determinism_and_threads():
 
 def test_bake_options_bad_input():
     m = icosphere(1)
-    for kw, match in [({"mode": "glossy"}, "mode"), ({"order": 11}, "order"), ({"rays": 0}, "rays"),
-                      ({"channels": 2}, "channels"), ({"bounces": -1}, "bounces"),
-                      ({"max_distance": -1.0}, "max_distance")]:
+    for kw, match in [
+        ({"mode": "glossy"}, "mode"),
+        ({"order": 11}, "order"),
+        ({"rays": 0}, "rays"),
+        ({"channels": 2}, "channels"),
+        ({"bounces": -1}, "bounces"),
+        ({"max_distance": -1.0}, "max_distance"),
+    ]:
         with pytest.raises(ValueError, match=match):
             bake_diffuse(m, BakeOptions(**kw))
     with pytest.raises(ValueError, match="albedo"):

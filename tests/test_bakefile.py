@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import trimesh
 
+from meshes import icosphere
 from prtkit.errors import InputError
 from prtkit.io.bakefile import Bake, load_bake, save_bake
-from meshes import icosphere
 
 
 def make_bake(channels=3, order=3, extra=True):
@@ -16,7 +16,9 @@ def make_bake(channels=3, order=3, extra=True):
     sets = {"interreflected": t}
     if extra:
         sets["shadowed"] = (t * 0.5).astype(np.float32)
-    return Bake(m.positions, m.normals, m.faces, t, order, "interreflected", sets, {"rays": 64, "bounces": 2, "seed": 0})
+    return Bake(
+        m.positions, m.normals, m.faces, t, order, "interreflected", sets, {"rays": 64, "bounces": 2, "seed": 0}
+    )
 
 
 @pytest.mark.parametrize("suffix", [".npz", ".glb"])
@@ -44,7 +46,9 @@ def test_npz_keys_and_glb_readable_by_others(tmp_path):
     b = make_bake(channels=1, order=4, extra=False)
     save_bake(tmp_path / "b.npz", b)
     with np.load(tmp_path / "b.npz") as z:
-        assert {"positions", "normals", "faces", "transfer", "order", "mode", "bounces", "rays", "convention"} <= set(z.files)
+        assert {"positions", "normals", "faces", "transfer", "order", "mode", "bounces", "rays", "convention"} <= set(
+            z.files
+        )
         assert z["transfer"].dtype == np.float32 and z["transfer"].shape == (b.n_vertices, 1, 16)
     save_bake(tmp_path / "b.glb", b)
     scene = trimesh.load(tmp_path / "b.glb", process=False)
@@ -67,9 +71,15 @@ def test_bad_bake_files(tmp_path):
     trimesh.creation.box().export(tmp_path / "plain.glb")
     save_bake(tmp_path / "ok.glb", b)
     (tmp_path / "trunc.glb").write_bytes((tmp_path / "ok.glb").read_bytes()[:1000])
-    cases = {"junk.npz": "cannot read", "other.npz": "not a prtkit bake", "shape.npz": "shape",
-             "nan.npz": "NaN", "plain.glb": "not a prtkit bake", "trunc.glb": "trunc.glb",
-             "missing.npz": "no such file"}
+    cases = {
+        "junk.npz": "cannot read",
+        "other.npz": "not a prtkit bake",
+        "shape.npz": "shape",
+        "nan.npz": "NaN",
+        "plain.glb": "not a prtkit bake",
+        "trunc.glb": "trunc.glb",
+        "missing.npz": "no such file",
+    }
     for name, match in cases.items():
         with pytest.raises(InputError, match=match) as exc:
             load_bake(tmp_path / name)

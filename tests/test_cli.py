@@ -17,7 +17,12 @@ def test_version_and_help():
 
 
 def test_negative_lists_need_no_equals_sign(tmp_path, capsys):
-    assert _join_negative_values(["light", "--rotate", "-90,0,0", "-o", "x"]) == ["light", "--rotate=-90,0,0", "-o", "x"]
+    assert _join_negative_values(["light", "--rotate", "-90,0,0", "-o", "x"]) == [
+        "light",
+        "--rotate=-90,0,0",
+        "-o",
+        "x",
+    ]
     assert _join_negative_values(["--sun", "-1,-2,0.5"]) == ["--sun=-1,-2,0.5"]
     assert _join_negative_values(["-o", "-x.json"]) == ["-o", "-x.json"]  # not a number list: untouched
     assert main(["light", "--sun", "-1,1,0", "--order", "2", "-o", str(tmp_path / "s.json")]) == 0

@@ -24,9 +24,29 @@ def run(args, capsys):
 
 
 def test_bake_relight_info(tmp_path, capsys):
-    rc, _, _ = run(["bake", BUNNY, "-o", tmp_path / "b.npz", "--rays", "16", "--order", "3", "--quiet",
-                    "--mode", "interreflected", "--bounces", "1", "--channels", "3", "--albedo", "0.8,0.6,0.4",
-                    "--store-all"], capsys)
+    rc, _, _ = run(
+        [
+            "bake",
+            BUNNY,
+            "-o",
+            tmp_path / "b.npz",
+            "--rays",
+            "16",
+            "--order",
+            "3",
+            "--quiet",
+            "--mode",
+            "interreflected",
+            "--bounces",
+            "1",
+            "--channels",
+            "3",
+            "--albedo",
+            "0.8,0.6,0.4",
+            "--store-all",
+        ],
+        capsys,
+    )
     assert rc == 0
     b = load_bake(tmp_path / "b.npz")
     assert b.transfer.shape == (28088, 3, 9) and set(b.sets) == {"unshadowed", "shadowed", "interreflected"}
@@ -47,21 +67,41 @@ def test_bake_relight_info(tmp_path, capsys):
 
 def test_same_seed_same_bytes(tmp_path, capsys):
     for name in ("a", "b"):
-        assert run(["bake", BUNNY, "-o", tmp_path / f"{name}.npz", "--rays", "8", "--order", "2", "--quiet",
-                    "--seed", "3"], capsys)[0] == 0
+        assert (
+            run(
+                [
+                    "bake",
+                    BUNNY,
+                    "-o",
+                    tmp_path / f"{name}.npz",
+                    "--rays",
+                    "8",
+                    "--order",
+                    "2",
+                    "--quiet",
+                    "--seed",
+                    "3",
+                ],
+                capsys,
+            )[0]
+            == 0
+        )
     assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
 
 
-@pytest.mark.parametrize("args,match", [
-    (["bake", "missing.ply", "-o", "{t}/o.npz"], "missing.ply: no such file"),
-    (["bake", BUNNY, "-o", "{t}/o.txt"], "unknown output format"),
-    (["bake", BUNNY, "-o", "{t}/nodir/o.npz"], "does not exist"),
-    (["bake", BUNNY, "-o", "{t}/o.npz", "--max-distance", "-1"], "--max-distance"),
-    (["bake", "{t}/nan.obj", "-o", "{t}/o.npz"], "NaN"),
-    (["relight", "{t}/b.npz", "--light", "{t}/l4.json", "-o", "{t}/o.npz"], "--order 2"),
-    (["relight", "{t}/b.npz", "--light", "{t}/missing.exr", "-o", "{t}/o.npz"], "no such file"),
-    (["relight", "{t}/nan.obj", "--light", "{t}/l4.json", "-o", "{t}/o.npz"], "unknown bake format"),
-])
+@pytest.mark.parametrize(
+    "args,match",
+    [
+        (["bake", "missing.ply", "-o", "{t}/o.npz"], "missing.ply: no such file"),
+        (["bake", BUNNY, "-o", "{t}/o.txt"], "unknown output format"),
+        (["bake", BUNNY, "-o", "{t}/nodir/o.npz"], "does not exist"),
+        (["bake", BUNNY, "-o", "{t}/o.npz", "--max-distance", "-1"], "--max-distance"),
+        (["bake", "{t}/nan.obj", "-o", "{t}/o.npz"], "NaN"),
+        (["relight", "{t}/b.npz", "--light", "{t}/l4.json", "-o", "{t}/o.npz"], "--order 2"),
+        (["relight", "{t}/b.npz", "--light", "{t}/missing.exr", "-o", "{t}/o.npz"], "no such file"),
+        (["relight", "{t}/nan.obj", "--light", "{t}/l4.json", "-o", "{t}/o.npz"], "unknown bake format"),
+    ],
+)
 def test_errors_are_one_line_and_leave_no_output(tmp_path, capsys, args, match):
     (tmp_path / "nan.obj").write_text("v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n")
     assert main(["bake", BUNNY, "-o", str(tmp_path / "b.npz"), "--rays", "4", "--order", "2", "--quiet"]) == 0
@@ -89,8 +129,11 @@ def test_ctrl_c_stops_cleanly(tmp_path):
     import time
 
     out = tmp_path / "big.npz"
-    proc = subprocess.Popen([sys.executable, "-m", "prtkit", "bake", BUNNY, "-o", str(out), "--rays", "100000"],
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "prtkit", "bake", BUNNY, "-o", str(out), "--rays", "100000"],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(2.5)  # well into the ray casting (loading takes < 1 s)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
@@ -103,8 +146,11 @@ def test_progress_quiet_when_piped(tmp_path):
     import subprocess
     import sys
 
-    r = subprocess.run([sys.executable, "-m", "prtkit", "bake", BUNNY, "-o", str(tmp_path / "b.npz"), "--rays", "32",
-                        "--order", "2"], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "prtkit", "bake", BUNNY, "-o", str(tmp_path / "b.npz"), "--rays", "32", "--order", "2"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0
     assert "%|" not in r.stderr and "\r" not in r.stderr  # no bar, only the summary lines
     assert "baked 28088 vertices" in r.stderr

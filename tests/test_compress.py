@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
+from meshes import icosphere
 from prtkit.cli import main
 from prtkit.compress import compress_transfer, cpca, pca
 from prtkit.errors import InputError
 from prtkit.io.bakefile import Bake, load_bake, save_bake
 from prtkit.render import relight
-from meshes import icosphere
 
 
 def subspace_data(rng, n=500, d=12, m=3, noise=0.0):
@@ -125,18 +125,52 @@ def test_corrupt_compressed_files_rejected(tmp_path, rng):
     np.savez(tmp_path / "vectors.npz", **bad)
     bad = {k: v for k, v in d.items() if k != "cpca_weight_scale"}
     np.savez(tmp_path / "scale.npz", **bad)
-    for name, match in [("labels.npz", "cluster index out of range"), ("vectors.npz", "weights"),
-                        ("scale.npz", "weight_scale")]:
+    for name, match in [
+        ("labels.npz", "cluster index out of range"),
+        ("vectors.npz", "weights"),
+        ("scale.npz", "weight_scale"),
+    ]:
         with pytest.raises(InputError, match=match):
             load_bake(tmp_path / name)
 
 
 def test_compress_cli(tmp_path, capsys):
-    assert main(["bake", "assets/meshes/bunny.ply", "-o", str(tmp_path / "b.npz"), "--rays", "16", "--order", "3",
-                 "--quiet", "--channels", "3"]) == 0
+    assert (
+        main(
+            [
+                "bake",
+                "assets/meshes/bunny.ply",
+                "-o",
+                str(tmp_path / "b.npz"),
+                "--rays",
+                "16",
+                "--order",
+                "3",
+                "--quiet",
+                "--channels",
+                "3",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
-    assert main(["compress", str(tmp_path / "b.npz"), "-o", str(tmp_path / "s.npz"), "--clusters", "16",
-                 "--pca", "3", "--bits", "16"]) == 0
+    assert (
+        main(
+            [
+                "compress",
+                str(tmp_path / "b.npz"),
+                "-o",
+                str(tmp_path / "s.npz"),
+                "--clusters",
+                "16",
+                "--pca",
+                "3",
+                "--bits",
+                "16",
+            ]
+        )
+        == 0
+    )
     err = capsys.readouterr().err
     assert "smaller" in err and "RMS" in err and "multiply-adds" in err
     assert main(["info", str(tmp_path / "s.npz")]) == 0
@@ -165,11 +199,42 @@ def test_cluster_order_relight_is_a_permutation(rng):
 
 
 def test_compress_cli_glossy_matrices(tmp_path, capsys):
-    assert main(["bake", "assets/meshes/bunny.ply", "--material", "glossy", "--order", "3", "--rays", "8", "--quiet",
-                 "-o", str(tmp_path / "g.npz")]) == 0
+    assert (
+        main(
+            [
+                "bake",
+                "assets/meshes/bunny.ply",
+                "--material",
+                "glossy",
+                "--order",
+                "3",
+                "--rays",
+                "8",
+                "--quiet",
+                "-o",
+                str(tmp_path / "g.npz"),
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
-    assert main(["compress", str(tmp_path / "g.npz"), "-o", str(tmp_path / "gs.npz"), "--clusters", "4", "--pca", "2",
-                 "--iterations", "2"]) == 0
+    assert (
+        main(
+            [
+                "compress",
+                str(tmp_path / "g.npz"),
+                "-o",
+                str(tmp_path / "gs.npz"),
+                "--clusters",
+                "4",
+                "--pca",
+                "2",
+                "--iterations",
+                "2",
+            ]
+        )
+        == 0
+    )
     assert "RMS" in capsys.readouterr().err
     small = load_bake(tmp_path / "gs.npz")
     assert small.compressed is not None and small.transfer.shape[2:] == (9, 9)
@@ -200,12 +265,44 @@ def test_render_cli_uses_compressed_form(tmp_path, capsys, monkeypatch):
     calls = []
     orig = cg.CpcaPrtMesh.__init__
     monkeypatch.setattr(cg.CpcaPrtMesh, "__init__", lambda self, *a, **k: (calls.append(1), orig(self, *a, **k))[1])
-    assert main(["bake", "assets/meshes/bunny.ply", "-o", str(tmp_path / "b.npz"), "--rays", "8", "--order", "3",
-                 "--quiet"]) == 0
-    assert main(["compress", str(tmp_path / "b.npz"), "-o", str(tmp_path / "s.npz"), "--clusters", "8", "--pca", "2",
-                 "--quiet"]) == 0
-    assert main(["render", str(tmp_path / "s.npz"), "--light", "assets/hdri/lebombo_512.exr", "--size", "64x64",
-                 "-o", str(tmp_path / "s.png"), "-q"]) == 0
+    assert (
+        main(
+            ["bake", "assets/meshes/bunny.ply", "-o", str(tmp_path / "b.npz"), "--rays", "8", "--order", "3", "--quiet"]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "compress",
+                str(tmp_path / "b.npz"),
+                "-o",
+                str(tmp_path / "s.npz"),
+                "--clusters",
+                "8",
+                "--pca",
+                "2",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "render",
+                str(tmp_path / "s.npz"),
+                "--light",
+                "assets/hdri/lebombo_512.exr",
+                "--size",
+                "64x64",
+                "-o",
+                str(tmp_path / "s.png"),
+                "-q",
+            ]
+        )
+        == 0
+    )
     assert calls and (tmp_path / "s.png").stat().st_size > 0
 
 

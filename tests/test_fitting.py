@@ -18,7 +18,7 @@ METHODS = ("normal", "qr", "svd")
 
 
 def noisy_curve(rng, x):
-    return 0.4 + 0.8 * np.sin(1.7 * x) + 0.3 * x ** 2 + 0.05 * rng.normal(size=x.shape)
+    return 0.4 + 0.8 * np.sin(1.7 * x) + 0.3 * x**2 + 0.05 * rng.normal(size=x.shape)
 
 
 # ----------------------------------------------------------------------------- least squares
@@ -37,7 +37,7 @@ def test_polynomial_fit_matches_polyfit_and_lstsq(rng, method, degree):
     V = np.vander(x, degree + 1, increasing=True)
     np.testing.assert_allclose(res.coeffs, np.linalg.lstsq(V, g, rcond=None)[0], rtol=1e-9, atol=1e-12)
     r = g - V @ ref
-    assert res.residual_rms == pytest.approx(np.sqrt(np.mean(r ** 2)), rel=1e-9)
+    assert res.residual_rms == pytest.approx(np.sqrt(np.mean(r**2)), rel=1e-9)
     assert res.cond == pytest.approx(np.linalg.cond(V) ** 2, rel=1e-6)
     assert res.rank == degree + 1 and res.method == method
 
@@ -58,13 +58,13 @@ def test_weighted_fit_matches_polyfit_weights(rng, method):
     # polyfit's weights multiply the unsquared residual, so they are sqrt(w).
     np.testing.assert_allclose(res.coeffs, np.polyfit(x, g, 3, w=np.sqrt(w))[::-1], rtol=1e-9)
     r = g - np.polyval(np.polyfit(x, g, 3, w=np.sqrt(w)), x)
-    assert res.residual_rms == pytest.approx(np.sqrt(np.sum(w * r ** 2) / np.sum(w)), rel=1e-8)
+    assert res.residual_rms == pytest.approx(np.sqrt(np.sum(w * r**2) / np.sum(w)), rel=1e-8)
 
 
 @pytest.mark.parametrize("method", METHODS)
 def test_multichannel_equals_per_channel_polyfit(rng, method):
     x = np.linspace(0, 2, 50)
-    g = np.stack([noisy_curve(rng, x), np.cos(x), x ** 3], axis=1)
+    g = np.stack([noisy_curve(rng, x), np.cos(x), x**3], axis=1)
     res = F.fit(x, g, F.polynomial_basis(4), method=method)
     assert res.coeffs.shape == (5, 3) and res.residual_rms.shape == (3,)
     for ch in range(3):
@@ -86,7 +86,7 @@ def test_design_matrix_and_callables_agree(rng):
 def test_normal_equations_are_the_seeds_sums(rng):
     x = rng.uniform(-2, 2, 15)
     g = rng.normal(size=15)
-    funcs = [np.ones_like, np.sin, lambda t: t ** 2]
+    funcs = [np.ones_like, np.sin, lambda t: t**2]
     A, b = F.normal_equations(F.design_matrix(funcs, x), g)
     for i, fi in enumerate(funcs):
         assert b[i] == pytest.approx(sum(fi(x)[k] * g[k] for k in range(15)), rel=1e-12)
@@ -97,11 +97,11 @@ def test_normal_equations_are_the_seeds_sums(rng):
 def test_seed_line_closed_form_sums():
     sympy = pytest.importorskip("sympy")
     k, N = sympy.symbols("k N", integer=True, positive=True)
-    assert sympy.simplify(sympy.summation(k ** 2, (k, 1, N)) - N * (1 + N) * (1 + 2 * N) / 6) == 0
+    assert sympy.simplify(sympy.summation(k**2, (k, 1, N)) - N * (1 + N) * (1 + 2 * N) / 6) == 0
     assert sympy.simplify(sympy.summation(k, (k, 1, N)) - N * (1 + N) / 2) == 0
     for n in (2, 7, 100):
         xs = np.arange(1, n + 1, dtype=float)
-        ref = np.array([[np.sum(xs ** 2), np.sum(xs)], [np.sum(xs), n]])
+        ref = np.array([[np.sum(xs**2), np.sum(xs)], [np.sum(xs), n]])
         np.testing.assert_allclose(F.line_normal_matrix(n), ref, rtol=1e-15)
         A, _ = F.normal_equations(np.stack([xs, np.ones(n)], axis=1), np.zeros(n))
         np.testing.assert_allclose(A, ref, rtol=1e-15)
@@ -180,18 +180,29 @@ SCIPY_EVAL = {
     "laguerre": scipy.special.eval_laguerre,
 }
 WEIGHT = {
-    "legendre": lambda x: 1.0, "chebyshev": lambda x: 1 / np.sqrt(1 - x * x), "fourier": lambda x: 1.0,
-    "hermite": lambda x: np.exp(-x * x), "laguerre": lambda x: np.exp(-x),
+    "legendre": lambda x: 1.0,
+    "chebyshev": lambda x: 1 / np.sqrt(1 - x * x),
+    "fourier": lambda x: 1.0,
+    "hermite": lambda x: np.exp(-x * x),
+    "laguerre": lambda x: np.exp(-x),
 }
-INTERVAL = {"legendre": (-1, 1), "chebyshev": (-1, 1), "fourier": (0, 2 * np.pi),
-            "hermite": (-np.inf, np.inf), "laguerre": (0, np.inf)}
+INTERVAL = {
+    "legendre": (-1, 1),
+    "chebyshev": (-1, 1),
+    "fourier": (0, 2 * np.pi),
+    "hermite": (-np.inf, np.inf),
+    "laguerre": (0, np.inf),
+}
 
 
 def ref_func(name, i):
     if name == "fourier":
         f = (i + 1) // 2
-        return (lambda x: np.ones_like(x)) if i == 0 else (
-            (lambda x: np.cos(f * x)) if i % 2 else (lambda x: np.sin(f * x)))
+        return (
+            (lambda x: np.ones_like(x))
+            if i == 0
+            else ((lambda x: np.cos(f * x)) if i % 2 else (lambda x: np.sin(f * x)))
+        )
     return lambda x: SCIPY_EVAL[name](i, x)
 
 
@@ -235,8 +246,7 @@ def test_projection_equals_weighted_least_squares(rng, name):
     sw = np.sqrt(w)[:, None]
     ref = np.linalg.lstsq(V * sw, g * sw, rcond=None)[0]
     np.testing.assert_allclose(c, ref, rtol=1e-8, atol=1e-10)
-    np.testing.assert_allclose(F.fit(x, g, fam.basis(n), method="qr", weights=w).coeffs, ref,
-                               rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(F.fit(x, g, fam.basis(n), method="qr", weights=w).coeffs, ref, rtol=1e-8, atol=1e-10)
 
 
 def test_projection_of_known_functions():
@@ -247,16 +257,17 @@ def test_projection_of_known_functions():
     np.testing.assert_allclose(F.project_function("legendre", np.exp, 8, 20), ref, rtol=1e-12, atol=1e-13)
     # With as many nodes as functions the projection is the interpolant: numpy's legfit/chebinterpolate.
     x, _ = L.leggauss(12)
-    np.testing.assert_allclose(F.project_function("legendre", np.tanh, 12, 12), L.legfit(x, np.tanh(x), 11),
-                               atol=1e-12)
-    np.testing.assert_allclose(F.project_function("chebyshev", np.tanh, 12, 12), C.chebinterpolate(np.tanh, 11),
-                               atol=1e-12)
+    np.testing.assert_allclose(F.project_function("legendre", np.tanh, 12, 12), L.legfit(x, np.tanh(x), 11), atol=1e-12)
+    np.testing.assert_allclose(
+        F.project_function("chebyshev", np.tanh, 12, 12), C.chebinterpolate(np.tanh, 11), atol=1e-12
+    )
     # Chebyshev with the 1/sqrt(1-x^2) weight: exp(x) = I0(1) + 2 Σ I_i(1) T_i(x).
     ref = np.where(i == 0, 1.0, 2.0) * scipy.special.iv(i, 1.0)
     np.testing.assert_allclose(F.project_function("chebyshev", np.exp, 8, 24), ref, rtol=1e-12, atol=1e-14)
     # ... and a non-polynomial weight check of the same coefficients by quad's 'alg' weight.
-    c3 = scipy.integrate.quad(lambda t: np.exp(t) * scipy.special.eval_chebyt(3, t), -1, 1,
-                              weight="alg", wvar=(-0.5, -0.5))[0] / (np.pi / 2)
+    c3 = scipy.integrate.quad(
+        lambda t: np.exp(t) * scipy.special.eval_chebyt(3, t), -1, 1, weight="alg", wvar=(-0.5, -0.5)
+    )[0] / (np.pi / 2)
     assert ref[3] == pytest.approx(c3, rel=1e-8)
     # Fourier: exp(cos x) = I0(1) + 2 Σ I_k(1) cos(kx).
     c = F.project_function("fourier", lambda t: np.exp(np.cos(t)), 9, 32)
@@ -266,7 +277,7 @@ def test_projection_of_known_functions():
     np.testing.assert_allclose(c, ref, atol=1e-14)
     # Hermite (physicists'): ∫ e^{-x²} H_i(x) e^{ix} dx = √π i^i e^{-1/4}, so for cos x
     # c_i = Re(i^i) e^{-1/4} / (2^i i!).
-    ref = [np.real(1j ** i) * np.exp(-0.25) / (2 ** i * math.factorial(i)) for i in range(8)]
+    ref = [np.real(1j**i) * np.exp(-0.25) / (2**i * math.factorial(i)) for i in range(8)]
     np.testing.assert_allclose(F.project_function("hermite", np.cos, 8, 40), ref, rtol=1e-10, atol=1e-14)
     # Laguerre: exp(-a x) = Σ a^i / (1+a)^(i+1) L_i(x).
     a = 0.5
@@ -297,7 +308,7 @@ def test_reconstruct_inverts_projection():
 
 
 def expected_step(s, bits, mode):
-    return 2 * s / (2.0 ** bits - (1 if mode == "midtread" else 0))
+    return 2 * s / (2.0**bits - (1 if mode == "midtread" else 0))
 
 
 @pytest.mark.parametrize("mode", ["midtread", "midrise"])
@@ -309,8 +320,8 @@ def test_quantisation_error_within_half_step(rng, bits, mode):
     np.testing.assert_allclose(q.step, step, rtol=1e-15)
     assert np.all(np.abs(q.coeffs - c) <= step / 2 * (1 + 1e-12))
     assert q.coeff_max_error <= step / 2 * (1 + 1e-12)
-    assert len(np.unique(q.coeffs)) <= 2 ** bits - (1 if mode == "midtread" else 0)
-    assert len(np.unique(q.codes)) <= 2 ** bits
+    assert len(np.unique(q.coeffs)) <= 2**bits - (1 if mode == "midtread" else 0)
+    assert len(np.unique(q.codes)) <= 2**bits
     # The levels are the uniform grid: reconstruction minus its offset is an integer number of steps.
     offset = 0.0 if mode == "midtread" else -np.abs(c).max() + step / 2
     np.testing.assert_allclose((q.coeffs - offset) / step, np.round((q.coeffs - offset) / step), atol=1e-9)
@@ -359,7 +370,7 @@ def test_truncation_error_is_dropped_energy_parseval(rng):
         # Reconstruction error measured directly against the data: g is in the span (n nodes, n functions).
         assert np.sum(w * (g - Fm @ t.coeffs) ** 2) == pytest.approx(dropped, rel=1e-9, abs=1e-12)
         tl = F.truncate_largest(c, k, design=Fm, weights=w)
-        assert tl.recon_sse == pytest.approx(np.sum(np.sort(c ** 2)[: n - k]), rel=1e-10, abs=1e-14)
+        assert tl.recon_sse == pytest.approx(np.sum(np.sort(c**2)[: n - k]), rel=1e-10, abs=1e-14)
         assert tl.recon_sse <= t.recon_sse * (1 + 1e-12)
         assert tl.kept.sum() == k and np.all(tl.coeffs[~tl.kept] == 0) and np.all(tl.coeffs[tl.kept] == c[tl.kept])
 
@@ -447,8 +458,7 @@ def test_seed_fitting_example_writes_pngs(tmp_path, capsys):
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     assert mod.main(["--out", str(tmp_path / "fig")]) == 0
-    names = {"line_fit.png", "polynomial_fit.png", "cos_power_fit.png", "legendre_projection.png",
-             "compression.png"}
+    names = {"line_fit.png", "polynomial_fit.png", "cos_power_fit.png", "legendre_projection.png", "compression.png"}
     written = {p.name for p in (tmp_path / "fig").iterdir()}
     assert written == names  # and no temporary files left behind
     for name in names:

@@ -131,8 +131,10 @@ def test_mirror_like_sphere_reflects_the_environment_in_the_right_direction(rng)
     assert np.abs(got - want).max() < 0.01 * scale
     # ... and not the light at the normal, the view, or the mirrored-wrong direction.
     for wrong in (m.normals, v, -r, r * [1, -1, 1]):
-        assert np.abs(got - sh.eval_basis(wrong / np.linalg.norm(wrong, axis=1, keepdims=True), order) @ L
-                      ).max() > 0.3 * scale
+        assert (
+            np.abs(got - sh.eval_basis(wrong / np.linalg.norm(wrong, axis=1, keepdims=True), order) @ L).max()
+            > 0.3 * scale
+        )
 
 
 def test_white_environment_energy_is_bounded_by_the_lobe():
@@ -183,8 +185,10 @@ def _mitsuba_phong():
             self.pd = self.kd / (self.kd + self.ks)
             flags = mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide
             self.m_flags = flags
-            self.m_components = [mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.FrontSide,
-                                 mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide]
+            self.m_components = [
+                mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.FrontSide,
+                mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide,
+            ]
 
         def _val_pdf(self, wi, wo):
             if wi.z <= 0 or wo.z <= 0:
@@ -248,11 +252,18 @@ def test_glossy_sphere_against_mitsuba(tmp_path):
     env = sh.eval_basis(d, order) @ L1
     assert env.min() > 0.1
     write_image(tmp_path / "env.exr", np.repeat(env.reshape(h, w, 1), 3, 2).astype(np.float32))
-    scene = mi.load_dict({
-        "type": "scene", "integrator": {"type": "path", "max_depth": 2, "hide_emitters": True},
-        "sphere": {"type": "sphere", "radius": 1.0,
-                   "bsdf": {"type": "prtkit_test_phong", "kd": kd, "ks": ks, "exponent": e}},
-        "env": {"type": "envmap", "filename": str(tmp_path / "env.exr")}})
+    scene = mi.load_dict(
+        {
+            "type": "scene",
+            "integrator": {"type": "path", "max_depth": 2, "hide_emitters": True},
+            "sphere": {
+                "type": "sphere",
+                "radius": 1.0,
+                "bsdf": {"type": "prtkit_test_phong", "kd": kd, "ks": ks, "exponent": e},
+            },
+            "env": {"type": "envmap", "filename": str(tmp_path / "env.exr")},
+        }
+    )
     integrator = scene.integrator()
     sampler = mi.load_dict({"type": "independent"})
     sampler.seed(0)
@@ -286,7 +297,7 @@ def test_glossy_sphere_against_mitsuba(tmp_path):
     got = ours[idx, 0]
     rel = np.abs(got - ref) / ref.mean()
     assert rel.max() < 0.05, rel.max()
-    assert math.sqrt(np.mean(rel ** 2)) < 0.02
+    assert math.sqrt(np.mean(rel**2)) < 0.02
 
 
 # ----------------------------------------------------------------------------- CPCA
@@ -305,8 +316,11 @@ def test_relight_from_compressed_matrices_equals_decompress_then_relight(bits, c
     want = relight_glossy(ct.decompress(), L, mesh.normals, mesh.positions, eye, mat)
     got = relight_compressed(ct, L, mesh.normals, mesh.positions, eye, mat)
     np.testing.assert_allclose(got, want, atol=1e-5 * np.abs(want).max() + 1e-6)
-    np.testing.assert_allclose(incident_radiance_compressed(ct, L), incident_radiance(ct.decompress(), L),
-                               atol=1e-5 * np.abs(want).max() + 1e-6)
+    np.testing.assert_allclose(
+        incident_radiance_compressed(ct, L),
+        incident_radiance(ct.decompress(), L),
+        atol=1e-5 * np.abs(want).max() + 1e-6,
+    )
     mean, basis = cluster_incident(ct, L)
     assert mean.shape == (ct.n_clusters, 3, 16) and basis.shape == (ct.n_clusters, 4, 3, 16)
     with pytest.raises(ValueError, match="matrices"):
@@ -361,19 +375,54 @@ def test_bake_file_round_trip_and_cli(tmp_path, suffix, capsys):
     from prtkit.io.bakefile import load_bake
 
     out = tmp_path / f"g{suffix}"
-    assert cli_main(["bake", str(BUNNY), "-o", str(out), "--material", "glossy", "--lobe", "blinn:40",
-                     "--specular", "0.6", "--diffuse", "0.3,0.2,0.1", "--order", "3", "--rays", "8",
-                     "--mode", "shadowed", "--quiet"]) == 0
+    assert (
+        cli_main(
+            [
+                "bake",
+                str(BUNNY),
+                "-o",
+                str(out),
+                "--material",
+                "glossy",
+                "--lobe",
+                "blinn:40",
+                "--specular",
+                "0.6",
+                "--diffuse",
+                "0.3,0.2,0.1",
+                "--order",
+                "3",
+                "--rays",
+                "8",
+                "--mode",
+                "shadowed",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     b = load_bake(out)
     assert b.transfer.shape == (b.n_vertices, 1, 9, 9) and b.order == 3
     mat = b.meta["material"]
     assert mat["lobe"] == "blinn" and mat["phong_exponent"] == 10.0 and mat["diffuse"] == [0.3, 0.2, 0.1]
     res = tmp_path / "r.npz"
-    assert cli_main(["relight", str(out), "--light", str(ROOT / "assets" / "hdri" / "lebombo_512.exr"),
-                     "--view", "0,0.1,0.5", "-o", str(res)]) == 0
+    assert (
+        cli_main(
+            [
+                "relight",
+                str(out),
+                "--light",
+                str(ROOT / "assets" / "hdri" / "lebombo_512.exr"),
+                "--view",
+                "0,0.1,0.5",
+                "-o",
+                str(res),
+            ]
+        )
+        == 0
+    )
     rad = np.load(res)["radiance"]
-    want = relight_glossy(b.transfer, _light(3), b.normals, b.positions, [0, 0.1, 0.5],
-                          GlossyMaterial.from_meta(mat))
+    want = relight_glossy(b.transfer, _light(3), b.normals, b.positions, [0, 0.1, 0.5], GlossyMaterial.from_meta(mat))
     np.testing.assert_allclose(rad, want, rtol=1e-4, atol=1e-5)
 
 
@@ -401,23 +450,34 @@ def test_parse_lobe():
 @pytest.fixture(scope="module")
 def small_glossy(tmp_path_factory):
     p = tmp_path_factory.mktemp("g") / "g.npz"
-    assert cli_main(["bake", str(BUNNY), "-o", str(p), "--material", "glossy", "--order", "3", "--rays", "4",
-                     "--quiet"]) == 0
+    assert (
+        cli_main(["bake", str(BUNNY), "-o", str(p), "--material", "glossy", "--order", "3", "--rays", "4", "--quiet"])
+        == 0
+    )
     return p
 
 
-@pytest.mark.parametrize("argv,message", [
-    (["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--lobe", "phong"], "--lobe: expected"),
-    (["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--lobe", "gauss:3"], "--lobe: expected"),
-    (["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--order", "2"], "--order: a glossy bake needs 3..6"),
-    (["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--order", "7"], "--order: a glossy bake needs 3..6"),
-    (["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--specular", "1.5"], "--specular"),
-    (["bake", "{bunny}", "-o", "{t}/o.npz", "--lobe", "phong:8"], "--lobe applies to --material glossy"),
-    (["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--mode", "subsurface"], "mode: a glossy bake"),
-    (["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--albedo", "0.5"], "--albedo"),
-    (["relight", "{g}", "--light", "{hdri}", "-o", "{t}/o.npz"], "--view X,Y,Z"),
-    (["relight", "{g}", "--light", "{hdri}", "--view", "1,2", "-o", "{t}/o.npz"], "--view"),
-])
+@pytest.mark.parametrize(
+    "argv,message",
+    [
+        (["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--lobe", "phong"], "--lobe: expected"),
+        (["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--lobe", "gauss:3"], "--lobe: expected"),
+        (
+            ["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--order", "2"],
+            "--order: a glossy bake needs 3..6",
+        ),
+        (
+            ["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--order", "7"],
+            "--order: a glossy bake needs 3..6",
+        ),
+        (["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--specular", "1.5"], "--specular"),
+        (["bake", "{bunny}", "-o", "{t}/o.npz", "--lobe", "phong:8"], "--lobe applies to --material glossy"),
+        (["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--mode", "subsurface"], "mode: a glossy bake"),
+        (["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--albedo", "0.5"], "--albedo"),
+        (["relight", "{g}", "--light", "{hdri}", "-o", "{t}/o.npz"], "--view X,Y,Z"),
+        (["relight", "{g}", "--light", "{hdri}", "--view", "1,2", "-o", "{t}/o.npz"], "--view"),
+    ],
+)
 def test_cli_bad_input_one_line(argv, message, small_glossy, tmp_path, capsys):
     hdri = ROOT / "assets" / "hdri" / "lebombo_512.exr"
     args = [a.format(bunny=BUNNY, t=tmp_path, g=small_glossy, hdri=hdri) for a in argv]
@@ -433,8 +493,24 @@ def test_cli_bad_input_one_line(argv, message, small_glossy, tmp_path, capsys):
 
 def test_cli_render_glossy(small_glossy, tmp_path):
     out = tmp_path / "g.png"
-    assert cli_main(["render", str(small_glossy), "--light", str(ROOT / "assets" / "hdri" / "lebombo_512.exr"),
-                     "--size", "64", "--samples", "1", "-q", "-o", str(out)]) == 0
+    assert (
+        cli_main(
+            [
+                "render",
+                str(small_glossy),
+                "--light",
+                str(ROOT / "assets" / "hdri" / "lebombo_512.exr"),
+                "--size",
+                "64",
+                "--samples",
+                "1",
+                "-q",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
     from prtkit.io.images import read_image
 
     img = read_image(out).pixels

@@ -22,11 +22,14 @@ def _write_exr(path, rgb, dtype=np.float32, compression=OpenEXR.ZIP_COMPRESSION,
         f.write(str(path))
 
 
-@pytest.mark.parametrize("dtype,compression,separate", [
-    (np.float32, OpenEXR.ZIP_COMPRESSION, False),
-    (np.float16, OpenEXR.PIZ_COMPRESSION, True),
-    (np.float16, OpenEXR.NO_COMPRESSION, False),
-])
+@pytest.mark.parametrize(
+    "dtype,compression,separate",
+    [
+        (np.float32, OpenEXR.ZIP_COMPRESSION, False),
+        (np.float16, OpenEXR.PIZ_COMPRESSION, True),
+        (np.float16, OpenEXR.NO_COMPRESSION, False),
+    ],
+)
 def test_exr_round_trip(tmp_path, dtype, compression, separate):
     rgb = (RNG.random((16, 32, 3)) * 50).astype(dtype)
     p = tmp_path / "a.exr"
@@ -150,12 +153,15 @@ def test_truncated_files(tmp_path, ext, capfd):
     assert out == "" and err == ""  # native decoders' chatter is captured
 
 
-@pytest.mark.parametrize("content,ext,problem", [
-    (b"", ".exr", "empty"),
-    (b"not an image at all", ".hdr", "cannot decode"),
-    (b"not an image at all", ".exr", "cannot decode"),
-    (b"\x89PNG garbage", ".png", "cannot decode"),
-])
+@pytest.mark.parametrize(
+    "content,ext,problem",
+    [
+        (b"", ".exr", "empty"),
+        (b"not an image at all", ".hdr", "cannot decode"),
+        (b"not an image at all", ".exr", "cannot decode"),
+        (b"\x89PNG garbage", ".png", "cannot decode"),
+    ],
+)
 def test_unreadable_files(tmp_path, content, ext, problem):
     p = tmp_path / f"bad{ext}"
     p.write_bytes(content)

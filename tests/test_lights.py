@@ -56,8 +56,7 @@ def ref_funk_hecke_cosine(order):
     """A_l = 2 pi int_0^1 t P_l(t) dt by Gauss-Legendre (exact for these polynomials)."""
     x, w = np.polynomial.legendre.leggauss(64)
     t, w = 0.5 * (x + 1), 0.5 * w
-    return np.array([2 * math.pi * np.sum(w * t * np.polynomial.legendre.Legendre.basis(l)(t))
-                     for l in range(order)])
+    return np.array([2 * math.pi * np.sum(w * t * np.polynomial.legendre.Legendre.basis(l)(t)) for l in range(order)])
 
 
 def ref_irradiance(coeffs, normals):
@@ -84,7 +83,7 @@ def cap_quadrature(axis, cos_lo, cos_hi, order, n=96):
     phi = (np.arange(nphi) + 0.5) * 2 * math.pi / nphi
     u, v, a = frame(axis)
     tt, pp = np.meshgrid(t, phi, indexing="ij")
-    st = np.sqrt(1 - tt ** 2)
+    st = np.sqrt(1 - tt**2)
     d = (st * np.cos(pp))[..., None] * u + (st * np.sin(pp))[..., None] * v + tt[..., None] * a
     ww = np.repeat(w, nphi) * (2 * math.pi / nphi)
     return sh.project(np.ones(ww.size), d.reshape(-1, 3), ww, order)
@@ -97,8 +96,10 @@ def band_limited(order, channels=3):
 
 
 def write_exr(path, rgb):
-    with OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage},
-                      {"RGB": np.ascontiguousarray(rgb, np.float32)}) as f:
+    with OpenEXR.File(
+        {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage},
+        {"RGB": np.ascontiguousarray(rgb, np.float32)},
+    ) as f:
         f.write(str(path))
 
 
@@ -114,8 +115,10 @@ def test_equirect_directions_match_doc_and_three_js():
     np.testing.assert_allclose(u, ((np.arange(128) + 0.5) / 128)[None, :].repeat(64, 0), atol=1e-12)
     np.testing.assert_allclose(1 - v_up, ((np.arange(64) + 0.5) / 64)[:, None].repeat(128, 1), atol=1e-12)
     # centre column looks along +X; three quarters across, +Z.
-    assert np.allclose(L.equirect_directions(2, 4)[0:2, 2].mean(0) / np.linalg.norm(
-        L.equirect_directions(2, 4)[0:2, 2].mean(0)), [math.cos(math.pi / 4), 0, math.sin(math.pi / 4)])
+    assert np.allclose(
+        L.equirect_directions(2, 4)[0:2, 2].mean(0) / np.linalg.norm(L.equirect_directions(2, 4)[0:2, 2].mean(0)),
+        [math.cos(math.pi / 4), 0, math.sin(math.pi / 4)],
+    )
 
 
 def test_cube_directions_match_gl_table_and_round_trip():
@@ -153,7 +156,7 @@ def test_solid_angles_are_exact():
     lo2, hi2 = -1 + 2 * 2 / s, -1 + 2 * 3 / s
     px, py = 0.5 * (hi - lo) * x + 0.5 * (hi + lo), 0.5 * (hi2 - lo2) * x + 0.5 * (hi2 + lo2)
     gx, gy = np.meshgrid(px, py, indexing="xy")
-    ref = np.sum(np.outer(w, w) * 0.25 * (hi - lo) * (hi2 - lo2) / (1 + gx ** 2 + gy ** 2) ** 1.5)
+    ref = np.sum(np.outer(w, w) * 0.25 * (hi - lo) * (hi2 - lo2) / (1 + gx**2 + gy**2) ** 1.5)
     assert L.cube_texel_solid_angles(s)[2, 5] == pytest.approx(ref, rel=1e-12)
     # Equirect rows against the band-area formula, and not uniform.
     w_rows = L.equirect_row_solid_angles(8)
@@ -183,8 +186,9 @@ def test_band_limited_cubemap_projects_back(order):
 
 def test_separable_projection_equals_direct_quadrature():
     img = RNG.random((24, 48, 3))
-    w = np.repeat((np.cos(math.pi * np.arange(24) / 24) - np.cos(math.pi * np.arange(1, 25) / 24))
-                  * 2 * math.pi / 48, 48)
+    w = np.repeat(
+        (np.cos(math.pi * np.arange(24) / 24) - np.cos(math.pi * np.arange(1, 25) / 24)) * 2 * math.pi / 48, 48
+    )
     ref = sh.project(img.reshape(-1, 3), ref_equirect_dirs(24).reshape(-1, 3), w, 7)
     np.testing.assert_allclose(L.project_equirect(img, 7), ref, rtol=1e-12, atol=1e-12)
 
@@ -228,8 +232,9 @@ def test_cross_and_face_files_load_like_faces(tmp_path):
     for name, face in zip(L.FACE_NAMES, faces):
         write_exr(d / f"{name}.exr", face)
     np.testing.assert_allclose(L.project_environment(L.load_environment(d), 3), want, rtol=1e-6, atol=1e-6)
-    np.testing.assert_allclose(L.project_environment(L.load_environment(str(d / "{face}.exr")), 3), want,
-                               rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(
+        L.project_environment(L.load_environment(str(d / "{face}.exr")), 3), want, rtol=1e-6, atol=1e-6
+    )
 
 
 def test_bundled_hdris_load_and_project():
@@ -269,8 +274,7 @@ def test_rotating_a_real_map():
 def test_rotated_directional_light_points_along_r_d():
     d = np.array([0.2, 0.9, -0.4])
     r = sh.euler_yxz(60.0, 15.0, -30.0)
-    np.testing.assert_allclose(L.rotate_light(L.directional(d, 1.0, 6), r),
-                               L.directional(r @ d, 1.0, 6), atol=1e-12)
+    np.testing.assert_allclose(L.rotate_light(L.directional(d, 1.0, 6), r), L.directional(r @ d, 1.0, 6), atol=1e-12)
 
 
 def test_window():
@@ -302,8 +306,9 @@ def test_directional_matches_d3dx_cosine_weight_integral():
     # D3DX: coeffs = Y(d) * pi / CosWtInt(order), CosWtInt = 0.75, 17/16, 17/16, 31/32, 31/32 for 2..6.
     d = np.array([0.0, 0.0, 1.0])
     for order, cw in zip(range(2, 7), (0.75, 1.0625, 1.0625, 0.96875, 0.96875)):
-        np.testing.assert_allclose(L.directional(d, 1.0, order)[:, 0],
-                                   sh.eval_basis(d, order) * math.pi / cw, rtol=1e-12)
+        np.testing.assert_allclose(
+            L.directional(d, 1.0, order)[:, 0], sh.eval_basis(d, order) * math.pi / cw, rtol=1e-12
+        )
 
 
 @pytest.mark.parametrize("half_angle", [5.0, 30.0, 90.0, 135.0, 180.0])
@@ -329,8 +334,7 @@ def test_hemisphere_matches_quadrature():
     upper = cap_quadrature([0, 1, 0], 0.0, 1.0, order)
     lower = cap_quadrature([0, 1, 0], -1.0, 0.0, order)
     got = L.hemisphere([1.0, 0.5, 2.0], [0.2, 0.1, 0.0], order)
-    np.testing.assert_allclose(got, np.outer(upper, [1.0, 0.5, 2.0]) + np.outer(lower, [0.2, 0.1, 0.0]),
-                               atol=1e-10)
+    np.testing.assert_allclose(got, np.outer(upper, [1.0, 0.5, 2.0]) + np.outer(lower, [0.2, 0.1, 0.0]), atol=1e-10)
     # A surface facing up sees exactly the sky (odd A_l vanish where the hemisphere is non-zero).
     np.testing.assert_allclose(L.diffuse_exit_radiance(got, [[0, 1.0, 0]]), [[1.0, 0.5, 2.0]], rtol=1e-10)
 
@@ -388,13 +392,16 @@ def test_light_json_round_trip_is_exact(tmp_path):
     assert [f.name for f in tmp_path.iterdir()] == ["l.json"]  # no temp files left
 
 
-@pytest.mark.parametrize("mutate,problem", [
-    (lambda d: d.update(coefficients=d["coefficients"][:-1]), "has 8 coefficient rows but order 3 needs 9"),
-    (lambda d: d.update(convention="z-up, Condon-Shortley"), "is not prtkit's"),
-    (lambda d: d.pop("convention"), "missing \"convention\""),
-    (lambda d: d.update(order=0), "\"order\" must be"),
-    (lambda d: d["coefficients"].__setitem__(2, [1, 2]), "row 2 is not [r, g, b]"),
-])
+@pytest.mark.parametrize(
+    "mutate,problem",
+    [
+        (lambda d: d.update(coefficients=d["coefficients"][:-1]), "has 8 coefficient rows but order 3 needs 9"),
+        (lambda d: d.update(convention="z-up, Condon-Shortley"), "is not prtkit's"),
+        (lambda d: d.pop("convention"), 'missing "convention"'),
+        (lambda d: d.update(order=0), '"order" must be'),
+        (lambda d: d["coefficients"].__setitem__(2, [1, 2]), "row 2 is not [r, g, b]"),
+    ],
+)
 def test_light_json_errors(tmp_path, mutate, problem):
     p = tmp_path / "bad.json"
     L.save_light(p, band_limited(3))
@@ -426,14 +433,31 @@ def test_light_json_nan(tmp_path, token):
 
 def test_cli_environment_to_json_and_preview(tmp_path, capsys):
     out, prev = tmp_path / "light.json", tmp_path / "prev.png"
-    rc = main(["light", str(HDRI / "studio_small_03_512.exr"), "-o", str(out), "--order", "4",
-               "--rotate=-90,10,0", "--window", "hanning:6", "--exposure", "1", "--preview", str(prev),
-               "--preview-height", "64"])
+    rc = main(
+        [
+            "light",
+            str(HDRI / "studio_small_03_512.exr"),
+            "-o",
+            str(out),
+            "--order",
+            "4",
+            "--rotate=-90,10,0",
+            "--window",
+            "hanning:6",
+            "--exposure",
+            "1",
+            "--preview",
+            str(prev),
+            "--preview-height",
+            "64",
+        ]
+    )
     assert rc == 0
     env = L.load_environment(HDRI / "studio_small_03_512.exr")
     want = 2.0 * L.window_light(L.rotate_light(L.project_environment(env, 4), (-90, 10, 0)), "hanning", 6)
     np.testing.assert_allclose(L.load_light(out, order=4), want, rtol=1e-12)
     from PIL import Image
+
     with Image.open(prev) as im:
         assert im.size == (3 * 128, 64 + 20)
     assert sorted(f.name for f in tmp_path.iterdir()) == ["light.json", "prev.png"]
@@ -441,9 +465,28 @@ def test_cli_environment_to_json_and_preview(tmp_path, capsys):
 
 def test_cli_analytic_lights(tmp_path):
     out = tmp_path / "sun.json"
-    assert main(["light", "--sun", "0,1,1", "--intensity", "2", "--sky", "0.5:0.1", "--constant", "0.1,0.2,0.3",
-                 "--order", "5", "-o", str(out), "-q"]) == 0
-    want = (L.directional([0, 1, 1], 2.0, 5) + L.hemisphere(0.5, 0.1, 5) + L.constant([0.1, 0.2, 0.3], 5))
+    assert (
+        main(
+            [
+                "light",
+                "--sun",
+                "0,1,1",
+                "--intensity",
+                "2",
+                "--sky",
+                "0.5:0.1",
+                "--constant",
+                "0.1,0.2,0.3",
+                "--order",
+                "5",
+                "-o",
+                str(out),
+                "-q",
+            ]
+        )
+        == 0
+    )
+    want = L.directional([0, 1, 1], 2.0, 5) + L.hemisphere(0.5, 0.1, 5) + L.constant([0.1, 0.2, 0.3], 5)
     np.testing.assert_allclose(L.load_light(out), want, rtol=1e-12)
 
 
@@ -460,8 +503,9 @@ def _bad_tree(tmp_path):
     return trunc, odd, nan
 
 
-@pytest.mark.parametrize("case", ["truncated", "aspect", "nan", "missing", "order", "nothing", "window",
-                                  "sun", "intensity", "outdir"])
+@pytest.mark.parametrize(
+    "case", ["truncated", "aspect", "nan", "missing", "order", "nothing", "window", "sun", "intensity", "outdir"]
+)
 def test_cli_errors_one_line_exit_2_no_output(tmp_path, capfd, case):
     trunc, odd, nan = _bad_tree(tmp_path)
     out = tmp_path / "out" / "l.json"

@@ -1,15 +1,14 @@
 """Mesh loading: formats, vertex order, normals, glTF transforms and Draco, bad input."""
 
-
 import DracoPy
 import numpy as np
 import pygltflib as g
 import pytest
 import trimesh
 
+from meshes import icosphere
 from prtkit.errors import InputError
 from prtkit.geometry import angle_weighted_normals, load_mesh
-from meshes import icosphere
 
 
 def write_glb(path, positions, faces, node=None, draco=False, colors=None, base_color=None):
@@ -24,9 +23,16 @@ def write_glb(path, positions, faces, node=None, draco=False, colors=None, base_
             blob.append(0)
         views.append(g.BufferView(buffer=0, byteOffset=len(blob), byteLength=arr.nbytes))
         blob.extend(arr.tobytes())
-        accs.append(g.Accessor(bufferView=len(views) - 1, componentType=ctype, count=len(arr), type=kind,
-                               min=[float(x) for x in arr.min(0)] if kind == "VEC3" else None,
-                               max=[float(x) for x in arr.max(0)] if kind == "VEC3" else None))
+        accs.append(
+            g.Accessor(
+                bufferView=len(views) - 1,
+                componentType=ctype,
+                count=len(arr),
+                type=kind,
+                min=[float(x) for x in arr.min(0)] if kind == "VEC3" else None,
+                max=[float(x) for x in arr.max(0)] if kind == "VEC3" else None,
+            )
+        )
         return len(accs) - 1
 
     ext = None
@@ -34,8 +40,10 @@ def write_glb(path, positions, faces, node=None, draco=False, colors=None, base_
         data = DracoPy.encode(pos, idx, preserve_order=True, quantization_bits=16)
         views.append(g.BufferView(buffer=0, byteOffset=0, byteLength=len(data)))
         blob.extend(data)
-        accs = [g.Accessor(componentType=g.FLOAT, count=len(pos), type="VEC3", min=[-1] * 3, max=[1] * 3),
-                g.Accessor(componentType=g.UNSIGNED_INT, count=idx.size, type="SCALAR")]
+        accs = [
+            g.Accessor(componentType=g.FLOAT, count=len(pos), type="VEC3", min=[-1] * 3, max=[1] * 3),
+            g.Accessor(componentType=g.UNSIGNED_INT, count=idx.size, type="SCALAR"),
+        ]
         attrs = g.Attributes(POSITION=0)
         indices = 1
         ext = {"KHR_draco_mesh_compression": {"bufferView": 0, "attributes": {"POSITION": 0}}}
@@ -46,10 +54,18 @@ def write_glb(path, positions, faces, node=None, draco=False, colors=None, base_
         indices = add(idx.reshape(-1, 1), "SCALAR", g.UNSIGNED_INT)
     mats = [g.Material(pbrMetallicRoughness=g.PbrMetallicRoughness(baseColorFactor=base_color))] if base_color else []
     prim = g.Primitive(attributes=attrs, indices=indices, extensions=ext, material=0 if mats else None)
-    gl = g.GLTF2(asset=g.Asset(version="2.0"), scene=0, scenes=[g.Scene(nodes=[0])],
-                 nodes=[node or g.Node(mesh=0)], meshes=[g.Mesh(primitives=[prim])], materials=mats,
-                 accessors=accs, bufferViews=views, buffers=[g.Buffer(byteLength=len(blob))],
-                 extensionsUsed=["KHR_draco_mesh_compression"] if draco else [])
+    gl = g.GLTF2(
+        asset=g.Asset(version="2.0"),
+        scene=0,
+        scenes=[g.Scene(nodes=[0])],
+        nodes=[node or g.Node(mesh=0)],
+        meshes=[g.Mesh(primitives=[prim])],
+        materials=mats,
+        accessors=accs,
+        bufferViews=views,
+        buffers=[g.Buffer(byteLength=len(blob))],
+        extensionsUsed=["KHR_draco_mesh_compression"] if draco else [],
+    )
     gl.set_binary_blob(bytes(blob))
     gl.save_binary(str(path))
 

@@ -133,10 +133,14 @@ def test_shader_files_have_no_version_and_compile_as_glsl_es_300(renderer):
             assert "#version" not in f.read_text(), f.name
     ctx = renderer.ctx
     for defines in ({"PRT_CHANNELS": 1, "PRT_QUADS": 1}, {"PRT_CHANNELS": 3, "PRT_QUADS": 25}):
-        ctx.program(vertex_shader=gl.shader_source("prt_diffuse.vert", "es300", defines),
-                    fragment_shader=gl.shader_source("prt.frag", "es300")).release()
-    ctx.program(vertex_shader=gl.shader_source("background.vert", "es300"),
-                fragment_shader=gl.shader_source("background.frag", "es300")).release()
+        ctx.program(
+            vertex_shader=gl.shader_source("prt_diffuse.vert", "es300", defines),
+            fragment_shader=gl.shader_source("prt.frag", "es300"),
+        ).release()
+    ctx.program(
+        vertex_shader=gl.shader_source("background.vert", "es300"),
+        fragment_shader=gl.shader_source("background.frag", "es300"),
+    ).release()
     src = gl.shader_source("background.frag", "gl330")
     assert src.startswith("#version 330") and src.count("vec3 prtLinearToSrgb(") == 1 and "#include" not in src
 
@@ -169,15 +173,17 @@ def test_vertex_pixels_match_relight(renderer, channels, order):
     assert err.max() <= 2, err.max()
     assert np.mean(err <= 1) >= 0.97
     # Linear output: relative agreement limited by the same sub-pixel offset (float32 otherwise).
-    np.testing.assert_allclose(lin[i[vis], j[vis]], ref * 2 ** ev, rtol=0.02, atol=2e-3)
-    assert np.median(np.abs(lin[i[vis], j[vis]] - ref * 2 ** ev)) < 2e-3
+    np.testing.assert_allclose(lin[i[vis], j[vis]], ref * 2**ev, rtol=0.02, atol=2e-3)
+    assert np.median(np.abs(lin[i[vis], j[vis]] - ref * 2**ev)) < 2e-3
 
 
 @pytest.fixture(scope="module")
 def bunny_bake(tmp_path_factory):
     path = tmp_path_factory.mktemp("bake") / "bunny.npz"
-    assert cli_main(["bake", str(BUNNY), "-o", str(path), "--mode", "shadowed", "--rays", "32",
-                     "--store-all", "--quiet"]) == 0
+    assert (
+        cli_main(["bake", str(BUNNY), "-o", str(path), "--mode", "shadowed", "--rays", "32", "--store-all", "--quiet"])
+        == 0
+    )
     from prtkit.io.bakefile import load_bake
 
     return path, load_bake(path)
@@ -204,7 +210,7 @@ def test_bunny_pixels_match_relight(renderer, bunny_bake):
     _, bake = bunny_bake
     rng = np.random.default_rng(7)
     # A lopsided light so shadowed regions and bright sides both appear.
-    L = np.zeros((bake.order ** 2, 3))
+    L = np.zeros((bake.order**2, 3))
     L[0] = 1.2
     L[1:4] = rng.uniform(-0.8, 0.8, size=(3, 3))
     T = bake.transfer_set("shadowed")
@@ -229,7 +235,7 @@ def test_bunny_pixels_match_relight(renderer, bunny_bake):
     ok = inside(img, relight(T, L))
     assert ok.mean() >= 0.995, ok.mean()
     # The check has teeth: half an EV of exposure, or transfer read one vertex off, fail it.
-    assert inside(img, relight(T, L) * 2 ** 0.5).mean() < 0.5
+    assert inside(img, relight(T, L) * 2**0.5).mean() < 0.5
     assert inside(img_wrong, relight(T, L)).mean() < 0.9
 
 
@@ -262,8 +268,9 @@ def _rays_from_basis(cam):
     return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
-@pytest.mark.parametrize("yaw,pitch,rotate", [(0.0, 0.0, None), (90.0, 60.0, (40.0, -25.0, 10.0)),
-                                               (-90.0, -70.0, (180.0, 0.0, 0.0))])
+@pytest.mark.parametrize(
+    "yaw,pitch,rotate", [(0.0, 0.0, None), (90.0, 60.0, (40.0, -25.0, 10.0)), (-90.0, -70.0, (180.0, 0.0, 0.0))]
+)
 def test_background_matches_sample_equirect(renderer, yaw, pitch, rotate):
     rng = np.random.default_rng(3)
     # A small noisy map: every texel differs, so an off-by-one texel, a flipped row order, a missing
@@ -325,19 +332,56 @@ def test_cli_render_compare_and_turntable(bunny_bake, tmp_path):
     png, grid, gif = tmp_path / "a.png", tmp_path / "grid.png", tmp_path / "anim.gif"
     cmd = [sys.executable, "-m", "prtkit", "render"]
     # One real subprocess for the installed entry point; the rest run in-process.
-    r = subprocess.run(cmd + [path, "--light", HDRI[0], "-o", png, "--size", "96x64", "--set", "shadowed"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        cmd + [path, "--light", HDRI[0], "-o", png, "--size", "96x64", "--set", "shadowed"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     im = iio.imread(png)
     assert im.shape == (64, 96, 3)
-    assert cli_main(["render", "--compare", f"{path}:unshadowed", f"{path}:shadowed", "--light", str(HDRI[0]),
-                     "-o", str(grid), "--size", "64x48", "-q"]) == 0
+    assert (
+        cli_main(
+            [
+                "render",
+                "--compare",
+                f"{path}:unshadowed",
+                f"{path}:shadowed",
+                "--light",
+                str(HDRI[0]),
+                "-o",
+                str(grid),
+                "--size",
+                "64x48",
+                "-q",
+            ]
+        )
+        == 0
+    )
     g = iio.imread(grid)
     assert g.shape[1] == 128 and g.shape[0] > 48
     # Different transfer sets give different pictures; label strips sit below the images.
     assert np.abs(g[:48, :64].astype(int) - g[:48, 64:].astype(int)).max() > 20
-    assert cli_main(["render", str(path), "--light", str(HDRI[0]), "--turntable", "4", "-o", str(gif),
-                     "--size", "48x48", "--background", "0.1,0.1,0.1", "-q"]) == 0
+    assert (
+        cli_main(
+            [
+                "render",
+                str(path),
+                "--light",
+                str(HDRI[0]),
+                "--turntable",
+                "4",
+                "-o",
+                str(gif),
+                "--size",
+                "48x48",
+                "--background",
+                "0.1,0.1,0.1",
+                "-q",
+            ]
+        )
+        == 0
+    )
     frames = iio.imread(gif, index=None)
     assert frames.shape[:3] == (4, 48, 48)
     assert np.abs(frames[0].astype(int) - frames[1].astype(int)).max() > 20  # the camera turned
@@ -360,30 +404,46 @@ def test_cli_order_mismatch_says_reproject(bunny_bake, order3_light, tmp_path, c
     assert "re-project" in err
 
 
-@pytest.mark.parametrize("case", ["missing_bake", "missing_light", "no_dir", "out_is_dir", "bad_size",
-                                  "zero_size", "bad_camera", "env_background_json", "bad_format",
-                                  "gif_without_turntable", "mp4", "bad_set"])
+@pytest.mark.parametrize(
+    "case",
+    [
+        "missing_bake",
+        "missing_light",
+        "no_dir",
+        "out_is_dir",
+        "bad_size",
+        "zero_size",
+        "bad_camera",
+        "env_background_json",
+        "bad_format",
+        "gif_without_turntable",
+        "mp4",
+        "bad_set",
+    ],
+)
 def test_cli_bad_input(case, bunny_bake, order3_light, tmp_path, capsys):
     path, _ = bunny_bake
     light = HDRI[0] if HDRI else order3_light
     out = tmp_path / "x.png"
-    args = {"missing_bake": ([tmp_path / "nope.npz", "--light", light, "-o", out], "no such file"),
-            "missing_light": ([path, "--light", tmp_path / "nope.exr", "-o", out], "nope.exr"),
-            "no_dir": ([path, "--light", light, "-o", tmp_path / "sub" / "x.png"], "does not exist"),
-            "out_is_dir": ([path, "--light", light, "-o", tmp_path], "directory"),
-            "bad_size": ([path, "--light", light, "-o", out, "--size", "big"], "--size"),
-            "zero_size": ([path, "--light", light, "-o", out, "--size", "0x64"], "--size"),
-            "bad_camera": ([path, "--light", light, "-o", out, "--camera", "1,2,3,4"], "--camera"),
-            "env_background_json": ([path, "--light", order3_light, "-o", out, "--background", "env"],
-                                    "--background"),
-            "bad_format": ([path, "--light", light, "-o", tmp_path / "x.bmp"], ".bmp"),
-            "gif_without_turntable": ([path, "--light", light, "-o", tmp_path / "x.gif"], "--turntable"),
-            "mp4": ([path, "--light", light, "-o", tmp_path / "x.mp4", "--turntable", "2"], ".mp4"),
-            "bad_set": ([path, "--light", light, "-o", out, "--set", "glossy"], "glossy")}[case]
+    args = {
+        "missing_bake": ([tmp_path / "nope.npz", "--light", light, "-o", out], "no such file"),
+        "missing_light": ([path, "--light", tmp_path / "nope.exr", "-o", out], "nope.exr"),
+        "no_dir": ([path, "--light", light, "-o", tmp_path / "sub" / "x.png"], "does not exist"),
+        "out_is_dir": ([path, "--light", light, "-o", tmp_path], "directory"),
+        "bad_size": ([path, "--light", light, "-o", out, "--size", "big"], "--size"),
+        "zero_size": ([path, "--light", light, "-o", out, "--size", "0x64"], "--size"),
+        "bad_camera": ([path, "--light", light, "-o", out, "--camera", "1,2,3,4"], "--camera"),
+        "env_background_json": ([path, "--light", order3_light, "-o", out, "--background", "env"], "--background"),
+        "bad_format": ([path, "--light", light, "-o", tmp_path / "x.bmp"], ".bmp"),
+        "gif_without_turntable": ([path, "--light", light, "-o", tmp_path / "x.gif"], "--turntable"),
+        "mp4": ([path, "--light", light, "-o", tmp_path / "x.mp4", "--turntable", "2"], ".mp4"),
+        "bad_set": ([path, "--light", light, "-o", out, "--set", "glossy"], "glossy"),
+    }[case]
     if case == "mp4":
         pytest.importorskip("imageio")
         try:
             import imageio_ffmpeg  # noqa: F401
+
             pytest.skip("imageio-ffmpeg is installed here, .mp4 is writable")
         except ImportError:
             pass

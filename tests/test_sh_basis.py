@@ -40,17 +40,20 @@ def test_first_nine_closed_form(rng):
     d = random_dirs(rng, 50)
     x, y, z = d.T
     pi = math.pi
-    ref = np.stack([
-        np.full_like(x, 0.5 / math.sqrt(pi)),
-        math.sqrt(3 / (4 * pi)) * x,
-        math.sqrt(3 / (4 * pi)) * y,
-        math.sqrt(3 / (4 * pi)) * z,
-        0.5 * math.sqrt(15 / pi) * x * z,
-        0.5 * math.sqrt(15 / pi) * x * y,
-        0.25 * math.sqrt(5 / pi) * (3 * y * y - 1),
-        0.5 * math.sqrt(15 / pi) * y * z,
-        0.25 * math.sqrt(15 / pi) * (z * z - x * x),
-    ], axis=1)
+    ref = np.stack(
+        [
+            np.full_like(x, 0.5 / math.sqrt(pi)),
+            math.sqrt(3 / (4 * pi)) * x,
+            math.sqrt(3 / (4 * pi)) * y,
+            math.sqrt(3 / (4 * pi)) * z,
+            0.5 * math.sqrt(15 / pi) * x * z,
+            0.5 * math.sqrt(15 / pi) * x * y,
+            0.25 * math.sqrt(5 / pi) * (3 * y * y - 1),
+            0.5 * math.sqrt(15 / pi) * y * z,
+            0.25 * math.sqrt(15 / pi) * (z * z - x * x),
+        ],
+        axis=1,
+    )
     assert np.allclose(sh.eval_basis(d, 3), ref, atol=1e-14)
     # The documented rounded constants.
     assert np.allclose(sh.eval_basis([0, 1, 0], 3)[[0, 2, 6]], [0.282095, 0.488603, 2 * 0.315392], atol=1e-6)
@@ -69,7 +72,7 @@ def test_high_order_stable(rng):
     y = sh.eval_basis(q.dirs, sh.MAX_ORDER)
     assert np.all(np.isfinite(y))
     gram = (y * q.weights[:, None]).T @ y
-    assert np.max(np.abs(gram - np.eye(sh.MAX_ORDER ** 2))) < 1e-10
+    assert np.max(np.abs(gram - np.eye(sh.MAX_ORDER**2))) < 1e-10
 
 
 def test_addition_theorem(rng):
@@ -77,7 +80,7 @@ def test_addition_theorem(rng):
     d = random_dirs(rng, 100)
     y = sh.eval_basis(d, 12)
     for l in range(12):
-        s = np.sum(y[:, l * l:(l + 1) ** 2] ** 2, axis=1)
+        s = np.sum(y[:, l * l : (l + 1) ** 2] ** 2, axis=1)
         assert np.allclose(s, (2 * l + 1) / (4 * math.pi))
 
 
@@ -110,14 +113,17 @@ def test_from_weighted_and_index_helpers():
     assert sh.band_of(15) == 3
 
 
-@pytest.mark.parametrize("dirs,order,match", [
-    (np.zeros((4, 2)), 3, "dirs"),
-    ([[1.0, 1.0, 0.0]], 3, "unit"),
-    ([[np.nan, 0, 1]], 3, "NaN"),
-    ([[0, 1, 0]], 0, "order"),
-    ([[0, 1, 0]], 33, "order"),
-    ([[0, 1, 0]], 2.5, "order"),
-])
+@pytest.mark.parametrize(
+    "dirs,order,match",
+    [
+        (np.zeros((4, 2)), 3, "dirs"),
+        ([[1.0, 1.0, 0.0]], 3, "unit"),
+        ([[np.nan, 0, 1]], 3, "NaN"),
+        ([[0, 1, 0]], 0, "order"),
+        ([[0, 1, 0]], 33, "order"),
+        ([[0, 1, 0]], 2.5, "order"),
+    ],
+)
 def test_eval_basis_bad_input(dirs, order, match):
     with pytest.raises(ValueError, match=match):
         sh.eval_basis(dirs, order)

@@ -33,13 +33,13 @@ def test_phong_factors(n):
     f = sh.phong(10, n)
     assert f[0] == pytest.approx(1.0, abs=1e-9)
     for l in range(10):
-        ref = fh_quad(lambda t: (n + 1) / (2 * math.pi) * t ** n, l, 0, 1)
+        ref = fh_quad(lambda t: (n + 1) / (2 * math.pi) * t**n, l, 0, 1)
         assert f[l] == pytest.approx(ref, abs=1e-7)
 
 
 def test_irradiance_by_convolution_matches_quadrature(rng):
     # E(n) = integral L(w) max(n.w, 0) dw, computed by brute force on a fine grid.
-    L = rng.normal(size=9) * [1, .3, .3, .3, .1, .1, .1, .1, .1]
+    L = rng.normal(size=9) * [1, 0.3, 0.3, 0.3, 0.1, 0.1, 0.1, 0.1, 0.1]
     E = sh.convolve(L, sh.clamped_cosine(3))
     q = sh.gauss_legendre(200)
     Lw = sh.reconstruct(L, q.dirs) * q.weights
@@ -59,8 +59,15 @@ def test_windows():
     h = sh.window(5, "hanning", 4)
     assert np.allclose(h, [1, (1 + math.cos(math.pi / 4)) / 2, 0.5, (1 + math.cos(3 * math.pi / 4)) / 2, 0])
     lz = sh.window(4, "lanczos", 4)
-    assert np.allclose(lz, [1, math.sin(math.pi / 4) / (math.pi / 4), math.sin(math.pi / 2) / (math.pi / 2),
-                            math.sin(3 * math.pi / 4) / (3 * math.pi / 4)])
+    assert np.allclose(
+        lz,
+        [
+            1,
+            math.sin(math.pi / 4) / (math.pi / 4),
+            math.sin(math.pi / 2) / (math.pi / 2),
+            math.sin(3 * math.pi / 4) / (3 * math.pi / 4),
+        ],
+    )
     assert np.all(sh.window(6, "none") == 1)
     with pytest.raises(ValueError, match="kind"):
         sh.window(4, "box")

@@ -21,8 +21,12 @@ def test_euler_and_axis_angle():
     assert np.allclose(sh.euler_yxz(0, 90) @ [0, 1, 0], [0, 0, 1])  # pitch about +X: +Y to +Z
     assert np.allclose(sh.euler_yxz(0, 0, 90) @ [1, 0, 0], [0, 1, 0])  # roll about +Z: +X to +Y
     R = sh.euler_yxz(30, 40, 50)
-    assert np.allclose(R, sh.axis_angle([0, 1, 0], math.radians(30)) @ sh.axis_angle([1, 0, 0], math.radians(40))
-                       @ sh.axis_angle([0, 0, 1], math.radians(50)))
+    assert np.allclose(
+        R,
+        sh.axis_angle([0, 1, 0], math.radians(30))
+        @ sh.axis_angle([1, 0, 0], math.radians(40))
+        @ sh.axis_angle([0, 0, 1], math.radians(50)),
+    )
     with pytest.raises(ValueError, match="axis"):
         sh.axis_angle([0, 0, 0], 1.0)
     with pytest.raises(ValueError, match="yaw"):

@@ -45,9 +45,16 @@ def test_gaunt_against_sympy_real_gaunt():
 
     # sympy's real SH carry the Condon-Shortley phase relative to ours: Y^sympy_lm = (-1)^m Y^ours_lm
     # for m != 0 (sign per function, so the triple integral picks up the product of the signs).
-    for (l1, m1, l2, m2, l3, m3) in [(1, 1, 1, 1, 2, 2), (1, -1, 1, 1, 2, -2), (2, 0, 2, 0, 2, 0),
-                                     (1, 0, 2, 1, 3, 1), (2, -1, 2, 2, 2, 1), (3, -3, 2, 2, 1, -1),
-                                     (3, 2, 3, -2, 2, -2), (1, 0, 1, 0, 0, 0)]:
+    for l1, m1, l2, m2, l3, m3 in [
+        (1, 1, 1, 1, 2, 2),
+        (1, -1, 1, 1, 2, -2),
+        (2, 0, 2, 0, 2, 0),
+        (1, 0, 2, 1, 3, 1),
+        (2, -1, 2, 2, 2, 1),
+        (3, -3, 2, 2, 1, -1),
+        (3, 2, 3, -2, 2, -2),
+        (1, 0, 1, 0, 0, 0),
+    ]:
         ref = float(wigner.real_gaunt(l1, l2, l3, m1, m2, m3))
         sign = 1
         for m in (m1, m2, m3):

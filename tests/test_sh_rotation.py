@@ -23,7 +23,7 @@ def rotated_projection(c, R):
 def test_rotation_matches_rotated_function(seed):
     rng = np.random.default_rng(seed)
     R = Rotation.random(random_state=seed).as_matrix()
-    c = rng.normal(size=ORDER ** 2)
+    c = rng.normal(size=ORDER**2)
     M = sh.rotation_matrix(R, ORDER)
     assert np.max(np.abs(M @ c - rotated_projection(c, R))) < 1e-11
     assert np.allclose(sh.rotate(c, R), M @ c, atol=1e-12)
@@ -45,8 +45,8 @@ def test_composition_inverse_energy(rng):
     M1, M2 = sh.rotation_matrix(R1, ORDER), sh.rotation_matrix(R2, ORDER)
     assert np.allclose(sh.rotation_matrix(R1 @ R2, ORDER), M1 @ M2, atol=1e-11)
     assert np.allclose(sh.rotation_matrix(R1.T, ORDER), M1.T, atol=1e-11)
-    assert np.allclose(M1 @ M1.T, np.eye(ORDER ** 2), atol=1e-11)
-    c = rng.normal(size=ORDER ** 2)
+    assert np.allclose(M1 @ M1.T, np.eye(ORDER**2), atol=1e-11)
+    c = rng.normal(size=ORDER**2)
     rc = M1 @ c
     for l in range(ORDER):
         s = slice(l * l, (l + 1) ** 2)
@@ -62,7 +62,7 @@ def test_batched_rotation_matrices():
 
 
 def test_up_axis_fast_path(rng):
-    c = rng.normal(size=(ORDER ** 2, 3))
+    c = rng.normal(size=(ORDER**2, 3))
     for angle in (0.3, -2.0, math.pi):
         R = sh.axis_angle([0, 1, 0], angle)
         assert np.allclose(sh.rotate_about_up(c, angle), sh.rotate(c, R), atol=1e-12)

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
+from meshes import grid_plane
 from prtkit.cli import main
 from prtkit.geometry import finish_mesh
 from prtkit.transfer import BakeOptions, bake_diffuse
 from prtkit.transfer.subsurface import PRESETS, Dipole, bake_subsurface, scatter_transfer
-from meshes import grid_plane
 
 
 def rd_reference(r, sa, ss, eta):
@@ -18,13 +18,16 @@ def rd_reference(r, sa, ss, eta):
     st = sa + ss
     alpha = ss / st
     s_tr = math.sqrt(3 * sa * st)
-    fdr = -1.440 / eta ** 2 + 0.710 / eta + 0.668 + 0.0636 * eta
+    fdr = -1.440 / eta**2 + 0.710 / eta + 0.668 + 0.0636 * eta
     A = (1 + fdr) / (1 - fdr)
     zr = 1 / st
     zv = zr * (1 + 4 * A / 3)
     dr, dv = math.hypot(r, zr), math.hypot(r, zv)
-    return alpha / (4 * math.pi) * (zr * (s_tr * dr + 1) * math.exp(-s_tr * dr) / dr ** 3
-                                    + zv * (s_tr * dv + 1) * math.exp(-s_tr * dv) / dv ** 3)
+    return (
+        alpha
+        / (4 * math.pi)
+        * (zr * (s_tr * dr + 1) * math.exp(-s_tr * dr) / dr**3 + zv * (s_tr * dv + 1) * math.exp(-s_tr * dv) / dv**3)
+    )
 
 
 @pytest.mark.parametrize("name", ["marble", "skin1", "ketchup"])
@@ -120,24 +123,30 @@ def test_linear_in_the_light():
     assert np.allclose(B(2 * L1 - 0.5 * L2), 2 * B(L1) - 0.5 * B(L2), atol=1e-5)
 
 
-@pytest.mark.parametrize("kw,match", [
-    ({"sigma_a": [-1, 0, 0], "sigma_s_prime": [1, 1, 1]}, "sigma_a"),
-    ({"sigma_a": [0.1] * 3, "sigma_s_prime": [0, 1, 1]}, "sigma_s_prime"),
-    ({"sigma_a": [0.1] * 3, "sigma_s_prime": [1] * 3, "eta": 0.8}, "eta"),
-    ({"sigma_a": [np.nan] * 3, "sigma_s_prime": [1] * 3}, "sigma_a"),
-])
+@pytest.mark.parametrize(
+    "kw,match",
+    [
+        ({"sigma_a": [-1, 0, 0], "sigma_s_prime": [1, 1, 1]}, "sigma_a"),
+        ({"sigma_a": [0.1] * 3, "sigma_s_prime": [0, 1, 1]}, "sigma_s_prime"),
+        ({"sigma_a": [0.1] * 3, "sigma_s_prime": [1] * 3, "eta": 0.8}, "eta"),
+        ({"sigma_a": [np.nan] * 3, "sigma_s_prime": [1] * 3}, "sigma_a"),
+    ],
+)
 def test_bad_material_parameters(kw, match):
     with pytest.raises(ValueError, match=match):
         Dipole.make(**kw)
 
 
-@pytest.mark.parametrize("args,match", [
-    (["--sigma-a", "0.1", "--sigma-s-prime", "1", "--eta", "0.9"], "--eta"),
-    (["--sigma-a=-0.1", "--sigma-s-prime", "1"], "--sigma-a"),
-    ([], "needs --material-preset"),
-    (["--material-preset", "jade"], "--material-preset"),
-    (["--material-preset", "marble", "--length-scale", "0"], "--length-scale"),
-])
+@pytest.mark.parametrize(
+    "args,match",
+    [
+        (["--sigma-a", "0.1", "--sigma-s-prime", "1", "--eta", "0.9"], "--eta"),
+        (["--sigma-a=-0.1", "--sigma-s-prime", "1"], "--sigma-a"),
+        ([], "needs --material-preset"),
+        (["--material-preset", "jade"], "--material-preset"),
+        (["--material-preset", "marble", "--length-scale", "0"], "--length-scale"),
+    ],
+)
 def test_cli_bad_material(tmp_path, capsys, args, match):
     rc = main(["bake", "assets/meshes/bunny.ply", "--mode", "subsurface", "-o", str(tmp_path / "o.npz"), *args])
     err = capsys.readouterr().err.strip().splitlines()

@@ -80,8 +80,11 @@ def small_glossy_bake(path: Path, order: int = 3, channels: int = 1, material=No
     f = np.array([[0, 2, 4], [4, 2, 1], [1, 2, 5], [5, 2, 0], [4, 3, 0], [1, 3, 4], [5, 3, 1], [0, 3, 5]])
     n2 = order * order
     t = np.random.default_rng(1).uniform(-0.2, 0.2, (6, channels, n2, n2)).astype(np.float32)
-    meta = {"source": "octahedron", "frame": "global",
-            "material": GlossyMaterial("blinn", 24, 0.25, (0.5, 0.4, 0.3)).to_meta()}
+    meta = {
+        "source": "octahedron",
+        "frame": "global",
+        "material": GlossyMaterial("blinn", 24, 0.25, (0.5, 0.4, 0.3)).to_meta(),
+    }
     save_bake(path, Bake(v, v.copy(), f, t, order, "shadowed", {"shadowed": t}, meta))
     if material:  # prtkit refuses to write a bad material: patch the written .glb's extras
         import pygltflib
@@ -102,8 +105,21 @@ def small_compressed_bake(path: Path, bits: int = 8, patch=None, glossy: bool = 
     dense_path = path.with_name(path.stem + "_dense.glb")
     dense = load_bake(small_glossy_bake(dense_path) if glossy else small_bake(dense_path, order=3, channels=3))
     ct = compress_transfer(dense.transfer, 2, 3, bits=bits)
-    save_bake(path, Bake(dense.positions, dense.normals, dense.faces, ct.decompress(), dense.order, dense.mode,
-                         {dense.mode: ct.decompress()}, dense.meta, dense.convention, ct))
+    save_bake(
+        path,
+        Bake(
+            dense.positions,
+            dense.normals,
+            dense.faces,
+            ct.decompress(),
+            dense.order,
+            dense.mode,
+            {dense.mode: ct.decompress()},
+            dense.meta,
+            dense.convention,
+            ct,
+        ),
+    )
     if patch:
         import pygltflib
 
@@ -181,13 +197,29 @@ def test_server_serves_exactly_its_files(tmp_path, fake_dist):
 
 
 TRAVERSALS = [
-    "/../secret.txt", "/../../etc/passwd", "/assets/../../secret.txt",
-    "/%2e%2e/secret.txt", "/%2E%2E/%2E%2E/etc/passwd", "/.%2e/secret.txt", "/%2e./secret.txt",
-    "/assets/..%2f..%2fsecret.txt", "/assets/%2e%2e%2f%2e%2e%2fsecret.txt", "/%252e%252e/secret.txt",
-    "/%25252e%25252e%25252fsecret.txt", "/hdri/..%2f..%2f..%2fpyproject.toml", "/hdri/../../pyproject.toml",
-    "/data/..%2fsecret.txt", "/data/../secret.txt", "/env/..%2f..%2fsecret.txt/sh.json",
-    "/..\\secret.txt", "/assets/%5c..%5csecret.txt", "/index.html%00.png",
-    "//etc/passwd", "/%2fetc%2fpasswd", "/assets/%2fetc%2fpasswd", "secret.txt",
+    "/../secret.txt",
+    "/../../etc/passwd",
+    "/assets/../../secret.txt",
+    "/%2e%2e/secret.txt",
+    "/%2E%2E/%2E%2E/etc/passwd",
+    "/.%2e/secret.txt",
+    "/%2e./secret.txt",
+    "/assets/..%2f..%2fsecret.txt",
+    "/assets/%2e%2e%2f%2e%2e%2fsecret.txt",
+    "/%252e%252e/secret.txt",
+    "/%25252e%25252e%25252fsecret.txt",
+    "/hdri/..%2f..%2f..%2fpyproject.toml",
+    "/hdri/../../pyproject.toml",
+    "/data/..%2fsecret.txt",
+    "/data/../secret.txt",
+    "/env/..%2f..%2fsecret.txt/sh.json",
+    "/..\\secret.txt",
+    "/assets/%5c..%5csecret.txt",
+    "/index.html%00.png",
+    "//etc/passwd",
+    "/%2fetc%2fpasswd",
+    "/assets/%2fetc%2fpasswd",
+    "secret.txt",
 ]
 
 
@@ -282,14 +314,17 @@ def test_find_dist_error_says_how_to_build(tmp_path, monkeypatch):
 # ------------------------------------------------------------------ CLI
 
 
-@pytest.mark.parametrize("args, message", [
-    (["missing.glb"], "missing.glb: no such file"),
-    (["{bake}", "--port", "http"], "--port: expected an integer in 0..65535"),
-    (["{bake}", "--port", "70000"], "--port: expected an integer in 0..65535"),
-    (["{bake}", "--light", "nope.exr"], "nope.exr"),
-    (["{bake}", "--light", "{light2}"], "light has order 2 but the bake has order 3"),
-    (["{mesh}"], "the viewer shows .glb (or .npz) bakes"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["missing.glb"], "missing.glb: no such file"),
+        (["{bake}", "--port", "http"], "--port: expected an integer in 0..65535"),
+        (["{bake}", "--port", "70000"], "--port: expected an integer in 0..65535"),
+        (["{bake}", "--light", "nope.exr"], "nope.exr"),
+        (["{bake}", "--light", "{light2}"], "light has order 2 but the bake has order 3"),
+        (["{mesh}"], "the viewer shows .glb (or .npz) bakes"),
+    ],
+)
 def test_cli_errors_are_one_line(tmp_path, fake_dist, monkeypatch, capsys, args, message):
     monkeypatch.setenv(vs.DIST_ENV, str(fake_dist))
     monkeypatch.chdir(tmp_path)
@@ -321,8 +356,13 @@ def test_cli_port_in_use(tmp_path, fake_dist, monkeypatch, capsys):
 
 def start_view(args, env=None) -> tuple[subprocess.Popen, str]:
     """Run prtkit view in a subprocess; returns (process, the URL it printed)."""
-    proc = subprocess.Popen(PRTKIT + ["view", *args, "--port", "0", "--no-open"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env={**os.environ, **(env or {})})
+    proc = subprocess.Popen(
+        PRTKIT + ["view", *args, "--port", "0", "--no-open"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, **(env or {})},
+    )
     line = proc.stdout.readline().strip()
     if not line.startswith("http://127.0.0.1:"):
         proc.kill()
@@ -381,17 +421,37 @@ def write_glossy_vectors(path: Path) -> None:
     for lobe in ("phong", "blinn"):
         for e in (0, 0.5, 1, 2.5, 4, 8, 16, 33.3, 64, 65, 100, 256.5, 1000, 4000, 1e6):
             for order in (1, 3, 4, 5, 6, 8):
-                meta = {"type": "glossy", "lobe": lobe, "exponent": e,
-                        "diffuse": 0.25 if order % 2 else [0.1, 0.2, 0.3], "specular": [0.5, 0.4, 0.3]}
+                meta = {
+                    "type": "glossy",
+                    "lobe": lobe,
+                    "exponent": e,
+                    "diffuse": 0.25 if order % 2 else [0.1, 0.2, 0.3],
+                    "specular": [0.5, 0.4, 0.3],
+                }
                 m = GlossyMaterial.from_meta(meta)
-                cases.append({"meta": meta, "order": order, "phong_exponent": m.phong_exponent,
-                              "lobe_factors": m.lobe_factors(order).tolist(),
-                              "diffuse_factors": m.diffuse_factors(order).tolist(),
-                              "diffuse": list(m.diffuse), "specular": list(m.specular)})
+                cases.append(
+                    {
+                        "meta": meta,
+                        "order": order,
+                        "phong_exponent": m.phong_exponent,
+                        "lobe_factors": m.lobe_factors(order).tolist(),
+                        "diffuse_factors": m.diffuse_factors(order).tolist(),
+                        "diffuse": list(m.diffuse),
+                        "specular": list(m.specular),
+                    }
+                )
     good = {"type": "glossy", "lobe": "phong", "exponent": 8, "diffuse": 0.5, "specular": 0.5}
-    refused = [{**good, "type": "diffuse"}, {**good, "lobe": "ward"}, {**good, "exponent": -1},
-               {**good, "exponent": 2e6}, {**good, "diffuse": [1.5, 0, 0]}, {**good, "specular": [0.1, 0.2]},
-               {k: v for k, v in good.items() if k != "specular"}, "glossy", None]
+    refused = [
+        {**good, "type": "diffuse"},
+        {**good, "lobe": "ward"},
+        {**good, "exponent": -1},
+        {**good, "exponent": 2e6},
+        {**good, "diffuse": [1.5, 0, 0]},
+        {**good, "specular": [0.1, 0.2]},
+        {k: v for k, v in good.items() if k != "specular"},
+        "glossy",
+        None,
+    ]
     for meta in refused:
         with pytest.raises(ValueError):
             GlossyMaterial.from_meta(meta)
@@ -404,9 +464,19 @@ def test_js_sh_rotation_glossy_factors_and_cpca_match_python(tmp_path):
     for tool, out in (("make_sh_vectors.py", vectors), ("make_cpca_vectors.py", cpca)):
         subprocess.run([sys.executable, str(ROOT / "tools" / tool), "-o", str(out)], check=True, capture_output=True)
     write_glossy_vectors(glossy)
-    r = subprocess.run([NODE, "--test", "viewer/tests/"], cwd=ROOT, capture_output=True, text=True, timeout=60,
-                       env={**os.environ, "PRTKIT_SH_VECTORS": str(vectors), "PRTKIT_GLOSSY_VECTORS": str(glossy),
-                            "PRTKIT_CPCA_VECTORS": str(cpca)})
+    r = subprocess.run(
+        [NODE, "--test", "viewer/tests/"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={
+            **os.environ,
+            "PRTKIT_SH_VECTORS": str(vectors),
+            "PRTKIT_GLOSSY_VECTORS": str(glossy),
+            "PRTKIT_CPCA_VECTORS": str(cpca),
+        },
+    )
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
     assert "# fail 0" in r.stdout and "# pass 10" in r.stdout, r.stdout[-2000:]
 
@@ -423,7 +493,7 @@ def _object_depth(bake_path, camera_arg: str, size: int):
     bake = load_bake(bake_path)
     yaw, pitch, dist = gl.parse_camera(camera_arg)
     cam = gl.orbit_camera(bake.positions, size, size, yaw, pitch, dist)
-    light = np.zeros((bake.order ** 2, 3))
+    light = np.zeros((bake.order**2, 3))
     with gl.OffscreenRenderer(size, size, samples=1) as r:
         _, depth = r.render(r.mesh(bake.positions, bake.faces, bake.transfer), light, cam, depth=True)
     return depth, cam
@@ -445,8 +515,12 @@ def _surface_point(pixel, depth: np.ndarray, cam) -> np.ndarray:
 def _diff_stats(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> dict:
     d = np.abs(a.astype(np.int16) - b.astype(np.int16))
     obj = d[mask]
-    out = {"mean": float(obj.mean()), "p99": float(np.percentile(obj, 99)), "max": int(obj.max()),
-           "pixels": int(mask.sum())}
+    out = {
+        "mean": float(obj.mean()),
+        "p99": float(np.percentile(obj, 99)),
+        "max": int(obj.max()),
+        "pixels": int(mask.sum()),
+    }
     if (~mask).any():
         bg = d[~mask]
         out.update(bg_mean=float(bg.mean()), bg_p99=float(np.percentile(bg, 99)))
@@ -471,8 +545,10 @@ def _read_png(path) -> np.ndarray:
     return np.asarray(iio.imread(path))[..., :3]
 
 
-@pytest.mark.skipif(not CHROMIUM.exists() or not (DIST / "index.html").is_file(),
-                    reason="needs /usr/bin/chromium and the built viewer (cd viewer && npm ci && npm run build)")
+@pytest.mark.skipif(
+    not CHROMIUM.exists() or not (DIST / "index.html").is_file(),
+    reason="needs /usr/bin/chromium and the built viewer (cd viewer && npm ci && npm run build)",
+)
 def test_viewer_in_browser(tmp_path):
     assert NODE is not None, "node is needed for the browser test"
     assert (VIEWER / "node_modules" / "playwright-core").is_dir(), "viewer/node_modules is missing: cd viewer && npm ci"
@@ -482,27 +558,92 @@ def test_viewer_in_browser(tmp_path):
     t_start = time.monotonic()
     size = 256
     bake = tmp_path / "bunny.glb"
-    subprocess.run(PRTKIT + ["bake", str(BUNNY), "-o", str(bake), "--mode", "interreflected", "--order", "4",
-                             "--rays", "16", "--channels", "3", "--store-all"], check=True, capture_output=True)
+    subprocess.run(
+        PRTKIT
+        + [
+            "bake",
+            str(BUNNY),
+            "-o",
+            str(bake),
+            "--mode",
+            "interreflected",
+            "--order",
+            "4",
+            "--rays",
+            "16",
+            "--channels",
+            "3",
+            "--store-all",
+        ],
+        check=True,
+        capture_output=True,
+    )
     # CPCA-compressed copies of the diffuse bake (its interreflected mode), drawn from the compressed form
     # (compressed while the glossy bake runs).
     compressed = {name: tmp_path / f"{name}{suffix}" for name, (_, suffix) in COMPRESSED.items()}
-    compressing = [subprocess.Popen(PRTKIT + ["compress", str(bake), "-o", str(compressed[name]), "--clusters",
-                                              str(CPCA_CLUSTERS), "--pca", str(CPCA_PCA), "--bits", str(bits), "--quiet"],
-                                    stderr=subprocess.PIPE)
-                   for name, (bits, _) in COMPRESSED.items()]
+    compressing = [
+        subprocess.Popen(
+            PRTKIT
+            + [
+                "compress",
+                str(bake),
+                "-o",
+                str(compressed[name]),
+                "--clusters",
+                str(CPCA_CLUSTERS),
+                "--pca",
+                str(CPCA_PCA),
+                "--bits",
+                str(bits),
+                "--quiet",
+            ],
+            stderr=subprocess.PIPE,
+        )
+        for name, (bits, _) in COMPRESSED.items()
+    ]
     # A glossy bake (transfer matrices, docs/glossy.md) as .npz, which the server converts to .glb in memory.
     glossy = tmp_path / "glossy.npz"
-    subprocess.run(PRTKIT + ["bake", str(BUNNY), "-o", str(glossy), "--material", "glossy", "--mode", "shadowed",
-                             "--order", "4", "--rays", "16", "--lobe", GLOSSY_LOBE, "--diffuse", "0.3",
-                             "--specular", "0.6", "--quiet"], check=True, capture_output=True)
+    subprocess.run(
+        PRTKIT
+        + [
+            "bake",
+            str(BUNNY),
+            "-o",
+            str(glossy),
+            "--material",
+            "glossy",
+            "--mode",
+            "shadowed",
+            "--order",
+            "4",
+            "--rays",
+            "16",
+            "--lobe",
+            GLOSSY_LOBE,
+            "--diffuse",
+            "0.3",
+            "--specular",
+            "0.6",
+            "--quiet",
+        ],
+        check=True,
+        capture_output=True,
+    )
     sun, glossy_sun = tmp_path / "sun.json", tmp_path / "glossy_sun.json"
     for path, direction in ((sun, "1,0,0"), (glossy_sun, GLOSSY_SUN)):
-        subprocess.run(PRTKIT + ["light", "--sun", direction, "--intensity", "0.8",
-                                 "--order", "4", "-o", str(path), "-q"], check=True, capture_output=True)
-    broken = {"garbage": tmp_path / "garbage.glb", "truncated": tmp_path / "truncated.glb",
-              "not_prt": tmp_path / "plain.glb", "bad_lobe": tmp_path / "bad_lobe.glb",
-              "bad_cpca": tmp_path / "bad_cpca.glb", "cpca_glossy": tmp_path / "cpca_glossy.glb"}
+        subprocess.run(
+            PRTKIT + ["light", "--sun", direction, "--intensity", "0.8", "--order", "4", "-o", str(path), "-q"],
+            check=True,
+            capture_output=True,
+        )
+    broken = {
+        "garbage": tmp_path / "garbage.glb",
+        "truncated": tmp_path / "truncated.glb",
+        "not_prt": tmp_path / "plain.glb",
+        "bad_lobe": tmp_path / "bad_lobe.glb",
+        "bad_cpca": tmp_path / "bad_cpca.glb",
+        "cpca_glossy": tmp_path / "cpca_glossy.glb",
+    }
     small_glossy_bake(broken["bad_lobe"], material={"lobe": "ward"})
     small_compressed_bake(broken["bad_cpca"], patch={"means": 999})  # a cluster table that is not there
     small_compressed_bake(broken["cpca_glossy"], glossy=True)  # compressed matrices: not drawn compressed
@@ -518,8 +659,13 @@ def test_viewer_in_browser(tmp_path):
         "env_rotated": {"camera": "30,15", "rot": [60, 20, 0], "exposure": -0.5, "set": "shadowed"},
         "bundled": {"env": "lebombo_512", "set": "interreflected", "exposure": -1},
         "sun": {"camera": "0,0", "bg": "0,0,0", "set": "unshadowed"},
-        "glossy": {"cameras": GLOSSY_CAMERAS, "bg": "0,0,0", "sun_exposure": GLOSSY_EXPOSURE["sun"],
-                   "env": "venice_sunset_512", "env_exposure": GLOSSY_EXPOSURE["env"]},
+        "glossy": {
+            "cameras": GLOSSY_CAMERAS,
+            "bg": "0,0,0",
+            "sun_exposure": GLOSSY_EXPOSURE["sun"],
+            "env": "venice_sunset_512",
+            "env_exposure": GLOSSY_EXPOSURE["env"],
+        },
         "compressed": {"camera": "30,15", "exposure": -1, "rot": [60, 20, 0]},
     }
     out = tmp_path / "shots"
@@ -527,27 +673,61 @@ def test_viewer_in_browser(tmp_path):
     # References from prtkit render, started now to run alongside the browser.
     refs = {
         "env_default": ["--light", str(HDRI), "--camera=30,15", "--exposure=-1"],
-        "env_rotated": ["--light", str(HDRI), "--camera=30,15", "--rotate-light=60,20,0", "--exposure=-0.5",
-                        "--set", "shadowed"],
+        "env_rotated": [
+            "--light",
+            str(HDRI),
+            "--camera=30,15",
+            "--rotate-light=60,20,0",
+            "--exposure=-0.5",
+            "--set",
+            "shadowed",
+        ],
         "bundled": ["--light", str(ROOT / "assets/hdri/lebombo_512.exr"), "--camera=30,15", "--exposure=-1"],
         "sun_0": ["--light", str(sun), "--camera=0,0", "--background", "0,0,0", "--set", "unshadowed"],
-        "sun_180": ["--light", str(sun), "--camera=0,0", "--background", "0,0,0", "--set", "unshadowed",
-                    "--rotate-light=180,0,0"],
+        "sun_180": [
+            "--light",
+            str(sun),
+            "--camera=0,0",
+            "--background",
+            "0,0,0",
+            "--set",
+            "unshadowed",
+            "--rotate-light=180,0,0",
+        ],
     }
     for ab, (yaw, pitch) in zip("ab", GLOSSY_CAMERAS):
         for light_name, light in (("sun", glossy_sun), ("env", HDRI)):
-            refs[f"glossy_{light_name}_{ab}"] = [str(glossy), "--light", str(light), f"--camera={yaw},{pitch}",
-                                                 "--background", "0,0,0",
-                                                 f"--exposure={GLOSSY_EXPOSURE[light_name]}"]
+            refs[f"glossy_{light_name}_{ab}"] = [
+                str(glossy),
+                "--light",
+                str(light),
+                f"--camera={yaw},{pitch}",
+                "--background",
+                "0,0,0",
+                f"--exposure={GLOSSY_EXPOSURE[light_name]}",
+            ]
     for p in compressing:
         assert p.wait(timeout=60) == 0, f"prtkit compress: {p.stderr.read().decode()}"
     for name, path in compressed.items():
         refs[f"{name}_default"] = [str(path), "--light", str(HDRI), "--camera=30,15", "--exposure=-1"]
         refs[f"{name}_rotated"] = refs[f"{name}_default"] + ["--rotate-light=60,20,0"]
-    renders = {k: subprocess.Popen(PRTKIT + ["render", *([] if k.startswith(("glossy", "cpca")) else [str(bake)]), *a,
-                                             "--size", f"{size}x{size}", "-q", "-o", str(out / f"ref_{k}.png")],
-                                   stderr=subprocess.PIPE)
-               for k, a in refs.items()}
+    renders = {
+        k: subprocess.Popen(
+            PRTKIT
+            + [
+                "render",
+                *([] if k.startswith(("glossy", "cpca")) else [str(bake)]),
+                *a,
+                "--size",
+                f"{size}x{size}",
+                "-q",
+                "-o",
+                str(out / f"ref_{k}.png"),
+            ],
+            stderr=subprocess.PIPE,
+        )
+        for k, a in refs.items()
+    }
 
     main_proc, main_url = start_view([str(bake), "--light", str(HDRI)])
     servers = [vs.ViewerServer(bake, sun, port=0).start(), vs.ViewerServer(glossy, glossy_sun, port=0).start()]
@@ -556,13 +736,25 @@ def test_viewer_in_browser(tmp_path):
     broken_servers = {k: vs.ViewerServer(p, HDRI, port=0).start() for k, p in broken.items()}
     servers += list(broken_servers.values())
     try:
-        config = {"chromium": str(CHROMIUM), "out": str(out), "size": f"{size}x{size}",
-                  "env": main_url.split("/?")[0], "sun": servers[0].origin, "glossy": servers[1].origin,
-                  "compressed": {k: s.origin for k, s in cpca_servers.items()},
-                  "broken": {k: s.origin for k, s in broken_servers.items()}, "cases": cases}
+        config = {
+            "chromium": str(CHROMIUM),
+            "out": str(out),
+            "size": f"{size}x{size}",
+            "env": main_url.split("/?")[0],
+            "sun": servers[0].origin,
+            "glossy": servers[1].origin,
+            "compressed": {k: s.origin for k, s in cpca_servers.items()},
+            "broken": {k: s.origin for k, s in broken_servers.items()},
+            "cases": cases,
+        }
         (tmp_path / "e2e.json").write_text(json.dumps(config))
-        r = subprocess.run([NODE, str(VIEWER / "tests" / "e2e.mjs"), str(tmp_path / "e2e.json")], cwd=VIEWER,
-                           capture_output=True, text=True, timeout=150)
+        r = subprocess.run(
+            [NODE, str(VIEWER / "tests" / "e2e.mjs"), str(tmp_path / "e2e.json")],
+            cwd=VIEWER,
+            capture_output=True,
+            text=True,
+            timeout=150,
+        )
     finally:
         for s in servers:
             s.close()
@@ -579,15 +771,23 @@ def test_viewer_in_browser(tmp_path):
     depths = {c: _object_depth(bake, c, size) for c in ["30,15", "0,0", *glossy_cams]}
     masks = {c: d < 1.0 for c, (d, _) in depths.items()}
     report = {}
-    for name, cam in [("env_default", "30,15"), ("env_rotated", "30,15"), ("bundled", "30,15"),
-                      ("sun_0", "0,0"), ("sun_180", "0,0"),
-                      *[(f"glossy_{lt}_{ab}", c) for ab, c in zip("ab", glossy_cams) for lt in ("sun", "env")],
-                      *[(f"{n}_{v}", "30,15") for n in COMPRESSED for v in ("default", "rotated")]]:
+    for name, cam in [
+        ("env_default", "30,15"),
+        ("env_rotated", "30,15"),
+        ("bundled", "30,15"),
+        ("sun_0", "0,0"),
+        ("sun_180", "0,0"),
+        *[(f"glossy_{lt}_{ab}", c) for ab, c in zip("ab", glossy_cams) for lt in ("sun", "env")],
+        *[(f"{n}_{v}", "30,15") for n in COMPRESSED for v in ("default", "rotated")],
+    ]:
         shot, ref = _read_png(out / f"{name}.png"), _read_png(out / f"ref_{name}.png")
         assert shot.shape == ref.shape == (size, size, 3), (name, shot.shape, ref.shape)
         report[name] = _diff_stats(shot, ref, masks[cam])
-    summary = "; ".join(f"{k}: mean {v['mean']:.2f}, p99 {v['p99']:.0f}, max {v['max']}"
-                        + (f", background mean {v['bg_mean']:.2f}" if "bg_mean" in v else "") for k, v in report.items())
+    summary = "; ".join(
+        f"{k}: mean {v['mean']:.2f}, p99 {v['p99']:.0f}, max {v['max']}"
+        + (f", background mean {v['bg_mean']:.2f}" if "bg_mean" in v else "")
+        for k, v in report.items()
+    )
     print(f"\nviewer vs prtkit render (8-bit, object pixels): {summary}")
     for name, st in report.items():
         assert st["mean"] < MEAN_TOL and st["p99"] < P99_TOL, f"{name}: {st} (all: {summary}); shots in {out}"
@@ -622,15 +822,21 @@ def test_viewer_in_browser(tmp_path):
     st = results["state_glossy"]
     assert st["material"]["lobe"] == GLOSSY_LOBE.split(":")[0] and st["order"] == 4, st
     assert "glossy " + GLOSSY_LOBE in results["info_glossy"], results["info_glossy"]
-    hl = {f"{p}{ab}": _highlight(_read_png(out / f"{p}glossy_sun_{ab}.png"), masks[c])
-          for p in ("", "ref_") for ab, c in zip("ab", glossy_cams)}
+    hl = {
+        f"{p}{ab}": _highlight(_read_png(out / f"{p}glossy_sun_{ab}.png"), masks[c])
+        for p in ("", "ref_")
+        for ab, c in zip("ab", glossy_cams)
+    }
     # Where on the mesh the highlight is: a fixed surface point would also move on screen as the camera
     # orbits, so the test is that the highlight's *surface point* moves (from the chest toward the haunch).
     surf = {k: _surface_point(v, *depths[glossy_cams["ab".index(k[-1])]]) for k, v in hl.items()}
     radius = float(gl.bounding_sphere(load_bake(bake).positions)[1])
-    print("glossy highlight (x, y): " + ", ".join(f"{k} {v.astype(int).tolist()}" for k, v in hl.items())
-          + f"; moved over the surface by {np.linalg.norm(surf['b'] - surf['a']) / radius:.2f} (viewer), "
-          f"{np.linalg.norm(surf['ref_b'] - surf['ref_a']) / radius:.2f} (prtkit render) bounding radii")
+    print(
+        "glossy highlight (x, y): "
+        + ", ".join(f"{k} {v.astype(int).tolist()}" for k, v in hl.items())
+        + f"; moved over the surface by {np.linalg.norm(surf['b'] - surf['a']) / radius:.2f} (viewer), "
+        f"{np.linalg.norm(surf['ref_b'] - surf['ref_a']) / radius:.2f} (prtkit render) bounding radii"
+    )
     for ab in "ab":
         assert np.linalg.norm(hl[ab] - hl["ref_" + ab]) < HIGHLIGHT_TOL_PX, f"highlight at {ab}: {hl}"
     assert np.linalg.norm((hl["b"] - hl["a"]) - (hl["ref_b"] - hl["ref_a"])) < HIGHLIGHT_TOL_PX, hl
@@ -641,8 +847,13 @@ def test_viewer_in_browser(tmp_path):
     # (2c) The compressed bakes were drawn from their compressed form (prt_cpca.vert), K, M and bits shown.
     for name, (bits, _) in COMPRESSED.items():
         st = results[f"state_{name}"]
-        assert st["compression"] == {"method": "cpca", "clusters": CPCA_CLUSTERS, "pca": CPCA_PCA, "bits": bits,
-                                     "set": "interreflected"}, st
+        assert st["compression"] == {
+            "method": "cpca",
+            "clusters": CPCA_CLUSTERS,
+            "pca": CPCA_PCA,
+            "bits": bits,
+            "set": "interreflected",
+        }, st
         assert st["set"] == "interreflected" and st["sets"] == ["interreflected"], st
         info = results[f"info_{name}"]
         assert f"compressed: CPCA K {CPCA_CLUSTERS}, M {CPCA_PCA}, {bits}-bit" in info, info

@@ -40,64 +40,207 @@ def main() -> int:
     hdri = sorted((ROOT / "assets" / "hdri").glob("*.exr"))
     if hdri:
         # 2. Light: project a bundled HDRI to SH, with a preview picture.
-        run(prt + ["light", hdri[0], "-o", out / "light.json", "--order", "5",
-                   "--preview", out / "light_preview.png"])
+        run(prt + ["light", hdri[0], "-o", out / "light.json", "--order", "5", "--preview", out / "light_preview.png"])
         written.append(("SH light (order 5) and its preview", out / "light.json"))
 
     # 3. Bake the bundled Stanford bunny (shadowed and interreflected) and relight it under the HDRI.
     bunny = ROOT / "assets" / "meshes" / "bunny.ply"
-    run(prt + ["bake", bunny, "-o", out / "bunny_shadowed.npz", "--mode", "shadowed", "--order", "4",
-               "--rays", "256"])
-    run(prt + ["bake", bunny, "-o", out / "bunny_interreflected.glb", "--mode", "interreflected", "--order", "4",
-               "--rays", "256", "--bounces", "2", "--channels", "3", "--albedo", "0.85,0.7,0.55", "--store-all"])
+    run(prt + ["bake", bunny, "-o", out / "bunny_shadowed.npz", "--mode", "shadowed", "--order", "4", "--rays", "256"])
+    run(
+        prt
+        + [
+            "bake",
+            bunny,
+            "-o",
+            out / "bunny_interreflected.glb",
+            "--mode",
+            "interreflected",
+            "--order",
+            "4",
+            "--rays",
+            "256",
+            "--bounces",
+            "2",
+            "--channels",
+            "3",
+            "--albedo",
+            "0.85,0.7,0.55",
+            "--store-all",
+        ]
+    )
     written.append(("bunny bakes (.npz and .glb with all transfer sets)", out / "bunny_interreflected.glb"))
     if hdri:
-        run(prt + ["relight", out / "bunny_interreflected.glb", "--light", hdri[0], "-o",
-                   out / "bunny_relit.ply"])
-        run(prt + ["relight", out / "bunny_shadowed.npz", "--light", hdri[0], "-o",
-                   out / "bunny_shadowed_relit.npz"])
+        run(prt + ["relight", out / "bunny_interreflected.glb", "--light", hdri[0], "-o", out / "bunny_relit.ply"])
+        run(prt + ["relight", out / "bunny_shadowed.npz", "--light", hdri[0], "-o", out / "bunny_shadowed_relit.npz"])
         written.append(("relit vertex colours (PLY, opens in any mesh viewer)", out / "bunny_relit.ply"))
 
         # 4. Pictures: the three transfer sets side by side, and a turntable.
         env = ROOT / "assets" / "hdri" / "venice_sunset_512.exr"
-        run(prt + ["render", "--compare", f"{out / 'bunny_interreflected.glb'}:unshadowed",
-                   f"{out / 'bunny_interreflected.glb'}:shadowed", f"{out / 'bunny_interreflected.glb'}:interreflected",
-                   "--light", env, "--size", "384x384", "--exposure=-1", "-o", out / "bunny_compare.png", "-q"])
+        run(
+            prt
+            + [
+                "render",
+                "--compare",
+                f"{out / 'bunny_interreflected.glb'}:unshadowed",
+                f"{out / 'bunny_interreflected.glb'}:shadowed",
+                f"{out / 'bunny_interreflected.glb'}:interreflected",
+                "--light",
+                env,
+                "--size",
+                "384x384",
+                "--exposure=-1",
+                "-o",
+                out / "bunny_compare.png",
+                "-q",
+            ]
+        )
         written.append(("unshadowed | shadowed | interreflected under one HDRI", out / "bunny_compare.png"))
-        run(prt + ["render", out / "bunny_interreflected.glb", "--light", env, "--exposure=-1", "--size", "320x320",
-                   "--turntable", "24", "-o", out / "bunny_turntable.gif", "-q"])
+        run(
+            prt
+            + [
+                "render",
+                out / "bunny_interreflected.glb",
+                "--light",
+                env,
+                "--exposure=-1",
+                "--size",
+                "320x320",
+                "--turntable",
+                "24",
+                "-o",
+                out / "bunny_turntable.gif",
+                "-q",
+            ]
+        )
         written.append(("turntable of the interreflected bunny", out / "bunny_turntable.gif"))
 
         # 5. Compression: clustered PCA, relit straight from the compressed form.
-        run(prt + ["compress", out / "bunny_interreflected.glb", "-o", out / "bunny_cpca.npz", "--clusters", "32",
-                   "--pca", "6", "--bits", "16"])
+        run(
+            prt
+            + [
+                "compress",
+                out / "bunny_interreflected.glb",
+                "-o",
+                out / "bunny_cpca.npz",
+                "--clusters",
+                "32",
+                "--pca",
+                "6",
+                "--bits",
+                "16",
+            ]
+        )
         written.append(("CPCA-compressed bake (32 clusters x 6 vectors, 16-bit)", out / "bunny_cpca.npz"))
 
     # 6. Translucency: a marble bunny next to the diffuse one, lit from behind.
-    run(prt + ["bake", bunny, "-o", out / "bunny_marble.npz", "--mode", "subsurface", "--material-preset", "marble",
-               "--length-scale", "100", "--order", "4", "--rays", "256", "--bounces", "0"])
-    run(prt + ["light", "--sun", "0.3,0.5,-1", "--intensity", "3", "--sky", "0.05,0.05,0.06:0.02,0.02,0.02",
-               "--order", "4", "-o", out / "back_light.json"])
-    run(prt + ["render", "--compare", out / "bunny_shadowed.npz", out / "bunny_marble.npz", "--light",
-               out / "back_light.json", "--background", "0.05,0.05,0.06", "--size", "384x384",
-               "-o", out / "bunny_translucent.png", "-q"])
+    run(
+        prt
+        + [
+            "bake",
+            bunny,
+            "-o",
+            out / "bunny_marble.npz",
+            "--mode",
+            "subsurface",
+            "--material-preset",
+            "marble",
+            "--length-scale",
+            "100",
+            "--order",
+            "4",
+            "--rays",
+            "256",
+            "--bounces",
+            "0",
+        ]
+    )
+    run(
+        prt
+        + [
+            "light",
+            "--sun",
+            "0.3,0.5,-1",
+            "--intensity",
+            "3",
+            "--sky",
+            "0.05,0.05,0.06:0.02,0.02,0.02",
+            "--order",
+            "4",
+            "-o",
+            out / "back_light.json",
+        ]
+    )
+    run(
+        prt
+        + [
+            "render",
+            "--compare",
+            out / "bunny_shadowed.npz",
+            out / "bunny_marble.npz",
+            "--light",
+            out / "back_light.json",
+            "--background",
+            "0.05,0.05,0.06",
+            "--size",
+            "384x384",
+            "-o",
+            out / "bunny_translucent.png",
+            "-q",
+        ]
+    )
     written.append(("diffuse | marble (subsurface) bunny under a back light", out / "bunny_translucent.png"))
 
     # 7. Glossy PRT: transfer matrices, view-dependent shading, turntable.
-    run(prt + ["bake", bunny, "-o", out / "bunny_glossy.npz", "--material", "glossy", "--lobe", "phong:16",
-               "--specular", "0.5", "--diffuse", "0.4", "--order", "5", "--rays", "64", "--quiet"])
-    run(prt + ["render", out / "bunny_glossy.npz", "--light", ROOT / "assets" / "hdri" / "venice_sunset_512.exr",
-               "--exposure=-1", "--size", "320x320", "--turntable", "24", "-o", out / "bunny_glossy_turntable.gif",
-               "-q"])
+    run(
+        prt
+        + [
+            "bake",
+            bunny,
+            "-o",
+            out / "bunny_glossy.npz",
+            "--material",
+            "glossy",
+            "--lobe",
+            "phong:16",
+            "--specular",
+            "0.5",
+            "--diffuse",
+            "0.4",
+            "--order",
+            "5",
+            "--rays",
+            "64",
+            "--quiet",
+        ]
+    )
+    run(
+        prt
+        + [
+            "render",
+            out / "bunny_glossy.npz",
+            "--light",
+            ROOT / "assets" / "hdri" / "venice_sunset_512.exr",
+            "--exposure=-1",
+            "--size",
+            "320x320",
+            "--turntable",
+            "24",
+            "-o",
+            out / "bunny_glossy_turntable.gif",
+            "-q",
+        ]
+    )
     written.append(("glossy bunny (order-5 transfer matrices), turntable", out / "bunny_glossy_turntable.gif"))
 
     print("\nprtkit demo finished. Outputs:")
     for what, p in written:
         print(f"  {what}: {p}")
     if (ROOT / "viewer" / "dist" / "index.html").exists():
-        print("\nOpen the real-time viewer on the demo bake with:\n"
-              f"  .venv/bin/prtkit view {(out / 'bunny_interreflected.glb').relative_to(ROOT)} "
-              "--light assets/hdri/venice_sunset_512.exr")
+        print(
+            "\nOpen the real-time viewer on the demo bake with:\n"
+            f"  .venv/bin/prtkit view {(out / 'bunny_interreflected.glb').relative_to(ROOT)} "
+            "--light assets/hdri/venice_sunset_512.exr"
+        )
     return 0
 
 

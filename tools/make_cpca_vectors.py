@@ -22,8 +22,18 @@ from prtkit.compress import compress_transfer
 
 DEFAULT_OUT = Path(__file__).resolve().parents[1] / "viewer" / "tests" / "cpca_vectors.json"
 #: (channels, order, clusters, pca, bits)
-CASES = [(3, 4, 4, 4, 8), (3, 4, 4, 4, 32), (3, 4, 3, 5, 16), (1, 3, 2, 3, 8), (1, 3, 4, 1, 32),
-         (3, 2, 1, 3, 16), (3, 3, 4, 0, 8), (1, 4, 3, 0, 32), (3, 3, 2, 5, 32), (1, 2, 2, 2, 16)]
+CASES = [
+    (3, 4, 4, 4, 8),
+    (3, 4, 4, 4, 32),
+    (3, 4, 3, 5, 16),
+    (1, 3, 2, 3, 8),
+    (1, 3, 4, 1, 32),
+    (3, 2, 1, 3, 16),
+    (3, 3, 4, 0, 8),
+    (1, 4, 3, 0, 32),
+    (3, 3, 2, 5, 32),
+    (1, 2, 2, 2, 16),
+]
 
 
 def _list(a):
@@ -41,24 +51,43 @@ def build(seed: int = 0, n_vertices: int = 40) -> dict:
         ct = compress_transfer(t.astype(np.float32), k, m, bits=bits, seed=seed)
         light = rng.normal(size=(n2, 3)).astype(np.float32)
         mean_l, basis_l = ct.cluster_light(light)
-        cases.append({
-            "channels": channels, "order": order, "clusters": ct.n_clusters, "pca": ct.n_components, "bits": bits,
-            "labels": ct.labels.tolist(), "weights": _list(ct.weights), "means": _list(ct.means),
-            "bases": _list(ct.bases), "weight_scale": _list(ct.weight_scale), "mean_scale": _list(ct.mean_scale),
-            "basis_scale": _list(ct.basis_scale), "light": light.tolist(),
-            "mean_light": mean_l.tolist(), "basis_light": basis_l.tolist()})
-    return {"description": "prtkit.compress.cpca.CompressedTransfer.cluster_light reference vectors for "
-                           "viewer/src/cpca.js (written by tools/make_cpca_vectors.py)",
-            "layout": "means K*D, bases K*M*D, weights V*M stored values (row-major, D = C*order^2); scales "
-                      "weight_scale K*M, mean_scale K, basis_scale K or null for 32 bits; light rows k of RGB; "
-                      "mean_light (K, 3), basis_light (K, M, 3)",
-            "seed": seed, "tolerance": 1e-5, "cases": cases}
+        cases.append(
+            {
+                "channels": channels,
+                "order": order,
+                "clusters": ct.n_clusters,
+                "pca": ct.n_components,
+                "bits": bits,
+                "labels": ct.labels.tolist(),
+                "weights": _list(ct.weights),
+                "means": _list(ct.means),
+                "bases": _list(ct.bases),
+                "weight_scale": _list(ct.weight_scale),
+                "mean_scale": _list(ct.mean_scale),
+                "basis_scale": _list(ct.basis_scale),
+                "light": light.tolist(),
+                "mean_light": mean_l.tolist(),
+                "basis_light": basis_l.tolist(),
+            }
+        )
+    return {
+        "description": "prtkit.compress.cpca.CompressedTransfer.cluster_light reference vectors for "
+        "viewer/src/cpca.js (written by tools/make_cpca_vectors.py)",
+        "layout": "means K*D, bases K*M*D, weights V*M stored values (row-major, D = C*order^2); scales "
+        "weight_scale K*M, mean_scale K, basis_scale K or null for 32 bits; light rows k of RGB; "
+        "mean_light (K, 3), basis_light (K, M, 3)",
+        "seed": seed,
+        "tolerance": 1e-5,
+        "cases": cases,
+    }
 
 
 def main(argv=None) -> int:
     from _vectors import vectors_main
 
-    return vectors_main(__doc__.splitlines()[0], DEFAULT_OUT, build, lambda doc: f"{len(doc['cases'])} compressed transfers", argv)
+    return vectors_main(
+        __doc__.splitlines()[0], DEFAULT_OUT, build, lambda doc: f"{len(doc['cases'])} compressed transfers", argv
+    )
 
 
 if __name__ == "__main__":

@@ -14,5 +14,13 @@ def progress(total: float, desc: str, unit: str = "it", quiet: bool = False, uni
     ETA come from tqdm.
     """
     disable = quiet or not sys.stderr.isatty()
-    return tqdm(total=total, desc=desc, unit=unit, unit_scale=unit_scale, disable=disable,
-                file=sys.stderr, dynamic_ncols=True, leave=False)
+    return tqdm(
+        total=total,
+        desc=desc,
+        unit=unit,
+        unit_scale=unit_scale,
+        disable=disable,
+        file=sys.stderr,
+        dynamic_ncols=True,
+        leave=False,
+    )

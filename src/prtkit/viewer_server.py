@@ -65,12 +65,22 @@ BUILD_HINT = "run make demo or cd viewer && npm ci && npm run build"
 USER_ENV = "user"
 
 _MIME = {
-    ".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=utf-8",
-    ".mjs": "text/javascript; charset=utf-8", ".css": "text/css; charset=utf-8",
-    ".json": "application/json; charset=utf-8", ".map": "application/json; charset=utf-8",
-    ".svg": "image/svg+xml", ".png": "image/png", ".jpg": "image/jpeg", ".ico": "image/x-icon",
-    ".wasm": "application/wasm", ".glb": "model/gltf-binary", ".gltf": "model/gltf+json",
-    ".exr": "image/x-exr", ".hdr": "image/vnd.radiance", ".txt": "text/plain; charset=utf-8",
+    ".html": "text/html; charset=utf-8",
+    ".js": "text/javascript; charset=utf-8",
+    ".mjs": "text/javascript; charset=utf-8",
+    ".css": "text/css; charset=utf-8",
+    ".json": "application/json; charset=utf-8",
+    ".map": "application/json; charset=utf-8",
+    ".svg": "image/svg+xml",
+    ".png": "image/png",
+    ".jpg": "image/jpeg",
+    ".ico": "image/x-icon",
+    ".wasm": "application/wasm",
+    ".glb": "model/gltf-binary",
+    ".gltf": "model/gltf+json",
+    ".exr": "image/x-exr",
+    ".hdr": "image/vnd.radiance",
+    ".txt": "text/plain; charset=utf-8",
 }
 
 
@@ -151,12 +161,19 @@ class _EnvSource:
             if order not in self._sh:
                 c = project_environment(env, order)
                 size = list(env.pixels.shape[:2]) if env.layout == "equirect" else list(env.pixels.shape[:3])
-                doc = {"format": "prtkit-light", "version": 1, "order": order, "convention": CONVENTION,
-                       "units": "radiance",
-                       "source": {"environment": {"path": self.path.name, "layout": env.layout, "size": size},
-                                  "projection": "prtkit.lights.project_environment (exact texel solid angles)",
-                                  "n_clamped": int(env.n_clamped)},
-                       "coefficients": [[float(v) for v in row] for row in np.asarray(c)]}
+                doc = {
+                    "format": "prtkit-light",
+                    "version": 1,
+                    "order": order,
+                    "convention": CONVENTION,
+                    "units": "radiance",
+                    "source": {
+                        "environment": {"path": self.path.name, "layout": env.layout, "size": size},
+                        "projection": "prtkit.lights.project_environment (exact texel solid angles)",
+                        "n_clamped": int(env.n_clamped),
+                    },
+                    "coefficients": [[float(v) for v in row] for row in np.asarray(c)],
+                }
                 self._sh[order] = json.dumps(doc).encode("utf-8")
             return self._sh[order]
 
@@ -199,8 +216,9 @@ class ViewerServer:
         try:
             self.httpd = ThreadingHTTPServer((HOST, int(port)), _make_handler(self))
         except OSError as exc:
-            raise PrtkitError(f"cannot listen on {HOST}:{port} ({exc.strerror or exc}); "
-                              f"pick another --port, or 0 for a free one") from None
+            raise PrtkitError(
+                f"cannot listen on {HOST}:{port} ({exc.strerror or exc}); pick another --port, or 0 for a free one"
+            ) from None
         self.httpd.daemon_threads = True
         self._thread: threading.Thread | None = None
 
@@ -226,7 +244,7 @@ class ViewerServer:
 
     # -- running
 
-    def start(self) -> "ViewerServer":
+    def start(self) -> ViewerServer:
         self._thread = threading.Thread(target=self.httpd.serve_forever, name="prtkit-view", daemon=True)
         self._thread.start()
         return self
@@ -250,10 +268,13 @@ class ViewerServer:
     # -- routing
 
     def env_index(self) -> bytes:
-        items = [{"name": e.name, "label": e.label, "file": e.path.name, "url": e.raw_url,
-                  "given": e.name == USER_ENV} for e in self.envs.values()]
-        return json.dumps({"environments": items,
-                           "light": "data/light.json" if self.light_json is not None else None}).encode()
+        items = [
+            {"name": e.name, "label": e.label, "file": e.path.name, "url": e.raw_url, "given": e.name == USER_ENV}
+            for e in self.envs.values()
+        ]
+        return json.dumps(
+            {"environments": items, "light": "data/light.json" if self.light_json is not None else None}
+        ).encode()
 
     def resolve(self, path: str, query: dict) -> tuple[int, bytes | Path | None, str]:
         """(status, body: bytes, a file Path or None, content type) for a decoded URL path."""
@@ -265,7 +286,7 @@ class ViewerServer:
             p = self.user_env_raw[1]
             return 200, p, _MIME.get(p.suffix.lower(), "application/octet-stream")
         if path.startswith("/hdri/"):
-            name = path[len("/hdri/"):]
+            name = path[len("/hdri/") :]
             for p in self.hdris.values():
                 if p.name == name:
                     return 200, p, _MIME.get(p.suffix.lower(), "application/octet-stream")
@@ -379,4 +400,3 @@ def _make_handler(server: ViewerServer):
 
 
 __all__ = ["ViewerServer", "find_dist", "bundled_hdris", "is_traversal", "BUILD_HINT", "HOST", "DIST_ENV"]
-

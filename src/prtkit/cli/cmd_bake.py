@@ -11,42 +11,79 @@ from ._args import floats, positive_int
 
 
 def register(sub) -> None:
-    p = sub.add_parser("bake", help="bake per-vertex transfer vectors for a mesh",
-                       description="Bake diffuse PRT transfer (Sloan 2002) for every vertex of MESH.")
+    p = sub.add_parser(
+        "bake",
+        help="bake per-vertex transfer vectors for a mesh",
+        description="Bake diffuse PRT transfer (Sloan 2002) for every vertex of MESH.",
+    )
     p.add_argument("mesh", metavar="MESH", help="OBJ, PLY, STL, OFF, glTF or GLB (Draco too)")
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.npz or OUT.glb")
     p.add_argument("--mode", default="shadowed", choices=["unshadowed", "shadowed", "interreflected", "subsurface"])
-    p.add_argument("--order", type=positive_int("--order", 1, 10), default=None,
-                   help="SH order 1..10 (default 4); glossy: 3..6 (default 5)")
-    p.add_argument("--material", default="diffuse", choices=["diffuse", "glossy"],
-                   help="diffuse: transfer vectors; glossy: transfer matrices for view-dependent shading "
-                        "(docs/glossy.md)")
+    p.add_argument(
+        "--order",
+        type=positive_int("--order", 1, 10),
+        default=None,
+        help="SH order 1..10 (default 4); glossy: 3..6 (default 5)",
+    )
+    p.add_argument(
+        "--material",
+        default="diffuse",
+        choices=["diffuse", "glossy"],
+        help="diffuse: transfer vectors; glossy: transfer matrices for view-dependent shading (docs/glossy.md)",
+    )
     p.add_argument("--lobe", metavar="phong:E|blinn:E", help="glossy lobe and exponent (default phong:16)")
-    p.add_argument("--specular", type=floats((1, 3), "--specular"), metavar="S",
-                   help="glossy: specular colour, 1 or 3 values in 0..1 (default 0.5)")
-    p.add_argument("--diffuse", type=floats((1, 3), "--diffuse"), metavar="D",
-                   help="glossy: diffuse albedo, 1 or 3 values in 0..1 (default 0.5)")
-    p.add_argument("--bounces", type=positive_int("--bounces", 0), default=1,
-                   help="interreflection bounces (interreflected mode; default 1)")
+    p.add_argument(
+        "--specular",
+        type=floats((1, 3), "--specular"),
+        metavar="S",
+        help="glossy: specular colour, 1 or 3 values in 0..1 (default 0.5)",
+    )
+    p.add_argument(
+        "--diffuse",
+        type=floats((1, 3), "--diffuse"),
+        metavar="D",
+        help="glossy: diffuse albedo, 1 or 3 values in 0..1 (default 0.5)",
+    )
+    p.add_argument(
+        "--bounces",
+        type=positive_int("--bounces", 0),
+        default=1,
+        help="interreflection bounces (interreflected mode; default 1)",
+    )
     p.add_argument("--rays", type=positive_int("--rays", 1), default=256, help="rays per vertex (default 256)")
     p.add_argument("--channels", type=int, choices=[1, 3], default=1, help="1 grey or 3 RGB transfer channels")
-    p.add_argument("--albedo", type=floats((1, 3), "--albedo"), metavar="R,G,B",
-                   help="diffuse albedo (linear, 0..1), overriding vertex/material colours")
-    p.add_argument("--blocker", action="append", default=[], metavar="MESH",
-                   help="extra mesh that casts shadows and reflects light (no transfer of its own); repeatable")
+    p.add_argument(
+        "--albedo",
+        type=floats((1, 3), "--albedo"),
+        metavar="R,G,B",
+        help="diffuse albedo (linear, 0..1), overriding vertex/material colours",
+    )
+    p.add_argument(
+        "--blocker",
+        action="append",
+        default=[],
+        metavar="MESH",
+        help="extra mesh that casts shadows and reflects light (no transfer of its own); repeatable",
+    )
     p.add_argument("--max-distance", type=float, metavar="D", help="ignore occluders farther than D")
-    p.add_argument("--store-all", action="store_true",
-                   help="also store the intermediate transfer sets (unshadowed, shadowed)")
+    p.add_argument(
+        "--store-all", action="store_true", help="also store the intermediate transfer sets (unshadowed, shadowed)"
+    )
     sss = p.add_argument_group("subsurface scattering (--mode subsurface; dipole model, Jensen et al. 2001)")
-    sss.add_argument("--material-preset", metavar="NAME",
-                     help="measured material of Jensen et al. 2001: apple, chicken1, chicken2, cream, ketchup, "
-                          "marble, potato, skimmilk, skin1, skin2, wholemilk")
+    sss.add_argument(
+        "--material-preset",
+        metavar="NAME",
+        help="measured material of Jensen et al. 2001: apple, chicken1, chicken2, cream, ketchup, "
+        "marble, potato, skimmilk, skin1, skin2, wholemilk",
+    )
     sss.add_argument("--sigma-a", type=floats((1, 3), "--sigma-a"), metavar="R,G,B", help="absorption, 1/mm")
-    sss.add_argument("--sigma-s-prime", type=floats((1, 3), "--sigma-s-prime"), metavar="R,G,B",
-                     help="reduced scattering, 1/mm")
+    sss.add_argument(
+        "--sigma-s-prime", type=floats((1, 3), "--sigma-s-prime"), metavar="R,G,B", help="reduced scattering, 1/mm"
+    )
     sss.add_argument("--eta", type=float, default=1.3, help="relative index of refraction (> 1; default 1.3)")
-    sss.add_argument("--length-scale", type=float, default=1.0, metavar="MM",
-                     help="millimetres per mesh unit (default 1)")
+    sss.add_argument(
+        "--length-scale", type=float, default=1.0, metavar="MM", help="millimetres per mesh unit (default 1)"
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=positive_int("--threads", 1), help="worker threads (default: all cores)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -89,9 +126,17 @@ def run(args) -> int:
             raise PrtkitError(f"{flag} applies to --material glossy only (diffuse bakes take --albedo)")
     if args.order is None:
         args.order = 4
-    opt = BakeOptions(mode=args.mode, order=args.order, rays=args.rays, bounces=args.bounces,
-                      channels=args.channels, seed=args.seed, threads=args.threads,
-                      max_distance=args.max_distance, quiet=args.quiet).check()
+    opt = BakeOptions(
+        mode=args.mode,
+        order=args.order,
+        rays=args.rays,
+        bounces=args.bounces,
+        channels=args.channels,
+        seed=args.seed,
+        threads=args.threads,
+        max_distance=args.max_distance,
+        quiet=args.quiet,
+    ).check()
     dipole = _dipole(args) if opt.mode == "subsurface" else None
     mesh = load_mesh(args.mesh)
     blockers = [load_mesh(b) for b in args.blocker]
@@ -104,27 +149,41 @@ def run(args) -> int:
         result = bake_diffuse(mesh, opt, blockers=blockers, albedo=args.albedo)
     seconds = time.perf_counter() - t0
     sets = result.sets if args.store_all else {opt.mode: result.transfer}
-    meta = {"bounces": opt.bounces if opt.mode in ("interreflected", "subsurface") else 0, "rays": opt.rays if opt.mode != "unshadowed"
-            else 0, "seed": opt.seed, "source": Path(args.mesh).name,
-            "albedo": "override" if args.albedo else ("mesh colours" if mesh.albedo is not None else "1"),
-            "blockers": [Path(b).name for b in args.blocker]}
+    meta = {
+        "bounces": opt.bounces if opt.mode in ("interreflected", "subsurface") else 0,
+        "rays": opt.rays if opt.mode != "unshadowed" else 0,
+        "seed": opt.seed,
+        "source": Path(args.mesh).name,
+        "albedo": "override" if args.albedo else ("mesh colours" if mesh.albedo is not None else "1"),
+        "blockers": [Path(b).name for b in args.blocker],
+    }
     if opt.max_distance is not None:
         meta["max_distance"] = opt.max_distance
     if dipole is not None:
-        meta["subsurface"] = {"preset": args.material_preset, "sigma_a": dipole.sigma_a.tolist(),
-                              "sigma_s_prime": dipole.sigma_s_prime.tolist(), "eta": dipole.eta,
-                              "length_scale_mm": args.length_scale, "cutoff_mm": result.stats["cutoff_mm"],
-                              "tolerance": result.stats["tolerance"]}
+        meta["subsurface"] = {
+            "preset": args.material_preset,
+            "sigma_a": dipole.sigma_a.tolist(),
+            "sigma_s_prime": dipole.sigma_s_prime.tolist(),
+            "eta": dipole.eta,
+            "length_scale_mm": args.length_scale,
+            "cutoff_mm": result.stats["cutoff_mm"],
+            "tolerance": result.stats["tolerance"],
+        }
     bake = Bake(mesh.positions, mesh.normals, mesh.faces, result.transfer, opt.order, opt.mode, sets, meta)
     save_bake(out, bake)
     if not args.quiet:
-        rays = result.stats.get("traced_vertices", 0) * opt.rays * (1 + (opt.bounces if opt.mode == "interreflected"
-                                                                        and not result.stats.get("hit_cache") else 0))
+        rays = (
+            result.stats.get("traced_vertices", 0)
+            * opt.rays
+            * (1 + (opt.bounces if opt.mode == "interreflected" and not result.stats.get("hit_cache") else 0))
+        )
         rate = f", {rays / seconds / 1e6:.2f} Mrays/s" if rays and seconds > 0 else ""
         deg = mesh.stats.get("degenerate_faces", 0)
-        print(f"baked {mesh.n_vertices} vertices ({opt.mode}, order {opt.order}, {result.transfer.shape[1]} channel(s)) "
-              f"in {seconds:.1f} s{rate}; {deg} zero-area faces skipped; normals {mesh.stats.get('normals')}",
-              file=sys.stderr)
+        print(
+            f"baked {mesh.n_vertices} vertices ({opt.mode}, order {opt.order}, {result.transfer.shape[1]} channel(s)) "
+            f"in {seconds:.1f} s{rate}; {deg} zero-area faces skipped; normals {mesh.stats.get('normals')}",
+            file=sys.stderr,
+        )
         print(f"wrote {out}", file=sys.stderr)
     return 0
 
@@ -139,31 +198,51 @@ def _run_glossy(args, out: Path) -> int:
         raise PrtkitError("--albedo: a glossy material takes --diffuse D and --specular S instead")
     order = 5 if args.order is None else args.order
     if order not in GLOSSY_ORDERS:
-        raise PrtkitError(f"--order: a glossy bake needs {GLOSSY_ORDERS[0]}..{GLOSSY_ORDERS[-1]} "
-                          f"(transfer matrices of order**4 floats), got {order}")
+        raise PrtkitError(
+            f"--order: a glossy bake needs {GLOSSY_ORDERS[0]}..{GLOSSY_ORDERS[-1]} "
+            f"(transfer matrices of order**4 floats), got {order}"
+        )
     try:
         material = GlossyMaterial.parse(args.lobe or "phong:16", specular=args.specular, diffuse=args.diffuse)
     except ValueError as exc:
         msg = str(exc)
         raise PrtkitError(msg if msg.startswith("--") else f"--{msg}") from None
-    opt = BakeOptions(mode=args.mode, order=order, rays=args.rays, bounces=args.bounces, channels=args.channels,
-                      seed=args.seed, threads=args.threads, max_distance=args.max_distance, quiet=args.quiet).check()
+    opt = BakeOptions(
+        mode=args.mode,
+        order=order,
+        rays=args.rays,
+        bounces=args.bounces,
+        channels=args.channels,
+        seed=args.seed,
+        threads=args.threads,
+        max_distance=args.max_distance,
+        quiet=args.quiet,
+    ).check()
     mesh = load_mesh(args.mesh)
     blockers = [load_mesh(b) for b in args.blocker]
     t0 = time.perf_counter()
     result = bake_glossy(mesh, material, opt, blockers=blockers)
     seconds = time.perf_counter() - t0
     sets = result.sets if args.store_all else {opt.mode: result.transfer}
-    meta = {"bounces": opt.bounces if opt.mode == "interreflected" else 0,
-            "rays": opt.rays if opt.mode != "unshadowed" else 0, "seed": opt.seed, "source": Path(args.mesh).name,
-            "material": material.to_meta(), "frame": "global", "blockers": [Path(b).name for b in args.blocker]}
+    meta = {
+        "bounces": opt.bounces if opt.mode == "interreflected" else 0,
+        "rays": opt.rays if opt.mode != "unshadowed" else 0,
+        "seed": opt.seed,
+        "source": Path(args.mesh).name,
+        "material": material.to_meta(),
+        "frame": "global",
+        "blockers": [Path(b).name for b in args.blocker],
+    }
     if opt.max_distance is not None:
         meta["max_distance"] = opt.max_distance
     bake = Bake(mesh.positions, mesh.normals, mesh.faces, result.transfer, opt.order, opt.mode, sets, meta)
     save_bake(out, bake)
     if not args.quiet:
-        print(f"baked {mesh.n_vertices} vertices (glossy {material.lobe}:{material.exponent:g}, {opt.mode}, "
-              f"order {opt.order}: {opt.order ** 4} floats x {opt.channels} channel(s) per vertex) in "
-              f"{seconds:.1f} s", file=sys.stderr)
+        print(
+            f"baked {mesh.n_vertices} vertices (glossy {material.lobe}:{material.exponent:g}, {opt.mode}, "
+            f"order {opt.order}: {opt.order**4} floats x {opt.channels} channel(s) per vertex) in "
+            f"{seconds:.1f} s",
+            file=sys.stderr,
+        )
         print(f"wrote {out}", file=sys.stderr)
     return 0

@@ -13,13 +13,18 @@ from ._args import positive_int
 
 
 def register(sub) -> None:
-    p = sub.add_parser("compress", help="compress transfer with clustered PCA (Sloan 2003)",
-                       description="Compress BAKED with CPCA: K clusters, each a mean and M principal vectors. "
-                                   "--clusters 1 is plain PCA, --pca 0 is VQ (k-means).")
+    p = sub.add_parser(
+        "compress",
+        help="compress transfer with clustered PCA (Sloan 2003)",
+        description="Compress BAKED with CPCA: K clusters, each a mean and M principal vectors. "
+        "--clusters 1 is plain PCA, --pca 0 is VQ (k-means).",
+    )
     p.add_argument("baked", metavar="BAKED")
     p.add_argument("-o", "--output", required=True, metavar="SMALL.npz|SMALL.glb")
     p.add_argument("--clusters", type=positive_int("--clusters", 1), default=64, help="K (default 64)")
-    p.add_argument("--pca", type=positive_int("--pca", 0), default=8, help="M principal vectors per cluster (default 8)")
+    p.add_argument(
+        "--pca", type=positive_int("--pca", 0), default=8, help="M principal vectors per cluster (default 8)"
+    )
     p.add_argument("--bits", type=int, choices=[8, 16, 32], default=16, help="storage precision (default 16)")
     p.add_argument("--iterations", type=positive_int("--iterations", 1), default=20)
     p.add_argument("--seed", type=int, default=0)
@@ -46,13 +51,33 @@ def run(args) -> int:
     if args.pca > d:
         raise PrtkitError(f"--pca: {args.pca} is more than the transfer's {d} values per vertex")
     t0 = time.perf_counter()
-    ct = compress_transfer(bake.transfer, args.clusters, args.pca, bits=args.bits, iterations=args.iterations,
-                           seed=args.seed)
+    ct = compress_transfer(
+        bake.transfer, args.clusters, args.pca, bits=args.bits, iterations=args.iterations, seed=args.seed
+    )
     seconds = time.perf_counter() - t0
-    meta = dict(bake.meta, compression={"method": "cpca", "clusters": ct.n_clusters, "pca": ct.n_components,
-                                        "bits": ct.bits, "iterations": ct.info["iterations"], "seed": args.seed})
-    small = Bake(bake.positions, bake.normals, bake.faces, ct.decompress(), bake.order, bake.mode,
-                 {bake.mode: bake.transfer}, meta, bake.convention, ct)
+    meta = dict(
+        bake.meta,
+        compression={
+            "method": "cpca",
+            "clusters": ct.n_clusters,
+            "pca": ct.n_components,
+            "bits": ct.bits,
+            "iterations": ct.info["iterations"],
+            "seed": args.seed,
+        },
+    )
+    small = Bake(
+        bake.positions,
+        bake.normals,
+        bake.faces,
+        ct.decompress(),
+        bake.order,
+        bake.mode,
+        {bake.mode: bake.transfer},
+        meta,
+        bake.convention,
+        ct,
+    )
     small.sets = {bake.mode: small.transfer}
     save_bake(out, small)
     if not args.quiet:
@@ -64,15 +89,26 @@ def run(args) -> int:
         err = radiance_error(bake.transfer, ct, test_lights(bake.order, rotations=2 if glossy else 4), glossy)
         raw = bake.transfer.astype(np.float32).nbytes
         c = bake.channels
-        print(f"compressed {bake.n_vertices} vertices x {d} values: K={ct.n_clusters} clusters, M={ct.n_components} "
-              f"vectors, {ct.bits}-bit, {ct.info['iterations']} iterations, {seconds:.1f} s", file=sys.stderr)
-        print(f"  size: {ct.nbytes() / 1e6:.2f} MB vs {raw / 1e6:.2f} MB float32 transfer -> {raw / ct.nbytes():.1f}x "
-              f"smaller", file=sys.stderr)
-        print(f"  exit radiance error over {err['lights']} test lights (bundled HDRIs, random rotations): "
-              f"RMS {100 * err['rms_rel']:.2f}%, worst {100 * err['worst_rel']:.1f}% of the mean radiance",
-              file=sys.stderr)
-        dense = bake.order ** 2 * (bake.order ** 2 if glossy else 1)
-        print(f"  relight cost per vertex: {ct.n_components} multiply-adds per {'coefficient' if glossy else 'colour'} "
-              f"(uncompressed: {dense}{' per channel' if c == 3 else ''})", file=sys.stderr)
+        print(
+            f"compressed {bake.n_vertices} vertices x {d} values: K={ct.n_clusters} clusters, M={ct.n_components} "
+            f"vectors, {ct.bits}-bit, {ct.info['iterations']} iterations, {seconds:.1f} s",
+            file=sys.stderr,
+        )
+        print(
+            f"  size: {ct.nbytes() / 1e6:.2f} MB vs {raw / 1e6:.2f} MB float32 transfer -> {raw / ct.nbytes():.1f}x "
+            f"smaller",
+            file=sys.stderr,
+        )
+        print(
+            f"  exit radiance error over {err['lights']} test lights (bundled HDRIs, random rotations): "
+            f"RMS {100 * err['rms_rel']:.2f}%, worst {100 * err['worst_rel']:.1f}% of the mean radiance",
+            file=sys.stderr,
+        )
+        dense = bake.order**2 * (bake.order**2 if glossy else 1)
+        print(
+            f"  relight cost per vertex: {ct.n_components} multiply-adds per {'coefficient' if glossy else 'colour'} "
+            f"(uncompressed: {dense}{' per channel' if c == 3 else ''})",
+            file=sys.stderr,
+        )
         print(f"wrote {out}", file=sys.stderr)
     return 0

@@ -27,20 +27,44 @@ def describe(path) -> dict:
         from ..lights.io import load_light
 
         L = load_light(p)
-        return {"file": str(p), "kind": "SH light", "order": int(round(L.shape[0] ** 0.5)),
-                "dc_radiance_rgb": [float(x) for x in L[0] / (2 * np.sqrt(np.pi))]}
+        return {
+            "file": str(p),
+            "kind": "SH light",
+            "order": int(round(L.shape[0] ** 0.5)),
+            "dc_radiance_rgb": [float(x) for x in L[0] / (2 * np.sqrt(np.pi))],
+        }
     b = load_bake(p)
     t = b.transfer
-    return {"file": str(p), "kind": "PRT bake", "vertices": b.n_vertices, "faces": int(b.faces.shape[0]),
-            "order": b.order, "coefficients": b.order ** 2, "channels": b.channels, "mode": b.mode,
-            "sets": {k: list(v.shape) for k, v in b.sets.items()}, "convention": b.convention,
-            "transfer_bytes": int(sum(v.nbytes for v in b.sets.values())),
-            **({"mean_dc": float(t[:, :, 0].mean())} if t.ndim == 3 else
-               {"transfer": "matrices (order**2 x order**2 per channel)", "mean_trace": float(
-                   np.trace(t, axis1=2, axis2=3).mean())}), **{k: v for k, v in b.meta.items()},
-            **({"compressed_bytes": b.compressed.nbytes(),
-                "compression_ratio": round(t.astype(np.float32).nbytes / b.compressed.nbytes(), 2)}
-               if b.compressed is not None else {})}
+    return {
+        "file": str(p),
+        "kind": "PRT bake",
+        "vertices": b.n_vertices,
+        "faces": int(b.faces.shape[0]),
+        "order": b.order,
+        "coefficients": b.order**2,
+        "channels": b.channels,
+        "mode": b.mode,
+        "sets": {k: list(v.shape) for k, v in b.sets.items()},
+        "convention": b.convention,
+        "transfer_bytes": int(sum(v.nbytes for v in b.sets.values())),
+        **(
+            {"mean_dc": float(t[:, :, 0].mean())}
+            if t.ndim == 3
+            else {
+                "transfer": "matrices (order**2 x order**2 per channel)",
+                "mean_trace": float(np.trace(t, axis1=2, axis2=3).mean()),
+            }
+        ),
+        **{k: v for k, v in b.meta.items()},
+        **(
+            {
+                "compressed_bytes": b.compressed.nbytes(),
+                "compression_ratio": round(t.astype(np.float32).nbytes / b.compressed.nbytes(), 2),
+            }
+            if b.compressed is not None
+            else {}
+        ),
+    }
 
 
 def run(args) -> int:

@@ -20,37 +20,62 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import PrtkitError
-from ..lights import analytic, envmap, io as light_io, ops, preview, projection
 from ..io.images import write_image
+from ..lights import analytic, envmap, ops, preview, projection
+from ..lights import io as light_io
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "light", help="project an environment map / analytic lights onto SH (light JSON)",
+        "light",
+        help="project an environment map / analytic lights onto SH (light JSON)",
         description="Project an HDR environment map (equirect, cross or six faces) and/or analytic "
-                    "lights onto SH radiance coefficients and write them as a prtkit light JSON.")
-    p.add_argument("input", nargs="?", metavar="INPUT",
-                   help="environment map: .hdr/.exr/.png/.jpg (equirect 2:1, cross 4:3 or 3:4), a "
-                        "directory of six faces px/nx/py/ny/pz/nz, or a path with '{face}' in it")
+        "lights onto SH radiance coefficients and write them as a prtkit light JSON.",
+    )
+    p.add_argument(
+        "input",
+        nargs="?",
+        metavar="INPUT",
+        help="environment map: .hdr/.exr/.png/.jpg (equirect 2:1, cross 4:3 or 3:4), a "
+        "directory of six faces px/nx/py/ny/pz/nz, or a path with '{face}' in it",
+    )
     p.add_argument("-o", "--output", metavar="LIGHT.json", help="light JSON to write")
-    p.add_argument("--order", type=int, default=3, metavar="N",
-                   help=f"SH order 1..{projection.MAX_LIGHT_ORDER} (N bands, N^2 coefficients; default 3)")
-    p.add_argument("--layout", choices=envmap.LAYOUTS, default="auto",
-                   help="layout of INPUT (default: from the aspect ratio)")
+    p.add_argument(
+        "--order",
+        type=int,
+        default=3,
+        metavar="N",
+        help=f"SH order 1..{projection.MAX_LIGHT_ORDER} (N bands, N^2 coefficients; default 3)",
+    )
+    p.add_argument(
+        "--layout", choices=envmap.LAYOUTS, default="auto", help="layout of INPUT (default: from the aspect ratio)"
+    )
     p.add_argument("--rotate", metavar="Y,P,R", help="rotate the light: yaw,pitch,roll degrees (R = Ry Rx Rz)")
-    p.add_argument("--window", metavar="KIND[:WIDTH]",
-                   help="band window against ringing: hanning, lanczos or none, width in bands (default: order)")
+    p.add_argument(
+        "--window",
+        metavar="KIND[:WIDTH]",
+        help="band window against ringing: hanning, lanczos or none, width in bands (default: order)",
+    )
     p.add_argument("--exposure", type=float, default=0.0, metavar="EV", help="scale the light by 2^EV")
     p.add_argument("--sun", metavar="X,Y,Z", help="add a directional light toward X,Y,Z (glTF frame, +Y up)")
-    p.add_argument("--intensity", metavar="I|R,G,B",
-                   help="sun intensity: white diffuse facing it reflects I (default 1)")
-    p.add_argument("--sun-radius", type=float, metavar="DEG",
-                   help="make the sun a disc of this angular radius (same normalisation)")
-    p.add_argument("--sky", metavar="R,G,B[:R,G,B]",
-                   help="add a hemisphere light: sky radiance above the horizon, optional ground radiance below")
+    p.add_argument(
+        "--intensity", metavar="I|R,G,B", help="sun intensity: white diffuse facing it reflects I (default 1)"
+    )
+    p.add_argument(
+        "--sun-radius",
+        type=float,
+        metavar="DEG",
+        help="make the sun a disc of this angular radius (same normalisation)",
+    )
+    p.add_argument(
+        "--sky",
+        metavar="R,G,B[:R,G,B]",
+        help="add a hemisphere light: sky radiance above the horizon, optional ground radiance below",
+    )
     p.add_argument("--constant", metavar="R,G,B", help="add a uniform radiance from all directions")
-    p.add_argument("--preview", metavar="OUT.png",
-                   help="write a picture: original map, SH reconstruction, diffuse response")
+    p.add_argument(
+        "--preview", metavar="OUT.png", help="write a picture: original map, SH reconstruction, diffuse response"
+    )
     p.add_argument("--preview-height", type=int, default=256, metavar="H", help="preview panel height (default 256)")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(func=run)
@@ -61,11 +86,13 @@ def _numbers(text: str | None, option: str, counts=(3,)) -> np.ndarray:
     try:
         vals = np.array([float(t) for t in parts])
     except ValueError:
-        raise PrtkitError(f"{option}: expected {' or '.join(map(str, counts))} comma-separated numbers, "
-                          f"got {text!r}") from None
+        raise PrtkitError(
+            f"{option}: expected {' or '.join(map(str, counts))} comma-separated numbers, got {text!r}"
+        ) from None
     if vals.size not in counts:
-        raise PrtkitError(f"{option}: expected {' or '.join(map(str, counts))} comma-separated numbers, "
-                          f"got {vals.size} in {text!r}")
+        raise PrtkitError(
+            f"{option}: expected {' or '.join(map(str, counts))} comma-separated numbers, got {vals.size} in {text!r}"
+        )
     if not np.all(np.isfinite(vals)):
         raise PrtkitError(f"{option}: values must be finite, got {text!r}")
     return vals
@@ -115,8 +142,7 @@ def run(args) -> int:
     if args.input is not None:
         env = envmap.load_environment(args.input, args.layout)
         coeffs += projection.project_environment(env, order)
-        sources["environment"] = {"path": str(args.input), "layout": env.layout,
-                                  "size": list(env.pixels.shape[:-1])}
+        sources["environment"] = {"path": str(args.input), "layout": env.layout, "size": list(env.pixels.shape[:-1])}
     if args.sun is not None:
         d = _numbers(args.sun, "--sun")
         if not np.any(d):
@@ -126,8 +152,11 @@ def run(args) -> int:
             coeffs += analytic.directional(d, inten, order)
         else:
             coeffs += analytic.sphere_light(d, args.sun_radius, inten, order)
-        sources["sun"] = {"direction": d.tolist(), "intensity": inten.tolist(),
-                          **({"radius_deg": args.sun_radius} if args.sun_radius is not None else {})}
+        sources["sun"] = {
+            "direction": d.tolist(),
+            "intensity": inten.tolist(),
+            **({"radius_deg": args.sun_radius} if args.sun_radius is not None else {}),
+        }
     if args.sky is not None:
         sky_text, _, ground_text = args.sky.partition(":")
         sky = _colour(sky_text, "--sky")
@@ -152,8 +181,9 @@ def run(args) -> int:
     # Compute everything before writing anything.
     picture = None
     if args.preview:
-        picture = preview.preview_image(coeffs, env, args.preview_height, rotation=rotation,
-                                        env_scale=2.0 ** args.exposure)
+        picture = preview.preview_image(
+            coeffs, env, args.preview_height, rotation=rotation, env_scale=2.0**args.exposure
+        )
     if args.output:
         light_io.save_light(args.output, coeffs, sources)
     if picture is not None:
@@ -161,9 +191,14 @@ def run(args) -> int:
 
     if not args.quiet:
         if env is not None and env.n_clamped:
-            print(f"prtkit: note: {env.n_clamped} negative pixel values in {args.input} were clamped to 0 "
-                  f"(lossy EXR compression rings around bright spots)", file=sys.stderr)
+            print(
+                f"prtkit: note: {env.n_clamped} negative pixel values in {args.input} were clamped to 0 "
+                f"(lossy EXR compression rings around bright spots)",
+                file=sys.stderr,
+            )
         wrote = " and ".join(p for p in (args.output, args.preview) if p)
-        print(f"wrote {wrote}: order {order} ({order * order} coefficients), "
-              f"{', '.join(k for k in sources if k in ('environment', 'sun', 'sky', 'constant'))}")
+        print(
+            f"wrote {wrote}: order {order} ({order * order} coefficients), "
+            f"{', '.join(k for k in sources if k in ('environment', 'sun', 'sky', 'constant'))}"
+        )
     return 0

@@ -14,17 +14,33 @@ OUT_SUFFIXES = (".npz", ".ply", ".glb")
 
 
 def register(sub) -> None:
-    p = sub.add_parser("relight", help="exit radiance per vertex (T . L) under a light",
-                       description="Per-vertex exit radiance of BAKED under an SH light or environment map.")
+    p = sub.add_parser(
+        "relight",
+        help="exit radiance per vertex (T . L) under a light",
+        description="Per-vertex exit radiance of BAKED under an SH light or environment map.",
+    )
     p.add_argument("baked", metavar="BAKED", help="a .npz or .glb written by prtkit bake")
     p.add_argument("--light", required=True, metavar="LIGHT", help="light.json or an environment map (.exr/.hdr/...)")
-    p.add_argument("--rotate", type=floats((1, 2, 3), "--rotate"), metavar="Y,P,R",
-                   help="rotate the light: yaw,pitch,roll in degrees")
-    p.add_argument("--view", type=floats((3,), "--view"), metavar="X,Y,Z",
-                   help="eye point for a glossy bake (each vertex is seen from it); ignored for diffuse bakes")
+    p.add_argument(
+        "--rotate",
+        type=floats((1, 2, 3), "--rotate"),
+        metavar="Y,P,R",
+        help="rotate the light: yaw,pitch,roll in degrees",
+    )
+    p.add_argument(
+        "--view",
+        type=floats((3,), "--view"),
+        metavar="X,Y,Z",
+        help="eye point for a glossy bake (each vertex is seen from it); ignored for diffuse bakes",
+    )
     p.add_argument("--set", dest="set_name", metavar="NAME", help="transfer set to use (default: the baked mode)")
-    p.add_argument("--exposure", type=float, default=0.0, metavar="EV",
-                   help="exposure for the vertex colours of .ply/.glb output (radiance * 2**EV)")
+    p.add_argument(
+        "--exposure",
+        type=float,
+        default=0.0,
+        metavar="EV",
+        help="exposure for the vertex colours of .ply/.glb output (radiance * 2**EV)",
+    )
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.npz (radiance), OUT.ply or OUT.glb")
     p.set_defaults(func=run)
 
@@ -51,12 +67,17 @@ def run(args) -> int:
         radiance = relight_bake(bake, light, args.set_name)
     suffix = out.suffix.lower()
     if suffix == ".npz":
-        data = _deterministic_npz({"radiance": radiance, "positions": bake.positions.astype(np.float32),
-                                   "faces": bake.faces.astype(np.uint32)})
+        data = _deterministic_npz(
+            {
+                "radiance": radiance,
+                "positions": bake.positions.astype(np.float32),
+                "faces": bake.faces.astype(np.uint32),
+            }
+        )
         with atomic_path(out) as tmp:
             tmp.write_bytes(data)
     else:
-        colours = np.clip(radiance * 2.0 ** args.exposure, 0.0, 1.0)
+        colours = np.clip(radiance * 2.0**args.exposure, 0.0, 1.0)
         if suffix == ".glb":
             save_glb(out, bake, colors=colours)  # COLOR_0 is linear in glTF
         else:
@@ -65,11 +86,17 @@ def run(args) -> int:
             from ..io.images import linear_to_srgb
 
             srgb = np.round(linear_to_srgb(colours) * 255).astype(np.uint8)
-            m = trimesh.Trimesh(bake.positions, bake.faces, vertex_normals=bake.normals,
-                                vertex_colors=np.hstack([srgb, np.full((len(srgb), 1), 255, np.uint8)]),
-                                process=False)
+            m = trimesh.Trimesh(
+                bake.positions,
+                bake.faces,
+                vertex_normals=bake.normals,
+                vertex_colors=np.hstack([srgb, np.full((len(srgb), 1), 255, np.uint8)]),
+                process=False,
+            )
             with atomic_path(out) as tmp:
                 tmp.write_bytes(m.export(file_type="ply", encoding="binary"))
-    print(f"wrote {out} ({bake.n_vertices} vertices, mean radiance "
-          f"{', '.join(f'{x:.3g}' for x in radiance.mean(0))})", file=sys.stderr)
+    print(
+        f"wrote {out} ({bake.n_vertices} vertices, mean radiance {', '.join(f'{x:.3g}' for x in radiance.mean(0))})",
+        file=sys.stderr,
+    )
     return 0

@@ -1,8 +1,8 @@
 """prtkit render: offscreen pictures of bakes under a light (docs/rendering.md).
 
-    prtkit render BAKED --light LIGHT -o image.png
-    prtkit render --compare A.npz B.npz:shadowed ... --light LIGHT -o grid.png
-    prtkit render BAKED --light LIGHT --turntable 24 -o anim.gif
+prtkit render BAKED --light LIGHT -o image.png
+prtkit render --compare A.npz B.npz:shadowed ... --light LIGHT -o grid.png
+prtkit render BAKED --light LIGHT --turntable 24 -o anim.gif
 """
 
 from __future__ import annotations
@@ -19,30 +19,59 @@ IMAGE_SUFFIXES = (".png", ".exr", ".hdr")
 
 def register(sub) -> None:
     p = sub.add_parser(
-        "render", help="offscreen image of a bake under a light (GPU or Mesa llvmpipe)",
+        "render",
+        help="offscreen image of a bake under a light (GPU or Mesa llvmpipe)",
         description="Render BAKED (or several bakes with --compare) under an SH light or environment map "
-                    "with the vertex-shader dot product T . L; headless EGL through moderngl.")
+        "with the vertex-shader dot product T . L; headless EGL through moderngl.",
+    )
     p.add_argument("baked", nargs="?", metavar="BAKED", help="a .npz or .glb written by prtkit bake")
-    p.add_argument("--compare", nargs="+", metavar="BAKE[:SET]",
-                   help="render several bakes (or BAKE:SET for one of a bake's transfer sets) side by side, "
-                        "labelled, under the same light")
-    p.add_argument("--light", required=True, metavar="LIGHT",
-                   help="light.json (order must match the bake) or an environment map (.exr/.hdr/...)")
-    p.add_argument("-o", "--output", required=True, metavar="OUT",
-                   help="OUT.png (tone-mapped), OUT.exr/.hdr (linear radiance * 2^EV); OUT.gif with --turntable")
+    p.add_argument(
+        "--compare",
+        nargs="+",
+        metavar="BAKE[:SET]",
+        help="render several bakes (or BAKE:SET for one of a bake's transfer sets) side by side, "
+        "labelled, under the same light",
+    )
+    p.add_argument(
+        "--light",
+        required=True,
+        metavar="LIGHT",
+        help="light.json (order must match the bake) or an environment map (.exr/.hdr/...)",
+    )
+    p.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        metavar="OUT",
+        help="OUT.png (tone-mapped), OUT.exr/.hdr (linear radiance * 2^EV); OUT.gif with --turntable",
+    )
     p.add_argument("--size", default="512x512", metavar="WxH", help="image size in pixels (default 512x512)")
-    p.add_argument("--camera", default="auto", metavar="auto|YAW,PITCH[,DIST]",
-                   help="auto frames the bounding sphere (yaw 0, pitch 15); else degrees about +Y (0 = on +Z), "
-                        "elevation degrees, distance in bounding radii")
+    p.add_argument(
+        "--camera",
+        default="auto",
+        metavar="auto|YAW,PITCH[,DIST]",
+        help="auto frames the bounding sphere (yaw 0, pitch 15); else degrees about +Y (0 = on +Z), "
+        "elevation degrees, distance in bounding radii",
+    )
     p.add_argument("--fov", default="35", metavar="DEG", help="vertical field of view in degrees (default 35)")
-    p.add_argument("--rotate-light", metavar="Y,P,R",
-                   help="rotate the light (and the environment background): yaw,pitch,roll degrees, R = Ry Rx Rz")
+    p.add_argument(
+        "--rotate-light",
+        metavar="Y,P,R",
+        help="rotate the light (and the environment background): yaw,pitch,roll degrees, R = Ry Rx Rz",
+    )
     p.add_argument("--exposure", default="0", metavar="EV", help="scale radiance by 2^EV before the tone map")
-    p.add_argument("--background", metavar="env|R,G,B",
-                   help="env: the environment map along each camera ray (default when --light is a map); "
-                        "R,G,B: a solid colour, display values in 0..1 (default 0.2,0.2,0.2)")
-    p.add_argument("--set", dest="set_name", metavar="NAME",
-                   help="transfer set (unshadowed, shadowed, interreflected; default: the baked mode)")
+    p.add_argument(
+        "--background",
+        metavar="env|R,G,B",
+        help="env: the environment map along each camera ray (default when --light is a map); "
+        "R,G,B: a solid colour, display values in 0..1 (default 0.2,0.2,0.2)",
+    )
+    p.add_argument(
+        "--set",
+        dest="set_name",
+        metavar="NAME",
+        help="transfer set (unshadowed, shadowed, interreflected; default: the baked mode)",
+    )
     p.add_argument("--turntable", metavar="N", help="N frames with the camera turning once around +Y (GIF)")
     p.add_argument("--fps", default="24", metavar="FPS", help="turntable frame rate (default 24)")
     p.add_argument("--samples", default="4", metavar="N", help="MSAA samples per pixel, 1 = off (default 4)")
@@ -90,8 +119,10 @@ def _background(text: str | None, light_is_env: bool):
         return "env" if light_is_env else (0.2, 0.2, 0.2)
     if text.strip().lower() == "env":
         if not light_is_env:
-            raise ValueError("--background env needs an environment map as --light (a light JSON holds "
-                             "only SH coefficients); give R,G,B instead")
+            raise ValueError(
+                "--background env needs an environment map as --light (a light JSON holds "
+                "only SH coefficients); give R,G,B instead"
+            )
         return "env"
     try:
         vals = [float(v) for v in text.split(",")]
@@ -198,9 +229,18 @@ def run(args) -> int:
     with gl.OffscreenRenderer(width, height, samples=samples) as r:
         meshes = [_upload(r, b, t) for b, t, _ in items]
         for fy in yaws:
-            shots = [r.render(m, lights[b.order], camera(b.positions, fy), exposure=exposure,
-                              background=background, env_rotation=rot, linear=linear)
-                     for m, (b, _, _) in zip(meshes, items)]
+            shots = [
+                r.render(
+                    m,
+                    lights[b.order],
+                    camera(b.positions, fy),
+                    exposure=exposure,
+                    background=background,
+                    env_rotation=rot,
+                    linear=linear,
+                )
+                for m, (b, _, _) in zip(meshes, items)
+            ]
             frames.append(gl.compare_grid(shots, [lab for _, _, lab in items]) if compare else shots[0])
     if turntable is not None:
         gl.write_animation(out, np.stack(frames), fps)
@@ -210,6 +250,8 @@ def run(args) -> int:
         write_image(out, frames[0] if linear else frames[0].astype(np.float32) / 255.0, encoded=not linear)
     if not args.quiet:
         what = f"{len(frames)} frames" if turntable is not None else f"{frames[0].shape[1]}x{frames[0].shape[0]}"
-        print(f"wrote {out} ({what}, {len(items)} bake{'s' if len(items) > 1 else ''}, "
-              f"light {light_path.name})", file=sys.stderr)
+        print(
+            f"wrote {out} ({what}, {len(items)} bake{'s' if len(items) > 1 else ''}, light {light_path.name})",
+            file=sys.stderr,
+        )
     return 0

@@ -19,17 +19,23 @@ from ..errors import PrtkitError
 
 def register(sub) -> None:
     p = sub.add_parser(
-        "view", help="real-time relighting of a bake in the web browser (local server)",
+        "view",
+        help="real-time relighting of a bake in the web browser (local server)",
         description="Serve the web viewer for BAKED on http://127.0.0.1 (this machine only) and open it: "
-                    "orbit the camera, rotate the environment, change exposure and transfer set in real "
-                    "time.  Stop with Ctrl-C.  The viewer must be built first (make demo, or "
-                    "cd viewer && npm ci && npm run build).")
+        "orbit the camera, rotate the environment, change exposure and transfer set in real "
+        "time.  Stop with Ctrl-C.  The viewer must be built first (make demo, or "
+        "cd viewer && npm ci && npm run build).",
+    )
     p.add_argument("baked", metavar="BAKED", help="a .glb (or .npz) written by prtkit bake")
-    p.add_argument("--light", metavar="ENVMAP|LIGHT.json",
-                   help="an environment map (.exr/.hdr/..., also drawn as the background) or a light JSON; "
-                        "default: the first bundled HDRI, others selectable in the page")
-    p.add_argument("--port", default="8765", metavar="P",
-                   help="TCP port on 127.0.0.1 (default 8765; 0 picks a free one)")
+    p.add_argument(
+        "--light",
+        metavar="ENVMAP|LIGHT.json",
+        help="an environment map (.exr/.hdr/..., also drawn as the background) or a light JSON; "
+        "default: the first bundled HDRI, others selectable in the page",
+    )
+    p.add_argument(
+        "--port", default="8765", metavar="P", help="TCP port on 127.0.0.1 (default 8765; 0 picks a free one)"
+    )
     p.add_argument("--no-open", action="store_true", help="do not open a web browser, just print the URL")
     p.set_defaults(func=run)
 
@@ -52,8 +58,10 @@ def _check_inputs(baked: Path, light: Path | None) -> None:
         raise PrtkitError(f"{baked}: no such file")
     suffix = baked.suffix.lower()
     if suffix not in (".glb", ".npz"):
-        raise PrtkitError(f"{baked}: the viewer shows .glb (or .npz) bakes, not {suffix or 'this file'!r}; "
-                          f"write one with prtkit bake MESH -o {baked.stem}.glb")
+        raise PrtkitError(
+            f"{baked}: the viewer shows .glb (or .npz) bakes, not {suffix or 'this file'!r}; "
+            f"write one with prtkit bake MESH -o {baked.stem}.glb"
+        )
     order = None
     try:
         bake = load_bake(baked)
@@ -65,8 +73,11 @@ def _check_inputs(baked: Path, light: Path | None) -> None:
         print(f"prtkit: warning: {str(exc).splitlines()[0]}; the page will show this error", file=sys.stderr)
     else:
         if bake.compressed is not None and len(bake.compressed.shape) != 2:
-            print(f"prtkit: warning: {baked}: a compressed glossy bake; the viewer draws compressed diffuse bakes "
-                  f"only (view the uncompressed bake); the page will show this error", file=sys.stderr)
+            print(
+                f"prtkit: warning: {baked}: a compressed glossy bake; the viewer draws compressed diffuse bakes "
+                f"only (view the uncompressed bake); the page will show this error",
+                file=sys.stderr,
+            )
     if light is None:
         return
     if light.suffix.lower() == ".json":
@@ -75,8 +86,10 @@ def _check_inputs(baked: Path, light: Path | None) -> None:
         L = load_light(light)
         n = int(round(L.shape[0] ** 0.5))
         if order is not None and n != order:
-            raise PrtkitError(f"{light}: light has order {n} but the bake has order {order}; "
-                              f"re-project it with 'prtkit light SOURCE --order {order}' (or pass the map itself)")
+            raise PrtkitError(
+                f"{light}: light has order {n} but the bake has order {order}; "
+                f"re-project it with 'prtkit light SOURCE --order {order}' (or pass the map itself)"
+            )
     else:
         from ..lights import load_environment
 
@@ -102,9 +115,13 @@ def run(args) -> int:
         if threading.current_thread() is threading.main_thread():
             old = signal.signal(signal.SIGTERM, _terminate)
         print(url, flush=True)
-        print(f"prtkit view: serving {baked.name}"
-              f"{f' under {light.name}' if light else ''} on {server.origin} (this machine only); "
-              f"press Ctrl-C to stop", file=sys.stderr, flush=True)
+        print(
+            f"prtkit view: serving {baked.name}"
+            f"{f' under {light.name}' if light else ''} on {server.origin} (this machine only); "
+            f"press Ctrl-C to stop",
+            file=sys.stderr,
+            flush=True,
+        )
         if not args.no_open:
             import webbrowser
 

@@ -87,8 +87,9 @@ class CompressedTransfer:
 
     def decompress(self) -> np.ndarray:
         """Reconstructed transfer (N, *shape) float32 (for checks; rendering does not need it)."""
-        x = self.cluster_means()[self.labels] + np.einsum("nm,nmd->nd", self.vertex_weights(),
-                                                          self.cluster_bases()[self.labels])
+        x = self.cluster_means()[self.labels] + np.einsum(
+            "nm,nmd->nd", self.vertex_weights(), self.cluster_bases()[self.labels]
+        )
         return x.reshape((self.n_vertices,) + tuple(self.shape)).astype(np.float32)
 
     def cluster_light(self, light) -> tuple[np.ndarray, np.ndarray]:
@@ -103,7 +104,7 @@ class CompressedTransfer:
         if len(self.shape) != 2:
             raise ValueError("cluster_light: only vector transfer (C, n^2) is relit this way; matrices need a view")
         if L.shape != (n2, 3):
-            raise ValueError(f"light: expected shape ({n2}, 3) for order {int(round(n2 ** 0.5))}, got {L.shape}")
+            raise ValueError(f"light: expected shape ({n2}, 3) for order {int(round(n2**0.5))}, got {L.shape}")
 
         def dot(v):  # v (..., C*n2) -> (..., 3)
             v = v.reshape(v.shape[:-1] + (c, n2))
@@ -124,8 +125,12 @@ class CompressedTransfer:
         if getattr(self, "_order_key", None) != key:
             perm = np.argsort(self.labels, kind="stable")
             counts = np.bincount(self.labels, minlength=self.n_clusters)
-            self._order = (perm, np.argsort(perm), np.concatenate([[0], np.cumsum(counts)]),
-                           np.ascontiguousarray(self.weights[perm], dtype=np.float32))
+            self._order = (
+                perm,
+                np.argsort(perm),
+                np.concatenate([[0], np.cumsum(counts)]),
+                np.ascontiguousarray(self.weights[perm], dtype=np.float32),
+            )
             self._order_key = key
         return self._order
 
@@ -162,6 +167,7 @@ class CompressedTransfer:
 
 # ---------------------------------------------------------------------------
 
+
 def _kmeans(x: np.ndarray, k: int, seed: int) -> np.ndarray:
     from sklearn.cluster import KMeans
 
@@ -191,13 +197,13 @@ def _errors(x, means, bases, chunk=8192):
     mm = np.sum(means * means, axis=1)
     out = np.empty((x.shape[0], k))
     for s in range(0, x.shape[0], chunk):
-        xs = x[s:s + chunk]
+        xs = x[s : s + chunk]
         xx = np.sum(xs * xs, axis=1)[:, None]
         d2 = xx - 2 * xs @ means.T + mm[None]
         if m:
             px = (xs @ flat.T).reshape(-1, k, m) - pm[None]
             d2 = d2 - np.sum(px * px, axis=2)
-        out[s:s + chunk] = np.maximum(d2, 0.0)
+        out[s : s + chunk] = np.maximum(d2, 0.0)
     return out
 
 
@@ -216,7 +222,7 @@ def cpca(x, n_clusters: int, n_components: int, *, iterations: int = 20, seed: i
     labels = _kmeans(a, k, seed) if k > 1 else np.zeros(n, np.int64)
     k = int(labels.max()) + 1
     history = []
-    for it in range(max(1, iterations)):
+    for _ in range(max(1, iterations)):
         means, bases = _fit_clusters(a, labels, k, m)
         if k == 1:
             err = _errors(a, means, bases)[:, 0]
@@ -248,8 +254,9 @@ def _quantise(v: np.ndarray, scale: np.ndarray, bits: int) -> np.ndarray:
     return np.clip(np.round(v / safe * qmax), -qmax, qmax).astype(dtype)
 
 
-def compress_transfer(transfer, clusters: int, pca_components: int, *, bits: int = 32, iterations: int = 20,
-                      seed: int = 0) -> CompressedTransfer:
+def compress_transfer(
+    transfer, clusters: int, pca_components: int, *, bits: int = 32, iterations: int = 20, seed: int = 0
+) -> CompressedTransfer:
     """Compress transfer (N, C, ...) with CPCA; ``bits`` 32 (float), 16 or 8 (quantised).
 
     Quantisation: a value v with scale s is stored as round(v / s * (2^(b-1) - 1));
@@ -269,8 +276,15 @@ def compress_transfer(transfer, clusters: int, pca_components: int, *, bits: int
         labels, means, bases, weights, info = cpca(x, clusters, pca_components, iterations=iterations, seed=seed)
     k, m = means.shape[0], bases.shape[1]
     lab_dtype = np.uint8 if k <= 256 else (np.uint16 if k <= 65536 else np.uint32)
-    ct = CompressedTransfer(labels.astype(lab_dtype), weights.astype(np.float32), means.astype(np.float32),
-                            bases.astype(np.float32), tuple(t.shape[1:]), 32, info=info)
+    ct = CompressedTransfer(
+        labels.astype(lab_dtype),
+        weights.astype(np.float32),
+        means.astype(np.float32),
+        bases.astype(np.float32),
+        tuple(t.shape[1:]),
+        32,
+        info=info,
+    )
     if bits == 32:
         return ct
     qmax = 2 ** (bits - 1) - 1
@@ -307,10 +321,14 @@ def validate_compressed(ct: CompressedTransfer, path="compressed") -> Compressed
     if n < 1 or ct.weights.shape != (n, m):
         raise InputError(path, f"weights {ct.weights.shape} do not match {n} vertices x {m} components")
     if ct.labels.size and (int(ct.labels.min()) < 0 or int(ct.labels.max()) >= k):
-        raise InputError(path, f"cluster index out of range (labels {int(ct.labels.min())}..{int(ct.labels.max())}, "
-                               f"{k} clusters)")
-    for name, s, want in (("weight_scale", ct.weight_scale, (k, m)), ("mean_scale", ct.mean_scale, (k,)),
-                          ("basis_scale", ct.basis_scale, (k,))):
+        raise InputError(
+            path, f"cluster index out of range (labels {int(ct.labels.min())}..{int(ct.labels.max())}, {k} clusters)"
+        )
+    for name, s, want in (
+        ("weight_scale", ct.weight_scale, (k, m)),
+        ("mean_scale", ct.mean_scale, (k,)),
+        ("basis_scale", ct.basis_scale, (k,)),
+    ):
         if ct.bits != 32 and (s is None or s.shape != want):
             raise InputError(path, f"{name} missing or of the wrong shape for {ct.bits}-bit data")
     for name, a in (("weights", ct.weights), ("means", ct.means), ("bases", ct.bases)):

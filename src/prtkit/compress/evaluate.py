@@ -11,9 +11,10 @@ ASSETS = Path(__file__).resolve().parents[3] / "assets" / "hdri"
 
 def test_lights(order: int, rotations: int = 4, seed: int = 0, hdri_dir=None) -> list[tuple[str, np.ndarray]]:
     """SH lights (order**2, 3) from the bundled HDRIs, each at ``rotations`` random orientations (seeded)."""
+    from scipy.spatial.transform import Rotation
+
     from .. import sh
     from ..lights import load_environment, project_environment
-    from scipy.spatial.transform import Rotation
 
     paths = sorted(Path(hdri_dir or ASSETS).glob("*.exr"))
     if not paths:
@@ -53,8 +54,13 @@ def radiance_error(reference_transfer, compressed, lights, glossy=None) -> dict:
             centre = positions.mean(0)
             radius = 3 * float(np.linalg.norm(positions - centre, axis=1).max())
             eyes = [centre + radius * np.array(e) for e in ((0, 0.3, 1), (1, 0.3, 0), (-0.6, 0.5, -0.6))]
-            pairs = [(relight_glossy(reference_transfer, L, normals, positions, e, material),
-                      relight_compressed(compressed, L, normals, positions, e, material)) for e in eyes]
+            pairs = [
+                (
+                    relight_glossy(reference_transfer, L, normals, positions, e, material),
+                    relight_compressed(compressed, L, normals, positions, e, material),
+                )
+                for e in eyes
+            ]
         for ref, got in pairs:
             d = got - ref
             sq.append(np.mean(d * d))

@@ -50,7 +50,7 @@ def cluster_incident(ct, light) -> tuple[np.ndarray, np.ndarray]:
     c, n2 = _matrix_shape(ct)
     L = np.asarray(light, dtype=np.float32)
     if L.shape != (n2, 3):
-        raise ValueError(f"light: expected shape ({n2}, 3) for order {int(round(n2 ** 0.5))}, got {L.shape}")
+        raise ValueError(f"light: expected shape ({n2}, 3) for order {int(round(n2**0.5))}, got {L.shape}")
     k, p = ct.n_clusters, ct.n_components
     mean = _times_light(ct.cluster_means().reshape(k, c, n2, n2), L, c)
     basis = _times_light(ct.cluster_bases().reshape(k, p, c, n2, n2), L, c)

@@ -75,7 +75,7 @@ def pca(x, n_components: int | None = None, method: str = "svd") -> PCAResult:
         vecs = vt
         if vecs.shape[0] < d:  # fewer samples than dimensions: pad with an orthonormal complement
             q, _ = np.linalg.qr(np.vstack([vecs, np.eye(d)]).T)
-            vecs = np.vstack([vecs, q.T[vecs.shape[0]:d]])
+            vecs = np.vstack([vecs, q.T[vecs.shape[0] : d]])
             vals = np.concatenate([vals, np.zeros(d - len(vals))])
     else:
         raise ValueError(f"method: unknown PCA method {method!r} (expected 'eig' or 'svd')")

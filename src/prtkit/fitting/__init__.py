@@ -9,18 +9,62 @@ is docs/fitting.md.
 """
 
 from .bases import CosPower, Monomial, cos_power_basis, design_matrix, evaluate, polynomial_basis
-from .lstsq import (COND_WARN_THRESHOLD, METHODS, FitResult, IllConditionedWarning, fit,
-                    fit_line_seed, line_normal_matrix, normal_equations)
-from .orthogonal import (FAMILIES, MAX_FUNCTIONS, MAX_NODES, ORTHO_TOL, NotOrthogonalWarning,
-                         OrthogonalFamily, get_family, gram, project, project_function, reconstruct)
+from .lstsq import (
+    COND_WARN_THRESHOLD,
+    METHODS,
+    FitResult,
+    IllConditionedWarning,
+    fit,
+    fit_line_seed,
+    line_normal_matrix,
+    normal_equations,
+)
+from .orthogonal import (
+    FAMILIES,
+    MAX_FUNCTIONS,
+    MAX_NODES,
+    ORTHO_TOL,
+    NotOrthogonalWarning,
+    OrthogonalFamily,
+    get_family,
+    gram,
+    project,
+    project_function,
+    reconstruct,
+)
 from .quantize import MODES as QUANTIZE_MODES
 from .quantize import CompressionResult, dequantize, quantize, truncate_first, truncate_largest
 
 __all__ = [
-    "CosPower", "Monomial", "cos_power_basis", "design_matrix", "evaluate", "polynomial_basis",
-    "COND_WARN_THRESHOLD", "METHODS", "FitResult", "IllConditionedWarning", "fit", "fit_line_seed",
-    "line_normal_matrix", "normal_equations",
-    "FAMILIES", "MAX_FUNCTIONS", "MAX_NODES", "ORTHO_TOL", "NotOrthogonalWarning", "OrthogonalFamily",
-    "get_family", "gram", "project", "project_function", "reconstruct",
-    "QUANTIZE_MODES", "CompressionResult", "dequantize", "quantize", "truncate_first", "truncate_largest",
+    "CosPower",
+    "Monomial",
+    "cos_power_basis",
+    "design_matrix",
+    "evaluate",
+    "polynomial_basis",
+    "COND_WARN_THRESHOLD",
+    "METHODS",
+    "FitResult",
+    "IllConditionedWarning",
+    "fit",
+    "fit_line_seed",
+    "line_normal_matrix",
+    "normal_equations",
+    "FAMILIES",
+    "MAX_FUNCTIONS",
+    "MAX_NODES",
+    "ORTHO_TOL",
+    "NotOrthogonalWarning",
+    "OrthogonalFamily",
+    "get_family",
+    "gram",
+    "project",
+    "project_function",
+    "reconstruct",
+    "QUANTIZE_MODES",
+    "CompressionResult",
+    "dequantize",
+    "quantize",
+    "truncate_first",
+    "truncate_largest",
 ]

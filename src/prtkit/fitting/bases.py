@@ -39,7 +39,7 @@ class Monomial:
     def __call__(self, x):
         x = np.asarray(x, dtype=float)
         # x**0 is 1 everywhere, including 0**0, which is what the constant term needs.
-        return np.ones_like(x) if self.power == 0 else x ** self.power
+        return np.ones_like(x) if self.power == 0 else x**self.power
 
     def __repr__(self):
         return f"x^{self.power}"
@@ -96,8 +96,7 @@ def design_matrix(basis: Basis, x) -> np.ndarray:
         if v.ndim == 0:
             v = np.full(n_samples, float(v))
         if v.shape != (n_samples,):
-            raise ValueError(f"basis[{t}]: returned shape {v.shape} for x of shape {x.shape}, "
-                             f"expected ({n_samples},)")
+            raise ValueError(f"basis[{t}]: returned shape {v.shape} for x of shape {x.shape}, expected ({n_samples},)")
         if not np.all(np.isfinite(v)):
             raise ValueError(f"basis[{t}]: returned NaN or Inf at these samples")
         cols.append(v)

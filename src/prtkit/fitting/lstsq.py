@@ -101,11 +101,17 @@ def _cond_from_singular(s: np.ndarray) -> float:
 
 def _warn_if_ill(cond_solved: float, cond_normal: float, method: str) -> None:
     if cond_solved > COND_WARN_THRESHOLD:
-        hint = ("try method='qr' or 'svd', rescale x to [-1, 1], or use an orthogonal basis"
-                if method == "normal" else "rescale x to [-1, 1] or use an orthogonal basis")
-        warnings.warn(f"fit: ill-conditioned least squares (method={method!r}, cond of the normal "
-                      f"matrix = {cond_normal:.3g} > threshold; {hint})",
-                      IllConditionedWarning, stacklevel=3)
+        hint = (
+            "try method='qr' or 'svd', rescale x to [-1, 1], or use an orthogonal basis"
+            if method == "normal"
+            else "rescale x to [-1, 1] or use an orthogonal basis"
+        )
+        warnings.warn(
+            f"fit: ill-conditioned least squares (method={method!r}, cond of the normal "
+            f"matrix = {cond_normal:.3g} > threshold; {hint})",
+            IllConditionedWarning,
+            stacklevel=3,
+        )
 
 
 def _design(x, basis) -> np.ndarray:
@@ -158,8 +164,7 @@ def fit(x, g, basis: Basis | np.ndarray, *, method: str = "normal", weights=None
     g = check_values(g, n_samples, "g")
     w = check_weights(weights, n_samples, "weights")
     if n_samples < n:
-        raise ValueError(f"x: {n_samples} samples are fewer than the {n} basis functions; "
-                         f"the fit is underdetermined")
+        raise ValueError(f"x: {n_samples} samples are fewer than the {n} basis functions; the fit is underdetermined")
 
     # Row scaling by √w turns the weighted problem into an ordinary one for QR/SVD.
     sw = None if w is None else np.sqrt(w)
@@ -181,8 +186,10 @@ def fit(x, g, basis: Basis | np.ndarray, *, method: str = "normal", weights=None
                 warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
                 c = scipy.linalg.solve(A, b, assume_a="sym")
         except (np.linalg.LinAlgError, scipy.linalg.LinAlgError):
-            raise ValueError("basis: the normal matrix is singular (the basis functions are linearly "
-                             "dependent on these samples); use method='svd'") from None
+            raise ValueError(
+                "basis: the normal matrix is singular (the basis functions are linearly "
+                "dependent on these samples); use method='svd'"
+            ) from None
     elif method == "qr":
         Q, R = scipy.linalg.qr(Fw, mode="economic")
         s = scipy.linalg.svdvals(R)
@@ -190,9 +197,11 @@ def fit(x, g, basis: Basis | np.ndarray, *, method: str = "normal", weights=None
         rank = int(np.sum(s > s[0] * np.finfo(float).eps * max(n_samples, n)))
         if rank < n:
             # Back-substitution through a (numerically) zero pivot returns huge garbage.
-            raise ValueError(f"basis: numerically rank-deficient on these samples (rank {rank} < {n} "
-                             f"functions, they are linearly dependent there); use method='svd' for "
-                             f"the minimum-norm solution")
+            raise ValueError(
+                f"basis: numerically rank-deficient on these samples (rank {rank} < {n} "
+                f"functions, they are linearly dependent there); use method='svd' for "
+                f"the minimum-norm solution"
+            )
         _warn_if_ill(np.sqrt(cond), cond, method)
         c = scipy.linalg.solve_triangular(R, Q.T @ gw)
     else:
@@ -221,8 +230,7 @@ def line_normal_matrix(n_samples: int) -> np.ndarray:
     (slide "一次関数の最小二乗法 (3)").
     """
     N = float(check_int(n_samples, "n_samples", 2))
-    return np.array([[N * (1 + N) * (1 + 2 * N) / 6, 0.5 * N * (1 + N)],
-                     [0.5 * N * (1 + N), N]])
+    return np.array([[N * (1 + N) * (1 + 2 * N) / 6, 0.5 * N * (1 + N)], [0.5 * N * (1 + N), N]])
 
 
 def fit_line_seed(g) -> tuple[float | np.ndarray, float | np.ndarray]:

@@ -126,8 +126,7 @@ class OrthogonalFamily:
         x = check_finite(x, "x", (1,))
         F = self._vander(x, n)
         if not np.all(np.isfinite(F)):
-            raise ValueError(f"x: {self.name} functions up to index {n - 1} overflow at |x| = "
-                             f"{np.abs(x).max():.4g}")
+            raise ValueError(f"x: {self.name} functions up to index {n - 1} overflow at |x| = {np.abs(x).max():.4g}")
         return F / np.sqrt(self._norms(n)) if orthonormal else F
 
     def basis(self, n: int, orthonormal: bool = False) -> list[Callable[[np.ndarray], np.ndarray]]:
@@ -164,8 +163,7 @@ class _FamilyFunction:
     orthonormal: bool
 
     def __call__(self, x):
-        return self.family.eval(self.index + 1, np.asarray(x, dtype=float).ravel(),
-                                self.orthonormal)[:, self.index]
+        return self.family.eval(self.index + 1, np.asarray(x, dtype=float).ravel(), self.orthonormal)[:, self.index]
 
     def __repr__(self):
         return f"{self.family.name}[{self.index}]"
@@ -175,26 +173,49 @@ def _chebyshev_weight(x):
     with np.errstate(divide="ignore", invalid="ignore"):
         # Infinite (integrable) at the endpoints; zero outside the interval.
         ax = np.abs(x)
-        return np.where(ax < 1, 1.0 / np.sqrt(1.0 - np.minimum(x * x, 1.0)),
-                        np.where(ax == 1, np.inf, 0.0))
+        return np.where(ax < 1, 1.0 / np.sqrt(1.0 - np.minimum(x * x, 1.0)), np.where(ax == 1, np.inf, 0.0))
 
 
 FAMILIES: dict[str, OrthogonalFamily] = {
-    "legendre": OrthogonalFamily("legendre", (-1.0, 1.0), "1",
-                                 lambda x, n: _leg.legvander(x, n - 1), np.ones_like,
-                                 lambda n: 2.0 / (2 * np.arange(n) + 1), _leg.leggauss),
-    "chebyshev": OrthogonalFamily("chebyshev", (-1.0, 1.0), "1/sqrt(1-x^2)",
-                                  lambda x, n: _cheb.chebvander(x, n - 1), _chebyshev_weight,
-                                  _chebyshev_norms, _cheb.chebgauss),
-    "fourier": OrthogonalFamily("fourier", (0.0, 2 * np.pi), "1",
-                                _fourier_vander, np.ones_like, _fourier_norms, _fourier_nodes),
-    "hermite": OrthogonalFamily("hermite", (-np.inf, np.inf), "exp(-x^2)",
-                                lambda x, n: _herm.hermvander(x, n - 1), lambda x: np.exp(-x * x),
-                                _hermite_norms, _herm.hermgauss),
-    "laguerre": OrthogonalFamily("laguerre", (0.0, np.inf), "exp(-x)",
-                                 lambda x, n: _lag.lagvander(x, n - 1),
-                                 lambda x: np.where(x >= 0, np.exp(-x), 0.0),
-                                 lambda n: np.ones(n), _lag.laggauss),
+    "legendre": OrthogonalFamily(
+        "legendre",
+        (-1.0, 1.0),
+        "1",
+        lambda x, n: _leg.legvander(x, n - 1),
+        np.ones_like,
+        lambda n: 2.0 / (2 * np.arange(n) + 1),
+        _leg.leggauss,
+    ),
+    "chebyshev": OrthogonalFamily(
+        "chebyshev",
+        (-1.0, 1.0),
+        "1/sqrt(1-x^2)",
+        lambda x, n: _cheb.chebvander(x, n - 1),
+        _chebyshev_weight,
+        _chebyshev_norms,
+        _cheb.chebgauss,
+    ),
+    "fourier": OrthogonalFamily(
+        "fourier", (0.0, 2 * np.pi), "1", _fourier_vander, np.ones_like, _fourier_norms, _fourier_nodes
+    ),
+    "hermite": OrthogonalFamily(
+        "hermite",
+        (-np.inf, np.inf),
+        "exp(-x^2)",
+        lambda x, n: _herm.hermvander(x, n - 1),
+        lambda x: np.exp(-x * x),
+        _hermite_norms,
+        _herm.hermgauss,
+    ),
+    "laguerre": OrthogonalFamily(
+        "laguerre",
+        (0.0, np.inf),
+        "exp(-x)",
+        lambda x, n: _lag.lagvander(x, n - 1),
+        lambda x: np.where(x >= 0, np.exp(-x), 0.0),
+        lambda n: np.ones(n),
+        _lag.laggauss,
+    ),
 }
 
 
@@ -216,8 +237,7 @@ def gram(family, x, n: int, weights=None, orthonormal: bool = False) -> np.ndarr
     return Fs.T @ Fs
 
 
-def project(family, x, g, n: int, weights=None, *, orthonormal: bool = False,
-            check: bool = True) -> np.ndarray:
+def project(family, x, g, n: int, weights=None, *, orthonormal: bool = False, check: bool = True) -> np.ndarray:
     """Orthogonal projection c_i = Σ_k w_k f_i(x_k) g_k / Σ_k w_k f_i(x_k)², i = 0..n-1.
 
     Parameters
@@ -245,23 +265,27 @@ def project(family, x, g, n: int, weights=None, *, orthonormal: bool = False,
     den = np.einsum("ki,ki->i", Fs, Fs)
     if np.any(den <= 0):
         i = int(np.argmin(den))
-        raise ValueError(f"x: {fam.name} function {i} is zero at every (weighted) sample; "
-                         f"cannot project onto it")
+        raise ValueError(f"x: {fam.name} function {i} is zero at every (weighted) sample; cannot project onto it")
     if check:
         G = Fs.T @ Fs
         d = np.sqrt(np.diag(G))
         off = np.abs(G / np.outer(d, d) - np.eye(G.shape[0])).max()
         if off > ORTHO_TOL:
-            warnings.warn(f"project: the {fam.name} functions are not orthogonal on these samples "
-                          f"(max normalised Gram off-diagonal {off:.3g}); the projection is not the "
-                          f"least-squares fit. Sample at get_family({fam.name!r}).nodes(m) with "
-                          f"m >= {fam.min_nodes(n)}, or use fit()", NotOrthogonalWarning, stacklevel=2)
+            warnings.warn(
+                f"project: the {fam.name} functions are not orthogonal on these samples "
+                f"(max normalised Gram off-diagonal {off:.3g}); the projection is not the "
+                f"least-squares fit. Sample at get_family({fam.name!r}).nodes(m) with "
+                f"m >= {fam.min_nodes(n)}, or use fit()",
+                NotOrthogonalWarning,
+                stacklevel=2,
+            )
     num = Fs.T @ gs
     return num / den[:, None] if num.ndim == 2 else num / den
 
 
-def project_function(family, func: Callable[[np.ndarray], np.ndarray], n: int, m: int | None = None,
-                     *, orthonormal: bool = False) -> np.ndarray:
+def project_function(
+    family, func: Callable[[np.ndarray], np.ndarray], n: int, m: int | None = None, *, orthonormal: bool = False
+) -> np.ndarray:
     """Project a function onto the first ``n`` functions using the family's ``m`` nodes.
 
     ``func(x)`` takes the (m,) nodes and returns (m,) or (m, C) values.  ``m``

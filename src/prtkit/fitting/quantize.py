@@ -102,8 +102,7 @@ def _truncated(c, keep, F, w, extra_bits):
     c2 = np.where(keep[:, None], c, 0.0) if c.ndim == 2 else np.where(keep, c, 0.0)
     channels = 1 if c.ndim == 1 else c.shape[1]
     errs = _errors(c, c2, F, w)
-    return CompressionResult(c2, *errs, stored_bits=int(keep.sum()) * channels * FLOAT_BITS + extra_bits,
-                             kept=keep)
+    return CompressionResult(c2, *errs, stored_bits=int(keep.sum()) * channels * FLOAT_BITS + extra_bits, kept=keep)
 
 
 def truncate_first(coeffs, k: int, *, design=None, weights=None) -> CompressionResult:
@@ -164,8 +163,10 @@ def _check_bits(bits, n: int) -> np.ndarray:
             raise ValueError(f"bits: expected integers, got {np.asarray(bits)!r}")
     if np.any(b < 1) or np.any(b > MAX_BITS):
         bad = int(b[(b < 1) | (b > MAX_BITS)][0])
-        raise ValueError(f"bits: each must be 1..{MAX_BITS}, got {bad} "
-                         f"(drop a coefficient with truncate_* or 1 midtread bit instead of 0 bits)")
+        raise ValueError(
+            f"bits: each must be 1..{MAX_BITS}, got {bad} "
+            f"(drop a coefficient with truncate_* or 1 midtread bit instead of 0 bits)"
+        )
     return b.astype(np.int64)
 
 
@@ -193,7 +194,7 @@ def _check_mode(mode: str) -> str:
 
 def _steps(bits: np.ndarray, s: np.ndarray, mode: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(step Δ_i, lowest code, highest code) per coefficient for range [−s_i, s_i]."""
-    levels = 2.0 ** bits
+    levels = 2.0**bits
     if mode == "midrise":
         return 2 * s / levels, np.zeros_like(levels), levels - 1
     # midtread: 2^b − 1 levels q Δ, |q| <= 2^(b−1) − 1, whose cells exactly tile [−s, s].
@@ -230,8 +231,7 @@ def dequantize(codes, bits, scale, mode: str = "midtread") -> np.ndarray:
     return _levels(q, s, step, mode, col)
 
 
-def quantize(coeffs, bits, scale=None, *, mode: str = "midtread", design=None,
-             weights=None) -> CompressionResult:
+def quantize(coeffs, bits, scale=None, *, mode: str = "midtread", design=None, weights=None) -> CompressionResult:
     """Uniform quantisation of each coefficient to ``bits`` bits over [−s_i, s_i].
 
     Two uniform quantisers (both give |c_i − c'_i| <= Δ_i / 2 for |c_i| <= s_i;

@@ -12,7 +12,6 @@ Positions are in the file's units, in the glTF frame (+Y up).
 from __future__ import annotations
 
 import base64
-
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -56,6 +55,7 @@ class Mesh:
 
 # ---------------------------------------------------------------------------
 # normals and checks
+
 
 def face_normals(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit face normals (F, 3) of counter-clockwise triangles, and face areas (F,)."""
@@ -152,6 +152,7 @@ def srgb_to_linear(c: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------------------
 # loading
 
+
 def load_mesh(path) -> Mesh:
     """Load a mesh file (OBJ, PLY, STL, OFF, glTF, GLB) keeping its vertex order.
 
@@ -176,7 +177,9 @@ def _load_trimesh(p: Path) -> Mesh:
     try:
         loaded = trimesh.load(str(p), process=False, maintain_order=True, force="mesh")
     except Exception as exc:  # trimesh raises many types for broken files
-        raise InputError(p, f"cannot read mesh ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
+        raise InputError(
+            p, f"cannot read mesh ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})"
+        ) from None
     if not isinstance(loaded, trimesh.Trimesh):
         raise InputError(p, "file holds no triangle mesh")
     pos = np.asarray(loaded.vertices)
@@ -248,7 +251,9 @@ def _read_accessor(gltf, p: Path, index: int, cache: dict) -> np.ndarray:
         raise InputError(p, f"accessor {index} runs past the end of its buffer")
     raw = np.lib.stride_tricks.as_strided(
         np.frombuffer(data, dtype=np.uint8, count=len(data) - off, offset=off),
-        shape=(acc.count, item), strides=(stride, 1))
+        shape=(acc.count, item),
+        strides=(stride, 1),
+    )
     arr = np.ascontiguousarray(raw).view(dtype).reshape(acc.count, ncomp)
     if acc.normalized and np.issubdtype(dtype, np.integer):
         arr = np.maximum(arr / float(np.iinfo(dtype).max), -1.0)
@@ -259,13 +264,15 @@ def _node_matrix(node) -> np.ndarray:
     if node.matrix is not None and len(node.matrix) == 16:
         return np.asarray(node.matrix, dtype=float).reshape(4, 4).T  # glTF stores column-major
     t = np.asarray(node.translation if node.translation is not None else [0, 0, 0], dtype=float)
-    x, y, z, w = (node.rotation if node.rotation is not None else [0, 0, 0, 1])
+    x, y, z, w = node.rotation if node.rotation is not None else [0, 0, 0, 1]
     s = np.asarray(node.scale if node.scale is not None else [1, 1, 1], dtype=float)
-    r = np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    r = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
     m = np.eye(4)
     m[:3, :3] = r * s[None, :]
     m[:3, 3] = t
@@ -344,13 +351,16 @@ def _read_primitive(gltf, p: Path, prim, cache):
         data, off, _ = _view_bytes(gltf, p, ext["bufferView"], cache)
         view = gltf.bufferViews[ext["bufferView"]]
         try:
-            dm = DracoPy.decode(data[off:off + view.byteLength])
+            dm = DracoPy.decode(data[off : off + view.byteLength])
         except Exception:
             raise InputError(p, "cannot decode the Draco-compressed mesh") from None
         pos = np.asarray(dm.points, dtype=float).reshape(-1, 3)
         faces = np.asarray(dm.faces, dtype=np.int64).reshape(-1, 3)
-        nrm = np.asarray(dm.normals, dtype=float).reshape(-1, 3) if getattr(dm, "normals", None) is not None \
-            and len(dm.normals) else None
+        nrm = (
+            np.asarray(dm.normals, dtype=float).reshape(-1, 3)
+            if getattr(dm, "normals", None) is not None and len(dm.normals)
+            else None
+        )
         col = None
         colours = getattr(dm, "colors", None)
         if colours is not None and len(colours):
@@ -396,6 +406,14 @@ def combine(meshes: list[Mesh]) -> tuple[np.ndarray, np.ndarray, list[int]]:
     return np.vstack(pos), np.vstack(faces), offs
 
 
-__all__ = ["Mesh", "load_mesh", "finish_mesh", "check_mesh", "angle_weighted_normals", "face_normals",
-           "srgb_to_linear", "combine", "MESH_SUFFIXES"]
-
+__all__ = [
+    "Mesh",
+    "load_mesh",
+    "finish_mesh",
+    "check_mesh",
+    "angle_weighted_normals",
+    "face_normals",
+    "srgb_to_linear",
+    "combine",
+    "MESH_SUFFIXES",
+]

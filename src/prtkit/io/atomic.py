@@ -36,8 +36,11 @@ def atomic_path(path, suffix: str | None = None):
     """
     path = Path(path)
     check_writable(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=(path.suffix if suffix is None else suffix),
-                               dir=str(path.parent if str(path.parent) else "."))
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{path.name}.",
+        suffix=(path.suffix if suffix is None else suffix),
+        dir=str(path.parent if str(path.parent) else "."),
+    )
     os.close(fd)
     # mkstemp makes 0600 files; outputs should get the usual permissions (0666 less the umask).
     umask = os.umask(0)

@@ -72,6 +72,7 @@ class Bake:
 # ---------------------------------------------------------------------------
 # validation
 
+
 def is_matrix_bake(bake: Bake) -> bool:
     """True for glossy bakes: transfer matrices (V, C, n^2, n^2) with ``meta["material"]`` (docs/glossy.md)."""
     mat = (bake.meta or {}).get("material")
@@ -99,12 +100,13 @@ def validate(bake: Bake, path="bake") -> Bake:
             GlossyMaterial.from_meta(bake.meta.get("material"))
         except ValueError as exc:
             raise InputError(path, f"matrix transfer needs a glossy material in meta: {exc}") from None
-    n2 = bake.order ** 2
+    n2 = bake.order**2
     for name, t in {bake.mode: bake.transfer, **bake.sets}.items():
         if glossy:
             if t.ndim != 4 or t.shape[0] != v or t.shape[1] not in (1, 3) or t.shape[2:] != (n2, n2):
-                raise InputError(path, f"transfer set {name!r} has shape {t.shape}, expected matrices "
-                                       f"({v}, 1|3, {n2}, {n2})")
+                raise InputError(
+                    path, f"transfer set {name!r} has shape {t.shape}, expected matrices ({v}, 1|3, {n2}, {n2})"
+                )
         elif t.ndim != 3 or t.shape[0] != v or t.shape[1] not in (1, 3) or t.shape[2] != n2:
             raise InputError(path, f"transfer set {name!r} has shape {t.shape}, expected ({v}, 1|3, {n2})")
         if not np.all(np.isfinite(t)):
@@ -116,6 +118,7 @@ def validate(bake: Bake, path="bake") -> Bake:
 
 # ---------------------------------------------------------------------------
 # npz
+
 
 def _deterministic_npz(arrays: dict[str, np.ndarray]) -> bytes:
     # numpy.savez stamps the current time into the zip; a fixed date keeps output bytes reproducible.
@@ -133,10 +136,15 @@ def _deterministic_npz(arrays: dict[str, np.ndarray]) -> bytes:
 def save_npz(path, bake: Bake) -> None:
     validate(bake, path)
     arrays = {
-        "format": np.array(FORMAT), "version": np.array(VERSION), "convention": np.array(bake.convention),
-        "positions": bake.positions.astype(np.float32), "normals": bake.normals.astype(np.float32),
-        "faces": bake.faces.astype(np.uint32), "transfer": bake.transfer.astype(np.float32),
-        "order": np.array(bake.order), "mode": np.array(bake.mode),
+        "format": np.array(FORMAT),
+        "version": np.array(VERSION),
+        "convention": np.array(bake.convention),
+        "positions": bake.positions.astype(np.float32),
+        "normals": bake.normals.astype(np.float32),
+        "faces": bake.faces.astype(np.uint32),
+        "transfer": bake.transfer.astype(np.float32),
+        "order": np.array(bake.order),
+        "mode": np.array(bake.mode),
         "meta": np.array(json.dumps(bake.meta, sort_keys=True)),
     }
     for key in ("bounces", "rays", "seed"):
@@ -176,11 +184,20 @@ def load_npz(path) -> Bake:
         if key in d:
             meta.setdefault(key, int(d[key]))
     mode = str(d["mode"])
-    sets = {k[len("transfer_"):]: d[k] for k in d if k.startswith("transfer_")}
+    sets = {k[len("transfer_") :]: d[k] for k in d if k.startswith("transfer_")}
     sets[mode] = d["transfer"]
-    bake = Bake(d["positions"].astype(np.float64), d["normals"].astype(np.float64), d["faces"].astype(np.int64),
-                d["transfer"].astype(np.float32), int(d["order"]), mode, sets, meta,
-                str(d["convention"]) if "convention" in d else "unknown", compressed)
+    bake = Bake(
+        d["positions"].astype(np.float64),
+        d["normals"].astype(np.float64),
+        d["faces"].astype(np.int64),
+        d["transfer"].astype(np.float32),
+        int(d["order"]),
+        mode,
+        sets,
+        meta,
+        str(d["convention"]) if "convention" in d else "unknown",
+        compressed,
+    )
     if compressed is not None and compressed.n_vertices != bake.n_vertices:
         raise InputError(p, f"compressed transfer has {compressed.n_vertices} vertices, the mesh {bake.n_vertices}")
     return validate(bake, p)
@@ -203,10 +220,16 @@ def _cpca_from_arrays(d: dict, p):
 
     try:
         ct = CompressedTransfer(
-            labels=d["cpca_labels"], weights=d["cpca_weights"], means=d["cpca_means"], bases=d["cpca_bases"],
-            shape=tuple(int(x) for x in d["cpca_shape"]), bits=int(d["cpca_bits"]),
-            weight_scale=d.get("cpca_weight_scale"), mean_scale=d.get("cpca_mean_scale"),
-            basis_scale=d.get("cpca_basis_scale"))
+            labels=d["cpca_labels"],
+            weights=d["cpca_weights"],
+            means=d["cpca_means"],
+            bases=d["cpca_bases"],
+            shape=tuple(int(x) for x in d["cpca_shape"]),
+            bits=int(d["cpca_bits"]),
+            weight_scale=d.get("cpca_weight_scale"),
+            mean_scale=d.get("cpca_mean_scale"),
+            basis_scale=d.get("cpca_basis_scale"),
+        )
     except KeyError as exc:
         raise InputError(p, f"compressed bake is missing {exc.args[0]}") from None
     return validate_compressed(ct, p)
@@ -214,6 +237,7 @@ def _cpca_from_arrays(d: dict, p):
 
 # ---------------------------------------------------------------------------
 # glb
+
 
 def _attr_names(set_name: str | None, count: int) -> list[str]:
     stem = "_PRT" if set_name is None else f"_PRT_{set_name.upper()}_"
@@ -267,25 +291,44 @@ def save_glb(path, bake: Bake, colors: np.ndarray | None = None) -> None:
         packed = _pack_vec4(bake.transfer_set(name))
         names = _attr_names(None if name == bake.mode else name, packed.shape[1] // 4)
         for i, an in enumerate(names):
-            attrs[an] = add(packed[:, 4 * i:4 * i + 4], "VEC4", g.FLOAT, g.ARRAY_BUFFER)
+            attrs[an] = add(packed[:, 4 * i : 4 * i + 4], "VEC4", g.FLOAT, g.ARRAY_BUFFER)
         sets_meta[name] = names
     indices = add(bake.faces.astype(np.uint32).reshape(-1, 1), "SCALAR", g.UNSIGNED_INT, g.ELEMENT_ARRAY_BUFFER)
-    extras = {"prtkit": {
-        "format": FORMAT, "version": VERSION, "convention": bake.convention, "order": int(bake.order),
-        "channels": bake.channels, "mode": bake.mode, "sets": sets_meta,
-        "layout": ("per vertex: channel-major, then matrix row i, then column j (SH indices k=l(l+1)+m), "
-                   "packed 4 per VEC4 attribute, zero padded") if is_matrix_bake(bake) else
-                  "per vertex: channel-major, then SH index k=l(l+1)+m, packed 4 per VEC4 attribute, zero padded",
-        "meta": bake.meta,
-    }}
+    extras = {
+        "prtkit": {
+            "format": FORMAT,
+            "version": VERSION,
+            "convention": bake.convention,
+            "order": int(bake.order),
+            "channels": bake.channels,
+            "mode": bake.mode,
+            "sets": sets_meta,
+            "layout": (
+                "per vertex: channel-major, then matrix row i, then column j (SH indices k=l(l+1)+m), "
+                "packed 4 per VEC4 attribute, zero padded"
+            )
+            if is_matrix_bake(bake)
+            else "per vertex: channel-major, then SH index k=l(l+1)+m, packed 4 per VEC4 attribute, zero padded",
+            "meta": bake.meta,
+        }
+    }
     if compression:
         extras["prtkit"]["compression"] = compression
     gltf = g.GLTF2(
         asset=g.Asset(version="2.0", generator="prtkit"),
-        scene=0, scenes=[g.Scene(nodes=[0])], nodes=[g.Node(mesh=0, name="prtkit")],
-        meshes=[g.Mesh(name="prtkit", primitives=[g.Primitive(attributes=g.Attributes(**{}), indices=indices, mode=4)],
-                       extras=extras)],
-        accessors=accessors, bufferViews=views, buffers=[g.Buffer(byteLength=len(blob))],
+        scene=0,
+        scenes=[g.Scene(nodes=[0])],
+        nodes=[g.Node(mesh=0, name="prtkit")],
+        meshes=[
+            g.Mesh(
+                name="prtkit",
+                primitives=[g.Primitive(attributes=g.Attributes(**{}), indices=indices, mode=4)],
+                extras=extras,
+            )
+        ],
+        accessors=accessors,
+        bufferViews=views,
+        buffers=[g.Buffer(byteLength=len(blob))],
     )
     prim = gltf.meshes[0].primitives[0]
     for k, v in attrs.items():
@@ -344,16 +387,19 @@ def load_glb(path) -> Bake:
             cols.append(_read_accessor(gltf, p, raw_attrs[an], cache))
         flat = np.hstack(cols) if cols else np.zeros((len(pos), 0))
         if flat.shape[1] < channels * per:
-            raise InputError(p, f"transfer set {name!r} has {flat.shape[1]} values per vertex, "
-                                f"expected {channels * per}")
-        sets[name] = flat[:, :channels * per].reshape((len(pos),) + shape).astype(np.float32)
+            raise InputError(
+                p, f"transfer set {name!r} has {flat.shape[1]} values per vertex, expected {channels * per}"
+            )
+        sets[name] = flat[:, : channels * per].reshape((len(pos),) + shape).astype(np.float32)
     if mode not in sets:
         raise InputError(p, f"mode {mode!r} has no attributes")
     if nrm is None:
         from ..geometry.mesh import angle_weighted_normals
+
         nrm = angle_weighted_normals(pos, faces)
-    bake = Bake(pos, nrm, faces, sets[mode], order, mode, sets, meta, str(info.get("convention", "unknown")),
-                compressed)
+    bake = Bake(
+        pos, nrm, faces, sets[mode], order, mode, sets, meta, str(info.get("convention", "unknown")), compressed
+    )
     return validate(bake, p)
 
 
@@ -372,10 +418,17 @@ def _glb_add_cpca(ct, add, attrs, g) -> dict:
     names = []
     for i in range(w.shape[1] // 4):
         names.append(f"_PRTW{i}")
-        attrs[names[-1]] = add(np.ascontiguousarray(w[:, 4 * i:4 * i + 4]), "VEC4", ctype, g.ARRAY_BUFFER)
-    out = {"method": "cpca", "clusters": ct.n_clusters, "pca": m, "bits": ct.bits, "shape": list(ct.shape),
-           "cluster_attribute": "_PRTCLUSTER", "weight_attributes": names,
-           "layout": "means (K*D) and bases (K*M*D) as SCALAR accessors, row-major; value = stored * scale"}
+        attrs[names[-1]] = add(np.ascontiguousarray(w[:, 4 * i : 4 * i + 4]), "VEC4", ctype, g.ARRAY_BUFFER)
+    out = {
+        "method": "cpca",
+        "clusters": ct.n_clusters,
+        "pca": m,
+        "bits": ct.bits,
+        "shape": list(ct.shape),
+        "cluster_attribute": "_PRTCLUSTER",
+        "weight_attributes": names,
+        "layout": "means (K*D) and bases (K*M*D) as SCALAR accessors, row-major; value = stored * scale",
+    }
     for key in ("means", "bases"):
         a = getattr(ct, key)
         out[key] = add(np.ascontiguousarray(a.reshape(-1, 1)), "SCALAR", _GLB_INT[a.dtype], None)
@@ -399,8 +452,11 @@ def _glb_read_cpca(info: dict, gltf, p, cache, raw_attrs, n_vertices):
         weights = (np.hstack(cols)[:, :m] if cols else np.zeros((n_vertices, 0))).astype(dtype)
         means = _read_accessor(gltf, p, info["means"], cache).reshape(k, d).astype(dtype)
         bases = _read_accessor(gltf, p, info["bases"], cache).reshape(k, m, d).astype(dtype)
-        scales = {key: _read_accessor(gltf, p, info[key], cache).astype(np.float32)
-                  for key in ("weight_scale", "mean_scale", "basis_scale") if key in info}
+        scales = {
+            key: _read_accessor(gltf, p, info[key], cache).astype(np.float32)
+            for key in ("weight_scale", "mean_scale", "basis_scale")
+            if key in info
+        }
         if "weight_scale" in scales:
             scales["weight_scale"] = scales["weight_scale"].reshape(k, m)
     except (KeyError, ValueError, TypeError, IndexError) as exc:
@@ -412,6 +468,7 @@ def _glb_read_cpca(info: dict, gltf, p, cache, raw_attrs, n_vertices):
 
 
 # ---------------------------------------------------------------------------
+
 
 def save_bake(path, bake: Bake) -> None:
     """Write ``bake`` as .npz or .glb (by suffix), atomically."""

@@ -138,7 +138,7 @@ def _first_line(*texts: str, path=None) -> str:
         for line in (t or "").splitlines():
             line = line.strip()
             if path is not None and line.startswith(f"{path}: "):
-                line = line[len(str(path)) + 2:]
+                line = line[len(str(path)) + 2 :]
             if line and not line.startswith("[ERROR:") and not line.startswith("Warning:"):
                 return line[:200]
     return ""
@@ -150,7 +150,7 @@ def _first_line(*texts: str, path=None) -> str:
 def _read_hdr(path: Path) -> np.ndarray:
     import cv2
 
-    with _captured_native_stderr() as said:
+    with _captured_native_stderr():
         img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if img is None:
         raise InputError(path, "cannot decode Radiance HDR (truncated or corrupt file)")
@@ -199,8 +199,9 @@ def _read_exr(path: Path) -> np.ndarray:
             raise
         except Exception as exc:  # the bindings raise RuntimeError / ValueError / TypeError
             detail = _first_line(said(), str(exc), path=path)
-            raise InputError(path, "cannot decode EXR (truncated or corrupt file)"
-                             + (f": {detail}" if detail else "")) from None
+            raise InputError(
+                path, "cannot decode EXR (truncated or corrupt file)" + (f": {detail}" if detail else "")
+            ) from None
     if rgb.dtype.kind not in "fu":
         raise InputError(path, f"EXR channel type {rgb.dtype} is not supported")
     return np.ascontiguousarray(rgb, dtype=np.float32)
@@ -217,7 +218,9 @@ def _read_ldr(path: Path) -> np.ndarray:
             with PILImage.open(path) as im:
                 im.load()
         except Exception as exc:
-            raise InputError(path, f"cannot decode image (truncated or corrupt file): {_first_line(str(exc))}") from None
+            raise InputError(
+                path, f"cannot decode image (truncated or corrupt file): {_first_line(str(exc))}"
+            ) from None
         img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if img is None:
         detail = _first_line(said())
@@ -248,8 +251,7 @@ def read_image(path, *, clamp_negative: bool = True) -> Image:
     p = Path(path)
     ext = p.suffix.lower()
     if ext not in IMAGE_EXTS:
-        raise InputError(p, f"unknown image type {ext or '(no extension)'!r} "
-                            f"(expected one of {', '.join(IMAGE_EXTS)})")
+        raise InputError(p, f"unknown image type {ext or '(no extension)'!r} (expected one of {', '.join(IMAGE_EXTS)})")
     if not p.exists():
         raise InputError(p, "no such file")
     if p.is_dir():
@@ -318,5 +320,14 @@ def write_image(path, pixels, *, half: bool = False, encoded: bool = False) -> N
             PILImage.fromarray(np.round(v * 255.0).astype(np.uint8), "RGB").save(tmp, format="PNG")
 
 
-__all__ = ["Image", "read_image", "write_image", "srgb_to_linear", "linear_to_srgb",
-           "IMAGE_EXTS", "HDR_EXTS", "EXR_EXTS", "LDR_EXTS"]
+__all__ = [
+    "Image",
+    "read_image",
+    "write_image",
+    "srgb_to_linear",
+    "linear_to_srgb",
+    "IMAGE_EXTS",
+    "HDR_EXTS",
+    "EXR_EXTS",
+    "LDR_EXTS",
+]

@@ -166,5 +166,4 @@ def constant(radiance=1.0, order: int = 3) -> np.ndarray:
     return out
 
 
-__all__ = ["cap_zonal", "diffuse_facing_response", "directional", "cone", "sphere_light",
-           "hemisphere", "constant"]
+__all__ = ["cap_zonal", "diffuse_facing_response", "directional", "cone", "sphere_light", "hemisphere", "constant"]

@@ -50,9 +50,12 @@ LAYOUTS = ("auto", "equirect", "cross-h", "cross-v", "faces")
 #: Face order (and file-name stems) of a cube: the GL faces +X, -X, +Y, -Y, +Z, -Z.
 FACE_NAMES = ("px", "nx", "py", "ny", "pz", "nz")
 _FACE_ALIASES = {
-    "px": ("px", "posx", "right", "+x"), "nx": ("nx", "negx", "left", "-x"),
-    "py": ("py", "posy", "top", "up", "+y"), "ny": ("ny", "negy", "bottom", "down", "-y"),
-    "pz": ("pz", "posz", "front", "+z"), "nz": ("nz", "negz", "back", "-z"),
+    "px": ("px", "posx", "right", "+x"),
+    "nx": ("nx", "negx", "left", "-x"),
+    "py": ("py", "posy", "top", "up", "+y"),
+    "ny": ("ny", "negy", "bottom", "down", "-y"),
+    "pz": ("pz", "posz", "front", "+z"),
+    "nz": ("nz", "negz", "back", "-z"),
 }
 
 
@@ -83,7 +86,7 @@ class Environment:
             raise ValueError(f"layout: expected 'equirect' or 'cube', got {self.layout!r}")
 
     @classmethod
-    def from_array(cls, pixels, source: str = "") -> "Environment":
+    def from_array(cls, pixels, source: str = "") -> Environment:
         """Wrap an array: (H, 2H, 3) is equirect, (6, S, S, 3) is a cube."""
         a = np.asarray(pixels)
         if a.dtype not in (np.float32, np.float64):
@@ -103,8 +106,7 @@ def equirect_directions(height: int, width: int | None = None) -> np.ndarray:
     theta = math.pi * (np.arange(h) + 0.5) / h
     alpha = 2.0 * math.pi * ((np.arange(w) + 0.5) / w - 0.5)
     st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
-    return np.stack([st * np.cos(alpha)[None, :], np.broadcast_to(ct, (h, w)),
-                     st * np.sin(alpha)[None, :]], axis=-1)
+    return np.stack([st * np.cos(alpha)[None, :], np.broadcast_to(ct, (h, w)), st * np.sin(alpha)[None, :]], axis=-1)
 
 
 def equirect_row_solid_angles(height: int, width: int | None = None) -> np.ndarray:
@@ -148,9 +150,12 @@ def _face_gl_dirs(face: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Unnormalised GL lookup vectors of face ``face`` at face coords a = 2s-1, b = 2t-1."""
     one = np.ones_like(a)
     table = {
-        0: (one, -b, -a), 1: (-one, -b, a),
-        2: (a, one, b), 3: (a, -one, -b),
-        4: (a, -b, one), 5: (-a, -b, -one),
+        0: (one, -b, -a),
+        1: (-one, -b, a),
+        2: (a, one, b),
+        3: (a, -one, -b),
+        4: (a, -b, one),
+        5: (-a, -b, -one),
     }
     return np.stack(table[face], axis=-1)
 
@@ -182,8 +187,11 @@ def direction_to_cube(dirs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     d = np.asarray(dirs, dtype=float)
     gx, gy, gz = -d[..., 0], d[..., 1], d[..., 2]
     ax, ay, az = np.abs(gx), np.abs(gy), np.abs(gz)
-    face = np.where((ax >= ay) & (ax >= az), np.where(gx > 0, 0, 1),
-                    np.where(ay >= az, np.where(gy > 0, 2, 3), np.where(gz > 0, 4, 5)))
+    face = np.where(
+        (ax >= ay) & (ax >= az),
+        np.where(gx > 0, 0, 1),
+        np.where(ay >= az, np.where(gy > 0, 2, 3), np.where(gz > 0, 4, 5)),
+    )
     sc = np.select([face == 0, face == 1, face == 4, face == 5], [-gz, gz, gx, -gx], gx)
     tc = np.select([face == 2, face == 3], [gz, -gz], -gy)
     ma = np.select([face < 2, face < 4], [ax, ay], az)
@@ -224,7 +232,7 @@ def cross_to_faces(pixels, kind: str) -> np.ndarray:
     s = w // cw
     faces = np.empty((6, s, s) + img.shape[2:], dtype=img.dtype)
     for f, (c, r, k) in cells.items():
-        faces[f] = np.rot90(img[r * s:(r + 1) * s, c * s:(c + 1) * s], k)
+        faces[f] = np.rot90(img[r * s : (r + 1) * s, c * s : (c + 1) * s], k)
     return faces
 
 
@@ -235,7 +243,7 @@ def faces_to_cross(faces, kind: str, fill: float = 0.0) -> np.ndarray:
     s = f.shape[1]
     img = np.full((ch * s, cw * s) + f.shape[3:], fill, dtype=f.dtype)
     for i, (c, r, k) in cells.items():
-        img[r * s:(r + 1) * s, c * s:(c + 1) * s] = np.rot90(f[i], -k)
+        img[r * s : (r + 1) * s, c * s : (c + 1) * s] = np.rot90(f[i], -k)
     return img
 
 
@@ -267,8 +275,10 @@ def _face_paths(path) -> list[Path] | None:
     """Six face files for ``path`` if it names a cube set, else None."""
     if isinstance(path, (list, tuple)):
         if len(path) != 6:
-            raise InputError(", ".join(map(str, path)) or "(no files)",
-                             f"a cube needs 6 face files ({', '.join(FACE_NAMES)}), got {len(path)}")
+            raise InputError(
+                ", ".join(map(str, path)) or "(no files)",
+                f"a cube needs 6 face files ({', '.join(FACE_NAMES)}), got {len(path)}",
+            )
         return [Path(p) for p in path]
     s = str(path)
     if "{face}" in s:
@@ -276,13 +286,13 @@ def _face_paths(path) -> list[Path] | None:
     p = Path(s)
     if p.is_dir():
         found = []
-        files = {f.stem.lower(): f for f in sorted(p.iterdir())
-                 if f.is_file() and f.suffix.lower() in IMAGE_EXTS}
+        files = {f.stem.lower(): f for f in sorted(p.iterdir()) if f.is_file() and f.suffix.lower() in IMAGE_EXTS}
         for n in FACE_NAMES:
             hit = next((files[a] for a in _FACE_ALIASES[n] if a in files), None)
             if hit is None:
-                raise InputError(p, f"directory has no cube face {n} (expected files named "
-                                    f"{'/'.join(_FACE_ALIASES[n][:3])}.<ext>)")
+                raise InputError(
+                    p, f"directory has no cube face {n} (expected files named {'/'.join(_FACE_ALIASES[n][:3])}.<ext>)"
+                )
             found.append(hit)
         return found
     return None
@@ -318,8 +328,11 @@ def load_environment(path, layout: str = "auto") -> Environment:
         elif 4 * w == 3 * h and w % 3 == 0:
             layout = "cross-v"
         else:
-            raise InputError(path, f"image is {shape}, which fits no environment layout (equirect needs "
-                                   f"2:1, a horizontal cross 4:3, a vertical cross 3:4)")
+            raise InputError(
+                path,
+                f"image is {shape}, which fits no environment layout (equirect needs "
+                f"2:1, a horizontal cross 4:3, a vertical cross 3:4)",
+            )
     if layout == "equirect":
         if w != 2 * h:
             raise InputError(path, f"image is {shape}; an equirect map needs width = 2 x height")
@@ -327,8 +340,7 @@ def load_environment(path, layout: str = "auto") -> Environment:
     cw, ch = _CROSS_CELLS[layout][0]
     if w * ch != h * cw or w % cw:
         raise InputError(path, f"image is {shape}; a {layout} cubemap needs {cw}:{ch} with a whole face size")
-    return Environment("cube", np.ascontiguousarray(cross_to_faces(img.pixels, layout)),
-                       str(path), img.n_clamped)
+    return Environment("cube", np.ascontiguousarray(cross_to_faces(img.pixels, layout)), str(path), img.n_clamped)
 
 
 def _load_faces(paths: list[Path]) -> Environment:
@@ -338,9 +350,12 @@ def _load_faces(paths: list[Path]) -> Environment:
         if im.height != im.width:
             raise InputError(p, f"cube face {name} is {im.width} x {im.height}, faces must be square")
         if imgs and im.height != imgs[0].height:
-            raise InputError(p, f"cube face {name} is {im.width} x {im.height} but face "
-                                f"{FACE_NAMES[0]} ({imgs[0].path}) is {imgs[0].width} x {imgs[0].height}; "
-                                f"all faces must be the same size")
+            raise InputError(
+                p,
+                f"cube face {name} is {im.width} x {im.height} but face "
+                f"{FACE_NAMES[0]} ({imgs[0].path}) is {imgs[0].width} x {imgs[0].height}; "
+                f"all faces must be the same size",
+            )
         imgs.append(im)
     px = np.stack([im.pixels for im in imgs])
     return Environment("cube", px, ", ".join(str(p) for p in paths), sum(im.n_clamped for im in imgs))
@@ -352,7 +367,21 @@ def _check_size(n, name):
     return int(n)
 
 
-__all__ = ["Environment", "LAYOUTS", "FACE_NAMES", "equirect_directions", "equirect_row_solid_angles",
-           "direction_to_equirect", "sample_equirect", "cube_directions", "cube_texel_solid_angles",
-           "direction_to_cube", "sample_cube", "cross_to_faces", "faces_to_cross", "to_equirect",
-           "to_cube", "load_environment"]
+__all__ = [
+    "Environment",
+    "LAYOUTS",
+    "FACE_NAMES",
+    "equirect_directions",
+    "equirect_row_solid_angles",
+    "direction_to_equirect",
+    "sample_equirect",
+    "cube_directions",
+    "cube_texel_solid_angles",
+    "direction_to_cube",
+    "sample_cube",
+    "cross_to_faces",
+    "faces_to_cross",
+    "to_equirect",
+    "to_cube",
+    "load_environment",
+]

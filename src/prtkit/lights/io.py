@@ -32,8 +32,7 @@ from ..sh import MAX_ORDER
 FORMAT = "prtkit-light"
 VERSION = 1
 #: The SH convention string every light file must carry (docs/conventions.md).
-CONVENTION = ("prtkit-sh-v1: real orthonormal, k=l(l+1)+m, no Condon-Shortley phase, "
-              "+Y polar axis, glTF frame")
+CONVENTION = "prtkit-sh-v1: real orthonormal, k=l(l+1)+m, no Condon-Shortley phase, +Y polar axis, glTF frame"
 
 
 def save_light(path, coeffs, source: dict | None = None) -> None:
@@ -46,13 +45,19 @@ def save_light(path, coeffs, source: dict | None = None) -> None:
         raise ValueError(f"coeffs: {c.shape[0]} rows is not order**2 for any order")
     if not np.all(np.isfinite(c)):
         raise ValueError("coeffs: contains NaN or Inf")
-    doc = {"format": FORMAT, "version": VERSION, "order": order, "convention": CONVENTION,
-           "units": "radiance", "coefficients": [[float(v) for v in row] for row in c]}
+    doc = {
+        "format": FORMAT,
+        "version": VERSION,
+        "order": order,
+        "convention": CONVENTION,
+        "units": "radiance",
+        "coefficients": [[float(v) for v in row] for row in c],
+    }
     if source:
         doc["source"] = source
     rows = ",\n    ".join(json.dumps(r) for r in doc.pop("coefficients"))
     head = json.dumps(doc, indent=2)[:-2]  # drop the closing "\n}" to append the rows compactly
-    text = f"{head},\n  \"coefficients\": [\n    {rows}\n  ]\n}}\n"
+    text = f'{head},\n  "coefficients": [\n    {rows}\n  ]\n}}\n'
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
@@ -87,21 +92,27 @@ def load_light(path, order: int | None = None) -> np.ndarray:
         raise InputError(p, f"format is {doc.get('format')!r}, expected {FORMAT!r}")
     conv = doc.get("convention")
     if conv is None:
-        raise InputError(p, "missing \"convention\" (expected the prtkit-sh-v1 string)")
+        raise InputError(p, 'missing "convention" (expected the prtkit-sh-v1 string)')
     if conv != CONVENTION:
-        raise InputError(p, f"convention {str(conv)[:80]!r} is not prtkit's ({CONVENTION.split(':')[0]}); "
-                            f"convert the coefficients first")
+        raise InputError(
+            p,
+            f"convention {str(conv)[:80]!r} is not prtkit's ({CONVENTION.split(':')[0]}); "
+            f"convert the coefficients first",
+        )
     n = doc.get("order")
     if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_ORDER:
-        raise InputError(p, f"\"order\" must be an integer 1..{MAX_ORDER}, got {n!r}")
+        raise InputError(p, f'"order" must be an integer 1..{MAX_ORDER}, got {n!r}')
     rows = doc.get("coefficients")
     if not isinstance(rows, list):
-        raise InputError(p, "missing \"coefficients\" (a list of [r, g, b] rows)")
+        raise InputError(p, 'missing "coefficients" (a list of [r, g, b] rows)')
     if len(rows) != n * n:
         raise InputError(p, f"has {len(rows)} coefficient rows but order {n} needs {n * n}")
     for i, r in enumerate(rows):
-        if (not isinstance(r, list) or len(r) != 3
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in r)):
+        if (
+            not isinstance(r, list)
+            or len(r) != 3
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in r)
+        ):
             raise InputError(p, f"coefficient row {i} is not [r, g, b] numbers: {json.dumps(r)[:60]}")
     c = np.asarray(rows, dtype=float)
     if not np.all(np.isfinite(c)):

@@ -84,5 +84,12 @@ def diffuse_exit_radiance(coeffs, normals) -> np.ndarray:
     return sh.reconstruct(irradiance(coeffs), normals) / math.pi
 
 
-__all__ = ["rotation_from", "rotate_light", "window_light", "parse_window", "expose",
-           "irradiance", "diffuse_exit_radiance"]
+__all__ = [
+    "rotation_from",
+    "rotate_light",
+    "window_light",
+    "parse_window",
+    "expose",
+    "irradiance",
+    "diffuse_exit_radiance",
+]

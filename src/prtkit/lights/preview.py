@@ -13,7 +13,8 @@ Panels side by side, each an equirect view (docs/environment-maps.md) of
 Tone mapping (the same for every panel, so they can be compared): values
 below 0 (ringing of the truncated expansion) are clipped to 0; the exposure
 is set so the log-average luminance of the diffuse panel (over its pixels
-of positive luminance, weighted by solid angle) maps to the key 0.18 (Reinhard et al. 2002, "Photographic tone reproduction", eq. 1-2),
+of positive luminance, weighted by solid angle) maps to the key 0.18
+(Reinhard et al. 2002, "Photographic tone reproduction", eq. 1-2),
 times 2**ev; each channel then goes through Reinhard's x / (1 + x) and the
 sRGB encoding.  Luminance is Rec. 709: 0.2126 R + 0.7152 G + 0.0722 B.
 """
@@ -26,8 +27,14 @@ import numpy as np
 
 from .. import sh
 from ..io.images import linear_to_srgb, write_image
-from .envmap import (Environment, equirect_directions, equirect_row_solid_angles, sample_cube,
-                     sample_equirect, to_equirect)
+from .envmap import (
+    Environment,
+    equirect_directions,
+    equirect_row_solid_angles,
+    sample_cube,
+    sample_equirect,
+    to_equirect,
+)
 from .ops import irradiance
 
 _LUMA = np.array([0.2126, 0.7152, 0.0722])
@@ -53,7 +60,8 @@ def tonemap(panel: np.ndarray, scale: float) -> np.ndarray:
 
 
 def _label(img: np.ndarray, texts: list[str], panel_w: int) -> np.ndarray:
-    from PIL import Image as PILImage, ImageDraw, ImageFont
+    from PIL import Image as PILImage
+    from PIL import ImageDraw, ImageFont
 
     pil = PILImage.fromarray(np.round(img * 255).astype(np.uint8), "RGB")
     draw = ImageDraw.Draw(pil)
@@ -66,8 +74,9 @@ def _label(img: np.ndarray, texts: list[str], panel_w: int) -> np.ndarray:
     return np.asarray(pil, dtype=np.float64) / 255.0
 
 
-def preview_image(coeffs, env: Environment | None = None, height: int = 256, ev: float = 0.0,
-                  rotation=None, env_scale: float = 1.0) -> np.ndarray:
+def preview_image(
+    coeffs, env: Environment | None = None, height: int = 256, ev: float = 0.0, rotation=None, env_scale: float = 1.0
+) -> np.ndarray:
     """Build the preview as display sRGB (height + label bar, n_panels * 2 height, 3) in [0, 1].
 
     ``rotation`` (3x3) and ``env_scale`` apply to the original map's panel so
@@ -99,12 +108,19 @@ def preview_image(coeffs, env: Environment | None = None, height: int = 256, ev:
     out = np.concatenate([bar, body], axis=0)
     # Thin separators between panels.
     for i in range(1, len(panels)):
-        out[:, i * 2 * height - 1:i * 2 * height + 1] = 0.12
+        out[:, i * 2 * height - 1 : i * 2 * height + 1] = 0.12
     return _label(out, labels, 2 * height)
 
 
-def write_preview(path, coeffs, env: Environment | None = None, height: int = 256, ev: float = 0.0,
-                  rotation=None, env_scale: float = 1.0) -> None:
+def write_preview(
+    path,
+    coeffs,
+    env: Environment | None = None,
+    height: int = 256,
+    ev: float = 0.0,
+    rotation=None,
+    env_scale: float = 1.0,
+) -> None:
     """Write :func:`preview_image` to ``path`` (PNG), atomically."""
     write_image(path, preview_image(coeffs, env, height, ev, rotation, env_scale), encoded=True)
 

@@ -37,7 +37,6 @@ def project_equirect(pixels, order: int) -> np.ndarray:
     order = _check_light_order(order)
     img = np.asarray(pixels)
     h, w = img.shape[:2]
-    c = img.shape[2]
     theta = math.pi * (np.arange(h) + 0.5) / h
     # Basis along the phi = 0 meridian gives K_lm(theta) at the k = l(l+1)+|m| slots.
     meridian = np.stack([np.zeros(h), np.cos(theta), np.sin(theta)], axis=1)
@@ -68,7 +67,7 @@ def project_cube(faces, order: int) -> np.ndarray:
     vals = f.reshape(-1, c).astype(np.float64) * w[:, None]
     out = np.zeros((order * order, c))
     for i in range(0, dirs.shape[0], _CHUNK):
-        out += sh.eval_basis(dirs[i:i + _CHUNK], order).T @ vals[i:i + _CHUNK]
+        out += sh.eval_basis(dirs[i : i + _CHUNK], order).T @ vals[i : i + _CHUNK]
     return out
 
 

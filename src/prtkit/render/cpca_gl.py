@@ -22,7 +22,9 @@ class CpcaPrtMesh:
     def __init__(self, renderer, positions, faces, compressed):
         ct = compressed
         if len(ct.shape) != 2:
-            raise ValueError("compressed: only vector (diffuse) transfer renders this way; matrices use the glossy path")
+            raise ValueError(
+                "compressed: only vector (diffuse) transfer renders this way; matrices use the glossy path"
+            )
         p = np.asarray(positions, dtype=np.float32)
         f = np.asarray(faces)
         if ct.n_vertices != len(p):
@@ -38,14 +40,15 @@ class CpcaPrtMesh:
         self.vquads = -(-(m + 1) // 4)
         per_vertex = np.zeros((len(p), 4 * self.vquads), np.float32)
         per_vertex[:, 0] = ct.labels
-        per_vertex[:, 1:m + 1] = ct.weights  # raw stored values; scales live in the cluster products
+        per_vertex[:, 1 : m + 1] = ct.weights  # raw stored values; scales live in the cluster products
         self.program = renderer.program("prt_cpca.vert", "prt.frag", {"PRT_PCA": m, "PRT_VQUADS": self.vquads})
         self.texture, self.tex_width = transfer_texture(ctx, per_vertex.reshape(-1, 4), f"{len(p)} vertices")
         self.cluster_texture = None
         self.vbo = ctx.buffer(p.tobytes())
         self.ibo = ctx.buffer(f.astype(np.uint32).tobytes())
-        self.vao = ctx.vertex_array(self.program, [(self.vbo, "3f", "aPosition")], index_buffer=self.ibo,
-                                    index_element_size=4)
+        self.vao = ctx.vertex_array(
+            self.program, [(self.vbo, "3f", "aPosition")], index_buffer=self.ibo, index_element_size=4
+        )
 
     def draw(self, light, camera: Camera, exposure_scale: float, linear: bool) -> None:
         mean_l, basis_l = self.ct.cluster_light(light)  # (K, 3), (K, M, 3): the per-frame CPU work

@@ -199,8 +199,15 @@ class Camera:
         return np.c_[x, y], (ndc[:, 2] + 1.0) * 0.5, w > 0
 
 
-def orbit_camera(positions, width: int, height: int, yaw: float = AUTO_YAW, pitch: float = AUTO_PITCH,
-                 dist: float | None = None, fov_y: float = DEFAULT_FOV) -> Camera:
+def orbit_camera(
+    positions,
+    width: int,
+    height: int,
+    yaw: float = AUTO_YAW,
+    pitch: float = AUTO_PITCH,
+    dist: float | None = None,
+    fov_y: float = DEFAULT_FOV,
+) -> Camera:
     """A camera on a sphere around the mesh's bounding sphere (centre c, radius r), looking at c, +Y up.
 
     eye = c + dist r (sin(yaw) cos(pitch), sin(pitch), cos(yaw) cos(pitch)),
@@ -271,7 +278,7 @@ def _pack_light(light, quads: int) -> np.ndarray:
     """(order**2, 3) -> (3 * quads, 4) float32: row c * quads + j = L[4j .. 4j+3, c], zero padded."""
     L = np.asarray(light, dtype=np.float64)
     out = np.zeros((3, quads * 4))
-    out[:, :L.shape[0]] = L.T
+    out[:, : L.shape[0]] = L.T
     return out.reshape(3 * quads, 4).astype(np.float32)
 
 
@@ -300,7 +307,7 @@ def transfer_texture(ctx, texels, what: str = "transfer"):
     if rows > max_size:
         raise PrtkitError(f"transfer of {what} does not fit a {max_size}^2 texture")
     data = np.zeros((rows * width, 4), np.float32)
-    data[:len(texels)] = texels
+    data[: len(texels)] = texels
     texture = ctx.texture((width, rows), 4, data.tobytes(), dtype="f4")
     texture.filter = (0x2600, 0x2600)  # GL_NEAREST: texels are fetched by index, never filtered
     return texture, width
@@ -316,8 +323,10 @@ def create_context():
         return moderngl.create_standalone_context(require=330, backend="egl")
     except Exception as exc:  # moderngl raises plain Exception subclasses for EGL failures
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise PrtkitError(f"cannot create a headless OpenGL context through EGL ({msg}); install "
-                          f"libegl1 libegl-mesa0 libgl1-mesa-dri (Mesa llvmpipe works without a GPU)") from None
+        raise PrtkitError(
+            f"cannot create a headless OpenGL context through EGL ({msg}); install "
+            f"libegl1 libegl-mesa0 libgl1-mesa-dri (Mesa llvmpipe works without a GPU)"
+        ) from None
 
 
 class PrtMesh:
@@ -327,7 +336,7 @@ class PrtMesh:
     with C in (1, 3).  The light given at draw time must be (order**2, 3).
     """
 
-    def __init__(self, renderer: "OffscreenRenderer", positions, faces, transfer):
+    def __init__(self, renderer: OffscreenRenderer, positions, faces, transfer):
         t = np.asarray(transfer)
         p = np.asarray(positions, dtype=np.float32)
         f = np.asarray(faces)
@@ -340,28 +349,33 @@ class PrtMesh:
         ctx = renderer.ctx
         self.renderer = renderer
         self.order = int(round(math.sqrt(t.shape[2])))
-        if self.order ** 2 != t.shape[2]:
+        if self.order**2 != t.shape[2]:
             raise ValueError(f"transfer: last axis {t.shape[2]} is not a square order**2")
         self.channels = int(t.shape[1])
         self.quads = -(-t.shape[2] // 4)
         self.n_vertices = len(p)
         self.bounds = bounding_sphere(p)
-        self.program = renderer.program("prt_diffuse.vert", "prt.frag",
-                                        {"PRT_CHANNELS": self.channels, "PRT_QUADS": self.quads})
+        self.program = renderer.program(
+            "prt_diffuse.vert", "prt.frag", {"PRT_CHANNELS": self.channels, "PRT_QUADS": self.quads}
+        )
         self.texture, self.tex_width = transfer_texture(
-            ctx, _pack_transfer(t, self.quads), f"{len(p)} vertices x {self.channels * self.quads} texels")
+            ctx, _pack_transfer(t, self.quads), f"{len(p)} vertices x {self.channels * self.quads} texels"
+        )
         self.vbo = ctx.buffer(p.tobytes())
         self.ibo = ctx.buffer(f.astype(np.uint32).tobytes())
-        self.vao = ctx.vertex_array(self.program, [(self.vbo, "3f", "aPosition")], index_buffer=self.ibo,
-                                    index_element_size=4)
+        self.vao = ctx.vertex_array(
+            self.program, [(self.vbo, "3f", "aPosition")], index_buffer=self.ibo, index_element_size=4
+        )
 
     def draw(self, light, camera: Camera, exposure_scale: float, linear: bool) -> None:
         L = np.asarray(light)
         if L.ndim != 2 or L.shape[1] != 3:
             raise ValueError(f"light: expected shape (order**2, 3), got {L.shape}")
-        if L.shape[0] != self.order ** 2:
-            raise ValueError(f"light: order {int(round(math.sqrt(L.shape[0])))} does not match the transfer's "
-                             f"order {self.order}; re-project it with 'prtkit light SOURCE --order {self.order}'")
+        if L.shape[0] != self.order**2:
+            raise ValueError(
+                f"light: order {int(round(math.sqrt(L.shape[0])))} does not match the transfer's "
+                f"order {self.order}; re-project it with 'prtkit light SOURCE --order {self.order}'"
+            )
         prog = self.program
         prog["uViewProj"].write(camera.view_projection.T.astype(np.float32).tobytes())
         prog["uLight"].write(_pack_light(L, self.quads).tobytes())
@@ -402,11 +416,14 @@ class OffscreenRenderer:
         key = (vert, frag, tuple(sorted((defines or {}).items())))
         if key not in self._programs:
             try:
-                self._programs[key] = self.ctx.program(vertex_shader=shader_source(vert, "gl330", defines),
-                                                       fragment_shader=shader_source(frag, "gl330", defines))
+                self._programs[key] = self.ctx.program(
+                    vertex_shader=shader_source(vert, "gl330", defines),
+                    fragment_shader=shader_source(frag, "gl330", defines),
+                )
             except Exception as exc:
-                raise PrtkitError(f"shader {vert}/{frag} failed to compile: "
-                                  f"{' '.join(str(exc).split())[:300]}") from None
+                raise PrtkitError(
+                    f"shader {vert}/{frag} failed to compile: {' '.join(str(exc).split())[:300]}"
+                ) from None
         return self._programs[key]
 
     def mesh(self, positions, faces, transfer) -> PrtMesh:
@@ -419,8 +436,10 @@ class OffscreenRenderer:
             ctx, size = self.ctx, (self.width, self.height)
             dtype = "f4" if linear else "f1"
             if self.samples and not depth:
-                ms = ctx.framebuffer(ctx.renderbuffer(size, 4, samples=self.samples, dtype=dtype),
-                                     ctx.depth_renderbuffer(size, samples=self.samples))
+                ms = ctx.framebuffer(
+                    ctx.renderbuffer(size, 4, samples=self.samples, dtype=dtype),
+                    ctx.depth_renderbuffer(size, samples=self.samples),
+                )
             else:
                 ms = None
             resolve = ctx.framebuffer(ctx.texture(size, 4, dtype=dtype), ctx.depth_texture(size))
@@ -443,8 +462,18 @@ class OffscreenRenderer:
 
     # -- drawing
 
-    def render(self, mesh: PrtMesh | None, light, camera: Camera, *, exposure: float = 0.0,
-               background=(0.2, 0.2, 0.2), env_rotation=None, linear: bool = False, depth: bool = False):
+    def render(
+        self,
+        mesh: PrtMesh | None,
+        light,
+        camera: Camera,
+        *,
+        exposure: float = 0.0,
+        background=(0.2, 0.2, 0.2),
+        env_rotation=None,
+        linear: bool = False,
+        depth: bool = False,
+    ):
         """One frame: (H, W, 3) uint8 sRGB, or float32 radiance * 2**EV when ``linear``; row 0 at the top.
 
         ``background``: an (H, 2H, 3) equirect radiance array (or an
@@ -456,8 +485,7 @@ class OffscreenRenderer:
         rendered without MSAA.
         """
         if camera.width != self.width or camera.height != self.height:
-            raise ValueError(f"camera is {camera.width}x{camera.height} but the renderer is "
-                             f"{self.width}x{self.height}")
+            raise ValueError(f"camera is {camera.width}x{camera.height} but the renderer is {self.width}x{self.height}")
         ctx = self.ctx
         ms, resolve = self._fbo(linear, depth)
         target = ms or resolve
@@ -608,8 +636,9 @@ def check_animation_writer(path) -> None:
         try:
             import imageio_ffmpeg  # noqa: F401
         except ImportError:
-            raise PrtkitError(f"{path}: writing .mp4 needs the imageio-ffmpeg package, which is not installed; "
-                              f"write a .gif instead") from None
+            raise PrtkitError(
+                f"{path}: writing .mp4 needs the imageio-ffmpeg package, which is not installed; write a .gif instead"
+            ) from None
         return
     raise PrtkitError(f"{path}: unknown animation format {suffix!r} (use .gif or .mp4)")
 
@@ -630,7 +659,25 @@ def write_animation(path, frames, fps: float = 24.0) -> None:
             iio.imwrite(tmp, frames, extension=".mp4", fps=fps)
 
 
-__all__ = ["Camera", "OffscreenRenderer", "PrtMesh", "bounding_sphere", "look_at", "perspective",
-           "orbit_camera", "parse_camera", "parse_size", "tone_map", "shader_source", "resolve_includes",
-           "create_context", "transfer_texture", "compare_grid", "turntable_yaws", "check_animation_writer", "write_animation",
-           "TRANSFER_TEXTURE_WIDTH", "ANIMATION_SUFFIXES"]
+__all__ = [
+    "Camera",
+    "OffscreenRenderer",
+    "PrtMesh",
+    "bounding_sphere",
+    "look_at",
+    "perspective",
+    "orbit_camera",
+    "parse_camera",
+    "parse_size",
+    "tone_map",
+    "shader_source",
+    "resolve_includes",
+    "create_context",
+    "transfer_texture",
+    "compare_grid",
+    "turntable_yaws",
+    "check_animation_writer",
+    "write_animation",
+    "TRANSFER_TEXTURE_WIDTH",
+    "ANIMATION_SUFFIXES",
+]

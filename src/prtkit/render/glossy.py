@@ -27,8 +27,16 @@ from .. import sh
 from ..errors import PrtkitError
 from ..transfer.glossy import GlossyMaterial
 
-__all__ = ["GlossyMaterial", "GlossyPrtMesh", "incident_radiance", "material_of", "reflect", "relight_glossy",
-           "shade", "view_directions"]
+__all__ = [
+    "GlossyMaterial",
+    "GlossyPrtMesh",
+    "incident_radiance",
+    "material_of",
+    "reflect",
+    "relight_glossy",
+    "shade",
+    "view_directions",
+]
 
 
 def material_of(bake) -> GlossyMaterial | None:
@@ -51,8 +59,9 @@ def _check_light(light, n2: int) -> np.ndarray:
     if L.ndim != 2 or L.shape[1] != 3:
         raise ValueError(f"light: expected shape (order**2, 3), got {L.shape}")
     if L.shape[0] != n2:
-        raise ValueError(f"light: order {int(round(L.shape[0] ** 0.5))} does not match the transfer's order "
-                         f"{int(round(n2 ** 0.5))}")
+        raise ValueError(
+            f"light: order {int(round(L.shape[0] ** 0.5))} does not match the transfer's order {int(round(n2**0.5))}"
+        )
     return L
 
 
@@ -100,8 +109,9 @@ def shade(incident, normals, view, material: GlossyMaterial) -> np.ndarray:
     bs = (sh.eval_basis(reflect(view, n), order) * material.lobe_factors(order)[l_of_k]).astype(np.float32)
     dif = np.einsum("vck,vk->vc", I, bd)
     spec = np.einsum("vck,vk->vc", I, bs)
-    return (dif * np.asarray(material.diffuse, np.float32) + spec * np.asarray(material.specular, np.float32)
-            ).astype(np.float32)
+    return (dif * np.asarray(material.diffuse, np.float32) + spec * np.asarray(material.specular, np.float32)).astype(
+        np.float32
+    )
 
 
 def relight_glossy(transfer, light, normals, positions, eye, material: GlossyMaterial) -> np.ndarray:
@@ -155,7 +165,7 @@ class GlossyPrtMesh:
         if f.ndim != 2 or f.shape[1] != 3 or (f.size and (f.min() < 0 or f.max() >= len(p))):
             raise ValueError(f"faces: expected (F, 3) indices into {len(p)} vertices")
         self.order = int(round(math.sqrt(t.shape[2])))
-        if self.order ** 2 != t.shape[2]:
+        if self.order**2 != t.shape[2]:
             raise ValueError(f"transfer: {t.shape[2]} is not a square order**2")
         self.renderer = renderer
         self.material = material
@@ -163,16 +173,20 @@ class GlossyPrtMesh:
         self.quads = -(-t.shape[2] // 4)
         self.n_vertices = len(p)
         self.bounds = gl.bounding_sphere(p)
-        self.program = renderer.program("prt_glossy.vert", "prt.frag",
-                                        {"PRT_CHANNELS": self.channels, "PRT_QUADS": self.quads,
-                                         "PRT_ORDER": self.order})
-        self.texture, self.tex_width = gl.transfer_texture(renderer.ctx, pack_matrices(t, self.quads),
-                                                           f"{len(p)} vertices x {self.channels} matrices")
+        self.program = renderer.program(
+            "prt_glossy.vert",
+            "prt.frag",
+            {"PRT_CHANNELS": self.channels, "PRT_QUADS": self.quads, "PRT_ORDER": self.order},
+        )
+        self.texture, self.tex_width = gl.transfer_texture(
+            renderer.ctx, pack_matrices(t, self.quads), f"{len(p)} vertices x {self.channels} matrices"
+        )
         ctx = renderer.ctx
         self.vbo = ctx.buffer(np.hstack([p, nrm]).astype(np.float32).tobytes())
         self.ibo = ctx.buffer(f.astype(np.uint32).tobytes())
-        self.vao = ctx.vertex_array(self.program, [(self.vbo, "3f 3f", "aPosition", "aNormal")],
-                                    index_buffer=self.ibo, index_element_size=4)
+        self.vao = ctx.vertex_array(
+            self.program, [(self.vbo, "3f 3f", "aPosition", "aNormal")], index_buffer=self.ibo, index_element_size=4
+        )
 
     def draw(self, light, camera, exposure_scale: float, linear: bool) -> None:
         from .gl import _pack_light
@@ -180,9 +194,11 @@ class GlossyPrtMesh:
         L = np.asarray(light)
         if L.ndim != 2 or L.shape[1] != 3:
             raise ValueError(f"light: expected shape (order**2, 3), got {L.shape}")
-        if L.shape[0] != self.order ** 2:
-            raise ValueError(f"light: order {int(round(math.sqrt(L.shape[0])))} does not match the transfer's "
-                             f"order {self.order}; re-project it with 'prtkit light SOURCE --order {self.order}'")
+        if L.shape[0] != self.order**2:
+            raise ValueError(
+                f"light: order {int(round(math.sqrt(L.shape[0])))} does not match the transfer's "
+                f"order {self.order}; re-project it with 'prtkit light SOURCE --order {self.order}'"
+            )
         prog, m = self.program, self.material
         prog["uViewProj"].write(camera.view_projection.T.astype(np.float32).tobytes())
         prog["uLight"].write(_pack_light(L, self.quads).tobytes())

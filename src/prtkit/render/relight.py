@@ -32,8 +32,10 @@ def relight(transfer, light) -> np.ndarray:
     if L.ndim != 2 or L.shape[1] != 3:
         raise ValueError(f"light: expected shape (order**2, 3), got {L.shape}")
     if L.shape[0] != t.shape[2]:
-        raise ValueError(f"light: order {int(round(L.shape[0] ** 0.5))} does not match the transfer's order "
-                         f"{int(round(t.shape[2] ** 0.5))}")
+        raise ValueError(
+            f"light: order {int(round(L.shape[0] ** 0.5))} does not match the transfer's order "
+            f"{int(round(t.shape[2] ** 0.5))}"
+        )
     if t.shape[1] == 1:
         return (t[:, 0, :].astype(np.float32, copy=False) @ L).astype(np.float32)
     # One matrix product against a block-diagonal light (C*n^2, 3) runs at BLAS speed;
@@ -41,7 +43,7 @@ def relight(transfer, light) -> np.ndarray:
     n2 = t.shape[2]
     block = np.zeros((3 * n2, 3), np.float32)
     for c in range(3):
-        block[c * n2:(c + 1) * n2, c] = L[:, c]
+        block[c * n2 : (c + 1) * n2, c] = L[:, c]
     return t.reshape(t.shape[0], 3 * n2).astype(np.float32, copy=False) @ block
 
 
@@ -49,11 +51,12 @@ def relight_bake(bake, light, set_name: str | None = None) -> np.ndarray:
     """Exit radiance (V, 3) of a :class:`prtkit.io.bakefile.Bake`; a compressed bake is relit
     straight from its CPCA form (Sloan 2003 eq. 4), without decompressing."""
     if bake.compressed is not None and (set_name is None or set_name == bake.mode):
-        n2 = bake.order ** 2
+        n2 = bake.order**2
         L = np.asarray(light)
         if L.shape[0] != n2:
-            raise ValueError(f"light: order {int(round(L.shape[0] ** 0.5))} does not match the transfer's order "
-                             f"{bake.order}")
+            raise ValueError(
+                f"light: order {int(round(L.shape[0] ** 0.5))} does not match the transfer's order {bake.order}"
+            )
         return bake.compressed.relight(L)
     return relight(bake.transfer_set(set_name), light)
 
@@ -74,8 +77,11 @@ def resolve_light(path, order: int, rotate=None) -> np.ndarray:
         L = load_light(p)
         n = int(round(L.shape[0] ** 0.5))
         if n != order:
-            raise InputError(p, f"light has order {n} but the bake has order {order}; "
-                                f"re-project it with 'prtkit light SOURCE --order {order}'")
+            raise InputError(
+                p,
+                f"light has order {n} but the bake has order {order}; "
+                f"re-project it with 'prtkit light SOURCE --order {order}'",
+            )
     else:
         if not p.exists():
             raise InputError(p, "no such file")

@@ -6,19 +6,46 @@ polar axis, band 1 proportional to (x, y, z).
 """
 
 from .basis import MAX_ORDER, band_of, bands, eval_basis, project, reconstruct, sh_index
-from .convolution import (clamped_cosine, convolve, factors_from_zonal, funk_hecke, phong,
-                          window, zonal_from_factors)
+from .convolution import clamped_cosine, convolve, factors_from_zonal, funk_hecke, phong, window, zonal_from_factors
 from .frames import GLTF_TO_ZUP, ZUP_TO_GLTF, axis_angle, euler_yxz, gltf_to_zup, zup_to_gltf
 from .product import MAX_PRODUCT_ORDER, gaunt_tensor, product, product_matrix
-from .rotation import (euler_yxy_matrix, rotate, rotate_about_up, rotate_euler_yxy, rotate_zonal,
-                       rotation_matrix)
+from .rotation import euler_yxy_matrix, rotate, rotate_about_up, rotate_euler_yxy, rotate_zonal, rotation_matrix
 from .sampling import SampleSet, fibonacci, from_weighted, gauss_legendre, stratified
 
 __all__ = [
-    "MAX_ORDER", "MAX_PRODUCT_ORDER", "band_of", "bands", "eval_basis", "project", "reconstruct",
-    "sh_index", "clamped_cosine", "convolve", "factors_from_zonal", "funk_hecke", "phong", "window",
-    "zonal_from_factors", "GLTF_TO_ZUP", "ZUP_TO_GLTF", "axis_angle", "euler_yxz", "gltf_to_zup",
-    "zup_to_gltf", "gaunt_tensor", "product", "product_matrix", "rotate", "rotate_about_up",
-    "rotate_zonal", "rotation_matrix", "rotate_euler_yxy", "euler_yxy_matrix", "SampleSet", "fibonacci", "from_weighted",
-    "gauss_legendre", "stratified",
+    "MAX_ORDER",
+    "MAX_PRODUCT_ORDER",
+    "band_of",
+    "bands",
+    "eval_basis",
+    "project",
+    "reconstruct",
+    "sh_index",
+    "clamped_cosine",
+    "convolve",
+    "factors_from_zonal",
+    "funk_hecke",
+    "phong",
+    "window",
+    "zonal_from_factors",
+    "GLTF_TO_ZUP",
+    "ZUP_TO_GLTF",
+    "axis_angle",
+    "euler_yxz",
+    "gltf_to_zup",
+    "zup_to_gltf",
+    "gaunt_tensor",
+    "product",
+    "product_matrix",
+    "rotate",
+    "rotate_about_up",
+    "rotate_zonal",
+    "rotation_matrix",
+    "rotate_euler_yxy",
+    "euler_yxy_matrix",
+    "SampleSet",
+    "fibonacci",
+    "from_weighted",
+    "gauss_legendre",
+    "stratified",
 ]

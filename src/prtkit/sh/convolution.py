@@ -76,8 +76,7 @@ def phong(order: int, exponent: float) -> np.ndarray:
         raise ValueError(f"exponent: must be finite and >= 0, got {exponent!r}")
     n = float(exponent)
     npts = int(math.ceil((n + order) / 2.0)) + 2 if n == int(n) else 2048
-    return funk_hecke(lambda t: (n + 1.0) / (2.0 * math.pi) * t ** n, order,
-                      support=(0.0, 1.0), n_points=npts)
+    return funk_hecke(lambda t: (n + 1.0) / (2.0 * math.pi) * t**n, order, support=(0.0, 1.0), n_points=npts)
 
 
 def window(order: int, kind: str = "hanning", width: float | None = None) -> np.ndarray:
@@ -129,5 +128,13 @@ def factors_from_zonal(zonal) -> np.ndarray:
     return z * np.sqrt(4.0 * math.pi / (2 * l + 1))
 
 
-__all__ = ["clamped_cosine", "funk_hecke", "phong", "window", "convolve",
-           "zonal_from_factors", "factors_from_zonal", "MAX_ORDER"]
+__all__ = [
+    "clamped_cosine",
+    "funk_hecke",
+    "phong",
+    "window",
+    "convolve",
+    "zonal_from_factors",
+    "factors_from_zonal",
+    "MAX_ORDER",
+]

@@ -14,7 +14,6 @@ the coefficients are exact to rounding; it is cached.
 
 from __future__ import annotations
 
-
 from functools import lru_cache
 
 import numpy as np
@@ -33,7 +32,7 @@ def _gaunt(order_a: int, order_b: int, order_c: int) -> np.ndarray:
     q = gauss_legendre(deg // 2 + 1)
     n = max(order_a, order_b, order_c)
     y = eval_basis(q.dirs, n)
-    ya, yb, yc = y[:, :order_a ** 2], y[:, :order_b ** 2], y[:, :order_c ** 2]
+    ya, yb, yc = y[:, : order_a**2], y[:, : order_b**2], y[:, : order_c**2]
     g = np.einsum("q,qi,qj,qk->ijk", q.weights, ya, yb, yc, optimize=True)
     g[np.abs(g) < 1e-13] = 0.0
     g.setflags(write=False)
@@ -86,4 +85,3 @@ def product_matrix(a, order: int | None = None) -> np.ndarray:
 
 
 __all__ = ["gaunt_tensor", "product", "product_matrix", "MAX_PRODUCT_ORDER"]
-

@@ -91,7 +91,7 @@ def rotation_matrix(R, order: int) -> np.ndarray:
     out = np.zeros(r.shape[:-2] + (n, n))
     for l, blk in enumerate(_band_blocks(r, order)):
         s = l * l
-        out[..., s:s + 2 * l + 1, s:s + 2 * l + 1] = blk
+        out[..., s : s + 2 * l + 1, s : s + 2 * l + 1] = blk
     return out
 
 
@@ -104,7 +104,7 @@ def rotate(coeffs, R) -> np.ndarray:
     out = np.empty_like(c)
     for l, blk in enumerate(_band_blocks(r, order)):
         s = l * l
-        out[s:s + 2 * l + 1] = np.tensordot(blk, c[s:s + 2 * l + 1], axes=(1, 0))
+        out[s : s + 2 * l + 1] = np.tensordot(blk, c[s : s + 2 * l + 1], axes=(1, 0))
     return out
 
 
@@ -196,9 +196,9 @@ def rotate_euler_yxy(coeffs, alpha, beta, gamma) -> np.ndarray:
     flat = c.reshape(n, order * order, -1)
     q = _q_matrix(order)
     out = _rotate_y_batch(flat, gamma, order)
-    out = np.einsum("ji,njc->nic", q, out)     # Q^T
+    out = np.einsum("ji,njc->nic", q, out)  # Q^T
     out = _rotate_y_batch(out, beta, order)
-    out = np.einsum("ij,njc->nic", q, out)     # Q
+    out = np.einsum("ij,njc->nic", q, out)  # Q
     out = _rotate_y_batch(out, alpha, order)
     return out.reshape(c.shape)
 

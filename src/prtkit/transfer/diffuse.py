@@ -61,7 +61,7 @@ class BakeOptions:
     max_distance: float | None = None
     quiet: bool = True
 
-    def check(self) -> "BakeOptions":
+    def check(self) -> BakeOptions:
         if self.mode not in MODES:
             raise ValueError(f"mode: unknown mode {self.mode!r} (expected one of {', '.join(MODES)})")
         sh._checks.check_order(self.order, "order", MAX_BAKE_ORDER)
@@ -91,6 +91,7 @@ class BakeResult:
 
 # ---------------------------------------------------------------------------
 # sampling
+
 
 def _radical_inverse2(i: np.ndarray) -> np.ndarray:
     i = i.astype(np.uint64)
@@ -138,6 +139,7 @@ def vertex_frames(normals: np.ndarray, seed: int):
 # ---------------------------------------------------------------------------
 # the bake
 
+
 def unshadowed_transfer(normals: np.ndarray, order: int) -> np.ndarray:
     """(V, order**2): (1/pi) * integral max(n.w,0) Y_k(w) dw = A_l Y_k(n) / pi, in closed form."""
     zonal = sh.zonal_from_factors(sh.clamped_cosine(order))
@@ -148,8 +150,11 @@ def _albedo(mesh: Mesh, channels: int, override) -> np.ndarray:
     """Per-vertex albedo (V, channels)."""
     v = mesh.n_vertices
     if override is not None:
-        a = np.broadcast_to(np.asarray(override, dtype=float).reshape(-1), (3,)) if np.size(override) in (1, 3) \
+        a = (
+            np.broadcast_to(np.asarray(override, dtype=float).reshape(-1), (3,))
+            if np.size(override) in (1, 3)
             else None
+        )
         if a is None or np.any(a < 0) or not np.all(np.isfinite(a)):
             raise ValueError(f"albedo: expected 1 or 3 finite values >= 0, got {override!r}")
         a = np.tile(a, (v, 1))
@@ -238,7 +243,7 @@ def _bounce_passes(tracer, blocks, hit_cache, faces, direct, rho, bounces, threa
     for b in range(1, bounces + 1):
         flat_prev = prev.reshape(n_trace, C * n2)
 
-        def bounce_block(lo, hi):
+        def bounce_block(lo, hi, flat_prev=flat_prev):
             hits = hit_cache[block_index[lo]] if hit_cache is not None else None
             if hits is None:
                 hits = tracer.hits(lo, hi)[1]  # same rays again: deterministic
@@ -246,8 +251,11 @@ def _bounce_passes(tracer, blocks, hit_cache, faces, direct, rho, bounces, threa
             acc = np.zeros((hi - lo, C * n2))
             if len(owner):
                 f = faces[prim]
-                val = ((1 - u - v)[:, None] * flat_prev[f[:, 0]] + u[:, None] * flat_prev[f[:, 1]]
-                       + v[:, None] * flat_prev[f[:, 2]])
+                val = (
+                    (1 - u - v)[:, None] * flat_prev[f[:, 0]]
+                    + u[:, None] * flat_prev[f[:, 1]]
+                    + v[:, None] * flat_prev[f[:, 2]]
+                )
                 # Hits are grouped by owner vertex, so a segmented sum replaces a slow np.add.at.
                 starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
                 acc[owner[starts] - lo] = np.add.reduceat(val.astype(np.float64), starts, axis=0)
@@ -261,8 +269,18 @@ def _bounce_passes(tracer, blocks, hit_cache, faces, direct, rho, bounces, threa
     return total
 
 
-def interreflect(mesh: Mesh, direct, bounces: int, *, rays: int = 256, seed: int = 0, threads: int | None = None,
-                 albedo=None, max_distance: float | None = None, quiet: bool = True) -> np.ndarray:
+def interreflect(
+    mesh: Mesh,
+    direct,
+    bounces: int,
+    *,
+    rays: int = 256,
+    seed: int = 0,
+    threads: int | None = None,
+    albedo=None,
+    max_distance: float | None = None,
+    quiet: bool = True,
+) -> np.ndarray:
     """Add ``bounces`` diffuse interreflection bounces to a given direct transfer.
 
     direct : (V, C, n^2) transfer of ``mesh``'s vertices (any source: a shadowed
@@ -273,22 +291,38 @@ def interreflect(mesh: Mesh, direct, bounces: int, *, rays: int = 256, seed: int
     d = np.asarray(direct, dtype=np.float32)
     if d.ndim != 3 or d.shape[0] != mesh.n_vertices or d.shape[1] not in (1, 3):
         raise ValueError(f"direct: expected shape ({mesh.n_vertices}, 1|3, order**2), got {d.shape}")
-    opt = BakeOptions(mode="interreflected", order=max(1, int(round(d.shape[2] ** 0.5))), rays=rays,
-                      bounces=bounces, channels=d.shape[1], seed=seed, threads=threads,
-                      max_distance=max_distance).check()
+    opt = BakeOptions(
+        mode="interreflected",
+        order=max(1, int(round(d.shape[2] ** 0.5))),
+        rays=rays,
+        bounces=bounces,
+        channels=d.shape[1],
+        seed=seed,
+        threads=threads,
+        max_distance=max_distance,
+    ).check()
     rho = _albedo(mesh, d.shape[1], albedo)
     scene = RayScene(mesh.positions, mesh.faces)
     alpha, beta, gamma = vertex_frames(mesh.normals, seed)
-    tracer = _Tracer(scene, mesh.positions, mesh.normals, sh.euler_yxy_matrix(alpha, beta, gamma),
-                     hemisphere_pattern(rays, seed), ray_epsilon(mesh.bounds_diagonal()), max_distance)
+    tracer = _Tracer(
+        scene,
+        mesh.positions,
+        mesh.normals,
+        sh.euler_yxy_matrix(alpha, beta, gamma),
+        hemisphere_pattern(rays, seed),
+        ray_epsilon(mesh.bounds_diagonal()),
+        max_distance,
+    )
     blocks = _blocks(mesh.n_vertices, rays)
     with threadpool_limits(1, user_api="blas"):
-        return _bounce_passes(tracer, blocks, None, mesh.faces, d, rho, opt.bounces,
-                              threads or default_threads(), quiet)
+        return _bounce_passes(
+            tracer, blocks, None, mesh.faces, d, rho, opt.bounces, threads or default_threads(), quiet
+        )
 
 
-def bake_diffuse(mesh: Mesh, options: BakeOptions | None = None, *, blockers: list[Mesh] = (),
-                 albedo=None) -> BakeResult:
+def bake_diffuse(
+    mesh: Mesh, options: BakeOptions | None = None, *, blockers: list[Mesh] = (), albedo=None
+) -> BakeResult:
     """Bake diffuse transfer for every vertex of ``mesh``.
 
     blockers : meshes that cast shadows and reflect light (their own transfer
@@ -303,15 +337,20 @@ def bake_diffuse(mesh: Mesh, options: BakeOptions | None = None, *, blockers: li
         return _bake_diffuse(mesh, options, blockers=blockers, albedo=albedo)
 
 
-def _bake_diffuse(mesh: Mesh, options: BakeOptions | None = None, *, blockers: list[Mesh] = (),
-                  albedo=None) -> BakeResult:
+def _bake_diffuse(
+    mesh: Mesh, options: BakeOptions | None = None, *, blockers: list[Mesh] = (), albedo=None
+) -> BakeResult:
     opt = (options or BakeOptions()).check()
-    order, n2, C = opt.order, opt.order ** 2, opt.channels
+    order, C = opt.order, opt.channels
     threads = opt.threads or default_threads()
     rho = _albedo(mesh, C, albedo)
     sets: dict[str, np.ndarray] = {}
-    stats: dict = {"vertices": mesh.n_vertices, "faces": mesh.n_faces,
-                   "degenerate_faces": mesh.stats.get("degenerate_faces", 0), "threads": threads}
+    stats: dict = {
+        "vertices": mesh.n_vertices,
+        "faces": mesh.n_faces,
+        "degenerate_faces": mesh.stats.get("degenerate_faces", 0),
+        "threads": threads,
+    }
 
     t_un = unshadowed_transfer(mesh.normals, order)  # (V, n2)
     sets["unshadowed"] = (rho[:, :, None] * t_un[:, None, :]).astype(np.float32)

@@ -57,6 +57,7 @@ MAX_EXPONENT = 1e6
 
 # --------------------------------------------------------------------------- material
 
+
 def _colour(value, name: str) -> tuple:
     a = np.asarray(value, dtype=float).reshape(-1)
     if a.size == 1:
@@ -75,8 +76,9 @@ def parse_lobe(text: str) -> tuple[str, float]:
     except ValueError:
         e = float("nan")
     if kind not in LOBES or not (0.0 <= e <= MAX_EXPONENT):
-        raise ValueError(f"--lobe: expected phong:EXPONENT or blinn:EXPONENT with EXPONENT in 0..{MAX_EXPONENT:g}, "
-                         f"got {text!r}")
+        raise ValueError(
+            f"--lobe: expected phong:EXPONENT or blinn:EXPONENT with EXPONENT in 0..{MAX_EXPONENT:g}, got {text!r}"
+        )
     return kind, e
 
 
@@ -117,26 +119,34 @@ class GlossyMaterial:
             return sh.phong(order, e)
         # Sharp lobes: t^e is below 1e-17 for t < exp(-40/e), so integrate only there (sh.phong's exact rule
         # would need e/2 Gauss-Legendre nodes).
-        return sh.funk_hecke(lambda t: (e + 1.0) / (2.0 * math.pi) * t ** e, order,
-                             support=(math.exp(-40.0 / e), 1.0), n_points=256)
+        return sh.funk_hecke(
+            lambda t: (e + 1.0) / (2.0 * math.pi) * t**e, order, support=(math.exp(-40.0 / e), 1.0), n_points=256
+        )
 
     @staticmethod
     def diffuse_factors(order: int) -> np.ndarray:
         """A_l / pi (order,): the clamped cosine with the Lambertian 1/pi."""
         return sh.clamped_cosine(order) / math.pi
 
-    def grey(self) -> "GlossyMaterial":
+    def grey(self) -> GlossyMaterial:
         """Rec. 709 luminance of both colours (what a 1-channel bake's bounces use)."""
         w = np.array([0.2126, 0.7152, 0.0722])
-        return GlossyMaterial(self.lobe, self.exponent, (float(np.dot(w, self.diffuse)),) * 3,
-                              (float(np.dot(w, self.specular)),) * 3)
+        return GlossyMaterial(
+            self.lobe, self.exponent, (float(np.dot(w, self.diffuse)),) * 3, (float(np.dot(w, self.specular)),) * 3
+        )
 
     def to_meta(self) -> dict:
-        return {"type": "glossy", "lobe": self.lobe, "exponent": self.exponent, "diffuse": list(self.diffuse),
-                "specular": list(self.specular), "phong_exponent": self.phong_exponent}
+        return {
+            "type": "glossy",
+            "lobe": self.lobe,
+            "exponent": self.exponent,
+            "diffuse": list(self.diffuse),
+            "specular": list(self.specular),
+            "phong_exponent": self.phong_exponent,
+        }
 
     @classmethod
-    def from_meta(cls, meta) -> "GlossyMaterial":
+    def from_meta(cls, meta) -> GlossyMaterial:
         if not isinstance(meta, dict) or meta.get("type") != "glossy":
             raise ValueError(f"material: expected a glossy material block, got {meta!r}")
         try:
@@ -145,12 +155,13 @@ class GlossyMaterial:
             raise ValueError(f"material: incomplete glossy material ({exc})") from None
 
     @classmethod
-    def parse(cls, lobe: str = "phong:16", specular=0.5, diffuse=0.5) -> "GlossyMaterial":
+    def parse(cls, lobe: str = "phong:16", specular=0.5, diffuse=0.5) -> GlossyMaterial:
         kind, e = parse_lobe(lobe)
         return cls(kind, e, diffuse if diffuse is not None else 0.5, specular if specular is not None else 0.5)
 
 
 # --------------------------------------------------------------------------- sampling
+
 
 def uniform_hemisphere_pattern(n: int, seed: int = 0) -> np.ndarray:
     """``n`` uniformly distributed unit directions (n, 3) about +Y, stratified.
@@ -183,7 +194,6 @@ def _unpack_sym(packed: np.ndarray, iu, n2: int) -> np.ndarray:
 def hemisphere_matrix(normals, order: int) -> np.ndarray:
     """Closed-form-quality reference (N, n2, n2): integral over the hemisphere about n of y_i y_j
     (the shadowed matrix of a convex object), by Gauss-Legendre quadrature in the +Y frame rotated to n."""
-    n2 = order * order
     # Gauss-Legendre in cos(theta) on (0, 1) (exact for the polynomial integrand) x uniform azimuths.
     x, w = np.polynomial.legendre.leggauss(4 * order + 16)
     ct = 0.5 * (x + 1.0)
@@ -204,6 +214,7 @@ def hemisphere_matrix(normals, order: int) -> np.ndarray:
 
 # --------------------------------------------------------------------------- baking
 
+
 class _GlossyTracer(_Tracer):
     def front_hits(self, lo, hi):
         """Visibility (vb, R) and the front hits: (owner vertex, pattern index, prim, u, v, direction)."""
@@ -218,13 +229,15 @@ def _blocks(n_vertices: int, rays: int, block_rays: int):
 
 def check_glossy_order(order) -> int:
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order not in GLOSSY_ORDERS:
-        raise ValueError(f"order: a glossy bake needs an SH order in {GLOSSY_ORDERS[0]}..{GLOSSY_ORDERS[-1]}, "
-                         f"got {order!r}")
+        raise ValueError(
+            f"order: a glossy bake needs an SH order in {GLOSSY_ORDERS[0]}..{GLOSSY_ORDERS[-1]}, got {order!r}"
+        )
     return int(order)
 
 
-def bake_glossy(mesh: Mesh, material: GlossyMaterial, options: BakeOptions | None = None, *,
-                blockers: list[Mesh] = ()) -> BakeResult:
+def bake_glossy(
+    mesh: Mesh, material: GlossyMaterial, options: BakeOptions | None = None, *, blockers: list[Mesh] = ()
+) -> BakeResult:
     """Bake glossy transfer matrices for every vertex of ``mesh``.
 
     Returns a :class:`~prtkit.transfer.BakeResult` with transfer
@@ -245,7 +258,7 @@ def bake_glossy(mesh: Mesh, material: GlossyMaterial, options: BakeOptions | Non
 
 
 def _bake_glossy(mesh, material, opt, blockers) -> BakeResult:
-    order, n2, C = opt.order, opt.order ** 2, opt.channels
+    order, n2, C = opt.order, opt.order**2, opt.channels
     threads = opt.threads or default_threads()
     V = mesh.n_vertices
     stats = {"vertices": V, "faces": mesh.n_faces, "threads": threads}
@@ -303,6 +316,7 @@ def _bake_glossy(mesh, material, opt, blockers) -> BakeResult:
     prev = direct
     bblocks = _blocks(n_trace, opt.rays, BOUNCE_BLOCK_RAYS)
     for b in range(1, opt.bounces + 1):
+
         def bounce_block(lo, hi, prev=prev):
             _, (owner, _r, prim, u, v, d) = tracer.front_hits(lo, hi)
             acc = np.zeros((hi - lo, C, n2, n2), np.float32)
@@ -318,12 +332,11 @@ def _bake_glossy(mesh, material, opt, blockers) -> BakeResult:
             yn, yr = sh.eval_basis(nh, order), sh.eval_basis(refl, order)
             dh = np.einsum("hk,hkc->hc", w, dif[f])
             sph = np.einsum("hk,hkc->hc", w, spec[f])
-            row = (dh[:, :, None] * (fd * yn)[:, None, :] + sph[:, :, None] * (fs * yr)[:, None, :])  # (h, C, n2)
+            row = dh[:, :, None] * (fd * yn)[:, None, :] + sph[:, :, None] * (fs * yr)[:, None, :]  # (h, C, n2)
             row = row.astype(np.float32)
             out = np.zeros((len(owner), C, n2), np.float32)
             for k in range(3):
-                out += w[:, k, None, None].astype(np.float32) * np.matmul(row[:, :, None, :],
-                                                                          prev[f[:, k]])[:, :, 0, :]
+                out += w[:, k, None, None].astype(np.float32) * np.matmul(row[:, :, None, :], prev[f[:, k]])[:, :, 0, :]
             yd = sh.eval_basis(d, order).astype(np.float32)  # global y_i(w) of the gathering direction
             outer = yd[:, None, :, None] * out[:, :, None, :]  # (h, C, n2, n2)
             starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
@@ -338,5 +351,13 @@ def _bake_glossy(mesh, material, opt, blockers) -> BakeResult:
     return BakeResult(sets["interreflected"], sets, opt, stats)
 
 
-__all__ = ["GLOSSY_ORDERS", "LOBES", "GlossyMaterial", "bake_glossy", "check_glossy_order", "hemisphere_matrix",
-           "parse_lobe", "uniform_hemisphere_pattern"]
+__all__ = [
+    "GLOSSY_ORDERS",
+    "LOBES",
+    "GlossyMaterial",
+    "bake_glossy",
+    "check_glossy_order",
+    "hemisphere_matrix",
+    "parse_lobe",
+    "uniform_hemisphere_pattern",
+]

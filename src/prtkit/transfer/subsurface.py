@@ -74,7 +74,7 @@ class Dipole:
     eta: float = PRESET_ETA
 
     @staticmethod
-    def make(sigma_a, sigma_s_prime, eta: float = PRESET_ETA) -> "Dipole":
+    def make(sigma_a, sigma_s_prime, eta: float = PRESET_ETA) -> Dipole:
         sa = np.broadcast_to(np.asarray(sigma_a, dtype=float), (3,)).copy()
         ss = np.broadcast_to(np.asarray(sigma_s_prime, dtype=float), (3,)).copy()
         if not np.all(np.isfinite(sa)) or np.any(sa < 0):
@@ -82,12 +82,14 @@ class Dipole:
         if not np.all(np.isfinite(ss)) or np.any(ss <= 0):
             raise ValueError(f"sigma_s_prime: reduced scattering must be finite and > 0 (1/mm), got {sigma_s_prime!r}")
         if not np.isfinite(eta) or eta <= 1.0:
-            raise ValueError(f"eta: the relative index of refraction must be > 1 (the F_dr fit of Jensen 2001 "
-                             f"holds for eta > 1), got {eta!r}")
+            raise ValueError(
+                f"eta: the relative index of refraction must be > 1 (the F_dr fit of Jensen 2001 "
+                f"holds for eta > 1), got {eta!r}"
+            )
         return Dipole(sa, ss, float(eta))
 
     @staticmethod
-    def preset(name: str) -> "Dipole":
+    def preset(name: str) -> Dipole:
         key = name.lower()
         if key not in PRESETS:
             raise ValueError(f"material_preset: unknown {name!r} (known: {', '.join(PRESETS)})")
@@ -110,7 +112,7 @@ class Dipole:
     @property
     def fdr(self) -> float:
         e = self.eta
-        return -1.440 / e ** 2 + 0.710 / e + 0.668 + 0.0636 * e
+        return -1.440 / e**2 + 0.710 / e + 0.668 + 0.0636 * e
 
     @property
     def zr(self):
@@ -127,8 +129,11 @@ class Dipole:
         st, zr, zv = self.sigma_tr, self.zr, self.zv
         dr = np.sqrt(r2 + zr * zr)
         dv = np.sqrt(r2 + zv * zv)
-        return self.alpha_prime / (4 * math.pi) * (zr * (st * dr + 1) * np.exp(-st * dr) / dr ** 3
-                                                   + zv * (st * dv + 1) * np.exp(-st * dv) / dv ** 3)
+        return (
+            self.alpha_prime
+            / (4 * math.pi)
+            * (zr * (st * dr + 1) * np.exp(-st * dr) / dr**3 + zv * (st * dv + 1) * np.exp(-st * dv) / dv**3)
+        )
 
     def disk_integral(self, rho) -> np.ndarray:
         """F(rho) = integral_0^rho R_d(r) 2 pi r dr (..., 3), closed form (see the module docstring)."""
@@ -136,8 +141,11 @@ class Dipole:
         st, zr, zv = self.sigma_tr, self.zr, self.zv
         dr = np.sqrt(r2 + zr * zr)
         dv = np.sqrt(r2 + zv * zv)
-        return self.alpha_prime / 2 * (np.exp(-st * zr) - zr * np.exp(-st * dr) / dr
-                                       + np.exp(-st * zv) - zv * np.exp(-st * dv) / dv)
+        return (
+            self.alpha_prime
+            / 2
+            * (np.exp(-st * zr) - zr * np.exp(-st * dr) / dr + np.exp(-st * zv) - zv * np.exp(-st * dv) / dv)
+        )
 
     def total_reflectance(self) -> np.ndarray:
         """R_d integrated over the plane (3,): Jensen 2001 eq. 6, the diffuse albedo of a flat slab."""
@@ -201,9 +209,18 @@ def _expand(starts, order, parents):
     return owner, order[np.repeat(starts[parents], counts) + offs]
 
 
-def scatter_transfer(positions, faces, shadowed, dipole: Dipole, length_scale: float = 1.0, *,
-                     tolerance: float = 1e-3, opening: float = 3.0, leaf_vertices: float = 4.0,
-                     chunk: int = 1024) -> tuple[np.ndarray, dict]:
+def scatter_transfer(
+    positions,
+    faces,
+    shadowed,
+    dipole: Dipole,
+    length_scale: float = 1.0,
+    *,
+    tolerance: float = 1e-3,
+    opening: float = 3.0,
+    leaf_vertices: float = 4.0,
+    chunk: int = 1024,
+) -> tuple[np.ndarray, dict]:
     """Spread shadowed transfer through the surface with R_d: (V, 3, n^2) float64 and stats.
 
     positions (V, 3) in mesh units; ``length_scale`` = millimetres per mesh
@@ -237,7 +254,7 @@ def scatter_transfer(positions, faces, shadowed, dipole: Dipole, length_scale: f
     flat_t = t.reshape(v, c_in * n2)
     levels = []
     for L in range(n_levels):  # L = 0 finest
-        h = h0 * 2 ** L
+        h = h0 * 2**L
         levels.append(_Level(np.floor((x - lo) / h).astype(np.int64), area, x, flat_t, h))
     # Parent links: the cell at level L+1 containing each cell of level L.
     child_start, child_order = [], []
@@ -269,8 +286,9 @@ def scatter_transfer(positions, faces, shadowed, dipole: Dipole, length_scale: f
             if np.any(accept):
                 w = dipole.rd(d[accept])
                 for ch in range(3):
-                    acc[:, ch] += sparse.csr_matrix((w[:, ch], (rec[accept], cel[accept])),
-                                                    shape=(nb, len(lev.keys))) @ lev.t
+                    acc[:, ch] += (
+                        sparse.csr_matrix((w[:, ch], (rec[accept], cel[accept])), shape=(nb, len(lev.keys))) @ lev.t
+                    )
                 counts["aggregate_pairs"] += int(accept.sum())
             rec, cel = rec[~accept], cel[~accept]
             if L > 0:
@@ -300,14 +318,20 @@ def scatter_transfer(positions, faces, shadowed, dipole: Dipole, length_scale: f
         if c_in == 1:
             out[idx] = acc[:, :, :n2]
         else:
-            out[idx] = np.stack([acc[:, ch, ch * n2:(ch + 1) * n2] for ch in range(3)], 1)
-    stats = {"cutoff_mm": r_cut, "tolerance": tolerance, "finest_cell_mm": h0, "levels": n_levels,
-             "opening": opening, **counts, "total_reflectance": [float(a) for a in dipole.total_reflectance()]}
+            out[idx] = np.stack([acc[:, ch, ch * n2 : (ch + 1) * n2] for ch in range(3)], 1)
+    stats = {
+        "cutoff_mm": r_cut,
+        "tolerance": tolerance,
+        "finest_cell_mm": h0,
+        "levels": n_levels,
+        "opening": opening,
+        **counts,
+        "total_reflectance": [float(a) for a in dipole.total_reflectance()],
+    }
     return out, stats
 
 
-def bake_subsurface(mesh, dipole: Dipole, length_scale: float, options=None, *, blockers=(),
-                    tolerance: float = 1e-3):
+def bake_subsurface(mesh, dipole: Dipole, length_scale: float, options=None, *, blockers=(), tolerance: float = 1e-3):
     """Subsurface transfer (V, 3, n^2) float32 for ``mesh`` made of ``dipole``'s material.
 
     1. shadowed incident transfer with albedo 1, one channel (rays per ``options``);
@@ -322,11 +346,18 @@ def bake_subsurface(mesh, dipole: Dipole, length_scale: float, options=None, *, 
     opt = options or BakeOptions()
     base = BakeOptions(**{**opt.__dict__, "mode": "shadowed", "channels": 1})
     shadow = bake_diffuse(mesh, base, blockers=blockers, albedo=[1.0, 1.0, 1.0])
-    t, stats = scatter_transfer(mesh.positions, mesh.faces, shadow.transfer, dipole, length_scale,
-                                tolerance=tolerance)
+    t, stats = scatter_transfer(mesh.positions, mesh.faces, shadow.transfer, dipole, length_scale, tolerance=tolerance)
     if opt.bounces and opt.mode == "subsurface":
-        t = interreflect(mesh, t.astype(np.float32), opt.bounces, rays=opt.rays, seed=opt.seed, threads=opt.threads,
-                         albedo=np.clip(dipole.total_reflectance(), 0, 1), max_distance=opt.max_distance,
-                         quiet=opt.quiet)
+        t = interreflect(
+            mesh,
+            t.astype(np.float32),
+            opt.bounces,
+            rays=opt.rays,
+            seed=opt.seed,
+            threads=opt.threads,
+            albedo=np.clip(dipole.total_reflectance(), 0, 1),
+            max_distance=opt.max_distance,
+            quiet=opt.quiet,
+        )
     t = t.astype(np.float32)
     return BakeResult(t, {"shadowed": shadow.transfer, "subsurface": t}, opt, {**shadow.stats, **stats})
