@@ -6,10 +6,16 @@ name (``"g: contains NaN or Inf"``), the same style as :mod:`prtkit.sh`.
 
 from __future__ import annotations
 
+from typing import TypeAlias
+
 import numpy as np
+import numpy.typing as npt
+
+#: The array type the fitting routines compute in and return.
+FloatArray: TypeAlias = npt.NDArray[np.float64]
 
 
-def check_int(value, name: str, lo: int = 1, hi: int | None = None) -> int:
+def check_int(value: object, name: str, lo: int = 1, hi: int | None = None) -> int:
     """Return ``value`` as int, requiring lo <= value (<= hi)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise ValueError(f"{name}: expected an integer, got {value!r}")
@@ -20,10 +26,10 @@ def check_int(value, name: str, lo: int = 1, hi: int | None = None) -> int:
     return v
 
 
-def check_finite(arr, name: str, ndims: tuple[int, ...]) -> np.ndarray:
+def check_finite(arr: npt.ArrayLike, name: str, ndims: tuple[int, ...]) -> FloatArray:
     """Return ``arr`` as a float64 array whose ndim is one of ``ndims``, all finite, non-empty."""
     try:
-        a = np.asarray(arr, dtype=float)
+        a = np.asarray(arr, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name}: cannot be read as a float array ({exc})") from None
     if a.ndim not in ndims:
@@ -36,12 +42,12 @@ def check_finite(arr, name: str, ndims: tuple[int, ...]) -> np.ndarray:
     return a
 
 
-def check_samples(x, name: str = "x") -> np.ndarray:
+def check_samples(x: npt.ArrayLike, name: str = "x") -> FloatArray:
     """Sample positions: shape (N,) or (N, d)."""
     return check_finite(x, name, (1, 2))
 
 
-def check_values(g, n_samples: int, name: str = "g") -> np.ndarray:
+def check_values(g: npt.ArrayLike, n_samples: int, name: str = "g") -> FloatArray:
     """Sampled data: shape (N,) or (N, C) with N == ``n_samples``."""
     a = check_finite(g, name, (1, 2))
     if a.shape[0] != n_samples:
@@ -49,7 +55,7 @@ def check_values(g, n_samples: int, name: str = "g") -> np.ndarray:
     return a
 
 
-def check_weights(weights, n_samples: int, name: str = "weights") -> np.ndarray | None:
+def check_weights(weights: npt.ArrayLike | None, n_samples: int, name: str = "weights") -> FloatArray | None:
     """Per-sample weights: None or shape (N,), finite, >= 0, not all zero."""
     if weights is None:
         return None
@@ -63,7 +69,7 @@ def check_weights(weights, n_samples: int, name: str = "weights") -> np.ndarray 
     return w
 
 
-def check_coeffs(coeffs, name: str = "coeffs", n: int | None = None) -> np.ndarray:
+def check_coeffs(coeffs: npt.ArrayLike, name: str = "coeffs", n: int | None = None) -> FloatArray:
     """Coefficients: shape (n,) or (n, C); if ``n`` is given the leading length must match."""
     c = check_finite(coeffs, name, (1, 2))
     if n is not None and c.shape[0] != n:
@@ -71,6 +77,6 @@ def check_coeffs(coeffs, name: str = "coeffs", n: int | None = None) -> np.ndarr
     return c
 
 
-def check_design(design, name: str = "design") -> np.ndarray:
+def check_design(design: npt.ArrayLike, name: str = "design") -> FloatArray:
     """A ready design matrix F[k, t] = f_t(x_k): shape (N, n)."""
     return check_finite(design, name, (2,))

@@ -18,12 +18,16 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import numpy as np
+import numpy.typing as npt
 
-from ._checks import check_coeffs, check_int, check_samples
+from ._checks import FloatArray, check_coeffs, check_int, check_samples
 
-Basis = Sequence[Callable[[np.ndarray], np.ndarray]]
+#: A basis: callables f_t taking the samples x ((N,) or (N, d) float64) and
+#: returning N values (or a scalar, broadcast to N).
+Basis: TypeAlias = Sequence[Callable[[FloatArray], npt.ArrayLike]]
 
 #: Highest polynomial degree / cos power the helpers build.  Beyond this the
 #: monomials are numerically useless in float64 anyway (see IllConditionedWarning).
@@ -36,12 +40,12 @@ class Monomial:
 
     power: int
 
-    def __call__(self, x):
-        x = np.asarray(x, dtype=float)
+    def __call__(self, x: npt.ArrayLike) -> FloatArray:
+        x = np.asarray(x, dtype=np.float64)
         # x**0 is 1 everywhere, including 0**0, which is what the constant term needs.
         return np.ones_like(x) if self.power == 0 else x**self.power
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return f"x^{self.power}"
 
 
@@ -51,10 +55,10 @@ class CosPower:
 
     power: int
 
-    def __call__(self, x):
-        return np.cos(np.asarray(x, dtype=float)) ** self.power
+    def __call__(self, x: npt.ArrayLike) -> FloatArray:
+        return np.cos(np.asarray(x, dtype=np.float64)) ** self.power
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return f"cos^{self.power}(x)"
 
 
@@ -77,7 +81,7 @@ def cos_power_basis(n: int) -> list[CosPower]:
     return [CosPower(t) for t in range(1, n + 1)]
 
 
-def design_matrix(basis: Basis, x) -> np.ndarray:
+def design_matrix(basis: Basis, x: npt.ArrayLike) -> FloatArray:
     """F[k, t] = basis[t](x[k]), shape (N, n).
 
     ``x`` has shape (N,) or (N, d); each callable receives the whole array and
@@ -92,7 +96,7 @@ def design_matrix(basis: Basis, x) -> np.ndarray:
     for t, f in enumerate(basis):
         if not callable(f):
             raise ValueError(f"basis[{t}]: is not callable ({f!r})")
-        v = np.asarray(f(x), dtype=float)
+        v = np.asarray(f(x), dtype=np.float64)
         if v.ndim == 0:
             v = np.full(n_samples, float(v))
         if v.shape != (n_samples,):
@@ -103,7 +107,7 @@ def design_matrix(basis: Basis, x) -> np.ndarray:
     return np.stack(cols, axis=1)
 
 
-def evaluate(basis: Basis, coeffs, x) -> np.ndarray:
+def evaluate(basis: Basis, coeffs: npt.ArrayLike, x: npt.ArrayLike) -> FloatArray:
     """The fitted combination Σ_t coeffs[t] basis[t](x).
 
     ``coeffs`` has shape (n,) or (n, C) with n == len(basis); the result has

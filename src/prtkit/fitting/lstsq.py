@@ -29,9 +29,10 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 import scipy.linalg
 
-from ._checks import check_design, check_finite, check_int, check_samples, check_values, check_weights
+from ._checks import FloatArray, check_design, check_finite, check_int, check_samples, check_values, check_weights
 from .bases import Basis, design_matrix
 
 #: ``fit`` warns when the condition number of the matrix its method actually
@@ -71,14 +72,16 @@ class FitResult:
         √W F otherwise); n unless the basis is (nearly) degenerate on the samples.
     """
 
-    coeffs: np.ndarray
-    residual_rms: float | np.ndarray
+    coeffs: FloatArray
+    residual_rms: float | FloatArray
     cond: float
     method: str
     rank: int
 
 
-def normal_equations(design, g, weights=None) -> tuple[np.ndarray, np.ndarray]:
+def normal_equations(
+    design: npt.ArrayLike, g: npt.ArrayLike, weights: npt.ArrayLike | None = None
+) -> tuple[FloatArray, FloatArray]:
     """Return the seed's normal matrix A = Fᵀ W F (n, n) and right-hand side b = Fᵀ W g.
 
     ``design`` is F of shape (N, n); ``g`` is (N,) or (N, C), so b is (n,) or
@@ -92,7 +95,7 @@ def normal_equations(design, g, weights=None) -> tuple[np.ndarray, np.ndarray]:
     return Fw.T @ F, Fw.T @ g
 
 
-def _cond_from_singular(s: np.ndarray) -> float:
+def _cond_from_singular(s: FloatArray) -> float:
     """cond(A) for A = Fᵀ F from the singular values of F (exact, no squaring error)."""
     if s.size == 0 or s[-1] <= 0:
         return float("inf")
@@ -114,13 +117,15 @@ def _warn_if_ill(cond_solved: float, cond_normal: float, method: str) -> None:
         )
 
 
-def _design(x, basis) -> np.ndarray:
+def _design(x: npt.ArrayLike | None, basis: Basis | npt.ArrayLike) -> FloatArray:
     """F from either a sequence of callables (evaluated at x) or a ready (N, n) matrix."""
     if isinstance(basis, (list, tuple)) and any(callable(f) for f in basis):
         if x is None:
             raise ValueError("x: required when basis is a sequence of callables")
         return design_matrix(basis, x)
-    F = check_design(basis, "basis")
+    # Anything else must be a ready matrix.  Statically basis may still be a Basis (a
+    # non-list/tuple sequence of callables); check_design rejects that with a ValueError.
+    F = check_design(basis, "basis")  # type: ignore[arg-type]
     if x is not None:
         xs = check_samples(x, "x")
         if xs.shape[0] != F.shape[0]:
@@ -128,7 +133,14 @@ def _design(x, basis) -> np.ndarray:
     return F
 
 
-def fit(x, g, basis: Basis | np.ndarray, *, method: str = "normal", weights=None) -> FitResult:
+def fit(
+    x: npt.ArrayLike | None,
+    g: npt.ArrayLike,
+    basis: Basis | npt.ArrayLike,
+    *,
+    method: str = "normal",
+    weights: npt.ArrayLike | None = None,
+) -> FitResult:
     """Least-squares coefficients c minimising Σ_k w_k (g_k − Σ_t c_t f_t(x_k))².
 
     Parameters
@@ -223,7 +235,7 @@ def fit(x, g, basis: Basis | np.ndarray, *, method: str = "normal", weights=None
     return FitResult(coeffs=c, residual_rms=rms, cond=cond, method=method, rank=rank)
 
 
-def line_normal_matrix(n_samples: int) -> np.ndarray:
+def line_normal_matrix(n_samples: int) -> FloatArray:
     """The seed's closed-form normal matrix for f(x) = a x + b at x = 1..N.
 
     [[Σx², Σx], [Σx, Σ1]] = [[N(1+N)(1+2N)/6, N(1+N)/2], [N(1+N)/2, N]]
@@ -233,7 +245,7 @@ def line_normal_matrix(n_samples: int) -> np.ndarray:
     return np.array([[N * (1 + N) * (1 + 2 * N) / 6, 0.5 * N * (1 + N)], [0.5 * N * (1 + N), N]])
 
 
-def fit_line_seed(g) -> tuple[float | np.ndarray, float | np.ndarray]:
+def fit_line_seed(g: npt.ArrayLike) -> tuple[float | FloatArray, float | FloatArray]:
     """The seed's straight-line fit g_k ≈ a k + b for k = 1..N, returning (a, b).
 
     A transcription of the slide's C program: the sums Σx² and Σx come from

@@ -46,12 +46,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from numpy.polynomial import chebyshev as _cheb
 from numpy.polynomial import hermite as _herm
 from numpy.polynomial import laguerre as _lag
 from numpy.polynomial import legendre as _leg
 
-from ._checks import check_coeffs, check_finite, check_int, check_values, check_weights
+from ._checks import FloatArray, check_coeffs, check_finite, check_int, check_values, check_weights
 
 #: Most functions per family (keeps Hermite/Laguerre values inside float64 range).
 MAX_FUNCTIONS = 100
@@ -68,7 +69,7 @@ class NotOrthogonalWarning(UserWarning):
     :func:`prtkit.fitting.fit` with the family's design matrix."""
 
 
-def _fourier_vander(x: np.ndarray, n: int) -> np.ndarray:
+def _fourier_vander(x: FloatArray, n: int) -> FloatArray:
     out = np.empty(x.shape + (n,))
     out[:, 0] = 1.0
     for i in range(1, n):
@@ -77,26 +78,27 @@ def _fourier_vander(x: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
-def _fourier_norms(n: int) -> np.ndarray:
+def _fourier_norms(n: int) -> FloatArray:
     h = np.full(n, np.pi)
     h[0] = 2 * np.pi
     return h
 
 
-def _fourier_nodes(m: int):
+def _fourier_nodes(m: int) -> tuple[FloatArray, FloatArray]:
     return 2 * np.pi * np.arange(m) / m, np.full(m, 2 * np.pi / m)
 
 
-def _chebyshev_norms(n: int) -> np.ndarray:
+def _chebyshev_norms(n: int) -> FloatArray:
     h = np.full(n, np.pi / 2)
     h[0] = np.pi
     return h
 
 
-def _hermite_norms(n: int) -> np.ndarray:
+def _hermite_norms(n: int) -> FloatArray:
     i = np.arange(n)
     # sqrt(pi) 2^i i! through lgamma so large i does not overflow an int factorial.
-    return np.exp(0.5 * np.log(np.pi) + i * np.log(2.0) + np.array([math.lgamma(k + 1) for k in i]))
+    h: FloatArray = np.exp(0.5 * np.log(np.pi) + i * np.log(2.0) + np.array([math.lgamma(k + 1) for k in i]))
+    return h
 
 
 @dataclass(frozen=True)
@@ -109,15 +111,15 @@ class OrthogonalFamily:
     name: str
     interval: tuple[float, float]
     weight_text: str
-    _vander: Callable[[np.ndarray, int], np.ndarray]
-    _weight: Callable[[np.ndarray], np.ndarray]
-    _norms: Callable[[int], np.ndarray]
-    _nodes: Callable[[int], tuple[np.ndarray, np.ndarray]]
+    _vander: Callable[[FloatArray, int], FloatArray]
+    _weight: Callable[[FloatArray], FloatArray]
+    _norms: Callable[[int], FloatArray]
+    _nodes: Callable[[int], tuple[FloatArray, FloatArray]]
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return f"OrthogonalFamily({self.name!r}, interval={self.interval}, w(x)={self.weight_text})"
 
-    def eval(self, n: int, x, orthonormal: bool = False) -> np.ndarray:
+    def eval(self, n: int, x: npt.ArrayLike, orthonormal: bool = False) -> FloatArray:
         """The first ``n`` functions at ``x`` (shape (N,)): matrix of shape (N, n), F[k, i] = f_i(x_k).
 
         ``orthonormal=True`` divides f_i by sqrt(h_i), so ⟨f_i, f_j⟩ = δ_ij.
@@ -129,16 +131,16 @@ class OrthogonalFamily:
             raise ValueError(f"x: {self.name} functions up to index {n - 1} overflow at |x| = {np.abs(x).max():.4g}")
         return F / np.sqrt(self._norms(n)) if orthonormal else F
 
-    def basis(self, n: int, orthonormal: bool = False) -> list[Callable[[np.ndarray], np.ndarray]]:
+    def basis(self, n: int, orthonormal: bool = False) -> list[Callable[[FloatArray], FloatArray]]:
         """The first ``n`` functions as callables, for :func:`prtkit.fitting.fit`."""
         n = check_int(n, "n", 1, MAX_FUNCTIONS)
         return [_FamilyFunction(self, i, n, orthonormal) for i in range(n)]
 
-    def weight(self, x) -> np.ndarray:
+    def weight(self, x: npt.ArrayLike) -> FloatArray:
         """The continuous weight function w(x)."""
         return self._weight(check_finite(x, "x", (1,)))
 
-    def norms(self, n: int) -> np.ndarray:
+    def norms(self, n: int) -> FloatArray:
         """h_i = ∫ w f_i² dx for i = 0..n-1 (shape (n,))."""
         return self._norms(check_int(n, "n", 1, MAX_FUNCTIONS))
 
@@ -148,11 +150,11 @@ class OrthogonalFamily:
         # Fourier: the highest frequency K = n // 2 needs m > 2K (cos²(Kx) must not alias to 1).
         return 2 * (n // 2) + 1 if self.name == "fourier" else n
 
-    def nodes(self, m: int) -> tuple[np.ndarray, np.ndarray]:
+    def nodes(self, m: int) -> tuple[FloatArray, FloatArray]:
         """``m`` sample nodes and weights (each shape (m,)) of the family's quadrature rule."""
         m = check_int(m, "m", 1, MAX_NODES)
         x, w = self._nodes(m)
-        return np.asarray(x, dtype=float), np.asarray(w, dtype=float)
+        return np.asarray(x, dtype=np.float64), np.asarray(w, dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -162,26 +164,30 @@ class _FamilyFunction:
     n: int
     orthonormal: bool
 
-    def __call__(self, x):
-        return self.family.eval(self.index + 1, np.asarray(x, dtype=float).ravel(), self.orthonormal)[:, self.index]
+    def __call__(self, x: npt.ArrayLike) -> FloatArray:
+        return self.family.eval(self.index + 1, np.asarray(x, dtype=np.float64).ravel(), self.orthonormal)[
+            :, self.index
+        ]
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return f"{self.family.name}[{self.index}]"
 
 
-def _chebyshev_weight(x):
+def _chebyshev_weight(x: FloatArray) -> FloatArray:
     with np.errstate(divide="ignore", invalid="ignore"):
         # Infinite (integrable) at the endpoints; zero outside the interval.
         ax = np.abs(x)
         return np.where(ax < 1, 1.0 / np.sqrt(1.0 - np.minimum(x * x, 1.0)), np.where(ax == 1, np.inf, 0.0))
 
 
+# numpy's stubs type the *vander functions as returning floating[Any]; on float64 x they return
+# float64, so astype(..., copy=False) only states that (it returns the same array, no copy).
 FAMILIES: dict[str, OrthogonalFamily] = {
     "legendre": OrthogonalFamily(
         "legendre",
         (-1.0, 1.0),
         "1",
-        lambda x, n: _leg.legvander(x, n - 1),
+        lambda x, n: _leg.legvander(x, n - 1).astype(np.float64, copy=False),
         np.ones_like,
         lambda n: 2.0 / (2 * np.arange(n) + 1),
         _leg.leggauss,
@@ -190,7 +196,7 @@ FAMILIES: dict[str, OrthogonalFamily] = {
         "chebyshev",
         (-1.0, 1.0),
         "1/sqrt(1-x^2)",
-        lambda x, n: _cheb.chebvander(x, n - 1),
+        lambda x, n: _cheb.chebvander(x, n - 1).astype(np.float64, copy=False),
         _chebyshev_weight,
         _chebyshev_norms,
         _cheb.chebgauss,
@@ -202,7 +208,7 @@ FAMILIES: dict[str, OrthogonalFamily] = {
         "hermite",
         (-np.inf, np.inf),
         "exp(-x^2)",
-        lambda x, n: _herm.hermvander(x, n - 1),
+        lambda x, n: _herm.hermvander(x, n - 1).astype(np.float64, copy=False),
         lambda x: np.exp(-x * x),
         _hermite_norms,
         _herm.hermgauss,
@@ -211,7 +217,7 @@ FAMILIES: dict[str, OrthogonalFamily] = {
         "laguerre",
         (0.0, np.inf),
         "exp(-x)",
-        lambda x, n: _lag.lagvander(x, n - 1),
+        lambda x, n: _lag.lagvander(x, n - 1).astype(np.float64, copy=False),
         lambda x: np.where(x >= 0, np.exp(-x), 0.0),
         lambda n: np.ones(n),
         _lag.laggauss,
@@ -228,7 +234,13 @@ def get_family(family: str | OrthogonalFamily) -> OrthogonalFamily:
     return FAMILIES[family.lower()]
 
 
-def gram(family, x, n: int, weights=None, orthonormal: bool = False) -> np.ndarray:
+def gram(
+    family: str | OrthogonalFamily,
+    x: npt.ArrayLike,
+    n: int,
+    weights: npt.ArrayLike | None = None,
+    orthonormal: bool = False,
+) -> FloatArray:
     """G_ij = Σ_k w_k f_i(x_k) f_j(x_k), shape (n, n): the normal matrix (diagonal if orthogonal)."""
     fam = get_family(family)
     F = fam.eval(n, x, orthonormal)
@@ -237,7 +249,16 @@ def gram(family, x, n: int, weights=None, orthonormal: bool = False) -> np.ndarr
     return Fs.T @ Fs
 
 
-def project(family, x, g, n: int, weights=None, *, orthonormal: bool = False, check: bool = True) -> np.ndarray:
+def project(
+    family: str | OrthogonalFamily,
+    x: npt.ArrayLike,
+    g: npt.ArrayLike,
+    n: int,
+    weights: npt.ArrayLike | None = None,
+    *,
+    orthonormal: bool = False,
+    check: bool = True,
+) -> FloatArray:
     """Orthogonal projection c_i = Σ_k w_k f_i(x_k) g_k / Σ_k w_k f_i(x_k)², i = 0..n-1.
 
     Parameters
@@ -262,7 +283,7 @@ def project(family, x, g, n: int, weights=None, *, orthonormal: bool = False, ch
     # Scaling by √w before squaring keeps tiny Gauss–Hermite weights from underflowing w f².
     Fs = F if w is None else F * np.sqrt(w)[:, None]
     gs = g if w is None else (g * np.sqrt(w)[:, None] if g.ndim == 2 else g * np.sqrt(w))
-    den = np.einsum("ki,ki->i", Fs, Fs)
+    den: FloatArray = np.einsum("ki,ki->i", Fs, Fs)
     if np.any(den <= 0):
         i = int(np.argmin(den))
         raise ValueError(f"x: {fam.name} function {i} is zero at every (weighted) sample; cannot project onto it")
@@ -284,8 +305,13 @@ def project(family, x, g, n: int, weights=None, *, orthonormal: bool = False, ch
 
 
 def project_function(
-    family, func: Callable[[np.ndarray], np.ndarray], n: int, m: int | None = None, *, orthonormal: bool = False
-) -> np.ndarray:
+    family: str | OrthogonalFamily,
+    func: Callable[[FloatArray], npt.ArrayLike],
+    n: int,
+    m: int | None = None,
+    *,
+    orthonormal: bool = False,
+) -> FloatArray:
     """Project a function onto the first ``n`` functions using the family's ``m`` nodes.
 
     ``func(x)`` takes the (m,) nodes and returns (m,) or (m, C) values.  ``m``
@@ -302,13 +328,15 @@ def project_function(
     if not callable(func):
         raise ValueError(f"func: expected a callable, got {func!r}")
     x, w = fam.nodes(m)
-    g = np.asarray(func(x), dtype=float)
+    g = np.asarray(func(x), dtype=np.float64)
     if g.ndim == 0:
         g = np.full(m, float(g))
     return project(fam, x, g, n, w, orthonormal=orthonormal, check=False)
 
 
-def reconstruct(family, coeffs, x, *, orthonormal: bool = False) -> np.ndarray:
+def reconstruct(
+    family: str | OrthogonalFamily, coeffs: npt.ArrayLike, x: npt.ArrayLike, *, orthonormal: bool = False
+) -> FloatArray:
     """Σ_i coeffs[i] f_i(x): shape (N,) or (N, C) for coeffs (n,) or (n, C)."""
     fam = get_family(family)
     c = check_coeffs(coeffs, "coeffs")

@@ -16,11 +16,14 @@ truncation error is the energy of the dropped coefficients.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import numpy as np
+import numpy.typing as npt
 
-from ._checks import check_coeffs, check_design, check_finite, check_int, check_weights
+from ._checks import FloatArray, check_coeffs, check_design, check_finite, check_int, check_weights
 
 #: Most bits per coefficient :func:`quantize` accepts (codes fit a uint32).
 MAX_BITS = 32
@@ -60,20 +63,22 @@ class CompressionResult:
         Quantisation range half-width s_i (codes cover [−s_i, s_i]).
     """
 
-    coeffs: np.ndarray
+    coeffs: FloatArray
     coeff_rms_error: float
     coeff_max_error: float
     recon_rms_error: float | None
     recon_sse: float | None
     stored_bits: int
-    kept: np.ndarray | None = None
-    codes: np.ndarray | None = None
-    bits: np.ndarray | None = None
-    step: np.ndarray | None = None
-    scale: np.ndarray | None = None
+    kept: npt.NDArray[np.bool_] | None = None
+    codes: npt.NDArray[np.int64] | None = None
+    bits: npt.NDArray[np.int64] | None = None
+    step: FloatArray | None = None
+    scale: FloatArray | None = None
 
 
-def _check_design_for(design, weights, n: int):
+def _check_design_for(
+    design: npt.ArrayLike | None, weights: npt.ArrayLike | None, n: int
+) -> tuple[FloatArray, FloatArray | None] | tuple[None, None]:
     if design is None:
         if weights is not None:
             raise ValueError("weights: only meaningful together with design")
@@ -84,7 +89,10 @@ def _check_design_for(design, weights, n: int):
     return F, check_weights(weights, F.shape[0], "weights")
 
 
-def _errors(c, c2, F, w):
+def _errors(
+    c: FloatArray, c2: FloatArray, F: FloatArray | None, w: FloatArray | None
+) -> tuple[float, float, float | None, float | None]:
+    """(coeff RMS, coeff max, recon RMS, recon SSE); the last two are None without a design."""
     d = c - c2
     coeff_rms = float(np.sqrt(np.mean(d * d)))
     coeff_max = float(np.abs(d).max())
@@ -98,14 +106,18 @@ def _errors(c, c2, F, w):
     return coeff_rms, coeff_max, float(np.sqrt(sse / (channels * wsum))), sse
 
 
-def _truncated(c, keep, F, w, extra_bits):
+def _truncated(
+    c: FloatArray, keep: npt.NDArray[np.bool_], F: FloatArray | None, w: FloatArray | None, extra_bits: int
+) -> CompressionResult:
     c2 = np.where(keep[:, None], c, 0.0) if c.ndim == 2 else np.where(keep, c, 0.0)
     channels = 1 if c.ndim == 1 else c.shape[1]
     errs = _errors(c, c2, F, w)
     return CompressionResult(c2, *errs, stored_bits=int(keep.sum()) * channels * FLOAT_BITS + extra_bits, kept=keep)
 
 
-def truncate_first(coeffs, k: int, *, design=None, weights=None) -> CompressionResult:
+def truncate_first(
+    coeffs: npt.ArrayLike, k: int, *, design: npt.ArrayLike | None = None, weights: npt.ArrayLike | None = None
+) -> CompressionResult:
     """Keep the first ``k`` coefficients (the low orders), zero the rest.
 
     The "fix the number of coefficients in advance" compression the seed
@@ -121,7 +133,14 @@ def truncate_first(coeffs, k: int, *, design=None, weights=None) -> CompressionR
     return _truncated(c, keep, F, w, 0)
 
 
-def truncate_largest(coeffs, k: int, *, design=None, weights=None, norms=None) -> CompressionResult:
+def truncate_largest(
+    coeffs: npt.ArrayLike,
+    k: int,
+    *,
+    design: npt.ArrayLike | None = None,
+    weights: npt.ArrayLike | None = None,
+    norms: npt.ArrayLike | None = None,
+) -> CompressionResult:
     """Keep the ``k`` coefficients of largest magnitude, zero the rest (non-linear approximation).
 
     For (n, C) coefficients a row is kept or dropped as a whole, ranked by its
@@ -147,7 +166,7 @@ def truncate_largest(coeffs, k: int, *, design=None, weights=None, norms=None) -
     return _truncated(c, keep, F, w, n)
 
 
-def _check_bits(bits, n: int) -> np.ndarray:
+def _check_bits(bits: npt.ArrayLike, n: int) -> npt.NDArray[np.int64]:
     try:
         b = np.asarray(bits)
     except (TypeError, ValueError):
@@ -170,12 +189,12 @@ def _check_bits(bits, n: int) -> np.ndarray:
     return b.astype(np.int64)
 
 
-def _check_scale(scale, c: np.ndarray) -> np.ndarray:
+def _check_scale(scale: npt.ArrayLike | None, c: FloatArray) -> FloatArray:
     n = c.shape[0]
     if scale is None:
-        s = float(np.abs(c).max())
+        top = float(np.abs(c).max())
         # An all-zero vector quantises to ±Δ/2 under any range; pick 1 so the step is defined.
-        return np.full(n, s if s > 0 else 1.0)
+        return np.full(n, top if top > 0 else 1.0)
     s = check_finite(scale, "scale", (0, 1))
     if s.ndim == 0:
         s = np.full(n, float(s))
@@ -192,23 +211,28 @@ def _check_mode(mode: str) -> str:
     return mode
 
 
-def _steps(bits: np.ndarray, s: np.ndarray, mode: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _steps(bits: npt.NDArray[np.int64], s: FloatArray, mode: str) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(step Δ_i, lowest code, highest code) per coefficient for range [−s_i, s_i]."""
-    levels = 2.0**bits
+    fb = bits.astype(np.float64)  # what 2.0**bits computes in anyway; exact for bits <= MAX_BITS
+    levels = 2.0**fb
     if mode == "midrise":
         return 2 * s / levels, np.zeros_like(levels), levels - 1
     # midtread: 2^b − 1 levels q Δ, |q| <= 2^(b−1) − 1, whose cells exactly tile [−s, s].
-    top = 2.0 ** (bits - 1) - 1
+    top = 2.0 ** (fb - 1) - 1
     return 2 * s / (levels - 1), -top, top
 
 
-def _levels(q, s, step, mode, col):
+#: Broadcasts a per-coefficient (n,) array against coefficients (n,) or (n, C).
+_Col: TypeAlias = Callable[[FloatArray], FloatArray]
+
+
+def _levels(q: FloatArray | npt.NDArray[np.int64], s: FloatArray, step: FloatArray, mode: str, col: _Col) -> FloatArray:
     if mode == "midrise":
         return -col(s) + (q + 0.5) * col(step)
     return q * col(step)
 
 
-def dequantize(codes, bits, scale, mode: str = "midtread") -> np.ndarray:
+def dequantize(codes: npt.ArrayLike, bits: npt.ArrayLike, scale: npt.ArrayLike, mode: str = "midtread") -> FloatArray:
     """Reconstruction levels of :func:`quantize` codes q (shape (n,) or (n, C)).
 
     midtread: q Δ_i with Δ_i = 2 s_i / (2^b_i − 1), q in −(2^(b_i−1) − 1) .. 2^(b_i−1) − 1;
@@ -225,13 +249,21 @@ def dequantize(codes, bits, scale, mode: str = "midtread") -> np.ndarray:
     if np.any(s <= 0):
         raise ValueError("scale: must be > 0")
     step, lo, hi = _steps(b, s, mode)
-    col = (lambda v: v[:, None]) if q.ndim == 2 else (lambda v: v)
+    col: _Col = (lambda v: v[:, None]) if q.ndim == 2 else (lambda v: v)
     if np.any(q < col(lo)) or np.any(q > col(hi)) or np.any(q != np.round(q)):
         raise ValueError(f"codes: must be integers in the {mode} code range for these bits")
     return _levels(q, s, step, mode, col)
 
 
-def quantize(coeffs, bits, scale=None, *, mode: str = "midtread", design=None, weights=None) -> CompressionResult:
+def quantize(
+    coeffs: npt.ArrayLike,
+    bits: npt.ArrayLike,
+    scale: npt.ArrayLike | None = None,
+    *,
+    mode: str = "midtread",
+    design: npt.ArrayLike | None = None,
+    weights: npt.ArrayLike | None = None,
+) -> CompressionResult:
     """Uniform quantisation of each coefficient to ``bits`` bits over [−s_i, s_i].
 
     Two uniform quantisers (both give |c_i − c'_i| <= Δ_i / 2 for |c_i| <= s_i;
@@ -263,7 +295,7 @@ def quantize(coeffs, bits, scale=None, *, mode: str = "midtread", design=None, w
     s = _check_scale(scale, c)
     F, w = _check_design_for(design, weights, n)
     step, lo, hi = _steps(b, s, mode)
-    col = (lambda v: v[:, None]) if c.ndim == 2 else (lambda v: v)
+    col: _Col = (lambda v: v[:, None]) if c.ndim == 2 else (lambda v: v)
     if mode == "midrise":
         raw = np.floor((c + col(s)) / col(step))
     else:

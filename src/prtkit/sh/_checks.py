@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+from typing import TypeAlias
+
 import numpy as np
+import numpy.typing as npt
+
+#: The array type every SH routine computes in and returns.
+FloatArray: TypeAlias = npt.NDArray[np.float64]
 
 #: Tolerance on |d| - 1 for a direction to count as a unit vector.
 UNIT_TOL = 1e-5
 
 
-def check_order(order, name: str = "order", max_order: int | None = None) -> int:
+def check_order(order: object, name: str = "order", max_order: int | None = None) -> int:
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)):
         raise ValueError(f"{name}: expected an integer order, got {order!r}")
     if order < 1 or (max_order is not None and order > max_order):
@@ -17,9 +23,9 @@ def check_order(order, name: str = "order", max_order: int | None = None) -> int
     return int(order)
 
 
-def check_dirs(dirs, name: str = "dirs"):
+def check_dirs(dirs: npt.ArrayLike, name: str = "dirs") -> tuple[FloatArray, bool]:
     """Return (dirs as (N,3) float64, was_single_vector)."""
-    d = np.asarray(dirs, dtype=float)
+    d = np.asarray(dirs, dtype=np.float64)
     single = d.ndim == 1
     if single:
         d = d[None, :]
@@ -35,9 +41,9 @@ def check_dirs(dirs, name: str = "dirs"):
     return d, single
 
 
-def check_coeffs(coeffs, name: str = "coeffs"):
+def check_coeffs(coeffs: npt.ArrayLike, name: str = "coeffs") -> tuple[FloatArray, int]:
     """Return (coeffs as float64 array with leading axis order**2, order)."""
-    c = np.asarray(coeffs, dtype=float)
+    c = np.asarray(coeffs, dtype=np.float64)
     if c.ndim < 1:
         raise ValueError(f"{name}: expected an array with a leading axis of length order**2")
     n = c.shape[0]
@@ -49,8 +55,8 @@ def check_coeffs(coeffs, name: str = "coeffs"):
     return c, order
 
 
-def check_rotation(R, name: str = "R"):
-    r = np.asarray(R, dtype=float)
+def check_rotation(R: npt.ArrayLike, name: str = "R") -> FloatArray:
+    r = np.asarray(R, dtype=np.float64)
     if r.shape[-2:] != (3, 3):
         raise ValueError(f"{name}: expected a 3x3 rotation matrix (or a stack (..., 3, 3)), got shape {r.shape}")
     if not np.all(np.isfinite(r)):

@@ -39,10 +39,12 @@ Sloan, "Stupid Spherical Harmonics (SH) Tricks", GDC 2008, appendix.
 from __future__ import annotations
 
 import math
+from typing import overload
 
 import numpy as np
+import numpy.typing as npt
 
-from ._checks import check_coeffs, check_dirs, check_order
+from ._checks import FloatArray, check_coeffs, check_dirs, check_order
 
 #: Largest order supported by :func:`eval_basis` (bands 0..MAX_ORDER-1).
 MAX_ORDER = 32
@@ -55,18 +57,25 @@ def sh_index(l: int, m: int) -> int:
     return l * (l + 1) + m
 
 
-def band_of(k: np.ndarray | int) -> np.ndarray | int:
-    """Band l of flat index k (inverse of :func:`sh_index` for l)."""
+@overload
+def band_of(k: int | np.integer) -> int: ...
+@overload
+def band_of(k: npt.NDArray[np.integer]) -> npt.NDArray[np.int_] | int: ...
+def band_of(k: npt.NDArray[np.integer] | int | np.integer) -> npt.NDArray[np.int_] | int:
+    """Band l of flat index k (inverse of :func:`sh_index` for l).
+
+    An int for a scalar k (or a 0-d array), an int array of k's shape otherwise.
+    """
     return np.floor(np.sqrt(np.asarray(k))).astype(int) if np.ndim(k) else int(math.isqrt(int(k)))
 
 
-def bands(order: int) -> np.ndarray:
+def bands(order: int) -> npt.NDArray[np.int_]:
     """Array (order**2,) holding the band l of every coefficient."""
     check_order(order, "order")
     return np.repeat(np.arange(order), 2 * np.arange(order) + 1)
 
 
-def eval_basis(dirs, order: int) -> np.ndarray:
+def eval_basis(dirs: npt.ArrayLike, order: int) -> FloatArray:
     """Evaluate all real SH of ``order`` at unit directions.
 
     Parameters
@@ -100,8 +109,8 @@ def eval_basis(dirs, order: int) -> np.ndarray:
             cm, sm = xm * cm - ym * sm, xm * sm + ym * cm
         scale_c = cm * math.sqrt(2.0) if m else None
         scale_s = sm * math.sqrt(2.0) if m else None
-        q_prev2 = None
-        q_prev = qmm
+        # q_prev2 is first read at l = m + 2, after the shift at l = m + 1 has set it.
+        q_prev2 = q_prev = qmm
         for l in range(m, order):
             if l == m:
                 q = qmm
@@ -122,7 +131,7 @@ def eval_basis(dirs, order: int) -> np.ndarray:
     return out[0] if single else out
 
 
-def reconstruct(coeffs, dirs) -> np.ndarray:
+def reconstruct(coeffs: npt.ArrayLike, dirs: npt.ArrayLike) -> FloatArray:
     """Evaluate the SH expansion ``coeffs`` at ``dirs``.
 
     coeffs : (order**2,) or (order**2, C); dirs : (N, 3) unit vectors.
@@ -135,7 +144,7 @@ def reconstruct(coeffs, dirs) -> np.ndarray:
     return y @ c
 
 
-def project(values, dirs, weights, order: int) -> np.ndarray:
+def project(values: npt.ArrayLike, dirs: npt.ArrayLike, weights: npt.ArrayLike, order: int) -> FloatArray:
     """Project sampled values onto SH by quadrature: c_k = sum_i w_i f_i Y_k(d_i).
 
     values : (N,) or (N, C); dirs : (N, 3) unit vectors; weights : (N,)
@@ -143,9 +152,9 @@ def project(values, dirs, weights, order: int) -> np.ndarray:
     or to the measure of the sampled region); order : 1..MAX_ORDER.
     Returns (order**2,) or (order**2, C).
     """
-    v = np.asarray(values, dtype=float)
+    v = np.asarray(values, dtype=np.float64)
     d, _ = check_dirs(dirs, "dirs")
-    w = np.asarray(weights, dtype=float)
+    w = np.asarray(weights, dtype=np.float64)
     if v.ndim not in (1, 2) or v.shape[0] != d.shape[0]:
         raise ValueError(f"values: expected shape ({d.shape[0]},) or ({d.shape[0]}, C), got {v.shape}")
     if w.shape != (d.shape[0],):

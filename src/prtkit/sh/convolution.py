@@ -17,16 +17,18 @@ diffuse surface's exit radiance is rho / pi * E.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
+import numpy.typing as npt
 
-from ._checks import check_coeffs, check_order
+from ._checks import FloatArray, check_coeffs, check_order
 from .basis import MAX_ORDER
 
 _MAX_KERNEL_ORDER = 256
 
 
-def clamped_cosine(order: int) -> np.ndarray:
+def clamped_cosine(order: int) -> FloatArray:
     """Funk-Hecke factors A_l of max(cos, 0): A0 = pi, A1 = 2pi/3, A2 = pi/4, odd l > 1 are 0.
 
     Closed form (Ramamoorthi & Hanrahan 2001, eq. 8), evaluated in log space:
@@ -44,7 +46,13 @@ def clamped_cosine(order: int) -> np.ndarray:
     return a
 
 
-def funk_hecke(profile, order: int, *, support=(-1.0, 1.0), n_points: int = 512) -> np.ndarray:
+def funk_hecke(
+    profile: Callable[[FloatArray], npt.ArrayLike],
+    order: int,
+    *,
+    support: tuple[float, float] = (-1.0, 1.0),
+    n_points: int = 512,
+) -> FloatArray:
     """Funk-Hecke factors of a kernel given as a function k(t) of t = cos(angle).
 
     ``support`` bounds where k is non-zero (put kinks at its ends, e.g.
@@ -57,14 +65,14 @@ def funk_hecke(profile, order: int, *, support=(-1.0, 1.0), n_points: int = 512)
     x, w = np.polynomial.legendre.leggauss(int(n_points))
     t = 0.5 * (hi - lo) * x + 0.5 * (hi + lo)
     w = w * 0.5 * (hi - lo)
-    k = np.asarray(profile(t), dtype=float)
+    k = np.asarray(profile(t), dtype=np.float64)
     if k.shape != t.shape or not np.all(np.isfinite(k)):
         raise ValueError("profile: must return finite values of the same shape as its input")
     p = np.polynomial.legendre.legvander(t, order - 1)  # (n, order) P_l(t)
     return 2.0 * math.pi * (p.T @ (w * k))
 
 
-def phong(order: int, exponent: float) -> np.ndarray:
+def phong(order: int, exponent: float) -> FloatArray:
     """Funk-Hecke factors of the normalised Phong lobe (n+1)/(2 pi) max(cos, 0)^n.
 
     a_0 = 1 (the lobe integrates to one), so convolving radiance with it gives
@@ -79,7 +87,7 @@ def phong(order: int, exponent: float) -> np.ndarray:
     return funk_hecke(lambda t: (n + 1.0) / (2.0 * math.pi) * t**n, order, support=(0.0, 1.0), n_points=npts)
 
 
-def window(order: int, kind: str = "hanning", width: float | None = None) -> np.ndarray:
+def window(order: int, kind: str = "hanning", width: float | None = None) -> FloatArray:
     """Per-band window factors (order,) against ringing.
 
     kind "hanning": w_l = (1 + cos(pi l / width)) / 2 for l <= width, else 0.
@@ -91,7 +99,7 @@ def window(order: int, kind: str = "hanning", width: float | None = None) -> np.
     w = float(order if width is None else width)
     if not np.isfinite(w) or w <= 0:
         raise ValueError(f"width: must be > 0, got {width!r}")
-    l = np.arange(order, dtype=float)
+    l = np.arange(order, dtype=np.float64)
     if kind == "hanning":
         return np.where(l <= w, 0.5 * (1.0 + np.cos(math.pi * l / w)), 0.0)
     if kind == "lanczos":
@@ -101,10 +109,10 @@ def window(order: int, kind: str = "hanning", width: float | None = None) -> np.
     raise ValueError(f"kind: unknown window {kind!r} (expected hanning, lanczos or none)")
 
 
-def convolve(coeffs, factors) -> np.ndarray:
+def convolve(coeffs: npt.ArrayLike, factors: npt.ArrayLike) -> FloatArray:
     """Apply per-band factors (order,) to coefficients (order**2,) or (order**2, C)."""
     c, order = check_coeffs(coeffs, "coeffs")
-    f = np.asarray(factors, dtype=float)
+    f = np.asarray(factors, dtype=np.float64)
     if f.ndim != 1 or f.size < order:
         raise ValueError(f"factors: expected shape (>= {order},), got {f.shape}")
     if not np.all(np.isfinite(f)):
@@ -114,16 +122,16 @@ def convolve(coeffs, factors) -> np.ndarray:
     return c * scale.reshape((-1,) + (1,) * (c.ndim - 1))
 
 
-def zonal_from_factors(factors) -> np.ndarray:
+def zonal_from_factors(factors: npt.ArrayLike) -> FloatArray:
     """Kernel zonal coefficients z_l = a_l sqrt((2l+1) / (4 pi)) from Funk-Hecke factors."""
-    f = np.asarray(factors, dtype=float)
+    f = np.asarray(factors, dtype=np.float64)
     l = np.arange(f.size)
     return f * np.sqrt((2 * l + 1) / (4.0 * math.pi))
 
 
-def factors_from_zonal(zonal) -> np.ndarray:
+def factors_from_zonal(zonal: npt.ArrayLike) -> FloatArray:
     """Inverse of :func:`zonal_from_factors`."""
-    z = np.asarray(zonal, dtype=float)
+    z = np.asarray(zonal, dtype=np.float64)
     l = np.arange(z.size)
     return z * np.sqrt(4.0 * math.pi / (2 * l + 1))
 

@@ -11,15 +11,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
+
+from ._checks import FloatArray
 
 #: Matrix taking z-up column vectors to the glTF frame.
-ZUP_TO_GLTF = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+ZUP_TO_GLTF: FloatArray = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 #: Inverse of :data:`ZUP_TO_GLTF`.
-GLTF_TO_ZUP = ZUP_TO_GLTF.T.copy()
+GLTF_TO_ZUP: FloatArray = ZUP_TO_GLTF.T.copy()
 
 
-def _vecs(v, name):
-    a = np.asarray(v, dtype=float)
+def _vecs(v: npt.ArrayLike, name: str) -> FloatArray:
+    a = np.asarray(v, dtype=np.float64)
     if a.shape[-1:] != (3,):
         raise ValueError(f"{name}: expected shape (..., 3), got {a.shape}")
     if not np.all(np.isfinite(a)):
@@ -27,17 +30,17 @@ def _vecs(v, name):
     return a
 
 
-def zup_to_gltf(v) -> np.ndarray:
+def zup_to_gltf(v: npt.ArrayLike) -> FloatArray:
     """Convert vectors (..., 3) from a right-handed z-up frame to glTF's y-up frame."""
     return _vecs(v, "v") @ ZUP_TO_GLTF.T
 
 
-def gltf_to_zup(v) -> np.ndarray:
+def gltf_to_zup(v: npt.ArrayLike) -> FloatArray:
     """Convert vectors (..., 3) from glTF's y-up frame to a right-handed z-up frame."""
     return _vecs(v, "v") @ GLTF_TO_ZUP.T
 
 
-def axis_angle(axis, angle: float) -> np.ndarray:
+def axis_angle(axis: npt.ArrayLike, angle: float) -> FloatArray:
     """Rotation matrix (3, 3) of ``angle`` radians about ``axis`` (right-hand rule, Rodrigues)."""
     a = _vecs(axis, "axis")
     n = np.linalg.norm(a)
@@ -57,7 +60,7 @@ def axis_angle(axis, angle: float) -> np.ndarray:
     )
 
 
-def euler_yxz(yaw_deg: float, pitch_deg: float = 0.0, roll_deg: float = 0.0) -> np.ndarray:
+def euler_yxz(yaw_deg: float, pitch_deg: float = 0.0, roll_deg: float = 0.0) -> FloatArray:
     """Rotation from yaw/pitch/roll in degrees: R = Ry(yaw) @ Rx(pitch) @ Rz(roll).
 
     Yaw turns about +Y (up), pitch about +X, roll about +Z, each right-handed.

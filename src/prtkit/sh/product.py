@@ -17,8 +17,9 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+import numpy.typing as npt
 
-from ._checks import check_coeffs, check_order
+from ._checks import FloatArray, check_coeffs, check_order
 from .basis import eval_basis
 from .sampling import gauss_legendre
 
@@ -27,19 +28,19 @@ MAX_PRODUCT_ORDER = 10
 
 
 @lru_cache(maxsize=16)
-def _gaunt(order_a: int, order_b: int, order_c: int) -> np.ndarray:
+def _gaunt(order_a: int, order_b: int, order_c: int) -> FloatArray:
     deg = (order_a - 1) + (order_b - 1) + (order_c - 1)
     q = gauss_legendre(deg // 2 + 1)
     n = max(order_a, order_b, order_c)
     y = eval_basis(q.dirs, n)
     ya, yb, yc = y[:, : order_a**2], y[:, : order_b**2], y[:, : order_c**2]
-    g = np.einsum("q,qi,qj,qk->ijk", q.weights, ya, yb, yc, optimize=True)
+    g: FloatArray = np.einsum("q,qi,qj,qk->ijk", q.weights, ya, yb, yc, optimize=True)
     g[np.abs(g) < 1e-13] = 0.0
     g.setflags(write=False)
     return g
 
 
-def gaunt_tensor(order_a: int, order_b: int | None = None, order_c: int | None = None) -> np.ndarray:
+def gaunt_tensor(order_a: int, order_b: int | None = None, order_c: int | None = None) -> FloatArray:
     """Real Gaunt coefficients G[i, j, k] = integral Y_i Y_j Y_k, shape (na**2, nb**2, nc**2). Read-only."""
     order_b = order_a if order_b is None else order_b
     order_c = order_a if order_c is None else order_c
@@ -48,7 +49,7 @@ def gaunt_tensor(order_a: int, order_b: int | None = None, order_c: int | None =
     return _gaunt(int(order_a), int(order_b), int(order_c))
 
 
-def product(a, b, order: int | None = None) -> np.ndarray:
+def product(a: npt.ArrayLike, b: npt.ArrayLike, order: int | None = None) -> FloatArray:
     """SH coefficients of the pointwise product of SH functions ``a`` and ``b``.
 
     a : (na**2,) or (na**2, C); b : (nb**2,) or (nb**2, C) (channels multiply
@@ -60,16 +61,20 @@ def product(a, b, order: int | None = None) -> np.ndarray:
         raise ValueError("a, b: expected 1-D or 2-D (coeffs, channels) arrays")
     order = max(na, nb) if order is None else check_order(order, "order", MAX_PRODUCT_ORDER)
     g = gaunt_tensor(na, nb, order)
+    # einsum is typed as returning Any; the operands make these float64 arrays.
+    out: FloatArray
     if a.ndim == 1 and b.ndim == 1:
-        return np.einsum("ijk,i,j->k", g, a, b)
+        out = np.einsum("ijk,i,j->k", g, a, b)
+        return out
     a2 = a if a.ndim == 2 else a[:, None]
     b2 = b if b.ndim == 2 else b[:, None]
     if a2.shape[1] != b2.shape[1] and 1 not in (a2.shape[1], b2.shape[1]):
         raise ValueError(f"a, b: channel counts differ ({a2.shape[1]} vs {b2.shape[1]})")
-    return np.einsum("ijk,ic,jc->kc", g, a2, b2)
+    out = np.einsum("ijk,ic,jc->kc", g, a2, b2)
+    return out
 
 
-def product_matrix(a, order: int | None = None) -> np.ndarray:
+def product_matrix(a: npt.ArrayLike, order: int | None = None) -> FloatArray:
     """Matrix T (order**2, nb**2) with T @ b = product(a, b) for a fixed 1-D ``a``.
 
     This is the "transfer matrix" of multiplying by a function (e.g. a
@@ -81,7 +86,8 @@ def product_matrix(a, order: int | None = None) -> np.ndarray:
         raise ValueError(f"a: expected shape (order**2,), got {a.shape}")
     order = na if order is None else check_order(order, "order", MAX_PRODUCT_ORDER)
     g = gaunt_tensor(na, order, order)
-    return np.einsum("ijk,i->kj", g, a)
+    t: FloatArray = np.einsum("ijk,i->kj", g, a)
+    return t
 
 
 __all__ = ["gaunt_tensor", "product", "product_matrix", "MAX_PRODUCT_ORDER"]

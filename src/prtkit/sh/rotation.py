@@ -20,12 +20,13 @@ import math
 from functools import lru_cache
 
 import numpy as np
+import numpy.typing as npt
 
-from ._checks import check_coeffs, check_order, check_rotation
+from ._checks import FloatArray, check_coeffs, check_order, check_rotation
 from .basis import MAX_ORDER, eval_basis
 
 
-def _band_blocks(r: np.ndarray, order: int) -> list[np.ndarray]:
+def _band_blocks(r: FloatArray, order: int) -> list[FloatArray]:
     """Per-band blocks, list of arrays (..., 2l+1, 2l+1), for l = 0..order-1."""
     batch = r.shape[:-2]
     blocks = [np.ones(batch + (1, 1))]
@@ -34,16 +35,16 @@ def _band_blocks(r: np.ndarray, order: int) -> list[np.ndarray]:
     r1 = r  # band 1 == R in the (x, y, z) ordering of m = -1, 0, 1
     blocks.append(r1.copy())
 
-    def R1(i, j):  # i, j in -1..1
+    def R1(i: int, j: int) -> FloatArray:  # i, j in -1..1
         return r1[..., i + 1, j + 1]
 
     for l in range(2, order):
         prev = blocks[l - 1]
 
-        def M(a, b, prev=prev, l=l):
+        def M(a: int, b: int, prev: FloatArray = prev, l: int = l) -> FloatArray:
             return prev[..., a + l - 1, b + l - 1]
 
-        def P(i, a, b, l=l):
+        def P(i: int, a: int, b: int, l: int = l) -> FloatArray:
             if b == l:
                 return R1(i, 1) * M(a, l - 1) - R1(i, -1) * M(a, -l + 1)
             if b == -l:
@@ -59,7 +60,7 @@ def _band_blocks(r: np.ndarray, order: int) -> list[np.ndarray]:
                 u = math.sqrt((l + m) * (l - m) / denom)
                 v = 0.5 * math.sqrt((1 + d) * (l + am - 1) * (l + am) / denom) * (1 - 2 * d)
                 w = -0.5 * math.sqrt(max(l - am - 1, 0) * (l - am) / denom) * (1 - d)
-                val = 0.0
+                val: float | FloatArray = 0.0
                 if u != 0.0:
                     val = val + u * P(0, m, n)
                 if v != 0.0:
@@ -83,7 +84,7 @@ def _band_blocks(r: np.ndarray, order: int) -> list[np.ndarray]:
     return blocks
 
 
-def rotation_matrix(R, order: int) -> np.ndarray:
+def rotation_matrix(R: npt.ArrayLike, order: int) -> FloatArray:
     """Block-diagonal SH rotation matrix (..., order**2, order**2) for rotation(s) R (..., 3, 3)."""
     check_order(order, "order", MAX_ORDER)
     r = check_rotation(R, "R")
@@ -95,7 +96,7 @@ def rotation_matrix(R, order: int) -> np.ndarray:
     return out
 
 
-def rotate(coeffs, R) -> np.ndarray:
+def rotate(coeffs: npt.ArrayLike, R: npt.ArrayLike) -> FloatArray:
     """Rotate coefficients (order**2,) or (order**2, C) by a single rotation R (3, 3)."""
     c, order = check_coeffs(coeffs, "coeffs")
     r = check_rotation(R, "R")
@@ -108,7 +109,7 @@ def rotate(coeffs, R) -> np.ndarray:
     return out
 
 
-def rotate_about_up(coeffs, angle: float) -> np.ndarray:
+def rotate_about_up(coeffs: npt.ArrayLike, angle: float) -> FloatArray:
     """Fast path: rotate by ``angle`` radians about +Y (right-handed: +Z turns toward +X).
 
     Only the (m, -m) pairs of each band mix: O(order**2) work instead of a
@@ -128,7 +129,7 @@ def rotate_about_up(coeffs, angle: float) -> np.ndarray:
     return out
 
 
-def rotate_zonal(zonal, axis) -> np.ndarray:
+def rotate_zonal(zonal: npt.ArrayLike, axis: npt.ArrayLike) -> FloatArray:
     """Rotate a zonal harmonic (symmetric about +Y) so its axis points along ``axis``.
 
     zonal : (order,) per-band coefficients z_l of the function around +Y
@@ -137,7 +138,7 @@ def rotate_zonal(zonal, axis) -> np.ndarray:
     (Sloan, Luna, Snyder 2005, "Local, Deformable Precomputed Radiance
     Transfer", eq. 4).
     """
-    z = np.asarray(zonal, dtype=float)
+    z = np.asarray(zonal, dtype=np.float64)
     if z.ndim != 1 or z.size < 1:
         raise ValueError(f"zonal: expected shape (order,), got {z.shape}")
     if not np.all(np.isfinite(z)):
@@ -150,7 +151,7 @@ def rotate_zonal(zonal, axis) -> np.ndarray:
 
 
 @lru_cache(maxsize=32)
-def _q_matrix(order: int) -> np.ndarray:
+def _q_matrix(order: int) -> FloatArray:
     # Q = rotation about +Z by -90 deg takes +Y to +X, so Rx(b) = Q Ry(b) Q^T.
     q = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     m = rotation_matrix(q, order)
@@ -158,7 +159,7 @@ def _q_matrix(order: int) -> np.ndarray:
     return m
 
 
-def _rotate_y_batch(c: np.ndarray, angle: np.ndarray, order: int) -> np.ndarray:
+def _rotate_y_batch(c: FloatArray, angle: FloatArray, order: int) -> FloatArray:
     out = c.copy()
     for l in range(1, order):
         base = l * (l + 1)
@@ -171,7 +172,9 @@ def _rotate_y_batch(c: np.ndarray, angle: np.ndarray, order: int) -> np.ndarray:
     return out
 
 
-def rotate_euler_yxy(coeffs, alpha, beta, gamma) -> np.ndarray:
+def rotate_euler_yxy(
+    coeffs: npt.ArrayLike, alpha: npt.ArrayLike, beta: npt.ArrayLike, gamma: npt.ArrayLike
+) -> FloatArray:
     """Rotate many coefficient vectors, each by its own R = Ry(alpha) Rx(beta) Ry(gamma).
 
     coeffs : (N, order**2) or (N, order**2, C); alpha, beta, gamma : (N,)
@@ -181,14 +184,14 @@ def rotate_euler_yxy(coeffs, alpha, beta, gamma) -> np.ndarray:
     Kautz, Sloan & Snyder 2002, "Fast, Arbitrary BRDF Shading", section 3.2).
     Use it to carry per-vertex local-frame SH to the global frame.
     """
-    c = np.asarray(coeffs, dtype=float)
+    c = np.asarray(coeffs, dtype=np.float64)
     if c.ndim not in (2, 3):
         raise ValueError(f"coeffs: expected shape (N, order**2) or (N, order**2, C), got {c.shape}")
     _, order = check_coeffs(c[0], "coeffs")
     n = c.shape[0]
     angles = []
     for name, a in (("alpha", alpha), ("beta", beta), ("gamma", gamma)):
-        a = np.broadcast_to(np.asarray(a, dtype=float), (n,))
+        a = np.broadcast_to(np.asarray(a, dtype=np.float64), (n,))
         if not np.all(np.isfinite(a)):
             raise ValueError(f"{name}: contains NaN or Inf")
         angles.append(a)
@@ -203,14 +206,14 @@ def rotate_euler_yxy(coeffs, alpha, beta, gamma) -> np.ndarray:
     return out.reshape(c.shape)
 
 
-def euler_yxy_matrix(alpha, beta, gamma) -> np.ndarray:
+def euler_yxy_matrix(alpha: npt.ArrayLike, beta: npt.ArrayLike, gamma: npt.ArrayLike) -> FloatArray:
     """Rotation matrices (N, 3, 3) of Ry(alpha) Rx(beta) Ry(gamma) for arrays of angles (radians)."""
-    a, b, g = (np.asarray(x, dtype=float) for x in (alpha, beta, gamma))
+    a, b, g = (np.asarray(x, dtype=np.float64) for x in (alpha, beta, gamma))
     ca, sa, cb, sb, cg, sg = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(g), np.sin(g)
     z, o = np.zeros_like(a), np.ones_like(a)
 
-    def ry(c, s):
+    def ry(c: FloatArray, s: FloatArray) -> FloatArray:
         return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
 
-    rx = np.stack([np.stack([o, z, z], -1), np.stack([z, cb, -sb], -1), np.stack([z, sb, cb], -1)], -2)
+    rx: FloatArray = np.stack([np.stack([o, z, z], -1), np.stack([z, cb, -sb], -1), np.stack([z, sb, cb], -1)], -2)
     return ry(ca, sa) @ rx @ ry(cg, sg)

@@ -21,28 +21,29 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
-from ._checks import check_dirs
+from ._checks import FloatArray, check_dirs
 
 
 @dataclass(frozen=True)
 class SampleSet:
     """Directions (N, 3) and quadrature weights (N,) in steradians."""
 
-    dirs: np.ndarray
-    weights: np.ndarray
+    dirs: FloatArray
+    weights: FloatArray
 
     def __len__(self) -> int:
-        return self.dirs.shape[0]
+        return int(self.dirs.shape[0])
 
 
-def _from_angles(cos_t: np.ndarray, phi: np.ndarray) -> np.ndarray:
+def _from_angles(cos_t: FloatArray, phi: FloatArray) -> FloatArray:
     # theta from +Y, phi from +Z toward +X (docs/conventions.md).
     sin_t = np.sqrt(np.clip(1.0 - cos_t * cos_t, 0.0, None))
     return np.stack([sin_t * np.sin(phi), cos_t, sin_t * np.cos(phi)], axis=-1)
 
 
-def _check_count(n, name="n"):
+def _check_count(n: object, name: str = "n") -> int:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"{name}: expected a positive integer sample count, got {n!r}")
     return int(n)
@@ -90,10 +91,10 @@ def gauss_legendre(n_theta: int, n_phi: int | None = None) -> SampleSet:
     return SampleSet(_from_angles(ct.ravel(), ph.ravel()), wt)
 
 
-def from_weighted(dirs, weights) -> SampleSet:
+def from_weighted(dirs: npt.ArrayLike, weights: npt.ArrayLike) -> SampleSet:
     """Wrap user-given unit directions (N, 3) and non-negative weights (N,) in steradians."""
     d, _ = check_dirs(dirs, "dirs")
-    w = np.asarray(weights, dtype=float)
+    w = np.asarray(weights, dtype=np.float64)
     if w.shape != (d.shape[0],):
         raise ValueError(f"weights: expected shape ({d.shape[0]},), got {w.shape}")
     if not np.all(np.isfinite(w)) or np.any(w < 0):
