@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from prtkit.resources import hdri_dir
+
 ROOT = Path(__file__).resolve().parent.parent
 BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"
 
@@ -38,12 +40,12 @@ def _embree_only(rays: int, threads: int = 2) -> float:
 
     from prtkit import sh
     from prtkit.geometry import RayScene, load_mesh, ray_epsilon
-    from prtkit.transfer.diffuse import _blocks, _Tracer, hemisphere_pattern, vertex_frames
+    from prtkit.transfer import Tracer, hemisphere_pattern, vertex_blocks, vertex_frames
 
     m = load_mesh(BUNNY)
     scene = RayScene(m.positions, m.faces)
     a, b, g = vertex_frames(m.normals, 0)
-    tracer = _Tracer(
+    tracer = Tracer(
         scene,
         m.positions,
         m.normals,
@@ -53,7 +55,7 @@ def _embree_only(rays: int, threads: int = 2) -> float:
         None,
     )
     with threadpool_limits(1, user_api="blas"):
-        batches = [tracer.rays(lo, hi) for lo, hi in _blocks(m.n_vertices, rays)]
+        batches = [tracer.rays(lo, hi) for lo, hi in vertex_blocks(m.n_vertices, rays)]
     tf = [np.full(len(o), np.inf, np.float32) for o, _ in batches]
     t = time.perf_counter()
     with ThreadPoolExecutor(threads) as ex:
@@ -71,11 +73,11 @@ def _bake_child(rays: int) -> dict:
 def _convergence() -> dict:
     from prtkit.geometry import load_mesh
     from prtkit.lights import load_environment, project_environment
-    from prtkit.render import relight
+    from prtkit.relight import relight
     from prtkit.transfer import BakeOptions, bake_diffuse
 
     m = load_mesh(BUNNY)
-    hdri = sorted((ROOT / "assets" / "hdri").glob("*.exr"))[0]
+    hdri = sorted(hdri_dir().glob("*.exr"))[0]
     L = project_environment(load_environment(hdri), 4)
     ref = bake_diffuse(m, BakeOptions(mode="shadowed", order=4, rays=16384, seed=99)).transfer
     ref_b = relight(ref, L)

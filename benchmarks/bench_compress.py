@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from prtkit.resources import hdri_dir
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -29,17 +31,17 @@ def _best_interleaved(fns, repeats=9):
 
 
 def run() -> dict:
+    from prtkit.bakes import resolve_light
     from prtkit.compress import compress_transfer
     from prtkit.geometry import load_mesh
-    from prtkit.render import relight
-    from prtkit.render.relight import resolve_light
+    from prtkit.relight import relight
     from prtkit.transfer import BakeOptions, bake_diffuse
 
     m = load_mesh(ROOT / "assets" / "meshes" / "bunny.ply")
     t = bake_diffuse(
         m, BakeOptions(mode="interreflected", order=5, rays=128, bounces=1, channels=3), albedo=[0.85, 0.7, 0.55]
     ).transfer
-    L = resolve_light(ROOT / "assets" / "hdri" / "venice_sunset_512.exr", 5).astype(np.float32)
+    L = resolve_light(hdri_dir() / "venice_sunset_512.exr", 5).astype(np.float32)
     out = {}
     for name, tt in (("bunny", t), ("1M", np.tile(t, (int(np.ceil(1e6 / len(t))), 1, 1))[:1_000_000])):
         for K, M in ((64, 4), (256, 8)):

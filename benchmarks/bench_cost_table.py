@@ -15,7 +15,7 @@ in float32 with numpy on this CPU:
 
 * conventional: B = a + max(N D^T, 0) C, N (V, 3) normals, D (4, 3) unit
   light directions, C (4, 3) light colours (times albedo / pi), a the ambient;
-* SH: :func:`prtkit.render.relight.relight` (B = T . L) with T (V, C, n^2),
+* SH: :func:`prtkit.relight.relight` (B = T . L) with T (V, C, n^2),
   plus 5 bands x 3 channels (75 coefficients), which the seed has no figure for.
 
 Time ratio = time / conventional time (best of several repeats, interleaved
@@ -73,7 +73,7 @@ def _best(fn, repeats):
 
 
 def run(vertices: int = V, repeats: int = REPEATS) -> dict:
-    from prtkit.render.relight import relight
+    from prtkit.relight import relight
 
     rng = np.random.default_rng(0)
     n = rng.normal(size=(vertices, 3)).astype(np.float32)

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from prtkit.resources import hdri_dir
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -25,13 +27,12 @@ def _best(fn, repeats=5):
 
 
 def run() -> dict:
+    from prtkit.bakes import resolve_light
     from prtkit.compress import compress_transfer
     from prtkit.compress.matrix import relight_compressed
     from prtkit.geometry import load_mesh
-    from prtkit.render.glossy import relight_glossy
-    from prtkit.render.relight import resolve_light
-    from prtkit.transfer import BakeOptions
-    from prtkit.transfer.glossy import GlossyMaterial, bake_glossy
+    from prtkit.relight import relight_glossy
+    from prtkit.transfer import BakeOptions, GlossyMaterial, bake_glossy
 
     m = load_mesh(ROOT / "assets" / "meshes" / "bunny.ply")
     mat = GlossyMaterial("phong", 16, 0.4, 0.5)
@@ -48,7 +49,7 @@ def run() -> dict:
             f"({m.n_vertices * rays / s / 1e6:.2f} Mrays/s of the first pass)",
             flush=True,
         )
-    L = resolve_light(ROOT / "assets" / "hdri" / "venice_sunset_512.exr", 5).astype(np.float32)
+    L = resolve_light(hdri_dir() / "venice_sunset_512.exr", 5).astype(np.float32)
     eye = np.array([0.0, 0.12, 0.45])
     T = bakes["shadowed"]
     full = _best(lambda: relight_glossy(T, L, m.normals, m.positions, eye, mat))

@@ -28,8 +28,7 @@ def _plane(n: int, size: float = 4.0):
 
 def run() -> dict:
     from prtkit.geometry import load_mesh
-    from prtkit.transfer import BakeOptions, bake_diffuse
-    from prtkit.transfer.subsurface import Dipole, scatter_transfer
+    from prtkit.transfer import BakeOptions, Dipole, bake_diffuse, scatter_transfer
 
     out = {}
     d = Dipole.preset("marble")

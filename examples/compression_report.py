@@ -25,10 +25,10 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def main(argv=None) -> int:
+    from prtkit.bakes import load_bake
     from prtkit.compress import compress_transfer
-    from prtkit.compress.evaluate import radiance_error, test_lights
+    from prtkit.compress.evaluate import evaluation_lights, radiance_error
     from prtkit.geometry import load_mesh
-    from prtkit.io.bakefile import load_bake
     from prtkit.transfer import BakeOptions, bake_diffuse
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -46,7 +46,7 @@ def main(argv=None) -> int:
             m, BakeOptions(mode="interreflected", order=4, rays=128, bounces=1, channels=3), albedo=[0.85, 0.7, 0.55]
         ).transfer
         order = 4
-    lights = test_lights(order, rotations=3)
+    lights = evaluation_lights(order, rotations=3)
     raw = transfer.astype(np.float32).nbytes
     configs = {
         "PCA (K=1)": [(1, m) for m in (1, 2, 4, 8, 16)],

@@ -5,8 +5,8 @@ import pytest
 import trimesh
 
 from meshes import icosphere
+from prtkit.bakes import Bake, load_bake, save_bake
 from prtkit.errors import InputError
-from prtkit.io.bakefile import Bake, load_bake, save_bake
 
 
 def make_bake(channels=3, order=3, extra=True):

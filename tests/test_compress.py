@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 
 from meshes import icosphere
+from prtkit.bakes import Bake, load_bake, save_bake
 from prtkit.cli import main
 from prtkit.compress import compress_transfer, cpca, pca
 from prtkit.errors import InputError
-from prtkit.io.bakefile import Bake, load_bake, save_bake
-from prtkit.render import relight
+from prtkit.relight import relight
+from prtkit.resources import hdri_dir
 
 
 def subspace_data(rng, n=500, d=12, m=3, noise=0.0):
@@ -244,8 +245,7 @@ def test_compress_cli_glossy_matrices(tmp_path, capsys):
 def test_gl_render_from_compressed_form_equals_decompressed(rng, bits):
     # The vertex shader's M multiply-adds on the compressed data give the same image as the dense
     # shader on the decompressed transfer (linear output, no MSAA, so pixels compare exactly).
-    from prtkit.render.cpca_gl import CpcaPrtMesh
-    from prtkit.render.gl import OffscreenRenderer, orbit_camera
+    from prtkit.render import CpcaPrtMesh, OffscreenRenderer, orbit_camera
 
     b = sample_bake(rng)
     ct = compress_transfer(b.transfer, 8, 3, bits=bits)
@@ -293,7 +293,7 @@ def test_render_cli_uses_compressed_form(tmp_path, capsys, monkeypatch):
                 "render",
                 str(tmp_path / "s.npz"),
                 "--light",
-                "assets/hdri/lebombo_512.exr",
+                str(hdri_dir() / "lebombo_512.exr"),
                 "--size",
                 "64x64",
                 "-o",

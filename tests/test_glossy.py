@@ -20,9 +20,9 @@ from prtkit.cli import main as cli_main
 from prtkit.compress import compress_transfer
 from prtkit.compress.matrix import cluster_incident, incident_radiance_compressed, relight_compressed
 from prtkit.geometry import finish_mesh
-from prtkit.render.glossy import incident_radiance, relight_glossy, view_directions
-from prtkit.transfer import BakeOptions
-from prtkit.transfer.glossy import GlossyMaterial, bake_glossy, hemisphere_matrix, parse_lobe
+from prtkit.relight import incident_radiance, relight_glossy, view_directions
+from prtkit.resources import hdri_dir
+from prtkit.transfer import BakeOptions, GlossyMaterial, bake_glossy, hemisphere_matrix, parse_lobe
 
 ROOT = Path(__file__).resolve().parent.parent
 BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"
@@ -331,8 +331,8 @@ def test_relight_from_compressed_matrices_equals_decompress_then_relight(bits, c
 
 
 def test_gl_vertex_pixels_match_cpu_relight():
-    from prtkit.render import gl
-    from prtkit.render.glossy import GlossyPrtMesh
+    from prtkit import render
+    from prtkit.render import GlossyPrtMesh
 
     size = 256
     m = icosphere(3)
@@ -344,8 +344,8 @@ def test_gl_vertex_pixels_match_cpu_relight():
         T = bake_glossy(m, mat, BakeOptions(mode="shadowed", order=5, rays=128, channels=channels)).transfer
         if channels == 3:
             T = T * np.array([1.0, 0.8, 0.6], np.float32)[None, :, None, None]
-        with gl.OffscreenRenderer(size, size, samples=1) as r:
-            cam = gl.orbit_camera(m.positions, size, size, yaw=25.0, pitch=20.0)
+        with render.OffscreenRenderer(size, size, samples=1) as r:
+            cam = render.orbit_camera(m.positions, size, size, yaw=25.0, pitch=20.0)
             mesh = GlossyPrtMesh(r, m.positions, m.normals, m.faces, T, mat)
             img = r.render(mesh, L, cam, linear=True, background=(0, 0, 0))
             mesh.release()
@@ -361,9 +361,9 @@ def test_gl_vertex_pixels_match_cpu_relight():
 
 
 def test_glsl_sh_basis_compiles_for_webgl2():
-    from prtkit.render import gl
+    from prtkit import render
 
-    src = gl.shader_source("prt_glossy.vert", "es300", {"PRT_CHANNELS": 1, "PRT_QUADS": 7, "PRT_ORDER": 5})
+    src = render.shader_source("prt_glossy.vert", "es300", {"PRT_CHANNELS": 1, "PRT_QUADS": 7, "PRT_ORDER": 5})
     assert src.count("void prtEvalSH(") == 1 and "#include" not in src
 
 
@@ -372,7 +372,7 @@ def test_glsl_sh_basis_compiles_for_webgl2():
 
 @pytest.mark.parametrize("suffix", [".npz", ".glb"])
 def test_bake_file_round_trip_and_cli(tmp_path, suffix, capsys):
-    from prtkit.io.bakefile import load_bake
+    from prtkit.bakes import load_bake
 
     out = tmp_path / f"g{suffix}"
     assert (
@@ -412,7 +412,7 @@ def test_bake_file_round_trip_and_cli(tmp_path, suffix, capsys):
                 "relight",
                 str(out),
                 "--light",
-                str(ROOT / "assets" / "hdri" / "lebombo_512.exr"),
+                str(hdri_dir() / "lebombo_512.exr"),
                 "--view",
                 "0,0.1,0.5",
                 "-o",
@@ -427,9 +427,9 @@ def test_bake_file_round_trip_and_cli(tmp_path, suffix, capsys):
 
 
 def _light(order):
-    from prtkit.render.relight import resolve_light
+    from prtkit.bakes import resolve_light
 
-    return resolve_light(ROOT / "assets" / "hdri" / "lebombo_512.exr", order)
+    return resolve_light(hdri_dir() / "lebombo_512.exr", order)
 
 
 def test_lobe_factors():
@@ -479,7 +479,7 @@ def small_glossy(tmp_path_factory):
     ],
 )
 def test_cli_bad_input_one_line(argv, message, small_glossy, tmp_path, capsys):
-    hdri = ROOT / "assets" / "hdri" / "lebombo_512.exr"
+    hdri = hdri_dir() / "lebombo_512.exr"
     args = [a.format(bunny=BUNNY, t=tmp_path, g=small_glossy, hdri=hdri) for a in argv]
     try:
         rc = cli_main(args)
@@ -499,7 +499,7 @@ def test_cli_render_glossy(small_glossy, tmp_path):
                 "render",
                 str(small_glossy),
                 "--light",
-                str(ROOT / "assets" / "hdri" / "lebombo_512.exr"),
+                str(hdri_dir() / "lebombo_512.exr"),
                 "--size",
                 "64",
                 "--samples",

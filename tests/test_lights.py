@@ -22,9 +22,10 @@ from prtkit import sh
 from prtkit.cli import main
 from prtkit.errors import InputError
 from prtkit.lights.envmap import cross_to_faces, faces_to_cross
+from prtkit.resources import hdri_dir
 
 ROOT = Path(__file__).resolve().parents[1]
-HDRI = ROOT / "assets" / "hdri"
+HDRI = hdri_dir()
 RNG = np.random.default_rng(2024)
 
 

@@ -21,21 +21,24 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from prtkit import render
 from prtkit.cli import main as cli_main
+from prtkit.cli._args import parse_camera, parse_size
 from prtkit.lights import sample_equirect, save_light
 from prtkit.lights.ops import rotation_from
-from prtkit.render import gl, relight
+from prtkit.relight import relight
+from prtkit.resources import hdri_dir
 
 ROOT = Path(__file__).resolve().parent.parent
 BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"
-HDRI = sorted((ROOT / "assets" / "hdri").glob("*.exr"))
+HDRI = sorted(hdri_dir().glob("*.exr"))
 SIZE = 128
 
 
 @pytest.fixture(scope="module")
 def renderer():
     # MSAA off: a pixel then shows the surface at its centre, which the vertex test needs.
-    with gl.OffscreenRenderer(SIZE, SIZE, samples=1) as r:
+    with render.OffscreenRenderer(SIZE, SIZE, samples=1) as r:
         yield r
 
 
@@ -90,27 +93,27 @@ def _visible_vertices(camera, positions, depth, tol):
 def test_tone_map_is_exposure_clamp_srgb():
     # Hand values of the IEC 61966-2-1 curve: srgb(0.5) = 0.7354 -> 188; 0.18 -> 0.4614 -> 118.
     r = np.array([[0.0, 0.5, 0.18], [2.0, -1.0, 0.25]])
-    np.testing.assert_array_equal(gl.tone_map(r), [[0, 188, 118], [255, 0, 137]])
-    np.testing.assert_array_equal(gl.tone_map(r, exposure=1.0)[0], [0, 255, 162])  # 0.36 -> 0.6343 -> 161.7
+    np.testing.assert_array_equal(render.tone_map(r), [[0, 188, 118], [255, 0, 137]])
+    np.testing.assert_array_equal(render.tone_map(r, exposure=1.0)[0], [0, 255, 162])  # 0.36 -> 0.6343 -> 161.7
 
 
 def test_parse_size_and_camera():
-    assert gl.parse_size("640x480") == (640, 480)
-    assert gl.parse_size("256") == (256, 256)
+    assert parse_size("640x480") == (640, 480)
+    assert parse_size("256") == (256, 256)
     for bad in ("", "0x10", "10x", "axb", "100000x5", "64x64x3", "-5x5"):
         with pytest.raises(ValueError, match="--size"):
-            gl.parse_size(bad)
-    assert gl.parse_camera("auto") == (gl.AUTO_YAW, gl.AUTO_PITCH, None)
-    assert gl.parse_camera("30,-10,2.5") == (30.0, -10.0, 2.5)
+            parse_size(bad)
+    assert parse_camera("auto") == (render.AUTO_YAW, render.AUTO_PITCH, None)
+    assert parse_camera("30,-10,2.5") == (30.0, -10.0, 2.5)
     for bad in ("x", "1", "1,2,3,4", "0,90,1", "0,0,0", "0,0,-1"):
         with pytest.raises(ValueError, match="--camera"):
-            gl.parse_camera(bad)
+            parse_camera(bad)
 
 
 def test_orbit_camera_geometry():
     pos, _ = _icosphere(1)
     pos = pos * 2.0 + [1.0, -3.0, 0.5]  # centre (1,-3,0.5), radius 2
-    cam = gl.orbit_camera(pos, 200, 100, yaw=90.0, pitch=0.0, dist=4.0)
+    cam = render.orbit_camera(pos, 200, 100, yaw=90.0, pitch=0.0, dist=4.0)
     # yaw 90 from +Z is +X (a right-handed turn about +Y), distance in bounding radii.
     np.testing.assert_allclose(cam.eye, [1.0 + 8.0, -3.0, 0.5], atol=1e-12)
     xy, z, front = cam.project(np.array([[1.0, -3.0, 0.5], [1.0, -1.0, 0.5], [1.0, -3.0, -1.5]]))
@@ -118,9 +121,9 @@ def test_orbit_camera_geometry():
     assert xy[1, 1] < 50.0  # +Y is up on screen (rows count downward)
     assert xy[2, 0] > 100.0  # looking toward -X with +Y up, -Z is on the right
     assert front.all() and np.all((z > 0) & (z < 1))
-    up = gl.orbit_camera(pos, 100, 100, yaw=0.0, pitch=30.0, dist=4.0)
+    up = render.orbit_camera(pos, 100, 100, yaw=0.0, pitch=30.0, dist=4.0)
     assert up.eye[1] > -3.0  # positive pitch is above the centre
-    auto = gl.orbit_camera(pos, 160, 90)
+    auto = render.orbit_camera(pos, 160, 90)
     xy, z, _ = auto.project(pos)
     # "auto" frames the whole bounding sphere inside the image (with margin), on both axes.
     assert xy[:, 0].min() > 0 and xy[:, 0].max() < 160 and xy[:, 1].min() > 0 and xy[:, 1].max() < 90
@@ -128,20 +131,20 @@ def test_orbit_camera_geometry():
 
 
 def test_shader_files_have_no_version_and_compile_as_glsl_es_300(renderer):
-    for f in Path(gl.__file__).parent.parent.joinpath("shaders").iterdir():
+    for f in Path(render.__file__).parent.parent.joinpath("shaders").iterdir():
         if f.suffix in (".vert", ".frag", ".glsl"):
             assert "#version" not in f.read_text(), f.name
     ctx = renderer.ctx
     for defines in ({"PRT_CHANNELS": 1, "PRT_QUADS": 1}, {"PRT_CHANNELS": 3, "PRT_QUADS": 25}):
         ctx.program(
-            vertex_shader=gl.shader_source("prt_diffuse.vert", "es300", defines),
-            fragment_shader=gl.shader_source("prt.frag", "es300"),
+            vertex_shader=render.shader_source("prt_diffuse.vert", "es300", defines),
+            fragment_shader=render.shader_source("prt.frag", "es300"),
         ).release()
     ctx.program(
-        vertex_shader=gl.shader_source("background.vert", "es300"),
-        fragment_shader=gl.shader_source("background.frag", "es300"),
+        vertex_shader=render.shader_source("background.vert", "es300"),
+        fragment_shader=render.shader_source("background.frag", "es300"),
     ).release()
-    src = gl.shader_source("background.frag", "gl330")
+    src = render.shader_source("background.frag", "gl330")
     assert src.startswith("#version 330") and src.count("vec3 prtLinearToSrgb(") == 1 and "#include" not in src
 
 
@@ -155,7 +158,7 @@ def test_vertex_pixels_match_relight(renderer, channels, order):
     T = _affine_transfer(pos, channels, order, rng)
     L = _light_for(T, rng)
     ev = 0.5
-    cam = gl.orbit_camera(pos, SIZE, SIZE, yaw=25.0, pitch=20.0)
+    cam = render.orbit_camera(pos, SIZE, SIZE, yaw=25.0, pitch=20.0)
     mesh = renderer.mesh(pos, faces, T)
     try:
         img, depth = renderer.render(mesh, L, cam, exposure=ev, background=(0, 0, 0), depth=True)
@@ -165,7 +168,7 @@ def test_vertex_pixels_match_relight(renderer, channels, order):
     vis, i, j = _visible_vertices(cam, pos, depth, tol=0.05)
     assert vis.sum() > 150
     ref = relight(T, L)[vis]
-    expect = gl.tone_map(ref, ev).astype(int)
+    expect = render.tone_map(ref, ev).astype(int)
     got = img[i[vis], j[vis]].astype(int)
     err = np.abs(got - expect)
     # 8-bit: the pixel centre is within 0.71 px of the vertex; over that the affine radiance moves
@@ -184,7 +187,7 @@ def bunny_bake(tmp_path_factory):
         cli_main(["bake", str(BUNNY), "-o", str(path), "--mode", "shadowed", "--rays", "32", "--store-all", "--quiet"])
         == 0
     )
-    from prtkit.io.bakefile import load_bake
+    from prtkit.bakes import load_bake
 
     return path, load_bake(path)
 
@@ -214,7 +217,7 @@ def test_bunny_pixels_match_relight(renderer, bunny_bake):
     L[0] = 1.2
     L[1:4] = rng.uniform(-0.8, 0.8, size=(3, 3))
     T = bake.transfer_set("shadowed")
-    cam = gl.orbit_camera(bake.positions, SIZE, SIZE, yaw=-40.0, pitch=10.0)
+    cam = render.orbit_camera(bake.positions, SIZE, SIZE, yaw=-40.0, pitch=10.0)
     mesh = renderer.mesh(bake.positions, bake.faces, T)
     wrong = renderer.mesh(bake.positions, bake.faces, np.roll(T, 1, axis=0))  # off-by-one vertex
     try:
@@ -223,11 +226,11 @@ def test_bunny_pixels_match_relight(renderer, bunny_bake):
     finally:
         mesh.release()
         wrong.release()
-    vis, i, j = _visible_vertices(cam, bake.positions, depth, tol=0.02 * gl.bounding_sphere(bake.positions)[1])
+    vis, i, j = _visible_vertices(cam, bake.positions, depth, tol=0.02 * render.bounding_sphere(bake.positions)[1])
     assert vis.sum() > 2000
 
     def inside(image, radiance):
-        tm = gl.tone_map(radiance).astype(int)
+        tm = render.tone_map(radiance).astype(int)
         lo, hi = _ring_range(bake.faces, tm, 2)
         got = image[i[vis], j[vis]].astype(int)
         return np.all((got >= lo[vis] - 1) & (got <= hi[vis] + 1), axis=1)
@@ -243,7 +246,7 @@ def test_light_of_wrong_order_is_refused(renderer):
     pos, faces = _icosphere(1)
     mesh = renderer.mesh(pos, faces, np.ones((len(pos), 1, 9), np.float32))
     try:
-        cam = gl.orbit_camera(pos, SIZE, SIZE)
+        cam = render.orbit_camera(pos, SIZE, SIZE)
         with pytest.raises(ValueError, match="--order 3"):
             renderer.render(mesh, np.ones((16, 3)), cam)
     finally:
@@ -277,7 +280,7 @@ def test_background_matches_sample_equirect(renderer, yaw, pitch, rotate):
     # azimuth wrap (yaw 90 looks along -X, the seam) or a wrong rotation would show.
     env = rng.uniform(0.0, 1.0, size=(16, 32, 3)).astype(np.float32)
     pos, _ = _icosphere(0)
-    cam = gl.orbit_camera(pos, SIZE, SIZE, yaw=yaw, pitch=pitch, dist=3.0, fov_y=100.0)
+    cam = render.orbit_camera(pos, SIZE, SIZE, yaw=yaw, pitch=pitch, dist=3.0, fov_y=100.0)
     R = None if rotate is None else rotation_from(rotate)
     lin = renderer.render(None, None, cam, background=env, env_rotation=R, linear=True)
     w = _rays_from_basis(cam)
@@ -290,13 +293,13 @@ def test_background_matches_sample_equirect(renderer, yaw, pitch, rotate):
     assert np.quantile(err, 0.999) < 2e-3, np.quantile(err, 0.999)
     assert err.mean() < 3e-4
     img = renderer.render(None, None, cam, background=env, env_rotation=R, exposure=-0.5)
-    tm_err = np.abs(img.astype(int) - gl.tone_map(ref, -0.5).astype(int))
+    tm_err = np.abs(img.astype(int) - render.tone_map(ref, -0.5).astype(int))
     assert np.mean(tm_err <= 1) > 0.999
 
 
 def test_solid_background_is_display_colour(renderer):
     pos, _ = _icosphere(0)
-    cam = gl.orbit_camera(pos, SIZE, SIZE)
+    cam = render.orbit_camera(pos, SIZE, SIZE)
     img = renderer.render(None, None, cam, background=(0.25, 0.5, 1.0), exposure=3.0)
     np.testing.assert_array_equal(img.reshape(-1, 3).min(0), img.reshape(-1, 3).max(0))
     np.testing.assert_array_equal(img[0, 0], np.round(np.array([0.25, 0.5, 1.0]) * 255))

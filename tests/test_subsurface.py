@@ -9,8 +9,7 @@ from scipy.integrate import quad
 from meshes import grid_plane
 from prtkit.cli import main
 from prtkit.geometry import finish_mesh
-from prtkit.transfer import BakeOptions, bake_diffuse
-from prtkit.transfer.subsurface import PRESETS, Dipole, bake_subsurface, scatter_transfer
+from prtkit.transfer import PRESETS, BakeOptions, Dipole, bake_diffuse, bake_subsurface, scatter_transfer
 
 
 def rd_reference(r, sa, ss, eta):

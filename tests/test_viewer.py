@@ -28,14 +28,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from prtkit import viewer_server as vs
 from prtkit.cli import main as cli_main
+from prtkit.cli import viewer_server as vs
+from prtkit.resources import hdri_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 VIEWER = ROOT / "viewer"
 DIST = VIEWER / "dist"
 CHROMIUM = Path("/usr/bin/chromium")
-HDRI = ROOT / "assets" / "hdri" / "venice_sunset_512.exr"
+HDRI = hdri_dir() / "venice_sunset_512.exr"
 BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"
 PRTKIT = [sys.executable, "-m", "prtkit"]
 NODE = shutil.which("node")
@@ -60,7 +61,7 @@ CPCA_CLUSTERS, CPCA_PCA = 16, 4
 
 def small_bake(path: Path, order: int = 3, channels: int = 3, sets=("unshadowed",)) -> Path:
     """A tiny octahedron bake written with prtkit's own save_glb (no ray casting)."""
-    from prtkit.io.bakefile import Bake, save_glb
+    from prtkit.bakes import Bake, save_glb
 
     v = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], np.float32)
     f = np.array([[0, 2, 4], [4, 2, 1], [1, 2, 5], [5, 2, 0], [4, 3, 0], [1, 3, 4], [5, 3, 1], [0, 3, 5]])
@@ -73,8 +74,8 @@ def small_bake(path: Path, order: int = 3, channels: int = 3, sets=("unshadowed"
 def small_glossy_bake(path: Path, order: int = 3, channels: int = 1, material=None) -> Path:
     """A tiny octahedron glossy bake (random transfer matrices), written with save_glb or save_npz;
     ``material`` overrides fields of the stored glossy material (to make unusable ones)."""
-    from prtkit.io.bakefile import Bake, save_bake
-    from prtkit.transfer.glossy import GlossyMaterial
+    from prtkit.bakes import Bake, save_bake
+    from prtkit.transfer import GlossyMaterial
 
     v = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], np.float32)
     f = np.array([[0, 2, 4], [4, 2, 1], [1, 2, 5], [5, 2, 0], [4, 3, 0], [1, 3, 4], [5, 3, 1], [0, 3, 5]])
@@ -99,8 +100,8 @@ def small_compressed_bake(path: Path, bits: int = 8, patch=None, glossy: bool = 
     """A tiny octahedron bake (diffuse, or glossy matrices) CPCA-compressed (K 2, M 3), written with save_bake
     (.npz or .glb); ``patch`` updates the written .glb's extras.prtkit.compression (to make unusable ones).
     Returns the CompressedTransfer."""
+    from prtkit.bakes import Bake, load_bake, save_bake
     from prtkit.compress import compress_transfer
-    from prtkit.io.bakefile import Bake, load_bake, save_bake
 
     dense_path = path.with_name(path.stem + "_dense.glb")
     dense = load_bake(small_glossy_bake(dense_path) if glossy else small_bake(dense_path, order=3, channels=3))
@@ -182,7 +183,7 @@ def test_server_serves_exactly_its_files(tmp_path, fake_dist):
         st, _, body = request(p, "/env/lebombo_512/pixels.f32")
         w, hgt, ch = np.frombuffer(body[4:16], "<u4")
         assert st == 200 and body[:4] == b"PRTE" and (w, hgt, ch) == (512, 256, 3)
-        lebombo = load_environment(ROOT / "assets" / "hdri" / "lebombo_512.exr")
+        lebombo = load_environment(hdri_dir() / "lebombo_512.exr")
         np.testing.assert_array_equal(np.frombuffer(body[16:], "<f4").reshape(256, 512, 3), lebombo.pixels)
         assert request(p, "/env/user/sh.json?order=99")[0] == 400
         assert request(p, "/env/user/sh.json?order=x")[0] == 400
@@ -241,7 +242,7 @@ def test_server_symlink_out_of_dist_is_not_followed(tmp_path, fake_dist):
 
 
 def test_server_light_json_and_npz(tmp_path, fake_dist):
-    from prtkit.io.bakefile import load_bake, save_npz
+    from prtkit.bakes import load_bake, save_npz
 
     light = tmp_path / "l.json"
     assert cli_main(["light", "--constant", "1,1,1", "--order", "3", "-o", str(light)]) == 0
@@ -261,7 +262,7 @@ def test_server_converts_a_glossy_npz(tmp_path, fake_dist):
     """A glossy .npz is served as the .glb the page reads: the material in extras, matrices as VEC4s."""
     import pygltflib
 
-    from prtkit.io.bakefile import load_bake
+    from prtkit.bakes import load_bake
 
     npz = small_glossy_bake(tmp_path / "g.npz", order=3, channels=3)
     with vs.ViewerServer(npz, None, port=0, dist=fake_dist) as srv:
@@ -282,7 +283,7 @@ def test_server_serves_a_compressed_npz_compressed(tmp_path, fake_dist):
     decompressed vectors: the page draws it from the compressed form."""
     import pygltflib
 
-    from prtkit.io.bakefile import load_bake
+    from prtkit.bakes import load_bake
 
     ct = small_compressed_bake(tmp_path / "c.npz", bits=8)
     with vs.ViewerServer(tmp_path / "c.npz", None, port=0, dist=fake_dist) as srv:
@@ -415,7 +416,7 @@ def write_glossy_vectors(path: Path) -> None:
         .venv/bin/python -c "import sys; sys.path.insert(0, 'tests'); import test_viewer as t; \
             t.write_glossy_vectors(t.GLOSSY_VECTORS)"
     """
-    from prtkit.transfer.glossy import GlossyMaterial
+    from prtkit.transfer import GlossyMaterial
 
     cases = []
     for lobe in ("phong", "blinn"):
@@ -487,14 +488,15 @@ def test_js_sh_rotation_glossy_factors_and_cpca_match_python(tmp_path):
 def _object_depth(bake_path, camera_arg: str, size: int):
     """(window depth (size, size), camera) of a diffuse bake's mesh, from prtkit's offscreen renderer
     without MSAA; depth < 1 marks the object's pixels."""
-    from prtkit.io.bakefile import load_bake
-    from prtkit.render import gl
+    from prtkit import render
+    from prtkit.bakes import load_bake
+    from prtkit.cli._args import parse_camera
 
     bake = load_bake(bake_path)
-    yaw, pitch, dist = gl.parse_camera(camera_arg)
-    cam = gl.orbit_camera(bake.positions, size, size, yaw, pitch, dist)
+    yaw, pitch, dist = parse_camera(camera_arg)
+    cam = render.orbit_camera(bake.positions, size, size, yaw, pitch, dist)
     light = np.zeros((bake.order**2, 3))
-    with gl.OffscreenRenderer(size, size, samples=1) as r:
+    with render.OffscreenRenderer(size, size, samples=1) as r:
         _, depth = r.render(r.mesh(bake.positions, bake.faces, bake.transfer), light, cam, depth=True)
     return depth, cam
 
@@ -552,8 +554,8 @@ def _read_png(path) -> np.ndarray:
 def test_viewer_in_browser(tmp_path):
     assert NODE is not None, "node is needed for the browser test"
     assert (VIEWER / "node_modules" / "playwright-core").is_dir(), "viewer/node_modules is missing: cd viewer && npm ci"
-    from prtkit.io.bakefile import load_bake
-    from prtkit.render import gl
+    from prtkit import render
+    from prtkit.bakes import load_bake
 
     t_start = time.monotonic()
     size = 256
@@ -682,7 +684,7 @@ def test_viewer_in_browser(tmp_path):
             "--set",
             "shadowed",
         ],
-        "bundled": ["--light", str(ROOT / "assets/hdri/lebombo_512.exr"), "--camera=30,15", "--exposure=-1"],
+        "bundled": ["--light", str(hdri_dir() / "lebombo_512.exr"), "--camera=30,15", "--exposure=-1"],
         "sun_0": ["--light", str(sun), "--camera=0,0", "--background", "0,0,0", "--set", "unshadowed"],
         "sun_180": [
             "--light",
@@ -830,7 +832,7 @@ def test_viewer_in_browser(tmp_path):
     # Where on the mesh the highlight is: a fixed surface point would also move on screen as the camera
     # orbits, so the test is that the highlight's *surface point* moves (from the chest toward the haunch).
     surf = {k: _surface_point(v, *depths[glossy_cams["ab".index(k[-1])]]) for k, v in hl.items()}
-    radius = float(gl.bounding_sphere(load_bake(bake).positions)[1])
+    radius = float(render.bounding_sphere(load_bake(bake).positions)[1])
     print(
         "glossy highlight (x, y): "
         + ", ".join(f"{k} {v.astype(int).tolist()}" for k, v in hl.items())

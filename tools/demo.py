@@ -11,6 +11,8 @@ import sys
 import time
 from pathlib import Path
 
+from prtkit.resources import data_dir, hdri_dir
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -37,7 +39,7 @@ def main() -> int:
     run([py, "examples/seed_pca.py", "--out", out / "pca"])
     written.append(("the seed's PCA demonstration (chapter 4)", out / "pca" / "seed_pca.png"))
 
-    hdri = sorted((ROOT / "assets" / "hdri").glob("*.exr"))
+    hdri = sorted(hdri_dir().glob("*.exr"))
     if hdri:
         # 2. Light: project a bundled HDRI to SH, with a preview picture.
         run(prt + ["light", hdri[0], "-o", out / "light.json", "--order", "5", "--preview", out / "light_preview.png"])
@@ -75,7 +77,7 @@ def main() -> int:
         written.append(("relit vertex colours (PLY, opens in any mesh viewer)", out / "bunny_relit.ply"))
 
         # 4. Pictures: the three transfer sets side by side, and a turntable.
-        env = ROOT / "assets" / "hdri" / "venice_sunset_512.exr"
+        env = hdri_dir() / "venice_sunset_512.exr"
         run(
             prt
             + [
@@ -219,7 +221,7 @@ def main() -> int:
             "render",
             out / "bunny_glossy.npz",
             "--light",
-            ROOT / "assets" / "hdri" / "venice_sunset_512.exr",
+            hdri_dir() / "venice_sunset_512.exr",
             "--exposure=-1",
             "--size",
             "320x320",
@@ -235,11 +237,11 @@ def main() -> int:
     print("\nprtkit demo finished. Outputs:")
     for what, p in written:
         print(f"  {what}: {p}")
-    if (ROOT / "viewer" / "dist" / "index.html").exists():
+    if (data_dir("viewer") / "index.html").exists():
         print(
             "\nOpen the real-time viewer on the demo bake with:\n"
             f"  .venv/bin/prtkit view {(out / 'bunny_interreflected.glb').relative_to(ROOT)} "
-            "--light assets/hdri/venice_sunset_512.exr"
+            f"--light {(hdri_dir() / 'venice_sunset_512.exr').relative_to(ROOT)}"
         )
     return 0
 

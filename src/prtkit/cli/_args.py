@@ -1,10 +1,19 @@
-"""Parsing helpers shared by the subcommands (each error names the option)."""
+"""Parsing helpers shared by the subcommands (each error names the option).
+
+argparse types (:func:`floats`, :func:`positive_int`) fail at parse time; the
+value parsers (:func:`number`, :func:`integer`, :func:`degrees_triple`,
+:func:`parse_camera`, :func:`parse_size`) raise ValueError, which the CLI
+reports as one line with exit status 2.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
+import re
 
 import numpy as np
+
 
 
 def floats(n_allowed: tuple[int, ...], name: str):
@@ -35,3 +44,68 @@ def positive_int(name: str, lo: int = 1, hi: int | None = None):
         return v
 
     return parse
+
+
+def number(text: str, name: str, lo: float | None = None, hi: float | None = None) -> float:
+    """A finite float in lo..hi; ValueError naming the option."""
+    try:
+        v = float(text)
+    except (TypeError, ValueError):
+        v = float("nan")
+    if not np.isfinite(v) or (lo is not None and v < lo) or (hi is not None and v > hi):
+        rng = f" in {lo:g}..{hi:g}" if lo is not None and hi is not None else ""
+        raise ValueError(f"{name}: expected a finite number{rng}, got {text!r}")
+    return v
+
+
+def integer(text: str, name: str, lo: int, hi: int) -> int:
+    """An int in lo..hi; ValueError naming the option."""
+    try:
+        v = int(text)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected an integer in {lo}..{hi}, got {text!r}") from None
+    if not lo <= v <= hi:
+        raise ValueError(f"{name}: expected an integer in {lo}..{hi}, got {v}")
+    return v
+
+
+def degrees_triple(text: str, name: str) -> list[float]:
+    """1 to 3 comma-separated angles in degrees (yaw[,pitch[,roll]]); ValueError naming the option."""
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        vals = []
+    if not 1 <= len(vals) <= 3 or not all(np.isfinite(vals)):
+        raise ValueError(f"{name}: expected 1 to 3 comma-separated degrees (yaw[,pitch[,roll]]), got {text!r}")
+    return vals
+
+
+def parse_camera(text: str) -> tuple[float, float, float | None]:
+    """``"auto"`` or ``"YAW,PITCH[,DIST]"`` -> (yaw, pitch, dist or None); ValueError naming --camera."""
+    from ..render.camera import AUTO_PITCH, AUTO_YAW  # the library loads only when a command needs it
+
+    t = (text or "").strip().lower()
+    if t == "auto":
+        return AUTO_YAW, AUTO_PITCH, None
+    try:
+        vals = [float(v) for v in t.split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) not in (2, 3) or not all(math.isfinite(v) for v in vals):
+        raise ValueError(f"--camera: expected auto or YAW,PITCH[,DIST] (degrees, bounding radii), got {text!r}")
+    if not -90.0 < vals[1] < 90.0:
+        raise ValueError(f"--camera: pitch must be in (-90, 90) degrees, got {vals[1]:g}")
+    if len(vals) == 3 and vals[2] <= 0:
+        raise ValueError(f"--camera: DIST must be positive (units of the bounding radius), got {vals[2]:g}")
+    return vals[0], vals[1], (vals[2] if len(vals) == 3 else None)
+
+
+def parse_size(text: str, lo: int = 16, hi: int = 8192) -> tuple[int, int]:
+    """``"WxH"`` or ``"N"`` (square) -> (width, height), each in lo..hi; ValueError naming --size."""
+    m = re.fullmatch(r"\s*(\d+)\s*(?:[xX]\s*(\d+))?\s*", text or "")
+    if m:
+        w = int(m.group(1))
+        h = int(m.group(2)) if m.group(2) else w
+        if lo <= w <= hi and lo <= h <= hi:
+            return w, h
+    raise ValueError(f"--size: expected WxH with W and H in {lo}..{hi}, got {text!r}")

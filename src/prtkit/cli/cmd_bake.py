@@ -91,7 +91,7 @@ def register(sub) -> None:
 
 
 def _dipole(args):
-    from ..transfer.subsurface import Dipole
+    from ..transfer import Dipole
 
     if args.material_preset and (args.sigma_a or args.sigma_s_prime):
         raise PrtkitError("--material-preset: give either a preset or --sigma-a/--sigma-s-prime, not both")
@@ -108,10 +108,10 @@ def _dipole(args):
 
 
 def run(args) -> int:
+    from ..bakes import BAKE_SUFFIXES, bake_mesh, save_bake
     from ..geometry import load_mesh
     from ..io.atomic import check_writable
-    from ..io.bakefile import BAKE_SUFFIXES, Bake, save_bake
-    from ..transfer import BakeOptions, bake_diffuse
+    from ..transfer import GLOSSY_ORDERS, BakeOptions, GlossyMaterial
 
     out = Path(args.output)
     if out.suffix.lower() not in BAKE_SUFFIXES:
@@ -119,94 +119,26 @@ def run(args) -> int:
     check_writable(out)
     if args.max_distance is not None and not args.max_distance > 0:
         raise PrtkitError(f"--max-distance: must be > 0, got {args.max_distance}")
+    material = None
     if args.material == "glossy":
-        return _run_glossy(args, out)
-    for flag, val in (("--lobe", args.lobe), ("--specular", args.specular), ("--diffuse", args.diffuse)):
-        if val is not None:
-            raise PrtkitError(f"{flag} applies to --material glossy only (diffuse bakes take --albedo)")
-    if args.order is None:
-        args.order = 4
-    opt = BakeOptions(
-        mode=args.mode,
-        order=args.order,
-        rays=args.rays,
-        bounces=args.bounces,
-        channels=args.channels,
-        seed=args.seed,
-        threads=args.threads,
-        max_distance=args.max_distance,
-        quiet=args.quiet,
-    ).check()
-    dipole = _dipole(args) if opt.mode == "subsurface" else None
-    mesh = load_mesh(args.mesh)
-    blockers = [load_mesh(b) for b in args.blocker]
-    t0 = time.perf_counter()
-    if dipole is not None:
-        from ..transfer.subsurface import bake_subsurface
-
-        result = bake_subsurface(mesh, dipole, args.length_scale, opt, blockers=blockers)
+        if args.albedo is not None:
+            raise PrtkitError("--albedo: a glossy material takes --diffuse D and --specular S instead")
+        order = 5 if args.order is None else args.order
+        if order not in GLOSSY_ORDERS:
+            raise PrtkitError(
+                f"--order: a glossy bake needs {GLOSSY_ORDERS[0]}..{GLOSSY_ORDERS[-1]} "
+                f"(transfer matrices of order**4 floats), got {order}"
+            )
+        try:
+            material = GlossyMaterial.parse(args.lobe or "phong:16", specular=args.specular, diffuse=args.diffuse)
+        except ValueError as exc:
+            msg = str(exc)
+            raise PrtkitError(msg if msg.startswith("--") else f"--{msg}") from None
     else:
-        result = bake_diffuse(mesh, opt, blockers=blockers, albedo=args.albedo)
-    seconds = time.perf_counter() - t0
-    sets = result.sets if args.store_all else {opt.mode: result.transfer}
-    meta = {
-        "bounces": opt.bounces if opt.mode in ("interreflected", "subsurface") else 0,
-        "rays": opt.rays if opt.mode != "unshadowed" else 0,
-        "seed": opt.seed,
-        "source": Path(args.mesh).name,
-        "albedo": "override" if args.albedo else ("mesh colours" if mesh.albedo is not None else "1"),
-        "blockers": [Path(b).name for b in args.blocker],
-    }
-    if opt.max_distance is not None:
-        meta["max_distance"] = opt.max_distance
-    if dipole is not None:
-        meta["subsurface"] = {
-            "preset": args.material_preset,
-            "sigma_a": dipole.sigma_a.tolist(),
-            "sigma_s_prime": dipole.sigma_s_prime.tolist(),
-            "eta": dipole.eta,
-            "length_scale_mm": args.length_scale,
-            "cutoff_mm": result.stats["cutoff_mm"],
-            "tolerance": result.stats["tolerance"],
-        }
-    bake = Bake(mesh.positions, mesh.normals, mesh.faces, result.transfer, opt.order, opt.mode, sets, meta)
-    save_bake(out, bake)
-    if not args.quiet:
-        rays = (
-            result.stats.get("traced_vertices", 0)
-            * opt.rays
-            * (1 + (opt.bounces if opt.mode == "interreflected" and not result.stats.get("hit_cache") else 0))
-        )
-        rate = f", {rays / seconds / 1e6:.2f} Mrays/s" if rays and seconds > 0 else ""
-        deg = mesh.stats.get("degenerate_faces", 0)
-        print(
-            f"baked {mesh.n_vertices} vertices ({opt.mode}, order {opt.order}, {result.transfer.shape[1]} channel(s)) "
-            f"in {seconds:.1f} s{rate}; {deg} zero-area faces skipped; normals {mesh.stats.get('normals')}",
-            file=sys.stderr,
-        )
-        print(f"wrote {out}", file=sys.stderr)
-    return 0
-
-
-def _run_glossy(args, out: Path) -> int:
-    from ..geometry import load_mesh
-    from ..io.bakefile import Bake, save_bake
-    from ..transfer import BakeOptions
-    from ..transfer.glossy import GLOSSY_ORDERS, GlossyMaterial, bake_glossy
-
-    if args.albedo is not None:
-        raise PrtkitError("--albedo: a glossy material takes --diffuse D and --specular S instead")
-    order = 5 if args.order is None else args.order
-    if order not in GLOSSY_ORDERS:
-        raise PrtkitError(
-            f"--order: a glossy bake needs {GLOSSY_ORDERS[0]}..{GLOSSY_ORDERS[-1]} "
-            f"(transfer matrices of order**4 floats), got {order}"
-        )
-    try:
-        material = GlossyMaterial.parse(args.lobe or "phong:16", specular=args.specular, diffuse=args.diffuse)
-    except ValueError as exc:
-        msg = str(exc)
-        raise PrtkitError(msg if msg.startswith("--") else f"--{msg}") from None
+        for flag, val in (("--lobe", args.lobe), ("--specular", args.specular), ("--diffuse", args.diffuse)):
+            if val is not None:
+                raise PrtkitError(f"{flag} applies to --material glossy only (diffuse bakes take --albedo)")
+        order = 4 if args.order is None else args.order
     opt = BakeOptions(
         mode=args.mode,
         order=order,
@@ -218,31 +150,43 @@ def _run_glossy(args, out: Path) -> int:
         max_distance=args.max_distance,
         quiet=args.quiet,
     ).check()
+    dipole = _dipole(args) if opt.mode == "subsurface" and material is None else None
     mesh = load_mesh(args.mesh)
     blockers = [load_mesh(b) for b in args.blocker]
     t0 = time.perf_counter()
-    result = bake_glossy(mesh, material, opt, blockers=blockers)
+    bake = bake_mesh(
+        mesh,
+        opt,
+        material=material,
+        dipole=dipole,
+        length_scale=args.length_scale,
+        blockers=blockers,
+        albedo=args.albedo,
+        store_all=args.store_all,
+        source=args.mesh,
+        blocker_sources=args.blocker,
+        preset=args.material_preset,
+    )
     seconds = time.perf_counter() - t0
-    sets = result.sets if args.store_all else {opt.mode: result.transfer}
-    meta = {
-        "bounces": opt.bounces if opt.mode == "interreflected" else 0,
-        "rays": opt.rays if opt.mode != "unshadowed" else 0,
-        "seed": opt.seed,
-        "source": Path(args.mesh).name,
-        "material": material.to_meta(),
-        "frame": "global",
-        "blockers": [Path(b).name for b in args.blocker],
-    }
-    if opt.max_distance is not None:
-        meta["max_distance"] = opt.max_distance
-    bake = Bake(mesh.positions, mesh.normals, mesh.faces, result.transfer, opt.order, opt.mode, sets, meta)
     save_bake(out, bake)
     if not args.quiet:
-        print(
-            f"baked {mesh.n_vertices} vertices (glossy {material.lobe}:{material.exponent:g}, {opt.mode}, "
-            f"order {opt.order}: {opt.order**4} floats x {opt.channels} channel(s) per vertex) in "
-            f"{seconds:.1f} s",
-            file=sys.stderr,
-        )
+        print(_summary(mesh, opt, bake, material, seconds), file=sys.stderr)
         print(f"wrote {out}", file=sys.stderr)
     return 0
+
+
+def _summary(mesh, opt, bake, material, seconds: float) -> str:
+    if material is not None:
+        return (
+            f"baked {mesh.n_vertices} vertices (glossy {material.lobe}:{material.exponent:g}, {opt.mode}, "
+            f"order {opt.order}: {opt.order**4} floats x {opt.channels} channel(s) per vertex) in {seconds:.1f} s"
+        )
+    stats = bake.stats
+    bounces = opt.bounces if opt.mode == "interreflected" and not stats.get("hit_cache") else 0
+    rays = stats.get("traced_vertices", 0) * opt.rays * (1 + bounces)
+    rate = f", {rays / seconds / 1e6:.2f} Mrays/s" if rays and seconds > 0 else ""
+    deg = mesh.stats.get("degenerate_faces", 0)
+    return (
+        f"baked {mesh.n_vertices} vertices ({opt.mode}, order {opt.order}, {bake.channels} channel(s)) "
+        f"in {seconds:.1f} s{rate}; {deg} zero-area faces skipped; normals {mesh.stats.get('normals')}"
+    )

@@ -33,10 +33,10 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    from ..bakes import Bake, load_bake, material_of, save_bake
     from ..compress import compress_transfer
-    from ..compress.evaluate import radiance_error, test_lights
+    from ..compress.evaluate import evaluation_lights, radiance_error
     from ..io.atomic import check_writable
-    from ..io.bakefile import Bake, load_bake, save_bake
 
     out = Path(args.output)
     if out.suffix.lower() not in (".npz", ".glb"):
@@ -83,10 +83,8 @@ def run(args) -> int:
     if not args.quiet:
         glossy = None
         if bake.transfer.ndim == 4:
-            from ..render.glossy import material_of
-
             glossy = (bake.normals, bake.positions, material_of(bake))
-        err = radiance_error(bake.transfer, ct, test_lights(bake.order, rotations=2 if glossy else 4), glossy)
+        err = radiance_error(bake.transfer, ct, evaluation_lights(bake.order, rotations=2 if glossy else 4), glossy)
         raw = bake.transfer.astype(np.float32).nbytes
         c = bake.channels
         print(

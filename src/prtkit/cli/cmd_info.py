@@ -18,7 +18,7 @@ def register(sub) -> None:
 
 
 def describe(path) -> dict:
-    from ..io.bakefile import load_bake
+    from ..bakes import load_bake
 
     p = Path(path)
     if not p.is_file():

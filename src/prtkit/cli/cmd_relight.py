@@ -46,9 +46,9 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    from ..bakes import is_matrix_bake, load_bake, relight_bake, relight_glossy_bake, resolve_light, save_glb
     from ..io.atomic import atomic_path, check_writable
-    from ..io.bakefile import _deterministic_npz, is_matrix_bake, load_bake, save_glb
-    from ..render import relight_bake, resolve_light
+    from ..io.npz import deterministic_npz
 
     out = Path(args.output)
     if out.suffix.lower() not in OUT_SUFFIXES:
@@ -60,14 +60,12 @@ def run(args) -> int:
         raise PrtkitError(f"{args.baked}: a glossy bake is view-dependent; give the eye point with --view X,Y,Z")
     light = resolve_light(args.light, bake.order, args.rotate)
     if glossy:
-        from ..render.glossy import relight_glossy_bake
-
         radiance = relight_glossy_bake(bake, light, args.view, args.set_name)
     else:
         radiance = relight_bake(bake, light, args.set_name)
     suffix = out.suffix.lower()
     if suffix == ".npz":
-        data = _deterministic_npz(
+        data = deterministic_npz(
             {
                 "radiance": radiance,
                 "positions": bake.positions.astype(np.float32),

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import PrtkitError
+from ._args import degrees_triple, integer, number, parse_camera, parse_size
 
 IMAGE_SUFFIXES = (".png", ".exr", ".hdr")
 
@@ -79,41 +80,6 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-# ------------------------------------------------------------------ argument checks
-# Parsed here rather than as argparse types so each mistake is one line and exit 2.
-
-
-def _float(text: str, name: str, lo: float | None = None, hi: float | None = None) -> float:
-    try:
-        v = float(text)
-    except (TypeError, ValueError):
-        v = float("nan")
-    if not np.isfinite(v) or (lo is not None and v < lo) or (hi is not None and v > hi):
-        rng = f" in {lo:g}..{hi:g}" if lo is not None and hi is not None else ""
-        raise ValueError(f"{name}: expected a finite number{rng}, got {text!r}")
-    return v
-
-
-def _int(text: str, name: str, lo: int, hi: int) -> int:
-    try:
-        v = int(text)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected an integer in {lo}..{hi}, got {text!r}") from None
-    if not lo <= v <= hi:
-        raise ValueError(f"{name}: expected an integer in {lo}..{hi}, got {v}")
-    return v
-
-
-def _triple(text: str, name: str) -> list[float]:
-    try:
-        vals = [float(v) for v in text.split(",")]
-    except ValueError:
-        vals = []
-    if not 1 <= len(vals) <= 3 or not all(np.isfinite(vals)):
-        raise ValueError(f"{name}: expected 1 to 3 comma-separated degrees (yaw[,pitch[,roll]]), got {text!r}")
-    return vals
-
-
 def _background(text: str | None, light_is_env: bool):
     if text is None:
         return "env" if light_is_env else (0.2, 0.2, 0.2)
@@ -145,47 +111,33 @@ def _split_set(spec: str, default_set: str | None) -> tuple[Path, str | None]:
     return p, default_set
 
 
-def _upload(renderer, bake, transfer):
-    """A diffuse bake as gl.PrtMesh; a glossy one (transfer matrices) as render.glossy.GlossyPrtMesh, shaded
-    per vertex toward each frame's camera eye (docs/glossy.md)."""
-    if np.ndim(transfer) == 4:
-        from ..render.glossy import GlossyPrtMesh, material_of
-
-        return GlossyPrtMesh(renderer, bake.positions, bake.normals, bake.faces, transfer, material_of(bake))
-    if bake.compressed is not None and transfer is bake.transfer:
-        # A CPCA file renders from its compressed form: M multiply-adds per vertex (docs/compression.md).
-        from ..render.cpca_gl import CpcaPrtMesh
-
-        return CpcaPrtMesh(renderer, bake.positions, bake.faces, bake.compressed)
-    return renderer.mesh(bake.positions, bake.faces, transfer)
-
-
 # ----------------------------------------------------------------------------- run
 
 
 def run(args) -> int:
+    from .. import render
+    from ..bakes import load_bake, resolve_light
+    from ..io.animation import ANIMATION_SUFFIXES, check_animation_writer, compare_grid, write_animation
     from ..io.atomic import check_writable
-    from ..io.bakefile import load_bake
-    from ..lights.ops import rotation_from
-    from ..render import gl
-    from ..render.relight import resolve_light
+    from ..io.images import write_image
+    from ..lights import load_environment, rotation_from
 
     out = Path(args.output)
     check_writable(out)
     suffix = out.suffix.lower()
-    turntable = None if args.turntable is None else _int(args.turntable, "--turntable", 1, 3600)
+    turntable = None if args.turntable is None else integer(args.turntable, "--turntable", 1, 3600)
     if turntable is not None:
-        gl.check_animation_writer(out)
+        check_animation_writer(out)
     elif suffix not in IMAGE_SUFFIXES:
-        hint = " (animations need --turntable N)" if suffix in gl.ANIMATION_SUFFIXES else ""
+        hint = " (animations need --turntable N)" if suffix in ANIMATION_SUFFIXES else ""
         raise PrtkitError(f"{out}: unknown image format {suffix!r} (use {', '.join(IMAGE_SUFFIXES)}){hint}")
-    width, height = gl.parse_size(args.size)
-    yaw, pitch, dist = gl.parse_camera(args.camera)
-    fov = _float(args.fov, "--fov", 1.0, 170.0)
-    exposure = _float(args.exposure, "--exposure", -64.0, 64.0)
-    fps = _float(args.fps, "--fps", 0.1, 100.0)
-    samples = _int(args.samples, "--samples", 1, 64)
-    rotate = None if args.rotate_light is None else _triple(args.rotate_light, "--rotate-light")
+    width, height = parse_size(args.size)
+    yaw, pitch, dist = parse_camera(args.camera)
+    fov = number(args.fov, "--fov", 1.0, 170.0)
+    exposure = number(args.exposure, "--exposure", -64.0, 64.0)
+    fps = number(args.fps, "--fps", 0.1, 100.0)
+    samples = integer(args.samples, "--samples", 1, 64)
+    rotate = None if args.rotate_light is None else degrees_triple(args.rotate_light, "--rotate-light")
     rot = None if rotate is None else rotation_from(rotate)
 
     specs = ([args.baked] if args.baked else []) + list(args.compare or [])
@@ -215,19 +167,17 @@ def run(args) -> int:
         items.append((bake, transfer, label))
     env = None
     if background == "env":
-        from ..lights import load_environment
-
         env = load_environment(light_path)
         background = env
 
     def camera(positions, frame_yaw):
-        return gl.orbit_camera(positions, width, height, frame_yaw, pitch, dist, fov)
+        return render.orbit_camera(positions, width, height, frame_yaw, pitch, dist, fov)
 
-    yaws = gl.turntable_yaws(turntable, yaw) if turntable is not None else [yaw]
+    yaws = render.turntable_yaws(turntable, yaw) if turntable is not None else [yaw]
     linear = suffix in (".exr", ".hdr")
     frames = []
-    with gl.OffscreenRenderer(width, height, samples=samples) as r:
-        meshes = [_upload(r, b, t) for b, t, _ in items]
+    with render.OffscreenRenderer(width, height, samples=samples) as r:
+        meshes = [render.upload_bake(r, b, t) for b, t, _ in items]
         for fy in yaws:
             shots = [
                 r.render(
@@ -241,12 +191,10 @@ def run(args) -> int:
                 )
                 for m, (b, _, _) in zip(meshes, items)
             ]
-            frames.append(gl.compare_grid(shots, [lab for _, _, lab in items]) if compare else shots[0])
+            frames.append(compare_grid(shots, [lab for _, _, lab in items]) if compare else shots[0])
     if turntable is not None:
-        gl.write_animation(out, np.stack(frames), fps)
+        write_animation(out, np.stack(frames), fps)
     else:
-        from ..io.images import write_image
-
         write_image(out, frames[0] if linear else frames[0].astype(np.float32) / 255.0, encoded=not linear)
     if not args.quiet:
         what = f"{len(frames)} frames" if turntable is not None else f"{frames[0].shape[1]}x{frames[0].shape[0]}"

@@ -52,7 +52,7 @@ def _port(text: str) -> int:
 
 def _check_inputs(baked: Path, light: Path | None) -> None:
     """Fail early (one line, exit 2) on inputs the page could not use; warn on a bake it will reject."""
-    from ..io.bakefile import load_bake
+    from ..bakes import load_bake
 
     if not baked.is_file():
         raise PrtkitError(f"{baked}: no such file")
@@ -97,7 +97,7 @@ def _check_inputs(baked: Path, light: Path | None) -> None:
 
 
 def run(args) -> int:
-    from .. import viewer_server as vs
+    from . import viewer_server as vs
 
     port = _port(args.port)
     dist = vs.find_dist()

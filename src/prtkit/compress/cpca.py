@@ -26,10 +26,12 @@ per-vertex cost is unchanged.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..lights.checks import check_light
 from .pca import _check_data, pca
 
 BITS = (8, 16, 32)
@@ -99,12 +101,10 @@ class CompressedTransfer:
         contribution of a unit weight.  This is the per-frame work of Sloan
         2003 eq. 4, done once per cluster rather than per vertex.
         """
-        L = np.asarray(light, dtype=np.float32)
         c, n2 = self.shape[0], self.shape[-1]
         if len(self.shape) != 2:
             raise ValueError("cluster_light: only vector transfer (C, n^2) is relit this way; matrices need a view")
-        if L.shape != (n2, 3):
-            raise ValueError(f"light: expected shape ({n2}, 3) for order {int(round(n2**0.5))}, got {L.shape}")
+        L = check_light(light, math.isqrt(n2))
 
         def dot(v):  # v (..., C*n2) -> (..., 3)
             v = v.reshape(v.shape[:-1] + (c, n2))

@@ -2,23 +2,23 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-ASSETS = Path(__file__).resolve().parents[3] / "assets" / "hdri"
+from .. import sh
+from ..lights import load_environment, project_environment
+from ..relight import relight, relight_glossy
+from ..resources import bundled_hdris, hdri_dir
+from .matrix import relight_compressed
 
 
-def test_lights(order: int, rotations: int = 4, seed: int = 0, hdri_dir=None) -> list[tuple[str, np.ndarray]]:
-    """SH lights (order**2, 3) from the bundled HDRIs, each at ``rotations`` random orientations (seeded)."""
+def evaluation_lights(order: int, rotations: int = 4, seed: int = 0, folder=None) -> list[tuple[str, np.ndarray]]:
+    """SH lights (order**2, 3) from the bundled HDRIs (or those in ``folder``), each at ``rotations``
+    random orientations (seeded)."""
     from scipy.spatial.transform import Rotation
 
-    from .. import sh
-    from ..lights import load_environment, project_environment
-
-    paths = sorted(Path(hdri_dir or ASSETS).glob("*.exr"))
+    paths = list(bundled_hdris(folder).values())
     if not paths:
-        raise FileNotFoundError(f"no .exr environment maps in {hdri_dir or ASSETS}")
+        raise FileNotFoundError(f"no environment maps in {folder or hdri_dir()}")
     rots = Rotation.random(rotations, random_state=seed).as_matrix()
     out = []
     for p in paths:
@@ -38,8 +38,6 @@ def radiance_error(reference_transfer, compressed, lights, glossy=None) -> dict:
     each over all vertices, colours and lights (relative to the mean, not per vertex, so dark
     shadowed vertices do not turn tiny absolute errors into huge ratios).
     """
-    from ..render.relight import relight
-
     sq, worst, mean = [], [], []
     for _, L in lights:
         if glossy is None:
@@ -47,9 +45,6 @@ def radiance_error(reference_transfer, compressed, lights, glossy=None) -> dict:
             pairs = [(ref, got)]
         else:
             # Matrices: exit radiance is view dependent; compare toward a few eye points around the mesh.
-            from ..compress.matrix import relight_compressed
-            from ..render.glossy import relight_glossy
-
             normals, positions, material = glossy
             centre = positions.mean(0)
             radius = 3 * float(np.linalg.norm(positions - centre, axis=1).max())

@@ -9,7 +9,7 @@ M L, the per-frame work follows Sloan 2003 eq. 4 with matrices:
    u_k0 = M_k0 L, u_kj = M_kj L (K (P + 1) matrix-vector products, n^2 x 3 each);
 2. per vertex, the transferred-radiance vector M(x) L = u_k0 + sum_j w_j u_kj
    (P multiply-adds per SH coefficient and colour);
-3. per vertex, the lobe at R and the clamped cosine at n (prtkit.render.glossy.shade).
+3. per vertex, the lobe at R and the clamped cosine at n (prtkit.relight.shade).
 
 These functions take a :class:`prtkit.compress.cpca.CompressedTransfer`
 whose per-vertex ``shape`` is (C, n^2, n^2); quantisation scales are folded
@@ -18,9 +18,12 @@ into the per-cluster products, as for vectors.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from ..render.glossy import shade, view_directions
+from ..lights.checks import check_light
+from ..relight.glossy import shade, view_directions
 
 __all__ = ["cluster_incident", "incident_radiance_compressed", "relight_compressed"]
 
@@ -48,9 +51,7 @@ def cluster_incident(ct, light) -> tuple[np.ndarray, np.ndarray]:
     stored (possibly integer) weights.
     """
     c, n2 = _matrix_shape(ct)
-    L = np.asarray(light, dtype=np.float32)
-    if L.shape != (n2, 3):
-        raise ValueError(f"light: expected shape ({n2}, 3) for order {int(round(n2**0.5))}, got {L.shape}")
+    L = check_light(light, math.isqrt(n2))
     k, p = ct.n_clusters, ct.n_components
     mean = _times_light(ct.cluster_means().reshape(k, c, n2, n2), L, c)
     basis = _times_light(ct.cluster_bases().reshape(k, p, c, n2, n2), L, c)
@@ -84,5 +85,5 @@ def incident_radiance_compressed(ct, light) -> np.ndarray:
 
 def relight_compressed(ct, light, normals, positions, eye, material) -> np.ndarray:
     """Exit radiance (N, 3) toward ``eye`` of compressed glossy matrices (equal, to float rounding, to
-    :func:`prtkit.render.glossy.relight_glossy` of ``ct.decompress()``)."""
+    :func:`prtkit.relight.relight_glossy` of ``ct.decompress()``)."""
     return shade(incident_radiance_compressed(ct, light), normals, view_directions(positions, eye), material)

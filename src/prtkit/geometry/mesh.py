@@ -11,13 +11,14 @@ Positions are in the file's units, in the glTF frame (+Y up).
 
 from __future__ import annotations
 
-import base64
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+from ..io.gltf import load_gltf, read_accessor, view_bytes
+from ..io.images import srgb_to_linear
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 
@@ -144,11 +145,6 @@ def finish_mesh(path, positions, faces, normals=None, albedo=None, name="mesh") 
     return Mesh(pos, f, n, albedo, name=name, stats=stats)
 
 
-def srgb_to_linear(c: np.ndarray) -> np.ndarray:
-    c = np.asarray(c, dtype=float)
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
-
-
 # ---------------------------------------------------------------------------
 # loading
 
@@ -200,65 +196,6 @@ def _load_trimesh(p: Path) -> Mesh:
 
 # --- glTF ------------------------------------------------------------------
 
-_COMPONENT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
-_NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
-
-
-def _buffer_bytes(gltf, p: Path, index: int, cache: dict) -> bytes:
-    if index in cache:
-        return cache[index]
-    buf = gltf.buffers[index]
-    if buf.uri is None:
-        data = gltf.binary_blob()
-        if data is None:
-            raise InputError(p, f"buffer {index} has no data")
-    elif buf.uri.startswith("data:"):
-        data = base64.b64decode(buf.uri.split(",", 1)[1])
-    else:
-        f = p.parent / buf.uri
-        if not f.is_file():
-            raise InputError(p, f"buffer file {buf.uri} not found")
-        data = f.read_bytes()
-    if len(data) < (buf.byteLength or 0):
-        raise InputError(p, f"buffer {index} is truncated ({len(data)} of {buf.byteLength} bytes)")
-    cache[index] = data
-    return data
-
-
-def _view_bytes(gltf, p: Path, view_index: int, cache: dict) -> tuple[bytes, int, int | None]:
-    view = gltf.bufferViews[view_index]
-    data = _buffer_bytes(gltf, p, view.buffer, cache)
-    off = view.byteOffset or 0
-    if off + view.byteLength > len(data):
-        raise InputError(p, f"bufferView {view_index} runs past the end of its buffer")
-    return data, off, view.byteStride
-
-
-def _read_accessor(gltf, p: Path, index: int, cache: dict) -> np.ndarray:
-    acc = gltf.accessors[index]
-    dtype = np.dtype(_COMPONENT[acc.componentType]).newbyteorder("<")
-    ncomp = _NCOMP[acc.type]
-    if acc.sparse is not None:
-        raise InputError(p, f"accessor {index} is sparse, which prtkit does not read")
-    if acc.bufferView is None:
-        return np.zeros((acc.count, ncomp))
-    data, off, stride = _view_bytes(gltf, p, acc.bufferView, cache)
-    off += acc.byteOffset or 0
-    item = dtype.itemsize * ncomp
-    stride = stride or item
-    need = off + stride * (acc.count - 1) + item if acc.count else off
-    if need > len(data):
-        raise InputError(p, f"accessor {index} runs past the end of its buffer")
-    raw = np.lib.stride_tricks.as_strided(
-        np.frombuffer(data, dtype=np.uint8, count=len(data) - off, offset=off),
-        shape=(acc.count, item),
-        strides=(stride, 1),
-    )
-    arr = np.ascontiguousarray(raw).view(dtype).reshape(acc.count, ncomp)
-    if acc.normalized and np.issubdtype(dtype, np.integer):
-        arr = np.maximum(arr / float(np.iinfo(dtype).max), -1.0)
-    return arr.astype(float) if ncomp > 1 else arr[:, 0]
-
 
 def _node_matrix(node) -> np.ndarray:
     if node.matrix is not None and len(node.matrix) == 16:
@@ -280,14 +217,7 @@ def _node_matrix(node) -> np.ndarray:
 
 
 def _load_gltf(p: Path) -> Mesh:
-    import pygltflib
-
-    try:
-        gltf = pygltflib.GLTF2().load(str(p))
-    except Exception as exc:
-        raise InputError(p, f"cannot read glTF ({type(exc).__name__})") from None
-    if gltf is None:
-        raise InputError(p, "cannot read glTF")
+    gltf = load_gltf(p)
     cache: dict = {}
     parts_pos, parts_faces, parts_nrm, parts_col = [], [], [], []
     any_normals_missing = False
@@ -348,7 +278,7 @@ def _read_primitive(gltf, p: Path, prim, cache):
     if ext is not None:
         import DracoPy
 
-        data, off, _ = _view_bytes(gltf, p, ext["bufferView"], cache)
+        data, off, _ = view_bytes(gltf, p, ext["bufferView"], cache)
         view = gltf.bufferViews[ext["bufferView"]]
         try:
             dm = DracoPy.decode(data[off : off + view.byteLength])
@@ -369,10 +299,10 @@ def _read_primitive(gltf, p: Path, prim, cache):
     else:
         if attrs.POSITION is None:
             raise InputError(p, "a mesh primitive has no POSITION attribute")
-        pos = _read_accessor(gltf, p, attrs.POSITION, cache)
-        nrm = _read_accessor(gltf, p, attrs.NORMAL, cache) if attrs.NORMAL is not None else None
+        pos = read_accessor(gltf, p, attrs.POSITION, cache)
+        nrm = read_accessor(gltf, p, attrs.NORMAL, cache) if attrs.NORMAL is not None else None
         if prim.indices is not None:
-            idx = _read_accessor(gltf, p, prim.indices, cache).astype(np.int64)
+            idx = read_accessor(gltf, p, prim.indices, cache).astype(np.int64)
             if idx.size % 3:
                 raise InputError(p, "triangle index count is not a multiple of 3")
             faces = idx.reshape(-1, 3)
@@ -380,7 +310,7 @@ def _read_primitive(gltf, p: Path, prim, cache):
             if len(pos) % 3:
                 raise InputError(p, "non-indexed triangle vertex count is not a multiple of 3")
             faces = np.arange(len(pos)).reshape(-1, 3)
-        col = _read_accessor(gltf, p, attrs.COLOR_0, cache)[:, :3] if attrs.COLOR_0 is not None else None
+        col = read_accessor(gltf, p, attrs.COLOR_0, cache)[:, :3] if attrs.COLOR_0 is not None else None
     if faces.size and (faces.min() < 0 or faces.max() >= len(pos)):
         raise InputError(p, f"face index out of range (indices {faces.min()}..{faces.max()}, {len(pos)} vertices)")
     # glTF colours are linear; the material's base colour factor multiplies them.
@@ -413,7 +343,6 @@ __all__ = [
     "check_mesh",
     "angle_weighted_normals",
     "face_normals",
-    "srgb_to_linear",
     "combine",
     "MESH_SUFFIXES",
 ]

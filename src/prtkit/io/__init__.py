@@ -1,5 +1,9 @@
-"""File input/output: atomic writes, images, meshes, bake files."""
+"""Generic files: atomic writes, images, glTF binary data, deterministic .npz, VEC4 packing, animations.
 
-from .atomic import atomic_path, atomic_write_bytes
+Nothing here knows what a bake is (that is :mod:`prtkit.bakes`).
+"""
 
-__all__ = ["atomic_path", "atomic_write_bytes"]
+from .atomic import atomic_path, atomic_write_bytes, check_writable
+from .npz import deterministic_npz
+
+__all__ = ["atomic_path", "atomic_write_bytes", "check_writable", "deterministic_npz"]

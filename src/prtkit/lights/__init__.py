@@ -5,6 +5,7 @@
 * :mod:`.projection` -- :func:`project_environment` (orders 1..16).
 * :mod:`.analytic` -- closed-form :func:`directional`, :func:`cone`,
   :func:`sphere_light`, :func:`hemisphere`, :func:`constant`.
+* :mod:`.checks` -- :func:`check_light` (shape and order of an SH light).
 * :mod:`.ops` -- rotation, windowing, exposure, irradiance.
 * :mod:`.io` -- the JSON light file, :func:`save_light` / :func:`load_light`.
 * :mod:`.preview` -- a picture of map, reconstruction and diffuse response.
@@ -14,6 +15,7 @@ mappings in docs/environment-maps.md; the file format in docs/format-light.md.
 """
 
 from .analytic import cap_zonal, cone, constant, diffuse_facing_response, directional, hemisphere, sphere_light
+from .checks import MAX_LIGHT_ORDER, check_light, check_light_order
 from .envmap import (
     FACE_NAMES,
     LAYOUTS,
@@ -33,9 +35,12 @@ from .envmap import (
 from .io import CONVENTION, load_light, save_light
 from .ops import diffuse_exit_radiance, expose, irradiance, parse_window, rotate_light, rotation_from, window_light
 from .preview import preview_image, write_preview
-from .projection import MAX_LIGHT_ORDER, project_cube, project_environment, project_equirect
+from .projection import project_cube, project_environment, project_equirect
 
 __all__ = [
+    "MAX_LIGHT_ORDER",
+    "check_light",
+    "check_light_order",
     "cap_zonal",
     "cone",
     "constant",
@@ -69,7 +74,6 @@ __all__ = [
     "window_light",
     "preview_image",
     "write_preview",
-    "MAX_LIGHT_ORDER",
     "project_cube",
     "project_environment",
     "project_equirect",

@@ -42,7 +42,7 @@ import math
 import numpy as np
 
 from .. import sh
-from .projection import _check_light_order
+from .checks import check_light_order
 
 
 def _color(value, name: str) -> np.ndarray:
@@ -79,7 +79,7 @@ def _legendre(x: float, lmax: int) -> np.ndarray:
 
 def cap_zonal(cos_half_angle: float, order: int) -> np.ndarray:
     """Zonal coefficients z_l (order,) about +Y of the indicator of the cap y >= cos_half_angle."""
-    order = _check_light_order(order)
+    order = check_light_order(order)
     c = float(cos_half_angle)
     if not -1.0 <= c <= 1.0:
         raise ValueError(f"cos_half_angle: must be in [-1, 1], got {cos_half_angle!r}")
@@ -107,7 +107,7 @@ def directional(direction, intensity=1.0, order: int = 3) -> np.ndarray:
     Coefficients Y(d) (x) I * pi / CosWtInt(order); a white diffuse surface
     with normal d then has exit radiance I per channel (at this order).
     """
-    order = _check_light_order(order)
+    order = check_light_order(order)
     d = _unit(direction)
     col = _color(intensity, "intensity")
     y = sh.eval_basis(d, order)
@@ -117,7 +117,7 @@ def directional(direction, intensity=1.0, order: int = 3) -> np.ndarray:
 
 def cone(direction, half_angle_deg: float, radiance=1.0, order: int = 3) -> np.ndarray:
     """Uniform ``radiance`` inside a cone of ``half_angle_deg`` (0 < a <= 180) about ``direction``."""
-    order = _check_light_order(order)
+    order = check_light_order(order)
     d = _unit(direction)
     col = _color(radiance, "radiance")
     a = float(half_angle_deg)
@@ -136,7 +136,7 @@ def sphere_light(direction, angular_radius_deg: float, intensity=1.0, order: int
     :func:`directional`.  Radius in (0, 90] degrees (a light larger than a
     hemisphere has no well-defined "facing" normalisation).
     """
-    order = _check_light_order(order)
+    order = check_light_order(order)
     d = _unit(direction)
     col = _color(intensity, "intensity")
     a = float(angular_radius_deg)
@@ -149,7 +149,7 @@ def sphere_light(direction, angular_radius_deg: float, intensity=1.0, order: int
 
 def hemisphere(sky=1.0, ground=0.0, order: int = 3, up=(0.0, 1.0, 0.0)) -> np.ndarray:
     """Radiance ``sky`` over the hemisphere around ``up`` (+Y by default), ``ground`` below it."""
-    order = _check_light_order(order)
+    order = check_light_order(order)
     s, g = _color(sky, "sky"), _color(ground, "ground")
     u = _unit(up, "up")
     upper = sh.rotate_zonal(cap_zonal(0.0, order), u)
@@ -160,7 +160,7 @@ def hemisphere(sky=1.0, ground=0.0, order: int = 3, up=(0.0, 1.0, 0.0)) -> np.nd
 
 def constant(radiance=1.0, order: int = 3) -> np.ndarray:
     """Uniform radiance from every direction: only c_0 = 2 sqrt(pi) L is non-zero."""
-    order = _check_light_order(order)
+    order = check_light_order(order)
     out = np.zeros((order * order, 3))
     out[0] = _color(radiance, "radiance") * (2.0 * math.sqrt(math.pi))
     return out

@@ -19,22 +19,15 @@ import math
 import numpy as np
 
 from .. import sh
+from .checks import MAX_LIGHT_ORDER, check_light_order
 from .envmap import Environment, cube_directions, cube_texel_solid_angles, equirect_row_solid_angles
 
-#: Orders accepted for environment projection.
-MAX_LIGHT_ORDER = 16
 _CHUNK = 1 << 15
-
-
-def _check_light_order(order) -> int:
-    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= MAX_LIGHT_ORDER:
-        raise ValueError(f"order: must be an integer 1..{MAX_LIGHT_ORDER}, got {order!r}")
-    return int(order)
 
 
 def project_equirect(pixels, order: int) -> np.ndarray:
     """SH coefficients (order**2, C) of an equirect image (H, 2H, C) of radiance."""
-    order = _check_light_order(order)
+    order = check_light_order(order)
     img = np.asarray(pixels)
     h, w = img.shape[:2]
     theta = math.pi * (np.arange(h) + 0.5) / h
@@ -59,7 +52,7 @@ def project_equirect(pixels, order: int) -> np.ndarray:
 
 def project_cube(faces, order: int) -> np.ndarray:
     """SH coefficients (order**2, C) of cube faces (6, S, S, C) of radiance."""
-    order = _check_light_order(order)
+    order = check_light_order(order)
     f = np.asarray(faces)
     s, c = f.shape[1], f.shape[3]
     dirs = cube_directions(s).reshape(-1, 3)

@@ -1,6 +1,58 @@
-"""Rendering: the CPU relight paths (diffuse T . L; glossy, view-dependent, from M L) and offscreen GL."""
+"""Rendering on the GPU: offscreen OpenGL (EGL) of PRT meshes with the GLSL shared with the web viewer.
 
-from .glossy import relight_glossy, relight_glossy_bake
-from .relight import relight, relight_bake, resolve_light
+* :class:`OffscreenRenderer` with :class:`PrtMesh` (diffuse T . L), :class:`GlossyPrtMesh`
+  (transfer matrices, view dependent) and :class:`CpcaPrtMesh` (CPCA-compressed, drawn compressed).
+* :mod:`.camera` -- :class:`Camera`, :func:`orbit_camera`, :func:`turntable_yaws`.
+* :mod:`.shaders` -- :func:`shader_source`: ``#include`` and ``#version`` handling.
+* :mod:`.textures` -- texel packing of transfer and light.
+* :func:`upload_bake` -- a bake on the GPU with the mesh class that draws it.
+* :func:`tone_map` -- the display transform (the numpy twin of shaders/tonemap.glsl).
 
-__all__ = ["relight", "relight_bake", "resolve_light", "relight_glossy", "relight_glossy_bake"]
+The CPU twins (the same numbers without a GPU) are in :mod:`prtkit.relight`; docs/rendering.md.
+"""
+
+from .bake_gl import upload_bake
+from .camera import (
+    AUTO_PITCH,
+    AUTO_YAW,
+    DEFAULT_FOV,
+    Camera,
+    bounding_sphere,
+    look_at,
+    orbit_camera,
+    perspective,
+    turntable_yaws,
+)
+from .cpca_gl import CpcaPrtMesh
+from .gl import OffscreenRenderer, PrtMesh, create_context
+from .glossy_gl import GlossyPrtMesh
+from .gpu_mesh import GpuMesh
+from .shaders import resolve_includes, shader_source
+from .textures import TRANSFER_TEXTURE_WIDTH, pack_light, pack_transfer, transfer_texture
+from .tonemap import tone_map
+
+__all__ = [
+    "upload_bake",
+    "AUTO_PITCH",
+    "AUTO_YAW",
+    "DEFAULT_FOV",
+    "Camera",
+    "bounding_sphere",
+    "look_at",
+    "orbit_camera",
+    "perspective",
+    "turntable_yaws",
+    "CpcaPrtMesh",
+    "OffscreenRenderer",
+    "PrtMesh",
+    "create_context",
+    "GlossyPrtMesh",
+    "GpuMesh",
+    "resolve_includes",
+    "shader_source",
+    "TRANSFER_TEXTURE_WIDTH",
+    "pack_light",
+    "pack_transfer",
+    "transfer_texture",
+    "tone_map",
+]

@@ -13,11 +13,13 @@ import math
 
 import numpy as np
 
-from .gl import Camera, bounding_sphere, transfer_texture
+from .camera import Camera
+from .gpu_mesh import GpuMesh
+from .textures import quads_of, transfer_texture
 
 
-class CpcaPrtMesh:
-    """A compressed bake on the GPU of an :class:`prtkit.render.gl.OffscreenRenderer`."""
+class CpcaPrtMesh(GpuMesh):
+    """A compressed bake on the GPU of an :class:`~prtkit.render.OffscreenRenderer`."""
 
     def __init__(self, renderer, positions, faces, compressed):
         ct = compressed
@@ -25,30 +27,23 @@ class CpcaPrtMesh:
             raise ValueError(
                 "compressed: only vector (diffuse) transfer renders this way; matrices use the glossy path"
             )
-        p = np.asarray(positions, dtype=np.float32)
-        f = np.asarray(faces)
-        if ct.n_vertices != len(p):
-            raise ValueError(f"compressed: {ct.n_vertices} vertices, the mesh has {len(p)}")
-        ctx = renderer.ctx
-        self.renderer = renderer
+        if ct.n_vertices != len(positions):
+            raise ValueError(f"compressed: {ct.n_vertices} vertices, the mesh has {len(positions)}")
+        super().__init__(renderer, positions, faces)
         self.ct = ct
-        self.order = int(round(math.sqrt(ct.shape[1])))
+        self.order = math.isqrt(ct.shape[1])
         self.channels = int(ct.shape[0])
-        self.n_vertices = len(p)
-        self.bounds = bounding_sphere(p)
         m = ct.n_components
-        self.vquads = -(-(m + 1) // 4)
-        per_vertex = np.zeros((len(p), 4 * self.vquads), np.float32)
+        self.vquads = quads_of(m + 1)
+        per_vertex = np.zeros((self.n_vertices, 4 * self.vquads), np.float32)
         per_vertex[:, 0] = ct.labels
         per_vertex[:, 1 : m + 1] = ct.weights  # raw stored values; scales live in the cluster products
-        self.program = renderer.program("prt_cpca.vert", "prt.frag", {"PRT_PCA": m, "PRT_VQUADS": self.vquads})
-        self.texture, self.tex_width = transfer_texture(ctx, per_vertex.reshape(-1, 4), f"{len(p)} vertices")
-        self.cluster_texture = None
-        self.vbo = ctx.buffer(p.tobytes())
-        self.ibo = ctx.buffer(f.astype(np.uint32).tobytes())
-        self.vao = ctx.vertex_array(
-            self.program, [(self.vbo, "3f", "aPosition")], index_buffer=self.ibo, index_element_size=4
+        self.bind(renderer.program("prt_cpca.vert", "prt.frag", {"PRT_PCA": m, "PRT_VQUADS": self.vquads}))
+        self.texture, self.tex_width = transfer_texture(
+            renderer.ctx, per_vertex.reshape(-1, 4), f"{self.n_vertices} vertices"
         )
+        self.textures.append(self.texture)
+        self.cluster_texture = None
 
     def draw(self, light, camera: Camera, exposure_scale: float, linear: bool) -> None:
         mean_l, basis_l = self.ct.cluster_light(light)  # (K, 3), (K, M, 3): the per-frame CPU work
@@ -58,7 +53,9 @@ class CpcaPrtMesh:
         texels[:, 1:, :3] = basis_l
         if self.cluster_texture is not None:
             self.cluster_texture.release()
+            self.textures.remove(self.cluster_texture)
         self.cluster_texture, width = transfer_texture(self.renderer.ctx, texels.reshape(-1, 4), "cluster light")
+        self.textures.append(self.cluster_texture)
         prog = self.program
         prog["uViewProj"].write(camera.view_projection.T.astype(np.float32).tobytes())
         prog["uTexWidth"].value = self.tex_width
@@ -70,8 +67,3 @@ class CpcaPrtMesh:
         self.texture.use(0)
         self.cluster_texture.use(1)
         self.vao.render()
-
-    def release(self) -> None:
-        for o in (self.vao, self.vbo, self.ibo, self.texture, self.cluster_texture):
-            if o is not None:
-                o.release()

@@ -1,28 +1,44 @@
-"""The PRT baker: per-vertex transfer (diffuse vectors, glossy matrices; unshadowed, shadowed, interreflected)."""
+"""Transfer: how light from every direction becomes exit radiance, per vertex (the bakers).
 
-from .diffuse import (
-    MAX_BAKE_ORDER,
-    MODES,
-    BakeOptions,
-    BakeResult,
-    bake_diffuse,
-    hemisphere_pattern,
-    interreflect,
-    unshadowed_transfer,
-)
-from .glossy import GLOSSY_ORDERS, GlossyMaterial, bake_glossy, parse_lobe
+Diffuse transfer vectors (unshadowed, shadowed, interreflected), glossy transfer
+matrices, subsurface (dipole) transfer; the shared ray patterns and block tracer.
+Each baker returns a :class:`TransferResult` (arrays); :func:`prtkit.bakes.bake_mesh`
+assembles the :class:`prtkit.bakes.Bake` that files hold.
+"""
+
+from .diffuse import bake_diffuse, interreflect, unshadowed_transfer
+from .glossy import GLOSSY_MODES, GLOSSY_ORDERS, bake_glossy, check_glossy_order, hemisphere_matrix
+from .material import LOBES, GlossyMaterial, parse_lobe
+from .options import MAX_BAKE_ORDER, MODES, BakeOptions, TransferResult
+from .sampling import hemisphere_pattern, uniform_hemisphere_pattern, vertex_frames
+from .subsurface import PRESETS, Dipole, bake_subsurface, scatter_transfer
+from .tracing import Tracer, run_blocks, vertex_albedo, vertex_blocks
 
 __all__ = [
     "MAX_BAKE_ORDER",
     "MODES",
     "BakeOptions",
-    "BakeResult",
+    "TransferResult",
     "bake_diffuse",
-    "hemisphere_pattern",
     "interreflect",
     "unshadowed_transfer",
+    "GLOSSY_MODES",
     "GLOSSY_ORDERS",
-    "GlossyMaterial",
     "bake_glossy",
+    "check_glossy_order",
+    "hemisphere_matrix",
+    "LOBES",
+    "GlossyMaterial",
     "parse_lobe",
+    "hemisphere_pattern",
+    "uniform_hemisphere_pattern",
+    "vertex_frames",
+    "PRESETS",
+    "Dipole",
+    "bake_subsurface",
+    "scatter_transfer",
+    "Tracer",
+    "run_blocks",
+    "vertex_albedo",
+    "vertex_blocks",
 ]

@@ -28,8 +28,6 @@ an open sheet) occlude but carry no light.
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -38,198 +36,18 @@ from .. import sh
 from ..geometry.mesh import Mesh, combine
 from ..geometry.raycast import RayScene, default_threads, ray_epsilon
 from ..progress import progress
+from .options import BakeOptions, TransferResult
+from .sampling import hemisphere_pattern, vertex_frames
+from .tracing import Tracer, run_blocks, vertex_albedo, vertex_blocks
 
-MODES = ("unshadowed", "shadowed", "interreflected", "subsurface")
-MAX_BAKE_ORDER = 10
-#: Rays per work block (one Embree call); bounds memory independently of mesh size.
-BLOCK_RAYS = 1 << 17
 #: Memory allowed for caching shadow-ray hits between bounces; beyond it rays are traced again.
 HIT_CACHE_BYTES = 2 << 30
-
-
-@dataclass
-class BakeOptions:
-    """Options of :func:`bake_diffuse` (the CLI's flags of the same names)."""
-
-    mode: str = "shadowed"
-    order: int = 4
-    rays: int = 256
-    bounces: int = 1
-    channels: int = 1
-    seed: int = 0
-    threads: int | None = None
-    max_distance: float | None = None
-    quiet: bool = True
-
-    def check(self) -> BakeOptions:
-        if self.mode not in MODES:
-            raise ValueError(f"mode: unknown mode {self.mode!r} (expected one of {', '.join(MODES)})")
-        sh._checks.check_order(self.order, "order", MAX_BAKE_ORDER)
-        if not isinstance(self.rays, (int, np.integer)) or self.rays < 1:
-            raise ValueError(f"rays: must be a positive integer, got {self.rays!r}")
-        if not isinstance(self.bounces, (int, np.integer)) or self.bounces < 0:
-            raise ValueError(f"bounces: must be an integer >= 0, got {self.bounces!r}")
-        if self.channels not in (1, 3):
-            raise ValueError(f"channels: must be 1 or 3, got {self.channels!r}")
-        if self.threads is not None and self.threads < 1:
-            raise ValueError(f"threads: must be >= 1, got {self.threads!r}")
-        if self.max_distance is not None and not (self.max_distance > 0):
-            raise ValueError(f"max_distance: must be > 0, got {self.max_distance!r}")
-        return self
-
-
-@dataclass
-class BakeResult:
-    """transfer: (V, C, order**2) float32 for the requested mode; ``sets`` holds every
-    set computed on the way (unshadowed, shadowed, interreflected) by name."""
-
-    transfer: np.ndarray
-    sets: dict
-    options: BakeOptions
-    stats: dict = field(default_factory=dict)
-
-
-# ---------------------------------------------------------------------------
-# sampling
-
-
-def _radical_inverse2(i: np.ndarray) -> np.ndarray:
-    i = i.astype(np.uint64)
-    out = np.zeros(i.shape)
-    f = 0.5
-    while np.any(i):
-        out += f * (i & 1)
-        i >>= 1
-        f *= 0.5
-    return out
-
-
-def hemisphere_pattern(n: int, seed: int = 0) -> np.ndarray:
-    """``n`` cosine-distributed unit directions (n, 3) about +Y, stratified.
-
-    Hammersley points with a seeded Cranley-Patterson shift, mapped to the
-    unit disk with Shirley & Chiu's concentric map (equal-area, so the
-    stratification survives) and lifted to the hemisphere (Malley's method).
-    """
-    rng = np.random.default_rng([seed, 0x5052_5400])
-    shift = rng.random(2)
-    i = np.arange(n)
-    u = np.mod((i + 0.5) / n + shift[0], 1.0)
-    v = np.mod(_radical_inverse2(i) + shift[1], 1.0)
-    a, b = 2 * u - 1, 2 * v - 1
-    r = np.where(np.abs(a) > np.abs(b), a, b)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        phi = np.where(np.abs(a) > np.abs(b), (math.pi / 4) * (b / a), (math.pi / 2) - (math.pi / 4) * (a / b))
-    phi = np.where((a == 0) & (b == 0), 0.0, phi)
-    dx, dz = r * np.cos(phi), r * np.sin(phi)
-    y = np.sqrt(np.clip(1.0 - dx * dx - dz * dz, 0.0, None))
-    d = np.stack([dx, y, dz], axis=1)
-    return d / np.linalg.norm(d, axis=1, keepdims=True)
-
-
-def vertex_frames(normals: np.ndarray, seed: int):
-    """Euler angles (alpha, beta, gamma) with Ry(a) Rx(b) Ry(g) +Y = n; gamma is a seeded random spin."""
-    n = np.asarray(normals, dtype=float)
-    beta = np.arccos(np.clip(n[:, 1], -1.0, 1.0))
-    alpha = np.arctan2(n[:, 0], n[:, 2])
-    gamma = np.random.default_rng([seed, 0x5052_5401]).uniform(0, 2 * math.pi, len(n))
-    return alpha, beta, gamma
-
-
-# ---------------------------------------------------------------------------
-# the bake
 
 
 def unshadowed_transfer(normals: np.ndarray, order: int) -> np.ndarray:
     """(V, order**2): (1/pi) * integral max(n.w,0) Y_k(w) dw = A_l Y_k(n) / pi, in closed form."""
     zonal = sh.zonal_from_factors(sh.clamped_cosine(order))
     return sh.rotate_zonal(zonal, normals) / math.pi
-
-
-def _albedo(mesh: Mesh, channels: int, override) -> np.ndarray:
-    """Per-vertex albedo (V, channels)."""
-    v = mesh.n_vertices
-    if override is not None:
-        a = (
-            np.broadcast_to(np.asarray(override, dtype=float).reshape(-1), (3,))
-            if np.size(override) in (1, 3)
-            else None
-        )
-        if a is None or np.any(a < 0) or not np.all(np.isfinite(a)):
-            raise ValueError(f"albedo: expected 1 or 3 finite values >= 0, got {override!r}")
-        a = np.tile(a, (v, 1))
-    elif mesh.albedo is not None:
-        a = mesh.albedo
-    else:
-        a = np.ones((v, 3))
-    if channels == 1:
-        # One channel: grey, the luminance (Rec. 709) of the colour.
-        return (a @ np.array([0.2126, 0.7152, 0.0722]))[:, None]
-    return a
-
-
-class _Tracer:
-    """Traces the shared pattern from a set of vertices; optionally keeps front hits for bounces."""
-
-    def __init__(self, scene: RayScene, positions, normals, frames, pattern, eps, tfar):
-        self.scene = scene
-        self.origins = (positions + eps * normals).astype(np.float32)
-        self.frames = frames.astype(np.float32)  # (V, 3, 3)
-        self.pattern = pattern.astype(np.float32)  # (R, 3)
-        self.tfar = np.float32(np.inf if tfar is None else tfar)
-        self.R = pattern.shape[0]
-
-    def rays(self, lo, hi):
-        # (vb, 3, 3) @ (3, R) is a batched BLAS product; einsum here is ~10x slower.
-        d = (self.frames[lo:hi] @ self.pattern.T).transpose(0, 2, 1).reshape(-1, 3)
-        o = np.repeat(self.origins[lo:hi], self.R, axis=0)
-        return o, d
-
-    def visibility(self, lo, hi):
-        o, d = self.rays(lo, hi)
-        occ = self.scene._occluded(o, d, np.full(len(o), self.tfar, np.float32))
-        return (~occ).reshape(hi - lo, self.R)
-
-    def front_hit_rays(self, lo, hi):
-        """Visibility (vb, R), and for the rays that hit the front of a triangle: their index in the
-        block (ascending), prim, barycentrics u, v and direction.  Back hits occlude but carry nothing."""
-        o, d = self.rays(lo, hi)
-        prim, u, v, _ = self.scene._intersect(o, d, np.full(len(o), self.tfar, np.float32))
-        hit = prim >= 0
-        vis = (~hit).reshape(hi - lo, self.R)
-        idx = np.flatnonzero(hit)
-        p = prim[idx]
-        front = np.einsum("ij,ij->i", self.scene.face_normal[p], d[idx]) < 0
-        idx, p = idx[front], p[front]
-        return vis, idx, p, u[idx], v[idx], d[idx]
-
-    def hits(self, lo, hi):
-        """Visibility (vb, R) and front hits (owner vertex, prim, u, v), owners ascending."""
-        vis, idx, p, u, v, _ = self.front_hit_rays(lo, hi)
-        return vis, ((idx // self.R).astype(np.int32) + lo, p.astype(np.int32), u, v)
-
-
-def _blocks(n_vertices: int, rays: int):
-    per = max(1, BLOCK_RAYS // rays)
-    return [(lo, min(lo + per, n_vertices)) for lo in range(0, n_vertices, per)]
-
-
-def _run_blocks(fn, blocks, threads, bar, rays_per_vertex):
-    """Map fn over blocks on a thread pool, in order; stops promptly on Ctrl-C."""
-    results = [None] * len(blocks)
-    ex = ThreadPoolExecutor(max(1, threads))
-    try:
-        futs = {ex.submit(fn, lo, hi): i for i, (lo, hi) in enumerate(blocks)}
-        for fut in list(futs):
-            i = futs[fut]
-            results[i] = fut.result()
-            lo, hi = blocks[i]
-            bar.update((hi - lo) * rays_per_vertex)
-    except BaseException:
-        ex.shutdown(wait=True, cancel_futures=True)
-        raise
-    ex.shutdown(wait=True)
-    return results
 
 
 def _bounce_passes(tracer, blocks, hit_cache, faces, direct, rho, bounces, threads, quiet):
@@ -262,7 +80,7 @@ def _bounce_passes(tracer, blocks, hit_cache, faces, direct, rho, bounces, threa
             return acc
 
         with progress(n_trace * rays, f"bounce {b}", unit="ray", quiet=quiet) as bar:
-            parts = _run_blocks(bounce_block, blocks, threads, bar, rays)
+            parts = run_blocks(bounce_block, blocks, threads, bar, rays)
         gathered = np.vstack(parts).reshape(n_trace, C, n2) / rays
         prev = (rho[:, :, None] * gathered).astype(np.float32)
         total += prev
@@ -301,10 +119,10 @@ def interreflect(
         threads=threads,
         max_distance=max_distance,
     ).check()
-    rho = _albedo(mesh, d.shape[1], albedo)
+    rho = vertex_albedo(mesh, d.shape[1], albedo)
     scene = RayScene(mesh.positions, mesh.faces)
     alpha, beta, gamma = vertex_frames(mesh.normals, seed)
-    tracer = _Tracer(
+    tracer = Tracer(
         scene,
         mesh.positions,
         mesh.normals,
@@ -313,7 +131,7 @@ def interreflect(
         ray_epsilon(mesh.bounds_diagonal()),
         max_distance,
     )
-    blocks = _blocks(mesh.n_vertices, rays)
+    blocks = vertex_blocks(mesh.n_vertices, rays)
     with threadpool_limits(1, user_api="blas"):
         return _bounce_passes(
             tracer, blocks, None, mesh.faces, d, rho, opt.bounces, threads or default_threads(), quiet
@@ -322,14 +140,14 @@ def interreflect(
 
 def bake_diffuse(
     mesh: Mesh, options: BakeOptions | None = None, *, blockers: list[Mesh] = (), albedo=None
-) -> BakeResult:
+) -> TransferResult:
     """Bake diffuse transfer for every vertex of ``mesh``.
 
     blockers : meshes that cast shadows and reflect light (their own transfer
     is computed internally for interreflection) but get no output.
     albedo : optional override, 1 or 3 values in [0, 1] (linear); otherwise
     the mesh's vertex/material colours, otherwise 1.
-    Returns a :class:`BakeResult` with transfer (V, C, order**2) float32.
+    Returns a :class:`TransferResult` with transfer (V, C, order**2) float32.
     """
     # The small per-block BLAS products must not start OpenBLAS's own threads: they spin
     # while idle and take the cores the Embree threads need (measured: 1.6x slower bakes).
@@ -339,11 +157,11 @@ def bake_diffuse(
 
 def _bake_diffuse(
     mesh: Mesh, options: BakeOptions | None = None, *, blockers: list[Mesh] = (), albedo=None
-) -> BakeResult:
+) -> TransferResult:
     opt = (options or BakeOptions()).check()
     order, C = opt.order, opt.channels
     threads = opt.threads or default_threads()
-    rho = _albedo(mesh, C, albedo)
+    rho = vertex_albedo(mesh, C, albedo)
     sets: dict[str, np.ndarray] = {}
     stats: dict = {
         "vertices": mesh.n_vertices,
@@ -355,7 +173,7 @@ def _bake_diffuse(
     t_un = unshadowed_transfer(mesh.normals, order)  # (V, n2)
     sets["unshadowed"] = (rho[:, :, None] * t_un[:, None, :]).astype(np.float32)
     if opt.mode == "unshadowed":
-        return BakeResult(sets["unshadowed"], sets, opt, stats)
+        return TransferResult(sets["unshadowed"], sets, opt, stats)
 
     # Scene: the mesh plus blockers.  Interreflection needs transfer on blocker vertices too.
     all_meshes = [mesh] + list(blockers)
@@ -366,7 +184,7 @@ def _bake_diffuse(
     bouncing = opt.mode == "interreflected" and opt.bounces > 0
     n_trace = positions.shape[0] if bouncing else n_main
     if bouncing:
-        rho_all = np.vstack([rho] + [_albedo(b, C, albedo) for b in blockers])
+        rho_all = np.vstack([rho] + [vertex_albedo(b, C, albedo) for b in blockers])
     else:
         rho_all = rho
     diag = float(np.linalg.norm(positions.max(0) - positions.min(0)))
@@ -375,8 +193,8 @@ def _bake_diffuse(
     frames = sh.euler_yxy_matrix(alpha, beta, gamma)
     pattern = hemisphere_pattern(opt.rays, opt.seed)
     y_local = sh.eval_basis(pattern, order)  # (R, n2)
-    tracer = _Tracer(scene, positions[:n_trace], normals[:n_trace], frames, pattern, eps, opt.max_distance)
-    blocks = _blocks(n_trace, opt.rays)
+    tracer = Tracer(scene, positions[:n_trace], normals[:n_trace], frames, pattern, eps, opt.max_distance)
+    blocks = vertex_blocks(n_trace, opt.rays)
     stats.update(rays_per_vertex=opt.rays, ray_epsilon=eps, traced_vertices=n_trace)
 
     cache_ok = bouncing and n_trace * opt.rays * 16 <= HIT_CACHE_BYTES
@@ -390,7 +208,7 @@ def _bake_diffuse(
         return s_local.astype(np.float64), (hits if cache_ok else None)
 
     with progress(n_trace * opt.rays, "shadow rays", unit="ray", quiet=opt.quiet) as bar:
-        out = _run_blocks(shadow_block, blocks, threads, bar, opt.rays)
+        out = run_blocks(shadow_block, blocks, threads, bar, opt.rays)
     s_local = np.vstack([o[0] for o in out])
     hit_cache = [o[1] for o in out] if cache_ok else None
     t_sh = sh.rotate_euler_yxy(s_local, alpha, beta, gamma) / opt.rays  # (n_trace, n2)
@@ -399,9 +217,9 @@ def _bake_diffuse(
     if opt.mode == "shadowed" or not bouncing:
         if opt.mode == "interreflected":
             sets["interreflected"] = sets["shadowed"]
-        return BakeResult(sets[opt.mode], sets, opt, stats)
+        return TransferResult(sets[opt.mode], sets, opt, stats)
 
     total = _bounce_passes(tracer, blocks, hit_cache, faces, t_sh_all, rho_all, opt.bounces, threads, opt.quiet)
     sets["interreflected"] = total[:n_main].astype(np.float32)
     stats["hit_cache"] = bool(cache_ok)
-    return BakeResult(sets["interreflected"], sets, opt, stats)
+    return TransferResult(sets["interreflected"], sets, opt, stats)

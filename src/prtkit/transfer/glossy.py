@@ -33,8 +33,6 @@ frame is M = Q M_local Q^T with Q the SH rotation of the vertex frame.
 from __future__ import annotations
 
 import math
-import re
-from dataclasses import dataclass
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -43,139 +41,17 @@ from .. import sh
 from ..geometry.mesh import Mesh, combine
 from ..geometry.raycast import RayScene, default_threads, ray_epsilon
 from ..progress import progress
-from .diffuse import BakeOptions, BakeResult, _albedo, _run_blocks, _Tracer, hemisphere_pattern, vertex_frames
+from .material import GlossyMaterial
+from .options import BakeOptions, TransferResult
+from .sampling import uniform_hemisphere_pattern, vertex_frames
+from .tracing import Tracer, run_blocks, vertex_albedo, vertex_blocks
 
 #: SH orders a glossy bake accepts (order 5 = 625 floats per vertex per channel).
 GLOSSY_ORDERS = (3, 4, 5, 6)
-LOBES = ("phong", "blinn")
 GLOSSY_MODES = ("unshadowed", "shadowed", "interreflected")
 #: Rays per block of the direct pass and of a bounce (a bounce keeps an n^2 x n^2 outer product per hit).
 BLOCK_RAYS = 1 << 16
 BOUNCE_BLOCK_RAYS = 1 << 13
-MAX_EXPONENT = 1e6
-
-
-# --------------------------------------------------------------------------- material
-
-
-def _colour(value, name: str) -> tuple:
-    a = np.asarray(value, dtype=float).reshape(-1)
-    if a.size == 1:
-        a = np.repeat(a, 3)
-    if a.size != 3 or not np.all(np.isfinite(a)) or np.any(a < 0) or np.any(a > 1):
-        raise ValueError(f"{name}: expected 1 or 3 values in 0..1, got {value!r}")
-    return tuple(float(x) for x in a)
-
-
-def parse_lobe(text: str) -> tuple[str, float]:
-    """``"phong:EXPONENT"`` or ``"blinn:EXPONENT"`` -> (kind, exponent); ValueError naming --lobe."""
-    m = re.fullmatch(r"\s*([A-Za-z]+)\s*:\s*([^\s]+)\s*", text or "")
-    kind, exp = (m.group(1).lower(), m.group(2)) if m else (None, None)
-    try:
-        e = float(exp) if exp is not None else float("nan")
-    except ValueError:
-        e = float("nan")
-    if kind not in LOBES or not (0.0 <= e <= MAX_EXPONENT):
-        raise ValueError(
-            f"--lobe: expected phong:EXPONENT or blinn:EXPONENT with EXPONENT in 0..{MAX_EXPONENT:g}, got {text!r}"
-        )
-    return kind, e
-
-
-@dataclass(frozen=True)
-class GlossyMaterial:
-    """Diffuse + glossy material of a glossy bake (stored in the bake's ``meta["material"]``).
-
-    lobe "phong": the normalised lobe (e + 1)/(2 pi) max(R.w, 0)^e about the
-    reflected view direction R, integrating to 1 over the sphere.
-    lobe "blinn": Blinn-Phong (n.h)^e, approximated by the Phong lobe of
-    exponent e/4 about R (the half-angle relation; rotationally symmetric, so
-    it convolves band by band).  ``diffuse`` D and ``specular`` S are linear
-    RGB in 0..1 (D + S <= 1 conserves energy).
-    """
-
-    lobe: str = "phong"
-    exponent: float = 16.0
-    diffuse: tuple = (0.5, 0.5, 0.5)
-    specular: tuple = (0.5, 0.5, 0.5)
-
-    def __post_init__(self):
-        if self.lobe not in LOBES:
-            raise ValueError(f"lobe: expected one of {', '.join(LOBES)}, got {self.lobe!r}")
-        if not (0.0 <= float(self.exponent) <= MAX_EXPONENT):
-            raise ValueError(f"exponent: must be in 0..{MAX_EXPONENT:g}, got {self.exponent!r}")
-        object.__setattr__(self, "exponent", float(self.exponent))
-        object.__setattr__(self, "diffuse", _colour(self.diffuse, "diffuse"))
-        object.__setattr__(self, "specular", _colour(self.specular, "specular"))
-
-    @property
-    def phong_exponent(self) -> float:
-        return self.exponent if self.lobe == "phong" else self.exponent / 4.0
-
-    def lobe_factors(self, order: int) -> np.ndarray:
-        """Funk-Hecke factors a_l (order,) of the normalised lobe (a_0 = 1): alpha_l G*_l of the seed."""
-        e = self.phong_exponent
-        if e <= 64:
-            return sh.phong(order, e)
-        # Sharp lobes: t^e is below 1e-17 for t < exp(-40/e), so integrate only there (sh.phong's exact rule
-        # would need e/2 Gauss-Legendre nodes).
-        return sh.funk_hecke(
-            lambda t: (e + 1.0) / (2.0 * math.pi) * t**e, order, support=(math.exp(-40.0 / e), 1.0), n_points=256
-        )
-
-    @staticmethod
-    def diffuse_factors(order: int) -> np.ndarray:
-        """A_l / pi (order,): the clamped cosine with the Lambertian 1/pi."""
-        return sh.clamped_cosine(order) / math.pi
-
-    def grey(self) -> GlossyMaterial:
-        """Rec. 709 luminance of both colours (what a 1-channel bake's bounces use)."""
-        w = np.array([0.2126, 0.7152, 0.0722])
-        return GlossyMaterial(
-            self.lobe, self.exponent, (float(np.dot(w, self.diffuse)),) * 3, (float(np.dot(w, self.specular)),) * 3
-        )
-
-    def to_meta(self) -> dict:
-        return {
-            "type": "glossy",
-            "lobe": self.lobe,
-            "exponent": self.exponent,
-            "diffuse": list(self.diffuse),
-            "specular": list(self.specular),
-            "phong_exponent": self.phong_exponent,
-        }
-
-    @classmethod
-    def from_meta(cls, meta) -> GlossyMaterial:
-        if not isinstance(meta, dict) or meta.get("type") != "glossy":
-            raise ValueError(f"material: expected a glossy material block, got {meta!r}")
-        try:
-            return cls(str(meta["lobe"]), float(meta["exponent"]), meta["diffuse"], meta["specular"])
-        except (KeyError, TypeError) as exc:
-            raise ValueError(f"material: incomplete glossy material ({exc})") from None
-
-    @classmethod
-    def parse(cls, lobe: str = "phong:16", specular=0.5, diffuse=0.5) -> GlossyMaterial:
-        kind, e = parse_lobe(lobe)
-        return cls(kind, e, diffuse if diffuse is not None else 0.5, specular if specular is not None else 0.5)
-
-
-# --------------------------------------------------------------------------- sampling
-
-
-def uniform_hemisphere_pattern(n: int, seed: int = 0) -> np.ndarray:
-    """``n`` uniformly distributed unit directions (n, 3) about +Y, stratified.
-
-    The diffuse baker's cosine pattern lifted to the uniform hemisphere by the
-    equal-area map y' = y^2, (x, z) * sqrt(1 + y^2) (both are lifts of the same
-    concentric-disk points, so the stratification carries over); each sample
-    has weight 2 pi / n.
-    """
-    d = hemisphere_pattern(n, seed)
-    y = d[:, 1]
-    s = np.sqrt(1.0 + y * y)
-    out = np.stack([d[:, 0] * s, y * y, d[:, 2] * s], axis=1)
-    return out / np.linalg.norm(out, axis=1, keepdims=True)
 
 
 def _sym_products(y: np.ndarray):
@@ -215,18 +91,6 @@ def hemisphere_matrix(normals, order: int) -> np.ndarray:
 # --------------------------------------------------------------------------- baking
 
 
-class _GlossyTracer(_Tracer):
-    def front_hits(self, lo, hi):
-        """Visibility (vb, R) and the front hits: (owner vertex, pattern index, prim, u, v, direction)."""
-        vis, idx, p, u, v, d = self.front_hit_rays(lo, hi)
-        return vis, (idx // self.R + lo, idx % self.R, p, u, v, d.astype(np.float64))
-
-
-def _blocks(n_vertices: int, rays: int, block_rays: int):
-    per = max(1, block_rays // rays)
-    return [(lo, min(lo + per, n_vertices)) for lo in range(0, n_vertices, per)]
-
-
 def check_glossy_order(order) -> int:
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order not in GLOSSY_ORDERS:
         raise ValueError(
@@ -237,10 +101,10 @@ def check_glossy_order(order) -> int:
 
 def bake_glossy(
     mesh: Mesh, material: GlossyMaterial, options: BakeOptions | None = None, *, blockers: list[Mesh] = ()
-) -> BakeResult:
+) -> TransferResult:
     """Bake glossy transfer matrices for every vertex of ``mesh``.
 
-    Returns a :class:`~prtkit.transfer.BakeResult` with transfer
+    Returns a :class:`~prtkit.transfer.TransferResult` with transfer
     (V, C, order**2, order**2) float32 in the global frame (C = options.channels;
     the matrices are colourless except for the interreflected bounces, which
     use the material's colours, their luminance for C = 1).  ``blockers``
@@ -257,7 +121,7 @@ def bake_glossy(
         return _bake_glossy(mesh, material, opt, list(blockers))
 
 
-def _bake_glossy(mesh, material, opt, blockers) -> BakeResult:
+def _bake_glossy(mesh, material, opt, blockers) -> TransferResult:
     order, n2, C = opt.order, opt.order**2, opt.channels
     threads = opt.threads or default_threads()
     V = mesh.n_vertices
@@ -266,7 +130,7 @@ def _bake_glossy(mesh, material, opt, blockers) -> BakeResult:
     eye = np.broadcast_to(np.eye(n2, dtype=np.float32), (V, C, n2, n2))
     sets["unshadowed"] = eye
     if opt.mode == "unshadowed":
-        return BakeResult(eye, sets, opt, stats)
+        return TransferResult(eye, sets, opt, stats)
 
     all_meshes = [mesh] + blockers
     positions, faces, _ = combine(all_meshes)
@@ -282,7 +146,7 @@ def _bake_glossy(mesh, material, opt, blockers) -> BakeResult:
     prods, iu = _sym_products(y_local)
     prods = prods.astype(np.float32)
     weight = 2.0 * math.pi / opt.rays
-    tracer = _GlossyTracer(scene, positions[:n_trace], normals[:n_trace], frames, pattern, eps, opt.max_distance)
+    tracer = Tracer(scene, positions[:n_trace], normals[:n_trace], frames, pattern, eps, opt.max_distance)
     stats.update(rays_per_vertex=opt.rays, ray_epsilon=eps, traced_vertices=n_trace)
 
     def shadow_block(lo, hi):
@@ -291,22 +155,22 @@ def _bake_glossy(mesh, material, opt, blockers) -> BakeResult:
         q = sh.rotation_matrix(frames[lo:hi], order)
         return (q @ local @ np.swapaxes(q, 1, 2)).astype(np.float32)
 
-    blocks = _blocks(n_trace, opt.rays, BLOCK_RAYS)
+    blocks = vertex_blocks(n_trace, opt.rays, BLOCK_RAYS)
     with progress(n_trace * opt.rays, "shadow rays", unit="ray", quiet=opt.quiet) as bar:
-        direct = np.concatenate(_run_blocks(shadow_block, blocks, threads, bar, opt.rays))  # (n_trace, n2, n2)
+        direct = np.concatenate(run_blocks(shadow_block, blocks, threads, bar, opt.rays))  # (n_trace, n2, n2)
     direct = np.ascontiguousarray(np.broadcast_to(direct[:, None], (n_trace, C, n2, n2)))
     sets["shadowed"] = direct[:V]
     if not bouncing:
         if opt.mode == "interreflected":
             sets["interreflected"] = sets["shadowed"]
-        return BakeResult(sets[opt.mode], sets, opt, stats)
+        return TransferResult(sets[opt.mode], sets, opt, stats)
 
     # Per-vertex materials of everything traced: the mesh's own, blockers diffuse-only.
     mat = material if C == 3 else material.grey()
     dif = [np.tile(np.asarray(mat.diffuse)[:C], (V, 1))]
     spec = [np.tile(np.asarray(mat.specular)[:C], (V, 1))]
     for b in blockers:
-        dif.append(_albedo(b, C, None))
+        dif.append(vertex_albedo(b, C, None))
         spec.append(np.zeros((b.n_vertices, C)))
     dif, spec = np.vstack(dif), np.vstack(spec)
     l_of_k = sh.bands(order)
@@ -314,7 +178,7 @@ def _bake_glossy(mesh, material, opt, blockers) -> BakeResult:
     fs = mat.lobe_factors(order)[l_of_k]
     total = direct.astype(np.float32).copy()
     prev = direct
-    bblocks = _blocks(n_trace, opt.rays, BOUNCE_BLOCK_RAYS)
+    bblocks = vertex_blocks(n_trace, opt.rays, BOUNCE_BLOCK_RAYS)
     for b in range(1, opt.bounces + 1):
 
         def bounce_block(lo, hi, prev=prev):
@@ -344,20 +208,11 @@ def _bake_glossy(mesh, material, opt, blockers) -> BakeResult:
             return acc * np.float32(weight)
 
         with progress(n_trace * opt.rays, f"bounce {b}", unit="ray", quiet=opt.quiet) as bar:
-            prev = np.concatenate(_run_blocks(bounce_block, bblocks, threads, bar, opt.rays))
+            prev = np.concatenate(run_blocks(bounce_block, bblocks, threads, bar, opt.rays))
         total += prev
     sets["interreflected"] = total[:V]
     stats["bounces"] = opt.bounces
-    return BakeResult(sets["interreflected"], sets, opt, stats)
+    return TransferResult(sets["interreflected"], sets, opt, stats)
 
 
-__all__ = [
-    "GLOSSY_ORDERS",
-    "LOBES",
-    "GlossyMaterial",
-    "bake_glossy",
-    "check_glossy_order",
-    "hemisphere_matrix",
-    "parse_lobe",
-    "uniform_hemisphere_pattern",
-]
+__all__ = ["GLOSSY_MODES", "GLOSSY_ORDERS", "bake_glossy", "check_glossy_order", "hemisphere_matrix"]

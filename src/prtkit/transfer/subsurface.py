@@ -47,6 +47,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .diffuse import bake_diffuse, interreflect
+from .options import BakeOptions, TransferResult
+
 #: Jensen et al. 2001, Figure 5: measured reduced scattering s_s' and absorption s_a in 1/mm (R, G, B),
 #: all with relative index of refraction 1.3.
 PRESETS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
@@ -339,10 +342,8 @@ def bake_subsurface(mesh, dipole: Dipole, length_scale: float, options=None, *, 
     3. ``options.bounces`` > 0 adds diffuse interreflection on top
        (:func:`prtkit.transfer.interreflect`), the material's total diffuse
        reflectance standing in as the albedo of the gathered bounces.
-    Returns a :class:`prtkit.transfer.BakeResult` whose sets hold "shadowed" and "subsurface".
+    Returns a :class:`prtkit.transfer.TransferResult` whose sets hold "shadowed" and "subsurface".
     """
-    from .diffuse import BakeOptions, BakeResult, bake_diffuse, interreflect
-
     opt = options or BakeOptions()
     base = BakeOptions(**{**opt.__dict__, "mode": "shadowed", "channels": 1})
     shadow = bake_diffuse(mesh, base, blockers=blockers, albedo=[1.0, 1.0, 1.0])
@@ -360,4 +361,4 @@ def bake_subsurface(mesh, dipole: Dipole, length_scale: float, options=None, *, 
             quiet=opt.quiet,
         )
     t = t.astype(np.float32)
-    return BakeResult(t, {"shadowed": shadow.transfer, "subsurface": t}, opt, {**shadow.stats, **stats})
+    return TransferResult(t, {"shadowed": shadow.transfer, "subsurface": t}, opt, {**shadow.stats, **stats})

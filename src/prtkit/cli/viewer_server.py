@@ -7,28 +7,28 @@ serves
 ==============================  ==============================================
 URL                             content
 ==============================  ==============================================
-``/`` and ``/assets/...``       the built viewer (``viewer/dist``, static files)
+``/`` and ``/assets/...``       the built viewer (package data ``prtkit/data/viewer``)
 ``/data/model.glb``             the bake given on the command line (a ``.npz``
                                 bake is converted to ``.glb`` once, in memory;
                                 a CPCA-compressed one stays compressed: the
                                 page draws it from the compressed form)
 ``/data/light.json``            the light JSON given with ``--light``
 ``/data/env.<ext>``             the environment map given with ``--light``, as is
-``/hdri/<file>``                the bundled HDRIs (``assets/hdri/*.exr``), as is
+``/hdri/<file>``                the bundled HDRIs (``prtkit/data/hdri``), as is
 ``/env/index.json``             the environments the page can pick from
 ``/env/<name>/sh.json?order=N`` the SH projection of environment ``name`` by
                                 :func:`prtkit.lights.project_environment`
                                 (exact per-pixel solid angles), as a light JSON
 ``/env/<name>/pixels.f32``      its equirect radiance as read by prtkit
                                 (negatives clamped; cube maps resampled the way
-                                :mod:`prtkit.render.gl` does), for the background
+                                :mod:`prtkit.render` does), for the background
 ==============================  ==============================================
 
 ``name`` is ``user`` for the map given with ``--light`` or the stem of a
 bundled HDRI.  The page thus shades with exactly the coefficients and pixels
 ``prtkit render`` would use; it only rotates them.  Nothing else is served:
 the URL is matched against this fixed table (static files must resolve to a
-regular file inside ``viewer/dist``), and a path that decodes to ``..``, a
+regular file inside the built viewer), and a path that decodes to ``..``, a
 backslash or NUL is refused with 403 whatever its encoding.  Requests whose
 ``Host`` header is not this server's loopback address are refused too (a
 guard against DNS rebinding).
@@ -52,16 +52,12 @@ from urllib.parse import parse_qs, quote, unquote
 
 import numpy as np
 
-from .errors import PrtkitError
+from ..errors import PrtkitError
+from ..resources import VIEWER_BUILD_HINT, VIEWER_DIST_ENV, bundled_hdris, viewer_dist
 
 HOST = "127.0.0.1"
-#: Environment variable naming another built viewer folder (holding index.html).
-DIST_ENV = "PRTKIT_VIEWER_DIST"
-REPO_ROOT = Path(__file__).resolve().parents[2]
-DEFAULT_DIST = REPO_ROOT / "viewer" / "dist"
-DEFAULT_HDRI_DIR = REPO_ROOT / "assets" / "hdri"
-HDRI_SUFFIXES = (".exr", ".hdr")
-BUILD_HINT = "run make demo or cd viewer && npm ci && npm run build"
+BUILD_HINT = VIEWER_BUILD_HINT
+DIST_ENV = VIEWER_DIST_ENV
 USER_ENV = "user"
 
 _MIME = {
@@ -85,19 +81,8 @@ _MIME = {
 
 
 def find_dist(dist: str | os.PathLike | None = None) -> Path:
-    """The built viewer folder (``$PRTKIT_VIEWER_DIST`` or viewer/dist of the repo); PrtkitError if not built."""
-    d = Path(dist or os.environ.get(DIST_ENV) or DEFAULT_DIST)
-    if not (d / "index.html").is_file():
-        raise PrtkitError(f"the web viewer is not built ({d / 'index.html'} is missing): {BUILD_HINT}")
-    return d.resolve()
-
-
-def bundled_hdris(hdri_dir: str | os.PathLike | None = None) -> dict[str, Path]:
-    """Bundled environment maps {stem: path}, sorted by name (assets/hdri/*.exr, *.hdr)."""
-    d = Path(hdri_dir) if hdri_dir is not None else DEFAULT_HDRI_DIR
-    if not d.is_dir():
-        return {}
-    return {p.stem: p for p in sorted(d.iterdir()) if p.suffix.lower() in HDRI_SUFFIXES and p.is_file()}
+    """The built viewer folder (``dist``, ``$PRTKIT_VIEWER_DIST`` or the package's); PrtkitError if not built."""
+    return viewer_dist(dist)
 
 
 def _decode_fully(path: str, rounds: int = 4) -> str:
@@ -132,7 +117,7 @@ class _EnvSource:
     _sh: dict = field(default_factory=dict)
 
     def environment(self):
-        from .lights import load_environment
+        from ..lights import load_environment
 
         with self._lock:
             if self._env is None:
@@ -145,8 +130,8 @@ class _EnvSource:
             if self._pixels is None:
                 if env.layout == "equirect":
                     px = env.pixels
-                else:  # as prtkit.render.gl draws cube maps: resampled to equirect at twice the face size
-                    from .lights import to_equirect
+                else:  # as prtkit.render draws cube maps: resampled to equirect at twice the face size
+                    from ..lights import to_equirect
 
                     px = to_equirect(env, 2 * env.pixels.shape[1])
                 self._pixels = np.ascontiguousarray(px, dtype="<f4")
@@ -154,7 +139,7 @@ class _EnvSource:
             return b"PRTE" + struct.pack("<III", w, h, 3) + self._pixels.tobytes()
 
     def sh_payload(self, order: int) -> bytes:
-        from .lights import CONVENTION, project_environment
+        from ..lights import CONVENTION, project_environment
 
         env = self.environment()
         with self._lock:
@@ -301,7 +286,7 @@ class ViewerServer:
             if parts[3] == "pixels.f32":
                 return 200, src.pixels_payload(), "application/octet-stream"
             if parts[3] == "sh.json":
-                from .lights import MAX_LIGHT_ORDER
+                from ..lights import MAX_LIGHT_ORDER
 
                 try:
                     order = int(query.get("order", ["3"])[0])
@@ -326,7 +311,7 @@ def _npz_as_glb(path: Path) -> bytes:
     compressed .glb (cluster and stored weights per vertex, cluster tables; docs/compression.md)."""
     import tempfile
 
-    from .io.bakefile import load_bake, save_glb
+    from ..bakes import load_bake, save_glb
 
     bake = load_bake(path)
     with tempfile.TemporaryDirectory(prefix="prtkit-view-") as d:

@@ -1,0 +1,107 @@
+"""The CPCA-compressed form inside bake files: ``cpca_*`` members of an .npz, accessors of a .glb.
+
+Layout in docs/compression.md and docs/format-bake.md.  Reading checks every
+array against the others (:func:`prtkit.compress.validate_compressed`) before
+a bake is built from it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..compress import CompressedTransfer, validate_compressed
+from ..errors import InputError
+from ..io.gltf import read_accessor
+
+_CPCA_FIELDS = ("labels", "weights", "means", "bases", "weight_scale", "mean_scale", "basis_scale")
+
+
+def cpca_arrays(ct: CompressedTransfer) -> dict:
+    """The ``compression``/``cpca_*`` members of a compressed .npz bake."""
+    out = {"compression": np.array("cpca"), "cpca_bits": np.array(ct.bits), "cpca_shape": np.array(ct.shape)}
+    for f in _CPCA_FIELDS:
+        v = getattr(ct, f)
+        if v is not None:
+            out[f"cpca_{f}"] = v
+    return out
+
+
+def cpca_from_arrays(d: dict, p) -> CompressedTransfer:
+    """The compressed transfer held by .npz members ``d`` of file ``p``; InputError if incomplete."""
+    try:
+        ct = CompressedTransfer(
+            labels=d["cpca_labels"],
+            weights=d["cpca_weights"],
+            means=d["cpca_means"],
+            bases=d["cpca_bases"],
+            shape=tuple(int(x) for x in d["cpca_shape"]),
+            bits=int(d["cpca_bits"]),
+            weight_scale=d.get("cpca_weight_scale"),
+            mean_scale=d.get("cpca_mean_scale"),
+            basis_scale=d.get("cpca_basis_scale"),
+        )
+    except KeyError as exc:
+        raise InputError(p, f"compressed bake is missing {exc.args[0]}") from None
+    return validate_compressed(ct, p)
+
+
+_GLB_INT = {np.dtype(np.int8): 5120, np.dtype(np.int16): 5122, np.dtype(np.float32): 5126}
+
+
+def glb_add_cpca(ct: CompressedTransfer, add, attrs: dict, g) -> dict:
+    """Write CPCA data into a glb: per-vertex attributes and cluster tables (docs/compression.md)."""
+    m = ct.n_components
+    attrs["_PRTCLUSTER"] = add(ct.labels.astype(np.float32).reshape(-1, 1), "SCALAR", g.FLOAT, g.ARRAY_BUFFER)
+    w = ct.weights
+    pad = (-m) % 4
+    if pad:
+        w = np.hstack([w, np.zeros((len(w), pad), w.dtype)])
+    ctype = _GLB_INT[w.dtype]
+    names = []
+    for i in range(w.shape[1] // 4):
+        names.append(f"_PRTW{i}")
+        attrs[names[-1]] = add(np.ascontiguousarray(w[:, 4 * i : 4 * i + 4]), "VEC4", ctype, g.ARRAY_BUFFER)
+    out = {
+        "method": "cpca",
+        "clusters": ct.n_clusters,
+        "pca": m,
+        "bits": ct.bits,
+        "shape": list(ct.shape),
+        "cluster_attribute": "_PRTCLUSTER",
+        "weight_attributes": names,
+        "layout": "means (K*D) and bases (K*M*D) as SCALAR accessors, row-major; value = stored * scale",
+    }
+    for key in ("means", "bases"):
+        a = getattr(ct, key)
+        out[key] = add(np.ascontiguousarray(a.reshape(-1, 1)), "SCALAR", _GLB_INT[a.dtype], None)
+    for key in ("weight_scale", "mean_scale", "basis_scale"):
+        a = getattr(ct, key)
+        if a is not None:
+            out[key] = add(np.ascontiguousarray(a.astype(np.float32).reshape(-1, 1)), "SCALAR", g.FLOAT, None)
+    return out
+
+
+def glb_read_cpca(info: dict, gltf, p, cache, raw_attrs, n_vertices) -> CompressedTransfer:
+    """The compressed transfer described by ``extras.prtkit.compression`` of a .glb bake."""
+    try:
+        k, m, bits, shape = int(info["clusters"]), int(info["pca"]), int(info["bits"]), tuple(info["shape"])
+        d = int(np.prod(shape))
+        labels = read_accessor(gltf, p, raw_attrs[info["cluster_attribute"]], cache)
+        cols = [np.atleast_2d(read_accessor(gltf, p, raw_attrs[a], cache)) for a in info["weight_attributes"]]
+        dtype = np.float32 if bits == 32 else (np.int8 if bits == 8 else np.int16)
+        weights = (np.hstack(cols)[:, :m] if cols else np.zeros((n_vertices, 0))).astype(dtype)
+        means = read_accessor(gltf, p, info["means"], cache).reshape(k, d).astype(dtype)
+        bases = read_accessor(gltf, p, info["bases"], cache).reshape(k, m, d).astype(dtype)
+        scales = {
+            key: read_accessor(gltf, p, info[key], cache).astype(np.float32)
+            for key in ("weight_scale", "mean_scale", "basis_scale")
+            if key in info
+        }
+        if "weight_scale" in scales:
+            scales["weight_scale"] = scales["weight_scale"].reshape(k, m)
+    except (KeyError, ValueError, TypeError, IndexError) as exc:
+        raise InputError(p, f"compressed transfer block is incomplete or inconsistent ({type(exc).__name__})") from None
+    if np.any(labels != np.round(labels)):
+        raise InputError(p, "cluster attribute holds non-integer values")
+    ct = CompressedTransfer(np.round(labels).astype(np.int64), weights, means, bases, shape, bits, **scales)
+    return validate_compressed(ct, p)

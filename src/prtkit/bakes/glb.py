@@ -1,0 +1,149 @@
+"""The .glb bake file (docs/format-bake.md): the mesh with transfer as custom VEC4 vertex attributes.
+
+Metadata lives in ``meshes[0].extras.prtkit``; a compressed bake stores its
+CPCA form (prtkit.bakes.cpca_blocks).  Writes are atomic and deterministic.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..geometry.mesh import angle_weighted_normals
+from ..io.atomic import atomic_path
+from ..io.gltf import GlbBuilder, load_gltf, read_accessor
+from ..io.vec4 import pack_vec4
+from .cpca_blocks import glb_add_cpca, glb_read_cpca
+from .model import FORMAT, VERSION, Bake, is_matrix_bake, validate
+
+
+def _attr_names(set_name: str | None, count: int) -> list[str]:
+    stem = "_PRT" if set_name is None else f"_PRT_{set_name.upper()}_"
+    return [f"{stem}{i}" for i in range(count)]
+
+
+def save_glb(path, bake: Bake, colors: np.ndarray | None = None) -> None:
+    """Write the mesh with transfer as custom VEC4 vertex attributes (docs/format-bake.md).
+
+    ``colors`` (V, 3) in [0, 1], linear, becomes COLOR_0 (used by relight).
+    """
+    import pygltflib as g
+
+    validate(bake, path)
+    builder = GlbBuilder()
+    add = builder.add
+    attrs = {
+        "POSITION": add(bake.positions.astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER, minmax=True),
+        "NORMAL": add(bake.normals.astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER),
+    }
+    if colors is not None:
+        attrs["COLOR_0"] = add(np.clip(colors, 0, 1).astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER)
+    sets_meta = {}
+    compression = None
+    if bake.compressed is not None:
+        compression = glb_add_cpca(bake.compressed, add, attrs, g)
+    for name in ([] if compression else [bake.mode]) + [s for s in bake.sets if s != bake.mode]:
+        t = bake.transfer_set(name)
+        packed = pack_vec4(t.reshape(len(t), -1)).reshape(len(t), -1, 4)  # (V, attributes, 4)
+        names = _attr_names(None if name == bake.mode else name, packed.shape[1])
+        for i, an in enumerate(names):
+            attrs[an] = add(packed[:, i], "VEC4", g.FLOAT, g.ARRAY_BUFFER)
+        sets_meta[name] = names
+    indices = add(bake.faces.astype(np.uint32).reshape(-1, 1), "SCALAR", g.UNSIGNED_INT, g.ELEMENT_ARRAY_BUFFER)
+    extras = {
+        "prtkit": {
+            "format": FORMAT,
+            "version": VERSION,
+            "convention": bake.convention,
+            "order": int(bake.order),
+            "channels": bake.channels,
+            "mode": bake.mode,
+            "sets": sets_meta,
+            "layout": (
+                "per vertex: channel-major, then matrix row i, then column j (SH indices k=l(l+1)+m), "
+                "packed 4 per VEC4 attribute, zero padded"
+            )
+            if is_matrix_bake(bake)
+            else "per vertex: channel-major, then SH index k=l(l+1)+m, packed 4 per VEC4 attribute, zero padded",
+            "meta": bake.meta,
+        }
+    }
+    if compression:
+        extras["prtkit"]["compression"] = compression
+    gltf = g.GLTF2(
+        asset=g.Asset(version="2.0", generator="prtkit"),
+        scene=0,
+        scenes=[g.Scene(nodes=[0])],
+        nodes=[g.Node(mesh=0, name="prtkit")],
+        meshes=[
+            g.Mesh(
+                name="prtkit",
+                primitives=[g.Primitive(attributes=g.Attributes(**{}), indices=indices, mode=4)],
+                extras=extras,
+            )
+        ],
+    )
+    prim = gltf.meshes[0].primitives[0]
+    for k, v in attrs.items():
+        setattr(prim.attributes, k, v)
+    data = builder.finish(gltf)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def load_glb(path) -> Bake:
+    """Read a .glb bake written by :func:`save_glb`; InputError naming the file otherwise."""
+    p = Path(path)
+    gltf = load_gltf(p)
+    if not gltf.meshes:
+        raise InputError(p, "glTF holds no mesh")
+    mesh = gltf.meshes[0]
+    info = (mesh.extras or {}).get("prtkit") if isinstance(mesh.extras, dict) else None
+    if not info:
+        raise InputError(p, "not a prtkit bake (no extras.prtkit block on its mesh)")
+    try:
+        # pygltflib drops empty dicts on writing, so a compressed bake with no extra sets has no "sets".
+        order, channels, mode = int(info["order"]), int(info["channels"]), str(info["mode"])
+        sets_meta = info.get("sets") or {}
+    except (KeyError, TypeError, ValueError):
+        raise InputError(p, "extras.prtkit is incomplete (needs order, channels, mode, sets)") from None
+    prim = mesh.primitives[0]
+    cache: dict = {}
+    attrs = prim.attributes
+    raw_attrs = {k: v for k, v in vars(attrs).items() if v is not None}
+    if "POSITION" not in raw_attrs or prim.indices is None:
+        raise InputError(p, "mesh primitive needs POSITION and indices")
+    pos = read_accessor(gltf, p, attrs.POSITION, cache)
+    nrm = read_accessor(gltf, p, attrs.NORMAL, cache) if attrs.NORMAL is not None else None
+    faces = read_accessor(gltf, p, prim.indices, cache).astype(np.int64).reshape(-1, 3)
+    n2 = order * order
+    meta = dict(info.get("meta") or {})
+    per = n2 * n2 if isinstance(meta.get("material"), dict) and meta["material"].get("type") == "glossy" else n2
+    shape = (channels, n2, n2) if per != n2 else (channels, n2)
+    sets = {}
+    compressed = None
+    if isinstance(info.get("compression"), dict):
+        compressed = glb_read_cpca(info["compression"], gltf, p, cache, raw_attrs, len(pos))
+        sets[mode] = compressed.decompress()
+    for name, names in sets_meta.items():
+        cols = []
+        for an in names:
+            if an not in raw_attrs:
+                raise InputError(p, f"attribute {an} named in extras.prtkit is missing")
+            cols.append(read_accessor(gltf, p, raw_attrs[an], cache))
+        flat = np.hstack(cols) if cols else np.zeros((len(pos), 0))
+        if flat.shape[1] < channels * per:
+            raise InputError(
+                p, f"transfer set {name!r} has {flat.shape[1]} values per vertex, expected {channels * per}"
+            )
+        sets[name] = flat[:, : channels * per].reshape((len(pos),) + shape).astype(np.float32)
+    if mode not in sets:
+        raise InputError(p, f"mode {mode!r} has no attributes")
+    if nrm is None:
+        nrm = angle_weighted_normals(pos, faces)
+    bake = Bake(
+        pos, nrm, faces, sets[mode], order, mode, sets, meta, str(info.get("convention", "unknown")), compressed
+    )
+    return validate(bake, p)

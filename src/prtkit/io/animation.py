@@ -1,0 +1,74 @@
+"""Image grids and animations: side-by-side comparison sheets, turntable GIFs and MP4s (written atomically)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import PrtkitError
+from .atomic import atomic_path
+
+
+def compare_grid(images, labels, columns: int | None = None, label_height: int | None = None) -> np.ndarray:
+    """Lay uint8 images (each (H, W, 3), the same size) side by side with a label strip under each.
+
+    ``columns`` defaults to all in one row up to 4, then wrapping.  Labels
+    are drawn with PIL's default font on a dark strip.
+    """
+    from PIL import Image, ImageDraw, ImageFont
+
+    imgs = [np.asarray(i, dtype=np.uint8) for i in images]
+    if not imgs or len(labels) != len(imgs):
+        raise ValueError("compare_grid: need one label per image and at least one image")
+    h, w = imgs[0].shape[:2]
+    if any(i.shape != imgs[0].shape for i in imgs):
+        raise ValueError("compare_grid: images differ in size")
+    cols = columns or min(len(imgs), 4)
+    rows = -(-len(imgs) // cols)
+    fs = max(10, min(w // 24, 28))
+    lh = label_height or fs + 10
+    canvas = Image.new("RGB", (cols * w, rows * (h + lh)), (24, 24, 24))
+    draw = ImageDraw.Draw(canvas)
+    try:
+        font = ImageFont.load_default(size=fs)
+    except TypeError:  # Pillow < 10.1 has only the fixed bitmap font
+        font = ImageFont.load_default()
+    for n, (img, text) in enumerate(zip(imgs, labels)):
+        x, y = (n % cols) * w, (n // cols) * (h + lh)
+        canvas.paste(Image.fromarray(img, "RGB"), (x, y))
+        draw.text((x + 6, y + h + (lh - fs) // 2 - 1), str(text), fill=(235, 235, 235), font=font)
+    return np.asarray(canvas)
+
+
+ANIMATION_SUFFIXES = (".gif", ".mp4")
+
+
+def check_animation_writer(path) -> None:
+    """Fail early when ``path``'s format cannot be written here (.gif always; .mp4 needs imageio-ffmpeg)."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".gif":
+        return
+    if suffix == ".mp4":
+        try:
+            import imageio_ffmpeg  # noqa: F401
+        except ImportError:
+            raise PrtkitError(
+                f"{path}: writing .mp4 needs the imageio-ffmpeg package, which is not installed; write a .gif instead"
+            ) from None
+        return
+    raise PrtkitError(f"{path}: unknown animation format {suffix!r} (use .gif or .mp4)")
+
+
+def write_animation(path, frames, fps: float = 24.0) -> None:
+    """Write uint8 frames (N, H, W, 3) as a looping GIF (or .mp4 via imageio-ffmpeg), atomically."""
+    import imageio.v3 as iio
+
+    check_animation_writer(path)
+    frames = np.asarray(frames, dtype=np.uint8)
+    with atomic_path(path) as tmp:
+        if Path(path).suffix.lower() == ".gif":
+            # GIF delays are whole centiseconds; duration is in milliseconds for the pillow plugin.
+            iio.imwrite(tmp, frames, extension=".gif", duration=int(round(1000.0 / fps)), loop=0)
+        else:
+            iio.imwrite(tmp, frames, extension=".mp4", fps=fps)

@@ -1,0 +1,40 @@
+"""Checks of SH light arrays, shared by every consumer of a light (relighting, rendering, compression)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: Highest SH order a light is projected at.
+MAX_LIGHT_ORDER = 16
+
+
+def check_light_order(order) -> int:
+    """``order`` as an int in 1..MAX_LIGHT_ORDER; ValueError otherwise."""
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= MAX_LIGHT_ORDER:
+        raise ValueError(f"order: must be an integer 1..{MAX_LIGHT_ORDER}, got {order!r}")
+    return int(order)
+
+
+def check_light(light, order: int) -> np.ndarray:
+    """An SH light as float32 (order**2, 3), or ValueError.
+
+    The orders must match exactly: a light of another order is an error
+    (re-project it with ``prtkit light --order N``), because silently
+    truncating or zero-padding hides a mistake in the pipeline.
+
+    Examples
+    --------
+    >>> check_light(np.zeros((9, 3)), 3).shape
+    (9, 3)
+    """
+    L = np.asarray(light, dtype=np.float32)
+    if L.ndim != 2 or L.shape[1] != 3:
+        raise ValueError(f"light: expected shape (order**2, 3), got {L.shape}")
+    if L.shape[0] != order * order:
+        raise ValueError(
+            f"light: order {math.isqrt(L.shape[0]) if math.isqrt(L.shape[0]) ** 2 == L.shape[0] else L.shape[0]} "
+            f"does not match the transfer's order {order}; re-project it with 'prtkit light SOURCE --order {order}'"
+        )
+    return L

@@ -1,0 +1,14 @@
+"""Relighting on the CPU: exit radiance from transfer and an SH light (no files, no GPU).
+
+* :func:`relight` -- diffuse transfer vectors: B = T . L (Sloan, Kautz & Snyder 2002, eq. 2).
+* :func:`relight_glossy` -- glossy transfer matrices: B(v) from M L, the clamped
+  cosine at n and the lobe at the reflected view direction (Sloan 2002, section 6).
+
+Bakes (with their compressed forms) are relit by :func:`prtkit.bakes.relight_bake`;
+the GPU twins are in :mod:`prtkit.render`.
+"""
+
+from .diffuse import relight
+from .glossy import check_matrices, incident_radiance, reflect, relight_glossy, shade, view_directions
+
+__all__ = ["relight", "check_matrices", "incident_radiance", "reflect", "relight_glossy", "shade", "view_directions"]

@@ -1,0 +1,40 @@
+"""Diffuse relighting on the CPU: the seed's dot product, per vertex.
+
+For diffuse transfer T (V, C, n^2) and an SH light L (n^2, 3) the exit
+radiance of vertex v in colour c is
+
+    B[v, c] = sum_k T[v, c', k] L[k, c]      with c' = c for 3-channel
+                                              transfer, c' = 0 for 1-channel
+
+(Sloan, Kautz & Snyder 2002, eq. 2; the seed's "PRTとは(4)" loop).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..lights.checks import check_light
+
+
+def relight(transfer, light) -> np.ndarray:
+    """Exit radiance (V, 3) float32 from transfer (V, C, n^2) and light (n^2, 3).
+
+    The orders must match: a light of another order is an error (re-project
+    it with ``prtkit light --order N``), because silently truncating or
+    zero-padding hides a mistake in the pipeline.
+    """
+    t = np.asarray(transfer)
+    if t.ndim != 3 or t.shape[1] not in (1, 3) or math.isqrt(t.shape[2]) ** 2 != t.shape[2]:
+        raise ValueError(f"transfer: expected shape (V, 1|3, order**2), got {t.shape}")
+    L = check_light(light, math.isqrt(t.shape[2]))
+    if t.shape[1] == 1:
+        return (t[:, 0, :].astype(np.float32, copy=False) @ L).astype(np.float32)
+    # One matrix product against a block-diagonal light (C*n^2, 3) runs at BLAS speed;
+    # the equivalent einsum measured 3x slower (benchmarks/bench_cost_table.py).
+    n2 = t.shape[2]
+    block = np.zeros((3 * n2, 3), np.float32)
+    for c in range(3):
+        block[c * n2 : (c + 1) * n2, c] = L[:, c]
+    return t.reshape(t.shape[0], 3 * n2).astype(np.float32, copy=False) @ block

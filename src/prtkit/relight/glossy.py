@@ -1,0 +1,92 @@
+"""View-dependent shading of glossy transfer matrices (Sloan, Kautz & Snyder 2002, section 6).
+
+For a vertex with normal n, transfer matrix M (global frame), material
+(D, S, lobe) and unit view direction v (from the vertex toward the eye):
+
+    L_in = M L                                     (transferred incident radiance, SH)
+    B    = D/pi  sum_k A_l      L_in,k y_k(n)      (diffuse: clamped-cosine convolution at n)
+         + S     sum_k a_l      L_in,k y_k(R)      (glossy: the seed's sum_i alpha_i G*_i (M L)_i y_i(R))
+    R    = 2 (n.v) n - v
+
+A_l = prtkit.sh.clamped_cosine, a_l = prtkit.sh.phong (Funk-Hecke factors of
+the normalised lobe, a_0 = 1).  One-channel matrices are shared by the three
+colours of L; D and S colour the result.
+
+The GPU twin is :class:`prtkit.render.GlossyPrtMesh` (shaders/prt_glossy.vert),
+evaluated per vertex like the diffuse path, so a pixel on a vertex equals
+:func:`relight_glossy` for the camera's eye.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import sh
+from ..lights.checks import check_light
+from ..transfer.material import GlossyMaterial
+
+__all__ = ["check_matrices", "incident_radiance", "reflect", "relight_glossy", "shade", "view_directions"]
+
+
+def check_matrices(transfer) -> np.ndarray:
+    """Transfer matrices (V, 1|3, n^2, n^2) as an array; ValueError for another shape."""
+    t = np.asarray(transfer)
+    if t.ndim != 4 or t.shape[1] not in (1, 3) or t.shape[2] != t.shape[3]:
+        raise ValueError(f"transfer: expected matrices (V, 1|3, order**2, order**2), got {t.shape}")
+    return t
+
+
+def incident_radiance(transfer, light) -> np.ndarray:
+    """Transferred incident radiance M L per vertex and colour: (V, 3, n^2) float32."""
+    t = check_matrices(transfer)
+    v, c, n2, _ = t.shape
+    L = check_light(light, math.isqrt(n2))
+    if c == 1:
+        # One BLAS product: (V n2, n2) @ (n2, 3).
+        out = (t.reshape(v * n2, n2).astype(np.float32, copy=False) @ L).reshape(v, n2, 3)
+        return np.ascontiguousarray(out.transpose(0, 2, 1))
+    return np.stack([t[:, k].astype(np.float32, copy=False) @ L[:, k] for k in range(3)], axis=1)
+
+
+def reflect(view, normals) -> np.ndarray:
+    """R = 2 (n.v) n - v for unit view directions v (toward the eye) and normals n, (V, 3)."""
+    n = np.asarray(normals, dtype=np.float64)
+    v = np.asarray(view, dtype=np.float64)
+    r = 2.0 * np.einsum("ij,ij->i", n, v)[:, None] * n - v
+    return r / np.maximum(np.linalg.norm(r, axis=1, keepdims=True), 1e-30)
+
+
+def view_directions(positions, eye) -> np.ndarray:
+    """Unit directions (V, 3) from each vertex toward the eye point (3,)."""
+    e = np.asarray(eye, dtype=np.float64).reshape(-1)
+    if e.shape != (3,) or not np.all(np.isfinite(e)):
+        raise ValueError(f"eye: expected 3 finite numbers, got {eye!r}")
+    d = e[None] - np.asarray(positions, dtype=np.float64)
+    n = np.linalg.norm(d, axis=1, keepdims=True)
+    if np.any(n == 0):
+        raise ValueError("eye: the eye point lies on a vertex (no view direction)")
+    return d / n
+
+
+def shade(incident, normals, view, material: GlossyMaterial) -> np.ndarray:
+    """Exit radiance (V, 3) float32 from incident radiance (V, 3, n^2), normals and unit view directions."""
+    I = np.asarray(incident, dtype=np.float32)
+    if I.ndim != 3 or I.shape[1] != 3:
+        raise ValueError(f"incident: expected (V, 3, order**2), got {I.shape}")
+    order = int(round(math.sqrt(I.shape[2])))
+    n = np.asarray(normals, dtype=np.float64)
+    l_of_k = sh.bands(order)
+    bd = (sh.eval_basis(n, order) * material.diffuse_factors(order)[l_of_k]).astype(np.float32)
+    bs = (sh.eval_basis(reflect(view, n), order) * material.lobe_factors(order)[l_of_k]).astype(np.float32)
+    dif = np.einsum("vck,vk->vc", I, bd)
+    spec = np.einsum("vck,vk->vc", I, bs)
+    return (dif * np.asarray(material.diffuse, np.float32) + spec * np.asarray(material.specular, np.float32)).astype(
+        np.float32
+    )
+
+
+def relight_glossy(transfer, light, normals, positions, eye, material: GlossyMaterial) -> np.ndarray:
+    """Exit radiance (V, 3) toward ``eye`` (a point, 3,) of glossy transfer matrices (V, C, n^2, n^2)."""
+    return shade(incident_radiance(transfer, light), normals, view_directions(positions, eye), material)

@@ -1,0 +1,45 @@
+"""Files that ship inside the package: the bundled HDRIs and the built web viewer.
+
+Found with :mod:`importlib.resources`, so they work from a source checkout,
+an editable install and a wheel alike; nothing here names a path of the
+checkout.  ``$PRTKIT_VIEWER_DIST`` names another built viewer folder.
+"""
+
+from __future__ import annotations
+
+import os
+from importlib import resources
+from pathlib import Path
+
+from .errors import PrtkitError
+
+#: Environment variable naming another built viewer folder (holding index.html).
+VIEWER_DIST_ENV = "PRTKIT_VIEWER_DIST"
+HDRI_SUFFIXES = (".exr", ".hdr")
+VIEWER_BUILD_HINT = "run make demo or cd viewer && npm ci && npm run build"
+
+
+def data_dir(name: str) -> Path:
+    """Folder ``prtkit/data/<name>`` of the installed package (it may not exist)."""
+    return Path(str(resources.files("prtkit") / "data" / name))
+
+
+def hdri_dir() -> Path:
+    """Folder of the bundled CC0 HDRIs (provenance in its README.md)."""
+    return data_dir("hdri")
+
+
+def bundled_hdris(folder: str | os.PathLike | None = None) -> dict[str, Path]:
+    """Bundled environment maps {stem: path} (*.exr, *.hdr), sorted by name; ``folder`` overrides the place."""
+    d = Path(folder) if folder is not None else hdri_dir()
+    if not d.is_dir():
+        return {}
+    return {p.stem: p for p in sorted(d.iterdir()) if p.suffix.lower() in HDRI_SUFFIXES and p.is_file()}
+
+
+def viewer_dist(dist: str | os.PathLike | None = None) -> Path:
+    """The built web viewer: ``dist``, else ``$PRTKIT_VIEWER_DIST``, else the package's own; PrtkitError if absent."""
+    d = Path(dist or os.environ.get(VIEWER_DIST_ENV) or data_dir("viewer"))
+    if not (d / "index.html").is_file():
+        raise PrtkitError(f"the web viewer is not built ({d / 'index.html'} is missing): {VIEWER_BUILD_HINT}")
+    return d.resolve()

@@ -1,0 +1,120 @@
+"""The glossy material of a glossy bake: a diffuse colour plus a Phong or Blinn-Phong lobe.
+
+Stored in a bake's ``meta["material"]`` (docs/glossy.md); its Funk-Hecke factors
+are what the relighting shades with (prtkit.relight.glossy).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import sh
+
+LOBES = ("phong", "blinn")
+MAX_EXPONENT = 1e6
+
+
+def _colour(value, name: str) -> tuple:
+    a = np.asarray(value, dtype=float).reshape(-1)
+    if a.size == 1:
+        a = np.repeat(a, 3)
+    if a.size != 3 or not np.all(np.isfinite(a)) or np.any(a < 0) or np.any(a > 1):
+        raise ValueError(f"{name}: expected 1 or 3 values in 0..1, got {value!r}")
+    return tuple(float(x) for x in a)
+
+
+def parse_lobe(text: str) -> tuple[str, float]:
+    """``"phong:EXPONENT"`` or ``"blinn:EXPONENT"`` -> (kind, exponent); ValueError naming --lobe."""
+    m = re.fullmatch(r"\s*([A-Za-z]+)\s*:\s*([^\s]+)\s*", text or "")
+    kind, exp = (m.group(1).lower(), m.group(2)) if m else (None, None)
+    try:
+        e = float(exp) if exp is not None else float("nan")
+    except ValueError:
+        e = float("nan")
+    if kind not in LOBES or not (0.0 <= e <= MAX_EXPONENT):
+        raise ValueError(
+            f"--lobe: expected phong:EXPONENT or blinn:EXPONENT with EXPONENT in 0..{MAX_EXPONENT:g}, got {text!r}"
+        )
+    return kind, e
+
+
+@dataclass(frozen=True)
+class GlossyMaterial:
+    """Diffuse + glossy material of a glossy bake (stored in the bake's ``meta["material"]``).
+
+    lobe "phong": the normalised lobe (e + 1)/(2 pi) max(R.w, 0)^e about the
+    reflected view direction R, integrating to 1 over the sphere.
+    lobe "blinn": Blinn-Phong (n.h)^e, approximated by the Phong lobe of
+    exponent e/4 about R (the half-angle relation; rotationally symmetric, so
+    it convolves band by band).  ``diffuse`` D and ``specular`` S are linear
+    RGB in 0..1 (D + S <= 1 conserves energy).
+    """
+
+    lobe: str = "phong"
+    exponent: float = 16.0
+    diffuse: tuple = (0.5, 0.5, 0.5)
+    specular: tuple = (0.5, 0.5, 0.5)
+
+    def __post_init__(self):
+        if self.lobe not in LOBES:
+            raise ValueError(f"lobe: expected one of {', '.join(LOBES)}, got {self.lobe!r}")
+        if not (0.0 <= float(self.exponent) <= MAX_EXPONENT):
+            raise ValueError(f"exponent: must be in 0..{MAX_EXPONENT:g}, got {self.exponent!r}")
+        object.__setattr__(self, "exponent", float(self.exponent))
+        object.__setattr__(self, "diffuse", _colour(self.diffuse, "diffuse"))
+        object.__setattr__(self, "specular", _colour(self.specular, "specular"))
+
+    @property
+    def phong_exponent(self) -> float:
+        return self.exponent if self.lobe == "phong" else self.exponent / 4.0
+
+    def lobe_factors(self, order: int) -> np.ndarray:
+        """Funk-Hecke factors a_l (order,) of the normalised lobe (a_0 = 1): alpha_l G*_l of the seed."""
+        e = self.phong_exponent
+        if e <= 64:
+            return sh.phong(order, e)
+        # Sharp lobes: t^e is below 1e-17 for t < exp(-40/e), so integrate only there (sh.phong's exact rule
+        # would need e/2 Gauss-Legendre nodes).
+        return sh.funk_hecke(
+            lambda t: (e + 1.0) / (2.0 * math.pi) * t**e, order, support=(math.exp(-40.0 / e), 1.0), n_points=256
+        )
+
+    @staticmethod
+    def diffuse_factors(order: int) -> np.ndarray:
+        """A_l / pi (order,): the clamped cosine with the Lambertian 1/pi."""
+        return sh.clamped_cosine(order) / math.pi
+
+    def grey(self) -> GlossyMaterial:
+        """Rec. 709 luminance of both colours (what a 1-channel bake's bounces use)."""
+        w = np.array([0.2126, 0.7152, 0.0722])
+        return GlossyMaterial(
+            self.lobe, self.exponent, (float(np.dot(w, self.diffuse)),) * 3, (float(np.dot(w, self.specular)),) * 3
+        )
+
+    def to_meta(self) -> dict:
+        return {
+            "type": "glossy",
+            "lobe": self.lobe,
+            "exponent": self.exponent,
+            "diffuse": list(self.diffuse),
+            "specular": list(self.specular),
+            "phong_exponent": self.phong_exponent,
+        }
+
+    @classmethod
+    def from_meta(cls, meta) -> GlossyMaterial:
+        if not isinstance(meta, dict) or meta.get("type") != "glossy":
+            raise ValueError(f"material: expected a glossy material block, got {meta!r}")
+        try:
+            return cls(str(meta["lobe"]), float(meta["exponent"]), meta["diffuse"], meta["specular"])
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"material: incomplete glossy material ({exc})") from None
+
+    @classmethod
+    def parse(cls, lobe: str = "phong:16", specular=0.5, diffuse=0.5) -> GlossyMaterial:
+        kind, e = parse_lobe(lobe)
+        return cls(kind, e, diffuse if diffuse is not None else 0.5, specular if specular is not None else 0.5)

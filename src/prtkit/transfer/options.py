@@ -1,0 +1,60 @@
+"""Bake options and the raw result of a transfer pass (arrays only; :class:`prtkit.bakes.Bake` is the bake).
+
+:class:`BakeOptions` are the flags every baker shares (the CLI's flags of the same
+names); :class:`TransferResult` is what a baker returns: the transfer of the
+requested mode, every set computed on the way, and statistics.  It holds no
+mesh and no file metadata: :func:`prtkit.bakes.bake_mesh` turns it into a Bake.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..sh._checks import check_order  # TODO-sh-export
+
+MODES = ("unshadowed", "shadowed", "interreflected", "subsurface")
+MAX_BAKE_ORDER = 10
+
+
+@dataclass
+class BakeOptions:
+    """Options of the bakers (``bake_diffuse``, ``bake_glossy``, ``bake_subsurface``); the CLI's flags."""
+
+    mode: str = "shadowed"
+    order: int = 4
+    rays: int = 256
+    bounces: int = 1
+    channels: int = 1
+    seed: int = 0
+    threads: int | None = None
+    max_distance: float | None = None
+    quiet: bool = True
+
+    def check(self) -> BakeOptions:
+        if self.mode not in MODES:
+            raise ValueError(f"mode: unknown mode {self.mode!r} (expected one of {', '.join(MODES)})")
+        check_order(self.order, "order", MAX_BAKE_ORDER)
+        if not isinstance(self.rays, (int, np.integer)) or self.rays < 1:
+            raise ValueError(f"rays: must be a positive integer, got {self.rays!r}")
+        if not isinstance(self.bounces, (int, np.integer)) or self.bounces < 0:
+            raise ValueError(f"bounces: must be an integer >= 0, got {self.bounces!r}")
+        if self.channels not in (1, 3):
+            raise ValueError(f"channels: must be 1 or 3, got {self.channels!r}")
+        if self.threads is not None and self.threads < 1:
+            raise ValueError(f"threads: must be >= 1, got {self.threads!r}")
+        if self.max_distance is not None and not (self.max_distance > 0):
+            raise ValueError(f"max_distance: must be > 0, got {self.max_distance!r}")
+        return self
+
+
+@dataclass
+class TransferResult:
+    """transfer: (V, C, order**2) float32 for the requested mode; ``sets`` holds every
+    set computed on the way (unshadowed, shadowed, interreflected) by name."""
+
+    transfer: np.ndarray
+    sets: dict
+    options: BakeOptions
+    stats: dict = field(default_factory=dict)

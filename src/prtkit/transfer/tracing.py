@@ -1,0 +1,113 @@
+"""Ray tracing in blocks of vertices, shared by the diffuse and glossy bakers.
+
+A :class:`Tracer` casts the shared pattern (prtkit.transfer.sampling) from a
+set of vertices; :func:`vertex_blocks` cuts the vertices into blocks of about
+``block_rays`` rays (bounded memory whatever the mesh size) and
+:func:`run_blocks` maps a block function over them on a thread pool (embreex
+releases the GIL), in order, stopping promptly on Ctrl-C.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from ..geometry.mesh import Mesh
+from ..geometry.raycast import RayScene
+
+#: Rays per work block of the diffuse baker (one Embree call).
+BLOCK_RAYS = 1 << 17
+
+
+def vertex_albedo(mesh: Mesh, channels: int, override=None) -> np.ndarray:
+    """Per-vertex albedo (V, channels): ``override`` (1 or 3 linear values), else the mesh's colours, else 1;
+    one channel is the Rec. 709 luminance."""
+    v = mesh.n_vertices
+    if override is not None:
+        a = (
+            np.broadcast_to(np.asarray(override, dtype=float).reshape(-1), (3,))
+            if np.size(override) in (1, 3)
+            else None
+        )
+        if a is None or np.any(a < 0) or not np.all(np.isfinite(a)):
+            raise ValueError(f"albedo: expected 1 or 3 finite values >= 0, got {override!r}")
+        a = np.tile(a, (v, 1))
+    elif mesh.albedo is not None:
+        a = mesh.albedo
+    else:
+        a = np.ones((v, 3))
+    if channels == 1:
+        # One channel: grey, the luminance (Rec. 709) of the colour.
+        return (a @ np.array([0.2126, 0.7152, 0.0722]))[:, None]
+    return a
+
+
+class Tracer:
+    """Traces the shared pattern from a set of vertices; optionally keeps front hits for bounces."""
+
+    def __init__(self, scene: RayScene, positions, normals, frames, pattern, eps, tfar):
+        self.scene = scene
+        self.origins = (positions + eps * normals).astype(np.float32)
+        self.frames = frames.astype(np.float32)  # (V, 3, 3)
+        self.pattern = pattern.astype(np.float32)  # (R, 3)
+        self.tfar = np.float32(np.inf if tfar is None else tfar)
+        self.R = pattern.shape[0]
+
+    def rays(self, lo, hi):
+        # (vb, 3, 3) @ (3, R) is a batched BLAS product; einsum here is ~10x slower.
+        d = (self.frames[lo:hi] @ self.pattern.T).transpose(0, 2, 1).reshape(-1, 3)
+        o = np.repeat(self.origins[lo:hi], self.R, axis=0)
+        return o, d
+
+    def visibility(self, lo, hi):
+        o, d = self.rays(lo, hi)
+        occ = self.scene.occluded(o, d, self.tfar)
+        return (~occ).reshape(hi - lo, self.R)
+
+    def front_hit_rays(self, lo, hi):
+        """Visibility (vb, R), and for the rays that hit the front of a triangle: their index in the
+        block (ascending), prim, barycentrics u, v and direction.  Back hits occlude but carry nothing."""
+        o, d = self.rays(lo, hi)
+        prim, u, v, _ = self.scene.intersect(o, d, self.tfar)
+        hit = prim >= 0
+        vis = (~hit).reshape(hi - lo, self.R)
+        idx = np.flatnonzero(hit)
+        p = prim[idx]
+        front = np.einsum("ij,ij->i", self.scene.face_normal[p], d[idx]) < 0
+        idx, p = idx[front], p[front]
+        return vis, idx, p, u[idx], v[idx], d[idx]
+
+    def hits(self, lo, hi):
+        """Visibility (vb, R) and front hits (owner vertex, prim, u, v), owners ascending."""
+        vis, idx, p, u, v, _ = self.front_hit_rays(lo, hi)
+        return vis, ((idx // self.R).astype(np.int32) + lo, p.astype(np.int32), u, v)
+
+    def front_hits(self, lo, hi):
+        """Visibility (vb, R) and the front hits: (owner vertex, pattern index, prim, u, v, direction)."""
+        vis, idx, p, u, v, d = self.front_hit_rays(lo, hi)
+        return vis, (idx // self.R + lo, idx % self.R, p, u, v, d.astype(np.float64))
+
+
+def vertex_blocks(n_vertices: int, rays: int, block_rays: int = BLOCK_RAYS) -> list[tuple[int, int]]:
+    """[(lo, hi), ...] covering 0..n_vertices with about ``block_rays`` rays (``rays`` per vertex) each."""
+    per = max(1, block_rays // rays)
+    return [(lo, min(lo + per, n_vertices)) for lo in range(0, n_vertices, per)]
+
+
+def run_blocks(fn, blocks, threads, bar, rays_per_vertex):
+    """Map fn over blocks on a thread pool, in order; stops promptly on Ctrl-C."""
+    results = [None] * len(blocks)
+    ex = ThreadPoolExecutor(max(1, threads))
+    try:
+        futs = {ex.submit(fn, lo, hi): i for i, (lo, hi) in enumerate(blocks)}
+        for fut in list(futs):
+            i = futs[fut]
+            results[i] = fut.result()
+            lo, hi = blocks[i]
+            bar.update((hi - lo) * rays_per_vertex)
+    except BaseException:
+        ex.shutdown(wait=True, cancel_futures=True)
+        raise
+    ex.shutdown(wait=True)
+    return results
