@@ -26,6 +26,13 @@
  * @property {ArrayLike<number> | null} basisScale K
  */
 
+/**
+ * The float32 cluster tables of clusterTables, scales applied.
+ * @typedef {object} CpcaTables
+ * @property {Float64Array} means K * D
+ * @property {Float64Array} bases K * M * D
+ */
+
 const f32 = Math.fround;
 
 /**
@@ -53,7 +60,7 @@ function tableValues(stored, scales, rowLength, count) {
  * colour of the light meets that channel (v[0] @ L); for three, colour c meets channel c.
  * @param {Cpca} ct
  * @param {ArrayLike<number>} light
- * @param {{means: Float64Array, bases: Float64Array}} [tables] float tables from clusterTables (cached)
+ * @param {CpcaTables} [tables] float tables from clusterTables (cached)
  * @returns {{mean: Float32Array, basis: Float32Array}} mean[3 * k + c], basis[(k * M + j) * 3 + c]
  */
 export function clusterLight(ct, light, tables) {
@@ -90,7 +97,7 @@ export function clusterLight(ct, light, tables) {
 /**
  * The float32 cluster tables (means K*D, bases K*M*D), scales applied: computed once per bake.
  * @param {Cpca} ct
- * @returns {{means: Float64Array, bases: Float64Array}}
+ * @returns {CpcaTables}
  */
 export function clusterTables(ct) {
   const D = ct.channels * ct.n2;
@@ -107,7 +114,7 @@ export function clusterTables(ct) {
  * @param {Cpca} ct
  * @param {ArrayLike<number>} light
  * @param {Float32Array} out
- * @param {{means: Float64Array, bases: Float64Array}} [tables]
+ * @param {CpcaTables} [tables]
  */
 export function clusterLightTexels(ct, light, out, tables) {
   const { mean, basis } = clusterLight(ct, light, tables);

@@ -1,0 +1,14 @@
+// The viewer's one error type: a title and a message, shown in the page by
+// ui.ts (showError).  Plain ES module so that the bake reader (bake_glb.js)
+// that throws it loads under `node --test` too.
+
+export class ViewerError extends Error {
+  /**
+   * @param {string} title what failed, the heading of the page's error box
+   * @param {string} message the details, with what to do about it
+   */
+  constructor(title, message) {
+    super(message);
+    this.title = title;
+  }
+}

@@ -1,0 +1,31 @@
+// The page's test hooks (viewer/tests/e2e.mjs, docs/viewer.md "Tests"):
+// window.prtkitReady / prtkitFrame / prtkitError and the window.prtkit API.
+
+export interface ViewerApi {
+  setLightRotation(yaw: number, pitch?: number, roll?: number): Promise<number>;
+  getLightRotation(): [number, number, number];
+  setExposure(ev: number): Promise<number>;
+  setSet(name: string): Promise<number>;
+  setEnvironment(name: string): Promise<number>;
+  setCamera(yaw: number, pitch: number, dist?: number): Promise<number>;
+  frame(): Promise<number>;
+  state(): Record<string, unknown>;
+}
+
+declare global {
+  interface Window {
+    /** true from the first frame drawn */
+    prtkitReady: boolean;
+    /** frames drawn */
+    prtkitFrame: number;
+    /** "title: message" of the error shown, if any */
+    prtkitError: string | null;
+    prtkit: ViewerApi;
+  }
+}
+
+export function initHooks(): void {
+  window.prtkitReady = false;
+  window.prtkitFrame = 0;
+  window.prtkitError = null;
+}
