@@ -233,8 +233,10 @@ async function readCompressed(parser, geom, block, order, channels, V, bad) {
   };
   const labelAttr = attr(b.cluster_attribute, "cluster");
   if (labelAttr.itemSize !== 1) throw bad(`compression: the cluster attribute ${b.cluster_attribute} is not SCALAR`);
-  if (!Array.isArray(b.weight_attributes)) throw bad("compression: weight_attributes is not a list");
-  const wAttrs = b.weight_attributes.map((n) => attr(n, "weight"));
+  // pygltflib drops empty lists too: a VQ bake (pca 0) has no weight_attributes.
+  const wNames = b.weight_attributes ?? [];
+  if (!Array.isArray(wNames)) throw bad("compression: weight_attributes is not a list");
+  const wAttrs = wNames.map((n) => attr(n, "weight"));
   if (wAttrs.some((a) => a.itemSize !== 4)) throw bad("compression: a weight attribute is not VEC4");
   if (4 * wAttrs.length < M) throw bad(`compression: ${4 * wAttrs.length} weights per vertex, pca is ${M}`);
   /** @param {string} key @param {number} count @returns {Promise<Float64Array>} */
