@@ -7,6 +7,7 @@ needs to say how it was made (docs/format-bake.md, ``meta``).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 from ..geometry.mesh import Mesh
@@ -21,7 +22,7 @@ def bake_mesh(
     material: GlossyMaterial | None = None,
     dipole: Dipole | None = None,
     length_scale: float = 1.0,
-    blockers: list[Mesh] = (),
+    blockers: Sequence[Mesh] = (),
     albedo=None,
     store_all: bool = False,
     source: str | None = None,

@@ -103,5 +103,15 @@ def glb_read_cpca(info: dict, gltf, p, cache, raw_attrs, n_vertices) -> Compress
         raise InputError(p, f"compressed transfer block is incomplete or inconsistent ({type(exc).__name__})") from None
     if np.any(labels != np.round(labels)):
         raise InputError(p, "cluster attribute holds non-integer values")
-    ct = CompressedTransfer(np.round(labels).astype(np.int64), weights, means, bases, shape, bits, **scales)
+    ct = CompressedTransfer(
+        np.round(labels).astype(np.int64),
+        weights,
+        means,
+        bases,
+        shape,
+        bits,
+        weight_scale=scales.get("weight_scale"),
+        mean_scale=scales.get("mean_scale"),
+        basis_scale=scales.get("basis_scale"),
+    )
     return validate_compressed(ct, p)

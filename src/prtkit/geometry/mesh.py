@@ -120,7 +120,7 @@ def finish_mesh(path, positions, faces, normals=None, albedo=None, name="mesh") 
     _, area = face_normals(pos, f)
     scale = max(float(np.linalg.norm(pos.max(0) - pos.min(0))), 1e-300)
     degenerate = area <= (1e-12 * scale) ** 2
-    stats = {"degenerate_faces": int(degenerate.sum())}
+    stats: dict[str, int | str] = {"degenerate_faces": int(degenerate.sum())}
     if normals is not None:
         n = np.asarray(normals, dtype=float)
         if n.shape != pos.shape or not np.all(np.isfinite(n)):
@@ -185,10 +185,11 @@ def _load_trimesh(p: Path) -> Mesh:
         normals = np.asarray(loaded._cache["vertex_normals"])
     albedo = None
     try:
-        if loaded.visual.kind == "vertex":
-            albedo = srgb_to_linear(np.asarray(loaded.visual.vertex_colors)[:, :3] / 255.0)
-        elif loaded.visual.kind == "texture":
-            albedo = srgb_to_linear(np.asarray(loaded.visual.to_color().vertex_colors)[:, :3] / 255.0)
+        visual = loaded.visual
+        if isinstance(visual, trimesh.visual.ColorVisuals) and visual.kind == "vertex":
+            albedo = srgb_to_linear(np.asarray(visual.vertex_colors)[:, :3] / 255.0)
+        elif isinstance(visual, trimesh.visual.TextureVisuals) and visual.kind == "texture":
+            albedo = srgb_to_linear(np.asarray(visual.to_color().vertex_colors)[:, :3] / 255.0)
     except Exception:
         albedo = None  # colours are optional; geometry is what matters
     return finish_mesh(p, pos, faces, normals, albedo, name=p.stem)

@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io.images import IMAGE_EXTS, read_image
+from ..io.images import IMAGE_EXTS, Image, read_image
 
 LAYOUTS = ("auto", "equirect", "cross-h", "cross-v", "faces")
 #: Face order (and file-name stems) of a cube: the GL faces +X, -X, +Y, -Y, +Z, -Z.
@@ -344,7 +344,7 @@ def load_environment(path, layout: str = "auto") -> Environment:
 
 
 def _load_faces(paths: list[Path]) -> Environment:
-    imgs = []
+    imgs: list[Image] = []
     for name, p in zip(FACE_NAMES, paths):
         im = read_image(p)
         if im.height != im.width:

@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -45,7 +46,7 @@ def save_light(path, coeffs, source: dict | None = None) -> None:
         raise ValueError(f"coeffs: {c.shape[0]} rows is not order**2 for any order")
     if not np.all(np.isfinite(c)):
         raise ValueError("coeffs: contains NaN or Inf")
-    doc = {
+    doc: dict[str, Any] = {
         "format": FORMAT,
         "version": VERSION,
         "order": order,

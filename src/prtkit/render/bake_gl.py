@@ -21,7 +21,10 @@ def upload_bake(renderer: OffscreenRenderer, bake: Bake, transfer=None) -> GpuMe
     """
     t = bake.transfer if transfer is None else transfer
     if np.ndim(t) == 4:
-        return GlossyPrtMesh(renderer, bake.positions, bake.normals, bake.faces, t, material_of(bake))
+        material = material_of(bake)
+        if material is None:
+            raise ValueError("transfer matrices need a glossy material in the bake's meta['material']")
+        return GlossyPrtMesh(renderer, bake.positions, bake.normals, bake.faces, t, material)
     if bake.compressed is not None and t is bake.transfer:
         return CpcaPrtMesh(renderer, bake.positions, bake.faces, bake.compressed)
     return PrtMesh(renderer, bake.positions, bake.faces, t)

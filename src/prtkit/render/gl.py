@@ -38,6 +38,7 @@ packing in :mod:`.textures`, the glossy and compressed meshes in
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -122,7 +123,7 @@ class OffscreenRenderer:
         self._programs: dict = {}
         self._fbos: dict = {}
         self._env_cache: tuple | None = None
-        self._bg_vao = None
+        self._bg_vao: Any = None  # moderngl.VertexArray of the background pass, made on first use
 
     # -- resources
 

@@ -28,6 +28,7 @@ an open sheet) occlude but carry no light.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -139,7 +140,7 @@ def interreflect(
 
 
 def bake_diffuse(
-    mesh: Mesh, options: BakeOptions | None = None, *, blockers: list[Mesh] = (), albedo=None
+    mesh: Mesh, options: BakeOptions | None = None, *, blockers: Sequence[Mesh] = (), albedo=None
 ) -> TransferResult:
     """Bake diffuse transfer for every vertex of ``mesh``.
 
@@ -156,7 +157,7 @@ def bake_diffuse(
 
 
 def _bake_diffuse(
-    mesh: Mesh, options: BakeOptions | None = None, *, blockers: list[Mesh] = (), albedo=None
+    mesh: Mesh, options: BakeOptions | None = None, *, blockers: Sequence[Mesh] = (), albedo=None
 ) -> TransferResult:
     opt = (options or BakeOptions()).check()
     order, C = opt.order, opt.channels

@@ -33,6 +33,7 @@ frame is M = Q M_local Q^T with Q the SH rotation of the vertex frame.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -100,7 +101,7 @@ def check_glossy_order(order) -> int:
 
 
 def bake_glossy(
-    mesh: Mesh, material: GlossyMaterial, options: BakeOptions | None = None, *, blockers: list[Mesh] = ()
+    mesh: Mesh, material: GlossyMaterial, options: BakeOptions | None = None, *, blockers: Sequence[Mesh] = ()
 ) -> TransferResult:
     """Bake glossy transfer matrices for every vertex of ``mesh``.
 
@@ -167,12 +168,12 @@ def _bake_glossy(mesh, material, opt, blockers) -> TransferResult:
 
     # Per-vertex materials of everything traced: the mesh's own, blockers diffuse-only.
     mat = material if C == 3 else material.grey()
-    dif = [np.tile(np.asarray(mat.diffuse)[:C], (V, 1))]
-    spec = [np.tile(np.asarray(mat.specular)[:C], (V, 1))]
+    dif_rows = [np.tile(np.asarray(mat.diffuse)[:C], (V, 1))]
+    spec_rows = [np.tile(np.asarray(mat.specular)[:C], (V, 1))]
     for b in blockers:
-        dif.append(vertex_albedo(b, C, None))
-        spec.append(np.zeros((b.n_vertices, C)))
-    dif, spec = np.vstack(dif), np.vstack(spec)
+        dif_rows.append(vertex_albedo(b, C, None))
+        spec_rows.append(np.zeros((b.n_vertices, C)))
+    dif, spec = np.vstack(dif_rows), np.vstack(spec_rows)
     l_of_k = sh.bands(order)
     fd = GlossyMaterial.diffuse_factors(order)[l_of_k]
     fs = mat.lobe_factors(order)[l_of_k]

@@ -117,4 +117,6 @@ class GlossyMaterial:
     @classmethod
     def parse(cls, lobe: str = "phong:16", specular=0.5, diffuse=0.5) -> GlossyMaterial:
         kind, e = parse_lobe(lobe)
-        return cls(kind, e, diffuse if diffuse is not None else 0.5, specular if specular is not None else 0.5)
+        d = _colour(diffuse if diffuse is not None else 0.5, "diffuse")
+        s = _colour(specular if specular is not None else 0.5, "specular")
+        return cls(kind, e, d, s)
