@@ -9,14 +9,20 @@ OUT    ?= out
 APT_PACKAGES ?= libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri chromium
 JOBS   ?= auto
 
-.PHONY: all demo test bench lock clean sysdeps help viewer
+.PHONY: all demo test lint bench lock clean sysdeps help viewer
 
-# The web viewer (viewer/, TypeScript + Vite + three.js) is built when missing or out of date.
+# The web viewer (viewer/, TypeScript + Vite + three.js) is built when missing or out of date, into the
+# Python package's data folder (src/prtkit/data/viewer), where `prtkit view` finds it.
 ifneq ($(wildcard viewer/package.json),)
-VIEWER := viewer/dist/index.html
-$(VIEWER): viewer/package.json viewer/package-lock.json $(shell find viewer/src viewer/index.html src/prtkit/shaders -type f 2>/dev/null)
-	cd viewer && npm ci --no-audit --no-fund --loglevel=error && npm run build
+NODE_MODULES := viewer/node_modules/.package-lock.json
+$(NODE_MODULES): viewer/package.json viewer/package-lock.json
+	cd viewer && npm ci --no-audit --no-fund --loglevel=error
 	@touch $@
+VIEWER := src/prtkit/data/viewer/index.html
+$(VIEWER): $(NODE_MODULES) $(shell find viewer/src viewer/index.html viewer/vite.config.ts src/prtkit/shaders -type f 2>/dev/null)
+	cd viewer && npm run build
+	@touch $@
+VIEWER_LINT := cd viewer && npm run --silent lint
 endif
 viewer: $(VIEWER)
 
@@ -24,7 +30,8 @@ all: help
 
 help:
 	@echo "make demo   - set up on first use, run the main job on bundled data, write results to $(OUT)/"
-	@echo "make test   - set up on first use, run every test"
+	@echo "make test   - set up on first use, lint, run every test"
+	@echo "make lint   - ruff (lint, format check), mypy, and the viewer's tsc + eslint"
 	@echo "make bench  - run the benchmarks (not part of make test)"
 	@echo "make lock   - re-resolve requirements.in into requirements.lock"
 
@@ -42,7 +49,14 @@ sysdeps:
 demo: $(STAMP) sysdeps $(VIEWER)
 	$(BIN)/python tools/demo.py --out $(OUT)
 
-test: $(STAMP) sysdeps $(VIEWER)
+# Lint and type checks; `make test` runs them first, so CI enforces them.
+lint: $(STAMP) $(NODE_MODULES)
+	$(BIN)/ruff check src tests tools benchmarks examples
+	$(BIN)/ruff format --check --quiet src tests tools benchmarks examples
+	$(BIN)/mypy
+	$(VIEWER_LINT)
+
+test: $(STAMP) sysdeps $(VIEWER) lint
 	$(BIN)/python -m pytest -n $(JOBS) -q
 
 bench: $(STAMP) sysdeps

@@ -15,7 +15,6 @@ import re
 import numpy as np
 
 
-
 def floats(n_allowed: tuple[int, ...], name: str):
     """argparse type: comma-separated floats, count in ``n_allowed``."""
 

@@ -2,8 +2,8 @@
 
     prtkit view BAKED.glb [--light ENVMAP|light.json] [--port P] [--no-open]
 
-Serves the built viewer (viewer/dist) and exactly the given files on
-127.0.0.1 (:mod:`prtkit.viewer_server`), prints the page URL, opens a
+Serves the built viewer (package data, see prtkit.resources) and exactly the given files on
+127.0.0.1 (:mod:`prtkit.cli.viewer_server`), prints the page URL, opens a
 browser unless --no-open, and runs until Ctrl-C.
 """
 

@@ -108,7 +108,7 @@ class GlbBuilder:
     accessors and the buffer into a :class:`pygltflib.GLTF2`.
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.blob = bytearray()
         self.views: list = []
         self.accessors: list = []

@@ -21,7 +21,7 @@ import re
 import numpy as np
 
 from .. import sh
-from ..sh._checks import check_rotation
+from ..sh import check_rotation
 
 
 def rotation_from(rotate) -> np.ndarray:

@@ -15,7 +15,7 @@ from .camera import bounding_sphere
 class GpuMesh:
     """Positions (V, 3) (and normals (V, 3) when given) in a vertex buffer, faces (F, 3) in an index buffer."""
 
-    def __init__(self, renderer, positions, faces, normals=None):
+    def __init__(self, renderer, positions, faces, normals=None) -> None:
         p = np.asarray(positions, dtype=np.float32)
         f = np.asarray(faces)
         if p.ndim != 2 or p.shape[1] != 3:

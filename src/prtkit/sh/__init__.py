@@ -5,6 +5,7 @@ SH, index k = l(l+1)+m, no Condon-Shortley phase, glTF frame with +Y as the
 polar axis, band 1 proportional to (x, y, z).
 """
 
+from ._checks import check_order, check_rotation
 from .basis import MAX_ORDER, band_of, bands, eval_basis, project, reconstruct, sh_index
 from .convolution import clamped_cosine, convolve, factors_from_zonal, funk_hecke, phong, window, zonal_from_factors
 from .frames import GLTF_TO_ZUP, ZUP_TO_GLTF, axis_angle, euler_yxz, gltf_to_zup, zup_to_gltf
@@ -13,6 +14,8 @@ from .rotation import euler_yxy_matrix, rotate, rotate_about_up, rotate_euler_yx
 from .sampling import SampleSet, fibonacci, from_weighted, gauss_legendre, stratified
 
 __all__ = [
+    "check_order",
+    "check_rotation",
     "MAX_ORDER",
     "MAX_PRODUCT_ORDER",
     "band_of",

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..sh._checks import check_order  # TODO-sh-export
+from ..sh import check_order
 
 MODES = ("unshadowed", "shadowed", "interreflected", "subsurface")
 MAX_BAKE_ORDER = 10
