@@ -7,6 +7,8 @@ and implement ``draw(light, camera, exposure_scale, linear)``.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from .camera import bounding_sphere
@@ -36,7 +38,9 @@ class GpuMesh:
         ctx = renderer.ctx
         self.vbo = ctx.buffer(np.hstack(columns).astype(np.float32).tobytes())
         self.ibo = ctx.buffer(f.astype(np.uint32).tobytes())
-        self.vao = None
+        # moderngl has no type stubs: its objects are typed Any.
+        self.vao: Any = None
+        self.program: Any = None
 
     def bind(self, program) -> None:
         """Make the vertex array of ``program`` (attributes aPosition, and aNormal when normals were given)."""
