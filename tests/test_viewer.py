@@ -10,7 +10,7 @@
   viewer/tests/e2e.mjs and compares its screenshots with ``prtkit render``
   of the same camera and light, for a diffuse, a glossy and two CPCA-compressed bakes (8 and 32 bits,
   drawn from the compressed form with prt_cpca.vert).  Skipped only when /usr/bin/chromium or
-  viewer/dist is missing (``make test`` builds the viewer first).
+  the built viewer (src/prtkit/data/viewer) is missing (``make test`` builds it first).
 """
 
 from __future__ import annotations
@@ -30,11 +30,11 @@ import pytest
 
 from prtkit.cli import main as cli_main
 from prtkit.cli import viewer_server as vs
-from prtkit.resources import hdri_dir
+from prtkit.resources import data_dir, hdri_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 VIEWER = ROOT / "viewer"
-DIST = VIEWER / "dist"
+DIST = data_dir("viewer")  # where make builds the viewer: package data found by prtkit.resources
 CHROMIUM = Path("/usr/bin/chromium")
 HDRI = hdri_dir() / "venice_sunset_512.exr"
 BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"

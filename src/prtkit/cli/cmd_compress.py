@@ -33,8 +33,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..bakes import Bake, load_bake, material_of, save_bake
-    from ..compress import compress_transfer
+    from ..bakes import compress_bake, load_bake, material_of, save_bake
     from ..compress.evaluate import evaluation_lights, radiance_error
     from ..io.atomic import check_writable
 
@@ -51,34 +50,10 @@ def run(args) -> int:
     if args.pca > d:
         raise PrtkitError(f"--pca: {args.pca} is more than the transfer's {d} values per vertex")
     t0 = time.perf_counter()
-    ct = compress_transfer(
-        bake.transfer, args.clusters, args.pca, bits=args.bits, iterations=args.iterations, seed=args.seed
-    )
+    small = compress_bake(bake, args.clusters, args.pca, bits=args.bits, iterations=args.iterations, seed=args.seed)
+    ct = small.compressed
+    assert ct is not None  # compress_bake always returns the compressed form
     seconds = time.perf_counter() - t0
-    meta = dict(
-        bake.meta,
-        compression={
-            "method": "cpca",
-            "clusters": ct.n_clusters,
-            "pca": ct.n_components,
-            "bits": ct.bits,
-            "iterations": ct.info["iterations"],
-            "seed": args.seed,
-        },
-    )
-    small = Bake(
-        bake.positions,
-        bake.normals,
-        bake.faces,
-        ct.decompress(),
-        bake.order,
-        bake.mode,
-        {bake.mode: bake.transfer},
-        meta,
-        bake.convention,
-        ct,
-    )
-    small.sets = {bake.mode: small.transfer}
     save_bake(out, small)
     if not args.quiet:
         glossy = None
