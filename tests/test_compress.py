@@ -325,3 +325,18 @@ def test_compressed_glb_round_trip(tmp_path, rng, bits):
         b.compressed = ct32
         save_bake(tmp_path / "c32.glb", b)
         assert (tmp_path / "c.glb").stat().st_size < (tmp_path / "c32.glb").stat().st_size
+
+
+@pytest.mark.parametrize("suffix", [".glb", ".npz"])
+def test_vq_bake_without_pca_vectors_round_trips(tmp_path, rng, suffix):
+    # --pca 0 (VQ): no weights at all; pygltflib drops the empty list of weight attributes on writing.
+    from prtkit.bakes import compress_bake
+
+    small = compress_bake(sample_bake(rng), 4, 0, bits=32)
+    save_bake(tmp_path / f"vq{suffix}", small)
+    r = load_bake(tmp_path / f"vq{suffix}")
+    assert r.compressed is not None and r.compressed.n_components == 0
+    np.testing.assert_array_equal(r.compressed.labels, small.compressed.labels)
+    # Each vertex's transfer is its cluster's mean: check against the means directly.
+    means = small.compressed.cluster_means().reshape((4,) + small.transfer.shape[1:])
+    np.testing.assert_allclose(r.transfer, means[small.compressed.labels], rtol=1e-6, atol=1e-7)

@@ -87,7 +87,7 @@ def glb_read_cpca(info: dict, gltf, p, cache, raw_attrs, n_vertices) -> Compress
         k, m, bits, shape = int(info["clusters"]), int(info["pca"]), int(info["bits"]), tuple(info["shape"])
         d = int(np.prod(shape))
         labels = read_accessor(gltf, p, raw_attrs[info["cluster_attribute"]], cache)
-        cols = [np.atleast_2d(read_accessor(gltf, p, raw_attrs[a], cache)) for a in info["weight_attributes"]]
+        cols = [np.atleast_2d(read_accessor(gltf, p, raw_attrs[a], cache)) for a in info.get("weight_attributes") or []]
         dtype = np.float32 if bits == 32 else (np.int8 if bits == 8 else np.int16)
         weights = (np.hstack(cols)[:, :m] if cols else np.zeros((n_vertices, 0))).astype(dtype)
         means = read_accessor(gltf, p, info["means"], cache).reshape(k, d).astype(dtype)
