@@ -12,6 +12,7 @@ import numpy as np
 from ..compress import CompressedTransfer, validate_compressed
 from ..errors import InputError
 from ..io.gltf import read_accessor
+from ..limits import check_limit
 
 _CPCA_FIELDS = ("labels", "weights", "means", "bases", "weight_scale", "mean_scale", "basis_scale")
 
@@ -99,7 +100,7 @@ def glb_read_cpca(info: dict, gltf, p, cache, raw_attrs, n_vertices) -> Compress
         }
         if "weight_scale" in scales:
             scales["weight_scale"] = scales["weight_scale"].reshape(k, m)
-    except (KeyError, ValueError, TypeError, IndexError) as exc:
+    except (KeyError, ValueError, TypeError, IndexError, OverflowError) as exc:
         raise InputError(p, f"compressed transfer block is incomplete or inconsistent ({type(exc).__name__})") from None
     if np.any(labels != np.round(labels)):
         raise InputError(p, "cluster attribute holds non-integer values")
@@ -115,3 +116,21 @@ def glb_read_cpca(info: dict, gltf, p, cache, raw_attrs, n_vertices) -> Compress
         basis_scale=scales.get("basis_scale"),
     )
     return validate_compressed(ct, p)
+
+
+def decompress_checked(ct: CompressedTransfer, p, chunk: int = 4096) -> np.ndarray:
+    """``ct.decompress()`` of a bake read from file ``p``, with its size checked first.
+
+    The result is (V, *shape) float32: V and the shape come from the file, so
+    their product is checked against the ``array_bytes`` limit before it is
+    allocated, and vertices are decoded ``chunk`` at a time so the per-vertex
+    gather of bases (V x M x D) never exists whole.
+    """
+    n, d = ct.n_vertices, int(np.prod(ct.shape))
+    check_limit("array_bytes", n * d * 4, f"decompressed transfer ({n:,} vertices x {d:,})", p)
+    means, bases, weights = ct.cluster_means(), ct.cluster_bases(), ct.vertex_weights()
+    out = np.empty((n, d), np.float32)
+    for s in range(0, n, chunk):
+        lab = ct.labels[s : s + chunk]
+        out[s : s + chunk] = means[lab] + np.einsum("nm,nmd->nd", weights[s : s + chunk], bases[lab])
+    return out.reshape((n,) + tuple(ct.shape))

@@ -11,11 +11,12 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..geometry.mesh import angle_weighted_normals
+from ..geometry.mesh import angle_weighted_normals, check_mesh
 from ..io.atomic import atomic_path
 from ..io.gltf import GlbBuilder, load_gltf, read_accessor
 from ..io.vec4 import pack_vec4
-from .cpca_blocks import glb_add_cpca, glb_read_cpca
+from ..limits import check_limit
+from .cpca_blocks import decompress_checked, glb_add_cpca, glb_read_cpca
 from .model import FORMAT, VERSION, Bake, is_matrix_bake, validate
 
 
@@ -94,21 +95,45 @@ def save_glb(path, bake: Bake, colors: np.ndarray | None = None) -> None:
 
 
 def load_glb(path) -> Bake:
-    """Read a .glb bake written by :func:`save_glb`; InputError naming the file otherwise."""
+    """Read a .glb bake written by :func:`save_glb`; InputError naming the file otherwise.
+
+    The file is untrusted: ``extras.prtkit`` is checked field by field (types,
+    ranges, attribute names), accessors by :func:`prtkit.io.gltf.read_accessor`,
+    and the decoded bake by :func:`prtkit.bakes.model.validate`.
+    """
     p = Path(path)
     gltf = load_gltf(p)
+    try:
+        return _read_bake(gltf, p)
+    except (TypeError, AttributeError, KeyError):
+        # A JSON field of a kind the checks below do not name: still one line naming the file.
+        raise InputError(p, "malformed bake glTF (a field has the wrong type)") from None
+
+
+def _read_bake(gltf, p: Path) -> Bake:
     if not gltf.meshes:
         raise InputError(p, "glTF holds no mesh")
     mesh = gltf.meshes[0]
     info = (mesh.extras or {}).get("prtkit") if isinstance(mesh.extras, dict) else None
-    if not info:
+    if not info or not isinstance(info, dict):
         raise InputError(p, "not a prtkit bake (no extras.prtkit block on its mesh)")
     try:
         # pygltflib drops empty dicts on writing, so a compressed bake with no extra sets has no "sets".
-        order, channels, mode = int(info["order"]), int(info["channels"]), str(info["mode"])
+        order, channels, mode = _small_int(info["order"]), _small_int(info["channels"]), info["mode"]
         sets_meta = info.get("sets") or {}
-    except (KeyError, TypeError, ValueError):
+    except (KeyError, TypeError, ValueError, OverflowError):
         raise InputError(p, "extras.prtkit is incomplete (needs order, channels, mode, sets)") from None
+    if not 1 <= order <= 32 or channels not in (1, 3) or not isinstance(mode, str):
+        raise InputError(p, f"extras.prtkit: order {order} (1..32), channels {channels} (1 or 3), mode {mode!r}")
+    if not isinstance(sets_meta, dict) or not all(
+        isinstance(k, str) and isinstance(v, list) and all(isinstance(a, str) for a in v) for k, v in sets_meta.items()
+    ):
+        raise InputError(p, "extras.prtkit.sets must map set names to lists of attribute names")
+    meta = info.get("meta") or {}
+    if not isinstance(meta, dict):
+        raise InputError(p, f"extras.prtkit.meta must be an object, not {type(meta).__name__}")
+    if not isinstance(mesh.primitives, list) or not mesh.primitives:
+        raise InputError(p, "the bake's mesh has no primitives")
     prim = mesh.primitives[0]
     cache: dict = {}
     attrs = prim.attributes
@@ -117,22 +142,32 @@ def load_glb(path) -> Bake:
         raise InputError(p, "mesh primitive needs POSITION and indices")
     pos = read_accessor(gltf, p, attrs.POSITION, cache)
     nrm = read_accessor(gltf, p, attrs.NORMAL, cache) if attrs.NORMAL is not None else None
-    faces = read_accessor(gltf, p, prim.indices, cache).astype(np.int64).reshape(-1, 3)
+    idx = read_accessor(gltf, p, prim.indices, cache)
+    if pos.ndim != 2 or pos.shape[1] != 3 or (nrm is not None and nrm.shape != pos.shape):
+        raise InputError(p, "POSITION and NORMAL must be VEC3 of one count")
+    if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer) or idx.size % 3:
+        raise InputError(p, "indices must be integer SCALARs, 3 per triangle")
+    faces = idx.astype(np.int64).reshape(-1, 3)
     n2 = order * order
-    meta = dict(info.get("meta") or {})
+    meta = dict(meta)
     per = n2 * n2 if isinstance(meta.get("material"), dict) and meta["material"].get("type") == "glossy" else n2
     shape = (channels, n2, n2) if per != n2 else (channels, n2)
     sets = {}
     compressed = None
     if isinstance(info.get("compression"), dict):
         compressed = glb_read_cpca(info["compression"], gltf, p, cache, raw_attrs, len(pos))
-        sets[mode] = compressed.decompress()
+        sets[mode] = decompress_checked(compressed, p)
     for name, names in sets_meta.items():
+        # The decoded set is (V, channels * per) float32: check its size before reading its columns.
+        check_limit("array_bytes", len(pos) * channels * per * 8, f"transfer set {name!r}", p)
         cols = []
         for an in names:
             if an not in raw_attrs:
                 raise InputError(p, f"attribute {an} named in extras.prtkit is missing")
-            cols.append(read_accessor(gltf, p, raw_attrs[an], cache))
+            col = read_accessor(gltf, p, raw_attrs[an], cache)
+            if col.ndim != 2 or len(col) != len(pos):
+                raise InputError(p, f"attribute {an} must be a VEC attribute with one element per vertex")
+            cols.append(col)
         flat = np.hstack(cols) if cols else np.zeros((len(pos), 0))
         if flat.shape[1] < channels * per:
             raise InputError(
@@ -142,8 +177,18 @@ def load_glb(path) -> Bake:
     if mode not in sets:
         raise InputError(p, f"mode {mode!r} has no attributes")
     if nrm is None:
+        check_mesh(p, pos, faces)
         nrm = angle_weighted_normals(pos, faces)
     bake = Bake(
         pos, nrm, faces, sets[mode], order, mode, sets, meta, str(info.get("convention", "unknown")), compressed
     )
-    return validate(bake, p)
+    bake = validate(bake, p)
+    check_mesh(p, bake.positions, bake.faces)  # finite positions within float32 (validate checks shapes)
+    return bake
+
+
+def _small_int(value) -> int:
+    """An integer field of extras.prtkit (``3`` or ``3.0``, not ``true`` or ``"3"``)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
+        raise ValueError(value)
+    return int(value)

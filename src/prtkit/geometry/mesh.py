@@ -17,10 +17,12 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io.gltf import load_gltf, read_accessor, view_bytes
+from ..io.gltf import gltf_index, load_gltf, read_accessor, view_bytes
 from ..io.images import srgb_to_linear
+from ..limits import check_limit
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 @dataclass
@@ -109,6 +111,13 @@ def check_mesh(path, positions, faces) -> tuple[np.ndarray, np.ndarray]:
     if not np.all(np.isfinite(pos)):
         bad = int(np.argmax(~np.all(np.isfinite(pos), axis=1)))
         raise InputError(path, f"vertex {bad} has a NaN or Inf position")
+    # Bakes store and trace positions in float32: a coordinate past its range would become Inf there.
+    big = np.abs(pos) > _FLOAT32_MAX
+    if np.any(big):
+        bad = int(np.argmax(np.any(big, axis=1)))
+        raise InputError(path, f"vertex {bad} has a coordinate beyond the float32 range (|x| > 3.4e38)")
+    if not np.isfinite(np.float32(np.linalg.norm(pos.max(0) - pos.min(0)))):
+        raise InputError(path, "the mesh's extent overflows float32 (bounding-box diagonal > 3.4e38)")
     if f.min() < 0 or f.max() >= pos.shape[0]:
         raise InputError(path, f"face index out of range (indices {f.min()}..{f.max()}, {pos.shape[0]} vertices)")
     return pos, f.astype(np.int64)
@@ -125,6 +134,8 @@ def finish_mesh(path, positions, faces, normals=None, albedo=None, name="mesh") 
         n = np.asarray(normals, dtype=float)
         if n.shape != pos.shape or not np.all(np.isfinite(n)):
             raise InputError(path, "vertex normals have the wrong shape or contain NaN/Inf")
+        # Scale each row to a largest component of 1 first: a normal of 1e308s would overflow the norm.
+        n = n / np.maximum(np.abs(n).max(axis=1, initial=0.0), 1e-300)[:, None] if n.size else n
         length = np.linalg.norm(n, axis=1)
         bad = length < 1e-12
         if np.any(bad):
@@ -139,9 +150,12 @@ def finish_mesh(path, positions, faces, normals=None, albedo=None, name="mesh") 
         n = angle_weighted_normals(pos, f[~degenerate])
         stats["normals"] = "computed (angle-weighted)"
     if albedo is not None:
-        albedo = np.clip(np.asarray(albedo, dtype=float)[:, :3], 0.0, 1.0)
-        if albedo.shape != pos.shape:
+        albedo = np.asarray(albedo, dtype=float)
+        if albedo.ndim != 2 or albedo.shape[1] < 3 or len(albedo) != len(pos):
             raise InputError(path, "vertex colours do not match the vertex count")
+        if not np.all(np.isfinite(albedo[:, :3])):
+            raise InputError(path, "vertex colours contain NaN or Inf")
+        albedo = np.clip(albedo[:, :3], 0.0, 1.0)
     return Mesh(pos, f, n, albedo, name=name, stats=stats)
 
 
@@ -219,29 +233,51 @@ def _node_matrix(node) -> np.ndarray:
 
 def _load_gltf(p: Path) -> Mesh:
     gltf = load_gltf(p)
+    try:
+        return _gltf_mesh(gltf, p)
+    except (TypeError, AttributeError, KeyError):
+        # A JSON field of the wrong kind (a list where an object belongs, a string for a number) that
+        # the explicit checks below do not name: still one line naming the file.
+        raise InputError(p, "malformed glTF (a field has the wrong type)") from None
+
+
+def _gltf_mesh(gltf, p: Path) -> Mesh:
     cache: dict = {}
     parts_pos, parts_faces, parts_nrm, parts_col = [], [], [], []
     any_normals_missing = False
     any_colour = False
     base = 0
+    seen: set[int] = set()
 
-    def visit(ni: int, parent: np.ndarray, depth: int = 0):
+    def visit(ni, parent: np.ndarray):
         nonlocal base, any_normals_missing, any_colour
-        if depth > 64 or ni >= len(gltf.nodes):
-            raise InputError(p, "node hierarchy is cyclic or refers to a missing node")
+        gltf_index(p, ni, gltf.nodes, "node")
+        if ni in seen:
+            # glTF nodes form trees (spec 3.5.3): a node reached twice is a cycle, or a shared child
+            # that would multiply the mesh (2**depth copies from a few bytes of JSON).
+            raise InputError(p, f"node {ni} is reached twice: the node hierarchy is cyclic or not a tree")
+        seen.add(ni)
         node = gltf.nodes[ni]
         world = parent @ _node_matrix(node)
+        if not np.all(np.isfinite(world)):
+            raise InputError(p, f"node {ni} has a NaN or Inf transform")
         if node.mesh is not None:
-            for prim in gltf.meshes[node.mesh].primitives:
+            gltf_index(p, node.mesh, gltf.meshes, f"node {ni}: mesh")
+            prims = gltf.meshes[node.mesh].primitives
+            if not isinstance(prims, list) or not prims:
+                raise InputError(p, f"mesh {node.mesh} has no primitives")
+            for prim in prims:
                 mode = 4 if prim.mode is None else prim.mode
                 if mode != 4:
                     continue  # points/lines carry no surface to bake
-                pos, faces, nrm, col = _read_primitive(gltf, p, prim, cache)
+                pos, faces, nrm, col = _read_primitive(gltf, p, prim, cache, base)
                 lin = world[:3, :3]
                 pos = pos @ lin.T + world[:3, 3]
+                det = np.linalg.det(lin)
                 if nrm is not None:
-                    nrm = nrm @ np.linalg.inv(lin)  # inverse transpose, applied to row vectors
-                if np.linalg.det(lin) < 0:
+                    # inverse transpose, applied to row vectors; a singular node has no normal map
+                    nrm = nrm @ np.linalg.inv(lin) if abs(det) > 1e-300 else None
+                if det < 0:
                     faces = faces[:, ::-1]  # mirrored node: keep the front faces outward
                 parts_pos.append(pos)
                 parts_faces.append(faces + base)
@@ -250,16 +286,19 @@ def _load_gltf(p: Path) -> Mesh:
                 parts_col.append(col)
                 any_colour |= col is not None
                 base += len(pos)
-        for child in node.children or []:
-            visit(child, world, depth + 1)
+        children = node.children or []
+        if not isinstance(children, list):
+            raise InputError(p, f"node {ni}: children is not a list")
+        for child in children:
+            visit(child, world)
 
-    scene_index = gltf.scene if gltf.scene is not None else 0
     if not gltf.scenes:
-        roots = list(range(len(gltf.nodes)))
+        roots = list(range(len(gltf.nodes or [])))
     else:
-        if scene_index >= len(gltf.scenes):
-            raise InputError(p, f"scene {scene_index} does not exist")
+        scene_index = gltf_index(p, 0 if gltf.scene is None else gltf.scene, gltf.scenes, "scene")
         roots = gltf.scenes[scene_index].nodes or []
+        if not isinstance(roots, list):
+            raise InputError(p, f"scene {scene_index}: nodes is not a list")
     for r in roots:
         visit(r, np.eye(4))
     if not parts_pos:
@@ -273,53 +312,88 @@ def _load_gltf(p: Path) -> Mesh:
     return finish_mesh(p, pos, faces, normals, albedo, name=p.stem)
 
 
-def _read_primitive(gltf, p: Path, prim, cache):
+def _attribute(gltf, p: Path, index, name: str, n: int | None, widths: tuple[int, ...], cache) -> np.ndarray:
+    """Attribute accessor ``name`` as (count, width) with width in ``widths`` and count ``n`` (if given)."""
+    arr = read_accessor(gltf, p, index, cache)
+    if arr.ndim != 2 or arr.shape[1] not in widths:
+        raise InputError(p, f"attribute {name} (accessor {index}) must be {' or '.join(f'VEC{w}' for w in widths)}")
+    if n is not None and len(arr) != n:
+        raise InputError(p, f"attribute {name} has {len(arr)} elements, POSITION has {n}")
+    return arr
+
+
+def _check_elements(gltf, p: Path, index, what: str, base: int) -> None:
+    """The mesh, with ``base`` vertices or indices so far, may grow by accessor ``index``'s count."""
+    gltf_index(p, index, gltf.accessors, "accessor")
+    count = gltf.accessors[index].count
+    if isinstance(count, int):
+        check_limit("mesh_elements", base + count, f"mesh ({what}, all primitives and nodes)", p)
+
+
+def _read_primitive(gltf, p: Path, prim, cache, base: int = 0):
     ext = (prim.extensions or {}).get("KHR_draco_mesh_compression")
     attrs = prim.attributes
     if ext is not None:
         import DracoPy
 
-        data, off, _ = view_bytes(gltf, p, ext["bufferView"], cache)
-        view = gltf.bufferViews[ext["bufferView"]]
+        if not isinstance(ext, dict) or "bufferView" not in ext:
+            raise InputError(p, "a KHR_draco_mesh_compression extension has no bufferView")
+        data, off, length, _ = view_bytes(gltf, p, ext["bufferView"], cache)
         try:
-            dm = DracoPy.decode(data[off : off + view.byteLength])
+            dm = DracoPy.decode(data[off : off + length])
         except Exception:
             raise InputError(p, "cannot decode the Draco-compressed mesh") from None
         pos = np.asarray(dm.points, dtype=float).reshape(-1, 3)
         faces = np.asarray(dm.faces, dtype=np.int64).reshape(-1, 3)
+        check_limit("mesh_elements", base + len(pos), "mesh (vertices, all primitives and nodes)", p)
         nrm = (
             np.asarray(dm.normals, dtype=float).reshape(-1, 3)
             if getattr(dm, "normals", None) is not None and len(dm.normals)
             else None
         )
+        if nrm is not None and nrm.shape != pos.shape:
+            raise InputError(p, "the Draco mesh's normals do not match its vertices")
         col = None
         colours = getattr(dm, "colors", None)
         if colours is not None and len(colours):
-            c = np.asarray(colours).reshape(len(pos), -1)[:, :3]
+            c = np.asarray(colours)
+            if c.size % len(pos) or c.size // len(pos) < 3:
+                raise InputError(p, "the Draco mesh's colours do not match its vertices")
+            c = c.reshape(len(pos), -1)[:, :3]
             col = c / 255.0 if c.dtype == np.uint8 else c.astype(float)
     else:
-        if attrs.POSITION is None:
+        if attrs is None or attrs.POSITION is None:
             raise InputError(p, "a mesh primitive has no POSITION attribute")
-        pos = read_accessor(gltf, p, attrs.POSITION, cache)
-        nrm = read_accessor(gltf, p, attrs.NORMAL, cache) if attrs.NORMAL is not None else None
+        _check_elements(gltf, p, attrs.POSITION, "vertices", base)
+        pos = _attribute(gltf, p, attrs.POSITION, "POSITION", None, (3,), cache)
+        nrm = _attribute(gltf, p, attrs.NORMAL, "NORMAL", len(pos), (3,), cache) if attrs.NORMAL is not None else None
         if prim.indices is not None:
-            idx = read_accessor(gltf, p, prim.indices, cache).astype(np.int64)
+            _check_elements(gltf, p, prim.indices, "indices", 0)
+            idx = read_accessor(gltf, p, prim.indices, cache)
+            if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer):
+                raise InputError(p, f"indices (accessor {prim.indices}) must be unsigned integer SCALARs")
             if idx.size % 3:
                 raise InputError(p, "triangle index count is not a multiple of 3")
-            faces = idx.reshape(-1, 3)
+            faces = idx.astype(np.int64).reshape(-1, 3)
         else:
             if len(pos) % 3:
                 raise InputError(p, "non-indexed triangle vertex count is not a multiple of 3")
             faces = np.arange(len(pos)).reshape(-1, 3)
-        col = read_accessor(gltf, p, attrs.COLOR_0, cache)[:, :3] if attrs.COLOR_0 is not None else None
+        col = None
+        if attrs.COLOR_0 is not None:
+            col = _attribute(gltf, p, attrs.COLOR_0, "COLOR_0", len(pos), (3, 4), cache)[:, :3]
     if faces.size and (faces.min() < 0 or faces.max() >= len(pos)):
         raise InputError(p, f"face index out of range (indices {faces.min()}..{faces.max()}, {len(pos)} vertices)")
     # glTF colours are linear; the material's base colour factor multiplies them.
     factor = None
-    if prim.material is not None and prim.material < len(gltf.materials):
-        pbr = gltf.materials[prim.material].pbrMetallicRoughness
+    if prim.material is not None:
+        material = gltf.materials[gltf_index(p, prim.material, gltf.materials, "material")]
+        pbr = material.pbrMetallicRoughness
         if pbr is not None and pbr.baseColorFactor is not None:
-            factor = np.asarray(pbr.baseColorFactor[:3], dtype=float)
+            factor = np.asarray(pbr.baseColorFactor, dtype=float)
+            if factor.shape != (4,) or not np.all(np.isfinite(factor)):
+                raise InputError(p, f"material {prim.material}: baseColorFactor must be 4 finite numbers")
+            factor = factor[:3]
     if factor is not None:
         col = (np.ones((len(pos), 3)) if col is None else col) * factor
     return pos, faces, nrm, col

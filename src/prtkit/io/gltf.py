@@ -2,19 +2,32 @@
 
 Reading follows the glTF 2.0 specification (sections 3.6 buffers, 3.7
 accessors): little-endian components, byteStride for interleaved views,
-normalized integers mapped to floats.  Sizes are checked against the bytes
-actually present before any array is made.
+normalized integers mapped to floats.  The files are untrusted
+(docs/limits.md): every index is checked against the array it points into,
+every size against the bytes actually present and against the limits before
+an array is made, and a buffer's ``uri`` is read only when it is a ``data:``
+URI or a relative path to a regular file inside the glTF's own folder
+(:func:`resolve_uri`), so a glTF cannot make prtkit read ``/etc/passwd``,
+``../secret`` or a device.
 """
 
 from __future__ import annotations
 
 import base64
+import binascii
+import os
+import re
+import stat
+import struct
+import warnings
 from pathlib import Path
 from typing import Any
+from urllib.parse import unquote
 
 import numpy as np
 
 from ..errors import InputError
+from ..limits import check_limit
 
 _COMPONENT: dict[int, type[np.number[Any]]] = {
     5120: np.int8,
@@ -25,79 +38,230 @@ _COMPONENT: dict[int, type[np.number[Any]]] = {
     5126: np.float32,
 }
 _NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
+# A URI with a scheme (file:, http:, C:) is not a path relative to the glTF.
+_SCHEME = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]*:")
+
+
+def _show(text: str) -> str:
+    """A URI as it may appear in a one-line message: quoted, escaped, at most 80 characters."""
+    return repr(text if len(text) <= 80 else text[:77] + "...")
+
+
+def gltf_index(p: Path, value, items, what: str) -> int:
+    """``value`` as an index into the list ``items`` (None: empty); InputError naming ``p`` otherwise.
+
+    Refuses non-integers, booleans and negative numbers: Python would wrap ``-1`` to the last item.
+    """
+    n = len(items) if isinstance(items, list) else 0
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < n:
+        raise InputError(p, f"{what} {value!r} does not exist (the file has {n})")
+    return value
+
+
+def _count(p: Path, value, what: str, default: int | None = None) -> int:
+    """A non-negative integer field (byteOffset, byteLength, count) or ``default`` when absent."""
+    if value is None and default is not None:
+        return default
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise InputError(p, f"{what} must be a non-negative integer, got {value!r}")
+    return value
+
+
+def resolve_uri(p: Path, uri, what: str) -> Path:
+    """The file named by relative URI ``uri`` of glTF file ``p``, if prtkit may read it.
+
+    ``uri`` is percent-decoded first (glTF URIs are URI-references).  Refused
+    with an InputError naming ``p``: a URI with a scheme (``file:``,
+    ``http:``), an absolute path, a NUL byte, and a path that after resolving
+    ``..`` and every symlink lies outside the folder of ``p``.  An existing
+    target must be a regular file (no device, FIFO or socket).  ``what``
+    names the referrer in messages, e.g. ``"buffer 0"``.
+    """
+    if not isinstance(uri, str) or not uri:
+        raise InputError(p, f"{what} has an invalid uri {uri!r}")
+    if _SCHEME.match(uri):
+        raise InputError(p, f"{what} uri {_show(uri)} is not a relative path (only files beside the glTF are read)")
+    path = unquote(uri)
+    if "\x00" in path:
+        raise InputError(p, f"{what} uri {_show(uri)} contains a NUL byte")
+    if path.startswith(("/", "\\")) or _SCHEME.match(path):
+        raise InputError(p, f"{what} uri {_show(uri)} is an absolute path (only files beside the glTF are read)")
+    try:
+        base = p.parent.resolve()
+        target = (base / path).resolve()  # follows every symlink on the way
+    except (OSError, RuntimeError):  # a symlink loop
+        raise InputError(p, f"{what} uri {_show(uri)} cannot be resolved") from None
+    if base not in target.parents:
+        raise InputError(p, f"{what} uri {_show(uri)} points outside the glTF's folder")
+    try:
+        st = os.stat(target)
+    except FileNotFoundError:
+        return target
+    except OSError as exc:
+        raise InputError(p, f"{what} uri {_show(uri)} cannot be read ({exc.strerror})") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError(p, f"{what} uri {_show(uri)} is not a regular file")
+    return target
+
+
+def _read_uri_file(p: Path, uri: str, what: str, length: int | None) -> bytes:
+    """The first ``length`` bytes (all when None) of the file :func:`resolve_uri` allows."""
+    target = resolve_uri(p, uri, what)
+    # O_NOFOLLOW and fstat: the file checked above is the file read, even if it is swapped meanwhile;
+    # O_NONBLOCK: a FIFO swapped in cannot make the open hang.
+    flags = os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(target, flags)
+    except FileNotFoundError:
+        raise InputError(p, f"{what} file {_show(uri)} not found") from None
+    except OSError as exc:
+        raise InputError(p, f"{what} file {_show(uri)} cannot be read ({exc.strerror})") from None
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(f.fileno())
+        if not stat.S_ISREG(st.st_mode):
+            raise InputError(p, f"{what} uri {_show(uri)} is not a regular file")
+        size = st.st_size if length is None else min(length, st.st_size)
+        check_limit("array_bytes", size, f"{what} file {_show(uri)}", p)
+        return f.read(size)
+
+
+def _data_uri(p: Path, uri: str, what: str) -> bytes:
+    """The bytes of a ``data:[<type>];base64,<data>`` URI (RFC 2397; glTF embeds buffers in base64)."""
+    head, comma, body = uri.partition(",")
+    if not comma:
+        raise InputError(p, f"{what} has a data: URI without a comma")
+    if not head.endswith(";base64"):
+        raise InputError(p, f"{what} has a data: URI that is not base64")
+    try:
+        return base64.b64decode(body, validate=True)
+    except (binascii.Error, ValueError):
+        raise InputError(p, f"{what} has a data: URI with invalid base64") from None
 
 
 def buffer_bytes(gltf, p: Path, index: int, cache: dict) -> bytes:
     """Bytes of buffer ``index`` of ``gltf`` (read from file ``p``): the GLB chunk, a data: URI or a file
-    beside ``p``; memoised in ``cache``.  InputError naming ``p`` when missing or truncated."""
+    inside the folder of ``p`` (:func:`resolve_uri`); memoised in ``cache``.  InputError naming ``p`` when
+    the buffer does not exist, is missing, truncated, over the limits or outside the folder."""
+    gltf_index(p, index, gltf.buffers, "buffer")
     if index in cache:
         return cache[index]
+    what = f"buffer {index}"
     buf = gltf.buffers[index]
+    length = None if buf.byteLength is None else _count(p, buf.byteLength, f"{what} byteLength")
+    if length is not None:
+        check_limit("array_bytes", length, what, p)
     if buf.uri is None:
-        data = gltf.binary_blob()
+        data = gltf.binary_blob() if index == 0 else None  # only buffer 0 may be the GLB's BIN chunk
         if data is None:
-            raise InputError(p, f"buffer {index} has no data")
-    elif buf.uri.startswith("data:"):
-        data = base64.b64decode(buf.uri.split(",", 1)[1])
+            raise InputError(p, f"{what} has no data")
+    elif isinstance(buf.uri, str) and buf.uri.startswith("data:"):
+        data = _data_uri(p, buf.uri, what)
     else:
-        f = p.parent / buf.uri
-        if not f.is_file():
-            raise InputError(p, f"buffer file {buf.uri} not found")
-        data = f.read_bytes()
-    if len(data) < (buf.byteLength or 0):
-        raise InputError(p, f"buffer {index} is truncated ({len(data)} of {buf.byteLength} bytes)")
+        data = _read_uri_file(p, buf.uri, what, length)
+    if length is not None and len(data) < length:
+        raise InputError(p, f"{what} is truncated ({len(data)} of {length} bytes)")
     cache[index] = data
     return data
 
 
-def view_bytes(gltf, p: Path, view_index: int, cache: dict) -> tuple[bytes, int, int | None]:
-    """(buffer bytes, byte offset, byte stride or None) of bufferView ``view_index``."""
+def view_bytes(gltf, p: Path, view_index: int, cache: dict) -> tuple[bytes, int, int, int | None]:
+    """(buffer bytes, byte offset, byte length, byte stride or None) of bufferView ``view_index``,
+    checked to lie inside its buffer."""
+    gltf_index(p, view_index, gltf.bufferViews, "bufferView")
     view = gltf.bufferViews[view_index]
+    what = f"bufferView {view_index}"
     data = buffer_bytes(gltf, p, view.buffer, cache)
-    off = view.byteOffset or 0
-    if off + view.byteLength > len(data):
-        raise InputError(p, f"bufferView {view_index} runs past the end of its buffer")
-    return data, off, view.byteStride
+    off = _count(p, view.byteOffset, f"{what} byteOffset", default=0)
+    length = _count(p, view.byteLength, f"{what} byteLength")
+    stride = None if view.byteStride in (None, 0) else _count(p, view.byteStride, f"{what} byteStride")
+    if off + length > len(data):
+        raise InputError(p, f"{what} runs past the end of its buffer ({off}+{length} > {len(data)} bytes)")
+    return data, off, length, stride
 
 
 def read_accessor(gltf, p: Path, index: int, cache: dict) -> np.ndarray:
-    """Accessor ``index`` as an array: (count,) for SCALAR, else (count, components) float64;
-    normalized integers are mapped to [0, 1] or [-1, 1] (glTF 2.0 section 3.11)."""
+    """Accessor ``index`` of ``gltf`` (file ``p``) as an array.
+
+    SCALAR gives (count,) in the component type (float64 when normalized),
+    the other types (count, components) float64; normalized integers are
+    mapped to [0, 1] or [-1, 1] (glTF 2.0 section 3.11); an accessor without
+    a bufferView is zeros (section 3.6.2.4).  Raises InputError naming ``p``
+    for an unknown index, componentType or type, a sparse accessor, elements
+    that run past their bufferView, a stride smaller than an element, or a
+    result over the ``array_bytes`` limit (checked before allocating).
+    """
+    gltf_index(p, index, gltf.accessors, "accessor")
     acc = gltf.accessors[index]
-    dtype = np.dtype(_COMPONENT[acc.componentType]).newbyteorder("<")
-    ncomp = _NCOMP[acc.type]
+    what = f"accessor {index}"
+    ctype = acc.componentType
+    if isinstance(ctype, bool) or ctype not in _COMPONENT:
+        raise InputError(p, f"{what} has unknown componentType {ctype!r}")
+    if not isinstance(acc.type, str) or acc.type not in _NCOMP:
+        raise InputError(p, f"{what} has unknown or unsupported type {acc.type!r}")
     if acc.sparse is not None:
-        raise InputError(p, f"accessor {index} is sparse, which prtkit does not read")
+        raise InputError(p, f"{what} is sparse, which prtkit does not read")
+    dtype = np.dtype(_COMPONENT[ctype]).newbyteorder("<")
+    ncomp = _NCOMP[acc.type]
+    count = _count(p, acc.count, f"{what} count")
+    # The largest array made below is the float64 result: check it before anything is allocated.
+    check_limit("array_bytes", count * ncomp * 8, f"{what} ({count:,} x {acc.type})", p)
     if acc.bufferView is None:
-        return np.zeros((acc.count, ncomp))
-    data, off, stride = view_bytes(gltf, p, acc.bufferView, cache)
-    off += acc.byteOffset or 0
+        return np.zeros((count, ncomp)) if ncomp > 1 else np.zeros(count, dtype)
+    data, off, length, stride = view_bytes(gltf, p, acc.bufferView, cache)
+    start = _count(p, acc.byteOffset, f"{what} byteOffset", default=0)
     item = dtype.itemsize * ncomp
+    if stride is not None and stride < item:
+        raise InputError(p, f"{what}: byteStride {stride} is smaller than one element ({item} bytes)")
     stride = stride or item
-    need = off + stride * (acc.count - 1) + item if acc.count else off
-    if need > len(data):
-        raise InputError(p, f"accessor {index} runs past the end of its buffer")
+    need = start + stride * (count - 1) + item if count else start
+    if need > length:
+        raise InputError(p, f"{what} runs past the end of its bufferView ({need} > {length} bytes)")
+    off += start
     raw = np.lib.stride_tricks.as_strided(
         np.frombuffer(data, dtype=np.uint8, count=len(data) - off, offset=off),
-        shape=(acc.count, item),
+        shape=(count, item),
         strides=(stride, 1),
     )
-    arr = np.ascontiguousarray(raw).view(dtype).reshape(acc.count, ncomp)
-    if acc.normalized and np.issubdtype(dtype, np.integer):
+    arr = np.ascontiguousarray(raw).view(dtype).reshape(count, ncomp)
+    if acc.normalized is True and np.issubdtype(dtype, np.integer):
         arr = np.maximum(arr / float(np.iinfo(dtype).max), -1.0)
     return arr.astype(float) if ncomp > 1 else arr[:, 0]
 
 
+def _json_length(p: Path) -> int:
+    """Bytes of the JSON of glTF ``p``: the whole file for .gltf, the first chunk's length for .glb."""
+    if p.suffix.lower() != ".glb":
+        return p.stat().st_size
+    with open(p, "rb") as f:
+        head = f.read(20)
+    if len(head) < 20 or head[:4] != b"glTF":
+        raise InputError(p, "not a binary glTF (no glTF header)")
+    return int(struct.unpack_from("<I", head, 12)[0])
+
+
 def load_gltf(p: Path):
-    """A :class:`pygltflib.GLTF2` of file ``p`` (.gltf or .glb); InputError naming ``p`` if unreadable."""
+    """A :class:`pygltflib.GLTF2` of file ``p`` (.gltf or .glb); InputError naming ``p`` if unreadable
+    or its JSON is over the ``json_bytes`` limit.  Buffers are not read here (see :func:`buffer_bytes`)."""
     import pygltflib
 
     try:
-        gltf = pygltflib.GLTF2().load(str(p))
+        size = _json_length(p)
+    except OSError as exc:
+        raise InputError(p, f"cannot read glTF ({exc.strerror})") from None
+    check_limit("json_bytes", size, "glTF JSON", p)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # pygltflib warns on stderr about unknown chunks and versions
+            gltf = pygltflib.GLTF2().load(str(p))
     except Exception as exc:  # pygltflib raises anything from json, struct and dataclass errors
         raise InputError(p, f"cannot read glTF ({type(exc).__name__})") from None
-    if gltf is None:
+    if not isinstance(gltf, pygltflib.GLTF2):
         raise InputError(p, "cannot read glTF")
+    for image_index, image in enumerate(gltf.images or []):
+        # prtkit reads no textures, but an image URI is held to the same rule as a buffer's.
+        uri = getattr(image, "uri", None)
+        if uri is not None and not (isinstance(uri, str) and uri.startswith("data:")):
+            resolve_uri(p, uri, f"image {image_index}")
     return gltf
 
 
