@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import json
-import zipfile
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
 from ..io.atomic import atomic_path
-from ..io.npz import deterministic_npz
+from ..io.npz import NpzReader, deterministic_npz
+from ..limits import check_limit
 from .cpca_blocks import cpca_arrays, cpca_from_arrays
 from .model import FORMAT, VERSION, Bake, validate
 
@@ -46,42 +46,108 @@ def save_npz(path, bake: Bake) -> None:
 
 
 def load_npz(path) -> Bake:
-    """Read an .npz bake; InputError naming the file when it is not a valid one."""
+    """Read an .npz bake; InputError naming the file when it is not a valid one.
+
+    Only the members a bake uses are read (:class:`prtkit.io.npz.NpzReader`:
+    each one's header is checked against the zip entry and the limits first),
+    so other members, however large, are never decompressed.  Scalars
+    (``order``, ``mode``, ``meta`` ...) must be 0-d arrays of the right kind,
+    ``meta`` a JSON object of at most ``json_bytes`` (docs/limits.md), and
+    every transfer set's header must fit the mesh before it is read.
+    """
     p = Path(path)
-    try:
-        with np.load(p, allow_pickle=False) as z:
-            d = {k: z[k] for k in z.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise InputError(p, f"cannot read bake file ({type(exc).__name__})") from None
-    compressed = None
-    if "cpca_labels" in d:
-        compressed = cpca_from_arrays(d, p)
-        d["transfer"] = compressed.decompress()
-    missing = [k for k in ("positions", "normals", "faces", "transfer", "order", "mode") if k not in d]
-    if missing:
-        raise InputError(p, f"not a prtkit bake: missing {', '.join(missing)}")
-    try:
-        meta = json.loads(str(d["meta"])) if "meta" in d else {}
-    except json.JSONDecodeError:
-        raise InputError(p, "metadata is not valid JSON") from None
-    for key in ("bounces", "rays", "seed"):
-        if key in d:
-            meta.setdefault(key, int(d[key]))
-    mode = str(d["mode"])
-    sets = {k[len("transfer_") :]: d[k] for k in d if k.startswith("transfer_")}
-    sets[mode] = d["transfer"]
+    with NpzReader(p) as z:
+        missing = [k for k in _REQUIRED if k not in z and not (k == "transfer" and "cpca_labels" in z)]
+        if missing:
+            raise InputError(p, f"not a prtkit bake: missing {', '.join(missing)}")
+        order = z.read_scalar("order", "iu", "an integer")
+        mode = z.read_scalar("mode", "U", "a text")
+        convention = z.read_scalar("convention", "U", "a text") if "convention" in z else "unknown"
+        meta = _read_meta(z, p)
+        for key in ("bounces", "rays", "seed"):
+            if key in z:
+                meta.setdefault(key, int(z.read_scalar(key, "iu", "an integer")))
+        positions = _read_numeric(z, "positions", "fiu", p)
+        v = positions.shape[0] if positions.ndim == 2 else 0
+        check_limit("mesh_elements", v, "positions", p)
+        normals = _read_numeric(z, "normals", "fiu", p, rows=v)
+        faces = _read_numeric(z, "faces", "iu", p)
+        check_limit("mesh_elements", faces.size, "face indices", p)
+        compressed = None
+        if "cpca_labels" in z:
+            compressed = _read_cpca(z, p, v)
+            transfer = compressed.decompress()
+        else:
+            transfer = _read_numeric(z, "transfer", "fiu", p, rows=v)
+        sets = {}
+        for name in z.names:
+            if name.startswith("transfer_"):
+                sets[name[len("transfer_") :]] = _read_numeric(z, name, "fiu", p, rows=v, like=transfer.shape)
+    sets[mode] = transfer
     bake = Bake(
-        d["positions"].astype(np.float64),
-        d["normals"].astype(np.float64),
-        d["faces"].astype(np.int64),
-        d["transfer"].astype(np.float32),
-        int(d["order"]),
+        positions.astype(np.float64),
+        normals.astype(np.float64),
+        faces.astype(np.int64),
+        transfer.astype(np.float32),
+        int(order),
         mode,
         sets,
         meta,
-        str(d["convention"]) if "convention" in d else "unknown",
+        convention,
         compressed,
     )
-    if compressed is not None and compressed.n_vertices != bake.n_vertices:
-        raise InputError(p, f"compressed transfer has {compressed.n_vertices} vertices, the mesh {bake.n_vertices}")
     return validate(bake, p)
+
+
+_REQUIRED = ("positions", "normals", "faces", "transfer", "order", "mode")
+_CPCA_MEMBERS = ("labels", "weights", "means", "bases", "weight_scale", "mean_scale", "basis_scale")
+
+
+def _read_numeric(z: NpzReader, name: str, kinds: str, p: Path, rows: int | None = None, like=None) -> np.ndarray:
+    """Member ``name``, refused unless its dtype kind is in ``kinds`` and its header fits the mesh (before reading)."""
+    shape, dtype = z.header(name)
+    if dtype.kind not in kinds:
+        raise InputError(p, f"{name!r} has type {dtype}, expected numbers")
+    if rows is not None and (not shape or shape[0] != rows):
+        raise InputError(p, f"{name!r} has shape {shape}, expected {rows} rows (one per vertex)")
+    if like is not None and (len(shape) != len(like) or shape[2:] != tuple(like[2:])):
+        raise InputError(p, f"{name!r} has shape {shape}, expected one like the transfer's {tuple(like)}")
+    return z.read(name)
+
+
+def _read_meta(z: NpzReader, p: Path) -> dict:
+    if "meta" not in z:
+        return {}
+    text = z.read_scalar("meta", "U", "a JSON text")
+    check_limit("json_bytes", len(text), "metadata", p)
+    try:
+        meta = json.loads(text)
+    except json.JSONDecodeError:
+        raise InputError(p, "metadata is not valid JSON") from None
+    except RecursionError:
+        raise InputError(p, "metadata is nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer of more digits than Python converts
+        raise InputError(p, f"metadata is not valid JSON ({str(exc)[:80]})") from None
+    if not isinstance(meta, dict):
+        raise InputError(p, f"metadata must be a JSON object, got a {type(meta).__name__}")
+    return meta
+
+
+def _read_cpca(z: NpzReader, p: Path, v: int):
+    """The CPCA members, checked against the mesh and the limits before the transfer is decompressed."""
+    d = {"cpca_bits": z.read_scalar("cpca_bits", "iu", "an integer")} if "cpca_bits" in z else {}
+    if "cpca_shape" in z:
+        shape, dtype = z.header("cpca_shape")
+        if len(shape) != 1 or not 1 <= shape[0] <= 3 or dtype.kind not in "iu":
+            raise InputError(p, f"'cpca_shape' must be 1 to 3 integers, got shape {shape} of {dtype}")
+        d["cpca_shape"] = z.read("cpca_shape")
+    for f in _CPCA_MEMBERS:
+        if f"cpca_{f}" in z:
+            d[f"cpca_{f}"] = _read_numeric(z, f"cpca_{f}", "iu" if f == "labels" else "fiu", p)
+    ct = cpca_from_arrays(d, p)
+    if ct.n_vertices != v:
+        raise InputError(p, f"compressed transfer has {ct.n_vertices} vertices, the mesh {v}")
+    k, m, dim = ct.bases.shape
+    # decompress() gathers a (V, M, D) float64 block of bases, the largest array it makes.
+    check_limit("array_bytes", v * max(m, 1) * dim * 8, "decompressed transfer", p)
+    return ct

@@ -17,7 +17,16 @@ column 0 at its left.
 
 Every failure is an :class:`prtkit.errors.InputError` whose one-line message
 names the file: missing or unreadable files, truncated or corrupt data,
-unknown extensions, NaN or Inf pixels.  Native decoders print their own
+unknown extensions, NaN or Inf pixels (refused, never clamped).
+
+Before any decoder runs, the header's width and height are read cheaply
+(:func:`prtkit.io.image_headers.read_image_header`: PNG's IHDR, the Radiance ``-Y H +X W`` line,
+every part's EXR ``dataWindow`` and channels, JPEG through PIL's lazy open)
+and checked against the limits ``image_pixels`` and ``array_bytes``
+(docs/limits.md), and against the file's size where the format bounds it
+(a PNG cannot deflate more than 1032:1, an RLE scanline of W pixels takes at
+least 4 + 8 ceil(W/127) bytes, an EXR holds 8 offset bytes per chunk), so a
+200 KB file cannot make the decoder allocate gigabytes or abort.  Native decoders print their own
 complaints on the C-level stderr; they are captured so the user sees one
 line only.
 
@@ -47,9 +56,8 @@ import numpy as np
 
 from ..errors import InputError
 from .atomic import atomic_path
+from .image_headers import EXR_EXTS, HDR_EXTS, ImageHeader, _pil_unlimited, check_image_header, read_image_header
 
-HDR_EXTS = (".hdr", ".pic", ".rgbe")
-EXR_EXTS = (".exr",)
 LDR_EXTS = (".png", ".jpg", ".jpeg")
 IMAGE_EXTS = HDR_EXTS + EXR_EXTS + LDR_EXTS
 
@@ -148,10 +156,9 @@ def _first_line(*texts: str, path=None) -> str:
 
 
 def _read_hdr(path: Path) -> np.ndarray:
-    import cv2
 
     with _captured_native_stderr():
-        img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        img = _cv2_imread(path)
     if img is None:
         raise InputError(path, "cannot decode Radiance HDR (truncated or corrupt file)")
     if img.ndim == 2:
@@ -207,30 +214,38 @@ def _read_exr(path: Path) -> np.ndarray:
     return np.ascontiguousarray(rgb, dtype=np.float32)
 
 
-def _read_ldr(path: Path) -> np.ndarray:
+def _cv2_imread(path: Path):
+    """cv2.imread, its own exceptions (e.g. its pixel ceiling, under a raised prtkit limit) as InputError."""
     import cv2
-    from PIL import Image as PILImage
 
+    try:
+        return cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    except cv2.error as exc:
+        raise InputError(path, f"cannot decode image: {_first_line(str(exc)) or 'OpenCV error'}") from None
+
+
+def _read_ldr(path: Path) -> np.ndarray:
     # PIL decodes fully and notices truncation (libjpeg alone pads a cut
     # JPEG with grey); OpenCV then gives the true bit depth (16-bit PNG).
-    with _captured_native_stderr() as said:
+    # PIL's own bomb ceiling is lifted: read_image checked prtkit's limit first.
+    with _captured_native_stderr() as said, _pil_unlimited() as pil:
         try:
-            with PILImage.open(path) as im:
+            with pil.open(path) as im:
                 im.load()
         except Exception as exc:
             raise InputError(
                 path, f"cannot decode image (truncated or corrupt file): {_first_line(str(exc))}"
             ) from None
-        img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        img = _cv2_imread(path)
     if img is None:
         detail = _first_line(said())
         raise InputError(path, "cannot decode image" + (f": {detail}" if detail else ""))
-    if img.dtype == np.uint8:
-        scale = 255.0
-    elif img.dtype == np.uint16:
-        scale = 65535.0
-    else:
+    if img.dtype not in (np.uint8, np.uint16):
         raise InputError(path, f"unsupported sample type {img.dtype}")
+    # A table of the 2**8 or 2**16 decoded values gives the same float32 as decoding every pixel in
+    # float64, without the several (H, W, 3) float64 temporaries.
+    codes = np.arange(256 if img.dtype == np.uint8 else 65536)
+    lut = srgb_to_linear(codes / float(codes[-1])).astype(np.float32)
     if img.ndim == 2:
         img = img[:, :, None]
     c = img.shape[2]
@@ -238,7 +253,7 @@ def _read_ldr(path: Path) -> np.ndarray:
         rgb = np.repeat(img[:, :, :1], 3, axis=2)
     else:  # BGR or BGRA
         rgb = img[:, :, 2::-1]
-    return np.ascontiguousarray(srgb_to_linear(rgb / scale), dtype=np.float32)
+    return np.ascontiguousarray(lut[rgb])
 
 
 def read_image(path, *, clamp_negative: bool = True) -> Image:
@@ -260,6 +275,9 @@ def read_image(path, *, clamp_negative: bool = True) -> Image:
         raise InputError(p, "permission denied")
     if p.stat().st_size == 0:
         raise InputError(p, "file is empty")
+    if not p.is_file():
+        raise InputError(p, "is not a regular file")
+    check_image_header(p)  # before any decoder allocates what the header claims
     if ext in HDR_EXTS:
         px, kind = _read_hdr(p), "hdr"
     elif ext in EXR_EXTS:
@@ -322,7 +340,10 @@ def write_image(path, pixels, *, half: bool = False, encoded: bool = False) -> N
 
 __all__ = [
     "Image",
+    "ImageHeader",
     "read_image",
+    "read_image_header",
+    "check_image_header",
     "write_image",
     "srgb_to_linear",
     "linear_to_srgb",

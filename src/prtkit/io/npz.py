@@ -1,11 +1,17 @@
-"""Deterministic .npz files: the same arrays give the same bytes (reproducible outputs)."""
+"""Deterministic .npz files (the same arrays give the same bytes) and a checked reader of chosen members."""
 
 from __future__ import annotations
 
 import io
+import math
 import zipfile
+import zlib
+from pathlib import Path
 
 import numpy as np
+
+from ..errors import InputError
+from ..limits import check_limit
 
 
 def deterministic_npz(arrays: dict[str, np.ndarray]) -> bytes:
@@ -23,3 +29,126 @@ def deterministic_npz(arrays: dict[str, np.ndarray]) -> bytes:
             np.lib.format.write_array(b, np.asanyarray(arr), allow_pickle=False)
             zf.writestr(info, b.getvalue())
     return buf.getvalue()
+
+
+_SLICE = 1 << 24
+# What zipfile, zlib and numpy's header parser raise on corrupt data (RuntimeError: an encrypted
+# entry; NotImplementedError: an unknown compression method).
+_READ_ERRORS = (OSError, ValueError, EOFError, RuntimeError, NotImplementedError, zipfile.BadZipFile, zlib.error)
+
+
+class NpzReader:
+    """Reads chosen members of an ``.npz`` file, each checked before it is decompressed.
+
+    Unlike :func:`numpy.load`, nothing is read until asked for, so members a
+    caller does not need (a zip bomb's, say) are never inflated.  Before a
+    member is read, its ``.npy`` header (shape, dtype) is parsed from the
+    first bytes of the zip stream and checked: no object or pickled dtypes,
+    the data size the header claims must equal what the zip entry declares
+    (deflate cannot beat 1032:1, so the entry's compressed size bounds that
+    too), and it must fit the limit ``array_bytes`` (docs/limits.md).  Every
+    failure is an :class:`InputError` naming the file (and the member).
+
+    Use as a context manager; :attr:`names` lists the arrays it holds.
+    """
+
+    def __init__(self, path):
+        self.path = Path(path)
+        if self.path.exists() and not self.path.is_file() and not self.path.is_dir():
+            raise InputError(self.path, "is not a regular file")
+        try:
+            self._zip = zipfile.ZipFile(self.path)
+        except FileNotFoundError:
+            raise InputError(self.path, "no such file") from None
+        except IsADirectoryError:
+            raise InputError(self.path, "is a directory, not an .npz file") from None
+        except _READ_ERRORS as exc:
+            raise InputError(self.path, f"cannot read: not an .npz (zip) file ({_why(exc)})") from None
+        self._infos = {i.filename[:-4]: i for i in self._zip.infolist() if i.filename.endswith(".npy")}
+        self.names = list(self._infos)
+
+    def __enter__(self) -> NpzReader:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._zip.close()
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._infos
+
+    def header(self, name: str) -> tuple[tuple[int, ...], np.dtype]:
+        """(shape, dtype) of member ``name``, from its .npy header, checked as the class says."""
+        shape, dtype, _, _ = self._header(name)
+        return shape, dtype
+
+    def _header(self, name: str):
+        info = self._infos.get(name)
+        if info is None:
+            raise InputError(self.path, f"has no array {name!r}")
+        what = f"array {name!r}"
+        try:
+            with self._zip.open(info) as f:
+                version = np.lib.format.read_magic(f)
+                if version == (1, 0):
+                    shape, fortran, dtype = np.lib.format.read_array_header_1_0(f)
+                elif version in ((2, 0), (3, 0)):
+                    shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
+                else:
+                    raise ValueError(f"unknown .npy version {version}")
+                offset = f.tell()
+        except (*_READ_ERRORS, SyntaxError) as exc:
+            raise InputError(self.path, f"{what} has a bad .npy header ({_why(exc)})") from None
+        if dtype.hasobject:
+            raise InputError(self.path, f"{what} holds Python objects (pickles are not loaded)")
+        nbytes = math.prod(shape) * dtype.itemsize  # Python ints: no overflow whatever the claim
+        if info.file_size - offset != nbytes:
+            raise InputError(
+                self.path,
+                f"{what} claims shape {shape} of {dtype} ({nbytes:,} bytes) but its zip entry holds "
+                f"{max(info.file_size - offset, 0):,} (truncated or corrupt file)",
+            )
+        ratio = {zipfile.ZIP_STORED: 1, zipfile.ZIP_DEFLATED: 1032}.get(info.compress_type)
+        if ratio is not None and info.file_size > ratio * info.compress_size + 1024:
+            raise InputError(
+                self.path,
+                f"{what}'s zip entry claims {info.file_size:,} bytes from {info.compress_size:,} compressed, "
+                f"more than its compression can give (corrupt file)",
+            )
+        check_limit("array_bytes", nbytes, what, self.path)
+        return shape, dtype, fortran, offset
+
+    def read(self, name: str) -> np.ndarray:
+        """Member ``name`` as an array, after the checks of :meth:`header`; never unpickles."""
+        shape, dtype, fortran, offset = self._header(name)
+        nbytes = math.prod(shape) * dtype.itemsize
+        if nbytes == 0:
+            return np.empty(shape, dtype)
+        buf = np.empty(nbytes, np.uint8)
+        try:
+            with self._zip.open(self._infos[name]) as f:
+                f.seek(offset)
+                # In slices: ZipExtFile.readinto would inflate the whole member into a second buffer first.
+                for start in range(0, nbytes, _SLICE):
+                    chunk = f.read(min(_SLICE, nbytes - start))
+                    if len(chunk) != min(_SLICE, nbytes - start):
+                        raise EOFError(f"data ends after {start + len(chunk):,} of {nbytes:,} bytes")
+                    buf[start : start + len(chunk)] = np.frombuffer(chunk, np.uint8)
+                f.read(1)  # reaching the entry's end makes zipfile check its CRC
+        except _READ_ERRORS as exc:
+            raise InputError(self.path, f"array {name!r} cannot be read: truncated or corrupt ({_why(exc)})") from None
+        return buf.view(dtype).reshape(shape, order="F" if fortran else "C")
+
+    def read_scalar(self, name: str, kinds: str, what: str):
+        """A 0-d member whose dtype kind is one of ``kinds`` ("U" text, "iu" integers) as a Python value."""
+        shape, dtype = self.header(name)
+        if shape != () or dtype.kind not in kinds:
+            raise InputError(self.path, f"{name!r} must be {what}, got an array of shape {shape} and type {dtype}")
+        return self.read(name).item()
+
+
+def _why(exc: BaseException) -> str:
+    text = str(exc).splitlines()[0][:120] if str(exc) else ""
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
