@@ -18,3 +18,27 @@ class InputError(PrtkitError):
         self.path = str(path)
         self.problem = problem
         super().__init__(f"{self.path}: {problem}")
+
+
+class OutputError(PrtkitError):
+    """A file could not be written (full disk, refused target, ...); ``errno`` as the OS gave it, if any.
+
+    The message names the file the user asked for, never the hidden
+    temporary file of an atomic write: ``"x.exr: no space left on device"``.
+    """
+
+    def __init__(self, path, problem: str, errno: int | None = None):
+        self.path = str(path)
+        self.problem = problem
+        self.errno = errno
+        super().__init__(f"{self.path}: {problem}")
+
+
+class Terminated(KeyboardInterrupt):
+    """Raised in the main thread by the CLI's SIGTERM handler.
+
+    A subclass of KeyboardInterrupt, so every cleanup that handles Ctrl-C
+    (atomic writes removing their temporary file, worker pools stopping)
+    handles SIGTERM the same way; the CLI tells them apart by the exit
+    status (130 for SIGINT, 143 for SIGTERM).
+    """

@@ -1,6 +1,7 @@
 """Parsing helpers shared by the subcommands (each error names the option).
 
-argparse types (:func:`floats`, :func:`positive_int`) fail at parse time; the
+argparse types (:func:`floats`, :func:`positive_int`, :func:`seed`, :func:`real`)
+fail at parse time, before any work; the
 value parsers (:func:`number`, :func:`integer`, :func:`degrees_triple`,
 :func:`parse_camera`, :func:`parse_size`) raise ValueError, which the CLI
 reports as one line with exit status 2.
@@ -15,8 +16,8 @@ import re
 import numpy as np
 
 
-def floats(n_allowed: tuple[int, ...], name: str):
-    """argparse type: comma-separated floats, count in ``n_allowed``."""
+def floats(n_allowed: tuple[int, ...], name: str, lo: float | None = None, hi: float | None = None):
+    """argparse type: comma-separated finite floats, count in ``n_allowed``, each in lo..hi if given."""
 
     def parse(text: str):
         try:
@@ -26,6 +27,15 @@ def floats(n_allowed: tuple[int, ...], name: str):
         if len(vals) not in n_allowed or not all(np.isfinite(vals)):
             want = " or ".join(str(n) for n in n_allowed)
             raise argparse.ArgumentTypeError(f"{name}: expected {want} finite numbers, got {text!r}")
+        if (lo is not None and min(vals) < lo) or (hi is not None and max(vals) > hi):
+            rng = (
+                f"{lo:g}..{hi:g}"
+                if lo is not None and hi is not None
+                else f">= {lo:g}"
+                if lo is not None
+                else f"<= {hi:g}"
+            )
+            raise argparse.ArgumentTypeError(f"{name}: each value must be in {rng}, got {text!r}")
         return vals
 
     return parse
@@ -40,6 +50,35 @@ def positive_int(name: str, lo: int = 1, hi: int | None = None):
         if v < lo or (hi is not None and v > hi):
             rng = f"{lo}..{hi}" if hi is not None else f">= {lo}"
             raise argparse.ArgumentTypeError(f"{name}: must be {rng}, got {v}")
+        return v
+
+    return parse
+
+
+#: ``--seed`` values: non-negative (numpy's SeedSequence takes no negative entropy) and
+#: below 2**63, so the seed fits the int64 ``seed`` field of a bake file.
+SEED_MAX = 2**63 - 1
+
+
+def seed(text: str) -> int:
+    """argparse type of ``--seed``: an integer in 0..2**63-1."""
+    return positive_int("--seed", 0, SEED_MAX)(text)
+
+
+def real(name: str, lo: float | None = None, hi: float | None = None, *, above: float | None = None):
+    """argparse type: one finite float in lo..hi (and > ``above``), refused at parse time naming ``name``."""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            v = math.nan
+        bad = not math.isfinite(v) or (lo is not None and v < lo) or (hi is not None and v > hi)
+        if bad or (above is not None and not v > above):
+            parts = ([f"> {above:g}"] if above is not None else []) + ([f">= {lo:g}"] if lo is not None else [])
+            parts += [f"<= {hi:g}"] if hi is not None else []
+            rng = f" ({', '.join(parts)})" if parts else ""
+            raise argparse.ArgumentTypeError(f"{name}: expected a finite number{rng}, got {text!r}")
         return v
 
     return parse
@@ -108,3 +147,20 @@ def parse_size(text: str, lo: int = 16, hi: int = 8192) -> tuple[int, int]:
         if lo <= w <= hi and lo <= h <= hi:
             return w, h
     raise ValueError(f"--size: expected WxH with W and H in {lo}..{hi}, got {text!r}")
+
+
+def light_files(spec) -> list[str]:
+    """The files a ``--light`` (or ``prtkit light`` INPUT) may read: for :func:`prtkit.io.atomic.check_outputs`.
+
+    A file is itself; a ``{face}`` pattern is its six faces (px, nx, py, ny,
+    pz, nz); a folder of faces is passed as the folder (every file in it
+    counts as an input).
+    """
+    if spec is None:
+        return []
+    from ..lights import FACE_NAMES
+
+    text = str(spec)
+    if "{face}" in text:
+        return [text.replace("{face}", n) for n in FACE_NAMES]
+    return [text]

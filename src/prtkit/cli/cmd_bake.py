@@ -7,7 +7,11 @@ import time
 from pathlib import Path
 
 from ..errors import PrtkitError
-from ._args import floats, positive_int
+from ._args import floats, positive_int, real, seed
+
+#: Bounds of options that cost time without bound (each bounce is a full pass over the mesh).
+MAX_BOUNCES = 100
+MAX_THREADS = 4096
 
 
 def register(sub) -> None:
@@ -34,27 +38,32 @@ def register(sub) -> None:
     p.add_argument("--lobe", metavar="phong:E|blinn:E", help="glossy lobe and exponent (default phong:16)")
     p.add_argument(
         "--specular",
-        type=floats((1, 3), "--specular"),
+        type=floats((1, 3), "--specular", 0.0, 1.0),
         metavar="S",
         help="glossy: specular colour, 1 or 3 values in 0..1 (default 0.5)",
     )
     p.add_argument(
         "--diffuse",
-        type=floats((1, 3), "--diffuse"),
+        type=floats((1, 3), "--diffuse", 0.0, 1.0),
         metavar="D",
         help="glossy: diffuse albedo, 1 or 3 values in 0..1 (default 0.5)",
     )
     p.add_argument(
         "--bounces",
-        type=positive_int("--bounces", 0),
+        type=positive_int("--bounces", 0, MAX_BOUNCES),
         default=1,
-        help="interreflection bounces (interreflected mode; default 1)",
+        help=f"interreflection bounces 0..{MAX_BOUNCES} (interreflected mode; default 1)",
     )
-    p.add_argument("--rays", type=positive_int("--rays", 1), default=256, help="rays per vertex (default 256)")
+    p.add_argument(
+        "--rays",
+        type=positive_int("--rays", 1),
+        default=256,
+        help="rays per vertex (default 256; at most $PRTKIT_MAX_RAYS, docs/limits.md)",
+    )
     p.add_argument("--channels", type=int, choices=[1, 3], default=1, help="1 grey or 3 RGB transfer channels")
     p.add_argument(
         "--albedo",
-        type=floats((1, 3), "--albedo"),
+        type=floats((1, 3), "--albedo", 0.0, 1.0),
         metavar="R,G,B",
         help="diffuse albedo (linear, 0..1), overriding vertex/material colours",
     )
@@ -80,12 +89,24 @@ def register(sub) -> None:
     sss.add_argument(
         "--sigma-s-prime", type=floats((1, 3), "--sigma-s-prime"), metavar="R,G,B", help="reduced scattering, 1/mm"
     )
-    sss.add_argument("--eta", type=float, default=1.3, help="relative index of refraction (> 1; default 1.3)")
     sss.add_argument(
-        "--length-scale", type=float, default=1.0, metavar="MM", help="millimetres per mesh unit (default 1)"
+        "--eta",
+        type=real("--eta", hi=10.0, above=1.0),
+        help="relative index of refraction, > 1 (default 1.3, also for the presets)",
     )
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--threads", type=positive_int("--threads", 1), help="worker threads (default: all cores)")
+    sss.add_argument(
+        "--length-scale",
+        type=real("--length-scale", above=0.0),
+        default=1.0,
+        metavar="MM",
+        help="millimetres per mesh unit (default 1)",
+    )
+    p.add_argument("--seed", type=seed, default=0, help="random seed, an integer in 0..2**63-1 (default 0)")
+    p.add_argument(
+        "--threads",
+        type=positive_int("--threads", 1, MAX_THREADS),
+        help=f"worker threads 1..{MAX_THREADS} (default: all cores)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -95,14 +116,13 @@ def _dipole(args):
 
     if args.material_preset and (args.sigma_a or args.sigma_s_prime):
         raise PrtkitError("--material-preset: give either a preset or --sigma-a/--sigma-s-prime, not both")
-    if not (args.length_scale > 0 and args.length_scale < float("inf")):
-        raise PrtkitError(f"--length-scale: must be > 0 (millimetres per mesh unit), got {args.length_scale}")
     try:
         if args.material_preset:
-            return Dipole.preset(args.material_preset)
+            d = Dipole.preset(args.material_preset)
+            return d if args.eta is None else Dipole.make(d.sigma_a, d.sigma_s_prime, args.eta)
         if not (args.sigma_a and args.sigma_s_prime):
             raise PrtkitError("--mode subsurface: needs --material-preset NAME or both --sigma-a and --sigma-s-prime")
-        return Dipole.make(args.sigma_a, args.sigma_s_prime, args.eta)
+        return Dipole.make(args.sigma_a, args.sigma_s_prime, *(() if args.eta is None else (args.eta,)))
     except ValueError as exc:
         raise PrtkitError(f"--{str(exc).split(':')[0].replace('_', '-')}: {str(exc).split(': ', 1)[1]}") from None
 
@@ -110,13 +130,15 @@ def _dipole(args):
 def run(args) -> int:
     from ..bakes import BAKE_SUFFIXES, bake_mesh, save_bake
     from ..geometry import load_mesh
-    from ..io.atomic import check_writable
+    from ..io.atomic import check_output
+    from ..limits import check_limit
     from ..transfer import GLOSSY_ORDERS, BakeOptions, GlossyMaterial
 
     out = Path(args.output)
     if out.suffix.lower() not in BAKE_SUFFIXES:
         raise PrtkitError(f"{out}: unknown output format {out.suffix!r} (use .npz or .glb)")
-    check_writable(out)
+    check_output(out, [args.mesh, *args.blocker])
+    check_limit("rays", args.rays, f"--rays {args.rays}")
     if args.max_distance is not None and not args.max_distance > 0:
         raise PrtkitError(f"--max-distance: must be > 0, got {args.max_distance}")
     material = None

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import PrtkitError
-from ._args import positive_int
+from ._args import positive_int, seed
 
 
 def register(sub) -> None:
@@ -27,7 +27,7 @@ def register(sub) -> None:
     )
     p.add_argument("--bits", type=int, choices=[8, 16, 32], default=16, help="storage precision (default 16)")
     p.add_argument("--iterations", type=positive_int("--iterations", 1), default=20)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed, default=0, help="k-means seed, an integer in 0..2**63-1 (default 0)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run)
 
@@ -35,12 +35,12 @@ def register(sub) -> None:
 def run(args) -> int:
     from ..bakes import compress_bake, load_bake, material_of, save_bake
     from ..compress.evaluate import evaluation_lights, radiance_error
-    from ..io.atomic import check_writable
+    from ..io.atomic import check_output
 
     out = Path(args.output)
     if out.suffix.lower() not in (".npz", ".glb"):
         raise PrtkitError(f"{out}: unknown output format {out.suffix!r} (use .npz or .glb)")
-    check_writable(out)
+    check_output(out, [args.baked])
     bake = load_bake(args.baked)
     if bake.compressed is not None:
         raise PrtkitError(f"{args.baked}: is already compressed; compress the original bake")

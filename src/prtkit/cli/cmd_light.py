@@ -13,16 +13,21 @@ written atomically, so a failed run leaves no file behind.
 
 from __future__ import annotations
 
-import os
+import contextlib
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import PrtkitError
+from ..io.atomic import atomic_path, check_outputs
 from ..io.images import write_image
 from ..lights import analytic, envmap, ops, preview, projection
 from ..lights import io as light_io
+from ._args import light_files, positive_int, real
+
+#: Exposure range of ``--exposure`` (stops), the same as ``prtkit render`` and ``relight``.
+MAX_EXPOSURE = 64.0
 
 
 def register(subparsers) -> None:
@@ -56,27 +61,39 @@ def register(subparsers) -> None:
         metavar="KIND[:WIDTH]",
         help="band window against ringing: hanning, lanczos or none, width in bands (default: order)",
     )
-    p.add_argument("--exposure", type=float, default=0.0, metavar="EV", help="scale the light by 2^EV")
+    p.add_argument(
+        "--exposure",
+        type=real("--exposure", -MAX_EXPOSURE, MAX_EXPOSURE),
+        default=0.0,
+        metavar="EV",
+        help=f"scale the light by 2^EV, EV in -{MAX_EXPOSURE:g}..{MAX_EXPOSURE:g}",
+    )
     p.add_argument("--sun", metavar="X,Y,Z", help="add a directional light toward X,Y,Z (glTF frame, +Y up)")
     p.add_argument(
-        "--intensity", metavar="I|R,G,B", help="sun intensity: white diffuse facing it reflects I (default 1)"
+        "--intensity", metavar="I|R,G,B", help="sun intensity >= 0: white diffuse facing it reflects I (default 1)"
     )
     p.add_argument(
         "--sun-radius",
-        type=float,
+        type=real("--sun-radius", hi=90.0, above=0.0),
         metavar="DEG",
-        help="make the sun a disc of this angular radius (same normalisation)",
+        help="make the sun a disc of this angular radius, in (0, 90] degrees (same normalisation)",
     )
     p.add_argument(
         "--sky",
         metavar="R,G,B[:R,G,B]",
-        help="add a hemisphere light: sky radiance above the horizon, optional ground radiance below",
+        help="add a hemisphere light: sky radiance (>= 0) above the horizon, optional ground radiance below",
     )
-    p.add_argument("--constant", metavar="R,G,B", help="add a uniform radiance from all directions")
+    p.add_argument("--constant", metavar="R,G,B", help="add a uniform radiance (>= 0) from all directions")
     p.add_argument(
         "--preview", metavar="OUT.png", help="write a picture: original map, SH reconstruction, diffuse response"
     )
-    p.add_argument("--preview-height", type=int, default=256, metavar="H", help="preview panel height (default 256)")
+    p.add_argument(
+        "--preview-height",
+        type=positive_int("--preview-height", 8, preview.MAX_HEIGHT),
+        default=256,
+        metavar="H",
+        help=f"preview panel height 8..{preview.MAX_HEIGHT} (default 256)",
+    )
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(func=run)
 
@@ -99,18 +116,11 @@ def _numbers(text: str | None, option: str, counts=(3,)) -> np.ndarray:
 
 
 def _colour(text: str, option: str) -> np.ndarray:
+    """1 or 3 numbers >= 0 (a light emits; negative radiance is refused as in :mod:`prtkit.lights.analytic`)."""
     v = _numbers(text, option, (1, 3))
+    if np.any(v < 0):
+        raise PrtkitError(f"{option}: values must be >= 0 (a light emits, it cannot absorb), got {text!r}")
     return np.full(3, v[0]) if v.size == 1 else v
-
-
-def _check_out_dir(path: str, option: str) -> None:
-    parent = Path(path).parent
-    if not parent.is_dir():
-        raise PrtkitError(f"{path}: cannot write {option}, directory {parent} does not exist")
-    if Path(path).is_dir():
-        raise PrtkitError(f"{path}: cannot write {option}, it is a directory")
-    if not os.access(parent, os.W_OK):
-        raise PrtkitError(f"{path}: cannot write {option}, directory {parent} is not writable")
 
 
 def run(args) -> int:
@@ -124,17 +134,13 @@ def run(args) -> int:
         raise PrtkitError("no light given: pass an environment map INPUT, or --sun / --sky / --constant")
     if args.sun is None and (args.intensity is not None or args.sun_radius is not None):
         raise PrtkitError("--intensity and --sun-radius need --sun X,Y,Z")
-    if not (args.exposure == args.exposure and abs(args.exposure) < 1e3):
-        raise PrtkitError(f"--exposure: must be a finite number of stops, got {args.exposure}")
-    if args.preview_height < 8 or args.preview_height > 4096:
-        raise PrtkitError(f"--preview-height: must be 8..4096, got {args.preview_height}")
+    if args.preview and Path(args.preview).suffix.lower() != ".png":
+        raise PrtkitError(f"{args.preview}: the preview is a display picture; write a .png")
     rotation = None
     if args.rotate is not None:
         rotation = ops.rotation_from(_numbers(args.rotate, "--rotate", (1, 2, 3)))
     window = ops.parse_window(args.window) if args.window is not None else None
-    for path, opt in ((args.output, "the light"), (args.preview, "the preview")):
-        if path:
-            _check_out_dir(path, opt)
+    check_outputs([args.output, args.preview], light_files(args.input))
 
     coeffs = np.zeros((order * order, 3))
     env = None
@@ -184,10 +190,7 @@ def run(args) -> int:
         picture = preview.preview_image(
             coeffs, env, args.preview_height, rotation=rotation, env_scale=2.0**args.exposure
         )
-    if args.output:
-        light_io.save_light(args.output, coeffs, sources)
-    if picture is not None:
-        write_image(args.preview, picture, encoded=True)
+    _write(args.output, coeffs, sources, args.preview, picture)
 
     if not args.quiet:
         if env is not None and env.n_clamped:
@@ -202,3 +205,20 @@ def run(args) -> int:
             f"{', '.join(k for k in sources if k in ('environment', 'sun', 'sky', 'constant'))}"
         )
     return 0
+
+
+def _write(json_path, coeffs, sources, preview_path, picture) -> None:
+    """Write the light JSON and the preview together: both, or (on a failed write) neither.
+
+    Each goes to its temporary file first; the renames come only after both
+    writes succeeded, so a failing preview (a full disk) cannot leave the JSON
+    behind.  (Only a failure of the final rename itself, after the check that
+    both folders are writable, could leave the complete preview without the JSON.)
+    """
+    with contextlib.ExitStack() as stack:
+        tmp_json = stack.enter_context(atomic_path(json_path)) if json_path else None
+        tmp_prev = stack.enter_context(atomic_path(preview_path)) if picture is not None else None
+        if tmp_json is not None:
+            light_io.save_light(tmp_json, coeffs, sources)
+        if tmp_prev is not None:
+            write_image(tmp_prev, picture, encoded=True)

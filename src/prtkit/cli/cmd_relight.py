@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import PrtkitError
-from ._args import floats
+from ._args import floats, light_files, real
 
 OUT_SUFFIXES = (".npz", ".ply", ".glb")
 
@@ -36,10 +36,10 @@ def register(sub) -> None:
     p.add_argument("--set", dest="set_name", metavar="NAME", help="transfer set to use (default: the baked mode)")
     p.add_argument(
         "--exposure",
-        type=float,
+        type=real("--exposure", -64.0, 64.0),
         default=0.0,
         metavar="EV",
-        help="exposure for the vertex colours of .ply/.glb output (radiance * 2**EV)",
+        help="exposure in -64..64 for the vertex colours of .ply/.glb output (radiance * 2**EV)",
     )
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.npz (radiance), OUT.ply or OUT.glb")
     p.set_defaults(func=run)
@@ -47,13 +47,13 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..bakes import is_matrix_bake, load_bake, relight_bake, relight_glossy_bake, resolve_light, save_glb
-    from ..io.atomic import atomic_path, check_writable
+    from ..io.atomic import atomic_path, check_output
     from ..io.npz import deterministic_npz
 
     out = Path(args.output)
     if out.suffix.lower() not in OUT_SUFFIXES:
         raise PrtkitError(f"{out}: unknown output format {out.suffix!r} (use {', '.join(OUT_SUFFIXES)})")
-    check_writable(out)
+    check_output(out, [args.baked, *light_files(args.light)])
     bake = load_bake(args.baked)
     glossy = is_matrix_bake(bake)
     if glossy and args.view is None:

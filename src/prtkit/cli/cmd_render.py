@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import PrtkitError
-from ._args import degrees_triple, integer, number, parse_camera, parse_size
+from ._args import degrees_triple, integer, light_files, number, parse_camera, parse_size
 
 IMAGE_SUFFIXES = (".png", ".exr", ".hdr")
 
@@ -118,12 +118,13 @@ def run(args) -> int:
     from .. import render
     from ..bakes import load_bake, resolve_light
     from ..io.animation import ANIMATION_SUFFIXES, check_animation_writer, compare_grid, write_animation
-    from ..io.atomic import check_writable
+    from ..io.atomic import check_output
     from ..io.images import write_image
     from ..lights import load_environment, rotation_from
 
     out = Path(args.output)
-    check_writable(out)
+    specs = ([args.baked] if args.baked else []) + list(args.compare or [])
+    check_output(out, [*(_split_set(s, None)[0] for s in specs), *light_files(args.light)])
     suffix = out.suffix.lower()
     turntable = None if args.turntable is None else integer(args.turntable, "--turntable", 1, 3600)
     if turntable is not None:
@@ -140,7 +141,6 @@ def run(args) -> int:
     rotate = None if args.rotate_light is None else degrees_triple(args.rotate_light, "--rotate-light")
     rot = None if rotate is None else rotation_from(rotate)
 
-    specs = ([args.baked] if args.baked else []) + list(args.compare or [])
     if not specs:
         raise PrtkitError("render: give BAKED or --compare BAKE [BAKE ...]")
     compare = args.compare is not None

@@ -61,14 +61,32 @@ def check_animation_writer(path) -> None:
 
 
 def write_animation(path, frames, fps: float = 24.0) -> None:
-    """Write uint8 frames (N, H, W, 3) as a looping GIF (or .mp4 via imageio-ffmpeg), atomically."""
-    import imageio.v3 as iio
+    """Write uint8 frames (N, H, W, 3) as a looping GIF (or .mp4 via imageio-ffmpeg), atomically.
 
+    A failed write (a full disk) raises :class:`~prtkit.errors.OutputError`
+    naming ``path`` and leaves neither ``path`` nor a temporary file.
+    """
     check_animation_writer(path)
     frames = np.asarray(frames, dtype=np.uint8)
+    if frames.ndim != 4 or frames.shape[0] < 1 or frames.shape[3] != 3:
+        raise ValueError(f"frames: expected shape (N, H, W, 3) with N >= 1, got {frames.shape}")
     with atomic_path(path) as tmp:
         if Path(path).suffix.lower() == ".gif":
-            # GIF delays are whole centiseconds; duration is in milliseconds for the pillow plugin.
-            iio.imwrite(tmp, frames, extension=".gif", duration=int(round(1000.0 / fps)), loop=0)
+            from PIL import Image
+
+            # PIL directly, not imageio's pillow plugin: after a failed write (ENOSPC) that
+            # plugin flushes again from __del__ and prints a second traceback on stderr.
+            images = [Image.fromarray(f, "RGB") for f in frames]
+            # GIF delays are whole centiseconds; PIL takes the duration in milliseconds.
+            images[0].save(
+                tmp,
+                format="GIF",
+                save_all=True,
+                append_images=images[1:],
+                duration=int(round(1000.0 / fps)),
+                loop=0,
+            )
         else:
+            import imageio.v3 as iio
+
             iio.imwrite(tmp, frames, extension=".mp4", fps=fps)

@@ -1,57 +1,156 @@
 """Atomic file output: write to a temporary file beside the target, then rename.
 
-A reader (or a crash, or Ctrl-C) never sees a half-written file, and a failed
-command leaves no output behind.
+A reader (or a crash, or Ctrl-C, or SIGTERM) never sees a half-written file,
+and a failed command leaves no output behind.  The checks run before any
+work: :func:`check_writable` (the folder exists and is writable; an existing
+target is a regular file, never a device, FIFO or socket that the rename
+would replace) and :func:`check_outputs` (no output is one of the command's
+inputs, so ``prtkit bake a.glb -o a.glb`` cannot destroy ``a.glb``).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 
-from ..errors import PrtkitError
+from ..errors import OutputError, PrtkitError
+
+_KINDS = (
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISFIFO, "a FIFO"),
+    (stat.S_ISSOCK, "a socket"),
+)
 
 
 def check_writable(path) -> None:
-    """Fail early (before long work) when ``path`` cannot be written."""
+    """Fail early (before long work) when ``path`` cannot be written.
+
+    Refused: a missing or unwritable folder, a directory, and an existing
+    target that is not a regular file (``-o /dev/null``, a FIFO, a socket;
+    followed through symlinks): the atomic rename would replace the special
+    file itself, which as root destroys ``/dev/null`` for everyone.
+    """
     path = Path(path)
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
         raise PrtkitError(f"{path}: cannot write, directory {parent} does not exist")
     if not os.access(parent, os.W_OK):
         raise PrtkitError(f"{path}: cannot write, directory {parent} is not writable")
-    if path.is_dir():
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:  # absent, or a dangling symlink: the rename makes a new file
+        return
+    except OSError as exc:
+        raise OutputError(path, f"cannot write: {_problem(exc)}", exc.errno) from None
+    if stat.S_ISDIR(st.st_mode):
         raise PrtkitError(f"{path}: cannot write, it is a directory")
+    if not stat.S_ISREG(st.st_mode):
+        kind = next((name for test, name in _KINDS if test(st.st_mode)), "not a regular file")
+        raise OutputError(path, f"cannot write, it exists and is {kind} (prtkit replaces only regular files)")
+
+
+def _same(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # either is missing or unreadable: not the same existing file
+        return False
+
+
+def _files_of(path: Path) -> list[Path]:
+    # A folder input (six cube faces) stands for every file directly inside it.
+    if path.is_dir():
+        with contextlib.suppress(OSError):
+            return [p for p in path.iterdir() if p.is_file()]
+        return []
+    return [path]
+
+
+def check_outputs(outputs: Iterable, inputs: Iterable = ()) -> None:
+    """Refuse, before any work, outputs that would destroy an input or each other.
+
+    Each output (``None`` entries are skipped) must pass :func:`check_writable`,
+    must not be the same file as any input (``os.path.samefile``: symlinks and
+    hard links resolved; an input folder counts as every file directly in
+    it), and no two outputs may name the same file.  Raises
+    :class:`~prtkit.errors.OutputError` naming the output and the input.
+    """
+    outs = [Path(o) for o in outputs if o is not None]
+    ins = [f for i in inputs if i is not None for f in _files_of(Path(i))]
+    for n, out in enumerate(outs):
+        check_writable(out)
+        for inp in ins:
+            if _same(out, inp):
+                what = "the input" if str(inp) == str(out) else f"the input {inp}"
+                raise OutputError(out, f"is {what}; writing it would destroy it (choose another output file)")
+        for other in outs[:n]:
+            if _same(out, other) or os.path.abspath(out) == os.path.abspath(other):
+                what = f"is the same file as the output {other}"
+                if str(out) == str(other):
+                    what = "named twice as an output"
+                raise OutputError(out, f"{what}; give each output its own file")
+
+
+def check_output(path, inputs: Iterable = ()) -> None:
+    """:func:`check_outputs` for one output ``path``."""
+    check_outputs([path], inputs)
+
+
+def _problem(exc: BaseException) -> str:
+    # "No space left on device" -> "no space left on device"; messages without an errno as they are.
+    text = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+    return text[:1].lower() + text[1:]
+
+
+def _write_error(path: Path, tmp: str, exc: BaseException) -> OutputError:
+    """The failure of a write, named by the target (never the hidden temporary file)."""
+    errno = getattr(exc, "errno", None)
+    if errno is None and os.path.isdir(path.parent or "."):
+        # Libraries (OpenEXR, OpenCV) report a full disk as a RuntimeError without errno.
+        with contextlib.suppress(OSError):
+            if os.statvfs(path.parent or ".").f_bavail == 0:
+                return OutputError(path, "no space left on device", 28)
+    return OutputError(path, _problem(exc).replace(tmp, str(path)), errno)
 
 
 @contextlib.contextmanager
 def atomic_path(path, suffix: str | None = None):
     """Yield a temporary path next to ``path``; on success rename it onto ``path``.
 
-    On any exception (including KeyboardInterrupt) the temporary file is
-    removed and ``path`` is left untouched.  ``suffix`` defaults to the
+    On any exception (including KeyboardInterrupt and the CLI's SIGTERM) the
+    temporary file is removed and ``path`` is left untouched.  An OSError or
+    RuntimeError of the write (a full disk, an I/O error) becomes an
+    :class:`~prtkit.errors.OutputError` naming ``path``, e.g.
+    ``"x.exr: no space left on device"``.  ``suffix`` defaults to the
     target's suffix so libraries that pick a format by extension still work.
     """
     path = Path(path)
     check_writable(path)
-    fd, tmp = tempfile.mkstemp(
-        prefix=f".{path.name}.",
-        suffix=(path.suffix if suffix is None else suffix),
-        dir=str(path.parent if str(path.parent) else "."),
-    )
-    os.close(fd)
-    # mkstemp makes 0600 files; outputs should get the usual permissions (0666 less the umask).
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
     try:
+        fd, tmp = tempfile.mkstemp(
+            prefix=f".{path.name}.",
+            suffix=(path.suffix if suffix is None else suffix),
+            dir=str(path.parent if str(path.parent) else "."),
+        )
+    except OSError as exc:
+        raise _write_error(path, "", exc) from None
+    os.close(fd)
+    try:
+        # mkstemp makes 0600 files; outputs should get the usual permissions (0666 less the umask).
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         yield Path(tmp)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(exc, (OSError, RuntimeError)) and not isinstance(exc, PrtkitError):
+            raise _write_error(path, tmp, exc) from exc
         raise
 
 

@@ -1,7 +1,8 @@
 """Analytic lights in closed form, as SH radiance coefficients (order**2, 3).
 
-All constructors take a colour (a scalar or an RGB triple, linear) and an
-order 1..16, and return float64 arrays (order**2, 3) in prtkit's convention
+All constructors take a colour (a scalar or an RGB triple, linear, finite
+and >= 0: a ValueError otherwise) and an order 1..16, and return float64
+arrays (order**2, 3) in prtkit's convention
 (docs/conventions.md).  Directions are glTF-frame vectors (normalised here).
 
 Normalisation of the "light-like" constructors (:func:`directional`,
@@ -46,6 +47,7 @@ from .checks import check_light_order
 
 
 def _color(value, name: str) -> np.ndarray:
+    """A colour (3,): finite and >= 0, since a light emits; negative radiance is not a light."""
     c = np.asarray(value, dtype=float)
     if c.ndim == 0:
         c = np.full(3, float(c))
@@ -53,6 +55,8 @@ def _color(value, name: str) -> np.ndarray:
         raise ValueError(f"{name}: expected a number or an RGB triple, got shape {c.shape}")
     if not np.all(np.isfinite(c)):
         raise ValueError(f"{name}: must be finite")
+    if np.any(c < 0):
+        raise ValueError(f"{name}: must be >= 0 (a light emits, it cannot absorb), got {c.tolist()}")
     return c
 
 

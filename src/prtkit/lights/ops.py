@@ -65,11 +65,22 @@ def parse_window(text: str) -> tuple[str, float | None]:
     return kind, width
 
 
+#: |ev| beyond this is no exposure but an overflow (2.0**1024 is not a float).
+MAX_EV = 1000.0
+
+
 def expose(coeffs, ev: float) -> np.ndarray:
-    """Multiply a light by 2**ev (photographic exposure in stops)."""
-    if not np.isfinite(ev):
-        raise ValueError("exposure: must be finite")
-    return np.asarray(coeffs, dtype=float) * (2.0 ** float(ev))
+    """Multiply a light by 2**ev (photographic exposure in stops); ev finite, |ev| <= 1000.
+
+    ValueError when ev is out of range or the exposed light overflows to Inf.
+    """
+    if not (np.isfinite(ev) and abs(float(ev)) <= MAX_EV):
+        raise ValueError(f"exposure: must be a finite number of stops in -{MAX_EV:g}..{MAX_EV:g}, got {ev!r}")
+    with np.errstate(over="ignore"):
+        out = np.asarray(coeffs, dtype=float) * (2.0 ** float(ev))
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"exposure: 2**{float(ev):g} times this light overflows to Inf")
+    return out
 
 
 def irradiance(coeffs) -> np.ndarray:

@@ -40,6 +40,8 @@ from .ops import irradiance
 _LUMA = np.array([0.2126, 0.7152, 0.0722])
 _KEY = 0.18
 _BAR = 20
+#: Largest panel height: the picture is built in float64 (about 0.9 GB at 1024; memory grows as height**2).
+MAX_HEIGHT = 1024
 
 
 def _exposure_scale(panel: np.ndarray) -> float:
@@ -79,10 +81,16 @@ def preview_image(
 ) -> np.ndarray:
     """Build the preview as display sRGB (height + label bar, n_panels * 2 height, 3) in [0, 1].
 
+    ``height``: an integer in 8..:data:`MAX_HEIGHT` (ValueError otherwise).
+
     ``rotation`` (3x3) and ``env_scale`` apply to the original map's panel so
     it matches coefficients that were rotated / exposed after projection;
     ``ev`` brightens the whole picture by that many stops.
     """
+    if isinstance(height, bool) or not isinstance(height, (int, np.integer)) or not 8 <= height <= MAX_HEIGHT:
+        raise ValueError(f"height: expected an integer in 8..{MAX_HEIGHT}, got {height!r}")
+    if not (math.isfinite(ev) and math.isfinite(env_scale) and env_scale >= 0):
+        raise ValueError(f"ev, env_scale: expected finite numbers (env_scale >= 0), got {ev!r}, {env_scale!r}")
     c = np.asarray(coeffs, dtype=float)
     order = int(round(math.sqrt(c.shape[0])))
     dirs = equirect_directions(height).reshape(-1, 3)
