@@ -44,7 +44,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io.images import IMAGE_EXTS, Image, read_image
+from ..io.images import IMAGE_EXTS, Image, check_image_header, read_image
+from ..limits import check_limit
 
 LAYOUTS = ("auto", "equirect", "cross-h", "cross-v", "faces")
 #: Face order (and file-name stems) of a cube: the GL faces +X, -X, +Y, -Y, +Z, -Z.
@@ -307,6 +308,11 @@ def load_environment(path, layout: str = "auto") -> Environment:
     order.  ``layout``: "auto" (from the aspect ratio: 2:1 equirect, 4:3
     horizontal cross, 3:4 vertical cross), "equirect", "cross-h", "cross-v"
     or "faces".  Any mismatch is an :class:`InputError` naming the file.
+
+    Every file's header is checked (size limits, aspect ratio, square and
+    equal faces) before any pixels are decoded.  NaN or Inf pixels are
+    refused, not clamped (a map with them has no meaningful projection);
+    negative values are clamped to 0 and counted (``n_clamped``).
     """
     if layout not in LAYOUTS:
         raise ValueError(f"layout: expected one of {', '.join(LAYOUTS)}, got {layout!r}")
@@ -317,8 +323,18 @@ def load_environment(path, layout: str = "auto") -> Environment:
         return _load_faces(faces)
     if layout == "faces":
         raise InputError(path, "layout 'faces' needs a directory, a '{face}' pattern or six files")
+    if Path(path).is_file():  # the aspect ratio from the header, before decoding (read_image says why otherwise)
+        hd = check_image_header(path)
+        _pick_layout(path, layout, hd.width, hd.height)
     img = read_image(path)
-    h, w = img.height, img.width
+    layout = _pick_layout(path, layout, img.width, img.height)
+    if layout == "equirect":
+        return Environment("equirect", img.pixels, str(path), img.n_clamped)
+    return Environment("cube", np.ascontiguousarray(cross_to_faces(img.pixels, layout)), str(path), img.n_clamped)
+
+
+def _pick_layout(path, layout: str, w: int, h: int) -> str:
+    """The layout of a w x h image (``layout`` "auto" or one asked for); InputError when it does not fit."""
     shape = f"{w} x {h}"
     if layout == "auto":
         if w == 2 * h:
@@ -336,29 +352,36 @@ def load_environment(path, layout: str = "auto") -> Environment:
     if layout == "equirect":
         if w != 2 * h:
             raise InputError(path, f"image is {shape}; an equirect map needs width = 2 x height")
-        return Environment("equirect", img.pixels, str(path), img.n_clamped)
+        return layout
     cw, ch = _CROSS_CELLS[layout][0]
     if w * ch != h * cw or w % cw:
         raise InputError(path, f"image is {shape}; a {layout} cubemap needs {cw}:{ch} with a whole face size")
-    return Environment("cube", np.ascontiguousarray(cross_to_faces(img.pixels, layout)), str(path), img.n_clamped)
+    return layout
 
 
 def _load_faces(paths: list[Path]) -> Environment:
-    imgs: list[Image] = []
-    for name, p in zip(FACE_NAMES, paths):
-        im = read_image(p)
-        if im.height != im.width:
-            raise InputError(p, f"cube face {name} is {im.width} x {im.height}, faces must be square")
-        if imgs and im.height != imgs[0].height:
-            raise InputError(
-                p,
-                f"cube face {name} is {im.width} x {im.height} but face "
-                f"{FACE_NAMES[0]} ({imgs[0].path}) is {imgs[0].width} x {imgs[0].height}; "
-                f"all faces must be the same size",
-            )
-        imgs.append(im)
+    heads = [check_image_header(p) for p in paths if p.is_file()]
+    if len(heads) == 6:  # all six headers agree before any face is decoded
+        _check_faces(paths, [hd.width for hd in heads], [hd.height for hd in heads])
+        s = heads[0].width
+        check_limit("array_bytes", 6 * s * s * 12, f"a cube of six {s} x {s} faces", paths[0])
+    imgs: list[Image] = [read_image(p) for p in paths]  # says why for a missing or special file
+    _check_faces(paths, [im.width for im in imgs], [im.height for im in imgs])
     px = np.stack([im.pixels for im in imgs])
     return Environment("cube", px, ", ".join(str(p) for p in paths), sum(im.n_clamped for im in imgs))
+
+
+def _check_faces(paths: list[Path], widths: list[int], heights: list[int]) -> None:
+    for i, (name, p) in enumerate(zip(FACE_NAMES, paths)):
+        w, h = widths[i], heights[i]
+        if h != w:
+            raise InputError(p, f"cube face {name} is {w} x {h}, faces must be square")
+        if h != heights[0]:
+            raise InputError(
+                p,
+                f"cube face {name} is {w} x {h} but face {FACE_NAMES[0]} ({paths[0]}) is "
+                f"{widths[0]} x {heights[0]}; all faces must be the same size",
+            )
 
 
 def _check_size(n, name):

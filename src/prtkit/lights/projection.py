@@ -19,8 +19,10 @@ import math
 import numpy as np
 
 from .. import sh
+from ..errors import InputError
 from .checks import MAX_LIGHT_ORDER, check_light_order
 from .envmap import Environment, cube_directions, cube_texel_solid_angles, equirect_row_solid_angles
+from .io import MAX_COEFFICIENT
 
 _CHUNK = 1 << 15
 
@@ -68,13 +70,24 @@ def project_environment(env, order: int) -> np.ndarray:
     """Project an :class:`Environment` (or an array: (H, 2H, 3) equirect, (6, S, S, 3) cube).
 
     Returns SH radiance coefficients (order**2, 3), float64, in prtkit's
-    convention (docs/conventions.md); order 1..16.
+    convention (docs/conventions.md); order 1..16.  A map so bright that a
+    coefficient exceeds :data:`prtkit.lights.io.MAX_COEFFICIENT` (what a light
+    file may hold) is an :class:`InputError` naming its source.
     """
     if not isinstance(env, Environment):
         env = Environment.from_array(env)
     if env.layout == "equirect":
-        return project_equirect(env.pixels, order)
-    return project_cube(env.pixels, order)
+        c = project_equirect(env.pixels, order)
+    else:
+        c = project_cube(env.pixels, order)
+    peak = float(np.abs(c).max()) if c.size else 0.0
+    if not peak <= MAX_COEFFICIENT:  # also NaN: finite float32 pixels can still sum past float64's range
+        raise InputError(
+            env.source or "environment map",
+            f"radiance up to {float(np.abs(env.pixels).max()):.3g} projects to a coefficient of {peak:.3g}, "
+            f"over the {MAX_COEFFICIENT:.0e} a light may hold (corrupt or mis-scaled map?)",
+        )
+    return c
 
 
 __all__ = ["MAX_LIGHT_ORDER", "project_equirect", "project_cube", "project_environment"]
