@@ -31,7 +31,8 @@ the URL is matched against this fixed table (static files must resolve to a
 regular file inside the built viewer), and a path that decodes to ``..``, a
 backslash or NUL is refused with 403 whatever its encoding.  Requests whose
 ``Host`` header is not this server's loopback address are refused too (a
-guard against DNS rebinding).
+guard against DNS rebinding).  Error bodies never show a folder, and a client
+gets ``request_timeout`` s to send its request (slowloris); see the attributes.
 
 ``pixels.f32`` layout: 16-byte header ``b"PRTE"``, then little-endian
 uint32 width, height, channels (3), then width * height * 3 float32 values,
@@ -40,10 +41,17 @@ row 0 = the image's top row (the texture layout shaders/equirect.glsl expects).
 
 from __future__ import annotations
 
+import contextlib
+import errno
+import io
 import json
 import os
+import re
+import socket
 import struct
+import sys
 import threading
+import time
 from dataclasses import dataclass, field
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -83,6 +91,11 @@ _MIME = {
 def find_dist(dist: str | os.PathLike | None = None) -> Path:
     """The built viewer folder (``dist``, ``$PRTKIT_VIEWER_DIST`` or the package's); PrtkitError if not built."""
     return viewer_dist(dist)
+
+
+def public_message(exc: BaseException) -> str:
+    """The first line of ``exc``'s message with every absolute path cut to its base name (for a response body)."""
+    return re.sub(r"(?<![^\s'\"(=])(?:[A-Za-z]:)?[\\/](?:[^\s'\"\\/]+[\\/])*", "", (str(exc).splitlines() or [""])[0])
 
 
 def _decode_fully(path: str, rounds: int = 4) -> str:
@@ -172,6 +185,11 @@ class ViewerServer:
     port.  Use :meth:`serve_forever` (blocking) or :meth:`start` (a daemon
     thread), then :meth:`close`.
     """
+
+    #: Seconds to send the request line and headers (slowloris) and for each 64 KiB write to be read.
+    request_timeout: float = 10.0
+    #: The longest request line answered, in bytes; a longer one gets 414.
+    max_request_line: int = 8192
 
     def __init__(self, model, light=None, *, port: int = 0, dist=None, hdri_dir=None):
         self.dist = find_dist(dist)
@@ -300,8 +318,8 @@ class ViewerServer:
             return 404, None, ""
         # Static files of the built viewer.
         rel = "index.html" if path in ("", "/") else path.lstrip("/")
-        target = (self.dist / rel).resolve()
-        if not target.is_relative_to(self.dist) or not target.is_file():
+        target = Path(os.path.realpath(self.dist / rel))  # never raises: a name too long, a loop ... is no file
+        if not target.is_relative_to(self.dist) or not os.path.isfile(target):
             return 404, None, ""
         return 200, target, _MIME.get(target.suffix.lower(), "application/octet-stream")
 
@@ -320,21 +338,59 @@ def _npz_as_glb(path: Path) -> bytes:
         return out.read_bytes()
 
 
+def _log(msg: str) -> None:
+    print(f"prtkit view: {msg}", file=sys.stderr, flush=True)
+
+
+class _HeadReader(socket.SocketIO):
+    """Socket input that times out ``timeout`` s after the connection opened, however slowly bytes trickle in."""
+
+    def __init__(self, sock: socket.socket, timeout: float) -> None:
+        super().__init__(sock, "rb")
+        self.sock, self.timeout, self.deadline = sock, timeout, time.monotonic() + timeout
+
+    def readinto(self, b) -> int:
+        if (left := self.deadline - time.monotonic()) <= 0:
+            raise TimeoutError("request not received in time")
+        self.sock.settimeout(min(left, self.timeout))  # Handler._send sets it back for its writes
+        return super().readinto(b) or 0
+
+
 def _make_handler(server: ViewerServer):
     allowed_hosts = None
 
     class Handler(BaseHTTPRequestHandler):
+        raw_requestline: bytes
         server_version = "prtkit-view"
         sys_version = ""
+        error_message_format = "%(code)d %(explain)s\n"  # no echo of the request line
+        error_content_type = _MIME[".txt"]
+        default_request_version = "HTTP/1.0"  # so a line without a version is answered with a status line
 
         def log_message(self, fmt, *args):  # quiet: the terminal shows only the URL and errors
             pass
+
+        def setup(self) -> None:  # one request per connection (HTTP/1.0): the deadline covers it
+            super().setup()
+            self.rfile.close()
+            self.rfile = io.BufferedReader(_HeadReader(self.connection, server.request_timeout))
+
+        def handle(self) -> None:
+            with contextlib.suppress(ConnectionError, TimeoutError):  # the client went away or stopped reading
+                super().handle()
+
+        def parse_request(self) -> bool:
+            if len(self.raw_requestline) <= server.max_request_line:
+                return super().parse_request()
+            self.requestline = self.request_version = self.command = ""
+            self.send_error(414)
+            return False
 
         def _send(self, status: int, body: bytes | Path | None, ctype: str, head: bool) -> None:
             if body is None:
                 body = f"{status} {HTTPStatus(status).phrase}\n".encode()
                 ctype = _MIME[".txt"]
-            data = body.read_bytes() if isinstance(body, Path) else body
+            data = memoryview(body.read_bytes() if isinstance(body, Path) else body)
             self.send_response(status)
             self.send_header("Content-Type", ctype)
             self.send_header("Content-Length", str(len(data)))
@@ -342,10 +398,12 @@ def _make_handler(server: ViewerServer):
             self.send_header("X-Content-Type-Options", "nosniff")
             self.end_headers()
             if not head:
-                try:
-                    self.wfile.write(data)
-                except (BrokenPipeError, ConnectionResetError):
-                    pass
+                self.connection.settimeout(server.request_timeout)
+                try:  # in chunks: request_timeout bounds each one, not the whole (large bakes, slow pages)
+                    for i in range(0, len(data), 1 << 16):
+                        self.wfile.write(data[i : i + (1 << 16)])
+                except (ConnectionError, TimeoutError):
+                    self.close_connection = True
 
         def _handle(self, head: bool) -> None:
             nonlocal allowed_hosts
@@ -361,10 +419,13 @@ def _make_handler(server: ViewerServer):
             path = unquote(raw_path)
             try:
                 status, body, ctype = server.resolve(path, parse_qs(query))
-            except PrtkitError as exc:
-                status, body, ctype = 500, f"{str(exc).splitlines()[0]}\n".encode(), _MIME[".txt"]
-            except OSError as exc:
-                status, body, ctype = 500, f"{exc}\n".encode(), _MIME[".txt"]
+                if isinstance(body, Path):
+                    body = body.read_bytes()
+            except Exception as exc:  # a given file gone or unreadable, a broken map (PrtkitError): no folder shown
+                _log(f"{path!a}: {type(exc).__name__}: {exc}")
+                status, body, ctype = 500, f"500 {public_message(exc)}\n".encode(), _MIME[".txt"]
+                if isinstance(exc, OSError):
+                    status, body, ctype = (403 if exc.errno == errno.EACCES else 404), None, ""
             self._send(status, body, ctype, head)
 
         def do_GET(self):
