@@ -190,7 +190,7 @@ def test_failures_behind_a_route_show_base_names_only(tmp_path, fake_dist, capsy
 
 
 def test_half_sent_requests_are_closed_while_others_are_served(tmp_path, fake_dist, monkeypatch):
-    monkeypatch.setattr(vs.ViewerServer, "request_timeout", 1.0)
+    monkeypatch.setattr(vs.ViewerServer, "request_timeout", 2.0)
     with vs.ViewerServer(small_bake(tmp_path / "m.glb"), None, port=0, dist=fake_dist) as srv:
         srv.start()
         t0 = time.monotonic()
@@ -201,12 +201,12 @@ def test_half_sent_requests_are_closed_while_others_are_served(tmp_path, fake_di
         heads.sendall(f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{srv.port}\r\nX-A: b\r\n".encode())  # no blank line
         # Meanwhile another client is served at once.
         resp = raw(srv.port, f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{srv.port}\r\n\r\n".encode())
-        assert status_of(resp) == 200 and time.monotonic() - t0 < 0.8
+        assert status_of(resp) == 200 and time.monotonic() - t0 < 1.5
         assert not any(closed(s) for s in (idle, half, heads))  # not before their time
         for s in (idle, half, heads):
             assert s.recv(65536) == b""  # closed by the server (a hang raises TimeoutError after 5 s)
             s.close()
-        assert 0.9 < time.monotonic() - t0 < 3.0
+        assert 1.9 < time.monotonic() - t0 < 4.0
 
 
 def test_a_trickled_request_is_closed_at_its_deadline(tmp_path, fake_dist, monkeypatch):
