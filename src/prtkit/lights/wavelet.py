@@ -1,0 +1,150 @@
+"""Environment maps in the Haar-wavelet cube basis (Ng, Ramamoorthi & Hanrahan 2003, sections 4-5).
+
+An :class:`~prtkit.lights.envmap.Environment` (equirect, cross or faces) is
+resampled to a wavelet cube of N x N texels per face, *area-weighted*: each
+texel p gets its mean radiance
+
+    L_p = (1 / Omega_p) * int_{texel p} L(w) dw  ~=  sum_j L(w_j) Omega_j / Omega_p
+
+over sub x sub sub-texels w_j with exact solid angles Omega_j (bilinear
+lookups of the source; a cube source whose size is a multiple of N is
+box-filtered exactly instead).  The cube is then Haar-transformed per face
+(:func:`prtkit.wavelet.cube_to_wavelet`); the texel solid angles live in the
+transfer, not here (docs in :mod:`prtkit.wavelet.haar`).
+
+Wavelets do not rotate: rotating the light by R (L'(w) = L(R^T w),
+docs/conventions.md) resamples the source at R^T w_j *before* the
+transform.  Per frame, :meth:`WaveletLight.terms` keeps the K best terms
+(:func:`prtkit.wavelet.top_k`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import wavelet
+from .envmap import Environment, sample_cube, sample_equirect
+from .ops import rotation_from
+
+#: Most sub-texels per texel side when resampling (bounds memory for large maps at small N).
+MAX_SUPERSAMPLE = 16
+
+
+@dataclass(frozen=True)
+class SparseLight:
+    """K terms of a wavelet light: indices (K,) int64 ascending into 6 N^2, values (K, 3) radiance."""
+
+    size: int
+    indices: np.ndarray
+    values: np.ndarray
+    weighting: str = "area"
+
+    def __post_init__(self):
+        n = wavelet.check_cube_size(self.size)
+        k = self.indices.shape[0] if self.indices.ndim == 1 else -1
+        if k < 0 or self.values.shape != (k, 3):
+            raise ValueError(
+                f"light terms: expected indices (K,) and values (K, 3), got {self.indices.shape}, {self.values.shape}"
+            )
+        if k and (self.indices.min() < 0 or self.indices.max() >= 6 * n * n):
+            raise ValueError(f"light terms: indices must lie in 0..{6 * n * n - 1} for cube size {n}")
+
+    @property
+    def terms(self) -> int:
+        return int(self.indices.shape[0])
+
+    def dense(self) -> np.ndarray:
+        """All 6 N^2 coefficients (3, 6 N^2), zero outside the kept terms."""
+        out = np.zeros((3, 6 * self.size * self.size))
+        out[:, self.indices] = self.values.T
+        return out
+
+
+@dataclass(frozen=True)
+class WaveletLight:
+    """A light in the wavelet cube basis: coeffs (3, 6 N^2) float64 Haar coefficients of the mean-radiance cube."""
+
+    size: int
+    coeffs: np.ndarray
+
+    def __post_init__(self):
+        n = wavelet.check_cube_size(self.size)
+        if self.coeffs.shape != (3, 6 * n * n):
+            raise ValueError(
+                f"wavelet light: expected coeffs of shape (3, {6 * n * n}) for cube size {n}, got {self.coeffs.shape}"
+            )
+
+    def cube(self) -> np.ndarray:
+        """The mean-radiance cube (6, N, N, 3) (the inverse transform)."""
+        return np.moveaxis(wavelet.wavelet_to_cube(self.coeffs, self.size), 0, -1)
+
+    def terms(self, k: int, weighting: str = "area", transport=None) -> SparseLight:
+        """The K best terms (Ng 2003 section 5): see :func:`prtkit.wavelet.top_k`."""
+        idx, val = wavelet.top_k(self.coeffs, k, weighting, transport)
+        return SparseLight(self.size, idx, val, weighting)
+
+    def all_terms(self) -> SparseLight:
+        """Every coefficient (K = 6 N^2): the untruncated light."""
+        m = self.coeffs.shape[1]
+        return SparseLight(self.size, np.arange(m, dtype=np.int64), self.coeffs.T.copy(), "none")
+
+
+def _default_supersample(env: Environment, size: int) -> int:
+    # Sub-texels about as fine as the source's pixels (a cube texel spans ~ (pi/2)/N, an equirect pixel pi/H).
+    src = env.pixels.shape[0] if env.layout == "equirect" else env.pixels.shape[1] * 2
+    return int(min(MAX_SUPERSAMPLE, max(2, math.ceil(src / (2 * size)))))
+
+
+def environment_cube(env: Environment, size: int, rotate=None, supersample: int | None = None) -> np.ndarray:
+    """Mean radiance per texel (6, N, N, 3) float64 of ``env`` (optionally rotated) on the wavelet cube.
+
+    rotate : None, (yaw, pitch, roll) degrees or a 3x3 matrix; the light is
+    L'(w) = L(R^T w).  supersample : sub-texels per texel side (default: about
+    the source's resolution, 2..16).
+    """
+    n = wavelet.check_cube_size(size)
+    if not isinstance(env, Environment):
+        raise ValueError(f"env: expected an Environment, got {type(env).__name__}")
+    R = None if rotate is None else rotation_from(rotate)
+    px = env.pixels.astype(np.float64, copy=False)
+    if R is None and env.layout == "cube" and px.shape[1] % n == 0:
+        # Exact box filter: solid-angle-weighted mean of the source texels inside each texel.
+        k = px.shape[1] // n
+        w = wavelet.face_solid_angles(px.shape[1])[None, :, :, None]
+        num = (px * w).reshape(6, n, k, n, k, 3).sum(axis=(2, 4))
+        den = w.reshape(1, n, k, n, k, 1).sum(axis=(2, 4))
+        return num / den
+    sub = _default_supersample(env, n) if supersample is None else int(supersample)
+    dirs, omega = wavelet.supersample(n, sub)  # (6, N, N, s2, 3), (6, N, N, s2)
+    if R is not None:
+        dirs = dirs @ R  # rows d^T R = (R^T d)^T
+    look = sample_equirect if env.layout == "equirect" else sample_cube
+    out = np.empty((6, n, n, 3))
+    for f in range(6):  # one face at a time bounds the memory of the lookups
+        vals = np.asarray(look(px, dirs[f]), dtype=np.float64)  # (N, N, s2, 3)
+        out[f] = (vals * omega[f][..., None]).sum(axis=2) / omega[f].sum(axis=2)[..., None]
+    return out
+
+
+def cube_light(cube, size: int | None = None) -> WaveletLight:
+    """A :class:`WaveletLight` from a mean-radiance cube (6, N, N, 3) (no resampling)."""
+    c = np.asarray(cube, dtype=np.float64)
+    if c.ndim != 4 or c.shape[0] != 6 or c.shape[3] != 3 or c.shape[1] != c.shape[2]:
+        raise ValueError(f"cube: expected shape (6, N, N, 3), got {c.shape}")
+    n = wavelet.check_cube_size(c.shape[1])
+    if size is not None and wavelet.check_cube_size(size) != n:
+        raise ValueError(f"cube: face size is {n}, expected cube size {size}")
+    if not np.all(np.isfinite(c)):
+        raise ValueError("cube: contains NaN or Inf")
+    return WaveletLight(n, wavelet.cube_to_wavelet(np.moveaxis(c, -1, 0)))
+
+
+def project_wavelet(env: Environment, size: int, rotate=None, supersample: int | None = None) -> WaveletLight:
+    """Resample ``env`` to the wavelet cube (area-weighted, rotated first) and Haar-transform it."""
+    return cube_light(environment_cube(env, size, rotate, supersample))
+
+
+__all__ = ["SparseLight", "WaveletLight", "environment_cube", "cube_light", "project_wavelet"]

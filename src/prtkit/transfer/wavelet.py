@@ -1,0 +1,337 @@
+"""Diffuse transfer in the Haar-wavelet cube basis (Ng, Ramamoorthi & Hanrahan 2003, "All-Frequency
+Shadows Using Non-Linear Wavelet Lighting Approximation", sections 3-4).
+
+For a vertex at x with normal n and albedo rho, the transfer cube holds, per
+texel p of an N x N x 6 cube (:mod:`prtkit.wavelet.cube`),
+
+    T_p = rho/pi * int_{texel p} V(x, w) max(n.w, 0) dw        (dimensionless)
+
+so that exit radiance under a light of mean texel radiance L_p is
+B = sum_p T_p L_p = sum_i That_i Lhat_i (Ng 2003 eq. 2; the texel solid
+angles live here, see :mod:`prtkit.wavelet.haar`).  Then T is
+Haar-transformed per face, quantised per row and stored sparse by
+coefficient (:class:`prtkit.wavelet.SparseTransfer`).
+
+* unshadowed: V = 1; each texel is integrated in closed form by a fixed
+  sub x sub midpoint rule (``sub_unshadowed``, exact sub-texel solid
+  angles), so a white furnace gives rho to O((N sub)^-2).
+* shadowed: each texel is cut into sub x sub strata (sub = floor(sqrt(rays
+  / 3 N^2)), at least 1: ``rays`` counts the rays per vertex over the upper
+  hemisphere, default 4 per texel there, i.e. 12 N^2); one ray per stratum
+  at its centre moved by a seeded jitter; the texel's estimate is its
+  unshadowed integral U_p times the cosine-weighted visible fraction of its
+  rays, U_p * sum_j V_j c_j Omega_j / sum_j c_j Omega_j (c_j = max(n.w_j, 0),
+  Omega_j the stratum's solid angle), so an unoccluded vertex gets exactly
+  the unshadowed transfer.  Rays with n.w <= 0 are not cast.
+* interreflected: T = T^0 + ... + T^B with T^0 the shadowed transfer and
+  T^b(x) = rho/pi * sum_j T^{b-1}(hit_j) max(n.w_j, 0) Omega_j over the front
+  hits (Sloan 2002 section 5, the SH baker's gather; linear, so done in the
+  pixel domain before the transform).  Dense in memory: V x C x 6 N^2 floats.
+
+Hits on the back of a triangle occlude but carry no light, as in the SH baker.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import sparse
+from threadpoolctl import threadpool_limits
+
+from .. import wavelet
+from ..geometry.mesh import Mesh, combine
+from ..geometry.raycast import RayScene, default_threads, ray_epsilon
+from ..progress import progress
+from .options import BakeOptions
+from .tracing import run_blocks, vertex_albedo, vertex_blocks
+
+WAVELET_MODES = ("unshadowed", "shadowed", "interreflected")
+#: Sub-texels per texel side of the unshadowed closed form.
+SUB_UNSHADOWED = 4
+
+
+@dataclass
+class WaveletTransferResult:
+    """transfer: the sparse quantised wavelet transfer of the requested mode; stats: counts and timings."""
+
+    transfer: wavelet.SparseTransfer
+    options: BakeOptions
+    stats: dict = field(default_factory=dict)
+
+
+def default_rays(size: int) -> int:
+    """Default rays per vertex: 4 per upper-hemisphere texel, 12 N^2."""
+    return 12 * wavelet.check_cube_size(size) ** 2
+
+
+def strata_per_side(size: int, rays: int | None) -> int:
+    """Strata per texel side for ``rays`` rays per vertex (about 3 N^2 sub^2 fall in the upper hemisphere)."""
+    n = wavelet.check_cube_size(size)
+    r = default_rays(n) if rays is None else rays
+    if isinstance(r, bool) or not isinstance(r, (int, np.integer)) or r < 1:
+        raise ValueError(f"rays: must be a positive integer, got {rays!r}")
+    return max(1, math.isqrt(int(r) // (3 * n * n)))
+
+
+def unshadowed_cubes(normals, size: int, sub: int = SUB_UNSHADOWED) -> np.ndarray:
+    """(V, 6 N^2) float64: int_{texel p} max(n.w, 0) dw per texel (no albedo, no 1/pi), sub x sub midpoint rule."""
+    nrm = np.asarray(normals, dtype=np.float64)
+    if nrm.ndim != 2 or nrm.shape[1] != 3:
+        raise ValueError(f"normals: expected shape (V, 3), got {nrm.shape}")
+    n = wavelet.check_cube_size(size)
+    dirs, omega = wavelet.supersample(n, sub)
+    d = dirs.reshape(-1, 3)
+    w = omega.reshape(-1)
+    s2 = sub * sub
+    out = np.empty((nrm.shape[0], 6 * n * n))
+    step = max(1, (1 << 22) // d.shape[0])
+    for lo in range(0, nrm.shape[0], step):
+        cos = np.maximum(nrm[lo : lo + step] @ d.T, 0.0) * w
+        out[lo : lo + step] = cos.reshape(-1, 6 * n * n, s2).sum(axis=2)
+    return out
+
+
+class _Strata:
+    """The stratified directions of a vertex block: strata centres with a seeded jitter each, weights, pooling."""
+
+    def __init__(self, size: int, sub: int, seed: int, sub_unshadowed: int):
+        self.n, self.sub, self.sub_u = size, sub, sub_unshadowed
+        self.m = size * sub
+        self.centres = (np.arange(self.m) + 0.5) / self.m * 2.0 - 1.0
+        self.omega = wavelet.face_solid_angles(self.m)  # midpoint weights of the strata (M, M)
+        self.seed = seed
+
+    def directions(self, lo: int, hi: int) -> np.ndarray:
+        """(vb, 6, M, M, 3) unit directions of the strata of vertices lo..hi (jitter seeded by (seed, lo))."""
+        m = self.m
+        j = (np.random.default_rng([self.seed, 0x5741_5645, lo]).random((2, hi - lo, 6, m, m)) - 0.5) * (2.0 / m)
+        a = self.centres[None, None, None, :] + j[0]
+        b = self.centres[None, None, :, None] + j[1]
+        return np.stack([wavelet.face_directions(f, a[:, f], b[:, f]) for f in range(6)], axis=1)
+
+    def pool(self, x: np.ndarray) -> np.ndarray:
+        """(vb, 6, M, M) stratum values -> (vb, 6 N^2) texel sums."""
+        n, s = self.n, self.sub
+        return x.reshape(x.shape[0], 6, n, s, n, s).sum(axis=(3, 5)).reshape(x.shape[0], 6 * n * n)
+
+
+def _trace_block(scene, origins, normals, strata, lo, hi, tfar, keep_hits):
+    """Geometric cubes (vb, 6 N^2) and (optionally) the front hits with their weights.
+
+    Per texel: U_p (the closed form of :func:`unshadowed_cubes`) times the cosine-weighted visible
+    fraction of its strata, sum_j V_j c_j Omega_j / sum_j c_j Omega_j (c_j = n.w_j > 0); a texel
+    none of whose rays leaves the surface counts as visible.  Unoccluded, this is exactly U.
+    """
+    d = strata.directions(lo, hi)  # (vb, 6, M, M, 3)
+    cos = np.einsum("vfijk,vk->vfij", d, normals[lo:hi])
+    lit = cos > 0
+    owner, fi, ii, jj = np.nonzero(lit)
+    dirs = d[owner, fi, ii, jj]
+    o = origins[lo + owner]
+    if keep_hits:
+        prim, u, v, _ = scene.intersect(o, dirs, tfar)
+        hit = prim >= 0
+    else:
+        hit = scene.occluded(o, dirs, tfar)
+        prim = u = v = None
+    cw = np.where(lit, cos, 0.0) * strata.omega
+    vis = np.zeros(cos.shape, np.float64)
+    vis[owner[~hit], fi[~hit], ii[~hit], jj[~hit]] = 1.0
+    den = strata.pool(cw)
+    unsh = unshadowed_cubes(normals[lo:hi], strata.n, strata.sub_u)
+    share = np.divide(unsh, den, out=np.zeros_like(den), where=den > 0)  # U_p / sum_j c_j Omega_j
+    geo = np.where(den > 0, share * strata.pool(vis * cw), unsh)
+    hits = None
+    if keep_hits:
+        k = np.flatnonzero(hit)
+        front = np.einsum("ij,ij->i", scene.face_normal[prim[k]], dirs[k]) < 0
+        k = k[front]
+        texel = (fi[k] * strata.n + ii[k] // strata.sub) * strata.n + jj[k] // strata.sub
+        w = cw[owner[k], fi[k], ii[k], jj[k]] * share[owner[k], texel]
+        hits = (owner[k] + lo, prim[k], u[k].astype(np.float64), v[k].astype(np.float64), w)
+    return geo, hits, int(owner.shape[0])
+
+
+def _encode(geo_rows, rho_rows, size, bits, row0):
+    """Pixel-domain geometric rows (vb, 6N^2) x rho/pi (vb, C) -> Haar, quantise -> COO part and steps."""
+    vb, c = rho_rows.shape
+    t = (rho_rows[:, :, None] / math.pi) * geo_rows[:, None, :]  # (vb, C, 6N^2)
+    w = wavelet.cube_to_wavelet(t.reshape(vb * c, 6, size, size))
+    q, step = wavelet.quantize(w, bits)
+    r, col = np.nonzero(q)
+    return (r + row0 * c, col, q[r, col]), step
+
+
+def _encode_dense(t, size, bits):
+    """Dense pixel-domain transfer (V, C, 6N^2) -> (COO part, steps)."""
+    v, c, _ = t.shape
+    w = wavelet.cube_to_wavelet(t.reshape(v * c, 6, size, size))
+    q, step = wavelet.quantize(w, bits)
+    r, col = np.nonzero(q)
+    return (r, col, q[r, col]), step
+
+
+def bake_wavelet(
+    mesh: Mesh,
+    size: int = 16,
+    options: BakeOptions | None = None,
+    *,
+    rays: int | None = None,
+    bits: int = 8,
+    blockers: Sequence[Mesh] = (),
+    albedo=None,
+    sub_unshadowed: int = SUB_UNSHADOWED,
+) -> WaveletTransferResult:
+    """Bake wavelet transfer for every vertex of ``mesh`` (module docstring).
+
+    size : cube face size N (a power of two); rays : rays per vertex over the
+    hemisphere (default 12 N^2; ``options.rays`` and ``options.order`` are the
+    SH baker's and not used); bits : 6, 7, 8, 16 or 32.  From ``options``:
+    mode (unshadowed | shadowed | interreflected), bounces, channels, seed,
+    threads, max_distance, quiet.  blockers / albedo as for
+    :func:`prtkit.transfer.bake_diffuse`.
+    """
+    with threadpool_limits(1, user_api="blas"):
+        return _bake(mesh, size, options, rays, bits, blockers, albedo, sub_unshadowed)
+
+
+def transfer_cubes(
+    mesh: Mesh,
+    size: int = 16,
+    options: BakeOptions | None = None,
+    *,
+    rays: int | None = None,
+    blockers: Sequence[Mesh] = (),
+    albedo=None,
+    sub_unshadowed: int = SUB_UNSHADOWED,
+) -> np.ndarray:
+    """The dense pixel-domain transfer cubes (V, C, 6, N, N) float64 before the transform (small meshes, tests)."""
+    with threadpool_limits(1, user_api="blas"):
+        dense = _bake(mesh, size, options, rays, None, blockers, albedo, sub_unshadowed)
+    n = wavelet.check_cube_size(size)
+    return dense.reshape(dense.shape[0], dense.shape[1], 6, n, n)
+
+
+def _bake(mesh, size, options, rays, bits, blockers, albedo, sub_unshadowed):
+    """bits None: return the dense pixel-domain transfer (V, C, 6N^2); else a WaveletTransferResult."""
+    opt = (options or BakeOptions()).check()
+    if opt.mode not in WAVELET_MODES:
+        raise ValueError(f"mode: the wavelet baker has modes {', '.join(WAVELET_MODES)}, got {opt.mode!r}")
+    n = wavelet.check_cube_size(size)
+    if bits is not None:
+        bits = wavelet.check_bits(bits)
+    sub = strata_per_side(n, rays)
+    C, threads = opt.channels, opt.threads or default_threads()
+    rho = vertex_albedo(mesh, C, albedo)
+    v_main = mesh.n_vertices
+    stats: dict = {"vertices": v_main, "faces": mesh.n_faces, "cube_size": n, "threads": threads}
+
+    if opt.mode == "unshadowed":
+        parts, steps = [], []
+        step = max(1, (1 << 20) // (6 * n * n * sub_unshadowed**2))
+        dense = np.empty((v_main, C, 6 * n * n)) if bits is None else None
+        for lo in range(0, v_main, step):
+            hi = min(lo + step, v_main)
+            geo = unshadowed_cubes(mesh.normals[lo:hi], n, sub_unshadowed)
+            if dense is not None:
+                dense[lo:hi] = (rho[lo:hi, :, None] / math.pi) * geo[:, None, :]
+            else:
+                part, st = _encode(geo, rho[lo:hi], n, bits, lo)
+                parts.append(part)
+                steps.append(st)
+        if dense is not None:
+            return dense
+        stats["sub_unshadowed"] = sub_unshadowed
+        return _result(n, v_main, C, bits, parts, steps, opt, stats)
+
+    all_meshes = [mesh] + list(blockers)
+    positions, faces, _ = combine(all_meshes)
+    scene = RayScene(positions, faces)
+    normals = np.vstack([m.normals for m in all_meshes])
+    bouncing = opt.mode == "interreflected" and opt.bounces > 0
+    n_trace = positions.shape[0] if bouncing else v_main
+    rho_all = np.vstack([rho] + [vertex_albedo(b, C, albedo) for b in blockers]) if bouncing else rho
+    eps = ray_epsilon(float(np.linalg.norm(positions.max(0) - positions.min(0))))
+    origins = (positions[:n_trace] + eps * normals[:n_trace]).astype(np.float32)
+    nrm = normals[:n_trace].astype(np.float64)
+    m = n * sub
+    strata = _Strata(n, sub, opt.seed, sub_unshadowed)
+    tfar = np.inf if opt.max_distance is None else opt.max_distance
+    est_rays = 3 * m * m
+    blocks = vertex_blocks(n_trace, 6 * m * m, 1 << 18)
+    stats.update(strata_per_side=sub, ray_epsilon=eps, traced_vertices=n_trace)
+    dense_out = bits is None or bouncing
+
+    def block(lo, hi):
+        geo, hits, cast = _trace_block(scene, origins, nrm, strata, lo, hi, tfar, bouncing)
+        if dense_out:
+            return (rho_all[lo:hi, :, None] / math.pi) * geo[:, None, :], hits, cast
+        part, st = _encode(geo, rho_all[lo:hi], n, bits, lo)
+        return (part, st), None, cast
+
+    with progress(n_trace * est_rays, "shadow rays", unit="ray", quiet=opt.quiet) as bar:
+        out = run_blocks(block, blocks, threads, bar, est_rays)
+    cast = sum(o[2] for o in out)
+    stats["rays_per_vertex"] = cast / max(1, n_trace)
+    if not dense_out:
+        return _result(n, v_main, C, bits, [o[0][0] for o in out], [o[0][1] for o in out], opt, stats)
+    direct = np.concatenate([o[0] for o in out]).astype(np.float32)  # (n_trace, C, 6N^2)
+    if bouncing:
+        hits = [o[1] for o in out]
+        direct = _bounces(direct, hits, faces, rho_all, opt.bounces, opt.quiet)
+    direct = direct[:v_main].astype(np.float64)
+    if bits is None:
+        return direct
+    part, st = _encode_dense(direct, n, bits)
+    return _result(n, v_main, C, bits, [part], [st], opt, stats)
+
+
+def _bounces(direct, hits, faces, rho, bounces, quiet):
+    """direct + B gathered bounces (pixel domain, float64 sum); hits per block from :func:`_trace_block`.
+
+    The radiance reaching x along w_j is the hit point's exit radiance, sum_q T^{b-1}_q(hit) L_q, so
+    T^b_q(x) = rho/pi * sum_j cos_j Omega_j T^{b-1}_q(hit_j) (barycentric interpolation on the hit
+    triangle).  The gather is one sparse matrix G (vertices x vertices, the weights of every hit on
+    the three corners of its triangle, duplicates summed), applied once per bounce.
+    """
+    n_trace, C, m = direct.shape
+    owner = np.concatenate([h[0] for h in hits])
+    prim = np.concatenate([h[1] for h in hits])
+    u, v, w = (np.concatenate([h[k] for h in hits]) for k in (2, 3, 4))
+    f = faces[prim]
+    g = sparse.coo_matrix(
+        (np.concatenate([(1 - u - v) * w, u * w, v * w]), (np.tile(owner, 3), f.T.reshape(-1))),
+        shape=(n_trace, n_trace),
+    ).tocsr()
+    total = direct.astype(np.float64)
+    prev = direct.reshape(n_trace, C * m).astype(np.float64)
+    with progress(bounces, "bounces", unit="bounce", quiet=quiet) as bar:
+        for _ in range(bounces):
+            acc = np.asarray(g @ prev).reshape(n_trace, C, m)
+            nxt = (rho[:, :, None] / math.pi) * acc
+            total += nxt
+            prev = nxt.reshape(n_trace, C * m)
+            bar.update(1)
+    return total
+
+
+def _result(n, v, c, bits, parts, steps, opt, stats):
+    st = np.concatenate(steps) if steps else np.zeros(0)
+    sparse = wavelet.sparse_from_rows(n, v, c, bits, parts, st)
+    stats.update(bits=bits, nnz=sparse.nnz, nonzero_fraction=sparse.nonzero_fraction, nbytes=sparse.nbytes)
+    return WaveletTransferResult(sparse, opt, stats)
+
+
+__all__ = [
+    "WAVELET_MODES",
+    "SUB_UNSHADOWED",
+    "WaveletTransferResult",
+    "default_rays",
+    "strata_per_side",
+    "unshadowed_cubes",
+    "bake_wavelet",
+    "transfer_cubes",
+]
