@@ -7,6 +7,8 @@
   :func:`sphere_light`, :func:`hemisphere`, :func:`constant`.
 * :mod:`.checks` -- :func:`check_light` (shape and order of an SH light).
 * :mod:`.ops` -- rotation, windowing, exposure, irradiance.
+* :mod:`.exports` -- the light as three.js ``LightProbe`` JSON, Filament cmgen ``sh.txt``, Unity
+  ``SphericalHarmonicsL2`` (docs/engine-exports.md); :mod:`.engine_bases` -- those engines' SH bases.
 * :mod:`.io` -- the JSON light file, :func:`save_light` / :func:`load_light`.
 * :mod:`.preview` -- a picture of map, reconstruction and diffuse response.
 
@@ -32,12 +34,38 @@ from .envmap import (
     to_cube,
     to_equirect,
 )
+from .engine_bases import engine_map
+from .exports import (
+    EXPORT_FORMATS,
+    dropped_bands,
+    export_text,
+    filament_coefficients,
+    three_coefficients,
+    to_engine_order,
+    to_filament,
+    to_three,
+    to_unity,
+    to_unity_csharp,
+    unity_coefficients,
+)
 from .io import CONVENTION, load_light, save_light
 from .ops import diffuse_exit_radiance, expose, irradiance, parse_window, rotate_light, rotation_from, window_light
 from .preview import preview_image, write_preview
 from .projection import project_cube, project_environment, project_equirect
 
 __all__ = [
+    "engine_map",
+    "EXPORT_FORMATS",
+    "dropped_bands",
+    "export_text",
+    "filament_coefficients",
+    "three_coefficients",
+    "to_engine_order",
+    "to_filament",
+    "to_three",
+    "to_unity",
+    "to_unity_csharp",
+    "unity_coefficients",
     "MAX_LIGHT_ORDER",
     "check_light",
     "check_light_order",
