@@ -18,6 +18,7 @@ mappings in docs/environment-maps.md; the file format in docs/format-light.md.
 
 from .analytic import cap_zonal, cone, constant, diffuse_facing_response, directional, hemisphere, sphere_light
 from .checks import MAX_LIGHT_ORDER, check_light, check_light_order
+from .engine_bases import engine_map
 from .envmap import (
     FACE_NAMES,
     LAYOUTS,
@@ -34,7 +35,6 @@ from .envmap import (
     to_cube,
     to_equirect,
 )
-from .engine_bases import engine_map
 from .exports import (
     EXPORT_FORMATS,
     dropped_bands,
