@@ -271,12 +271,17 @@ def _gltf_mesh(gltf, p: Path) -> Mesh:
                 if mode != 4:
                     continue  # points/lines carry no surface to bake
                 pos, faces, nrm, col = _read_primitive(gltf, p, prim, cache, base)
+                if not np.all(np.isfinite(pos)):
+                    bad = int(np.argmax(~np.all(np.isfinite(pos), axis=1)))
+                    raise InputError(p, f"vertex {base + bad} has a NaN or Inf position")
                 lin = world[:3, :3]
-                pos = pos @ lin.T + world[:3, 3]
+                with np.errstate(over="ignore"):  # an overflow to Inf is refused by finish_mesh, naming the vertex
+                    pos = pos @ lin.T + world[:3, 3]
                 det = np.linalg.det(lin)
                 if nrm is not None:
                     # inverse transpose, applied to row vectors; a singular node has no normal map
-                    nrm = nrm @ np.linalg.inv(lin) if abs(det) > 1e-300 else None
+                    with np.errstate(all="ignore"):  # NaN normals are refused by finish_mesh
+                        nrm = nrm @ np.linalg.inv(lin) if abs(det) > 1e-300 else None
                 if det < 0:
                     faces = faces[:, ::-1]  # mirrored node: keep the front faces outward
                 parts_pos.append(pos)
