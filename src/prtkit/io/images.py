@@ -273,10 +273,10 @@ def read_image(path, *, clamp_negative: bool = True) -> Image:
         raise InputError(p, "is a directory, not an image")
     if not os.access(p, os.R_OK):
         raise InputError(p, "permission denied")
+    if not p.is_file():
+        raise InputError(p, "is not a regular file")  # a FIFO would block a decoder, a device never end
     if p.stat().st_size == 0:
         raise InputError(p, "file is empty")
-    if not p.is_file():
-        raise InputError(p, "is not a regular file")
     check_image_header(p)  # before any decoder allocates what the header claims
     if ext in HDR_EXTS:
         px, kind = _read_hdr(p), "hdr"
