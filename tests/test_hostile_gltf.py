@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from hostile import Result, assert_refused, run_prtkit
+from prtkit.bakes import load_bake
 from prtkit.cli import main
 from prtkit.errors import InputError
 from prtkit.geometry import load_mesh
@@ -354,3 +355,67 @@ def test_non_finite_gltf_data_is_refused(tmp_path, value):
     if np.isnan(value):
         with pytest.raises(InputError, match="colours contain NaN"):
             load_mesh(src)
+
+
+# --- bake .glb files (bakes/glb.py) -------------------------------------------------
+
+
+def read_glb(path: Path) -> tuple[dict, bytes]:
+    """(JSON, BIN chunk) of a .glb, parsed with struct (spec 4.4)."""
+    data = path.read_bytes()
+    n = struct.unpack_from("<I", data, 12)[0]
+    doc = json.loads(data[20 : 20 + n])
+    m = struct.unpack_from("<I", data, 20 + n)[0]
+    return doc, data[28 + n : 28 + n + m]
+
+
+@pytest.fixture(scope="module")
+def bake_glb(tmp_path_factory) -> Path:
+    """A small valid dense bake (.glb) of the tetrahedron, baked once for the module."""
+    folder = tmp_path_factory.mktemp("bake")
+    src = write_glb(folder / "tetra.glb", *tetra_doc())
+    out = folder / "tetra_bake.glb"
+    assert main(["bake", str(src), "-o", str(out), "--rays", "8", "--order", "2", "--quiet", "--store-all"]) == 0
+    return out
+
+
+def _prtkit_extras(doc: dict) -> dict:
+    return doc["meshes"][0]["extras"]["prtkit"]
+
+
+BROKEN_BAKE = {
+    "sets as a list": (lambda d: _prtkit_extras(d).update(sets=["_PRT0"]), "extras.prtkit.sets"),
+    "meta as a list": (lambda d: _prtkit_extras(d).update(meta=[1, 2]), "extras.prtkit.meta must be an object"),
+    "order as a string": (lambda d: _prtkit_extras(d).update(order="four"), "extras.prtkit is incomplete"),
+    "order huge": (lambda d: _prtkit_extras(d).update(order=10**12), "order 1000000000000"),
+    "order infinite": (lambda d: _prtkit_extras(d).update(order=float("inf")), "extras.prtkit is incomplete"),
+    "channels 7": (lambda d: _prtkit_extras(d).update(channels=7), "channels 7"),
+    "empty primitives": (lambda d: d["meshes"][0].update(primitives=[]), "no primitives"),
+    "attribute missing": (
+        lambda d: _prtkit_extras(d).update(sets={_prtkit_extras(d)["mode"]: ["_NOPE"]}),
+        "attribute _NOPE",
+    ),
+    "POSITION accessor -1": (lambda d: d["meshes"][0]["primitives"][0]["attributes"].update(POSITION=-1), "-1"),
+}
+
+
+@pytest.mark.parametrize("name", list(BROKEN_BAKE))
+def test_broken_bake_glb_is_refused(bake_glb, tmp_path, name):
+    edit, message = BROKEN_BAKE[name]
+    doc, blob = read_glb(bake_glb)
+    edit(doc)
+    src = write_glb(tmp_path / "broken_bake.glb", doc, blob)
+    with pytest.raises(InputError, match=message) as info:
+        load_bake(src)
+    assert "broken_bake.glb" in str(info.value)
+
+
+def test_bake_glb_with_nan_position_is_refused(bake_glb, tmp_path):
+    """A NaN position in a .glb bake is refused by the reader, naming the file."""
+    doc, blob = read_glb(bake_glb)
+    view = doc["bufferViews"][doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"]]["bufferView"]]
+    blob = bytearray(blob)
+    blob[view.get("byteOffset", 0) : view.get("byteOffset", 0) + 4] = np.float32(np.nan).tobytes()
+    with pytest.raises(InputError, match="NaN or Inf"):
+        load_bake(write_glb(tmp_path / "nan.glb", doc, bytes(blob)))
+    assert load_bake(bake_glb).positions.shape == (4, 3)

@@ -177,14 +177,12 @@ def _read_bake(gltf, p: Path) -> Bake:
     if mode not in sets:
         raise InputError(p, f"mode {mode!r} has no attributes")
     if nrm is None:
-        check_mesh(p, pos, faces)
+        check_mesh(p, pos, faces)  # indices in range and finite positions before normals are computed
         nrm = angle_weighted_normals(pos, faces)
     bake = Bake(
         pos, nrm, faces, sets[mode], order, mode, sets, meta, str(info.get("convention", "unknown")), compressed
     )
-    bake = validate(bake, p)
-    check_mesh(p, bake.positions, bake.faces)  # finite positions within float32 (validate checks shapes)
-    return bake
+    return validate(bake, p)
 
 
 def _small_int(value) -> int:
