@@ -413,7 +413,8 @@ def test_broken_bake_glb_is_refused(bake_glb, tmp_path, name):
 def test_bake_glb_with_nan_position_is_refused(bake_glb, tmp_path):
     """A NaN position in a .glb bake is refused by the reader, naming the file."""
     doc, blob = read_glb(bake_glb)
-    view = doc["bufferViews"][doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"]]["bufferView"]]
+    position = doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"]]
+    view = doc["bufferViews"][position["bufferView"]]
     blob = bytearray(blob)
     blob[view.get("byteOffset", 0) : view.get("byteOffset", 0) + 4] = np.float32(np.nan).tobytes()
     with pytest.raises(InputError, match="NaN or Inf"):
