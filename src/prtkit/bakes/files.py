@@ -24,8 +24,10 @@ def save_bake(path, bake: Bake) -> None:
 def load_bake(path) -> Bake:
     """Read a bake written by :func:`save_bake`; InputError naming the file otherwise."""
     p = Path(path)
-    if not p.is_file():
+    if not p.exists():
         raise InputError(p, "no such file")
+    if not p.is_file():
+        raise InputError(p, "is not a regular file")
     suffix = p.suffix.lower()
     if suffix == ".npz":
         return load_npz(p)

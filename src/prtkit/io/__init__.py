@@ -4,6 +4,6 @@ Nothing here knows what a bake is (that is :mod:`prtkit.bakes`).
 """
 
 from .atomic import atomic_path, atomic_write_bytes, check_writable
-from .npz import deterministic_npz
+from .npz import NpzReader, deterministic_npz
 
-__all__ = ["atomic_path", "atomic_write_bytes", "check_writable", "deterministic_npz"]
+__all__ = ["atomic_path", "atomic_write_bytes", "check_writable", "deterministic_npz", "NpzReader"]
