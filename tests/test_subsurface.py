@@ -1,4 +1,5 @@
-"""Subsurface transfer: the dipole against Jensen 2001's closed forms and quadrature, physical limits."""
+"""Subsurface transfer: the dipole against Jensen 2001's closed forms and quadrature, the multipole of
+Donner & Jensen 2005 on thin slabs against an independent image series, physical limits."""
 
 import math
 
@@ -10,6 +11,7 @@ from meshes import grid_plane
 from prtkit.cli import main
 from prtkit.geometry import finish_mesh
 from prtkit.transfer import PRESETS, BakeOptions, Dipole, bake_diffuse, bake_subsurface, scatter_transfer
+from prtkit.transfer.subsurface import vertex_thickness
 
 
 def rd_reference(r, sa, ss, eta):
@@ -147,7 +149,128 @@ def test_bad_material_parameters(kw, match):
     ],
 )
 def test_cli_bad_material(tmp_path, capsys, args, match):
-    rc = main(["bake", "assets/meshes/bunny.ply", "--mode", "subsurface", "-o", str(tmp_path / "o.npz"), *args])
+    try:
+        rc = main(["bake", "assets/meshes/bunny.ply", "--mode", "subsurface", "-o", str(tmp_path / "o.npz"), *args])
+    except SystemExit as exc:  # values checked by argparse types
+        rc = exc.code
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and match in err[0]
     assert not (tmp_path / "o.npz").exists()
+
+
+def multipole_reference(r, d, sa, ss, eta, kind, images=4000):
+    """Donner & Jensen 2005's multipole R(r) or T(r) for one channel, written out independently: the
+    image series summed to ``images`` pairs (no closed form, no rescaling); source at min(1/s_t', d/2)."""
+    st = sa + ss
+    alpha = ss / st
+    s_tr = math.sqrt(3 * sa * st)
+    fdr = -1.440 / eta**2 + 0.710 / eta + 0.668 + 0.0636 * eta
+    zb = 2 * (1 + fdr) / (1 - fdr) / (3 * st)
+    l = min(1 / st, d / 2)
+    i = np.arange(-images, images + 1)
+    zr = 2 * i * (d + 2 * zb) + l
+    zv = 2 * i * (d + 2 * zb) - l - 2 * zb
+    if kind == "T":
+        zr, zv = d - zr, d - zv
+    dr, dv = np.hypot(r, zr), np.hypot(r, zv)
+    term = zr * (s_tr * dr + 1) * np.exp(-s_tr * dr) / dr**3 - zv * (s_tr * dv + 1) * np.exp(-s_tr * dv) / dv**3
+    return alpha / (4 * math.pi) * float(term.sum())
+
+
+@pytest.mark.parametrize("thickness", [0.2, 1.0, 3.0])
+def test_slab_totals_match_the_image_series(thickness):
+    # The closed-form N = infinity totals against quadrature of the independent image series.
+    name = "marble"
+    ss, sa = PRESETS[name]
+    d = Dipole.preset(name)
+    R, T = d.slab_totals(np.array([thickness]))
+    for c in range(3):
+        for kind, got in (("R", R[0, c]), ("T", T[0, c])):
+            num = quad(
+                lambda r: 2 * math.pi * r * multipole_reference(r, thickness, sa[c], ss[c], 1.3, kind), 0, 80, limit=400
+            )[0]
+            assert got == pytest.approx(num, rel=2e-3), (kind, c)
+    # Energy: reflectance + transmittance within the albedo, and the thick limit is Jensen's dipole.
+    assert np.all(R + T <= d.alpha_prime + 1e-12)
+    R_inf, T_inf = d.slab_totals(np.array([np.inf]))
+    assert np.allclose(R_inf, d.total_reflectance(), rtol=1e-12) and np.all(T_inf == 0)
+    no_abs = Dipole.make([0.0] * 3, [2.0] * 3)
+    R0, T0 = no_abs.slab_totals(np.array([thickness]))
+    assert np.allclose(R0 + T0, 1.0, atol=1e-9)
+
+
+def lit_slab_transfer(thickness, n, size, scale, lit, name="marble"):
+    mesh, n_top = slab(thickness, n, size)
+    t = np.zeros((mesh.n_vertices, 1, 1))
+    if lit in ("top", "both"):
+        t[:n_top] = 1.0
+    if lit in ("bottom", "both"):
+        t[n_top:] = 1.0
+    th = vertex_thickness(mesh)
+    out, stats = scatter_transfer(
+        mesh.positions, mesh.faces, t, Dipole.preset(name), scale, normals=mesh.normals, thickness=th
+    )
+    return mesh, n_top, out[:, :, 0], th, stats
+
+
+@pytest.mark.parametrize("thickness,n,size", [(0.05, 30, 2.0), (0.2, 30, 2.0), (0.05, 12, 2.0)])
+def test_thin_slab_under_constant_light_stays_within_the_albedo(thickness, n, size):
+    # Jensen's dipole on both faces gave up to 1.12 on such slabs (more light out than in).  Every vertex's
+    # response to unit irradiance on both faces is now R_tot + T_tot <= alpha' < 1.
+    mesh, n_top, out, th, stats = lit_slab_transfer(thickness, n, size, 10.0, "both")
+    d = Dipole.preset("marble")
+    # The ray along -n finds the far face (a ray through the rim may slip past the opposite edge).
+    assert np.mean(np.isclose(th, thickness, rtol=1e-4)) > 0.9 and np.all(np.isclose(th, thickness) | np.isinf(th))
+    assert stats["thin_vertices"] == np.sum(np.isfinite(th))
+    assert np.all(out <= d.alpha_prime + 1e-9)
+    centre = np.argmin(np.linalg.norm(mesh.positions[:n_top], axis=1))
+    R, T = d.slab_totals(np.array([thickness * 10.0]))
+    assert np.allclose(out[centre], (R + T)[0], rtol=0.01)
+
+
+def test_thin_slab_lit_from_one_side_transmits_the_multipole():
+    # Light on the bottom face only: the top centre receives the transmission profile integrated over
+    # the slab (a 40 mm square, 1 mm thick, 1 mm spacing; quadrature over its inscribed disk of the independent series).
+    thickness, size, scale = 0.1, 4.0, 10.0
+    mesh, n_top, out, _, _ = lit_slab_transfer(thickness, 40, size, scale, "bottom")
+    centre = np.argmin(np.linalg.norm(mesh.positions[:n_top], axis=1))
+    ss, sa = PRESETS["marble"]
+    d_mm = thickness * scale
+    for c in range(3):
+        ref = quad(
+            lambda r: 2 * math.pi * r * multipole_reference(r, d_mm, sa[c], ss[c], 1.3, "T"),
+            0,
+            size * scale / 2,
+            limit=400,
+        )[0]
+        assert out[centre, c] == pytest.approx(ref, rel=0.03), c
+    # Lit from the top: the same centre reflects R, the bottom centre transmits T.
+    _, _, out_top, _, _ = lit_slab_transfer(thickness, 40, size, scale, "top")
+    R, T = Dipole.preset("marble").slab_totals(np.array([d_mm]))
+    assert np.allclose(out_top[centre], R[0], rtol=0.03)
+    assert np.allclose(out_top[n_top + centre], T[0], rtol=0.03)
+
+
+def test_thick_slab_is_the_semi_infinite_dipole():
+    # 200 mm thick, lit on the top: the top centre reflects the dipole's R_d, nothing goes through.
+    mesh, n_top, out, th, stats = lit_slab_transfer(2.0, 20, 4.0, 100.0, "top", name="skin1")
+    d = Dipole.preset("skin1")
+    assert stats["thin_vertices"] == 0 and stats["thin_limit_mm"] < 200
+    centre = np.argmin(np.linalg.norm(mesh.positions[:n_top], axis=1))
+    assert np.allclose(out[centre], d.total_reflectance(), rtol=0.02)
+    assert np.all(out[n_top:] < 1e-6)
+
+
+def test_closed_mesh_with_a_thin_fin_stays_within_the_albedo():
+    # A flattened box (40 x 1 x 40 mm) baked end to end: thickness from the ray scene, shadowed light
+    # from a constant unit sky.  No vertex exceeds the albedo.
+    import trimesh
+
+    box = trimesh.creation.box(extents=(4.0, 0.1, 4.0))
+    box = box.subdivide_to_size(0.15)
+    mesh = finish_mesh("fin", np.asarray(box.vertices), np.asarray(box.faces))
+    d = Dipole.preset("marble")
+    res = bake_subsurface(mesh, d, 10.0, BakeOptions(mode="subsurface", order=1, rays=64, bounces=0))
+    B = res.transfer[:, :, 0] * 2 * math.sqrt(math.pi)  # constant unit radiance: L_00 = 2 sqrt(pi)
+    assert res.stats["thin_vertices"] > 0.5 * mesh.n_vertices
+    assert np.all(B <= d.alpha_prime + 1e-6), B.max(0)

@@ -38,140 +38,28 @@ grows close to linearly with the vertex count.  The vertex's own patch uses
 the closed-form disk integral F instead of a point sample, and the exact near
 field is renormalised to the closed-form energy of the disk it covers, so a
 mesh coarser than the mean free path still conserves energy.
+
+Thin parts (Donner & Jensen 2005's multipole, :mod:`prtkit.transfer.multipole`):
+with a thickness per vertex (:func:`vertex_thickness`, a ray along -n), a
+receiver thinner than :meth:`Dipole.thin_limit` weighs sources on its own face
+with the slab's reflectance profile R(r; d) and those on the opposite face with
+its transmittance T(r_lat; d), blended by c = n_i . n_j:
+w = (1 + c)/2 R + (1 - c)/2 T; cell aggregates carry sum a_j T_j n_j for the
+blend.  So both faces of a thin slab no longer add as two semi-infinite media:
+the response to unit irradiance is at most R_tot + T_tot <= alpha'.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from .diffuse import bake_diffuse, interreflect
+from .multipole import PRESET_ETA, PRESETS, Dipole
+
+__all__ = ["PRESETS", "PRESET_ETA", "Dipole", "bake_subsurface", "scatter_transfer", "vertex_areas", "vertex_thickness"]
 from .options import BakeOptions, TransferResult
-
-#: Jensen et al. 2001, Figure 5: measured reduced scattering s_s' and absorption s_a in 1/mm (R, G, B),
-#: all with relative index of refraction 1.3.
-PRESETS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
-    "apple": ((2.29, 2.39, 1.97), (0.0030, 0.0034, 0.046)),
-    "chicken1": ((0.15, 0.21, 0.38), (0.015, 0.077, 0.19)),
-    "chicken2": ((0.19, 0.25, 0.32), (0.018, 0.088, 0.20)),
-    "cream": ((7.38, 5.47, 3.15), (0.0002, 0.0028, 0.0163)),
-    "ketchup": ((0.18, 0.07, 0.03), (0.061, 0.97, 1.45)),
-    "marble": ((2.19, 2.62, 3.00), (0.0021, 0.0041, 0.0071)),
-    "potato": ((0.68, 0.70, 0.55), (0.0024, 0.0090, 0.12)),
-    "skimmilk": ((0.70, 1.22, 1.90), (0.0014, 0.0025, 0.0142)),
-    "skin1": ((0.74, 0.88, 1.01), (0.032, 0.17, 0.48)),
-    "skin2": ((1.09, 1.59, 1.79), (0.013, 0.070, 0.145)),
-    "wholemilk": ((2.55, 3.21, 3.77), (0.0011, 0.0024, 0.014)),
-}
-PRESET_ETA = 1.3
-
-
-@dataclass(frozen=True)
-class Dipole:
-    """Dipole parameters per colour channel.  sigma_a, sigma_s_prime in 1/mm (3,), eta > 1."""
-
-    sigma_a: np.ndarray
-    sigma_s_prime: np.ndarray
-    eta: float = PRESET_ETA
-
-    @staticmethod
-    def make(sigma_a, sigma_s_prime, eta: float = PRESET_ETA) -> Dipole:
-        sa = np.broadcast_to(np.asarray(sigma_a, dtype=float), (3,)).copy()
-        ss = np.broadcast_to(np.asarray(sigma_s_prime, dtype=float), (3,)).copy()
-        if not np.all(np.isfinite(sa)) or np.any(sa < 0):
-            raise ValueError(f"sigma_a: absorption must be finite and >= 0 (1/mm), got {sigma_a!r}")
-        if not np.all(np.isfinite(ss)) or np.any(ss <= 0):
-            raise ValueError(f"sigma_s_prime: reduced scattering must be finite and > 0 (1/mm), got {sigma_s_prime!r}")
-        if not np.isfinite(eta) or eta <= 1.0:
-            raise ValueError(
-                f"eta: the relative index of refraction must be > 1 (the F_dr fit of Jensen 2001 "
-                f"holds for eta > 1), got {eta!r}"
-            )
-        return Dipole(sa, ss, float(eta))
-
-    @staticmethod
-    def preset(name: str) -> Dipole:
-        key = name.lower()
-        if key not in PRESETS:
-            raise ValueError(f"material_preset: unknown {name!r} (known: {', '.join(PRESETS)})")
-        ss, sa = PRESETS[key]
-        return Dipole.make(sa, ss, PRESET_ETA)
-
-    # derived quantities, (3,)
-    @property
-    def sigma_t_prime(self):
-        return self.sigma_a + self.sigma_s_prime
-
-    @property
-    def alpha_prime(self):
-        return self.sigma_s_prime / self.sigma_t_prime
-
-    @property
-    def sigma_tr(self):
-        return np.sqrt(3.0 * self.sigma_a * self.sigma_t_prime)
-
-    @property
-    def fdr(self) -> float:
-        e = self.eta
-        return -1.440 / e**2 + 0.710 / e + 0.668 + 0.0636 * e
-
-    @property
-    def zr(self):
-        return 1.0 / self.sigma_t_prime
-
-    @property
-    def zv(self):
-        a = (1 + self.fdr) / (1 - self.fdr)
-        return self.zr * (1.0 + 4.0 * a / 3.0)
-
-    def rd(self, r) -> np.ndarray:
-        """R_d(r) (..., 3) in 1/mm^2 for distances r (...) in mm (Jensen 2001 eq. 5)."""
-        r2 = np.asarray(r, dtype=float)[..., None] ** 2
-        st, zr, zv = self.sigma_tr, self.zr, self.zv
-        dr = np.sqrt(r2 + zr * zr)
-        dv = np.sqrt(r2 + zv * zv)
-        return (
-            self.alpha_prime
-            / (4 * math.pi)
-            * (zr * (st * dr + 1) * np.exp(-st * dr) / dr**3 + zv * (st * dv + 1) * np.exp(-st * dv) / dv**3)
-        )
-
-    def disk_integral(self, rho) -> np.ndarray:
-        """F(rho) = integral_0^rho R_d(r) 2 pi r dr (..., 3), closed form (see the module docstring)."""
-        r2 = np.asarray(rho, dtype=float)[..., None] ** 2
-        st, zr, zv = self.sigma_tr, self.zr, self.zv
-        dr = np.sqrt(r2 + zr * zr)
-        dv = np.sqrt(r2 + zv * zv)
-        return (
-            self.alpha_prime
-            / 2
-            * (np.exp(-st * zr) - zr * np.exp(-st * dr) / dr + np.exp(-st * zv) - zv * np.exp(-st * dv) / dv)
-        )
-
-    def total_reflectance(self) -> np.ndarray:
-        """R_d integrated over the plane (3,): Jensen 2001 eq. 6, the diffuse albedo of a flat slab."""
-        a = self.alpha_prime
-        s = np.sqrt(3 * (1 - a))
-        big_a = (1 + self.fdr) / (1 - self.fdr)
-        return a / 2 * (1 + np.exp(-4.0 / 3.0 * big_a * s)) * np.exp(-s)
-
-    def cutoff_radius(self, tolerance: float = 1e-3) -> float:
-        """Smallest r (mm) with 1 - F(r)/F(inf) <= tolerance in every channel (bisection on the closed form)."""
-        total = self.total_reflectance()
-        lo, hi = 0.0, 1.0
-        while np.any(1 - self.disk_integral(hi) / total > tolerance):
-            hi *= 2
-            if hi > 1e9:
-                break
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if np.any(1 - self.disk_integral(mid) / total > tolerance):
-                lo = mid
-            else:
-                hi = mid
-        return hi
 
 
 def vertex_areas(positions, faces) -> np.ndarray:
@@ -185,9 +73,10 @@ def vertex_areas(positions, faces) -> np.ndarray:
 
 
 class _Level:
-    """One level of the implicit octree: non-empty cells, their area-weighted centroids and aggregates."""
+    """One level of the implicit octree: non-empty cells, their area-weighted centroids and aggregates
+    (sum of a_j T_j, and of a_j T_j n_j for the face-orientation split of thin receivers)."""
 
-    def __init__(self, keys, area, x, flat_t, h):
+    def __init__(self, keys, area, x, flat_t, normals, h):
         uniq, self.cell_of = np.unique(keys, axis=0, return_inverse=True)
         self.cell_of = self.cell_of.ravel()
         self.keys = uniq
@@ -199,6 +88,7 @@ class _Level:
         self.area = np.asarray(agg.sum(axis=1)).ravel()
         self.centroid = (agg @ x) / np.maximum(self.area, 1e-300)[:, None]
         self.t = agg @ flat_t  # sum of a_j T_j per cell
+        self.tn = [agg @ (normals[:, k, None] * flat_t) for k in range(3)]  # sum of a_j n_j,k T_j
         # Members of each cell (vertices), grouped: order + offsets.
         self.order = np.argsort(self.cell_of, kind="stable")
         self.start = np.concatenate([[0], np.cumsum(np.bincount(self.cell_of, minlength=n))])
@@ -212,6 +102,84 @@ def _expand(starts, order, parents):
     return owner, order[np.repeat(starts[parents], counts) + offs]
 
 
+class _Profiles:
+    """Pair weights for receivers: the dipole for thick ones, the multipole split by face for thin ones.
+
+    For a receiver i of thickness d_i and a source with normal n_j (c = n_i . n_j) at distance r:
+    w = (1 + c)/2 R(r; d_i) + (1 - c)/2 T(r_lat; d_i), r_lat = sqrt(max(r^2 - d_i^2, 0)), i.e.
+    w = A + B c with A = (R + T)/2, B = (R - T)/2.  Thick receivers (d_i beyond the thin limit,
+    or no opposite surface found) use R = T = R_d(r), Jensen's dipole for every source as before.
+    """
+
+    #: Thickness bins (relative width) and radial table size of the thin receivers' profiles.
+    BIN = 0.01
+    SAMPLES = 2048
+
+    def __init__(self, dipole: Dipole, thickness_mm: np.ndarray, thin_limit: float, r_max: float):
+        self.dipole = dipole
+        self.thin = np.isfinite(thickness_mm) & (thickness_mm < thin_limit)
+        # Thin receivers share tables of R and T per thickness bin (1% wide), interpolated in log(r + r0).
+        d = np.where(self.thin, thickness_mm, 1.0)
+        key = np.round(np.log(np.maximum(d, 1e-12)) / self.BIN).astype(np.int64)
+        uniq, self.bin = np.unique(key[self.thin], return_inverse=True)
+        self.d = np.full(len(d), np.inf)
+        self.d[self.thin] = np.exp(uniq * self.BIN)[self.bin]  # the bin's thickness, used everywhere
+        self.bin_of = np.full(len(d), -1)
+        self.bin_of[self.thin] = self.bin
+        self.r0 = 0.01 * float(dipole.zr.min())
+        self.u = np.linspace(0.0, math.log((r_max + self.r0) / self.r0), self.SAMPLES)
+        r = self.r0 * np.exp(self.u) - self.r0
+        db = np.exp(uniq * self.BIN)
+        self.tab_r = np.zeros((len(db), self.SAMPLES, 3))
+        self.tab_t = np.zeros((len(db), self.SAMPLES, 3))
+        for i, dv in enumerate(db):
+            dd = np.full(self.SAMPLES, dv)
+            self.tab_r[i] = dipole.slab_profile(r, dd, "R")
+            self.tab_t[i] = dipole.slab_profile(r, dd, "T")
+
+    def _lookup(self, tab, b, r):
+        f = np.clip(np.log1p(r / self.r0) / self.u[1], 0, self.SAMPLES - 1.000001)
+        k = f.astype(np.int64)
+        w = (f - k)[:, None]
+        return tab[b, k] * (1 - w) + tab[b, k + 1] * w
+
+    def weights(self, rec, r):
+        """(A, B) per pair (P, 3) for receiver vertex indices rec (P,) and distances r (P,) mm."""
+        a = self.dipole.rd(r)
+        b = np.zeros_like(a)
+        thin = self.thin[rec]
+        if np.any(thin):
+            bins = self.bin_of[rec[thin]]
+            d = self.d[rec[thin]]
+            rr = self._lookup(self.tab_r, bins, r[thin])
+            tt = self._lookup(self.tab_t, bins, np.sqrt(np.maximum(r[thin] ** 2 - d * d, 0.0)))
+            a[thin], b[thin] = (rr + tt) / 2, (rr - tt) / 2
+        return a, b
+
+    def disk(self, rec, rho_same, rho_opp, rho_own):
+        """Closed-form energy of the near field: (same-face part, opposite-face part) (P, 3).
+
+        Same face: the annulus rho_own..rho_same of R; opposite face: the disk rho_opp of T (thin),
+        or for thick receivers the dipole's annulus beyond rho_same carrying the opposite area."""
+        f = self.dipole.disk_integral
+        same = f(rho_same) - f(rho_own)
+        opp = f(np.sqrt(rho_same**2 + rho_opp**2)) - f(rho_same)
+        thin = self.thin[rec]
+        if np.any(thin):
+            d = self.d[rec[thin]]
+            g = self.dipole.slab_disk_integral
+            same[thin] = g(rho_same[thin], d, "R") - g(rho_own[thin], d, "R")
+            opp[thin] = g(rho_opp[thin], d, "T")
+        return same, opp
+
+    def own(self, rho):
+        """The vertex's own patch: disk of radius rho (V,) of R (V, 3)."""
+        out = self.dipole.disk_integral(rho)
+        if np.any(self.thin):
+            out[self.thin] = self.dipole.slab_disk_integral(rho[self.thin], self.d[self.thin], "R")
+        return out
+
+
 def scatter_transfer(
     positions,
     faces,
@@ -219,6 +187,8 @@ def scatter_transfer(
     dipole: Dipole,
     length_scale: float = 1.0,
     *,
+    normals=None,
+    thickness=None,
     tolerance: float = 1e-3,
     opening: float = 3.0,
     leaf_vertices: float = 4.0,
@@ -230,6 +200,12 @@ def scatter_transfer(
     unit (the material coefficients are per mm).  shadowed : (V, 1|3, n^2)
     diffuse shadowed transfer with albedo 1.  ``tolerance`` sets the cut-off
     radius (the fraction of R_d's energy ignored beyond it).
+
+    ``thickness`` (V,) in mesh units (inf: none found) and unit ``normals`` (V, 3):
+    vertices thinner than :meth:`Dipole.thin_limit` use the multipole slab
+    (Donner & Jensen 2005): R(r; d_i) from sources on their own face, T from the
+    opposite face, blended by n_i . n_j (see :class:`_Profiles`).  Without
+    ``thickness`` every vertex is semi-infinite (Jensen's dipole).
 
     Barnes-Hut on an implicit octree: a cell of size h whose centroid is
     farther than ``opening`` * h from the receiving vertex contributes as one
@@ -246,8 +222,15 @@ def scatter_transfer(
     x = np.asarray(positions, dtype=float) * length_scale  # mm
     t = np.asarray(shadowed, dtype=float)
     v, c_in, n2 = t.shape
+    nrm = np.zeros((v, 3)) if normals is None else np.asarray(normals, dtype=float).reshape(v, 3)
+    th = np.full(v, np.inf) if thickness is None else np.asarray(thickness, dtype=float).reshape(v) * length_scale
+    if thickness is not None and normals is None:
+        raise ValueError("normals: needed with thickness (the multipole splits sources by face)")
+    thin_limit = dipole.thin_limit(tolerance)
     area = vertex_areas(x, np.asarray(faces))
     r_cut = dipole.cutoff_radius(tolerance)
+    extent = float((x.max(0) - x.min(0)).max())
+    prof = _Profiles(dipole, np.where(np.isnan(th), np.inf, th), thin_limit, math.sqrt(3) * extent + r_cut)
     lo = x.min(0)
     # Finest cell size from the surface density: ~leaf_vertices vertices per cell.
     total_area = max(float(area.sum()), 1e-300)
@@ -258,7 +241,7 @@ def scatter_transfer(
     levels = []
     for L in range(n_levels):  # L = 0 finest
         h = h0 * 2**L
-        levels.append(_Level(np.floor((x - lo) / h).astype(np.int64), area, x, flat_t, h))
+        levels.append(_Level(np.floor((x - lo) / h).astype(np.int64), area, x, flat_t, nrm, h))
     # Parent links: the cell at level L+1 containing each cell of level L.
     child_start, child_order = [], []
     for L in range(n_levels - 1):
@@ -269,7 +252,8 @@ def scatter_transfer(
         child_start.append(np.concatenate([[0], np.cumsum(np.bincount(parent, minlength=len(coarse.keys)))]))
 
     out = np.zeros((v, 3, n2))
-    self_w = dipole.disk_integral(np.sqrt(area / math.pi))  # own patch, exact disk integral (V, 3)
+    rho_all = np.sqrt(area / math.pi)
+    self_w = prof.own(rho_all)  # own patch, exact disk integral (V, 3)
     counts = {"aggregate_pairs": 0, "exact_pairs": 0}
     top = levels[-1]
     for s in range(0, v, chunk):
@@ -287,11 +271,15 @@ def scatter_transfer(
             rec, cel, d = rec[alive], cel[alive], d[alive]
             accept = d > opening * lev.h
             if np.any(accept):
-                w = dipole.rd(d[accept])
+                ra, ca = rec[accept], cel[accept]
+                wa, wb = prof.weights(idx[ra], d[accept])
+                shape = (nb, len(lev.keys))
                 for ch in range(3):
-                    acc[:, ch] += (
-                        sparse.csr_matrix((w[:, ch], (rec[accept], cel[accept])), shape=(nb, len(lev.keys))) @ lev.t
-                    )
+                    acc[:, ch] += sparse.csr_matrix((wa[:, ch], (ra, ca)), shape=shape) @ lev.t
+                    if np.any(wb[:, ch]):
+                        for k in range(3):
+                            wk = wb[:, ch] * nrm[idx[ra], k]
+                            acc[:, ch] += sparse.csr_matrix((wk, (ra, ca)), shape=shape) @ lev.tn[k]
                 counts["aggregate_pairs"] += int(accept.sum())
             rec, cel = rec[~accept], cel[~accept]
             if L > 0:
@@ -303,16 +291,22 @@ def scatter_transfer(
         keep = idx[r_i] != j
         r_i, j = r_i[keep], j[keep]
         d = np.linalg.norm(x[idx[r_i]] - x[j], axis=1)
-        w = dipole.rd(d) * area[j, None]
+        wa, wb = prof.weights(idx[r_i], d)
+        c = np.einsum("ij,ij->i", nrm[idx[r_i]], nrm[j])[:, None]
+        same = (wa + wb) * (1 + c) / 2 * area[j, None]  # the same-face part, R (1 + c)/2
+        opp = (wa - wb) * (1 - c) / 2 * area[j, None]  # the opposite-face part, T (1 - c)/2
         # Point samples of R_d under-count its sharp core (width ~ the mean free path) when vertices
         # are spaced wider than that.  Renormalise each receiver's near field so it carries the exact
-        # energy of the disk it covers: F(R_eff) - F(rho_i), pi R_eff^2 = own area + near area.
-        a_near = np.bincount(r_i, weights=area[j], minlength=nb)
-        rho = np.sqrt(area[idx] / math.pi)
-        target = dipole.disk_integral(np.sqrt(rho * rho + a_near / math.pi)) - dipole.disk_integral(rho)
-        got = np.stack([np.bincount(r_i, weights=w[:, ch], minlength=nb) for ch in range(3)], 1)
-        scale = np.where(got > 0, target / np.where(got > 0, got, 1.0), 1.0)
-        w = w * scale[r_i]
+        # energy of the disk it covers: F(R_eff) - F(rho_i), pi R_eff^2 = own area + near area (per face).
+        rho = rho_all[idx]
+        a_same = np.bincount(r_i, weights=area[j] * (1 + c[:, 0]) / 2, minlength=nb)
+        a_opp = np.bincount(r_i, weights=area[j] * (1 - c[:, 0]) / 2, minlength=nb)
+        t_same, t_opp = prof.disk(idx, np.sqrt(rho * rho + a_same / math.pi), np.sqrt(a_opp / math.pi), rho)
+        w = np.zeros_like(same)
+        for part, target in ((same, t_same), (opp, t_opp)):
+            got = np.stack([np.bincount(r_i, weights=part[:, ch], minlength=nb) for ch in range(3)], 1)
+            scale = np.where(got > 0, target / np.where(got > 0, got, 1.0), 1.0)
+            w += part * scale[r_i]
         for ch in range(3):
             acc[:, ch] += sparse.csr_matrix((w[:, ch], (r_i, j)), shape=(nb, v)) @ flat_t
         counts["exact_pairs"] += len(j)
@@ -322,6 +316,7 @@ def scatter_transfer(
             out[idx] = acc[:, :, :n2]
         else:
             out[idx] = np.stack([acc[:, ch, ch * n2 : (ch + 1) * n2] for ch in range(3)], 1)
+    finite = th[np.isfinite(th)]
     stats = {
         "cutoff_mm": r_cut,
         "tolerance": tolerance,
@@ -330,8 +325,30 @@ def scatter_transfer(
         "opening": opening,
         **counts,
         "total_reflectance": [float(a) for a in dipole.total_reflectance()],
+        "thin_limit_mm": thin_limit,
+        "thin_vertices": int(prof.thin.sum()),
+        "min_thickness_mm": float(finite.min()) if len(finite) else math.inf,
     }
     return out, stats
+
+
+def vertex_thickness(mesh, eps: float | None = None) -> np.ndarray:
+    """Thickness (V,) in mesh units: the distance along -n from each vertex to the opposite surface.
+
+    One ray per vertex from just inside (x - eps n) along -n; the first hit counts when it is the
+    back of a triangle (the far side of the object seen from within), otherwise (a miss, an open
+    sheet, an inverted part) the vertex is semi-infinite (inf)."""
+    from ..geometry.raycast import RayScene, ray_epsilon
+
+    e = ray_epsilon(mesh.bounds_diagonal()) if eps is None else eps
+    n = np.asarray(mesh.normals, dtype=float)
+    scene = RayScene(mesh.positions, mesh.faces)
+    prim, _, _, dist = scene.intersect(mesh.positions - e * n, -n)
+    out = np.full(mesh.n_vertices, np.inf)
+    hit = np.flatnonzero(prim >= 0)
+    back = np.einsum("ij,ij->i", scene.face_normal[prim[hit]], -n[hit]) > 0
+    out[hit[back]] = dist[hit[back]] + e
+    return out
 
 
 def bake_subsurface(mesh, dipole: Dipole, length_scale: float, options=None, *, blockers=(), tolerance: float = 1e-3):
@@ -347,7 +364,16 @@ def bake_subsurface(mesh, dipole: Dipole, length_scale: float, options=None, *, 
     opt = options or BakeOptions()
     base = BakeOptions(**{**opt.__dict__, "mode": "shadowed", "channels": 1})
     shadow = bake_diffuse(mesh, base, blockers=blockers, albedo=[1.0, 1.0, 1.0])
-    t, stats = scatter_transfer(mesh.positions, mesh.faces, shadow.transfer, dipole, length_scale, tolerance=tolerance)
+    t, stats = scatter_transfer(
+        mesh.positions,
+        mesh.faces,
+        shadow.transfer,
+        dipole,
+        length_scale,
+        normals=mesh.normals,
+        thickness=vertex_thickness(mesh),
+        tolerance=tolerance,
+    )
     if opt.bounces and opt.mode == "subsurface":
         t = interreflect(
             mesh,
