@@ -420,3 +420,155 @@ def test_bake_glb_with_nan_position_is_refused(bake_glb, tmp_path):
     with pytest.raises(InputError, match="NaN or Inf"):
         load_bake(write_glb(tmp_path / "nan.glb", doc, bytes(blob)))
     assert load_bake(bake_glb).positions.shape == (4, 3)
+
+
+# --- 5. property-based --------------------------------------------------------------
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from prtkit.io.gltf import read_accessor  # noqa: E402
+
+# componentType -> (struct code, bytes); glTF 2.0 section 3.6.2.2
+STRUCT = {5120: ("b", 1), 5121: ("B", 1), 5122: ("h", 2), 5123: ("H", 2), 5125: ("I", 4), 5126: ("f", 4)}
+WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
+
+
+def reference_decode(blob, view_off, acc_off, stride, count, ctype, kind, normalized):
+    """Element by element with struct, as section 3.6.2.4 and 3.11 describe (no numpy views)."""
+    code, size = STRUCT[ctype]
+    n = WIDTH[kind]
+    stride = stride or size * n
+    rows = []
+    for i in range(count):
+        at = view_off + acc_off + i * stride
+        vals = list(struct.unpack_from("<" + code * n, blob, at))
+        if normalized and code != "f":
+            bits = 8 * size
+            vals = [max(v / (2 ** (bits - 1) - 1), -1.0) if code.islower() else v / (2**bits - 1) for v in vals]
+        rows.append(vals)
+    return rows
+
+
+@st.composite
+def accessor_layouts(draw):
+    ctype = draw(st.sampled_from(sorted(STRUCT)))
+    kind = draw(st.sampled_from(sorted(WIDTH)))
+    size = STRUCT[ctype][1]
+    item = size * WIDTH[kind]
+    count = draw(st.integers(0, 12))
+    # Offsets and strides are multiples of the component size (spec 3.6.2.4); stride 4..252 and >= an element.
+    stride = draw(st.one_of(st.none(), st.integers(-(-item // size), 252 // size).map(lambda k: k * size)))
+    if stride is not None and stride < max(4, item):
+        stride = None
+    acc_off = size * draw(st.integers(0, 8))
+    view_off = 4 * draw(st.integers(0, 4))
+    span = acc_off + ((stride or item) * (count - 1) + item if count else 0)
+    tail = draw(st.integers(0, 8))
+    blob = draw(st.binary(min_size=view_off + span + tail, max_size=view_off + span + tail))
+    normalized = draw(st.booleans()) and ctype not in (5125, 5126)
+    return blob, view_off, acc_off, stride, count, ctype, kind, normalized, span + tail
+
+
+@settings(max_examples=60, deadline=None)
+@given(accessor_layouts())
+def test_read_accessor_matches_a_struct_decoding(layout):
+    import pygltflib as g
+
+    blob, view_off, acc_off, stride, count, ctype, kind, normalized, view_len = layout
+    gltf = g.GLTF2(
+        buffers=[g.Buffer(byteLength=len(blob))],
+        bufferViews=[g.BufferView(buffer=0, byteOffset=view_off, byteLength=view_len, byteStride=stride)],
+        accessors=[
+            g.Accessor(
+                bufferView=0, byteOffset=acc_off, componentType=ctype, count=count, type=kind, normalized=normalized
+            )
+        ],
+    )
+    gltf.set_binary_blob(blob)
+    got = read_accessor(gltf, Path("x.glb"), 0, {})
+    want = np.array(reference_decode(blob, view_off, acc_off, stride, count, ctype, kind, normalized), float)
+    want = want.reshape(count, WIDTH[kind])
+    if kind == "SCALAR":
+        want = want[:, 0]
+    assert got.shape == want.shape
+    np.testing.assert_array_equal(np.asarray(got, float), want)
+    # One byte too few in the view is refused, never read past it.
+    if count:
+        gltf.bufferViews[0].byteLength = (
+            acc_off + (stride or WIDTH[kind] * STRUCT[ctype][1]) * (count - 1) + (WIDTH[kind] * STRUCT[ctype][1] - 1)
+        )
+        with pytest.raises(InputError, match="past the end"):
+            read_accessor(gltf, Path("x.glb"), 0, {})
+
+
+JUNK = [-1, 0, 1, 3, 2**31, 10**9, 2**64, 1.5, float("nan"), "x", "", None, True, [], [0], {}, {"a": 1}]
+
+
+def _paths(obj, prefix=()):
+    """Every (path) into a JSON document: dict keys and list positions."""
+    yield prefix
+    items = obj.items() if isinstance(obj, dict) else enumerate(obj) if isinstance(obj, list) else ()
+    for k, v in items:
+        yield from _paths(v, prefix + (k,))
+
+
+def _put(doc, path, value):
+    obj = doc
+    for k in path[:-1]:
+        obj = obj[k]
+    obj[path[-1]] = value
+
+
+@st.composite
+def corruptions(draw, source):
+    doc, blob = read_glb(source)
+    how = draw(st.sampled_from(["json", "json", "flip", "truncate"]))
+    if how == "json":
+        for _ in range(draw(st.integers(1, 3))):
+            paths = [q for q in _paths(doc) if q]
+            _put(doc, draw(st.sampled_from(paths)), draw(st.sampled_from(JUNK)))
+        js = json.dumps(doc).encode()  # nan is written as NaN, as a hostile writer might
+        js += b" " * (-len(js) % 4)
+        blob += b"\0" * (-len(blob) % 4)
+        body = struct.pack("<I4s", len(js), b"JSON") + js + struct.pack("<I4s", len(blob), b"BIN\0") + blob
+        return struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body
+    data = bytearray(source.read_bytes())
+    if how == "truncate":
+        return bytes(data[: draw(st.integers(0, len(data) - 1))])
+    for _ in range(draw(st.integers(1, 8))):
+        data[draw(st.integers(0, len(data) - 1))] ^= 1 << draw(st.integers(0, 7))
+    return bytes(data)
+
+
+@pytest.fixture(scope="module")
+def fuzz_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("fuzz")
+
+
+def _only_input_errors(path: Path):
+    for load in (load_mesh, load_bake):
+        try:
+            load(path)
+        except InputError as exc:
+            assert str(path) in str(exc) and "\n" not in str(exc)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_corrupted_bake_glb_gives_a_result_or_input_error(bake_glb, fuzz_dir, data):
+    """Random JSON edits, bit flips and truncations of a valid bake: a valid result or InputError, nothing else."""
+    path = fuzz_dir / "corrupt.glb"
+    path.write_bytes(data.draw(corruptions(bake_glb)))
+    _only_input_errors(path)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_corrupted_mesh_glb_gives_a_result_or_input_error(fuzz_dir, data):
+    source = fuzz_dir / "tetra.glb"
+    if not source.exists():
+        write_glb(source, *tetra_doc())
+    path = fuzz_dir / "corrupt_mesh.glb"
+    path.write_bytes(data.draw(corruptions(source)))
+    _only_input_errors(path)

@@ -225,7 +225,8 @@ def read_accessor(gltf, p: Path, index: int, cache: dict) -> np.ndarray:
     arr = np.ascontiguousarray(raw).view(dtype).reshape(count, ncomp)
     if acc.normalized is True and np.issubdtype(dtype, np.integer):
         arr = np.maximum(arr / float(np.iinfo(dtype).max), -1.0)
-    return arr.astype(float) if ncomp > 1 else arr[:, 0]
+    with np.errstate(invalid="ignore"):  # a signalling-NaN bit pattern: NaN is refused by the callers, not warned
+        return arr.astype(float) if ncomp > 1 else arr[:, 0]
 
 
 def _json_length(p: Path) -> int:
