@@ -5,7 +5,7 @@
 * :mod:`.approx` -- non-linear approximation: the K largest light terms (weighting none | area | transport);
 * :mod:`.sparse` -- quantised sparse transfer stored by coefficient, and its dot product with a K-term light.
 
-Numpy only (layer 2, beside :mod:`prtkit.sh`); the baker is :mod:`prtkit.transfer.wavelet`,
+numpy and scipy only (layer 2, beside :mod:`prtkit.sh`); the baker is :mod:`prtkit.transfer.wavelet`,
 the light :mod:`prtkit.lights.wavelet`, the shading :mod:`prtkit.relight.wavelet`.
 """
 

@@ -23,9 +23,11 @@ with c' = c for 3-channel transfer and c' = 0 for 1-channel transfer.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
+from scipy import sparse as sp
 
 from .approx import _size_of
 from .cube import FloatArray, IntArray, check_cube_size
@@ -136,10 +138,36 @@ class SparseTransfer:
         )
         return out
 
+    @cached_property
+    def _relight_form(self) -> tuple[IntArray, npt.NDArray[np.float32], sp.csc_matrix]:
+        """The dequantised form the dot product reads, built once: dense columns apart.
+
+        Coefficients stored for at least a quarter of the rows (the coarse ones, which a
+        top-K light picks first) are kept as dense float32 rows of ``dense`` (one per
+        such coefficient, ``slot[i]`` its row or -1); the others stay a float32 CSC matrix.
+        """
+        counts = np.diff(self.indptr)
+        n_rows = self.n_vertices * self.channels
+        is_dense = counts * 4 >= max(1, n_rows)
+        slot = np.full(self.n_coefficients, -1, np.int64)
+        slot[is_dense] = np.arange(int(is_dense.sum()))
+        vals = self.values.astype(np.float32) * self.step[self.rows]
+        cols = np.repeat(np.arange(self.n_coefficients), counts)
+        keep = ~is_dense[cols]
+        dense = np.zeros((int(is_dense.sum()), n_rows), np.float32)
+        dense[slot[cols[~keep]], self.rows[~keep]] = vals[~keep]
+        csc = sp.csc_matrix(
+            (vals[keep], self.rows[keep], np.r_[0, np.cumsum(np.where(is_dense, 0, counts))]),
+            shape=(n_rows, self.n_coefficients),
+        )
+        return slot, dense, csc
+
     def dot(self, indices: npt.ArrayLike, values: npt.ArrayLike) -> npt.NDArray[np.float32]:
         """Exit radiance (V, 3) float32 = sum over the given terms of T[:, i] * Lhat[i] (see module docstring).
 
         indices : (K,) distinct coefficient indices; values : (K, 3) or (K, 1) light coefficients.
+        The first call builds the dequantised form (:attr:`_relight_form`); later calls read only
+        the K coefficients' entries.
         """
         idx = np.asarray(indices)
         lv = np.asarray(values, dtype=np.float32)
@@ -151,26 +179,19 @@ class SparseTransfer:
             raise ValueError(f"values: expected shape ({idx.shape[0]}, 1|3), got {lv.shape}")
         if idx.size and (idx.min() < 0 or idx.max() >= self.n_coefficients):
             raise ValueError(f"indices: must lie in 0..{self.n_coefficients - 1} for cube size {self.size}")
-        lv = np.broadcast_to(lv, (lv.shape[0], 3))
-        v, c = self.n_vertices, self.channels
-        starts = self.indptr[idx]
-        lens = self.indptr[idx + 1] - starts
-        total = int(lens.sum())
-        # Gather positions of all entries of the selected columns, without a Python loop.
-        offs = np.repeat(starts - np.cumsum(lens) + lens, lens) + np.arange(total)
-        rows = self.rows[offs]
-        q = self.values[offs].astype(np.float32)
-        lrep = np.repeat(np.arange(idx.shape[0]), lens)
-        out = np.empty((v, 3), np.float32)
-        if c == 1:
-            for ch in range(3):
-                out[:, ch] = np.bincount(rows, weights=q * lv[lrep, ch], minlength=v)
-            out *= self.step[:, None]
-        else:
-            w = q * lv[lrep, rows % 3]
-            out[:] = np.bincount(rows, weights=w, minlength=v * 3).reshape(v, 3)
-            out *= self.step.reshape(v, 3)
-        return out
+        lv = np.ascontiguousarray(np.broadcast_to(lv, (lv.shape[0], 3)))
+        slot, dense, csc = self._relight_form
+        s = slot[idx]
+        d = s >= 0
+        out = np.zeros((self.n_vertices * self.channels, 3), np.float32)
+        if d.any():
+            out += dense[s[d]].T @ lv[d]
+        if (~d).any():
+            out += np.asarray(csc[:, idx[~d]] @ lv[~d], dtype=np.float32)
+        if self.channels == 1:
+            return out
+        # Row v*3 + c carries channel c of vertex v: keep the light's channel c of it.
+        return np.ascontiguousarray(out.reshape(self.n_vertices, 3, 3).diagonal(axis1=1, axis2=2))
 
 
 def sparse_from_rows(
