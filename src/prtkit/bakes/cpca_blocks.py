@@ -118,19 +118,13 @@ def glb_read_cpca(info: dict, gltf, p, cache, raw_attrs, n_vertices) -> Compress
     return validate_compressed(ct, p)
 
 
-def decompress_checked(ct: CompressedTransfer, p, chunk: int = 4096) -> np.ndarray:
+def decompress_checked(ct: CompressedTransfer, p) -> np.ndarray:
     """``ct.decompress()`` of a bake read from file ``p``, with its size checked first.
 
     The result is (V, *shape) float32: V and the shape come from the file, so
     their product is checked against the ``array_bytes`` limit before it is
-    allocated, and vertices are decoded ``chunk`` at a time so the per-vertex
-    gather of bases (V x M x D) never exists whole.
+    allocated (decompress itself works in chunks of vertices).
     """
     n, d = ct.n_vertices, int(np.prod(ct.shape))
     check_limit("array_bytes", n * d * 4, f"decompressed transfer ({n:,} vertices x {d:,})", p)
-    means, bases, weights = ct.cluster_means(), ct.cluster_bases(), ct.vertex_weights()
-    out = np.empty((n, d), np.float32)
-    for s in range(0, n, chunk):
-        lab = ct.labels[s : s + chunk]
-        out[s : s + chunk] = means[lab] + np.einsum("nm,nmd->nd", weights[s : s + chunk], bases[lab])
-    return out.reshape((n,) + tuple(ct.shape))
+    return ct.decompress()

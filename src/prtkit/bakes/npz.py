@@ -11,7 +11,7 @@ from ..errors import InputError
 from ..io.atomic import atomic_path
 from ..io.npz import NpzReader, deterministic_npz
 from ..limits import check_limit
-from .cpca_blocks import cpca_arrays, cpca_from_arrays
+from .cpca_blocks import cpca_arrays, cpca_from_arrays, decompress_checked
 from .model import FORMAT, VERSION, Bake, validate
 
 
@@ -76,7 +76,7 @@ def load_npz(path) -> Bake:
         compressed = None
         if "cpca_labels" in z:
             compressed = _read_cpca(z, p, v)
-            transfer = compressed.decompress()
+            transfer = decompress_checked(compressed, p)
         else:
             transfer = _read_numeric(z, "transfer", "fiu", p, rows=v)
         sets = {}
@@ -147,7 +147,4 @@ def _read_cpca(z: NpzReader, p: Path, v: int):
     ct = cpca_from_arrays(d, p)
     if ct.n_vertices != v:
         raise InputError(p, f"compressed transfer has {ct.n_vertices} vertices, the mesh {v}")
-    k, m, dim = ct.bases.shape
-    # decompress() gathers a (V, M, D) float64 block of bases, the largest array it makes.
-    check_limit("array_bytes", v * max(m, 1) * dim * 8, "decompressed transfer", p)
     return ct

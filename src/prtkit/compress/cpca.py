@@ -87,12 +87,19 @@ class CompressedTransfer:
         w = self.weights.astype(np.float32)
         return w if self.weight_scale is None else w * self.weight_scale[self.labels]
 
-    def decompress(self) -> np.ndarray:
-        """Reconstructed transfer (N, *shape) float32 (for checks; rendering does not need it)."""
-        x = self.cluster_means()[self.labels] + np.einsum(
-            "nm,nmd->nd", self.vertex_weights(), self.cluster_bases()[self.labels]
-        )
-        return x.reshape((self.n_vertices,) + tuple(self.shape)).astype(np.float32)
+    def decompress(self, chunk: int = 4096) -> np.ndarray:
+        """Reconstructed transfer (N, *shape) float32 (for checks; rendering does not need it).
+
+        Vertices are reconstructed ``chunk`` at a time, so the per-vertex gather of
+        bases (N x M x D) never exists whole: memory is the output plus one chunk.
+        """
+        n, d = self.n_vertices, int(np.prod(self.shape))
+        means, bases, weights = self.cluster_means(), self.cluster_bases(), self.vertex_weights()
+        out = np.empty((n, d), np.float32)
+        for s in range(0, n, chunk):
+            lab = self.labels[s : s + chunk]
+            out[s : s + chunk] = means[lab] + np.einsum("nm,nmd->nd", weights[s : s + chunk], bases[lab])
+        return out.reshape((n,) + tuple(self.shape))
 
     def cluster_light(self, light) -> tuple[np.ndarray, np.ndarray]:
         """Per-cluster light products: mean (K, 3) and principal vectors (K, M, 3), scales folded in.
