@@ -10,6 +10,7 @@
 * :mod:`.exports` -- the light as three.js ``LightProbe`` JSON, Filament cmgen ``sh.txt``, Unity
   ``SphericalHarmonicsL2`` (docs/engine-exports.md); :mod:`.engine_bases` -- those engines' SH bases.
 * :mod:`.io` -- the JSON light file, :func:`save_light` / :func:`load_light`.
+* :mod:`.wavelet` -- environment maps on the cube in Haar wavelets, top-K terms (Ng 2003).
 * :mod:`.preview` -- a picture of map, reconstruction and diffuse response.
 
 Conventions (frame, SH basis, units) are in docs/conventions.md; pixel
@@ -52,6 +53,7 @@ from .io import CONVENTION, load_light, save_light
 from .ops import diffuse_exit_radiance, expose, irradiance, parse_window, rotate_light, rotation_from, window_light
 from .preview import preview_image, write_preview
 from .projection import project_cube, project_environment, project_equirect
+from .wavelet import SparseLight, WaveletLight, cube_light, environment_cube, project_wavelet
 
 __all__ = [
     "engine_map",
@@ -105,4 +107,9 @@ __all__ = [
     "project_cube",
     "project_environment",
     "project_equirect",
+    "SparseLight",
+    "WaveletLight",
+    "cube_light",
+    "environment_cube",
+    "project_wavelet",
 ]

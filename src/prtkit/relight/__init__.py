@@ -3,6 +3,7 @@
 * :func:`relight` -- diffuse transfer vectors: B = T . L (Sloan, Kautz & Snyder 2002, eq. 2).
 * :func:`relight_glossy` -- glossy transfer matrices: B(v) from M L, the clamped
   cosine at n and the lobe at the reflected view direction (Sloan 2002, section 6).
+* :func:`relight_wavelet` -- sparse Haar-wavelet transfer times a K-term light (Ng 2003).
 
 Bakes (with their compressed forms) are relit by :func:`prtkit.bakes.relight_bake`;
 the GPU twins are in :mod:`prtkit.render`.
@@ -10,5 +11,15 @@ the GPU twins are in :mod:`prtkit.render`.
 
 from .diffuse import relight
 from .glossy import check_matrices, incident_radiance, reflect, relight_glossy, shade, view_directions
+from .wavelet import relight_wavelet
 
-__all__ = ["relight", "check_matrices", "incident_radiance", "reflect", "relight_glossy", "shade", "view_directions"]
+__all__ = [
+    "relight",
+    "check_matrices",
+    "incident_radiance",
+    "reflect",
+    "relight_glossy",
+    "shade",
+    "view_directions",
+    "relight_wavelet",
+]

@@ -1,7 +1,7 @@
 """Transfer: how light from every direction becomes exit radiance, per vertex (the bakers).
 
 Diffuse transfer vectors (unshadowed, shadowed, interreflected), glossy transfer
-matrices, subsurface (dipole) transfer; the shared ray patterns and block tracer.
+matrices, subsurface (dipole) transfer, Haar-wavelet transfer (Ng 2003); the shared ray patterns and block tracer.
 Each baker returns a :class:`TransferResult` (arrays); :func:`prtkit.bakes.bake_mesh`
 assembles the :class:`prtkit.bakes.Bake` that files hold.
 """
@@ -13,6 +13,7 @@ from .options import MAX_BAKE_ORDER, MODES, BakeOptions, TransferResult
 from .sampling import hemisphere_pattern, uniform_hemisphere_pattern, vertex_frames
 from .subsurface import PRESETS, Dipole, bake_subsurface, scatter_transfer
 from .tracing import Tracer, run_blocks, vertex_albedo, vertex_blocks
+from .wavelet import WaveletTransferResult, bake_wavelet, transfer_cubes, unshadowed_cubes
 
 __all__ = [
     "MAX_BAKE_ORDER",
@@ -41,4 +42,8 @@ __all__ = [
     "run_blocks",
     "vertex_albedo",
     "vertex_blocks",
+    "WaveletTransferResult",
+    "bake_wavelet",
+    "transfer_cubes",
+    "unshadowed_cubes",
 ]
