@@ -261,16 +261,29 @@ def test_thick_slab_is_the_semi_infinite_dipole():
     assert np.all(out[n_top:] < 1e-6)
 
 
-def test_closed_mesh_with_a_thin_fin_stays_within_the_albedo():
-    # A flattened box (40 x 1 x 40 mm) baked end to end: thickness from the ray scene, shadowed light
-    # from a constant unit sky.  No vertex exceeds the albedo.
+def flattened_box():
     import trimesh
 
-    box = trimesh.creation.box(extents=(4.0, 0.1, 4.0))
-    box = box.subdivide_to_size(0.15)
-    mesh = finish_mesh("fin", np.asarray(box.vertices), np.asarray(box.faces))
+    box = trimesh.creation.box(extents=(4.0, 0.1, 4.0)).subdivide_to_size(0.15)
+    return finish_mesh("fin", np.asarray(box.vertices), np.asarray(box.faces))
+
+
+def flattened_sphere():
+    from meshes import icosphere
+
+    s = icosphere(3)
+    return finish_mesh("lens", s.positions * [2.0, 0.15, 2.0], s.faces)
+
+
+@pytest.mark.parametrize("make", [flattened_box, flattened_sphere])
+def test_closed_mesh_with_a_thin_part_stays_within_the_albedo(make):
+    # A flattened box (40 x 1 x 40 mm) and a curved lens (40 x 3 x 40 mm, like an ear) baked end to
+    # end: thickness from the ray scene, shadowed light from a constant unit sky.  No vertex exceeds
+    # the albedo.  (Jensen's dipole alone gave 1.05 on the box.)
+    mesh = make()
     d = Dipole.preset("marble")
     res = bake_subsurface(mesh, d, 10.0, BakeOptions(mode="subsurface", order=1, rays=64, bounces=0))
     B = res.transfer[:, :, 0] * 2 * math.sqrt(math.pi)  # constant unit radiance: L_00 = 2 sqrt(pi)
     assert res.stats["thin_vertices"] > 0.5 * mesh.n_vertices
     assert np.all(B <= d.alpha_prime + 1e-6), B.max(0)
+    assert np.all(B.max(0) > 0.5 * d.alpha_prime)  # and light is not lost wholesale

@@ -46,7 +46,9 @@ with the slab's reflectance profile R(r; d) and those on the opposite face with
 its transmittance T(r_lat; d), blended by c = n_i . n_j:
 w = (1 + c)/2 R + (1 - c)/2 T; cell aggregates carry sum a_j T_j n_j for the
 blend.  So both faces of a thin slab no longer add as two semi-infinite media:
-the response to unit irradiance is at most R_tot + T_tot <= alpha'.
+the response to unit irradiance is at most R_tot + T_tot <= alpha'; on curved
+closed surfaces, where the flat-slab blend can over-gather, each vertex's
+response to unit irradiance is capped at that bound (one factor per vertex).
 """
 
 from __future__ import annotations
@@ -237,7 +239,8 @@ def scatter_transfer(
     h0 = max(math.sqrt(total_area * leaf_vertices / v), 1e-9)
     extent = float((x.max(0) - lo).max())
     n_levels = max(1, int(math.ceil(math.log2(max(extent / h0, 1.0)))) + 1)
-    flat_t = t.reshape(v, c_in * n2)
+    # A last column of ones gathers each receiver's response to unit irradiance everywhere (the cap below).
+    flat_t = np.hstack([t.reshape(v, c_in * n2), np.ones((v, 1))])
     levels = []
     for L in range(n_levels):  # L = 0 finest
         h = h0 * 2**L
@@ -255,11 +258,13 @@ def scatter_transfer(
     rho_all = np.sqrt(area / math.pi)
     self_w = prof.own(rho_all)  # own patch, exact disk integral (V, 3)
     counts = {"aggregate_pairs": 0, "exact_pairs": 0}
+    bound = np.sum(dipole.slab_totals(prof.d), axis=0)  # (V, 3) R_tot + T_tot per receiver
+    capped = 0
     top = levels[-1]
     for s in range(0, v, chunk):
         idx = np.arange(s, min(s + chunk, v))
         nb = len(idx)
-        acc = np.zeros((nb, 3, c_in * n2))
+        acc = np.zeros((nb, 3, c_in * n2 + 1))
         # Candidate (receiver position in chunk, cell) pairs, starting with every top-level cell.
         rec = np.repeat(np.arange(nb), len(top.keys))
         cel = np.tile(np.arange(len(top.keys)), nb)
@@ -311,6 +316,13 @@ def scatter_transfer(
             acc[:, ch] += sparse.csr_matrix((w[:, ch], (r_i, j)), shape=(nb, v)) @ flat_t
         counts["exact_pairs"] += len(j)
         acc += self_w[idx, :, None] * flat_t[idx][:, None, :]
+        # The profiles assume a flat slab; on a curved closed surface (a bunny's ear) the per-face blend can
+        # gather more area than a slab offers.  Cap each receiver's response to unit irradiance at its slab's
+        # R_tot + T_tot (<= alpha'; the dipole's F(inf) for thick receivers): one factor per vertex and channel,
+        # so the transfer stays linear in the light.
+        cap = np.minimum(1.0, bound[idx] / np.maximum(acc[:, :, -1], 1e-300))
+        capped += int(np.sum(cap < 1))
+        acc *= cap[:, :, None]
         # With 1-channel shadowed transfer every colour spreads the same grey input.
         if c_in == 1:
             out[idx] = acc[:, :, :n2]
@@ -327,6 +339,7 @@ def scatter_transfer(
         "total_reflectance": [float(a) for a in dipole.total_reflectance()],
         "thin_limit_mm": thin_limit,
         "thin_vertices": int(prof.thin.sum()),
+        "capped": capped,
         "min_thickness_mm": float(finite.min()) if len(finite) else math.inf,
     }
     return out, stats
