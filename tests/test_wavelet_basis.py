@@ -32,18 +32,21 @@ def test_solid_angles_match_brute_force_subdivision():
     np.testing.assert_allclose(wavelet.face_solid_angles(n), brute, rtol=1e-4)
 
 
-def test_grid_is_envmaps_mapping():
-    # The same cube as prtkit.lights.envmap (duplicated there because of the layer rule).
+def test_grid_follows_the_gl_cube_map_rule_in_prtkits_frame():
+    # Independent of the code: the OpenGL cube-map selection (major axis of the GL vector, GL x = -glTF x,
+    # as three.js's flipEnvMap) puts each glTF axis at the centre of its face, and every texel centre maps
+    # back to its own texel.  lights.envmap uses this same grid (one implementation).
+    axes = {0: (-1, 0, 0), 1: (1, 0, 0), 2: (0, 1, 0), 3: (0, -1, 0), 4: (0, 0, 1), 5: (0, 0, -1)}
+    for face, axis in axes.items():
+        f, s, t = wavelet.direction_to_face(np.array([axis], float))
+        assert f[0] == face and s[0] == pytest.approx(0.5) and t[0] == pytest.approx(0.5)
     for n in (2, 8):
-        np.testing.assert_array_equal(wavelet.cube_directions(n), envmap.cube_directions(n))
-        np.testing.assert_allclose(wavelet.face_solid_angles(n), envmap.cube_texel_solid_angles(n), atol=1e-15)
-    d = np.random.default_rng(1).normal(size=(2000, 3))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    f, r, c = wavelet.direction_to_texel(d, 8)
-    f2, u, v = envmap.direction_to_cube(d)
-    np.testing.assert_array_equal(f, f2)
-    np.testing.assert_array_equal(c, np.floor(u * 8).clip(0, 7))
-    np.testing.assert_array_equal(r, np.floor(v * 8).clip(0, 7))
+        d = wavelet.cube_directions(n)
+        np.testing.assert_allclose(np.linalg.norm(d, axis=-1), 1.0, atol=1e-15)
+        f, r, c = wavelet.direction_to_texel(d, n)
+        grid = np.indices((6, n, n))
+        np.testing.assert_array_equal(np.stack([f, r, c]), grid)
+    assert envmap.direction_to_cube is not None  # the environment maps read cubes through this grid
 
 
 def test_supersample_lands_in_its_texel():

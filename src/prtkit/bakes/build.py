@@ -71,6 +71,10 @@ def bake_mesh(
             "length_scale_mm": length_scale,
             "cutoff_mm": result.stats["cutoff_mm"],
             "tolerance": result.stats["tolerance"],
+            # Thin parts use the multipole; the per-vertex energy cap's reach says how crude that was.
+            "thin_limit_mm": result.stats.get("thin_limit_mm"),
+            "thin_vertices": result.stats.get("thin_vertices"),
+            "capped": result.stats.get("capped"),
         }
     else:
         result = bake_diffuse(mesh, opt, blockers=blockers, albedo=albedo)

@@ -46,10 +46,10 @@ import numpy as np
 from ..errors import InputError
 from ..io.images import IMAGE_EXTS, Image, check_image_header, read_image
 from ..limits import check_limit
+from ..wavelet.cube import FACE_NAMES, direction_to_face, face_directions, grid_solid_angles
 
 LAYOUTS = ("auto", "equirect", "cross-h", "cross-v", "faces")
 #: Face order (and file-name stems) of a cube: the GL faces +X, -X, +Y, -Y, +Z, -Z.
-FACE_NAMES = ("px", "nx", "py", "ny", "pz", "nz")
 _FACE_ALIASES = {
     "px": ("px", "posx", "right", "+x"),
     "nx": ("nx", "negx", "left", "-x"),
@@ -147,57 +147,22 @@ def sample_equirect(pixels, dirs) -> np.ndarray:
 # ---------------------------------------------------------------------- cube
 
 
-def _face_gl_dirs(face: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Unnormalised GL lookup vectors of face ``face`` at face coords a = 2s-1, b = 2t-1."""
-    one = np.ones_like(a)
-    table = {
-        0: (one, -b, -a),
-        1: (-one, -b, a),
-        2: (a, one, b),
-        3: (a, -one, -b),
-        4: (a, -b, one),
-        5: (-a, -b, -one),
-    }
-    return np.stack(table[face], axis=-1)
-
-
 def cube_directions(size: int) -> np.ndarray:
     """Unit glTF directions (6, S, S, 3) at the texel centres of each face."""
     s = _check_size(size, "size")
     c = (np.arange(s) + 0.5) / s * 2.0 - 1.0
     a, b = np.meshgrid(c, c, indexing="xy")  # a along columns (s), b along rows (t)
-    out = np.empty((6, s, s, 3))
-    for f in range(6):
-        g = _face_gl_dirs(f, a, b)
-        g[..., 0] = -g[..., 0]  # GL lookup vector -> glTF direction (three.js flipEnvMap)
-        out[f] = g / np.linalg.norm(g, axis=-1, keepdims=True)
-    return out
+    return np.stack([face_directions(f, a, b) for f in range(6)])
 
 
 def cube_texel_solid_angles(size: int) -> np.ndarray:
     """Exact solid angle (S, S) of each texel of one face (the same for all six)."""
-    s = _check_size(size, "size")
-    e = np.arange(s + 1) / s * 2.0 - 1.0
-    x, y = np.meshgrid(e, e, indexing="xy")
-    area = np.arctan2(x * y, np.sqrt(x * x + y * y + 1.0))
-    return area[1:, 1:] - area[:-1, 1:] - area[1:, :-1] + area[:-1, :-1]
+    return grid_solid_angles(_check_size(size, "size"))
 
 
 def direction_to_cube(dirs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(face, s, t) for unit directions (..., 3): face 0..5 as :data:`FACE_NAMES`, s, t in [0, 1]."""
-    d = np.asarray(dirs, dtype=float)
-    gx, gy, gz = -d[..., 0], d[..., 1], d[..., 2]
-    ax, ay, az = np.abs(gx), np.abs(gy), np.abs(gz)
-    face = np.where(
-        (ax >= ay) & (ax >= az),
-        np.where(gx > 0, 0, 1),
-        np.where(ay >= az, np.where(gy > 0, 2, 3), np.where(gz > 0, 4, 5)),
-    )
-    sc = np.select([face == 0, face == 1, face == 4, face == 5], [-gz, gz, gx, -gx], gx)
-    tc = np.select([face == 2, face == 3], [gz, -gz], -gy)
-    ma = np.select([face < 2, face < 4], [ax, ay], az)
-    ma = np.where(ma == 0, 1.0, ma)
-    return face, 0.5 * (sc / ma + 1.0), 0.5 * (tc / ma + 1.0)
+    return direction_to_face(dirs)
 
 
 def sample_cube(faces, dirs) -> np.ndarray:

@@ -11,7 +11,7 @@ from .glossy import GLOSSY_MODES, GLOSSY_ORDERS, bake_glossy, check_glossy_order
 from .material import LOBES, GlossyMaterial, parse_lobe
 from .options import MAX_BAKE_ORDER, MODES, BakeOptions, TransferResult
 from .sampling import hemisphere_pattern, uniform_hemisphere_pattern, vertex_frames
-from .subsurface import PRESETS, Dipole, bake_subsurface, scatter_transfer
+from .subsurface import PRESETS, Dipole, bake_subsurface, scatter_transfer, vertex_thickness
 from .tracing import Tracer, run_blocks, vertex_albedo, vertex_blocks
 from .wavelet import WaveletTransferResult, bake_wavelet, transfer_cubes, unshadowed_cubes
 
@@ -38,6 +38,7 @@ __all__ = [
     "Dipole",
     "bake_subsurface",
     "scatter_transfer",
+    "vertex_thickness",
     "Tracer",
     "run_blocks",
     "vertex_albedo",

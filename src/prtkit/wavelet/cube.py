@@ -95,14 +95,19 @@ def _rect_area(x: FloatArray, y: FloatArray) -> FloatArray:
     return out
 
 
-def face_solid_angles(size: int) -> FloatArray:
-    """Exact solid angle (N, N) in sr of each texel of one face (the same on all six)."""
-    n = check_cube_size(size)
-    e = np.arange(n + 1) / n * 2.0 - 1.0
+def grid_solid_angles(size: int) -> FloatArray:
+    """Exact solid angle (S, S) in sr of each texel of an S x S cube face, any S >= 1 (also for cube maps
+    that are not wavelet cubes): the rectangle areas of the unit cube's face seen from its centre."""
+    e = np.arange(size + 1) / size * 2.0 - 1.0
     x, y = np.meshgrid(e, e, indexing="xy")
     area = _rect_area(x, y)
     out: FloatArray = area[1:, 1:] - area[:-1, 1:] - area[1:, :-1] + area[:-1, :-1]
     return out
+
+
+def face_solid_angles(size: int) -> FloatArray:
+    """Exact solid angle (N, N) in sr of each texel of one face (the same on all six)."""
+    return grid_solid_angles(check_cube_size(size))
 
 
 def texel_solid_angles(size: int) -> FloatArray:
@@ -110,9 +115,9 @@ def texel_solid_angles(size: int) -> FloatArray:
     return np.broadcast_to(face_solid_angles(size), (6,) + (check_cube_size(size),) * 2).copy()
 
 
-def direction_to_texel(dirs: npt.ArrayLike, size: int) -> tuple[IntArray, IntArray, IntArray]:
-    """(face, row, column) int arrays (...) of the texel each direction (..., 3) falls in."""
-    n = check_cube_size(size)
+def direction_to_face(dirs: npt.ArrayLike) -> tuple[IntArray, FloatArray, FloatArray]:
+    """(face, s, t) of unit directions (..., 3): face 0..5 as :data:`FACE_NAMES`, s (columns) and t (rows)
+    in [0, 1] on that face; the cube-map lookup of OpenGL in prtkit's frame (docs/environment-maps.md)."""
     d = np.asarray(dirs, dtype=np.float64)
     if d.shape[-1:] != (3,):
         raise ValueError(f"dirs: expected shape (..., 3), got {d.shape}")
@@ -127,9 +132,18 @@ def direction_to_texel(dirs: npt.ArrayLike, size: int) -> tuple[IntArray, IntArr
     tc = np.select([face == 2, face == 3], [gz, -gz], -gy)
     ma = np.select([face < 2, face < 4], [ax, ay], az)
     ma = np.where(ma == 0, 1.0, ma)
-    col = np.clip(np.floor(0.5 * (sc / ma + 1.0) * n), 0, n - 1).astype(np.int64)
-    row = np.clip(np.floor(0.5 * (tc / ma + 1.0) * n), 0, n - 1).astype(np.int64)
-    return face.astype(np.int64), row, col
+    s: FloatArray = 0.5 * (sc / ma + 1.0)
+    t: FloatArray = 0.5 * (tc / ma + 1.0)
+    return face.astype(np.int64), s, t
+
+
+def direction_to_texel(dirs: npt.ArrayLike, size: int) -> tuple[IntArray, IntArray, IntArray]:
+    """(face, row, column) int arrays (...) of the texel each direction (..., 3) falls in."""
+    n = check_cube_size(size)
+    face, s, t = direction_to_face(dirs)
+    col = np.clip(np.floor(s * n), 0, n - 1).astype(np.int64)
+    row = np.clip(np.floor(t * n), 0, n - 1).astype(np.int64)
+    return face, row, col
 
 
 def texel_index(face: IntArray, row: IntArray, col: IntArray, size: int) -> IntArray:
