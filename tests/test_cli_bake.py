@@ -127,6 +127,7 @@ def test_ctrl_c_stops_cleanly(tmp_path):
     import subprocess
     import sys
     import time
+    from pathlib import Path
 
     out = tmp_path / "big.npz"
     proc = subprocess.Popen(
@@ -134,11 +135,21 @@ def test_ctrl_c_stops_cleanly(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(2.5)  # well into the ray casting (loading takes < 1 s)
+    # No timing luck: wait until prtkit's own SIGTERM handler shows in the kernel's caught-signal
+    # mask (main() has begun), then give it a moment; a signal at any later moment must end the
+    # same way, so a slow, loaded machine changes only where the bake is when it stops.
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        status = Path(f"/proc/{proc.pid}/status").read_text()
+        caught = int(next(x for x in status.splitlines() if x.startswith("SigCgt:")).split()[1], 16)
+        if caught & (1 << (signal.SIGTERM - 1)):
+            break
+        time.sleep(0.005)
+    time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=30)
-    assert proc.returncode == 130
-    assert err.strip().splitlines()[-1] == "prtkit: interrupted"
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines() == ["prtkit: interrupted"]  # one line, no traceback
     assert list(tmp_path.iterdir()) == []  # no output, no temporary file
 
 

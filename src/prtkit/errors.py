@@ -34,6 +34,16 @@ class OutputError(PrtkitError):
         super().__init__(f"{self.path}: {problem}")
 
 
+class Interrupted(KeyboardInterrupt):
+    """Raised in the main thread by the CLI's SIGINT handler (Ctrl-C).
+
+    A subclass rather than KeyboardInterrupt itself: CPython remembers a bare
+    KeyboardInterrupt that crossed C code running Python source (an
+    extension's import) and, even when prtkit handled it and exits 130,
+    kills itself with SIGINT at exit (status -2); it checks the exact type.
+    """
+
+
 class Terminated(KeyboardInterrupt):
     """Raised in the main thread by the CLI's SIGTERM handler.
 

@@ -10,20 +10,21 @@ Signals: Ctrl-C (SIGINT) prints ``prtkit: interrupted`` and exits 130,
 SIGTERM prints ``prtkit: terminated`` and exits 143 (128 + the signal, as a
 shell reports them), at any moment of the run, the imports included; atomic
 writes remove their temporary files on the way out, so no partial output
-is left.  The first signal wins: later ones are ignored while cleaning up.
+is left.  The first signal decides the status (see :class:`_Signals`).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import re
 import signal
 import sys
 
 from .. import __version__
-from ..errors import PrtkitError, Terminated
+from ..errors import Interrupted, PrtkitError, Terminated
 
 #: signal -> (exit status 128 + signal, the word printed)
 _EXIT: dict[int, tuple[int, str]] = {int(signal.SIGINT): (130, "interrupted"), int(signal.SIGTERM): (143, "terminated")}
@@ -67,23 +68,52 @@ def _join_negative_values(argv: list[str]) -> list[str]:
 
 
 class _Signals:
-    """SIGINT and SIGTERM raise in the main thread (KeyboardInterrupt, :class:`Terminated`); remembers the first.
+    """SIGINT and SIGTERM raise in the main thread (:class:`Interrupted`, :class:`Terminated`); remembers the first.
 
     Installed only in the main thread and only over handlers that are not
     SIG_IGN (a command started with SIGINT ignored, e.g. ``nohup``, keeps
     ignoring it); the previous handlers come back on exit, so calling
     :func:`main` in-process leaves the caller's handlers as they were.
+
+    Some libraries swallow the exception (trimesh's optional imports catch
+    BaseException), so after a signal the exception is raised again every
+    :data:`RERAISE_S` seconds (SIGALRM) until :meth:`settle` says main() has
+    it; a second signal before then raises again too.  After :meth:`settle`,
+    signals are ignored so that the way out is not interrupted.
     """
+
+    RERAISE_S = 0.25
 
     def __init__(self) -> None:
         self.received: int | None = None
+        self.settled = False
         self._old: dict[int, object] = {}
+        self._alarm: object = None
+
+    def _raise(self) -> None:
+        raise Terminated() if self.received == signal.SIGTERM else Interrupted()
 
     def _handle(self, signum, frame) -> None:
-        if self.received is not None:
-            return  # already stopping: let the cleanup (removing temporary files) finish
-        self.received = signum
-        raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+        if self.settled:
+            return  # main() is already on its way out: let it finish cleanly
+        if self.received is None:
+            self.received = signum
+            if hasattr(signal, "setitimer"):
+                self._alarm = signal.signal(signal.SIGALRM, self._again)
+                signal.setitimer(signal.ITIMER_REAL, self.RERAISE_S, self.RERAISE_S)
+        self._raise()
+
+    def _again(self, signum, frame) -> None:
+        if not self.settled:
+            self._raise()
+
+    def settle(self) -> None:
+        """main() has caught the exception (or finished): stop raising."""
+        self.settled = True
+        if self._alarm is not None:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, self._alarm)  # type: ignore[arg-type]
+            self._alarm = None
 
     def __enter__(self) -> _Signals:
         import threading
@@ -95,6 +125,7 @@ class _Signals:
         return self
 
     def __exit__(self, *exc) -> None:
+        self.settle()
         for sig, old in self._old.items():
             signal.signal(sig, old)  # type: ignore[arg-type]
 
@@ -114,15 +145,16 @@ def _error_line(exc: BaseException) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    # One line per error: OpenCV would also log its own "[ERROR:0@...]" lines on stderr.
+    os.environ.setdefault("OPENCV_LOG_LEVEL", "SILENT")
     with _Signals() as signals:
         try:
-            # The parser imports every subcommand (numpy and more): a signal may land here too.
-            parser = build_parser()
-            args = parser.parse_args(_join_negative_values(list(sys.argv[1:] if argv is None else argv)))
-            if not getattr(args, "func", None):
-                parser.print_help()
-                return 0
-            return int(args.func(args) or 0)
+            try:
+                return _dispatch(argv)
+            finally:
+                # A re-raised signal may land before this line: it then replaces the first
+                # exception and is mapped below like it.
+                signals.settle()
         except SystemExit:
             raise  # argparse's --help, --version and one-line errors
         except BaseException as exc:
@@ -136,6 +168,16 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"prtkit: error: {_error_line(exc)}", file=sys.stderr)
                 return 2
             raise
+
+
+def _dispatch(argv: list[str] | None) -> int:
+    # The parser imports every subcommand (numpy and more): a signal may land here too.
+    parser = build_parser()
+    args = parser.parse_args(_join_negative_values(list(sys.argv[1:] if argv is None else argv)))
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    return int(args.func(args) or 0)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -56,12 +56,12 @@ def positive_int(name: str, lo: int = 1, hi: int | None = None):
 
 
 #: ``--seed`` values: non-negative (numpy's SeedSequence takes no negative entropy) and
-#: below 2**63, so the seed fits the int64 ``seed`` field of a bake file.
-SEED_MAX = 2**63 - 1
+#: below 2**32 (scikit-learn's k-means in ``compress`` takes no more; fits a bake's int64 field).
+SEED_MAX = 2**32 - 1
 
 
 def seed(text: str) -> int:
-    """argparse type of ``--seed``: an integer in 0..2**63-1."""
+    """argparse type of ``--seed``: an integer in 0..2**32-1 (refused at parse time otherwise)."""
     return positive_int("--seed", 0, SEED_MAX)(text)
 
 

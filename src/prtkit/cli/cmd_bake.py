@@ -101,7 +101,7 @@ def register(sub) -> None:
         metavar="MM",
         help="millimetres per mesh unit (default 1)",
     )
-    p.add_argument("--seed", type=seed, default=0, help="random seed, an integer in 0..2**63-1 (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="random seed, an integer in 0..2**32-1 (default 0)")
     p.add_argument(
         "--threads",
         type=positive_int("--threads", 1, MAX_THREADS),

@@ -27,7 +27,7 @@ def register(sub) -> None:
     )
     p.add_argument("--bits", type=int, choices=[8, 16, 32], default=16, help="storage precision (default 16)")
     p.add_argument("--iterations", type=positive_int("--iterations", 1), default=20)
-    p.add_argument("--seed", type=seed, default=0, help="k-means seed, an integer in 0..2**63-1 (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="k-means seed, an integer in 0..2**32-1 (default 0)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run)
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import PrtkitError
+from ..errors import OutputError, PrtkitError
 from ..io.atomic import atomic_path, check_outputs
 from ..io.images import write_image
 from ..lights import analytic, envmap, ops, preview, projection
@@ -219,6 +219,17 @@ def _write(json_path, coeffs, sources, preview_path, picture) -> None:
         tmp_json = stack.enter_context(atomic_path(json_path)) if json_path else None
         tmp_prev = stack.enter_context(atomic_path(preview_path)) if picture is not None else None
         if tmp_json is not None:
-            light_io.save_light(tmp_json, coeffs, sources)
+            with _named(json_path):
+                light_io.save_light(tmp_json, coeffs, sources)
         if tmp_prev is not None:
-            write_image(tmp_prev, picture, encoded=True)
+            with _named(preview_path):
+                write_image(tmp_prev, picture, encoded=True)
+
+
+@contextlib.contextmanager
+def _named(path):
+    """Name the user's file in a write error, not the temporary file it was written to."""
+    try:
+        yield
+    except OutputError as exc:
+        raise OutputError(path, exc.problem, exc.errno) from None

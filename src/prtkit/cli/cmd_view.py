@@ -107,13 +107,15 @@ def run(args) -> int:
     server = vs.ViewerServer(baked, light, port=port, dist=dist)
     url = server.page_url()
 
-    def _terminate(signum, frame):  # SIGTERM stops as cleanly as Ctrl-C
+    def _terminate(signum, frame):  # SIGTERM stops as cleanly as Ctrl-C: a server's normal end, exit 0
         raise KeyboardInterrupt
 
-    old = None
+    old: dict = {}
     try:
         if threading.current_thread() is threading.main_thread():
-            old = signal.signal(signal.SIGTERM, _terminate)
+            # Our own handlers while serving: stopping the server is no interruption (prtkit.cli's
+            # handlers would report exit 130 / 143 for it).
+            old = {sig: signal.signal(sig, _terminate) for sig in (signal.SIGINT, signal.SIGTERM)}
         print(url, flush=True)
         print(
             f"prtkit view: serving {baked.name}"
@@ -131,7 +133,7 @@ def run(args) -> int:
         pass
     finally:
         server.httpd.server_close()
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
     print("prtkit view: stopped", file=sys.stderr, flush=True)
     return 0

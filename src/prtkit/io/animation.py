@@ -77,15 +77,18 @@ def write_animation(path, frames, fps: float = 24.0) -> None:
             # PIL directly, not imageio's pillow plugin: after a failed write (ENOSPC) that
             # plugin flushes again from __del__ and prints a second traceback on stderr.
             images = [Image.fromarray(f, "RGB") for f in frames]
-            # GIF delays are whole centiseconds; PIL takes the duration in milliseconds.
-            images[0].save(
-                tmp,
-                format="GIF",
-                save_all=True,
-                append_images=images[1:],
-                duration=int(round(1000.0 / fps)),
-                loop=0,
-            )
+            # Our own file object, closed on failure too: PIL keeps a file it opened after an
+            # error, and an unlinked but open file still fills the disk.
+            with open(tmp, "wb") as fh:
+                # GIF delays are whole centiseconds; PIL takes the duration in milliseconds.
+                images[0].save(
+                    fh,
+                    format="GIF",
+                    save_all=True,
+                    append_images=images[1:],
+                    duration=int(round(1000.0 / fps)),
+                    loop=0,
+                )
         else:
             import imageio.v3 as iio
 

@@ -109,11 +109,14 @@ def _problem(exc: BaseException) -> str:
 def _write_error(path: Path, tmp: str, exc: BaseException) -> OutputError:
     """The failure of a write, named by the target (never the hidden temporary file)."""
     errno = getattr(exc, "errno", None)
-    if errno is None and os.path.isdir(path.parent or "."):
-        # Libraries (OpenEXR, OpenCV) report a full disk as a RuntimeError without errno.
+    if errno is None:
+        # Libraries (OpenEXR, OpenCV) report a full disk as a RuntimeError or an OSError without
+        # errno, some in words ("... No space left on device."), some not at all.
+        full = "no space left on device" in str(exc).lower()
         with contextlib.suppress(OSError):
-            if os.statvfs(path.parent or ".").f_bavail == 0:
-                return OutputError(path, "no space left on device", 28)
+            full = full or os.statvfs(path.parent).f_bavail == 0
+        if full:
+            return OutputError(path, "no space left on device", 28)
     return OutputError(path, _problem(exc).replace(tmp, str(path)), errno)
 
 
