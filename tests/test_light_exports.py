@@ -450,3 +450,24 @@ def test_export_text_formats():
         export_text(L, "unreal")
     with pytest.raises(ValueError, match="form"):
         to_filament(L, "both")
+
+
+@pytest.mark.parametrize("fmt", ["three", "filament", "filament-radiance", "unity"])
+def test_cli_format_writes_the_export_of_the_same_light(tmp_path, fmt):
+    # The CLI's --format output equals the library's export of the prtkit light the same arguments write.
+    import json as _json
+
+    from prtkit.cli import main
+    from prtkit.lights import load_light
+    from prtkit.lights.exports import export_text
+
+    args = ["light", "--sun", "0.3,0.8,-0.5", "--intensity", "2", "--sky", "0.2,0.3,0.5:0.05,0.04,0.03", "--order", "4"]
+    assert main([*args, "-o", str(tmp_path / "ref.json"), "--quiet"]) == 0
+    suffix = ".json" if fmt in ("three", "unity") else ".txt"
+    out = tmp_path / f"out{suffix}"
+    assert main([*args, "--format", fmt, "-o", str(out), "--quiet"]) == 0
+    expect = export_text(load_light(tmp_path / "ref.json"), fmt, suffix)
+    if suffix == ".json":
+        assert _json.loads(out.read_text()) == _json.loads(expect)
+    else:
+        assert out.read_text() == expect

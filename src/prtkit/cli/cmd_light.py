@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import OutputError, PrtkitError
 from ..io.atomic import atomic_path, check_outputs
 from ..io.images import write_image
-from ..lights import analytic, envmap, ops, preview, projection
+from ..lights import analytic, envmap, exports, ops, preview, projection
 from ..lights import io as light_io
 from ._args import light_files, positive_int, real
 
@@ -44,7 +44,16 @@ def register(subparsers) -> None:
         help="environment map: .hdr/.exr/.png/.jpg (equirect 2:1, cross 4:3 or 3:4), a "
         "directory of six faces px/nx/py/ny/pz/nz, or a path with '{face}' in it",
     )
-    p.add_argument("-o", "--output", metavar="LIGHT.json", help="light JSON to write")
+    p.add_argument("-o", "--output", metavar="LIGHT.json", help="light JSON to write (or an engine file: --format)")
+    p.add_argument(
+        "--format",
+        choices=("prtkit", *exports.EXPORT_FORMATS),
+        default="prtkit",
+        help="what -o holds: prtkit (the light JSON, default); three (LightProbe.toJSON, for ObjectLoader); "
+        "filament (cmgen sh.txt, pre-scaled irradiance); filament-radiance (cmgen sh.txt, radiance); "
+        "unity (SphericalHarmonicsL2 JSON, or C# when -o ends in .cs). The engines hold SH order 3: "
+        "higher bands are dropped (docs/engine-exports.md)",
+    )
     p.add_argument(
         "--order",
         type=int,
@@ -129,6 +138,8 @@ def run(args) -> int:
         raise PrtkitError(f"--order: must be 1..{projection.MAX_LIGHT_ORDER}, got {order}")
     if not args.output and not args.preview:
         raise PrtkitError("nothing to write: give -o LIGHT.json and/or --preview OUT.png")
+    if args.format != "prtkit" and not args.output:
+        raise PrtkitError(f"--format {args.format}: give -o FILE to write it to")
     analytic_given = any(v is not None for v in (args.sun, args.sky, args.constant))
     if args.input is None and not analytic_given:
         raise PrtkitError("no light given: pass an environment map INPUT, or --sun / --sky / --constant")
@@ -185,18 +196,27 @@ def run(args) -> int:
         sources["exposure_ev"] = args.exposure
 
     # Compute everything before writing anything.
+    export = None
+    if args.output and args.format != "prtkit":
+        export = exports.export_text(coeffs, args.format, Path(args.output).suffix).encode("utf-8")
     picture = None
     if args.preview:
         picture = preview.preview_image(
             coeffs, env, args.preview_height, rotation=rotation, env_scale=2.0**args.exposure
         )
-    _write(args.output, coeffs, sources, args.preview, picture)
+    _write(args.output, coeffs, sources, args.preview, picture, export)
 
     if not args.quiet:
         if env is not None and env.n_clamped:
             print(
                 f"prtkit: note: {env.n_clamped} negative pixel values in {args.input} were clamped to 0 "
                 f"(lossy EXR compression rings around bright spots)",
+                file=sys.stderr,
+            )
+        if export is not None and exports.dropped_bands(coeffs):
+            print(
+                f"prtkit: note: --format {args.format} holds SH order 3: bands 3..{order - 1} of the "
+                f"order-{order} light were dropped",
                 file=sys.stderr,
             )
         wrote = " and ".join(p for p in (args.output, args.preview) if p)
@@ -207,8 +227,8 @@ def run(args) -> int:
     return 0
 
 
-def _write(json_path, coeffs, sources, preview_path, picture) -> None:
-    """Write the light JSON and the preview together: both, or (on a failed write) neither.
+def _write(json_path, coeffs, sources, preview_path, picture, export: bytes | None = None) -> None:
+    """Write the light JSON (or the engine export's bytes) and the preview together: both, or neither.
 
     Each goes to its temporary file first; the renames come only after both
     writes succeeded, so a failing preview (a full disk) cannot leave the JSON
@@ -220,7 +240,10 @@ def _write(json_path, coeffs, sources, preview_path, picture) -> None:
         tmp_prev = stack.enter_context(atomic_path(preview_path)) if picture is not None else None
         if tmp_json is not None:
             with _named(json_path):
-                light_io.save_light(tmp_json, coeffs, sources)
+                if export is not None:
+                    tmp_json.write_bytes(export)
+                else:
+                    light_io.save_light(tmp_json, coeffs, sources)
         if tmp_prev is not None:
             with _named(preview_path):
                 write_image(tmp_prev, picture, encoded=True)
