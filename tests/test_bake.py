@@ -155,8 +155,16 @@ def test_bake_options_bad_input():
         ({"channels": 2}, "channels"),
         ({"bounces": -1}, "bounces"),
         ({"max_distance": -1.0}, "max_distance"),
+        ({"seed": -1}, "seed"),
+        ({"seed": 2**32}, "seed"),
+        ({"seed": 1.5}, "seed"),
     ]:
         with pytest.raises(ValueError, match=match):
             bake_diffuse(m, BakeOptions(**kw))
     with pytest.raises(ValueError, match="albedo"):
         bake_diffuse(m, BakeOptions(mode="unshadowed"), albedo=[1, 2])
+    # Rays per vertex are held to prtkit.limits before any ray is cast (a library caller gets it too).
+    from prtkit.errors import PrtkitError
+
+    with pytest.raises(PrtkitError, match="PRTKIT_MAX_RAYS"):
+        bake_diffuse(m, BakeOptions(rays=10**12))

@@ -3,7 +3,15 @@
 Nothing here knows what a bake is (that is :mod:`prtkit.bakes`).
 """
 
-from .atomic import atomic_path, atomic_write_bytes, check_writable
+from .atomic import atomic_path, atomic_write_bytes, check_output, check_outputs, check_writable
 from .npz import NpzReader, deterministic_npz
 
-__all__ = ["atomic_path", "atomic_write_bytes", "check_writable", "deterministic_npz", "NpzReader"]
+__all__ = [
+    "atomic_path",
+    "atomic_write_bytes",
+    "check_output",
+    "check_outputs",
+    "check_writable",
+    "deterministic_npz",
+    "NpzReader",
+]

@@ -329,8 +329,12 @@ def write_image(path, pixels, *, half: bool = False, encoded: bool = False) -> N
         elif ext == ".hdr":
             import cv2
 
-            if not cv2.imwrite(str(tmp), np.ascontiguousarray(a[:, :, ::-1], dtype=np.float32)):
-                raise OSError(f"{p}: OpenCV could not write the HDR file")
+            # Encode in memory and write from Python: cv2.imwrite keeps its descriptor open after a failed
+            # write (a full disk stays full until the process exits).
+            ok, buf = cv2.imencode(".hdr", np.ascontiguousarray(a[:, :, ::-1], dtype=np.float32))
+            if not ok:
+                raise OSError(f"{p}: OpenCV could not encode the HDR image")
+            tmp.write_bytes(buf.tobytes())
         else:
             from PIL import Image as PILImage
 

@@ -12,10 +12,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..limits import check_limit
 from ..sh import check_order
 
 MODES = ("unshadowed", "shadowed", "interreflected", "subsurface")
 MAX_BAKE_ORDER = 10
+#: Largest --seed (32 bits, what scikit-learn's k-means accepts downstream).
+MAX_SEED = 2**32 - 1
 
 
 @dataclass
@@ -38,6 +41,10 @@ class BakeOptions:
         check_order(self.order, "order", MAX_BAKE_ORDER)
         if not isinstance(self.rays, (int, np.integer)) or self.rays < 1:
             raise ValueError(f"rays: must be a positive integer, got {self.rays!r}")
+        check_limit("rays", int(self.rays), f"rays: {self.rays}")
+        # The bakers seed numpy with [seed, ...] and compress's k-means takes 32-bit seeds.
+        if not isinstance(self.seed, (int, np.integer)) or not 0 <= self.seed <= MAX_SEED:
+            raise ValueError(f"seed: must be an integer 0..{MAX_SEED}, got {self.seed!r}")
         if not isinstance(self.bounces, (int, np.integer)) or self.bounces < 0:
             raise ValueError(f"bounces: must be an integer >= 0, got {self.bounces!r}")
         if self.channels not in (1, 3):
