@@ -6,17 +6,44 @@
 * :func:`load_bake`, :func:`save_bake` -- ``.npz`` and ``.glb`` files (dense or CPCA-compressed).
 * :func:`relight_bake`, :func:`relight_glossy_bake`, :func:`resolve_light` -- exit radiance of a bake
   from the dense or the compressed form, and the light a bake needs.
+* :class:`WaveletBake` -- a bake in the Haar-wavelet cube basis (docs/wavelet.md): :func:`bake_wavelet_mesh`,
+  :func:`load_any_bake` (SH or wavelet), :func:`relight_wavelet_bake`, :func:`resolve_wavelet_light`.
 """
 
-from .build import bake_mesh
+from .build import bake_mesh, bake_wavelet_mesh
 from .compressed import compress_bake
-from .files import load_bake, save_bake
+from .files import load_any_bake, load_bake, save_bake
 from .glb import load_glb, save_glb
 from .model import BAKE_SUFFIXES, CONVENTION, FORMAT, VERSION, Bake, is_matrix_bake, material_of, validate
 from .npz import load_npz, save_npz
-from .relight import relight_bake, relight_glossy_bake, resolve_light
+from .relight import (
+    DEFAULT_TERMS,
+    check_sh_light,
+    relight_bake,
+    relight_glossy_bake,
+    relight_wavelet_bake,
+    resolve_light,
+    resolve_wavelet_light,
+)
+from .wavelet_files import load_wavelet_npz, npz_basis, save_colored_glb, save_wavelet_npz
+from .wavelet_model import BASIS_SH, BASIS_WAVELET, WaveletBake, validate_wavelet, wavelet_summary
 
 __all__ = [
+    "BASIS_SH",
+    "BASIS_WAVELET",
+    "DEFAULT_TERMS",
+    "WaveletBake",
+    "bake_wavelet_mesh",
+    "check_sh_light",
+    "load_any_bake",
+    "load_wavelet_npz",
+    "npz_basis",
+    "relight_wavelet_bake",
+    "resolve_wavelet_light",
+    "save_colored_glb",
+    "save_wavelet_npz",
+    "validate_wavelet",
+    "wavelet_summary",
     "BAKE_SUFFIXES",
     "CONVENTION",
     "FORMAT",

@@ -1,4 +1,4 @@
-"""Reading and writing bakes by file suffix (.npz or .glb)."""
+"""Reading and writing bakes by file suffix (.npz or .glb), SH or wavelet."""
 
 from __future__ import annotations
 
@@ -8,12 +8,18 @@ from ..errors import InputError, PrtkitError
 from .glb import load_glb, save_glb
 from .model import Bake
 from .npz import load_npz, save_npz
+from .wavelet_files import load_wavelet_npz, npz_basis, save_wavelet_npz
+from .wavelet_model import BASIS_WAVELET, WaveletBake
 
 
-def save_bake(path, bake: Bake) -> None:
-    """Write ``bake`` as .npz or .glb (by suffix), atomically."""
+def save_bake(path, bake: Bake | WaveletBake) -> None:
+    """Write ``bake`` as .npz or .glb (by suffix), atomically (a wavelet bake: .npz only)."""
     suffix = Path(path).suffix.lower()
-    if suffix == ".npz":
+    if isinstance(bake, WaveletBake):
+        if suffix != ".npz":
+            raise PrtkitError(f"{path}: a wavelet bake is written as .npz only (.glb holds SH bakes)")
+        save_wavelet_npz(path, bake)
+    elif suffix == ".npz":
         save_npz(path, bake)
     elif suffix == ".glb":
         save_glb(path, bake)
@@ -21,16 +27,35 @@ def save_bake(path, bake: Bake) -> None:
         raise PrtkitError(f"{path}: unknown bake format {suffix!r} (use .npz or .glb)")
 
 
-def load_bake(path) -> Bake:
-    """Read a bake written by :func:`save_bake`; InputError naming the file otherwise."""
+def _checked(path) -> Path:
     p = Path(path)
     if not p.exists():
         raise InputError(p, "no such file")
     if not p.is_file():
         raise InputError(p, "is not a regular file")
+    return p
+
+
+def load_bake(path) -> Bake:
+    """Read an SH bake written by :func:`save_bake`; InputError naming the file otherwise (a wavelet bake too)."""
+    p = _checked(path)
     suffix = p.suffix.lower()
     if suffix == ".npz":
+        if npz_basis(p) == BASIS_WAVELET:
+            raise InputError(p, "is a wavelet bake (basis wavelet); this needs an SH bake (see docs/wavelet.md)")
         return load_npz(p)
     if suffix == ".glb":
         return load_glb(p)
     raise InputError(p, f"unknown bake format {suffix!r} (expected .npz or .glb)")
+
+
+def load_any_bake(path) -> Bake | WaveletBake:
+    """Read an SH or a wavelet bake (dispatch on ``basis``, docs/format-bake.md)."""
+    p = _checked(path)
+    if p.suffix.lower() == ".npz":
+        basis = npz_basis(p)
+        if basis == BASIS_WAVELET:
+            return load_wavelet_npz(p)
+        if basis != "sh":
+            raise InputError(p, f"unknown basis {basis!r} (expected sh or wavelet)")
+    return load_bake(p)

@@ -22,6 +22,25 @@ def register(sub) -> None:
     )
     p.add_argument("mesh", metavar="MESH", help="OBJ, PLY, STL, OFF, glTF or GLB (Draco too)")
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.npz or OUT.glb")
+    p.add_argument(
+        "--basis",
+        default="sh",
+        choices=["sh", "wavelet"],
+        help="sh: spherical harmonics (default); wavelet: Haar wavelets on a cube map, all-frequency "
+        "shadows (Ng 2003; docs/wavelet.md)",
+    )
+    p.add_argument(
+        "--cube-size",
+        type=positive_int("--cube-size", 1, 128),
+        metavar="N",
+        help="wavelet: cube face size N, a power of two (default 16)",
+    )
+    p.add_argument(
+        "--bits",
+        type=int,
+        choices=[6, 7, 8, 16, 32],
+        help="wavelet: quantisation bits per coefficient (default 8; 32 = float)",
+    )
     p.add_argument("--mode", default="shadowed", choices=["unshadowed", "shadowed", "interreflected", "subsurface"])
     p.add_argument(
         "--order",
@@ -57,8 +76,8 @@ def register(sub) -> None:
     p.add_argument(
         "--rays",
         type=positive_int("--rays", 1),
-        default=256,
-        help="rays per vertex (default 256; at most $PRTKIT_MAX_RAYS, docs/limits.md)",
+        default=None,
+        help="rays per vertex (default 256; wavelet: 12 N^2; at most $PRTKIT_MAX_RAYS, docs/limits.md)",
     )
     p.add_argument("--channels", type=int, choices=[1, 3], default=1, help="1 grey or 3 RGB transfer channels")
     p.add_argument(
@@ -138,9 +157,16 @@ def run(args) -> int:
     if out.suffix.lower() not in BAKE_SUFFIXES:
         raise PrtkitError(f"{out}: unknown output format {out.suffix!r} (use .npz or .glb)")
     check_output(out, [args.mesh, *args.blocker])
-    check_limit("rays", args.rays, f"--rays {args.rays}")
+    if args.rays is not None:
+        check_limit("rays", args.rays, f"--rays {args.rays}")
     if args.max_distance is not None and not args.max_distance > 0:
         raise PrtkitError(f"--max-distance: must be > 0, got {args.max_distance}")
+    if args.basis == "wavelet":
+        return _run_wavelet(args, out)
+    for flag, val in (("--cube-size", args.cube_size), ("--bits", args.bits)):
+        if val is not None:
+            raise PrtkitError(f"{flag} applies to --basis wavelet only")
+    args.rays = 256 if args.rays is None else args.rays
     material = None
     if args.material == "glossy":
         if args.albedo is not None:
@@ -193,6 +219,80 @@ def run(args) -> int:
     save_bake(out, bake)
     if not args.quiet:
         print(_summary(mesh, opt, bake, material, seconds), file=sys.stderr)
+        print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
+def _run_wavelet(args, out: Path) -> int:
+    """``--basis wavelet``: refuse the SH-only flags, bake with bake_wavelet_mesh, write the .npz."""
+    from ..bakes import bake_wavelet_mesh, save_bake
+    from ..geometry import load_mesh
+    from ..limits import check_limit
+    from ..transfer import BakeOptions
+    from ..transfer.wavelet import WAVELET_MODES, default_rays
+    from ..wavelet import check_cube_size
+
+    sh_only = (
+        ("--order", args.order is not None),
+        ("--material glossy", args.material != "diffuse"),
+        ("--lobe", args.lobe is not None),
+        ("--specular", args.specular is not None),
+        ("--diffuse", args.diffuse is not None),
+        ("--store-all", args.store_all),
+        ("--material-preset", args.material_preset is not None),
+        ("--sigma-a", args.sigma_a is not None),
+        ("--sigma-s-prime", args.sigma_s_prime is not None),
+        ("--eta", args.eta is not None),
+        ("--length-scale", args.length_scale != 1.0),
+    )
+    for flag, given in sh_only:
+        if given:
+            raise PrtkitError(f"{flag} applies to --basis sh only (a wavelet bake is diffuse, docs/wavelet.md)")
+    if args.mode not in WAVELET_MODES:
+        raise PrtkitError(f"--mode {args.mode}: --basis wavelet bakes {', '.join(WAVELET_MODES)}")
+    if out.suffix.lower() != ".npz":
+        raise PrtkitError(f"{out}: a wavelet bake is written as .npz (docs/format-bake.md)")
+    try:
+        n = check_cube_size(16 if args.cube_size is None else args.cube_size, "cube-size")
+    except ValueError as exc:
+        raise PrtkitError(f"--{exc}") from None
+    rays = default_rays(n) if args.rays is None else args.rays
+    check_limit("rays", rays, f"--rays {rays}")
+    opt = BakeOptions(
+        mode=args.mode,
+        bounces=args.bounces,
+        channels=args.channels,
+        seed=args.seed,
+        threads=args.threads,
+        max_distance=args.max_distance,
+        quiet=args.quiet,
+    ).check()
+    mesh = load_mesh(args.mesh)
+    blockers = [load_mesh(b) for b in args.blocker]
+    if args.mode == "interreflected":  # the gather is dense: V x C x 6 N^2 float64 per bounce
+        v = mesh.n_vertices + sum(b.n_vertices for b in blockers)
+        check_limit("array_bytes", v * args.channels * 6 * n * n * 8, "interreflected wavelet transfer")
+    t0 = time.perf_counter()
+    bake = bake_wavelet_mesh(
+        mesh,
+        opt,
+        cube_size=n,
+        rays=rays,
+        bits=8 if args.bits is None else args.bits,
+        blockers=blockers,
+        albedo=args.albedo,
+        source=args.mesh,
+        blocker_sources=args.blocker,
+    )
+    seconds = time.perf_counter() - t0
+    save_bake(out, bake)
+    if not args.quiet:
+        t = bake.transfer
+        print(
+            f"baked {mesh.n_vertices} vertices (wavelet, {opt.mode}, cube {n}: {t.n_coefficients} coefficients, "
+            f"{t.bits} bits, {t.nonzero_fraction:.1%} non-zero, {t.nbytes:,} bytes) in {seconds:.1f} s",
+            file=sys.stderr,
+        )
         print(f"wrote {out}", file=sys.stderr)
     return 0
 

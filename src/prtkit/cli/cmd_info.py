@@ -18,7 +18,8 @@ def register(sub) -> None:
 
 
 def describe(path) -> dict:
-    from ..bakes import load_bake
+    from ..bakes import WaveletBake, load_any_bake, wavelet_summary
+    from ..lights.wavelet import is_wavelet_light, load_wavelet_light
 
     p = Path(path)
     if not p.is_file():
@@ -33,7 +34,28 @@ def describe(path) -> dict:
             "order": int(round(L.shape[0] ** 0.5)),
             "dc_radiance_rgb": [float(x) for x in L[0] / (2 * np.sqrt(np.pi))],
         }
-    b = load_bake(p)
+    if is_wavelet_light(p):
+        wl = load_wavelet_light(p)
+        return {
+            "file": str(p),
+            "kind": "wavelet light",
+            "basis": "wavelet",
+            "cube_size": wl.size,
+            "terms": wl.terms,
+            "coefficients": 6 * wl.size**2,
+            "weighting": wl.weighting,
+        }
+    any_bake = load_any_bake(p)
+    if isinstance(any_bake, WaveletBake):
+        return {
+            "file": str(p),
+            "kind": "PRT bake",
+            "vertices": any_bake.n_vertices,
+            "faces": int(any_bake.faces.shape[0]),
+            **wavelet_summary(any_bake),
+            **{k: v for k, v in any_bake.meta.items() if k not in ("basis", "cube_size", "bits")},
+        }
+    b = any_bake
     t = b.transfer
     return {
         "file": str(p),

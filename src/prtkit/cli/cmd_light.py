@@ -57,9 +57,24 @@ def register(subparsers) -> None:
     p.add_argument(
         "--order",
         type=int,
-        default=3,
+        default=None,
         metavar="N",
         help=f"SH order 1..{projection.MAX_LIGHT_ORDER} (N bands, N^2 coefficients; default 3)",
+    )
+    p.add_argument(
+        "--basis",
+        choices=("sh", "wavelet"),
+        default="sh",
+        help="sh: the light JSON (default); wavelet: the K largest Haar-wavelet terms of INPUT on a cube "
+        "map, written as light.npz (docs/wavelet.md)",
+    )
+    p.add_argument("--cube-size", type=int, metavar="N", help="wavelet: cube face size, a power of two (default 16)")
+    p.add_argument("--terms", type=int, metavar="K", help="wavelet: terms kept, 1..6 N^2 (default 200, at most 6 N^2)")
+    p.add_argument(
+        "--weighting",
+        choices=("area", "none"),
+        help="wavelet: rank terms by magnitude x support area (default) or magnitude alone "
+        "('transport' needs a bake: give it to prtkit relight)",
     )
     p.add_argument(
         "--layout", choices=envmap.LAYOUTS, default="auto", help="layout of INPUT (default: from the aspect ratio)"
@@ -133,7 +148,12 @@ def _colour(text: str, option: str) -> np.ndarray:
 
 
 def run(args) -> int:
-    order = args.order
+    if args.basis == "wavelet":
+        return _run_wavelet(args)
+    for flag in ("cube_size", "terms", "weighting"):
+        if getattr(args, flag) is not None:
+            raise PrtkitError(f"--{flag.replace('_', '-')} applies to --basis wavelet only")
+    order = 3 if args.order is None else args.order
     if not 1 <= order <= projection.MAX_LIGHT_ORDER:
         raise PrtkitError(f"--order: must be 1..{projection.MAX_LIGHT_ORDER}, got {order}")
     if not args.output and not args.preview:
@@ -224,6 +244,56 @@ def run(args) -> int:
             f"wrote {wrote}: order {order} ({order * order} coefficients), "
             f"{', '.join(k for k in sources if k in ('environment', 'sun', 'sky', 'constant'))}"
         )
+    return 0
+
+
+def _run_wavelet(args) -> int:
+    """``--basis wavelet``: an environment map resampled to the cube, transformed, its K best terms saved."""
+    from ..lights.wavelet import project_wavelet, save_wavelet_light
+    from ..wavelet import check_cube_size, check_terms
+
+    if args.order is not None:
+        raise PrtkitError("--order applies to --basis sh only (a wavelet light takes --cube-size and --terms)")
+    for flag, val in (
+        ("--window", args.window),
+        ("--preview", args.preview),
+        ("--sun", args.sun),
+        ("--sky", args.sky),
+        ("--constant", args.constant),
+        ("--intensity", args.intensity),
+        ("--sun-radius", args.sun_radius),
+    ):
+        if val is not None:
+            raise PrtkitError(f"{flag} applies to --basis sh only (a wavelet light is projected from a map INPUT)")
+    if args.format != "prtkit":
+        raise PrtkitError(f"--format {args.format}: the engines take SH lights; use --basis sh")
+    if args.input is None:
+        raise PrtkitError("--basis wavelet: give an environment map INPUT")
+    if not args.output or Path(args.output).suffix.lower() != ".npz":
+        raise PrtkitError(f"-o {args.output}: a wavelet light is written as LIGHT.npz")
+    try:
+        n = check_cube_size(16 if args.cube_size is None else args.cube_size, "cube-size")
+        k = min(200, 6 * n * n) if args.terms is None else check_terms(args.terms, n)
+    except ValueError as exc:
+        raise PrtkitError(f"--{exc}") from None
+    weighting = args.weighting or "area"
+    rotation = None if args.rotate is None else ops.rotation_from(_numbers(args.rotate, "--rotate", (1, 2, 3)))
+    check_outputs([args.output], light_files(args.input))
+    env = envmap.load_environment(args.input, args.layout)
+    light = project_wavelet(env, n, rotation)
+    if args.exposure:
+        light = type(light)(n, light.coeffs * 2.0**args.exposure)
+    terms = light.terms(k, weighting)
+    shape = list(env.pixels.shape[:-1])
+    sources: dict = {"environment": {"path": str(args.input), "layout": env.layout, "size": shape}}
+    if args.rotate is not None:
+        sources["rotate"] = args.rotate
+    if args.exposure:
+        sources["exposure_ev"] = args.exposure
+    with _named(args.output):
+        save_wavelet_light(args.output, terms, sources)
+    if not args.quiet:
+        print(f"wrote {args.output}: wavelet light, cube {n} ({6 * n * n} coefficients), {k} terms ({weighting})")
     return 0
 
 

@@ -33,6 +33,17 @@ def register(sub) -> None:
         metavar="X,Y,Z",
         help="eye point for a glossy bake (each vertex is seen from it); ignored for diffuse bakes",
     )
+    p.add_argument(
+        "--terms",
+        type=int,
+        metavar="K",
+        help="wavelet bake: light terms kept, 1..6 N^2 (default 200 from a map; a light file: all it holds)",
+    )
+    p.add_argument(
+        "--weighting",
+        choices=("area", "none", "transport"),
+        help="wavelet bake: how the K terms are ranked (default area; transport: by this bake's transfer)",
+    )
     p.add_argument("--set", dest="set_name", metavar="NAME", help="transfer set to use (default: the baked mode)")
     p.add_argument(
         "--exposure",
@@ -46,7 +57,19 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..bakes import is_matrix_bake, load_bake, relight_bake, relight_glossy_bake, resolve_light, save_glb
+    from ..bakes import (
+        Bake,
+        WaveletBake,
+        is_matrix_bake,
+        load_any_bake,
+        relight_bake,
+        relight_glossy_bake,
+        relight_wavelet_bake,
+        resolve_light,
+        resolve_wavelet_light,
+        save_colored_glb,
+        save_glb,
+    )
     from ..io.atomic import atomic_path, check_output
     from ..io.npz import deterministic_npz
 
@@ -54,30 +77,44 @@ def run(args) -> int:
     if out.suffix.lower() not in OUT_SUFFIXES:
         raise PrtkitError(f"{out}: unknown output format {out.suffix!r} (use {', '.join(OUT_SUFFIXES)})")
     check_output(out, [args.baked, *light_files(args.light)])
-    bake = load_bake(args.baked)
-    glossy = is_matrix_bake(bake)
-    if glossy and args.view is None:
-        raise PrtkitError(f"{args.baked}: a glossy bake is view-dependent; give the eye point with --view X,Y,Z")
-    light = resolve_light(args.light, bake.order, args.rotate)
-    if glossy:
-        radiance = relight_glossy_bake(bake, light, args.view, args.set_name)
+    any_bake = load_any_bake(args.baked)
+    if isinstance(any_bake, WaveletBake):
+        wb = any_bake
+        for flag, val in (("--view", args.view), ("--set", args.set_name)):
+            if val is not None:
+                raise PrtkitError(f"{flag} applies to SH bakes only ({args.baked} is a wavelet bake)")
+        wlight = resolve_wavelet_light(args.light, wb, args.terms, args.weighting, args.rotate)
+        radiance = relight_wavelet_bake(wb, wlight)
     else:
-        radiance = relight_bake(bake, light, args.set_name)
+        bake = any_bake
+        for flag, val in (("--terms", args.terms), ("--weighting", args.weighting)):
+            if val is not None:
+                raise PrtkitError(f"{flag} applies to wavelet bakes only ({args.baked} is an SH bake)")
+        glossy = is_matrix_bake(bake)
+        if glossy and args.view is None:
+            raise PrtkitError(f"{args.baked}: a glossy bake is view-dependent; give the eye point with --view X,Y,Z")
+        light = resolve_light(args.light, bake.order, args.rotate)
+        if glossy:
+            radiance = relight_glossy_bake(bake, light, args.view, args.set_name)
+        else:
+            radiance = relight_bake(bake, light, args.set_name)
     suffix = out.suffix.lower()
     if suffix == ".npz":
         data = deterministic_npz(
             {
                 "radiance": radiance,
-                "positions": bake.positions.astype(np.float32),
-                "faces": bake.faces.astype(np.uint32),
+                "positions": any_bake.positions.astype(np.float32),
+                "faces": any_bake.faces.astype(np.uint32),
             }
         )
         with atomic_path(out) as tmp:
             tmp.write_bytes(data)
     else:
         colours = np.clip(radiance * 2.0**args.exposure, 0.0, 1.0)
-        if suffix == ".glb":
-            save_glb(out, bake, colors=colours)  # COLOR_0 is linear in glTF
+        if suffix == ".glb" and isinstance(any_bake, WaveletBake):
+            save_colored_glb(out, any_bake.positions, any_bake.normals, any_bake.faces, colours, any_bake.meta)
+        elif suffix == ".glb" and isinstance(any_bake, Bake):
+            save_glb(out, any_bake, colors=colours)  # COLOR_0 is linear in glTF
         else:
             import trimesh
 
@@ -85,16 +122,17 @@ def run(args) -> int:
 
             srgb = np.round(linear_to_srgb(colours) * 255).astype(np.uint8)
             m = trimesh.Trimesh(
-                bake.positions,
-                bake.faces,
-                vertex_normals=bake.normals,
+                any_bake.positions,
+                any_bake.faces,
+                vertex_normals=any_bake.normals,
                 vertex_colors=np.hstack([srgb, np.full((len(srgb), 1), 255, np.uint8)]),
                 process=False,
             )
             with atomic_path(out) as tmp:
                 tmp.write_bytes(m.export(file_type="ply", encoding="binary"))
     print(
-        f"wrote {out} ({bake.n_vertices} vertices, mean radiance {', '.join(f'{x:.3g}' for x in radiance.mean(0))})",
+        f"wrote {out} ({any_bake.n_vertices} vertices, "
+        f"mean radiance {', '.join(f'{x:.3g}' for x in radiance.mean(0))})",
         file=sys.stderr,
     )
     return 0

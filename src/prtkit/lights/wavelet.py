@@ -20,12 +20,17 @@ transform.  Per frame, :meth:`WaveletLight.terms` keeps the K best terms
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from .. import wavelet
+from ..errors import InputError
+from ..io.atomic import atomic_path
+from ..io.npz import NpzReader, deterministic_npz
 from .envmap import Environment, sample_cube, sample_equirect
 from .ops import rotation_from
 
@@ -147,4 +152,93 @@ def project_wavelet(env: Environment, size: int, rotate=None, supersample: int |
     return cube_light(environment_cube(env, size, rotate, supersample))
 
 
-__all__ = ["SparseLight", "WaveletLight", "environment_cube", "cube_light", "project_wavelet"]
+#: Names the wavelet light file (docs/wavelet.md, "The light file").
+LIGHT_FORMAT = "prtkit-wavelet-light"
+LIGHT_VERSION = 1
+
+
+def save_wavelet_light(path, light: SparseLight, sources: dict | None = None) -> None:
+    """Write the K terms of a wavelet light as .npz, atomically and deterministically.
+
+    Members: ``format``, ``version``, ``basis`` ("wavelet"), ``cube_size``, ``weighting``,
+    ``indices`` (K,) int64 ascending, ``values`` (K, 3) float64 (radiance), ``sources`` (JSON).
+    """
+    data = deterministic_npz(
+        {
+            "format": np.array(LIGHT_FORMAT),
+            "version": np.array(LIGHT_VERSION),
+            "basis": np.array("wavelet"),
+            "cube_size": np.array(light.size),
+            "weighting": np.array(light.weighting),
+            "indices": light.indices.astype(np.int64),
+            "values": light.values.astype(np.float64),
+            "sources": np.array(json.dumps(sources or {}, sort_keys=True)),
+        }
+    )
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def is_wavelet_light(path) -> bool:
+    """True when ``path`` is an .npz whose ``format`` member names a wavelet light (no other member is read)."""
+    p = Path(path)
+    if p.suffix.lower() != ".npz" or not p.is_file():
+        return False
+    with NpzReader(p) as z:
+        return "format" in z and z.read_scalar("format", "U", "a text") == LIGHT_FORMAT
+
+
+def load_wavelet_light(path) -> SparseLight:
+    """Read a wavelet light .npz; one-line InputError naming the file when it is not a valid one."""
+    p = Path(path)
+    with NpzReader(p) as z:
+        missing = [k for k in ("format", "cube_size", "weighting", "indices", "values") if k not in z]
+        if missing:
+            raise InputError(p, f"not a prtkit wavelet light: missing {', '.join(missing)}")
+        if z.read_scalar("format", "U", "a text") != LIGHT_FORMAT:
+            raise InputError(p, f"not a prtkit wavelet light (format is not {LIGHT_FORMAT!r})")
+        size = z.read_scalar("cube_size", "iu", "an integer")
+        weighting = z.read_scalar("weighting", "U", "a text")
+        try:
+            n = wavelet.check_cube_size(size)
+        except ValueError as exc:
+            raise InputError(p, str(exc)) from None
+        if weighting not in wavelet.WEIGHTINGS:
+            raise InputError(p, f"weighting {weighting!r} is not one of {', '.join(wavelet.WEIGHTINGS)}")
+        shape, dt = z.header("indices")
+        if len(shape) != 1 or not 1 <= shape[0] <= 6 * n * n or dt.kind not in "iu":
+            raise InputError(p, f"'indices' has shape {shape} of {dt}, expected 1..{6 * n * n} integers")
+        k = shape[0]
+        shape_v, dt_v = z.header("values")
+        if tuple(shape_v) != (k, 3) or dt_v.kind != "f":
+            raise InputError(p, f"'values' has shape {shape_v} of {dt_v}, expected ({k}, 3) floats")
+        idx = z.read("indices").astype(np.int64)
+        val = z.read("values").astype(np.float64)
+    if np.any(np.diff(idx) <= 0) or idx.min() < 0 or idx.max() >= 6 * n * n:
+        raise InputError(p, f"'indices' must ascend strictly within 0..{6 * n * n - 1}")
+    if not np.all(np.isfinite(val)):
+        raise InputError(p, "'values' contain NaN or Inf")
+    return SparseLight(n, idx, val, weighting)
+
+
+def retruncate(light: SparseLight, k: int, weighting: str | None = None, transport=None) -> SparseLight:
+    """The K best of a light's stored terms (K <= light.terms), ranked by ``weighting`` (default: its own)."""
+    w = light.weighting if weighting is None else weighting
+    if k > light.terms:
+        raise ValueError(f"terms: the light holds {light.terms} terms, cannot keep {k}")
+    return WaveletLight(light.size, light.dense()).terms(k, w, transport)
+
+
+__all__ = [
+    "LIGHT_FORMAT",
+    "LIGHT_VERSION",
+    "SparseLight",
+    "WaveletLight",
+    "environment_cube",
+    "cube_light",
+    "project_wavelet",
+    "save_wavelet_light",
+    "is_wavelet_light",
+    "load_wavelet_light",
+    "retruncate",
+]
