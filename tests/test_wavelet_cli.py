@@ -149,7 +149,8 @@ REFUSALS = [
     (["relight", "{shbake}", "--light", "{l8}"], "wavelet light"),
     (["relight", "{shbake}", "--light", "{env}", "--terms", 5], "--terms"),
     (["compress", "{wbake}"], "wavelet bake"),
-    (["render", "{wbake}", "--light", "{env}"], "wavelet"),
+    (["render", "{wbake}", "--light", "{shlight}"], "SH light"),
+    (["render", "{wbake}", "--light", "{env}", "--set", "shadowed"], "--set"),
 ]
 
 
@@ -206,3 +207,36 @@ def test_corrupt_wavelet_npz_is_refused(files, tmp_path, capsys, name):
     out = tmp_path / "o.npz"
     assert_refused(run(["relight", bad, "--light", files["env"], "-o", out], capsys), tmp_path, [out], message)
     assert_refused(run(["info", bad], capsys), tmp_path, [], message)
+
+
+# ------------------------------------------------------------------------------ render
+
+
+def test_render_pixels_at_vertices_match_relight_wavelet(scene, tmp_path, capsys):
+    from prtkit import render
+    from test_render import _visible_vertices
+
+    m = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
+    mesh = finish_mesh("ico", np.asarray(m.vertices), np.asarray(m.faces))
+    wb = bake_wavelet_mesh(mesh, BakeOptions(mode="unshadowed", channels=3), cube_size=8, bits=16)
+    light = project_wavelet(load_environment(scene / "env.hdr"), 8).terms(100)
+    rad = relight_wavelet(wb.transfer, light)
+    ev, size = 0.5, 96
+    with render.OffscreenRenderer(size, size, samples=1) as r:
+        cm = render.ColorMesh(r, wb.positions, wb.faces)
+        cam = render.orbit_camera(wb.positions, size, size, yaw=25.0, pitch=20.0)
+        img, depth = r.render(cm, rad, cam, exposure=ev, background=(0, 0, 0), depth=True)
+        cm.release()
+    vis, i, j = _visible_vertices(cam, wb.positions, depth, tol=0.05)
+    assert vis.sum() > 100
+    err = np.abs(img[i[vis], j[vis]].astype(int) - render.tone_map(rad[vis], ev).astype(int))
+    # The radiance varies smoothly over the sphere: a sub-pixel offset moves it by a step or two.
+    assert np.median(err) <= 1 and err.max() <= 6, (np.median(err), err.max())
+    # The CLI path: bake -> render (also a turntable with a rotated light), through the same mesh class.
+    bake = tmp_path / "w.npz"
+    save_bake(bake, wb)
+    for extra, out in (([], "a.png"), (["--turntable", 3, "--rotate-light", "40,10,0"], "t.gif")):
+        res = run(["render", bake, "--light", scene / "env.hdr", "--size", "48x48", *extra, "-q", "-o",
+                   tmp_path / out], capsys)  # fmt: skip
+        assert res.returncode == 0, res.stderr
+        assert (tmp_path / out).stat().st_size > 0

@@ -116,7 +116,14 @@ def _split_set(spec: str, default_set: str | None) -> tuple[Path, str | None]:
 
 def run(args) -> int:
     from .. import render
-    from ..bakes import load_bake, resolve_light
+    from ..bakes import (
+        WaveletBake,
+        load_any_bake,
+        load_bake,
+        relight_wavelet_bake,
+        resolve_light,
+        resolve_wavelet_light,
+    )
     from ..io.animation import ANIMATION_SUFFIXES, check_animation_writer, compare_grid, write_animation
     from ..io.atomic import check_output
     from ..io.images import write_image
@@ -152,8 +159,19 @@ def run(args) -> int:
     background = _background(args.background, light_is_env)
 
     # Load everything (and fail on mismatched orders) before any rendering.
-    items = []
+    items: list[tuple] = []  # (bake, transfer set or None for a wavelet bake, label)
     lights: dict[int, np.ndarray] = {}
+    wavelet_radiance = None
+    if not compare and Path(specs[0]).suffix.lower() == ".npz":
+        wb = load_any_bake(specs[0])
+        if isinstance(wb, WaveletBake):
+            if args.set_name is not None:
+                raise PrtkitError(f"--set applies to SH bakes only ({specs[0]} is a wavelet bake)")
+            # Wavelets do not rotate: the map is resampled rotated, projected once, relit on the CPU.
+            wavelet_radiance = relight_wavelet_bake(wb, resolve_wavelet_light(light_path, wb, rotate=rotate))
+            label = f"{Path(specs[0]).name} wavelet {wb.mode}, cube {wb.cube_size}"
+            specs = []
+            items.append((wb, None, label))
     for spec in specs:
         path, set_name = _split_set(spec, args.set_name)
         bake = load_bake(path)
@@ -177,19 +195,21 @@ def run(args) -> int:
     linear = suffix in (".exr", ".hdr")
     frames = []
     with render.OffscreenRenderer(width, height, samples=samples) as r:
-        meshes = [render.upload_bake(r, b, t) for b, t, _ in items]
+        meshes = [
+            render.ColorMesh(r, b.positions, b.faces) if t is None else render.upload_bake(r, b, t) for b, t, _ in items
+        ]
         for fy in yaws:
             shots = [
                 r.render(
                     m,
-                    lights[b.order],
+                    wavelet_radiance if t is None else lights[b.order],
                     camera(b.positions, fy),
                     exposure=exposure,
                     background=background,
                     env_rotation=rot,
                     linear=linear,
                 )
-                for m, (b, _, _) in zip(meshes, items)
+                for m, (b, t, _) in zip(meshes, items)
             ]
             frames.append(compare_grid(shots, [lab for _, _, lab in items]) if compare else shots[0])
     if turntable is not None:

@@ -1,7 +1,8 @@
 """Rendering on the GPU: offscreen OpenGL (EGL) of PRT meshes with the GLSL shared with the web viewer.
 
 * :class:`OffscreenRenderer` with :class:`PrtMesh` (diffuse T . L), :class:`GlossyPrtMesh`
-  (transfer matrices, view dependent) and :class:`CpcaPrtMesh` (CPCA-compressed, drawn compressed).
+  (transfer matrices, view dependent) and :class:`CpcaPrtMesh` (CPCA-compressed, drawn compressed),
+  :class:`ColorMesh` (per-vertex radiance from the CPU: wavelet bakes).
 * :mod:`.camera` -- :class:`Camera`, :func:`orbit_camera`, :func:`turntable_yaws`.
 * :mod:`.shaders` -- :func:`shader_source`: ``#include`` and ``#version`` handling.
 * :mod:`.textures` -- texel packing of transfer and light.
@@ -23,6 +24,7 @@ from .camera import (
     perspective,
     turntable_yaws,
 )
+from .color_gl import ColorMesh
 from .cpca_gl import CpcaPrtMesh
 from .gl import OffscreenRenderer, PrtMesh, create_context
 from .glossy_gl import GlossyPrtMesh
@@ -42,6 +44,7 @@ __all__ = [
     "orbit_camera",
     "perspective",
     "turntable_yaws",
+    "ColorMesh",
     "CpcaPrtMesh",
     "OffscreenRenderer",
     "PrtMesh",
