@@ -9,7 +9,7 @@ OUT    ?= out
 APT_PACKAGES ?= libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri chromium
 JOBS   ?= auto
 
-.PHONY: all demo test lint bench lock clean sysdeps help viewer
+.PHONY: all demo test lint docs bench lock clean sysdeps help viewer
 
 # The web viewer (viewer/, TypeScript + Vite + three.js) is built when missing or out of date, into the
 # Python package's data folder (src/prtkit/data/viewer), where `prtkit view` finds it.
@@ -32,6 +32,7 @@ help:
 	@echo "make demo   - set up on first use, run the main job on bundled data, write results to $(OUT)/"
 	@echo "make test   - set up on first use, lint, run every test"
 	@echo "make lint   - ruff (lint, format check), mypy, and the viewer's tsc + eslint"
+	@echo "make docs   - the API reference (pdoc, from the docstrings) in $(OUT)/api/"
 	@echo "make bench  - run the benchmarks (not part of make test)"
 	@echo "make lock   - re-resolve requirements.in into requirements.lock"
 
@@ -58,6 +59,10 @@ lint: $(STAMP) $(NODE_MODULES)
 
 test: $(STAMP) sysdeps $(VIEWER) lint
 	$(BIN)/python -m pytest -n $(JOBS) -q
+
+docs: $(STAMP)
+	$(BIN)/python -m pdoc --docformat numpy --output-directory $(OUT)/api prtkit
+	@echo "API reference: $(OUT)/api/index.html"
 
 bench: $(STAMP) sysdeps
 	$(BIN)/python -m benchmarks --out $(OUT)/bench

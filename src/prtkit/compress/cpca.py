@@ -268,6 +268,20 @@ def compress_transfer(
 
     Quantisation: a value v with scale s is stored as round(v / s * (2^(b-1) - 1));
     the error of each value is at most s / (2 (2^(b-1) - 1)).
+
+    Examples
+    --------
+    Transfer that lies in two clusters of 2-dimensional subspaces is reproduced exactly by K = 2, M = 2:
+
+    >>> import numpy as np
+    >>> from prtkit.compress import compress_transfer
+    >>> rng = np.random.default_rng(0)
+    >>> basis = rng.normal(size=(2, 2, 9))  # per cluster: 2 directions in a 9-dimensional space
+    >>> w = rng.normal(size=(200, 2))
+    >>> t = np.einsum("nm,nmd->nd", w, basis[np.arange(200) % 2]) + 10 * (np.arange(200) % 2)[:, None]
+    >>> ct = compress_transfer(t.reshape(200, 1, 9), clusters=2, pca_components=2)
+    >>> bool(np.allclose(ct.decompress().reshape(200, 9), t, atol=1e-4))
+    True
     """
     t = np.asarray(transfer)
     if t.ndim < 3:

@@ -110,6 +110,14 @@ def directional(direction, intensity=1.0, order: int = 3) -> np.ndarray:
 
     Coefficients Y(d) (x) I * pi / CosWtInt(order); a white diffuse surface
     with normal d then has exit radiance I per channel (at this order).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.lights import diffuse_exit_radiance, directional
+    >>> L = directional([0, 1, 0], intensity=2.0, order=3)  # (9, 3)
+    >>> np.round(diffuse_exit_radiance(L, [[0, 1, 0]]), 12).tolist()
+    [[2.0, 2.0, 2.0]]
     """
     order = check_light_order(order)
     d = _unit(direction)

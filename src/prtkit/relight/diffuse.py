@@ -24,6 +24,15 @@ def relight(transfer, light) -> np.ndarray:
     The orders must match: a light of another order is an error (re-project
     it with ``prtkit light --order N``), because silently truncating or
     zero-padding hides a mistake in the pipeline.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.relight import relight
+    >>> T = np.zeros((1, 1, 4)); T[0, 0, 0] = 1.0  # one vertex that sees only the DC term
+    >>> L = np.zeros((4, 3)); L[0] = [0.5, 1.0, 2.0]
+    >>> relight(T, L).tolist()
+    [[0.5, 1.0, 2.0]]
     """
     t = np.asarray(transfer)
     if t.ndim != 3 or t.shape[1] not in (1, 3) or math.isqrt(t.shape[2]) ** 2 != t.shape[2]:

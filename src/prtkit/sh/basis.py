@@ -151,6 +151,17 @@ def project(values: npt.ArrayLike, dirs: npt.ArrayLike, weights: npt.ArrayLike, 
     quadrature weights in steradians (they should sum to ~4 pi over the sphere,
     or to the measure of the sampled region); order : 1..MAX_ORDER.
     Returns (order**2,) or (order**2, C).
+
+    Examples
+    --------
+    The constant 1 projects onto Y_00 = 1 / sqrt(4 pi) alone: c_0 = sqrt(4 pi).
+
+    >>> import numpy as np
+    >>> from prtkit.sh import gauss_legendre, project
+    >>> q = gauss_legendre(4)
+    >>> c = project(np.ones(len(q.dirs)), q.dirs, q.weights, order=2)
+    >>> bool(np.isclose(c[0], np.sqrt(4 * np.pi))), bool(np.allclose(c[1:], 0))
+    (True, True)
     """
     v = np.asarray(values, dtype=np.float64)
     d, _ = check_dirs(dirs, "dirs")

@@ -97,7 +97,18 @@ def rotation_matrix(R: npt.ArrayLike, order: int) -> FloatArray:
 
 
 def rotate(coeffs: npt.ArrayLike, R: npt.ArrayLike) -> FloatArray:
-    """Rotate coefficients (order**2,) or (order**2, C) by a single rotation R (3, 3)."""
+    """Rotate coefficients (order**2,) or (order**2, C) by a single rotation R (3, 3).
+
+    The rotated function is f(R^T w): band 1 is proportional to (x, y, z), so its block is R itself.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.sh import euler_yxz, rotate
+    >>> c = np.array([0.0, 0.0, 1.0, 0.0])  # band 1 along +Y
+    >>> np.round(rotate(c, euler_yxz(0, 90, 0)), 12).tolist()  # turned to face +Z
+    [0.0, 0.0, 0.0, 1.0]
+    """
     c, order = check_coeffs(coeffs, "coeffs")
     r = check_rotation(R, "R")
     if r.ndim != 2:
