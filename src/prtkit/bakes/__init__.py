@@ -8,8 +8,10 @@
   from the dense or the compressed form, and the light a bake needs.
 * :class:`WaveletBake` -- a bake in the Haar-wavelet cube basis (docs/wavelet.md): :func:`bake_wavelet_mesh`,
   :func:`load_any_bake` (SH or wavelet), :func:`relight_wavelet_bake`, :func:`resolve_wavelet_light`.
+* :func:`bake_batch` -- many meshes in one process, one file each in a folder (:class:`BatchResult`).
 """
 
+from .batch import BATCH_FORMATS, BatchResult, bake_batch, batch_outputs
 from .build import bake_mesh, bake_wavelet_mesh
 from .compressed import compress_bake
 from .files import load_any_bake, load_bake, save_bake
@@ -29,6 +31,10 @@ from .wavelet_files import load_wavelet_npz, npz_basis, save_colored_glb, save_w
 from .wavelet_model import BASIS_SH, BASIS_WAVELET, WaveletBake, validate_wavelet, wavelet_summary
 
 __all__ = [
+    "BATCH_FORMATS",
+    "BatchResult",
+    "bake_batch",
+    "batch_outputs",
     "BASIS_SH",
     "BASIS_WAVELET",
     "DEFAULT_TERMS",
