@@ -1,4 +1,4 @@
-"""prtkit bake: per-vertex PRT transfer for a mesh."""
+"""prtkit bake: per-vertex PRT transfer for a mesh (``-o OUT``) or for many (``--out-dir DIR``, a batch)."""
 
 from __future__ import annotations
 
@@ -18,10 +18,18 @@ def register(sub) -> None:
     p = sub.add_parser(
         "bake",
         help="bake per-vertex transfer vectors for a mesh",
-        description="Bake diffuse PRT transfer (Sloan 2002) for every vertex of MESH.",
+        description="Bake diffuse PRT transfer (Sloan 2002) for every vertex of MESH: into -o OUT, or, for "
+        "any number of meshes in one process, into --out-dir DIR (a batch; docs/baking.md, Batches).",
     )
-    p.add_argument("mesh", metavar="MESH", help="OBJ, PLY, STL, OFF, glTF or GLB (Draco too)")
-    p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.npz or OUT.glb")
+    p.add_argument("mesh", nargs="+", metavar="MESH", help="OBJ, PLY, STL, OFF, glTF or GLB (Draco too)")
+    p.add_argument("-o", "--output", metavar="OUT", help="OUT.npz or OUT.glb (one MESH)")
+    p.add_argument(
+        "--out-dir",
+        metavar="DIR",
+        help="batch: write each MESH to DIR/<stem>.<format>; exit status 1 if any mesh failed",
+    )
+    p.add_argument("--format", choices=["npz", "glb"], help="batch: output format (default npz)")
+    p.add_argument("--skip-existing", action="store_true", help="batch: leave meshes whose output exists alone")
     p.add_argument(
         "--basis",
         default="sh",
@@ -147,22 +155,47 @@ def _dipole(args):
 
 
 def run(args) -> int:
-    from ..bakes import BAKE_SUFFIXES, bake_mesh, save_bake
-    from ..geometry import load_mesh
+    from ..bakes import BAKE_SUFFIXES
     from ..io.atomic import check_output
     from ..limits import check_limit
-    from ..transfer import GLOSSY_ORDERS, BakeOptions, GlossyMaterial
 
-    out = Path(args.output)
-    if out.suffix.lower() not in BAKE_SUFFIXES:
-        raise PrtkitError(f"{out}: unknown output format {out.suffix!r} (use .npz or .glb)")
-    check_output(out, [args.mesh, *args.blocker])
+    out = None
+    if args.output is not None:
+        if args.out_dir is not None:
+            raise PrtkitError("-o OUT names the output of one mesh: give -o or --out-dir DIR, not both")
+        if len(args.mesh) > 1:
+            raise PrtkitError(
+                f"-o {args.output}: names one output but {len(args.mesh)} meshes were given "
+                "(bake several with --out-dir DIR)"
+            )
+        for flag, given in (("--format", args.format is not None), ("--skip-existing", args.skip_existing)):
+            if given:
+                raise PrtkitError(f"{flag} applies to --out-dir only (-o OUT takes its format from its suffix)")
+        out = Path(args.output)
+        if out.suffix.lower() not in BAKE_SUFFIXES:
+            raise PrtkitError(f"{out}: unknown output format {out.suffix!r} (use .npz or .glb)")
+        check_output(out, [args.mesh[0], *args.blocker])
+    elif args.out_dir is None:
+        raise PrtkitError("no output: give -o OUT (one mesh) or --out-dir DIR (any number of meshes)")
     if args.rays is not None:
         check_limit("rays", args.rays, f"--rays {args.rays}")
     if args.max_distance is not None and not args.max_distance > 0:
         raise PrtkitError(f"--max-distance: must be > 0, got {args.max_distance}")
     if args.basis == "wavelet":
-        return _run_wavelet(args, out)
+        opt, kwargs = _wavelet_setup(args, out)
+    else:
+        opt, kwargs = _sh_setup(args)
+    if out is None:
+        return _run_batch(args, opt, kwargs)
+    if args.basis == "wavelet":
+        return _run_wavelet(args, out, opt, kwargs)
+    return _run_sh(args, out, opt, kwargs)
+
+
+def _sh_setup(args):
+    """The BakeOptions and bake_mesh's keyword arguments of an SH bake; refuses the wavelet-only flags."""
+    from ..transfer import GLOSSY_ORDERS, BakeOptions, GlossyMaterial
+
     for flag, val in (("--cube-size", args.cube_size), ("--bits", args.bits)):
         if val is not None:
             raise PrtkitError(f"{flag} applies to --basis wavelet only")
@@ -199,34 +232,35 @@ def run(args) -> int:
         quiet=args.quiet,
     ).check()
     dipole = _dipole(args) if opt.mode == "subsurface" and material is None else None
-    mesh = load_mesh(args.mesh)
-    blockers = [load_mesh(b) for b in args.blocker]
-    t0 = time.perf_counter()
-    bake = bake_mesh(
-        mesh,
-        opt,
+    kwargs = dict(
         material=material,
         dipole=dipole,
         length_scale=args.length_scale,
-        blockers=blockers,
         albedo=args.albedo,
         store_all=args.store_all,
-        source=args.mesh,
-        blocker_sources=args.blocker,
         preset=args.material_preset,
     )
+    return opt, kwargs
+
+
+def _run_sh(args, out: Path, opt, kwargs) -> int:
+    from ..bakes import bake_mesh, save_bake
+    from ..geometry import load_mesh
+
+    mesh = load_mesh(args.mesh[0])
+    blockers = [load_mesh(b) for b in args.blocker]
+    t0 = time.perf_counter()
+    bake = bake_mesh(mesh, opt, blockers=blockers, source=args.mesh[0], blocker_sources=args.blocker, **kwargs)
     seconds = time.perf_counter() - t0
     save_bake(out, bake)
     if not args.quiet:
-        print(_summary(mesh, opt, bake, material, seconds), file=sys.stderr)
+        print(_summary(mesh, opt, bake, kwargs["material"], seconds), file=sys.stderr)
         print(f"wrote {out}", file=sys.stderr)
     return 0
 
 
-def _run_wavelet(args, out: Path) -> int:
-    """``--basis wavelet``: refuse the SH-only flags, bake with bake_wavelet_mesh, write the .npz."""
-    from ..bakes import bake_wavelet_mesh, save_bake
-    from ..geometry import load_mesh
+def _wavelet_setup(args, out: Path | None):
+    """``--basis wavelet``: refuse the SH-only flags; the BakeOptions and bake_wavelet_mesh's keyword arguments."""
     from ..limits import check_limit
     from ..transfer import BakeOptions
     from ..transfer.wavelet import WAVELET_MODES, default_rays
@@ -250,8 +284,10 @@ def _run_wavelet(args, out: Path) -> int:
             raise PrtkitError(f"{flag} applies to --basis sh only (a wavelet bake is diffuse, docs/wavelet.md)")
     if args.mode not in WAVELET_MODES:
         raise PrtkitError(f"--mode {args.mode}: --basis wavelet bakes {', '.join(WAVELET_MODES)}")
-    if out.suffix.lower() != ".npz":
+    if out is not None and out.suffix.lower() != ".npz":
         raise PrtkitError(f"{out}: a wavelet bake is written as .npz (docs/format-bake.md)")
+    if out is None and args.format not in (None, "npz"):
+        raise PrtkitError(f"--format {args.format}: a wavelet bake is written as .npz (docs/format-bake.md)")
     try:
         n = check_cube_size(16 if args.cube_size is None else args.cube_size, "cube-size")
     except ValueError as exc:
@@ -267,23 +303,22 @@ def _run_wavelet(args, out: Path) -> int:
         max_distance=args.max_distance,
         quiet=args.quiet,
     ).check()
-    mesh = load_mesh(args.mesh)
+    return opt, dict(cube_size=n, rays=rays, bits=8 if args.bits is None else args.bits, albedo=args.albedo)
+
+
+def _run_wavelet(args, out: Path, opt, kwargs) -> int:
+    from ..bakes import bake_wavelet_mesh, save_bake
+    from ..geometry import load_mesh
+    from ..limits import check_limit
+
+    n = kwargs["cube_size"]
+    mesh = load_mesh(args.mesh[0])
     blockers = [load_mesh(b) for b in args.blocker]
     if args.mode == "interreflected":  # the gather is dense: V x C x 6 N^2 float64 per bounce
         v = mesh.n_vertices + sum(b.n_vertices for b in blockers)
         check_limit("array_bytes", v * args.channels * 6 * n * n * 8, "interreflected wavelet transfer")
     t0 = time.perf_counter()
-    bake = bake_wavelet_mesh(
-        mesh,
-        opt,
-        cube_size=n,
-        rays=rays,
-        bits=8 if args.bits is None else args.bits,
-        blockers=blockers,
-        albedo=args.albedo,
-        source=args.mesh,
-        blocker_sources=args.blocker,
-    )
+    bake = bake_wavelet_mesh(mesh, opt, blockers=blockers, source=args.mesh[0], blocker_sources=args.blocker, **kwargs)
     seconds = time.perf_counter() - t0
     save_bake(out, bake)
     if not args.quiet:
@@ -295,6 +330,43 @@ def _run_wavelet(args, out: Path) -> int:
         )
         print(f"wrote {out}", file=sys.stderr)
     return 0
+
+
+def _run_batch(args, opt, kwargs) -> int:
+    """``--out-dir DIR``: every MESH into DIR/<stem>.<format> by bakes.bake_batch; 1 if any failed."""
+    from ..bakes import bake_batch
+
+    def report(r) -> None:
+        if r.status == "failed":
+            print(f"prtkit: error: {r.error}", file=sys.stderr)
+        elif args.quiet:
+            return
+        elif r.status == "skipped":
+            print(f"{r.source}: skipped, {r.output} exists", file=sys.stderr)
+        else:
+            print(f"{r.source}: {r.vertices} vertices in {r.seconds:.1f} s -> {r.output}", file=sys.stderr)
+
+    t0 = time.perf_counter()
+    results = bake_batch(
+        args.mesh,
+        args.out_dir,
+        opt,
+        args.format or "npz",
+        skip_existing=args.skip_existing,
+        on_result=report,
+        basis=args.basis,
+        blockers=args.blocker,
+        **kwargs,
+    )
+    failed = sum(not r.ok for r in results)
+    if not args.quiet:
+        skipped = sum(r.status == "skipped" for r in results)
+        print(
+            f"baked {len(results) - failed - skipped} of {len(results)} meshes in {time.perf_counter() - t0:.1f} s "
+            f"({skipped} skipped, {failed} failed)",
+            file=sys.stderr,
+        )
+    return 1 if failed else 0
 
 
 def _summary(mesh, opt, bake, material, seconds: float) -> str:
