@@ -28,7 +28,7 @@ an open sheet) occlude but carry no light.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -139,8 +139,16 @@ def interreflect(
         )
 
 
+RayWeight = Callable[[np.ndarray], np.ndarray]
+
+
 def bake_diffuse(
-    mesh: Mesh, options: BakeOptions | None = None, *, blockers: Sequence[Mesh] = (), albedo=None
+    mesh: Mesh,
+    options: BakeOptions | None = None,
+    *,
+    blockers: Sequence[Mesh] = (),
+    albedo=None,
+    ray_weight: RayWeight | None = None,
 ) -> TransferResult:
     """Bake diffuse transfer for every vertex of ``mesh``.
 
@@ -148,18 +156,42 @@ def bake_diffuse(
     is computed internally for interreflection) but get no output.
     albedo : optional override, 1 or 3 values in [0, 1] (linear); otherwise
     the mesh's vertex/material colours, otherwise 1.
+    ray_weight : optional angular weight of the shadowed pass (``mode`` "shadowed"
+    only): called once with the cosines n.w (R,) of the shared ray pattern, it
+    returns weights (R,) or (R, K); each ray's visibility is multiplied by its
+    weight, so the transfer estimates rho/pi * integral V w(n.w) max(n.w, 0) Y_k dw
+    (a Fresnel transmittance at entry, a single-scattering albedo).  With (R, K)
+    the transfer has K channels (C must be 1).  None (default): unchanged.
     Returns a :class:`TransferResult` with transfer (V, C, order**2) float32.
     """
     # The small per-block BLAS products must not start OpenBLAS's own threads: they spin
     # while idle and take the cores the Embree threads need (measured: 1.6x slower bakes).
     with threadpool_limits(1, user_api="blas"):
-        return _bake_diffuse(mesh, options, blockers=blockers, albedo=albedo)
+        return _bake_diffuse(mesh, options, blockers=blockers, albedo=albedo, ray_weight=ray_weight)
+
+
+def _pattern_weights(ray_weight: RayWeight, cosines: np.ndarray, channels: int) -> np.ndarray:
+    """The weights (R, K) of a ``ray_weight`` for the pattern's cosines (R,), checked."""
+    w = np.asarray(ray_weight(cosines.copy()), dtype=float)
+    w = w[:, None] if w.ndim == 1 else w
+    if w.ndim != 2 or w.shape[0] != len(cosines) or not np.all(np.isfinite(w)):
+        raise ValueError(f"ray_weight: expected finite weights of shape ({len(cosines)},) or ({len(cosines)}, K)")
+    if w.shape[1] > 1 and channels != 1:
+        raise ValueError("ray_weight: K weights per ray need channels=1")
+    return w
 
 
 def _bake_diffuse(
-    mesh: Mesh, options: BakeOptions | None = None, *, blockers: Sequence[Mesh] = (), albedo=None
+    mesh: Mesh,
+    options: BakeOptions | None = None,
+    *,
+    blockers: Sequence[Mesh] = (),
+    albedo=None,
+    ray_weight: RayWeight | None = None,
 ) -> TransferResult:
     opt = (options or BakeOptions()).check()
+    if ray_weight is not None and opt.mode != "shadowed":
+        raise ValueError(f"ray_weight: weights the shadowed pass only (mode 'shadowed'), got mode {opt.mode!r}")
     order, C = opt.order, opt.channels
     threads = opt.threads or default_threads()
     rho = vertex_albedo(mesh, C, albedo)
@@ -194,6 +226,9 @@ def _bake_diffuse(
     frames = sh.euler_yxy_matrix(alpha, beta, gamma)
     pattern = hemisphere_pattern(opt.rays, opt.seed)
     y_local = sh.eval_basis(pattern, order)  # (R, n2)
+    if ray_weight is not None:
+        w = _pattern_weights(ray_weight, pattern[:, 1], C)  # (R, K): the weighted basis, K blocks of n2
+        y_local = (w[:, :, None] * y_local[:, None, :]).reshape(len(pattern), -1)
     tracer = Tracer(scene, positions[:n_trace], normals[:n_trace], frames, pattern, eps, opt.max_distance)
     blocks = vertex_blocks(n_trace, opt.rays)
     stats.update(rays_per_vertex=opt.rays, ray_epsilon=eps, traced_vertices=n_trace)
@@ -212,8 +247,14 @@ def _bake_diffuse(
         out = run_blocks(shadow_block, blocks, threads, bar, opt.rays)
     s_local = np.vstack([o[0] for o in out])
     hit_cache = [o[1] for o in out] if cache_ok else None
-    t_sh = sh.rotate_euler_yxy(s_local, alpha, beta, gamma) / opt.rays  # (n_trace, n2)
-    t_sh_all = (rho_all[:, :, None] * t_sh[:, None, :]).astype(np.float32)
+    if ray_weight is None:
+        t_sh = sh.rotate_euler_yxy(s_local, alpha, beta, gamma) / opt.rays  # (n_trace, n2)
+        t_sh_all = (rho_all[:, :, None] * t_sh[:, None, :]).astype(np.float32)
+    else:  # K weighted sums per vertex: (n_trace, K, n2)
+        n2 = order * order
+        s_k = s_local.reshape(n_trace, -1, n2).transpose(0, 2, 1)
+        t_k = sh.rotate_euler_yxy(s_k, alpha, beta, gamma).transpose(0, 2, 1) / opt.rays
+        t_sh_all = (rho_all[:, :, None] * t_k).astype(np.float32)
     sets["shadowed"] = t_sh_all[:n_main]
     if opt.mode == "shadowed" or not bouncing:
         if opt.mode == "interreflected":
