@@ -275,15 +275,144 @@ def flattened_sphere():
     return finish_mesh("lens", s.positions * [2.0, 0.15, 2.0], s.faces)
 
 
-@pytest.mark.parametrize("make", [flattened_box, flattened_sphere])
+def thin_slab():
+    return slab(0.05, 30, 2.0)[0]
+
+
+@pytest.mark.parametrize("make", [flattened_box, flattened_sphere, thin_slab])
 def test_closed_mesh_with_a_thin_part_stays_within_the_albedo(make):
-    # A flattened box (40 x 1 x 40 mm) and a curved lens (40 x 3 x 40 mm, like an ear) baked end to
-    # end: thickness from the ray scene, shadowed light from a constant unit sky.  No vertex exceeds
-    # the albedo.  (Jensen's dipole alone gave 1.05 on the box.)
+    # A flattened box (40 x 1 x 40 mm), a curved lens (40 x 3 x 40 mm, like an ear) and a 0.5 mm slab baked
+    # end to end: thickness from the ray scene, shadowed light from a constant unit sky.  No vertex exceeds
+    # the albedo, nor (with Fresnel and single scattering) the albedo times what got in, alpha' (1 - F_dr,ext).
+    # (Jensen's dipole alone gave 1.05 on the box; the multipole and cap 0.992; with Fresnel and S^(1) 0.862.)
+    from prtkit.transfer.fresnel import diffuse_fresnel_reflectance
+
     mesh = make()
     d = Dipole.preset("marble")
-    res = bake_subsurface(mesh, d, 10.0, BakeOptions(mode="subsurface", order=1, rays=64, bounces=0))
-    B = res.transfer[:, :, 0] * 2 * math.sqrt(math.pi)  # constant unit radiance: L_00 = 2 sqrt(pi)
+    bound = d.alpha_prime * (1 - diffuse_fresnel_reflectance(d.eta))
+    opt = BakeOptions(mode="subsurface", order=1, rays=64, bounces=0)
+    res = bake_subsurface(mesh, d, 10.0, opt)
+    B = constant_sky(res)
     assert res.stats["thin_vertices"] > 0.5 * mesh.n_vertices
-    assert np.all(B <= d.alpha_prime + 1e-6), B.max(0)
-    assert np.all(B.max(0) > 0.5 * d.alpha_prime)  # and light is not lost wholesale
+    assert np.all(B <= bound + 1e-6), B.max(0)
+    assert np.all(B.max(0) > 0.5 * bound)  # and light is not lost wholesale
+    plain = constant_sky(bake_subsurface(mesh, d, 10.0, opt, fresnel=False, single_scattering=False))
+    assert np.all(plain <= d.alpha_prime + 1e-6), plain.max(0)
+
+
+# -- Fresnel transmittance and single scattering (Jensen et al. 2001: S = S_d + S^(1)) ---------------
+
+
+def fresnel_t_reference(eta, cos_i):
+    """Exact unpolarised dielectric transmittance from outside, the sine/tangent form of Fresnel's equations."""
+    ti = math.acos(cos_i)
+    if ti == 0:
+        return 1 - ((eta - 1) / (eta + 1)) ** 2
+    tt = math.asin(math.sin(ti) / eta)
+    rs = math.sin(ti - tt) ** 2 / math.sin(ti + tt) ** 2
+    rp = math.tan(ti - tt) ** 2 / math.tan(ti + tt) ** 2
+    return 1 - (rs + rp) / 2
+
+
+def test_fresnel_transmittance_and_its_hemispherical_mean():
+    from prtkit.transfer.fresnel import diffuse_fresnel_reflectance, fresnel_transmittance
+
+    for eta in (1.3, 1.5):
+        for c in (1.0, 0.9, 0.5, 0.2, 0.05):
+            assert fresnel_transmittance(eta, c) == pytest.approx(fresnel_t_reference(eta, c), abs=1e-12)
+        assert fresnel_transmittance(eta, 0.0) == 0.0
+        f_ext = 1 - 2 * quad(lambda m: fresnel_t_reference(eta, m) * m, 1e-12, 1)[0]
+        assert diffuse_fresnel_reflectance(eta) == pytest.approx(f_ext, abs=1e-9)
+        # From inside: total internal reflection beyond the critical angle, F_t(inside) = F_t(outside) by
+        # reciprocity, so F_dr,int = 1 - (1 - F_dr,ext)/eta^2; the dipole's A uses the Egan-Hilgeman fit of it.
+        mc = math.sqrt(1 - 1 / eta**2)
+        t_in = quad(lambda m: fresnel_t_reference(eta, math.sqrt(1 - eta**2 * (1 - m * m))) * m, mc, 1)[0]
+        assert 1 - 2 * t_in == pytest.approx(1 - (1 - f_ext) / eta**2, abs=1e-7)
+        assert Dipole.make([0.1] * 3, [1.0] * 3, eta).fdr == pytest.approx(1 - 2 * t_in, rel=3e-3)
+
+
+def single_scatter_reference(alpha, eta, sigma_t=1.0):
+    """Single-scattering share of a flat semi-infinite medium under constant unit radiance, by quadrature
+    of Jensen 2001's L^(1) (isotropic phase): along the refracted exit ray at path length s (depth s mu_o'),
+    light refracted in from every inside direction mu_i' (radiance eta^2 F_t L) attenuated over
+    s mu_o'/mu_i', scattered with sigma_s p, attenuated e^{-sigma_t s}, leaving with F_t/eta^2."""
+    from scipy.integrate import tplquad
+
+    mc = math.sqrt(1 - 1 / eta**2)
+    sigma_s = alpha * sigma_t
+
+    def f(s, mi, mo):  # integrand over s (inner), inside mu_i', outside mu_o
+        mo_in = math.sqrt(1 - (1 - mo * mo) / eta**2)
+        ft_i = fresnel_t_reference(eta, math.sqrt(max(0.0, 1 - eta**2 * (1 - mi * mi))))
+        inside = 2 * math.pi * eta**2 * ft_i * math.exp(-sigma_t * s * mo_in / mi) / (4 * math.pi)
+        lo = fresnel_t_reference(eta, mo) / eta**2 * sigma_s * math.exp(-sigma_t * s) * inside
+        return 2 * math.pi * lo * mo
+
+    flux = tplquad(f, 1e-9, 1, lambda mo: mc, lambda mo: 1, lambda mo, mi: 0, lambda mo, mi: 40, epsrel=1e-7)[0]
+    return flux / math.pi  # over the incident flux pi
+
+
+def test_single_scattering_total_against_quadrature_of_the_bssrdf():
+    from prtkit.transfer.fresnel import single_scatter_albedo, single_scatter_total
+
+    got = single_scatter_total([0.999, 0.3], 1.3)
+    assert got[0] == pytest.approx(single_scatter_reference(0.999, 1.3), rel=1e-4)  # 0.0781
+    assert got[1] == pytest.approx(got[0] * 0.3 / 0.999, rel=1e-12)  # linear in the albedo
+    # eta = 1 + tiny: Hanrahan & Krueger's closed form (alpha/2)(1 - mu ln(1 + 1/mu)) per incident cosine.
+    for mu in (0.2, 0.7, 1.0):
+        hk = 0.5 * (1 - mu * math.log(1 + 1 / mu))
+        assert single_scatter_albedo([1.0], 1 + 1e-9, mu)[0] == pytest.approx(hk, rel=1e-6)
+
+
+def constant_sky(res):
+    return res.transfer[:, :, 0] * 2 * math.sqrt(math.pi)  # constant unit radiance: L_00 = 2 sqrt(pi)
+
+
+def test_thick_slab_total_is_fresnel_weighted_dipole_plus_single_scattering():
+    # 400 x 400 x 200 mm marble under a constant sky: the top centre returns k_d (1 - F_dr,ext)^2 R_d + R_1
+    # (entry F_t per ray, the exit factor's hemispherical mean), within 1% (cut-off, rays); the dipole alone
+    # gave R_d.  Measured: R_d 0.8665 -> 0.7641 (red), total kept under alpha' (1 - F_dr,ext) = 0.938.
+    from prtkit.transfer.fresnel import diffuse_fresnel_reflectance, single_scatter_total
+
+    mesh, n_top = slab(2.0, 20, 4.0)
+    d = Dipole.preset("marble")
+    c = np.argmin(np.linalg.norm(mesh.positions[:n_top], axis=1))
+    opt = BakeOptions(mode="subsurface", order=1, rays=256, bounces=0)
+    ext = 1 - diffuse_fresnel_reflectance(1.3)
+    r1 = single_scatter_total(d.alpha_prime, 1.3)
+    k = 1 - r1 / (ext**2 * d.total_reflectance())
+    full = bake_subsurface(mesh, d, 100.0, opt)
+    assert np.allclose(constant_sky(full)[c], k * ext**2 * d.total_reflectance() + r1, rtol=0.01)
+    assert np.allclose(full.stats["single_total"], r1) and np.allclose(full.stats["diffusion_scale"], k)
+    # The single-scattering channels alone: R_1, local to the vertex.
+    assert np.allclose(full.sets["single"][c, :, 0] * 2 * math.sqrt(math.pi), r1, rtol=0.01)
+    fres = bake_subsurface(mesh, d, 100.0, opt, single_scattering=False)
+    assert np.allclose(constant_sky(fres)[c], ext**2 * d.total_reflectance(), rtol=0.01)
+    plain = bake_subsurface(mesh, d, 100.0, opt, fresnel=False, single_scattering=False)
+    assert np.allclose(constant_sky(plain)[c], d.total_reflectance(), rtol=0.01)
+    assert np.all(constant_sky(full)[c] <= d.alpha_prime * ext)
+
+
+@pytest.mark.parametrize("name", ["marble", "ketchup", "skin1"])
+def test_energy_split_respects_the_albedo_bound(name):
+    from prtkit.transfer.fresnel import energy_split
+
+    d = Dipole.preset(name)
+    s = energy_split(d)
+    assert np.all(s["total"] <= d.alpha_prime * s["exit"] + 1e-12)
+    assert np.all((s["diffusion_scale"] >= 0) & (s["diffusion_scale"] <= 1))
+
+
+def test_ray_weight_of_the_shadowed_pass():
+    # None is the plain bake; a weight of ones is the same; K columns are K weighted bakes in one trace.
+    mesh, _ = slab(n=6)
+    opt = BakeOptions(mode="shadowed", order=2, rays=64)
+    plain = bake_diffuse(mesh, opt).transfer
+    assert np.allclose(bake_diffuse(mesh, opt, ray_weight=np.ones_like).transfer, plain, atol=1e-6)
+    two = bake_diffuse(mesh, opt, ray_weight=lambda c: np.stack([c, c * c], 1)).transfer
+    assert two.shape == (mesh.n_vertices, 2, 4)
+    assert np.allclose(two[:, 1:], bake_diffuse(mesh, opt, ray_weight=lambda c: c * c).transfer, atol=1e-6)
+    # With weight cos the constant-sky response is 2/3 (cosine-weighted mean of cos) on an unoccluded face.
+    assert np.allclose(two[:, 0, 0].max() * 2 * math.sqrt(math.pi), 2 / 3, rtol=0.02)
+    with pytest.raises(ValueError, match="ray_weight"):
+        bake_diffuse(mesh, BakeOptions(mode="interreflected", order=2, rays=8), ray_weight=np.ones_like)

@@ -25,10 +25,9 @@ Light Transport" (SIGGRAPH 2001), as used for PRT by Sloan, Kautz & Snyder
 
   where T^sh is the shadowed (albedo 1) diffuse transfer, i.e. incident
   irradiance / pi, and a_j the vertex's share of the surface area.  Exit
-  radiance is then B = T . L like any diffuse transfer.  The Fresnel
-  transmittance factors at entry and exit are left out (for eta = 1.3 they
-  are within a few percent of 1 except at grazing angles), so with no
-  absorption a large flat object reflects exactly like a white diffuse one.
+  radiance is then B = T . L like any diffuse transfer.  :func:`bake_subsurface`
+  adds the Fresnel factors and the single-scattering term
+  (:mod:`prtkit.transfer.fresnel`); this module's profiles are diffusion only.
 
 Speed: pairs beyond the cut-off radius where the remaining tail of R_d is
 below ``tolerance`` of its total are skipped; pairs closer than a near radius
@@ -364,29 +363,67 @@ def vertex_thickness(mesh, eps: float | None = None) -> np.ndarray:
     return out
 
 
-def bake_subsurface(mesh, dipole: Dipole, length_scale: float, options=None, *, blockers=(), tolerance: float = 1e-3):
+def bake_subsurface(
+    mesh,
+    dipole: Dipole,
+    length_scale: float,
+    options=None,
+    *,
+    blockers=(),
+    tolerance: float = 1e-3,
+    fresnel: bool = True,
+    single_scattering: bool = True,
+):
     """Subsurface transfer (V, 3, n^2) float32 for ``mesh`` made of ``dipole``'s material.
 
-    1. shadowed incident transfer with albedo 1, one channel (rays per ``options``);
-    2. spread with R_d (:func:`scatter_transfer`), giving three channels;
+    1. shadowed incident transfer with albedo 1, each ray weighted by the Fresnel transmittance
+       F_t(eta, n.w) at entry (``fresnel``) and, in three more channels, by the single-scattering
+       albedo a_1(n.w) (``single_scattering``), one trace (:mod:`prtkit.transfer.fresnel`);
+    2. spread the entry-weighted channel with R_d (:func:`scatter_transfer`), giving three channels,
+       times the exit factor's hemispherical mean 1 - F_dr,ext and the diffusion share k_d;
+       plus the single-scattering channels, local to each vertex (S = S_d + S^(1), Jensen 2001);
     3. ``options.bounces`` > 0 adds diffuse interreflection on top
-       (:func:`prtkit.transfer.interreflect`), the material's total diffuse
-       reflectance standing in as the albedo of the gathered bounces.
-    Returns a :class:`prtkit.transfer.TransferResult` whose sets hold "shadowed" and "subsurface".
+       (:func:`prtkit.transfer.interreflect`), the material's total under constant light
+       standing in as the albedo of the gathered bounces.
+    ``fresnel=False, single_scattering=False`` gives the dipole/multipole alone (as before they existed).
+    Returns a :class:`prtkit.transfer.TransferResult` whose sets hold "shadowed" (albedo 1,
+    entry-weighted when ``fresnel``), "single" (when ``single_scattering``) and "subsurface".
     """
+    from .fresnel import energy_split, fresnel_transmittance, single_scatter_albedo
+
+    if single_scattering and not fresnel:
+        raise ValueError("single_scattering: needs fresnel (its albedo includes the Fresnel factors)")
     opt = options or BakeOptions()
     base = BakeOptions(**{**opt.__dict__, "mode": "shadowed", "channels": 1})
-    shadow = bake_diffuse(mesh, base, blockers=blockers, albedo=[1.0, 1.0, 1.0])
+    eta, alpha = dipole.eta, dipole.alpha_prime
+    split = energy_split(dipole)
+
+    def weight(mu):  # (R, 1 or 4): F_t at entry, then a_1 per colour
+        cols = [fresnel_transmittance(eta, mu)] + (list(single_scatter_albedo(alpha, eta, mu).T) * single_scattering)
+        return np.stack(cols, axis=1)
+
+    w = weight if fresnel else None
+    shadow = bake_diffuse(mesh, base, blockers=blockers, albedo=[1.0, 1.0, 1.0], ray_weight=w)
+    entry = shadow.transfer[:, :1]
     t, stats = scatter_transfer(
         mesh.positions,
         mesh.faces,
-        shadow.transfer,
+        entry,
         dipole,
         length_scale,
         normals=mesh.normals,
         thickness=vertex_thickness(mesh),
         tolerance=tolerance,
     )
+    exit_mean = float(split["exit"]) if fresnel else 1.0
+    k = np.asarray(split["diffusion_scale"]) if single_scattering else np.ones(3)
+    r1 = np.asarray(split["single_total"]) if single_scattering else np.zeros(3)
+    t = t * (exit_mean * k)[None, :, None]
+    sets = {"shadowed": entry}
+    if single_scattering:
+        sets["single"] = shadow.transfer[:, 1:4]
+        t = t + sets["single"]
+    total = exit_mean * exit_mean * k * dipole.total_reflectance() + r1  # flat thick slab, constant light
     if opt.bounces and opt.mode == "subsurface":
         t = interreflect(
             mesh,
@@ -395,9 +432,18 @@ def bake_subsurface(mesh, dipole: Dipole, length_scale: float, options=None, *, 
             rays=opt.rays,
             seed=opt.seed,
             threads=opt.threads,
-            albedo=np.clip(dipole.total_reflectance(), 0, 1),
+            albedo=np.clip(total, 0, 1),
             max_distance=opt.max_distance,
             quiet=opt.quiet,
         )
     t = t.astype(np.float32)
-    return TransferResult(t, {"shadowed": shadow.transfer, "subsurface": t}, opt, {**shadow.stats, **stats})
+    stats.update(
+        fresnel=fresnel,
+        single_scattering=single_scattering,
+        fresnel_exit_mean=exit_mean,
+        diffusion_scale=[float(x) for x in k],
+        single_total=[float(x) for x in r1],
+        constant_light_total=[float(a) for a in total],
+    )
+    sets["subsurface"] = t
+    return TransferResult(t, sets, opt, {**shadow.stats, **stats})
