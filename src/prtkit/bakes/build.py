@@ -77,6 +77,11 @@ def bake_mesh(
             "thin_limit_mm": result.stats.get("thin_limit_mm"),
             "thin_vertices": result.stats.get("thin_vertices"),
             "capped": result.stats.get("capped"),
+            # Fresnel transmittance at entry and the single-scattering share (Jensen et al. 2001).
+            **{
+                k: result.stats.get(k)
+                for k in ("fresnel", "single_scattering", "diffusion_scale", "single_total", "constant_light_total")
+            },
         }
     else:
         result = bake_diffuse(mesh, opt, blockers=blockers, albedo=albedo)
