@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import InputError
 from ..geometry.mesh import angle_weighted_normals, check_mesh
 from ..io.atomic import atomic_path
-from ..io.gltf import GlbBuilder, load_gltf, read_accessor
+from ..io.gltf import GlbBuilder, load_gltf, mesh_world_transform, read_accessor
 from ..io.vec4 import pack_vec4
 from ..limits import check_limit
 from .cpca_blocks import decompress_checked, glb_add_cpca, glb_read_cpca
@@ -179,10 +179,57 @@ def _read_bake(gltf, p: Path) -> Bake:
     if nrm is None:
         check_mesh(p, pos, faces)  # indices in range and finite positions before normals are computed
         nrm = angle_weighted_normals(pos, faces)
+    pos, nrm, sets = _apply_node(gltf, p, pos, nrm, sets, order, compressed is not None)
     bake = Bake(
         pos, nrm, faces, sets[mode], order, mode, sets, meta, str(info.get("convention", "unknown")), compressed
     )
     return validate(bake, p)
+
+
+def _apply_node(gltf, p: Path, pos, nrm, sets: dict, order: int, compressed: bool):
+    """Positions, normals and transfer sets in the file's world frame: the transform of the node holding mesh 0.
+
+    Positions get the full affine map, normals the inverse-transpose of its linear part, renormalised.
+    Transfer is a function of world light directions: a translation or a uniform scale leaves it alone;
+    a rotation R turns every set by the SH rotation of R per band (vectors T' = R_sh T, matrices
+    R_sh M R_sh^T); a non-uniform scale, a shear or a mirror cannot be applied to baked transfer, and a
+    rotated compressed bake is refused (its cluster tables would have to be requantised): one line naming the node.
+    """
+    world, node = mesh_world_transform(gltf, p, 0)
+    if node is None or np.allclose(world, np.eye(4), rtol=0, atol=1e-9):
+        return pos, nrm, sets
+    a, t = world[:3, :3], world[:3, 3]
+    det = float(np.linalg.det(a))
+    scale = np.cbrt(det) if det > 0 else 0.0
+    if scale <= 0 or not np.allclose(a.T @ a, scale * scale * np.eye(3), rtol=0, atol=1e-5 * scale * scale):
+        raise InputError(
+            p,
+            f"node {node} ({gltf.nodes[node].name or 'unnamed'}) has a non-uniform scale, shear or mirror, "
+            "which baked transfer cannot follow: apply it to the mesh and bake again",
+        )
+    pos = (pos.astype(np.float64) @ a.T + t).astype(np.float32)
+    n = np.asarray(nrm, dtype=np.float64) @ np.linalg.inv(a)  # rows: (A^-T n)^T
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+    r = a / scale
+    if np.allclose(r, np.eye(3), rtol=0, atol=1e-7):
+        return pos, n.astype(np.float32), sets
+    if compressed:
+        raise InputError(
+            p,
+            f"node {node} ({gltf.nodes[node].name or 'unnamed'}) rotates a compressed bake: "
+            "prtkit does not rotate CPCA tables; remove the rotation or compress the rotated dense bake",
+        )
+    from ..sh import rotation_matrix
+
+    u, _, vt = np.linalg.svd(r)  # the nearest rotation: r is orthonormal only to the tolerance above
+    rsh = rotation_matrix(u @ vt, order)
+    out = {}
+    for name, s in sets.items():
+        if s.ndim == 4:  # glossy matrices (V, C, n2, n2), global frame on both sides
+            out[name] = np.einsum("ij,vcjk,lk->vcil", rsh, s, rsh).astype(np.float32)
+        else:
+            out[name] = (s.astype(np.float64) @ rsh.T).astype(np.float32)
+    return pos, n.astype(np.float32), out
 
 
 def _small_int(value) -> int:

@@ -1,0 +1,114 @@
+"""Bake .glb files as glTF tools leave them: node transforms, lowercase attribute names, compressed tables."""
+
+import json
+import struct
+
+import numpy as np
+import pytest
+
+from meshes import icosphere
+from prtkit.bakes import Bake, load_bake, save_bake
+from prtkit.errors import InputError
+from prtkit.sh import rotation_matrix
+
+
+def _bake(order=3, channels=3):
+    m = icosphere(1)
+    rng = np.random.default_rng(1)
+    t = rng.normal(size=(m.n_vertices, channels, order * order)).astype(np.float32)
+    return Bake(m.positions, m.normals, m.faces, t, order, "shadowed", {"shadowed": t}, {"rays": 8})
+
+
+def _glb_json(path):
+    data = path.read_bytes()
+    n = struct.unpack_from("<I", data, 12)[0]
+    return json.loads(data[20 : 20 + n]), data[20 + n :]
+
+
+def _write_glb(path, doc, rest):
+    js = json.dumps(doc).encode()
+    js += b" " * ((-len(js)) % 4)
+    body = struct.pack("<II", len(js), 0x4E4F534A) + js + rest
+    path.write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
+
+
+def _with_nodes(src, dst, nodes):
+    """The bake ``src`` with its mesh moved under ``nodes`` (nodes[-1] holds the mesh, nodes[0] is the root)."""
+    doc, rest = _glb_json(src)
+    doc["nodes"] = nodes
+    doc["scenes"] = [{"nodes": [0]}]
+    _write_glb(dst, doc, rest)
+
+
+def _quat_matrix(q):
+    x, y, z, w = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def test_node_trs_under_parent_matrix(tmp_path):
+    b = _bake()
+    save_bake(tmp_path / "b.glb", b)
+    ang = 0.7
+    q = [0.0, np.sin(ang / 2) * 0.6, np.sin(ang / 2) * 0.8, np.cos(ang / 2)]
+    parent = np.eye(4)
+    parent[:3, 3] = [1.0, -2.0, 0.5]
+    parent[:3, :3] *= 2.0
+    nodes = [
+        {"children": [1], "matrix": [float(x) for x in parent.T.reshape(-1)]},
+        {"mesh": 0, "translation": [0.25, 0.0, 3.0], "rotation": q, "scale": [1.5, 1.5, 1.5]},
+    ]
+    _with_nodes(tmp_path / "b.glb", tmp_path / "moved.glb", nodes)
+    r = load_bake(tmp_path / "moved.glb")
+    rot = _quat_matrix(q)
+    a = 2.0 * rot * 1.5
+    t = parent[:3, 3] + 2.0 * np.array([0.25, 0.0, 3.0])
+    pos = b.positions.astype(np.float64) @ a.T + t
+    nrm = b.normals.astype(np.float64) @ np.linalg.inv(a)
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    assert np.allclose(r.positions, pos, atol=1e-5)
+    assert np.allclose(r.normals, nrm, atol=1e-6)
+    rsh = rotation_matrix(rot, 3)
+    assert np.allclose(r.transfer, b.transfer @ rsh.T, atol=1e-5)
+    # The world-frame transfer under the world-frame light equals the original under the unrotated light.
+    light = np.random.default_rng(2).normal(size=9)
+    assert np.allclose(r.transfer @ (rsh @ light), b.transfer @ light, atol=1e-4)
+
+
+def test_node_translation_only_keeps_transfer(tmp_path):
+    b = _bake()
+    save_bake(tmp_path / "b.glb", b)
+    _with_nodes(tmp_path / "b.glb", tmp_path / "t.glb", [{"mesh": 0, "translation": [0, 5, 0], "scale": [3, 3, 3]}])
+    r = load_bake(tmp_path / "t.glb")
+    assert np.allclose(r.positions, b.positions * 3 + [0, 5, 0], atol=1e-5)
+    assert np.allclose(r.normals, b.normals, atol=1e-6)
+    assert np.array_equal(r.transfer, b.transfer)
+
+
+@pytest.mark.parametrize(
+    ("node", "needle"),
+    [
+        ({"mesh": 0, "scale": [1, 2, 1]}, "non-uniform"),
+        ({"mesh": 0, "scale": [-1, 1, 1]}, "mirror"),
+        ({"mesh": 0, "rotation": [0, 0, 0, 0]}, "unit quaternion"),
+        ({"mesh": 0, "matrix": [1, 0, 0]}, "matrix"),
+    ],
+)
+def test_node_transform_refused(tmp_path, node, needle):
+    save_bake(tmp_path / "b.glb", _bake())
+    _with_nodes(tmp_path / "b.glb", tmp_path / "x.glb", [node])
+    with pytest.raises(InputError, match=needle) as exc:
+        load_bake(tmp_path / "x.glb")
+    assert "x.glb" in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_node_cycle_refused(tmp_path):
+    save_bake(tmp_path / "b.glb", _bake())
+    _with_nodes(tmp_path / "b.glb", tmp_path / "c.glb", [{"children": [1]}, {"children": [0], "mesh": 0}])
+    with pytest.raises(InputError, match="cycle|parent"):
+        load_bake(tmp_path / "c.glb")
