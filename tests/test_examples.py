@@ -48,3 +48,45 @@ def test_readme_python_examples_run_and_agree_with_a_direct_dot_product(tmp_path
     # integral of max(z, 0) sqrt(3 / 4 pi) z over the sphere = sqrt(3 / 4 pi) 2 pi / 3, on the z slot (k = 3).
     band1 = np.sqrt(3 / (4 * np.pi)) * 2 * np.pi / 3
     np.testing.assert_allclose(env["c_rot"][1:4], [0.0, 0.0, band1], atol=2e-2)
+
+
+def test_wavelet_vs_sh_quick_wavelets_beat_low_order_sh_under_a_sun(tmp_path, capsys):
+    """examples/wavelet_vs_sh.py --quick writes its figures; checked here independently from the saved
+    pixel transfer and light cube: the reference is the dense product, the SH order-4 error is recomputed
+    with prtkit.sh directly, the wavelet error at the largest K (a plain numpy Haar top-K) is below it for
+    the sky + sun light, and the wavelet errors fall with K."""
+    import numpy as np
+
+    from prtkit import sh, wavelet
+
+    mod = load("wavelet_vs_sh")
+    assert mod.main(["--out", str(tmp_path), "--quick"]) == 0
+    out = capsys.readouterr().out
+    assert "sky+sun" in out and "SH order" in out
+    for name in ("wavelet_vs_sh.png", "wavelet_vs_sh_shadow.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
+    d = np.load(tmp_path / "wavelet_vs_sh.npz")
+    n, ks, orders, tpix = int(d["size"]), list(d["ks"]), list(d["orders"]), d["tpix"]
+    cube = d["sky_sun_cube"].reshape(-1, 3)
+    ref = tpix @ cube
+    np.testing.assert_allclose(d["sky_sun_ref"], ref, rtol=1e-10)
+
+    def rel(b):
+        return np.sqrt(np.sum((b - ref) ** 2) / np.sum(ref**2))
+
+    # SH order 4 from scratch: project transfer and light from the same cube texels.
+    dirs = wavelet.cube_directions(n).reshape(-1, 3)
+    y = sh.eval_basis(dirs, 4)
+    omega = wavelet.texel_solid_angles(n).reshape(-1, 1)
+    sh4 = rel((tpix @ y) @ (y.T @ (cube * omega)))
+    np.testing.assert_allclose(d["sky_sun_sh"][orders.index(4)], sh4, rtol=1e-6)
+    # Wavelet, largest K, weighting none: the K largest-magnitude Haar light terms, the dot product here.
+    tw = wavelet.cube_to_wavelet(tpix.reshape(-1, 6, n, n))
+    lw = wavelet.cube_to_wavelet(np.moveaxis(cube.reshape(6, n, n, 3), -1, 0))  # (3, 6 N^2)
+    keep = np.argsort(-np.linalg.norm(lw, axis=0), kind="stable")[: ks[-1]]
+    wk = rel(tw[:, keep] @ lw[:, keep].T)
+    np.testing.assert_allclose(d["sky_sun_none"][-1], wk, rtol=1e-3, atol=2e-6)  # relit in float32
+    assert wk < sh4  # the all-frequency point: a sun needs more than low-order SH
+    for w in ("none", "area", "transport"):
+        e = d[f"sky_sun_{w}"]
+        assert e[-1] < 0.1 * e[0] and np.all(np.diff(e) <= 0.05 * e[:-1] + 1e-9), (w, e)

@@ -234,6 +234,13 @@ def main() -> int:
     )
     written.append(("glossy bunny (order-5 transfer matrices), turntable", out / "bunny_glossy_turntable.gif"))
 
+    # 8. All-frequency shadows: Haar wavelets against SH (error vs terms, shadow side by side).
+    run([py, "examples/wavelet_vs_sh.py", "--out", out / "wavelet"])
+    written.append(("wavelets vs SH: error against terms (Ng 2003 style)", out / "wavelet" / "wavelet_vs_sh.png"))
+    written.append(
+        ("shadow under a sun: reference | SH order 10 | wavelets 200", out / "wavelet" / "wavelet_vs_sh_shadow.png")
+    )
+
     print("\nprtkit demo finished. Outputs:")
     for what, p in written:
         print(f"  {what}: {p}")
