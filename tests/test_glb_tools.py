@@ -112,3 +112,57 @@ def test_node_cycle_refused(tmp_path):
     _with_nodes(tmp_path / "b.glb", tmp_path / "c.glb", [{"children": [1]}, {"children": [0], "mesh": 0}])
     with pytest.raises(InputError, match="cycle|parent"):
         load_bake(tmp_path / "c.glb")
+
+
+def _uppercase(src, dst):
+    """``src`` rewritten the way prtkit wrote bakes before: uppercase custom attribute names."""
+    doc, rest = _glb_json(src)
+    prim = doc["meshes"][0]["primitives"][0]
+    prim["attributes"] = {(k.upper() if k.startswith("_") else k): v for k, v in prim["attributes"].items()}
+    info = doc["meshes"][0]["extras"]["prtkit"]
+    info["sets"] = {k: [a.upper() for a in v] for k, v in info.get("sets", {}).items()}
+    comp = info.get("compression")
+    if comp:
+        comp["cluster_attribute"] = comp["cluster_attribute"].upper()
+        comp["weight_attributes"] = [a.upper() for a in comp.get("weight_attributes", [])]
+    _write_glb(dst, doc, rest)
+
+
+def test_lowercase_names_written_and_listed(tmp_path):
+    b = _bake()
+    b.sets["interreflected"] = b.transfer * 2
+    save_bake(tmp_path / "b.glb", b)
+    doc, _ = _glb_json(tmp_path / "b.glb")
+    attrs = set(doc["meshes"][0]["primitives"][0]["attributes"])
+    sets = doc["meshes"][0]["extras"]["prtkit"]["sets"]
+    assert sets["shadowed"][0] == "_prt0" and sets["interreflected"][0] == "_prt_interreflected_0"
+    listed = {a for v in sets.values() for a in v}
+    assert listed <= attrs and all(a == a.lower() for a in listed)
+
+
+def test_old_uppercase_file_loads(tmp_path):
+    b = _bake()
+    b.sets["interreflected"] = b.transfer * 2
+    save_bake(tmp_path / "b.glb", b)
+    _uppercase(tmp_path / "b.glb", tmp_path / "old.glb")
+    doc, _ = _glb_json(tmp_path / "old.glb")
+    assert "_PRT0" in doc["meshes"][0]["primitives"][0]["attributes"]
+    r = load_bake(tmp_path / "old.glb")
+    assert np.array_equal(r.transfer, b.transfer) and np.array_equal(r.sets["interreflected"], b.transfer * 2)
+
+
+def _compressed(bits=8):
+    from prtkit.bakes import compress_bake
+
+    return compress_bake(_bake(), clusters=3, pca=5, bits=bits, seed=0)
+
+
+@pytest.mark.parametrize("bits", [8, 16, 32])
+def test_old_uppercase_compressed_loads(tmp_path, bits):
+    c = _compressed(bits)
+    save_bake(tmp_path / "c.glb", c)
+    _uppercase(tmp_path / "c.glb", tmp_path / "old.glb")
+    r = load_bake(tmp_path / "old.glb")
+    assert np.array_equal(r.compressed.labels, c.compressed.labels)
+    assert np.array_equal(r.compressed.weights, c.compressed.weights)
+    assert np.array_equal(r.transfer, c.transfer)

@@ -1,9 +1,11 @@
 // The reader of a `prtkit bake` / `prtkit compress` .glb (docs/format-bake.md,
 // docs/glossy.md, docs/compression.md), as prtkit.io.bakefile writes it: the
 // mesh (POSITION, NORMAL, indices), dense transfer sets as VEC4 attributes
-// (_PRT0.., _PRT_SHADOWED_0.., vectors or a glossy bake's matrices) and, for
-// a CPCA-compressed bake, the mode's compressed form (_PRTCLUSTER, _PRTW0..
-// and the cluster-table accessors).  Every check names what is wrong with the
+// (_prt0.., _prt_shadowed_0.., vectors or a glossy bake's matrices) and, for
+// a CPCA-compressed bake, the mode's compressed form (_prtcluster, _prtw0..
+// and the cluster tables).  GLTFLoader lowercases custom attribute names, so
+// names listed in extras are looked up lowercased: older files that list
+// _PRT0.. read the same.  Every check names what is wrong with the
 // file, so the page can show it (ViewerError).
 //
 // Plain ES module with JSDoc types (checked by tsc) so that `node --test`

@@ -46,13 +46,28 @@ def cpca_from_arrays(d: dict, p) -> CompressedTransfer:
     return validate_compressed(ct, p)
 
 
+def attribute(raw_attrs: dict, name: str, p, tools: str = "") -> int:
+    """The accessor of attribute ``name`` of the bake's primitive, matched without regard to case.
+
+    prtkit writes lowercase names (``_prt0``, the names three.js exposes); files
+    written before used uppercase (``_PRT0``) and keep loading.  InputError
+    naming the attribute when it is missing (``tools``: who is known to strip it).
+    """
+    if name in raw_attrs:
+        return raw_attrs[name]
+    folded = {k.lower(): v for k, v in raw_attrs.items()}
+    if isinstance(name, str) and name.lower() in folded:
+        return folded[name.lower()]
+    raise InputError(p, f"attribute {name} named in extras.prtkit is missing{tools}")
+
+
 _GLB_INT = {np.dtype(np.int8): 5120, np.dtype(np.int16): 5122, np.dtype(np.float32): 5126}
 
 
 def glb_add_cpca(ct: CompressedTransfer, add, attrs: dict, g) -> dict:
     """Write CPCA data into a glb: per-vertex attributes and cluster tables (docs/compression.md)."""
     m = ct.n_components
-    attrs["_PRTCLUSTER"] = add(ct.labels.astype(np.float32).reshape(-1, 1), "SCALAR", g.FLOAT, g.ARRAY_BUFFER)
+    attrs["_prtcluster"] = add(ct.labels.astype(np.float32).reshape(-1, 1), "SCALAR", g.FLOAT, g.ARRAY_BUFFER)
     w = ct.weights
     pad = (-m) % 4
     if pad:
@@ -60,7 +75,7 @@ def glb_add_cpca(ct: CompressedTransfer, add, attrs: dict, g) -> dict:
     ctype = _GLB_INT[w.dtype]
     names = []
     for i in range(w.shape[1] // 4):
-        names.append(f"_PRTW{i}")
+        names.append(f"_prtw{i}")
         attrs[names[-1]] = add(np.ascontiguousarray(w[:, 4 * i : 4 * i + 4]), "VEC4", ctype, g.ARRAY_BUFFER)
     out = {
         "method": "cpca",
@@ -68,7 +83,7 @@ def glb_add_cpca(ct: CompressedTransfer, add, attrs: dict, g) -> dict:
         "pca": m,
         "bits": ct.bits,
         "shape": list(ct.shape),
-        "cluster_attribute": "_PRTCLUSTER",
+        "cluster_attribute": "_prtcluster",
         "weight_attributes": names,
         "layout": "means (K*D) and bases (K*M*D) as SCALAR accessors, row-major; value = stored * scale",
     }
@@ -87,8 +102,9 @@ def glb_read_cpca(info: dict, gltf, p, cache, raw_attrs, n_vertices) -> Compress
     try:
         k, m, bits, shape = int(info["clusters"]), int(info["pca"]), int(info["bits"]), tuple(info["shape"])
         d = int(np.prod(shape))
-        labels = read_accessor(gltf, p, raw_attrs[info["cluster_attribute"]], cache)
-        cols = [np.atleast_2d(read_accessor(gltf, p, raw_attrs[a], cache)) for a in info.get("weight_attributes") or []]
+        labels = read_accessor(gltf, p, attribute(raw_attrs, info["cluster_attribute"], p), cache)
+        wnames = info.get("weight_attributes") or []
+        cols = [np.atleast_2d(read_accessor(gltf, p, attribute(raw_attrs, a, p), cache)) for a in wnames]
         dtype = np.float32 if bits == 32 else (np.int8 if bits == 8 else np.int16)
         weights = (np.hstack(cols)[:, :m] if cols else np.zeros((n_vertices, 0))).astype(dtype)
         means = read_accessor(gltf, p, info["means"], cache).reshape(k, d).astype(dtype)

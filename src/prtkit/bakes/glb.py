@@ -16,12 +16,13 @@ from ..io.atomic import atomic_path
 from ..io.gltf import GlbBuilder, load_gltf, mesh_world_transform, read_accessor
 from ..io.vec4 import pack_vec4
 from ..limits import check_limit
-from .cpca_blocks import decompress_checked, glb_add_cpca, glb_read_cpca
+from .cpca_blocks import attribute, decompress_checked, glb_add_cpca, glb_read_cpca
 from .model import FORMAT, VERSION, Bake, is_matrix_bake, validate
 
 
 def _attr_names(set_name: str | None, count: int) -> list[str]:
-    stem = "_PRT" if set_name is None else f"_PRT_{set_name.upper()}_"
+    # Lowercase: three.js's GLTFLoader lowercases custom attribute names, so these are the names it exposes.
+    stem = "_prt" if set_name is None else f"_prt_{set_name.lower()}_"
     return [f"{stem}{i}" for i in range(count)]
 
 
@@ -162,9 +163,7 @@ def _read_bake(gltf, p: Path) -> Bake:
         check_limit("array_bytes", len(pos) * channels * per * 8, f"transfer set {name!r}", p)
         cols = []
         for an in names:
-            if an not in raw_attrs:
-                raise InputError(p, f"attribute {an} named in extras.prtkit is missing")
-            col = read_accessor(gltf, p, raw_attrs[an], cache)
+            col = read_accessor(gltf, p, attribute(raw_attrs, an, p), cache)
             if col.ndim != 2 or len(col) != len(pos):
                 raise InputError(p, f"attribute {an} must be a VEC attribute with one element per vertex")
             cols.append(col)
