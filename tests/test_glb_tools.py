@@ -166,3 +166,78 @@ def test_old_uppercase_compressed_loads(tmp_path, bits):
     assert np.array_equal(r.compressed.labels, c.compressed.labels)
     assert np.array_equal(r.compressed.weights, c.compressed.weights)
     assert np.array_equal(r.transfer, c.transfer)
+
+
+def test_compressed_tables_in_extras_and_normalized_weights(tmp_path):
+    c = _compressed(8)
+    save_bake(tmp_path / "c.glb", c)
+    doc, _ = _glb_json(tmp_path / "c.glb")
+    comp = doc["meshes"][0]["extras"]["prtkit"]["compression"]
+    assert isinstance(comp["means"], dict) and "base64" in comp["means"]
+    used = set(doc["meshes"][0]["primitives"][0]["attributes"].values()) | {
+        doc["meshes"][0]["primitives"][0]["indices"]
+    }
+    assert used == set(range(len(doc["accessors"])))  # no accessor that nothing references
+    w0 = doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["_prtw0"]]
+    assert w0["componentType"] == 5120 and w0["normalized"] is True
+    r = load_bake(tmp_path / "c.glb")
+    assert np.array_equal(r.compressed.weights, c.compressed.weights)
+    assert np.array_equal(r.compressed.bases, c.compressed.bases)
+
+
+def test_stripped_weights_name_the_tool(tmp_path):
+    save_bake(tmp_path / "c.glb", _compressed(8))
+    doc, rest = _glb_json(tmp_path / "c.glb")
+    del doc["meshes"][0]["primitives"][0]["attributes"]["_prtw0"]
+    _write_glb(tmp_path / "s.glb", doc, rest)
+    with pytest.raises(InputError, match="_prtw0.*Blender"):
+        load_bake(tmp_path / "s.glb")
+
+
+VALIDATE = """
+import { readFileSync } from "node:fs";
+import validator from "gltf-validator";
+const out = {};
+for (const f of process.argv.slice(2)) {
+  const r = await validator.validateBytes(new Uint8Array(readFileSync(f)));
+  out[f] = { errors: r.issues.numErrors, codes: r.issues.messages.map((m) => m.code) };
+}
+console.log(JSON.stringify(out));
+"""
+
+
+def test_khronos_validator(tmp_path):
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    viewer = Path(__file__).resolve().parent.parent / "viewer"
+    node = shutil.which("node")
+    if node is None:
+        pytest.skip("node is not installed")
+    if not (viewer / "node_modules" / "gltf-validator").is_dir():
+        pytest.skip("viewer/node_modules/gltf-validator is missing (cd viewer && npm ci)")
+    import trimesh
+
+    mesh = tmp_path / "ico.ply"
+    trimesh.creation.icosphere(subdivisions=1).export(mesh)
+    common = ["--rays", "16", "--seed", "0", "--threads", "1", "--quiet"]
+    run = [sys.executable, "-m", "prtkit"]
+    subprocess.run([*run, "bake", str(mesh), "-o", str(tmp_path / "dense.glb"), *common], check=True)
+    subprocess.run([*run, "bake", str(mesh), "-o", str(tmp_path / "dense.npz"), *common], check=True)
+    glossy = ["--material", "glossy", "--mode", "shadowed", "--channels", "3", "--order", "3", "--lobe", "blinn:24"]
+    subprocess.run([*run, "bake", str(mesh), "-o", str(tmp_path / "glossy.glb"), *glossy, *common], check=True)
+    comp = ["--clusters", "4", "--pca", "3", "--bits", "8", "--seed", "0", "--quiet"]
+    subprocess.run([*run, "compress", str(tmp_path / "dense.npz"), "-o", str(tmp_path / "comp.glb"), *comp], check=True)
+    script = viewer / "tests" / ".validate_tmp.mjs"
+    files = [str(tmp_path / f) for f in ("dense.glb", "glossy.glb", "comp.glb")]
+    try:
+        script.write_text(VALIDATE)
+        res = subprocess.run([node, str(script), *files], capture_output=True, text=True, cwd=viewer, timeout=120)
+    finally:
+        script.unlink(missing_ok=True)
+    assert res.returncode == 0, res.stderr
+    report = json.loads(res.stdout)
+    for f, r in report.items():
+        assert r["errors"] == 0 and "UNUSED_OBJECT" not in r["codes"], (f, r)

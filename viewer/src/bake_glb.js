@@ -244,6 +244,7 @@ async function readCompressed(parser, geom, block, order, channels, V, bad) {
   /** @param {string} key @param {number} count @returns {Promise<Float64Array>} */
   const table = async (key, count) => {
     const idx = b[key];
+    if (idx && typeof idx === "object") return blob(key, /** @type {Record<string, unknown>} */ (idx), count);
     if (typeof idx !== "number" || !Number.isInteger(idx)) throw bad(`compression: ${key} is not an accessor index`);
     /** @type {THREE.BufferAttribute} */
     let a;
@@ -256,6 +257,30 @@ async function readCompressed(parser, geom, block, order, channels, V, bad) {
     const out = new Float64Array(count);
     for (let i = 0; i < count; i++) {
       out[i] = a.getComponent(Math.floor(i / a.itemSize), i % a.itemSize);
+      if (!Number.isFinite(out[i])) throw bad(`compression: ${key} contain NaN or Inf`);
+    }
+    return out;
+  };
+  /** A table as prtkit writes it: base64 little-endian values of componentType in extras (older files: an accessor).
+   * @param {string} key @param {Record<string, unknown>} ref @param {number} count @returns {Float64Array} */
+  const blob = (key, ref, count) => {
+    const kinds = { 5120: Int8Array, 5122: Int16Array, 5126: Float32Array };
+    const Kind = kinds[/** @type {5120 | 5122 | 5126} */ (Number(ref.componentType))];
+    if (!Kind) throw bad(`compression: ${key} has componentType ${JSON.stringify(ref.componentType)} (5120, 5122 or 5126)`);
+    if (ref.count !== count) throw bad(`compression: ${key} holds ${JSON.stringify(ref.count)} values, expected ${count}`);
+    let bytes;
+    try {
+      const text = atob(typeof ref.base64 === "string" ? ref.base64 : "");
+      bytes = new Uint8Array(text.length);
+      for (let i = 0; i < text.length; i++) bytes[i] = text.charCodeAt(i);
+    } catch (e) {
+      throw bad(`compression: ${key} is not valid base64 (${why(e)})`);
+    }
+    if (bytes.length !== count * Kind.BYTES_PER_ELEMENT) throw bad(`compression: ${key} holds ${bytes.length} bytes, expected ${count * Kind.BYTES_PER_ELEMENT}`);
+    const view = new DataView(bytes.buffer);
+    const out = new Float64Array(count);
+    for (let i = 0; i < count; i++) {
+      out[i] = Kind === Float32Array ? view.getFloat32(4 * i, true) : Kind === Int16Array ? view.getInt16(2 * i, true) : view.getInt8(i);
       if (!Number.isFinite(out[i])) throw bad(`compression: ${key} contain NaN or Inf`);
     }
     return out;
@@ -276,7 +301,10 @@ async function readCompressed(parser, geom, block, order, channels, V, bad) {
     labels[v] = k;
   }
   const weights = new Float32Array(V * M);
-  for (let v = 0; v < V; v++) for (let j = 0; j < M; j++) weights[v * M + j] = wAttrs[j >> 2].getComponent(v, j & 3);
+  // Normalized BYTE / SHORT weights (prtkit writes them so since tools keep them) read as q / qmax: back to q.
+  const qmax = 2 ** (bits - 1) - 1;
+  const wRead = wAttrs.map((a) => (a.normalized && quantised ? (/** @type {number} */ v, /** @type {number} */ j) => Math.round(a.getComponent(v, j) * qmax) : (/** @type {number} */ v, /** @type {number} */ j) => a.getComponent(v, j)));
+  for (let v = 0; v < V; v++) for (let j = 0; j < M; j++) weights[v * M + j] = wRead[j >> 2](v, j & 3);
   const vertexData = vertexTexels(V, M, (v) => labels[v], (v, j) => weights[v * M + j]);
   for (let i = 0; i < vertexData.length; i++) if (!Number.isFinite(vertexData[i])) throw bad("compression: weights contain NaN or Inf");
   /** @type {import("./cpca.js").Cpca} */

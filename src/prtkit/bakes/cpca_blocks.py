@@ -7,6 +7,9 @@ a bake is built from it.
 
 from __future__ import annotations
 
+import base64
+import binascii
+
 import numpy as np
 
 from ..compress import CompressedTransfer, validate_compressed
@@ -62,10 +65,53 @@ def attribute(raw_attrs: dict, name: str, p, tools: str = "") -> int:
 
 
 _GLB_INT = {np.dtype(np.int8): 5120, np.dtype(np.int16): 5122, np.dtype(np.float32): 5126}
+_GLB_DTYPE: dict[int, type[np.number]] = {5120: np.int8, 5122: np.int16, 5126: np.float32}
+# Who is known to lose prtkit's compressed data, for the messages naming what is missing.
+STRIPPERS = (
+    " (a glTF tool dropped it: Blender's importer keeps only float and normalized-integer custom attributes; "
+    "older prtkit files kept the cluster tables in accessors nothing references, "
+    "which gltf-transform prune removes and its other commands renumber)"
+)
+
+
+def _table_blob(a: np.ndarray) -> dict:
+    """A cluster table for extras: componentType, count and the little-endian bytes in base64."""
+    a = np.ascontiguousarray(a.reshape(-1))
+    return {"componentType": _GLB_INT[a.dtype], "count": int(a.size), "base64": base64.b64encode(a.tobytes()).decode()}
+
+
+def _read_table(ref, gltf, p, cache, what: str) -> np.ndarray:
+    """A cluster table: an extras blob (this layout) or, in files written before, an accessor index."""
+    if isinstance(ref, dict):
+        ctype, count, data = ref["componentType"], ref["count"], ref.get("base64", "")  # pygltflib drops ""
+        if ctype not in _GLB_DTYPE or isinstance(count, bool) or not isinstance(count, int) or count < 0:
+            raise ValueError(what)
+        if not isinstance(data, str):
+            raise TypeError(what)
+        dtype = np.dtype(_GLB_DTYPE[int(ctype)]).newbyteorder("<")
+        check_limit("array_bytes", count * 8, f"cluster table {what}", p)
+        try:
+            raw = base64.b64decode(data, validate=True)
+        except (binascii.Error, ValueError):
+            raise InputError(p, f"cluster table {what} is not valid base64") from None
+        if len(raw) != count * dtype.itemsize:
+            raise InputError(p, f"cluster table {what} holds {len(raw)} bytes, its count says {count * dtype.itemsize}")
+        return np.frombuffer(raw, dtype).astype(dtype.newbyteorder("="))
+    try:
+        return read_accessor(gltf, p, ref, cache)
+    except InputError as exc:
+        raise InputError(p, f"cluster table {what}: {exc.problem}{STRIPPERS}") from None
 
 
 def glb_add_cpca(ct: CompressedTransfer, add, attrs: dict, g) -> dict:
-    """Write CPCA data into a glb: per-vertex attributes and cluster tables (docs/compression.md)."""
+    """Write CPCA data into a glb (docs/compression.md): the cluster and weight attributes, the tables in extras.
+
+    Weights are VEC4 attributes: FLOAT for 32 bits, normalized BYTE / SHORT for 8 / 16 bits (value q / qmax,
+    the stored integer q recovered exactly as round(value * qmax)), kinds Blender and three.js keep.  The
+    cluster tables are per cluster, not per vertex, so they go in ``extras`` as base64 blobs, which tools
+    carry along (no accessor that nothing references: the validator reports no UNUSED_OBJECT and
+    gltf-transform prune has nothing to remove).
+    """
     m = ct.n_components
     attrs["_prtcluster"] = add(ct.labels.astype(np.float32).reshape(-1, 1), "SCALAR", g.FLOAT, g.ARRAY_BUFFER)
     w = ct.weights
@@ -76,7 +122,8 @@ def glb_add_cpca(ct: CompressedTransfer, add, attrs: dict, g) -> dict:
     names = []
     for i in range(w.shape[1] // 4):
         names.append(f"_prtw{i}")
-        attrs[names[-1]] = add(np.ascontiguousarray(w[:, 4 * i : 4 * i + 4]), "VEC4", ctype, g.ARRAY_BUFFER)
+        col = np.ascontiguousarray(w[:, 4 * i : 4 * i + 4])
+        attrs[names[-1]] = add(col, "VEC4", ctype, g.ARRAY_BUFFER, normalized=ctype != g.FLOAT)
     out = {
         "method": "cpca",
         "clusters": ct.n_clusters,
@@ -85,15 +132,18 @@ def glb_add_cpca(ct: CompressedTransfer, add, attrs: dict, g) -> dict:
         "shape": list(ct.shape),
         "cluster_attribute": "_prtcluster",
         "weight_attributes": names,
-        "layout": "means (K*D) and bases (K*M*D) as SCALAR accessors, row-major; value = stored * scale",
+        "layout": (
+            "weights: stored integer q = round(attribute value * (2^(bits-1) - 1)) for normalized 8/16-bit "
+            "attributes; means (K*D) and bases (K*M*D) row-major, scales: base64 little-endian blobs of "
+            "componentType; value = stored * scale"
+        ),
     }
     for key in ("means", "bases"):
-        a = getattr(ct, key)
-        out[key] = add(np.ascontiguousarray(a.reshape(-1, 1)), "SCALAR", _GLB_INT[a.dtype], None)
+        out[key] = _table_blob(getattr(ct, key))
     for key in ("weight_scale", "mean_scale", "basis_scale"):
         a = getattr(ct, key)
         if a is not None:
-            out[key] = add(np.ascontiguousarray(a.astype(np.float32).reshape(-1, 1)), "SCALAR", g.FLOAT, None)
+            out[key] = _table_blob(a.astype(np.float32))
     return out
 
 
@@ -102,15 +152,20 @@ def glb_read_cpca(info: dict, gltf, p, cache, raw_attrs, n_vertices) -> Compress
     try:
         k, m, bits, shape = int(info["clusters"]), int(info["pca"]), int(info["bits"]), tuple(info["shape"])
         d = int(np.prod(shape))
-        labels = read_accessor(gltf, p, attribute(raw_attrs, info["cluster_attribute"], p), cache)
-        wnames = info.get("weight_attributes") or []
-        cols = [np.atleast_2d(read_accessor(gltf, p, attribute(raw_attrs, a, p), cache)) for a in wnames]
+        labels = read_accessor(gltf, p, attribute(raw_attrs, info["cluster_attribute"], p, STRIPPERS), cache)
         dtype = np.float32 if bits == 32 else (np.int8 if bits == 8 else np.int16)
+        cols = []
+        for a in info.get("weight_attributes") or []:
+            idx = attribute(raw_attrs, a, p, STRIPPERS)
+            col = np.atleast_2d(read_accessor(gltf, p, idx, cache))
+            if bits != 32 and gltf.accessors[idx].normalized is True:
+                col = np.round(col * (2 ** (bits - 1) - 1))  # normalized q / qmax back to the integer q
+            cols.append(col)
         weights = (np.hstack(cols)[:, :m] if cols else np.zeros((n_vertices, 0))).astype(dtype)
-        means = read_accessor(gltf, p, info["means"], cache).reshape(k, d).astype(dtype)
-        bases = read_accessor(gltf, p, info["bases"], cache).reshape(k, m, d).astype(dtype)
+        means = _read_table(info["means"], gltf, p, cache, "means").reshape(k, d).astype(dtype)
+        bases = _read_table(info["bases"], gltf, p, cache, "bases").reshape(k, m, d).astype(dtype)
         scales = {
-            key: read_accessor(gltf, p, info[key], cache).astype(np.float32)
+            key: _read_table(info[key], gltf, p, cache, key).astype(np.float32)
             for key in ("weight_scale", "mean_scale", "basis_scale")
             if key in info
         }

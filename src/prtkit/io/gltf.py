@@ -278,7 +278,9 @@ class GlbBuilder:
         self.views: list = []
         self.accessors: list = []
 
-    def add(self, arr: np.ndarray, kind: str, ctype: int, target: int | None, minmax: bool = False) -> int:
+    def add(
+        self, arr: np.ndarray, kind: str, ctype: int, target: int | None, minmax: bool = False, normalized: bool = False
+    ) -> int:
         import pygltflib as g
 
         arr = np.ascontiguousarray(arr)
@@ -288,6 +290,8 @@ class GlbBuilder:
         self.blob.extend(arr.tobytes())
         self.views.append(g.BufferView(buffer=0, byteOffset=off, byteLength=arr.nbytes, target=target))
         acc = g.Accessor(bufferView=len(self.views) - 1, componentType=ctype, count=arr.shape[0], type=kind)
+        if normalized:
+            acc.normalized = True
         if minmax:
             acc.min = [float(x) for x in arr.min(0)]
             acc.max = [float(x) for x in arr.max(0)]
