@@ -241,3 +241,122 @@ def test_khronos_validator(tmp_path):
     report = json.loads(res.stdout)
     for f, r in report.items():
         assert r["errors"] == 0 and "UNUSED_OBJECT" not in r["codes"], (f, r)
+
+
+# --- Bakes through glTF-Transform (npm @gltf-transform/cli): prune, dedup, weld -------------------------------------
+
+GLTF_TRANSFORM = "viewer/node_modules/@gltf-transform/cli/bin/cli.js"
+
+
+def _gltf_transform():
+    import shutil
+    from pathlib import Path
+
+    node = shutil.which("node")
+    if node is None:
+        pytest.skip("node is not installed")
+    cli = Path(__file__).resolve().parent.parent / GLTF_TRANSFORM
+    if not cli.is_file():
+        pytest.skip(f"{GLTF_TRANSFORM} is missing (cd viewer && npm ci)")
+    return node, cli
+
+
+def _unwelded(order=3, glossy=False):
+    """A diffuse (with an extra set) or glossy bake on an icosphere whose faces share no vertex.
+
+    Every corner is its own vertex, with the position, normal and transfer of the welded one, so ``weld`` has work
+    to do (242 corners -> 42 vertices) and the result must relight identically per position.
+    """
+    from prtkit.transfer import GlossyMaterial
+
+    m = icosphere(1)
+    rng = np.random.default_rng(3)
+    d = order * order
+    shape = (m.n_vertices, 3, d, d) if glossy else (m.n_vertices, 3, d)
+    t = rng.normal(size=shape).astype(np.float32)
+    idx = m.faces.reshape(-1)
+    faces = np.arange(idx.size, dtype=m.faces.dtype).reshape(-1, 3)
+    sets = {"shadowed": t[idx]}
+    meta = {"rays": 8}
+    if glossy:
+        meta["material"] = GlossyMaterial(lobe="blinn", exponent=24.0).to_meta()
+    else:
+        sets["interreflected"] = (t * 0.5 + 0.25)[idx]
+    return Bake(m.positions[idx], m.normals[idx], faces, t[idx], order, "shadowed", sets, meta)
+
+
+def _tool_bake(kind):
+    from prtkit.bakes import compress_bake
+
+    if kind == "dense":
+        return _unwelded()
+    if kind == "glossy":
+        return _unwelded(glossy=True)
+    return compress_bake(_unwelded(), clusters=3, pca=5, bits=int(kind[4:]), seed=0)
+
+
+def _by_position(positions, values):
+    """{rounded position: value}, asserting that vertices at one position carry one value."""
+    out = {}
+    for p, v in zip(np.round(np.asarray(positions, np.float64), 5), values, strict=True):
+        key = tuple(p)
+        if key in out:
+            assert np.array_equal(out[key], v), key
+        out[key] = v
+    return out
+
+
+def _same_per_position(a_pos, a_val, b_pos, b_val, atol=0.0):
+    a, b = _by_position(a_pos, a_val), _by_position(b_pos, b_val)
+    assert a.keys() == b.keys()
+    for k in a:
+        assert np.allclose(a[k], b[k], atol=atol, rtol=0), k
+
+
+@pytest.mark.parametrize("tool", ["prune", "dedup", "weld"])
+@pytest.mark.parametrize("kind", ["dense", "glossy", "cpca8", "cpca32"])
+def test_bake_survives_gltf_transform(tmp_path, kind, tool):
+    import subprocess
+
+    from prtkit.bakes import relight_bake, relight_glossy_bake
+
+    node, cli = _gltf_transform()
+    b = _tool_bake(kind)
+    src, dst = tmp_path / "in.glb", tmp_path / f"{tool}.glb"
+    save_bake(src, b)
+    res = subprocess.run([node, str(cli), tool, str(src), str(dst)], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    a, r = load_bake(src), load_bake(dst)
+    if tool == "weld":
+        assert r.n_vertices == 42 < a.n_vertices  # the duplicated corners were merged
+    else:
+        assert r.n_vertices == a.n_vertices
+    # Same geometry: positions as a set, each triangle (as positions) kept.
+    key = lambda p: tuple(np.round(p, 5))  # noqa: E731
+    assert {key(p) for p in a.positions} == {key(p) for p in r.positions}
+    tris = lambda x: sorted(tuple(sorted(key(x.positions[i]) for i in f)) for f in x.faces)  # noqa: E731
+    assert tris(a) == tris(r)
+    _same_per_position(a.positions, a.normals, r.positions, r.normals, atol=1e-6)
+    # Same transfer per position, and every set kept.
+    assert r.mode == a.mode and set(r.sets) == set(a.sets) and r.order == a.order
+    for name in a.sets:
+        _same_per_position(a.positions, a.transfer_set(name), r.positions, r.transfer_set(name))
+    if kind.startswith("cpca"):
+        assert r.compressed is not None
+        assert np.array_equal(r.compressed.means, a.compressed.means)
+        assert np.array_equal(r.compressed.bases, a.compressed.bases)
+        assert r.compressed.bits == a.compressed.bits == int(kind[4:])
+        for s in ("weight_scale", "mean_scale", "basis_scale"):
+            x, y = getattr(a.compressed, s), getattr(r.compressed, s)
+            assert (x is None and y is None) or np.array_equal(x, y), s
+        _same_per_position(a.positions, a.compressed.labels, r.positions, r.compressed.labels)
+        _same_per_position(a.positions, a.compressed.weights, r.positions, r.compressed.weights)
+    # Same relighting under a random SH light; the input's against a plain dot product of its dense transfer.
+    light = np.random.default_rng(4).normal(size=(9, 3))
+    if kind == "glossy":
+        eye = np.array([0.3, 2.0, 4.0])
+        want, got = relight_glossy_bake(a, light, eye), relight_glossy_bake(r, light, eye)
+    else:
+        want, got = relight_bake(a, light), relight_bake(r, light)
+        assert np.allclose(want, np.einsum("vcd,dc->vc", b.transfer.astype(np.float64), light), atol=1e-4)
+    _same_per_position(a.positions, want, r.positions, got, atol=1e-5)
