@@ -240,3 +240,24 @@ def test_render_pixels_at_vertices_match_relight_wavelet(scene, tmp_path, capsys
                    tmp_path / out], capsys)  # fmt: skip
         assert res.returncode == 0, res.stderr
         assert (tmp_path / out).stat().st_size > 0
+
+
+def test_render_terms_and_weighting(scene, files, tmp_path, capsys):
+    # --terms K reaches the render: 5 terms and all 384 (N = 8) give different pictures; the flags are
+    # wavelet-only, and K outside 1..6N^2 is refused in one line.
+    from prtkit.io.images import read_image
+
+    imgs = {}
+    for k in (5, 384):
+        out = tmp_path / f"k{k}.exr"
+        args = ["render", files["wbake"], "--light", scene / "env.hdr", "--size", "32x32", "--terms", k]
+        res = run([*args, "--weighting", "none", "-q", "-o", out], capsys)
+        assert res.returncode == 0, res.stderr
+        imgs[k] = read_image(out).pixels
+    assert np.abs(imgs[5] - imgs[384]).max() > 1e-3
+    out = tmp_path / "bad.png"
+    assert_refused(run(["render", files["wbake"], "--light", scene / "env.hdr", "--terms", 0, "-o", out], capsys),
+                   tmp_path, [out], "terms")  # fmt: skip
+    out = tmp_path / "sh.png"
+    assert_refused(run(["render", files["shbake"], "--light", files["env"], "--terms", 10, "-o", out], capsys),
+                   tmp_path, [out], "wavelet bakes only")  # fmt: skip

@@ -73,6 +73,17 @@ def register(sub) -> None:
         metavar="NAME",
         help="transfer set (unshadowed, shadowed, interreflected; default: the baked mode)",
     )
+    p.add_argument(
+        "--terms",
+        type=int,
+        metavar="K",
+        help="wavelet bake: light terms kept, 1..6 N^2 (default 200 from a map; a light file: all it holds)",
+    )
+    p.add_argument(
+        "--weighting",
+        choices=("area", "none", "transport"),
+        help="wavelet bake: how the K terms are ranked (default area; transport: by this bake's transfer)",
+    )
     p.add_argument("--turntable", metavar="N", help="N frames with the camera turning once around +Y (GIF)")
     p.add_argument("--fps", default="24", metavar="FPS", help="turntable frame rate (default 24)")
     p.add_argument("--samples", default="4", metavar="N", help="MSAA samples per pixel, 1 = off (default 4)")
@@ -168,10 +179,15 @@ def run(args) -> int:
             if args.set_name is not None:
                 raise PrtkitError(f"--set applies to SH bakes only ({specs[0]} is a wavelet bake)")
             # Wavelets do not rotate: the map is resampled rotated, projected once, relit on the CPU.
-            wavelet_radiance = relight_wavelet_bake(wb, resolve_wavelet_light(light_path, wb, rotate=rotate))
+            light = resolve_wavelet_light(light_path, wb, terms=args.terms, weighting=args.weighting, rotate=rotate)
+            wavelet_radiance = relight_wavelet_bake(wb, light)
             label = f"{Path(specs[0]).name} wavelet {wb.mode}, cube {wb.cube_size}"
             specs = []
             items.append((wb, None, label))
+    if wavelet_radiance is None:
+        for flag, val in (("--terms", args.terms), ("--weighting", args.weighting)):
+            if val is not None:
+                raise PrtkitError(f"{flag} applies to wavelet bakes only")
     for spec in specs:
         path, set_name = _split_set(spec, args.set_name)
         bake = load_bake(path)
