@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io.gltf import gltf_index, load_gltf, read_accessor, view_bytes
+from ..io.gltf import gltf_index, load_gltf, node_matrix, read_accessor, view_bytes
 from ..io.images import srgb_to_linear
 from ..limits import check_limit
 
@@ -212,25 +212,6 @@ def _load_trimesh(p: Path) -> Mesh:
 # --- glTF ------------------------------------------------------------------
 
 
-def _node_matrix(node) -> np.ndarray:
-    if node.matrix is not None and len(node.matrix) == 16:
-        return np.asarray(node.matrix, dtype=float).reshape(4, 4).T  # glTF stores column-major
-    t = np.asarray(node.translation if node.translation is not None else [0, 0, 0], dtype=float)
-    x, y, z, w = node.rotation if node.rotation is not None else [0, 0, 0, 1]
-    s = np.asarray(node.scale if node.scale is not None else [1, 1, 1], dtype=float)
-    r = np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-    m = np.eye(4)
-    m[:3, :3] = r * s[None, :]
-    m[:3, 3] = t
-    return m
-
-
 def _load_gltf(p: Path) -> Mesh:
     gltf = load_gltf(p)
     try:
@@ -258,7 +239,7 @@ def _gltf_mesh(gltf, p: Path) -> Mesh:
             raise InputError(p, f"node {ni} is reached twice: the node hierarchy is cyclic or not a tree")
         seen.add(ni)
         node = gltf.nodes[ni]
-        world = parent @ _node_matrix(node)
+        world = parent @ node_matrix(p, node, ni)
         if not np.all(np.isfinite(world)):
             raise InputError(p, f"node {ni} has a NaN or Inf transform")
         if node.mesh is not None:

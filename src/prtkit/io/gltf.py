@@ -308,7 +308,7 @@ class GlbBuilder:
         return b"".join(gltf.save_to_bytes())
 
 
-def _node_local(p: Path, node, i: int) -> np.ndarray:
+def node_matrix(p: Path, node, i: int) -> np.ndarray:
     """The 4x4 local transform of node ``i``: its ``matrix`` (column-major) or T * R * S (glTF 2.0 section 3.5.3)."""
 
     def numbers(value, n: int, field: str) -> np.ndarray:
@@ -370,5 +370,5 @@ def mesh_world_transform(gltf, p: Path, mesh_index: int) -> tuple[np.ndarray, in
         chain.append(parent[chain[-1]])
     world = np.eye(4)
     for i in reversed(chain):
-        world = world @ _node_local(p, nodes[i], i)
+        world = world @ node_matrix(p, nodes[i], i)
     return world, owner
