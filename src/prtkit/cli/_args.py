@@ -164,3 +164,18 @@ def light_files(spec) -> list[str]:
     if "{face}" in text:
         return [text.replace("{face}", n) for n in FACE_NAMES]
     return [text]
+
+
+def add_wavelet_light_args(p: argparse.ArgumentParser) -> None:
+    """``--terms K`` and ``--weighting W``: how a wavelet bake's light is cut (relight, render)."""
+    p.add_argument(
+        "--terms",
+        type=int,
+        metavar="K",
+        help="wavelet bake: light terms kept, 1..6 N^2 (default 200 from a map; a light file: all it holds)",
+    )
+    p.add_argument(
+        "--weighting",
+        choices=("area", "none", "transport"),
+        help="wavelet bake: how the K terms are ranked (default area; transport: by this bake's transfer)",
+    )

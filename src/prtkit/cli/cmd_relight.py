@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import PrtkitError
-from ._args import floats, light_files, real
+from ._args import add_wavelet_light_args, floats, light_files, real
 
 OUT_SUFFIXES = (".npz", ".ply", ".glb")
 
@@ -33,17 +33,7 @@ def register(sub) -> None:
         metavar="X,Y,Z",
         help="eye point for a glossy bake (each vertex is seen from it); ignored for diffuse bakes",
     )
-    p.add_argument(
-        "--terms",
-        type=int,
-        metavar="K",
-        help="wavelet bake: light terms kept, 1..6 N^2 (default 200 from a map; a light file: all it holds)",
-    )
-    p.add_argument(
-        "--weighting",
-        choices=("area", "none", "transport"),
-        help="wavelet bake: how the K terms are ranked (default area; transport: by this bake's transfer)",
-    )
+    add_wavelet_light_args(p)
     p.add_argument("--set", dest="set_name", metavar="NAME", help="transfer set to use (default: the baked mode)")
     p.add_argument(
         "--exposure",

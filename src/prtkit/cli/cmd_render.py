@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import PrtkitError
-from ._args import degrees_triple, integer, light_files, number, parse_camera, parse_size
+from ._args import add_wavelet_light_args, degrees_triple, integer, light_files, number, parse_camera, parse_size
 
 IMAGE_SUFFIXES = (".png", ".exr", ".hdr")
 
@@ -73,17 +73,7 @@ def register(sub) -> None:
         metavar="NAME",
         help="transfer set (unshadowed, shadowed, interreflected; default: the baked mode)",
     )
-    p.add_argument(
-        "--terms",
-        type=int,
-        metavar="K",
-        help="wavelet bake: light terms kept, 1..6 N^2 (default 200 from a map; a light file: all it holds)",
-    )
-    p.add_argument(
-        "--weighting",
-        choices=("area", "none", "transport"),
-        help="wavelet bake: how the K terms are ranked (default area; transport: by this bake's transfer)",
-    )
+    add_wavelet_light_args(p)
     p.add_argument("--turntable", metavar="N", help="N frames with the camera turning once around +Y (GIF)")
     p.add_argument("--fps", default="24", metavar="FPS", help="turntable frame rate (default 24)")
     p.add_argument("--samples", default="4", metavar="N", help="MSAA samples per pixel, 1 = off (default 4)")
