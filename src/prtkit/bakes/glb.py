@@ -74,23 +74,7 @@ def save_glb(path, bake: Bake, colors: np.ndarray | None = None) -> None:
     }
     if compression:
         extras["prtkit"]["compression"] = compression
-    gltf = g.GLTF2(
-        asset=g.Asset(version="2.0", generator="prtkit"),
-        scene=0,
-        scenes=[g.Scene(nodes=[0])],
-        nodes=[g.Node(mesh=0, name="prtkit")],
-        meshes=[
-            g.Mesh(
-                name="prtkit",
-                primitives=[g.Primitive(attributes=g.Attributes(**{}), indices=indices, mode=4)],
-                extras=extras,
-            )
-        ],
-    )
-    prim = gltf.meshes[0].primitives[0]
-    for k, v in attrs.items():
-        setattr(prim.attributes, k, v)
-    data = builder.finish(gltf)
+    data = builder.single_mesh(attrs, indices, extras)
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
 

@@ -144,19 +144,6 @@ def save_colored_glb(path, positions, normals, faces, colors, meta: dict | None 
     }
     indices = add(np.asarray(faces).astype(np.uint32).reshape(-1, 1), "SCALAR", g.UNSIGNED_INT, g.ELEMENT_ARRAY_BUFFER)
     extras = {"prtkit": {"format": f"{FORMAT}-colours", "meta": meta or {}}}
-    gltf = g.GLTF2(
-        asset=g.Asset(version="2.0", generator="prtkit"),
-        scene=0,
-        scenes=[g.Scene(nodes=[0])],
-        nodes=[g.Node(mesh=0, name="prtkit")],
-        meshes=[
-            g.Mesh(
-                name="prtkit",
-                primitives=[g.Primitive(attributes=g.Attributes(**attrs), indices=indices, mode=4)],
-                extras=extras,
-            )
-        ],
-    )
-    data = builder.finish(gltf)
+    data = builder.single_mesh(attrs, indices, extras)
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)

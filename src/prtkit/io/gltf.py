@@ -298,6 +298,29 @@ class GlbBuilder:
         self.accessors.append(acc)
         return len(self.accessors) - 1
 
+    def single_mesh(self, attributes: dict[str, int], indices: int, extras: dict, name: str = "prtkit") -> bytes:
+        """The .glb bytes of one scene, one node, one triangle mesh: ``attributes`` (name -> accessor, custom
+        ``_names`` included), ``indices`` (an accessor) and the mesh's ``extras``."""
+        import pygltflib as g
+
+        gltf = g.GLTF2(
+            asset=g.Asset(version="2.0", generator="prtkit"),
+            scene=0,
+            scenes=[g.Scene(nodes=[0])],
+            nodes=[g.Node(mesh=0, name=name)],
+            meshes=[
+                g.Mesh(
+                    name=name,
+                    primitives=[g.Primitive(attributes=g.Attributes(), indices=indices, mode=4)],
+                    extras=extras,
+                )
+            ],
+        )
+        prim = gltf.meshes[0].primitives[0]
+        for key, accessor in attributes.items():  # custom attributes are not dataclass fields of pygltflib
+            setattr(prim.attributes, key, accessor)
+        return self.finish(gltf)
+
     def finish(self, gltf) -> bytes:
         """Attach the buffer to ``gltf`` and return the .glb bytes."""
         import pygltflib as g
