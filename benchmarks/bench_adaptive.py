@@ -18,8 +18,9 @@ import time
 import numpy as np
 
 from prtkit import sh
-from prtkit.bakes import bake_adaptive, bake_mesh
 from prtkit.geometry import finish_mesh, subdivide_uniform
+from prtkit.kinds.sh.adaptive import bake_adaptive
+from prtkit.kinds.sh.build import bake_mesh
 from prtkit.transfer import BakeOptions
 
 ORDER = 3

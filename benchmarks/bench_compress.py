@@ -21,9 +21,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def run() -> dict:
-    from prtkit.bakes import resolve_light
     from prtkit.compress import compress_transfer
     from prtkit.geometry import load_mesh
+    from prtkit.kinds.sh.relight import resolve_light
     from prtkit.relight import relight
     from prtkit.transfer import BakeOptions, bake_diffuse
 

@@ -122,9 +122,9 @@ def _bunny_spheres() -> dict:
     The floor under the bunny is shaded with the bunny's spheres as the only blockers (OL, order 4,
     constant light) and compared with an Embree bake of the floor with the bunny mesh as blocker.
     """
-    from prtkit.bakes import bake_mesh
     from prtkit.geometry import RayScene, finish_mesh, load_mesh
     from prtkit.geometry.spheres import fit_spheres
+    from prtkit.kinds.sh.build import bake_mesh
     from prtkit.relight.dynamic import shade_shadowed
     from prtkit.sh import sphere_visibility
     from prtkit.transfer import BakeOptions
@@ -176,7 +176,7 @@ def _demo_scene() -> dict:
 
     sys.path.insert(0, str(ROOT / "tools"))
     from make_demo_scene import build
-    from prtkit.bakes.scene import prepare_scene, shade_frame
+    from prtkit.kinds.dynamic.scene import prepare_scene, shade_frame
     from prtkit.lights import hemisphere
     from prtkit.transfer import BakeOptions
 

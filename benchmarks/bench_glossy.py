@@ -20,10 +20,10 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def run() -> dict:
-    from prtkit.bakes import resolve_light
     from prtkit.compress import compress_transfer
     from prtkit.compress.matrix import relight_compressed
     from prtkit.geometry import load_mesh
+    from prtkit.kinds.sh.relight import resolve_light
     from prtkit.relight import relight_glossy
     from prtkit.transfer import BakeOptions, GlossyMaterial, bake_glossy
 

@@ -34,9 +34,9 @@ def _bumpy(n: int):
 
 
 def run() -> dict:
-    from prtkit.bakes import bake_mesh
-    from prtkit.bakes.ldprt import fit_ldprt, local_transfer, pose_frames
     from prtkit.geometry import finish_mesh
+    from prtkit.kinds.ldprt.model import fit_ldprt, local_transfer, pose_frames
+    from prtkit.kinds.sh.build import bake_mesh
     from prtkit.lights.analytic import directional
     from prtkit.relight.ldprt import relight_ldprt, sh_rotation_relight
     from prtkit.transfer import BakeOptions
@@ -92,14 +92,14 @@ def run() -> dict:
 
 
 def _animation(order: int) -> dict:
-    from prtkit.bakes.ldprt import LdprtBake, local_transfer
-    from prtkit.bakes.ldprt_glb import bending_tube, skinned_pose
     from prtkit.geometry import finish_mesh
     from prtkit.geometry.tangents import edge_frames, edge_neighbours, frames_from_tangents
+    from prtkit.kinds.ldprt.glb import bending_tube, skinned_pose
+    from prtkit.kinds.ldprt.model import LdprtBake, local_transfer
     from prtkit.lights.analytic import directional
     from prtkit.relight.ldprt import relight_ldprt, sh_rotation_relight
-    from prtkit.render import OffscreenRenderer, orbit_camera
-    from prtkit.render.ldprt_gl import LdprtGpuMesh
+    from prtkit.runtimes.gl import OffscreenRenderer, orbit_camera
+    from prtkit.runtimes.gl.ldprt_gl import LdprtGpuMesh
 
     pos, faces, skin = bending_tube(rings=160, around=128)
     m = finish_mesh("tube", pos, faces)

@@ -102,8 +102,8 @@ def _child(mesh_path: str, out: str, rays: int, resume: bool = False) -> None:
     import gc
     import json
 
-    from prtkit.bakes.stream import bake_streamed
     from prtkit.geometry import load_mesh
+    from prtkit.scale.stream import bake_streamed
     from prtkit.transfer import BakeOptions
 
     t0 = time.perf_counter()

@@ -128,8 +128,8 @@ def _best(fn, repeats=7, clock=time.perf_counter):
 
 
 def run(quick: bool = False) -> dict:
-    from prtkit.bakes import bake_wavelet_mesh
     from prtkit.geometry import load_mesh
+    from prtkit.kinds.wavelet.build import bake_wavelet_mesh
     from prtkit.lights import load_environment
     from prtkit.lights.wavelet import project_wavelet
     from prtkit.relight.wavelet import relight_wavelet

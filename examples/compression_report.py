@@ -25,10 +25,10 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def main(argv=None) -> int:
-    from prtkit.bakes import load_bake
     from prtkit.compress import compress_transfer
     from prtkit.compress.evaluate import evaluation_lights, radiance_error
     from prtkit.geometry import load_mesh
+    from prtkit.kinds.registry import load_bake
     from prtkit.transfer import BakeOptions, bake_diffuse
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

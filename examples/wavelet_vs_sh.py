@@ -124,8 +124,8 @@ def errors(tpix, wt, cube, ks, orders, size):
 
 
 def render_shadow(mesh, images, path, px: int):
-    """Images side by side of the plane's shadow, each drawn from per-vertex radiance with prtkit.render."""
-    from prtkit import render
+    """Images side by side of the plane's shadow, each drawn from per-vertex radiance with prtkit.runtimes.gl."""
+    from prtkit.runtimes import gl as render
 
     p99 = float(np.percentile(images[0][1], 99))
     ev = -math.log2(max(p99, 1e-6)) - 0.3

@@ -14,7 +14,8 @@ OCTAHEDRON_FACES = np.array([[0, 2, 4], [4, 2, 1], [1, 2, 5], [5, 2, 0], [4, 3, 
 def small_bake(path: Path, order: int = 3, channels: int = 3, sets=("unshadowed",)) -> Path:
     """A tiny octahedron bake written with prtkit's own save_glb: uniform(0, 0.3) transfer per set (seed 0,
     drawn in the order of ``sets``), the first set its mode."""
-    from prtkit.bakes import Bake, save_glb
+    from prtkit.kinds.sh.glb import save_glb
+    from prtkit.kinds.sh.model import Bake
 
     v, f = OCTAHEDRON_VERTICES, OCTAHEDRON_FACES
     rng = np.random.default_rng(0)

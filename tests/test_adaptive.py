@@ -15,9 +15,10 @@ import trimesh
 from hostile import assert_refused, run_prtkit
 from meshes import grid_plane, icosphere
 from prtkit import sh
-from prtkit.bakes import bake_adaptive, bake_mesh, load_bake
-from prtkit.bakes.adaptive import MAX_SUBDIV
 from prtkit.geometry import face_normals, mesh_edges, refine_edges, refined_mesh, subdivide_uniform
+from prtkit.kinds.registry import load_bake
+from prtkit.kinds.sh.adaptive import MAX_SUBDIV, bake_adaptive
+from prtkit.kinds.sh.build import bake_mesh
 from prtkit.transfer import BakeOptions
 
 ORDER = 3

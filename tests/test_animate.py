@@ -9,12 +9,12 @@ import pytest
 
 from hostile import assert_refused, run_prtkit
 from meshes import grid_plane, icosphere
-from prtkit.bakes import bake_mesh
-from prtkit.bakes.scene import animate_scene, cache_path, prepare_scene, shade_frame
 from prtkit.errors import InputError
 from prtkit.geometry import finish_mesh
 from prtkit.geometry.spheres import SphereSet
 from prtkit.io.gltf_scene import NodeSpec, scene_glb
+from prtkit.kinds.dynamic.scene import animate_scene, cache_path, prepare_scene, shade_frame
+from prtkit.kinds.sh.build import bake_mesh
 from prtkit.lights import constant, save_light
 from prtkit.relight import relight
 from prtkit.relight.dynamic import LocalLight
@@ -263,8 +263,8 @@ def test_rotated_object_sees_the_world_light(tmp_path):
 
 
 def test_sphere_sets_drawn_for_inspection(tmp_path):
-    from prtkit.bakes.scene import spheres_glb
     from prtkit.io.gltf_scene import read_mesh_local, read_scene
+    from prtkit.kinds.dynamic.scene import spheres_glb
 
     path, _ = _ball_over_floor(tmp_path, height=1.5)
     ps = prepare_scene(path, BakeOptions(mode="unshadowed", order=3), spheres=3, cache=False)
@@ -307,8 +307,8 @@ def test_sphere_sets_drawn_for_inspection(tmp_path):
 
 
 def test_channel_sampling_and_spot_lights(tmp_path):
-    from prtkit.bakes.scene import scene_lights
     from prtkit.io.gltf_scene import Channel, read_scene, sample_channel
+    from prtkit.kinds.dynamic.scene import scene_lights
 
     times = np.array([0.0, 2.0])
     step = Channel(0, "translation", times, np.array([[0.0, 0, 0], [4.0, 0, 0]]), "STEP")

@@ -61,7 +61,8 @@ def test_layer_table_parses_and_names_real_packages():
     table = layer_table()
     mods = modules()
     assert table["prtkit.sh"] < table["prtkit.transfer"] < table["prtkit.relight"] < table["prtkit.compress"]
-    assert table["prtkit.compress"] < table["prtkit.bakes"] < table["prtkit.render"] < table["prtkit.cli"]
+    assert table["prtkit.compress"] < table["prtkit.kinds"] < table["prtkit.scale"] < table["prtkit.runtimes"]
+    assert table["prtkit.runtimes"] < table["prtkit.cli"]
     for name in table:
         assert name in mods, f"docs/architecture.md lists {name}, which does not exist"
 
@@ -133,8 +134,8 @@ def test_library_never_names_checkout_paths():
 @pytest.mark.parametrize(
     ("source", "expect"),
     [
-        ("from ..render import gl\n", ["prtkit.render"]),
-        ("from . import camera\n", ["prtkit.bakes"]),
+        ("from ..runtimes import gl\n", ["prtkit.runtimes"]),
+        ("from . import camera\n", ["prtkit.kinds"]),
         ("import prtkit.sh as sh\n", ["prtkit.sh"]),
     ],
 )
@@ -142,5 +143,5 @@ def test_import_resolution_of_the_checker(tmp_path, source, expect):
     # The checker itself, on known snippets: relative imports resolve against the module's package.
     p = tmp_path / "m.py"
     p.write_text(source)
-    got = [t for t, _, _ in imports("prtkit.bakes.m", p)]
+    got = [t for t, _, _ in imports("prtkit.kinds.m", p)]
     assert got == expect

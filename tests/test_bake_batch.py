@@ -14,9 +14,11 @@ import pytest
 import trimesh
 
 from hostile import temp_leftovers
-from prtkit.bakes import bake_batch, bake_wavelet_mesh, load_any_bake, load_bake
 from prtkit.cli import main
 from prtkit.geometry import load_mesh
+from prtkit.kinds.registry import load_any_bake, load_bake
+from prtkit.kinds.wavelet.build import bake_wavelet_mesh
+from prtkit.scale.batch import bake_batch
 from prtkit.transfer import BakeOptions
 
 BUNNY = Path(__file__).resolve().parents[1] / "assets" / "meshes" / "bunny.ply"

@@ -10,11 +10,12 @@ import pytest
 
 from hostile import assert_refused, run_prtkit
 from meshes import grid_plane, icosphere
-from prtkit.bakes import bake_mesh, save_bake
-from prtkit.bakes.checkpoint import checkpoint_dir
-from prtkit.bakes.distributed import DaskRunner, parse_scheduler
-from prtkit.bakes.stream import bake_streamed
 from prtkit.errors import PrtkitError
+from prtkit.kinds.registry import save_bake
+from prtkit.kinds.sh.build import bake_mesh
+from prtkit.scale.checkpoint import checkpoint_dir
+from prtkit.scale.distributed import DaskRunner, parse_scheduler
+from prtkit.scale.stream import bake_streamed
 from prtkit.transfer import BakeOptions
 
 
@@ -31,7 +32,7 @@ def scene():
 
 
 def _builds(runner) -> dict:
-    from prtkit.bakes import distributed
+    from prtkit.scale import distributed
 
     return runner.client.run(lambda: distributed.BUILDS)
 

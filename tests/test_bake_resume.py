@@ -15,10 +15,11 @@ import pytest
 
 from hostile import run_prtkit
 from meshes import grid_plane, icosphere
-from prtkit.bakes import bake_mesh, save_bake
-from prtkit.bakes.checkpoint import checkpoint_dir
-from prtkit.bakes.stream import LocalRunner, bake_streamed
 from prtkit.errors import PrtkitError
+from prtkit.kinds.registry import save_bake
+from prtkit.kinds.sh.build import bake_mesh
+from prtkit.scale.checkpoint import checkpoint_dir
+from prtkit.scale.stream import LocalRunner, bake_streamed
 from prtkit.transfer import BakeOptions
 
 BUNNY = Path(__file__).resolve().parents[1] / "assets" / "meshes" / "bunny.ply"
@@ -153,7 +154,7 @@ def test_cli_resume_of_a_different_bake_is_one_line(tmp_path):
 
 
 def test_a_checkpoint_in_use_is_refused(tmp_path):
-    from prtkit.bakes.checkpoint import Checkpoint
+    from prtkit.scale.checkpoint import Checkpoint
 
     out = tmp_path / "out.npz"
     held = Checkpoint.open(out, {"seed": 1}, resume=False)

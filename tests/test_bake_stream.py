@@ -12,11 +12,13 @@ import pytest
 from hostile import assert_refused, run_prtkit
 from meshes import grid_plane, icosphere, ray_triangle_hits
 from prtkit import sh
-from prtkit.bakes import bake_mesh, save_bake, stream
-from prtkit.bakes.stream import bake_streamed, should_stream, transfer_bytes, write_npz
 from prtkit.geometry import ray_epsilon
 from prtkit.geometry.mesh import combine
 from prtkit.io.npz import deterministic_npz
+from prtkit.kinds.registry import save_bake
+from prtkit.kinds.sh.build import bake_mesh
+from prtkit.scale import stream
+from prtkit.scale.stream import bake_streamed, should_stream, transfer_bytes, write_npz
 from prtkit.transfer import BakeOptions
 from prtkit.transfer.blockwise import DiffuseBlocks
 from prtkit.transfer.sampling import hemisphere_pattern, vertex_frames
@@ -104,7 +106,7 @@ def test_write_npz_equals_deterministic_npz(tmp_path):
 def test_lazy_casts_write_the_same_bytes_without_a_whole_copy(tmp_path):
     import tracemalloc
 
-    from prtkit.bakes.npz import Cast
+    from prtkit.kinds.sh.npz import Cast
 
     rng = np.random.default_rng(1)
     pos = rng.standard_normal((200_000, 3))  # float64, as a Mesh holds them

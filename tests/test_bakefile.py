@@ -5,8 +5,9 @@ import pytest
 import trimesh
 
 from meshes import icosphere
-from prtkit.bakes import Bake, load_bake, save_bake
 from prtkit.errors import InputError
+from prtkit.kinds.registry import load_bake, save_bake
+from prtkit.kinds.sh.model import Bake
 
 
 def make_bake(channels=3, order=3, extra=True):

@@ -21,8 +21,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from prtkit.bakes import bake_mesh, relight_bake, resolve_light
 from prtkit.geometry import finish_mesh
+from prtkit.kinds.sh.build import bake_mesh
+from prtkit.kinds.sh.relight import relight_bake, resolve_light
 from prtkit.transfer import BakeOptions
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from prtkit.bakes import load_bake
 from prtkit.cli import main
+from prtkit.kinds.registry import load_bake
 from prtkit.lights.io import save_light
 
 BUNNY = "assets/meshes/bunny.ply"

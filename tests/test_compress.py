@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 
 from meshes import icosphere
-from prtkit.bakes import Bake, load_bake, save_bake
 from prtkit.cli import main
 from prtkit.compress import compress_transfer, cpca, pca
 from prtkit.errors import InputError
+from prtkit.kinds.registry import load_bake, save_bake
+from prtkit.kinds.sh.model import Bake
 from prtkit.relight import relight
 from prtkit.resources import hdri_dir
 
@@ -245,7 +246,7 @@ def test_compress_cli_glossy_matrices(tmp_path, capsys):
 def test_gl_render_from_compressed_form_equals_decompressed(rng, bits):
     # The vertex shader's M multiply-adds on the compressed data give the same image as the dense
     # shader on the decompressed transfer (linear output, no MSAA, so pixels compare exactly).
-    from prtkit.render import CpcaPrtMesh, OffscreenRenderer, orbit_camera
+    from prtkit.runtimes.gl import CpcaPrtMesh, OffscreenRenderer, orbit_camera
 
     b = sample_bake(rng)
     ct = compress_transfer(b.transfer, 8, 3, bits=bits)
@@ -260,7 +261,7 @@ def test_gl_render_from_compressed_form_equals_decompressed(rng, bits):
 
 
 def test_render_cli_uses_compressed_form(tmp_path, capsys, monkeypatch):
-    import prtkit.render.cpca_gl as cg
+    import prtkit.runtimes.gl.cpca_gl as cg
 
     calls = []
     orig = cg.CpcaPrtMesh.__init__
@@ -330,7 +331,7 @@ def test_compressed_glb_round_trip(tmp_path, rng, bits):
 @pytest.mark.parametrize("suffix", [".glb", ".npz"])
 def test_vq_bake_without_pca_vectors_round_trips(tmp_path, rng, suffix):
     # --pca 0 (VQ): no weights at all; pygltflib drops the empty list of weight attributes on writing.
-    from prtkit.bakes import compress_bake
+    from prtkit.kinds.sh.compressed import compress_bake
 
     small = compress_bake(sample_bake(rng), 4, 0, bits=32)
     save_bake(tmp_path / f"vq{suffix}", small)

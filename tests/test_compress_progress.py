@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from prtkit.bakes import load_bake
 from prtkit.cli import main
 from prtkit.compress import compress_transfer
+from prtkit.kinds.registry import load_bake
 from small_bakes import small_bake
 
 

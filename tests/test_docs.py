@@ -17,7 +17,7 @@ def test_api_reference_builds_with_every_package(tmp_path):
         capture_output=True,
         timeout=300,
     )
-    for pkg in ("sh", "lights", "transfer", "relight", "compress", "bakes", "render", "wavelet"):
+    for pkg in ("sh", "lights", "transfer", "relight", "compress", "kinds", "scale", "runtimes", "wavelet"):
         page = out / "prtkit" / f"{pkg}.html"
         assert page.is_file(), f"no API page for prtkit.{pkg}"
     bakes = (out / "prtkit" / "bakes.html").read_text(encoding="utf-8")

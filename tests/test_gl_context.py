@@ -1,4 +1,4 @@
-"""The offscreen renderer's choice of OpenGL context per platform (prtkit.render.gl.context_backend).
+"""The offscreen renderer's choice of OpenGL context per platform (prtkit.runtimes.gl.gl.context_backend).
 
 The selection is checked with a monkeypatched platform and a stand-in for moderngl's
 create_standalone_context that records its arguments, so it runs on any machine; the last test
@@ -13,7 +13,7 @@ import types
 import pytest
 
 from prtkit.errors import PrtkitError
-from prtkit.render import gl
+from prtkit.runtimes.gl import gl
 
 
 @pytest.mark.parametrize(

@@ -8,8 +8,9 @@ import pytest
 
 from gltf_validator import validate
 from meshes import icosphere
-from prtkit.bakes import Bake, load_bake, save_bake
 from prtkit.errors import InputError
+from prtkit.kinds.registry import load_bake, save_bake
+from prtkit.kinds.sh.model import Bake
 from prtkit.sh import rotation_matrix
 
 
@@ -153,7 +154,7 @@ def test_old_uppercase_file_loads(tmp_path):
 
 
 def _compressed(bits=8):
-    from prtkit.bakes import compress_bake
+    from prtkit.kinds.sh.compressed import compress_bake
 
     return compress_bake(_bake(), clusters=3, pca=5, bits=bits, seed=0)
 
@@ -192,7 +193,7 @@ def test_compressed_tables_in_extras_and_float_weights(tmp_path, bits):
 
 @pytest.mark.parametrize(("bits", "ctype"), [(8, 5120), (16, 5122)])
 def test_normalized_weights_opt_in(tmp_path, bits, ctype):
-    from prtkit.bakes import save_glb
+    from prtkit.kinds.sh.glb import save_glb
 
     c = _compressed(bits)
     save_glb(tmp_path / "c.glb", c, cpca_weights="normalized")
@@ -318,7 +319,7 @@ def _unwelded(order=3, glossy=False):
 
 
 def _tool_bake(kind):
-    from prtkit.bakes import compress_bake
+    from prtkit.kinds.sh.compressed import compress_bake
 
     if kind == "dense":
         return _unwelded()
@@ -350,13 +351,13 @@ def _same_per_position(a_pos, a_val, b_pos, b_val, atol=0.0):
 def test_bake_survives_gltf_transform(tmp_path, kind, tool):
     import subprocess
 
-    from prtkit.bakes import relight_bake, relight_glossy_bake
+    from prtkit.kinds.sh.relight import relight_bake, relight_glossy_bake
 
     node, cli = _gltf_transform()
     b = _tool_bake(kind)
     src, dst = tmp_path / "in.glb", tmp_path / f"{tool}.glb"
     if kind.endswith("n"):
-        from prtkit.bakes import save_glb
+        from prtkit.kinds.sh.glb import save_glb
 
         save_glb(src, b, cpca_weights="normalized")
     else:

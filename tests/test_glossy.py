@@ -331,8 +331,8 @@ def test_relight_from_compressed_matrices_equals_decompress_then_relight(bits, c
 
 
 def test_gl_vertex_pixels_match_cpu_relight():
-    from prtkit import render
-    from prtkit.render import GlossyPrtMesh
+    from prtkit.runtimes import gl as render
+    from prtkit.runtimes.gl import GlossyPrtMesh
 
     size = 256
     m = icosphere(3)
@@ -361,7 +361,7 @@ def test_gl_vertex_pixels_match_cpu_relight():
 
 
 def test_glsl_sh_basis_compiles_for_webgl2():
-    from prtkit import render
+    from prtkit.runtimes import gl as render
 
     src = render.shader_source("prt_glossy.vert", "es300", {"PRT_CHANNELS": 1, "PRT_QUADS": 7, "PRT_ORDER": 5})
     assert src.count("void prtEvalSH(") == 1 and "#include" not in src
@@ -372,7 +372,7 @@ def test_glsl_sh_basis_compiles_for_webgl2():
 
 @pytest.mark.parametrize("suffix", [".npz", ".glb"])
 def test_bake_file_round_trip_and_cli(tmp_path, suffix, capsys):
-    from prtkit.bakes import load_bake
+    from prtkit.kinds.registry import load_bake
 
     out = tmp_path / f"g{suffix}"
     assert (
@@ -427,7 +427,7 @@ def test_bake_file_round_trip_and_cli(tmp_path, suffix, capsys):
 
 
 def _light(order):
-    from prtkit.bakes import resolve_light
+    from prtkit.kinds.sh.relight import resolve_light
 
     return resolve_light(hdri_dir() / "lebombo_512.exr", order)
 

@@ -1,4 +1,4 @@
-"""Quantised dense transfer in .glb bakes (prtkit.bakes.glossy_glb): normalized 16/8-bit VEC4 attributes.
+"""Quantised dense transfer in .glb bakes (prtkit.kinds.sh.glossy_glb): normalized 16/8-bit VEC4 attributes.
 
 The reference is the float bake itself: every value read back (Python's load_glb, the viewer's bake_glb.js)
 must lie within half a quantisation step of the float32 value, the step computed here from the float data's
@@ -21,8 +21,11 @@ import pytest
 from gltf_validator import validate
 from hostile import assert_refused, run_prtkit
 from meshes import icosphere
-from prtkit.bakes import Bake, bake_mesh, load_any_bake, load_glb, save_glb
 from prtkit.errors import InputError
+from prtkit.kinds.registry import load_any_bake
+from prtkit.kinds.sh.build import bake_mesh
+from prtkit.kinds.sh.glb import load_glb, save_glb
+from prtkit.kinds.sh.model import Bake
 from prtkit.transfer import BakeOptions, GlossyMaterial
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -80,7 +83,7 @@ def test_quantised_glossy_reads_back_within_half_a_step(tmp_path, glossy, bits):
 
 
 def test_sizes_and_auto(tmp_path, glossy, monkeypatch):
-    import prtkit.bakes.glossy_glb as q
+    import prtkit.kinds.sh.glossy_glb as q
 
     sizes = {}
     for bits in (32, 16, 8):
@@ -224,7 +227,7 @@ def test_viewer_reads_quantised_sets_within_half_a_step(tmp_path, glossy):
 def test_renderer_draws_the_quantised_bake(tmp_path, glossy):
     """prtkit render's GPU path (upload_bake: GlossyPrtMesh) of the 16-bit file against that of the float bake:
     linear pixels agree to the propagated quantisation error, far below the 8-bit display step."""
-    from prtkit.render import OffscreenRenderer, orbit_camera, upload_bake
+    from prtkit.runtimes.gl import OffscreenRenderer, orbit_camera, upload_bake
 
     save_glb(tmp_path / "g16.glb", glossy, transfer_bits=16)
     save_glb(tmp_path / "g8.glb", glossy, transfer_bits=8)

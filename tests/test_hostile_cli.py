@@ -430,11 +430,11 @@ BAD_OPTIONS = {
 
 @pytest.mark.parametrize("case", BAD_OPTIONS)
 def test_bad_option_values_are_refused_before_any_work(work, capsys, monkeypatch, case):
-    import prtkit.bakes
+    import prtkit.kinds
     import prtkit.geometry
     from prtkit.lights import envmap
 
-    for module, name in ((prtkit.geometry, "load_mesh"), (prtkit.bakes, "load_bake"), (envmap, "load_environment")):
+    for module, name in ((prtkit.geometry, "load_mesh"), (prtkit.kinds, "load_bake"), (envmap, "load_environment")):
         monkeypatch.setattr(module, name, _no_work)
     monkeypatch.chdir(work)
     args, option = BAD_OPTIONS[case]
@@ -474,7 +474,7 @@ def test_eta_applies_to_a_preset(work, capsys):
     ]
     assert cli([*args, "-o", work / "a.npz", "--eta", "1.5", "--quiet"], capsys).returncode == 0
     assert cli([*args, "-o", work / "b.npz", "--quiet"], capsys).returncode == 0
-    from prtkit.bakes import load_bake
+    from prtkit.kinds.registry import load_bake
 
     assert load_bake(work / "a.npz").meta["subsurface"]["eta"] == 1.5
     assert load_bake(work / "b.npz").meta["subsurface"]["eta"] == 1.3

@@ -26,9 +26,10 @@ from PIL import Image as PILImage
 
 from hostile import assert_refused, run_prtkit
 from meshes import icosphere
-from prtkit.bakes import Bake, load_bake, save_bake
 from prtkit.errors import InputError
 from prtkit.io.images import Image, read_image, write_image
+from prtkit.kinds.registry import load_bake, save_bake
+from prtkit.kinds.sh.model import Bake
 from prtkit.lights import save_light
 from prtkit.lights.envmap import load_environment
 from prtkit.lights.io import load_light

@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 
 from hostile import TETRA, TETRA_FACES, Result, assert_refused, json_edit, run_prtkit, tetra_doc
-from prtkit.bakes import load_bake
 from prtkit.cli import main
 from prtkit.errors import InputError
 from prtkit.geometry import load_mesh
+from prtkit.kinds.registry import load_bake
 
 # A triangle's 9 float32 coordinates: a vulnerable reader would bake this "secret" successfully.
 TRIANGLE = np.array([[0, 0, 0], [1, 0, 0], [0, 0, -1]], np.float32)
@@ -322,7 +322,7 @@ def test_non_finite_gltf_data_is_refused(tmp_path, value):
             load_mesh(src)
 
 
-# --- bake .glb files (bakes/glb.py) -------------------------------------------------
+# --- bake .glb files (kinds/sh/glb.py) -------------------------------------------------
 
 
 def read_glb(path: Path) -> tuple[dict, bytes]:

@@ -1,4 +1,4 @@
-"""Local, deformable PRT (prtkit.bakes.ldprt, prtkit.relight.ldprt, prtkit.geometry.tangents; Sloan 2005).
+"""Local, deformable PRT (prtkit.kinds.ldprt.model, prtkit.relight.ldprt, prtkit.geometry.tangents; Sloan 2005).
 
 The references are independent bakes: the rotated mesh and the bent mesh
 are baked afresh by the ray tracer and relit with the plain dot product,
@@ -11,8 +11,11 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from meshes import grid_plane, icosphere
-from prtkit.bakes import bake_mesh
-from prtkit.bakes.ldprt import (
+from prtkit.errors import InputError, PrtkitError
+from prtkit.geometry import finish_mesh
+from prtkit.geometry.tangents import edge_frames, edge_neighbours, uv_tangents, vertex_frames
+from prtkit.kinds.ldprt.glb import load_ldprt_glb, save_ldprt_glb
+from prtkit.kinds.ldprt.model import (
     fit_ldprt,
     ldprt_as_bake,
     load_ldprt_npz,
@@ -20,10 +23,7 @@ from prtkit.bakes.ldprt import (
     relight_ldprt_bake,
     save_ldprt_npz,
 )
-from prtkit.bakes.ldprt_glb import load_ldprt_glb, save_ldprt_glb
-from prtkit.errors import InputError, PrtkitError
-from prtkit.geometry import finish_mesh
-from prtkit.geometry.tangents import edge_frames, edge_neighbours, uv_tangents, vertex_frames
+from prtkit.kinds.sh.build import bake_mesh
 from prtkit.lights.analytic import directional
 from prtkit.relight import relight
 from prtkit.relight.ldprt import ldprt_transfer, relight_ldprt, sh_rotation_relight
@@ -187,7 +187,7 @@ def test_refusals(fitted):
 
 
 def test_uv_tangents_frame_the_fit_and_survive_rotation_and_files(tmp_path):
-    from prtkit.bakes.ldprt import pose_frames
+    from prtkit.kinds.ldprt.model import pose_frames
 
     p, f = _bumpy(12)
     a = 0.7

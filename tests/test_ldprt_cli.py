@@ -135,7 +135,7 @@ def test_uvs_flag(files, tmp_path):
         )
         == 0
     )
-    from prtkit.bakes.ldprt import load_ldprt_npz
+    from prtkit.kinds.ldprt.model import load_ldprt_npz
 
     assert load_ldprt_npz(tmp_path / "l.npz").meta["frame"] == "uv"
     r = run_prtkit([str(a) for a in ["ldprt", t / "b.npz", "-o", tmp_path / "o.npz", "--uvs", t / "m.ply"]])

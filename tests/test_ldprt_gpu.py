@@ -1,4 +1,4 @@
-"""LDPRT on the GPU (prt_ldprt.vert, prtkit.render.ldprt_gl) and prtkit render --animate.
+"""LDPRT on the GPU (prt_ldprt.vert, prtkit.runtimes.gl.ldprt_gl) and prtkit render --animate.
 
 Reference: the same pose built on the CPU (linear blend skinning in numpy,
 frames, lobes turned by prtkit.relight.ldprt into SH vectors) and drawn by
@@ -13,16 +13,16 @@ import numpy as np
 import pytest
 
 from hostile import assert_refused, run_prtkit
-from prtkit import render
-from prtkit.bakes import bake_mesh
-from prtkit.bakes.ldprt import fit_ldprt, pose_frames
-from prtkit.bakes.ldprt_glb import bending_tube, save_ldprt_glb, skinned_pose
 from prtkit.cli import main
 from prtkit.geometry import finish_mesh
 from prtkit.geometry.tangents import frames_from_tangents
+from prtkit.kinds.ldprt.glb import bending_tube, save_ldprt_glb, skinned_pose
+from prtkit.kinds.ldprt.model import fit_ldprt, pose_frames
+from prtkit.kinds.sh.build import bake_mesh
 from prtkit.lights.analytic import directional
 from prtkit.lights.io import save_light
 from prtkit.relight.ldprt import ldprt_transfer
+from prtkit.runtimes import gl as render
 from prtkit.transfer import BakeOptions
 
 
@@ -38,7 +38,7 @@ def tube(tmp_path_factory):
 
 
 def test_joint_matrices_follow_the_bend(tube):
-    from prtkit.render.ldprt_gl import joint_matrices, load_animated_ldprt
+    from prtkit.runtimes.gl.ldprt_gl import joint_matrices, load_animated_ldprt
 
     t, ld, skin = tube
     anim = load_animated_ldprt(t / "tube.glb")
@@ -54,7 +54,7 @@ def test_joint_matrices_follow_the_bend(tube):
 
 
 def test_gpu_lobes_match_the_cpu_pose(tube):
-    from prtkit.render.ldprt_gl import joint_matrices, load_animated_ldprt, upload_animated
+    from prtkit.runtimes.gl.ldprt_gl import joint_matrices, load_animated_ldprt, upload_animated
 
     t, ld, _ = tube
     anim = load_animated_ldprt(t / "tube.glb")
@@ -112,7 +112,7 @@ def test_animate_needs_an_ldprt_glb(tmp_path):
 
     m = icosphere(1)
     b = bake_mesh(m, BakeOptions(mode="unshadowed", order=3))
-    from prtkit.bakes import save_bake
+    from prtkit.kinds.registry import save_bake
 
     save_bake(tmp_path / "b.npz", b)
     save_light(tmp_path / "l.json", directional([0, 1, 0], 1.0, order=3))
@@ -131,7 +131,7 @@ def test_animate_needs_an_ldprt_glb(tmp_path):
 
 
 def test_skin_round_trip_and_cli_skin(tmp_path):
-    from prtkit.bakes.ldprt_glb import read_skin, save_skinned_mesh
+    from prtkit.kinds.ldprt.glb import read_skin, save_skinned_mesh
 
     pos, faces, skin = bending_tube(rings=6, around=8)
     save_skinned_mesh(tmp_path / "asset.glb", pos, faces, skin)
@@ -146,7 +146,7 @@ def test_skin_round_trip_and_cli_skin(tmp_path):
     assert main([str(a) for a in ["bake", tmp_path / "asset.glb", "-o", tmp_path / "b.npz", *common]]) == 0
     args = ["ldprt", tmp_path / "b.npz", "-o", tmp_path / "l.glb", "--skin", tmp_path / "asset.glb", "--quiet"]
     assert main([str(a) for a in args]) == 0
-    from prtkit.render.ldprt_gl import load_animated_ldprt
+    from prtkit.runtimes.gl.ldprt_gl import load_animated_ldprt
 
     assert load_animated_ldprt(tmp_path / "l.glb").duration == pytest.approx(2.0)
     r = run_prtkit(

@@ -27,8 +27,8 @@ import pytest
 
 from prtkit import sh
 from prtkit.lights import directional, hemisphere, irradiance
-from prtkit.lights.engine_bases import FRAMES, engine_map
-from prtkit.lights.exports import (
+from prtkit.runtimes.engines.engine_bases import FRAMES, engine_map
+from prtkit.runtimes.engines.exports import (
     EXPORT_FORMATS,
     dropped_bands,
     export_text,
@@ -459,7 +459,7 @@ def test_cli_format_writes_the_export_of_the_same_light(tmp_path, fmt):
 
     from prtkit.cli import main
     from prtkit.lights import load_light
-    from prtkit.lights.exports import export_text
+    from prtkit.runtimes.engines.exports import export_text
 
     args = ["light", "--sun", "0.3,0.8,-0.5", "--intensity", "2", "--sky", "0.2,0.3,0.5:0.05,0.04,0.03", "--order", "4"]
     assert main([*args, "-o", str(tmp_path / "ref.json"), "--quiet"]) == 0

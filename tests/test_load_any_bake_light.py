@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import pytest
 
-from prtkit.bakes import load_any_bake, load_bake
 from prtkit.cli import main
 from prtkit.errors import InputError
+from prtkit.kinds.registry import load_any_bake, load_bake
 from prtkit.resources import hdri_dir
 
 

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from hostile import run_prtkit
-from prtkit.bakes import load_bake, save_bake
 from prtkit.cli import main
+from prtkit.kinds.registry import load_bake, save_bake
 from prtkit.lights.io import save_light
 from small_bakes import small_bake
 
@@ -75,7 +75,7 @@ def test_quiet_texture_and_ldprt_relights(tmp_path, capsys):
     # The two other relight paths (texture-space bakes and LDPRT fits) print their own summary lines.
     import trimesh
 
-    from prtkit.bakes.texture import load_texture_npz
+    from prtkit.kinds.texture.model import load_texture_npz
 
     trimesh.creation.icosphere(subdivisions=1).export(tmp_path / "ico.ply")
     fast = ["--rays", "16", "--order", "2", "--seed", "0", "--threads", "1", "--quiet"]

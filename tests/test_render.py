@@ -1,7 +1,7 @@
-"""Offscreen rendering (prtkit.render.gl, prtkit render) against independent references.
+"""Offscreen rendering (prtkit.runtimes.gl.gl, prtkit render) against independent references.
 
 * Pixels on visible vertices must show the CPU relight colour
-  (prtkit.render.relight, numpy) after the same tone map; vertices are
+  (prtkit.runtimes.gl.relight, numpy) after the same tone map; vertices are
   projected with numpy from the Camera's matrices.
 * The environment background must equal sample_equirect (numpy) along
   camera rays built from the look-at basis (not from the matrices the
@@ -21,13 +21,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from prtkit import render
 from prtkit.cli import main as cli_main
 from prtkit.cli._args import parse_camera, parse_size
 from prtkit.lights import sample_equirect, save_light
 from prtkit.lights.ops import rotation_from
 from prtkit.relight import relight
 from prtkit.resources import hdri_dir
+from prtkit.runtimes import gl as render
 
 ROOT = Path(__file__).resolve().parent.parent
 BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"
@@ -187,7 +187,7 @@ def bunny_bake(tmp_path_factory):
         cli_main(["bake", str(BUNNY), "-o", str(path), "--mode", "shadowed", "--rays", "32", "--store-all", "--quiet"])
         == 0
     )
-    from prtkit.bakes import load_bake
+    from prtkit.kinds.registry import load_bake
 
     return path, load_bake(path)
 

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from meshes import grid_plane, icosphere
-from prtkit.bakes import bake_texture_mesh, lightmap, relight_texture_bake, transfer_image
 from prtkit.errors import InputError
 from prtkit.geometry import finish_mesh
 from prtkit.geometry.atlas import check_uv_atlas, make_atlas
 from prtkit.geometry.texels import bilinear, bilinear_taps, dilate, rasterize_texels
+from prtkit.kinds.texture.model import bake_texture_mesh, lightmap, relight_texture_bake, transfer_image
 from prtkit.transfer import BakeOptions, bake_diffuse
 from prtkit.transfer.texels import bake_texels
 

@@ -12,9 +12,10 @@ import trimesh
 from gltf_validator import validate
 from hostile import assert_refused, run_prtkit
 from meshes import grid_plane, icosphere
-from prtkit.bakes import bake_texture_mesh, lightmap, load_any_bake, relight_texture_bake, save_bake
 from prtkit.geometry import finish_mesh
 from prtkit.geometry.texels import bilinear
+from prtkit.kinds.registry import load_any_bake, save_bake
+from prtkit.kinds.texture.model import bake_texture_mesh, lightmap, relight_texture_bake
 from prtkit.lights.io import save_light
 from prtkit.transfer import BakeOptions
 
@@ -84,7 +85,7 @@ def test_glb_passes_the_khronos_validator(files):
 
 def test_render_shades_per_pixel_from_the_textures(tmp_path):
     """Each pixel of the plane equals the CPU bilinear lightmap at that pixel's UV (found by the test's own ray)."""
-    from prtkit import render
+    from prtkit.runtimes import gl as render
 
     plane = grid_plane(2, 4.0)
     plane = finish_mesh("plane", plane.positions, plane.faces, uvs=(plane.positions[:, [0, 2]] + 2.0) / 4.0)
@@ -188,8 +189,8 @@ def test_a_good_uv0_bake_and_a_vertex_command_refusing_it(tmp_path):
 
 def test_viewer_reads_the_texture_glb(files):
     """viewer/src/texture_bake.js (PNG-16 inflate and unfilter in JavaScript) against numpy's layers."""
-    from prtkit.bakes import transfer_image
-    from prtkit.render.texture_gl import transfer_layers
+    from prtkit.kinds.texture.model import transfer_image
+    from prtkit.runtimes.gl.texture_gl import transfer_layers
 
     node = shutil.which("node")
     if node is None or not (VIEWER / "node_modules" / "three").is_dir():

@@ -7,8 +7,8 @@ import json
 
 import trimesh
 
-from prtkit.bakes import load_any_bake
 from prtkit.cli import main
+from prtkit.kinds.registry import load_any_bake
 
 
 def test_buried_count_known_for_npz_unknown_for_glb(tmp_path, capsys):

@@ -63,7 +63,8 @@ CPCA_CLUSTERS, CPCA_PCA = 16, 4
 def small_glossy_bake(path: Path, order: int = 3, channels: int = 1, material=None) -> Path:
     """A tiny octahedron glossy bake (random transfer matrices), written with save_glb or save_npz;
     ``material`` overrides fields of the stored glossy material (to make unusable ones)."""
-    from prtkit.bakes import Bake, save_bake
+    from prtkit.kinds.registry import save_bake
+    from prtkit.kinds.sh.model import Bake
     from prtkit.transfer import GlossyMaterial
 
     v, f = OCTAHEDRON_VERTICES, OCTAHEDRON_FACES
@@ -88,8 +89,9 @@ def small_compressed_bake(path: Path, bits: int = 8, patch=None, glossy: bool = 
     """A tiny octahedron bake (diffuse, or glossy matrices) CPCA-compressed (K 2, M 3), written with save_bake
     (.npz or .glb); ``patch`` updates the written .glb's extras.prtkit.compression (to make unusable ones).
     Returns the CompressedTransfer."""
-    from prtkit.bakes import Bake, load_bake, save_bake
     from prtkit.compress import compress_transfer
+    from prtkit.kinds.registry import load_bake, save_bake
+    from prtkit.kinds.sh.model import Bake
 
     dense_path = path.with_name(path.stem + "_dense.glb")
     dense = load_bake(small_glossy_bake(dense_path) if glossy else small_bake(dense_path, order=3, channels=3))
@@ -220,7 +222,8 @@ def test_server_symlink_out_of_dist_is_not_followed(tmp_path, fake_dist):
 
 
 def test_server_light_json_and_npz(tmp_path, fake_dist):
-    from prtkit.bakes import load_bake, save_npz
+    from prtkit.kinds.registry import load_bake
+    from prtkit.kinds.sh.npz import save_npz
 
     light = tmp_path / "l.json"
     assert cli_main(["light", "--constant", "1,1,1", "--order", "3", "-o", str(light)]) == 0
@@ -240,7 +243,7 @@ def test_server_converts_a_glossy_npz(tmp_path, fake_dist):
     """A glossy .npz is served as the .glb the page reads: the material in extras, matrices as VEC4s."""
     import pygltflib
 
-    from prtkit.bakes import load_bake
+    from prtkit.kinds.registry import load_bake
 
     npz = small_glossy_bake(tmp_path / "g.npz", order=3, channels=3)
     with vs.ViewerServer(npz, None, port=0, dist=fake_dist) as srv:
@@ -261,7 +264,7 @@ def test_server_serves_a_compressed_npz_compressed(tmp_path, fake_dist):
     decompressed vectors: the page draws it from the compressed form."""
     import pygltflib
 
-    from prtkit.bakes import load_bake
+    from prtkit.kinds.registry import load_bake
 
     ct = small_compressed_bake(tmp_path / "c.npz", bits=8)
     with vs.ViewerServer(tmp_path / "c.npz", None, port=0, dist=fake_dist) as srv:
@@ -466,9 +469,9 @@ def test_js_sh_rotation_glossy_factors_and_cpca_match_python(tmp_path):
 def _object_depth(bake_path, camera_arg: str, size: int):
     """(window depth (size, size), camera) of a diffuse bake's mesh, from prtkit's offscreen renderer
     without MSAA; depth < 1 marks the object's pixels."""
-    from prtkit import render
-    from prtkit.bakes import load_bake
     from prtkit.cli._args import parse_camera
+    from prtkit.kinds.registry import load_bake
+    from prtkit.runtimes import gl as render
 
     bake = load_bake(bake_path)
     yaw, pitch, dist = parse_camera(camera_arg)
@@ -532,8 +535,8 @@ def _read_png(path) -> np.ndarray:
 def test_viewer_in_browser(tmp_path):
     assert NODE is not None, "node is needed for the browser test"
     assert (VIEWER / "node_modules" / "playwright-core").is_dir(), "viewer/node_modules is missing: cd viewer && npm ci"
-    from prtkit import render
-    from prtkit.bakes import load_bake
+    from prtkit.kinds.registry import load_bake
+    from prtkit.runtimes import gl as render
 
     t_start = time.monotonic()
     size = 256

@@ -2,7 +2,7 @@
 
 ``prtkit animate SCENE -o OUT.glb`` writes the scene for the page, which plays the node animation
 (three.js AnimationMixer) and shades every frame itself in a Web Worker from the current node
-transforms (viewer/src/dynamic.js, a port of prtkit.bakes.scene.shade_frame --method ol).  In headless
+transforms (viewer/src/dynamic.js, a port of prtkit.kinds.dynamic.scene.shade_frame --method ol).  In headless
 Chromium (playwright-core):
 
 1. at fixed times the page's per-vertex radiance (window.prtkit.radiance()) equals ``prtkit animate
@@ -34,9 +34,9 @@ import trimesh
 from browser import needs_browser, run_page
 from hostile import assert_refused, run_prtkit
 from meshes import grid_plane, icosphere
-from prtkit.bakes.scene import prepare_scene, shade_frame
 from prtkit.cli import viewer_server as vs
 from prtkit.io.gltf_scene import NodeSpec, scene_glb
+from prtkit.kinds.dynamic.scene import prepare_scene, shade_frame
 from prtkit.lights.analytic import constant, directional
 from prtkit.lights.io import save_light
 from prtkit.sh import euler_yxz, rotate
@@ -309,7 +309,7 @@ def test_viewer_shades_the_scenes_moving_point_and_spot_lights(lit_scene):
     # lights at the page's positions (the spot keeps its direction).
     prepared = prepare_scene(t / "lit.glb", BakeOptions(mode="unshadowed", order=ORDER, rays=RAYS), spheres=1)
     assert prepared.stats["cache"] == "hit"
-    from prtkit.bakes.scene import scene_lights
+    from prtkit.kinds.dynamic.scene import scene_lights
     from prtkit.lights.io import load_light
 
     dim = load_light(t / "dim.json")

@@ -3,7 +3,7 @@
 The browser test plays a skinned, animated LDPRT .glb (the bending bumpy tube of the demo) in headless
 Chromium (SwiftShader, playwright-core): three.js's SkinnedMesh and AnimationMixer pose it, the shared
 prt_ldprt.vert turns the lobes.  Its screenshots at fixed animation times are compared with
-``prtkit render LDPRT.glb --time T`` (Mesa, the same GLSL fed by prtkit.render.ldprt_gl), with the
+``prtkit render LDPRT.glb --time T`` (Mesa, the same GLSL fed by prtkit.runtimes.gl.ldprt_gl), with the
 tolerances of tests/test_viewer.py; the frames at two times must differ (the animation moves).
 ``prtkit info`` is checked against the file read directly (pygltflib, numpy) and the fixture's numbers.
 """
@@ -19,11 +19,12 @@ import pytest
 
 from browser import needs_browser, read_png, run_page
 from hostile import assert_refused, run_prtkit
-from prtkit.bakes import bake_mesh, save_bake
-from prtkit.bakes.ldprt import fit_ldprt, save_ldprt_npz
-from prtkit.bakes.ldprt_glb import bending_tube, save_ldprt_glb
 from prtkit.cli import viewer_server as vs
 from prtkit.geometry import finish_mesh
+from prtkit.kinds.ldprt.glb import bending_tube, save_ldprt_glb
+from prtkit.kinds.ldprt.model import fit_ldprt, save_ldprt_npz
+from prtkit.kinds.registry import save_bake
+from prtkit.kinds.sh.build import bake_mesh
 from prtkit.lights.analytic import directional
 from prtkit.lights.io import save_light
 from prtkit.resources import hdri_dir

@@ -19,9 +19,10 @@ import trimesh
 
 from browser import NODE, VIEWER, needs_browser, read_png, run_page
 from meshes import grid_plane
-from prtkit.bakes import bake_wavelet_mesh, load_any_bake, save_bake
 from prtkit.cli import viewer_server as vs
 from prtkit.geometry import finish_mesh
+from prtkit.kinds.registry import load_any_bake, save_bake
+from prtkit.kinds.wavelet.build import bake_wavelet_mesh
 from prtkit.lights import load_environment
 from prtkit.lights.wavelet import project_wavelet
 from prtkit.relight.wavelet import relight_wavelet

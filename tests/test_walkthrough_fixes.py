@@ -17,13 +17,14 @@ import numpy as np
 import pytest
 import trimesh
 
-import prtkit.bakes.stream as stream
+import prtkit.scale.stream as stream
 from hostile import Result, assert_refused
 from meshes import grid_plane
-from prtkit.bakes import bake_wavelet_mesh, save_bake
 from prtkit.cli import main
 from prtkit.geometry import finish_mesh
 from prtkit.io.images import read_image, write_image
+from prtkit.kinds.registry import save_bake
+from prtkit.kinds.wavelet.build import bake_wavelet_mesh
 from prtkit.transfer import BakeOptions
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -195,10 +196,10 @@ def test_scale_flags_are_refused_with_in_memory_bakes(files, tmp_path, capsys, s
 
 @pytest.mark.parametrize("suffix", [".npz", ".glb"])
 def test_ldprt_and_compress_name_an_ldprt_input(files, tmp_path, capsys, suffix):
-    from prtkit.bakes import bake_mesh
-    from prtkit.bakes.ldprt import fit_ldprt, save_ldprt_npz
-    from prtkit.bakes.ldprt_glb import save_ldprt_glb
     from prtkit.geometry import load_mesh
+    from prtkit.kinds.ldprt.glb import save_ldprt_glb
+    from prtkit.kinds.ldprt.model import fit_ldprt, save_ldprt_npz
+    from prtkit.kinds.sh.build import bake_mesh
 
     bake = bake_mesh(load_mesh(files / "box.obj"), BakeOptions(mode="unshadowed", order=2, rays=8))
     ld = fit_ldprt(bake, 1, iterations=2, quiet=True)
@@ -220,8 +221,8 @@ def test_a_light_given_as_the_bake_is_named(files, tmp_path, capsys):
 
 
 def test_a_bake_given_as_the_light_is_named(files, tmp_path, capsys):
-    from prtkit.bakes import bake_mesh
     from prtkit.geometry import load_mesh
+    from prtkit.kinds.sh.build import bake_mesh
 
     sh = tmp_path / "sh.npz"
     save_bake(sh, bake_mesh(load_mesh(files / "box.obj"), BakeOptions(mode="unshadowed", order=2, rays=8)))
@@ -253,8 +254,8 @@ def test_help_states_the_default(capsys, cmd, option, default):
 
 
 def test_wavelet_rays_round_to_whole_strata_as_documented(files):
-    from prtkit.bakes import bake_wavelet_mesh
     from prtkit.geometry import load_mesh
+    from prtkit.kinds.wavelet.build import bake_wavelet_mesh
 
     box = load_mesh(files / "box.obj")
     lid = finish_mesh("lid", box.positions * [3, 0.1, 3] + [-1, 2.5, -3], box.faces)  # a slab over the box

@@ -82,7 +82,7 @@ def test_bake_with_warp_agrees_with_embree(mode):
     got = bake_diffuse(mesh, BakeOptions(**opts, device="warp-cpu")).transfer
     rms = np.sqrt(np.mean((got - ref) ** 2)) / np.sqrt(np.mean(ref**2))
     assert rms < 2e-3, rms
-    from prtkit.bakes import bake_mesh
+    from prtkit.kinds.sh.build import bake_mesh
 
     assert bake_mesh(mesh, BakeOptions(**opts, device="warp-cpu")).meta["tracer"] == "warp-cpu"
     assert "tracer" not in bake_mesh(mesh, BakeOptions(**opts)).meta
@@ -102,7 +102,7 @@ def test_cuda_without_a_gpu_is_a_one_line_error():
 
 def test_cli_device_flag(tmp_path):
     from hostile import assert_refused, run_prtkit
-    from prtkit.bakes import load_bake
+    from prtkit.kinds.registry import load_bake
 
     src = tmp_path / "scene.obj"
     meshes = [icosphere(1, 0.5, (0, 0.5, 0)), grid_plane(4, 3.0)]

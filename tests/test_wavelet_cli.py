@@ -9,17 +9,13 @@ import pytest
 import trimesh
 
 from hostile import Result, assert_refused
-from prtkit.bakes import (
-    bake_wavelet_mesh,
-    load_any_bake,
-    load_bake,
-    relight_wavelet_bake,
-    save_bake,
-)
 from prtkit.cli import main
 from prtkit.geometry import finish_mesh
 from prtkit.io.images import write_image
 from prtkit.io.npz import NpzReader, deterministic_npz
+from prtkit.kinds.registry import load_any_bake, load_bake, save_bake
+from prtkit.kinds.wavelet.build import bake_wavelet_mesh
+from prtkit.kinds.wavelet.relight import relight_wavelet_bake
 from prtkit.lights import load_environment
 from prtkit.lights.wavelet import load_wavelet_light, project_wavelet
 from prtkit.relight.wavelet import relight_wavelet
@@ -213,7 +209,7 @@ def test_corrupt_wavelet_npz_is_refused(files, tmp_path, capsys, name):
 
 
 def test_render_pixels_at_vertices_match_relight_wavelet(scene, tmp_path, capsys):
-    from prtkit import render
+    from prtkit.runtimes import gl as render
     from test_render import _visible_vertices
 
     m = trimesh.creation.icosphere(subdivisions=3, radius=1.0)

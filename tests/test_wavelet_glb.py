@@ -12,8 +12,9 @@ import trimesh
 
 from gltf_validator import validate
 from hostile import assert_refused, run_prtkit
-from prtkit.bakes import bake_wavelet_mesh, load_any_bake, load_bake, save_bake
 from prtkit.geometry import finish_mesh
+from prtkit.kinds.registry import load_any_bake, load_bake, save_bake
+from prtkit.kinds.wavelet.build import bake_wavelet_mesh
 from prtkit.transfer import BakeOptions
 
 VIEWER = Path(__file__).resolve().parent.parent / "viewer"

@@ -7,7 +7,7 @@
 import { fileURLToPath } from "node:url";
 import { defineConfig } from "vite";
 
-const shaders = fileURLToPath(new URL("../src/prtkit/shaders", import.meta.url));
+const shaders = fileURLToPath(new URL("../src/prtkit/runtimes/glsl", import.meta.url));
 const outDir = fileURLToPath(new URL("../src/prtkit/data/viewer", import.meta.url));
 
 export default defineConfig({

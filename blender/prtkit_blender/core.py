@@ -102,9 +102,9 @@ def unpack_transfer(columns, channels: int, order: int) -> np.ndarray:
 def bake(positions, faces, *, mode: str, order: int, rays: int, channels: int = 1, seed: int = 0):
     """prtkit's diffuse bake of a world-space mesh (positions (V, 3) in Blender's frame, triangles (F, 3)).
 
-    Returns the :class:`prtkit.bakes.Bake` (positions in the glTF frame).
+    Returns the :class:`prtkit.kinds.sh.Bake` (positions in the glTF frame).
     """
-    from prtkit.bakes import bake_mesh
+    from prtkit.kinds.sh.build import bake_mesh
     from prtkit.geometry import finish_mesh
     from prtkit.transfer import BakeOptions
 

@@ -13,7 +13,7 @@
 //   glossy bake, B = D sum (A_l/pi) (M L)_k y_k(n) + S sum a_l (M L)_k y_k(R)
 //   per vertex toward the camera's eye (prt_glossy.vert), and draws the
 //   environment behind the mesh, with the same GLSL files as `prtkit render`
-//   (src/prtkit/shaders), fed the way prtkit/render/gl.py and
+//   (src/prtkit/runtimes/glsl), fed the way prtkit/render/gl.py and
 //   prtkit/render/glossy.py feed them (materials.ts).
 // * A CPCA-compressed diffuse bake is drawn from its compressed form: per
 //   vertex a cluster and M weights on the GPU, per frame the K * (M + 1)

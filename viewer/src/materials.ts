@@ -1,5 +1,5 @@
 // The three.js materials and meshes of the scene: RawShaderMaterials on the
-// GLSL shared with `prtkit render` (src/prtkit/shaders, shaders.ts), with the
+// GLSL shared with `prtkit render` (src/prtkit/runtimes/glsl, shaders.ts), with the
 // defines and uniforms prtkit.render feeds them:
 // * dense diffuse: prt_diffuse.vert, B = T . L (prtkit.render.gl.PrtMesh);
 // * dense glossy: prt_glossy.vert, transfer matrices and the material's

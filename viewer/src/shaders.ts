@@ -1,4 +1,4 @@
-// The GLSL shared with `prtkit render` (src/prtkit/shaders), imported as text
+// The GLSL shared with `prtkit render` (src/prtkit/runtimes/glsl), imported as text
 // at build time, with the same #include resolution as
 // prtkit.render.gl.resolve_includes (each file at most once per program).
 //

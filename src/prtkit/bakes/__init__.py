@@ -1,129 +1,147 @@
-"""Bakes: the one bake model (a mesh with per-vertex transfer and metadata), its files, and relighting it.
+"""Deprecated: the bake kinds moved to :mod:`prtkit.kinds`, the orchestration to :mod:`prtkit.scale`.
 
-* :class:`Bake`, :func:`validate`, :func:`is_matrix_bake`, :func:`material_of` -- the model (docs/format-bake.md).
-* :func:`bake_mesh` -- bake a mesh into a Bake (diffuse, glossy or subsurface);
-  :func:`compress_bake` -- its CPCA-compressed form.
-* :func:`load_bake`, :func:`save_bake` -- ``.npz`` and ``.glb`` files (dense or CPCA-compressed).
-* :func:`relight_bake`, :func:`relight_glossy_bake`, :func:`resolve_light` -- exit radiance of a bake
-  from the dense or the compressed form, and the light a bake needs.
-* :class:`WaveletBake` -- a bake in the Haar-wavelet cube basis (docs/wavelet.md): :func:`bake_wavelet_mesh`,
-  :func:`load_any_bake` (SH or wavelet), :func:`relight_wavelet_bake`, :func:`resolve_wavelet_light`.
-* :func:`bake_adaptive` -- refine a mesh where its transfer varies and bake the new vertices (docs/adaptive.md).
-* :class:`LdprtBake` -- zonal lobes in local frames for deformable meshes (docs/ldprt.md): :func:`fit_ldprt`,
-  :func:`relight_ldprt_bake`, :func:`load_ldprt`, :func:`save_ldprt_npz`, :func:`save_ldprt_glb`.
-* :class:`TextureBake` -- transfer per texel of a UV atlas (docs/texture-space.md): :func:`bake_texture_mesh`,
-  :func:`transfer_image`, :func:`relight_texture_bake`, :func:`lightmap`.
-* :func:`bake_batch` -- many meshes in one process, one file each in a folder (:class:`BatchResult`).
-* :func:`bake_streamed` -- a large diffuse bake in vertex blocks with a checkpoint to resume, on threads or
-  on Dask (:class:`DaskRunner`); :func:`should_stream` (docs/scale.md).
+``from prtkit.bakes import X`` and ``import prtkit.bakes.<module>`` keep working for one release, with a
+DeprecationWarning that names the new place (docs/architecture.md, "Bake kinds").
 """
 
-from .adaptive import AdaptiveLevel, bake_adaptive
-from .batch import BATCH_FORMATS, BatchResult, bake_batch, batch_outputs
-from .build import bake_mesh, bake_wavelet_mesh
-from .compressed import compress_bake
-from .distributed import DaskRunner
-from .files import load_any_bake, load_bake, save_bake
-from .glb import load_glb, save_glb
-from .ldprt import LdprtBake, fit_ldprt, ldprt_as_bake, load_ldprt_npz, pose_frames, relight_ldprt_bake, save_ldprt_npz
-from .ldprt_glb import is_ldprt_file, load_ldprt, load_ldprt_glb, save_ldprt_glb
-from .model import BAKE_SUFFIXES, CONVENTION, FORMAT, VERSION, Bake, is_matrix_bake, material_of, validate
-from .npz import load_npz, save_npz
-from .relight import (
-    DEFAULT_TERMS,
-    check_sh_light,
-    relight_bake,
-    relight_glossy_bake,
-    relight_wavelet_bake,
-    resolve_light,
-    resolve_wavelet_light,
-)
-from .stream import STREAM_BYTES, StreamResult, bake_streamed, should_stream
-from .texture import (
-    TextureBake,
-    bake_texture_mesh,
-    lightmap,
-    load_texture_npz,
-    relight_texture_bake,
-    save_texture_npz,
-    texture_summary,
-    transfer_image,
-)
-from .texture_glb import is_texture_bake_file, load_texture_bake, load_texture_glb, save_texture_glb
-from .wavelet_files import load_wavelet_npz, npz_basis, save_colored_glb, save_wavelet_npz
-from .wavelet_glb import is_wavelet_glb, load_wavelet_glb, save_wavelet_glb
-from .wavelet_model import BASIS_SH, BASIS_WAVELET, WaveletBake, validate_wavelet, wavelet_summary
+from __future__ import annotations
 
-__all__ = [
-    "STREAM_BYTES",
-    "DaskRunner",
-    "StreamResult",
-    "bake_streamed",
-    "should_stream",
-    "TextureBake",
-    "bake_texture_mesh",
-    "is_texture_bake_file",
-    "lightmap",
-    "load_texture_bake",
-    "load_texture_glb",
-    "load_texture_npz",
-    "relight_texture_bake",
-    "save_texture_glb",
-    "save_texture_npz",
-    "texture_summary",
-    "transfer_image",
-    "LdprtBake",
-    "fit_ldprt",
-    "is_ldprt_file",
-    "ldprt_as_bake",
-    "load_ldprt",
-    "load_ldprt_glb",
-    "load_ldprt_npz",
-    "pose_frames",
-    "relight_ldprt_bake",
-    "save_ldprt_glb",
-    "save_ldprt_npz",
-    "AdaptiveLevel",
-    "bake_adaptive",
-    "BATCH_FORMATS",
-    "BatchResult",
-    "bake_batch",
-    "batch_outputs",
-    "BASIS_SH",
-    "BASIS_WAVELET",
-    "DEFAULT_TERMS",
-    "WaveletBake",
-    "bake_wavelet_mesh",
-    "check_sh_light",
-    "load_any_bake",
-    "load_wavelet_npz",
-    "npz_basis",
-    "relight_wavelet_bake",
-    "resolve_wavelet_light",
-    "save_colored_glb",
-    "save_wavelet_npz",
-    "validate_wavelet",
-    "wavelet_summary",
-    "BAKE_SUFFIXES",
-    "CONVENTION",
-    "load_wavelet_glb",
-    "is_wavelet_glb",
-    "FORMAT",
-    "VERSION",
-    "Bake",
-    "bake_mesh",
-    "compress_bake",
-    "save_wavelet_glb",
-    "is_matrix_bake",
-    "load_bake",
-    "load_glb",
-    "load_npz",
-    "material_of",
-    "relight_bake",
-    "relight_glossy_bake",
-    "resolve_light",
-    "save_bake",
-    "save_glb",
-    "save_npz",
-    "validate",
-]
+import importlib
+import importlib.abc
+import importlib.util
+import sys
+import warnings
+
+#: old name -> the module that holds it now
+MOVED: dict[str, str] = {
+    "AdaptiveLevel": "prtkit.kinds.sh.adaptive",
+    "BAKE_SUFFIXES": "prtkit.kinds.common.meta",
+    "BASIS_SH": "prtkit.kinds.common.meta",
+    "BASIS_WAVELET": "prtkit.kinds.common.meta",
+    "BATCH_FORMATS": "prtkit.scale.batch",
+    "Bake": "prtkit.kinds.sh.model",
+    "BatchResult": "prtkit.scale.batch",
+    "CONVENTION": "prtkit.kinds.common.meta",
+    "DEFAULT_TERMS": "prtkit.kinds.wavelet.relight",
+    "DaskRunner": "prtkit.scale.distributed",
+    "FORMAT": "prtkit.kinds.common.meta",
+    "LdprtBake": "prtkit.kinds.ldprt.model",
+    "STREAM_BYTES": "prtkit.scale.stream",
+    "StreamResult": "prtkit.scale.stream",
+    "TextureBake": "prtkit.kinds.texture.model",
+    "VERSION": "prtkit.kinds.common.meta",
+    "WaveletBake": "prtkit.kinds.wavelet.model",
+    "bake_adaptive": "prtkit.kinds.sh.adaptive",
+    "bake_batch": "prtkit.scale.batch",
+    "bake_mesh": "prtkit.kinds.sh.build",
+    "bake_streamed": "prtkit.scale.stream",
+    "bake_texture_mesh": "prtkit.kinds.texture.model",
+    "bake_wavelet_mesh": "prtkit.kinds.wavelet.build",
+    "batch_outputs": "prtkit.scale.batch",
+    "check_sh_light": "prtkit.kinds.sh.relight",
+    "compress_bake": "prtkit.kinds.sh.compressed",
+    "fit_ldprt": "prtkit.kinds.ldprt.model",
+    "is_ldprt_file": "prtkit.kinds.ldprt.glb",
+    "is_matrix_bake": "prtkit.kinds.sh.model",
+    "is_texture_bake_file": "prtkit.kinds.texture.glb",
+    "is_wavelet_glb": "prtkit.kinds.wavelet.glb",
+    "ldprt_as_bake": "prtkit.kinds.ldprt.model",
+    "lightmap": "prtkit.kinds.texture.model",
+    "load_any_bake": "prtkit.kinds.registry",
+    "load_bake": "prtkit.kinds.registry",
+    "load_glb": "prtkit.kinds.sh.glb",
+    "load_ldprt": "prtkit.kinds.ldprt.glb",
+    "load_ldprt_glb": "prtkit.kinds.ldprt.glb",
+    "load_ldprt_npz": "prtkit.kinds.ldprt.model",
+    "load_npz": "prtkit.kinds.sh.npz",
+    "load_texture_bake": "prtkit.kinds.texture.glb",
+    "load_texture_glb": "prtkit.kinds.texture.glb",
+    "load_texture_npz": "prtkit.kinds.texture.model",
+    "load_wavelet_glb": "prtkit.kinds.wavelet.glb",
+    "load_wavelet_npz": "prtkit.kinds.wavelet.files",
+    "material_of": "prtkit.kinds.sh.model",
+    "npz_basis": "prtkit.kinds.wavelet.files",
+    "pose_frames": "prtkit.kinds.ldprt.model",
+    "relight_bake": "prtkit.kinds.sh.relight",
+    "relight_glossy_bake": "prtkit.kinds.sh.relight",
+    "relight_ldprt_bake": "prtkit.kinds.ldprt.model",
+    "relight_texture_bake": "prtkit.kinds.texture.model",
+    "relight_wavelet_bake": "prtkit.kinds.wavelet.relight",
+    "resolve_light": "prtkit.kinds.sh.relight",
+    "resolve_wavelet_light": "prtkit.kinds.wavelet.relight",
+    "save_bake": "prtkit.kinds.registry",
+    "save_colored_glb": "prtkit.kinds.wavelet.files",
+    "save_glb": "prtkit.kinds.sh.glb",
+    "save_ldprt_glb": "prtkit.kinds.ldprt.glb",
+    "save_ldprt_npz": "prtkit.kinds.ldprt.model",
+    "save_npz": "prtkit.kinds.sh.npz",
+    "save_texture_glb": "prtkit.kinds.texture.glb",
+    "save_texture_npz": "prtkit.kinds.texture.model",
+    "save_wavelet_glb": "prtkit.kinds.wavelet.glb",
+    "save_wavelet_npz": "prtkit.kinds.wavelet.files",
+    "should_stream": "prtkit.scale.stream",
+    "texture_summary": "prtkit.kinds.texture.model",
+    "transfer_image": "prtkit.kinds.texture.model",
+    "validate": "prtkit.kinds.sh.model",
+    "validate_wavelet": "prtkit.kinds.wavelet.model",
+    "wavelet_summary": "prtkit.kinds.wavelet.model",
+}
+
+#: old submodule (prtkit.bakes.<name>) -> its module now
+MODULES: dict[str, str] = {
+    "adaptive": "prtkit.kinds.sh.adaptive",
+    "batch": "prtkit.scale.batch",
+    "build": "prtkit.kinds.sh.build",
+    "checkpoint": "prtkit.scale.checkpoint",
+    "compressed": "prtkit.kinds.sh.compressed",
+    "cpca_blocks": "prtkit.kinds.common.cpca_blocks",
+    "distributed": "prtkit.scale.distributed",
+    "files": "prtkit.kinds.registry",
+    "glb": "prtkit.kinds.sh.glb",
+    "glossy_glb": "prtkit.kinds.sh.glossy_glb",
+    "ldprt": "prtkit.kinds.ldprt.model",
+    "ldprt_glb": "prtkit.kinds.ldprt.glb",
+    "model": "prtkit.kinds.sh.model",
+    "npz": "prtkit.kinds.sh.npz",
+    "relight": "prtkit.kinds.sh.relight",
+    "scene": "prtkit.kinds.dynamic.scene",
+    "stream": "prtkit.scale.stream",
+    "texture": "prtkit.kinds.texture.model",
+    "texture_glb": "prtkit.kinds.texture.glb",
+    "wavelet_files": "prtkit.kinds.wavelet.files",
+    "wavelet_glb": "prtkit.kinds.wavelet.glb",
+    "wavelet_model": "prtkit.kinds.wavelet.model",
+}
+
+
+def __getattr__(name: str):
+    if name not in MOVED:
+        raise AttributeError(f"module 'prtkit.bakes' has no attribute {name!r}")
+    target = MOVED[name]
+    warnings.warn(f"prtkit.bakes.{name} moved to {target}.{name}", DeprecationWarning, stacklevel=2)
+    return getattr(importlib.import_module(target), name)
+
+
+def __dir__() -> list[str]:
+    return sorted(MOVED)
+
+
+class _Alias(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+    """``import prtkit.bakes.<old module>``: the module's new home, with a DeprecationWarning."""
+
+    def find_spec(self, fullname, path=None, target=None):
+        if fullname.startswith(__name__ + ".") and fullname.rsplit(".", 1)[1] in MODULES:
+            return importlib.util.spec_from_loader(fullname, self)
+        return None
+
+    def create_module(self, spec):
+        new = MODULES[spec.name.rsplit(".", 1)[1]]
+        warnings.warn(f"{spec.name} moved to {new}", DeprecationWarning, stacklevel=2)
+        return importlib.import_module(new)
+
+    def exec_module(self, module) -> None:
+        pass
+
+
+if not any(isinstance(f, _Alias) for f in sys.meta_path):
+    sys.meta_path.append(_Alias())

@@ -121,7 +121,7 @@ def degrees_triple(text: str, name: str) -> list[float]:
 
 def parse_camera(text: str) -> tuple[float, float, float | None]:
     """``"auto"`` or ``"YAW,PITCH[,DIST]"`` -> (yaw, pitch, dist or None); ValueError naming --camera."""
-    from ..render.camera import AUTO_PITCH, AUTO_YAW  # the library loads only when a command needs it
+    from ..runtimes.gl.camera import AUTO_PITCH, AUTO_YAW  # the library loads only when a command needs it
 
     t = (text or "").strip().lower()
     if t == "auto":

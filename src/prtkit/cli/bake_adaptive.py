@@ -1,6 +1,6 @@
 """``prtkit bake MESH --adaptive``: refine the mesh where its transfer varies (docs/adaptive.md).
 
-A thin layer over :func:`prtkit.bakes.bake_adaptive`: the flags, the checks
+A thin layer over :func:`prtkit.kinds.sh.bake_adaptive`: the flags, the checks
 of the flags against the rest of ``prtkit bake``, one line per level on
 stderr, and the refined bake written to ``-o OUT`` (.npz or .glb).
 """
@@ -20,7 +20,7 @@ DEFAULT_MAX_SUBDIV = 3
 
 def add_adaptive_args(p) -> None:
     """Add the ``--adaptive`` group to the ``bake`` parser."""
-    from ..bakes.adaptive import MAX_SUBDIV
+    from ..kinds.sh.adaptive import MAX_SUBDIV
 
     g = p.add_argument_group("adaptive tessellation (--adaptive; docs/adaptive.md)")
     g.add_argument(
@@ -72,9 +72,9 @@ def adaptive_requested(args) -> bool:
 
 def run_adaptive(args, out, opt, kwargs) -> int:
     """Bake ``args.mesh[0]`` adaptively with the BakeOptions ``opt`` and write the refined bake to ``out``."""
-    from ..bakes import save_bake
-    from ..bakes.adaptive import bake_adaptive
     from ..geometry import load_mesh
+    from ..kinds.registry import save_bake
+    from ..kinds.sh.adaptive import bake_adaptive
 
     mesh = load_mesh(args.mesh[0])
     blockers = [load_mesh(b) for b in args.blocker]

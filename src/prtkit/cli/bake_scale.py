@@ -1,7 +1,7 @@
 """``prtkit bake`` at scale: ``--stream``, ``--resume`` and ``--scheduler`` (docs/scale.md).
 
-A thin layer over :func:`prtkit.bakes.stream.bake_streamed` and
-:class:`prtkit.bakes.distributed.DaskRunner`; ``cmd_bake`` calls
+A thin layer over :func:`prtkit.scale.stream.bake_streamed` and
+:class:`prtkit.scale.distributed.DaskRunner`; ``cmd_bake`` calls
 :func:`add_scale_args`, :func:`check_scale_args` and :func:`run_scaled`.
 """
 
@@ -52,15 +52,15 @@ def check_scale_args(args, out: Path | None) -> None:
         if on:  # these bakes run in memory: the flag would be ignored
             raise PrtkitError(f"{given[0]}: not with {flag} (texture-space and adaptive bakes are baked in memory)")
     if args.scheduler is not None:
-        from ..bakes.distributed import parse_scheduler
+        from ..scale.distributed import parse_scheduler
 
         parse_scheduler(args.scheduler)
 
 
 def run_scaled(args, out: Path, opt, kwargs, mesh, blockers) -> int | None:
-    """Bake ``mesh`` streamed when asked or when it is large (:func:`~prtkit.bakes.stream.should_stream`);
+    """Bake ``mesh`` streamed when asked or when it is large (:func:`~prtkit.scale.stream.should_stream`);
     None to let ``cmd_bake`` bake it in memory."""
-    from ..bakes.stream import bake_streamed, can_stream, should_stream
+    from ..scale.stream import bake_streamed, can_stream, should_stream
 
     forced = args.stream or args.resume or args.scheduler is not None
     material = kwargs["material"]
@@ -73,7 +73,7 @@ def run_scaled(args, out: Path, opt, kwargs, mesh, blockers) -> int | None:
         return None
     runner = None
     if args.scheduler is not None:
-        from ..bakes.distributed import DaskRunner
+        from ..scale.distributed import DaskRunner
 
         try:
             runner = DaskRunner(args.scheduler)

@@ -1,6 +1,6 @@
 """``prtkit bake MESH --texture SIZE``: transfer per texel of a UV atlas (docs/texture-space.md).
 
-A thin layer over :func:`prtkit.bakes.bake_texture_mesh`: the flags, their
+A thin layer over :func:`prtkit.kinds.texture.bake_texture_mesh`: the flags, their
 checks against the rest of ``prtkit bake`` (diffuse SH only, one mesh, -o),
 a summary line and the bake written to ``-o OUT`` (.npz or .glb).
 """
@@ -52,8 +52,9 @@ def texture_requested(args) -> bool:
 
 def run_texture(args, out, opt, kwargs) -> int:
     """Bake one mesh into a texture and write ``out``; refuses what a texture bake does not support."""
-    from ..bakes import bake_texture_mesh, save_bake
     from ..geometry import load_mesh
+    from ..kinds.registry import save_bake
+    from ..kinds.texture.model import bake_texture_mesh
 
     refused = (
         ("--basis wavelet", args.basis != "sh"),

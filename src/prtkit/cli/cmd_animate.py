@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import PrtkitError
+from ..kinds.dynamic.animate_glb import MAX_VIEW_ORDER
 from ._args import check_bake_and_light, light_files, parse_size, positive_int, real, seed
-from .animate_glb import MAX_VIEW_ORDER
 
 OUT_SUFFIXES = (".gif", ".mp4", ".npz", ".glb")
 
@@ -93,11 +93,11 @@ def frame_times(duration: float, frames: int | None, fps: float) -> np.ndarray:
 
 
 def run(args) -> int:
-    from ..bakes import resolve_light
-    from ..bakes.scene import animate_scene, prepare_scene, spheres_glb
     from ..io.animation import check_animation_writer, write_animation
     from ..io.atomic import atomic_write_bytes, check_outputs
     from ..io.npz import deterministic_npz
+    from ..kinds.dynamic.scene import animate_scene, prepare_scene, spheres_glb
+    from ..kinds.sh.relight import resolve_light
     from ..transfer import BakeOptions
 
     size = parse_size(args.size)
@@ -126,7 +126,7 @@ def run(args) -> int:
         args.scene, options, spheres=args.spheres, seed=args.seed, cache=not args.no_cache, quiet=False
     )
     if suffix == ".glb":
-        from .animate_glb import dynamic_scene_glb
+        from ..kinds.dynamic.animate_glb import dynamic_scene_glb
 
         atomic_write_bytes(out, dynamic_scene_glb(prepared))
         if args.draw_spheres is not None:
@@ -163,7 +163,7 @@ def run(args) -> int:
 
 def render_frames(frames, size: tuple[int, int], exposure: float) -> np.ndarray:
     """uint8 images (F, H, W, 3) of the shaded frames, one camera framing every frame's positions."""
-    from ..render import ColorMesh, OffscreenRenderer, orbit_camera
+    from ..runtimes.gl import ColorMesh, OffscreenRenderer, orbit_camera
 
     w, h = size
     camera = orbit_camera(frames.positions.reshape(-1, 3), w, h, yaw=30.0, pitch=25.0)

@@ -177,8 +177,8 @@ def _dipole(args):
 
 
 def run(args) -> int:
-    from ..bakes import BAKE_SUFFIXES
     from ..io.atomic import check_output
+    from ..kinds.common.meta import BAKE_SUFFIXES
     from ..limits import check_limit
 
     out = None
@@ -281,8 +281,9 @@ def _sh_setup(args):
 
 
 def _run_sh(args, out: Path, opt, kwargs) -> int:
-    from ..bakes import bake_mesh, save_bake
     from ..geometry import load_mesh
+    from ..kinds.registry import save_bake
+    from ..kinds.sh.build import bake_mesh
 
     mesh = load_mesh(args.mesh[0])
     blockers = [load_mesh(b) for b in args.blocker]
@@ -335,8 +336,9 @@ def _wavelet_setup(args, out: Path | None):
 
 
 def _run_wavelet(args, out: Path, opt, kwargs) -> int:
-    from ..bakes import bake_wavelet_mesh, save_bake
     from ..geometry import load_mesh
+    from ..kinds.registry import save_bake
+    from ..kinds.wavelet.build import bake_wavelet_mesh
     from ..limits import check_limit
 
     n = kwargs["cube_size"]
@@ -362,7 +364,7 @@ def _run_wavelet(args, out: Path, opt, kwargs) -> int:
 
 def _run_batch(args, opt, kwargs) -> int:
     """``--out-dir DIR``: every MESH into DIR/<stem>.<format> by bakes.bake_batch; 1 if any failed."""
-    from ..bakes import bake_batch
+    from ..scale.batch import bake_batch
 
     def report(r) -> None:
         if r.status == "failed":

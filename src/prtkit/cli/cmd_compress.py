@@ -42,9 +42,12 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..bakes import compress_bake, load_bake, material_of, save_bake, save_glb
     from ..compress.evaluate import evaluation_lights, radiance_error
     from ..io.atomic import check_output
+    from ..kinds.registry import load_bake, save_bake
+    from ..kinds.sh.compressed import compress_bake
+    from ..kinds.sh.glb import save_glb
+    from ..kinds.sh.model import material_of
 
     out = Path(args.output)
     if out.suffix.lower() not in (".npz", ".glb"):
@@ -52,7 +55,7 @@ def run(args) -> int:
     if args.glb_weights != "float" and out.suffix.lower() != ".glb":
         raise PrtkitError(f"{out}: --glb-weights {args.glb_weights} applies to .glb output only")
     check_output(out, [args.baked])
-    from ..bakes.ldprt_glb import is_ldprt_file
+    from ..kinds.ldprt.glb import is_ldprt_file
 
     check_bake_and_light(args.baked)
     if is_ldprt_file(args.baked):  # load_bake would say "mode ... has no attributes" / "missing transfer"

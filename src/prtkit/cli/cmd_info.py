@@ -24,7 +24,9 @@ def register(sub) -> None:
 
 
 def describe(path) -> dict:
-    from ..bakes import TextureBake, WaveletBake, load_any_bake, texture_summary, wavelet_summary
+    from ..kinds.registry import load_any_bake
+    from ..kinds.texture.model import TextureBake, texture_summary
+    from ..kinds.wavelet.model import WaveletBake, wavelet_summary
     from ..lights.wavelet import is_wavelet_light, load_wavelet_light
 
     p = Path(path)
@@ -51,7 +53,7 @@ def describe(path) -> dict:
             "coefficients": 6 * wl.size**2,
             "weighting": wl.weighting,
         }
-    from ..bakes.ldprt_glb import is_ldprt_file
+    from ..kinds.ldprt.glb import is_ldprt_file
 
     if is_ldprt_file(p):  # zonal lobes (docs/ldprt.md)
         from .info_ldprt import describe_ldprt

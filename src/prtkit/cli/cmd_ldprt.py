@@ -53,9 +53,9 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..bakes import load_bake
-    from ..bakes.ldprt import fit_ldprt, save_ldprt_npz
     from ..io.atomic import check_output
+    from ..kinds.ldprt.model import fit_ldprt, save_ldprt_npz
+    from ..kinds.registry import load_bake
 
     out = Path(args.output)
     if out.suffix.lower() not in OUT_SUFFIXES:
@@ -63,7 +63,7 @@ def run(args) -> int:
     if args.skin is not None and out.suffix.lower() != ".glb":
         raise PrtkitError(f"--skin: the skin goes into a .glb output, not {out.suffix!r}")
     check_output(out, [args.baked] + [f for f in (args.skin, args.uvs) if f])
-    from ..bakes.ldprt_glb import is_ldprt_file
+    from ..kinds.ldprt.glb import is_ldprt_file
 
     check_bake_and_light(args.baked)
     if is_ldprt_file(args.baked):  # load_bake would say "mode ... has no attributes" / "missing transfer"
@@ -82,7 +82,7 @@ def run(args) -> int:
         uvs = m.uvs
     skin = None
     if args.skin is not None:  # read before the fit: a bad skin fails at once
-        from ..bakes.ldprt_glb import read_skin
+        from ..kinds.ldprt.glb import read_skin
 
         skin = read_skin(args.skin, bake.n_vertices)
     t0 = time.perf_counter()
@@ -92,7 +92,7 @@ def run(args) -> int:
         raise PrtkitError(f"{args.baked}: {exc}") from None
     seconds = time.perf_counter() - t0
     if out.suffix.lower() == ".glb":
-        from ..bakes.ldprt_glb import save_ldprt_glb
+        from ..kinds.ldprt.glb import save_ldprt_glb
 
         save_ldprt_glb(out, ld, skin)
     else:

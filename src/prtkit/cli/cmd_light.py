@@ -22,8 +22,9 @@ import numpy as np
 from ..errors import OutputError, PrtkitError
 from ..io.atomic import atomic_path, check_outputs
 from ..io.images import write_image
-from ..lights import analytic, envmap, exports, ops, preview, projection
+from ..lights import analytic, envmap, ops, preview, projection
 from ..lights import io as light_io
+from ..runtimes.engines import exports
 from ._args import light_files, positive_int, real
 
 #: Exposure range of ``--exposure`` (stops), the same as ``prtkit render`` and ``relight``.

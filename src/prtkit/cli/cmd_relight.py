@@ -60,20 +60,14 @@ def run(args) -> int:
     if is_ldprt(args.baked):  # an LDPRT bake: its rest pose or the pose --deform MESH (docs/ldprt.md)
         return run_ldprt(args)
     refuse_deform(args)
-    from ..bakes import (
-        Bake,
-        WaveletBake,
-        is_matrix_bake,
-        load_any_bake,
-        relight_bake,
-        relight_glossy_bake,
-        relight_wavelet_bake,
-        resolve_light,
-        resolve_wavelet_light,
-        save_colored_glb,
-        save_glb,
-    )
     from ..io.atomic import check_output
+    from ..kinds.registry import load_any_bake
+    from ..kinds.sh.glb import save_glb
+    from ..kinds.sh.model import Bake, is_matrix_bake
+    from ..kinds.sh.relight import relight_bake, relight_glossy_bake, resolve_light
+    from ..kinds.wavelet.files import save_colored_glb
+    from ..kinds.wavelet.model import WaveletBake
+    from ..kinds.wavelet.relight import relight_wavelet_bake, resolve_wavelet_light
 
     out = Path(args.output)
     if out.suffix.lower() not in OUT_SUFFIXES:

@@ -126,22 +126,17 @@ def run(args) -> int:
     check_bake_and_light(light=args.light)
     if wants_ldprt(args):  # an LDPRT bake: a still, or --animate its skin (docs/ldprt.md)
         return run_ldprt(args)
-    from .. import render
-    from ..bakes import (
-        WaveletBake,
-        is_texture_bake_file,
-        is_wavelet_glb,
-        load_any_bake,
-        load_bake,
-        load_texture_bake,
-        relight_wavelet_bake,
-        resolve_light,
-        resolve_wavelet_light,
-    )
     from ..io.animation import ANIMATION_SUFFIXES, check_animation_writer, compare_grid, write_animation
     from ..io.atomic import check_output
     from ..io.images import write_image
+    from ..kinds.registry import load_any_bake, load_bake
+    from ..kinds.sh.relight import resolve_light
+    from ..kinds.texture.glb import is_texture_bake_file, load_texture_bake
+    from ..kinds.wavelet.glb import is_wavelet_glb
+    from ..kinds.wavelet.model import WaveletBake
+    from ..kinds.wavelet.relight import relight_wavelet_bake, resolve_wavelet_light
     from ..lights import load_environment
+    from ..runtimes import gl as render
 
     out = Path(args.output)
     specs = ([args.baked] if args.baked else []) + list(args.compare or [])

@@ -53,9 +53,10 @@ def _port(text: str) -> int:
 
 def _check_inputs(baked: Path, light: Path | None) -> None:
     """Fail early (one line, exit 2) on inputs the page could not use; warn on a bake it will reject."""
-    from ..bakes import is_texture_bake_file, load_bake, load_texture_bake
-    from ..bakes.ldprt_glb import is_ldprt_file
-    from .animate_glb import check_dynamic_view, dynamic_info
+    from ..kinds.dynamic.animate_glb import check_dynamic_view, dynamic_info
+    from ..kinds.ldprt.glb import is_ldprt_file
+    from ..kinds.registry import load_bake
+    from ..kinds.texture.glb import is_texture_bake_file, load_texture_bake
     from .render_ldprt import check_view as check_ldprt_view
 
     if not baked.is_file():
@@ -107,7 +108,8 @@ def _check_inputs(baked: Path, light: Path | None) -> None:
 
 
 def _is_wavelet(baked: Path) -> bool:
-    from ..bakes import is_wavelet_glb, npz_basis
+    from ..kinds.wavelet.files import npz_basis
+    from ..kinds.wavelet.glb import is_wavelet_glb
 
     try:
         return npz_basis(baked) == "wavelet" if baked.suffix.lower() == ".npz" else is_wavelet_glb(baked)
@@ -117,7 +119,7 @@ def _is_wavelet(baked: Path) -> bool:
 
 def _check_wavelet(baked: Path, light: Path | None) -> None:
     """A wavelet bake is relit in the page from an environment map (docs/viewer.md, "Wavelet bakes")."""
-    from ..bakes import load_any_bake
+    from ..kinds.registry import load_any_bake
     from ..lights import load_environment
 
     load_any_bake(baked)  # a .npz is served as the wavelet .glb layout (viewer_server)

@@ -22,7 +22,7 @@ def add_args(p) -> None:
 
 
 def is_ldprt(path) -> bool:
-    from ..bakes.ldprt_glb import is_ldprt_file
+    from ..kinds.ldprt.glb import is_ldprt_file
 
     return is_ldprt_file(path)
 
@@ -35,11 +35,12 @@ def refuse_deform(args) -> None:
 
 def run(args) -> int:
     """Relight an LDPRT bake in its rest pose or in the pose ``--deform`` and write OUT (.npz/.ply/.glb)."""
-    from ..bakes import resolve_light, save_colored_glb
-    from ..bakes.ldprt import relight_ldprt_bake
-    from ..bakes.ldprt_glb import load_ldprt
     from ..geometry import load_mesh
     from ..io.atomic import check_output
+    from ..kinds.ldprt.glb import load_ldprt
+    from ..kinds.ldprt.model import relight_ldprt_bake
+    from ..kinds.sh.relight import resolve_light
+    from ..kinds.wavelet.files import save_colored_glb
 
     out = Path(args.output)
     if out.suffix.lower() not in (".npz", ".ply", ".glb"):

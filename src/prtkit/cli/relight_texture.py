@@ -13,16 +13,17 @@ TEXTURE_OUT_SUFFIXES = (".npz", ".exr", ".png")
 
 
 def relight_texture(args, bake) -> int:
-    """Relight ``bake`` (a :class:`prtkit.bakes.TextureBake`) under ``args.light`` into ``args.output``.
+    """Relight ``bake`` (a :class:`prtkit.kinds.texture.TextureBake`) under ``args.light`` into ``args.output``.
 
     .npz: ``radiance`` (N, 3) float32 per valid texel with ``texel_index`` (N, 2)
     and ``texture_size``; .exr: the linear lightmap (H, W, 3), float32, gutters
     dilated; .png: the same, exposed by ``--exposure`` and sRGB-encoded.
     """
-    from ..bakes import lightmap, relight_texture_bake, resolve_light
     from ..io.atomic import atomic_path
     from ..io.images import write_image
     from ..io.npz import deterministic_npz
+    from ..kinds.sh.relight import resolve_light
+    from ..kinds.texture.model import lightmap, relight_texture_bake
 
     out = Path(args.output)
     suffix = out.suffix.lower()
@@ -59,8 +60,10 @@ def relight_texture(args, bake) -> int:
 
 def maybe_relight_texture(args) -> int | None:
     """``prtkit relight``'s hook: relight and return 0 when BAKED is a texture bake, else None (not one)."""
-    from ..bakes import TextureBake, is_texture_bake_file, load_any_bake
     from ..io.atomic import check_output
+    from ..kinds.registry import load_any_bake
+    from ..kinds.texture.glb import is_texture_bake_file
+    from ..kinds.texture.model import TextureBake
     from ._args import light_files
 
     if not is_texture_bake_file(args.baked):

@@ -29,7 +29,7 @@ def add_args(p) -> None:
 
 def wants_ldprt(args) -> bool:
     """True when this render is an LDPRT one; ``--animate`` with anything else is a one-line error."""
-    from ..bakes.ldprt_glb import is_ldprt_file
+    from ..kinds.ldprt.glb import is_ldprt_file
 
     if args.baked and Path(args.baked).is_file() and is_ldprt_file(args.baked):
         return True
@@ -42,14 +42,14 @@ def wants_ldprt(args) -> bool:
 
 
 def run(args) -> int:
-    from .. import render
-    from ..bakes import resolve_light
-    from ..bakes.ldprt_glb import load_ldprt, skinned_pose
     from ..io.animation import check_animation_writer, write_animation
     from ..io.atomic import check_output
     from ..io.images import write_image
+    from ..kinds.ldprt.glb import load_ldprt, skinned_pose
+    from ..kinds.sh.relight import resolve_light
     from ..lights import load_environment
-    from ..render.ldprt_gl import AnimatedLdprt, joint_matrices, load_animated_ldprt, upload_animated
+    from ..runtimes import gl as render
+    from ..runtimes.gl.ldprt_gl import AnimatedLdprt, joint_matrices, load_animated_ldprt, upload_animated
     from .cmd_render import IMAGE_SUFFIXES, _background
 
     out = Path(args.output)
@@ -126,7 +126,7 @@ def run(args) -> int:
 def check_view(baked: Path, light: Path | None) -> None:
     """``prtkit view`` of an LDPRT file: the page plays a .glb (its skin and animation), lit by a map or an SH
     light of the bake's order; one-line errors otherwise (docs/viewer.md, "LDPRT bakes")."""
-    from ..render.ldprt_gl import load_animated_ldprt
+    from ..runtimes.gl.ldprt_gl import load_animated_ldprt
 
     if baked.suffix.lower() != ".glb":
         raise PrtkitError(f"{baked}: the viewer plays LDPRT bakes as .glb (prtkit ldprt BAKE -o {baked.stem}.glb)")

@@ -21,7 +21,7 @@ URL                             content
                                 (exact per-pixel solid angles), as a light JSON
 ``/env/<name>/pixels.f32``      its equirect radiance as read by prtkit
                                 (negatives clamped; cube maps resampled the way
-                                :mod:`prtkit.render` does), for the background
+                                :mod:`prtkit.runtimes.gl` does), for the background
 ==============================  ==============================================
 
 ``name`` is ``user`` for the map given with ``--light`` or the stem of a
@@ -143,7 +143,7 @@ class _EnvSource:
             if self._pixels is None:
                 if env.layout == "equirect":
                     px = env.pixels
-                else:  # as prtkit.render draws cube maps: resampled to equirect at twice the face size
+                else:  # as prtkit.runtimes.gl draws cube maps: resampled to equirect at twice the face size
                     from ..lights import to_equirect
 
                     px = to_equirect(env, 2 * env.pixels.shape[1])
@@ -329,7 +329,8 @@ def _npz_as_glb(path: Path) -> bytes:
     compressed .glb (cluster and stored weights per vertex, cluster tables; docs/compression.md)."""
     import tempfile
 
-    from ..bakes import is_texture_bake_file, load_any_bake, load_texture_bake, save_bake
+    from ..kinds.registry import load_any_bake, save_bake
+    from ..kinds.texture.glb import is_texture_bake_file, load_texture_bake
 
     # A texture or wavelet bake gets its own .glb layout (docs/format-bake.md); save_bake picks it.
     bake = load_texture_bake(path) if is_texture_bake_file(path) else load_any_bake(path)

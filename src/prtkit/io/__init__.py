@@ -1,6 +1,6 @@
 """Generic files: atomic writes, images, glTF binary data, deterministic .npz, VEC4 packing, animations.
 
-Nothing here knows what a bake is (that is :mod:`prtkit.bakes`).
+Nothing here knows what a bake is (that is :mod:`prtkit.kinds`).
 """
 
 from .atomic import atomic_path, atomic_write_bytes, check_output, check_outputs, check_writable

@@ -20,7 +20,6 @@ mappings in docs/environment-maps.md; the file format in docs/format-light.md.
 
 from .analytic import cap_zonal, cone, constant, diffuse_facing_response, directional, hemisphere, sphere_light
 from .checks import MAX_LIGHT_ORDER, check_light, check_light_order
-from .engine_bases import engine_map
 from .envmap import (
     FACE_NAMES,
     LAYOUTS,
@@ -37,19 +36,6 @@ from .envmap import (
     to_cube,
     to_equirect,
 )
-from .exports import (
-    EXPORT_FORMATS,
-    dropped_bands,
-    export_text,
-    filament_coefficients,
-    three_coefficients,
-    to_engine_order,
-    to_filament,
-    to_three,
-    to_unity,
-    to_unity_csharp,
-    unity_coefficients,
-)
 from .gradient import basis_and_gradient, extrapolate, point_light, sphere_light_local
 from .io import CONVENTION, load_light, save_light
 from .ops import diffuse_exit_radiance, expose, irradiance, parse_window, rotate_light, rotation_from, window_light
@@ -62,18 +48,6 @@ __all__ = [
     "extrapolate",
     "point_light",
     "sphere_light_local",
-    "engine_map",
-    "EXPORT_FORMATS",
-    "dropped_bands",
-    "export_text",
-    "filament_coefficients",
-    "three_coefficients",
-    "to_engine_order",
-    "to_filament",
-    "to_three",
-    "to_unity",
-    "to_unity_csharp",
-    "unity_coefficients",
     "MAX_LIGHT_ORDER",
     "check_light",
     "check_light_order",

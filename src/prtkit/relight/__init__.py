@@ -7,8 +7,8 @@
   by SH gradients (:mod:`.dynamic`, docs/dynamic.md).
 * :func:`relight_wavelet` -- sparse Haar-wavelet transfer times a K-term light (Ng 2003).
 
-Bakes (with their compressed forms) are relit by :func:`prtkit.bakes.relight_bake`;
-the GPU twins are in :mod:`prtkit.render`.
+Bakes (with their compressed forms) are relit by :func:`prtkit.kinds.sh.relight_bake`;
+the GPU twins are in :mod:`prtkit.runtimes.gl`.
 """
 
 from .diffuse import relight

@@ -12,7 +12,7 @@ A_l = prtkit.sh.clamped_cosine, a_l = prtkit.sh.phong (Funk-Hecke factors of
 the normalised lobe, a_0 = 1).  One-channel matrices are shared by the three
 colours of L; D and S colour the result.
 
-The GPU twin is :class:`prtkit.render.GlossyPrtMesh` (shaders/prt_glossy.vert),
+The GPU twin is :class:`prtkit.runtimes.gl.GlossyPrtMesh` (shaders/prt_glossy.vert),
 evaluated per vertex like the diffuse path, so a pixel on a vertex equals
 :func:`relight_glossy` for the camera's eye.
 """

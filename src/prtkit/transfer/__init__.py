@@ -2,8 +2,8 @@
 
 Diffuse transfer vectors (unshadowed, shadowed, interreflected), glossy transfer
 matrices, subsurface (dipole) transfer, Haar-wavelet transfer (Ng 2003); the shared ray patterns and block tracer.
-Each baker returns a :class:`TransferResult` (arrays); :func:`prtkit.bakes.bake_mesh`
-assembles the :class:`prtkit.bakes.Bake` that files hold.
+Each baker returns a :class:`TransferResult` (arrays); :func:`prtkit.kinds.sh.bake_mesh`
+assembles the :class:`prtkit.kinds.sh.Bake` that files hold.
 """
 
 from .diffuse import bake_diffuse, interreflect, unshadowed_transfer

@@ -16,7 +16,7 @@ the SH vector of the *transferred incident radiance* at x, L_in = M L, in the
                   i.e. the diffuse part exactly and the glossy lobe at the
                   reflection of the actual gathering direction.
 
-Exit radiance from L_in (prtkit.render.glossy):
+Exit radiance from L_in (prtkit.runtimes.gl.glossy):
 
     B(x, v) = D/pi sum_k A_l (M L)_k y_k(n) + S sum_k a_l (M L)_k y_k(R),  R = 2 (n.v) n - v
 

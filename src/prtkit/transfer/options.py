@@ -1,9 +1,9 @@
-"""Bake options and the raw result of a transfer pass (arrays only; :class:`prtkit.bakes.Bake` is the bake).
+"""Bake options and the raw result of a transfer pass (arrays only; :class:`prtkit.kinds.sh.Bake` is the bake).
 
 :class:`BakeOptions` are the flags every baker shares (the CLI's flags of the same
 names); :class:`TransferResult` is what a baker returns: the transfer of the
 requested mode, every set computed on the way, and statistics.  It holds no
-mesh and no file metadata: :func:`prtkit.bakes.bake_mesh` turns it into a Bake.
+mesh and no file metadata: :func:`prtkit.kinds.sh.bake_mesh` turns it into a Bake.
 """
 
 from __future__ import annotations

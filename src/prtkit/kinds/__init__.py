@@ -1,0 +1,48 @@
+"""Bake kinds, each a room of its own, behind one registry (docs/architecture.md, "Bake kinds").
+
+* :mod:`.registry` -- :data:`KINDS` in one sniffing order; :func:`kind_of`, :func:`load_any`, :func:`load_as`,
+  :func:`save_bake`, :func:`load_bake` (SH only), :func:`describe`.
+* :mod:`.base` -- :class:`BakeKind`: name, label, model, sniff, load, save, describe, capabilities.
+* :mod:`.common` -- what every kind shares (format names, the mesh members of a ``.npz``, CPCA blocks).
+* :mod:`.sh`, :mod:`.wavelet`, :mod:`.texture`, :mod:`.ldprt`, :mod:`.dynamic` -- the kinds: model, options,
+  files, bake and relight of each.
+
+Examples
+--------
+>>> from prtkit.kinds import KINDS
+>>> sorted(k.name for k in KINDS if k.can("relight"))
+['ldprt', 'sh', 'texture', 'wavelet']
+"""
+
+from .base import CAPABILITIES, BakeKind
+from .registry import (
+    KINDS,
+    describe,
+    kind_for,
+    kind_named,
+    kind_of,
+    kinds_that,
+    light_kind,
+    load_any,
+    load_any_bake,
+    load_as,
+    load_bake,
+    save_bake,
+)
+
+__all__ = [
+    "CAPABILITIES",
+    "KINDS",
+    "BakeKind",
+    "describe",
+    "kind_for",
+    "kind_named",
+    "kind_of",
+    "kinds_that",
+    "light_kind",
+    "load_any",
+    "load_any_bake",
+    "load_as",
+    "load_bake",
+    "save_bake",
+]

@@ -1,0 +1,63 @@
+"""The members every bake ``.npz`` shares (the mesh, the metadata), read with their shapes and kinds checked first."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import InputError
+from ...io.npz import NpzReader
+from ...limits import check_limit
+
+
+def require(z: NpzReader, p: Path, names, kind: str) -> None:
+    """One-line InputError naming ``p`` and every member of ``names`` that ``z`` lacks:
+    "not a prtkit {kind}: missing a, b"."""
+    missing = [k for k in names if k not in z]
+    if missing:
+        raise InputError(p, f"not a prtkit {kind}: missing {', '.join(missing)}")
+
+
+def read_mesh(z: NpzReader, p: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """The ``positions``, ``normals`` and ``faces`` members and V, each checked before it is read (its kind,
+    ``normals``' V rows, the ``mesh_elements`` limit); InputError naming ``p`` and the member.  V is the rows
+    of a 2-D ``positions``, else 0 (the caller's validation refuses such a mesh)."""
+    positions = read_numeric(z, "positions", "fiu", p)
+    v = positions.shape[0] if positions.ndim == 2 else 0
+    check_limit("mesh_elements", v, "positions", p)
+    normals = read_numeric(z, "normals", "fiu", p, rows=v)
+    faces = read_numeric(z, "faces", "iu", p)
+    check_limit("mesh_elements", faces.size, "face indices", p)
+    return positions, normals, faces, v
+
+
+def read_numeric(z: NpzReader, name: str, kinds: str, p: Path, rows: int | None = None, like=None) -> np.ndarray:
+    """Member ``name``, refused unless its dtype kind is in ``kinds`` and its header fits the mesh (before reading)."""
+    shape, dtype = z.header(name)
+    if dtype.kind not in kinds:
+        raise InputError(p, f"{name!r} has type {dtype}, expected numbers")
+    if rows is not None and (not shape or shape[0] != rows):
+        raise InputError(p, f"{name!r} has shape {shape}, expected {rows} rows (one per vertex)")
+    if like is not None and (len(shape) != len(like) or shape[2:] != tuple(like[2:])):
+        raise InputError(p, f"{name!r} has shape {shape}, expected one like the transfer's {tuple(like)}")
+    return z.read(name)
+
+
+def read_meta(z: NpzReader, p: Path) -> dict:
+    if "meta" not in z:
+        return {}
+    text = z.read_scalar("meta", "U", "a JSON text")
+    check_limit("json_bytes", len(text), "metadata", p)
+    try:
+        meta = json.loads(text)
+    except json.JSONDecodeError:
+        raise InputError(p, "metadata is not valid JSON") from None
+    except RecursionError:
+        raise InputError(p, "metadata is nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer of more digits than Python converts
+        raise InputError(p, f"metadata is not valid JSON ({str(exc)[:80]})") from None
+    if not isinstance(meta, dict):
+        raise InputError(p, f"metadata must be a JSON object, got a {type(meta).__name__}")
+    return meta

@@ -1,0 +1,208 @@
+"""The viewer-ready dynamic scene: ``prtkit animate SCENE --light MAP -o OUT.glb`` (docs/dynamic.md, docs/viewer.md).
+
+The page (viewer/src/dynamic_view.ts) shades every frame itself from the
+current node transforms, so this file holds what the per-frame shading of
+:func:`prtkit.kinds.dynamic.scene.shade_frame` needs and nothing it computes:
+
+* the scene's nodes, default scene and node animations (re-emitted from the
+  parsed channels, LINEAR / STEP / CUBICSPLINE kept), its
+  KHR_lights_punctual block (the light nodes keep their extension, so the
+  page finds their animated world transforms in its own scene graph);
+* per mesh one primitive with the *prepared* mesh (the bake's vertex order):
+  ``POSITION``, ``NORMAL``, ``indices``, the transfer T (V, C, n^2) in the
+  mesh's own frame as VEC4 float attributes ``_prt0 ... _prt{q-1}``
+  (channel-major, C n^2 values zero-padded to 4 q), the albedo ``_albedo``
+  (VEC3, for a white bake; absent for an interreflected one, whose T holds
+  the colour);
+* in the root ``extras.prtkit_dynamic``: the format, order, channels, mode,
+  the objects (node, mesh, each mesh's blocker spheres in its own frame),
+  the OL log-visibility table of :func:`prtkit.sh.exponentiation.log_visibility_table`
+  (alphas 0..pi/2 evenly spaced, per-band zonal coefficients) and the
+  non-zero Gaunt coefficients G_ijk (:func:`prtkit.sh.gaunt_tensor`), each
+  mesh's ``center`` (the bounding-box centre of
+  :attr:`prtkit.kinds.dynamic.scene.SceneObject.center`, its frame) and ``lights``: the
+  scene's point and spot lights as :func:`prtkit.io.gltf_scene.read_scene`
+  parses them (node, kind, ``color`` = colour x intensity in W/sr, the spot's
+  ``inner`` / ``outer`` half-angles in radians; ``range`` is ignored, as
+  in Python).  The page shades them as ``shade_frame`` does, by SH gradients
+  at each object's centre (Annen et al. 2004).  The OL factors a(s), b(s) are
+  closed forms, computed in the page.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import PrtkitError
+
+FORMAT = "prtkit-dynamic-scene"
+VERSION = 1
+#: The page evaluates the SH basis in closed form up to this order (as prtkit.sh.exponentiation._fast_basis).
+MAX_VIEW_ORDER = 4
+
+
+def dynamic_scene_glb(prepared) -> bytes:
+    """The .glb bytes of a :class:`prtkit.kinds.dynamic.scene.PreparedScene` for ``prtkit view`` (module docstring).
+
+    PrtkitError for an order above :data:`MAX_VIEW_ORDER`.
+    """
+    import pygltflib as g
+
+    from ...io.gltf import GlbBuilder
+    from ...sh import gaunt_tensor
+    from ...sh.exponentiation import log_visibility_table
+
+    scene = prepared.scene
+    order = prepared.order
+    if order > MAX_VIEW_ORDER:
+        raise PrtkitError(f"{scene.path}: the viewer shades orders up to {MAX_VIEW_ORDER}, not {order}")
+    b = GlbBuilder()
+    mesh_of: dict[int, int] = {}
+    meshes: list = []
+    objects: list[dict] = []
+    mesh_extras: list[dict] = []
+    channels = 0
+    for o in prepared.objects:
+        mi = [m for node, m in scene.mesh_nodes if node == o.node][0]
+        if mi not in mesh_of:
+            mesh_of[mi] = len(meshes)
+            t = np.asarray(o.transfer, np.float32)
+            channels = t.shape[1]
+            flat = t.reshape(len(t), -1)
+            q = -(-flat.shape[1] // 4)
+            flat = np.pad(flat, ((0, 0), (0, 4 * q - flat.shape[1])))
+            attrs = {
+                "POSITION": b.add(o.mesh.positions.astype(np.float32), "VEC3", 5126, 34962, minmax=True),
+                "NORMAL": b.add(o.mesh.normals.astype(np.float32), "VEC3", 5126, 34962),
+            }
+            for j in range(q):
+                attrs[f"_prt{j}"] = b.add(np.ascontiguousarray(flat[:, 4 * j : 4 * j + 4]), "VEC4", 5126, 34962)
+            if o.albedo is not None:
+                attrs["_albedo"] = b.add(np.asarray(o.albedo, np.float32), "VEC3", 5126, 34962)
+            idx = b.add(np.asarray(o.mesh.faces, np.uint32).ravel(), "SCALAR", 5125, 34963)
+            prim = g.Primitive(attributes=g.Attributes(), indices=idx, mode=4)
+            for key, acc in attrs.items():  # custom attributes are not dataclass fields of pygltflib
+                setattr(prim.attributes, key, acc)
+            meshes.append(g.Mesh(name=o.mesh.name, primitives=[prim]))
+            s = o.spheres
+            mesh_extras.append(
+                {
+                    "vertices": int(o.mesh.n_vertices),
+                    "albedo": o.albedo is not None,
+                    "centers": [] if s is None else np.asarray(s.centers, float).ravel().tolist(),
+                    "radii": [] if s is None else np.asarray(s.radii, float).tolist(),
+                    "center": np.asarray(o.center, float).tolist(),
+                }
+            )
+        objects.append({"node": int(o.node), "mesh": mesh_of[mi]})
+    nodes = []
+    for i, src in enumerate(scene.gltf.nodes):
+        node = g.Node(
+            name=src.name or f"node {i}",
+            children=list(src.children or []),
+            translation=src.translation,
+            rotation=src.rotation,
+            scale=src.scale,
+            matrix=src.matrix,
+            extensions=src.extensions or {},
+        )
+        if src.mesh is not None and src.mesh in mesh_of:
+            node.mesh = mesh_of[src.mesh]
+        nodes.append(node)
+    samplers, chans = [], []
+    for c in scene.channels:
+        tin = b.add(np.asarray(c.times, np.float32), "SCALAR", 5126, None)
+        b.accessors[tin].min, b.accessors[tin].max = [float(c.times[0])], [float(c.times[-1])]
+        vals = np.asarray(c.values, np.float32)
+        out = b.add(vals.reshape(-1, vals.shape[-1]), "VEC4" if vals.shape[-1] == 4 else "VEC3", 5126, None)
+        samplers.append(g.AnimationSampler(input=tin, output=out, interpolation=c.interpolation))
+        target = g.AnimationChannelTarget(node=int(c.node), path=c.path)
+        chans.append(g.AnimationChannel(sampler=len(samplers) - 1, target=target))
+    table = log_visibility_table(order, "ol")
+    gt = gaunt_tensor(order, order, order)
+    nz = np.argwhere(np.abs(gt) > 1e-12)
+    src_scene = scene.gltf.scenes[scene.gltf.scene or 0]
+    gltf = g.GLTF2(
+        asset=g.Asset(version="2.0", generator="prtkit animate"),
+        scene=0,
+        scenes=[g.Scene(nodes=list(src_scene.nodes))],
+        nodes=nodes,
+        meshes=meshes,
+        animations=[g.Animation(name="animation", samplers=samplers, channels=chans)] if chans else [],
+        extras={
+            "prtkit_dynamic": {
+                "format": FORMAT,
+                "version": VERSION,
+                "order": order,
+                "channels": int(channels),
+                "method": "ol",
+                "objects": objects,
+                "meshes": mesh_extras,
+                "log_visibility": {
+                    "alpha_max": float(table.alphas[-1]),
+                    "size": int(table.alphas.size),
+                    "zonal": table.zonal.ravel().tolist(),
+                },
+                "gaunt": {"ijk": nz.ravel().tolist(), "values": gt[tuple(nz.T)].tolist()},
+                "lights": [
+                    {
+                        "node": int(sl.node),
+                        "kind": sl.kind,
+                        "color": np.asarray(sl.color, float).tolist(),
+                        "inner": float(sl.inner),
+                        "outer": float(sl.outer),
+                    }
+                    for sl in scene.lights
+                ],
+            }
+        },
+    )
+    ext = scene.gltf.extensions or {}
+    if "KHR_lights_punctual" in ext:
+        gltf.extensionsUsed = ["KHR_lights_punctual"]
+        gltf.extensions = {"KHR_lights_punctual": ext["KHR_lights_punctual"]}
+    return b.finish(gltf)
+
+
+def dynamic_info(path) -> dict | None:
+    """The ``extras.prtkit_dynamic`` block of a .glb, or None when it is not a dynamic scene (or not a .glb)."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(20)
+            if len(head) < 20 or head[:4] != b"glTF":
+                return None
+            length, kind = struct.unpack("<II", head[12:20])
+            if kind != 0x4E4F534A or length > 1 << 28:
+                return None
+            doc = json.loads(f.read(length))
+        info = doc.get("extras", {}).get("prtkit_dynamic")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return info if isinstance(info, dict) and info.get("format") == FORMAT else None
+
+
+def check_dynamic_view(baked: Path, light: Path | None) -> None:
+    """``prtkit view`` of a dynamic scene: a known version, and a usable light (a JSON of the scene's order)."""
+    info = dynamic_info(baked)
+    assert info is not None
+    if info.get("version") != VERSION:
+        raise PrtkitError(f"{baked}: dynamic scene version {info.get('version')!r}, this prtkit reads {VERSION}")
+    if light is None:
+        return
+    if light.suffix.lower() == ".json":
+        from ...lights import load_light
+
+        n = int(round(load_light(light).shape[0] ** 0.5))
+        if n != info.get("order"):
+            raise PrtkitError(f"{light}: light has order {n} but the scene was prepared at order {info.get('order')}")
+    else:
+        from ...lights import load_environment
+
+        load_environment(light)
+
+
+__all__ = ["FORMAT", "MAX_VIEW_ORDER", "VERSION", "check_dynamic_view", "dynamic_info", "dynamic_scene_glb"]

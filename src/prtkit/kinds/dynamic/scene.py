@@ -1,0 +1,293 @@
+"""Dynamic scenes: each object's own bake and sphere set, and the per-frame shading of an animated glTF scene.
+
+:func:`prepare_scene` reads a glTF scene (:mod:`prtkit.io.gltf_scene`),
+bakes every mesh in its own frame (:func:`prtkit.kinds.sh.bake_mesh`) and fits
+each closed mesh's blocker spheres (:func:`prtkit.geometry.fit_spheres`); an
+open mesh (a floor) receives shadows but casts none.  Both are cached beside
+the scene in ``<scene>.dynamic.npz``, keyed by the scene's bytes and the
+options, so a second run only shades.
+
+:func:`animate_scene` shades frames: blockers by SH exponentiation (Ren et al.
+2006) or the exact product chain, local lights (the scene's
+KHR_lights_punctual lights, or given ones) by SH gradients (Annen et al.
+2004), distant and local light added; :mod:`prtkit.relight.dynamic` holds the
+math and docs/dynamic.md the whole story.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import InputError, OutputError
+from ...geometry import finish_mesh
+from ...geometry.mesh import Mesh
+from ...geometry.spheres import MAX_SPHERES, SphereSet, fit_spheres
+from ...io.atomic import atomic_write_bytes
+from ...io.gltf_scene import GltfScene, read_mesh_local, read_scene
+from ...io.npz import deterministic_npz
+from ...progress import progress
+from ...relight.dynamic import LocalLight, local_light_field, rigid_parts, shade_shadowed
+from ...sh import rotate, sphere_visibility, sphere_visibility_product
+from ...sh.exponentiation import METHODS
+from ...transfer import BakeOptions
+from ..sh.build import bake_mesh
+
+CACHE_VERSION = 2
+
+
+@dataclass
+class SceneObject:
+    """One mesh node: its mesh in its own frame, transfer (V, C, n^2), blocker spheres (None: casts no shadow)."""
+
+    node: int
+    mesh: Mesh
+    transfer: np.ndarray
+    spheres: SphereSet | None
+    #: Per-vertex albedo (V, 3) applied after shading (a white bake); None when the transfer holds colour.
+    albedo: np.ndarray | None = None
+
+    @property
+    def center(self) -> np.ndarray:
+        """The point the local lights' SH and gradients are taken at (bounding-box centre, local frame)."""
+        c: np.ndarray = 0.5 * (self.mesh.positions.min(0) + self.mesh.positions.max(0))
+        return c
+
+
+@dataclass
+class PreparedScene:
+    """A scene ready to shade: objects in node order, the SH order."""
+
+    scene: GltfScene
+    objects: list[SceneObject]
+    order: int
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def n_vertices(self) -> int:
+        return sum(o.mesh.n_vertices for o in self.objects)
+
+
+@dataclass
+class Frames:
+    """radiance (F, V, 3) and world positions (F, V, 3) of all vertices in node order, times (F,) seconds."""
+
+    radiance: np.ndarray
+    positions: np.ndarray
+    times: np.ndarray
+    faces: np.ndarray
+
+
+def cache_path(path) -> Path:
+    p = Path(path)
+    return p.with_name(p.stem + ".dynamic.npz")
+
+
+def _cache_key(path: Path, options: BakeOptions, k: int, seed: int) -> str:
+    h = hashlib.sha256(path.read_bytes())
+    h.update(
+        repr(
+            (CACHE_VERSION, options.mode, options.order, options.rays, options.bounces, options.seed, k, seed)
+        ).encode()
+    )
+    return h.hexdigest()
+
+
+def _read_cache(p: Path, key: str) -> dict | None:
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            if str(z["key"]) != key:
+                return None
+            return {name: z[name] for name in z.files}
+    except Exception:  # a missing, stale or damaged cache is rebuilt, never an error
+        return None
+
+
+def prepare_scene(
+    path,
+    options: BakeOptions | None = None,
+    spheres: int = 4,
+    seed: int = 0,
+    cache: bool = True,
+    quiet: bool = True,
+) -> PreparedScene:
+    """Read, bake and fit spheres for a glTF scene (cached in :func:`cache_path` when ``cache``).
+
+    options : how each object is baked (default shadowed, order 4, 256 rays);
+    spheres : K spheres per closed object (1..MAX_SPHERES).  InputError naming
+    the scene for a scene without meshes, a mesh without triangles, K < 1.
+    """
+    p = Path(path)
+    opt = (options or BakeOptions()).check()
+    if isinstance(spheres, bool) or not isinstance(spheres, (int, np.integer)) or not 1 <= spheres <= MAX_SPHERES:
+        raise InputError(p, f"--spheres must be 1..{MAX_SPHERES}, got {spheres!r}")
+    scene = read_scene(p)
+    meshes: dict[int, Mesh] = {}
+    for node, mi in scene.mesh_nodes:
+        if mi not in meshes:
+            pos, faces, nrm, albedo = read_mesh_local(scene, mi)
+            name = scene.gltf.meshes[mi].name or f"mesh {mi}"
+            meshes[mi] = finish_mesh(p, pos, faces, nrm, albedo, name=str(name))
+        _ = node
+    key = _cache_key(p, opt, int(spheres), seed)
+    cp = cache_path(p)
+    stored = _read_cache(cp, key) if cache else None
+    data: dict[str, np.ndarray] = {"key": np.array(key)}
+    stats = {"cache": "hit" if stored is not None else "miss"}
+    with progress(len(meshes), "bake objects", unit="mesh", quiet=quiet or stored is not None) as bar:
+        for mi, mesh in meshes.items():
+            if stored is not None and f"transfer_{mi}" in stored:
+                data[f"transfer_{mi}"] = stored[f"transfer_{mi}"]
+                data[f"centers_{mi}"], data[f"radii_{mi}"] = stored[f"centers_{mi}"], stored[f"radii_{mi}"]
+                continue
+            if opt.mode == "interreflected":
+                # Colour bleeds between bounces: the colour must be in the transfer (3 channels).
+                colour = dataclasses.replace(opt, channels=3)
+                data[f"transfer_{mi}"] = bake_mesh(mesh, colour).transfer.astype(np.float32)
+            else:
+                # Without bounces the transfer is linear in the albedo: bake white once, multiply after.
+                data[f"transfer_{mi}"] = bake_mesh(mesh, opt, albedo=1.0).transfer.astype(np.float32)
+            try:
+                s = fit_spheres(mesh, int(spheres), seed=seed, name=f"{p}: {mesh.name}")
+                data[f"centers_{mi}"], data[f"radii_{mi}"] = s.centers, s.radii
+            except InputError:
+                # An open mesh (a floor, a wall) has no inside: it receives shadows, casts none.
+                data[f"centers_{mi}"], data[f"radii_{mi}"] = np.zeros((0, 3)), np.zeros(0)
+            bar.update(1)
+    if cache and stored is None:
+        try:
+            atomic_write_bytes(cp, deterministic_npz(data))
+        except OutputError:
+            stats["cache"] = "not written"
+    objects = []
+    for node, mi in scene.mesh_nodes:
+        radii = data[f"radii_{mi}"]
+        sset = SphereSet(data[f"centers_{mi}"], radii) if len(radii) else None
+        mesh = meshes[mi]
+        after: np.ndarray | None = None
+        if opt.mode != "interreflected":
+            after = mesh.albedo if mesh.albedo is not None else np.ones((mesh.n_vertices, 3))
+        objects.append(SceneObject(node, mesh, np.asarray(data[f"transfer_{mi}"], float), sset, after))
+    return PreparedScene(scene, objects, opt.order, stats)
+
+
+def scene_lights(scene: GltfScene, world: np.ndarray) -> list[LocalLight]:
+    """The scene's point and spot lights, posed by the world matrices (N, 4, 4) of a frame."""
+    out = []
+    for sl in scene.lights:
+        m = world[sl.node]
+        axis = -m[:3, 2] / np.linalg.norm(m[:3, 2])  # KHR_lights_punctual: spots shine along the node's -Z
+        out.append(LocalLight(sl.kind, m[:3, 3].copy(), sl.color, axis, sl.inner, sl.outer))
+    return out
+
+
+def shade_frame(
+    prepared: PreparedScene,
+    light: np.ndarray,
+    t: float,
+    method: str = "ol",
+    exact: bool = False,
+    lights: list[LocalLight] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Radiance (V, 3) and world positions (V, 3) of every vertex at time ``t``.
+
+    light : the distant SH light (n^2, 3), world frame; lights : local lights
+    in the world frame (default: the scene's own at time t).  ``exact`` uses
+    the product chain of the blockers' visibilities instead of exponentiation.
+    """
+    world = prepared.scene.world_matrices(t)
+    local = scene_lights(prepared.scene, world) if lights is None else lights
+    order = prepared.order
+    placed = []
+    for o in prepared.objects:
+        try:
+            placed.append(rigid_parts(world[o.node]))
+        except ValueError as exc:
+            raise InputError(prepared.scene.path, f"node {o.node}: {exc}") from None
+    world_spheres = [o.spheres.transformed(world[o.node]) if o.spheres is not None else None for o in prepared.objects]
+    rad, pos = [], []
+    for i, (o, (rot, trans, scale)) in enumerate(zip(prepared.objects, placed)):
+        others = [s for j, s in enumerate(world_spheres) if j != i and s is not None]
+        pts = o.mesh.positions
+        vis = None
+        if others:
+            centers = (np.vstack([s.centers for s in others]) - trans) @ rot / scale
+            radii = np.concatenate([s.radii for s in others]) / scale
+            if exact:
+                vis = sphere_visibility_product(pts, centers, radii, order)
+            else:
+                vis = sphere_visibility(pts, centers, radii, order, method)
+        # The light as seen in the object's frame: L_local(w) = L(R w).
+        lt = rotate(light, rot.T)
+        if local:
+            moved = [lt_.transformed(rot, trans, scale) for lt_ in local]
+            lt = lt[None] + local_light_field(moved, o.center, pts, order)
+        b = shade_shadowed(o.transfer, vis, lt)
+        rad.append(b if o.albedo is None else b * o.albedo)
+        pos.append(pts * scale @ rot.T + trans)
+    return np.vstack(rad), np.vstack(pos)
+
+
+def animate_scene(
+    prepared: PreparedScene,
+    light: np.ndarray,
+    times,
+    method: str = "ol",
+    exact: bool = False,
+    lights: list[LocalLight] | None = None,
+    quiet: bool = True,
+) -> Frames:
+    """Shade every time in ``times`` (F,) seconds: :class:`Frames` (see :func:`shade_frame`)."""
+    if method not in METHODS:
+        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    ts = np.asarray(times, dtype=float).ravel()
+    rad, pos = [], []
+    with progress(len(ts), "shade frames", unit="frame", quiet=quiet) as bar:
+        for t in ts:
+            r, q = shade_frame(prepared, light, float(t), method, exact, lights)
+            rad.append(r)
+            pos.append(q)
+            bar.update(1)
+    faces, base = [], 0
+    for o in prepared.objects:
+        faces.append(o.mesh.faces + base)
+        base += o.mesh.n_vertices
+    return Frames(np.stack(rad), np.stack(pos), ts, np.vstack(faces))
+
+
+def spheres_glb(prepared: PreparedScene, t: float = 0.0, subdivisions: int = 2) -> bytes:
+    """A .glb of every object's blocker spheres posed at time ``t`` (one icosphere node per sphere), to inspect."""
+    import trimesh
+
+    from ...io.gltf_scene import NodeSpec, scene_glb
+
+    ico = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
+    unit, faces = np.asarray(ico.vertices), np.asarray(ico.faces)
+    world = prepared.scene.world_matrices(t)
+    specs = []
+    for o in prepared.objects:
+        if o.spheres is None:
+            continue
+        posed = o.spheres.transformed(world[o.node])
+        for k, (c, r) in enumerate(zip(posed.centers, posed.radii)):
+            specs.append(NodeSpec(f"{o.mesh.name} sphere {k}", unit * r, faces, translation=tuple(c)))
+    if not specs:
+        raise InputError(prepared.scene.path, "no object casts shadows (every mesh is open), so there are no spheres")
+    return scene_glb(specs)
+
+
+__all__ = [
+    "spheres_glb",
+    "Frames",
+    "PreparedScene",
+    "SceneObject",
+    "animate_scene",
+    "cache_path",
+    "prepare_scene",
+    "scene_lights",
+    "shade_frame",
+]

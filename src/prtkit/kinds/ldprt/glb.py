@@ -1,0 +1,412 @@
+"""The LDPRT .glb (docs/format-bake.md, "LDPRT bakes"): the rest-pose mesh with the lobes as vertex attributes.
+
+Attributes (lowercase, the names three.js exposes): POSITION, NORMAL,
+TANGENT (VEC4, xyz the frame's tangent, w = -1 so that glTF's bitangent
+cross(N, T) w is the frame's bitangent T x N), ``_ldprt_axis{i}`` (VEC3,
+lobe i's axis in the local frame: x tangent, y normal, z bitangent),
+``_ldprt_z{i}_{c}_{j}`` (VEC4, bands 4j .. 4j+3 of lobe i, channel c; zero
+past the order) and ``_ldprt_neighbour`` (SCALAR float, the vertex whose
+edge gave the tangent, -1 none; exact below 2**24 vertices).  A shader that
+skins NORMAL and TANGENT rotates the axes with them (prt_ldprt.vert).
+``meshes[0].extras.prtkit`` holds format, version, basis "ldprt", order,
+lobes, channels, mode and meta.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import InputError
+from ...io.atomic import atomic_path
+from ...io.gltf import GlbBuilder, load_gltf, read_accessor
+from ...limits import check_limit
+from ...sh import MAX_LOBES
+from ..common.cpca_blocks import attribute
+from .model import BASIS_LDPRT, LDPRT_FORMAT, LDPRT_VERSION, LdprtBake, pose_frames, validate_ldprt
+
+
+def coeff_names(lobes: int, channels: int, order: int) -> list[list[list[str]]]:
+    """Attribute names [lobe][channel][chunk of 4 bands]."""
+    chunks = (order + 3) // 4
+    return [[[f"_ldprt_z{i}_{c}_{j}" for j in range(chunks)] for c in range(channels)] for i in range(lobes)]
+
+
+def save_ldprt_glb(path, b: LdprtBake, skin: LdprtSkin | None = None) -> None:
+    """Write an LDPRT bake as .glb, atomically and deterministically (with ``skin``: skinned and animated)."""
+    validate_ldprt(b, path)
+    if skin is not None:
+        data = skin_glb(b, skin)
+    else:
+        builder, attrs, indices, extras = _glb_parts(b, path)
+        data = builder.single_mesh(attrs, indices, extras)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def _glb_parts(b: LdprtBake, path="bake") -> tuple[GlbBuilder, dict, int, dict]:
+    """Builder, attributes, index accessor and extras of an LDPRT mesh."""
+    import pygltflib as g
+
+    if b.n_vertices >= 2**24:
+        raise InputError(path, f"{b.n_vertices} vertices: the .glb stores neighbour indices as floats (< 2**24)")
+    builder = GlbBuilder()
+    add = builder.add
+    frames = pose_frames(b)
+    tangent = np.concatenate([frames[:, :, 0], -np.ones((b.n_vertices, 1))], 1)
+    attrs = {
+        "POSITION": add(b.positions.astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER, minmax=True),
+        "NORMAL": add(frames[:, :, 1].astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER),
+        "TANGENT": add(tangent.astype(np.float32), "VEC4", g.FLOAT, g.ARRAY_BUFFER),
+        "_ldprt_neighbour": add(b.neighbours.astype(np.float32)[:, None], "SCALAR", g.FLOAT, g.ARRAY_BUFFER),
+    }
+    if b.uvs is not None:
+        attrs["TEXCOORD_0"] = add(b.uvs.astype(np.float32), "VEC2", g.FLOAT, g.ARRAY_BUFFER)
+    names = coeff_names(b.lobes, b.channels, b.order)
+    chunks = len(names[0][0])
+    padded = np.zeros((b.n_vertices, b.channels, b.lobes, 4 * chunks), np.float32)
+    padded[..., : b.order] = b.coeffs
+    for i in range(b.lobes):
+        attrs[f"_ldprt_axis{i}"] = add(b.axes[:, i].astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER)
+        for c in range(b.channels):
+            for j, name in enumerate(names[i][c]):
+                attrs[name] = add(padded[:, c, i, 4 * j : 4 * j + 4], "VEC4", g.FLOAT, g.ARRAY_BUFFER)
+    indices = add(b.faces.astype(np.uint32).reshape(-1, 1), "SCALAR", g.UNSIGNED_INT, g.ELEMENT_ARRAY_BUFFER)
+    extras = {
+        "prtkit": {
+            "format": LDPRT_FORMAT,
+            "version": LDPRT_VERSION,
+            "basis": BASIS_LDPRT,
+            "order": b.order,
+            "lobes": b.lobes,
+            "channels": b.channels,
+            "mode": b.mode,
+            "meta": b.meta,
+        }
+    }
+    return builder, attrs, indices, extras
+
+
+def ldprt_glb_info(path) -> dict | None:
+    """``extras.prtkit`` of an LDPRT .glb, or None when the file is another .glb (or not one)."""
+    p = Path(path)
+    if p.suffix.lower() != ".glb" or not p.is_file():
+        return None
+    try:
+        gltf = load_gltf(p)
+    except InputError:
+        return None
+    mesh = gltf.meshes[0] if gltf.meshes else None
+    info = (mesh.extras or {}).get("prtkit") if mesh is not None and isinstance(mesh.extras, dict) else None
+    return info if isinstance(info, dict) and info.get("basis") == BASIS_LDPRT else None
+
+
+def load_ldprt_glb(path) -> LdprtBake:
+    """Read an LDPRT .glb written by :func:`save_ldprt_glb`; InputError naming the file otherwise."""
+    p = Path(path)
+    gltf = load_gltf(p)
+    info = ldprt_glb_info(p)
+    if info is None:
+        raise InputError(p, "not a prtkit LDPRT .glb (no extras.prtkit with basis ldprt)")
+    try:
+        order, lobes, channels = (int(info[k]) for k in ("order", "lobes", "channels"))
+        mode, meta = str(info["mode"]), info.get("meta") or {}
+    except (KeyError, TypeError, ValueError):
+        raise InputError(p, "extras.prtkit is incomplete (needs order, lobes, channels, mode)") from None
+    if not 1 <= order <= 32 or not 1 <= lobes <= MAX_LOBES or channels not in (1, 3) or not isinstance(meta, dict):
+        raise InputError(
+            p, f"extras.prtkit: order {order} (1..32), lobes {lobes} (1..{MAX_LOBES}), channels {channels}"
+        )
+    prim = gltf.meshes[0].primitives[0]
+    raw_attrs = {k: v for k, v in vars(prim.attributes).items() if v is not None}
+    cache: dict = {}
+
+    def get(name: str, width: int, n: int | None) -> np.ndarray:
+        a = read_accessor(gltf, p, attribute(raw_attrs, name, p), cache)
+        a = a.reshape(len(a), -1)
+        if a.shape[1] != width or (n is not None and len(a) != n):
+            raise InputError(p, f"attribute {name} must be {width} floats per vertex, one per POSITION")
+        return a.astype(np.float64)
+
+    pos = get("POSITION", 3, None)
+    v = len(pos)
+    check_limit("mesh_elements", v, "positions", p)
+    nrm = get("NORMAL", 3, v)
+    names = coeff_names(lobes, channels, order)
+    axes = np.stack([get(f"_ldprt_axis{i}", 3, v) for i in range(lobes)], 1)
+    coeffs = np.zeros((v, channels, lobes, 4 * len(names[0][0])))
+    for i in range(lobes):
+        for c in range(channels):
+            for j, name in enumerate(names[i][c]):
+                coeffs[:, c, i, 4 * j : 4 * j + 4] = get(name, 4, v)
+    nb = get("_ldprt_neighbour", 1, v)[:, 0]
+    uvs = get("TEXCOORD_0", 2, v) if meta.get("frame") == "uv" else None
+    if prim.indices is None:
+        raise InputError(p, "the LDPRT mesh has no indices")
+    faces = read_accessor(gltf, p, prim.indices, cache).astype(np.int64).reshape(-1, 3)
+    b = LdprtBake(
+        pos,
+        nrm,
+        faces,
+        axes.astype(np.float32),
+        coeffs[..., :order].astype(np.float32),
+        np.rint(nb).astype(np.int32),
+        order,
+        mode,
+        meta,
+        uvs,
+    )
+    return validate_ldprt(b, p)
+
+
+def is_ldprt_file(path) -> bool:
+    """True for an LDPRT bake file: an .npz with basis "ldprt" or a .glb whose extras.prtkit says so."""
+    from .model import is_ldprt_npz
+
+    return is_ldprt_npz(path) or ldprt_glb_info(path) is not None
+
+
+def load_ldprt(path) -> LdprtBake:
+    """Read an LDPRT bake from .npz or .glb (by suffix)."""
+    from .model import load_ldprt_npz
+
+    if Path(path).suffix.lower() == ".glb":
+        return load_ldprt_glb(path)
+    return load_ldprt_npz(path)
+
+
+# ----------------------------------------------------------------------------- skins
+
+
+@dataclass
+class LdprtSkin:
+    """A glTF skin with one rotation animation, for an LDPRT .glb (glTF 2.0 sections 3.7.3 and 3.11).
+
+    joints (V, 4) int joint indices and weights (V, 4) per vertex (rows sum to 1);
+    parents (J,) the parent joint (-1 for a root); translations (J, 3) and rotations (J, 4)
+    (x, y, z, w) the rest local transforms; times (K,) seconds and key_rotations (K, J, 4)
+    the animated local rotations (LINEAR).  The rest pose of the joints is the bind pose.
+    """
+
+    joints: np.ndarray
+    weights: np.ndarray
+    parents: np.ndarray
+    translations: np.ndarray
+    rotations: np.ndarray
+    times: np.ndarray
+    key_rotations: np.ndarray
+    #: (J, 4, 4) inverse bind matrices; None: the inverse of the joints' rest world matrices.
+    inverse_bind: np.ndarray | None = None
+
+    def rest_world(self) -> np.ndarray:
+        """World matrices (J, 4, 4) of the joints in the rest (bind) pose."""
+        return _chain(self.parents, self.translations, self.rotations)
+
+    def key_world(self, k: int) -> np.ndarray:
+        """World matrices (J, 4, 4) of the joints at animation key ``k``."""
+        return _chain(self.parents, self.translations, self.key_rotations[k])
+
+
+def _chain(parents, translations, rotations) -> np.ndarray:
+    from ...io.gltf_scene import trs_matrix
+
+    world = np.zeros((len(parents), 4, 4))
+    for j, p in enumerate(parents):  # parents come before children
+        local = trs_matrix(translations[j], rotations[j], np.ones(3))
+        world[j] = local if p < 0 else world[p] @ local
+    return world
+
+
+def skin_glb(b: LdprtBake, skin: LdprtSkin) -> bytes:
+    """The .glb bytes of an LDPRT bake with ``skin``: node 0 the skinned mesh, nodes 1..J the joints."""
+    builder, attrs, indices, extras = _glb_parts(b)
+    return _skinned(builder, attrs, indices, extras, skin)
+
+
+def save_skinned_mesh(path, positions, faces, skin: LdprtSkin) -> None:
+    """A plain skinned, animated .glb of a mesh (POSITION, NORMAL, JOINTS_0, WEIGHTS_0; e.g. the demo tube)."""
+    import pygltflib as g
+
+    from ...geometry import angle_weighted_normals
+
+    builder = GlbBuilder()
+    p = np.asarray(positions, np.float32)
+    attrs = {
+        "POSITION": builder.add(p, "VEC3", g.FLOAT, g.ARRAY_BUFFER, minmax=True),
+        "NORMAL": builder.add(
+            angle_weighted_normals(p.astype(float), faces).astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER
+        ),
+    }
+    idx = builder.add(np.asarray(faces, np.uint32).reshape(-1, 1), "SCALAR", g.UNSIGNED_INT, g.ELEMENT_ARRAY_BUFFER)
+    data = _skinned(builder, attrs, idx, {}, skin)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def _skinned(builder, attrs: dict, indices: int, extras: dict, skin: LdprtSkin) -> bytes:
+    import pygltflib as g
+
+    add = builder.add
+    j = len(skin.parents)
+    attrs["JOINTS_0"] = add(skin.joints.astype(np.uint16), "VEC4", g.UNSIGNED_SHORT, g.ARRAY_BUFFER)
+    attrs["WEIGHTS_0"] = add(skin.weights.astype(np.float32), "VEC4", g.FLOAT, g.ARRAY_BUFFER)
+    ibm = np.linalg.inv(skin.rest_world()) if skin.inverse_bind is None else np.asarray(skin.inverse_bind, float)
+    # glTF stores matrices column-major: each matrix's transpose, row by row.
+    ibm_acc = add(np.ascontiguousarray(np.swapaxes(ibm, 1, 2)).reshape(j, 16).astype(np.float32), "MAT4", g.FLOAT, None)
+    nodes = [g.Node(mesh=0, skin=0, name="ldprt")]
+    for k in range(j):
+        children = [int(c) + 1 for c in np.flatnonzero(skin.parents == k)]
+        nodes.append(
+            g.Node(
+                name=f"joint{k}",
+                translation=[float(x) for x in skin.translations[k]],
+                rotation=[float(x) for x in skin.rotations[k]],
+                children=children or None,
+            )
+        )
+    roots = [int(k) + 1 for k in np.flatnonzero(skin.parents < 0)]
+    t_acc = add(skin.times.astype(np.float32).reshape(-1, 1), "SCALAR", g.FLOAT, None, minmax=True)
+    samplers, channels = [], []
+    for k in range(j):
+        out = add(skin.key_rotations[:, k].astype(np.float32), "VEC4", g.FLOAT, None)
+        samplers.append(g.AnimationSampler(input=t_acc, output=out, interpolation="LINEAR"))
+        channels.append(g.AnimationChannel(sampler=k, target=g.AnimationChannelTarget(node=k + 1, path="rotation")))
+    prim = g.Primitive(attributes=g.Attributes(), indices=indices, mode=4)
+    for key, accessor in attrs.items():
+        setattr(prim.attributes, key, accessor)
+    gltf = g.GLTF2(
+        asset=g.Asset(version="2.0", generator="prtkit"),
+        scene=0,
+        scenes=[g.Scene(nodes=[0, *roots])],
+        nodes=nodes,
+        meshes=[g.Mesh(name="ldprt", primitives=[prim], extras=extras or None)],
+        skins=[g.Skin(joints=list(range(1, j + 1)), inverseBindMatrices=ibm_acc, skeleton=roots[0])],
+        animations=[g.Animation(name="bend", samplers=samplers, channels=channels)],
+    )
+    return builder.finish(gltf)
+
+
+def skinned_pose(joints, weights, joint_mats, positions, normals, tangents):
+    """Linear blend skinning on the CPU: positions, unit normals and unit tangents (V, 3) posed by
+    ``joint_mats`` (J, 4, 4) (world(t) @ inverse bind).  Normals and tangents use the blended 3x3
+    (the joints are rigid here), as the vertex shader prt_ldprt.vert does."""
+    m = np.einsum("vk,vkij->vij", weights, joint_mats[joints])
+    p = np.einsum("vij,vj->vi", m[:, :3, :3], positions) + m[:, :3, 3]
+    n = np.einsum("vij,vj->vi", m[:, :3, :3], normals)
+    t = np.einsum("vij,vj->vi", m[:, :3, :3], tangents)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    return p, n, t
+
+
+def bending_tube(
+    rings: int = 32, around: int = 24, n_joints: int = 4, bend_deg: float = 100.0, keys: int = 25, seconds: float = 2.0
+):
+    """The procedural demo asset: a bumpy open tube along +Y (height 2, radius 0.3) and a joint chain that bends
+    it about +Z and back over ``seconds`` (one loop).  Returns (positions (V, 3), faces (F, 3), LdprtSkin).
+
+    The bumps (a 6 x 5 pattern, 12% of the radius) shadow themselves: local transfer that LDPRT keeps
+    under the bend.  Each vertex is weighted between its two nearest joints (linear in height).
+    """
+    h, r0 = 2.0, 0.3
+    y = np.linspace(0.0, h, rings + 1)
+    th = np.linspace(0.0, 2 * np.pi, around, endpoint=False)
+    yy, tt = np.meshgrid(y, th, indexing="ij")
+    r = r0 * (1.0 + 0.12 * np.sin(6 * tt) * np.sin(5 * np.pi * yy / h))
+    pos = np.stack([r * np.sin(tt), yy, r * np.cos(tt)], -1).reshape(-1, 3)
+    idx = np.arange((rings + 1) * around).reshape(rings + 1, around)
+    a, b = idx[:-1], np.roll(idx[:-1], -1, axis=1)
+    c, d = idx[1:], np.roll(idx[1:], -1, axis=1)
+    faces = np.vstack([np.stack([a.ravel(), b.ravel(), c.ravel()], 1), np.stack([b.ravel(), d.ravel(), c.ravel()], 1)])
+    seg = h / n_joints
+    u = np.clip(pos[:, 1] / seg - 0.5, 0.0, n_joints - 1.0)
+    j0 = np.floor(u).astype(int)
+    j1 = np.minimum(j0 + 1, n_joints - 1)
+    w1 = u - j0
+    joints = np.stack([j0, j1, np.zeros_like(j0), np.zeros_like(j0)], 1)
+    weights = np.stack([1 - w1, w1, np.zeros_like(w1), np.zeros_like(w1)], 1)
+    parents = np.arange(n_joints) - 1
+    trans = np.zeros((n_joints, 3))
+    trans[1:, 1] = seg
+    rest = np.tile([0.0, 0.0, 0.0, 1.0], (n_joints, 1))
+    times = np.linspace(0.0, seconds, keys)
+    ang = np.radians(bend_deg / max(1, n_joints - 1)) * np.sin(np.pi * times / seconds) ** 2
+    key = np.zeros((keys, n_joints, 4))
+    key[..., 3] = 1.0
+    key[:, 1:, 2] = np.sin(ang / 2)[:, None]
+    key[:, 1:, 3] = np.cos(ang / 2)[:, None]
+    return pos, faces, LdprtSkin(joints, weights, parents, trans, rest, times, key)
+
+
+def read_skin(path, n_vertices: int) -> LdprtSkin:
+    """The skin and rotation animation of a skinned glTF whose first skinned mesh has ``n_vertices`` vertices.
+
+    The subset LDPRT plays: JOINTS_0 / WEIGHTS_0 on a single primitive, joints with
+    translation/rotation rest transforms (no matrix, unit scale), root joints at the scene
+    root, and rotation channels on the joints (any interpolation, resampled at the union of
+    their key times).  Anything else is a one-line InputError naming the file.
+    """
+    from ...io.gltf_scene import read_scene, sample_channel
+
+    p = Path(path)
+    scene = read_scene(p)
+    gltf = scene.gltf
+    skins = gltf.skins or []  # type: ignore[attr-defined]
+    node_i = next((i for i, n in enumerate(gltf.nodes) if n.skin is not None and n.mesh is not None), None)  # type: ignore[attr-defined]
+    if not skins or node_i is None:
+        raise InputError(p, "has no skinned mesh (a node with both mesh and skin)")
+    node = gltf.nodes[node_i]  # type: ignore[attr-defined]
+    skin = skins[int(node.skin)]
+    prims = gltf.meshes[int(node.mesh)].primitives  # type: ignore[attr-defined]
+    if len(prims) != 1:
+        raise InputError(p, f"the skinned mesh has {len(prims)} primitives; LDPRT skins take one")
+    attrs = {k: v for k, v in vars(prims[0].attributes).items() if v is not None}
+    if "JOINTS_0" not in attrs or "WEIGHTS_0" not in attrs:
+        raise InputError(p, "the skinned mesh needs JOINTS_0 and WEIGHTS_0")
+    cache: dict = {}
+    joints = np.asarray(read_accessor(gltf, p, attrs["JOINTS_0"], cache)).reshape(-1, 4).astype(np.int64)
+    weights = np.asarray(read_accessor(gltf, p, attrs["WEIGHTS_0"], cache), float).reshape(-1, 4)
+    if len(joints) != n_vertices or len(weights) != n_vertices:
+        raise InputError(p, f"the skinned mesh has {len(joints)} vertices, the LDPRT bake {n_vertices}")
+    jn = [int(j) for j in (skin.joints or [])]
+    if not jn or joints.min() < 0 or joints.max() >= len(jn):
+        raise InputError(p, "skin: no joints, or a JOINTS_0 index past the joint list")
+    depth = {}
+    for j in jn:
+        d, q = 0, scene.parents[j]
+        while q >= 0:
+            if q not in jn:
+                raise InputError(p, f"joint node {j} has a parent (node {q}) outside the skin; not supported")
+            d, q = d + 1, scene.parents[q]
+        depth[j] = d
+    order = sorted(range(len(jn)), key=lambda k: (depth[jn[k]], k))  # parents before children
+    new_of = np.empty(len(jn), np.int64)
+    new_of[order] = np.arange(len(jn))
+    nodes = [jn[k] for k in order]
+    parents = np.array([nodes.index(scene.parents[n]) if scene.parents[n] >= 0 else -1 for n in nodes])
+    trans, rots = np.zeros((len(nodes), 3)), np.zeros((len(nodes), 4))
+    for k, n in enumerate(nodes):
+        nd = gltf.nodes[n]  # type: ignore[attr-defined]
+        if nd.matrix is not None or (nd.scale is not None and not np.allclose(nd.scale, 1.0)):
+            raise InputError(p, f"joint node {n}: a matrix or scale rest transform is not supported")
+        trans[k] = nd.translation or [0.0, 0.0, 0.0]
+        rots[k] = nd.rotation or [0.0, 0.0, 0.0, 1.0]
+    chans = {}
+    for c in scene.channels:
+        if c.node in nodes:
+            if c.path != "rotation":
+                raise InputError(p, f"joint node {c.node}: {c.path} animation is not supported (rotations only)")
+            chans[nodes.index(c.node)] = c
+    times = np.unique(np.concatenate([c.times for c in chans.values()])) if chans else np.zeros(1)
+    keys = np.tile(rots, (len(times), 1, 1))
+    for k, c in chans.items():
+        keys[:, k] = [sample_channel(c, float(t)) for t in times]
+    ibm = None
+    if skin.inverseBindMatrices is not None:
+        raw = np.asarray(read_accessor(gltf, p, skin.inverseBindMatrices, cache), float).reshape(-1, 16)
+        if len(raw) != len(jn):
+            raise InputError(p, f"skin: {len(raw)} inverse bind matrices for {len(jn)} joints")
+        ibm = np.swapaxes(raw.reshape(-1, 4, 4), 1, 2)[order]
+    return LdprtSkin(new_of[joints], weights, parents, trans, rots, times, keys, ibm)

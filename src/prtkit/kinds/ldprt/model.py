@@ -1,0 +1,283 @@
+"""Local, deformable PRT bakes (Sloan, Luna & Snyder 2005): a diffuse bake fitted with zonal lobes per vertex.
+
+:func:`fit_ldprt` expresses each vertex's SH transfer in its local frame
+(normal + a tangent that deforms with the mesh, :mod:`prtkit.geometry.tangents`)
+and fits N lobes (:func:`prtkit.sh.fit_zonal`); :func:`relight_ldprt_bake`
+relights any pose of the same mesh (same vertices, same order) by rotating
+the lobes with the pose's frames.  The ``.npz`` layout (``basis`` "ldprt")
+is in docs/format-bake.md and docs/ldprt.md.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import InputError, PrtkitError
+from ...geometry.tangents import edge_frames, frames_from_tangents, uv_tangents, vertex_frames
+from ...io.atomic import atomic_path
+from ...io.npz import NpzReader, deterministic_npz
+from ...progress import progress
+from ...relight.ldprt import ldprt_transfer, relight_ldprt
+from ...sh import MAX_LOBES, fit_zonal, rotation_matrix
+from ..common.members import read_mesh, read_meta, read_numeric, require
+from ..common.meta import CONVENTION
+from ..sh.model import Bake, is_matrix_bake
+
+BASIS_LDPRT = "ldprt"
+LDPRT_FORMAT = "prtkit-ldprt-bake"
+LDPRT_VERSION = 1
+#: Transfer modes whose vectors LDPRT fits (diffuse: a glossy bake's matrices are refused).
+LDPRT_MODES = ("unshadowed", "shadowed", "interreflected", "subsurface")
+
+
+@dataclass
+class LdprtBake:
+    """A mesh (rest pose) with N zonal lobes per vertex and colour channel.
+
+    positions (V, 3), normals (V, 3), faces (F, 3) of the rest pose;
+    ``axes`` (V, N, 3) float32 unit lobe axes in each vertex's local frame
+    (x tangent, y normal, z bitangent); ``coeffs`` (V, C, N, order) float32
+    per-band coefficients z_l (Sloan 2005 eq. 4); ``neighbours`` (V,) int32
+    the vertex whose edge gives the tangent (-1: the fallback axis).  ``meta``
+    holds the source bake's metadata and the fit's error.
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+    axes: np.ndarray
+    coeffs: np.ndarray
+    neighbours: np.ndarray
+    order: int
+    mode: str
+    meta: dict = field(default_factory=dict)
+    #: (V, 2) texture coordinates when the tangents follow u (``meta["frame"] == "uv"``); None: neighbour edges.
+    uvs: np.ndarray | None = None
+
+    basis = BASIS_LDPRT
+
+    @property
+    def n_vertices(self) -> int:
+        return int(self.positions.shape[0])
+
+    @property
+    def channels(self) -> int:
+        return int(self.coeffs.shape[1])
+
+    @property
+    def lobes(self) -> int:
+        return int(self.axes.shape[1])
+
+
+def validate_ldprt(b: LdprtBake, path="bake") -> LdprtBake:
+    """Check shapes and values; InputError naming ``path``."""
+    v = b.positions.shape[0] if b.positions.ndim == 2 else -1
+    if b.positions.ndim != 2 or b.positions.shape[1] != 3 or v == 0:
+        raise InputError(path, f"positions must be (V, 3), got {b.positions.shape}")
+    if b.normals.shape != b.positions.shape:
+        raise InputError(path, f"normals {b.normals.shape} do not match positions {b.positions.shape}")
+    if b.faces.ndim != 2 or b.faces.shape[1] != 3:
+        raise InputError(path, f"faces must be (F, 3), got {b.faces.shape}")
+    if b.faces.size and (b.faces.min() < 0 or b.faces.max() >= v):
+        raise InputError(path, "face index out of range")
+    if not isinstance(b.order, (int, np.integer)) or not 1 <= b.order <= 32:
+        raise InputError(path, f"order must be 1..32, got {b.order!r}")
+    n = b.axes.shape[1] if b.axes.ndim == 3 else -1
+    if b.axes.shape != (v, n, 3) or not 1 <= n <= MAX_LOBES:
+        raise InputError(path, f"ldprt_axes has shape {b.axes.shape}, expected ({v}, 1..{MAX_LOBES}, 3)")
+    if b.coeffs.ndim != 4 or b.coeffs.shape[0] != v or b.coeffs.shape[1] not in (1, 3):
+        raise InputError(path, f"ldprt_coeffs has shape {b.coeffs.shape}, expected ({v}, 1|3, {n}, {b.order})")
+    if b.coeffs.shape[2:] != (n, b.order):
+        raise InputError(path, f"ldprt_coeffs has shape {b.coeffs.shape}, expected ({v}, 1|3, {n}, {b.order})")
+    if b.neighbours.shape != (v,) or (v and (b.neighbours.min() < -1 or b.neighbours.max() >= v)):
+        raise InputError(path, f"ldprt_neighbours must be ({v},) vertex indices or -1")
+    for name, a in (("positions", b.positions), ("normals", b.normals), ("axes", b.axes), ("coeffs", b.coeffs)):
+        if not np.all(np.isfinite(a)):
+            raise InputError(path, f"{name} contain NaN or Inf")
+    if np.any(np.abs(np.linalg.norm(b.axes, axis=-1) - 1) > 1e-3):
+        raise InputError(path, "ldprt_axes must be unit vectors")
+    if not isinstance(b.meta, dict):
+        raise InputError(path, "metadata must be a dict (a JSON object)")
+    if b.uvs is not None and (b.uvs.shape != (v, 2) or not np.all(np.isfinite(b.uvs))):
+        raise InputError(path, f"ldprt_uvs must be ({v}, 2) finite texture coordinates, got {b.uvs.shape}")
+    return b
+
+
+def local_transfer(transfer: np.ndarray, frames: np.ndarray, chunk: int = 2048) -> np.ndarray:
+    """Transfer (V, C, n^2) re-expressed in the local frames (V, 3, 3): T_local = M(F^T) T (Ivanic rotation)."""
+    t = np.asarray(transfer, np.float64)
+    order = math.isqrt(t.shape[2])
+    out = np.empty_like(t)
+    ft = np.swapaxes(frames, 1, 2)
+    for s in range(0, len(t), chunk):
+        m = rotation_matrix(ft[s : s + chunk], order)
+        out[s : s + chunk] = np.einsum("vij,vcj->vci", m, t[s : s + chunk])
+    return out
+
+
+def fit_ldprt(
+    bake: Bake,
+    lobes: int,
+    *,
+    uvs: np.ndarray | None = None,
+    set_name: str | None = None,
+    iterations: int = 30,
+    quiet: bool = True,
+) -> LdprtBake:
+    """Fit a diffuse bake's transfer with ``lobes`` zonal lobes per vertex, in local frames.
+
+    bake : a diffuse SH bake (unshadowed, shadowed, interreflected or subsurface); a glossy
+        bake (transfer matrices) is refused.
+    lobes : 1 .. MAX_LOBES (4).
+    uvs : (V, 2) texture coordinates for the tangents (default: fixed neighbour edges).
+    iterations : L-BFGS-B iterations per added lobe (:func:`prtkit.sh.fit_zonal`).
+
+    ``meta["fit"]`` records the relative RMS error over the mesh, the largest
+    per-vertex relative error and the same for the normal-aligned single lobe.
+    """
+    if is_matrix_bake(bake):
+        raise PrtkitError(
+            "a glossy bake (transfer matrices) cannot be fitted with zonal lobes; "
+            f"LDPRT takes diffuse bakes: {', '.join(LDPRT_MODES)}"
+        )
+    if bake.mode not in LDPRT_MODES:
+        raise PrtkitError(f"LDPRT takes diffuse bakes ({', '.join(LDPRT_MODES)}), not mode {bake.mode!r}")
+    if isinstance(lobes, bool) or not isinstance(lobes, (int, np.integer)) or not 1 <= lobes <= MAX_LOBES:
+        raise PrtkitError(f"--lobes: must be 1..{MAX_LOBES}, got {lobes!r}")
+    transfer = bake.transfer_set(set_name)
+    frames, nb = vertex_frames(bake.positions, bake.normals, bake.faces, uvs=uvs)
+    loc = local_transfer(transfer, frames)  # (V, C, n2)
+    f = np.moveaxis(loc, 1, -1)  # (V, n2, C)
+    v = bake.n_vertices
+    with progress(v * lobes, "fit lobes", unit="vertex", quiet=quiet) as bar:
+        fit = fit_zonal(f, int(lobes), iterations=iterations, callback=bar.update)
+    energy = fit.energy
+    rel = np.sqrt(fit.error / np.where(energy > 0, energy, 1.0))
+    meta = {
+        "basis": BASIS_LDPRT,
+        "lobes": int(lobes),
+        "frame": "uv" if uvs is not None else "edge",
+        "source_mode": bake.mode,
+        "source_meta": bake.meta,
+        "fit": {"relative_rms": round(fit.relative_rms, 8), "max_vertex_relative": round(float(rel.max()), 8)},
+    }
+    if "max_distance" in bake.meta:
+        meta["max_distance"] = bake.meta["max_distance"]
+    neighbours = np.full(v, -1, np.int32) if nb is None else nb.astype(np.int32)
+    return LdprtBake(
+        bake.positions.copy(),
+        bake.normals.copy(),
+        bake.faces.copy(),
+        fit.axes.astype(np.float32),
+        np.moveaxis(fit.coeffs, -1, 1).astype(np.float32),
+        neighbours,
+        int(bake.order),
+        bake.mode,
+        meta,
+        None if uvs is None else np.asarray(uvs, np.float64),
+    )
+
+
+def pose_frames(b: LdprtBake, positions=None, normals=None, path="pose") -> np.ndarray:
+    """Frames (V, 3, 3) of a pose of the bake's mesh (default: the rest pose), from its stored neighbour edges.
+
+    A pose with another vertex count is refused (InputError naming ``path``).
+    """
+    p = b.positions if positions is None else np.asarray(positions, np.float64)
+    n = b.normals if normals is None else np.asarray(normals, np.float64)
+    if p.shape != b.positions.shape or n.shape != b.positions.shape:
+        raise InputError(
+            path, f"has {len(p)} vertices, the LDPRT bake {b.n_vertices}: a pose needs the same vertices in order"
+        )
+    if b.uvs is not None:
+        return frames_from_tangents(n, uv_tangents(p, b.faces, b.uvs))
+    return edge_frames(p, n, b.neighbours)
+
+
+def relight_ldprt_bake(b: LdprtBake, light, positions=None, normals=None, path="pose") -> np.ndarray:
+    """Exit radiance (V, 3) float32 of a pose of an LDPRT bake under an SH light (order**2, 3)."""
+    return relight_ldprt(pose_frames(b, positions, normals, path), b.axes, b.coeffs, light)
+
+
+def ldprt_as_bake(b: LdprtBake, positions=None, normals=None, path="pose") -> Bake:
+    """The posed lobes as an ordinary SH Bake (global-frame transfer vectors), e.g. to render or compare."""
+    p = b.positions if positions is None else np.asarray(positions, np.float64)
+    n = b.normals if normals is None else np.asarray(normals, np.float64)
+    t = ldprt_transfer(pose_frames(b, p, n, path), b.axes, b.coeffs).astype(np.float32)
+    return Bake(p, n, b.faces, t, b.order, b.mode, {b.mode: t}, dict(b.meta))
+
+
+def save_ldprt_npz(path, b: LdprtBake) -> None:
+    """Write an LDPRT bake as .npz, atomically and deterministically (layout: docs/format-bake.md)."""
+    validate_ldprt(b, path)
+    arrays = {
+        "format": np.array(LDPRT_FORMAT),
+        "version": np.array(LDPRT_VERSION),
+        "basis": np.array(BASIS_LDPRT),
+        "convention": np.array(CONVENTION),
+        "positions": b.positions.astype(np.float32),
+        "normals": b.normals.astype(np.float32),
+        "faces": b.faces.astype(np.uint32),
+        "order": np.array(b.order),
+        "mode": np.array(b.mode),
+        "meta": np.array(json.dumps({**b.meta, "basis": BASIS_LDPRT}, sort_keys=True)),
+        "ldprt_axes": b.axes.astype(np.float32),
+        "ldprt_coeffs": b.coeffs.astype(np.float32),
+        "ldprt_neighbours": b.neighbours.astype(np.int32),
+    }
+    if b.uvs is not None:
+        arrays["ldprt_uvs"] = b.uvs.astype(np.float32)
+    data = deterministic_npz(arrays)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def is_ldprt_npz(path) -> bool:
+    """True when ``path`` is an .npz whose ``basis`` is "ldprt" (False for other files, never raises on them)."""
+    p = Path(path)
+    if p.suffix.lower() != ".npz" or not p.is_file():
+        return False
+    try:
+        with NpzReader(p) as z:
+            return "basis" in z and str(z.read_scalar("basis", "U", "a text")) == BASIS_LDPRT
+    except InputError:
+        return False
+
+
+_REQUIRED = ("positions", "normals", "faces", "order", "mode", "ldprt_axes", "ldprt_coeffs", "ldprt_neighbours")
+
+
+def load_ldprt_npz(path) -> LdprtBake:
+    """Read an LDPRT .npz; one-line InputError naming the file when it is not a valid one."""
+    p = Path(path)
+    with NpzReader(p) as z:
+        require(z, p, _REQUIRED, "LDPRT bake")
+        convention = z.read_scalar("convention", "U", "a text") if "convention" in z else "unknown"
+        if convention != CONVENTION:
+            raise InputError(p, f"unknown SH convention {convention!r} (expected {CONVENTION!r})")
+        order = int(z.read_scalar("order", "iu", "an integer"))
+        mode = str(z.read_scalar("mode", "U", "a text"))
+        meta = read_meta(z, p)
+        positions, normals, faces, v = read_mesh(z, p)
+        axes = read_numeric(z, "ldprt_axes", "f", p, rows=v)
+        coeffs = read_numeric(z, "ldprt_coeffs", "f", p, rows=v)
+        nb = read_numeric(z, "ldprt_neighbours", "i", p, rows=v)
+        uvs = read_numeric(z, "ldprt_uvs", "f", p, rows=v) if "ldprt_uvs" in z else None
+    b = LdprtBake(
+        positions.astype(np.float64),
+        normals.astype(np.float64),
+        faces.astype(np.int64),
+        axes.astype(np.float32),
+        coeffs.astype(np.float32),
+        nb.astype(np.int32),
+        order,
+        mode,
+        meta,
+        None if uvs is None else uvs.astype(np.float64),
+    )
+    return validate_ldprt(b, p)

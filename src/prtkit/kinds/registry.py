@@ -1,0 +1,131 @@
+"""The one place that decides a file's bake kind: the kinds in one sniffing order, and reading or writing any.
+
+:data:`KINDS` lists every kind (:class:`prtkit.kinds.base.BakeKind`) in the order their sniffers are asked;
+the first that claims a file owns it.  SH is last: it takes any ``.npz`` or ``.glb`` left and its reader
+says what is wrong with it.  Commands call :func:`kind_of` / :func:`load_as` and ask the kind's
+capabilities; nothing outside ``prtkit.kinds`` tests a bake's type or sniffs a file.
+
+Examples
+--------
+>>> [k.name for k in KINDS]
+['texture', 'wavelet', 'ldprt', 'dynamic', 'sh']
+>>> kind_for_model(kind_named("sh").model).label
+'SH bake'
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+from ..lights.wavelet import is_wavelet_light
+from .base import BakeKind
+from .dynamic.kind import KIND as DYNAMIC
+from .ldprt.kind import KIND as LDPRT
+from .sh.kind import KIND as SH
+from .sh.model import Bake
+from .texture.kind import KIND as TEXTURE
+from .wavelet.kind import KIND as WAVELET
+
+#: Every bake kind, in the order their sniffers are asked (SH last: it takes what is left).
+KINDS: tuple[BakeKind, ...] = (TEXTURE, WAVELET, LDPRT, DYNAMIC, SH)
+
+
+def kind_named(name: str) -> BakeKind:
+    """The kind called ``name`` (ValueError naming the known ones otherwise)."""
+    for k in KINDS:
+        if k.name == name:
+            return k
+    raise ValueError(f"kind: unknown {name!r} (expected one of {', '.join(k.name for k in KINDS)})")
+
+
+def kinds_that(capability: str) -> list[BakeKind]:
+    """The kinds that can ``capability``, in the registry's order."""
+    return [k for k in KINDS if k.can(capability)]
+
+
+def light_kind(path) -> str | None:
+    """``"wavelet"`` for a wavelet light ``.npz``, ``"sh"`` for a light ``.json``, None for anything else."""
+    p = Path(path)
+    if p.suffix.lower() == ".json":
+        return "sh"
+    return "wavelet" if p.is_file() and is_wavelet_light(p) else None
+
+
+def _checked(path) -> Path:
+    p = Path(path)
+    if not p.exists():
+        raise InputError(p, "no such file")
+    if not p.is_file():
+        raise InputError(p, "is not a regular file")
+    if light_kind(p) == "wavelet":  # it has a basis and a cube size too: say what it is, not what it lacks
+        raise InputError(p, "is a wavelet light, not a bake; give it as the light")
+    return p
+
+
+def kind_of(path) -> BakeKind:
+    """The kind of the bake file ``path``; one-line InputError for a missing file, a light or another suffix."""
+    p = _checked(path)
+    for k in KINDS:
+        if k.sniff(p):
+            return k
+    raise InputError(p, f"unknown bake format {p.suffix.lower()!r} (expected .npz or .glb)")
+
+
+def kind_for_model(model: type) -> BakeKind:
+    """The kind whose model class is ``model`` (ValueError otherwise)."""
+    for k in KINDS:
+        if k.model is model:
+            return k
+    raise ValueError(f"bake: {model.__name__} is not a bake model of any kind")
+
+
+def kind_for(bake: Any) -> BakeKind:
+    """The kind of an in-memory bake (by its model class)."""
+    return kind_for_model(type(bake))
+
+
+def load_any(path) -> Any:
+    """Read a bake of any kind (its kind's reader)."""
+    p = Path(path)
+    return kind_of(p).load(p)
+
+
+def load_as(path, capability: str, what: str) -> tuple[BakeKind, Any]:
+    """(kind, bake) of ``path`` when its kind can ``capability``; else one line naming the kind and ``what``
+    the command takes (``"compress takes SH bakes"``)."""
+    p = Path(path)
+    k = kind_of(p)
+    k.require(capability, p, what)
+    return k, k.load(p)
+
+
+def describe(path) -> dict:
+    """What ``prtkit info`` prints for a bake file of any kind."""
+    k, bake = kind_of(path), None
+    bake = k.load(Path(path))
+    return k.describe(Path(path), bake)
+
+
+def save_bake(path, bake: Any, **options) -> None:
+    """Write ``bake`` of any kind as .npz or .glb (by suffix), atomically; ``options`` go to its kind's writer
+    (an SH bake's ``glb_bits``)."""
+    k = kind_for(bake)
+    if k.save is None:
+        raise ValueError(f"bake: a {k.label} is written by its command, not by save_bake")
+    k.save(path, bake, **options)
+
+
+def load_bake(path) -> Bake:
+    """Read an SH bake; one line naming the file and its kind for a bake of another kind."""
+    p = Path(path)
+    k = kind_of(p)
+    if k is not SH:
+        raise InputError(p, f"is a {k.label}; this needs an SH bake (see {k.doc})")
+    return SH.load(p)
+
+
+def load_any_bake(path) -> Any:
+    """Read a bake of any kind (the name of prtkit 0.x; :func:`load_any`)."""
+    return load_any(path)

@@ -1,0 +1,32 @@
+"""Reading and writing an SH bake by suffix (.npz or .glb; docs/format-bake.md)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ...errors import InputError, PrtkitError
+from ..common.suffix import by_suffix
+from .glb import load_glb, save_glb
+from .model import Bake
+from .npz import load_npz, save_npz
+
+
+def save_sh_bake(path, bake: Bake, *, glb_bits: int | str = "auto") -> None:
+    """Write an SH ``bake`` as .npz or .glb (by suffix), atomically.
+
+    ``glb_bits``: the .glb's dense transfer as float32 (32) or 16/8-bit integers (:func:`save_glb`)."""
+    if glb_bits != "auto" and Path(path).suffix.lower() != ".glb":
+        raise PrtkitError(f"{path}: transfer bits {glb_bits} apply to .glb bakes only")
+    writer = by_suffix(path, save_npz, save_glb)
+    if writer is save_glb:
+        save_glb(path, bake, transfer_bits=glb_bits)
+    else:
+        save_npz(path, bake)
+
+
+def load_sh_bake(path) -> Bake:
+    """Read an SH bake (.npz or .glb) of :func:`save_sh_bake`; one-line InputError naming the file otherwise."""
+    p = Path(path)
+    if p.suffix.lower() not in (".npz", ".glb"):
+        raise InputError(p, f"unknown bake format {p.suffix.lower()!r} (expected .npz or .glb)")
+    return load_npz(p) if p.suffix.lower() == ".npz" else load_glb(p)

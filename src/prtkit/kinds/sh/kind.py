@@ -1,0 +1,60 @@
+"""The SH kind in the registry: per-vertex SH transfer (diffuse vectors, glossy matrices, CPCA-compressed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..base import BakeKind
+from .files import load_sh_bake, save_sh_bake
+from .model import Bake
+
+
+def describe(path, bake: Bake) -> dict:
+    """What ``prtkit info`` prints for an SH bake: sizes, order, mode, the transfer's mean DC or trace, CPCA."""
+    t = bake.transfer
+    glossy = t.ndim != 3
+    d = {
+        "file": str(path),
+        "kind": "PRT bake",
+        "variant": ("glossy" if glossy else "diffuse") + (", CPCA" if bake.compressed is not None else ""),
+        "vertices": bake.n_vertices,
+        "faces": int(bake.faces.shape[0]),
+        "order": bake.order,
+        "coefficients": bake.order**2,
+        "channels": bake.channels,
+        "mode": bake.mode,
+        "sets": {k: list(v.shape) for k, v in bake.sets.items()},
+        "convention": bake.convention,
+        "transfer_bytes": int(sum(v.nbytes for v in bake.sets.values())),
+    }
+    if glossy:
+        d["transfer"] = "matrices (order**2 x order**2 per channel)"
+        d["mean_trace"] = float(np.trace(t, axis1=2, axis2=3).mean())
+    else:
+        d["mean_dc"] = float(t[:, :, 0].mean())
+    d.update(bake.meta)
+    if bake.compressed is not None:
+        d["compressed_bytes"] = bake.compressed.nbytes()
+        d["compression_ratio"] = round(t.astype(np.float32).nbytes / bake.compressed.nbytes(), 2)
+    return d
+
+
+def _sniff(path: Path) -> bool:
+    # The last kind of the registry's order: any .npz or .glb the others did not claim (its reader says
+    # "not a prtkit bake" for a plain glTF binary).
+    return path.suffix.lower() in (".npz", ".glb")
+
+
+KIND = BakeKind(
+    name="sh",
+    label="SH bake",
+    model=Bake,
+    sniff=_sniff,
+    load=load_sh_bake,
+    save=save_sh_bake,
+    describe=describe,
+    capabilities=frozenset({"relight", "render", "view", "compress", "ldprt", "stream", "resume", "distributed"}),
+    doc="docs/format-bake.md",
+)

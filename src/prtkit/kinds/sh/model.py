@@ -1,0 +1,125 @@
+"""The bake: a mesh with per-vertex transfer, its metadata, and the checks every bake file passes.
+
+One type for every bake in prtkit (docs/format-bake.md): diffuse transfer
+vectors (V, C, order**2), glossy transfer matrices (V, C, order**2, order**2)
+with ``meta["material"]`` (docs/glossy.md), and optionally the CPCA-compressed
+form (docs/compression.md).  :func:`prtkit.kinds.sh.bake_mesh` makes one from a
+mesh; :func:`prtkit.kinds.registry.load_bake` / :func:`prtkit.kinds.registry.save_bake` read and
+write the ``.npz`` and ``.glb`` forms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...compress import CompressedTransfer
+from ...errors import InputError, PrtkitError
+from ...transfer.material import GlossyMaterial
+
+#: Names the SH convention of every prtkit file (docs/conventions.md).
+from ..common.meta import BAKE_SUFFIXES, CONVENTION, FORMAT, VERSION  # noqa: F401  (re-exported)
+
+
+@dataclass
+class Bake:
+    """A baked mesh.
+
+    positions (V, 3), normals (V, 3), faces (F, 3) int, transfer (V, C, order**2)
+    float32 for ``mode``; ``sets`` maps mode names to further (V, C, order**2)
+    arrays (always including ``mode`` itself).  ``meta`` holds the rest
+    (bounces, rays, seed, albedo source ...).  A glossy bake holds transfer
+    matrices (V, C, order**2, order**2) instead and ``meta["material"]``
+    (:meth:`prtkit.transfer.GlossyMaterial.to_meta`; docs/glossy.md).
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+    transfer: np.ndarray
+    order: int
+    mode: str
+    sets: dict = field(default_factory=dict)
+    meta: dict = field(default_factory=dict)
+    convention: str = CONVENTION
+    #: Set for a file written by ``prtkit compress``: the CPCA form, which relighting uses directly;
+    #: ``transfer`` then holds its decompression (for renderers that want plain vectors).
+    compressed: CompressedTransfer | None = None
+    #: Statistics of the baker that made it (rays, vertices traced ...); not written to files.
+    stats: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def channels(self) -> int:
+        return int(self.transfer.shape[1])
+
+    @property
+    def n_vertices(self) -> int:
+        return int(self.positions.shape[0])
+
+    def transfer_set(self, name: str | None = None) -> np.ndarray:
+        if name is None or name == self.mode:
+            return self.transfer
+        if name not in self.sets:
+            raise PrtkitError(f"transfer set {name!r} is not in this bake (it holds: {', '.join(self.sets)})")
+        return self.sets[name]
+
+
+def is_matrix_bake(bake: Bake) -> bool:
+    """True for glossy bakes: transfer matrices (V, C, n^2, n^2) with ``meta["material"]`` (docs/glossy.md)."""
+    mat = (bake.meta or {}).get("material")
+    return np.ndim(bake.transfer) == 4 or (isinstance(mat, dict) and mat.get("type") == "glossy")
+
+
+def validate(bake: Bake, path="bake") -> Bake:
+    """Check shapes and values; raise InputError naming ``path``.
+
+    Positions (V, 3) and normals (V, 3) finite, faces (F, 3) indexing them,
+    ``order`` 1..32, every transfer set (V, 1|3, order**2) (matrices for a
+    glossy bake) and finite, ``meta`` a dict, the SH convention prtkit's.
+    """
+    v = bake.positions.shape[0] if bake.positions.ndim == 2 else -1
+    if bake.positions.ndim != 2 or bake.positions.shape[1] != 3 or v == 0:
+        raise InputError(path, f"positions must be (V, 3), got {bake.positions.shape}")
+    if bake.normals.shape != bake.positions.shape:
+        raise InputError(path, f"normals {bake.normals.shape} do not match positions {bake.positions.shape}")
+    for name, a in (("positions", bake.positions), ("normals", bake.normals)):
+        bad = ~np.isfinite(a)
+        if bad.any():
+            raise InputError(path, f"{name} contain NaN or Inf (first at vertex {int(np.argwhere(bad)[0, 0])})")
+    if not isinstance(bake.meta, dict):
+        raise InputError(path, f"metadata must be a dict (a JSON object), got a {type(bake.meta).__name__}")
+    if bake.faces.ndim != 2 or bake.faces.shape[1] != 3:
+        raise InputError(path, f"faces must be (F, 3), got {bake.faces.shape}")
+    if bake.faces.size and (bake.faces.min() < 0 or bake.faces.max() >= v):
+        raise InputError(path, "face index out of range")
+    if not isinstance(bake.order, (int, np.integer)) or not 1 <= bake.order <= 32:
+        raise InputError(path, f"order must be 1..32, got {bake.order!r}")
+    glossy = is_matrix_bake(bake)
+    if glossy:
+        try:
+            GlossyMaterial.from_meta(bake.meta.get("material"))
+        except ValueError as exc:
+            raise InputError(path, f"matrix transfer needs a glossy material in meta: {exc}") from None
+    n2 = bake.order**2
+    for name, t in {bake.mode: bake.transfer, **bake.sets}.items():
+        if glossy:
+            if t.ndim != 4 or t.shape[0] != v or t.shape[1] not in (1, 3) or t.shape[2:] != (n2, n2):
+                raise InputError(
+                    path, f"transfer set {name!r} has shape {t.shape}, expected matrices ({v}, 1|3, {n2}, {n2})"
+                )
+        elif t.ndim != 3 or t.shape[0] != v or t.shape[1] not in (1, 3) or t.shape[2] != n2:
+            raise InputError(path, f"transfer set {name!r} has shape {t.shape}, expected ({v}, 1|3, {n2})")
+        if not np.all(np.isfinite(t)):
+            raise InputError(path, f"transfer set {name!r} contains NaN or Inf")
+    if bake.convention != CONVENTION:
+        raise InputError(path, f"unknown SH convention {bake.convention!r} (expected {CONVENTION!r})")
+    return bake
+
+
+def material_of(bake: Bake) -> GlossyMaterial | None:
+    """The glossy material of a bake (None for a diffuse bake)."""
+    m = (bake.meta or {}).get("material")
+    if m is None or (isinstance(m, dict) and m.get("type", "diffuse") == "diffuse"):
+        return None
+    return GlossyMaterial.from_meta(m)

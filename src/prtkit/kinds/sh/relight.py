@@ -1,0 +1,69 @@
+"""Relighting a bake: the light it needs, and its exit radiance from the dense or the compressed form.
+
+A compressed bake is relit straight from its CPCA form (Sloan, Hall, Hart &
+Snyder 2003, eq. 4), without decompressing; a glossy bake toward an eye point
+(prtkit.relight.glossy, or prtkit.compress.matrix when compressed).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ...compress.matrix import relight_compressed
+from ...errors import InputError, PrtkitError
+from ...lights import check_light, load_environment, load_light, project_environment, rotate_light
+from ...lights.wavelet import is_wavelet_light
+from ...relight import relight, relight_glossy
+from .model import Bake, material_of
+
+
+def relight_bake(bake: Bake, light, set_name: str | None = None) -> np.ndarray:
+    """Exit radiance (V, 3) float32 of a diffuse bake under SH light (order**2, 3)."""
+    if bake.compressed is not None and (set_name is None or set_name == bake.mode):
+        return bake.compressed.relight(check_light(light, bake.order))
+    return relight(bake.transfer_set(set_name), light)
+
+
+def relight_glossy_bake(bake: Bake, light, eye, set_name: str | None = None) -> np.ndarray:
+    """Exit radiance (V, 3) of a glossy bake toward ``eye`` (a point, 3,)."""
+    material = material_of(bake)
+    if material is None:
+        raise PrtkitError("this bake is diffuse (no glossy material); relight it without --view")
+    if bake.compressed is not None and (set_name is None or set_name == bake.mode):
+        return relight_compressed(bake.compressed, light, bake.normals, bake.positions, eye, material)
+    return relight_glossy(bake.transfer_set(set_name), light, bake.normals, bake.positions, eye, material)
+
+
+def resolve_light(path, order: int, rotate=None) -> np.ndarray:
+    """An SH light (order**2, 3) from a light JSON or an environment map, optionally rotated.
+
+    A JSON light must already have ``order``; an environment map is projected
+    at ``order`` (exact solid-angle weights).  ``rotate`` is (yaw, pitch, roll)
+    degrees or a 3x3 matrix.
+    """
+    p = Path(path)
+    check_sh_light(p)
+    if p.suffix.lower() == ".json":
+        L = load_light(p)
+        n = int(round(L.shape[0] ** 0.5))
+        if n != order:
+            raise InputError(
+                p,
+                f"light has order {n} but the bake has order {order}; "
+                f"re-project it with 'prtkit light SOURCE --order {order}'",
+            )
+    else:
+        if not p.exists():
+            raise InputError(p, "no such file")
+        L = project_environment(load_environment(p), order)
+    if rotate is not None:
+        L = rotate_light(L, rotate)
+    return L
+
+
+def check_sh_light(path) -> None:
+    """Refuse a wavelet light .npz where an SH bake needs an SH light (one line naming the file)."""
+    if is_wavelet_light(path):
+        raise InputError(path, "is a wavelet light; an SH bake needs a light JSON or an environment map")

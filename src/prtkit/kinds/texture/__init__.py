@@ -1,0 +1,30 @@
+"""The texture kind: transfer per texel of a UV atlas (docs/texture-space.md): :class:`TextureBake`,
+:func:`bake_texture_mesh`, its ``.npz`` and ``.glb`` files, :func:`relight_texture_bake`, :func:`lightmap`.
+"""
+
+from .glb import is_texture_bake_file, load_texture_bake, load_texture_glb, save_texture_glb
+from .model import (
+    TextureBake,
+    bake_texture_mesh,
+    lightmap,
+    load_texture_npz,
+    relight_texture_bake,
+    save_texture_npz,
+    texture_summary,
+    transfer_image,
+)
+
+__all__ = [
+    "TextureBake",
+    "bake_texture_mesh",
+    "is_texture_bake_file",
+    "lightmap",
+    "load_texture_bake",
+    "load_texture_glb",
+    "load_texture_npz",
+    "relight_texture_bake",
+    "save_texture_glb",
+    "save_texture_npz",
+    "texture_summary",
+    "transfer_image",
+]

@@ -1,0 +1,55 @@
+"""The wavelet kind in the registry: sparse Haar-wavelet transfer on the cube (docs/wavelet.md)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ...errors import PrtkitError
+from ..base import BakeKind
+from ..common.meta import BASIS_WAVELET
+from ..common.suffix import by_suffix
+from .files import load_wavelet_npz, npz_basis, save_wavelet_npz
+from .glb import is_wavelet_glb, load_wavelet_glb, save_wavelet_glb
+from .model import WaveletBake, wavelet_summary
+
+
+def sniff(path: Path) -> bool:
+    """Whether ``path`` declares a wavelet bake (an .npz's ``basis``, a .glb's extras); False if unreadable."""
+    try:
+        if path.suffix.lower() == ".npz":
+            return npz_basis(path) == BASIS_WAVELET
+        return path.suffix.lower() == ".glb" and is_wavelet_glb(path)
+    except (PrtkitError, OSError, ValueError):
+        return False  # unreadable: the SH reader, last in the order, says why
+
+
+def load(path) -> WaveletBake:
+    return by_suffix(path, load_wavelet_npz, load_wavelet_glb)(path)
+
+
+def save(path, bake: WaveletBake) -> None:
+    by_suffix(path, save_wavelet_npz, save_wavelet_glb)(path, bake)
+
+
+def describe(path, bake: WaveletBake) -> dict:
+    return {
+        "file": str(path),
+        "kind": "PRT bake",
+        "vertices": bake.n_vertices,
+        "faces": int(bake.faces.shape[0]),
+        **wavelet_summary(bake),
+        **{k: v for k, v in bake.meta.items() if k not in ("basis", "cube_size", "bits")},
+    }
+
+
+KIND = BakeKind(
+    name="wavelet",
+    label="wavelet bake",
+    model=WaveletBake,
+    sniff=sniff,
+    load=load,
+    save=save,
+    describe=describe,
+    capabilities=frozenset({"relight", "render", "view"}),
+    doc="docs/wavelet.md",
+)

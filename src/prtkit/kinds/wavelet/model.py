@@ -1,0 +1,130 @@
+"""The wavelet bake: a mesh with sparse Haar-wavelet transfer (Ng, Ramamoorthi & Hanrahan 2003).
+
+A separate type from :class:`prtkit.kinds.sh.Bake` on purpose: an SH bake's
+``transfer`` (V, C, order**2) and ``order`` have no meaning for a wavelet
+bake, and every SH consumer (compress, view, the SH renderer) reads them.
+:func:`prtkit.kinds.registry.load_bake` therefore returns SH bakes only and refuses
+a wavelet file in one line; :func:`prtkit.kinds.registry.load_any_bake` returns
+either, and the commands that handle both (info, relight, render) dispatch
+on the type.  ``meta["basis"]`` is ``"wavelet"`` (absent means ``"sh"``),
+``meta["cube_size"]`` and ``meta["bits"]`` repeat the transfer's
+(docs/format-bake.md, docs/wavelet.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...errors import InputError
+from ...wavelet import SparseTransfer
+from ..common.meta import BASIS_SH, BASIS_WAVELET  # noqa: F401  (re-exported)
+
+WAVELET_FORMAT = "prtkit-wavelet-bake"
+WAVELET_VERSION = 1
+
+
+@dataclass
+class WaveletBake:
+    """A baked mesh with wavelet transfer.
+
+    positions (V, 3), normals (V, 3), faces (F, 3) int; ``transfer`` the
+    quantised sparse transfer of ``mode`` stored by coefficient
+    (:class:`prtkit.wavelet.SparseTransfer`); ``meta`` as for SH bakes plus
+    ``basis``, ``cube_size`` and ``bits``.
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+    transfer: SparseTransfer
+    mode: str
+    meta: dict = field(default_factory=dict)
+    stats: dict = field(default_factory=dict, repr=False, compare=False)
+
+    basis = BASIS_WAVELET
+
+    @property
+    def channels(self) -> int:
+        return int(self.transfer.channels)
+
+    @property
+    def n_vertices(self) -> int:
+        return int(self.positions.shape[0])
+
+    @property
+    def cube_size(self) -> int:
+        return int(self.transfer.size)
+
+    @property
+    def bits(self) -> int:
+        return int(self.transfer.bits)
+
+
+def validate_wavelet(bake: WaveletBake, path="bake") -> WaveletBake:
+    """Check the mesh, the sparse arrays against it and ``meta``; raise InputError naming ``path``."""
+    v = bake.positions.shape[0] if bake.positions.ndim == 2 else -1
+    if bake.positions.ndim != 2 or bake.positions.shape[1] != 3 or v == 0:
+        raise InputError(path, f"positions must be (V, 3), got {bake.positions.shape}")
+    if bake.normals.shape != bake.positions.shape:
+        raise InputError(path, f"normals {bake.normals.shape} do not match positions {bake.positions.shape}")
+    for name, a in (("positions", bake.positions), ("normals", bake.normals)):
+        if not np.all(np.isfinite(a)):
+            raise InputError(path, f"{name} contain NaN or Inf")
+    if bake.faces.ndim != 2 or bake.faces.shape[1] != 3:
+        raise InputError(path, f"faces must be (F, 3), got {bake.faces.shape}")
+    if bake.faces.size and (bake.faces.min() < 0 or bake.faces.max() >= v):
+        raise InputError(path, "face index out of range")
+    if not isinstance(bake.meta, dict):
+        raise InputError(path, f"metadata must be a dict (a JSON object), got a {type(bake.meta).__name__}")
+    if not isinstance(bake.mode, str) or not bake.mode:
+        raise InputError(path, f"mode must be a name, got {bake.mode!r}")
+    t = bake.transfer
+    if not isinstance(t, SparseTransfer):
+        raise InputError(path, f"wavelet transfer must be a SparseTransfer, got {type(t).__name__}")
+    if t.n_vertices != v:
+        raise InputError(path, f"wavelet transfer has {t.n_vertices} vertices, the mesh {v}")
+    check_sparse(t, path)
+    return bake
+
+
+def check_sparse(t: SparseTransfer, path) -> None:
+    """Entries of a SparseTransfer fit it: rows in range, ascending in each column, values and steps finite."""
+    n_rows = t.n_vertices * t.channels
+    if t.rows.size:
+        if int(t.rows.min()) < 0 or int(t.rows.max()) >= n_rows:
+            raise InputError(path, f"wavelet_rows: a row index lies outside 0..{n_rows - 1}")
+        # Within each coefficient the rows ascend strictly (no duplicate entries).
+        d = np.diff(t.rows.astype(np.int64))
+        starts = np.zeros(t.rows.size, bool)
+        starts[t.indptr[:-1][np.diff(t.indptr) > 0]] = True
+        if np.any((d <= 0) & ~starts[1:]):
+            raise InputError(path, "wavelet_rows: rows must ascend strictly within each coefficient")
+    if not np.all(np.isfinite(t.step)) or np.any(t.step < 0):
+        raise InputError(path, "wavelet_step: quantisation steps must be finite and >= 0")
+    if t.values.dtype.kind == "f" and not np.all(np.isfinite(t.values)):
+        raise InputError(path, "wavelet_values contain NaN or Inf")
+    if t.bits <= 16:
+        qmax = 2 ** (t.bits - 1) - 1
+        if t.values.size and int(np.abs(t.values.astype(np.int64)).max()) > qmax:
+            raise InputError(path, f"wavelet_values: a value exceeds the {t.bits}-bit range +-{qmax}")
+
+
+def wavelet_summary(bake: WaveletBake) -> dict:
+    """What ``prtkit info`` reports of a wavelet bake's transfer."""
+    t = bake.transfer
+    dense = t.n_vertices * t.channels * t.n_coefficients * 4
+    return {
+        "basis": BASIS_WAVELET,
+        "cube_size": t.size,
+        "coefficients": t.n_coefficients,
+        "bits": t.bits,
+        "channels": t.channels,
+        "mode": bake.mode,
+        "nonzero": t.nnz,
+        "nonzero_fraction": round(t.nonzero_fraction, 6),
+        "transfer_bytes": t.nbytes,
+        "dense_float32_bytes": dense,
+        "ratio_to_dense": round(dense / max(1, t.nbytes), 2),
+    }

@@ -1,0 +1,89 @@
+"""Relighting a wavelet bake: the K-term wavelet light it needs, and its exit radiance (docs/wavelet.md)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import InputError, PrtkitError
+from ...lights import load_environment
+from ...lights.wavelet import (
+    SparseLight,
+    WaveletLight,
+    is_wavelet_light,
+    load_wavelet_light,
+    project_wavelet,
+    retruncate,
+)
+from ...relight.wavelet import relight_wavelet
+from ...wavelet import WEIGHTINGS, check_terms
+from .model import WaveletBake
+
+#: Light terms kept when relighting a wavelet bake from an environment map (at most 6 N^2).
+DEFAULT_TERMS = 200
+
+
+def relight_wavelet_bake(bake: WaveletBake, light: SparseLight | WaveletLight) -> np.ndarray:
+    """Exit radiance (V, 3) float32 of a wavelet bake under a wavelet light of its cube size."""
+    if light.size != bake.cube_size:
+        raise PrtkitError(
+            f"the light has cube size {light.size} but the bake {bake.cube_size}; "
+            f"re-project it with 'prtkit light MAP --basis wavelet --cube-size {bake.cube_size}'"
+        )
+    return relight_wavelet(bake.transfer, light)
+
+
+def resolve_wavelet_light(
+    path, bake: WaveletBake, terms: int | None = None, weighting: str | None = None, rotate=None
+) -> SparseLight:
+    """The K-term wavelet light a wavelet bake needs, from a wavelet light .npz or an environment map.
+
+    A map is resampled to the bake's cube size (rotated first: wavelets do not rotate), transformed
+    and cut to ``terms`` (default min(200, 6 N^2)) by ``weighting`` (default area; ``transport``
+    ranks by this bake's mean transfer magnitudes).  A light file must have the bake's cube size;
+    ``terms`` then keeps at most the terms it holds, and ``rotate`` is refused.
+    """
+    p = Path(path)
+    n = bake.cube_size
+    w = "area" if weighting is None else weighting
+    if w not in WEIGHTINGS:
+        raise PrtkitError(f"--weighting: expected one of {', '.join(WEIGHTINGS)}, got {w!r}")
+    if terms is not None:
+        _check_terms(terms, n)
+    transport = bake.transfer.column_weights() if w == "transport" else None
+    if p.suffix.lower() == ".json":
+        raise InputError(p, "is an SH light; a wavelet bake needs an environment map or a wavelet light .npz")
+    if p.suffix.lower() == ".npz":
+        if not is_wavelet_light(p):
+            raise InputError(p, "is not a wavelet light (write one with 'prtkit light MAP --basis wavelet')")
+        light = load_wavelet_light(p)
+        if light.size != n:
+            raise InputError(
+                p,
+                f"light has cube size {light.size} but the bake has {n}; "
+                f"re-project it with 'prtkit light MAP --basis wavelet --cube-size {n}'",
+            )
+        if rotate is not None:
+            raise PrtkitError(
+                "--rotate: a wavelet light file cannot be rotated (wavelets do not rotate); "
+                "rotate the map when projecting it ('prtkit light --rotate') or relight from the map"
+            )
+        if terms is None and weighting is None:
+            return light
+        k = light.terms if terms is None else terms
+        if k > light.terms:
+            raise InputError(p, f"light holds {light.terms} terms; --terms {k} asks for more")
+        return retruncate(light, k, w, transport)
+    if not p.exists():
+        raise InputError(p, "no such file")
+    wl = project_wavelet(load_environment(p), n, rotate)
+    k = min(DEFAULT_TERMS, 6 * n * n) if terms is None else terms
+    return wl.terms(k, w, transport)
+
+
+def _check_terms(terms: int, n: int) -> None:
+    try:
+        check_terms(terms, n)
+    except ValueError as exc:
+        raise PrtkitError(f"--{exc}") from None

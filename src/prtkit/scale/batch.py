@@ -1,0 +1,171 @@
+"""Baking many meshes in one process: :func:`bake_batch`, one output file per mesh in a folder.
+
+The imports and the blockers are paid for once; each
+mesh's bake uses every core, so the meshes go one after the other.  A mesh
+that cannot be read or baked is reported (:class:`BatchResult` with
+``status == "failed"`` and a one-line ``error``) and the batch goes on; a
+Ctrl-C or SIGTERM (``KeyboardInterrupt``) stops it at once, leaving the
+outputs already written and no partial or temporary file (atomic writes).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import PrtkitError
+from ..geometry import load_mesh
+from ..io.atomic import check_outputs
+from ..kinds.registry import save_bake
+from ..kinds.sh.build import bake_mesh
+from ..kinds.sh.model import Bake
+from ..kinds.wavelet.build import bake_wavelet_mesh
+from ..kinds.wavelet.model import WaveletBake
+from ..limits import check_limit
+from ..progress import progress
+from ..transfer import BakeOptions
+
+#: Output formats of a batch (the suffix of every ``DIR/<stem>.<format>``).
+BATCH_FORMATS = ("npz", "glb")
+
+#: Exceptions that fail one mesh of a batch and let the others go on (a signal is none of them).
+MESH_ERRORS = (PrtkitError, ValueError, OSError, MemoryError)
+
+
+@dataclass
+class BatchResult:
+    """What became of one mesh of a batch.
+
+    status : ``"baked"`` (written to ``output``), ``"skipped"`` (``output`` existed and
+        ``skip_existing`` was given) or ``"failed"`` (``error`` says why, in one line naming the file).
+    vertices, seconds : the mesh's vertex count and the seconds its bake and write took (0 unless baked).
+    stats : the baker's statistics (``Bake.stats``), for a baked mesh.
+    """
+
+    source: Path
+    output: Path
+    status: str
+    vertices: int = 0
+    seconds: float = 0.0
+    error: str | None = None
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """True unless the mesh failed (a skipped mesh is fine)."""
+        return self.status != "failed"
+
+
+def batch_outputs(paths: Sequence, out_dir, fmt: str = "npz") -> list[Path]:
+    """The output of each mesh, ``out_dir/<stem>.<fmt>``; PrtkitError for two meshes of one stem.
+
+    Raised before any work, naming both inputs (``a/x.obj`` and ``b/x.ply`` would both write ``x.npz``).
+    """
+    fmt = str(fmt).lower().lstrip(".")
+    if fmt not in BATCH_FORMATS:
+        raise PrtkitError(f"format {fmt!r}: a batch writes {' or '.join(BATCH_FORMATS)}")
+    out_dir = Path(out_dir)
+    if not out_dir.is_dir():
+        raise PrtkitError(f"{out_dir}: output directory does not exist")
+    outputs: list[Path] = []
+    seen: dict[str, str] = {}
+    for p in paths:
+        out = out_dir / f"{Path(p).stem}.{fmt}"
+        key = os.path.normcase(out.name)
+        if key in seen:
+            raise PrtkitError(
+                f"{seen[key]} and {p}: both would be written to {out} (same name stem; rename one or bake it apart)"
+            )
+        seen[key] = str(p)
+        outputs.append(out)
+    return outputs
+
+
+def _one_line(exc: BaseException, path: Path) -> str:
+    msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in msg:
+        msg = f"{exc.filename}: {exc.strerror or msg}"
+    if str(path) not in msg and path.name not in msg:
+        msg = f"{path}: {msg}"
+    return msg
+
+
+def bake_batch(
+    paths: Sequence,
+    out_dir,
+    options: BakeOptions | None = None,
+    fmt: str = "npz",
+    *,
+    skip_existing: bool = False,
+    on_result: Callable[[BatchResult], None] | None = None,
+    basis: str = "sh",
+    blockers: Sequence = (),
+    **bake_args,
+) -> list[BatchResult]:
+    """Bake every mesh file of ``paths`` into ``out_dir/<stem>.<fmt>``; one :class:`BatchResult` per mesh.
+
+    options : the :class:`~prtkit.transfer.BakeOptions` of every mesh (``quiet=False`` also shows a
+        progress bar over the meshes on a terminal).
+    fmt : ``"npz"`` or ``"glb"`` (both also for wavelet bakes: docs/format-bake.md).
+    skip_existing : leave a mesh whose output exists alone (``status == "skipped"``).
+    on_result : called with each result as soon as its mesh is done (e.g. to print a line).
+    basis : ``"sh"`` (:func:`~prtkit.kinds.sh.bake_mesh`) or ``"wavelet"`` (:func:`~prtkit.kinds.wavelet.bake_wavelet_mesh`).
+    blockers : mesh files that shadow every mesh of the batch, read once.
+    bake_args : passed to the baker of ``basis`` for every mesh (material, dipole, albedo, cube_size, ...).
+
+    Refused before any work (PrtkitError): an unknown format or basis, two meshes of one stem
+    (:func:`batch_outputs`), an output that is an input or not writable
+    (:func:`~prtkit.io.atomic.check_outputs`), a blocker that cannot be read.  A mesh that fails
+    later is reported in its result and the others are still baked; a ``KeyboardInterrupt``
+    (Ctrl-C, the CLI's SIGTERM) ends the batch, the finished outputs staying.
+    """
+    if basis not in ("sh", "wavelet"):
+        raise PrtkitError(f"basis {basis!r}: expected sh or wavelet")
+    paths = [Path(p) for p in paths]
+    outputs = batch_outputs(paths, out_dir, fmt)
+    blocker_sources = [str(b) for b in blockers]
+    check_outputs(outputs, [*paths, *blocker_sources])
+    blocker_meshes = [load_mesh(b) for b in blocker_sources]
+    quiet = True if options is None else options.quiet
+    results: list[BatchResult] = []
+    with progress(len(paths), "meshes", unit="mesh", quiet=quiet, unit_scale=False) as bar:
+        for path, out in zip(paths, outputs):
+            bar.set_postfix_str(path.name)
+            if skip_existing and out.exists():
+                result = BatchResult(path, out, "skipped")
+            else:
+                result = _bake_one(path, out, options, basis, blocker_meshes, blocker_sources, bake_args)
+            results.append(result)
+            if on_result is not None:
+                with bar.external_write_mode(file=sys.stderr):
+                    on_result(result)
+            bar.update(1)
+    return results
+
+
+def _bake_one(path: Path, out: Path, options, basis, blockers, blocker_sources, bake_args) -> BatchResult:
+    t0 = time.perf_counter()
+    try:
+        mesh = load_mesh(path)
+        common = dict(blockers=blockers, source=str(path), blocker_sources=blocker_sources or None)
+        bake: Bake | WaveletBake
+        if basis == "wavelet":
+            _check_wavelet_memory(mesh, blockers, options, bake_args.get("cube_size", 16))
+            bake = bake_wavelet_mesh(mesh, options, **common, **bake_args)
+        else:
+            bake = bake_mesh(mesh, options, **common, **bake_args)
+        save_bake(out, bake)
+    except MESH_ERRORS as exc:
+        return BatchResult(path, out, "failed", error=_one_line(exc, path))
+    return BatchResult(path, out, "baked", mesh.n_vertices, time.perf_counter() - t0, stats=dict(bake.stats))
+
+
+def _check_wavelet_memory(mesh, blockers, options, n: int) -> None:
+    # An interreflected wavelet bake gathers densely: V x C x 6 N^2 float64 per bounce.
+    if options is not None and options.mode == "interreflected":
+        v = mesh.n_vertices + sum(b.n_vertices for b in blockers)
+        check_limit("array_bytes", v * options.channels * 6 * n * n * 8, "interreflected wavelet transfer")
