@@ -9,7 +9,7 @@ import pytest
 
 from hostile import assert_refused, run_prtkit
 from meshes import grid_plane, icosphere
-from prtkit.errors import InputError
+from prtkit.errors import ParameterError
 from prtkit.geometry import finish_mesh
 from prtkit.geometry.spheres import SphereSet
 from prtkit.io.gltf_scene import NodeSpec, scene_glb
@@ -232,7 +232,7 @@ def test_bad_input(tmp_path):
     )
     path, _ = _ball_over_floor(tmp_path)
     assert_refused(run_prtkit(["animate", path, "--light", light, "--spheres", "0", "-o", out]), tmp_path, [out])
-    with pytest.raises(InputError, match="spheres"):
+    with pytest.raises(ParameterError, match=r"^spheres: must be 1\.\.256, got 0$"):
         prepare_scene(path, BakeOptions(order=3), spheres=0)
     flat = _write(tmp_path / "nothing.glb", [NodeSpec("dust", np.zeros((3, 3)), np.zeros((0, 3), int))])
     assert_refused(

@@ -430,8 +430,8 @@ BAD_OPTIONS = {
 
 @pytest.mark.parametrize("case", BAD_OPTIONS)
 def test_bad_option_values_are_refused_before_any_work(work, capsys, monkeypatch, case):
-    import prtkit.kinds
     import prtkit.geometry
+    import prtkit.kinds
     from prtkit.lights import envmap
 
     for module, name in ((prtkit.geometry, "load_mesh"), (prtkit.kinds, "load_bake"), (envmap, "load_environment")):

@@ -206,7 +206,12 @@ def test_ldprt_and_compress_name_an_ldprt_input(files, tmp_path, capsys, suffix)
     lobes = tmp_path / f"lobes{suffix}"
     (save_ldprt_npz if suffix == ".npz" else save_ldprt_glb)(lobes, ld)
     out = tmp_path / "x.npz"
-    assert_refused(run(["ldprt", lobes, "-o", out], capsys), tmp_path, [out], "is already an LDPRT bake")
+    assert_refused(
+        run(["ldprt", lobes, "-o", out], capsys),
+        tmp_path,
+        [out],
+        "is an LDPRT bake; ldprt fits zonal lobes to an SH bake",
+    )
     assert_refused(run(["compress", lobes, "-o", out], capsys), tmp_path, [out], "is an LDPRT bake")
 
 

@@ -20,6 +20,25 @@ class InputError(PrtkitError):
         super().__init__(f"{self.path}: {problem}")
 
 
+class ParameterError(PrtkitError, ValueError):
+    """A bad value of one parameter of a library function: ``"weighting: expected one of ..."``.
+
+    ``parameter`` is the Python API's name (``weighting``, ``set_name``), never
+    a CLI flag; the CLI maps it to its flag when it prints the error
+    (``prtkit.cli._params``).  ``problem`` says what is wrong, and any hint in
+    API words (``"re-project the light at order 4"``).  Also a ValueError, so
+    that callers of functions documented to raise ValueError keep working.
+    """
+
+    def __init__(self, parameter: str, problem: str):
+        self.parameter = parameter
+        self.problem = problem
+        super().__init__(f"{parameter}: {problem}")
+
+    def __reduce__(self):  # pickled as its two arguments (an error raised in a worker process)
+        return type(self), (self.parameter, self.problem)
+
+
 class OutputError(PrtkitError):
     """A file could not be written (full disk, refused target, ...); ``errno`` as the OS gave it, if any.
 

@@ -60,7 +60,7 @@ MOVED: dict[str, str] = {
     "load_wavelet_glb": "prtkit.kinds.wavelet.glb",
     "load_wavelet_npz": "prtkit.kinds.wavelet.files",
     "material_of": "prtkit.kinds.sh.model",
-    "npz_basis": "prtkit.kinds.wavelet.files",
+    "npz_basis": "prtkit.kinds.common.members",
     "pose_frames": "prtkit.kinds.ldprt.model",
     "relight_bake": "prtkit.kinds.sh.relight",
     "relight_glossy_bake": "prtkit.kinds.sh.relight",

@@ -25,6 +25,7 @@ import sys
 
 from .. import __version__
 from ..errors import Interrupted, PrtkitError, Terminated
+from ._params import cli_message
 
 #: signal -> (exit status 128 + signal, the word printed)
 _EXIT: dict[int, tuple[int, str]] = {int(signal.SIGINT): (130, "interrupted"), int(signal.SIGTERM): (143, "terminated")}
@@ -186,7 +187,9 @@ def _silence_stdout() -> None:
 
 
 def _error_line(exc: BaseException) -> str:
-    msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    """The one line printed after ``prtkit: error:``; a library error's parameter as its flag (``_params``)."""
+    text = cli_message(exc)
+    msg = text.splitlines()[0] if text else type(exc).__name__
     if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in msg:
         msg = f"{exc.filename}: {exc.strerror or msg}"
     return msg

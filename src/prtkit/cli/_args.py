@@ -220,17 +220,17 @@ def check_bake_and_light(baked=None, light=None) -> None:
     from pathlib import Path
 
     from ..errors import InputError
-    from ..lights.wavelet import is_wavelet_light
+    from ..kinds.registry import light_kind
 
     if baked is not None:
         b = Path(baked)
         if b.suffix.lower() == ".json" and b.is_file():
             raise InputError(b, "is a light JSON, not a bake; give it as --light")
-        if is_wavelet_light(b):
+        if light_kind(b) == "wavelet":
             raise InputError(b, "is a wavelet light, not a bake; give it as --light")
     if light is not None:
         p = Path(light)
-        if p.suffix.lower() == ".npz" and p.is_file() and not is_wavelet_light(p):
+        if p.suffix.lower() == ".npz" and p.is_file() and light_kind(p) != "wavelet":
             raise InputError(
                 p, "is not a light (--light takes a light JSON, an environment map or a wavelet light .npz)"
             )

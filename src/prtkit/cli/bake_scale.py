@@ -11,7 +11,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..errors import PrtkitError
+from ..errors import ParameterError, PrtkitError
 
 
 def add_scale_args(p) -> None:
@@ -77,6 +77,8 @@ def run_scaled(args, out: Path, opt, kwargs, mesh, blockers) -> int | None:
 
         try:
             runner = DaskRunner(args.scheduler)
+        except ParameterError:  # DaskRunner's own ("cannot connect"): main() prints it with its flag
+            raise
         except ValueError as exc:  # distributed's own parse of the address ("missing port number ...")
             raise PrtkitError(
                 f"--scheduler {args.scheduler}: not a scheduler address ({exc}); expected tcp://host:8786 or local:N"

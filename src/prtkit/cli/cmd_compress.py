@@ -44,7 +44,7 @@ def register(sub) -> None:
 def run(args) -> int:
     from ..compress.evaluate import evaluation_lights, radiance_error
     from ..io.atomic import check_output
-    from ..kinds.registry import load_bake, save_bake
+    from ..kinds.registry import save_bake
     from ..kinds.sh.compressed import compress_bake
     from ..kinds.sh.glb import save_glb
     from ..kinds.sh.model import material_of
@@ -55,12 +55,10 @@ def run(args) -> int:
     if args.glb_weights != "float" and out.suffix.lower() != ".glb":
         raise PrtkitError(f"{out}: --glb-weights {args.glb_weights} applies to .glb output only")
     check_output(out, [args.baked])
-    from ..kinds.ldprt.glb import is_ldprt_file
+    from ..kinds.registry import load_as
 
     check_bake_and_light(args.baked)
-    if is_ldprt_file(args.baked):  # load_bake would say "mode ... has no attributes" / "missing transfer"
-        raise PrtkitError(f"{args.baked}: is an LDPRT bake (zonal lobes); compress takes SH bakes (docs/ldprt.md)")
-    bake = load_bake(args.baked)
+    _, bake = load_as(args.baked, "compress", "compress takes SH bakes")
     if bake.compressed is not None:
         raise PrtkitError(f"{args.baked}: is already compressed; compress the original bake")
     d = bake.transfer[0].size

@@ -24,25 +24,28 @@ def register(sub) -> None:
 
 
 def describe(path) -> dict:
-    from ..kinds.registry import load_any_bake
-    from ..kinds.texture.model import TextureBake, texture_summary
-    from ..kinds.wavelet.model import WaveletBake, wavelet_summary
-    from ..lights.wavelet import is_wavelet_light, load_wavelet_light
+    """What ``path`` holds: a light, a bake of any kind (its kind's ``describe``), or a mesh."""
+    from ..kinds.registry import describe as describe_bake
+    from ..kinds.registry import light_kind
 
     p = Path(path)
     if not p.is_file():
         raise InputError(p, "no such file")
-    if p.suffix.lower() == ".json":
+    lk = light_kind(p)
+    if lk == "sh":
         from ..lights.io import load_light
+        from ..sh import order_of
 
         L = load_light(p)
         return {
             "file": str(p),
             "kind": "SH light",
-            "order": int(round(L.shape[0] ** 0.5)),
+            "order": order_of(L.shape[0]),
             "dc_radiance_rgb": [float(x) for x in L[0] / (2 * np.sqrt(np.pi))],
         }
-    if is_wavelet_light(p):
+    if lk == "wavelet":
+        from ..lights.wavelet import load_wavelet_light
+
         wl = load_wavelet_light(p)
         return {
             "file": str(p),
@@ -53,66 +56,17 @@ def describe(path) -> dict:
             "coefficients": 6 * wl.size**2,
             "weighting": wl.weighting,
         }
-    from ..kinds.ldprt.glb import is_ldprt_file
-
-    if is_ldprt_file(p):  # zonal lobes (docs/ldprt.md)
-        from .info_ldprt import describe_ldprt
-
-        return describe_ldprt(p)
     from ..geometry import MESH_SUFFIXES
 
     if p.suffix.lower() in MESH_SUFFIXES and p.suffix.lower() != ".glb":
         return describe_mesh(p)
     try:
-        any_bake = load_any_bake(p)
+        return describe_bake(p)
     except InputError as exc:
         # A plain glTF binary (no prtkit block on its mesh) is a mesh, as prtkit bake reads it.
         if p.suffix.lower() == ".glb" and exc.problem.startswith("not a prtkit bake"):
             return describe_mesh(p)
         raise
-    if isinstance(any_bake, TextureBake):
-        return {"file": str(p), **texture_summary(any_bake)}
-    if isinstance(any_bake, WaveletBake):
-        return {
-            "file": str(p),
-            "kind": "PRT bake",
-            "vertices": any_bake.n_vertices,
-            "faces": int(any_bake.faces.shape[0]),
-            **wavelet_summary(any_bake),
-            **{k: v for k, v in any_bake.meta.items() if k not in ("basis", "cube_size", "bits")},
-        }
-    b = any_bake
-    t = b.transfer
-    return {
-        "file": str(p),
-        "kind": "PRT bake",
-        "vertices": b.n_vertices,
-        "faces": int(b.faces.shape[0]),
-        "order": b.order,
-        "coefficients": b.order**2,
-        "channels": b.channels,
-        "mode": b.mode,
-        "sets": {k: list(v.shape) for k, v in b.sets.items()},
-        "convention": b.convention,
-        "transfer_bytes": int(sum(v.nbytes for v in b.sets.values())),
-        **(
-            {"mean_dc": float(t[:, :, 0].mean())}
-            if t.ndim == 3
-            else {
-                "transfer": "matrices (order**2 x order**2 per channel)",
-                "mean_trace": float(np.trace(t, axis1=2, axis2=3).mean()),
-            }
-        ),
-        **{k: v for k, v in b.meta.items()},
-        **(
-            {
-                "compressed_bytes": b.compressed.nbytes(),
-                "compression_ratio": round(t.astype(np.float32).nbytes / b.compressed.nbytes(), 2),
-            }
-            if b.compressed is not None
-            else {}
-        ),
-    }
 
 
 def describe_mesh(p: Path) -> dict:

@@ -55,7 +55,6 @@ def register(sub) -> None:
 def run(args) -> int:
     from ..io.atomic import check_output
     from ..kinds.ldprt.model import fit_ldprt, save_ldprt_npz
-    from ..kinds.registry import load_bake
 
     out = Path(args.output)
     if out.suffix.lower() not in OUT_SUFFIXES:
@@ -63,12 +62,10 @@ def run(args) -> int:
     if args.skin is not None and out.suffix.lower() != ".glb":
         raise PrtkitError(f"--skin: the skin goes into a .glb output, not {out.suffix!r}")
     check_output(out, [args.baked] + [f for f in (args.skin, args.uvs) if f])
-    from ..kinds.ldprt.glb import is_ldprt_file
+    from ..kinds.registry import load_as
 
     check_bake_and_light(args.baked)
-    if is_ldprt_file(args.baked):  # load_bake would say "mode ... has no attributes" / "missing transfer"
-        raise PrtkitError(f"{args.baked}: is already an LDPRT bake (zonal lobes); fit the SH bake it was fitted from")
-    bake = load_bake(args.baked)
+    _, bake = load_as(args.baked, "ldprt", "ldprt fits zonal lobes to an SH bake")
     uvs = None
     if args.uvs is not None:
         from ..errors import InputError

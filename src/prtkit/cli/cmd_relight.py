@@ -10,10 +10,10 @@ import numpy as np
 from ..errors import PrtkitError
 from ._args import add_wavelet_light_args, check_bake_and_light, floats, light_files, real
 from .relight_deform import add_args as add_deform_args
-from .relight_deform import is_ldprt, refuse_deform
+from .relight_deform import refuse_deform
 from .relight_deform import run as run_ldprt
 from .relight_output import write_radiance
-from .relight_texture import maybe_relight_texture
+from .relight_texture import run_texture
 
 OUT_SUFFIXES = (".npz", ".ply", ".glb")
 
@@ -54,19 +54,25 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    from ..kinds.registry import kind_of
+
     check_bake_and_light(args.baked, args.light)
-    if (done := maybe_relight_texture(args)) is not None:  # a texture bake: radiance per texel or a lightmap
-        return done
-    if is_ldprt(args.baked):  # an LDPRT bake: its rest pose or the pose --deform MESH (docs/ldprt.md)
+    kind = kind_of(args.baked)  # the registry decides; each kind has its relight below
+    kind.require("relight", args.baked, "relight takes SH, wavelet, texture and LDPRT bakes")
+    if kind.name == "texture":  # radiance per texel or a lightmap
+        return run_texture(args, kind.load(Path(args.baked)))
+    if kind.name == "ldprt":  # its rest pose or the pose --deform MESH (docs/ldprt.md)
         return run_ldprt(args)
     refuse_deform(args)
+    return _run_per_vertex(args, kind)
+
+
+def _run_per_vertex(args, kind) -> int:
+    """An SH or a wavelet bake: exit radiance per vertex into .npz, .ply or .glb."""
     from ..io.atomic import check_output
-    from ..kinds.registry import load_any_bake
     from ..kinds.sh.glb import save_glb
-    from ..kinds.sh.model import Bake, is_matrix_bake
     from ..kinds.sh.relight import relight_bake, relight_glossy_bake, resolve_light
     from ..kinds.wavelet.files import save_colored_glb
-    from ..kinds.wavelet.model import WaveletBake
     from ..kinds.wavelet.relight import relight_wavelet_bake, resolve_wavelet_light
 
     out = Path(args.output)
@@ -75,40 +81,36 @@ def run(args) -> int:
         hint = "; a lightmap needs a texture bake, prtkit bake --texture" if lightmap else ""
         raise PrtkitError(f"{out}: unknown output format {out.suffix!r} (use {', '.join(OUT_SUFFIXES)}{hint})")
     check_output(out, [args.baked, *light_files(args.light)])
-    any_bake = load_any_bake(args.baked)
-    if isinstance(any_bake, WaveletBake):
-        wb = any_bake
+    bake = kind.load(Path(args.baked))
+    wavelet = kind.name == "wavelet"
+    if wavelet:
         for flag, val in (("--view", args.view), ("--set", args.set_name)):
             if val is not None:
                 raise PrtkitError(f"{flag} applies to SH bakes only ({args.baked} is a wavelet bake)")
-        wlight = resolve_wavelet_light(args.light, wb, args.terms, args.weighting, args.rotate)
-        radiance = relight_wavelet_bake(wb, wlight)
+        wlight = resolve_wavelet_light(args.light, bake, args.terms, args.weighting, args.rotate)
+        radiance = relight_wavelet_bake(bake, wlight)
     else:
-        assert isinstance(any_bake, Bake)  # a texture bake took maybe_relight_texture's path
-        bake = any_bake
         for flag, val in (("--terms", args.terms), ("--weighting", args.weighting)):
             if val is not None:
                 raise PrtkitError(f"{flag} applies to wavelet bakes only ({args.baked} is an SH bake)")
-        glossy = is_matrix_bake(bake)
-        if glossy and args.view is None:
+        if bake.glossy and args.view is None:
             raise PrtkitError(f"{args.baked}: a glossy bake is view-dependent; give the eye point with --view X,Y,Z")
         light = resolve_light(args.light, bake.order, args.rotate)
-        if glossy:
+        if bake.glossy:
             radiance = relight_glossy_bake(bake, light, args.view, args.set_name)
         else:
             radiance = relight_bake(bake, light, args.set_name)
 
     def write_glb(colours: np.ndarray) -> None:
-        if isinstance(any_bake, WaveletBake):
-            save_colored_glb(out, any_bake.positions, any_bake.normals, any_bake.faces, colours, any_bake.meta)
+        if wavelet:
+            save_colored_glb(out, bake.positions, bake.normals, bake.faces, colours, bake.meta)
         else:
-            save_glb(out, any_bake, colors=colours)  # COLOR_0 is linear in glTF
+            save_glb(out, bake, colors=colours)  # COLOR_0 is linear in glTF
 
-    faces, normals = any_bake.faces, any_bake.normals
-    write_radiance(out, radiance, any_bake.positions, faces, normals, args.exposure, write_glb)
+    write_radiance(out, radiance, bake.positions, bake.faces, bake.normals, args.exposure, write_glb)
     if not args.quiet:
         print(
-            f"wrote {out} ({any_bake.n_vertices} vertices, "
+            f"wrote {out} ({bake.n_vertices} vertices, "
             f"mean radiance {', '.join(f'{x:.3g}' for x in radiance.mean(0))})",
             file=sys.stderr,
         )

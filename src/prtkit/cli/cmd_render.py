@@ -14,11 +14,9 @@ import numpy as np
 
 from ..errors import PrtkitError
 from ._args import add_wavelet_light_args, check_bake_and_light, integer, light_files, view_settings
+from .render_common import IMAGE_SUFFIXES, background_of
 from .render_ldprt import add_args as add_ldprt_args
 from .render_ldprt import run as run_ldprt
-from .render_ldprt import wants_ldprt
-
-IMAGE_SUFFIXES = (".png", ".exr", ".hdr")
 
 
 def register(sub) -> None:
@@ -86,27 +84,6 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _background(text: str | None, light_is_env: bool):
-    if text is None:
-        return "env" if light_is_env else (0.2, 0.2, 0.2)
-    if text.strip().lower() == "env":
-        if not light_is_env:
-            raise ValueError(
-                "--background env needs an environment map as --light (a light JSON or a wavelet "
-                "light .npz holds only coefficients); give R,G,B instead"
-            )
-        return "env"
-    try:
-        vals = [float(v) for v in text.split(",")]
-    except ValueError:
-        vals = []
-    if len(vals) == 1:
-        vals = vals * 3
-    if len(vals) != 3 or not all(np.isfinite(vals)) or min(vals) < 0 or max(vals) > 1:
-        raise ValueError(f"--background: expected env or R,G,B display values in 0..1, got {text!r}")
-    return tuple(vals)
-
-
 def _split_set(spec: str, default_set: str | None) -> tuple[Path, str | None]:
     """``BAKE`` or ``BAKE:SET`` (the split is taken only when BAKE alone names an existing file)."""
     p = Path(spec)
@@ -124,16 +101,24 @@ def run(args) -> int:
     for spec in ([args.baked] if args.baked else []) + list(args.compare or []):
         check_bake_and_light(_split_set(spec, None)[0])
     check_bake_and_light(light=args.light)
-    if wants_ldprt(args):  # an LDPRT bake: a still, or --animate its skin (docs/ldprt.md)
+    from ..kinds.registry import kind_of
+
+    # The registry decides each input's kind; render draws those that can be rendered, each its own way.
+    inputs = [_split_set(spec, None)[0] for spec in ([args.baked] if args.baked else []) + list(args.compare or [])]
+    kinds = [kind_of(path) for path in inputs]
+    for path, k in zip(inputs, kinds):
+        k.require("render", path, "render draws SH, wavelet, texture and LDPRT bakes")
+    if kinds and kinds[0].name == "ldprt" and args.baked:  # a still, or --animate its skin (docs/ldprt.md)
         return run_ldprt(args)
+    if args.animate or args.frames is not None or args.time is not None:
+        raise PrtkitError(
+            "--animate plays the skin animation of an LDPRT .glb and --time picks a pose of it "
+            "(make one with prtkit ldprt -o X.glb)"
+        )
     from ..io.animation import ANIMATION_SUFFIXES, check_animation_writer, compare_grid, write_animation
     from ..io.atomic import check_output
     from ..io.images import write_image
-    from ..kinds.registry import load_any_bake, load_bake
     from ..kinds.sh.relight import resolve_light
-    from ..kinds.texture.glb import is_texture_bake_file, load_texture_bake
-    from ..kinds.wavelet.glb import is_wavelet_glb
-    from ..kinds.wavelet.model import WaveletBake
     from ..kinds.wavelet.relight import relight_wavelet_bake, resolve_wavelet_light
     from ..lights import load_environment
     from ..runtimes import gl as render
@@ -159,36 +144,36 @@ def run(args) -> int:
     light_path = Path(args.light)
     # A light JSON holds SH coefficients and a wavelet light .npz its K terms: neither is a picture.
     light_is_env = light_path.suffix.lower() not in (".json", ".npz")
-    background = _background(args.background, light_is_env)
+    background = background_of(args.background, light_is_env)
 
     # Load everything (and fail on mismatched orders) before any rendering.
     items: list[tuple] = []  # (bake, transfer set or None for a wavelet bake, label)
     lights: dict[int, np.ndarray] = {}
     wavelet_radiance = None
-    suffix0 = Path(specs[0]).suffix.lower()
-    if not compare and (suffix0 == ".npz" or (suffix0 == ".glb" and is_wavelet_glb(specs[0]))):
-        wb = load_any_bake(specs[0])
-        if isinstance(wb, WaveletBake):
-            if args.set_name is not None:
-                raise PrtkitError(f"--set applies to SH bakes only ({specs[0]} is a wavelet bake)")
-            # Wavelets do not rotate: the map is resampled rotated, projected once, relit on the CPU.
-            if rotate is not None and light_path.suffix.lower() == ".npz":
-                raise PrtkitError(
-                    f"--rotate-light: {light_path} is a wavelet light file, which cannot be rotated (wavelets "
-                    "do not rotate); rotate the map when projecting it ('prtkit light --rotate') or render from the map"
-                )
-            light = resolve_wavelet_light(light_path, wb, terms=args.terms, weighting=args.weighting, rotate=rotate)
-            wavelet_radiance = relight_wavelet_bake(wb, light)
-            label = f"{Path(specs[0]).name} wavelet {wb.mode}, cube {wb.cube_size}"
-            specs = []
-            items.append((wb, None, label))
+    if not compare and kinds[0].name == "wavelet":
+        wb = kinds[0].load(Path(specs[0]))
+        if args.set_name is not None:
+            raise PrtkitError(f"--set applies to SH bakes only ({specs[0]} is a wavelet bake)")
+        # Wavelets do not rotate: the map is resampled rotated, projected once, relit on the CPU.
+        if rotate is not None and light_path.suffix.lower() == ".npz":
+            raise PrtkitError(
+                f"--rotate-light: {light_path} is a wavelet light file, which cannot be rotated (wavelets "
+                "do not rotate); rotate the map when projecting it ('prtkit light --rotate') or render from the map"
+            )
+        light = resolve_wavelet_light(light_path, wb, terms=args.terms, weighting=args.weighting, rotate=rotate)
+        wavelet_radiance = relight_wavelet_bake(wb, light)
+        label = f"{Path(specs[0]).name} wavelet {wb.mode}, cube {wb.cube_size}"
+        specs = []
+        items.append((wb, None, label))
     if wavelet_radiance is None:
         for flag, val in (("--terms", args.terms), ("--weighting", args.weighting)):
             if val is not None:
                 raise PrtkitError(f"{flag} applies to wavelet bakes only")
-    for spec in specs:
+    for spec, kind in zip(specs, kinds):
         path, set_name = _split_set(spec, args.set_name)
-        bake = load_texture_bake(path) if is_texture_bake_file(path) else load_bake(path)  # per texel: per pixel
+        if kind.name not in ("sh", "texture"):  # a texture bake is drawn per pixel, an SH bake per vertex
+            kind.refuse(path, "--compare draws SH and texture bakes")
+        bake = kind.load(path)
         transfer = bake.transfer_set(set_name)
         if bake.order not in lights:
             lights[bake.order] = resolve_light(light_path, bake.order, rotate)

@@ -53,10 +53,8 @@ def _port(text: str) -> int:
 
 def _check_inputs(baked: Path, light: Path | None) -> None:
     """Fail early (one line, exit 2) on inputs the page could not use; warn on a bake it will reject."""
-    from ..kinds.dynamic.animate_glb import check_dynamic_view, dynamic_info
-    from ..kinds.ldprt.glb import is_ldprt_file
-    from ..kinds.registry import load_bake
-    from ..kinds.texture.glb import is_texture_bake_file, load_texture_bake
+    from ..kinds.dynamic.animate_glb import check_dynamic_view
+    from ..kinds.registry import kind_of
     from .render_ldprt import check_view as check_ldprt_view
 
     if not baked.is_file():
@@ -67,15 +65,17 @@ def _check_inputs(baked: Path, light: Path | None) -> None:
             f"{baked}: the viewer shows .glb (or .npz) bakes, not {suffix or 'this file'!r}; "
             f"write one with prtkit bake MESH -o {baked.stem}.glb"
         )
-    if _is_wavelet(baked):
+    kind = kind_of(baked)  # the registry decides; each kind's page has its own checks
+    kind.require("view", baked, "the viewer shows SH, wavelet, texture, LDPRT bakes and dynamic scenes")
+    if kind.name == "wavelet":
         return _check_wavelet(baked, light)
-    if dynamic_info(baked) is not None:  # prtkit animate -o OUT.glb, shaded live (docs/viewer.md, "Dynamic scenes")
+    if kind.name == "dynamic":  # prtkit animate -o OUT.glb, shaded live (docs/viewer.md, "Dynamic scenes")
         return check_dynamic_view(baked, light)
-    if is_ldprt_file(baked):  # played with its skin animation (docs/viewer.md, "LDPRT bakes")
+    if kind.name == "ldprt":  # played with its skin animation (docs/viewer.md, "LDPRT bakes")
         return check_ldprt_view(baked, light)
     order = None
     try:
-        bake = load_texture_bake(baked) if is_texture_bake_file(baked) else load_bake(baked)  # texture: per pixel
+        bake = kind.load(baked)  # an SH bake per vertex, a texture bake per pixel
         order = bake.order
     except PrtkitError as exc:
         if suffix == ".npz":
@@ -107,22 +107,12 @@ def _check_inputs(baked: Path, light: Path | None) -> None:
         load_environment(light)
 
 
-def _is_wavelet(baked: Path) -> bool:
-    from ..kinds.wavelet.files import npz_basis
-    from ..kinds.wavelet.glb import is_wavelet_glb
-
-    try:
-        return npz_basis(baked) == "wavelet" if baked.suffix.lower() == ".npz" else is_wavelet_glb(baked)
-    except PrtkitError:
-        return False  # unreadable: the SH path below reports it (a warning for a .glb, served anyway)
-
-
 def _check_wavelet(baked: Path, light: Path | None) -> None:
     """A wavelet bake is relit in the page from an environment map (docs/viewer.md, "Wavelet bakes")."""
-    from ..kinds.registry import load_any_bake
+    from ..kinds.registry import load_any
     from ..lights import load_environment
 
-    load_any_bake(baked)  # a .npz is served as the wavelet .glb layout (viewer_server)
+    load_any(baked)  # a .npz is served as the wavelet .glb layout (viewer_server)
     if light is not None and light.suffix.lower() == ".json":
         raise PrtkitError(f"{light}: an SH light cannot light a wavelet bake; pass the environment map itself")
     if light is not None:

@@ -21,12 +21,6 @@ def add_args(p) -> None:
     )
 
 
-def is_ldprt(path) -> bool:
-    from ..kinds.ldprt.glb import is_ldprt_file
-
-    return is_ldprt_file(path)
-
-
 def refuse_deform(args) -> None:
     """``--deform`` given with a bake that is not an LDPRT bake: a one-line error."""
     if getattr(args, "deform", None) is not None:

@@ -58,19 +58,12 @@ def relight_texture(args, bake) -> int:
     return 0
 
 
-def maybe_relight_texture(args) -> int | None:
-    """``prtkit relight``'s hook: relight and return 0 when BAKED is a texture bake, else None (not one)."""
+def run_texture(args, bake) -> int:
+    """``prtkit relight`` of a texture bake (the registry said so): radiance per texel or a lightmap."""
     from ..io.atomic import check_output
-    from ..kinds.registry import load_any_bake
-    from ..kinds.texture.glb import is_texture_bake_file
-    from ..kinds.texture.model import TextureBake
     from ._args import light_files
 
-    if not is_texture_bake_file(args.baked):
-        return None
     check_output(Path(args.output), [args.baked, *light_files(args.light)])
     if getattr(args, "weighting", None) is not None:
         raise PrtkitError(f"--weighting does not apply to a texture bake ({args.baked})")
-    bake = load_any_bake(args.baked)
-    assert isinstance(bake, TextureBake)
     return relight_texture(args, bake)

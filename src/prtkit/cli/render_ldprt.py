@@ -27,20 +27,6 @@ def add_args(p) -> None:
     )
 
 
-def wants_ldprt(args) -> bool:
-    """True when this render is an LDPRT one; ``--animate`` with anything else is a one-line error."""
-    from ..kinds.ldprt.glb import is_ldprt_file
-
-    if args.baked and Path(args.baked).is_file() and is_ldprt_file(args.baked):
-        return True
-    if args.animate or args.frames is not None or args.time is not None:
-        raise PrtkitError(
-            "--animate plays the skin animation of an LDPRT .glb and --time picks a pose of it "
-            "(make one with prtkit ldprt -o X.glb)"
-        )
-    return False
-
-
 def run(args) -> int:
     from ..io.animation import check_animation_writer, write_animation
     from ..io.atomic import check_output
@@ -50,7 +36,7 @@ def run(args) -> int:
     from ..lights import load_environment
     from ..runtimes import gl as render
     from ..runtimes.gl.ldprt_gl import AnimatedLdprt, joint_matrices, load_animated_ldprt, upload_animated
-    from .cmd_render import IMAGE_SUFFIXES, _background
+    from .render_common import IMAGE_SUFFIXES, background_of
 
     out = Path(args.output)
     for flag, val in (
@@ -86,7 +72,7 @@ def run(args) -> int:
         raise PrtkitError(f"{args.baked}: has no skin animation to play (--animate needs a skinned LDPRT .glb)")
     light_path = Path(args.light)
     light = resolve_light(light_path, anim.bake.order, rotate)
-    background = _background(args.background, light_path.suffix.lower() != ".json")
+    background = background_of(args.background, light_path.suffix.lower() != ".json")
     if background == "env":
         background = load_environment(light_path)
     loop = [anim.duration * i / n_frames for i in range(n_frames)] if anim.scene is not None else [0.0]

@@ -329,11 +329,10 @@ def _npz_as_glb(path: Path) -> bytes:
     compressed .glb (cluster and stored weights per vertex, cluster tables; docs/compression.md)."""
     import tempfile
 
-    from ..kinds.registry import load_any_bake, save_bake
-    from ..kinds.texture.glb import is_texture_bake_file, load_texture_bake
+    from ..kinds.registry import load_any, save_bake
 
     # A texture or wavelet bake gets its own .glb layout (docs/format-bake.md); save_bake picks it.
-    bake = load_texture_bake(path) if is_texture_bake_file(path) else load_any_bake(path)
+    bake = load_any(path)
     with tempfile.TemporaryDirectory(prefix="prtkit-view-") as d:
         out = Path(d) / "model.glb"
         save_bake(out, bake)

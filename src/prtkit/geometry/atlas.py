@@ -61,7 +61,7 @@ def check_uv_atlas(mesh: Mesh, size: tuple[int, int], path="mesh") -> None:
     do not change the bake either).
     """
     if mesh.uvs is None:
-        raise InputError(path, "has no texture coordinates (TEXCOORD_0); use --atlas auto")
+        raise InputError(path, "has no texture coordinates (TEXCOORD_0); use atlas='auto'")
     uv = mesh.uvs
     if np.any(uv < 0.0) or np.any(uv > 1.0):
         bad = int(np.argmax(np.any((uv < 0) | (uv > 1), axis=1)))
@@ -91,7 +91,7 @@ def check_uv_atlas(mesh: Mesh, size: tuple[int, int], path="mesh") -> None:
         raise InputError(
             path,
             f"texture coordinates overlap: triangles {int(face[i])} and {int(face[i + 1])} both cover texel "
-            f"({c}, {r}) of {w}x{h} ({dup.size} shared texel(s)); use --atlas auto",
+            f"({c}, {r}) of {w}x{h} ({dup.size} shared texel(s)); use atlas='auto'",
         )
 
 

@@ -31,7 +31,7 @@ import threading
 
 import numpy as np
 
-from ..errors import PrtkitError
+from ..errors import ParameterError, PrtkitError
 from .mesh import face_normals
 from .raycast import RayScene
 
@@ -151,14 +151,14 @@ class WarpScene:
         wp = mod["wp"]
         self._mod = mod
         if device.startswith("cuda") and not wp.is_cuda_available():
-            raise PrtkitError(f"--device {device}: no CUDA GPU or driver available to Warp (use --device cpu)")
+            raise ParameterError("device", f"{device!r}: no CUDA GPU or driver available to Warp (use device='cpu')")
         try:
             self.device = wp.get_device(device)
         except (RuntimeError, ValueError) as exc:
-            raise PrtkitError(f"--device {device}: not available to Warp ({exc})") from None
+            raise ParameterError("device", f"{device!r} is not available to Warp ({exc})") from None
         if device.startswith("cuda") and not self.device.is_cuda:
             seen = ", ".join(str(x) for x in wp.get_devices())
-            raise PrtkitError(f"--device {device}: no CUDA device found (Warp sees: {seen})")
+            raise ParameterError("device", f"{device!r}: no CUDA device found (Warp sees: {seen})")
         self.positions = np.ascontiguousarray(positions, dtype=np.float32)
         self.faces = np.ascontiguousarray(faces, dtype=np.int32)
         self.face_normal, area = face_normals(np.asarray(positions, float), np.asarray(faces))

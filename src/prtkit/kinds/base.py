@@ -74,7 +74,11 @@ class BakeKind:
         """Refuse ``path`` in one line naming this kind unless it can ``capability``; ``what`` says what was asked,
         e.g. ``"compress takes SH bakes"``."""
         if not self.can(capability):
-            raise InputError(path, f"is {_article(self.label)} {self.label}; {what} (see {self.doc})")
+            self.refuse(path, what)
+
+    def refuse(self, path, what: str) -> None:
+        """Raise the one-line InputError that names ``path``, this kind and ``what`` the caller takes."""
+        raise InputError(path, f"is {_article(self.label)} {self.label}; {what} (see {self.doc})")
 
 
 def _article(label: str) -> str:

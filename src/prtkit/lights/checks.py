@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from ..errors import ParameterError
+
 #: Highest SH order a light is projected at.
 MAX_LIGHT_ORDER = 16
 
@@ -18,10 +20,10 @@ def check_light_order(order) -> int:
 
 
 def check_light(light, order: int) -> np.ndarray:
-    """An SH light as float32 (order**2, 3), or ValueError.
+    """An SH light as float32 (order**2, 3), or ValueError (a ParameterError on ``light``).
 
     The orders must match exactly: a light of another order is an error
-    (re-project it with ``prtkit light --order N``), because silently
+    (re-project the light at order N), because silently
     truncating or zero-padding hides a mistake in the pipeline.
 
     Examples
@@ -31,10 +33,11 @@ def check_light(light, order: int) -> np.ndarray:
     """
     L = np.asarray(light, dtype=np.float32)
     if L.ndim != 2 or L.shape[1] != 3:
-        raise ValueError(f"light: expected shape (order**2, 3), got {L.shape}")
+        raise ParameterError("light", f"expected shape (order**2, 3), got {L.shape}")
     if L.shape[0] != order * order:
-        raise ValueError(
-            f"light: order {math.isqrt(L.shape[0]) if math.isqrt(L.shape[0]) ** 2 == L.shape[0] else L.shape[0]} "
-            f"does not match the transfer's order {order}; re-project it with 'prtkit light SOURCE --order {order}'"
+        raise ParameterError(
+            "light",
+            f"order {math.isqrt(L.shape[0]) if math.isqrt(L.shape[0]) ** 2 == L.shape[0] else L.shape[0]} "
+            f"does not match the transfer's order {order}; re-project the light at order {order}",
         )
     return L

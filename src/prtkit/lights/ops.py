@@ -21,6 +21,7 @@ import re
 import numpy as np
 
 from .. import sh
+from ..errors import ParameterError
 from ..sh import check_rotation
 
 
@@ -47,21 +48,21 @@ def window_light(coeffs, kind: str = "hanning", width: float | None = None) -> n
 
 
 def parse_window(text: str) -> tuple[str, float | None]:
-    """Parse ``KIND[:WIDTH]`` (e.g. ``hanning:6``, ``lanczos``) into (kind, width)."""
+    """Parse ``KIND[:WIDTH]`` (e.g. ``hanning:6``, ``lanczos``) into (kind, width); else a ParameterError (``window``)."""
     m = re.fullmatch(r"\s*([A-Za-z]+)\s*(?::\s*([^\s]+)\s*)?", text or "")
     if not m:
-        raise ValueError(f"--window: expected KIND[:WIDTH] such as hanning:6, got {text!r}")
+        raise ParameterError("window", f"expected KIND[:WIDTH] such as hanning:6, got {text!r}")
     kind = m.group(1).lower()
     if kind not in ("hanning", "lanczos", "none"):
-        raise ValueError(f"--window: unknown window {kind!r} (expected hanning, lanczos or none)")
+        raise ParameterError("window", f"unknown window {kind!r} (expected hanning, lanczos or none)")
     width = None
     if m.group(2) is not None:
         try:
             width = float(m.group(2))
         except ValueError:
-            raise ValueError(f"--window: width {m.group(2)!r} is not a number") from None
+            raise ParameterError("window", f"width {m.group(2)!r} is not a number") from None
         if not (np.isfinite(width) and width > 0):
-            raise ValueError(f"--window: width must be > 0, got {m.group(2)}")
+            raise ParameterError("window", f"width must be > 0, got {m.group(2)}")
     return kind, width
 
 

@@ -113,7 +113,8 @@ def bake_batch(
     fmt : ``"npz"`` or ``"glb"`` (both also for wavelet bakes: docs/format-bake.md).
     skip_existing : leave a mesh whose output exists alone (``status == "skipped"``).
     on_result : called with each result as soon as its mesh is done (e.g. to print a line).
-    basis : ``"sh"`` (:func:`~prtkit.kinds.sh.bake_mesh`) or ``"wavelet"`` (:func:`~prtkit.kinds.wavelet.bake_wavelet_mesh`).
+    basis : ``"sh"`` (:func:`~prtkit.kinds.sh.bake_mesh`) or ``"wavelet"``
+        (:func:`~prtkit.kinds.wavelet.bake_wavelet_mesh`).
     blockers : mesh files that shadow every mesh of the batch, read once.
     bake_args : passed to the baker of ``basis`` for every mesh (material, dipole, albedo, cube_size, ...).
 

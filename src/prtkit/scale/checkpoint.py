@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import PrtkitError
+from ..errors import ParameterError, PrtkitError
 from ..io.atomic import atomic_write_bytes
 
 #: Identifies the manifest; bumped when the layout of the folder changes.
@@ -127,8 +127,8 @@ class Checkpoint:
         """Open (``resume`` and one exists) or create the checkpoint of output ``out``.
 
         fingerprint : JSON-able description of the bake (mesh hash, options, block layout).
-        With ``resume``, an existing checkpoint must have the same fingerprint (PrtkitError naming
-        the first field that differs); without it, or when none exists, a fresh one replaces any
+        With ``resume``, an existing checkpoint must have the same fingerprint (ParameterError on
+        ``resume`` naming the first field that differs); without it, or when none exists, a fresh one replaces any
         old one.  ``.resumed`` says which happened.
         """
         folder = checkpoint_dir(out)
@@ -203,9 +203,10 @@ def _check_same(folder: Path, old: dict, new: dict) -> None:
     a, b = old.get("bake", {}), new["bake"]
     for key in sorted(set(a) | set(b)):
         if a.get(key) != b.get(key):
-            raise PrtkitError(
-                f"{folder}: the checkpoint is of a different bake ({key}: {_short(a.get(key))} there, "
-                f"{_short(b.get(key))} now); bake without --resume to start over"
+            raise ParameterError(
+                "resume",
+                f"the checkpoint {folder} is of a different bake ({key}: {_short(a.get(key))} there, "
+                f"{_short(b.get(key))} now); bake again without resuming to start over",
             )
 
 

@@ -23,7 +23,7 @@ from collections.abc import Iterator, Sequence
 
 import numpy as np
 
-from ..errors import PrtkitError
+from ..errors import ParameterError
 
 #: Rays per task: a run of blocks big enough to hide the scheduler's per-task cost (about 1 ms).
 TASK_RAYS = 1 << 21
@@ -40,10 +40,10 @@ def parse_scheduler(address: str) -> tuple[str, object]:
     if text.startswith("local:"):
         n = text[len("local:") :]
         if not n.isdigit() or not 1 <= int(n) <= 256:
-            raise PrtkitError(f"--scheduler {address}: local:N needs N workers, an integer 1..256")
+            raise ParameterError("scheduler", f"local:N needs N workers, an integer 1..256, got {address!r}")
         return "local", int(n)
     if not text or any(c.isspace() for c in text):
-        raise PrtkitError(f"--scheduler {address!r}: expected a scheduler address (tcp://host:8786) or local:N")
+        raise ParameterError("scheduler", f"expected a scheduler address (tcp://host:8786) or local:N, got {address!r}")
     return "address", text
 
 
@@ -103,7 +103,9 @@ class DaskRunner:
                 self.client = Client(str(value), timeout="10s")
         except OSError as exc:
             self.close()
-            raise PrtkitError(f"--scheduler {address}: cannot connect ({str(exc).splitlines()[0][:120]})") from None
+            raise ParameterError(
+                "scheduler", f"cannot connect to {address} ({str(exc).splitlines()[0][:120]})"
+            ) from None
         self._payload = None
         self._shipped = None
         self._token: str | None = None

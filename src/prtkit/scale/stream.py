@@ -33,7 +33,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from .. import __version__
-from ..errors import PrtkitError
+from ..errors import ParameterError
 from ..geometry.mesh import Mesh
 from ..geometry.raycast import default_threads
 from ..io.atomic import atomic_path
@@ -175,7 +175,7 @@ def bake_streamed(
     opt = (options or BakeOptions()).check()
     why = can_stream(opt)
     if why is not None:
-        raise PrtkitError(f"--stream: {why}")
+        raise ParameterError("options", why)
     out = Path(out)
     blockers = list(blockers)
     fp = bake_fingerprint(

@@ -6,7 +6,7 @@ polar axis, band 1 proportional to (x, y, z).
 """
 
 from ._checks import check_order, check_rotation
-from .basis import MAX_ORDER, band_of, bands, eval_basis, project, reconstruct, sh_index
+from .basis import MAX_ORDER, band_of, bands, eval_basis, order_of, project, reconstruct, sh_index
 from .convolution import clamped_cosine, convolve, factors_from_zonal, funk_hecke, phong, window, zonal_from_factors
 from .exponentiation import (
     exp_sh,
@@ -32,6 +32,7 @@ __all__ = [
     "eval_basis",
     "project",
     "reconstruct",
+    "order_of",
     "sh_index",
     "clamped_cosine",
     "convolve",

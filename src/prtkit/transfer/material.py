@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import sh
+from ..errors import ParameterError
 
 LOBES = ("phong", "blinn")
 MAX_EXPONENT = 1e6
@@ -28,7 +29,7 @@ def _colour(value, name: str) -> tuple:
 
 
 def parse_lobe(text: str) -> tuple[str, float]:
-    """``"phong:EXPONENT"`` or ``"blinn:EXPONENT"`` -> (kind, exponent); ValueError naming --lobe."""
+    """``"phong:EXPONENT"`` or ``"blinn:EXPONENT"`` -> (kind, exponent); else a ParameterError (``lobe``)."""
     m = re.fullmatch(r"\s*([A-Za-z]+)\s*:\s*([^\s]+)\s*", text or "")
     kind, exp = (m.group(1).lower(), m.group(2)) if m else (None, None)
     try:
@@ -36,8 +37,8 @@ def parse_lobe(text: str) -> tuple[str, float]:
     except ValueError:
         e = float("nan")
     if kind not in LOBES or not (0.0 <= e <= MAX_EXPONENT):
-        raise ValueError(
-            f"--lobe: expected phong:EXPONENT or blinn:EXPONENT with EXPONENT in 0..{MAX_EXPONENT:g}, got {text!r}"
+        raise ParameterError(
+            "lobe", f"expected phong:EXPONENT or blinn:EXPONENT with EXPONENT in 0..{MAX_EXPONENT:g}, got {text!r}"
         )
     return kind, e
 

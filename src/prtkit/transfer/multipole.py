@@ -43,6 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ParameterError
+
 #: Image pairs on each side of the real dipole in the truncated multipole (the shape; energy is exact).
 SLAB_IMAGES = 10
 
@@ -77,13 +79,16 @@ class Dipole:
         sa = np.broadcast_to(np.asarray(sigma_a, dtype=float), (3,)).copy()
         ss = np.broadcast_to(np.asarray(sigma_s_prime, dtype=float), (3,)).copy()
         if not np.all(np.isfinite(sa)) or np.any(sa < 0):
-            raise ValueError(f"sigma_a: absorption must be finite and >= 0 (1/mm), got {sigma_a!r}")
+            raise ParameterError("sigma_a", f"absorption must be finite and >= 0 (1/mm), got {sigma_a!r}")
         if not np.all(np.isfinite(ss)) or np.any(ss <= 0):
-            raise ValueError(f"sigma_s_prime: reduced scattering must be finite and > 0 (1/mm), got {sigma_s_prime!r}")
+            raise ParameterError(
+                "sigma_s_prime", f"reduced scattering must be finite and > 0 (1/mm), got {sigma_s_prime!r}"
+            )
         if not np.isfinite(eta) or eta <= 1.0:
-            raise ValueError(
-                f"eta: the relative index of refraction must be > 1 (the F_dr fit of Jensen 2001 "
-                f"holds for eta > 1), got {eta!r}"
+            raise ParameterError(
+                "eta",
+                f"the relative index of refraction must be > 1 (the F_dr fit of Jensen 2001 "
+                f"holds for eta > 1), got {eta!r}",
             )
         return Dipole(sa, ss, float(eta))
 
@@ -91,7 +96,7 @@ class Dipole:
     def preset(name: str) -> Dipole:
         key = name.lower()
         if key not in PRESETS:
-            raise ValueError(f"material_preset: unknown {name!r} (known: {', '.join(PRESETS)})")
+            raise ParameterError("preset", f"unknown {name!r} (known: {', '.join(PRESETS)})")
         ss, sa = PRESETS[key]
         return Dipole.make(sa, ss, PRESET_ETA)
 

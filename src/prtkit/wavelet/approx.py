@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from ..errors import ParameterError
 from .cube import FloatArray, IntArray, check_cube_size
 from .haar import support_solid_angles
 
@@ -29,12 +30,12 @@ WEIGHTINGS = ("none", "area", "transport")
 
 
 def check_terms(terms: object, size: int) -> int:
-    """``terms`` as an int in 1..6 N^2, else ValueError."""
+    """``terms`` as an int in 1..6 N^2, else ValueError (a :class:`~prtkit.errors.ParameterError`)."""
     total = 6 * check_cube_size(size) ** 2
     if isinstance(terms, bool) or not isinstance(terms, (int, np.integer)):
-        raise ValueError(f"terms: expected an integer in 1..{total}, got {terms!r}")
+        raise ParameterError("terms", f"expected an integer in 1..{total}, got {terms!r}")
     if not 1 <= int(terms) <= total:
-        raise ValueError(f"terms: must be between 1 and 6 N^2 = {total} for cube size {size}, got {int(terms)}")
+        raise ParameterError("terms", f"must be between 1 and 6 N^2 = {total} for cube size {size}, got {int(terms)}")
     return int(terms)
 
 

@@ -61,3 +61,11 @@ def read_meta(z: NpzReader, p: Path) -> dict:
     if not isinstance(meta, dict):
         raise InputError(p, f"metadata must be a JSON object, got a {type(meta).__name__}")
     return meta
+
+
+def npz_basis(path) -> str:
+    """``"wavelet"`` or ``"sh"``: the basis an .npz bake declares (``basis`` absent means SH)."""
+    with NpzReader(path) as z:
+        if "basis" in z:
+            return str(z.read_scalar("basis", "U", "a text"))
+        return "wavelet" if "wavelet_indptr" in z else "sh"

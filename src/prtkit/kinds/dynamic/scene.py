@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import InputError, OutputError
+from ...errors import InputError, OutputError, ParameterError
 from ...geometry import finish_mesh
 from ...geometry.mesh import Mesh
 from ...geometry.spheres import MAX_SPHERES, SphereSet, fit_spheres
@@ -119,12 +119,12 @@ def prepare_scene(
 
     options : how each object is baked (default shadowed, order 4, 256 rays);
     spheres : K spheres per closed object (1..MAX_SPHERES).  InputError naming
-    the scene for a scene without meshes, a mesh without triangles, K < 1.
+    the scene for a scene without meshes, a mesh without triangles; ParameterError for K out of range.
     """
     p = Path(path)
     opt = (options or BakeOptions()).check()
     if isinstance(spheres, bool) or not isinstance(spheres, (int, np.integer)) or not 1 <= spheres <= MAX_SPHERES:
-        raise InputError(p, f"--spheres must be 1..{MAX_SPHERES}, got {spheres!r}")
+        raise ParameterError("spheres", f"must be 1..{MAX_SPHERES}, got {spheres!r}")
     scene = read_scene(p)
     meshes: dict[int, Mesh] = {}
     for node, mi in scene.mesh_nodes:

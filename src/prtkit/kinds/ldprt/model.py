@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import InputError, PrtkitError
+from ...errors import InputError, ParameterError, PrtkitError
 from ...geometry.tangents import edge_frames, frames_from_tangents, uv_tangents, vertex_frames
 from ...io.atomic import atomic_path
 from ...io.npz import NpzReader, deterministic_npz
@@ -148,7 +148,7 @@ def fit_ldprt(
     if bake.mode not in LDPRT_MODES:
         raise PrtkitError(f"LDPRT takes diffuse bakes ({', '.join(LDPRT_MODES)}), not mode {bake.mode!r}")
     if isinstance(lobes, bool) or not isinstance(lobes, (int, np.integer)) or not 1 <= lobes <= MAX_LOBES:
-        raise PrtkitError(f"--lobes: must be 1..{MAX_LOBES}, got {lobes!r}")
+        raise ParameterError("lobes", f"must be 1..{MAX_LOBES}, got {lobes!r}")
     transfer = bake.transfer_set(set_name)
     frames, nb = vertex_frames(bake.positions, bake.normals, bake.faces, uvs=uvs)
     loc = local_transfer(transfer, frames)  # (V, C, n2)

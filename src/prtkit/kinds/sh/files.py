@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from ...errors import InputError, PrtkitError
+from ..common.members import npz_basis
+from ..common.meta import BASIS_SH
 from ..common.suffix import by_suffix
 from .glb import load_glb, save_glb
 from .model import Bake
@@ -29,4 +31,9 @@ def load_sh_bake(path) -> Bake:
     p = Path(path)
     if p.suffix.lower() not in (".npz", ".glb"):
         raise InputError(p, f"unknown bake format {p.suffix.lower()!r} (expected .npz or .glb)")
-    return load_npz(p) if p.suffix.lower() == ".npz" else load_glb(p)
+    if p.suffix.lower() == ".npz":
+        basis = npz_basis(p)
+        if basis != BASIS_SH:  # the registry asked every kind first: no kind of this prtkit reads it
+            raise InputError(p, f"unknown basis {basis!r} (expected sh or wavelet)")
+        return load_npz(p)
+    return load_glb(p)

@@ -57,6 +57,11 @@ class Bake:
     def n_vertices(self) -> int:
         return int(self.positions.shape[0])
 
+    @property
+    def glossy(self) -> bool:
+        """True for transfer matrices (V, C, n^2, n^2) of a glossy material (docs/glossy.md)."""
+        return is_matrix_bake(self)
+
     def transfer_set(self, name: str | None = None) -> np.ndarray:
         if name is None or name == self.mode:
             return self.transfer

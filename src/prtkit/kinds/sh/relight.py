@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ...compress.matrix import relight_compressed
-from ...errors import InputError, PrtkitError
+from ...errors import InputError, ParameterError
 from ...lights import check_light, load_environment, load_light, project_environment, rotate_light
 from ...lights.wavelet import is_wavelet_light
 from ...relight import relight, relight_glossy
@@ -30,7 +30,7 @@ def relight_glossy_bake(bake: Bake, light, eye, set_name: str | None = None) -> 
     """Exit radiance (V, 3) of a glossy bake toward ``eye`` (a point, 3,)."""
     material = material_of(bake)
     if material is None:
-        raise PrtkitError("this bake is diffuse (no glossy material); relight it without --view")
+        raise ParameterError("eye", "this bake is diffuse (no glossy material); relight it without an eye point")
     if bake.compressed is not None and (set_name is None or set_name == bake.mode):
         return relight_compressed(bake.compressed, light, bake.normals, bake.positions, eye, material)
     return relight_glossy(bake.transfer_set(set_name), light, bake.normals, bake.positions, eye, material)
@@ -50,9 +50,7 @@ def resolve_light(path, order: int, rotate=None) -> np.ndarray:
         n = int(round(L.shape[0] ** 0.5))
         if n != order:
             raise InputError(
-                p,
-                f"light has order {n} but the bake has order {order}; "
-                f"re-project it with 'prtkit light SOURCE --order {order}'",
+                p, f"light has order {n} but the bake has order {order}; re-project the light at order {order}"
             )
     else:
         if not p.exists():

@@ -3,7 +3,7 @@ docs/wavelet.md): :class:`WaveletBake`, :func:`bake_wavelet_mesh`, its files, :f
 """
 
 from .build import bake_wavelet_mesh
-from .files import load_wavelet_npz, npz_basis, save_colored_glb, save_wavelet_npz
+from .files import load_wavelet_npz, save_colored_glb, save_wavelet_npz
 from .glb import is_wavelet_glb, load_wavelet_glb, save_wavelet_glb
 from .model import WaveletBake, validate_wavelet, wavelet_summary
 from .relight import DEFAULT_TERMS, relight_wavelet_bake, resolve_wavelet_light
@@ -15,7 +15,6 @@ __all__ = [
     "is_wavelet_glb",
     "load_wavelet_glb",
     "load_wavelet_npz",
-    "npz_basis",
     "relight_wavelet_bake",
     "resolve_wavelet_light",
     "save_colored_glb",

@@ -55,14 +55,6 @@ def save_wavelet_npz(path, bake: WaveletBake) -> None:
         tmp.write_bytes(data)
 
 
-def npz_basis(path) -> str:
-    """``"wavelet"`` or ``"sh"``: the basis an .npz bake declares (``basis`` absent means SH)."""
-    with NpzReader(path) as z:
-        if "basis" in z:
-            return str(z.read_scalar("basis", "U", "a text"))
-        return BASIS_WAVELET if "wavelet_indptr" in z else "sh"
-
-
 _REQUIRED = ("positions", "normals", "faces", "mode", "cube_size", "bits", "channels") + tuple(
     f"wavelet_{k}" for k in ("indptr", "rows", "values", "step")
 )

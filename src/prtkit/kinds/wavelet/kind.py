@@ -6,9 +6,10 @@ from pathlib import Path
 
 from ...errors import PrtkitError
 from ..base import BakeKind
+from ..common.members import npz_basis
 from ..common.meta import BASIS_WAVELET
 from ..common.suffix import by_suffix
-from .files import load_wavelet_npz, npz_basis, save_wavelet_npz
+from .files import load_wavelet_npz, save_wavelet_npz
 from .glb import is_wavelet_glb, load_wavelet_glb, save_wavelet_glb
 from .model import WaveletBake, wavelet_summary
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import InputError, PrtkitError
+from ...errors import InputError, ParameterError
 from ...lights import load_environment
 from ...lights.wavelet import (
     SparseLight,
@@ -27,9 +27,10 @@ DEFAULT_TERMS = 200
 def relight_wavelet_bake(bake: WaveletBake, light: SparseLight | WaveletLight) -> np.ndarray:
     """Exit radiance (V, 3) float32 of a wavelet bake under a wavelet light of its cube size."""
     if light.size != bake.cube_size:
-        raise PrtkitError(
-            f"the light has cube size {light.size} but the bake {bake.cube_size}; "
-            f"re-project it with 'prtkit light MAP --basis wavelet --cube-size {bake.cube_size}'"
+        raise ParameterError(
+            "light",
+            f"cube size {light.size} does not match the bake's cube size {bake.cube_size}; "
+            f"re-project the light at cube size {bake.cube_size} (basis wavelet)",
         )
     return relight_wavelet(bake.transfer, light)
 
@@ -48,42 +49,36 @@ def resolve_wavelet_light(
     n = bake.cube_size
     w = "area" if weighting is None else weighting
     if w not in WEIGHTINGS:
-        raise PrtkitError(f"--weighting: expected one of {', '.join(WEIGHTINGS)}, got {w!r}")
+        raise ParameterError("weighting", f"expected one of {', '.join(WEIGHTINGS)}, got {w!r}")
     if terms is not None:
-        _check_terms(terms, n)
+        check_terms(terms, n)
     transport = bake.transfer.column_weights() if w == "transport" else None
     if p.suffix.lower() == ".json":
         raise InputError(p, "is an SH light; a wavelet bake needs an environment map or a wavelet light .npz")
     if p.suffix.lower() == ".npz":
         if not is_wavelet_light(p):
-            raise InputError(p, "is not a wavelet light (write one with 'prtkit light MAP --basis wavelet')")
+            raise InputError(p, "is not a wavelet light (project an environment map with basis wavelet to make one)")
         light = load_wavelet_light(p)
         if light.size != n:
             raise InputError(
                 p,
                 f"light has cube size {light.size} but the bake has {n}; "
-                f"re-project it with 'prtkit light MAP --basis wavelet --cube-size {n}'",
+                f"re-project the light at cube size {n} (basis wavelet)",
             )
         if rotate is not None:
-            raise PrtkitError(
-                "--rotate: a wavelet light file cannot be rotated (wavelets do not rotate); "
-                "rotate the map when projecting it ('prtkit light --rotate') or relight from the map"
+            raise ParameterError(
+                "rotate",
+                "a wavelet light file cannot be rotated (wavelets do not rotate); "
+                "rotate the map when projecting it, or relight from the map",
             )
         if terms is None and weighting is None:
             return light
         k = light.terms if terms is None else terms
         if k > light.terms:
-            raise InputError(p, f"light holds {light.terms} terms; --terms {k} asks for more")
+            raise ParameterError("terms", f"{k} asks for more than the {light.terms} terms {p} holds")
         return retruncate(light, k, w, transport)
     if not p.exists():
         raise InputError(p, "no such file")
     wl = project_wavelet(load_environment(p), n, rotate)
     k = min(DEFAULT_TERMS, 6 * n * n) if terms is None else terms
     return wl.terms(k, w, transport)
-
-
-def _check_terms(terms: int, n: int) -> None:
-    try:
-        check_terms(terms, n)
-    except ValueError as exc:
-        raise PrtkitError(f"--{exc}") from None

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...kinds.registry import kind_for
 from ...kinds.texture.model import TextureBake, transfer_image
 from ...lights.checks import check_light
 from .bake_gl import upload_bake
@@ -75,7 +76,7 @@ class TexturePrtMesh(GpuMesh):
 
 def upload_any_bake(renderer, bake, transfer=None) -> GpuMesh:
     """:func:`upload_bake`, and a :class:`TextureBake` as a :class:`TexturePrtMesh` (per-pixel shading)."""
-    if isinstance(bake, TextureBake):
+    if kind_for(bake).can("texture"):
         return TexturePrtMesh(renderer, bake)
     return upload_bake(renderer, bake, transfer)
 

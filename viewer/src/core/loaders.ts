@@ -1,14 +1,10 @@
-// What the page fetches from `prtkit view` (src/prtkit/viewer_server.py): the
-// bake, the light JSON or an environment's SH projection and decoded pixels,
-// and the index of the environments it offers.
+// What the page fetches from `prtkit view` (src/prtkit/cli/viewer_server.py): the
+// file's bytes (read by the kind kinds/index.ts picks), the light JSON or an
+// environment's SH projection and decoded pixels, and the index of the
+// environments it offers.
 import * as THREE from "three";
-import { readBake, type Bake } from "./bake_glb.js";
-import { isDynamicGlb, readDynamicGlb } from "./dynamic.js";
 import { ViewerError } from "./errors.js";
-import { isLdprtGlb, readLdprtGlb } from "./ldprt.js";
-import { isTextureBake, readTextureBake } from "./texture_bake.js";
 import type { Params } from "./params";
-import { isWaveletGlb, readWaveletGlb } from "./wavelet.js";
 
 const CONVENTION_LIGHT =
   "prtkit-sh-v1: real orthonormal, k=l(l+1)+m, no Condon-Shortley phase, +Y polar axis, glTF frame";
@@ -27,15 +23,11 @@ export async function fetchOk(url: string, what: string): Promise<Response> {
   return r;
 }
 
-/** The bake at `url`, read by bake_glb.js. */
-export async function loadBake(url: string): Promise<Bake> {
+/** The bytes of the file at `url` and its name (the last path segment), for kinds/index.ts to read. */
+export async function loadModel(url: string): Promise<{ buf: ArrayBuffer; name: string }> {
   const name = decodeURIComponent(url.split("/").pop() || url);
   const buf = await (await fetchOk(url, "the model")).arrayBuffer();
-  if (isTextureBake(buf)) return readTextureBake(buf, name); // per texel: docs/texture-space.md
-  if (isLdprtGlb(buf)) return readLdprtGlb(buf, name) as unknown as Bake; // ldprt_view.ts plays it
-  if (isWaveletGlb(buf)) return readWaveletGlb(buf, name) as unknown as Bake; // wavelet_view.ts draws it
-  if (isDynamicGlb(buf)) return readDynamicGlb(buf, name) as unknown as Bake; // dynamic_view.ts plays it
-  return readBake(buf, name);
+  return { buf, name };
 }
 
 interface RawLight {

@@ -1,7 +1,6 @@
 // The page around the canvas (index.html): the error box, the control panel
 // (environment and transfer selects, exposure and light sliders, background
 // checkbox), the info line and the frame-rate readout.
-import type { Bake } from "./bake_glb.js";
 import { ViewerError } from "./errors.js";
 
 export const $ = <T extends HTMLElement>(id: string) => document.getElementById(id) as T;
@@ -89,18 +88,6 @@ export class Panel {
   fps(text: string): void {
     this.fpsEl.textContent = text;
   }
-}
-
-const fmtColour = (c: number[]) => (c[0] === c[1] && c[1] === c[2] ? `${c[0]}` : c.join(","));
-
-/** The info line: file, source mesh, size, order, channels, material, set (and its compression), light note. */
-export function infoText(bake: Bake, set: string, compressedSet: boolean, lightNote: string): string {
-  const { glossy, compressed } = bake;
-  const src = bake.meta.meta?.source ? `${bake.meta.meta.source} · ` : "";
-  const mat = glossy ? ` · glossy ${glossy.lobe}:${glossy.exponent} (D ${fmtColour(glossy.diffuse)}, S ${fmtColour(glossy.specular)})` : "";
-  const cpca = compressedSet && compressed
-    ? ` (compressed: CPCA K ${compressed.ct.clusters}, M ${compressed.ct.pca}, ${compressed.bits}-bit)` : "";
-  return `${bake.name}: ${src}${bake.nVertices} vertices · order ${bake.order} · ${bake.channels} channel${bake.channels > 1 ? "s" : ""}${mat} · set ${set}${cpca}${lightNote}`;
 }
 
 /** The frame-rate readout: frames per second over half-second windows, or the last frame's time without a loop. */

@@ -1,16 +1,26 @@
-// What the pages for LDPRT bakes, wavelet bakes and dynamic scenes (ldprt_view.ts, wavelet_view.ts,
-// dynamic_view.ts) and the SH page (app.ts) share: the background pass, the vertex-colour material,
-// the framing sphere, the panel / light-drag / orbit wiring, the time controls and the end of a frame.
+// What the pages of every kind (kinds/<kind>/*_view.ts: the SH page, shared by texture bakes, and the
+// wavelet, LDPRT and dynamic-scene pages) share: what a page is given (PageContext), the background
+// pass, the vertex-colour material, the framing sphere, the panel / light-drag / orbit wiring, the
+// time controls and the end of a frame.
 import * as THREE from "three";
-import type { Bake } from "./bake_glb.js";
-import type { OrbitCamera } from "./camera";
+import type { Framing, OrbitCamera } from "./camera";
 import { ViewerError } from "./errors.js";
 import { attachLightDrag } from "./light_drag";
-import { backgroundMaterial, backgroundMesh } from "./materials";
+import type { EnvEntry } from "./loaders";
 import { DEFAULT_BACKGROUND, type Params } from "./params";
 import type { FrameScheduler } from "./renderer";
 import { shaderSource } from "./shaders";
 import { $, type Panel, reportError } from "./ui";
+
+/** What core/app.ts hands the page of a file's kind (kinds/index.ts picks the page). */
+export interface PageContext {
+  params: Params;
+  panel: Panel;
+  canvas: HTMLCanvasElement;
+  renderer: THREE.WebGLRenderer;
+  /** The environments the server offers (env/index.json). */
+  environments: EnvEntry[];
+}
 
 /** An angle in degrees wrapped to [-180, 180). */
 export const wrap180 = (a: number): number => ((((a + 180) % 360) + 360) % 360) - 180;
@@ -28,13 +38,42 @@ export interface Backdrop {
   mesh: THREE.Mesh;
 }
 
+/** The background's material on background.vert/.frag: the map seen through each pixel (uEnvFromWorld = R^T). */
+export function backgroundMaterial(): THREE.RawShaderMaterial {
+  return new THREE.RawShaderMaterial({
+    glslVersion: THREE.GLSL3,
+    vertexShader: shaderSource("background.vert"),
+    fragmentShader: shaderSource("background.frag"),
+    uniforms: {
+      uEnv: { value: null as THREE.Texture | null },
+      uInvViewProj: { value: new THREE.Matrix4() },
+      uEye: { value: new THREE.Vector3() },
+      uEnvFromWorld: { value: new THREE.Matrix3() },
+      uExposureScale: { value: 1 },
+      uOutputLinear: { value: 0 },
+    },
+    depthTest: false,
+    depthWrite: false,
+  });
+}
+
+/** The full-screen background triangle (gl_VertexID 0..2, no attributes), drawn first. */
+export function backgroundMesh(material: THREE.Material): THREE.Mesh {
+  const geometry = new THREE.BufferGeometry();
+  geometry.setDrawRange(0, 3);
+  const mesh = new THREE.Mesh(geometry, material);
+  mesh.frustumCulled = false;
+  mesh.renderOrder = -1;
+  return mesh;
+}
+
 export function backdrop(): Backdrop {
   const material = backgroundMaterial();
   return { material, mesh: backgroundMesh(material) };
 }
 
 /**
- * Set the background pass for this frame and clear to the solid colour, as materials.ts does for SH bakes.
+ * Set the background pass for this frame and clear to the solid colour, as kinds/sh/materials.ts does for SH bakes.
  *
  * `R` is the row-major 3x3 light rotation (eulerYXZ); `scale` = 2^EV; `env` the map's texture or null.
  */
@@ -45,7 +84,7 @@ export function updateBackdrop(
   const u = bg.material.uniforms;
   u.uInvViewProj.value.copy(viewProj).invert();
   u.uEye.value.copy(eye);
-  // Matrix3.elements is column-major: R's rows make the GLSL matrix R^T = uEnvFromWorld (as materials.ts).
+  // Matrix3.elements is column-major: R's rows make the GLSL matrix R^T = uEnvFromWorld (as kinds/sh/materials.ts).
   u.uEnvFromWorld.value = new THREE.Matrix3().fromArray(R);
   u.uExposureScale.value = scale;
   bg.mesh.visible = (params.background === "env" || (params.background === null && showBackground)) && env !== null;
@@ -93,7 +132,7 @@ export function vertexColorMaterial(): {
  */
 export function boundingSphere(
   visit: (each: (x: number, y: number, z: number) => void) => void, minR2?: number,
-): { centre: THREE.Vector3; radius: number } {
+): Framing {
   const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
   visit((x, y, z) => {
     lo[0] = Math.min(lo[0], x); lo[1] = Math.min(lo[1], y); lo[2] = Math.min(lo[2], z);
@@ -104,9 +143,6 @@ export function boundingSphere(
   visit((x, y, z) => { r2 = Math.max(r2, (x - centre.x) ** 2 + (y - centre.y) ** 2 + (z - centre.z) ** 2); });
   return { centre, radius: minR2 !== undefined || r2 > 0 ? Math.sqrt(r2) : 1 };
 }
-
-/** The sphere as the Bake orbitCamera frames. */
-export const framing = (s: { centre: THREE.Vector3; radius: number }): Bake => s as unknown as Bake;
 
 /** What wireInput needs of a page. */
 export interface InputWiring {

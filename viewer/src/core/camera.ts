@@ -1,12 +1,17 @@
-// The camera: prtkit.render.gl.orbit_camera's placement around the bake's
-// bounding sphere (yaw, pitch, distance in radii, or auto-fit), three.js
+// The camera: prtkit.render.gl.orbit_camera's placement around the shown
+// file's bounding sphere (yaw, pitch, distance in radii, or auto-fit), three.js
 // OrbitControls for dragging it, and near/far planes around the sphere.
 import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
-import type { Bake } from "./bake_glb.js";
 import type { Params } from "./params";
 
 const AUTO_MARGIN = 1.08;
+
+/** What the camera frames: a bounding sphere (prtkit.render.camera.bounding_sphere; view_common.boundingSphere). */
+export interface Framing {
+  centre: THREE.Vector3;
+  radius: number;
+}
 
 export interface OrbitCamera {
   camera: THREE.PerspectiveCamera;
@@ -21,7 +26,7 @@ export interface OrbitCamera {
   update(): THREE.Matrix4;
 }
 
-export function orbitCamera(canvas: HTMLCanvasElement, bake: Bake, params: Params): OrbitCamera {
+export function orbitCamera(canvas: HTMLCanvasElement, bake: Framing, params: Params): OrbitCamera {
   const camera = new THREE.PerspectiveCamera(params.fov, 1, 0.01, 100);
   const controls = new OrbitControls(camera, canvas);
   controls.enablePan = false; // shift/right drag rotate the light instead

@@ -6,7 +6,9 @@
 // * forwardHaar: prtkit.wavelet.haar.forward_haar (orthonormal non-standard 2D Haar, Mallat layout);
 // * selectionWeights + topK: prtkit.wavelet.approx (rank = |Lhat_i| x weight, ties to the lower index);
 // * sparseProduct: prtkit.wavelet.SparseTransfer.dot (B = step x sum_k q Lhat_k).
-// Pure functions on typed arrays, no DOM: the worker (wavelet_worker.js) and node tests use them.
+// Pure functions on typed arrays, no DOM: the worker (wavelet_worker.js) and node tests use them;
+// isWaveletGlb is asked by kinds/index.ts only (the viewer's one sniffing place).
+import { glbChunks } from "../../core/glb.js";
 
 /**
  * @typedef {object} WaveletBake
@@ -28,32 +30,6 @@
  */
 
 const TYPES = { uint32: Uint32Array, int8: Int8Array, int16: Int16Array, float32: Float32Array };
-
-/**
- * The JSON and BIN chunks of a .glb, or null when it is not one.
- * @param {ArrayBuffer} buf
- * @returns {{ json: any, bin: ArrayBuffer | null } | null}
- */
-export function glbChunks(buf) {
-  if (buf.byteLength < 20) return null;
-  const dv = new DataView(buf);
-  if (dv.getUint32(0, true) !== 0x46546c67) return null; // "glTF"
-  const jsonLen = dv.getUint32(12, true);
-  if (dv.getUint32(16, true) !== 0x4e4f534a || 20 + jsonLen > buf.byteLength) return null; // "JSON"
-  let json;
-  try {
-    json = JSON.parse(new TextDecoder().decode(new Uint8Array(buf, 20, jsonLen)));
-  } catch {
-    return null;
-  }
-  const off = 20 + jsonLen;
-  let bin = null;
-  if (off + 8 <= buf.byteLength && dv.getUint32(off + 4, true) === 0x004e4942) {
-    const len = Math.min(dv.getUint32(off, true), buf.byteLength - off - 8);
-    bin = buf.slice(off + 8, off + 8 + len);
-  }
-  return { json, bin };
-}
 
 /**
  * True when the .glb declares a wavelet bake (meshes[0].extras.prtkit.basis).

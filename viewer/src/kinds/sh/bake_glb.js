@@ -13,10 +13,10 @@
 // compares what it reads with numpy's reading of the same bakes as .npz.
 import * as THREE from "three";
 import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
-import { clusterTables, vertexTexels } from "./cpca.js";
-import { ViewerError } from "./errors.js";
-import { materialFromMeta } from "./glossy.js";
-import { dequantInPlace, dequantOf } from "./glossy_quant.js";
+import { clusterTables, vertexTexels } from "../../math/cpca.js";
+import { ViewerError } from "../../core/errors.js";
+import { materialFromMeta } from "../../math/glossy.js";
+import { dequantInPlace, dequantOf } from "../../math/glossy_quant.js";
 
 /** prtkit.io.bakefile.CONVENTION */
 export const CONVENTION_BAKE = "prtkit-sh-v1";
@@ -40,8 +40,8 @@ export const BAKE_HINT = "Bake one with: prtkit bake MESH.ply -o model.glb";
 /**
  * The compressed form of a CPCA bake's mode (extras.prtkit.compression), as read from the .glb.
  * @typedef {object} Compressed
- * @property {import("./cpca.js").Cpca} ct
- * @property {import("./cpca.js").CpcaTables} tables
+ * @property {import("../../math/cpca.js").Cpca} ct
+ * @property {import("../../math/cpca.js").CpcaTables} tables
  * @property {number} bits 8, 16 or 32
  * @property {Int32Array} labels the cluster of each vertex (V)
  * @property {Float32Array} weights the stored weights, V * M row-major (integers for 8/16 bits)
@@ -56,7 +56,7 @@ export const BAKE_HINT = "Bake one with: prtkit bake MESH.ply -o model.glb";
  * @property {number} order
  * @property {number} channels
  * @property {number} quads ceil(order^2 / 4)
- * @property {import("./glossy.js").GlossyMaterial | null} glossy the glossy material (meta.material) of a matrix bake, null for a diffuse one
+ * @property {import("../../math/glossy.js").GlossyMaterial | null} glossy the glossy material (meta.material) of a matrix bake, null for a diffuse one
  * @property {number} perChannel floats per vertex and channel in a set: order^2 (vectors) or order^4 (matrices)
  * @property {Float32Array} positions V * 3
  * @property {Float32Array | null} normals unit vertex normals (NORMAL) V * 3, read for glossy bakes only
@@ -124,7 +124,7 @@ export async function readBake(buffer, name) {
   if (!isCompressed && !Object.keys(sets).length) throw bad("sets is missing or empty");
   // The material as prtkit.render.glossy.material_of reads it: none or type "diffuse" = transfer vectors.
   const material = /** @type {{type?: string} | undefined} */ (meta.meta?.material);
-  /** @type {import("./glossy.js").GlossyMaterial | null} */
+  /** @type {import("../../math/glossy.js").GlossyMaterial | null} */
   let glossy = null;
   if (material && typeof material === "object" && (material.type ?? "diffuse") !== "diffuse") {
     if (material.type !== "glossy") throw bad(`material type ${JSON.stringify(material.type)} is not one this viewer shades (diffuse or glossy)`);
@@ -311,7 +311,7 @@ async function readCompressed(parser, geom, block, order, channels, V, bad) {
   for (let v = 0; v < V; v++) for (let j = 0; j < M; j++) weights[v * M + j] = wRead[j >> 2](v, j & 3);
   const vertexData = vertexTexels(V, M, (v) => labels[v], (v, j) => weights[v * M + j]);
   for (let i = 0; i < vertexData.length; i++) if (!Number.isFinite(vertexData[i])) throw bad("compression: weights contain NaN or Inf");
-  /** @type {import("./cpca.js").Cpca} */
+  /** @type {import("../../math/cpca.js").Cpca} */
   const ct = { clusters: K, pca: M, channels, n2, means, bases, weightScale, meanScale, basisScale };
   return { ct, tables: clusterTables(ct), bits, labels, weights, vertexData, vquads: Math.ceil((M + 1) / 4) };
 }

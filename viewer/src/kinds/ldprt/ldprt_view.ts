@@ -6,29 +6,26 @@
 // world(joint, t) * inverse bind of prtkit.render.ldprt_gl.joint_matrices) every frame.
 import * as THREE from "three";
 import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
-import { orbitCamera } from "./camera";
-import { ViewerError } from "./errors.js";
-import type { ViewerApi } from "./hooks";
+import { orbitCamera } from "../../core/camera";
+import { ViewerError } from "../../core/errors.js";
+import type { ViewerApi } from "../../core/hooks";
 import { lobeTexels, packLight, type LdprtFile } from "./ldprt.js";
-import { lightSourceLoader, lightSources, type EnvEntry, type LightData } from "./loaders";
-import type { Params } from "./params";
-import { frameScheduler } from "./renderer";
-import { shaderSource } from "./shaders";
-import { eulerYXZ, rotateSH } from "./sh_rotation.js";
-import { indexTexture } from "./textures";
-import { fpsMeter, Panel } from "./ui";
-import { backdrop, boundingSphere, framing, frameDrawn, startTime, switchEnvironment, timeControls, updateBackdrop, wireInput } from "./view_common";
-
-export { isLdprtFile, isLdprtGlb, readLdprtGlb } from "./ldprt.js";
+import { lightSourceLoader, lightSources, type LightData } from "../../core/loaders";
+import { frameScheduler } from "../../core/renderer";
+import { shaderSource } from "../../core/shaders";
+import { eulerYXZ, rotateSH } from "../../math/sh_rotation.js";
+import { indexTexture } from "../../core/textures";
+import { fpsMeter } from "../../core/ui";
+import {
+  backdrop, boundingSphere, frameDrawn, type PageContext, startTime, switchEnvironment, timeControls, updateBackdrop, wireInput,
+} from "../../core/view_common";
 
 /** Poses over one loop that the camera frames (prtkit render's default --frames: a still at --time T matches). */
 const FRAMING_POSES = 48;
 /** Joints prt_ldprt.vert takes (prtkit.render.ldprt_gl.MAX_JOINTS). */
 const MAX_JOINTS = 64;
 
-export async function startLdprtViewer(
-  params: Params, panel: Panel, canvas: HTMLCanvasElement, renderer: THREE.WebGLRenderer, file: LdprtFile, environments: EnvEntry[],
-): Promise<void> {
+export async function startLdprtViewer({ params, panel, canvas, renderer, environments }: PageContext, file: LdprtFile): Promise<void> {
   const { info, name } = file;
   const { order, lobes, channels } = info;
   const quads = Math.ceil((order * order) / 4);
@@ -124,7 +121,7 @@ export async function startLdprtViewer(
   }
   const sphere = boundingSphere((each) => { for (const q of posed) for (let i = 0; i < q.length; i += 3) each(q[i], q[i + 1], q[i + 2]); });
   const { centre } = sphere;
-  const view = orbitCamera(canvas, framing(sphere), params);
+  const view = orbitCamera(canvas, sphere, params);
   const { camera, controls } = view;
 
   const bg = backdrop();

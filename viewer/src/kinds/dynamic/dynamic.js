@@ -7,9 +7,9 @@
 // Local (KHR_lights_punctual point / spot) lights as prtkit.relight.dynamic.local_light_field: per object the
 // light's SH at the object's centre and its 3 x n^2 gradient (prtkit.lights.gradient.point_light, analytic),
 // extrapolated to each vertex (Annen et al. 2004, eq. 5) and added to the distant light before the product.
-import { ViewerError } from "./errors.js";
-import { rotateSH } from "./sh_rotation.js";
-import { glbChunks } from "./wavelet.js";
+import { ViewerError } from "../../core/errors.js";
+import { rotateSH } from "../../math/sh_rotation.js";
+import { glbChunks } from "../../core/glb.js";
 
 export const DYNAMIC_FORMAT = "prtkit-dynamic-scene";
 export const DYNAMIC_VERSION = 1;

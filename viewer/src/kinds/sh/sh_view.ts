@@ -1,22 +1,36 @@
-// The viewer: the modules wired into one page.  Per frame it rotates the SH
-// light (sh_rotation.js, never re-projecting it), hands it and the camera to
-// the materials (materials.ts) and draws the background and the PRT mesh.
+// The page of an SH bake (docs/viewer.md): diffuse (transfer vectors), glossy (transfer matrices,
+// docs/glossy.md) or CPCA-compressed (docs/compression.md), and, with the texture kind's drawing
+// (kinds/texture/texture_materials.ts), a texture-space bake.
+// * The page rotates the SH light every frame with the Ivanic-Ruedenberg band rotation
+//   (math/sh_rotation.js), never re-projecting it.
+// * The GPU evaluates B = T . L per vertex (prt_diffuse.vert) or, for a glossy bake,
+//   B = D sum (A_l/pi) (M L)_k y_k(n) + S sum a_l (M L)_k y_k(R) per vertex toward the camera's eye
+//   (prt_glossy.vert), and draws the environment behind the mesh, with the same GLSL files as
+//   `prtkit render` (src/prtkit/runtimes/glsl), fed the way prtkit's GL runtime feeds them (materials.ts).
+// * A CPCA-compressed diffuse bake is drawn from its compressed form: per vertex a cluster and M weights
+//   on the GPU, per frame the K * (M + 1) per-cluster light products computed here (math/cpca.js) and
+//   uploaded; prt_cpca.vert does M multiply-adds per colour.
+// Per frame: the rotated light and the camera to the materials, then the background and the PRT mesh.
 import * as THREE from "three";
+import { orbitCamera } from "../../core/camera";
+import { ViewerError } from "../../core/errors.js";
+import type { ViewerApi } from "../../core/hooks";
+import { lightSourceLoader, lightSources, type LightData } from "../../core/loaders";
+import { frameScheduler } from "../../core/renderer";
+import { fpsMeter } from "../../core/ui";
+import { backgroundMesh, clearToBackground, frameDrawn, type PageContext, wireInput } from "../../core/view_common";
+import { eulerYXZ, rotateSH } from "../../math/sh_rotation.js";
 import type { Bake } from "./bake_glb.js";
-import { orbitCamera } from "./camera";
-import { isDynamicFile, startDynamicViewer } from "./dynamic_view";
-import { ViewerError } from "./errors.js";
-import type { ViewerApi } from "./hooks";
-import { lightSourceLoader, lightSources, loadBake, loadEnvIndex, type LightData } from "./loaders";
-import { backgroundMesh, checkUniformBudget, createMaterials, prtMesh } from "./materials";
-import type { Params } from "./params";
-import { createRenderer, frameScheduler } from "./renderer";
-import { eulerYXZ, rotateSH } from "./sh_rotation.js";
-import { createTextureMaterials, isTextureBakeObject, textureMesh } from "./texture_materials";
-import { isLdprtFile, startLdprtViewer } from "./ldprt_view";
-import { $, fpsMeter, infoText, Panel } from "./ui";
-import { clearToBackground, frameDrawn, wireInput } from "./view_common";
-import { isWaveletBakeObject, startWaveletViewer } from "./wavelet_view";
+import { checkUniformBudget, createMaterials, prtMesh, type PrtMaterials } from "./materials";
+
+/** How a bake's transfer is drawn: its materials and its mesh. */
+export interface Drawing<B extends Bake> {
+  materials(bake: B, maxTex: number): PrtMaterials;
+  mesh(bake: B, material: THREE.Material): THREE.Mesh;
+}
+
+/** Per-vertex transfer from textures of the VEC4 attributes (dense) or the compressed form (materials.ts). */
+export const VERTEX_DRAWING: Drawing<Bake> = { materials: createMaterials, mesh: prtMesh };
 
 const SET_ORDER = ["unshadowed", "shadowed", "interreflected"];
 
@@ -26,27 +40,31 @@ function setNamesOf(bake: Bake): string[] {
   return names.sort((a, b) => (SET_ORDER.indexOf(a) + 1 || 99) - (SET_ORDER.indexOf(b) + 1 || 99));
 }
 
-export async function startViewer(params: Params): Promise<void> {
-  const panel = new Panel(!params.ui);
-  const canvas = document.createElement("canvas");
-  $("stage").append(canvas);
-  const { renderer, gl } = createRenderer(canvas);
+const fmtColour = (c: number[]) => (c[0] === c[1] && c[1] === c[2] ? `${c[0]}` : c.join(","));
 
-  const [indexDoc, bake] = await Promise.all([loadEnvIndex(), loadBake(params.model)]);
-  if (isLdprtFile(bake)) return startLdprtViewer(params, panel, canvas, renderer, bake, indexDoc.environments);
-  if (isWaveletBakeObject(bake)) return startWaveletViewer(params, panel, canvas, renderer, bake, indexDoc.environments);
-  if (isDynamicFile(bake)) return startDynamicViewer(params, panel, canvas, renderer, bake, indexDoc.environments);
+/** The info line: file, source mesh, size, order, channels, material, set (and its compression), light note. */
+function infoText(bake: Bake, set: string, compressedSet: boolean, lightNote: string): string {
+  const { glossy, compressed } = bake;
+  const src = bake.meta.meta?.source ? `${bake.meta.meta.source} · ` : "";
+  const mat = glossy ? ` · glossy ${glossy.lobe}:${glossy.exponent} (D ${fmtColour(glossy.diffuse)}, S ${fmtColour(glossy.specular)})` : "";
+  const cpca = compressedSet && compressed
+    ? ` (compressed: CPCA K ${compressed.ct.clusters}, M ${compressed.ct.pca}, ${compressed.bits}-bit)` : "";
+  return `${bake.name}: ${src}${bake.nVertices} vertices · order ${bake.order} · ${bake.channels} channel${bake.channels > 1 ? "s" : ""}${mat} · set ${set}${cpca}${lightNote}`;
+}
 
+/** Show `bake` drawn by `drawing` (VERTEX_DRAWING for a .glb of prtkit bake, the texture kind's for a texture bake). */
+export async function startShViewer<B extends Bake>({ params, panel, canvas, renderer, environments }: PageContext, bake: B, drawing: Drawing<B>): Promise<void> {
   // Light sources: the given light JSON, the given/bundled environments.
-  const { sources, initial: initialSource } = lightSources(params, indexDoc.environments);
+  const { sources, initial: initialSource } = lightSources(params, environments);
   panel.fill(panel.envSelect, sources, initialSource);
 
+  const gl = renderer.getContext();
   const maxTex = gl.getParameter(gl.MAX_TEXTURE_SIZE) as number;
   checkUniformBudget(bake, gl.getParameter(gl.MAX_VERTEX_UNIFORM_VECTORS) as number);
 
   // Transfer sets.  A compressed bake's mode is drawn from its CPCA form (prt_cpca.vert); any
   // further set it holds is dense (prt_diffuse.vert).
-  const materials = isTextureBakeObject(bake) ? createTextureMaterials(bake, maxTex) : createMaterials(bake, maxTex);
+  const materials = drawing.materials(bake, maxTex);
   const { compressed, glossy } = bake;
   const setNames = setNamesOf(bake);
   const hasSet = (s: string) => setNames.includes(s);
@@ -56,7 +74,7 @@ export async function startViewer(params: Params): Promise<void> {
   if (!hasSet(currentSet)) throw new ViewerError("Unknown transfer set", `set=${currentSet}: ${bake.name} holds ${setNames.join(", ")}`);
 
   // Scene: background triangle + PRT mesh, both RawShaderMaterials on prtkit's GLSL.
-  const mesh = isTextureBakeObject(bake) ? textureMesh(bake, materials.materialFor(currentSet)) : prtMesh(bake, materials.materialFor(currentSet));
+  const mesh = drawing.mesh(bake, materials.materialFor(currentSet));
   const bgMesh = backgroundMesh(materials.background);
   const scene = new THREE.Scene();
   scene.add(bgMesh, mesh);

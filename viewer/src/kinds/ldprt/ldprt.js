@@ -2,7 +2,7 @@
 // recognising one from its JSON chunk, checking extras.prtkit, and repacking the lobe
 // attributes that three.js's GLTFLoader exposes into the lobe texture of prt_ldprt.vert,
 // exactly as prtkit.render.ldprt_gl.LdprtGpuMesh packs it.
-import { ViewerError } from "./errors.js";
+import { ViewerError } from "../../core/errors.js";
 
 /** Highest SH order prt_ldprt.vert takes (its PRT_ORDER range). */
 export const LDPRT_MAX_ORDER = 8;

@@ -1,19 +1,17 @@
-// The material and mesh of a texture-space bake (texture_bake.js): the same
-// GLSL as prtkit.render.texture_gl.TexturePrtMesh (shaders/prt_texture.vert
+// The material and mesh of a texture-space bake (texture_bake.js): the same GLSL
+// as prtkit.runtimes.gl.texture_gl.TexturePrtMesh (runtimes/glsl/prt_texture.vert
 // and .frag), the transfer layers as an RGBA16F DataArrayTexture, GL_LINEAR,
-// clamp to edge, and the light packed as prt_diffuse.vert's uLight.  The
-// background and the rest of the page come from materials.ts unchanged.
+// clamp to edge, and the light packed as prt_diffuse.vert's uLight.  The page is
+// the SH page (kinds/sh/sh_view.ts) with TEXTURE_DRAWING; the background comes
+// from kinds/sh/materials.ts unchanged.
 import * as THREE from "three";
-import type { Bake } from "./bake_glb.js";
-import { createMaterials, type PrtMaterials } from "./materials";
-import { shaderSource } from "./shaders";
+import { shaderSource } from "../../core/shaders";
+import type { Bake } from "../sh/bake_glb.js";
+import { createMaterials, type PrtMaterials } from "../sh/materials";
+import type { Drawing } from "../sh/sh_view";
 import type { TransferLayers } from "./texture_bake.js";
 
 export type TextureBake = Bake & { texture: TransferLayers };
-
-export function isTextureBakeObject(bake: Bake): bake is TextureBake {
-  return (bake as Partial<TextureBake>).texture !== undefined;
-}
 
 export function createTextureMaterials(bake: TextureBake, maxTex: number): PrtMaterials {
   const base = createMaterials(bake, maxTex); // the background; its dense material is never built
@@ -68,3 +66,6 @@ export function textureMesh(bake: TextureBake, material: THREE.Material): THREE.
   mesh.frustumCulled = false;
   return mesh;
 }
+
+/** How the SH page draws a texture bake (kinds/index.ts hands it to startShViewer). */
+export const TEXTURE_DRAWING: Drawing<TextureBake> = { materials: createTextureMaterials, mesh: textureMesh };

@@ -4,22 +4,25 @@
 // the vertex colours drawn by vertex_color.vert + prt.frag as prtkit.render.ColorMesh draws
 // them, the map behind the mesh as for SH bakes, a K slider and the relight ms/frame.
 import * as THREE from "three";
-import { orbitCamera } from "./camera";
-import { ViewerError } from "./errors.js";
-import type { ViewerApi } from "./hooks";
-import { loadEnvPixels, type EnvEntry } from "./loaders";
-import type { Params } from "./params";
-import { frameScheduler } from "./renderer";
-import { eulerYXZ } from "./sh_rotation.js";
-import { $, Panel, reportError } from "./ui";
-import { backdrop, boundingSphere, framing, frameDrawn, switchEnvironment, updateBackdrop, vertexColorMaterial, wireInput } from "./view_common";
+import { orbitCamera } from "../../core/camera";
+import { ViewerError } from "../../core/errors.js";
+import type { ViewerApi } from "../../core/hooks";
+import { loadEnvPixels } from "../../core/loaders";
+import { frameScheduler } from "../../core/renderer";
+import { eulerYXZ } from "../../math/sh_rotation.js";
+import { $, reportError } from "../../core/ui";
+import {
+  backdrop, boundingSphere, frameDrawn, type PageContext, switchEnvironment, updateBackdrop, vertexColorMaterial, wireInput,
+} from "../../core/view_common";
 import type { WaveletBake } from "./wavelet.js";
 
-export { isWaveletGlb, readWaveletGlb } from "./wavelet.js";
-
-export function isWaveletBakeObject(b: unknown): b is WaveletBake {
-  return !!b && typeof b === "object" && (b as { basis?: unknown }).basis === "wavelet";
-}
+/**
+ * K when the URL gives no terms=K: prtkit.kinds.wavelet.relight.DEFAULT_TERMS (`prtkit relight`'s
+ * default), capped at 6 N^2.  A copy, since nothing the server sends carries it: the page URL of
+ * `prtkit view` has model and light / env only, env/index.json the environments, the bake's extras
+ * no K.  Keep the two equal.
+ */
+export const DEFAULT_TERMS = 200;
 
 interface FrameResult {
   type: string;
@@ -51,13 +54,11 @@ function termsControl(max: number, value: number, on: (k: number) => void): (k: 
   return show;
 }
 
-export async function startWaveletViewer(
-  params: Params, panel: Panel, canvas: HTMLCanvasElement, renderer: THREE.WebGLRenderer, bake: WaveletBake, environments: EnvEntry[],
-): Promise<void> {
+export async function startWaveletViewer({ params, panel, canvas, renderer, environments }: PageContext, bake: WaveletBake): Promise<void> {
   if (params.light) throw new ViewerError("A wavelet bake needs an environment map", "An SH light JSON cannot light a wavelet bake: give prtkit view --light MAP (or ?env=NAME).");
   const q = new URLSearchParams(location.search);
   const M = 6 * bake.size * bake.size;
-  let terms = Math.min(200, M);
+  let terms = Math.min(DEFAULT_TERMS, M);
   if (q.get("terms") !== null) {
     terms = Number(q.get("terms"));
     if (!Number.isInteger(terms) || terms < 1 || terms > M) throw new ViewerError("Bad URL parameter", `terms=${q.get("terms")}: expected an integer in 1..${M} (6 N^2 for N = ${bake.size})`);
@@ -76,7 +77,7 @@ export async function startWaveletViewer(
   const P = bake.positions;
   const sphere = boundingSphere((each) => { for (let i = 0; i < P.length; i += 3) each(P[i], P[i + 1], P[i + 2]); });
   const { centre } = sphere;
-  const view = orbitCamera(canvas, framing(sphere), params);
+  const view = orbitCamera(canvas, sphere, params);
   const { camera, controls } = view;
 
   // The mesh: aPosition, aColor (rewritten per relight), vertex_color.vert + prt.frag (ColorMesh).

@@ -9,7 +9,7 @@
 // `texture` member: the layers for a sampler2DArray, layer c * Q + q holding
 // coefficients 4q..4q+3 of channel c, rows top first (glTF's v down = GL's t).
 import * as THREE from "three";
-import { ViewerError } from "./errors.js";
+import { ViewerError } from "../../core/errors.js";
 
 export const TEXTURE_FORMAT = "prtkit-texture-bake";
 const PNG_URI = "data:image/png;base64,";

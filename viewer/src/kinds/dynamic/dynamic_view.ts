@@ -7,33 +7,25 @@
 import * as THREE from "three";
 import { DragControls } from "three/examples/jsm/controls/DragControls.js";
 import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
-import { orbitCamera } from "./camera";
+import { orbitCamera } from "../../core/camera";
 import { rigidParts, type DynamicFile, type ShadeObject } from "./dynamic.js";
 import { lightMarkers } from "./dynamic_lights";
-import { ViewerError } from "./errors.js";
-import type { ViewerApi } from "./hooks";
-import { lightSourceLoader, lightSources, type EnvEntry, type LightData } from "./loaders";
-import type { Params } from "./params";
-import { frameScheduler } from "./renderer";
-import { eulerYXZ, rotateSH } from "./sh_rotation.js";
-import { Panel, reportError } from "./ui";
+import { ViewerError } from "../../core/errors.js";
+import type { ViewerApi } from "../../core/hooks";
+import { lightSourceLoader, lightSources, type LightData } from "../../core/loaders";
+import { frameScheduler } from "../../core/renderer";
+import { eulerYXZ, rotateSH } from "../../math/sh_rotation.js";
+import { reportError } from "../../core/ui";
 import {
-  backdrop, boundingSphere, framing, frameDrawn, startTime, switchEnvironment, timeControls, updateBackdrop, vertexColorMaterial, wireInput,
-} from "./view_common";
-
-export { isDynamicGlb, readDynamicGlb } from "./dynamic.js";
-
-export function isDynamicFile(b: unknown): b is DynamicFile {
-  return !!b && typeof b === "object" && (b as { kind?: unknown }).kind === "dynamic";
-}
+  backdrop, boundingSphere, frameDrawn, type PageContext, startTime, switchEnvironment, timeControls, updateBackdrop, vertexColorMaterial,
+  wireInput,
+} from "../../core/view_common";
 
 const FRAMING_POSES = 24;
 
 interface FrameResult { type: string; id: number; ms: number; radiance: Float32Array; positions: Float32Array; message?: string }
 
-export async function startDynamicViewer(
-  params: Params, panel: Panel, canvas: HTMLCanvasElement, renderer: THREE.WebGLRenderer, file: DynamicFile, environments: EnvEntry[],
-): Promise<void> {
+export async function startDynamicViewer({ params, panel, canvas, renderer, environments }: PageContext, file: DynamicFile): Promise<void> {
   const { info, name } = file;
   const order = info.order, n2 = order * order;
   const gltf = await new GLTFLoader().parseAsync(file.buf, "").catch((e: unknown) => {
@@ -114,7 +106,7 @@ export async function startDynamicViewer(
   };
   const sphere = boundingSphere(overPoses, 1e-24);
   const { centre } = sphere;
-  const view = orbitCamera(canvas, framing(sphere), params);
+  const view = orbitCamera(canvas, sphere, params);
   const { camera, controls } = view;
 
   const { material, common } = vertexColorMaterial();

@@ -1,19 +1,20 @@
-// The three.js materials and meshes of the scene: RawShaderMaterials on the
-// GLSL shared with `prtkit render` (src/prtkit/runtimes/glsl, shaders.ts), with the
+// The three.js materials and mesh of an SH bake: RawShaderMaterials on the
+// GLSL shared with `prtkit render` (src/prtkit/runtimes/glsl, core/shaders.ts), with the
 // defines and uniforms prtkit.render feeds them:
 // * dense diffuse: prt_diffuse.vert, B = T . L (prtkit.render.gl.PrtMesh);
 // * dense glossy: prt_glossy.vert, transfer matrices and the material's
 //   per-band factors, toward the eye (prtkit.render.glossy.GlossyPrtMesh);
 // * CPCA-compressed: prt_cpca.vert, per vertex a cluster and M weights, per
 //   frame the K * (M + 1) cluster light products (prtkit.render.cpca_gl.CpcaPrtMesh);
-// * the environment behind the mesh: background.vert/.frag.
+// * the environment behind the mesh: background.vert/.frag (core/view_common.ts).
 import * as THREE from "three";
-import type { Bake } from "./bake_glb.js";
-import { clusterLightTexels } from "./cpca.js";
-import { ViewerError } from "./errors.js";
-import { diffuseFactors, lobeFactors } from "./glossy.js";
-import { shaderSource } from "./shaders";
-import { indexTexture, transferTexture, type IndexTexture } from "./textures";
+import { ViewerError } from "../../core/errors.js";
+import { shaderSource } from "../../core/shaders";
+import { floatTexture, indexTexture, textureLayout, type IndexTexture } from "../../core/textures";
+import { backgroundMaterial } from "../../core/view_common";
+import { clusterLightTexels } from "../../math/cpca.js";
+import { diffuseFactors, lobeFactors } from "../../math/glossy.js";
+import { setReader, type Bake } from "./bake_glb.js";
 
 export interface PrtMaterials {
   /** The mesh material that draws `set`: the compressed one for a compressed bake's mode, else the dense one. */
@@ -33,6 +34,28 @@ export function checkUniformBudget(bake: Bake, maxVecs: number): void {
   if (uniformVecs + 8 > maxVecs) {
     throw new ViewerError("The bake's order is too high for this GPU", `order ${bake.order} needs ${uniformVecs} vec4 uniforms, the GPU has ${maxVecs}`);
   }
+}
+
+/**
+ * Transfer texels of one dense set (prtkit.render.gl.transfer_texture): vectors in the layout of
+ * prt_diffuse.vert (prtkit.render.gl._pack_transfer), matrices in that of prt_glossy.vert
+ * (prtkit.render.glossy.pack_matrices).  Both are "rows" of order^2 floats, each padded to
+ * whole texels: C rows a vertex (T[v, c]) or C * order^2 (M[v, c, i]).  The VEC4 attributes
+ * hold the same rows back to back (docs/format-bake.md).
+ */
+export function transferTexture(bake: Bake, set: string, maxSize: number): IndexTexture {
+  const V = bake.nVertices, Q = bake.quads, n2 = bake.order * bake.order;
+  const rowsPerVertex = bake.glossy ? bake.channels * n2 : bake.channels;
+  const { width, rows } = textureLayout(V * rowsPerVertex * Q, maxSize, `transfer of ${V} vertices x ${rowsPerVertex * Q} texels`);
+  const data = new Float32Array(rows * width * 4);
+  const read = setReader(bake, set);
+  const flat = new Float32Array(rowsPerVertex * n2);
+  for (let v = 0; v < V; v++) {
+    read(v, flat);
+    const base = v * rowsPerVertex * Q * 4;
+    for (let r = 0; r < rowsPerVertex; r++) for (let k = 0; k < n2; k++) data[base + r * Q * 4 + k] = flat[r * n2 + k];
+  }
+  return { tex: floatTexture(data, width, rows), width, data };
 }
 
 export function createMaterials(bake: Bake, maxTex: number): PrtMaterials {
@@ -156,34 +179,5 @@ export function prtMesh(bake: Bake, material: THREE.Material): THREE.Mesh {
   geometry.setIndex(bake.index);
   const mesh = new THREE.Mesh(geometry, material);
   mesh.frustumCulled = false;
-  return mesh;
-}
-
-/** The background's material on background.vert/.frag: the map seen through each pixel (uEnvFromWorld = R^T). */
-export function backgroundMaterial(): THREE.RawShaderMaterial {
-  return new THREE.RawShaderMaterial({
-    glslVersion: THREE.GLSL3,
-    vertexShader: shaderSource("background.vert"),
-    fragmentShader: shaderSource("background.frag"),
-    uniforms: {
-      uEnv: { value: null as THREE.Texture | null },
-      uInvViewProj: { value: new THREE.Matrix4() },
-      uEye: { value: new THREE.Vector3() },
-      uEnvFromWorld: { value: new THREE.Matrix3() },
-      uExposureScale: { value: 1 },
-      uOutputLinear: { value: 0 },
-    },
-    depthTest: false,
-    depthWrite: false,
-  });
-}
-
-/** The full-screen background triangle (gl_VertexID 0..2, no attributes), drawn first. */
-export function backgroundMesh(material: THREE.Material): THREE.Mesh {
-  const geometry = new THREE.BufferGeometry();
-  geometry.setDrawRange(0, 3);
-  const mesh = new THREE.Mesh(geometry, material);
-  mesh.frustumCulled = false;
-  mesh.renderOrder = -1;
   return mesh;
 }
