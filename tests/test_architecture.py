@@ -145,3 +145,144 @@ def test_import_resolution_of_the_checker(tmp_path, source, expect):
     p.write_text(source)
     got = [t for t, _, _ in imports("prtkit.kinds.m", p)]
     assert got == expect
+
+
+# --- the bake kinds (docs/architecture.md, "Bake kinds", rules 1-5) ------------------------------------------
+
+KINDS_DIR = SRC / "prtkit" / "kinds"
+SNIFFER = re.compile(
+    r"isinstance\([^)]*Bake\b|\b(is|wants)_[a-z_]*(bake|glb|npz|ldprt|wavelet|texture|dynamic|light)[a-z_]*\("
+)
+FLAG = re.compile(r"(^|[^-\w])--[a-z]")
+
+
+def kind_table() -> dict[str, dict]:
+    """The kinds table of docs/architecture.md: name -> {"derived": parent or None, "capabilities": set}."""
+    text = DOC.read_text(encoding="utf-8")
+    rows = re.findall(r"^\|\s*`(\w+)`\s*\|\s*`kinds/\w+/`\s*\|([^|]*)\|[^|]*\|([^|]*)\|", text, re.M)
+    assert rows, "docs/architecture.md has no kinds table"
+    return {
+        name: {
+            "derived": (re.sub(r"[`\s]", "", derived) or None),
+            "capabilities": {c.strip() for c in caps.split(",") if c.strip()},
+        }
+        for name, derived, caps in rows
+    }
+
+
+def kind_unit(module: str) -> str | None:
+    """``prtkit.kinds.<kind>`` for a module inside a kind's folder (common included), else None."""
+    parts = module.split(".")
+    if len(parts) >= 3 and parts[:2] == ["prtkit", "kinds"] and (KINDS_DIR / parts[2]).is_dir():
+        return ".".join(parts[:3])
+    return None
+
+
+def test_the_kinds_table_is_the_registry():
+    from prtkit.kinds import KINDS
+
+    table = kind_table()
+    assert [k.name for k in KINDS if k.name != "sh"] + ["sh"] == [k.name for k in KINDS], "SH must sniff last"
+    assert sorted(table) == sorted(k.name for k in KINDS)
+    for k in KINDS:
+        assert set(k.capabilities) == table[k.name]["capabilities"], k.name
+        assert k.derived_from == table[k.name]["derived"], k.name
+        assert (KINDS_DIR / k.name / "kind.py").is_file(), f"kind {k.name} has no kinds/{k.name}/kind.py"
+
+
+def test_a_kind_imports_only_common_and_the_kind_it_derives_from():
+    table = kind_table()
+    bad = []
+    for mod, path in modules().items():
+        home = kind_unit(mod)
+        if home is None:
+            continue
+        name = home.rsplit(".", 1)[1]
+        allowed = {home, "prtkit.kinds.common"} | (
+            {f"prtkit.kinds.{table[name]['derived']}"} if name in table else set()
+        )
+        for target, names, line in imports(mod, path):
+            targets = [f"{target}.{n}" for n in names] if target == "prtkit.kinds" else [target]
+            for t in targets:
+                other = kind_unit(t)
+                if t in ("prtkit.kinds.registry", "prtkit.kinds") or (other is not None and other not in allowed):
+                    bad.append(f"{path.relative_to(ROOT)}:{line} {home} -> {t}")
+    assert not bad, "a kind imports another kind (declare it derived in docs/architecture.md):\n" + "\n".join(bad)
+
+
+def test_no_private_names_across_kinds():
+    bad = []
+    for mod, path in modules().items():
+        home = kind_unit(mod)
+        for target, names, line in imports(mod, path):
+            other = kind_unit(target)
+            if other is None or other == home:
+                continue
+            private = [n for n in names if n.startswith("_") and not n.endswith("__")]
+            if private:
+                bad.append(f"{path.relative_to(ROOT)}:{line} imports {private} from {target}")
+    assert not bad, "\n".join(bad)
+
+
+def test_only_the_registry_decides_a_files_kind():
+    bad = []
+    for mod, path in modules().items():
+        if mod.startswith("prtkit.kinds"):
+            continue
+        for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            if SNIFFER.search(line) and not re.match(r"\s*(async\s+)?def ", line) and "is_file" not in line:
+                bad.append(f"{path.relative_to(ROOT)}:{i}: {line.strip()}")
+    assert not bad, "kind dispatch outside prtkit.kinds (ask kinds.registry.kind_of):\n" + "\n".join(bad)
+
+
+def test_errors_below_the_cli_name_parameters_not_flags():
+    bad = []
+    for mod, path in modules().items():
+        if mod.startswith("prtkit.cli"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Raise) and node.exc is not None:
+                for c in ast.walk(node.exc):
+                    if isinstance(c, ast.Constant) and isinstance(c.value, str) and FLAG.search(c.value):
+                        bad.append(f"{path.relative_to(ROOT)}:{node.lineno}: {c.value!r}")
+    assert not bad, "errors below cli/ that name a flag (name the parameter):\n" + "\n".join(bad)
+
+
+def module_cycles() -> list[list[str]]:
+    """Import cycles between modules of one package (``from . import x`` counts as importing module x)."""
+    mods = modules()
+    edges: dict[str, set[str]] = {}
+    for mod, path in mods.items():
+        package = mod if path.name == "__init__.py" else mod.rsplit(".", 1)[0]
+        for target, names, _ in imports(mod, path):
+            if unit(target) != unit(mod):
+                continue
+            cands = [f"{target}.{n}" for n in names if f"{target}.{n}" in mods] or [target]
+            edges.setdefault(mod, set()).update(c for c in cands if c in mods and c not in (mod, package))
+    cycles, done = [], set()
+
+    def visit(m, stack):
+        for n in sorted(edges.get(m, ())):
+            if n in stack:
+                cycles.append(stack[stack.index(n) :] + [n])
+            elif n not in done:
+                visit(n, stack + [n])
+        done.add(m)
+
+    for m in sorted(edges):
+        if m not in done:
+            visit(m, [m])
+    return cycles
+
+
+def test_no_import_cycle_between_modules_of_a_package():
+    cycles = module_cycles()
+    assert not cycles, "module import cycles:\n" + "\n".join(" -> ".join(c) for c in cycles)
+
+
+def test_the_checks_catch_what_they_look_for(tmp_path):
+    # The kind rules' patterns on known lines, so a loosened regex cannot pass silently.
+    assert SNIFFER.search("if isinstance(b, WaveletBake):") and SNIFFER.search("if is_ldprt_file(p):")
+    assert not SNIFFER.search("if kind.can('relight'):")
+    assert FLAG.search("--weighting: expected one of") and not FLAG.search("weighting: expected one of")
+    assert kind_unit("prtkit.kinds.sh.model") == "prtkit.kinds.sh" and kind_unit("prtkit.kinds.registry") is None

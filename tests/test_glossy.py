@@ -443,7 +443,7 @@ def test_lobe_factors():
 def test_parse_lobe():
     assert parse_lobe("phong:32") == ("phong", 32.0) and parse_lobe("Blinn:7.5") == ("blinn", 7.5)
     for bad in ("phong", "phong:", "phong:-1", "ward:3", "phong:nan", "phong:1e9", "phong:inf", ""):
-        with pytest.raises(ValueError, match="--lobe"):
+        with pytest.raises(ValueError, match="^lobe: expected phong:EXPONENT"):
             parse_lobe(bad)
 
 

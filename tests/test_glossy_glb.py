@@ -171,7 +171,7 @@ def test_float_attributes_listed_as_quantised_are_refused(tmp_path, glossy):
 
 READ = """
 import { readFileSync } from "node:fs";
-import { readBake, setValues } from "../src/bake_glb.js";
+import { readBake, setValues } from "../src/kinds/sh/bake_glb.js";
 const out = {};
 for (const f of process.argv.slice(2)) {
   const b = readFileSync(f);

@@ -131,7 +131,7 @@ def test_orbit_camera_geometry():
 
 
 def test_shader_files_have_no_version_and_compile_as_glsl_es_300(renderer):
-    for f in Path(render.__file__).parent.parent.joinpath("shaders").iterdir():
+    for f in Path(render.__file__).parent.parent.joinpath("glsl").iterdir():
         if f.suffix in (".vert", ".frag", ".glsl"):
             assert "#version" not in f.read_text(), f.name
     ctx = renderer.ctx
@@ -247,7 +247,7 @@ def test_light_of_wrong_order_is_refused(renderer):
     mesh = renderer.mesh(pos, faces, np.ones((len(pos), 1, 9), np.float32))
     try:
         cam = render.orbit_camera(pos, SIZE, SIZE)
-        with pytest.raises(ValueError, match="--order 3"):
+        with pytest.raises(ValueError, match="re-project the light at order 3"):
             renderer.render(mesh, np.ones((16, 3)), cam)
     finally:
         mesh.release()

@@ -198,7 +198,7 @@ def test_viewer_reads_the_texture_glb(files):
     script = VIEWER / "tests" / ".texture_bake_tmp.mjs"
     script.write_text(
         'import { readFileSync } from "node:fs";\n'
-        'import { readTextureBake, halfToFloat } from "../src/texture_bake.js";\n'
+        'import { readTextureBake, halfToFloat } from "../src/kinds/texture/texture_bake.js";\n'
         "const b = readFileSync(process.argv[2]);\n"
         "const t = await readTextureBake(b.buffer.slice(b.byteOffset, b.byteOffset + b.byteLength), 'a.glb');\n"
         "console.log(JSON.stringify({ size: [t.texture.width, t.texture.height, t.texture.layers], order: t.order,\n"

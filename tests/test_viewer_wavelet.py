@@ -51,8 +51,8 @@ def _scene_bake(path: Path, cube: int = 8) -> Path:
 NODE_CHAIN = """
 import { readFileSync, writeFileSync } from "node:fs";
 import { readWaveletGlb, cubeSampler, defaultSupersample, environmentCube, forwardHaar, selectionWeights, topK,
-  sparseProduct } from "../src/wavelet.js";
-import { eulerYXZ } from "../src/sh_rotation.js";
+  sparseProduct } from "../src/kinds/wavelet/wavelet.js";
+import { eulerYXZ } from "../src/math/sh_rotation.js";
 const [glb, envf, w, h, outf] = process.argv.slice(2);
 const b = readFileSync(glb), e = readFileSync(envf);
 const bake = readWaveletGlb(b.buffer.slice(b.byteOffset, b.byteOffset + b.byteLength), "b.glb");

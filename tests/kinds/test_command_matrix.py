@@ -126,8 +126,23 @@ class Files:
             "texture": lambda: ["bake", mesh, "--texture", 32, *FAST],
             "ldprt": lambda: ["ldprt", self["sh"], "--lobes", 1, "--quiet"],
             "dynamic": lambda: [
-                "animate", d / "scene.glb", "--light", self["light"], "--order", ORDER, "--spheres", 1,
-                "--rays", 16, "--mode", "unshadowed", "--frames", 2, "--fps", 2, "--no-local-lights", "--quiet",
+                "animate",
+                d / "scene.glb",
+                "--light",
+                self["light"],
+                "--order",
+                ORDER,
+                "--spheres",
+                1,
+                "--rays",
+                16,
+                "--mode",
+                "unshadowed",
+                "--frames",
+                2,
+                "--fps",
+                2,
+                "--no-local-lights",
             ],  # fmt: skip
         }
         if key == "dynamic" and not (d / "scene.glb").exists():

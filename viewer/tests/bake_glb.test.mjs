@@ -1,4 +1,4 @@
-// The viewer's bake reader (src/bake_glb.js) against .glb files written by
+// The viewer's bake reader (src/kinds/sh/bake_glb.js) against .glb files written by
 // the prtkit CLI, compared with numpy's reading of the same bakes as .npz.
 // tests/test_viewer_glb.py writes the files and PRTKIT_BAKE_GLB_DIR/cases.json
 // and runs
@@ -19,8 +19,8 @@ const REL = 1e-6;
 if (!dir) {
   test("bake .glb reader vs numpy", { skip: "PRTKIT_BAKE_GLB_DIR is not set (tests/test_viewer_glb.py sets it)" }, () => {});
 } else {
-  const { readBake, setValues } = await import("../src/bake_glb.js");
-  const { ViewerError } = await import("../src/errors.js");
+  const { readBake, setValues } = await import("../src/kinds/sh/bake_glb.js");
+  const { ViewerError } = await import("../src/core/errors.js");
   const doc = JSON.parse(readFileSync(join(dir, "cases.json"), "utf8"));
 
   const read = (name) => {

@@ -1,4 +1,4 @@
-// The viewer's CPCA relighting (src/cpca.js) against
+// The viewer's CPCA relighting (src/math/cpca.js) against
 // prtkit.compress.cpca.CompressedTransfer.cluster_light, through the vectors of
 // tools/make_cpca_vectors.py.
 //
@@ -10,7 +10,7 @@ import { test } from "node:test";
 import assert from "node:assert/strict";
 import { readFileSync } from "node:fs";
 import { fileURLToPath } from "node:url";
-import { clusterLight, clusterLightTexels, clusterTables, vertexTexels } from "../src/cpca.js";
+import { clusterLight, clusterLightTexels, clusterTables, vertexTexels } from "../src/math/cpca.js";
 
 const path = process.env.PRTKIT_CPCA_VECTORS || fileURLToPath(new URL("./cpca_vectors.json", import.meta.url));
 const doc = JSON.parse(readFileSync(path, "utf8"));

@@ -1,4 +1,4 @@
-// The viewer's glossy material factors (src/glossy.js) against
+// The viewer's glossy material factors (src/math/glossy.js) against
 // prtkit.transfer.glossy.GlossyMaterial (lobe_factors, diffuse_factors,
 // from_meta), through vectors written by tests/test_viewer.py
 // (write_glossy_vectors).
@@ -11,7 +11,7 @@ import { test } from "node:test";
 import assert from "node:assert/strict";
 import { readFileSync } from "node:fs";
 import { fileURLToPath } from "node:url";
-import { diffuseFactors, lobeFactors, materialFromMeta } from "../src/glossy.js";
+import { diffuseFactors, lobeFactors, materialFromMeta } from "../src/math/glossy.js";
 
 const path = process.env.PRTKIT_GLOSSY_VECTORS || fileURLToPath(new URL("./glossy_vectors.json", import.meta.url));
 const doc = JSON.parse(readFileSync(path, "utf8"));

@@ -1,4 +1,4 @@
-// The viewer's SH rotation (src/sh_rotation.js) against prtkit.sh.rotate,
+// The viewer's SH rotation (src/math/sh_rotation.js) against prtkit.sh.rotate,
 // through the shared vectors of tools/make_sh_vectors.py.
 //
 //   node --test viewer/tests/            (or: cd viewer && npm test)
@@ -9,7 +9,7 @@ import { test } from "node:test";
 import assert from "node:assert/strict";
 import { readFileSync } from "node:fs";
 import { fileURLToPath } from "node:url";
-import { bandBlocks, eulerYXZ, rotateSH, rotationMatrix } from "../src/sh_rotation.js";
+import { bandBlocks, eulerYXZ, rotateSH, rotationMatrix } from "../src/math/sh_rotation.js";
 
 const path = process.env.PRTKIT_SH_VECTORS || fileURLToPath(new URL("./sh_rotation_vectors.json", import.meta.url));
 const doc = JSON.parse(readFileSync(path, "utf8"));

@@ -16,6 +16,7 @@ from ..errors import ParameterError
 FLAGS: dict[str, str] = {
     "set_name": "--set",  # relight_bake(..., set_name) / prtkit relight --set
     "eye": "--view",  # relight_glossy_bake(..., eye) / prtkit relight --view X,Y,Z
+    "preset": "--material-preset",  # Dipole.preset(name), bake_mesh(..., preset) / prtkit bake --material-preset
 }
 
 #: API hint -> CLI hint, for the hints a CLI user is better served by as a command or a flag.

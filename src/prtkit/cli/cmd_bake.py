@@ -6,8 +6,9 @@ import sys
 import time
 from pathlib import Path
 
-from ..errors import PrtkitError
+from ..errors import ParameterError, PrtkitError
 from ._args import floats, positive_int, real, seed
+from ._params import flag_of
 from .bake_adaptive import adaptive_requested, add_adaptive_args, run_adaptive
 from .bake_device import add_device_args, apply_device
 from .bake_scale import add_scale_args, check_scale_args, run_scaled
@@ -172,8 +173,8 @@ def _dipole(args):
         if not (args.sigma_a and args.sigma_s_prime):
             raise PrtkitError("--mode subsurface: needs --material-preset NAME or both --sigma-a and --sigma-s-prime")
         return Dipole.make(args.sigma_a, args.sigma_s_prime, *(() if args.eta is None else (args.eta,)))
-    except ValueError as exc:
-        raise PrtkitError(f"--{str(exc).split(':')[0].replace('_', '-')}: {str(exc).split(': ', 1)[1]}") from None
+    except ParameterError as exc:  # the dipole's parameter (sigma_a, preset, ...) as its flag
+        raise PrtkitError(f"{flag_of(exc.parameter)}: {exc.problem}") from None
 
 
 def run(args) -> int:

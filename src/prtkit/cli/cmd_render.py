@@ -197,10 +197,7 @@ def run(args) -> int:
 
     bar = progress.progress(len(yaws), "frames", unit="frame", quiet=args.quiet or turntable is None)
     with bar, render.OffscreenRenderer(width, height, samples=samples) as r:
-        meshes = [
-            render.ColorMesh(r, b.positions, b.faces) if t is None else render.upload_any_bake(r, b, t)
-            for b, t, _ in items
-        ]
+        meshes = [render.upload_any_bake(r, b, t) for b, t, _ in items]
         for fy in yaws:
             shots = [
                 r.render(

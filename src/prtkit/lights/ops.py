@@ -48,7 +48,7 @@ def window_light(coeffs, kind: str = "hanning", width: float | None = None) -> n
 
 
 def parse_window(text: str) -> tuple[str, float | None]:
-    """Parse ``KIND[:WIDTH]`` (e.g. ``hanning:6``, ``lanczos``) into (kind, width); else a ParameterError (``window``)."""
+    """Parse ``KIND[:WIDTH]`` (e.g. ``hanning:6``, ``lanczos``) into (kind, width); else ParameterError ``window``."""
     m = re.fullmatch(r"\s*([A-Za-z]+)\s*(?::\s*([^\s]+)\s*)?", text or "")
     if not m:
         raise ParameterError("window", f"expected KIND[:WIDTH] such as hanning:6, got {text!r}")

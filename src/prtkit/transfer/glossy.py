@@ -39,17 +39,20 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from .. import sh
+from ..errors import ParameterError
 from ..geometry.mesh import Mesh, combine
 from ..geometry.raycast import default_threads, ray_epsilon
 from ..geometry.warp_raycast import make_ray_scene
 from ..progress import progress
 from .material import GlossyMaterial
-from .options import BakeOptions, TransferResult
+from .options import BakeOptions, Range, TransferResult
 from .sampling import uniform_hemisphere_pattern, vertex_frames
 from .tracing import Tracer, run_blocks, vertex_albedo, vertex_blocks
 
-#: SH orders a glossy bake accepts (order 5 = 625 floats per vertex per channel).
-GLOSSY_ORDERS = (3, 4, 5, 6)
+#: The SH order of a glossy bake: its default and range (order 5 = 625 floats per vertex per channel).
+GLOSSY_ORDER = Range("order", default=5, lo=3, hi=6)
+#: The SH orders a glossy bake accepts.
+GLOSSY_ORDERS = tuple(range(GLOSSY_ORDER.lo, GLOSSY_ORDER.hi + 1))
 GLOSSY_MODES = ("unshadowed", "shadowed", "interreflected")
 #: Rays per block of the direct pass and of a bounce (a bounce keeps an n^2 x n^2 outer product per hit).
 BLOCK_RAYS = 1 << 16
@@ -94,9 +97,12 @@ def hemisphere_matrix(normals, order: int) -> np.ndarray:
 
 
 def check_glossy_order(order) -> int:
+    """``order`` as an int; ParameterError naming ``order`` outside :data:`GLOSSY_ORDER`'s range."""
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order not in GLOSSY_ORDERS:
-        raise ValueError(
-            f"order: a glossy bake needs an SH order in {GLOSSY_ORDERS[0]}..{GLOSSY_ORDERS[-1]}, got {order!r}"
+        raise ParameterError(
+            "order",
+            f"a glossy bake needs {GLOSSY_ORDER.lo}..{GLOSSY_ORDER.hi} (transfer matrices of order**4 floats), "
+            f"got {order!r}",
         )
     return int(order)
 
@@ -113,7 +119,7 @@ def bake_glossy(
     occlude and, in interreflected mode, reflect diffusely with their own
     albedo (vertex/material colour, else 1) and no gloss.
     """
-    opt = (options or BakeOptions(order=5)).check()
+    opt = (options or BakeOptions(order=GLOSSY_ORDER.default)).check()
     check_glossy_order(opt.order)
     if opt.mode not in GLOSSY_MODES:
         raise ValueError(f"mode: a glossy bake takes one of {', '.join(GLOSSY_MODES)}, got {opt.mode!r}")
@@ -217,4 +223,4 @@ def _bake_glossy(mesh, material, opt, blockers) -> TransferResult:
     return TransferResult(sets["interreflected"], sets, opt, stats)
 
 
-__all__ = ["GLOSSY_MODES", "GLOSSY_ORDERS", "bake_glossy", "check_glossy_order", "hemisphere_matrix"]
+__all__ = ["GLOSSY_MODES", "GLOSSY_ORDER", "GLOSSY_ORDERS", "bake_glossy", "check_glossy_order", "hemisphere_matrix"]

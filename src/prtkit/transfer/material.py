@@ -16,6 +16,8 @@ from .. import sh
 from ..errors import ParameterError
 
 LOBES = ("phong", "blinn")
+#: The lobe of a glossy material when none is given (``GlossyMaterial.parse``, ``prtkit bake --lobe``).
+DEFAULT_LOBE = "phong:16"
 MAX_EXPONENT = 1e6
 
 
@@ -116,7 +118,7 @@ class GlossyMaterial:
             raise ValueError(f"material: incomplete glossy material ({exc})") from None
 
     @classmethod
-    def parse(cls, lobe: str = "phong:16", specular=0.5, diffuse=0.5) -> GlossyMaterial:
+    def parse(cls, lobe: str = DEFAULT_LOBE, specular=0.5, diffuse=0.5) -> GlossyMaterial:
         kind, e = parse_lobe(lobe)
         d = _colour(diffuse if diffuse is not None else 0.5, "diffuse")
         s = _colour(specular if specular is not None else 0.5, "specular")

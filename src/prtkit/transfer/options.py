@@ -12,14 +12,37 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import ParameterError
 from ..geometry.warp_raycast import check_device
 from ..limits import check_limit
-from ..sh import check_order
+
+
+@dataclass(frozen=True)
+class Range:
+    """An integer option's default and inclusive bounds, held once by the stage that uses the option
+    (docs/architecture.md, rule 3): library checks, argparse defaults and help texts all read it."""
+
+    parameter: str
+    default: int
+    lo: int
+    hi: int
+
+    def check(self, value: object) -> int:
+        """``value`` as an int; ParameterError ``"<parameter>: must be lo..hi, got X"`` otherwise."""
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not self.lo <= value <= self.hi:
+            raise ParameterError(self.parameter, f"must be {self.lo}..{self.hi}, got {value!r}")
+        return int(value)
+
 
 MODES = ("unshadowed", "shadowed", "interreflected", "subsurface")
-MAX_BAKE_ORDER = 10
+#: The SH order of a (diffuse) bake: bands 0..order-1, order**2 coefficients per channel.
+ORDER = Range("order", default=4, lo=1, hi=10)
+MAX_BAKE_ORDER = ORDER.hi
 #: Largest --seed (32 bits, what scikit-learn's k-means accepts downstream).
 MAX_SEED = 2**32 - 1
+#: The BakeOptions fields that change a bake's result (``threads`` and ``quiet`` do not): what a cache
+#: or a checkpoint of a bake must key on (:func:`result_fields`).
+RESULT_FIELDS = ("mode", "order", "rays", "bounces", "channels", "seed", "max_distance", "device")
 
 
 @dataclass
@@ -27,7 +50,7 @@ class BakeOptions:
     """Options of the bakers (``bake_diffuse``, ``bake_glossy``, ``bake_subsurface``); the CLI's flags."""
 
     mode: str = "shadowed"
-    order: int = 4
+    order: int = ORDER.default
     rays: int = 256
     bounces: int = 1
     channels: int = 1
@@ -41,7 +64,7 @@ class BakeOptions:
     def check(self) -> BakeOptions:
         if self.mode not in MODES:
             raise ValueError(f"mode: unknown mode {self.mode!r} (expected one of {', '.join(MODES)})")
-        check_order(self.order, "order", MAX_BAKE_ORDER)
+        ORDER.check(self.order)
         if not isinstance(self.rays, (int, np.integer)) or self.rays < 1:
             raise ValueError(f"rays: must be a positive integer, got {self.rays!r}")
         check_limit("rays", int(self.rays), f"rays: {self.rays}")
@@ -58,6 +81,12 @@ class BakeOptions:
             raise ValueError(f"max_distance: must be > 0, got {self.max_distance!r}")
         check_device(self.device)
         return self
+
+
+def result_fields(options: BakeOptions) -> dict:
+    """The :data:`RESULT_FIELDS` of ``options`` by name: two options with equal fields bake the same inputs
+    into the same result (a cache key's options part, a checkpoint's fingerprint)."""
+    return {name: getattr(options, name) for name in RESULT_FIELDS}
 
 
 @dataclass

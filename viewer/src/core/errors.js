@@ -1,6 +1,6 @@
 // The viewer's one error type: a title and a message, shown in the page by
-// ui.ts (showError).  Plain ES module so that the bake reader (bake_glb.js)
-// that throws it loads under `node --test` too.
+// ui.ts (showError).  Plain ES module so that the readers that throw it
+// (kinds/*/, e.g. kinds/sh/bake_glb.js) load under `node --test` too.
 
 export class ViewerError extends Error {
   /**

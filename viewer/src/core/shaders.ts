@@ -43,7 +43,7 @@ const INCLUDE = /^[ \t]*#include[ \t]+"([^"]+)"[ \t]*$/gm;
 
 function shaderFile(name: string): string {
   const text = FILES[name];
-  if (text === undefined) throw new Error(`shader ${JSON.stringify(name)} is missing from prtkit/shaders`);
+  if (text === undefined) throw new Error(`shader ${JSON.stringify(name)} is missing from prtkit/runtimes/glsl`);
   return text;
 }
 

@@ -2,7 +2,7 @@
 // a set listed in extras.prtkit.quantization is stored as normalized SHORT/BYTE VEC4 attributes,
 // which GLTFLoader's getComponent gives back as n = max(q / qmax, -1); the value is
 // offset[d] + scale[d] * n for value index d of the set (channel-major, then matrix row and
-// column, or SH index).  Plain ES module with JSDoc types, like bake_glb.js.
+// column, or SH index).  Plain ES module with JSDoc types, like kinds/sh/bake_glb.js.
 
 /**
  * The per-value dequantisation of one set, checked as prtkit.bakes.glossy_glb.glb_read_quantized checks it.

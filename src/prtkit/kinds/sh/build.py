@@ -11,7 +11,16 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ...geometry.mesh import Mesh
-from ...transfer import BakeOptions, Dipole, GlossyMaterial, bake_diffuse, bake_glossy, bake_subsurface
+from ...transfer import (
+    GLOSSY_ORDER,
+    ORDER,
+    BakeOptions,
+    Dipole,
+    GlossyMaterial,
+    bake_diffuse,
+    bake_glossy,
+    bake_subsurface,
+)
 from .model import Bake
 
 
@@ -51,7 +60,7 @@ def bake_mesh(
     >>> bake_mesh(quad, BakeOptions(mode="unshadowed", order=2)).transfer.shape
     (4, 1, 4)
     """
-    opt = (options or BakeOptions(order=5 if material is not None else 4)).check()
+    opt = (options or BakeOptions(order=GLOSSY_ORDER.default if material is not None else ORDER.default)).check()
     blockers = list(blockers)
     meta: dict = {"seed": opt.seed}
     if opt.device != "cpu":  # recorded when not Embree: such a bake is not byte-identical to a CPU bake

@@ -30,12 +30,14 @@ from .cpca_gl import CpcaPrtMesh
 from .gl import OffscreenRenderer, PrtMesh, create_context
 from .glossy_gl import GlossyPrtMesh
 from .gpu_mesh import GpuMesh
+from .kinds import UPLOADERS, upload_any_bake
 from .shaders import resolve_includes, shader_source
-from .texture_gl import TexturePrtMesh, upload_any_bake
+from .texture_gl import TexturePrtMesh
 from .textures import TRANSFER_TEXTURE_WIDTH, pack_light, pack_transfer, transfer_texture
 from .tonemap import tone_map
 
 __all__ = [
+    "UPLOADERS",
     "upload_bake",
     "AUTO_PITCH",
     "AUTO_YAW",

@@ -12,10 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...kinds.registry import kind_for
 from ...kinds.texture.model import TextureBake, transfer_image
 from ...lights.checks import check_light
-from .bake_gl import upload_bake
 from .camera import Camera
 from .gpu_mesh import GpuMesh
 from .textures import pack_light, quads_of
@@ -74,11 +72,4 @@ class TexturePrtMesh(GpuMesh):
         self.vao.render()
 
 
-def upload_any_bake(renderer, bake, transfer=None) -> GpuMesh:
-    """:func:`upload_bake`, and a :class:`TextureBake` as a :class:`TexturePrtMesh` (per-pixel shading)."""
-    if kind_for(bake).can("texture"):
-        return TexturePrtMesh(renderer, bake)
-    return upload_bake(renderer, bake, transfer)
-
-
-__all__ = ["TexturePrtMesh", "transfer_layers", "upload_any_bake"]
+__all__ = ["TexturePrtMesh", "transfer_layers"]

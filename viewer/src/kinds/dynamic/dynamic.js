@@ -8,8 +8,8 @@
 // light's SH at the object's centre and its 3 x n^2 gradient (prtkit.lights.gradient.point_light, analytic),
 // extrapolated to each vertex (Annen et al. 2004, eq. 5) and added to the distant light before the product.
 import { ViewerError } from "../../core/errors.js";
-import { rotateSH } from "../../math/sh_rotation.js";
 import { glbChunks } from "../../core/glb.js";
+import { rotateSH } from "../../math/sh_rotation.js";
 
 export const DYNAMIC_FORMAT = "prtkit-dynamic-scene";
 export const DYNAMIC_VERSION = 1;
@@ -48,7 +48,7 @@ export function dynamicInfo(buf) {
  * @param {ArrayBuffer} buf
  * @returns {boolean}
  */
-export const isDynamicGlb = (buf) => dynamicInfo(buf) !== null;
+export const isDynamicGlb = (buf) => dynamicInfo(buf) !== null; // asked by kinds/index.ts only
 
 /**
  * The dynamic scene in `buf`, its block checked (ViewerError otherwise); dynamic_view.ts plays it.

@@ -8,18 +8,18 @@ import * as THREE from "three";
 import { DragControls } from "three/examples/jsm/controls/DragControls.js";
 import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
 import { orbitCamera } from "../../core/camera";
-import { rigidParts, type DynamicFile, type ShadeObject } from "./dynamic.js";
-import { lightMarkers } from "./dynamic_lights";
 import { ViewerError } from "../../core/errors.js";
 import type { ViewerApi } from "../../core/hooks";
 import { lightSourceLoader, lightSources, type LightData } from "../../core/loaders";
 import { frameScheduler } from "../../core/renderer";
-import { eulerYXZ, rotateSH } from "../../math/sh_rotation.js";
 import { reportError } from "../../core/ui";
 import {
   backdrop, boundingSphere, frameDrawn, type PageContext, startTime, switchEnvironment, timeControls, updateBackdrop, vertexColorMaterial,
   wireInput,
 } from "../../core/view_common";
+import { eulerYXZ, rotateSH } from "../../math/sh_rotation.js";
+import { rigidParts, type DynamicFile, type ShadeObject } from "./dynamic.js";
+import { lightMarkers } from "./dynamic_lights";
 
 const FRAMING_POSES = 24;
 

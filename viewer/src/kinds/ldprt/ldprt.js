@@ -47,7 +47,7 @@ function ldprtExtras(buf) {
 }
 
 /**
- * True when the .glb is an LDPRT bake (`extras.prtkit.basis` "ldprt").
+ * True when the .glb is an LDPRT bake (`extras.prtkit.basis` "ldprt"); asked by kinds/index.ts only.
  * @param {ArrayBuffer} buf
  */
 export function isLdprtGlb(buf) {
@@ -71,15 +71,6 @@ export function readLdprtGlb(buf, name) {
   if (channels !== 1 && channels !== 3) throw bad(`channels ${JSON.stringify(x.channels)}: expected 1 or 3`);
   const meta = x.meta && typeof x.meta === "object" ? /** @type {Record<string, unknown>} */ (x.meta) : {};
   return { basis: "ldprt", buf, name, info: { order, lobes, channels, mode: String(x.mode ?? "?"), meta } };
-}
-
-/**
- * True for the object loaders.ts returns for an LDPRT file.
- * @param {unknown} b
- * @returns {b is LdprtFile}
- */
-export function isLdprtFile(b) {
-  return !!b && typeof b === "object" && /** @type {{ basis?: unknown }} */ (b).basis === "ldprt" && "info" in b;
 }
 
 /**

@@ -9,16 +9,16 @@ import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
 import { orbitCamera } from "../../core/camera";
 import { ViewerError } from "../../core/errors.js";
 import type { ViewerApi } from "../../core/hooks";
-import { lobeTexels, packLight, type LdprtFile } from "./ldprt.js";
 import { lightSourceLoader, lightSources, type LightData } from "../../core/loaders";
 import { frameScheduler } from "../../core/renderer";
 import { shaderSource } from "../../core/shaders";
-import { eulerYXZ, rotateSH } from "../../math/sh_rotation.js";
 import { indexTexture } from "../../core/textures";
 import { fpsMeter } from "../../core/ui";
 import {
   backdrop, boundingSphere, frameDrawn, type PageContext, startTime, switchEnvironment, timeControls, updateBackdrop, wireInput,
 } from "../../core/view_common";
+import { eulerYXZ, rotateSH } from "../../math/sh_rotation.js";
+import { lobeTexels, packLight, type LdprtFile } from "./ldprt.js";
 
 /** Poses over one loop that the camera frames (prtkit render's default --frames: a still at --time T matches). */
 const FRAMING_POSES = 48;

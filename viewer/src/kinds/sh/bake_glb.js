@@ -13,8 +13,8 @@
 // compares what it reads with numpy's reading of the same bakes as .npz.
 import * as THREE from "three";
 import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
-import { clusterTables, vertexTexels } from "../../math/cpca.js";
 import { ViewerError } from "../../core/errors.js";
+import { clusterTables, vertexTexels } from "../../math/cpca.js";
 import { materialFromMeta } from "../../math/glossy.js";
 import { dequantInPlace, dequantOf } from "../../math/glossy_quant.js";
 

@@ -4,7 +4,7 @@
 // 16-bit RGBA PNG data URIs whose samples are IEEE binary16 bit patterns
 // ("png16-half").  The PNGs are inflated with DecompressionStream (browsers
 // and node >= 18) and unfiltered here, because a browser's image decoder
-// would reduce them to 8 bits.  The result is shaped like bake_glb.js's Bake
+// would reduce them to 8 bits.  The result is shaped like ../sh/bake_glb.js's Bake
 // (so the camera, the info line and the light loader work unchanged) plus a
 // `texture` member: the layers for a sampler2DArray, layer c * Q + q holding
 // coefficients 4q..4q+3 of channel c, rows top first (glTF's v down = GL's t).
@@ -40,7 +40,7 @@ function glbChunks(buffer) {
   return { json, bin };
 }
 
-/** Whether a .glb's JSON declares a texture bake. @param {ArrayBuffer} buffer */
+/** Whether a .glb's JSON declares a texture bake (asked by kinds/index.ts only). @param {ArrayBuffer} buffer */
 export function isTextureBake(buffer) {
   try {
     return glbChunks(buffer).json?.materials?.[0]?.extras?.prtkit?.format === TEXTURE_FORMAT;

@@ -9,11 +9,11 @@ import { ViewerError } from "../../core/errors.js";
 import type { ViewerApi } from "../../core/hooks";
 import { loadEnvPixels } from "../../core/loaders";
 import { frameScheduler } from "../../core/renderer";
-import { eulerYXZ } from "../../math/sh_rotation.js";
 import { $, reportError } from "../../core/ui";
 import {
   backdrop, boundingSphere, frameDrawn, type PageContext, switchEnvironment, updateBackdrop, vertexColorMaterial, wireInput,
 } from "../../core/view_common";
+import { eulerYXZ } from "../../math/sh_rotation.js";
 import type { WaveletBake } from "./wavelet.js";
 
 /**
