@@ -60,6 +60,8 @@ def test_cli_message():
     )
     atlas = InputError("m.glb", "has no texture coordinates (TEXCOORD_0); use atlas='auto'")
     assert cli_message(atlas) == "m.glb: has no texture coordinates (TEXCOORD_0); use --atlas auto"
+    resume = ParameterError("resume", "the checkpoint o.partial is of a different bake; bake again without resuming")
+    assert cli_message(resume) == "--resume: the checkpoint o.partial is of a different bake; bake without --resume"
     assert cli_message(PrtkitError("x.npz: not a bake")) == "x.npz: not a bake"
 
 
@@ -93,6 +95,16 @@ def test_library_names_the_parameter_not_a_flag(parameter):
         _bad_calls()[parameter]()
     assert info.value.parameter == parameter
     assert str(info.value).startswith(f"{parameter}: ") and "--" not in str(info.value)
+
+
+def test_resuming_a_different_bake_names_resume(tmp_path):
+    from prtkit.scale.checkpoint import Checkpoint
+
+    out = tmp_path / "o.npz"
+    Checkpoint.open(out, {"seed": 7}, resume=False).close()
+    with pytest.raises(ParameterError, match=r"seed: 7 there, 8 now\); bake again without resuming") as info:
+        Checkpoint.open(out, {"seed": 8}, resume=True)
+    assert info.value.parameter == "resume" and "--" not in str(info.value)
 
 
 def test_a_light_of_another_order_says_reproject_in_api_words(tmp_path):

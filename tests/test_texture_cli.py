@@ -188,7 +188,7 @@ def test_a_good_uv0_bake_and_a_vertex_command_refusing_it(tmp_path):
 
 
 def test_viewer_reads_the_texture_glb(files):
-    """viewer/src/texture_bake.js (PNG-16 inflate and unfilter in JavaScript) against numpy's layers."""
+    """viewer/src/kinds/texture/texture_bake.js (PNG-16 inflate and unfilter in JavaScript) against numpy's layers."""
     from prtkit.kinds.texture.model import transfer_image
     from prtkit.runtimes.gl.texture_gl import transfer_layers
 

@@ -2,7 +2,7 @@
 
 ``prtkit animate SCENE -o OUT.glb`` writes the scene for the page, which plays the node animation
 (three.js AnimationMixer) and shades every frame itself in a Web Worker from the current node
-transforms (viewer/src/dynamic.js, a port of prtkit.kinds.dynamic.scene.shade_frame --method ol).  In headless
+transforms (viewer/src/kinds/dynamic/dynamic.js, a port of prtkit.kinds.dynamic.scene.shade_frame --method ol).  In headless
 Chromium (playwright-core):
 
 1. at fixed times the page's per-vertex radiance (window.prtkit.radiance()) equals ``prtkit animate

@@ -1,4 +1,4 @@
-"""The viewer's bake reader (viewer/src/bake_glb.js) against .glb files written by the prtkit CLI.
+"""The viewer's bake reader (viewer/src/kinds/sh/bake_glb.js) against .glb files written by the prtkit CLI.
 
 Bakes a small icosphere with ``prtkit bake`` / ``prtkit compress`` (the CLI's main, in-process: a few
 seconds) twice, as .glb and as .npz (the CLI is deterministic for a given --seed), writes the .npz

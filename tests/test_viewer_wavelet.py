@@ -1,6 +1,6 @@
 """The viewer on a wavelet bake (issue 14) in headless Chromium (SwiftShader, playwright-core).
 
-The page relights per frame in a Web Worker (viewer/src/wavelet.js: the map resampled on the cube,
+The page relights per frame in a Web Worker (viewer/src/kinds/wavelet/wavelet.js: the map resampled on the cube,
 Haar, top K, sparse product); its screenshots are compared with ``prtkit render`` of the same bake,
 light, rotation, K and camera, as tests/test_viewer.py does for SH bakes.  A node check first runs
 the page's JavaScript chain against prtkit's Python (``relight_wavelet`` of ``project_wavelet``).

@@ -36,6 +36,7 @@ ORDER = 3
 TIMEOUT = 120  # seconds for one prtkit run (they take about one)
 HDRI = hdri_dir() / "studio_small_03_512.exr"
 FAST = ["--order", ORDER, "--rays", 16, "--seed", 0, "--threads", 1, "--quiet"]
+ANIMATE = ["--order", ORDER, "--spheres", 1, "--rays", 16, "--mode", "unshadowed", "--frames", 2, "--fps", 2]
 
 #: file key -> (file name, the registry's kind, what a refusal of it names)
 FILES = {
@@ -125,25 +126,7 @@ class Files:
             "wavelet": lambda: ["bake", mesh, "--basis", "wavelet", "--cube-size", 8, "--mode", "shadowed", "--quiet"],
             "texture": lambda: ["bake", mesh, "--texture", 32, *FAST],
             "ldprt": lambda: ["ldprt", self["sh"], "--lobes", 1, "--quiet"],
-            "dynamic": lambda: [
-                "animate",
-                d / "scene.glb",
-                "--light",
-                self["light"],
-                "--order",
-                ORDER,
-                "--spheres",
-                1,
-                "--rays",
-                16,
-                "--mode",
-                "unshadowed",
-                "--frames",
-                2,
-                "--fps",
-                2,
-                "--no-local-lights",
-            ],  # fmt: skip
+            "dynamic": lambda: ["animate", d / "scene.glb", "--light", self["light"], *ANIMATE, "--no-local-lights"],
         }
         if key == "dynamic" and not (d / "scene.glb").exists():
             _scene_glb(d / "scene.glb")
@@ -172,10 +155,10 @@ def viewer_env(tmp_path_factory) -> dict:
 @pytest.fixture(scope="session")
 def no_gl() -> str | None:
     """Why there is no offscreen OpenGL here (EGL), or None when there is."""
-    from prtkit.runtimes import gl
+    from prtkit.runtimes.gl import OffscreenRenderer  # a broken import fails the render cells, never skips them
 
     try:
-        with gl.OffscreenRenderer(16, 16, samples=1):
+        with OffscreenRenderer(16, 16, samples=1):
             pass
     except Exception as exc:  # no EGL / no GL driver on this machine
         return str(exc).splitlines()[0] if str(exc) else type(exc).__name__

@@ -56,14 +56,11 @@ def positive_int(name: str, lo: int = 1, hi: int | None = None):
     return parse
 
 
-#: ``--seed`` values: non-negative (numpy's SeedSequence takes no negative entropy) and
-#: below 2**32 (scikit-learn's k-means in ``compress`` takes no more; fits a bake's int64 field).
-SEED_MAX = 2**32 - 1
-
-
 def seed(text: str) -> int:
-    """argparse type of ``--seed``: an integer in 0..2**32-1 (refused at parse time otherwise)."""
-    return positive_int("--seed", 0, SEED_MAX)(text)
+    """argparse type of ``--seed``: an integer in 0..``transfer.options.MAX_SEED`` (refused at parse time otherwise)."""
+    from ..transfer.options import MAX_SEED
+
+    return positive_int("--seed", 0, MAX_SEED)(text)
 
 
 def real(name: str, lo: float | None = None, hi: float | None = None, *, above: float | None = None):
@@ -169,11 +166,14 @@ def light_files(spec) -> list[str]:
 
 def add_wavelet_light_args(p: argparse.ArgumentParser) -> None:
     """``--terms K`` and ``--weighting W``: how a wavelet bake's light is cut (relight, render)."""
+    from ..kinds.wavelet.relight import DEFAULT_TERMS
+
     p.add_argument(
         "--terms",
         type=int,
         metavar="K",
-        help="wavelet bake: light terms kept, 1..6 N^2 (default 200 from a map; a light file: all it holds)",
+        help=f"wavelet bake: light terms kept, 1..6 N^2 (default {DEFAULT_TERMS} from a map; "
+        "a light file: all it holds)",
     )
     p.add_argument(
         "--weighting",

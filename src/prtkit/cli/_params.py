@@ -29,6 +29,7 @@ HINTS: tuple[tuple[re.Pattern[str], str], ...] = (
     ),
     (re.compile(r"\buse atlas='auto'"), "use --atlas auto"),
     (re.compile(r"\buse device='cpu'"), "use --device cpu"),
+    (re.compile(r"\bbake again without resuming\b"), "bake without --resume"),
 )
 
 

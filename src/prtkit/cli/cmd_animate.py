@@ -15,6 +15,11 @@ OUT_SUFFIXES = (".gif", ".mp4", ".npz", ".glb")
 
 
 def register(sub) -> None:
+    from ..geometry.spheres import MAX_SPHERES
+    from ..kinds.dynamic.scene import DEFAULT_SPHERES
+    from ..transfer import BakeOptions
+
+    defaults = BakeOptions()  # the library owns every default (docs/architecture.md, rule 3)
     p = sub.add_parser(
         "animate",
         help="shade an animated glTF scene: soft shadows between moving objects, local lights",
@@ -26,13 +31,19 @@ def register(sub) -> None:
     )
     p.add_argument("scene", metavar="SCENE", help="a .glb or .gltf with meshes and node animations")
     p.add_argument("--light", required=True, metavar="LIGHT", help="distant light: light.json or an environment map")
-    p.add_argument("--order", type=positive_int("--order", 1, 8), default=4, metavar="N", help="SH order (default 4)")
+    p.add_argument(
+        "--order",
+        type=positive_int("--order", 1, 8),
+        default=defaults.order,
+        metavar="N",
+        help="SH order 1..8 (default %(default)s)",
+    )
     p.add_argument(
         "--spheres",
-        type=positive_int("--spheres", 1, 256),
-        default=4,
+        type=positive_int("--spheres", 1, MAX_SPHERES),
+        default=DEFAULT_SPHERES,
         metavar="K",
-        help="spheres per object 1..256 (default 4)",
+        help=f"spheres per object 1..{MAX_SPHERES} (default %(default)s)",
     )
     p.add_argument(
         "--frames",
@@ -53,17 +64,23 @@ def register(sub) -> None:
     p.add_argument(
         "--mode",
         choices=("unshadowed", "shadowed", "interreflected"),
-        default="shadowed",
-        help="bake mode (default shadowed)",
+        default=defaults.mode,
+        help="bake mode (default %(default)s)",
     )
     p.add_argument(
         "--rays",
         type=positive_int("--rays", 1, 1 << 20),
-        default=256,
+        default=defaults.rays,
         metavar="N",
-        help="bake rays per vertex (default 256)",
+        help="bake rays per vertex (default %(default)s)",
     )
-    p.add_argument("--seed", type=seed, default=0, metavar="S", help="seed of bakes and sphere fits (default 0)")
+    p.add_argument(
+        "--seed",
+        type=seed,
+        default=defaults.seed,
+        metavar="S",
+        help="seed of bakes and sphere fits (default %(default)s)",
+    )
     p.add_argument("--no-cache", action="store_true", help="neither read nor write SCENE.dynamic.npz")
     p.add_argument("--size", default="320x240", metavar="WxH", help="image size of .gif/.mp4 (default 320x240)")
     p.add_argument(

@@ -20,6 +20,12 @@ MAX_THREADS = 4096
 
 
 def register(sub) -> None:
+    from ..transfer import CHANNELS, GLOSSY_ORDER, MODES, ORDER, BakeOptions
+    from ..transfer.material import DEFAULT_LOBE
+    from ..transfer.wavelet import DEFAULT_BITS, DEFAULT_CUBE_SIZE
+    from ..wavelet import BITS
+
+    defaults = BakeOptions()  # the library owns every default (docs/architecture.md, rule 3)
     p = sub.add_parser(
         "bake",
         help="bake per-vertex transfer vectors for a mesh",
@@ -46,13 +52,13 @@ def register(sub) -> None:
         "--cube-size",
         type=positive_int("--cube-size", 1, 128),
         metavar="N",
-        help="wavelet: cube face size N, a power of two (default 16)",
+        help=f"wavelet: cube face size N, a power of two (default {DEFAULT_CUBE_SIZE})",
     )
     p.add_argument(
         "--bits",
         type=int,
-        choices=[6, 7, 8, 16, 32],
-        help="wavelet: quantisation bits per coefficient (default 8; 32 = float)",
+        choices=BITS,
+        help=f"wavelet: quantisation bits per coefficient (default {DEFAULT_BITS}; 32 = float)",
     )
     p.add_argument(
         "--glb-bits",
@@ -62,16 +68,17 @@ def register(sub) -> None:
     )
     p.add_argument(
         "--mode",
-        default="shadowed",
-        choices=["unshadowed", "shadowed", "interreflected", "subsurface"],
+        default=defaults.mode,
+        choices=MODES,
         help="what the transfer holds: cosine only, + self-shadowing, + interreflection (--bounces), or "
-        "subsurface scattering (default shadowed; docs/baking.md)",
+        "subsurface scattering (default %(default)s; docs/baking.md)",
     )
     p.add_argument(
         "--order",
-        type=positive_int("--order", 1, 10),
-        default=None,
-        help="SH order 1..10 (default 4); glossy: 3..6 (default 5)",
+        type=positive_int("--order", ORDER.lo, ORDER.hi),
+        default=None,  # the owner's default of the material: ORDER's, GLOSSY_ORDER's (sh_order)
+        help=f"SH order {ORDER.lo}..{ORDER.hi} (default {ORDER.default}); "
+        f"glossy: {GLOSSY_ORDER.lo}..{GLOSSY_ORDER.hi} (default {GLOSSY_ORDER.default})",
     )
     p.add_argument(
         "--material",
@@ -79,7 +86,7 @@ def register(sub) -> None:
         choices=["diffuse", "glossy"],
         help="diffuse: transfer vectors; glossy: transfer matrices for view-dependent shading (docs/glossy.md)",
     )
-    p.add_argument("--lobe", metavar="phong:E|blinn:E", help="glossy lobe and exponent (default phong:16)")
+    p.add_argument("--lobe", metavar="phong:E|blinn:E", help=f"glossy lobe and exponent (default {DEFAULT_LOBE})")
     p.add_argument(
         "--specular",
         type=floats((1, 3), "--specular", 0.0, 1.0),
@@ -95,17 +102,21 @@ def register(sub) -> None:
     p.add_argument(
         "--bounces",
         type=positive_int("--bounces", 0, MAX_BOUNCES),
-        default=1,
-        help=f"interreflection bounces 0..{MAX_BOUNCES} (interreflected mode; default 1)",
+        default=defaults.bounces,
+        help=f"interreflection bounces 0..{MAX_BOUNCES} (interreflected mode; default %(default)s)",
     )
     p.add_argument(
         "--rays",
         type=positive_int("--rays", 1),
         default=None,
-        help="rays per vertex (default 256; wavelet: 12 N^2; at most $PRTKIT_MAX_RAYS, docs/limits.md)",
+        help=f"rays per vertex (default {defaults.rays}; wavelet: 12 N^2; at most $PRTKIT_MAX_RAYS, docs/limits.md)",
     )
     p.add_argument(
-        "--channels", type=int, choices=[1, 3], default=1, help="1 grey or 3 RGB transfer channels (default 1)"
+        "--channels",
+        type=int,
+        choices=CHANNELS,
+        default=defaults.channels,
+        help="1 grey or 3 RGB transfer channels (default %(default)s)",
     )
     p.add_argument(
         "--albedo",
@@ -147,7 +158,9 @@ def register(sub) -> None:
         metavar="MM",
         help="millimetres per mesh unit (default 1)",
     )
-    p.add_argument("--seed", type=seed, default=0, help="random seed, an integer in 0..2**32-1 (default 0)")
+    p.add_argument(
+        "--seed", type=seed, default=defaults.seed, help="random seed, an integer in 0..2**32-1 (default %(default)s)"
+    )
     p.add_argument(
         "--threads",
         type=positive_int("--threads", 1, MAX_THREADS),
@@ -240,26 +253,32 @@ def _options(args, **basis):
     ).check()
 
 
+def sh_order(args) -> int:
+    """The SH order of ``prtkit bake``: ``--order``, else its owner's default for ``--material``
+    (``transfer.ORDER``, ``transfer.GLOSSY_ORDER``); a glossy order out of range is refused naming ``order``."""
+    from ..transfer import GLOSSY_ORDER, ORDER, check_glossy_order
+
+    if args.material != "glossy":
+        return ORDER.default if args.order is None else args.order
+    return check_glossy_order(GLOSSY_ORDER.default if args.order is None else args.order)
+
+
 def _sh_setup(args):
     """The BakeOptions and bake_mesh's keyword arguments of an SH bake; refuses the wavelet-only flags."""
-    from ..transfer import GLOSSY_ORDERS, GlossyMaterial
+    from ..transfer import BakeOptions, GlossyMaterial
+    from ..transfer.material import DEFAULT_LOBE
 
     for flag, val in (("--cube-size", args.cube_size), ("--bits", args.bits)):
         if val is not None:
             raise PrtkitError(f"{flag} applies to --basis wavelet only")
-    args.rays = 256 if args.rays is None else args.rays
+    args.rays = BakeOptions().rays if args.rays is None else args.rays
     material = None
     if args.material == "glossy":
         if args.albedo is not None:
             raise PrtkitError("--albedo: a glossy material takes --diffuse D and --specular S instead")
-        order = 5 if args.order is None else args.order
-        if order not in GLOSSY_ORDERS:
-            raise PrtkitError(
-                f"--order: a glossy bake needs {GLOSSY_ORDERS[0]}..{GLOSSY_ORDERS[-1]} "
-                f"(transfer matrices of order**4 floats), got {order}"
-            )
+        order = sh_order(args)
         try:
-            material = GlossyMaterial.parse(args.lobe or "phong:16", specular=args.specular, diffuse=args.diffuse)
+            material = GlossyMaterial.parse(args.lobe or DEFAULT_LOBE, specular=args.specular, diffuse=args.diffuse)
         except ValueError as exc:
             msg = str(exc)
             raise PrtkitError(msg if msg.startswith("--") else f"--{msg}") from None
@@ -267,7 +286,7 @@ def _sh_setup(args):
         for flag, val in (("--lobe", args.lobe), ("--specular", args.specular), ("--diffuse", args.diffuse)):
             if val is not None:
                 raise PrtkitError(f"{flag} applies to --material glossy only (diffuse bakes take --albedo)")
-        order = 4 if args.order is None else args.order
+        order = sh_order(args)
     opt = _options(args, order=order, rays=args.rays)
     dipole = _dipole(args) if opt.mode == "subsurface" and material is None else None
     kwargs = dict(
@@ -303,7 +322,7 @@ def _run_sh(args, out: Path, opt, kwargs) -> int:
 def _wavelet_setup(args, out: Path | None):
     """``--basis wavelet``: refuse the SH-only flags; the BakeOptions and bake_wavelet_mesh's keyword arguments."""
     from ..limits import check_limit
-    from ..transfer.wavelet import WAVELET_MODES, default_rays
+    from ..transfer.wavelet import DEFAULT_BITS, DEFAULT_CUBE_SIZE, WAVELET_MODES, default_rays
     from ..wavelet import check_cube_size
 
     sh_only = (
@@ -327,13 +346,14 @@ def _wavelet_setup(args, out: Path | None):
     if args.glb_bits != "auto":
         raise PrtkitError("--glb-bits applies to SH bakes (a wavelet .glb keeps the --bits quantisation)")
     try:
-        n = check_cube_size(16 if args.cube_size is None else args.cube_size, "cube-size")
+        n = check_cube_size(DEFAULT_CUBE_SIZE if args.cube_size is None else args.cube_size, "cube-size")
     except ValueError as exc:
         raise PrtkitError(f"--{exc}") from None
     rays = default_rays(n) if args.rays is None else args.rays
     check_limit("rays", rays, f"--rays {rays}")
     opt = _options(args)  # a wavelet bake's rays and cube size go to bake_wavelet_mesh
-    return opt, dict(cube_size=n, rays=rays, bits=8 if args.bits is None else args.bits, albedo=args.albedo)
+    bits = DEFAULT_BITS if args.bits is None else args.bits
+    return opt, dict(cube_size=n, rays=rays, bits=bits, albedo=args.albedo)
 
 
 def _run_wavelet(args, out: Path, opt, kwargs) -> int:

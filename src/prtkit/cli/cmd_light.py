@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import OutputError, PrtkitError
 from ..io.atomic import atomic_path, check_outputs
 from ..io.images import write_image
-from ..lights import analytic, envmap, ops, preview, projection
+from ..lights import DEFAULT_LIGHT_ORDER, analytic, envmap, ops, preview, projection
 from ..lights import io as light_io
 from ..runtimes.engines import exports
 from ._args import light_files, positive_int, real
@@ -32,6 +32,9 @@ MAX_EXPOSURE = 64.0
 
 
 def register(subparsers) -> None:
+    from ..kinds.wavelet.relight import DEFAULT_TERMS
+    from ..transfer.wavelet import DEFAULT_CUBE_SIZE
+
     p = subparsers.add_parser(
         "light",
         help="project an environment map / analytic lights onto SH (light JSON)",
@@ -65,7 +68,7 @@ def register(subparsers) -> None:
         type=int,
         default=None,
         metavar="N",
-        help=f"SH order 1..{projection.MAX_LIGHT_ORDER} (N bands, N^2 coefficients; default 3)",
+        help=f"SH order 1..{projection.MAX_LIGHT_ORDER} (N bands, N^2 coefficients; default {DEFAULT_LIGHT_ORDER})",
     )
     p.add_argument(
         "--basis",
@@ -74,8 +77,18 @@ def register(subparsers) -> None:
         help="sh: the light JSON (default); wavelet: the K largest Haar-wavelet terms of INPUT on a cube "
         "map, written as light.npz (docs/wavelet.md)",
     )
-    p.add_argument("--cube-size", type=int, metavar="N", help="wavelet: cube face size, a power of two (default 16)")
-    p.add_argument("--terms", type=int, metavar="K", help="wavelet: terms kept, 1..6 N^2 (default 200, at most 6 N^2)")
+    p.add_argument(
+        "--cube-size",
+        type=int,
+        metavar="N",
+        help=f"wavelet: cube face size, a power of two (default {DEFAULT_CUBE_SIZE})",
+    )
+    p.add_argument(
+        "--terms",
+        type=int,
+        metavar="K",
+        help=f"wavelet: terms kept, 1..6 N^2 (default {DEFAULT_TERMS}, at most 6 N^2)",
+    )
     p.add_argument(
         "--weighting",
         choices=("area", "none"),
@@ -159,7 +172,7 @@ def run(args) -> int:
     for flag in ("cube_size", "terms", "weighting"):
         if getattr(args, flag) is not None:
             raise PrtkitError(f"--{flag.replace('_', '-')} applies to --basis wavelet only")
-    order = 3 if args.order is None else args.order
+    order = DEFAULT_LIGHT_ORDER if args.order is None else args.order
     if not 1 <= order <= projection.MAX_LIGHT_ORDER:
         raise PrtkitError(f"--order: must be 1..{projection.MAX_LIGHT_ORDER}, got {order}")
     if not args.output and not args.preview:
@@ -260,7 +273,9 @@ def run(args) -> int:
 
 def _run_wavelet(args) -> int:
     """``--basis wavelet``: an environment map resampled to the cube, transformed, its K best terms saved."""
+    from ..kinds.wavelet.relight import default_terms
     from ..lights.wavelet import project_wavelet, save_wavelet_light
+    from ..transfer.wavelet import DEFAULT_CUBE_SIZE
     from ..wavelet import check_cube_size, check_terms
 
     if args.order is not None:
@@ -283,8 +298,8 @@ def _run_wavelet(args) -> int:
     if not args.output or Path(args.output).suffix.lower() != ".npz":
         raise PrtkitError(f"-o {args.output}: a wavelet light is written as LIGHT.npz")
     try:
-        n = check_cube_size(16 if args.cube_size is None else args.cube_size, "cube-size")
-        k = min(200, 6 * n * n) if args.terms is None else check_terms(args.terms, n)
+        n = check_cube_size(DEFAULT_CUBE_SIZE if args.cube_size is None else args.cube_size, "cube-size")
+        k = default_terms(n) if args.terms is None else check_terms(args.terms, n)
     except ValueError as exc:
         raise PrtkitError(f"--{exc}") from None
     weighting = args.weighting or "area"

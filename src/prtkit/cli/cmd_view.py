@@ -93,9 +93,10 @@ def _check_inputs(baked: Path, light: Path | None) -> None:
         return
     if light.suffix.lower() == ".json":
         from ..lights import load_light
+        from ..sh import order_of
 
         L = load_light(light)
-        n = int(round(L.shape[0] ** 0.5))
+        n = order_of(L.shape[0])  # load_light checked it is order**2
         if order is not None and n != order:
             raise PrtkitError(
                 f"{light}: light has order {n} but the bake has order {order}; "

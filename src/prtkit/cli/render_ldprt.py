@@ -79,7 +79,7 @@ def run(args) -> int:
     times = loop if args.animate else [still_time]
     mats = [joint_matrices(anim, t) for t in times]
     # Frame every pose of the loop at once, so the camera holds still while the mesh moves and a still at
-    # --time T is the --animate frame at T (the viewer frames the same poses: viewer/src/ldprt_view.ts).
+    # --time T is the --animate frame at T (the viewer frames the same poses: viewer/src/kinds/ldprt/ldprt_view.ts).
     posed = [
         skinned_pose(anim.joints, anim.weights, joint_matrices(anim, t), anim.bake.positions, anim.bake.normals,
                      anim.bake.normals)[0]
@@ -121,8 +121,9 @@ def check_view(baked: Path, light: Path | None) -> None:
         return
     if light.suffix.lower() == ".json":
         from ..lights import load_light
+        from ..sh import order_of
 
-        n = int(round(load_light(light).shape[0] ** 0.5))
+        n = order_of(load_light(light).shape[0])  # load_light checked it is order**2
         if n != order:
             raise PrtkitError(f"{light}: light has order {n} but the LDPRT bake has order {order}")
     else:

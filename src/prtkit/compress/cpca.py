@@ -26,13 +26,13 @@ per-vertex cost is unchanged.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..lights.checks import check_light
 from ..relight.kernels import cpca as cpca_relight
+from ..sh import order_of
 from .pca import _check_data, pca
 
 BITS = (8, 16, 32)
@@ -112,7 +112,7 @@ class CompressedTransfer:
         c, n2 = self.shape[0], self.shape[-1]
         if len(self.shape) != 2:
             raise ValueError("cluster_light: only vector transfer (C, n^2) is relit this way; matrices need a view")
-        L = check_light(light, math.isqrt(n2))
+        L = check_light(light, order_of(n2))
 
         def dot(v):  # v (..., C*n2) -> (..., 3)
             v = v.reshape(v.shape[:-1] + (c, n2))

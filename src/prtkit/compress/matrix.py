@@ -18,12 +18,11 @@ into the per-cluster products, as for vectors.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..lights.checks import check_light
 from ..relight.glossy import shade, view_directions
+from ..sh import order_of
 
 __all__ = ["cluster_incident", "incident_radiance_compressed", "relight_compressed"]
 
@@ -51,7 +50,7 @@ def cluster_incident(ct, light) -> tuple[np.ndarray, np.ndarray]:
     stored (possibly integer) weights.
     """
     c, n2 = _matrix_shape(ct)
-    L = check_light(light, math.isqrt(n2))
+    L = check_light(light, order_of(n2))
     k, p = ct.n_clusters, ct.n_components
     mean = _times_light(ct.cluster_means().reshape(k, c, n2, n2), L, c)
     basis = _times_light(ct.cluster_bases().reshape(k, p, c, n2, n2), L, c)

@@ -19,7 +19,7 @@ mappings in docs/environment-maps.md; the file format in docs/format-light.md.
 """
 
 from .analytic import cap_zonal, cone, constant, diffuse_facing_response, directional, hemisphere, sphere_light
-from .checks import MAX_LIGHT_ORDER, check_light, check_light_order
+from .checks import DEFAULT_LIGHT_ORDER, MAX_LIGHT_ORDER, check_light, check_light_order
 from .envmap import (
     FACE_NAMES,
     LAYOUTS,
@@ -48,6 +48,7 @@ __all__ = [
     "extrapolate",
     "point_light",
     "sphere_light_local",
+    "DEFAULT_LIGHT_ORDER",
     "MAX_LIGHT_ORDER",
     "check_light",
     "check_light_order",

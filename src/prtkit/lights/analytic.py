@@ -43,7 +43,7 @@ import math
 import numpy as np
 
 from .. import sh
-from .checks import check_light_order
+from .checks import DEFAULT_LIGHT_ORDER, check_light_order
 
 
 def _color(value, name: str) -> np.ndarray:
@@ -105,7 +105,7 @@ def diffuse_facing_response(zonal_scale) -> float:
     return float(np.sum(sh.clamped_cosine(s.size) * s * (2 * l + 1)) / (4.0 * math.pi * math.pi))
 
 
-def directional(direction, intensity=1.0, order: int = 3) -> np.ndarray:
+def directional(direction, intensity=1.0, order: int = DEFAULT_LIGHT_ORDER) -> np.ndarray:
     """Directional light toward ``direction`` (the direction *to* the light), D3DX-normalised.
 
     Coefficients Y(d) (x) I * pi / CosWtInt(order); a white diffuse surface
@@ -127,7 +127,7 @@ def directional(direction, intensity=1.0, order: int = 3) -> np.ndarray:
     return np.outer(y / norm, col)
 
 
-def cone(direction, half_angle_deg: float, radiance=1.0, order: int = 3) -> np.ndarray:
+def cone(direction, half_angle_deg: float, radiance=1.0, order: int = DEFAULT_LIGHT_ORDER) -> np.ndarray:
     """Uniform ``radiance`` inside a cone of ``half_angle_deg`` (0 < a <= 180) about ``direction``."""
     order = check_light_order(order)
     d = _unit(direction)
@@ -139,7 +139,7 @@ def cone(direction, half_angle_deg: float, radiance=1.0, order: int = 3) -> np.n
     return np.outer(sh.rotate_zonal(z, d), col)
 
 
-def sphere_light(direction, angular_radius_deg: float, intensity=1.0, order: int = 3) -> np.ndarray:
+def sphere_light(direction, angular_radius_deg: float, intensity=1.0, order: int = DEFAULT_LIGHT_ORDER) -> np.ndarray:
     """A disc/sphere light of angular radius ``angular_radius_deg``, D3DX-normalised.
 
     A uniform cone (as :func:`cone`) scaled so that a white diffuse surface
@@ -159,7 +159,7 @@ def sphere_light(direction, angular_radius_deg: float, intensity=1.0, order: int
     return np.outer(sh.rotate_zonal(z, d) / diffuse_facing_response(scale), col)
 
 
-def hemisphere(sky=1.0, ground=0.0, order: int = 3, up=(0.0, 1.0, 0.0)) -> np.ndarray:
+def hemisphere(sky=1.0, ground=0.0, order: int = DEFAULT_LIGHT_ORDER, up=(0.0, 1.0, 0.0)) -> np.ndarray:
     """Radiance ``sky`` over the hemisphere around ``up`` (+Y by default), ``ground`` below it."""
     order = check_light_order(order)
     s, g = _color(sky, "sky"), _color(ground, "ground")
@@ -170,7 +170,7 @@ def hemisphere(sky=1.0, ground=0.0, order: int = 3, up=(0.0, 1.0, 0.0)) -> np.nd
     return out
 
 
-def constant(radiance=1.0, order: int = 3) -> np.ndarray:
+def constant(radiance=1.0, order: int = DEFAULT_LIGHT_ORDER) -> np.ndarray:
     """Uniform radiance from every direction: only c_0 = 2 sqrt(pi) L is non-zero."""
     order = check_light_order(order)
     out = np.zeros((order * order, 3))

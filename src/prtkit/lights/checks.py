@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..errors import ParameterError
+from ..sh import order_of
 
 #: Highest SH order a light is projected at.
 MAX_LIGHT_ORDER = 16
+#: The SH order of a light when none is given (the analytic lights, ``prtkit light --order``).
+DEFAULT_LIGHT_ORDER = 3
 
 
 def check_light_order(order) -> int:
@@ -35,9 +36,12 @@ def check_light(light, order: int) -> np.ndarray:
     if L.ndim != 2 or L.shape[1] != 3:
         raise ParameterError("light", f"expected shape (order**2, 3), got {L.shape}")
     if L.shape[0] != order * order:
+        try:
+            got = order_of(L.shape[0])
+        except ValueError:
+            got = L.shape[0]
         raise ParameterError(
             "light",
-            f"order {math.isqrt(L.shape[0]) if math.isqrt(L.shape[0]) ** 2 == L.shape[0] else L.shape[0]} "
-            f"does not match the transfer's order {order}; re-project the light at order {order}",
+            f"order {got} does not match the transfer's order {order}; re-project the light at order {order}",
         )
     return L

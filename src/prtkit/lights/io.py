@@ -23,7 +23,6 @@ that is not finite or whose magnitude exceeds :data:`MAX_COEFFICIENT`.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +31,7 @@ import numpy as np
 from ..errors import InputError
 from ..io.atomic import atomic_write_bytes
 from ..limits import check_limit, limit
-from ..sh import MAX_ORDER
+from ..sh import MAX_ORDER, order_of
 
 FORMAT = "prtkit-light"
 VERSION = 1
@@ -49,9 +48,10 @@ def save_light(path, coeffs, source: dict | None = None) -> None:
     c = np.asarray(coeffs, dtype=float)
     if c.ndim != 2 or c.shape[1] != 3:
         raise ValueError(f"coeffs: expected shape (order**2, 3), got {c.shape}")
-    order = int(round(math.sqrt(c.shape[0])))
-    if order < 1 or order * order != c.shape[0]:
-        raise ValueError(f"coeffs: {c.shape[0]} rows is not order**2 for any order")
+    try:
+        order = order_of(c.shape[0])
+    except ValueError:
+        raise ValueError(f"coeffs: {c.shape[0]} rows is not order**2 for any order") from None
     if not np.all(np.isfinite(c)):
         raise ValueError("coeffs: contains NaN or Inf")
     if np.abs(c).max() > MAX_COEFFICIENT:

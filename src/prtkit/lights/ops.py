@@ -40,11 +40,18 @@ def rotate_light(coeffs, rotate) -> np.ndarray:
     return sh.rotate(coeffs, rotation_from(rotate))
 
 
+def _order(c: np.ndarray) -> int:
+    """The SH order of coefficients (order**2, C); ParameterError naming ``coeffs`` for another row count."""
+    try:
+        return sh.order_of(c.shape[0] if c.ndim else 0)
+    except ValueError:
+        raise ParameterError("coeffs", f"expected (order**2, C) coefficients, got shape {c.shape}") from None
+
+
 def window_light(coeffs, kind: str = "hanning", width: float | None = None) -> np.ndarray:
     """Scale each band by :func:`prtkit.sh.window` factors (kind hanning/lanczos/none, width in bands)."""
     c = np.asarray(coeffs, dtype=float)
-    order = int(round(math.sqrt(c.shape[0])))
-    return sh.convolve(c, sh.window(order, kind, width))
+    return sh.convolve(c, sh.window(_order(c), kind, width))
 
 
 def parse_window(text: str) -> tuple[str, float | None]:
@@ -87,8 +94,7 @@ def expose(coeffs, ev: float) -> np.ndarray:
 def irradiance(coeffs) -> np.ndarray:
     """Irradiance SH E_lm = A_l L_lm (order**2, C); evaluate with :func:`prtkit.sh.reconstruct`."""
     c = np.asarray(coeffs, dtype=float)
-    order = int(round(math.sqrt(c.shape[0])))
-    return sh.convolve(c, sh.clamped_cosine(order))
+    return sh.convolve(c, sh.clamped_cosine(_order(c)))
 
 
 def diffuse_exit_radiance(coeffs, normals) -> np.ndarray:

@@ -92,7 +92,7 @@ def preview_image(
     if not (math.isfinite(ev) and math.isfinite(env_scale) and env_scale >= 0):
         raise ValueError(f"ev, env_scale: expected finite numbers (env_scale >= 0), got {ev!r}, {env_scale!r}")
     c = np.asarray(coeffs, dtype=float)
-    order = int(round(math.sqrt(c.shape[0])))
+    order = sh.order_of(c.shape[0])
     dirs = equirect_directions(height).reshape(-1, 3)
     recon = sh.reconstruct(c, dirs).reshape(height, 2 * height, 3)
     diffuse = sh.reconstruct(irradiance(c), dirs).reshape(height, 2 * height, 3) / math.pi

@@ -11,11 +11,10 @@ radiance of vertex v in colour c is
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..lights.checks import check_light
+from ..sh import order_of
 from .kernels import dense
 
 
@@ -40,7 +39,11 @@ def relight(transfer, light, backend: str = "auto") -> np.ndarray:
     [[0.5, 1.0, 2.0]]
     """
     t = np.asarray(transfer)
-    if t.ndim != 3 or t.shape[1] not in (1, 3) or math.isqrt(t.shape[2]) ** 2 != t.shape[2]:
+    try:
+        order = order_of(t.shape[2]) if t.ndim == 3 and t.shape[1] in (1, 3) else 0
+    except ValueError:
+        order = 0
+    if not order:
         raise ValueError(f"transfer: expected shape (V, 1|3, order**2), got {t.shape}")
-    L = check_light(light, math.isqrt(t.shape[2]))
+    L = check_light(light, order)
     return dense(t, L, backend)

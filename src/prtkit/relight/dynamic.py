@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..lights.gradient import extrapolate, point_light, sphere_light_local
-from ..sh import gaunt_tensor
+from ..sh import gaunt_tensor, order_of
 
 #: Vertices shaded per block (bounds the memory of the Gaunt contraction).
 CHUNK = 4096
@@ -108,7 +108,7 @@ def shade_shadowed(transfer: np.ndarray, visibility: np.ndarray | None, light: n
 
 def _shade_block(t: np.ndarray, vis: np.ndarray | None, lt: np.ndarray) -> np.ndarray:
     n2 = t.shape[2]
-    order = int(round(np.sqrt(n2)))
+    order = order_of(n2)
     if vis is None:
         tv = t  # (V, C, n^2): no blockers, plain T . L
     else:

@@ -19,8 +19,6 @@ evaluated per vertex like the diffuse path, so a pixel on a vertex equals
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .. import sh
@@ -42,7 +40,7 @@ def incident_radiance(transfer, light) -> np.ndarray:
     """Transferred incident radiance M L per vertex and colour: (V, 3, n^2) float32."""
     t = check_matrices(transfer)
     v, c, n2, _ = t.shape
-    L = check_light(light, math.isqrt(n2))
+    L = check_light(light, sh.order_of(n2))
     if c == 1:
         # One BLAS product: (V n2, n2) @ (n2, 3).
         out = (t.reshape(v * n2, n2).astype(np.float32, copy=False) @ L).reshape(v, n2, 3)
@@ -75,7 +73,7 @@ def shade(incident, normals, view, material: GlossyMaterial) -> np.ndarray:
     I = np.asarray(incident, dtype=np.float32)
     if I.ndim != 3 or I.shape[1] != 3:
         raise ValueError(f"incident: expected (V, 3, order**2), got {I.shape}")
-    order = int(round(math.sqrt(I.shape[2])))
+    order = sh.order_of(I.shape[2])
     n = np.asarray(normals, dtype=np.float64)
     l_of_k = sh.bands(order)
     bd = (sh.eval_basis(n, order) * material.diffuse_factors(order)[l_of_k]).astype(np.float32)

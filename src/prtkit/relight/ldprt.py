@@ -13,12 +13,10 @@ the O(order**3) of rotating the full transfer vector.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..lights.checks import check_light
-from ..sh import band_scale, eval_basis, zh_to_sh
+from ..sh import band_scale, eval_basis, order_of, zh_to_sh
 
 
 def _check(frames, axes, coeffs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -80,7 +78,7 @@ def sh_rotation_relight(frames, local_transfer, light) -> np.ndarray:
     from .diffuse import relight
 
     t = np.asarray(local_transfer, np.float64)
-    order = math.isqrt(t.shape[2])
+    order = order_of(t.shape[2])
     out = np.empty_like(t)
     for s in range(0, len(t), 4096):
         m = rotation_matrix(np.asarray(frames, np.float64)[s : s + 4096], order)

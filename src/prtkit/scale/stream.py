@@ -42,7 +42,7 @@ from ..kinds.sh.build import finish_meta
 from ..kinds.sh.model import Bake, validate
 from ..kinds.sh.npz import Cast, npz_members
 from ..progress import progress
-from ..transfer import BakeOptions
+from ..transfer import BakeOptions, result_fields
 from ..transfer.blockwise import BLOCK_MODES, DiffuseBlocks
 from ..transfer.tracing import BLOCK_RAYS, map_window, vertex_blocks
 from .checkpoint import Checkpoint, hash_arrays
@@ -135,8 +135,7 @@ def bake_fingerprint(mesh, options, *, blockers=(), albedo=None, store_all=False
         "mesh_sha256": hash_arrays(*arrays),
         "vertices": int(mesh.n_vertices),
         "blockers": len(blockers),
-        **{k: getattr(options, k) for k in ("mode", "order", "rays", "bounces", "channels", "seed", "max_distance")},
-        "device": str(getattr(options, "device", "cpu")),
+        **result_fields(options),  # every option that changes the result, as the dynamic scene cache keys on them
         "albedo": None if albedo is None else np.asarray(albedo, float).reshape(-1).tolist(),
         "store_all": bool(store_all),
         "format": suffix.lower(),

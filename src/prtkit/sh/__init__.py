@@ -5,8 +5,8 @@ SH, index k = l(l+1)+m, no Condon-Shortley phase, glTF frame with +Y as the
 polar axis, band 1 proportional to (x, y, z).
 """
 
-from ._checks import check_order, check_rotation
-from .basis import MAX_ORDER, band_of, bands, eval_basis, order_of, project, reconstruct, sh_index
+from ._checks import check_order, check_rotation, order_of
+from .basis import MAX_ORDER, band_of, bands, eval_basis, project, reconstruct, sh_index
 from .convolution import clamped_cosine, convolve, factors_from_zonal, funk_hecke, phong, window, zonal_from_factors
 from .exponentiation import (
     exp_sh,

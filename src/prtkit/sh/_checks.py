@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import TypeAlias
 
 import numpy as np
@@ -21,6 +22,20 @@ def check_order(order: object, name: str = "order", max_order: int | None = None
         hi = f"..{max_order}" if max_order is not None else " or more"
         raise ValueError(f"{name}: order must be 1{hi}, got {order}")
     return int(order)
+
+
+def order_of(n_coefficients: int) -> int:
+    """The SH order n of ``n_coefficients`` = n**2 coefficients (bands 0..n-1): the one place an order is
+    derived from an array's shape.  ValueError naming the parameter when the count is not a positive square.
+
+    >>> order_of(16), order_of(1)
+    (4, 1)
+    """
+    n = int(n_coefficients)
+    order = math.isqrt(n) if n > 0 else 0
+    if order < 1 or order * order != n:
+        raise ValueError(f"n_coefficients: {n} is not order**2 for an SH order >= 1")
+    return order
 
 
 def check_dirs(dirs: npt.ArrayLike, name: str = "dirs") -> tuple[FloatArray, bool]:
@@ -47,9 +62,10 @@ def check_coeffs(coeffs: npt.ArrayLike, name: str = "coeffs") -> tuple[FloatArra
     if c.ndim < 1:
         raise ValueError(f"{name}: expected an array with a leading axis of length order**2")
     n = c.shape[0]
-    order = int(np.sqrt(n) + 0.5)
-    if n == 0 or order * order != n:
-        raise ValueError(f"{name}: leading length {n} is not order**2 for any order")
+    try:
+        order = order_of(n)
+    except ValueError:
+        raise ValueError(f"{name}: leading length {n} is not order**2 for any order") from None
     if not np.all(np.isfinite(c)):
         raise ValueError(f"{name}: contains NaN or Inf")
     return c, order

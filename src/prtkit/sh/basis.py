@@ -50,20 +50,6 @@ from ._checks import FloatArray, check_coeffs, check_dirs, check_order
 MAX_ORDER = 32
 
 
-def order_of(n_coefficients: int) -> int:
-    """The SH order n of ``n_coefficients`` = n**2 coefficients (bands 0..n-1): the one place an order is
-    derived from an array's shape.  ValueError naming the parameter when the count is not a positive square.
-
-    >>> order_of(16), order_of(1)
-    (4, 1)
-    """
-    n = int(n_coefficients)
-    order = int(round(n**0.5)) if n > 0 else 0
-    if order < 1 or order * order != n:
-        raise ValueError(f"n_coefficients: {n} is not order**2 for an SH order >= 1")
-    return order
-
-
 def sh_index(l: int, m: int) -> int:
     """Flat index k = l(l+1)+m of band ``l``, degree ``m``."""
     if l < 0 or abs(m) > l:

@@ -56,7 +56,7 @@ from functools import lru_cache
 import numpy as np
 import numpy.typing as npt
 
-from ._checks import FloatArray, check_order
+from ._checks import FloatArray, check_order, order_of
 from .basis import eval_basis
 from .exponentiation_kernel import sphere_log_sum
 from .product import MAX_PRODUCT_ORDER, gaunt_tensor
@@ -180,9 +180,10 @@ def exp_sh(f: npt.ArrayLike, method: str = "ol") -> FloatArray:
     _check_method(method)
     arr = np.asarray(f, dtype=np.float64)
     n2 = arr.shape[-1]
-    order = int(round(math.sqrt(n2)))
-    if order * order != n2:
-        raise ValueError(f"f: last axis {n2} is not order**2")
+    try:
+        order = order_of(n2)
+    except ValueError:
+        raise ValueError(f"f: last axis {n2} is not order**2") from None
     flat = arr.reshape(-1, n2)
     dc, fh, s = _split(flat)
     if method == "ol":

@@ -28,7 +28,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from ._checks import FloatArray, check_order
+from ._checks import FloatArray, check_order, order_of
 from .basis import MAX_ORDER, bands, eval_basis
 
 #: Relative Tikhonov weight of the per-band least squares (keeps nearly equal axes from blowing up the z_l).
@@ -103,7 +103,7 @@ def single_lobe_coeffs(f: npt.ArrayLike, axis: npt.ArrayLike) -> FloatArray:
     Returns (V, order, C).
     """
     fa = np.asarray(f, dtype=np.float64)
-    order = math.isqrt(fa.shape[1])
+    order = order_of(fa.shape[1])
     y = eval_axes(np.asarray(axis, dtype=np.float64), order)  # (V, n2)
     z = np.einsum("vk,vkc,kl->vlc", y, fa, band_sum(order))
     out: FloatArray = z * band_scale(order)[None, :, None]
@@ -150,7 +150,7 @@ def solve_coeffs(f: npt.ArrayLike, axes: npt.ArrayLike, y: FloatArray | None = N
     fa = np.asarray(f, dtype=np.float64)
     a = unit_axes(axes)
     v, n2, c = fa.shape
-    order = math.isqrt(n2)
+    order = order_of(n2)
     n_lobes = a.shape[1]
     if y is None:
         y = eval_axes(a, order)  # (V, N, n2)

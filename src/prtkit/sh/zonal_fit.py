@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from ._checks import FloatArray
+from ._checks import FloatArray, order_of
 from .basis import bands, eval_basis
 from .sampling import fibonacci
 from .zonal import (
@@ -90,7 +90,7 @@ def objective(f: FloatArray, axes: FloatArray) -> tuple[FloatArray, FloatArray, 
     the sphere; its Y_lm derivatives are central differences along two
     tangent directions (step 1e-6, error ~1e-10 relative).
     """
-    order = math.isqrt(f.shape[1])
+    order = order_of(f.shape[1])
     s1, s2 = tangent_basis(axes)
     h = _FD_STEP
     # One basis evaluation for the axes and the four finite-difference points.
@@ -120,7 +120,7 @@ def best_single_axis(f: FloatArray, normals: FloatArray) -> FloatArray:
     """The best of a fixed search set of directions, the band-1 direction (both signs) and the normal
     for ONE lobe fitting f (V, order**2, C), by the closed form: maximise
     sum_l (4 pi / (2l+1)) sum_c (sum_m f_lm Y_lm(a))^2.  Returns (V, 3)."""
-    order = math.isqrt(f.shape[1])
+    order = order_of(f.shape[1])
     v = f.shape[0]
     dirs = fibonacci(SEARCH_DIRECTIONS).dirs
     cands = [np.broadcast_to(dirs[None], (v,) + dirs.shape)]
@@ -192,7 +192,11 @@ def fit_zonal(
     flat = fa.ndim == 2
     if flat:
         fa = fa[..., None]
-    if fa.ndim != 3 or math.isqrt(fa.shape[1]) ** 2 != fa.shape[1] or fa.shape[0] == 0:
+    try:
+        ok = fa.ndim == 3 and fa.shape[0] > 0 and order_of(fa.shape[1]) > 0
+    except ValueError:
+        ok = False
+    if not ok:
         raise ValueError(f"f: expected shape (V, order**2[, C]) with V >= 1, got {np.shape(f)}")
     if not np.all(np.isfinite(fa)):
         raise ValueError("f: contains NaN or Inf")

@@ -9,13 +9,24 @@ assembles the :class:`prtkit.kinds.sh.Bake` that files hold.
 from .diffuse import bake_diffuse, interreflect, unshadowed_transfer
 from .glossy import GLOSSY_MODES, GLOSSY_ORDER, GLOSSY_ORDERS, bake_glossy, check_glossy_order, hemisphere_matrix
 from .material import LOBES, GlossyMaterial, parse_lobe
-from .options import MAX_BAKE_ORDER, MODES, ORDER, RESULT_FIELDS, BakeOptions, Range, TransferResult, result_fields
+from .options import (
+    CHANNELS,
+    MAX_BAKE_ORDER,
+    MODES,
+    ORDER,
+    RESULT_FIELDS,
+    BakeOptions,
+    Range,
+    TransferResult,
+    result_fields,
+)
 from .sampling import hemisphere_pattern, uniform_hemisphere_pattern, vertex_frames
 from .subsurface import PRESETS, Dipole, bake_subsurface, scatter_transfer, vertex_thickness
 from .tracing import Tracer, run_blocks, vertex_albedo, vertex_blocks
 from .wavelet import WaveletTransferResult, bake_wavelet, transfer_cubes, unshadowed_cubes
 
 __all__ = [
+    "CHANNELS",
     "MAX_BAKE_ORDER",
     "MODES",
     "ORDER",

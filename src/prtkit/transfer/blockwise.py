@@ -32,7 +32,7 @@ from ..geometry.warp_raycast import make_ray_scene
 from .diffuse import unshadowed_transfer
 from .options import BakeOptions
 from .sampling import hemisphere_pattern, vertex_frames
-from .tracing import Tracer, vertex_albedo
+from .tracing import Tracer, ray_sums, vertex_albedo
 
 #: The modes a block bake computes (glossy and subsurface bakes need every vertex at once).
 BLOCK_MODES = ("unshadowed", "shadowed", "interreflected")
@@ -80,7 +80,7 @@ class DiffuseBlocks:
         self._lock = threading.Lock()
         self.eps = ray_epsilon(float(np.linalg.norm(positions.max(0) - positions.min(0))))
         self.pattern = hemisphere_pattern(opt.rays, opt.seed)
-        self.y_local = sh.eval_basis(self.pattern, opt.order).astype(np.float32)  # (R, n2)
+        self.y_local = sh.eval_basis(self.pattern, opt.order)  # (R, n2) float64, as bake_diffuse's
 
     @property
     def scene(self) -> RayScene:
@@ -109,7 +109,7 @@ class DiffuseBlocks:
         """Rows lo..hi (of the traced vertices) of the shadowed transfer: rho/R sum_w V(x, w) Y_k(w)."""
         tracer, (alpha, beta, gamma) = self._tracer(lo, hi)
         vis = tracer.visibility(0, hi - lo)
-        s_local = (vis.astype(np.float32) @ self.y_local).astype(np.float64)
+        s_local = ray_sums(vis, self.y_local)  # fixed order per vertex: any block split, the same bytes
         t_sh = sh.rotate_euler_yxy(s_local, alpha, beta, gamma) / self.options.rays
         return (self.rho[lo:hi, :, None] * t_sh[:, None, :]).astype(np.float32)
 

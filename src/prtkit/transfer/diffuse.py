@@ -18,7 +18,9 @@ The same stratified pattern (a Cranley-Patterson-shifted Hammersley set
 mapped by Shirley & Chiu's concentric disk and Malley's method) is used for
 every vertex in its local frame, and each vertex's frame gets its own random
 rotation about the normal, so banding becomes noise.  Because the pattern is
-shared, the local-frame SH sums are one matrix product (V x R) @ (R x n^2),
+shared, the local-frame SH sums are the product (V x R) @ (R x n^2), summed
+per vertex over its rays in a fixed order in float64 (:func:`.tracing.ray_sums`, not
+BLAS, whose order follows the block's shape: so the bytes do not depend on the blocks),
 and the rotation to the global frame is :func:`prtkit.sh.rotate_euler_yxy`.
 
 Hits on the back of a triangle (inside a closed object, or the unlit side of
@@ -40,7 +42,7 @@ from ..geometry.warp_raycast import make_ray_scene
 from ..progress import progress
 from .options import BakeOptions, TransferResult
 from .sampling import hemisphere_pattern, vertex_frames
-from .tracing import Tracer, run_blocks, vertex_albedo, vertex_blocks
+from .tracing import Tracer, ray_sums, run_blocks, vertex_albedo, vertex_blocks
 
 #: Memory allowed for caching shadow-ray hits between bounces; beyond it rays are traced again.
 HIT_CACHE_BYTES = 2 << 30
@@ -110,11 +112,15 @@ def interreflect(
     passes reuse the interreflection gather (Sloan 2002 section 5).
     """
     d = np.asarray(direct, dtype=np.float32)
-    if d.ndim != 3 or d.shape[0] != mesh.n_vertices or d.shape[1] not in (1, 3):
+    try:
+        order = sh.order_of(d.shape[2]) if d.ndim == 3 and d.shape[0] == mesh.n_vertices and d.shape[1] in (1, 3) else 0
+    except ValueError:
+        order = 0
+    if not order:
         raise ValueError(f"direct: expected shape ({mesh.n_vertices}, 1|3, order**2), got {d.shape}")
     opt = BakeOptions(
         mode="interreflected",
-        order=max(1, int(round(d.shape[2] ** 0.5))),
+        order=order,
         rays=rays,
         bounces=bounces,
         channels=d.shape[1],
@@ -243,8 +249,8 @@ def _bake_diffuse(
             vis, hits = tracer.hits(lo, hi)
         else:
             vis, hits = tracer.visibility(lo, hi), None
-        s_local = vis.astype(np.float32) @ y_local.astype(np.float32)
-        return s_local.astype(np.float64), (hits if cache_ok else None)
+        # Per vertex, rays in a fixed order (not a BLAS product): the bytes of DiffuseBlocks' blocks.
+        return ray_sums(vis, y_local), (hits if cache_ok else None)
 
     with progress(n_trace * opt.rays, "shadow rays", unit="ray", quiet=opt.quiet) as bar:
         out = run_blocks(shadow_block, blocks, threads, bar, opt.rays)

@@ -38,6 +38,8 @@ MODES = ("unshadowed", "shadowed", "interreflected", "subsurface")
 #: The SH order of a (diffuse) bake: bands 0..order-1, order**2 coefficients per channel.
 ORDER = Range("order", default=4, lo=1, hi=10)
 MAX_BAKE_ORDER = ORDER.hi
+#: Transfer channels a bake may have: grey or RGB.
+CHANNELS = (1, 3)
 #: Largest --seed (32 bits, what scikit-learn's k-means accepts downstream).
 MAX_SEED = 2**32 - 1
 #: The BakeOptions fields that change a bake's result (``threads`` and ``quiet`` do not): what a cache
@@ -73,7 +75,7 @@ class BakeOptions:
             raise ValueError(f"seed: must be an integer 0..{MAX_SEED}, got {self.seed!r}")
         if not isinstance(self.bounces, (int, np.integer)) or self.bounces < 0:
             raise ValueError(f"bounces: must be an integer >= 0, got {self.bounces!r}")
-        if self.channels not in (1, 3):
+        if self.channels not in CHANNELS:
             raise ValueError(f"channels: must be 1 or 3, got {self.channels!r}")
         if self.threads is not None and self.threads < 1:
             raise ValueError(f"threads: must be >= 1, got {self.threads!r}")

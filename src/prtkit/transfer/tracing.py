@@ -96,6 +96,28 @@ class Tracer:
         return vis, (idx // self.R + lo, idx % self.R, p, u, v, d.astype(np.float64))
 
 
+def ray_sums(vis: np.ndarray, basis: np.ndarray) -> np.ndarray:
+    """Each vertex's sum of the ``basis`` rows (R, K) of its visible rays, ``vis`` (V, R): (V, K) float64.
+
+    The sum runs over the rays in one fixed order, ray 0, 1, ..., R-1, one float64 add after the other
+    (an invisible ray adds an exact zero), so a vertex's sum is a function of its own rays alone: not
+    of the other vertices of the call (how the vertices were cut into blocks, how many workers traced
+    them), nor of the CPU or the BLAS library.  A matrix product ``vis @ basis`` is not: BLAS picks its
+    summation order by the matrix shape and the CPU's kernels, so a vertex's sum changed with the block
+    it was traced in.  Every diffuse baker (in memory, streamed, distributed) sums with this.
+    """
+    cols = np.ascontiguousarray(np.asarray(vis, dtype=bool).T).astype(np.float64)[:, :, None]  # (R, V, 1)
+    b = np.asarray(basis, dtype=np.float64)
+    if b.ndim != 2 or cols.shape[0] != b.shape[0]:
+        raise ValueError(f"ray_sums: expected vis (V, R) and basis (R, K), got {np.shape(vis)} and {b.shape}")
+    acc = np.zeros((cols.shape[1], b.shape[1]))
+    term = np.empty_like(acc)
+    for r in range(b.shape[0]):  # elementwise float64 ops only: exact IEEE, the same bytes on any CPU
+        np.multiply(cols[r], b[r], out=term)
+        acc += term
+    return acc
+
+
 def vertex_blocks(n_vertices: int, rays: int, block_rays: int = BLOCK_RAYS) -> list[tuple[int, int]]:
     """[(lo, hi), ...] covering 0..n_vertices with about ``block_rays`` rays (``rays`` per vertex) each."""
     per = max(1, block_rays // rays)

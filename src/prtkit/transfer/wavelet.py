@@ -49,6 +49,10 @@ from .options import BakeOptions
 from .tracing import run_blocks, vertex_albedo, vertex_blocks
 
 WAVELET_MODES = ("unshadowed", "shadowed", "interreflected")
+#: Cube face size N of a wavelet bake (and of the wavelet light it is relit by) when none is given.
+DEFAULT_CUBE_SIZE = 16
+#: Quantisation bits per coefficient of a wavelet bake when none are given (one of ``wavelet.BITS``).
+DEFAULT_BITS = 8
 #: Sub-texels per texel side of the unshadowed closed form.
 SUB_UNSHADOWED = 4
 
@@ -176,11 +180,11 @@ def _encode_dense(t, size, bits):
 
 def bake_wavelet(
     mesh: Mesh,
-    size: int = 16,
+    size: int = DEFAULT_CUBE_SIZE,
     options: BakeOptions | None = None,
     *,
     rays: int | None = None,
-    bits: int = 8,
+    bits: int = DEFAULT_BITS,
     blockers: Sequence[Mesh] = (),
     albedo=None,
     sub_unshadowed: int = SUB_UNSHADOWED,
@@ -328,6 +332,8 @@ def _result(n, v, c, bits, parts, steps, opt, stats):
 
 
 __all__ = [
+    "DEFAULT_BITS",
+    "DEFAULT_CUBE_SIZE",
     "WAVELET_MODES",
     "SUB_UNSHADOWED",
     "WaveletTransferResult",

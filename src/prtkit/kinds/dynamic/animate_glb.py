@@ -1,6 +1,6 @@
 """The viewer-ready dynamic scene: ``prtkit animate SCENE --light MAP -o OUT.glb`` (docs/dynamic.md, docs/viewer.md).
 
-The page (viewer/src/dynamic_view.ts) shades every frame itself from the
+The page (viewer/src/kinds/dynamic/dynamic_view.ts) shades every frame itself from the
 current node transforms, so this file holds what the per-frame shading of
 :func:`prtkit.kinds.dynamic.scene.shade_frame` needs and nothing it computes:
 
@@ -195,8 +195,9 @@ def check_dynamic_view(baked: Path, light: Path | None) -> None:
         return
     if light.suffix.lower() == ".json":
         from ...lights import load_light
+        from ...sh import order_of
 
-        n = int(round(load_light(light).shape[0] ** 0.5))
+        n = order_of(load_light(light).shape[0])  # load_light checked it is order**2
         if n != info.get("order"):
             raise PrtkitError(f"{light}: light has order {n} but the scene was prepared at order {info.get('order')}")
     else:

@@ -34,10 +34,12 @@ from ...progress import progress
 from ...relight.dynamic import LocalLight, local_light_field, rigid_parts, shade_shadowed
 from ...sh import rotate, sphere_visibility, sphere_visibility_product
 from ...sh.exponentiation import METHODS
-from ...transfer import BakeOptions
+from ...transfer import BakeOptions, result_fields
 from ..sh.build import bake_mesh
 
-CACHE_VERSION = 2
+CACHE_VERSION = 3
+#: Blocker spheres per closed object when none are given (:func:`prepare_scene`, ``prtkit animate --spheres``).
+DEFAULT_SPHERES = 4
 
 
 @dataclass
@@ -88,12 +90,10 @@ def cache_path(path) -> Path:
 
 
 def _cache_key(path: Path, options: BakeOptions, k: int, seed: int) -> str:
+    """The scene's bytes, every option that changes a bake (``transfer.result_fields``, as a checkpoint's
+    fingerprint has them) and the sphere fit's K and seed."""
     h = hashlib.sha256(path.read_bytes())
-    h.update(
-        repr(
-            (CACHE_VERSION, options.mode, options.order, options.rays, options.bounces, options.seed, k, seed)
-        ).encode()
-    )
+    h.update(repr((CACHE_VERSION, sorted(result_fields(options).items()), k, seed)).encode())
     return h.hexdigest()
 
 
@@ -110,14 +110,14 @@ def _read_cache(p: Path, key: str) -> dict | None:
 def prepare_scene(
     path,
     options: BakeOptions | None = None,
-    spheres: int = 4,
+    spheres: int = DEFAULT_SPHERES,
     seed: int = 0,
     cache: bool = True,
     quiet: bool = True,
 ) -> PreparedScene:
     """Read, bake and fit spheres for a glTF scene (cached in :func:`cache_path` when ``cache``).
 
-    options : how each object is baked (default shadowed, order 4, 256 rays);
+    options : how each object is baked (default ``BakeOptions()``: shadowed, order 4, 256 rays);
     spheres : K spheres per closed object (1..MAX_SPHERES).  InputError naming
     the scene for a scene without meshes, a mesh without triangles; ParameterError for K out of range.
     """
@@ -281,6 +281,7 @@ def spheres_glb(prepared: PreparedScene, t: float = 0.0, subdivisions: int = 2) 
 
 
 __all__ = [
+    "DEFAULT_SPHERES",
     "spheres_glb",
     "Frames",
     "PreparedScene",

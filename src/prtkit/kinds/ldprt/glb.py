@@ -23,7 +23,7 @@ from ...errors import InputError
 from ...io.atomic import atomic_path
 from ...io.gltf import GlbBuilder, load_gltf, read_accessor
 from ...limits import check_limit
-from ...sh import MAX_LOBES
+from ...sh import MAX_LOBES, MAX_ORDER
 from ..common.cpca_blocks import attribute
 from .model import BASIS_LDPRT, LDPRT_FORMAT, LDPRT_VERSION, LdprtBake, pose_frames, validate_ldprt
 
@@ -115,9 +115,10 @@ def load_ldprt_glb(path) -> LdprtBake:
         mode, meta = str(info["mode"]), info.get("meta") or {}
     except (KeyError, TypeError, ValueError):
         raise InputError(p, "extras.prtkit is incomplete (needs order, lobes, channels, mode)") from None
-    if not 1 <= order <= 32 or not 1 <= lobes <= MAX_LOBES or channels not in (1, 3) or not isinstance(meta, dict):
+    bad_counts = not 1 <= order <= MAX_ORDER or not 1 <= lobes <= MAX_LOBES or channels not in (1, 3)
+    if bad_counts or not isinstance(meta, dict):
         raise InputError(
-            p, f"extras.prtkit: order {order} (1..32), lobes {lobes} (1..{MAX_LOBES}), channels {channels}"
+            p, f"extras.prtkit: order {order} (1..{MAX_ORDER}), lobes {lobes} (1..{MAX_LOBES}), channels {channels}"
         )
     prim = gltf.meshes[0].primitives[0]
     raw_attrs = {k: v for k, v in vars(prim.attributes).items() if v is not None}

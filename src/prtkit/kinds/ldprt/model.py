@@ -11,7 +11,6 @@ is in docs/format-bake.md and docs/ldprt.md.
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,7 +22,7 @@ from ...io.atomic import atomic_path
 from ...io.npz import NpzReader, deterministic_npz
 from ...progress import progress
 from ...relight.ldprt import ldprt_transfer, relight_ldprt
-from ...sh import MAX_LOBES, fit_zonal, rotation_matrix
+from ...sh import MAX_LOBES, MAX_ORDER, fit_zonal, order_of, rotation_matrix
 from ..common.members import read_mesh, read_meta, read_numeric, require
 from ..common.meta import CONVENTION
 from ..sh.model import Bake, is_matrix_bake
@@ -85,8 +84,8 @@ def validate_ldprt(b: LdprtBake, path="bake") -> LdprtBake:
         raise InputError(path, f"faces must be (F, 3), got {b.faces.shape}")
     if b.faces.size and (b.faces.min() < 0 or b.faces.max() >= v):
         raise InputError(path, "face index out of range")
-    if not isinstance(b.order, (int, np.integer)) or not 1 <= b.order <= 32:
-        raise InputError(path, f"order must be 1..32, got {b.order!r}")
+    if not isinstance(b.order, (int, np.integer)) or not 1 <= b.order <= MAX_ORDER:
+        raise InputError(path, f"order must be 1..{MAX_ORDER}, got {b.order!r}")
     n = b.axes.shape[1] if b.axes.ndim == 3 else -1
     if b.axes.shape != (v, n, 3) or not 1 <= n <= MAX_LOBES:
         raise InputError(path, f"ldprt_axes has shape {b.axes.shape}, expected ({v}, 1..{MAX_LOBES}, 3)")
@@ -111,7 +110,7 @@ def validate_ldprt(b: LdprtBake, path="bake") -> LdprtBake:
 def local_transfer(transfer: np.ndarray, frames: np.ndarray, chunk: int = 2048) -> np.ndarray:
     """Transfer (V, C, n^2) re-expressed in the local frames (V, 3, 3): T_local = M(F^T) T (Ivanic rotation)."""
     t = np.asarray(transfer, np.float64)
-    order = math.isqrt(t.shape[2])
+    order = order_of(t.shape[2])
     out = np.empty_like(t)
     ft = np.swapaxes(frames, 1, 2)
     for s in range(0, len(t), chunk):

@@ -16,6 +16,7 @@ from ...io.atomic import atomic_path
 from ...io.gltf import GlbBuilder, load_gltf, mesh_world_transform, read_accessor
 from ...io.vec4 import pack_vec4
 from ...limits import check_limit
+from ...sh import MAX_ORDER
 from ..common.cpca_blocks import attribute, decompress_checked, glb_add_cpca, glb_read_cpca
 from ..common.meta import FORMAT, VERSION
 from .glossy_glb import glb_add_quantized, glb_read_quantized, resolve_transfer_bits
@@ -129,8 +130,10 @@ def _read_bake(gltf, p: Path) -> Bake:
         sets_meta = info.get("sets") or {}
     except (KeyError, TypeError, ValueError, OverflowError):
         raise InputError(p, "extras.prtkit is incomplete (needs order, channels, mode, sets)") from None
-    if not 1 <= order <= 32 or channels not in (1, 3) or not isinstance(mode, str):
-        raise InputError(p, f"extras.prtkit: order {order} (1..32), channels {channels} (1 or 3), mode {mode!r}")
+    if not 1 <= order <= MAX_ORDER or channels not in (1, 3) or not isinstance(mode, str):
+        raise InputError(
+            p, f"extras.prtkit: order {order} (1..{MAX_ORDER}), channels {channels} (1 or 3), mode {mode!r}"
+        )
     if not isinstance(sets_meta, dict) or not all(
         isinstance(k, str) and isinstance(v, list) and all(isinstance(a, str) for a in v) for k, v in sets_meta.items()
     ):

@@ -16,6 +16,7 @@ import numpy as np
 
 from ...compress import CompressedTransfer
 from ...errors import InputError, PrtkitError
+from ...sh import MAX_ORDER
 from ...transfer.material import GlossyMaterial
 
 #: Names the SH convention of every prtkit file (docs/conventions.md).
@@ -98,8 +99,8 @@ def validate(bake: Bake, path="bake") -> Bake:
         raise InputError(path, f"faces must be (F, 3), got {bake.faces.shape}")
     if bake.faces.size and (bake.faces.min() < 0 or bake.faces.max() >= v):
         raise InputError(path, "face index out of range")
-    if not isinstance(bake.order, (int, np.integer)) or not 1 <= bake.order <= 32:
-        raise InputError(path, f"order must be 1..32, got {bake.order!r}")
+    if not isinstance(bake.order, (int, np.integer)) or not 1 <= bake.order <= MAX_ORDER:
+        raise InputError(path, f"order must be 1..{MAX_ORDER}, got {bake.order!r}")
     glossy = is_matrix_bake(bake)
     if glossy:
         try:

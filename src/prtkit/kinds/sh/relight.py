@@ -16,6 +16,7 @@ from ...errors import InputError, ParameterError
 from ...lights import check_light, load_environment, load_light, project_environment, rotate_light
 from ...lights.wavelet import is_wavelet_light
 from ...relight import relight, relight_glossy
+from ...sh import order_of
 from .model import Bake, material_of
 
 
@@ -47,7 +48,7 @@ def resolve_light(path, order: int, rotate=None) -> np.ndarray:
     check_sh_light(p)
     if p.suffix.lower() == ".json":
         L = load_light(p)
-        n = int(round(L.shape[0] ** 0.5))
+        n = order_of(L.shape[0])  # load_light checked it is order**2
         if n != order:
             raise InputError(
                 p, f"light has order {n} but the bake has order {order}; re-project the light at order {order}"

@@ -30,6 +30,7 @@ from ...errors import InputError
 from ...io.atomic import atomic_path
 from ...io.gltf import GlbBuilder, load_gltf, read_accessor
 from ...limits import check_limit
+from ...transfer import ORDER
 from ..common.meta import CONVENTION
 from .model import TEXTURE_FORMAT, TextureBake, rebuild_texels, transfer_image, validate_texture
 
@@ -163,7 +164,7 @@ def load_texture_glb(path) -> TextureBake:
         raise InputError(
             p, "texture bake extras are incomplete (order, channels, mode, texture_size, images)"
         ) from None
-    if info.get("encoding") != ENCODING or not 1 <= order <= 10 or c not in (1, 3):
+    if info.get("encoding") != ENCODING or not ORDER.lo <= order <= ORDER.hi or c not in (1, 3):
         raise InputError(p, f"unsupported texture bake: encoding {info.get('encoding')!r}, order {order}, channels {c}")
     if not (16 <= w <= 8192 and 16 <= h <= 8192):
         raise InputError(p, f"texture_size {w}x{h} is outside 16..8192")

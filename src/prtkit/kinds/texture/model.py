@@ -34,7 +34,7 @@ from ...io.atomic import atomic_path
 from ...io.npz import NpzReader, deterministic_npz
 from ...limits import check_limit
 from ...relight import relight
-from ...transfer import BakeOptions
+from ...transfer import ORDER, BakeOptions
 from ...transfer.texels import bake_texels
 from ..common.members import read_mesh, read_meta, read_numeric, require
 from ..common.meta import CONVENTION
@@ -265,8 +265,8 @@ def load_texture_npz(path) -> TextureBake:
         order = int(z.read_scalar("order", "iu", "an integer"))
         mode = str(z.read_scalar("mode", "U", "a text"))
         padding = int(z.read_scalar("padding", "iu", "an integer")) if "padding" in z else 4
-        if not 1 <= order <= 10 or not 0 <= padding <= 64:
-            raise InputError(p, f"order {order} (1..10) or padding {padding} (0..64) out of range")
+        if not ORDER.lo <= order <= ORDER.hi or not 0 <= padding <= 64:
+            raise InputError(p, f"order {order} ({ORDER.lo}..{ORDER.hi}) or padding {padding} (0..64) out of range")
         meta = read_meta(z, p)
         positions, normals, faces, v = read_mesh(z, p)
         uvs = read_numeric(z, "uvs", "f", p, rows=v)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ...geometry.mesh import Mesh
 from ...transfer import BakeOptions
-from ...transfer.wavelet import bake_wavelet, default_rays
+from ...transfer.wavelet import DEFAULT_BITS, DEFAULT_CUBE_SIZE, bake_wavelet, default_rays
 from .model import WaveletBake
 
 
@@ -15,9 +15,9 @@ def bake_wavelet_mesh(
     mesh: Mesh,
     options: BakeOptions | None = None,
     *,
-    cube_size: int = 16,
+    cube_size: int = DEFAULT_CUBE_SIZE,
     rays: int | None = None,
-    bits: int = 8,
+    bits: int = DEFAULT_BITS,
     blockers: Sequence[Mesh] = (),
     albedo=None,
     source: str | None = None,

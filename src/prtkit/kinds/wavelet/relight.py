@@ -24,6 +24,11 @@ from .model import WaveletBake
 DEFAULT_TERMS = 200
 
 
+def default_terms(cube_size: int) -> int:
+    """The light terms kept at cube size N when none are asked for: :data:`DEFAULT_TERMS`, at most 6 N^2."""
+    return min(DEFAULT_TERMS, 6 * cube_size * cube_size)
+
+
 def relight_wavelet_bake(bake: WaveletBake, light: SparseLight | WaveletLight) -> np.ndarray:
     """Exit radiance (V, 3) float32 of a wavelet bake under a wavelet light of its cube size."""
     if light.size != bake.cube_size:
@@ -75,10 +80,10 @@ def resolve_wavelet_light(
             return light
         k = light.terms if terms is None else terms
         if k > light.terms:
-            raise ParameterError("terms", f"{k} asks for more than the {light.terms} terms {p} holds")
+            raise ParameterError("terms", f"{p} holds {light.terms} terms; {k} asks for more")
         return retruncate(light, k, w, transport)
     if not p.exists():
         raise InputError(p, "no such file")
     wl = project_wavelet(load_environment(p), n, rotate)
-    k = min(DEFAULT_TERMS, 6 * n * n) if terms is None else terms
+    k = default_terms(n) if terms is None else terms
     return wl.terms(k, w, transport)

@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from ...sh import order_of
 from .engine_bases import ENGINE_ORDER, engine_map
 
 #: The formats of :func:`export_text` (``prtkit light --format``; ``prtkit`` itself is the light JSON).
@@ -51,9 +52,10 @@ def _check(light) -> tuple[np.ndarray, int]:
     c = np.asarray(light, dtype=float)
     if c.ndim != 2 or c.shape[1] != 3:
         raise ValueError(f"light: expected shape (order**2, 3), got {c.shape}")
-    order = math.isqrt(c.shape[0])
-    if order < 1 or order * order != c.shape[0]:
-        raise ValueError(f"light: {c.shape[0]} rows is not order**2 for any order")
+    try:
+        order = order_of(c.shape[0])
+    except ValueError:
+        raise ValueError(f"light: {c.shape[0]} rows is not order**2 for any order") from None
     if not np.all(np.isfinite(c)):
         raise ValueError("light: contains NaN or Inf")
     return c, order

@@ -9,10 +9,9 @@ them, and the vertex shader ``prt_cpca.vert`` does M multiply-adds per colour
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from ...sh import order_of
 from .camera import Camera
 from .gpu_mesh import GpuMesh
 from .textures import quads_of, transfer_texture
@@ -31,7 +30,7 @@ class CpcaPrtMesh(GpuMesh):
             raise ValueError(f"compressed: {ct.n_vertices} vertices, the mesh has {len(positions)}")
         super().__init__(renderer, positions, faces)
         self.ct = ct
-        self.order = math.isqrt(ct.shape[1])
+        self.order = order_of(ct.shape[1])
         self.channels = int(ct.shape[0])
         m = ct.n_components
         self.vquads = quads_of(m + 1)

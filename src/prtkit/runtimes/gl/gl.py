@@ -38,7 +38,6 @@ packing in :mod:`.textures`, the glossy and compressed meshes in
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 from typing import Any
@@ -49,6 +48,7 @@ from ...errors import PrtkitError
 from ...io.images import srgb_to_linear
 from ...lights.checks import check_light
 from ...lights.envmap import Environment, to_equirect
+from ...sh import order_of
 from .camera import Camera
 from .gpu_mesh import GpuMesh
 from .shaders import shader_source
@@ -117,9 +117,10 @@ class PrtMesh(GpuMesh):
         t = np.asarray(transfer)
         if t.ndim != 3 or t.shape[1] not in (1, 3) or t.shape[0] != len(positions):
             raise ValueError(f"transfer: expected shape ({len(positions)}, 1|3, order**2), got {t.shape}")
-        self.order = math.isqrt(t.shape[2])
-        if self.order**2 != t.shape[2]:
-            raise ValueError(f"transfer: last axis {t.shape[2]} is not a square order**2")
+        try:
+            self.order = order_of(t.shape[2])
+        except ValueError:
+            raise ValueError(f"transfer: last axis {t.shape[2]} is not a square order**2") from None
         super().__init__(renderer, positions, faces)
         self.channels = int(t.shape[1])
         self.quads = quads_of(t.shape[2])

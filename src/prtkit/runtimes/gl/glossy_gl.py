@@ -7,12 +7,11 @@ the reflection of the direction toward ``camera.eye``.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ...lights.checks import check_light
 from ...relight.glossy import check_matrices
+from ...sh import order_of
 from ...transfer.material import GlossyMaterial
 from .gpu_mesh import GpuMesh
 from .textures import pack_light, pack_transfer, quads_of, transfer_texture
@@ -31,9 +30,10 @@ class GlossyPrtMesh(GpuMesh):
         t = check_matrices(transfer)
         if t.shape[0] != len(positions):
             raise ValueError(f"transfer {t.shape} and positions {np.shape(positions)} do not agree")
-        self.order = math.isqrt(t.shape[2])
-        if self.order**2 != t.shape[2]:
-            raise ValueError(f"transfer: {t.shape[2]} is not a square order**2")
+        try:
+            self.order = order_of(t.shape[2])
+        except ValueError:
+            raise ValueError(f"transfer: {t.shape[2]} is not a square order**2") from None
         super().__init__(renderer, positions, faces, normals)
         self.material = material
         self.channels = int(t.shape[1])

@@ -2,7 +2,7 @@
 
 The shader files carry no ``#version`` line; each host prepends its own (desktop
 ``#version 330 core`` or WebGL2 ``#version 300 es`` plus precision statements).
-The web viewer does the same in TypeScript (viewer/src/shaders.ts).
+The web viewer does the same in TypeScript (viewer/src/core/shaders.ts).
 """
 
 from __future__ import annotations
