@@ -474,7 +474,7 @@ def small_glossy(tmp_path_factory):
         (["bake", "{bunny}", "-o", "{t}/o.npz", "--lobe", "phong:8"], "--lobe applies to --material glossy"),
         (["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--mode", "subsurface"], "mode: a glossy bake"),
         (["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--albedo", "0.5"], "--albedo"),
-        (["relight", "{g}", "--light", "{hdri}", "-o", "{t}/o.npz"], "--view X,Y,Z"),
+        (["relight", "{g}", "--light", "{hdri}", "-o", "{t}/o.npz"], "--view: a glossy bake is view-dependent"),
         (["relight", "{g}", "--light", "{hdri}", "--view", "1,2", "-o", "{t}/o.npz"], "--view"),
     ],
 )

@@ -2,8 +2,8 @@
 
 ``prtkit animate SCENE -o OUT.glb`` writes the scene for the page, which plays the node animation
 (three.js AnimationMixer) and shades every frame itself in a Web Worker from the current node
-transforms (viewer/src/kinds/dynamic/dynamic.js, a port of prtkit.kinds.dynamic.scene.shade_frame --method ol).  In headless
-Chromium (playwright-core):
+transforms (viewer/src/kinds/dynamic/dynamic.js, a port of prtkit.kinds.dynamic.scene.shade_frame
+--method ol).  In headless Chromium (playwright-core):
 
 1. at fixed times the page's per-vertex radiance (window.prtkit.radiance()) equals ``prtkit animate
    ... -o OUT.npz`` at the same times, and with the light turned it equals ``shade_frame`` of the

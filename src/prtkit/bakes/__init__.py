@@ -122,10 +122,6 @@ def __getattr__(name: str):
     return getattr(importlib.import_module(target), name)
 
 
-def __dir__() -> list[str]:
-    return sorted(MOVED)
-
-
 class _Alias(importlib.abc.MetaPathFinder, importlib.abc.Loader):
     """``import prtkit.bakes.<old module>``: the module's new home, with a DeprecationWarning."""
 

@@ -68,12 +68,11 @@ def run(args) -> int:
 
 
 def _run_per_vertex(args, kind) -> int:
-    """An SH or a wavelet bake: exit radiance per vertex into .npz, .ply or .glb."""
+    """A kind relit per vertex (SH, wavelet): its ``relight`` reads the parameters it uses and refuses the rest
+    (a ParameterError the CLI prints with the flag); the radiance goes to .npz, .ply or .glb."""
     from ..io.atomic import check_output
     from ..kinds.sh.glb import save_glb
-    from ..kinds.sh.relight import relight_bake, relight_glossy_bake, resolve_light
     from ..kinds.wavelet.files import save_colored_glb
-    from ..kinds.wavelet.relight import relight_wavelet_bake, resolve_wavelet_light
 
     out = Path(args.output)
     if out.suffix.lower() not in OUT_SUFFIXES:
@@ -82,30 +81,14 @@ def _run_per_vertex(args, kind) -> int:
         raise PrtkitError(f"{out}: unknown output format {out.suffix!r} (use {', '.join(OUT_SUFFIXES)}{hint})")
     check_output(out, [args.baked, *light_files(args.light)])
     bake = kind.load(Path(args.baked))
-    wavelet = kind.name == "wavelet"
-    if wavelet:
-        for flag, val in (("--view", args.view), ("--set", args.set_name)):
-            if val is not None:
-                raise PrtkitError(f"{flag} applies to SH bakes only ({args.baked} is a wavelet bake)")
-        wlight = resolve_wavelet_light(args.light, bake, args.terms, args.weighting, args.rotate)
-        radiance = relight_wavelet_bake(bake, wlight)
-    else:
-        for flag, val in (("--terms", args.terms), ("--weighting", args.weighting)):
-            if val is not None:
-                raise PrtkitError(f"{flag} applies to wavelet bakes only ({args.baked} is an SH bake)")
-        if bake.glossy and args.view is None:
-            raise PrtkitError(f"{args.baked}: a glossy bake is view-dependent; give the eye point with --view X,Y,Z")
-        light = resolve_light(args.light, bake.order, args.rotate)
-        if bake.glossy:
-            radiance = relight_glossy_bake(bake, light, args.view, args.set_name)
-        else:
-            radiance = relight_bake(bake, light, args.set_name)
+    params = dict(rotate=args.rotate, eye=args.view, set_name=args.set_name, terms=args.terms, weighting=args.weighting)
+    radiance = kind.relight(bake, args.light, **params)
 
     def write_glb(colours: np.ndarray) -> None:
-        if wavelet:
-            save_colored_glb(out, bake.positions, bake.normals, bake.faces, colours, bake.meta)
+        if kind.name == "sh":  # the bake itself with COLOR_0 (linear in glTF), still a bake
+            save_glb(out, bake, colors=colours)
         else:
-            save_glb(out, bake, colors=colours)  # COLOR_0 is linear in glTF
+            save_colored_glb(out, bake.positions, bake.normals, bake.faces, colours, bake.meta)
 
     write_radiance(out, radiance, bake.positions, bake.faces, bake.normals, args.exposure, write_glb)
     if not args.quiet:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
+from ..errors import InputError, ParameterError
 
 #: What a command may ask of a kind.  ``relight``: ``prtkit relight``; ``render``: ``prtkit render``;
 #: ``view``: ``prtkit view``; ``compress``: CPCA (``prtkit compress``); ``ldprt``: fit zonal lobes to it;
@@ -43,6 +43,11 @@ class BakeKind:
     load : ``load(path) -> model``; one-line :class:`~prtkit.errors.InputError` naming the file otherwise.
     save : ``save(path, bake, **options)`` by suffix, atomically; None when only a command writes it.
     describe : ``describe(path, bake) -> dict``, the flat summary ``prtkit info`` prints.
+    relight : ``relight(bake, light, **params) -> (V, 3)`` float32 exit radiance per vertex, for a kind relit
+        per vertex (None otherwise); ``light`` is a light file or an environment map, which the kind turns
+        into a light in its own basis.  ``params`` (``rotate``, ``eye``, ``set_name``, ``terms``,
+        ``weighting``) are read by the kind that uses them; one given to a kind that has no use for it is a
+        :class:`~prtkit.errors.ParameterError` naming it (pbrt-v4: each type reads its own parameters).
     capabilities : a subset of :data:`CAPABILITIES`.
     derived_from : the kind whose model this one's code builds on (``ldprt`` and ``dynamic`` from ``sh``).
     doc : the page of docs/ that describes it.
@@ -55,6 +60,7 @@ class BakeKind:
     load: Callable[[Path], Any]
     describe: Callable[[Path, Any], dict]
     save: Callable[..., None] | None = None
+    relight: Callable[..., Any] | None = None
     capabilities: frozenset[str] = field(default_factory=frozenset)
     derived_from: str | None = None
     doc: str = "docs/format-bake.md"
@@ -79,6 +85,14 @@ class BakeKind:
     def refuse(self, path, what: str) -> None:
         """Raise the one-line InputError that names ``path``, this kind and ``what`` the caller takes."""
         raise InputError(path, f"is {_article(self.label)} {self.label}; {what} (see {self.doc})")
+
+
+def refuse_params(kind_label: str, takes: str, **params) -> None:
+    """ParameterError naming the first of ``params`` that is set: a kind's relight got a parameter it has no
+    use for (``takes`` says which kinds it applies to, e.g. ``"SH bakes"``)."""
+    for name, value in params.items():
+        if value is not None:
+            raise ParameterError(name, f"applies to {takes} only (this is {_article(kind_label)} {kind_label})")
 
 
 def _article(label: str) -> str:

@@ -109,7 +109,7 @@ class DiffuseBlocks:
         """Rows lo..hi (of the traced vertices) of the shadowed transfer: rho/R sum_w V(x, w) Y_k(w)."""
         tracer, (alpha, beta, gamma) = self._tracer(lo, hi)
         vis = tracer.visibility(0, hi - lo)
-        s_local = ray_sums(vis, self.y_local)  # fixed order per vertex: any block split, the same bytes
+        s_local = ray_sums(vis, self.y_local)  # exact sums: any block split, the same bytes
         t_sh = sh.rotate_euler_yxy(s_local, alpha, beta, gamma) / self.options.rays
         return (self.rho[lo:hi, :, None] * t_sh[:, None, :]).astype(np.float32)
 

@@ -18,10 +18,10 @@ The same stratified pattern (a Cranley-Patterson-shifted Hammersley set
 mapped by Shirley & Chiu's concentric disk and Malley's method) is used for
 every vertex in its local frame, and each vertex's frame gets its own random
 rotation about the normal, so banding becomes noise.  Because the pattern is
-shared, the local-frame SH sums are the product (V x R) @ (R x n^2), summed
-per vertex over its rays in a fixed order in float64 (:func:`.tracing.ray_sums`, not
-BLAS, whose order follows the block's shape: so the bytes do not depend on the blocks),
-and the rotation to the global frame is :func:`prtkit.sh.rotate_euler_yxy`.
+shared, the local-frame SH sums are one matrix product (V x R) @ (R x n^2),
+made exact (:func:`.tracing.ray_sums`: a fixed-point basis, float64 sums that never
+round) so that no summation order, which BLAS picks by the block's shape and the CPU,
+can change the bytes; the rotation to the global frame is :func:`prtkit.sh.rotate_euler_yxy`.
 
 Hits on the back of a triangle (inside a closed object, or the unlit side of
 an open sheet) occlude but carry no light.
@@ -249,7 +249,7 @@ def _bake_diffuse(
             vis, hits = tracer.hits(lo, hi)
         else:
             vis, hits = tracer.visibility(lo, hi), None
-        # Per vertex, rays in a fixed order (not a BLAS product): the bytes of DiffuseBlocks' blocks.
+        # Exact sums (not a float32 product, whose rounding follows the block's shape): DiffuseBlocks' bytes.
         return ray_sums(vis, y_local), (hits if cache_ok else None)
 
     with progress(n_trace * opt.rays, "shadow rays", unit="ray", quiet=opt.quiet) as bar:

@@ -9,6 +9,7 @@ releases the GIL), in order, stopping promptly on Ctrl-C.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 
@@ -96,26 +97,41 @@ class Tracer:
         return vis, (idx // self.R + lo, idx % self.R, p, u, v, d.astype(np.float64))
 
 
+def exact_terms(basis: np.ndarray, terms: int) -> np.ndarray:
+    """``basis`` (float64) rounded to multiples of one power of two, 2**-s with the largest s for which
+    every sum of up to ``terms`` of its entries is an integer multiple of 2**-s below 2**52 * 2**-s:
+    exactly representable in float64, so every such sum is exact, in any order.
+
+    The rounding moves an entry by at most 2**-(s+1) < max|basis| * terms * 2**-51 (1e-13 of the largest
+    for 256 rays): far below float32's resolution, where the transfer is stored.
+    """
+    b = np.asarray(basis, dtype=np.float64)
+    top = float(np.max(np.abs(b))) if b.size else 0.0
+    if top == 0.0 or not math.isfinite(top):
+        return b
+    # |entry| < 2**e and a sum of `terms` entries < 2**(t + e): s = 52 - t - e keeps 2**52 units.
+    s = 52 - max(1, int(terms) - 1).bit_length() - math.frexp(top)[1]
+    return np.ldexp(np.rint(np.ldexp(b, s)), -s)
+
+
 def ray_sums(vis: np.ndarray, basis: np.ndarray) -> np.ndarray:
     """Each vertex's sum of the ``basis`` rows (R, K) of its visible rays, ``vis`` (V, R): (V, K) float64.
 
-    The sum runs over the rays in one fixed order, ray 0, 1, ..., R-1, one float64 add after the other
-    (an invisible ray adds an exact zero), so a vertex's sum is a function of its own rays alone: not
-    of the other vertices of the call (how the vertices were cut into blocks, how many workers traced
-    them), nor of the CPU or the BLAS library.  A matrix product ``vis @ basis`` is not: BLAS picks its
-    summation order by the matrix shape and the CPU's kernels, so a vertex's sum changed with the block
-    it was traced in.  Every diffuse baker (in memory, streamed, distributed) sums with this.
+    The sum is exact: the basis is first rounded to a fixed-point grid (:func:`exact_terms`) on which
+    every partial sum of up to R terms is representable in float64, so each addition is exact and the
+    result is the same whatever the summation order.  A vertex's sum is thus a function of its own
+    rays alone: not of the other vertices of the call (how the vertices were cut into blocks, how many
+    workers traced them), nor of the CPU, the BLAS library or its threads, though a BLAS product does
+    the work.  The plain product ``vis @ basis`` in float32 (what the bakers did before) is not: BLAS
+    picks its summation order by the matrix shape and the CPU's kernels, so a vertex's float32 sum
+    changed with the block it was traced in.  Every diffuse baker (in memory, streamed, distributed)
+    sums with this.
     """
-    cols = np.ascontiguousarray(np.asarray(vis, dtype=bool).T).astype(np.float64)[:, :, None]  # (R, V, 1)
+    v = np.asarray(vis, dtype=bool)
     b = np.asarray(basis, dtype=np.float64)
-    if b.ndim != 2 or cols.shape[0] != b.shape[0]:
-        raise ValueError(f"ray_sums: expected vis (V, R) and basis (R, K), got {np.shape(vis)} and {b.shape}")
-    acc = np.zeros((cols.shape[1], b.shape[1]))
-    term = np.empty_like(acc)
-    for r in range(b.shape[0]):  # elementwise float64 ops only: exact IEEE, the same bytes on any CPU
-        np.multiply(cols[r], b[r], out=term)
-        acc += term
-    return acc
+    if v.ndim != 2 or b.ndim != 2 or v.shape[1] != b.shape[0]:
+        raise ValueError(f"ray_sums: expected vis (V, R) and basis (R, K), got {v.shape} and {b.shape}")
+    return v.astype(np.float64) @ exact_terms(b, b.shape[0])
 
 
 def vertex_blocks(n_vertices: int, rays: int, block_rays: int = BLOCK_RAYS) -> list[tuple[int, int]]:

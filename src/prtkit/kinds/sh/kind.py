@@ -6,9 +6,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..base import BakeKind
+from ...errors import ParameterError
+from ..base import BakeKind, refuse_params
 from .files import load_sh_bake, save_sh_bake
 from .model import Bake
+from .relight import relight_bake, relight_glossy_bake, resolve_light
 
 
 def describe(path, bake: Bake) -> dict:
@@ -41,6 +43,16 @@ def describe(path, bake: Bake) -> dict:
     return d
 
 
+def relight(bake: Bake, light, *, rotate=None, eye=None, set_name=None, terms=None, weighting=None) -> np.ndarray:
+    """Exit radiance (V, 3) of an SH bake under ``light`` (a light JSON of its order or an environment map, turned
+    by ``rotate``), toward ``eye`` for a glossy bake, from transfer set ``set_name`` (default: its mode)."""
+    refuse_params("SH bake", "wavelet bakes", terms=terms, weighting=weighting)
+    if bake.glossy and eye is None:
+        raise ParameterError("eye", "a glossy bake is view-dependent; give the eye point")
+    L = resolve_light(light, bake.order, rotate)
+    return relight_glossy_bake(bake, L, eye, set_name) if bake.glossy else relight_bake(bake, L, set_name)
+
+
 def _sniff(path: Path) -> bool:
     # The last kind of the registry's order: any .npz or .glb the others did not claim (its reader says
     # "not a prtkit bake" for a plain glTF binary).
@@ -55,6 +67,7 @@ KIND = BakeKind(
     load=load_sh_bake,
     save=save_sh_bake,
     describe=describe,
+    relight=relight,
     capabilities=frozenset({"relight", "render", "view", "compress", "ldprt", "stream", "resume", "distributed"}),
     doc="docs/format-bake.md",
 )

@@ -5,13 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 
 from ...errors import PrtkitError
-from ..base import BakeKind
+from ..base import BakeKind, refuse_params
 from ..common.members import npz_basis
 from ..common.meta import BASIS_WAVELET
 from ..common.suffix import by_suffix
 from .files import load_wavelet_npz, save_wavelet_npz
 from .glb import is_wavelet_glb, load_wavelet_glb, save_wavelet_glb
 from .model import WaveletBake, wavelet_summary
+from .relight import relight_wavelet_bake, resolve_wavelet_light
 
 
 def sniff(path: Path) -> bool:
@@ -43,6 +44,13 @@ def describe(path, bake: WaveletBake) -> dict:
     }
 
 
+def relight(bake: WaveletBake, light, *, rotate=None, eye=None, set_name=None, terms=None, weighting=None):
+    """Exit radiance (V, 3) of a wavelet bake under ``light`` (an environment map, resampled on the bake's cube
+    after ``rotate``, or a wavelet light .npz of its cube size), cut to ``terms`` by ``weighting``."""
+    refuse_params("wavelet bake", "SH bakes", eye=eye, set_name=set_name)
+    return relight_wavelet_bake(bake, resolve_wavelet_light(light, bake, terms, weighting, rotate))
+
+
 KIND = BakeKind(
     name="wavelet",
     label="wavelet bake",
@@ -51,6 +59,7 @@ KIND = BakeKind(
     load=load,
     save=save,
     describe=describe,
+    relight=relight,
     capabilities=frozenset({"relight", "render", "view"}),
     doc="docs/wavelet.md",
 )
