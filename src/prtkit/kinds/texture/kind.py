@@ -25,6 +25,5 @@ KIND = BakeKind(
     save=save,
     describe=describe,
     capabilities=frozenset({"relight", "render", "view", "texture"}),
-    derived_from="sh",
     doc="docs/texture-space.md",
 )
