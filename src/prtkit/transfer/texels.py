@@ -46,7 +46,7 @@ from ..progress import progress
 from .diffuse import HIT_CACHE_BYTES, unshadowed_transfer
 from .options import BakeOptions, TransferResult
 from .sampling import hemisphere_pattern, vertex_frames
-from .tracing import Tracer, run_blocks, vertex_albedo, vertex_blocks
+from .tracing import Tracer, ray_sums, run_blocks, vertex_albedo, vertex_blocks
 
 #: Fraction of a texel's rays that may hit back faces before it counts as buried (Unity's "backface tolerance").
 BACKFACE_TOLERANCE = 0.1
@@ -163,7 +163,8 @@ def _bake_texels(mesh, texels, opt, blockers, albedo, tolerance) -> TexelTransfe
     n_trace = len(org)
     alpha, beta, gamma = vertex_frames(nrm, opt.seed)
     pattern = hemisphere_pattern(opt.rays, opt.seed)
-    y_local = sh.eval_basis(pattern, order).astype(np.float32)
+    # Exact per-texel sums over rays (tracing.ray_sums): the bytes do not depend on the block or the CPU.
+    y_local = sh.eval_basis(pattern, order)
     tracer = Tracer(scene, org, nrm, sh.euler_yxy_matrix(alpha, beta, gamma), pattern, eps, opt.max_distance)
     blocks = vertex_blocks(n_trace, opt.rays)
     cache_ok = bouncing and n_trace * opt.rays * 16 <= HIT_CACHE_BYTES
@@ -172,7 +173,7 @@ def _bake_texels(mesh, texels, opt, blockers, albedo, tolerance) -> TexelTransfe
     def shadow_block(lo, hi):
         vis, idx, prim, u, v, _ = tracer.front_hit_rays(lo, hi)
         back = (~vis).sum(1) - np.bincount(idx // R, minlength=hi - lo)
-        s_local = (vis.astype(np.float32) @ y_local).astype(np.float64)
+        s_local = ray_sums(vis, y_local)
         hits = ((idx // R).astype(np.int32) + lo, prim.astype(np.int32), u, v) if cache_ok else None
         return s_local, back, hits
 
