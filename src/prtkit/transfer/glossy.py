@@ -47,7 +47,7 @@ from ..progress import progress
 from .material import GlossyMaterial
 from .options import BakeOptions, Range, TransferResult
 from .sampling import uniform_hemisphere_pattern, vertex_frames
-from .tracing import Tracer, run_blocks, vertex_albedo, vertex_blocks
+from .tracing import Tracer, ray_sums, run_blocks, vertex_albedo, vertex_blocks
 
 #: The SH order of a glossy bake: its default and range (order 5 = 625 floats per vertex per channel).
 GLOSSY_ORDER = Range("order", default=5, lo=3, hi=6)
@@ -151,15 +151,14 @@ def _bake_glossy(mesh, material, opt, blockers) -> TransferResult:
     frames = sh.euler_yxy_matrix(alpha, beta, gamma)
     pattern = uniform_hemisphere_pattern(opt.rays, opt.seed)
     y_local = sh.eval_basis(pattern, order)
-    prods, iu = _sym_products(y_local)
-    prods = prods.astype(np.float32)
+    prods, iu = _sym_products(y_local)  # float64: ray_sums makes each vertex's sum exact, in any order
     weight = 2.0 * math.pi / opt.rays
     tracer = Tracer(scene, positions[:n_trace], normals[:n_trace], frames, pattern, eps, opt.max_distance)
     stats.update(rays_per_vertex=opt.rays, ray_epsilon=eps, traced_vertices=n_trace)
 
     def shadow_block(lo, hi):
         vis = tracer.visibility(lo, hi)
-        local = _unpack_sym((vis.astype(np.float32) @ prods).astype(np.float64) * weight, iu, n2)
+        local = _unpack_sym(ray_sums(vis, prods) * weight, iu, n2)
         q = sh.rotation_matrix(frames[lo:hi], order)
         return (q @ local @ np.swapaxes(q, 1, 2)).astype(np.float32)
 
