@@ -47,7 +47,8 @@ def vertex_albedo(mesh: Mesh, channels: int, override=None) -> np.ndarray:
 def _channels(a: np.ndarray, channels: int) -> np.ndarray:
     if channels == 1:
         # One channel: grey, the luminance (Rec. 709) of the colour.
-        return (a @ np.array([0.2126, 0.7152, 0.0722]))[:, None]
+        # Written out (not a BLAS product, whose FMA use varies by CPU): the same bits everywhere.
+        return ((a[:, 0] * 0.2126 + a[:, 1] * 0.7152) + a[:, 2] * 0.0722)[:, None]
     return a
 
 
@@ -63,10 +64,14 @@ class Tracer:
         self.R = pattern.shape[0]
 
     def rays(self, lo, hi):
-        # (vb, 3, 3) @ (3, R) is a batched BLAS product; einsum here is ~10x slower.
-        d = (self.frames[lo:hi] @ self.pattern.T).transpose(0, 2, 1).reshape(-1, 3)
+        # d = frame @ pattern row, written out as three multiplies and two adds in a fixed order: each is one
+        # correctly rounded float32 operation, so the directions (and the hits' barycentrics, which bounces
+        # interpolate with) are the same bits on every CPU.  A BLAS product is not: its kernels fuse
+        # multiply-adds (FMA) or not and sum in their own order (OPENBLAS_CORETYPE changes the bytes).
+        f, p = self.frames[lo:hi, None, :, :], self.pattern[None, :, None, :]
+        d = (f[..., 0] * p[..., 0] + f[..., 1] * p[..., 1]) + f[..., 2] * p[..., 2]
         o = np.repeat(self.origins[lo:hi], self.R, axis=0)
-        return o, d
+        return o, d.reshape(-1, 3)
 
     def visibility(self, lo, hi):
         o, d = self.rays(lo, hi)
@@ -82,7 +87,8 @@ class Tracer:
         vis = (~hit).reshape(hi - lo, self.R)
         idx = np.flatnonzero(hit)
         p = prim[idx]
-        front = np.einsum("ij,ij->i", self.scene.face_normal[p], d[idx]) < 0
+        n, dd = self.scene.face_normal[p], d[idx]
+        front = (n[:, 0] * dd[:, 0] + n[:, 1] * dd[:, 1]) + n[:, 2] * dd[:, 2] < 0  # fixed order, as rays()
         idx, p = idx[front], p[front]
         return vis, idx, p, u[idx], v[idx], d[idx]
 
