@@ -296,7 +296,7 @@ def test_cli_second_bake_is_refused_in_one_line_while_the_first_runs(tmp_path):
         args = ["bake", BUNNY, "-o", out, "--rays", "128", "--order", "3", "--seed", "7", "--threads", "1"]
         second = run_prtkit([*args, "--stream"])
         line = assert_refused(second, tmp_path, [], f"out.npz.partial is in use by another prtkit (pid {first.pid})")
-        assert "--" not in line.split("prtkit (pid")[0].split("error: ")[1]
+        assert "--" not in line  # below the CLI, no flag is named
         assert {p.name: p.read_bytes() for p in checkpoint_dir(out).iterdir()} == before
     finally:
         first.send_signal(signal.SIGCONT)
@@ -306,7 +306,7 @@ def test_cli_second_bake_is_refused_in_one_line_while_the_first_runs(tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["out.npz", "ref.npz"]
 
 
-def test_cli_resume_through_a_symlink_is_one_line(tmp_path, plane):
+def test_cli_resume_through_a_symlink_is_one_line(tmp_path):
     """The CLI side of the refusal: one ``prtkit: error:`` line naming OUT.partial/<name>, exit != 0."""
     import trimesh
 
@@ -324,3 +324,13 @@ def test_cli_resume_through_a_symlink_is_one_line(tmp_path, plane):
     r = run_prtkit([*args, "--resume"])
     assert_refused(r, tmp_path, [out], "out.npz.partial/manifest.json: is a symbolic link")
     canary.assert_untouched()
+
+
+def test_a_deeply_nested_manifest_is_refused_in_one_line(tmp_path, plane):
+    """A manifest that would exhaust the JSON parser's recursion is a damaged checkpoint, not a traceback."""
+    out = tmp_path / "out.npz"
+    folder = _leave_checkpoint(plane, out)
+    (folder / "manifest.json").write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(InputError, match=r"manifest\.json: checkpoint manifest is unreadable"):
+        bake_streamed(plane, out, OPT, resume=True, **ARGS)
+    assert not out.exists() and (folder / "shadowed.f32").is_file()

@@ -15,8 +15,18 @@ options, the block layout, the output format): :meth:`Checkpoint.open`
 refuses to resume a different bake, in one line.  Because the rows are in
 the page cache before the flag, a killed process (SIGKILL included) leaves a
 checkpoint whose flagged blocks are complete; a power loss is not covered
-(nothing is fsync'ed while baking).  ``lock`` holds an exclusive ``flock`` so
-two bakes cannot write one checkpoint.
+(nothing is fsync'ed while baking).  ``lock`` holds an exclusive ``flock`` (and
+the holder's pid) so two bakes cannot write one checkpoint.
+
+A checkpoint never discloses or destroys a file prtkit did not make (docs/scale.md,
+docs/limits.md): the folder is opened once (``O_NOFOLLOW``, never a symbolic link)
+and every file in it through that descriptor (``dir_fd``, ``O_NOFOLLOW``); a file
+must be a regular file of this user with one link, of the size the manifest
+records for it (``"files"``), else it is refused in one line naming it.  The lock
+is taken before anything is created or removed in the folder; a folder holding any
+name a checkpoint does not use (a subfolder, a user's file) is refused untouched;
+and a finished checkpoint deletes only its own files, by name, then the folder if
+it is empty.
 """
 
 from __future__ import annotations
@@ -26,17 +36,28 @@ import fcntl
 import hashlib
 import json
 import os
-import shutil
+import re
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParameterError, PrtkitError
-from ..io.atomic import atomic_write_bytes
+from ..errors import InputError, ParameterError, PrtkitError
+from ..io.nofollow import check_entry, file_id, moved, open_dir, open_in, pwrite_all, show_name, unlink_in
+from ..limits import check_limit
 
 #: Identifies the manifest; bumped when the layout of the folder changes.
 CHECKPOINT_FORMAT = "prtkit-checkpoint"
 CHECKPOINT_VERSION = 1
+
+_PASSES = r"direct|sum|bounce[1-9][0-9]{0,5}"
+_ARRAYS = r"unshadowed|shadowed|interreflected|bounce[1-9][0-9]{0,5}"
+#: Every name a checkpoint folder may hold (the manifest's temporary file included): any other name means
+#: the folder is not (only) prtkit's, and it is refused untouched.
+CHECKPOINT_NAMES = re.compile(
+    rf"manifest\.json|lock|\.manifest\.json\.[A-Za-z0-9_.]+|(?:{_PASSES})\.done|(?:{_ARRAYS})\.f32"
+)
+_MANIFEST_TMP = ".manifest.json.tmp"
+WHAT = "a checkpoint"  # what OUT.partial is, in messages
 
 
 def checkpoint_dir(out) -> Path:
@@ -61,25 +82,45 @@ def hash_arrays(*arrays) -> str:
 
 
 class Pass:
-    """One pass of a checkpoint: its blocks' done flags and its arrays, written block by block."""
+    """One pass of a checkpoint: its blocks' done flags and its arrays, written block by block.
 
-    def __init__(self, folder: Path, name: str, n_blocks: int, arrays: dict[str, tuple[int, ...]]):
+    Its files are opened through the checkpoint's folder descriptor ``dir_fd`` without following links;
+    a name not in ``existing`` is created (``O_EXCL``), one in it must be a checkpoint file
+    (:func:`prtkit.io.nofollow.check_entry`).
+    """
+
+    def __init__(
+        self,
+        folder: Path,
+        name: str,
+        n_blocks: int,
+        arrays: dict[str, tuple[int, ...]],
+        dir_fd: int,
+        existing: set[str] | frozenset[str] = frozenset(),
+    ):
         self.name = name
         self.n_blocks = n_blocks
         self.shapes = dict(arrays)
         self._fds: dict[str, int] = {}
+        self.ids: dict[str, tuple[int, int]] = {}  # file name -> (device, inode): what remove() may delete
         self.paths = {a: folder / f"{a}.f32" for a in arrays}
-        flags = folder / f"{name}.done"
-        for path, size in [(flags, n_blocks)] + [(self.paths[a], 4 * int(np.prod(s))) for a, s in arrays.items()]:
-            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-            have = os.fstat(fd).st_size
-            if have == 0:
-                os.ftruncate(fd, size)  # sparse: only the blocks written take disk space
-            elif have != size:
-                os.close(fd)
-                raise PrtkitError(f"{path}: checkpoint file has {have} bytes, expected {size} (damaged checkpoint)")
-            self._fds[str(path)] = fd
-        self._flags = self._fds[str(flags)]
+        try:
+            for fname, size in pass_files(name, n_blocks, arrays).items():
+                fd = open_in(folder, dir_fd, fname, os.O_RDWR, create=fname not in existing, what=WHAT)
+                self._fds[fname] = fd
+                st = os.fstat(fd)
+                self.ids[fname] = file_id(st)
+                have = st.st_size
+                if have == 0:
+                    os.ftruncate(fd, size)  # sparse: only the blocks written take disk space
+                elif have != size:
+                    raise InputError(
+                        folder / fname, f"checkpoint file has {have} bytes, expected {size} (damaged checkpoint)"
+                    )
+        except BaseException:
+            self.close()
+            raise
+        self._flags = self._fds[f"{name}.done"]
 
     def done(self) -> np.ndarray:
         """Bool (n_blocks,): the blocks whose rows are all written."""
@@ -91,12 +132,13 @@ class Pass:
         for a, r in rows.items():
             r = np.ascontiguousarray(r, dtype="<f4")
             row_bytes = 4 * int(np.prod(self.shapes[a][1:]))
-            _pwrite_all(self._fds[str(self.paths[a])], r.tobytes(), lo * row_bytes)
-        _pwrite_all(self._flags, b"\x01", i)
+            pwrite_all(self._fds[f"{a}.f32"], r.tobytes(), lo * row_bytes)
+        pwrite_all(self._flags, b"\x01", i)
 
     def array(self, a: str) -> np.memmap:
-        """Array ``a`` as a read-only memory map (rows not yet written read as zeros)."""
-        return np.memmap(self.paths[a], dtype="<f4", mode="r", shape=self.shapes[a])
+        """Array ``a`` as a read-only memory map of the file already open (rows not yet written read as zeros)."""
+        with open(os.dup(self._fds[f"{a}.f32"]), "rb") as fh:  # the map keeps its own descriptor
+            return np.memmap(fh, dtype="<f4", mode="r", shape=self.shapes[a])
 
     def close(self) -> None:
         for fd in self._fds.values():
@@ -105,21 +147,25 @@ class Pass:
         self._fds.clear()
 
 
-def _pwrite_all(fd: int, data: bytes, offset: int) -> None:
-    view = memoryview(data)
-    while view:
-        n = os.pwrite(fd, view, offset)
-        view, offset = view[n:], offset + n
+def pass_files(name: str, n_blocks: int, arrays: dict[str, tuple[int, ...]]) -> dict[str, int]:
+    """The files of pass ``name`` and their sizes in bytes: its flags (one byte a block), then its arrays."""
+    return {f"{name}.done": int(n_blocks), **{f"{a}.f32": 4 * int(np.prod(s)) for a, s in arrays.items()}}
 
 
 class Checkpoint:
     """An open checkpoint folder (use :meth:`open`); :meth:`add_pass` opens its passes."""
 
-    def __init__(self, folder: Path, manifest: dict, resumed: bool, lock_fd: int):
+    def __init__(self, folder: Path, manifest: dict, resumed: bool, lock_fd: int, dir_fd: int = -1, own=None):
         self.folder = folder
         self.manifest = manifest
         self.resumed = resumed
         self._lock = lock_fd
+        self._dir = dir_fd
+        self._dir_id = file_id(os.fstat(dir_fd)) if dir_fd >= 0 else None
+        # name -> (device, inode) of the files this checkpoint made or checked: remove() deletes these only
+        self._own: dict[str, tuple[int, int]] = dict(own or {})
+        if lock_fd >= 0:
+            self._own["lock"] = file_id(os.fstat(lock_fd))
         self._passes: list[Pass] = []
 
     @classmethod
@@ -129,35 +175,44 @@ class Checkpoint:
         fingerprint : JSON-able description of the bake (mesh hash, options, block layout).
         With ``resume``, an existing checkpoint must have the same fingerprint (ParameterError on
         ``resume`` naming the first field that differs); without it, or when none exists, a fresh one replaces any
-        old one.  ``.resumed`` says which happened.
+        old one.  ``.resumed`` says which happened.  The lock is taken first (PrtkitError "... is in use by
+        another prtkit (pid N)" while another bake holds it); a file that is not a checkpoint file prtkit
+        made (a link, a folder, another user's, another size than the manifest says) is an InputError naming
+        it, and a name a checkpoint does not use refuses the folder; nothing is removed in either case.
         """
         folder = checkpoint_dir(out)
-        manifest = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "bake": fingerprint}
-        old = _read_manifest(folder) if resume else None
-        if old is not None:
-            _check_same(folder, old, manifest)
-        lock = cls._lock_or_fail(folder, fresh=old is None)
-        if old is None:
-            atomic_write_bytes(folder / "manifest.json", json.dumps(manifest, sort_keys=True, indent=1).encode())
-        return cls(folder, manifest, old is not None, lock)
-
-    @staticmethod
-    def _lock_or_fail(folder: Path, fresh: bool) -> int:
-        if fresh and folder.exists():
-            _guard_removal(folder)
-            shutil.rmtree(folder)
-        folder.mkdir(exist_ok=True)
-        fd = os.open(folder / "lock", os.O_RDWR | os.O_CREAT, 0o644)
+        manifest: dict = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "bake": fingerprint}
+        dir_fd, lock = _lock(folder)
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            raise PrtkitError(f"{folder}: another bake is writing this checkpoint") from None
-        return fd
+            entries = _scan(folder, dir_fd)  # again, under the lock
+            old = _read_manifest(folder, dir_fd) if resume and "manifest.json" in entries else None
+            if old is not None:
+                _check_same(folder, old, manifest)
+                _check_sizes(folder, entries, old)
+                manifest["files"] = dict(old.get("files") or {})
+                own = {name: file_id(st) for name, st in entries.items() if name != "lock"}
+            else:  # a fresh checkpoint: the old one's files go, by name (all checked by _scan)
+                for name in sorted(set(entries) - {"lock"}):
+                    unlink_in(dir_fd, name)
+                manifest["files"] = {}
+                own = {"manifest.json": _write_manifest(dir_fd, manifest)}
+        except BaseException:
+            os.close(lock)
+            os.close(dir_fd)
+            raise
+        return cls(folder, manifest, old is not None, lock, dir_fd, own)
 
     def add_pass(self, name: str, n_blocks: int, arrays: dict[str, tuple[int, ...]]) -> Pass:
         """Open (creating its files if needed) pass ``name`` of ``n_blocks`` blocks and its arrays' shapes."""
-        p = Pass(self.folder, name, n_blocks, arrays)
+        if self._dir < 0:
+            raise PrtkitError(f"{self.folder}: the checkpoint is closed")
+        files = pass_files(name, n_blocks, arrays)
+        listed = self.manifest.setdefault("files", {})
+        if any(listed.get(f) != size for f, size in files.items()):
+            listed.update(files)  # listed before they are made: a file in the folder is one the manifest names
+            self._own["manifest.json"] = _write_manifest(self._dir, self.manifest)
+        p = Pass(self.folder, name, n_blocks, arrays, self._dir, existing=set(self._own))
+        self._own.update(p.ids)
         self._passes.append(p)
         return p
 
@@ -165,36 +220,169 @@ class Checkpoint:
         """Close the files and release the lock; the folder stays (to resume)."""
         for p in self._passes:
             p.close()
-        if self._lock >= 0:
-            os.close(self._lock)
-            self._lock = -1
+        for attr in ("_lock", "_dir"):
+            fd = getattr(self, attr)
+            if fd >= 0:
+                with contextlib.suppress(OSError):
+                    os.close(fd)
+                setattr(self, attr, -1)
 
     def remove(self) -> None:
-        """Close and delete the folder (after the output was written)."""
-        self.close()
-        _guard_removal(self.folder)
-        shutil.rmtree(self.folder, ignore_errors=True)
+        """Delete the checkpoint's own files, by name, then the folder if nothing else is left in it; close.
+
+        Called while the lock is held (after the output was written), so no other bake can have taken the
+        folder in between; after :meth:`close` the lock is taken again first, and a folder another bake
+        holds (or that was replaced) is left alone.  Files the checkpoint did not make are never touched.
+        """
+        for p in self._passes:
+            p.close()
+        if self._lock < 0:
+            try:
+                self._dir, self._lock = _lock(self.folder, create=False)
+            except (PrtkitError, OSError):
+                return
+            if file_id(os.fstat(self._dir)) != self._dir_id:
+                self.close()
+                return
+            self._own["lock"] = file_id(os.fstat(self._lock))
+        try:
+            for name in sorted(set(self._own) - {"lock"}) + ["lock"]:  # the lock last, still held
+                with contextlib.suppress(OSError):  # the output is written: a file left behind does no harm
+                    unlink_in(self._dir, name, self._own[name])
+            with contextlib.suppress(OSError):  # not empty (a file that is not prtkit's), or replaced
+                if file_id(os.stat(self.folder, follow_symlinks=False)) == self._dir_id:
+                    os.rmdir(self.folder)
+        finally:
+            self.close()
 
 
-def _guard_removal(folder: Path) -> None:
-    # Only a folder that looks like a checkpoint is deleted: a user's folder of that name is left alone.
-    allowed = {"manifest.json", "lock"}
-    for p in folder.iterdir():
-        if p.name not in allowed and p.suffix not in (".f32", ".done") and not p.name.startswith(".manifest.json"):
-            raise PrtkitError(f"{folder}: exists and is not a prtkit checkpoint (holds {p.name}); move it away")
+def _scan(folder: Path, dir_fd: int) -> dict[str, os.stat_result]:
+    """The entries of the checkpoint folder, each checked (never followed); refuses a folder that is not
+    only a checkpoint, before anything in it is touched."""
+    names = sorted(os.listdir(dir_fd))
+    for name in names:
+        if not CHECKPOINT_NAMES.fullmatch(name):
+            raise InputError(folder, f"exists and is not a prtkit checkpoint (holds {show_name(name)}); move it away")
+    entries = {}
+    for name in names:
+        try:
+            st = os.stat(name, dir_fd=dir_fd, follow_symlinks=False)
+        except FileNotFoundError:  # removed meanwhile by the bake that holds it
+            continue
+        check_entry(folder / name, st, WHAT)
+        entries[name] = st
+    return entries
 
 
-def _read_manifest(folder: Path) -> dict | None:
-    path = folder / "manifest.json"
-    if not path.is_file():
-        return None
+def _lock(folder: Path, create: bool = True) -> tuple[int, int]:
+    """Open the folder and take its lock before anything in it is created or removed: (folder fd, lock fd).
+
+    A foreign folder is refused untouched (:func:`_scan` before the lock file is made); a lock another
+    prtkit holds is a one-line refusal naming its pid.  The lock file is unlinked (locked) by the bake
+    that finishes, so a lock taken on a file no longer in the folder, or a folder no longer at its path,
+    is tried again.
+    """
+    for _ in range(5):
+        dir_fd = open_dir(folder, create=create, what=WHAT)
+        try:
+            _scan(folder, dir_fd)
+            try:
+                fd = open_in(folder, dir_fd, "lock", os.O_RDWR | os.O_CREAT, what=WHAT)
+            except InputError:
+                if moved(folder, dir_fd):  # the folder went (a bake finished): again
+                    os.close(dir_fd)
+                    continue
+                raise
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                pid = _holder(fd)
+                os.close(fd)
+                raise PrtkitError(
+                    f"{folder} is in use by another prtkit (pid {pid}): another bake is writing this checkpoint"
+                ) from None
+            if _same_lock(folder, dir_fd, fd):
+                os.ftruncate(fd, 0)
+                pwrite_all(fd, f"{os.getpid()}\n".encode(), 0)
+                return dir_fd, fd
+            os.close(fd)
+        except BaseException:
+            os.close(dir_fd)
+            raise
+        os.close(dir_fd)
+    raise PrtkitError(f"{folder}: the checkpoint kept changing while being opened (another prtkit is using it)")
+
+
+def _same_lock(folder: Path, dir_fd: int, fd: int) -> bool:
+    """Whether the locked file is still ``lock`` in the folder, and the folder still at its path."""
     try:
-        m = json.loads(path.read_text())
-    except (OSError, ValueError):
-        raise PrtkitError(f"{path}: checkpoint manifest is unreadable (damaged checkpoint; delete it)") from None
+        named = os.stat("lock", dir_fd=dir_fd, follow_symlinks=False)
+    except FileNotFoundError:
+        return False
+    return file_id(named) == file_id(os.fstat(fd)) and not moved(folder, dir_fd)
+
+
+def _holder(fd: int) -> str:
+    """The pid the holder of lock ``fd`` wrote into it ("unknown" before it did)."""
+    with contextlib.suppress(OSError, ValueError):
+        text = os.pread(fd, 32, 0).decode("ascii").strip()
+        if text.isdigit():
+            return text
+    return "unknown"
+
+
+def _read_manifest(folder: Path, dir_fd: int) -> dict:
+    path = folder / "manifest.json"
+    fd = open_in(folder, dir_fd, "manifest.json", os.O_RDONLY, what=WHAT)
+    try:
+        size = check_limit("json_bytes", os.fstat(fd).st_size, "the checkpoint manifest", path)
+        with open(fd, "rb", closefd=False) as fh:
+            raw = fh.read(size + 1)
+        m = json.loads(raw)
+    except PrtkitError:
+        raise
+    except (OSError, ValueError, RecursionError):
+        raise InputError(path, "checkpoint manifest is unreadable (damaged checkpoint; delete it)") from None
+    finally:
+        os.close(fd)
     if not isinstance(m, dict) or m.get("format") != CHECKPOINT_FORMAT:
-        raise PrtkitError(f"{path}: not a prtkit checkpoint manifest")
+        raise InputError(path, "not a prtkit checkpoint manifest")
     return m
+
+
+def _check_sizes(folder: Path, entries: dict[str, os.stat_result], manifest: dict) -> None:
+    """On resume: every array and flag file is one the manifest lists, of the size it records (or still empty)."""
+    files = manifest.get("files")
+    if files is None:  # a manifest of before the list: the passes check the sizes against the shapes
+        return
+    if not isinstance(files, dict):
+        raise InputError(folder / "manifest.json", "not a prtkit checkpoint manifest (files is not a table)")
+    for name, st in entries.items():
+        if name in ("lock", "manifest.json") or name.startswith(".manifest.json."):
+            continue
+        if name not in files:
+            raise InputError(folder / name, "was not made by this checkpoint (its manifest does not list it)")
+        if st.st_size not in (0, files[name]):
+            raise InputError(
+                folder / name, f"has {st.st_size} bytes, the manifest says {files[name]} (damaged checkpoint)"
+            )
+
+
+def _write_manifest(dir_fd: int, manifest: dict) -> tuple[int, int]:
+    """Write ``manifest.json`` atomically in the folder of ``dir_fd`` (a temporary file made there, renamed);
+    returns its (device, inode)."""
+    data = json.dumps(manifest, sort_keys=True, indent=1).encode()
+    unlink_in(dir_fd, _MANIFEST_TMP)
+    fd = os.open(
+        _MANIFEST_TMP, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644, dir_fd=dir_fd
+    )
+    try:
+        pwrite_all(fd, data, 0)
+        made = file_id(os.fstat(fd))
+    finally:
+        os.close(fd)
+    os.replace(_MANIFEST_TMP, "manifest.json", src_dir_fd=dir_fd, dst_dir_fd=dir_fd)
+    return made
 
 
 def _check_same(folder: Path, old: dict, new: dict) -> None:

@@ -196,9 +196,10 @@ def bake_streamed(
             bake = Bake(mesh.positions, mesh.normals, mesh.faces, transfer, opt.order, opt.mode, kept, meta)
             del job  # the scene's memory goes before the file is written
             write_bake(out, bake, glb_bits)
-        finally:
-            ck.close()
-        ck.remove()
+        except BaseException:
+            ck.close()  # the checkpoint stays, to resume
+            raise
+        ck.remove()  # still locked: no second bake can take the folder between the output and the removal
     stats = {
         "vertices": mesh.n_vertices, "faces": mesh.n_faces, "blocks": n_blocks, "passes": passes,
         "resumed_blocks": resumed,
