@@ -5,14 +5,13 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
 
+import children
 from hostile import temp_leftovers
 from prtkit.cli import main
 from prtkit.geometry import load_mesh
@@ -162,13 +161,12 @@ def test_sigterm_stops_the_batch_cleanly(tmp_path, meshes):
     out = tmp_path / "out"
     out.mkdir()
     args = [meshes / "ball.obj", BUNNY, meshes / "box.ply", "--out-dir", out, "--rays", "100000"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "prtkit", "bake", *map(str, args)], stderr=subprocess.PIPE, text=True
-    )
+    proc = children.start([*children.PRTKIT, "bake", *args], stderr=subprocess.PIPE, text=True)  # killed at the end
     assert proc.stderr is not None
     first = proc.stderr.readline()  # the first mesh is done and written; the bunny takes minutes
     assert first.startswith(f"{meshes / 'ball.obj'}: 42 vertices"), first
-    time.sleep(1.0)
+    # That line is the event: the batch is past the first mesh (no sleep: any moment until the bunny is done
+    # must end the same way).
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err

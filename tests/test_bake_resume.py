@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import children
 from hostile import run_prtkit
 from meshes import grid_plane, icosphere
 from prtkit.errors import PrtkitError
@@ -107,7 +108,7 @@ def _bake_cmd(out: Path, *extra) -> list[str]:
 def _kill_mid_way(out: Path, sig: int) -> subprocess.CompletedProcess:
     """Start a streamed bake of the bunny, send ``sig`` once some but not all blocks are flagged done."""
     flags = checkpoint_dir(out) / "direct.done"
-    proc = subprocess.Popen(_bake_cmd(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = children.start(_bake_cmd(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # killed at end
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
         if flags.is_file():

@@ -124,30 +124,19 @@ def test_bad_option_values_exit_2(capsys):
 
 def test_ctrl_c_stops_cleanly(tmp_path):
     import signal
-    import subprocess
-    import sys
-    import time
-    from pathlib import Path
+
+    import children
 
     out = tmp_path / "big.npz"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "prtkit", "bake", BUNNY, "-o", str(out), "--rays", "100000"],
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    # No timing luck: wait until prtkit's own SIGTERM handler shows in the kernel's caught-signal
-    # mask (main() has begun), then give it a moment; a signal at any later moment must end the
-    # same way, so a slow, loaded machine changes only where the bake is when it stops.
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and proc.poll() is None:
-        status = Path(f"/proc/{proc.pid}/status").read_text()
-        caught = int(next(x for x in status.splitlines() if x.startswith("SigCgt:")).split()[1], 16)
-        if caught & (1 << (signal.SIGTERM - 1)):
-            break
-        time.sleep(0.005)
-    time.sleep(1.0)
+    # As from a terminal wherever pytest was started (children.start restores SIGINT's default in the
+    # child), stderr on a pseudo-terminal so the progress bar shows.  No timing luck: Ctrl-C once the bar
+    # advances (the bake's loop has begun); a signal at any later moment must end the same way, so a slow,
+    # loaded machine changes only where the bake is when it stops.  The child is killed when the test ends.
+    proc, term = children.on_a_terminal([*children.PRTKIT, "bake", BUNNY, "-o", out, "--rays", "100000"])
+    term.wait_for_progress(proc)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    proc.wait(timeout=60)
+    err = term.text()  # what the terminal shows in the end (the bar is cleared)
     assert proc.returncode == 130, err
     assert err.strip().splitlines() == ["prtkit: interrupted"]  # one line, no traceback
     assert list(tmp_path.iterdir()) == []  # no output, no temporary file

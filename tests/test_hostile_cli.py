@@ -35,6 +35,7 @@ import numpy as np
 import pytest
 import trimesh
 
+import children
 from hostile import Result, assert_refused, run_prtkit, temp_leftovers
 from prtkit import lights as L
 from prtkit.cli import main
@@ -187,21 +188,14 @@ def _wait_for_prtkit_handlers(proc, timeout=60.0) -> None:
 
 def _signalled(tmp_path, sig, delay) -> tuple[int, str]:
     out = tmp_path / "big.npz"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "prtkit", "bake", str(BUNNY), "-o", str(out), "--rays", "100000", "--quiet"],
-        stderr=subprocess.PIPE,
-        text=True,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    # SIGINT and SIGTERM at their defaults in the child wherever pytest was started; killed when the test ends.
+    proc = children.start(
+        [*children.PRTKIT, "bake", BUNNY, "-o", out, "--rays", "100000", "--quiet"], stderr=subprocess.PIPE, text=True
     )
-    try:
-        _wait_for_prtkit_handlers(proc)
-        time.sleep(delay)
-        proc.send_signal(sig)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    _wait_for_prtkit_handlers(proc)
+    time.sleep(delay)  # not a wait for a state: a moment after main() began, any of which must end the same way
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
     assert not out.exists() and temp_leftovers(tmp_path) == [] and list(tmp_path.iterdir()) == []
     return proc.returncode, err
 
@@ -214,6 +208,7 @@ def test_signal_at_any_moment_is_one_line_and_leaves_nothing(tmp_path, sig, code
     assert err.strip().splitlines() == [f"prtkit: {word}"], err
 
 
+@pytest.mark.usefixtures("terminal_signals")  # SIGINT not ignored here, even in a run started in the background
 @pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_that_breaks_an_import_still_exits_by_the_signal(monkeypatch, capsys, sig, code):
     import prtkit.cli
@@ -233,6 +228,7 @@ def test_signal_that_breaks_an_import_still_exits_by_the_signal(monkeypatch, cap
     assert signal.getsignal(signal.SIGTERM) == old  # main() puts the caller's handlers back
 
 
+@pytest.mark.usefixtures("terminal_signals")
 @pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_inside_a_callback_is_not_printed_as_ignored(monkeypatch, capsys, sig, code):
     # A signal that lands in a weakref callback or a __del__ (importlib's module-lock callbacks, as
@@ -281,6 +277,7 @@ def test_other_unraisable_exceptions_are_still_reported(monkeypatch, capsys):
     assert [str(e) for e in seen] == ["a real bug in a finaliser"]  # passed on to the hook in place
 
 
+@pytest.mark.usefixtures("terminal_signals")
 @pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_swallowed_by_a_library_still_stops_the_command(monkeypatch, capsys, sig, code):
     import prtkit.cli
@@ -501,9 +498,7 @@ def test_library_light_functions_check_their_arguments():
 
 def test_a_reader_that_leaves_the_pipe_ends_quietly():
     # "prtkit info X | head": the reader is gone before prtkit writes; no traceback, no error line.
-    p = subprocess.Popen(
-        [sys.executable, "-m", "prtkit", "info", str(BUNNY)], stdout=subprocess.PIPE, stderr=subprocess.PIPE
-    )
+    p = children.start([*children.PRTKIT, "info", BUNNY], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     p.stdout.close()
     err = p.stderr.read().decode()
     p.wait(timeout=60)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import trimesh
 
+import children
 from gltf_validator import validate
 from hostile import assert_refused, run_prtkit
 from meshes import grid_plane, icosphere
@@ -246,7 +247,6 @@ await ctx.close();
 def test_viewer_draws_a_texture_bake_as_prtkit_render_does(tmp_path):
     """The browser (three.js, the same prt_texture GLSL) and the offscreen renderer give the same picture."""
     import subprocess
-    import sys
 
     node = shutil.which("node")
     dist = ROOT / "src" / "prtkit" / "data" / "viewer" / "index.html"
@@ -275,8 +275,8 @@ def test_viewer_draws_a_texture_bake_as_prtkit_render_does(tmp_path):
     cam = ["--camera", "20,60,2.2", "--size", "128x128"]
     r = run_prtkit(["render", tmp_path / "plane.glb", "--light", env, "-o", tmp_path / "render.png", *cam])
     assert r.returncode == 0, r.stderr
-    server = subprocess.Popen(
-        [sys.executable, "-m", "prtkit", "view", tmp_path / "plane.glb", "--light", env, "--no-open", "--port", "0"],
+    server = children.start(  # killed when the test ends
+        [*children.PRTKIT, "view", tmp_path / "plane.glb", "--light", env, "--no-open", "--port", "0"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import children
 from prtkit.cli import main as cli_main
 from prtkit.cli import viewer_server as vs
 from prtkit.resources import data_dir, hdri_dir
@@ -337,8 +338,8 @@ def test_cli_port_in_use(tmp_path, fake_dist, monkeypatch, capsys):
 
 
 def start_view(args, env=None) -> tuple[subprocess.Popen, str]:
-    """Run prtkit view in a subprocess; returns (process, the URL it printed)."""
-    proc = subprocess.Popen(
+    """Run prtkit view in a subprocess (killed when the test ends); returns (process, the URL it printed)."""
+    proc = children.start(
         PRTKIT + ["view", *args, "--port", "0", "--no-open"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -565,7 +566,7 @@ def test_viewer_in_browser(tmp_path):
     # (compressed while the glossy bake runs).
     compressed = {name: tmp_path / f"{name}{suffix}" for name, (_, suffix) in COMPRESSED.items()}
     compressing = [
-        subprocess.Popen(
+        children.start(
             PRTKIT
             + [
                 "compress",
@@ -695,7 +696,7 @@ def test_viewer_in_browser(tmp_path):
         refs[f"{name}_default"] = [str(path), "--light", str(HDRI), "--camera=30,15", "--exposure=-1"]
         refs[f"{name}_rotated"] = refs[f"{name}_default"] + ["--rotate-light=60,20,0"]
     renders = {
-        k: subprocess.Popen(
+        k: children.start(
             PRTKIT
             + [
                 "render",

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import trimesh
 
+import children
 from browser import NODE, VIEWER, needs_browser, read_png, run_page
 from meshes import grid_plane
 from prtkit.cli import viewer_server as vs
@@ -121,7 +122,7 @@ def test_viewer_wavelet_in_browser(tmp_path):
     bake = _scene_bake(tmp_path / "scene.glb")
     size = "256x256"
     renders = {
-        name: subprocess.Popen(
+        name: children.start(
             PRTKIT
             + [
                 "render",

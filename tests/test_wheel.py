@@ -21,6 +21,8 @@ from pathlib import Path
 
 import pytest
 
+import children
+
 ROOT = Path(__file__).resolve().parents[1]
 VIEWER = ROOT / "src" / "prtkit" / "data" / "viewer" / "index.html"
 
@@ -101,7 +103,7 @@ def test_installed_view_serves_the_page_and_compress_uses_the_bundled_lights(ins
         == 0
     )
     env = {k: v for k, v in os.environ.items() if k != "PRTKIT_VIEWER_DIST"}
-    proc = subprocess.Popen(
+    proc = children.start(  # SIGINT at its default wherever pytest was started; killed when the test ends
         [env_dir / "bin" / "python", "-m", "prtkit", "view", bake, "--port", "0", "--no-open"],
         cwd=work,
         stdout=subprocess.PIPE,

@@ -27,6 +27,7 @@ import numpy as np
 import pytest
 import trimesh
 
+import children
 from meshes import grid_plane, icosphere
 from prtkit.errors import InputError
 from prtkit.io.gltf_scene import NodeSpec, scene_glb
@@ -190,7 +191,7 @@ def run_view(src: Path, light: Path, env: dict) -> tuple[subprocess.CompletedPro
     """``prtkit view`` on a free port: the served model's bytes once it prints its URL (then SIGTERM), or None
     when it exits first.  The child never outlives this call."""
     cmd = [sys.executable, "-m", "prtkit", "view", str(src), "--light", str(light), "--port", "0", "--no-open"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, **env})
+    proc = children.start(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, **env})
     body = None
     try:
         with selectors.DefaultSelector() as sel:
