@@ -48,13 +48,20 @@ def progress(total: float, desc: str, unit: str = "it", quiet: bool = False, uni
         return SilentBar(total)
     from tqdm import tqdm
 
-    return tqdm(
-        total=total,
-        desc=desc,
-        unit=unit,
-        unit_scale=unit_scale,
-        disable=False,
-        file=sys.stderr,
-        dynamic_ncols=True,
-        leave=False,
-    )
+    try:
+        return tqdm(
+            total=total,
+            desc=desc,
+            unit=unit,
+            unit_scale=unit_scale,
+            disable=False,
+            file=sys.stderr,
+            dynamic_ncols=True,
+            leave=False,
+        )
+    except BaseException:
+        # Ctrl-C inside tqdm's first draw: no ``with`` block runs to close the bar, so erase its line here
+        # (else "prtkit: interrupted" lands at the end of a half-drawn bar).
+        sys.stderr.write("\r\x1b[K")
+        sys.stderr.flush()
+        raise

@@ -189,15 +189,30 @@ def check_image_header(path) -> ImageHeader:
     """:func:`read_image_header`, then refuse what it claims beyond the limits or the bytes present."""
     p = Path(path)
     hd = read_image_header(p)
+    return _check_claims(hd, p, lambda: p.stat().st_size)
+
+
+def read_png_header(data: bytes, path) -> ImageHeader:
+    """The IHDR of a PNG held in memory (an image embedded in ``path``, e.g. a glTF data URI); limits unchecked."""
+    return _header_png(bytes(data[:33]), path)
+
+
+def check_png_bytes(data: bytes, path) -> ImageHeader:
+    """:func:`read_png_header`, refused as :func:`check_image_header` refuses a file's header: over the
+    limits, or claiming more pixels than ``data`` can hold."""
+    return _check_claims(read_png_header(data, path), path, lambda: len(data), "the image")
+
+
+def _check_claims(hd: ImageHeader, p, present, holder: str = "the file") -> ImageHeader:
     what = f"image of {hd.width} x {hd.height}"
     check_limit("image_pixels", hd.width * hd.height, what, p)
     check_limit("array_bytes", hd.decoded_bytes, f"decoding the {what}", p)
-    size = p.stat().st_size
+    size = present()
     if size < hd.min_file_bytes:
         raise InputError(
             p,
             f"header claims {hd.width} x {hd.height} pixels, which needs at least "
-            f"{hd.min_file_bytes:,} bytes, but the file holds {size:,} (truncated or corrupt file)",
+            f"{hd.min_file_bytes:,} bytes, but {holder} holds {size:,} (truncated or corrupt file)",
         )
     return hd
 
@@ -215,4 +230,4 @@ def _pil_unlimited():
         PILImage.MAX_IMAGE_PIXELS = saved
 
 
-__all__ = ["ImageHeader", "read_image_header", "check_image_header"]
+__all__ = ["ImageHeader", "read_image_header", "check_image_header", "read_png_header", "check_png_bytes"]

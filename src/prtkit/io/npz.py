@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import io
 import math
+import os
+import stat
 import zipfile
 import zlib
 from pathlib import Path
@@ -51,20 +53,35 @@ class NpzReader:
     too), and it must fit the limit ``array_bytes`` (docs/limits.md).  Every
     failure is an :class:`InputError` naming the file (and the member).
 
+    Only a regular file is read: the file is opened without blocking (a FIFO
+    in its place is refused, never waited on) and checked with ``fstat``.
+
     Use as a context manager; :attr:`names` lists the arrays it holds.
     """
 
     def __init__(self, path):
         self.path = Path(path)
-        if self.path.exists() and not self.path.is_file() and not self.path.is_dir():
-            raise InputError(self.path, "is not a regular file")
         try:
-            self._zip = zipfile.ZipFile(self.path)
+            # Non-blocking: opening a FIFO must not wait for a writer; fstat then refuses all but regular files.
+            fd = os.open(self.path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
         except FileNotFoundError:
             raise InputError(self.path, "no such file") from None
         except IsADirectoryError:
             raise InputError(self.path, "is a directory, not an .npz file") from None
+        except OSError as exc:
+            raise InputError(self.path, f"cannot read: {exc.strerror or _why(exc)}") from None
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            os.close(fd)
+            raise InputError(
+                self.path, "is a directory, not an .npz file" if stat.S_ISDIR(mode) else "is not a regular file"
+            )
+        os.set_blocking(fd, True)
+        self._file = os.fdopen(fd, "rb")
+        try:
+            self._zip = zipfile.ZipFile(self._file)
         except _READ_ERRORS as exc:
+            self._file.close()
             raise InputError(self.path, f"cannot read: not an .npz (zip) file ({_why(exc)})") from None
         self._infos = {i.filename[:-4]: i for i in self._zip.infolist() if i.filename.endswith(".npy")}
         self.names = list(self._infos)
@@ -77,6 +94,7 @@ class NpzReader:
 
     def close(self) -> None:
         self._zip.close()
+        self._file.close()
 
     def __contains__(self, name: str) -> bool:
         return name in self._infos

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,7 +30,7 @@ from ...geometry.mesh import Mesh
 from ...geometry.spheres import MAX_SPHERES, SphereSet, fit_spheres
 from ...io.atomic import atomic_write_bytes
 from ...io.gltf_scene import GltfScene, read_mesh_local, read_scene
-from ...io.npz import deterministic_npz
+from ...io.npz import NpzReader, deterministic_npz
 from ...progress import progress
 from ...relight.dynamic import LocalLight, local_light_field, rigid_parts, shade_shadowed
 from ...sh import rotate, sphere_visibility, sphere_visibility_product
@@ -97,14 +98,77 @@ def _cache_key(path: Path, options: BakeOptions, k: int, seed: int) -> str:
     return h.hexdigest()
 
 
-def _read_cache(p: Path, key: str) -> dict | None:
-    try:
-        with np.load(p, allow_pickle=False) as z:
-            if str(z["key"]) != key:
-                return None
-            return {name: z[name] for name in z.files}
-    except Exception:  # a missing, stale or damaged cache is rebuilt, never an error
+def _read_cache(p: Path, key: str, meshes: dict[int, Mesh], options: BakeOptions, k: int) -> dict | None:
+    """The cached arrays of ``meshes`` when ``p`` is a sound cache for ``key``, else None: prepare again.
+
+    A missing cache, or one of another scene or other options (another key), is a plain miss.  Any
+    other problem is a miss too, with one line of warning on stderr, never data and never an error
+    (docs/limits.md, "The dynamic-scene cache"): the cache is read with the checked reader of bakes
+    (a regular file; each member's header against its zip entry and the limits before it is inflated)
+    and must hold exactly the members prtkit writes, shaped for these meshes, with finite values.
+    """
+    if not p.exists() and not p.is_symlink():
         return None
+    try:
+        return _read_checked_cache(p, key, meshes, options, k)
+    except InputError as exc:
+        line = " ".join(str(exc).splitlines())  # one line, whatever the file's name holds
+        print(f"prtkit: warning: {line}; preparing the scene again", file=sys.stderr)
+        return None
+
+
+def _read_checked_cache(p: Path, key: str, meshes: dict[int, Mesh], options: BakeOptions, k: int) -> dict | None:
+    n2 = options.order * options.order
+    channels = (3,) if options.mode == "interreflected" else (1, 3)
+    with NpzReader(p) as z:
+        if "key" not in z:
+            raise InputError(p, "not a prtkit scene cache: no 'key'")
+        shape, dtype = z.header("key")
+        if shape != () or dtype.kind != "U" or dtype.itemsize > 4 * 256:
+            raise InputError(p, f"'key' has shape {shape} of type {dtype}, expected a short text (a hash)")
+        if z.read("key").item() != key:
+            return None  # another scene or other options: a plain miss
+        wanted = ["key"] + [f"{m}_{mi}" for mi in meshes for m in ("transfer", "centers", "radii")]
+        missing = [n for n in wanted if n not in z]
+        extra = [n for n in z.names if n not in wanted]
+        if missing or extra:
+            what = f"lacks {', '.join(missing[:3])}" if missing else f"holds arrays prtkit never writes ({extra[0]!r})"
+            raise InputError(p, f"{what}: not a cache of this scene")
+        out: dict[str, np.ndarray] = {"key": np.array(key)}
+        for mi, mesh in meshes.items():
+            out[f"transfer_{mi}"] = _cache_array(z, p, f"transfer_{mi}", (mesh.n_vertices, channels, n2))
+            centers = _cache_array(z, p, f"centers_{mi}", (range(k + 1), 3))  # at most the K asked for
+            radii = _cache_array(z, p, f"radii_{mi}", (len(centers),))
+            if np.any(radii <= 0):
+                raise InputError(p, f"'radii_{mi}' holds a radius <= 0")
+            out[f"centers_{mi}"], out[f"radii_{mi}"] = centers, radii
+    return out
+
+
+def _cache_array(z: NpzReader, p: Path, name: str, pattern: tuple) -> np.ndarray:
+    """Member ``name``, read only when its header has a float dtype and a shape fitting ``pattern``
+    (per axis: a size, a tuple or range of allowed sizes, or None for any); refused when it holds NaN or Inf."""
+    shape, dtype = z.header(name)
+    fits = len(shape) == len(pattern) and all(
+        w is None or (s == w if isinstance(w, int) else s in w) for s, w in zip(shape, pattern)
+    )
+    if dtype.kind != "f" or not fits:
+        want = ", ".join(_axis_text(w) for w in pattern)
+        raise InputError(p, f"{name!r} has shape {shape} of type {dtype}, expected floats of shape ({want})")
+    a = z.read(name)
+    if not np.isfinite(a).all():
+        raise InputError(p, f"{name!r} contains NaN or Inf")
+    return a
+
+
+def _axis_text(w) -> str:
+    if w is None:
+        return "any"
+    if isinstance(w, int):
+        return str(w)
+    if isinstance(w, range):
+        return f"{w.start}..{w.stop - 1}"
+    return "|".join(map(str, w))
 
 
 def prepare_scene(
@@ -135,7 +199,7 @@ def prepare_scene(
         _ = node
     key = _cache_key(p, opt, int(spheres), seed)
     cp = cache_path(p)
-    stored = _read_cache(cp, key) if cache else None
+    stored = _read_cache(cp, key, meshes, opt, int(spheres)) if cache else None
     data: dict[str, np.ndarray] = {"key": np.array(key)}
     stats = {"cache": "hit" if stored is not None else "miss"}
     with progress(len(meshes), "bake objects", unit="mesh", quiet=quiet or stored is not None) as bar:

@@ -29,10 +29,11 @@ import numpy as np
 from ...errors import InputError
 from ...io.atomic import atomic_path
 from ...io.gltf import GlbBuilder, load_gltf, read_accessor
+from ...io.image_headers import check_png_bytes, read_png_header
 from ...limits import check_limit
 from ...transfer import ORDER
 from ..common.meta import CONVENTION
-from .model import TEXTURE_FORMAT, TextureBake, rebuild_texels, transfer_image, validate_texture
+from .model import TEXTURE_FORMAT, TextureBake, check_texture_claim, rebuild_texels, transfer_image, validate_texture
 
 ENCODING = "png16-half"
 _PNG_URI = "data:image/png;base64,"
@@ -57,6 +58,24 @@ def decode_half_png(data: bytes, shape: tuple[int, int], path) -> np.ndarray:
     if img is None or img.dtype != np.uint16 or img.ndim != 3 or img.shape != (shape[1], shape[0], 4):
         raise InputError(path, f"a transfer image is not a {shape[0]}x{shape[1]} 16-bit RGBA PNG")
     return np.ascontiguousarray(img[:, :, [2, 1, 0, 3]]).view(np.float16).astype(np.float32)
+
+
+def _check_transfer_png(data: bytes, shape: tuple[int, int], path, i: int) -> None:
+    """Refuse transfer image ``i`` of ``path`` by its PNG header, before a decoder allocates what it claims:
+    the texture's W x H in 16-bit RGBA, then the limits and the bytes present
+    (:func:`prtkit.io.image_headers.check_png_bytes`)."""
+    try:
+        hd = read_png_header(data, path)
+        depth, ctype = data[24], data[25]  # IHDR: width, height (4 bytes each), bit depth, colour type
+        if (hd.width, hd.height) != tuple(shape) or depth != 16 or ctype != 6:
+            raise InputError(
+                path,
+                f"its PNG header claims {hd.width} x {hd.height}, bit depth {depth}, colour type {ctype}; "
+                f"expected the texture's {shape[0]} x {shape[1]} in 16-bit RGBA (colour type 6)",
+            )
+        check_png_bytes(data, path)
+    except InputError as exc:
+        raise InputError(path, f"transfer image {i}: {exc.problem}") from None
 
 
 Y00 = 0.5 / np.sqrt(np.pi)
@@ -171,7 +190,8 @@ def load_texture_glb(path) -> TextureBake:
     q = -(-order * order // 4)
     if len(uris) != c * q:
         raise InputError(p, f"expected {c * q} transfer images, found {len(uris)}")
-    check_limit("array_bytes", w * h * c * 4 * q * 4, f"transfer textures ({w}x{h}, {c * q} images)")
+    check_texture_claim(w, h, None, p)
+    check_limit("array_bytes", w * h * c * 4 * q * 4, f"transfer textures ({w}x{h}, {c * q} images)", p)
     prim = gltf.meshes[0].primitives[0] if gltf.meshes else None
     if prim is None or prim.attributes.TEXCOORD_0 is None or prim.indices is None:
         raise InputError(p, "the texture bake's mesh has no TEXCOORD_0 or indices")
@@ -180,15 +200,6 @@ def load_texture_glb(path) -> TextureBake:
     nrm = read_accessor(gltf, p, prim.attributes.NORMAL, cache).astype(np.float64)
     uvs = read_accessor(gltf, p, prim.attributes.TEXCOORD_0, cache).astype(np.float64)
     faces = read_accessor(gltf, p, prim.indices, cache).astype(np.int64).reshape(-1, 3)
-    img = np.zeros((h, w, c, 4 * q), np.float32)
-    for i, uri in enumerate(uris):
-        if not isinstance(uri, str) or not uri.startswith(_PNG_URI):
-            raise InputError(p, f"transfer image {i} is not a PNG data URI")
-        try:
-            data = base64.b64decode(uri[len(_PNG_URI) :], validate=True)
-        except ValueError:
-            raise InputError(p, f"transfer image {i}: bad base64") from None
-        img[:, :, i // q, 4 * (i % q) : 4 * (i % q) + 4] = decode_half_png(data, (w, h), p)
     shell = TextureBake(
         pos,
         nrm,
@@ -206,7 +217,19 @@ def load_texture_glb(path) -> TextureBake:
         meta,
     )
     texels = rebuild_texels(shell)
-    transfer = img.reshape(h * w, c, 4 * q)[texels.flat(), :, : order * order]
+    check_texture_claim(w, h, texels.n, p)  # the texels are the UVs' at W x H: checked before any image
+    flat = texels.flat()
+    transfer = np.zeros((texels.n, c, 4 * q), np.float32)
+    for i, uri in enumerate(uris):  # one image decoded at a time, only its texels kept
+        if not isinstance(uri, str) or not uri.startswith(_PNG_URI):
+            raise InputError(p, f"transfer image {i} is not a PNG data URI")
+        try:
+            data = base64.b64decode(uri[len(_PNG_URI) :], validate=True)
+        except ValueError:
+            raise InputError(p, f"transfer image {i}: bad base64") from None
+        _check_transfer_png(data, (w, h), p, i)
+        transfer[:, i // q, 4 * (i % q) : 4 * (i % q) + 4] = decode_half_png(data, (w, h), p).reshape(-1, 4)[flat]
+    transfer = transfer[:, :, : order * order]
     b = TextureBake(
         pos,
         nrm,

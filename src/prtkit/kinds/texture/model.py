@@ -88,6 +88,24 @@ class TextureBake:
         return self.texel_index[:, 1].astype(np.int64) * self.texture_size[0] + self.texel_index[:, 0]
 
 
+#: A texture over SPARSE_PIXELS pixels must have texels on at least 1/SPARSE_TEXELS of them
+#: (xatlas fills 20 to 65 %): every consumer allocates W x H images, which a few texels must not claim.
+SPARSE_TEXELS = 64
+SPARSE_PIXELS = 2048 * 2048
+
+
+def check_texture_claim(w: int, h: int, n: int | None, path) -> None:
+    """Refuse a W x H texture over the limit ``image_pixels``, or, with ``n`` texels, one far larger than
+    they fill (see :data:`SPARSE_TEXELS`; docs/limits.md); InputError naming ``path``."""
+    check_limit("image_pixels", w * h, f"texture of {w} x {h}", path)
+    if n is not None and w * h > max(SPARSE_PIXELS, SPARSE_TEXELS * n):
+        raise InputError(
+            path,
+            f"a texture of {w} x {h} for {n} texels: a texture over 2048 x 2048 needs texels on at least "
+            f"1/{SPARSE_TEXELS} of its pixels ({-(-w * h // SPARSE_TEXELS):,}; a smaller texture holds these)",
+        )
+
+
 def validate_texture(b: TextureBake, path="bake") -> TextureBake:
     """Check shapes and ranges; InputError naming ``path``."""
     v = b.positions.shape[0] if b.positions.ndim == 2 else 0
@@ -102,6 +120,7 @@ def validate_texture(b: TextureBake, path="bake") -> TextureBake:
     n = b.texel_index.shape[0] if b.texel_index.ndim == 2 else -1
     if b.texel_index.shape != (n, 2) or n < 1:
         raise InputError(path, f"texel_index must be (N, 2) with N >= 1, got {b.texel_index.shape}")
+    check_texture_claim(w, h, n, path)
     c, r = b.texel_index[:, 0], b.texel_index[:, 1]
     if c.min() < 0 or c.max() >= w or r.min() < 0 or r.max() >= h:
         raise InputError(path, f"texel_index: a texel lies outside the {w}x{h} texture")
@@ -152,6 +171,7 @@ def bake_texture_mesh(
     texels = rasterize_texels(m.positions, m.normals, m.faces, m.uvs, at.size)
     if texels.n == 0:
         raise InputError(where, "the atlas covers no texel")
+    check_texture_claim(*at.size, texels.n, where)  # what the reader would refuse, before the bake
     raster_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     res = bake_texels(m, texels, opt, blockers=blockers, albedo=albedo)
@@ -280,6 +300,7 @@ def load_texture_npz(path) -> TextureBake:
         n = shape[0] if len(shape) == 2 else 0
         if n > w * h:
             raise InputError(p, f"texel_index has {n} texels, more than the {w}x{h} texture holds")
+        check_texture_claim(w, h, n, p)  # before anything of W x H is made, here or by a consumer
         index = read_numeric(z, "texel_index", "iu", p)
         tpos = read_numeric(z, "texel_positions", "f", p, rows=n)
         tnrm = read_numeric(z, "texel_normals", "f", p, rows=n)
