@@ -10,6 +10,7 @@ its peak resident memory is read with ``wait4``.
 from __future__ import annotations
 
 import base64
+import contextlib
 import io
 import json
 import os
@@ -423,3 +424,19 @@ def test_glb_texture_far_larger_than_its_texels_is_refused(textured, tmp_path):
         ["relight", sparse, "--light", d / "light.json", "-o", tmp_path / "lm.exr"], tmp_path, "8192 x 8192"
     )
     assert str(sparse) in line and "texels" in line
+
+
+def test_a_dynamic_cache_that_is_a_symlink_is_a_warned_miss(tmp_path):
+    """A cache replaced by a link to a file elsewhere is never read through (issue 31: no file but ours)."""
+    from prtkit.kinds.dynamic.scene import _read_cache
+
+    outside = tmp_path / "outside.npz"
+    np.savez(outside, key=np.array("k"))
+    link = tmp_path / "scene.dynamic.npz"
+    link.symlink_to(outside)
+    before = outside.read_bytes()
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert _read_cache(link, "k", {}, BakeOptions(), 4) is None
+    assert "is a symbolic link" in err.getvalue() and err.getvalue().count("\n") == 1
+    assert outside.read_bytes() == before

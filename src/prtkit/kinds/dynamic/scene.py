@@ -120,6 +120,8 @@ def _read_cache(p: Path, key: str, meshes: dict[int, Mesh], options: BakeOptions
 def _read_checked_cache(p: Path, key: str, meshes: dict[int, Mesh], options: BakeOptions, k: int) -> dict | None:
     n2 = options.order * options.order
     channels = (3,) if options.mode == "interreflected" else (1, 3)
+    if p.is_symlink():  # prtkit writes the cache itself, never as a link: a link points at a file not ours
+        raise InputError(p, "is a symbolic link, not a cache prtkit wrote")
     with NpzReader(p) as z:
         if "key" not in z:
             raise InputError(p, "not a prtkit scene cache: no 'key'")
