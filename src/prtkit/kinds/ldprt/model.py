@@ -24,6 +24,7 @@ from ...progress import progress
 from ...relight.ldprt import ldprt_transfer, relight_ldprt
 from ...sh import MAX_LOBES, MAX_ORDER, fit_zonal, order_of, rotation_matrix
 from ..common.members import read_mesh, read_meta, read_numeric, require
+from ..common.mesh import check_mesh_members
 from ..common.meta import CONVENTION
 from ..sh.model import Bake, is_matrix_bake
 
@@ -75,15 +76,7 @@ class LdprtBake:
 
 def validate_ldprt(b: LdprtBake, path="bake") -> LdprtBake:
     """Check shapes and values; InputError naming ``path``."""
-    v = b.positions.shape[0] if b.positions.ndim == 2 else -1
-    if b.positions.ndim != 2 or b.positions.shape[1] != 3 or v == 0:
-        raise InputError(path, f"positions must be (V, 3), got {b.positions.shape}")
-    if b.normals.shape != b.positions.shape:
-        raise InputError(path, f"normals {b.normals.shape} do not match positions {b.positions.shape}")
-    if b.faces.ndim != 2 or b.faces.shape[1] != 3:
-        raise InputError(path, f"faces must be (F, 3), got {b.faces.shape}")
-    if b.faces.size and (b.faces.min() < 0 or b.faces.max() >= v):
-        raise InputError(path, "face index out of range")
+    v = check_mesh_members(b.positions, b.normals, b.faces, path)
     if not isinstance(b.order, (int, np.integer)) or not 1 <= b.order <= MAX_ORDER:
         raise InputError(path, f"order must be 1..{MAX_ORDER}, got {b.order!r}")
     n = b.axes.shape[1] if b.axes.ndim == 3 else -1
@@ -95,7 +88,7 @@ def validate_ldprt(b: LdprtBake, path="bake") -> LdprtBake:
         raise InputError(path, f"ldprt_coeffs has shape {b.coeffs.shape}, expected ({v}, 1|3, {n}, {b.order})")
     if b.neighbours.shape != (v,) or (v and (b.neighbours.min() < -1 or b.neighbours.max() >= v)):
         raise InputError(path, f"ldprt_neighbours must be ({v},) vertex indices or -1")
-    for name, a in (("positions", b.positions), ("normals", b.normals), ("axes", b.axes), ("coeffs", b.coeffs)):
+    for name, a in (("axes", b.axes), ("coeffs", b.coeffs)):
         if not np.all(np.isfinite(a)):
             raise InputError(path, f"{name} contain NaN or Inf")
     if np.any(np.abs(np.linalg.norm(b.axes, axis=-1) - 1) > 1e-3):

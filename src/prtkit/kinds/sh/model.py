@@ -20,6 +20,7 @@ from ...sh import MAX_ORDER
 from ...transfer.material import GlossyMaterial
 
 #: Names the SH convention of every prtkit file (docs/conventions.md).
+from ..common.mesh import check_mesh_members
 from ..common.meta import BAKE_SUFFIXES, CONVENTION, FORMAT, VERSION  # noqa: F401  (re-exported)
 
 
@@ -84,21 +85,9 @@ def validate(bake: Bake, path="bake") -> Bake:
     ``order`` 1..32, every transfer set (V, 1|3, order**2) (matrices for a
     glossy bake) and finite, ``meta`` a dict, the SH convention prtkit's.
     """
-    v = bake.positions.shape[0] if bake.positions.ndim == 2 else -1
-    if bake.positions.ndim != 2 or bake.positions.shape[1] != 3 or v == 0:
-        raise InputError(path, f"positions must be (V, 3), got {bake.positions.shape}")
-    if bake.normals.shape != bake.positions.shape:
-        raise InputError(path, f"normals {bake.normals.shape} do not match positions {bake.positions.shape}")
-    for name, a in (("positions", bake.positions), ("normals", bake.normals)):
-        bad = ~np.isfinite(a)
-        if bad.any():
-            raise InputError(path, f"{name} contain NaN or Inf (first at vertex {int(np.argwhere(bad)[0, 0])})")
+    v = check_mesh_members(bake.positions, bake.normals, bake.faces, path)
     if not isinstance(bake.meta, dict):
         raise InputError(path, f"metadata must be a dict (a JSON object), got a {type(bake.meta).__name__}")
-    if bake.faces.ndim != 2 or bake.faces.shape[1] != 3:
-        raise InputError(path, f"faces must be (F, 3), got {bake.faces.shape}")
-    if bake.faces.size and (bake.faces.min() < 0 or bake.faces.max() >= v):
-        raise InputError(path, "face index out of range")
     if not isinstance(bake.order, (int, np.integer)) or not 1 <= bake.order <= MAX_ORDER:
         raise InputError(path, f"order must be 1..{MAX_ORDER}, got {bake.order!r}")
     glossy = is_matrix_bake(bake)

@@ -19,6 +19,7 @@ import numpy as np
 
 from ...errors import InputError
 from ...wavelet import SparseTransfer
+from ..common.mesh import check_mesh_members
 from ..common.meta import BASIS_SH, BASIS_WAVELET  # noqa: F401  (re-exported)
 
 WAVELET_FORMAT = "prtkit-wavelet-bake"
@@ -64,18 +65,7 @@ class WaveletBake:
 
 def validate_wavelet(bake: WaveletBake, path="bake") -> WaveletBake:
     """Check the mesh, the sparse arrays against it and ``meta``; raise InputError naming ``path``."""
-    v = bake.positions.shape[0] if bake.positions.ndim == 2 else -1
-    if bake.positions.ndim != 2 or bake.positions.shape[1] != 3 or v == 0:
-        raise InputError(path, f"positions must be (V, 3), got {bake.positions.shape}")
-    if bake.normals.shape != bake.positions.shape:
-        raise InputError(path, f"normals {bake.normals.shape} do not match positions {bake.positions.shape}")
-    for name, a in (("positions", bake.positions), ("normals", bake.normals)):
-        if not np.all(np.isfinite(a)):
-            raise InputError(path, f"{name} contain NaN or Inf")
-    if bake.faces.ndim != 2 or bake.faces.shape[1] != 3:
-        raise InputError(path, f"faces must be (F, 3), got {bake.faces.shape}")
-    if bake.faces.size and (bake.faces.min() < 0 or bake.faces.max() >= v):
-        raise InputError(path, "face index out of range")
+    v = check_mesh_members(bake.positions, bake.normals, bake.faces, path)
     if not isinstance(bake.meta, dict):
         raise InputError(path, f"metadata must be a dict (a JSON object), got a {type(bake.meta).__name__}")
     if not isinstance(bake.mode, str) or not bake.mode:
