@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import base64
 import binascii
+import ctypes
 import os
 import re
 import stat
@@ -176,17 +177,175 @@ def buffer_bytes(gltf, p: Path, index: int, cache: dict) -> Any:
 
 def view_bytes(gltf, p: Path, view_index: int, cache: dict) -> tuple[Any, int, int, int | None]:
     """(buffer bytes, byte offset, byte length, byte stride or None) of bufferView ``view_index``,
-    checked to lie inside its buffer."""
+    checked to lie inside its buffer.  A view compressed with EXT_meshopt_compression comes decoded
+    (:func:`_meshopt_view`)."""
     gltf_index(p, view_index, gltf.bufferViews, "bufferView")
     view = gltf.bufferViews[view_index]
     what = f"bufferView {view_index}"
-    data = buffer_bytes(gltf, p, view.buffer, cache)
     off = _count(p, view.byteOffset, f"{what} byteOffset", default=0)
     length = _count(p, view.byteLength, f"{what} byteLength")
     stride = None if view.byteStride in (None, 0) else _count(p, view.byteStride, f"{what} byteStride")
+    ext = _extension(view, _MESHOPT)
+    if ext is not None:
+        return _meshopt_view(gltf, p, view_index, ext, length, cache), 0, length, stride
+    data = buffer_bytes(gltf, p, view.buffer, cache)
     if off + length > len(data):
         raise InputError(p, f"{what} runs past the end of its buffer ({off}+{length} > {len(data)} bytes)")
     return data, off, length, stride
+
+
+#: glTF extensions whose data prtkit decodes (KHR_draco_mesh_compression: primitives; EXT_meshopt_compression:
+#: bufferViews).  Both are lossless for the bytes they hold; a tool that quantised the values first (Draco's own
+#: quantisation, KHR_mesh_quantization) leaves them within its step.
+_DRACO = "KHR_draco_mesh_compression"
+_MESHOPT = "EXT_meshopt_compression"
+_MESHOPT_MODES = {
+    "ATTRIBUTES": "meshopt_decodeVertexBuffer",
+    "TRIANGLES": "meshopt_decodeIndexBuffer",
+    "INDICES": "meshopt_decodeIndexSequence",
+}
+_MESHOPT_FILTERS = {
+    "NONE": None,
+    "OCTAHEDRAL": "meshopt_decodeFilterOct",
+    "QUATERNION": "meshopt_decodeFilterQuat",
+    "EXPONENTIAL": "meshopt_decodeFilterExp",
+}
+
+
+def _extension(obj, name: str) -> Any:
+    """``obj.extensions[name]`` of a glTF object, None when absent."""
+    exts = getattr(obj, "extensions", None)
+    return exts.get(name) if isinstance(exts, dict) else None
+
+
+def _meshopt_lib(p: Path) -> Any:
+    """The meshoptimizer C library (package ``meshoptimizer``) with the decoders' signatures set."""
+    try:
+        from meshoptimizer._loader import lib as shipped
+    except Exception:  # not installed, or its library does not load
+        raise InputError(p, f"uses {_MESHOPT}, which needs the Python package meshoptimizer (not installed)") from None
+    lib = ctypes.CDLL(shipped._name)  # own function objects: the package's signatures stay as they are
+    vp, size = ctypes.c_void_p, ctypes.c_size_t
+    for name in _MESHOPT_MODES.values():
+        getattr(lib, name).argtypes, getattr(lib, name).restype = [vp, size, size, vp, size], ctypes.c_int
+    for fname in filter(None, _MESHOPT_FILTERS.values()):
+        getattr(lib, fname).argtypes, getattr(lib, fname).restype = [vp, size, size], None
+    return lib
+
+
+def _meshopt_view(gltf, p: Path, view_index: int, ext, length: int, cache: dict) -> bytes:
+    """The ``length`` bytes of bufferView ``view_index``, decoded from its EXT_meshopt_compression data
+    (the extension's buffer, mode and filter); the view's own buffer (a fallback) is not read."""
+    key = ("meshopt", view_index)
+    if key in cache:
+        return cache[key]
+    what = f"bufferView {view_index} ({_MESHOPT})"
+    if not isinstance(ext, dict):
+        raise InputError(p, f"{what} is malformed (not an object)")
+    mode, filt = ext.get("mode"), ext.get("filter", "NONE")
+    if mode not in _MESHOPT_MODES or filt not in _MESHOPT_FILTERS:
+        raise InputError(p, f"{what} has unknown mode {mode!r} or filter {filt!r}")
+    count = _count(p, ext.get("count"), f"{what} count")
+    stride = _count(p, ext.get("byteStride"), f"{what} byteStride")
+    if mode == "ATTRIBUTES":
+        ok = 0 < stride <= 256 and stride % 4 == 0
+        ok = ok and (filt != "OCTAHEDRAL" or stride in (4, 8)) and (filt != "QUATERNION" or stride == 8)
+    else:
+        ok = stride in (2, 4) and filt == "NONE" and (mode != "TRIANGLES" or count % 3 == 0)
+    if not ok:
+        raise InputError(p, f"{what}: byteStride {stride}, count {count} and filter {filt} do not fit mode {mode}")
+    if count * stride != length:
+        raise InputError(p, f"{what} decodes to {count * stride} bytes, but the bufferView holds {length}")
+    check_limit("array_bytes", length, what, p)
+    src = buffer_bytes(gltf, p, gltf_index(p, ext.get("buffer"), gltf.buffers, f"{what} buffer"), cache)
+    off = _count(p, ext.get("byteOffset"), f"{what} byteOffset", default=0)
+    n = _count(p, ext.get("byteLength"), f"{what} byteLength")
+    if off + n > len(src):
+        raise InputError(p, f"{what} runs past the end of its buffer ({off}+{n} > {len(src)} bytes)")
+    raw = src.read(off, n) if isinstance(src, FileRegion) else bytes(src[off : off + n])
+    lib = _meshopt_lib(p)
+    dst = ctypes.create_string_buffer(max(length, 1))
+    if getattr(lib, _MESHOPT_MODES[mode])(dst, count, stride, raw, len(raw)) != 0:
+        raise InputError(p, f"{what} cannot be decoded (corrupt or of a newer meshoptimizer version)")
+    fname = _MESHOPT_FILTERS[filt]
+    if fname is not None:
+        getattr(lib, fname)(dst, count, stride)
+    cache[key] = out = dst.raw[:length]
+    return out
+
+
+def _draco_source(gltf, p: Path, index: int, cache: dict) -> tuple[dict, str | None] | None:
+    """(KHR_draco_mesh_compression extension, attribute name, None for the indices) of the Draco primitive
+    whose data accessor ``index`` is, or None when it is a plain accessor (glTF's Draco extension, section
+    "Conformance": the accessors of compressed attributes and indices take their data from the Draco stream)."""
+    key = ("draco", "accessors")
+    if key not in cache:
+        found: dict[int, tuple[dict, str | None]] = {}
+        for mi, mesh in enumerate(gltf.meshes or []):
+            for prim in mesh.primitives if isinstance(mesh.primitives, list) else []:
+                ext = _extension(prim, _DRACO)
+                if ext is None:
+                    continue
+                if not isinstance(ext, dict) or not isinstance(ext.get("attributes"), dict):
+                    raise InputError(p, f"mesh {mi}: a {_DRACO} extension has no attributes map")
+                if isinstance(prim.indices, int) and not isinstance(prim.indices, bool):
+                    found[prim.indices] = (ext, None)
+                for name, acc in vars(prim.attributes).items() if prim.attributes is not None else ():
+                    if name in ext["attributes"] and isinstance(acc, int) and not isinstance(acc, bool):
+                        found[acc] = (ext, name)
+        cache[key] = found
+    return cache[key].get(index)
+
+
+def _draco_values(gltf, p: Path, ext: dict, name: str | None, cache: dict) -> np.ndarray:
+    """The decoded Draco values of attribute ``name`` (None: the triangle indices) of one primitive."""
+    view = ext.get("bufferView")
+    if view is None:
+        raise InputError(p, f"a {_DRACO} extension has no bufferView")
+    key = ("draco", view)
+    if key not in cache:
+        data, off, length, _ = view_bytes(gltf, p, view, cache)
+        raw = data.read(off, length) if isinstance(data, FileRegion) else bytes(data[off : off + length])
+        import DracoPy
+
+        try:
+            cache[key] = DracoPy.decode(raw)
+        except Exception:  # DracoPy raises its own and ValueError/RuntimeError on a corrupt stream
+            raise InputError(p, f"cannot decode the {_DRACO} data of bufferView {view}") from None
+    dm = cache[key]
+    if name is None:
+        faces = getattr(dm, "faces", None)
+        if faces is None:
+            raise InputError(p, f"the {_DRACO} data of bufferView {view} is a point cloud, not triangles")
+        return np.asarray(faces).reshape(-1)
+    uid = ext["attributes"][name]
+    att = dm.get_attribute_by_unique_id(uid) if isinstance(uid, int) and not isinstance(uid, bool) else None
+    if att is None:
+        raise InputError(p, f"{_DRACO}: attribute {name} (id {uid!r}) is not in the compressed data")
+    return np.asarray(att["data"])
+
+
+def _from_draco(gltf, p: Path, index: int, source, cache: dict, integers_as: Any) -> np.ndarray:
+    """Accessor ``index`` (a Draco primitive's) as :func:`read_accessor` gives it, from the decoded stream."""
+    acc = gltf.accessors[index]
+    what = f"accessor {index}"
+    dtype = np.dtype(_COMPONENT[acc.componentType])
+    ncomp = _NCOMP[acc.type]
+    count = _count(p, acc.count, f"{what} count")
+    arr = _draco_values(gltf, p, source[0], source[1], cache)
+    if arr.size != count * ncomp:
+        raise InputError(p, f"{what}: the {_DRACO} data holds {arr.size} values, not {count} x {acc.type}")
+    arr = arr.reshape(count, ncomp)
+    if arr.dtype.kind in "iu":
+        info = np.iinfo(dtype) if dtype.kind in "iu" else None
+        if info is not None and arr.size and (arr.min() < info.min or arr.max() > info.max):
+            raise InputError(p, f"{what}: the {_DRACO} data holds values outside its componentType")
+        if acc.normalized is True and info is not None:
+            arr = np.maximum(arr / float(info.max), -1.0)
+        elif ncomp == 1:
+            arr = arr.astype(integers_as if integers_as is not None else dtype)
+    out = arr.astype(float) if arr.dtype.kind == "f" or ncomp > 1 else arr
+    return out if ncomp > 1 else out[:, 0]
 
 
 def read_accessor(gltf, p: Path, index: int, cache: dict, integers_as: Any = None) -> np.ndarray:
@@ -214,6 +373,10 @@ def read_accessor(gltf, p: Path, index: int, cache: dict, integers_as: Any = Non
         raise InputError(p, f"{what} has unknown or unsupported type {acc.type!r}")
     if acc.sparse is not None:
         raise InputError(p, f"{what} is sparse, which prtkit does not read")
+    draco = _draco_source(gltf, p, index, cache)
+    if draco is not None:
+        check_limit("array_bytes", _count(p, acc.count, f"{what} count") * _NCOMP[acc.type] * 8, what, p)
+        return _from_draco(gltf, p, index, draco, cache, integers_as)
     dtype = np.dtype(_COMPONENT[ctype]).newbyteorder("<")
     ncomp = _NCOMP[acc.type]
     count = _count(p, acc.count, f"{what} count")

@@ -21,7 +21,7 @@ import numpy as np
 
 from ...errors import InputError
 from ...io.atomic import atomic_path
-from ...io.gltf import GlbBuilder, load_gltf, read_accessor
+from ...io.gltf import GlbBuilder, load_gltf, mesh_world_transform, read_accessor
 from ...limits import check_limit
 from ...sh import MAX_LOBES, MAX_ORDER
 from ..common.cpca_blocks import attribute
@@ -135,6 +135,9 @@ def load_ldprt_glb(path) -> LdprtBake:
     v = len(pos)
     check_limit("mesh_elements", v, "positions", p)
     nrm = get("NORMAL", 3, v)
+    rot = _similarity(gltf, p)  # the node's rotation, its scale and translation applied here (quantize adds them)
+    if rot is not None:
+        pos, nrm = pos @ rot[0].T + rot[1], nrm @ (rot[0] / rot[2]).T
     names = coeff_names(lobes, channels, order)
     axes = np.stack([get(f"_ldprt_axis{i}", 3, v) for i in range(lobes)], 1)
     coeffs = np.zeros((v, channels, lobes, 4 * len(names[0][0])))
@@ -143,6 +146,10 @@ def load_ldprt_glb(path) -> LdprtBake:
             for j, name in enumerate(names[i][c]):
                 coeffs[:, c, i, 4 * j : 4 * j + 4] = get(name, 4, v)
     nb = get("_ldprt_neighbour", 1, v)[:, 0]
+    if not np.all((nb == np.rint(nb)) & (nb >= -1) & (nb < v)):  # NaN fails too: checked before the int cast
+        lossy = [e for e in ("KHR_draco_mesh_compression", "KHR_mesh_quantization") if e in (gltf.extensionsUsed or [])]
+        why = f" (a tool quantised them: {lossy[0]})" if lossy else ""
+        raise InputError(p, f"_ldprt_neighbour must hold {v} vertex indices or -1 (whole numbers in -1..{v - 1}){why}")
     uvs = get("TEXCOORD_0", 2, v) if meta.get("frame") == "uv" else None
     if prim.indices is None:
         raise InputError(p, "the LDPRT mesh has no indices")
@@ -159,7 +166,49 @@ def load_ldprt_glb(path) -> LdprtBake:
         meta,
         uvs,
     )
-    return validate_ldprt(b, p)
+    b = validate_ldprt(b, p)
+    if "TANGENT" in raw_attrs:
+        stored = get("TANGENT", 4, v)[:, :3]
+        _check_frames(b, stored if rot is None else stored @ (rot[0] / rot[2]).T, p)
+    return b
+
+
+#: The largest angle between a stored TANGENT and the one its neighbour edge (or uv map) gives again: quantised
+#: positions and tangents (KHR_mesh_quantization, meshopt) stay far inside; a neighbour index that points at
+#: another vertex (the vertices reordered or welded) gives a tangent at a random angle.
+_TANGENT_TOLERANCE_DEG = 25.0
+
+
+def _similarity(gltf, p: Path) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """(linear part, translation, uniform scale) of the world transform of the LDPRT mesh's node, None for the
+    identity or a skinned node (glTF ignores its transform); InputError for shear or non-uniform scale, which
+    would bend the lobes' frames."""
+    world, owner = mesh_world_transform(gltf, p, 0)
+    if owner is None or gltf.nodes[owner].skin is not None or np.allclose(world, np.eye(4), rtol=0, atol=1e-12):
+        return None
+    a = world[:3, :3]
+    s = float(np.cbrt(np.linalg.det(a)))
+    if not s > 0 or not np.allclose(a.T @ a, s * s * np.eye(3), rtol=0, atol=1e-6 * s * s):
+        raise InputError(
+            p, "the LDPRT mesh's node has a shear, mirror or non-uniform scale, which prtkit does not read"
+        )
+    return a, world[:3, 3], s
+
+
+def _check_frames(b: LdprtBake, stored: np.ndarray, p: Path) -> None:
+    """InputError when the rest frames rebuilt from ``_ldprt_neighbour`` are not the TANGENTs written with them:
+    the lobes are in those frames, so a tool that moved the vertices would relight them wrongly."""
+    t = pose_frames(b)[:, :, 0]
+    s = stored - np.sum(stored * b.normals, 1, keepdims=True) * b.normals  # onto the tangent plane, as the frames
+    norm = np.linalg.norm(s, axis=1) * np.linalg.norm(t, axis=1)
+    cos = np.sum(s * t, 1) / np.where(norm > 0, norm, 1.0)
+    bad = int(np.count_nonzero((norm > 0) & ~(cos >= np.cos(np.radians(_TANGENT_TOLERANCE_DEG)))))
+    if bad:
+        raise InputError(
+            p,
+            f"its vertices were reordered or welded after prtkit wrote it: {bad} of {b.n_vertices} neighbour "
+            "indices (_ldprt_neighbour) no longer give the stored tangents; re-run prtkit ldprt on the bake",
+        )
 
 
 def is_ldprt_file(path) -> bool:
@@ -359,6 +408,8 @@ def read_skin(path, n_vertices: int) -> LdprtSkin:
     if not skins or node_i is None:
         raise InputError(p, "has no skinned mesh (a node with both mesh and skin)")
     node = gltf.nodes[node_i]  # type: ignore[attr-defined]
+    if not 0 <= int(node.skin) < len(skins):
+        raise InputError(p, f"node {node_i}: skin {node.skin} is out of range (the file has {len(skins)} skins)")
     skin = skins[int(node.skin)]
     prims = gltf.meshes[int(node.mesh)].primitives  # type: ignore[attr-defined]
     if len(prims) != 1:
@@ -374,6 +425,11 @@ def read_skin(path, n_vertices: int) -> LdprtSkin:
     jn = [int(j) for j in (skin.joints or [])]
     if not jn or joints.min() < 0 or joints.max() >= len(jn):
         raise InputError(p, "skin: no joints, or a JOINTS_0 index past the joint list")
+    bad = next((j for j in jn if not 0 <= j < len(gltf.nodes)), None)  # type: ignore[attr-defined]
+    if bad is not None:
+        raise InputError(p, f"skin: joint node {bad} is out of range (the file has {len(gltf.nodes)} nodes)")  # type: ignore[attr-defined]
+    if not np.all(np.isfinite(weights)):
+        raise InputError(p, "skin: WEIGHTS_0 contain NaN or Inf")
     depth = {}
     for j in jn:
         d, q = 0, scene.parents[j]
@@ -410,4 +466,6 @@ def read_skin(path, n_vertices: int) -> LdprtSkin:
         if len(raw) != len(jn):
             raise InputError(p, f"skin: {len(raw)} inverse bind matrices for {len(jn)} joints")
         ibm = np.swapaxes(raw.reshape(-1, 4, 4), 1, 2)[order]
+        if not np.all(np.isfinite(ibm)):
+            raise InputError(p, "skin: the inverse bind matrices contain NaN or Inf")
     return LdprtSkin(new_of[joints], weights, parents, trans, rots, times, keys, ibm)
