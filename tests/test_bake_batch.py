@@ -62,7 +62,7 @@ def test_batch_equals_single_bakes_and_reports_the_broken_mesh(tmp_path, meshes,
     # --quiet: the error line alone; all good: exit 0
     rc, lines = run(["bake", *good, "--out-dir", tmp_path, *FAST, "--quiet", "--format", "glb"], capsys)
     assert rc == 0 and lines == []
-    assert load_bake(tmp_path / "box.glb").transfer.shape == (8, 1, 4)
+    assert load_bake(tmp_path / "box.glb").transfer.shape == (24, 1, 4)  # no normals: split at its edges
 
 
 def test_skip_existing_leaves_the_output_alone(tmp_path, meshes, capsys):
@@ -127,7 +127,8 @@ def test_library_batch_with_blocker_and_wavelet(tmp_path, meshes):
         rays=16,
     )
     assert [r.status for r in results] == ["baked", "failed"] and seen == results
-    assert results[0].vertices == 8 and results[0].output == tmp_path / "box.npz" and not results[1].ok
+    # 24: the box has no normals, so its 8 corners are split at its 90-degree edges (docs/baking.md).
+    assert results[0].vertices == 24 and results[0].output == tmp_path / "box.npz" and not results[1].ok
     direct = bake_wavelet_mesh(
         load_mesh(meshes / "box.ply"),
         opt,

@@ -263,7 +263,7 @@ def test_an_empty_bin_chunk_is_read_as_pygltflib_reads_it(tmp_path):
     doc["accessors"].append({"bufferView": 2, "componentType": 5126, "count": 0, "type": "VEC3"})
     doc["meshes"][0]["primitives"].append({"attributes": {"POSITION": 2}})  # no vertices, no triangles
     src = glb(tmp_path / "e.glb", chunk(b"JSON", json_bytes(doc)), chunk(b"BIN\0", b""))
-    mesh = load_mesh(src)
+    mesh = load_mesh(src, crease_angle=180)  # the file's vertices (a tetrahedron's edges are creases at 40)
     assert mesh.positions.tobytes() == TETRA.astype(np.float64).tobytes()
     assert mesh.faces.tolist() == FACES.tolist()
 

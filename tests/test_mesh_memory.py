@@ -57,10 +57,10 @@ def _write(path, pos, nrm, faces, node):
     return path
 
 
-def _traced_load(path):
+def _traced_load(path, **kwargs):
     tracemalloc.start()
     try:
-        mesh = load_mesh(path)
+        mesh = load_mesh(path, **kwargs)
         return mesh, tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
@@ -97,7 +97,9 @@ def test_computed_normals_peak(tmp_path):
     attrs = {"POSITION": b.add(pos32, "VEC3", g.FLOAT, g.ARRAY_BUFFER)}
     indices = b.add(faces32.reshape(-1, 1), "SCALAR", g.UNSIGNED_INT, g.ELEMENT_ARRAY_BUFFER)
     (tmp_path / "plain.glb").write_bytes(b.single_mesh(attrs, indices, {}))
-    mesh, peak = _traced_load(tmp_path / "plain.glb")
+    # 180: smooth across every edge, the plain angle-weighted normals (the grid's noise has creases over 40
+    # degrees, which the default splits: tests/test_crease.py).
+    mesh, peak = _traced_load(tmp_path / "plain.glb", crease_angle=180)
     final = mesh.positions.nbytes + mesh.normals.nbytes + mesh.faces.nbytes
     assert peak < 1.75 * final + 24 * mesh.n_vertices, (peak / 1e6, final / 1e6)
     pos, faces = pos32.astype(np.float64), faces32.astype(np.int64)

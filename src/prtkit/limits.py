@@ -13,7 +13,14 @@ name                   variable                    default
 ``mesh_elements``      ``PRTKIT_MAX_MESH_ELEMENTS`` 2**27 (vertices, or indices, of one mesh)
 ``rays``               ``PRTKIT_MAX_RAYS``          2**20 (rays per vertex of a bake)
 ``json_bytes``         ``PRTKIT_MAX_JSON_BYTES``    2**26 (a light JSON or a glTF's JSON chunk)
+``render_pixels``      ``PRTKIT_MAX_RENDER_PIXELS`` 2**24 (a 4096 x 4096 rendered image)
+``bake_bytes``         ``PRTKIT_MAX_BAKE_BYTES``    2**32 (4 GiB: a bake's working memory, estimated
+                                                    from its options: texture size, refinement levels)
 =====================  ==========================  ===============================================
+
+Sizes that follow from options (``render --size``, ``bake --texture SIZE``, each level of ``bake
+--adaptive``) are checked like sizes claimed by files; the working memory of a bake also against what the
+process's address-space limit (``ulimit -v``, RLIMIT_AS) leaves (:func:`memory_problem`).
 """
 
 from __future__ import annotations
@@ -29,6 +36,8 @@ LIMITS: dict[str, tuple[int, str, str]] = {
     "mesh_elements": (1 << 27, "PRTKIT_MAX_MESH_ELEMENTS", "elements"),
     "rays": (1 << 20, "PRTKIT_MAX_RAYS", "rays per vertex"),
     "json_bytes": (1 << 26, "PRTKIT_MAX_JSON_BYTES", "bytes"),
+    "render_pixels": (1 << 24, "PRTKIT_MAX_RENDER_PIXELS", "pixels"),
+    "bake_bytes": (1 << 32, "PRTKIT_MAX_BAKE_BYTES", "bytes"),
 }
 
 
@@ -58,3 +67,43 @@ def check_limit(name: str, value: int, what: str, path=None) -> int:
         msg = f"{what} is {value:,} {unit}, over the limit of {cap:,} (set {var} to allow more)"
         raise InputError(path, msg) if path is not None else PrtkitError(msg)
     return value
+
+
+def address_space_left() -> int | None:
+    """Bytes this process may still map under its address-space limit (RLIMIT_AS, ``ulimit -v``): the
+    soft limit less the current size (``VmSize`` of /proc/self/status); None when there is no limit or it
+    cannot be read (not Linux)."""
+    try:
+        import resource
+
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+        if soft == resource.RLIM_INFINITY or soft < 0:
+            return None
+        with open("/proc/self/status") as f:
+            size = next(int(line.split()[1]) * 1024 for line in f if line.startswith("VmSize:"))
+    except (ImportError, OSError, ValueError, StopIteration):
+        return None
+    return max(0, soft - size)
+
+
+def _gb(n: int) -> str:
+    return f"{n / 1e9:.3g} GB"
+
+
+def memory_problem(need: int, what: str) -> str | None:
+    """Why ``what`` cannot have the ``need`` bytes of working memory it is estimated to take (None: it can).
+
+    ``need`` is compared with the limit ``bake_bytes`` and with the address space the process has left
+    under its RLIMIT_AS (:func:`address_space_left`).  The text says which, and how to allow more.
+    """
+    cap = limit("bake_bytes")
+    _, var, _ = LIMITS["bake_bytes"]
+    if need > cap:
+        return f"{what} needs about {_gb(need)}, over the limit of {_gb(cap)} (set {var} to allow more)"
+    left = address_space_left()
+    if left is not None and need > left:
+        return (
+            f"{what} needs about {_gb(need)}, more than the {_gb(left)} of address space this process has "
+            "left under its limit (ulimit -v)"
+        )
+    return None

@@ -4,13 +4,18 @@ Each subcommand lives in a module ``prtkit.cli.cmd_<name>`` that defines
 ``register(subparsers)``; the parser gathers them all.  Every user-facing
 failure (:class:`prtkit.errors.PrtkitError`, ``ValueError`` from argument
 checks, ``OSError`` from files, and argparse's own complaints) is printed as
-one line ``prtkit: error: ...`` and exits with status 2.
+one line ``prtkit: error: ...`` and exits with status 2.  Warnings raised
+while a command runs (numpy's RuntimeWarnings on an input the command then
+refuses) are held: shown after a success, dropped after a failure.
 
 Signals: Ctrl-C (SIGINT) prints ``prtkit: interrupted`` and exits 130,
 SIGTERM prints ``prtkit: terminated`` and exits 143 (128 + the signal, as a
-shell reports them), at any moment of the run, the imports included; atomic
-writes remove their temporary files on the way out, so no partial output
-is left.  The first signal decides the status (see :class:`_Signals`).
+shell reports them), at any moment of the run, the imports included.  The
+command's atomic writes leave their temporary files unrenamed
+(:func:`prtkit.io.atomic.deferred_renames`) until it has finished and its
+signals are settled: a signal before that removes them all (nothing new is
+left), one after it is ignored and the command exits 0 with its whole
+output.  The first signal decides the status (see :class:`_Signals`).
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ import pkgutil
 import re
 import signal
 import sys
+import warnings
 
 from .. import __version__
 from ..errors import Interrupted, PrtkitError, Terminated
@@ -110,11 +116,17 @@ class _Signals:
     unraisable :class:`Interrupted` / :class:`Terminated` are dropped silently
     (the re-raise delivers them to main()); any other unraisable exception is
     reported as before.
+
+    ``program``: main() runs as the process's command (``argv`` None): the
+    handlers become SIG_IGN on exit instead of coming back, so a signal during
+    the interpreter's own exit cannot turn a finished command (its outputs
+    written) into a process killed by the signal.
     """
 
     RERAISE_S = 0.25
 
-    def __init__(self) -> None:
+    def __init__(self, program: bool = False) -> None:
+        self.program = program
         self.received: int | None = None
         self.settled = False
         self._old: dict[int, object] = {}
@@ -164,7 +176,7 @@ class _Signals:
     def __exit__(self, *exc) -> None:
         self.settle()
         for sig, old in self._old.items():
-            signal.signal(sig, old)  # type: ignore[arg-type]
+            signal.signal(sig, signal.SIG_IGN if self.program else old)  # type: ignore[arg-type]
         if self._unraisable is not None:
             sys.unraisablehook = self._unraisable  # type: ignore[assignment]
             self._unraisable = None
@@ -199,17 +211,33 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     # One line per error: OpenCV would also log its own "[ERROR:0@...]" lines on stderr.
     os.environ.setdefault("OPENCV_LOG_LEVEL", "SILENT")
-    with _Signals() as signals:
+    with _Signals(program=argv is None) as signals:
+        renames: list = []  # the command's prtkit.io.atomic.Renames, once _dispatch has begun it
         try:
             try:
-                return _dispatch(argv)
+                # Warnings (numpy's RuntimeWarnings on a bad input the code then refuses, a library's
+                # notes) wait for the end: shown after a success, dropped after a failure, whose
+                # report is its one error line.
+                with warnings.catch_warnings(record=True) as held:
+                    status = _dispatch(argv, renames)
             finally:
                 # A re-raised signal may land before this line: it then replaces the first
                 # exception and is mapped below like it.
                 signals.settle()
+            # The outputs appear only now, when no signal can stop the command any more: a signal
+            # before this line leaves nothing new (exit 130/143), one after it is ignored (exit 0).
+            for r in renames:
+                r.commit()
+            if status == 0:
+                for w in held:
+                    warnings.showwarning(w.message, w.category, w.filename, w.lineno, w.file, w.line)
+            return status
         except SystemExit:
+            _discard(renames)
             raise  # argparse's --help, --version and one-line errors
         except BaseException as exc:
+            signals.settle()  # the signal raised inside settle() itself: stop the re-raising now
+            _discard(renames)  # every temporary file, whatever instant the command stopped at
             # A signal can surface as another exception (an import that failed half way
             # raises ImportError or SystemError): the signal decides the exit status.
             if signals.received is not None:
@@ -225,12 +253,26 @@ def main(argv: list[str] | None = None) -> int:
             raise
 
 
-def _dispatch(argv: list[str] | None) -> int:
-    global _ONLY
+def _discard(renames: list) -> None:
+    for r in renames:
+        r.discard()
+
+
+def _dispatch(argv: list[str] | None, renames: list) -> int:
+    """Run the command; its atomic writes wait in the ``Renames`` appended to ``renames`` (main() commits)."""
     words = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
     if words == ["--version"]:  # answered before any subcommand (numpy and more) is imported
         print(f"prtkit {__version__}")
         return 0
+    from ..io.atomic import deferred_renames
+
+    with deferred_renames() as journal:
+        renames.append(journal)
+        return _run(words)
+
+
+def _run(words: list[str]) -> int:
+    global _ONLY
     # The parser imports the subcommand's module (numpy and more): a signal may land here too.
     _ONLY = _command_of(words) if words else None
     try:

@@ -82,6 +82,33 @@ def real(name: str, lo: float | None = None, hi: float | None = None, *, above: 
     return parse
 
 
+def crease_angle(text: str) -> float:
+    """argparse type of ``--crease-angle``: degrees, checked by their owner (``geometry.creases``) at parse time."""
+    from ..errors import ParameterError
+    from ..geometry.creases import check_crease_angle
+    from ._params import flag_of
+
+    try:
+        return check_crease_angle(real("--crease-angle")(text))
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(f"{flag_of(exc.parameter)}: {exc.problem}") from None
+
+
+def add_crease_angle_arg(p: argparse.ArgumentParser) -> None:
+    """``--crease-angle DEG`` of ``prtkit bake`` (every path: per vertex, wavelet, texture, adaptive, batch)."""
+    from ..geometry.creases import CREASE_ANGLE_RANGE, DEFAULT_CREASE_ANGLE
+
+    lo, hi = CREASE_ANGLE_RANGE
+    p.add_argument(
+        "--crease-angle",
+        type=crease_angle,
+        default=DEFAULT_CREASE_ANGLE,
+        metavar="DEG",
+        help=f"meshes without normals: split the computed normals where faces meet at more than DEG degrees, "
+        f"{lo:g}..{hi:g} (default %(default)g; {hi:g}: smooth across every edge; docs/baking.md)",
+    )
+
+
 def number(text: str, name: str, lo: float | None = None, hi: float | None = None) -> float:
     """A finite float in lo..hi; ValueError naming the option."""
     try:
@@ -137,12 +164,20 @@ def parse_camera(text: str) -> tuple[float, float, float | None]:
 
 
 def parse_size(text: str, lo: int = 16, hi: int = 8192) -> tuple[int, int]:
-    """``"WxH"`` or ``"N"`` (square) -> (width, height), each in lo..hi; ValueError naming --size."""
+    """``"WxH"`` or ``"N"`` (square) -> (width, height), each in lo..hi and W * H within the limit
+    ``render_pixels`` (docs/limits.md); ValueError naming --size."""
     m = re.fullmatch(r"\s*(\d+)\s*(?:[xX]\s*(\d+))?\s*", text or "")
     if m:
         w = int(m.group(1))
         h = int(m.group(2)) if m.group(2) else w
         if lo <= w <= hi and lo <= h <= hi:
+            from ..errors import PrtkitError
+            from ..limits import check_limit
+
+            try:  # the framebuffers of W x H pixels are made later, by the OpenGL driver
+                check_limit("render_pixels", w * h, f"{w} x {h}")
+            except PrtkitError as exc:
+                raise ValueError(f"--size: {exc}") from None
             return w, h
     raise ValueError(f"--size: expected WxH with W and H in {lo}..{hi}, got {text!r}")
 

@@ -17,6 +17,7 @@ FLAGS: dict[str, str] = {
     "set_name": "--set",  # relight_bake(..., set_name) / prtkit relight --set
     "eye": "--view",  # relight_glossy_bake(..., eye) / prtkit relight --view X,Y,Z
     "preset": "--material-preset",  # Dipole.preset(name), bake_mesh(..., preset) / prtkit bake --material-preset
+    "texture_size": "--texture",  # bake_texture_mesh(..., size) / prtkit bake --texture SIZE
 }
 
 #: API hint -> CLI hint, for the hints a CLI user is better served by as a command or a flag.
@@ -30,6 +31,10 @@ HINTS: tuple[tuple[re.Pattern[str], str], ...] = (
     (re.compile(r"\buse atlas='auto'"), "use --atlas auto"),
     (re.compile(r"\buse device='cpu'"), "use --device cpu"),
     (re.compile(r"\bbake again without resuming\b"), "bake without --resume"),
+    (
+        re.compile(r"\braise threshold or min_edge, or lower max_subdiv\b"),
+        "raise --threshold or --min-edge, or lower --max-subdiv",
+    ),
 )
 
 

@@ -76,8 +76,8 @@ def run_adaptive(args, out, opt, kwargs) -> int:
     from ..kinds.registry import save_bake
     from ..kinds.sh.adaptive import bake_adaptive
 
-    mesh = load_mesh(args.mesh[0])
-    blockers = [load_mesh(b) for b in args.blocker]
+    mesh = load_mesh(args.mesh[0], args.crease_angle)
+    blockers = [load_mesh(b, args.crease_angle) for b in args.blocker]
     threshold = DEFAULT_THRESHOLD if args.threshold is None else args.threshold
 
     def report(lv) -> None:

@@ -68,8 +68,8 @@ def run_texture(args, out, opt, kwargs) -> int:
     for flag, given in refused:
         if given:
             raise PrtkitError(f"{flag}: not supported with --texture (a texture bake is diffuse SH, one mesh, -o OUT)")
-    mesh = load_mesh(args.mesh[0])
-    blockers = [load_mesh(b) for b in args.blocker]
+    mesh = load_mesh(args.mesh[0], args.crease_angle)
+    blockers = [load_mesh(b, args.crease_angle) for b in args.blocker]
     t0 = time.perf_counter()
     bake = bake_texture_mesh(
         mesh,

@@ -115,6 +115,7 @@ def run(args) -> int:
     from ..io.npz import deterministic_npz
     from ..kinds.dynamic.scene import animate_scene, prepare_scene, spheres_glb
     from ..kinds.sh.relight import resolve_light
+    from ..relight.finite import finite_radiance
     from ..transfer import BakeOptions
 
     size = parse_size(args.size)
@@ -154,12 +155,14 @@ def run(args) -> int:
         return 0
     times = frame_times(prepared.scene.duration, args.frames, args.fps)
     drawn = spheres_glb(prepared, float(times[0])) if args.draw_spheres is not None else None
-    frames = animate_scene(
-        prepared, light, times, args.method, args.exact, lights=[] if args.no_local_lights else None, quiet=False
-    )
+    with np.errstate(over="ignore", invalid="ignore"):  # radiance beyond float32 is refused below, in one line
+        frames = animate_scene(
+            prepared, light, times, args.method, args.exact, lights=[] if args.no_local_lights else None, quiet=False
+        )
+    frames.radiance = finite_radiance(lambda: frames.radiance, args.scene, args.light)
     if suffix == ".npz":
         data = {
-            "radiance": frames.radiance.astype(np.float32),
+            "radiance": frames.radiance,
             "positions": frames.positions.astype(np.float32),
             "times": frames.times,
             "faces": frames.faces.astype(np.int32),

@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from ..errors import ParameterError, PrtkitError
-from ._args import floats, positive_int, real, seed
+from ._args import add_crease_angle_arg, floats, positive_int, real, seed
 from ._params import flag_of
 from .bake_adaptive import adaptive_requested, add_adaptive_args, run_adaptive
 from .bake_device import add_device_args, apply_device
@@ -131,6 +131,7 @@ def register(sub) -> None:
         metavar="MESH",
         help="extra mesh that casts shadows and reflects light (no transfer of its own); repeatable",
     )
+    add_crease_angle_arg(p)
     p.add_argument("--max-distance", type=float, metavar="D", help="ignore occluders farther than D")
     p.add_argument(
         "--store-all", action="store_true", help="also store the intermediate transfer sets (unshadowed, shadowed)"
@@ -305,8 +306,8 @@ def _run_sh(args, out: Path, opt, kwargs) -> int:
     from ..kinds.registry import save_bake
     from ..kinds.sh.build import bake_mesh
 
-    mesh = load_mesh(args.mesh[0])
-    blockers = [load_mesh(b) for b in args.blocker]
+    mesh = load_mesh(args.mesh[0], args.crease_angle)
+    blockers = [load_mesh(b, args.crease_angle) for b in args.blocker]
     if (done := run_scaled(args, out, opt, kwargs, mesh, blockers)) is not None:
         return done
     t0 = time.perf_counter()
@@ -363,8 +364,8 @@ def _run_wavelet(args, out: Path, opt, kwargs) -> int:
     from ..limits import check_limit
 
     n = kwargs["cube_size"]
-    mesh = load_mesh(args.mesh[0])
-    blockers = [load_mesh(b) for b in args.blocker]
+    mesh = load_mesh(args.mesh[0], args.crease_angle)
+    blockers = [load_mesh(b, args.crease_angle) for b in args.blocker]
     if args.mode == "interreflected":  # the gather is dense: V x C x 6 N^2 float64 per bounce
         v = mesh.n_vertices + sum(b.n_vertices for b in blockers)
         check_limit("array_bytes", v * args.channels * 6 * n * n * 8, "interreflected wavelet transfer")
@@ -385,30 +386,34 @@ def _run_wavelet(args, out: Path, opt, kwargs) -> int:
 
 def _run_batch(args, opt, kwargs) -> int:
     """``--out-dir DIR``: every MESH into DIR/<stem>.<format> by bakes.bake_batch; 1 if any failed."""
-    from ..scale.batch import bake_batch
+    from ..io.atomic import renames_at_once
+    from ..scale.batch import bake_batch, escaped, shown
 
-    def report(r) -> None:
+    def report(r) -> None:  # one line per mesh: names with a newline or control character come escaped
         if r.status == "failed":
-            print(f"prtkit: error: {r.error}", file=sys.stderr)
+            print(f"prtkit: error: {escaped(str(r.error))}", file=sys.stderr)
         elif args.quiet:
             return
         elif r.status == "skipped":
-            print(f"{r.source}: skipped, {r.output} exists", file=sys.stderr)
+            print(f"{shown(r.source)}: skipped, {shown(r.output)} exists", file=sys.stderr)
         else:
-            print(f"{r.source}: {r.vertices} vertices in {r.seconds:.1f} s -> {r.output}", file=sys.stderr)
+            line = f"{shown(r.source)}: {r.vertices} vertices in {r.seconds:.1f} s -> {shown(r.output)}"
+            print(line, file=sys.stderr)
 
     t0 = time.perf_counter()
-    results = bake_batch(
-        args.mesh,
-        args.out_dir,
-        opt,
-        args.format or "npz",
-        skip_existing=args.skip_existing,
-        on_result=report,
-        basis=args.basis,
-        blockers=args.blocker,
-        **kwargs,
-    )
+    with renames_at_once():  # each mesh's output as it is finished: a stopped batch keeps them (docs/baking.md)
+        results = bake_batch(
+            args.mesh,
+            args.out_dir,
+            opt,
+            args.format or "npz",
+            skip_existing=args.skip_existing,
+            on_result=report,
+            basis=args.basis,
+            blockers=args.blocker,
+            crease_angle=args.crease_angle,
+            **kwargs,
+        )
     failed = sum(not r.ok for r in results)
     if not args.quiet:
         skipped = sum(r.status == "skipped" for r in results)

@@ -76,6 +76,10 @@ def run(args) -> int:
             raise InputError(args.uvs, "has no texture coordinates (TEXCOORD_0) for --uvs")
         if m.n_vertices != bake.n_vertices:
             raise InputError(args.uvs, f"has {m.n_vertices} vertices, the bake {bake.n_vertices}")
+        from ..geometry.tangents import uv_tangents
+
+        if not uv_tangents(bake.positions, bake.faces, m.uvs).any():  # e.g. every vt 0 0: no u to follow
+            raise InputError(args.uvs, "its texture coordinates span no area on any face: no tangent for --uvs")
         uvs = m.uvs
     skin = None
     if args.skin is not None:  # read before the fit: a bad skin fails at once

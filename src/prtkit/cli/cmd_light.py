@@ -30,6 +30,15 @@ from ._args import light_files, positive_int, real
 #: Exposure range of ``--exposure`` (stops), the same as ``prtkit render`` and ``relight``.
 MAX_EXPOSURE = 64.0
 
+#: The suffixes ``-o`` takes, by ``--format`` (cmgen's sh.txt for Filament; C# or JSON for Unity).
+OUTPUT_SUFFIXES = {
+    "prtkit": (".json",),
+    "three": (".json",),
+    "filament": (".txt",),
+    "filament-radiance": (".txt",),
+    "unity": (".json", ".cs"),
+}
+
 
 def register(subparsers) -> None:
     from ..kinds.wavelet.relight import DEFAULT_TERMS
@@ -196,6 +205,13 @@ def run(args) -> int:
         rotation = ops.rotation_from(_numbers(args.rotate, "--rotate", (1, 2, 3)))
     window = ops.parse_window(args.window) if args.window is not None else None
     check_outputs([args.output, args.preview], light_files(args.input))
+    suffixes = OUTPUT_SUFFIXES[args.format]
+    if args.output and Path(args.output).suffix.lower() not in suffixes:
+        # A light is read back by its suffix (.json: an SH light): JSON under another name is never found again.
+        raise PrtkitError(
+            f"-o {args.output}: unknown suffix {Path(args.output).suffix!r} for --format {args.format} "
+            f"(write {' or '.join('NAME' + x for x in suffixes)})"
+        )
 
     coeffs = np.zeros((order * order, 3))
     env = None

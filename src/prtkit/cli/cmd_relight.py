@@ -73,6 +73,7 @@ def _run_per_vertex(args, kind) -> int:
     from ..io.atomic import check_output
     from ..kinds.sh.glb import save_glb
     from ..kinds.wavelet.files import save_colored_glb
+    from ..relight.finite import finite_radiance
 
     out = Path(args.output)
     if out.suffix.lower() not in OUT_SUFFIXES:
@@ -82,7 +83,7 @@ def _run_per_vertex(args, kind) -> int:
     check_output(out, [args.baked, *light_files(args.light)])
     bake = kind.load(Path(args.baked))
     params = dict(rotate=args.rotate, eye=args.view, set_name=args.set_name, terms=args.terms, weighting=args.weighting)
-    radiance = kind.relight(bake, args.light, **params)
+    radiance = finite_radiance(lambda: kind.relight(bake, args.light, **params), args.baked, args.light)
 
     def write_glb(colours: np.ndarray) -> None:
         if kind.name == "sh":  # the bake itself with COLOR_0 (linear in glTF), still a bake

@@ -121,6 +121,7 @@ def run(args) -> int:
     from ..kinds.sh.relight import resolve_light
     from ..kinds.wavelet.relight import relight_wavelet_bake, resolve_wavelet_light
     from ..lights import load_environment
+    from ..relight.finite import check_finite_radiance, finite_radiance
     from ..runtimes import gl as render
 
     out = Path(args.output)
@@ -161,7 +162,7 @@ def run(args) -> int:
                 "do not rotate); rotate the map when projecting it ('prtkit light --rotate') or render from the map"
             )
         light = resolve_wavelet_light(light_path, wb, terms=args.terms, weighting=args.weighting, rotate=rotate)
-        wavelet_radiance = relight_wavelet_bake(wb, light)
+        wavelet_radiance = finite_radiance(lambda: relight_wavelet_bake(wb, light), specs[0], light_path)
         label = f"{Path(specs[0]).name} wavelet {wb.mode}, cube {wb.cube_size}"
         specs = []
         items.append((wb, None, label))
@@ -216,6 +217,8 @@ def run(args) -> int:
     if turntable is not None:
         write_animation(out, np.stack(frames), fps)
     else:
+        if linear:  # radiance beyond float32 in the shader: the image would hold inf
+            check_finite_radiance(frames[0], inputs[0], light_path)
         write_image(out, frames[0] if linear else frames[0].astype(np.float32) / 255.0, encoded=not linear)
     if not args.quiet:
         what = f"{len(frames)} frames" if turntable is not None else f"{frames[0].shape[1]}x{frames[0].shape[0]}"

@@ -35,6 +35,7 @@ def run(args) -> int:
     from ..kinds.ldprt.model import relight_ldprt_bake
     from ..kinds.sh.relight import resolve_light
     from ..kinds.wavelet.files import save_colored_glb
+    from ..relight.finite import finite_radiance
 
     out = Path(args.output)
     if out.suffix.lower() not in (".npz", ".ply", ".glb"):
@@ -67,7 +68,9 @@ def run(args) -> int:
                 args.deform, "its triangles differ from the LDPRT bake's: the pose needs the same topology"
             )
         positions, normals = mesh.positions, mesh.normals
-    radiance = relight_ldprt_bake(ld, light, positions, normals, args.deform or args.baked)
+    radiance = finite_radiance(
+        lambda: relight_ldprt_bake(ld, light, positions, normals, args.deform or args.baked), args.baked, args.light
+    )
 
     def write_glb(colours: np.ndarray) -> None:
         save_colored_glb(out, positions, normals, faces, colours, ld.meta)

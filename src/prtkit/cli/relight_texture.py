@@ -24,6 +24,7 @@ def relight_texture(args, bake) -> int:
     from ..io.npz import deterministic_npz
     from ..kinds.sh.relight import resolve_light
     from ..kinds.texture.model import lightmap, relight_texture_bake
+    from ..relight.finite import finite_radiance
 
     out = Path(args.output)
     suffix = out.suffix.lower()
@@ -33,7 +34,7 @@ def relight_texture(args, bake) -> int:
         if val is not None:
             raise PrtkitError(f"{flag} does not apply to a texture bake ({args.baked})")
     light = resolve_light(args.light, bake.order, args.rotate)
-    radiance = relight_texture_bake(bake, light)
+    radiance = finite_radiance(lambda: relight_texture_bake(bake, light), args.baked, args.light)
     if suffix == ".npz":
         data = deterministic_npz(
             {

@@ -102,6 +102,10 @@ def run(args) -> int:
     if args.animate:
         write_animation(out, np.stack(frames), fps)
     else:
+        if linear:  # radiance beyond float32 in the shader: the image would hold inf
+            from ..relight.finite import check_finite_radiance
+
+            check_finite_radiance(frames[0], args.baked, light_path)
         write_image(out, frames[0] if linear else frames[0].astype(np.float32) / 255.0, encoded=not linear)
     if not args.quiet:
         what = f"{len(frames)} frames over {anim.duration:.3g} s" if args.animate else f"{width}x{height}"

@@ -95,6 +95,43 @@ def check_uv_atlas(mesh: Mesh, size: tuple[int, int], path="mesh") -> None:
         )
 
 
+def xatlas_positions(mesh: Mesh, path="mesh") -> np.ndarray:
+    """``mesh.positions`` as xatlas gets them: float32, moved and scaled by powers of two into a box of side 1..2.
+
+    xatlas works in float32 with absolute tolerances: far from unit size its
+    normals stop being unit length (a box at +-1e10 makes it assert, allocate
+    without bound and ignore signals -- native code a Python signal handler
+    cannot stop, so this check is the protection), and a mesh under ~0.1 gets
+    no charts.  xatlas only needs the shape (the atlas keeps the input's
+    positions through ``source_vertex``), and scaling by a power of two is
+    exact, so a mesh of ordinary size gets the same atlas.  The offset is
+    removed only for a mesh far from the origin for its size (float32 would
+    round its shape away).  InputError naming ``path`` for non-finite
+    positions or a mesh with no triangle of area at float32 precision.
+    """
+    p = np.asarray(mesh.positions, dtype=np.float64)
+    if p.size == 0 or len(mesh.faces) == 0:
+        raise InputError(path, "has no triangles to build a texture atlas from")
+    if not np.all(np.isfinite(p)):
+        bad = int(np.argmax(~np.all(np.isfinite(p), axis=1)))
+        raise InputError(path, f"vertex {bad} has a non-finite position; cannot build a texture atlas")
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    extent = float(np.max(hi - lo))
+    if not extent > 0.0 or not np.isfinite(extent):
+        raise InputError(path, "has no extent (all vertices at one point); cannot build a texture atlas")
+    _, k = np.frexp(extent)  # extent = m * 2**k, 0.5 <= m < 1: side 1..2 after scaling by 2**(1 - k)
+    if float(np.max(np.maximum(np.abs(lo), np.abs(hi)))) > 8.0 * extent:
+        # Far off the origin: remove the offset (rounded to a multiple of the scale's unit, so exactly).
+        unit = np.ldexp(1.0, int(k) - 24)
+        p = p - np.round((lo + hi) * 0.5 / unit) * unit
+    pos = np.ascontiguousarray(np.ldexp(p, 1 - int(k)), dtype=np.float32)
+    tri = pos[mesh.faces].astype(np.float64)
+    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    if not np.any(area2 > 0.0):
+        raise InputError(path, "has no triangle with area (at float32 precision); cannot build a texture atlas")
+    return pos
+
+
 def auto_atlas(mesh: Mesh, size: int, padding: int, path="mesh") -> Atlas:
     """An xatlas atlas of ``mesh`` fitting a ``size`` x ``size`` texture, charts ``padding`` texels apart.
 
@@ -110,7 +147,7 @@ def auto_atlas(mesh: Mesh, size: int, padding: int, path="mesh") -> Atlas:
     import xatlas
 
     t0 = time.perf_counter()
-    pos = np.ascontiguousarray(mesh.positions, dtype=np.float32)
+    pos = xatlas_positions(mesh, path)
     faces = np.ascontiguousarray(mesh.faces, dtype=np.uint32)
     # xatlas usually overshoots by 10-40 %: ask for more padding up front, so one (slow) build mostly suffices.
     pad = int(np.ceil(padding * 1.4))

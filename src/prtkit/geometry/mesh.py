@@ -1,7 +1,10 @@
 """Triangle meshes for baking: loading, checking, normals, albedo.
 
 The user's vertex order is kept exactly (no merging, no re-ordering), so a
-bake's per-vertex arrays line up with the input file.  OBJ, PLY, STL and OFF
+bake's per-vertex arrays line up with the input file.  One exception: a mesh
+whose file has no normals gets its normals computed and split at a crease
+angle (:data:`DEFAULT_CREASE_ANGLE`, :func:`crease_split`), which appends
+copies of the vertices on hard edges after the file's own.  OBJ, PLY, STL and OFF
 go through trimesh with ``process=False``; glTF/GLB (Draco-compressed too) is
 read directly with pygltflib and DracoPy so node transforms, vertex colours
 and material base colours are applied exactly as the glTF 2.0 spec says.
@@ -19,8 +22,9 @@ import numpy as np
 from ..errors import InputError
 from ..io.gltf import load_gltf
 from ..io.images import srgb_to_linear
+from .creases import CREASE_ANGLE_RANGE, DEFAULT_CREASE_ANGLE, check_crease_angle, split_creases
 from .gltf_mesh import gltf_arrays
-from .ply import read_fast
+from .ply import declares_normals, read_fast
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 _FLOAT32_MAX = float(np.finfo(np.float32).max)
@@ -131,6 +135,21 @@ def _angle_weighted(positions: np.ndarray, faces: np.ndarray, skip: np.ndarray |
     return out
 
 
+def crease_split(positions: np.ndarray, faces: np.ndarray, crease_angle: float = DEFAULT_CREASE_ANGLE):
+    """Split the vertices of ``faces`` at the edges whose faces meet at more than ``crease_angle`` degrees.
+
+    Returns (faces (F, 3) re-indexed, source (K,)): the mesh's vertices are then ``positions`` followed
+    by ``positions[source]``, and :func:`angle_weighted_normals` of it is smooth
+    within each smoothing group and hard across creases.  A zero-area face joins its neighbours' group.
+    """
+    pos = np.asarray(positions, dtype=float)
+    f = np.array(faces, dtype=np.int64)
+    angle = check_crease_angle(crease_angle)
+    scale = max(float(np.linalg.norm(pos.max(0) - pos.min(0))), 1e-300) if len(pos) else 1.0
+    degenerate = 0.5 * _cross(pos[f])[1] <= (1e-12 * scale) ** 2
+    return f, split_creases(pos, f, degenerate, _angle_weighted(pos, f, degenerate), angle)
+
+
 def check_mesh(path, positions, faces) -> tuple[np.ndarray, np.ndarray]:
     """Validate raw arrays; raise InputError naming ``path`` on any problem.  Returns float64 positions
     (``positions`` itself when it is float64) and a new int64 copy of the faces."""
@@ -162,22 +181,31 @@ def _check(path, positions, faces) -> tuple[np.ndarray, np.ndarray]:
             first_big = a + int(np.argmax(np.any(big, axis=1)))
     if first_big is not None:
         raise InputError(path, f"vertex {first_big} has a coordinate beyond the float32 range (|x| > 3.4e38)")
-    if not np.isfinite(np.float32(np.linalg.norm(pos.max(0) - pos.min(0)))):
+    if not np.linalg.norm(pos.max(0) - pos.min(0)) <= _FLOAT32_MAX:  # compared in float64: no overflowing cast
         raise InputError(path, "the mesh's extent overflows float32 (bounding-box diagonal > 3.4e38)")
     if f.min() < 0 or f.max() >= pos.shape[0]:
         raise InputError(path, f"face index out of range (indices {f.min()}..{f.max()}, {pos.shape[0]} vertices)")
     return pos, f
 
 
-def finish_mesh(path, positions, faces, normals=None, albedo=None, name="mesh", uvs=None) -> Mesh:
-    """Check arrays, compute missing normals, count degenerate faces; keeps vertex order."""
-    return _finish(path, positions, faces, normals, albedo, name, uvs, owned=False)
+def finish_mesh(
+    path, positions, faces, normals=None, albedo=None, name="mesh", uvs=None, crease_angle=DEFAULT_CREASE_ANGLE
+) -> Mesh:
+    """Check arrays, compute missing normals, count degenerate faces; keeps vertex order.
+
+    Without ``normals``, the computed ones are split at edges whose faces meet at more than
+    ``crease_angle`` degrees (0..180, ParameterError otherwise; 180: smooth across every edge): the
+    vertices on such edges get copies, after the given ones (:func:`crease_split`), which carry their
+    albedo and uvs; ``stats["crease_split_vertices"]`` counts them.  Given normals are kept as they are.
+    """
+    return _finish(path, positions, faces, normals, albedo, name, uvs, owned=False, crease_angle=crease_angle)
 
 
-def _finish(path, positions, faces, normals, albedo, name, uvs, owned: bool) -> Mesh:
+def _finish(path, positions, faces, normals, albedo, name, uvs, owned: bool, crease_angle=DEFAULT_CREASE_ANGLE) -> Mesh:
     """:func:`finish_mesh`; ``owned``: the caller hands the arrays over, so faces and normals are used and
     normalised in place.  Every step is per face or per vertex, done slice by slice: the same bits as
     whole-array numpy, with tens of MB of temporaries instead of several copies of the mesh."""
+    angle = check_crease_angle(crease_angle)
     pos, f = _check(path, positions, faces)
     f = f.astype(np.int64, copy=not owned)
     scale = max(float(np.linalg.norm(pos.max(0) - pos.min(0))), 1e-300)
@@ -185,6 +213,7 @@ def _finish(path, positions, faces, normals, albedo, name, uvs, owned: bool) -> 
     for a, b in _slices(len(f)):
         degenerate[a:b] = 0.5 * _cross(pos[f[a:b]])[1] <= (1e-12 * scale) ** 2
     stats: dict[str, int | str] = {"degenerate_faces": int(degenerate.sum())}
+    source = np.zeros(0, np.int64)  # the vertices copied at creases (none with normals of the file's)
     if normals is not None:
         n = np.asarray(normals, dtype=float)
         if n.shape != pos.shape or not all(np.all(np.isfinite(n[a:b])) for a, b in _slices(len(n))):
@@ -212,6 +241,7 @@ def _finish(path, positions, faces, normals, albedo, name, uvs, owned: bool) -> 
     else:
         n = _angle_weighted(pos, f, degenerate)
         stats["normals"] = "computed (angle-weighted)"
+        source = split_creases(pos, f, degenerate, n, angle)
     if albedo is not None:
         albedo = np.asarray(albedo, dtype=float)
         if albedo.ndim != 2 or albedo.shape[1] < 3 or len(albedo) != len(pos):
@@ -223,6 +253,15 @@ def _finish(path, positions, faces, normals, albedo, name, uvs, owned: bool) -> 
         uvs = np.asarray(uvs, dtype=float)
         if uvs.shape != (len(pos), 2) or not np.all(np.isfinite(uvs)):
             raise InputError(path, "texture coordinates do not match the vertex count or contain NaN/Inf")
+    if len(source):
+        # Hard edges: the copies of the vertices on them, after the file's; normals again, per group (a
+        # vertex that was not split sums the same faces in the same order: the same bits as before).
+        pos = np.concatenate([pos, pos[source]])
+        albedo = None if albedo is None else np.concatenate([albedo, albedo[source]])
+        uvs = None if uvs is None else np.concatenate([uvs, uvs[source]])
+        n = _angle_weighted(pos, f, degenerate)
+        stats["normals"] = f"computed (angle-weighted, split at creases over {angle:g} degrees)"
+        stats["crease_split_vertices"] = len(source)
     return Mesh(pos, f, n, albedo, name=name, stats=stats, uvs=uvs)
 
 
@@ -230,13 +269,20 @@ def _finish(path, positions, faces, normals, albedo, name, uvs, owned: bool) -> 
 # loading
 
 
-def load_mesh(path) -> Mesh:
+def load_mesh(path, crease_angle=DEFAULT_CREASE_ANGLE) -> Mesh:
     """Load a mesh file (OBJ, PLY, STL, OFF, glTF, GLB) keeping its vertex order.
+
+    A mesh whose file has no normals gets angle-weighted normals split at edges whose faces meet at
+    more than ``crease_angle`` degrees (0..180; 180: smooth across every edge): the vertices on such
+    edges get copies after the file's (:func:`finish_mesh`).  A file with normals keeps its vertices:
+    a glTF's NORMAL is used; a PLY's nx/ny/nz and an OBJ's vn are not read (trimesh drops them), its
+    normals are computed, never split.
 
     Raises :class:`prtkit.errors.InputError` (one line, naming the file) for a
     missing or unreadable file, an unknown format, an empty mesh, NaN/Inf
-    positions or face indices out of range.
+    positions or face indices out of range; ParameterError for a crease angle out of range.
     """
+    angle = check_crease_angle(crease_angle)
     p = Path(path)
     if not p.is_file():
         raise InputError(p, "no such file")
@@ -244,15 +290,17 @@ def load_mesh(path) -> Mesh:
     if suffix not in MESH_SUFFIXES:
         raise InputError(p, f"unknown mesh format {suffix!r} (expected one of {', '.join(MESH_SUFFIXES)})")
     if suffix in (".glb", ".gltf"):
-        return _load_gltf(p)
-    return _load_trimesh(p)
+        return _load_gltf(p, angle)
+    return _load_trimesh(p, angle)
 
 
-def _load_trimesh(p: Path) -> Mesh:
+def _load_trimesh(p: Path, crease_angle: float = DEFAULT_CREASE_ANGLE) -> Mesh:
+    if declares_normals(p):  # normals in the file, though not read: its vertices stay the file's
+        crease_angle = CREASE_ANGLE_RANGE[1]
     if (fast := read_fast(p)) is not None:  # the common PLY/OBJ layouts, without importing trimesh
         pos, faces, normals, rgb = fast
         albedo = None if rgb is None else srgb_to_linear(rgb / 255.0)
-        return _finish(p, pos, faces, normals, albedo, p.stem, None, owned=True)
+        return _finish(p, pos, faces, normals, albedo, p.stem, None, owned=True, crease_angle=crease_angle)
     import trimesh
 
     try:
@@ -273,24 +321,28 @@ def _load_trimesh(p: Path) -> Mesh:
         visual = loaded.visual
         if isinstance(visual, trimesh.visual.ColorVisuals) and visual.kind == "vertex":
             albedo = srgb_to_linear(np.asarray(visual.vertex_colors)[:, :3] / 255.0)
-        elif isinstance(visual, trimesh.visual.TextureVisuals) and visual.kind == "texture":
+        elif (
+            isinstance(visual, trimesh.visual.TextureVisuals)
+            and visual.kind == "texture"
+            and np.all(np.isfinite(np.asarray(visual.uv, float)))  # NaN UVs: refused below (no cast warnings)
+        ):
             albedo = srgb_to_linear(np.asarray(visual.to_color().vertex_colors)[:, :3] / 255.0)
     except Exception:
         albedo = None  # colours are optional; geometry is what matters
     uv = getattr(loaded.visual, "uv", None)
     # trimesh's uv has v up (OBJ/PLY convention); the Mesh keeps glTF's v down.
     uvs = None if uv is None or np.shape(uv) != (len(pos), 2) else np.asarray(uv, float) * (1, -1) + (0, 1)
-    return finish_mesh(p, pos, faces, normals, albedo, name=p.stem, uvs=uvs)
+    return finish_mesh(p, pos, faces, normals, albedo, name=p.stem, uvs=uvs, crease_angle=crease_angle)
 
 
 # --- glTF ------------------------------------------------------------------
 
 
-def _load_gltf(p: Path) -> Mesh:
+def _load_gltf(p: Path, crease_angle: float = DEFAULT_CREASE_ANGLE) -> Mesh:
     gltf = load_gltf(p, lazy=True)
     try:
         pos, faces, normals, albedo, uvs = gltf_arrays(gltf, p)
-        return _finish(p, pos, faces, normals, albedo, p.stem, uvs, owned=True)
+        return _finish(p, pos, faces, normals, albedo, p.stem, uvs, owned=True, crease_angle=crease_angle)
     except (TypeError, AttributeError, KeyError):
         # A JSON field of the wrong kind (a list where an object belongs, a string for a number) that
         # the explicit checks below do not name: still one line naming the file.
@@ -315,6 +367,10 @@ __all__ = [
     "finish_mesh",
     "check_mesh",
     "angle_weighted_normals",
+    "crease_split",
+    "check_crease_angle",
+    "DEFAULT_CREASE_ANGLE",
+    "CREASE_ANGLE_RANGE",
     "face_normals",
     "combine",
     "MESH_SUFFIXES",

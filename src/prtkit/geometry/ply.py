@@ -242,3 +242,32 @@ def read_fast(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np
         o = read_obj(path)
         return None if o is None else (o[0], o[1], None, None)
     return None
+
+
+_PLY_NORMAL = re.compile(rb"^property\s+\S+\s+nx\s*$", re.MULTILINE)
+_OBJ_NORMAL = re.compile(rb"^[ \t]*vn[ \t]", re.MULTILINE)
+
+
+def declares_normals(path: Path) -> bool:
+    """Does the PLY (a vertex property ``nx``) or OBJ (a ``vn`` line) file ``path`` hold normals?
+
+    Neither reader keeps them (:func:`read_fast`; trimesh drops them too), but such a file's vertices
+    are its author's, so they are not split at creases (:func:`prtkit.geometry.mesh.load_mesh`).
+    An OBJ is searched through a memory map (no copy of the file); False for other suffixes.
+    """
+    import mmap
+
+    suffix = Path(path).suffix.lower()
+    if suffix not in (".ply", ".obj"):
+        return False
+    with open(path, "rb") as fh:
+        if suffix == ".ply":
+            head = fh.read(_HEAD)
+            while b"end_header" not in head and len(head) < _MAX_HEAD and (more := fh.read(_HEAD)):
+                head += more
+            end = head.find(b"end_header")
+            return _PLY_NORMAL.search(head, 0, end if end >= 0 else len(head)) is not None
+        if os.fstat(fh.fileno()).st_size == 0:
+            return False
+        with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as data:
+            return _OBJ_NORMAL.search(data) is not None  # type: ignore[call-overload]

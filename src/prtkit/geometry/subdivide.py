@@ -98,19 +98,26 @@ def conforming_marks(positions, faces, marked) -> tuple[np.ndarray, np.ndarray, 
         m[long_edge[need]] = True
 
 
-def refine_edges(mesh: Mesh, marked) -> Refinement:
+def refine_edges(mesh: Mesh, marked, check=None) -> Refinement:
     """Bisect the marked edges of ``mesh`` (and the closure), conforming; see the module docstring.
 
     marked : (E,) bool over the edges of :func:`mesh_edges` (``mesh.faces``).
     A face with only its longest edge split becomes 2 triangles, with one
     more edge 3, with all three 4.  Faces come out in the order of their
-    parents, children together.
+    parents, children together.  ``check(vertices, faces)``, if given, is
+    called with the refined mesh's size before anything of that size is made
+    (it raises to refuse it); the size is then checked against the limit
+    ``mesh_elements`` (vertices, and face indices).
     """
     m0 = np.asarray(marked, dtype=bool)
     m, edges, fe, longest = conforming_marks(mesh.positions, mesh.faces, m0)
     v = mesh.n_vertices
     split = np.flatnonzero(m)
+    n_faces = mesh.n_faces + int(m[fe].sum())  # a face with k split edges becomes k + 1 triangles
+    if check is not None:
+        check(v + len(split), n_faces)
     check_limit("mesh_elements", v + len(split), "the refined mesh's vertices")
+    check_limit("mesh_elements", 3 * n_faces, "the refined mesh's face indices")
     mid = np.full(len(edges), -1, np.int64)
     mid[split] = v + np.arange(len(split))
     parents = edges[split]

@@ -6,15 +6,22 @@ work: :func:`check_writable` (the folder exists and is writable; an existing
 target is a regular file, never a device, FIFO or socket that the rename
 would replace) and :func:`check_outputs` (no output is one of the command's
 inputs, so ``prtkit bake a.glb -o a.glb`` cannot destroy ``a.glb``).
+
+The command line runs each command inside :func:`deferred_renames`: the
+renames wait until the command has finished and its signals are settled, so
+a Ctrl-C or SIGTERM at any moment leaves either nothing new (the temporary
+files are removed) or, once the renames have begun, the whole output and
+exit status 0 (see :class:`Renames`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno as _errno
 import os
+import secrets
 import stat
-import tempfile
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from ..errors import OutputError, PrtkitError
@@ -120,6 +127,112 @@ def _write_error(path: Path, tmp: str, exc: BaseException) -> OutputError:
     return OutputError(path, _problem(exc).replace(tmp, str(path)), errno)
 
 
+class Renames:
+    """The temporary files of one command and the renames that wait for its end (:func:`deferred_renames`).
+
+    Every temporary file is noted *before* it is created, so :meth:`discard` can remove it whatever
+    instant a signal lands at (inside the creation, between the write and the rename, in the middle of
+    the clean-up).  :meth:`commit` makes the renames, in order, once the command has finished: the
+    caller runs it where no signal can interrupt it (the CLI after :meth:`_Signals.settle`).
+    """
+
+    def __init__(self) -> None:
+        self.temps: set[str] = set()  # created (or being created), neither renamed nor removed yet
+        self.waiting: dict[str, tuple[str, Path]] = {}  # absolute target -> (temporary file, target)
+        self.at_once = 0  # inside renames_at_once(): rename without waiting
+
+    def wait(self, tmp: str, path: Path) -> None:
+        key = os.path.abspath(path)
+        before = self.waiting.get(key)
+        self.waiting[key] = (tmp, path)
+        if before is not None:  # written twice: the last write wins
+            self.forget(before[0])
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(before[0])
+
+    def forget(self, tmp: str) -> None:
+        self.temps.discard(tmp)
+        for key in [k for k, (t, _) in self.waiting.items() if t == tmp]:
+            del self.waiting[key]
+
+    def commit(self) -> None:
+        """Rename every waiting temporary file onto its target; a failure removes the rest and raises."""
+        while self.waiting:
+            key = next(iter(self.waiting))
+            tmp, path = self.waiting[key]
+            try:
+                os.replace(tmp, path)
+            except OSError as exc:
+                self.discard()
+                raise _write_error(path, tmp, exc) from None
+            del self.waiting[key]
+            self.temps.discard(tmp)
+        self.discard()
+
+    def discard(self) -> None:
+        """Remove every temporary file (the command failed or was stopped): nothing new is left."""
+        self.waiting.clear()
+        while self.temps:
+            with contextlib.suppress(OSError):
+                os.unlink(self.temps.pop())
+
+
+#: The renames of the command being run (:func:`deferred_renames`); None: rename at once.
+_renames: Renames | None = None
+
+
+@contextlib.contextmanager
+def deferred_renames() -> Iterator[Renames]:
+    """Within: :func:`atomic_path` writes its temporary file but leaves the rename to the caller's
+    :meth:`Renames.commit` (or :meth:`Renames.discard`).  The command line wraps every command in it."""
+    global _renames
+    before, _renames = _renames, Renames()
+    try:
+        yield _renames
+    finally:
+        _renames = before
+
+
+@contextlib.contextmanager
+def renames_at_once() -> Iterator[None]:
+    """Within: :func:`atomic_path` renames as soon as its file is written, even in :func:`deferred_renames`
+    (a batch's finished outputs stay when it is stopped; a streamed bake removes its checkpoint after the
+    rename)."""
+    journal = _renames
+    if journal is None:
+        yield
+        return
+    journal.at_once += 1
+    try:
+        yield
+    finally:
+        journal.at_once -= 1
+
+
+def _create_temp(path: Path, suffix: str, journal: Renames | None) -> str:
+    """Create an empty hidden file ``.NAME.XXXXXXXX<suffix>`` beside ``path`` (0666 less the umask, the
+    mode of any new file; never following a link); noted in ``journal`` before it exists."""
+    folder = str(path.parent) if str(path.parent) else "."
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+    for _ in range(100):
+        tmp = os.path.join(folder, f".{path.name}.{secrets.token_hex(4)}{suffix}")
+        if journal is not None:
+            journal.temps.add(tmp)
+        try:
+            fd = os.open(tmp, flags, 0o666)
+        except FileExistsError:
+            if journal is not None:
+                journal.temps.discard(tmp)  # someone else's file: never removed
+            continue
+        except OSError as exc:
+            if journal is not None:
+                journal.temps.discard(tmp)
+            raise _write_error(path, "", exc) from None
+        os.close(fd)
+        return tmp
+    raise OutputError(path, f"cannot create a temporary file in {folder}", _errno.EEXIST)
+
+
 @contextlib.contextmanager
 def atomic_path(path, suffix: str | None = None):
     """Yield a temporary path next to ``path``; on success rename it onto ``path``.
@@ -130,28 +243,26 @@ def atomic_path(path, suffix: str | None = None):
     :class:`~prtkit.errors.OutputError` naming ``path``, e.g.
     ``"x.exr: no space left on device"``.  ``suffix`` defaults to the
     target's suffix so libraries that pick a format by extension still work.
+    Inside :func:`deferred_renames` (the command line) the rename waits for
+    the end of the command.
     """
     path = Path(path)
     check_writable(path)
+    journal = _renames
+    tmp = _create_temp(path, path.suffix if suffix is None else suffix, journal)
     try:
-        fd, tmp = tempfile.mkstemp(
-            prefix=f".{path.name}.",
-            suffix=(path.suffix if suffix is None else suffix),
-            dir=str(path.parent if str(path.parent) else "."),
-        )
-    except OSError as exc:
-        raise _write_error(path, "", exc) from None
-    os.close(fd)
-    try:
-        # mkstemp makes 0600 files; outputs should get the usual permissions (0666 less the umask).
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
         yield Path(tmp)
-        os.replace(tmp, path)
+        if journal is not None and not journal.at_once:
+            journal.wait(tmp, path)
+        else:
+            os.replace(tmp, path)
+            if journal is not None:
+                journal.temps.discard(tmp)
     except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if journal is not None:
+            journal.forget(tmp)
         if isinstance(exc, (OSError, RuntimeError)) and not isinstance(exc, PrtkitError):
             raise _write_error(path, tmp, exc) from exc
         raise

@@ -228,6 +228,8 @@ def _lights(p: Path, gltf) -> list[SceneLight]:
         color = np.asarray(d.get("color", [1.0, 1.0, 1.0]), float) * float(d.get("intensity", 1.0))
         if color.shape != (3,) or not np.all(np.isfinite(color)) or np.any(color < 0):
             raise InputError(p, f"light {li}: colour and intensity must be finite and >= 0")
+        if np.any(color > np.finfo(np.float32).max):  # the radiance it gives is float32
+            raise InputError(p, f"light {li}: colour x intensity {color.max():.3g} is beyond float32 (3.4e38)")
         spot = d.get("spot") or {}
         inner, outer = float(spot.get("innerConeAngle", 0.0)), float(spot.get("outerConeAngle", np.pi / 4))
         if kind == "spot" and not 0 <= inner < outer <= np.pi / 2:
@@ -236,8 +238,12 @@ def _lights(p: Path, gltf) -> list[SceneLight]:
     return out
 
 
-def read_scene(path) -> GltfScene:
-    """Read an animated glTF scene (no buffers but the animation keys are read yet)."""
+def read_scene(path, rigid: bool = False) -> GltfScene:
+    """Read an animated glTF scene (no buffers but the animation keys are read yet).
+
+    ``rigid``: its meshes move rigidly with baked transfer (``prtkit animate``): a mesh node with a
+    non-uniform scale, shear or mirror is refused in one line (:func:`is_similarity`).
+    """
     p = Path(path)
     gltf = load_gltf(p)
     try:
@@ -251,9 +257,48 @@ def read_scene(path) -> GltfScene:
         if not mesh_nodes:
             raise InputError(p, "the scene has no meshes")
         mesh_nodes.sort()
-        return GltfScene(p, gltf, parents, order, mesh_nodes, _lights(p, gltf), _channels(p, gltf, cache))
+        scene = GltfScene(p, gltf, parents, order, mesh_nodes, _lights(p, gltf), _channels(p, gltf, cache))
+        if rigid:
+            _check_similarities(scene)
+        return scene
     except (TypeError, AttributeError, KeyError):
         raise InputError(p, "malformed glTF (a field has the wrong type)") from None
+
+
+def is_similarity(m: np.ndarray) -> bool:
+    """Whether the 4x4 affine ``m`` is a rotation x uniform positive scale + translation: the only node
+    transforms baked transfer can follow (no non-uniform scale, shear or mirror; the tolerances of
+    :func:`prtkit.relight.dynamic.rigid_parts`)."""
+    lin = np.asarray(m, float)[:3, :3]
+    scales = np.linalg.norm(lin, axis=0)
+    s = float(scales.mean())
+    if not s > 0 or np.ptp(scales) > 1e-6 * s:
+        return False
+    rot = lin / s
+    return bool(np.abs(rot.T @ rot - np.eye(3)).max() <= 1e-5 and np.linalg.det(rot) > 0)
+
+
+def _check_similarities(scene: GltfScene) -> None:
+    """Refuse a mesh node whose transform baked transfer cannot follow, as the SH .glb reader refuses its
+    node (``prtkit.kinds.sh.glb``): its world matrix at rest (time 0) and every scale key of it and its
+    ancestors must be a similarity (:func:`is_similarity`)."""
+    world = scene.world_matrices(0.0)
+    for node, _ in scene.mesh_nodes:
+        ok = is_similarity(world[node])
+        i = node
+        while ok and i >= 0:
+            for c in scene.channels:
+                if c.node == i and c.path == "scale":
+                    keys = c.values[:, 1] if c.values.ndim == 3 else c.values  # a cubic key's value
+                    ok = ok and bool(np.all(keys > 0) and np.all(np.ptp(keys, axis=1) <= 1e-6 * keys.mean(axis=1)))
+            i = scene.parents[i]
+        if not ok:
+            name = scene.gltf.nodes[node].name or "unnamed"
+            raise InputError(
+                scene.path,
+                f"node {node} ({name}) has a non-uniform scale, shear or mirror, which baked transfer cannot "
+                "follow: apply it to the mesh",
+            )
 
 
 def read_mesh_local(scene: GltfScene, mesh_index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
@@ -379,6 +424,7 @@ __all__ = [
     "Channel",
     "GltfScene",
     "SceneLight",
+    "is_similarity",
     "read_mesh_local",
     "read_scene",
     "sample_channel",

@@ -64,10 +64,11 @@ def _unit(direction, name: str = "direction") -> np.ndarray:
     d = np.asarray(direction, dtype=float)
     if d.shape != (3,) or not np.all(np.isfinite(d)):
         raise ValueError(f"{name}: expected a finite 3-vector, got {direction!r}")
-    n = float(np.linalg.norm(d))
-    if n == 0.0:
+    big = float(np.max(np.abs(d)))
+    if big == 0.0:
         raise ValueError(f"{name}: must not be the zero vector")
-    return d / n
+    d = d / big  # scaled first: the norm of 1e308,1e308,1e308 (or of 1e-320,0,0) neither overflows nor underflows
+    return d / float(np.linalg.norm(d))
 
 
 def _legendre(x: float, lmax: int) -> np.ndarray:
@@ -139,6 +140,10 @@ def cone(direction, half_angle_deg: float, radiance=1.0, order: int = DEFAULT_LI
     return np.outer(sh.rotate_zonal(z, d), col)
 
 
+#: Degrees: a :func:`sphere_light` smaller than this is the :func:`directional` light.
+POINT_RADIUS_DEG = 3e-3
+
+
 def sphere_light(direction, angular_radius_deg: float, intensity=1.0, order: int = DEFAULT_LIGHT_ORDER) -> np.ndarray:
     """A disc/sphere light of angular radius ``angular_radius_deg``, D3DX-normalised.
 
@@ -146,7 +151,10 @@ def sphere_light(direction, angular_radius_deg: float, intensity=1.0, order: int
     facing it has exit radiance ``intensity`` at this order, like
     ``D3DXSHEvalConeLight``; as the radius goes to 0 it becomes
     :func:`directional`.  Radius in (0, 90] degrees (a light larger than a
-    hemisphere has no well-defined "facing" normalisation).
+    hemisphere has no well-defined "facing" normalisation).  Below
+    :data:`POINT_RADIUS_DEG` it *is* :func:`directional`: the two agree to
+    1e-7 there (order 16), and the cap's coefficients, differences of
+    numbers near 1, lose their precision (0/0 once cos(radius) rounds to 1).
     """
     order = check_light_order(order)
     d = _unit(direction)
@@ -154,6 +162,8 @@ def sphere_light(direction, angular_radius_deg: float, intensity=1.0, order: int
     a = float(angular_radius_deg)
     if not (np.isfinite(a) and 0.0 < a <= 90.0):
         raise ValueError(f"angular_radius_deg: must be in (0, 90], got {angular_radius_deg!r}")
+    if a < POINT_RADIUS_DEG:
+        return directional(d, col, order)
     z = cap_zonal(math.cos(math.radians(a)), order)
     scale = z * np.sqrt(4.0 * math.pi / (2 * np.arange(order) + 1))  # L_lm = scale_l Y_lm(d)
     return np.outer(sh.rotate_zonal(z, d) / diffuse_facing_response(scale), col)

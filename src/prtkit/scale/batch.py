@@ -19,6 +19,7 @@ from pathlib import Path
 
 from ..errors import PrtkitError
 from ..geometry import load_mesh
+from ..geometry.mesh import DEFAULT_CREASE_ANGLE, check_crease_angle
 from ..io.atomic import check_outputs
 from ..kinds.registry import save_bake
 from ..kinds.sh.build import bake_mesh
@@ -85,13 +86,28 @@ def batch_outputs(paths: Sequence, out_dir, fmt: str = "npz") -> list[Path]:
     return outputs
 
 
+def shown(path) -> str:
+    """A file name for a line of a batch's report: as it is when printable, else escaped as Python writes it
+    (``'a\\nb.obj'``), so that a newline or a control character in a name cannot forge a second line."""
+    name = str(path)
+    return name if name.isprintable() else ascii(name)
+
+
+def escaped(text: str) -> str:
+    """``text`` with every non-printable character (newline, carriage return, escape, ...) escaped: one line."""
+    return "".join(c if c.isprintable() else ascii(c)[1:-1] for c in text)
+
+
 def _one_line(exc: BaseException, path: Path) -> str:
-    msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-    if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in msg:
-        msg = f"{exc.filename}: {exc.strerror or msg}"
-    if str(path) not in msg and path.name not in msg:
-        msg = f"{path}: {msg}"
-    return msg
+    text = str(exc)
+    if str(path) in text:  # the name may hold a newline: keep it whole, escaped, not cut at the first line
+        text = text.replace(str(path), shown(path))
+    msg = text.splitlines()[0] if text else type(exc).__name__
+    if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in str(exc):
+        msg = f"{shown(exc.filename)}: {exc.strerror or msg}"
+    if shown(path) not in msg and shown(path.name) not in msg:
+        msg = f"{shown(path)}: {msg}"
+    return escaped(msg)
 
 
 def bake_batch(
@@ -104,6 +120,7 @@ def bake_batch(
     on_result: Callable[[BatchResult], None] | None = None,
     basis: str = "sh",
     blockers: Sequence = (),
+    crease_angle: float = DEFAULT_CREASE_ANGLE,
     **bake_args,
 ) -> list[BatchResult]:
     """Bake every mesh file of ``paths`` into ``out_dir/<stem>.<fmt>``; one :class:`BatchResult` per mesh.
@@ -116,6 +133,8 @@ def bake_batch(
     basis : ``"sh"`` (:func:`~prtkit.kinds.sh.bake_mesh`) or ``"wavelet"``
         (:func:`~prtkit.kinds.wavelet.bake_wavelet_mesh`).
     blockers : mesh files that shadow every mesh of the batch, read once.
+    crease_angle : how every mesh (and blocker) without normals has its normals split at hard edges
+        (:func:`~prtkit.geometry.load_mesh`; ParameterError out of 0..180, before any work).
     bake_args : passed to the baker of ``basis`` for every mesh (material, dipole, albedo, cube_size, ...).
 
     Refused before any work (PrtkitError): an unknown format or basis, two meshes of one stem
@@ -126,11 +145,12 @@ def bake_batch(
     """
     if basis not in ("sh", "wavelet"):
         raise PrtkitError(f"basis {basis!r}: expected sh or wavelet")
+    crease_angle = check_crease_angle(crease_angle)
     paths = [Path(p) for p in paths]
     outputs = batch_outputs(paths, out_dir, fmt)
     blocker_sources = [str(b) for b in blockers]
     check_outputs(outputs, [*paths, *blocker_sources])
-    blocker_meshes = [load_mesh(b) for b in blocker_sources]
+    blocker_meshes = [load_mesh(b, crease_angle) for b in blocker_sources]
     quiet = True if options is None else options.quiet
     results: list[BatchResult] = []
     with progress(len(paths), "meshes", unit="mesh", quiet=quiet, unit_scale=False) as bar:
@@ -139,7 +159,7 @@ def bake_batch(
             if skip_existing and out.exists():
                 result = BatchResult(path, out, "skipped")
             else:
-                result = _bake_one(path, out, options, basis, blocker_meshes, blocker_sources, bake_args)
+                result = _bake_one(path, out, options, basis, blocker_meshes, blocker_sources, bake_args, crease_angle)
             results.append(result)
             if on_result is not None:
                 with bar.external_write_mode(file=sys.stderr):
@@ -148,10 +168,12 @@ def bake_batch(
     return results
 
 
-def _bake_one(path: Path, out: Path, options, basis, blockers, blocker_sources, bake_args) -> BatchResult:
+def _bake_one(
+    path: Path, out: Path, options, basis, blockers, blocker_sources, bake_args, crease_angle=DEFAULT_CREASE_ANGLE
+) -> BatchResult:
     t0 = time.perf_counter()
     try:
-        mesh = load_mesh(path)
+        mesh = load_mesh(path, crease_angle)
         common = dict(blockers=blockers, source=str(path), blocker_sources=blocker_sources or None)
         bake: Bake | WaveletBake
         if basis == "wavelet":

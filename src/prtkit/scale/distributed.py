@@ -106,6 +106,14 @@ class DaskRunner:
             raise ParameterError(
                 "scheduler", f"cannot connect to {address} ({str(exc).splitlines()[0][:120]})"
             ) from None
+        except TypeError as exc:  # tls:// without TLS certificates in the Dask configuration (distributed.comm.tls)
+            self.close()
+            first = (str(exc).splitlines() or [""])[0][:160]
+            raise ParameterError(
+                "scheduler",
+                f"cannot connect to {address} ({first}); tls:// needs the certificates in Dask's configuration "
+                "(distributed.comm.tls), see docs/scale.md",
+            ) from None
         self._payload = None
         self._shipped = None
         self._token: str | None = None

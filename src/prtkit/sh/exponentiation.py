@@ -378,13 +378,17 @@ def sphere_log_visibility(
         if fused is not None:
             return fused
     out = np.zeros((p.shape[0], order * order))
-    # One blocker at a time: (V, n^2) work arrays stay in cache, unlike (V, K, n^2) ones.
-    for k in range(c.shape[0]):
-        v = c[k] - p
-        d = np.sqrt(np.einsum("vi,vi->v", v, v))
-        dirs = v / np.maximum(d, 1e-300)[:, None]
-        alpha = np.arcsin(np.minimum(r[k] / np.maximum(d, 1e-300), 1.0))
-        out += _fast_basis(dirs, order) * (table.lookup(alpha)[:, l] * scale)
+    # Blockers in runs of about FUSED_MIN_PAIRS (receiver, blocker) pairs: (V, k, n^2) work arrays stay in
+    # cache, and a receiver set of a few points (a small object of a big scene) takes one pass over all K
+    # blockers, not K passes of Python (quadratic in the objects of a scene: prepare/shade_frame).
+    run = max(1, FUSED_MIN_PAIRS // max(1, p.shape[0]))
+    for k0 in range(0, c.shape[0], run):
+        v = c[None, k0 : k0 + run] - p[:, None]  # (V, k, 3)
+        d = np.sqrt(np.einsum("vki,vki->vk", v, v))
+        dirs = v / np.maximum(d, 1e-300)[..., None]
+        alpha = np.arcsin(np.minimum(r[None, k0 : k0 + run] / np.maximum(d, 1e-300), 1.0))
+        basis = _fast_basis(dirs.reshape(-1, 3), order).reshape(d.shape + (order * order,))
+        out += np.einsum("vkj,vkj->vj", basis, table.lookup(alpha)[..., l] * scale)
     return out
 
 

@@ -37,11 +37,12 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from .. import sh
+from ..errors import ParameterError
 from ..geometry.mesh import Mesh, combine
 from ..geometry.raycast import default_threads, ray_epsilon
 from ..geometry.texels import Texels, bilinear, dilate
 from ..geometry.warp_raycast import make_ray_scene
-from ..limits import check_limit
+from ..limits import check_limit, memory_problem
 from ..progress import progress
 from .diffuse import HIT_CACHE_BYTES, unshadowed_transfer
 from .options import BakeOptions, TransferResult
@@ -52,6 +53,44 @@ from .tracing import Tracer, ray_sums, run_blocks, vertex_albedo, vertex_blocks
 BACKFACE_TOLERANCE = 0.1
 #: Rings of unburied neighbours a buried texel takes its value from.
 REFILL_RINGS = 2
+
+
+#: Working memory of a texel bake (:func:`texture_bake_bytes`), measured on xatlas atlases of 1024 and 2048
+#: texels (peak resident memory, orders 2 and 4, 1 and 3 channels): per texel, its geometry, ray origins,
+#: frames and the rasterizer's candidates, then per SH coefficient and per value (channels x coefficients);
+#: per pixel of the texture, the W x H images of the values (refills, bounces, the .glb's textures).
+TEXEL_BYTES, TEXEL_COEFF_BYTES, TEXEL_VALUE_BYTES, PIXEL_VALUE_BYTES = 560, 8, 12, 12
+#: More per value with bounces: the running total in float64 and the gathered bounce (per texel), the
+#: bounce texture (per pixel).
+BOUNCE_TEXEL_VALUE_BYTES, BOUNCE_PIXEL_VALUE_BYTES = 8, 4
+#: The fraction of a texture's texels an atlas is taken to cover before it is made (xatlas: 20 to 65 %).
+ATLAS_FILL = 0.5
+
+
+def texture_bake_bytes(width: int, height: int, texels: int, options: BakeOptions) -> int:
+    """Estimated peak bytes of baking ``texels`` texels of a ``width`` x ``height`` texture with ``options``
+    (order, channels, mode); see :data:`TEXEL_BYTES`."""
+    n2 = options.order**2
+    values = options.channels * n2
+    bounce = options.mode == "interreflected" and options.bounces > 0
+    per_texel = TEXEL_BYTES + TEXEL_COEFF_BYTES * n2 + (TEXEL_VALUE_BYTES + bounce * BOUNCE_TEXEL_VALUE_BYTES) * values
+    per_pixel = (PIXEL_VALUE_BYTES + bounce * BOUNCE_PIXEL_VALUE_BYTES) * values
+    return int(texels) * per_texel + int(width) * int(height) * per_pixel
+
+
+def check_texture_bake_memory(width: int, height: int, texels: int | None, options: BakeOptions) -> None:
+    """ParameterError naming ``texture_size`` when a texture bake's working memory (:func:`texture_bake_bytes`;
+    ``texels`` None: :data:`ATLAS_FILL` of the texture, before the atlas is made) is over the limit
+    ``bake_bytes`` or what the address-space limit leaves (docs/limits.md)."""
+    n = int(width * height * ATLAS_FILL) if texels is None else int(texels)
+    opt = options
+    what = (
+        f"a {width} x {height} texture bake ({opt.mode}, order {opt.order}, {opt.channels} channel"
+        f"{'s' if opt.channels > 1 else ''}, {n:,} texels{' expected' if texels is None else ''})"
+    )
+    problem = memory_problem(texture_bake_bytes(width, height, n, opt), what)
+    if problem is not None:
+        raise ParameterError("texture_size", f"{problem}, or bake a smaller texture")
 
 
 @dataclass
@@ -120,7 +159,8 @@ def bake_texels(
     texels : its texels (:func:`prtkit.geometry.texels.rasterize_texels`).
     options, blockers, albedo : as :func:`prtkit.transfer.bake_diffuse` (mode
     subsurface is not supported).  Returns transfer (N, C, order**2) float32,
-    the sets computed on the way and the buried texels (rule 3).
+    the sets computed on the way and the buried texels (rule 3).  ParameterError naming ``texture_size``
+    when the bake's working memory would be over the limit (:func:`check_texture_bake_memory`).
     """
     if mesh.uvs is None:
         raise ValueError("mesh: a texel bake needs texture coordinates (mesh.uvs)")
@@ -129,6 +169,7 @@ def bake_texels(
         raise ValueError("mode: texel bakes support unshadowed, shadowed and interreflected")
     if not 0.0 <= backface_tolerance <= 1.0:
         raise ValueError(f"backface_tolerance: must be in 0..1, got {backface_tolerance!r}")
+    check_texture_bake_memory(*texels.size, texels.n, opt)
     with threadpool_limits(1, user_api="blas"):
         return _bake_texels(mesh, texels, opt, list(blockers), albedo, backface_tolerance)
 

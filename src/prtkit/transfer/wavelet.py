@@ -105,7 +105,9 @@ class _Strata:
         self.n, self.sub, self.sub_u = size, sub, sub_unshadowed
         self.m = size * sub
         self.centres = (np.arange(self.m) + 0.5) / self.m * 2.0 - 1.0
-        self.omega = wavelet.face_solid_angles(self.m)  # midpoint weights of the strata (M, M)
+        # Midpoint weights of the strata (M, M); M = N sub is a power of two only when sub is (--rays 7000 at
+        # N = 16 gives sub 3, M 48): the grid's, not the wavelet cube's, solid angles.
+        self.omega = wavelet.grid_solid_angles(self.m)
         self.seed = seed
 
     def directions(self, lo: int, hi: int) -> np.ndarray:

@@ -69,3 +69,19 @@ def npz_basis(path) -> str:
         if "basis" in z:
             return str(z.read_scalar("basis", "U", "a text"))
         return "wavelet" if "wavelet_indptr" in z else "sh"
+
+
+#: The members only an SH bake .npz holds, and only a wavelet bake .npz holds (``*``: any suffix).
+SH_ONLY = ("transfer", "transfer_*", "order", "cpca_*")
+WAVELET_ONLY = ("wavelet_*", "cube_size", "bits", "channels")
+
+
+def refuse_foreign(z: NpzReader, p: Path, patterns, other: str) -> None:
+    """One-line InputError when ``z`` also holds members of another kind (``patterns``, e.g. :data:`SH_ONLY`):
+    a file with both would be read as whichever kind was asked first, so neither reader takes it."""
+    from fnmatch import fnmatchcase
+
+    found = [n for n in z.names if any(fnmatchcase(n, pat) for pat in patterns)]
+    if found:
+        shown = ", ".join(found[:4]) + (", ..." if len(found) > 4 else "")
+        raise InputError(p, f"also holds {other} members ({shown}): one file is one bake kind, which is ambiguous here")

@@ -66,8 +66,9 @@ def dynamic_scene_glb(prepared) -> bytes:
     objects: list[dict] = []
     mesh_extras: list[dict] = []
     channels = 0
+    mesh_at = dict(scene.mesh_nodes)  # node -> mesh (one dict: a scan per object is quadratic in the nodes)
     for o in prepared.objects:
-        mi = [m for node, m in scene.mesh_nodes if node == o.node][0]
+        mi = mesh_at[o.node]
         if mi not in mesh_of:
             mesh_of[mi] = len(meshes)
             t = np.asarray(o.transfer, np.float32)
@@ -125,11 +126,14 @@ def dynamic_scene_glb(prepared) -> bytes:
     table = log_visibility_table(order, "ol")
     gt = gaunt_tensor(order, order, order)
     nz = np.argwhere(np.abs(gt) > 1e-12)
-    src_scene = scene.gltf.scenes[scene.gltf.scene or 0]
+    if scene.gltf.scenes:  # read_scene checked the index
+        roots = list(scene.gltf.scenes[scene.gltf.scene or 0].nodes or [])
+    else:  # no scenes (glTF allows it): the root nodes, as read_scene walks them
+        roots = [i for i in scene.order if scene.parents[i] < 0]
     gltf = g.GLTF2(
         asset=g.Asset(version="2.0", generator="prtkit animate"),
         scene=0,
-        scenes=[g.Scene(nodes=list(src_scene.nodes))],
+        scenes=[g.Scene(nodes=roots)],
         nodes=nodes,
         meshes=meshes,
         animations=[g.Animation(name="animation", samplers=samplers, channels=chans)] if chans else [],

@@ -191,7 +191,7 @@ def prepare_scene(
     opt = (options or BakeOptions()).check()
     if isinstance(spheres, bool) or not isinstance(spheres, (int, np.integer)) or not 1 <= spheres <= MAX_SPHERES:
         raise ParameterError("spheres", f"must be 1..{MAX_SPHERES}, got {spheres!r}")
-    scene = read_scene(p)
+    scene = read_scene(p, rigid=True)  # a sheared or mirrored object: refused before any bake
     meshes: dict[int, Mesh] = {}
     for node, mi in scene.mesh_nodes:
         if mi not in meshes:
@@ -275,14 +275,19 @@ def shade_frame(
         except ValueError as exc:
             raise InputError(prepared.scene.path, f"node {o.node}: {exc}") from None
     world_spheres = [o.spheres.transformed(world[o.node]) if o.spheres is not None else None for o in prepared.objects]
+    # Every object's spheres in one array, once per frame; object i's own are rows start[i]:start[i + 1].
+    counts = np.array([0 if s is None else len(s.radii) for s in world_spheres], dtype=np.int64)
+    start = np.concatenate([[0], np.cumsum(counts)])
+    all_centers = np.vstack([s.centers for s in world_spheres if s is not None] or [np.zeros((0, 3))])
+    all_radii = np.concatenate([s.radii for s in world_spheres if s is not None] or [np.zeros(0)])
     rad, pos = [], []
     for i, (o, (rot, trans, scale)) in enumerate(zip(prepared.objects, placed)):
-        others = [s for j, s in enumerate(world_spheres) if j != i and s is not None]
         pts = o.mesh.positions
         vis = None
-        if others:
-            centers = (np.vstack([s.centers for s in others]) - trans) @ rot / scale
-            radii = np.concatenate([s.radii for s in others]) / scale
+        if start[-1] - counts[i] > 0:  # the other objects' spheres
+            keep = np.r_[0 : start[i], start[i + 1] : start[-1]]
+            centers = (all_centers[keep] - trans) @ rot / scale
+            radii = all_radii[keep] / scale
             if exact:
                 vis = sphere_visibility_product(pts, centers, radii, order)
             else:

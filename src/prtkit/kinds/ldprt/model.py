@@ -97,6 +97,15 @@ def validate_ldprt(b: LdprtBake, path="bake") -> LdprtBake:
         raise InputError(path, "metadata must be a dict (a JSON object)")
     if b.uvs is not None and (b.uvs.shape != (v, 2) or not np.all(np.isfinite(b.uvs))):
         raise InputError(path, f"ldprt_uvs must be ({v}, 2) finite texture coordinates, got {b.uvs.shape}")
+    # The lobes were fitted in frames from the uvs ("uv") or the neighbour edges ("edge"): relit in the other
+    # frames they would be turned wrongly, so the file's frame and what it holds must agree.
+    frame = b.meta.get("frame")
+    if frame == "uv" and b.uvs is None:
+        raise InputError(path, "its lobes follow texture coordinates (frame 'uv') but it holds none (ldprt_uvs)")
+    if frame == "edge" and b.uvs is not None:
+        raise InputError(path, "its lobes follow neighbour edges (frame 'edge') but it holds texture coordinates")
+    if frame not in (None, "uv", "edge"):
+        raise InputError(path, f"unknown frame {frame!r} (expected 'uv' or 'edge')")
     return b
 
 

@@ -18,8 +18,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ...errors import ParameterError
 from ...geometry.mesh import Mesh
 from ...geometry.subdivide import edge_lengths, mesh_edges, refine_edges, refined_mesh
+from ...limits import LIMITS, limit, memory_problem
 from ...transfer import BakeOptions, bake_diffuse
 from .build import bake_mesh
 from .model import Bake
@@ -28,6 +30,39 @@ from .model import Bake
 MAX_SUBDIV = 12
 #: Default ``min_edge``, relative to the bounding-box diagonal of the mesh.
 MIN_EDGE_FRACTION = 1e-3
+#: Working memory of one refinement level (:func:`level_bytes`), measured on icospheres refined everywhere
+#: (peak resident memory): per face of the refined mesh (its edges, the split, the ray scene), per vertex,
+#: and per value of a vertex (channels x coefficients: the transfer sets, their concatenation, the variation).
+LEVEL_FACE_BYTES, LEVEL_VERTEX_BYTES, LEVEL_VALUE_BYTES = 300, 200, 24
+#: What a refused level's message suggests, in API words (the CLI shows its flags).
+FEWER_LEVELS = "raise threshold or min_edge, or lower max_subdiv"
+#: Edges measured at a time by :func:`edge_variation`.
+_EDGE_BLOCK = 1 << 16
+
+
+def level_bytes(vertices: int, faces: int, options: BakeOptions) -> int:
+    """Estimated peak bytes of a refinement level whose mesh has ``vertices`` and ``faces`` (see
+    :data:`LEVEL_FACE_BYTES`)."""
+    values = options.channels * options.order**2
+    return int(faces) * LEVEL_FACE_BYTES + int(vertices) * (LEVEL_VERTEX_BYTES + LEVEL_VALUE_BYTES * values)
+
+
+def check_level(level: int, vertices: int, faces: int, options: BakeOptions) -> None:
+    """ParameterError naming ``max_subdiv`` when refinement level ``level`` (a mesh of ``vertices`` and
+    ``faces``) is over the limit ``mesh_elements`` (vertices, face indices) or its working memory
+    (:func:`level_bytes`) over ``bake_bytes`` or what the address-space limit leaves (docs/limits.md)."""
+    what = f"refinement level {level} ({vertices:,} vertices, {faces:,} faces)"
+    cap = limit("mesh_elements")
+    if max(vertices, 3 * faces) > cap:
+        _, var, _ = LIMITS["mesh_elements"]
+        raise ParameterError(
+            "max_subdiv",
+            f"{what} has {max(vertices, 3 * faces):,} {'vertices' if vertices >= 3 * faces else 'face indices'}, "
+            f"over the limit of {cap:,} elements (set {var} to allow more); {FEWER_LEVELS}",
+        )
+    problem = memory_problem(level_bytes(vertices, faces, options), what)
+    if problem is not None:
+        raise ParameterError("max_subdiv", f"{problem}; {FEWER_LEVELS}")
 
 
 @dataclass
@@ -61,10 +96,13 @@ def edge_variation(transfer: np.ndarray, edges: np.ndarray, scale: float) -> np.
     threshold bounds the linear interpolation's error relative to the
     typical vertex's radiance.
     """
-    t = np.asarray(transfer, dtype=np.float64).reshape(len(transfer), -1)
-    if len(edges) == 0:
-        return np.zeros(0)
-    return np.linalg.norm(t[edges[:, 0]] - t[edges[:, 1]], axis=1) / scale
+    t = np.asarray(transfer).reshape(len(transfer), -1)
+    out = np.zeros(len(edges))
+    for s in range(0, len(edges), _EDGE_BLOCK):  # blocks of edges: no (E, C n^2) differences at once
+        e = edges[s : s + _EDGE_BLOCK]
+        d = t[e[:, 0]].astype(np.float64) - t[e[:, 1]].astype(np.float64)
+        out[s : s + len(e)] = np.linalg.norm(d, axis=1)
+    return out / scale
 
 
 def transfer_scale(transfer: np.ndarray) -> float:
@@ -123,6 +161,9 @@ def bake_adaptive(
     (default: 1e-3 of the mesh's bounding-box diagonal).
     on_level : optional callable receiving each :class:`AdaptiveLevel` as it is done.
 
+    Each level may quadruple the faces: before a level is made, its mesh's size is checked against the
+    limits (:func:`check_level`; a ParameterError naming ``max_subdiv``).
+
     Each level bakes only its new vertices (direct transfer: unshadowed or
     shadowed) against the refined mesh plus the blockers; originals keep
     their transfer.  Interreflected mode needs every vertex's transfer at the
@@ -157,7 +198,7 @@ def bake_adaptive(
         over = var > threshold
         marked = over & (edge_lengths(current.positions, edges) >= e_min)
         last = level == max_subdiv or not marked.any()
-        r = None if last else refine_edges(current, marked)
+        r = None if last else refine_edges(current, marked, lambda v, f, k=level + 1: check_level(k, v, f, opt))
         info = AdaptiveLevel(
             level,
             current.n_vertices,

@@ -12,7 +12,7 @@ from ...errors import InputError
 from ...io.atomic import atomic_path
 from ...io.npz import NpzReader, deterministic_npz
 from ..common.cpca_blocks import cpca_arrays, cpca_from_arrays, decompress_checked
-from ..common.members import read_mesh, read_meta, read_numeric, require
+from ..common.members import WAVELET_ONLY, read_mesh, read_meta, read_numeric, refuse_foreign, require
 from ..common.meta import FORMAT, VERSION
 from .model import Bake, validate
 
@@ -86,6 +86,7 @@ def load_npz(path) -> Bake:
     p = Path(path)
     with NpzReader(p) as z:
         require(z, p, [k for k in _REQUIRED if not (k == "transfer" and "cpca_labels" in z)], "bake")
+        refuse_foreign(z, p, WAVELET_ONLY, "wavelet bake")
         order = z.read_scalar("order", "iu", "an integer")
         mode = z.read_scalar("mode", "U", "a text")
         convention = z.read_scalar("convention", "U", "a text") if "convention" in z else "unknown"

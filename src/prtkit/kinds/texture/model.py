@@ -35,7 +35,7 @@ from ...io.npz import NpzReader, deterministic_npz
 from ...limits import check_limit
 from ...relight import relight
 from ...transfer import ORDER, BakeOptions
-from ...transfer.texels import bake_texels
+from ...transfer.texels import bake_texels, check_texture_bake_memory
 from ..common.members import read_mesh, read_meta, read_numeric, require
 from ..common.meta import CONVENTION
 
@@ -164,6 +164,8 @@ def bake_texture_mesh(
     """
     opt = (options or BakeOptions()).check()
     where = source or mesh.name
+    s = check_texture_size(size)
+    check_texture_bake_memory(s, s, None, opt)  # before the atlas; bake_texels checks again with its texels
     at = make_atlas(mesh, size, atlas, padding, where)
     m = at.mesh
     assert m.uvs is not None  # make_atlas always sets them

@@ -23,7 +23,7 @@ from ...io.atomic import atomic_path
 from ...io.gltf import GlbBuilder
 from ...io.npz import NpzReader, deterministic_npz
 from ...wavelet import BITS, SparseTransfer, check_cube_size, value_dtype
-from ..common.members import read_mesh, read_meta, require
+from ..common.members import SH_ONLY, read_mesh, read_meta, refuse_foreign, require
 from ..common.meta import BASIS_WAVELET, FORMAT
 from .model import WAVELET_FORMAT, WAVELET_VERSION, WaveletBake, validate_wavelet
 
@@ -65,6 +65,7 @@ def load_wavelet_npz(path) -> WaveletBake:
     p = Path(path)
     with NpzReader(p) as z:
         require(z, p, _REQUIRED, "wavelet bake")
+        refuse_foreign(z, p, SH_ONLY, "SH bake")
         basis = z.read_scalar("basis", "U", "a text") if "basis" in z else BASIS_WAVELET
         if basis != BASIS_WAVELET:
             raise InputError(p, f"basis {basis!r} is not a wavelet bake")

@@ -48,6 +48,7 @@ from ...errors import PrtkitError
 from ...io.images import srgb_to_linear
 from ...lights.checks import check_light
 from ...lights.envmap import Environment, to_equirect
+from ...limits import check_limit
 from ...sh import order_of
 from .camera import Camera
 from .gpu_mesh import GpuMesh
@@ -150,11 +151,14 @@ class OffscreenRenderer:
 
     ``samples`` > 1 renders with that many MSAA samples per pixel (smoother
     silhouettes; a pixel then averages its samples instead of showing its
-    centre).  Use as a context manager or call :meth:`release`.
+    centre).  Use as a context manager or call :meth:`release`.  ``width * height`` is checked against the
+    limit ``render_pixels`` before a context is made (docs/limits.md), and a framebuffer the driver cannot
+    make is a PrtkitError.
     """
 
     def __init__(self, width: int, height: int, *, samples: int = 4):
         self.width, self.height = int(width), int(height)
+        check_limit("render_pixels", self.width * self.height, f"an image of {self.width} x {self.height}")
         self.ctx = create_context()
         self.samples = max(0, int(samples)) if samples and samples > 1 else 0
         if self.samples:
@@ -189,14 +193,23 @@ class OffscreenRenderer:
         if key not in self._fbos:
             ctx, size = self.ctx, (self.width, self.height)
             dtype = "f4" if linear else "f1"
-            if self.samples and not depth:
-                ms = ctx.framebuffer(
-                    ctx.renderbuffer(size, 4, samples=self.samples, dtype=dtype),
-                    ctx.depth_renderbuffer(size, samples=self.samples),
-                )
-            else:
-                ms = None
-            resolve = ctx.framebuffer(ctx.texture(size, 4, dtype=dtype), ctx.depth_texture(size))
+            samples = self.samples if self.samples and not depth else 0
+            try:
+                if samples:
+                    ms = ctx.framebuffer(
+                        ctx.renderbuffer(size, 4, samples=samples, dtype=dtype),
+                        ctx.depth_renderbuffer(size, samples=samples),
+                    )
+                else:
+                    ms = None
+                resolve = ctx.framebuffer(ctx.texture(size, 4, dtype=dtype), ctx.depth_texture(size))
+            except Exception as exc:  # moderngl.Error: the driver could not make it (memory, its size limits)
+                msg = " ".join(str(exc).split())[:200] or type(exc).__name__
+                raise PrtkitError(
+                    f"the OpenGL driver cannot make a {self.width} x {self.height} framebuffer"
+                    f"{f' with {samples} samples' if samples else ''} ({msg}); render a smaller image"
+                    f"{' or with fewer samples' if samples else ''}"
+                ) from None
             self._fbos[key] = (ms, resolve)
         return self._fbos[key]
 

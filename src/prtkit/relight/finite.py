@@ -1,0 +1,40 @@
+"""The one check every relight shares: exit radiance must be finite in float32 (docs/limits.md).
+
+Transfer, lights and lobe coefficients are each finite when read, but their products need not be:
+1e38 times 1e38 is beyond float32 (largest finite 3.4e38), and numpy then writes inf, with only a
+RuntimeWarning on stderr.  :func:`finite_radiance` computes a relight with those warnings silenced
+and refuses a result that is not finite, in one line naming the bake.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+#: What the refusal says.
+OVERFLOW = "overflows (values beyond float32)"
+
+
+def check_finite_radiance(radiance, bake, light=None) -> None:
+    """InputError naming ``bake`` (and the ``light`` file, if given) unless every value of ``radiance`` is
+    finite."""
+    if not np.all(np.isfinite(radiance)):
+        under = f" under {Path(light).name}" if light is not None else ""
+        raise InputError(bake, f"radiance{under} {OVERFLOW}")
+
+
+def finite_radiance(compute: Callable[[], np.ndarray], bake, light=None) -> np.ndarray:
+    """``compute()`` as float32, computed with numpy's overflow and invalid-value warnings silenced, then
+    checked by :func:`check_finite_radiance` (``bake``, ``light``: the files it came from).
+
+    >>> finite_radiance(lambda: np.ones((2, 3)), "b.npz").dtype
+    dtype('float32')
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        radiance = np.asarray(compute(), dtype=np.float32)
+    check_finite_radiance(radiance, bake, light)
+    return radiance
