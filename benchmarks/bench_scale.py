@@ -53,7 +53,7 @@ def scale_mesh(target: int, path: Path) -> int:
     side by side in a row, enough copies for >= ``target`` vertices; returns the vertex count."""
     from prtkit.geometry import load_mesh
     from prtkit.geometry.mesh import angle_weighted_normals
-    from prtkit.io.gltf import GlbBuilder
+    from prtkit.io.glb_builder import GlbBuilder
 
     m = load_mesh(BUNNY)
     pos, faces = m.positions, m.faces

@@ -20,7 +20,7 @@ from prtkit.cli import main
 from prtkit.errors import ParameterError
 from prtkit.geometry import angle_weighted_normals, face_normals, finish_mesh, load_mesh
 from prtkit.geometry.mesh import DEFAULT_CREASE_ANGLE, crease_split
-from prtkit.io.gltf import GlbBuilder
+from prtkit.io.glb_builder import GlbBuilder
 from prtkit.kinds.registry import load_any
 from prtkit.lights.analytic import constant
 

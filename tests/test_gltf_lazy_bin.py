@@ -13,7 +13,8 @@ import pytest
 
 from prtkit.errors import InputError
 from prtkit.geometry import load_mesh
-from prtkit.io.gltf import GlbBuilder, load_gltf, read_accessor
+from prtkit.io.glb_builder import GlbBuilder
+from prtkit.io.gltf import load_gltf, read_accessor
 
 
 def _gltf_with_bin(folder, n=300):

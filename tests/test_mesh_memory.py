@@ -13,7 +13,7 @@ import pygltflib as g
 import pytest
 
 from prtkit.geometry import load_mesh
-from prtkit.io.gltf import GlbBuilder
+from prtkit.io.glb_builder import GlbBuilder
 
 N = 450  # an N x N grid: 202k vertices, 403k triangles (more than one slice of each chunked step)
 

@@ -55,17 +55,23 @@ def prtkit(args, cwd, *, memory: int | None = CAP, timeout: float = 240) -> Resu
 # --- 1. xatlas: far-off or huge coordinates, non-finite and degenerate input --------------------------------
 
 
-def test_a_box_at_5e11_bakes_a_texture_without_the_xatlas_assertion(tmp_path):
+@pytest.mark.parametrize("half, offset", [(5e11, 0.0), (5e11, 3e13), (1.0, 1e7)])
+def test_a_box_at_5e11_bakes_a_texture_without_the_xatlas_assertion(tmp_path, half, offset):
     # The probe: xatlas printed "ASSERT: isNormalized(normal)", grew ~420 MB/s ignoring SIGTERM; under a
-    # cap it segfaulted (exit 139).  xatlas only needs the shape: the bake succeeds.
-    trimesh.creation.box(extents=(1e12, 1e12, 1e12)).export(tmp_path / "box.obj")
+    # cap it segfaulted (exit 139).  xatlas only needs the shape: the bake succeeds.  In a capped child:
+    # native code that runs away cannot be stopped in this process.
+    box = trimesh.creation.box(extents=(2 * half,) * 3)
+    box.apply_translation((offset, 0.0, 0.0))
+    box.export(tmp_path / "box.obj")
     r = prtkit(["bake", "box.obj", "--texture", "16", *FAST, "-o", "t.npz"], tmp_path, timeout=120)
     assert r.returncode == 0, (r.returncode, r.stderr[-2000:])
     assert "ASSERT" not in r.stderr and (tmp_path / "t.npz").is_file()
 
 
-@pytest.mark.parametrize("half, offset", [(5e11, 0.0), (5e11, 3e13), (1e-7, 0.0), (1e-7, 1e-4), (1.0, 1e7)])
-def test_xatlas_gets_far_and_tiny_meshes_at_unit_size(half, offset):
+@pytest.mark.parametrize("half, offset", [(1e-7, 0.0), (1e-7, 1e-4)])
+def test_xatlas_gets_tiny_meshes_at_unit_size(half, offset):
+    # xatlas made no chart of a box under ~0.1 (its tolerances are absolute).  Only small inputs here, in
+    # this process: huge ones run in a capped child (above).
     from prtkit.geometry.atlas import make_atlas
     from prtkit.geometry.mesh import Mesh
 

@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io.gltf import gltf_index, node_matrix, read_accessor, view_bytes
+from ..io.gltf import gltf_index, read_accessor, view_bytes
+from ..io.gltf_nodes import node_matrix
 from ..limits import check_limit
 
 #: Rows transformed at a time.

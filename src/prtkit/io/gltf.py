@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import base64
 import binascii
-import ctypes
 import os
 import re
 import stat
@@ -30,6 +29,7 @@ import numpy as np
 from ..errors import InputError
 from ..limits import check_limit
 from .glb_lazy import FileRegion, file_identity, load_glb_lazy
+from .meshopt import MESHOPT_FILTERS, MESHOPT_MODES, decode_meshopt
 
 _COMPONENT: dict[int, type[np.number[Any]]] = {
     5120: np.int8,
@@ -199,38 +199,12 @@ def view_bytes(gltf, p: Path, view_index: int, cache: dict) -> tuple[Any, int, i
 #: quantisation, KHR_mesh_quantization) leaves them within its step.
 _DRACO = "KHR_draco_mesh_compression"
 _MESHOPT = "EXT_meshopt_compression"
-_MESHOPT_MODES = {
-    "ATTRIBUTES": "meshopt_decodeVertexBuffer",
-    "TRIANGLES": "meshopt_decodeIndexBuffer",
-    "INDICES": "meshopt_decodeIndexSequence",
-}
-_MESHOPT_FILTERS = {
-    "NONE": None,
-    "OCTAHEDRAL": "meshopt_decodeFilterOct",
-    "QUATERNION": "meshopt_decodeFilterQuat",
-    "EXPONENTIAL": "meshopt_decodeFilterExp",
-}
 
 
 def _extension(obj, name: str) -> Any:
     """``obj.extensions[name]`` of a glTF object, None when absent."""
     exts = getattr(obj, "extensions", None)
     return exts.get(name) if isinstance(exts, dict) else None
-
-
-def _meshopt_lib(p: Path) -> Any:
-    """The meshoptimizer C library (package ``meshoptimizer``) with the decoders' signatures set."""
-    try:
-        from meshoptimizer._loader import lib as shipped
-    except Exception:  # not installed, or its library does not load
-        raise InputError(p, f"uses {_MESHOPT}, which needs the Python package meshoptimizer (not installed)") from None
-    lib = ctypes.CDLL(shipped._name)  # own function objects: the package's signatures stay as they are
-    vp, size = ctypes.c_void_p, ctypes.c_size_t
-    for name in _MESHOPT_MODES.values():
-        getattr(lib, name).argtypes, getattr(lib, name).restype = [vp, size, size, vp, size], ctypes.c_int
-    for fname in filter(None, _MESHOPT_FILTERS.values()):
-        getattr(lib, fname).argtypes, getattr(lib, fname).restype = [vp, size, size], None
-    return lib
 
 
 def _meshopt_view(gltf, p: Path, view_index: int, ext, length: int, cache: dict) -> bytes:
@@ -243,7 +217,7 @@ def _meshopt_view(gltf, p: Path, view_index: int, ext, length: int, cache: dict)
     if not isinstance(ext, dict):
         raise InputError(p, f"{what} is malformed (not an object)")
     mode, filt = ext.get("mode"), ext.get("filter", "NONE")
-    if mode not in _MESHOPT_MODES or filt not in _MESHOPT_FILTERS:
+    if mode not in MESHOPT_MODES or filt not in MESHOPT_FILTERS:
         raise InputError(p, f"{what} has unknown mode {mode!r} or filter {filt!r}")
     count = _count(p, ext.get("count"), f"{what} count")
     stride = _count(p, ext.get("byteStride"), f"{what} byteStride")
@@ -263,14 +237,7 @@ def _meshopt_view(gltf, p: Path, view_index: int, ext, length: int, cache: dict)
     if off + n > len(src):
         raise InputError(p, f"{what} runs past the end of its buffer ({off}+{n} > {len(src)} bytes)")
     raw = src.read(off, n) if isinstance(src, FileRegion) else bytes(src[off : off + n])
-    lib = _meshopt_lib(p)
-    dst = ctypes.create_string_buffer(max(length, 1))
-    if getattr(lib, _MESHOPT_MODES[mode])(dst, count, stride, raw, len(raw)) != 0:
-        raise InputError(p, f"{what} cannot be decoded (corrupt or of a newer meshoptimizer version)")
-    fname = _MESHOPT_FILTERS[filt]
-    if fname is not None:
-        getattr(lib, fname)(dst, count, stride)
-    cache[key] = out = dst.raw[:length]
+    cache[key] = out = decode_meshopt(p, what, raw, mode, filt, count, stride, length)
     return out
 
 
@@ -457,134 +424,3 @@ def load_gltf(p: Path, lazy: bool = False):
         if uri is not None and not (isinstance(uri, str) and uri.startswith("data:")):
             resolve_uri(p, uri, f"image {image_index}")
     return gltf
-
-
-class GlbBuilder:
-    """Collects arrays into one binary buffer with a bufferView and an accessor each (4-byte aligned).
-
-    ``add`` returns the accessor index; :meth:`finish` puts the views,
-    accessors and the buffer into a :class:`pygltflib.GLTF2`.
-    """
-
-    def __init__(self) -> None:
-        self.blob = bytearray()
-        self.views: list = []
-        self.accessors: list = []
-
-    def add(
-        self, arr: np.ndarray, kind: str, ctype: int, target: int | None, minmax: bool = False, normalized: bool = False
-    ) -> int:
-        import pygltflib as g
-
-        arr = np.ascontiguousarray(arr)
-        while len(self.blob) % 4:
-            self.blob.append(0)
-        off = len(self.blob)
-        self.blob.extend(arr.tobytes())
-        self.views.append(g.BufferView(buffer=0, byteOffset=off, byteLength=arr.nbytes, target=target))
-        acc = g.Accessor(bufferView=len(self.views) - 1, componentType=ctype, count=arr.shape[0], type=kind)
-        if normalized:
-            acc.normalized = True
-        if minmax:
-            acc.min = [float(x) for x in arr.min(0)]
-            acc.max = [float(x) for x in arr.max(0)]
-        self.accessors.append(acc)
-        return len(self.accessors) - 1
-
-    def single_mesh(self, attributes: dict[str, int], indices: int, extras: dict, name: str = "prtkit") -> bytes:
-        """The .glb bytes of one scene, one node, one triangle mesh: ``attributes`` (name -> accessor, custom
-        ``_names`` included), ``indices`` (an accessor) and the mesh's ``extras``."""
-        import pygltflib as g
-
-        gltf = g.GLTF2(
-            asset=g.Asset(version="2.0", generator="prtkit"),
-            scene=0,
-            scenes=[g.Scene(nodes=[0])],
-            nodes=[g.Node(mesh=0, name=name)],
-            meshes=[
-                g.Mesh(
-                    name=name,
-                    primitives=[g.Primitive(attributes=g.Attributes(), indices=indices, mode=4)],
-                    extras=extras,
-                )
-            ],
-        )
-        prim = gltf.meshes[0].primitives[0]
-        for key, accessor in attributes.items():  # custom attributes are not dataclass fields of pygltflib
-            setattr(prim.attributes, key, accessor)
-        return self.finish(gltf)
-
-    def finish(self, gltf) -> bytes:
-        """Attach the buffer to ``gltf`` and return the .glb bytes."""
-        import pygltflib as g
-
-        gltf.accessors, gltf.bufferViews = self.accessors, self.views
-        gltf.buffers = [g.Buffer(byteLength=len(self.blob))]
-        gltf.set_binary_blob(bytes(self.blob))
-        return b"".join(gltf.save_to_bytes())
-
-
-def node_matrix(p: Path, node, i: int) -> np.ndarray:
-    """The 4x4 local transform of node ``i``: its ``matrix`` (column-major) or T * R * S (glTF 2.0 section 3.5.3)."""
-
-    def numbers(value, n: int, field: str) -> np.ndarray:
-        ok = isinstance(value, list) and len(value) == n
-        if ok and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
-            a = np.array(value, dtype=float)
-            if np.all(np.isfinite(a)):
-                return a
-        raise InputError(p, f"node {i} {field} must be {n} finite numbers")
-
-    if node.matrix is not None:
-        m = numbers(node.matrix, 16, "matrix").reshape(4, 4).T
-        if not np.allclose(m[3], [0, 0, 0, 1]):
-            raise InputError(p, f"node {i} matrix is not affine (its last row is not 0 0 0 1)")
-        return m
-    t = numbers(node.translation, 3, "translation") if node.translation is not None else np.zeros(3)
-    s = numbers(node.scale, 3, "scale") if node.scale is not None else np.ones(3)
-    q = numbers(node.rotation, 4, "rotation") if node.rotation is not None else np.array([0.0, 0, 0, 1])
-    n = float(np.linalg.norm(q))
-    if not 0.5 < n < 2.0:
-        raise InputError(p, f"node {i} rotation is not a unit quaternion (norm {n:.3g})")
-    x, y, z, w = q / n
-    r = np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-    m = np.eye(4)
-    m[:3, :3] = r * s[None, :]
-    m[:3, 3] = t
-    return m
-
-
-def mesh_world_transform(gltf, p: Path, mesh_index: int) -> tuple[np.ndarray, int | None]:
-    """(4x4 world matrix, node index) of the first node that instances mesh ``mesh_index``.
-
-    The world matrix is the product of the local transforms from the root down
-    (glTF 2.0 section 3.5.3); a mesh no node refers to gives the identity and
-    None.  InputError naming ``p`` for a node hierarchy with a cycle, a node
-    with two parents, or a malformed transform.
-    """
-    nodes = gltf.nodes if isinstance(gltf.nodes, list) else []
-    parent: dict[int, int] = {}
-    for i, node in enumerate(nodes):
-        for c in node.children or []:
-            gltf_index(p, c, nodes, f"node {i} child")
-            if c in parent or c == i:
-                raise InputError(p, f"node {c} has more than one parent (the node hierarchy is not a tree)")
-            parent[c] = i
-    owner = next((i for i, n in enumerate(nodes) if n.mesh == mesh_index), None)
-    if owner is None:
-        return np.eye(4), None
-    chain = [owner]
-    while chain[-1] in parent:
-        if len(chain) > len(nodes):
-            raise InputError(p, "the node hierarchy has a cycle")
-        chain.append(parent[chain[-1]])
-    world = np.eye(4)
-    for i in reversed(chain):
-        world = world @ node_matrix(p, nodes[i], i)
-    return world, owner

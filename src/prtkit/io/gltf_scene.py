@@ -27,7 +27,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from .gltf import gltf_index, load_gltf, node_matrix, read_accessor
+from .gltf import gltf_index, load_gltf, read_accessor
+from .gltf_nodes import node_matrix
 
 PATHS = ("translation", "rotation", "scale")
 
@@ -371,7 +372,7 @@ def scene_glb(specs: list[NodeSpec]) -> bytes:
     """The .glb bytes of a flat scene of ``specs`` (one root node each, LINEAR animations, one animation)."""
     import pygltflib as g
 
-    from .gltf import GlbBuilder
+    from .glb_builder import GlbBuilder
 
     b = GlbBuilder()
     nodes, meshes, materials, lights = [], [], [], []

@@ -52,7 +52,7 @@ def dynamic_scene_glb(prepared) -> bytes:
     """
     import pygltflib as g
 
-    from ...io.gltf import GlbBuilder
+    from ...io.glb_builder import GlbBuilder
     from ...sh import gaunt_tensor
     from ...sh.exponentiation import log_visibility_table
 

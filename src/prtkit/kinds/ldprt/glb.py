@@ -21,7 +21,9 @@ import numpy as np
 
 from ...errors import InputError
 from ...io.atomic import atomic_path
-from ...io.gltf import GlbBuilder, load_gltf, mesh_world_transform, read_accessor
+from ...io.glb_builder import GlbBuilder
+from ...io.gltf import load_gltf, read_accessor
+from ...io.gltf_nodes import mesh_world_transform
 from ...limits import check_limit
 from ...sh import MAX_LOBES, MAX_ORDER
 from ..common.cpca_blocks import attribute

@@ -13,7 +13,9 @@ import numpy as np
 from ...errors import InputError
 from ...geometry.mesh import angle_weighted_normals, check_mesh
 from ...io.atomic import atomic_path
-from ...io.gltf import GlbBuilder, load_gltf, mesh_world_transform, read_accessor
+from ...io.glb_builder import GlbBuilder
+from ...io.gltf import load_gltf, read_accessor
+from ...io.gltf_nodes import mesh_world_transform
 from ...io.vec4 import pack_vec4
 from ...limits import check_limit
 from ...sh import MAX_ORDER

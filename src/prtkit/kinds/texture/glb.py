@@ -28,7 +28,9 @@ import numpy as np
 
 from ...errors import InputError
 from ...io.atomic import atomic_path
-from ...io.gltf import GlbBuilder, load_gltf, mesh_world_transform, read_accessor
+from ...io.glb_builder import GlbBuilder
+from ...io.gltf import load_gltf, read_accessor
+from ...io.gltf_nodes import mesh_world_transform
 from ...io.image_headers import check_png_bytes, read_png_header
 from ...limits import check_limit
 from ...transfer import ORDER

@@ -20,7 +20,7 @@ import numpy as np
 
 from ...errors import InputError
 from ...io.atomic import atomic_path
-from ...io.gltf import GlbBuilder
+from ...io.glb_builder import GlbBuilder
 from ...io.npz import NpzReader, deterministic_npz
 from ...wavelet import BITS, SparseTransfer, check_cube_size, value_dtype
 from ..common.members import SH_ONLY, read_mesh, read_meta, refuse_foreign, require

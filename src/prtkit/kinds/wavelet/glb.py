@@ -30,7 +30,9 @@ import numpy as np
 
 from ...errors import InputError
 from ...io.atomic import atomic_path
-from ...io.gltf import GlbBuilder, buffer_bytes, load_gltf, mesh_world_transform, read_accessor
+from ...io.glb_builder import GlbBuilder
+from ...io.gltf import buffer_bytes, load_gltf, read_accessor
+from ...io.gltf_nodes import mesh_world_transform
 from ...limits import check_limit
 from ...wavelet import BITS, SparseTransfer, check_cube_size, value_dtype
 from ..common.meta import BASIS_WAVELET

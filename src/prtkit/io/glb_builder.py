@@ -1,0 +1,70 @@
+"""Writing a .glb: arrays collected into one binary buffer, a bufferView and an accessor each."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class GlbBuilder:
+    """Collects arrays into one binary buffer with a bufferView and an accessor each (4-byte aligned).
+
+    ``add`` returns the accessor index; :meth:`finish` puts the views,
+    accessors and the buffer into a :class:`pygltflib.GLTF2`.
+    """
+
+    def __init__(self) -> None:
+        self.blob = bytearray()
+        self.views: list = []
+        self.accessors: list = []
+
+    def add(
+        self, arr: np.ndarray, kind: str, ctype: int, target: int | None, minmax: bool = False, normalized: bool = False
+    ) -> int:
+        import pygltflib as g
+
+        arr = np.ascontiguousarray(arr)
+        while len(self.blob) % 4:
+            self.blob.append(0)
+        off = len(self.blob)
+        self.blob.extend(arr.tobytes())
+        self.views.append(g.BufferView(buffer=0, byteOffset=off, byteLength=arr.nbytes, target=target))
+        acc = g.Accessor(bufferView=len(self.views) - 1, componentType=ctype, count=arr.shape[0], type=kind)
+        if normalized:
+            acc.normalized = True
+        if minmax:
+            acc.min = [float(x) for x in arr.min(0)]
+            acc.max = [float(x) for x in arr.max(0)]
+        self.accessors.append(acc)
+        return len(self.accessors) - 1
+
+    def single_mesh(self, attributes: dict[str, int], indices: int, extras: dict, name: str = "prtkit") -> bytes:
+        """The .glb bytes of one scene, one node, one triangle mesh: ``attributes`` (name -> accessor, custom
+        ``_names`` included), ``indices`` (an accessor) and the mesh's ``extras``."""
+        import pygltflib as g
+
+        gltf = g.GLTF2(
+            asset=g.Asset(version="2.0", generator="prtkit"),
+            scene=0,
+            scenes=[g.Scene(nodes=[0])],
+            nodes=[g.Node(mesh=0, name=name)],
+            meshes=[
+                g.Mesh(
+                    name=name,
+                    primitives=[g.Primitive(attributes=g.Attributes(), indices=indices, mode=4)],
+                    extras=extras,
+                )
+            ],
+        )
+        prim = gltf.meshes[0].primitives[0]
+        for key, accessor in attributes.items():  # custom attributes are not dataclass fields of pygltflib
+            setattr(prim.attributes, key, accessor)
+        return self.finish(gltf)
+
+    def finish(self, gltf) -> bytes:
+        """Attach the buffer to ``gltf`` and return the .glb bytes."""
+        import pygltflib as g
+
+        gltf.accessors, gltf.bufferViews = self.accessors, self.views
+        gltf.buffers = [g.Buffer(byteLength=len(self.blob))]
+        gltf.set_binary_blob(bytes(self.blob))
+        return b"".join(gltf.save_to_bytes())
