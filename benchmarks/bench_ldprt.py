@@ -94,8 +94,8 @@ def run() -> dict:
 def _animation(order: int) -> dict:
     from prtkit.geometry import finish_mesh
     from prtkit.geometry.tangents import edge_frames, edge_neighbours, frames_from_tangents
-    from prtkit.kinds.ldprt.glb import bending_tube, skinned_pose
     from prtkit.kinds.ldprt.model import LdprtBake, local_transfer
+    from prtkit.kinds.ldprt.skin_files import bending_tube, skinned_pose
     from prtkit.lights.analytic import directional
     from prtkit.relight.ldprt import relight_ldprt, sh_rotation_relight
     from prtkit.runtimes.gl import OffscreenRenderer, orbit_camera

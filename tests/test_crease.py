@@ -123,7 +123,8 @@ def test_an_icosphere_is_not_split_at_the_default_angle(tmp_path):
 def test_a_small_crease_angle_splits_a_coarse_sphere_and_0_splits_every_edge():
     ico = trimesh.creation.icosphere(subdivisions=0)  # neighbouring faces at 41.8 degrees
     v, f = np.asarray(ico.vertices), np.asarray(ico.faces)
-    assert finish_mesh("ico", v, f).n_vertices == 60  # 40 degrees: every face on its own
+    assert finish_mesh("ico", v, f, crease_angle=DEFAULT_CREASE_ANGLE).n_vertices == 60  # every face on its own
+    assert finish_mesh("ico", v, f).n_vertices == 12  # arrays keep their vertices unless asked
     assert finish_mesh("ico", v, f, crease_angle=45).n_vertices == 12
     plane = finish_mesh("quad", [[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1]], [[0, 2, 1], [0, 3, 2]], crease_angle=0)
     assert plane.n_vertices == 4  # coplanar faces stay together even at 0
@@ -133,7 +134,7 @@ def test_colours_and_uvs_go_with_the_split_vertices(tmp_path):
     v, f = cube()
     rgb = np.linspace(0.0, 1.0, 24).reshape(8, 3)
     uvs = np.linspace(0.0, 1.0, 16).reshape(8, 2)
-    mesh = finish_mesh("cube", v, f, albedo=rgb, uvs=uvs)
+    mesh = finish_mesh("cube", v, f, albedo=rgb, uvs=uvs, crease_angle=DEFAULT_CREASE_ANGLE)
     assert mesh.n_vertices == 24
     # Each vertex's copies carry its colour and its texture coordinates: the same by position.
     src = [int(np.flatnonzero(np.all(v == p, axis=1))[0]) for p in mesh.positions]

@@ -270,7 +270,7 @@ def test_broken_gltf_is_one_line(tmp_path, name, capsys):
 
 def test_the_tetrahedron_itself_loads(tmp_path):
     """The base of the edits above is valid (so each refusal is the edit's doing)."""
-    m = load_mesh(write_glb(tmp_path / "t.glb", *tetra_doc()))
+    m = load_mesh(write_glb(tmp_path / "t.glb", *tetra_doc()), crease_angle=180)  # its own 4 vertices
     np.testing.assert_array_equal(m.positions, TETRA)
     np.testing.assert_array_equal(m.faces, TETRA_FACES)
 
@@ -340,7 +340,8 @@ def bake_glb(tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("bake")
     src = write_glb(folder / "tetra.glb", *tetra_doc())
     out = folder / "tetra_bake.glb"
-    assert main(["bake", str(src), "-o", str(out), "--rays", "8", "--order", "2", "--quiet", "--store-all"]) == 0
+    argv = ["bake", str(src), "-o", str(out), "--rays", "8", "--order", "2", "--quiet", "--store-all"]
+    assert main([*argv, "--crease-angle", "180"]) == 0  # the tetrahedron's own 4 vertices (no hard-edge split)
     return out
 
 

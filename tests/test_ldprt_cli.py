@@ -34,7 +34,8 @@ def files(tmp_path_factory):
     _write_mesh(t / "fewer.ply", p[:-2], m.faces[: -2 * 12])
     d = np.array([0.5, 0.8, 0.3])
     save_light(t / "l.json", directional(d / np.linalg.norm(d), 1.0, order=3))
-    common = ["--order", "3", "--rays", "256", "--max-distance", "0.5", "--quiet"]
+    # --crease-angle 180: the files keep their 169 vertices (this module is about LDPRT, not hard edges)
+    common = ["--order", "3", "--rays", "256", "--max-distance", "0.5", "--quiet", "--crease-angle", "180"]
     assert main([str(x) for x in ["bake", t / "m.ply", "-o", t / "b.npz", *common]]) == 0
     assert main([str(x) for x in ["bake", t / "rot.ply", "-o", t / "brot.npz", *common]]) == 0
     glossy = [

@@ -16,8 +16,9 @@ from hostile import assert_refused, run_prtkit
 from prtkit.cli import main
 from prtkit.geometry import finish_mesh
 from prtkit.geometry.tangents import frames_from_tangents
-from prtkit.kinds.ldprt.glb import bending_tube, save_ldprt_glb, skinned_pose
+from prtkit.kinds.ldprt.glb import save_ldprt_glb
 from prtkit.kinds.ldprt.model import fit_ldprt, pose_frames
+from prtkit.kinds.ldprt.skin_files import bending_tube, skinned_pose
 from prtkit.kinds.sh.build import bake_mesh
 from prtkit.lights.analytic import directional
 from prtkit.lights.io import save_light
@@ -131,7 +132,7 @@ def test_animate_needs_an_ldprt_glb(tmp_path):
 
 
 def test_skin_round_trip_and_cli_skin(tmp_path):
-    from prtkit.kinds.ldprt.glb import read_skin, save_skinned_mesh
+    from prtkit.kinds.ldprt.skin_files import read_skin, save_skinned_mesh
 
     pos, faces, skin = bending_tube(rings=6, around=8)
     save_skinned_mesh(tmp_path / "asset.glb", pos, faces, skin)

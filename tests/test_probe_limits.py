@@ -229,7 +229,7 @@ def _glb_edit(src: Path, dst: Path, edit) -> Path:
 @pytest.fixture(scope="module")
 def tube(tmp_path_factory):
     """The demo's skinned tube: its bake and its skinned .glb (the --skin input)."""
-    from prtkit.kinds.ldprt.glb import bending_tube, save_skinned_mesh
+    from prtkit.kinds.ldprt.skin_files import bending_tube, save_skinned_mesh
 
     d = tmp_path_factory.mktemp("tube")
     pos, faces, skin = bending_tube(rings=4, around=6)
@@ -265,7 +265,7 @@ def test_skin_with_nan_is_refused_before_a_bake_is_written(tube, tmp_path, what)
     """The probe: ``ldprt --skin`` with NaN inverse bind matrices or NaN weights wrote a bake (fit error 12.1 %)."""
     from dataclasses import replace
 
-    from prtkit.kinds.ldprt.glb import save_skinned_mesh
+    from prtkit.kinds.ldprt.skin_files import save_skinned_mesh
 
     d, pos, faces, skin = tube
     if what == "inverse_bind":

@@ -21,8 +21,9 @@ from browser import needs_browser, read_png, run_page
 from hostile import assert_refused, run_prtkit
 from prtkit.cli import viewer_server as vs
 from prtkit.geometry import finish_mesh
-from prtkit.kinds.ldprt.glb import bending_tube, save_ldprt_glb
+from prtkit.kinds.ldprt.glb import save_ldprt_glb
 from prtkit.kinds.ldprt.model import fit_ldprt, save_ldprt_npz
+from prtkit.kinds.ldprt.skin_files import bending_tube
 from prtkit.kinds.registry import save_bake
 from prtkit.kinds.sh.build import bake_mesh
 from prtkit.lights.analytic import directional

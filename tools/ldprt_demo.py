@@ -3,14 +3,14 @@
     python tools/ldprt_demo.py OUT.glb
 
 The tube, its joint chain and its animation come from
-:func:`prtkit.kinds.ldprt.glb.bending_tube` (procedural, no third-party data).
+:func:`prtkit.kinds.ldprt.skin_files.bending_tube` (procedural, no third-party data).
 """
 
 from __future__ import annotations
 
 import sys
 
-from prtkit.kinds.ldprt.glb import bending_tube, save_skinned_mesh
+from prtkit.kinds.ldprt.skin_files import bending_tube, save_skinned_mesh
 
 
 def main(argv: list[str]) -> int:

@@ -83,7 +83,7 @@ def run(args) -> int:
         uvs = m.uvs
     skin = None
     if args.skin is not None:  # read before the fit: a bad skin fails at once
-        from ..kinds.ldprt.glb import read_skin
+        from ..kinds.ldprt.skin_files import read_skin
 
         skin = read_skin(args.skin, bake.n_vertices)
     t0 = time.perf_counter()

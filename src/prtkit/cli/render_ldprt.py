@@ -31,7 +31,8 @@ def run(args) -> int:
     from ..io.animation import check_animation_writer, write_animation
     from ..io.atomic import check_output
     from ..io.images import write_image
-    from ..kinds.ldprt.glb import load_ldprt, skinned_pose
+    from ..kinds.ldprt.glb import load_ldprt
+    from ..kinds.ldprt.skin_files import skinned_pose
     from ..kinds.sh.relight import resolve_light
     from ..lights import load_environment
     from ..runtimes import gl as render

@@ -111,14 +111,14 @@ def xatlas_positions(mesh: Mesh, path="mesh") -> np.ndarray:
     """
     p = np.asarray(mesh.positions, dtype=np.float64)
     if p.size == 0 or len(mesh.faces) == 0:
-        raise InputError(path, "has no triangles to build a texture atlas from")
+        raise InputError(path, "has no triangles: xatlas cannot build a texture atlas of it")
     if not np.all(np.isfinite(p)):
         bad = int(np.argmax(~np.all(np.isfinite(p), axis=1)))
-        raise InputError(path, f"vertex {bad} has a non-finite position; cannot build a texture atlas")
+        raise InputError(path, f"vertex {bad} has a non-finite position: xatlas cannot build a texture atlas of it")
     lo, hi = p.min(axis=0), p.max(axis=0)
     extent = float(np.max(hi - lo))
     if not extent > 0.0 or not np.isfinite(extent):
-        raise InputError(path, "has no extent (all vertices at one point); cannot build a texture atlas")
+        raise InputError(path, "has no extent (all vertices at one point): xatlas cannot build a texture atlas of it")
     _, k = np.frexp(extent)  # extent = m * 2**k, 0.5 <= m < 1: side 1..2 after scaling by 2**(1 - k)
     if float(np.max(np.maximum(np.abs(lo), np.abs(hi)))) > 8.0 * extent:
         # Far off the origin: remove the offset (rounded to a multiple of the scale's unit, so exactly).
@@ -128,7 +128,9 @@ def xatlas_positions(mesh: Mesh, path="mesh") -> np.ndarray:
     tri = pos[mesh.faces].astype(np.float64)
     area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
     if not np.any(area2 > 0.0):
-        raise InputError(path, "has no triangle with area (at float32 precision); cannot build a texture atlas")
+        raise InputError(
+            path, "has no triangle with area (at float32 precision): xatlas cannot build a texture atlas of it"
+        )
     return pos
 
 

@@ -188,13 +188,13 @@ def _check(path, positions, faces) -> tuple[np.ndarray, np.ndarray]:
     return pos, f
 
 
-def finish_mesh(
-    path, positions, faces, normals=None, albedo=None, name="mesh", uvs=None, crease_angle=DEFAULT_CREASE_ANGLE
-) -> Mesh:
+def finish_mesh(path, positions, faces, normals=None, albedo=None, name="mesh", uvs=None, crease_angle=180.0) -> Mesh:
     """Check arrays, compute missing normals, count degenerate faces; keeps vertex order.
 
     Without ``normals``, the computed ones are split at edges whose faces meet at more than
-    ``crease_angle`` degrees (0..180, ParameterError otherwise; 180: smooth across every edge): the
+    ``crease_angle`` degrees (0..180, ParameterError otherwise; 180, the default here: smooth across
+    every edge, so the caller's vertices stay as given and any per-vertex data of theirs (a skin, a
+    pose) still lines up; :func:`load_mesh` splits at :data:`DEFAULT_CREASE_ANGLE` by default): the
     vertices on such edges get copies, after the given ones (:func:`crease_split`), which carry their
     albedo and uvs; ``stats["crease_split_vertices"]`` counts them.  Given normals are kept as they are.
     """
