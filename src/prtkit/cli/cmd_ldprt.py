@@ -71,7 +71,11 @@ def run(args) -> int:
         from ..errors import InputError
         from ..geometry import load_mesh
 
-        m = load_mesh(args.uvs)
+        # The file's own vertices; or, if the bake split hard edges of this same mesh, the same split of it.
+        m = load_mesh(args.uvs, crease_angle=180)
+        if m.n_vertices != bake.n_vertices:
+            split = load_mesh(args.uvs)
+            m = split if split.n_vertices == bake.n_vertices else m
         if m.uvs is None:
             raise InputError(args.uvs, "has no texture coordinates (TEXCOORD_0) for --uvs")
         if m.n_vertices != bake.n_vertices:

@@ -56,12 +56,13 @@ def run(args) -> int:
     light = resolve_light(args.light, ld.order, args.rotate)
     positions, normals, faces = ld.positions, ld.normals, ld.faces
     if args.deform is not None:
-        mesh = load_mesh(args.deform)
+        mesh = load_mesh(args.deform, crease_angle=180)  # the pose's own vertices, never split again
         if mesh.n_vertices != ld.n_vertices:
             raise InputError(
                 args.deform,
-                f"has {mesh.n_vertices} vertices, the LDPRT bake {ld.n_vertices}: "
-                "the pose needs the same vertices in order",
+                f"has {mesh.n_vertices} vertices, the LDPRT bake {ld.n_vertices}: the pose needs the same vertices "
+                "in order (a bake of a mesh without normals has its hard edges split: give the pose with the "
+                "bake's vertices, e.g. a .glb with normals, or bake with --crease-angle 180)",
             )
         if mesh.faces.shape != ld.faces.shape or not np.array_equal(mesh.faces, ld.faces):
             raise InputError(
