@@ -1,4 +1,4 @@
-"""What the viewer's browser tests share (tests/test_viewer_ldprt.py, _wavelet.py, _dynamic.py).
+"""What the viewer's browser tests share (tests/viewer/test_viewer_ldprt.py, _wavelet.py, _dynamic.py).
 
 A page script is Node + playwright-core driving headless Chromium (SwiftShader) against
 ``prtkit.cli.viewer_server``: :func:`run_page` wraps a test's steps (JavaScript with ``cfg``, ``page``

@@ -7,7 +7,7 @@ channels, orders 2..4, 8, 16 and 32 bits, M = 0 (VQ), 1, 3, 5 and K = 1 (PCA) ..
 with a random SH light and :meth:`CompressedTransfer.cluster_light`'s per-cluster products,
 plus its labels and stored weights for the per-vertex texel layout.  The node test
 viewer/tests/cpca.test.mjs compares clusterLight / clusterLightTexels / vertexTexels with
-them to 1e-5 relative to the products' scale (tests/test_viewer.py regenerates the file in
+them to 1e-5 relative to the products' scale (tests/viewer/test_viewer.py regenerates the file in
 a temporary folder first, so the comparison is always against the current Python code).
 Deterministic: the same seed writes the same bytes.
 """

@@ -6,7 +6,7 @@ Random rotations and coefficient vectors at orders 1..6 (plus a few special
 rotations) with their rotated results from :func:`prtkit.sh.rotate`, and
 yaw/pitch/roll triples with :func:`prtkit.sh.euler_yxz`.  The node test
 viewer/tests/sh_rotation.test.mjs compares viewer/src/sh_rotation.js with
-them to 1e-5 (tests/test_viewer.py regenerates the file in a temporary
+them to 1e-5 (tests/viewer/test_viewer.py regenerates the file in a temporary
 folder first, so the comparison is always against the current Python code).
 Deterministic: the same seed writes the same bytes.
 """

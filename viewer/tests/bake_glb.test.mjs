@@ -1,6 +1,6 @@
 // The viewer's bake reader (src/kinds/sh/bake_glb.js) against .glb files written by
 // the prtkit CLI, compared with numpy's reading of the same bakes as .npz.
-// tests/test_viewer_glb.py writes the files and PRTKIT_BAKE_GLB_DIR/cases.json
+// tests/viewer/test_viewer_glb.py writes the files and PRTKIT_BAKE_GLB_DIR/cases.json
 // and runs
 //
 //   PRTKIT_BAKE_GLB_DIR=DIR node --test viewer/tests/bake_glb.test.mjs
@@ -17,7 +17,7 @@ const dir = process.env.PRTKIT_BAKE_GLB_DIR;
 const REL = 1e-6;
 
 if (!dir) {
-  test("bake .glb reader vs numpy", { skip: "PRTKIT_BAKE_GLB_DIR is not set (tests/test_viewer_glb.py sets it)" }, () => {});
+  test("bake .glb reader vs numpy", { skip: "PRTKIT_BAKE_GLB_DIR is not set (tests/viewer/test_viewer_glb.py sets it)" }, () => {});
 } else {
   const { readBake, setValues } = await import("../src/kinds/sh/bake_glb.js");
   const { ViewerError } = await import("../src/core/errors.js");

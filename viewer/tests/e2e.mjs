@@ -1,5 +1,5 @@
 // End-to-end checks of the viewer in a real browser (headless Chromium on
-// SwiftShader through playwright-core).  Run by tests/test_viewer.py, which
+// SwiftShader through playwright-core).  Run by tests/viewer/test_viewer.py, which
 // starts the `prtkit view` servers, bakes the model and compares the
 // screenshots written here with `prtkit render`:
 //

@@ -1,11 +1,11 @@
 // The viewer's glossy material factors (src/math/glossy.js) against
 // prtkit.transfer.glossy.GlossyMaterial (lobe_factors, diffuse_factors,
-// from_meta), through vectors written by tests/test_viewer.py
+// from_meta), through vectors written by tests/viewer/test_viewer.py
 // (write_glossy_vectors).
 //
 //   node --test viewer/tests/            (or: cd viewer && npm test)
 //
-// PRTKIT_GLOSSY_VECTORS=path.json reads another vector file (tests/test_viewer.py
+// PRTKIT_GLOSSY_VECTORS=path.json reads another vector file (tests/viewer/test_viewer.py
 // regenerates one from the current Python code).
 import { test } from "node:test";
 import assert from "node:assert/strict";

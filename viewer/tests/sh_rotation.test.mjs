@@ -3,7 +3,7 @@
 //
 //   node --test viewer/tests/            (or: cd viewer && npm test)
 //
-// PRTKIT_SH_VECTORS=path.json reads another vector file (tests/test_viewer.py
+// PRTKIT_SH_VECTORS=path.json reads another vector file (tests/viewer/test_viewer.py
 // regenerates one from the current Python code).
 import { test } from "node:test";
 import assert from "node:assert/strict";

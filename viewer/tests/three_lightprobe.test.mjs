@@ -1,7 +1,7 @@
 // prtkit's three.js light export (prtkit.lights.exports.to_three) read by the
 // real three (viewer/node_modules, r187): ObjectLoader().parse of the exported
 // LightProbe JSON, then sh.getIrradianceAt / sh.getAt at normals against
-// prtkit's irradiance and radiance.  tests/test_light_exports.py writes the
+// prtkit's irradiance and radiance.  tests/runtimes/test_light_exports.py writes the
 // cases and runs
 //
 //   PRTKIT_THREE_LIGHTPROBE=cases.json node --test viewer/tests/three_lightprobe.test.mjs
@@ -27,7 +27,7 @@ function relError(got, want) {
 }
 
 if (!path) {
-  test("three LightProbe export", { skip: "PRTKIT_THREE_LIGHTPROBE is not set (tests/test_light_exports.py sets it)" }, () => {});
+  test("three LightProbe export", { skip: "PRTKIT_THREE_LIGHTPROBE is not set (tests/runtimes/test_light_exports.py sets it)" }, () => {});
 } else {
   const THREE = await import("three");
   const doc = JSON.parse(readFileSync(path, "utf8"));

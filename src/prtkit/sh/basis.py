@@ -1,7 +1,7 @@
 """Real, orthonormal spherical harmonics in prtkit's convention.
 
 Convention (written down once in docs/conventions.md and tested in
-tests/test_sh_basis.py):
+tests/sh/test_sh_basis.py):
 
 * Frame: glTF's, right-handed, +Y up.  The SH polar axis is +Y, so zonal
   harmonics are symmetric about "up" and a rotation about the up axis only

@@ -26,7 +26,7 @@ constant part of f is a plain scalar factor:
 
   (the least-squares line of e^x on [-h, h]).  Ren et al. fit their a, b
   tables to sampled functions instead; the uniform model is prtkit's
-  documented choice, and its error is measured in tests/test_sh_exponentiation.py
+  documented choice, and its error is measured in tests/sh/test_sh_exponentiation.py
   and benchmarks/bench_dynamic.py.
 * **HYB (hybrid)**: scaling and squaring: exp*(f^) = (exp*_OL(f^ / 2^q))^(2^q)
   with q the smallest integer making ||f^ / 2^q|| <= ``HYBRID_NORM``; the q

@@ -7,7 +7,7 @@ lookup, 16 polynomial SH values), so the temporaries dominate.  This kernel does
 receiver, in parallel over receivers, with the same formulas (the table interpolation of
 ``LogVisibilityTable.lookup`` and the Cartesian SH of ``_fast_basis``).  numba is imported on first
 use; without it (or with ``PRTKIT_NUMBA=0``) :func:`sphere_log_sum` returns None and the caller
-keeps the numpy path.  Checked against that path in tests/test_sh_exponentiation.py.
+keeps the numpy path.  Checked against that path in tests/sh/test_sh_exponentiation.py.
 """
 
 from __future__ import annotations

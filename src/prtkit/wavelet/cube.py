@@ -19,7 +19,7 @@ dx dy / (1 + x^2 + y^2)^(3/2); all texels sum to 4 pi.
 The same mapping is in :mod:`prtkit.lights.envmap` (``cube_directions``,
 ``cube_texel_solid_angles``, ``direction_to_cube``): it is repeated here,
 not imported, because this package (layer 2) lies below ``prtkit.lights``
-(layer 5).  tests/test_wavelet_basis.py checks that the two agree.
+(layer 5).  tests/wavelet/test_wavelet_basis.py checks that the two agree.
 
 Flat coefficient index: texel (f, t, s) is p = f N^2 + t N + s, so a cube
 (..., 6, N, N) reshapes to (..., 6 N^2).

@@ -11,7 +11,7 @@ A light of order 1 or 2 is zero-padded (exact: its higher bands are zero);
 a light of order > 3 is truncated to bands 0-2.  Truncation drops the
 radiance detail of bands >= 3; the irradiance loses only what the clamped
 cosine keeps of them (A_3 = 0, A_4 = -pi/24, A_5 = 0, ...): for a sun, the
-worst case, under 10 % of the peak (7.6 % in tests/test_light_exports.py),
+worst case, under 10 % of the peak (7.6 % in tests/runtimes/test_light_exports.py),
 for smooth environment maps far less.  :func:`dropped_bands` says how many
 bands an export drops.
 

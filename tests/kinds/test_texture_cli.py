@@ -20,7 +20,7 @@ from prtkit.kinds.texture.model import bake_texture_mesh, lightmap, relight_text
 from prtkit.lights.io import save_light
 from prtkit.transfer import BakeOptions
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 VIEWER = ROOT / "viewer"
 FAST = ["--rays", "16", "--order", "2", "--seed", "0", "--threads", "1", "--quiet"]
 

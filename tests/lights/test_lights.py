@@ -24,7 +24,7 @@ from prtkit.errors import InputError
 from prtkit.lights.envmap import cross_to_faces, faces_to_cross
 from prtkit.resources import hdri_dir
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 HDRI = hdri_dir()
 RNG = np.random.default_rng(2024)
 

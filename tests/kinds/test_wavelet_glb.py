@@ -17,7 +17,7 @@ from prtkit.kinds.registry import load_any_bake, load_bake, save_bake
 from prtkit.kinds.wavelet.build import bake_wavelet_mesh
 from prtkit.transfer import BakeOptions
 
-VIEWER = Path(__file__).resolve().parent.parent / "viewer"
+VIEWER = Path(__file__).resolve().parents[2] / "viewer"
 
 
 def _mesh():

@@ -453,7 +453,7 @@ def test_seed_fitting_example_writes_pngs(tmp_path, capsys):
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "examples" / "seed_fitting.py"
+    path = Path(__file__).resolve().parents[2] / "examples" / "seed_fitting.py"
     spec = importlib.util.spec_from_file_location("seed_fitting_example", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

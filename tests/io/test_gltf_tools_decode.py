@@ -36,7 +36,7 @@ def _tool(tool, src, dst):
     import shutil
 
     node = shutil.which("node")
-    cli = Path(__file__).resolve().parent.parent / GLTF_TRANSFORM
+    cli = Path(__file__).resolve().parents[2] / GLTF_TRANSFORM
     if node is None or not cli.is_file():
         pytest.skip(f"node or {GLTF_TRANSFORM} is missing (cd viewer && npm ci)")
     rc, _, err = _run([node, cli, tool, src, dst], timeout=120)
@@ -67,7 +67,7 @@ def files(tmp_path_factory):
         assert rc == 0, err
     rc, _, err = _prtkit("ldprt", d / "bake.npz", "-o", d / "ldprt.glb", "--quiet")
     assert rc == 0, err
-    hdri = Path(__file__).resolve().parent.parent / "src/prtkit/data/hdri/venice_sunset_512.exr"
+    hdri = Path(__file__).resolve().parents[2] / "src/prtkit/data/hdri/venice_sunset_512.exr"
     rc, _, err = _prtkit("light", hdri, "-o", d / "light.json", "--order", "3")
     assert rc == 0, err
     return d, load_light(d / "light.json")

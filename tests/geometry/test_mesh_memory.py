@@ -98,7 +98,7 @@ def test_computed_normals_peak(tmp_path):
     indices = b.add(faces32.reshape(-1, 1), "SCALAR", g.UNSIGNED_INT, g.ELEMENT_ARRAY_BUFFER)
     (tmp_path / "plain.glb").write_bytes(b.single_mesh(attrs, indices, {}))
     # 180: smooth across every edge, the plain angle-weighted normals (the grid's noise has creases over 40
-    # degrees, which the default splits: tests/test_crease.py).
+    # degrees, which the default splits: tests/geometry/test_crease.py).
     mesh, peak = _traced_load(tmp_path / "plain.glb", crease_angle=180)
     final = mesh.positions.nbytes + mesh.normals.nbytes + mesh.faces.nbytes
     assert peak < 1.75 * final + 24 * mesh.n_vertices, (peak / 1e6, final / 1e6)

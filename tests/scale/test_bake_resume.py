@@ -23,7 +23,7 @@ from prtkit.scale.checkpoint import checkpoint_dir
 from prtkit.scale.stream import LocalRunner, bake_streamed
 from prtkit.transfer import BakeOptions
 
-BUNNY = Path(__file__).resolve().parents[1] / "assets" / "meshes" / "bunny.ply"
+BUNNY = Path(__file__).resolve().parents[2] / "assets" / "meshes" / "bunny.ply"
 
 
 class StopAfter(LocalRunner):

@@ -2,7 +2,7 @@
 
 The page relights per frame in a Web Worker (viewer/src/kinds/wavelet/wavelet.js: the map resampled on the cube,
 Haar, top K, sparse product); its screenshots are compared with ``prtkit render`` of the same bake,
-light, rotation, K and camera, as tests/test_viewer.py does for SH bakes.  A node check first runs
+light, rotation, K and camera, as tests/viewer/test_viewer.py does for SH bakes.  A node check first runs
 the page's JavaScript chain against prtkit's Python (``relight_wavelet`` of ``project_wavelet``).
 """
 
@@ -32,7 +32,7 @@ from prtkit.transfer import BakeOptions
 
 HDRI = hdri_dir() / "venice_sunset_512.exr"
 PRTKIT = [sys.executable, "-m", "prtkit"]
-#: Screenshot vs prtkit render (8-bit display values, all pixels), as tests/test_viewer.py's tolerances.
+#: Screenshot vs prtkit render (8-bit display values, all pixels), as tests/viewer/test_viewer.py's tolerances.
 MEAN_TOL, P99_TOL = 3.0, 20.0
 #: The two views: (name, light rotation, K).
 SHOTS = [("rotated", (60, 20, 0), 200), ("turned", (180, -40, 0), 60)]

@@ -44,8 +44,8 @@ from prtkit.io.atomic import check_outputs, check_writable
 from prtkit.io.images import write_image
 from prtkit.lights.io import save_light
 
-HDRI = Path(__file__).resolve().parents[1] / "src/prtkit/data/hdri/lebombo_512.exr"
-BUNNY = Path(__file__).resolve().parents[1] / "assets/meshes/bunny.ply"
+HDRI = Path(__file__).resolve().parents[2] / "src/prtkit/data/hdri/lebombo_512.exr"
+BUNNY = Path(__file__).resolve().parents[2] / "assets/meshes/bunny.ply"
 
 
 def cli(args, capsys) -> Result:
@@ -519,7 +519,7 @@ def test_an_unknown_flag_points_at_the_subcommands_help(capsys):
 
 
 def test_room_demo_tool_has_help_and_a_one_line_error(tmp_path):
-    tool = [sys.executable, str(Path(__file__).resolve().parent.parent / "tools" / "room_demo.py")]
+    tool = [sys.executable, str(Path(__file__).resolve().parents[2] / "tools" / "room_demo.py")]
     r = subprocess.run([*tool, "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "usage:" in r.stdout
     r = subprocess.run([*tool, str(tmp_path / "room.abc")], capture_output=True, text=True)

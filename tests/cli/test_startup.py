@@ -21,7 +21,7 @@ from prtkit.geometry import load_mesh
 from prtkit.geometry import mesh as mesh_module
 from prtkit.geometry.ply import read_fast
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 HEAVY = ("scipy", "trimesh", "matplotlib", "moderngl", "numba", "dask", "distributed", "warp", "sklearn")
 
 

@@ -20,7 +20,7 @@ from prtkit.kinds.wavelet.build import bake_wavelet_mesh
 from prtkit.scale.batch import bake_batch
 from prtkit.transfer import BakeOptions
 
-BUNNY = Path(__file__).resolve().parents[1] / "assets" / "meshes" / "bunny.ply"
+BUNNY = Path(__file__).resolve().parents[2] / "assets" / "meshes" / "bunny.ply"
 FAST = ["--rays", "8", "--order", "2", "--seed", "5"]
 
 

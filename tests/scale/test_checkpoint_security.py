@@ -28,7 +28,7 @@ from prtkit.scale.checkpoint import checkpoint_dir
 from prtkit.scale.stream import LocalRunner, bake_streamed
 from prtkit.transfer import BakeOptions
 
-BUNNY = Path(__file__).resolve().parents[1] / "assets" / "meshes" / "bunny.ply"
+BUNNY = Path(__file__).resolve().parents[2] / "assets" / "meshes" / "bunny.ply"
 OPT = BakeOptions(mode="shadowed", order=2, rays=8, seed=3)
 ARGS = dict(block_rays=200)
 OLD = 1_000_000_000 * 10**9  # an mtime (2001) that any write would change

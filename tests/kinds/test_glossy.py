@@ -24,7 +24,7 @@ from prtkit.relight import incident_radiance, relight_glossy, view_directions
 from prtkit.resources import hdri_dir
 from prtkit.transfer import BakeOptions, GlossyMaterial, bake_glossy, hemisphere_matrix, parse_lobe
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"
 
 

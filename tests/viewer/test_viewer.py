@@ -34,7 +34,7 @@ from prtkit.cli import viewer_server as vs
 from prtkit.resources import data_dir, hdri_dir
 from small_bakes import OCTAHEDRON_FACES, OCTAHEDRON_VERTICES, small_bake
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 VIEWER = ROOT / "viewer"
 DIST = data_dir("viewer")  # where make builds the viewer: package data found by prtkit.resources
 CHROMIUM = Path("/usr/bin/chromium")

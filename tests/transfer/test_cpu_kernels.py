@@ -63,7 +63,7 @@ def _cpu_flags() -> set[str]:
 
 def _digest(env_extra: dict[str, str]) -> str:
     env = {**os.environ, **env_extra}
-    tests = str(Path(__file__).resolve().parent)
+    tests = str(Path(__file__).resolve().parents[1])
     r = subprocess.run([sys.executable, "-c", SCRIPT, tests], capture_output=True, text=True, env=env, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     return r.stdout.strip()

@@ -28,7 +28,7 @@ from prtkit.kinds.sh.glb import load_glb, save_glb
 from prtkit.kinds.sh.model import Bake
 from prtkit.transfer import BakeOptions, GlossyMaterial
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 VIEWER = ROOT / "viewer"
 
 

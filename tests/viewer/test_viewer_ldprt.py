@@ -4,7 +4,7 @@ The browser test plays a skinned, animated LDPRT .glb (the bending bumpy tube of
 Chromium (SwiftShader, playwright-core): three.js's SkinnedMesh and AnimationMixer pose it, the shared
 prt_ldprt.vert turns the lobes.  Its screenshots at fixed animation times are compared with
 ``prtkit render LDPRT.glb --time T`` (Mesa, the same GLSL fed by prtkit.runtimes.gl.ldprt_gl), with the
-tolerances of tests/test_viewer.py; the frames at two times must differ (the animation moves).
+tolerances of tests/viewer/test_viewer.py; the frames at two times must differ (the animation moves).
 ``prtkit info`` is checked against the file read directly (pygltflib, numpy) and the fixture's numbers.
 """
 
@@ -33,7 +33,7 @@ from prtkit.transfer import BakeOptions
 
 HDRI = hdri_dir() / "venice_sunset_512.exr"
 PRTKIT = [sys.executable, "-m", "prtkit"]
-#: Screenshot vs prtkit render (8-bit display values, all pixels), as tests/test_viewer.py's tolerances.
+#: Screenshot vs prtkit render (8-bit display values, all pixels), as tests/viewer/test_viewer.py's tolerances.
 MEAN_TOL, P99_TOL = 3.0, 20.0
 #: And a tighter mean over the object for this small, smooth tube (few silhouette pixels): measured 0.2-0.3/255.
 #: A lobe axis with its tangent and bitangent components swapped gives 1.3-2.8/255 (and p99 up to 24).

@@ -27,7 +27,7 @@ from prtkit.kinds.registry import save_bake
 from prtkit.kinds.wavelet.build import bake_wavelet_mesh
 from prtkit.transfer import BakeOptions
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def run(args, capsys) -> Result:

@@ -45,7 +45,7 @@ from prtkit.transfer import BakeOptions
 GB = 10**9
 #: The probe's address-space cap.
 CAP = int(2.5 * GB)
-HDRI = Path(__file__).resolve().parents[1] / "src/prtkit/data/hdri/lebombo_512.exr"
+HDRI = Path(__file__).resolve().parents[2] / "src/prtkit/data/hdri/lebombo_512.exr"
 
 
 def _cap(memory: int):

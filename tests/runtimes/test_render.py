@@ -29,7 +29,7 @@ from prtkit.relight import relight
 from prtkit.resources import hdri_dir
 from prtkit.runtimes import gl as render
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"
 HDRI = sorted(hdri_dir().glob("*.exr"))
 SIZE = 128

@@ -24,7 +24,7 @@ import trimesh
 
 from prtkit.cli import main as cli_main
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 VIEWER = ROOT / "viewer"
 NODE = shutil.which("node")
 

@@ -12,7 +12,7 @@ transforms (viewer/src/kinds/dynamic/dynamic.js, a port of prtkit.kinds.dynamic.
 2. moving the ball (window.prtkit.moveObject, what a drag does; the box is first moved far away) moves
    its shadow: under constant
    light the floor of an unshadowed bake reflects 1 - r^2 h / d^3 below a sphere of radius r whose
-   centre is at height h (the sphere's form factor, derived in tests/test_animate.py), so the floor
+   centre is at height h (the sphere's form factor, derived in tests/kinds/test_animate.py), so the floor
    must follow that closed form around the *new* position (bound 0.02: the fitted sphere is not the
    exact ball, test_animate measures 0.025), and the darkest floor vertex must lie under the new
    centre, not the old one;

@@ -41,7 +41,7 @@ from prtkit.runtimes.engines.exports import (
     unity_coefficients,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 NODE = shutil.which("node")
 REL = 1e-6
 
