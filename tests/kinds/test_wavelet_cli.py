@@ -210,7 +210,7 @@ def test_corrupt_wavelet_npz_is_refused(files, tmp_path, capsys, name):
 
 def test_render_pixels_at_vertices_match_relight_wavelet(scene, tmp_path, capsys):
     from prtkit.runtimes import gl as render
-    from test_render import _visible_vertices
+    from render_checks import visible_vertices
 
     m = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
     mesh = finish_mesh("ico", np.asarray(m.vertices), np.asarray(m.faces))
@@ -223,7 +223,7 @@ def test_render_pixels_at_vertices_match_relight_wavelet(scene, tmp_path, capsys
         cam = render.orbit_camera(wb.positions, size, size, yaw=25.0, pitch=20.0)
         img, depth = r.render(cm, rad, cam, exposure=ev, background=(0, 0, 0), depth=True)
         cm.release()
-    vis, i, j = _visible_vertices(cam, wb.positions, depth, tol=0.05)
+    vis, i, j = visible_vertices(cam, wb.positions, depth, tol=0.05)
     assert vis.sum() > 100
     err = np.abs(img[i[vis], j[vis]].astype(int) - render.tone_map(rad[vis], ev).astype(int))
     # The radiance varies smoothly over the sphere: a sub-pixel offset moves it by a step or two.

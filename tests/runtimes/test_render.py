@@ -28,6 +28,7 @@ from prtkit.lights.ops import rotation_from
 from prtkit.relight import relight
 from prtkit.resources import hdri_dir
 from prtkit.runtimes import gl as render
+from render_checks import visible_vertices
 
 ROOT = Path(__file__).resolve().parents[2]
 BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"
@@ -64,27 +65,6 @@ def _light_for(transfer, rng, mean=0.35):
     n2 = transfer.shape[2]
     L = rng.uniform(0.0, 1.0, size=(n2, 3))
     return L * (mean / relight(transfer, L).mean(0))
-
-
-def _visible_vertices(camera, positions, depth, tol):
-    """Vertices whose pixel's depth buffer holds the vertex's own eye distance (within ``tol``,
-    world units: the surface under the pixel centre is a sub-pixel step away), away from
-    silhouettes (the 3x3 neighbourhood is covered) and the border."""
-    xy, z, front = camera.project(positions)
-    j, i = np.floor(xy[:, 0]).astype(int), np.floor(xy[:, 1]).astype(int)
-    h, w = depth.shape
-    inside = front & (i >= 1) & (i < h - 1) & (j >= 1) & (j < w - 1)
-    n, f = camera.near, camera.far
-
-    def eye_z(d):  # window depth -> eye-space distance (inverse of the GL perspective depth)
-        return 2 * n * f / (f + n - (2 * d - 1) * (f - n))
-
-    ok = np.zeros(len(positions), bool)
-    idx = np.nonzero(inside)[0]
-    d = depth[i[idx], j[idx]]
-    nb = np.max([depth[i[idx] + di, j[idx] + dj] for di in (-1, 0, 1) for dj in (-1, 0, 1)], axis=0)
-    ok[idx] = (np.abs(eye_z(d) - eye_z(z[idx])) < tol) & (nb < 1.0)
-    return ok, i, j
 
 
 # ------------------------------------------------------------------------------ pure functions
@@ -165,7 +145,7 @@ def test_vertex_pixels_match_relight(renderer, channels, order):
         lin = renderer.render(mesh, L, cam, exposure=ev, background=(0, 0, 0), linear=True)
     finally:
         mesh.release()
-    vis, i, j = _visible_vertices(cam, pos, depth, tol=0.05)
+    vis, i, j = visible_vertices(cam, pos, depth, tol=0.05)
     assert vis.sum() > 150
     ref = relight(T, L)[vis]
     expect = render.tone_map(ref, ev).astype(int)
@@ -226,7 +206,7 @@ def test_bunny_pixels_match_relight(renderer, bunny_bake):
     finally:
         mesh.release()
         wrong.release()
-    vis, i, j = _visible_vertices(cam, bake.positions, depth, tol=0.02 * render.bounding_sphere(bake.positions)[1])
+    vis, i, j = visible_vertices(cam, bake.positions, depth, tol=0.02 * render.bounding_sphere(bake.positions)[1])
     assert vis.sum() > 2000
 
     def inside(image, radiance):
