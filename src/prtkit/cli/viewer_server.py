@@ -329,11 +329,11 @@ def _npz_as_glb(path: Path) -> bytes:
     compressed .glb (cluster and stored weights per vertex, cluster tables; docs/compression.md)."""
     import tempfile
 
+    from ..io.atomic import renames_at_once  # a scratch file read back at once: not renamed at the command's end
     from ..kinds.registry import load_any, save_bake
 
-    # A texture or wavelet bake gets its own .glb layout (docs/format-bake.md); save_bake picks it.
-    bake = load_any(path)
-    with tempfile.TemporaryDirectory(prefix="prtkit-view-") as d:
+    bake = load_any(path)  # a texture or wavelet bake gets its own .glb layout (docs/format-bake.md)
+    with tempfile.TemporaryDirectory(prefix="prtkit-view-") as d, renames_at_once():
         out = Path(d) / "model.glb"
         save_bake(out, bake)
         return out.read_bytes()
