@@ -398,6 +398,8 @@ def test_light_json_round_trip_is_exact(tmp_path):
     [
         (lambda d: d.update(coefficients=d["coefficients"][:-1]), "has 8 coefficient rows but order 3 needs 9"),
         (lambda d: d.update(convention="z-up, Condon-Shortley"), "is not prtkit's"),
+        # the short name bakes record: the message gives the whole string the light file needs
+        (lambda d: d.update(convention="prtkit-sh-v1"), "expected exactly 'prtkit-sh-v1: real orthonormal"),
         (lambda d: d.pop("convention"), 'missing "convention"'),
         (lambda d: d.update(order=0), '"order" must be'),
         (lambda d: d["coefficients"].__setitem__(2, [1, 2]), "row 2 is not [r, g, b]"),

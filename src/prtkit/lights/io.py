@@ -119,8 +119,8 @@ def load_light(path, order: int | None = None) -> np.ndarray:
     if conv != CONVENTION:
         raise InputError(
             p,
-            f"convention {_shown(conv, 80)} is not prtkit's ({CONVENTION.split(':')[0]}); "
-            f"convert the coefficients first",
+            f"convention {_shown(conv, 80)} is not prtkit's: expected exactly {CONVENTION!r} "
+            f"(docs/format-light.md); convert the coefficients first",
         )
     n = doc.get("order")
     if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_ORDER:
