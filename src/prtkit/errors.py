@@ -39,6 +39,27 @@ class ParameterError(PrtkitError, ValueError):
         return type(self), (self.parameter, self.problem)
 
 
+class MissingExtra(PrtkitError):
+    """An optional dependency that a feature needs is not installed; the message names the pip extra.
+
+    ``"texture bakes need the package xatlas, which is not installed: pip install 'prtkit[texture]'"``
+    """
+
+    def __init__(self, feature: str, package: str, extra: str):
+        self.feature, self.package, self.extra = feature, package, extra
+        super().__init__(f"{feature} need the package {package}, which is not installed: pip install 'prtkit[{extra}]'")
+
+
+def require_extra(module: str, feature: str, extra: str, package: str | None = None):
+    """``importlib.import_module(module)``, or :class:`MissingExtra` naming ``feature`` and the extra to install."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise MissingExtra(feature, package or module, extra) from None
+
+
 class OutputError(PrtkitError):
     """A file could not be written (full disk, refused target, ...); ``errno`` as the OS gave it, if any.
 

@@ -146,8 +146,9 @@ def auto_atlas(mesh: Mesh, size: int, padding: int, path="mesh") -> Atlas:
     """
     import time
 
-    import xatlas
+    from ..errors import require_extra
 
+    xatlas = require_extra("xatlas", "texture bakes (a UV atlas)", "texture")
     t0 = time.perf_counter()
     pos = xatlas_positions(mesh, path)
     faces = np.ascontiguousarray(mesh.faces, dtype=np.uint32)

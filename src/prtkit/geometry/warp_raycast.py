@@ -88,7 +88,7 @@ def _warp_module() -> dict:
         try:
             import warp as wp
         except ImportError as exc:
-            raise PrtkitError(f"the GPU tracer needs NVIDIA Warp (pip install warp-lang): {exc}") from None
+            raise PrtkitError(f"the GPU tracer needs NVIDIA Warp: pip install 'prtkit[gpu]' ({exc})") from None
         wp.config.quiet = True
         wp.config.log_level = wp.LOG_WARNING  # no banner or per-module compile lines on the CLI's stdout
         with _quiet_stderr():  # Warp's native layer prints "no CUDA driver" notices; the device check says it

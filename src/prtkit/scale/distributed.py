@@ -87,6 +87,9 @@ class DaskRunner:
         self.address = address
         self.task_rays = task_rays
         self._cluster = None
+        from ..errors import require_extra
+
+        require_extra("distributed", "Dask bakes (a scheduler)", "dask")
         try:
             from distributed import Client, LocalCluster
 
