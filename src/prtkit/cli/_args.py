@@ -63,6 +63,21 @@ def seed(text: str) -> int:
     return positive_int("--seed", 0, MAX_SEED)(text)
 
 
+def light_source(text: str) -> str:
+    """``--light`` (and ``prtkit light INPUT``): a file as given, or a bundled HDRI by name when no such file is
+    here: ``venice_sunset_512`` or a prefix of one name, ``venice_sunset`` (``prtkit info --data`` lists them).
+    Anything else is returned as given, for the reader to refuse naming it."""
+    from pathlib import Path
+
+    from ..resources import bundled_hdris
+
+    if not text or Path(text).exists() or Path(text).suffix or "/" in text:
+        return text
+    maps = bundled_hdris()
+    hits = [p for stem, p in maps.items() if stem == text] or [p for stem, p in maps.items() if stem.startswith(text)]
+    return str(hits[0]) if len(hits) == 1 else text
+
+
 def real(name: str, lo: float | None = None, hi: float | None = None, *, above: float | None = None):
     """argparse type: one finite float in lo..hi (and > ``above``), refused at parse time naming ``name``."""
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import PrtkitError
 from ..kinds.dynamic.animate_glb import MAX_VIEW_ORDER
-from ._args import check_bake_and_light, light_files, parse_size, positive_int, real, seed
+from ._args import check_bake_and_light, light_files, light_source, parse_size, positive_int, real, seed
 
 OUT_SUFFIXES = (".gif", ".mp4", ".npz", ".glb")
 
@@ -30,7 +30,13 @@ def register(sub) -> None:
         ),
     )
     p.add_argument("scene", metavar="SCENE", help="a .glb or .gltf with meshes and node animations")
-    p.add_argument("--light", required=True, metavar="LIGHT", help="distant light: light.json or an environment map")
+    p.add_argument(
+        "--light",
+        required=True,
+        type=light_source,
+        metavar="LIGHT",
+        help="distant light: light.json, an environment map or a bundled HDRI's name",
+    )
     p.add_argument(
         "--order",
         type=positive_int("--order", 1, 8),

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, PrtkitError
 
 
 def register(sub) -> None:
@@ -18,8 +18,11 @@ def register(sub) -> None:
         "a light (light JSON or wavelet light .npz), or a mesh (.obj/.ply/.stl/.off/.gltf, or a .glb "
         "that is not a bake).",
     )
-    p.add_argument("file", metavar="FILE", help="a bake, light or mesh file")
+    p.add_argument("file", nargs="?", metavar="FILE", help="a bake, light or mesh file")
     p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument(
+        "--data", action="store_true", help="list the bundled data instead (HDRIs usable by name as --light NAME)"
+    )
     p.set_defaults(func=run)
 
 
@@ -89,7 +92,24 @@ def describe_mesh(p: Path) -> dict:
     }
 
 
+def bundled_data() -> dict:
+    """The data shipped with prtkit: the bundled HDRIs by name (``--light NAME`` takes them) and their paths."""
+    from ..resources import bundled_hdris
+
+    return {"hdris": {name: str(path) for name, path in bundled_hdris().items()}}
+
+
 def run(args) -> int:
+    if args.data == (args.file is not None):
+        raise PrtkitError("info: give FILE or --data")
+    if args.data:
+        d = bundled_data()
+        if args.json:
+            print(json.dumps(d, indent=2))
+        else:
+            for name, path in d["hdris"].items():
+                print(f"hdri {name}: {path}")
+        return 0
     d = describe(args.file)
     if args.json:
         print(json.dumps(d, indent=2))

@@ -25,7 +25,7 @@ from ..io.images import write_image
 from ..lights import DEFAULT_LIGHT_ORDER, analytic, envmap, ops, preview, projection
 from ..lights import io as light_io
 from ..runtimes.engines import exports
-from ._args import light_files, positive_int, real
+from ._args import light_files, light_source, positive_int, real
 
 #: Exposure range of ``--exposure`` (stops), the same as ``prtkit render`` and ``relight``.
 MAX_EXPOSURE = 64.0
@@ -53,8 +53,10 @@ def register(subparsers) -> None:
     p.add_argument(
         "input",
         nargs="?",
+        type=light_source,
         metavar="INPUT",
-        help="environment map: .hdr/.exr/.png/.jpg (equirect 2:1, cross 4:3 or 3:4), a "
+        help="environment map: .hdr/.exr/.png/.jpg (equirect 2:1, cross 4:3 or 3:4), a bundled HDRI by name "
+        "(venice_sunset), a "
         "directory of six faces px/nx/py/ny/pz/nz, or a path with '{face}' in it",
     )
     p.add_argument(

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import PrtkitError
-from ._args import add_wavelet_light_args, check_bake_and_light, floats, light_files, real
+from ._args import add_wavelet_light_args, check_bake_and_light, floats, light_files, light_source, real
 from .relight_deform import add_args as add_deform_args
 from .relight_deform import refuse_deform
 from .relight_deform import run as run_ldprt
@@ -25,7 +25,13 @@ def register(sub) -> None:
         description="Per-vertex exit radiance of BAKED under an SH light or environment map.",
     )
     p.add_argument("baked", metavar="BAKED", help="a .npz or .glb written by prtkit bake")
-    p.add_argument("--light", required=True, metavar="LIGHT", help="light.json or an environment map (.exr/.hdr/...)")
+    p.add_argument(
+        "--light",
+        required=True,
+        type=light_source,
+        metavar="LIGHT",
+        help="light.json, an environment map (.exr/.hdr/...) or a bundled HDRI by name (venice_sunset)",
+    )
     p.add_argument(
         "--rotate",
         type=floats((1, 2, 3), "--rotate"),

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import PrtkitError
-from ._args import add_wavelet_light_args, check_bake_and_light, integer, light_files, view_settings
+from ._args import add_wavelet_light_args, check_bake_and_light, integer, light_files, light_source, view_settings
 from .render_common import IMAGE_SUFFIXES, background_of
 from .render_ldprt import add_args as add_ldprt_args
 from .render_ldprt import run as run_ldprt
@@ -37,8 +37,10 @@ def register(sub) -> None:
     p.add_argument(
         "--light",
         required=True,
+        type=light_source,
         metavar="LIGHT",
-        help="light.json (order must match the bake), an environment map (.exr/.hdr/...), or for a "
+        help="light.json (order must match the bake), an environment map (.exr/.hdr/...) or a bundled HDRI by "
+        "name (venice_sunset), or for a "
         "wavelet bake a wavelet light .npz (prtkit light --basis wavelet)",
     )
     p.add_argument(

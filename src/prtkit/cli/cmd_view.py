@@ -15,7 +15,7 @@ import threading
 from pathlib import Path
 
 from ..errors import PrtkitError
-from ._args import check_bake_and_light
+from ._args import check_bake_and_light, light_source
 
 
 def register(sub) -> None:
@@ -30,6 +30,7 @@ def register(sub) -> None:
     p.add_argument("baked", metavar="BAKED", help="a .glb (or .npz) written by prtkit bake")
     p.add_argument(
         "--light",
+        type=light_source,
         metavar="ENVMAP|LIGHT.json",
         help="an environment map (.exr/.hdr/..., also drawn as the background) or a light JSON; "
         "default: the first bundled HDRI, others selectable in the page",
