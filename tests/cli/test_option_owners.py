@@ -5,6 +5,7 @@ option that changes a bake."""
 from __future__ import annotations
 
 import dataclasses
+import inspect
 
 import numpy as np
 import pytest
@@ -156,3 +157,15 @@ def test_a_prepared_scene_is_not_reused_for_other_options(tmp_path, change):
     fresh = prepare_scene(path, other, spheres=1, cache=False)
     for a, b in zip(second.objects, fresh.objects):
         assert np.array_equal(a.transfer, b.transfer)
+
+
+def test_iteration_defaults_come_from_their_owners():
+    """compress --iterations and ldprt --iterations: the CLI's defaults are the library's constants."""
+    from prtkit.cli import build_parser
+    from prtkit.compress.cpca import ITERATIONS, cpca
+    from prtkit.sh.zonal_fit import FIT_ITERATIONS, fit_zonal
+
+    assert build_parser("compress").parse_args(["compress", "b.npz", "-o", "c.npz"]).iterations == ITERATIONS
+    assert build_parser("ldprt").parse_args(["ldprt", "b.npz", "-o", "l.npz"]).iterations == FIT_ITERATIONS
+    assert inspect.signature(cpca).parameters["iterations"].default == ITERATIONS
+    assert inspect.signature(fit_zonal).parameters["iterations"].default == FIT_ITERATIONS

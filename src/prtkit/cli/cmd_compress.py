@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..compress.cpca import ITERATIONS
 from ..errors import PrtkitError
 from ._args import check_bake_and_light, positive_int, seed
 
@@ -34,7 +35,10 @@ def register(sub) -> None:
         "normalized BYTE/SHORT (smaller; NOT kept by Blender's glTF importer, which drops them)",
     )
     p.add_argument(
-        "--iterations", type=positive_int("--iterations", 1), default=20, help="CPCA iterations (default 20)"
+        "--iterations",
+        type=positive_int("--iterations", 1),
+        default=ITERATIONS,
+        help="CPCA iterations (default %(default)s)",
     )
     p.add_argument("--seed", type=seed, default=0, help="k-means seed, an integer in 0..2**32-1 (default 0)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary line")

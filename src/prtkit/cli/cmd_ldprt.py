@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from ..errors import PrtkitError
+from ..sh.zonal_fit import FIT_ITERATIONS
 from ._args import check_bake_and_light, positive_int
 
 OUT_SUFFIXES = (".npz", ".glb")
@@ -33,9 +34,9 @@ def register(sub) -> None:
     p.add_argument(
         "--iterations",
         type=positive_int("--iterations", 0, 10000),
-        default=30,
+        default=FIT_ITERATIONS,
         metavar="I",
-        help="L-BFGS iterations per added lobe (default 30)",
+        help="L-BFGS iterations per added lobe (default %(default)s)",
     )
     p.add_argument(
         "--skin",

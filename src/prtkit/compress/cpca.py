@@ -217,7 +217,11 @@ def _errors(x, means, bases, chunk=8192):
     return out
 
 
-def cpca(x, n_clusters: int, n_components: int, *, iterations: int = 20, seed: int = 0, on_iteration=None):
+#: CPCA iterations by default (Sloan et al. 2003, section 3: a few tens suffice); prtkit compress reads it.
+ITERATIONS = 20
+
+
+def cpca(x, n_clusters: int, n_components: int, *, iterations: int = ITERATIONS, seed: int = 0, on_iteration=None):
     """Iterative CPCA of rows x (N, D).  Returns (labels (N,), means (K, D), bases (K, M, D), weights (N, M), info).
 
     K = 1 gives PCA; M = 0 gives VQ (k-means).  Deterministic for a given seed.
@@ -274,7 +278,7 @@ def compress_transfer(
     pca_components: int,
     *,
     bits: int = 32,
-    iterations: int = 20,
+    iterations: int = ITERATIONS,
     seed: int = 0,
     on_iteration=None,
 ) -> CompressedTransfer:

@@ -20,9 +20,10 @@ from .product import MAX_PRODUCT_ORDER, gaunt_tensor, product, product_matrix
 from .rotation import euler_yxy_matrix, rotate, rotate_about_up, rotate_euler_yxy, rotate_zonal, rotation_matrix
 from .sampling import SampleSet, fibonacci, from_weighted, gauss_legendre, stratified
 from .zonal import band_scale, single_lobe_coeffs, solve_coeffs, zh_to_sh
-from .zonal_fit import MAX_LOBES, ZonalFit, fit_zonal, normal_aligned_fit
+from .zonal_fit import FIT_ITERATIONS, MAX_LOBES, ZonalFit, fit_zonal, normal_aligned_fit
 
 __all__ = [
+    "FIT_ITERATIONS",
     "check_order",
     "check_rotation",
     "MAX_ORDER",

@@ -164,12 +164,16 @@ def _refine(f: FloatArray, axes0: FloatArray, iterations: int) -> FloatArray:
     return out
 
 
+#: L-BFGS iterations per added lobe by default (fit_zonal, fit_ldprt, prtkit ldprt).
+FIT_ITERATIONS = 30
+
+
 def fit_zonal(
     f: npt.ArrayLike,
     lobes: int,
     normals: npt.ArrayLike | None = None,
     *,
-    iterations: int = 30,
+    iterations: int = FIT_ITERATIONS,
     chunk: int = 512,
     callback: Callable[[int], None] | None = None,
 ) -> ZonalFit:

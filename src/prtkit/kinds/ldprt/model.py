@@ -22,7 +22,7 @@ from ...io.atomic import atomic_path
 from ...io.npz import NpzReader, deterministic_npz
 from ...progress import progress
 from ...relight.ldprt import ldprt_transfer, relight_ldprt
-from ...sh import MAX_LOBES, MAX_ORDER, fit_zonal, order_of, rotation_matrix
+from ...sh import FIT_ITERATIONS, MAX_LOBES, MAX_ORDER, fit_zonal, order_of, rotation_matrix
 from ..common.members import read_mesh, read_meta, read_numeric, require
 from ..common.mesh import check_mesh_members
 from ..common.meta import CONVENTION
@@ -127,7 +127,7 @@ def fit_ldprt(
     *,
     uvs: np.ndarray | None = None,
     set_name: str | None = None,
-    iterations: int = 30,
+    iterations: int = FIT_ITERATIONS,
     quiet: bool = True,
 ) -> LdprtBake:
     """Fit a diffuse bake's transfer with ``lobes`` zonal lobes per vertex, in local frames.

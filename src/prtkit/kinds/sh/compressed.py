@@ -7,12 +7,19 @@ decompression, for code that wants plain vectors (docs/compression.md).
 
 from __future__ import annotations
 
-from ...compress import compress_transfer
+from ...compress import ITERATIONS, compress_transfer
 from .model import Bake
 
 
 def compress_bake(
-    bake: Bake, clusters: int, pca: int, *, bits: int = 32, iterations: int = 20, seed: int = 0, on_iteration=None
+    bake: Bake,
+    clusters: int,
+    pca: int,
+    *,
+    bits: int = 32,
+    iterations: int = ITERATIONS,
+    seed: int = 0,
+    on_iteration=None,
 ) -> Bake:
     """The CPCA-compressed form of ``bake`` (``clusters`` K, ``pca`` M vectors per cluster, ``bits`` 8|16|32).
 
