@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -74,3 +75,49 @@ def mesh_world_transform(gltf, p: Path, mesh_index: int) -> tuple[np.ndarray, in
     for i in reversed(chain):
         world = world @ node_matrix(p, nodes[i], i)
     return world, owner
+
+
+class Similarity(NamedTuple):
+    """A node transform that baked data can follow: world = [s R | t] with R a rotation and s > 0."""
+
+    node: int
+    linear: np.ndarray  # (3, 3) = s R
+    translation: np.ndarray  # (3,)
+    scale: float
+    rotation: np.ndarray | None  # R, the nearest rotation (SVD); None when R is the identity (to 1e-7)
+
+    def apply(self, positions: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (float64) under the affine map, normals (float64) under the inverse-transpose, renormalised."""
+        pos = np.asarray(positions, np.float64) @ self.linear.T + self.translation
+        n = np.asarray(normals, np.float64) @ np.linalg.inv(self.linear)  # rows: (A^-T n)^T
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+        return pos, n
+
+
+def mesh_similarity(gltf, p: Path, mesh_index: int = 0, *, skinned_is_identity: bool = False) -> Similarity | None:
+    """The world transform of the node holding mesh ``mesh_index`` as a :class:`Similarity`, None for no node or
+    the identity (and, with ``skinned_is_identity``, for a skinned node: glTF ignores its transform).
+
+    A non-uniform scale, a shear or a mirror cannot be followed by baked transfer (it is a function of world
+    directions): one-line InputError naming ``p`` and the node.  The one check every bake reader uses.
+    """
+    world, node = mesh_world_transform(gltf, p, mesh_index)
+    if node is None or (skinned_is_identity and gltf.nodes[node].skin is not None):
+        return None
+    if np.allclose(world, np.eye(4), rtol=0, atol=1e-9):
+        return None
+    a, t = world[:3, :3], world[:3, 3]
+    det = float(np.linalg.det(a))
+    scale = float(np.cbrt(det)) if det > 0 else 0.0
+    if scale <= 0 or not np.allclose(a.T @ a, scale * scale * np.eye(3), rtol=0, atol=1e-5 * scale * scale):
+        raise InputError(
+            p,
+            f"node {node} ({gltf.nodes[node].name or 'unnamed'}) has a non-uniform scale, shear or mirror, "
+            "which baked transfer cannot follow: apply it to the mesh and bake again",
+        )
+    r = a / scale
+    rotation = None
+    if not np.allclose(r, np.eye(3), rtol=0, atol=1e-7):
+        u, _, vt = np.linalg.svd(r)  # the nearest rotation: r is orthonormal only to the tolerance above
+        rotation = u @ vt
+    return Similarity(node, a, t, scale, rotation)

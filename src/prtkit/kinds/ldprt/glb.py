@@ -22,7 +22,7 @@ from ...errors import InputError
 from ...io.atomic import atomic_path
 from ...io.glb_builder import GlbBuilder
 from ...io.gltf import load_gltf, read_accessor
-from ...io.gltf_nodes import mesh_world_transform
+from ...io.gltf_nodes import mesh_similarity
 from ...limits import check_limit
 from ...sh import MAX_LOBES, MAX_ORDER
 from ..common.cpca_blocks import attribute
@@ -137,9 +137,10 @@ def load_ldprt_glb(path) -> LdprtBake:
     v = len(pos)
     check_limit("mesh_elements", v, "positions", p)
     nrm = get("NORMAL", 3, v)
-    rot = _similarity(gltf, p)  # the node's rotation, its scale and translation applied here (quantize adds them)
-    if rot is not None:
-        pos, nrm = pos @ rot[0].T + rot[1], nrm @ (rot[0] / rot[2]).T
+    # The node's rotation, scale and translation applied here (quantize adds them); a skinned node's is ignored.
+    sim = mesh_similarity(gltf, p, 0, skinned_is_identity=True)
+    if sim is not None:
+        pos, nrm = sim.apply(pos, nrm)
     names = coeff_names(lobes, channels, order)
     axes = np.stack([get(f"_ldprt_axis{i}", 3, v) for i in range(lobes)], 1)
     coeffs = np.zeros((v, channels, lobes, 4 * len(names[0][0])))
@@ -171,7 +172,7 @@ def load_ldprt_glb(path) -> LdprtBake:
     b = validate_ldprt(b, p)
     if "TANGENT" in raw_attrs:
         stored = get("TANGENT", 4, v)[:, :3]
-        _check_frames(b, stored if rot is None else stored @ (rot[0] / rot[2]).T, p)
+        _check_frames(b, stored if sim is None else stored @ (sim.linear / sim.scale).T, p)
     return b
 
 
@@ -179,22 +180,6 @@ def load_ldprt_glb(path) -> LdprtBake:
 #: positions and tangents (KHR_mesh_quantization, meshopt) stay far inside; a neighbour index that points at
 #: another vertex (the vertices reordered or welded) gives a tangent at a random angle.
 _TANGENT_TOLERANCE_DEG = 25.0
-
-
-def _similarity(gltf, p: Path) -> tuple[np.ndarray, np.ndarray, float] | None:
-    """(linear part, translation, uniform scale) of the world transform of the LDPRT mesh's node, None for the
-    identity or a skinned node (glTF ignores its transform); InputError for shear or non-uniform scale, which
-    would bend the lobes' frames."""
-    world, owner = mesh_world_transform(gltf, p, 0)
-    if owner is None or gltf.nodes[owner].skin is not None or np.allclose(world, np.eye(4), rtol=0, atol=1e-12):
-        return None
-    a = world[:3, :3]
-    s = float(np.cbrt(np.linalg.det(a)))
-    if not s > 0 or not np.allclose(a.T @ a, s * s * np.eye(3), rtol=0, atol=1e-6 * s * s):
-        raise InputError(
-            p, "the LDPRT mesh's node has a shear, mirror or non-uniform scale, which prtkit does not read"
-        )
-    return a, world[:3, 3], s
 
 
 def _check_frames(b: LdprtBake, stored: np.ndarray, p: Path) -> None:

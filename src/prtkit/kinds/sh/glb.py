@@ -15,7 +15,7 @@ from ...geometry.mesh import angle_weighted_normals, check_mesh
 from ...io.atomic import atomic_path
 from ...io.glb_builder import GlbBuilder
 from ...io.gltf import load_gltf, read_accessor
-from ...io.gltf_nodes import mesh_world_transform
+from ...io.gltf_nodes import mesh_similarity
 from ...io.vec4 import pack_vec4
 from ...limits import check_limit
 from ...sh import MAX_ORDER
@@ -209,24 +209,14 @@ def _apply_node(gltf, p: Path, pos, nrm, sets: dict, order: int, compressed: boo
     R_sh M R_sh^T); a non-uniform scale, a shear or a mirror cannot be applied to baked transfer, and a
     rotated compressed bake is refused (its cluster tables would have to be requantised): one line naming the node.
     """
-    world, node = mesh_world_transform(gltf, p, 0)
-    if node is None or np.allclose(world, np.eye(4), rtol=0, atol=1e-9):
+    sim = mesh_similarity(gltf, p, 0)
+    if sim is None:
         return pos, nrm, sets
-    a, t = world[:3, :3], world[:3, 3]
-    det = float(np.linalg.det(a))
-    scale = np.cbrt(det) if det > 0 else 0.0
-    if scale <= 0 or not np.allclose(a.T @ a, scale * scale * np.eye(3), rtol=0, atol=1e-5 * scale * scale):
-        raise InputError(
-            p,
-            f"node {node} ({gltf.nodes[node].name or 'unnamed'}) has a non-uniform scale, shear or mirror, "
-            "which baked transfer cannot follow: apply it to the mesh and bake again",
-        )
-    pos = (pos.astype(np.float64) @ a.T + t).astype(np.float32)
-    n = np.asarray(nrm, dtype=np.float64) @ np.linalg.inv(a)  # rows: (A^-T n)^T
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
-    r = a / scale
-    if np.allclose(r, np.eye(3), rtol=0, atol=1e-7):
+    pos64, n = sim.apply(pos, nrm)
+    pos = pos64.astype(np.float32)
+    if sim.rotation is None:
         return pos, n.astype(np.float32), sets
+    node = sim.node
     if compressed:
         raise InputError(
             p,
@@ -235,8 +225,7 @@ def _apply_node(gltf, p: Path, pos, nrm, sets: dict, order: int, compressed: boo
         )
     from ...sh import rotation_matrix
 
-    u, _, vt = np.linalg.svd(r)  # the nearest rotation: r is orthonormal only to the tolerance above
-    rsh = rotation_matrix(u @ vt, order)
+    rsh = rotation_matrix(sim.rotation, order)
     out = {}
     for name, s in sets.items():
         if s.ndim == 4:  # glossy matrices (V, C, n2, n2), global frame on both sides

@@ -30,7 +30,7 @@ from ...errors import InputError
 from ...io.atomic import atomic_path
 from ...io.glb_builder import GlbBuilder
 from ...io.gltf import load_gltf, read_accessor
-from ...io.gltf_nodes import mesh_world_transform
+from ...io.gltf_nodes import mesh_similarity
 from ...io.image_headers import check_png_bytes, read_png_header
 from ...limits import check_limit
 from ...transfer import ORDER
@@ -202,7 +202,10 @@ def load_texture_glb(path) -> TextureBake:
     nrm = read_accessor(gltf, p, prim.attributes.NORMAL, cache).astype(np.float64)
     uvs = read_accessor(gltf, p, prim.attributes.TEXCOORD_0, cache).astype(np.float64)
     faces = read_accessor(gltf, p, prim.indices, cache).astype(np.int64).reshape(-1, 3)
-    pos, nrm, rot = _node_transform(gltf, p, pos, nrm)
+    sim = mesh_similarity(gltf, p, 0)  # as the SH reader: the node's similarity, or one line refusing it
+    if sim is not None:
+        pos, nrm = sim.apply(pos, nrm)
+    rot = None if sim is None else sim.rotation
     shell = TextureBake(
         pos,
         nrm,
@@ -254,33 +257,6 @@ def load_texture_glb(path) -> TextureBake:
         meta,
     )
     return validate_texture(b, p)
-
-
-def _node_transform(gltf, p: Path, pos: np.ndarray, nrm: np.ndarray):
-    """(positions, normals, rotation or None) in the file's world frame: the transform of the node holding mesh 0,
-    as the SH .glb reader applies it (``prtkit.kinds.sh.glb``): positions get the affine map, normals the
-    inverse-transpose of its linear part; a rotation R (3, 3) is returned for the transfer; a non-uniform
-    scale, a shear or a mirror cannot be applied to baked transfer: one line naming the node."""
-    world, node = mesh_world_transform(gltf, p, 0)
-    if node is None or np.allclose(world, np.eye(4), rtol=0, atol=1e-9):
-        return pos, nrm, None
-    a, t = world[:3, :3], world[:3, 3]
-    det = float(np.linalg.det(a))
-    scale = np.cbrt(det) if det > 0 else 0.0
-    if scale <= 0 or not np.allclose(a.T @ a, scale * scale * np.eye(3), rtol=0, atol=1e-5 * scale * scale):
-        raise InputError(
-            p,
-            f"node {node} ({gltf.nodes[node].name or 'unnamed'}) has a non-uniform scale, shear or mirror, "
-            "which baked transfer cannot follow: apply it to the mesh and bake again",
-        )
-    pos = pos @ a.T + t
-    n = nrm @ np.linalg.inv(a)  # rows: (A^-T n)^T
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
-    r = a / scale
-    if np.allclose(r, np.eye(3), rtol=0, atol=1e-7):
-        return pos, n, None
-    u, _, vt = np.linalg.svd(r)  # the nearest rotation: r is orthonormal only to the tolerance above
-    return pos, n, u @ vt
 
 
 def is_texture_bake_file(path) -> bool:
