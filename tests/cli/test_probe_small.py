@@ -279,3 +279,45 @@ def test_a_newline_in_a_batch_mesh_name_forges_no_line(tmp_path):
     assert len(lines) == 3, lines  # the good mesh, the bad one, the summary
     assert lines[0].startswith(repr(str(good))) and lines[1].startswith("prtkit: error: ")
     assert repr(str(bad))[1:-1] in lines[1] and lines[2].startswith("baked 1 of 2 meshes")
+
+
+@pytest.mark.parametrize("name", ["b\nprtkit: error: forged.ply", "c\x1b[31m\r.ply"])
+def test_a_control_character_in_a_file_name_forges_no_line(tmp_path, name):
+    (tmp_path / name).write_text("not a mesh")
+    r = prtkit(["bake", tmp_path / name, "-o", tmp_path / "x.npz", *FAST], tmp_path)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "\r" not in r.stderr and "\x1b" not in r.stderr
+    line = r.stderr.rstrip("\n")
+    # The whole name is there, escaped as Python writes it, followed by the problem.
+    assert line.startswith("prtkit: error: ") and repr(str(tmp_path / name))[1:-1] in line and "cannot read" in line
+
+
+# --- a skin of 50,000 joints: refused by its count, before any per-joint work ------------------------------------
+
+
+def test_a_skin_of_fifty_thousand_joints_is_refused_by_its_count(tmp_path):
+    import json
+    import struct
+
+    from prtkit.kinds.ldprt.skin_files import bending_tube, save_skinned_mesh
+
+    pos, faces, skin = bending_tube(rings=6, around=6)
+    save_skinned_mesh(tmp_path / "tube.glb", pos, faces, skin)
+    r = prtkit(["bake", tmp_path / "tube.glb", "-o", tmp_path / "tube.npz", "--rays", "4", "--order", "3"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    data = (tmp_path / "tube.glb").read_bytes()
+    n = struct.unpack_from("<I", data, 12)[0]
+    doc, rest = json.loads(data[20 : 20 + n]), data[20 + n :]
+    first, extra = len(doc["nodes"]), 50_000
+    doc["nodes"] += [{"translation": [0, 0.01, 0]} for _ in range(extra)]
+    doc["nodes"][1].setdefault("children", []).extend(range(first, first + extra))
+    doc["skins"][0]["joints"] += list(range(first, first + extra))
+    doc["skins"][0].pop("inverseBindMatrices", None)
+    js = json.dumps(doc).encode()
+    js += b" " * (-len(js) % 4)
+    body = struct.pack("<II", len(js), 0x4E4F534A) + js + rest
+    (tmp_path / "many.glb").write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
+    # Before: 37 s of decoding and a quadratic walk of the joints, then a refusal about something else.
+    r = prtkit(["ldprt", tmp_path / "tube.npz", "--skin", tmp_path / "many.glb", "-o", tmp_path / "out.glb"], tmp_path)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert "many.glb: skin: 50,004 joints; LDPRT skins take at most 64" in r.stderr
+    assert not (tmp_path / "out.glb").exists()

@@ -201,10 +201,18 @@ def _silence_stdout() -> None:
 def _error_line(exc: BaseException) -> str:
     """The one line printed after ``prtkit: error:``; a library error's parameter as its flag (``_params``)."""
     text = cli_message(exc)
-    msg = text.splitlines()[0] if text else type(exc).__name__
+    if not isinstance(exc, PrtkitError):  # a library's message: its first line says what happened
+        text = text.splitlines()[0] if text else ""
+    msg = text or type(exc).__name__
     if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in msg:
         msg = f"{exc.filename}: {exc.strerror or msg}"
-    return msg
+    return _escaped(msg)
+
+
+def _escaped(text: str) -> str:
+    """``text`` with control characters as escapes (``\\n``, ``\\x1b``): a file name with a newline or a
+    terminal escape must not forge a second stderr line or recolour the terminal."""
+    return "".join(ch.encode("unicode_escape").decode("ascii") if ord(ch) < 32 or ord(ch) == 127 else ch for ch in text)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -29,6 +29,7 @@ import numpy as np
 from ..errors import InputError
 from ..limits import check_limit
 from .glb_lazy import FileRegion, file_identity, load_glb_lazy
+from .gltf_json import FastGLTF2
 from .meshopt import MESHOPT_FILTERS, MESHOPT_MODES, decode_meshopt
 
 _COMPONENT: dict[int, type[np.number[Any]]] = {
@@ -408,9 +409,9 @@ def load_gltf(p: Path, lazy: bool = False):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # pygltflib warns on stderr about unknown chunks and versions
             if lazy and p.suffix.lower() == ".glb":
-                gltf = load_glb_lazy(pygltflib.GLTF2, p)
+                gltf = load_glb_lazy(FastGLTF2, p)
             else:
-                gltf = pygltflib.GLTF2().load(str(p))
+                gltf = FastGLTF2().load(str(p))
     except InputError:  # the lazy reader's own refusals (JSON over the limit, not a regular file) name the problem
         raise
     except Exception as exc:  # pygltflib raises anything from json, struct and dataclass errors

@@ -170,12 +170,14 @@ def _tree(p: Path, gltf) -> tuple[list[int], list[int]]:
     else:
         roots = [i for i in range(len(nodes)) if parents[i] < 0]
     order: list[int] = []
+    seen: set[int] = set()  # a set: a list's ``in`` made 50,000 nodes take 18 s
     stack = list(reversed(roots))
     while stack:
         i = stack.pop()
         gltf_index(p, i, nodes, "scene node")
-        if i in order or len(order) > len(nodes):
+        if i in seen or len(order) > len(nodes):
             raise InputError(p, "the node hierarchy has a cycle")
+        seen.add(i)
         order.append(i)
         stack.extend(reversed(nodes[i].children or []))
     return parents, order

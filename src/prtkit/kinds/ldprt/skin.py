@@ -13,9 +13,8 @@ from ...io.gltf import load_gltf, read_accessor
 from ...io.gltf_scene import GltfScene, read_scene
 from .glb import load_ldprt_glb
 from .model import LdprtBake
+from .skin_files import MAX_JOINTS
 
-#: Most joints the vertex shader takes (uniform mat4 array; 64 x 16 floats stays within GL 3.3's minimum).
-MAX_JOINTS = 64
 
 
 @dataclass

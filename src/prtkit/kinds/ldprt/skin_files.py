@@ -14,6 +14,10 @@ from ...io.atomic import atomic_path
 from ...io.glb_builder import GlbBuilder
 from ...io.gltf import read_accessor
 
+#: Most joints an LDPRT skin takes: the vertex shader's uniform mat4 array (64 x 16 floats stays within
+#: GL 3.3's minimum).  Checked before any per-joint work, by the reader and by the writer alike.
+MAX_JOINTS = 64
+
 
 @dataclass
 class LdprtSkin:
@@ -202,6 +206,8 @@ def read_skin(path, n_vertices: int) -> LdprtSkin:
     if len(joints) != n_vertices or len(weights) != n_vertices:
         raise InputError(p, f"the skinned mesh has {len(joints)} vertices, the LDPRT bake {n_vertices}")
     jn = [int(j) for j in (skin.joints or [])]
+    if len(jn) > MAX_JOINTS:
+        raise InputError(p, f"skin: {len(jn):,} joints; LDPRT skins take at most {MAX_JOINTS}")
     if not jn or joints.min() < 0 or joints.max() >= len(jn):
         raise InputError(p, "skin: no joints, or a JOINTS_0 index past the joint list")
     bad = next((j for j in jn if not 0 <= j < len(gltf.nodes)), None)  # type: ignore[attr-defined]
