@@ -11,6 +11,7 @@ from ._args import add_crease_angle_arg, floats, positive_int, real, seed
 from ._params import flag_of
 from .bake_adaptive import adaptive_requested, add_adaptive_args, run_adaptive
 from .bake_device import add_device_args, apply_device
+from .bake_pifu import run_pifu
 from .bake_scale import add_scale_args, check_scale_args, run_scaled
 from .bake_texture import add_texture_args, run_texture, texture_requested
 
@@ -33,13 +34,13 @@ def register(sub) -> None:
         "any number of meshes in one process, into --out-dir DIR (a batch; docs/baking.md, Batches).",
     )
     p.add_argument("mesh", nargs="+", metavar="MESH", help="OBJ, PLY, STL, OFF, glTF or GLB (Draco too)")
-    p.add_argument("-o", "--output", metavar="OUT", help="OUT.npz or OUT.glb (one MESH)")
+    p.add_argument("-o", "--output", metavar="OUT", help="OUT.npz or OUT.glb (one MESH); --format pifu: a folder")
     p.add_argument(
         "--out-dir",
         metavar="DIR",
         help="batch: write each MESH to DIR/<stem>.<format>; exit status 1 if any mesh failed",
     )
-    p.add_argument("--format", choices=["npz", "glb"], help="batch: output format (default npz)")
+    p.add_argument("--format", choices=["npz", "glb", "pifu"], help="batch: npz (default) or glb; pifu: PIFu's bounce/")
     p.add_argument("--skip-existing", action="store_true", help="batch: leave meshes whose output exists alone")
     p.add_argument(
         "--basis",
@@ -196,6 +197,8 @@ def run(args) -> int:
     from ..kinds.common.meta import BAKE_SUFFIXES
     from ..limits import check_limit
 
+    if args.format == "pifu":  # PIFu's bounce/ files, for -o DIR or --out-dir DIR (cli/bake_pifu.py)
+        return run_pifu(args, _sh_setup, _run_batch)
     out = None
     if args.output is not None:
         if args.out_dir is not None:

@@ -24,14 +24,15 @@ from ..io.atomic import check_outputs
 from ..kinds.registry import save_bake
 from ..kinds.sh.build import bake_mesh
 from ..kinds.sh.model import Bake
+from ..kinds.sh.pifu import check_pifu_bake, check_pifu_outputs, pifu_written, save_pifu
 from ..kinds.wavelet.build import bake_wavelet_mesh
 from ..kinds.wavelet.model import WaveletBake
 from ..limits import check_limit
 from ..progress import progress
 from ..transfer import BakeOptions
 
-#: Output formats of a batch (the suffix of every ``DIR/<stem>.<format>``).
-BATCH_FORMATS = ("npz", "glb")
+#: Output formats of a batch (the suffix of every ``DIR/<stem>.<format>``; pifu: the folder ``DIR/<stem>/bounce/``).
+BATCH_FORMATS = ("npz", "glb", "pifu")
 
 #: Exceptions that fail one mesh of a batch and let the others go on (a signal is none of them).
 MESH_ERRORS = (PrtkitError, ValueError, OSError, MemoryError)
@@ -75,7 +76,7 @@ def batch_outputs(paths: Sequence, out_dir, fmt: str = "npz") -> list[Path]:
     outputs: list[Path] = []
     seen: dict[str, str] = {}
     for p in paths:
-        out = out_dir / f"{Path(p).stem}.{fmt}"
+        out = out_dir / (Path(p).stem if fmt == "pifu" else f"{Path(p).stem}.{fmt}")
         key = os.path.normcase(out.name)
         if key in seen:
             raise PrtkitError(
@@ -127,7 +128,8 @@ def bake_batch(
 
     options : the :class:`~prtkit.transfer.BakeOptions` of every mesh (``quiet=False`` also shows a
         progress bar over the meshes on a terminal).
-    fmt : ``"npz"`` or ``"glb"`` (both also for wavelet bakes: docs/format-bake.md).
+    fmt : ``"npz"`` or ``"glb"`` (both also for wavelet bakes: docs/format-bake.md), or ``"pifu"``: PIFu's
+        ``out_dir/<stem>/bounce/bounce0.txt`` and ``face.npy`` (:mod:`prtkit.kinds.sh.pifu`; SH order 3, shadowed).
     skip_existing : leave a mesh whose output exists alone (``status == "skipped"``).
     on_result : called with each result as soon as its mesh is done (e.g. to print a line).
     basis : ``"sh"`` (:func:`~prtkit.kinds.sh.bake_mesh`) or ``"wavelet"``
@@ -149,17 +151,23 @@ def bake_batch(
     paths = [Path(p) for p in paths]
     outputs = batch_outputs(paths, out_dir, fmt)
     blocker_sources = [str(b) for b in blockers]
-    check_outputs(outputs, [*paths, *blocker_sources])
+    pifu = str(fmt).lower().lstrip(".") == "pifu"
+    if pifu:
+        bake_args = check_pifu_bake(options, bake_args, basis)
+    (check_pifu_outputs if pifu else check_outputs)(outputs, [*paths, *blocker_sources])
     blocker_meshes = [load_mesh(b, crease_angle) for b in blocker_sources]
     quiet = True if options is None else options.quiet
     results: list[BatchResult] = []
     with progress(len(paths), "meshes", unit="mesh", quiet=quiet, unit_scale=False) as bar:
         for path, out in zip(paths, outputs):
             bar.set_postfix_str(path.name)
-            if skip_existing and out.exists():
+            if skip_existing and (pifu_written(out) if pifu else out.exists()):
                 result = BatchResult(path, out, "skipped")
             else:
-                result = _bake_one(path, out, options, basis, blocker_meshes, blocker_sources, bake_args, crease_angle)
+                save = save_pifu if pifu else save_bake
+                result = _bake_one(
+                    path, out, options, basis, blocker_meshes, blocker_sources, bake_args, crease_angle, save
+                )
             results.append(result)
             if on_result is not None:
                 with bar.external_write_mode(file=sys.stderr):
@@ -169,7 +177,15 @@ def bake_batch(
 
 
 def _bake_one(
-    path: Path, out: Path, options, basis, blockers, blocker_sources, bake_args, crease_angle=DEFAULT_CREASE_ANGLE
+    path: Path,
+    out: Path,
+    options,
+    basis,
+    blockers,
+    blocker_sources,
+    bake_args,
+    crease_angle=DEFAULT_CREASE_ANGLE,
+    save=save_bake,
 ) -> BatchResult:
     t0 = time.perf_counter()
     try:
@@ -181,7 +197,7 @@ def _bake_one(
             bake = bake_wavelet_mesh(mesh, options, **common, **bake_args)
         else:
             bake = bake_mesh(mesh, options, **common, **bake_args)
-        save_bake(out, bake)
+        save(out, bake)
     except MESH_ERRORS as exc:
         return BatchResult(path, out, "failed", error=_one_line(exc, path))
     return BatchResult(path, out, "baked", mesh.n_vertices, time.perf_counter() - t0, stats=dict(bake.stats))
