@@ -328,10 +328,12 @@ def test_render_of_a_wavelet_bake_to_infinity_is_one_line(huge, tmp_path):
     assert_refused(r, tmp_path, [out], "overflows (values beyond float32)")
 
 
-@pytest.mark.parametrize("bake", ["b_huge.npz", "ld_huge.npz"])
-def test_linear_render_to_infinity_is_one_line(huge, tmp_path, bake):
-    """An .exr of a render whose radiance is beyond float32 held inf, which prtkit itself refuses to read."""
-    out = tmp_path / "o.exr"
+@pytest.mark.parametrize("suffix", [".exr", ".png"])
+@pytest.mark.parametrize("bake", ["b_huge.npz", "ld_huge.npz", "t_huge.npz"])
+def test_render_to_infinity_is_one_line(huge, tmp_path, bake, suffix):
+    """An .exr of a render whose radiance is beyond float32 held inf, which prtkit itself refuses to read; a
+    .png showed it as white (the tone map clips inf), exit 0."""
+    out = tmp_path / f"o{suffix}"
     r = prtkit(["render", huge / bake, "--light", huge / "l.json", "-o", out, "--size", "32"], tmp_path, memory=None)
     assert_refused(r, tmp_path, [out], "overflows (values beyond float32)")
 
@@ -366,3 +368,20 @@ def test_animate_with_a_light_beyond_float32_is_one_line(tmp_path, intensity, he
         r = prtkit([*args, "--mode", "unshadowed", "-o", out], tmp_path, memory=None)
         line = assert_refused(r, tmp_path, [out], "scene.glb")
         assert "float32" in line, line
+
+
+def test_compress_of_a_transfer_that_relights_to_infinity_is_one_line(huge, tmp_path):
+    """The probe: compress wrote the file and reported 'RMS nan%' with exit 0."""
+    for quiet in ([], ["--quiet"]):
+        out = tmp_path / "c.npz"
+        args = ["compress", huge / "b_huge.npz", "-o", out, "--clusters", "2", "--pca", "2", *quiet]
+        r = prtkit(args, tmp_path, memory=None)
+        line = assert_refused(r, tmp_path, [out], "radiance under the test lights overflows (values beyond float32)")
+        assert line.startswith(f"prtkit: error: {huge / 'b_huge.npz'}: "), line
+
+
+@pytest.mark.parametrize("bake", ["b_huge.npz", "t_huge.npz"])
+def test_view_of_a_transfer_that_overflows_float32_is_one_line(huge, tmp_path, bake):
+    r = prtkit(["view", huge / bake, "--no-open", "--port", "0"], tmp_path, memory=None)
+    line = assert_refused(r, tmp_path, [], "radiance under a unit light overflows (values beyond float32)")
+    assert line.startswith(f"prtkit: error: {huge / bake}: "), line

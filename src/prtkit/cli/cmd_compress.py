@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from ..compress.cpca import ITERATIONS
-from ..errors import PrtkitError
+from ..errors import InputError, PrtkitError
+from ..relight.finite import OVERFLOW
 from ._args import check_bake_and_light, positive_int, seed
 
 
@@ -82,15 +83,21 @@ def run(args) -> int:
     ct = small.compressed
     assert ct is not None  # compress_bake always returns the compressed form
     seconds = time.perf_counter() - t0
+    glossy = None
+    if bake.transfer.ndim == 4:
+        glossy = (bake.normals, bake.positions, material_of(bake))
+    # The error report doubles as the check that both forms relight to finite radiance (docs/limits.md): a
+    # transfer of 1e38 compresses, but relights to inf. Quiet, one light suffices for that check.
+    lights = evaluation_lights(bake.order, rotations=2 if glossy else 4)
+    with np.errstate(over="ignore", invalid="ignore"):
+        err = radiance_error(bake.transfer, ct, lights[:1] if args.quiet else lights, glossy)
+    if not all(np.isfinite(err[k]) for k in ("rms_rel", "worst_rel")):
+        raise InputError(args.baked, f"radiance under the test lights {OVERFLOW}")
     if out.suffix.lower() == ".glb":
         save_glb(out, small, cpca_weights=args.glb_weights)
     else:
         save_bake(out, small)
     if not args.quiet:
-        glossy = None
-        if bake.transfer.ndim == 4:
-            glossy = (bake.normals, bake.positions, material_of(bake))
-        err = radiance_error(bake.transfer, ct, evaluation_lights(bake.order, rotations=2 if glossy else 4), glossy)
         raw = bake.transfer.astype(np.float32).nbytes
         c = bake.channels
         print(

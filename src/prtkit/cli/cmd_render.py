@@ -201,8 +201,9 @@ def run(args) -> int:
     bar = progress.progress(len(yaws), "frames", unit="frame", quiet=args.quiet or turntable is None)
     with bar, render.OffscreenRenderer(width, height, samples=samples) as r:
         meshes = [render.upload_any_bake(r, b, t) for b, t, _ in items]
-        for fy in yaws:
-            shots = [
+
+        def shots_at(fy, linear):
+            return [
                 r.render(
                     m,
                     wavelet_radiance if t is None else lights[b.order],
@@ -214,6 +215,12 @@ def run(args) -> int:
                 )
                 for m, (b, t, _) in zip(meshes, items)
             ]
+
+        if not linear:  # tone mapping hides inf (white) and NaN: look at the first frame's radiance itself
+            for shot, path in zip(shots_at(yaws[0], True), inputs, strict=True):
+                check_finite_radiance(shot, path, light_path)
+        for fy in yaws:
+            shots = shots_at(fy, linear)
             frames.append(compare_grid(shots, [lab for _, _, lab in items]) if compare else shots[0])
             bar.update(1)
     if turntable is not None:

@@ -92,8 +92,14 @@ def run(args) -> int:
     from .. import progress  # a bar over the --animate frames on a terminal (a still draws one frame)
 
     bar = progress.progress(len(mats), "frames", unit="frame", quiet=args.quiet or not args.animate)
+    from ..relight.finite import check_finite_radiance
+
     with bar, render.OffscreenRenderer(width, height, samples=samples) as r:
         mesh = upload_animated(r, anim)
+        if not linear:  # tone mapping hides inf (white) and NaN: look at the first frame's radiance itself
+            mesh.set_joints(mats[0])
+            shot = r.render(mesh, light, cam, exposure=exposure, background=background, env_rotation=rot, linear=True)
+            check_finite_radiance(shot, args.baked, light_path)
         for m in mats:
             mesh.set_joints(m)
             frames.append(
@@ -104,8 +110,6 @@ def run(args) -> int:
         write_animation(out, np.stack(frames), fps)
     else:
         if linear:  # radiance beyond float32 in the shader: the image would hold inf
-            from ..relight.finite import check_finite_radiance
-
             check_finite_radiance(frames[0], args.baked, light_path)
         write_image(out, frames[0] if linear else frames[0].astype(np.float32) / 255.0, encoded=not linear)
     if not args.quiet:
