@@ -6,6 +6,11 @@ holds.  The references are computed here, in prtkit's own environment and indepe
 code: the positions mapped to the glTF frame by hand ((x, y, z)_Blender -> (x, z, -y)), prtkit's bake of
 that mesh (same options and seed), and prtkit's light of the same EXR file read by prtkit (not by
 Blender) turned by the same angle about +Y, relit with relight_bake.
+
+tools/blender_glb_relight.py imports a .glb baked by the CLI with Blender's glTF importer (its
+``extras.prtkit`` arrives as an ID property group), relights it through the operator and renders it with
+Cycles (64 x 64): the colours match prtkit's relight of the same file and the render shows them through the
+add-on's material (Color Attribute -> Emission).
 """
 
 from __future__ import annotations
@@ -20,8 +25,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import trimesh
 
+from prtkit.cli import main as cli_main
 from prtkit.geometry import finish_mesh
+from prtkit.kinds.sh import load_glb
 from prtkit.kinds.sh.build import bake_mesh
 from prtkit.kinds.sh.relight import relight_bake, resolve_light
 from prtkit.transfer import BakeOptions
@@ -81,6 +89,66 @@ def test_addon_relight_matches_prtkit(addon_run, angle):
     # exactly: about 1 % apart.  A wrong frame or rotation sense is 40-75 % off (measured).
     assert np.abs(got - want).max() <= 0.03 * want.max()
     assert d["active_color"] == "prtkit_radiance" and d["panel"] == "PRT"
+
+
+GLB_ANGLE = 30
+
+
+@pytest.fixture(scope="module")
+def glb_run(tmp_path_factory):
+    """A .glb baked by the CLI, imported by Blender's glTF importer, relit through the add-on and rendered."""
+    d = tmp_path_factory.mktemp("glb_relight")
+    trimesh.creation.icosphere(subdivisions=2).export(d / "ico.ply")
+    assert cli_main(["bake", str(d / "ico.ply"), "-o", str(d / "ico.glb"), "--mode", "shadowed", "--order", "3",
+                     "--rays", "16", "--seed", "0", "--threads", "1", "--quiet"]) == 0  # fmt: skip
+    r = subprocess.run(
+        [str(BLENDER_PY), str(ROOT / "tools" / "blender_glb_relight.py"), str(d / "out.json"), str(d / "ico.glb"),
+         str(HDRI), str(ROOT / "blender"), str(GLB_ANGLE)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr[-4000:]
+    return d / "ico.glb", json.loads((d / "out.json").read_text())
+
+
+@needs_bpy
+def test_addon_relights_a_cli_glb_after_blenders_importer(glb_run):
+    """Issue 24: the importer keeps extras.prtkit as an IDPropertyGroup (was a TypeError in json.loads)."""
+    glb, d = glb_run
+    assert d["stored_type"] == "IDPropertyGroup" and d["meta"]["attributes"] == ["_prt0", "_prt1", "_prt2"]
+    bake = load_glb(glb)
+    want = relight_bake(bake, resolve_light(HDRI, 3, rotate=_rot_y(GLB_ANGLE)))
+    p = np.asarray(d["positions"]).reshape(-1, 3)  # Blender's frame: glTF (x, y, z) -> (x, -z, y)
+    dist = np.linalg.norm(np.stack([p[:, 0], p[:, 2], -p[:, 1]], 1)[:, None] - bake.positions[None], axis=2)
+    idx = dist.argmin(1)
+    assert dist[np.arange(len(p)), idx].max() < 1e-6 and len(set(idx.tolist())) == len(bake.positions)
+    got = np.asarray(d["radiance"]).reshape(-1, 3)
+    assert np.abs(got - want[idx]).max() <= 0.03 * want.max()
+    assert d["active_color"] == "prtkit_radiance"
+
+
+@needs_bpy
+def test_relit_colours_reach_the_material_and_the_render(glb_run):
+    """The material links the colour attribute to the surface output, and a Cycles render of the object
+    shows the relit colours: its pixels lie within the vertices' range (emission interpolated over each
+    triangle) and their mean is the mean of the vertices' colours weighted by how much of each faces the
+    camera (measured 0.3 % apart; the test allows 5 %)."""
+    _, d = glb_run
+    assert d["materials"] == ["prtkit_radiance"] and d["attribute_layers"] == ["prtkit_radiance"]
+    links = {(a, b): (c, e) for a, b, c, e in d["links"]}
+    assert links[("ShaderNodeVertexColor", "Color")] == ("ShaderNodeEmission", "Color")
+    assert links[("ShaderNodeEmission", "Emission")] == ("ShaderNodeOutputMaterial", "Surface")
+    px = np.asarray(d["pixels"]).reshape(64, 64, 4)
+    inside = px[..., 3] > 0.99
+    assert inside.sum() > 0.3 * inside.size  # the sphere fills about 40 % of the frame
+    seen = px[inside][:, :3]
+    rad = np.asarray(d["radiance"]).reshape(-1, 3)
+    assert seen.mean() > 0.1 * rad.mean()  # not black
+    assert (seen >= 0.98 * rad.min(0)).all() and (seen <= 1.02 * rad.max(0)).all()
+    p = np.asarray(d["positions"]).reshape(-1, 3)
+    to_cam = np.array([0.0, -4.0, 0.0]) - p
+    facing = np.clip(np.sum(p / np.linalg.norm(p, axis=1)[:, None] * to_cam, 1) / np.linalg.norm(to_cam, axis=1), 0, 1)
+    want = (facing[:, None] * rad).sum(0) / facing.sum()
+    assert np.abs(seen.mean(0) - want).max() <= 0.05 * want.max(), (seen.mean(0), want)
 
 
 def _core():

@@ -4,8 +4,11 @@ A panel in the 3D view's sidebar (N, tab "PRT"): mode, order, rays, channels -> 
 transfer as mesh attributes (``_prt0``, ... FLOAT_COLOR per vertex, the .glb layout) and its metadata in
 the mesh's ``prtkit`` custom property; **Relight** projects the world's Environment Texture image to SH,
 turned by the rotation slider about the up axis, and writes prtkit's T . L into the colour attribute
-``prtkit_radiance`` (linear, times 2^exposure), shown in Solid mode with Attribute colour.  Moving the
-slider relights again.  The numpy side is :mod:`.core`; docs/blender.md.
+``prtkit_radiance`` (linear, times 2^exposure), shown in Solid mode with Attribute colour and, through the
+material ``prtkit_radiance`` (a Color Attribute node feeding an Emission shader), in Material Preview and
+renders.  Moving the slider relights again.  Relight also takes a prtkit ``.glb`` bake imported with
+Blender's glTF importer (its ``extras.prtkit`` becomes the ``prtkit`` property as an ID property group, not
+JSON text).  The numpy side is :mod:`.core`; docs/blender.md.
 """
 
 from __future__ import annotations
@@ -19,6 +22,8 @@ from . import core
 
 COLOR_ATTRIBUTE = "prtkit_radiance"
 META_KEY = "prtkit"
+#: The material that shows ``COLOR_ATTRIBUTE`` in renders: Color Attribute -> Emission -> Material Output.
+MATERIAL = "prtkit_radiance"
 
 
 def _mesh_arrays(obj):
@@ -46,10 +51,94 @@ def _set_attribute(me, name: str, values: np.ndarray) -> None:
 def _get_attribute(me, name: str) -> np.ndarray:
     a = me.attributes.get(name)
     if a is None or a.domain != "POINT" or a.data_type != "FLOAT_COLOR":
-        raise ValueError(f"mesh {me.name} has no per-vertex colour attribute {name} (bake first)")
+        raise ValueError(f"mesh {me.name} has no per-vertex colour attribute {name} (bake again)")
     buf = np.empty(len(a.data) * 4, np.float32)
     a.data.foreach_get("color", buf)
     return buf.reshape(-1, 4)
+
+
+def _plain(x):
+    """ID properties (IDPropertyGroup / IDPropertyArray, as Blender's glTF importer stores extras) as plain Python."""
+    if hasattr(x, "to_dict"):
+        x = x.to_dict()
+    elif hasattr(x, "to_list"):
+        x = x.to_list()
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    return x
+
+
+def read_metadata(me) -> dict:
+    """The bake metadata of mesh ``me``: the add-on's (JSON text in the ``prtkit`` property) or a prtkit
+    ``.glb`` bake's ``extras.prtkit`` as Blender's glTF importer keeps it (an ID property group), as
+    ``{"order", "channels", "attributes", ...}``; ValueError when it holds no bake the add-on can relight."""
+    if META_KEY not in me:
+        raise ValueError(f"mesh {me.name} holds no prtkit bake (press Bake, or import a prtkit .glb bake)")
+    raw = me[META_KEY]
+    try:
+        meta = json.loads(raw) if isinstance(raw, (str, bytes)) else _plain(raw)
+    except ValueError:
+        meta = None
+    if not isinstance(meta, dict):
+        raise ValueError(f"mesh {me.name}: its {META_KEY} property is not prtkit bake metadata")
+    if "attributes" not in meta:  # a prtkit .glb bake (docs/format-bake.md): the mode's set of attributes
+        if meta.get("compression"):
+            raise ValueError(f"mesh {me.name}: a compressed (CPCA) prtkit bake; import a dense bake's .glb")
+        material = (meta.get("meta") or {}).get("material")
+        if isinstance(material, dict) and material.get("type") == "glossy":
+            raise ValueError(f"mesh {me.name}: a glossy prtkit bake; the add-on relights diffuse bakes")
+        if meta.get("mode") in (meta.get("quantization") or {}):
+            raise ValueError(f"mesh {me.name}: a quantised bake (--glb-bits 16/8), dropped by Blender's importer; "
+                             "bake with --glb-bits 32")  # fmt: skip
+        meta["attributes"] = (meta.get("sets") or {}).get(meta.get("mode"))
+    try:
+        order, channels, names = int(meta["order"]), int(meta["channels"]), meta["attributes"]
+    except (KeyError, TypeError, ValueError):
+        raise ValueError(f"mesh {me.name}: prtkit bake metadata lacks order, channels or attributes") from None
+    if not 1 <= order <= 8 or channels not in (1, 3) or not isinstance(names, list) or not names:
+        raise ValueError(f"mesh {me.name}: prtkit bake metadata: order {order}, channels {channels}, sets {names}")
+    meta.update(order=order, channels=channels, attributes=[str(n) for n in names])
+    return meta
+
+
+def radiance_material():
+    """The material ``prtkit_radiance`` (made once, then left as the user edits it): Color Attribute
+    ``prtkit_radiance`` -> Emission -> Material Output, so a render shows the relit radiance as it is (linear,
+    unlit: the world's light is already in it)."""
+    mat = bpy.data.materials.get(MATERIAL)
+    if mat is not None:
+        return mat
+    mat = bpy.data.materials.new(MATERIAL)
+    nt = mat.node_tree
+    if nt is None:  # Blender before 5.0: node materials are opt-in
+        mat.use_nodes = True
+        nt = mat.node_tree
+    nt.nodes.clear()
+    attr = nt.nodes.new("ShaderNodeVertexColor")
+    attr.layer_name = COLOR_ATTRIBUTE
+    attr.location = (-400, 0)
+    emit = nt.nodes.new("ShaderNodeEmission")
+    emit.inputs["Strength"].default_value = 1.0
+    out = nt.nodes.new("ShaderNodeOutputMaterial")
+    out.location = (250, 0)
+    nt.links.new(attr.outputs["Color"], emit.inputs["Color"])
+    nt.links.new(emit.outputs["Emission"], out.inputs["Surface"])
+    return mat
+
+
+def _show_radiance(me) -> None:
+    """Give mesh ``me`` the radiance material in every slot (one slot if it had none); a material it replaces
+    keeps a fake user, so saving the file keeps it."""
+    mat = radiance_material()
+    if not len(me.materials):
+        me.materials.append(mat)
+        return
+    for i, old in enumerate(me.materials):
+        if old is not None and old != mat:
+            old.use_fake_user = True
+        me.materials[i] = mat
 
 
 def world_environment_pixels(world) -> np.ndarray:
@@ -100,9 +189,7 @@ def bake_object(obj, settings) -> dict:
 def relight_object(obj, scene, settings) -> np.ndarray:
     """Relight ``obj``'s stored transfer under the world HDRI into ``prtkit_radiance``; returns (V, 3)."""
     me = obj.data
-    if META_KEY not in me:
-        raise ValueError(f"mesh {me.name} holds no prtkit bake (press Bake)")
-    meta = json.loads(me[META_KEY])
+    meta = read_metadata(me)
     columns = [_get_attribute(me, n) for n in meta["attributes"]]
     transfer = core.unpack_transfer(columns, meta["channels"], meta["order"])
     light = core.env_light(world_environment_pixels(scene.world), meta["order"], settings.rotation)
@@ -111,6 +198,7 @@ def relight_object(obj, scene, settings) -> np.ndarray:
     rgba[:, :3] = rad
     _set_attribute(me, COLOR_ATTRIBUTE, rgba)
     me.color_attributes.active_color = me.color_attributes[COLOR_ATTRIBUTE]
+    _show_radiance(me)
     return rad
 
 

@@ -104,8 +104,8 @@ def bake(positions, faces, *, mode: str, order: int, rays: int, channels: int = 
 
     Returns the :class:`prtkit.kinds.sh.Bake` (positions in the glTF frame).
     """
-    from prtkit.kinds.sh.build import bake_mesh
     from prtkit.geometry import finish_mesh
+    from prtkit.kinds.sh.build import bake_mesh
     from prtkit.transfer import BakeOptions
 
     mesh = finish_mesh("blender", to_gltf(positions), np.asarray(faces, dtype=np.int64))

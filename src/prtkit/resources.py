@@ -1,4 +1,4 @@
-"""Files that ship inside the package: the bundled HDRIs and the built web viewer.
+"""Files that ship inside the package: the bundled HDRIs and meshes, and the built web viewer.
 
 Found with :mod:`importlib.resources`, so they work from a source checkout,
 an editable install and a wheel alike; nothing here names a path of the
@@ -16,6 +16,8 @@ from .errors import PrtkitError
 #: Environment variable naming another built viewer folder (holding index.html).
 VIEWER_DIST_ENV = "PRTKIT_VIEWER_DIST"
 HDRI_SUFFIXES = (".exr", ".hdr")
+#: The suffixes of the bundled meshes (any mesh file prtkit reads could be one; ``geometry.MESH_SUFFIXES``).
+MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 VIEWER_BUILD_HINT = "run make demo or cd viewer && npm ci && npm run build"
 
 
@@ -35,6 +37,20 @@ def bundled_hdris(folder: str | os.PathLike | None = None) -> dict[str, Path]:
     if not d.is_dir():
         return {}
     return {p.stem: p for p in sorted(d.iterdir()) if p.suffix.lower() in HDRI_SUFFIXES and p.is_file()}
+
+
+def mesh_dir() -> Path:
+    """Folder of the bundled meshes (provenance and licence in its README.md)."""
+    return data_dir("meshes")
+
+
+def bundled_meshes(folder: str | os.PathLike | None = None) -> dict[str, Path]:
+    """Bundled meshes {stem: path} (``bunny_5k``: the Stanford Bunny at 5,000 triangles), sorted by name;
+    ``folder`` overrides the place."""
+    d = Path(folder) if folder is not None else mesh_dir()
+    if not d.is_dir():
+        return {}
+    return {p.stem: p for p in sorted(d.iterdir()) if p.suffix.lower() in MESH_SUFFIXES and p.is_file()}
 
 
 def viewer_dist(dist: str | os.PathLike | None = None) -> Path:

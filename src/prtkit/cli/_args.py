@@ -78,6 +78,28 @@ def light_source(text: str) -> str:
     return str(hits[0]) if len(hits) == 1 else text
 
 
+def mesh_source(text: str) -> str:
+    """argparse type of a mesh argument (``prtkit bake MESH``, ``--blocker``, ``prtkit info FILE``): a file as
+    given, or a bundled mesh by name when no such file is here: ``bunny_5k`` or a unique prefix of one name,
+    ``bunny`` (``prtkit info --data`` lists them).  A path (a suffix or a folder in it) is returned as given,
+    for the reader to refuse naming it; a bare name that is neither is refused now, in one line listing the
+    bundled meshes (an InputError: ``prtkit: error: NAME: ...``, exit status 2)."""
+    from pathlib import Path
+
+    from ..errors import InputError
+    from ..resources import bundled_meshes
+
+    if not text or Path(text).exists() or Path(text).suffix or "/" in text or "\\" in text:
+        return text
+    meshes = bundled_meshes()
+    hits = [name for name in meshes if name == text] or [name for name in meshes if name.startswith(text)]
+    if len(hits) == 1:
+        return str(meshes[hits[0]])
+    names = ", ".join(hits) or ", ".join(meshes) or "none"
+    what = "matches several bundled meshes" if hits else "nor the name of a bundled mesh"
+    raise InputError(text, f"no such file, {what} ({names}; prtkit info --data)")
+
+
 def real(name: str, lo: float | None = None, hi: float | None = None, *, above: float | None = None):
     """argparse type: one finite float in lo..hi (and > ``above``), refused at parse time naming ``name``."""
 

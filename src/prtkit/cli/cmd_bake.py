@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from ..errors import ParameterError, PrtkitError
-from ._args import add_crease_angle_arg, floats, positive_int, real, seed
+from ._args import add_crease_angle_arg, floats, mesh_source, positive_int, real, seed
 from ._params import flag_of
 from .bake_adaptive import adaptive_requested, add_adaptive_args, run_adaptive
 from .bake_device import add_device_args, apply_device
@@ -33,7 +33,10 @@ def register(sub) -> None:
         description="Bake diffuse PRT transfer (Sloan 2002) for every vertex of MESH: into -o OUT, or, for "
         "any number of meshes in one process, into --out-dir DIR (a batch; docs/baking.md, Batches).",
     )
-    p.add_argument("mesh", nargs="+", metavar="MESH", help="OBJ, PLY, STL, OFF, glTF or GLB (Draco too)")
+    p.add_argument(
+        "mesh", nargs="+", type=mesh_source, metavar="MESH",
+        help="OBJ, PLY, STL, OFF, glTF or GLB (Draco too), or a bundled mesh by name (prtkit info --data)",
+    )  # fmt: skip
     p.add_argument("-o", "--output", metavar="OUT", help="OUT.npz or OUT.glb (one MESH); --format pifu: a folder")
     p.add_argument(
         "--out-dir",
@@ -129,6 +132,7 @@ def register(sub) -> None:
         "--blocker",
         action="append",
         default=[],
+        type=mesh_source,
         metavar="MESH",
         help="extra mesh that casts shadows and reflects light (no transfer of its own); repeatable",
     )

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, PrtkitError
+from ._args import mesh_source
 
 
 def register(sub) -> None:
@@ -18,10 +19,18 @@ def register(sub) -> None:
         "a light (light JSON or wavelet light .npz), or a mesh (.obj/.ply/.stl/.off/.gltf, or a .glb "
         "that is not a bake).",
     )
-    p.add_argument("file", nargs="?", metavar="FILE", help="a bake, light or mesh file")
+    p.add_argument(
+        "file",
+        nargs="?",
+        type=mesh_source,
+        metavar="FILE",
+        help="a bake, light or mesh file (or a bundled mesh by name: prtkit info --data)",
+    )
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument(
-        "--data", action="store_true", help="list the bundled data instead (HDRIs usable by name as --light NAME)"
+        "--data",
+        action="store_true",
+        help="list the bundled data instead (HDRIs usable by name as --light NAME, meshes as MESH)",
     )
     p.set_defaults(func=run)
 
@@ -93,10 +102,14 @@ def describe_mesh(p: Path) -> dict:
 
 
 def bundled_data() -> dict:
-    """The data shipped with prtkit: the bundled HDRIs by name (``--light NAME`` takes them) and their paths."""
-    from ..resources import bundled_hdris
+    """The data shipped with prtkit, by name, with their paths: the bundled HDRIs (``--light NAME`` takes
+    them) and meshes (``prtkit bake NAME`` takes them)."""
+    from ..resources import bundled_hdris, bundled_meshes
 
-    return {"hdris": {name: str(path) for name, path in bundled_hdris().items()}}
+    return {
+        "hdris": {name: str(path) for name, path in bundled_hdris().items()},
+        "meshes": {name: str(path) for name, path in bundled_meshes().items()},
+    }
 
 
 def run(args) -> int:
@@ -109,6 +122,8 @@ def run(args) -> int:
         else:
             for name, path in d["hdris"].items():
                 print(f"hdri {name}: {path}")
+            for name, path in d["meshes"].items():
+                print(f"mesh {name}: {path}")
         return 0
     d = describe(args.file)
     if args.json:

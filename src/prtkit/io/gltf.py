@@ -29,7 +29,6 @@ import numpy as np
 from ..errors import InputError
 from ..limits import check_limit
 from .glb_lazy import FileRegion, file_identity, load_glb_lazy
-from .gltf_json import FastGLTF2
 from .meshopt import MESHOPT_FILTERS, MESHOPT_MODES, decode_meshopt
 
 _COMPONENT: dict[int, type[np.number[Any]]] = {
@@ -399,6 +398,8 @@ def load_gltf(p: Path, lazy: bool = False):
     ``lazy``: a .glb's BIN chunk, and a .gltf's buffer files, are not read either: :func:`read_accessor`
     reads them from their files in slices."""
     import pygltflib
+
+    from .gltf_json import FastGLTF2  # here: the Blender add-on imports prtkit.geometry without pygltflib
 
     try:
         size = _json_length(p)
