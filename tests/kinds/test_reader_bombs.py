@@ -1,4 +1,5 @@
-"""Memory bombs in the wave-2 readers (issue 31): the dynamic-scene cache, a texture .glb's embedded PNGs,
+"""Memory bombs in the wave-2 readers (issue 31): the dynamic-scene cache, a texture .glb's embedded PNGs
+(its transfer textures' bufferViews; the old layout's data URIs: tests/kinds/test_texture_lightmaps.py),
 and a texture bake claiming a far larger texture than its texels fill.
 
 Every hostile file is built here, small on disk: zip and PNG bombs are deflate streams of zeros made
@@ -9,7 +10,6 @@ its peak resident memory is read with ``wait4``.
 
 from __future__ import annotations
 
-import base64
 import contextlib
 import io
 import json
@@ -307,8 +307,17 @@ def _write_glb(path: Path, doc: dict, blob: bytes) -> None:
     path.write_bytes(struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body)
 
 
-def _png_uri(png: bytes) -> str:
-    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+def _with_transfer_png(doc: dict, blob: bytearray, png: bytes, every: bool = False) -> dict:
+    """Point the first (``every``: each) transfer texture's image at ``png``, appended to the BIN chunk as a
+    new bufferView; returns the material's PRTKIT_texture_transfer object."""
+    ext = doc["materials"][0]["extensions"]["PRTKIT_texture_transfer"]
+    blob.extend(b"\0" * (-len(blob) % 4))
+    doc["bufferViews"].append({"buffer": 0, "byteOffset": len(blob), "byteLength": len(png)})
+    blob.extend(png)
+    doc["buffers"][0]["byteLength"] = len(blob)
+    for e in ext["textures"] if every else ext["textures"][:1]:
+        doc["images"][doc["textures"][e["index"]]["source"]]["bufferView"] = len(doc["bufferViews"]) - 1
+    return ext
 
 
 @pytest.fixture(scope="module")
@@ -339,7 +348,7 @@ def test_glb_transfer_png_header_is_checked_before_decoding(textured, tmp_path):
     doc, blob = _glb(d / "t.glb")
     png = _png_zeros(16000, 16000)
     assert len(png) < 3 << 20
-    doc["materials"][0]["extras"]["prtkit"]["transfer_images"][0] = _png_uri(png)
+    _with_transfer_png(doc, blob, png)
     bomb = tmp_path / "bomb.glb"
     _write_glb(bomb, doc, blob)
     line = _refused(["info", bomb], tmp_path, "transfer image 0")
@@ -359,7 +368,7 @@ def test_glb_transfer_png_header_is_checked_before_decoding(textured, tmp_path):
 def test_glb_transfer_png_of_the_wrong_size_or_truncated(textured, tmp_path, png, problem):
     d, _ = textured
     doc, blob = _glb(d / "t.glb")
-    doc["materials"][0]["extras"]["prtkit"]["transfer_images"][0] = _png_uri(png)
+    _with_transfer_png(doc, blob, png)
     bad = tmp_path / "bad.glb"
     _write_glb(bad, doc, blob)
     with pytest.raises(InputError, match=rf"^{bad}: transfer image 0.*{problem}"):
@@ -409,9 +418,8 @@ def test_glb_texture_far_larger_than_its_texels_is_refused(textured, tmp_path):
     # into a corner and 8192 x 8192 transfer PNGs of zeros (0.5 MB each) give a few hundred texels.
     d, bake = textured
     doc, blob = _glb(d / "t.glb")
-    info = doc["materials"][0]["extras"]["prtkit"]
+    info = _with_transfer_png(doc, blob, _png_zeros(8192, 8192), every=True)
     info["texture_size"] = [8192, 8192]
-    info["transfer_images"] = [_png_uri(_png_zeros(8192, 8192))] * len(info["transfer_images"])
     acc = doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"]]
     view = doc["bufferViews"][acc["bufferView"]]
     start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)

@@ -81,7 +81,10 @@ def test_relight_writes_radiance_and_lightmaps(files):
 
 def test_glb_passes_the_khronos_validator(files):
     r = validate([files / "a.glb"])[str(files / "a.glb")]
-    assert r["errors"] == 0 and r["warnings"] == 0 and r["infos"] == 0, r
+    # Infos only: the validator does not know PRTKIT_texture_transfer, so the transfer textures, which only
+    # the extension refers to, look unused to it.
+    assert r["errors"] == 0 and r["warnings"] == 0, r
+    assert set(r["codes"]) <= {"UNSUPPORTED_EXTENSION", "UNUSED_OBJECT"}, r
 
 
 def test_render_shades_per_pixel_from_the_textures(tmp_path):

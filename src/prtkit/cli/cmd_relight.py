@@ -53,7 +53,9 @@ def register(sub) -> None:
         metavar="EV",
         help="exposure in -64..64 for the vertex colours of .ply/.glb output (radiance * 2**EV)",
     )
-    p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.npz, OUT.ply, OUT.glb; lightmap .exr|.png")
+    p.add_argument(
+        "-o", "--output", required=True, metavar="OUT", help="OUT.npz, OUT.ply, OUT.glb; lightmap .exr|.png|.ktx2"
+    )
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success (no summary line)")
     add_deform_args(p)
     p.set_defaults(func=run)
@@ -83,7 +85,7 @@ def _run_per_vertex(args, kind) -> int:
 
     out = Path(args.output)
     if out.suffix.lower() not in OUT_SUFFIXES:
-        lightmap = out.suffix.lower() in (".png", ".exr")
+        lightmap = out.suffix.lower() in (".png", ".exr", ".ktx2")
         hint = "; a lightmap needs a texture bake, prtkit bake --texture" if lightmap else ""
         raise PrtkitError(f"{out}: unknown output format {out.suffix!r} (use {', '.join(OUT_SUFFIXES)}{hint})")
     check_output(out, [args.baked, *light_files(args.light)])

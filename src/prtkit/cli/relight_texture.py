@@ -1,4 +1,4 @@
-"""``prtkit relight`` of a texture bake: radiance per texel (.npz) or a lightmap image (.exr/.png)."""
+"""``prtkit relight`` of a texture bake: radiance per texel (.npz) or a lightmap (.exr/.png/.ktx2)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import PrtkitError
 
-TEXTURE_OUT_SUFFIXES = (".npz", ".exr", ".png")
+TEXTURE_OUT_SUFFIXES = (".npz", ".exr", ".png", ".ktx2")
 
 
 def relight_texture(args, bake) -> int:
@@ -17,7 +17,9 @@ def relight_texture(args, bake) -> int:
 
     .npz: ``radiance`` (N, 3) float32 per valid texel with ``texel_index`` (N, 2)
     and ``texture_size``; .exr: the linear lightmap (H, W, 3), float32, gutters
-    dilated; .png: the same, exposed by ``--exposure`` and sRGB-encoded.
+    dilated; .png: the same, exposed by ``--exposure`` and sRGB-encoded; .ktx2: the linear lightmap as
+    KTX 2.0 RGBA16F (VK_FORMAT_R16G16B16A16_SFLOAT, alpha 1, rows top first), what engines load as a
+    texture (:mod:`prtkit.kinds.texture.ktx2`).
     """
     from ..io.atomic import atomic_path
     from ..io.images import write_image
@@ -47,6 +49,8 @@ def relight_texture(args, bake) -> int:
             tmp.write_bytes(data)
     elif suffix == ".exr":
         write_image(out, lightmap(bake, radiance))
+    elif suffix == ".ktx2":
+        _write_ktx2(out, lightmap(bake, radiance), args.baked)
     else:
         write_image(out, lightmap(bake, radiance) * 2.0**args.exposure)
     w, h = bake.texture_size
@@ -57,6 +61,21 @@ def relight_texture(args, bake) -> int:
             file=sys.stderr,
         )
     return 0
+
+
+def _write_ktx2(out: Path, rgb: np.ndarray, baked) -> None:
+    """The (H, W, 3) lightmap as a KTX 2.0 RGBA16F file, atomically; one line when half floats cannot hold it."""
+    from .. import __version__
+    from ..io.atomic import atomic_path
+    from ..kinds.texture.ktx2 import ktx2_rgba16f
+
+    rgba = np.concatenate([rgb, np.ones(rgb.shape[:2] + (1,), np.float32)], axis=2)
+    try:
+        data = ktx2_rgba16f(rgba, f"prtkit {__version__}")
+    except ValueError as exc:
+        raise PrtkitError(f"{out}: the lightmap of {baked} does not fit RGBA16F: {exc}; write .exr instead") from None
+    with atomic_path(out) as tmp:
+        tmp.write_bytes(data)
 
 
 def run_texture(args, bake) -> int:

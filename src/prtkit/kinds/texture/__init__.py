@@ -1,5 +1,7 @@
 """The texture kind: transfer per texel of a UV atlas (docs/texture-space.md): :class:`TextureBake`,
-:func:`bake_texture_mesh`, its ``.npz`` and ``.glb`` files, :func:`relight_texture_bake`, :func:`lightmap`.
+:func:`bake_texture_mesh`, its ``.npz`` and ``.glb`` files (the ``.glb``'s transfer as glTF textures with the
+material extension ``PRTKIT_texture_transfer``), :func:`relight_texture_bake`, :func:`lightmap` (and its
+KTX 2.0 form, :mod:`prtkit.kinds.texture.ktx2`).
 """
 
 from .glb import is_texture_bake_file, load_texture_bake, load_texture_glb, save_texture_glb
