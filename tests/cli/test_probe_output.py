@@ -437,3 +437,53 @@ def test_animate_takes_a_rotated_uniformly_scaled_node(tmp_path):
     r = run_prtkit([*args, "--rays", "8", "--spheres", "1", "--no-cache", "-o", out])
     assert r.returncode == 0, r.stderr
     assert out.is_file()
+
+
+def test_a_streamed_bake_signalled_as_it_writes_keeps_its_checkpoint_or_exits_0(race_inputs, tmp_path):
+    """The probe: SIGTERM between the output's rename and the checkpoint's removal gave exit 143 with the output
+    written (and the checkpoint half removed).  Now: exit 143 leaves no output and a checkpoint that resumes to
+    the same bytes, or exit 0 leaves the output and no checkpoint."""
+    args = ["bake", f"{race_inputs}/ball.obj", "--rays", "16", "--order", "3", "--stream", "--threads", "1"]
+    r = run_prtkit([*args, "-o", tmp_path / "ref.npz", "-q"])
+    assert r.returncode == 0, r.stderr
+    ref = (tmp_path / "ref.npz").read_bytes()
+    seen = {0: 0, 143: 0}
+    for run in range(RUNS // 2):
+        folder = tmp_path / f"run{run}"
+        folder.mkdir()
+        out = folder / "out.npz"
+        code, err = _signalled_at_the_temp_file([*args, "-o", str(out)], folder, (run % 4) * 0.004)
+        assert code in (0, 143), f"run {run}: exit {code}: {err!r}"
+        seen[code] += 1
+        left = sorted(p.name for p in folder.iterdir() if not p.name.startswith("."))
+        if code == 0:
+            assert left == ["out.npz"] and out.read_bytes() == ref, f"run {run}: exit 0 left {left}"
+            continue
+        assert left == ["out.npz.partial"], f"run {run}: exit 143 left {left}"
+        assert not [p for p in folder.iterdir() if p.name.startswith(".")], f"run {run}: a temporary file is left"
+        if seen[143] == 1:  # the kept checkpoint is whole: it resumes to the uninterrupted bytes
+            r = run_prtkit([*args, "--resume", "-o", out, "-q"])
+            assert r.returncode == 0 and out.read_bytes() == ref, r.stderr
+            assert sorted(p.name for p in folder.iterdir()) == ["out.npz"]
+    print(f"bake --stream: {seen[143]} runs stopped, {seen[0]} finished")
+
+
+def test_after_outputs_runs_once_the_renames_are_made_and_never_after_a_discard(tmp_path):
+    from prtkit.io.atomic import after_outputs, atomic_write_bytes, deferred_renames, renames_at_once
+
+    done = []
+    after_outputs(lambda: done.append("now"))  # outside deferred_renames (the library): at once
+    assert done == ["now"]
+    with deferred_renames() as journal:
+        atomic_write_bytes(tmp_path / "a.bin", b"a")
+        after_outputs(lambda: done.append((tmp_path / "a.bin").exists()))
+        with renames_at_once():
+            after_outputs(lambda: done.append("at once"))
+    assert done == ["now", "at once"]
+    journal.commit()
+    assert done == ["now", "at once", True]
+    with deferred_renames() as journal:
+        after_outputs(lambda: done.append("dropped"))
+    journal.discard()
+    journal.commit()
+    assert done == ["now", "at once", True]

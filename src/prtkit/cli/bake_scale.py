@@ -83,24 +83,22 @@ def run_scaled(args, out: Path, opt, kwargs, mesh, blockers) -> int | None:
             raise PrtkitError(
                 f"--scheduler {args.scheduler}: not a scheduler address ({exc}); expected tcp://host:8786 or local:N"
             ) from None
-    from ..io.atomic import renames_at_once
-
     t0 = time.perf_counter()
     try:
-        with renames_at_once():  # the checkpoint is removed after the rename: never before the output exists
-            result = bake_streamed(
-                mesh,
-                out,
-                opt,
-                blockers=blockers,
-                albedo=kwargs["albedo"],
-                store_all=kwargs["store_all"],
-                source=args.mesh[0],
-                blocker_sources=args.blocker,
-                resume=args.resume,
-                runner=runner,
-                glb_bits=args.glb_bits if args.glb_bits == "auto" else int(args.glb_bits),
-            )
+        # The output appears at the command's end, and the checkpoint is removed after it (io.atomic.after_outputs).
+        result = bake_streamed(
+            mesh,
+            out,
+            opt,
+            blockers=blockers,
+            albedo=kwargs["albedo"],
+            store_all=kwargs["store_all"],
+            source=args.mesh[0],
+            blocker_sources=args.blocker,
+            resume=args.resume,
+            runner=runner,
+            glb_bits=args.glb_bits if args.glb_bits == "auto" else int(args.glb_bits),
+        )
     except KeyboardInterrupt:
         print(f"prtkit: checkpoint kept in {out.name}.partial (continue with --resume)", file=sys.stderr)
         raise

@@ -21,7 +21,7 @@ import errno as _errno
 import os
 import secrets
 import stat
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
 from ..errors import OutputError, PrtkitError
@@ -140,6 +140,7 @@ class Renames:
         self.temps: set[str] = set()  # created (or being created), neither renamed nor removed yet
         self.waiting: dict[str, tuple[str, Path]] = {}  # absolute target -> (temporary file, target)
         self.at_once = 0  # inside renames_at_once(): rename without waiting
+        self.after: list[Callable[[], None]] = []  # after_outputs(): run once the renames are made
 
     def wait(self, tmp: str, path: Path) -> None:
         key = os.path.abspath(path)
@@ -167,10 +168,15 @@ class Renames:
                 raise _write_error(path, tmp, exc) from None
             del self.waiting[key]
             self.temps.discard(tmp)
+        after, self.after = self.after, []
         self.discard()
+        for action in after:
+            action()
 
     def discard(self) -> None:
-        """Remove every temporary file (the command failed or was stopped): nothing new is left."""
+        """Remove every temporary file (the command failed or was stopped): nothing new is left; the
+        :func:`after_outputs` actions are dropped with them."""
+        self.after.clear()
         self.waiting.clear()
         while self.temps:
             with contextlib.suppress(OSError):
@@ -196,8 +202,7 @@ def deferred_renames() -> Iterator[Renames]:
 @contextlib.contextmanager
 def renames_at_once() -> Iterator[None]:
     """Within: :func:`atomic_path` renames as soon as its file is written, even in :func:`deferred_renames`
-    (a batch's finished outputs stay when it is stopped; a streamed bake removes its checkpoint after the
-    rename)."""
+    (a batch's finished outputs stay when it is stopped)."""
     journal = _renames
     if journal is None:
         yield
@@ -207,6 +212,20 @@ def renames_at_once() -> Iterator[None]:
         yield
     finally:
         journal.at_once -= 1
+
+
+def after_outputs(action: Callable[[], None]) -> None:
+    """Run ``action`` once this command's outputs exist: at once outside :func:`deferred_renames` (or in
+    :func:`renames_at_once`), else after :meth:`Renames.commit`, where no signal stops the command.
+
+    A streamed bake removes its checkpoint this way: a SIGTERM before the output appears leaves the
+    checkpoint to resume and exit 143; after it, the removal finishes and the status is 0.
+    """
+    journal = _renames
+    if journal is None or journal.at_once:
+        action()
+    else:
+        journal.after.append(action)
 
 
 def _create_temp(path: Path, suffix: str, journal: Renames | None) -> str:

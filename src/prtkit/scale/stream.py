@@ -36,7 +36,7 @@ from .. import __version__
 from ..errors import ParameterError
 from ..geometry.mesh import Mesh
 from ..geometry.raycast import default_threads
-from ..io.atomic import atomic_path
+from ..io.atomic import after_outputs, atomic_path
 from ..kinds.registry import save_bake
 from ..kinds.sh.build import finish_meta
 from ..kinds.sh.model import Bake, validate
@@ -199,7 +199,9 @@ def bake_streamed(
         except BaseException:
             ck.close()  # the checkpoint stays, to resume
             raise
-        ck.remove()  # still locked: no second bake can take the folder between the output and the removal
+        # Once the output exists (the CLI renames it at the command's end), still locked: no second bake can
+        # take the folder between the output and the removal, and a signal before the output keeps it.
+        after_outputs(ck.remove)
     stats = {
         "vertices": mesh.n_vertices, "faces": mesh.n_faces, "blocks": n_blocks, "passes": passes,
         "resumed_blocks": resumed,
