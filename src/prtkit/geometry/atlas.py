@@ -18,6 +18,7 @@ import numpy as np
 
 from ..errors import InputError
 from .mesh import Mesh, face_normals
+from .native import in_child
 from .texels import candidate_texels
 
 ATLAS_MODES = ("auto", "uv0")
@@ -134,24 +135,10 @@ def xatlas_positions(mesh: Mesh, path="mesh") -> np.ndarray:
     return pos
 
 
-def auto_atlas(mesh: Mesh, size: int, padding: int, path="mesh") -> Atlas:
-    """An xatlas atlas of ``mesh`` fitting a ``size`` x ``size`` texture, charts ``padding`` texels apart.
+def _xatlas_build(pos: np.ndarray, faces: np.ndarray, size: int, padding: int):
+    """(vertex map, indices, uvs, charts, width, height) of xatlas's atlas, or the problem as a string."""
+    import xatlas
 
-    xatlas is asked for ``size`` with 1.4 x ``padding`` but may return a
-    somewhat larger atlas: it is then scaled down to fit, which narrows the
-    gaps; the atlas is rebuilt with more padding only when a gap would fall
-    under min(padding, 2) texels (the gap bilinear filtering needs).  UVs are expressed in the ``size``
-    texture (so one atlas pixel is one texel).  InputError naming ``path`` when
-    xatlas fails or cannot fit the charts.
-    """
-    import time
-
-    from ..errors import require_extra
-
-    xatlas = require_extra("xatlas", "texture bakes (a UV atlas)", "texture")
-    t0 = time.perf_counter()
-    pos = xatlas_positions(mesh, path)
-    faces = np.ascontiguousarray(mesh.faces, dtype=np.uint32)
     # xatlas usually overshoots by 10-40 %: ask for more padding up front, so one (slow) build mostly suffices.
     pad = int(np.ceil(padding * 1.4))
     try:
@@ -174,16 +161,41 @@ def auto_atlas(mesh: Mesh, size: int, padding: int, path="mesh") -> Atlas:
                 break
             pad = int(np.ceil(padding / scale * 1.05))
         else:
-            raise InputError(path, f"xatlas cannot pack the charts into {size}x{size} texels with padding {padding}")
+            return f"xatlas cannot pack the charts into {size}x{size} texels with padding {padding}"
         if atlas.atlas_count != 1 or wide <= 0:
-            raise InputError(path, f"xatlas cannot pack the charts into one {size}x{size} texture")
+            return f"xatlas cannot pack the charts into one {size}x{size} texture"
         vmap, idx, uv = atlas[0]
-        charts = int(atlas.chart_count)
-        w, h = atlas.width, atlas.height
-    except InputError:
-        raise
+        return np.asarray(vmap), np.asarray(idx), np.asarray(uv), int(atlas.chart_count), atlas.width, atlas.height
     except Exception as exc:  # xatlas raises RuntimeError and others on broken input
-        raise InputError(path, f"xatlas failed to build an atlas ({type(exc).__name__}: {exc})") from None
+        return f"xatlas failed to build an atlas ({type(exc).__name__}: {exc})"
+
+
+def auto_atlas(mesh: Mesh, size: int, padding: int, path="mesh") -> Atlas:
+    """An xatlas atlas of ``mesh`` fitting a ``size`` x ``size`` texture, charts ``padding`` texels apart.
+
+    xatlas is asked for ``size`` with 1.4 x ``padding`` but may return a
+    somewhat larger atlas: it is then scaled down to fit, which narrows the
+    gaps; the atlas is rebuilt with more padding only when a gap would fall
+    under min(padding, 2) texels (the gap bilinear filtering needs).  UVs are expressed in the ``size``
+    texture (so one atlas pixel is one texel).  InputError naming ``path`` when
+    xatlas fails or cannot fit the charts.
+    """
+    import time
+
+    from ..errors import require_extra
+
+    require_extra("xatlas", "texture bakes (a UV atlas)", "texture")
+    t0 = time.perf_counter()
+    pos = xatlas_positions(mesh, path)
+    faces = np.ascontiguousarray(mesh.faces, dtype=np.uint32)
+    try:
+        # In a child process: xatlas holds the thread until it returns, so a signal would wait for it.
+        built = in_child(_xatlas_build, pos, faces, int(size), int(padding))
+    except RuntimeError as exc:  # the child died (out of memory, killed)
+        raise InputError(path, f"xatlas failed to build an atlas ({exc})") from None
+    if isinstance(built, str):
+        raise InputError(path, built)
+    vmap, idx, uv, charts, w, h = built
     if len(idx) != len(faces) or len(uv) == 0:
         raise InputError(path, "xatlas failed to build an atlas (it returned no charts for some triangles)")
     src = np.asarray(vmap, dtype=np.int64)

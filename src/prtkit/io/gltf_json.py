@@ -96,8 +96,11 @@ def _meshes(items: Any) -> list | None:
     out = []
     try:
         for item in items:
+            listed = item.get("primitives") if isinstance(item, dict) else None
+            if not isinstance(listed, list):
+                raise _Unusual
             prims = []
-            for prim in item.get("primitives") if isinstance(item, dict) else None:
+            for prim in listed:
                 attrs = prim.get("attributes") if isinstance(prim, dict) else None
                 if not isinstance(attrs, dict) or not all(isinstance(k, str) for k in attrs):
                     raise _Unusual
@@ -105,7 +108,7 @@ def _meshes(items: Any) -> list | None:
                 prims.append(pygltflib.Primitive(**rest, attributes=pygltflib.Attributes(**attrs)))
             rest = _fields({k: v for k, v in item.items() if k != "primitives"}, _MESH)
             out.append(pygltflib.Mesh(**rest, primitives=prims))
-    except (_Unusual, ValueError, TypeError):  # TypeError: primitives not a list, an attribute pygltflib refuses
+    except (_Unusual, ValueError, TypeError):  # TypeError: an attribute pygltflib refuses
         return None
     return out
 
