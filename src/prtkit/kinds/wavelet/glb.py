@@ -1,29 +1,29 @@
 """The wavelet bake's .glb (docs/format-bake.md, "Wavelet bakes as .glb"): mesh + sparse transfer a browser reads.
 
-One node, one mesh, one primitive with POSITION, NORMAL and indices, and
-``meshes[0].extras.prtkit`` holding ``format`` ("prtkit-wavelet-bake"),
-``version``, ``basis`` ("wavelet"), ``mode``, ``meta``, ``cube_size``,
-``bits``, ``channels``, ``vertices``, ``nnz`` and ``wavelet``: the four
-arrays of the transfer by coefficient (:class:`prtkit.wavelet.SparseTransfer`),
-each ``{"byteOffset", "count", "componentType"}`` in the GLB's BIN chunk
-(buffer 0), little-endian, 4-byte aligned:
+One node, one mesh, one primitive with POSITION, NORMAL, ``_prtkit_vertex``
+and indices; ``meshes[0].extras.prtkit`` holds ``format``
+("prtkit-wavelet-bake"), ``version``, ``basis`` ("wavelet"), ``mode``,
+``meta`` and ``transfer`` (the extension's name); the transfer by coefficient
+(:class:`prtkit.wavelet.SparseTransfer`) is the primitive's vendor extension
+``PRTKIT_wavelet_transfer`` (listed in ``extensionsUsed``, not required: the
+file is a plain mesh to any other reader), whose arrays are accessors it
+references (:mod:`prtkit.kinds.wavelet.glb_transfer`).  glTF tools keep it
+when they know it: glTF-Transform with prtkit's extension
+(viewer/gltf-transform/, docs/engine-exports.md); a tool that drops it leaves
+a file this reader refuses in one line ("wavelet data missing").  The rows
+follow the vertices through tools that reorder, split or compress them
+(``_prtkit_vertex``); quantize's node translation and uniform scale are
+applied, a rotation is refused: wavelets do not rotate.
 
-* ``indptr`` (6 N^2 + 1) uint32 -- coefficient i's entries are indptr[i] .. indptr[i+1]-1;
-* ``rows`` (nnz) uint32 -- row = vertex * C + channel, ascending within a coefficient;
-* ``values`` (nnz) int8 (6-8 bits) | int16 (16) | float32 (32) -- the quantised q;
-* ``step`` (V C) float32 -- the transfer is q * step[row].
-
-The arrays lie in the buffer after every bufferView and are referenced by
-no bufferView or accessor: the Khronos validator then reports no issue (an
-unreferenced bufferView would be UNUSED_OBJECT), a browser reads them with
-one typed-array view each, and a tool that rewrites the file and drops the
-bytes leaves a file this reader refuses in one line ("wavelet data missing").
-A node transform other than the identity is refused: wavelets do not rotate.
+Files of prtkit before the extension (the old layout) still load: the four
+arrays in the BIN chunk after every bufferView, referenced by no bufferView
+or accessor, each ``{"byteOffset", "count", "componentType"}`` in
+``extras.prtkit.wavelet``, with ``cube_size``, ``bits``, ``channels``,
+``vertices`` and ``nnz`` beside it in ``extras.prtkit``.
 """
 
 from __future__ import annotations
 
-import struct
 from pathlib import Path
 
 import numpy as np
@@ -32,10 +32,19 @@ from ...errors import InputError
 from ...io.atomic import atomic_path
 from ...io.glb_builder import GlbBuilder
 from ...io.gltf import buffer_bytes, load_gltf, read_accessor
-from ...io.gltf_nodes import mesh_world_transform
+from ...io.gltf_nodes import mesh_similarity
 from ...limits import check_limit
 from ...wavelet import BITS, SparseTransfer, check_cube_size, value_dtype
 from ..common.meta import BASIS_WAVELET
+from .glb_transfer import (
+    CONFIG_HINT,
+    EXTENSION,
+    VERTEX_ATTRIBUTE,
+    add_transfer,
+    follow_vertices,
+    read_transfer,
+    vertex_numbers,
+)
 from .model import WAVELET_FORMAT, WAVELET_VERSION, WaveletBake, validate_wavelet
 
 _TYPES: dict[str, np.dtype] = {
@@ -53,7 +62,7 @@ def save_wavelet_glb(path, bake: WaveletBake) -> None:
 
     validate_wavelet(bake, path)
     t = bake.transfer
-    if t.nnz >= 2**32:
+    if t.nnz >= 2**32 or t.n_vertices >= 2**32:
         raise InputError(path, f"{t.nnz:,} stored coefficients do not fit a .glb's uint32 indices (use .npz)")
     builder = GlbBuilder()
     add = builder.add
@@ -62,19 +71,7 @@ def save_wavelet_glb(path, bake: WaveletBake) -> None:
         "NORMAL": add(bake.normals.astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER),
     }
     indices = add(bake.faces.astype(np.uint32).reshape(-1, 1), "SCALAR", g.UNSIGNED_INT, g.ELEMENT_ARRAY_BUFFER)
-    blocks = {}
-    for name, arr in (
-        ("indptr", t.indptr.astype("<u4")),
-        ("rows", t.rows.astype("<u4")),
-        ("values", t.values.astype(value_dtype(t.bits).newbyteorder("<"))),
-        ("step", t.step.astype("<f4")),
-    ):
-        while len(builder.blob) % 4:
-            builder.blob.append(0)
-        blocks[name] = {"byteOffset": len(builder.blob), "count": int(arr.size), "componentType": _NAMES[arr.dtype]}
-        builder.blob.extend(arr.tobytes())
-    while len(builder.blob) % 4:
-        builder.blob.append(0)
+    attrs[VERTEX_ATTRIBUTE], ext = add_transfer(builder, t)
     meta = {**bake.meta, "basis": BASIS_WAVELET, "cube_size": t.size, "bits": t.bits}
     extras = {
         "prtkit": {
@@ -83,26 +80,9 @@ def save_wavelet_glb(path, bake: WaveletBake) -> None:
             "basis": BASIS_WAVELET,
             "mode": bake.mode,
             "meta": meta,
-            "cube_size": t.size,
-            "bits": t.bits,
-            "channels": t.channels,
-            "vertices": t.n_vertices,
-            "nnz": t.nnz,
-            "layout": "sparse by coefficient in the BIN chunk after all bufferViews: indptr (6N^2+1) uint32, "
-            "rows (nnz) uint32 (vertex*C+channel), values (nnz) q, step (V*C) float32; transfer = q*step[row]",
-            "wavelet": blocks,
+            "transfer": EXTENSION,
         }
     }
-    data = _glb_bytes(builder, attrs, indices, extras)
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(data)
-
-
-def _glb_bytes(builder: GlbBuilder, attrs: dict, indices: int, extras: dict) -> bytes:
-    """The GLB container written by hand: pygltflib's writer rebuilds the buffer from the bufferViews
-    and would drop the wavelet arrays, which no bufferView covers."""
-    import pygltflib as g
-
     gltf = g.GLTF2(
         asset=g.Asset(version="2.0", generator="prtkit"),
         scene=0,
@@ -111,21 +91,19 @@ def _glb_bytes(builder: GlbBuilder, attrs: dict, indices: int, extras: dict) -> 
         meshes=[
             g.Mesh(
                 name="prtkit",
-                primitives=[g.Primitive(attributes=g.Attributes(), indices=indices, mode=4)],
+                primitives=[
+                    g.Primitive(attributes=g.Attributes(), indices=indices, mode=4, extensions={EXTENSION: ext})
+                ],
                 extras=extras,
             )
         ],
+        extensionsUsed=[EXTENSION],
     )
-    for key, accessor in attrs.items():
+    for key, accessor in attrs.items():  # custom attributes are not dataclass fields of pygltflib
         setattr(gltf.meshes[0].primitives[0].attributes, key, accessor)
-    gltf.accessors, gltf.bufferViews = builder.accessors, builder.views
-    gltf.buffers = [g.Buffer(byteLength=len(builder.blob))]
-    js = gltf.gltf_to_json(separators=(",", ":"), indent=None).encode("utf-8")
-    js += b" " * (-len(js) % 4)
-    blob = bytes(builder.blob) + b"\0" * (-len(builder.blob) % 4)
-    total = 12 + 8 + len(js) + 8 + len(blob)
-    head = struct.pack("<4sII", b"glTF", 2, total)
-    return b"".join([head, struct.pack("<I4s", len(js), b"JSON"), js, struct.pack("<I4s", len(blob), b"BIN\0"), blob])
+    data = builder.finish(gltf)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
 
 
 def wavelet_glb_info(gltf) -> dict | None:
@@ -152,7 +130,7 @@ def load_wavelet_glb(path) -> WaveletBake:
         raise InputError(p, "not a prtkit wavelet bake (meshes[0].extras.prtkit.basis is not wavelet)")
     try:
         return _read(gltf, p, info)
-    except (TypeError, AttributeError, KeyError, ValueError, OverflowError):
+    except (TypeError, AttributeError, KeyError, IndexError, ValueError, OverflowError):
         raise InputError(p, "malformed wavelet bake glTF (a field is missing or has the wrong type)") from None
 
 
@@ -163,33 +141,64 @@ def _int(x) -> int:
 
 
 def _read(gltf, p: Path, info: dict) -> WaveletBake:
-    n = _int(info["cube_size"])
-    bits, channels, v, nnz = _int(info["bits"]), _int(info["channels"]), _int(info["vertices"]), _int(info["nnz"])
-    mode, meta, blocks = info["mode"], info.get("meta") or {}, info["wavelet"]
-    try:
-        n = check_cube_size(n)
-    except ValueError as exc:
-        raise InputError(p, f"extras.prtkit.{exc}") from None
-    if bits not in BITS or channels not in (1, 3) or not isinstance(mode, str) or not isinstance(meta, dict):
-        raise InputError(p, f"extras.prtkit: bits {bits} (one of {BITS}), channels {channels} (1 or 3), mode {mode!r}")
-    check_limit("mesh_elements", v, "vertices", p)
-    m = 6 * n * n
-    if not 0 <= nnz <= v * channels * m:
-        raise InputError(p, f"extras.prtkit.nnz {nnz:,} is not in 0..V C 6 N^2 = {v * channels * m:,}")
-    matrix, _ = mesh_world_transform(gltf, p, 0)
-    if not np.allclose(matrix, np.eye(4)):
-        raise InputError(p, "the bake's node has a transform: wavelet transfer does not rotate (bake it in place)")
     prim = gltf.meshes[0].primitives[0]
+    ext = prim.extensions.get(EXTENSION) if isinstance(prim.extensions, dict) else None
+    if ext is None and "wavelet" not in info:
+        raise InputError(
+            p,
+            f"wavelet data missing: the primitive has no {EXTENSION} extension: a glTF tool without prtkit's "
+            f"extension dropped it ({CONFIG_HINT}); re-bake or use the .npz",
+        )
+    where = EXTENSION if ext is not None else "extras.prtkit"
+    src = ext if ext is not None else info
+    n, bits, channels = src["cubeSize" if ext is not None else "cube_size"], _int(src["bits"]), _int(src["channels"])
+    mode, meta = info["mode"], info.get("meta") or {}
+    try:
+        n = check_cube_size(_int(n))
+    except ValueError as exc:
+        raise InputError(p, f"{where}.{exc}") from None
+    if bits not in BITS or channels not in (1, 3) or not isinstance(mode, str) or not isinstance(meta, dict):
+        raise InputError(p, f"{where}: bits {bits} (one of {BITS}), channels {channels} (1 or 3), mode {mode!r}")
+    # quantize (KHR_mesh_quantization) moves the mesh into [-1, 1] and puts it back with a node translation and
+    # uniform scale, which leave directions, and so the transfer, alone; a rotation would turn them.
+    sim = mesh_similarity(gltf, p, 0)
+    if sim is not None and sim.rotation is not None:
+        raise InputError(p, "the bake's node has a rotation: wavelet transfer does not rotate (bake it in place)")
     cache: dict = {}
     if prim.attributes.POSITION is None or prim.attributes.NORMAL is None or prim.indices is None:
         raise InputError(p, "the wavelet bake's mesh needs POSITION, NORMAL and indices")
     pos = read_accessor(gltf, p, prim.attributes.POSITION, cache)
     nrm = read_accessor(gltf, p, prim.attributes.NORMAL, cache)
     idx = read_accessor(gltf, p, prim.indices, cache)
-    if pos.shape != (v, 3) or nrm.shape != (v, 3):
-        raise InputError(p, f"POSITION and NORMAL must be {v} VEC3 (extras.prtkit.vertices)")
+    if pos.ndim != 2 or pos.shape[1] != 3 or nrm.shape != pos.shape:
+        raise InputError(p, "POSITION and NORMAL must be VEC3, one NORMAL per POSITION")
     if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer) or idx.size % 3:
         raise InputError(p, "indices must be integer SCALARs, 3 per triangle")
+    if ext is not None:
+        t = read_transfer(gltf, p, ext, n, bits, channels, cache)
+        raw_attrs = {k: a for k, a in vars(prim.attributes).items() if a is not None}
+        name = ext.get("vertexAttribute", VERTEX_ATTRIBUTE)
+        if not isinstance(name, str):
+            raise TypeError(name)
+        t = follow_vertices(t, vertex_numbers(gltf, p, raw_attrs, name, len(pos), t.n_vertices, cache), p)
+    else:
+        t = _read_old(gltf, p, info, n, bits, channels, cache)
+        if len(pos) != t.n_vertices:
+            raise InputError(p, f"POSITION and NORMAL must be {t.n_vertices} VEC3 (extras.prtkit.vertices)")
+    pos, nrm = (pos, nrm) if sim is None else sim.apply(pos, nrm)
+    meta = {**meta, "basis": BASIS_WAVELET, "cube_size": n, "bits": bits}
+    faces = idx.astype(np.int64).reshape(-1, 3)
+    bake = WaveletBake(pos.astype(np.float64), nrm.astype(np.float64), faces, t, mode, meta)
+    return validate_wavelet(bake, p)
+
+
+def _read_old(gltf, p: Path, info: dict, n: int, bits: int, channels: int, cache: dict) -> SparseTransfer:
+    """The transfer of the layout before the extension: arrays in the BIN chunk named by extras.prtkit.wavelet."""
+    v, nnz, blocks = _int(info["vertices"]), _int(info["nnz"]), info["wavelet"]
+    check_limit("mesh_elements", v, "vertices", p)
+    m = 6 * n * n
+    if not 0 <= nnz <= v * channels * m:
+        raise InputError(p, f"extras.prtkit.nnz {nnz:,} is not in 0..V C 6 N^2 = {v * channels * m:,}")
     data = buffer_bytes(gltf, p, 0, cache)
     want: dict[str, tuple[int, tuple[str, ...]]] = {
         "indptr": (m + 1, ("uint32",)),
@@ -208,29 +217,17 @@ def _read(gltf, p: Path, info: dict) -> WaveletBake:
             raise InputError(
                 p,
                 f"wavelet data missing: {name} ({off}+{size} bytes) lies outside the buffer of {len(data)} bytes"
-                " (a glTF tool that rewrote the file drops it; re-bake or use the .npz)",
+                " (a glTF tool that rewrote this file of an earlier prtkit dropped it; re-bake or use the .npz)",
             )
-        arrays[name] = np.frombuffer(data, _TYPES[ctype], count, off)
+        arrays[name] = np.frombuffer(data[off : off + size], _TYPES[ctype], count)
     indptr = arrays["indptr"].astype(np.int64)
     if indptr[0] != 0 or np.any(np.diff(indptr) < 0) or indptr[-1] != nnz:
         raise InputError(p, f"wavelet indptr must rise from 0 to nnz = {nnz}")
     rows = arrays["rows"]
     if rows.size and int(rows.max()) >= v * channels:
         raise InputError(p, f"wavelet rows: a row index lies outside 0..{v * channels - 1}")
-    t = SparseTransfer(
-        n,
-        v,
-        channels,
-        bits,
-        indptr,
-        rows.astype(np.int32),
-        arrays["values"].astype(value_dtype(bits)),
-        arrays["step"].astype(np.float32),
-    )
-    meta = {**meta, "basis": BASIS_WAVELET, "cube_size": n, "bits": bits}
-    faces = idx.astype(np.int64).reshape(-1, 3)
-    bake = WaveletBake(pos.astype(np.float64), nrm.astype(np.float64), faces, t, mode, meta)
-    return validate_wavelet(bake, p)
+    values, step = arrays["values"].astype(value_dtype(bits)), arrays["step"].astype(np.float32)
+    return SparseTransfer(n, v, channels, bits, indptr, rows.astype(np.int32), values, step)
 
 
 __all__ = ["save_wavelet_glb", "load_wavelet_glb", "is_wavelet_glb", "wavelet_glb_info"]

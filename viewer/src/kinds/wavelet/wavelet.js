@@ -1,6 +1,6 @@
 // Wavelet PRT in the browser (Ng, Ramamoorthi & Hanrahan 2003; docs/wavelet.md, docs/viewer.md
 // "Wavelet bakes"): the .glb reader and the per-frame chain, each a port of prtkit's Python:
-// * readWaveletGlb: prtkit.bakes.wavelet_glb (the sparse transfer by coefficient in the BIN chunk);
+// * readWaveletGlb (wavelet_glb.js): prtkit.kinds.wavelet.glb (the transfer: PRTKIT_wavelet_transfer);
 // * cubeSampler + environmentCube: prtkit.lights.wavelet.environment_cube (area-weighted
 //   resampling of the equirect map on the cube, rotated first: L'(w) = L(R^T w));
 // * forwardHaar: prtkit.wavelet.haar.forward_haar (orthonormal non-standard 2D Haar, Mallat layout);
@@ -8,7 +8,7 @@
 // * sparseProduct: prtkit.wavelet.SparseTransfer.dot (B = step x sum_k q Lhat_k).
 // Pure functions on typed arrays, no DOM: the worker (wavelet_worker.js) and node tests use them;
 // isWaveletGlb is asked by kinds/index.ts only (the viewer's one sniffing place).
-import { glbChunks } from "../../core/glb.js";
+export { isWaveletGlb, readWaveletGlb } from "./wavelet_glb.js";
 
 /**
  * @typedef {object} WaveletBake
@@ -28,70 +28,6 @@ import { glbChunks } from "../../core/glb.js";
  * @property {Int8Array|Int16Array|Float32Array} values (nnz) q
  * @property {Float32Array} step (V*C)
  */
-
-const TYPES = { uint32: Uint32Array, int8: Int8Array, int16: Int16Array, float32: Float32Array };
-
-/**
- * True when the .glb declares a wavelet bake (meshes[0].extras.prtkit.basis).
- * @param {ArrayBuffer} buf
- */
-export function isWaveletGlb(buf) {
-  const c = glbChunks(buf);
-  const info = c?.json?.meshes?.[0]?.extras?.prtkit;
-  return !!info && (info.basis === "wavelet" || info.format === "prtkit-wavelet-bake");
-}
-
-/**
- * Read a wavelet .glb written by prtkit.bakes.save_wavelet_glb; Error with the reason otherwise.
- * @param {ArrayBuffer} buf
- * @param {string} name
- * @returns {WaveletBake}
- */
-export function readWaveletGlb(buf, name) {
-  const c = glbChunks(buf);
-  if (!c || !c.bin) throw new Error(`${name} is not a binary glTF with a BIN chunk`);
-  const { json, bin } = c;
-  const info = json.meshes?.[0]?.extras?.prtkit;
-  const bad = (/** @type {string} */ m) => new Error(`${name}: ${m}`);
-  if (!info || info.basis !== "wavelet") throw bad("not a prtkit wavelet bake");
-  const n = info.cube_size, C = info.channels, V = info.vertices, nnz = info.nnz, bits = info.bits;
-  if (!Number.isInteger(n) || n < 1 || n > 1024 || (n & (n - 1)) !== 0) throw bad(`cube_size ${n} is not a power of two`);
-  if (C !== 1 && C !== 3) throw bad(`channels ${C} (1 or 3)`);
-  if (![6, 7, 8, 16, 32].includes(bits)) throw bad(`bits ${bits}`);
-  if (!Number.isInteger(V) || V < 1 || !Number.isInteger(nnz) || nnz < 0 || nnz > V * C * 6 * n * n) throw bad("vertices or nnz out of range");
-  const vtype = bits <= 8 ? "int8" : bits === 16 ? "int16" : "float32";
-  const want = { indptr: [6 * n * n + 1, "uint32"], rows: [nnz, "uint32"], values: [nnz, vtype], step: [V * C, "float32"] };
-  /** @type {Record<string, any>} */
-  const arrays = {};
-  for (const [key, [count, type]] of Object.entries(want)) {
-    const b = info.wavelet?.[key];
-    if (!b || b.count !== count || b.componentType !== type) throw bad(`wavelet ${key}: expected ${count} of ${type}`);
-    const T = TYPES[/** @type {keyof typeof TYPES} */ (type)];
-    if (b.byteOffset % 4 || b.byteOffset + count * T.BYTES_PER_ELEMENT > bin.byteLength) {
-      throw bad(`wavelet data missing: ${key} lies outside the buffer (a glTF tool that rewrote the file drops it; re-bake)`);
-    }
-    arrays[key] = new T(bin, b.byteOffset, count);
-  }
-  if (arrays.indptr[0] !== 0 || arrays.indptr[6 * n * n] !== nnz) throw bad("wavelet indptr must rise from 0 to nnz");
-  const prim = json.meshes[0].primitives[0];
-  /** @param {number} i @param {number} comps */
-  const accessor = (i, comps) => {
-    const a = json.accessors?.[i];
-    const v = a && json.bufferViews?.[a.bufferView];
-    if (!v) throw bad(`accessor ${i} is missing`);
-    const T = a.componentType === 5126 ? Float32Array : a.componentType === 5125 ? Uint32Array : null;
-    if (!T) throw bad(`accessor ${i}: component type ${a.componentType}`);
-    return new T(bin, (v.byteOffset ?? 0) + (a.byteOffset ?? 0), a.count * comps);
-  };
-  const positions = /** @type {Float32Array} */ (accessor(prim.attributes.POSITION, 3));
-  const normals = /** @type {Float32Array} */ (accessor(prim.attributes.NORMAL, 3));
-  const index = /** @type {Uint32Array} */ (accessor(prim.indices, 1));
-  if (positions.length !== 3 * V) throw bad(`POSITION has ${positions.length / 3} vertices, extras say ${V}`);
-  return {
-    basis: "wavelet", name, size: n, bits, channels: C, nVertices: V, mode: String(info.mode), meta: info.meta ?? {},
-    positions, normals, index, indptr: arrays.indptr, rows: arrays.rows, values: arrays.values, step: arrays.step,
-  };
-}
 
 /** @param {number} x @param {number} y */
 const rectArea = (x, y) => Math.atan2(x * y, Math.sqrt(x * x + y * y + 1));

@@ -1,0 +1,256 @@
+// The wavelet bake's .glb reader (docs/format-bake.md, "Wavelet bakes as .glb"), a port of
+// prtkit.kinds.wavelet.glb: the transfer is the primitive's vendor extension PRTKIT_wavelet_transfer
+// (accessors indptr, rows, values, step), its rows numbered by the vertex attribute _prtkit_vertex, so a
+// file that a glTF tool reordered (weld, reorder) or quantised (quantize: normalised attributes and a node
+// translation and scale) reads as prtkit reads it.  Draco and meshopt data is refused by name (the viewer
+// loads neither decoder).  Files of prtkit before the extension (the arrays in the BIN chunk after every
+// bufferView, extras.prtkit.wavelet) still read.  wavelet.js re-exports both functions; isWaveletGlb is
+// asked by kinds/index.ts only (the viewer's one sniffing place).
+import { glbChunks } from "../../core/glb.js";
+
+export const PRTKIT_WAVELET_TRANSFER = "PRTKIT_wavelet_transfer";
+/** The glTF extensions whose data the viewer does not decode. */
+const UNDECODED = ["KHR_draco_mesh_compression", "EXT_meshopt_compression"];
+const TYPES = { uint32: Uint32Array, int8: Int8Array, int16: Int16Array, float32: Float32Array };
+/** componentType -> typed array. */
+const COMPONENTS = { 5120: Int8Array, 5121: Uint8Array, 5122: Int16Array, 5123: Uint16Array, 5125: Uint32Array, 5126: Float32Array };
+const NCOMP = { SCALAR: 1, VEC2: 2, VEC3: 3, VEC4: 4 };
+
+/**
+ * True when the .glb declares a wavelet bake (meshes[0].extras.prtkit.basis).
+ * @param {ArrayBuffer} buf
+ */
+export function isWaveletGlb(buf) {
+  const c = glbChunks(buf);
+  const info = c?.json?.meshes?.[0]?.extras?.prtkit;
+  return !!info && (info.basis === "wavelet" || info.format === "prtkit-wavelet-bake");
+}
+
+/**
+ * Read a wavelet .glb written by prtkit (prtkit.kinds.wavelet.glb.save_wavelet_glb); Error with the reason otherwise.
+ * @param {ArrayBuffer} buf
+ * @param {string} name
+ * @returns {import("./wavelet.js").WaveletBake}
+ */
+export function readWaveletGlb(buf, name) {
+  const c = glbChunks(buf);
+  if (!c || !c.bin) throw new Error(`${name} is not a binary glTF with a BIN chunk`);
+  const { json, bin } = c;
+  const info = json.meshes?.[0]?.extras?.prtkit;
+  const bad = (/** @type {string} */ m) => new Error(`${name}: ${m}`);
+  if (!info || info.basis !== "wavelet") throw bad("not a prtkit wavelet bake");
+  const packed = UNDECODED.find((e) => (json.extensionsUsed ?? []).includes(e));
+  if (packed) throw bad(`compressed with ${packed}, which the viewer does not decode (prtkit relight and render read it)`);
+  const prim = json.meshes[0].primitives?.[0];
+  if (!prim) throw bad("the bake's mesh has no primitive");
+  const ext = prim.extensions?.[PRTKIT_WAVELET_TRANSFER];
+  if (!ext && !info.wavelet) {
+    throw bad(`wavelet data missing: the primitive has no ${PRTKIT_WAVELET_TRANSFER} extension: a glTF tool without prtkit's extension dropped it (glTF-Transform keeps it with --config viewer/gltf-transform/gltf-transform.config.mjs); re-bake`);
+  }
+  const src = ext ?? info;
+  const n = ext ? ext.cubeSize : info.cube_size, C = src.channels, V = src.vertices, nnz = src.nnz, bits = src.bits;
+  if (!Number.isInteger(n) || n < 1 || n > 1024 || (n & (n - 1)) !== 0) throw bad(`cube_size ${n} is not a power of two`);
+  if (C !== 1 && C !== 3) throw bad(`channels ${C} (1 or 3)`);
+  if (![6, 7, 8, 16, 32].includes(bits)) throw bad(`bits ${bits}`);
+  if (!Number.isInteger(V) || V < 1 || !Number.isInteger(nnz) || nnz < 0 || nnz > V * C * 6 * n * n) throw bad("vertices or nnz out of range");
+  const M = 6 * n * n;
+  const reader = accessorReader(json, bin, bad);
+  const vtype = bits <= 8 ? "int8" : bits === 16 ? "int16" : "float32";
+  /** @type {{ indptr: Uint32Array, rows: Uint32Array, values: Int8Array | Int16Array | Float32Array, step: Float32Array }} */
+  const t = ext ? extensionArrays(ext, reader, { M, V, C, nnz, vtype }, bad) : oldArrays(info, bin, { M, V, C, nnz, vtype }, bad);
+  if (t.indptr[0] !== 0 || t.indptr[M] !== nnz) throw bad("wavelet indptr must rise from 0 to nnz");
+  for (let j = 0; j < nnz; j++) if (t.rows[j] >= V * C) throw bad(`wavelet rows: a row index lies outside 0..${V * C - 1}`);
+  const positions = Float32Array.from(reader(prim.attributes?.POSITION, 3).values);
+  const normals = Float32Array.from(reader(prim.attributes?.NORMAL, 3).values);
+  const index = Uint32Array.from(reader(prim.indices, 1).values);
+  const nv = positions.length / 3;
+  if (normals.length !== positions.length) throw bad("POSITION and NORMAL must be VEC3, one NORMAL per POSITION");
+  for (let i = 0; i < index.length; i++) if (index[i] >= nv) throw bad("an index lies outside the vertices");
+  placeMesh(json, positions, bad);
+  if (reader(prim.attributes?.NORMAL, 3).normalized) { // quantised normals (quantize, meshopt) back to unit length
+    for (let i = 0; i < normals.length; i += 3) {
+      const l = Math.hypot(normals[i], normals[i + 1], normals[i + 2]) || 1;
+      for (let k = 0; k < 3; k++) normals[i + k] /= l;
+    }
+  }
+  let bake = { indptr: t.indptr, rows: t.rows, values: t.values, step: t.step, nVertices: V };
+  if (ext) {
+    const attr = String(ext.vertexAttribute ?? "_prtkit_vertex");
+    const key = Object.keys(prim.attributes ?? {}).find((k) => k.toLowerCase() === attr.toLowerCase());
+    if (key === undefined) throw bad(`wavelet data cannot be matched to the vertices: attribute ${attr} is missing (a tool dropped it); re-bake`);
+    const a = reader(prim.attributes[key], 2);
+    if (a.normalized || a.values.length !== 2 * nv) throw bad(`attribute ${attr} must hold one vertex number per vertex (two UNSIGNED_SHORTs)`);
+    const ids = new Uint32Array(nv);
+    for (let j = 0; j < nv; j++) {
+      const id = a.values[2 * j] + 65536 * a.values[2 * j + 1];
+      if (!Number.isInteger(id) || id < 0 || id >= V) throw bad(`attribute ${attr} must hold vertex numbers in 0..${V - 1}`);
+      ids[j] = id;
+    }
+    bake = followVertices(bake, ids, C, M);
+  } else if (nv !== V) {
+    throw bad(`POSITION has ${nv} vertices, extras say ${V}`);
+  }
+  return {
+    basis: "wavelet", name, size: n, bits, channels: C, nVertices: bake.nVertices, mode: String(info.mode), meta: info.meta ?? {},
+    positions, normals, index, indptr: bake.indptr, rows: bake.rows, values: bake.values, step: bake.step,
+  };
+}
+
+/**
+ * Reads accessors of the .glb's JSON from its BIN chunk (buffer 0): any componentType, byteStride,
+ * normalised integers as floats (glTF 2.0 section 3.11).
+ * @param {any} json @param {ArrayBuffer} bin @param {(m: string) => Error} bad
+ */
+function accessorReader(json, bin, bad) {
+  /**
+   * @param {unknown} i accessor index
+   * @param {number} comps components expected per element
+   * @returns {{ values: ArrayLike<number>, normalized: boolean, componentType: number, count: number }}
+   */
+  return (i, comps) => {
+    const a = Number.isInteger(i) ? json.accessors?.[/** @type {number} */ (i)] : undefined;
+    const v = a && json.bufferViews?.[a.bufferView];
+    if (!a || !v || (v.buffer ?? 0) !== 0 || a.sparse) throw bad(`accessor ${i} is missing, sparse or outside the BIN chunk`);
+    const T = COMPONENTS[/** @type {keyof typeof COMPONENTS} */ (a.componentType)];
+    const k = NCOMP[/** @type {keyof typeof NCOMP} */ (a.type)];
+    if (!T || k !== comps) throw bad(`accessor ${i}: ${a.type} of componentType ${a.componentType}, expected ${comps} components`);
+    const size = T.BYTES_PER_ELEMENT, item = size * k, stride = v.byteStride || item;
+    const start = (v.byteOffset ?? 0) + (a.byteOffset ?? 0);
+    const count = a.count;
+    if (!Number.isInteger(count) || count < 0 || (count && start + stride * (count - 1) + item > (v.byteOffset ?? 0) + v.byteLength) || (v.byteOffset ?? 0) + v.byteLength > bin.byteLength) {
+      throw bad(`accessor ${i} runs past the end of its bufferView or of the BIN chunk`);
+    }
+    const dv = new DataView(bin);
+    const get = {
+      5120: (/** @type {number} */ o) => dv.getInt8(o), 5121: (/** @type {number} */ o) => dv.getUint8(o),
+      5122: (/** @type {number} */ o) => dv.getInt16(o, true), 5123: (/** @type {number} */ o) => dv.getUint16(o, true),
+      5125: (/** @type {number} */ o) => dv.getUint32(o, true), 5126: (/** @type {number} */ o) => dv.getFloat32(o, true),
+    }[/** @type {keyof typeof COMPONENTS} */ (a.componentType)];
+    const normalized = a.normalized === true && a.componentType !== 5126;
+    const max = { 5120: 127, 5121: 255, 5122: 32767, 5123: 65535, 5125: 4294967295, 5126: 1 }[/** @type {keyof typeof COMPONENTS} */ (a.componentType)];
+    const out = normalized ? new Float32Array(count * k) : new T(count * k);
+    for (let e = 0; e < count; e++) {
+      for (let j = 0; j < k; j++) {
+        const x = get(start + e * stride + j * size);
+        out[e * k + j] = normalized ? Math.max(x / max, -1) : x;
+      }
+    }
+    return { values: out, normalized, componentType: a.componentType, count };
+  };
+}
+
+/**
+ * The four arrays of PRTKIT_wavelet_transfer (values 4 per VEC4 BYTE, 2 per VEC2 SHORT or 1 per FLOAT, padded).
+ * @param {any} ext @param {ReturnType<typeof accessorReader>} reader
+ * @param {{ M: number, V: number, C: number, nnz: number, vtype: string }} s @param {(m: string) => Error} bad
+ */
+function extensionArrays(ext, reader, s, bad) {
+  const per = s.vtype === "int8" ? 4 : s.vtype === "int16" ? 2 : 1;
+  const vctype = s.vtype === "int8" ? 5120 : s.vtype === "int16" ? 5122 : 5126;
+  /** @type {Record<string, [number, number, number]>} */
+  const want = { indptr: [s.M + 1, 1, 5125], step: [s.V * s.C, 1, 5126] };
+  if (s.nnz) Object.assign(want, { rows: [s.nnz, 1, 5125], values: [Math.ceil(s.nnz / per), per, vctype] });
+  /** @type {Record<string, ArrayLike<number>>} */
+  const got = {};
+  for (const [key, [count, comps, ctype]] of Object.entries(want)) {
+    const a = reader(ext[key], comps);
+    if (a.count !== count || a.componentType !== ctype || a.normalized) throw bad(`${PRTKIT_WAVELET_TRANSFER}.${key}: expected ${count} elements of componentType ${ctype}`);
+    got[key] = a.values;
+  }
+  const V = TYPES[/** @type {keyof typeof TYPES} */ (s.vtype)];
+  return {
+    indptr: Uint32Array.from(got.indptr), rows: Uint32Array.from(got.rows ?? []), step: Float32Array.from(got.step),
+    values: /** @type {Int8Array | Int16Array | Float32Array} */ (V.from(Array.prototype.slice.call(got.values ?? [], 0, s.nnz))),
+  };
+}
+
+/**
+ * The arrays of the layout before the extension: after every bufferView, extras.prtkit.wavelet names them.
+ * @param {any} info @param {ArrayBuffer} bin
+ * @param {{ M: number, V: number, C: number, nnz: number, vtype: string }} s @param {(m: string) => Error} bad
+ */
+function oldArrays(info, bin, s, bad) {
+  /** @type {Record<string, [number, string]>} */
+  const want = { indptr: [s.M + 1, "uint32"], rows: [s.nnz, "uint32"], values: [s.nnz, s.vtype], step: [s.V * s.C, "float32"] };
+  /** @type {Record<string, any>} */
+  const arrays = {};
+  for (const [key, [count, type]] of Object.entries(want)) {
+    const b = info.wavelet?.[key];
+    if (!b || b.count !== count || b.componentType !== type) throw bad(`wavelet ${key}: expected ${count} of ${type}`);
+    const T = TYPES[/** @type {keyof typeof TYPES} */ (type)];
+    if (b.byteOffset % 4 || b.byteOffset + count * T.BYTES_PER_ELEMENT > bin.byteLength) {
+      throw bad(`wavelet data missing: ${key} lies outside the buffer (a glTF tool that rewrote this file of an earlier prtkit dropped it; re-bake)`);
+    }
+    arrays[key] = new T(bin, b.byteOffset, count);
+  }
+  return /** @type {any} */ (arrays);
+}
+
+/**
+ * The world transform of the node holding mesh 0 applied to the positions: a translation and a uniform scale
+ * (quantize's); a rotation, shear or mirror is refused (wavelet transfer does not rotate).
+ * @param {any} json @param {Float32Array} positions @param {(m: string) => Error} bad
+ */
+function placeMesh(json, positions, bad) {
+  const nodes = json.nodes ?? [];
+  const parent = new Map();
+  nodes.forEach((/** @type {any} */ nd, /** @type {number} */ i) => (nd.children ?? []).forEach((/** @type {number} */ c) => parent.set(c, i)));
+  let at = nodes.findIndex((/** @type {any} */ nd) => nd.mesh === 0);
+  let s = 1;
+  const t = [0, 0, 0];
+  for (let hops = 0; at >= 0 && hops <= nodes.length; hops++, at = parent.has(at) ? parent.get(at) : -1) {
+    const nd = nodes[at];
+    const m = nd.matrix;
+    const r = nd.rotation ?? [0, 0, 0, 1];
+    const sc = m ? [m[0], m[5], m[10]] : (nd.scale ?? [1, 1, 1]);
+    const tr = m ? [m[12], m[13], m[14]] : (nd.translation ?? [0, 0, 0]);
+    const offDiagonal = m ? [m[1], m[2], m[3], m[4], m[6], m[7], m[8], m[9], m[11]].some((x) => Math.abs(x) > 1e-6 * Math.abs(sc[0])) : false;
+    const rotated = offDiagonal || Math.abs(Math.abs(r[3]) - 1) > 1e-6;
+    if (rotated || Math.abs(sc[1] - sc[0]) > 1e-6 * sc[0] || Math.abs(sc[2] - sc[0]) > 1e-6 * sc[0] || !(sc[0] > 0)) {
+      throw bad("the bake's node has a rotation, shear, mirror or non-uniform scale: wavelet transfer does not rotate (bake it in place)");
+    }
+    // world = this node's (s_n, t_n) after the child's (s, t): s_n (s p + t) + t_n
+    for (let k = 0; k < 3; k++) t[k] = sc[0] * t[k] + tr[k];
+    s *= sc[0];
+  }
+  if (s !== 1 || t.some((x) => x !== 0)) {
+    for (let i = 0; i < positions.length; i += 3) for (let k = 0; k < 3; k++) positions[i + k] = s * positions[i + k] + t[k];
+  }
+}
+
+/**
+ * The transfer over the file's vertices: vertex j gets the rows of vertex ids[j] as prtkit wrote it
+ * (prtkit.kinds.wavelet.glb_transfer.follow_vertices).
+ * @param {{ indptr: Uint32Array, rows: Uint32Array, values: Int8Array | Int16Array | Float32Array, step: Float32Array, nVertices: number }} t
+ * @param {Uint32Array} ids @param {number} C @param {number} M
+ */
+function followVertices(t, ids, C, M) {
+  const nv = ids.length;
+  if (nv === t.nVertices && ids.every((id, j) => id === j)) return t;
+  /** @type {number[][]} */
+  const copies = Array.from({ length: t.nVertices }, () => []);
+  ids.forEach((id, j) => copies[id].push(j));
+  const indptr = new Uint32Array(M + 1);
+  /** @type {number[]} */
+  const rows = [];
+  /** @type {number[]} */
+  const values = [];
+  for (let i = 0; i < M; i++) {
+    /** @type {[number, number][]} */
+    const col = [];
+    for (let e = t.indptr[i]; e < t.indptr[i + 1]; e++) {
+      const v = Math.floor(t.rows[e] / C), c = t.rows[e] % C;
+      for (const j of copies[v]) col.push([j * C + c, t.values[e]]);
+    }
+    col.sort((a, b) => a[0] - b[0]);
+    for (const [r, q] of col) {
+      rows.push(r);
+      values.push(q);
+    }
+    indptr[i + 1] = rows.length;
+  }
+  const step = new Float32Array(nv * C);
+  for (let j = 0; j < nv; j++) for (let c = 0; c < C; c++) step[j * C + c] = t.step[ids[j] * C + c];
+  const Values = /** @type {Int8ArrayConstructor | Int16ArrayConstructor | Float32ArrayConstructor} */ (t.values.constructor);
+  return { indptr, rows: Uint32Array.from(rows), values: Values.from(values), step, nVertices: nv };
+}
