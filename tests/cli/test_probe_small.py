@@ -321,3 +321,20 @@ def test_a_skin_of_fifty_thousand_joints_is_refused_by_its_count(tmp_path):
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     assert "many.glb: skin: 50,004 joints; LDPRT skins take at most 64" in r.stderr
     assert not (tmp_path / "out.glb").exists()
+
+
+# --- a temporary file that cannot be made: the message was the path between every letter of the problem -------
+
+
+@pytest.mark.parametrize(
+    "args", [["light", "venice_sunset", "-o", "/proc/self/fd/1.json"], ["light", "--sun", "0,1,0", "-o", "/sys/x.json"]]
+)
+def test_a_temporary_file_that_cannot_be_made_is_one_plain_line(tmp_path, args):
+    import os
+
+    if not os.path.isdir("/proc/self/fd") or not os.path.isdir("/sys"):
+        pytest.skip("needs Linux /proc and /sys")
+    r = prtkit(args, tmp_path)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    out = args[-1]
+    assert r.stderr.startswith(f"prtkit: error: {out}: ") and r.stderr.count(out) == 1, r.stderr

@@ -124,7 +124,10 @@ def _write_error(path: Path, tmp: str, exc: BaseException) -> OutputError:
             full = full or os.statvfs(path.parent).f_bavail == 0
         if full:
             return OutputError(path, "no space left on device", 28)
-    return OutputError(path, _problem(exc).replace(tmp, str(path)), errno)
+    problem = _problem(exc)
+    if tmp:  # "" when the temporary file could not be made: replacing "" would put the path between letters
+        problem = problem.replace(tmp, str(path))
+    return OutputError(path, problem, errno)
 
 
 class Renames:
