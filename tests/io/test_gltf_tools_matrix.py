@@ -45,12 +45,7 @@ REFUSED = {
     ("ldprt", "draco"): "KHR_draco_mesh_compression",
 }
 #: Cells that should read correctly and do not yet, outside this test's files (strict: they fail loudly once fixed).
-KNOWN_GAPS = {
-    ("sh_cpca", "draco"): "Draco quantises the CPCA cluster and weight attributes (FLOAT integers) at 12 bits over "
-    "their range; kinds/common/cpca_blocks.py refuses them in one line ('_prtw0 holds values that are not 8-bit "
-    "integers') without naming KHR_draco_mesh_compression, where rounding would recover them exactly "
-    "(a step of 254/4095 < 0.5)",
-}
+KNOWN_GAPS: dict[tuple[str, str], str] = {}
 EYE = np.array([0.3, 2.0, 4.0])
 
 
@@ -570,3 +565,18 @@ def test_tool_outputs_pass_the_khronos_validator(matrix):
     for f, r in validate(files).items():
         assert r["errors"] == 0 and r["warnings"] == 0, (f, r)
         assert set(r["codes"]) <= {"UNSUPPORTED_EXTENSION", "UNUSED_OBJECT"}, (f, r)
+
+
+def test_draco_too_coarse_for_16_bit_cpca_weights_is_refused_naming_draco(tmp_path):
+    """8-bit CPCA weights come back from Draco's 12-bit quantisation within 0.031 and are rounded (the matrix);
+    16-bit ones spread over a step of 16: refused in one line naming Draco, never rounded to wrong integers."""
+    from prtkit.errors import InputError
+    from prtkit.kinds.sh.compressed import compress_bake
+
+    src, dst = tmp_path / "cpca16.glb", tmp_path / "cpca16_draco.glb"
+    save_bake(src, compress_bake(_unwelded_sh(), clusters=3, pca=5, bits=16, seed=0))
+    _run_many([["draco", src, dst]], tmp_path)
+    with pytest.raises(InputError, match="quantised by KHR_draco_mesh_compression too coarsely"):
+        load_any(dst)
+    line = _refused_by_cli(dst, tmp_path, "KHR_draco_mesh_compression")
+    assert "cpca16_draco.glb" in line

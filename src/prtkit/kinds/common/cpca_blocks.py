@@ -163,6 +163,24 @@ def glb_add_cpca(ct: CompressedTransfer, add, attrs: dict, g, weights: str = "fl
     return out
 
 
+#: Draco quantises a generic attribute over its range (glTF-Transform: 12 bits, a step of 254/4095 for 8-bit
+#: weights): integers come back within step/2 and are rounded when that is provably below a half.
+DRACO_INTEGER_SLACK = 0.1
+
+
+def _draco_integers(values: np.ndarray, p, name: str) -> np.ndarray:
+    """Integers stored as FLOAT and quantised by Draco, rounded back; InputError naming Draco when its step
+    was too coarse to tell them apart (every value must lie within DRACO_INTEGER_SLACK of an integer)."""
+    v = np.asarray(values, np.float64)
+    if v.size and not np.max(np.abs(v - np.round(v))) <= DRACO_INTEGER_SLACK:
+        raise InputError(
+            p,
+            f"attribute {name} was quantised by KHR_draco_mesh_compression too coarsely to recover its integers "
+            "(compress with more generic bits, e.g. gltf-transform draco --quantize-generic 16, or without Draco)",
+        )
+    return np.round(v)
+
+
 def glb_read_cpca(info: dict, gltf, p, cache, raw_attrs, n_vertices) -> CompressedTransfer:
     """The compressed transfer described by ``extras.prtkit.compression`` of a .glb bake."""
     try:
@@ -170,6 +188,9 @@ def glb_read_cpca(info: dict, gltf, p, cache, raw_attrs, n_vertices) -> Compress
         d = int(np.prod(shape))
         labels = read_accessor(gltf, p, attribute(raw_attrs, info["cluster_attribute"], p, STRIPPERS), cache)
         labels = labels[:, 0] if labels.ndim == 2 else labels  # VEC4 (k, 0, 0, 0); SCALAR in older files
+        draco = "KHR_draco_mesh_compression" in (gltf.extensionsUsed or [])
+        if draco:
+            labels = _draco_integers(labels, p, info["cluster_attribute"])
         dtype = np.float32 if bits == 32 else (np.int8 if bits == 8 else np.int16)
         cols = []
         for a in info.get("weight_attributes") or []:
@@ -177,6 +198,8 @@ def glb_read_cpca(info: dict, gltf, p, cache, raw_attrs, n_vertices) -> Compress
             col = np.atleast_2d(read_accessor(gltf, p, idx, cache))
             if bits != 32 and gltf.accessors[idx].normalized is True:
                 col = np.round(col * (2 ** (bits - 1) - 1))  # normalized q / qmax back to the integer q
+            elif bits != 32 and draco:
+                col = _draco_integers(col, p, a)
             elif bits != 32 and not np.all((col == np.round(col)) & (np.abs(col) <= 2 ** (bits - 1) - 1)):
                 raise InputError(p, f"weight attribute {a} holds values that are not {bits}-bit integers")
             cols.append(col)
