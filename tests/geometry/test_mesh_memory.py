@@ -105,7 +105,11 @@ def test_computed_normals_peak(tmp_path):
     pos, faces = pos32.astype(np.float64), faces32.astype(np.int64)
     degenerate = _degenerate(pos, faces)
     assert mesh.normals.tobytes() == _angle_weighted_whole(pos, faces[~degenerate]).tobytes()
-    assert mesh.stats == {"degenerate_faces": int(degenerate.sum()), "normals": "computed (angle-weighted)"}
+    assert mesh.stats == {
+        "degenerate_faces": int(degenerate.sum()),
+        "normals": "computed (angle-weighted)",
+        "crease_angle": 180.0,
+    }
 
 
 def _matrix(node):

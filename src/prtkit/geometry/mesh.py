@@ -241,6 +241,7 @@ def _finish(path, positions, faces, normals, albedo, name, uvs, owned: bool, cre
     else:
         n = _angle_weighted(pos, f, degenerate)
         stats["normals"] = "computed (angle-weighted)"
+        stats["crease_angle"] = float(angle)  # recorded in the bake's meta: how its normals were made
         source = split_creases(pos, f, degenerate, n, angle)
     if albedo is not None:
         albedo = np.asarray(albedo, dtype=float)

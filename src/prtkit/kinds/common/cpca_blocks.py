@@ -176,7 +176,7 @@ def _draco_integers(values: np.ndarray, p, name: str) -> np.ndarray:
         raise InputError(
             p,
             f"attribute {name} was quantised by KHR_draco_mesh_compression too coarsely to recover its integers "
-            "(compress with more generic bits, e.g. gltf-transform draco --quantize-generic 16, or without Draco)",
+            "(compress it with more bits for generic attributes, or without Draco)",
         )
     return np.round(v)
 

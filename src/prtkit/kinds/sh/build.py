@@ -102,7 +102,8 @@ def bake_mesh(
 
 
 def finish_meta(meta, mesh, opt, diffuse, albedo, source, blockers, blocker_sources) -> dict:
-    """Add what every SH bake's ``meta`` records (albedo, bounces, rays, source, blockers, max_distance)."""
+    """Add what every SH bake's ``meta`` records (albedo, bounces, rays, source, blockers, max_distance, how the
+    normals were made: ``normals``, ``crease_angle``)."""
     if diffuse:
         meta["albedo"] = "override" if albedo is not None else ("mesh colours" if mesh.albedo is not None else "1")
     meta["bounces"] = opt.bounces if opt.mode in ("interreflected", "subsurface") else 0
@@ -112,4 +113,8 @@ def finish_meta(meta, mesh, opt, diffuse, albedo, source, blockers, blocker_sour
     meta["blockers"] = [Path(b).name for b in blocker_sources] if blocker_sources else [b.name for b in blockers]
     if opt.max_distance is not None:
         meta["max_distance"] = opt.max_distance
+    if "normals" in mesh.stats:  # "from file", or computed and split at a crease angle (docs/baking.md)
+        meta["normals"] = mesh.stats["normals"]
+    if "crease_angle" in mesh.stats:
+        meta["crease_angle"] = mesh.stats["crease_angle"]
     return meta
