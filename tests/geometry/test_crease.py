@@ -370,11 +370,11 @@ def test_a_bad_crease_angle_is_one_line_naming_the_flag(tmp_path, capsys, value)
 def test_the_bake_records_how_its_normals_were_made(tmp_path):
     v, f = cube()
     write_obj(tmp_path / "c.obj", v, f)
-    write_obj(tmp_path / "n.obj", v, f, vn=np.asarray(v, float) / np.linalg.norm(v, axis=1)[:, None])
+    write_glb(tmp_path / "n.glb", v, f, normals=np.asarray(v, float) / np.linalg.norm(v, axis=1)[:, None])
     for name, args, normals, angle in (
         ("c.obj", ["--crease-angle", "30"], "computed (angle-weighted, split at creases over 30 degrees)", 30.0),
         ("c.obj", ["--crease-angle", "180"], "computed (angle-weighted)", 180.0),
-        ("n.obj", [], "from file", None),
+        ("n.glb", [], "from file", None),  # a glTF's NORMAL (an OBJ's vn is not read: docs/baking.md)
     ):
         out = tmp_path / f"{name}.{len(args)}.npz"
         assert main(["bake", str(tmp_path / name), "-o", str(out), "--rays", "4", "--order", "2", "-q", *args]) == 0
