@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out
-APT_PACKAGES ?= libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri chromium
+APT_PACKAGES ?= libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri chromium glslang-tools spirv-tools mesa-vulkan-drivers
 JOBS   ?= auto
 
 .PHONY: all demo test lint docs bench lock clean sysdeps help viewer blender-venv blender-addon

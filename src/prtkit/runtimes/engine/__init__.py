@@ -1,0 +1,59 @@
+"""The engine runtime: prtkit's real-time shading as source files for engines (docs/runtime.md).
+
+* ``prtkit.h`` -- C99 / C++ header-only: SH evaluation and rotation (order <= 8), diffuse T.L for
+  dense and CPCA transfer, glossy M.L toward an eye point.
+* ``prtkit.glsl``, ``prtkit.hlsl``, ``prtkit.wgsl`` -- shader includes with the same function names
+  and storage-buffer layouts: SH evaluation, dense and CPCA diffuse T.L as functions a vertex shader
+  calls and as compute kernels.
+
+The files ship as package data; :func:`path` and :func:`files` find them with
+:mod:`importlib.resources`, so they work from a checkout, an editable install and a wheel alike.
+:func:`source` returns a shader with the compile-time constants its host must put in front of it.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+__all__ = ["FILES", "path", "files", "source"]
+
+#: The runtime's files, by name.
+FILES = ("prtkit.h", "prtkit.glsl", "prtkit.hlsl", "prtkit.wgsl")
+
+
+def path(name: str) -> Path:
+    """The installed file ``name`` (one of :data:`FILES`); ValueError for another name."""
+    if name not in FILES:
+        raise ValueError(f"name: expected one of {', '.join(FILES)}, got {name!r}")
+    return Path(str(resources.files(__name__) / name))
+
+
+def files() -> dict[str, Path]:
+    """Every file of the runtime, {name: path}."""
+    return {name: path(name) for name in FILES}
+
+
+def source(name: str, order: int, channels: int = 3, pca: int = 0) -> str:
+    """The text of shader ``name`` preceded by its constants PRT_ORDER, PRT_CHANNELS and PRT_PCA.
+
+    GLSL gets ``#version 450`` and ``#define`` lines, HLSL ``#define`` lines, WGSL ``const`` declarations
+    (WGSL has no preprocessor).  order 1..8, channels 1 or 3, pca >= 0 (CPCA components; 0 when unused).
+    """
+    if not isinstance(order, int) or not 1 <= order <= 8:
+        raise ValueError(f"order: must be an integer 1..8, got {order!r}")
+    if channels not in (1, 3):
+        raise ValueError(f"channels: must be 1 or 3, got {channels!r}")
+    if not isinstance(pca, int) or pca < 0:
+        raise ValueError(f"pca: must be an integer >= 0, got {pca!r}")
+    text = path(name).read_text()
+    values = {"PRT_ORDER": order, "PRT_CHANNELS": channels, "PRT_PCA": pca}
+    if name == "prtkit.wgsl":
+        head = "".join(f"const {k}: u32 = {v}u;\n" for k, v in values.items())
+    elif name in ("prtkit.glsl", "prtkit.hlsl"):
+        head = "".join(f"#define {k} {v}\n" for k, v in values.items())
+        if name == "prtkit.glsl":
+            head = "#version 450\n" + head
+    else:
+        raise ValueError(f"name: {name!r} is not a shader ({', '.join(FILES[1:])})")
+    return head + text

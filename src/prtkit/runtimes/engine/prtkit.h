@@ -1,0 +1,449 @@
+/* prtkit.h -- the real-time half of prtkit's SH bakes, for C and C++ engines (docs/runtime.md).
+ *
+ * C99, header-only: every function is `static inline` (define PRTKIT_API before the include to
+ * change that, e.g. to nothing to export them from one translation unit), no allocation, nothing
+ * beyond <math.h>, <stddef.h> and <stdint.h>.  Usable from C++ (extern "C").
+ *
+ * Conventions are prtkit's (docs/conventions.md): real orthonormal SH, flat index k = l(l+1)+m,
+ * polar axis +Y, no Condon-Shortley phase; an SH of order n holds n*n coefficients; orders 1..8.
+ *
+ * Data layouts (all tightly packed, row-major, float32 unless said):
+ *   light           L[k * 3 + c]                       (n*n, 3): radiance per colour c
+ *   dense transfer  T[(v * C + c) * n*n + k]           (V, C, n*n), C = 1 or 3
+ *   glossy matrix   M[((v * C + c) * n*n + i) * n*n + j]   (V, C, n*n, n*n)
+ *   CPCA (Sloan et al. 2003): labels[v] (uint32), weights[v * P + j] (float, int8 or int16),
+ *     cluster means[(q * C + c) * n*n + k] (K, C, n*n), bases[((q * P + j) * C + c) * n*n + k]
+ *     (K, P, C, n*n), optional scales mean_scale[q], basis_scale[q], weight_scale[q * P + j]
+ *     (prtkit's 8/16-bit quantisation: value = stored * scale).
+ *   exit radiance   out[v * 3 + c]
+ *
+ * Every function returns PRTKIT_OK (0) or a negative PRTKIT_ERR_* code and then writes nothing.
+ */
+#ifndef PRTKIT_H
+#define PRTKIT_H
+
+#include <math.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#ifndef PRTKIT_API
+#define PRTKIT_API static inline
+#endif
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define PRTKIT_MAX_ORDER 8
+#define PRTKIT_MAX_N2 (PRTKIT_MAX_ORDER * PRTKIT_MAX_ORDER)
+
+#define PRTKIT_OK 0
+#define PRTKIT_ERR_ORDER (-1)    /* order outside 1..PRTKIT_MAX_ORDER */
+#define PRTKIT_ERR_CHANNELS (-2) /* channels not 1 or 3 */
+#define PRTKIT_ERR_SIZE (-3)     /* an output buffer too small, or a count out of range */
+#define PRTKIT_ERR_NULL (-4)     /* a required pointer is NULL */
+#define PRTKIT_ERR_VALUE (-5)    /* a bad value: zero or non-finite direction, non-rotation, label >= K, bits */
+
+/* Evaluate the order*order SH functions at direction d (normalised here; need not be unit).
+ * y must hold len >= order*order floats. */
+PRTKIT_API int prtEvalSH(int order, const float d[3], float *y, size_t len) {
+    double x, yy, z, r, xm, ym, zm, cm = 1.0, sm = 0.0, qmm = 0.28209479177387814;
+    int m, l;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (!d || !y) return PRTKIT_ERR_NULL;
+    if (len < (size_t)(order * order)) return PRTKIT_ERR_SIZE;
+    x = d[0], yy = d[1], z = d[2];
+    r = sqrt(x * x + yy * yy + z * z);
+    if (!(r > 0.0) || !(r < HUGE_VAL)) return PRTKIT_ERR_VALUE;
+    /* The relabelled math frame (x_m, y_m, z_m) = (z, x, y), as prtkit.sh.eval_basis. */
+    xm = z / r, ym = x / r, zm = yy / r;
+    for (m = 0; m < order; ++m) {
+        double q = 0.0, qPrev = qmm, qPrev2 = 0.0;
+        if (m > 0) {
+            double c2 = xm * cm - ym * sm;
+            qmm *= sqrt((2.0 * m + 1.0) / (2.0 * m));
+            sm = xm * sm + ym * cm;
+            cm = c2;
+            qPrev = qmm;
+        }
+        for (l = m; l < order; ++l) {
+            int base = l * (l + 1);
+            if (l == m) {
+                q = qmm;
+            } else if (l == m + 1) {
+                q = sqrt(2.0 * m + 3.0) * zm * qmm;
+            } else {
+                double fl = l, fm = m;
+                double a = sqrt((4.0 * fl * fl - 1.0) / (fl * fl - fm * fm));
+                double b = sqrt(((fl - 1.0) * (fl - 1.0) - fm * fm) / (4.0 * (fl - 1.0) * (fl - 1.0) - 1.0));
+                q = a * (zm * qPrev - b * qPrev2);
+            }
+            if (l > m) {
+                qPrev2 = qPrev;
+                qPrev = q;
+            }
+            if (m == 0) {
+                y[base] = (float)q;
+            } else {
+                y[base + m] = (float)(q * 1.4142135623730951 * cm);
+                y[base - m] = (float)(q * 1.4142135623730951 * sm);
+            }
+        }
+    }
+    return PRTKIT_OK;
+}
+
+/* Check that R (row-major 3x3) is a rotation within 1e-3: orthonormal, determinant +1. */
+PRTKIT_API int prtCheckRotation(const float R[9]) {
+    int i, j, k;
+    double det;
+    if (!R) return PRTKIT_ERR_NULL;
+    for (i = 0; i < 3; ++i) {
+        for (j = 0; j < 3; ++j) {
+            double s = 0.0;
+            for (k = 0; k < 3; ++k) s += (double)R[3 * i + k] * (double)R[3 * j + k];
+            if (!(fabs(s - (i == j ? 1.0 : 0.0)) <= 1e-3)) return PRTKIT_ERR_VALUE;
+        }
+    }
+    det = (double)R[0] * ((double)R[4] * (double)R[8] - (double)R[5] * (double)R[7]) -
+          (double)R[1] * ((double)R[3] * (double)R[8] - (double)R[5] * (double)R[6]) +
+          (double)R[2] * ((double)R[3] * (double)R[7] - (double)R[4] * (double)R[6]);
+    return det > 0.0 ? PRTKIT_OK : PRTKIT_ERR_VALUE;
+}
+
+/* One step of the Ivanic & Ruedenberg recurrence (1996, corrected 1998), as prtkit.sh.rotation:
+ * band l's block cur[(m+l) * 15 + (n+l)] from band l-1's block prev (stride 15) and R. */
+static inline double prtkit_P_(const float R[9], const double *prev, int l, int i, int a, int b) {
+    /* R1(i, j) = R[(i+1)*3 + (j+1)]; M(a, b) = prev[(a+l-1)*15 + (b+l-1)] */
+#define PRTKIT_R1(ii, jj) ((double)R[((ii) + 1) * 3 + ((jj) + 1)])
+#define PRTKIT_M(aa, bb) (prev[((aa) + l - 1) * 15 + ((bb) + l - 1)])
+    if (b == l) return PRTKIT_R1(i, 1) * PRTKIT_M(a, l - 1) - PRTKIT_R1(i, -1) * PRTKIT_M(a, -l + 1);
+    if (b == -l) return PRTKIT_R1(i, 1) * PRTKIT_M(a, -l + 1) + PRTKIT_R1(i, -1) * PRTKIT_M(a, l - 1);
+    return PRTKIT_R1(i, 0) * PRTKIT_M(a, b);
+#undef PRTKIT_M
+#undef PRTKIT_R1
+}
+
+static inline void prtkit_band_(const float R[9], const double *prev, int l, double *cur) {
+    int m, n;
+    for (m = -l; m <= l; ++m) {
+        int am = m < 0 ? -m : m;
+        double d = m == 0 ? 1.0 : 0.0;
+        for (n = -l; n <= l; ++n) {
+            int an = n < 0 ? -n : n;
+            double denom = an == l ? (2.0 * l) * (2.0 * l - 1.0) : (double)(l + n) * (l - n);
+            double u = sqrt((double)(l + m) * (l - m) / denom);
+            double v = 0.5 * sqrt((1.0 + d) * (l + am - 1.0) * (l + am) / denom) * (1.0 - 2.0 * d);
+            double wt = l - am - 1 > 0 ? (double)(l - am - 1) : 0.0;
+            double w = -0.5 * sqrt(wt * (l - am) / denom) * (1.0 - d);
+            double val = 0.0;
+            if (u != 0.0) val += u * prtkit_P_(R, prev, l, 0, m, n);
+            if (v != 0.0) {
+                double V;
+                if (m == 0) {
+                    V = prtkit_P_(R, prev, l, 1, 1, n) + prtkit_P_(R, prev, l, -1, -1, n);
+                } else if (m > 0) {
+                    double d1 = m == 1 ? 1.0 : 0.0;
+                    V = prtkit_P_(R, prev, l, 1, m - 1, n) * sqrt(1.0 + d1) -
+                        prtkit_P_(R, prev, l, -1, -m + 1, n) * (1.0 - d1);
+                } else {
+                    double d1 = m == -1 ? 1.0 : 0.0;
+                    V = prtkit_P_(R, prev, l, 1, m + 1, n) * (1.0 - d1) +
+                        prtkit_P_(R, prev, l, -1, -m - 1, n) * sqrt(1.0 + d1);
+                }
+                val += v * V;
+            }
+            if (w != 0.0) {
+                double W = m > 0 ? prtkit_P_(R, prev, l, 1, m + 1, n) + prtkit_P_(R, prev, l, -1, -m - 1, n)
+                                 : prtkit_P_(R, prev, l, 1, m - 1, n) - prtkit_P_(R, prev, l, -1, -m + 1, n);
+                val += w * W;
+            }
+            cur[(m + l) * 15 + (n + l)] = val;
+        }
+    }
+}
+
+/* Walk the bands of the SH rotation of R: calls emit(ctx, l, block) with each band's block
+ * (stride 15, row m+l, column n+l), l = 0..order-1. */
+static inline void prtkit_bands_(const float R[9], int order, void (*emit)(void *, int, const double *), void *ctx) {
+    double a[15 * 15], b[15 * 15];
+    double *prev = a, *cur = b, *t;
+    int i, j, l;
+    a[0] = 1.0;
+    emit(ctx, 0, a);
+    if (order < 2) return;
+    for (i = 0; i < 3; ++i)
+        for (j = 0; j < 3; ++j) a[i * 15 + j] = R[3 * i + j]; /* band 1 is R itself */
+    emit(ctx, 1, a);
+    for (l = 2; l < order; ++l) {
+        prtkit_band_(R, prev, l, cur);
+        emit(ctx, l, cur);
+        t = prev, prev = cur, cur = t;
+    }
+}
+
+typedef struct {
+    float *matrix;
+    int n2;
+} prtkit_matrix_ctx_;
+
+static inline void prtkit_emit_matrix_(void *ctx, int l, const double *blk) {
+    prtkit_matrix_ctx_ *c = (prtkit_matrix_ctx_ *)ctx;
+    int s = l * l, i, j;
+    for (i = 0; i < 2 * l + 1; ++i)
+        for (j = 0; j < 2 * l + 1; ++j) c->matrix[(s + i) * c->n2 + s + j] = (float)blk[i * 15 + j];
+}
+
+typedef struct {
+    const float *in;
+    float *out;
+    int channels;
+} prtkit_rotate_ctx_;
+
+static inline void prtkit_emit_rotate_(void *ctx, int l, const double *blk) {
+    prtkit_rotate_ctx_ *c = (prtkit_rotate_ctx_ *)ctx;
+    int s = l * l, i, j, ch, w = 2 * l + 1;
+    double band[15 * 3];
+    for (i = 0; i < w * c->channels; ++i) band[i] = c->in[s * c->channels + i]; /* in may equal out */
+    for (i = 0; i < w; ++i)
+        for (ch = 0; ch < c->channels; ++ch) {
+            double acc = 0.0;
+            for (j = 0; j < w; ++j) acc += blk[i * 15 + j] * band[j * c->channels + ch];
+            c->out[(s + i) * c->channels + ch] = (float)acc;
+        }
+}
+
+/* The block-diagonal SH rotation matrix of R, row-major (order*order)^2 floats into matrix (len of
+ * them): M * c is the rotated function f(R^T w), the same matrix as prtkit.sh.rotation_matrix. */
+PRTKIT_API int prtRotationMatrixSH(int order, const float R[9], float *matrix, size_t len) {
+    prtkit_matrix_ctx_ ctx;
+    int n2 = order * order, rc, i;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (!matrix) return PRTKIT_ERR_NULL;
+    if (len < (size_t)n2 * (size_t)n2) return PRTKIT_ERR_SIZE;
+    if ((rc = prtCheckRotation(R)) != PRTKIT_OK) return rc;
+    for (i = 0; i < n2 * n2; ++i) matrix[i] = 0.0f;
+    ctx.matrix = matrix, ctx.n2 = n2;
+    prtkit_bands_(R, order, prtkit_emit_matrix_, &ctx);
+    return PRTKIT_OK;
+}
+
+/* Rotate an SH light by R (prtkit.sh.rotate): in and out hold order*order*channels floats,
+ * coefficient k of channel c at [k * channels + c]; out may be in. */
+PRTKIT_API int prtRotateSH(int order, int channels, const float R[9], const float *in, float *out) {
+    prtkit_rotate_ctx_ ctx;
+    int rc;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (channels != 1 && channels != 3) return PRTKIT_ERR_CHANNELS;
+    if (!in || !out) return PRTKIT_ERR_NULL;
+    if ((rc = prtCheckRotation(R)) != PRTKIT_OK) return rc;
+    ctx.in = in, ctx.out = out, ctx.channels = channels;
+    prtkit_bands_(R, order, prtkit_emit_rotate_, &ctx);
+    return PRTKIT_OK;
+}
+
+/* Diffuse PRT of one vertex (Sloan, Kautz & Snyder 2002, eq. 2): out[c] = sum_k T[c', k] L[k, c],
+ * c' = c for 3-channel transfer, 0 for 1-channel.  transfer: channels * order*order floats. */
+PRTKIT_API int prtDiffuseDense(int order, int channels, const float *transfer, const float *light, float out[3]) {
+    int n2 = order * order, k, c;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (channels != 1 && channels != 3) return PRTKIT_ERR_CHANNELS;
+    if (!transfer || !light || !out) return PRTKIT_ERR_NULL;
+    for (c = 0; c < 3; ++c) {
+        const float *t = transfer + (channels == 3 ? c * n2 : 0);
+        float acc = 0.0f;
+        for (k = 0; k < n2; ++k) acc += t[k] * light[k * 3 + c];
+        out[c] = acc;
+    }
+    return PRTKIT_OK;
+}
+
+/* prtDiffuseDense for `vertices` vertices: transfer (V, C, n*n), out (V, 3). */
+PRTKIT_API int prtRelightDense(int order, int channels, size_t vertices, const float *transfer, const float *light,
+                               float *out) {
+    size_t v, stride = (size_t)channels * (size_t)order * (size_t)order;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (channels != 1 && channels != 3) return PRTKIT_ERR_CHANNELS;
+    if (!transfer || !light || !out) return PRTKIT_ERR_NULL;
+    for (v = 0; v < vertices; ++v) prtDiffuseDense(order, channels, transfer + v * stride, light, out + 3 * v);
+    return PRTKIT_OK;
+}
+
+/* Per-frame CPCA work (Sloan, Hall, Hart & Snyder 2003, eq. 4): each cluster's mean and principal
+ * vectors dotted with the light once, scales folded in, as prtkit's CompressedTransfer.cluster_light:
+ *   cluster_mean[q * 3 + c]            = (m_q . L)_c * mean_scale[q]
+ *   cluster_basis[(q * P + j) * 3 + c] = (e_qj . L)_c * basis_scale[q] * weight_scale[q * P + j]
+ * means (K, C, n*n) and bases (K, P, C, n*n) hold floats (8/16-bit data converted to float as
+ * stored); a NULL scale means 1. */
+PRTKIT_API int prtClusterLight(int order, int channels, size_t clusters, size_t pca, const float *means,
+                               const float *mean_scale, const float *bases, const float *basis_scale,
+                               const float *weight_scale, const float *light, float *cluster_mean,
+                               float *cluster_basis) {
+    size_t q, j, n2 = (size_t)order * (size_t)order, d = (size_t)channels * n2;
+    int rc;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (channels != 1 && channels != 3) return PRTKIT_ERR_CHANNELS;
+    if (clusters < 1) return PRTKIT_ERR_SIZE;
+    if (!means || !light || !cluster_mean || (pca && (!bases || !cluster_basis))) return PRTKIT_ERR_NULL;
+    for (q = 0; q < clusters; ++q) {
+        float s = mean_scale ? mean_scale[q] : 1.0f, dot[3];
+        if ((rc = prtDiffuseDense(order, channels, means + q * d, light, dot)) != PRTKIT_OK) return rc;
+        for (j = 0; j < 3; ++j) cluster_mean[q * 3 + j] = dot[j] * s;
+        for (j = 0; j < pca; ++j) {
+            float sb = (basis_scale ? basis_scale[q] : 1.0f) * (weight_scale ? weight_scale[q * pca + j] : 1.0f);
+            size_t c;
+            prtDiffuseDense(order, channels, bases + (q * pca + j) * d, light, dot);
+            for (c = 0; c < 3; ++c) cluster_basis[(q * pca + j) * 3 + c] = dot[c] * sb;
+        }
+    }
+    return PRTKIT_OK;
+}
+
+/* One vertex of CPCA diffuse PRT: out = cluster_mean[label] + sum_j w_j cluster_basis[label, j].
+ * weights: pca values of type float (bits 32), int16_t (16) or int8_t (8), as prtkit stores them;
+ * their scales are already in cluster_basis (prtClusterLight). */
+PRTKIT_API int prtDiffuseCPCA(size_t clusters, size_t pca, uint32_t label, const void *weights, int bits,
+                              const float *cluster_mean, const float *cluster_basis, float out[3]) {
+    float b[3];
+    size_t j;
+    int c;
+    if (bits != 8 && bits != 16 && bits != 32) return PRTKIT_ERR_VALUE;
+    if (!cluster_mean || (pca && (!weights || !cluster_basis)) || !out) return PRTKIT_ERR_NULL;
+    if (label >= clusters) return PRTKIT_ERR_VALUE;
+    for (c = 0; c < 3; ++c) b[c] = cluster_mean[(size_t)label * 3 + (size_t)c];
+    for (j = 0; j < pca; ++j) {
+        float w = bits == 32   ? ((const float *)weights)[j]
+                  : bits == 16 ? (float)((const int16_t *)weights)[j]
+                               : (float)((const int8_t *)weights)[j];
+        const float *e = cluster_basis + ((size_t)label * pca + j) * 3;
+        for (c = 0; c < 3; ++c) b[c] += w * e[c];
+    }
+    for (c = 0; c < 3; ++c) out[c] = b[c];
+    return PRTKIT_OK;
+}
+
+/* prtDiffuseCPCA for `vertices` vertices: labels (V,), weights (V, P) of `bits`, out (V, 3).
+ * Checks every label first: on PRTKIT_ERR_VALUE nothing is written. */
+PRTKIT_API int prtRelightCPCA(size_t vertices, size_t clusters, size_t pca, const uint32_t *labels,
+                              const void *weights, int bits, const float *cluster_mean, const float *cluster_basis,
+                              float *out) {
+    size_t v, size = bits == 32 ? 4 : (size_t)(bits / 8);
+    if (bits != 8 && bits != 16 && bits != 32) return PRTKIT_ERR_VALUE;
+    if (!labels || !cluster_mean || (pca && (!weights || !cluster_basis)) || !out) return PRTKIT_ERR_NULL;
+    for (v = 0; v < vertices; ++v)
+        if (labels[v] >= clusters) return PRTKIT_ERR_VALUE;
+    for (v = 0; v < vertices; ++v)
+        prtDiffuseCPCA(clusters, pca, labels[v], (const char *)weights + v * pca * size, bits, cluster_mean,
+                       cluster_basis, out + 3 * v);
+    return PRTKIT_OK;
+}
+
+/* Per-band Funk-Hecke factors of a glossy material (prtkit.transfer.GlossyMaterial):
+ * diffuse_factors[l] = A_l / pi of the clamped cosine (1, 2/3, 1/4, 0, -1/24, ...);
+ * lobe_factors[l] = a_l of the normalised Phong lobe (e+1)/(2 pi) max(cos, 0)^e, a_0 = 1, by
+ * a_l = a_{l-2} (e - l + 2) / (e + l + 1) (exact; prtkit's Blinn lobe of exponent x is Phong x/4).
+ * Either output may be NULL. */
+PRTKIT_API int prtGlossyFactors(int order, float exponent, float *diffuse_factors, float *lobe_factors) {
+    double a[PRTKIT_MAX_ORDER], e = exponent;
+    int l;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (!(e >= 0.0) || !(e < HUGE_VAL)) return PRTKIT_ERR_VALUE;
+    if (diffuse_factors) {
+        /* A_l / pi = 2 (-1)^(l/2-1) / ((l+2)(l-1)) * l! / (2^l ((l/2)!)^2) for even l >= 2 */
+        double ratio = 1.0; /* l! / (2^l ((l/2)!)^2), updated by 2 bands at a time */
+        diffuse_factors[0] = 1.0f;
+        if (order > 1) diffuse_factors[1] = (float)(2.0 / 3.0);
+        for (l = 2; l < order; ++l) {
+            if (l % 2) {
+                diffuse_factors[l] = 0.0f;
+                continue;
+            }
+            ratio *= (double)(l - 1) / (double)l;
+            diffuse_factors[l] = (float)(((l / 2 - 1) % 2 ? -2.0 : 2.0) / ((l + 2.0) * (l - 1.0)) * ratio);
+        }
+    }
+    if (lobe_factors) {
+        a[0] = 1.0;
+        if (order > 1) a[1] = (e + 1.0) / (e + 2.0);
+        for (l = 2; l < order; ++l) a[l] = a[l - 2] * (e - l + 2.0) / (e + l + 1.0);
+        for (l = 0; l < order; ++l) lobe_factors[l] = (float)a[l];
+    }
+    return PRTKIT_OK;
+}
+
+/* Glossy PRT of one vertex (Sloan, Kautz & Snyder 2002, section 6), as prtkit.relight.glossy.shade:
+ *   Lin[c] = M[c'] L[:, c]                                   (transferred incident radiance)
+ *   out[c] = D[c] sum_k (A_l/pi) Lin[c]_k y_k(n) + S[c] sum_k a_l Lin[c]_k y_k(R),  R = 2 (n.v) n - v
+ * matrix: channels * n*n * n*n floats; normal and view (from the vertex toward the eye) need not be
+ * unit; diffuse_factors, lobe_factors: order floats (prtGlossyFactors); diffuse, specular: RGB. */
+PRTKIT_API int prtGlossy(int order, int channels, const float *matrix, const float *light, const float normal[3],
+                         const float view[3], const float *diffuse_factors, const float *lobe_factors,
+                         const float diffuse[3], const float specular[3], float out[3]) {
+    float yn[PRTKIT_MAX_N2], yr[PRTKIT_MAX_N2], r[3], n[3], v[3], nv = 0.0f, nn = 0.0f, vv = 0.0f, rr;
+    float dif[3] = {0.0f, 0.0f, 0.0f}, spec[3] = {0.0f, 0.0f, 0.0f};
+    int n2 = order * order, i, j, c, l, rc;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (channels != 1 && channels != 3) return PRTKIT_ERR_CHANNELS;
+    if (!matrix || !light || !normal || !view || !diffuse_factors || !lobe_factors || !diffuse || !specular || !out)
+        return PRTKIT_ERR_NULL;
+    for (i = 0; i < 3; ++i) nn += normal[i] * normal[i], vv += view[i] * view[i];
+    if (!(nn > 0.0f) || !(vv > 0.0f)) return PRTKIT_ERR_VALUE;
+    for (i = 0; i < 3; ++i) {
+        n[i] = normal[i] / sqrtf(nn);
+        v[i] = view[i] / sqrtf(vv);
+        nv += n[i] * v[i];
+    }
+    for (i = 0; i < 3; ++i) r[i] = 2.0f * nv * n[i] - v[i];
+    rr = sqrtf(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+    if (!(rr > 0.0f)) r[1] = 1.0f; /* degenerate only for non-unit input; any direction then */
+    if ((rc = prtEvalSH(order, n, yn, PRTKIT_MAX_N2)) != PRTKIT_OK) return rc;
+    if ((rc = prtEvalSH(order, r, yr, PRTKIT_MAX_N2)) != PRTKIT_OK) return rc;
+    for (l = 0; l < order; ++l) {
+        for (i = l * l; i < (l + 1) * (l + 1); ++i) {
+            float bd = diffuse_factors[l] * yn[i], bs = lobe_factors[l] * yr[i];
+            for (c = 0; c < 3; ++c) {
+                const float *row = matrix + (size_t)(((channels == 3 ? c : 0) * n2 + i) * n2);
+                float lin = 0.0f;
+                for (j = 0; j < n2; ++j) lin += row[j] * light[j * 3 + c];
+                dif[c] += bd * lin;
+                spec[c] += bs * lin;
+            }
+        }
+    }
+    for (c = 0; c < 3; ++c) out[c] = diffuse[c] * dif[c] + specular[c] * spec[c];
+    return PRTKIT_OK;
+}
+
+/* prtGlossy for `vertices` vertices toward the eye point (prtkit.relight.relight_glossy): matrices
+ * (V, C, n*n, n*n), normals and positions (V, 3).  PRTKIT_ERR_VALUE if the eye lies on a vertex. */
+PRTKIT_API int prtRelightGlossy(int order, int channels, size_t vertices, const float *matrices, const float *light,
+                                const float *normals, const float *positions, const float eye[3],
+                                const float *diffuse_factors, const float *lobe_factors, const float diffuse[3],
+                                const float specular[3], float *out) {
+    size_t v, stride = (size_t)channels * (size_t)order * (size_t)order * (size_t)order * (size_t)order;
+    int rc;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (channels != 1 && channels != 3) return PRTKIT_ERR_CHANNELS;
+    if (!matrices || !normals || !positions || !eye || !out) return PRTKIT_ERR_NULL;
+    for (v = 0; v < vertices; ++v) { /* check first, so that an error writes nothing */
+        const float *p = positions + 3 * v, *nrm = normals + 3 * v;
+        if (p[0] == eye[0] && p[1] == eye[1] && p[2] == eye[2]) return PRTKIT_ERR_VALUE;
+        if (!(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2] > 0.0f)) return PRTKIT_ERR_VALUE;
+    }
+    for (v = 0; v < vertices; ++v) {
+        const float *p = positions + 3 * v;
+        float view[3];
+        int k;
+        for (k = 0; k < 3; ++k) view[k] = eye[k] - p[k];
+        rc = prtGlossy(order, channels, matrices + v * stride, light, normals + 3 * v, view, diffuse_factors,
+                       lobe_factors, diffuse, specular, out + 3 * v);
+        if (rc != PRTKIT_OK) return rc;
+    }
+    return PRTKIT_OK;
+}
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* PRTKIT_H */
