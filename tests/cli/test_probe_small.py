@@ -338,3 +338,28 @@ def test_a_temporary_file_that_cannot_be_made_is_one_plain_line(tmp_path, args):
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     out = args[-1]
     assert r.stderr.startswith(f"prtkit: error: {out}: ") and r.stderr.count(out) == 1, r.stderr
+
+
+# --- a library's error that names no file: the line names the command's input files ------------------------------
+
+
+def test_a_library_error_naming_no_file_is_prefixed_with_the_input_files(tmp_path, monkeypatch, capsys):
+    from prtkit.cli import main
+    from small_bakes import small_bake
+
+    bake = small_bake(tmp_path / "b.glb")
+    problem = "operands could not be broadcast together with shapes (3,) (4,)"
+
+    def broken(*args, **kwargs):  # what the probe saw from numpy, with no file in it
+        raise ValueError(problem)
+
+    monkeypatch.setattr("prtkit.kinds.registry.describe", broken)
+    assert main(["info", str(bake)]) == 2
+    assert capsys.readouterr().err == f"prtkit: error: {bake}: {problem}\n"
+
+    def named(*args, **kwargs):  # a message that names its file already is left as it is
+        raise ValueError("b.glb: x")
+
+    monkeypatch.setattr("prtkit.kinds.registry.describe", named)
+    assert main(["info", str(bake)]) == 2
+    assert capsys.readouterr().err == "prtkit: error: b.glb: x\n"

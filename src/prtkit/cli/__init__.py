@@ -55,6 +55,9 @@ def commands() -> list[str]:
 
 #: The one subcommand :func:`build_parser` registers when :func:`main` runs it (None: all of them).
 _ONLY: str | None = None
+#: The parsed arguments of the command being run: an error from a library that names no file is
+#: prefixed with the command's input files (_named).
+_PARSED: list[argparse.Namespace] = []
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
@@ -206,7 +209,23 @@ def _error_line(exc: BaseException) -> str:
     msg = text or type(exc).__name__
     if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in msg:
         msg = f"{exc.filename}: {exc.strerror or msg}"
+    elif not isinstance(exc, PrtkitError):
+        msg = _named(msg)
     return _escaped(msg)
+
+
+def _named(msg: str) -> str:
+    """``msg`` of a library's error ("operands could not be broadcast ...") after the input files of the
+    command, when it names none of them: the line must say which files the problem came from."""
+    files: list[str] = []
+    for args in _PARSED[-1:]:
+        for value in vars(args).values():
+            for v in value if isinstance(value, (list, tuple)) else [value]:
+                if isinstance(v, (str, os.PathLike)) and str(v) and os.path.isfile(v) and str(v) not in files:
+                    files.append(str(v))
+    if not files or any(f in msg or os.path.basename(f) in msg for f in files):
+        return msg
+    return f"{', '.join(files)}: {msg}"
 
 
 def _escaped(text: str) -> str:
@@ -219,6 +238,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     # One line per error: OpenCV would also log its own "[ERROR:0@...]" lines on stderr.
     os.environ.setdefault("OPENCV_LOG_LEVEL", "SILENT")
+    _PARSED.clear()  # an earlier main() in this process (a test, a script) is not this command
     with _Signals(program=argv is None) as signals:
         renames: list = []  # the command's prtkit.io.atomic.Renames, once _dispatch has begun it
         try:
@@ -288,6 +308,7 @@ def _run(words: list[str]) -> int:
     finally:
         _ONLY = None
     args, unknown = parser.parse_known_args(words)
+    _PARSED.append(args)
     if unknown:  # "prtkit bake M --bogus": the hint names "prtkit bake --help", not the top level's
         sub = args._subparsers.get(getattr(args, "command", None) or "", parser)
         sub.error(f"unrecognized arguments: {' '.join(unknown)}")
