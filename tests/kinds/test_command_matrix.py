@@ -1,8 +1,9 @@
 """Every command x every bake kind: each cell is accepted (exit 0, an output) or refused in one line naming the kind.
 
-The seven files are small bakes written by the CLI itself, once per session (an icosphere of 162 vertices,
+The eight files are small bakes written by the CLI itself, once per session (an icosphere of 162 vertices,
 16 rays, order 3): an SH diffuse .glb, an SH glossy .glb (transfer matrices), a CPCA-compressed .npz, a
-wavelet .npz, a texture .glb, an LDPRT .glb and a dynamic scene .glb (``prtkit animate -o X.glb``).
+wavelet .npz, a texture .glb, an LDPRT .glb and a dynamic scene .glb (``prtkit animate -o X.glb``)
+and a probe grid .npz (``prtkit bake --probes``).
 
 The contract (docs/architecture.md, "Bake kinds"): a command a kind can do exits 0 with a non-empty
 output (``info --json``: JSON whose "file" is the input; ``view``: it serves the bake, then stops cleanly
@@ -48,14 +49,15 @@ FILES = {
     "texture": ("texture.glb", "texture", "texture bake"),
     "ldprt": ("ldprt.glb", "ldprt", "LDPRT bake"),
     "dynamic": ("dynamic.glb", "dynamic", "dynamic scene"),
+    "probes": ("probes.npz", "probes", "probe grid"),
 }
 
 #: command -> the files it accepts; it refuses the others.
 ACCEPTS = {
     "info": set(FILES),
     "relight": set(FILES) - {"dynamic"},
-    "render": set(FILES) - {"dynamic"},
-    "view": set(FILES),
+    "render": set(FILES) - {"dynamic", "probes"},
+    "view": set(FILES) - {"probes"},
     "compress": {"sh", "glossy"},  # a CPCA bake: "is already compressed; compress the original bake"
     "ldprt": {"sh", "cpca"},  # a glossy bake: "a glossy bake (transfer matrices) cannot be fitted ..."
 }
@@ -127,6 +129,7 @@ class Files:
             "wavelet": lambda: ["bake", mesh, "--basis", "wavelet", "--cube-size", 8, "--mode", "shadowed", "--quiet"],
             "texture": lambda: ["bake", mesh, "--texture", 32, *FAST],
             "ldprt": lambda: ["ldprt", self["sh"], "--lobes", 1, "--quiet"],
+            "probes": lambda: ["bake", mesh, "--probes", "2,2,2", *FAST],
             "dynamic": lambda: ["animate", d / "scene.glb", "--light", self["light"], *ANIMATE, "--no-local-lights"],
         }
         if key == "dynamic" and not (d / "scene.glb").exists():
@@ -183,7 +186,8 @@ def command_args(command: str, src: Path, key: str, files: Files, out: Path) -> 
 
 def output_name(command: str, key: str) -> str:
     if command == "relight":
-        return "out.png" if key == "texture" else "out.ply"  # a texture bake relights to a lightmap
+        # a texture bake relights to a lightmap, a probe grid to the incident SH per probe
+        return {"texture": "out.png", "probes": "out.npz"}.get(key, "out.ply")
     return {"render": "out.png", "compress": "out.npz", "ldprt": "out.npz"}.get(command, "none")
 
 

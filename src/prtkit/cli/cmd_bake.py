@@ -11,9 +11,12 @@ from ._args import add_crease_angle_arg, floats, mesh_source, positive_int, real
 from ._params import flag_of
 from .bake_adaptive import adaptive_requested, add_adaptive_args, run_adaptive
 from .bake_device import add_device_args, apply_device
+from .bake_json import batch_summary, fill_bake
 from .bake_pifu import run_pifu
+from .bake_probes import add_probe_args, probes_requested, run_probes
 from .bake_scale import add_scale_args, check_scale_args, run_scaled
 from .bake_texture import add_texture_args, run_texture, texture_requested
+from .summary import add_summary_args, reported
 
 #: Bounds of options that cost time without bound (each bounce is a full pass over the mesh).
 MAX_BOUNCES = 100
@@ -172,12 +175,13 @@ def register(sub) -> None:
         type=positive_int("--threads", 1, MAX_THREADS),
         help=f"worker threads 1..{MAX_THREADS} (default: all cores)",
     )
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    add_summary_args(p, "no progress bar, no summary line")
     add_texture_args(p)
     add_adaptive_args(p)
     add_device_args(p)
     add_scale_args(p)
-    p.set_defaults(func=run)
+    add_probe_args(p)
+    p.set_defaults(func=reported("bake", run, fill_bake))
 
 
 def _dipole(args):
@@ -201,6 +205,8 @@ def run(args) -> int:
     from ..kinds.common.meta import BAKE_SUFFIXES
     from ..limits import check_limit
 
+    if probes_requested(args):  # a grid of volume probes (cli/bake_probes.py, docs/probes.md)
+        return run_probes(args)
     if args.format == "pifu":  # PIFu's bounce/ files, for -o DIR or --out-dir DIR (cli/bake_pifu.py)
         return run_pifu(args, _sh_setup, _run_batch)
     out = None
@@ -421,15 +427,7 @@ def _run_batch(args, opt, kwargs) -> int:
             crease_angle=args.crease_angle,
             **kwargs,
         )
-    failed = sum(not r.ok for r in results)
-    if not args.quiet:
-        skipped = sum(r.status == "skipped" for r in results)
-        print(
-            f"baked {len(results) - failed - skipped} of {len(results)} meshes in {time.perf_counter() - t0:.1f} s "
-            f"({skipped} skipped, {failed} failed)",
-            file=sys.stderr,
-        )
-    return 1 if failed else 0
+    return batch_summary(args, results, time.perf_counter() - t0)
 
 
 def _summary(mesh, opt, bake, material, seconds: float) -> str:

@@ -13,7 +13,9 @@ from .relight_deform import add_args as add_deform_args
 from .relight_deform import refuse_deform
 from .relight_deform import run as run_ldprt
 from .relight_output import write_radiance
+from .relight_probes import run_probe_relight
 from .relight_texture import run_texture
+from .summary import add_summary_args, note, reported
 
 OUT_SUFFIXES = (".npz", ".ply", ".glb")
 
@@ -56,9 +58,9 @@ def register(sub) -> None:
     p.add_argument(
         "-o", "--output", required=True, metavar="OUT", help="OUT.npz, OUT.ply, OUT.glb; lightmap .exr|.png|.ktx2"
     )
-    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success (no summary line)")
+    add_summary_args(p, "print nothing on success (no summary line)")
     add_deform_args(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=reported("relight", run, _fill))
 
 
 def run(args) -> int:
@@ -67,8 +69,13 @@ def run(args) -> int:
     check_bake_and_light(args.baked, args.light)
     kind = kind_of(args.baked)  # the registry decides; each kind has its relight below
     kind.require("relight", args.baked, "relight takes SH, wavelet, texture and LDPRT bakes")
+    note(args, kind=kind.name)
     if kind.name == "texture":  # radiance per texel or a lightmap
-        return run_texture(args, kind.load(Path(args.baked)))
+        bake = kind.load(Path(args.baked))
+        note(args, texels=bake.n_texels, texture_size=[int(s) for s in bake.texture_size])
+        return run_texture(args, bake)
+    if kind.name == "probes":  # the incident SH per probe, .npz or .json (docs/probes.md)
+        return run_probe_relight(args, kind)
     if kind.name == "ldprt":  # its rest pose or the pose --deform MESH (docs/ldprt.md)
         return run_ldprt(args)
     refuse_deform(args)
@@ -100,6 +107,7 @@ def _run_per_vertex(args, kind) -> int:
             save_colored_glb(out, bake.positions, bake.normals, bake.faces, colours, bake.meta)
 
     write_radiance(out, radiance, bake.positions, bake.faces, bake.normals, args.exposure, write_glb)
+    note(args, outputs=[str(out)], vertices=bake.n_vertices, mean_radiance=radiance.mean(0))
     if not args.quiet:
         print(
             f"wrote {out} ({bake.n_vertices} vertices, "
@@ -107,3 +115,14 @@ def _run_per_vertex(args, kind) -> int:
             file=sys.stderr,
         )
     return 0
+
+
+def _fill(args, report: dict) -> None:
+    """--json of the relights that print their own line (texture, LDPRT): the counts read back."""
+    if report.get("kind") == "ldprt" and "vertices" not in report:
+        from ..kinds.ldprt.glb import load_ldprt
+
+        report["vertices"] = load_ldprt(args.baked).n_vertices
+    if "mean_radiance" not in report and Path(args.output).suffix.lower() == ".npz":
+        with np.load(args.output) as f:
+            report["mean_radiance"] = f["radiance"].mean(0)

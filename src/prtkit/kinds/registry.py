@@ -8,7 +8,7 @@ capabilities; nothing outside ``prtkit.kinds`` tests a bake's type or sniffs a f
 Examples
 --------
 >>> [k.name for k in KINDS]
-['texture', 'wavelet', 'ldprt', 'dynamic', 'sh']
+['texture', 'wavelet', 'ldprt', 'dynamic', 'probes', 'sh']
 >>> kind_for_model(kind_named("sh").model).label
 'SH bake'
 """
@@ -23,13 +23,14 @@ from ..lights.wavelet import is_wavelet_light
 from .base import BakeKind
 from .dynamic.kind import KIND as DYNAMIC
 from .ldprt.kind import KIND as LDPRT
+from .probes.kind import KIND as PROBES
 from .sh.kind import KIND as SH
 from .sh.model import Bake
 from .texture.kind import KIND as TEXTURE
 from .wavelet.kind import KIND as WAVELET
 
 #: Every bake kind, in the order their sniffers are asked (SH last: it takes what is left).
-KINDS: tuple[BakeKind, ...] = (TEXTURE, WAVELET, LDPRT, DYNAMIC, SH)
+KINDS: tuple[BakeKind, ...] = (TEXTURE, WAVELET, LDPRT, DYNAMIC, PROBES, SH)
 
 
 def kind_named(name: str) -> BakeKind:
