@@ -171,7 +171,7 @@ def test_shading_a_frame_makes_one_pass_per_object_not_per_blocker(tmp_path, mon
     n objects of k spheres, n (n - 1) k passes.  Counted here: the SH basis evaluations of one frame."""
     from prtkit.kinds.dynamic.scene import prepare_scene, shade_frame
     from prtkit.lights import constant
-    from prtkit.sh import exponentiation
+    from prtkit.sh import sphere_blockers
     from prtkit.transfer import BakeOptions
 
     n = 24
@@ -180,8 +180,8 @@ def test_shading_a_frame_makes_one_pass_per_object_not_per_blocker(tmp_path, mon
     k = sum(len(o.spheres.radii) for o in ps.objects if o.spheres is not None)
     assert k >= n  # every object has spheres: a pass per pair would be >= n (n - 1)
     calls = []
-    real = exponentiation._fast_basis
-    monkeypatch.setattr(exponentiation, "_fast_basis", lambda d, order: calls.append(len(d)) or real(d, order))
+    real = sphere_blockers._fast_basis
+    monkeypatch.setattr(sphere_blockers, "_fast_basis", lambda d, order: calls.append(len(d)) or real(d, order))
     monkeypatch.setenv("PRTKIT_NUMBA", "0")  # the numpy path (the fused kernel has no Python loop)
     rad, _ = shade_frame(ps, constant(1.0, 2), 0.0)
     assert np.all(np.isfinite(rad))
@@ -189,7 +189,7 @@ def test_shading_a_frame_makes_one_pass_per_object_not_per_blocker(tmp_path, mon
 
 
 def test_the_blocker_runs_sum_as_one_sphere_at_a_time():
-    from prtkit.sh.exponentiation import sphere_log_visibility
+    from prtkit.sh.sphere_blockers import sphere_log_visibility
 
     rng = np.random.default_rng(3)
     pts = rng.normal(size=(7, 3))

@@ -10,6 +10,7 @@ from scipy.special import eval_legendre
 
 from prtkit.sh import eval_basis, gauss_legendre, project, reconstruct
 from prtkit.sh import exponentiation as ex
+from prtkit.sh import sphere_blockers as sv
 
 ORDER = 4
 N2 = ORDER * ORDER
@@ -73,7 +74,7 @@ def test_one_sphere_table_against_exact_cap_visibility():
         d = rng.normal(size=3)
         d /= np.linalg.norm(d)
         dist, r = rng.uniform(1.2, 4.0), rng.uniform(0.2, 1.0)
-        vis = ex.sphere_visibility(np.zeros((1, 3)), (dist * d)[None], np.array([r]), ORDER, "ol")[0]
+        vis = sv.sphere_visibility(np.zeros((1, 3)), (dist * d)[None], np.array([r]), ORDER, "ol")[0]
         alpha = math.asin(r / dist)
         l = np.repeat(np.arange(ORDER), 2 * np.arange(ORDER) + 1)
         exact = np.sqrt(4 * math.pi / (2 * l + 1)) * _closed_form_cap_visibility(alpha, ORDER)[l] * eval_basis(d, ORDER)
@@ -118,11 +119,11 @@ def test_k_blockers_against_product_chain_and_brute_force(k):
         centers = d * rng.uniform(1.2, 3.0, (k, 1))
         radii = rng.uniform(0.3, 1.0, k)
         ref = _brute_visibility(np.zeros(3), centers, radii, ORDER)
-        chain = ex.sphere_visibility_product(np.zeros((1, 3)), centers, radii, ORDER)[0]
+        chain = sv.sphere_visibility_product(np.zeros((1, 3)), centers, radii, ORDER)[0]
         errors["chain"].append(_rel(chain, ref))
         for m in ex.METHODS:
-            errors[m].append(_rel(ex.sphere_visibility(np.zeros((1, 3)), centers, radii, ORDER, m)[0], ref))
-        errors["ol_vs_chain"].append(_rel(ex.sphere_visibility(np.zeros((1, 3)), centers, radii, ORDER)[0], chain))
+            errors[m].append(_rel(sv.sphere_visibility(np.zeros((1, 3)), centers, radii, ORDER, m)[0], ref))
+        errors["ol_vs_chain"].append(_rel(sv.sphere_visibility(np.zeros((1, 3)), centers, radii, ORDER)[0], chain))
     mean = {key: float(np.mean(v)) for key, v in errors.items()}
     print(f"k={k} relative L2 error vs brute force: {mean}")
     assert mean["chain"] < BOUNDS[k]
@@ -135,9 +136,9 @@ def test_many_receivers_vectorised_equals_one_by_one():
     pts = rng.normal(size=(6, 3)) * 0.3
     centers = rng.normal(size=(5, 3)) * 2.0
     radii = rng.uniform(0.2, 0.6, 5)
-    many = ex.sphere_visibility(pts, centers, radii, ORDER, "hybrid")
+    many = sv.sphere_visibility(pts, centers, radii, ORDER, "hybrid")
     for i in range(6):
-        one = ex.sphere_visibility(pts[i : i + 1], centers, radii, ORDER, "hybrid")[0]
+        one = sv.sphere_visibility(pts[i : i + 1], centers, radii, ORDER, "hybrid")[0]
         np.testing.assert_allclose(many[i], one, atol=1e-12)
 
 
@@ -145,7 +146,7 @@ def test_bad_arguments():
     with pytest.raises(ValueError, match="method"):
         ex.exp_sh(np.zeros(4), "taylor")
     with pytest.raises(ValueError, match="radii"):
-        ex.sphere_log_visibility(np.zeros((1, 3)), np.ones((1, 3)), np.array([-1.0]), 3)
+        sv.sphere_log_visibility(np.zeros((1, 3)), np.ones((1, 3)), np.array([-1.0]), 3)
 
 
 @pytest.mark.parametrize("order", [1, 2, 3, 4, 5])
@@ -153,7 +154,7 @@ def test_fast_basis_equals_eval_basis(order):
     rng = np.random.default_rng(order)
     d = rng.normal(size=(200, 3))
     d /= np.linalg.norm(d, axis=1)[:, None]
-    np.testing.assert_allclose(ex._fast_basis(d, order), eval_basis(d, order), atol=1e-12)
+    np.testing.assert_allclose(sv._fast_basis(d, order), eval_basis(d, order), atol=1e-12)
 
 
 def test_huge_logs_stay_finite():
@@ -174,14 +175,15 @@ def test_fused_log_visibility_equals_the_numpy_path(monkeypatch, order):
     path's numbers (the same table interpolation and SH polynomials), receivers inside spheres included."""
     from prtkit.sh import exponentiation as ex
     from prtkit.sh import exponentiation_kernel as kern
+    from prtkit.sh import sphere_blockers as sv
 
     rng = np.random.default_rng(order)
     n = ex.FUSED_MIN_PAIRS // 8 + 7
     p = rng.normal(size=(n, 3))
     c = rng.normal(size=(8, 3)) * 2.0
     r = rng.uniform(0.1, 1.0, 8)
-    fused = ex.sphere_log_visibility(p, c, r, order)
+    fused = sv.sphere_log_visibility(p, c, r, order)
     assert kern._KERNEL is not None, "the fused kernel did not run"
     monkeypatch.setenv("PRTKIT_NUMBA", "0")
-    reference = ex.sphere_log_visibility(p, c, r, order)
+    reference = sv.sphere_log_visibility(p, c, r, order)
     np.testing.assert_allclose(fused, reference, rtol=0, atol=1e-12 * np.abs(reference).max())

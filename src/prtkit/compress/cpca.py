@@ -46,6 +46,26 @@ class CompressedTransfer:
     with weight_scale (K, M)); means (K, D) and bases (K, M, D) (float32, or
     integers with mean_scale (K,), basis_scale (K,)); shape = (C, ...) of one
     vertex's transfer (e.g. (3, 25) or (3, 25, 25)).
+
+    Examples
+    --------
+    With no principal vectors (M = 0, pure VQ) every vertex is its cluster mean,
+    and relighting is the mean dotted with the light.
+
+    >>> import numpy as np
+    >>> from prtkit.compress import CompressedTransfer
+    >>> ct = CompressedTransfer(
+    ...     labels=np.array([0, 1, 1]), weights=np.zeros((3, 0), np.float32),
+    ...     means=np.array([[1.0, 0, 0, 0], [0.5, 0, 0, 0]], np.float32), bases=np.zeros((2, 0, 4), np.float32),
+    ...     shape=(1, 4))
+    >>> ct.n_vertices, ct.n_clusters, ct.n_components, ct.dim
+    (3, 2, 0, 4)
+    >>> ct.decompress()[:, 0, 0].tolist()
+    [1.0, 0.5, 0.5]
+    >>> L = np.zeros((4, 3))
+    >>> L[0] = 2.0
+    >>> ct.relight(L)[:, 0].tolist()
+    [2.0, 1.0, 1.0]
     """
 
     labels: np.ndarray
@@ -227,6 +247,21 @@ def cpca(x, n_clusters: int, n_components: int, *, iterations: int = ITERATIONS,
     K = 1 gives PCA; M = 0 gives VQ (k-means).  Deterministic for a given seed.
     on_iteration : called with no arguments after each of the (at most ``iterations``) refits, e.g. a
     progress bar's update; the result does not depend on it.
+
+    Examples
+    --------
+    K = 1 is plain PCA: data on a line through a point is one mean and one direction,
+    with weights that reconstruct it exactly.
+
+    >>> import numpy as np
+    >>> from prtkit.compress import cpca
+    >>> t = np.linspace(-1.0, 1.0, 5)[:, None]
+    >>> x = np.array([1.0, 2.0, 3.0]) + t * np.array([0.0, 0.6, 0.8])
+    >>> labels, means, bases, weights, info = cpca(x, 1, 1)
+    >>> labels.tolist(), means.shape, bases.shape, weights.shape
+    ([0, 0, 0, 0, 0], (1, 3), (1, 1, 3), (5, 1))
+    >>> bool(np.allclose(means[0] + weights @ bases[0], x)), bool(np.allclose(abs(bases[0, 0]), [0.0, 0.6, 0.8]))
+    (True, True)
     """
     a = _check_data(x)
     n, d = a.shape
@@ -351,7 +386,18 @@ def compress_transfer(
 
 
 def validate_compressed(ct: CompressedTransfer, path="compressed") -> CompressedTransfer:
-    """Reject out-of-range clusters or inconsistent shapes with an InputError naming ``path``."""
+    """Reject out-of-range clusters or inconsistent shapes with an InputError naming ``path``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.compress import CompressedTransfer, validate_compressed
+    >>> ct = CompressedTransfer(np.array([0, 3]), np.zeros((2, 0)), np.zeros((1, 4)), np.zeros((1, 0, 4)), (1, 4))
+    >>> validate_compressed(ct, "bake.npz")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: bake.npz: cluster index out of range (labels 0..3, 1 clusters)
+    """
     from ..errors import InputError
 
     k, m, d = ct.bases.shape if ct.bases.ndim == 3 else (-1, -1, -1)

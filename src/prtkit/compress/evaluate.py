@@ -13,7 +13,25 @@ from .matrix import relight_compressed
 
 def evaluation_lights(order: int, rotations: int = 4, seed: int = 0, folder=None) -> list[tuple[str, np.ndarray]]:
     """SH lights (order**2, 3) from the bundled HDRIs (or those in ``folder``), each at ``rotations``
-    random orientations (seeded)."""
+    random orientations (seeded).
+
+    Examples
+    --------
+    A constant map gives the same light at every orientation: only its DC term
+    2 sqrt(pi) L (here from a map in a temporary folder instead of the bundled ones).
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from prtkit.compress.evaluate import evaluation_lights
+    >>> from prtkit.io.images import write_image
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_image(os.path.join(d, "grey.hdr"), np.ones((4, 8, 3), np.float32))
+    ...     lights = evaluation_lights(2, rotations=2, folder=d)
+    >>> [name for name, _ in lights], lights[0][1].shape
+    (['grey@0', 'grey@1'], (4, 3))
+    >>> all(np.allclose(L, [[2 * np.sqrt(np.pi)] * 3] + [[0.0] * 3] * 3) for _, L in lights)
+    True
+    """
     from scipy.spatial.transform import Rotation
 
     paths = list(bundled_hdris(folder).values())
@@ -37,6 +55,20 @@ def radiance_error(reference_transfer, compressed, lights, glossy=None) -> dict:
     rms_rel = sqrt(mean |B - B_ref|^2) / mean(B_ref); worst_rel = max |B - B_ref| / mean(B_ref),
     each over all vertices, colours and lights (relative to the mean, not per vertex, so dark
     shadowed vertices do not turn tiny absolute errors into huge ratios).
+
+    Examples
+    --------
+    An exact compression has no error; the count of lights comes back.
+
+    >>> import numpy as np
+    >>> from prtkit.compress import compress_transfer
+    >>> from prtkit.compress.evaluate import radiance_error
+    >>> from prtkit.lights import constant, directional
+    >>> T = np.random.default_rng(0).random((6, 1, 4)).astype(np.float32)
+    >>> ct = compress_transfer(T, clusters=1, pca_components=4)
+    >>> err = radiance_error(T, ct, [("c", constant(1.0, 2)), ("d", directional([0, 1, 0], order=2))])
+    >>> err["lights"], err["rms_rel"] < 1e-5, err["worst_rel"] < 1e-5
+    (2, True, True)
     """
     sq, worst, mean = [], [], []
     for _, L in lights:

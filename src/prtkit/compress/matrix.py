@@ -48,6 +48,19 @@ def cluster_incident(ct, light) -> tuple[np.ndarray, np.ndarray]:
     The weights' quantisation scales are folded into the principal ones, so a
     vertex's M L is ``mean[k] + sum_j weights[v, j] * principal[k, j]`` with the
     stored (possibly integer) weights.
+
+    Examples
+    --------
+    Identity matrices in one cluster (no components): the mean times the light is the light.
+
+    >>> import numpy as np
+    >>> from prtkit.compress import compress_transfer
+    >>> from prtkit.compress.matrix import cluster_incident
+    >>> ct = compress_transfer(np.broadcast_to(np.eye(4), (3, 1, 4, 4)).copy(), clusters=1, pca_components=0)
+    >>> L = np.arange(12.0).reshape(4, 3)
+    >>> mean, principal = cluster_incident(ct, L)
+    >>> mean.shape, principal.shape, bool(np.allclose(mean[0], L.T))
+    ((1, 3, 4), (1, 0, 3, 4), True)
     """
     c, n2 = _matrix_shape(ct)
     L = check_light(light, order_of(n2))
@@ -60,7 +73,23 @@ def cluster_incident(ct, light) -> tuple[np.ndarray, np.ndarray]:
 
 
 def incident_radiance_compressed(ct, light) -> np.ndarray:
-    """M(x) L for every vertex (N, 3, n^2) float32, from the per-cluster products (no decompression)."""
+    """M(x) L for every vertex (N, 3, n^2) float32, from the per-cluster products (no decompression).
+
+    Examples
+    --------
+    It equals the incident radiance of the decompressed matrices.
+
+    >>> import numpy as np
+    >>> from prtkit.compress import compress_transfer
+    >>> from prtkit.compress.matrix import incident_radiance_compressed
+    >>> from prtkit.relight import incident_radiance
+    >>> M = np.random.default_rng(0).random((8, 1, 4, 4))
+    >>> ct = compress_transfer(M, clusters=2, pca_components=2)
+    >>> L = np.random.default_rng(1).random((4, 3))
+    >>> I = incident_radiance_compressed(ct, L)
+    >>> I.shape, bool(np.allclose(I, incident_radiance(ct.decompress(), L), atol=1e-5))
+    ((8, 3, 4), True)
+    """
     mean, basis = cluster_incident(ct, light)
     k, p = basis.shape[:2]
     n2 = mean.shape[-1]
@@ -84,5 +113,24 @@ def incident_radiance_compressed(ct, light) -> np.ndarray:
 
 def relight_compressed(ct, light, normals, positions, eye, material) -> np.ndarray:
     """Exit radiance (N, 3) toward ``eye`` of compressed glossy matrices (equal, to float rounding, to
-    :func:`prtkit.relight.relight_glossy` of ``ct.decompress()``)."""
+    :func:`prtkit.relight.relight_glossy` of ``ct.decompress()``).
+
+    Examples
+    --------
+    Equal to :func:`prtkit.relight.relight_glossy` of the decompressed matrices.
+
+    >>> import numpy as np
+    >>> from prtkit.compress import compress_transfer
+    >>> from prtkit.compress.matrix import relight_compressed
+    >>> from prtkit.lights import directional
+    >>> from prtkit.relight import relight_glossy
+    >>> from prtkit.transfer.material import GlossyMaterial
+    >>> M = np.random.default_rng(0).random((4, 1, 4, 4))
+    >>> ct = compress_transfer(M, clusters=1, pca_components=1)
+    >>> n, p, m = np.tile([0.0, 1.0, 0.0], (4, 1)), np.eye(4, 3), GlossyMaterial()
+    >>> L = directional([0, 1, 0], order=2)
+    >>> a = relight_compressed(ct, L, n, p, [0, 3, 3], m)
+    >>> bool(np.allclose(a, relight_glossy(ct.decompress(), L, n, p, [0, 3, 3], m), atol=1e-5))
+    True
+    """
     return shade(incident_radiance_compressed(ct, light), normals, view_directions(positions, eye), material)

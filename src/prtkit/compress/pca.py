@@ -24,7 +24,19 @@ import numpy as np
 @dataclass
 class PCAResult:
     """mean (D,), components (M, D) orthonormal rows, explained_variance (M,) = eigenvalues,
-    explained_ratio (M,) of the total variance, total_variance (float)."""
+    explained_ratio (M,) of the total variance, total_variance (float).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.compress import pca
+    >>> x = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 1.0], [2.0, 1.0]])
+    >>> r = pca(x)
+    >>> r.mean.tolist(), r.components.tolist()  # x spreads more than y
+    ([1.0, 0.5], [[1.0, 0.0], [0.0, 1.0]])
+    >>> bool(np.allclose(r.reconstruct(r.weights(x)), x))
+    True
+    """
 
     mean: np.ndarray
     components: np.ndarray
@@ -55,6 +67,20 @@ def pca(x, n_components: int | None = None, method: str = "svd") -> PCAResult:
 
     Components are sign-normalised (largest-magnitude entry positive) so the
     result is deterministic across methods and LAPACK builds.
+
+    Examples
+    --------
+    The variances along x and y of this square grid are 1 and 1/4, and the two
+    methods agree.
+
+    >>> import numpy as np
+    >>> from prtkit.compress import pca
+    >>> x = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 1.0], [2.0, 1.0]])
+    >>> r = pca(x, method="eig")
+    >>> np.round(r.explained_variance, 12).tolist(), np.round(r.explained_ratio, 12).tolist(), r.total_variance
+    ([1.0, 0.25], [0.8, 0.2], 1.25)
+    >>> bool(np.allclose(pca(x, 1, method="svd").components, r.components[:1]))
+    True
     """
     a = _check_data(x)
     n, d = a.shape

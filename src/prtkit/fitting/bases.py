@@ -36,7 +36,15 @@ MAX_DEGREE = 64
 
 @dataclass(frozen=True)
 class Monomial:
-    """f(x) = x**power (a callable with a readable repr, and picklable unlike a lambda)."""
+    """f(x) = x**power (a callable with a readable repr, and picklable unlike a lambda).
+
+    Examples
+    --------
+    >>> from prtkit.fitting import Monomial
+    >>> m = Monomial(2)
+    >>> m, m([0.0, 2.0, -3.0]).tolist(), Monomial(0)(0.0).tolist()  # 0**0 is 1 for the constant term
+    (x^2, [0.0, 4.0, 9.0], 1.0)
+    """
 
     power: int
 
@@ -51,7 +59,16 @@ class Monomial:
 
 @dataclass(frozen=True)
 class CosPower:
-    """f(x) = cos(x)**power, x in radians."""
+    """f(x) = cos(x)**power, x in radians.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.fitting import CosPower
+    >>> f = CosPower(2)
+    >>> f, np.round(f(np.array([0.0, np.pi / 3, np.pi])), 12).tolist()
+    (cos^2(x), [1.0, 0.25, 1.0])
+    """
 
     power: int
 
@@ -69,6 +86,12 @@ def polynomial_basis(degree: int, descending: bool = False) -> list[Monomial]:
     t multiplies x^t.  ``descending=True`` gives the seed's order
     [x^degree, ..., x, 1] (its normal matrix has Σ x^{2n} in the top-left
     corner and Σ 1 in the bottom-right), which is also numpy.polyfit's order.
+
+    Examples
+    --------
+    >>> from prtkit.fitting import polynomial_basis
+    >>> polynomial_basis(2), polynomial_basis(2, descending=True)
+    ([x^0, x^1, x^2], [x^2, x^1, x^0])
     """
     d = check_int(degree, "degree", 0, MAX_DEGREE)
     powers = range(d, -1, -1) if descending else range(d + 1)
@@ -76,7 +99,14 @@ def polynomial_basis(degree: int, descending: bool = False) -> list[Monomial]:
 
 
 def cos_power_basis(n: int) -> list[CosPower]:
-    """The seed's basis [cos^1(x), ..., cos^n(x)] (t = 1..n; note: no constant term)."""
+    """The seed's basis [cos^1(x), ..., cos^n(x)] (t = 1..n; note: no constant term).
+
+    Examples
+    --------
+    >>> from prtkit.fitting import cos_power_basis
+    >>> cos_power_basis(3)  # no constant term
+    [cos^1(x), cos^2(x), cos^3(x)]
+    """
     n = check_int(n, "n", 1, MAX_DEGREE)
     return [CosPower(t) for t in range(1, n + 1)]
 
@@ -87,6 +117,18 @@ def design_matrix(basis: Basis, x: npt.ArrayLike) -> FloatArray:
     ``x`` has shape (N,) or (N, d); each callable receives the whole array and
     must return N values (or a scalar, which is broadcast, e.g. ``lambda x: 1``).
     For (N, d) samples each callable must return shape (N,).
+
+    Examples
+    --------
+    Column t is f_t at every sample: the Vandermonde matrix for monomials.
+
+    >>> import numpy as np
+    >>> from prtkit.fitting import design_matrix, polynomial_basis
+    >>> F = design_matrix(polynomial_basis(2), [1.0, 2.0, 3.0])
+    >>> F.tolist(), bool(np.array_equal(F, np.vander([1.0, 2.0, 3.0], 3, increasing=True)))
+    ([[1.0, 1.0, 1.0], [1.0, 2.0, 4.0], [1.0, 3.0, 9.0]], True)
+    >>> design_matrix([lambda x: 1, np.sin], [0.0, 1.0]).shape  # a scalar broadcasts
+    (2, 2)
     """
     x = check_samples(x, "x")
     if isinstance(basis, np.ndarray) or not isinstance(basis, Sequence) or len(basis) == 0:
@@ -112,6 +154,16 @@ def evaluate(basis: Basis, coeffs: npt.ArrayLike, x: npt.ArrayLike) -> FloatArra
 
     ``coeffs`` has shape (n,) or (n, C) with n == len(basis); the result has
     shape (M,) or (M, C) for M samples ``x``.
+
+    Examples
+    --------
+    1 + 2x + 3x^2 at x = 2 is 17.
+
+    >>> from prtkit.fitting import evaluate, polynomial_basis
+    >>> evaluate(polynomial_basis(2), [1.0, 2.0, 3.0], [0.0, 2.0]).tolist()
+    [1.0, 17.0]
+    >>> evaluate(polynomial_basis(1), [[1.0, 0.0], [0.0, 1.0]], [3.0]).tolist()  # (n, C) coefficients
+    [[1.0, 3.0]]
     """
     F = design_matrix(basis, x)
     c = check_coeffs(coeffs, "coeffs", F.shape[1])

@@ -50,6 +50,20 @@ class IllConditionedWarning(UserWarning):
     Remedies: ``method="qr"`` or ``"svd"`` (which do not square the condition
     number), rescale x to about [-1, 1], or use an orthogonal basis
     (:mod:`prtkit.fitting.orthogonal`), whose normal matrix is diagonal.
+
+    Examples
+    --------
+    Monomials up to x^12 on [0, 100] make a hopeless normal matrix.
+
+    >>> import warnings
+    >>> import numpy as np
+    >>> from prtkit.fitting import IllConditionedWarning, fit, polynomial_basis
+    >>> x = np.linspace(0.0, 100.0, 40)
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     _ = fit(x, np.sin(x), polynomial_basis(12))
+    >>> any(issubclass(w.category, IllConditionedWarning) for w in caught)
+    True
     """
 
 
@@ -70,6 +84,13 @@ class FitResult:
     rank : int
         Numerical rank of the matrix the method works with (A for "normal",
         √W F otherwise); n unless the basis is (nearly) degenerate on the samples.
+
+    Examples
+    --------
+    >>> from prtkit.fitting import fit, polynomial_basis
+    >>> r = fit([0.0, 1.0, 2.0], [1.0, 3.0, 5.0], polynomial_basis(1))  # exactly 1 + 2x
+    >>> r.method, r.rank, [round(float(c), 10) for c in r.coeffs], r.residual_rms < 1e-12
+    ('normal', 2, [1.0, 2.0], True)
     """
 
     coeffs: FloatArray
@@ -87,6 +108,17 @@ def normal_equations(
     ``design`` is F of shape (N, n); ``g`` is (N,) or (N, C), so b is (n,) or
     (n, C).  A_ij = Σ_k w_k f_i(x_k) f_j(x_k), b_i = Σ_k w_k f_i(x_k) g_k
     (slide "一般化された最小二乗法 (4)").
+
+    Examples
+    --------
+    For a straight line at x = 1..3: A = [[Σx², Σx], [Σx, N]], b = [Σ x g, Σ g].
+
+    >>> import numpy as np
+    >>> from prtkit.fitting import normal_equations
+    >>> F = np.array([[1.0, 1.0], [2.0, 1.0], [3.0, 1.0]])
+    >>> A, b = normal_equations(F, [1.0, 2.0, 2.0])
+    >>> A.tolist(), b.tolist()
+    ([[14.0, 6.0], [6.0, 3.0]], [11.0, 5.0])
     """
     F = check_design(design)
     g = check_values(g, F.shape[0])
@@ -168,6 +200,20 @@ def fit(
     basis that is numerically rank-deficient on the samples (method "qr"), or
     a normal matrix that is exactly singular (method "normal").  Method "svd"
     returns the minimum-norm solution of a rank-deficient problem instead.
+
+    Examples
+    --------
+    A quadratic is recovered exactly by every method; noise-free data leave no residual.
+
+    >>> import numpy as np
+    >>> from prtkit.fitting import fit, polynomial_basis
+    >>> x = np.linspace(-1.0, 1.0, 7)
+    >>> g = 0.5 - x + 2 * x**2
+    >>> [np.round(fit(x, g, polynomial_basis(2), method=m).coeffs, 10).tolist() for m in ("normal", "qr", "svd")]
+    [[0.5, -1.0, 2.0], [0.5, -1.0, 2.0], [0.5, -1.0, 2.0]]
+    >>> r = fit(x, np.stack([g, 2 * g], axis=1), polynomial_basis(2))  # two channels at once
+    >>> r.coeffs.shape, bool(np.allclose(r.coeffs[:, 1], [1.0, -2.0, 4.0]))
+    ((3, 2), True)
     """
     if method not in METHODS:
         raise ValueError(f"method: unknown method {method!r}, expected one of {', '.join(METHODS)}")
@@ -240,6 +286,12 @@ def line_normal_matrix(n_samples: int) -> FloatArray:
 
     [[Σx², Σx], [Σx, Σ1]] = [[N(1+N)(1+2N)/6, N(1+N)/2], [N(1+N)/2, N]]
     (slide "一次関数の最小二乗法 (3)").
+
+    Examples
+    --------
+    >>> from prtkit.fitting import line_normal_matrix
+    >>> line_normal_matrix(3).tolist()  # [[1 + 4 + 9, 1 + 2 + 3], [6, 3]]
+    [[14.0, 6.0], [6.0, 3.0]]
     """
     N = float(check_int(n_samples, "n_samples", 2))
     return np.array([[N * (1 + N) * (1 + 2 * N) / 6, 0.5 * N * (1 + N)], [0.5 * N * (1 + N), N]])
@@ -252,6 +304,15 @@ def fit_line_seed(g: npt.ArrayLike) -> tuple[float | FloatArray, float | FloatAr
     the closed forms (:func:`line_normal_matrix`), b = (Σ x g, Σ g), and the
     2x2 system is solved by its explicit inverse (det = m00 m11 − m01 m10).
     ``g`` has shape (N,) with N >= 2, or (N, C) (then a and b have shape (C,)).
+
+    Examples
+    --------
+    g = 2k + 1 at k = 1..4 gives a = 2, b = 1.
+
+    >>> from prtkit.fitting import fit_line_seed
+    >>> a, b = fit_line_seed([3.0, 5.0, 7.0, 9.0])
+    >>> round(a, 10), round(b, 10)
+    (2.0, 1.0)
     """
     g = check_finite(g, "g", (1, 2))
     n_samples = g.shape[0]

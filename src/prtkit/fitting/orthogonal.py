@@ -66,7 +66,22 @@ ORTHO_TOL = 1e-8
 class NotOrthogonalWarning(UserWarning):
     """The samples/weights do not make the family orthogonal, so the projection
     is not the least-squares fit.  Use the family's ``nodes(m)``, or
-    :func:`prtkit.fitting.fit` with the family's design matrix."""
+    :func:`prtkit.fitting.fit` with the family's design matrix.
+
+    Examples
+    --------
+    Legendre polynomials are not orthogonal on an arbitrary uniform grid.
+
+    >>> import warnings
+    >>> import numpy as np
+    >>> from prtkit.fitting import NotOrthogonalWarning, project
+    >>> x = np.linspace(-1.0, 1.0, 5)
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     _ = project("legendre", x, x**2, 3)
+    >>> [w.category is NotOrthogonalWarning for w in caught]
+    [True]
+    """
 
 
 def _fourier_vander(x: FloatArray, n: int) -> FloatArray:
@@ -106,6 +121,20 @@ class OrthogonalFamily:
     """One orthogonal family: interval, weight, norms, evaluation and nodes.
 
     Use :func:`get_family` (or :data:`FAMILIES`) rather than constructing one.
+
+    Examples
+    --------
+    On its own nodes a family's Gram matrix is diag(h_i): P_i has norm 2 / (2i + 1).
+
+    >>> import numpy as np
+    >>> from prtkit.fitting import get_family
+    >>> leg = get_family("legendre")
+    >>> x, w = leg.nodes(4)
+    >>> F = leg.eval(3, x)
+    >>> bool(np.allclose(F.T @ (w[:, None] * F), np.diag(leg.norms(3)))), np.round(leg.norms(3), 4).tolist()
+    (True, [2.0, 0.6667, 0.4])
+    >>> get_family("fourier").min_nodes(4)  # frequency 2 needs 5 samples
+    5
     """
 
     name: str
@@ -226,7 +255,16 @@ FAMILIES: dict[str, OrthogonalFamily] = {
 
 
 def get_family(family: str | OrthogonalFamily) -> OrthogonalFamily:
-    """Look a family up by name (case-insensitive); an OrthogonalFamily is returned as is."""
+    """Look a family up by name (case-insensitive); an OrthogonalFamily is returned as is.
+
+    Examples
+    --------
+    >>> from prtkit.fitting import get_family
+    >>> get_family("Chebyshev")
+    OrthogonalFamily('chebyshev', interval=(-1.0, 1.0), w(x)=1/sqrt(1-x^2))
+    >>> get_family(get_family("hermite")).name
+    'hermite'
+    """
     if isinstance(family, OrthogonalFamily):
         return family
     if not isinstance(family, str) or family.lower() not in FAMILIES:
@@ -241,7 +279,19 @@ def gram(
     weights: npt.ArrayLike | None = None,
     orthonormal: bool = False,
 ) -> FloatArray:
-    """G_ij = Σ_k w_k f_i(x_k) f_j(x_k), shape (n, n): the normal matrix (diagonal if orthogonal)."""
+    """G_ij = Σ_k w_k f_i(x_k) f_j(x_k), shape (n, n): the normal matrix (diagonal if orthogonal).
+
+    Examples
+    --------
+    Gauss-Hermite nodes make H_0, H_1, H_2 orthogonal with norms sqrt(pi) 2^i i!.
+
+    >>> import numpy as np
+    >>> from prtkit.fitting import get_family, gram
+    >>> x, w = get_family("hermite").nodes(3)
+    >>> G = gram("hermite", x, 3, w)
+    >>> bool(np.allclose(G, np.diag(np.sqrt(np.pi) * np.array([1.0, 2.0, 8.0]))))
+    True
+    """
     fam = get_family(family)
     F = fam.eval(n, x, orthonormal)
     w = check_weights(weights, F.shape[0])
@@ -275,6 +325,16 @@ def project(
         Turn off for Monte-Carlo projection, where orthogonality is only approximate.
 
     Returns coefficients of shape (n,) or (n, C).
+
+    Examples
+    --------
+    x^2 = (1/3) P_0 + (2/3) P_2, found with no matrix inverse on Gauss-Legendre nodes.
+
+    >>> import numpy as np
+    >>> from prtkit.fitting import get_family, project
+    >>> x, w = get_family("legendre").nodes(3)
+    >>> bool(np.allclose(project("legendre", x, x**2, 3, w), [1 / 3, 0.0, 2 / 3]))
+    True
     """
     fam = get_family(family)
     F = fam.eval(n, x, orthonormal)
@@ -318,6 +378,16 @@ def project_function(
     defaults to max(2n, min_nodes(n)); the coefficients approach the continuous
     ones ∫ w f f_i dx / h_i as m grows (and equal them once func·f_i is a
     polynomial of degree <= 2m − 1 for the Gauss families).
+
+    Examples
+    --------
+    cos(x) on the uniform Fourier grid is the single term 1 * cos x (index 1).
+
+    >>> import numpy as np
+    >>> from prtkit.fitting import project_function
+    >>> c = project_function("fourier", np.cos, 5)
+    >>> bool(np.allclose(c, [0.0, 1.0, 0.0, 0.0, 0.0]))
+    True
     """
     fam = get_family(family)
     n = check_int(n, "n", 1, MAX_FUNCTIONS)
@@ -337,7 +407,18 @@ def project_function(
 def reconstruct(
     family: str | OrthogonalFamily, coeffs: npt.ArrayLike, x: npt.ArrayLike, *, orthonormal: bool = False
 ) -> FloatArray:
-    """Σ_i coeffs[i] f_i(x): shape (N,) or (N, C) for coeffs (n,) or (n, C)."""
+    """Σ_i coeffs[i] f_i(x): shape (N,) or (N, C) for coeffs (n,) or (n, C).
+
+    Examples
+    --------
+    (1/3) P_0 + (2/3) P_2 is x^2 again.
+
+    >>> import numpy as np
+    >>> from prtkit.fitting import reconstruct
+    >>> x = np.array([-1.0, 0.5, 2.0])
+    >>> bool(np.allclose(reconstruct("legendre", [1 / 3, 0.0, 2 / 3], x), x**2))
+    True
+    """
     fam = get_family(family)
     c = check_coeffs(coeffs, "coeffs")
     if c.shape[0] > MAX_FUNCTIONS:

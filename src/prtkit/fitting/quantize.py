@@ -61,6 +61,13 @@ class CompressionResult:
         Bits and quantisation step Δ_i per coefficient.
     scale : (n,) array or None
         Quantisation range half-width s_i (codes cover [−s_i, s_i]).
+
+    Examples
+    --------
+    >>> from prtkit.fitting import truncate_first
+    >>> r = truncate_first([3.0, 4.0], 1)
+    >>> r.coeffs.tolist(), r.kept.tolist(), r.coeff_max_error, r.stored_bits, r.recon_sse is None
+    ([3.0, 0.0], [True, False], 4.0, 64, True)
     """
 
     coeffs: FloatArray
@@ -124,6 +131,17 @@ def truncate_first(
     compares to JPEG (SH keeping only the low bands).  ``coeffs`` is (n,) or
     (n, C); 0 <= k <= n.  ``design`` (N, n) and ``weights`` (N,) enable the
     function-space error.
+
+    Examples
+    --------
+    On an orthonormal basis (here the identity design) the reconstruction error is
+    the energy of the dropped coefficients (Parseval): 2^2 + 1^2 = 5.
+
+    >>> import numpy as np
+    >>> from prtkit.fitting import truncate_first
+    >>> r = truncate_first([4.0, -3.0, 2.0, 1.0], 2, design=np.eye(4))
+    >>> r.coeffs.tolist(), r.recon_sse
+    ([4.0, -3.0, 0.0, 0.0], 5.0)
     """
     c = check_coeffs(coeffs, "coeffs")
     n = c.shape[0]
@@ -147,6 +165,15 @@ def truncate_largest(
     norm over channels.  ``norms`` (n,) (e.g. an orthogonal family's h_i) ranks
     by the function-space energy h_i c_i² instead of c_i², which is the right
     order for an orthogonal but not orthonormal basis.  Ties keep the lower index.
+
+    Examples
+    --------
+    The two largest magnitudes stay, wherever they are; the mask costs n bits.
+
+    >>> from prtkit.fitting import truncate_largest
+    >>> r = truncate_largest([0.1, -5.0, 0.2, 3.0], 2)
+    >>> r.coeffs.tolist(), r.stored_bits  # 2 x 64 bits + a 4-bit mask
+    ([0.0, -5.0, 0.0, 3.0], 132)
     """
     c = check_coeffs(coeffs, "coeffs")
     n = c.shape[0]
@@ -237,6 +264,17 @@ def dequantize(codes: npt.ArrayLike, bits: npt.ArrayLike, scale: npt.ArrayLike, 
 
     midtread: q Δ_i with Δ_i = 2 s_i / (2^b_i − 1), q in −(2^(b_i−1) − 1) .. 2^(b_i−1) − 1;
     midrise: −s_i + (q + ½) Δ_i with Δ_i = 2 s_i / 2^b_i, q in 0 .. 2^b_i − 1.
+
+    Examples
+    --------
+    3 midtread bits over [-1, 1]: step 2 / 7, codes -3 .. 3.
+
+    >>> import numpy as np
+    >>> from prtkit.fitting import dequantize
+    >>> np.round(dequantize([-3, 0, 2], 3, 1.0), 6).tolist()
+    [-0.857143, 0.0, 0.571429]
+    >>> np.round(dequantize([0, 3], 2, 1.0, mode="midrise"), 6).tolist()  # cell centres -1 + (q + 1/2) / 2
+    [-0.75, 0.75]
     """
     mode = _check_mode(mode)
     q = check_finite(codes, "codes", (1, 2))
@@ -286,6 +324,20 @@ def quantize(
         a JPEG quantisation table (and costs FLOAT_BITS each).
     design, weights : optional (N, n) basis-at-samples and (N,) weights for the
         function-space error.
+
+    Examples
+    --------
+    Every in-range coefficient comes back within half a step, and the codes
+    dequantise to the same levels.
+
+    >>> import numpy as np
+    >>> from prtkit.fitting import dequantize, quantize
+    >>> c = np.array([0.9, -0.35, 0.02, -1.0])
+    >>> r = quantize(c, 4)  # shared scale max |c| = 1, step 2 / 15
+    >>> r.codes.tolist(), bool(np.all(np.abs(r.coeffs - c) <= r.step / 2 + 1e-12))
+    ([7, -3, 0, -7], True)
+    >>> bool(np.allclose(dequantize(r.codes, r.bits, r.scale), r.coeffs)), r.stored_bits  # 4 x 4 bits + 1 scale
+    (True, 80)
     """
     mode = _check_mode(mode)
     c = check_coeffs(coeffs, "coeffs")

@@ -267,6 +267,26 @@ def atomic_path(path, suffix: str | None = None):
     target's suffix so libraries that pick a format by extension still work.
     Inside :func:`deferred_renames` (the command line) the rename waits for
     the end of the command.
+
+    Examples
+    --------
+    On success the temporary file replaces the target; on an error the target is untouched.
+
+    >>> import os, tempfile
+    >>> from pathlib import Path
+    >>> from prtkit.io.atomic import atomic_path
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     target = Path(d) / "out.txt"
+    ...     with atomic_path(target) as tmp:
+    ...         _ = tmp.write_text("new")
+    ...     try:
+    ...         with atomic_path(target) as tmp:
+    ...             _ = tmp.write_text("half-written")
+    ...             raise KeyboardInterrupt
+    ...     except KeyboardInterrupt:
+    ...         pass
+    ...     print(target.read_text(), os.listdir(d))
+    new ['out.txt']
     """
     path = Path(path)
     check_writable(path)
@@ -291,6 +311,16 @@ def atomic_path(path, suffix: str | None = None):
 
 
 def atomic_write_bytes(path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically."""
+    """Write ``data`` to ``path`` atomically.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from prtkit.io.atomic import atomic_write_bytes
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     atomic_write_bytes(os.path.join(d, "b.bin"), b"abc")
+    ...     print(open(os.path.join(d, "b.bin"), "rb").read())
+    b'abc'
+    """
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)

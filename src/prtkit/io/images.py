@@ -64,7 +64,16 @@ IMAGE_EXTS = HDR_EXTS + EXR_EXTS + LDR_EXTS
 
 @dataclass(frozen=True)
 class Image:
-    """Linear RGB pixels (H, W, 3) float32, and how they were read."""
+    """Linear RGB pixels (H, W, 3) float32, and how they were read.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.io.images import Image
+    >>> im = Image(np.zeros((2, 4, 3), np.float32), "x.exr", kind="exr")
+    >>> im.height, im.width, im.n_clamped
+    (2, 4, 0)
+    """
 
     pixels: np.ndarray
     path: str
@@ -86,13 +95,36 @@ class Image:
 
 
 def srgb_to_linear(v) -> np.ndarray:
-    """IEC 61966-2-1 decoding of values in [0, 1] (float64 out)."""
+    """IEC 61966-2-1 decoding of values in [0, 1] (float64 out).
+
+    Examples
+    --------
+    The sRGB curve fixes 0 and 1; mid-grey 0.5 is 0.214 in linear light.
+
+    >>> import numpy as np
+    >>> from prtkit.io.images import linear_to_srgb, srgb_to_linear
+    >>> np.round(srgb_to_linear([0.0, 0.5, 1.0]), 4).tolist()
+    [0.0, 0.214, 1.0]
+    >>> v = np.linspace(0.0, 1.0, 11)
+    >>> bool(np.allclose(linear_to_srgb(srgb_to_linear(v)), v))
+    True
+    """
     v = np.asarray(v, dtype=np.float64)
     return np.where(v <= 0.04045, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)
 
 
 def linear_to_srgb(v) -> np.ndarray:
-    """IEC 61966-2-1 encoding; input clipped to [0, 1] first."""
+    """IEC 61966-2-1 encoding; input clipped to [0, 1] first.
+
+    Examples
+    --------
+    The linear segment below 0.0031308 has slope 12.92; out-of-range input is clipped.
+
+    >>> import numpy as np
+    >>> from prtkit.io.images import linear_to_srgb
+    >>> np.round(linear_to_srgb([0.001, 0.214, 2.0, -1.0]), 4).tolist()
+    [0.0129, 0.5, 1.0, 0.0]
+    """
     v = np.clip(np.asarray(v, dtype=np.float64), 0.0, 1.0)
     return np.where(v <= 0.0031308, 12.92 * v, 1.055 * v ** (1.0 / 2.4) - 0.055)
 
@@ -262,6 +294,20 @@ def read_image(path, *, clamp_negative: bool = True) -> Image:
     Raises :class:`InputError` ("<path>: <problem>") for anything unreadable,
     NaN/Inf pixels, or an empty image.  Negative values are clamped to 0
     (counted in ``n_clamped``) unless ``clamp_negative`` is False.
+
+    Examples
+    --------
+    A float EXR round-trips exactly.
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from prtkit.io.images import read_image, write_image
+    >>> px = np.random.default_rng(0).random((2, 4, 3)).astype(np.float32)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_image(os.path.join(d, "x.exr"), px)
+    ...     im = read_image(os.path.join(d, "x.exr"))
+    >>> im.kind, im.pixels.shape, bool(np.array_equal(im.pixels, px))
+    ('exr', (2, 4, 3), True)
     """
     p = Path(path)
     ext = p.suffix.lower()
@@ -310,6 +356,19 @@ def write_image(path, pixels, *, half: bool = False, encoded: bool = False) -> N
     ``.hdr``: RGBE via OpenCV.  ``.png``: 8-bit; linear values are clipped to
     [0, 1] and sRGB-encoded unless ``encoded`` says they already are display
     values in [0, 1].
+
+    Examples
+    --------
+    A PNG stores 8 bits: linear 0.214 is encoded as sRGB 0.5 (128 / 255) and reads back near 0.214.
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from prtkit.io.images import read_image, write_image
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_image(os.path.join(d, "x.png"), np.full((1, 2, 3), 0.214))
+    ...     back = read_image(os.path.join(d, "x.png")).pixels
+    >>> back.shape, bool(np.allclose(back, 0.214, atol=0.003))
+    ((1, 2, 3), True)
     """
     p = Path(path)
     a = np.asarray(pixels)

@@ -21,6 +21,20 @@ def deterministic_npz(arrays: dict[str, np.ndarray]) -> bytes:
 
     Unlike :func:`numpy.savez` the output depends only on the arrays: numpy.savez stamps the
     current time into the zip; a fixed date keeps output bytes reproducible.
+
+    Examples
+    --------
+    The same arrays give the same bytes, and numpy reads them back.
+
+    >>> import io
+    >>> import numpy as np
+    >>> from prtkit.io.npz import deterministic_npz
+    >>> data = deterministic_npz({"a": np.arange(3), "b": np.eye(2)})
+    >>> data == deterministic_npz({"a": np.arange(3), "b": np.eye(2)})
+    True
+    >>> with np.load(io.BytesIO(data)) as z:
+    ...     sorted(z.files), z["a"].tolist()
+    (['a', 'b'], [0, 1, 2])
     """
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
@@ -57,6 +71,21 @@ class NpzReader:
     in its place is refused, never waited on) and checked with ``fstat``.
 
     Use as a context manager; :attr:`names` lists the arrays it holds.
+
+    Examples
+    --------
+    Headers are read without inflating the data; members are read one by one.
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from prtkit.io.npz import NpzReader, deterministic_npz
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = os.path.join(d, "x.npz")
+    ...     with open(path, "wb") as f:
+    ...         _ = f.write(deterministic_npz({"t": np.zeros((2, 3), np.float32), "n": np.array(7)}))
+    ...     with NpzReader(path) as z:
+    ...         print("t" in z, z.header("t"), z.read("t").shape, z.read_scalar("n", "iu", "an integer"))
+    True ((2, 3), dtype('float32')) (2, 3) 7
     """
 
     def __init__(self, path):

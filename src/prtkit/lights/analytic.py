@@ -83,7 +83,21 @@ def _legendre(x: float, lmax: int) -> np.ndarray:
 
 
 def cap_zonal(cos_half_angle: float, order: int) -> np.ndarray:
-    """Zonal coefficients z_l (order,) about +Y of the indicator of the cap y >= cos_half_angle."""
+    """Zonal coefficients z_l (order,) about +Y of the indicator of the cap y >= cos_half_angle.
+
+    Examples
+    --------
+    The whole sphere (cos = -1) is the constant 1, z = (sqrt(4 pi), 0, ...);
+    the upper hemisphere (cos = 0) has z_0 = sqrt(pi) and no even bands above 0.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import cap_zonal
+    >>> bool(np.allclose(cap_zonal(-1.0, 4), [np.sqrt(4 * np.pi), 0, 0, 0]))
+    True
+    >>> z = cap_zonal(0.0, 3)
+    >>> bool(np.isclose(z[0], np.sqrt(np.pi))), bool(np.isclose(z[2], 0))
+    (True, True)
+    """
     order = check_light_order(order)
     c = float(cos_half_angle)
     if not -1.0 <= c <= 1.0:
@@ -100,6 +114,15 @@ def diffuse_facing_response(zonal_scale) -> float:
     """Exit radiance of a white diffuse surface facing a light with L_lm = s_l Y_lm(d).
 
     ``zonal_scale``: the s_l (order,).  Returns (1/pi) sum A_l s_l (2l+1)/(4 pi).
+
+    Examples
+    --------
+    With s_l = 1 (a directional light) this is D3DX's CosWtInt / pi: 1/4, 3/4, 17/16 for orders 1, 2, 3.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import diffuse_facing_response
+    >>> [round(diffuse_facing_response(np.ones(n)) * np.pi, 10) for n in (1, 2, 3)]
+    [0.25, 0.75, 1.0625]
     """
     s = np.asarray(zonal_scale, dtype=float)
     l = np.arange(s.size)
@@ -129,7 +152,22 @@ def directional(direction, intensity=1.0, order: int = DEFAULT_LIGHT_ORDER) -> n
 
 
 def cone(direction, half_angle_deg: float, radiance=1.0, order: int = DEFAULT_LIGHT_ORDER) -> np.ndarray:
-    """Uniform ``radiance`` inside a cone of ``half_angle_deg`` (0 < a <= 180) about ``direction``."""
+    """Uniform ``radiance`` inside a cone of ``half_angle_deg`` (0 < a <= 180) about ``direction``.
+
+    Examples
+    --------
+    A 180-degree cone is the whole sphere: the same as :func:`constant`.  A
+    narrower one has DC term radiance x solid angle 2 pi (1 - cos a) / sqrt(4 pi).
+
+    >>> import numpy as np
+    >>> from prtkit.lights import cone, constant
+    >>> bool(np.allclose(cone([0, 1, 0], 180.0, 2.0), constant(2.0)))
+    True
+    >>> L = cone([1, 0, 0], 30.0, [1.0, 0.5, 0.0], order=4)
+    >>> omega = 2 * np.pi * (1 - np.cos(np.pi / 6))
+    >>> L.shape, bool(np.allclose(L[0], np.array([1.0, 0.5, 0.0]) * omega / np.sqrt(4 * np.pi)))
+    ((16, 3), True)
+    """
     order = check_light_order(order)
     d = _unit(direction)
     col = _color(radiance, "radiance")
@@ -155,6 +193,16 @@ def sphere_light(direction, angular_radius_deg: float, intensity=1.0, order: int
     :data:`POINT_RADIUS_DEG` it *is* :func:`directional`: the two agree to
     1e-7 there (order 16), and the cap's coefficients, differences of
     numbers near 1, lose their precision (0/0 once cos(radius) rounds to 1).
+
+    Examples
+    --------
+    Normalised so that a white diffuse surface facing it shows its intensity.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import diffuse_exit_radiance, sphere_light
+    >>> L = sphere_light([0, 0, 1], 20.0, intensity=[1.0, 2.0, 3.0], order=3)
+    >>> np.round(diffuse_exit_radiance(L, [[0, 0, 1]]), 10).tolist()
+    [[1.0, 2.0, 3.0]]
     """
     order = check_light_order(order)
     d = _unit(direction)
@@ -170,7 +218,22 @@ def sphere_light(direction, angular_radius_deg: float, intensity=1.0, order: int
 
 
 def hemisphere(sky=1.0, ground=0.0, order: int = DEFAULT_LIGHT_ORDER, up=(0.0, 1.0, 0.0)) -> np.ndarray:
-    """Radiance ``sky`` over the hemisphere around ``up`` (+Y by default), ``ground`` below it."""
+    """Radiance ``sky`` over the hemisphere around ``up`` (+Y by default), ``ground`` below it.
+
+    Examples
+    --------
+    Sky 1 over ground 0: a white surface facing up receives E = pi exactly (the
+    truncation drops nothing the clamped cosine sees), exit radiance 1; equal
+    sky and ground is a constant light.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import constant, diffuse_exit_radiance, hemisphere
+    >>> L = hemisphere(sky=1.0, ground=0.0, order=3)
+    >>> np.round(diffuse_exit_radiance(L, [[0, 1, 0], [0, -1, 0]]), 10).tolist()
+    [[1.0, 1.0, 1.0], [0.0, 0.0, 0.0]]
+    >>> bool(np.allclose(hemisphere(0.5, 0.5), constant(0.5)))
+    True
+    """
     order = check_light_order(order)
     s, g = _color(sky, "sky"), _color(ground, "ground")
     u = _unit(up, "up")
@@ -181,7 +244,16 @@ def hemisphere(sky=1.0, ground=0.0, order: int = DEFAULT_LIGHT_ORDER, up=(0.0, 1
 
 
 def constant(radiance=1.0, order: int = DEFAULT_LIGHT_ORDER) -> np.ndarray:
-    """Uniform radiance from every direction: only c_0 = 2 sqrt(pi) L is non-zero."""
+    """Uniform radiance from every direction: only c_0 = 2 sqrt(pi) L is non-zero.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.lights import constant
+    >>> L = constant([1.0, 0.5, 0.25], order=2)
+    >>> L.shape, bool(np.allclose(L[0], np.array([1.0, 0.5, 0.25]) * 2 * np.sqrt(np.pi))), bool(np.all(L[1:] == 0))
+    ((4, 3), True, True)
+    """
     order = check_light_order(order)
     out = np.zeros((order * order, 3))
     out[0] = _color(radiance, "radiance") * (2.0 * math.sqrt(math.pi))

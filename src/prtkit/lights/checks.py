@@ -14,7 +14,18 @@ DEFAULT_LIGHT_ORDER = 3
 
 
 def check_light_order(order) -> int:
-    """``order`` as an int in 1..MAX_LIGHT_ORDER; ValueError otherwise."""
+    """``order`` as an int in 1..MAX_LIGHT_ORDER; ValueError otherwise.
+
+    Examples
+    --------
+    >>> from prtkit.lights import check_light_order
+    >>> check_light_order(4)
+    4
+    >>> check_light_order(17)
+    Traceback (most recent call last):
+    ...
+    ValueError: order: must be an integer 1..16, got 17
+    """
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= MAX_LIGHT_ORDER:
         raise ValueError(f"order: must be an integer 1..{MAX_LIGHT_ORDER}, got {order!r}")
     return int(order)

@@ -37,7 +37,6 @@ rectangle; e.g. Driscoll, "Cubemap texel solid angle", 2012).  Both sum to
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,7 +45,17 @@ import numpy as np
 from ..errors import InputError
 from ..io.images import IMAGE_EXTS, Image, check_image_header, read_image
 from ..limits import check_limit
-from ..wavelet.cube import FACE_NAMES, direction_to_face, face_directions, grid_solid_angles
+from ..wavelet.cube import FACE_NAMES
+from .envmap_sampling import (
+    cube_directions,
+    cube_texel_solid_angles,
+    direction_to_cube,
+    direction_to_equirect,
+    equirect_directions,
+    equirect_row_solid_angles,
+    sample_cube,
+    sample_equirect,
+)
 
 LAYOUTS = ("auto", "equirect", "cross-h", "cross-v", "faces")
 #: Face order (and file-name stems) of a cube: the GL faces +X, -X, +Y, -Y, +Z, -Z.
@@ -68,6 +77,17 @@ class Environment:
     ``"cube"``; linear RGB, float32 as read from files (float64 arrays given
     to :meth:`from_array` are kept).  ``source`` names the file(s) it came
     from, ``n_clamped`` counts negative values clamped on reading.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.lights import Environment
+    >>> Environment.from_array(np.ones((4, 8, 3))).layout, Environment.from_array(np.ones((6, 2, 2, 3))).layout
+    ('equirect', 'cube')
+    >>> Environment("equirect", np.ones((4, 4, 3)))
+    Traceback (most recent call last):
+    ...
+    ValueError: equirect pixels: expected shape (H, 2H, 3), got (4, 4, 3)
     """
 
     layout: str
@@ -101,87 +121,6 @@ class Environment:
 # ------------------------------------------------------------------ equirect
 
 
-def equirect_directions(height: int, width: int | None = None) -> np.ndarray:
-    """Unit directions (H, W, 3) at equirect pixel centres (W defaults to 2H)."""
-    h, w = _check_size(height, "height"), _check_size(2 * height if width is None else width, "width")
-    theta = math.pi * (np.arange(h) + 0.5) / h
-    alpha = 2.0 * math.pi * ((np.arange(w) + 0.5) / w - 0.5)
-    st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
-    return np.stack([st * np.cos(alpha)[None, :], np.broadcast_to(ct, (h, w)), st * np.sin(alpha)[None, :]], axis=-1)
-
-
-def equirect_row_solid_angles(height: int, width: int | None = None) -> np.ndarray:
-    """Exact solid angle (H,) of one pixel in each row: (cos theta0 - cos theta1) 2 pi / W."""
-    h = _check_size(height, "height")
-    w = _check_size(2 * h if width is None else width, "width")
-    edges = np.cos(math.pi * np.arange(h + 1) / h)
-    return (edges[:-1] - edges[1:]) * (2.0 * math.pi / w)
-
-
-def direction_to_equirect(dirs) -> tuple[np.ndarray, np.ndarray]:
-    """(u, v) in [0, 1] for unit directions (..., 3); v = 0 at the top (+Y)."""
-    d = np.asarray(dirs, dtype=float)
-    u = np.mod(np.arctan2(d[..., 2], d[..., 0]) / (2.0 * math.pi) + 0.5, 1.0)
-    v = np.arccos(np.clip(d[..., 1], -1.0, 1.0)) / math.pi
-    return u, v
-
-
-def sample_equirect(pixels, dirs) -> np.ndarray:
-    """Bilinear lookup of an equirect image (H, W, C) at directions (..., 3); wraps in azimuth."""
-    img = np.asarray(pixels)
-    h, w = img.shape[:2]
-    u, v = direction_to_equirect(dirs)
-    x = u * w - 0.5
-    y = np.clip(v * h - 0.5, 0.0, h - 1.0)
-    x0 = np.floor(x).astype(np.int64)
-    y0 = np.minimum(np.floor(y).astype(np.int64), h - 1)
-    fx, fy = (x - x0)[..., None], (y - y0)[..., None]
-    x0 %= w
-    x1 = (x0 + 1) % w
-    y1 = np.minimum(y0 + 1, h - 1)
-    top = img[y0, x0] * (1 - fx) + img[y0, x1] * fx
-    bot = img[y1, x0] * (1 - fx) + img[y1, x1] * fx
-    return top * (1 - fy) + bot * fy
-
-
-# ---------------------------------------------------------------------- cube
-
-
-def cube_directions(size: int) -> np.ndarray:
-    """Unit glTF directions (6, S, S, 3) at the texel centres of each face."""
-    s = _check_size(size, "size")
-    c = (np.arange(s) + 0.5) / s * 2.0 - 1.0
-    a, b = np.meshgrid(c, c, indexing="xy")  # a along columns (s), b along rows (t)
-    return np.stack([face_directions(f, a, b) for f in range(6)])
-
-
-def cube_texel_solid_angles(size: int) -> np.ndarray:
-    """Exact solid angle (S, S) of each texel of one face (the same for all six)."""
-    return grid_solid_angles(_check_size(size, "size"))
-
-
-def direction_to_cube(dirs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(face, s, t) for unit directions (..., 3): face 0..5 as :data:`FACE_NAMES`, s, t in [0, 1]."""
-    return direction_to_face(dirs)
-
-
-def sample_cube(faces, dirs) -> np.ndarray:
-    """Bilinear lookup inside the face each direction hits (edges clamped) of faces (6, S, S, C)."""
-    f = np.asarray(faces)
-    s = f.shape[1]
-    face, u, v = direction_to_cube(dirs)
-    x = np.clip(u * s - 0.5, 0.0, s - 1.0)
-    y = np.clip(v * s - 0.5, 0.0, s - 1.0)
-    x0 = np.minimum(np.floor(x).astype(np.int64), s - 1)
-    y0 = np.minimum(np.floor(y).astype(np.int64), s - 1)
-    x1, y1 = np.minimum(x0 + 1, s - 1), np.minimum(y0 + 1, s - 1)
-    fx, fy = (x - x0)[..., None], (y - y0)[..., None]
-    top = f[face, y0, x0] * (1 - fx) + f[face, y0, x1] * fx
-    bot = f[face, y1, x0] * (1 - fx) + f[face, y1, x1] * fx
-    return top * (1 - fy) + bot * fy
-
-
-# Cross layouts: (column, row) cell of each face in units of S, and quarter turns (k for np.rot90).
 _CROSS_CELLS = {
     "cross-h": ((4, 3), {0: (2, 1, 0), 1: (0, 1, 0), 2: (1, 0, 0), 3: (1, 2, 0), 4: (1, 1, 0), 5: (3, 1, 0)}),
     "cross-v": ((3, 4), {0: (2, 1, 0), 1: (0, 1, 0), 2: (1, 0, 0), 3: (1, 2, 0), 4: (1, 1, 0), 5: (1, 3, 2)}),
@@ -189,7 +128,20 @@ _CROSS_CELLS = {
 
 
 def cross_to_faces(pixels, kind: str) -> np.ndarray:
-    """Cut a cross image into faces (6, S, S, C); ``kind`` is "cross-h" (4:3) or "cross-v" (3:4)."""
+    """Cut a cross image into faces (6, S, S, C); ``kind`` is "cross-h" (4:3) or "cross-v" (3:4).
+
+    Examples
+    --------
+    A 4:3 horizontal cross of face size 2: face 2 (+Y) sits above +Z, in cell (column 1, row 0).
+
+    >>> import numpy as np
+    >>> from prtkit.lights.envmap import cross_to_faces
+    >>> img = np.zeros((6, 8, 3))
+    >>> img[0:2, 2:4] = 1.0
+    >>> faces = cross_to_faces(img, "cross-h")
+    >>> faces.shape, [float(faces[f].mean()) for f in range(6)]
+    ((6, 2, 2, 3), [0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    """
     img = np.asarray(pixels)
     (cw, ch), cells = _CROSS_CELLS[kind]
     h, w = img.shape[:2]
@@ -203,7 +155,17 @@ def cross_to_faces(pixels, kind: str) -> np.ndarray:
 
 
 def faces_to_cross(faces, kind: str, fill: float = 0.0) -> np.ndarray:
-    """Inverse of :func:`cross_to_faces`; unused cells are ``fill``."""
+    """Inverse of :func:`cross_to_faces`; unused cells are ``fill``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.lights.envmap import cross_to_faces, faces_to_cross
+    >>> faces = np.random.default_rng(0).random((6, 2, 2, 3))
+    >>> img = faces_to_cross(faces, "cross-v")
+    >>> img.shape, bool(np.array_equal(cross_to_faces(img, "cross-v"), faces))
+    ((8, 6, 3), True)
+    """
     f = np.asarray(faces)
     (cw, ch), cells = _CROSS_CELLS[kind]
     s = f.shape[1]
@@ -217,7 +179,16 @@ def faces_to_cross(faces, kind: str, fill: float = 0.0) -> np.ndarray:
 
 
 def to_equirect(env: Environment, height: int) -> np.ndarray:
-    """Resample an environment (bilinear) to an equirect image (height, 2 height, 3) float32."""
+    """Resample an environment (bilinear) to an equirect image (height, 2 height, 3) float32.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.lights import Environment, to_equirect
+    >>> eq = to_equirect(Environment.from_array(np.full((6, 4, 4, 3), 0.5)), 4)
+    >>> eq.shape, eq.dtype, bool(np.allclose(eq, 0.5))
+    ((4, 8, 3), dtype('float32'), True)
+    """
     d = equirect_directions(height)
     if env.layout == "equirect" and env.pixels.shape[0] == height:
         return env.pixels
@@ -226,7 +197,16 @@ def to_equirect(env: Environment, height: int) -> np.ndarray:
 
 
 def to_cube(env: Environment, size: int) -> np.ndarray:
-    """Resample an environment (bilinear) to cube faces (6, size, size, 3) float32."""
+    """Resample an environment (bilinear) to cube faces (6, size, size, 3) float32.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.lights import Environment, to_cube
+    >>> faces = to_cube(Environment.from_array(np.full((8, 16, 3), 2.0)), 4)
+    >>> faces.shape, bool(np.allclose(faces, 2.0))
+    ((6, 4, 4, 3), True)
+    """
     d = cube_directions(size)
     if env.layout == "cube" and env.pixels.shape[1] == size:
         return env.pixels
@@ -278,6 +258,21 @@ def load_environment(path, layout: str = "auto") -> Environment:
     equal faces) before any pixels are decoded.  NaN or Inf pixels are
     refused, not clamped (a map with them has no meaningful projection);
     negative values are clamped to 0 and counted (``n_clamped``).
+
+    Examples
+    --------
+    A 2:1 image is read as an equirect map.
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from prtkit.io.images import write_image
+    >>> from prtkit.lights import load_environment
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = os.path.join(d, "sky.hdr")
+    ...     write_image(path, np.full((4, 8, 3), 0.5, np.float32))
+    ...     env = load_environment(path)
+    >>> env.layout, env.pixels.shape, float(env.pixels[0, 0, 0])
+    ('equirect', (4, 8, 3), 0.5)
     """
     if layout not in LAYOUTS:
         raise ValueError(f"layout: expected one of {', '.join(LAYOUTS)}, got {layout!r}")
@@ -347,12 +342,6 @@ def _check_faces(paths: list[Path], widths: list[int], heights: list[int]) -> No
                 f"cube face {name} is {w} x {h} but face {FACE_NAMES[0]} ({paths[0]}) is "
                 f"{widths[0]} x {heights[0]}; all faces must be the same size",
             )
-
-
-def _check_size(n, name):
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"{name}: expected a positive integer, got {n!r}")
-    return int(n)
 
 
 __all__ = [

@@ -45,6 +45,21 @@ def basis_and_gradient(dirs, order: int) -> tuple[np.ndarray, np.ndarray]:
 
     The gradient is the surface gradient on the unit sphere (orthogonal to
     the direction), in the glTF frame; Y matches :func:`prtkit.sh.eval_basis`.
+
+    Examples
+    --------
+    Y matches :func:`prtkit.sh.eval_basis`; the gradient is tangent to the sphere.
+    Y_2 = 0.488603 y has tangential gradient 0.488603 (0, 1, 0) at +X.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import basis_and_gradient
+    >>> from prtkit.sh import eval_basis
+    >>> d = np.array([[1.0, 0.0, 0.0], [0.0, 0.6, 0.8]])
+    >>> y, g = basis_and_gradient(d, 3)
+    >>> y.shape, g.shape, bool(np.allclose(y, eval_basis(d, 3)))
+    ((2, 9), (2, 3, 9), True)
+    >>> bool(np.allclose(np.einsum("nc,nck->nk", d, g), 0)), np.round(g[0, :, 2], 6).tolist()
+    (True, [0.0, 0.488603, 0.0])
     """
     d = np.asarray(dirs, dtype=float).reshape(-1, 3)
     n = d.shape[0]
@@ -141,6 +156,23 @@ def point_light(position, intensity, points, order: int, spot=None) -> tuple[np.
     position : (3,); intensity : colour (3,) in W/sr (or candela-like units);
     points : (V, 3); spot : None or (axis (3,), inner, outer) half-angles in
     radians.  Returns L (V, order**2, 3) and dL/dp (V, 3, order**2, 3).
+
+    Examples
+    --------
+    A light of intensity 1 at distance 2 gives L_k = Y_k(w) / 4, and the
+    gradient matches a finite difference.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import point_light
+    >>> from prtkit.sh import eval_basis
+    >>> p = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]])
+    >>> L, dL = point_light([0.0, 2.0, 0.0], 1.0, p, 2)
+    >>> L.shape, dL.shape, bool(np.allclose(L[0, :, 0], eval_basis([0.0, 1.0, 0.0], 2) / 4))
+    ((2, 4, 3), (2, 3, 4, 3), True)
+    >>> h = 1e-6
+    >>> Lh, _ = point_light([0.0, 2.0, 0.0], 1.0, p + [h, 0.0, 0.0], 2)
+    >>> bool(np.allclose((Lh - L)[..., 0] / h, dL[:, 0, :, 0], atol=1e-5))
+    True
     """
     order = sh.check_order(order, "order", sh.MAX_ORDER)
     col = _color(intensity, "intensity")
@@ -164,6 +196,19 @@ def sphere_light_local(center, radius: float, radiance, points, order: int) -> t
 
     Every point must be outside the sphere.  Returns L (V, order**2, 3) and
     dL/dp (V, 3, order**2, 3).
+
+    Examples
+    --------
+    Far away, a sphere of radiance L_e and radius R looks like a point light of
+    intensity L_e pi R^2.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import point_light, sphere_light_local
+    >>> p = np.zeros((1, 3))
+    >>> L, dL = sphere_light_local([0.0, 100.0, 0.0], 0.5, 1.0, p, 2)
+    >>> P, _ = point_light([0.0, 100.0, 0.0], np.pi * 0.25, p, 2)
+    >>> dL.shape, bool(np.allclose(L, P, rtol=1e-4))
+    ((1, 3, 4, 3), True)
     """
     from scipy.special import eval_legendre  # here: importing scipy at the top slows every CLI start
 
@@ -198,6 +243,22 @@ def extrapolate(light, gradient, center, points) -> np.ndarray:
 
     light : (order**2, 3) at ``center`` (3,); gradient : (3, order**2, 3);
     points : (V, 3).  Returns (V, order**2, 3) (Annen et al. 2004, eq. 5).
+
+    Examples
+    --------
+    At the centre it is the light itself; elsewhere light + offset . gradient.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import extrapolate, point_light
+    >>> c = np.zeros(3)
+    >>> L, dL = point_light([0.0, 2.0, 0.0], 1.0, c[None], 2)
+    >>> pts = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0]])
+    >>> E = extrapolate(L[0], dL[0], c, pts)
+    >>> E.shape, bool(np.allclose(E[0], L[0]))
+    ((2, 4, 3), True)
+    >>> exact, _ = point_light([0.0, 2.0, 0.0], 1.0, pts, 2)
+    >>> bool(np.abs(E[1] - exact[1]).max() < 1e-4)  # second-order error in the offset
+    True
     """
     off = _points(points) - np.asarray(center, dtype=float)[None, :]
     return np.asarray(light)[None] + np.einsum("vc,ckj->vkj", off, np.asarray(gradient))

@@ -44,7 +44,23 @@ MAX_COEFFICIENT = 1e30
 
 
 def save_light(path, coeffs, source: dict | None = None) -> None:
-    """Write coefficients (order**2, 3) to ``path`` as a prtkit light JSON, atomically."""
+    """Write coefficients (order**2, 3) to ``path`` as a prtkit light JSON, atomically.
+
+    Examples
+    --------
+    The file round-trips bit for bit.
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from prtkit.lights import directional, load_light, save_light
+    >>> L = directional([0.0, 1.0, 0.0], order=3)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = os.path.join(d, "light.json")
+    ...     save_light(path, L, source={"kind": "directional"})
+    ...     back = load_light(path, order=3)
+    >>> bool(np.array_equal(back, L))
+    True
+    """
     c = np.asarray(coeffs, dtype=float)
     if c.ndim != 2 or c.shape[1] != 3:
         raise ValueError(f"coeffs: expected shape (order**2, 3), got {c.shape}")
@@ -80,6 +96,24 @@ def load_light(path, order: int | None = None) -> np.ndarray:
     deeply nested JSON, a missing or wrong ``convention``, a row count that
     is not order**2, non-RGB rows, NaN/Inf values or magnitudes over
     :data:`MAX_COEFFICIENT`.
+
+    Examples
+    --------
+    A file of another order than the one asked for is refused, naming the file.
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from prtkit.lights import constant, load_light, save_light
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = os.path.join(d, "light.json")
+    ...     save_light(path, constant(1.0, order=2))
+    ...     print(load_light(path).shape)
+    ...     try:
+    ...         load_light(path, order=3)
+    ...     except Exception as exc:
+    ...         print(type(exc).__name__, str(exc).endswith("order 2 does not match the required order 3"))
+    (4, 3)
+    InputError True
     """
     p = Path(path)
     if p.exists() and not p.is_file() and not p.is_dir():

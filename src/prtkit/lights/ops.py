@@ -26,7 +26,20 @@ from ..sh import check_rotation
 
 
 def rotation_from(rotate) -> np.ndarray:
-    """A 3x3 rotation from ``(yaw, pitch, roll)`` degrees or a matrix (returned as is, checked)."""
+    """A 3x3 rotation from ``(yaw, pitch, roll)`` degrees or a matrix (returned as is, checked).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.lights import rotation_from
+    >>> from prtkit.sh import euler_yxz
+    >>> bool(np.allclose(rotation_from([90, 0, 0]), euler_yxz(90)))
+    True
+    >>> bool(np.allclose(rotation_from([30]), euler_yxz(30)))  # pitch and roll default to 0
+    True
+    >>> rotation_from(np.eye(3)).tolist() == np.eye(3).tolist()
+    True
+    """
     r = np.asarray(rotate, dtype=float)
     if r.shape == (3, 3):
         return check_rotation(r, "rotate")
@@ -36,7 +49,19 @@ def rotation_from(rotate) -> np.ndarray:
 
 
 def rotate_light(coeffs, rotate) -> np.ndarray:
-    """Rotate light coefficients (order**2, C) by ``rotate`` (degrees triple or 3x3 matrix)."""
+    """Rotate light coefficients (order**2, C) by ``rotate`` (degrees triple or 3x3 matrix).
+
+    Examples
+    --------
+    Yaw 90 degrees carries a light from +Z to +X; the DC term (total power) stays.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import directional, rotate_light
+    >>> L = directional([0.0, 0.0, 1.0], order=3)
+    >>> R = rotate_light(L, (90, 0, 0))
+    >>> bool(np.allclose(R, directional([1.0, 0.0, 0.0], order=3))), bool(np.allclose(R[0], L[0]))
+    (True, True)
+    """
     return sh.rotate(coeffs, rotation_from(rotate))
 
 
@@ -49,13 +74,35 @@ def _order(c: np.ndarray) -> int:
 
 
 def window_light(coeffs, kind: str = "hanning", width: float | None = None) -> np.ndarray:
-    """Scale each band by :func:`prtkit.sh.window` factors (kind hanning/lanczos/none, width in bands)."""
+    """Scale each band by :func:`prtkit.sh.window` factors (kind hanning/lanczos/none, width in bands).
+
+    Examples
+    --------
+    A Hanning window of width 2 keeps band 0, halves band 1, zeroes band 2.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import window_light
+    >>> W = window_light(np.ones((9, 3)), "hanning", 2)
+    >>> np.round(W[[0, 1, 4], 0], 12).tolist()
+    [1.0, 0.5, 0.0]
+    """
     c = np.asarray(coeffs, dtype=float)
     return sh.convolve(c, sh.window(_order(c), kind, width))
 
 
 def parse_window(text: str) -> tuple[str, float | None]:
-    """Parse ``KIND[:WIDTH]`` (e.g. ``hanning:6``, ``lanczos``) into (kind, width); else ParameterError ``window``."""
+    """Parse ``KIND[:WIDTH]`` (e.g. ``hanning:6``, ``lanczos``) into (kind, width); else ParameterError ``window``.
+
+    Examples
+    --------
+    >>> from prtkit.lights import parse_window
+    >>> parse_window("hanning:6"), parse_window(" Lanczos ")
+    (('hanning', 6.0), ('lanczos', None))
+    >>> parse_window("box")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.ParameterError: window: unknown window 'box' (expected hanning, lanczos or none)
+    """
     m = re.fullmatch(r"\s*([A-Za-z]+)\s*(?::\s*([^\s]+)\s*)?", text or "")
     if not m:
         raise ParameterError("window", f"expected KIND[:WIDTH] such as hanning:6, got {text!r}")
@@ -81,6 +128,14 @@ def expose(coeffs, ev: float) -> np.ndarray:
     """Multiply a light by 2**ev (photographic exposure in stops); ev finite, |ev| <= 1000.
 
     ValueError when ev is out of range or the exposed light overflows to Inf.
+
+    Examples
+    --------
+    One stop doubles the light, minus two stops quarters it.
+
+    >>> from prtkit.lights import expose
+    >>> expose([[1.0, 2.0, 3.0]], 1).tolist(), expose([[1.0, 2.0, 3.0]], -2).tolist()
+    ([[2.0, 4.0, 6.0]], [[0.25, 0.5, 0.75]])
     """
     if not (np.isfinite(ev) and abs(float(ev)) <= MAX_EV):
         raise ValueError(f"exposure: must be a finite number of stops in -{MAX_EV:g}..{MAX_EV:g}, got {ev!r}")
@@ -92,13 +147,35 @@ def expose(coeffs, ev: float) -> np.ndarray:
 
 
 def irradiance(coeffs) -> np.ndarray:
-    """Irradiance SH E_lm = A_l L_lm (order**2, C); evaluate with :func:`prtkit.sh.reconstruct`."""
+    """Irradiance SH E_lm = A_l L_lm (order**2, C); evaluate with :func:`prtkit.sh.reconstruct`.
+
+    Examples
+    --------
+    A constant radiance L gives irradiance pi L in every direction.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import constant, irradiance
+    >>> from prtkit.sh import reconstruct
+    >>> E = irradiance(constant(2.0, order=3))
+    >>> E.shape, bool(np.allclose(reconstruct(E, [[0, 1, 0], [1, 0, 0]]), 2 * np.pi))
+    ((9, 3), True)
+    """
     c = np.asarray(coeffs, dtype=float)
     return sh.convolve(c, sh.clamped_cosine(_order(c)))
 
 
 def diffuse_exit_radiance(coeffs, normals) -> np.ndarray:
-    """Exit radiance (N, C) of a white unshadowed diffuse surface with unit ``normals`` (N, 3): E / pi."""
+    """Exit radiance (N, C) of a white unshadowed diffuse surface with unit ``normals`` (N, 3): E / pi.
+
+    Examples
+    --------
+    Under constant radiance L a white diffuse surface shows L, whatever its normal.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import constant, diffuse_exit_radiance
+    >>> np.round(diffuse_exit_radiance(constant([0.5, 1.0, 2.0]), [[0, 1, 0], [0, 0, -1]]), 10).tolist()
+    [[0.5, 1.0, 2.0], [0.5, 1.0, 2.0]]
+    """
     return sh.reconstruct(irradiance(coeffs), normals) / math.pi
 
 

@@ -56,7 +56,17 @@ def _exposure_scale(panel: np.ndarray) -> float:
 
 
 def tonemap(panel: np.ndarray, scale: float) -> np.ndarray:
-    """Linear radiance (H, W, 3) -> display sRGB in [0, 1]: clip < 0, scale, Reinhard x/(1+x), sRGB."""
+    """Linear radiance (H, W, 3) -> display sRGB in [0, 1]: clip < 0, scale, Reinhard x/(1+x), sRGB.
+
+    Examples
+    --------
+    0 stays black, negatives are clipped; Reinhard maps 1 to 1/2, sRGB-encoded 0.7354.
+
+    >>> import numpy as np
+    >>> from prtkit.lights.preview import tonemap
+    >>> np.round(tonemap(np.array([[[0.0, 1.0, -1.0]]]), 1.0), 4).tolist()
+    [[[0.0, 0.7354, 0.0]]]
+    """
     x = np.maximum(panel, 0.0) * scale
     return linear_to_srgb(x / (1.0 + x))
 
@@ -86,6 +96,17 @@ def preview_image(
     ``rotation`` (3x3) and ``env_scale`` apply to the original map's panel so
     it matches coefficients that were rotated / exposed after projection;
     ``ev`` brightens the whole picture by that many stops.
+
+    Examples
+    --------
+    An analytic light has two panels (reconstruction, diffuse), each 2 height
+    wide, under a 20-pixel label bar; values are display sRGB in [0, 1].
+
+    >>> import numpy as np
+    >>> from prtkit.lights import constant, preview_image
+    >>> img = preview_image(constant(1.0), height=8)
+    >>> img.shape, bool(img.min() >= 0 and img.max() <= 1)
+    ((28, 32, 3), True)
     """
     if isinstance(height, bool) or not isinstance(height, (int, np.integer)) or not 8 <= height <= MAX_HEIGHT:
         raise ValueError(f"height: expected an integer in 8..{MAX_HEIGHT}, got {height!r}")
@@ -129,7 +150,19 @@ def write_preview(
     rotation=None,
     env_scale: float = 1.0,
 ) -> None:
-    """Write :func:`preview_image` to ``path`` (PNG), atomically."""
+    """Write :func:`preview_image` to ``path`` (PNG), atomically.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from prtkit.lights import constant, write_preview
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = os.path.join(d, "preview.png")
+    ...     write_preview(path, constant(1.0), height=8)
+    ...     with open(path, "rb") as f:
+    ...         print(f.read(4) == bytes([0x89]) + b"PNG")  # the PNG signature
+    True
+    """
     write_image(path, preview_image(coeffs, env, height, ev, rotation, env_scale), encoded=True)
 
 

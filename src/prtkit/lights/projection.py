@@ -28,7 +28,22 @@ _CHUNK = 1 << 15
 
 
 def project_equirect(pixels, order: int) -> np.ndarray:
-    """SH coefficients (order**2, C) of an equirect image (H, 2H, C) of radiance."""
+    """SH coefficients (order**2, C) of an equirect image (H, 2H, C) of radiance.
+
+    Examples
+    --------
+    A constant map projects to c_0 = 2 sqrt(pi) L exactly (exact solid angles);
+    the other terms vanish up to the midpoint rule in the polar angle, which
+    leaves a small Y_20 term (index 6) on an 8-row map.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import project_equirect
+    >>> c = project_equirect(np.full((8, 16, 3), 0.5), 3)
+    >>> c.shape, bool(np.allclose(c[0], 0.5 * 2 * np.sqrt(np.pi)))
+    ((9, 3), True)
+    >>> bool(np.allclose(np.delete(c, 6, axis=0)[1:], 0)), bool(abs(c[6, 0]) < 0.03)
+    (True, True)
+    """
     order = check_light_order(order)
     img = np.asarray(pixels)
     h, w = img.shape[:2]
@@ -53,7 +68,16 @@ def project_equirect(pixels, order: int) -> np.ndarray:
 
 
 def project_cube(faces, order: int) -> np.ndarray:
-    """SH coefficients (order**2, C) of cube faces (6, S, S, C) of radiance."""
+    """SH coefficients (order**2, C) of cube faces (6, S, S, C) of radiance.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.lights import project_cube
+    >>> c = project_cube(np.ones((6, 4, 4, 3)), 2)
+    >>> bool(np.allclose(c[0], 2 * np.sqrt(np.pi))), bool(np.allclose(c[1:], 0))
+    (True, True)
+    """
     order = check_light_order(order)
     f = np.asarray(faces)
     s, c = f.shape[1], f.shape[3]
@@ -73,6 +97,17 @@ def project_environment(env, order: int) -> np.ndarray:
     convention (docs/conventions.md); order 1..16.  A map so bright that a
     coefficient exceeds :data:`prtkit.lights.io.MAX_COEFFICIENT` (what a light
     file may hold) is an :class:`InputError` naming its source.
+
+    Examples
+    --------
+    The two layouts of the same constant sky agree.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import Environment, project_environment
+    >>> a = project_environment(np.ones((8, 16, 3)), 2)
+    >>> b = project_environment(Environment.from_array(np.ones((6, 4, 4, 3))), 2)
+    >>> a.shape, bool(np.allclose(a, b))
+    ((4, 3), True)
     """
     if not isinstance(env, Environment):
         env = Environment.from_array(env)

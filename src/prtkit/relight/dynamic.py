@@ -40,6 +40,21 @@ class LocalLight:
 
     position (3,); axis (3,) the spot's shining direction; inner/outer the spot
     half-angles (radians); radius of a sphere light.
+
+    Examples
+    --------
+    Moved into a node's frame scaled by 2, a point light's intensity is divided
+    by 4 (distances halve); its SH at a point 2 below it is I Y(up) / d^2.
+
+    >>> import numpy as np
+    >>> from prtkit.relight import LocalLight
+    >>> light = LocalLight("point", np.array([0.0, 2.0, 0.0]), np.ones(3))
+    >>> local = light.transformed(np.eye(3), np.zeros(3), 2.0)
+    >>> local.position.tolist(), local.color.tolist()
+    ([0.0, 1.0, 0.0], [0.25, 0.25, 0.25])
+    >>> L, dL = light.sh(np.zeros((1, 3)), 1)
+    >>> L.shape, dL.shape, bool(np.isclose(L[0, 0, 0], 0.282095 / 4, atol=1e-6))
+    ((1, 1, 3), (1, 3, 1, 3), True)
     """
 
     kind: str
@@ -67,7 +82,24 @@ class LocalLight:
 
 
 def rigid_parts(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """(R (3, 3), t (3,), s) of a 4x4 rotation x uniform scale + translation; ValueError otherwise."""
+    """(R (3, 3), t (3,), s) of a 4x4 rotation x uniform scale + translation; ValueError otherwise.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.relight.dynamic import rigid_parts
+    >>> from prtkit.sh import axis_angle
+    >>> m = np.eye(4)
+    >>> m[:3, :3] = 3.0 * axis_angle([0, 1, 0], 0.5)
+    >>> m[:3, 3] = [1.0, 2.0, 3.0]
+    >>> R, t, s = rigid_parts(m)
+    >>> bool(np.allclose(R, axis_angle([0, 1, 0], 0.5))), t.tolist(), round(s, 12)
+    (True, [1.0, 2.0, 3.0], 3.0)
+    >>> rigid_parts(np.diag([1.0, 2.0, 1.0, 1.0]))
+    Traceback (most recent call last):
+    ...
+    ValueError: node transform has a non-uniform scale (a rigid or uniformly scaled node is needed)
+    """
     m = np.asarray(matrix, dtype=float)
     lin = m[:3, :3]
     scales = np.linalg.norm(lin, axis=0)
@@ -81,7 +113,21 @@ def rigid_parts(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
 
 
 def local_light_field(lights: list[LocalLight], center: np.ndarray, points: np.ndarray, order: int) -> np.ndarray:
-    """Sum of the local lights at ``points`` (V, 3), extrapolated from ``center`` by their gradients: (V, n^2, 3)."""
+    """Sum of the local lights at ``points`` (V, 3), extrapolated from ``center`` by their gradients: (V, n^2, 3).
+
+    Examples
+    --------
+    At the centre it is the light's own SH.
+
+    >>> import numpy as np
+    >>> from prtkit.relight import LocalLight
+    >>> from prtkit.relight.dynamic import local_light_field
+    >>> light = LocalLight("point", np.array([0.0, 3.0, 0.0]), np.ones(3))
+    >>> pts = np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0]])
+    >>> F = local_light_field([light, light], np.zeros(3), pts, 2)
+    >>> F.shape, bool(np.allclose(F[0], 2 * light.sh(pts[:1], 2)[0][0]))
+    ((2, 4, 3), True)
+    """
     out = np.zeros((len(points), order * order, 3))
     for light in lights:
         value, grad = light.sh(np.asarray(center, float)[None], order)
@@ -94,6 +140,22 @@ def shade_shadowed(transfer: np.ndarray, visibility: np.ndarray | None, light: n
 
     transfer : (V, C, n^2) with C = 1 or 3; visibility : (V, n^2) or None;
     light : (n^2, 3) shared or (V, n^2, 3) per vertex, in the transfer's frame.
+
+    Examples
+    --------
+    With full visibility (V = 1, c_0 = sqrt(4 pi)) it is the plain T . L; no
+    visibility at all (V = 0) leaves the vertex black.
+
+    >>> import numpy as np
+    >>> from prtkit.relight import relight, shade_shadowed
+    >>> T = np.random.default_rng(0).random((2, 1, 4))
+    >>> L = np.random.default_rng(1).random((4, 3))
+    >>> full = np.zeros((2, 4))
+    >>> full[:, 0] = np.sqrt(4 * np.pi)
+    >>> bool(np.allclose(shade_shadowed(T, full, L), relight(T, L), atol=1e-6))
+    True
+    >>> bool(np.allclose(shade_shadowed(T, np.zeros((2, 4)), L), 0)), shade_shadowed(T, None, L).shape
+    (True, (2, 3))
     """
     t = np.asarray(transfer, dtype=float)
     lt = np.asarray(light, dtype=float)

@@ -21,7 +21,18 @@ OVERFLOW = "overflows (values beyond float32)"
 
 def check_finite_radiance(radiance, bake, light=None) -> None:
     """InputError naming ``bake`` (and the ``light`` file, if given) unless every value of ``radiance`` is
-    finite."""
+    finite.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.relight.finite import check_finite_radiance
+    >>> check_finite_radiance(np.ones((2, 3)), "bake.npz")  # finite: nothing happens
+    >>> check_finite_radiance(np.array([np.inf]), "bake.npz", light="sky.json")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: bake.npz: radiance under sky.json overflows (values beyond float32)
+    """
     if not np.all(np.isfinite(radiance)):
         under = f" under {Path(light).name}" if light is not None else ""
         raise InputError(bake, f"radiance{under} {OVERFLOW}")

@@ -29,7 +29,19 @@ __all__ = ["check_matrices", "incident_radiance", "reflect", "relight_glossy", "
 
 
 def check_matrices(transfer) -> np.ndarray:
-    """Transfer matrices (V, 1|3, n^2, n^2) as an array; ValueError for another shape."""
+    """Transfer matrices (V, 1|3, n^2, n^2) as an array; ValueError for another shape.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.relight import check_matrices
+    >>> check_matrices(np.zeros((2, 3, 4, 4))).shape
+    (2, 3, 4, 4)
+    >>> check_matrices(np.zeros((2, 3, 4)))
+    Traceback (most recent call last):
+    ...
+    ValueError: transfer: expected matrices (V, 1|3, order**2, order**2), got (2, 3, 4)
+    """
     t = np.asarray(transfer)
     if t.ndim != 4 or t.shape[1] not in (1, 3) or t.shape[2] != t.shape[3]:
         raise ValueError(f"transfer: expected matrices (V, 1|3, order**2, order**2), got {t.shape}")
@@ -37,7 +49,19 @@ def check_matrices(transfer) -> np.ndarray:
 
 
 def incident_radiance(transfer, light) -> np.ndarray:
-    """Transferred incident radiance M L per vertex and colour: (V, 3, n^2) float32."""
+    """Transferred incident radiance M L per vertex and colour: (V, 3, n^2) float32.
+
+    Examples
+    --------
+    Identity matrices pass the light through unchanged.
+
+    >>> import numpy as np
+    >>> from prtkit.relight import incident_radiance
+    >>> L = np.arange(12, dtype=float).reshape(4, 3)
+    >>> I = incident_radiance(np.broadcast_to(np.eye(4), (2, 1, 4, 4)), L)
+    >>> I.shape, I.dtype, bool(np.array_equal(I[0], L.T))
+    ((2, 3, 4), dtype('float32'), True)
+    """
     t = check_matrices(transfer)
     v, c, n2, _ = t.shape
     L = check_light(light, sh.order_of(n2))
@@ -49,7 +73,19 @@ def incident_radiance(transfer, light) -> np.ndarray:
 
 
 def reflect(view, normals) -> np.ndarray:
-    """R = 2 (n.v) n - v for unit view directions v (toward the eye) and normals n, (V, 3)."""
+    """R = 2 (n.v) n - v for unit view directions v (toward the eye) and normals n, (V, 3).
+
+    Examples
+    --------
+    Viewed head-on the reflection is the view itself; at 45 degrees it mirrors about n.
+
+    >>> import numpy as np
+    >>> from prtkit.relight import reflect
+    >>> n = np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
+    >>> v = np.array([[0.0, 1.0, 0.0], [1.0, 1.0, 0.0]]) / np.array([[1.0], [np.sqrt(2)]])
+    >>> bool(np.allclose(reflect(v, n), [[0, 1, 0], [-1 / np.sqrt(2), 1 / np.sqrt(2), 0]]))
+    True
+    """
     n = np.asarray(normals, dtype=np.float64)
     v = np.asarray(view, dtype=np.float64)
     r = 2.0 * np.einsum("ij,ij->i", n, v)[:, None] * n - v
@@ -57,7 +93,14 @@ def reflect(view, normals) -> np.ndarray:
 
 
 def view_directions(positions, eye) -> np.ndarray:
-    """Unit directions (V, 3) from each vertex toward the eye point (3,)."""
+    """Unit directions (V, 3) from each vertex toward the eye point (3,).
+
+    Examples
+    --------
+    >>> from prtkit.relight import view_directions
+    >>> view_directions([[0.0, 0.0, 0.0], [0.0, 0.0, 5.0]], [0.0, 0.0, 10.0]).tolist()
+    [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]]
+    """
     e = np.asarray(eye, dtype=np.float64).reshape(-1)
     if e.shape != (3,) or not np.all(np.isfinite(e)):
         raise ValueError(f"eye: expected 3 finite numbers, got {eye!r}")
@@ -69,7 +112,22 @@ def view_directions(positions, eye) -> np.ndarray:
 
 
 def shade(incident, normals, view, material: GlossyMaterial) -> np.ndarray:
-    """Exit radiance (V, 3) float32 from incident radiance (V, 3, n^2), normals and unit view directions."""
+    """Exit radiance (V, 3) float32 from incident radiance (V, 3, n^2), normals and unit view directions.
+
+    Examples
+    --------
+    Under constant incident radiance L the diffuse term is D L (E = pi L) and the
+    glossy term S L (the lobe integrates to one), whatever the view.
+
+    >>> import numpy as np
+    >>> from prtkit.relight import shade
+    >>> from prtkit.transfer.material import GlossyMaterial
+    >>> I = np.zeros((1, 3, 4), np.float32)
+    >>> I[0, :, 0] = 2 * np.sqrt(np.pi)  # constant radiance 1
+    >>> m = GlossyMaterial("phong", 8.0, diffuse=(0.5, 0.2, 0.0), specular=(0.25, 0.25, 0.25))
+    >>> np.round(shade(I, [[0.0, 1.0, 0.0]], [[0.6, 0.8, 0.0]], m).astype(float), 5).tolist()
+    [[0.75, 0.45, 0.25]]
+    """
     I = np.asarray(incident, dtype=np.float32)
     if I.ndim != 3 or I.shape[1] != 3:
         raise ValueError(f"incident: expected (V, 3, order**2), got {I.shape}")
@@ -86,5 +144,20 @@ def shade(incident, normals, view, material: GlossyMaterial) -> np.ndarray:
 
 
 def relight_glossy(transfer, light, normals, positions, eye, material: GlossyMaterial) -> np.ndarray:
-    """Exit radiance (V, 3) toward ``eye`` (a point, 3,) of glossy transfer matrices (V, C, n^2, n^2)."""
+    """Exit radiance (V, 3) toward ``eye`` (a point, 3,) of glossy transfer matrices (V, C, n^2, n^2).
+
+    Examples
+    --------
+    Identity transfer under a constant light of radiance 1 gives D + S.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import constant
+    >>> from prtkit.relight import relight_glossy
+    >>> from prtkit.transfer.material import GlossyMaterial
+    >>> M = np.broadcast_to(np.eye(9), (1, 1, 9, 9))
+    >>> m = GlossyMaterial("blinn", 32.0, diffuse=(0.5, 0.5, 0.5), specular=(0.3, 0.3, 0.3))
+    >>> B = relight_glossy(M, constant(1.0), [[0, 1, 0]], [[0, 0, 0]], eye=[0, 2, 2], material=m)
+    >>> B.shape, np.round(B.astype(float), 5).tolist()
+    ((1, 3), [[0.8, 0.8, 0.8]])
+    """
     return shade(incident_radiance(transfer, light), normals, view_directions(positions, eye), material)

@@ -161,7 +161,16 @@ def _run(name: str, args, values: int) -> bool:
 
 
 def backend_for(values: int, backend: str = "auto") -> str:
-    """The backend a product of ``values`` transfer values runs on: "numba" or "numpy"."""
+    """The backend a product of ``values`` transfer values runs on: "numba" or "numpy".
+
+    Examples
+    --------
+    Tiny products stay in numpy; "numpy" is always honoured.
+
+    >>> from prtkit.relight.kernels import backend_for
+    >>> backend_for(12), backend_for(10**9, "numpy")
+    ('numpy', 'numpy')
+    """
     if backend not in BACKENDS:
         raise ValueError(f"backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")
     # Once the kernels are loaded they cost nothing more to call: then only tiny products stay in numpy.
@@ -183,7 +192,19 @@ def _native(a: np.ndarray) -> np.ndarray:
 
 
 def dense_numpy(transfer: np.ndarray, light: np.ndarray) -> np.ndarray:
-    """B (V, 3) float32 of transfer (V, C, n^2), C in {1, 3}, under light (n^2, 3): numpy's products."""
+    """B (V, 3) float32 of transfer (V, C, n^2), C in {1, 3}, under light (n^2, 3): numpy's products.
+
+    Examples
+    --------
+    Each colour of a 3-channel transfer meets the same colour of the light.
+
+    >>> import numpy as np
+    >>> from prtkit.relight.kernels import dense_numpy
+    >>> T = np.zeros((1, 3, 4), np.float32)
+    >>> T[0, :, 0] = [1.0, 2.0, 3.0]
+    >>> dense_numpy(T, np.ones((4, 3))).tolist()
+    [[1.0, 2.0, 3.0]]
+    """
     t = transfer
     L = np.asarray(light, np.float32)
     if t.shape[1] == 1:
@@ -203,6 +224,17 @@ def dense(transfer: np.ndarray, light: np.ndarray, backend: str = "auto") -> np.
     Shapes are the caller's to check (:func:`prtkit.relight.relight` does).  Accumulates in
     float32, like the numpy product.  ``backend``: "auto" (numba for large arrays), "numba"
     (numba whenever it works) or "numpy".
+
+    Examples
+    --------
+    The product is B[v, c] = sum_k T[v, c', k] L[k, c], whatever the backend.
+
+    >>> import numpy as np
+    >>> from prtkit.relight.kernels import dense
+    >>> T = np.arange(8, dtype=np.float32).reshape(2, 1, 4)
+    >>> L = np.ones((4, 3), np.float32)
+    >>> dense(T, L, "numpy").tolist()  # row sums 0+1+2+3 and 4+5+6+7
+    [[6.0, 6.0, 6.0], [22.0, 22.0, 22.0]]
     """
     t = np.asarray(transfer)
     L = np.ascontiguousarray(light, dtype=np.float32)
@@ -219,6 +251,17 @@ def cpca_numpy(labels, weights, mean_l, basis_l, chunk: int = 1 << 16) -> np.nda
     """B (N, 3) float32 in mesh order from CPCA labels (N,), weights (N, M), A (K, 3), E (K, M, 3): numpy.
 
     Per chunk of vertices: gather each vertex's cluster products and contract with its weights.
+
+    Examples
+    --------
+    B = A[label] + sum_m w_m E[label, m] per vertex.
+
+    >>> import numpy as np
+    >>> from prtkit.relight.kernels import cpca_numpy
+    >>> A = np.array([[1.0, 1.0, 1.0], [0.0, 0.0, 0.0]])
+    >>> E = np.array([[[1.0, 0.0, 0.0]], [[0.0, 2.0, 0.0]]])  # (K=2, M=1, 3)
+    >>> cpca_numpy(np.array([0, 1]), np.array([[0.5], [3.0]]), A, E).tolist()
+    [[1.5, 1.0, 1.0], [0.0, 6.0, 0.0]]
     """
     n, m = weights.shape
     out = np.empty((n, 3), np.float32)
@@ -239,6 +282,19 @@ def cpca(labels, weights, mean_l, basis_l, backend: str = "auto") -> np.ndarray:
     labels (N,) integer cluster of each vertex (0..K-1, checked by the caller); weights (N, M)
     float or integer (quantised: the weight scales folded into ``basis_l``); mean_l (K, 3) and
     basis_l (K, M, 3) the per-cluster light products.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.relight.kernels import cpca
+    >>> A = np.array([[1.0, 1.0, 1.0], [0.0, 0.0, 0.0]])
+    >>> E = np.array([[[1.0, 0.0, 0.0]], [[0.0, 2.0, 0.0]]])
+    >>> cpca(np.array([0, 1]), np.array([[0.5], [3.0]]), A, E, backend="numpy").tolist()
+    [[1.5, 1.0, 1.0], [0.0, 6.0, 0.0]]
+    >>> cpca(np.array([2]), np.zeros((1, 1)), A, E)
+    Traceback (most recent call last):
+    ...
+    ValueError: cpca: cluster label out of range 0..1
     """
     lab = np.asarray(labels)
     w = np.asarray(weights)

@@ -34,7 +34,16 @@ def _check(frames, axes, coeffs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def world_axes(frames, axes) -> np.ndarray:
-    """Lobe axes (V, N, 3) in the world: F a for local axes a (V, N, 3) and frames F (V, 3, 3), renormalised."""
+    """Lobe axes (V, N, 3) in the world: F a for local axes a (V, N, 3) and frames F (V, 3, 3), renormalised.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.relight import world_axes
+    >>> F = np.array([[[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]])  # swaps x and y
+    >>> world_axes(F, [[[0.0, 2.0, 0.0]]]).tolist()  # local up becomes world +X, unit length
+    [[[1.0, 0.0, 0.0]]]
+    """
     w = np.einsum("vij,vnj->vni", np.asarray(frames, np.float64), np.asarray(axes, np.float64))
     return w / np.linalg.norm(w, axis=-1, keepdims=True)
 
@@ -43,6 +52,16 @@ def ldprt_transfer(frames, axes, coeffs) -> np.ndarray:
     """The SH transfer vectors (V, C, order**2) of the posed lobes (for checks and for SH consumers).
 
     frames (V, 3, 3); axes (V, N, 3) local; coeffs (V, C, N, order).
+
+    Examples
+    --------
+    One lobe along +Y in an identity frame: the zonal entries are its z_l.
+
+    >>> import numpy as np
+    >>> from prtkit.relight import ldprt_transfer
+    >>> T = ldprt_transfer(np.eye(3)[None], [[[0.0, 1.0, 0.0]]], [[[[1.0, 0.5, 0.25]]]])
+    >>> T.shape, np.round(T[0, 0, [0, 2, 6]], 12).tolist()
+    ((1, 1, 9), [1.0, 0.5, 0.25])
     """
     f, a, z = _check(frames, axes, coeffs)
     sh = zh_to_sh(world_axes(f, a), np.moveaxis(z, 1, -1))  # (V, n2, C)
@@ -54,6 +73,20 @@ def relight_ldprt(frames, axes, coeffs, light) -> np.ndarray:
 
     A 1-channel fit lights all three colours with the same lobes; the
     light's order must equal the lobes' (as for :func:`prtkit.relight.relight`).
+
+    Examples
+    --------
+    The lobes relight exactly as their SH transfer does.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import directional
+    >>> from prtkit.relight import ldprt_transfer, relight, relight_ldprt
+    >>> from prtkit.sh import euler_yxz
+    >>> frames = euler_yxz(30, 20, 0)[None]
+    >>> axes, z = [[[0.0, 1.0, 0.0], [0.6, 0.0, 0.8]]], [[[[1.0, 0.5, 0.2], [0.0, 0.3, 0.1]]]]
+    >>> L = directional([0.0, 1.0, 0.0], order=3)
+    >>> bool(np.allclose(relight_ldprt(frames, axes, z, L), relight(ldprt_transfer(frames, axes, z), L), atol=1e-5))
+    True
     """
     f, a, z = _check(frames, axes, coeffs)
     order = z.shape[3]
@@ -73,7 +106,23 @@ def relight_ldprt(frames, axes, coeffs, light) -> np.ndarray:
 
 def sh_rotation_relight(frames, local_transfer, light) -> np.ndarray:
     """The O(order**3) reference path: rotate each vertex's full local SH transfer (V, C, n^2) by its frame
-    with the Ivanic matrices, then dot with the light.  For benchmarks and checks."""
+    with the Ivanic matrices, then dot with the light.  For benchmarks and checks.
+
+    Examples
+    --------
+    The full O(order**3) rotation agrees with the lobe path.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import directional
+    >>> from prtkit.relight import ldprt_transfer, relight_ldprt, sh_rotation_relight
+    >>> from prtkit.sh import euler_yxz
+    >>> frames = euler_yxz(40, -10, 5)[None]
+    >>> axes, z = [[[0.0, 1.0, 0.0]]], [[[[1.0, 0.5, 0.2]]]]
+    >>> local = ldprt_transfer(np.eye(3)[None], axes, z)
+    >>> L = directional([0.3, 0.9, 0.3], order=3)
+    >>> bool(np.allclose(sh_rotation_relight(frames, local, L), relight_ldprt(frames, axes, z, L), atol=1e-5))
+    True
+    """
     from ..sh import rotation_matrix
     from .diffuse import relight
 

@@ -51,6 +51,19 @@ def relight_wavelet(
     backend : ``"numba"`` (the fused kernel; ValueError if numba is missing), ``"numpy"``
     or ``"auto"`` (numba when installed and the product is large, see :data:`AUTO_MIN_WORK`).
     threads : numba threads (default: numba's, i.e. the cores); the result does not depend on it.
+
+    Examples
+    --------
+    All terms of the light give the dense dot product of transfer and light.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import cube_light
+    >>> from prtkit.relight import relight_wavelet
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> light = cube_light(np.full((6, 1, 1, 3), 2.0))  # size 1: coefficients = face means
+    >>> T = sparse_from_dense(np.full((1, 1, 6), 0.5), 8)
+    >>> relight_wavelet(T, light, backend="numpy").tolist()  # 6 faces x 0.5 x 2
+    [[6.0, 6.0, 6.0]]
     """
     if not isinstance(transfer, SparseTransfer):
         raise ValueError(f"transfer: expected a wavelet SparseTransfer, got {type(transfer).__name__}")
@@ -72,7 +85,21 @@ def relight_wavelet(
 
 
 def fused_dot(transfer: SparseTransfer, indices, values, threads: int | None = None) -> np.ndarray:
-    """The numba kernel behind :func:`relight_wavelet`: (V, 3) float32, same contract as ``SparseTransfer.dot``."""
+    """The numba kernel behind :func:`relight_wavelet`: (V, 3) float32, same contract as ``SparseTransfer.dot``.
+
+    Examples
+    --------
+    The numba kernel agrees with :meth:`prtkit.wavelet.SparseTransfer.dot`
+    (the first call loads the compiled kernel, about a second).
+
+    >>> import numpy as np
+    >>> from prtkit.relight.wavelet import fused_dot
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> T = sparse_from_dense(np.random.default_rng(0).random((4, 3, 6)), 8)
+    >>> idx, val = np.array([0, 2, 5]), np.random.default_rng(1).random((3, 3))
+    >>> bool(np.allclose(fused_dot(T, idx, val), T.dot(idx, val), atol=1e-5))
+    True
+    """
     kern = _kernels()
     if kern is None:
         raise ValueError("the fused wavelet kernel needs the numba package, which is not installed")

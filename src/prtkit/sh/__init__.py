@@ -8,17 +8,12 @@ polar axis, band 1 proportional to (x, y, z).
 from ._checks import check_order, check_rotation, order_of
 from .basis import MAX_ORDER, band_of, bands, eval_basis, project, reconstruct, sh_index
 from .convolution import clamped_cosine, convolve, factors_from_zonal, funk_hecke, phong, window, zonal_from_factors
-from .exponentiation import (
-    exp_sh,
-    log_visibility_table,
-    sphere_log_visibility,
-    sphere_visibility,
-    sphere_visibility_product,
-)
+from .exponentiation import exp_sh, log_visibility_table
 from .frames import GLTF_TO_ZUP, ZUP_TO_GLTF, axis_angle, euler_yxz, gltf_to_zup, zup_to_gltf
 from .product import MAX_PRODUCT_ORDER, gaunt_tensor, product, product_matrix
 from .rotation import euler_yxy_matrix, rotate, rotate_about_up, rotate_euler_yxy, rotate_zonal, rotation_matrix
 from .sampling import SampleSet, fibonacci, from_weighted, gauss_legendre, stratified
+from .sphere_blockers import sphere_log_visibility, sphere_visibility, sphere_visibility_product
 from .zonal import band_scale, single_lobe_coeffs, solve_coeffs, zh_to_sh
 from .zonal_fit import FIT_ITERATIONS, MAX_LOBES, ZonalFit, fit_zonal, normal_aligned_fit
 

@@ -16,6 +16,18 @@ UNIT_TOL = 1e-5
 
 
 def check_order(order: object, name: str = "order", max_order: int | None = None) -> int:
+    """``order`` as an int after checking it is an integer in 1 .. ``max_order``; ValueError naming ``name``.
+
+    Examples
+    --------
+    >>> from prtkit.sh import check_order
+    >>> check_order(3)
+    3
+    >>> check_order(0, "light order")
+    Traceback (most recent call last):
+    ...
+    ValueError: light order: order must be 1 or more, got 0
+    """
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)):
         raise ValueError(f"{name}: expected an integer order, got {order!r}")
     if order < 1 or (max_order is not None and order > max_order):
@@ -72,6 +84,19 @@ def check_coeffs(coeffs: npt.ArrayLike, name: str = "coeffs") -> tuple[FloatArra
 
 
 def check_rotation(R: npt.ArrayLike, name: str = "R") -> FloatArray:
+    """``R`` (3, 3) or a stack (..., 3, 3) as float64 after checking it is a proper rotation (det +1).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.sh import check_rotation
+    >>> check_rotation(np.eye(3)).shape
+    (3, 3)
+    >>> check_rotation(np.diag([1.0, 1.0, -1.0]))
+    Traceback (most recent call last):
+    ...
+    ValueError: R: matrix is a reflection (det < 0), not a rotation
+    """
     r = np.asarray(R, dtype=np.float64)
     if r.shape[-2:] != (3, 3):
         raise ValueError(f"{name}: expected a 3x3 rotation matrix (or a stack (..., 3, 3)), got shape {r.shape}")

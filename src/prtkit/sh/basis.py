@@ -51,7 +51,14 @@ MAX_ORDER = 32
 
 
 def sh_index(l: int, m: int) -> int:
-    """Flat index k = l(l+1)+m of band ``l``, degree ``m``."""
+    """Flat index k = l(l+1)+m of band ``l``, degree ``m``.
+
+    Examples
+    --------
+    >>> from prtkit.sh import sh_index
+    >>> sh_index(0, 0), sh_index(1, -1), sh_index(2, 2)  # k = l(l+1)+m
+    (0, 1, 8)
+    """
     if l < 0 or abs(m) > l:
         raise ValueError(f"sh_index: need l >= 0 and |m| <= l, got l={l}, m={m}")
     return l * (l + 1) + m
@@ -65,12 +72,28 @@ def band_of(k: npt.NDArray[np.integer] | int | np.integer) -> npt.NDArray[np.int
     """Band l of flat index k (inverse of :func:`sh_index` for l).
 
     An int for a scalar k (or a 0-d array), an int array of k's shape otherwise.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.sh import band_of, sh_index
+    >>> band_of(sh_index(3, -2))
+    3
+    >>> band_of(np.arange(9)).tolist()
+    [0, 1, 1, 1, 2, 2, 2, 2, 2]
     """
     return np.floor(np.sqrt(np.asarray(k))).astype(int) if np.ndim(k) else int(math.isqrt(int(k)))
 
 
 def bands(order: int) -> npt.NDArray[np.int_]:
-    """Array (order**2,) holding the band l of every coefficient."""
+    """Array (order**2,) holding the band l of every coefficient.
+
+    Examples
+    --------
+    >>> from prtkit.sh import bands
+    >>> bands(3).tolist()  # band l repeats 2l+1 times
+    [0, 1, 1, 1, 2, 2, 2, 2, 2]
+    """
     check_order(order, "order")
     return np.repeat(np.arange(order), 2 * np.arange(order) + 1)
 
@@ -89,6 +112,23 @@ def eval_basis(dirs: npt.ArrayLike, order: int) -> FloatArray:
     -------
     ndarray (N, order**2) float64 (or (order**2,) for a single direction),
     column k = l(l+1)+m.
+
+    Examples
+    --------
+    Y_00 = 1 / sqrt(4 pi) everywhere and band 1 is 0.488603 (x, y, z); by the
+    addition theorem each band sums to (2l+1) / (4 pi) in squares.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import eval_basis
+    >>> y = eval_basis([0.0, 1.0, 0.0], 2)
+    >>> y.shape, np.round(y, 6).tolist()
+    ((4,), [0.282095, 0.0, 0.488603, 0.0])
+    >>> d = np.array([[0.6, 0.0, 0.8], [0.0, -1.0, 0.0]])
+    >>> y = eval_basis(d, 3)
+    >>> y.shape
+    (2, 9)
+    >>> bool(np.allclose((y[:, 4:9] ** 2).sum(1), 5 / (4 * np.pi)))
+    True
     """
     check_order(order, "order", MAX_ORDER)
     d, single = check_dirs(dirs, "dirs")
@@ -136,6 +176,18 @@ def reconstruct(coeffs: npt.ArrayLike, dirs: npt.ArrayLike) -> FloatArray:
 
     coeffs : (order**2,) or (order**2, C); dirs : (N, 3) unit vectors.
     Returns (N,) or (N, C).
+
+    Examples
+    --------
+    Reconstructing the coefficients of Y_2 (0.488603 y) gives that function back.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import reconstruct
+    >>> c = np.array([0.0, 0.0, 1.0, 0.0])
+    >>> np.round(reconstruct(c, [[0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]]), 6).tolist()
+    [0.488603, -0.488603, 0.0]
+    >>> reconstruct(np.ones((4, 3)), [[0.0, 0.0, 1.0]]).shape  # (N, C)
+    (1, 3)
     """
     c, order = check_coeffs(coeffs, "coeffs")
     if c.ndim not in (1, 2):

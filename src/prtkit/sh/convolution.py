@@ -33,6 +33,14 @@ def clamped_cosine(order: int) -> FloatArray:
 
     Closed form (Ramamoorthi & Hanrahan 2001, eq. 8), evaluated in log space:
     A_l = 2 pi (-1)^(l/2-1) / ((l+2)(l-1)) * l! / (2^l ((l/2)!)^2) for even l.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.sh import clamped_cosine
+    >>> a = clamped_cosine(5)
+    >>> bool(np.allclose(a, [np.pi, 2 * np.pi / 3, np.pi / 4, 0.0, -np.pi / 24]))
+    True
     """
     order = check_order(order, "order", _MAX_KERNEL_ORDER)
     a = np.zeros(order)
@@ -57,6 +65,17 @@ def funk_hecke(
 
     ``support`` bounds where k is non-zero (put kinks at its ends, e.g.
     (0, 1) for clamped lobes); Gauss-Legendre with ``n_points`` nodes there.
+
+    Examples
+    --------
+    The clamped cosine given as a profile matches its closed form (8 nodes on
+    its support integrate t P_l(t) exactly for these bands).
+
+    >>> import numpy as np
+    >>> from prtkit.sh import clamped_cosine, funk_hecke
+    >>> a = funk_hecke(lambda t: t, 3, support=(0.0, 1.0), n_points=8)
+    >>> bool(np.allclose(a, clamped_cosine(3)))
+    True
     """
     order = check_order(order, "order", _MAX_KERNEL_ORDER)
     lo, hi = float(support[0]), float(support[1])
@@ -78,6 +97,16 @@ def phong(order: int, exponent: float) -> FloatArray:
     a_0 = 1 (the lobe integrates to one), so convolving radiance with it gives
     the lobe-weighted average radiance.  Exact for integer exponents
     (Gauss-Legendre with enough nodes for the polynomial degree).
+
+    Examples
+    --------
+    The normalised lobe integrates to one (a_0 = 1); exponent 1 is max(cos, 0) / pi,
+    so its factors are the clamped cosine's (pi, 2 pi / 3, pi / 4) divided by pi.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import phong
+    >>> np.round(phong(3, 1.0), 4).tolist()
+    [1.0, 0.6667, 0.25]
     """
     order = check_order(order, "order", _MAX_KERNEL_ORDER)
     if not np.isfinite(exponent) or exponent < 0:
@@ -94,6 +123,15 @@ def window(order: int, kind: str = "hanning", width: float | None = None) -> Flo
     kind "lanczos": w_l = sinc(l / width) = sin(pi l / width) / (pi l / width).
     kind "none":    all ones.
     ``width`` defaults to ``order`` (Sloan, "Stupid SH Tricks", section 4).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.sh import window
+    >>> np.round(window(3, "hanning", width=2), 4).tolist()  # (1 + cos(pi l / 2)) / 2
+    [1.0, 0.5, 0.0]
+    >>> window(3, "none").tolist()
+    [1.0, 1.0, 1.0]
     """
     order = check_order(order, "order", _MAX_KERNEL_ORDER)
     w = float(order if width is None else width)
@@ -110,7 +148,19 @@ def window(order: int, kind: str = "hanning", width: float | None = None) -> Flo
 
 
 def convolve(coeffs: npt.ArrayLike, factors: npt.ArrayLike) -> FloatArray:
-    """Apply per-band factors (order,) to coefficients (order**2,) or (order**2, C)."""
+    """Apply per-band factors (order,) to coefficients (order**2,) or (order**2, C).
+
+    Examples
+    --------
+    Each band is scaled by its factor: the DC term by a_0, band 1 by a_1.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import convolve
+    >>> convolve(np.ones(4), [2.0, 0.5]).tolist()
+    [2.0, 0.5, 0.5, 0.5]
+    >>> convolve(np.ones((4, 3)), [1.0, 0.0]).shape
+    (4, 3)
+    """
     c, order = check_coeffs(coeffs, "coeffs")
     f = np.asarray(factors, dtype=np.float64)
     if f.ndim != 1 or f.size < order:
@@ -123,14 +173,34 @@ def convolve(coeffs: npt.ArrayLike, factors: npt.ArrayLike) -> FloatArray:
 
 
 def zonal_from_factors(factors: npt.ArrayLike) -> FloatArray:
-    """Kernel zonal coefficients z_l = a_l sqrt((2l+1) / (4 pi)) from Funk-Hecke factors."""
+    """Kernel zonal coefficients z_l = a_l sqrt((2l+1) / (4 pi)) from Funk-Hecke factors.
+
+    Examples
+    --------
+    a_0 = pi for the clamped cosine, so its z_0 = pi / sqrt(4 pi) = sqrt(pi) / 2.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import clamped_cosine, zonal_from_factors
+    >>> z = zonal_from_factors(clamped_cosine(2))
+    >>> bool(np.isclose(z[0], np.sqrt(np.pi) / 2)), bool(np.isclose(z[1], np.sqrt(np.pi / 3)))
+    (True, True)
+    """
     f = np.asarray(factors, dtype=np.float64)
     l = np.arange(f.size)
     return f * np.sqrt((2 * l + 1) / (4.0 * math.pi))
 
 
 def factors_from_zonal(zonal: npt.ArrayLike) -> FloatArray:
-    """Inverse of :func:`zonal_from_factors`."""
+    """Inverse of :func:`zonal_from_factors`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.sh import clamped_cosine, factors_from_zonal, zonal_from_factors
+    >>> a = clamped_cosine(4)
+    >>> bool(np.allclose(factors_from_zonal(zonal_from_factors(a)), a))  # round trip
+    True
+    """
     z = np.asarray(zonal, dtype=np.float64)
     l = np.arange(z.size)
     return z * np.sqrt(4.0 * math.pi / (2 * l + 1))

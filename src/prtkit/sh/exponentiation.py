@@ -57,8 +57,6 @@ import numpy as np
 import numpy.typing as npt
 
 from ._checks import FloatArray, check_order, order_of
-from .basis import eval_basis
-from .exponentiation_kernel import sphere_log_sum
 from .product import MAX_PRODUCT_ORDER, gaunt_tensor
 
 SQRT_4PI = math.sqrt(4.0 * math.pi)
@@ -88,6 +86,21 @@ def cap_visibility_zonal(alpha: npt.ArrayLike, order: int) -> FloatArray:
     z_l = sqrt(4 pi) delta_l0 - 2 pi N_l integral_{cos alpha}^1 P_l(t) dt
     with N_l = sqrt((2l+1) / (4 pi)); the integrals are exact (antiderivatives
     of the Legendre polynomials).  Point it with :func:`prtkit.sh.rotate_zonal`.
+
+    Examples
+    --------
+    No blocker (alpha = 0) is the constant 1, z = (sqrt(4 pi), 0, ...); a
+    hemisphere blocker (alpha = pi / 2) leaves half the sphere visible.
+
+    >>> import numpy as np
+    >>> from prtkit.sh.exponentiation import cap_visibility_zonal
+    >>> z = cap_visibility_zonal([0.0, np.pi / 2, np.pi], 3)
+    >>> z.shape
+    (3, 3)
+    >>> bool(np.allclose(z[0], [np.sqrt(4 * np.pi), 0, 0])), bool(np.isclose(z[1, 0], np.sqrt(np.pi)))
+    (True, True)
+    >>> bool(np.allclose(z[2], 0))  # a blocker covering everything
+    True
     """
     check_order(order, "order")
     c = np.cos(np.asarray(alpha, dtype=np.float64))
@@ -101,7 +114,21 @@ def cap_visibility_zonal(alpha: npt.ArrayLike, order: int) -> FloatArray:
 
 
 def ol_coefficients(s: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
-    """The OL factors a(s), b(s) for a DC-free SH vector of norm ``s`` (module docstring)."""
+    """The OL factors a(s), b(s) for a DC-free SH vector of norm ``s`` (module docstring).
+
+    Examples
+    --------
+    The line through e^x on [-h, h] tends to a = b = 1 as the function shrinks to 0.
+
+    >>> import numpy as np
+    >>> from prtkit.sh.exponentiation import ol_coefficients
+    >>> a, b = ol_coefficients([0.0, 1.0])
+    >>> np.round(a, 4).tolist(), np.round(b, 4).tolist()
+    ([1.0, 1.0403], [1.0, 1.0241])
+    >>> h = np.sqrt(3) / np.sqrt(4 * np.pi)  # s = 1
+    >>> bool(np.isclose(a[1], np.sinh(h) / h)), bool(np.isclose(b[1], 3 * (h * np.cosh(h) - np.sinh(h)) / h**3))
+    (True, True)
+    """
     h = np.sqrt(3.0) * np.asarray(s, dtype=np.float64) / SQRT_4PI
     small = h < 1e-3
     hs = np.where(small, 1.0, h)
@@ -176,6 +203,20 @@ def exp_sh(f: npt.ArrayLike, method: str = "ol") -> FloatArray:
     method: ``"ol"`` (DC isolation + optimal linear) or ``"hybrid"`` (DC
     isolation + scaling and squaring with OL at the bottom).  Returns the
     same shape; the result approximates the projection of exp(f(w)).
+
+    Examples
+    --------
+    A constant log(2) (c_0 = sqrt(4 pi) log 2) exponentiates exactly to the constant 2.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import exp_sh
+    >>> f = np.zeros(9)
+    >>> f[0] = np.sqrt(4 * np.pi) * np.log(2.0)
+    >>> g = exp_sh(f)
+    >>> g.shape, bool(np.isclose(g[0], 2 * np.sqrt(4 * np.pi))), bool(np.allclose(g[1:], 0))
+    ((9,), True, True)
+    >>> bool(np.allclose(exp_sh(f, "hybrid"), g))
+    True
     """
     _check_method(method)
     arr = np.asarray(f, dtype=np.float64)
@@ -228,6 +269,18 @@ class LogVisibilityTable:
 
     alphas : (A,) radians 0..pi/2, evenly spaced; zonal : (A, order) per-band
     coefficients (the k = l(l+1) entries of the zonal SH).
+
+    Examples
+    --------
+    An unblocked direction (alpha = 0) has visibility 1, whose log is 0.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import log_visibility_table
+    >>> table = log_visibility_table(3)
+    >>> table.order, table.alphas.shape
+    (3, (256,))
+    >>> bool(np.allclose(table.lookup(0.0), 0)), table.lookup([0.1, 0.2]).shape
+    (True, (2, 3))
     """
 
     alphas: FloatArray
@@ -281,6 +334,20 @@ def log_visibility_table(order: int, method: str = "ol", size: int = TABLE_SIZE)
 
     ``"ol"``: the exact inverse of the OL exponential.  ``"hybrid"``: the
     approximate inverse of the hybrid exponential (see :func:`_log_zonal_hybrid`).
+
+    Examples
+    --------
+    The OL table is the exact inverse of the OL exponential on each tabulated cap.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import exp_sh, log_visibility_table
+    >>> from prtkit.sh.exponentiation import cap_visibility_zonal
+    >>> t = log_visibility_table(3, "ol")
+    >>> f = np.zeros(9)
+    >>> f[[0, 2, 6]] = t.zonal[100]  # the zonal entries k = l(l+1)
+    >>> g = exp_sh(f, "ol")
+    >>> bool(np.allclose(g[[0, 2, 6]], cap_visibility_zonal(t.alphas[100], 3)))
+    True
     """
     check_order(order, "order", MAX_PRODUCT_ORDER)
     _check_method(method)
@@ -292,125 +359,6 @@ def log_visibility_table(order: int, method: str = "ol", size: int = TABLE_SIZE)
     alphas.setflags(write=False)
     zonal.setflags(write=False)
     return LogVisibilityTable(alphas, zonal)
-
-
-def _zonal_to_sh(zonal: FloatArray, dirs: FloatArray, order: int) -> FloatArray:
-    """Zonal coefficients (..., order) about unit ``dirs`` (..., 3) to SH (..., order**2) (Sloan 2005 eq. 4)."""
-    l = np.repeat(np.arange(order), 2 * np.arange(order) + 1)
-    scale = np.sqrt(4.0 * math.pi / (2 * l + 1))
-    y = _fast_basis(dirs.reshape(-1, 3), order).reshape(dirs.shape[:-1] + (order * order,))
-    out: FloatArray = y * (scale * zonal[..., l])
-    return out
-
-
-def _fast_basis(d: FloatArray, order: int) -> FloatArray:
-    """The real SH of orders <= 4 at unit ``d`` (N, 3) as Cartesian polynomials (equal to eval_basis, faster).
-
-    Written in the math frame (xm, ym, zm) = (z, x, y) of docs/conventions.md, no Condon-Shortley phase.
-    Returns an (N, order**2) view of a row-major (order**2, N) array (each row written in one pass).
-    """
-    if order > 4:
-        return eval_basis(d, order)
-    xm, ym, zm = d[:, 2], d[:, 0], d[:, 1]
-    out = np.empty((order * order, d.shape[0]))
-    out[0] = 0.28209479177387814
-    if order > 1:
-        c1 = 0.4886025119029199
-        out[1], out[2], out[3] = c1 * ym, c1 * zm, c1 * xm
-    if order > 2:
-        c2, x2, y2, z2 = 1.0925484305920792, xm * xm, ym * ym, zm * zm
-        out[4], out[5], out[7] = c2 * xm * ym, c2 * ym * zm, c2 * xm * zm
-        out[6], out[8] = 0.31539156525252005 * (3 * z2 - 1), 0.5462742152960396 * (x2 - y2)
-    if order > 3:
-        a, b, c = 0.5900435899266435, 2.890611442640554, 0.4570457994644658
-        f = 5 * z2 - 1
-        out[9], out[10], out[11] = a * ym * (3 * x2 - y2), b * xm * ym * zm, c * ym * f
-        out[12], out[13] = 0.3731763325901154 * zm * (5 * z2 - 3), c * xm * f
-        out[14], out[15] = 1.445305721320277 * zm * (x2 - y2), a * xm * (x2 - 3 * y2)
-    return out.T
-
-
-def _check_spheres(
-    points: npt.ArrayLike, centers: npt.ArrayLike, radii: npt.ArrayLike
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    p = np.asarray(points, dtype=np.float64)
-    c = np.asarray(centers, dtype=np.float64)
-    r = np.asarray(radii, dtype=np.float64)
-    if p.ndim != 2 or p.shape[1] != 3:
-        raise ValueError(f"points: expected shape (V, 3), got {p.shape}")
-    if c.ndim != 2 or c.shape[1] != 3 or r.shape != (c.shape[0],):
-        raise ValueError(f"centers, radii: expected shapes (K, 3) and (K,), got {c.shape} and {r.shape}")
-    if np.any(r <= 0) or not (np.all(np.isfinite(c)) and np.all(np.isfinite(r))):
-        raise ValueError("radii: must be finite and > 0")
-    return p, c, r
-
-
-def _sphere_geometry(
-    points: npt.ArrayLike, centers: npt.ArrayLike, radii: npt.ArrayLike
-) -> tuple[FloatArray, FloatArray]:
-    p, c, r = _check_spheres(points, centers, radii)
-    v = c[None, :, :] - p[:, None, :]
-    d = np.linalg.norm(v, axis=2)
-    dirs = v / np.maximum(d, 1e-300)[..., None]
-    # A receiver inside a sphere sees the largest tabulated cap (a half sphere).
-    alpha = np.arcsin(np.clip(r[None, :] / np.maximum(d, 1e-300), 0.0, 1.0))
-    return dirs, alpha
-
-
-def sphere_log_visibility(
-    points: npt.ArrayLike, centers: npt.ArrayLike, radii: npt.ArrayLike, order: int, method: str = "ol"
-) -> FloatArray:
-    """Summed log-visibility (V, order**2) of K blocker spheres at V receiver points.
-
-    points : (V, 3); centers : (K, 3); radii : (K,), in one frame (the
-    directions of the result are in that frame).  Each sphere seen under
-    alpha = asin(r / d) contributes the tabulated zonal log* rotated to its
-    direction.  Exponentiate with :func:`exp_sh` and the same ``method``
-    (each method has its own table).
-    """
-    table = log_visibility_table(check_order(order, "order", MAX_PRODUCT_ORDER), _check_method(method))
-    p, c, r = _check_spheres(points, centers, radii)
-    l = np.repeat(np.arange(order), 2 * np.arange(order) + 1)
-    scale = np.sqrt(4.0 * math.pi / (2 * l + 1))
-    if p.shape[0] * c.shape[0] >= FUSED_MIN_PAIRS:
-        step = float(table.alphas[1] - table.alphas[0])
-        fused = sphere_log_sum(p, c, r, table.zonal, step, scale)
-        if fused is not None:
-            return fused
-    out = np.zeros((p.shape[0], order * order))
-    # Blockers in runs of about FUSED_MIN_PAIRS (receiver, blocker) pairs: (V, k, n^2) work arrays stay in
-    # cache, and a receiver set of a few points (a small object of a big scene) takes one pass over all K
-    # blockers, not K passes of Python (quadratic in the objects of a scene: prepare/shade_frame).
-    run = max(1, FUSED_MIN_PAIRS // max(1, p.shape[0]))
-    for k0 in range(0, c.shape[0], run):
-        v = c[None, k0 : k0 + run] - p[:, None]  # (V, k, 3)
-        d = np.sqrt(np.einsum("vki,vki->vk", v, v))
-        dirs = v / np.maximum(d, 1e-300)[..., None]
-        alpha = np.arcsin(np.minimum(r[None, k0 : k0 + run] / np.maximum(d, 1e-300), 1.0))
-        basis = _fast_basis(dirs.reshape(-1, 3), order).reshape(d.shape + (order * order,))
-        out += np.einsum("vkj,vkj->vj", basis, table.lookup(alpha)[..., l] * scale)
-    return out
-
-
-def sphere_visibility(
-    points: npt.ArrayLike, centers: npt.ArrayLike, radii: npt.ArrayLike, order: int, method: str = "ol"
-) -> FloatArray:
-    """SH visibility (V, order**2) of K blocker spheres by exponentiation: exp*(sum_k log* g_k)."""
-    return exp_sh(sphere_log_visibility(points, centers, radii, order, method), method)
-
-
-def sphere_visibility_product(
-    points: npt.ArrayLike, centers: npt.ArrayLike, radii: npt.ArrayLike, order: int
-) -> FloatArray:
-    """Reference: the visibility (V, order**2) as the chain of triple products of each sphere's exact visibility."""
-    order = check_order(order, "order", MAX_PRODUCT_ORDER)
-    dirs, alpha = _sphere_geometry(points, centers, radii)
-    out = np.zeros((dirs.shape[0], order * order))
-    out[:, 0] = SQRT_4PI
-    for k in range(dirs.shape[1]):
-        g = _zonal_to_sh(cap_visibility_zonal(alpha[:, k], order), dirs[:, k], order)
-        out = g if k == 0 else _product_rows(out, g, order)
-    return out
 
 
 def _product_rows(a: FloatArray, b: FloatArray, order: int) -> FloatArray:
@@ -429,7 +377,4 @@ __all__ = [
     "exp_sh",
     "log_visibility_table",
     "ol_coefficients",
-    "sphere_log_visibility",
-    "sphere_visibility",
-    "sphere_visibility_product",
 ]

@@ -87,6 +87,16 @@ def sphere_log_sum(
 
     points (V, 3), centers (K, 3), radii (K,) float64; ``table`` (rows, order) the zonal log* at
     angular radii ``step * i``; ``scale`` (order**2,) sqrt(4 pi / (2l + 1)) per coefficient.
+
+    Examples
+    --------
+    Orders above 4 are left to numpy (the caller falls back when it returns None).
+
+    >>> import numpy as np
+    >>> from prtkit.sh.exponentiation_kernel import sphere_log_sum
+    >>> z = np.zeros((4, 5))
+    >>> print(sphere_log_sum(np.zeros((1, 3)), np.ones((1, 3)), np.ones(1), z, 0.5, np.ones(25)))
+    None
     """
     global _KERNEL, _FAILED
     order = table.shape[1]

@@ -31,17 +31,50 @@ def _vecs(v: npt.ArrayLike, name: str) -> FloatArray:
 
 
 def zup_to_gltf(v: npt.ArrayLike) -> FloatArray:
-    """Convert vectors (..., 3) from a right-handed z-up frame to glTF's y-up frame."""
+    """Convert vectors (..., 3) from a right-handed z-up frame to glTF's y-up frame.
+
+    Examples
+    --------
+    z-up's up (+Z) becomes glTF's up (+Y); its +Y (forward) becomes -Z.
+
+    >>> from prtkit.sh import zup_to_gltf
+    >>> zup_to_gltf([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]).tolist()
+    [[0.0, 1.0, 0.0], [0.0, 0.0, -1.0]]
+    """
     return _vecs(v, "v") @ ZUP_TO_GLTF.T
 
 
 def gltf_to_zup(v: npt.ArrayLike) -> FloatArray:
-    """Convert vectors (..., 3) from glTF's y-up frame to a right-handed z-up frame."""
+    """Convert vectors (..., 3) from glTF's y-up frame to a right-handed z-up frame.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.sh import gltf_to_zup, zup_to_gltf
+    >>> gltf_to_zup([0.0, 1.0, 0.0]).tolist()
+    [0.0, 0.0, 1.0]
+    >>> v = np.array([0.1, -0.2, 0.3])
+    >>> bool(np.allclose(zup_to_gltf(gltf_to_zup(v)), v))
+    True
+    """
     return _vecs(v, "v") @ GLTF_TO_ZUP.T
 
 
 def axis_angle(axis: npt.ArrayLike, angle: float) -> FloatArray:
-    """Rotation matrix (3, 3) of ``angle`` radians about ``axis`` (right-hand rule, Rodrigues)."""
+    """Rotation matrix (3, 3) of ``angle`` radians about ``axis`` (right-hand rule, Rodrigues).
+
+    Examples
+    --------
+    A quarter turn about +Y takes +Z to +X (right-hand rule).
+
+    >>> import numpy as np
+    >>> from prtkit.sh import axis_angle
+    >>> R = axis_angle([0.0, 2.0, 0.0], np.pi / 2)  # the axis need not be unit
+    >>> np.round(R @ [0.0, 0.0, 1.0], 12).tolist()
+    [1.0, 0.0, 0.0]
+    >>> bool(np.isclose(np.linalg.det(R), 1.0))
+    True
+    """
     a = _vecs(axis, "axis")
     n = np.linalg.norm(a)
     if a.shape != (3,) or n == 0:
@@ -65,6 +98,17 @@ def euler_yxz(yaw_deg: float, pitch_deg: float = 0.0, roll_deg: float = 0.0) -> 
 
     Yaw turns about +Y (up), pitch about +X, roll about +Z, each right-handed.
     This is the order the CLI's ``--rotate Y,P,R`` uses.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.sh import axis_angle, euler_yxz
+    >>> np.round(euler_yxz(90) @ [0.0, 0.0, 1.0], 12).tolist()  # yaw turns +Z toward +X
+    [1.0, 0.0, 0.0]
+    >>> R = euler_yxz(30, 20, 10)
+    >>> bool(np.allclose(R, axis_angle([0, 1, 0], np.radians(30)) @ axis_angle([1, 0, 0], np.radians(20))
+    ...                  @ axis_angle([0, 0, 1], np.radians(10))))
+    True
     """
     for name, v in (("yaw", yaw_deg), ("pitch", pitch_deg), ("roll", roll_deg)):
         if not np.isfinite(v):

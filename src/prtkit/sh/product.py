@@ -41,7 +41,22 @@ def _gaunt(order_a: int, order_b: int, order_c: int) -> FloatArray:
 
 
 def gaunt_tensor(order_a: int, order_b: int | None = None, order_c: int | None = None) -> FloatArray:
-    """Real Gaunt coefficients G[i, j, k] = integral Y_i Y_j Y_k, shape (na**2, nb**2, nc**2). Read-only."""
+    """Real Gaunt coefficients G[i, j, k] = integral Y_i Y_j Y_k, shape (na**2, nb**2, nc**2). Read-only.
+
+    Examples
+    --------
+    G is symmetric and, by orthonormality, G[0, j, k] = delta_jk / sqrt(4 pi).
+
+    >>> import numpy as np
+    >>> from prtkit.sh import gaunt_tensor
+    >>> g = gaunt_tensor(2)
+    >>> g.shape, g.flags.writeable
+    ((4, 4, 4), False)
+    >>> bool(np.allclose(g[0], np.eye(4) / np.sqrt(4 * np.pi)))
+    True
+    >>> bool(np.allclose(g, g.transpose(1, 0, 2)))
+    True
+    """
     order_b = order_a if order_b is None else order_b
     order_c = order_a if order_c is None else order_c
     for name, o in (("order_a", order_a), ("order_b", order_b), ("order_c", order_c)):
@@ -54,6 +69,19 @@ def product(a: npt.ArrayLike, b: npt.ArrayLike, order: int | None = None) -> Flo
 
     a : (na**2,) or (na**2, C); b : (nb**2,) or (nb**2, C) (channels multiply
     element-wise).  ``order`` of the result defaults to max(na, nb).
+
+    Examples
+    --------
+    Multiplying by the constant 1 (c_0 = sqrt(4 pi)) is the identity.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import product
+    >>> one = np.array([np.sqrt(4 * np.pi), 0.0, 0.0, 0.0])
+    >>> f = np.array([0.5, 0.1, -0.2, 0.3])
+    >>> bool(np.allclose(product(one, f), f))
+    True
+    >>> product(one, np.ones((4, 3))).shape
+    (4, 3)
     """
     a, na = check_coeffs(a, "a")
     b, nb = check_coeffs(b, "b")
@@ -80,6 +108,18 @@ def product_matrix(a: npt.ArrayLike, order: int | None = None) -> FloatArray:
     This is the "transfer matrix" of multiplying by a function (e.g. a
     visibility) used by shadowed glossy transfer.  ``order`` is both the
     input and output order of b; defaults to a's order.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.sh import product, product_matrix
+    >>> a = np.array([1.0, 0.2, 0.3, -0.1])
+    >>> b = np.array([0.5, -0.4, 0.1, 0.2])
+    >>> T = product_matrix(a)
+    >>> T.shape, bool(np.allclose(T @ b, product(a, b)))
+    ((4, 4), True)
+    >>> bool(np.allclose(T, T.T))  # multiplying by a real function is self-adjoint
+    True
     """
     a, na = check_coeffs(a, "a")
     if a.ndim != 1:

@@ -85,7 +85,24 @@ def _band_blocks(r: FloatArray, order: int) -> list[FloatArray]:
 
 
 def rotation_matrix(R: npt.ArrayLike, order: int) -> FloatArray:
-    """Block-diagonal SH rotation matrix (..., order**2, order**2) for rotation(s) R (..., 3, 3)."""
+    """Block-diagonal SH rotation matrix (..., order**2, order**2) for rotation(s) R (..., 3, 3).
+
+    Examples
+    --------
+    The matrix is orthogonal and block diagonal: the DC term is unchanged and
+    the band-1 block is R itself.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import euler_yxz, rotation_matrix
+    >>> R = euler_yxz(30, 45, 10)
+    >>> M = rotation_matrix(R, 3)
+    >>> M.shape, bool(np.isclose(M[0, 0], 1.0)), bool(np.allclose(M[1:4, 1:4], R))
+    ((9, 9), True, True)
+    >>> bool(np.allclose(M @ M.T, np.eye(9)))
+    True
+    >>> rotation_matrix(np.stack([R, R.T]), 2).shape  # a stack of rotations
+    (2, 4, 4)
+    """
     check_order(order, "order", MAX_ORDER)
     r = check_rotation(R, "R")
     n = order * order
@@ -125,6 +142,17 @@ def rotate_about_up(coeffs: npt.ArrayLike, angle: float) -> FloatArray:
 
     Only the (m, -m) pairs of each band mix: O(order**2) work instead of a
     matrix product.  Equal to ``rotate(coeffs, rotation about Y by angle)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.sh import axis_angle, rotate, rotate_about_up
+    >>> c = np.array([1.0, 0.2, -0.3, 0.4, 0.1, 0.5, -0.2, 0.3, 0.6])
+    >>> g = rotate_about_up(c, 0.7)
+    >>> bool(np.allclose(g, rotate(c, axis_angle([0, 1, 0], 0.7))))
+    True
+    >>> bool(np.isclose(g[0], c[0])), bool(np.isclose(g[6], c[6]))  # zonal terms (m = 0) stay
+    (True, True)
     """
     c, order = check_coeffs(coeffs, "coeffs")
     if not np.isfinite(angle):
@@ -148,6 +176,21 @@ def rotate_zonal(zonal: npt.ArrayLike, axis: npt.ArrayLike) -> FloatArray:
     Returns (order**2,) or (N, order**2): c_lm = sqrt(4 pi / (2l+1)) z_l Y_lm(axis)
     (Sloan, Luna, Snyder 2005, "Local, Deformable Precomputed Radiance
     Transfer", eq. 4).
+
+    Examples
+    --------
+    Pointed along +Y the zonal entries k = l(l+1) are z_l themselves; pointed
+    along +X, band 1 is z_1 times x.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import rotate_zonal
+    >>> z = np.array([1.0, 0.5, 0.25])
+    >>> np.round(rotate_zonal(z, [0.0, 1.0, 0.0])[[0, 2, 6]], 12).tolist()
+    [1.0, 0.5, 0.25]
+    >>> np.round(rotate_zonal(z, [1.0, 0.0, 0.0])[1:4], 12).tolist()
+    [0.5, 0.0, 0.0]
+    >>> rotate_zonal(z, np.eye(3)).shape
+    (3, 9)
     """
     z = np.asarray(zonal, dtype=np.float64)
     if z.ndim != 1 or z.size < 1:
@@ -194,6 +237,19 @@ def rotate_euler_yxy(
     (the "zxzxz" factorisation, here y-x-y because +Y is prtkit's polar axis;
     Kautz, Sloan & Snyder 2002, "Fast, Arbitrary BRDF Shading", section 3.2).
     Use it to carry per-vertex local-frame SH to the global frame.
+
+    Examples
+    --------
+    Each row is rotated by its own Ry(alpha) Rx(beta) Ry(gamma), the same as :func:`rotate`.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import euler_yxy_matrix, rotate, rotate_euler_yxy
+    >>> c = np.random.default_rng(0).normal(size=(2, 9))
+    >>> a, b, g = np.array([0.1, 1.0]), np.array([0.5, -0.3]), np.array([0.2, 2.0])
+    >>> out = rotate_euler_yxy(c, a, b, g)
+    >>> R = euler_yxy_matrix(a, b, g)
+    >>> out.shape, all(np.allclose(out[i], rotate(c[i], R[i])) for i in range(2))
+    ((2, 9), True)
     """
     c = np.asarray(coeffs, dtype=np.float64)
     if c.ndim not in (2, 3):
@@ -218,7 +274,18 @@ def rotate_euler_yxy(
 
 
 def euler_yxy_matrix(alpha: npt.ArrayLike, beta: npt.ArrayLike, gamma: npt.ArrayLike) -> FloatArray:
-    """Rotation matrices (N, 3, 3) of Ry(alpha) Rx(beta) Ry(gamma) for arrays of angles (radians)."""
+    """Rotation matrices (N, 3, 3) of Ry(alpha) Rx(beta) Ry(gamma) for arrays of angles (radians).
+
+    Examples
+    --------
+    With beta = 0 the two turns about +Y add up.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import axis_angle, euler_yxy_matrix
+    >>> R = euler_yxy_matrix([0.3], [0.0], [0.4])
+    >>> R.shape, bool(np.allclose(R[0], axis_angle([0, 1, 0], 0.7)))
+    ((1, 3, 3), True)
+    """
     a, b, g = (np.asarray(x, dtype=np.float64) for x in (alpha, beta, gamma))
     ca, sa, cb, sb, cg, sg = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(g), np.sin(g)
     z, o = np.zeros_like(a), np.ones_like(a)

@@ -28,7 +28,16 @@ from ._checks import FloatArray, check_dirs
 
 @dataclass(frozen=True)
 class SampleSet:
-    """Directions (N, 3) and quadrature weights (N,) in steradians."""
+    """Directions (N, 3) and quadrature weights (N,) in steradians.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.sh import SampleSet
+    >>> s = SampleSet(np.array([[0.0, 1.0, 0.0], [0.0, -1.0, 0.0]]), np.full(2, 2 * np.pi))
+    >>> len(s), bool(np.isclose(s.weights.sum(), 4 * np.pi))
+    (2, True)
+    """
 
     dirs: FloatArray
     weights: FloatArray
@@ -54,6 +63,18 @@ def stratified(n: int, rng: np.random.Generator | int | None = 0) -> SampleSet:
 
     Equal-area strata, one uniform jittered point each, so every weight is
     4 pi / N exactly and the estimator is unbiased.
+
+    Examples
+    --------
+    32 samples fill a 4 x 8 grid of equal-area strata.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import stratified
+    >>> s = stratified(32, rng=1)
+    >>> len(s), bool(np.isclose(s.weights.sum(), 4 * np.pi))
+    (32, True)
+    >>> bool(np.allclose(np.linalg.norm(s.dirs, axis=1), 1))
+    True
     """
     n = _check_count(n)
     rng = np.random.default_rng(rng)
@@ -66,7 +87,20 @@ def stratified(n: int, rng: np.random.Generator | int | None = 0) -> SampleSet:
 
 
 def fibonacci(n: int) -> SampleSet:
-    """``n`` spherical Fibonacci points, each with weight 4 pi / n."""
+    """``n`` spherical Fibonacci points, each with weight 4 pi / n.
+
+    Examples
+    --------
+    The integral of y**2 over the sphere is 4 pi / 3.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import fibonacci
+    >>> s = fibonacci(200)
+    >>> bool(np.isclose(s.weights.sum(), 4 * np.pi))
+    True
+    >>> bool(abs(s.weights @ s.dirs[:, 1] ** 2 - 4 * np.pi / 3) < 1e-3)
+    True
+    """
     n = _check_count(n)
     k = np.arange(n) + 0.5
     golden = (1.0 + math.sqrt(5.0)) / 2.0
@@ -81,6 +115,20 @@ def gauss_legendre(n_theta: int, n_phi: int | None = None) -> SampleSet:
     Integrates exactly any spherical polynomial of degree <= 2*n_theta - 1
     when n_phi >= 2*n_theta (the default).  For the product of SH of orders
     a and b, use n_theta >= (a + b) / 2.
+
+    Examples
+    --------
+    Exact (to rounding) for polynomials of degree <= 2 n_theta - 1: the integral of
+    y**2 is 4 pi / 3 and of x**2 y**2 is 4 pi / 15.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import gauss_legendre
+    >>> q = gauss_legendre(3)
+    >>> len(q), bool(np.isclose(q.weights.sum(), 4 * np.pi))
+    (18, True)
+    >>> x, y = q.dirs[:, 0], q.dirs[:, 1]
+    >>> bool(np.isclose(q.weights @ y**2, 4 * np.pi / 3)), bool(np.isclose(q.weights @ (x * y) ** 2, 4 * np.pi / 15))
+    (True, True)
     """
     n_theta = _check_count(n_theta, "n_theta")
     n_phi = 2 * n_theta if n_phi is None else _check_count(n_phi, "n_phi")
@@ -92,7 +140,20 @@ def gauss_legendre(n_theta: int, n_phi: int | None = None) -> SampleSet:
 
 
 def from_weighted(dirs: npt.ArrayLike, weights: npt.ArrayLike) -> SampleSet:
-    """Wrap user-given unit directions (N, 3) and non-negative weights (N,) in steradians."""
+    """Wrap user-given unit directions (N, 3) and non-negative weights (N,) in steradians.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.sh import from_weighted
+    >>> s = from_weighted([[0.0, 1.0, 0.0]], [2 * np.pi])  # one sample for the upper hemisphere
+    >>> len(s), s.weights.tolist()
+    (1, [6.283185307179586])
+    >>> from_weighted([[0.0, 2.0, 0.0]], [1.0])
+    Traceback (most recent call last):
+    ...
+    ValueError: dirs: directions must be unit vectors (row 0 has length 2)
+    """
     d, _ = check_dirs(dirs, "dirs")
     w = np.asarray(weights, dtype=np.float64)
     if w.shape != (d.shape[0],):

@@ -36,14 +36,33 @@ RIDGE = 1e-9
 
 
 def band_scale(order: int) -> FloatArray:
-    """sqrt(4 pi / (2l + 1)) for l = 0 .. order-1, shape (order,): the factor of eq. (1)."""
+    """sqrt(4 pi / (2l + 1)) for l = 0 .. order-1, shape (order,): the factor of eq. (1).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.sh import band_scale
+    >>> bool(np.allclose(band_scale(3), np.sqrt(4 * np.pi / np.array([1, 3, 5]))))
+    True
+    """
     check_order(order, "order", MAX_ORDER)
     l = np.arange(order)
     return np.sqrt(4.0 * math.pi / (2 * l + 1))
 
 
 def unit_axes(axes: npt.ArrayLike, name: str = "axes") -> FloatArray:
-    """``axes`` (..., 3) as float64 unit vectors; ValueError on a zero, NaN or Inf axis."""
+    """``axes`` (..., 3) as float64 unit vectors; ValueError on a zero, NaN or Inf axis.
+
+    Examples
+    --------
+    >>> from prtkit.sh.zonal import unit_axes
+    >>> unit_axes([[3.0, 0.0, 4.0]]).tolist()
+    [[0.6, 0.0, 0.8]]
+    >>> unit_axes([0.0, 0.0, 0.0])
+    Traceback (most recent call last):
+    ...
+    ValueError: axes: contains a zero vector
+    """
     a = np.asarray(axes, dtype=np.float64)
     if a.shape[-1:] != (3,):
         raise ValueError(f"{name}: expected shape (..., 3), got {a.shape}")
@@ -57,7 +76,17 @@ def unit_axes(axes: npt.ArrayLike, name: str = "axes") -> FloatArray:
 
 
 def eval_axes(axes: FloatArray, order: int) -> FloatArray:
-    """Y_k at every axis (..., 3) -> (..., order**2) (axes renormalised first)."""
+    """Y_k at every axis (..., 3) -> (..., order**2) (axes renormalised first).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.sh import eval_basis
+    >>> from prtkit.sh.zonal import eval_axes
+    >>> y = eval_axes(np.array([[[0.0, 2.0, 0.0], [3.0, 0.0, 4.0]]]), 2)  # (1, 2, 3) axes
+    >>> y.shape, bool(np.allclose(y[0, 1], eval_basis([0.6, 0.0, 0.8], 2)))
+    ((1, 2, 4), True)
+    """
     a = unit_axes(axes)
     return eval_basis(a.reshape(-1, 3), order).reshape(a.shape[:-1] + (order * order,))
 
@@ -73,6 +102,20 @@ def zh_to_sh(axes: npt.ArrayLike, coeffs: npt.ArrayLike) -> FloatArray:
     Returns
     -------
     (..., order**2) or (..., order**2, C) float64.
+
+    Examples
+    --------
+    A lobe along +Y has only zonal terms, and there f_l0 = z_l (eq. 1 with
+    Y_l0(+Y) = sqrt((2l+1) / (4 pi))).  Two lobes add.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import zh_to_sh
+    >>> f = zh_to_sh([[0.0, 1.0, 0.0]], [[1.0, 0.5, 0.25]])
+    >>> f.shape, np.round(f[[0, 2, 6]], 12).tolist(), bool(np.allclose(np.delete(f, [0, 2, 6]), 0))
+    ((9,), [1.0, 0.5, 0.25], True)
+    >>> two = zh_to_sh([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]], [[1.0, 0.5, 0.0], [0.0, 0.5, 0.0]])
+    >>> np.round(two[:4], 12).tolist()
+    [1.0, 0.5, 0.5, 0.0]
     """
     return _zh_to_sh(np.asarray(axes, dtype=np.float64), coeffs)
 
@@ -101,6 +144,18 @@ def single_lobe_coeffs(f: npt.ArrayLike, axis: npt.ArrayLike) -> FloatArray:
     z_l = sqrt(4 pi / (2l+1)) sum_m f_lm Y_lm(a), because sum_m Y_lm(a)^2 = (2l+1) / (4 pi)
     (Sloan et al. 2005, section 4.1).  f : (V, order**2, C); axis : (V, 3).
     Returns (V, order, C).
+
+    Examples
+    --------
+    The closed form recovers the coefficients of a lobe along the same axis.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import single_lobe_coeffs, zh_to_sh
+    >>> a = np.array([[0.6, 0.0, 0.8]])
+    >>> f = zh_to_sh(a[:, None], np.array([[[[1.0], [0.5], [0.25]]]]))  # (V=1, 9, C=1)
+    >>> z = single_lobe_coeffs(f, a)
+    >>> z.shape, np.round(z[0, :, 0], 12).tolist()
+    ((1, 3, 1), [1.0, 0.5, 0.25])
     """
     fa = np.asarray(f, dtype=np.float64)
     order = order_of(fa.shape[1])
@@ -111,7 +166,15 @@ def single_lobe_coeffs(f: npt.ArrayLike, axis: npt.ArrayLike) -> FloatArray:
 
 
 def band_sum(order: int) -> FloatArray:
-    """Indicator matrix (order**2, order): entry (k, l) is 1 where coefficient k is in band l."""
+    """Indicator matrix (order**2, order): entry (k, l) is 1 where coefficient k is in band l.
+
+    Examples
+    --------
+    >>> from prtkit.sh.zonal import band_sum
+    >>> s = band_sum(3)
+    >>> s.shape, s.sum(0).tolist()  # 2l+1 coefficients per band
+    ((9, 3), [1.0, 3.0, 5.0])
+    """
     s: FloatArray = (bands(order)[:, None] == np.arange(order)[None, :]).astype(np.float64)
     return s
 
@@ -123,6 +186,17 @@ def band1_axis(f: npt.ArrayLike, fallback: npt.ArrayLike) -> FloatArray:
     (its leading left singular vector), signed so that it points where the
     channel sum of band 1 is positive.  ``fallback`` (V, 3) where band 1 is
     zero.  f : (V, order**2, C) with order >= 2.  Returns (V, 3) unit axes.
+
+    Examples
+    --------
+    Band 1 (0.3, 0, 0.4) points along (0.6, 0, 0.8); a zero band 1 takes the fallback.
+
+    >>> import numpy as np
+    >>> from prtkit.sh.zonal import band1_axis
+    >>> f = np.zeros((2, 4, 1))
+    >>> f[0, 1:4, 0] = [0.3, 0.0, 0.4]
+    >>> bool(np.allclose(band1_axis(f, [0.0, 1.0, 0.0]), [[0.6, 0.0, 0.8], [0.0, 1.0, 0.0]]))
+    True
     """
     fa = np.asarray(f, dtype=np.float64)
     b = fa[:, 1:4, :]  # (V, 3, C), rows (x, y, z)
@@ -146,6 +220,20 @@ def solve_coeffs(f: npt.ArrayLike, axes: npt.ArrayLike, y: FloatArray | None = N
 
     f : (V, order**2, C); axes : (V, N, 3); y : Y_k at the axes (V, N, order**2) when already known.
     Returns z (V, N, order, C).
+
+    Examples
+    --------
+    Two lobes at known axes are recovered exactly (the DC term goes to the first lobe).
+
+    >>> import numpy as np
+    >>> from prtkit.sh import solve_coeffs, zh_to_sh
+    >>> from prtkit.sh.zonal import residual
+    >>> axes = np.array([[[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]])  # (V=1, N=2, 3)
+    >>> z = np.array([[[[1.0], [0.5], [0.3]], [[0.0], [0.2], [-0.4]]]])  # (1, 2, 3, 1)
+    >>> f = zh_to_sh(axes, z)
+    >>> fit = solve_coeffs(f, axes)
+    >>> fit.shape, bool(np.allclose(fit, z)), bool(residual(f, axes, fit)[0] < 1e-12)
+    ((1, 2, 3, 1), True, True)
     """
     fa = np.asarray(f, dtype=np.float64)
     a = unit_axes(axes)
@@ -173,6 +261,16 @@ def residual(f: npt.ArrayLike, axes: npt.ArrayLike, coeffs: npt.ArrayLike) -> Fl
     """Squared L2 error per vertex, sum over k and channels of (f - zh_to_sh(axes, coeffs))**2, shape (V,).
 
     By orthonormality this is the squared error of the functions over the sphere.
+
+    Examples
+    --------
+    The error of zero lobes is the squared norm of f (orthonormality).
+
+    >>> import numpy as np
+    >>> from prtkit.sh.zonal import residual
+    >>> f = np.array([[[1.0], [2.0], [0.0], [2.0]]])  # (V=1, 4, C=1)
+    >>> residual(f, [[[0.0, 1.0, 0.0]]], np.zeros((1, 1, 2, 1))).tolist()
+    [9.0]
     """
     fa = np.asarray(f, dtype=np.float64)
     d = fa - zh_to_sh(axes, coeffs)

@@ -61,6 +61,14 @@ class ZonalFit:
 
     axes (V, N, 3) unit; coeffs (V, N, order, C); error (V,) squared L2 error of the fit;
     energy (V,) squared L2 norm of the input (so error / energy is the relative squared error).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.sh import ZonalFit
+    >>> fit = ZonalFit(np.zeros((2, 1, 3)), np.zeros((2, 1, 2)), np.array([1.0, 0.0]), np.array([3.0, 1.0]))
+    >>> fit.relative_rms  # sqrt(1 / 4)
+    0.5
     """
 
     axes: FloatArray
@@ -76,7 +84,18 @@ class ZonalFit:
 
 
 def tangent_basis(a: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Two unit vectors (..., 3) completing the unit vectors ``a`` to an orthonormal basis."""
+    """Two unit vectors (..., 3) completing the unit vectors ``a`` to an orthonormal basis.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.sh.zonal_fit import tangent_basis
+    >>> a = np.array([[0.0, 1.0, 0.0], [0.6, 0.0, 0.8]])
+    >>> t1, t2 = tangent_basis(a)
+    >>> B = np.stack([a, t1, t2], axis=1)  # (2, 3, 3) rows a, t1, t2
+    >>> bool(np.allclose(B @ B.transpose(0, 2, 1), np.eye(3)))
+    True
+    """
     helper = np.where(np.abs(a[..., :1]) < 0.9, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
     t1 = np.cross(a, helper)
     t1 /= np.linalg.norm(t1, axis=-1, keepdims=True)
@@ -89,6 +108,21 @@ def objective(f: FloatArray, axes: FloatArray) -> tuple[FloatArray, FloatArray, 
     f : (V, order**2, C); axes : (V, N, 3) unit.  The gradient is tangent to
     the sphere; its Y_lm derivatives are central differences along two
     tangent directions (step 1e-6, error ~1e-10 relative).
+
+    Examples
+    --------
+    At the axis of an exact single lobe the error and its gradient vanish.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import zh_to_sh
+    >>> from prtkit.sh.zonal_fit import objective
+    >>> a = np.array([[[0.6, 0.0, 0.8]]])
+    >>> f = zh_to_sh(a, np.array([[[[1.0], [0.5], [0.25]]]]))  # (1, 9, 1)
+    >>> err, grad, z = objective(f, a)
+    >>> err.shape, grad.shape, z.shape
+    ((1,), (1, 1, 3), (1, 1, 3, 1))
+    >>> bool(err[0] < 1e-12), bool(np.abs(grad).max() < 1e-6)
+    (True, True)
     """
     order = order_of(f.shape[1])
     s1, s2 = tangent_basis(axes)
@@ -119,7 +153,20 @@ def _errors(f: FloatArray, axes: FloatArray) -> FloatArray:
 def best_single_axis(f: FloatArray, normals: FloatArray) -> FloatArray:
     """The best of a fixed search set of directions, the band-1 direction (both signs) and the normal
     for ONE lobe fitting f (V, order**2, C), by the closed form: maximise
-    sum_l (4 pi / (2l+1)) sum_c (sum_m f_lm Y_lm(a))^2.  Returns (V, 3)."""
+    sum_l (4 pi / (2l+1)) sum_c (sum_m f_lm Y_lm(a))^2.  Returns (V, 3).
+
+    Examples
+    --------
+    For one exact lobe the band-1 candidate is the best direction.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import zh_to_sh
+    >>> from prtkit.sh.zonal_fit import best_single_axis
+    >>> a = np.array([[[0.6, 0.0, 0.8]]])
+    >>> f = zh_to_sh(a, np.array([[[[1.0], [0.5], [0.25]]]]))
+    >>> bool(np.allclose(best_single_axis(f, np.array([[0.0, 1.0, 0.0]])), [[0.6, 0.0, 0.8]]))
+    True
+    """
     order = order_of(f.shape[1])
     v = f.shape[0]
     dirs = fibonacci(SEARCH_DIRECTIONS).dirs
@@ -191,6 +238,22 @@ def fit_zonal(
     Returns
     -------
     ZonalFit; coeffs (V, N, order) for 2-D input, (V, N, order, C) otherwise.
+
+    Examples
+    --------
+    One lobe fits a single zonal lobe exactly: its axis and coefficients come
+    back (``iterations=0`` keeps this fast; the closed-form start is already exact).
+
+    >>> import numpy as np
+    >>> from prtkit.sh import fit_zonal, zh_to_sh
+    >>> f = zh_to_sh([[[0.6, 0.0, 0.8]]], [[[1.0, 0.5, 0.25]]])  # (V=1, 9)
+    >>> fit = fit_zonal(f, 1, iterations=0)
+    >>> fit.axes.shape, fit.coeffs.shape
+    ((1, 1, 3), (1, 1, 3))
+    >>> bool(np.allclose(fit.axes[0, 0], [0.6, 0.0, 0.8])), bool(np.allclose(fit.coeffs[0, 0], [1.0, 0.5, 0.25]))
+    (True, True)
+    >>> fit.relative_rms < 1e-6
+    True
     """
     fa = np.asarray(f, dtype=np.float64)
     flat = fa.ndim == 2
@@ -246,7 +309,21 @@ def fit_zonal(
 
 def normal_aligned_fit(f: npt.ArrayLike, normals: npt.ArrayLike | None = None) -> ZonalFit:
     """One lobe along the normal (+Y by default) with its closed-form coefficients: the baseline of
-    :func:`fit_zonal` (what a fit without axis optimisation gives)."""
+    :func:`fit_zonal` (what a fit without axis optimisation gives).
+
+    Examples
+    --------
+    A lobe along the normal fits exactly; a tilted one leaves an error.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import normal_aligned_fit, zh_to_sh
+    >>> up = normal_aligned_fit(zh_to_sh([[[0.0, 1.0, 0.0]]], [[[1.0, 0.5, 0.25]]]))
+    >>> up.axes.tolist(), up.relative_rms < 1e-12
+    ([[[0.0, 1.0, 0.0]]], True)
+    >>> tilted = normal_aligned_fit(zh_to_sh([[[1.0, 0.0, 0.0]]], [[[1.0, 0.5, 0.25]]]))
+    >>> bool(tilted.relative_rms > 0.1)
+    True
+    """
     fa = np.asarray(f, dtype=np.float64)
     flat = fa.ndim == 2
     if flat:

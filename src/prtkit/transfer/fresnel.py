@@ -58,14 +58,34 @@ def _gauss(n: int = QUADRATURE_NODES) -> tuple[np.ndarray, np.ndarray]:
 
 
 def refracted_cosine(eta: float, cos_i) -> np.ndarray:
-    """Cosine inside the medium of a ray entering at outside cosine ``cos_i`` (Snell: sin_t = sin_i / eta)."""
+    """Cosine inside the medium of a ray entering at outside cosine ``cos_i`` (Snell: sin_t = sin_i / eta).
+
+    Examples
+    --------
+    Head-on rays go straight in; grazing ones refract to the critical angle, cos = sqrt(1 - 1/eta^2).
+
+    >>> import numpy as np
+    >>> from prtkit.transfer.fresnel import refracted_cosine
+    >>> np.round(refracted_cosine(1.5, [1.0, 0.0]), 4).tolist()
+    [1.0, 0.7454]
+    """
     c = np.clip(np.asarray(cos_i, dtype=float), 0.0, 1.0)
     return np.sqrt(1.0 - (1.0 - c * c) / (eta * eta))
 
 
 def fresnel_transmittance(eta: float, cos_i) -> np.ndarray:
     """F_t = 1 - (r_s^2 + r_p^2)/2 for unpolarised light entering a dielectric of relative index ``eta`` > 1
-    at outside cosine ``cos_i`` (...); 0 at grazing incidence and for cos_i <= 0."""
+    at outside cosine ``cos_i`` (...); 0 at grazing incidence and for cos_i <= 0.
+
+    Examples
+    --------
+    At normal incidence F_t = 1 - ((eta - 1) / (eta + 1))^2 = 0.96 for glass; nothing enters at grazing incidence.
+
+    >>> import numpy as np
+    >>> from prtkit.transfer.fresnel import fresnel_transmittance
+    >>> np.round(fresnel_transmittance(1.5, [1.0, 0.0, -0.5]), 6).tolist()
+    [0.96, 0.0, 0.0]
+    """
     c = np.clip(np.asarray(cos_i, dtype=float), 0.0, 1.0)
     ct = refracted_cosine(eta, c)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -78,7 +98,16 @@ def diffuse_fresnel_reflectance(eta: float) -> float:
     """F_dr,ext = 2 integral_0^1 (1 - F_t(eta, mu)) mu dmu: light from outside, cosine-weighted over the hemisphere.
 
     1 - F_dr,ext is the hemispherical mean of the entry and exit factors.  It relates to the internal
-    diffuse reflectance F_dr of the dipole's boundary (Jensen 2001's fit) by 1 - F_dr = (1 - F_dr,ext) / eta^2."""
+    diffuse reflectance F_dr of the dipole's boundary (Jensen 2001's fit) by 1 - F_dr = (1 - F_dr,ext) / eta^2.
+
+    Examples
+    --------
+    No interface (eta = 1) reflects nothing; glass reflects about 9.2 % of diffuse light.
+
+    >>> from prtkit.transfer.fresnel import diffuse_fresnel_reflectance
+    >>> round(diffuse_fresnel_reflectance(1.0), 6), round(diffuse_fresnel_reflectance(1.5), 3)
+    (0.0, 0.092)
+    """
     x, w = _gauss()
     return float(1.0 - 2.0 * np.sum(w * fresnel_transmittance(eta, x) * x))
 
@@ -86,7 +115,18 @@ def diffuse_fresnel_reflectance(eta: float) -> float:
 def single_scatter_albedo(alpha, eta: float, cos_i) -> np.ndarray:
     """a_1(mu_i) (..., C): the fraction of light arriving at outside cosine ``cos_i`` (...) that leaves a
     semi-infinite medium of single-scattering albedo ``alpha`` (C,) after exactly one isotropic scattering,
-    Fresnel transmittance at entry and exit included (module docstring)."""
+    Fresnel transmittance at entry and exit included (module docstring).
+
+    Examples
+    --------
+    Linear in the albedo, zero for a black medium and at grazing incidence.
+
+    >>> import numpy as np
+    >>> from prtkit.transfer.fresnel import single_scatter_albedo
+    >>> a = single_scatter_albedo([0.0, 0.5, 1.0], 1.3, [1.0, 0.5, 0.0])
+    >>> a.shape, bool(np.allclose(a[:, 0], 0)), bool(np.allclose(a[:, 2], 2 * a[:, 1])), bool(np.allclose(a[2], 0))
+    ((3, 3), True, True, True)
+    """
     a = np.atleast_1d(np.asarray(alpha, dtype=float))
     c = np.asarray(cos_i, dtype=float)
     x, w = _gauss()
@@ -97,7 +137,18 @@ def single_scatter_albedo(alpha, eta: float, cos_i) -> np.ndarray:
 
 def single_scatter_total(alpha, eta: float) -> np.ndarray:
     """R_1 (C,): the single-scattering share of a flat semi-infinite medium under constant light,
-    2 integral_0^1 a_1(mu) mu dmu (outgoing flux over incident flux)."""
+    2 integral_0^1 a_1(mu) mu dmu (outgoing flux over incident flux).
+
+    Examples
+    --------
+    Part of the light only: below the albedo, and proportional to it.
+
+    >>> import numpy as np
+    >>> from prtkit.transfer.fresnel import single_scatter_total
+    >>> r = single_scatter_total([0.4, 0.8], 1.3)
+    >>> r.shape, bool(0 < r[0] < 0.4), bool(np.isclose(r[1], 2 * r[0]))
+    ((2,), True, True)
+    """
     x, w = _gauss()
     return 2.0 * np.sum((w * x)[:, None] * single_scatter_albedo(alpha, eta, x), axis=0)
 
@@ -106,7 +157,20 @@ def energy_split(dipole) -> dict[str, np.ndarray | float]:
     """The factors that combine the diffusion and single-scattering terms of ``dipole``'s material:
     exit (1 - F_dr,ext, the exit factor's hemispherical mean), diffusion_scale k_d (C,), single_total R_1 (C,),
     and total (C,): the result under constant light on a flat semi-infinite slab,
-    k_d (1 - F_dr,ext)^2 R_d,tot + R_1."""
+    k_d (1 - F_dr,ext)^2 R_d,tot + R_1.
+
+    Examples
+    --------
+    The flat-slab total stays below the reduced albedo (some light is absorbed or reflected away).
+
+    >>> import numpy as np
+    >>> from prtkit.transfer.fresnel import energy_split
+    >>> from prtkit.transfer.multipole import Dipole
+    >>> d = Dipole.preset("skin1")
+    >>> s = energy_split(d)
+    >>> sorted(s), bool(np.all(s["total"] > 0)), bool(np.all(s["total"] < d.alpha_prime))
+    (['diffusion_scale', 'exit', 'single_total', 'total'], True, True)
+    """
     exit_mean = 1.0 - diffuse_fresnel_reflectance(dipole.eta)
     rd = exit_mean * exit_mean * dipole.total_reflectance()
     r1 = single_scatter_total(dipole.alpha_prime, dipole.eta)

@@ -31,7 +31,14 @@ def _colour(value, name: str) -> tuple:
 
 
 def parse_lobe(text: str) -> tuple[str, float]:
-    """``"phong:EXPONENT"`` or ``"blinn:EXPONENT"`` -> (kind, exponent); else a ParameterError (``lobe``)."""
+    """``"phong:EXPONENT"`` or ``"blinn:EXPONENT"`` -> (kind, exponent); else a ParameterError (``lobe``).
+
+    Examples
+    --------
+    >>> from prtkit.transfer.material import parse_lobe
+    >>> parse_lobe("phong:16"), parse_lobe(" Blinn : 64 ")
+    (('phong', 16.0), ('blinn', 64.0))
+    """
     m = re.fullmatch(r"\s*([A-Za-z]+)\s*:\s*([^\s]+)\s*", text or "")
     kind, exp = (m.group(1).lower(), m.group(2)) if m else (None, None)
     try:
@@ -55,6 +62,17 @@ class GlossyMaterial:
     exponent e/4 about R (the half-angle relation; rotationally symmetric, so
     it convolves band by band).  ``diffuse`` D and ``specular`` S are linear
     RGB in 0..1 (D + S <= 1 conserves energy).
+
+    Examples
+    --------
+    The lobe integrates to one (a_0 = 1); Blinn-Phong 64 is the Phong lobe of exponent 16.
+
+    >>> from prtkit.transfer.material import GlossyMaterial
+    >>> m = GlossyMaterial.parse("blinn:64", specular=0.3, diffuse=0.6)
+    >>> m.phong_exponent, round(float(m.lobe_factors(3)[0]), 10), m.specular
+    (16.0, 1.0, (0.3, 0.3, 0.3))
+    >>> GlossyMaterial.from_meta(m.to_meta()) == m
+    True
     """
 
     lobe: str = "phong"

@@ -68,7 +68,21 @@ PRESET_ETA = 1.3
 
 @dataclass(frozen=True)
 class Dipole:
-    """Dipole parameters per colour channel.  sigma_a, sigma_s_prime in 1/mm (3,), eta > 1."""
+    """Dipole parameters per colour channel.  sigma_a, sigma_s_prime in 1/mm (3,), eta > 1.
+
+    Examples
+    --------
+    The reduced albedo is sigma_s' / (sigma_s' + sigma_a); the real source sits one
+    mean free path 1 / sigma_t' deep.
+
+    >>> import numpy as np
+    >>> from prtkit.transfer.multipole import Dipole
+    >>> d = Dipole.make([0.1, 0.1, 0.1], [0.9, 1.9, 3.9], eta=1.3)
+    >>> np.round(d.alpha_prime, 4).tolist(), np.round(d.zr, 4).tolist()
+    ([0.9, 0.95, 0.975], [1.0, 0.5, 0.25])
+    >>> Dipole.preset("marble").eta
+    1.3
+    """
 
     sigma_a: np.ndarray
     sigma_s_prime: np.ndarray

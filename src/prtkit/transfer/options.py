@@ -20,7 +20,18 @@ from ..limits import check_limit
 @dataclass(frozen=True)
 class Range:
     """An integer option's default and inclusive bounds, held once by the stage that uses the option
-    (docs/architecture.md, rule 3): library checks, argparse defaults and help texts all read it."""
+    (docs/architecture.md, rule 3): library checks, argparse defaults and help texts all read it.
+
+    Examples
+    --------
+    >>> from prtkit.transfer.options import ORDER
+    >>> ORDER.default, ORDER.check(6)
+    (4, 6)
+    >>> ORDER.check(11)
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.ParameterError: order: must be 1..10, got 11
+    """
 
     parameter: str
     default: int
@@ -49,7 +60,18 @@ RESULT_FIELDS = ("mode", "order", "rays", "bounces", "channels", "seed", "max_di
 
 @dataclass
 class BakeOptions:
-    """Options of the bakers (``bake_diffuse``, ``bake_glossy``, ``bake_subsurface``); the CLI's flags."""
+    """Options of the bakers (``bake_diffuse``, ``bake_glossy``, ``bake_subsurface``); the CLI's flags.
+
+    Examples
+    --------
+    >>> from prtkit.transfer.options import BakeOptions
+    >>> BakeOptions(order=3, rays=64).check().mode
+    'shadowed'
+    >>> BakeOptions(mode="glossy").check()
+    Traceback (most recent call last):
+    ...
+    ValueError: mode: unknown mode 'glossy' (expected one of unshadowed, shadowed, interreflected, subsurface)
+    """
 
     mode: str = "shadowed"
     order: int = ORDER.default
@@ -87,14 +109,35 @@ class BakeOptions:
 
 def result_fields(options: BakeOptions) -> dict:
     """The :data:`RESULT_FIELDS` of ``options`` by name: two options with equal fields bake the same inputs
-    into the same result (a cache key's options part, a checkpoint's fingerprint)."""
+    into the same result (a cache key's options part, a checkpoint's fingerprint).
+
+    Examples
+    --------
+    Threads and verbosity do not change a bake, so they are not part of the key.
+
+    >>> from prtkit.transfer.options import BakeOptions, result_fields
+    >>> result_fields(BakeOptions(threads=1)) == result_fields(BakeOptions(threads=8, quiet=False))
+    True
+    >>> result_fields(BakeOptions())["order"]
+    4
+    """
     return {name: getattr(options, name) for name in RESULT_FIELDS}
 
 
 @dataclass
 class TransferResult:
     """transfer: (V, C, order**2) float32 for the requested mode; ``sets`` holds every
-    set computed on the way (unshadowed, shadowed, interreflected) by name."""
+    set computed on the way (unshadowed, shadowed, interreflected) by name.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.transfer.options import BakeOptions, TransferResult
+    >>> t = np.zeros((2, 1, 16), np.float32)
+    >>> r = TransferResult(t, {"shadowed": t}, BakeOptions())
+    >>> r.transfer.shape, list(r.sets), r.stats
+    ((2, 1, 16), ['shadowed'], {})
+    """
 
     transfer: np.ndarray
     sets: dict

@@ -30,6 +30,18 @@ def hemisphere_pattern(n: int, seed: int = 0) -> np.ndarray:
     Hammersley points with a seeded Cranley-Patterson shift, mapped to the
     unit disk with Shirley & Chiu's concentric map (equal-area, so the
     stratification survives) and lifted to the hemisphere (Malley's method).
+
+    Examples
+    --------
+    Cosine-distributed about +Y: the mean of cos theta is 2/3.
+
+    >>> import numpy as np
+    >>> from prtkit.transfer.sampling import hemisphere_pattern
+    >>> d = hemisphere_pattern(256, seed=1)
+    >>> d.shape, bool(np.all(d[:, 1] >= 0)), bool(np.allclose(np.linalg.norm(d, axis=1), 1))
+    ((256, 3), True, True)
+    >>> bool(abs(d[:, 1].mean() - 2 / 3) < 0.01)
+    True
     """
     rng = np.random.default_rng([seed, 0x5052_5400])
     shift = rng.random(2)
@@ -52,6 +64,20 @@ def vertex_frames(normals: np.ndarray, seed: int, start: int = 0):
 
     ``normals`` are those of vertices ``start, start + 1, ...``: a block's angles equal the same rows
     of the whole mesh's (the spin stream is advanced to ``start``), so blocks can be baked apart.
+
+    Examples
+    --------
+    The frames carry +Y to each normal; blocks get the same spins as the whole mesh.
+
+    >>> import numpy as np
+    >>> from prtkit.sh import euler_yxy_matrix
+    >>> from prtkit.transfer.sampling import vertex_frames
+    >>> n = np.array([[0.0, 1.0, 0.0], [0.6, 0.0, 0.8], [0.0, -1.0, 0.0]])
+    >>> a, b, g = vertex_frames(n, seed=3)
+    >>> bool(np.allclose(euler_yxy_matrix(a, b, g) @ [0.0, 1.0, 0.0], n))
+    True
+    >>> bool(np.allclose(vertex_frames(n[1:], seed=3, start=1)[2], g[1:]))
+    True
     """
     n = np.asarray(normals, dtype=float)
     beta = np.arccos(np.clip(n[:, 1], -1.0, 1.0))
@@ -69,6 +95,16 @@ def uniform_hemisphere_pattern(n: int, seed: int = 0) -> np.ndarray:
     equal-area map y' = y^2, (x, z) * sqrt(1 + y^2) (both are lifts of the same
     concentric-disk points, so the stratification carries over); each sample
     has weight 2 pi / n.
+
+    Examples
+    --------
+    Uniform over the hemisphere: the mean of cos theta is 1/2.
+
+    >>> import numpy as np
+    >>> from prtkit.transfer.sampling import uniform_hemisphere_pattern
+    >>> d = uniform_hemisphere_pattern(256)
+    >>> bool(np.all(d[:, 1] >= 0)), bool(abs(d[:, 1].mean() - 0.5) < 0.01)
+    (True, True)
     """
     d = hemisphere_pattern(n, seed)
     y = d[:, 1]

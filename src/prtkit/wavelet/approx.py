@@ -30,7 +30,20 @@ WEIGHTINGS = ("none", "area", "transport")
 
 
 def check_terms(terms: object, size: int) -> int:
-    """``terms`` as an int in 1..6 N^2, else ValueError (a :class:`~prtkit.errors.ParameterError`)."""
+    """``terms`` as an int in 1..6 N^2, else ValueError (a :class:`~prtkit.errors.ParameterError`).
+
+    Examples
+    --------
+    A cube of size 2 has 6 x 2 x 2 = 24 coefficients.
+
+    >>> from prtkit.wavelet import check_terms
+    >>> check_terms(24, 2)
+    24
+    >>> check_terms(25, 2)
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.ParameterError: terms: must be between 1 and 6 N^2 = 24 for cube size 2, got 25
+    """
     total = 6 * check_cube_size(size) ** 2
     if isinstance(terms, bool) or not isinstance(terms, (int, np.integer)):
         raise ParameterError("terms", f"expected an integer in 1..{total}, got {terms!r}")
@@ -40,7 +53,21 @@ def check_terms(terms: object, size: int) -> int:
 
 
 def selection_weights(size: int, weighting: str, transport: npt.ArrayLike | None = None) -> FloatArray:
-    """Weights (6 N^2,) of the ranking for ``weighting`` (see the module docstring)."""
+    """Weights (6 N^2,) of the ranking for ``weighting`` (see the module docstring).
+
+    Examples
+    --------
+    ``"area"`` weights are the support solid angles: the six scaling coefficients
+    span a whole face, 4 pi / 6 sr each.
+
+    >>> import numpy as np
+    >>> from prtkit.wavelet import selection_weights
+    >>> w = selection_weights(2, "area")
+    >>> w.shape, bool(np.allclose(w.reshape(6, 4)[:, 0], 4 * np.pi / 6))
+    ((24,), True)
+    >>> selection_weights(2, "none").tolist() == [1.0] * 24
+    True
+    """
     n = check_cube_size(size)
     if weighting not in WEIGHTINGS:
         raise ValueError(f"weighting: expected one of {', '.join(WEIGHTINGS)}, got {weighting!r}")
@@ -68,6 +95,18 @@ def top_k(
 
     coeffs : (C, 6 N^2) or (6 N^2,) Haar coefficients of the light (radiance).
     A 1-D input is one channel, values (K, 1).
+
+    Examples
+    --------
+    The K terms of largest magnitude (unweighted here), returned in index order.
+
+    >>> import numpy as np
+    >>> from prtkit.wavelet import top_k
+    >>> c = np.zeros(24)
+    >>> c[[3, 10, 17]] = [0.5, -2.0, 1.0]
+    >>> idx, val = top_k(c, 2, weighting="none")
+    >>> idx.tolist(), val.tolist()
+    ([10, 17], [[-2.0], [1.0]])
     """
     c = np.asarray(coeffs, dtype=np.float64)
     if c.ndim == 1:
@@ -86,7 +125,19 @@ def top_k(
 def truncate(
     coeffs: npt.ArrayLike, terms: int, weighting: str = "area", transport: npt.ArrayLike | None = None
 ) -> FloatArray:
-    """Dense (C, 6 N^2) copy of ``coeffs`` with all but the K best terms set to zero."""
+    """Dense (C, 6 N^2) copy of ``coeffs`` with all but the K best terms set to zero.
+
+    Examples
+    --------
+    All but the K best terms are zeroed; the kept ones are unchanged.
+
+    >>> import numpy as np
+    >>> from prtkit.wavelet import truncate
+    >>> c = np.arange(24, dtype=float)
+    >>> t = truncate(c, 3, weighting="none")
+    >>> t.shape, np.nonzero(t)[0].tolist(), t[21:].tolist()
+    ((24,), [21, 22, 23], [21.0, 22.0, 23.0])
+    """
     c = np.asarray(coeffs, dtype=np.float64)
     c2 = c[None, :] if c.ndim == 1 else c
     idx, val = top_k(c2, terms, weighting, transport)

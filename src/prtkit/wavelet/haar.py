@@ -47,7 +47,22 @@ def _check(x: npt.ArrayLike, name: str) -> tuple[FloatArray, int]:
 
 
 def forward_haar(faces: npt.ArrayLike) -> FloatArray:
-    """Haar coefficients (..., N, N) of faces (..., N, N) (float32 stays float32, otherwise float64)."""
+    """Haar coefficients (..., N, N) of faces (..., N, N) (float32 stays float32, otherwise float64).
+
+    Examples
+    --------
+    One 2 x 2 level: LL = (a + b + c + d) / 2 at [0, 0], then left-minus-right,
+    top-minus-bottom and the diagonal; the transform keeps the L2 norm.
+
+    >>> import numpy as np
+    >>> from prtkit.wavelet import forward_haar
+    >>> x = np.array([[1.0, 2.0], [3.0, 4.0]])
+    >>> forward_haar(x).tolist()
+    [[5.0, -1.0], [-2.0, 0.0]]
+    >>> y = np.random.default_rng(0).normal(size=(6, 4, 4))
+    >>> bool(np.isclose(np.linalg.norm(forward_haar(y)), np.linalg.norm(y)))
+    True
+    """
     x, n = _check(faces, "faces")
     m = n
     while m > 1:
@@ -68,7 +83,18 @@ def forward_haar(faces: npt.ArrayLike) -> FloatArray:
 
 
 def inverse_haar(coeffs: npt.ArrayLike) -> FloatArray:
-    """Faces (..., N, N) from Haar coefficients (..., N, N): the exact inverse of :func:`forward_haar`."""
+    """Faces (..., N, N) from Haar coefficients (..., N, N): the exact inverse of :func:`forward_haar`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.wavelet import forward_haar, inverse_haar
+    >>> x = np.random.default_rng(1).normal(size=(2, 8, 8))
+    >>> bool(np.allclose(inverse_haar(forward_haar(x)), x))
+    True
+    >>> inverse_haar(np.array([[2.0, 0.0], [0.0, 0.0]])).tolist()  # only the scaling term: a constant
+    [[1.0, 1.0], [1.0, 1.0]]
+    """
     x, n = _check(coeffs, "coeffs")
     m = 2
     while m <= n:
@@ -88,7 +114,18 @@ def inverse_haar(coeffs: npt.ArrayLike) -> FloatArray:
 
 
 def cube_to_wavelet(cube: npt.ArrayLike) -> FloatArray:
-    """Flat Haar coefficients (..., 6 N^2) of a cube (..., 6, N, N), index f N^2 + row N + col."""
+    """Flat Haar coefficients (..., 6 N^2) of a cube (..., 6, N, N), index f N^2 + row N + col.
+
+    Examples
+    --------
+    A constant cube has only the six face scaling terms, sum(x) / N = N each.
+
+    >>> import numpy as np
+    >>> from prtkit.wavelet import cube_to_wavelet
+    >>> w = cube_to_wavelet(np.ones((6, 4, 4)))
+    >>> w.shape, np.nonzero(w)[0].tolist(), float(w[0])
+    ((96,), [0, 16, 32, 48, 64, 80], 4.0)
+    """
     c = np.asarray(cube)
     if c.ndim < 3 or c.shape[-3] != 6:
         raise ValueError(f"cube: expected shape (..., 6, N, N), got {c.shape}")
@@ -97,7 +134,16 @@ def cube_to_wavelet(cube: npt.ArrayLike) -> FloatArray:
 
 
 def wavelet_to_cube(coeffs: npt.ArrayLike, size: int) -> FloatArray:
-    """Cube (..., 6, N, N) from flat Haar coefficients (..., 6 N^2)."""
+    """Cube (..., 6, N, N) from flat Haar coefficients (..., 6 N^2).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.wavelet import cube_to_wavelet, wavelet_to_cube
+    >>> cube = np.random.default_rng(2).random((3, 6, 2, 2))  # (C, 6, N, N)
+    >>> bool(np.allclose(wavelet_to_cube(cube_to_wavelet(cube), 2), cube))
+    True
+    """
     n = check_cube_size(size)
     c = np.asarray(coeffs)
     if c.ndim < 1 or c.shape[-1] != 6 * n * n:
@@ -106,7 +152,16 @@ def wavelet_to_cube(coeffs: npt.ArrayLike, size: int) -> FloatArray:
 
 
 def support_sizes(size: int) -> FloatArray:
-    """Side (N, N), in texels, of the square support of each coefficient of a face (N for [0, 0])."""
+    """Side (N, N), in texels, of the square support of each coefficient of a face (N for [0, 0]).
+
+    Examples
+    --------
+    The scaling term and the coarsest details cover the whole face; finer ones halve.
+
+    >>> from prtkit.wavelet import support_sizes
+    >>> support_sizes(4).tolist()
+    [[4.0, 4.0, 2.0, 2.0], [4.0, 4.0, 2.0, 2.0], [2.0, 2.0, 2.0, 2.0], [2.0, 2.0, 2.0, 2.0]]
+    """
     n = check_cube_size(size)
     out = np.full((n, n), float(n))
     h = 1
@@ -123,6 +178,16 @@ def support_solid_angles(size: int) -> FloatArray:
     with quadrant size h is the (N/h) x (N/h) texel block (i, j); its
     exact solid angle is the sum of the texels' (a sum pyramid of
     :func:`prtkit.wavelet.cube.face_solid_angles`).
+
+    Examples
+    --------
+    At N = 2 every coefficient's support is the whole face, 4 pi / 6 sr.
+
+    >>> import numpy as np
+    >>> from prtkit.wavelet import support_solid_angles
+    >>> w = support_solid_angles(2)
+    >>> w.shape, bool(np.allclose(w, 4 * np.pi / 6))
+    ((6, 2, 2), True)
     """
     n = check_cube_size(size)
     omega = face_solid_angles(n)

@@ -35,14 +35,32 @@ BITS = (6, 7, 8, 16, 32)
 
 
 def check_bits(bits: object) -> int:
-    """``bits`` as an int if it is one of :data:`BITS`, else ValueError."""
+    """``bits`` as an int if it is one of :data:`BITS`, else ValueError.
+
+    Examples
+    --------
+    >>> from prtkit.wavelet import check_bits
+    >>> check_bits(7)
+    7
+    >>> check_bits(12)
+    Traceback (most recent call last):
+    ...
+    ValueError: bits: expected one of 6, 7, 8, 16, 32, got 12
+    """
     if isinstance(bits, bool) or not isinstance(bits, (int, np.integer)) or int(bits) not in BITS:
         raise ValueError(f"bits: expected one of {', '.join(map(str, BITS))}, got {bits!r}")
     return int(bits)
 
 
 def value_dtype(bits: int) -> np.dtype[np.generic]:
-    """Storage dtype of quantised values: int8 up to 8 bits, int16 for 16, float32 for 32."""
+    """Storage dtype of quantised values: int8 up to 8 bits, int16 for 16, float32 for 32.
+
+    Examples
+    --------
+    >>> from prtkit.wavelet import value_dtype
+    >>> [str(value_dtype(b)) for b in (6, 8, 16, 32)]
+    ['int8', 'int8', 'int16', 'float32']
+    """
     b = check_bits(bits)
     return np.dtype(np.int8 if b <= 8 else np.int16 if b == 16 else np.float32)
 
@@ -51,6 +69,19 @@ def quantize(x: npt.ArrayLike, bits: int) -> tuple[npt.NDArray[np.generic], Floa
     """Quantise rows: (q (R, M) of :func:`value_dtype`, step (R,) float64) with x ~= q * step[:, None].
 
     x : (R, M) real.  For ``bits`` = 32 the values are float32 and the step is 1.
+
+    Examples
+    --------
+    At 8 bits the step is the row's peak / 127 and the round trip is within half a step.
+
+    >>> import numpy as np
+    >>> from prtkit.wavelet import quantize
+    >>> x = np.array([[1.27, -0.5, 0.004], [0.0, 0.0, 0.0]])
+    >>> q, step = quantize(x, 8)
+    >>> q.dtype, q.tolist(), np.round(step, 6).tolist()
+    (dtype('int8'), [[127, -50, 0], [0, 0, 0]], [0.01, 0.0])
+    >>> bool(np.all(np.abs(q * step[:, None] - x) <= step[:, None] / 2 + 1e-12))
+    True
     """
     b = check_bits(bits)
     a = np.asarray(x, dtype=np.float64)
@@ -76,6 +107,26 @@ class SparseTransfer:
     the quantisation step of each row (the transfer is q * step,
     dimensionless: albedo/pi x visibility x cosine integrated over texels,
     then Haar-transformed).
+
+    Examples
+    --------
+    Small entries quantise to 0 and are dropped; a K-term dot product is the
+    dense one restricted to those terms.
+
+    >>> import numpy as np
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> T = np.zeros((2, 1, 24))  # 2 vertices, 1 channel, cube size 2
+    >>> T[0, 0, [0, 5]] = [1.27, 0.5]  # step 0.01: both exact multiples
+    >>> T[1, 0, [0, 7]] = [2.0, 1e-4]
+    >>> t = sparse_from_dense(T, 8)
+    >>> t.nnz, t.n_coefficients, t.nonzero_fraction  # 1e-4 < half a step: dropped
+    (3, 24, 0.0625)
+    >>> bool(np.allclose(t.to_dense(), T, atol=2.0 / 127 / 2))
+    True
+    >>> light = np.array([[1.0, 2.0, 3.0], [4.0, 4.0, 4.0]])  # terms 0 and 5, RGB
+    >>> b = t.dot([0, 5], light)  # (V, 3) float32: 1.27 (1, 2, 3) + 0.5 (4, 4, 4), and 2 (1, 2, 3)
+    >>> b.dtype, np.round(b.astype(float), 4).tolist()
+    (dtype('float32'), [[3.27, 4.54, 5.81], [2.0, 4.0, 6.0]])
     """
 
     size: int
@@ -187,6 +238,19 @@ class RelightForm:
     coefficient (empty columns for the dense ones);
     step : (V C,) float32, channel-major -- the transfer is q * step[row], so a kernel sums q * Lhat and
     scales each row once at the end.
+
+    Examples
+    --------
+    A coefficient stored for most rows becomes a dense row; the rest stay sparse.
+
+    >>> import numpy as np
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> T = np.zeros((10, 1, 6))  # cube size 1
+    >>> T[:, 0, 0] = 1.0  # every vertex: dense
+    >>> T[3, 0, 2] = 1.0  # one vertex in ten: below DENSE_FILL, sparse
+    >>> f = sparse_from_dense(T, 8).relight_form
+    >>> f.slot.tolist(), f.dense.shape, f.n_rows, np.diff(f.indptr).tolist()
+    ([0, -1, -1, -1, -1, -1], (1, 10), 10, [0, 0, 1, 0, 0, 0])
     """
 
     slot: IntArray
@@ -230,7 +294,19 @@ def _split(t: SparseTransfer) -> RelightForm:
 def check_terms_arrays(
     t: SparseTransfer, indices: npt.ArrayLike, values: npt.ArrayLike
 ) -> tuple[IntArray, npt.NDArray[np.float32]]:
-    """(indices (K,) int64, values (K, 3) float32 C-contiguous) checked against ``t``, else ValueError."""
+    """(indices (K,) int64, values (K, 3) float32 C-contiguous) checked against ``t``, else ValueError.
+
+    Examples
+    --------
+    A one-channel light is broadcast to RGB.
+
+    >>> import numpy as np
+    >>> from prtkit.wavelet import check_terms_arrays, sparse_from_dense
+    >>> t = sparse_from_dense(np.ones((1, 1, 6)), 8)
+    >>> idx, lv = check_terms_arrays(t, np.array([0, 3]), [1.0, 2.0])
+    >>> idx.dtype, lv.tolist()
+    (dtype('int64'), [[1.0, 1.0, 1.0], [2.0, 2.0, 2.0]])
+    """
     idx = np.asarray(indices)
     lv = np.asarray(values, dtype=np.float32)
     if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer):
@@ -252,7 +328,21 @@ def sparse_from_rows(
     parts: list[tuple[IntArray, IntArray, npt.NDArray[np.generic]]],
     step: npt.ArrayLike,
 ) -> SparseTransfer:
-    """Assemble a :class:`SparseTransfer` from row-major COO parts [(rows, cols, q), ...] (rows ascending)."""
+    """Assemble a :class:`SparseTransfer` from row-major COO parts [(rows, cols, q), ...] (rows ascending).
+
+    Examples
+    --------
+    COO parts (rows, cols, q) are regrouped by coefficient (CSC).
+
+    >>> import numpy as np
+    >>> from prtkit.wavelet import sparse_from_rows
+    >>> part = (np.array([0, 0, 1]), np.array([4, 1, 1]), np.array([10, 20, 30], np.int8))
+    >>> t = sparse_from_rows(1, 2, 1, 8, [part], step=[0.5, 0.25])
+    >>> t.indptr.tolist(), t.rows.tolist(), t.values.tolist()
+    ([0, 0, 2, 2, 2, 3, 3], [0, 1, 0], [20, 30, 10])
+    >>> t.to_dense()[:, 0].tolist()
+    [[0.0, 10.0, 0.0, 0.0, 5.0, 0.0], [0.0, 7.5, 0.0, 0.0, 0.0, 0.0]]
+    """
     n = check_cube_size(size)
     m = 6 * n * n
     rows = np.concatenate([p[0] for p in parts]).astype(np.int32) if parts else np.zeros(0, np.int32)
@@ -274,7 +364,20 @@ def sparse_from_rows(
 
 
 def sparse_from_dense(coeffs: npt.ArrayLike, bits: int) -> SparseTransfer:
-    """Quantise and sparsify dense Haar coefficients (V, C, 6 N^2) of a transfer."""
+    """Quantise and sparsify dense Haar coefficients (V, C, 6 N^2) of a transfer.
+
+    Examples
+    --------
+    At 32 bits values are float32 with step 1: only exact zeros are dropped.
+
+    >>> import numpy as np
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> T = np.zeros((1, 3, 6))
+    >>> T[0, :, 0] = [0.25, 0.5, 0.75]
+    >>> t = sparse_from_dense(T, 32)
+    >>> t.values.dtype, t.nnz, bool(np.array_equal(t.to_dense(), T))
+    (dtype('float32'), 3, True)
+    """
     t = np.asarray(coeffs, dtype=np.float64)
     if t.ndim != 3 or t.shape[1] not in (1, 3):
         raise ValueError(f"coeffs: expected shape (V, 1|3, 6 N^2), got {t.shape}")

@@ -41,7 +41,7 @@ from ...errors import PrtkitError
 
 FORMAT = "prtkit-dynamic-scene"
 VERSION = 1
-#: The page evaluates the SH basis in closed form up to this order (as prtkit.sh.exponentiation._fast_basis).
+#: The page evaluates the SH basis in closed form up to this order (as prtkit.sh.sphere_blockers._fast_basis).
 MAX_VIEW_ORDER = 4
 
 
