@@ -293,6 +293,10 @@ def main() -> int:
     written.append(("texture-space bake: lightmap over an automatic atlas", room / "room_lightmap.png"))
     written.append(("the 36-triangle room shaded per pixel from its transfer textures", room / "room.png"))
 
+    # 12. The tutorial's pictures: every command of docs/tutorial.md, run in out/tutorial/.
+    run([py, "tools/tutorial_pictures.py", "--out", out / "tutorial"])
+    written.append(("the pictures of docs/tutorial.md", out / "tutorial"))
+
     print("\nprtkit demo finished. Outputs:")
     for what, p in written:
         print(f"  {what}: {p}")

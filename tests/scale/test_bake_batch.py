@@ -89,7 +89,7 @@ def test_skip_existing_leaves_the_output_alone(tmp_path, meshes, capsys):
         (["{m}/ball.obj", "{m}/box.ply"], "--out-dir"),
         (["{m}/ball.obj", "-o", "{o}/x.npz", "--out-dir", "{o}"], "not both"),
         (["{m}/ball.obj", "-o", "{o}/x.npz", "--skip-existing"], "--skip-existing"),
-        (["{m}/ball.obj", "{m}/box.ply", "--out-dir", "{o}/missing"], "does not exist"),
+        (["{m}/ball.obj", "{m}/box.ply", "--out-dir", "{o}/box.npz"], "{o}/box.npz: exists and is not a directory"),
         (["{o}/box.npz", "{m}/ball.obj", "--out-dir", "{o}"], "is the input"),
         (["{m}/ball.obj", "--out-dir", "{o}", "--blocker", "{m}/broken.obj"], "broken.obj"),
     ],

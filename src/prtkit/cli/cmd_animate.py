@@ -10,6 +10,7 @@ import numpy as np
 from ..errors import PrtkitError
 from ..kinds.dynamic.animate_glb import MAX_VIEW_ORDER
 from ._args import check_bake_and_light, light_files, light_source, parse_size, positive_int, real, seed
+from .summary import add_summary_args, note, reported
 
 OUT_SUFFIXES = (".gif", ".mp4", ".npz", ".glb")
 
@@ -106,7 +107,8 @@ def register(sub) -> None:
         metavar="OUT",
         help="OUT.gif, OUT.mp4, OUT.npz, or OUT.glb: the scene for prtkit view, shaded live in the page",
     )
-    p.set_defaults(func=run)
+    add_summary_args(p, "no progress bars, no summary line")
+    p.set_defaults(func=reported("animate", run))
 
 
 def frame_times(duration: float, frames: int | None, fps: float) -> np.ndarray:
@@ -145,9 +147,9 @@ def run(args) -> int:
         raise PrtkitError(f"{args.scene}: not a glTF scene (expected a .glb or .gltf with meshes and node animations)")
     check_bake_and_light(light=args.light)
     light = resolve_light(args.light, args.order)
-    options = BakeOptions(mode=args.mode, order=args.order, rays=args.rays, seed=args.seed, quiet=False)
+    options = BakeOptions(mode=args.mode, order=args.order, rays=args.rays, seed=args.seed, quiet=args.quiet)
     prepared = prepare_scene(
-        args.scene, options, spheres=args.spheres, seed=args.seed, cache=not args.no_cache, quiet=False
+        args.scene, options, spheres=args.spheres, seed=args.seed, cache=not args.no_cache, quiet=args.quiet
     )
     if suffix == ".glb":
         from ..kinds.dynamic.animate_glb import dynamic_scene_glb
@@ -155,15 +157,24 @@ def run(args) -> int:
         atomic_write_bytes(out, dynamic_scene_glb(prepared))
         if args.draw_spheres is not None:
             atomic_write_bytes(args.draw_spheres, spheres_glb(prepared, 0.0))
-        print(
-            f"{out}: {len(prepared.objects)} objects, {prepared.n_vertices} vertices, for prtkit view", file=sys.stderr
-        )
+        note(args, outputs=outputs, frames=0, vertices=prepared.n_vertices, objects=len(prepared.objects))
+        if not args.quiet:
+            print(
+                f"{out}: {len(prepared.objects)} objects, {prepared.n_vertices} vertices, for prtkit view",
+                file=sys.stderr,
+            )
         return 0
     times = frame_times(prepared.scene.duration, args.frames, args.fps)
     drawn = spheres_glb(prepared, float(times[0])) if args.draw_spheres is not None else None
     with np.errstate(over="ignore", invalid="ignore"):  # radiance beyond float32 is refused below, in one line
         frames = animate_scene(
-            prepared, light, times, args.method, args.exact, lights=[] if args.no_local_lights else None, quiet=False
+            prepared,
+            light,
+            times,
+            args.method,
+            args.exact,
+            lights=[] if args.no_local_lights else None,
+            quiet=args.quiet,
         )
     frames.radiance = finite_radiance(lambda: frames.radiance, args.scene, args.light)
     if suffix == ".npz":
@@ -175,10 +186,16 @@ def run(args) -> int:
         }
         atomic_write_bytes(out, deterministic_npz(data))
     else:
-        write_animation(out, render_frames(frames, size, args.exposure), fps=args.fps)
+        write_animation(out, render_frames(frames, size, args.exposure, args.quiet), fps=args.fps)
     if drawn is not None:
         atomic_write_bytes(args.draw_spheres, drawn)
     n_blockers = sum(len(o.spheres) for o in prepared.objects if o.spheres is not None)
+    note(
+        args, outputs=outputs, frames=len(times), vertices=prepared.n_vertices, objects=len(prepared.objects),
+        spheres=n_blockers, cache=prepared.stats["cache"],
+    )  # fmt: skip
+    if args.quiet:
+        return 0
     print(
         f"{out}: {len(times)} frames, {prepared.n_vertices} vertices, {len(prepared.objects)} objects, "
         f"{n_blockers} spheres, {'product chain' if args.exact else args.method} (cache {prepared.stats['cache']})",
@@ -187,7 +204,7 @@ def run(args) -> int:
     return 0
 
 
-def render_frames(frames, size: tuple[int, int], exposure: float) -> np.ndarray:
+def render_frames(frames, size: tuple[int, int], exposure: float, quiet: bool = False) -> np.ndarray:
     """uint8 images (F, H, W, 3) of the shaded frames, one camera framing every frame's positions."""
     from ..runtimes.gl import ColorMesh, OffscreenRenderer, orbit_camera
 
@@ -196,7 +213,10 @@ def render_frames(frames, size: tuple[int, int], exposure: float) -> np.ndarray:
     from .. import progress  # a bar over the frames on a terminal
 
     images = []
-    with progress.progress(len(frames.positions), "drawing", unit="frame") as bar, OffscreenRenderer(w, h) as r:
+    with (
+        progress.progress(len(frames.positions), "drawing", unit="frame", quiet=quiet) as bar,
+        OffscreenRenderer(w, h) as r,
+    ):
         for pos, rad in zip(frames.positions, frames.radiance):
             mesh = ColorMesh(r, pos, frames.faces)
             images.append(r.render(mesh, rad, camera, exposure=exposure))

@@ -12,6 +12,7 @@ from ..compress.cpca import ITERATIONS
 from ..errors import InputError, PrtkitError
 from ..relight.finite import OVERFLOW
 from ._args import check_bake_and_light, positive_int, seed
+from .summary import add_summary_args, note, reported
 
 
 def register(sub) -> None:
@@ -22,7 +23,9 @@ def register(sub) -> None:
         "--clusters 1 is plain PCA, --pca 0 is VQ (k-means).",
     )
     p.add_argument("baked", metavar="BAKED", help="an SH .npz or .glb written by prtkit bake")
-    p.add_argument("-o", "--output", required=True, metavar="SMALL.npz|SMALL.glb")
+    p.add_argument(
+        "-o", "--output", required=True, metavar="SMALL.npz|SMALL.glb", help="the compressed bake, .npz or .glb"
+    )
     p.add_argument("--clusters", type=positive_int("--clusters", 1), default=64, help="K (default 64)")
     p.add_argument(
         "--pca", type=positive_int("--pca", 0), default=8, help="M principal vectors per cluster (default 8)"
@@ -42,8 +45,8 @@ def register(sub) -> None:
         help="CPCA iterations (default %(default)s)",
     )
     p.add_argument("--seed", type=seed, default=0, help="k-means seed, an integer in 0..2**32-1 (default 0)")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary line")
-    p.set_defaults(func=run)
+    add_summary_args(p, "no progress bar, no summary line (the error is measured under one light only)")
+    p.set_defaults(func=reported("compress", run))
 
 
 def run(args) -> int:
@@ -90,15 +93,20 @@ def run(args) -> int:
     # transfer of 1e38 compresses, but relights to inf. Quiet, one light suffices for that check.
     lights = evaluation_lights(bake.order, rotations=2 if glossy else 4)
     with np.errstate(over="ignore", invalid="ignore"):
-        err = radiance_error(bake.transfer, ct, lights[:1] if args.quiet else lights, glossy)
+        err = radiance_error(bake.transfer, ct, lights[:1] if args.quiet and not args.json else lights, glossy)
     if not all(np.isfinite(err[k]) for k in ("rms_rel", "worst_rel")):
         raise InputError(args.baked, f"radiance under the test lights {OVERFLOW}")
     if out.suffix.lower() == ".glb":
         save_glb(out, small, cpca_weights=args.glb_weights)
     else:
         save_bake(out, small)
+    raw = bake.transfer.astype(np.float32).nbytes
+    note(
+        args, outputs=[str(out)], vertices=bake.n_vertices, values=d, clusters=ct.n_clusters,
+        components=ct.n_components, bits=ct.bits, iterations=ct.info["iterations"], bytes=ct.nbytes(),
+        raw_bytes=raw, rms_error=err["rms_rel"], worst_error=err["worst_rel"], lights=err["lights"],
+    )  # fmt: skip
     if not args.quiet:
-        raw = bake.transfer.astype(np.float32).nbytes
         c = bake.channels
         print(
             f"compressed {bake.n_vertices} vertices x {d} values: K={ct.n_clusters} clusters, M={ct.n_components} "

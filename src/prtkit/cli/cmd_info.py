@@ -9,6 +9,7 @@ import numpy as np
 
 from ..errors import InputError, PrtkitError
 from ._args import mesh_source
+from .summary import add_quiet_arg
 
 
 def register(sub) -> None:
@@ -26,7 +27,8 @@ def register(sub) -> None:
         metavar="FILE",
         help="a bake, light or mesh file (or a bundled mesh by name: prtkit info --data)",
     )
-    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--json", action="store_true", help="machine-readable output: one JSON object on stdout")
+    add_quiet_arg(p, "print nothing: the exit status says whether FILE can be read (0) or not (2)")
     p.add_argument(
         "--data",
         action="store_true",
@@ -119,7 +121,7 @@ def run(args) -> int:
         d = bundled_data()
         if args.json:
             print(json.dumps(d, indent=2))
-        else:
+        elif not args.quiet:
             for name, path in d["hdris"].items():
                 print(f"hdri {name}: {path}")
             for name, path in d["meshes"].items():
@@ -128,7 +130,7 @@ def run(args) -> int:
     d = describe(args.file)
     if args.json:
         print(json.dumps(d, indent=2))
-    else:
+    elif not args.quiet:
         width = max(len(k) for k in d)  # keys right-aligned to the longest: the colons line up
         for k, v in d.items():
             print(f"{k:>{width}}: {'unknown' if v is None else v}")  # JSON says null

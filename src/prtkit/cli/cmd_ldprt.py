@@ -9,6 +9,7 @@ from pathlib import Path
 from ..errors import PrtkitError
 from ..sh.zonal_fit import FIT_ITERATIONS
 from ._args import check_bake_and_light, positive_int
+from .summary import add_summary_args, note, reported, wants_json
 
 OUT_SUFFIXES = (".npz", ".glb")
 
@@ -22,7 +23,7 @@ def register(sub) -> None:
         "Diffuse bakes only (unshadowed, shadowed, interreflected, subsurface); see docs/ldprt.md.",
     )
     p.add_argument("baked", metavar="BAKE", help="a diffuse .npz or .glb written by prtkit bake")
-    p.add_argument("-o", "--output", required=True, metavar="OUT.npz|OUT.glb")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.npz|OUT.glb", help="the LDPRT bake, .npz or .glb")
     p.add_argument(
         "--lobes",
         type=positive_int("--lobes", 1, 4),
@@ -49,8 +50,8 @@ def register(sub) -> None:
         help="take the tangents from this mesh's TEXCOORD_0 (direction of increasing u; same vertices in order); "
         "default: a fixed neighbour edge",
     )
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=run)
+    add_summary_args(p, "no progress bar (the summary line stays; --json replaces it)")
+    p.set_defaults(func=reported("ldprt", run))
 
 
 def run(args) -> int:
@@ -104,6 +105,12 @@ def run(args) -> int:
     else:
         save_ldprt_npz(out, ld)
     fit = ld.meta["fit"]
+    note(
+        args, outputs=[str(out)], vertices=ld.n_vertices, lobes=ld.lobes, channels=ld.channels, order=ld.order,
+        relative_rms=fit["relative_rms"], worst_vertex_relative=fit["max_vertex_relative"],
+    )  # fmt: skip
+    if wants_json(args):
+        return 0
     print(
         f"wrote {out} ({ld.n_vertices} vertices, {ld.lobes} lobe(s), {ld.channels} channel(s), order {ld.order}; "
         f"fit error: relative RMS {100 * fit['relative_rms']:.3g}%, "

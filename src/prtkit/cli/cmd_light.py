@@ -26,6 +26,7 @@ from ..lights import DEFAULT_LIGHT_ORDER, analytic, envmap, ops, preview, projec
 from ..lights import io as light_io
 from ..runtimes.engines import exports
 from ._args import light_files, light_source, positive_int, real
+from .summary import add_summary_args, note, reported
 
 #: Exposure range of ``--exposure`` (stops), the same as ``prtkit render`` and ``relight``.
 MAX_EXPOSURE = 64.0
@@ -148,8 +149,8 @@ def register(subparsers) -> None:
         metavar="H",
         help=f"preview panel height 8..{preview.MAX_HEIGHT} (default 256)",
     )
-    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
-    p.set_defaults(func=run)
+    add_summary_args(p)
+    p.set_defaults(func=reported("light", run))
 
 
 def _numbers(text: str | None, option: str, counts=(3,)) -> np.ndarray:
@@ -267,6 +268,12 @@ def run(args) -> int:
             coeffs, env, args.preview_height, rotation=rotation, env_scale=2.0**args.exposure
         )
     _write(args.output, coeffs, sources, args.preview, picture, export)
+    note(
+        args, outputs=[p for p in (args.output, args.preview) if p], basis="sh", format=args.format, order=order,
+        coefficients=order * order, sources=[k for k in sources if k in ("environment", "sun", "sky", "constant")],
+        clamped_pixels=int(env.n_clamped) if env is not None else 0,
+        dropped_bands=export is not None and bool(exports.dropped_bands(coeffs)),
+    )  # fmt: skip
 
     if not args.quiet:
         if env is not None and env.n_clamped:
@@ -336,6 +343,9 @@ def _run_wavelet(args) -> int:
         sources["exposure_ev"] = args.exposure
     with _named(args.output):
         save_wavelet_light(args.output, terms, sources)
+    note(
+        args, outputs=[args.output], basis="wavelet", cube_size=n, coefficients=6 * n * n, terms=k, weighting=weighting
+    )
     if not args.quiet:
         print(f"wrote {args.output}: wavelet light, cube {n} ({6 * n * n} coefficients), {k} terms ({weighting})")
     return 0

@@ -17,6 +17,7 @@ from ._args import add_wavelet_light_args, check_bake_and_light, integer, light_
 from .render_common import IMAGE_SUFFIXES, background_of
 from .render_ldprt import add_args as add_ldprt_args
 from .render_ldprt import run as run_ldprt
+from .summary import add_summary_args, note, reported
 
 
 def register(sub) -> None:
@@ -61,8 +62,10 @@ def register(sub) -> None:
     p.add_argument("--fov", default="35", metavar="DEG", help="vertical field of view in degrees (default 35)")
     p.add_argument(
         "--rotate-light",
+        "--rotate",
         metavar="Y,P,R",
-        help="rotate the light (and the environment background): yaw,pitch,roll degrees, R = Ry Rx Rz",
+        help="rotate the light (and the environment background): yaw,pitch,roll degrees, R = Ry Rx Rz "
+        "(--rotate, as in prtkit relight and prtkit light)",
     )
     p.add_argument("--exposure", default="0", metavar="EV", help="scale radiance by 2^EV before the tone map")
     p.add_argument(
@@ -81,9 +84,9 @@ def register(sub) -> None:
     p.add_argument("--turntable", metavar="N", help="N frames with the camera turning once around +Y (GIF)")
     p.add_argument("--fps", default="24", metavar="FPS", help="turntable frame rate (default 24)")
     p.add_argument("--samples", default="4", metavar="N", help="MSAA samples per pixel, 1 = off (default 4)")
-    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    add_summary_args(p)
     add_ldprt_args(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=reported("render", run, _fill))
 
 
 def _split_set(spec: str, default_set: str | None) -> tuple[Path, str | None]:
@@ -229,6 +232,8 @@ def run(args) -> int:
         if linear:  # radiance beyond float32 in the shader: the image would hold inf
             check_finite_radiance(frames[0], inputs[0], light_path)
         write_image(out, frames[0] if linear else frames[0].astype(np.float32) / 255.0, encoded=not linear)
+    h, w = frames[0].shape[:2]
+    note(args, outputs=[str(out)], width=w, height=h, frames=len(frames), bakes=len(items), light=light_path.name)
     if not args.quiet:
         what = f"{len(frames)} frames" if turntable is not None else f"{frames[0].shape[1]}x{frames[0].shape[0]}"
         print(
@@ -236,3 +241,13 @@ def run(args) -> int:
             file=sys.stderr,
         )
     return 0
+
+
+def _fill(args, report: dict) -> None:
+    """--json of an LDPRT render (cli/render_ldprt.py prints its own line): its numbers from the flags."""
+    from ._args import parse_size
+
+    if "frames" not in report:
+        w, h = parse_size(args.size)
+        frames = (48 if args.frames is None else int(args.frames)) if args.animate else 1
+        report.update(width=w, height=h, frames=frames, bakes=1, light=Path(args.light).name)

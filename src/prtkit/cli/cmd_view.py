@@ -18,6 +18,7 @@ import numpy as np
 
 from ..errors import PrtkitError
 from ._args import check_bake_and_light, light_source
+from .summary import add_quiet_arg
 
 
 def register(sub) -> None:
@@ -41,6 +42,7 @@ def register(sub) -> None:
         "--port", default="8765", metavar="P", help="TCP port on 127.0.0.1 (default 8765; 0 picks a free one)"
     )
     p.add_argument("--no-open", action="store_true", help="do not open a web browser, just print the URL")
+    add_quiet_arg(p, "print only the page URL (on stdout): no serving/stopped lines on stderr")
     p.set_defaults(func=run)
 
 
@@ -159,13 +161,14 @@ def run(args) -> int:
             # handlers would report exit 130 / 143 for it).
             old = {sig: signal.signal(sig, _terminate) for sig in (signal.SIGINT, signal.SIGTERM)}
         print(url, flush=True)
-        print(
-            f"prtkit view: serving {baked.name}"
-            f"{f' under {light.name}' if light else ''} on {server.origin} (this machine only); "
-            f"press Ctrl-C to stop",
-            file=sys.stderr,
-            flush=True,
-        )
+        if not args.quiet:
+            print(
+                f"prtkit view: serving {baked.name}"
+                f"{f' under {light.name}' if light else ''} on {server.origin} (this machine only); "
+                f"press Ctrl-C to stop",
+                file=sys.stderr,
+                flush=True,
+            )
         if not args.no_open:
             import webbrowser
 
@@ -177,5 +180,6 @@ def run(args) -> int:
         server.httpd.server_close()
         for sig, handler in old.items():
             signal.signal(sig, handler)
-    print("prtkit view: stopped", file=sys.stderr, flush=True)
+    if not args.quiet:
+        print("prtkit view: stopped", file=sys.stderr, flush=True)
     return 0

@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import PrtkitError
+from ..errors import OutputError, PrtkitError
 from ..geometry import load_mesh
 from ..geometry.mesh import DEFAULT_CREASE_ANGLE, check_crease_angle
 from ..io.atomic import check_outputs
@@ -66,13 +66,14 @@ def batch_outputs(paths: Sequence, out_dir, fmt: str = "npz") -> list[Path]:
     """The output of each mesh, ``out_dir/<stem>.<fmt>``; PrtkitError for two meshes of one stem.
 
     Raised before any work, naming both inputs (``a/x.obj`` and ``b/x.ply`` would both write ``x.npz``).
+    ``out_dir`` may be missing (:func:`bake_batch` makes it); one that exists and is not a folder is refused.
     """
     fmt = str(fmt).lower().lstrip(".")
     if fmt not in BATCH_FORMATS:
         raise PrtkitError(f"format {fmt!r}: a batch writes {' or '.join(BATCH_FORMATS)}")
     out_dir = Path(out_dir)
-    if not out_dir.is_dir():
-        raise PrtkitError(f"{out_dir}: output directory does not exist")
+    if (out_dir.exists() or out_dir.is_symlink()) and not out_dir.is_dir():
+        raise PrtkitError(f"{out_dir}: exists and is not a directory")
     outputs: list[Path] = []
     seen: dict[str, str] = {}
     for p in paths:
@@ -85,6 +86,17 @@ def batch_outputs(paths: Sequence, out_dir, fmt: str = "npz") -> list[Path]:
         seen[key] = str(p)
         outputs.append(out)
     return outputs
+
+
+def make_out_dir(out_dir) -> None:
+    """Make the batch's folder ``out_dir`` (and its parents) when missing; OutputError naming it if that fails."""
+    out_dir = Path(out_dir)
+    if out_dir.is_dir():
+        return
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(out_dir, f"cannot make the output directory: {exc.strerror or exc}", exc.errno) from None
 
 
 def shown(path) -> str:
@@ -130,6 +142,7 @@ def bake_batch(
         progress bar over the meshes on a terminal).
     fmt : ``"npz"`` or ``"glb"`` (both also for wavelet bakes: docs/format-bake.md), or ``"pifu"``: PIFu's
         ``out_dir/<stem>/bounce/bounce0.txt`` and ``face.npy`` (:mod:`prtkit.kinds.sh.pifu`; SH order 3, shadowed).
+    out_dir : the folder of the outputs, made (with its parents) when missing.
     skip_existing : leave a mesh whose output exists alone (``status == "skipped"``).
     on_result : called with each result as soon as its mesh is done (e.g. to print a line).
     basis : ``"sh"`` (:func:`~prtkit.kinds.sh.bake_mesh`) or ``"wavelet"``
@@ -154,6 +167,7 @@ def bake_batch(
     pifu = str(fmt).lower().lstrip(".") == "pifu"
     if pifu:
         bake_args = check_pifu_bake(options, bake_args, basis)
+    make_out_dir(out_dir)
     (check_pifu_outputs if pifu else check_outputs)(outputs, [*paths, *blocker_sources])
     blocker_meshes = [load_mesh(b, crease_angle) for b in blocker_sources]
     quiet = True if options is None else options.quiet
