@@ -149,7 +149,7 @@ try {
   }
   // Interaction: the full UI, continuous rendering, FPS readout, mouse drags.
   {
-    const { page, problems } = await open(`${config.env}/?${q({ model: "data/model.glb", env: "user" })}`);
+    const { page, problems } = await open(`${config.env}/?${q({ model: "data/model.glb", env: "user", panel: "open" })}`);
     await page.waitForFunction(() => /\d fps/.test(document.querySelector("#fps")?.textContent ?? ""), null, { timeout: 20000 });
     results.fps_text = await page.textContent("#fps");
     const envOptions = await page.$$eval("#env option", (os) => os.map((o) => o.value));

@@ -8,7 +8,7 @@ import { createRenderer } from "./renderer";
 import { $, Panel } from "./ui";
 
 export async function startViewer(params: Params): Promise<void> {
-  const panel = new Panel(!params.ui);
+  const panel = new Panel(!params.ui, params.panel);
   const canvas = document.createElement("canvas");
   $("stage").append(canvas);
   const { renderer } = createRenderer(canvas);

@@ -20,6 +20,8 @@ export interface OrbitCamera {
   size(): { w: number; h: number };
   /** Place the camera as orbit_camera(yaw, pitch, dist) does (dist null: fit the bounding sphere). */
   place(yaw: number, pitch: number, dist: number | null): void;
+  /** The camera as camera=YAW,PITCH,DIST would place it (degrees, distance in bounding radii). */
+  pose(): { yaw: number; pitch: number; dist: number };
   /** Back to the view of the URL parameters. */
   reset(): void;
   /** Update matrices and near/far for this frame; returns projection * view. */
@@ -59,6 +61,11 @@ export function orbitCamera(canvas: HTMLCanvasElement, bake: Framing, params: Pa
     size,
     place,
     reset: () => place(params.yaw, params.pitch, params.dist),
+    pose() {
+      const d = camera.position.clone().sub(bake.centre);
+      const r = d.length();
+      return { yaw: (Math.atan2(d.x, d.z) * 180) / Math.PI, pitch: (Math.asin(Math.max(-1, Math.min(1, d.y / r))) * 180) / Math.PI, dist: r / bake.radius };
+    },
     update() {
       camera.updateMatrixWorld();
       const dist = camera.position.distanceTo(bake.centre) / bake.radius;

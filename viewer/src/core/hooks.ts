@@ -21,6 +21,8 @@ declare global {
     /** "title: message" of the error shown, if any */
     prtkitError: string | null;
     prtkit: ViewerApi;
+    /** What every page adds (core/page_tools.ts): the view URL, the resolution scale while interacting. */
+    prtkitTools: { viewUrl(): string; resolutionScale(): number };
   }
 }
 

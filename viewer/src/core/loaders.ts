@@ -3,6 +3,7 @@
 // environment's SH projection and decoded pixels, and the index of the
 // environments it offers.
 import * as THREE from "three";
+import { droppedMaps, mapTexture, projectEquirect } from "./env_files";
 import { ViewerError } from "./errors.js";
 import type { Params } from "./params";
 
@@ -113,8 +114,18 @@ export async function loadEnvIndex(): Promise<{ environments: EnvEntry[]; light:
   }
 }
 
+/** The pixels of "env:NAME" (the server's decoding) or "drop:NAME" (a map the user brought, core/env_files.ts). */
+export async function loadMapPixels(value: string): Promise<THREE.DataTexture> {
+  if (value.startsWith("drop:")) {
+    const map = droppedMaps.get(value);
+    if (!map) throw new ViewerError("Unknown environment", `${value.slice(5)}: no such dropped map`);
+    return mapTexture(map);
+  }
+  return loadEnvPixels(`env/${encodeURIComponent(value.slice(4))}/pixels.f32`);
+}
+
 /**
- * Loader of light sources ("light:URL" or "env:NAME") for a bake of `order`, each loaded once:
+ * Loader of light sources ("light:URL", "env:NAME" or "drop:NAME") for a bake of `order`, each loaded once:
  * the coefficients padded or truncated to the bake's order (T . L only meets the first order^2).
  */
 export function lightSourceLoader(order: number): (value: string) => Promise<LightData> {
@@ -126,7 +137,14 @@ export function lightSourceLoader(order: number): (value: string) => Promise<Lig
     let raw: RawLight;
     let envTexture: THREE.DataTexture | null = null;
     let label: string;
-    if (value.startsWith("light:")) {
+    if (value.startsWith("drop:")) {
+      // A map the user dropped or picked (core/env_files.ts): projected here at the bake's order.
+      const map = droppedMaps.get(value);
+      if (!map) throw new ViewerError("Unknown environment", `${value.slice(5)}: no such dropped map`);
+      raw = { coeffs: projectEquirect(map, order), order };
+      envTexture = mapTexture(map);
+      label = map.name;
+    } else if (value.startsWith("light:")) {
       const url = value.slice(6);
       raw = await loadLightJson(url);
       label = url;

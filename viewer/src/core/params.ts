@@ -22,6 +22,14 @@ export interface Params {
   ui: boolean;
   loop: boolean;
   background: "env" | number[] | null;
+  /** panel=open|closed: the panel's state on load (null: remembered, or by the window's shape). */
+  panel: boolean | null;
+  /** exposure=auto: exposure from each map's luminance (the panel's "auto exposure"). */
+  autoExposure: boolean;
+  /** adapt=0: never lower the resolution while interacting. */
+  adapt: boolean;
+  /** slowframe=MS: a test hook, every frame busy-waits MS ms more (a slow machine). */
+  slowFrameMs: number;
 }
 
 const badParam = (message: string) => new ViewerError("Bad URL parameter", message);
@@ -50,7 +58,16 @@ export function parseParams(search: string): Params {
     ui: q.get("ui") !== "0",
     loop: q.get("loop") !== "0",
     background: null,
+    panel: q.get("panel") === "open" ? true : q.get("panel") === "closed" ? false : null,
+    autoExposure: q.get("exposure") === "auto",
+    adapt: q.get("adapt") !== "0",
+    slowFrameMs: 0,
   };
+  const slow = q.get("slowframe");
+  if (slow) {
+    p.slowFrameMs = nums("slowframe", slow, 1, 1)[0];
+    if (!(p.slowFrameMs >= 0 && p.slowFrameMs <= 5000)) throw badParam(`slowframe=${slow}: expected 0..5000 ms`);
+  }
   const size = q.get("size");
   if (size) {
     const m = /^\s*(\d+)\s*(?:[xX]\s*(\d+))?\s*$/.exec(size);
@@ -77,7 +94,7 @@ export function parseParams(search: string): Params {
     p.rot = [v[0], v[1] ?? 0, v[2] ?? 0];
   }
   const ev = q.get("exposure");
-  if (ev) p.exposure = nums("exposure", ev, 1, 1)[0];
+  if (ev && ev !== "auto") p.exposure = nums("exposure", ev, 1, 1)[0];
   const bg = q.get("bg");
   if (bg) {
     if (bg === "env") p.background = "env";

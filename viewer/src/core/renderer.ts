@@ -27,11 +27,23 @@ export interface FrameScheduler {
   /** Called by the draw function after each frame. */
   drawn(frame: number): void;
   start(): void;
+  /** Called with each frame's time in ms (the draw, plus the slow-frame stub), after the draw. */
+  observe(cb: (ms: number) => void): void;
+  /** ?slowframe=MS: busy-wait this long in every frame (a test hook standing in for a slow machine). */
+  slowMs: number;
 }
 
-export function frameScheduler(renderer: THREE.WebGLRenderer, loop: boolean, draw: () => void): FrameScheduler {
+export function frameScheduler(renderer: THREE.WebGLRenderer, loop: boolean, drawPage: () => void): FrameScheduler {
   const waiters: ((n: number) => void)[] = [];
+  const observers: ((ms: number) => void)[] = [];
   let dirty = true, scheduled = false;
+  const draw = () => {
+    const t0 = performance.now();
+    drawPage();
+    if (self.slowMs > 0) while (performance.now() - t0 < self.slowMs) { /* a slow machine */ }
+    const ms = performance.now() - t0;
+    for (const cb of observers) cb(ms);
+  };
   const request = () => {
     dirty = true;
     if (loop || scheduled) return;
@@ -44,10 +56,13 @@ export function frameScheduler(renderer: THREE.WebGLRenderer, loop: boolean, dra
       }
     });
   };
-  return {
+  const self: FrameScheduler = {
     request,
     next: () => new Promise<number>((resolve) => { waiters.push(resolve); request(); }),
     drawn: (frame) => waiters.splice(0).forEach((f) => f(frame)),
     start: () => (loop ? renderer.setAnimationLoop(draw) : request()),
+    observe: (cb) => { observers.push(cb); },
+    slowMs: 0,
   };
+  return self;
 }

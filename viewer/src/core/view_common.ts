@@ -6,6 +6,7 @@ import * as THREE from "three";
 import type { Framing, OrbitCamera } from "./camera";
 import { ViewerError } from "./errors.js";
 import { attachLightDrag } from "./light_drag";
+import { acceptMaps, adaptiveResolution, autoExposureControl, commonShortcuts, type PageKey, screenshot, viewUrl } from "./page_tools";
 import type { EnvEntry } from "./loaders";
 import { DEFAULT_BACKGROUND, type Params } from "./params";
 import type { FrameScheduler } from "./renderer";
@@ -158,40 +159,93 @@ export interface InputWiring {
   /** The api's setEnvironment / setSet (a failure is shown by reportError). */
   setEnvironment: (value: string) => Promise<unknown>;
   setSet?: (name: string) => Promise<unknown>;
+  /** The kind's help (what its controls do), shown above the keyboard shortcuts. */
+  help: string[];
+  /** The page's own keys (play / pause, K), listed after the common ones. */
+  keys?: PageKey[];
 }
 
 /**
- * The panel, the light drag (wrapped yaw, clamped pitch), double-click reset and the orbit controls, and
- * the resize handler (returned: call it once the page is set up).
+ * The panel, the light drag (wrapped yaw, clamped pitch), double-click reset, the orbit controls, the
+ * keyboard shortcuts and help, screenshot / view URL, dropped maps, auto exposure, the resolution lowered
+ * while interacting on slow frames (core/page_tools.ts), and the resize handler (returned: call it once
+ * the page is set up).
  */
 export function wireInput(w: InputWiring): () => void {
   const { params, panel, canvas, renderer, view, frames, state } = w;
   const { camera, controls } = view;
+  frames.slowMs = params.slowFrameMs;
   const syncUi = () => panel.sync(state.exposure, state.rot);
+  let scale = () => 1;
   const resize = () => {
     const { w: width, h } = view.size();
-    renderer.setPixelRatio(params.size ? 1 : window.devicePixelRatio);
+    renderer.setPixelRatio((params.size ? 1 : window.devicePixelRatio) * scale());
     renderer.setSize(width, h, true);
     camera.aspect = width / h;
     frames.request();
   };
+  scale = adaptiveResolution(params, panel, canvas, frames, resize);
   window.addEventListener("resize", resize);
-  panel.listen({
-    exposure: (ev) => { state.exposure = ev; syncUi(); frames.request(); },
-    yaw: (deg) => { state.rot[0] = deg; syncUi(); w.onLight(); },
-    pitch: (deg) => { state.rot[1] = deg; syncUi(); w.onLight(); },
-    set: (name) => { if (w.setSet) void w.setSet(name).catch(reportError); },
-    environment: (value) => { void w.setEnvironment(value).catch(reportError); },
-    showBackground: (on) => { state.showBackground = on; frames.request(); },
-  });
-  attachLightDrag(canvas, (dYaw, dPitch) => {
+  const setExposure = (ev: number) => { state.exposure = Math.max(-6, Math.min(6, ev)); syncUi(); frames.request(); };
+  const turn = (dYaw: number, dPitch: number) => {
     state.rot[0] = wrap180(state.rot[0] + dYaw);
     state.rot[1] = Math.max(-90, Math.min(90, state.rot[1] + dPitch));
     syncUi();
     w.onLight();
+  };
+  const showBg = $<HTMLInputElement>("showbg");
+  const setBackground = (on: boolean) => { state.showBackground = on; showBg.checked = on; frames.request(); };
+  const resetView = () => { view.reset(); controls.update(); frames.request(); };
+  panel.listen({
+    exposure: (ev) => { panel.autoExposure.checked = false; setExposure(ev); },
+    yaw: (deg) => { state.rot[0] = deg; syncUi(); w.onLight(); },
+    pitch: (deg) => { state.rot[1] = deg; syncUi(); w.onLight(); },
+    set: (name) => { if (w.setSet) void w.setSet(name).catch(reportError); },
+    environment: (value) => { void w.setEnvironment(value).catch(reportError); },
+    showBackground: setBackground,
   });
-  canvas.addEventListener("dblclick", () => { view.reset(); controls.update(); frames.request(); });
+  panel.envLoaded = autoExposureControl(panel, params.autoExposure, setExposure);
+  acceptMaps(panel, w.setEnvironment);
+  attachLightDrag(canvas, turn);
+  canvas.addEventListener("dblclick", resetView);
   controls.addEventListener("change", () => frames.request());
+
+  // Screenshot, view URL, keys and help.
+  const url = () => viewUrl(params, view, panel.autoExposure.checked, state.showBackground);
+  const copyUrl = () => {
+    const u = url();
+    navigator.clipboard.writeText(u).then(
+      () => panel.notice("view URL copied"),
+      () => panel.notice(`copy this URL: ${u}`),
+    ).finally(() => setTimeout(() => panel.notice(""), 4000));
+  };
+  $("screenshot").addEventListener("click", () => screenshot(canvas, params));
+  $("copyurl").addEventListener("click", copyUrl);
+  window.prtkitTools = { viewUrl: url, resolutionScale: () => scale() };
+  const keys: PageKey[] = [
+    { keys: "H", what: "", match: ["h", "H", "?"], run: () => panel.setOpen(!panel.isOpen()) },
+    { keys: "R", what: "", match: ["r", "R"], run: resetView },
+    { keys: "", what: "", match: ["ArrowLeft"], run: () => turn(-15, 0) },
+    { keys: "", what: "", match: ["ArrowRight"], run: () => turn(15, 0) },
+    { keys: "", what: "", match: ["ArrowUp"], run: () => turn(0, 15) },
+    { keys: "", what: "", match: ["ArrowDown"], run: () => turn(0, -15) },
+    { keys: "", what: "", match: ["["], run: () => { panel.autoExposure.checked = false; setExposure(state.exposure - 0.5); } },
+    { keys: "", what: "", match: ["]"], run: () => { panel.autoExposure.checked = false; setExposure(state.exposure + 0.5); } },
+    { keys: "A", what: "", match: ["a", "A"], run: () => { panel.autoExposure.checked = !panel.autoExposure.checked; panel.autoExposure.dispatchEvent(new Event("change")); } },
+    { keys: "B", what: "", match: ["b", "B"], run: () => setBackground(!state.showBackground) },
+    { keys: "S", what: "", match: ["s", "S"], run: () => screenshot(canvas, params) },
+    { keys: "U", what: "", match: ["u", "U"], run: copyUrl },
+    ...(w.keys ?? []),
+  ];
+  window.addEventListener("keydown", (e) => {
+    const t = e.target as HTMLElement | null;
+    if (e.ctrlKey || e.metaKey || e.altKey || (t && /^(INPUT|SELECT|TEXTAREA)$/.test(t.tagName) && (t as HTMLInputElement).type !== "range" && (t as HTMLInputElement).type !== "checkbox")) return;
+    const k = keys.find((x) => x.match.includes(e.key));
+    if (!k) return;
+    e.preventDefault();
+    k.run();
+  });
+  panel.help(w.help, [...commonShortcuts(), ...(w.keys ?? []).filter((k) => k.keys).map(({ keys: k, what }) => ({ keys: k, what }))]);
   return resize;
 }
 
@@ -221,7 +275,7 @@ export function timeControls(duration: number, onPlay: () => void, onTime: (t: n
   out.id = "time-out";
   row.append(button, input, out);
   label.append(row);
-  $("fps").before(label);
+  $("info").before(label);
   button.addEventListener("click", (e) => { e.preventDefault(); onPlay(); });
   input.addEventListener("input", () => onTime(Number(input.value)));
   return (t, playing) => {

@@ -2,23 +2,23 @@
 // `prtkit animate SCENE -o OUT.glb`, its node animation played by three.js's AnimationMixer, and every
 // frame shaded LIVE from the current node transforms in a Web Worker (dynamic_worker.js, a port of
 // prtkit.bakes.scene.shade_frame --method ol: the other objects' sphere sets as blockers by SH
-// exponentiation, Ren et al. 2006).  Dragging a blocker (three.js DragControls) pauses the animation
-// and re-shades through the same path.  Drawn by vertex_color.vert + prt.frag, as prtkit.render.ColorMesh.
+// exponentiation, Ren et al. 2006).  Dragging a blocker or a light's marker on the floor plane
+// (dynamic_drag.ts) pauses the animation and re-shades through the same path.  Drawn by vertex_color.vert + prt.frag, as prtkit.render.ColorMesh.
 import * as THREE from "three";
-import { DragControls } from "three/examples/jsm/controls/DragControls.js";
 import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
 import { orbitCamera } from "../../core/camera";
 import { ViewerError } from "../../core/errors.js";
 import type { ViewerApi } from "../../core/hooks";
 import { lightSourceLoader, lightSources, type LightData } from "../../core/loaders";
 import { frameScheduler } from "../../core/renderer";
-import { reportError } from "../../core/ui";
+import { fpsMeter, reportError } from "../../core/ui";
 import {
   backdrop, boundingSphere, frameDrawn, type PageContext, startTime, switchEnvironment, timeControls, updateBackdrop, vertexColorMaterial,
   wireInput,
 } from "../../core/view_common";
 import { eulerYXZ, rotateSH } from "../../math/sh_rotation.js";
 import { rigidParts, type DynamicFile, type ShadeObject } from "./dynamic.js";
+import { attachObjectDrag } from "./dynamic_drag";
 import { lightMarkers } from "./dynamic_lights";
 
 const FRAMING_POSES = 24;
@@ -105,6 +105,8 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
     }
   };
   const sphere = boundingSphere(overPoses, 1e-24);
+  let floorY = Infinity; // the scene's lowest point over the loop: a drag keeps objects above it
+  overPoses((_x, y) => { floorY = Math.min(floorY, y); });
   const { centre } = sphere;
   const view = orbitCamera(canvas, sphere, params);
   const { camera, controls } = view;
@@ -123,7 +125,7 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
 
   const { sources, initial } = lightSources(params, environments);
   panel.fill(panel.envSelect, sources, initial);
-  panel.fill(panel.setSelect, [{ value: "dynamic", label: `dynamic scene · ${spheres} spheres · SH exponentiation (OL)` }], "dynamic");
+  panel.fill(panel.setSelect, [{ value: "dynamic", label: `dynamic · ${spheres} spheres (OL)` }], "dynamic");
   const loadSource = lightSourceLoader(order);
   const state = { rot: [...params.rot] as [number, number, number], exposure: params.exposure, source: initial, showBackground: true, ...startTime(duration) };
   let light: LightData | null = null;
@@ -167,6 +169,7 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
   worker.onerror = (e) => reportError(new ViewerError("The dynamic-scene worker failed", e.message));
   const untilShaded = () => new Promise<void>((resolve) => { waiters.push({ v: version, resolve }); });
 
+  const fps = fpsMeter(panel, params.loop);
   let clock = performance.now();
   const showTime = timeControls(duration, () => { state.playing = !state.playing; clock = performance.now(); showTime(state.time, state.playing); frames.request(); },
     (t) => { state.playing = false; state.time = t; showTime(t, false); pose(t); relight(); });
@@ -195,23 +198,48 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
       if (w.v <= applied) w.resolve();
       else waiters.push(w);
     }
-    if (last) panel.fps(`shade ${last.ms.toFixed(1)} ms/frame (worker, ${vertices} vertices × ${spheres} spheres) · draw ${drawMs.toFixed(1)} ms · ${(1000 / Math.max(last.ms, drawMs, 1e-3)).toFixed(0)} Hz`);
+    fps(drawMs);
+    if (last) panel.relight(`shade ${last.ms.toFixed(1)} ms/frame (worker, ${vertices} vertices × ${spheres} spheres) · ${(1000 / Math.max(last.ms, drawMs, 1e-3)).toFixed(0)} Hz`);
     if (state.playing && !params.loop) frames.request(); // on demand: keep playing
   }
 
-  const resize = wireInput({ params, panel, canvas, renderer, view, frames, state, onLight: relight, setEnvironment: (v) => api.setEnvironment(v) });
-  // Dragging a blocker: left button only (right-drag turns the light), the camera held while over one.
-  const drag = new DragControls(draggable, camera, canvas);
-  drag.mouseButtons = { LEFT: THREE.MOUSE.PAN, MIDDLE: null as unknown as THREE.MOUSE, RIGHT: null as unknown as THREE.MOUSE };
-  drag.addEventListener("hoveron", () => { controls.enabled = false; });
-  drag.addEventListener("hoveroff", () => { controls.enabled = true; });
-  drag.addEventListener("dragstart", () => { state.playing = false; showTime(state.time, false); });
-  drag.addEventListener("drag", (e) => {
-    const i = lamps.markers.indexOf(e.object as THREE.Mesh);
-    if (i >= 0) lamps.moveTo(i, e.object.position);
-    gltf.scene.updateMatrixWorld(true); relight();
+  const togglePlay = () => { state.playing = !state.playing && duration > 0; clock = performance.now(); showTime(state.time, state.playing); frames.request(); };
+  const resize = wireInput({
+    params, panel, canvas, renderer, view, frames, state, onLight: relight, setEnvironment: (v) => api.setEnvironment(v),
+    help: [
+      `Dynamic scene: ${info.objects.length} objects shaded live every frame (SH exponentiation of ${spheres} blocker spheres, in a worker), so shadows follow whatever moves.`,
+      `Drag a ball or object that casts shadows to move it on the floor plane${lamps.markers.length ? `; drag a lamp — the small dot in its light's colour (yellow for a warm lamp) — to move that light` : ""}; ` +
+      "alt+drag moves it up and down. Objects stay above the floor; a drag pauses the animation.",
+      "Drag elsewhere: orbit · wheel: zoom · shift+drag or right-drag: turn the light and the map · double-click: reset the view.",
+      duration > 0 ? `Animation: play / pause (Space) and the time slider scrub the ${duration.toFixed(2)} s loop.` : "This scene is static (no animation).",
+    ],
+    keys: [{ keys: "Space", what: "play / pause the animation", match: [" "], run: togglePlay }],
   });
-  drag.addEventListener("dragend", () => { controls.enabled = true; });
+  // Dragging a blocker or a lamp marker on the floor plane (dynamic_drag.ts): left button only (right-drag
+  // turns the light), the nearest draggable under the pointer.
+  const worldOf = (o: THREE.Object3D) => new THREE.Vector3().setFromMatrixPosition(o.matrixWorld);
+  const pickAt = attachObjectDrag({
+    canvas, camera, objects: draggable, floorY, controls, centre, reach: 20 * sphere.radius,
+    depthBelow(o) {
+      const k = nodes.indexOf(o as THREE.Mesh);
+      if (k < 0) return 0.03 * sphere.radius; // a marker: its radius
+      const P = shade[k].positions, e = o.matrixWorld.elements;
+      let lo = Infinity;
+      for (let i = 0; i < P.length; i += 3) lo = Math.min(lo, e[1] * P[i] + e[5] * P[i + 1] + e[9] * P[i + 2] + e[13]);
+      return worldOf(o).y - lo;
+    },
+    start() { state.playing = false; showTime(state.time, false); },
+    move(o, p) {
+      const i = lamps.markers.indexOf(o as THREE.Mesh);
+      if (i >= 0) lamps.moveTo(i, p);
+      else {
+        o.parent?.updateMatrixWorld(true);
+        o.position.copy(o.parent ? o.parent.worldToLocal(p.clone()) : p);
+      }
+      gltf.scene.updateMatrixWorld(true);
+      relight();
+    },
+  });
 
   const afterShade = async () => { relight(); await untilShaded(); return frames.next(); };
   const api: ViewerApi & Record<string, unknown> = {
@@ -223,7 +251,7 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
       return frames.next();
     },
     async setEnvironment(value) {
-      state.source = await switchEnvironment(panel, value, async (v) => { light = await loadSource(v); });
+      state.source = await switchEnvironment(panel, value, async (v) => { light = await loadSource(v); panel.envLoaded(light.envTexture, light.coeffs); });
       updateInfo();
       return afterShade();
     },
@@ -247,7 +275,6 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
       gltf.scene.updateMatrixWorld(true);
       return afterShade();
     },
-    /** Where node `node`'s origin is on the canvas, in CSS pixels from its top left (to drag it in a test). */
     /** Move local light `i` (info.lights order) to world `xyz`, as a drag of its marker does. */
     moveLight(i: number, xyz: [number, number, number]) {
       if (!lamps.markers[i]) return Promise.reject(new ViewerError("Unknown light", `${i}: ${name} has ${lamps.markers.length} local lights`));
@@ -257,6 +284,14 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
       gltf.scene.updateMatrixWorld(true);
       return afterShade();
     },
+    /** The node (or light marker: "light N") a press at client (x, y) would drag, null for none. */
+    pickAt(x: number, y: number) {
+      const o = pickAt(x, y);
+      if (!o) return null;
+      const i = lamps.markers.indexOf(o as THREE.Mesh);
+      return i >= 0 ? `light ${i}` : gltf.parser.associations.get(o)?.nodes ?? null;
+    },
+    /** Where node `node`'s origin is on the canvas, in CSS pixels from its top left (to drag it in a test). */
     screenOf(node: number) {
       const o: THREE.Object3D | undefined = byNode.get(node) ?? lightNodes[(info.lights ?? []).findIndex((l) => l.node === node)];
       if (!o) throw new ViewerError("Unknown node", `${node}: not a mesh node of ${name}`);
@@ -278,6 +313,7 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
   window.prtkit = api;
 
   light = await loadSource(initial);
+  panel.envLoaded(light.envTexture, light.coeffs);
   controls.update();
   updateInfo();
   syncUi();

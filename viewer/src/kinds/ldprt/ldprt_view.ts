@@ -131,7 +131,7 @@ export async function startLdprtViewer({ params, panel, canvas, renderer, enviro
   // Light sources as for SH bakes; the lobes meet the first order^2 coefficients.
   const { sources, initial } = lightSources(params, environments);
   panel.fill(panel.envSelect, sources, initial);
-  panel.fill(panel.setSelect, [{ value: info.mode, label: `${info.mode} (baked mode) · LDPRT ${lobes} lobe${lobes > 1 ? "s" : ""}` }], info.mode);
+  panel.fill(panel.setSelect, [{ value: info.mode, label: `${info.mode} · LDPRT ${lobes} lobe${lobes > 1 ? "s" : ""}` }], info.mode);
   const loadSource = lightSourceLoader(order);
   const state = { rot: [...params.rot] as [number, number, number], exposure: params.exposure, source: initial, showBackground: true, ...startTime(duration) };
   let light: LightData | null = null;
@@ -172,8 +172,19 @@ export async function startLdprtViewer({ params, panel, canvas, renderer, enviro
     if (state.playing && !params.loop) frames.request(); // on demand: keep playing
   }
 
+  const togglePlay = () => { if (duration > 0) void api.play(!state.playing); };
   const resize = wireInput({
     params, panel, canvas, renderer, view, frames, state, onLight: () => frames.request(), setEnvironment: (v) => api.setEnvironment(v),
+    help: [
+      `LDPRT (local, deformable PRT): ${lobes} zonal lobe${lobes > 1 ? "s" : ""} per vertex in the vertex's own frame, so the shading follows the mesh as it ${skinned ? "bends" : "moves"}: ` +
+      "the skinned animation is relit every frame with no re-bake.",
+      duration > 0
+        ? `Animation: play / pause (Space) and the time slider scrub the ${duration.toFixed(2)} s loop; ?time=T opens paused at T.`
+        : "Animation: this file is static (no skin), the time slider is off.",
+      "Drag: orbit · wheel: zoom · shift+drag or right-drag: turn the light and the map · double-click: reset the view.",
+      "Environment: the bundled maps, or drop an .hdr / .exr map on the page (or open map…).",
+    ],
+    keys: [{ keys: "Space", what: "play / pause the animation", match: [" "], run: togglePlay }],
   });
 
   const api: ViewerApi & { setTime(t: number): Promise<number>; play(on: boolean): Promise<number> } = {
@@ -185,7 +196,7 @@ export async function startLdprtViewer({ params, panel, canvas, renderer, enviro
       return frames.next();
     },
     async setEnvironment(value) {
-      state.source = await switchEnvironment(panel, value, async (v) => { light = await loadSource(v); });
+      state.source = await switchEnvironment(panel, value, async (v) => { light = await loadSource(v); panel.envLoaded(light.envTexture, light.coeffs); });
       updateInfo();
       return frames.next();
     },
@@ -209,6 +220,7 @@ export async function startLdprtViewer({ params, panel, canvas, renderer, enviro
   window.prtkit = api;
 
   light = await loadSource(initial);
+  panel.envLoaded(light.envTexture, light.coeffs);
   controls.update();
   updateInfo();
   syncUi();

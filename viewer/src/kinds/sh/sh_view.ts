@@ -40,6 +40,26 @@ function setNamesOf(bake: Bake): string[] {
   return names.sort((a, b) => (SET_ORDER.indexOf(a) + 1 || 99) - (SET_ORDER.indexOf(b) + 1 || 99));
 }
 
+/** The page's help: what this bake is and what its controls do (texture bakes are drawn by this page too). */
+function helpOf(bake: Bake, texture: boolean, sets: string[]): string[] {
+  const what = texture
+    ? `Texture-space PRT: the transfer is stored per texel of the mesh's UV atlas and shaded per pixel (order ${bake.order}), so shadows keep their detail between vertices.`
+    : bake.glossy
+      ? `Glossy PRT (${bake.glossy.lobe}:${bake.glossy.exponent}): per-vertex transfer matrices. The highlights are view-dependent: orbit the camera and they slide over the surface; turn the light to move them too.`
+      : bake.compressed
+        ? `CPCA-compressed diffuse PRT: ${bake.compressed.ct.clusters} clusters of ${bake.compressed.ct.pca} PCA vectors, drawn from the compressed form (per frame the cluster light products, per vertex M multiply-adds).`
+        : `Diffuse PRT: each vertex's transfer vector dotted with the rotated SH light (order ${bake.order}); the light is rotated every frame, never re-projected.`;
+  const setHelp = sets.length > 1
+    ? `Transfer: the stored sets (${sets.join(", ")}); unshadowed ignores occlusion, shadowed adds self-shadowing, interreflected adds bounced light.`
+    : `Transfer: this file holds only the ${sets[0]} set (bake with --store-all for unshadowed, shadowed and interreflected).`;
+  return [
+    what,
+    "Drag: orbit · wheel: zoom · shift+drag or right-drag: turn the light and the map together · double-click: reset the view.",
+    setHelp,
+    "Environment: the bundled maps, or drop an .hdr / .exr map on the page (or open map…). Exposure: EV before the tone map; auto exposure picks it from each map's brightness.",
+  ];
+}
+
 const fmtColour = (c: number[]) => (c[0] === c[1] && c[1] === c[2] ? `${c[0]}` : c.join(","));
 
 /** The info line: file, source mesh, size, order, channels, material, set (and its compression), light note. */
@@ -68,7 +88,7 @@ export async function startShViewer<B extends Bake>({ params, panel, canvas, ren
   const { compressed, glossy } = bake;
   const setNames = setNamesOf(bake);
   const hasSet = (s: string) => setNames.includes(s);
-  const setLabel = (s: string) => s + (s === bake.meta.mode ? " (baked mode)" : "") + (materials.isCompressedSet(s) ? " · compressed" : "");
+  const setLabel = (s: string) => s + (s === bake.meta.mode ? " (baked)" : "") + (materials.isCompressedSet(s) ? " · CPCA" : "");
   let currentSet = params.set ?? bake.meta.mode;
   panel.fill(panel.setSelect, setNames.map((s) => ({ value: s, label: setLabel(s) })), currentSet);
   if (!hasSet(currentSet)) throw new ViewerError("Unknown transfer set", `set=${currentSet}: ${bake.name} holds ${setNames.join(", ")}`);
@@ -119,6 +139,7 @@ export async function startShViewer<B extends Bake>({ params, panel, canvas, ren
   const resize = wireInput({
     params, panel, canvas, renderer, view, frames, state, onLight: requestRender,
     setEnvironment: (v) => api.setEnvironment(v), setSet: (name) => api.setSet(name),
+    help: helpOf(bake, drawing !== (VERTEX_DRAWING as unknown as Drawing<B>), setNames),
   });
 
   const api: ViewerApi = {
@@ -151,6 +172,7 @@ export async function startShViewer<B extends Bake>({ params, panel, canvas, ren
       }
       state.source = v;
       panel.envSelect.value = v;
+      panel.envLoaded(light.envTexture, light.coeffs);
       updateInfo();
       return frames.next();
     },
@@ -165,13 +187,14 @@ export async function startShViewer<B extends Bake>({ params, panel, canvas, ren
       set: currentSet, sets: setNames, source: state.source, order: bake.order, channels: bake.channels,
       material: glossy ? { ...glossy } : "diffuse",
       compression: compressed ? { method: "cpca", clusters: compressed.ct.clusters, pca: compressed.ct.pca, bits: compressed.bits, set: bake.meta.mode } : null,
-      vertices: bake.nVertices, camera: camera.position.toArray(), target: bake.centre.toArray(),
+      vertices: bake.nVertices, lightCoeffs: light ? Array.from(light.coeffs) : null, camera: camera.position.toArray(), target: bake.centre.toArray(),
       canvas: [canvas.width, canvas.height], error: window.prtkitError,
     }),
   };
   window.prtkit = api;
 
   light = await loadSource(initialSource);
+  panel.envLoaded(light.envTexture, light.coeffs);
   controls.update();
   updateInfo();
   syncUi();

@@ -7,9 +7,9 @@ import * as THREE from "three";
 import { orbitCamera } from "../../core/camera";
 import { ViewerError } from "../../core/errors.js";
 import type { ViewerApi } from "../../core/hooks";
-import { loadEnvPixels } from "../../core/loaders";
+import { loadMapPixels } from "../../core/loaders";
 import { frameScheduler } from "../../core/renderer";
-import { $, reportError } from "../../core/ui";
+import { $, fpsMeter, reportError } from "../../core/ui";
 import {
   backdrop, boundingSphere, frameDrawn, type PageContext, switchEnvironment, updateBackdrop, vertexColorMaterial, wireInput,
 } from "../../core/view_common";
@@ -35,22 +35,44 @@ interface FrameResult {
   message?: string;
 }
 
-/** The K slider, added to the panel. */
+/** Positions of the K slider: 0..SLIDER_STEPS, logarithmic in K (fine steps at small K, e.g. ~1.7 near 200 of 6144). */
+export const SLIDER_STEPS = 1000;
+
+/** K at slider position `s` of 0..SLIDER_STEPS: exp(s / SLIDER_STEPS * ln M), rounded, in 1..M. */
+export function termsOfSlider(s: number, max: number): number {
+  if (max <= 1) return 1;
+  return Math.max(1, Math.min(max, Math.round(Math.exp((s / SLIDER_STEPS) * Math.log(max)))));
+}
+
+/** The slider position nearest K (the inverse of termsOfSlider). */
+export function sliderOfTerms(k: number, max: number): number {
+  if (max <= 1) return 0;
+  return Math.round((SLIDER_STEPS * Math.log(Math.max(1, k))) / Math.log(max));
+}
+
+/** The K slider (logarithmic) and its number box, added to the panel. */
 function termsControl(max: number, value: number, on: (k: number) => void): (k: number) => void {
   const label = document.createElement("label");
-  label.textContent = "Wavelet terms K ";
+  label.textContent = "Wavelet terms K (log scale) ";
   const row = document.createElement("span");
   row.className = "row";
   const input = document.createElement("input");
-  Object.assign(input, { type: "range", min: "1", max: String(max), step: "1", value: String(value), id: "terms" });
-  const out = document.createElement("output");
-  out.id = "terms-out";
-  row.append(input, out);
+  Object.assign(input, { type: "range", min: "0", max: String(SLIDER_STEPS), step: "1", id: "terms", disabled: max <= 1 });
+  const box = document.createElement("input");
+  Object.assign(box, { type: "number", min: "1", max: String(max), step: "1", id: "terms-box", title: `K: 1..${max} (6 N²)` });
+  box.setAttribute("aria-label", "wavelet terms K");
+  row.append(input, box);
   label.append(row);
-  $("fps").before(label);
-  const show = (k: number) => { input.value = String(k); out.textContent = String(k); };
+  $("info").before(label);
+  const show = (k: number) => { input.value = String(sliderOfTerms(k, max)); box.value = String(k); };
   show(value);
-  input.addEventListener("input", () => { show(Number(input.value)); on(Number(input.value)); });
+  input.addEventListener("input", () => { const k = termsOfSlider(Number(input.value), max); box.value = String(k); on(k); });
+  box.addEventListener("change", () => {
+    const k = Math.max(1, Math.min(max, Math.round(Number(box.value))));
+    if (!Number.isFinite(k)) { box.value = String(value); return; }
+    show(k);
+    on(k);
+  });
   return show;
 }
 
@@ -71,7 +93,7 @@ export async function startWaveletViewer({ params, panel, canvas, renderer, envi
   if (!sources.length) throw new ViewerError("No environment map", "A wavelet bake is lit by a map: prtkit view BAKE --light MAP, or ?env=NAME.");
   let source = params.env ? "env:" + params.env : sources[0].value;
   panel.fill(panel.envSelect, sources, source);
-  panel.fill(panel.setSelect, [{ value: bake.mode, label: `${bake.mode} (baked mode) · wavelet` }], bake.mode);
+  panel.fill(panel.setSelect, [{ value: bake.mode, label: `${bake.mode} · wavelet` }], bake.mode);
 
   // Bounding sphere as prtkit.render.camera.bounding_sphere: box centre, farthest vertex.
   const P = bake.positions;
@@ -129,18 +151,20 @@ export async function startWaveletViewer({ params, panel, canvas, renderer, envi
   const untilRelit = () => new Promise<void>((resolve) => { relightWaiters.push({ v: version, resolve }); });
 
   async function loadEnv(value: string): Promise<void> {
-    const name = encodeURIComponent(value.slice(4));
-    const tex = await loadEnvPixels(`env/${name}/pixels.f32`);
+    const tex = await loadMapPixels(value);
     const img = tex.image as { data: Float32Array; width: number; height: number };
     worker.postMessage({ type: "env", rgba: img.data, w: img.width, h: img.height });
     envTexture?.dispose();
     envTexture = tex;
     source = value;
     panel.envSelect.value = value;
+    panel.envLoaded(tex, null);
   }
 
+  const fps = fpsMeter(panel, params.loop);
   function render(): void {
     if (applied < 0) return;
+    const t0 = performance.now();
     const vp = view.update();
     common.uViewProj.value.copy(vp);
     const scale = Math.pow(2, state.exposure);
@@ -153,12 +177,28 @@ export async function startWaveletViewer({ params, panel, canvas, renderer, envi
       if (w.v <= applied) w.resolve();
       else relightWaiters.push(w);
     }
-    if (lastMs) panel.fps(`relight ${lastMs.ms.toFixed(1)} ms/frame (cube ${lastMs.resampleMs.toFixed(1)}, Haar + top K ${lastMs.selectMs.toFixed(1)}, product ${lastMs.productMs.toFixed(1)}) · ${(1000 / Math.max(lastMs.ms, 1e-3)).toFixed(0)} Hz`);
+    fps(performance.now() - t0);
+    if (lastMs) panel.relight(`relight ${lastMs.ms.toFixed(1)} ms/frame (cube ${lastMs.resampleMs.toFixed(1)}, Haar + top K ${lastMs.selectMs.toFixed(1)}, product ${lastMs.productMs.toFixed(1)}) · ${(1000 / Math.max(lastMs.ms, 1e-3)).toFixed(0)} Hz`);
   }
 
   const syncUi = () => panel.sync(state.exposure, state.rot);
   const showTerms = termsControl(M, terms, (k) => { terms = k; info(); relight(); });
-  const resize = wireInput({ params, panel, canvas, renderer, view, frames, state, onLight: relight, setEnvironment: (v) => api.setEnvironment(v) });
+  const setK = (k: number) => { terms = Math.max(1, Math.min(M, Math.round(k))); showTerms(terms); info(); relight(); };
+  const resize = wireInput({
+    params, panel, canvas, renderer, view, frames, state, onLight: relight, setEnvironment: (v) => api.setEnvironment(v),
+    help: [
+      `All-frequency wavelet PRT (Haar wavelets on a ${bake.size}×${bake.size} cube): every frame the rotated map is resampled on the cube, ` +
+      "transformed, and only its K largest wavelet terms are multiplied with each vertex's sparse transfer.",
+      `K (wavelet terms, 1…${M}): more terms keep sharper shadows and highlights of small bright lights and cost more per frame; ` +
+      `${Math.min(DEFAULT_TERMS, M)} is prtkit relight's default. The slider is logarithmic; type an exact K in the box.`,
+      "Drag: orbit · wheel: zoom · shift+drag or right-drag: turn the light and the map (re-lit in the worker) · double-click: reset the view.",
+      "Environment: the bundled maps, or drop an .hdr / .exr map on the page (or open map…).",
+    ],
+    keys: [
+      { keys: "−  +", what: "K ÷/× 1.25", match: ["-", "_"], run: () => setK(Math.min(terms - 1, terms / 1.25)) },
+      { keys: "", what: "", match: ["+", "="], run: () => setK(Math.max(terms + 1, terms * 1.25)) },
+    ],
+  });
 
   const afterRelight = async () => { relight(); await untilRelit(); return frames.next(); };
   const api: ViewerApi & { setTerms(k: number): Promise<number> } = {
