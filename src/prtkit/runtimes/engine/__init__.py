@@ -1,10 +1,11 @@
 """The engine runtime: prtkit's real-time shading as source files for engines (docs/runtime.md).
 
-* ``prtkit.h`` -- C99 / C++ header-only: SH evaluation and rotation (order <= 8), diffuse T.L for
-  dense and CPCA transfer, glossy M.L toward an eye point.
+* ``prtkit.h`` -- C99 / C++ header-only: SH evaluation and rotation (order <= 8), zonal-harmonic
+  rotation and convolution, diffuse T.L for dense and CPCA transfer, glossy M.L toward an eye point,
+  LDPRT lobes turned by a (skinned) frame, light conversion from and to engine SH bases.
 * ``prtkit.glsl``, ``prtkit.hlsl``, ``prtkit.wgsl`` -- shader includes with the same function names
-  and storage-buffer layouts: SH evaluation, dense and CPCA diffuse T.L as functions a vertex shader
-  calls and as compute kernels.
+  and storage-buffer layouts: SH evaluation, dense and CPCA diffuse T.L, glossy M.L, LDPRT and the
+  engine SH conversions as functions a vertex shader calls, and compute kernels.
 
 The files ship as package data; :func:`path` and :func:`files` find them with
 :mod:`importlib.resources`, so they work from a checkout, an editable install and a wheel alike.
@@ -34,11 +35,12 @@ def files() -> dict[str, Path]:
     return {name: path(name) for name in FILES}
 
 
-def source(name: str, order: int, channels: int = 3, pca: int = 0) -> str:
-    """The text of shader ``name`` preceded by its constants PRT_ORDER, PRT_CHANNELS and PRT_PCA.
+def source(name: str, order: int, channels: int = 3, pca: int = 0, lobes: int = 0) -> str:
+    """The text of shader ``name`` preceded by its constants PRT_ORDER, PRT_CHANNELS, PRT_PCA and PRT_LOBES.
 
     GLSL gets ``#version 450`` and ``#define`` lines, HLSL ``#define`` lines, WGSL ``const`` declarations
-    (WGSL has no preprocessor).  order 1..8, channels 1 or 3, pca >= 0 (CPCA components; 0 when unused).
+    (WGSL has no preprocessor).  order 1..8, channels 1 or 3, pca >= 0 (CPCA components; 0 when unused),
+    lobes 0..4 (LDPRT lobes per vertex; 0 when unused).
     """
     if not isinstance(order, int) or not 1 <= order <= 8:
         raise ValueError(f"order: must be an integer 1..8, got {order!r}")
@@ -46,8 +48,10 @@ def source(name: str, order: int, channels: int = 3, pca: int = 0) -> str:
         raise ValueError(f"channels: must be 1 or 3, got {channels!r}")
     if not isinstance(pca, int) or pca < 0:
         raise ValueError(f"pca: must be an integer >= 0, got {pca!r}")
+    if not isinstance(lobes, int) or not 0 <= lobes <= 4:
+        raise ValueError(f"lobes: must be an integer 0..4, got {lobes!r}")
     text = path(name).read_text()
-    values = {"PRT_ORDER": order, "PRT_CHANNELS": channels, "PRT_PCA": pca}
+    values = {"PRT_ORDER": order, "PRT_CHANNELS": channels, "PRT_PCA": pca, "PRT_LOBES": lobes}
     if name == "prtkit.wgsl":
         head = "".join(f"const {k}: u32 = {v}u;\n" for k, v in values.items())
     elif name in ("prtkit.glsl", "prtkit.hlsl"):

@@ -5,8 +5,10 @@
 //   PRT_ORDER     SH order n, 1..8 (n*n coefficients per channel)
 //   PRT_CHANNELS  1 (grey transfer shared by the three colours) or 3 (RGB transfer)
 //   PRT_PCA       CPCA components per cluster (M >= 0); leave undefined to drop the CPCA functions
+//   PRT_LOBES     LDPRT lobes per vertex (1..4); leave undefined (or 0) to drop the LDPRT functions
 // and, to build one of the compute kernels below as this shader's main():
-//   PRT_DENSE_KERNEL or PRT_CPCA_KERNEL  (PRT_WORKGROUP threads per group, default 64)
+//   PRT_DENSE_KERNEL, PRT_CPCA_KERNEL, PRT_GLOSSY_KERNEL or PRT_LDPRT_KERNEL
+//   (PRT_WORKGROUP threads per group, default 64)
 //
 // Storage buffers (std430, descriptor set 0), every array tightly packed float/uint:
 //   binding 0  prtLight[k * 3 + c]                 SH light (n*n, 3), radiance per colour c
@@ -16,6 +18,13 @@
 //   binding 4  prtClusterMean[q * 3 + c]           per frame: cluster mean . light (prtClusterLight in prtkit.h)
 //   binding 5  prtClusterBasis[(q * M + j) * 3 + c]  per frame: principal vector . light, scales folded in
 //   binding 6  prtRadiance[v * 3 + c]              exit radiance, written by the compute kernels only
+//   binding 7  prtNormals[v * 3 + i]               compute kernels: vertex normals (glossy, LDPRT; skinned)
+//   binding 8  prtPositions[v * 3 + i]             compute kernels: vertex positions (glossy)
+//   binding 9  prtTangents[v * 3 + i]              compute kernels: vertex tangents (LDPRT; skinned)
+//   binding 10 prtLobeAxes[(v * N + i) * 3 + j]    LDPRT: lobe axes in the local frame (V, N, 3)
+//   binding 11 prtLobeCoeffs[((v * C + c) * N + i) * n + l]  LDPRT: zonal coefficients (V, C, N, n)
+//   binding 12 uniform PrtGlossy (std140): prtGlossyEye (xyz eye point, w Phong exponent),
+//              prtGlossyDiffuse (rgb), prtGlossySpecular (rgb); glossy matrices in prtTransfer (V, C, n*n, n*n)
 
 #ifndef PRT_ORDER
 #error "prtkit.glsl: define PRT_ORDER (1..8) before including it"
@@ -26,8 +35,14 @@
 #ifndef PRT_WORKGROUP
 #define PRT_WORKGROUP 64
 #endif
-#if defined(PRT_DENSE_KERNEL) || defined(PRT_CPCA_KERNEL)
+#if defined(PRT_DENSE_KERNEL) || defined(PRT_CPCA_KERNEL) || defined(PRT_GLOSSY_KERNEL) || defined(PRT_LDPRT_KERNEL)
 #define PRT_COMPUTE 1
+#endif
+#if defined(PRT_LOBES) && PRT_LOBES > 0
+#define PRT_LDPRT 1
+#endif
+#if defined(PRT_LDPRT_KERNEL) && !defined(PRT_LDPRT)
+#error "prtkit.glsl: PRT_LDPRT_KERNEL needs PRT_LOBES (1..4)"
 #endif
 #if defined(PRT_CPCA_KERNEL) && !defined(PRT_PCA)
 #error "prtkit.glsl: PRT_CPCA_KERNEL needs PRT_PCA"
@@ -45,7 +60,19 @@ layout(std430, binding = 5) readonly buffer PrtClusterBasis { float prtClusterBa
 #endif
 #ifdef PRT_COMPUTE
 layout(std430, binding = 6) writeonly buffer PrtRadiance { float prtRadiance[]; };
+layout(std430, binding = 7) readonly buffer PrtNormals { float prtNormals[]; };
+layout(std430, binding = 8) readonly buffer PrtPositions { float prtPositions[]; };
+layout(std430, binding = 9) readonly buffer PrtTangents { float prtTangents[]; };
 #endif
+#ifdef PRT_LDPRT
+layout(std430, binding = 10) readonly buffer PrtLobeAxes { float prtLobeAxes[]; };
+layout(std430, binding = 11) readonly buffer PrtLobeCoeffs { float prtLobeCoeffs[]; };
+#endif
+layout(std140, binding = 12) uniform PrtGlossy {
+    vec4 prtGlossyEye;       // xyz: the eye point (compute kernel); w: Phong exponent (Blinn x: x / 4)
+    vec4 prtGlossyDiffuse;   // rgb: the material's diffuse colour
+    vec4 prtGlossySpecular;  // rgb: its specular colour
+};
 
 // Real orthonormal SH in prtkit's convention (docs/conventions.md): k = l(l+1)+m, no Condon-Shortley
 // phase, +Y polar axis; d a unit vector.  The same recurrence as prtkit.sh.eval_basis and today's
@@ -62,28 +89,30 @@ void prtEvalSH(vec3 d, out float y[PRT_N2]) {
             cm = c2;
         }
         float qPrev2 = 0.0, qPrev = qmm;
-        for (int l = m; l < PRT_ORDER; ++l) {
-            float q;
-            if (l == m) {
-                q = qmm;
-            } else if (l == m + 1) {
-                q = sqrt(float(2 * m + 3)) * zm * qmm;
-            } else {
-                float fl = float(l), fm = float(m);
-                float a = sqrt((4.0 * fl * fl - 1.0) / (fl * fl - fm * fm));
-                float b = sqrt(((fl - 1.0) * (fl - 1.0) - fm * fm) / (4.0 * (fl - 1.0) * (fl - 1.0) - 1.0));
-                q = a * (zm * qPrev - b * qPrev2);
-            }
-            if (l > m) {
-                qPrev2 = qPrev;
-                qPrev = q;
-            }
-            int base = l * (l + 1);
-            if (m == 0) {
-                y[base] = q;
-            } else {
-                y[base + m] = q * 1.4142135623730951 * cm;
-                y[base - m] = q * 1.4142135623730951 * sm;
+        for (int l = 0; l < PRT_ORDER; ++l) {  // constant bounds (l >= m inside): compilers unroll it fully
+            if (l >= m) {
+                float q;
+                if (l == m) {
+                    q = qmm;
+                } else if (l == m + 1) {
+                    q = sqrt(float(2 * m + 3)) * zm * qmm;
+                } else {
+                    float fl = float(l), fm = float(m);
+                    float a = sqrt((4.0 * fl * fl - 1.0) / (fl * fl - fm * fm));
+                    float b = sqrt(((fl - 1.0) * (fl - 1.0) - fm * fm) / (4.0 * (fl - 1.0) * (fl - 1.0) - 1.0));
+                    q = a * (zm * qPrev - b * qPrev2);
+                }
+                if (l > m) {
+                    qPrev2 = qPrev;
+                    qPrev = q;
+                }
+                int base = l * (l + 1);
+                if (m == 0) {
+                    y[base] = q;
+                } else {
+                    y[base + m] = q * 1.4142135623730951 * cm;
+                    y[base - m] = q * 1.4142135623730951 * sm;
+                }
             }
         }
     }
@@ -125,15 +154,179 @@ vec3 prtDiffuseCPCA(uint v) {
 }
 #endif
 
+// Glossy PRT of vertex v (Sloan, Kautz & Snyder 2002, section 6), as prtkit.relight.glossy.shade and prtGlossy
+// in prtkit.h: Lin = M[v, c'] L, B = D sum_k (A_l/pi) Lin_k y_k(n) + S sum_k a_l Lin_k y_k(R), R = 2(n.w)n - w,
+// a_l the normalised Phong lobe's factors (exponent prtGlossyEye.w).  normal and view (toward the eye) need
+// not be unit; the matrices are in prtTransfer, (V, C, n*n, n*n).
+vec3 prtGlossy(uint v, vec3 normal, vec3 view) {
+    const float diffuseFactor[8] = float[8](1.0, 2.0 / 3.0, 0.25, 0.0, -1.0 / 24.0, 0.0, 1.0 / 64.0, 0.0);
+    vec3 n = normalize(normal), w = normalize(view);
+    vec3 r = 2.0 * dot(n, w) * n - w;
+    float rr = length(r);
+    r = rr > 0.0 ? r / rr : vec3(0.0, 1.0, 0.0);
+    float yn[PRT_N2], yr[PRT_N2];
+    prtEvalSH(n, yn);
+    prtEvalSH(r, yr);
+    float e = prtGlossyEye.w, lobe[PRT_ORDER];  // the normalised Phong lobe's a_l
+    lobe[0] = 1.0;
+    for (int l = 1; l < PRT_ORDER; ++l) {
+        lobe[l] = l == 1 ? (e + 1.0) / (e + 2.0) : lobe[max(l - 2, 0)] * (e - float(l) + 2.0) / (e + float(l) + 1.0);
+    }
+    uint base = v * uint(PRT_CHANNELS * PRT_N2 * PRT_N2);
+    vec3 light[PRT_N2];  // read once, used by every row of M
+    for (int k = 0; k < PRT_N2; ++k) {
+        light[k] = prtLightCoeff(uint(k));
+    }
+    vec3 dif = vec3(0.0), spec = vec3(0.0);
+    int l = 0;  // the band of coefficient i (loops with constant bounds: compilers unroll them fully)
+    for (int i = 0; i < PRT_N2; ++i) {
+        if (i == (l + 1) * (l + 1)) {
+            ++l;
+        }
+        uint row = base + uint(i * PRT_N2);
+        vec3 lin = vec3(0.0);
+        for (uint j = 0u; j < uint(PRT_N2); ++j) {
+#if PRT_CHANNELS == 1
+            lin += prtTransfer[row + j] * light[j];
+#else
+            lin += vec3(prtTransfer[row + j], prtTransfer[row + uint(PRT_N2 * PRT_N2) + j],
+                        prtTransfer[row + uint(2 * PRT_N2 * PRT_N2) + j]) * light[j];
+#endif
+        }
+        dif += diffuseFactor[l] * yn[i] * lin;
+        spec += lobe[l] * yr[i] * lin;
+    }
+    return prtGlossyDiffuse.rgb * dif + prtGlossySpecular.rgb * spec;
+}
+
+// A vertex's frame from its (skinned) normal and tangent, columns (t, n, t x n), as prtLdprtFrame in prtkit.h
+// and prtkit.geometry.frames_from_tangents: t orthogonalised against n; a tangent along n (or none) falls back
+// to the world axis least aligned with n.
+mat3 prtLdprtFrame(vec3 normal, vec3 tangent) {
+    vec3 n = normalize(normal);
+    vec3 t = tangent - dot(tangent, n) * n;
+    float len = length(t);
+    if (len <= 1e-6 * length(tangent) || len == 0.0) {
+        vec3 an = abs(n);
+        vec3 axis = (an.x <= an.y && an.x <= an.z) ? vec3(1.0, 0.0, 0.0) : (an.y <= an.z ? vec3(0.0, 1.0, 0.0) : vec3(0.0, 0.0, 1.0));
+        t = axis - dot(axis, n) * n;
+        len = length(t);
+    }
+    t /= len;
+    return mat3(t, n, cross(t, n));
+}
+
+#ifdef PRT_LDPRT
+// LDPRT of vertex v (Sloan, Luna & Snyder 2005, eq. 6), as prtkit.relight.ldprt.relight_ldprt: each lobe's
+// local axis turned by the frame, Y_lm evaluated there (O(n^2) a lobe) and dotted with the light band by band:
+// B[c] = sum_i sum_l sqrt(4 pi / (2l+1)) z[v, c', i, l] sum_m Y_lm(F a_i) L[lm, c].
+vec3 prtLdprt(uint v, mat3 frame) {
+    vec3 b = vec3(0.0), light[PRT_N2];  // the light read once, used by every lobe
+    for (int k = 0; k < PRT_N2; ++k) {
+        light[k] = prtLightCoeff(uint(k));
+    }
+    float y[PRT_N2];
+    for (uint i = 0u; i < uint(PRT_LOBES); ++i) {
+        uint ax = 3u * (v * uint(PRT_LOBES) + i);
+        prtEvalSH(normalize(frame * vec3(prtLobeAxes[ax], prtLobeAxes[ax + 1u], prtLobeAxes[ax + 2u])), y);
+        vec3 s = vec3(0.0);  // band l of the light seen along the lobe's axis
+        int l = 0;
+        for (int k = 0; k < PRT_N2; ++k) {  // constant bounds: compilers unroll it fully
+            s += y[k] * light[k];
+            if (k == (l + 1) * (l + 1) - 1) {  // the last coefficient of band l
+                float scale = sqrt(12.566370614359172 / float(2 * l + 1));
+                uint z = (v * uint(PRT_CHANNELS * PRT_LOBES) + i) * uint(PRT_ORDER) + uint(l);
+#if PRT_CHANNELS == 1
+                b += scale * prtLobeCoeffs[z] * s;
+#else
+                uint cs = uint(PRT_LOBES * PRT_ORDER);  // the stride of a channel
+                b += scale * vec3(prtLobeCoeffs[z], prtLobeCoeffs[z + cs], prtLobeCoeffs[z + 2u * cs]) * s;
+#endif
+                s = vec3(0.0);
+                ++l;
+            }
+        }
+    }
+    return b;
+}
+#endif
+
+// Engine SH bases (order 3, c[k] the RGB of coefficient k), as prtToEngineSH / prtFromEngineSH in prtkit.h and
+// prtkit.runtimes.engines: three.js SphericalHarmonics3, Filament iblSH (pre-scaled irradiance) and its
+// radiance SH, Unity SphericalHarmonicsL2 (its sh[rgb, k] is c[k][rgb]; Unity's frame, x negated).
+#define PRT_ENGINE_THREE 0
+#define PRT_ENGINE_FILAMENT 1
+#define PRT_ENGINE_FILAMENT_RADIANCE 2
+#define PRT_ENGINE_UNITY 3
+
+// An engine sums e_i b_i P_i(u) (+ beta in three's function 6), P = (1, y, z, x, xy, yz, 3z^2-1, xz, x^2-y^2):
+// s the per-band kernel (radiance 1, irradiance A_l, exit A_l/pi), sx the sign of the frame's x.
+void prtEngineBasis(int format, out vec3 s, out float sx, out float beta, out float b[9]) {
+    s = vec3(1.0, 2.0 / 3.0, 0.25);
+    sx = 1.0;
+    beta = 0.0;
+    b = float[9](1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0);
+    if (format == PRT_ENGINE_THREE) {
+        s = vec3(3.141592653589793, 2.0943951023931953, 0.7853981633974483);
+        b = float[9](0.886227, 1.023328, 1.023328, 1.023328, 0.858086, 0.858086, 0.24770833333333334, 0.858086, 0.429043);
+        beta = 3.3333333333e-7;  // 0.743125 z^2 - 0.247708 = b6 (3z^2 - 1) + beta
+    } else if (format == PRT_ENGINE_FILAMENT_RADIANCE) {
+        s = vec3(1.0);
+        b = float[9](0.28209479177387814, -0.4886025119029199, 0.4886025119029199, -0.4886025119029199,
+                     1.0925484305920792, -1.0925484305920792, 0.31539156525252005, -1.0925484305920792,
+                     0.5462742152960396);
+    } else if (format == PRT_ENGINE_UNITY) {
+        sx = -1.0;
+    }
+}
+
+// A prtkit light's bands 0..2 to an engine's 9 RGB coefficients.
+void prtToEngineSH(int format, vec3 c[9], out vec3 e[9]) {
+    const float k0 = 0.28209479177387814, k1 = 0.4886025119029199, k2 = 1.0925484305920792, k20 = 0.31539156525252005;
+    vec3 s;
+    float sx, beta, b[9];
+    prtEngineBasis(format, s, sx, beta, b);
+    e[1] = s.y * k1 * c[2] / b[1];
+    e[2] = s.y * k1 * c[3] / b[2];
+    e[3] = sx * s.y * k1 * c[1] / b[3];
+    e[4] = sx * s.z * k2 * c[5] / b[4];
+    e[5] = s.z * k2 * c[7] / b[5];
+    e[6] = s.z * (-0.5 * k20 * c[6] + 0.25 * k2 * c[8]) / b[6];
+    e[7] = sx * s.z * k2 * c[4] / b[7];
+    e[8] = s.z * (-1.5 * k20 * c[6] - 0.25 * k2 * c[8]) / b[8];
+    e[0] = (s.x * k0 * c[0] - beta * e[6]) / b[0];
+}
+
+// An engine's 9 RGB coefficients to a prtkit light's bands 0..2 (higher bands: zero).
+void prtFromEngineSH(int format, vec3 e[9], out vec3 c[9]) {
+    const float k0 = 0.28209479177387814, k1 = 0.4886025119029199, k2 = 1.0925484305920792, k20 = 0.31539156525252005;
+    vec3 s;
+    float sx, beta, b[9];
+    prtEngineBasis(format, s, sx, beta, b);
+    vec3 p6 = b[6] * e[6], p8 = b[8] * e[8];
+    c[0] = (b[0] * e[0] + beta * e[6]) / (s.x * k0);
+    c[2] = b[1] * e[1] / (s.y * k1);
+    c[3] = b[2] * e[2] / (s.y * k1);
+    c[1] = sx * b[3] * e[3] / (s.y * k1);
+    c[5] = sx * b[4] * e[4] / (s.z * k2);
+    c[7] = b[5] * e[5] / (s.z * k2);
+    c[4] = sx * b[7] * e[7] / (s.z * k2);
+    c[6] = -(p6 + p8) / (2.0 * s.z * k20);
+    c[8] = (3.0 * p6 - p8) / (s.z * k2);
+}
+
 #ifdef PRT_COMPUTE
 void prtStoreRadiance(uint v, vec3 b) {
     prtRadiance[3u * v] = b.r;
     prtRadiance[3u * v + 1u] = b.g;
     prtRadiance[3u * v + 2u] = b.b;
 }
+
+// Vertex v of one of the vec3 arrays of the compute kernels (prtNormals, prtPositions, prtTangents).
+#define PRT_VERTEX_VEC3(array, v) vec3(array[3u * (v)], array[3u * (v) + 1u], array[3u * (v) + 2u])
 #endif
 
-#if defined(PRT_DENSE_KERNEL) || defined(PRT_CPCA_KERNEL)
+#if defined(PRT_DENSE_KERNEL) || defined(PRT_CPCA_KERNEL) || defined(PRT_GLOSSY_KERNEL) || defined(PRT_LDPRT_KERNEL)
 // The compute kernels: one thread per vertex, prtRadiance.length() / 3 vertices.
 layout(local_size_x = PRT_WORKGROUP) in;
 void main() {
@@ -141,10 +334,14 @@ void main() {
     if (v >= uint(prtRadiance.length()) / 3u) {
         return;
     }
-#ifdef PRT_DENSE_KERNEL
+#if defined(PRT_DENSE_KERNEL)
     prtStoreRadiance(v, prtDiffuseDense(v));
-#else
+#elif defined(PRT_CPCA_KERNEL)
     prtStoreRadiance(v, prtDiffuseCPCA(v));
+#elif defined(PRT_GLOSSY_KERNEL)
+    prtStoreRadiance(v, prtGlossy(v, PRT_VERTEX_VEC3(prtNormals, v), prtGlossyEye.xyz - PRT_VERTEX_VEC3(prtPositions, v)));
+#else
+    prtStoreRadiance(v, prtLdprt(v, prtLdprtFrame(PRT_VERTEX_VEC3(prtNormals, v), PRT_VERTEX_VEC3(prtTangents, v))));
 #endif
 }
 #endif

@@ -15,6 +15,9 @@
  *     cluster means[(q * C + c) * n*n + k] (K, C, n*n), bases[((q * P + j) * C + c) * n*n + k]
  *     (K, P, C, n*n), optional scales mean_scale[q], basis_scale[q], weight_scale[q * P + j]
  *     (prtkit's 8/16-bit quantisation: value = stored * scale).
+ *   LDPRT (Sloan, Luna & Snyder 2005): frames[v * 9 + i * 3 + j] row-major, columns (tangent, normal,
+ *     bitangent); axes[(v * N + i) * 3 + j] (V, N, 3); coeffs[((v * C + c) * N + i) * n + l] (V, C, N, n)
+ *   engine SH: 27 floats, [k * 3 + c] (three.js, Filament) or [c * 9 + k] (Unity SphericalHarmonicsL2)
  *   exit radiance   out[v * 3 + c]
  *
  * Every function returns PRTKIT_OK (0) or a negative PRTKIT_ERR_* code and then writes nothing.
@@ -438,6 +441,260 @@ PRTKIT_API int prtRelightGlossy(int order, int channels, size_t vertices, const 
         rc = prtGlossy(order, channels, matrices + v * stride, light, normals + 3 * v, view, diffuse_factors,
                        lobe_factors, diffuse, specular, out + 3 * v);
         if (rc != PRTKIT_OK) return rc;
+    }
+    return PRTKIT_OK;
+}
+
+/* ---- zonal harmonics: rotation and convolution (Sloan, Luna & Snyder 2005; prtkit.sh.zonal) ---- */
+
+/* sqrt(4 pi / (2l + 1)), the factor between a zonal coefficient z_l and its Funk-Hecke factor a_l. */
+static inline double prtkit_band_scale_(int l) { return sqrt(12.566370614359172 / (2.0 * l + 1.0)); }
+
+/* Rotate a zonal harmonic (order coefficients z_l about +Y) to point along axis (need not be unit):
+ * out[l(l+1)+m] = sqrt(4 pi / (2l+1)) z_l Y_lm(axis), len >= order*order (prtkit.sh.rotate_zonal). */
+PRTKIT_API int prtRotateZH(int order, const float *zonal, const float axis[3], float *out, size_t len) {
+    float y[PRTKIT_MAX_N2];
+    int l, k, rc;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (!zonal || !axis || !out) return PRTKIT_ERR_NULL;
+    if (len < (size_t)(order * order)) return PRTKIT_ERR_SIZE;
+    if ((rc = prtEvalSH(order, axis, y, PRTKIT_MAX_N2)) != PRTKIT_OK) return rc;
+    for (l = 0; l < order; ++l)
+        for (k = l * l; k < (l + 1) * (l + 1); ++k) out[k] = (float)(prtkit_band_scale_(l) * zonal[l] * y[k]);
+    return PRTKIT_OK;
+}
+
+/* Zonal convolution (Funk-Hecke): out[k * channels + c] = factors[l] in[k * channels + c], l the band of k
+ * (prtkit.sh.convolve); in may be out.  With factors = prtGlossyFactors' A_l/pi this turns radiance into
+ * the exit radiance of a white diffuse surface. */
+PRTKIT_API int prtConvolveSH(int order, int channels, const float *factors, const float *in, float *out) {
+    int l, k, c;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (channels < 1) return PRTKIT_ERR_CHANNELS;
+    if (!factors || !in || !out) return PRTKIT_ERR_NULL;
+    for (l = 0; l < order; ++l)
+        for (k = l * l; k < (l + 1) * (l + 1); ++k)
+            for (c = 0; c < channels; ++c) out[k * channels + c] = factors[l] * in[k * channels + c];
+    return PRTKIT_OK;
+}
+
+/* The convolution by a zonal kernel given by its own zonal coefficients z_l (not its factors):
+ * a_l = sqrt(4 pi / (2l+1)) z_l (prtkit.sh.factors_from_zonal), then prtConvolveSH. */
+PRTKIT_API int prtConvolveZH(int order, int channels, const float *zonal, const float *in, float *out) {
+    float a[PRTKIT_MAX_ORDER];
+    int l;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (!zonal) return PRTKIT_ERR_NULL;
+    for (l = 0; l < order; ++l) a[l] = (float)(prtkit_band_scale_(l) * zonal[l]);
+    return prtConvolveSH(order, channels, a, in, out);
+}
+
+/* ---- LDPRT: zonal lobes in local frames (Sloan, Luna & Snyder 2005; prtkit.relight.ldprt) ---- */
+
+#define PRTKIT_MAX_LOBES 4
+
+/* A vertex's frame from its (skinned) normal and tangent, as prtkit.geometry.frames_from_tangents:
+ * frame[i * 3 + j], row-major, columns (t, n, t x n) with n normalised and t Gram-Schmidt orthogonalised
+ * against it; a tangent (nearly) along the normal falls back to the world axis least aligned with n. */
+PRTKIT_API int prtLdprtFrame(const float normal[3], const float tangent[3], float frame[9]) {
+    double n[3], t[3], b[3], nn = 0.0, tn = 0.0, tt = 0.0, raw = 0.0, len;
+    int i;
+    if (!normal || !tangent || !frame) return PRTKIT_ERR_NULL;
+    for (i = 0; i < 3; ++i) nn += (double)normal[i] * normal[i], raw += (double)tangent[i] * tangent[i];
+    if (!(nn > 0.0) || !(nn < HUGE_VAL) || !(raw < HUGE_VAL)) return PRTKIT_ERR_VALUE;
+    for (i = 0; i < 3; ++i) n[i] = normal[i] / sqrt(nn), tn += tangent[i] * n[i];
+    for (i = 0; i < 3; ++i) t[i] = tangent[i] - tn * n[i], tt += t[i] * t[i];
+    len = sqrt(tt);
+    if (len <= 1e-6 * (raw > 0.0 ? sqrt(raw) : 1e-300) || len == 0.0) {
+        int a = 0; /* the first axis of least |n_i| */
+        double an;
+        for (i = 1; i < 3; ++i)
+            if (fabs(n[i]) < fabs(n[a])) a = i;
+        an = n[a];
+        for (i = 0; i < 3; ++i) t[i] = (i == a ? 1.0 : 0.0) - an * n[i];
+        len = sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+    }
+    for (i = 0; i < 3; ++i) t[i] /= len;
+    b[0] = t[1] * n[2] - t[2] * n[1], b[1] = t[2] * n[0] - t[0] * n[2], b[2] = t[0] * n[1] - t[1] * n[0];
+    for (i = 0; i < 3; ++i) frame[3 * i] = (float)t[i], frame[3 * i + 1] = (float)n[i], frame[3 * i + 2] = (float)b[i];
+    return PRTKIT_OK;
+}
+
+/* Linear blend skinning of one vertex, as prtkit's skinned_pose and prt_ldprt.vert: S = sum_i w_i J[idx_i]
+ * with J (joints, 16) row-major 4x4 (world(joint) x inverse bind; glTF stores them column-major: transpose);
+ * out_position = S p (NULL position: skipped), out_normal and out_tangent = S's 3x3 applied, normalised. */
+PRTKIT_API int prtSkinVertex(size_t joints, const float *matrices, const uint32_t idx[4], const float w[4],
+                             const float position[3], const float normal[3], const float tangent[3],
+                             float out_position[3], float out_normal[3], float out_tangent[3]) {
+    double s[12] = {0.0}, n[3], t[3], nn = 0.0, tt = 0.0;
+    int i, j;
+    if (!matrices || !idx || !w || !normal || !tangent || !out_normal || !out_tangent) return PRTKIT_ERR_NULL;
+    if (position && !out_position) return PRTKIT_ERR_NULL;
+    for (j = 0; j < 4; ++j)
+        if (idx[j] >= joints) return PRTKIT_ERR_VALUE;
+    for (j = 0; j < 4; ++j)
+        for (i = 0; i < 12; ++i) s[i] += (double)w[j] * matrices[(size_t)idx[j] * 16 + (size_t)i];
+    for (i = 0; i < 3; ++i) {
+        n[i] = s[4 * i] * normal[0] + s[4 * i + 1] * normal[1] + s[4 * i + 2] * normal[2];
+        t[i] = s[4 * i] * tangent[0] + s[4 * i + 1] * tangent[1] + s[4 * i + 2] * tangent[2];
+        nn += n[i] * n[i], tt += t[i] * t[i];
+    }
+    if (!(nn > 0.0) || !(tt > 0.0)) return PRTKIT_ERR_VALUE;
+    if (position) {
+        double p[3];
+        for (i = 0; i < 3; ++i)
+            p[i] = s[4 * i] * position[0] + s[4 * i + 1] * position[1] + s[4 * i + 2] * position[2] + s[4 * i + 3];
+        for (i = 0; i < 3; ++i) out_position[i] = (float)p[i];
+    }
+    for (i = 0; i < 3; ++i) out_normal[i] = (float)(n[i] / sqrt(nn)), out_tangent[i] = (float)(t[i] / sqrt(tt));
+    return PRTKIT_OK;
+}
+
+/* LDPRT of one vertex (Sloan, Luna & Snyder 2005, eq. 6), as prtkit.relight.ldprt.relight_ldprt:
+ *   out[c] = sum_i sum_l sqrt(4 pi / (2l+1)) z[c', i, l] sum_m Y_lm(F a_i) L[lm, c]
+ * frame F row-major (prtLdprtFrame), axes (lobes, 3) local lobe axes, coeffs (channels, lobes, order)
+ * z_l (an LdprtBake's axes[v] and coeffs[v]); lobes 1..PRTKIT_MAX_LOBES. */
+PRTKIT_API int prtLdprt(int order, int channels, int lobes, const float frame[9], const float *axes,
+                        const float *coeffs, const float *light, float out[3]) {
+    float y[PRTKIT_MAX_N2], a[3];
+    double acc[3] = {0.0, 0.0, 0.0};
+    int i, l, k, c, r, rc;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (channels != 1 && channels != 3) return PRTKIT_ERR_CHANNELS;
+    if (lobes < 1 || lobes > PRTKIT_MAX_LOBES) return PRTKIT_ERR_SIZE;
+    if (!frame || !axes || !coeffs || !light || !out) return PRTKIT_ERR_NULL;
+    for (i = 0; i < lobes; ++i) {
+        for (r = 0; r < 3; ++r)
+            a[r] = frame[3 * r] * axes[3 * i] + frame[3 * r + 1] * axes[3 * i + 1] + frame[3 * r + 2] * axes[3 * i + 2];
+        if ((rc = prtEvalSH(order, a, y, PRTKIT_MAX_N2)) != PRTKIT_OK) return rc; /* normalises F a */
+        for (l = 0; l < order; ++l) {
+            double s[3] = {0.0, 0.0, 0.0}, scale = prtkit_band_scale_(l);
+            for (k = l * l; k < (l + 1) * (l + 1); ++k)
+                for (c = 0; c < 3; ++c) s[c] += (double)y[k] * light[k * 3 + c];
+            for (c = 0; c < 3; ++c) acc[c] += scale * coeffs[((channels == 3 ? c : 0) * lobes + i) * order + l] * s[c];
+        }
+    }
+    for (c = 0; c < 3; ++c) out[c] = (float)acc[c];
+    return PRTKIT_OK;
+}
+
+/* prtLdprt for `vertices` vertices: frames (V, 9), axes (V, lobes, 3), coeffs (V, channels, lobes, order),
+ * out (V, 3).  Checks every frame's lobe axes first: on an error nothing is written. */
+PRTKIT_API int prtRelightLdprt(int order, int channels, int lobes, size_t vertices, const float *frames,
+                               const float *axes, const float *coeffs, const float *light, float *out) {
+    size_t v, sa = (size_t)lobes * 3, sc = (size_t)channels * (size_t)lobes * (size_t)order;
+    int i, r;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (channels != 1 && channels != 3) return PRTKIT_ERR_CHANNELS;
+    if (lobes < 1 || lobes > PRTKIT_MAX_LOBES) return PRTKIT_ERR_SIZE;
+    if (!frames || !axes || !coeffs || !light || !out) return PRTKIT_ERR_NULL;
+    for (v = 0; v < vertices; ++v)
+        for (i = 0; i < lobes; ++i) {
+            const float *f = frames + 9 * v, *a = axes + v * sa + 3 * (size_t)i;
+            double w[3], ww = 0.0;
+            for (r = 0; r < 3; ++r) {
+                w[r] = f[3 * r] * a[0] + f[3 * r + 1] * a[1] + f[3 * r + 2] * a[2];
+                ww += w[r] * w[r];
+            }
+            if (!(ww > 0.0) || !(ww < HUGE_VAL)) return PRTKIT_ERR_VALUE;
+        }
+    for (v = 0; v < vertices; ++v)
+        prtLdprt(order, channels, lobes, frames + 9 * v, axes + v * sa, coeffs + v * sc, light, out + 3 * v);
+    return PRTKIT_OK;
+}
+
+/* ---- engine SH bases: three.js, Filament, Unity (prtkit.runtimes.engines, docs/engine-exports.md) ---- */
+
+#define PRTKIT_ENGINE_THREE 0             /* three.js SphericalHarmonics3.coefficients (prtkit light --format three) */
+#define PRTKIT_ENGINE_FILAMENT 1          /* Filament iblSH, pre-scaled irradiance / pi (--format filament) */
+#define PRTKIT_ENGINE_FILAMENT_RADIANCE 2 /* Filament's orthonormal SH, radiance (--format filament-radiance) */
+#define PRTKIT_ENGINE_UNITY 3             /* Unity SphericalHarmonicsL2 sh[rgb * 9 + k], Unity's frame (--format unity) */
+
+/* Every engine evaluates sum_i e_i b_i P_i(u) (+ three's constant beta in its function 6) with
+ * P = (1, y, z, x, xy, yz, 3z^2 - 1, xz, x^2 - y^2) of an engine-frame direction u, and that sum is
+ * prtkit's sum_k s_l c_k Y_k(F u): s_l the kernel (1 radiance, A_l irradiance, A_l/pi exit), F the frame
+ * (Unity: x negated).  prtkit's Y_k are these polynomials too (docs/runtime.md), so the maps are closed forms. */
+typedef struct {
+    double s[3], b[9], sx, beta;
+} prtkit_engine_;
+
+static inline int prtkit_engine_of_(int format, prtkit_engine_ *e) {
+    static const double k0 = 0.28209479177387814, k1 = 0.4886025119029199, k2 = 1.0925484305920792,
+                        k20 = 0.31539156525252005, pi = 3.141592653589793;
+    int i;
+    for (i = 0; i < 9; ++i) e->b[i] = 1.0;
+    e->s[0] = 1.0, e->s[1] = 2.0 / 3.0, e->s[2] = 0.25, e->sx = 1.0, e->beta = 0.0;
+    if (format == PRTKIT_ENGINE_THREE) { /* getIrradianceAt's constants: the coefficients are radiance */
+        static const double b[9] = {0.886227, 1.023328, 1.023328, 1.023328, 0.858086,
+                                    0.858086, 0.743125 / 3.0, 0.858086, 0.429043};
+        for (i = 0; i < 9; ++i) e->b[i] = b[i];
+        e->beta = 0.743125 / 3.0 - 0.247708; /* 0.743125 z^2 - 0.247708 = b6 (3z^2 - 1) + beta */
+        e->s[0] = pi, e->s[1] = 2.0 * pi / 3.0, e->s[2] = pi / 4.0;
+    } else if (format == PRTKIT_ENGINE_FILAMENT_RADIANCE) { /* Condon-Shortley phase, z polar axis */
+        const double b[9] = {k0, -k1, k1, -k1, k2, -k2, k20, -k2, k2 / 2.0};
+        for (i = 0; i < 9; ++i) e->b[i] = b[i];
+        e->s[0] = e->s[1] = e->s[2] = 1.0;
+    } else if (format == PRTKIT_ENGINE_UNITY) {
+        e->sx = -1.0;
+    } else if (format != PRTKIT_ENGINE_FILAMENT) {
+        return PRTKIT_ERR_VALUE;
+    }
+    return PRTKIT_OK;
+}
+
+/* A prtkit light (order*order, 3), L[k * 3 + c], to an engine's 27 floats: out[k * 3 + c] (Unity:
+ * out[c * 9 + k]).  Orders 1..2 are zero-padded, bands past 2 dropped, as prtkit light --format does. */
+PRTKIT_API int prtToEngineSH(int format, int order, const float *light, float out[27]) {
+    static const double k0 = 0.28209479177387814, k1 = 0.4886025119029199, k2 = 1.0925484305920792,
+                        k20 = 0.31539156525252005;
+    prtkit_engine_ e;
+    double c[9], p[9], r[9];
+    int ch, k, n2 = order * order, rc;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (!light || !out) return PRTKIT_ERR_NULL;
+    if ((rc = prtkit_engine_of_(format, &e)) != PRTKIT_OK) return rc;
+    for (ch = 0; ch < 3; ++ch) {
+        for (k = 0; k < 9; ++k) c[k] = k < n2 ? light[k * 3 + ch] : 0.0;
+        p[0] = e.s[0] * k0 * c[0];
+        p[1] = e.s[1] * k1 * c[2];
+        p[2] = e.s[1] * k1 * c[3];
+        p[3] = e.sx * e.s[1] * k1 * c[1];
+        p[4] = e.sx * e.s[2] * k2 * c[5];
+        p[5] = e.s[2] * k2 * c[7];
+        p[6] = e.s[2] * (-0.5 * k20 * c[6] + 0.25 * k2 * c[8]);
+        p[7] = e.sx * e.s[2] * k2 * c[4];
+        p[8] = e.s[2] * (-1.5 * k20 * c[6] - 0.25 * k2 * c[8]);
+        for (k = 1; k < 9; ++k) r[k] = p[k] / e.b[k];
+        r[0] = (p[0] - e.beta * r[6]) / e.b[0];
+        for (k = 0; k < 9; ++k) out[format == PRTKIT_ENGINE_UNITY ? ch * 9 + k : k * 3 + ch] = (float)r[k];
+    }
+    return PRTKIT_OK;
+}
+
+/* An engine's 27 floats (layout as prtToEngineSH writes) to a prtkit light of `order` (order*order, 3):
+ * bands 0..2 from the engine, higher bands zero. */
+PRTKIT_API int prtFromEngineSH(int format, const float in[27], int order, float *light) {
+    static const double k0 = 0.28209479177387814, k1 = 0.4886025119029199, k2 = 1.0925484305920792,
+                        k20 = 0.31539156525252005;
+    prtkit_engine_ e;
+    double c[9], p[9];
+    int ch, k, n2 = order * order, rc;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (!light || !in) return PRTKIT_ERR_NULL;
+    if ((rc = prtkit_engine_of_(format, &e)) != PRTKIT_OK) return rc;
+    for (ch = 0; ch < 3; ++ch) {
+        for (k = 0; k < 9; ++k) p[k] = e.b[k] * in[format == PRTKIT_ENGINE_UNITY ? ch * 9 + k : k * 3 + ch];
+        p[0] += e.beta * in[format == PRTKIT_ENGINE_UNITY ? ch * 9 + 6 : 6 * 3 + ch];
+        c[0] = p[0] / (e.s[0] * k0);
+        c[2] = p[1] / (e.s[1] * k1);
+        c[3] = p[2] / (e.s[1] * k1);
+        c[1] = e.sx * p[3] / (e.s[1] * k1);
+        c[5] = e.sx * p[4] / (e.s[2] * k2);
+        c[7] = p[5] / (e.s[2] * k2);
+        c[4] = e.sx * p[7] / (e.s[2] * k2);
+        c[6] = -(p[6] + p[8]) / (2.0 * e.s[2] * k20);
+        c[8] = (3.0 * p[6] - p[8]) / (e.s[2] * k2);
+        for (k = 0; k < n2; ++k) light[k * 3 + ch] = k < 9 ? (float)c[k] : 0.0f;
     }
     return PRTKIT_OK;
 }
