@@ -74,8 +74,8 @@ def reported(command: str, run: Callable, fill: Callable | None = None) -> Calla
                     pass
             given = getattr(args, "output", None)
             outputs = report.pop("outputs", [given] if given else [])
-            out = {"command": command, "outputs": [str(p) for p in outputs], **report}
-            out["seconds"] = round(seconds, 3)
+            out: dict[str, object] = {"command": command, "outputs": [str(p) for p in outputs], **report}
+            out["seconds"] = round(float(seconds), 3)
             print(dumps(out), flush=True)
 
         after_outputs(emit)

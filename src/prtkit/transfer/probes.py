@@ -155,10 +155,10 @@ def depth_footprint(dirs: np.ndarray, size: int) -> np.ndarray:
     dots = np.zeros((len(d), len(centres)))
     for a in range(3):  # written out: the same bits whatever BLAS
         dots += d[:, a : a + 1] * centres[None, :, a]
-    a = dots >= math.cos(min(math.pi, math.sqrt(4 * math.pi) / size))
-    a[np.arange(len(d)), oct_texel(d, size)] = True
-    a[np.argmax(dots, axis=0), np.arange(len(centres))] = True
-    return a.astype(np.float64)
+    near = dots >= math.cos(min(math.pi, math.sqrt(4 * math.pi) / size))
+    near[np.arange(len(d)), oct_texel(d, size)] = True
+    near[np.argmax(dots, axis=0), np.arange(len(centres))] = True
+    return near.astype(np.float64)
 
 
 @dataclass
@@ -220,12 +220,12 @@ class _ProbeTracer:
         m = np.zeros((p, self.n2, self.n2))
         m[:, self.iu[0], self.iu[1]] = flat
         m[:, self.iu[1], self.iu[0]] = flat
-        back = back.reshape(p, self.R)
-        nearest = np.where(back, dist, np.inf)
+        back_rays = back.reshape(p, self.R)
+        nearest = np.where(back_rays, dist, np.inf)
         first = np.argmin(nearest, axis=1)  # the first closest back hit: ties go to the lower ray
         return {
             "transfer": m.astype(np.float32),
-            "back": back.sum(1),
+            "back": back_rays.sum(1),
             "sum": q.sum(1),
             "depth_sum": q @ self.footprint,
             "depth_sum2": (q * q) @ self.footprint,

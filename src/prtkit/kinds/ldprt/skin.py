@@ -16,7 +16,6 @@ from .model import LdprtBake
 from .skin_files import MAX_JOINTS
 
 
-
 @dataclass
 class AnimatedLdprt:
     """An LDPRT bake with its glTF skin: joints (V, 4) int, weights (V, 4), the joints' node indices (J,),

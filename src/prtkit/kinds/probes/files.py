@@ -26,9 +26,9 @@ from .model import ProbeBake, validate_probes
 
 PROBES_FORMAT = "prtkit-probe-bake"
 PROBES_VERSION = 1
-_REQUIRED = ("grid_bounds", "grid_counts", "order", "rays", "mode", "far", "probe_transfer", "probe_positions")
-_REQUIRED += ("probe_requested", "probe_valid", "probe_moved", "probe_back_fraction", "probe_mean_distance")
-_REQUIRED += ("probe_depth",)
+_REQUIRED: tuple[str, ...] = ("grid_bounds", "grid_counts", "order", "rays", "mode", "far", "probe_transfer")
+_REQUIRED += ("probe_positions", "probe_requested", "probe_valid", "probe_moved", "probe_back_fraction")
+_REQUIRED += ("probe_mean_distance", "probe_depth")
 
 
 def save_probes_npz(path, bake: ProbeBake) -> None:
