@@ -1,0 +1,268 @@
+"""Dynamic scenes shadowed by precomputed shadow fields (Zhou et al. 2005) instead of sphere sets.
+
+:func:`prepare_fields` gives each blocker of a :class:`~prtkit.kinds.dynamic.scene.PreparedScene`
+its object occlusion field (:func:`prtkit.transfer.shadow_field.bake_occlusion_field`), one field
+per distinct mesh (instances, and meshes of identical geometry, share it), cached beside the scene
+in ``<scene>.fields.npz`` under a key of the mesh's vertices and faces and the field options only
+(not of the scene), so moving or re-animating the objects keeps the cache.  Which objects cast
+shadows is the sphere-set path's rule: a closed mesh casts, an open one (a floor) only receives.
+
+:func:`shade_frame_fields` / :func:`animate_fields` take and return what
+:func:`~prtkit.kinds.dynamic.scene.shade_frame` / :func:`~prtkit.kinds.dynamic.scene.animate_scene`
+do: per receiver, every other blocker's field is looked up at the receiver's vertices in the
+blocker's frame, rotated into the receiver's frame and combined by SH products
+(:mod:`prtkit.relight.shadow_field`), then T . (V * L) with the distant and local lights
+(:func:`prtkit.relight.dynamic.shade_shadowed`).  docs/dynamic.md, "Shadow fields".
+
+Example
+-------
+>>> import numpy as np, tempfile, trimesh, pathlib
+>>> from prtkit.io.gltf_scene import NodeSpec, scene_glb
+>>> from prtkit.kinds.dynamic.scene import prepare_scene
+>>> from prtkit.lights import constant
+>>> from prtkit.transfer import BakeOptions
+>>> from prtkit.transfer.shadow_field import FieldOptions
+>>> floor = trimesh.creation.box(extents=(4.0, 0.02, 4.0))  # closed, so it casts too
+>>> ball = trimesh.creation.icosphere(2, radius=0.5)
+>>> path = pathlib.Path(tempfile.mkdtemp()) / "scene.glb"
+>>> _ = path.write_bytes(scene_glb([NodeSpec("floor", floor.vertices, floor.faces),
+...     NodeSpec("ball", ball.vertices, ball.faces, translation=(0, 1, 0))]))
+>>> ps = prepare_scene(path, BakeOptions(mode="unshadowed", order=4, rays=64), spheres=1)
+>>> fields = prepare_fields(ps, FieldOptions(shells=6, n_theta=9, n_phi=16, rays=128))
+>>> fields[1] is not None and fields_cache_path(path).exists()
+True
+>>> rad, pos = shade_frame_fields(ps, fields, constant(1.0, 4), 0.0)
+>>> rad.shape == pos.shape == (ps.n_vertices, 3)
+True
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import InputError, OutputError, ParameterError
+from ...geometry.mesh import Mesh
+from ...io.atomic import atomic_write_bytes
+from ...io.npz import NpzReader, deterministic_npz
+from ...progress import progress
+from ...relight.dynamic import LocalLight, local_light_field, rigid_parts, shade_shadowed
+from ...relight.shadow_field import field_visibility
+from ...sh import rotate
+from ...transfer.shadow_field import FieldOptions, OcclusionField, bake_occlusion_field
+from .scene import Frames, PreparedScene, scene_lights
+
+FIELDS_CACHE_VERSION = 1
+_MEMBER = re.compile(r"(key|center|bound|radii|coeffs)_(\d+)")
+
+
+def fields_cache_path(path) -> Path:
+    """``<scene>.fields.npz`` beside the scene."""
+    p = Path(path)
+    return p.with_name(p.stem + ".fields.npz")
+
+
+def field_key(mesh: Mesh, options: FieldOptions) -> str:
+    """The field's cache key: SHA-256 of the mesh's vertices (float64) and faces (int64) and the options."""
+    h = hashlib.sha256(repr((FIELDS_CACHE_VERSION, sorted(options.fields().items()))).encode())
+    h.update(np.ascontiguousarray(mesh.positions, dtype="<f8").tobytes())
+    h.update(np.ascontiguousarray(mesh.faces, dtype="<i8").tobytes())
+    return h.hexdigest()
+
+
+def _float_member(z: NpzReader, p: Path, name: str, shape: tuple) -> np.ndarray:
+    got, dtype = z.header(name)
+    if dtype.kind != "f" or got != shape:
+        raise InputError(p, f"{name!r} has shape {got} of type {dtype}, expected floats of shape {shape}")
+    a = z.read(name)
+    if not np.isfinite(a).all():
+        raise InputError(p, f"{name!r} contains NaN or Inf")
+    return a
+
+
+def read_fields_cache(p: Path, options: FieldOptions) -> dict[str, OcclusionField]:
+    """The fields in cache ``p`` by key, each member checked (docs/limits.md, "The dynamic-scene cache");
+    InputError naming ``p`` for anything prtkit does not write: a link, other members, bad shapes, NaN."""
+    if p.is_symlink():
+        raise InputError(p, "is a symbolic link, not a cache prtkit wrote")
+    s, t, ph, n2 = options.shells, options.n_theta, options.n_phi, options.order**2
+    out: dict[str, OcclusionField] = {}
+    with NpzReader(p) as z:
+        groups: dict[int, set] = {}
+        for name in z.names:
+            m = _MEMBER.fullmatch(name)
+            if m is None:
+                raise InputError(p, f"holds arrays prtkit never writes ({name!r}): not a shadow-field cache")
+            groups.setdefault(int(m.group(2)), set()).add(m.group(1))
+        for j, have in sorted(groups.items()):
+            if len(have) != 5:
+                raise InputError(
+                    p, f"field {j} lacks {', '.join(sorted({'key', 'center', 'bound', 'radii', 'coeffs'} - have))}"
+                )
+            shape, dtype = z.header(f"key_{j}")
+            if shape != () or dtype.kind != "U" or dtype.itemsize > 4 * 256:
+                raise InputError(p, f"'key_{j}' has shape {shape} of type {dtype}, expected a short text (a hash)")
+            key = str(z.read(f"key_{j}").item())
+            if z.header(f"coeffs_{j}")[0] != (s, t, ph, n2):
+                continue  # a field of other options (its key differs too): not ours to read
+            radii = _float_member(z, p, f"radii_{j}", (s,))
+            if not (radii[0] > 0 and np.all(np.diff(radii) > 0)):
+                raise InputError(p, f"'radii_{j}' must be positive and increasing")
+            bound = float(_float_member(z, p, f"bound_{j}", ()))
+            center = _float_member(z, p, f"center_{j}", (3,))
+            coeffs = _float_member(z, p, f"coeffs_{j}", (s, t, ph, n2)).astype(np.float32, copy=False)
+            out[key] = OcclusionField(center.astype(float), bound, radii.astype(float), coeffs)
+    return out
+
+
+def _load_cache(p: Path, options: FieldOptions) -> dict[str, OcclusionField]:
+    """The cached fields, or none (with one line of warning when the file is there but not sound)."""
+    if not p.exists() and not p.is_symlink():
+        return {}
+    try:
+        return read_fields_cache(p, options)
+    except InputError as exc:
+        line = " ".join(str(exc).splitlines())
+        print(f"prtkit: warning: {line}; baking the shadow fields again", file=sys.stderr)
+        return {}
+
+
+def fields_npz(fields: dict[str, OcclusionField]) -> bytes:
+    """The deterministic .npz bytes of ``fields`` by key (the cache's layout)."""
+    data: dict[str, np.ndarray] = {}
+    for j, (key, f) in enumerate(sorted(fields.items())):
+        data[f"key_{j}"] = np.array(key)
+        data[f"center_{j}"] = np.asarray(f.center, dtype=np.float64)
+        data[f"bound_{j}"] = np.array(f.bound, dtype=np.float64)
+        data[f"radii_{j}"] = np.asarray(f.radii, dtype=np.float64)
+        data[f"coeffs_{j}"] = np.asarray(f.coeffs, dtype=np.float32)
+    return deterministic_npz(data)
+
+
+def prepare_fields(
+    prepared: PreparedScene,
+    options: FieldOptions | None = None,
+    cache: bool = True,
+    threads: int | None = None,
+    quiet: bool = True,
+) -> list[OcclusionField | None]:
+    """Each object's occlusion field in node order (None for an object that casts no shadow).
+
+    options : the field's sampling (default ``FieldOptions(order=prepared.order)``; its order must be the
+    scene's, else ParameterError naming ``order``).  With ``cache`` the fields are read from and written to
+    :func:`fields_cache_path`; ``prepared.stats["fields"]`` says "hit", "miss" or "not written".
+    """
+    opt = (options or FieldOptions(order=prepared.order)).check()
+    if opt.order != prepared.order:
+        raise ParameterError("order", f"the shadow fields' order {opt.order} differs from the scene's {prepared.order}")
+    cp = fields_cache_path(prepared.scene.path)
+    stored = _load_cache(cp, opt) if cache else {}
+    keys = [field_key(o.mesh, opt) if o.spheres is not None else None for o in prepared.objects]
+    wanted = {k: o.mesh for k, o in zip(keys, prepared.objects) if k is not None}
+    have = {k: stored[k] for k in wanted if k in stored}
+    todo = [k for k in wanted if k not in have]
+    with progress(len(todo), "bake shadow fields", unit="field", quiet=quiet or not todo) as bar:
+        for k in todo:
+            mesh = wanted[k]
+            have[k] = bake_occlusion_field(mesh.positions, mesh.faces, opt, threads=threads)
+            bar.update(1)
+    prepared.stats["fields"] = "miss" if todo else "hit"
+    if cache and todo:
+        try:
+            atomic_write_bytes(cp, fields_npz({**stored, **have}))
+        except OutputError:
+            prepared.stats["fields"] = "not written"
+    return [have[k] if k is not None else None for k in keys]
+
+
+def shade_frame_fields(
+    prepared: PreparedScene,
+    fields: list[OcclusionField | None],
+    light: np.ndarray,
+    t: float,
+    lights: list[LocalLight] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Radiance (V, 3) and world positions (V, 3) at time ``t``, as :func:`~prtkit.kinds.dynamic.scene.shade_frame`
+    with the blockers' shadow fields (``fields``, from :func:`prepare_fields`) in place of their spheres."""
+    if len(fields) != len(prepared.objects):
+        raise ValueError(f"fields: expected one per object ({len(prepared.objects)}), got {len(fields)}")
+    world = prepared.scene.world_matrices(t)
+    local = scene_lights(prepared.scene, world) if lights is None else lights
+    order = prepared.order
+    placed = []
+    for o in prepared.objects:
+        try:
+            placed.append(rigid_parts(world[o.node]))
+        except ValueError as exc:
+            raise InputError(prepared.scene.path, f"node {o.node}: {exc}") from None
+    rad, pos = [], []
+    for i, (o, (rot, trans, scale)) in enumerate(zip(prepared.objects, placed)):
+        pts = o.mesh.positions
+        blockers = []
+        for j, (f, (rj, tj, sj)) in enumerate(zip(fields, placed)):
+            if j == i or f is None:
+                continue
+            # Blocker j in receiver i's frame: x_i = R_i^T (R_j s_j p + t_j - t_i) / s_i.
+            blockers.append((f, rot.T @ rj, (tj - trans) @ rot / scale, sj / scale))
+        vis = field_visibility(pts, blockers, order) if blockers else None
+        lt = rotate(light, rot.T)  # the light in the receiver's frame: L_local(w) = L(R w)
+        if local:
+            moved = [lt_.transformed(rot, trans, scale) for lt_ in local]
+            lt = lt[None] + local_light_field(moved, o.center, pts, order)
+        b = shade_shadowed(o.transfer, vis, lt)
+        rad.append(b if o.albedo is None else b * o.albedo)
+        pos.append(pts * scale @ rot.T + trans)
+    return np.vstack(rad), np.vstack(pos)
+
+
+def animate_fields(
+    prepared: PreparedScene,
+    fields: list[OcclusionField | None],
+    light: np.ndarray,
+    times,
+    lights: list[LocalLight] | None = None,
+    quiet: bool = True,
+) -> Frames:
+    """Shade every time in ``times`` (F,) with shadow fields: :class:`~prtkit.kinds.dynamic.scene.Frames`."""
+    ts = np.asarray(times, dtype=float).ravel()
+    rad, pos = [], []
+    with progress(len(ts), "shade frames", unit="frame", quiet=quiet) as bar:
+        for t in ts:
+            r, q = shade_frame_fields(prepared, fields, light, float(t), lights)
+            rad.append(r)
+            pos.append(q)
+            bar.update(1)
+    faces, base = [], 0
+    for o in prepared.objects:
+        faces.append(o.mesh.faces + base)
+        base += o.mesh.n_vertices
+    return Frames(np.stack(rad), np.stack(pos), ts, np.vstack(faces))
+
+
+def describe_fields(fields: list[OcclusionField | None]) -> dict:
+    """What ``prtkit info`` could print of a scene's fields: distinct fields, their grid and bytes."""
+    distinct = {id(f): f for f in fields if f is not None}
+    grids = sorted({tuple(f.coeffs.shape) for f in distinct.values()})
+    return {
+        "fields": len(distinct),
+        "instances": sum(f is not None for f in fields),
+        "grid (shells, theta, phi, n^2)": grids,
+        "bytes": sum(f.nbytes for f in distinct.values()),
+    }
+
+
+__all__ = [
+    "FIELDS_CACHE_VERSION",
+    "animate_fields",
+    "describe_fields",
+    "field_key",
+    "fields_cache_path",
+    "fields_npz",
+    "prepare_fields",
+    "read_fields_cache",
+    "shade_frame_fields",
+]
