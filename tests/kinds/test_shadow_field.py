@@ -234,3 +234,48 @@ def test_cache_shares_one_field_between_instances_and_checks_what_it_reads(tmp_p
         prepare_fields(ps, FieldOptions(order=3))
     with pytest.raises(ParameterError, match="rays"):
         FieldOptions(rays=3).check()
+
+
+def test_animate_blockers_fields_from_the_cli(tmp_path):
+    """``prtkit animate --shadows fields``: the plate's shadow on the floor at frame 0 against an Embree bake of
+    that frame written here; the sphere-set default is much further off; what fields cannot do is refused."""
+    import subprocess
+    import sys
+
+    import children
+
+    v, f = SHAPES["plate"]()
+    plane = grid_plane(16, 3.0)
+    times, keys_t, keys_r = np.array([0.0, 1.0]), [[0.2, 0.55, -0.1], [-0.3, 0.7, 0.2]], [_quat((1, 0, 0.3), 25)] * 2
+    scene = tmp_path / "plate.glb"
+    scene.write_bytes(
+        scene_glb(
+            [
+                NodeSpec("floor", plane.positions, plane.faces, color=(1, 1, 1)),
+                NodeSpec("plate", v, f, color=(1, 1, 1), times=times, translations=keys_t, rotations=keys_r),
+            ]
+        )
+    )
+
+    def prtkit(*args):
+        proc = children.start([sys.executable, "-m", "prtkit", *map(str, args)], stderr=subprocess.PIPE, text=True)
+        _, err = proc.communicate(timeout=300)
+        return proc.returncode, err
+
+    assert prtkit("light", "--constant", "1", "--order", "4", "-o", tmp_path / "l.json", "-q")[0] == 0
+    common = [scene, "--light", tmp_path / "l.json", "--order", "4", "--mode", "unshadowed", "--frames", "2", "-q"]
+    for blockers in ("fields", "spheres"):
+        rc, err = prtkit("animate", *common, "--shadows", blockers, "-o", tmp_path / f"{blockers}.npz")
+        assert rc == 0, err
+    m = trimesh.transformations.quaternion_matrix([keys_r[0][3], *keys_r[0][:3]])[:3, :3]
+    posed = finish_mesh("plate", v @ m.T + keys_t[0], f)
+    ref_bake = bake_mesh(plane, BakeOptions(mode="shadowed", order=4, rays=4096), blockers=[posed])
+    ref = relight(ref_bake.transfer, constant(1.0, 4))[:, 0]
+    err = {}
+    for blockers in ("fields", "spheres"):
+        got = np.load(tmp_path / f"{blockers}.npz")["radiance"][0, : plane.n_vertices, 0]
+        err[blockers] = float(np.sqrt(np.mean((got - ref) ** 2)))
+    assert err["fields"] < 0.03 < 0.1 < err["spheres"], err
+    rc, err_line = prtkit("animate", *common, "--shadows", "fields", "--exact", "-o", tmp_path / "x.npz")
+    assert rc == 2 and err_line.count("\n") == 1 and "--exact: applies to --shadows spheres" in err_line
+    assert not (tmp_path / "x.npz").exists()

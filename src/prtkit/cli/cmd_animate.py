@@ -67,6 +67,13 @@ def register(sub) -> None:
     )
     p.add_argument("--method", choices=("ol", "hybrid"), default="ol", help="SH exponentiation method (default ol)")
     p.add_argument("--exact", action="store_true", help="the exact chain of SH triple products (slower reference)")
+    p.add_argument(
+        "--shadows",
+        choices=("spheres", "fields"),
+        default="spheres",
+        help="moving blockers as sphere sets (SH exponentiation, Ren 2006; default) or precomputed shadow fields "
+        "(Zhou et al. 2005: any shape, thin plates too; cached in SCENE.fields.npz)",
+    )
     p.add_argument("--no-local-lights", action="store_true", help="ignore the scene's KHR_lights_punctual lights")
     p.add_argument(
         "--mode",
@@ -135,6 +142,15 @@ def run(args) -> int:
     if args.draw_spheres is not None and Path(args.draw_spheres).suffix.lower() != ".glb":
         raise PrtkitError(f"{args.draw_spheres}: --draw-spheres writes a .glb")
     check_outputs(outputs, [args.scene, *light_files(args.light)])
+    if args.shadows == "fields":
+        for flag, given in (
+            ("--exact", args.exact),
+            ("--method hybrid", args.method != "ol"),
+            ("--draw-spheres", args.draw_spheres is not None),
+            ("-o OUT.glb", suffix == ".glb"),
+        ):
+            if given:
+                raise PrtkitError(f"{flag}: applies to --shadows spheres (shadow fields combine by triple products)")
     if suffix == ".glb" and (args.exact or args.method != "ol"):
         raise PrtkitError(f"{out}: the viewer shades with --method ol only (no --exact, no hybrid)")
     if suffix == ".glb" and args.order > MAX_VIEW_ORDER:
@@ -166,16 +182,15 @@ def run(args) -> int:
         return 0
     times = frame_times(prepared.scene.duration, args.frames, args.fps)
     drawn = spheres_glb(prepared, float(times[0])) if args.draw_spheres is not None else None
+    local = [] if args.no_local_lights else None
     with np.errstate(over="ignore", invalid="ignore"):  # radiance beyond float32 is refused below, in one line
-        frames = animate_scene(
-            prepared,
-            light,
-            times,
-            args.method,
-            args.exact,
-            lights=[] if args.no_local_lights else None,
-            quiet=args.quiet,
-        )
+        if args.shadows == "fields":
+            from ..kinds.dynamic.fields import animate_fields, prepare_fields
+
+            fields = prepare_fields(prepared, cache=not args.no_cache, quiet=args.quiet)
+            frames = animate_fields(prepared, fields, light, times, lights=local, quiet=args.quiet)
+        else:
+            frames = animate_scene(prepared, light, times, args.method, args.exact, lights=local, quiet=args.quiet)
     frames.radiance = finite_radiance(lambda: frames.radiance, args.scene, args.light)
     if suffix == ".npz":
         data = {
@@ -196,9 +211,10 @@ def run(args) -> int:
     )  # fmt: skip
     if args.quiet:
         return 0
+    how = "shadow fields" if args.shadows == "fields" else ("product chain" if args.exact else args.method)
     print(
         f"{out}: {len(times)} frames, {prepared.n_vertices} vertices, {len(prepared.objects)} objects, "
-        f"{n_blockers} spheres, {'product chain' if args.exact else args.method} (cache {prepared.stats['cache']})",
+        f"{n_blockers} spheres, {how} (cache {prepared.stats['cache']})",
         file=sys.stderr,
     )
     return 0
