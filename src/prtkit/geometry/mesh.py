@@ -212,7 +212,7 @@ def _finish(path, positions, faces, normals, albedo, name, uvs, owned: bool, cre
     degenerate = np.empty(len(f), bool)
     for a, b in _slices(len(f)):
         degenerate[a:b] = 0.5 * _cross(pos[f[a:b]])[1] <= (1e-12 * scale) ** 2
-    stats: dict[str, int | str] = {"degenerate_faces": int(degenerate.sum())}
+    stats: dict[str, int | float | str] = {"degenerate_faces": int(degenerate.sum())}
     source = np.zeros(0, np.int64)  # the vertices copied at creases (none with normals of the file's)
     if normals is not None:
         n = np.asarray(normals, dtype=float)
