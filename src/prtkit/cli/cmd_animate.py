@@ -182,7 +182,7 @@ def run(args) -> int:
         return 0
     times = frame_times(prepared.scene.duration, args.frames, args.fps)
     drawn = spheres_glb(prepared, float(times[0])) if args.draw_spheres is not None else None
-    local = [] if args.no_local_lights else None
+    local: list | None = [] if args.no_local_lights else None
     with np.errstate(over="ignore", invalid="ignore"):  # radiance beyond float32 is refused below, in one line
         if args.shadows == "fields":
             from ..kinds.dynamic.fields import animate_fields, prepare_fields
