@@ -159,18 +159,18 @@ def test_big_endian_ply_with_extra_properties(tmp_path, soup):
     assert read_fast(p) is None
 
 
-def test_quads_and_texture_coordinates_go_to_trimesh(tmp_path):
+def test_quads_and_texture_coordinates_are_read_fast_as_trimesh_reads_them(tmp_path):
     quad = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2], [0, 2, 3]], process=False)
     p = tmp_path / "q.ply"
     text = trimesh.exchange.ply.export_ply(quad, encoding="ascii").decode()
     text = text.replace("element face 2", "element face 1").split("end_header\n")[0] + "end_header\n"
     text += "0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n"
     p.write_text(text)
-    check_same(p, expect_fast=False)
-    assert load_mesh(p).n_faces == 2  # trimesh triangulated it
+    check_same(p)  # the fast reader triangulates polygons as trimesh does
+    assert load_mesh(p).n_faces == 2
     o = tmp_path / "uv.obj"
     o.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n")
-    assert read_fast(o) is None
+    assert read_fast(o) is not None  # texture coordinates too (tests/geometry/test_fast_readers.py)
 
 
 def test_obj_like_trimesh(tmp_path, soup):
@@ -180,7 +180,7 @@ def test_obj_like_trimesh(tmp_path, soup):
     o.write_text("# comment\n" + body + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in f))
     check_same(o)
     o.write_text(body + "".join(f"f {a - 40} {b - 40} {c - 40}\n" for a, b, c in f))  # relative indices
-    check_same(o, expect_fast=False)
+    check_same(o)
 
 
 def test_bunny_reads_fast_and_like_trimesh():

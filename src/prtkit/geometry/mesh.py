@@ -298,10 +298,17 @@ def load_mesh(path, crease_angle=DEFAULT_CREASE_ANGLE) -> Mesh:
 def _load_trimesh(p: Path, crease_angle: float = DEFAULT_CREASE_ANGLE) -> Mesh:
     if declares_normals(p):  # normals in the file, though not read: its vertices stay the file's
         crease_angle = CREASE_ANGLE_RANGE[1]
-    if (fast := read_fast(p)) is not None:  # the common PLY/OBJ layouts, without importing trimesh
-        pos, faces, normals, rgb = fast
+    if (fast := read_fast(p)) is not None:  # the common PLY/OBJ/STL/OFF layouts, without importing trimesh
+        pos, faces, normals, rgb, uv = fast
         albedo = None if rgb is None else srgb_to_linear(rgb / 255.0)
-        return _finish(p, pos, faces, normals, albedo, p.stem, None, owned=True, crease_angle=crease_angle)
+        uvs = None if uv is None else np.asarray(uv, float) * (1, -1) + (0, 1)  # v down, as below
+        return _finish(p, pos, faces, normals, albedo, p.stem, uvs, owned=True, crease_angle=crease_angle)
+    return load_with_trimesh(p, crease_angle)
+
+
+def load_with_trimesh(p: Path, crease_angle: float = DEFAULT_CREASE_ANGLE) -> Mesh:
+    """:func:`load_mesh` of an OBJ, PLY, STL or OFF through trimesh alone: the reference of the fast readers
+    (the crease angle as :func:`load_mesh` passes it, already 180 for a file that declares normals)."""
     import trimesh
 
     try:

@@ -1,33 +1,55 @@
-"""Fast readers for the common PLY and OBJ layouts (numpy only; trimesh reads everything else).
+"""Fast readers for the common mesh layouts (numpy only; trimesh reads everything else), and the PLY one.
 
-``prtkit bake`` of a small mesh spends more time importing trimesh (about
-half a second) than tracing.  These readers take the layouts scanners and
-exporters write most -- PLY (binary either endianness, or ASCII) with a
-``vertex`` element (x, y, z; optionally nx, ny, nz and uchar red, green, blue,
-alpha; other scalar properties ignored) and a triangle ``face`` element, and
-OBJ with only ``v x y z``, ``f a b c`` (positive indices), ``s`` and comment lines -- and return ``None`` for
-anything else (texture coordinates, polygons, extra elements, a malformed or
-truncated file), so that the trimesh loader reads it exactly as before, with
-its own error messages.  The arrays are those trimesh gives with
-``process=False, maintain_order=True``: positions and faces in file order.
+``prtkit bake`` of a small mesh spends more time importing trimesh (about a
+second) than tracing.  :func:`read_fast` takes the layouts scanners and
+exporters write most -- PLY here (binary either endianness, or ASCII) with a
+``vertex`` element (x, y, z; optionally nx, ny, nz and red, green, blue,
+alpha of one unsigned or float type; other scalar properties of any type
+trimesh knows ignored) and a ``face`` element of one list (triangles or
+polygons, triangulated as trimesh does: :mod:`prtkit.geometry.polygons`); OBJ
+(:mod:`prtkit.geometry.objfile`), STL (:mod:`prtkit.geometry.stlfile`) and OFF
+(:mod:`prtkit.geometry.offfile`) -- and returns ``None`` for anything else
+(texture coordinates in a PLY, extra elements, a truncated file), so that the
+trimesh loader reads it exactly as before, with its own error messages.  The
+arrays are those trimesh gives with ``process=False, maintain_order=True``.
 """
 
 from __future__ import annotations
 
 import os
 import re
+import struct
 from pathlib import Path
 
 import numpy as np
 
 from ..limits import limit
+from .objfile import read_obj
+from .offfile import read_off
+from .polygons import grouped
+from .stlfile import read_stl
 
 _PLY_TYPES = {
-    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
-    "short": "i2", "int16": "i2", "ushort": "u2", "uint16": "u2",
-    "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
-    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
-}  # fmt: skip
+    "char": "i1",
+    "int8": "i1",
+    "uchar": "u1",
+    "uint8": "u1",
+    "short": "i2",
+    "int16": "i2",
+    "ushort": "u2",
+    "uint16": "u2",
+    "int": "i4",
+    "int32": "i4",
+    "uint": "u4",
+    "uint32": "u4",
+    "int64": "i8",
+    "uint64": "u8",
+    "float16": "f2",
+    "float": "f4",
+    "float32": "f4",
+    "double": "f8",
+    "float64": "f8",
+}  # fmt: skip  (trimesh's own list)
 _COLOURS = ("red", "green", "blue", "alpha")
 
 
@@ -76,8 +98,8 @@ def _header(data: bytes) -> tuple[_Ply, int] | None:
         return None
     if any(n in names for n in ("s", "t", "u", "v", "texture_u", "texture_v", "texture_s", "texture_t")):
         return None  # texture coordinates: trimesh's conventions apply
-    if any(n in names for n in _COLOURS) and any(dict(props).get(c, "u1") != "u1" for c in _COLOURS):
-        return None
+    if len({t for n, t in props if n in _COLOURS}) > 1 or any(t[0] == "i" for n, t in props if n in _COLOURS):
+        return None  # colours of mixed or signed types: trimesh's conversion
     if len(fprops) != 1 or len(fprops[0]) != 4 or fprops[0][0] != "list":
         return None
     count_t, index_t, fname = fprops[0][1:]
@@ -122,21 +144,50 @@ def read_ply(path: Path, normals: bool = True):
     except ValueError:
         return None
     nvv = h.n_vertex * len(names)
-    if tok.size != nvv + 4 * h.n_face:
-        return None  # polygons or trailing data
+    if tok.size < nvv + 4 * h.n_face or _layout(names) is None:
+        return None  # claims more than it holds: trimesh refuses
     table = tok[:nvv].reshape(h.n_vertex, len(names))
     cols = {n: table[:, i].astype(t) for i, (n, t) in enumerate(h.props)}  # as declared, like trimesh
-    fl = tok[nvv:].reshape(h.n_face, 4)
-    if np.any(fl[:, 0] != 3) or np.any(fl[:, 1:] != np.round(fl[:, 1:])):
-        return None
-    if _layout(names) is None:
+    faces: np.ndarray | None
+    fl = tok[nvv:].reshape(h.n_face, 4) if tok.size == nvv + 4 * h.n_face else None
+    if fl is not None and np.all(fl[:, 0] == 3):
+        if np.any(fl[:, 1:] != np.round(fl[:, 1:])):
+            return None
+        faces = fl[:, 1:].astype(np.int64)
+    elif (faces := _ascii_polygons(data[start:], h, len(names))) is None:
         return None
     pos = _columns(cols, ("x", "y", "z"))
     nrm = _columns(cols, ("nx", "ny", "nz")) if normals and "nx" in cols else None
-    colours = None
-    if {"red", "green", "blue"} <= cols.keys():
-        colours = np.stack([cols[k] for k in ("red", "green", "blue")], 1).astype(np.uint8)
-    return pos, fl[:, 1:].astype(np.int64), nrm, colours
+    colours = _rgb([cols[k] for k in _COLOURS if k in cols]) if {"red", "green", "blue"} <= cols.keys() else None
+    return pos, faces, nrm, colours
+
+
+def _ascii_polygons(body: bytes, h: _Ply, n_props: int) -> np.ndarray | None:
+    """Triangles of an ASCII face element of polygons (trimesh reads one element a line), or None."""
+    lines = body.splitlines()
+    if any(ln.strip() for ln in lines[h.n_vertex + h.n_face :]):
+        return None
+    if any(len(ln.split()) != n_props for ln in lines[: h.n_vertex]):
+        return None
+    try:
+        rows = [[int(t) for t in ln.split()] for ln in lines[h.n_vertex : h.n_vertex + h.n_face]]
+    except ValueError:
+        return None
+    if len(rows) != h.n_face or any(len(r) < 4 or r[0] != len(r) - 1 for r in rows):
+        return None  # fewer than three corners, or not one face a line: trimesh
+    flat = np.array([i for r in rows for i in r[1:]], np.int64)
+    return flat[grouped(np.array([r[0] for r in rows], np.int64))]
+
+
+def _rgb(columns: list[np.ndarray]) -> np.ndarray:
+    """RGB uint8 of the colour columns (red, green, blue[, alpha], one type), as trimesh's ``to_rgba``."""
+    c = np.column_stack(columns)
+    if c.dtype.kind == "f":
+        c[~np.isfinite(c)] = 0.0
+        c = np.clip(c * 255, 0.0, 255).round()
+    elif c.dtype != np.uint8:
+        c = (c.astype(np.float64) * (255 / float(np.iinfo(c.dtype).max))).round().astype(np.uint8)
+    return c[:, :3].astype(np.uint8)
 
 
 def _head_complete(data: bytes) -> bool:
@@ -161,13 +212,40 @@ def _read_binary(fh, size: int, h: _Ply, start: int, normals: bool):
     fdt = np.dtype([("n", e + h.face[0]), ("i", e + h.face[1], (3,))])
     names = [n for n, _ in h.props]
     layout = _layout(names)
-    if size != start + vdt.itemsize * h.n_vertex + fdt.itemsize * h.n_face or layout is None:
-        return None  # truncated, trailing bytes, or a layout trimesh reads
+    if layout is None:
+        return None
+    face_bytes = size - start - vdt.itemsize * h.n_vertex
+    if face_bytes != fdt.itemsize * h.n_face:
+        uniform = _uniform_faces(e, h, face_bytes)
+        if uniform is None:
+            return _binary_polygons(fh, size, h, start, vdt, normals)
+        fdt = uniform
     has_n, rgb = layout
     pos = np.empty((h.n_vertex, 3))
     nrm = np.empty((h.n_vertex, 3)) if normals and has_n else None
     colours = np.empty((h.n_vertex, 3), np.uint8) if rgb else None
     fh.seek(start)
+    if _read_vertices(fh, h, vdt, pos, nrm, colours) is None:
+        return None
+    k = fdt["i"].shape[0]
+    faces = np.empty((h.n_face, k), np.int64)
+    rows = max(1, CHUNK // fdt.itemsize)
+    for a in range(0, h.n_face, rows):
+        b = min(a + rows, h.n_face)
+        buf = fh.read((b - a) * fdt.itemsize)
+        if len(buf) != (b - a) * fdt.itemsize:
+            return None
+        f = np.frombuffer(buf, fdt)
+        if np.any(f["n"] != k):
+            return _binary_polygons(fh, size, h, start, vdt, normals)  # several sizes: one by one
+        faces[a:b] = f["i"]
+    if k != 3:
+        faces = faces.reshape(-1)[grouped(np.full(h.n_face, k, np.int64))]
+    return pos, faces, nrm, colours
+
+
+def _read_vertices(fh, h: _Ply, vdt: np.dtype, pos, nrm, colours):
+    """Fill the vertex arrays from the file, :data:`CHUNK` bytes at a time; None if the file shrank."""
     rows = max(1, CHUNK // vdt.itemsize)
     for a in range(0, h.n_vertex, rows):
         b = min(a + rows, h.n_vertex)
@@ -177,20 +255,70 @@ def _read_binary(fh, size: int, h: _Ply, start: int, normals: bool):
         v = np.frombuffer(buf, vdt)
         for out, cols in ((pos, "xyz"), (nrm, ("nx", "ny", "nz")), (colours, ("red", "green", "blue"))):
             if out is not None:
+                if out is colours:
+                    out[a:b] = _rgb([v[c] for c in _COLOURS if c in (vdt.names or ())])
+                    continue
                 for i, name in enumerate(("x", "y", "z") if cols == "xyz" else cols):
                     out[a:b, i] = v[name]
-    faces = np.empty((h.n_face, 3), np.int64)
-    rows = max(1, CHUNK // fdt.itemsize)
-    for a in range(0, h.n_face, rows):
-        b = min(a + rows, h.n_face)
-        buf = fh.read((b - a) * fdt.itemsize)
-        if len(buf) != (b - a) * fdt.itemsize:
+    return True
+
+
+def _uniform_faces(e: str, h: _Ply, face_bytes: int) -> np.dtype | None:
+    """The record type of a face element whose polygons all have the same corner count (3 or more), or None."""
+    cs, ix = np.dtype(h.face[0]).itemsize, np.dtype(h.face[1]).itemsize
+    if h.n_face == 0 or face_bytes % h.n_face or (face_bytes // h.n_face - cs) % ix:
+        return None
+    k = (face_bytes // h.n_face - cs) // ix
+    return np.dtype([("n", e + h.face[0]), ("i", e + h.face[1], (k,))]) if k >= 3 else None
+
+
+_ROWS = 1 << 16
+
+
+def _binary_polygons(fh, size: int, h: _Ply, start: int, vdt: np.dtype, normals: bool):
+    """A binary PLY whose faces have several corner counts: the lists read one by one (bounded by the file)."""
+    cs, ix = np.dtype(h.face[0]).itemsize, np.dtype(h.face[1]).itemsize
+    vbytes = vdt.itemsize * h.n_vertex
+    if size - start - vbytes < h.n_face * (cs + 3 * ix):
+        return None  # claims more than it holds: trimesh refuses
+    fh.seek(start + vbytes)
+    block = fh.read(size - start - vbytes)
+    e = "<" if h.fmt == "binary_little_endian" else ">"
+    code = {"i1": "b", "u1": "B", "i2": "h", "u2": "H", "i4": "i", "u4": "I", "i8": "q", "u8": "Q"}.get(h.face[0])
+    if code is None:
+        return None  # a float list count
+    count = struct.Struct(e + code)
+    sizes = np.empty(h.n_face, np.int64)
+    offsets = np.empty(h.n_face, np.int64)
+    p = 0
+    for i in range(h.n_face):
+        if p + cs > len(block):
             return None
-        f = np.frombuffer(buf, fdt)
-        if np.any(f["n"] != 3):
-            return None  # polygons: trimesh triangulates
-        faces[a:b] = f["i"]
-    return pos, faces, nrm, colours
+        n = count.unpack_from(block, p)[0]
+        if n < 3:
+            return None  # trimesh drops them
+        sizes[i], offsets[i] = n, p + cs
+        p += cs + n * ix
+    if p != len(block):
+        return None  # truncated or trailing bytes
+    data = np.frombuffer(block, np.uint8)
+    ends = np.cumsum(sizes)
+    raw = np.empty(int(ends[-1]) if len(ends) else 0, np.int64)
+    for a in range(0, h.n_face, _ROWS):  # gathered a slice of faces at a time: bounded temporaries
+        s, n = offsets[a : a + _ROWS], sizes[a : a + _ROWS]
+        lo = int(ends[a] - sizes[a])
+        take = np.repeat(s, n) + ix * (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n))
+        raw[lo : lo + len(take)] = data[take[:, None] + np.arange(ix)].reshape(-1).view(e + h.face[1])
+    layout = _layout([n for n, _ in h.props])
+    assert layout is not None  # the caller checked it
+    has_n, rgb = layout
+    pos = np.empty((h.n_vertex, 3))
+    nrm = np.empty((h.n_vertex, 3)) if normals and has_n else None
+    colours = np.empty((h.n_vertex, 3), np.uint8) if rgb else None
+    fh.seek(start)
+    if _read_vertices(fh, h, vdt, pos, nrm, colours) is None:
+        return None
+    return pos, raw[grouped(sizes)], nrm, colours
 
 
 def _columns(cols: dict, names: tuple[str, str, str]) -> np.ndarray:
@@ -202,46 +330,23 @@ def _columns(cols: dict, names: tuple[str, str, str]) -> np.ndarray:
     return out
 
 
-_OBJ_LINE = re.compile(rb"^(?:v |f |#|s )")
+def read_fast(path: Path):
+    """(positions, faces, normals, uint8 colours, uvs) of a PLY, OBJ, STL or OFF the fast readers take, else None.
 
-
-def read_obj(path: Path) -> tuple[np.ndarray, np.ndarray] | None:
-    """(positions (V, 3), faces (F, 3)) of an OBJ of only ``v x y z`` and ``f a b c`` lines, or None."""
-    data = Path(path).read_bytes()
-    lines = data.splitlines()
-    v_lines = [ln[2:] for ln in lines if ln.startswith(b"v ")]
-    f_lines = [ln[2:] for ln in lines if ln.startswith(b"f ")]
-    if not v_lines or not f_lines or len(v_lines) + len(f_lines) > limit("mesh_elements"):
-        return None
-    if any(not _OBJ_LINE.match(ln) for ln in lines if ln.strip()):
-        return None  # vt, vn, l, p, curves...: trimesh
-    try:
-        pos = np.array(b" ".join(v_lines).split(), dtype=float)
-        idx = np.array(b" ".join(f_lines).split(), dtype=np.int64)
-    except ValueError:
-        return None  # "f 1/2/3 ..." corner attributes, or junk
-    if pos.size != 3 * len(v_lines) or idx.size != 3 * len(f_lines):
-        return None  # colours after the position, or polygons
-    faces = idx.reshape(-1, 3)
-    if np.any(faces < 1) or np.any(faces > len(v_lines)):
-        return None  # relative (negative) indices, or out of range: trimesh decides
-    return pos.reshape(-1, 3), faces - 1
-
-
-def read_fast(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None] | None:
-    """(positions, faces, normals or None, uint8 colours or None) of a PLY or OBJ the fast readers take, else None.
-
-    The normals are None, as on the trimesh path (trimesh 4 does not keep a PLY's normals through
-    ``process=False`` loading, so prtkit has always computed them): the same file gives the same bake.
+    normals is always None, as on the trimesh path (trimesh 4 does not keep a PLY's or an OBJ's normals
+    through ``process=False`` loading, so prtkit has always computed them): the same file gives the
+    same bake.  colours and uvs (v up, as in the file) are None when the file has none.  A malformed file
+    the readers recognise is refused (InputError naming it); any other problem is left to trimesh (None).
     """
     suffix = Path(path).suffix.lower()
-    if suffix == ".ply":
-        r = read_ply(path, normals=False)
-        return None if r is None else (r[0], r[1], None, r[3])
-    if suffix == ".obj":
-        o = read_obj(path)
-        return None if o is None else (o[0], o[1], None, None)
-    return None
+    try:
+        if suffix == ".ply":
+            r = read_ply(path, normals=False)
+            return None if r is None else (r[0], r[1], None, r[3], None)
+        reader = {".obj": read_obj, ".stl": read_stl, ".off": read_off}.get(suffix)
+        return None if reader is None else reader(path)
+    except (ValueError, IndexError, OverflowError, UnicodeError, struct.error):
+        return None  # a layout none of the readers expected: trimesh reads it, or refuses it
 
 
 _PLY_NORMAL = re.compile(rb"^property\s+\S+\s+nx\s*$", re.MULTILINE)
