@@ -297,6 +297,23 @@ def main() -> int:
     run([py, "tools/tutorial_pictures.py", "--out", out / "tutorial"])
     written.append(("the pictures of docs/tutorial.md", out / "tutorial"))
 
+    # 13. Volume PRT probes (docs/probes.md): a probe grid baked in step 11's room, and a ball rolling through it
+    # (round the crate, along the wall) lit by the probes, the room by its lightmap, under the same light.
+    probes = out / "probes"
+    probes.mkdir(exist_ok=True)
+    run(
+        prt
+        + ["bake", room / "room.obj", "--probes", "auto", "--spacing", "0.5", "--order", "4", "--rays", "512"]
+        + ["-o", probes / "room_probes.npz", "--quiet"]
+    )
+    ball_path = "-1.5,0.15,1.3;-1.2,0.15,0.2;-0.8,0.15,-0.9;-0.3,0.15,-1.6;0.6,0.15,-1.6;1.4,0.15,-1.0;1.5,0.15,0.2"
+    ball = ["render", room / "room_prt.glb", "--probes", probes / "room_probes.npz", "--object", "sphere"]
+    ball += ["--object-radius", "0.15", f"--path={ball_path}", "--light", env_map, "--exposure=-1.3", "-q"]
+    run(prt + ball + ["--trail", "--camera=-30,30,2.6", "--size", "640x400", "-o", out / "probes_ball.png"])
+    run(prt + ball + ["--animate", "--frames", "24", "--size", "320x200", "-o", probes / "probes_ball.gif"])
+    written.append(("a ball moving through the room, lit by a PRT probe grid", out / "probes_ball.png"))
+    written.append(("the same, animated along its path", probes / "probes_ball.gif"))
+
     print("\nprtkit demo finished. Outputs:")
     for what, p in written:
         print(f"  {what}: {p}")

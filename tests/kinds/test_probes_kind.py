@@ -5,7 +5,9 @@
   with a general light it equals the unoccluded irradiance of prtkit.lights (A_l L_lm y_lm(n));
 * trilinear interpolation of a linear field is exact; invalid probes get no weight; the Chebyshev test
   gives a probe behind a thin wall none either;
-* ``prtkit bake --probes``, ``prtkit info``, ``prtkit relight`` to .npz and .json, and the one-line refusals.
+* ``prtkit bake --probes``, ``prtkit info``, ``prtkit relight`` to .npz and .json, and the one-line refusals;
+* the engine layout (.engine.json + .engine.bin) reads back as the probe light, and the three.js form's
+  ``SphericalHarmonics3.getIrradianceAt`` (three.js's formula, written out here) is ``probe_irradiance``.
 """
 
 from __future__ import annotations
@@ -178,3 +180,66 @@ def test_the_commands(tmp_path, rng):
         lines = r.stderr.splitlines()
         assert r.returncode == 2 and len(lines) == 1 and names in lines[0], r.stderr
     assert not (tmp_path / "x.npz").exists() and not (tmp_path / "x.png").exists()
+
+
+def _three_irradiance_at(sh27, n):
+    """three.js r187 ``SphericalHarmonics3.fromArray(a).getIrradianceAt(n)``, line by line from its source
+    (src/math/SphericalHarmonics3.js): coefficient k's (r, g, b) at a[3k .. 3k + 2]."""
+    c = np.asarray(sh27, dtype=np.float64).reshape(9, 3)
+    x, y, z = n[:, 0:1], n[:, 1:2], n[:, 2:3]
+    t = c[0] * 0.886227  # pi * 0.282095
+    t = t + c[1] * (2.0 * 0.511664 * y)  # (2 pi / 3) * 0.488603
+    t = t + c[2] * (2.0 * 0.511664 * z)
+    t = t + c[3] * (2.0 * 0.511664 * x)
+    t = t + c[4] * (2.0 * 0.429043 * x * y)  # (pi / 4) * 1.092548
+    t = t + c[5] * (2.0 * 0.429043 * y * z)
+    t = t + c[6] * (0.743125 * z * z - 0.247708)  # (pi / 4) * 0.315392 * 3
+    t = t + c[7] * (2.0 * 0.429043 * x * z)
+    t = t + c[8] * (0.429043 * (x * x - y * y))  # (pi / 4) * 0.546274
+    return t
+
+
+def test_the_engine_and_three_exports(tmp_path, rng):
+    import trimesh
+
+    from prtkit.kinds.probes import load_probe_engine, probe_light
+
+    mesh = tmp_path / "ico.ply"
+    trimesh.creation.icosphere(subdivisions=1, radius=0.8).export(mesh)
+    out = tmp_path / "probes.npz"
+    r = _prtkit(
+        "bake", mesh, "--probes", "3,2,3", "--bounds", "-2,-1,-2,2,1,2", "--order", 4, "--rays", 256, "-q", "-o", out
+    )
+    assert r.returncode == 0, r.stderr
+    light = tmp_path / "light.json"
+    from prtkit.lights import save_light
+
+    save_light(light, _sphere_light(4, rng))
+    for name in ("grid.engine.json", "grid.three.json"):
+        r = _prtkit("relight", out, "--light", light, "--rotate", "20,10,0", "-q", "-o", tmp_path / name)
+        assert r.returncode == 0 and (tmp_path / name).is_file(), r.stderr
+    bake = load_probes(out)
+    incident = relight_probes(bake, probe_light(light, 4, rotate=(20, 10, 0)))
+    # The engine layout: the header names its buffer, and its arrays are the probe light's.
+    assert (tmp_path / "grid.engine.bin").is_file()
+    header, arrays = load_probe_engine(tmp_path / "grid.engine.json")
+    assert header["grid"]["counts"] == [3, 2, 3] and header["sh"]["order"] == 4
+    assert header["buffer"]["uri"] == "grid.engine.bin"
+    assert np.array_equal(arrays["sh"], incident) and np.array_equal(arrays["positions"], bake.positions)
+    assert np.array_equal(arrays["valid"].astype(bool), bake.valid) and np.array_equal(arrays["depth"], bake.depth)
+    assert all(v["byteOffset"] % 4 == 0 for v in header["arrays"].values())
+    # three.js: getIrradianceAt of each probe's SphericalHarmonics3 is prtkit's irradiance at the probe
+    # (order 4: band 3 has A_3 = 0, so the order-3 export loses nothing).
+    doc = json.loads((tmp_path / "grid.three.json").read_text())
+    assert doc["format"] == "prtkit-probe-grid-three" and doc["dropped_bands"] == 1 and len(doc["probes"]) == 18
+    n = rng.normal(size=(16, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    worst = 0.0
+    for p, probe in enumerate(doc["probes"]):
+        assert len(probe["sh"]) == 27 and probe["valid"] == bool(bake.valid[p])
+        x = np.repeat(grid_points(bake)[p : p + 1], len(n), axis=0)
+        want = probe_irradiance(bake, incident, x, n, leak="none")
+        got = _three_irradiance_at(probe["sh"], n)
+        worst = max(worst, float(np.abs(got - want).max() / np.abs(want).max()))
+    print(f"three.js getIrradianceAt vs probe_irradiance: {worst:.2e} relative")
+    assert worst <= 1e-4 and (~bake.valid | bake.moved).any()  # some probes sat in the ball

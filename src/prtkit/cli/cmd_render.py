@@ -3,6 +3,7 @@
 prtkit render BAKED --light LIGHT -o image.png
 prtkit render --compare A.npz B.npz:shadowed ... --light LIGHT -o grid.png
 prtkit render BAKED --light LIGHT --turntable 24 -o anim.gif
+prtkit render SCENE_BAKE --probes PROBES.npz --object MESH --path X,Y,Z;... --light LIGHT -o image.png
 """
 
 from __future__ import annotations
@@ -17,6 +18,9 @@ from ._args import add_wavelet_light_args, check_bake_and_light, integer, light_
 from .render_common import IMAGE_SUFFIXES, background_of
 from .render_ldprt import add_args as add_ldprt_args
 from .render_ldprt import run as run_ldprt
+from .render_probes import add_args as add_probe_args
+from .render_probes import run as run_probes
+from .render_probes import wanted as probes_wanted
 from .summary import add_summary_args, note, reported
 
 
@@ -86,6 +90,7 @@ def register(sub) -> None:
     p.add_argument("--samples", default="4", metavar="N", help="MSAA samples per pixel, 1 = off (default 4)")
     add_summary_args(p)
     add_ldprt_args(p)
+    add_probe_args(p)  # --probes, --object, --path ...: a dynamic object lit by a probe grid (docs/probes.md)
     p.set_defaults(func=reported("render", run, _fill))
 
 
@@ -110,6 +115,8 @@ def run(args) -> int:
 
     # The registry decides each input's kind; render draws those that can be rendered, each its own way.
     inputs = [_split_set(spec, None)[0] for spec in ([args.baked] if args.baked else []) + list(args.compare or [])]
+    if probes_wanted(args):
+        return run_probes(args)
     kinds = [kind_of(path) for path in inputs]
     for path, k in zip(inputs, kinds):
         k.require("render", path, "render draws SH, wavelet, texture and LDPRT bakes")
