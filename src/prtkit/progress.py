@@ -11,6 +11,15 @@ class SilentBar:
 
     Has the tqdm methods prtkit uses: ``update``, ``set_postfix_str``, ``external_write_mode``,
     ``close``, and works as a context manager.
+
+    Examples
+    --------
+    >>> from prtkit.progress import SilentBar
+    >>> with SilentBar(10) as bar:
+    ...     bar.update(3)
+    ...     bar.update()
+    >>> bar.n, bar.total
+    (4.0, 10)
     """
 
     def __init__(self, total: float = 0) -> None:
@@ -43,6 +52,16 @@ def progress(total: float, desc: str, unit: str = "it", quiet: bool = False, uni
 
     Use as a context manager and call ``.update(n)``; rate (e.g. rays/s) and
     ETA come from tqdm.  A disabled bar is a :class:`SilentBar` (tqdm is not imported).
+
+    Examples
+    --------
+    Quiet (or with stderr not a terminal) the bar is a :class:`SilentBar`: no output, no tqdm import.
+
+    >>> from prtkit.progress import SilentBar, progress
+    >>> with progress(100, "rays", quiet=True) as bar:
+    ...     bar.update(50)
+    >>> isinstance(bar, SilentBar), bar.n
+    (True, 50.0)
     """
     if quiet or not sys.stderr.isatty():
         return SilentBar(total)

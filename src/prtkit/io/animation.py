@@ -15,6 +15,21 @@ def compare_grid(images, labels, columns: int | None = None, label_height: int |
 
     ``columns`` defaults to all in one row up to 4, then wrapping.  Labels
     are drawn with PIL's default font on a dark strip.
+
+    Examples
+    --------
+    Three 4 x 6 images in two columns: two rows, each image over a label strip.
+
+    >>> import numpy as np
+    >>> from prtkit.io.animation import compare_grid
+    >>> imgs = [np.full((4, 6, 3), v, np.uint8) for v in (0, 128, 255)]
+    >>> g = compare_grid(imgs, ["a", "b", "c"], columns=2, label_height=5)
+    >>> g.shape, g[0, 0].tolist(), g[0, 6].tolist(), g[9, 0].tolist()
+    ((18, 12, 3), [0, 0, 0], [128, 128, 128], [255, 255, 255])
+    >>> compare_grid(imgs, ["a"])
+    Traceback (most recent call last):
+    ...
+    ValueError: compare_grid: need one label per image and at least one image
     """
     from PIL import Image, ImageDraw, ImageFont
 
@@ -45,7 +60,17 @@ ANIMATION_SUFFIXES = (".gif", ".mp4")
 
 
 def check_animation_writer(path) -> None:
-    """Fail early when ``path``'s format cannot be written here (.gif always; .mp4 needs imageio-ffmpeg)."""
+    """Fail early when ``path``'s format cannot be written here (.gif always; .mp4 needs imageio-ffmpeg).
+
+    Examples
+    --------
+    >>> from prtkit.io.animation import check_animation_writer
+    >>> check_animation_writer("turn.gif")
+    >>> check_animation_writer("turn.avi")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.PrtkitError: turn.avi: unknown animation format '.avi' (use .gif or .mp4)
+    """
     suffix = Path(path).suffix.lower()
     if suffix == ".gif":
         return
@@ -65,6 +90,22 @@ def write_animation(path, frames, fps: float = 24.0) -> None:
 
     A failed write (a full disk) raises :class:`~prtkit.errors.OutputError`
     naming ``path`` and leaves neither ``path`` nor a temporary file.
+
+    Examples
+    --------
+    A GIF of two frames reads back as two frames.
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from PIL import Image
+    >>> from prtkit.io.animation import write_animation
+    >>> frames = np.zeros((2, 4, 4, 3), np.uint8)
+    >>> frames[1] = 255
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_animation(os.path.join(d, "t.gif"), frames, fps=10)
+    ...     with Image.open(os.path.join(d, "t.gif")) as im:
+    ...         print(im.n_frames, im.size)
+    2 (4, 4)
     """
     check_animation_writer(path)
     frames = np.asarray(frames, dtype=np.uint8)

@@ -41,6 +41,24 @@ def check_writable(path) -> None:
     target that is not a regular file (``-o /dev/null``, a FIFO, a socket;
     followed through symlinks): the atomic rename would replace the special
     file itself, which as root destroys ``/dev/null`` for everyone.
+
+    Examples
+    --------
+    A missing folder and a character device are refused before any work.
+
+    >>> import os, tempfile
+    >>> from prtkit.io.atomic import check_writable
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     check_writable(os.path.join(d, "new.npz"))  # absent is fine
+    ...     try:
+    ...         check_writable(os.path.join(d, "no", "x.npz"))
+    ...     except Exception as exc:
+    ...         print(type(exc).__name__, str(exc).endswith("does not exist"))
+    PrtkitError True
+    >>> check_writable("/dev/null")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.OutputError: /dev/null: cannot write, it exists and is a character device (...)
     """
     path = Path(path)
     parent = path.parent if str(path.parent) else Path(".")
@@ -85,6 +103,26 @@ def check_outputs(outputs: Iterable, inputs: Iterable = ()) -> None:
     hard links resolved; an input folder counts as every file directly in
     it), and no two outputs may name the same file.  Raises
     :class:`~prtkit.errors.OutputError` naming the output and the input.
+
+    Examples
+    --------
+    An output that is an input (here through a symlink) or named twice is refused.
+
+    >>> import os, tempfile
+    >>> from prtkit.errors import OutputError
+    >>> from prtkit.io.atomic import check_outputs
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     a, link = os.path.join(d, "a.glb"), os.path.join(d, "l.glb")
+    ...     _ = open(a, "w").write("x")
+    ...     os.symlink(a, link)
+    ...     check_outputs([os.path.join(d, "b.npz"), None], [a])  # fine
+    ...     for outs in ([link], [os.path.join(d, "c"), os.path.join(d, "c")]):
+    ...         try:
+    ...             check_outputs(outs, [a])
+    ...         except OutputError as exc:
+    ...             print(exc.problem.split(";")[0])
+    is the input ...a.glb
+    named twice as an output
     """
     outs = [Path(o) for o in outputs if o is not None]
     ins = [f for i in inputs if i is not None for f in _files_of(Path(i))]
@@ -103,7 +141,22 @@ def check_outputs(outputs: Iterable, inputs: Iterable = ()) -> None:
 
 
 def check_output(path, inputs: Iterable = ()) -> None:
-    """:func:`check_outputs` for one output ``path``."""
+    """:func:`check_outputs` for one output ``path``.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from prtkit.errors import OutputError
+    >>> from prtkit.io.atomic import check_output
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     a = os.path.join(d, "a.glb")
+    ...     _ = open(a, "w").write("x")
+    ...     try:
+    ...         check_output(a, [a])
+    ...     except OutputError as exc:
+    ...         print(exc.problem)
+    is the input; writing it would destroy it (choose another output file)
+    """
     check_outputs([path], inputs)
 
 
@@ -137,6 +190,21 @@ class Renames:
     instant a signal lands at (inside the creation, between the write and the rename, in the middle of
     the clean-up).  :meth:`commit` makes the renames, in order, once the command has finished: the
     caller runs it where no signal can interrupt it (the CLI after :meth:`_Signals.settle`).
+
+    Examples
+    --------
+    Inside :func:`deferred_renames` the target appears only at :meth:`Renames.commit`;
+    :meth:`Renames.discard` would leave nothing behind.
+
+    >>> import os, tempfile
+    >>> from prtkit.io.atomic import atomic_write_bytes, deferred_renames
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     with deferred_renames() as journal:
+    ...         atomic_write_bytes(os.path.join(d, "x.bin"), b"1")
+    ...         before = sorted(os.listdir(d))
+    ...         journal.commit()
+    ...     print(len(before), before[0].startswith(".x.bin."), os.listdir(d))
+    1 True ['x.bin']
     """
 
     def __init__(self) -> None:
@@ -193,7 +261,21 @@ _renames: Renames | None = None
 @contextlib.contextmanager
 def deferred_renames() -> Iterator[Renames]:
     """Within: :func:`atomic_path` writes its temporary file but leaves the rename to the caller's
-    :meth:`Renames.commit` (or :meth:`Renames.discard`).  The command line wraps every command in it."""
+    :meth:`Renames.commit` (or :meth:`Renames.discard`).  The command line wraps every command in it.
+
+    Examples
+    --------
+    A stopped command discards its temporary files: nothing new is left.
+
+    >>> import os, tempfile
+    >>> from prtkit.io.atomic import atomic_write_bytes, deferred_renames
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     with deferred_renames() as journal:
+    ...         atomic_write_bytes(os.path.join(d, "x.bin"), b"1")
+    ...         journal.discard()
+    ...     print(os.listdir(d))
+    []
+    """
     global _renames
     before, _renames = _renames, Renames()
     try:
@@ -205,7 +287,22 @@ def deferred_renames() -> Iterator[Renames]:
 @contextlib.contextmanager
 def renames_at_once() -> Iterator[None]:
     """Within: :func:`atomic_path` renames as soon as its file is written, even in :func:`deferred_renames`
-    (a batch's finished outputs stay when it is stopped)."""
+    (a batch's finished outputs stay when it is stopped).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from prtkit.io.atomic import atomic_write_bytes, deferred_renames, renames_at_once
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     with deferred_renames() as journal:
+    ...         with renames_at_once():
+    ...             atomic_write_bytes(os.path.join(d, "x.bin"), b"1")
+    ...         print(os.listdir(d))
+    ...         journal.discard()  # a finished output stays
+    ...     print(os.listdir(d))
+    ['x.bin']
+    ['x.bin']
+    """
     journal = _renames
     if journal is None:
         yield
@@ -223,6 +320,19 @@ def after_outputs(action: Callable[[], None]) -> None:
 
     A streamed bake removes its checkpoint this way: a SIGTERM before the output appears leaves the
     checkpoint to resume and exit 143; after it, the removal finishes and the status is 0.
+
+    Examples
+    --------
+    >>> from prtkit.io.atomic import after_outputs, deferred_renames
+    >>> done = []
+    >>> after_outputs(lambda: done.append("now"))  # outside: at once
+    >>> with deferred_renames() as journal:
+    ...     after_outputs(lambda: done.append("later"))
+    ...     print(done)
+    ...     journal.commit()
+    ['now']
+    >>> done
+    ['now', 'later']
     """
     journal = _renames
     if journal is None or journal.at_once:

@@ -10,6 +10,29 @@ class GlbBuilder:
 
     ``add`` returns the accessor index; :meth:`finish` puts the views,
     accessors and the buffer into a :class:`pygltflib.GLTF2`.
+
+    Examples
+    --------
+    A one-triangle .glb reads back as written: the float positions (as float64), the
+    uint32 indices and the mesh's extras.
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from prtkit.io.glb_builder import GlbBuilder
+    >>> from prtkit.io.gltf import load_gltf, read_accessor
+    >>> b = GlbBuilder()
+    >>> pos = b.add(np.eye(3, dtype=np.float32), "VEC3", 5126, 34962, minmax=True)
+    >>> idx = b.add(np.array([0, 1, 2], np.uint32), "SCALAR", 5125, 34963)
+    >>> data = b.single_mesh({"POSITION": pos}, idx, {"prtkit": 1})
+    >>> data[:4], len(data) % 4, b.accessors[pos].max
+    (b'glTF', 0, [1.0, 1.0, 1.0])
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     p = Path(d) / "t.glb"
+    ...     _ = p.write_bytes(data)
+    ...     g = load_gltf(p)
+    ...     print(read_accessor(g, p, pos, {}).tolist(), read_accessor(g, p, idx, {}).tolist(), g.meshes[0].extras)
+    [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] [0, 1, 2] {'prtkit': 1}
     """
 
     def __init__(self) -> None:

@@ -43,7 +43,23 @@ def _open(path: Path):
 
 
 def file_identity(st: os.stat_result) -> tuple[int, int, int, int]:
-    """(device, inode, size, mtime_ns): what a later read checks is still the file that was parsed."""
+    """(device, inode, size, mtime_ns): what a later read checks is still the file that was parsed.
+
+    Examples
+    --------
+    A rewrite of another size is a different identity.
+
+    >>> import os, tempfile
+    >>> from prtkit.io.glb_lazy import file_identity
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     p = os.path.join(d, "f")
+    ...     _ = open(p, "wb").write(b"12")
+    ...     a = file_identity(os.stat(p))
+    ...     b = file_identity(os.stat(p))
+    ...     _ = open(p, "wb").write(b"123")
+    ...     print(a == b, a == file_identity(os.stat(p)), a[2])
+    True False 2
+    """
     return st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns
 
 
@@ -53,6 +69,27 @@ class FileRegion:
     ``len()``, ``region[a:b]`` (bytes) and :meth:`read`.  ``identity`` (device, inode, size, mtime_ns) is
     the file's when it was parsed: a read of a path that now names another file or a changed one (or
     none) raises InputError naming the file.  Each read opens and closes the file.
+
+    Examples
+    --------
+    Slices are read from the file when asked; a file changed since is refused.
+
+    >>> import os, tempfile
+    >>> from pathlib import Path
+    >>> from prtkit.errors import InputError
+    >>> from prtkit.io.glb_lazy import FileRegion, file_identity
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     p = Path(d) / "f.bin"
+    ...     _ = p.write_bytes(b"headerPAYLOAD")
+    ...     r = FileRegion(p, 6, 7, file_identity(os.stat(p)))
+    ...     print(len(r), r[:3], r.read(3, 100))
+    ...     _ = p.write_bytes(b"x")
+    ...     try:
+    ...         r[:3]
+    ...     except InputError as exc:
+    ...         print(exc.problem)
+    7 b'PAY' b'LOAD'
+    the file changed while it was read
     """
 
     def __init__(self, path: Path, offset: int, length: int, identity: tuple[int, int, int, int] | None = None):
@@ -88,6 +125,25 @@ def load_glb_lazy(cls, p: Path):
     Raises InputError naming ``p`` for a file that cannot be opened or is not a regular file, and for a
     JSON chunk over the ``json_bytes`` limit (checked before it is read); a malformed file raises what
     pygltflib would (struct, JSON and decoding errors, AttributeError for a BIN chunk before the JSON).
+
+    Examples
+    --------
+    The BIN chunk stays in the file as a :class:`FileRegion` of the buffer's length.
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from prtkit.io.glb_builder import GlbBuilder
+    >>> from prtkit.io.glb_lazy import FileRegion, load_glb_lazy
+    >>> from prtkit.io.gltf_json import FastGLTF2
+    >>> b = GlbBuilder()
+    >>> data = b.single_mesh({"POSITION": b.add(np.eye(3, dtype=np.float32), "VEC3", 5126, 34962)}, 0, {})
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     p = Path(d) / "t.glb"
+    ...     _ = p.write_bytes(data)
+    ...     g = load_glb_lazy(FastGLTF2, p)
+    ...     print(isinstance(g._prtkit_bin, FileRegion), len(g._prtkit_bin) == g.buffers[0].byteLength == 36)
+    True True
     """
     f, st = _open(p)
     with f:

@@ -80,6 +80,19 @@ def resolve_uri(p: Path, uri, what: str) -> Path:
     ``..`` and every symlink lies outside the folder of ``p``.  An existing
     target must be a regular file (no device, FIFO or socket).  ``what``
     names the referrer in messages, e.g. ``"buffer 0"``.
+
+    Examples
+    --------
+    URIs are percent-decoded; one that climbs out of the glTF's folder is refused.
+
+    >>> from pathlib import Path
+    >>> from prtkit.io.gltf import resolve_uri
+    >>> resolve_uri(Path("m.gltf"), "my%20mesh.bin", "buffer 0").name
+    'my mesh.bin'
+    >>> resolve_uri(Path("m.gltf"), "../secret.bin", "buffer 0")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: m.gltf: buffer 0 uri '../secret.bin' points outside the glTF's folder
     """
     if not isinstance(uri, str) or not uri:
         raise InputError(p, f"{what} has an invalid uri {uri!r}")
@@ -329,6 +342,14 @@ def read_accessor(gltf, p: Path, index: int, cache: dict, integers_as: Any = Non
     The values are converted slice by slice (``_SLICE_ROWS`` elements) into the result, so no whole-array
     temporary is made.  ``integers_as`` (e.g. ``np.int64``): an integer result comes in that dtype
     instead, with the values of ``.astype(integers_as)`` (float results are unchanged).
+
+    Examples
+    --------
+    >>> import pygltflib as g
+    >>> from prtkit.io.gltf import read_accessor
+    >>> gl = g.GLTF2(accessors=[g.Accessor(componentType=5126, count=2, type="VEC3")])
+    >>> read_accessor(gl, "m.glb", 0, {}).tolist()  # no bufferView: zeros (glTF 2.0 section 3.6.2.4)
+    [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
     """
     gltf_index(p, index, gltf.accessors, "accessor")
     acc = gltf.accessors[index]

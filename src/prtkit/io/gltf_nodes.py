@@ -12,7 +12,26 @@ from .gltf import gltf_index
 
 
 def node_matrix(p: Path, node, i: int) -> np.ndarray:
-    """The 4x4 local transform of node ``i``: its ``matrix`` (column-major) or T * R * S (glTF 2.0 section 3.5.3)."""
+    """The 4x4 local transform of node ``i``: its ``matrix`` (column-major) or T * R * S (glTF 2.0 section 3.5.3).
+
+    Examples
+    --------
+    T * R * S: a quarter turn about +Z maps x to y, after the scale and before the translation.
+
+    >>> import numpy as np
+    >>> import pygltflib as g
+    >>> from pathlib import Path
+    >>> from prtkit.io.gltf_nodes import node_matrix
+    >>> s = np.sqrt(0.5)
+    >>> node = g.Node(translation=[1.0, 0.0, 0.0], rotation=[0.0, 0.0, s, s], scale=[2.0, 2.0, 2.0])
+    >>> m = node_matrix(Path("m.glb"), node, 0)
+    >>> np.round(m @ [1.0, 0.0, 0.0, 1.0], 6).tolist()
+    [1.0, 2.0, 0.0, 1.0]
+    >>> node_matrix(Path("m.glb"), g.Node(rotation=[0.0, 0.0, 0.0, 0.0]), 3)
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: m.glb: node 3 rotation is not a unit quaternion (norm 0)
+    """
 
     def numbers(value, n: int, field: str) -> np.ndarray:
         ok = isinstance(value, list) and len(value) == n
@@ -54,6 +73,18 @@ def mesh_world_transform(gltf, p: Path, mesh_index: int) -> tuple[np.ndarray, in
     (glTF 2.0 section 3.5.3); a mesh no node refers to gives the identity and
     None.  InputError naming ``p`` for a node hierarchy with a cycle, a node
     with two parents, or a malformed transform.
+
+    Examples
+    --------
+    The world matrix is the parent's times the child's: translations add.
+
+    >>> import pygltflib as g
+    >>> from pathlib import Path
+    >>> from prtkit.io.gltf_nodes import mesh_world_transform
+    >>> gl = g.GLTF2(nodes=[g.Node(children=[1], translation=[1.0, 0, 0]), g.Node(mesh=0, translation=[0, 2.0, 0])])
+    >>> world, node = mesh_world_transform(gl, Path("m.glb"), 0)
+    >>> node, world[:3, 3].tolist(), mesh_world_transform(gl, Path("m.glb"), 5)[1]
+    (1, [1.0, 2.0, 0.0], None)
     """
     nodes = gltf.nodes if isinstance(gltf.nodes, list) else []
     parent: dict[int, int] = {}
@@ -78,7 +109,23 @@ def mesh_world_transform(gltf, p: Path, mesh_index: int) -> tuple[np.ndarray, in
 
 
 class Similarity(NamedTuple):
-    """A node transform that baked data can follow: world = [s R | t] with R a rotation and s > 0."""
+    """A node transform that baked data can follow: world = [s R | t] with R a rotation and s > 0.
+
+    Examples
+    --------
+    Normals follow the inverse-transpose: under a uniform scale they only turn with R.
+
+    >>> import numpy as np
+    >>> import pygltflib as g
+    >>> from pathlib import Path
+    >>> from prtkit.io.gltf_nodes import mesh_similarity
+    >>> s = np.sqrt(0.5)
+    >>> gl = g.GLTF2(nodes=[g.Node(mesh=0, rotation=[0.0, 0.0, s, s], scale=[3.0, 3.0, 3.0])])
+    >>> sim = mesh_similarity(gl, Path("m.glb"))
+    >>> pos, nrm = sim.apply(np.array([[1.0, 0, 0]]), np.array([[1.0, 0, 0]]))
+    >>> np.round(pos, 6).tolist() == [[0.0, 3.0, 0.0]], np.round(nrm, 6).tolist() == [[0.0, 1.0, 0.0]]
+    (True, True)
+    """
 
     node: int
     linear: np.ndarray  # (3, 3) = s R
@@ -100,6 +147,24 @@ def mesh_similarity(gltf, p: Path, mesh_index: int = 0, *, skinned_is_identity: 
 
     A non-uniform scale, a shear or a mirror cannot be followed by baked transfer (it is a function of world
     directions): one-line InputError naming ``p`` and the node.  The one check every bake reader uses.
+
+    Examples
+    --------
+    The identity is None; a uniform scale is followed; a non-uniform one is refused.
+
+    >>> import pygltflib as g
+    >>> from pathlib import Path
+    >>> from prtkit.io.gltf_nodes import mesh_similarity
+    >>> p = Path("m.glb")
+    >>> mesh_similarity(g.GLTF2(nodes=[g.Node(mesh=0)]), p) is None
+    True
+    >>> sim = mesh_similarity(g.GLTF2(nodes=[g.Node(mesh=0, scale=[2.0, 2.0, 2.0])]), p)
+    >>> round(sim.scale, 12), sim.rotation is None
+    (2.0, True)
+    >>> mesh_similarity(g.GLTF2(nodes=[g.Node(mesh=0, name="box", scale=[1.0, 2.0, 1.0])]), p)
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: m.glb: node 0 (box) has a non-uniform scale, shear or mirror, which baked transfer ...
     """
     world, node = mesh_world_transform(gltf, p, mesh_index)
     if node is None or (skinned_is_identity and gltf.nodes[node].skin is not None):

@@ -371,7 +371,21 @@ class NodeSpec:
 
 
 def scene_glb(specs: list[NodeSpec]) -> bytes:
-    """The .glb bytes of a flat scene of ``specs`` (one root node each, LINEAR animations, one animation)."""
+    """The .glb bytes of a flat scene of ``specs`` (one root node each, LINEAR animations, one animation).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from prtkit.io.gltf_scene import NodeSpec, read_mesh_local, read_scene, scene_glb
+    >>> keys = dict(times=[0.0, 2.0], translations=[[0.0, 0, 0], [2, 0, 0]])  # LINEAR: x = 1 at t = 1
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = open(os.path.join(d, "s.glb"), "wb").write(scene_glb([NodeSpec("t", np.eye(3), [[0, 1, 2]], **keys)]))
+    ...     s = read_scene(os.path.join(d, "s.glb"), rigid=True)
+    ...     pos, faces, _, albedo = read_mesh_local(s, 0)
+    >>> s.duration, s.world_matrices(1.0)[0, :3, 3].tolist(), faces.tolist(), np.round(albedo[0], 4).tolist()
+    (2.0, [1.0, 0.0, 0.0], [[0, 1, 2]], [0.8, 0.8, 0.8])
+    """
     import pygltflib as g
 
     from .glb_builder import GlbBuilder

@@ -27,7 +27,15 @@ EXR_EXTS = (".exr",)
 
 @dataclass(frozen=True)
 class ImageHeader:
-    """What a file's header claims, read without decoding: size, and what decoding will allocate."""
+    """What a file's header claims, read without decoding: size, and what decoding will allocate.
+
+    Examples
+    --------
+    >>> from prtkit.io.image_headers import ImageHeader
+    >>> hd = ImageHeader(width=4, height=2, decoded_bytes=224)
+    >>> hd.width * hd.height, hd.min_file_bytes
+    (8, 0)
+    """
 
     width: int
     height: int
@@ -158,6 +166,23 @@ def read_image_header(path) -> ImageHeader:
     Raises :class:`InputError` naming the file for an unreadable or malformed
     header.  Does not check limits; :func:`read_image` does, via
     :func:`check_image_header`.
+
+    Examples
+    --------
+    The size comes from the header alone, before any pixel is decoded.
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from prtkit.io.image_headers import read_image_header
+    >>> from prtkit.io.images import write_image
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     for name in ("x.png", "x.hdr", "x.exr"):
+    ...         write_image(os.path.join(d, name), np.zeros((3, 5, 3), np.float32))
+    ...         hd = read_image_header(os.path.join(d, name))
+    ...         print(name, hd.width, hd.height)
+    x.png 5 3
+    x.hdr 5 3
+    x.exr 5 3
     """
     p = Path(path)
     ext = p.suffix.lower()
@@ -186,20 +211,73 @@ def read_image_header(path) -> ImageHeader:
 
 
 def check_image_header(path) -> ImageHeader:
-    """:func:`read_image_header`, then refuse what it claims beyond the limits or the bytes present."""
+    """:func:`read_image_header`, then refuse what it claims beyond the limits or the bytes present.
+
+    Examples
+    --------
+    A header claiming more pixels than the file could hold is refused.
+
+    >>> import os, struct, tempfile, zlib
+    >>> from prtkit.errors import InputError
+    >>> from prtkit.io.image_headers import check_image_header
+    >>> ihdr = b"IHDR" + struct.pack(">IIBBBBB", 3000, 3000, 8, 2, 0, 0, 0)
+    >>> png = bytes.fromhex("89504e470d0a1a0a") + struct.pack(">I", 13) + ihdr + struct.pack(">I", zlib.crc32(ihdr))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = open(os.path.join(d, "bomb.png"), "wb").write(png)
+    ...     try:
+    ...         check_image_header(os.path.join(d, "bomb.png"))
+    ...     except InputError as exc:
+    ...         print(exc.problem.split(",")[0])
+    header claims 3000 x 3000 pixels
+    """
     p = Path(path)
     hd = read_image_header(p)
     return _check_claims(hd, p, lambda: p.stat().st_size)
 
 
 def read_png_header(data: bytes, path) -> ImageHeader:
-    """The IHDR of a PNG held in memory (an image embedded in ``path``, e.g. a glTF data URI); limits unchecked."""
+    """The IHDR of a PNG held in memory (an image embedded in ``path``, e.g. a glTF data URI); limits unchecked.
+
+    Examples
+    --------
+    >>> import struct
+    >>> from prtkit.io.image_headers import read_png_header
+    >>> ihdr = b"IHDR" + struct.pack(">IIBBBBB", 7, 2, 8, 6, 0, 0, 0)  # 7 x 2 RGBA, 8 bits
+    >>> png = bytes.fromhex("89504e470d0a1a0a") + struct.pack(">I", 13) + ihdr + bytes(4)
+    >>> hd = read_png_header(png, "data URI")
+    >>> hd.width, hd.height
+    (7, 2)
+    >>> read_png_header(b"GIF89a" + bytes(40), "data URI")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: data URI: cannot decode image: no PNG signature and IHDR header (not a PNG file)
+    """
     return _header_png(bytes(data[:33]), path)
 
 
 def check_png_bytes(data: bytes, path) -> ImageHeader:
     """:func:`read_png_header`, refused as :func:`check_image_header` refuses a file's header: over the
-    limits, or claiming more pixels than ``data`` can hold."""
+    limits, or claiming more pixels than ``data`` can hold.
+
+    Examples
+    --------
+    A real PNG passes; its header alone (no pixel data) claims more than it holds.
+
+    >>> import io
+    >>> import numpy as np
+    >>> from PIL import Image
+    >>> from prtkit.errors import InputError
+    >>> from prtkit.io.image_headers import check_png_bytes
+    >>> buf = io.BytesIO()
+    >>> Image.fromarray(np.zeros((64, 64, 3), np.uint8)).save(buf, "PNG")
+    >>> check_png_bytes(buf.getvalue(), "embedded").width
+    64
+    >>> try:
+    ...     check_png_bytes(buf.getvalue()[:33], "embedded")
+    ... except InputError as exc:
+    ...     print(exc.problem.endswith("(truncated or corrupt file)"))
+    True
+    """
     return _check_claims(read_png_header(data, path), path, lambda: len(data), "the image")
 
 

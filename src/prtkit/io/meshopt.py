@@ -40,7 +40,26 @@ def _meshopt_lib(p: Path) -> Any:
 
 def decode_meshopt(p: Path, what: str, raw: bytes, mode: str, filt: str, count: int, stride: int, length: int) -> bytes:
     """The ``length`` decoded bytes of ``raw`` (``count`` elements of ``stride`` bytes, mode and filter checked by
-    the caller); one-line InputError naming ``p`` and ``what`` for data the decoder refuses."""
+    the caller); one-line InputError naming ``p`` and ``what`` for data the decoder refuses.
+
+    Examples
+    --------
+    meshoptimizer's own encoder round-trips through the decoder; garbage is refused.
+
+    >>> import numpy as np
+    >>> import meshoptimizer
+    >>> from pathlib import Path
+    >>> from prtkit.io.meshopt import decode_meshopt
+    >>> v = np.arange(12, dtype=np.float32).reshape(4, 3)
+    >>> raw = meshoptimizer.encode_vertex_buffer(v)
+    >>> out = decode_meshopt(Path("m.glb"), "bufferView 0", raw, "ATTRIBUTES", "NONE", 4, 12, 48)
+    >>> np.frombuffer(out, np.float32).reshape(4, 3).tolist() == v.tolist()
+    True
+    >>> decode_meshopt(Path("m.glb"), "bufferView 0", bytes(8), "ATTRIBUTES", "NONE", 4, 12, 48)
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: m.glb: bufferView 0 cannot be decoded (corrupt or of a newer meshoptimizer version)
+    """
     lib = _meshopt_lib(p)
     dst = ctypes.create_string_buffer(max(length, 1))
     if getattr(lib, MESHOPT_MODES[mode])(dst, count, stride, raw, len(raw)) != 0:

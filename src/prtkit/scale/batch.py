@@ -46,6 +46,15 @@ class BatchResult:
         ``skip_existing`` was given) or ``"failed"`` (``error`` says why, in one line naming the file).
     vertices, seconds : the mesh's vertex count and the seconds its bake and write took (0 unless baked).
     stats : the baker's statistics (``Bake.stats``), for a baked mesh.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> from prtkit.scale.batch import BatchResult
+    >>> ok = BatchResult(Path("a.obj"), Path("out/a.npz"), "skipped")
+    >>> bad = BatchResult(Path("b.obj"), Path("out/b.npz"), "failed", error="b.obj: cannot read")
+    >>> ok.ok, bad.ok, ok.vertices
+    (True, False, 0)
     """
 
     source: Path
@@ -67,6 +76,18 @@ def batch_outputs(paths: Sequence, out_dir, fmt: str = "npz") -> list[Path]:
 
     Raised before any work, naming both inputs (``a/x.obj`` and ``b/x.ply`` would both write ``x.npz``).
     ``out_dir`` may be missing (:func:`bake_batch` makes it); one that exists and is not a folder is refused.
+
+    Examples
+    --------
+    Outputs take the inputs' stems; two inputs of one stem are refused before any work.
+
+    >>> from prtkit.scale.batch import batch_outputs
+    >>> [str(p) for p in batch_outputs(["m/a.obj", "m/b.ply"], "out", "glb")]
+    ['out/a.glb', 'out/b.glb']
+    >>> batch_outputs(["a/x.obj", "b/x.ply"], "out")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.PrtkitError: a/x.obj and b/x.ply: both would be written to out/x.npz (same name stem; ...)
     """
     fmt = str(fmt).lower().lstrip(".")
     if fmt not in BATCH_FORMATS:
@@ -89,7 +110,18 @@ def batch_outputs(paths: Sequence, out_dir, fmt: str = "npz") -> list[Path]:
 
 
 def make_out_dir(out_dir) -> None:
-    """Make the batch's folder ``out_dir`` (and its parents) when missing; OutputError naming it if that fails."""
+    """Make the batch's folder ``out_dir`` (and its parents) when missing; OutputError naming it if that fails.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from prtkit.scale.batch import make_out_dir
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     make_out_dir(os.path.join(d, "a", "b"))
+    ...     make_out_dir(os.path.join(d, "a", "b"))  # already there: nothing to do
+    ...     print(os.path.isdir(os.path.join(d, "a", "b")))
+    True
+    """
     out_dir = Path(out_dir)
     if out_dir.is_dir():
         return
@@ -101,13 +133,30 @@ def make_out_dir(out_dir) -> None:
 
 def shown(path) -> str:
     """A file name for a line of a batch's report: as it is when printable, else escaped as Python writes it
-    (``'a\\nb.obj'``), so that a newline or a control character in a name cannot forge a second line."""
+    (``'a\\nb.obj'``), so that a newline or a control character in a name cannot forge a second line.
+
+    Examples
+    --------
+    >>> from prtkit.scale.batch import shown
+    >>> shown("a.obj"), shown("a" + chr(10) + "b.obj") == ascii("a" + chr(10) + "b.obj")
+    ('a.obj', True)
+    """
     name = str(path)
     return name if name.isprintable() else ascii(name)
 
 
 def escaped(text: str) -> str:
-    """``text`` with every non-printable character (newline, carriage return, escape, ...) escaped: one line."""
+    """``text`` with every non-printable character (newline, carriage return, escape, ...) escaped: one line.
+
+    Examples
+    --------
+    A newline or an escape character cannot start a second line or a terminal sequence.
+
+    >>> from prtkit.scale.batch import escaped
+    >>> out = escaped("bad" + chr(10) + "name" + chr(27) + "[31m")
+    >>> out.isprintable(), len(out.splitlines()), out == "bad" + chr(92) + "nname" + chr(92) + "x1b[31m"
+    (True, 1, True)
+    """
     return "".join(c if c.isprintable() else ascii(c)[1:-1] for c in text)
 
 
@@ -157,6 +206,21 @@ def bake_batch(
     (:func:`~prtkit.io.atomic.check_outputs`), a blocker that cannot be read.  A mesh that fails
     later is reported in its result and the others are still baked; a ``KeyboardInterrupt``
     (Ctrl-C, the CLI's SIGTERM) ends the batch, the finished outputs staying.
+
+    Examples
+    --------
+    A mesh that cannot be read fails alone; the other is baked.
+
+    >>> import os, tempfile
+    >>> from prtkit.scale.batch import bake_batch
+    >>> from prtkit.transfer import BakeOptions
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     good, bad = os.path.join(d, "tri.obj"), os.path.join(d, "bad.obj")
+    ...     _ = open(good, "w").write("v 0 0 0" + chr(10) + "v 1 0 0" + chr(10) + "v 0 1 0" + chr(10) + "f 1 2 3")
+    ...     _ = open(bad, "w").write("not a mesh")
+    ...     results = bake_batch([good, bad], os.path.join(d, "out"), BakeOptions(order=2, rays=16))
+    ...     print([(r.output.name, r.status, r.vertices) for r in results], sorted(os.listdir(os.path.join(d, "out"))))
+    [('tri.npz', 'baked', 3), ('bad.npz', 'failed', 0)] ['tri.npz']
     """
     if basis not in ("sh", "wavelet"):
         raise PrtkitError(f"basis {basis!r}: expected sh or wavelet")

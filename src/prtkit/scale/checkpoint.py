@@ -67,7 +67,18 @@ def checkpoint_dir(out) -> Path:
 
 
 def hash_arrays(*arrays) -> str:
-    """SHA-256 (hex) of the arrays' shapes, dtypes and bytes, in order (None counts as a marker)."""
+    """SHA-256 (hex) of the arrays' shapes, dtypes and bytes, in order (None counts as a marker).
+
+    Examples
+    --------
+    >>> import hashlib, numpy as np
+    >>> from prtkit.scale.checkpoint import hash_arrays
+    >>> a = np.arange(4, dtype=np.int32)
+    >>> hash_arrays(a) == hashlib.sha256(b"<i4(4,);" + a.tobytes()).hexdigest()
+    True
+    >>> hash_arrays(a) == hash_arrays(a.reshape(2, 2)), hash_arrays(a, None) == hash_arrays(a)  # shapes count
+    (False, False)
+    """
     h = hashlib.sha256()
     for a in arrays:
         if a is None:
@@ -87,6 +98,22 @@ class Pass:
     Its files are opened through the checkpoint's folder descriptor ``dir_fd`` without following links;
     a name not in ``existing`` is created (``O_EXCL``), one in it must be a checkpoint file
     (:func:`prtkit.io.nofollow.check_entry`).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from prtkit.scale.checkpoint import Checkpoint
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     out = os.path.join(d, "b.npz")
+    ...     ck = Checkpoint.open(out, {"mesh": 1}, resume=False)
+    ...     p = ck.add_pass("direct", 2, {"shadowed": (4, 1, 1)})
+    ...     p.write(1, 2, {"shadowed": [[[5.0]], [[6.0]]]})  # block 1: rows 2 and 3
+    ...     ck.close()
+    ...     ck = Checkpoint.open(out, {"mesh": 1}, resume=True)  # the next run finds block 1 done
+    ...     p = ck.add_pass("direct", 2, {"shadowed": (4, 1, 1)})
+    ...     print(ck.resumed, p.done().tolist(), p.array("shadowed")[:, 0, 0].tolist())
+    ...     ck.remove()
+    True [False, True] [0.0, 0.0, 5.0, 6.0]
     """
 
     def __init__(
@@ -148,12 +175,31 @@ class Pass:
 
 
 def pass_files(name: str, n_blocks: int, arrays: dict[str, tuple[int, ...]]) -> dict[str, int]:
-    """The files of pass ``name`` and their sizes in bytes: its flags (one byte a block), then its arrays."""
+    """The files of pass ``name`` and their sizes in bytes: its flags (one byte a block), then its arrays.
+
+    Examples
+    --------
+    >>> from prtkit.scale.checkpoint import pass_files
+    >>> pass_files("direct", 3, {"shadowed": (10, 1, 4)})  # a flag byte a block, 4 bytes a float32
+    {'direct.done': 3, 'shadowed.f32': 160}
+    """
     return {f"{name}.done": int(n_blocks), **{f"{a}.f32": 4 * int(np.prod(s)) for a, s in arrays.items()}}
 
 
 class Checkpoint:
-    """An open checkpoint folder (use :meth:`open`); :meth:`add_pass` opens its passes."""
+    """An open checkpoint folder (use :meth:`open`); :meth:`add_pass` opens its passes.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from prtkit.scale.checkpoint import Checkpoint
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     Checkpoint.open(os.path.join(d, "b.npz"), {"order": 3}, resume=False).close()
+    ...     Checkpoint.open(os.path.join(d, "b.npz"), {"order": 4}, resume=True)  # another bake: refused
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.ParameterError: resume: ...order...
+    """
 
     def __init__(self, folder: Path, manifest: dict, resumed: bool, lock_fd: int, dir_fd: int = -1, own=None):
         self.folder = folder

@@ -35,7 +35,18 @@ _JOBS_LOCK = threading.Lock()
 
 
 def parse_scheduler(address: str) -> tuple[str, object]:
-    """("local", N) for ``local:N`` (N workers, 1..256), else ("address", the scheduler address)."""
+    """("local", N) for ``local:N`` (N workers, 1..256), else ("address", the scheduler address).
+
+    Examples
+    --------
+    >>> from prtkit.scale.distributed import parse_scheduler
+    >>> parse_scheduler("local:4"), parse_scheduler(" tcp://10.0.0.1:8786 ")
+    (('local', 4), ('address', 'tcp://10.0.0.1:8786'))
+    >>> parse_scheduler("local:0")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.ParameterError: scheduler: local:N needs N workers, an integer 1..256, got 'local:0'
+    """
     text = str(address).strip()
     if text.startswith("local:"):
         n = text[len("local:") :]

@@ -58,13 +58,34 @@ Block = tuple[int, int, int]  # (index, lo, hi)
 
 
 def transfer_bytes(n_vertices: int, options: BakeOptions, store_all: bool = False) -> int:
-    """Bytes of the transfer sets a diffuse bake of ``n_vertices`` stores (float32)."""
+    """Bytes of the transfer sets a diffuse bake of ``n_vertices`` stores (float32).
+
+    Examples
+    --------
+    Float32: V x C x order^2 x 4 bytes per stored set.
+
+    >>> from prtkit.transfer import BakeOptions
+    >>> from prtkit.scale.stream import transfer_bytes
+    >>> opt = BakeOptions(order=4, channels=1, mode="interreflected")
+    >>> transfer_bytes(1000, opt), transfer_bytes(1000, opt, store_all=True)
+    (64000, 192000)
+    """
     sets = 1 if not store_all else {"unshadowed": 1, "shadowed": 2}.get(options.mode, 3)
     return sets * n_vertices * options.channels * options.order**2 * 4
 
 
 def can_stream(options: BakeOptions, material=None) -> str | None:
-    """None when a bake with these options can stream, else why not (one phrase)."""
+    """None when a bake with these options can stream, else why not (one phrase).
+
+    Examples
+    --------
+    >>> from prtkit.transfer import BakeOptions
+    >>> from prtkit.scale.stream import can_stream
+    >>> can_stream(BakeOptions(mode="shadowed")) is None
+    True
+    >>> can_stream(BakeOptions(mode="subsurface"))
+    'mode subsurface does not stream (only unshadowed, shadowed, interreflected)'
+    """
     if material is not None:
         return "a glossy bake does not stream (its transfer matrices are baked in memory)"
     if options.mode not in BLOCK_MODES:
@@ -73,7 +94,20 @@ def can_stream(options: BakeOptions, material=None) -> str | None:
 
 
 def should_stream(mesh: Mesh, options: BakeOptions, *, material=None, store_all: bool = False) -> bool:
-    """True when the bake can stream and its transfer sets would reach :data:`STREAM_BYTES`."""
+    """True when the bake can stream and its transfer sets would reach :data:`STREAM_BYTES`.
+
+    Examples
+    --------
+    A triangle is far below the streaming threshold.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.transfer import BakeOptions
+    >>> from prtkit.scale.stream import should_stream
+    >>> tri = Mesh(np.eye(3), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1)))
+    >>> should_stream(tri, BakeOptions())
+    False
+    """
     size = transfer_bytes(mesh.n_vertices, options, store_all)
     return can_stream(options, material) is None and size >= STREAM_BYTES
 
@@ -85,6 +119,14 @@ class StreamResult:
     blocks : vertex blocks of one pass.  passes : traced passes (the direct one, then one per bounce).
     resumed_blocks : (block, pass) pairs found done in the checkpoint, over every traced pass, so at most
     ``blocks * passes``.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> from prtkit.scale.stream import StreamResult
+    >>> r = StreamResult(Path("b.npz"), vertices=10, blocks=2, resumed_blocks=1)
+    >>> r.passes, r.resumed_blocks <= r.blocks * r.passes
+    (1, True)
     """
 
     output: Path
@@ -96,7 +138,21 @@ class StreamResult:
 
 
 class LocalRunner:
-    """Runs block functions on a thread pool (embreex releases the GIL), a bounded window in flight."""
+    """Runs block functions on a thread pool (embreex releases the GIL), a bounded window in flight.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.transfer import BakeOptions
+    >>> from prtkit.transfer.blockwise import DiffuseBlocks
+    >>> from prtkit.scale.stream import LocalRunner
+    >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1)))
+    >>> job = DiffuseBlocks(tri, BakeOptions(order=2, rays=16))
+    >>> out = list(LocalRunner(2).run(job, "direct", [(0, 0, 2), (1, 2, 3)]))
+    >>> [i for i, _ in out], [r["shadowed"].shape for _, r in out]
+    ([0, 1], [(2, 1, 4), (1, 1, 4)])
+    """
 
     def __init__(self, threads: int | None = None):
         self.threads = max(1, threads or default_threads())
@@ -129,7 +185,22 @@ def _kernel(job: DiffuseBlocks, kind: str, prev) -> Callable[[int, int], object]
 
 
 def bake_fingerprint(mesh, options, *, blockers=(), albedo=None, store_all=False, suffix=".npz", block_rays=BLOCK_RAYS):
-    """The JSON-able description of a bake that a checkpoint must match to be resumed."""
+    """The JSON-able description of a bake that a checkpoint must match to be resumed.
+
+    Examples
+    --------
+    Moving a vertex changes the fingerprint; the thread count does not.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.transfer import BakeOptions
+    >>> from prtkit.scale.stream import bake_fingerprint
+    >>> tri = Mesh(np.eye(3), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1)))
+    >>> moved = Mesh(np.eye(3) * 2, tri.faces, tri.normals)
+    >>> fp = bake_fingerprint(tri, BakeOptions())
+    >>> fp == bake_fingerprint(tri, BakeOptions(threads=3)), fp == bake_fingerprint(moved, BakeOptions())
+    (True, False)
+    """
     arrays = [a for m in (mesh, *blockers) for a in (m.positions, m.faces, m.normals, m.albedo)]
     return {
         "mesh_sha256": hash_arrays(*arrays),
@@ -170,6 +241,26 @@ def bake_streamed(
     block_rays : rays per block (the checkpoint's granularity; the result does not depend on it).
     glb_bits : a .glb's transfer precision (:func:`prtkit.kinds.registry.save_bake`).
     A Ctrl-C or SIGTERM (KeyboardInterrupt) leaves the checkpoint and no output.
+
+    Examples
+    --------
+    The streamed file has the same bytes as the in-memory bake saved, whatever the block size.
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.kinds.registry import save_bake
+    >>> from prtkit.kinds.sh.build import bake_mesh
+    >>> from prtkit.transfer import BakeOptions
+    >>> from prtkit.scale.stream import bake_streamed
+    >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1)))
+    >>> opt = BakeOptions(order=2, rays=16)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     r = bake_streamed(tri, os.path.join(d, "s.npz"), opt, block_rays=32)
+    ...     save_bake(os.path.join(d, "m.npz"), bake_mesh(tri, opt))
+    ...     same = open(os.path.join(d, "s.npz"), "rb").read() == open(os.path.join(d, "m.npz"), "rb").read()
+    ...     print(r.blocks, same, sorted(os.listdir(d)))
+    2 True ['m.npz', 's.npz']
     """
     opt = (options or BakeOptions()).check()
     why = can_stream(opt)
@@ -263,7 +354,26 @@ def _pass(runner, job: DiffuseBlocks, p, blocks: list[Block], kind: str, prev, d
 
 def write_bake(out: Path, bake: Bake, glb_bits: int | str = "auto") -> None:
     """Write ``bake`` (whose sets may be memory maps) to ``out``: an .npz streamed member by member
-    (:func:`write_npz`), a .glb assembled in memory (one binary chunk) by :func:`save_bake`."""
+    (:func:`write_npz`), a .glb assembled in memory (one binary chunk) by :func:`save_bake`.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.kinds.registry import load_bake
+    >>> from prtkit.kinds.sh.build import bake_mesh
+    >>> from prtkit.transfer import BakeOptions
+    >>> from prtkit.scale.stream import write_bake
+    >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1)))
+    >>> bake = bake_mesh(tri, BakeOptions(order=2, rays=16))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_bake(Path(d) / "b.npz", bake)
+    ...     back = load_bake(Path(d) / "b.npz")
+    >>> bool(np.array_equal(back.transfer, bake.transfer)), back.order
+    (True, 2)
+    """
     if out.suffix.lower() != ".npz":
         save_bake(out, bake, glb_bits=glb_bits)
         return
@@ -276,7 +386,22 @@ def write_npz(path, arrays: dict[str, np.ndarray], chunk: int = 16 << 20) -> Non
     """Write ``arrays`` as an .npz to ``path``, streamed: the same bytes as
     :func:`prtkit.io.npz.deterministic_npz` (same member order, fixed date, deflate), never more than
     ``chunk`` bytes of an array in memory at once (deflate's output does not depend on how its input
-    is cut)."""
+    is cut).
+
+    Examples
+    --------
+    The same bytes as :func:`prtkit.io.npz.deterministic_npz`, even cut into 8-byte pieces.
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> from prtkit.io.npz import deterministic_npz
+    >>> from prtkit.scale.stream import write_npz
+    >>> arrays = {"a": np.arange(10.0), "b": np.eye(3, dtype=np.float32)}
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_npz(os.path.join(d, "x.npz"), arrays, chunk=8)
+    ...     print(open(os.path.join(d, "x.npz"), "rb").read() == deterministic_npz(arrays))
+    True
+    """
     with open(path, "wb") as fh, zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED) as zf:
         for name, arr in arrays.items():
             a = arr if isinstance(arr, Cast) else np.asanyarray(arr)

@@ -45,6 +45,25 @@ class DiffuseBlocks:
     Attributes: ``n_main`` (the mesh's vertices, which get output), ``n_trace`` (the vertices
     traced: the mesh's, plus the blockers' when bounces need their transfer), ``channels``,
     ``n2`` (order**2), ``bouncing``.  Arrays returned are float32 (V_block, C, n2) unless noted.
+
+    Examples
+    --------
+    Blocks give the rows of the whole bake, bit for bit.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.transfer.blockwise import DiffuseBlocks
+    >>> from prtkit.transfer.diffuse import bake_diffuse, unshadowed_transfer
+    >>> from prtkit.transfer.options import BakeOptions
+    >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1)))
+    >>> opt = BakeOptions(order=2, rays=16)
+    >>> blocks = DiffuseBlocks(tri, opt)
+    >>> rows = np.concatenate([blocks.shadowed(0, 2), blocks.shadowed(2, 3)])
+    >>> bool(np.array_equal(rows, bake_diffuse(tri, opt).transfer))
+    True
+    >>> d = blocks.direct(0, 3)
+    >>> bool(np.allclose(d["unshadowed"][:, 0], unshadowed_transfer(tri.normals, 2)))
+    True
     """
 
     def __init__(

@@ -49,7 +49,18 @@ HIT_CACHE_BYTES = 2 << 30
 
 
 def unshadowed_transfer(normals: np.ndarray, order: int) -> np.ndarray:
-    """(V, order**2): (1/pi) * integral max(n.w,0) Y_k(w) dw = A_l Y_k(n) / pi, in closed form."""
+    """(V, order**2): (1/pi) * integral max(n.w,0) Y_k(w) dw = A_l Y_k(n) / pi, in closed form.
+
+    Examples
+    --------
+    A normal along +Y: T = A_l Y_k(+Y) / pi, so T_0 = Y_00 = 0.282095 and the band-1 y term is
+    (2 pi / 3) 0.488603 / pi = 0.325735.
+
+    >>> import numpy as np
+    >>> from prtkit.transfer.diffuse import unshadowed_transfer
+    >>> np.round(unshadowed_transfer(np.array([[0.0, 1.0, 0.0]]), 2), 6).tolist()
+    [[0.282095, 0.0, 0.325735, 0.0]]
+    """
     zonal = sh.zonal_from_factors(sh.clamped_cosine(order))
     return sh.rotate_zonal(zonal, normals) / math.pi
 
@@ -110,6 +121,22 @@ def interreflect(
     bake, a subsurface pass, an emission-like test input).  Returns direct +
     bounce 1 + ... + bounce N, (V, C, n^2) float64.  Lets other transfer
     passes reuse the interreflection gather (Sloan 2002 section 5).
+
+    Examples
+    --------
+    A lone triangle sees nothing of itself: the bounces add nothing.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.transfer.diffuse import interreflect
+    >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1)))
+    >>> direct = np.ones((3, 1, 4))
+    >>> bool(np.array_equal(interreflect(tri, direct, 2, rays=16), direct))
+    True
+    >>> interreflect(tri, np.ones((3, 1, 5)), 1)
+    Traceback (most recent call last):
+    ...
+    ValueError: direct: expected shape (3, 1|3, order**2), got (3, 1, 5)
     """
     d = np.asarray(direct, dtype=np.float32)
     try:
@@ -172,6 +199,23 @@ def bake_diffuse(
     (a Fresnel transmittance at entry, a single-scattering albedo).  With (R, K)
     the transfer has K channels (C must be 1).  None (default): unchanged.
     Returns a :class:`TransferResult` with transfer (V, C, order**2) float32.
+
+    Examples
+    --------
+    An unoccluded vertex: the DC term of the estimate is exactly Y_00 for albedo 1 (every
+    cosine-distributed ray counts Y_00), as in the closed form; albedo scales it.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.transfer.diffuse import bake_diffuse
+    >>> from prtkit.transfer.options import BakeOptions
+    >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1)))
+    >>> r = bake_diffuse(tri, BakeOptions(order=2, rays=16))
+    >>> r.transfer.shape, r.transfer.dtype, np.round(r.transfer[:, 0, 0].astype(float), 6).tolist()
+    ((3, 1, 4), dtype('float32'), [0.282095, 0.282095, 0.282095])
+    >>> half = bake_diffuse(tri, BakeOptions(order=2, rays=16), albedo=0.5)
+    >>> bool(np.allclose(half.transfer, 0.5 * r.transfer))
+    True
     """
     # The small per-block BLAS products must not start OpenBLAS's own threads: they spin
     # while idle and take the cores the Embree threads need (measured: 1.6x slower bakes).

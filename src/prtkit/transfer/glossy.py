@@ -74,7 +74,21 @@ def _unpack_sym(packed: np.ndarray, iu, n2: int) -> np.ndarray:
 
 def hemisphere_matrix(normals, order: int) -> np.ndarray:
     """Closed-form-quality reference (N, n2, n2): integral over the hemisphere about n of y_i y_j
-    (the shadowed matrix of a convex object), by Gauss-Legendre quadrature in the +Y frame rotated to n."""
+    (the shadowed matrix of a convex object), by Gauss-Legendre quadrature in the +Y frame rotated to n.
+
+    Examples
+    --------
+    About +Y: int_hemisphere Y_00^2 = 1/2 and int_hemisphere Y_00 Y_2 = 0.282095 x 0.488603 x pi = sqrt(3) / 4.
+
+    >>> import numpy as np
+    >>> from prtkit.transfer.glossy import hemisphere_matrix
+    >>> m = hemisphere_matrix([[0.0, 1.0, 0.0]], 2)
+    >>> m.shape, round(float(m[0, 0, 0]), 6), bool(np.isclose(m[0, 0, 2], np.sqrt(3) / 4))
+    ((1, 4, 4), 0.5, True)
+    >>> both = hemisphere_matrix([[0, 1, 0], [0, -1, 0]], 2).sum(0)  # the two halves: orthonormality
+    >>> bool(np.allclose(m[0], m[0].T)), bool(np.allclose(both, np.eye(4)))
+    (True, True)
+    """
     # Gauss-Legendre in cos(theta) on (0, 1) (exact for the polynomial integrand) x uniform azimuths.
     x, w = np.polynomial.legendre.leggauss(4 * order + 16)
     ct = 0.5 * (x + 1.0)
@@ -97,7 +111,18 @@ def hemisphere_matrix(normals, order: int) -> np.ndarray:
 
 
 def check_glossy_order(order) -> int:
-    """``order`` as an int; ParameterError naming ``order`` outside :data:`GLOSSY_ORDER`'s range."""
+    """``order`` as an int; ParameterError naming ``order`` outside :data:`GLOSSY_ORDER`'s range.
+
+    Examples
+    --------
+    >>> from prtkit.transfer.glossy import check_glossy_order
+    >>> check_glossy_order(3)
+    3
+    >>> check_glossy_order(True)
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.ParameterError: order: a glossy bake needs ... got True
+    """
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order not in GLOSSY_ORDERS:
         raise ParameterError(
             "order",
@@ -118,6 +143,20 @@ def bake_glossy(
     use the material's colours, their luminance for C = 1).  ``blockers``
     occlude and, in interreflected mode, reflect diffusely with their own
     albedo (vertex/material colour, else 1) and no gloss.
+
+    Examples
+    --------
+    An unoccluded triangle's shadowed matrix is the hemisphere integral of y_i y_j about its normal.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.transfer.glossy import bake_glossy, hemisphere_matrix
+    >>> from prtkit.transfer.material import GlossyMaterial
+    >>> from prtkit.transfer.options import BakeOptions
+    >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1)))
+    >>> r = bake_glossy(tri, GlossyMaterial(), BakeOptions(order=3, rays=256))
+    >>> r.transfer.shape, bool(np.allclose(r.transfer[0, 0], hemisphere_matrix([[0, 1, 0]], 3)[0], atol=0.05))
+    ((3, 1, 9, 9), True)
     """
     opt = (options or BakeOptions(order=GLOSSY_ORDER.default)).check()
     check_glossy_order(opt.order)

@@ -69,7 +69,19 @@ ATLAS_FILL = 0.5
 
 def texture_bake_bytes(width: int, height: int, texels: int, options: BakeOptions) -> int:
     """Estimated peak bytes of baking ``texels`` texels of a ``width`` x ``height`` texture with ``options``
-    (order, channels, mode); see :data:`TEXEL_BYTES`."""
+    (order, channels, mode); see :data:`TEXEL_BYTES`.
+
+    Examples
+    --------
+    Memory grows with the texels and, per pixel, with the texture.
+
+    >>> from prtkit.transfer.options import BakeOptions
+    >>> from prtkit.transfer.texels import texture_bake_bytes
+    >>> opt = BakeOptions(order=2, channels=1, mode="shadowed")
+    >>> a, b = texture_bake_bytes(4, 4, 10, opt), texture_bake_bytes(4, 4, 20, opt)
+    >>> a > 0, b - a == texture_bake_bytes(4, 4, 20, opt) - texture_bake_bytes(4, 4, 10, opt), b > a
+    (True, True, True)
+    """
     n2 = options.order**2
     values = options.channels * n2
     bounce = options.mode == "interreflected" and options.bounces > 0
@@ -81,7 +93,18 @@ def texture_bake_bytes(width: int, height: int, texels: int, options: BakeOption
 def check_texture_bake_memory(width: int, height: int, texels: int | None, options: BakeOptions) -> None:
     """ParameterError naming ``texture_size`` when a texture bake's working memory (:func:`texture_bake_bytes`;
     ``texels`` None: :data:`ATLAS_FILL` of the texture, before the atlas is made) is over the limit
-    ``bake_bytes`` or what the address-space limit leaves (docs/limits.md)."""
+    ``bake_bytes`` or what the address-space limit leaves (docs/limits.md).
+
+    Examples
+    --------
+    >>> from prtkit.transfer.options import BakeOptions
+    >>> from prtkit.transfer.texels import check_texture_bake_memory
+    >>> check_texture_bake_memory(64, 64, None, BakeOptions(order=2))
+    >>> check_texture_bake_memory(1 << 20, 1 << 20, None, BakeOptions(order=4))
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.ParameterError: texture_size: ...or bake a smaller texture
+    """
     n = int(width * height * ATLAS_FILL) if texels is None else int(texels)
     opt = options
     what = (
@@ -95,13 +118,41 @@ def check_texture_bake_memory(width: int, height: int, texels: int | None, optio
 
 @dataclass
 class TexelTransferResult(TransferResult):
-    """A :class:`TransferResult` over texels: transfer (N, C, order**2) float32; ``buried`` (N,) bool."""
+    """A :class:`TransferResult` over texels: transfer (N, C, order**2) float32; ``buried`` (N,) bool.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.transfer.options import BakeOptions
+    >>> from prtkit.transfer.texels import TexelTransferResult
+    >>> r = TexelTransferResult(np.zeros((2, 1, 4), np.float32), {}, BakeOptions(), buried=np.array([False, True]))
+    >>> r.transfer.shape, int(r.buried.sum())
+    ((2, 1, 4), 1)
+    """
 
     buried: np.ndarray | None = None
 
 
 def texel_albedo(mesh: Mesh, texels: Texels, channels: int, override=None) -> np.ndarray:
-    """(N, channels) albedo at the texels: the vertex albedo interpolated with the texels' barycentrics."""
+    """(N, channels) albedo at the texels: the vertex albedo interpolated with the texels' barycentrics.
+
+    Examples
+    --------
+    Vertex colours are interpolated with the barycentrics: the texels' mean lies between the vertices'.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.geometry.texels import rasterize_texels
+    >>> from prtkit.transfer.texels import texel_albedo
+    >>> P, F, N = np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1))
+    >>> uv = np.array([[0.0, 1], [1, 1], [0, 0]])
+    >>> tri = Mesh(P, F, N, albedo=np.array([[0.0, 0, 0], [1, 1, 1], [1, 1, 1]]), uvs=uv)
+    >>> a = texel_albedo(tri, rasterize_texels(P, N, F, uv, (4, 4)), 3)
+    >>> a.shape[1], bool(np.all((a >= 0) & (a <= 1))), bool(np.allclose(a[:, 0], a[:, 2]))
+    (3, True, True)
+    >>> bool(np.allclose(texel_albedo(tri, rasterize_texels(P, N, F, uv, (4, 4)), 1, override=0.5), 0.5))
+    True
+    """
     rho_v = vertex_albedo(mesh, channels, override)
     return np.einsum("nk,nkc->nc", texels.bary, rho_v[mesh.faces[texels.face]])
 
@@ -112,6 +163,21 @@ def texel_origins(mesh: Mesh, texels: Texels, eps: float) -> np.ndarray:
     Hanika's offset: p' = p - sum_i b_i min(0, (p - v_i) . n_i) n_i moves p
     onto the tangent planes of its vertices' shading normals (only outwards;
     p' = p at a vertex and on flat parts).
+
+    Examples
+    --------
+    On a flat triangle the shading normals are the face's: the origins stay in its plane.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.geometry.texels import rasterize_texels
+    >>> from prtkit.transfer.texels import texel_origins
+    >>> P, F, N = np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1))
+    >>> uv = np.array([[0.0, 1], [1, 1], [0, 0]])
+    >>> tx = rasterize_texels(P, N, F, uv, (4, 4))
+    >>> o = texel_origins(Mesh(P, F, N, uvs=uv), tx, 1e-3)
+    >>> o.shape == tx.positions.shape, bool(np.allclose(o[:, 1], 0))
+    (True, True)
     """
     f = mesh.faces[texels.face]
     v = mesh.positions[f]  # (N, 3, 3)
@@ -127,7 +193,24 @@ def texel_origins(mesh: Mesh, texels: Texels, eps: float) -> np.ndarray:
 
 
 def refill_buried(texels: Texels, values: np.ndarray, buried: np.ndarray, rings: int = REFILL_RINGS) -> np.ndarray:
-    """``values`` (N, ...) with each buried texel's replaced by the mean of unburied ones within ``rings`` rings."""
+    """``values`` (N, ...) with each buried texel's replaced by the mean of unburied ones within ``rings`` rings.
+
+    Examples
+    --------
+    A buried texel takes the mean of its unburied neighbours; nothing buried leaves the values as they are.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.texels import rasterize_texels
+    >>> from prtkit.transfer.texels import refill_buried
+    >>> P, F, N = np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1))
+    >>> tx = rasterize_texels(P, N, F, np.array([[0.0, 1], [1, 1], [0, 0]]), (4, 4))
+    >>> values = np.full((tx.n, 1), 2.0)
+    >>> buried = np.zeros(tx.n, bool)
+    >>> buried[0] = True
+    >>> values[0] = 99.0
+    >>> refill_buried(tx, values, buried)[0].tolist(), refill_buried(tx, values, ~buried | buried & False)[0].tolist()
+    ([2.0], [99.0])
+    """
     if not np.any(buried):
         return values
     flat = values.reshape(len(values), -1).astype(np.float64)
@@ -161,6 +244,27 @@ def bake_texels(
     subsurface is not supported).  Returns transfer (N, C, order**2) float32,
     the sets computed on the way and the buried texels (rule 3).  ParameterError naming ``texture_size``
     when the bake's working memory would be over the limit (:func:`check_texture_bake_memory`).
+
+    Examples
+    --------
+    Every texel of a lone triangle is unoccluded: its DC term is Y_00 = 0.2821 for albedo 1.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.geometry.texels import rasterize_texels
+    >>> from prtkit.transfer.options import BakeOptions
+    >>> from prtkit.transfer.texels import bake_texels
+    >>> P, F, N = np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1))
+    >>> uv = np.array([[0.0, 1], [1, 1], [0, 0]])
+    >>> tx = rasterize_texels(P, N, F, uv, (4, 4))
+    >>> r = bake_texels(Mesh(P, F, N, uvs=uv), tx, BakeOptions(order=2, rays=16))
+    >>> dc = r.transfer[:, 0, 0]
+    >>> r.transfer.shape == (tx.n, 1, 4), bool(np.allclose(dc, 0.282095, atol=1e-4)), bool(r.buried.any())
+    (True, True, False)
+    >>> bake_texels(Mesh(P, F, N), tx)
+    Traceback (most recent call last):
+    ...
+    ValueError: mesh: a texel bake needs texture coordinates (mesh.uvs)
     """
     if mesh.uvs is None:
         raise ValueError("mesh: a texel bake needs texture coordinates (mesh.uvs)")

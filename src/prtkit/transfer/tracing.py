@@ -28,6 +28,24 @@ def vertex_albedo(mesh: Mesh, channels: int, override=None) -> np.ndarray:
 
     A uniform albedo (an override, or a mesh without colours) comes back as one row broadcast to
     (V, channels), a read-only view: no per-vertex array (259 MB for 10M vertices in RGB).
+
+    Examples
+    --------
+    One channel is the Rec. 709 luminance; a uniform override is one broadcast row.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.transfer.tracing import vertex_albedo
+    >>> tri = Mesh(np.eye(3), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1)), albedo=np.eye(3))
+    >>> vertex_albedo(tri, 1)[:, 0].tolist()
+    [0.2126, 0.7152, 0.0722]
+    >>> a = vertex_albedo(tri, 3, override=0.5)
+    >>> a.shape, a.tolist()[0], a.flags.writeable
+    ((3, 3), [0.5, 0.5, 0.5], False)
+    >>> vertex_albedo(tri, 3, override=[-1.0])
+    Traceback (most recent call last):
+    ...
+    ValueError: albedo: expected 1 or 3 finite values >= 0, got [-1.0]
     """
     v = mesh.n_vertices
     if override is not None:
@@ -53,7 +71,25 @@ def _channels(a: np.ndarray, channels: int) -> np.ndarray:
 
 
 class Tracer:
-    """Traces the shared pattern from a set of vertices; optionally keeps front hits for bounces."""
+    """Traces the shared pattern from a set of vertices; optionally keeps front hits for bounces.
+
+    Examples
+    --------
+    From a floor under a roof, rays straight up are blocked and rays straight down are free.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.warp_raycast import make_ray_scene
+    >>> from prtkit.transfer.tracing import Tracer
+    >>> roof = np.array([[-5.0, 1, -5], [-5, 1, 5], [5, 1, 0]])
+    >>> scene = make_ray_scene(roof, np.array([[0, 2, 1]]), "cpu")
+    >>> up_down = np.array([[0.0, 1, 0], [0, -1, 0]])  # the pattern, in the vertex's (identity) frame
+    >>> t = Tracer(scene, np.zeros((1, 3)), np.array([[0.0, 1, 0]]), np.eye(3)[None], up_down, 1e-4, None)
+    >>> t.visibility(0, 1).tolist()
+    [[False, True]]
+    >>> vis, (owner, prim, u, v) = t.hits(0, 1)
+    >>> owner.tolist(), prim.tolist()  # the roof faces down: a front hit
+    ([0], [0])
+    """
 
     def __init__(self, scene: RayScene, positions, normals, frames, pattern, eps, tfar):
         self.scene = scene
@@ -110,6 +146,18 @@ def exact_terms(basis: np.ndarray, terms: int) -> np.ndarray:
 
     The rounding moves an entry by at most 2**-(s+1) < max|basis| * terms * 2**-51 (1e-13 of the largest
     for 256 rays): far below float32's resolution, where the transfer is stored.
+
+    Examples
+    --------
+    On the fixed-point grid sums are exact, so their order does not matter.
+
+    >>> import numpy as np
+    >>> from prtkit.transfer.tracing import exact_terms
+    >>> b = exact_terms(np.array([0.1, 0.2, 0.3, 1e-20]), 4)
+    >>> bool(np.all(np.abs(b - [0.1, 0.2, 0.3, 0.0]) < 1e-15)), bool((b[0] + b[1]) + b[2] == b[0] + (b[1] + b[2]))
+    (True, True)
+    >>> 0.1 + 0.2 + 0.3 == 0.1 + (0.2 + 0.3)  # unlike plain floats
+    False
     """
     b = np.asarray(basis, dtype=np.float64)
     top = float(np.max(np.abs(b))) if b.size else 0.0
@@ -132,6 +180,14 @@ def ray_sums(vis: np.ndarray, basis: np.ndarray) -> np.ndarray:
     picks its summation order by the matrix shape and the CPU's kernels, so a vertex's float32 sum
     changed with the block it was traced in.  Every diffuse baker (in memory, streamed, distributed)
     sums with this.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.transfer.tracing import ray_sums
+    >>> vis = np.array([[True, False, True], [False, False, False]])
+    >>> ray_sums(vis, np.array([[1.0, 2.0], [10.0, 20.0], [100.0, 200.0]])).tolist()
+    [[101.0, 202.0], [0.0, 0.0]]
     """
     v = np.asarray(vis, dtype=bool)
     b = np.asarray(basis, dtype=np.float64)
@@ -141,7 +197,14 @@ def ray_sums(vis: np.ndarray, basis: np.ndarray) -> np.ndarray:
 
 
 def vertex_blocks(n_vertices: int, rays: int, block_rays: int = BLOCK_RAYS) -> list[tuple[int, int]]:
-    """[(lo, hi), ...] covering 0..n_vertices with about ``block_rays`` rays (``rays`` per vertex) each."""
+    """[(lo, hi), ...] covering 0..n_vertices with about ``block_rays`` rays (``rays`` per vertex) each.
+
+    Examples
+    --------
+    >>> from prtkit.transfer.tracing import vertex_blocks
+    >>> vertex_blocks(10, rays=4, block_rays=16)  # 4 vertices of 4 rays per block
+    [(0, 4), (4, 8), (8, 10)]
+    """
     per = max(1, block_rays // rays)
     return [(lo, min(lo + per, n_vertices)) for lo in range(0, n_vertices, per)]
 
@@ -154,6 +217,14 @@ def map_window(fn, items, threads: int):
     pool's shutdown) leaves at most that many to finish: nothing else is ever
     queued, so the interpreter's exit, which joins the pool's threads, cannot be
     kept waiting by the rest of a long bake.
+
+    Examples
+    --------
+    Results come in the order of the items, whatever thread finishes first.
+
+    >>> from prtkit.transfer.tracing import map_window
+    >>> list(map_window(lambda a, b: a * b, [(1, 2), (3, 4), (5, 6)], threads=2))
+    [2, 12, 30]
     """
     threads = max(1, int(threads))
     ex = ThreadPoolExecutor(threads)
@@ -177,7 +248,16 @@ def map_window(fn, items, threads: int):
 
 
 def run_blocks(fn, blocks, threads, bar, rays_per_vertex):
-    """Map ``fn(lo, hi)`` over blocks on a thread pool, in order (:func:`map_window`); stops promptly on Ctrl-C."""
+    """Map ``fn(lo, hi)`` over blocks on a thread pool, in order (:func:`map_window`); stops promptly on Ctrl-C.
+
+    Examples
+    --------
+    >>> from prtkit.progress import SilentBar
+    >>> from prtkit.transfer.tracing import run_blocks
+    >>> bar = SilentBar()
+    >>> run_blocks(lambda lo, hi: list(range(lo, hi)), [(0, 2), (2, 3)], 2, bar, rays_per_vertex=8), bar.n
+    ([[0, 1], [2]], 24.0)
+    """
     results = []
     done = map_window(fn, blocks, threads)
     try:

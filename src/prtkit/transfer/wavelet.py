@@ -59,7 +59,19 @@ SUB_UNSHADOWED = 4
 
 @dataclass
 class WaveletTransferResult:
-    """transfer: the sparse quantised wavelet transfer of the requested mode; stats: counts and timings."""
+    """transfer: the sparse quantised wavelet transfer of the requested mode; stats: counts and timings.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.transfer.options import BakeOptions
+    >>> from prtkit.transfer.wavelet import WaveletTransferResult, bake_wavelet
+    >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1)))
+    >>> r = bake_wavelet(tri, 2, BakeOptions(mode="unshadowed"))
+    >>> isinstance(r, WaveletTransferResult), r.options.mode, r.transfer.n_vertices
+    (True, 'unshadowed', 3)
+    """
 
     transfer: wavelet.SparseTransfer
     options: BakeOptions
@@ -67,12 +79,32 @@ class WaveletTransferResult:
 
 
 def default_rays(size: int) -> int:
-    """Default rays per vertex: 4 per upper-hemisphere texel, 12 N^2."""
+    """Default rays per vertex: 4 per upper-hemisphere texel, 12 N^2.
+
+    Examples
+    --------
+    >>> from prtkit.transfer.wavelet import default_rays
+    >>> default_rays(2), default_rays(16)  # 12 N^2
+    (48, 3072)
+    """
     return 12 * wavelet.check_cube_size(size) ** 2
 
 
 def strata_per_side(size: int, rays: int | None) -> int:
-    """Strata per texel side for ``rays`` rays per vertex (about 3 N^2 sub^2 fall in the upper hemisphere)."""
+    """Strata per texel side for ``rays`` rays per vertex (about 3 N^2 sub^2 fall in the upper hemisphere).
+
+    Examples
+    --------
+    The default rays give 2 x 2 strata per texel (3 N^2 texels face a hemisphere).
+
+    >>> from prtkit.transfer.wavelet import strata_per_side
+    >>> strata_per_side(16, None), strata_per_side(16, 100), strata_per_side(16, 9 * 3 * 256)
+    (2, 1, 3)
+    >>> strata_per_side(16, 0)
+    Traceback (most recent call last):
+    ...
+    ValueError: rays: must be a positive integer, got 0
+    """
     n = wavelet.check_cube_size(size)
     r = default_rays(n) if rays is None else rays
     if isinstance(r, bool) or not isinstance(r, (int, np.integer)) or r < 1:
@@ -81,7 +113,18 @@ def strata_per_side(size: int, rays: int | None) -> int:
 
 
 def unshadowed_cubes(normals, size: int, sub: int = SUB_UNSHADOWED) -> np.ndarray:
-    """(V, 6 N^2) float64: int_{texel p} max(n.w, 0) dw per texel (no albedo, no 1/pi), sub x sub midpoint rule."""
+    """(V, 6 N^2) float64: int_{texel p} max(n.w, 0) dw per texel (no albedo, no 1/pi), sub x sub midpoint rule.
+
+    Examples
+    --------
+    Summed over the whole cube the clamped cosine integrates to pi (up to the midpoint rule).
+
+    >>> import numpy as np
+    >>> from prtkit.transfer.wavelet import unshadowed_cubes
+    >>> c = unshadowed_cubes(np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]), 2, sub=16)
+    >>> c.shape, np.round(c.sum(axis=1), 2).tolist()
+    ((2, 24), [3.14, 3.14])
+    """
     nrm = np.asarray(normals, dtype=np.float64)
     if nrm.ndim != 2 or nrm.shape[1] != 3:
         raise ValueError(f"normals: expected shape (V, 3), got {nrm.shape}")
@@ -199,6 +242,21 @@ def bake_wavelet(
     mode (unshadowed | shadowed | interreflected), bounces, channels, seed,
     threads, max_distance, quiet.  blockers / albedo as for
     :func:`prtkit.transfer.bake_diffuse`.
+
+    Examples
+    --------
+    Quantised and sparse, the transfer decodes to the dense cubes' Haar transform within the quantisation step.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.transfer.options import BakeOptions
+    >>> from prtkit.transfer.wavelet import bake_wavelet, transfer_cubes
+    >>> from prtkit.wavelet import cube_to_wavelet
+    >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1)))
+    >>> t = bake_wavelet(tri, 2, BakeOptions(mode="unshadowed"), bits=16).transfer
+    >>> haar = cube_to_wavelet(transfer_cubes(tri, 2, BakeOptions(mode="unshadowed"))).reshape(3, 1, 24)
+    >>> t.n_vertices, t.size, t.bits, bool(np.all(np.abs(t.to_dense() - haar) <= t.step.max()))
+    (3, 2, 16, True)
     """
     with threadpool_limits(1, user_api="blas"):
         return _bake(mesh, size, options, rays, bits, blockers, albedo, sub_unshadowed)
@@ -214,7 +272,21 @@ def transfer_cubes(
     albedo=None,
     sub_unshadowed: int = SUB_UNSHADOWED,
 ) -> np.ndarray:
-    """The dense pixel-domain transfer cubes (V, C, 6, N, N) float64 before the transform (small meshes, tests)."""
+    """The dense pixel-domain transfer cubes (V, C, 6, N, N) float64 before the transform (small meshes, tests).
+
+    Examples
+    --------
+    Unshadowed with albedo 1, each vertex's cube sums to (1 / pi) x pi = 1, up to the midpoint rule.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.transfer.options import BakeOptions
+    >>> from prtkit.transfer.wavelet import transfer_cubes
+    >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1)))
+    >>> c = transfer_cubes(tri, 2, BakeOptions(mode="unshadowed"), sub_unshadowed=16)
+    >>> c.shape, np.round(c.sum(axis=(2, 3, 4)), 2).ravel().tolist()
+    ((3, 1, 6, 2, 2), [1.0, 1.0, 1.0])
+    """
     with threadpool_limits(1, user_api="blas"):
         dense = _bake(mesh, size, options, rays, None, blockers, albedo, sub_unshadowed)
     n = wavelet.check_cube_size(size)

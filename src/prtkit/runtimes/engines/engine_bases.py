@@ -175,6 +175,18 @@ def engine_map(basis: str, kernel: str = "radiance", frame: str = "gltf") -> np.
     :data:`FRAMES` (``unity`` negates X).  Fitted once by weighted least
     squares at a Gauss-Legendre set and checked exact (residual < 1e-12),
     then cached.
+
+    Examples
+    --------
+    The polynomial basis with the ``exit`` kernel evaluates E / pi: a constant light of radiance 1
+    (c_0 = 2 sqrt(pi)) gives E / pi = 1 in the constant term.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import constant
+    >>> from prtkit.runtimes.engines.engine_bases import engine_map
+    >>> m = engine_map("polynomial", "exit")
+    >>> m.shape, np.round(m @ constant(1.0, order=3)[:, 0], 10).tolist()[:2]
+    ((9, 9), [1.0, 0.0])
     """
     return np.array(_engine_map(basis, kernel, frame))
 

@@ -62,12 +62,34 @@ def _check(light) -> tuple[np.ndarray, int]:
 
 
 def dropped_bands(light) -> int:
-    """How many SH bands of ``light`` an export drops (0 for orders 1..3, order - 3 above)."""
+    """How many SH bands of ``light`` an export drops (0 for orders 1..3, order - 3 above).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.runtimes.engines.exports import dropped_bands
+    >>> dropped_bands(np.zeros((4, 3))), dropped_bands(np.zeros((25, 3)))
+    (0, 2)
+    """
     return max(0, _check(light)[1] - ENGINE_ORDER)
 
 
 def to_engine_order(light) -> np.ndarray:
-    """``light`` (order**2, 3) as order 3 (9, 3): zero-padded from order 1-2, truncated from order > 3."""
+    """``light`` (order**2, 3) as order 3 (9, 3): zero-padded from order 1-2, truncated from order > 3.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.runtimes.engines.exports import to_engine_order
+    >>> to_engine_order(np.ones((4, 3)))[:, 0].tolist()  # order 2: zero-padded
+    [1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    >>> to_engine_order(np.ones((16, 3))).shape  # order 4: truncated
+    (9, 3)
+    >>> to_engine_order(np.ones((5, 3)))
+    Traceback (most recent call last):
+    ...
+    ValueError: light: 5 rows is not order**2 for any order
+    """
     c, order = _check(light)
     out = np.zeros((ENGINE_ORDER**2, 3))
     n = min(order, ENGINE_ORDER) ** 2
@@ -94,6 +116,18 @@ def three_coefficients(light) -> np.ndarray:
     ``shGetIrradianceAt``, which has the same constants) is prtkit's
     irradiance E(n) = sum A_l c_lm Y_lm(n) exactly; ``getAt(n)`` is the
     radiance to three's six-digit constants (about 1e-6 relative).
+
+    Examples
+    --------
+    three's ``getIrradianceAt`` multiplies coefficient 0 by 0.886227 = sqrt(pi) / 2: for a constant
+    light of radiance 1 that must give E = pi, so the coefficient is 2 sqrt(pi), as prtkit's.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import constant
+    >>> from prtkit.runtimes.engines.exports import three_coefficients
+    >>> c = three_coefficients(constant(1.0, order=3))
+    >>> bool(np.isclose(c[0, 0] * 0.886227, np.pi, rtol=1e-6)), bool(np.allclose(c[1:], 0))
+    (True, True)
     """
     return _mapped(light, "three_irradiance", "irradiance")
 
@@ -107,6 +141,16 @@ def to_three(light, *, name: str = "prtkit light", intensity: float = 1.0) -> di
     GLTFLoader keeps).  ``object.sh`` is ``SphericalHarmonics3.toArray()``:
     27 numbers, coefficient k's (r, g, b) at 3k .. 3k+2.  The uuid is derived
     from the numbers, so the same light gives the same bytes.
+
+    Examples
+    --------
+    The same light gives the same uuid (and bytes).
+
+    >>> from prtkit.lights import constant
+    >>> from prtkit.runtimes.engines.exports import to_three
+    >>> obj = to_three(constant(1.0, order=3))["object"]
+    >>> obj["type"], len(obj["sh"]), obj["uuid"] == to_three(constant(1.0, order=3))["object"]["uuid"]
+    ('LightProbe', 27, True)
     """
     if not (isinstance(intensity, (int, float)) and math.isfinite(intensity)):
         raise ValueError(f"intensity: must be a finite number, got {intensity!r}")
@@ -148,6 +192,19 @@ def filament_coefficients(light, form: str = "irradiance") -> np.ndarray:
     does).  ``radiance``: coefficients of Filament's orthonormal SH (with the
     Condon-Shortley phase: L1-1 ~ -y, L11 ~ -x, L2-1 ~ -yz, L21 ~ -zx).
     Filament's world frame is glTF's (right-handed, +Y up; gltfio keeps it).
+
+    Examples
+    --------
+    A white diffuse surface under a constant light of radiance 1 has exit radiance E / pi = 1: sh[0] = 1.
+    A light from glTF +X puts a positive x term (sh[3]) in Filament's frame, which is glTF's.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import constant, directional
+    >>> from prtkit.runtimes.engines.exports import filament_coefficients
+    >>> np.round(filament_coefficients(constant(1.0, order=3))[:, 0], 10).tolist()
+    [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    >>> bool(filament_coefficients(directional([1, 0, 0], order=3))[3, 0] > 0)
+    True
     """
     if form == "irradiance":
         return _mapped(light, "polynomial", "exit")
@@ -166,6 +223,14 @@ def to_filament(light, form: str = "irradiance") -> str:
     ``form="radiance"`` is cmgen's radiance output, for
     ``IndirectLight::Builder::radiance(3, sh)``.  Filament multiplies either
     by ``IndirectLight::Builder::intensity`` (30000 by default).
+
+    Examples
+    --------
+    >>> from prtkit.lights import constant
+    >>> from prtkit.runtimes.engines.exports import to_filament
+    >>> lines = to_filament(constant(1.0, order=3)).splitlines()
+    >>> len(lines), lines[0]
+    (9, '( 1.000000000000000,  1.000000000000000,  1.000000000000000); // L00, irradiance, pre-scaled base')
     """
     c = filament_coefficients(light, form)
     suffix = _FILAMENT_FORMS[form]
@@ -197,6 +262,20 @@ def unity_coefficients(light) -> np.ndarray:
     sums sh0 + sh1 y + sh2 z + sh3 x + sh4 xy + sh5 yz + sh6 (3z^2 - 1)
     + sh7 xz + sh8 (x^2 - y^2) = E/pi at a Unity world normal (x, y, z).
     Unity's frame is glTF's with X negated (:data:`UNITY_FRAME`).
+
+    Examples
+    --------
+    Unity's frame negates X: a light from glTF +X has a negative x term (sh3); ShadeSH9 of a
+    constant light of radiance 1 is E / pi = 1.
+
+    >>> import numpy as np
+    >>> from prtkit.lights import constant, directional
+    >>> from prtkit.runtimes.engines.exports import unity_coefficients
+    >>> u = unity_coefficients(constant(1.0, order=3))
+    >>> u.shape, np.round(u[:, 0], 10).tolist()
+    ((3, 9), [1.0, 1.0, 1.0])
+    >>> bool(unity_coefficients(directional([1, 0, 0], order=3))[0, 3] < 0)
+    True
     """
     return _mapped(light, "polynomial", "exit", "unity").T
 
@@ -206,6 +285,14 @@ def to_unity(light) -> dict[str, Any]:
 
     A flat float array, so ``JsonUtility.FromJson`` reads it into a
     ``float[] sh`` field (docs/engine-exports.md has the loader).
+
+    Examples
+    --------
+    >>> from prtkit.lights import constant
+    >>> from prtkit.runtimes.engines.exports import to_unity
+    >>> d = to_unity(constant([1.0, 0.5, 0.0], order=3))
+    >>> d["format"], len(d["sh"]), d["sh"][0], d["sh"][9], d["sh"][18]  # sh[rgb * 9 + k]
+    ('unity-sphericalharmonicsl2', 27, 1.0, 0.5, 0.0)
     """
     return {
         "format": "unity-sphericalharmonicsl2",
@@ -221,7 +308,20 @@ def _cs_float(v: float) -> str:
 
 
 def to_unity_csharp(light, class_name: str = "PrtkitLight") -> str:
-    """A C# file whose ``<class_name>.Create()`` returns ``light`` as a ``SphericalHarmonicsL2``."""
+    """A C# file whose ``<class_name>.Create()`` returns ``light`` as a ``SphericalHarmonicsL2``.
+
+    Examples
+    --------
+    >>> from prtkit.lights import constant
+    >>> from prtkit.runtimes.engines.exports import to_unity_csharp
+    >>> cs = to_unity_csharp(constant(1.0, order=3), "Sky")
+    >>> "public static class Sky" in cs, "{ 1f, 0f, 0f, 0f, 0f, 0f, 0f, 0f, 0f }" in cs
+    (True, True)
+    >>> to_unity_csharp(constant(1.0), "my-light")
+    Traceback (most recent call last):
+    ...
+    ValueError: class_name: not a C# identifier: 'my-light'
+    """
     if not class_name.isidentifier() or not class_name.isascii():
         raise ValueError(f"class_name: not a C# identifier: {class_name!r}")
     c = unity_coefficients(light)
@@ -263,6 +363,15 @@ def export_text(light, fmt: str, suffix: str = "") -> str:
     irradiance; ``filament-radiance``: sh.txt, radiance; ``unity``: the JSON
     of :func:`to_unity`, or the C# file of :func:`to_unity_csharp` when
     ``suffix`` (the output's, e.g. ``Path(out).suffix``) is ``.cs``.
+
+    Examples
+    --------
+    >>> import json
+    >>> from prtkit.lights import constant
+    >>> from prtkit.runtimes.engines.exports import export_text
+    >>> L = constant(1.0, order=3)
+    >>> json.loads(export_text(L, "three"))["object"]["type"], export_text(L, "unity", ".cs").startswith("// Generated")
+    ('LightProbe', True)
     """
     if fmt == "three":
         return json.dumps(to_three(light), indent=2) + "\n"

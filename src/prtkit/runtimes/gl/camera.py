@@ -27,6 +27,16 @@ def bounding_sphere(positions) -> tuple[np.ndarray, float]:
 
     Not the minimal enclosing sphere (it can be a little larger), but cheap,
     deterministic, and what "auto" framing and DIST units refer to.
+
+    Examples
+    --------
+    The box centre, and the distance to its farthest vertex.
+
+    >>> import numpy as np
+    >>> from prtkit.runtimes.gl.camera import bounding_sphere
+    >>> c, r = bounding_sphere([[0.0, 0, 0], [2, 0, 0], [0, 2, 0]])
+    >>> c.tolist(), bool(np.isclose(r, np.sqrt(2)))
+    ([1.0, 1.0, 0.0], True)
     """
     p = np.asarray(positions, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3 or len(p) == 0:
@@ -37,7 +47,20 @@ def bounding_sphere(positions) -> tuple[np.ndarray, float]:
 
 
 def look_at(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
-    """OpenGL view matrix (4, 4): world -> eye space, the eye looking down -Z with ``up`` on screen up."""
+    """OpenGL view matrix (4, 4): world -> eye space, the eye looking down -Z with ``up`` on screen up.
+
+    Examples
+    --------
+    The eye maps to the origin and the target onto -Z, at its distance.
+
+    >>> import numpy as np
+    >>> from prtkit.runtimes.gl.camera import look_at
+    >>> v = look_at([3.0, 0, 4], [0.0, 0, 0])
+    >>> bool(np.allclose(v @ [3.0, 0, 4, 1], [0, 0, 0, 1])), bool(np.allclose(v @ [0.0, 0, 0, 1], [0, 0, -5, 1]))
+    (True, True)
+    >>> bool(np.allclose(v[:3, :3] @ v[:3, :3].T, np.eye(3)))
+    True
+    """
     eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
     f = target - eye
     f /= np.linalg.norm(f)
@@ -54,7 +77,19 @@ def look_at(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
 
 
 def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> np.ndarray:
-    """OpenGL projection matrix (4, 4) (gluPerspective): clip z in [-w, w] between near and far."""
+    """OpenGL projection matrix (4, 4) (gluPerspective): clip z in [-w, w] between near and far.
+
+    Examples
+    --------
+    Points at the near and far distances land on NDC z = -1 and +1.
+
+    >>> import numpy as np
+    >>> from prtkit.runtimes.gl.camera import perspective
+    >>> P = perspective(90.0, 1.0, 1.0, 10.0)
+    >>> near, far = P @ [0, 0, -1.0, 1], P @ [0, 0, -10.0, 1]
+    >>> round(float(near[2] / near[3]), 10), round(float(far[2] / far[3]), 10)
+    (-1.0, 1.0)
+    """
     t = 1.0 / math.tan(math.radians(fov_y_deg) / 2.0)
     m = np.zeros((4, 4))
     m[0, 0], m[1, 1] = t / aspect, t
@@ -70,6 +105,16 @@ class Camera:
 
     ``fov_y`` is the vertical field of view in degrees; ``near``/``far`` are
     eye-space distances.  The matrices are float64 (uploaded as float32).
+
+    Examples
+    --------
+    The target projects to the image centre; a point behind the eye is not in front.
+
+    >>> from prtkit.runtimes.gl.camera import Camera
+    >>> cam = Camera(eye=(0.0, 0.0, 5.0), target=(0.0, 0.0, 0.0), width=64, height=32)
+    >>> xy, depth, front = cam.project([[0.0, 0, 0], [0.0, 0, 10]])
+    >>> xy[0].tolist(), bool(0 < depth[0] < 1), front.tolist()
+    ([32.0, 16.0], True, [True, False])
     """
 
     eye: tuple
@@ -123,6 +168,20 @@ def orbit_camera(
     angles in degrees (yaw 0 = on +Z; pitch = elevation).  ``dist`` None
     frames the bounding sphere: r / sin(half the smaller field of view),
     times :data:`AUTO_MARGIN`.
+
+    Examples
+    --------
+    Yaw 90 and pitch 0 put the eye on +X of the bounding sphere's centre, at ``dist`` radii.
+
+    >>> import numpy as np
+    >>> from prtkit.runtimes.gl.camera import orbit_camera
+    >>> cam = orbit_camera([[-1.0, 0, 0], [1, 0, 0]], 64, 64, yaw=90.0, pitch=0.0, dist=3.0)
+    >>> np.round(cam.eye, 10).tolist(), [float(x) for x in cam.target]
+    ([3.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    >>> orbit_camera([[0.0, 0, 0]], 8, 8, pitch=90.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: camera: pitch must be in (-90, 90) degrees, got 90
     """
     if not (-90.0 < pitch < 90.0):
         raise ValueError(f"camera: pitch must be in (-90, 90) degrees, got {pitch:g}")
@@ -143,7 +202,14 @@ def orbit_camera(
 
 
 def turntable_yaws(n: int, start: float = 0.0) -> list[float]:
-    """Camera yaws (degrees) of an n-frame turntable: start + 360 i / n, i = 0 .. n-1 (one full turn, no repeat)."""
+    """Camera yaws (degrees) of an n-frame turntable: start + 360 i / n, i = 0 .. n-1 (one full turn, no repeat).
+
+    Examples
+    --------
+    >>> from prtkit.runtimes.gl.camera import turntable_yaws
+    >>> turntable_yaws(4, start=10.0)  # one turn, 360 not repeated
+    [10.0, 100.0, 190.0, 280.0]
+    """
     if n < 1:
         raise ValueError(f"turntable: need at least 1 frame, got {n}")
     return [start + 360.0 * i / n for i in range(n)]

@@ -36,6 +36,15 @@ def resolve_includes(name: str) -> str:
     Each file is included at most once per program (later includes of it,
     direct or nested, become a comment), the way ``#pragma once`` works, so
     include cycles end too.
+
+    Examples
+    --------
+    Every ``#include`` is replaced, each file at most once.
+
+    >>> from prtkit.runtimes.gl.shaders import resolve_includes
+    >>> src = resolve_includes("prt.frag")
+    >>> '#include "' in src, src.count("// begin tonemap.glsl")
+    (False, 1)
     """
     done: set[str] = set()
 
@@ -59,6 +68,17 @@ def shader_source(name: str, target: str = "gl330", defines: dict | None = None)
     ``target`` is "gl330" (desktop core profile) or "es300" (WebGL2 / GLSL
     ES 3.00).  ``defines`` maps macro names to values, e.g. for
     prt_diffuse.vert ``{"PRT_CHANNELS": 3, "PRT_QUADS": 4}``.
+
+    Examples
+    --------
+    >>> from prtkit.runtimes.gl.shaders import shader_source
+    >>> src = shader_source("prt_diffuse.vert", "es300", {"PRT_CHANNELS": 3, "PRT_QUADS": 4})
+    >>> src.splitlines()[0], "#define PRT_QUADS 4" in src, '#include "' in src
+    ('#version 300 es', True, False)
+    >>> shader_source("prt.frag", "gl450")
+    Traceback (most recent call last):
+    ...
+    ValueError: target: expected one of gl330, es300, got 'gl450'
     """
     if target not in _TARGETS:
         raise ValueError(f"target: expected one of {', '.join(_TARGETS)}, got {target!r}")
