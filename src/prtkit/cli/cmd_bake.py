@@ -16,6 +16,7 @@ from .bake_pifu import run_pifu
 from .bake_probes import add_probe_args, probes_requested, run_probes
 from .bake_scale import add_scale_args, check_scale_args, run_scaled
 from .bake_texture import add_texture_args, run_texture, texture_requested
+from .bake_wavelet_glossy import with_wavelet_glossy
 from .summary import add_summary_args, reported
 
 #: Bounds of options that cost time without bound (each bounce is a full pass over the mesh).
@@ -181,7 +182,7 @@ def register(sub) -> None:
     add_device_args(p)
     add_scale_args(p)
     add_probe_args(p)
-    p.set_defaults(func=reported("bake", run, fill_bake))
+    p.set_defaults(func=reported("bake", with_wavelet_glossy(p, run), fill_bake))
 
 
 def _dipole(args):

@@ -8,7 +8,7 @@ capabilities; nothing outside ``prtkit.kinds`` tests a bake's type or sniffs a f
 Examples
 --------
 >>> [k.name for k in KINDS]
-['texture', 'wavelet', 'ldprt', 'dynamic', 'probes', 'sh']
+['texture', 'wavelet', 'ldprt', 'dynamic', 'probes', 'wavelet_glossy', 'sh']
 >>> kind_for_model(kind_named("sh").model).label
 'SH bake'
 """
@@ -28,9 +28,10 @@ from .sh.kind import KIND as SH
 from .sh.model import Bake
 from .texture.kind import KIND as TEXTURE
 from .wavelet.kind import KIND as WAVELET
+from .wavelet_glossy.kind import KIND as WAVELET_GLOSSY
 
 #: Every bake kind, in the order their sniffers are asked (SH last: it takes what is left).
-KINDS: tuple[BakeKind, ...] = (TEXTURE, WAVELET, LDPRT, DYNAMIC, PROBES, SH)
+KINDS: tuple[BakeKind, ...] = (TEXTURE, WAVELET, LDPRT, DYNAMIC, PROBES, WAVELET_GLOSSY, SH)
 
 
 def kind_named(name: str) -> BakeKind:

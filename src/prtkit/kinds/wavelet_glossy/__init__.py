@@ -1,0 +1,19 @@
+"""The glossy wavelet kind: separable-BRDF transfer rows in the Haar-wavelet cube basis (Liu, Sloan, Shum &
+Snyder 2004; Wang, Tran & Luebke 2004; docs/wavelet.md): :class:`WaveletGlossyBake`,
+:func:`bake_wavelet_glossy_mesh`, its .npz, :func:`relight_wavelet_glossy_bake`.
+"""
+
+from .bake import bake_wavelet_glossy_mesh
+from .files import load_wavelet_glossy_npz, save_wavelet_glossy_npz
+from .model import WaveletGlossyBake, validate_wavelet_glossy, wavelet_glossy_summary
+from .relight import relight_wavelet_glossy_bake
+
+__all__ = [
+    "WaveletGlossyBake",
+    "bake_wavelet_glossy_mesh",
+    "load_wavelet_glossy_npz",
+    "relight_wavelet_glossy_bake",
+    "save_wavelet_glossy_npz",
+    "validate_wavelet_glossy",
+    "wavelet_glossy_summary",
+]
