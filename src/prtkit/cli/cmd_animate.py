@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import PrtkitError
-from ..kinds.dynamic.animate_glb import MAX_VIEW_ORDER
 from ._args import check_bake_and_light, light_files, light_source, parse_size, positive_int, real, seed
 from .summary import add_summary_args, note, reported
 
@@ -128,6 +127,7 @@ def run(args) -> int:
     from ..io.animation import check_animation_writer, write_animation
     from ..io.atomic import atomic_write_bytes, check_outputs
     from ..io.npz import deterministic_npz
+    from ..kinds.dynamic.animate_glb import MAX_VIEW_ORDER
     from ..kinds.dynamic.scene import animate_scene, prepare_scene, spheres_glb
     from ..kinds.sh.relight import resolve_light
     from ..relight.finite import finite_radiance
