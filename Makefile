@@ -19,7 +19,7 @@ $(NODE_MODULES): viewer/package.json viewer/package-lock.json
 	cd viewer && npm ci --no-audit --no-fund --loglevel=error
 	@touch $@
 VIEWER := src/prtkit/data/viewer/index.html
-$(VIEWER): $(NODE_MODULES) $(shell find viewer/src viewer/index.html viewer/vite.config.ts src/prtkit/runtimes/glsl -type f 2>/dev/null)
+$(VIEWER): $(NODE_MODULES) $(shell find viewer/src viewer/lib viewer/index.html viewer/vite.config.ts src/prtkit/runtimes/glsl -type f 2>/dev/null)
 	cd viewer && npm run build
 	@touch $@
 VIEWER_LINT := cd viewer && npm run --silent lint

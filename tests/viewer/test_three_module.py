@@ -1,0 +1,240 @@
+"""The three.js module (issue 25; docs/runtime.md "three.js module"): a prtkit bake in a plain three.js page.
+
+``viewer/lib`` is built here with Vite's library mode (``lib/vite.config.ts``, three.js external) into a
+temporary folder, and ``viewer/examples/three-prt.html`` (a plain three.js scene: renderer, camera, the mesh
+that ``loadPrtkitBake`` returns, ``setLight`` every frame) is served as it stands in the repository, its
+import map resolving ``three`` to viewer/node_modules and ``prtkit-three`` to that build.  Headless Chromium
+(SwiftShader, tests/browser.py) screenshots it for small bakes of a bumpy icosphere (order 3: dense diffuse
+shadowed, CPCA-compressed, glossy) under an environment's SH light and a sun, the light turned through the
+page's ``rot=`` (``setLight(light, [yaw, pitch, roll])`` each frame), and with the mesh itself turned in the
+scene (``mesh.rotation.y`` about its bounding centre, the light turned alike: the module must draw with the
+mesh's world matrix, turn the world light into the mesh's frame and put the glossy eye there), and each
+picture is compared with ``prtkit render`` of the same camera (30, 15, or turned back for the turned mesh),
+light and rotation, with the tolerances of the viewer's tests
+(tests/viewer/test_viewer.py, test_viewer_ldprt.py): over the object mean |d| < 3/255 and p99 < 20/255,
+the background (black) < 1/255.
+"""
+
+from __future__ import annotations
+
+import functools
+import http.server
+import re
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from browser import CHROMIUM, NODE, VIEWER, read_png, run_page
+from hostile import run_prtkit
+
+MEAN_TOL, P99_TOL, BG_TOL = 3.0, 20.0, 1.0
+SIZE = 256
+EXAMPLE = VIEWER / "examples" / "three-prt.html"
+#: (shot, bake, light, light rotation): every SH kind the module draws, both lights, turned and not.
+SHOTS = [
+    ("diffuse_env", "ball.glb", "venice.json", (0, 0, 0)),
+    ("diffuse_sun_rot", "ball.glb", "sun.json", (60, 20, 0)),
+    ("cpca_env_rot", "cpca.glb", "venice.json", (60, 20, 0)),
+    ("glossy_sun", "glossy.glb", "sun.json", (0, 0, 0)),
+    ("glossy_env_rot", "glossy.glb", "venice.json", (-70, 10, 0)),
+]
+#: The mesh turned in the scene (three.js rotation.y, degrees, about its bounding centre) with the light turned
+#: alike: (shot, bake, light, turn); prtkit render sees the unturned scene from camera yaw 30 - turn.
+TURNED = [("diffuse_sun_turned", "ball.glb", "sun.json", 50), ("glossy_sun_turned", "glossy.glb", "sun.json", -40)]
+#: A reference only: the sun shot's light not turned, which the page's turned picture must not match.
+UNTURNED = ("diffuse_sun", "ball.glb", "sun.json", (0, 0, 0))
+
+#: The page needs Chromium, node and viewer/node_modules (three, vite, playwright-core), not the built viewer.
+needs_page = pytest.mark.skipif(
+    not CHROMIUM.exists() or NODE is None or not (VIEWER / "node_modules" / "three").is_dir(),
+    reason="needs /usr/bin/chromium, node and viewer/node_modules (cd viewer && npm ci)",
+)
+
+
+def _bumpy_ball(path: Path) -> None:
+    """An icosphere stretched and with a bump, so that the camera, the light and the shadows all show."""
+    m = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
+    v = np.asarray(m.vertices) * [1.3, 1.0, 0.85]
+    n = np.asarray(m.vertices)
+    bump = np.exp(-np.sum((n - [0.6, 0.5, 0.62]) ** 2, axis=1) / 0.08)
+    trimesh.Trimesh(v + 0.45 * bump[:, None] * n, m.faces, process=False).export(path)
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    t = tmp_path_factory.mktemp("three_module")
+    data = t / "data"
+    data.mkdir()
+    _bumpy_ball(t / "ball.ply")
+    for args in (
+        ["bake", t / "ball.ply", "-o", data / "ball.glb", "--order", "3", "--rays", "32", "--mode", "shadowed",
+         "--channels", "3"],
+        ["bake", t / "ball.ply", "-o", data / "ball.npz", "--order", "3", "--rays", "32", "--mode", "shadowed",
+         "--channels", "3"],
+        ["compress", data / "ball.npz", "-o", data / "cpca.glb", "--clusters", "4", "--pca", "3", "--bits", "8",
+         "--seed", "0", "-q"],
+        ["bake", t / "ball.ply", "-o", data / "glossy.glb", "--order", "3", "--rays", "32", "--mode", "shadowed",
+         "--material", "glossy", "--lobe", "phong:8", "--diffuse", "0.3", "--specular", "0.6"],
+        ["light", "venice_sunset", "--order", "3", "-o", data / "venice.json", "-q"],
+        ["light", "--sun", "0.6,0.5,0.6", "--order", "3", "-o", data / "sun.json", "-q"],
+    ):  # fmt: skip
+        r = run_prtkit(args)
+        assert r.returncode == 0, (args, r.stderr)
+    # The library as `npm run build:lib` builds it (its JavaScript; the declarations are checked by npm run lint).
+    lib = t / "lib"
+    r = subprocess.run(
+        [NODE or "node", "node_modules/vite/bin/vite.js", "build", "--config", "lib/vite.config.ts",
+         "--outDir", str(lib), "--logLevel", "warn"],
+        cwd=VIEWER, capture_output=True, text=True, timeout=180,
+    )  # fmt: skip
+    assert r.returncode == 0 and (lib / "prtkit-three.js").is_file(), r.stderr[-3000:]
+    return t, data, lib
+
+
+class _Handler(http.server.SimpleHTTPRequestHandler):
+    """The repository's layout as the example's import map expects it, the library and the bakes from tmp."""
+
+    routes: dict[str, Path] = {}
+
+    def translate_path(self, path: str) -> str:
+        path = path.split("?", 1)[0].split("#", 1)[0]
+        for prefix, folder in self.routes.items():
+            if path.startswith(prefix) and ".." not in path:
+                return str(folder / path[len(prefix) :])
+        return "/nonexistent"
+
+    def log_message(self, *args) -> None:  # quiet
+        pass
+
+
+@pytest.fixture(scope="module")
+def server(site):
+    _, data, lib = site
+    routes = {
+        "/viewer/examples/": VIEWER / "examples",
+        "/viewer/node_modules/three/": VIEWER / "node_modules" / "three",
+        "/src/prtkit/data/viewer/lib/": lib,
+        "/data/": data,
+    }
+    handler = type("Handler", (_Handler,), {"routes": routes})
+    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(handler))
+    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield f"http://127.0.0.1:{httpd.server_address[1]}"
+    finally:
+        httpd.shutdown()
+        httpd.server_close()
+
+
+PAGE = """
+  await page.setViewportSize({ width: cfg.size, height: cfg.size });
+  res.states = {};
+  for (const shot of cfg.shots) {
+    await page.goto(shot.url);
+    await page.waitForFunction(() => window.prt !== undefined, null, { timeout: 60000 });
+    if (shot.turn) {
+      // The mesh turned by Ry(turn) about its bounding centre (which the camera looks at) and the light by the
+      // same yaw (rot=): the whole scene turned, as prtkit render's camera turned the other way.
+      await page.evaluate((a) => {
+        const m = window.prt.mesh, c = window.prt.centre;
+        m.rotation.y = (a * Math.PI) / 180;
+        m.position.copy(c).sub(c.clone().applyEuler(m.rotation));
+      }, shot.turn);
+    }
+    // Three animation frames: the light of the page's rot= set and drawn.
+    await page.evaluate(() => new Promise((done) => {
+      let n = 0;
+      const tick = () => (++n >= 3 ? done() : requestAnimationFrame(tick));
+      requestAnimationFrame(tick);
+    }));
+    await page.locator("canvas").screenshot({ path: join(cfg.out, `${shot.name}.png`) });
+    res.states[shot.name] = await page.evaluate(() => ({
+      kind: window.prt.kind(), order: window.prt.order, channels: window.prt.channels, sets: window.prt.sets,
+      isMesh: window.prt.mesh.isMesh, material: window.prt.mesh.material.type,
+      canvas: [document.querySelector("canvas").width, document.querySelector("canvas").height],
+    }));
+  }
+"""
+
+
+def test_example_page_is_about_ten_lines():
+    """The user code of the example (its module script, comments and blank lines aside) stays short."""
+    html = EXAMPLE.read_text()
+    script = re.search(r'<script type="module">(.*?)</script>', html, re.S).group(1)
+    lines = [ln for ln in script.splitlines() if ln.strip() and not ln.strip().startswith("//")]
+    assert 10 <= len(lines) <= 20, lines
+    assert 'from "prtkit-three"' in script and "loadPrtkitBake(" in script and "setLight(" in script
+
+
+@needs_page
+def test_three_module_example_renders_like_prtkit_render(site, server):
+    t, data, _ = site
+    renders = [
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "prtkit",
+                "render",
+                str(data / bake),
+                "--light",
+                str(data / light),
+                f"--camera={yaw},15",
+                f"--rotate-light={','.join(map(str, rot))}",
+                "--background",
+                "0,0,0",
+                "--size",
+                f"{SIZE}x{SIZE}",
+                "-q",
+                "-o",
+                str(t / f"ref_{name}.png"),
+            ],
+            capture_output=True,
+            text=True,
+        )  # fmt: skip
+        for name, bake, light, rot, yaw in [(*s, 30) for s in SHOTS + [UNTURNED]]
+        + [(name, bake, light, (0, 0, 0), 30 - turn) for name, bake, light, turn in TURNED]
+    ]
+    assert all(p.returncode == 0 for p in renders), [p.stderr for p in renders]
+    shots = [
+        {"name": name, "url": f"{server}/viewer/examples/three-prt.html?model=/data/{bake}&light=/data/{light}"
+         f"&rot={','.join(map(str, rot))}"}
+        for name, bake, light, rot in SHOTS
+    ] + [
+        {"name": name, "turn": turn,
+         "url": f"{server}/viewer/examples/three-prt.html?model=/data/{bake}&light=/data/{light}&rot={turn},0,0"}
+        for name, bake, light, turn in TURNED
+    ]  # fmt: skip
+    res = run_page(PAGE, {"shots": shots, "size": SIZE}, t, "three_module", timeout=240)
+    st = res["states"]
+    assert st["diffuse_env"]["kind"] == "diffuse" and st["cpca_env_rot"]["kind"] == "cpca", st
+    assert st["glossy_sun"]["kind"] == "glossy", st
+    assert all(s["isMesh"] and s["material"] == "RawShaderMaterial" and s["order"] == 3 for s in st.values()), st
+    assert all(s["canvas"] == [SIZE, SIZE] for s in st.values()), st
+    assert st["diffuse_env"]["channels"] == 3 and st["glossy_sun"]["channels"] == 1, st
+    stats = {}
+    for name, *_ in SHOTS + TURNED:
+        a, b = read_png(t / f"{name}.png"), read_png(t / f"ref_{name}.png")
+        assert a.shape == b.shape, (a.shape, b.shape)
+        d = np.abs(a - b).max(axis=2)
+        obj = (a.max(axis=2) > 0) | (b.max(axis=2) > 0)  # drawn over black: the object's pixels in either
+        stats[name] = tuple(
+            round(x, 3)
+            for x in (float(d[obj].mean()), float(np.percentile(d[obj], 99)), float(d[~obj].mean()),
+                      float(b[obj].mean()), float(obj.mean()))
+        )  # fmt: skip
+    print(f"\nthree.js module vs prtkit render (8-bit over the object: mean, p99; background mean; "
+          f"reference mean; object share): {stats}")  # fmt: skip
+    for name, (mean, p99, bg, ref_mean, share) in stats.items():
+        assert ref_mean > 20 and share > 0.1, f"{name}: the reference is dark or empty ({ref_mean}, {share})"
+        assert mean < MEAN_TOL and p99 < P99_TOL and bg < BG_TOL, f"{name}: {stats[name]} (in {t})"
+    # The light's rotation shows: the page's turned sun differs from prtkit render's unturned one, far beyond the
+    # tolerance.
+    a, b = read_png(t / "diffuse_sun_rot.png"), read_png(t / "ref_diffuse_sun.png")
+    assert np.abs(a - b).max(axis=2).mean() > 3 * MEAN_TOL
