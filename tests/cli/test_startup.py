@@ -39,6 +39,34 @@ def test_import_cli_and_version_import_nothing_heavy():
     assert not imported_after(code) & {*HEAVY, "numpy"}
 
 
+NUMERICAL = {"numpy", "scipy", "trimesh", "numba"}
+
+
+def test_cli_modules_import_no_numerical_module():
+    # Issue 30: a cli module imports numpy (and the library) inside the functions that run a command,
+    # so importing it, as build_parser does, costs nothing numerical.  The viewer's server is imported
+    # only when ``prtkit view`` runs.
+    code = (
+        "import importlib, pkgutil, prtkit.cli as c\n"
+        "for m in pkgutil.iter_modules(c.__path__):\n"
+        "    if m.name != 'viewer_server':\n"
+        "        importlib.import_module('prtkit.cli.' + m.name)"
+    )
+    assert not imported_after(code) & NUMERICAL
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue 30, left: the defaults and ranges the parsers read still live in packages whose "
+    "__init__ imports numpy (geometry, transfer, wavelet, sh, lights, compress, kinds, runtimes.engines, io)",
+)
+@pytest.mark.parametrize("argv", (["--help"], ["bake", "--help"]))
+def test_help_builds_the_parser_without_numerical_modules(argv):
+    # main() registers only the subcommand it runs (cli._ONLY): "bake --help" imports cmd_bake alone.
+    code = f"from prtkit.cli import main\ntry:\n    main({argv!r})\nexcept SystemExit as e:\n    assert e.code == 0"
+    assert not imported_after(code) & NUMERICAL
+
+
 def test_a_small_bake_imports_nothing_heavy(tmp_path, soup):
     # A PLY of the common layout is read without trimesh, and baking needs none of the others.
     v, f, _ = soup

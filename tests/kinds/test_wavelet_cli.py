@@ -129,7 +129,7 @@ def test_sun_behind_occluder_shadows_where_geometry_says(scene, tmp_path, capsys
 REFUSALS = [
     (["bake", "{plane}", "--basis", "wavelet", "--cube-size", 8, "--order", 3], "--order"),
     (["bake", "{plane}", "--basis", "wavelet", "--cube-size", 12], "power of two"),
-    (["bake", "{plane}", "--basis", "wavelet", "--material", "glossy"], "--material glossy"),
+    (["bake", "{plane}", "--basis", "wavelet", "--material", "glossy", "--mode", "interreflected"], "or shadowed"),
     (["bake", "{plane}", "--basis", "wavelet", "--mode", "subsurface"], "subsurface"),
     (["bake", "{plane}", "--cube-size", 8], "--basis wavelet only"),
     (["light", "{env}", "--basis", "wavelet", "--cube-size", 8, "--terms", 0], "--terms"),

@@ -12,9 +12,10 @@ from __future__ import annotations
 import argparse
 import math
 import re
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 
 def floats(n_allowed: tuple[int, ...], name: str, lo: float | None = None, hi: float | None = None):
@@ -25,7 +26,7 @@ def floats(n_allowed: tuple[int, ...], name: str, lo: float | None = None, hi: f
             vals = [float(x) for x in text.split(",")]
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name}: expected comma-separated numbers, got {text!r}") from None
-        if len(vals) not in n_allowed or not all(np.isfinite(vals)):
+        if len(vals) not in n_allowed or not all(math.isfinite(x) for x in vals):
             want = " or ".join(str(n) for n in n_allowed)
             raise argparse.ArgumentTypeError(f"{name}: expected {want} finite numbers, got {text!r}")
         if (lo is not None and min(vals) < lo) or (hi is not None and max(vals) > hi):
@@ -152,7 +153,7 @@ def number(text: str, name: str, lo: float | None = None, hi: float | None = Non
         v = float(text)
     except (TypeError, ValueError):
         v = float("nan")
-    if not np.isfinite(v) or (lo is not None and v < lo) or (hi is not None and v > hi):
+    if not math.isfinite(v) or (lo is not None and v < lo) or (hi is not None and v > hi):
         rng = f" in {lo:g}..{hi:g}" if lo is not None and hi is not None else ""
         raise ValueError(f"{name}: expected a finite number{rng}, got {text!r}")
     return v
@@ -175,7 +176,7 @@ def degrees_triple(text: str, name: str) -> list[float]:
         vals = [float(v) for v in text.split(",")]
     except ValueError:
         vals = []
-    if not 1 <= len(vals) <= 3 or not all(np.isfinite(vals)):
+    if not 1 <= len(vals) <= 3 or not all(math.isfinite(x) for x in vals):
         raise ValueError(f"{name}: expected 1 to 3 comma-separated degrees (yaw[,pitch[,roll]]), got {text!r}")
     return vals
 

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 from ..errors import PrtkitError
 from ._args import check_bake_and_light, light_files, light_source, parse_size, positive_int, real, seed
@@ -119,11 +121,15 @@ def register(sub) -> None:
 
 def frame_times(duration: float, frames: int | None, fps: float) -> np.ndarray:
     """Times (F,) in seconds: ``frames`` at ``fps`` or, by default, the whole animation (one frame if static)."""
+    import numpy as np
+
     n = frames if frames is not None else max(1, int(np.floor(duration * fps + 1e-9)) + 1)
     return np.arange(n) / fps
 
 
 def run(args) -> int:
+    import numpy as np
+
     from ..io.animation import check_animation_writer, write_animation
     from ..io.atomic import atomic_write_bytes, check_outputs
     from ..io.npz import deterministic_npz
@@ -222,6 +228,8 @@ def run(args) -> int:
 
 def render_frames(frames, size: tuple[int, int], exposure: float, quiet: bool = False) -> np.ndarray:
     """uint8 images (F, H, W, 3) of the shaded frames, one camera framing every frame's positions."""
+    import numpy as np
+
     from ..runtimes.gl import ColorMesh, OffscreenRenderer, orbit_camera
 
     w, h = size

@@ -6,16 +6,14 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
-from ..compress.cpca import ITERATIONS
 from ..errors import InputError, PrtkitError
-from ..relight.finite import OVERFLOW
 from ._args import check_bake_and_light, positive_int, seed
 from .summary import add_summary_args, note, reported
 
 
 def register(sub) -> None:
+    from ..compress.cpca import ITERATIONS
+
     p = sub.add_parser(
         "compress",
         help="compress transfer with clustered PCA (Sloan 2003)",
@@ -50,12 +48,15 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    import numpy as np
+
     from ..compress.evaluate import evaluation_lights, radiance_error
     from ..io.atomic import check_output
     from ..kinds.registry import save_bake
     from ..kinds.sh.compressed import compress_bake
     from ..kinds.sh.glb import save_glb
     from ..kinds.sh.model import material_of
+    from ..relight.finite import OVERFLOW
 
     out = Path(args.output)
     if out.suffix.lower() not in (".npz", ".glb"):

@@ -5,8 +5,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import InputError, PrtkitError
 from ._args import mesh_source
 from .summary import add_quiet_arg
@@ -39,6 +37,8 @@ def register(sub) -> None:
 
 def describe(path) -> dict:
     """What ``path`` holds: a light, a bake of any kind (its kind's ``describe``), or a mesh."""
+    import numpy as np
+
     from ..kinds.registry import describe as describe_bake
     from ..kinds.registry import light_kind
 
@@ -85,6 +85,8 @@ def describe(path) -> dict:
 
 def describe_mesh(p: Path) -> dict:
     """What :func:`prtkit.geometry.load_mesh` reads from mesh file ``p`` (as ``prtkit bake`` would)."""
+    import numpy as np
+
     from ..geometry import load_mesh
 
     m = load_mesh(p)

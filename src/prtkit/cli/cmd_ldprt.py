@@ -7,7 +7,6 @@ import time
 from pathlib import Path
 
 from ..errors import PrtkitError
-from ..sh.zonal_fit import FIT_ITERATIONS
 from ._args import check_bake_and_light, positive_int
 from .summary import add_summary_args, note, reported, wants_json
 
@@ -15,6 +14,8 @@ OUT_SUFFIXES = (".npz", ".glb")
 
 
 def register(sub) -> None:
+    from ..sh.zonal_fit import FIT_ITERATIONS
+
     p = sub.add_parser(
         "ldprt",
         help="fit a bake with zonal lobes per vertex for deformable meshes (LDPRT)",

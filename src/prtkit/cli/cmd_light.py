@@ -16,15 +16,12 @@ from __future__ import annotations
 import contextlib
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 from ..errors import OutputError, PrtkitError
-from ..io.atomic import atomic_path, check_outputs
-from ..io.images import write_image
-from ..lights import DEFAULT_LIGHT_ORDER, analytic, envmap, ops, preview, projection
-from ..lights import io as light_io
-from ..runtimes.engines import exports
 from ._args import light_files, light_source, positive_int, real
 from .summary import add_summary_args, note, reported
 
@@ -43,6 +40,8 @@ OUTPUT_SUFFIXES = {
 
 def register(subparsers) -> None:
     from ..kinds.wavelet.relight import DEFAULT_TERMS
+    from ..lights import DEFAULT_LIGHT_ORDER, envmap, preview, projection
+    from ..runtimes.engines import exports
     from ..transfer.wavelet import DEFAULT_CUBE_SIZE
 
     p = subparsers.add_parser(
@@ -154,6 +153,8 @@ def register(subparsers) -> None:
 
 
 def _numbers(text: str | None, option: str, counts=(3,)) -> np.ndarray:
+    import numpy as np
+
     parts = [t for t in str(text).replace(" ", "").split(",")]
     try:
         vals = np.array([float(t) for t in parts])
@@ -172,6 +173,8 @@ def _numbers(text: str | None, option: str, counts=(3,)) -> np.ndarray:
 
 def _colour(text: str, option: str) -> np.ndarray:
     """1 or 3 numbers >= 0 (a light emits; negative radiance is refused as in :mod:`prtkit.lights.analytic`)."""
+    import numpy as np
+
     v = _numbers(text, option, (1, 3))
     if np.any(v < 0):
         raise PrtkitError(f"{option}: values must be >= 0 (a light emits, it cannot absorb), got {text!r}")
@@ -179,6 +182,12 @@ def _colour(text: str, option: str) -> np.ndarray:
 
 
 def run(args) -> int:
+    import numpy as np
+
+    from ..io.atomic import check_outputs
+    from ..lights import DEFAULT_LIGHT_ORDER, analytic, envmap, ops, preview, projection
+    from ..runtimes.engines import exports
+
     if args.basis == "wavelet":
         return _run_wavelet(args)
     for flag in ("cube_size", "terms", "weighting"):
@@ -298,7 +307,9 @@ def run(args) -> int:
 
 def _run_wavelet(args) -> int:
     """``--basis wavelet``: an environment map resampled to the cube, transformed, its K best terms saved."""
+    from ..io.atomic import check_outputs
     from ..kinds.wavelet.relight import default_terms
+    from ..lights import envmap, ops
     from ..lights.wavelet import project_wavelet, save_wavelet_light
     from ..transfer.wavelet import DEFAULT_CUBE_SIZE
     from ..wavelet import check_cube_size, check_terms
@@ -359,6 +370,10 @@ def _write(json_path, coeffs, sources, preview_path, picture, export: bytes | No
     behind.  (Only a failure of the final rename itself, after the check that
     both folders are writable, could leave the complete preview without the JSON.)
     """
+    from ..io.atomic import atomic_path
+    from ..io.images import write_image
+    from ..lights import io as light_io
+
     with contextlib.ExitStack() as stack:
         tmp_json = stack.enter_context(atomic_path(json_path)) if json_path else None
         tmp_prev = stack.enter_context(atomic_path(preview_path)) if picture is not None else None

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 from ..errors import PrtkitError
 from ._args import add_wavelet_light_args, check_bake_and_light, floats, light_files, light_source, real
@@ -119,6 +121,8 @@ def _run_per_vertex(args, kind) -> int:
 
 def _fill(args, report: dict) -> None:
     """--json of the relights that print their own line (texture, LDPRT): the counts read back."""
+    import numpy as np
+
     if report.get("kind") == "ldprt" and "vertices" not in report:
         from ..kinds.ldprt.glb import load_ldprt
 

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 from ..errors import PrtkitError
 from ._args import add_wavelet_light_args, check_bake_and_light, integer, light_files, light_source, view_settings
@@ -108,6 +110,8 @@ def _split_set(spec: str, default_set: str | None) -> tuple[Path, str | None]:
 
 
 def run(args) -> int:
+    import numpy as np
+
     for spec in ([args.baked] if args.baked else []) + list(args.compare or []):
         check_bake_and_light(_split_set(spec, None)[0])
     check_bake_and_light(light=args.light)

@@ -14,8 +14,6 @@ import sys
 import threading
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import PrtkitError
 from ._args import check_bake_and_light, light_source
 from .summary import add_quiet_arg
@@ -117,6 +115,8 @@ def _check_inputs(baked: Path, light: Path | None) -> None:
 def _check_unit_light(baked: Path, transfer) -> None:
     """The page relights in float32: refuse a transfer that overflows it under a light of unit coefficients
     (the sum of |T| per row bounds that radiance; a real bake's is below 100, a hostile one's 1e39)."""
+    import numpy as np
+
     if transfer is None or not np.size(transfer):
         return
     t = np.asarray(transfer, dtype=np.float64)

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 from ..errors import InputError, PrtkitError
 from ._args import light_files
@@ -29,6 +31,8 @@ def refuse_deform(args) -> None:
 
 def run(args) -> int:
     """Relight an LDPRT bake in its rest pose or in the pose ``--deform`` and write OUT (.npz/.ply/.glb)."""
+    import numpy as np
+
     from ..geometry import load_mesh
     from ..io.atomic import check_output
     from ..kinds.ldprt.glb import load_ldprt

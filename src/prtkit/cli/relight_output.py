@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 
 def write_radiance(
@@ -24,6 +26,8 @@ def write_radiance(
     ``write_glb(colours)`` (linear COLOR_0, in the layout of the bake kind), a ``.ply`` holds sRGB
     8-bit vertex colours.
     """
+    import numpy as np
+
     from ..io.atomic import atomic_path
 
     suffix = out.suffix.lower()

@@ -12,8 +12,6 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import PrtkitError
 from ._args import light_files
 from .relight_deform import refuse_deform
@@ -21,6 +19,8 @@ from .summary import note
 
 
 def run_probe_relight(args, kind) -> int:
+    import numpy as np
+
     from ..io.atomic import check_output
     from ..kinds.probes import save_probe_light
     from ..kinds.probes.export import ENGINE_SUFFIX, buffer_path, save_probe_engine

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 from ..errors import PrtkitError
 
@@ -21,6 +23,8 @@ def relight_texture(args, bake) -> int:
     KTX 2.0 RGBA16F (VK_FORMAT_R16G16B16A16_SFLOAT, alpha 1, rows top first), what engines load as a
     texture (:mod:`prtkit.kinds.texture.ktx2`).
     """
+    import numpy as np
+
     from ..io.atomic import atomic_path
     from ..io.images import write_image
     from ..io.npz import deterministic_npz
@@ -65,6 +69,8 @@ def relight_texture(args, bake) -> int:
 
 def _write_ktx2(out: Path, rgb: np.ndarray, baked) -> None:
     """The (H, W, 3) lightmap as a KTX 2.0 RGBA16F file, atomically; one line when half floats cannot hold it."""
+    import numpy as np
+
     from .. import __version__
     from ..io.atomic import atomic_path
     from ..kinds.texture.ktx2 import ktx2_rgba16f

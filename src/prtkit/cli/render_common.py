@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
 IMAGE_SUFFIXES = (".png", ".exr", ".hdr")
 
@@ -24,6 +24,6 @@ def background_of(text: str | None, light_is_env: bool):
         vals = []
     if len(vals) == 1:
         vals = vals * 3
-    if len(vals) != 3 or not all(np.isfinite(vals)) or min(vals) < 0 or max(vals) > 1:
+    if len(vals) != 3 or not all(math.isfinite(x) for x in vals) or min(vals) < 0 or max(vals) > 1:
         raise ValueError(f"--background: expected env or R,G,B display values in 0..1, got {text!r}")
     return tuple(vals)

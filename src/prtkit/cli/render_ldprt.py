@@ -6,8 +6,6 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import PrtkitError
 from ._args import integer, light_files, number, view_settings
 
@@ -28,6 +26,8 @@ def add_args(p) -> None:
 
 
 def run(args) -> int:
+    import numpy as np
+
     from ..io.animation import check_animation_writer, write_animation
     from ..io.atomic import check_output
     from ..io.images import write_image

@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 from ..errors import PrtkitError
 from ._args import floats, light_files, mesh_source, real, view_settings
@@ -68,6 +70,8 @@ def wanted(args) -> bool:
 
 
 def _path(text: str | None, default) -> np.ndarray:
+    import numpy as np
+
     if text is None:
         return np.asarray(default, np.float64)[None]
     pts = []
@@ -83,6 +87,8 @@ def _path(text: str | None, default) -> np.ndarray:
 
 
 def _object_mesh(spec: str):
+    import numpy as np
+
     from ..geometry import finish_mesh, load_mesh
 
     if spec == SPHERE:
@@ -106,6 +112,8 @@ class _Together:
 
 
 def run(args) -> int:
+    import numpy as np
+
     from ..io.animation import check_animation_writer, write_animation
     from ..io.atomic import check_output
     from ..io.images import write_image
