@@ -50,11 +50,10 @@ from ...geometry.mesh import Mesh
 from ...io.atomic import atomic_write_bytes
 from ...io.npz import NpzReader, deterministic_npz
 from ...progress import progress
-from ...relight.dynamic import LocalLight, local_light_field, rigid_parts, shade_shadowed
+from ...relight.dynamic import LocalLight, rigid_parts
 from ...relight.shadow_field import field_visibility
-from ...sh import rotate
 from ...transfer.shadow_field import FieldOptions, OcclusionField, bake_occlusion_field
-from .scene import Frames, PreparedScene, scene_lights
+from .scene import Frames, PreparedScene, scene_lights, shade_object
 
 FIELDS_CACHE_VERSION = 1
 _MEMBER = re.compile(r"(key|center|bound|radii|coeffs)_(\d+)")
@@ -209,13 +208,9 @@ def shade_frame_fields(
             # Blocker j in receiver i's frame: x_i = R_i^T (R_j s_j p + t_j - t_i) / s_i.
             blockers.append((f, rot.T @ rj, (tj - trans) @ rot / scale, sj / scale))
         vis = field_visibility(pts, blockers, order) if blockers else None
-        lt = rotate(light, rot.T)  # the light in the receiver's frame: L_local(w) = L(R w)
-        if local:
-            moved = [lt_.transformed(rot, trans, scale) for lt_ in local]
-            lt = lt[None] + local_light_field(moved, o.center, pts, order)
-        b = shade_shadowed(o.transfer, vis, lt)
-        rad.append(b if o.albedo is None else b * o.albedo)
-        pos.append(pts * scale @ rot.T + trans)
+        b, world = shade_object(o, pts, vis, light, local, (rot, trans, scale), order)
+        rad.append(b)
+        pos.append(world)
     return np.vstack(rad), np.vstack(pos)
 
 

@@ -292,15 +292,24 @@ def shade_frame(
                 vis = sphere_visibility_product(pts, centers, radii, order)
             else:
                 vis = sphere_visibility(pts, centers, radii, order, method)
-        # The light as seen in the object's frame: L_local(w) = L(R w).
-        lt = rotate(light, rot.T)
-        if local:
-            moved = [lt_.transformed(rot, trans, scale) for lt_ in local]
-            lt = lt[None] + local_light_field(moved, o.center, pts, order)
-        b = shade_shadowed(o.transfer, vis, lt)
-        rad.append(b if o.albedo is None else b * o.albedo)
-        pos.append(pts * scale @ rot.T + trans)
+        b, world = shade_object(o, pts, vis, light, local, (rot, trans, scale), order)
+        rad.append(b)
+        pos.append(world)
     return np.vstack(rad), np.vstack(pos)
+
+
+def shade_object(o, pts, vis, light, local, placed, order: int):
+    """One object's exit radiance (V, 3) at a frame and its vertices in the world (V, 3): its transfer times
+    the blockers' visibility ``vis`` (or None) times ``light`` seen in its frame (L_local(w) = L(R w)), plus
+    its ``local`` lights moved into that frame; ``placed`` = (R, t, s) of its node, ``pts`` its local
+    vertices.  Shared by sphere sets (:func:`shade_frame`) and shadow fields (``fields.shade_frame_fields``)."""
+    rot, trans, scale = placed
+    lt = rotate(light, rot.T)
+    if local:
+        moved = [lt_.transformed(rot, trans, scale) for lt_ in local]
+        lt = lt[None] + local_light_field(moved, o.center, pts, order)
+    b = shade_shadowed(o.transfer, vis, lt)
+    return (b if o.albedo is None else b * o.albedo), pts * scale @ rot.T + trans
 
 
 def animate_scene(
