@@ -134,14 +134,18 @@ class CompressedTransfer:
             raise ValueError("cluster_light: only vector transfer (C, n^2) is relit this way; matrices need a view")
         L = check_light(light, order_of(n2))
 
-        def dot(v):  # v (..., C*n2) -> (..., 3)
-            v = v.reshape(v.shape[:-1] + (c, n2))
-            if c == 1:
-                return v[..., 0, :] @ L
-            return np.einsum("...ck,kc->...c", v, L)
+        def dot(v):  # v (..., C*n2) -> (..., 3), summed over k = 0..n2-1 in float64 in that order
+            # (elementwise products and sums, not BLAS: the same bits on any CPU, and the kernel's too)
+            lead = v.shape[:-1]
+            v = np.ascontiguousarray(v.reshape(-1, c, n2).transpose(2, 1, 0), np.float64)  # (n2, C, rows)
+            L64 = L.astype(np.float64)[:, :, None]  # (n2, 3, 1): long inner loops, broadcast over C = 1
+            acc = v[0] * L64[0]
+            for k in range(1, n2):
+                acc += v[k] * L64[k]
+            return acc.T.reshape(lead + (3,))
 
-        mean_l = dot(self.cluster_means())
-        basis_l = dot(self.cluster_bases())
+        both = dot(np.concatenate([self.cluster_means()[:, None], self.cluster_bases()], axis=1))  # one pass
+        mean_l, basis_l = both[:, 0], both[:, 1:]
         if self.weight_scale is not None:
             basis_l = basis_l * self.weight_scale[:, :, None]
         return mean_l.astype(np.float32), basis_l.astype(np.float32)

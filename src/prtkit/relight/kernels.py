@@ -11,7 +11,9 @@ Two products, both in the mesh's vertex order:
   eq. 4).  Only the label and M weights are read per vertex.
 
 Both are bound by memory bandwidth: the transfer is read once and the
-output written once.  numpy's product of a skinny (V, n^2) matrix runs well
+output written once.  The CPCA kernel lives in :mod:`prtkit.relight.cpca_kernel`; its sums run
+in a fixed order in strict float32, so its bits match :func:`cpca_numpy` on any CPU and thread
+count.  numpy's product of a skinny (V, n^2) matrix runs well
 below the read bandwidth (and the CPCA grouping needs a gather and a
 scatter), so the numba kernels read each vertex's row straight into three
 accumulators, with ``prange`` over vertices.
@@ -33,6 +35,8 @@ import warnings
 
 import numpy as np
 
+from .cpca_kernel import CPCA_BLOCK, compile_cpca  # noqa: F401 (CPCA_BLOCK: this module's name for it)
+
 #: Below this many transfer values (V * C * n^2, or V * M for CPCA) numpy is used: the kernels'
 #: first-call cost (importing numba, compiling or loading the cache) outweighs the gain.
 MIN_KERNEL_VALUES = 1 << 21
@@ -42,8 +46,6 @@ MIN_LOADED_VALUES = 1 << 14
 SERIAL_VALUES = 1 << 20
 
 BACKENDS = ("auto", "numba", "numpy")
-#: Vertices per parallel task of the CPCA kernel.
-CPCA_BLOCK = 4096
 
 _KERNELS: dict | None = None
 _FAILED: str | None = None
@@ -53,16 +55,18 @@ def _compile() -> dict:
     import numba
 
     def jit(fn):
+        # No fastmath: reassociating a vertex's sum into SIMD partial sums (8 lanes with AVX2, 16 with
+        # AVX-512) or contracting it into FMAs would make the bits depend on the CPU.  Each vertex sums its
+        # coefficients in order, in float32, exactly as dense_numpy does.
         try:
-            return numba.njit(parallel=True, fastmath=True, cache=True)(fn)
+            return numba.njit(parallel=True, cache=True)(fn)
         except Exception:  # no writable cache location: compile in memory
-            return numba.njit(parallel=True, fastmath=True)(fn)
+            return numba.njit(parallel=True)(fn)
 
     prange = numba.prange
 
     # The light is passed transposed, (3, n^2), so every colour's coefficients are contiguous.  Three
-    # channels: one reduction per colour over its contiguous row, which LLVM vectorises into SIMD
-    # multiply-adds and one horizontal sum.
+    # channels: one reduction per colour over its contiguous row, in order.
     def dense1(t, light_t, out):
         n, n2 = t.shape
         for v in prange(n):
@@ -94,28 +98,7 @@ def _compile() -> dict:
             out[v, 1] = a1
             out[v, 2] = a2
 
-    def cpca(labels, weights, mean_l, basis_t, out):
-        # basis_t (K, 3, M): the principal vectors' light products, colour-major, so each colour is a
-        # contiguous M-long dot product (vectorised like the dense rows).
-        # prange over blocks of CPCA_BLOCK vertices, not single vertices: the per-vertex work is ~30
-        # flops, so the parallel loop's per-iteration overhead cost 1.4x (measured at 1M vertices).
-        n, m = weights.shape
-        for b in prange((n + CPCA_BLOCK - 1) // CPCA_BLOCK):
-            for v in range(b * CPCA_BLOCK, min(n, (b + 1) * CPCA_BLOCK)):
-                c = labels[v]
-                a0 = mean_l[c, 0]
-                a1 = mean_l[c, 1]
-                a2 = mean_l[c, 2]
-                for j in range(m):
-                    x = np.float32(weights[v, j])
-                    a0 += x * basis_t[c, 0, j]
-                    a1 += x * basis_t[c, 1, j]
-                    a2 += x * basis_t[c, 2, j]
-                out[v, 0] = a0
-                out[v, 1] = a1
-                out[v, 2] = a2
-
-    return {"dense1": jit(dense1), "dense3": jit(dense3), "cpca": jit(cpca)}
+    return {"dense1": jit(dense1), "dense3": jit(dense3), "cpca": compile_cpca(numba)}
 
 
 def _kernels() -> dict | None:
@@ -130,6 +113,26 @@ def _kernels() -> dict | None:
             _FAILED = f"{type(exc).__name__}: {exc}"
             warnings.warn(f"prtkit: numba unavailable ({_FAILED}); relighting in numpy", RuntimeWarning, stacklevel=3)
     return _KERNELS
+
+
+#: Kernels compiled with LLVM's SLP vectoriser (numba leaves it off by default): it turns the CPCA kernel's four
+#: colour lanes into one 4-wide multiply and add per weight.  It only packs independent, identical operations,
+#: so the results keep their bits; it acts when a kernel compiles (a cached kernel keeps what it was built with).
+_SLP = frozenset({"cpca"})
+
+
+def _call(fn, args, slp: bool) -> None:
+    if not slp:
+        fn(*args)
+        return
+    from numba.core import config
+
+    before = config.SLP_VECTORIZE  # type: ignore[attr-defined]
+    config.SLP_VECTORIZE = 1  # type: ignore[attr-defined]
+    try:
+        fn(*args)
+    finally:
+        config.SLP_VECTORIZE = before  # type: ignore[attr-defined]
 
 
 def _run(name: str, args, values: int) -> bool:
@@ -147,11 +150,11 @@ def _run(name: str, args, values: int) -> bool:
             before = numba.get_num_threads()
             numba.set_num_threads(1)
             try:
-                k[name](*args)
+                _call(k[name], args, name in _SLP)
             finally:
                 numba.set_num_threads(before)
         else:
-            k[name](*args)
+            _call(k[name], args, name in _SLP)
     except Exception as exc:  # a compile error for these dtypes: numpy does it, and keeps doing it
         _FAILED = f"{type(exc).__name__}: {exc}"
         warnings.warn(f"prtkit: numba kernel failed ({_FAILED}); relighting in numpy", RuntimeWarning, stacklevel=3)
@@ -207,15 +210,13 @@ def dense_numpy(transfer: np.ndarray, light: np.ndarray) -> np.ndarray:
     """
     t = transfer
     L = np.asarray(light, np.float32)
-    if t.shape[1] == 1:
-        return np.ascontiguousarray(t[:, 0, :].astype(np.float32, copy=False) @ L, dtype=np.float32)
-    # One matrix product against a block-diagonal light (C*n^2, 3) runs at BLAS speed;
-    # the equivalent einsum measured 3x slower (benchmarks/bench_cost_table.py).
-    n2 = t.shape[2]
-    block = np.zeros((3 * n2, 3), np.float32)
-    for c in range(3):
-        block[c * n2 : (c + 1) * n2, c] = L[:, c]
-    return np.ascontiguousarray(t.reshape(t.shape[0], 3 * n2).astype(np.float32, copy=False) @ block)
+    # Elementwise float32 products added coefficient by coefficient, in order: the numba kernels' sums,
+    # bit for bit, on any CPU (a BLAS product sums in an order its CPU-specific kernels choose).
+    out = np.zeros((t.shape[0], 3), np.float32)
+    for k in range(t.shape[2]):
+        x = t[:, :, k].astype(np.float32, copy=False)  # (V, C): C = 1 meets every colour, C = 3 its own
+        out += x * L[k]
+    return out
 
 
 def dense(transfer: np.ndarray, light: np.ndarray, backend: str = "auto") -> np.ndarray:
@@ -247,10 +248,11 @@ def dense(transfer: np.ndarray, light: np.ndarray, backend: str = "auto") -> np.
     return out if ok else dense_numpy(t, L)
 
 
-def cpca_numpy(labels, weights, mean_l, basis_l, chunk: int = 1 << 16) -> np.ndarray:
+def cpca_numpy(labels, weights, mean_l, basis_l, chunk: int = 1 << 14) -> np.ndarray:
     """B (N, 3) float32 in mesh order from CPCA labels (N,), weights (N, M), A (K, 3), E (K, M, 3): numpy.
 
-    Per chunk of vertices: gather each vertex's cluster products and contract with its weights.
+    Per chunk of vertices: each vertex's cluster mean product, then its weights' products added in
+    order j = 0..M-1, in float32 with every product and sum rounded: the bits of the numba kernel.
 
     Examples
     --------
@@ -266,22 +268,32 @@ def cpca_numpy(labels, weights, mean_l, basis_l, chunk: int = 1 << 16) -> np.nda
     n, m = weights.shape
     out = np.empty((n, 3), np.float32)
     A = np.asarray(mean_l, np.float32)
-    E = np.asarray(basis_l, np.float32)
+    E = np.asarray(basis_l, np.float32).reshape(A.shape[0], m, 3)
     for s in range(0, n, chunk):
         lab = labels[s : s + chunk]
-        out[s : s + chunk] = A[lab]
+        acc = out[s : s + chunk]
+        np.take(A, lab, axis=0, out=acc)
         if m:
-            w = weights[s : s + chunk].astype(np.float32, copy=False)
-            out[s : s + chunk] += np.einsum("nm,nmc->nc", w, E[lab])
+            g = np.take(E, lab, axis=0)  # (chunk, M, 3): one gather of the chunk's cluster products
+            w = weights[s : s + chunk].astype(np.float32)
+            for j in range(m):
+                acc += w[:, j, None] * g[:, j]
     return out
+
+
+def _labels_in_range(lab: np.ndarray, k: int) -> bool:
+    if lab.dtype.kind == "u" and np.iinfo(lab.dtype).max < k:  # uint8 labels of 256 clusters: nothing to check
+        return True
+    return not lab.size or (int(lab.min()) >= 0 and int(lab.max()) < k)
 
 
 def cpca(labels, weights, mean_l, basis_l, backend: str = "auto") -> np.ndarray:
     """Exit radiance B (N, 3) float32 in mesh order straight from the CPCA form (Sloan 2003, eq. 4).
 
-    labels (N,) integer cluster of each vertex (0..K-1, checked by the caller); weights (N, M)
-    float or integer (quantised: the weight scales folded into ``basis_l``); mean_l (K, 3) and
-    basis_l (K, M, 3) the per-cluster light products.
+    labels (N,) integer cluster of each vertex (0..K-1, checked here); weights (N, M)
+    float or integer (quantised: the weight scales folded into ``basis_l``), read as stored; mean_l (K, 3)
+    and basis_l (K, M, 3) the per-cluster light products.  The sums run in float32 in a fixed order
+    (the mean, then j = 0..M-1), so both backends give the same bits on any CPU and thread count.
 
     Examples
     --------
@@ -303,13 +315,16 @@ def cpca(labels, weights, mean_l, basis_l, backend: str = "auto") -> np.ndarray:
     if lab.shape != (w.shape[0],):
         raise ValueError(f"cpca: labels {lab.shape} do not match weights {w.shape}")
     # The kernel does not check bounds: a label past the cluster table would read stray memory.
-    if lab.size and (int(lab.min()) < 0 or int(lab.max()) >= A.shape[0]):
+    if not _labels_in_range(lab, A.shape[0]):
         raise ValueError(f"cpca: cluster label out of range 0..{A.shape[0] - 1}")
     if backend_for(max(w.size, lab.size), backend) == "numpy":
         return cpca_numpy(lab, w, A, E)
     out = np.empty((lab.shape[0], 3), np.float32)
     if not (lab.dtype.kind in "iu" and lab.dtype.isnative):
         lab = lab.astype(np.int64)
-    w = _native(w)
-    et = np.ascontiguousarray(E.transpose(0, 2, 1))
-    return out if _run("cpca", (lab, w, A, et, out), w.size + lab.size) else cpca_numpy(lab, w, A, E)
+    w = np.ascontiguousarray(_native(w))
+    table = np.zeros((A.shape[0], w.shape[1] + 1, 4), np.float32)  # (K, M+1, 4): see prtkit.relight.cpca_kernel
+    table[:, 0, :3] = A
+    table[:, 1:, :3] = E
+    args = (np.ascontiguousarray(lab), w.reshape(-1), w.shape[1], table.reshape(-1), out)
+    return out if _run("cpca", args, w.size + lab.size) else cpca_numpy(lab, w, A, E)
