@@ -4,14 +4,14 @@
   :func:`save_bake`, :func:`load_bake` (SH only), :func:`describe`.
 * :mod:`.base` -- :class:`BakeKind`: name, label, model, sniff, load, save, describe, capabilities.
 * :mod:`.common` -- what every kind shares (format names, the mesh members of a ``.npz``, CPCA blocks).
-* :mod:`.sh`, :mod:`.wavelet`, :mod:`.texture`, :mod:`.ldprt`, :mod:`.dynamic`, :mod:`.probes` -- the kinds:
-  model, options, files, bake and relight of each.
+* :mod:`.sh`, :mod:`.wavelet`, :mod:`.texture`, :mod:`.ldprt`, :mod:`.dynamic`, :mod:`.probes`,
+  :mod:`.wavelet_glossy` -- the kinds: model, options, files, bake and relight of each.
 
 Examples
 --------
 >>> from prtkit.kinds import KINDS
 >>> sorted(k.name for k in KINDS if k.can("relight"))
-['ldprt', 'probes', 'sh', 'texture', 'wavelet']
+['ldprt', 'probes', 'sh', 'texture', 'wavelet', 'wavelet_glossy']
 """
 
 from .base import CAPABILITIES, BakeKind
