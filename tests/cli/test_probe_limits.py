@@ -372,11 +372,11 @@ def test_animate_with_a_light_beyond_float32_is_one_line(tmp_path, intensity, he
 
 def test_compress_of_a_transfer_that_relights_to_infinity_is_one_line(huge, tmp_path):
     """The probe: compress wrote the file and reported 'RMS nan%' with exit 0."""
-    for quiet in ([], ["--quiet"]):
+    for quiet, under in (([], "the test lights"), (["--quiet"], "a unit light")):
         out = tmp_path / "c.npz"
         args = ["compress", huge / "b_huge.npz", "-o", out, "--clusters", "2", "--pca", "2", *quiet]
         r = prtkit(args, tmp_path, memory=None)
-        line = assert_refused(r, tmp_path, [out], "radiance under the test lights overflows (values beyond float32)")
+        line = assert_refused(r, tmp_path, [out], f"radiance under {under} overflows (values beyond float32)")
         assert line.startswith(f"prtkit: error: {huge / 'b_huge.npz'}: "), line
 
 

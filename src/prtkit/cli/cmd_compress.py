@@ -91,17 +91,26 @@ def run(args) -> int:
     if bake.transfer.ndim == 4:
         glossy = (bake.normals, bake.positions, material_of(bake))
     # The error report doubles as the check that both forms relight to finite radiance (docs/limits.md): a
-    # transfer of 1e38 compresses, but relights to inf. Quiet, one light suffices for that check.
-    lights = evaluation_lights(bake.order, rotations=2 if glossy else 4)
-    with np.errstate(over="ignore", invalid="ignore"):
-        err = radiance_error(bake.transfer, ct, lights[:1] if args.quiet and not args.json else lights, glossy)
-    if not all(np.isfinite(err[k]) for k in ("rms_rel", "worst_rel")):
-        raise InputError(args.baked, f"radiance under the test lights {OVERFLOW}")
+    # transfer of 1e38 compresses, but relights to inf.  Quiet, without a report, the bound of a unit light
+    # (the sum of |T| per row, as prtkit view checks) is that check, without projecting the test lights.
+    err = None
+    if args.quiet and not args.json:
+        t = np.abs(np.asarray(bake.transfer, np.float64))
+        if not t.reshape(len(t), -1).sum(axis=1).max() <= np.finfo(np.float32).max:
+            raise InputError(args.baked, f"radiance under a unit light {OVERFLOW}")
+    else:
+        lights = evaluation_lights(bake.order, rotations=2 if glossy else 4)
+        with np.errstate(over="ignore", invalid="ignore"):
+            err = radiance_error(bake.transfer, ct, lights, glossy)
+        if not all(np.isfinite(err[k]) for k in ("rms_rel", "worst_rel")):
+            raise InputError(args.baked, f"radiance under the test lights {OVERFLOW}")
     if out.suffix.lower() == ".glb":
         save_glb(out, small, cpca_weights=args.glb_weights)
     else:
         save_bake(out, small)
     raw = bake.transfer.astype(np.float32).nbytes
+    if err is None:  # quiet: nothing is reported
+        return 0
     note(
         args, outputs=[str(out)], vertices=bake.n_vertices, values=d, clusters=ct.n_clusters,
         components=ct.n_components, bits=ct.bits, iterations=ct.info["iterations"], bytes=ct.nbytes(),
