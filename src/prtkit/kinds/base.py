@@ -51,6 +51,17 @@ class BakeKind:
     capabilities : a subset of :data:`CAPABILITIES`.
     derived_from : the kind whose model this one's code builds on (``ldprt`` and ``dynamic`` from ``sh``).
     doc : the page of docs/ that describes it.
+
+    Examples
+    --------
+    >>> k = BakeKind("toy", "toy bake", None, sniff=bool, load=str, describe=dict, capabilities={"view"})
+    >>> k.can("view"), k.can("relight"), k.save is None
+    (True, False, True)
+    >>> try:
+    ...     BakeKind("toy", "toy bake", None, sniff=bool, load=str, describe=dict, capabilities={"fly"})
+    ... except ValueError as exc:
+    ...     print(str(exc).split(" (")[0])
+    capabilities: unknown ['fly']
     """
 
     name: str
@@ -71,25 +82,60 @@ class BakeKind:
             raise ValueError(f"capabilities: unknown {sorted(unknown)} (expected some of {sorted(CAPABILITIES)})")
 
     def can(self, capability: str) -> bool:
-        """Whether this kind supports ``capability`` (one of :data:`CAPABILITIES`)."""
+        """Whether this kind supports ``capability`` (one of :data:`CAPABILITIES`).
+
+        Examples
+        --------
+        >>> from prtkit.kinds import kind_named
+        >>> kind_named("sh").can("compress"), kind_named("wavelet").can("compress")
+        (True, False)
+        """
         if capability not in CAPABILITIES:
             raise ValueError(f"capability: unknown {capability!r} (expected one of {sorted(CAPABILITIES)})")
         return capability in self.capabilities
 
     def require(self, capability: str, path, what: str) -> None:
         """Refuse ``path`` in one line naming this kind unless it can ``capability``; ``what`` says what was asked,
-        e.g. ``"compress takes SH bakes"``."""
+        e.g. ``"compress takes SH bakes"``.
+
+        Examples
+        --------
+        >>> from prtkit.kinds import kind_named
+        >>> kind_named("sh").require("compress", "b.npz", "compress takes SH bakes")  # it can: nothing happens
+        >>> kind_named("wavelet").require("compress", "w.npz", "compress takes SH bakes")
+        Traceback (most recent call last):
+        ...
+        prtkit.errors.InputError: w.npz: is a wavelet bake; compress takes SH bakes (see docs/wavelet.md)
+        """
         if not self.can(capability):
             self.refuse(path, what)
 
     def refuse(self, path, what: str) -> None:
-        """Raise the one-line InputError that names ``path``, this kind and ``what`` the caller takes."""
+        """Raise the one-line InputError that names ``path``, this kind and ``what`` the caller takes.
+
+        Examples
+        --------
+        >>> from prtkit.kinds import kind_named
+        >>> kind_named("ldprt").refuse("a.npz", "view takes SH bakes")
+        Traceback (most recent call last):
+        ...
+        prtkit.errors.InputError: a.npz: is an LDPRT bake; view takes SH bakes (see docs/ldprt.md)
+        """
         raise InputError(path, f"is {_article(self.label)} {self.label}; {what} (see {self.doc})")
 
 
 def refuse_params(kind_label: str, takes: str, **params) -> None:
     """ParameterError naming the first of ``params`` that is set: a kind's relight got a parameter it has no
-    use for (``takes`` says which kinds it applies to, e.g. ``"SH bakes"``)."""
+    use for (``takes`` says which kinds it applies to, e.g. ``"SH bakes"``).
+
+    Examples
+    --------
+    >>> refuse_params("wavelet bake", "SH bakes", rotate=None)  # unset: nothing happens
+    >>> refuse_params("wavelet bake", "SH bakes", rotate=None, eye=(0, 0, 1))
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.ParameterError: eye: applies to SH bakes only (this is a wavelet bake)
+    """
     for name, value in params.items():
         if value is not None:
             raise ParameterError(name, f"applies to {takes} only (this is {_article(kind_label)} {kind_label})")

@@ -35,7 +35,17 @@ KINDS: tuple[BakeKind, ...] = (TEXTURE, WAVELET, LDPRT, DYNAMIC, PROBES, WAVELET
 
 
 def kind_named(name: str) -> BakeKind:
-    """The kind called ``name`` (ValueError naming the known ones otherwise)."""
+    """The kind called ``name`` (ValueError naming the known ones otherwise).
+
+    Examples
+    --------
+    >>> kind_named("wavelet").label
+    'wavelet bake'
+    >>> kind_named("nope")
+    Traceback (most recent call last):
+    ...
+    ValueError: kind: unknown 'nope' (expected one of texture, wavelet, ldprt, dynamic, probes, wavelet_glossy, sh)
+    """
     for k in KINDS:
         if k.name == name:
             return k
@@ -43,12 +53,24 @@ def kind_named(name: str) -> BakeKind:
 
 
 def kinds_that(capability: str) -> list[BakeKind]:
-    """The kinds that can ``capability``, in the registry's order."""
+    """The kinds that can ``capability``, in the registry's order.
+
+    Examples
+    --------
+    >>> [k.name for k in kinds_that("compress")], [k.name for k in kinds_that("animate")]
+    (['sh'], ['ldprt', 'dynamic'])
+    """
     return [k for k in KINDS if k.can(capability)]
 
 
 def light_kind(path) -> str | None:
-    """``"wavelet"`` for a wavelet light ``.npz``, ``"sh"`` for a light ``.json``, None for anything else."""
+    """``"wavelet"`` for a wavelet light ``.npz``, ``"sh"`` for a light ``.json``, None for anything else.
+
+    Examples
+    --------
+    >>> light_kind("sky.json"), light_kind("missing.npz")
+    ('sh', None)
+    """
     p = Path(path)
     if p.suffix.lower() == ".json":
         return "sh"
@@ -67,7 +89,24 @@ def _checked(path) -> Path:
 
 
 def kind_of(path) -> BakeKind:
-    """The kind of the bake file ``path``; one-line InputError for a missing file, a light or another suffix."""
+    """The kind of the bake file ``path``; one-line InputError for a missing file, a light or another suffix.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> tri = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    >>> b = Bake(tri, np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.ones((3, 1, 4)), 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_bake(os.path.join(d, "tri.glb"), b)
+    ...     name = kind_of(os.path.join(d, "tri.glb")).name
+    ...     try:
+    ...         kind_of(os.path.join(d, "none.npz"))
+    ...     except InputError as exc:
+    ...         missing = str(exc).endswith("none.npz: no such file")
+    >>> name, missing
+    ('sh', True)
+    """
     p = _checked(path)
     for k in KINDS:
         if k.sniff(p):
@@ -76,7 +115,17 @@ def kind_of(path) -> BakeKind:
 
 
 def kind_for_model(model: type) -> BakeKind:
-    """The kind whose model class is ``model`` (ValueError otherwise)."""
+    """The kind whose model class is ``model`` (ValueError otherwise).
+
+    Examples
+    --------
+    >>> kind_for_model(Bake).name
+    'sh'
+    >>> kind_for_model(dict)
+    Traceback (most recent call last):
+    ...
+    ValueError: bake: dict is not a bake model of any kind
+    """
     for k in KINDS:
         if k.model is model:
             return k
@@ -84,19 +133,60 @@ def kind_for_model(model: type) -> BakeKind:
 
 
 def kind_for(bake: Any) -> BakeKind:
-    """The kind of an in-memory bake (by its model class)."""
+    """The kind of an in-memory bake (by its model class).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> tri = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    >>> b = Bake(tri, np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.ones((3, 1, 4)), 2, "unshadowed")
+    >>> kind_for(b).label
+    'SH bake'
+    """
     return kind_for_model(type(bake))
 
 
 def load_any(path) -> Any:
-    """Read a bake of any kind (its kind's reader)."""
+    """Read a bake of any kind (its kind's reader).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> tri = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    >>> t = np.arange(12, dtype=np.float32).reshape(3, 1, 4)
+    >>> b = Bake(tri, np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), t, 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_bake(os.path.join(d, "tri.npz"), b)
+    ...     back = load_any(os.path.join(d, "tri.npz"))
+    >>> type(back).__name__, np.array_equal(back.transfer, t), back.mode
+    ('Bake', True, 'unshadowed')
+    """
     p = Path(path)
     return kind_of(p).load(p)
 
 
 def load_as(path, capability: str, what: str) -> tuple[BakeKind, Any]:
     """(kind, bake) of ``path`` when its kind can ``capability``; else one line naming the kind and ``what``
-    the command takes (``"compress takes SH bakes"``)."""
+    the command takes (``"compress takes SH bakes"``).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> tri = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    >>> b = Bake(tri, np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.ones((3, 1, 4)), 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     f = os.path.join(d, "tri.npz")
+    ...     save_bake(f, b)
+    ...     k, back = load_as(f, "compress", "compress takes SH bakes")
+    ...     try:
+    ...         load_as(f, "animate", "play takes animated bakes")
+    ...     except InputError as exc:
+    ...         refused = "tri.npz: is an SH bake; play takes animated bakes" in str(exc)
+    >>> k.name, back.n_vertices, refused
+    ('sh', 3, True)
+    """
     p = Path(path)
     k = kind_of(p)
     k.require(capability, p, what)
@@ -104,7 +194,20 @@ def load_as(path, capability: str, what: str) -> tuple[BakeKind, Any]:
 
 
 def describe(path) -> dict:
-    """What ``prtkit info`` prints for a bake file of any kind."""
+    """What ``prtkit info`` prints for a bake file of any kind.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> tri = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    >>> b = Bake(tri, np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.ones((3, 1, 4)), 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_bake(os.path.join(d, "tri.npz"), b)
+    ...     info = describe(os.path.join(d, "tri.npz"))
+    >>> info["vertices"], info["faces"], info["order"], info["mode"]
+    (3, 1, 2, 'unshadowed')
+    """
     k, bake = kind_of(path), None
     bake = k.load(Path(path))
     return k.describe(Path(path), bake)
@@ -112,7 +215,21 @@ def describe(path) -> dict:
 
 def save_bake(path, bake: Any, **options) -> None:
     """Write ``bake`` of any kind as .npz or .glb (by suffix), atomically; ``options`` go to its kind's writer
-    (an SH bake's ``glb_bits``)."""
+    (an SH bake's ``glb_bits``).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> tri = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    >>> t = np.full((3, 1, 4), 0.5, np.float32)
+    >>> b = Bake(tri, np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), t, 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_bake(os.path.join(d, "tri.glb"), b, glb_bits=32)
+    ...     back = load_any(os.path.join(d, "tri.glb"))
+    >>> np.array_equal(back.transfer, t), back.faces.tolist()
+    (True, [[0, 1, 2]])
+    """
     k = kind_for(bake)
     if k.save is None:
         raise ValueError(f"bake: a {k.label} is written by its command, not by save_bake")
@@ -120,7 +237,20 @@ def save_bake(path, bake: Any, **options) -> None:
 
 
 def load_bake(path) -> Bake:
-    """Read an SH bake; one line naming the file and its kind for a bake of another kind."""
+    """Read an SH bake; one line naming the file and its kind for a bake of another kind.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> tri = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    >>> b = Bake(tri, np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.ones((3, 3, 9)), 3, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_bake(os.path.join(d, "tri.npz"), b)
+    ...     back = load_bake(os.path.join(d, "tri.npz"))
+    >>> back.order, back.channels, back.transfer.shape
+    (3, 3, (3, 3, 9))
+    """
     p = Path(path)
     k = kind_of(p)
     if k is not SH:
@@ -129,5 +259,18 @@ def load_bake(path) -> Bake:
 
 
 def load_any_bake(path) -> Any:
-    """Read a bake of any kind (the name of prtkit 0.x; :func:`load_any`)."""
+    """Read a bake of any kind (the name of prtkit 0.x; :func:`load_any`).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> tri = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    >>> b = Bake(tri, np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.ones((3, 1, 4)), 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_bake(os.path.join(d, "tri.npz"), b)
+    ...     back = load_any_bake(os.path.join(d, "tri.npz"))
+    >>> type(back).__name__, np.array_equal(back.positions, tri)
+    ('Bake', True)
+    """
     return load_any(path)

@@ -14,7 +14,21 @@ from ...limits import check_limit
 
 def require(z: NpzReader, p: Path, names, kind: str) -> None:
     """One-line InputError naming ``p`` and every member of ``names`` that ``z`` lacks:
-    "not a prtkit {kind}: missing a, b"."""
+    "not a prtkit {kind}: missing a, b".
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     p = Path(d) / "m.npz"
+    ...     np.savez(p, positions=np.zeros((3, 3)))
+    ...     with NpzReader(p) as z:
+    ...         try:
+    ...             require(z, p, ["positions", "transfer", "order"], "SH bake")
+    ...         except InputError as exc:
+    ...             print(str(exc).split(": ", 1)[1])
+    not a prtkit SH bake: missing transfer, order
+    """
     missing = [k for k in names if k not in z]
     if missing:
         raise InputError(p, f"not a prtkit {kind}: missing {', '.join(missing)}")
@@ -23,7 +37,19 @@ def require(z: NpzReader, p: Path, names, kind: str) -> None:
 def read_mesh(z: NpzReader, p: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """The ``positions``, ``normals`` and ``faces`` members and V, each checked before it is read (its kind,
     ``normals``' V rows, the ``mesh_elements`` limit); InputError naming ``p`` and the member.  V is the rows
-    of a 2-D ``positions``, else 0 (the caller's validation refuses such a mesh)."""
+    of a 2-D ``positions``, else 0 (the caller's validation refuses such a mesh).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     p = Path(d) / "m.npz"
+    ...     np.savez(p, positions=np.zeros((3, 3)), normals=np.ones((3, 3)), faces=np.array([[0, 1, 2]]))
+    ...     with NpzReader(p) as z:
+    ...         positions, normals, faces, v = read_mesh(z, p)
+    >>> v, faces.tolist(), normals.shape
+    (3, [[0, 1, 2]], (3, 3))
+    """
     positions = read_numeric(z, "positions", "fiu", p)
     v = positions.shape[0] if positions.ndim == 2 else 0
     check_limit("mesh_elements", v, "positions", p)
@@ -34,7 +60,24 @@ def read_mesh(z: NpzReader, p: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 
 def read_numeric(z: NpzReader, name: str, kinds: str, p: Path, rows: int | None = None, like=None) -> np.ndarray:
-    """Member ``name``, refused unless its dtype kind is in ``kinds`` and its header fits the mesh (before reading)."""
+    """Member ``name``, refused unless its dtype kind is in ``kinds`` and its header fits the mesh (before reading).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     p = Path(d) / "m.npz"
+    ...     np.savez(p, faces=np.array([[0, 1, 2]]), normals=np.ones((3, 3)))
+    ...     with NpzReader(p) as z:
+    ...         faces = read_numeric(z, "faces", "iu", p).tolist()
+    ...         try:
+    ...             read_numeric(z, "normals", "fiu", p, rows=4)
+    ...         except InputError as exc:
+    ...             print(str(exc).split(": ", 1)[1])
+    'normals' has shape (3, 3), expected 4 rows (one per vertex)
+    >>> faces
+    [[0, 1, 2]]
+    """
     shape, dtype = z.header(name)
     if dtype.kind not in kinds:
         raise InputError(p, f"{name!r} has type {dtype}, expected numbers")
@@ -64,7 +107,18 @@ def read_meta(z: NpzReader, p: Path) -> dict:
 
 
 def npz_basis(path) -> str:
-    """``"wavelet"`` or ``"sh"``: the basis an .npz bake declares (``basis`` absent means SH)."""
+    """``"wavelet"`` or ``"sh"``: the basis an .npz bake declares (``basis`` absent means SH).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     np.savez(Path(d) / "a.npz", transfer=np.zeros(4))
+    ...     np.savez(Path(d) / "b.npz", wavelet_indptr=np.zeros(2))
+    ...     np.savez(Path(d) / "c.npz", basis=np.array("sh"))
+    ...     [npz_basis(Path(d) / n) for n in ("a.npz", "b.npz", "c.npz")]
+    ['sh', 'wavelet', 'sh']
+    """
     with NpzReader(path) as z:
         if "basis" in z:
             return str(z.read_scalar("basis", "U", "a text"))
@@ -78,7 +132,22 @@ WAVELET_ONLY = ("wavelet_*", "cube_size", "bits", "channels")
 
 def refuse_foreign(z: NpzReader, p: Path, patterns, other: str) -> None:
     """One-line InputError when ``z`` also holds members of another kind (``patterns``, e.g. :data:`SH_ONLY`):
-    a file with both would be read as whichever kind was asked first, so neither reader takes it."""
+    a file with both would be read as whichever kind was asked first, so neither reader takes it.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     p = Path(d) / "m.npz"
+    ...     np.savez(p, transfer=np.zeros(4), wavelet_indptr=np.zeros(2))
+    ...     with NpzReader(p) as z:
+    ...         refuse_foreign(z, p, SH_ONLY[2:], "SH bake")  # no order or cpca_* member: passes
+    ...         try:
+    ...             refuse_foreign(z, p, WAVELET_ONLY, "wavelet bake")
+    ...         except InputError as exc:
+    ...             print(str(exc).split(": ", 1)[1].split(":")[0])
+    also holds wavelet bake members (wavelet_indptr)
+    """
     from fnmatch import fnmatchcase
 
     found = [n for n in z.names if any(fnmatchcase(n, pat) for pat in patterns)]

@@ -34,6 +34,13 @@ class Bake:
     (bounces, rays, seed, albedo source ...).  A glossy bake holds transfer
     matrices (V, C, order**2, order**2) instead and ``meta["material"]``
     (:meth:`prtkit.transfer.GlossyMaterial.to_meta`; docs/glossy.md).
+
+    Examples
+    --------
+    >>> tri = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    >>> b = Bake(tri, np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.ones((3, 3, 4)), 2, "unshadowed")
+    >>> b.n_vertices, b.channels, b.glossy, b.transfer_set("unshadowed") is b.transfer
+    (3, 3, False, True)
     """
 
     positions: np.ndarray
@@ -73,7 +80,16 @@ class Bake:
 
 
 def is_matrix_bake(bake: Bake) -> bool:
-    """True for glossy bakes: transfer matrices (V, C, n^2, n^2) with ``meta["material"]`` (docs/glossy.md)."""
+    """True for glossy bakes: transfer matrices (V, C, n^2, n^2) with ``meta["material"]`` (docs/glossy.md).
+
+    Examples
+    --------
+    >>> tri, n, f = np.zeros((3, 3)), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]])
+    >>> is_matrix_bake(Bake(tri, n, f, np.ones((3, 1, 4)), 2, "unshadowed"))
+    False
+    >>> is_matrix_bake(Bake(tri, n, f, np.ones((3, 1, 4, 4)), 2, "unshadowed"))
+    True
+    """
     mat = (bake.meta or {}).get("material")
     return np.ndim(bake.transfer) == 4 or (isinstance(mat, dict) and mat.get("type") == "glossy")
 
@@ -84,6 +100,18 @@ def validate(bake: Bake, path="bake") -> Bake:
     Positions (V, 3) and normals (V, 3) finite, faces (F, 3) indexing them,
     ``order`` 1..32, every transfer set (V, 1|3, order**2) (matrices for a
     glossy bake) and finite, ``meta`` a dict, the SH convention prtkit's.
+
+    Examples
+    --------
+    >>> tri = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    >>> b = Bake(tri, np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.ones((3, 1, 4)), 2, "unshadowed")
+    >>> validate(b) is b
+    True
+    >>> b.transfer = np.ones((3, 1, 9))
+    >>> validate(b, "tri.npz")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: tri.npz: transfer set 'unshadowed' has shape (3, 1, 9), expected (3, 1|3, 4)
     """
     v = check_mesh_members(bake.positions, bake.normals, bake.faces, path)
     if not isinstance(bake.meta, dict):
@@ -113,7 +141,15 @@ def validate(bake: Bake, path="bake") -> Bake:
 
 
 def material_of(bake: Bake) -> GlossyMaterial | None:
-    """The glossy material of a bake (None for a diffuse bake)."""
+    """The glossy material of a bake (None for a diffuse bake).
+
+    Examples
+    --------
+    >>> tri, n, f = np.zeros((3, 3)), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]])
+    >>> diffuse = {"material": {"type": "diffuse"}}
+    >>> material_of(Bake(tri, n, f, np.ones((3, 1, 4)), 2, "unshadowed", meta=diffuse)) is None
+    True
+    """
     m = (bake.meta or {}).get("material")
     if m is None or (isinstance(m, dict) and m.get("type", "diffuse") == "diffuse"):
         return None

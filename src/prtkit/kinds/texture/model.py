@@ -45,7 +45,17 @@ TEXTURE_VERSION = 1
 
 @dataclass
 class TextureBake:
-    """A mesh with diffuse SH transfer per texel (see the module docstring for the shapes)."""
+    """A mesh with diffuse SH transfer per texel (see the module docstring for the shapes).
+
+    Examples
+    --------
+    >>> from prtkit.geometry import finish_mesh
+    >>> corners = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]])
+    >>> quad = finish_mesh("quad", corners, np.array([[0, 2, 1], [0, 3, 2]]))
+    >>> b = bake_texture_mesh(quad, 16, BakeOptions(mode="unshadowed", order=2))
+    >>> b.texture_size, b.transfer.shape[1:], b.n_texels == b.texel_index.shape[0]
+    ((16, 16), (1, 4), True)
+    """
 
     positions: np.ndarray
     normals: np.ndarray
@@ -241,7 +251,21 @@ def lightmap(bake: TextureBake, radiance: np.ndarray) -> np.ndarray:
 
 
 def save_texture_npz(path, bake: TextureBake) -> None:
-    """Write a texture bake as .npz, atomically and deterministically."""
+    """Write a texture bake as .npz, atomically and deterministically.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from prtkit.geometry import finish_mesh
+    >>> corners = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]])
+    >>> quad = finish_mesh("quad", corners, np.array([[0, 2, 1], [0, 3, 2]]))
+    >>> b = bake_texture_mesh(quad, 16, BakeOptions(mode="unshadowed", order=2))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_texture_npz(Path(d) / "a.npz", b)
+    ...     save_texture_npz(Path(d) / "b.npz", b)
+    ...     (Path(d) / "a.npz").read_bytes() == (Path(d) / "b.npz").read_bytes(), is_texture_npz(Path(d) / "a.npz")
+    (True, True)
+    """
     validate_texture(bake, path)
     buried = np.zeros(bake.n_texels, bool) if bake.buried is None else bake.buried
     arrays = {
@@ -270,7 +294,17 @@ def save_texture_npz(path, bake: TextureBake) -> None:
 
 
 def is_texture_npz(path) -> bool:
-    """Whether an .npz is a texture bake: it has a ``texel_index`` member (membership only, nothing is read)."""
+    """Whether an .npz is a texture bake: it has a ``texel_index`` member (membership only, nothing is read).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     np.savez(Path(d) / "t.npz", texel_index=np.zeros((1, 2), np.int32))
+    ...     np.savez(Path(d) / "v.npz", transfer=np.zeros((3, 1, 4)))
+    ...     is_texture_npz(Path(d) / "t.npz"), is_texture_npz(Path(d) / "v.npz")
+    (True, False)
+    """
     with NpzReader(path) as z:
         return "texel_index" in z
 
@@ -280,7 +314,21 @@ _REQUIRED += ("texel_positions", "texel_normals", "transfer", "order", "mode")
 
 
 def load_texture_npz(path) -> TextureBake:
-    """Read a texture .npz bake; one-line InputError naming the file when it is not a valid one."""
+    """Read a texture .npz bake; one-line InputError naming the file when it is not a valid one.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from prtkit.geometry import finish_mesh
+    >>> corners = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]])
+    >>> quad = finish_mesh("quad", corners, np.array([[0, 2, 1], [0, 3, 2]]))
+    >>> b = bake_texture_mesh(quad, 16, BakeOptions(mode="unshadowed", order=2))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_texture_npz(Path(d) / "t.npz", b)
+    ...     back = load_texture_npz(Path(d) / "t.npz")
+    >>> np.array_equal(back.transfer, b.transfer), np.array_equal(back.texel_index, b.texel_index), back.order
+    (True, True, 2)
+    """
     p = Path(path)
     with NpzReader(p) as z:
         require(z, p, _REQUIRED, "texture bake")

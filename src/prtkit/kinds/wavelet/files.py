@@ -29,7 +29,23 @@ from .model import WAVELET_FORMAT, WAVELET_VERSION, WaveletBake, validate_wavele
 
 
 def save_wavelet_npz(path, bake: WaveletBake) -> None:
-    """Write a wavelet bake as .npz, atomically and deterministically."""
+    """Write a wavelet bake as .npz, atomically and deterministically.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from prtkit.geometry import finish_mesh
+    >>> from prtkit.kinds.wavelet.build import BakeOptions, bake_wavelet_mesh
+    >>> corners = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]])
+    >>> quad = finish_mesh("quad", corners, np.array([[0, 2, 1], [0, 3, 2]]))
+    >>> b = bake_wavelet_mesh(quad, BakeOptions(mode="unshadowed"), cube_size=8)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_wavelet_npz(Path(d) / "a.npz", b)
+    ...     save_wavelet_npz(Path(d) / "b.npz", b)
+    ...     (Path(d) / "a.npz").read_bytes() == (Path(d) / "b.npz").read_bytes()
+    True
+    """
     validate_wavelet(bake, path)
     t = bake.transfer
     meta = {**bake.meta, "basis": BASIS_WAVELET, "cube_size": t.size, "bits": t.bits}
@@ -61,7 +77,23 @@ _REQUIRED = ("positions", "normals", "faces", "mode", "cube_size", "bits", "chan
 
 
 def load_wavelet_npz(path) -> WaveletBake:
-    """Read a wavelet .npz bake; one-line InputError naming the file when it is not a valid one."""
+    """Read a wavelet .npz bake; one-line InputError naming the file when it is not a valid one.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from prtkit.geometry import finish_mesh
+    >>> from prtkit.kinds.wavelet.build import BakeOptions, bake_wavelet_mesh
+    >>> corners = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]])
+    >>> quad = finish_mesh("quad", corners, np.array([[0, 2, 1], [0, 3, 2]]))
+    >>> b = bake_wavelet_mesh(quad, BakeOptions(mode="unshadowed"), cube_size=8)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_wavelet_npz(Path(d) / "w.npz", b)
+    ...     back = load_wavelet_npz(Path(d) / "w.npz")
+    >>> np.array_equal(back.transfer.values, b.transfer.values), back.cube_size, back.mode
+    (True, 8, 'unshadowed')
+    """
     p = Path(path)
     with NpzReader(p) as z:
         require(z, p, _REQUIRED, "wavelet bake")

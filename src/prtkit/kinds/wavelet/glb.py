@@ -57,7 +57,21 @@ _NAMES = {v: k for k, v in _TYPES.items()}
 
 
 def save_wavelet_glb(path, bake: WaveletBake) -> None:
-    """Write a wavelet bake as .glb (layout in the module docstring), atomically and deterministically."""
+    """Write a wavelet bake as .glb (layout in the module docstring), atomically and deterministically.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from prtkit.geometry import finish_mesh
+    >>> from prtkit.kinds.wavelet.build import BakeOptions, bake_wavelet_mesh
+    >>> corners = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]])
+    >>> quad = finish_mesh("quad", corners, np.array([[0, 2, 1], [0, 3, 2]]))
+    >>> b = bake_wavelet_mesh(quad, BakeOptions(mode="unshadowed"), cube_size=8)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_wavelet_glb(Path(d) / "w.glb", b)
+    ...     is_wavelet_glb(Path(d) / "w.glb")
+    True
+    """
     import pygltflib as g
 
     validate_wavelet(bake, path)
@@ -117,12 +131,40 @@ def wavelet_glb_info(gltf) -> dict | None:
 
 
 def is_wavelet_glb(path) -> bool:
-    """True when the .glb declares a wavelet bake (its JSON only is read)."""
+    """True when the .glb declares a wavelet bake (its JSON only is read).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from prtkit.kinds.registry import save_bake
+    >>> from prtkit.kinds.sh.model import Bake
+    >>> tri = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    >>> b = Bake(tri, np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.ones((3, 1, 4)), 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_bake(Path(d) / "sh.glb", b)
+    ...     is_wavelet_glb(Path(d) / "sh.glb")
+    False
+    """
     return wavelet_glb_info(load_gltf(Path(path))) is not None
 
 
 def load_wavelet_glb(path) -> WaveletBake:
-    """Read a wavelet .glb of :func:`save_wavelet_glb`; one-line InputError naming the file otherwise."""
+    """Read a wavelet .glb of :func:`save_wavelet_glb`; one-line InputError naming the file otherwise.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from prtkit.geometry import finish_mesh
+    >>> from prtkit.kinds.wavelet.build import BakeOptions, bake_wavelet_mesh
+    >>> corners = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]])
+    >>> quad = finish_mesh("quad", corners, np.array([[0, 2, 1], [0, 3, 2]]))
+    >>> b = bake_wavelet_mesh(quad, BakeOptions(mode="unshadowed"), cube_size=8)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_wavelet_glb(Path(d) / "w.glb", b)
+    ...     back = load_wavelet_glb(Path(d) / "w.glb")
+    >>> np.array_equal(back.transfer.indptr, b.transfer.indptr), back.bits, back.faces.tolist()
+    (True, 8, [[0, 2, 1], [0, 3, 2]])
+    """
     p = Path(path)
     gltf = load_gltf(p)
     info = wavelet_glb_info(gltf)

@@ -16,7 +16,23 @@ from .relight import relight_wavelet_bake, resolve_wavelet_light
 
 
 def sniff(path: Path) -> bool:
-    """Whether ``path`` declares a wavelet bake (an .npz's ``basis``, a .glb's extras); False if unreadable."""
+    """Whether ``path`` declares a wavelet bake (an .npz's ``basis``, a .glb's extras); False if unreadable.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from prtkit.geometry import finish_mesh
+    >>> from prtkit.kinds.wavelet.build import BakeOptions, bake_wavelet_mesh
+    >>> corners = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]])
+    >>> quad = finish_mesh("quad", corners, np.array([[0, 2, 1], [0, 3, 2]]))
+    >>> b = bake_wavelet_mesh(quad, BakeOptions(mode="unshadowed"), cube_size=8)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save(Path(d) / "w.npz", b)
+    ...     _ = (Path(d) / "junk.glb").write_bytes(b"not a glb")
+    ...     sniff(Path(d) / "w.npz"), sniff(Path(d) / "junk.glb")
+    (True, False)
+    """
     try:
         if path.suffix.lower() == ".npz":
             return npz_basis(path) == BASIS_WAVELET

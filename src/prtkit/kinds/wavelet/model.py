@@ -34,6 +34,16 @@ class WaveletBake:
     quantised sparse transfer of ``mode`` stored by coefficient
     (:class:`prtkit.wavelet.SparseTransfer`); ``meta`` as for SH bakes plus
     ``basis``, ``cube_size`` and ``bits``.
+
+    Examples
+    --------
+    >>> from prtkit.geometry import finish_mesh
+    >>> from prtkit.kinds.wavelet.build import BakeOptions, bake_wavelet_mesh
+    >>> corners = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]])
+    >>> quad = finish_mesh("quad", corners, np.array([[0, 2, 1], [0, 3, 2]]))
+    >>> b = bake_wavelet_mesh(quad, BakeOptions(mode="unshadowed"), cube_size=8)
+    >>> b.n_vertices, b.channels, b.cube_size, b.bits, b.basis
+    (4, 1, 8, 8, 'wavelet')
     """
 
     positions: np.ndarray
@@ -64,7 +74,23 @@ class WaveletBake:
 
 
 def validate_wavelet(bake: WaveletBake, path="bake") -> WaveletBake:
-    """Check the mesh, the sparse arrays against it and ``meta``; raise InputError naming ``path``."""
+    """Check the mesh, the sparse arrays against it and ``meta``; raise InputError naming ``path``.
+
+    Examples
+    --------
+    >>> from prtkit.geometry import finish_mesh
+    >>> from prtkit.kinds.wavelet.build import BakeOptions, bake_wavelet_mesh
+    >>> corners = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]])
+    >>> quad = finish_mesh("quad", corners, np.array([[0, 2, 1], [0, 3, 2]]))
+    >>> b = bake_wavelet_mesh(quad, BakeOptions(mode="unshadowed"), cube_size=8)
+    >>> validate_wavelet(b) is b
+    True
+    >>> b.mode = ""
+    >>> validate_wavelet(b, "w.npz")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: w.npz: mode must be a name, got ''
+    """
     v = check_mesh_members(bake.positions, bake.normals, bake.faces, path)
     if not isinstance(bake.meta, dict):
         raise InputError(path, f"metadata must be a dict (a JSON object), got a {type(bake.meta).__name__}")
@@ -102,7 +128,18 @@ def check_sparse(t: SparseTransfer, path) -> None:
 
 
 def wavelet_summary(bake: WaveletBake) -> dict:
-    """What ``prtkit info`` reports of a wavelet bake's transfer."""
+    """What ``prtkit info`` reports of a wavelet bake's transfer.
+
+    Examples
+    --------
+    >>> from prtkit.geometry import finish_mesh
+    >>> from prtkit.kinds.wavelet.build import BakeOptions, bake_wavelet_mesh
+    >>> corners = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]])
+    >>> quad = finish_mesh("quad", corners, np.array([[0, 2, 1], [0, 3, 2]]))
+    >>> s = wavelet_summary(bake_wavelet_mesh(quad, BakeOptions(mode="unshadowed"), cube_size=8))
+    >>> s["basis"], s["coefficients"] == 6 * 8 * 8, s["mode"]
+    ('wavelet', True, 'unshadowed')
+    """
     t = bake.transfer
     dense = t.n_vertices * t.channels * t.n_coefficients * 4
     return {
