@@ -95,9 +95,9 @@ def run(args) -> int:
     # (the sum of |T| per row, as prtkit view checks) is that check, without projecting the test lights.
     err = None
     if args.quiet and not args.json:
-        t = np.abs(np.asarray(bake.transfer, np.float64))
-        if not t.reshape(len(t), -1).sum(axis=1).max() <= np.finfo(np.float32).max:
-            raise InputError(args.baked, f"radiance under a unit light {OVERFLOW}")
+        from ..relight.finite import check_unit_light
+
+        check_unit_light(bake.transfer, args.baked)
     else:
         lights = evaluation_lights(bake.order, rotations=2 if glossy else 4)
         with np.errstate(over="ignore", invalid="ignore"):

@@ -86,7 +86,9 @@ def _check_inputs(baked: Path, light: Path | None) -> None:
         # Served anyway: the page shows the same problem in words (and this keeps it testable).
         print(f"prtkit: warning: {str(exc).splitlines()[0]}; the page will show this error", file=sys.stderr)
     else:
-        _check_unit_light(baked, getattr(bake, "transfer", None))
+        from ..relight.finite import check_unit_light  # the page relights in float32
+
+        check_unit_light(getattr(bake, "transfer", None), baked)
         if (c := getattr(bake, "compressed", None)) is not None and len(c.shape) != 2:
             print(
                 f"prtkit: warning: {baked}: a compressed glossy bake; the viewer draws compressed diffuse bakes "
@@ -110,21 +112,6 @@ def _check_inputs(baked: Path, light: Path | None) -> None:
         from ..lights import load_environment
 
         load_environment(light)
-
-
-def _check_unit_light(baked: Path, transfer) -> None:
-    """The page relights in float32: refuse a transfer that overflows it under a light of unit coefficients
-    (the sum of |T| per row bounds that radiance; a real bake's is below 100, a hostile one's 1e39)."""
-    import numpy as np
-
-    if transfer is None or not np.size(transfer):
-        return
-    t = np.asarray(transfer, dtype=np.float64)
-    bound = np.abs(t.reshape(-1, t.shape[-1])).sum(axis=1).max()
-    if not bound <= np.finfo(np.float32).max:
-        from ..relight.finite import OVERFLOW
-
-        raise PrtkitError(f"{baked}: radiance under a unit light {OVERFLOW}")
 
 
 def _check_wavelet(baked: Path, light: Path | None) -> None:

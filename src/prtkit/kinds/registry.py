@@ -208,9 +208,8 @@ def describe(path) -> dict:
     >>> info["vertices"], info["faces"], info["order"], info["mode"]
     (3, 1, 2, 'unshadowed')
     """
-    k, bake = kind_of(path), None
-    bake = k.load(Path(path))
-    return k.describe(Path(path), bake)
+    k = kind_of(path)
+    return k.describe(Path(path), k.load(Path(path)))
 
 
 def save_bake(path, bake: Any, **options) -> None:

@@ -49,3 +49,22 @@ def finite_radiance(compute: Callable[[], np.ndarray], bake, light=None) -> np.n
         radiance = np.asarray(compute(), dtype=np.float32)
     check_finite_radiance(radiance, bake, light)
     return radiance
+
+
+def check_unit_light(transfer, bake) -> None:
+    """InputError naming ``bake`` when ``transfer`` (..., n^2) could relight beyond float32 under a light of
+    unit coefficients: the sum of |T| over a row's coefficients bounds that radiance (a real bake's is below
+    100, a hostile one's 1e39).  The check of the commands that relight no real light (``view``, quiet
+    ``compress``).
+
+    >>> check_unit_light(np.ones((2, 3, 4)), "b.npz")
+    >>> check_unit_light(np.full((1, 1, 4), 1e38), "b.npz")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: b.npz: radiance under a unit light overflows (values beyond float32)
+    """
+    if transfer is None or not np.size(transfer):
+        return
+    t = np.asarray(transfer, dtype=np.float64)
+    if not np.abs(t.reshape(-1, t.shape[-1])).sum(axis=1).max() <= np.finfo(np.float32).max:
+        raise InputError(bake, f"radiance under a unit light {OVERFLOW}")
