@@ -173,7 +173,7 @@ def test_the_commands(tmp_path, rng):
         (("render", out, "--light", light, "-o", tmp_path / "x.png"), "probe grid"),
         (("relight", out, "--light", light, "--view", "0,0,3", "-o", tmp_path / "x.npz"), "--view"),
         (("bake", mesh, "--probes", "2,2,2", "--texture", 32, "-o", tmp_path / "x.npz"), "--texture"),
-        (("bake", mesh, "--probes", "2,2,2", "--mode", "interreflected", "-o", tmp_path / "x.npz"), "--mode"),
+        (("bake", mesh, "--probes", "2,2,2", "--mode", "unshadowed", "-o", tmp_path / "x.npz"), "--mode"),
         (("bake", mesh, "--spacing", 1, "-o", tmp_path / "x.npz"), "--spacing"),
     ):
         r = _prtkit(*args)

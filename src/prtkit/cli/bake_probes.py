@@ -1,9 +1,11 @@
 """``prtkit bake SCENE --probes auto|NX,NY,NZ``: a grid of volume PRT probes (docs/probes.md).
 
 A thin layer over :func:`prtkit.kinds.probes.bake_probes`: the flags (``--probes``, ``--bounds``,
-``--spacing``), their checks against the rest of ``prtkit bake`` (one scene, -o OUT.npz, shadowed), a
-summary line and the grid written to ``-o``.  ``cmd_bake`` registers the flags with :func:`add_probe_args`
-and hands over to :func:`run_probes` when :func:`probes_requested`.
+``--spacing``), their checks against the rest of ``prtkit bake`` (one scene, -o OUT.npz, shadowed or
+interreflected), a summary line and the grid written to ``-o``, in memory or streamed (``--stream``,
+``--resume``, ``--scheduler``: :func:`prtkit.scale.probes_stream.bake_probes_streamed`).  ``cmd_bake``
+registers the flags with :func:`add_probe_args` and hands over to :func:`run_probes` when
+:func:`probes_requested`.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..errors import PrtkitError
+from ..errors import ParameterError, PrtkitError
 from ._args import floats, real
 from .summary import note
 
@@ -63,9 +65,8 @@ def _refuse(args) -> None:
     refused = (
         ("--basis wavelet", args.basis != "sh"),
         ("--material glossy", args.material != "diffuse"),
-        ("--mode " + str(args.mode), args.mode != "shadowed"),
+        ("--mode " + str(args.mode), args.mode not in ("shadowed", "interreflected")),
         ("--channels 3", args.channels != 1),
-        ("--albedo", args.albedo is not None),
         ("--store-all", args.store_all),
         ("--out-dir", args.out_dir is not None),
         ("--format", args.format is not None),
@@ -73,17 +74,45 @@ def _refuse(args) -> None:
         ("--glb-bits", args.glb_bits not in (None, "auto")),
         ("--texture", getattr(args, "texture", None) is not None),
         ("--adaptive", bool(getattr(args, "adaptive", False))),
-        ("--stream", bool(getattr(args, "stream", False))),
-        ("--resume", bool(getattr(args, "resume", False))),
-        ("--scheduler", getattr(args, "scheduler", None) is not None),
     )
     for flag, given in refused:
         if given:
             raise PrtkitError(
-                f"{flag}: not supported with --probes (a probe grid is shadowed SH, one scene, -o OUT.npz)"
+                f"{flag}: not supported with --probes (a probe grid is shadowed or interreflected grey SH, "
+                "one scene, -o OUT.npz)"
             )
+    if args.albedo is not None and args.mode != "interreflected":
+        raise PrtkitError("--albedo applies to --probes with --mode interreflected (the surfaces' reflectance)")
     if args.spacing is not None and args.probes != "auto":
         raise PrtkitError("--spacing applies to --probes auto only (NX,NY,NZ gives the cells)")
+    if getattr(args, "scheduler", None) is not None:
+        from ..scale.distributed import parse_scheduler
+
+        parse_scheduler(args.scheduler)
+
+
+def _streamed(args, mesh, out, kwargs):
+    """``--stream``, ``--resume``, ``--scheduler``: the blocks of probes through a checkpoint (and Dask)."""
+    from ..scale.probes_stream import bake_probes_streamed
+
+    runner = None
+    if args.scheduler is not None:
+        from ..scale.distributed import DaskRunner
+
+        try:
+            runner = DaskRunner(args.scheduler)
+        except ParameterError:  # DaskRunner's own ("cannot connect"): main() prints it with its flag
+            raise
+        except ValueError as exc:  # distributed's own parse of the address
+            raise PrtkitError(f"--scheduler {args.scheduler}: not a scheduler address ({exc})") from None
+    try:
+        return bake_probes_streamed(mesh, out, args.probes, resume=args.resume, runner=runner, **kwargs)
+    except KeyboardInterrupt:
+        print(f"prtkit: checkpoint kept in {out.name}.partial (continue with --resume)", file=sys.stderr)
+        raise
+    finally:
+        if runner is not None:
+            runner.close()
 
 
 def run_probes(args) -> int:
@@ -107,15 +136,16 @@ def run_probes(args) -> int:
     bounds = None if args.bounds is None else (args.bounds[:3], args.bounds[3:])
     mesh = load_mesh(args.mesh[0], args.crease_angle)
     blockers = [load_mesh(b, args.crease_angle) for b in args.blocker]
-    t0 = time.perf_counter()
-    bake = bake_probes(
-        mesh,
-        args.probes,
+    interreflected = args.mode == "interreflected"
+    kwargs = dict(
         bounds=bounds,
         spacing=args.spacing,
         order=ORDER.default if args.order is None else args.order,
         rays=PROBE_RAYS.default if args.rays is None else args.rays,
         seed=args.seed,
+        mode=args.mode,
+        bounces=args.bounces if interreflected else 1,
+        albedo=args.albedo,
         blockers=blockers,
         max_distance=args.max_distance,
         threads=args.threads,
@@ -123,8 +153,13 @@ def run_probes(args) -> int:
         quiet=args.quiet,
         source=args.mesh[0],
     )
+    t0 = time.perf_counter()
+    if args.stream or args.resume or getattr(args, "scheduler", None) is not None:
+        bake = _streamed(args, mesh, out, kwargs)
+    else:
+        bake = bake_probes(mesh, args.probes, **kwargs)
+        save_bake(out, bake)
     seconds = time.perf_counter() - t0
-    save_bake(out, bake)
     nx, ny, nz = bake.counts
     note(args, meshes=1, baked=1, skipped=0, failed=0, errors=[], kind="probes", probes=bake.n_probes,
          grid=[nx, ny, nz], moved=int(bake.moved.sum()), invalid=int((~bake.valid).sum()))  # fmt: skip

@@ -49,8 +49,8 @@ from ..limits import check_limit
 CHECKPOINT_FORMAT = "prtkit-checkpoint"
 CHECKPOINT_VERSION = 1
 
-_PASSES = r"direct|sum|bounce[1-9][0-9]{0,5}"
-_ARRAYS = r"unshadowed|shadowed|interreflected|bounce[1-9][0-9]{0,5}"
+_PASSES = r"direct|sum|bounce[1-9][0-9]{0,5}|probes|probe_surface"
+_ARRAYS = r"unshadowed|shadowed|interreflected|bounce[1-9][0-9]{0,5}|probe_(?:transfer|extra|surface)"
 #: Every name a checkpoint folder may hold (the manifest's temporary file included): any other name means
 #: the folder is not (only) prtkit's, and it is refused untouched.
 CHECKPOINT_NAMES = re.compile(

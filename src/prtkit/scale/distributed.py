@@ -66,9 +66,12 @@ def _job(payload, token: str):
     with _JOBS_LOCK:
         job = _JOBS.get(token)
         if job is None:
-            mesh, blockers, options, albedo, unshadowed = payload
             _JOBS.clear()  # one bake at a time per worker: drop the previous bake's scene
-            job = _JOBS[token] = DiffuseBlocks(mesh, options, blockers, albedo, unshadowed)
+            if callable(payload[0]):  # another job's blocks (scale/probes_stream.py): (factory, arguments)
+                job = _JOBS[token] = payload[0](*payload[1])
+            else:
+                mesh, blockers, options, albedo, unshadowed = payload
+                job = _JOBS[token] = DiffuseBlocks(mesh, options, blockers, albedo, unshadowed)
             job.scene  # noqa: B018 - built here, once, not inside the first task's timing
             BUILDS += 1
         return job

@@ -6,6 +6,8 @@ coefficients L to the SH coefficients of the radiance arriving at p:
     L_in(p)_i = sum_j M_ij L_j,    shadowed:  M_ij = integral V(p, w) y_i(w) y_j(w) dw
 
 (V = 1 where the ray from p toward w escapes the scene).  In an open sky M is the identity.
+Interreflected, M also gathers the light the surfaces a ray hits send back toward p
+(:mod:`.probes_bounce`).
 
 Quadrature: every probe traces the same R directions of :func:`sphere_pattern`, a product rule of
 Gauss-Legendre rings in cos(theta) about +Y, each with at least 2n - 1 equally spaced azimuths (a
@@ -40,10 +42,11 @@ from ..geometry.raycast import default_threads
 from ..limits import check_limit
 from ..progress import progress
 from .options import ORDER, Range
+from .probes_bounce import BounceGather, SurfaceLight
 from .tracing import BLOCK_RAYS, ray_sums, run_blocks, vertex_blocks
 
-#: What a probe bake holds: visibility only ("shadowed").  Interreflected probes are not baked yet.
-PROBE_MODES = ("shadowed",)
+#: What a probe bake holds: visibility ("shadowed"), or also the light the surfaces send ("interreflected").
+PROBE_MODES = ("shadowed", "interreflected")
 #: Rays per probe (default, bounds).
 PROBE_RAYS = Range("rays", default=1024, lo=1, hi=1 << 20)
 #: Octahedral depth map size per side (default, bounds).
@@ -191,13 +194,14 @@ class ProbeTransfer:
 class _ProbeTracer:
     """Traces the shared pattern from probe points; gives M, back-face counts and the depth sums per probe."""
 
-    def __init__(self, scene, dirs, weights, order, far, size, max_distance):
+    def __init__(self, scene, dirs, weights, order, far, size, max_distance, surface=None):
         self.scene = scene
         self.dirs = dirs.astype(np.float32)
         self.R = len(dirs)
         y = sh.eval_basis(dirs, order)
         self.iu = np.triu_indices(order * order)
         self.pairs = weights[:, None] * y[:, self.iu[0]] * y[:, self.iu[1]]
+        self.bounce = None if surface is None else BounceGather(surface, weights[:, None] * y)
         self.footprint = depth_footprint(dirs, size)
         self.counts = self.footprint.sum(0)
         self.far = float(far)
@@ -208,7 +212,7 @@ class _ProbeTracer:
         p = len(points)
         o = np.repeat(np.asarray(points, np.float32), self.R, axis=0)
         d = np.tile(self.dirs, (p, 1))
-        prim, _, _, t = self.scene.intersect(o, d, self.tfar)
+        prim, u, v, t = self.scene.intersect(o, d, self.tfar)
         hit = prim >= 0
         idx = np.flatnonzero(hit)
         n, dd = self.scene.face_normal[prim[idx]], d[idx].astype(np.float64)
@@ -220,12 +224,14 @@ class _ProbeTracer:
         m = np.zeros((p, self.n2, self.n2))
         m[:, self.iu[0], self.iu[1]] = flat
         m[:, self.iu[1], self.iu[0]] = flat
+        if self.bounce is not None:  # the surfaces' light: front hits carry it, back hits only occlude
+            m += self.bounce.gather(p, hit & ~back, prim, u, v)
         back_rays = back.reshape(p, self.R)
         nearest = np.where(back_rays, dist, np.inf)
         first = np.argmin(nearest, axis=1)  # the first closest back hit: ties go to the lower ray
         return {
             "transfer": m.astype(np.float32),
-            "back": back_rays.sum(1),
+            "back": back_rays.sum(1).astype(np.float64),
             "sum": q.sum(1),
             "depth_sum": q @ self.footprint,
             "depth_sum2": (q * q) @ self.footprint,
@@ -234,9 +240,104 @@ class _ProbeTracer:
         }
 
 
+#: The per-probe results of a trace besides ``transfer`` (float64; rows of :meth:`ProbeJob.trace`).
+TRACE_KEYS = ("back", "sum", "depth_sum", "depth_sum2", "step_dir", "step_t")
+
+
+class ProbeJob:
+    """A probe bake cut into blocks of probes: :meth:`trace` of a block (any order, any worker) gives the
+    same rows as in one call; :meth:`finish` moves the probes inside geometry and assembles the result.
+    The arguments are :func:`probe_transfer`'s."""
+
+    def __init__(self, scene, points, order=ORDER.default, rays=PROBE_RAYS.default, seed=0, mode="shadowed", *,
+                 far=None, max_shift=None, push=None, depth_size=DEPTH_SIZE.default, max_distance=None,
+                 surface=None, threads=None, block_rays=BLOCK_RAYS, quiet=True):  # fmt: skip
+        if mode not in PROBE_MODES:
+            raise ParameterError("mode", f"probes bake {', '.join(PROBE_MODES)} only, got {mode!r}")
+        if (mode == "interreflected") != (surface is not None):
+            raise ParameterError("mode", "interreflected probes need the surfaces' light (surface=), shadowed none")
+        self.order, self.mode = ORDER.check(order), mode
+        size = DEPTH_SIZE.check(depth_size)
+        pts = np.asarray(points, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0 or not np.all(np.isfinite(pts)):
+            raise ParameterError("points", f"expected finite probe points (P, 3) with P >= 1, got shape {pts.shape}")
+        check_limit("mesh_elements", len(pts), f"{len(pts)} probes")
+        dirs, weights = sphere_pattern(rays, self.order, seed)
+        if far is None:
+            v = np.vstack([np.asarray(scene.positions, np.float64).reshape(-1, 3), pts])
+            far = max(float(np.linalg.norm(v.max(0) - v.min(0))), 1e-6)  # the scene and the probes' box
+        if not (far > 0 and math.isfinite(far)):
+            raise ParameterError("far", f"must be a finite distance > 0, got {far!r}")
+        self.points, self.far = pts, float(far)
+        self.push = 1e-3 * self.far if push is None else float(push)
+        self.shift_cap = math.inf if max_shift is None else float(max_shift)
+        self.threads, self.block_rays, self.quiet = threads or default_threads(), block_rays, quiet
+        self.tracer = _ProbeTracer(scene, dirs, weights, self.order, self.far, size, max_distance, surface)
+        self.rays = len(dirs)
+
+    def blocks(self) -> list[tuple[int, int]]:
+        """The blocks (lo, hi) of probes, about ``block_rays`` rays each."""
+        return vertex_blocks(len(self.points), self.rays, self.block_rays)
+
+    def trace(self, lo: int, hi: int) -> dict:
+        """Trace probes lo..hi where they were asked for: ``transfer`` (n, n^2, n^2) float32 and :data:`TRACE_KEYS`."""
+        return self.tracer.trace(self.points[lo:hi])
+
+    def trace_all(self) -> dict:
+        """:meth:`trace` of every probe, blocks on ``threads`` threads."""
+        return _trace_all(self.tracer, self.points, self.threads, self.block_rays, self.quiet, "probe rays")
+
+    def finish(self, res: dict) -> ProbeTransfer:
+        """Move the probes that :meth:`trace` found inside geometry, trace them again; the result."""
+        pts, r, tracer = self.points, self.rays, self.tracer
+        res = {k: np.array(v) for k, v in res.items()}
+        with threadpool_limits(1, user_api="blas"):
+            inside = res["back"] > INSIDE_FRACTION * r
+            positions, moved = pts.copy(), np.zeros(len(pts), bool)
+            todo = np.flatnonzero(inside)
+            cur = pts[todo].copy()
+            step_dir, step_t = res["step_dir"][todo], res["step_t"][todo]
+            for _ in range(RELOCATE_STEPS):
+                if not len(todo):
+                    break
+                cur = cur + step_dir * (step_t + self.push)[:, None]
+                near = np.sqrt(((cur - pts[todo]) ** 2).sum(1)) <= self.shift_cap
+                todo, cur, step_dir, step_t = todo[near], cur[near], step_dir[near], step_t[near]
+                if not len(todo):
+                    break
+                again = _trace_all(tracer, cur, self.threads, self.block_rays, True, "moved probes")
+                out = again["back"] <= INSIDE_FRACTION * r
+                for key in ("transfer", "back", "sum", "depth_sum", "depth_sum2"):
+                    res[key][todo[out]] = again[key][out]
+                positions[todo[out]], moved[todo[out]], inside[todo[out]] = cur[out], True, False
+                keep = ~out
+                todo, cur = todo[keep], cur[keep]
+                step_dir, step_t = again["step_dir"][keep], again["step_t"][keep]
+        scale = self.far / DEPTH_LEVELS
+        mean = res["depth_sum"] / tracer.counts
+        mean2 = res["depth_sum2"] / tracer.counts
+        depth = np.stack([mean * scale, mean2 * (scale * scale)], axis=2).astype(np.float32)
+        stats = {"probes": len(pts), "rays_per_probe": r, "moved": int(moved.sum()), "invalid": int(inside.sum())}
+        return ProbeTransfer(
+            transfer=res["transfer"].astype(np.float32),
+            positions=positions,
+            requested=pts,
+            valid=~inside,
+            moved=moved,
+            back_fraction=(res["back"] / r).astype(np.float32),
+            mean_distance=(res["sum"] / r * scale).astype(np.float32),
+            depth=depth,
+            far=self.far,
+            order=self.order,
+            rays=r,
+            mode=self.mode,
+            stats=stats,
+        )
+
+
 def _trace_all(tracer, points, threads, block_rays, quiet, what):
     blocks = vertex_blocks(len(points), tracer.R, block_rays)
-    with progress(len(points) * tracer.R, what, unit="ray", quiet=quiet) as bar:
+    with progress(len(points) * tracer.R, what, unit="ray", quiet=quiet) as bar, threadpool_limits(1, user_api="blas"):
         parts = run_blocks(lambda lo, hi: tracer.trace(points[lo:hi]), blocks, threads, bar, tracer.R)
     return {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
 
@@ -254,6 +355,7 @@ def probe_transfer(
     push: float | None = None,
     depth_size: int = DEPTH_SIZE.default,
     max_distance: float | None = None,
+    surface: SurfaceLight | None = None,
     threads: int | None = None,
     block_rays: int = BLOCK_RAYS,
     quiet: bool = True,
@@ -261,72 +363,17 @@ def probe_transfer(
     """The incident-radiance transfer of probes at ``points`` (P, 3) in ``scene`` (a ray scene of
     :func:`prtkit.geometry.warp_raycast.make_ray_scene`: ``intersect`` and ``face_normal``).
 
+    mode "interreflected" adds the light of the scene's surfaces, ``surface`` (the scene's vertices'
+    transfer and triangles, :func:`prtkit.transfer.probes_bounce.surface_light`).
     far : the distance a miss counts as in the depth maps (default: the scene's bounding-box diagonal).
     max_shift : how far a probe may be moved out of geometry (default: unlimited); push : how far past
     the back face it is moved (default 1e-3 of ``far``).  max_distance : ignore occluders farther away.
     ``block_rays`` and ``threads`` change the speed only, never a byte of the result.
     """
-    if mode not in PROBE_MODES:
-        raise ParameterError("mode", f"probes bake {', '.join(PROBE_MODES)} only, got {mode!r}")
-    n = ORDER.check(order)
-    size = DEPTH_SIZE.check(depth_size)
-    pts = np.asarray(points, dtype=np.float64)
-    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0 or not np.all(np.isfinite(pts)):
-        raise ParameterError("points", f"expected finite probe points (P, 3) with P >= 1, got shape {pts.shape}")
-    check_limit("mesh_elements", len(pts), f"{len(pts)} probes")
-    dirs, weights = sphere_pattern(rays, n, seed)
-    if far is None:
-        v = np.vstack([np.asarray(scene.positions, np.float64).reshape(-1, 3), pts])
-        far = max(float(np.linalg.norm(v.max(0) - v.min(0))), 1e-6)  # the scene and the probes' box
-    if not (far > 0 and math.isfinite(far)):
-        raise ParameterError("far", f"must be a finite distance > 0, got {far!r}")
-    push = 1e-3 * far if push is None else float(push)
-    shift_cap = math.inf if max_shift is None else float(max_shift)
-    threads = threads or default_threads()
-    tracer = _ProbeTracer(scene, dirs, weights, n, far, size, max_distance)
-    r = len(dirs)
-    with threadpool_limits(1, user_api="blas"):
-        res = _trace_all(tracer, pts, threads, block_rays, quiet, "probe rays")
-        inside = res["back"] > INSIDE_FRACTION * r
-        positions, moved = pts.copy(), np.zeros(len(pts), bool)
-        todo = np.flatnonzero(inside)
-        cur = pts[todo].copy()
-        step_dir, step_t = res["step_dir"][todo], res["step_t"][todo]
-        for _ in range(RELOCATE_STEPS):
-            if not len(todo):
-                break
-            cur = cur + step_dir * (step_t + push)[:, None]
-            near = np.sqrt(((cur - pts[todo]) ** 2).sum(1)) <= shift_cap
-            todo, cur, step_dir, step_t = todo[near], cur[near], step_dir[near], step_t[near]
-            if not len(todo):
-                break
-            again = _trace_all(tracer, cur, threads, block_rays, True, "moved probes")
-            out = again["back"] <= INSIDE_FRACTION * r
-            for key in ("transfer", "back", "sum", "depth_sum", "depth_sum2"):
-                res[key][todo[out]] = again[key][out]
-            positions[todo[out]], moved[todo[out]], inside[todo[out]] = cur[out], True, False
-            keep = ~out
-            todo, cur = todo[keep], cur[keep]
-            step_dir, step_t = again["step_dir"][keep], again["step_t"][keep]
-    scale = far / DEPTH_LEVELS
-    mean = res["depth_sum"] / tracer.counts
-    mean2 = res["depth_sum2"] / tracer.counts
-    depth = np.stack([mean * scale, mean2 * (scale * scale)], axis=2).astype(np.float32)
-    return ProbeTransfer(
-        transfer=res["transfer"],
-        positions=positions,
-        requested=pts,
-        valid=~inside,
-        moved=moved,
-        back_fraction=(res["back"] / r).astype(np.float32),
-        mean_distance=(res["sum"] / r * scale).astype(np.float32),
-        depth=depth,
-        far=float(far),
-        order=n,
-        rays=r,
-        mode=mode,
-        stats={"probes": len(pts), "rays_per_probe": r, "moved": int(moved.sum()), "invalid": int(inside.sum())},
-    )
+    job = ProbeJob(scene, points, order, rays, seed, mode, far=far, max_shift=max_shift, push=push,
+                   depth_size=depth_size, max_distance=max_distance, surface=surface, threads=threads,
+                   block_rays=block_rays, quiet=quiet)  # fmt: skip
+    return job.finish(job.trace_all())
 
 
 def grid_counts(bounds, spacing: float) -> tuple[int, int, int]:
