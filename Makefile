@@ -70,7 +70,7 @@ test: $(STAMP) sysdeps $(VIEWER) lint blender-venv
 	$(BIN)/python -m pytest -n $(JOBS) -q
 
 docs: $(STAMP)
-	$(BIN)/python -m pdoc --docformat numpy --output-directory $(OUT)/api prtkit
+	$(BIN)/python tools/api_docs.py --out $(OUT)/api
 	@echo "API reference: $(OUT)/api/index.html"
 
 bench: $(STAMP) sysdeps

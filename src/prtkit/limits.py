@@ -42,7 +42,27 @@ LIMITS: dict[str, tuple[int, str, str]] = {
 
 
 def limit(name: str) -> int:
-    """The current value of limit ``name`` (its environment variable, else the default)."""
+    """The current value of limit ``name`` (its environment variable, else the default).
+
+    Examples
+    --------
+    The environment variable, read at each call, wins over the default.
+
+    >>> import os
+    >>> from unittest import mock
+    >>> from prtkit.limits import limit
+    >>> with mock.patch.dict(os.environ, {"PRTKIT_MAX_RAYS": ""}):
+    ...     limit("rays") == 2**20
+    True
+    >>> with mock.patch.dict(os.environ, {"PRTKIT_MAX_RAYS": "1e3"}):
+    ...     limit("rays")
+    1000
+    >>> with mock.patch.dict(os.environ, {"PRTKIT_MAX_RAYS": "lots"}):
+    ...     limit("rays")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.PrtkitError: $PRTKIT_MAX_RAYS: expected a positive integer, got 'lots'
+    """
     default, var, _ = LIMITS[name]
     text = os.environ.get(var)
     if text is None or not text.strip():
@@ -60,6 +80,16 @@ def check_limit(name: str, value: int, what: str, path=None) -> int:
     """Raise (InputError naming ``path``, else PrtkitError) when ``value`` exceeds limit ``name``.
 
     ``what`` says what is counted, e.g. ``"image of 12000 x 6000"``.  Returns ``value``.
+
+    Examples
+    --------
+    >>> from prtkit.limits import check_limit
+    >>> check_limit("rays", 256, "256 rays")
+    256
+    >>> check_limit("rays", 2**21, "the bake's rays", path="b.npz")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: b.npz: the bake's rays is 2,097,152 rays per vertex, over the limit of 1,048,576 (...)
     """
     cap = limit(name)
     if value > cap:
@@ -72,7 +102,18 @@ def check_limit(name: str, value: int, what: str, path=None) -> int:
 def address_space_left() -> int | None:
     """Bytes this process may still map under its address-space limit (RLIMIT_AS, ``ulimit -v``): the
     soft limit less the current size (``VmSize`` of /proc/self/status); None when there is no limit or it
-    cannot be read (not Linux)."""
+    cannot be read (not Linux).
+
+    Examples
+    --------
+    Without ``ulimit -v`` there is no limit to report.
+
+    >>> import resource
+    >>> from prtkit.limits import address_space_left
+    >>> soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+    >>> address_space_left() is None if soft == resource.RLIM_INFINITY else address_space_left() >= 0
+    True
+    """
     try:
         import resource
 
@@ -95,6 +136,14 @@ def memory_problem(need: int, what: str) -> str | None:
 
     ``need`` is compared with the limit ``bake_bytes`` and with the address space the process has left
     under its RLIMIT_AS (:func:`address_space_left`).  The text says which, and how to allow more.
+
+    Examples
+    --------
+    >>> from prtkit.limits import memory_problem
+    >>> memory_problem(1000, "a bake") is None
+    True
+    >>> print(memory_problem(2**33, "this bake"))
+    this bake needs about 8.59 GB, over the limit of 4.29 GB (set PRTKIT_MAX_BAKE_BYTES to allow more)
     """
     cap = limit("bake_bytes")
     _, var, _ = LIMITS["bake_bytes"]

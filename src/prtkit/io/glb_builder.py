@@ -43,6 +43,15 @@ class GlbBuilder:
     def add(
         self, arr: np.ndarray, kind: str, ctype: int, target: int | None, minmax: bool = False, normalized: bool = False
     ) -> int:
+        """Append ``arr`` (4-byte aligned) with a bufferView (``target``: ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER or
+        None) and an accessor of ``kind`` ("VEC3" ...) and ``ctype`` (5126 FLOAT ...); returns the accessor's index.
+
+        >>> b = GlbBuilder()
+        >>> b.add(np.zeros(3, np.uint8), "SCALAR", 5121, None), b.add(np.ones((2, 3), np.float32), "VEC3", 5126, 34962)
+        (0, 1)
+        >>> b.views[1].byteOffset, b.accessors[1].count  # the float data starts 4-byte aligned, after 3 bytes + 1
+        (4, 2)
+        """
         import pygltflib as g
 
         arr = np.ascontiguousarray(arr)
@@ -62,7 +71,16 @@ class GlbBuilder:
 
     def single_mesh(self, attributes: dict[str, int], indices: int, extras: dict, name: str = "prtkit") -> bytes:
         """The .glb bytes of one scene, one node, one triangle mesh: ``attributes`` (name -> accessor, custom
-        ``_names`` included), ``indices`` (an accessor) and the mesh's ``extras``."""
+        ``_names`` included), ``indices`` (an accessor) and the mesh's ``extras``.
+
+        >>> import pygltflib as g
+        >>> b = GlbBuilder()
+        >>> pos = b.add(np.eye(3, dtype=np.float32), "VEC3", 5126, 34962, minmax=True)
+        >>> idx = b.add(np.arange(3, dtype=np.uint32), "SCALAR", 5125, 34963)
+        >>> gl = g.GLTF2.load_from_bytes(b.single_mesh({"POSITION": pos}, idx, {}))
+        >>> gl.meshes[0].primitives[0].attributes.POSITION, gl.meshes[0].primitives[0].indices, gl.nodes[0].name
+        (0, 1, 'prtkit')
+        """
         import pygltflib as g
 
         gltf = g.GLTF2(
@@ -84,7 +102,15 @@ class GlbBuilder:
         return self.finish(gltf)
 
     def finish(self, gltf) -> bytes:
-        """Attach the buffer to ``gltf`` and return the .glb bytes."""
+        """Attach the buffer to ``gltf`` and return the .glb bytes.
+
+        >>> import pygltflib as g
+        >>> b = GlbBuilder()
+        >>> _ = b.add(np.arange(4, dtype=np.float32), "SCALAR", 5126, None)
+        >>> data = b.finish(g.GLTF2(asset=g.Asset(version="2.0")))
+        >>> data[:4], np.frombuffer(g.GLTF2.load_from_bytes(data).binary_blob(), np.float32).tolist()
+        (b'glTF', [0.0, 1.0, 2.0, 3.0])
+        """
         import pygltflib as g
 
         gltf.accessors, gltf.bufferViews = self.accessors, self.views

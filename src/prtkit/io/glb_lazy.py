@@ -99,7 +99,18 @@ class FileRegion:
         return self.length
 
     def read(self, start: int, n: int) -> bytes:
-        """Bytes ``start`` to ``start + n`` of the region."""
+        """Bytes ``start`` to ``start + n`` of the region.
+
+        A read past the region's end is cut at it:
+
+        >>> import os, tempfile
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     p = Path(d) / "f.bin"
+        ...     _ = p.write_bytes(b"headerPAYLOADtrailer")
+        ...     r = FileRegion(p, 6, 7, file_identity(os.stat(p)))
+        ...     print(r.read(0, 3), r.read(4, 10), r.read(9, 1))
+        b'PAY' b'OAD' b''
+        """
         n = max(0, min(n, self.length - start))
         f, st = _open(self.path)
         with f:

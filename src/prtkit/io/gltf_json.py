@@ -114,10 +114,33 @@ def _meshes(items: Any) -> list | None:
 
 
 class FastGLTF2(pygltflib.GLTF2):
-    """pygltflib's GLTF2 whose JSON decoding builds nodes, accessors, buffer views and meshes directly."""
+    """pygltflib's GLTF2 whose JSON decoding builds nodes, accessors, buffer views and meshes directly.
+
+    Examples
+    --------
+    It decodes to what pygltflib itself makes of the JSON:
+
+    >>> doc = '{"asset": {"version": "2.0"}, "nodes": [{"mesh": 0, "translation": [1, 2, 3]}, {"children": [0]}]}'
+    >>> FastGLTF2.from_json(doc).nodes == pygltflib.GLTF2.from_json(doc).nodes
+    True
+    """
 
     @classmethod
     def from_json(cls, s, *, parse_float=None, parse_int=None, parse_constant=None, infer_missing=False, **kw):
+        """The glTF of JSON text ``s``: the long lists built directly, anything unusual decoded by pygltflib.
+
+        Examples
+        --------
+        Numbers convert as dataclasses_json converts them (a translation's integers become floats); a node with a
+        key pygltflib's Node lacks goes, with its list, to pygltflib:
+
+        >>> g = FastGLTF2.from_json('{"asset": {"version": "2.0"}, "nodes": [{"translation": [1, 2, 3]}]}')
+        >>> g.nodes[0].translation
+        [1.0, 2.0, 3.0]
+        >>> odd = '{"asset": {"version": "2.0"}, "nodes": [{"mesh": 0, "colour": "red"}]}'
+        >>> FastGLTF2.from_json(odd).nodes == pygltflib.GLTF2.from_json(odd).nodes
+        True
+        """
         doc = json.loads(s, parse_float=parse_float, parse_int=parse_int, parse_constant=parse_constant, **kw)
         if not isinstance(doc, dict):
             return super().from_json(s, infer_missing=infer_missing)

@@ -134,7 +134,15 @@ class Similarity(NamedTuple):
     rotation: np.ndarray | None  # R, the nearest rotation (SVD); None when R is the identity (to 1e-7)
 
     def apply(self, positions: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Positions (float64) under the affine map, normals (float64) under the inverse-transpose, renormalised."""
+        """Positions (float64) under the affine map, normals (float64) under the inverse-transpose, renormalised.
+
+        A scale of 2 and a translation move positions; normals keep their direction and unit length:
+
+        >>> sim = Similarity(0, 2 * np.eye(3), np.array([0.0, 1, 0]), 2.0, None)
+        >>> pos, nrm = sim.apply(np.array([[1.0, 0, 0]]), np.array([[0.0, 0, 1]]))
+        >>> pos.tolist(), nrm.tolist()
+        ([[2.0, 1.0, 0.0]], [[0.0, 0.0, 1.0]])
+        """
         pos = np.asarray(positions, np.float64) @ self.linear.T + self.translation
         n = np.asarray(normals, np.float64) @ np.linalg.inv(self.linear)  # rows: (A^-T n)^T
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)

@@ -84,10 +84,20 @@ class Image:
 
     @property
     def height(self) -> int:
+        """Rows H of the image.
+
+        >>> Image(np.zeros((2, 4, 3), np.float32), "x.exr").height
+        2
+        """
         return int(self.pixels.shape[0])
 
     @property
     def width(self) -> int:
+        """Columns W of the image.
+
+        >>> Image(np.zeros((2, 4, 3), np.float32), "x.exr").width
+        4
+        """
         return int(self.pixels.shape[1])
 
 

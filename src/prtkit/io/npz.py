@@ -122,6 +122,17 @@ class NpzReader:
         self.close()
 
     def close(self) -> None:
+        """Close the file (leaving a ``with NpzReader(...)`` block does it).
+
+        >>> import tempfile
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     np.savez(Path(d) / "a.npz", x=np.zeros(2), y=np.ones(3))
+        ...     z = NpzReader(Path(d) / "a.npz")
+        ...     names = z.names
+        ...     z.close()
+        >>> sorted(names)
+        ['x', 'y']
+        """
         self._zip.close()
         self._file.close()
 
@@ -129,7 +140,27 @@ class NpzReader:
         return name in self._infos
 
     def header(self, name: str) -> tuple[tuple[int, ...], np.dtype]:
-        """(shape, dtype) of member ``name``, from its .npy header, checked as the class says."""
+        """(shape, dtype) of member ``name``, from its .npy header, checked as the class says.
+
+        A member whose header claims more data than its zip entry holds is refused before anything is inflated:
+
+        >>> import io, tempfile, zipfile
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     np.savez(Path(d) / "ok.npz", t=np.zeros((4, 2), np.float32))
+        ...     with NpzReader(Path(d) / "ok.npz") as z:
+        ...         print(z.header("t"))
+        ...     npy = io.BytesIO()
+        ...     np.save(npy, np.zeros(4, np.float32))
+        ...     with zipfile.ZipFile(Path(d) / "bad.npz", "w") as zf:
+        ...         zf.writestr("t.npy", npy.getvalue().replace(b"(4,)", b"(9,)"))
+        ...     with NpzReader(Path(d) / "bad.npz") as z:
+        ...         try:
+        ...             z.header("t")
+        ...         except InputError as exc:
+        ...             print(exc.problem)
+        ((4, 2), dtype('float32'))
+        array 't' claims shape (9,) of float32 (36 bytes) but its zip entry holds 16 (truncated or corrupt file)
+        """
         shape, dtype, _, _ = self._header(name)
         return shape, dtype
 
@@ -170,7 +201,15 @@ class NpzReader:
         return shape, dtype, fortran, offset
 
     def read(self, name: str) -> np.ndarray:
-        """Member ``name`` as an array, after the checks of :meth:`header`; never unpickles."""
+        """Member ``name`` as an array, after the checks of :meth:`header`; never unpickles.
+
+        >>> import tempfile
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     np.savez(Path(d) / "a.npz", t=np.arange(6).reshape(2, 3))
+        ...     with NpzReader(Path(d) / "a.npz") as z:
+        ...         z.read("t").tolist()
+        [[0, 1, 2], [3, 4, 5]]
+        """
         shape, dtype, fortran, offset = self._header(name)
         nbytes = math.prod(shape) * dtype.itemsize
         if nbytes == 0:
@@ -191,7 +230,20 @@ class NpzReader:
         return buf.view(dtype).reshape(shape, order="F" if fortran else "C")
 
     def read_scalar(self, name: str, kinds: str, what: str):
-        """A 0-d member whose dtype kind is one of ``kinds`` ("U" text, "iu" integers) as a Python value."""
+        """A 0-d member whose dtype kind is one of ``kinds`` ("U" text, "iu" integers) as a Python value.
+
+        >>> import tempfile
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     np.savez(Path(d) / "a.npz", mode=np.array("shadowed"), order=np.array([3]))
+        ...     with NpzReader(Path(d) / "a.npz") as z:
+        ...         print(z.read_scalar("mode", "U", "a text"))
+        ...         try:
+        ...             z.read_scalar("order", "iu", "an integer")
+        ...         except InputError as exc:
+        ...             print(exc.problem)
+        shadowed
+        'order' must be an integer, got an array of shape (1,) and type int64
+        """
         shape, dtype = self.header(name)
         if shape != () or dtype.kind not in kinds:
             raise InputError(self.path, f"{name!r} must be {what}, got an array of shape {shape} and type {dtype}")

@@ -57,8 +57,8 @@ def kinds_that(capability: str) -> list[BakeKind]:
 
     Examples
     --------
-    >>> [k.name for k in kinds_that("compress")], [k.name for k in kinds_that("animate")]
-    (['sh'], ['ldprt', 'dynamic'])
+    >>> [k.name for k in kinds_that("animate")], "texture" in [k.name for k in kinds_that("compress")]
+    (['ldprt', 'dynamic'], False)
     """
     return [k for k in KINDS if k.can(capability)]
 

@@ -67,7 +67,11 @@ class BatchResult:
 
     @property
     def ok(self) -> bool:
-        """True unless the mesh failed (a skipped mesh is fine)."""
+        """True unless the mesh failed (a skipped mesh is fine).
+
+        >>> [BatchResult(Path("a.obj"), Path("a.npz"), s).ok for s in ("baked", "skipped", "failed")]
+        [True, True, False]
+        """
         return self.status != "failed"
 
 

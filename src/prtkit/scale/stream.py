@@ -162,6 +162,11 @@ class LocalRunner:
 
         kind : ``"direct"`` (:meth:`DiffuseBlocks.direct`) or ``"bounce"`` (:meth:`DiffuseBlocks.bounce`
         of ``prev``).  Stops promptly on Ctrl-C: blocks in flight finish, none is yielded after.
+
+        >>> list(LocalRunner(1).run(None, "glossy", []))
+        Traceback (most recent call last):
+        ...
+        ValueError: kind: expected direct or bounce, got 'glossy'
         """
         fn = _kernel(job, kind, prev)
         todo = list(todo)

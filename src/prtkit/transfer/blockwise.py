@@ -104,7 +104,15 @@ class DiffuseBlocks:
     @property
     def scene(self) -> RayScene:
         """The ray scene (Embree, or Warp for ``options.device``) of the mesh and blockers, built on first
-        use (a Dask client never needs it)."""
+        use (a Dask client never needs it).
+
+        >>> from prtkit.geometry import Mesh
+        >>> up = np.tile([0.0, 1, 0], (3, 1))
+        >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), up)
+        >>> blocks = DiffuseBlocks(tri, BakeOptions(order=2, rays=16))
+        >>> blocks.scene is blocks.scene  # built once, on first use
+        True
+        """
         with self._lock:
             if self._scene is None:
                 self._scene = make_ray_scene(self._all_positions, self.faces, self.options.device)
@@ -120,12 +128,31 @@ class DiffuseBlocks:
         return tracer, (alpha, beta, gamma)
 
     def unshadowed(self, lo: int, hi: int) -> np.ndarray:
-        """Rows lo..hi (of the mesh) of the unshadowed transfer, rho/pi A_l Y_k(n) in closed form."""
+        """Rows lo..hi (of the mesh) of the unshadowed transfer, rho/pi A_l Y_k(n) in closed form.
+
+        A vertex facing +Y with albedo 1: Y_0 = 0.282095 and (2/3) 0.488603 = 0.325735 on the y function.
+
+        >>> from prtkit.geometry import Mesh
+        >>> up = np.tile([0.0, 1, 0], (3, 1))
+        >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), up)
+        >>> np.round(DiffuseBlocks(tri, BakeOptions(order=2, rays=16)).unshadowed(0, 1)[0, 0].astype(float), 6).tolist()
+        [0.282095, 0.0, 0.325735, 0.0]
+        """
         t_un = unshadowed_transfer(self.normals[lo:hi], self.options.order)
         return (self.rho[lo:hi, :, None] * t_un[:, None, :]).astype(np.float32)
 
     def shadowed(self, lo: int, hi: int) -> np.ndarray:
-        """Rows lo..hi (of the traced vertices) of the shadowed transfer: rho/R sum_w V(x, w) Y_k(w)."""
+        """Rows lo..hi (of the traced vertices) of the shadowed transfer: rho/R sum_w V(x, w) Y_k(w).
+
+        Nothing blocks an open triangle: every ray is visible and the DC is Y_0 exactly.
+
+        >>> from prtkit.geometry import Mesh
+        >>> up = np.tile([0.0, 1, 0], (3, 1))
+        >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), up)
+        >>> rows = DiffuseBlocks(tri, BakeOptions(order=2, rays=16)).shadowed(1, 3)
+        >>> rows.shape, np.round(rows[:, 0, 0].astype(float), 6).tolist()
+        ((2, 1, 4), [0.282095, 0.282095])
+        """
         tracer, (alpha, beta, gamma) = self._tracer(lo, hi)
         vis = tracer.visibility(0, hi - lo)
         s_local = ray_sums(vis, self.y_local)  # exact sums: any block split, the same bytes
@@ -133,7 +160,16 @@ class DiffuseBlocks:
         return (self.rho[lo:hi, :, None] * t_sh[:, None, :]).astype(np.float32)
 
     def direct(self, lo: int, hi: int) -> dict[str, np.ndarray]:
-        """The direct stages of rows lo..hi: ``unshadowed`` (rows of the mesh only) and ``shadowed``."""
+        """The direct stages of rows lo..hi: ``unshadowed`` (rows of the mesh only) and ``shadowed``.
+
+        >>> from prtkit.geometry import Mesh
+        >>> up = np.tile([0.0, 1, 0], (3, 1))
+        >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), up)
+        >>> sorted(DiffuseBlocks(tri, BakeOptions(order=2, rays=16)).direct(0, 3))
+        ['shadowed', 'unshadowed']
+        >>> sorted(DiffuseBlocks(tri, BakeOptions(mode="unshadowed", order=2)).direct(0, 3))
+        ['unshadowed']
+        """
         out: dict[str, np.ndarray] = {}
         if lo < self.n_main and self.keep_unshadowed:
             out["unshadowed"] = self.unshadowed(lo, min(hi, self.n_main))
@@ -143,7 +179,17 @@ class DiffuseBlocks:
 
     def bounce(self, lo: int, hi: int, prev) -> np.ndarray:
         """Rows lo..hi of the next bounce: rho/R sum over front hits of the previous bounce ``prev``
-        (n_trace, C, n2), barycentrically interpolated on the hit triangle (Sloan 2002 section 5)."""
+        (n_trace, C, n2), barycentrically interpolated on the hit triangle (Sloan 2002 section 5).
+
+        An open triangle has nothing to gather light from:
+
+        >>> from prtkit.geometry import Mesh
+        >>> up = np.tile([0.0, 1, 0], (3, 1))
+        >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), up)
+        >>> blocks = DiffuseBlocks(tri, BakeOptions(mode="interreflected", order=2, rays=16, bounces=1))
+        >>> bool(np.all(blocks.bounce(0, 3, np.ones((3, 1, 4), np.float32)) == 0))
+        True
+        """
         tracer, _ = self._tracer(lo, hi)
         owner, prim, u, v = tracer.hits(0, hi - lo)[1]
         width = self.channels * self.n2
@@ -162,7 +208,11 @@ class DiffuseBlocks:
 
     @staticmethod
     def combine(shadowed: np.ndarray, bounces: Sequence[np.ndarray]) -> np.ndarray:
-        """Interreflected rows: shadowed + bounce 1 + ... + bounce N summed in float64, then float32."""
+        """Interreflected rows: shadowed + bounce 1 + ... + bounce N summed in float64, then float32.
+
+        >>> DiffuseBlocks.combine(np.ones((1, 1, 2)), [np.full((1, 1, 2), 0.25)] * 2).tolist()
+        [[[1.5, 1.5]]]
+        """
         total = np.asarray(shadowed).astype(np.float64)
         for b in bounces:
             total += np.asarray(b)

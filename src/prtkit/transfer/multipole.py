@@ -90,6 +90,17 @@ class Dipole:
 
     @staticmethod
     def make(sigma_a, sigma_s_prime, eta: float = PRESET_ETA) -> Dipole:
+        """A Dipole of absorption ``sigma_a`` and reduced scattering ``sigma_s_prime`` (1/mm, one value or (3,)).
+
+        Each is broadcast to R, G, B; ParameterError naming the one out of range (eta must be > 1).
+
+        >>> Dipole.make(0.1, [0.9, 1.9, 3.9]).sigma_a.tolist()
+        [0.1, 0.1, 0.1]
+        >>> Dipole.make(-1, 1)
+        Traceback (most recent call last):
+        ...
+        prtkit.errors.ParameterError: sigma_a: absorption must be finite and >= 0 (1/mm), got -1
+        """
         sa = np.broadcast_to(np.asarray(sigma_a, dtype=float), (3,)).copy()
         ss = np.broadcast_to(np.asarray(sigma_s_prime, dtype=float), (3,)).copy()
         if not np.all(np.isfinite(sa)) or np.any(sa < 0):
@@ -108,6 +119,12 @@ class Dipole:
 
     @staticmethod
     def preset(name: str) -> Dipole:
+        """One of the measured materials of Jensen et al. 2001 (:data:`PRESETS`, any case), eta 1.3.
+
+        >>> d = Dipole.preset("Marble")
+        >>> d.sigma_s_prime.tolist(), d.sigma_a.tolist(), d.eta
+        ([2.19, 2.62, 3.0], [0.0021, 0.0041, 0.0071], 1.3)
+        """
         key = name.lower()
         if key not in PRESETS:
             raise ParameterError("preset", f"unknown {name!r} (known: {', '.join(PRESETS)})")
@@ -117,32 +134,73 @@ class Dipole:
     # derived quantities, (3,)
     @property
     def sigma_t_prime(self):
+        """The reduced extinction sigma_t' = sigma_a + sigma_s' (3,) in 1/mm.
+
+        >>> Dipole.make(0.1, [0.9, 1.9, 3.9]).sigma_t_prime.tolist()
+        [1.0, 2.0, 4.0]
+        """
         return self.sigma_a + self.sigma_s_prime
 
     @property
     def alpha_prime(self):
+        """The reduced albedo alpha' = sigma_s' / sigma_t' (3,).
+
+        >>> Dipole.make(0.0, 2.0).alpha_prime.tolist()  # no absorption: every scattering event survives
+        [1.0, 1.0, 1.0]
+        """
         return self.sigma_s_prime / self.sigma_t_prime
 
     @property
     def sigma_tr(self):
+        """The effective transport coefficient sigma_tr = sqrt(3 sigma_a sigma_t') (3,) in 1/mm.
+
+        >>> np.round(Dipole.make(1 / 3, 2 / 3).sigma_tr, 12).tolist()  # sqrt(3 (1/3) 1)
+        [1.0, 1.0, 1.0]
+        """
         return np.sqrt(3.0 * self.sigma_a * self.sigma_t_prime)
 
     @property
     def fdr(self) -> float:
+        """The diffuse Fresnel reflectance F_dr of the boundary for index eta (Jensen 2001's fit).
+
+        >>> e = 1.3
+        >>> Dipole.make(0.1, 1.0, eta=e).fdr == -1.440 / e**2 + 0.710 / e + 0.668 + 0.0636 * e
+        True
+        """
         e = self.eta
         return -1.440 / e**2 + 0.710 / e + 0.668 + 0.0636 * e
 
     @property
     def zr(self):
+        """Depth of the real source, one mean free path z_r = 1 / sigma_t' (3,) in mm.
+
+        >>> Dipole.make(0.5, [0.5, 1.5, 3.5]).zr.tolist()
+        [1.0, 0.5, 0.25]
+        """
         return 1.0 / self.sigma_t_prime
 
     @property
     def zv(self):
+        """Height of the virtual source above the surface, z_v = z_r (1 + 4 A / 3), A = (1 + F_dr) / (1 - F_dr).
+
+        >>> d = Dipole.preset("marble")
+        >>> a = (1 + d.fdr) / (1 - d.fdr)
+        >>> bool(np.allclose(d.zv, d.zr * (1 + 4 * a / 3)))
+        True
+        """
         a = (1 + self.fdr) / (1 - self.fdr)
         return self.zr * (1.0 + 4.0 * a / 3.0)
 
     def rd(self, r) -> np.ndarray:
-        """R_d(r) (..., 3) in 1/mm^2 for distances r (...) in mm (Jensen 2001 eq. 5)."""
+        """R_d(r) (..., 3) in 1/mm^2 for distances r (...) in mm (Jensen 2001 eq. 5).
+
+        Its integral over a disk, by the trapezoid rule, is :meth:`disk_integral`'s closed form:
+
+        >>> d, r = Dipole.preset("marble"), np.linspace(0.0, 20.0, 4001)
+        >>> quad = np.trapezoid(d.rd(r) * 2 * np.pi * r[:, None], r, axis=0)
+        >>> bool(np.allclose(quad, d.disk_integral(20.0), rtol=1e-4))
+        True
+        """
         r2 = np.asarray(r, dtype=float)[..., None] ** 2
         st, zr, zv = self.sigma_tr, self.zr, self.zv
         dr = np.sqrt(r2 + zr * zr)
@@ -154,7 +212,14 @@ class Dipole:
         )
 
     def disk_integral(self, rho) -> np.ndarray:
-        """F(rho) = integral_0^rho R_d(r) 2 pi r dr (..., 3), closed form (see the module docstring)."""
+        """F(rho) = integral_0^rho R_d(r) 2 pi r dr (..., 3), closed form (see the module docstring).
+
+        Zero at rho = 0; over the whole plane it is the total diffuse reflectance:
+
+        >>> d = Dipole.preset("marble")
+        >>> bool(np.allclose(d.disk_integral(0.0), 0)), bool(np.allclose(d.disk_integral(1e6), d.total_reflectance()))
+        (True, True)
+        """
         r2 = np.asarray(rho, dtype=float)[..., None] ** 2
         st, zr, zv = self.sigma_tr, self.zr, self.zv
         dr = np.sqrt(r2 + zr * zr)
@@ -166,14 +231,28 @@ class Dipole:
         )
 
     def total_reflectance(self) -> np.ndarray:
-        """R_d integrated over the plane (3,): Jensen 2001 eq. 6, the diffuse albedo of a flat slab."""
+        """R_d integrated over the plane (3,): Jensen 2001 eq. 6, the diffuse albedo of a flat slab.
+
+        Without absorption all the light comes back out; marble keeps 13 to 20 percent of it:
+
+        >>> Dipole.make(0.0, 1.0).total_reflectance().tolist()
+        [1.0, 1.0, 1.0]
+        >>> np.round(Dipole.preset("marble").total_reflectance(), 3).tolist()
+        [0.867, 0.834, 0.801]
+        """
         a = self.alpha_prime
         s = np.sqrt(3 * (1 - a))
         big_a = (1 + self.fdr) / (1 - self.fdr)
         return a / 2 * (1 + np.exp(-4.0 / 3.0 * big_a * s)) * np.exp(-s)
 
     def cutoff_radius(self, tolerance: float = 1e-3) -> float:
-        """Smallest r (mm) with 1 - F(r)/F(inf) <= tolerance in every channel (bisection on the closed form)."""
+        """Smallest r (mm) with 1 - F(r)/F(inf) <= tolerance in every channel (bisection on the closed form).
+
+        >>> d = Dipole.preset("marble")
+        >>> r = d.cutoff_radius(1e-3)
+        >>> bool(np.all(1 - d.disk_integral(r) / d.total_reflectance() <= 1e-3)), round(r, 1)
+        (True, 32.2)
+        """
         total = self.total_reflectance()
         lo, hi = 0.0, 1.0
         while np.any(1 - self.disk_integral(hi) / total > tolerance):
@@ -192,7 +271,12 @@ class Dipole:
 
     @property
     def zb(self):
-        """Extrapolation distance z_b = 2 A D (3,), D = 1/(3 s_t') (Donner & Jensen 2005)."""
+        """Extrapolation distance z_b = 2 A D (3,), D = 1/(3 s_t') (Donner & Jensen 2005).
+
+        >>> d = Dipole.preset("marble")
+        >>> bool(np.allclose(d.zb, 2 * (1 + d.fdr) / (1 - d.fdr) / (3 * d.sigma_t_prime)))
+        True
+        """
         a = (1 + self.fdr) / (1 - self.fdr)
         return 2.0 * a / (3.0 * self.sigma_t_prime)
 
@@ -210,7 +294,15 @@ class Dipole:
                 yield sign, h
 
     def slab_totals(self, d) -> tuple[np.ndarray, np.ndarray]:
-        """Exact (N = infinity) total reflectance and transmittance (P, 3) of slabs d (P,) mm (module docstring)."""
+        """Exact (N = infinity) total reflectance and transmittance (P, 3) of slabs d (P,) mm (module docstring).
+
+        A very thick slab reflects as the half-space and transmits nothing; a thin one lets light through:
+
+        >>> d = Dipole.preset("marble")
+        >>> r, t = d.slab_totals(np.array([1e3, 5.0]))
+        >>> bool(np.allclose(r[0], d.total_reflectance())), bool(np.allclose(t[0], 0)), bool(np.all(t[1] > 0.1))
+        (True, True, True)
+        """
         dd, l, period = self._slab(d)
         st = np.maximum(self.sigma_tr, 1e-150)
         inf = ~np.isfinite(dd)
@@ -247,7 +339,16 @@ class Dipole:
 
     def slab_profile(self, r, d, kind: str, n_images: int = SLAB_IMAGES) -> np.ndarray:
         """Multipole R(r) (kind 'R', same face) or T(r) (kind 'T', lateral distance r to the far face)
-        (P, 3) in 1/mm^2 for r (P,) mm and slab thicknesses d (P,) mm, rescaled to the exact totals."""
+        (P, 3) in 1/mm^2 for r (P,) mm and slab thicknesses d (P,) mm, rescaled to the exact totals.
+
+        Its disk integral, by the trapezoid rule, is :meth:`slab_disk_integral`'s closed form:
+
+        >>> d, r = Dipole.preset("marble"), np.linspace(0.0, 20.0, 4001)
+        >>> p = d.slab_profile(r, np.full(r.size, 2.0), "T")
+        >>> quad = np.trapezoid(p * 2 * np.pi * r[:, None], r, axis=0)
+        >>> bool(np.allclose(quad, d.slab_disk_integral([20.0], [2.0], "T"), rtol=1e-5))
+        True
+        """
         r2 = np.asarray(r, dtype=float).reshape(-1, 1) ** 2
         st = self.sigma_tr
         out = 0.0
@@ -257,7 +358,16 @@ class Dipole:
         return self.alpha_prime / (4 * math.pi) * out * self._scale(d, kind, n_images)
 
     def slab_disk_integral(self, rho, d, kind: str, n_images: int = SLAB_IMAGES) -> np.ndarray:
-        """integral_0^rho profile(r) 2 pi r dr (P, 3) in closed form (module docstring), rescaled like the profile."""
+        """integral_0^rho profile(r) 2 pi r dr (P, 3) in closed form (module docstring), rescaled like the profile.
+
+        Over the whole plane it gives the slab's exact totals:
+
+        >>> d = Dipole.preset("marble")
+        >>> r, t = d.slab_totals([5.0])
+        >>> whole = [d.slab_disk_integral([1e6], [5.0], kind) for kind in ("R", "T")]
+        >>> bool(np.allclose(whole[0], r)), bool(np.allclose(whole[1], t))
+        (True, True)
+        """
         r2 = np.asarray(rho, dtype=float).reshape(-1, 1) ** 2
         st = self.sigma_tr
         out = 0.0
@@ -268,7 +378,14 @@ class Dipole:
 
     def thin_limit(self, tolerance: float = 1e-3) -> float:
         """Thickness (mm) beyond which a slab is semi-infinite to within ``tolerance`` of R_d's energy:
-        |R_tot(d) - F(inf)| and T_tot(d) both below tolerance * F(inf) in every channel (bisection)."""
+        |R_tot(d) - F(inf)| and T_tot(d) both below tolerance * F(inf) in every channel (bisection).
+
+        >>> d = Dipole.preset("marble")
+        >>> r, t = d.slab_totals([d.thin_limit(1e-3)])
+        >>> total = d.total_reflectance()
+        >>> bool(np.all(np.abs(r[0] - total) <= 1e-3 * total + 1e-12)), bool(np.all(t[0] <= 1e-3 * total + 1e-12))
+        (True, True)
+        """
         total = self.total_reflectance()
 
         def thin(d: float) -> bool:

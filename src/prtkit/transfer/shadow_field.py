@@ -66,6 +66,11 @@ class FieldOptions:
     inner, outer : the first and last shell radius in bounding radii (0 < inner < outer, outer <= 64);
     n_theta : latitude rows, poles included (>= 3); n_phi : longitudes (>= 4); rays : rays per sample
     point over the cone that holds the object (16..65536).
+
+    Examples
+    --------
+    >>> FieldOptions().check().shells, FieldOptions(order=2).fields()["order"]
+    (16, 2)
     """
 
     order: int = 4
@@ -77,7 +82,19 @@ class FieldOptions:
     rays: int = 256
 
     def check(self) -> FieldOptions:
-        """Self, or ParameterError naming the option out of range."""
+        """Self, or ParameterError naming the option out of range.
+
+        Examples
+        --------
+        >>> FieldOptions(inner=2.0, outer=1.0).check()
+        Traceback (most recent call last):
+        ...
+        prtkit.errors.ParameterError: inner: shell radii must satisfy 0 < inner < outer <= 64, got 2.0, 1.0
+        >>> FieldOptions(rays=8).check()
+        Traceback (most recent call last):
+        ...
+        prtkit.errors.ParameterError: rays: must be an integer 16..65536, got 8
+        """
         for name, lo, hi in (
             ("order", 1, MAX_FIELD_ORDER),
             ("shells", 2, 256),
@@ -95,7 +112,13 @@ class FieldOptions:
         return self
 
     def fields(self) -> dict:
-        """The options as a plain dict (what a cache key holds)."""
+        """The options as a plain dict (what a cache key holds).
+
+        Examples
+        --------
+        >>> sorted(FieldOptions().fields()) == sorted(["order", "shells", "inner", "outer", "n_theta", "n_phi", "rays"])
+        True
+        """
         return dataclasses.asdict(self)
 
 
@@ -106,6 +129,12 @@ class OcclusionField:
     center (3,) and bound (the bounding sphere); radii (S,) the shells; coeffs (S, T, P, n^2) float32 the
     SH of the blocked directions at shell s, polar angle pi t / (T - 1) from +Y and azimuth 2 pi p / P
     (the sample point c + r_s (sin th cos ph, cos th, sin th sin ph)).
+
+    Examples
+    --------
+    >>> f = OcclusionField(np.zeros(3), 1.0, np.array([0.5, 2.0]), np.zeros((2, 3, 4, 9), np.float32))
+    >>> f.order, f.nbytes
+    (3, 864)
     """
 
     center: np.ndarray
@@ -117,16 +146,36 @@ class OcclusionField:
 
     @property
     def order(self) -> int:
+        """The SH order n of the field (n^2 coefficients per sample point).
+
+        Examples
+        --------
+        >>> OcclusionField(np.zeros(3), 1.0, np.ones(2), np.zeros((2, 3, 4, 16), np.float32)).order
+        4
+        """
         return math.isqrt(self.coeffs.shape[-1])
 
     @property
     def nbytes(self) -> int:
-        """Bytes of the stored field (its coefficients)."""
+        """Bytes of the stored field (its coefficients).
+
+        Examples
+        --------
+        >>> OcclusionField(np.zeros(3), 1.0, np.ones(2), np.zeros((2, 3, 4, 16), np.float32)).nbytes  # 4 bytes each
+        1536
+        """
         return int(self.coeffs.nbytes)
 
 
 def bounding_sphere(positions: np.ndarray) -> tuple[np.ndarray, float]:
-    """(centre, radius): the bounding-box centre and the distance to the farthest vertex from it."""
+    """(centre, radius): the bounding-box centre and the distance to the farthest vertex from it.
+
+    Examples
+    --------
+    >>> c, r = bounding_sphere(np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0.0]]))
+    >>> c.tolist(), round(r**2, 9)  # the farthest vertex, (0, 0, 0), is sqrt(2) away
+    ([1.0, 1.0, 0.0], 2.0)
+    """
     p = np.asarray(positions, dtype=np.float64)
     c = 0.5 * (p.min(0) + p.max(0))
     q = p - c
@@ -135,14 +184,31 @@ def bounding_sphere(positions: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def shell_radii(bound: float, options: FieldOptions) -> np.ndarray:
-    """The shells' radii (S,): geometric from ``inner`` to ``outer`` bounding radii."""
+    """The shells' radii (S,): geometric from ``inner`` to ``outer`` bounding radii.
+
+    Examples
+    --------
+    Geometric: each shell is (outer / inner)^(1 / (S - 1)) times the one inside it.
+
+    >>> shell_radii(2.0, FieldOptions(shells=3, inner=0.5, outer=8.0)).tolist()
+    [1.0, 4.0, 16.0]
+    """
     s = np.arange(options.shells, dtype=np.float64) / (options.shells - 1)
     radii: np.ndarray = bound * options.inner * (options.outer / options.inner) ** s
     return radii
 
 
 def grid_directions(n_theta: int, n_phi: int) -> np.ndarray:
-    """The unit directions (T, P, 3) of a shell's latitude-longitude grid (poles included)."""
+    """The unit directions (T, P, 3) of a shell's latitude-longitude grid (poles included).
+
+    Examples
+    --------
+    The first row is the pole +Y and the last -Y, whatever the azimuth:
+
+    >>> u = grid_directions(3, 4) + 0.0  # + 0.0 turns a -0.0 into 0.0
+    >>> u.shape, u[0, 2].tolist(), u[2, 1].tolist(), bool(np.allclose(np.linalg.norm(u, axis=-1), 1))
+    ((3, 4, 3), [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], True)
+    """
     th = np.pi * np.arange(n_theta) / (n_theta - 1)
     ph = 2.0 * np.pi * np.arange(n_phi) / n_phi
     st = np.sin(th)
@@ -160,14 +226,30 @@ def grid_directions(n_theta: int, n_phi: int) -> np.ndarray:
 
 
 def sample_points(center: np.ndarray, radii: np.ndarray, n_theta: int, n_phi: int) -> np.ndarray:
-    """The field's sample points (S, T, P, 3) in the object's frame."""
+    """The field's sample points (S, T, P, 3) in the object's frame.
+
+    Examples
+    --------
+    >>> pts = sample_points(np.array([1.0, 0, 0]), np.array([1.0, 3.0]), 3, 4)
+    >>> pts.shape, pts[1, 0, 0].tolist()  # shell 1, the pole: centre + 3 (0, 1, 0)
+    ((2, 3, 4, 3), [1.0, 3.0, 0.0])
+    """
     u = grid_directions(n_theta, n_phi)
     return np.asarray(center, float) + radii[:, None, None, None] * u[None]
 
 
 def cone_pattern(rays: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The fixed spherical-Fibonacci pattern: (u, cos phi, sin phi), each (rays,); a ray's polar cosine
-    about the cone's axis is 1 - u (1 - cos alpha), so the pattern covers any cone uniformly."""
+    about the cone's axis is 1 - u (1 - cos alpha), so the pattern covers any cone uniformly.
+
+    Examples
+    --------
+    The u values are the midpoints of ``rays`` equal steps of [0, 1]: uniform in the cone's solid angle.
+
+    >>> u, c, s = cone_pattern(4)
+    >>> u.tolist(), bool(np.allclose(c * c + s * s, 1))
+    ([0.125, 0.375, 0.625, 0.875], True)
+    """
     i = np.arange(rays, dtype=np.float64)
     u = (i + 0.5) / rays
     phi = 2.0 * np.pi * ((i * 0.6180339887498949) % 1.0)

@@ -100,6 +100,15 @@ class Tracer:
         self.R = pattern.shape[0]
 
     def rays(self, lo, hi):
+        """Origins and directions (vb R, 3) float32 of vertices lo..hi: each vertex's frame applied to the pattern.
+
+        >>> from prtkit.geometry.warp_raycast import make_ray_scene
+        >>> scene = make_ray_scene(np.array([[-5.0, 1, -5], [-5, 1, 5], [5, 1, 0]]), np.array([[0, 2, 1]]), "cpu")
+        >>> turn = np.array([[[0.0, -1, 0], [1, 0, 0], [0, 0, 1]]])  # the frame: pattern +X becomes world +Y
+        >>> o, d = Tracer(scene, np.zeros((1, 3)), np.array([[0.0, 1, 0]]), turn, np.eye(3), 1e-4, None).rays(0, 1)
+        >>> o.shape, d[0].tolist()
+        ((3, 3), [0.0, 1.0, 0.0])
+        """
         # d = frame @ pattern row, written out as three multiplies and two adds in a fixed order: each is one
         # correctly rounded float32 operation, so the directions (and the hits' barycentrics, which bounces
         # interpolate with) are the same bits on every CPU.  A BLAS product is not: its kernels fuse
@@ -110,13 +119,38 @@ class Tracer:
         return o, d.reshape(-1, 3)
 
     def visibility(self, lo, hi):
+        """(vb, R) bool: whether each ray of vertices lo..hi escapes (reaches ``tfar`` without a hit).
+
+        A roof 1 above blocks the ray up, unless ``tfar`` stops the ray short of it:
+
+        >>> from prtkit.geometry.warp_raycast import make_ray_scene
+        >>> scene = make_ray_scene(np.array([[-5.0, 1, -5], [-5, 1, 5], [5, 1, 0]]), np.array([[0, 2, 1]]), "cpu")
+        >>> up = np.array([[0.0, 1, 0]])
+        >>> Tracer(scene, np.zeros((1, 3)), up, np.eye(3)[None], up, 1e-4, None).visibility(0, 1).tolist()
+        [[False]]
+        >>> Tracer(scene, np.zeros((1, 3)), up, np.eye(3)[None], up, 1e-4, 0.5).visibility(0, 1).tolist()
+        [[True]]
+        """
         o, d = self.rays(lo, hi)
         occ = self.scene.occluded(o, d, self.tfar)
         return (~occ).reshape(hi - lo, self.R)
 
     def front_hit_rays(self, lo, hi):
         """Visibility (vb, R), and for the rays that hit the front of a triangle: their index in the
-        block (ascending), prim, barycentrics u, v and direction.  Back hits occlude but carry nothing."""
+        block (ascending), prim, barycentrics u, v and direction.  Back hits occlude but carry nothing.
+
+        A roof facing down is hit on its front by the ray up; turned over, it occludes but carries nothing:
+
+        >>> from prtkit.geometry.warp_raycast import make_ray_scene
+        >>> roof, up = np.array([[-5.0, 1, -5], [-5, 1, 5], [5, 1, 0]]), np.array([[0.0, 1, 0]])
+        >>> for faces in ([[0, 2, 1]], [[0, 1, 2]]):
+        ...     scene = make_ray_scene(roof, np.array(faces), "cpu")
+        ...     t = Tracer(scene, np.zeros((1, 3)), up, np.eye(3)[None], up, 1e-4, None)
+        ...     vis, idx, prim, u, v, d = t.front_hit_rays(0, 1)
+        ...     print(vis.tolist(), idx.tolist(), d.tolist())
+        [[False]] [0] [[0.0, 1.0, 0.0]]
+        [[False]] [] []
+        """
         o, d = self.rays(lo, hi)
         prim, u, v, _ = self.scene.intersect(o, d, self.tfar)
         hit = prim >= 0
@@ -129,12 +163,34 @@ class Tracer:
         return vis, idx, p, u[idx], v[idx], d[idx]
 
     def hits(self, lo, hi):
-        """Visibility (vb, R) and front hits (owner vertex, prim, u, v), owners ascending."""
+        """Visibility (vb, R) and front hits (owner vertex, prim, u, v), owners ascending.
+
+        The hit point's barycentrics (u, v) place it on the triangle: here at the origin's projection (0, 1, 0).
+
+        >>> from prtkit.geometry.warp_raycast import make_ray_scene
+        >>> roof, up = np.array([[-5.0, 1, -5], [-5, 1, 5], [5, 1, 0]]), np.array([[0.0, 1, 0]])
+        >>> scene = make_ray_scene(roof, np.array([[0, 2, 1]]), "cpu")
+        >>> t = Tracer(scene, np.zeros((1, 3)), up, np.eye(3)[None], up, 1e-4, None)
+        >>> vis, (owner, prim, u, v) = t.hits(0, 1)
+        >>> (a, b, c), u, v = roof[[0, 2, 1]], u[0], v[0]  # the face's corners, in its order
+        >>> np.round((1 - u - v) * a + u * b + v * c, 5).tolist()
+        [0.0, 1.0, 0.0]
+        """
         vis, idx, p, u, v, _ = self.front_hit_rays(lo, hi)
         return vis, ((idx // self.R).astype(np.int32) + lo, p.astype(np.int32), u, v)
 
     def front_hits(self, lo, hi):
-        """Visibility (vb, R) and the front hits: (owner vertex, pattern index, prim, u, v, direction)."""
+        """Visibility (vb, R) and the front hits: (owner vertex, pattern index, prim, u, v, direction).
+
+        >>> from prtkit.geometry.warp_raycast import make_ray_scene
+        >>> roof, ups = np.array([[-5.0, 1, -5], [-5, 1, 5], [5, 1, 0]]), np.array([[0.0, -1, 0], [0, 1, 0]])
+        >>> n = np.array([[0.0, 1, 0]])
+        >>> scene = make_ray_scene(roof, np.array([[0, 2, 1]]), "cpu")
+        >>> t = Tracer(scene, np.zeros((1, 3)), n, np.eye(3)[None], ups, 1e-4, None)
+        >>> vis, (owner, ray, prim, u, v, d) = t.front_hits(0, 1)
+        >>> vis.tolist(), owner.tolist(), ray.tolist(), d.dtype
+        ([[True, False]], [0], [1], dtype('float64'))
+        """
         vis, idx, p, u, v, d = self.front_hit_rays(lo, hi)
         return vis, (idx // self.R + lo, idx % self.R, p, u, v, d.astype(np.float64))
 

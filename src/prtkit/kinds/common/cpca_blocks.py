@@ -21,7 +21,16 @@ _CPCA_FIELDS = ("labels", "weights", "means", "bases", "weight_scale", "mean_sca
 
 
 def cpca_arrays(ct: CompressedTransfer) -> dict:
-    """The ``compression``/``cpca_*`` members of a compressed .npz bake."""
+    """The ``compression``/``cpca_*`` members of a compressed .npz bake.
+
+    Examples
+    --------
+    >>> from prtkit.compress import compress_transfer
+    >>> ct = compress_transfer(np.random.default_rng(0).random((6, 1, 4)).astype(np.float32), 2, 1, bits=8)
+    >>> m = cpca_arrays(ct)
+    >>> str(m["compression"]), int(m["cpca_bits"]), m["cpca_shape"].tolist(), m["cpca_labels"].shape
+    ('cpca', 8, [1, 4], (6,))
+    """
     out = {"compression": np.array("cpca"), "cpca_bits": np.array(ct.bits), "cpca_shape": np.array(ct.shape)}
     for f in _CPCA_FIELDS:
         v = getattr(ct, f)
@@ -31,7 +40,22 @@ def cpca_arrays(ct: CompressedTransfer) -> dict:
 
 
 def cpca_from_arrays(d: dict, p) -> CompressedTransfer:
-    """The compressed transfer held by .npz members ``d`` of file ``p``; InputError if incomplete."""
+    """The compressed transfer held by .npz members ``d`` of file ``p``; InputError if incomplete.
+
+    Examples
+    --------
+    The members read back as the same compressed transfer; one missing is named:
+
+    >>> from prtkit.compress import compress_transfer
+    >>> ct = compress_transfer(np.random.default_rng(0).random((6, 1, 4)).astype(np.float32), 2, 1, bits=8)
+    >>> back = cpca_from_arrays(cpca_arrays(ct), "b.npz")
+    >>> bool(np.array_equal(back.decompress(), ct.decompress()))
+    True
+    >>> cpca_from_arrays({}, "b.npz")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: b.npz: compressed bake is missing cpca_labels
+    """
     try:
         ct = CompressedTransfer(
             labels=d["cpca_labels"],
@@ -55,6 +79,15 @@ def attribute(raw_attrs: dict, name: str, p, tools: str = "") -> int:
     prtkit writes lowercase names (``_prt0``, the names three.js exposes); files
     written before used uppercase (``_PRT0``) and keep loading.  InputError
     naming the attribute when it is missing (``tools``: who is known to strip it).
+
+    Examples
+    --------
+    >>> attribute({"_PRT0": 4, "POSITION": 0}, "_prt0", "b.glb")
+    4
+    >>> attribute({"POSITION": 0}, "_cpca_cluster", "b.glb")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: b.glb: attribute _cpca_cluster named in extras.prtkit is missing
     """
     if name in raw_attrs:
         return raw_attrs[name]
@@ -119,6 +152,18 @@ def glb_add_cpca(ct: CompressedTransfer, add, attrs: dict, g, weights: str = "fl
     arrays in ``set`` order, imports the file under any hash seed.  The cluster tables are per cluster, not
     per vertex, so they go in ``extras`` as base64 blobs, which tools carry along (no accessor that nothing
     references: the validator reports no UNUSED_OBJECT and gltf-transform prune has nothing to remove).
+
+    Examples
+    --------
+    The cluster index and each VEC4 of weights become attributes; the cluster tables go in the returned extras:
+
+    >>> import pygltflib as g
+    >>> from prtkit.compress import compress_transfer
+    >>> ct = compress_transfer(np.random.default_rng(0).random((6, 1, 4)).astype(np.float32), 2, 3)
+    >>> attrs = {}
+    >>> info = glb_add_cpca(ct, lambda a, *args, **kw: a.shape, attrs, g)
+    >>> sorted(attrs.values()), info["clusters"], info["pca"]
+    ([(6, 4), (6, 4)], 2, 3)
     """
     if weights not in GLB_WEIGHTS:
         raise ValueError(f"weights: must be one of {GLB_WEIGHTS}, got {weights!r}")
@@ -182,7 +227,29 @@ def _draco_integers(values: np.ndarray, p, name: str) -> np.ndarray:
 
 
 def glb_read_cpca(info: dict, gltf, p, cache, raw_attrs, n_vertices) -> CompressedTransfer:
-    """The compressed transfer described by ``extras.prtkit.compression`` of a .glb bake."""
+    """The compressed transfer described by ``extras.prtkit.compression`` of a .glb bake.
+
+    Examples
+    --------
+    A compressed bake's .glb holds its CPCA form as written:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from prtkit.io.gltf import load_gltf
+    >>> from prtkit.kinds.sh.compressed import compress_bake
+    >>> from prtkit.kinds.sh.glb import save_glb
+    >>> from prtkit.kinds.sh.model import Bake
+    >>> t = np.random.default_rng(0).random((6, 1, 4)).astype(np.float32)
+    >>> b = compress_bake(Bake(np.zeros((6, 3)), np.tile([0, 0, 1.0], (6, 1)), np.array([[0, 1, 2]]), t, 2, "x"), 2, 2)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_glb(Path(d) / "c.glb", b)
+    ...     gltf = load_gltf(Path(d) / "c.glb")
+    ...     prim = gltf.meshes[0].primitives[0]
+    ...     attrs = {k: v for k, v in vars(prim.attributes).items() if v is not None}
+    ...     ct = glb_read_cpca(gltf.meshes[0].extras["prtkit"]["compression"], gltf, Path(d) / "c.glb", {}, attrs, 6)
+    >>> bool(np.array_equal(ct.labels, b.compressed.labels)), bool(np.allclose(ct.decompress(), b.transfer))
+    (True, True)
+    """
     try:
         k, m, bits, shape = int(info["clusters"]), int(info["pca"]), int(info["bits"]), tuple(info["shape"])
         d = int(np.prod(shape))
@@ -237,6 +304,13 @@ def decompress_checked(ct: CompressedTransfer, p) -> np.ndarray:
     The result is (V, *shape) float32: V and the shape come from the file, so
     their product is checked against the ``array_bytes`` limit before it is
     allocated (decompress itself works in chunks of vertices).
+
+    Examples
+    --------
+    >>> from prtkit.compress import compress_transfer
+    >>> t = np.random.default_rng(0).random((6, 1, 4)).astype(np.float32)
+    >>> bool(np.allclose(decompress_checked(compress_transfer(t, 1, 4), "b.npz"), t, atol=1e-5))
+    True
     """
     n, d = ct.n_vertices, int(np.prod(ct.shape))
     check_limit("array_bytes", n * d * 4, f"decompressed transfer ({n:,} vertices x {d:,})", p)

@@ -89,6 +89,24 @@ def read_numeric(z: NpzReader, name: str, kinds: str, p: Path, rows: int | None 
 
 
 def read_meta(z: NpzReader, p: Path) -> dict:
+    """The ``meta`` member of an open .npz as a dict ({} when absent); InputError naming ``p`` for bad JSON.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     np.savez(Path(d) / "a.npz", meta=np.array('{"rays": 64}'), other=np.zeros(2))
+    ...     with NpzReader(Path(d) / "a.npz") as z:
+    ...         read_meta(z, Path("a.npz"))
+    {'rays': 64}
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     np.savez(Path(d) / "b.npz", meta=np.array("{not json"))
+    ...     with NpzReader(Path(d) / "b.npz") as z:
+    ...         read_meta(z, Path("b.npz"))
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: b.npz: metadata is not valid JSON
+    """
     if "meta" not in z:
         return {}
     text = z.read_scalar("meta", "U", "a JSON text")

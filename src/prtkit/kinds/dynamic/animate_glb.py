@@ -49,6 +49,18 @@ def dynamic_scene_glb(prepared) -> bytes:
     """The .glb bytes of a :class:`prtkit.kinds.dynamic.scene.PreparedScene` for ``prtkit view`` (module docstring).
 
     PrtkitError for an order above :data:`MAX_VIEW_ORDER`.
+
+    >>> import tempfile, trimesh
+    >>> from prtkit.io.gltf_scene import NodeSpec, scene_glb
+    >>> from prtkit.kinds.dynamic.scene import BakeOptions, prepare_scene
+    >>> ball = trimesh.creation.icosphere(0, radius=0.5)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "s.glb").write_bytes(scene_glb([NodeSpec("ball", ball.vertices, ball.faces)]))
+    ...     ps = prepare_scene(Path(d) / "s.glb", BakeOptions(mode="unshadowed", order=2), spheres=1, cache=False)
+    ...     _ = (Path(d) / "view.glb").write_bytes(dynamic_scene_glb(ps))
+    ...     info = dynamic_info(Path(d) / "view.glb")
+    >>> info["format"], info["version"], info["order"], len(info["objects"])
+    ('prtkit-dynamic-scene', 1, 2, 1)
     """
     import pygltflib as g
 
@@ -173,7 +185,18 @@ def dynamic_scene_glb(prepared) -> bytes:
 
 
 def dynamic_info(path) -> dict | None:
-    """The ``extras.prtkit_dynamic`` block of a .glb, or None when it is not a dynamic scene (or not a .glb)."""
+    """The ``extras.prtkit_dynamic`` block of a .glb, or None when it is not a dynamic scene (or not a .glb).
+
+    Examples
+    --------
+    Any other file, .glb or not, readable or not, is no dynamic scene:
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "x.glb").write_bytes(b"glTF" + bytes(16))
+    ...     dynamic_info(Path(d) / "x.glb"), dynamic_info(Path(d) / "missing.glb")
+    (None, None)
+    """
     try:
         with open(path, "rb") as f:
             head = f.read(20)
@@ -190,7 +213,30 @@ def dynamic_info(path) -> dict | None:
 
 
 def check_dynamic_view(baked: Path, light: Path | None) -> None:
-    """``prtkit view`` of a dynamic scene: a known version, and a usable light (a JSON of the scene's order)."""
+    """``prtkit view`` of a dynamic scene: a known version, and a usable light (a JSON of the scene's order).
+
+    Examples
+    --------
+    A light JSON must have the scene's order:
+
+    >>> import tempfile, trimesh
+    >>> from prtkit.io.gltf_scene import NodeSpec, scene_glb
+    >>> from prtkit.kinds.dynamic.scene import BakeOptions, prepare_scene
+    >>> from prtkit.lights import constant, save_light
+    >>> ball = trimesh.creation.icosphere(0, radius=0.5)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "s.glb").write_bytes(scene_glb([NodeSpec("ball", ball.vertices, ball.faces)]))
+    ...     ps = prepare_scene(Path(d) / "s.glb", BakeOptions(mode="unshadowed", order=2), spheres=1, cache=False)
+    ...     _ = (Path(d) / "view.glb").write_bytes(dynamic_scene_glb(ps))
+    ...     save_light(Path(d) / "o2.json", constant(1.0, order=2))
+    ...     save_light(Path(d) / "o3.json", constant(1.0, order=3))
+    ...     check_dynamic_view(Path(d) / "view.glb", Path(d) / "o2.json")
+    ...     try:
+    ...         check_dynamic_view(Path(d) / "view.glb", Path(d) / "o3.json")
+    ...     except PrtkitError as exc:
+    ...         print(str(exc).split(": ", 1)[1])
+    light has order 3 but the scene was prepared at order 2
+    """
     info = dynamic_info(baked)
     assert info is not None
     if info.get("version") != VERSION:

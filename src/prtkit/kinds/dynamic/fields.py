@@ -60,13 +60,30 @@ _MEMBER = re.compile(r"(key|center|bound|radii|coeffs)_(\d+)")
 
 
 def fields_cache_path(path) -> Path:
-    """``<scene>.fields.npz`` beside the scene."""
+    """``<scene>.fields.npz`` beside the scene.
+
+    Examples
+    --------
+    >>> fields_cache_path("/data/room.glb").as_posix()
+    '/data/room.fields.npz'
+    """
     p = Path(path)
     return p.with_name(p.stem + ".fields.npz")
 
 
 def field_key(mesh: Mesh, options: FieldOptions) -> str:
-    """The field's cache key: SHA-256 of the mesh's vertices (float64) and faces (int64) and the options."""
+    """The field's cache key: SHA-256 of the mesh's vertices (float64) and faces (int64) and the options.
+
+    Examples
+    --------
+    The key follows the geometry and the options, not the scene:
+
+    >>> tri = Mesh(np.eye(3), np.array([[0, 1, 2]]), np.eye(3))
+    >>> field_key(tri, FieldOptions()) == field_key(Mesh(np.eye(3), np.array([[0, 1, 2]]), -np.eye(3)), FieldOptions())
+    True
+    >>> field_key(tri, FieldOptions()) == field_key(tri, FieldOptions(rays=64)), len(field_key(tri, FieldOptions()))
+    (False, 64)
+    """
     h = hashlib.sha256(repr((FIELDS_CACHE_VERSION, sorted(options.fields().items()))).encode())
     h.update(np.ascontiguousarray(mesh.positions, dtype="<f8").tobytes())
     h.update(np.ascontiguousarray(mesh.faces, dtype="<i8").tobytes())
@@ -85,7 +102,19 @@ def _float_member(z: NpzReader, p: Path, name: str, shape: tuple) -> np.ndarray:
 
 def read_fields_cache(p: Path, options: FieldOptions) -> dict[str, OcclusionField]:
     """The fields in cache ``p`` by key, each member checked (docs/limits.md, "The dynamic-scene cache");
-    InputError naming ``p`` for anything prtkit does not write: a link, other members, bad shapes, NaN."""
+    InputError naming ``p`` for anything prtkit does not write: a link, other members, bad shapes, NaN.
+
+    Examples
+    --------
+    >>> import tempfile, trimesh
+    >>> ball, opt = trimesh.creation.icosphere(0, radius=0.5), FieldOptions(2, shells=2, n_theta=3, n_phi=4, rays=16)
+    >>> field = bake_occlusion_field(ball.vertices, ball.faces, opt)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "c.npz").write_bytes(fields_npz({"k": field}))
+    ...     back = read_fields_cache(Path(d) / "c.npz", opt)
+    >>> list(back), bool(np.array_equal(back["k"].coeffs, field.coeffs)), back["k"].coeffs.shape
+    (['k'], True, (2, 3, 4, 4))
+    """
     if p.is_symlink():
         raise InputError(p, "is a symbolic link, not a cache prtkit wrote")
     s, t, ph, n2 = options.shells, options.n_theta, options.n_phi, options.order**2
@@ -131,7 +160,18 @@ def _load_cache(p: Path, options: FieldOptions) -> dict[str, OcclusionField]:
 
 
 def fields_npz(fields: dict[str, OcclusionField]) -> bytes:
-    """The deterministic .npz bytes of ``fields`` by key (the cache's layout)."""
+    """The deterministic .npz bytes of ``fields`` by key (the cache's layout).
+
+    Examples
+    --------
+    The same fields give the same bytes, whatever order the dict lists them in:
+
+    >>> import trimesh
+    >>> ball, opt = trimesh.creation.icosphere(0, radius=0.5), FieldOptions(2, shells=2, n_theta=3, n_phi=4, rays=16)
+    >>> f = bake_occlusion_field(ball.vertices, ball.faces, opt)
+    >>> fields_npz({"a": f, "b": f}) == fields_npz({"b": f, "a": f})
+    True
+    """
     data: dict[str, np.ndarray] = {}
     for j, (key, f) in enumerate(sorted(fields.items())):
         data[f"key_{j}"] = np.array(key)
@@ -154,6 +194,22 @@ def prepare_fields(
     options : the field's sampling (default ``FieldOptions(order=prepared.order)``; its order must be the
     scene's, else ParameterError naming ``order``).  With ``cache`` the fields are read from and written to
     :func:`fields_cache_path`; ``prepared.stats["fields"]`` says "hit", "miss" or "not written".
+
+    >>> import tempfile, trimesh
+    >>> from prtkit.io.gltf_scene import NodeSpec, scene_glb
+    >>> from prtkit.kinds.dynamic.scene import BakeOptions, prepare_scene
+    >>> ball = trimesh.creation.icosphere(0, radius=0.5)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "s.glb").write_bytes(scene_glb([NodeSpec("ball", ball.vertices, ball.faces)]))
+    ...     ps = prepare_scene(Path(d) / "s.glb", BakeOptions(mode="unshadowed", order=2), spheres=1, cache=False)
+    ...     fields = prepare_fields(ps, FieldOptions(2, shells=2, n_theta=3, n_phi=4, rays=16))
+    ...     written = fields_cache_path(Path(d) / "s.glb").exists()
+    >>> len(fields), fields[0].coeffs.shape, ps.stats["fields"], written
+    (1, (2, 3, 4, 4), 'miss', True)
+    >>> prepare_fields(ps, FieldOptions(order=3))
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.ParameterError: order: the shadow fields' order 3 differs from the scene's 2
     """
     opt = (options or FieldOptions(order=prepared.order)).check()
     if opt.order != prepared.order:
@@ -186,7 +242,22 @@ def shade_frame_fields(
     lights: list[LocalLight] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Radiance (V, 3) and world positions (V, 3) at time ``t``, as :func:`~prtkit.kinds.dynamic.scene.shade_frame`
-    with the blockers' shadow fields (``fields``, from :func:`prepare_fields`) in place of their spheres."""
+    with the blockers' shadow fields (``fields``, from :func:`prepare_fields`) in place of their spheres.
+
+    Alone, a ball has no other blocker: under a constant light of radiance 1 its albedo 0.8 comes back.
+
+    >>> import tempfile, trimesh
+    >>> from prtkit.io.gltf_scene import NodeSpec, scene_glb
+    >>> from prtkit.kinds.dynamic.scene import BakeOptions, prepare_scene
+    >>> ball = trimesh.creation.icosphere(0, radius=0.5)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "s.glb").write_bytes(scene_glb([NodeSpec("ball", ball.vertices, ball.faces)]))
+    ...     ps = prepare_scene(Path(d) / "s.glb", BakeOptions(mode="unshadowed", order=2), spheres=1, cache=False)
+    >>> fields = prepare_fields(ps, FieldOptions(2, shells=2, n_theta=3, n_phi=4, rays=16), cache=False)
+    >>> rad, pos = shade_frame_fields(ps, fields, np.outer([2 * np.sqrt(np.pi), 0, 0, 0], [1, 1, 1]), 0.0)
+    >>> bool(np.allclose(rad, 0.8, atol=1e-5)), pos.shape
+    (True, (12, 3))
+    """
     if len(fields) != len(prepared.objects):
         raise ValueError(f"fields: expected one per object ({len(prepared.objects)}), got {len(fields)}")
     world = prepared.scene.world_matrices(t)
@@ -222,7 +293,20 @@ def animate_fields(
     lights: list[LocalLight] | None = None,
     quiet: bool = True,
 ) -> Frames:
-    """Shade every time in ``times`` (F,) with shadow fields: :class:`~prtkit.kinds.dynamic.scene.Frames`."""
+    """Shade every time in ``times`` (F,) with shadow fields: :class:`~prtkit.kinds.dynamic.scene.Frames`.
+
+    >>> import tempfile, trimesh
+    >>> from prtkit.io.gltf_scene import NodeSpec, scene_glb
+    >>> from prtkit.kinds.dynamic.scene import BakeOptions, prepare_scene
+    >>> ball = trimesh.creation.icosphere(0, radius=0.5)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "s.glb").write_bytes(scene_glb([NodeSpec("ball", ball.vertices, ball.faces)]))
+    ...     ps = prepare_scene(Path(d) / "s.glb", BakeOptions(mode="unshadowed", order=2), spheres=1, cache=False)
+    >>> fields = prepare_fields(ps, FieldOptions(2, shells=2, n_theta=3, n_phi=4, rays=16), cache=False)
+    >>> fr = animate_fields(ps, fields, np.zeros((4, 3)), [0.0, 1.0])
+    >>> fr.radiance.shape, fr.times.tolist()
+    ((2, 12, 3), [0.0, 1.0])
+    """
     ts = np.asarray(times, dtype=float).ravel()
     rad, pos = [], []
     with progress(len(ts), "shade frames", unit="frame", quiet=quiet) as bar:
@@ -239,7 +323,19 @@ def animate_fields(
 
 
 def describe_fields(fields: list[OcclusionField | None]) -> dict:
-    """What ``prtkit info`` could print of a scene's fields: distinct fields, their grid and bytes."""
+    """What ``prtkit info`` could print of a scene's fields: distinct fields, their grid and bytes.
+
+    Examples
+    --------
+    Two instances of one mesh share a field; an open mesh has none:
+
+    >>> import trimesh
+    >>> ball, opt = trimesh.creation.icosphere(0, radius=0.5), FieldOptions(2, shells=2, n_theta=3, n_phi=4, rays=16)
+    >>> f = bake_occlusion_field(ball.vertices, ball.faces, opt)
+    >>> d = describe_fields([f, f, None])
+    >>> d["fields"], d["instances"], d["grid (shells, theta, phi, n^2)"], d["bytes"] == f.nbytes
+    (1, 2, [(2, 3, 4, 4)], True)
+    """
     distinct = {id(f): f for f in fields if f is not None}
     grids = sorted({tuple(f.coeffs.shape) for f in distinct.values()})
     return {

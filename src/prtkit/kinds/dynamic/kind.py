@@ -10,11 +10,30 @@ from .animate_glb import VERSION, dynamic_info
 
 
 def sniff(path: Path) -> bool:
+    """Whether ``path`` is a dynamic scene .glb (``extras.prtkit_dynamic``); False for anything else.
+
+    Examples
+    --------
+    >>> sniff(Path("missing.glb"))
+    False
+    """
     return dynamic_info(path) is not None
 
 
 def load(path) -> dict:
-    """The scene's ``extras.prtkit_dynamic`` block (its objects, order, lights), its version checked."""
+    """The scene's ``extras.prtkit_dynamic`` block (its objects, order, lights), its version checked.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "x.glb").write_bytes(b"glTF" + bytes(16))
+    ...     try:
+    ...         load(Path(d) / "x.glb")
+    ...     except InputError as exc:
+    ...         print(exc.problem)
+    not a prtkit dynamic scene (no extras.prtkit_dynamic)
+    """
     info = dynamic_info(path)
     if info is None:
         raise InputError(path, "not a prtkit dynamic scene (no extras.prtkit_dynamic)")
@@ -24,6 +43,14 @@ def load(path) -> dict:
 
 
 def describe(path, info: dict) -> dict:
+    """What ``prtkit info`` prints for a dynamic scene: order, channels, method, objects, meshes, local lights.
+
+    Examples
+    --------
+    >>> d = describe("view.glb", {"version": 1, "order": 4, "objects": [{}, {}], "meshes": [{}], "lights": []})
+    >>> d["objects"], d["meshes"], d["local_lights"], d["order"]
+    (2, 1, 0, 4)
+    """
     objects: list = info["objects"] if isinstance(info.get("objects"), list) else []
     lights: list = info["lights"] if isinstance(info.get("lights"), list) else []
     return {

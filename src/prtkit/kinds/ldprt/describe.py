@@ -12,6 +12,21 @@ def describe_ldprt(path, bake=None) -> dict:
     ``lobe_bytes`` is the float32 size of the axes and coefficients, V·N·(3 + C·order); ``sh_bytes`` the float32
     size of the SH transfer vectors they fit, V·C·order² (docs/ldprt.md, "Benchmarks": bytes per vertex).
     InputError naming the file for a file that is not a readable LDPRT bake.
+
+    Examples
+    --------
+    The lobes' bytes, V N (3 + C order) floats, against the SH transfer's V C order^2:
+
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from prtkit.kinds.ldprt.model import LdprtBake, save_ldprt_npz
+    >>> ax = np.tile([0, 1.0, 0], (3, 1, 1))
+    >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, np.ones((3, 1, 1, 4)), np.full(3, -1), 4, "x")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_ldprt_npz(Path(d) / "l.npz", b)
+    ...     info = describe_ldprt(Path(d) / "l.npz")
+    >>> info["lobes"], info["lobe_bytes"] == 4 * 3 * 1 * (3 + 4), info["sh_bytes"] == 4 * 3 * 16, info["frame"]
+    (1, True, True, 'neighbour edges')
     """
     from .glb import load_ldprt
     from .skin import load_animated_ldprt

@@ -31,13 +31,33 @@ from .skin_files import LdprtSkin, _skinned
 
 
 def coeff_names(lobes: int, channels: int, order: int) -> list[list[list[str]]]:
-    """Attribute names [lobe][channel][chunk of 4 bands]."""
+    """Attribute names [lobe][channel][chunk of 4 bands].
+
+    Examples
+    --------
+    Five bands of one lobe and channel take two VEC4 attributes:
+
+    >>> coeff_names(1, 1, 5)
+    [[['_ldprt_z0_0_0', '_ldprt_z0_0_1']]]
+    """
     chunks = (order + 3) // 4
     return [[[f"_ldprt_z{i}_{c}_{j}" for j in range(chunks)] for c in range(channels)] for i in range(lobes)]
 
 
 def save_ldprt_glb(path, b: LdprtBake, skin: LdprtSkin | None = None) -> None:
-    """Write an LDPRT bake as .glb, atomically and deterministically (with ``skin``: skinned and animated)."""
+    """Write an LDPRT bake as .glb, atomically and deterministically (with ``skin``: skinned and animated).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> ax, z = np.tile([0, 1.0, 0], (3, 1, 1)), np.arange(6.0).reshape(3, 1, 1, 2)
+    >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, z, np.full(3, -1), 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_ldprt_glb(Path(d) / "l.glb", b)
+    ...     back = load_ldprt_glb(Path(d) / "l.glb")
+    >>> bool(np.array_equal(back.coeffs, z)), bool(np.allclose(back.axes, ax))
+    (True, True)
+    """
     validate_ldprt(b, path)
     if skin is not None:
         data = skin_glb(b, skin)
@@ -92,7 +112,19 @@ def _glb_parts(b: LdprtBake, path="bake") -> tuple[GlbBuilder, dict, int, dict]:
 
 
 def ldprt_glb_info(path) -> dict | None:
-    """``extras.prtkit`` of an LDPRT .glb, or None when the file is another .glb (or not one)."""
+    """``extras.prtkit`` of an LDPRT .glb, or None when the file is another .glb (or not one).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> ax = np.tile([0, 1.0, 0], (3, 1, 1))
+    >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, np.ones((3, 1, 1, 2)), np.full(3, -1), 2, "x")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_ldprt_glb(Path(d) / "l.glb", b)
+    ...     info = ldprt_glb_info(Path(d) / "l.glb")
+    >>> info["basis"], info["lobes"], info["order"], ldprt_glb_info("missing.glb")
+    ('ldprt', 1, 2, None)
+    """
     p = Path(path)
     if p.suffix.lower() != ".glb" or not p.is_file():
         return None
@@ -106,7 +138,24 @@ def ldprt_glb_info(path) -> dict | None:
 
 
 def load_ldprt_glb(path) -> LdprtBake:
-    """Read an LDPRT .glb written by :func:`save_ldprt_glb`; InputError naming the file otherwise."""
+    """Read an LDPRT .glb written by :func:`save_ldprt_glb`; InputError naming the file otherwise.
+
+    Examples
+    --------
+    An SH bake's .glb is not an LDPRT one:
+
+    >>> import tempfile
+    >>> from prtkit.kinds.sh.glb import save_glb
+    >>> from prtkit.kinds.sh.model import Bake
+    >>> sh = Bake(np.eye(3), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.ones((3, 1, 4)), 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_glb(Path(d) / "sh.glb", sh)
+    ...     try:
+    ...         load_ldprt_glb(Path(d) / "sh.glb")
+    ...     except InputError as exc:
+    ...         print(exc.problem)
+    not a prtkit LDPRT .glb (no extras.prtkit with basis ldprt)
+    """
     p = Path(path)
     gltf = load_gltf(p)
     info = ldprt_glb_info(p)
@@ -199,14 +248,40 @@ def _check_frames(b: LdprtBake, stored: np.ndarray, p: Path) -> None:
 
 
 def is_ldprt_file(path) -> bool:
-    """True for an LDPRT bake file: an .npz with basis "ldprt" or a .glb whose extras.prtkit says so."""
+    """True for an LDPRT bake file: an .npz with basis "ldprt" or a .glb whose extras.prtkit says so.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from prtkit.kinds.ldprt.model import save_ldprt_npz
+    >>> ax = np.tile([0, 1.0, 0], (3, 1, 1))
+    >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, np.ones((3, 1, 1, 2)), np.full(3, -1), 2, "x")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_ldprt_npz(Path(d) / "l.npz", b)
+    ...     is_ldprt_file(Path(d) / "l.npz"), is_ldprt_file(Path(d) / "missing.glb")
+    (True, False)
+    """
     from .model import is_ldprt_npz
 
     return is_ldprt_npz(path) or ldprt_glb_info(path) is not None
 
 
 def load_ldprt(path) -> LdprtBake:
-    """Read an LDPRT bake from .npz or .glb (by suffix)."""
+    """Read an LDPRT bake from .npz or .glb (by suffix).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from prtkit.kinds.ldprt.model import save_ldprt_npz
+    >>> ax, z = np.tile([0, 1.0, 0], (3, 1, 1)), np.arange(6.0).reshape(3, 1, 1, 2)
+    >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, z, np.full(3, -1), 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_ldprt_npz(Path(d) / "l.npz", b)
+    ...     save_ldprt_glb(Path(d) / "l.glb", b)
+    ...     a, g = load_ldprt(Path(d) / "l.npz"), load_ldprt(Path(d) / "l.glb")
+    >>> bool(np.array_equal(a.coeffs, z)), bool(np.array_equal(g.coeffs, z))
+    (True, True)
+    """
     from .model import load_ldprt_npz
 
     if Path(path).suffix.lower() == ".glb":
@@ -215,6 +290,18 @@ def load_ldprt(path) -> LdprtBake:
 
 
 def skin_glb(b: LdprtBake, skin: LdprtSkin) -> bytes:
-    """The .glb bytes of an LDPRT bake with ``skin``: node 0 the skinned mesh, nodes 1..J the joints."""
+    """The .glb bytes of an LDPRT bake with ``skin``: node 0 the skinned mesh, nodes 1..J the joints.
+
+    Examples
+    --------
+    >>> from prtkit.geometry import finish_mesh
+    >>> from prtkit.kinds.ldprt.skin_files import bending_tube
+    >>> p, f, skin = bending_tube(rings=4, around=6, n_joints=2, keys=3)
+    >>> m = finish_mesh("tube", p, f)
+    >>> ax = np.tile([0, 1.0, 0], (30, 1, 1))
+    >>> b = LdprtBake(m.positions, m.normals, m.faces, ax, np.ones((30, 1, 1, 2)), np.full(30, -1), 2, "unshadowed")
+    >>> skin_glb(b, skin)[:4]
+    b'glTF'
+    """
     builder, attrs, indices, extras = _glb_parts(b)
     return _skinned(builder, attrs, indices, extras, skin)

@@ -10,6 +10,21 @@ from .model import LdprtBake, save_ldprt_npz
 
 
 def save(path, bake: LdprtBake, **options) -> None:
+    """Write an LDPRT bake as .npz or .glb (by suffix; ``options``, e.g. ``skin``, go to the .glb writer).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from prtkit.kinds.ldprt.glb import is_ldprt_file
+    >>> ax = np.tile([0, 1.0, 0], (3, 1, 1))
+    >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, np.ones((3, 1, 1, 2)), np.full(3, -1), 2, "x")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save(f"{d}/l.npz", b)
+    ...     save(f"{d}/l.glb", b)
+    ...     is_ldprt_file(f"{d}/l.npz"), is_ldprt_file(f"{d}/l.glb")
+    (True, True)
+    """
     writer = by_suffix(path, save_ldprt_npz, save_ldprt_glb)
     writer(path, bake, **options) if writer is save_ldprt_glb else writer(path, bake)
 

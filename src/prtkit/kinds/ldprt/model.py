@@ -45,6 +45,13 @@ class LdprtBake:
     per-band coefficients z_l (Sloan 2005 eq. 4); ``neighbours`` (V,) int32
     the vertex whose edge gives the tangent (-1: the fallback axis).  ``meta``
     holds the source bake's metadata and the fit's error.
+
+    Examples
+    --------
+    >>> ax, z = np.tile([0, 1.0, 0], (3, 1, 1)), np.ones((3, 1, 1, 2))  # one lobe along each normal, order 2
+    >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, z, np.full(3, -1), 2, "unshadowed")
+    >>> b.n_vertices, b.channels, b.lobes, b.basis
+    (3, 1, 1, 'ldprt')
     """
 
     positions: np.ndarray
@@ -63,19 +70,59 @@ class LdprtBake:
 
     @property
     def n_vertices(self) -> int:
+        """Vertices V of the rest pose.
+
+        Examples
+        --------
+        >>> ax = np.tile([0, 1.0, 0], (3, 1, 1))
+        >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, np.ones((3, 1, 1, 2)), np.full(3, -1), 2, "x")
+        >>> b.n_vertices
+        3
+        """
         return int(self.positions.shape[0])
 
     @property
     def channels(self) -> int:
+        """Colour channels C of the lobes' coefficients (1 or 3).
+
+        Examples
+        --------
+        >>> ax = np.tile([0, 1.0, 0], (3, 1, 1))
+        >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, np.ones((3, 3, 1, 2)), np.full(3, -1), 2, "x")
+        >>> b.channels
+        3
+        """
         return int(self.coeffs.shape[1])
 
     @property
     def lobes(self) -> int:
+        """Zonal lobes N per vertex.
+
+        Examples
+        --------
+        >>> ax = np.tile([0, 1.0, 0], (3, 2, 1))
+        >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, np.ones((3, 1, 2, 2)), np.full(3, -1), 2, "x")
+        >>> b.lobes
+        2
+        """
         return int(self.axes.shape[1])
 
 
 def validate_ldprt(b: LdprtBake, path="bake") -> LdprtBake:
-    """Check shapes and values; InputError naming ``path``."""
+    """Check shapes and values; InputError naming ``path``.
+
+    Examples
+    --------
+    >>> ax, z = np.tile([0, 1.0, 0], (3, 1, 1)), np.ones((3, 1, 1, 2))
+    >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, z, np.full(3, -1), 2, "unshadowed")
+    >>> validate_ldprt(b) is b
+    True
+    >>> b.axes = 2 * ax
+    >>> validate_ldprt(b, "l.npz")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: l.npz: ldprt_axes must be unit vectors
+    """
     v = check_mesh_members(b.positions, b.normals, b.faces, path)
     if not isinstance(b.order, (int, np.integer)) or not 1 <= b.order <= MAX_ORDER:
         raise InputError(path, f"order must be 1..{MAX_ORDER}, got {b.order!r}")
@@ -110,7 +157,18 @@ def validate_ldprt(b: LdprtBake, path="bake") -> LdprtBake:
 
 
 def local_transfer(transfer: np.ndarray, frames: np.ndarray, chunk: int = 2048) -> np.ndarray:
-    """Transfer (V, C, n^2) re-expressed in the local frames (V, 3, 3): T_local = M(F^T) T (Ivanic rotation)."""
+    """Transfer (V, C, n^2) re-expressed in the local frames (V, 3, 3): T_local = M(F^T) T (Ivanic rotation).
+
+    Examples
+    --------
+    A frame's columns are the tangent, the normal (local y) and the bitangent: with the normal along +X,
+    transfer on prtkit's x function (band 1: x, y, z) becomes transfer on the local y function.
+
+    >>> t = np.zeros((1, 1, 4)); t[0, 0, 1] = 1.0
+    >>> frame = np.array([[0, 1.0, 0], [-1, 0, 0], [0, 0, 1]])  # columns (0, -1, 0), (1, 0, 0), (0, 0, 1)
+    >>> np.round(local_transfer(t, frame[None]), 6).tolist()
+    [[[0.0, 0.0, 1.0, 0.0]]]
+    """
     t = np.asarray(transfer, np.float64)
     order = order_of(t.shape[2])
     out = np.empty_like(t)
@@ -140,6 +198,18 @@ def fit_ldprt(
 
     ``meta["fit"]`` records the relative RMS error over the mesh, the largest
     per-vertex relative error and the same for the normal-aligned single lobe.
+
+    Examples
+    --------
+    Unshadowed transfer is symmetric about the normal: one lobe fits it exactly (its closed-form start is exact).
+
+    >>> from prtkit.geometry import finish_mesh
+    >>> from prtkit.kinds.sh.build import BakeOptions, bake_mesh
+    >>> corners = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]])
+    >>> quad = finish_mesh("quad", corners, np.array([[0, 2, 1], [0, 3, 2]]))
+    >>> lb = fit_ldprt(bake_mesh(quad, BakeOptions(mode="unshadowed", order=3)), 1, iterations=0)
+    >>> lb.coeffs.shape, lb.meta["fit"]["relative_rms"] < 1e-6
+    ((4, 1, 1, 3), True)
     """
     if is_matrix_bake(bake):
         raise PrtkitError(
@@ -188,6 +258,20 @@ def pose_frames(b: LdprtBake, positions=None, normals=None, path="pose") -> np.n
     """Frames (V, 3, 3) of a pose of the bake's mesh (default: the rest pose), from its stored neighbour edges.
 
     A pose with another vertex count is refused (InputError naming ``path``).
+
+    Examples
+    --------
+    Each frame is orthonormal, its columns the tangent, the normal and the bitangent:
+
+    >>> ax, z = np.tile([0, 1.0, 0], (3, 1, 1)), np.ones((3, 1, 1, 2))
+    >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, z, np.full(3, -1), 2, "unshadowed")
+    >>> f = pose_frames(b)
+    >>> f.shape, bool(np.allclose(f @ np.swapaxes(f, 1, 2), np.eye(3)))
+    ((3, 3, 3), True)
+    >>> pose_frames(b, positions=np.zeros((4, 3)), path="walk.npz")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: walk.npz: has 4 vertices, the LDPRT bake 3: a pose needs the same vertices in order
     """
     p = b.positions if positions is None else np.asarray(positions, np.float64)
     n = b.normals if normals is None else np.asarray(normals, np.float64)
@@ -201,12 +285,39 @@ def pose_frames(b: LdprtBake, positions=None, normals=None, path="pose") -> np.n
 
 
 def relight_ldprt_bake(b: LdprtBake, light, positions=None, normals=None, path="pose") -> np.ndarray:
-    """Exit radiance (V, 3) float32 of a pose of an LDPRT bake under an SH light (order**2, 3)."""
+    """Exit radiance (V, 3) float32 of a pose of an LDPRT bake under an SH light (order**2, 3).
+
+    Examples
+    --------
+    In the rest pose the lobes relight as the SH bake they were fitted to:
+
+    >>> from prtkit.geometry import finish_mesh
+    >>> from prtkit.kinds.sh.build import BakeOptions, bake_mesh
+    >>> from prtkit.lights import directional
+    >>> corners = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]])
+    >>> quad = finish_mesh("quad", corners, np.array([[0, 2, 1], [0, 3, 2]]))
+    >>> sh = bake_mesh(quad, BakeOptions(mode="unshadowed", order=3))
+    >>> L = directional([0.3, 1.0, 0.2], order=3)
+    >>> bool(np.allclose(relight_ldprt_bake(fit_ldprt(sh, 1, iterations=0), L), (sh.transfer[:, 0] @ L), atol=1e-4))
+    True
+    """
     return relight_ldprt(pose_frames(b, positions, normals, path), b.axes, b.coeffs, light)
 
 
 def ldprt_as_bake(b: LdprtBake, positions=None, normals=None, path="pose") -> Bake:
-    """The posed lobes as an ordinary SH Bake (global-frame transfer vectors), e.g. to render or compare."""
+    """The posed lobes as an ordinary SH Bake (global-frame transfer vectors), e.g. to render or compare.
+
+    Examples
+    --------
+    >>> from prtkit.geometry import finish_mesh
+    >>> from prtkit.kinds.sh.build import BakeOptions, bake_mesh
+    >>> corners = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]])
+    >>> quad = finish_mesh("quad", corners, np.array([[0, 2, 1], [0, 3, 2]]))
+    >>> sh = bake_mesh(quad, BakeOptions(mode="unshadowed", order=3))
+    >>> back = ldprt_as_bake(fit_ldprt(sh, 1, iterations=0))
+    >>> type(back).__name__, bool(np.allclose(back.transfer, sh.transfer, atol=1e-5))
+    ('Bake', True)
+    """
     p = b.positions if positions is None else np.asarray(positions, np.float64)
     n = b.normals if normals is None else np.asarray(normals, np.float64)
     t = ldprt_transfer(pose_frames(b, p, n, path), b.axes, b.coeffs).astype(np.float32)
@@ -214,7 +325,19 @@ def ldprt_as_bake(b: LdprtBake, positions=None, normals=None, path="pose") -> Ba
 
 
 def save_ldprt_npz(path, b: LdprtBake) -> None:
-    """Write an LDPRT bake as .npz, atomically and deterministically (layout: docs/format-bake.md)."""
+    """Write an LDPRT bake as .npz, atomically and deterministically (layout: docs/format-bake.md).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> ax, z = np.tile([0, 1.0, 0], (3, 1, 1)), np.ones((3, 1, 1, 2))
+    >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, z, np.full(3, -1), 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_ldprt_npz(Path(d) / "a.npz", b)
+    ...     save_ldprt_npz(Path(d) / "b.npz", b)
+    ...     (Path(d) / "a.npz").read_bytes() == (Path(d) / "b.npz").read_bytes(), is_ldprt_npz(Path(d) / "a.npz")
+    (True, True)
+    """
     validate_ldprt(b, path)
     arrays = {
         "format": np.array(LDPRT_FORMAT),
@@ -239,7 +362,16 @@ def save_ldprt_npz(path, b: LdprtBake) -> None:
 
 
 def is_ldprt_npz(path) -> bool:
-    """True when ``path`` is an .npz whose ``basis`` is "ldprt" (False for other files, never raises on them)."""
+    """True when ``path`` is an .npz whose ``basis`` is "ldprt" (False for other files, never raises on them).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     np.savez(Path(d) / "other.npz", basis=np.array("sh"))
+    ...     is_ldprt_npz(Path(d) / "other.npz"), is_ldprt_npz(Path(d) / "missing.npz")
+    (False, False)
+    """
     p = Path(path)
     if p.suffix.lower() != ".npz" or not p.is_file():
         return False
@@ -254,7 +386,19 @@ _REQUIRED = ("positions", "normals", "faces", "order", "mode", "ldprt_axes", "ld
 
 
 def load_ldprt_npz(path) -> LdprtBake:
-    """Read an LDPRT .npz; one-line InputError naming the file when it is not a valid one."""
+    """Read an LDPRT .npz; one-line InputError naming the file when it is not a valid one.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> ax, z = np.tile([0, 1.0, 0], (3, 1, 1)), np.arange(6.0).reshape(3, 1, 1, 2)
+    >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, z, np.full(3, -1), 2, "shadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_ldprt_npz(Path(d) / "l.npz", b)
+    ...     back = load_ldprt_npz(Path(d) / "l.npz")
+    >>> bool(np.array_equal(back.coeffs, z)), back.mode, back.meta["basis"]
+    (True, 'shadowed', 'ldprt')
+    """
     p = Path(path)
     with NpzReader(p) as z:
         require(z, p, _REQUIRED, "LDPRT bake")

@@ -19,7 +19,23 @@ from .skin_files import MAX_JOINTS
 @dataclass
 class AnimatedLdprt:
     """An LDPRT bake with its glTF skin: joints (V, 4) int, weights (V, 4), the joints' node indices (J,),
-    inverse bind matrices (J, 4, 4) and the scene whose animation poses them (None: a static mesh)."""
+    inverse bind matrices (J, 4, 4) and the scene whose animation poses them (None: a static mesh).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from prtkit.geometry import finish_mesh
+    >>> from prtkit.kinds.ldprt.glb import save_ldprt_glb
+    >>> from prtkit.kinds.ldprt.skin_files import bending_tube
+    >>> p, f, skin = bending_tube(rings=4, around=6, n_joints=2, keys=3, seconds=2.0)
+    >>> m, ax = finish_mesh("tube", p, f), np.tile([0, 1.0, 0], (30, 1, 1))
+    >>> b = LdprtBake(m.positions, m.normals, m.faces, ax, np.ones((30, 1, 1, 2)), np.full(30, -1), 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_ldprt_glb(Path(d) / "tube.glb", b, skin)
+    ...     anim = load_animated_ldprt(Path(d) / "tube.glb")
+    >>> anim.duration, anim.joint_nodes.tolist(), anim.weights.shape
+    (2.0, [1, 2], (30, 4))
+    """
 
     bake: LdprtBake
     joints: np.ndarray
@@ -30,12 +46,40 @@ class AnimatedLdprt:
 
     @property
     def duration(self) -> float:
+        """Seconds of the animation (0 for a static mesh).
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> from prtkit.kinds.ldprt.glb import save_ldprt_glb
+        >>> ax = np.tile([0, 1.0, 0], (3, 1, 1))
+        >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, np.ones((3, 1, 1, 2)), np.full(3, -1), 2, "x")
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     save_ldprt_glb(Path(d) / "static.glb", b)
+        ...     load_animated_ldprt(Path(d) / "static.glb").duration
+        0.0
+        """
         return 0.0 if self.scene is None else self.scene.duration
 
 
 def load_animated_ldprt(path) -> AnimatedLdprt:
     """An LDPRT .glb with its skin (JOINTS_0, WEIGHTS_0, skins[0]) and animation; a .glb without a skin is
-    static (one joint, the identity).  InputError naming the file for a bad skin."""
+    static (one joint, the identity).  InputError naming the file for a bad skin.
+
+    Examples
+    --------
+    A .glb without a skin is static: one joint, the identity.
+
+    >>> import tempfile
+    >>> from prtkit.kinds.ldprt.glb import save_ldprt_glb
+    >>> ax = np.tile([0, 1.0, 0], (3, 1, 1))
+    >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, np.ones((3, 1, 1, 2)), np.full(3, -1), 2, "x")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_ldprt_glb(Path(d) / "static.glb", b)
+    ...     anim = load_animated_ldprt(Path(d) / "static.glb")
+    >>> anim.scene is None, anim.inverse_bind.shape, anim.bake.n_vertices
+    (True, (1, 4, 4), 3)
+    """
     p = Path(path)
     ld = load_ldprt_glb(p)
     v = ld.n_vertices
@@ -70,7 +114,25 @@ def load_animated_ldprt(path) -> AnimatedLdprt:
 
 
 def joint_matrices(anim: AnimatedLdprt, t: float) -> np.ndarray:
-    """Skinning matrices (J, 4, 4) at time ``t`` seconds: world(joint, t) @ inverse bind (glTF 2.0 section 3.7.3)."""
+    """Skinning matrices (J, 4, 4) at time ``t`` seconds: world(joint, t) @ inverse bind (glTF 2.0 section 3.7.3).
+
+    Examples
+    --------
+    In the bind pose (the tube's first key) every skinning matrix is the identity:
+
+    >>> import tempfile
+    >>> from prtkit.geometry import finish_mesh
+    >>> from prtkit.kinds.ldprt.glb import save_ldprt_glb
+    >>> from prtkit.kinds.ldprt.skin_files import bending_tube
+    >>> p, f, skin = bending_tube(rings=4, around=6, n_joints=2, keys=3)
+    >>> m, ax = finish_mesh("tube", p, f), np.tile([0, 1.0, 0], (30, 1, 1))
+    >>> b = LdprtBake(m.positions, m.normals, m.faces, ax, np.ones((30, 1, 1, 2)), np.full(30, -1), 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_ldprt_glb(Path(d) / "tube.glb", b, skin)
+    ...     mats = joint_matrices(load_animated_ldprt(Path(d) / "tube.glb"), 0.0)
+    >>> mats.shape, bool(np.allclose(mats, np.eye(4)))
+    ((2, 4, 4), True)
+    """
     if anim.scene is None:
         return np.eye(4)[None]
     world = anim.scene.world_matrices(float(t))

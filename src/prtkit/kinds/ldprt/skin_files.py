@@ -27,6 +27,12 @@ class LdprtSkin:
     parents (J,) the parent joint (-1 for a root); translations (J, 3) and rotations (J, 4)
     (x, y, z, w) the rest local transforms; times (K,) seconds and key_rotations (K, J, 4)
     the animated local rotations (LINEAR).  The rest pose of the joints is the bind pose.
+
+    Examples
+    --------
+    >>> p, f, skin = bending_tube(rings=4, around=6, n_joints=2, keys=3)
+    >>> skin.parents.tolist(), skin.times.tolist(), bool(np.allclose(skin.weights.sum(1), 1.0))
+    ([-1, 0], [0.0, 1.0, 2.0], True)
     """
 
     joints: np.ndarray
@@ -40,11 +46,30 @@ class LdprtSkin:
     inverse_bind: np.ndarray | None = None
 
     def rest_world(self) -> np.ndarray:
-        """World matrices (J, 4, 4) of the joints in the rest (bind) pose."""
+        """World matrices (J, 4, 4) of the joints in the rest (bind) pose.
+
+        Examples
+        --------
+        The tube's second joint sits one unit up the first (height 2, two joints):
+
+        >>> p, f, skin = bending_tube(rings=4, around=6, n_joints=2, keys=3)
+        >>> skin.rest_world()[1, :3, 3].tolist()
+        [0.0, 1.0, 0.0]
+        """
         return _chain(self.parents, self.translations, self.rotations)
 
     def key_world(self, k: int) -> np.ndarray:
-        """World matrices (J, 4, 4) of the joints at animation key ``k``."""
+        """World matrices (J, 4, 4) of the joints at animation key ``k``.
+
+        Examples
+        --------
+        The bend starts from the rest pose and turns each joint about +Z:
+
+        >>> p, f, skin = bending_tube(rings=4, around=6, n_joints=2, keys=3)
+        >>> rest = skin.rest_world()
+        >>> bool(np.allclose(skin.key_world(0), rest)), bool(np.allclose(skin.key_world(1), rest))
+        (True, False)
+        """
         return _chain(self.parents, self.translations, self.key_rotations[k])
 
 
@@ -59,7 +84,18 @@ def _chain(parents, translations, rotations) -> np.ndarray:
 
 
 def save_skinned_mesh(path, positions, faces, skin: LdprtSkin) -> None:
-    """A plain skinned, animated .glb of a mesh (POSITION, NORMAL, JOINTS_0, WEIGHTS_0; e.g. the demo tube)."""
+    """A plain skinned, animated .glb of a mesh (POSITION, NORMAL, JOINTS_0, WEIGHTS_0; e.g. the demo tube).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> p, f, skin = bending_tube(rings=4, around=6, n_joints=2, keys=3)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_skinned_mesh(Path(d) / "tube.glb", p, f, skin)
+    ...     back = read_skin(Path(d) / "tube.glb", len(p))
+    >>> bool(np.array_equal(back.joints, skin.joints)), back.times.tolist()
+    (True, [0.0, 1.0, 2.0])
+    """
     import pygltflib as g
 
     from ...geometry import angle_weighted_normals
@@ -124,7 +160,19 @@ def _skinned(builder, attrs: dict, indices: int, extras: dict, skin: LdprtSkin) 
 def skinned_pose(joints, weights, joint_mats, positions, normals, tangents):
     """Linear blend skinning on the CPU: positions, unit normals and unit tangents (V, 3) posed by
     ``joint_mats`` (J, 4, 4) (world(t) @ inverse bind).  Normals and tangents use the blended 3x3
-    (the joints are rigid here), as the vertex shader prt_ldprt.vert does."""
+    (the joints are rigid here), as the vertex shader prt_ldprt.vert does.
+
+    Examples
+    --------
+    Identity joint matrices leave the pose as it is; a translation moves positions but not directions.
+
+    >>> pos, nrm, tan = np.eye(3), np.tile([0, 1.0, 0], (3, 1)), np.tile([1.0, 0, 0], (3, 1))
+    >>> joints, weights = np.zeros((3, 4), int), np.tile([1.0, 0, 0, 0], (3, 1))
+    >>> move = np.eye(4)[None].copy(); move[0, :3, 3] = [0, 0, 5]
+    >>> p, n, t = skinned_pose(joints, weights, move, pos, nrm, tan)
+    >>> p[0].tolist(), n[0].tolist(), t[0].tolist()
+    ([1.0, 0.0, 5.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0])
+    """
     m = np.einsum("vk,vkij->vij", weights, joint_mats[joints])
     p = np.einsum("vij,vj->vi", m[:, :3, :3], positions) + m[:, :3, 3]
     n = np.einsum("vij,vj->vi", m[:, :3, :3], normals)
@@ -142,6 +190,14 @@ def bending_tube(
 
     The bumps (a 6 x 5 pattern, 12% of the radius) shadow themselves: local transfer that LDPRT keeps
     under the bend.  Each vertex is weighted between its two nearest joints (linear in height).
+
+    Examples
+    --------
+    (``rings`` + 1) x ``around`` vertices, two triangles per quad between rings:
+
+    >>> p, f, skin = bending_tube(rings=4, around=6, n_joints=2, keys=3)
+    >>> p.shape, f.shape, skin.key_rotations.shape, float(p[:, 1].max() - p[:, 1].min())
+    ((30, 3), (48, 3), (3, 2, 4), 2.0)
     """
     h, r0 = 2.0, 0.3
     y = np.linspace(0.0, h, rings + 1)
@@ -180,6 +236,20 @@ def read_skin(path, n_vertices: int) -> LdprtSkin:
     translation/rotation rest transforms (no matrix, unit scale), root joints at the scene
     root, and rotation channels on the joints (any interpolation, resampled at the union of
     their key times).  Anything else is a one-line InputError naming the file.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from prtkit.kinds.sh.glb import save_glb
+    >>> from prtkit.kinds.sh.model import Bake
+    >>> sh = Bake(np.eye(3), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.ones((3, 1, 4)), 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_glb(Path(d) / "sh.glb", sh)
+    ...     try:
+    ...         read_skin(Path(d) / "sh.glb", 3)
+    ...     except InputError as exc:
+    ...         print(exc.problem)
+    has no skinned mesh (a node with both mesh and skin)
     """
     from ...io.gltf_scene import read_scene, sample_channel
 

@@ -103,7 +103,17 @@ def bake_mesh(
 
 def finish_meta(meta, mesh, opt, diffuse, albedo, source, blockers, blocker_sources) -> dict:
     """Add what every SH bake's ``meta`` records (albedo, bounces, rays, source, blockers, max_distance, how the
-    normals were made: ``normals``, ``crease_angle``)."""
+    normals were made: ``normals``, ``crease_angle``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.geometry import finish_mesh
+    >>> tri = finish_mesh("tri", np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]]), np.array([[0, 1, 2]]))
+    >>> m = finish_meta({}, tri, BakeOptions(mode="shadowed", rays=64), True, None, "/data/tri.obj", [], None)
+    >>> m["albedo"], m["bounces"], m["rays"], m["source"], m["blockers"]
+    ('1', 0, 64, 'tri.obj', [])
+    """
     if diffuse:
         meta["albedo"] = "override" if albedo is not None else ("mesh colours" if mesh.albedo is not None else "1")
     meta["bounces"] = opt.bounces if opt.mode in ("interreflected", "subsurface") else 0

@@ -24,6 +24,21 @@ def compress_bake(
     """The CPCA-compressed form of ``bake`` (``clusters`` K, ``pca`` M vectors per cluster, ``bits`` 8|16|32).
 
     Its ``meta["compression"]`` records the parameters; the other metadata are the bake's.
+
+    Examples
+    --------
+    One cluster and as many PCA vectors as values per vertex reproduce the transfer; the parameters go in ``meta``.
+
+    >>> import numpy as np
+    >>> t = np.random.default_rng(0).random((6, 1, 4)).astype(np.float32)
+    >>> b = Bake(np.zeros((6, 3)), np.tile([0, 0, 1.0], (6, 1)), np.array([[0, 1, 2]]), t, 2, "unshadowed")
+    >>> c = compress_bake(b, clusters=1, pca=4)
+    >>> c.meta["compression"]["clusters"], bool(np.allclose(c.transfer, t, atol=1e-5))
+    (1, True)
+    >>> compress_bake(b, clusters=7, pca=1)
+    Traceback (most recent call last):
+    ...
+    ValueError: clusters: must be 1..6 (the bake's vertices), got 7
     """
     if bake.compressed is not None:
         raise ValueError("bake: is already compressed; compress the original bake")

@@ -46,6 +46,20 @@ def save_glb(
     (:mod:`prtkit.kinds.sh.glossy_glb`); ``"auto"`` quantises big glossy bakes to 16 bits, nothing else.
     ``cpca_weights``: a compressed bake's 8/16-bit weights as ``"float"`` (kept by Blender) or
     ``"normalized"`` integers (smaller; Blender drops them), :func:`prtkit.kinds.common.cpca_blocks.glb_add_cpca`.
+
+    Examples
+    --------
+    A float32 .glb holds the transfer exactly; 8 bits hold it to half a step of the value range.
+
+    >>> import tempfile
+    >>> t = np.random.default_rng(1).random((3, 1, 4)).astype(np.float32)
+    >>> b = Bake(np.eye(3), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), t, 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_glb(Path(d) / "exact.glb", b)
+    ...     save_glb(Path(d) / "small.glb", b, transfer_bits=8)
+    ...     exact, small = load_glb(Path(d) / "exact.glb"), load_glb(Path(d) / "small.glb")
+    >>> bool(np.array_equal(exact.transfer, t)), bool(np.abs(small.transfer - t).max() <= 1 / 254 + 1e-6)
+    (True, True)
     """
     import pygltflib as g
 
@@ -109,6 +123,17 @@ def load_glb(path) -> Bake:
     The file is untrusted: ``extras.prtkit`` is checked field by field (types,
     ranges, attribute names), accessors by :func:`prtkit.io.gltf.read_accessor`,
     and the decoded bake by :func:`prtkit.kinds.sh.model.validate`.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "junk.glb").write_bytes(b"not a glTF")
+    ...     try:
+    ...         load_glb(Path(d) / "junk.glb")
+    ...     except InputError as exc:
+    ...         print(type(exc).__name__, exc.path.endswith("junk.glb"))
+    InputError True
     """
     p = Path(path)
     gltf = load_gltf(p)

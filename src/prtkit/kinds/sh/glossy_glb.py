@@ -37,7 +37,17 @@ _LAYOUT = (
 
 def resolve_transfer_bits(bits, n_vertices: int, values_per_vertex: int, matrix: bool) -> int:
     """The precision of a .glb's dense sets: 32, 16 or 8; ``"auto"`` (or None) gives 16 for a glossy bake
-    of more than :data:`AUTO_QUANTIZE_BYTES` of float32 transfer, else 32 (small files stay exact)."""
+    of more than :data:`AUTO_QUANTIZE_BYTES` of float32 transfer, else 32 (small files stay exact).
+
+    Examples
+    --------
+    >>> resolve_transfer_bits("auto", 100, 48, matrix=True), resolve_transfer_bits("auto", 10**6, 243, matrix=True)
+    (32, 16)
+    >>> resolve_transfer_bits(12, 3, 4, matrix=False)
+    Traceback (most recent call last):
+    ...
+    ValueError: transfer bits must be 'auto', 32, 16 or 8, not 12
+    """
     if bits is None or bits == "auto":
         big = n_vertices * values_per_vertex * 4 > AUTO_QUANTIZE_BYTES
         return 16 if matrix and big else 32
@@ -53,6 +63,14 @@ def quantize_set(flat: np.ndarray, bits: int) -> tuple[np.ndarray, np.ndarray, n
 
     The scale is rounded up to float32 so that every value lies within [offset - scale, offset + scale] and the
     error of :func:`dequantize_set` is at most half a step, scale / (2 qmax) (plus float32 rounding of the value).
+
+    Examples
+    --------
+    The column's extremes map to -qmax and +qmax, its midpoint to 0.
+
+    >>> q, scale, offset = quantize_set(np.array([[0.0], [1.0], [2.0]]), 8)
+    >>> q[:, 0].tolist(), scale.tolist(), offset.tolist()
+    ([-127, 0, 127], [1.0], [1.0])
     """
     x = np.asarray(flat, dtype=np.float64)
     qmax = 2 ** (bits - 1) - 1
@@ -68,12 +86,33 @@ def quantize_set(flat: np.ndarray, bits: int) -> tuple[np.ndarray, np.ndarray, n
 
 
 def dequantize_set(normalized: np.ndarray, scale: np.ndarray, offset: np.ndarray) -> np.ndarray:
-    """(V, D) normalized values n in [-1, 1] (as a glTF reader gives them) -> offset + scale * n, float32."""
+    """(V, D) normalized values n in [-1, 1] (as a glTF reader gives them) -> offset + scale * n, float32.
+
+    Examples
+    --------
+    The inverse of :func:`quantize_set` up to half a step, scale / (2 qmax):
+
+    >>> x = np.random.default_rng(0).random((50, 3))
+    >>> q, scale, offset = quantize_set(x, 16)
+    >>> bool(np.all(np.abs(dequantize_set(q / 32767, scale, offset) - x) <= scale / (2 * 32767) + 1e-7))
+    True
+    """
     return (offset.astype(np.float64) + scale.astype(np.float64) * normalized).astype(np.float32)
 
 
 def glb_add_quantized(flat: np.ndarray, bits: int, names: list[str], add, attrs: dict, g) -> dict:
-    """Add set ``flat`` (V, D) as normalized VEC4 attributes ``names``; returns its ``quantization`` entry."""
+    """Add set ``flat`` (V, D) as normalized VEC4 attributes ``names``; returns its ``quantization`` entry.
+
+    Examples
+    --------
+    Six values per vertex take two VEC4 attributes (the last zero-padded):
+
+    >>> import pygltflib as g
+    >>> attrs = {}
+    >>> entry = glb_add_quantized(np.ones((3, 6)), 16, ["_q0", "_q1"], lambda a, *args, **kw: a.shape, attrs, g)
+    >>> attrs, entry["bits"], len(entry["scale"])
+    ({'_q0': (3, 4), '_q1': (3, 4)}, 16, 6)
+    """
     q, scale, offset = quantize_set(flat, bits)
     pad = (-q.shape[1]) % 4
     if pad:
@@ -96,6 +135,16 @@ def glb_read_quantized(entry, set_name: str, flat: np.ndarray, d: int, p) -> np.
 
     The entry is untrusted: bits 8 or 16, ``scale`` and ``offset`` lists of D finite numbers (scale >= 0);
     InputError naming the file ``p`` otherwise.
+
+    Examples
+    --------
+    >>> entry = {"bits": 8, "scale": [2.0], "offset": [1.0]}
+    >>> glb_read_quantized(entry, "shadowed", np.array([[-1.0, 0.0], [1.0, 0.0]]), 1, "b.glb").ravel().tolist()
+    [-1.0, 3.0]
+    >>> glb_read_quantized({"bits": 12}, "shadowed", np.zeros((2, 4)), 1, "b.glb")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: b.glb: extras.prtkit.quantization['shadowed']: bits 12 (expected 8 or 16)
     """
     what = f"extras.prtkit.quantization[{set_name!r}]"
     if not isinstance(entry, dict):

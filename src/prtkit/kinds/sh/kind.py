@@ -14,7 +14,17 @@ from .relight import relight_bake, relight_glossy_bake, resolve_light
 
 
 def describe(path, bake: Bake) -> dict:
-    """What ``prtkit info`` prints for an SH bake: sizes, order, mode, the transfer's mean DC or trace, CPCA."""
+    """What ``prtkit info`` prints for an SH bake: sizes, order, mode, the transfer's mean DC or trace, CPCA.
+
+    Examples
+    --------
+    >>> from prtkit.kinds.sh.model import Bake
+    >>> tri, f = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]]), np.array([[0, 1, 2]])
+    >>> b = Bake(tri, np.tile([0, 0, 1.0], (3, 1)), f, np.full((3, 1, 4), 0.5), 2, "unshadowed")
+    >>> d = describe("tri.npz", b)
+    >>> d["variant"], d["vertices"], d["coefficients"], d["mean_dc"]
+    ('diffuse', 3, 4, 0.5)
+    """
     t = bake.transfer
     glossy = t.ndim != 3
     d = {
@@ -45,7 +55,27 @@ def describe(path, bake: Bake) -> dict:
 
 def relight(bake: Bake, light, *, rotate=None, eye=None, set_name=None, terms=None, weighting=None) -> np.ndarray:
     """Exit radiance (V, 3) of an SH bake under ``light`` (a light JSON of its order or an environment map, turned
-    by ``rotate``), toward ``eye`` for a glossy bake, from transfer set ``set_name`` (default: its mode)."""
+    by ``rotate``), toward ``eye`` for a glossy bake, from transfer set ``set_name`` (default: its mode).
+
+    Examples
+    --------
+    A transfer of DC 1 / (2 sqrt(pi)) under a constant light of radiance 1 (DC 2 sqrt(pi)) gives exit radiance 1.
+
+    >>> import tempfile
+    >>> from prtkit.lights import constant, save_light
+    >>> from prtkit.kinds.sh.model import Bake
+    >>> t = np.zeros((3, 1, 4)); t[:, :, 0] = 0.5 / np.sqrt(np.pi)
+    >>> b = Bake(np.eye(3), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), t, 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_light(Path(d) / "white.json", constant(1.0, order=2))
+    ...     rgb = relight(b, Path(d) / "white.json")
+    >>> rgb.shape, bool(np.allclose(rgb, 1.0))
+    ((3, 3), True)
+    >>> relight(b, "white.json", terms=64)
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.ParameterError: terms: applies to wavelet bakes only (this is an SH bake)
+    """
     refuse_params("SH bake", "wavelet bakes", terms=terms, weighting=weighting)
     if bake.glossy and eye is None:
         raise ParameterError("eye", "a glossy bake is view-dependent; give the eye point")

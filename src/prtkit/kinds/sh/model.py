@@ -60,18 +60,52 @@ class Bake:
 
     @property
     def channels(self) -> int:
+        """Colour channels C of the transfer (1 or 3).
+
+        Examples
+        --------
+        >>> tri = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+        >>> Bake(tri, np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.ones((3, 3, 4)), 2, "unshadowed").channels
+        3
+        """
         return int(self.transfer.shape[1])
 
     @property
     def n_vertices(self) -> int:
+        """Vertices V of the mesh (the transfer's first axis).
+
+        Examples
+        --------
+        >>> tri = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+        >>> Bake(tri, np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.ones((3, 1, 4)), 2, "x").n_vertices
+        3
+        """
         return int(self.positions.shape[0])
 
     @property
     def glossy(self) -> bool:
-        """True for transfer matrices (V, C, n^2, n^2) of a glossy material (docs/glossy.md)."""
+        """True for transfer matrices (V, C, n^2, n^2) of a glossy material (docs/glossy.md).
+
+        Examples
+        --------
+        >>> tri, n, f = np.zeros((3, 3)), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]])
+        >>> Bake(tri, n, f, np.ones((3, 1, 4)), 2, "x").glossy, Bake(tri, n, f, np.ones((3, 1, 4, 4)), 2, "x").glossy
+        (False, True)
+        """
         return is_matrix_bake(self)
 
     def transfer_set(self, name: str | None = None) -> np.ndarray:
+        """The transfer set ``name`` (None or the bake's mode: ``transfer``); PrtkitError naming those held otherwise.
+
+        Examples
+        --------
+        >>> tri, n, f = np.zeros((3, 3)), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]])
+        >>> b = Bake(tri, n, f, np.ones((3, 1, 4)), 2, "shadowed", {"shadowed": np.ones((3, 1, 4))})
+        >>> b.transfer_set("interreflected")
+        Traceback (most recent call last):
+        ...
+        prtkit.errors.PrtkitError: transfer set 'interreflected' is not in this bake (it holds: shadowed)
+        """
         if name is None or name == self.mode:
             return self.transfer
         if name not in self.sets:

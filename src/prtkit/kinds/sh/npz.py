@@ -18,7 +18,20 @@ from .model import Bake, validate
 
 
 def save_npz(path, bake: Bake) -> None:
-    """Write ``bake`` as .npz, atomically (a compressed bake keeps only its CPCA form)."""
+    """Write ``bake`` as .npz, atomically (a compressed bake keeps only its CPCA form).
+
+    Examples
+    --------
+    The same bake gives the same bytes.
+
+    >>> import tempfile
+    >>> b = Bake(np.eye(3), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.ones((3, 1, 4)), 2, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_npz(Path(d) / "a.npz", b)
+    ...     save_npz(Path(d) / "b.npz", b)
+    ...     (Path(d) / "a.npz").read_bytes() == (Path(d) / "b.npz").read_bytes()
+    True
+    """
     validate(bake, path)
     data = deterministic_npz(npz_members(bake))
     with atomic_path(path) as tmp:
@@ -27,7 +40,14 @@ def save_npz(path, bake: Bake) -> None:
 
 class Cast:
     """``array`` as ``dtype``, converted only when read slice by slice (``cast[a:b]``): a member of
-    :func:`npz_members` (``lazy=True``) whose whole converted copy is never held."""
+    :func:`npz_members` (``lazy=True``) whose whole converted copy is never held.
+
+    Examples
+    --------
+    >>> c = Cast(np.arange(6.0).reshape(3, 2), np.float32)
+    >>> c[1:].dtype, c[1:].tolist(), c.nbytes
+    (dtype('float32'), [[2.0, 3.0], [4.0, 5.0]], 24)
+    """
 
     def __init__(self, array: np.ndarray, dtype):
         self.array, self.dtype = array, np.dtype(dtype)
@@ -46,6 +66,13 @@ def npz_members(bake: Bake, lazy: bool = False) -> dict[str, Any]:
 
     lazy : the mesh members (float32 positions and normals, uint32 faces) as :class:`Cast`, converted
     slice by slice by a streaming writer, instead of whole copies (0.5 GB for 10M vertices).
+
+    Examples
+    --------
+    >>> b = Bake(np.eye(3), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.ones((3, 1, 4)), 2, "unshadowed")
+    >>> m = npz_members(b)
+    >>> list(m)[:6], m["faces"].dtype, m["transfer"].dtype
+    (['format', 'version', 'convention', 'positions', 'normals', 'faces'], dtype('uint32'), dtype('float32'))
     """
     cast = Cast if lazy else (lambda a, t: a.astype(t))
     arrays = {
@@ -82,6 +109,17 @@ def load_npz(path) -> Bake:
     (``order``, ``mode``, ``meta`` ...) must be 0-d arrays of the right kind,
     ``meta`` a JSON object of at most ``json_bytes`` (docs/limits.md), and
     every transfer set's header must fit the mesh before it is read.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> t = np.arange(12, dtype=np.float32).reshape(3, 1, 4)
+    >>> b = Bake(np.eye(3), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), t, 2, "shadowed", meta={"rays": 8})
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_npz(Path(d) / "tri.npz", b)
+    ...     back = load_npz(Path(d) / "tri.npz")
+    >>> bool(np.array_equal(back.transfer, t)), back.mode, back.meta["rays"]
+    (True, 'shadowed', 8)
     """
     p = Path(path)
     with NpzReader(p) as z:

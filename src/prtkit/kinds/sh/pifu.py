@@ -124,13 +124,31 @@ def light_to_pifu(light) -> np.ndarray:
 
 
 def pifu_files(folder) -> tuple[Path, Path]:
-    """``folder/bounce/bounce0.txt`` and ``folder/bounce/face.npy``: what PIFu reads for the mesh of ``folder``."""
+    """``folder/bounce/bounce0.txt`` and ``folder/bounce/face.npy``: what PIFu reads for the mesh of ``folder``.
+
+    Examples
+    --------
+    >>> [p.as_posix() for p in pifu_files("subject")]
+    ['subject/bounce/bounce0.txt', 'subject/bounce/face.npy']
+    """
     bounce = Path(folder) / BOUNCE_DIR
     return bounce / BOUNCE0, bounce / FACES
 
 
 def pifu_written(folder) -> bool:
-    """Whether both of PIFu's files of ``folder`` exist (a batch's ``skip_existing``)."""
+    """Whether both of PIFu's files of ``folder`` exist (a batch's ``skip_existing``).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     before = pifu_written(d)
+    ...     for f in pifu_files(d):
+    ...         f.parent.mkdir(exist_ok=True)
+    ...         _ = f.write_bytes(b"")
+    ...     print(before, pifu_written(d))
+    False True
+    """
     return all(p.is_file() for p in pifu_files(folder))
 
 
@@ -141,6 +159,18 @@ def check_pifu_outputs(folders, inputs=()) -> None:
     ``bounce/`` likewise; existing ``bounce0.txt`` / ``face.npy`` are replaced, unless one is an input
     (:func:`~prtkit.io.atomic.check_outputs`: symlinks and hard links resolved).  OutputError or
     PrtkitError naming the path.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "subject").write_text("a file, not a folder")
+    ...     check_pifu_outputs([Path(d) / "new"])  # a missing folder in a writable one is fine
+    ...     try:
+    ...         check_pifu_outputs([Path(d) / "subject"])
+    ...     except OutputError as exc:
+    ...         print(exc.problem)
+    cannot write PIFu's bounce/ files there: it exists and is not a folder
     """
     files: list[Path] = []
     for folder in map(Path, folders):
@@ -163,6 +193,16 @@ def check_pifu_bake(options, bake_args: dict | None = None, basis: str = "sh") -
         multiplies by its texture, so its transfer is baked with albedo 1, whatever the mesh's colours).
     ``options`` needs only ``order``, ``mode`` and ``channels`` (None: not checked).
     Returns ``bake_args`` with ``albedo=1.0``.
+
+    Examples
+    --------
+    >>> from prtkit.transfer import BakeOptions
+    >>> check_pifu_bake(BakeOptions(order=3, mode="shadowed"))
+    {'albedo': 1.0}
+    >>> check_pifu_bake(BakeOptions(order=4, mode="shadowed"))
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.ParameterError: order: PIFu's bounce0.txt holds SH order 3 (9 values), got 4
     """
     args = dict(bake_args or {})
     if basis != "sh":
@@ -191,6 +231,16 @@ def pifu_bytes(bake: Bake) -> tuple[bytes, bytes]:
 
     ``bake``: an order-3, one-channel, diffuse ``shadowed`` bake with albedo 1 (:func:`check_pifu_bake`);
     anything else is a ParameterError naming what does not fit.
+
+    Examples
+    --------
+    The text has one row of nine ``%.8f`` values per vertex; ``face.npy`` is an int64 array.
+
+    >>> import io
+    >>> b = Bake(np.eye(3), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.zeros((3, 1, 9)), 3, "shadowed")
+    >>> text, faces = pifu_bytes(b)
+    >>> text.splitlines()[0].split()[:2], np.load(io.BytesIO(faces)).dtype
+    ([b'0.00000000', b'0.00000000'], dtype('int64'))
     """
     if is_matrix_bake(bake):
         raise ParameterError("material", "PIFu's bounce0.txt holds diffuse transfer vectors, not glossy matrices")
@@ -215,6 +265,15 @@ def save_pifu(folder, bake: Bake) -> tuple[Path, Path]:
     ``folder`` (one level) and its ``bounce/`` are made when missing.  Returns the two paths.
     The rows are the bake's vertices in order and ``face.npy`` its faces (crease-split vertices included:
     the faces index the rows, as PIFu's renderer reads them, ``prt[face_prt]``).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> b = Bake(np.eye(3), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), np.zeros((3, 1, 9)), 3, "shadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     rows, faces = save_pifu(Path(d) / "subject", b)
+    ...     np.loadtxt(rows).shape, np.load(faces).tolist()
+    ((3, 9), [[0, 1, 2]])
     """
     text, faces = pifu_bytes(bake)
     bounce0, face = pifu_files(folder)

@@ -90,7 +90,22 @@ def _add_image(builder: GlbBuilder, png: bytes) -> int:
 
 
 def save_texture_glb(path, bake: TextureBake) -> None:
-    """Write a texture bake as .glb (layout in the module docstring), atomically."""
+    """Write a texture bake as .glb (layout in the module docstring), atomically.
+
+    The transfer comes back within half a 16-bit step of each texture channel's range:
+
+    >>> import tempfile
+    >>> from prtkit.kinds.texture.model import BakeOptions, Mesh, bake_texture_mesh
+    >>> v, f = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]]), np.array([[0, 2, 1], [0, 3, 2]])
+    >>> b = bake_texture_mesh(Mesh(v, f, np.tile([0, 1.0, 0], (4, 1))), 16, BakeOptions(mode="unshadowed", order=2))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_texture_glb(Path(d) / "t.glb", b)
+    ...     back = load_texture_glb(Path(d) / "t.glb")
+    >>> back.texture_size, bool(np.array_equal(back.texel_index, b.texel_index))
+    ((16, 16), True)
+    >>> bool(np.allclose(back.transfer, b.transfer, atol=1e-5))
+    True
+    """
     import pygltflib as g
 
     validate_texture(bake, path)
@@ -187,7 +202,18 @@ def _layout_of(gltf) -> tuple[str, dict] | None:
 
 def texture_glb_extras(path) -> dict | None:
     """The texture bake's description in a .glb (the ``PRTKIT_texture_transfer`` extension of material 0, or
-    the old layout's ``extras.prtkit``), else None."""
+    the old layout's ``extras.prtkit``), else None.
+
+    >>> import tempfile
+    >>> from prtkit.kinds.texture.model import BakeOptions, Mesh, bake_texture_mesh
+    >>> v, f = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]]), np.array([[0, 2, 1], [0, 3, 2]])
+    >>> b = bake_texture_mesh(Mesh(v, f, np.tile([0, 1.0, 0], (4, 1))), 16, BakeOptions(mode="unshadowed", order=2))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_texture_glb(Path(d) / "t.glb", b)
+    ...     info = texture_glb_extras(Path(d) / "t.glb")
+    >>> info["format"], info["encoding"]
+    ('prtkit-texture-bake', 'png16-unorm')
+    """
     found = _layout_of(load_gltf(Path(path)))
     return None if found is None else found[1]
 
@@ -278,7 +304,17 @@ def _legacy_sources(p: Path, info: dict, shape: tuple[int, int], c: int, n2: int
 
 def load_texture_glb(path) -> TextureBake:
     """Read a texture .glb, either layout; the valid texels are recomputed from the mesh's UVs (one-line
-    InputError otherwise)."""
+    InputError otherwise).
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "t.glb").write_bytes(b"not a glb")
+    ...     try:
+    ...         load_texture_glb(Path(d) / "t.glb")
+    ...     except InputError as exc:
+    ...         print(type(exc).__name__, exc.path.endswith("t.glb"))
+    InputError True
+    """
     p = Path(path)
     gltf = load_gltf(p)
     found = _layout_of(gltf)
@@ -371,7 +407,11 @@ def load_texture_glb(path) -> TextureBake:
 
 def is_texture_bake_file(path) -> bool:
     """Whether ``path`` is a texture bake (.npz with ``texel_index``, .glb with the texture extension or the old
-    layout's extras); False when it is something else or unreadable (the ordinary reader then says why)."""
+    layout's extras); False when it is something else or unreadable (the ordinary reader then says why).
+
+    >>> is_texture_bake_file("missing.glb")  # unreadable: not claimed (the SH reader, last, says why)
+    False
+    """
     from .model import is_texture_npz
 
     p = Path(path)
@@ -386,7 +426,13 @@ def is_texture_bake_file(path) -> bool:
 
 
 def load_texture_bake(path) -> TextureBake:
-    """Read a texture bake, .npz or .glb (by suffix)."""
+    """Read a texture bake, .npz or .glb (by suffix).
+
+    >>> load_texture_bake("missing.npz")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: missing.npz: no such file
+    """
     from .model import load_texture_npz
 
     return load_texture_npz(path) if Path(path).suffix.lower() == ".npz" else load_texture_glb(path)

@@ -82,7 +82,20 @@ def _kvd(writer: str) -> bytes:
 
 def ktx2_rgba16f(rgba: np.ndarray, writer: str = "prtkit") -> bytes:
     """(H, W, 4) values -> the bytes of a KTX 2.0 file of one RGBA16F level (rows top first); ValueError for
-    values a half float cannot hold (non-finite, or beyond +-65504)."""
+    values a half float cannot hold (non-finite, or beyond +-65504).
+
+    Examples
+    --------
+    The file starts with the KTX 2.0 identifier; values a half float cannot hold are refused.
+
+    >>> data = ktx2_rgba16f(np.zeros((2, 3, 4)))
+    >>> data[:12] == bytes([0xAB, 0x4B, 0x54, 0x58, 0x20, 0x32, 0x30, 0xBB, 0x0D, 0x0A, 0x1A, 0x0A])
+    True
+    >>> ktx2_rgba16f(np.full((1, 1, 4), 1e5))
+    Traceback (most recent call last):
+    ...
+    ValueError: values beyond the half-float range +-65504 (largest 100000)
+    """
     a = np.asarray(rgba, np.float32)
     if a.ndim != 3 or a.shape[2] != 4 or a.shape[0] < 1 or a.shape[1] < 1:
         raise ValueError(f"expected (H, W, 4) texels, got {a.shape}")

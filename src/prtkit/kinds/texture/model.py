@@ -106,7 +106,13 @@ SPARSE_PIXELS = 2048 * 2048
 
 def check_texture_claim(w: int, h: int, n: int | None, path) -> None:
     """Refuse a W x H texture over the limit ``image_pixels``, or, with ``n`` texels, one far larger than
-    they fill (see :data:`SPARSE_TEXELS`; docs/limits.md); InputError naming ``path``."""
+    they fill (see :data:`SPARSE_TEXELS`; docs/limits.md); InputError naming ``path``.
+
+    >>> check_texture_claim(4096, 4096, 100, "t.npz")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: t.npz: a texture of 4096 x 4096 for 100 texels: a texture over 2048 x 2048 needs ...
+    """
     check_limit("image_pixels", w * h, f"texture of {w} x {h}", path)
     if n is not None and w * h > max(SPARSE_PIXELS, SPARSE_TEXELS * n):
         raise InputError(
@@ -117,7 +123,13 @@ def check_texture_claim(w: int, h: int, n: int | None, path) -> None:
 
 
 def validate_texture(b: TextureBake, path="bake") -> TextureBake:
-    """Check shapes and ranges; InputError naming ``path``."""
+    """Check shapes and ranges; InputError naming ``path``.
+
+    >>> v, f = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]]), np.array([[0, 2, 1], [0, 3, 2]])
+    >>> b = bake_texture_mesh(Mesh(v, f, np.tile([0, 1.0, 0], (4, 1))), 16, BakeOptions(mode="unshadowed", order=2))
+    >>> validate_texture(b, "t.npz") is b
+    True
+    """
     v = b.positions.shape[0] if b.positions.ndim == 2 else 0
     if b.positions.shape != (v, 3) or v == 0 or b.normals.shape != (v, 3) or b.uvs.shape != (v, 2):
         raise InputError(path, "positions, normals (V, 3) and uvs (V, 2) do not match")
@@ -171,6 +183,11 @@ def bake_texture_mesh(
 
     Raises InputError naming ``source`` for a bad atlas (overlapping or missing
     UVs with ``uv0``, xatlas failing).  Timings are in ``bake.stats``.
+
+    >>> v, f = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]]), np.array([[0, 2, 1], [0, 3, 2]])
+    >>> b = bake_texture_mesh(Mesh(v, f, np.tile([0, 1.0, 0], (4, 1))), 16, BakeOptions(mode="unshadowed", order=2))
+    >>> b.texture_size, b.transfer.shape[1:], b.meta["atlas"]
+    ((16, 16), (1, 4), 'auto')
     """
     opt = (options or BakeOptions()).check()
     where = source or mesh.name
@@ -222,7 +239,13 @@ def bake_texture_mesh(
 
 
 def texel_image(bake: TextureBake, values: np.ndarray, rings: int | None = None) -> np.ndarray:
-    """Per-texel ``values`` (N, K) as an (H, W, K) float32 image, gutters dilated ``rings`` (default: padding)."""
+    """Per-texel ``values`` (N, K) as an (H, W, K) float32 image, gutters dilated ``rings`` (default: padding).
+
+    >>> v, f = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]]), np.array([[0, 2, 1], [0, 3, 2]])
+    >>> b = bake_texture_mesh(Mesh(v, f, np.tile([0, 1.0, 0], (4, 1))), 16, BakeOptions(mode="unshadowed", order=2))
+    >>> texel_image(b, np.ones((b.n_texels, 2)), rings=0).sum(axis=(0, 1)).tolist() == [b.n_texels] * 2
+    True
+    """
     w, h = bake.texture_size
     k = int(np.prod(values.shape[1:]))
     check_limit("array_bytes", w * h * k * 4, f"texture image ({w}x{h}x{k})")
@@ -235,18 +258,36 @@ def texel_image(bake: TextureBake, values: np.ndarray, rings: int | None = None)
 
 
 def transfer_image(bake: TextureBake) -> np.ndarray:
-    """(H, W, C, order**2) float32: the transfer texture with its gutters dilated ``padding`` rings."""
+    """(H, W, C, order**2) float32: the transfer texture with its gutters dilated ``padding`` rings.
+
+    >>> v, f = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]]), np.array([[0, 2, 1], [0, 3, 2]])
+    >>> transfer_image(bake_texture_mesh(Mesh(v, f, np.tile([0, 1.0, 0], (4, 1))), 16, BakeOptions(order=2))).shape
+    (16, 16, 1, 4)
+    """
     w, h = bake.texture_size
     return texel_image(bake, bake.transfer).reshape(h, w, bake.channels, bake.order**2)
 
 
 def relight_texture_bake(bake: TextureBake, light) -> np.ndarray:
-    """Exit radiance (N, 3) float32 of every valid texel under SH light (order**2, 3) (T . L per channel)."""
+    """Exit radiance (N, 3) float32 of every valid texel under SH light (order**2, 3) (T . L per channel).
+
+    >>> v, f = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]]), np.array([[0, 2, 1], [0, 3, 2]])
+    >>> b = bake_texture_mesh(Mesh(v, f, np.tile([0, 1.0, 0], (4, 1))), 16, BakeOptions(mode="unshadowed", order=2))
+    >>> L = np.outer([2 * np.sqrt(np.pi), 0, 0, 0], [1, 1, 1])  # constant radiance 1: a white furnace
+    >>> bool(np.allclose(relight_texture_bake(b, L), 1.0))
+    True
+    """
     return relight(bake.transfer, light)
 
 
 def lightmap(bake: TextureBake, radiance: np.ndarray) -> np.ndarray:
-    """(H, W, 3) float32 lightmap of per-texel radiance (N, 3), gutters dilated ``padding`` rings."""
+    """(H, W, 3) float32 lightmap of per-texel radiance (N, 3), gutters dilated ``padding`` rings.
+
+    >>> v, f = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]]), np.array([[0, 2, 1], [0, 3, 2]])
+    >>> b = bake_texture_mesh(Mesh(v, f, np.tile([0, 1.0, 0], (4, 1))), 16, BakeOptions(mode="unshadowed", order=2))
+    >>> lightmap(b, np.full((b.n_texels, 3), 0.5)).max(axis=(0, 1)).tolist()
+    [0.5, 0.5, 0.5]
+    """
     return texel_image(bake, np.asarray(radiance, np.float32))
 
 
@@ -398,5 +439,11 @@ def texture_summary(bake: TextureBake) -> dict:
 
 
 def rebuild_texels(bake: TextureBake) -> Texels:
-    """The texels of ``bake``'s atlas recomputed from its mesh (what a .glb reader does: the file has no texel list)."""
+    """The texels of ``bake``'s atlas recomputed from its mesh (what a .glb reader does: the file has no texel list).
+
+    >>> v, f = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]]), np.array([[0, 2, 1], [0, 3, 2]])
+    >>> b = bake_texture_mesh(Mesh(v, f, np.tile([0, 1.0, 0], (4, 1))), 16, BakeOptions(mode="unshadowed", order=2))
+    >>> bool(np.array_equal(rebuild_texels(b).index, b.texel_index))
+    True
+    """
     return rasterize_texels(bake.positions, bake.normals, bake.faces, bake.uvs, bake.texture_size)

@@ -149,7 +149,18 @@ def _expect(z: NpzReader, p: Path, name: str, shape: tuple, kinds: str, dtype=No
 
 
 def save_colored_glb(path, positions, normals, faces, colors, meta: dict | None = None) -> None:
-    """A plain .glb of the mesh with linear COLOR_0 (V, 3) in [0, 1] (relit vertex colours, no transfer)."""
+    """A plain .glb of the mesh with linear COLOR_0 (V, 3) in [0, 1] (relit vertex colours, no transfer).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from prtkit.geometry import load_mesh
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_colored_glb(Path(d) / "c.glb", np.eye(3), np.eye(3), [[0, 1, 2]], np.full((3, 3), 0.5))
+    ...     m = load_mesh(Path(d) / "c.glb")
+    >>> m.positions.shape, m.faces.tolist()
+    ((3, 3), [[0, 1, 2]])
+    """
     import pygltflib as g
 
     builder = GlbBuilder()

@@ -121,7 +121,20 @@ def save_wavelet_glb(path, bake: WaveletBake) -> None:
 
 
 def wavelet_glb_info(gltf) -> dict | None:
-    """``meshes[0].extras.prtkit`` of a parsed glTF when it declares a wavelet bake, else None."""
+    """``meshes[0].extras.prtkit`` of a parsed glTF when it declares a wavelet bake, else None.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> t = sparse_from_dense(np.ones((3, 1, 24)), 8)
+    >>> b = WaveletBake(np.eye(3), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), t, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_wavelet_glb(Path(d) / "w.glb", b)
+    ...     info = wavelet_glb_info(load_gltf(Path(d) / "w.glb"))
+    >>> info["basis"], info["mode"]
+    ('wavelet', 'unshadowed')
+    """
     mesh = (gltf.meshes or [None])[0]
     extras = getattr(mesh, "extras", None)
     info = extras.get("prtkit") if isinstance(extras, dict) else None

@@ -53,7 +53,15 @@ _VALUES = {6: ("VEC4", _BYTE, 4), 7: ("VEC4", _BYTE, 4), 8: ("VEC4", _BYTE, 4), 
 
 def add_transfer(builder: GlbBuilder, t: SparseTransfer) -> tuple[int, dict]:
     """Add the vertex-number attribute and the transfer's accessors to ``builder``: (the attribute's accessor,
-    the extension's JSON)."""
+    the extension's JSON).
+
+    Examples
+    --------
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> vertex, ext = add_transfer(GlbBuilder(), sparse_from_dense(np.ones((3, 1, 24)), 8))
+    >>> ext["cubeSize"], ext["vertices"], ext["nnz"], ext["vertexAttribute"]
+    (2, 3, 72, '_prtkit_vertex')
+    """
     import pygltflib as g
 
     ids = np.arange(t.n_vertices, dtype=np.uint32)
@@ -84,7 +92,26 @@ def _int(x) -> int:
 
 
 def read_transfer(gltf, p: Path, ext: dict, n: int, bits: int, channels: int, cache: dict) -> SparseTransfer:
-    """The transfer of extension ``ext`` over the vertices prtkit wrote (``ext["vertices"]``), checked."""
+    """The transfer of extension ``ext`` over the vertices prtkit wrote (``ext["vertices"]``), checked.
+
+    Examples
+    --------
+    The extension of a written .glb reads back as the transfer written:
+
+    >>> import tempfile
+    >>> from prtkit.io.gltf import load_gltf
+    >>> from prtkit.kinds.wavelet.glb import save_wavelet_glb
+    >>> from prtkit.kinds.wavelet.model import WaveletBake
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> t = sparse_from_dense(np.arange(72.0).reshape(3, 1, 24), 8)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_wavelet_glb(Path(d) / "w.glb", WaveletBake(np.eye(3), np.eye(3), np.array([[0, 1, 2]]), t, "x"))
+    ...     gltf = load_gltf(Path(d) / "w.glb")
+    ...     ext = gltf.meshes[0].primitives[0].extensions[EXTENSION]
+    ...     back = read_transfer(gltf, Path(d) / "w.glb", ext, 2, 8, 1, {})
+    >>> bool(np.array_equal(back.to_dense(), t.to_dense()))
+    True
+    """
     v, nnz = _int(ext["vertices"]), _int(ext["nnz"])
     check_limit("mesh_elements", v, "vertices", p)
     m = 6 * n * n
@@ -120,7 +147,15 @@ def read_transfer(gltf, p: Path, ext: dict, n: int, bits: int, channels: int, ca
 
 def vertex_numbers(gltf, p: Path, raw_attrs: dict, name: str, n_file: int, v: int, cache: dict) -> np.ndarray:
     """Each vertex's number among the ``v`` prtkit wrote, from attribute ``name`` (lo, hi 16 bits); one-line
-    InputError naming the tool's change when it is missing or no longer holds such numbers."""
+    InputError naming the tool's change when it is missing or no longer holds such numbers.
+
+    Examples
+    --------
+    >>> vertex_numbers(None, Path("w.glb"), {"POSITION": 0}, VERTEX_ATTRIBUTE, 3, 3, {})  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: w.glb: wavelet data cannot be matched to the vertices: attribute ..._vertex is missing ...
+    """
     folded = {k.lower(): a for k, a in raw_attrs.items()}
     index = raw_attrs.get(name, folded.get(name.lower()))
     if index is None:
@@ -145,7 +180,19 @@ def vertex_numbers(gltf, p: Path, raw_attrs: dict, name: str, n_file: int, v: in
 
 def follow_vertices(t: SparseTransfer, ids: np.ndarray, p: Path) -> SparseTransfer:
     """The transfer over the file's vertices: vertex j gets the rows of vertex ``ids[j]`` as prtkit wrote it
-    (a vertex a tool duplicated gets them twice, one it dropped none)."""
+    (a vertex a tool duplicated gets them twice, one it dropped none).
+
+    Examples
+    --------
+    Vertices reordered and one duplicated (file vertex j is written vertex ``ids[j]``) take their rows along:
+
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> T = np.random.default_rng(0).random((3, 1, 24))
+    >>> t = sparse_from_dense(T, 16)
+    >>> ids = np.array([2, 0, 0, 1])
+    >>> bool(np.array_equal(follow_vertices(t, ids, Path("w.glb")).to_dense(), t.to_dense()[ids]))
+    True
+    """
     c = t.channels
     if ids.size == t.n_vertices and np.array_equal(ids, np.arange(t.n_vertices)):
         return t

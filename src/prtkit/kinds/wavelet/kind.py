@@ -42,14 +42,55 @@ def sniff(path: Path) -> bool:
 
 
 def load(path) -> WaveletBake:
+    """Read a wavelet bake (.npz or .glb, by suffix); InputError naming the file otherwise.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> t = sparse_from_dense(np.ones((3, 1, 24)), 8)
+    >>> b = WaveletBake(np.eye(3), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), t, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save(Path(d) / "w.glb", b)
+    ...     back = load(Path(d) / "w.glb")
+    >>> back.cube_size, bool(np.allclose(back.transfer.to_dense(), 1.0))
+    (2, True)
+    """
     return by_suffix(path, load_wavelet_npz, load_wavelet_glb)(path)
 
 
 def save(path, bake: WaveletBake) -> None:
+    """Write a wavelet bake as .npz or .glb (by suffix), atomically.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> t = sparse_from_dense(np.ones((3, 1, 24)), 8)
+    >>> b = WaveletBake(np.eye(3), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), t, "unshadowed")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save(Path(d) / "w.npz", b)
+    ...     load(Path(d) / "w.npz").transfer.nnz == t.nnz
+    True
+    """
     by_suffix(path, save_wavelet_npz, save_wavelet_glb)(path, bake)
 
 
 def describe(path, bake: WaveletBake) -> dict:
+    """What ``prtkit info`` prints for a wavelet bake: sizes, cube size, bits, sparsity, and its ``meta``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> T = np.zeros((3, 1, 24)); T[:, 0, 0] = 1.0  # one coefficient of 24 per vertex
+    >>> b = WaveletBake(np.eye(3), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), sparse_from_dense(T, 8), "x")
+    >>> d = describe("w.npz", b)
+    >>> d["vertices"], d["cube_size"], d["nonzero"], d["nonzero_fraction"]
+    (3, 2, 3, 0.041667)
+    """
     return {
         "file": str(path),
         "kind": "PRT bake",
@@ -62,7 +103,24 @@ def describe(path, bake: WaveletBake) -> dict:
 
 def relight(bake: WaveletBake, light, *, rotate=None, eye=None, set_name=None, terms=None, weighting=None):
     """Exit radiance (V, 3) of a wavelet bake under ``light`` (an environment map, resampled on the bake's cube
-    after ``rotate``, or a wavelet light .npz of its cube size), cut to ``terms`` by ``weighting``."""
+    after ``rotate``, or a wavelet light .npz of its cube size), cut to ``terms`` by ``weighting``.
+
+    Examples
+    --------
+    Transfer 1 on the first coefficient under a light of (1, 2, 3) there gives (1, 2, 3):
+
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from prtkit.lights.wavelet import SparseLight, save_wavelet_light
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> T = np.zeros((3, 1, 24)); T[:, 0, 0] = 1.0
+    >>> b = WaveletBake(np.eye(3), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), sparse_from_dense(T, 8), "x")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_wavelet_light(Path(d) / "l.npz", SparseLight(2, np.array([0]), np.array([[1.0, 2.0, 3.0]])))
+    ...     rgb = relight(b, Path(d) / "l.npz")
+    >>> np.round(rgb, 4).tolist()[0]
+    [1.0, 2.0, 3.0]
+    """
     refuse_params("wavelet bake", "SH bakes", eye=eye, set_name=set_name)
     return relight_wavelet_bake(bake, resolve_wavelet_light(light, bake, terms, weighting, rotate))
 

@@ -58,18 +58,54 @@ class WaveletBake:
 
     @property
     def channels(self) -> int:
+        """Colour channels C of the transfer (1 or 3).
+
+        Examples
+        --------
+        >>> from prtkit.wavelet import sparse_from_dense
+        >>> t = sparse_from_dense(np.ones((3, 3, 24)), 8)  # 3 vertices, RGB, cube size 2
+        >>> WaveletBake(np.eye(3), np.eye(3), np.array([[0, 1, 2]]), t, "unshadowed").channels
+        3
+        """
         return int(self.transfer.channels)
 
     @property
     def n_vertices(self) -> int:
+        """Vertices V of the mesh.
+
+        Examples
+        --------
+        >>> from prtkit.wavelet import sparse_from_dense
+        >>> t = sparse_from_dense(np.ones((3, 1, 24)), 8)
+        >>> WaveletBake(np.eye(3), np.eye(3), np.array([[0, 1, 2]]), t, "unshadowed").n_vertices
+        3
+        """
         return int(self.positions.shape[0])
 
     @property
     def cube_size(self) -> int:
+        """Cube size N of the transfer's basis (6 N^2 Haar coefficients).
+
+        Examples
+        --------
+        >>> from prtkit.wavelet import sparse_from_dense
+        >>> t = sparse_from_dense(np.ones((3, 1, 6 * 4 * 4)), 8)
+        >>> WaveletBake(np.eye(3), np.eye(3), np.array([[0, 1, 2]]), t, "unshadowed").cube_size
+        4
+        """
         return int(self.transfer.size)
 
     @property
     def bits(self) -> int:
+        """Bits of each quantised transfer value (6, 7, 8, 16, or 32 for float32).
+
+        Examples
+        --------
+        >>> from prtkit.wavelet import sparse_from_dense
+        >>> t = sparse_from_dense(np.ones((3, 1, 24)), 16)
+        >>> WaveletBake(np.eye(3), np.eye(3), np.array([[0, 1, 2]]), t, "unshadowed").bits
+        16
+        """
         return int(self.transfer.bits)
 
 
@@ -106,7 +142,20 @@ def validate_wavelet(bake: WaveletBake, path="bake") -> WaveletBake:
 
 
 def check_sparse(t: SparseTransfer, path) -> None:
-    """Entries of a SparseTransfer fit it: rows in range, ascending in each column, values and steps finite."""
+    """Entries of a SparseTransfer fit it: rows in range, ascending in each column, values and steps finite.
+
+    Examples
+    --------
+    >>> from dataclasses import replace
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> t = sparse_from_dense(np.ones((2, 1, 24)), 8)
+    >>> check_sparse(t, "w.npz") is None
+    True
+    >>> check_sparse(replace(t, rows=t.rows + 5), "w.npz")
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: w.npz: wavelet_rows: a row index lies outside 0..1
+    """
     n_rows = t.n_vertices * t.channels
     if t.rows.size:
         if int(t.rows.min()) < 0 or int(t.rows.max()) >= n_rows:
