@@ -8,28 +8,39 @@ max |C - Python| / max |Python| over the whole array.
 from __future__ import annotations
 
 import ctypes
-import os
-import shutil
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
+from engine_build import (
+    C_FLAGS,
+    CXX_FLAGS,
+    ERR_CHANNELS,
+    ERR_NULL,
+    ERR_ORDER,
+    ERR_SIZE,
+    ERR_VALUE,
+    HEADER,
+    OK,
+    SZ,
+    TOL,
+    U32P,
+    VP,
+    F,
+    I,
+    compiler,
+    f32,
+    fp,
+    lib_fixture,
+    rel,
+)
 
 from meshes import icosphere
 from prtkit import sh
 from prtkit.kinds.sh import bake_mesh, compress_bake, material_of, relight_bake, relight_glossy_bake
-from prtkit.runtimes.engine import path
 from prtkit.transfer import BakeOptions, GlossyMaterial
 
-HEADER = path("prtkit.h")
-C_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2"]
-CXX_FLAGS = ["-std=c++17", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2"]
-TOL = 1e-5
-OK, ERR_ORDER, ERR_CHANNELS, ERR_SIZE, ERR_NULL, ERR_VALUE = 0, -1, -2, -3, -4, -5
-
-F = ctypes.POINTER(ctypes.c_float)
-SZ, I, U32P, VP = ctypes.c_size_t, ctypes.c_int, ctypes.POINTER(ctypes.c_uint32), ctypes.c_void_p
 SIGNATURES = {
     "prtEvalSH": [I, F, F, SZ],
     "prtCheckRotation": [F],
@@ -45,50 +56,8 @@ SIGNATURES = {
     "prtRelightGlossy": [I, I, SZ, F, F, F, F, F, F, F, F, F, F],
 }
 
-
-def compiler(name: str) -> str:
-    """The compiler ``name``; a skip when it is missing, except under CI (then a failure)."""
-    exe = shutil.which(name)
-    if exe is None:
-        if os.environ.get("CI", "").lower() not in ("", "0", "false", "no"):
-            pytest.fail(f"{name} is not installed (CI must run the engine runtime's C tests)")
-        pytest.skip(f"{name} is not installed")
-    return exe
-
-
-def fp(a: np.ndarray | None):
-    """A float* to a C-contiguous float32 array (kept alive by the caller), or NULL."""
-    if a is None:
-        return None
-    assert a.dtype == np.float32 and a.flags.c_contiguous
-    return a.ctypes.data_as(F)
-
-
-def f32(a) -> np.ndarray:
-    return np.ascontiguousarray(a, dtype=np.float32)
-
-
-def rel(got, want) -> float:
-    want = np.asarray(want, np.float64)
-    return float(np.max(np.abs(np.asarray(got, np.float64) - want)) / np.max(np.abs(want)))
-
-
-@pytest.fixture(scope="module", params=["c99", "c++17"])
-def lib(request, tmp_path_factory):
-    """The header's functions exported from one translation unit (PRTKIT_API defined empty)."""
-    d = tmp_path_factory.mktemp(request.param.replace("+", "p"))
-    if request.param == "c99":
-        src, cmd = d / "prtkit.c", [compiler("cc"), *C_FLAGS]
-    else:
-        src, cmd = d / "prtkit.cpp", [compiler("c++"), *CXX_FLAGS]
-    src.write_text('#define PRTKIT_API\n#include "prtkit.h"\n')
-    so = d / "libprtkit.so"
-    subprocess.run([*cmd, "-shared", "-fPIC", f"-I{HEADER.parent}", str(src), "-o", str(so), "-lm"], check=True)
-    dll = ctypes.CDLL(str(so))
-    for name, args in SIGNATURES.items():
-        fn = getattr(dll, name)
-        fn.argtypes, fn.restype = args, I
-    return dll
+#: The header's functions exported from one translation unit (PRTKIT_API defined empty), C99 and C++17.
+lib = lib_fixture(SIGNATURES)
 
 
 @pytest.mark.parametrize("lang", ["c99", "c++17"])

@@ -9,15 +9,28 @@ max |C - Python| / max |Python| over the whole array; every check is < 1e-5.
 
 from __future__ import annotations
 
-import ctypes
 import json
-import os
 import re
-import shutil
-import subprocess
 
 import numpy as np
 import pytest
+from engine_build import (
+    ERR_CHANNELS,
+    ERR_NULL,
+    ERR_ORDER,
+    ERR_SIZE,
+    ERR_VALUE,
+    OK,
+    SZ,
+    TOL,
+    U32P,
+    F,
+    I,
+    f32,
+    fp,
+    lib_fixture,
+    rel,
+)
 
 from prtkit import sh
 from prtkit.geometry import finish_mesh, frames_from_tangents
@@ -25,19 +38,11 @@ from prtkit.kinds.ldprt import fit_ldprt, pose_frames, relight_ldprt_bake
 from prtkit.kinds.ldprt.skin_files import bending_tube, skinned_pose
 from prtkit.kinds.sh import bake_mesh
 from prtkit.relight.ldprt import relight_ldprt
-from prtkit.runtimes.engine import path
 from prtkit.runtimes.engines import filament_coefficients, three_coefficients, to_engine_order, unity_coefficients
 from prtkit.transfer import BakeOptions
 
-HEADER = path("prtkit.h")
-C_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2"]
-CXX_FLAGS = ["-std=c++17", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2"]
-TOL = 1e-5
-OK, ERR_ORDER, ERR_CHANNELS, ERR_SIZE, ERR_NULL, ERR_VALUE = 0, -1, -2, -3, -4, -5
 ENGINES = {"three": 0, "filament": 1, "filament-radiance": 2, "unity": 3}
 
-F = ctypes.POINTER(ctypes.c_float)
-SZ, I, U32P = ctypes.c_size_t, ctypes.c_int, ctypes.POINTER(ctypes.c_uint32)
 SIGNATURES = {
     "prtRotateZH": [I, F, F, F, SZ],
     "prtConvolveSH": [I, I, F, F, F],
@@ -50,50 +55,7 @@ SIGNATURES = {
     "prtFromEngineSH": [I, F, I, F],
 }
 
-
-def compiler(name: str) -> str:
-    exe = shutil.which(name)
-    if exe is None:
-        if os.environ.get("CI", "").lower() not in ("", "0", "false", "no"):
-            pytest.fail(f"{name} is not installed (CI must run the engine runtime's C tests)")
-        pytest.skip(f"{name} is not installed")
-    return exe
-
-
-def fp(a):
-    if a is None:
-        return None
-    assert a.dtype == np.float32 and a.flags.c_contiguous
-    return a.ctypes.data_as(F)
-
-
-def f32(a) -> np.ndarray:
-    return np.ascontiguousarray(a, dtype=np.float32)
-
-
-def rel(got, want) -> float:
-    want = np.asarray(want, np.float64)
-    return float(np.max(np.abs(np.asarray(got, np.float64) - want)) / np.max(np.abs(want)))
-
-
-@pytest.fixture(scope="module", params=["c99", "c++17"])
-def lib(request, tmp_path_factory):
-    d = tmp_path_factory.mktemp(request.param.replace("+", "p"))
-    if request.param == "c99":
-        src, cmd = d / "prtkit.c", [compiler("cc"), *C_FLAGS]
-    else:
-        src, cmd = d / "prtkit.cpp", [compiler("c++"), *CXX_FLAGS]
-    src.write_text('#define PRTKIT_API\n#include "prtkit.h"\n')
-    so = d / "libprtkit.so"
-    r = subprocess.run(
-        [*cmd, "-shared", "-fPIC", f"-I{HEADER.parent}", str(src), "-o", str(so), "-lm"], capture_output=True, text=True
-    )
-    assert r.returncode == 0 and not r.stderr, r.stderr
-    dll = ctypes.CDLL(str(so))
-    for name, args in SIGNATURES.items():
-        fn = getattr(dll, name)
-        fn.argtypes, fn.restype = args, I
-    return dll
+lib = lib_fixture(SIGNATURES)
 
 
 def unit_dirs(rng, n=40):

@@ -703,4 +703,10 @@ PRTKIT_API int prtFromEngineSH(int format, const float in[27], int order, float 
 }
 #endif
 
+/* The other kinds, one header each (they include this one; usable alone too). */
+#include "prtkit_texture.h"
+#include "prtkit_wavelet.h"
+#include "prtkit_probes.h"
+#include "prtkit_glossy_cpca.h"
+
 #endif /* PRTKIT_H */
