@@ -4,6 +4,8 @@
 // What is computed where (docs/viewer.md):
 // * prtkit (Python, `prtkit view`) serves the file, the light JSON or the SH projection of an
 //   environment map (prtkit.lights.project_environment) and the map's decoded pixels (core/loaders.ts).
+// * A bake dropped on the page or picked ("open bake…") replaces the one shown, in a fresh page
+//   (core/bake_files.ts); `model=` (empty) starts with none.
 // * kinds/index.ts decides which kind the file is and which page shows it; each kind's reader and
 //   page sit in kinds/<kind>/ (viewer/src/README.md).  The pages rotate the light every frame
 //   (math/sh_rotation.js, never re-projecting it) and draw with the GLSL of `prtkit render`

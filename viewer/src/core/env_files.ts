@@ -20,6 +20,11 @@ export interface DroppedMap {
 /** The maps brought this session, by "drop:NAME". */
 export const droppedMaps = new Map<string, DroppedMap>();
 
+/** Whether the file `name` is taken for a map (by its extension, as decodeMap reads it); any other is offered as a bake. */
+export function isMapFile(name: string): boolean {
+  return ["hdr", "pic", "exr"].includes(name.toLowerCase().split(".").pop() ?? "");
+}
+
 /** Decode an .hdr / .exr file into a map (ViewerError if it is neither or not 2:1 equirect). */
 export function decodeMap(name: string, buf: ArrayBuffer): DroppedMap {
   const ext = name.toLowerCase().split(".").pop() ?? "";

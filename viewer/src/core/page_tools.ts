@@ -1,10 +1,11 @@
 // What every page gets around its picture (wired by view_common.wireInput): the keyboard shortcuts and the
-// kind's help, the screenshot and "copy view URL" buttons, maps dropped on the page or picked with
-// "open map…" (core/env_files.ts), auto exposure per map, and the resolution lowered by itself while the
+// kind's help, the screenshot and "copy view URL" buttons, files dropped on the page or picked: maps
+// (core/env_files.ts) and bakes (core/bake_files.ts), auto exposure per map, and the resolution lowered by itself while the
 // user interacts and frames are slow (said so in the notice), restored once the input stops.
 import type * as THREE from "three";
 import type { OrbitCamera } from "./camera";
-import { autoExposure, decodeMap, droppedMaps } from "./env_files";
+import { autoExposure, decodeMap, droppedMaps, isMapFile } from "./env_files";
+import { ViewerError } from "./errors.js";
 import type { Params } from "./params";
 import type { FrameScheduler } from "./renderer";
 import { $, type Panel, reportError, type Shortcut } from "./ui";
@@ -58,7 +59,8 @@ export function viewUrl(params: Params, view: OrbitCamera, autoOn: boolean, show
 
 /** Download the canvas as PNG (the drawing buffer is preserved, so the last frame is there). */
 export function screenshot(canvas: HTMLCanvasElement, params: Params): void {
-  const stem = (decodeURIComponent(params.model.split("/").pop() || "view").replace(/\.[^.]*$/, "") || "view");
+  const file = window.prtkitFile ?? decodeURIComponent(params.model?.split("/").pop() || "view");
+  const stem = file.replace(/\.[^.]*$/, "") || "view";
   canvas.toBlob((blob) => {
     if (!blob) return;
     const a = document.createElement("a");
@@ -71,16 +73,33 @@ export function screenshot(canvas: HTMLCanvasElement, params: Params): void {
   }, "image/png");
 }
 
-/** Maps dropped on the page or picked with "open map…": decoded, added to the environment select, shown. */
-export function acceptMaps(panel: Panel, setEnvironment: (value: string) => Promise<unknown>): void {
-  const open = async (file: File) => {
-    const map = decodeMap(file.name, await file.arrayBuffer());
-    const value = `drop:${file.name}`;
-    droppedMaps.set(value, map);
-    panel.addOption(panel.envSelect, value, `${file.name} (dropped)`);
-    await setEnvironment(value);
-  };
+/** What a file brought to the page opens: a map lights the bake shown; any other file is taken for a bake. */
+interface FileRoutes {
+  map: ((file: File) => Promise<void>) | null;
+  bake: (file: File) => Promise<void>;
+}
+
+const routes: FileRoutes = {
+  map: null,
+  bake: async (file) => { throw new ViewerError("Cannot open a bake here", `${file.name}: this page opens no bakes`); },
+};
+
+/** Route a file dropped or picked to the map or the bake handler (its error shown, the page kept). */
+function bring(file: File): Promise<void> {
+  if (!isMapFile(file.name)) return routes.bake(file);
+  if (!routes.map) return Promise.reject(new ViewerError("No bake to light", `${file.name}: a map lights a bake; open a bake first (drop a .glb, or open bake…)`));
+  return routes.map(file);
+}
+
+/**
+ * Files dropped on the page or picked with "open map…" / "open bake…" (core/app.ts, once per page): an
+ * .hdr / .exr map goes to the page's map handler (acceptMaps), any other file to `openBake`
+ * (core/bake_files.ts: the kind registry decides whether it is a bake).
+ */
+export function acceptDrops(bakeInput: HTMLInputElement, openBake: (file: File) => Promise<void>): void {
+  routes.bake = openBake;
   const zone = $("dropzone");
+  zone.textContent = "drop a prtkit bake (.glb) to show it, or an .hdr / .exr map to light it";
   const hasFiles = (e: DragEvent) => !!e.dataTransfer && [...e.dataTransfer.types].includes("Files");
   window.addEventListener("dragover", (e) => { if (hasFiles(e)) { e.preventDefault(); zone.hidden = false; } });
   window.addEventListener("dragleave", (e) => { if (e.relatedTarget === null) zone.hidden = true; });
@@ -88,13 +107,26 @@ export function acceptMaps(panel: Panel, setEnvironment: (value: string) => Prom
     e.preventDefault();
     zone.hidden = true;
     const file = e.dataTransfer?.files[0];
-    if (file) void open(file).catch(reportError);
+    if (file) void bring(file).catch(reportError);
   });
-  const input = $<HTMLInputElement>("envfile");
-  input.addEventListener("change", () => {
-    const file = input.files?.[0];
-    if (file) void open(file).catch(reportError).finally(() => { input.value = ""; });
-  });
+  for (const input of [$<HTMLInputElement>("envfile"), bakeInput]) {
+    input.addEventListener("change", () => {
+      const file = input.files?.[0];
+      // "open map…" with a .glb, or "open bake…" with a map, opens what the file is.
+      if (file) void bring(file).catch(reportError).finally(() => { input.value = ""; });
+    });
+  }
+}
+
+/** Maps dropped on the page or picked with "open map…": decoded, added to the environment select, shown. */
+export function acceptMaps(panel: Panel, setEnvironment: (value: string) => Promise<unknown>): void {
+  routes.map = async (file: File) => {
+    const map = decodeMap(file.name, await file.arrayBuffer());
+    const value = `drop:${file.name}`;
+    droppedMaps.set(value, map);
+    panel.addOption(panel.envSelect, value, `${file.name} (dropped)`);
+    await setEnvironment(value);
+  };
 }
 
 /** Auto exposure: after each map the page loads (`loaded`), and when the checkbox turns on. */

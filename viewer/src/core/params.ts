@@ -8,7 +8,10 @@ export const AUTO_PITCH = 15;
 export const DEFAULT_BACKGROUND = [0.2, 0.2, 0.2];
 
 export interface Params {
-  model: string;
+  /** model=URL: the bake fetched (default data/model.glb); `model=` (empty): start with no bake (core/bake_files.ts). */
+  model: string | null;
+  /** drop=ID: a bake the user dropped or picked, kept in this browser (core/bake_files.ts); wins over model. */
+  drop: string | null;
   light: string | null;
   env: string | null;
   size: [number, number] | null;
@@ -44,7 +47,8 @@ export function parseParams(search: string): Params {
     return v;
   };
   const p: Params = {
-    model: q.get("model") ?? "data/model.glb",
+    model: q.get("model") === "" ? null : (q.get("model") ?? "data/model.glb"),
+    drop: q.get("drop") || null,
     light: q.get("light"),
     env: q.get("env"),
     size: null,

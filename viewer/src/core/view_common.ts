@@ -145,6 +145,10 @@ export function boundingSphere(
   return { centre, radius: minR2 !== undefined || r2 > 0 ? Math.sqrt(r2) : 1 };
 }
 
+/** The help's last paragraph on every page: another bake replaces this one (core/bake_files.ts). */
+export const OPEN_HELP =
+  "Another bake: drop any .glb prtkit writes on the page (or open bake…), of any kind; the page reloads on it with this light, exposure and camera direction. A file that is no bake is refused and this one stays.";
+
 /** What wireInput needs of a page. */
 export interface InputWiring {
   params: Params;
@@ -245,7 +249,7 @@ export function wireInput(w: InputWiring): () => void {
     e.preventDefault();
     k.run();
   });
-  panel.help(w.help, [...commonShortcuts(), ...(w.keys ?? []).filter((k) => k.keys).map(({ keys: k, what }) => ({ keys: k, what }))]);
+  panel.help([...w.help, OPEN_HELP], [...commonShortcuts(), ...(w.keys ?? []).filter((k) => k.keys).map(({ keys: k, what }) => ({ keys: k, what }))]);
   return resize;
 }
 
