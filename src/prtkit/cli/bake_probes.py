@@ -130,8 +130,8 @@ def run_probes(args) -> int:
     if len(args.mesh) > 1:
         raise PrtkitError(f"--probes: one scene, got {len(args.mesh)} meshes (give the others as --blocker)")
     out = Path(args.output)
-    if out.suffix.lower() != ".npz":
-        raise PrtkitError(f"{out}: a probe grid is written as .npz (docs/probes.md)")
+    if out.suffix.lower() not in (".npz", ".glb"):
+        raise PrtkitError(f"{out}: a probe grid is written as .npz or .glb (docs/probes.md)")
     check_output(out, [args.mesh[0], *args.blocker])
     bounds = None if args.bounds is None else (args.bounds[:3], args.bounds[3:])
     mesh = load_mesh(args.mesh[0], args.crease_angle)
@@ -158,7 +158,7 @@ def run_probes(args) -> int:
         bake = _streamed(args, mesh, out, kwargs)
     else:
         bake = bake_probes(mesh, args.probes, **kwargs)
-        save_bake(out, bake)
+        save_bake(out, bake, scene=mesh)  # a .glb carries the scene for the viewer; a .npz ignores it
     seconds = time.perf_counter() - t0
     nx, ny, nz = bake.counts
     note(args, meshes=1, baked=1, skipped=0, failed=0, errors=[], kind="probes", probes=bake.n_probes,

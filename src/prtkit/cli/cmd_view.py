@@ -1,6 +1,7 @@
 """prtkit view: real-time PRT relighting of a bake in the web browser (docs/viewer.md).
 
     prtkit view BAKED.glb [--light ENVMAP|light.json] [--port P] [--no-open]
+    prtkit view PROBES.glb|npz [--scene MESH] ...     (a probe grid, the scene drawn lit by the probes)
 
 Serves the built viewer (package data, see prtkit.resources) and exactly the given files on
 127.0.0.1 (:mod:`prtkit.cli.viewer_server`), prints the page URL, opens a
@@ -37,6 +38,12 @@ def register(sub) -> None:
         "default: the first bundled HDRI, others selectable in the page",
     )
     p.add_argument(
+        "--scene",
+        metavar="MESH",
+        help="a probe grid only: the scene it was baked in (a mesh, or a surface bake .glb), drawn lit by the "
+        "probes; default: the mesh the probe .glb carries, if any",
+    )
+    p.add_argument(
         "--port", default="8765", metavar="P", help="TCP port on 127.0.0.1 (default 8765; 0 picks a free one)"
     )
     p.add_argument("--no-open", action="store_true", help="do not open a web browser, just print the URL")
@@ -69,7 +76,7 @@ def _check_inputs(baked: Path, light: Path | None) -> None:
             f"write one with prtkit bake MESH -o {baked.stem}.glb"
         )
     kind = kind_of(baked)  # the registry decides; each kind's page has its own checks
-    kind.require("view", baked, "the viewer shows SH, wavelet, texture, LDPRT bakes and dynamic scenes")
+    kind.require("view", baked, "the viewer shows SH, wavelet, texture, LDPRT bakes, dynamic scenes, probe grids")
     if kind.name == "wavelet":
         return _check_wavelet(baked, light)
     if kind.name == "dynamic":  # prtkit animate -o OUT.glb, shaded live (docs/viewer.md, "Dynamic scenes")
@@ -126,7 +133,25 @@ def _check_wavelet(baked: Path, light: Path | None) -> None:
         load_environment(light)
 
 
+def _with_scene(baked: Path, scene: str | None, scratch: Path) -> Path:
+    """The probe grid as the .glb the page reads, carrying the mesh ``scene`` (docs/probes.md, "Viewer")."""
+    from ..geometry import load_mesh
+    from ..io.atomic import renames_at_once  # a scratch file read by the server: renamed at once
+    from ..kinds.registry import kind_of, save_bake
+
+    if scene is None:
+        return baked
+    kind = kind_of(baked)
+    kind.require("scene", baked, "--scene applies to a probe grid only")
+    out = scratch / f"{baked.stem}.glb"
+    with renames_at_once():
+        save_bake(out, kind.load(baked), scene=load_mesh(scene))
+    return out
+
+
 def run(args) -> int:
+    import tempfile
+
     from . import viewer_server as vs
 
     port = _port(args.port)
@@ -135,7 +160,13 @@ def run(args) -> int:
     light = Path(args.light) if args.light else None
     check_bake_and_light(baked, light)
     _check_inputs(baked, light)
-    server = vs.ViewerServer(baked, light, port=port, dist=dist)
+    with tempfile.TemporaryDirectory(prefix="prtkit-view-") as scratch:
+        return _serve(args, vs.ViewerServer(_with_scene(baked, args.scene, Path(scratch)), light, port=port, dist=dist))
+
+
+def _serve(args, server) -> int:
+    baked = Path(args.baked)
+    light = Path(args.light) if args.light else None
     url = server.page_url()
 
     def _terminate(signum, frame):  # SIGTERM stops as cleanly as Ctrl-C: a server's normal end, exit 0

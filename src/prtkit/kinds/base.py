@@ -25,10 +25,12 @@ from ..errors import InputError, ParameterError
 #: What a command may ask of a kind.  ``relight``: ``prtkit relight``; ``render``: ``prtkit render``;
 #: ``view``: ``prtkit view``; ``compress``: CPCA (``prtkit compress``); ``ldprt``: fit zonal lobes to it;
 #: ``stream``/``resume``/``distributed``: ``prtkit bake --stream/--resume/--scheduler``; ``animate``:
-#: skinned or moving playback; ``texture``: transfer per texel.
+#: skinned or moving playback; ``texture``: transfer per texel; ``scene``: light in a volume, shown with the
+#: scene it was baked in (``prtkit view --scene``).
 CAPABILITIES = frozenset(
-    {"relight", "render", "view", "compress", "ldprt", "stream", "resume", "distributed", "animate", "texture"}
-)
+    {"relight", "render", "view", "compress", "ldprt", "stream", "resume", "distributed", "animate", "texture",
+     "scene"}
+)  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 // THE one place that decides which kind a loaded file is and which page shows it (viewer/src/README.md).
 // The kinds are asked in one order, the order of the Python registry (src/prtkit/kinds/registry.py,
-// KINDS): texture, wavelet, ldprt, dynamic, sh.  The first whose sniffer claims the bytes reads them;
+// KINDS): texture, wavelet, ldprt, dynamic, probes, sh.  The first whose sniffer claims the bytes reads them;
 // SH is last and takes what is left, its reader saying what is wrong with a file that is no bake.
 // Each kind's sniffer and reader sit in its folder (DOM-free, so node tests import them) and are
 // called from here only; nothing else in the viewer tests what kind a file or a read object is.
@@ -12,6 +12,8 @@ import { isDynamicGlb, readDynamicGlb } from "./dynamic/dynamic.js";
 import { startDynamicViewer } from "./dynamic/dynamic_view";
 import { isLdprtGlb, readLdprtGlb } from "./ldprt/ldprt.js";
 import { startLdprtViewer } from "./ldprt/ldprt_view";
+import { isProbesGlb, readProbesGlb } from "./probes/probes.js";
+import { startProbesViewer } from "./probes/probes_view";
 import { readBake } from "./sh/bake_glb.js";
 import { startShViewer, VERTEX_DRAWING } from "./sh/sh_view";
 import { isTextureBake, readTextureBake } from "./texture/texture_bake.js";
@@ -20,7 +22,7 @@ import { isWaveletGlb, readWaveletGlb } from "./wavelet/wavelet.js";
 import { startWaveletViewer } from "./wavelet/wavelet_view";
 
 /** The kinds' names, as prtkit.kinds.registry names them. */
-export type KindName = "texture" | "wavelet" | "ldprt" | "dynamic" | "sh";
+export type KindName = "texture" | "wavelet" | "ldprt" | "dynamic" | "probes" | "sh";
 
 /** A kind as the viewer knows it: whether a file's bytes are of it, how they are read, the page that shows the result. */
 interface Kind<F> {
@@ -64,6 +66,7 @@ const KINDS: readonly Entry[] = [
   entry({ name: "wavelet", sniff: isWaveletGlb, read: readWaveletGlb, show: startWaveletViewer }),
   entry({ name: "ldprt", sniff: isLdprtGlb, read: readLdprtGlb, show: startLdprtViewer }),
   entry({ name: "dynamic", sniff: isDynamicGlb, read: readDynamicGlb, show: startDynamicViewer }),
+  entry({ name: "probes", sniff: isProbesGlb, read: readProbesGlb, show: startProbesViewer }),
   entry({ name: "sh", sniff: () => true, read: readBake, show: (page, bake) => startShViewer(page, bake, VERTEX_DRAWING) }),
 ];
 

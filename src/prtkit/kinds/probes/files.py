@@ -22,6 +22,7 @@ from ...limits import check_limit
 from ...transfer import ORDER
 from ..common.members import SH_ONLY, WAVELET_ONLY, read_meta, read_numeric, refuse_foreign, require
 from ..common.meta import BASIS_SH, CONVENTION
+from .glb import is_probes_glb, load_probes_glb, save_probes_glb
 from .model import ProbeBake, validate_probes
 
 PROBES_FORMAT = "prtkit-probe-bake"
@@ -31,10 +32,19 @@ _REQUIRED += ("probe_positions", "probe_requested", "probe_valid", "probe_moved"
 _REQUIRED += ("probe_mean_distance", "probe_depth")
 
 
+def save_probes(path, bake: ProbeBake, scene=None) -> None:
+    """Write a probe grid as .npz or .glb (by suffix), atomically; ``scene`` (a mesh) goes into a .glb only
+    (:func:`prtkit.kinds.probes.glb.save_probes_glb`: the viewer draws it)."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".glb":
+        return save_probes_glb(path, bake, scene)
+    return save_probes_npz(path, bake)
+
+
 def save_probes_npz(path, bake: ProbeBake) -> None:
     """Write a probe grid as .npz, atomically; the same bake gives the same bytes."""
     if Path(path).suffix.lower() != ".npz":
-        raise PrtkitError(f"{path}: a probe grid is written as .npz (no .glb layout yet; docs/probes.md)")
+        raise PrtkitError(f"{path}: a probe grid is written as .npz or .glb (docs/probes.md)")
     validate_probes(bake, path)
     arrays = {
         "format": np.array(PROBES_FORMAT),
@@ -63,9 +73,12 @@ def save_probes_npz(path, bake: ProbeBake) -> None:
 
 
 def is_probes_file(path) -> bool:
-    """Whether ``path`` is a probe grid: an .npz with a ``probe_transfer`` member (nothing is read); False for
-    anything else or an unreadable file (the ordinary reader then says why)."""
+    """Whether ``path`` is a probe grid: an .npz with a ``probe_transfer`` member (nothing is read) or a .glb
+    with the ``PRTKIT_probe_transfer`` root extension; False for anything else or an unreadable file (the
+    ordinary reader then says why)."""
     p = Path(path)
+    if p.suffix.lower() == ".glb":
+        return is_probes_glb(p)
     try:
         if not p.is_file() or p.suffix.lower() != ".npz":
             return False
@@ -76,8 +89,10 @@ def is_probes_file(path) -> bool:
 
 
 def load_probes(path) -> ProbeBake:
-    """Read a probe grid .npz; one-line InputError naming the file when it is not a valid one."""
+    """Read a probe grid .npz or .glb (by suffix); one-line InputError naming the file when it is not a valid one."""
     p = Path(path)
+    if p.suffix.lower() == ".glb":
+        return load_probes_glb(p)
     with NpzReader(p) as z:
         require(z, p, _REQUIRED, "probe grid")
         refuse_foreign(z, p, SH_ONLY[:2] + WAVELET_ONLY, "SH or wavelet bake")

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..base import BakeKind
-from .files import is_probes_file, load_probes, save_probes_npz
+from .files import is_probes_file, load_probes, save_probes
 from .model import ProbeBake, probes_summary
 from .relight import relight
 
@@ -18,9 +18,9 @@ KIND = BakeKind(
     model=ProbeBake,
     sniff=is_probes_file,
     load=load_probes,
-    save=save_probes_npz,
+    save=save_probes,
     describe=describe,
     relight=relight,
-    capabilities=frozenset({"relight"}),
+    capabilities=frozenset({"relight", "view", "scene", "stream", "resume", "distributed"}),
     doc="docs/probes.md",
 )
