@@ -1,10 +1,14 @@
-"""Start-up (issues 19, 30): whole-process times of ``prtkit --version``, ``prtkit --help`` and small bakes.
+"""Start-up (issues 19, 30): whole-process times of ``prtkit --version``, ``--help``, ``bake --help`` and small bakes.
 
 Each command runs as a fresh process several times, interleaved; best and median wall seconds
 and the CPU seconds (user + system, all threads) of the best run are reported with the load
 average, since these machines are shared.  Targets on the 2-core development machine:
-``--version`` < 0.2 s and the bake (bunny, 28k vertices, shadowed, order 4, 32 rays) < 0.8 s.
-The bake's imports are listed too (the slowest packages from ``python -X importtime``).
+``--version`` < 0.2 s, ``prtkit --help`` and ``prtkit bake --help`` <= 0.15 s (issue 30: the parsers
+are built without numerical imports), and the bake (bunny, 28k vertices, shadowed, order 4, 32 rays)
+< 0.8 s.  Each is printed beside ``python -c pass``, the floor no command can go under, as a
+difference and as a ratio.  The bake's imports are listed too (the slowest packages from
+``python -X importtime``).  The children may write their ``.pyc`` files (``PYTHONDONTWRITEBYTECODE`` is
+dropped), as an installed package has them: otherwise each run would compile every module again.
 
 Issue 30: the bunny in every mesh format users have (OBJ ``v``/``vn`` with ``f a//a``, OBJ
 ``v``/``vt``/``vn`` with ``f a/b/c``, binary and ASCII PLY, binary STL, OFF), each baked with
@@ -33,19 +37,23 @@ _FALLBACK = (
     "import sys\nimport prtkit.geometry.mesh as m\nm.read_fast = lambda p: None\n"
     "from prtkit.cli import main\nsys.exit(main(sys.argv[1:]))"
 )
+#: The children's environment: bytecode cached as in an installed package (the first, warming run writes it).
+_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+#: The commands answered without a bake: only these run with ``--quick``.
+QUICK = ("python -c pass", "prtkit --version", "prtkit --help", "prtkit bake --help")
 
 
 def _run(cmd: list[str]) -> tuple[float, float]:
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT, env=_ENV)
     wall = time.perf_counter() - t
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def _slowest_imports(cmd: list[str], n: int = 8) -> list[tuple[str, float]]:
-    r = subprocess.run([sys.executable, "-X", "importtime", *cmd], capture_output=True, text=True, cwd=ROOT)
+    r = subprocess.run([sys.executable, "-X", "importtime", *cmd], capture_output=True, text=True, cwd=ROOT, env=_ENV)
     rows = []
     for line in r.stderr.splitlines():
         if line.startswith("import time:") and "|" in line:
@@ -118,16 +126,18 @@ def _report(res: dict, key: str, rows: list[tuple[float, float]], base: float) -
         "median_s": float(np.median(walls)),
         "cpu_s": float(rows[best][1]),
         "over_python_s": float(walls[best] - base),
+        "over_python_ratio": float(walls[best] / base),
     }
     print(
         f"  {key:42s} best {walls[best]:.3f} s, median {np.median(walls):.3f} s, CPU {rows[best][1]:.3f} s "
-        f"({walls[best] - base:+.3f} s over python -c pass)",
+        f"({walls[best] - base:+.3f} s over python -c pass, {walls[best] / base:.1f}x)",
         flush=True,
     )
     return float(walls[best])
 
 
-def run(repeats: int = 7) -> dict:
+def run(repeats: int = 7, quick: bool = False) -> dict:
+    """Every command ``repeats`` times; ``quick``: only the commands without a bake (:data:`QUICK`)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bunny.npz"
         prtkit = [sys.executable, "-m", "prtkit"]
@@ -137,20 +147,23 @@ def run(repeats: int = 7) -> dict:
             "python -c 'import trimesh'": [sys.executable, "-c", "import trimesh"],
             "prtkit --version": [*prtkit, "--version"],
             "prtkit --help": [*prtkit, "--help"],
+            "prtkit bake --help": [*prtkit, "bake", "--help"],
             "prtkit bake bunny --rays 32": [*prtkit, "bake", str(BUNNY), "-o", str(out), "--rays", "32", "--quiet"],
         }
-        formats = write_formats(Path(tmp))
+        formats = {} if quick else write_formats(Path(tmp))
         for label, path in formats.items():
             bake = ["bake", str(path), "-o", str(out), "--rays", "16", "--order", "3", "--quiet"]
             cmds[f"{label}: fast"] = [*prtkit, *bake]
             cmds[f"{label}: trimesh"] = [*fallback, *bake]
+        if quick:
+            cmds = {k: c for k, c in cmds.items() if k in QUICK}
         for c in cmds.values():  # warm the file cache and the .pyc files
             _run(c)
         times: dict[str, list[tuple[float, float]]] = {k: [] for k in cmds}
         for _ in range(repeats):
             for k, c in cmds.items():
                 times[k].append(_run(c))
-        imports = _slowest_imports(cmds["prtkit bake bunny --rays 32"][1:])
+        imports = [] if quick else _slowest_imports(cmds["prtkit bake bunny --rays 32"][1:])
         help_imports = _slowest_imports(cmds["prtkit --help"][1:])
     load = os.getloadavg()[0]
     res: dict = {"load_average_1min": load, "cores": os.cpu_count()}
@@ -163,10 +176,12 @@ def run(repeats: int = 7) -> dict:
     res["fast_over_trimesh"] = ratios
     res["bake_slowest_imports_s"] = dict(imports)
     res["help_slowest_imports_s"] = dict(help_imports)
-    print(f"  load average {load:.1f}; the bake's slowest imports: " + ", ".join(f"{n} {s:.3f} s" for n, s in imports))
+    if imports:
+        print("  the bake's slowest imports: " + ", ".join(f"{n} {s:.3f} s" for n, s in imports))
     print("  prtkit --help's slowest imports: " + ", ".join(f"{n} {s:.3f} s" for n, s in help_imports))
+    print(f"  load average {load:.1f} on {os.cpu_count()} cores", flush=True)
     return res
 
 
 if __name__ == "__main__":
-    run()
+    run(quick="--quick" in sys.argv[1:])

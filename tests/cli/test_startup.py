@@ -55,14 +55,11 @@ def test_cli_modules_import_no_numerical_module():
     assert not imported_after(code) & NUMERICAL
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 30, left: the defaults and ranges the parsers read still live in packages whose "
-    "__init__ imports numpy (geometry, transfer, wavelet, sh, lights, compress, kinds, runtimes.engines, io)",
-)
 @pytest.mark.parametrize("argv", (["--help"], ["bake", "--help"]))
 def test_help_builds_the_parser_without_numerical_modules(argv):
-    # main() registers only the subcommand it runs (cli._ONLY): "bake --help" imports cmd_bake alone.
+    # main() registers only the subcommand it runs (cli._ONLY): "bake --help" imports cmd_bake alone.  The
+    # package __init__s load their names on first use (PEP 562) and the defaults, ranges and choices the
+    # parsers read live in numpy-free modules of their owners (transfer.options, geometry.params, ...).
     code = f"from prtkit.cli import main\ntry:\n    main({argv!r})\nexcept SystemExit as e:\n    assert e.code == 0"
     assert not imported_after(code) & NUMERICAL
 
@@ -104,7 +101,9 @@ def test_a_subcommand_registers_only_itself(monkeypatch):
 
     loaded: list[str] = []
     real = cli.importlib.import_module
-    monkeypatch.setattr(cli.importlib, "import_module", lambda name: loaded.append(name) or real(name))
+    # Only the subcommands' modules count (the lazy package __init__s import their submodules this way too).
+    record = lambda name: name.startswith("prtkit.cli.cmd_") and loaded.append(name)  # noqa: E731
+    monkeypatch.setattr(cli.importlib, "import_module", lambda name, *a: record(name) or real(name, *a))
     monkeypatch.setattr(cli, "_ONLY", "info")
     parser = cli.build_parser()
     assert loaded == ["prtkit.cli.cmd_info"]

@@ -163,7 +163,7 @@ def test_cli_bake_and_relight(tmp_path, capsys):
     capsys.readouterr()
     refusals = [
         (["relight", out, "--light", "venice_sunset", "-o", tmp_path / "x.npz"], "--view"),
-        (["render", out, "--light", "venice_sunset", "-o", tmp_path / "x.png"], "glossy wavelet bake"),
+        (["view", out, "--no-open"], "glossy wavelet bake"),
         ([*base[:-2], "--brdf-terms", 3, "-o", tmp_path / "y.npz"], "--brdf-terms"),
         ([*base, "-o", tmp_path / "y.glb"], ".npz"),
         ([*base, "--channels", 3, "-o", tmp_path / "y.npz"], "--channels 3"),

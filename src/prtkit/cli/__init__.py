@@ -240,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("OPENCV_LOG_LEVEL", "SILENT")
     _PARSED.clear()  # an earlier main() in this process (a test, a script) is not this command
     with _Signals(program=argv is None) as signals:
-        renames: list = []  # the command's prtkit.io.atomic.Renames, once _dispatch has begun it
+        renames: list = []  # the command's prtkit.io.atomic.Renames, once _run has begun running it
         try:
             try:
                 # Warnings (numpy's RuntimeWarnings on a bad input the code then refuses, a library's
@@ -292,16 +292,13 @@ def _dispatch(argv: list[str] | None, renames: list) -> int:
     if words == ["--version"]:  # answered before any subcommand (numpy and more) is imported
         print(f"prtkit {__version__}")
         return 0
-    from ..io.atomic import deferred_renames
-
-    with deferred_renames() as journal:
-        renames.append(journal)
-        return _run(words)
+    return _run(words, renames)
 
 
-def _run(words: list[str]) -> int:
+def _run(words: list[str], renames: list) -> int:
     global _ONLY
-    # The parser imports the subcommand's module (numpy and more): a signal may land here too.
+    # The parser imports the subcommand's module (no numerical module: the command imports those when it
+    # runs, issue 30); a signal may land here too.
     _ONLY = _command_of(words) if words else None
     try:
         parser = build_parser()
@@ -315,7 +312,13 @@ def _run(words: list[str]) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
-    status = int(args.func(args) or 0)
+    # Only a command writes (parsing, --help and argparse's errors write nothing), so its journal of
+    # atomic writes, and the imports it takes (secrets, hashlib), wait until it runs.
+    from ..io.atomic import deferred_renames
+
+    with deferred_renames() as journal:
+        renames.append(journal)
+        status = int(args.func(args) or 0)
     sys.stdout.flush()  # a closed pipe shows here, inside main(), not in the interpreter's last flush
     return status
 

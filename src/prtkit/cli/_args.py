@@ -134,7 +134,7 @@ def crease_angle(text: str) -> float:
 
 def add_crease_angle_arg(p: argparse.ArgumentParser) -> None:
     """``--crease-angle DEG`` of ``prtkit bake`` (every path: per vertex, wavelet, texture, adaptive, batch)."""
-    from ..geometry.creases import CREASE_ANGLE_RANGE, DEFAULT_CREASE_ANGLE
+    from ..geometry.params import CREASE_ANGLE_RANGE, DEFAULT_CREASE_ANGLE
 
     lo, hi = CREASE_ANGLE_RANGE
     p.add_argument(
@@ -239,7 +239,7 @@ def light_files(spec) -> list[str]:
 
 def add_wavelet_light_args(p: argparse.ArgumentParser) -> None:
     """``--terms K`` and ``--weighting W``: how a wavelet bake's light is cut (relight, render)."""
-    from ..kinds.wavelet.relight import DEFAULT_TERMS
+    from ..kinds.wavelet.params import DEFAULT_TERMS
 
     p.add_argument(
         "--terms",

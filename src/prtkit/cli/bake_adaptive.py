@@ -20,7 +20,7 @@ DEFAULT_MAX_SUBDIV = 3
 
 def add_adaptive_args(p) -> None:
     """Add the ``--adaptive`` group to the ``bake`` parser."""
-    from ..kinds.sh.adaptive import MAX_SUBDIV
+    from ..kinds.sh.params import MAX_SUBDIV
 
     g = p.add_argument_group("adaptive tessellation (--adaptive; docs/adaptive.md)")
     g.add_argument(

@@ -18,7 +18,7 @@ DEFAULT_PADDING = 4
 
 def add_texture_args(p) -> None:
     """Add the ``--texture`` group to the ``bake`` parser."""
-    from ..geometry.atlas import MAX_TEXTURE, MIN_TEXTURE
+    from ..geometry.params import MAX_TEXTURE, MIN_TEXTURE
 
     g = p.add_argument_group("texture-space bake (--texture; docs/texture-space.md)")
     g.add_argument(

@@ -21,7 +21,7 @@ from ._params import flag_of
 
 def add_wavelet_glossy_args(p) -> None:
     """Add the ``--brdf-terms`` group to the ``bake`` parser."""
-    from ..transfer.separable_brdf import DEFAULT_BRDF_TERMS, DEFAULT_RESOLUTION, MAX_BRDF_TERMS, MAX_RESOLUTION
+    from ..transfer.options import DEFAULT_BRDF_TERMS, DEFAULT_RESOLUTION, MAX_BRDF_TERMS, MAX_RESOLUTION
 
     g = p.add_argument_group("glossy wavelet bakes (--basis wavelet --material glossy; docs/wavelet.md)")
     g.add_argument(
@@ -29,7 +29,8 @@ def add_wavelet_glossy_args(p) -> None:
         type=positive_int("--brdf-terms", 1, MAX_BRDF_TERMS),
         metavar="K",
         help=f"separable BRDF terms K, 1..{MAX_BRDF_TERMS} (default {DEFAULT_BRDF_TERMS}); the --lobe may also be "
-        "halfway:E (Blinn-Phong on the halfway vector) or ward:ALPHA (isotropic Ward)",
+        "halfway:E (Blinn-Phong on the halfway vector), ward:ALPHA (isotropic Ward) or merl:FILE (a measured MERL "
+        ".binary BRDF; then --diffuse defaults to 0 and --specular to 1)",
     )
     g.add_argument(
         "--brdf-resolution",
@@ -91,7 +92,8 @@ def run_wavelet_glossy(args) -> int:
     from ..kinds.wavelet_glossy.bake import DEFAULT_LOBE, bake_wavelet_glossy_mesh
     from ..limits import check_limit
     from ..transfer import BakeOptions
-    from ..transfer.separable_brdf import DEFAULT_BRDF_TERMS, DEFAULT_RESOLUTION
+    from ..transfer.merl import MerlLobe
+    from ..transfer.separable_brdf import DEFAULT_BRDF_TERMS, DEFAULT_RESOLUTION, parse_separable_lobe
     from ..transfer.wavelet import DEFAULT_BITS, DEFAULT_CUBE_SIZE, default_rays
     from ..wavelet import check_cube_size
 
@@ -120,9 +122,12 @@ def run_wavelet_glossy(args) -> int:
     blockers = [load_mesh(b, args.crease_angle) for b in args.blocker]
     t0 = time.perf_counter()
     try:
+        lobe = parse_separable_lobe(args.lobe or DEFAULT_LOBE)
+        # A measured BRDF holds the whole reflectance: no extra diffuse row unless asked for.
+        d_default, s_default = (0.0, 1.0) if isinstance(lobe, MerlLobe) else (0.5, 0.5)
         bake = bake_wavelet_glossy_mesh(
-            mesh, opt, lobe=args.lobe or DEFAULT_LOBE, diffuse=0.5 if args.diffuse is None else args.diffuse,
-            specular=0.5 if args.specular is None else args.specular, brdf_terms=k, brdf_resolution=m,
+            mesh, opt, lobe=lobe, diffuse=d_default if args.diffuse is None else args.diffuse,
+            specular=s_default if args.specular is None else args.specular, brdf_terms=k, brdf_resolution=m,
             cube_size=n, rays=rays, bits=DEFAULT_BITS if args.bits is None else args.bits, blockers=blockers,
             source=args.mesh[0], blocker_sources=args.blocker,
         )  # fmt: skip

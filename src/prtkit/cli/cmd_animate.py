@@ -17,8 +17,8 @@ OUT_SUFFIXES = (".gif", ".mp4", ".npz", ".glb")
 
 
 def register(sub) -> None:
-    from ..geometry.spheres import MAX_SPHERES
-    from ..kinds.dynamic.scene import DEFAULT_SPHERES
+    from ..geometry.params import MAX_SPHERES
+    from ..kinds.dynamic.params import DEFAULT_SPHERES
     from ..transfer import BakeOptions
 
     defaults = BakeOptions()  # the library owns every default (docs/architecture.md, rule 3)

@@ -26,8 +26,7 @@ MAX_THREADS = 4096
 
 def register(sub) -> None:
     from ..transfer import CHANNELS, GLOSSY_ORDER, MODES, ORDER, BakeOptions
-    from ..transfer.material import DEFAULT_LOBE
-    from ..transfer.wavelet import DEFAULT_BITS, DEFAULT_CUBE_SIZE
+    from ..transfer.options import DEFAULT_BITS, DEFAULT_CUBE_SIZE, DEFAULT_LOBE
     from ..wavelet import BITS
 
     defaults = BakeOptions()  # the library owns every default (docs/architecture.md, rule 3)

@@ -12,7 +12,7 @@ from .summary import add_summary_args, note, reported
 
 
 def register(sub) -> None:
-    from ..compress.cpca import ITERATIONS
+    from ..compress.params import ITERATIONS
 
     p = sub.add_parser(
         "compress",
@@ -67,7 +67,9 @@ def run(args) -> int:
     from ..kinds.registry import load_as
 
     check_bake_and_light(args.baked)
-    _, bake = load_as(args.baked, "compress", "compress takes SH bakes")
+    kind, bake = load_as(args.baked, "compress", "compress takes SH and glossy wavelet bakes")
+    if kind.derived_from == "wavelet":  # a glossy wavelet bake: CPCA per row set (Liu et al. 2004)
+        return _run_wavelet_glossy(args, kind, bake, out)
     if bake.compressed is not None:
         raise PrtkitError(f"{args.baked}: is already compressed; compress the original bake")
     d = bake.transfer[0].size
@@ -137,6 +139,61 @@ def run(args) -> int:
         print(
             f"  relight cost per vertex: {ct.n_components} multiply-adds per {'coefficient' if glossy else 'colour'} "
             f"(uncompressed: {dense}{' per channel' if c == 3 else ''})",
+            file=sys.stderr,
+        )
+        print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
+def _run_wavelet_glossy(args, kind, bake, out: Path) -> int:
+    """CPCA of each of a glossy wavelet bake's R row sets; the error is that of the row radiances T_r . L
+    (view independent) under the bundled HDRIs on the bake's cube, all terms, against the sparse rows."""
+    import numpy as np
+
+    from ..kinds.wavelet_glossy.compress import compress_wavelet_glossy_bake
+    from ..kinds.wavelet_glossy.relight import wavelet_glossy_rows
+    from ..lights import load_environment
+    from ..lights.wavelet import project_wavelet
+    from ..progress import progress
+    from ..resources import bundled_hdris
+
+    if out.suffix.lower() != ".npz":
+        raise PrtkitError(f"{out}: a compressed glossy wavelet bake is written as .npz")
+    if bake.compressed is not None:
+        raise PrtkitError(f"{args.baked}: is already compressed; compress the original bake")
+    t0 = time.perf_counter()
+    r = bake.rows_per_vertex
+    with progress(r * max(1, args.iterations), "CPCA iterations", unit="it", quiet=args.quiet) as bar:
+        small = compress_wavelet_glossy_bake(
+            bake, args.clusters, args.pca, bits=args.bits, iterations=args.iterations, seed=args.seed,
+            on_iteration=lambda: bar.update(1),
+        )  # fmt: skip
+    seconds = time.perf_counter() - t0
+    errs: list[float] = []
+    if not (args.quiet and not args.json):
+        for path in list(bundled_hdris().values())[:2]:
+            light = project_wavelet(load_environment(path), bake.cube_size).all_terms()
+            with np.errstate(over="ignore", invalid="ignore"):
+                ref = wavelet_glossy_rows(bake, light).astype(np.float64)
+                got = wavelet_glossy_rows(small, light).astype(np.float64)
+            errs.append(float(np.sqrt(np.mean((got - ref) ** 2) / max(float(np.mean(ref**2)), 1e-300))))
+        if not np.all(np.isfinite(errs)):
+            raise InputError(args.baked, "row radiance under the test lights overflows (values beyond float32)")
+    kind.save(out, small)
+    stored, raw = sum(ct.nbytes() for ct in small.compressed or ()), bake.transfer.nbytes
+    if not errs:
+        return 0
+    note(
+        args, outputs=[str(out)], vertices=bake.n_vertices, values=bake.transfer.n_coefficients, row_sets=r,
+        clusters=args.clusters, components=args.pca, bits=args.bits, bytes=stored, raw_bytes=raw,
+        rms_error=max(errs), lights=len(errs),
+    )  # fmt: skip
+    if not args.quiet:
+        print(
+            f"compressed {bake.n_vertices} vertices x {r} row sets of {bake.transfer.n_coefficients} wavelet "
+            f"coefficients: {args.clusters} clusters, {args.pca} vectors, {args.bits}-bit, {seconds:.1f} s; "
+            f"{stored / 1e6:.2f} MB vs {raw / 1e6:.2f} MB sparse; row radiance RMS error {100 * max(errs):.2f}% "
+            f"over {len(errs)} HDRIs",
             file=sys.stderr,
         )
         print(f"wrote {out}", file=sys.stderr)

@@ -14,7 +14,7 @@ OUT_SUFFIXES = (".npz", ".glb")
 
 
 def register(sub) -> None:
-    from ..sh.zonal_fit import FIT_ITERATIONS
+    from ..sh.params import FIT_ITERATIONS
 
     p = sub.add_parser(
         "ldprt",

@@ -39,10 +39,10 @@ OUTPUT_SUFFIXES = {
 
 
 def register(subparsers) -> None:
-    from ..kinds.wavelet.relight import DEFAULT_TERMS
-    from ..lights import DEFAULT_LIGHT_ORDER, envmap, preview, projection
-    from ..runtimes.engines import exports
-    from ..transfer.wavelet import DEFAULT_CUBE_SIZE
+    from ..kinds.wavelet.params import DEFAULT_TERMS
+    from ..lights.params import DEFAULT_LIGHT_ORDER, LAYOUTS, MAX_LIGHT_ORDER, MAX_PREVIEW_HEIGHT
+    from ..runtimes.engines.params import EXPORT_FORMATS
+    from ..transfer.options import DEFAULT_CUBE_SIZE
 
     p = subparsers.add_parser(
         "light",
@@ -67,7 +67,7 @@ def register(subparsers) -> None:
     )
     p.add_argument(
         "--format",
-        choices=("prtkit", *exports.EXPORT_FORMATS),
+        choices=("prtkit", *EXPORT_FORMATS),
         default="prtkit",
         help="what -o holds: prtkit (the light JSON, default); three (LightProbe.toJSON, for ObjectLoader); "
         "filament (cmgen sh.txt, pre-scaled irradiance); filament-radiance (cmgen sh.txt, radiance); "
@@ -79,7 +79,7 @@ def register(subparsers) -> None:
         type=int,
         default=None,
         metavar="N",
-        help=f"SH order 1..{projection.MAX_LIGHT_ORDER} (N bands, N^2 coefficients; default {DEFAULT_LIGHT_ORDER})",
+        help=f"SH order 1..{MAX_LIGHT_ORDER} (N bands, N^2 coefficients; default {DEFAULT_LIGHT_ORDER})",
     )
     p.add_argument(
         "--basis",
@@ -106,9 +106,7 @@ def register(subparsers) -> None:
         help="wavelet: rank terms by magnitude x support area (default) or magnitude alone "
         "('transport' needs a bake: give it to prtkit relight)",
     )
-    p.add_argument(
-        "--layout", choices=envmap.LAYOUTS, default="auto", help="layout of INPUT (default: from the aspect ratio)"
-    )
+    p.add_argument("--layout", choices=LAYOUTS, default="auto", help="layout of INPUT (default: from the aspect ratio)")
     p.add_argument("--rotate", metavar="Y,P,R", help="rotate the light: yaw,pitch,roll degrees (R = Ry Rx Rz)")
     p.add_argument(
         "--window",
@@ -143,10 +141,10 @@ def register(subparsers) -> None:
     )
     p.add_argument(
         "--preview-height",
-        type=positive_int("--preview-height", 8, preview.MAX_HEIGHT),
+        type=positive_int("--preview-height", 8, MAX_PREVIEW_HEIGHT),
         default=256,
         metavar="H",
-        help=f"preview panel height 8..{preview.MAX_HEIGHT} (default 256)",
+        help=f"preview panel height 8..{MAX_PREVIEW_HEIGHT} (default 256)",
     )
     add_summary_args(p)
     p.set_defaults(func=reported("light", run))

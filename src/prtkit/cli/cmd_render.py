@@ -123,7 +123,7 @@ def run(args) -> int:
         return run_probes(args)
     kinds = [kind_of(path) for path in inputs]
     for path, k in zip(inputs, kinds):
-        k.require("render", path, "render draws SH, wavelet, texture and LDPRT bakes")
+        k.require("render", path, "render draws SH, wavelet, glossy wavelet, texture and LDPRT bakes")
     if kinds and kinds[0].name == "ldprt" and args.baked:  # a still, or --animate its skin (docs/ldprt.md)
         return run_ldprt(args)
     if args.animate or args.frames is not None or args.time is not None:
@@ -167,10 +167,13 @@ def run(args) -> int:
     items: list[tuple] = []  # (bake, transfer set or None for a wavelet bake, label)
     lights: dict[int, np.ndarray] = {}
     wavelet_radiance = None
-    if not compare and kinds[0].name == "wavelet":
+    # A kind built on the wavelet kind's transfer (a glossy wavelet bake) is view dependent: its row radiances
+    # T_k . L are computed once and shaded toward the camera every frame (runtimes/gl/wavelet_glossy_gl.py).
+    view_rows = not compare and kinds[0].derived_from == "wavelet"
+    if not compare and (kinds[0].name == "wavelet" or view_rows):
         wb = kinds[0].load(Path(specs[0]))
         if args.set_name is not None:
-            raise PrtkitError(f"--set applies to SH bakes only ({specs[0]} is a wavelet bake)")
+            raise PrtkitError(f"--set applies to SH bakes only ({specs[0]} is {_a(kinds[0].label)})")
         # Wavelets do not rotate: the map is resampled rotated, projected once, relit on the CPU.
         if rotate is not None and light_path.suffix.lower() == ".npz":
             raise PrtkitError(
@@ -178,8 +181,13 @@ def run(args) -> int:
                 "do not rotate); rotate the map when projecting it ('prtkit light --rotate') or render from the map"
             )
         light = resolve_wavelet_light(light_path, wb, terms=args.terms, weighting=args.weighting, rotate=rotate)
-        wavelet_radiance = finite_radiance(lambda: relight_wavelet_bake(wb, light), specs[0], light_path)
-        label = f"{Path(specs[0]).name} wavelet {wb.mode}, cube {wb.cube_size}"
+        if view_rows:
+            from ..kinds.wavelet_glossy.relight import wavelet_glossy_rows
+
+            wavelet_radiance = finite_radiance(lambda: wavelet_glossy_rows(wb, light), specs[0], light_path)
+        else:
+            wavelet_radiance = finite_radiance(lambda: relight_wavelet_bake(wb, light), specs[0], light_path)
+        label = f"{Path(specs[0]).name} {kinds[0].label} {wb.mode}, cube {wb.cube_size}"
         specs = []
         items.append((wb, None, label))
     if wavelet_radiance is None:
@@ -252,6 +260,10 @@ def run(args) -> int:
             file=sys.stderr,
         )
     return 0
+
+
+def _a(label: str) -> str:
+    return ("an " if label[:1] in "aeiou" else "a ") + label
 
 
 def _fill(args, report: dict) -> None:

@@ -33,6 +33,7 @@ import numpy as np
 from ..lights.checks import check_light
 from ..relight.kernels import cpca as cpca_relight
 from ..sh import order_of
+from .params import ITERATIONS
 from .pca import _check_data, pca
 
 BITS = (8, 16, 32)
@@ -239,10 +240,6 @@ def _errors(x, means, bases, chunk=8192):
             d2 = d2 - np.sum(px * px, axis=2)
         out[s : s + chunk] = np.maximum(d2, 0.0)
     return out
-
-
-#: CPCA iterations by default (Sloan et al. 2003, section 3: a few tens suffice); prtkit compress reads it.
-ITERATIONS = 20
 
 
 def cpca(x, n_clusters: int, n_components: int, *, iterations: int = ITERATIONS, seed: int = 0, on_iteration=None):

@@ -19,10 +19,10 @@ import numpy as np
 from ..errors import InputError
 from .mesh import Mesh, face_normals
 from .native import in_child
+from .params import MAX_TEXTURE, MIN_TEXTURE
 from .texels import candidate_texels
 
 ATLAS_MODES = ("auto", "uv0")
-MIN_TEXTURE, MAX_TEXTURE = 16, 8192
 #: Interior margin (texels) of the overlap test: centres closer than this to an edge are shared edges, not overlaps.
 OVERLAP_MARGIN = 1e-3
 

@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from ..errors import ParameterError
+from .params import CREASE_ANGLE_RANGE, DEFAULT_CREASE_ANGLE
 
 #: Faces (or pairs) per slice of the passes over a whole mesh: tens of MB of temporaries at most.
 _ROWS = 1 << 15
@@ -29,14 +30,6 @@ def _unit_normals(p: np.ndarray) -> np.ndarray:
     length = np.linalg.norm(n, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(length[:, None] > 0, n / np.where(length > 0, length, 1.0)[:, None], 0.0)
-
-
-#: Normals computed for a mesh without its own are split where two faces meet at more than this many
-#: degrees (a hard edge), as modelling tools do (Blender's auto smooth: 30, 3ds Max: 45); 180 smooths
-#: across every edge.  The one default of ``load_mesh``, ``finish_mesh`` and ``prtkit bake --crease-angle``.
-DEFAULT_CREASE_ANGLE = 40.0
-#: The crease angles accepted, degrees (inclusive).
-CREASE_ANGLE_RANGE = (0.0, 180.0)
 
 
 def check_crease_angle(value) -> float:

@@ -26,10 +26,8 @@ import numpy as np
 
 from ..errors import InputError
 from .mesh import Mesh
+from .params import MAX_SPHERES
 from .raycast import RayScene
-
-#: Largest sphere count accepted per object.
-MAX_SPHERES = 256
 
 
 @dataclass(frozen=True)

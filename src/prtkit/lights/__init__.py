@@ -18,30 +18,36 @@ Conventions (frame, SH basis, units) are in docs/conventions.md; pixel
 mappings in docs/environment-maps.md; the file format in docs/format-light.md.
 """
 
-from .analytic import cap_zonal, cone, constant, diffuse_facing_response, directional, hemisphere, sphere_light
-from .checks import DEFAULT_LIGHT_ORDER, MAX_LIGHT_ORDER, check_light, check_light_order
-from .envmap import (
-    FACE_NAMES,
-    LAYOUTS,
-    Environment,
-    cube_directions,
-    cube_texel_solid_angles,
-    direction_to_cube,
-    direction_to_equirect,
-    equirect_directions,
-    equirect_row_solid_angles,
-    load_environment,
-    sample_cube,
-    sample_equirect,
-    to_cube,
-    to_equirect,
-)
-from .gradient import basis_and_gradient, extrapolate, point_light, sphere_light_local
-from .io import CONVENTION, load_light, save_light
-from .ops import diffuse_exit_radiance, expose, irradiance, parse_window, rotate_light, rotation_from, window_light
-from .preview import preview_image, write_preview
-from .projection import project_cube, project_environment, project_equirect
-from .wavelet import SparseLight, WaveletLight, cube_light, environment_cube, project_wavelet
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the names as mypy and IDEs see them; at run time each loads on first use
+    from .analytic import cap_zonal, cone, constant, diffuse_facing_response, directional, hemisphere, sphere_light
+    from .checks import check_light, check_light_order
+    from .envmap import (
+        FACE_NAMES,
+        Environment,
+        cube_directions,
+        cube_texel_solid_angles,
+        direction_to_cube,
+        direction_to_equirect,
+        equirect_directions,
+        equirect_row_solid_angles,
+        load_environment,
+        sample_cube,
+        sample_equirect,
+        to_cube,
+        to_equirect,
+    )
+    from .gradient import basis_and_gradient, extrapolate, point_light, sphere_light_local
+    from .io import CONVENTION, load_light, save_light
+    from .ops import diffuse_exit_radiance, expose, irradiance, parse_window, rotate_light, rotation_from, window_light
+    from .params import DEFAULT_LIGHT_ORDER, LAYOUTS, MAX_LIGHT_ORDER
+    from .preview import preview_image, write_preview
+    from .projection import project_cube, project_environment, project_equirect
+    from .wavelet import SparseLight, WaveletLight, cube_light, environment_cube, project_wavelet
 
 __all__ = [
     "basis_and_gradient",
@@ -94,3 +100,40 @@ __all__ = [
     "environment_cube",
     "project_wavelet",
 ]
+
+#: public name -> the submodule defining it, imported when the name is first used (PEP 562): importing
+#: the package costs nothing numerical (``prtkit --help`` builds its parsers from such packages).
+_SOURCE = {
+    name: module
+    for module, names in {
+        "analytic": "cap_zonal cone constant diffuse_facing_response directional hemisphere sphere_light",
+        "checks": "check_light check_light_order",
+        "params": "DEFAULT_LIGHT_ORDER LAYOUTS MAX_LIGHT_ORDER",
+        "envmap": (
+            "FACE_NAMES Environment cube_directions cube_texel_solid_angles direction_to_cube "
+            "direction_to_equirect equirect_directions equirect_row_solid_angles load_environment "
+            "sample_cube sample_equirect to_cube to_equirect"
+        ),
+        "gradient": "basis_and_gradient extrapolate point_light sphere_light_local",
+        "io": "CONVENTION load_light save_light",
+        "ops": ("diffuse_exit_radiance expose irradiance parse_window rotate_light rotation_from window_light"),
+        "preview": "preview_image write_preview",
+        "projection": "project_cube project_environment project_equirect",
+        "wavelet": "SparseLight WaveletLight cube_light environment_cube project_wavelet",
+    }.items()
+    for name in names.split()
+}
+
+
+if not TYPE_CHECKING:  # mypy sees the imports above and nothing else
+
+    def __getattr__(name: str) -> object:
+        if name not in _SOURCE:
+            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+        value = getattr(import_module(f"{__name__}.{_SOURCE[name]}"), name)
+        globals()[name] = value
+        return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -43,7 +43,8 @@ import math
 import numpy as np
 
 from .. import sh
-from .checks import DEFAULT_LIGHT_ORDER, check_light_order
+from .checks import check_light_order
+from .params import DEFAULT_LIGHT_ORDER
 
 
 def _color(value, name: str) -> np.ndarray:

@@ -6,11 +6,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..sh import order_of
-
-#: Highest SH order a light is projected at.
-MAX_LIGHT_ORDER = 16
-#: The SH order of a light when none is given (the analytic lights, ``prtkit light --order``).
-DEFAULT_LIGHT_ORDER = 3
+from .params import MAX_LIGHT_ORDER
 
 
 def check_light_order(order) -> int:

@@ -56,8 +56,8 @@ from .envmap_sampling import (
     sample_cube,
     sample_equirect,
 )
+from .params import LAYOUTS
 
-LAYOUTS = ("auto", "equirect", "cross-h", "cross-v", "faces")
 #: Face order (and file-name stems) of a cube: the GL faces +X, -X, +Y, -Y, +Z, -Z.
 _FACE_ALIASES = {
     "px": ("px", "posx", "right", "+x"),

@@ -36,12 +36,11 @@ from .envmap import (
     to_equirect,
 )
 from .ops import irradiance
+from .params import MAX_PREVIEW_HEIGHT as MAX_HEIGHT
 
 _LUMA = np.array([0.2126, 0.7152, 0.0722])
 _KEY = 0.18
 _BAR = 20
-#: Largest panel height: the picture is built in float64 (about 0.9 GB at 1024; memory grows as height**2).
-MAX_HEIGHT = 1024
 
 
 def _exposure_scale(panel: np.ndarray) -> float:

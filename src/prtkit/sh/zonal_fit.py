@@ -35,6 +35,7 @@ import numpy.typing as npt
 
 from ._checks import FloatArray, order_of
 from .basis import bands, eval_basis
+from .params import FIT_ITERATIONS
 from .sampling import fibonacci
 from .zonal import (
     _zh_to_sh,
@@ -209,10 +210,6 @@ def _refine(f: FloatArray, axes0: FloatArray, iterations: int) -> FloatArray:
     u = axes0 + d[..., :1] * t1 + d[..., 1:] * t2
     out: FloatArray = u / np.linalg.norm(u, axis=-1, keepdims=True)
     return out
-
-
-#: L-BFGS iterations per added lobe by default (fit_zonal, fit_ldprt, prtkit ldprt).
-FIT_ITERATIONS = 30
 
 
 def fit_zonal(

@@ -45,12 +45,10 @@ from ..geometry.raycast import default_threads, ray_epsilon
 from ..geometry.warp_raycast import make_ray_scene
 from ..progress import progress
 from .material import GlossyMaterial
-from .options import BakeOptions, Range, TransferResult
+from .options import GLOSSY_ORDER, BakeOptions, TransferResult
 from .sampling import uniform_hemisphere_pattern, vertex_frames
 from .tracing import Tracer, ray_sums, run_blocks, vertex_albedo, vertex_blocks
 
-#: The SH order of a glossy bake: its default and range (order 5 = 625 floats per vertex per channel).
-GLOSSY_ORDER = Range("order", default=5, lo=3, hi=6)
 #: The SH orders a glossy bake accepts.
 GLOSSY_ORDERS = tuple(range(GLOSSY_ORDER.lo, GLOSSY_ORDER.hi + 1))
 GLOSSY_MODES = ("unshadowed", "shadowed", "interreflected")

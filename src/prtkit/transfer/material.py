@@ -14,10 +14,9 @@ import numpy as np
 
 from .. import sh
 from ..errors import ParameterError
+from .options import DEFAULT_LOBE
 
 LOBES = ("phong", "blinn")
-#: The lobe of a glossy material when none is given (``GlossyMaterial.parse``, ``prtkit bake --lobe``).
-DEFAULT_LOBE = "phong:16"
 MAX_EXPONENT = 1e6
 
 

@@ -4,17 +4,23 @@
 names); :class:`TransferResult` is what a baker returns: the transfer of the
 requested mode, every set computed on the way, and statistics.  It holds no
 mesh and no file metadata: :func:`prtkit.kinds.sh.bake_mesh` turns it into a Bake.
+
+Every default, range and choice of the transfer stage's options is held here, once (the glossy
+order, the lobe, the wavelet cube and bits, the separable BRDF's terms), with no numerical import:
+the command line's parsers read them and build ``prtkit --help`` without numpy (issue 30).
 """
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from ..errors import ParameterError
-from ..geometry.warp_raycast import check_device
 from ..limits import check_limit
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 @dataclass(frozen=True)
@@ -40,7 +46,7 @@ class Range:
 
     def check(self, value: object) -> int:
         """``value`` as an int; ParameterError ``"<parameter>: must be lo..hi, got X"`` otherwise."""
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not self.lo <= value <= self.hi:
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not self.lo <= int(value) <= self.hi:
             raise ParameterError(self.parameter, f"must be {self.lo}..{self.hi}, got {value!r}")
         return int(value)
 
@@ -56,6 +62,20 @@ MAX_SEED = 2**32 - 1
 #: The BakeOptions fields that change a bake's result (``threads`` and ``quiet`` do not): what a cache
 #: or a checkpoint of a bake must key on (:func:`result_fields`).
 RESULT_FIELDS = ("mode", "order", "rays", "bounces", "channels", "seed", "max_distance", "device")
+#: The SH order of a glossy bake: its default and range (order 5 = 625 floats per vertex per channel).
+GLOSSY_ORDER = Range("order", default=5, lo=3, hi=6)
+#: The lobe of a glossy material when none is given (``GlossyMaterial.parse``, ``prtkit bake --lobe``).
+DEFAULT_LOBE = "phong:16"
+#: Cube face size N of a wavelet bake (and of the wavelet light it is relit by) when none is given.
+DEFAULT_CUBE_SIZE = 16
+#: Quantisation bits per coefficient of a wavelet bake when none are given (one of ``wavelet.BITS``).
+DEFAULT_BITS = 8
+#: BRDF terms K of a glossy wavelet bake when none are given (``prtkit bake --brdf-terms``).
+DEFAULT_BRDF_TERMS = 8
+MAX_BRDF_TERMS = 64
+#: Paraboloid map size M (per side) of the factorisation when none is given (``--brdf-resolution``).
+DEFAULT_RESOLUTION = 32
+MAX_RESOLUTION = 64
 
 
 @dataclass
@@ -86,16 +106,18 @@ class BakeOptions:
     device: str = "cpu"
 
     def check(self) -> BakeOptions:
+        from ..geometry.warp_raycast import check_device  # numpy: loaded by a bake, not by the parsers
+
         if self.mode not in MODES:
             raise ValueError(f"mode: unknown mode {self.mode!r} (expected one of {', '.join(MODES)})")
         ORDER.check(self.order)
-        if not isinstance(self.rays, (int, np.integer)) or self.rays < 1:
+        if not isinstance(self.rays, numbers.Integral) or self.rays < 1:
             raise ValueError(f"rays: must be a positive integer, got {self.rays!r}")
         check_limit("rays", int(self.rays), f"rays: {self.rays}")
         # The bakers seed numpy with [seed, ...] and compress's k-means takes 32-bit seeds.
-        if not isinstance(self.seed, (int, np.integer)) or not 0 <= self.seed <= MAX_SEED:
+        if not isinstance(self.seed, numbers.Integral) or not 0 <= self.seed <= MAX_SEED:
             raise ValueError(f"seed: must be an integer 0..{MAX_SEED}, got {self.seed!r}")
-        if not isinstance(self.bounces, (int, np.integer)) or self.bounces < 0:
+        if not isinstance(self.bounces, numbers.Integral) or self.bounces < 0:
             raise ValueError(f"bounces: must be an integer >= 0, got {self.bounces!r}")
         if self.channels not in CHANNELS:
             raise ValueError(f"channels: must be 1 or 3, got {self.channels!r}")

@@ -29,7 +29,9 @@ Lobes (``parse_separable_lobe``), all F = f cos:
   cosine), so the SH glossy path and this one shade the same material;
 * ``blinn:E`` -- the glossy material's Blinn-Phong, its Phong lobe of exponent E/4 about R;
 * ``halfway:E`` -- Blinn-Phong on the halfway vector, (E + 8)/(8 pi) max(n.h, 0)^E cos theta_i;
-* ``ward:A`` -- isotropic Ward, exp(-tan^2 theta_h / A^2) / (4 pi A^2 sqrt(cos theta_i cos theta_o)) cos theta_i.
+* ``ward:A`` -- isotropic Ward, exp(-tan^2 theta_h / A^2) / (4 pi A^2 sqrt(cos theta_i cos theta_o)) cos theta_i;
+* ``merl:FILE`` -- a measured BRDF in the MERL format (:mod:`prtkit.transfer.merl`), its channel mean times
+  cos theta_i.
 
 The diffuse part of a material is not factored: a glossy wavelet bake keeps it as one exact row,
 h_0 = cos theta_i / pi (:mod:`prtkit.transfer.wavelet_glossy`).
@@ -46,14 +48,10 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ..errors import ParameterError
+from .merl import MerlLobe
+from .options import DEFAULT_BRDF_TERMS, DEFAULT_RESOLUTION, MAX_BRDF_TERMS, MAX_RESOLUTION
 
 SEPARABLE_LOBES = ("phong", "blinn", "halfway", "ward")
-#: BRDF terms K of a glossy wavelet bake when none are given (``prtkit bake --brdf-terms``).
-DEFAULT_BRDF_TERMS = 8
-MAX_BRDF_TERMS = 64
-#: Paraboloid map size M (per side) of the factorisation when none is given (``--brdf-resolution``).
-DEFAULT_RESOLUTION = 32
-MAX_RESOLUTION = 64
 
 
 @dataclass(frozen=True)
@@ -118,14 +116,21 @@ class Lobe:
         return cls(str(meta["lobe"]), float(meta[key]))
 
 
-def parse_separable_lobe(text: str) -> Lobe:
-    """``phong:E``, ``blinn:E``, ``halfway:E`` or ``ward:ALPHA`` -> :class:`Lobe`; else ParameterError (``lobe``).
+def parse_separable_lobe(text: str) -> Lobe | MerlLobe:
+    """``phong:E``, ``blinn:E``, ``halfway:E`` or ``ward:ALPHA`` -> :class:`Lobe`, ``merl:FILE`` -> the measured
+    BRDF of a MERL ``.binary`` file (:class:`~prtkit.transfer.merl.MerlLobe`, read now: a bad file is an
+    InputError naming it); else ParameterError (``lobe``).
 
     Examples
     --------
     >>> parse_separable_lobe("phong:50"), parse_separable_lobe(" ward : 0.2 ").param
     (Lobe(kind='phong', param=50.0), 0.2)
     """
+    head, _, tail = (text or "").partition(":")
+    if head.strip().lower() == "merl":
+        if not tail:
+            raise ParameterError("lobe", "merl: expected merl:FILE, a MERL .binary BRDF")
+        return MerlLobe.read(tail)
     m = re.fullmatch(r"\s*([A-Za-z]+)\s*:\s*([^\s]+)\s*", text or "")
     try:
         return Lobe(m.group(1).lower(), float(m.group(2)))  # type: ignore[union-attr]
@@ -159,7 +164,7 @@ def paraboloid_grid(resolution: int) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return d, w, inside
 
 
-def sample_matrix(lobe: Lobe, resolution: int = DEFAULT_RESOLUTION) -> np.ndarray:
+def sample_matrix(lobe: Lobe | MerlLobe, resolution: int = DEFAULT_RESOLUTION) -> np.ndarray:
     """A = W^(1/2) F W^(1/2) (P, P) at the P paraboloid samples (wo rows, wi columns; module docstring)."""
     d, w, inside = paraboloid_grid(resolution)
     s, sw = d[inside], np.sqrt(w[inside])
@@ -220,7 +225,9 @@ class SeparableBRDF:
         return self.view(wo)[:, :k] @ self.light(wi)[:, :k].T
 
 
-def factor_brdf(lobe: Lobe, terms: int = DEFAULT_BRDF_TERMS, resolution: int = DEFAULT_RESOLUTION) -> SeparableBRDF:
+def factor_brdf(
+    lobe: Lobe | MerlLobe, terms: int = DEFAULT_BRDF_TERMS, resolution: int = DEFAULT_RESOLUTION
+) -> SeparableBRDF:
     """The K-term separable approximation of ``lobe`` on the M x M paraboloid map (module docstring).
 
     Examples

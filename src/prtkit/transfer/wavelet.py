@@ -45,14 +45,10 @@ from ..geometry.mesh import Mesh, combine
 from ..geometry.raycast import default_threads, ray_epsilon
 from ..geometry.warp_raycast import make_ray_scene
 from ..progress import progress
-from .options import BakeOptions
+from .options import DEFAULT_BITS, DEFAULT_CUBE_SIZE, BakeOptions
 from .tracing import run_blocks, vertex_albedo, vertex_blocks
 
 WAVELET_MODES = ("unshadowed", "shadowed", "interreflected")
-#: Cube face size N of a wavelet bake (and of the wavelet light it is relit by) when none is given.
-DEFAULT_CUBE_SIZE = 16
-#: Quantisation bits per coefficient of a wavelet bake when none are given (one of ``wavelet.BITS``).
-DEFAULT_BITS = 8
 #: Sub-texels per texel side of the unshadowed closed form.
 SUB_UNSHADOWED = 4
 

@@ -9,36 +9,42 @@ numpy and scipy only (layer 2, beside :mod:`prtkit.sh`); the baker is :mod:`prtk
 the light :mod:`prtkit.lights.wavelet`, the shading :mod:`prtkit.relight.wavelet`.
 """
 
-from .approx import WEIGHTINGS, check_terms, selection_weights, top_k, truncate
-from .cube import (
-    FACE_NAMES,
-    MAX_CUBE_SIZE,
-    check_cube_size,
-    cube_directions,
-    direction_to_face,
-    direction_to_texel,
-    face_directions,
-    face_gl_vectors,
-    face_solid_angles,
-    grid_solid_angles,
-    n_coefficients,
-    supersample,
-    texel_centres,
-    texel_index,
-    texel_solid_angles,
-)
-from .haar import cube_to_wavelet, forward_haar, inverse_haar, support_sizes, support_solid_angles, wavelet_to_cube
-from .sparse import (
-    BITS,
-    RelightForm,
-    SparseTransfer,
-    check_bits,
-    check_terms_arrays,
-    quantize,
-    sparse_from_dense,
-    sparse_from_rows,
-    value_dtype,
-)
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the names as mypy and IDEs see them; at run time each loads on first use
+    from .approx import WEIGHTINGS, check_terms, selection_weights, top_k, truncate
+    from .cube import (
+        FACE_NAMES,
+        MAX_CUBE_SIZE,
+        check_cube_size,
+        cube_directions,
+        direction_to_face,
+        direction_to_texel,
+        face_directions,
+        face_gl_vectors,
+        face_solid_angles,
+        grid_solid_angles,
+        n_coefficients,
+        supersample,
+        texel_centres,
+        texel_index,
+        texel_solid_angles,
+    )
+    from .haar import cube_to_wavelet, forward_haar, inverse_haar, support_sizes, support_solid_angles, wavelet_to_cube
+    from .params import BITS
+    from .sparse import (
+        RelightForm,
+        SparseTransfer,
+        check_bits,
+        check_terms_arrays,
+        quantize,
+        sparse_from_dense,
+        sparse_from_rows,
+        value_dtype,
+    )
 
 __all__ = [
     "WEIGHTINGS",
@@ -77,3 +83,38 @@ __all__ = [
     "sparse_from_rows",
     "value_dtype",
 ]
+
+#: public name -> the submodule defining it, imported when the name is first used (PEP 562): importing
+#: the package costs nothing numerical (``prtkit --help`` builds its parsers from such packages).
+_SOURCE = {
+    name: module
+    for module, names in {
+        "approx": "WEIGHTINGS check_terms selection_weights top_k truncate",
+        "cube": (
+            "FACE_NAMES MAX_CUBE_SIZE check_cube_size cube_directions direction_to_face "
+            "direction_to_texel face_directions face_gl_vectors face_solid_angles grid_solid_angles "
+            "n_coefficients supersample texel_centres texel_index texel_solid_angles"
+        ),
+        "haar": ("cube_to_wavelet forward_haar inverse_haar support_sizes support_solid_angles wavelet_to_cube"),
+        "params": "BITS",
+        "sparse": (
+            "RelightForm SparseTransfer check_bits check_terms_arrays quantize sparse_from_dense "
+            "sparse_from_rows value_dtype"
+        ),
+    }.items()
+    for name in names.split()
+}
+
+
+if not TYPE_CHECKING:  # mypy sees the imports above and nothing else
+
+    def __getattr__(name: str) -> object:
+        if name not in _SOURCE:
+            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+        value = getattr(import_module(f"{__name__}.{_SOURCE[name]}"), name)
+        globals()[name] = value
+        return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

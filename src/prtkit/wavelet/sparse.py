@@ -30,8 +30,7 @@ import numpy.typing as npt
 
 from .approx import _size_of
 from .cube import FloatArray, IntArray, check_cube_size
-
-BITS = (6, 7, 8, 16, 32)
+from .params import BITS
 
 
 def check_bits(bits: object) -> int:

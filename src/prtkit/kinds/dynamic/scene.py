@@ -37,15 +37,19 @@ from ...sh import rotate, sphere_visibility, sphere_visibility_product
 from ...sh.exponentiation import METHODS
 from ...transfer import BakeOptions, result_fields
 from ..sh.build import bake_mesh
+from .params import DEFAULT_SPHERES
 
 CACHE_VERSION = 3
-#: Blocker spheres per closed object when none are given (:func:`prepare_scene`, ``prtkit animate --spheres``).
-DEFAULT_SPHERES = 4
 
 
 @dataclass
 class SceneObject:
-    """One mesh node: its mesh in its own frame, transfer (V, C, n^2), blocker spheres (None: casts no shadow)."""
+    """One mesh node: its mesh in its own frame, transfer (V, C, n^2), blocker spheres (None: casts no shadow).
+
+    >>> tri = Mesh(np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0.0]]), np.array([[0, 1, 2]]), np.tile([0, 0, 1.0], (3, 1)))
+    >>> SceneObject(0, tri, np.zeros((3, 1, 4)), None).center.tolist()  # the bounding box's centre
+    [1.0, 1.0, 0.0]
+    """
 
     node: int
     mesh: Mesh
@@ -56,14 +60,24 @@ class SceneObject:
 
     @property
     def center(self) -> np.ndarray:
-        """The point the local lights' SH and gradients are taken at (bounding-box centre, local frame)."""
+        """The point the local lights' SH and gradients are taken at (bounding-box centre, local frame).
+
+        >>> tri = Mesh(np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0.0]]), np.array([[0, 1, 2]]), np.eye(3))
+        >>> SceneObject(0, tri, np.zeros((3, 1, 4)), None).center.tolist()
+        [1.0, 1.0, 0.0]
+        """
         c: np.ndarray = 0.5 * (self.mesh.positions.min(0) + self.mesh.positions.max(0))
         return c
 
 
 @dataclass
 class PreparedScene:
-    """A scene ready to shade: objects in node order, the SH order."""
+    """A scene ready to shade: objects in node order, the SH order.
+
+    >>> tri = Mesh(np.eye(3), np.array([[0, 1, 2]]), np.tile([0, 0, 1.0], (3, 1)))
+    >>> PreparedScene(None, [SceneObject(0, tri, np.zeros((3, 1, 4)), None)] * 2, 2).n_vertices
+    6
+    """
 
     scene: GltfScene
     objects: list[SceneObject]
@@ -86,6 +100,12 @@ class Frames:
 
 
 def cache_path(path) -> Path:
+    """``<scene>.dynamic.npz`` beside the scene: the cached bakes and sphere sets of :func:`prepare_scene`.
+
+
+    >>> cache_path("/data/room.glb").as_posix()
+    '/data/room.dynamic.npz'
+    """
     p = Path(path)
     return p.with_name(p.stem + ".dynamic.npz")
 
@@ -186,6 +206,15 @@ def prepare_scene(
     options : how each object is baked (default ``BakeOptions()``: shadowed, order 4, 256 rays);
     spheres : K spheres per closed object (1..MAX_SPHERES).  InputError naming
     the scene for a scene without meshes, a mesh without triangles; ParameterError for K out of range.
+
+    >>> import tempfile, trimesh
+    >>> from prtkit.io.gltf_scene import NodeSpec, scene_glb
+    >>> ball = trimesh.creation.icosphere(0, radius=0.5)  # closed: it casts shadows
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "s.glb").write_bytes(scene_glb([NodeSpec("ball", ball.vertices, ball.faces)]))
+    ...     ps = prepare_scene(Path(d) / "s.glb", BakeOptions(mode="unshadowed", order=2), spheres=1, cache=False)
+    >>> len(ps.objects), ps.n_vertices, ps.objects[0].transfer.shape, len(ps.objects[0].spheres.radii)
+    (1, 12, (12, 1, 4), 1)
     """
     p = Path(path)
     opt = (options or BakeOptions()).check()
@@ -264,6 +293,18 @@ def shade_frame(
     light : the distant SH light (n^2, 3), world frame; lights : local lights
     in the world frame (default: the scene's own at time t).  ``exact`` uses
     the product chain of the blockers' visibilities instead of exponentiation.
+
+    Alone under a constant light of radiance 1 (DC 2 sqrt(pi)) a ball of albedo 0.8 reflects 0.8 everywhere:
+
+    >>> import tempfile, trimesh
+    >>> from prtkit.io.gltf_scene import NodeSpec, scene_glb
+    >>> ball = trimesh.creation.icosphere(0, radius=0.5)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "s.glb").write_bytes(scene_glb([NodeSpec("ball", ball.vertices, ball.faces)]))
+    ...     ps = prepare_scene(Path(d) / "s.glb", BakeOptions(mode="unshadowed", order=2), spheres=1, cache=False)
+    >>> rad, pos = shade_frame(ps, np.outer([2 * np.sqrt(np.pi), 0, 0, 0], [1, 1, 1]), 0.0)
+    >>> bool(np.allclose(rad, 0.8, atol=1e-5)), bool(np.allclose(pos, ball.vertices))
+    (True, True)
     """
     world = prepared.scene.world_matrices(t)
     local = scene_lights(prepared.scene, world) if lights is None else lights
@@ -302,7 +343,17 @@ def shade_object(o, pts, vis, light, local, placed, order: int):
     """One object's exit radiance (V, 3) at a frame and its vertices in the world (V, 3): its transfer times
     the blockers' visibility ``vis`` (or None) times ``light`` seen in its frame (L_local(w) = L(R w)), plus
     its ``local`` lights moved into that frame; ``placed`` = (R, t, s) of its node, ``pts`` its local
-    vertices.  Shared by sphere sets (:func:`shade_frame`) and shadow fields (``fields.shade_frame_fields``)."""
+    vertices.  Shared by sphere sets (:func:`shade_frame`) and shadow fields (``fields.shade_frame_fields``).
+
+    Without blockers or local lights it is transfer times light (times the albedo), the vertices posed:
+
+    >>> tri = Mesh(np.eye(3), np.array([[0, 1, 2]]), np.tile([0, 0, 1.0], (3, 1)))
+    >>> t = np.zeros((3, 1, 4)); t[:, 0, 0] = 1.0
+    >>> o = SceneObject(0, tri, t, None, albedo=np.full((3, 3), 0.5))
+    >>> b, world = shade_object(o, tri.positions, None, np.full((4, 3), 2.0), [], (np.eye(3), np.ones(3), 1.0), 2)
+    >>> b[0].tolist(), world[0].tolist()
+    ([1.0, 1.0, 1.0], [2.0, 1.0, 1.0])
+    """
     rot, trans, scale = placed
     lt = rotate(light, rot.T)
     if local:
@@ -321,7 +372,19 @@ def animate_scene(
     lights: list[LocalLight] | None = None,
     quiet: bool = True,
 ) -> Frames:
-    """Shade every time in ``times`` (F,) seconds: :class:`Frames` (see :func:`shade_frame`)."""
+    """Shade every time in ``times`` (F,) seconds: :class:`Frames` (see :func:`shade_frame`).
+
+    >>> import tempfile, trimesh
+    >>> from prtkit.io.gltf_scene import NodeSpec, scene_glb
+    >>> ball = trimesh.creation.icosphere(0, radius=0.5)
+    >>> keys = dict(times=[0, 1.0], translations=[[0, 0, 0], [3, 0, 0.0]])  # LINEAR: x = 1.5 at t = 0.5
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "s.glb").write_bytes(scene_glb([NodeSpec("ball", ball.vertices, ball.faces, **keys)]))
+    ...     ps = prepare_scene(Path(d) / "s.glb", BakeOptions(mode="unshadowed", order=2), spheres=1, cache=False)
+    >>> fr = animate_scene(ps, np.zeros((4, 3)), [0.0, 0.5, 1.0])
+    >>> fr.radiance.shape, fr.faces.shape, np.round(fr.positions.mean(1)[:, 0], 6).tolist()
+    ((3, 12, 3), (20, 3), [0.0, 1.5, 3.0])
+    """
     if method not in METHODS:
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     ts = np.asarray(times, dtype=float).ravel()
@@ -340,7 +403,17 @@ def animate_scene(
 
 
 def spheres_glb(prepared: PreparedScene, t: float = 0.0, subdivisions: int = 2) -> bytes:
-    """A .glb of every object's blocker spheres posed at time ``t`` (one icosphere node per sphere), to inspect."""
+    """A .glb of every object's blocker spheres posed at time ``t`` (one icosphere node per sphere), to inspect.
+
+    >>> import tempfile, trimesh
+    >>> from prtkit.io.gltf_scene import NodeSpec, scene_glb
+    >>> ball = trimesh.creation.icosphere(0, radius=0.5)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "s.glb").write_bytes(scene_glb([NodeSpec("ball", ball.vertices, ball.faces)]))
+    ...     ps = prepare_scene(Path(d) / "s.glb", BakeOptions(mode="unshadowed", order=2), spheres=1, cache=False)
+    >>> spheres_glb(ps)[:4]
+    b'glTF'
+    """
     import trimesh
 
     from ...io.gltf_scene import NodeSpec, scene_glb

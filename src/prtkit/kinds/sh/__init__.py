@@ -5,13 +5,19 @@ dense or CPCA-compressed (Sloan, Kautz & Snyder 2002; Sloan et al. 2003).
 and ``.glb`` layouts (docs/format-bake.md), :func:`relight_bake`, :func:`relight_glossy_bake`, :func:`resolve_light`.
 """
 
-from .adaptive import AdaptiveLevel, bake_adaptive
-from .build import bake_mesh
-from .compressed import compress_bake
-from .glb import load_glb, save_glb
-from .model import Bake, is_matrix_bake, material_of, validate
-from .npz import load_npz, save_npz
-from .relight import check_sh_light, relight_bake, relight_glossy_bake, resolve_light
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the names as mypy and IDEs see them; at run time each loads on first use
+    from .adaptive import AdaptiveLevel, bake_adaptive
+    from .build import bake_mesh
+    from .compressed import compress_bake
+    from .glb import load_glb, save_glb
+    from .model import Bake, is_matrix_bake, material_of, validate
+    from .npz import load_npz, save_npz
+    from .relight import check_sh_light, relight_bake, relight_glossy_bake, resolve_light
 
 __all__ = [
     "AdaptiveLevel",
@@ -31,3 +37,33 @@ __all__ = [
     "save_npz",
     "validate",
 ]
+
+#: public name -> the submodule defining it, imported when the name is first used (PEP 562): importing
+#: the package costs nothing numerical (``prtkit --help`` builds its parsers from such packages).
+_SOURCE = {
+    name: module
+    for module, names in {
+        "adaptive": "AdaptiveLevel bake_adaptive",
+        "build": "bake_mesh",
+        "compressed": "compress_bake",
+        "glb": "load_glb save_glb",
+        "model": "Bake is_matrix_bake material_of validate",
+        "npz": "load_npz save_npz",
+        "relight": "check_sh_light relight_bake relight_glossy_bake resolve_light",
+    }.items()
+    for name in names.split()
+}
+
+
+if not TYPE_CHECKING:  # mypy sees the imports above and nothing else
+
+    def __getattr__(name: str) -> object:
+        if name not in _SOURCE:
+            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+        value = getattr(import_module(f"{__name__}.{_SOURCE[name]}"), name)
+        globals()[name] = value
+        return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

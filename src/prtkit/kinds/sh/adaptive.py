@@ -25,9 +25,8 @@ from ...limits import LIMITS, limit, memory_problem
 from ...transfer import BakeOptions, bake_diffuse
 from .build import bake_mesh
 from .model import Bake
+from .params import MAX_SUBDIV
 
-#: Largest ``max_subdiv``: each level may quadruple the faces it touches (4**12 = 16.8 million).
-MAX_SUBDIV = 12
 #: Default ``min_edge``, relative to the bounding-box diagonal of the mesh.
 MIN_EDGE_FRACTION = 1e-3
 #: Working memory of one refinement level (:func:`level_bytes`), measured on icospheres refined everywhere
@@ -42,7 +41,15 @@ _EDGE_BLOCK = 1 << 16
 
 def level_bytes(vertices: int, faces: int, options: BakeOptions) -> int:
     """Estimated peak bytes of a refinement level whose mesh has ``vertices`` and ``faces`` (see
-    :data:`LEVEL_FACE_BYTES`)."""
+    :data:`LEVEL_FACE_BYTES`).
+
+    Examples
+    --------
+    Per face, per vertex and per value of a vertex (3 channels x 9 coefficients here):
+
+    >>> level_bytes(100, 200, BakeOptions(order=3, channels=3)) == 200 * 300 + 100 * (200 + 24 * 27)
+    True
+    """
     values = options.channels * options.order**2
     return int(faces) * LEVEL_FACE_BYTES + int(vertices) * (LEVEL_VERTEX_BYTES + LEVEL_VALUE_BYTES * values)
 
@@ -50,7 +57,17 @@ def level_bytes(vertices: int, faces: int, options: BakeOptions) -> int:
 def check_level(level: int, vertices: int, faces: int, options: BakeOptions) -> None:
     """ParameterError naming ``max_subdiv`` when refinement level ``level`` (a mesh of ``vertices`` and
     ``faces``) is over the limit ``mesh_elements`` (vertices, face indices) or its working memory
-    (:func:`level_bytes`) over ``bake_bytes`` or what the address-space limit leaves (docs/limits.md)."""
+    (:func:`level_bytes`) over ``bake_bytes`` or what the address-space limit leaves (docs/limits.md).
+
+    Examples
+    --------
+    >>> check_level(1, 1000, 2000, BakeOptions(order=3)) is None
+    True
+    >>> check_level(5, 10, 2**26, BakeOptions(order=3))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.ParameterError: max_subdiv: refinement level 5 (10 vertices, 67,108,864 faces) has 201,326,592 ...
+    """
     what = f"refinement level {level} ({vertices:,} vertices, {faces:,} faces)"
     cap = limit("mesh_elements")
     if max(vertices, 3 * faces) > cap:
@@ -74,6 +91,12 @@ class AdaptiveLevel:
     over_threshold : edges above the threshold; split : edges bisected (those
     over the threshold and at least ``min_edge`` long, plus the conformity
     closure); added : new vertices (= split).
+
+    Examples
+    --------
+    >>> from dataclasses import asdict
+    >>> asdict(AdaptiveLevel(0, 4, 5, 0.3, 2, 3, 3))["added"]
+    3
     """
 
     level: int
@@ -95,6 +118,14 @@ def edge_variation(transfer: np.ndarray, edges: np.ndarray, scale: float) -> np.
     the exit radiance B = T . L between the two ends (Cauchy-Schwarz), so the
     threshold bounds the linear interpolation's error relative to the
     typical vertex's radiance.
+
+    Examples
+    --------
+    Two vertices whose transfer differs by (3, 4) are 5 apart; scale 5 makes that 1.
+
+    >>> t = np.array([[[0.0, 0.0]], [[3.0, 4.0]], [[3.0, 4.0]]])
+    >>> edge_variation(t, np.array([[0, 1], [1, 2]]), 5.0).tolist()
+    [1.0, 0.0]
     """
     t = np.asarray(transfer).reshape(len(transfer), -1)
     out = np.zeros(len(edges))
@@ -106,13 +137,29 @@ def edge_variation(transfer: np.ndarray, edges: np.ndarray, scale: float) -> np.
 
 
 def transfer_scale(transfer: np.ndarray) -> float:
-    """The root-mean-square transfer norm over the vertices (the reference of :func:`edge_variation`)."""
+    """The root-mean-square transfer norm over the vertices (the reference of :func:`edge_variation`).
+
+    Examples
+    --------
+    >>> round(transfer_scale(np.array([[[3.0, 4.0]], [[0.0, 0.0]]])) ** 2, 9)  # (25 + 0) / 2
+    12.5
+    """
     t = np.asarray(transfer, dtype=np.float64).reshape(len(transfer), -1)
     return float(np.sqrt(np.mean(np.sum(t * t, axis=1)))) if len(t) else 0.0
 
 
 def check_adaptive(threshold, max_subdiv, min_edge) -> None:
-    """Raise ValueError (naming the option) unless threshold > 0, 0 <= max_subdiv <= MAX_SUBDIV, min_edge > 0."""
+    """Raise ValueError (naming the option) unless threshold > 0, 0 <= max_subdiv <= MAX_SUBDIV, min_edge > 0.
+
+    Examples
+    --------
+    >>> check_adaptive(0.1, 3, None) is None
+    True
+    >>> check_adaptive(0.1, 13, None)
+    Traceback (most recent call last):
+    ...
+    ValueError: max_subdiv: must be 0..12, got 13
+    """
     if isinstance(threshold, bool) or not isinstance(threshold, (int, float, np.number)):
         raise ValueError(f"threshold: must be a number > 0, got {threshold!r}")
     if not (math.isfinite(threshold) and threshold > 0):
@@ -173,6 +220,17 @@ def bake_adaptive(
     level's new vertices appended.  ``bake.meta["adaptive"]`` records the
     parameters and the levels (docs/adaptive.md); ``bake.stats["levels"]``
     the :class:`AdaptiveLevel` list.
+
+    Examples
+    --------
+    With ``max_subdiv=0`` it is a plain bake, with its level recorded:
+
+    >>> from prtkit.geometry import finish_mesh
+    >>> corners = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]])
+    >>> quad = finish_mesh("quad", corners, np.array([[0, 2, 1], [0, 3, 2]]))
+    >>> b = bake_adaptive(quad, BakeOptions(mode="unshadowed", order=2), max_subdiv=0)
+    >>> b.transfer.shape, b.stats["levels"][0].vertices
+    ((4, 1, 4), 4)
     """
     opt = (options or BakeOptions()).check()
     if opt.mode == "subsurface":

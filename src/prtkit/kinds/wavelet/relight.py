@@ -19,18 +19,37 @@ from ...lights.wavelet import (
 from ...relight.wavelet import relight_wavelet
 from ...wavelet import WEIGHTINGS, check_terms
 from .model import WaveletBake
-
-#: Light terms kept when relighting a wavelet bake from an environment map (at most 6 N^2).
-DEFAULT_TERMS = 200
+from .params import DEFAULT_TERMS
 
 
 def default_terms(cube_size: int) -> int:
-    """The light terms kept at cube size N when none are asked for: :data:`DEFAULT_TERMS`, at most 6 N^2."""
+    """The light terms kept at cube size N when none are asked for: :data:`DEFAULT_TERMS`, at most 6 N^2.
+
+    Examples
+    --------
+    >>> default_terms(32), default_terms(4)  # 6 * 4 * 4 = 96 coefficients in all
+    (200, 96)
+    """
     return min(DEFAULT_TERMS, 6 * cube_size * cube_size)
 
 
 def relight_wavelet_bake(bake: WaveletBake, light: SparseLight | WaveletLight) -> np.ndarray:
-    """Exit radiance (V, 3) float32 of a wavelet bake under a wavelet light of its cube size."""
+    """Exit radiance (V, 3) float32 of a wavelet bake under a wavelet light of its cube size.
+
+    Examples
+    --------
+    Transfer 1 on the first coefficient under a light of (1, 2, 3) there gives (1, 2, 3); the cube sizes must agree.
+
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> T = np.zeros((3, 1, 24)); T[:, 0, 0] = 1.0
+    >>> b = WaveletBake(np.eye(3), np.tile([0, 0, 1.0], (3, 1)), np.array([[0, 1, 2]]), sparse_from_dense(T, 8), "x")
+    >>> np.round(relight_wavelet_bake(b, SparseLight(2, np.array([0]), np.array([[1.0, 2.0, 3.0]]))), 4)[0].tolist()
+    [1.0, 2.0, 3.0]
+    >>> relight_wavelet_bake(b, SparseLight(4, np.array([0]), np.ones((1, 3))))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.ParameterError: light: cube size 4 does not match the bake's cube size 2; re-project ...
+    """
     if light.size != bake.cube_size:
         raise ParameterError(
             "light",
@@ -49,6 +68,15 @@ def resolve_wavelet_light(
     and cut to ``terms`` (default min(200, 6 N^2)) by ``weighting`` (default area; ``transport``
     ranks by this bake's mean transfer magnitudes).  A light file must have the bake's cube size;
     ``terms`` then keeps at most the terms it holds, and ``rotate`` is refused.
+
+    Examples
+    --------
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> b = WaveletBake(np.eye(3), np.eye(3), np.array([[0, 1, 2]]), sparse_from_dense(np.ones((3, 1, 24)), 8), "x")
+    >>> resolve_wavelet_light("sky.json", b)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.InputError: sky.json: is an SH light; a wavelet bake needs an environment map or ...
     """
     p = Path(path)
     n = bake.cube_size

@@ -10,13 +10,14 @@ import numpy as np
 from ...errors import ParameterError
 from ...geometry.mesh import Mesh
 from ...transfer import BakeOptions
+from ...transfer.merl import MerlLobe
+from ...transfer.options import DEFAULT_LOBE
 from ...transfer.separable_brdf import DEFAULT_BRDF_TERMS, DEFAULT_RESOLUTION, Lobe, factor_brdf, parse_separable_lobe
 from ...transfer.wavelet import DEFAULT_BITS, DEFAULT_CUBE_SIZE, default_rays
 from ...transfer.wavelet_glossy import bake_wavelet_glossy
 from .model import WaveletGlossyBake
 
-#: The material of a glossy wavelet bake when none is given (as the SH glossy bake's).
-DEFAULT_LOBE = "phong:16"
+# The material when none is given is the SH glossy bake's (DEFAULT_LOBE, owned by transfer.options).
 DEFAULT_DIFFUSE = 0.5
 DEFAULT_SPECULAR = 0.5
 
@@ -34,7 +35,7 @@ def bake_wavelet_glossy_mesh(
     mesh: Mesh,
     options: BakeOptions | None = None,
     *,
-    lobe: Lobe | str = DEFAULT_LOBE,
+    lobe: Lobe | MerlLobe | str = DEFAULT_LOBE,
     diffuse=DEFAULT_DIFFUSE,
     specular=DEFAULT_SPECULAR,
     brdf_terms: int = DEFAULT_BRDF_TERMS,
@@ -51,7 +52,9 @@ def bake_wavelet_glossy_mesh(
 
     options : mode (unshadowed | shadowed), seed, threads, max_distance, device, quiet.  lobe : a
     :class:`~prtkit.transfer.separable_brdf.Lobe` or ``"phong:E"``, ``"blinn:E"``, ``"halfway:E"``,
-    ``"ward:ALPHA"``; diffuse / specular : D and S (1 or 3 values in 0..1; D = 0 drops the diffuse row).
+    ``"ward:ALPHA"``, ``"merl:FILE"`` (a measured BRDF, :mod:`prtkit.transfer.merl`: it holds the whole
+    reflectance, so pass diffuse=0, specular=1 or its colour); diffuse / specular : D and S (1 or 3 values in
+    0..1; D = 0 drops the diffuse row).
 
     Examples
     --------

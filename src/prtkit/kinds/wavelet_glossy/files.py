@@ -5,7 +5,9 @@ Members: ``format`` ("prtkit-wavelet-glossy-bake"), ``version``, ``basis`` ("wav
 K, ``diffuse_row`` (0 | 1), ``diffuse`` (3,) and ``specular`` (3,) float64, the factored BRDF -- ``brdf_view``
 and ``brdf_light`` (K, M, M) float32, ``brdf_sigma`` (P,) float64 -- and the transfer by coefficient as the
 diffuse wavelet bake's, with V R rows of one channel: ``wavelet_indptr`` (6 N^2 + 1,), ``wavelet_rows``,
-``wavelet_values``, ``wavelet_step`` (V R,).  Every header is checked against the mesh, K, M and the cube size
+``wavelet_values``, ``wavelet_step`` (V R,).  A compressed bake (``prtkit compress``) holds no wavelet entries
+and adds ``compression`` ("cpca"), ``cpca_sets`` R and, per row set r, ``k{r}_cpca_*`` members as an SH
+CPCA bake's ``cpca_*`` (:mod:`.files_cpca`).  Every header is checked against the mesh, K, M and the cube size
 before its data is read (:class:`prtkit.io.npz.NpzReader`), then the whole bake is validated.
 """
 
@@ -22,6 +24,7 @@ from ...io.npz import NpzReader, deterministic_npz
 from ...transfer.separable_brdf import MAX_BRDF_TERMS, MAX_RESOLUTION, SeparableBRDF
 from ...wavelet import BITS, SparseTransfer, check_cube_size, value_dtype
 from ..common.members import read_mesh, read_meta, require
+from .files_cpca import compressed_members, read_compressed
 from .model import (
     BASIS_WAVELET_GLOSSY,
     WAVELET_GLOSSY_FORMAT,
@@ -61,6 +64,8 @@ def save_wavelet_glossy_npz(path, bake: WaveletGlossyBake) -> None:
         "wavelet_values": t.values.astype(value_dtype(t.bits)),
         "wavelet_step": t.step.astype(np.float32),
     }
+    if bake.compressed is not None:
+        arrays.update(compressed_members(bake.compressed))
     data = deterministic_npz(arrays)
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
@@ -118,6 +123,7 @@ def load_wavelet_glossy_npz(path) -> WaveletGlossyBake:
             raise InputError(p, f"wavelet_rows: a row index lies outside 0..{rows_total - 1}")
         view, light, sigma = z.read("brdf_view"), z.read("brdf_light"), z.read("brdf_sigma")
         diffuse, specular = z.read("diffuse"), z.read("specular")
+        compressed = read_compressed(z, p, k + d0, v, cells) if "compression" in z else None
     try:
         t = SparseTransfer(n, rows_total, 1, int(bits), indptr, rows.astype(np.int32), values, step.astype(np.float32))
         brdf = SeparableBRDF(view.astype(np.float32), light.astype(np.float32), sigma.astype(np.float64))
@@ -126,7 +132,7 @@ def load_wavelet_glossy_npz(path) -> WaveletGlossyBake:
     meta = {**meta, "basis": BASIS_WAVELET_GLOSSY, "cube_size": n, "bits": int(bits)}
     bake = WaveletGlossyBake(
         positions.astype(np.float64), normals.astype(np.float64), faces.astype(np.int64), t, brdf,
-        tuple(float(x) for x in diffuse), tuple(float(x) for x in specular), bool(d0), mode, meta,
+        tuple(float(x) for x in diffuse), tuple(float(x) for x in specular), bool(d0), mode, meta, compressed,
     )  # fmt: skip
     return validate_wavelet_glossy(bake, p)
 

@@ -48,7 +48,7 @@ KIND = BakeKind(
     save=save_wavelet_glossy_npz,
     describe=describe,
     relight=relight,
-    capabilities=frozenset({"relight"}),
+    capabilities=frozenset({"relight", "render", "compress"}),
     derived_from="wavelet",
     doc="docs/wavelet.md",
 )

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...compress.cpca import CompressedTransfer, validate_compressed
 from ...errors import InputError
 from ...transfer.separable_brdf import SeparableBRDF
 from ...wavelet import SparseTransfer
@@ -23,7 +24,9 @@ class WaveletGlossyBake:
     """positions (V, 3), normals (V, 3), faces (F, 3); ``transfer`` V R rows of one channel (row v R + r, r = 0
     the exact diffuse row when ``diffuse_row``, then the K BRDF terms); ``brdf`` the factored BRDF its rows were
     baked with; ``diffuse`` / ``specular`` the material's D and S (3 linear values each); ``meta`` as for
-    wavelet bakes plus ``material`` (the lobe)."""
+    wavelet bakes plus ``material`` (the lobe).  ``compressed``: after ``prtkit compress``, one CPCA set per
+    row r of a vertex (R in all, :mod:`prtkit.compress.wavelet_cpca`; Liu et al. 2004), each (1, 6 N^2) per
+    vertex; ``transfer`` then holds no entries (it keeps the cube size, bits and row count)."""
 
     positions: np.ndarray
     normals: np.ndarray
@@ -35,6 +38,7 @@ class WaveletGlossyBake:
     diffuse_row: bool
     mode: str
     meta: dict = field(default_factory=dict)
+    compressed: tuple[CompressedTransfer, ...] | None = None
     stats: dict = field(default_factory=dict, repr=False, compare=False)
 
     basis = BASIS_WAVELET_GLOSSY
@@ -80,6 +84,14 @@ def validate_wavelet_glossy(bake: WaveletGlossyBake, path="bake") -> WaveletGlos
         if c.shape != (3,) or not np.all(np.isfinite(c)) or np.any(c < 0):
             raise InputError(path, f"{name}: expected 3 finite values >= 0, got {getattr(bake, name)!r}")
     check_sparse(t, path)
+    if bake.compressed is not None:
+        cts, m = tuple(bake.compressed), 6 * t.size * t.size
+        if len(cts) != bake.rows_per_vertex:
+            raise InputError(path, f"{len(cts)} compressed row sets, expected {bake.rows_per_vertex} (one per row)")
+        for r, ct in enumerate(cts):
+            if not isinstance(ct, CompressedTransfer) or tuple(ct.shape) != (1, m) or ct.n_vertices != v:
+                raise InputError(path, f"compressed row set {r}: expected {v} vertices of (1, {m}) coefficients")
+            validate_compressed(ct, path)
     return bake
 
 
@@ -87,7 +99,7 @@ def wavelet_glossy_summary(bake: WaveletGlossyBake) -> dict:
     """What ``prtkit info`` reports of a glossy wavelet bake."""
     t = bake.transfer
     v = max(1, bake.n_vertices)
-    return {
+    out = {
         "basis": BASIS_WAVELET_GLOSSY,
         "cube_size": t.size,
         "coefficients": t.n_coefficients,
@@ -102,3 +114,11 @@ def wavelet_glossy_summary(bake: WaveletGlossyBake) -> dict:
         "transfer_bytes": t.nbytes,
         "bytes_per_vertex": round(t.nbytes / v, 1),
     }
+    if bake.compressed is not None:
+        cts = bake.compressed
+        stored = sum(ct.nbytes() for ct in cts)
+        out.update(
+            compression="cpca", clusters=max(ct.n_clusters for ct in cts), components=cts[0].n_components,
+            cpca_bits=cts[0].bits, transfer_bytes=stored, bytes_per_vertex=round(stored / v, 1),
+        )  # fmt: skip
+    return out

@@ -40,9 +40,7 @@ import numpy as np
 
 from ...sh import order_of
 from .engine_bases import ENGINE_ORDER, engine_map
-
-#: The formats of :func:`export_text` (``prtkit light --format``; ``prtkit`` itself is the light JSON).
-EXPORT_FORMATS = ("three", "filament", "filament-radiance", "unity")
+from .params import EXPORT_FORMATS
 
 #: The lines of cmgen's sh.txt are named L{l}{m} with these suffixes per form.
 _FILAMENT_FORMS = {"irradiance": ", irradiance, pre-scaled base", "radiance": ""}

@@ -13,28 +13,34 @@
 The CPU twins (the same numbers without a GPU) are in :mod:`prtkit.relight`; docs/rendering.md.
 """
 
-from .bake_gl import upload_bake
-from .camera import (
-    AUTO_PITCH,
-    AUTO_YAW,
-    DEFAULT_FOV,
-    Camera,
-    bounding_sphere,
-    look_at,
-    orbit_camera,
-    perspective,
-    turntable_yaws,
-)
-from .color_gl import ColorMesh
-from .cpca_gl import CpcaPrtMesh
-from .gl import OffscreenRenderer, PrtMesh, create_context
-from .glossy_gl import GlossyPrtMesh
-from .gpu_mesh import GpuMesh
-from .kinds import UPLOADERS, upload_any_bake
-from .shaders import resolve_includes, shader_source
-from .texture_gl import TexturePrtMesh
-from .textures import TRANSFER_TEXTURE_WIDTH, pack_light, pack_transfer, transfer_texture
-from .tonemap import tone_map
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the names as mypy and IDEs see them; at run time each loads on first use
+    from .bake_gl import upload_bake
+    from .camera import (
+        AUTO_PITCH,
+        AUTO_YAW,
+        DEFAULT_FOV,
+        Camera,
+        bounding_sphere,
+        look_at,
+        orbit_camera,
+        perspective,
+        turntable_yaws,
+    )
+    from .color_gl import ColorMesh
+    from .cpca_gl import CpcaPrtMesh
+    from .gl import OffscreenRenderer, PrtMesh, create_context
+    from .glossy_gl import GlossyPrtMesh
+    from .gpu_mesh import GpuMesh
+    from .kinds import UPLOADERS, upload_any_bake
+    from .shaders import resolve_includes, shader_source
+    from .texture_gl import TexturePrtMesh
+    from .textures import TRANSFER_TEXTURE_WIDTH, pack_light, pack_transfer, transfer_texture
+    from .tonemap import tone_map
 
 __all__ = [
     "UPLOADERS",
@@ -65,3 +71,40 @@ __all__ = [
     "transfer_texture",
     "tone_map",
 ]
+
+#: public name -> the submodule defining it, imported when the name is first used (PEP 562): importing
+#: the package costs nothing numerical (``prtkit --help`` builds its parsers from such packages).
+_SOURCE = {
+    name: module
+    for module, names in {
+        "bake_gl": "upload_bake",
+        "camera": (
+            "AUTO_PITCH AUTO_YAW DEFAULT_FOV Camera bounding_sphere look_at orbit_camera perspective turntable_yaws"
+        ),
+        "color_gl": "ColorMesh",
+        "cpca_gl": "CpcaPrtMesh",
+        "gl": "OffscreenRenderer PrtMesh create_context",
+        "glossy_gl": "GlossyPrtMesh",
+        "gpu_mesh": "GpuMesh",
+        "kinds": "UPLOADERS upload_any_bake",
+        "shaders": "resolve_includes shader_source",
+        "texture_gl": "TexturePrtMesh",
+        "textures": "TRANSFER_TEXTURE_WIDTH pack_light pack_transfer transfer_texture",
+        "tonemap": "tone_map",
+    }.items()
+    for name in names.split()
+}
+
+
+if not TYPE_CHECKING:  # mypy sees the imports above and nothing else
+
+    def __getattr__(name: str) -> object:
+        if name not in _SOURCE:
+            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+        value = getattr(import_module(f"{__name__}.{_SOURCE[name]}"), name)
+        globals()[name] = value
+        return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

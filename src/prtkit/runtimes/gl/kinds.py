@@ -17,6 +17,7 @@ from .color_gl import ColorMesh
 from .gpu_mesh import GpuMesh
 from .ldprt_gl import LdprtGpuMesh
 from .texture_gl import TexturePrtMesh
+from .wavelet_glossy_gl import WaveletGlossyMesh
 
 #: kind name -> uploader(renderer, bake, transfer set or None) -> GpuMesh
 UPLOADERS: dict[str, Callable[..., GpuMesh]] = {
@@ -24,6 +25,8 @@ UPLOADERS: dict[str, Callable[..., GpuMesh]] = {
     "texture": lambda r, bake, transfer: TexturePrtMesh(r, bake),
     "ldprt": lambda r, bake, transfer: LdprtGpuMesh(r, bake),
     "wavelet": lambda r, bake, transfer: ColorMesh(r, bake.positions, bake.faces),
+    # Drawn with its row radiances T_k . L as the light, shaded toward the eye each frame.
+    "wavelet_glossy": lambda r, bake, transfer: WaveletGlossyMesh(r, bake),
 }
 
 
