@@ -1,9 +1,9 @@
 """Every command x every bake kind: each cell is accepted (exit 0, an output) or refused in one line naming the kind.
 
-The eight files are small bakes written by the CLI itself, once per session (an icosphere of 162 vertices,
+The nine files are small bakes written by the CLI itself, once per session (an icosphere of 162 vertices,
 16 rays, order 3): an SH diffuse .glb, an SH glossy .glb (transfer matrices), a CPCA-compressed .npz, a
 wavelet .npz, a texture .glb, an LDPRT .glb and a dynamic scene .glb (``prtkit animate -o X.glb``)
-and a probe grid .npz (``prtkit bake --probes``).
+a probe grid .npz (``prtkit bake --probes``) and a glossy wavelet .npz (``--basis wavelet --material glossy``).
 
 The contract (docs/architecture.md, "Bake kinds"): a command a kind can do exits 0 with a non-empty
 output (``info --json``: JSON whose "file" is the input; ``view``: it serves the bake, then stops cleanly
@@ -50,6 +50,7 @@ FILES = {
     "ldprt": ("ldprt.glb", "ldprt", "LDPRT bake"),
     "dynamic": ("dynamic.glb", "dynamic", "dynamic scene"),
     "probes": ("probes.npz", "probes", "probe grid"),
+    "wavelet_glossy": ("wglossy.npz", "wavelet_glossy", "glossy wavelet bake"),
 }
 
 #: command -> the files it accepts; it refuses the others.
@@ -57,8 +58,8 @@ ACCEPTS = {
     "info": set(FILES),
     "relight": set(FILES) - {"dynamic"},
     "render": set(FILES) - {"dynamic", "probes"},
-    "view": set(FILES),
-    "compress": {"sh", "glossy"},  # a CPCA bake: "is already compressed; compress the original bake"
+    "view": set(FILES) - {"wavelet_glossy"},
+    "compress": {"sh", "glossy", "wavelet_glossy"},  # a CPCA bake: "is already compressed; compress the original bake"
     "ldprt": {"sh", "cpca"},  # a glossy bake: "a glossy bake (transfer matrices) cannot be fitted ..."
 }
 CELLS = [pytest.param(c, k, id=f"{c}-{k}") for c in ACCEPTS for k in FILES]
@@ -130,6 +131,23 @@ class Files:
             "texture": lambda: ["bake", mesh, "--texture", 32, *FAST],
             "ldprt": lambda: ["ldprt", self["sh"], "--lobes", 1, "--quiet"],
             "probes": lambda: ["bake", mesh, "--probes", "2,2,2", *FAST],
+            "wavelet_glossy": lambda: [
+                "bake",
+                mesh,
+                "--basis",
+                "wavelet",
+                "--cube-size",
+                8,
+                "--material",
+                "glossy",
+                "--lobe",
+                "phong:8",
+                "--brdf-terms",
+                2,
+                "--mode",
+                "shadowed",
+                "--quiet",
+            ],
             "dynamic": lambda: ["animate", d / "scene.glb", "--light", self["light"], *ANIMATE, "--no-local-lights"],
         }
         if key == "dynamic" and not (d / "scene.glb").exists():
@@ -138,7 +156,7 @@ class Files:
 
     def light_for(self, key: str) -> Path:
         """The light a command gets for file ``key``: the HDRI itself for the wavelet bake, else the SH JSON."""
-        return HDRI if key == "wavelet" else self["light"]
+        return HDRI if key in ("wavelet", "wavelet_glossy") else self["light"]
 
 
 @pytest.fixture(scope="session")
@@ -174,7 +192,15 @@ def command_args(command: str, src: Path, key: str, files: Files, out: Path) -> 
     if command == "info":
         return ["info", src, "--json"]
     if command == "relight":
-        return ["relight", src, *light, *(["--view", "0,0,3"] if key == "glossy" else []), "-q", "-o", out]
+        return [
+            "relight",
+            src,
+            *light,
+            *(["--view", "0,0,3"] if key in ("glossy", "wavelet_glossy") else []),
+            "-q",
+            "-o",
+            out,
+        ]
     if command == "render":
         return ["render", src, *light, "--size", "64x64", "--samples", 1, "-q", "-o", out]
     if command == "compress":
