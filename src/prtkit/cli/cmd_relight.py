@@ -49,6 +49,7 @@ def register(sub) -> None:
         help="eye point for a glossy bake (each vertex is seen from it); ignored for diffuse bakes",
     )
     add_wavelet_light_args(p)
+    _add_material_args(p)
     p.add_argument("--set", dest="set_name", metavar="NAME", help="transfer set to use (default: the baked mode)")
     p.add_argument(
         "--exposure",
@@ -65,12 +66,44 @@ def register(sub) -> None:
     p.set_defaults(func=reported("relight", run, _fill))
 
 
+def _add_material_args(p) -> None:
+    """``--material glossy --lobe L --specular S --diffuse D``: a shadowed wavelet bake shaded by triple products."""
+    p.add_argument(
+        "--material",
+        choices=("glossy",),
+        help="shadowed wavelet bake: shade it with this material toward --view by triple products (no re-bake)",
+    )
+    p.add_argument("--lobe", metavar="phong:E|blinn:E|halfway:E|ward:A|merl:FILE", help="--material glossy: lobe")
+    for name, default in (("specular", 0.5), ("diffuse", 0.5)):
+        p.add_argument(
+            f"--{name}",
+            type=floats((1, 3), f"--{name}", 0.0, 1.0),
+            metavar=name[0].upper(),
+            help=f"--material glossy: {name} colour, 1 or 3 values in 0..1 (default {default})",
+        )
+
+
+def _material(args, kind):
+    """The triple-product material of ``--material`` (None without it); refused on any bake but a wavelet one."""
+    if args.material is None:
+        for flag in ("lobe", "specular", "diffuse"):
+            if getattr(args, flag) is not None:
+                raise PrtkitError(f"--{flag}: applies with --material glossy only")
+        return None
+    if kind.name != "wavelet":
+        raise PrtkitError(f"{args.baked}: --material applies to shadowed wavelet bakes only, not to {kind.label}s")
+    from ..kinds.wavelet.triple import triple_material
+
+    return triple_material(args.material, args.lobe, specular=args.specular, diffuse=args.diffuse)
+
+
 def run(args) -> int:
     from ..kinds.registry import kind_of
 
     check_bake_and_light(args.baked, args.light)
     kind = kind_of(args.baked)  # the registry decides; each kind has its relight below
     kind.require("relight", args.baked, "relight takes SH, wavelet, texture and LDPRT bakes")
+    material = _material(args, kind)
     note(args, kind=kind.name)
     if kind.name == "texture":  # radiance per texel or a lightmap
         bake = kind.load(Path(args.baked))
@@ -81,10 +114,10 @@ def run(args) -> int:
     if kind.name == "ldprt":  # its rest pose or the pose --deform MESH (docs/ldprt.md)
         return run_ldprt(args)
     refuse_deform(args)
-    return _run_per_vertex(args, kind)
+    return _run_per_vertex(args, kind, material)
 
 
-def _run_per_vertex(args, kind) -> int:
+def _run_per_vertex(args, kind, material=None) -> int:
     """A kind relit per vertex (SH, wavelet): its ``relight`` reads the parameters it uses and refuses the rest
     (a ParameterError the CLI prints with the flag); the radiance goes to .npz, .ply or .glb."""
     from ..io.atomic import check_output
@@ -100,6 +133,8 @@ def _run_per_vertex(args, kind) -> int:
     check_output(out, [args.baked, *light_files(args.light)])
     bake = kind.load(Path(args.baked))
     params = dict(rotate=args.rotate, eye=args.view, set_name=args.set_name, terms=args.terms, weighting=args.weighting)
+    if material is not None:  # the wavelet kind's triple-product route (docs/wavelet.md, "Triple products")
+        params["material"] = material
     radiance = finite_radiance(lambda: kind.relight(bake, args.light, **params), args.baked, args.light)
 
     def write_glb(colours: np.ndarray) -> None:

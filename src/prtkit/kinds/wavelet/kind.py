@@ -101,9 +101,13 @@ def describe(path, bake: WaveletBake) -> dict:
     }
 
 
-def relight(bake: WaveletBake, light, *, rotate=None, eye=None, set_name=None, terms=None, weighting=None):
+def relight(
+    bake: WaveletBake, light, *, rotate=None, eye=None, set_name=None, terms=None, weighting=None, material=None
+):
     """Exit radiance (V, 3) of a wavelet bake under ``light`` (an environment map, resampled on the bake's cube
-    after ``rotate``, or a wavelet light .npz of its cube size), cut to ``terms`` by ``weighting``.
+    after ``rotate``, or a wavelet light .npz of its cube size), cut to ``terms`` by ``weighting``; with a
+    ``material`` (:func:`~prtkit.kinds.wavelet.triple.triple_material`) the shadowed bake is shaded with it toward
+    ``eye`` by triple products (docs/wavelet.md, "Triple products"; ``terms`` then also cuts V and the BRDF).
 
     Examples
     --------
@@ -121,6 +125,13 @@ def relight(bake: WaveletBake, light, *, rotate=None, eye=None, set_name=None, t
     >>> np.round(rgb, 4).tolist()[0]
     [1.0, 2.0, 3.0]
     """
+    if material is not None:
+        from .triple import check_triple_bake, relight_triple_bake  # here: the BRDF modules load for this route only
+
+        refuse_params("wavelet bake", "SH bakes", set_name=set_name)
+        check_triple_bake(bake, eye, need_eye=True)  # before the light is read
+        sparse_light = resolve_wavelet_light(light, bake, terms, weighting, rotate)
+        return relight_triple_bake(bake, sparse_light, material, eye, terms)
     refuse_params("wavelet bake", "SH bakes", eye=eye, set_name=set_name)
     return relight_wavelet_bake(bake, resolve_wavelet_light(light, bake, terms, weighting, rotate))
 
