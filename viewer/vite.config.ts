@@ -8,12 +8,14 @@ import { fileURLToPath } from "node:url";
 import { defineConfig } from "vite";
 
 const shaders = fileURLToPath(new URL("../src/prtkit/runtimes/glsl", import.meta.url));
+// The shared arithmetic lives in the engine runtime's prtkit.glsl (one GLSL copy): dev serving must reach it.
+const engine = fileURLToPath(new URL("../src/prtkit/runtimes/engine", import.meta.url));
 const outDir = fileURLToPath(new URL("../src/prtkit/data/viewer", import.meta.url));
 
 export default defineConfig({
   base: "./",
   resolve: { alias: { "@prtkit-shaders": shaders } },
-  server: { fs: { allow: [".", shaders] } },
+  server: { fs: { allow: [".", shaders, engine] } },
   build: {
     outDir,
     emptyOutDir: true,

@@ -1,5 +1,14 @@
-// prtkit.glsl -- prtkit's real-time shading as a GLSL 4.50 include (Vulkan, or OpenGL 4.3+), docs/runtime.md.
+// prtkit.glsl -- prtkit's real-time shading as a GLSL include (Vulkan, OpenGL, WebGL2), docs/runtime.md.
 // The same functions, names and buffer layouts as prtkit.hlsl, prtkit.wgsl and prtkit.h.
+//
+// Two layers, one file:
+//   * the shared functions (SH evaluation, the T.L dot product, CPCA decode, glossy M.L shading, LDPRT lobes
+//     and frames, the engine SH conversions) take values and arrays and are written in the subset that
+//     GLSL 3.30, GLSL ES 3.00 and GLSL 4.50 all compile.  `prtkit render` and the web viewer include this
+//     file for them (the shaders of src/prtkit/runtimes/glsl include it), so each formula exists once;
+//   * the storage-buffer layer (GLSL 4.30+): the buffers below, functions that fetch one vertex's data from
+//     them and call the shared functions, and the compute kernels.  It is compiled when __VERSION__ >= 430
+//     and the host does not define PRT_NO_BUFFERS.
 //
 // The host defines, before this file:
 //   PRT_ORDER     SH order n, 1..8 (n*n coefficients per channel)
@@ -9,6 +18,9 @@
 // and, to build one of the compute kernels below as this shader's main():
 //   PRT_DENSE_KERNEL, PRT_CPCA_KERNEL, PRT_GLOSSY_KERNEL or PRT_LDPRT_KERNEL
 //   (PRT_WORKGROUP threads per group, default 64)
+// Without the buffer layer every define is optional: a shared function is there when the defines it needs
+// are (the packed T.L alone needs only PRT_CHANNELS and PRT_QUADS = ceil(n*n / 4), derived from PRT_ORDER
+// when not given).
 //
 // Storage buffers (std430, descriptor set 0), every array tightly packed float/uint:
 //   binding 0  prtLight[k * 3 + c]                 SH light (n*n, 3), radiance per colour c
@@ -26,6 +38,14 @@
 //   binding 12 uniform PrtGlossy (std140): prtGlossyEye (xyz eye point, w Phong exponent),
 //              prtGlossyDiffuse (rgb), prtGlossySpecular (rgb); glossy matrices in prtTransfer (V, C, n*n, n*n)
 
+#ifdef PRT_ORDER
+#define PRT_N2 (PRT_ORDER * PRT_ORDER)
+#endif
+#if __VERSION__ >= 430 && !defined(PRT_NO_BUFFERS)
+#define PRT_BUFFERS 1
+#endif
+
+#ifdef PRT_BUFFERS
 #ifndef PRT_ORDER
 #error "prtkit.glsl: define PRT_ORDER (1..8) before including it"
 #endif
@@ -47,8 +67,6 @@
 #if defined(PRT_CPCA_KERNEL) && !defined(PRT_PCA)
 #error "prtkit.glsl: PRT_CPCA_KERNEL needs PRT_PCA"
 #endif
-
-#define PRT_N2 (PRT_ORDER * PRT_ORDER)
 
 layout(std430, binding = 0) readonly buffer PrtLight { float prtLight[]; };
 layout(std430, binding = 1) readonly buffer PrtTransfer { float prtTransfer[]; };
@@ -73,10 +91,16 @@ layout(std140, binding = 12) uniform PrtGlossy {
     vec4 prtGlossyDiffuse;   // rgb: the material's diffuse colour
     vec4 prtGlossySpecular;  // rgb: its specular colour
 };
+#endif  // PRT_BUFFERS
 
+// ------------------------------------------------------------------------------------------------------------
+// The shared functions: values in, values out (GLSL 3.30, GLSL ES 3.00 and 4.50 alike).  Loops have constant
+// bounds, so compilers unroll them fully and the arrays stay in registers.
+
+#ifdef PRT_ORDER
 // Real orthonormal SH in prtkit's convention (docs/conventions.md): k = l(l+1)+m, no Condon-Shortley
-// phase, +Y polar axis; d a unit vector.  The same recurrence as prtkit.sh.eval_basis and today's
-// runtimes/glsl/sh_basis.glsl (same name and signature).
+// phase, +Y polar axis; d a unit vector.  The recurrence of prtkit.sh.eval_basis in the relabelled math
+// frame (x_m, y_m, z_m) = (z, x, y), azimuth kept as Re/Im (x_m + i y_m)^m.
 void prtEvalSH(vec3 d, out float y[PRT_N2]) {
     float xm = d.z, ym = d.x, zm = d.y;
     float cm = 1.0, sm = 0.0;
@@ -117,49 +141,73 @@ void prtEvalSH(vec3 d, out float y[PRT_N2]) {
         }
     }
 }
+#endif
 
-// Light coefficient k of every colour.
-vec3 prtLightCoeff(uint k) {
-    return vec3(prtLight[3u * k], prtLight[3u * k + 1u], prtLight[3u * k + 2u]);
-}
+// Coefficients packed four to a vec4, zero padded past n*n: PRT_QUADS = ceil(n*n / 4) vec4s per channel.
+#if defined(PRT_N2) && !defined(PRT_QUADS)
+#define PRT_QUADS ((PRT_N2 + 3) / 4)
+#endif
 
-// Diffuse PRT of vertex v, dense transfer (Sloan, Kautz & Snyder 2002, eq. 2):
-// B[c] = sum_k T[v, c', k] L[k, c], c' = c for 3 channels, 0 for 1.
-vec3 prtDiffuseDense(uint v) {
-    uint base = v * uint(PRT_CHANNELS * PRT_N2);
+#if defined(PRT_QUADS) && defined(PRT_CHANNELS)
+// The T.L dot product of order n (Sloan, Kautz & Snyder 2002, eq. 2): B[c] = sum_k T[c', k] L[k, c], c' = c for
+// 3 channels, 0 for 1, on packed coefficients: t[c' * PRT_QUADS + j] = T[c', 4j .. 4j+3] (one vertex),
+// light[c * PRT_QUADS + j] = L[4j .. 4j+3, c].  The glossy M.L is the same product, row by row.  Packed, each
+// vec4 of transfer meets its light in one dot(), also where a compiler keeps the loop (SwiftShader).
+vec3 prtTransferDot(vec4 t[PRT_CHANNELS * PRT_QUADS], vec4 light[3 * PRT_QUADS]) {
     vec3 b = vec3(0.0);
-    for (uint k = 0u; k < uint(PRT_N2); ++k) {
+    for (int j = 0; j < PRT_QUADS; ++j) {
 #if PRT_CHANNELS == 1
-        b += prtTransfer[base + k] * prtLightCoeff(k);
+        b += vec3(dot(t[j], light[j]), dot(t[j], light[PRT_QUADS + j]), dot(t[j], light[2 * PRT_QUADS + j]));
 #else
-        vec3 t = vec3(prtTransfer[base + k], prtTransfer[base + uint(PRT_N2) + k],
-                      prtTransfer[base + uint(2 * PRT_N2) + k]);
-        b += t * prtLightCoeff(k);
+        b += vec3(dot(t[j], light[j]), dot(t[PRT_QUADS + j], light[PRT_QUADS + j]),
+                  dot(t[2 * PRT_QUADS + j], light[2 * PRT_QUADS + j]));
 #endif
     }
     return b;
 }
+#endif
 
 #ifdef PRT_PCA
-// Diffuse PRT of vertex v straight from CPCA (Sloan, Hall, Hart & Snyder 2003, eq. 4):
-// B = (m_q . L) + sum_j w_j (e_qj . L) with q = prtLabels[v].
-vec3 prtDiffuseCPCA(uint v) {
-    uint q = prtLabels[v];
-    vec3 b = vec3(prtClusterMean[3u * q], prtClusterMean[3u * q + 1u], prtClusterMean[3u * q + 2u]);
-    for (uint j = 0u; j < uint(PRT_PCA); ++j) {
-        uint e = 3u * (q * uint(PRT_PCA) + j);
-        b += prtWeights[v * uint(PRT_PCA) + j] * vec3(prtClusterBasis[e], prtClusterBasis[e + 1u], prtClusterBasis[e + 2u]);
+// Arrays of CPCA components are sized PRT_PCA_SLOTS (GLSL has no empty arrays: 1 when PRT_PCA is 0).
+#if PRT_PCA > 0
+#define PRT_PCA_SLOTS PRT_PCA
+#else
+#define PRT_PCA_SLOTS 1
+#endif
+// Diffuse PRT from CPCA (Sloan, Hall, Hart & Snyder 2003, eq. 4): B = (m_q . L) + sum_j w_j (e_qj . L), from the
+// vertex's weights w and its cluster's per-frame products meanLight = m_q . L, basisLight[j] = e_qj . L.
+vec3 prtCpcaDecode(vec3 meanLight, float w[PRT_PCA_SLOTS], vec3 basisLight[PRT_PCA_SLOTS]) {
+    vec3 b = meanLight;
+    for (int j = 0; j < PRT_PCA; ++j) {
+        b += w[j] * basisLight[j];
     }
     return b;
 }
 #endif
 
-// Glossy PRT of vertex v (Sloan, Kautz & Snyder 2002, section 6), as prtkit.relight.glossy.shade and prtGlossy
-// in prtkit.h: Lin = M[v, c'] L, B = D sum_k (A_l/pi) Lin_k y_k(n) + S sum_k a_l Lin_k y_k(R), R = 2(n.w)n - w,
-// a_l the normalised Phong lobe's factors (exponent prtGlossyEye.w).  normal and view (toward the eye) need
-// not be unit; the matrices are in prtTransfer, (V, C, n*n, n*n).
-vec3 prtGlossy(uint v, vec3 normal, vec3 view) {
-    const float diffuseFactor[8] = float[8](1.0, 2.0 / 3.0, 0.25, 0.0, -1.0 / 24.0, 0.0, 1.0 / 64.0, 0.0);
+#ifdef PRT_ORDER
+// A_l / pi per band (the clamped cosine's factors over pi, Ramamoorthi & Hanrahan 2001), orders up to 8.
+void prtDiffuseFactors(out float f[PRT_ORDER]) {
+    const float table[8] = float[8](1.0, 2.0 / 3.0, 0.25, 0.0, -1.0 / 24.0, 0.0, 1.0 / 64.0, 0.0);
+    for (int l = 0; l < PRT_ORDER; ++l) {
+        f[l] = table[l];
+    }
+}
+
+// The normalised Phong lobe's factors a_l per band for exponent e (a_0 = 1), as prtkit.relight.glossy.
+void prtPhongLobe(float e, out float lobe[PRT_ORDER]) {
+    lobe[0] = 1.0;
+    for (int l = 1; l < PRT_ORDER; ++l) {
+        lobe[l] = l == 1 ? (e + 1.0) / (e + 2.0) : lobe[max(l - 2, 0)] * (e - float(l) + 2.0) / (e + float(l) + 1.0);
+    }
+}
+
+// Glossy PRT's view-dependent half (Sloan, Kautz & Snyder 2002, section 6), as prtkit.relight.glossy.shade:
+// lin[k] = (M L)_k the transferred incident radiance (RGB per coefficient), then
+// B = D sum_k f_l lin_k y_k(n) + S sum_k a_l lin_k y_k(R), R = 2(n.w)n - w, f = diffuseFactor (A_l/pi),
+// a = lobe.  normal and view (toward the eye) need not be unit.
+vec3 prtGlossyShade(vec3 lin[PRT_N2], vec3 normal, vec3 view, float diffuseFactor[PRT_ORDER], float lobe[PRT_ORDER],
+                    vec3 diffuse, vec3 specular) {
     vec3 n = normalize(normal), w = normalize(view);
     vec3 r = 2.0 * dot(n, w) * n - w;
     float rr = length(r);
@@ -167,37 +215,18 @@ vec3 prtGlossy(uint v, vec3 normal, vec3 view) {
     float yn[PRT_N2], yr[PRT_N2];
     prtEvalSH(n, yn);
     prtEvalSH(r, yr);
-    float e = prtGlossyEye.w, lobe[PRT_ORDER];  // the normalised Phong lobe's a_l
-    lobe[0] = 1.0;
-    for (int l = 1; l < PRT_ORDER; ++l) {
-        lobe[l] = l == 1 ? (e + 1.0) / (e + 2.0) : lobe[max(l - 2, 0)] * (e - float(l) + 2.0) / (e + float(l) + 1.0);
-    }
-    uint base = v * uint(PRT_CHANNELS * PRT_N2 * PRT_N2);
-    vec3 light[PRT_N2];  // read once, used by every row of M
-    for (int k = 0; k < PRT_N2; ++k) {
-        light[k] = prtLightCoeff(uint(k));
-    }
     vec3 dif = vec3(0.0), spec = vec3(0.0);
-    int l = 0;  // the band of coefficient i (loops with constant bounds: compilers unroll them fully)
+    int l = 0;  // the band of coefficient i
     for (int i = 0; i < PRT_N2; ++i) {
         if (i == (l + 1) * (l + 1)) {
             ++l;
         }
-        uint row = base + uint(i * PRT_N2);
-        vec3 lin = vec3(0.0);
-        for (uint j = 0u; j < uint(PRT_N2); ++j) {
-#if PRT_CHANNELS == 1
-            lin += prtTransfer[row + j] * light[j];
-#else
-            lin += vec3(prtTransfer[row + j], prtTransfer[row + uint(PRT_N2 * PRT_N2) + j],
-                        prtTransfer[row + uint(2 * PRT_N2 * PRT_N2) + j]) * light[j];
-#endif
-        }
-        dif += diffuseFactor[l] * yn[i] * lin;
-        spec += lobe[l] * yr[i] * lin;
+        dif += diffuseFactor[l] * yn[i] * lin[i];
+        spec += lobe[l] * yr[i] * lin[i];
     }
-    return prtGlossyDiffuse.rgb * dif + prtGlossySpecular.rgb * spec;
+    return diffuse * dif + specular * spec;
 }
+#endif
 
 // A vertex's frame from its (skinned) normal and tangent, columns (t, n, t x n), as prtLdprtFrame in prtkit.h
 // and prtkit.geometry.frames_from_tangents: t orthogonalised against n; a tangent along n (or none) falls back
@@ -216,35 +245,26 @@ mat3 prtLdprtFrame(vec3 normal, vec3 tangent) {
     return mat3(t, n, cross(t, n));
 }
 
-#ifdef PRT_LDPRT
-// LDPRT of vertex v (Sloan, Luna & Snyder 2005, eq. 6), as prtkit.relight.ldprt.relight_ldprt: each lobe's
-// local axis turned by the frame, Y_lm evaluated there (O(n^2) a lobe) and dotted with the light band by band:
-// B[c] = sum_i sum_l sqrt(4 pi / (2l+1)) z[v, c', i, l] sum_m Y_lm(F a_i) L[lm, c].
-vec3 prtLdprt(uint v, mat3 frame) {
-    vec3 b = vec3(0.0), light[PRT_N2];  // the light read once, used by every lobe
-    for (int k = 0; k < PRT_N2; ++k) {
-        light[k] = prtLightCoeff(uint(k));
-    }
+#if defined(PRT_ORDER) && defined(PRT_CHANNELS)
+// One LDPRT lobe (Sloan, Luna & Snyder 2005, eq. 6), as prtkit.relight.ldprt.relight_ldprt: Y_lm evaluated
+// along the lobe's turned axis (F a_i, need not be unit; O(n^2)) and dotted with the light band by band:
+// sum_l sqrt(4 pi / (2l+1)) z[c' n + l] sum_m Y_lm(axis) L[lm, c], z the lobe's zonal coefficients (C, n).
+vec3 prtLdprtLobe(vec3 axis, float z[PRT_CHANNELS * PRT_ORDER], vec3 light[PRT_N2]) {
     float y[PRT_N2];
-    for (uint i = 0u; i < uint(PRT_LOBES); ++i) {
-        uint ax = 3u * (v * uint(PRT_LOBES) + i);
-        prtEvalSH(normalize(frame * vec3(prtLobeAxes[ax], prtLobeAxes[ax + 1u], prtLobeAxes[ax + 2u])), y);
-        vec3 s = vec3(0.0);  // band l of the light seen along the lobe's axis
-        int l = 0;
-        for (int k = 0; k < PRT_N2; ++k) {  // constant bounds: compilers unroll it fully
-            s += y[k] * light[k];
-            if (k == (l + 1) * (l + 1) - 1) {  // the last coefficient of band l
-                float scale = sqrt(12.566370614359172 / float(2 * l + 1));
-                uint z = (v * uint(PRT_CHANNELS * PRT_LOBES) + i) * uint(PRT_ORDER) + uint(l);
+    prtEvalSH(normalize(axis), y);
+    vec3 b = vec3(0.0), s = vec3(0.0);  // s: band l of the light seen along the axis
+    int l = 0;
+    for (int k = 0; k < PRT_N2; ++k) {
+        s += y[k] * light[k];
+        if (k == (l + 1) * (l + 1) - 1) {  // the last coefficient of band l
+            float scale = sqrt(12.566370614359172 / float(2 * l + 1));
 #if PRT_CHANNELS == 1
-                b += scale * prtLobeCoeffs[z] * s;
+            b += scale * z[l] * s;
 #else
-                uint cs = uint(PRT_LOBES * PRT_ORDER);  // the stride of a channel
-                b += scale * vec3(prtLobeCoeffs[z], prtLobeCoeffs[z + cs], prtLobeCoeffs[z + 2u * cs]) * s;
+            b += scale * vec3(z[l], z[PRT_ORDER + l], z[2 * PRT_ORDER + l]) * s;
 #endif
-                s = vec3(0.0);
-                ++l;
-            }
+            s = vec3(0.0);
+            ++l;
         }
     }
     return b;
@@ -315,6 +335,116 @@ void prtFromEngineSH(int format, vec3 e[9], out vec3 c[9]) {
     c[8] = (3.0 * p6 - p8) / (s.z * k2);
 }
 
+// ------------------------------------------------------------------------------------------------------------
+// The storage-buffer layer: fetch one vertex's data, call the shared functions above.
+
+#ifdef PRT_BUFFERS
+// Light coefficient k of every colour.
+vec3 prtLightCoeff(uint k) {
+    return vec3(prtLight[3u * k], prtLight[3u * k + 1u], prtLight[3u * k + 2u]);
+}
+
+// The whole light, read once by a vertex: as RGB per coefficient, and packed as prtTransferDot takes it.
+void prtBufferLight(out vec3 light[PRT_N2]) {
+    for (int k = 0; k < PRT_N2; ++k) {
+        light[k] = prtLightCoeff(uint(k));
+    }
+}
+
+float prtLightAt(int k, int c) {  // zero past n*n (a constant once the loops are unrolled)
+    return k < PRT_N2 ? prtLight[3 * k + c] : 0.0;
+}
+
+void prtBufferLightPacked(out vec4 light[3 * PRT_QUADS]) {
+    for (int c = 0; c < 3; ++c) {
+        for (int j = 0; j < PRT_QUADS; ++j) {
+            int k = 4 * j;
+            light[c * PRT_QUADS + j] = vec4(prtLightAt(k, c), prtLightAt(k + 1, c), prtLightAt(k + 2, c), prtLightAt(k + 3, c));
+        }
+    }
+}
+
+// Quad j of the n*n floats of prtTransfer from `first` on (coefficients 4j .. 4j+3, zero past n*n).
+float prtTransferAt(uint first, int k) {
+    return k < PRT_N2 ? prtTransfer[first + uint(k)] : 0.0;
+}
+
+vec4 prtTransferQuad(uint first, int j) {
+    return vec4(prtTransferAt(first, 4 * j), prtTransferAt(first, 4 * j + 1), prtTransferAt(first, 4 * j + 2),
+                prtTransferAt(first, 4 * j + 3));
+}
+
+// Diffuse PRT of vertex v, dense transfer: prtTransferDot of its (C, n*n) transfer.
+vec3 prtDiffuseDense(uint v) {
+    uint base = v * uint(PRT_CHANNELS * PRT_N2);
+    vec4 t[PRT_CHANNELS * PRT_QUADS], light[3 * PRT_QUADS];
+    for (int c = 0; c < PRT_CHANNELS; ++c) {
+        for (int j = 0; j < PRT_QUADS; ++j) {
+            t[c * PRT_QUADS + j] = prtTransferQuad(base + uint(c * PRT_N2), j);
+        }
+    }
+    prtBufferLightPacked(light);
+    return prtTransferDot(t, light);
+}
+
+#ifdef PRT_PCA
+// Diffuse PRT of vertex v straight from CPCA: prtCpcaDecode with q = prtLabels[v].
+vec3 prtDiffuseCPCA(uint v) {
+    uint q = prtLabels[v];
+    float w[PRT_PCA_SLOTS];
+    vec3 e[PRT_PCA_SLOTS];
+    w[0] = 0.0;
+    e[0] = vec3(0.0);
+    for (int j = 0; j < PRT_PCA; ++j) {
+        uint b = 3u * (q * uint(PRT_PCA) + uint(j));
+        w[j] = prtWeights[v * uint(PRT_PCA) + uint(j)];
+        e[j] = vec3(prtClusterBasis[b], prtClusterBasis[b + 1u], prtClusterBasis[b + 2u]);
+    }
+    return prtCpcaDecode(vec3(prtClusterMean[3u * q], prtClusterMean[3u * q + 1u], prtClusterMean[3u * q + 2u]), w, e);
+}
+#endif
+
+// Glossy PRT of vertex v, as prtGlossy in prtkit.h: Lin = M[v, c'] L row by row (prtTransferDot), then
+// prtGlossyShade with the Phong exponent prtGlossyEye.w.  normal and view (toward the eye) need not be unit;
+// the matrices are in prtTransfer, (V, C, n*n, n*n).
+vec3 prtGlossy(uint v, vec3 normal, vec3 view) {
+    vec4 light[3 * PRT_QUADS], row[PRT_CHANNELS * PRT_QUADS];  // the light read once, used by every row of M
+    prtBufferLightPacked(light);
+    uint base = v * uint(PRT_CHANNELS * PRT_N2 * PRT_N2);
+    vec3 lin[PRT_N2];
+    for (int i = 0; i < PRT_N2; ++i) {
+        for (int c = 0; c < PRT_CHANNELS; ++c) {
+            for (int j = 0; j < PRT_QUADS; ++j) {
+                row[c * PRT_QUADS + j] = prtTransferQuad(base + uint((c * PRT_N2 + i) * PRT_N2), j);
+            }
+        }
+        lin[i] = prtTransferDot(row, light);
+    }
+    float f[PRT_ORDER], lobe[PRT_ORDER];
+    prtDiffuseFactors(f);
+    prtPhongLobe(prtGlossyEye.w, lobe);
+    return prtGlossyShade(lin, normal, view, f, lobe, prtGlossyDiffuse.rgb, prtGlossySpecular.rgb);
+}
+
+#ifdef PRT_LDPRT
+// LDPRT of vertex v: the sum over its lobes of prtLdprtLobe, each lobe's local axis turned by the frame.
+vec3 prtLdprt(uint v, mat3 frame) {
+    vec3 b = vec3(0.0), light[PRT_N2];  // the light read once, used by every lobe
+    prtBufferLight(light);
+    float z[PRT_CHANNELS * PRT_ORDER];
+    for (uint i = 0u; i < uint(PRT_LOBES); ++i) {
+        uint ax = 3u * (v * uint(PRT_LOBES) + i);
+        for (int c = 0; c < PRT_CHANNELS; ++c) {
+            for (int l = 0; l < PRT_ORDER; ++l) {
+                z[c * PRT_ORDER + l] = prtLobeCoeffs[((v * uint(PRT_CHANNELS) + uint(c)) * uint(PRT_LOBES) + i) * uint(PRT_ORDER) + uint(l)];
+            }
+        }
+        b += prtLdprtLobe(frame * vec3(prtLobeAxes[ax], prtLobeAxes[ax + 1u], prtLobeAxes[ax + 2u]), z, light);
+    }
+    return b;
+}
+#endif
+
 #ifdef PRT_COMPUTE
 void prtStoreRadiance(uint v, vec3 b) {
     prtRadiance[3u * v] = b.r;
@@ -325,6 +455,7 @@ void prtStoreRadiance(uint v, vec3 b) {
 // Vertex v of one of the vec3 arrays of the compute kernels (prtNormals, prtPositions, prtTangents).
 #define PRT_VERTEX_VEC3(array, v) vec3(array[3u * (v)], array[3u * (v) + 1u], array[3u * (v) + 2u])
 #endif
+#endif  // PRT_BUFFERS
 
 #if defined(PRT_DENSE_KERNEL) || defined(PRT_CPCA_KERNEL) || defined(PRT_GLOSSY_KERNEL) || defined(PRT_LDPRT_KERNEL)
 // The compute kernels: one thread per vertex, prtRadiance.length() / 3 vertices.

@@ -3,6 +3,11 @@
 The shader files carry no ``#version`` line; each host prepends its own (desktop
 ``#version 330 core`` or WebGL2 ``#version 300 es`` plus precision statements).
 The web viewer does the same in TypeScript (viewer/src/core/shaders.ts).
+
+An ``#include`` names a file of ``prtkit/runtimes/glsl`` or, failing that, of the
+engine runtime, ``prtkit/runtimes/engine``: the SH, T.L, CPCA, glossy and LDPRT
+arithmetic lives once, in its ``prtkit.glsl`` (docs/runtime.md), whose shared
+functions compile as GLSL 3.30 and ES 3.00 (its storage-buffer layer needs 4.30).
 """
 
 from __future__ import annotations
@@ -23,11 +28,16 @@ _INCLUDE = re.compile(r'^[ \t]*#include[ \t]+"([^"]+)"[ \t]*$', re.M)
 # --------------------------------------------------------------------------- shaders
 
 
+# Where an #include is looked up, in order: the renderer's own files, then the engine runtime's GLSL.
+_SHADER_PACKAGES = ("prtkit.runtimes.glsl", "prtkit.runtimes.engine")
+
+
 def _shader_file(name: str) -> str:
-    try:
-        return resources.files("prtkit.runtimes.glsl").joinpath(name).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise PrtkitError(f"shader {name!r} is missing from prtkit/runtimes/glsl") from None
+    for package in _SHADER_PACKAGES:
+        f = resources.files(package).joinpath(name)
+        if f.is_file():
+            return f.read_text(encoding="utf-8")
+    raise PrtkitError(f"shader {name!r} is missing from prtkit/runtimes/glsl and prtkit/runtimes/engine")
 
 
 def resolve_includes(name: str) -> str:

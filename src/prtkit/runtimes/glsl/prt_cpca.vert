@@ -1,5 +1,5 @@
 // Diffuse PRT straight from clustered-PCA data in the vertex shader
-// (Sloan, Hall, Hart & Snyder 2003, eq. 4):
+// (Sloan, Hall, Hart & Snyder 2003, eq. 4), prtCpcaDecode of prtkit.glsl:
 //
 //     B = (m_k . L) + sum_{j < PRT_PCA} w_j (e_kj . L)
 //
@@ -15,6 +15,9 @@
 // PRT_PCA + 1 texels from k * (PRT_PCA + 1): (m_k . L) then (e_kj . L), RGB in .rgb,
 // with any quantisation scale of the weights already folded in.
 
+#include "prtkit.glsl"
+#include "prt_fetch.glsl"
+
 uniform mat4 uViewProj;
 uniform highp sampler2D uVertexData;
 uniform highp sampler2D uClusterLight;
@@ -24,25 +27,18 @@ uniform int uClusterTexWidth;
 in vec3 aPosition;
 out vec3 vRadiance;
 
-float prtVertexValue(int base, int i) {
-    int t = base + i / 4;
-    vec4 q = texelFetch(uVertexData, ivec2(t % uTexWidth, t / uTexWidth), 0);
-    int c = i - 4 * (i / 4);
-    return c == 0 ? q.x : (c == 1 ? q.y : (c == 2 ? q.z : q.w));
-}
-
-vec3 prtClusterLight(int t) {
-    return texelFetch(uClusterLight, ivec2(t % uClusterTexWidth, t / uClusterTexWidth), 0).rgb;
-}
-
 void main() {
     int base = gl_VertexID * PRT_VQUADS;
-    int k = int(prtVertexValue(base, 0) + 0.5);
+    int k = int(prtTexelValue(uVertexData, uTexWidth, base, 0) + 0.5);
     int cbase = k * (PRT_PCA + 1);
-    vec3 b = prtClusterLight(cbase);
+    float w[PRT_PCA_SLOTS];
+    vec3 e[PRT_PCA_SLOTS];
+    w[0] = 0.0;
+    e[0] = vec3(0.0);
     for (int j = 0; j < PRT_PCA; ++j) {
-        b += prtVertexValue(base, j + 1) * prtClusterLight(cbase + 1 + j);
+        w[j] = prtTexelValue(uVertexData, uTexWidth, base, j + 1);
+        e[j] = prtTexel(uClusterLight, uClusterTexWidth, cbase + 1 + j).rgb;
     }
-    vRadiance = b;
+    vRadiance = prtCpcaDecode(prtTexel(uClusterLight, uClusterTexWidth, cbase).rgb, w, e);
     gl_Position = uViewProj * vec4(aPosition, 1.0);
 }

@@ -1,5 +1,5 @@
 // Diffuse PRT in the vertex shader: the seed's per-vertex dot product
-// (Sloan, Kautz & Snyder 2002, eq. 2)
+// (Sloan, Kautz & Snyder 2002, eq. 2), prtTransferDot of prtkit.glsl:
 //
 //     B[c] = sum_k T[v, c', k] L[k, c]     c' = c (3-channel), 0 (1-channel)
 //
@@ -12,36 +12,27 @@
 // past order^2, so every channel starts on a texel boundary.
 //
 // Light uLight[c * PRT_QUADS + j] = (L[4j .. 4j+3, c]), zero padded the same
-// way: each texel of transfer meets its light with one dot().
+// way (prt_fetch.glsl): the packed forms prtTransferDot takes.
 //
 // Indexed by gl_VertexID rather than attributes because order 10 x 3 channels
 // is 300 floats a vertex, far past the 16 vec4 attributes GL guarantees.
 
+#include "prtkit.glsl"
+#include "prt_fetch.glsl"
+
 uniform mat4 uViewProj;
 uniform highp sampler2D uTransfer;
 uniform int uTexWidth;
-uniform vec4 uLight[3 * PRT_QUADS];
 
 in vec3 aPosition;
 out vec3 vRadiance;
 
-vec4 prtTransferTexel(int t) {
-    return texelFetch(uTransfer, ivec2(t % uTexWidth, t / uTexWidth), 0);
-}
-
 void main() {
     int base = gl_VertexID * (PRT_CHANNELS * PRT_QUADS);
-    vec3 b = vec3(0.0);
-    for (int j = 0; j < PRT_QUADS; ++j) {
-#if PRT_CHANNELS == 1
-        vec4 t = prtTransferTexel(base + j);
-        b += vec3(dot(t, uLight[j]), dot(t, uLight[PRT_QUADS + j]), dot(t, uLight[2 * PRT_QUADS + j]));
-#else
-        b.r += dot(prtTransferTexel(base + j), uLight[j]);
-        b.g += dot(prtTransferTexel(base + PRT_QUADS + j), uLight[PRT_QUADS + j]);
-        b.b += dot(prtTransferTexel(base + 2 * PRT_QUADS + j), uLight[2 * PRT_QUADS + j]);
-#endif
+    vec4 t[PRT_CHANNELS * PRT_QUADS];
+    for (int j = 0; j < PRT_CHANNELS * PRT_QUADS; ++j) {
+        t[j] = prtTexel(uTransfer, uTexWidth, base + j);
     }
-    vRadiance = b;
+    vRadiance = prtTransferDot(t, uLight);
     gl_Position = uViewProj * vec4(aPosition, 1.0);
 }

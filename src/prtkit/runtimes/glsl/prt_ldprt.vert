@@ -1,7 +1,7 @@
 // Local, deformable PRT in the vertex shader (Sloan, Luna & Snyder 2005, eq. 6):
-// skin the normal and tangent, build the vertex's frame F = (T, N, T x N), turn each
-// zonal lobe's local axis a_i to F a_i, evaluate Y_lm there (O(order^2) per lobe)
-// and dot with the light:
+// skin the normal and tangent, build the vertex's frame F = (T, N, T x N) (prtLdprtFrame),
+// turn each zonal lobe's local axis a_i to F a_i, evaluate Y_lm there (O(order^2) per lobe)
+// and dot with the light (prtLdprtLobe; both in prtkit.glsl):
 //
 //     B[c] = sum_i sum_l sqrt(4 pi / (2l+1)) z[i, c', l] sum_m Y_lm(F a_i) L[lm, c]
 //
@@ -21,16 +21,15 @@
 // aJoints / aWeights are glTF's JOINTS_0 / WEIGHTS_0 (a static mesh: joint 0 = identity, weight 1).
 // Normals and tangents use the blended 3x3 (rigid joints).
 
-#include "sh_basis.glsl"
+#include "prtkit.glsl"
+#include "prt_fetch.glsl"
 
-#define PRT_N2 (PRT_ORDER * PRT_ORDER)
 #define LDPRT_TEXELS (LDPRT_LOBES * (1 + PRT_CHANNELS * LDPRT_CHUNKS))
 
 uniform mat4 uViewProj;
 uniform mat4 uJoints[LDPRT_JOINTS];
 uniform highp sampler2D uLobes;
 uniform int uTexWidth;
-uniform vec4 uLight[3 * PRT_QUADS];
 
 in vec3 aPosition;
 in vec3 aNormal;
@@ -39,44 +38,23 @@ in vec4 aJoints;
 in vec4 aWeights;
 out vec3 vRadiance;
 
-vec4 ldprtTexel(int t) {
-    return texelFetch(uLobes, ivec2(t % uTexWidth, t / uTexWidth), 0);
-}
-
-vec3 ldprtLight(int k) {
-    int j = k / 4, e = k - 4 * (k / 4);
-    return vec3(uLight[j][e], uLight[PRT_QUADS + j][e], uLight[2 * PRT_QUADS + j][e]);
-}
-
 void main() {
     mat4 skin = aWeights.x * uJoints[int(aJoints.x)] + aWeights.y * uJoints[int(aJoints.y)]
               + aWeights.z * uJoints[int(aJoints.z)] + aWeights.w * uJoints[int(aJoints.w)];
     vec3 pos = (skin * vec4(aPosition, 1.0)).xyz;
-    vec3 n = normalize(mat3(skin) * aNormal);
-    vec3 t = mat3(skin) * aTangent.xyz;
-    t = normalize(t - dot(t, n) * n);
-    mat3 frame = mat3(t, n, cross(t, n));
+    mat3 frame = prtLdprtFrame(mat3(skin) * aNormal, mat3(skin) * aTangent.xyz);
+    vec3 light[PRT_N2];
+    prtUniformLight(light);
     int base = gl_VertexID * LDPRT_TEXELS;
     vec3 radiance = vec3(0.0);
-    float y[PRT_N2];
+    float z[PRT_CHANNELS * PRT_ORDER];
     for (int i = 0; i < LDPRT_LOBES; ++i) {
-        prtEvalSH(normalize(frame * ldprtTexel(base + i).xyz), y);
-        for (int l = 0; l < PRT_ORDER; ++l) {
-            vec3 s = vec3(0.0);  // band l of the light seen along the lobe's axis
-            for (int m = -l; m <= l; ++m) {
-                int k = l * (l + 1) + m;
-                s += y[k] * ldprtLight(k);
+        for (int c = 0; c < PRT_CHANNELS; ++c) {
+            for (int l = 0; l < PRT_ORDER; ++l) {
+                z[c * PRT_ORDER + l] = prtTexelValue(uLobes, uTexWidth, base + LDPRT_LOBES + (i * PRT_CHANNELS + c) * LDPRT_CHUNKS, l);
             }
-            float scale = sqrt(12.566370614359172 / float(2 * l + 1));
-            int e = l - 4 * (l / 4);
-#if PRT_CHANNELS == 1
-            radiance += scale * ldprtTexel(base + LDPRT_LOBES + i * LDPRT_CHUNKS + l / 4)[e] * s;
-#else
-            for (int c = 0; c < 3; ++c) {
-                radiance[c] += scale * ldprtTexel(base + LDPRT_LOBES + (i * 3 + c) * LDPRT_CHUNKS + l / 4)[e] * s[c];
-            }
-#endif
         }
+        radiance += prtLdprtLobe(frame * prtTexel(uLobes, uTexWidth, base + i).xyz, z, light);
     }
     vRadiance = radiance;
     gl_Position = uViewProj * vec4(pos, 1.0);

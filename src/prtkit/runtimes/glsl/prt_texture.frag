@@ -1,5 +1,5 @@
 // Diffuse PRT per pixel from transfer textures (Sloan, Kautz & Snyder 2002,
-// eq. 2, evaluated per texel instead of per vertex):
+// eq. 2, evaluated per texel instead of per vertex; prtTransferDot of prtkit.glsl):
 //
 //     B[c] = sum_k T(uv)[c', k] L[k, c]     c' = c (3-channel), 0 (1-channel)
 //
@@ -14,10 +14,11 @@
 //
 // uLight[c * PRT_QUADS + j] = (L[4j .. 4j+3, c]): the layout of prt_diffuse.vert.
 
+#include "prtkit.glsl"
+#include "prt_fetch.glsl"
 #include "tonemap.glsl"
 
 uniform highp sampler2DArray uTransfer;
-uniform vec4 uLight[3 * PRT_QUADS];
 uniform float uExposureScale;
 uniform int uOutputLinear;
 
@@ -25,16 +26,9 @@ in vec2 vUV;
 layout(location = 0) out vec4 fragColor;
 
 void main() {
-    vec3 b = vec3(0.0);
-    for (int j = 0; j < PRT_QUADS; ++j) {
-#if PRT_CHANNELS == 1
-        vec4 t = texture(uTransfer, vec3(vUV, float(j)));
-        b += vec3(dot(t, uLight[j]), dot(t, uLight[PRT_QUADS + j]), dot(t, uLight[2 * PRT_QUADS + j]));
-#else
-        b.r += dot(texture(uTransfer, vec3(vUV, float(j))), uLight[j]);
-        b.g += dot(texture(uTransfer, vec3(vUV, float(PRT_QUADS + j))), uLight[PRT_QUADS + j]);
-        b.b += dot(texture(uTransfer, vec3(vUV, float(2 * PRT_QUADS + j))), uLight[2 * PRT_QUADS + j]);
-#endif
+    vec4 t[PRT_CHANNELS * PRT_QUADS];
+    for (int j = 0; j < PRT_CHANNELS * PRT_QUADS; ++j) {
+        t[j] = texture(uTransfer, vec3(vUV, float(j)));
     }
-    fragColor = vec4(prtToneMap(b, uExposureScale, uOutputLinear), 1.0);
+    fragColor = vec4(prtToneMap(prtTransferDot(t, uLight), uExposureScale, uOutputLinear), 1.0);
 }

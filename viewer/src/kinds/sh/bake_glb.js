@@ -133,7 +133,7 @@ export async function readBake(buffer, name) {
     } catch (e) {
       throw bad(`glossy material: ${why(e)}`);
     }
-    // prt_glossy.vert evaluates SH with sh_basis.glsl (orders 1..8); prtkit bakes glossy at 3..6.
+    // prt_glossy.vert evaluates SH with prtkit.glsl's prtEvalSH (orders 1..8); prtkit bakes glossy at 3..6.
     if (order > 8) throw bad(`a glossy bake of order ${order}: the shader evaluates SH up to order 8`);
   }
   if (!mesh) throw bad("no mesh");
