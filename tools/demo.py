@@ -314,6 +314,17 @@ def main() -> int:
     written.append(("a ball moving through the room, lit by a PRT probe grid", out / "probes_ball.png"))
     written.append(("the same, animated along its path", probes / "probes_ball.gif"))
 
+    # 14. Shadow fields (Zhou et al. 2005, docs/dynamic.md): a box rolling past the bunny, its shadow looked up
+    # in the box's precomputed occlusion field (cached beside the scene in fields_box_scene.fields.npz).
+    run([py, "tools/make_demo_scene.py", "--box", "-o", dyn / "fields_box_scene.glb"])
+    run(
+        prt
+        + ["animate", dyn / "fields_box_scene.glb", "--light", env_map, "--order", "4", "--shadows", "fields"]
+        + ["--rays", "64", "--fps", "12", "-o", out / "fields_box.gif"]
+    )
+    run(prt + ["info", dyn / "fields_box_scene.fields.npz"])
+    written.append(("a box rolling past the bunny, shadowed by its shadow field", out / "fields_box.gif"))
+
     print("\nprtkit demo finished. Outputs:")
     for what, p in written:
         print(f"  {what}: {p}")

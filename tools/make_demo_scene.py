@@ -1,6 +1,7 @@
-"""Write the dynamic-scene demo: three balls and the bunny moving over a floor, with a circling point light.
+"""Write the dynamic-scene demo: three balls and the bunny moving over a floor, with a circling point light;
+or, with ``--box``, a box rolling past the bunny (the shadow-field demo: ``prtkit animate --shadows fields``).
 
-    python tools/make_demo_scene.py -o out/dynamic_scene.glb [--seconds 4] [--floor 24]
+    python tools/make_demo_scene.py -o out/dynamic_scene.glb [--seconds 4] [--floor 24] [--box]
 
 The scene is a plain glTF 2.0 .glb (node animations, KHR_lights_punctual), so
 any glTF viewer plays it; ``prtkit animate`` shades it (docs/dynamic.md).
@@ -36,6 +37,46 @@ def yaw_quat(angle: float) -> list[float]:
     return [0.0, math.sin(angle / 2), 0.0, math.cos(angle / 2)]
 
 
+def bunny_on_floor(height: float = 0.9) -> tuple[np.ndarray, np.ndarray]:
+    """The bundled bunny, about ``height`` tall, standing on y = 0 at the origin."""
+    bunny = load_mesh(ROOT / "assets" / "meshes" / "bunny.ply")
+    lo, hi = bunny.positions.min(0), bunny.positions.max(0)
+    centre = np.array([(lo[0] + hi[0]) / 2, lo[1], (lo[2] + hi[2]) / 2])
+    return (bunny.positions - centre) * (height / (hi - lo).max()), bunny.faces
+
+
+def rolling_box(side: float, start: float, turns: int, z: float, keys_per_turn: int):
+    """Key translations (K, 3) and rotation quaternions (K, 4) of a cube of ``side`` tumbling in +x over y = 0,
+    a quarter turn about its leading bottom edge at a time, ``turns`` quarter turns from centre x = ``start``."""
+    phi = np.linspace(0.0, turns * math.pi / 2, turns * keys_per_turn + 1)
+    k = np.minimum(np.floor(phi / (math.pi / 2)), turns - 1)  # the quarter turn, i.e. the edge it pivots on
+    local = phi - k * math.pi / 2
+    pivot = start + side / 2 + k * side
+    # The centre sits at (-side/2, side/2) from the pivot edge, turned clockwise (about -z) by the local angle.
+    cx = pivot - side / 2 * np.cos(local) + side / 2 * np.sin(local)
+    cy = side / 2 * np.cos(local) + side / 2 * np.sin(local)
+    t = np.stack([cx, cy, np.full_like(cx, z)], 1)
+    q = [[0.0, 0.0, -math.sin(a / 2), math.cos(a / 2)] for a in phi]  # about -z: rolling towards +x
+    return t, q
+
+
+def build_box(seconds: float, floor_n: int) -> bytes:
+    """A floor, the bunny standing still and a 0.4 box rolling past it in front (8 quarter turns)."""
+    fv, ff = floor_grid(floor_n, 4.0)
+    bv, bf = bunny_on_floor()
+    side, turns = 0.4, 8
+    t, q = rolling_box(side, -turns * side / 2, turns, 0.7, 4)
+    times = np.linspace(0.0, seconds, len(t))
+    box = trimesh.creation.box(extents=(side, side, side))
+    specs = [
+        NodeSpec("floor", fv, ff, color=(0.8, 0.8, 0.8)),
+        NodeSpec("bunny", bv, bf, color=(0.85, 0.75, 0.6)),
+        NodeSpec("box", np.asarray(box.vertices), np.asarray(box.faces), color=(0.3, 0.45, 0.9),
+                 translation=tuple(t[0]), rotation=tuple(q[0]), times=times, translations=t, rotations=q),
+    ]  # fmt: skip
+    return scene_glb(specs)
+
+
 def build(seconds: float, floor_n: int) -> bytes:
     keys = 25
     times = np.linspace(0.0, seconds, keys)
@@ -60,16 +101,13 @@ def build(seconds: float, floor_n: int) -> bytes:
                 translations=path,
             )
         )
-    bunny = load_mesh(ROOT / "assets" / "meshes" / "bunny.ply")
-    lo, hi = bunny.positions.min(0), bunny.positions.max(0)
-    centre = np.array([(lo[0] + hi[0]) / 2, lo[1], (lo[2] + hi[2]) / 2])
-    pos = (bunny.positions - centre) * (0.9 / (hi - lo).max())  # 0.9 units tall-ish, standing on y = 0
+    pos, bunny_faces = bunny_on_floor(0.9)
     rot = [yaw_quat(float(p)) for p in phase / 2]
     specs.append(
         NodeSpec(
             "bunny",
             pos,
-            bunny.faces,
+            bunny_faces,
             color=(0.85, 0.75, 0.6),
             times=times,
             translations=np.stack([0.25 * np.sin(phase), np.zeros(keys), 0.25 * np.cos(phase)], 1),
@@ -87,9 +125,10 @@ def main() -> int:
     ap.add_argument("-o", "--output", type=Path, default=Path("out/dynamic_scene.glb"))
     ap.add_argument("--seconds", type=float, default=4.0, help="length of the loop (default 4)")
     ap.add_argument("--floor", type=int, default=24, help="floor grid cells per side (default 24)")
+    ap.add_argument("--box", action="store_true", help="a box rolling past the bunny instead (shadow-field demo)")
     args = ap.parse_args()
     args.output.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(args.output, build(args.seconds, args.floor))
+    atomic_write_bytes(args.output, (build_box if args.box else build)(args.seconds, args.floor))
     print(args.output)
     return 0
 

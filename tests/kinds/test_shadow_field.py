@@ -279,3 +279,10 @@ def test_animate_blockers_fields_from_the_cli(tmp_path):
     rc, err_line = prtkit("animate", *common, "--shadows", "fields", "--exact", "-o", tmp_path / "x.npz")
     assert rc == 2 and err_line.count("\n") == 1 and "--exact: applies to --shadows spheres" in err_line
     assert not (tmp_path / "x.npz").exists()
+    # -o OUT.glb: the scene for prtkit view shadows with the fields themselves (the page's worker looks them up).
+    rc, err = prtkit("animate", *common[:-3], "--shadows", "fields", "-q", "-o", tmp_path / "v.glb")
+    assert rc == 0, err
+    from prtkit.kinds.registry import describe, kind_of
+
+    assert kind_of(tmp_path / "v.glb").name == "dynamic"
+    assert describe(tmp_path / "v.glb")["method"] == "fields"

@@ -153,7 +153,6 @@ def run(args) -> int:
             ("--exact", args.exact),
             ("--method hybrid", args.method != "ol"),
             ("--draw-spheres", args.draw_spheres is not None),
-            ("-o OUT.glb", suffix == ".glb"),
         ):
             if given:
                 raise PrtkitError(f"{flag}: applies to --shadows spheres (shadow fields combine by triple products)")
@@ -176,7 +175,12 @@ def run(args) -> int:
     if suffix == ".glb":
         from ..kinds.dynamic.animate_glb import dynamic_scene_glb
 
-        atomic_write_bytes(out, dynamic_scene_glb(prepared))
+        fields = None
+        if args.shadows == "fields":  # the page shadows with the fields themselves (docs/dynamic.md)
+            from ..kinds.dynamic.fields import prepare_fields
+
+            fields = prepare_fields(prepared, cache=not args.no_cache, quiet=args.quiet)
+        atomic_write_bytes(out, dynamic_scene_glb(prepared, fields))
         if args.draw_spheres is not None:
             atomic_write_bytes(args.draw_spheres, spheres_glb(prepared, 0.0))
         note(args, outputs=outputs, frames=0, vertices=prepared.n_vertices, objects=len(prepared.objects))

@@ -8,7 +8,7 @@ capabilities; nothing outside ``prtkit.kinds`` tests a bake's type or sniffs a f
 Examples
 --------
 >>> [k.name for k in KINDS]
-['texture', 'wavelet', 'ldprt', 'dynamic', 'probes', 'wavelet_glossy', 'sh']
+['texture', 'wavelet', 'ldprt', 'dynamic', 'probes', 'wavelet_glossy', 'fields', 'sh']
 >>> kind_for_model(kind_named("sh").model).label
 'SH bake'
 """
@@ -22,6 +22,7 @@ from ..errors import InputError
 from ..lights.wavelet import is_wavelet_light
 from .base import BakeKind
 from .dynamic.kind import KIND as DYNAMIC
+from .fields.kind import KIND as FIELDS
 from .ldprt.kind import KIND as LDPRT
 from .probes.kind import KIND as PROBES
 from .sh.kind import KIND as SH
@@ -31,7 +32,7 @@ from .wavelet.kind import KIND as WAVELET
 from .wavelet_glossy.kind import KIND as WAVELET_GLOSSY
 
 #: Every bake kind, in the order their sniffers are asked (SH last: it takes what is left).
-KINDS: tuple[BakeKind, ...] = (TEXTURE, WAVELET, LDPRT, DYNAMIC, PROBES, WAVELET_GLOSSY, SH)
+KINDS: tuple[BakeKind, ...] = (TEXTURE, WAVELET, LDPRT, DYNAMIC, PROBES, WAVELET_GLOSSY, FIELDS, SH)
 
 
 def kind_named(name: str) -> BakeKind:
@@ -41,10 +42,11 @@ def kind_named(name: str) -> BakeKind:
     --------
     >>> kind_named("wavelet").label
     'wavelet bake'
-    >>> kind_named("nope")
-    Traceback (most recent call last):
-    ...
-    ValueError: kind: unknown 'nope' (expected one of texture, wavelet, ldprt, dynamic, probes, wavelet_glossy, sh)
+    >>> try:
+    ...     kind_named("nope")
+    ... except ValueError as exc:
+    ...     print(str(exc).replace(", ", " "))
+    kind: unknown 'nope' (expected one of texture wavelet ldprt dynamic probes wavelet_glossy fields sh)
     """
     for k in KINDS:
         if k.name == name:

@@ -1,6 +1,7 @@
 // THE one place that decides which kind a loaded file is and which page shows it (viewer/src/README.md).
 // The kinds are asked in one order, the order of the Python registry (src/prtkit/kinds/registry.py,
-// KINDS): texture, wavelet, ldprt, dynamic, probes, sh.  The first whose sniffer claims the bytes reads them;
+// KINDS): texture, wavelet, ldprt, dynamic, probes, sh (the registry's wavelet_glossy and fields, a glossy wavelet
+// .npz and a shadow-field cache, are not viewed).  The first whose sniffer claims the bytes reads them;
 // SH is last and takes what is left, its reader saying what is wrong with a file that is no bake.
 // Each kind's sniffer and reader sit in its folder (DOM-free, so node tests import them) and are
 // called from here only; nothing else in the viewer tests what kind a file or a read object is.

@@ -27,6 +27,13 @@ current node transforms, so this file holds what the per-frame shading of
   in Python).  The page shades them as ``shade_frame`` does, by SH gradients
   at each object's centre (Annen et al. 2004).  The OL factors a(s), b(s) are
   closed forms, computed in the page.
+
+With shadow fields (``dynamic_scene_glb(prepared, fields)``, ``prtkit animate --shadows fields -o OUT.glb``)
+the block's ``method`` is ``"fields"``, each casting mesh names its ``field`` (an index into ``fields``; -1
+for a receiver only) and ``fields`` lists each distinct occlusion field
+(:class:`prtkit.transfer.shadow_field.OcclusionField`) once: ``coeffs``, the accessor of its (S, T, P, n^2)
+float32 coefficients (flat, SCALAR), ``grid`` = [S, T, P, n^2], ``radii`` (S), ``center`` (3) and
+``bound``.  The page looks them up as :func:`prtkit.kinds.dynamic.fields.shade_frame_fields` does.
 """
 
 from __future__ import annotations
@@ -45,10 +52,12 @@ VERSION = 1
 MAX_VIEW_ORDER = 4
 
 
-def dynamic_scene_glb(prepared) -> bytes:
+def dynamic_scene_glb(prepared, fields: list | None = None) -> bytes:
     """The .glb bytes of a :class:`prtkit.kinds.dynamic.scene.PreparedScene` for ``prtkit view`` (module docstring).
 
-    PrtkitError for an order above :data:`MAX_VIEW_ORDER`.
+    fields : the objects' occlusion fields (:func:`prtkit.kinds.dynamic.fields.prepare_fields`, one per
+    object, None for a receiver only) to shadow with instead of the sphere sets.  PrtkitError for an order
+    above :data:`MAX_VIEW_ORDER`.
 
     >>> import tempfile, trimesh
     >>> from prtkit.io.gltf_scene import NodeSpec, scene_glb
@@ -79,7 +88,11 @@ def dynamic_scene_glb(prepared) -> bytes:
     mesh_extras: list[dict] = []
     channels = 0
     mesh_at = dict(scene.mesh_nodes)  # node -> mesh (one dict: a scan per object is quadratic in the nodes)
-    for o in prepared.objects:
+    if fields is not None and len(fields) != len(prepared.objects):
+        raise ValueError(f"fields: expected one per object ({len(prepared.objects)}), got {len(fields)}")
+    field_of: dict[int, int] = {}  # id(field) -> its index: instances share one field
+    field_extras: list[dict] = []
+    for k, o in enumerate(prepared.objects):
         mi = mesh_at[o.node]
         if mi not in mesh_of:
             mesh_of[mi] = len(meshes)
@@ -111,6 +124,21 @@ def dynamic_scene_glb(prepared) -> bytes:
                     "center": np.asarray(o.center, float).tolist(),
                 }
             )
+            f = fields[k] if fields is not None else None
+            if fields is not None:
+                if f is not None and id(f) not in field_of:
+                    field_of[id(f)] = len(field_extras)
+                    coeffs = np.ascontiguousarray(f.coeffs, dtype=np.float32)
+                    field_extras.append(
+                        {
+                            "coeffs": b.add(coeffs.ravel(), "SCALAR", 5126, None),
+                            "grid": [int(n) for n in coeffs.shape],
+                            "radii": np.asarray(f.radii, float).tolist(),
+                            "center": np.asarray(f.center, float).tolist(),
+                            "bound": float(f.bound),
+                        }
+                    )
+                mesh_extras[-1]["field"] = field_of[id(f)] if f is not None else -1
         objects.append({"node": int(o.node), "mesh": mesh_of[mi]})
     nodes = []
     for i, src in enumerate(scene.gltf.nodes):
@@ -155,7 +183,7 @@ def dynamic_scene_glb(prepared) -> bytes:
                 "version": VERSION,
                 "order": order,
                 "channels": int(channels),
-                "method": "ol",
+                "method": "ol" if fields is None else "fields",
                 "objects": objects,
                 "meshes": mesh_extras,
                 "log_visibility": {
@@ -164,6 +192,7 @@ def dynamic_scene_glb(prepared) -> bytes:
                     "zonal": table.zonal.ravel().tolist(),
                 },
                 "gaunt": {"ijk": nz.ravel().tolist(), "values": gt[tuple(nz.T)].tolist()},
+                **({"fields": field_extras} if fields is not None else {}),
                 "lights": [
                     {
                         "node": int(sl.node),

@@ -4,7 +4,8 @@
 its object occlusion field (:func:`prtkit.transfer.shadow_field.bake_occlusion_field`), one field
 per distinct mesh (instances, and meshes of identical geometry, share it), cached beside the scene
 in ``<scene>.fields.npz`` under a key of the mesh's vertices and faces and the field options only
-(not of the scene), so moving or re-animating the objects keeps the cache.  Which objects cast
+(not of the scene), so moving or re-animating the objects keeps the cache; beside each field its look-up
+error between the samples (:mod:`.field_error`), which ``prtkit info SCENE.fields.npz`` prints.  Which objects cast
 shadows is the sphere-set path's rule: a closed mesh casts, an open one (a floor) only receives.
 
 :func:`shade_frame_fields` / :func:`animate_fields` take and return what
@@ -39,6 +40,7 @@ True
 from __future__ import annotations
 
 import hashlib
+import math
 import re
 import sys
 from pathlib import Path
@@ -53,10 +55,11 @@ from ...progress import progress
 from ...relight.dynamic import LocalLight, rigid_parts
 from ...relight.shadow_field import field_visibility
 from ...transfer.shadow_field import FieldOptions, OcclusionField, bake_occlusion_field
+from .field_error import field_error
 from .scene import Frames, PreparedScene, scene_lights, shade_object
 
-FIELDS_CACHE_VERSION = 1
-_MEMBER = re.compile(r"(key|center|bound|radii|coeffs)_(\d+)")
+FIELDS_CACHE_VERSION = 2
+_MEMBER = re.compile(r"(key|center|bound|radii|coeffs|error)_(\d+)")
 
 
 def fields_cache_path(path) -> Path:
@@ -100,9 +103,69 @@ def _float_member(z: NpzReader, p: Path, name: str, shape: tuple) -> np.ndarray:
     return a
 
 
+class _OtherVersion(InputError):
+    """A cache another prtkit wrote (no ``version`` member, or another one)."""
+
+
+def load_fields_cache(p: Path, options: FieldOptions | None = None) -> dict[str, tuple[OcclusionField, float | None]]:
+    """(field, error) by key of cache ``p``: every field, or with ``options`` those of its grid only; ``error``
+    is the look-up's relative rms between the samples (:func:`~prtkit.kinds.dynamic.field_error.field_error`),
+    None where none was stored.  Each member checked (docs/limits.md, "The dynamic-scene cache"): InputError
+    naming ``p`` for anything prtkit does not write (a link, other members, bad shapes, NaN) and for a cache
+    of another version than :data:`FIELDS_CACHE_VERSION`.
+
+    Examples
+    --------
+    >>> import tempfile, trimesh
+    >>> ball, opt = trimesh.creation.icosphere(0, radius=0.5), FieldOptions(2, shells=2, n_theta=3, n_phi=4, rays=16)
+    >>> field = bake_occlusion_field(ball.vertices, ball.faces, opt)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "c.npz").write_bytes(fields_npz({"k": field}, {"k": 0.25}))
+    ...     back = load_fields_cache(Path(d) / "c.npz")
+    >>> list(back), bool(np.array_equal(back["k"][0].coeffs, field.coeffs)), back["k"][1]
+    (['k'], True, 0.25)
+    """
+    if p.is_symlink():
+        raise InputError(p, "is a symbolic link, not a cache prtkit wrote")
+    out: dict[str, tuple[OcclusionField, float | None]] = {}
+    with NpzReader(p) as z:
+        version = z.read_scalar("version", "iu", "an integer") if "version" in z else None
+        if version != FIELDS_CACHE_VERSION:
+            raise _OtherVersion(p, f"shadow-field cache version {version}, this prtkit reads {FIELDS_CACHE_VERSION}")
+        groups: dict[int, set] = {}
+        for name in z.names:
+            m = _MEMBER.fullmatch(name)
+            if m is None and name != "version":
+                raise InputError(p, f"holds arrays prtkit never writes ({name!r}): not a shadow-field cache")
+            if m is not None:
+                groups.setdefault(int(m.group(2)), set()).add(m.group(1))
+        for j, have in sorted(groups.items()):
+            if not {"key", "center", "bound", "radii", "coeffs"} <= have:
+                raise InputError(
+                    p, f"field {j} lacks {', '.join(sorted({'key', 'center', 'bound', 'radii', 'coeffs'} - have))}"
+                )
+            shape, dtype = z.header(f"key_{j}")
+            if shape != () or dtype.kind != "U" or dtype.itemsize > 4 * 256:
+                raise InputError(p, f"'key_{j}' has shape {shape} of type {dtype}, expected a short text (a hash)")
+            key = str(z.read(f"key_{j}").item())
+            grid = z.header(f"coeffs_{j}")[0]
+            if len(grid) != 4 or math.isqrt(grid[3]) ** 2 != grid[3] or min(grid) < 1:
+                raise InputError(p, f"'coeffs_{j}' has shape {grid}, expected (shells, theta, phi, n^2)")
+            if options is not None and grid != (options.shells, options.n_theta, options.n_phi, options.order**2):
+                continue  # a field of other options (its key differs too): not ours to read
+            radii = _float_member(z, p, f"radii_{j}", grid[:1])
+            if not (radii[0] > 0 and np.all(np.diff(radii) > 0)):
+                raise InputError(p, f"'radii_{j}' must be positive and increasing")
+            bound = float(_float_member(z, p, f"bound_{j}", ()))
+            center = _float_member(z, p, f"center_{j}", (3,))
+            coeffs = _float_member(z, p, f"coeffs_{j}", grid).astype(np.float32, copy=False)
+            error = float(_float_member(z, p, f"error_{j}", ())) if "error" in have else None
+            out[key] = (OcclusionField(center.astype(float), bound, radii.astype(float), coeffs), error)
+    return out
+
+
 def read_fields_cache(p: Path, options: FieldOptions) -> dict[str, OcclusionField]:
-    """The fields in cache ``p`` by key, each member checked (docs/limits.md, "The dynamic-scene cache");
-    InputError naming ``p`` for anything prtkit does not write: a link, other members, bad shapes, NaN.
+    """The fields of ``options``' grid in cache ``p`` by key, checked as :func:`load_fields_cache` says.
 
     Examples
     --------
@@ -115,52 +178,27 @@ def read_fields_cache(p: Path, options: FieldOptions) -> dict[str, OcclusionFiel
     >>> list(back), bool(np.array_equal(back["k"].coeffs, field.coeffs)), back["k"].coeffs.shape
     (['k'], True, (2, 3, 4, 4))
     """
-    if p.is_symlink():
-        raise InputError(p, "is a symbolic link, not a cache prtkit wrote")
-    s, t, ph, n2 = options.shells, options.n_theta, options.n_phi, options.order**2
-    out: dict[str, OcclusionField] = {}
-    with NpzReader(p) as z:
-        groups: dict[int, set] = {}
-        for name in z.names:
-            m = _MEMBER.fullmatch(name)
-            if m is None:
-                raise InputError(p, f"holds arrays prtkit never writes ({name!r}): not a shadow-field cache")
-            groups.setdefault(int(m.group(2)), set()).add(m.group(1))
-        for j, have in sorted(groups.items()):
-            if len(have) != 5:
-                raise InputError(
-                    p, f"field {j} lacks {', '.join(sorted({'key', 'center', 'bound', 'radii', 'coeffs'} - have))}"
-                )
-            shape, dtype = z.header(f"key_{j}")
-            if shape != () or dtype.kind != "U" or dtype.itemsize > 4 * 256:
-                raise InputError(p, f"'key_{j}' has shape {shape} of type {dtype}, expected a short text (a hash)")
-            key = str(z.read(f"key_{j}").item())
-            if z.header(f"coeffs_{j}")[0] != (s, t, ph, n2):
-                continue  # a field of other options (its key differs too): not ours to read
-            radii = _float_member(z, p, f"radii_{j}", (s,))
-            if not (radii[0] > 0 and np.all(np.diff(radii) > 0)):
-                raise InputError(p, f"'radii_{j}' must be positive and increasing")
-            bound = float(_float_member(z, p, f"bound_{j}", ()))
-            center = _float_member(z, p, f"center_{j}", (3,))
-            coeffs = _float_member(z, p, f"coeffs_{j}", (s, t, ph, n2)).astype(np.float32, copy=False)
-            out[key] = OcclusionField(center.astype(float), bound, radii.astype(float), coeffs)
-    return out
+    return {k: f for k, (f, _) in load_fields_cache(p, options).items()}
 
 
-def _load_cache(p: Path, options: FieldOptions) -> dict[str, OcclusionField]:
-    """The cached fields, or none (with one line of warning when the file is there but not sound)."""
+def _load_cache(p: Path, options: FieldOptions) -> dict[str, tuple[OcclusionField, float | None]]:
+    """The cached fields, or none: silently for another version's cache (its keys differ anyway), with one
+    line of warning when the file is there but not sound."""
     if not p.exists() and not p.is_symlink():
         return {}
     try:
-        return read_fields_cache(p, options)
+        return load_fields_cache(p, options)
+    except _OtherVersion:
+        return {}
     except InputError as exc:
         line = " ".join(str(exc).splitlines())
         print(f"prtkit: warning: {line}; baking the shadow fields again", file=sys.stderr)
         return {}
 
 
-def fields_npz(fields: dict[str, OcclusionField]) -> bytes:
-    """The deterministic .npz bytes of ``fields`` by key (the cache's layout).
+def fields_npz(fields: dict[str, OcclusionField], errors: dict[str, float] | None = None) -> bytes:
+    """The deterministic .npz bytes of ``fields`` by key (the cache's layout), with each field's look-up error
+    where ``errors`` has it, and the cache's ``version``.
 
     Examples
     --------
@@ -172,13 +210,15 @@ def fields_npz(fields: dict[str, OcclusionField]) -> bytes:
     >>> fields_npz({"a": f, "b": f}) == fields_npz({"b": f, "a": f})
     True
     """
-    data: dict[str, np.ndarray] = {}
+    data: dict[str, np.ndarray] = {"version": np.array(FIELDS_CACHE_VERSION, dtype=np.int64)}
     for j, (key, f) in enumerate(sorted(fields.items())):
         data[f"key_{j}"] = np.array(key)
         data[f"center_{j}"] = np.asarray(f.center, dtype=np.float64)
         data[f"bound_{j}"] = np.array(f.bound, dtype=np.float64)
         data[f"radii_{j}"] = np.asarray(f.radii, dtype=np.float64)
         data[f"coeffs_{j}"] = np.asarray(f.coeffs, dtype=np.float32)
+        if errors is not None and key in errors:
+            data[f"error_{j}"] = np.array(errors[key], dtype=np.float64)
     return deterministic_npz(data)
 
 
@@ -193,7 +233,8 @@ def prepare_fields(
 
     options : the field's sampling (default ``FieldOptions(order=prepared.order)``; its order must be the
     scene's, else ParameterError naming ``order``).  With ``cache`` the fields are read from and written to
-    :func:`fields_cache_path`; ``prepared.stats["fields"]`` says "hit", "miss" or "not written".
+    :func:`fields_cache_path`; ``prepared.stats["fields"]`` says "hit", "miss" or "not written", and
+    ``prepared.stats["field_errors"]`` gives each field's look-up error by key (:mod:`.field_error`).
 
     >>> import tempfile, trimesh
     >>> from prtkit.io.gltf_scene import NodeSpec, scene_glb
@@ -218,17 +259,20 @@ def prepare_fields(
     stored = _load_cache(cp, opt) if cache else {}
     keys = [field_key(o.mesh, opt) if o.spheres is not None else None for o in prepared.objects]
     wanted = {k: o.mesh for k, o in zip(keys, prepared.objects) if k is not None}
-    have = {k: stored[k] for k in wanted if k in stored}
+    have = {k: stored[k][0] for k in wanted if k in stored}
+    errors = {k: e for k, (_, e) in stored.items() if e is not None}
     todo = [k for k in wanted if k not in have]
     with progress(len(todo), "bake shadow fields", unit="field", quiet=quiet or not todo) as bar:
         for k in todo:
             mesh = wanted[k]
             have[k] = bake_occlusion_field(mesh.positions, mesh.faces, opt, threads=threads)
+            errors[k] = field_error(mesh.positions, mesh.faces, have[k], opt, threads=threads)
             bar.update(1)
     prepared.stats["fields"] = "miss" if todo else "hit"
+    prepared.stats["field_errors"] = {k: errors.get(k) for k in wanted}
     if cache and todo:
         try:
-            atomic_write_bytes(cp, fields_npz({**stored, **have}))
+            atomic_write_bytes(cp, fields_npz({**{k: f for k, (f, _) in stored.items()}, **have}, errors))
         except OutputError:
             prepared.stats["fields"] = "not written"
     return [have[k] if k is not None else None for k in keys]

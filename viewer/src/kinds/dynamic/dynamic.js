@@ -7,9 +7,13 @@
 // Local (KHR_lights_punctual point / spot) lights as prtkit.relight.dynamic.local_light_field: per object the
 // light's SH at the object's centre and its 3 x n^2 gradient (prtkit.lights.gradient.point_light, analytic),
 // extrapolated to each vertex (Annen et al. 2004, eq. 5) and added to the distant light before the product.
+// With method "fields" (prtkit animate --shadows fields -o OUT.glb) the blockers are the other objects'
+// shadow fields instead (dynamic_fields.js, prtkit.kinds.dynamic.fields.shade_frame_fields): V is their SH
+// product at the vertex, then the same T . (M_c V).
 import { ViewerError } from "../../core/errors.js";
 import { glbChunks } from "../../core/glb.js";
 import { rotateSH } from "../../math/sh_rotation.js";
+import { fieldVisibility, posedBlockers } from "./dynamic_fields.js";
 
 export const DYNAMIC_FORMAT = "prtkit-dynamic-scene";
 export const DYNAMIC_VERSION = 1;
@@ -18,9 +22,10 @@ const SQRT_4PI = Math.sqrt(4 * Math.PI);
 /**
  * @typedef {{ format: string, version: number, order: number, channels: number, method: string,
  *   objects: { node: number, mesh: number }[],
- *   meshes: { vertices: number, albedo: boolean, centers: number[], radii: number[], center?: number[] }[],
+ *   meshes: { vertices: number, albedo: boolean, centers: number[], radii: number[], center?: number[], field?: number }[],
  *   log_visibility: { alpha_max: number, size: number, zonal: number[] },
- *   gaunt: { ijk: number[], values: number[] }, lights?: LightDef[] }} DynamicInfo
+ *   gaunt: { ijk: number[], values: number[] }, lights?: LightDef[],
+ *   fields?: import("./dynamic_fields.js").FieldDef[] }} DynamicInfo
  */
 
 /**
@@ -72,7 +77,15 @@ export function checkDynamicInfo(info, name) {
   if (info.version !== DYNAMIC_VERSION) throw bad(`dynamic scene version ${info.version}, this viewer reads ${DYNAMIC_VERSION}`);
   if (!Number.isInteger(info.order) || info.order < 1 || info.order > 4) throw bad(`order ${info.order} (the viewer shades 1..4)`);
   if (info.channels !== 1 && info.channels !== 3) throw bad(`channels ${info.channels}`);
-  if (info.method !== "ol") throw bad(`method ${info.method} (the viewer shades ol)`);
+  if (info.method !== "ol" && info.method !== "fields") throw bad(`method ${info.method} (the viewer shades ol and fields)`);
+  if (info.method === "fields") {
+    if (!Array.isArray(info.fields)) throw bad("method fields but no fields");
+    for (const f of info.fields) {
+      const g = f.grid;
+      if (!Array.isArray(g) || g.length !== 4 || g[3] !== info.order * info.order || g[0] < 2 || g[1] < 3 || g[2] < 4) throw bad(`shadow field grid ${g}`);
+      if (!Array.isArray(f.radii) || f.radii.length !== g[0] || !Array.isArray(f.center) || f.center.length !== 3) throw bad("bad shadow field radii or centre");
+    }
+  }
   const lv = info.log_visibility;
   if (!lv || !(lv.size >= 2) || !Array.isArray(lv.zonal) || lv.zonal.length !== lv.size * info.order) throw bad("bad log-visibility table");
   const g = info.gaunt;
@@ -85,6 +98,8 @@ export function checkDynamicInfo(info, name) {
     m.centers = m.centers ?? [];
     m.radii = m.radii ?? [];
     if (m.centers.length !== 3 * m.radii.length) throw bad(`mesh ${o.mesh}: ${m.radii.length} radii, ${m.centers.length} centre values`);
+    m.field = m.field ?? -1;
+    if (info.method === "fields" && !(m.field >= -1 && m.field < (info.fields?.length ?? 0))) throw bad(`mesh ${o.mesh}: field ${m.field}`);
   }
   info.lights = info.lights ?? [];
   for (const l of info.lights) {
@@ -311,8 +326,10 @@ export function rigidParts(e) {
  * @param {DynamicInfo} info
  * @param {{ radiance: Float32Array, positions: Float32Array }} out
  * @param {LocalLight[]} [lights] the local lights, world frame (placeLights)
+ * @param {(import("./dynamic_fields.js").Field | null)[] | null} [fields] with method "fields": each object's
+ *   prepared shadow field (null: it casts nothing), in place of the sphere sets
  */
-export function shadeScene(objects, poses, light, info, out, lights = []) {
+export function shadeScene(objects, poses, light, info, out, lights = [], fields = null) {
   const order = info.order, n2 = order * order, C = info.channels;
   const { alpha_max: alphaMax, size: A, zonal } = info.log_visibility;
   const step = alphaMax / (A - 1);
@@ -344,7 +361,8 @@ export function shadeScene(objects, poses, light, info, out, lights = []) {
         br.push(w.r[k] / s);
       }
     }
-    const K = br.length;
+    const blockers = fields ? posedBlockers(o, poses, fields, order) : null;
+    const K = blockers ? blockers.length : br.length;
     // The light as seen in the object's frame, L_local(w) = L(R w): rotateSH by R^T.
     const Rt = [R[0], R[3], R[6], R[1], R[4], R[7], R[2], R[5], R[8]];
     const L = rotateSH(light, 3, Rt);
@@ -374,7 +392,8 @@ export function shadeScene(objects, poses, light, info, out, lights = []) {
       const gi = 3 * (base + v);
       const ox = px - cen[0], oy = py - cen[1], oz = pz - cen[2];
       for (let a = 0; a < 3; a++) out.positions[gi + a] = s * (R[3 * a] * px + R[3 * a + 1] * py + R[3 * a + 2] * pz) + t[a];
-      if (M) {
+      if (M && blockers) fieldVisibility(blockers, px, py, pz, info.gaunt, n2, f);
+      else if (M) {
         f.fill(0);
         for (let k = 0; k < K; k++) {
           let dx = bc[3 * k] - px, dy = bc[3 * k + 1] - py, dz = bc[3 * k + 2] - pz;

@@ -19,6 +19,7 @@ import {
 import { eulerYXZ, rotateSH } from "../../math/sh_rotation.js";
 import { rigidParts, type DynamicFile, type ShadeObject } from "./dynamic.js";
 import { attachObjectDrag } from "./dynamic_drag";
+import { fieldCoefficients } from "./dynamic_fields.js";
 import { lightMarkers } from "./dynamic_lights";
 
 const FRAMING_POSES = 24;
@@ -125,19 +126,28 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
 
   const { sources, initial } = lightSources(params, environments);
   panel.fill(panel.envSelect, sources, initial);
-  panel.fill(panel.setSelect, [{ value: "dynamic", label: `dynamic · ${spheres} spheres (OL)` }], "dynamic");
+  const withFields = info.method === "fields";
+  const blockers = withFields ? `${info.fields?.length ?? 0} shadow fields` : `${spheres} spheres (OL)`;
+  panel.fill(panel.setSelect, [{ value: "dynamic", label: `dynamic · ${blockers}` }], "dynamic");
   const loadSource = lightSourceLoader(order);
   const state = { rot: [...params.rot] as [number, number, number], exposure: params.exposure, source: initial, showBackground: true, ...startTime(duration) };
   let light: LightData | null = null;
   const updateInfo = () => panel.info(
-    `${name}: ${info.objects.length} objects · ${vertices} vertices · ${spheres} blocker spheres · order ${order} · ` +
+    `${name}: ${info.objects.length} objects · ${vertices} vertices · ${withFields ? blockers : `${spheres} blocker spheres`} · order ${order} · ` +
     `${duration > 0 ? `${duration.toFixed(2)} s loop` : "static"} · ${lightNodes.length} local lights${light?.note ?? ""}`,
   );
   const syncUi = () => panel.sync(state.exposure, state.rot);
 
   // The worker: the objects once, a frame per state change (at most one in flight).
   const worker = new Worker(new URL("./dynamic_worker.js", import.meta.url), { type: "module" });
-  worker.postMessage({ type: "scene", objects: shade, info, vertices });
+  const fieldCoeffs = (() => {
+    try {
+      return withFields ? fieldCoefficients(file.buf, info.fields ?? []) : [];
+    } catch (e) {
+      throw new ViewerError("Unusable prtkit metadata", `${name}: ${e instanceof Error ? e.message : String(e)}`);
+    }
+  })();
+  worker.postMessage({ type: "scene", objects: shade, info, vertices, fieldCoeffs });
   let version = 0, applied = -1, inFlight = false;
   let last: FrameResult | null = null;
   const waiters: { v: number; resolve: () => void }[] = [];
@@ -199,7 +209,7 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
       else waiters.push(w);
     }
     fps(drawMs);
-    if (last) panel.relight(`shade ${last.ms.toFixed(1)} ms/frame (worker, ${vertices} vertices × ${spheres} spheres) · ${(1000 / Math.max(last.ms, drawMs, 1e-3)).toFixed(0)} Hz`);
+    if (last) panel.relight(`shade ${last.ms.toFixed(1)} ms/frame (worker, ${vertices} vertices × ${withFields ? blockers : `${spheres} spheres`}) · ${(1000 / Math.max(last.ms, drawMs, 1e-3)).toFixed(0)} Hz`);
     if (state.playing && !params.loop) frames.request(); // on demand: keep playing
   }
 
@@ -207,7 +217,7 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
   const resize = wireInput({
     params, panel, canvas, renderer, view, frames, state, onLight: relight, setEnvironment: (v) => api.setEnvironment(v),
     help: [
-      `Dynamic scene: ${info.objects.length} objects shaded live every frame (SH exponentiation of ${spheres} blocker spheres, in a worker), so shadows follow whatever moves.`,
+      `Dynamic scene: ${info.objects.length} objects shaded live every frame (${withFields ? `${blockers}: looked up, rotated and multiplied as SH` : `SH exponentiation of ${spheres} blocker spheres`}, in a worker), so shadows follow whatever moves.`,
       `Drag a ball or object that casts shadows to move it on the floor plane${lamps.markers.length ? `; drag a lamp — the small dot in its light's colour (yellow for a warm lamp) — to move that light` : ""}; ` +
       "alt+drag moves it up and down. Objects stay above the floor; a drag pauses the animation.",
       "Drag elsewhere: orbit · wheel: zoom · shift+drag or right-drag: turn the light and the map · double-click: reset the view.",

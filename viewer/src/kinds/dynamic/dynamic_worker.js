@@ -1,10 +1,13 @@
 // The per-frame shading of a dynamic scene off the page's thread (docs/viewer.md, "Dynamic scenes"):
 // the objects once, then per frame the node poses, the world light and the world matrices of the scene's
 // point / spot light nodes (info.lights order); the radiance and the world positions of every vertex go back
-// (transferred, not copied).
+// (transferred, not copied).  With shadow fields, their coefficients come with the scene and their tables in
+// per-direction frames are made here once (dynamic_fields.js).
 import { placeLights, shadeScene } from "./dynamic.js";
+import { prepareField } from "./dynamic_fields.js";
 
-/** @type {{ objects: import("./dynamic.js").ShadeObject[], info: import("./dynamic.js").DynamicInfo, vertices: number } | null} */
+/** @type {{ objects: import("./dynamic.js").ShadeObject[], info: import("./dynamic.js").DynamicInfo, vertices: number,
+ *   fields: (import("./dynamic_fields.js").Field | null)[] | null } | null} */
 let scene = null;
 
 self.onmessage = (/** @type {MessageEvent} */ e) => {
@@ -14,13 +17,19 @@ self.onmessage = (/** @type {MessageEvent} */ e) => {
       const info = /** @type {import("./dynamic.js").DynamicInfo} */ (m.info);
       // Where each object's local lights are expanded: its mesh's centre, as prtkit wrote it.
       m.objects.forEach((/** @type {import("./dynamic.js").ShadeObject} */ o, /** @type {number} */ i) => { o.center = info.meshes[info.objects[i].mesh].center; });
-      scene = { objects: m.objects, info, vertices: m.vertices };
+      let fields = null;
+      if (info.method === "fields") {
+        const defs = info.fields ?? [];
+        const prepared = defs.map((d, j) => prepareField(m.fieldCoeffs[j], d));
+        fields = info.objects.map((o) => { const j = info.meshes[o.mesh].field ?? -1; return j >= 0 ? prepared[j] : null; });
+      }
+      scene = { objects: m.objects, info, vertices: m.vertices, fields };
     } else if (m.type === "frame") {
       if (!scene) throw new Error("frame before the scene");
       const t0 = performance.now();
       const out = { radiance: new Float32Array(3 * scene.vertices), positions: new Float32Array(3 * scene.vertices) };
       const lights = placeLights(scene.info.lights ?? [], m.lightMatrices ?? []);
-      shadeScene(scene.objects, m.poses, m.light, scene.info, out, lights);
+      shadeScene(scene.objects, m.poses, m.light, scene.info, out, lights, scene.fields);
       const ms = performance.now() - t0;
       self.postMessage({ type: "frame", id: m.id, ms, ...out }, { transfer: [out.radiance.buffer, out.positions.buffer] });
     }
