@@ -126,3 +126,22 @@ def test_a_broken_file_is_one_line_naming_it(grid, tmp_path, change, words):
         load_any(bad)
     text = str(e.value)
     assert len(text.splitlines()) == 1 and "bad.glb" in text and words in text, text
+
+
+@pytest.mark.parametrize(
+    "change, words",
+    [
+        (lambda g: setattr(g.meshes[0], "primitives", []), "no primitives"),
+        (lambda g: setattr(g.meshes[0].primitives[0].attributes, "NORMAL", None), "NORMAL"),
+        (lambda g: setattr(g.accessors[g.meshes[0].primitives[0].indices], "count", 4), "not triangles"),
+    ],
+)
+def test_a_broken_scene_mesh_is_one_line_naming_it(grid, tmp_path, change, words):
+    # The scene a probe .glb carries for the viewer is checked as the grid is: never an IndexError.
+    d, _, _ = grid
+    bad = tmp_path / "bad.glb"
+    _rewrite(d / "p.glb", bad, change)
+    with pytest.raises(InputError) as e:
+        load_probes_scene(bad)
+    text = str(e.value)
+    assert len(text.splitlines()) == 1 and "bad.glb" in text and words in text, text

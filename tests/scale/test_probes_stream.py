@@ -63,6 +63,25 @@ def test_resume_of_another_bake_is_refused(tmp_path, scene):
         bake_probes_streamed(plane, out, (2, 2, 2), resume=True, block_rays=256, **{**KW, "rays": 200})
 
 
+def test_a_streamed_glb_carries_the_scene_as_the_in_memory_one(tmp_path, scene):
+    # The .glb holds the scene's mesh for the viewer: streamed or not, the same bytes.
+    plane, ball = scene
+    ref, out = tmp_path / "ref.glb", tmp_path / "out.glb"
+    save_bake(ref, bake_probes(plane, (2, 2, 2), blockers=[ball], **KW), scene=plane)
+    bake_probes_streamed(plane, out, (2, 2, 2), blockers=[ball], block_rays=256, scene=plane, **KW)
+    assert out.read_bytes() == ref.read_bytes()
+
+
+def test_resume_with_another_tracer_is_refused(tmp_path, scene):
+    # Embree and Warp differ at float32 edge cases: a checkpoint of one is not resumed with the other.
+    plane, _ = scene
+    out = tmp_path / "out.npz"
+    with pytest.raises(KeyboardInterrupt):
+        bake_probes_streamed(plane, out, (2, 2, 2), runner=StopAfter(1), block_rays=256, **KW)
+    with pytest.raises(ValueError, match="resume"):
+        bake_probes_streamed(plane, out, (2, 2, 2), resume=True, block_rays=256, **{**KW, "device": "warp-cpu"})
+
+
 def test_dask_cluster_gives_the_same_bytes(tmp_path, scene):
     pytest.importorskip("distributed")
     from prtkit.scale.distributed import DaskRunner

@@ -106,7 +106,7 @@ def _streamed(args, mesh, out, kwargs):
         except ValueError as exc:  # distributed's own parse of the address
             raise PrtkitError(f"--scheduler {args.scheduler}: not a scheduler address ({exc})") from None
     try:
-        return bake_probes_streamed(mesh, out, args.probes, resume=args.resume, runner=runner, **kwargs)
+        return bake_probes_streamed(mesh, out, args.probes, resume=args.resume, runner=runner, scene=mesh, **kwargs)
     except KeyboardInterrupt:
         print(f"prtkit: checkpoint kept in {out.name}.partial (continue with --resume)", file=sys.stderr)
         raise

@@ -39,13 +39,29 @@ class _Options:  # what the runners read of a job
 
 
 def probe_blocks(positions, faces, points, job_args: dict, surface, device: str) -> ProbeBlocks:
-    """The :class:`ProbeBlocks` of these arrays: what a Dask worker builds, once per bake, from the payload."""
+    """The :class:`ProbeBlocks` of these arrays: what a Dask worker builds, once per bake, from the payload.
+
+    >>> pos, faces = np.array([[9.0, 0, 0], [9, 0.01, 0], [9, 0, 0.01]]), np.array([[0, 1, 2]])
+    >>> b = probe_blocks(pos, faces, np.zeros((2, 3)), {"order": 2, "rays": 16}, None, "cpu")
+    >>> b.direct(0, 2)["probe_transfer"].shape, b.source_arguments[0] is probe_blocks
+    ((2, 4, 4), True)
+    """
     return ProbeBlocks(positions, faces, points, job_args, surface, device)
 
 
 class ProbeBlocks:
     """A probe bake's blocks for a runner: :meth:`direct` traces probes lo..hi; ``source_arguments`` is what a
-    worker needs to build the same job (:func:`probe_blocks`); the ray scene is built here."""
+    worker needs to build the same job (:func:`probe_blocks`); the ray scene is built here.
+
+    :meth:`unpack` gives back exactly what the job traced:
+
+    >>> pos, faces = np.array([[9.0, 0, 0], [9, 0.01, 0], [9, 0, 0.01]]), np.array([[0, 1, 2]])
+    >>> b = ProbeBlocks(pos, faces, np.zeros((3, 3)), {"order": 2, "rays": 16}, None)
+    >>> rows = b.direct(0, 3)
+    >>> back, traced = b.unpack(rows["probe_transfer"], rows["probe_extra"]), b.job.trace(0, 3)
+    >>> all(np.array_equal(back[k], traced[k]) for k in ("transfer", "back", "sum", "depth_sum", "step_dir"))
+    True
+    """
 
     def __init__(self, positions, faces, points, job_args: dict, surface, device: str = "cpu"):
         self.source_arguments = (probe_blocks, (positions, faces, points, job_args, surface, device))
@@ -56,14 +72,28 @@ class ProbeBlocks:
 
     def direct(self, lo: int, hi: int) -> dict:
         """Rows lo..hi: ``probe_transfer`` (n, n^2, n^2) float32 and ``probe_extra`` (n, K, 2): the float64 bits of the
-        other results (:data:`prtkit.transfer.probes.TRACE_KEYS`) seen as float32 pairs, kept exactly."""
+        other results (:data:`prtkit.transfer.probes.TRACE_KEYS`) seen as float32 pairs, kept exactly.
+
+        >>> pos, faces = np.array([[9.0, 0, 0], [9, 0.01, 0], [9, 0, 0.01]]), np.array([[0, 1, 2]])
+        >>> rows = ProbeBlocks(pos, faces, np.zeros((4, 3)), {"order": 2, "rays": 16}, None).direct(1, 3)
+        >>> rows["probe_transfer"].shape, rows["probe_transfer"].dtype, rows["probe_extra"].shape[::2]
+        ((2, 4, 4), dtype('float32'), (2, 2))
+        """
         res = self.job.trace(lo, hi)
         cols = [np.asarray(res[k], np.float64).reshape(hi - lo, -1) for k in TRACE_KEYS]
         extra = np.ascontiguousarray(np.concatenate(cols, axis=1))
         return {"probe_transfer": res["transfer"], "probe_extra": extra.view(np.float32).reshape(hi - lo, -1, 2)}
 
     def unpack(self, transfer, extra) -> dict:
-        """The trace results of every probe from the checkpoint's arrays (the inverse of :meth:`direct`)."""
+        """The trace results of every probe from the checkpoint's arrays (the inverse of :meth:`direct`).
+
+        >>> pos, faces = np.array([[9.0, 0, 0], [9, 0.01, 0], [9, 0, 0.01]]), np.array([[0, 1, 2]])
+        >>> b = ProbeBlocks(pos, faces, np.zeros((2, 3)), {"order": 2, "rays": 16}, None)
+        >>> rows = b.direct(0, 2)
+        >>> back = b.unpack(rows["probe_transfer"], rows["probe_extra"])
+        >>> sorted(back), back["step_dir"].shape
+        (['back', 'depth_sum', 'depth_sum2', 'step_dir', 'step_t', 'sum', 'transfer'], (2, 3))
+        """
         e = np.ascontiguousarray(extra, dtype=np.float32).reshape(len(extra), -1).view(np.float64)
         size = self.job.tracer.footprint.shape[1]
         widths = {"back": 1, "sum": 1, "depth_sum": size, "depth_sum2": size, "step_dir": 3, "step_t": 1}
@@ -76,8 +106,16 @@ class ProbeBlocks:
         return out
 
 
-def probe_fingerprint(setup, block_rays: int, suffix: str) -> dict:
-    """What a probe bake's checkpoint must match to be resumed: the scene's arrays, the grid, the options."""
+def probe_fingerprint(setup, block_rays: int, suffix: str, device: str = "cpu") -> dict:
+    """What a probe bake's checkpoint must match to be resumed: the scene's arrays, the grid, the options.
+
+    >>> from prtkit.kinds.probes.bake import probe_setup
+    >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1)))
+    >>> kw = dict(bounds=((0, 0.1, -1), (1, 1, 0)), order=2)
+    >>> a, b = (probe_fingerprint(probe_setup(tri, (2, 2, 2), rays=r, **kw), 40, ".NPZ") for r in (16, 32))
+    >>> a["counts"], a["format"], a["mesh_sha256"] == b["mesh_sha256"], a["options"] == b["options"]
+    ([2, 2, 2], '.npz', True, False)
+    """
     arrays = [a for m in setup.meshes for a in (m.positions, m.faces, m.normals, m.albedo)]
     args = {k: v for k, v in setup.job_args.items() if k not in ("threads", "quiet", "block_rays")}
     surface = None
@@ -91,20 +129,31 @@ def probe_fingerprint(setup, block_rays: int, suffix: str) -> dict:
         "options": {k: (float(v) if isinstance(v, float) else v) for k, v in args.items()},
         "surface": surface,
         "block_rays": int(block_rays),
+        # Embree and Warp differ at float32 edge cases: a resume never mixes blocks of both tracers.
+        "device": str(device),
         "format": suffix.lower(),
         "prtkit": __version__,
     }
 
 
 def bake_probes_streamed(
-    mesh: Mesh, out, counts="auto", *, resume: bool = False, runner=None, block_rays: int = BLOCK_RAYS, **kwargs
+    mesh: Mesh,
+    out,
+    counts="auto",
+    *,
+    resume: bool = False,
+    runner=None,
+    block_rays: int = BLOCK_RAYS,
+    scene: Mesh | None = None,
+    **kwargs,
 ) -> ProbeBake:
     """Bake a probe grid into file ``out`` in blocks of probes, with a checkpoint in ``OUT.partial/``.
 
     ``counts`` and ``kwargs``: :func:`prtkit.kinds.probes.bake_probes`'s (``device`` picks the tracer of the
     client and of every worker).  resume : continue the checkpoint of an interrupted bake of the same inputs.
     runner : :class:`~prtkit.scale.stream.LocalRunner` (default, ``threads``) or a
-    :class:`~prtkit.scale.distributed.DaskRunner`.  A Ctrl-C leaves the checkpoint and no output.
+    :class:`~prtkit.scale.distributed.DaskRunner`.  scene : the mesh a ``.glb`` output carries for the viewer
+    (as ``save_bake(out, bake, scene=...)``; a ``.npz`` ignores it).  A Ctrl-C leaves the checkpoint and no output.
     Returns the bake written; its ``stats`` count the ``blocks``, the ``passes`` and the ``resumed_blocks``.
 
     Examples
@@ -128,7 +177,7 @@ def bake_probes_streamed(
     device = kwargs.get("device", "cpu")
     setup = probe_setup(mesh, counts, **kwargs)
     job_args = {**setup.job_args, "block_rays": int(block_rays)}
-    ck = Checkpoint.open(out, probe_fingerprint(setup, block_rays, out.suffix), resume)
+    ck = Checkpoint.open(out, probe_fingerprint(setup, block_rays, out.suffix, device), resume)
     runner = runner or LocalRunner(kwargs.get("threads"))
     resumed, passes = 0, 1
     try:
@@ -154,7 +203,7 @@ def bake_probes_streamed(
         res = job.job.finish(job.unpack(p.array("probe_transfer"), p.array("probe_extra")))
         bake = probe_bake_of(setup, res)
         del job
-        save_bake(out, bake)
+        save_bake(out, bake, scene=scene)
     except BaseException:
         ck.close()  # the checkpoint stays, to resume
         raise

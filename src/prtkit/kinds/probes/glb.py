@@ -223,8 +223,17 @@ def load_probes_scene(path) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     gltf = load_gltf(p)
     if not gltf.meshes:
         return None
+    if not gltf.meshes[0].primitives:
+        raise InputError(p, "the scene mesh has no primitives")
     prim = gltf.meshes[0].primitives[0]
-    pos = read_accessor(gltf, p, prim.attributes.POSITION, {})
-    nrm = read_accessor(gltf, p, prim.attributes.NORMAL, {})
-    faces = read_accessor(gltf, p, prim.indices, {}, integers_as=np.int64).reshape(-1, 3)
-    return pos, nrm, faces
+    if prim.attributes.POSITION is None or prim.attributes.NORMAL is None or prim.indices is None:
+        raise InputError(p, "the scene mesh needs POSITION, NORMAL and indices")
+    cache: dict = {}
+    pos = np.asarray(read_accessor(gltf, p, prim.attributes.POSITION, cache), dtype=np.float64)
+    nrm = np.asarray(read_accessor(gltf, p, prim.attributes.NORMAL, cache), dtype=np.float64)
+    idx = np.asarray(read_accessor(gltf, p, prim.indices, cache, integers_as=np.int64)).ravel()
+    if pos.ndim != 2 or pos.shape[1] != 3 or nrm.shape != pos.shape:
+        raise InputError(p, f"the scene mesh: POSITION {pos.shape} and NORMAL {nrm.shape} must be (V, 3) alike")
+    if idx.size % 3 or (idx.size and (idx.min() < 0 or idx.max() >= len(pos))):
+        raise InputError(p, f"the scene mesh: {idx.size} indices, not triangles of its {len(pos)} vertices")
+    return pos, nrm, idx.reshape(-1, 3)

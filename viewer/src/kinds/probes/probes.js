@@ -120,7 +120,9 @@ export function readProbesGlb(buf, name) {
     if (scene.indices.some((i) => i >= V)) throw bad("the scene mesh: an index past its vertices");
   }
   const meta = ext.meta && typeof ext.meta === "object" ? ext.meta : {};
-  return { name, order, counts, bounds, probes: P, depthSize: S, far: Number(ext.far), positions, valid, transfer, depth, scene, meta };
+  const far = Number(ext.far);
+  if (!Number.isFinite(far) || far <= 0) throw bad(`far ${ext.far}: must be a positive number`); // as load_probes_glb
+  return { name, order, counts, bounds, probes: P, depthSize: S, far, positions, valid, transfer, depth, scene, meta };
 }
 
 /**
