@@ -1,6 +1,7 @@
 """prtkit view: real-time PRT relighting of a bake in the web browser (docs/viewer.md).
 
     prtkit view BAKED.glb [--light ENVMAP|light.json] [--port P] [--no-open]
+    prtkit view [--light ...]                          (no bake: the page waits for one dropped or picked)
     prtkit view PROBES.glb|npz [--scene MESH] ...     (a probe grid, the scene drawn lit by the probes)
 
 Serves the built viewer (package data, see prtkit.resources) and exactly the given files on
@@ -29,7 +30,13 @@ def register(sub) -> None:
         "time.  Stop with Ctrl-C.  The viewer must be built first (make demo, or "
         "cd viewer && npm ci && npm run build).",
     )
-    p.add_argument("baked", metavar="BAKED", help="a .glb (or .npz) written by prtkit bake")
+    p.add_argument(
+        "baked",
+        metavar="BAKED",
+        nargs="?",
+        help="a .glb (or .npz) written by prtkit bake; none: the page opens empty and waits for a bake "
+        "dropped on it or picked with its file button",
+    )
     p.add_argument(
         "--light",
         type=light_source,
@@ -133,6 +140,20 @@ def _check_wavelet(baked: Path, light: Path | None) -> None:
         load_environment(light)
 
 
+def _check_light_alone(light: Path | None) -> None:
+    """Without a bake: a light the page could not use fails early all the same (no order to match yet)."""
+    if light is None:
+        return
+    if light.suffix.lower() == ".json":
+        from ..lights import load_light
+
+        load_light(light)
+    else:
+        from ..lights import load_environment
+
+        load_environment(light)
+
+
 def _with_scene(baked: Path, scene: str | None, scratch: Path) -> Path:
     """The probe grid as the .glb the page reads, carrying the mesh ``scene`` (docs/probes.md, "Viewer")."""
     from ..geometry import load_mesh
@@ -156,8 +177,14 @@ def run(args) -> int:
 
     port = _port(args.port)
     dist = vs.find_dist()
-    baked = Path(args.baked)
     light = Path(args.light) if args.light else None
+    if args.baked is None:
+        if args.scene is not None:
+            raise PrtkitError("--scene: applies to a probe grid given as BAKED")
+        check_bake_and_light(None, light)
+        _check_light_alone(light)
+        return _serve(args, vs.ViewerServer(None, light, port=port, dist=dist))
+    baked = Path(args.baked)
     check_bake_and_light(baked, light)
     _check_inputs(baked, light)
     with tempfile.TemporaryDirectory(prefix="prtkit-view-") as scratch:
@@ -165,7 +192,7 @@ def run(args) -> int:
 
 
 def _serve(args, server) -> int:
-    baked = Path(args.baked)
+    what = Path(args.baked).name if args.baked else "the viewer (no bake: drop or pick one in the page)"
     light = Path(args.light) if args.light else None
     url = server.page_url()
 
@@ -181,7 +208,7 @@ def _serve(args, server) -> int:
         print(url, flush=True)
         if not args.quiet:
             print(
-                f"prtkit view: serving {baked.name}"
+                f"prtkit view: serving {what}"
                 f"{f' under {light.name}' if light else ''} on {server.origin} (this machine only); "
                 f"press Ctrl-C to stop",
                 file=sys.stderr,

@@ -11,7 +11,9 @@ URL                             content
 ``/data/model.glb``             the bake given on the command line (a ``.npz``
                                 bake is converted to ``.glb`` once, in memory;
                                 a CPCA-compressed one stays compressed: the
-                                page draws it from the compressed form)
+                                page draws it from the compressed form); 404
+                                when none was given (the page then waits for
+                                a bake dropped or picked in it)
 ``/data/light.json``            the light JSON given with ``--light``
 ``/data/env.<ext>``             the environment map given with ``--light``, as is
 ``/hdri/<file>``                the bundled HDRIs (``prtkit/data/hdri``), as is
@@ -33,6 +35,7 @@ backslash or NUL is refused with 403 whatever its encoding.  Requests whose
 ``Host`` header is not this server's loopback address are refused too (a
 guard against DNS rebinding).  Error bodies never show a folder, and a client
 gets ``request_timeout`` s to send its request (slowloris); see the attributes.
+The request handler (those checks, HTTP only) is :mod:`prtkit.cli.viewer_http`.
 
 ``pixels.f32`` layout: 16-byte header ``b"PRTE"``, then little-endian
 uint32 width, height, channels (3), then width * height * 3 float32 values,
@@ -41,79 +44,30 @@ row 0 = the image's top row (the texture layout shaders/equirect.glsl expects).
 
 from __future__ import annotations
 
-import contextlib
-import errno
-import io
 import json
 import os
-import re
-import socket
 import struct
-import sys
 import threading
-import time
 from dataclasses import dataclass, field
-from http import HTTPStatus
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from http.server import ThreadingHTTPServer
 from pathlib import Path
-from urllib.parse import parse_qs, quote, unquote
+from urllib.parse import quote
 
 import numpy as np
 
 from ..errors import PrtkitError
 from ..resources import VIEWER_BUILD_HINT, VIEWER_DIST_ENV, bundled_hdris, viewer_dist
+from .viewer_http import HOST, is_traversal, make_handler
+from .viewer_http import MIME as _MIME
 
-HOST = "127.0.0.1"
 BUILD_HINT = VIEWER_BUILD_HINT
 DIST_ENV = VIEWER_DIST_ENV
 USER_ENV = "user"
-
-_MIME = {
-    ".html": "text/html; charset=utf-8",
-    ".js": "text/javascript; charset=utf-8",
-    ".mjs": "text/javascript; charset=utf-8",
-    ".css": "text/css; charset=utf-8",
-    ".json": "application/json; charset=utf-8",
-    ".map": "application/json; charset=utf-8",
-    ".svg": "image/svg+xml",
-    ".png": "image/png",
-    ".jpg": "image/jpeg",
-    ".ico": "image/x-icon",
-    ".wasm": "application/wasm",
-    ".glb": "model/gltf-binary",
-    ".gltf": "model/gltf+json",
-    ".exr": "image/x-exr",
-    ".hdr": "image/vnd.radiance",
-    ".txt": "text/plain; charset=utf-8",
-}
 
 
 def find_dist(dist: str | os.PathLike | None = None) -> Path:
     """The built viewer folder (``dist``, ``$PRTKIT_VIEWER_DIST`` or the package's); PrtkitError if not built."""
     return viewer_dist(dist)
-
-
-def public_message(exc: BaseException) -> str:
-    """The first line of ``exc``'s message with every absolute path cut to its base name (for a response body)."""
-    return re.sub(r"(?<![^\s'\"(=])(?:[A-Za-z]:)?[\\/](?:[^\s'\"\\/]+[\\/])*", "", (str(exc).splitlines() or [""])[0])
-
-
-def _decode_fully(path: str, rounds: int = 4) -> str:
-    """Percent-decode repeatedly (so %252e%252e is seen as ..) for the traversal check."""
-    for _ in range(rounds):
-        nxt = unquote(path)
-        if nxt == path:
-            break
-        path = nxt
-    return path
-
-
-def is_traversal(raw_path: str) -> bool:
-    """True if the URL path, decoded any number of times, holds a '..' segment, a backslash or NUL."""
-    p = _decode_fully(raw_path)
-    if "\\" in p or "\x00" in p:
-        return True
-    return ".." in p.split("/")
 
 
 @dataclass
@@ -179,7 +133,8 @@ class _EnvSource:
 class ViewerServer:
     """Serve the built viewer plus one bake and its light on 127.0.0.1 (see the module docstring).
 
-    ``model``: a .glb (served as is) or .npz bake (converted to .glb).
+    ``model``: a .glb (served as is) or .npz bake (converted to .glb), or None: the page opens empty
+    (``model=`` in :meth:`page_url`) and waits for a bake dropped or picked in it.
     ``light``: None, a light JSON, or an environment map (anything
     :func:`prtkit.lights.load_environment` reads).  ``port`` 0 picks a free
     port.  Use :meth:`serve_forever` (blocking) or :meth:`start` (a daemon
@@ -193,9 +148,11 @@ class ViewerServer:
 
     def __init__(self, model, light=None, *, port: int = 0, dist=None, hdri_dir=None):
         self.dist = find_dist(dist)
-        self.model_path = Path(model)
+        self.model_path = None if model is None else Path(model)
         self._model_bytes: bytes | None = None
-        if self.model_path.suffix.lower() == ".npz":
+        if self.model_path is None:
+            pass
+        elif self.model_path.suffix.lower() == ".npz":
             self._model_bytes = _npz_as_glb(self.model_path)
         elif not self.model_path.is_file():
             raise PrtkitError(f"{self.model_path}: no such file")
@@ -217,7 +174,7 @@ class ViewerServer:
             if stem not in self.envs:
                 self.envs[stem] = _EnvSource(stem, p, stem.replace("_", " "), f"hdri/{quote(p.name)}")
         try:
-            self.httpd = ThreadingHTTPServer((HOST, int(port)), _make_handler(self))
+            self.httpd = ThreadingHTTPServer((HOST, int(port)), make_handler(self))
         except OSError as exc:
             raise PrtkitError(
                 f"cannot listen on {HOST}:{port} ({exc.strerror or exc}); pick another --port, or 0 for a free one"
@@ -236,8 +193,9 @@ class ViewerServer:
         return f"http://{HOST}:{self.port}"
 
     def page_url(self, **extra) -> str:
-        """The viewer URL with model and light/environment query parameters (plus ``extra`` ones)."""
-        q = {"model": "data/model.glb"}
+        """The viewer URL with model and light/environment query parameters (plus ``extra`` ones); ``model=``
+        is empty without a bake (the page's "drop a bake" state, viewer/src/core/bake_files.ts)."""
+        q = {"model": "" if self.model_path is None else "data/model.glb"}
         if self.light_json is not None:
             q["light"] = "data/light.json"
         elif USER_ENV in self.envs:
@@ -281,7 +239,7 @@ class ViewerServer:
 
     def resolve(self, path: str, query: dict) -> tuple[int, bytes | Path | None, str]:
         """(status, body: bytes, a file Path or None, content type) for a decoded URL path."""
-        if path == "/data/model.glb":
+        if path == "/data/model.glb" and self.model_path is not None:
             return 200, (self._model_bytes if self._model_bytes is not None else self.model_path), _MIME[".glb"]
         if path == "/data/light.json" and self.light_json is not None:
             return 200, self.light_json, _MIME[".json"]
@@ -337,113 +295,6 @@ def _npz_as_glb(path: Path) -> bytes:
         out = Path(d) / "model.glb"
         save_bake(out, bake)
         return out.read_bytes()
-
-
-def _log(msg: str) -> None:
-    print(f"prtkit view: {msg}", file=sys.stderr, flush=True)
-
-
-class _HeadReader(socket.SocketIO):
-    """Socket input that times out ``timeout`` s after the connection opened, however slowly bytes trickle in."""
-
-    def __init__(self, sock: socket.socket, timeout: float) -> None:
-        super().__init__(sock, "rb")
-        self.sock, self.timeout, self.deadline = sock, timeout, time.monotonic() + timeout
-
-    def readinto(self, b) -> int:
-        if (left := self.deadline - time.monotonic()) <= 0:
-            raise TimeoutError("request not received in time")
-        self.sock.settimeout(min(left, self.timeout))  # Handler._send sets it back for its writes
-        return super().readinto(b) or 0
-
-
-def _make_handler(server: ViewerServer):
-    allowed_hosts = None
-
-    class Handler(BaseHTTPRequestHandler):
-        raw_requestline: bytes
-        server_version = "prtkit-view"
-        sys_version = ""
-        error_message_format = "%(code)d %(explain)s\n"  # no echo of the request line
-        error_content_type = _MIME[".txt"]
-        default_request_version = "HTTP/1.0"  # so a line without a version is answered with a status line
-
-        def log_message(self, fmt, *args):  # quiet: the terminal shows only the URL and errors
-            pass
-
-        def setup(self) -> None:  # one request per connection (HTTP/1.0): the deadline covers it
-            super().setup()
-            self.rfile.close()
-            self.rfile = io.BufferedReader(_HeadReader(self.connection, server.request_timeout))
-
-        def handle(self) -> None:
-            with contextlib.suppress(ConnectionError, TimeoutError):  # the client went away or stopped reading
-                super().handle()
-
-        def parse_request(self) -> bool:
-            if len(self.raw_requestline) <= server.max_request_line:
-                return super().parse_request()
-            self.requestline = self.request_version = self.command = ""
-            self.send_error(414)
-            return False
-
-        def _send(self, status: int, body: bytes | Path | None, ctype: str, head: bool) -> None:
-            if body is None:
-                body = f"{status} {HTTPStatus(status).phrase}\n".encode()
-                ctype = _MIME[".txt"]
-            data = memoryview(body.read_bytes() if isinstance(body, Path) else body)
-            self.send_response(status)
-            self.send_header("Content-Type", ctype)
-            self.send_header("Content-Length", str(len(data)))
-            self.send_header("Cache-Control", "no-store")
-            self.send_header("X-Content-Type-Options", "nosniff")
-            self.end_headers()
-            if not head:
-                self.connection.settimeout(server.request_timeout)
-                try:  # in chunks: request_timeout bounds each one, not the whole (large bakes, slow pages)
-                    for i in range(0, len(data), 1 << 16):
-                        self.wfile.write(data[i : i + (1 << 16)])
-                except (ConnectionError, TimeoutError):
-                    self.close_connection = True
-
-        def _handle(self, head: bool) -> None:
-            nonlocal allowed_hosts
-            if allowed_hosts is None:
-                allowed_hosts = {f"{HOST}:{server.port}", f"localhost:{server.port}"}
-            host = (self.headers.get("Host") or "").strip().lower()
-            if host not in allowed_hosts:
-                return self._send(403, b"403 Forbidden: unexpected Host header\n", _MIME[".txt"], head)
-            # Split by hand: urlsplit would read "//host/x" as a network location.
-            raw_path, _, query = self.path.split("#", 1)[0].partition("?")
-            if not raw_path.startswith("/") or is_traversal(raw_path):
-                return self._send(403, None, "", head)
-            path = unquote(raw_path)
-            try:
-                status, body, ctype = server.resolve(path, parse_qs(query))
-                if isinstance(body, Path):
-                    body = body.read_bytes()
-            except Exception as exc:  # a given file gone or unreadable, a broken map (PrtkitError): no folder shown
-                _log(f"{path!a}: {type(exc).__name__}: {exc}")
-                status, body, ctype = 500, f"500 {public_message(exc)}\n".encode(), _MIME[".txt"]
-                if isinstance(exc, OSError):
-                    status, body, ctype = (403 if exc.errno == errno.EACCES else 404), None, ""
-            self._send(status, body, ctype, head)
-
-        def do_GET(self):
-            self._handle(False)
-
-        def do_HEAD(self):
-            self._handle(True)
-
-        def _refuse(self):
-            self.send_response(405)
-            self.send_header("Allow", "GET, HEAD")
-            self.send_header("Content-Length", "0")
-            self.end_headers()
-
-        do_POST = do_PUT = do_DELETE = do_PATCH = do_OPTIONS = _refuse
-
-    return Handler
 
 
 __all__ = ["ViewerServer", "find_dist", "bundled_hdris", "is_traversal", "BUILD_HINT", "HOST", "DIST_ENV"]

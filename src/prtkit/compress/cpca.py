@@ -173,6 +173,13 @@ class CompressedTransfer:
         Rows are in the mesh's vertex order, or with ``cluster_order=True`` grouped by cluster
         (vertex ``cluster_permutation()[i]`` in row i) -- the order a renderer that sorts its
         vertex buffer by cluster uses (Sloan 2003 section 5), which skips the final reorder.
+
+        Pure VQ (M = 0): cluster k's mean is e_k, so a vertex's radiance is light row k:
+
+        >>> ct = CompressedTransfer(np.array([1, 0, 1]), np.zeros((3, 0)), np.eye(2, 4), np.zeros((2, 0, 4)), (1, 4))
+        >>> L = np.outer([1.0, 2.0, 0.0, 0.0], [1.0, 1.0, 1.0])
+        >>> ct.relight(L)[:, 0].tolist(), ct.relight(L, cluster_order=True)[:, 0].tolist()
+        ([2.0, 1.0, 2.0], [1.0, 2.0, 2.0])
         """
         mean_l, basis_l = self.cluster_light(light)
         if not cluster_order:  # one fused pass in mesh order: a label and M weights read per vertex
@@ -186,7 +193,12 @@ class CompressedTransfer:
         return sorted_out if cluster_order else sorted_out[inv]
 
     def cluster_permutation(self) -> np.ndarray:
-        """Vertex indices grouped by cluster (stable): the row order of ``relight(..., cluster_order=True)``."""
+        """Vertex indices grouped by cluster (stable): the row order of ``relight(..., cluster_order=True)``.
+
+        >>> ct = CompressedTransfer(np.array([1, 0, 1]), np.zeros((3, 0)), np.eye(2, 4), np.zeros((2, 0, 4)), (1, 4))
+        >>> ct.cluster_permutation().tolist()
+        [1, 0, 2]
+        """
         return self._cluster_order()[0]
 
     def nbytes(self) -> int:

@@ -45,11 +45,21 @@ class PCAResult:
     total_variance: float
 
     def weights(self, x) -> np.ndarray:
-        """Coordinates (N, M) of x (N, D) in the principal frame."""
+        """Coordinates (N, M) of x (N, D) in the principal frame.
+
+        >>> r = PCAResult(np.array([1.0, 1.0]), np.array([[0.0, 1.0]]), np.ones(1), np.ones(1), 1.0)
+        >>> r.weights([[5.0, 3.0], [1.0, -1.0]]).tolist()  # the y offsets from the mean
+        [[2.0], [-2.0]]
+        """
         return (np.asarray(x, dtype=float) - self.mean) @ self.components.T
 
     def reconstruct(self, w) -> np.ndarray:
-        """Vectors (N, D) from weights (N, M)."""
+        """Vectors (N, D) from weights (N, M).
+
+        >>> r = PCAResult(np.array([1.0, 1.0]), np.array([[0.0, 1.0]]), np.ones(1), np.ones(1), 1.0)
+        >>> r.reconstruct([[2.0], [0.0]]).tolist()
+        [[1.0, 3.0], [1.0, 1.0]]
+        """
         return self.mean + np.asarray(w, dtype=float) @ self.components
 
 

@@ -22,7 +22,15 @@ from .cpca import ITERATIONS, CompressedTransfer, compress_transfer
 
 
 def row_set(transfer: SparseTransfer, rows_per_vertex: int, r: int) -> np.ndarray:
-    """The dense dequantised coefficients (V, 6 N^2) float64 of row ``r`` of every vertex (rows v R + r)."""
+    """The dense dequantised coefficients (V, 6 N^2) float64 of row ``r`` of every vertex (rows v R + r).
+
+    >>> from prtkit.wavelet import sparse_from_dense
+    >>> dense = np.zeros((3, 2, 24))  # 3 vertices x 2 rows over the 6 x 2 x 2 coefficients
+    >>> dense[:, 1, 5] = [1.0, 2.0, 3.0]
+    >>> x = row_set(sparse_from_dense(dense.reshape(6, 1, 24), 32), 2, 1)
+    >>> x.shape, x[:, 5].round(6).tolist(), float(abs(x).sum().round(6))
+    ((3, 24), [1.0, 2.0, 3.0], 6.0)
+    """
     big_r, m = int(rows_per_vertex), transfer.n_coefficients
     if transfer.channels != 1 or big_r < 1 or transfer.n_vertices % big_r or not 0 <= r < big_r:
         raise ValueError(f"transfer: expected V x {big_r} rows of one channel and 0 <= r < {big_r}, got r = {r}")
@@ -75,7 +83,16 @@ def compress_wavelet_rows(
 
 def cluster_light_wavelet(ct: CompressedTransfer, light: SparseLight | WaveletLight) -> tuple[np.ndarray, np.ndarray]:
     """Per-cluster products with the light's kept terms: mean (C, 3) and principal vectors (C, M, 3) float32,
-    the weight scales folded in.  Summed over the terms in their order in float64, elementwise (no BLAS)."""
+    the weight scales folded in.  Summed over the terms in their order in float64, elementwise (no BLAS).
+
+    One cluster of constant rows (mean e_0 scaled by 2), a light of radiance (1, 2, 3) on coefficient 0:
+
+    >>> from prtkit.compress import compress_transfer
+    >>> ct = compress_transfer(np.tile(np.eye(24)[0] * 2.0, (4, 1, 1)), 1, 0)
+    >>> mean_l, basis_l = cluster_light_wavelet(ct, SparseLight(2, np.array([0]), np.array([[1.0, 2.0, 3.0]])))
+    >>> mean_l.tolist(), basis_l.shape
+    ([[2.0, 4.0, 6.0]], (1, 0, 3))
+    """
     sparse = light.all_terms() if isinstance(light, WaveletLight) else light
     d = ct.dim
     if ct.shape != (1, d) or d != 6 * sparse.size * sparse.size:
@@ -94,7 +111,14 @@ def cluster_light_wavelet(ct: CompressedTransfer, light: SparseLight | WaveletLi
 
 def relight_wavelet_cpca(cts, light: SparseLight | WaveletLight, backend: str = "auto") -> np.ndarray:
     """Row radiances y (V, R, 3) float32 straight from R compressed row sets (module docstring, Sloan 2003 eq. 4
-    per set); ``backend`` of :func:`prtkit.relight.kernels.cpca`."""
+    per set); ``backend`` of :func:`prtkit.relight.kernels.cpca`.
+
+    >>> from prtkit.compress import compress_transfer
+    >>> ct = compress_transfer(np.tile(np.eye(24)[0] * 2.0, (4, 1, 1)), 1, 0)
+    >>> y = relight_wavelet_cpca([ct, ct], SparseLight(2, np.array([0]), np.array([[1.0, 2.0, 3.0]])))
+    >>> y.shape, y[3, 1].tolist()
+    ((4, 2, 3), [2.0, 4.0, 6.0])
+    """
     out = []
     for ct in cts:
         mean_l, basis_l = cluster_light_wavelet(ct, light)

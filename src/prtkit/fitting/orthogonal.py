@@ -152,6 +152,9 @@ class OrthogonalFamily:
         """The first ``n`` functions at ``x`` (shape (N,)): matrix of shape (N, n), F[k, i] = f_i(x_k).
 
         ``orthonormal=True`` divides f_i by sqrt(h_i), so ⟨f_i, f_j⟩ = δ_ij.
+
+        >>> get_family("legendre").eval(3, [0.5]).tolist()  # P0, P1, P2 = (3 x^2 - 1) / 2
+        [[1.0, 0.5, -0.125]]
         """
         n = check_int(n, "n", 1, MAX_FUNCTIONS)
         x = check_finite(x, "x", (1,))
@@ -166,21 +169,38 @@ class OrthogonalFamily:
         return [_FamilyFunction(self, i, n, orthonormal) for i in range(n)]
 
     def weight(self, x: npt.ArrayLike) -> FloatArray:
-        """The continuous weight function w(x)."""
+        """The continuous weight function w(x).
+
+        >>> get_family("chebyshev").weight([0.0, 0.6]).tolist()  # 1 / sqrt(1 - x^2)
+        [1.0, 1.25]
+        """
         return self._weight(check_finite(x, "x", (1,)))
 
     def norms(self, n: int) -> FloatArray:
-        """h_i = ∫ w f_i² dx for i = 0..n-1 (shape (n,))."""
+        """h_i = ∫ w f_i² dx for i = 0..n-1 (shape (n,)).
+
+        >>> [round(float(h), 12) for h in get_family("legendre").norms(3)]  # 2 / (2 i + 1)
+        [2.0, 0.666666666667, 0.4]
+        """
         return self._norms(check_int(n, "n", 1, MAX_FUNCTIONS))
 
     def min_nodes(self, n: int) -> int:
-        """Fewest :meth:`nodes` on which the first ``n`` functions are discretely orthogonal."""
+        """Fewest :meth:`nodes` on which the first ``n`` functions are discretely orthogonal.
+
+        >>> get_family("fourier").min_nodes(4), get_family("legendre").min_nodes(4)
+        (5, 4)
+        """
         n = check_int(n, "n", 1, MAX_FUNCTIONS)
         # Fourier: the highest frequency K = n // 2 needs m > 2K (cos²(Kx) must not alias to 1).
         return 2 * (n // 2) + 1 if self.name == "fourier" else n
 
     def nodes(self, m: int) -> tuple[FloatArray, FloatArray]:
-        """``m`` sample nodes and weights (each shape (m,)) of the family's quadrature rule."""
+        """``m`` sample nodes and weights (each shape (m,)) of the family's quadrature rule.
+
+        >>> x, w = get_family("legendre").nodes(2)  # Gauss-Legendre: +-1 / sqrt(3), weights 1
+        >>> x.round(12).tolist(), w.round(12).tolist()
+        ([-0.57735026919, 0.57735026919], [1.0, 1.0])
+        """
         m = check_int(m, "m", 1, MAX_NODES)
         x, w = self._nodes(m)
         return np.asarray(x, dtype=np.float64), np.asarray(w, dtype=np.float64)

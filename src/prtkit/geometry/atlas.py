@@ -35,6 +35,14 @@ class Atlas:
     the input's split along chart seams.  source_vertex : (V',) int64, the input
     vertex each one came from (the identity for ``uv0``).  kind : ``"uv0"`` or
     ``"auto"``; seconds : time spent building it; charts : chart count (auto).
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.atlas import make_atlas
+    >>> from prtkit.geometry.mesh import finish_mesh
+    >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    >>> a = make_atlas(finish_mesh("t", p, np.array([[0, 1, 2]]), uvs=p[:, :2] * 0.5), 32, kind="uv0", padding=2)
+    >>> float(a.mesh.uvs.max()), a.padding
+    (0.5, 2)
     """
 
     mesh: Mesh
@@ -47,7 +55,15 @@ class Atlas:
 
 
 def check_texture_size(size: int, what: str = "--texture") -> int:
-    """``size`` as an int in MIN_TEXTURE..MAX_TEXTURE, else ValueError naming ``what``."""
+    """``size`` as an int in MIN_TEXTURE..MAX_TEXTURE, else ValueError naming ``what``.
+
+    >>> from prtkit.geometry.atlas import check_texture_size
+    >>> check_texture_size(256)
+    256
+    >>> check_texture_size(3, "size")
+    Traceback (most recent call last):
+    ValueError: size: texture size must be an integer 16..8192, got 3
+    """
     if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or not MIN_TEXTURE <= size <= MAX_TEXTURE:
         raise ValueError(f"{what}: texture size must be an integer {MIN_TEXTURE}..{MAX_TEXTURE}, got {size!r}")
     return int(size)
@@ -60,6 +76,15 @@ def check_uv_atlas(mesh: Mesh, size: tuple[int, int], path="mesh") -> None:
     no texel centre lies strictly inside two triangles (overlap is tested at
     the bake's resolution, so overlaps smaller than a texel pass unseen -- they
     do not change the bake either).
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.atlas import check_uv_atlas
+    >>> from prtkit.geometry.mesh import finish_mesh
+    >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    >>> check_uv_atlas(finish_mesh("t.glb", p, np.array([[0, 1, 2]]), uvs=p[:, :2] * 0.5), (16, 16))
+    >>> check_uv_atlas(finish_mesh("t.glb", p, np.array([[0, 1, 2]]), uvs=p[:, :2] * 2), (16, 16), "t.glb")
+    Traceback (most recent call last):
+    prtkit.errors.InputError: t.glb: ...
     """
     if mesh.uvs is None:
         raise InputError(path, "has no texture coordinates (TEXCOORD_0); use atlas='auto'")
@@ -109,6 +134,15 @@ def xatlas_positions(mesh: Mesh, path="mesh") -> np.ndarray:
     removed only for a mesh far from the origin for its size (float32 would
     round its shape away).  InputError naming ``path`` for non-finite
     positions or a mesh with no triangle of area at float32 precision.
+
+    Scaled by a power of two (exact) into a box of side 1..2:
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.mesh import finish_mesh
+    >>> m = finish_mesh("t", np.array([[0.0, 0, 0], [40, 0, 0], [0, 40, 0]]), np.array([[0, 1, 2]]))
+    >>> p = xatlas_positions(m)
+    >>> p.dtype, float(p.max()), float(p.max()) / 40 == 2.0**-5
+    (dtype('float32'), 1.25, True)
     """
     p = np.asarray(mesh.positions, dtype=np.float64)
     if p.size == 0 or len(mesh.faces) == 0:
@@ -179,6 +213,13 @@ def auto_atlas(mesh: Mesh, size: int, padding: int, path="mesh") -> Atlas:
     under min(padding, 2) texels (the gap bilinear filtering needs).  UVs are expressed in the ``size``
     texture (so one atlas pixel is one texel).  InputError naming ``path`` when
     xatlas fails or cannot fit the charts.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.mesh import finish_mesh
+    >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+    >>> a = auto_atlas(finish_mesh("quad", p, np.array([[0, 1, 2], [0, 2, 3]])), 64, 2)
+    >>> a.kind, a.size, bool(a.mesh.uvs.min() >= 0 and a.mesh.uvs.max() <= 1), sorted(set(a.source_vertex.tolist()))
+    ('auto', (64, 64), True, [0, 1, 2, 3])
     """
     import time
 
@@ -217,6 +258,14 @@ def make_atlas(mesh: Mesh, size: int, kind: str = "auto", padding: int = 4, path
 
     size : texture width = height in texels, 16..8192; padding : texels between
     charts (auto) and gutter rings dilated around each chart (both kinds), >= 1.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.atlas import make_atlas
+    >>> from prtkit.geometry.mesh import finish_mesh
+    >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    >>> a = make_atlas(finish_mesh("t", p, np.array([[0, 1, 2]]), uvs=p[:, :2] * 0.5), 16, kind="uv0")
+    >>> a.kind, a.size, a.source_vertex.tolist()
+    ('uv0', (16, 16), [0, 1, 2])
     """
     import time
 

@@ -33,7 +33,15 @@ def _unit_normals(p: np.ndarray) -> np.ndarray:
 
 
 def check_crease_angle(value) -> float:
-    """``value`` (degrees) as a float in :data:`CREASE_ANGLE_RANGE`; ParameterError naming ``crease_angle``."""
+    """``value`` (degrees) as a float in :data:`CREASE_ANGLE_RANGE`; ParameterError naming ``crease_angle``.
+
+    >>> from prtkit.geometry.creases import check_crease_angle
+    >>> check_crease_angle(30)
+    30.0
+    >>> check_crease_angle(200)
+    Traceback (most recent call last):
+    prtkit.errors.ParameterError: crease_angle: must be 0..180 degrees, got 200
+    """
     lo, hi = CREASE_ANGLE_RANGE
     real = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
     if not real or not lo <= float(value) <= hi:  # NaN fails the comparison
@@ -52,6 +60,17 @@ def split_creases(pos, f, degenerate, normals, angle: float) -> np.ndarray:
     more than half the angle from the smooth vertex normal ``normals`` can have a crease (two faces
     farther apart than the angle cannot both be within half of it of one direction), so a smooth mesh
     costs one pass over its faces and no more memory.
+
+    Two faces folded at 90 degrees, split at 60: the two vertices of the fold get one copy each:
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.creases import split_creases
+    >>> from prtkit.geometry.mesh import angle_weighted_normals
+    >>> p, f = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]), np.array([[0, 1, 2], [0, 3, 1]])
+    >>> sorted(split_creases(p, f, np.zeros(2, bool), angle_weighted_normals(p, f), 60.0).tolist())
+    [0, 1]
+    >>> int(f.max())  # f re-indexed in place: the copies are vertices 4 and 5
+    5
     """
     none = np.zeros(0, np.int64)
     if angle >= CREASE_ANGLE_RANGE[1] or len(f) == 0:

@@ -75,7 +75,11 @@ _LOCK = threading.Lock()
 
 
 def library_path() -> Path:
-    """The Embree 4 shared library that the installed embreex wheel bundles (or links)."""
+    """The Embree 4 shared library that the installed embreex wheel bundles (or links).
+
+    >>> library_path().name.startswith(("libembree4", "embree4"))
+    True
+    """
     import embreex
 
     here = Path(embreex.__file__).resolve().parent

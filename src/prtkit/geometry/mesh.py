@@ -46,6 +46,12 @@ class Mesh:
     uvs : (V, 2) float64 texture coordinates (glTF's TEXCOORD_0 convention: u right,
     v down, (0, 0) the image's top-left corner), or None when the file has none.
     ``stats`` records what loading did (e.g. computed normals, degenerate faces).
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.mesh import Mesh
+    >>> m = Mesh(np.array([[0.0, 0, 0], [3, 0, 0], [0, 4, 0]]), np.array([[0, 1, 2]]), np.tile([0.0, 0, 1], (3, 1)))
+    >>> m.n_vertices, m.n_faces, m.bounds_diagonal()
+    (3, 1, 5.0)
     """
 
     positions: np.ndarray
@@ -86,7 +92,14 @@ def _unit(n: np.ndarray, area2: np.ndarray) -> np.ndarray:
 
 
 def face_normals(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit face normals (F, 3) of counter-clockwise triangles, and face areas (F,)."""
+    """Unit face normals (F, 3) of counter-clockwise triangles, and face areas (F,).
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.mesh import face_normals
+    >>> n, area = face_normals(np.array([[0.0, 0, 0], [2, 0, 0], [0, 2, 0]]), np.array([[0, 1, 2]]))
+    >>> n.tolist(), area.tolist()
+    ([[0.0, 0.0, 1.0]], [2.0])
+    """
     n, area2 = _cross(positions[faces])
     return _unit(n, area2), 0.5 * area2
 
@@ -100,6 +113,12 @@ def angle_weighted_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarr
     Computed ``_ROWS`` faces at a time, corner by corner: each corner's weights are summed into the
     vertices in face order (``np.add.at`` continues the sums ``np.bincount`` makes), so the result has
     the bits of the whole-array computation with 24 bytes a vertex of temporaries.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.mesh import angle_weighted_normals
+    >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [5, 5, 5]])
+    >>> angle_weighted_normals(p, np.array([[0, 1, 2], [0, 2, 3]])).round(6).tolist()
+    [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]
     """
     return _angle_weighted(positions, faces, None)
 
@@ -141,6 +160,15 @@ def crease_split(positions: np.ndarray, faces: np.ndarray, crease_angle: float =
     Returns (faces (F, 3) re-indexed, source (K,)): the mesh's vertices are then ``positions`` followed
     by ``positions[source]``, and :func:`angle_weighted_normals` of it is smooth
     within each smoothing group and hard across creases.  A zero-area face joins its neighbours' group.
+
+    Two faces folded at 90 degrees: split at 60 degrees the shared edge's two vertices get copies:
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.mesh import crease_split
+    >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    >>> faces, source = crease_split(p, np.array([[0, 1, 2], [0, 3, 1]]), 60.0)
+    >>> sorted(source.tolist()), crease_split(p, np.array([[0, 1, 2], [0, 3, 1]]), 120.0)[1].tolist()
+    ([0, 1], [])
     """
     pos = np.asarray(positions, dtype=float)
     f = np.array(faces, dtype=np.int64)
@@ -152,7 +180,14 @@ def crease_split(positions: np.ndarray, faces: np.ndarray, crease_angle: float =
 
 def check_mesh(path, positions, faces) -> tuple[np.ndarray, np.ndarray]:
     """Validate raw arrays; raise InputError naming ``path`` on any problem.  Returns float64 positions
-    (``positions`` itself when it is float64) and a new int64 copy of the faces."""
+    (``positions`` itself when it is float64) and a new int64 copy of the faces.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.mesh import check_mesh
+    >>> check_mesh("t.ply", np.zeros((3, 3)), [[0, 1, 3]])
+    Traceback (most recent call last):
+    prtkit.errors.InputError: t.ply: ...
+    """
     pos, f = _check(path, positions, faces)
     return pos, f.astype(np.int64)
 
@@ -197,6 +232,12 @@ def finish_mesh(path, positions, faces, normals=None, albedo=None, name="mesh", 
     pose) still lines up; :func:`load_mesh` splits at :data:`DEFAULT_CREASE_ANGLE` by default): the
     vertices on such edges get copies, after the given ones (:func:`crease_split`), which carry their
     albedo and uvs; ``stats["crease_split_vertices"]`` counts them.  Given normals are kept as they are.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.mesh import finish_mesh
+    >>> m = finish_mesh("t.ply", np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([[0, 1, 2]]))
+    >>> m.normals.tolist(), m.albedo
+    ([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0]], None)
     """
     return _finish(path, positions, faces, normals, albedo, name, uvs, owned=False, crease_angle=crease_angle)
 
@@ -282,6 +323,14 @@ def load_mesh(path, crease_angle=DEFAULT_CREASE_ANGLE) -> Mesh:
     Raises :class:`prtkit.errors.InputError` (one line, naming the file) for a
     missing or unreadable file, an unknown format, an empty mesh, NaN/Inf
     positions or face indices out of range; ParameterError for a crease angle out of range.
+
+    >>> import pathlib, tempfile
+    >>> from prtkit.geometry.mesh import load_mesh
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = pathlib.Path(d, "t.obj").write_text("v 0 0 0\\nv 1 0 0\\nv 0 1 0\\nf 1 2 3\\n")
+    ...     m = load_mesh(pathlib.Path(d, "t.obj"))
+    >>> m.positions.shape, m.faces.tolist(), m.normals[0].tolist()
+    ((3, 3), [[0, 1, 2]], [0.0, 0.0, 1.0])
     """
     angle = check_crease_angle(crease_angle)
     p = Path(path)
@@ -358,7 +407,15 @@ def _load_gltf(p: Path, crease_angle: float = DEFAULT_CREASE_ANGLE) -> Mesh:
 
 
 def combine(meshes: list[Mesh]) -> tuple[np.ndarray, np.ndarray, list[int]]:
-    """Concatenate meshes into one (positions, faces) and the vertex offset of each."""
+    """Concatenate meshes into one (positions, faces) and the vertex offset of each.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.mesh import Mesh, combine
+    >>> tri = Mesh(np.eye(3), np.array([[0, 1, 2]]), np.eye(3))
+    >>> pos, faces, offsets = combine([tri, tri])
+    >>> pos.shape, faces.tolist(), offsets
+    ((6, 3), [[0, 1, 2], [3, 4, 5]], [0, 3])
+    """
     offs, pos, faces = [], [], []
     base = 0
     for m in meshes:

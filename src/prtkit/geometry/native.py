@@ -52,6 +52,10 @@ def in_child(fn: Callable[..., Any], *args: Any) -> Any:
 
     Raises what ``fn`` raised, or RuntimeError if the child died without an answer (killed, out of memory).
     Where ``fork`` is not available the call runs here.
+
+    >>> from prtkit.geometry.native import in_child
+    >>> in_child(pow, 2, 10)
+    1024
     """
     if "fork" not in multiprocessing.get_all_start_methods():
         return fn(*args)

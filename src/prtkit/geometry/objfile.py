@@ -138,7 +138,16 @@ def _resolve(idx: np.ndarray, n: int, path: Path, what: str, refuse: bool) -> np
 
 
 def read_obj(path: Path):
-    """(positions, faces, None, uint8 colours or None, uvs (v up) or None) of an OBJ layout it takes, else None."""
+    """(positions, faces, None, uint8 colours or None, uvs (v up) or None) of an OBJ layout it takes, else None.
+
+    >>> import pathlib, tempfile
+    >>> from prtkit.geometry.objfile import read_obj
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = pathlib.Path(d, "t.obj").write_text("v 0 0 0\\nv 1 0 0\\nv 0 1 0\\nf 1 2 3\\n")
+    ...     pos, faces, normals, colours, uvs = read_obj(pathlib.Path(d, "t.obj"))
+    >>> pos.tolist()[1], faces.tolist(), normals, colours, uvs
+    ([1.0, 0.0, 0.0], [[0, 1, 2]], None, None, None)
+    """
     path = Path(path)
     data = path.read_bytes()
     text = b"\n" + data.strip().replace(b"\r\n", b"\n").replace(b"\\\n", b"") + b"\n"

@@ -23,7 +23,16 @@ _COMMENT = re.compile(rb"#[^\n]*")
 
 
 def read_off(path: Path):
-    """(positions, faces, None, None, None) of an OFF it takes, else None."""
+    """(positions, faces, None, None, None) of an OFF it takes, else None.
+
+    >>> import pathlib, tempfile
+    >>> from prtkit.geometry.offfile import read_off
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = pathlib.Path(d, "t.off").write_text("OFF\\n3 1 0\\n0 0 0\\n1 0 0\\n0 1 0\\n3 0 1 2\\n")
+    ...     pos, faces, *rest = read_off(pathlib.Path(d, "t.off"))
+    >>> pos.shape, faces.tolist(), rest
+    ((3, 3), [[0, 1, 2]], [None, None, None])
+    """
     path = Path(path)
     text = _COMMENT.sub(b"", path.read_bytes())
     lines = [ln for ln in (x.strip() for x in text.split(b"\n")) if ln]

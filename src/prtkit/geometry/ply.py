@@ -122,6 +122,17 @@ def read_ply(path: Path, normals: bool = True):
     normals : False skips the file's normals (None comes back), for callers that recompute them.
     A binary file is read :data:`CHUNK` bytes at a time into the final float64/int64 arrays, so the
     peak is those arrays, not the file as well (a 10M-vertex scan is a 410 MB file).
+
+    >>> import pathlib, tempfile
+    >>> from prtkit.geometry.ply import read_ply
+    >>> ply = "ply\\nformat ascii 1.0\\nelement vertex 3\\nproperty float x\\nproperty float y\\nproperty float z\\n"
+    >>> ply += "element face 1\\nproperty list uchar int vertex_indices\\nend_header\\n"
+    >>> ply += "0 0 0\\n1 0 0\\n0 1 0\\n3 0 1 2\\n"
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = pathlib.Path(d, "t.ply").write_text(ply)
+    ...     pos, faces, normals, colours = read_ply(pathlib.Path(d, "t.ply"))
+    >>> pos.shape, faces.tolist(), normals, colours
+    ((3, 3), [[0, 1, 2]], None, None)
     """
     with open(path, "rb") as fh:
         size = os.fstat(fh.fileno()).st_size
@@ -337,6 +348,14 @@ def read_fast(path: Path):
     through ``process=False`` loading, so prtkit has always computed them): the same file gives the
     same bake.  colours and uvs (v up, as in the file) are None when the file has none.  A malformed file
     the readers recognise is refused (InputError naming it); any other problem is left to trimesh (None).
+
+    >>> import pathlib, tempfile
+    >>> from prtkit.geometry.ply import read_fast
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = pathlib.Path(d, "t.off").write_text("OFF\\n3 1 0\\n0 0 0\\n1 0 0\\n0 1 0\\n3 0 1 2\\n")
+    ...     got = read_fast(pathlib.Path(d, "t.off"))
+    >>> got[1].tolist(), got[2]
+    ([[0, 1, 2]], None)
     """
     suffix = Path(path).suffix.lower()
     try:
@@ -359,6 +378,14 @@ def declares_normals(path: Path) -> bool:
     Neither reader keeps them (:func:`read_fast`; trimesh drops them too), but such a file's vertices
     are its author's, so they are not split at creases (:func:`prtkit.geometry.mesh.load_mesh`).
     An OBJ is searched through a memory map (no copy of the file); False for other suffixes.
+
+    >>> import pathlib, tempfile
+    >>> from prtkit.geometry.ply import declares_normals
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = pathlib.Path(d, "a.obj").write_text("v 0 0 0\\nvn 0 0 1\\n")
+    ...     _ = pathlib.Path(d, "b.obj").write_text("v 0 0 0\\n")
+    ...     declares_normals(pathlib.Path(d, "a.obj")), declares_normals(pathlib.Path(d, "b.obj"))
+    (True, False)
     """
     import mmap
 

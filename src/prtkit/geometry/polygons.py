@@ -32,7 +32,14 @@ def _starts(counts: np.ndarray) -> np.ndarray:
 
 
 def grouped(counts: np.ndarray) -> np.ndarray:
-    """Corner indices (T, 3) of ``trimesh.geometry.triangulate_quads`` (triangles, quad halves, fans)."""
+    """Corner indices (T, 3) of ``trimesh.geometry.triangulate_quads`` (triangles, quad halves, fans).
+
+    A triangle then a quad (corners 3..6): the triangle, then the quad's halves (0, 1, 2) and (2, 3, 0):
+
+    >>> from prtkit.geometry.polygons import grouped
+    >>> grouped([3, 4]).tolist()
+    [[0, 1, 2], [3, 4, 5], [5, 6, 3]]
+    """
     counts = np.asarray(counts, np.int64)
     starts = _starts(counts)
     tri = starts[counts == 3]
@@ -45,7 +52,12 @@ def grouped(counts: np.ndarray) -> np.ndarray:
 
 
 def in_file_order(counts: np.ndarray) -> np.ndarray:
-    """Corner indices (T, 3) of trimesh's OBJ loop for mixed faces: fans, except a quad's (2, 3, 0)."""
+    """Corner indices (T, 3) of trimesh's OBJ loop for mixed faces: fans, except a quad's (2, 3, 0).
+
+    >>> from prtkit.geometry.polygons import in_file_order
+    >>> in_file_order([4, 3]).tolist()
+    [[0, 1, 2], [2, 3, 0], [4, 5, 6]]
+    """
     counts = np.asarray(counts, np.int64)
     starts = _starts(counts)
     out = _fans(starts, counts)

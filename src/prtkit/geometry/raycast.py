@@ -16,7 +16,12 @@ from .mesh import face_normals
 
 
 def default_threads() -> int:
-    """All cores this process may use."""
+    """All cores this process may use.
+
+    >>> from prtkit.geometry.raycast import default_threads
+    >>> default_threads() >= 1
+    True
+    """
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # pragma: no cover - non-Linux
@@ -31,7 +36,12 @@ COMPACT_FACES = 1 << 22
 
 
 def ray_epsilon(diagonal: float) -> float:
-    """Ray origin offset: scales with the model (1e-4 of its bounding-box diagonal) so there is no acne."""
+    """Ray origin offset: scales with the model (1e-4 of its bounding-box diagonal) so there is no acne.
+
+    >>> from prtkit.geometry.raycast import ray_epsilon
+    >>> ray_epsilon(2.0)
+    0.0002
+    """
     return 1e-4 * max(diagonal, 1e-30)
 
 
@@ -41,6 +51,15 @@ class RayScene:
     positions (V, 3), faces (F, 3).  Degenerate faces may be passed; they
     are never hit.  ``face_normal`` holds unit geometric normals of the
     counter-clockwise triangles, used to tell front hits from back hits.
+
+    A ray down the z axis hits the triangle at z = 0 from 2 above it:
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.raycast import RayScene
+    >>> s = RayScene(np.array([[-1.0, -1, 0], [1, -1, 0], [0, 1, 0]]), np.array([[0, 1, 2]]))
+    >>> prim, u, v, t = s.intersect([[0.0, 0, 2], [5, 5, 2]], [[0.0, 0, -1], [0, 0, -1]])
+    >>> prim.tolist(), round(float(t[0]), 6), s.occluded([[0.0, 0, 2]], [[0.0, 0, 1]]).tolist()
+    ([0, -1], 2.0, [False])
     """
 
     def __init__(self, positions: np.ndarray, faces: np.ndarray, compact: bool | None = None):
@@ -68,7 +87,12 @@ class RayScene:
     @property
     def face_normal(self) -> np.ndarray:
         """(F, 3) unit geometric normals, computed on first use (only front/back tests need them) in
-        slices of faces: a shadow-only bake of a large mesh never holds them or their temporaries."""
+        slices of faces: a shadow-only bake of a large mesh never holds them or their temporaries.
+
+        >>> s = RayScene(np.array([[0.0, 0, 0], [0, 1, 0], [1, 0, 0]]), np.array([[0, 1, 2]]))
+        >>> s.face_normal.tolist()  # counter-clockwise seen from -z
+        [[0.0, 0.0, -1.0]]
+        """
         if self._face_normal is None:
             pos, faces = np.asarray(self._source[0], float), np.asarray(self._source[1])
             step = 1 << 20
@@ -89,12 +113,23 @@ class RayScene:
         return r["primID"], r["u"], r["v"], r["tfar"]
 
     def occluded(self, origins, dirs, tfar=None, threads: int = 1) -> np.ndarray:
-        """Bool (N,): does any triangle lie along each ray within ``tfar`` (default infinity)?"""
+        """Bool (N,): does any triangle lie along each ray within ``tfar`` (default infinity)?
+
+        >>> s = RayScene(np.array([[-1.0, -1, 0], [1, -1, 0], [0, 1, 0]]), np.array([[0, 1, 2]]))
+        >>> s.occluded([[0.0, 0, 1]] * 3, [[0.0, 0, -1]] * 3, tfar=[2.0, 0.5, 2.0], threads=2).tolist()
+        [True, False, True]
+        """
         o, d, t = _prep(origins, dirs, tfar)
         return _split(lambda s: self._occluded(o[s], d[s], t[s]), len(o), threads, np.concatenate)
 
     def intersect(self, origins, dirs, tfar=None, threads: int = 1):
-        """Closest hits: (prim (N,) int32, -1 for a miss; u, v barycentrics; t distance)."""
+        """Closest hits: (prim (N,) int32, -1 for a miss; u, v barycentrics; t distance).
+
+        >>> s = RayScene(np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([[0, 1, 2]]))
+        >>> prim, u, v, t = s.intersect([[0.25, 0.5, 3.0]], [[0.0, 0, -1]])
+        >>> prim.tolist(), [round(float(x), 5) for x in (u[0], v[0], t[0])]  # the point 0.25 e1 + 0.5 e2, 3 below
+        ([0], [0.25, 0.5, 3.0])
+        """
         o, d, t = _prep(origins, dirs, tfar)
         parts = _split(lambda s: self._intersect(o[s], d[s], t[s]), len(o), threads, list)
         if isinstance(parts, tuple):

@@ -32,7 +32,14 @@ from .raycast import RayScene
 
 @dataclass(frozen=True)
 class SphereSet:
-    """K spheres: centres (K, 3) and radii (K,), in the mesh's frame."""
+    """K spheres: centres (K, 3) and radii (K,), in the mesh's frame.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.spheres import SphereSet
+    >>> s = SphereSet(np.array([[0.0, 0, 0]]), np.array([1.0]))
+    >>> s.contains(np.array([[0.5, 0, 0], [2.0, 0, 0]])).tolist()
+    [True, False]
+    """
 
     centers: np.ndarray
     radii: np.ndarray
@@ -41,13 +48,26 @@ class SphereSet:
         return int(self.radii.size)
 
     def transformed(self, matrix: np.ndarray) -> SphereSet:
-        """The set under a 4x4 rigid (or uniformly scaled) transform."""
+        """The set under a 4x4 rigid (or uniformly scaled) transform.
+
+        >>> s = SphereSet(np.array([[1.0, 0, 0]]), np.array([0.5]))
+        >>> m = np.diag([2.0, 2.0, 2.0, 1.0])
+        >>> m[:3, 3] = [0.0, 1.0, 0.0]
+        >>> t = s.transformed(m)
+        >>> t.centers.tolist(), t.radii.round(12).tolist()
+        ([[2.0, 1.0, 0.0]], [1.0])
+        """
         m = np.asarray(matrix, dtype=float)
         scale = float(np.cbrt(abs(np.linalg.det(m[:3, :3]))))
         return SphereSet(self.centers @ m[:3, :3].T + m[:3, 3], self.radii * scale)
 
     def contains(self, points: np.ndarray, tol: float = 0.0) -> np.ndarray:
-        """Bool (N,): is each point inside at least one sphere (within ``tol``)?"""
+        """Bool (N,): is each point inside at least one sphere (within ``tol``)?
+
+        >>> s = SphereSet(np.array([[0.0, 0, 0], [3.0, 0, 0]]), np.array([1.0, 1.0]))
+        >>> s.contains(np.array([[3.5, 0, 0], [1.5, 0, 0]])).tolist(), s.contains(np.array([[1.5, 0, 0]]), 0.5).tolist()
+        ([True, False], [True])
+        """
         d = np.linalg.norm(np.asarray(points)[:, None, :] - self.centers[None], axis=2)
         inside: np.ndarray = (d <= self.radii[None] + tol).any(axis=1)
         return inside
@@ -71,6 +91,15 @@ def labelled_samples(mesh: Mesh, n: int, rng: np.random.Generator, pad: float = 
     end), and whether each is inside (n,).
 
     Inside means each of 3 random rays first hits a back face (a closed, outward-facing mesh).
+
+    >>> import itertools
+    >>> from prtkit.geometry.mesh import finish_mesh
+    >>> signs = itertools.product((1, -1), repeat=3)  # an octahedron, faces outward:
+    >>> f = [[0 if a > 0 else 3, 1 if b > 0 else 4, 2 if c > 0 else 5][:: a * b * c] for a, b, c in signs]
+    >>> octahedron = finish_mesh("octahedron", np.vstack([np.eye(3), -np.eye(3)]), np.array(f))
+    >>> pts, inside = labelled_samples(octahedron, 300, np.random.default_rng(0))
+    >>> pts.shape, bool((inside == (abs(pts).sum(1) < 1.0)).mean() > 0.98)  # inside: |x| + |y| + |z| < 1
+    ((300, 3), True)
     """
     lo, hi = mesh.positions.min(0), mesh.positions.max(0)
     if np.any(hi - lo <= 1e-9 * max(float(np.abs(hi).max()), 1.0)):
@@ -93,7 +122,17 @@ def labelled_samples(mesh: Mesh, n: int, rng: np.random.Generator, pad: float = 
 
 
 def interior_samples(mesh: Mesh, n: int = 4000, seed: int = 0) -> np.ndarray:
-    """The inside points (M, 3) among ``n`` samples of the bounding box (see :func:`labelled_samples`)."""
+    """The inside points (M, 3) among ``n`` samples of the bounding box (see :func:`labelled_samples`).
+
+    >>> import itertools, numpy as np
+    >>> from prtkit.geometry.mesh import finish_mesh
+    >>> signs = itertools.product((1, -1), repeat=3)  # an octahedron, faces outward:
+    >>> f = [[0 if a > 0 else 3, 1 if b > 0 else 4, 2 if c > 0 else 5][:: a * b * c] for a, b, c in signs]
+    >>> octahedron = finish_mesh("octahedron", np.vstack([np.eye(3), -np.eye(3)]), np.array(f))
+    >>> pts = interior_samples(octahedron, 400)
+    >>> pts.shape[1], bool((abs(pts).sum(1) <= 1.0).all())  # |x| + |y| + |z| <= 1 inside
+    (3, True)
+    """
     pts, inside = labelled_samples(mesh, n, np.random.default_rng(seed), pad=0.0)
     return pts[inside]
 
@@ -148,6 +187,17 @@ def fit_spheres(
     ``"cover"`` makes every surface sample covered (conservative: larger, shadows too big).
     Spheres that end up empty are dropped, so the set may hold fewer than ``k``.  Raises
     InputError (naming ``name``) for k < 1, an empty mesh or a mesh without interior.
+
+    One sphere fitted to the octahedron of vertices (+-1, 0, 0), ... sits at its centre:
+
+    >>> import itertools, numpy as np
+    >>> from prtkit.geometry.mesh import finish_mesh
+    >>> signs = itertools.product((1, -1), repeat=3)  # an octahedron, faces outward:
+    >>> f = [[0 if a > 0 else 3, 1 if b > 0 else 4, 2 if c > 0 else 5][:: a * b * c] for a, b, c in signs]
+    >>> octahedron = finish_mesh("octahedron", np.vstack([np.eye(3), -np.eye(3)]), np.array(f))
+    >>> s = fit_spheres(octahedron, 1, samples=500)
+    >>> len(s), bool(abs(s.centers[0]).max() < 0.2), bool(0.4 < s.radii[0] < 1.0)
+    (1, True, True)
     """
     from scipy.cluster.vq import kmeans2
 

@@ -30,7 +30,18 @@ def _binary(path: Path, n: int):
 
 
 def read_stl(path: Path):
-    """(positions, faces, None, None, None) of an STL it takes, else None."""
+    """(positions, faces, None, None, None) of an STL it takes, else None.
+
+    >>> import pathlib, tempfile
+    >>> from prtkit.geometry.stlfile import read_stl
+    >>> stl = "solid t\\nfacet normal 0 0 1\\nouter loop\\nvertex 0 0 0\\nvertex 1 0 0\\nvertex 0 1 0\\n"
+    >>> stl += "endloop\\nendfacet\\nendsolid t\\n"
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = pathlib.Path(d, "t.stl").write_text(stl)
+    ...     got = read_stl(pathlib.Path(d, "t.stl"))
+    >>> got[0].shape, got[1].tolist()
+    ((3, 3), [[0, 1, 2]])
+    """
     path = Path(path)
     size = os.path.getsize(path)
     with open(path, "rb") as fh:

@@ -37,6 +37,12 @@ def mesh_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Returns edges (E, 2) int64, each row (lo, hi) with lo < hi, sorted
     lexicographically; and face_edge (F, 3): face_edge[f, c] is the edge from
     corner c to corner (c + 1) % 3 of face f.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.subdivide import mesh_edges
+    >>> edges, face_edge = mesh_edges(np.array([[0, 1, 2], [2, 1, 3]]))
+    >>> edges.tolist(), face_edge.tolist()
+    ([[0, 1], [0, 2], [1, 2], [1, 3], [2, 3]], [[0, 2, 1], [2, 3, 4]])
     """
     f = np.asarray(faces, dtype=np.int64)
     if f.size == 0:
@@ -49,7 +55,13 @@ def mesh_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def edge_lengths(positions: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    """(E,) Euclidean length of each edge, in the mesh's units."""
+    """(E,) Euclidean length of each edge, in the mesh's units.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.subdivide import edge_lengths
+    >>> edge_lengths(np.array([[0.0, 0, 0], [3, 4, 0], [0, 0, 2]]), np.array([[0, 1], [0, 2]])).tolist()
+    [5.0, 2.0]
+    """
     return np.linalg.norm(positions[edges[:, 1]] - positions[edges[:, 0]], axis=1)
 
 
@@ -61,6 +73,14 @@ class Refinement:
     with V' = V + K; parents (K, 2): the endpoints of the edge each new vertex
     (V + k) bisects; closure: how many edges the conformity closure added to
     the ones asked for.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.mesh import finish_mesh
+    >>> from prtkit.geometry.subdivide import refine_edges
+    >>> m = finish_mesh("t", np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([[0, 1, 2]]))
+    >>> r = refine_edges(m, np.ones(3, bool))
+    >>> r.n_new, r.faces.shape, r.positions.shape
+    (3, (4, 3), (6, 3))
     """
 
     positions: np.ndarray
@@ -72,6 +92,16 @@ class Refinement:
 
     @property
     def n_new(self) -> int:
+        """K, the number of new vertices (one per bisected edge).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from prtkit.geometry.mesh import finish_mesh
+        >>> m = finish_mesh("t", np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([[0, 1, 2]]))
+        >>> refine_edges(m, np.array([False, False, True])).n_new
+        1
+        """
         return int(self.parents.shape[0])
 
 
@@ -83,6 +113,13 @@ def conforming_marks(positions, faces, marked) -> tuple[np.ndarray, np.ndarray, 
     its longest edge marked; longest (F,) is the corner whose edge is longest
     (ties go to the lowest corner).  The closure only ever adds edges at least
     as long as an edge already marked in the same face.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.subdivide import conforming_marks
+    >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    >>> marked, edges, face_edge, longest = conforming_marks(p, np.array([[0, 1, 2]]), np.array([True, False, False]))
+    >>> marked.tolist(), longest.tolist()
+    ([True, False, True], [1])
     """
     edges, fe = mesh_edges(faces)
     m = np.asarray(marked, dtype=bool).copy()
@@ -108,6 +145,16 @@ def refine_edges(mesh: Mesh, marked, check=None) -> Refinement:
     called with the refined mesh's size before anything of that size is made
     (it raises to refuse it); the size is then checked against the limit
     ``mesh_elements`` (vertices, and face indices).
+
+    Marking one edge of a lone triangle closes over its longest edge (the hypotenuse, edge (1, 2)):
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.mesh import finish_mesh
+    >>> from prtkit.geometry.subdivide import refine_edges
+    >>> m = finish_mesh("t", np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([[0, 1, 2]]))
+    >>> r = refine_edges(m, np.array([True, False, False]))  # edges (0, 1), (0, 2), (1, 2)
+    >>> r.parents.tolist(), r.closure, len(r.faces)
+    ([[0, 1], [1, 2]], 1, 3)
     """
     m0 = np.asarray(marked, dtype=bool)
     m, edges, fe, longest = conforming_marks(mesh.positions, mesh.faces, m0)
@@ -171,7 +218,15 @@ def refine_edges(mesh: Mesh, marked, check=None) -> Refinement:
 
 
 def refined_mesh(mesh: Mesh, r: Refinement, level: int | None = None) -> Mesh:
-    """The :class:`Mesh` of a refinement (name and statistics carried over)."""
+    """The :class:`Mesh` of a refinement (name and statistics carried over).
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.mesh import finish_mesh
+    >>> from prtkit.geometry.subdivide import refine_edges, refined_mesh
+    >>> m = finish_mesh("t", np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([[0, 1, 2]]))
+    >>> refined_mesh(m, refine_edges(m, np.array([False, False, True]))).positions[3].tolist()
+    [0.5, 0.5, 0.0]
+    """
     stats = dict(mesh.stats)
     if level is not None:
         stats["subdivision_level"] = level
@@ -179,7 +234,16 @@ def refined_mesh(mesh: Mesh, r: Refinement, level: int | None = None) -> Mesh:
 
 
 def subdivide_uniform(mesh: Mesh, levels: int) -> Mesh:
-    """Split every edge ``levels`` times (each level: 4 triangles per triangle; vertex order as above)."""
+    """Split every edge ``levels`` times (each level: 4 triangles per triangle; vertex order as above).
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.mesh import finish_mesh
+    >>> from prtkit.geometry.subdivide import subdivide_uniform
+    >>> m = finish_mesh("t", np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([[0, 1, 2]]))
+    >>> s = subdivide_uniform(m, 2)
+    >>> s.n_faces, s.n_vertices
+    (16, 15)
+    """
     if not isinstance(levels, (int, np.integer)) or levels < 0:
         raise ValueError(f"levels: must be an integer >= 0, got {levels!r}")
     out = mesh

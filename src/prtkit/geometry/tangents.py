@@ -39,6 +39,12 @@ def frames_from_tangents(normals: np.ndarray, tangents: np.ndarray) -> np.ndarra
 
     The tangent is orthogonalised against the normal; where it is (nearly)
     parallel to the normal or zero, the fallback axis is used.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.tangents import frames_from_tangents
+    >>> f = frames_from_tangents(np.array([[0.0, 0, 1]]), np.array([[2.0, 0, 1]]))
+    >>> f[0, :, 0].tolist(), f[0, :, 1].tolist(), bool(np.allclose(f[0].T @ f[0], np.eye(3)))
+    ([1.0, 0.0, 0.0], [0.0, 0.0, 1.0], True)
     """
     n = np.asarray(normals, dtype=np.float64)
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
@@ -56,6 +62,12 @@ def edge_neighbours(positions: np.ndarray, normals: np.ndarray, faces: np.ndarra
     """For each vertex the adjacent vertex (V,) int64 whose edge is the most perpendicular to its normal.
 
     Ties go to the lower index, so the choice is deterministic; -1 for a vertex in no face.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.tangents import edge_neighbours
+    >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [9, 9, 9]])
+    >>> edge_neighbours(p, np.tile([0.0, 0, 1], (4, 1)), np.array([[0, 1, 2]])).tolist()
+    [1, 0, 0, -1]
     """
     p = np.asarray(positions, dtype=np.float64)
     n = np.asarray(normals, dtype=np.float64)
@@ -78,7 +90,14 @@ def edge_neighbours(positions: np.ndarray, normals: np.ndarray, faces: np.ndarra
 
 
 def edge_frames(positions: np.ndarray, normals: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
-    """Frames (V, 3, 3) from the fixed neighbour edges of :func:`edge_neighbours` (on this pose's positions)."""
+    """Frames (V, 3, 3) from the fixed neighbour edges of :func:`edge_neighbours` (on this pose's positions).
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.tangents import edge_frames
+    >>> p = np.array([[0.0, 0, 0], [0, 3, 0]])
+    >>> edge_frames(p, np.tile([0.0, 0, 1], (2, 1)), np.array([1, 0]))[0, :, 0].tolist()
+    [0.0, 1.0, 0.0]
+    """
     p = np.asarray(positions, dtype=np.float64)
     nb = np.asarray(neighbours, dtype=np.int64)
     t = np.where((nb >= 0)[:, None], p[np.maximum(nb, 0)] - p, 0.0)
@@ -91,6 +110,15 @@ def uv_tangents(positions: np.ndarray, faces: np.ndarray, uvs: np.ndarray) -> np
     Per triangle, T solves e1 = du1 T + dv1 B, e2 = du2 T + dv2 B (Lengyel,
     "Computing Tangent Space Basis Vectors for an Arbitrary Mesh", 2001);
     triangles with a degenerate uv map add nothing.
+
+    u along +x in the plane z = 0:
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.tangents import uv_tangents
+    >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    >>> t = uv_tangents(p, np.array([[0, 1, 2]]), p[:, :2])
+    >>> (t / np.linalg.norm(t, axis=1, keepdims=True)).tolist()
+    [[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]
     """
     p = np.asarray(positions, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
@@ -122,6 +150,13 @@ def vertex_frames(
     None); otherwise the edge to ``neighbours`` (chosen by
     :func:`edge_neighbours` on this pose when None: pass the rest pose's
     choice when framing a deformed pose).
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.tangents import vertex_frames
+    >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    >>> frames, nb = vertex_frames(p, np.tile([0.0, 0, 1], (3, 1)), np.array([[0, 1, 2]]))
+    >>> frames.shape, nb.tolist(), frames[0, :, 1].tolist()
+    ((3, 3, 3), [1, 0, 0], [0.0, 0.0, 1.0])
     """
     if uvs is not None:
         return frames_from_tangents(normals, uv_tangents(positions, faces, uvs)), None

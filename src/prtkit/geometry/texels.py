@@ -39,6 +39,14 @@ class Texels:
     barycentrics of the sample point in that triangle; positions (N, 3) and
     normals (N, 3, unit) interpolated at it; depth : (N,) signed UV distance of
     the centre to the triangle in texels (< 0 inside).
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.texels import rasterize_texels
+    >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    >>> n = np.tile([0.0, 0, 1], (3, 1))
+    >>> t = rasterize_texels(p, n, np.array([[0, 1, 2]]), p[:, :2], (8, 8), conservative=False)
+    >>> t.size, t.index.shape[1], t.image(np.ones(t.n)).shape
+    ((8, 8), 2, (8, 8))
     """
 
     size: tuple[int, int]
@@ -51,21 +59,51 @@ class Texels:
 
     @property
     def n(self) -> int:
+        """N, the number of valid texels.
+
+        Examples
+        --------
+        >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+        >>> n, f = np.tile([0.0, 0, 1], (4, 1)), np.array([[0, 1, 2], [0, 2, 3]])
+        >>> rasterize_texels(p, n, f, p[:, :2], (2, 3)).n  # the whole 2 x 3 atlas
+        6
+        """
         return int(self.index.shape[0])
 
     def flat(self) -> np.ndarray:
-        """(N,) row-major texel numbers r * W + c."""
+        """(N,) row-major texel numbers r * W + c.
+
+        >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+        >>> n, f = np.tile([0.0, 0, 1], (4, 1)), np.array([[0, 1, 2], [0, 2, 3]])
+        >>> rasterize_texels(p, n, f, p[:, :2], (3, 2)).flat().tolist()
+        [0, 1, 2, 3, 4, 5]
+        """
         return self.index[:, 1].astype(np.int64) * self.size[0] + self.index[:, 0]
 
     def mask(self) -> np.ndarray:
-        """(H, W) bool: which texels are valid."""
+        """(H, W) bool: which texels are valid.
+
+        A square mapped to the top-left quarter of a 2 x 2 atlas covers texel (0, 0) alone:
+
+        >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+        >>> n, f = np.tile([0.0, 0, 1], (4, 1)), np.array([[0, 1, 2], [0, 2, 3]])
+        >>> rasterize_texels(p, n, f, p[:, :2] * 0.5, (2, 2), conservative=False).mask().tolist()
+        [[True, False], [False, False]]
+        """
         w, h = self.size
         m = np.zeros(h * w, bool)
         m[self.flat()] = True
         return m.reshape(h, w)
 
     def image(self, values: np.ndarray, fill: float = 0.0) -> np.ndarray:
-        """Scatter per-texel ``values`` (N, ...) into an (H, W, ...) image; empty texels get ``fill``."""
+        """Scatter per-texel ``values`` (N, ...) into an (H, W, ...) image; empty texels get ``fill``.
+
+        >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+        >>> n, f = np.tile([0.0, 0, 1], (4, 1)), np.array([[0, 1, 2], [0, 2, 3]])
+        >>> t = rasterize_texels(p, n, f, p[:, :2] * 0.5, (2, 2), conservative=False)
+        >>> t.image(np.array([5.0]), fill=-1.0).tolist()
+        [[5.0, -1.0], [-1.0, -1.0]]
+        """
         w, h = self.size
         v = np.asarray(values)
         out = np.full((h * w,) + v.shape[1:], fill, dtype=v.dtype)
@@ -118,6 +156,13 @@ def candidate_texels(t: np.ndarray, faces: np.ndarray, w: int, h: int, radius: f
     t : (V, 2) vertex positions in texel units (uv * (W, H)); faces (F, 3).
     Returns face (M,) int64, texel (M,) int64 (r * W + c), signed distance (M,)
     (< 0 inside) and the barycentrics (M, 3) of the closest point.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.texels import candidate_texels
+    >>> t = np.array([[0.0, 0], [2, 0], [0, 2]])  # in texel units: the lower-left half of a 2 x 2 atlas
+    >>> face, texel, dist, bary = candidate_texels(t, np.array([[0, 1, 2]]), 2, 2, radius=0.0)
+    >>> texel.tolist(), (dist.round(6) == 0).tolist()  # texel 3's centre is outside; 1's and 2's on the hypotenuse
+    ([0, 1, 2], [False, True, True])
     """
     tri = t[faces]  # (F, 3, 2)
     lo = np.floor(tri.min(1) - 0.5 - radius).astype(np.int64)
@@ -159,6 +204,15 @@ def rasterize_texels(positions, normals, faces, uvs, size: tuple[int, int], cons
     for centres outside every triangle, the nearest one (ties: the lowest
     triangle index), so the result is deterministic.  ``conservative=False``
     keeps only texels whose centre is inside a triangle.
+
+    A square as two triangles, its UVs covering a 4 x 4 atlas: every texel is valid:
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.texels import rasterize_texels
+    >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+    >>> t = rasterize_texels(p, np.tile([0.0, 0, 1], (4, 1)), np.array([[0, 1, 2], [0, 2, 3]]), p[:, :2], (4, 4))
+    >>> t.n, bool(t.mask().all()), t.normals[0].tolist()
+    (16, True, [0.0, 0.0, 1.0])
     """
     w, h = size
     t = np.asarray(uvs, dtype=float) * (w, h)
@@ -191,6 +245,14 @@ def dilate(image: np.ndarray, valid: np.ndarray, rings: int) -> tuple[np.ndarray
     image : (H, W, ...) values; valid : (H, W) bool.  Each ring gives every
     empty texel with a valid 8-neighbour the mean of those neighbours, then
     counts it valid.  Returns the filled image (float) and the new mask.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.texels import dilate
+    >>> img, ok = np.zeros((1, 3)), np.array([[True, False, False]])
+    >>> img[0, 0] = 2.0
+    >>> filled, valid = dilate(img, ok, 1)
+    >>> filled.tolist(), valid.tolist()
+    ([[2.0, 2.0, 0.0]], [[True, True, False]])
     """
     img = np.array(image, dtype=np.float64 if image.dtype == np.float64 else np.float32)
     ok = np.array(valid, dtype=bool)
@@ -220,6 +282,14 @@ def bilinear_taps(uv: np.ndarray, size: tuple[int, int]):
 
     The same rule as OpenGL's GL_LINEAR with CLAMP_TO_EDGE: x = u W - 1/2,
     taps floor(x) and floor(x) + 1, clamped to the texture.
+
+    The point u = 0.5 of a 2-texel-wide row lies halfway between the two texel centres:
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.texels import bilinear_taps
+    >>> taps, w = bilinear_taps(np.array([[0.5, 0.5]]), (2, 1))
+    >>> sorted(zip(taps[0].tolist(), w[0].tolist()))
+    [(0, 0.0), (0, 0.5), (1, 0.0), (1, 0.5)]
     """
     w, h = size
     x = np.asarray(uv[:, 0], float) * w - 0.5
@@ -237,7 +307,13 @@ def bilinear_taps(uv: np.ndarray, size: tuple[int, int]):
 
 
 def bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """Bilinear lookup (GL_LINEAR, clamp to edge) of an (H, W, ...) image at UV points (M, 2): (M, ...)."""
+    """Bilinear lookup (GL_LINEAR, clamp to edge) of an (H, W, ...) image at UV points (M, 2): (M, ...).
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.texels import bilinear
+    >>> bilinear(np.array([[0.0, 4.0]]), np.array([[0.5, 0.5], [0.0, 0.5]])).tolist()
+    [2.0, 0.0]
+    """
     h, w = image.shape[:2]
     idx, wts = bilinear_taps(uv, (w, h))
     flat = image.reshape((h * w,) + image.shape[2:])

@@ -46,7 +46,15 @@ _FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 def check_device(device: str) -> str:
-    """``device`` if it names a tracer ("cpu", "cuda", "cuda:N", "warp-cpu"), else a ValueError."""
+    """``device`` if it names a tracer ("cpu", "cuda", "cuda:N", "warp-cpu"), else a ValueError.
+
+    >>> from prtkit.geometry.warp_raycast import check_device
+    >>> check_device("cuda:1")
+    'cuda:1'
+    >>> check_device("gpu")
+    Traceback (most recent call last):
+    ValueError: device: expected cpu, cuda, cuda:N or warp-cpu, got 'gpu'
+    """
     d = str(device)
     if d in DEVICES or (d.startswith("cuda:") and d[5:].isdigit()):
         return d
@@ -54,7 +62,14 @@ def check_device(device: str) -> str:
 
 
 def make_ray_scene(positions: np.ndarray, faces: np.ndarray, device: str = "cpu"):
-    """The ray scene of one triangle soup on ``device``: a RayScene (Embree) for "cpu", else a WarpScene."""
+    """The ray scene of one triangle soup on ``device``: a RayScene (Embree) for "cpu", else a WarpScene.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.warp_raycast import make_ray_scene
+    >>> s = make_ray_scene(np.array([[-1.0, -1, 0], [1, -1, 0], [0, 1, 0]]), np.array([[0, 1, 2]]))
+    >>> type(s).__name__, s.occluded([[0.0, 0, 1]], [[0.0, 0, -1]]).tolist()
+    ('RayScene', [True])
+    """
     d = check_device(device)
     if d == "cpu":
         return RayScene(positions, faces)

@@ -228,7 +228,17 @@ class Renames:
             del self.waiting[key]
 
     def commit(self) -> None:
-        """Rename every waiting temporary file onto its target; a failure removes the rest and raises."""
+        """Rename every waiting temporary file onto its target; a failure removes the rest and raises.
+
+        >>> import os, tempfile
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     with deferred_renames() as journal:
+        ...         atomic_write_bytes(os.path.join(d, "x.bin"), b"1")
+        ...         before = os.listdir(d) == ["x.bin"]
+        ...         journal.commit()
+        ...     print(before, os.listdir(d))
+        False ['x.bin']
+        """
         while self.waiting:
             key = next(iter(self.waiting))
             tmp, path = self.waiting[key]

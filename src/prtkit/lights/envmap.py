@@ -108,7 +108,14 @@ class Environment:
 
     @classmethod
     def from_array(cls, pixels, source: str = "") -> Environment:
-        """Wrap an array: (H, 2H, 3) is equirect, (6, S, S, 3) is a cube."""
+        """Wrap an array: (H, 2H, 3) is equirect, (6, S, S, 3) is a cube.
+
+        >>> [Environment.from_array(a).layout for a in (np.ones((4, 8, 3), np.uint8), np.ones((6, 2, 2, 3)))]
+        ['equirect', 'cube']
+        >>> Environment.from_array(np.full((4, 8, 3), np.nan))
+        Traceback (most recent call last):
+        ValueError: pixels: contains NaN or Inf
+        """
         a = np.asarray(pixels)
         if a.dtype not in (np.float32, np.float64):
             a = a.astype(np.float64)

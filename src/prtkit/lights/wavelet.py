@@ -68,10 +68,21 @@ class SparseLight:
 
     @property
     def terms(self) -> int:
+        """K, the number of kept terms.
+
+        Examples
+        --------
+        >>> SparseLight(1, np.array([0, 3]), np.ones((2, 3))).terms
+        2
+        """
         return int(self.indices.shape[0])
 
     def dense(self) -> np.ndarray:
-        """All 6 N^2 coefficients (3, 6 N^2), zero outside the kept terms."""
+        """All 6 N^2 coefficients (3, 6 N^2), zero outside the kept terms.
+
+        >>> SparseLight(1, np.array([5]), np.array([[1.0, 2.0, 3.0]])).dense()[:, 5].tolist()
+        [1.0, 2.0, 3.0]
+        """
         out = np.zeros((3, 6 * self.size * self.size))
         out[:, self.indices] = self.values.T
         return out
@@ -106,16 +117,32 @@ class WaveletLight:
             )
 
     def cube(self) -> np.ndarray:
-        """The mean-radiance cube (6, N, N, 3) (the inverse transform)."""
+        """The mean-radiance cube (6, N, N, 3) (the inverse transform).
+
+        >>> c = np.zeros((3, 6))  # cube size 1: one scaling coefficient per face, the face's mean
+        >>> c[:, 2] = [1.0, 2.0, 3.0]
+        >>> WaveletLight(1, c).cube()[2, 0, 0].tolist(), WaveletLight(1, c).cube()[0, 0, 0].tolist()
+        ([1.0, 2.0, 3.0], [0.0, 0.0, 0.0])
+        """
         return np.moveaxis(wavelet.wavelet_to_cube(self.coeffs, self.size), 0, -1)
 
     def terms(self, k: int, weighting: str = "area", transport=None) -> SparseLight:
-        """The K best terms (Ng 2003 section 5): see :func:`prtkit.wavelet.top_k`."""
+        """The K best terms (Ng 2003 section 5): see :func:`prtkit.wavelet.top_k`.
+
+        >>> c = np.zeros((3, 6))
+        >>> c[:, 4], c[:, 1] = 5.0, 0.1
+        >>> WaveletLight(1, c).terms(1).indices.tolist()  # the largest term
+        [4]
+        """
         idx, val = wavelet.top_k(self.coeffs, k, weighting, transport)
         return SparseLight(self.size, idx, val, weighting)
 
     def all_terms(self) -> SparseLight:
-        """Every coefficient (K = 6 N^2): the untruncated light."""
+        """Every coefficient (K = 6 N^2): the untruncated light.
+
+        >>> WaveletLight(1, np.ones((3, 6))).all_terms().indices.tolist()
+        [0, 1, 2, 3, 4, 5]
+        """
         m = self.coeffs.shape[1]
         return SparseLight(self.size, np.arange(m, dtype=np.int64), self.coeffs.T.copy(), "none")
 

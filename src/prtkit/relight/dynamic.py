@@ -66,7 +66,15 @@ class LocalLight:
     radius: float = 0.0
 
     def transformed(self, rot: np.ndarray, trans: np.ndarray, scale: float) -> LocalLight:
-        """The light in the frame where a world point x is at R^T (x - t) / s (a node's local frame)."""
+        """The light in the frame where a world point x is at R^T (x - t) / s (a node's local frame).
+
+        A sphere light keeps its radiance; its position and radius shrink with the frame:
+
+        >>> s = LocalLight("sphere", np.array([4.0, 0, 0]), np.ones(3), radius=1.0)
+        >>> t = s.transformed(np.eye(3), np.array([2.0, 0, 0]), 2.0)
+        >>> t.position.tolist(), t.radius, t.color.tolist()
+        ([1.0, 0.0, 0.0], 0.5, [1.0, 1.0, 1.0])
+        """
         pos = (np.asarray(self.position) - trans) @ rot / scale
         axis = None if self.axis is None else np.asarray(self.axis) @ rot
         # Distances shrink by 1/s in the local frame; point intensities are per distance^2, so scale them.
@@ -74,7 +82,15 @@ class LocalLight:
         return LocalLight(self.kind, pos, color, axis, self.inner, self.outer, self.radius / scale)
 
     def sh(self, points: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
-        """L (V, n^2, 3) and its gradient (V, 3, n^2, 3) at ``points`` (V, 3)."""
+        """L (V, n^2, 3) and its gradient (V, 3, n^2, 3) at ``points`` (V, 3).
+
+        A point light of intensity 4 at distance 2 straight up: L = (I / d^2) Y(+Y), and Y_10 (m = 0 about +Y,
+        prtkit's convention) is sqrt(3 / (4 pi)) there:
+
+        >>> L, dL = LocalLight("point", np.array([0.0, 2.0, 0.0]), np.full(3, 4.0)).sh(np.zeros((1, 3)), 2)
+        >>> L[0, :, 0].round(6).tolist(), round(float(np.sqrt(3 / (4 * np.pi))), 6), dL.shape
+        ([0.282095, 0.0, 0.488603, 0.0], 0.488603, (1, 3, 4, 3))
+        """
         if self.kind == "sphere":
             return sphere_light_local(self.position, self.radius, self.color, points, order)
         spot = (self.axis, self.inner, self.outer) if self.kind == "spot" else None

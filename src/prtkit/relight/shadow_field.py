@@ -44,7 +44,13 @@ from ..transfer.shadow_field import OcclusionField
 
 
 def frame_angles(cos_t, sin_t, cos_p, sin_p) -> tuple[np.ndarray, np.ndarray]:
-    """Euler angles (alpha, beta) of F = Ry(alpha) Rx(beta), which carries +Y to (sin t cos p, cos t, sin t sin p)."""
+    """Euler angles (alpha, beta) of F = Ry(alpha) Rx(beta), which carries +Y to (sin t cos p, cos t, sin t sin p).
+
+    The +X direction (t = 90 degrees, p = 0) is reached by alpha = beta = 90 degrees:
+
+    >>> [round(float(a), 6) for a in frame_angles(0.0, 1.0, 1.0, 0.0)], round(np.pi / 2, 6)
+    ([1.570796, 1.570796], 1.570796)
+    """
     return np.pi / 2 - np.arctan2(sin_p, cos_p), np.arctan2(sin_t, cos_t)
 
 
@@ -55,6 +61,15 @@ def local_table(field: OcclusionField) -> np.ndarray:
     carries +Y to u it changes slowly with u (a sphere's is the same cap at every direction), where the
     object-frame coefficients turn with u; r^2 O changes slowly with r.  Computed once per field and kept
     on it (``field.local``).
+
+    A field whose coefficients fall as 1 / r^2 is a constant table (r^2 O):
+
+    >>> from prtkit.transfer.shadow_field import OcclusionField
+    >>> r = np.array([1.0, 2.0])
+    >>> c = np.tile((1 / r**2)[:, None, None, None], (1, 3, 4, 1)).astype(np.float32)
+    >>> f = OcclusionField(np.zeros(3), 1.0, r, c)
+    >>> local_table(f).shape, bool(np.allclose(local_table(f), 1.0))
+    ((2, 3, 4, 1), True)
     """
     if field.local is None:
         s_count, t_count, p_count, n2 = field.coeffs.shape
@@ -71,7 +86,17 @@ def local_table(field: OcclusionField) -> np.ndarray:
 
 
 def field_occlusion(field: OcclusionField, points) -> np.ndarray:
-    """O (N, n^2) float64: the SH of the directions ``field``'s object blocks, at ``points`` (N, 3) of its frame."""
+    """O (N, n^2) float64: the SH of the directions ``field``'s object blocks, at ``points`` (N, 3) of its frame.
+
+    A field falling as 1 / r^2 is looked up exactly between the shells and beyond the last:
+
+    >>> from prtkit.transfer.shadow_field import OcclusionField
+    >>> r = np.array([1.0, 2.0])
+    >>> c = np.tile((1 / r**2)[:, None, None, None], (1, 3, 4, 1)).astype(np.float32)
+    >>> f = OcclusionField(np.zeros(3), 1.0, r, c)
+    >>> field_occlusion(f, [[1.5, 0, 0], [0, 0, 4.0]])[:, 0].round(6).tolist()  # 1 / 1.5^2, 1 / 4^2
+    [0.444444, 0.0625]
+    """
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     coeffs = local_table(field)
     s_count, t_count, p_count, n2 = coeffs.shape
@@ -106,6 +131,15 @@ def posed_occlusion(field: OcclusionField, points, rotation, translation, scale:
     """O (N, n^2) at ``points`` (N, 3) of a frame in which the blocker's point p sits at s R p + t, in that frame.
 
     rotation R (3, 3) proper orthogonal, translation t (3,), scale s > 0 (a node's uniform scale).
+
+    The same 1 / r^2 field moved to (5, 0, 0) and scaled by 2: a point 3 from it is 1.5 from the object's centre:
+
+    >>> from prtkit.transfer.shadow_field import OcclusionField
+    >>> r = np.array([1.0, 2.0])
+    >>> c = np.tile((1 / r**2)[:, None, None, None], (1, 3, 4, 1)).astype(np.float32)
+    >>> f = OcclusionField(np.zeros(3), 1.0, r, c)
+    >>> posed_occlusion(f, [[5.0, 3, 0]], np.eye(3), [5.0, 0, 0], 2.0).round(6).tolist()
+    [[0.444444]]
     """
     r = np.asarray(rotation, dtype=np.float64)
     local = (np.asarray(points, dtype=np.float64) - np.asarray(translation, dtype=np.float64)) @ r / float(scale)
@@ -115,7 +149,15 @@ def posed_occlusion(field: OcclusionField, points, rotation, translation, scale:
 
 
 def product_rows(a: np.ndarray, b: np.ndarray, order: int) -> np.ndarray:
-    """Row-wise SH products (N, n^2) of a, b (N, n^2), truncated to ``order`` (one BLAS product with Gaunt)."""
+    """Row-wise SH products (N, n^2) of a, b (N, n^2), truncated to ``order`` (one BLAS product with Gaunt).
+
+    The constant function 1 (sqrt(4 pi) in c_0) times any b is b:
+
+    >>> one = np.array([[np.sqrt(4 * np.pi), 0, 0, 0]])
+    >>> b = np.array([[0.5, 0.1, -0.2, 0.3]])
+    >>> bool(np.allclose(product_rows(one, b, 2), b))
+    True
+    """
     n2 = order * order
     g = gaunt_tensor(order, order, order).reshape(n2 * n2, n2)
     out: np.ndarray = (a[:, :, None] * b[:, None, :]).reshape(len(a), n2 * n2) @ g
@@ -127,6 +169,9 @@ def field_visibility(points, blockers, order: int, chunk: int = 8192) -> np.ndar
 
     blockers : [(field, R, t, s), ...], each blocker posed in the receiver's frame as in
     :func:`posed_occlusion`; every field of ``order``.  With no blockers, V = 1 (sqrt(4 pi) in c_0).
+
+    >>> field_visibility(np.zeros((2, 3)), [], 2).round(6).tolist()  # no blockers: V = 1
+    [[3.544908, 0.0, 0.0, 0.0], [3.544908, 0.0, 0.0, 0.0]]
     """
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     n2 = order * order

@@ -288,10 +288,24 @@ class LogVisibilityTable:
 
     @property
     def order(self) -> int:
+        """The SH order n: zonal terms per angular radius.
+
+        Examples
+        --------
+        >>> LogVisibilityTable(np.linspace(0.0, 1.0, 3), np.zeros((3, 4))).order
+        4
+        """
         return int(self.zonal.shape[1])
 
     def lookup(self, alpha: npt.ArrayLike) -> FloatArray:
-        """Linearly interpolated zonal log-visibility (..., order) at angular radii ``alpha``."""
+        """Linearly interpolated zonal log-visibility (..., order) at angular radii ``alpha``.
+
+        A table linear in alpha is looked up exactly; radii past the last are clamped to it:
+
+        >>> a = np.linspace(0.0, 1.0, 5)
+        >>> LogVisibilityTable(a, np.outer(a, [1.0, -2.0])).lookup([0.3, 2.0]).round(12).tolist()
+        [[0.3, -0.6], [1.0, -2.0]]
+        """
         a = np.clip(np.asarray(alpha, dtype=np.float64), 0.0, self.alphas[-1])
         step = self.alphas[1] - self.alphas[0]
         t = a / step

@@ -79,7 +79,11 @@ class ZonalFit:
 
     @property
     def relative_rms(self) -> float:
-        """sqrt(sum error / sum energy) over all vertices (0 for an all-zero input)."""
+        """sqrt(sum error / sum energy) over all vertices (0 for an all-zero input).
+
+        >>> ZonalFit(np.zeros((1, 1, 3)), np.zeros((1, 1, 2)), np.array([0.0]), np.array([0.0])).relative_rms
+        0.0
+        """
         e = float(self.energy.sum())
         return math.sqrt(float(self.error.sum()) / e) if e > 0 else 0.0
 

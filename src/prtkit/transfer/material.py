@@ -90,10 +90,23 @@ class GlossyMaterial:
 
     @property
     def phong_exponent(self) -> float:
+        """The exponent of the Phong lobe about R: ``exponent``, or a quarter of it for Blinn-Phong.
+
+        Examples
+        --------
+        >>> GlossyMaterial("blinn", 64.0).phong_exponent, GlossyMaterial("phong", 64.0).phong_exponent
+        (16.0, 64.0)
+        """
         return self.exponent if self.lobe == "phong" else self.exponent / 4.0
 
     def lobe_factors(self, order: int) -> np.ndarray:
-        """Funk-Hecke factors a_l (order,) of the normalised lobe (a_0 = 1): alpha_l G*_l of the seed."""
+        """Funk-Hecke factors a_l (order,) of the normalised lobe (a_0 = 1): alpha_l G*_l of the seed.
+
+        Exponent 0 is the uniform hemisphere 1 / (2 pi): a_l is the integral of P_l over 0..1 (1, 1/2, 0):
+
+        >>> (GlossyMaterial("phong", 0.0).lobe_factors(3).round(12) + 0.0).tolist()
+        [1.0, 0.5, 0.0]
+        """
         e = self.phong_exponent
         if e <= 64:
             return sh.phong(order, e)
@@ -105,17 +118,34 @@ class GlossyMaterial:
 
     @staticmethod
     def diffuse_factors(order: int) -> np.ndarray:
-        """A_l / pi (order,): the clamped cosine with the Lambertian 1/pi."""
+        """A_l / pi (order,): the clamped cosine with the Lambertian 1/pi.
+
+        >>> (GlossyMaterial.diffuse_factors(3) * 12).round(12).tolist()  # A_l / pi = 1, 2/3, 1/4
+        [12.0, 8.0, 3.0]
+        """
         return sh.clamped_cosine(order) / math.pi
 
     def grey(self) -> GlossyMaterial:
-        """Rec. 709 luminance of both colours (what a 1-channel bake's bounces use)."""
+        """Rec. 709 luminance of both colours (what a 1-channel bake's bounces use).
+
+        >>> g = GlossyMaterial(diffuse=(1.0, 0.0, 0.0), specular=(0.0, 1.0, 0.0)).grey()
+        >>> g.diffuse, g.specular
+        ((0.2126, 0.2126, 0.2126), (0.7152, 0.7152, 0.7152))
+        """
         w = np.array([0.2126, 0.7152, 0.0722])
         return GlossyMaterial(
             self.lobe, self.exponent, (float(np.dot(w, self.diffuse)),) * 3, (float(np.dot(w, self.specular)),) * 3
         )
 
     def to_meta(self) -> dict:
+        """The bake's ``meta["material"]`` block (JSON types); :meth:`from_meta` reads it back.
+
+        Examples
+        --------
+        >>> meta = GlossyMaterial("blinn", 64.0).to_meta()
+        >>> meta["type"], meta["phong_exponent"], meta["diffuse"]
+        ('glossy', 16.0, [0.5, 0.5, 0.5])
+        """
         return {
             "type": "glossy",
             "lobe": self.lobe,
@@ -127,6 +157,14 @@ class GlossyMaterial:
 
     @classmethod
     def from_meta(cls, meta) -> GlossyMaterial:
+        """The material of a ``meta["material"]`` block (:meth:`to_meta`); ValueError for any other block.
+
+        Examples
+        --------
+        >>> GlossyMaterial.from_meta({"type": "lambert"})
+        Traceback (most recent call last):
+        ValueError: material: expected a glossy material block, got {'type': 'lambert'}
+        """
         if not isinstance(meta, dict) or meta.get("type") != "glossy":
             raise ValueError(f"material: expected a glossy material block, got {meta!r}")
         try:
@@ -136,6 +174,14 @@ class GlossyMaterial:
 
     @classmethod
     def parse(cls, lobe: str = DEFAULT_LOBE, specular=0.5, diffuse=0.5) -> GlossyMaterial:
+        """The material of a lobe string (``phong:E`` or ``blinn:E``) and colours (a grey level or RGB; None: 0.5).
+
+        Examples
+        --------
+        >>> m = GlossyMaterial.parse("phong:8", specular=(0.1, 0.2, 0.3), diffuse=None)
+        >>> m.exponent, m.specular, m.diffuse
+        (8.0, (0.1, 0.2, 0.3), (0.5, 0.5, 0.5))
+        """
         kind, e = parse_lobe(lobe)
         d = _colour(diffuse if diffuse is not None else 0.5, "diffuse")
         s = _colour(specular if specular is not None else 0.5, "specular")

@@ -77,7 +77,16 @@ def read_merl(path) -> np.ndarray:
 
 
 def merl_indices(wo, wi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(i_h, i_d, i_p) int64 arrays (A, B) of the table cells of local direction pairs wo (A, 3), wi (B, 3)."""
+    """(i_h, i_d, i_p) int64 arrays (A, B) of the table cells of local direction pairs wo (A, 3), wi (B, 3).
+
+    wo = wi = the normal is cell (0, 0, 0); a mirror pair at 45 degrees has theta_d 45 degrees (cell 45 of 90):
+
+    >>> s = np.sqrt(0.5)
+    >>> [int(a[0, 0]) for a in merl_indices([[0.0, 0.0, 1.0]], [[0.0, 0.0, 1.0]])]
+    [0, 0, 0]
+    >>> [int(a[0, 0]) for a in merl_indices([[s, 0.0, s]], [[-s, 0.0, s]])][:2]
+    [0, 45]
+    """
     o = np.asarray(wo, dtype=np.float64)[:, None, :]
     i = np.asarray(wi, dtype=np.float64)[None, :, :]
     h = o + i

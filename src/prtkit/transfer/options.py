@@ -45,7 +45,14 @@ class Range:
     hi: int
 
     def check(self, value: object) -> int:
-        """``value`` as an int; ParameterError ``"<parameter>: must be lo..hi, got X"`` otherwise."""
+        """``value`` as an int; ParameterError ``"<parameter>: must be lo..hi, got X"`` otherwise.
+
+        >>> ORDER.check(3)
+        3
+        >>> ORDER.check(11)
+        Traceback (most recent call last):
+        prtkit.errors.ParameterError: order: must be 1..10, got 11
+        """
         if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not self.lo <= int(value) <= self.hi:
             raise ParameterError(self.parameter, f"must be {self.lo}..{self.hi}, got {value!r}")
         return int(value)
@@ -106,6 +113,16 @@ class BakeOptions:
     device: str = "cpu"
 
     def check(self) -> BakeOptions:
+        """``self`` if every option is valid; else a ValueError (ParameterError for the order) naming it.
+
+        Examples
+        --------
+        >>> BakeOptions(order=3).check().order
+        3
+        >>> BakeOptions(mode="sideways").check()
+        Traceback (most recent call last):
+        ValueError: mode: unknown mode 'sideways' (expected one of unshadowed, shadowed, interreflected, subsurface)
+        """
         from ..geometry.warp_raycast import check_device  # numpy: loaded by a bake, not by the parsers
 
         if self.mode not in MODES:

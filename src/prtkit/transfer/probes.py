@@ -61,7 +61,11 @@ DEPTH_LEVELS = 65535
 
 
 def min_rays(order: int) -> int:
-    """The fewest rays :func:`sphere_pattern` takes for ``order``: ``order`` rings of 2 order - 1 azimuths."""
+    """The fewest rays :func:`sphere_pattern` takes for ``order``: ``order`` rings of 2 order - 1 azimuths.
+
+    >>> min_rays(3)  # 3 rings of 5 azimuths
+    15
+    """
     return order * (2 * order - 1)
 
 
@@ -93,6 +97,10 @@ def sphere_pattern(rays: int, order: int, seed: int = 0) -> tuple[np.ndarray, np
     at least ``order``), each with at least 2 order - 1 equally spaced azimuths (more where the ring is longer,
     in proportion to sin(theta)), turned by a seeded random phase per ring.  Exact for any product of two SH
     of ``order``; ParameterError ``rays`` below :func:`min_rays`.
+
+    >>> dirs, w = sphere_pattern(64, 3)
+    >>> bool(np.allclose(np.linalg.norm(dirs, axis=1), 1)), round(float(w.sum() / np.pi), 9)
+    (True, 4.0)
     """
     n = ORDER.check(order)
     need = min_rays(n)
@@ -121,7 +129,11 @@ def sphere_pattern(rays: int, order: int, seed: int = 0) -> tuple[np.ndarray, np
 
 
 def oct_encode(dirs: np.ndarray) -> np.ndarray:
-    """Octahedral coordinates (N, 2) in [-1, 1] of unit directions (N, 3) about +Y (u from x, v from z)."""
+    """Octahedral coordinates (N, 2) in [-1, 1] of unit directions (N, 3) about +Y (u from x, v from z).
+
+    >>> oct_encode(np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])).tolist()  # +Y at the centre, +X on the right
+    [[0.0, 0.0], [1.0, 0.0]]
+    """
     d = np.asarray(dirs, dtype=np.float64)
     a = (np.abs(d[:, 0]) + np.abs(d[:, 1])) + np.abs(d[:, 2])
     u, v = d[:, 0] / a, d[:, 2] / a
@@ -132,13 +144,22 @@ def oct_encode(dirs: np.ndarray) -> np.ndarray:
 
 
 def oct_texel(dirs: np.ndarray, size: int) -> np.ndarray:
-    """The octahedral texel (N,) int64, row-major ``v * size + u``, of unit directions (N, 3)."""
+    """The octahedral texel (N,) int64, row-major ``v * size + u``, of unit directions (N, 3).
+
+    >>> oct_texel(np.array([[0.0, 1.0, 0.0]]), 4).tolist()  # the centre (0, 0) lies in texel (2, 2)
+    [10]
+    """
     uv = np.clip(((oct_encode(dirs) + 1.0) * 0.5 * size).astype(np.int64), 0, size - 1)
     return uv[:, 1] * size + uv[:, 0]
 
 
 def oct_decode(uv: np.ndarray) -> np.ndarray:
-    """Unit directions (N, 3) of octahedral coordinates (N, 2) (the inverse of :func:`oct_encode`)."""
+    """Unit directions (N, 3) of octahedral coordinates (N, 2) (the inverse of :func:`oct_encode`).
+
+    >>> d = np.array([[0.6, 0.0, 0.8], [0.0, -1.0, 0.0], [0.48, 0.6, -0.64]])
+    >>> bool(np.allclose(oct_decode(oct_encode(d)), d))
+    True
+    """
     u, v = uv[:, 0], uv[:, 1]
     y = 1.0 - np.abs(u) - np.abs(v)
     low = y < 0
@@ -150,7 +171,13 @@ def oct_decode(uv: np.ndarray) -> np.ndarray:
 
 def depth_footprint(dirs: np.ndarray, size: int) -> np.ndarray:
     """(R, size**2) 0/1 float64: the rays each depth texel averages: its own rays and those within one texel
-    width (sqrt(4 pi) / size radians) of its centre, and at least the ray nearest its centre."""
+    width (sqrt(4 pi) / size radians) of its centre, and at least the ray nearest its centre.
+
+    >>> dirs, _ = sphere_pattern(64, 2)
+    >>> fp = depth_footprint(dirs, 4)
+    >>> fp.shape, bool((fp.sum(0) >= 1).all())  # every texel averages a ray at least
+    ((64, 16), True)
+    """
     t = (np.arange(size) + 0.5) / size * 2.0 - 1.0
     uu, vv = np.meshgrid(t, t, indexing="xy")
     centres = oct_decode(np.stack([uu.ravel(), vv.ravel()], axis=1))
@@ -369,6 +396,14 @@ def probe_transfer(
     max_shift : how far a probe may be moved out of geometry (default: unlimited); push : how far past
     the back face it is moved (default 1e-3 of ``far``).  max_distance : ignore occluders farther away.
     ``block_rays`` and ``threads`` change the speed only, never a byte of the result.
+
+    A probe far from the only triangle sees the light unchanged: M is the identity (the pattern integrates exactly):
+
+    >>> from prtkit.geometry.raycast import RayScene
+    >>> scene = RayScene(np.array([[9.0, 0, 0], [9, 0.01, 0], [9, 0, 0.01]]), np.array([[0, 1, 2]]))
+    >>> pt = probe_transfer(scene, [[0.0, 0.0, 0.0]], order=2, rays=64, seed=1)
+    >>> pt.transfer.shape, bool(np.allclose(pt.transfer[0], np.eye(4), atol=1e-5)), pt.valid.tolist()
+    ((1, 4, 4), True, [True])
     """
     job = ProbeJob(scene, points, order, rays, seed, mode, far=far, max_shift=max_shift, push=push,
                    depth_size=depth_size, max_distance=max_distance, surface=surface, threads=threads,
@@ -378,7 +413,11 @@ def probe_transfer(
 
 def grid_counts(bounds, spacing: float) -> tuple[int, int, int]:
     """Probes per axis for cells of about ``spacing`` over ``bounds`` (lo (3,), hi (3,)): ceil(extent / spacing),
-    at least 1."""
+    at least 1.
+
+    >>> grid_counts(([0.0, 0.0, 0.0], [2.0, 1.0, 0.1]), 0.5)
+    (4, 2, 1)
+    """
     lo, hi = (np.asarray(b, np.float64) for b in bounds)
     if not (spacing > 0 and math.isfinite(spacing)):
         raise ParameterError("spacing", f"must be a finite distance > 0, got {spacing!r}")
@@ -387,7 +426,11 @@ def grid_counts(bounds, spacing: float) -> tuple[int, int, int]:
 
 def probe_grid(bounds, counts) -> np.ndarray:
     """The probe points (NX*NY*NZ, 3) of a grid: probe (i, j, k) at the centre of cell (i, j, k) of ``bounds``
-    (lo, hi) cut into ``counts`` = (NX, NY, NZ) cells, at row (i * NY + j) * NZ + k."""
+    (lo, hi) cut into ``counts`` = (NX, NY, NZ) cells, at row (i * NY + j) * NZ + k.
+
+    >>> probe_grid(([0.0, 0.0, 0.0], [2.0, 1.0, 1.0]), (2, 1, 1)).tolist()
+    [[0.5, 0.5, 0.5], [1.5, 0.5, 0.5]]
+    """
     lo, hi = (np.asarray(b, np.float64) for b in bounds)
     if lo.shape != (3,) or hi.shape != (3,) or not np.all(np.isfinite(lo)) or not np.all(np.isfinite(hi)):
         raise ParameterError("bounds", "expected finite xmin,ymin,zmin,xmax,ymax,zmax")

@@ -31,7 +31,14 @@ from .options import BakeOptions
 @dataclass
 class SurfaceLight:
     """What the scene's surfaces send toward a probe: per vertex of the traced scene the transfer T
-    (V, n^2) float64 (exit radiance = T . L) and the triangles (F, 3) of the ray scene, same numbering."""
+    (V, n^2) float64 (exit radiance = T . L) and the triangles (F, 3) of the ray scene, same numbering.
+
+    >>> SurfaceLight([[0, 1, 2]], np.array([[1.0, -4.0], [0.0, 0.0], [0.0, 0.0]])).top  # the largest |T|
+    4.0
+    >>> SurfaceLight([[0, 1, 3]], np.zeros((3, 1)))
+    Traceback (most recent call last):
+    prtkit.errors.ParameterError: surface: faces index vertices the transfer does not have
+    """
 
     faces: np.ndarray
     transfer: np.ndarray
@@ -47,7 +54,15 @@ class SurfaceLight:
 
 
 def scene_mesh(meshes: Sequence[Mesh]) -> Mesh:
-    """One mesh of ``meshes`` (the scene and its blockers), vertices in order, albedo 1 where a mesh has none."""
+    """One mesh of ``meshes`` (the scene and its blockers), vertices in order, albedo 1 where a mesh has none.
+
+    >>> from prtkit.geometry.mesh import Mesh
+    >>> a = Mesh(np.eye(3), np.array([[0, 1, 2]]), np.eye(3))
+    >>> b = Mesh(np.eye(3), np.array([[0, 1, 2]]), np.eye(3), albedo=np.full((3, 3), 0.5))
+    >>> s = scene_mesh([a, b])
+    >>> s.faces.tolist(), s.albedo[:, 0].tolist()
+    ([[0, 1, 2], [3, 4, 5]], [1.0, 1.0, 1.0, 0.5, 0.5, 0.5])
+    """
     positions, faces, _ = combine(list(meshes))
     normals = np.vstack([m.normals for m in meshes])
     albedo = None
@@ -112,14 +127,23 @@ def surface_light(
 
 
 def split_bits(rays: int) -> tuple[int, int]:
-    """Bits (A, B) of the two fixed-point factors of R = ``rays`` terms: A + B = 52 - ceil(log2 R)."""
+    """Bits (A, B) of the two fixed-point factors of R = ``rays`` terms: A + B = 52 - ceil(log2 R).
+
+    >>> split_bits(1024)  # 52 - 10 bits in all
+    (21, 21)
+    """
     total = 52 - max(1, int(rays) - 1).bit_length()
     return total // 2, total - total // 2
 
 
 def fixed(values: np.ndarray, top: float, bits: int) -> tuple[np.ndarray, int]:
     """``values`` (|v| <= ``top``) as integers (float64) of at most ``bits`` - 1 bits and a margin, and the
-    exponent s: values ~ ints * 2**-s (s from ``top`` alone, so the same for every block)."""
+    exponent s: values ~ ints * 2**-s (s from ``top`` alone, so the same for every block).
+
+    >>> ints, s = fixed(np.array([0.5, -0.25]), 1.0, 8)
+    >>> (ints * 2.0**-s).tolist(), bool(abs(ints).max() < 2**7)
+    ([0.5, -0.25], True)
+    """
     if top <= 0.0 or not math.isfinite(top):
         return np.zeros_like(values, dtype=np.float64), 0
     s = bits - 1 - math.frexp(top)[1]
@@ -127,7 +151,14 @@ def fixed(values: np.ndarray, top: float, bits: int) -> tuple[np.ndarray, int]:
 
 
 class BounceGather:
-    """The surface term of a block of probes: sum_r w_r y_i(w_r) T_j(y_r) over each probe's front hits."""
+    """The surface term of a block of probes: sum_r w_r y_i(w_r) T_j(y_r) over each probe's front hits.
+
+    One ray of weight x basis 0.5 hitting a triangle whose vertices all send 2: the term is 1, exactly:
+
+    >>> g = BounceGather(SurfaceLight([[0, 1, 2]], np.full((3, 1), 2.0)), np.array([[0.5]]))
+    >>> g.gather(1, np.array([True]), np.array([0]), np.array([0.2]), np.array([0.3])).tolist()
+    [[[1.0]]]
+    """
 
     def __init__(self, surface: SurfaceLight, weighted_basis: np.ndarray):
         a_bits, self.b_bits = split_bits(len(weighted_basis))
@@ -140,7 +171,14 @@ class BounceGather:
 
     def gather(self, n_probes: int, front: np.ndarray, prim: np.ndarray, u: np.ndarray, v: np.ndarray):
         """(P, n^2, n^2) float64 of ``n_probes`` probes' rays (P * R, probe-major); ``front`` (P * R,) bool
-        marks the front hits, ``prim``, ``u``, ``v`` their triangles and barycentrics."""
+        marks the front hits, ``prim``, ``u``, ``v`` their triangles and barycentrics.
+
+        Two probes of one ray each; only the first hits a front face (vertex values 1, 2, 3 at barycentrics u, v):
+
+        >>> g = BounceGather(SurfaceLight([[0, 1, 2]], np.array([[1.0], [2.0], [3.0]])), np.array([[1.0]]))
+        >>> g.gather(2, np.array([True, False]), np.array([0, 0]), np.array([0.5, 0.0]), np.array([0.25, 0.0])).tolist()
+        [[[2.0]], [[0.0]]]
+        """
         rays, n2 = self.qa.shape
         vals = np.zeros((n_probes * rays, n2))
         idx = np.flatnonzero(front)

@@ -105,11 +105,26 @@ class Lobe:
         return np.where(up, out, 0.0)
 
     def to_meta(self) -> dict:
+        """The lobe's block in a bake's metadata (``exponent``, or ``alpha`` for ward); :meth:`from_meta` reads it.
+
+        Examples
+        --------
+        >>> Lobe("ward", 0.2).to_meta(), Lobe.from_meta(Lobe("blinn", 8.0).to_meta())
+        ({'lobe': 'ward', 'alpha': 0.2}, Lobe(kind='blinn', param=8.0))
+        """
         key = "alpha" if self.kind == "ward" else "exponent"
         return {"lobe": self.kind, key: self.param}
 
     @classmethod
     def from_meta(cls, meta) -> Lobe:
+        """The lobe of a :meth:`to_meta` block; ValueError for any other block.
+
+        Examples
+        --------
+        >>> Lobe.from_meta({"lobe": "lambert"})
+        Traceback (most recent call last):
+        ValueError: lobe: expected a separable lobe block, got {'lobe': 'lambert'}
+        """
         if not isinstance(meta, dict) or meta.get("lobe") not in SEPARABLE_LOBES:
             raise ValueError(f"lobe: expected a separable lobe block, got {meta!r}")
         key = "alpha" if meta["lobe"] == "ward" else "exponent"
@@ -165,7 +180,14 @@ def paraboloid_grid(resolution: int) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 
 def sample_matrix(lobe: Lobe | MerlLobe, resolution: int = DEFAULT_RESOLUTION) -> np.ndarray:
-    """A = W^(1/2) F W^(1/2) (P, P) at the P paraboloid samples (wo rows, wi columns; module docstring)."""
+    """A = W^(1/2) F W^(1/2) (P, P) at the P paraboloid samples (wo rows, wi columns; module docstring).
+
+    Phong of exponent 0 is F = cos theta_i / (2 pi), a function of wi alone: A has rank 1.
+
+    >>> a = sample_matrix(Lobe("phong", 0.0), 8)
+    >>> a.shape[0] == a.shape[1], int(np.linalg.matrix_rank(a, tol=1e-9))
+    (True, 1)
+    """
     d, w, inside = paraboloid_grid(resolution)
     s, sw = d[inside], np.sqrt(w[inside])
     return sw[:, None] * lobe(s, s) * sw[None, :]
@@ -191,14 +213,33 @@ class SeparableBRDF:
 
     @property
     def terms(self) -> int:
+        """K, the number of kept terms (g_k, h_k pairs).
+
+        Examples
+        --------
+        >>> SeparableBRDF(np.ones((2, 4, 4)), np.ones((2, 4, 4)), np.array([2.0, 1.0, 0.5])).terms
+        2
+        """
         return int(self.view_table.shape[0])
 
     @property
     def resolution(self) -> int:
+        """M, the side of the paraboloid tables in texels.
+
+        Examples
+        --------
+        >>> SeparableBRDF(np.ones((2, 8, 8)), np.ones((2, 8, 8)), np.array([2.0, 1.0])).resolution
+        8
+        """
         return int(self.view_table.shape[1])
 
     def frobenius_error(self, k: int | None = None) -> float:
-        """Relative Frobenius error of the rank-k truncation, sqrt(sum_{j > k} s_j^2 / sum_j s_j^2)."""
+        """Relative Frobenius error of the rank-k truncation, sqrt(sum_{j > k} s_j^2 / sum_j s_j^2).
+
+        >>> b = SeparableBRDF(np.ones((1, 4, 4)), np.ones((1, 4, 4)), np.array([4.0, 3.0]))
+        >>> b.terms, b.resolution, b.frobenius_error(), b.frobenius_error(2)  # sqrt(3^2 / (4^2 + 3^2))
+        (1, 4, 0.6, 0.0)
+        """
         s2 = self.sigma**2
         k = self.terms if k is None else int(k)
         return float(math.sqrt(max(0.0, s2[k:].sum()) / max(s2.sum(), 1e-300)))
@@ -211,16 +252,31 @@ class SeparableBRDF:
         return g, np.ascontiguousarray(self.light_table.reshape(k, m * m).T, dtype=np.float64)
 
     def view(self, wo) -> np.ndarray:
-        """g_k(wo) (A, K) float64 at local directions (A, 3); below the horizon the rim's value."""
+        """g_k(wo) (A, K) float64 at local directions (A, 3); below the horizon the rim's value.
+
+        >>> b = SeparableBRDF(np.full((1, 4, 4), 3.0), np.ones((1, 4, 4)), np.array([1.0]))
+        >>> b.view([[0.0, 0.0, 1.0], [0.0, 0.6, -0.8]]).tolist()  # constant, below the horizon too
+        [[3.0], [3.0]]
+        """
         return lookup(self.view_table, wo, self._texels[0])
 
     def light(self, wi) -> np.ndarray:
-        """h_k(wi) (A, K) float64 at local directions (A, 3); 0 for z <= 0."""
+        """h_k(wi) (A, K) float64 at local directions (A, 3); 0 for z <= 0.
+
+        >>> b = SeparableBRDF(np.ones((1, 4, 4)), np.full((1, 4, 4), 2.0), np.array([1.0]))
+        >>> b.light([[0.0, 0.0, 1.0], [0.0, 0.6, -0.8]]).tolist()
+        [[2.0], [0.0]]
+        """
         d = np.asarray(wi, dtype=np.float64)
         return np.where(d[:, 2:3] > 0, lookup(self.light_table, d, self._texels[1]), 0.0)
 
     def evaluate(self, wo, wi, k: int | None = None) -> np.ndarray:
-        """The rank-k approximation sum_{j<k} g_j(wo_a) h_j(wi_b) (A, B) (default k = K)."""
+        """The rank-k approximation sum_{j<k} g_j(wo_a) h_j(wi_b) (A, B) (default k = K).
+
+        >>> b = SeparableBRDF(np.full((1, 4, 4), 3.0), np.full((1, 4, 4), 2.0), np.array([1.0]))
+        >>> b.evaluate([[0.0, 0.0, 1.0]], [[0.6, 0.0, 0.8], [0.0, 0.0, -1.0]]).tolist()  # g h, 0 below the horizon
+        [[6.0, 0.0]]
+        """
         k = self.terms if k is None else int(k)
         return self.view(wo)[:, :k] @ self.light(wi)[:, :k].T
 
@@ -288,6 +344,12 @@ def lookup(table: np.ndarray, dirs, texels: np.ndarray | None = None) -> np.ndar
 
     Elementwise in a fixed order (no BLAS), so a direction's value depends on it alone.  ``texels``: the
     table as (M^2, K) float64 when the caller has it.
+
+    A table that is constant per term is looked up as that constant anywhere:
+
+    >>> table = np.stack([np.full((4, 4), 2.0), np.full((4, 4), -1.0)])
+    >>> lookup(table, [[0.0, 0.0, 1.0], [0.6, 0.0, 0.8]]).tolist()
+    [[2.0, -1.0], [2.0, -1.0]]
     """
     t = np.asarray(table)
     k, m = t.shape[0], t.shape[1]
@@ -331,7 +393,12 @@ def local_frames(normals) -> np.ndarray:
 
 
 def to_local(frames: np.ndarray, dirs: np.ndarray) -> np.ndarray:
-    """frame @ d for frames (V, 3, 3) and directions (V, ..., 3), written out in a fixed order (no BLAS)."""
+    """frame @ d for frames (V, 3, 3) and directions (V, ..., 3), written out in a fixed order (no BLAS).
+
+    >>> f = local_frames([[0.0, 1.0, 0.0]])
+    >>> to_local(f, np.array([[[0.0, 1.0, 0.0]]])).round(12).tolist()  # the normal becomes local +z
+    [[[0.0, 0.0, 1.0]]]
+    """
     f = frames.reshape(frames.shape[0], *([1] * (dirs.ndim - 2)), 3, 3)
     x, y, z = dirs[..., 0], dirs[..., 1], dirs[..., 2]
     return np.stack([(f[..., r, 0] * x + f[..., r, 1] * y) + f[..., r, 2] * z for r in range(3)], -1)

@@ -168,18 +168,36 @@ class SparseTransfer:
 
     @property
     def nbytes(self) -> int:
-        """Bytes of the arrays (indptr, rows, values, step)."""
+        """Bytes of the arrays (indptr, rows, values, step).
+
+        >>> T = np.zeros((2, 1, 24))
+        >>> T[:, 0, 3] = [1.0, -3.0]
+        >>> sparse_from_dense(T, 32).nbytes  # indptr 25 x 8 bytes; rows, values (float32) and step 2 x 4 each
+        224
+        """
         return int(self.indptr.nbytes + self.rows.nbytes + self.values.nbytes + self.step.nbytes)
 
     def to_dense(self) -> FloatArray:
-        """Dequantised dense coefficients (V, C, 6 N^2) float64 (for tests and small meshes)."""
+        """Dequantised dense coefficients (V, C, 6 N^2) float64 (for tests and small meshes).
+
+        >>> T = np.zeros((2, 1, 24))
+        >>> T[:, 0, 3] = [1.0, -3.0]
+        >>> bool(np.array_equal(sparse_from_dense(T, 32).to_dense(), T))  # float32 values: exact
+        True
+        """
         out = np.zeros((self.n_vertices * self.channels, self.n_coefficients))
         cols = np.repeat(np.arange(self.n_coefficients), np.diff(self.indptr))
         out[self.rows, cols] = self.values.astype(np.float64) * self.step[self.rows]
         return out.reshape(self.n_vertices, self.channels, self.n_coefficients)
 
     def column_weights(self) -> FloatArray:
-        """Mean |T_ri| over rows (6 N^2,): the weights of ``weighting="transport"``."""
+        """Mean |T_ri| over rows (6 N^2,): the weights of ``weighting="transport"``.
+
+        >>> T = np.zeros((2, 1, 24))
+        >>> T[:, 0, 3] = [1.0, -3.0]
+        >>> sparse_from_dense(T, 32).column_weights()[[0, 3]].tolist()  # mean |T| over the 2 rows
+        [0.0, 2.0]
+        """
         cols = np.repeat(np.arange(self.n_coefficients), np.diff(self.indptr))
         mag = np.abs(self.values.astype(np.float64)) * self.step[self.rows]
         out: FloatArray = np.bincount(cols, weights=mag, minlength=self.n_coefficients) / max(
@@ -189,7 +207,12 @@ class SparseTransfer:
 
     @cached_property
     def relight_form(self) -> RelightForm:
-        """The split form the dot product reads (:class:`RelightForm`), built once per transfer."""
+        """The split form the dot product reads (:class:`RelightForm`), built once per transfer.
+
+        >>> t = sparse_from_dense(np.ones((4, 1, 6)), 8)  # every row stores every coefficient: all dense
+        >>> t.relight_form.slot.tolist(), t.relight_form is t.relight_form
+        ([0, 1, 2, 3, 4, 5], True)
+        """
         return _split(self)
 
     def dot(self, indices: npt.ArrayLike, values: npt.ArrayLike) -> npt.NDArray[np.float32]:
@@ -198,6 +221,11 @@ class SparseTransfer:
         indices : (K,) distinct coefficient indices; values : (K, 3) or (K, 1) light coefficients.
         numpy only (the fused, threaded kernel is :func:`prtkit.relight.relight_wavelet`).  The
         first call builds :attr:`relight_form`; later calls read only the K coefficients' entries.
+
+        >>> T = np.zeros((2, 1, 24))
+        >>> T[:, 0, 3] = [1.0, -3.0]
+        >>> sparse_from_dense(T, 32).dot([3, 4], [[1.0, 2.0, 3.0], [9.0, 9.0, 9.0]]).tolist()  # term 4 is zero
+        [[1.0, 2.0, 3.0], [-3.0, -6.0, -9.0]]
         """
         idx, lv = check_terms_arrays(self, indices, values)
         f = self.relight_form

@@ -28,7 +28,19 @@ THREE_SUFFIX = ".three.json"
 
 def three_probe_grid(bake: ProbeBake, incident, source: dict | None = None) -> dict[str, Any]:
     """The JSON object of the three.js form: the grid and, per probe, ``position``, ``valid`` and ``sh``
-    (``SphericalHarmonics3.toArray()``: 27 numbers, coefficient k's r, g, b at 3k .. 3k + 2)."""
+    (``SphericalHarmonics3.toArray()``: 27 numbers, coefficient k's r, g, b at 3k .. 3k + 2).
+
+    A constant incident radiance 1 at each probe: ``sh[0]`` is 2 sqrt(pi), so three's getIrradianceAt gives pi:
+
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.kinds.probes import bake_probes
+    >>> from prtkit.lights import constant
+    >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1)))
+    >>> bake = bake_probes(tri, (2, 1, 1), bounds=((0, 0.1, -1), (1, 1, 0)), order=2, rays=16)
+    >>> g = three_probe_grid(bake, np.stack([constant(1.0, order=2)] * 2))
+    >>> g["grid_counts"], len(g["probes"]), len(g["probes"][0]["sh"]), round(g["probes"][1]["sh"][0] * 0.886227, 5)
+    ([2, 1, 1], 2, 27, 3.14159)
+    """
     inc = np.asarray(incident, dtype=np.float64)
     probes = [
         {
@@ -58,7 +70,20 @@ def three_probe_grid(bake: ProbeBake, incident, source: dict | None = None) -> d
 
 
 def save_three_probe_grid(path, bake: ProbeBake, incident, source: dict | None = None) -> None:
-    """Write :func:`three_probe_grid` to ``path`` (JSON), atomically."""
+    """Write :func:`three_probe_grid` to ``path`` (JSON), atomically.
+
+    >>> import os, tempfile
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.kinds.probes import bake_probes
+    >>> from prtkit.lights import constant
+    >>> tri = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, -1]]), np.array([[0, 1, 2]]), np.tile([0.0, 1, 0], (3, 1)))
+    >>> bake = bake_probes(tri, (1, 1, 1), bounds=((0, 0.1, -1), (1, 1, 0)), order=2, rays=16)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_three_probe_grid(os.path.join(d, "g.three.json"), bake, constant(1.0, order=2)[None])
+    ...     doc = json.loads(open(os.path.join(d, "g.three.json")).read())
+    >>> doc["format"], doc["version"], doc["dropped_bands"]
+    ('prtkit-probe-grid-three', 1, 0)
+    """
     with atomic_path(Path(path)) as tmp:
         tmp.write_text(json.dumps(three_probe_grid(bake, incident, source), indent=1) + "\n")
 

@@ -18,6 +18,16 @@ def upload_bake(renderer: OffscreenRenderer, bake: Bake, transfer=None) -> GpuMe
     camera eye (docs/glossy.md); the bake's own transfer of a CPCA-compressed bake
     a :class:`CpcaPrtMesh`, drawn from the compressed form (docs/compression.md);
     anything else a :class:`PrtMesh`.
+
+    >>> v, f = np.eye(3), np.array([[0, 1, 2]])
+    >>> t = np.zeros((3, 1, 4), np.float32)
+    >>> with OffscreenRenderer(4, 4, samples=0) as r:
+    ...     print(type(upload_bake(r, Bake(v, v, f, t, 2, "shadowed", {"shadowed": t}, {}))).__name__)
+    PrtMesh
+    >>> m = np.zeros((3, 1, 4, 4), np.float32)  # matrices: glossy, which needs the bake's material
+    >>> upload_bake(None, Bake(v, v, f, m, 2, "shadowed", {"shadowed": m}, {}))
+    Traceback (most recent call last):
+    ValueError: transfer matrices need a glossy material in the bake's meta['material']
     """
     t = bake.transfer if transfer is None else transfer
     if np.ndim(t) == 4:

@@ -127,14 +127,39 @@ class Camera:
 
     @property
     def view(self) -> np.ndarray:
+        """The 4x4 world-to-eye matrix (:func:`look_at`): the eye at the origin, looking down -Z.
+
+        Examples
+        --------
+        >>> cam = Camera(eye=(0.0, 0.0, 5.0), target=(0.0, 0.0, 0.0), width=64, height=32)
+        >>> (cam.view @ [0.0, 0.0, 0.0, 1.0]).tolist()  # the target, 5 in front of the eye
+        [0.0, 0.0, -5.0, 1.0]
+        """
         return look_at(self.eye, self.target)
 
     @property
     def projection(self) -> np.ndarray:
+        """The 4x4 OpenGL perspective matrix (:func:`perspective`) of ``fov_y``, the aspect ratio, near and far.
+
+        Examples
+        --------
+        >>> cam = Camera(eye=(0.0, 0.0, 5.0), target=(0.0, 0.0, 0.0), width=64, height=32, fov_y=90.0)
+        >>> p = cam.projection
+        >>> round(float(p[1, 1]), 12), round(float(p[0, 0]), 12)  # cot(fov_y / 2) and that / aspect
+        (1.0, 0.5)
+        """
         return perspective(self.fov_y, self.width / self.height, self.near, self.far)
 
     @property
     def view_projection(self) -> np.ndarray:
+        """``projection @ view``: world points to clip space.
+
+        Examples
+        --------
+        >>> cam = Camera(eye=(0.0, 0.0, 5.0), target=(0.0, 0.0, 0.0), width=64, height=32)
+        >>> bool(np.allclose(cam.view_projection, cam.projection @ cam.view))
+        True
+        """
         return self.projection @ self.view
 
     def project(self, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -143,6 +168,13 @@ class Camera:
         pixel_xy is (x from the left edge, y from the top edge) in pixels, so
         the pixel in row i, column j covers [j, j+1) x [i, i+1); depth is the
         GL window depth in [0, 1] the depth buffer holds.
+
+        With a 90 degree field of view, a point at 45 degrees above the view axis lands on the top edge:
+
+        >>> cam = Camera(eye=(0.0, 0.0, 5.0), target=(0.0, 0.0, 0.0), width=64, height=32, fov_y=90.0)
+        >>> xy, depth, front = cam.project([[0.0, 2.0, 3.0]])
+        >>> (xy.round(9) + 0.0).tolist(), front.tolist()
+        ([[32.0, 0.0]], [True])
         """
         p = np.asarray(points, dtype=np.float64)
         clip = np.c_[p, np.ones(len(p))] @ self.view_projection.T

@@ -13,6 +13,16 @@ class ColorMesh(GpuMesh):
 
     The radiance goes to a vertex buffer each frame and through ``prt.frag``'s tone map, so a
     pixel at a vertex equals :func:`prtkit.runtimes.gl.tone_map` of that vertex's radiance, as for SH.
+
+    A pixel shows its vertices' radiance (here one colour, drawn in linear radiance):
+
+    >>> from prtkit.runtimes.gl import OffscreenRenderer
+    >>> p = np.array([[-9.0, -9, 0], [9, -9, 0], [9, 9, 0], [-9, 9, 0]])
+    >>> cam = Camera((0.0, 0.0, 3.0), (0.0, 0.0, 0.0), 4, 4)
+    >>> with OffscreenRenderer(4, 4, samples=0) as r:
+    ...     img = r.render(ColorMesh(r, p, [[0, 1, 2], [0, 2, 3]]), np.tile([0.25, 0.5, 4.0], (4, 1)), cam, linear=True)
+    >>> img.reshape(-1, 3).min(0).tolist(), img.reshape(-1, 3).max(0).tolist()
+    ([0.25, 0.5, 4.0], [0.25, 0.5, 4.0])
     """
 
     def __init__(self, renderer, positions, faces):

@@ -18,7 +18,20 @@ from .textures import quads_of, transfer_texture
 
 
 class CpcaPrtMesh(GpuMesh):
-    """A compressed bake on the GPU of an :class:`~prtkit.runtimes.gl.OffscreenRenderer`."""
+    """A compressed bake on the GPU of an :class:`~prtkit.runtimes.gl.OffscreenRenderer`.
+
+    One cluster whose mean is 1 in c_0 (pure VQ) on a quad filling the view: every pixel is the light's c_0:
+
+    >>> from prtkit.compress import CompressedTransfer
+    >>> from prtkit.runtimes.gl import OffscreenRenderer
+    >>> p, f = np.array([[-9.0, -9, 0], [9, -9, 0], [9, 9, 0], [-9, 9, 0]]), [[0, 1, 2], [0, 2, 3]]
+    >>> ct = CompressedTransfer(np.zeros(4, np.int64), np.zeros((4, 0)), np.eye(1, 4), np.zeros((1, 0, 4)), (1, 4))
+    >>> cam = Camera((0.0, 0.0, 3.0), (0.0, 0.0, 0.0), 4, 4)
+    >>> with OffscreenRenderer(4, 4, samples=0) as r:
+    ...     img = r.render(CpcaPrtMesh(r, p, f, ct), np.outer([1.0, 0, 0, 0], [0.5, 1.0, 2.0]), cam, linear=True)
+    >>> img.reshape(-1, 3).min(0).tolist(), img.reshape(-1, 3).max(0).tolist()
+    ([0.5, 1.0, 2.0], [0.5, 1.0, 2.0])
+    """
 
     def __init__(self, renderer, positions, faces, compressed):
         ct = compressed

@@ -68,6 +68,12 @@ def context_backend(platform: str | None = None, environ=None) -> str | None:
     elsewhere (macOS, Windows) moderngl's default standalone context, since EGL is not there.
     ``$PRTKIT_GL_BACKEND`` (:data:`GL_BACKEND_ENV`) overrides it; an unknown value is a PrtkitError.
     ``platform`` and ``environ`` default to ``sys.platform`` and ``os.environ``.
+
+    >>> context_backend("linux", {}), context_backend("darwin", {}), context_backend("darwin", {GL_BACKEND_ENV: "egl"})
+    ('egl', None, 'egl')
+    >>> context_backend("linux", {GL_BACKEND_ENV: "vulkan"})
+    Traceback (most recent call last):
+    prtkit.errors.PrtkitError: $PRTKIT_GL_BACKEND='vulkan': expected one of auto, egl, default
     """
     env = os.environ if environ is None else environ
     choice = (env.get(GL_BACKEND_ENV) or "auto").strip().lower()
@@ -83,6 +89,11 @@ def create_context():
     """A standalone (headless) moderngl context, OpenGL >= 3.3, on the backend of :func:`context_backend`.
 
     PrtkitError saying what to install (or which override to try) when it cannot be made.
+
+    >>> ctx = create_context()
+    >>> ctx.version_code >= 330
+    True
+    >>> ctx.release()
     """
     try:
         import moderngl
@@ -112,6 +123,12 @@ class PrtMesh(GpuMesh):
 
     ``positions`` (V, 3), ``faces`` (F, 3) int, ``transfer`` (V, C, order**2)
     with C in (1, 3).  The light given at draw time must be (order**2, 3).
+
+    The transfer's shape is checked before anything goes to the GPU:
+
+    >>> PrtMesh(None, np.zeros((3, 3)), [[0, 1, 2]], np.zeros((3, 1, 5)))
+    Traceback (most recent call last):
+    ValueError: transfer: last axis 5 is not a square order**2
     """
 
     def __init__(self, renderer: OffscreenRenderer, positions, faces, transfer):
@@ -154,6 +171,14 @@ class OffscreenRenderer:
     centre).  Use as a context manager or call :meth:`release`.  ``width * height`` is checked against the
     limit ``render_pixels`` before a context is made (docs/limits.md), and a framebuffer the driver cannot
     make is a PrtkitError.
+
+    With no mesh, every pixel is the background:
+
+    >>> from prtkit.runtimes.gl.camera import Camera
+    >>> with OffscreenRenderer(8, 4, samples=0) as r:
+    ...     img = r.render(None, np.zeros((1, 3)), Camera((0.0, 0.0, 3.0), (0.0, 0.0, 0.0), 8, 4), background=(1, 0, 0))
+    >>> img.shape, img.dtype, img[0, 0].tolist(), bool((img == img[0, 0]).all())
+    ((4, 8, 3), dtype('uint8'), [255, 0, 0], True)
     """
 
     def __init__(self, width: int, height: int, *, samples: int = 4):
@@ -171,6 +196,14 @@ class OffscreenRenderer:
     # -- resources
 
     def program(self, vert: str, frag: str, defines: dict | None = None):
+        """The compiled program of shaders ``vert`` and ``frag`` with ``defines``, compiled once and kept.
+
+        Examples
+        --------
+        >>> with OffscreenRenderer(4, 4, samples=0) as r:
+        ...     print(r.program("vertex_color.vert", "prt.frag") is r.program("vertex_color.vert", "prt.frag"))
+        True
+        """
         key = (vert, frag, tuple(sorted((defines or {}).items())))
         if key not in self._programs:
             try:
@@ -185,7 +218,13 @@ class OffscreenRenderer:
         return self._programs[key]
 
     def mesh(self, positions, faces, transfer) -> PrtMesh:
-        """Upload a mesh and its transfer (V, C, order**2)."""
+        """Upload a mesh and its transfer (V, C, order**2).
+
+        >>> with OffscreenRenderer(4, 4, samples=0) as r:
+        ...     m = r.mesh(np.eye(3), [[0, 1, 2]], np.ones((3, 3, 9)))
+        ...     print(m.order, m.channels, m.n_vertices)
+        3 3 3
+        """
         return PrtMesh(self, positions, faces, transfer)
 
     def _fbo(self, linear: bool, depth: bool):
@@ -250,6 +289,17 @@ class OffscreenRenderer:
         [0, 1] (converted to linear for ``linear`` output, not exposed).
         ``depth`` also returns the window depth (H, W) float32 (1 = empty),
         rendered without MSAA.
+
+        A quad filling the view, transfer 1 in c_0, under the light c_0 = (0.5, 1, 2): radiance T . L everywhere:
+
+        >>> from prtkit.runtimes.gl.camera import Camera
+        >>> p = np.array([[-9.0, -9, 0], [9, -9, 0], [9, 9, 0], [-9, 9, 0]])
+        >>> cam = Camera((0.0, 0.0, 3.0), (0.0, 0.0, 0.0), 4, 4)
+        >>> with OffscreenRenderer(4, 4, samples=0) as r:
+        ...     m = r.mesh(p, np.array([[0, 1, 2], [0, 2, 3]]), np.ones((4, 1, 1)))
+        ...     img = r.render(m, np.array([[0.5, 1.0, 2.0]]), cam, linear=True)
+        >>> img.dtype, img.reshape(-1, 3).min(0).tolist(), img.reshape(-1, 3).max(0).tolist()
+        (dtype('float32'), [0.5, 1.0, 2.0], [0.5, 1.0, 2.0])
         """
         if camera.width != self.width or camera.height != self.height:
             raise ValueError(f"camera is {camera.width}x{camera.height} but the renderer is {self.width}x{self.height}")

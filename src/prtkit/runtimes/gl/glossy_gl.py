@@ -24,6 +24,12 @@ class GlossyPrtMesh(GpuMesh):
     (V, C, n2, n2), ``material``.  Drawn by ``renderer.render(mesh, light,
     camera, ...)`` like a diffuse :class:`~prtkit.runtimes.gl.PrtMesh`; the view
     direction of each vertex is toward ``camera.eye``.
+
+    The shapes are checked before anything goes to the GPU:
+
+    >>> GlossyPrtMesh(None, np.zeros((3, 3)), np.zeros((3, 3)), [[0, 1, 2]], np.zeros((2, 1, 4, 4)), GlossyMaterial())
+    Traceback (most recent call last):
+    ValueError: transfer (2, 1, 4, 4) and positions (3, 3) do not agree
     """
 
     def __init__(self, renderer, positions, normals, faces, transfer, material: GlossyMaterial):

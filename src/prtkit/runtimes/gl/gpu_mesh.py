@@ -15,7 +15,14 @@ from .camera import bounding_sphere
 
 
 class GpuMesh:
-    """Positions (V, 3) (and normals (V, 3) when given) in a vertex buffer, faces (F, 3) in an index buffer."""
+    """Positions (V, 3) (and normals (V, 3) when given) in a vertex buffer, faces (F, 3) in an index buffer.
+
+    Indices are checked before anything goes to the GPU:
+
+    >>> GpuMesh(None, np.zeros((3, 3)), [[0, 1, 3]])
+    Traceback (most recent call last):
+    ValueError: faces: expected (F, 3) indices into 3 vertices
+    """
 
     def __init__(self, renderer, positions, faces, normals=None) -> None:
         p = np.asarray(positions, dtype=np.float32)

@@ -34,6 +34,14 @@ def upload_any_bake(renderer, bake, transfer=None) -> GpuMesh:
     """``bake`` of any kind on ``renderer``'s GPU with its kind's mesh class (``transfer``: an SH bake's set).
 
     ValueError naming the kind for a kind with no GPU mesh (a dynamic scene is drawn by its frames).
+
+    >>> import numpy as np
+    >>> from prtkit.kinds.sh.model import Bake
+    >>> from prtkit.runtimes.gl import OffscreenRenderer
+    >>> v, f, t = np.eye(3), np.array([[0, 1, 2]]), np.zeros((3, 3, 9), np.float32)
+    >>> with OffscreenRenderer(4, 4, samples=0) as r:
+    ...     print(type(upload_any_bake(r, Bake(v, v, f, t, 3, "unshadowed", {"unshadowed": t}, {}))).__name__)
+    PrtMesh
     """
     name = kind_for(bake).name
     if name not in UPLOADERS:

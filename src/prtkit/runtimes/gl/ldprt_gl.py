@@ -21,7 +21,16 @@ from .textures import pack_light, quads_of, transfer_texture
 
 
 class LdprtGpuMesh(GpuMesh):
-    """An LDPRT bake on the GPU, skinned by the joint matrices of :meth:`set_joints` (default: one identity)."""
+    """An LDPRT bake on the GPU, skinned by the joint matrices of :meth:`set_joints` (default: one identity).
+
+    >>> from prtkit.runtimes.gl import OffscreenRenderer
+    >>> ax, z = np.tile([0, 1.0, 0], (3, 1, 1)), np.ones((3, 1, 1, 2))  # one lobe along each normal, order 2
+    >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, z, np.full(3, -1), 2, "unshadowed")
+    >>> with OffscreenRenderer(4, 4, samples=0) as r:
+    ...     m = LdprtGpuMesh(r, b)
+    ...     print(m.order, m.lobes, m.channels, m.n_joints)
+    2 1 1 1
+    """
 
     def __init__(self, renderer, ld: LdprtBake, joints=None, weights=None, n_joints: int = 1) -> None:
         frames = pose_frames(ld)
@@ -63,7 +72,16 @@ class LdprtGpuMesh(GpuMesh):
         self.set_joints(np.tile(np.eye(4), (self.n_joints, 1, 1)))
 
     def set_joints(self, mats) -> None:
-        """Skinning matrices (J, 4, 4) for the next draws (J = the mesh's joint count)."""
+        """Skinning matrices (J, 4, 4) for the next draws (J = the mesh's joint count).
+
+        >>> from prtkit.runtimes.gl import OffscreenRenderer
+        >>> ax, z = np.tile([0, 1.0, 0], (3, 1, 1)), np.ones((3, 1, 1, 2))
+        >>> b = LdprtBake(np.eye(3), ax[:, 0], np.array([[0, 1, 2]]), ax, z, np.full(3, -1), 2, "unshadowed")
+        >>> with OffscreenRenderer(4, 4, samples=0) as r:
+        ...     LdprtGpuMesh(r, b).set_joints(np.zeros((2, 4, 4)))  # the mesh has one joint
+        Traceback (most recent call last):
+        ValueError: joint matrices: expected (1, 4, 4), got (2, 4, 4)
+        """
         m = np.asarray(mats, np.float64)
         if m.shape != (self.n_joints, 4, 4):
             raise ValueError(f"joint matrices: expected ({self.n_joints}, 4, 4), got {m.shape}")

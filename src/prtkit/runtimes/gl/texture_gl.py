@@ -22,7 +22,15 @@ _LINEAR, _CLAMP = 0x2601, 0x812F
 
 
 def transfer_layers(image: np.ndarray) -> np.ndarray:
-    """(H, W, C, n) -> (C * ceil(n / 4), H, W, 4) float16: layer c * Q + j holds coefficients 4j..4j+3 of channel c."""
+    """(H, W, C, n) -> (C * ceil(n / 4), H, W, 4) float16: layer c * Q + j holds coefficients 4j..4j+3 of channel c.
+
+    Two channels of 9 coefficients: 3 layers of 4 each per channel, the last padded with zeros:
+
+    >>> image = np.arange(2 * 1 * 2 * 9, dtype=np.float32).reshape(2, 1, 2, 9)  # (H, W, C, n)
+    >>> layers = transfer_layers(image)
+    >>> layers.shape, layers.dtype, layers[2, 0, 0].tolist(), layers[3, 1, 0].tolist()
+    ((6, 2, 1, 4), dtype('float16'), [8.0, 0.0, 0.0, 0.0], [27.0, 28.0, 29.0, 30.0])
+    """
     h, w, c, n = image.shape
     q = quads_of(n)
     padded = np.zeros((h, w, c, 4 * q), np.float32)
@@ -33,7 +41,23 @@ def transfer_layers(image: np.ndarray) -> np.ndarray:
 
 
 class TexturePrtMesh(GpuMesh):
-    """A :class:`prtkit.kinds.texture.TextureBake` on the GPU; the light given at draw time is (order**2, 3)."""
+    """A :class:`prtkit.kinds.texture.TextureBake` on the GPU; the light given at draw time is (order**2, 3).
+
+    A flat quad's texels all hold one transfer vector T (unshadowed), so every pixel is T . L:
+
+    >>> from prtkit.geometry import finish_mesh
+    >>> from prtkit.kinds.texture.model import bake_texture_mesh
+    >>> from prtkit.runtimes.gl import OffscreenRenderer
+    >>> from prtkit.transfer.options import BakeOptions
+    >>> corners = np.array([[-9, 0, -9], [9, 0, -9], [9, 0, 9], [-9, 0, 9.0]])
+    >>> quad = finish_mesh("quad", corners, np.array([[0, 2, 1], [0, 3, 2]]))
+    >>> b = bake_texture_mesh(quad, 16, BakeOptions(mode="unshadowed", order=2))
+    >>> L, cam = np.outer([1.0, 0.0, 0.5, 0.0], [1.0, 2.0, 3.0]), Camera((0.0, 3.0, 1.0), (0.0, 0.0, 0.0), 4, 4)
+    >>> with OffscreenRenderer(4, 4, samples=0) as r:
+    ...     img = r.render(TexturePrtMesh(r, b), L, cam, linear=True)
+    >>> bool(np.allclose(img, b.transfer[0, 0] @ L, rtol=2e-3)), bool(np.allclose(b.transfer, b.transfer[0]))
+    (True, True)
+    """
 
     def __init__(self, renderer, bake: TextureBake) -> None:
         super().__init__(renderer, bake.positions, bake.faces)

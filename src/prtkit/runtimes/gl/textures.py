@@ -63,6 +63,13 @@ def transfer_texture(ctx, texels, what: str = "transfer"):
     """Upload texels (N, 4) float32 as an RGBA32F texture read row-major by index: (texture, width in texels).
 
     Width :data:`TRANSFER_TEXTURE_WIDTH` (or the GL maximum if more rows are needed); NEAREST filtering.
+
+    >>> from prtkit.runtimes.gl.gl import create_context
+    >>> ctx = create_context()
+    >>> tex, width = transfer_texture(ctx, np.ones((5, 4), np.float32))
+    >>> width == TRANSFER_TEXTURE_WIDTH, tex.size == (width, 1)
+    (True, True)
+    >>> ctx.release()
     """
     width = TRANSFER_TEXTURE_WIDTH
     max_size = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
