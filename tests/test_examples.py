@@ -90,3 +90,64 @@ def test_wavelet_vs_sh_quick_wavelets_beat_low_order_sh_under_a_sun(tmp_path, ca
     for w in ("none", "area", "transport"):
         e = d[f"sky_sun_{w}"]
         assert e[-1] < 0.1 * e[0] and np.all(np.diff(e) <= 0.05 * e[:-1] + 1e-9), (w, e)
+
+
+def test_glossy_wavelet_vs_sh_quick_against_a_direct_sum_written_here(tmp_path, capsys):
+    """examples/glossy_wavelet_vs_sh.py --quick writes its table, numbers and picture; checked here: its
+    reference at a few vertices against a direct sum written in this test (own shadow rays through Embree,
+    the Phong lobe in closed form), its table's errors recomputed from the saved radiances with the highlight
+    mask defined here, and the SH glossy error near a Phong 50 highlight falling with the order."""
+    import json
+    import math
+
+    import numpy as np
+
+    from prtkit import wavelet
+    from prtkit.geometry.raycast import RayScene, ray_epsilon
+
+    mod = load("glossy_wavelet_vs_sh")
+    assert mod.main(["--out", str(tmp_path), "--quick"]) == 0
+    out = capsys.readouterr().out
+    assert "SH glossy order 5" in out and "separable wavelet K = 8" in out
+    assert (tmp_path / "glossy_wavelet_vs_sh_highlight.png").stat().st_size > 10_000
+    doc = json.loads((tmp_path / "glossy_wavelet_vs_sh.json").read_text())
+    d = np.load(tmp_path / "glossy_wavelet_vs_sh.npz")
+    pos, nrm, faces, cube = d["positions"], d["normals"], d["faces"], d["cube"]
+    n = cube.shape[1]
+    eye = np.asarray(doc["meta"]["eyes"][0])
+
+    # The reference at a few vertices: sum over 2 x 2 sub-texels of light x visibility x BRDF x solid angle.
+    dirs, omega = wavelet.supersample(n, 2)
+    dirs, omega = dirs.reshape(-1, 3), omega.reshape(-1)
+    light = np.repeat(cube.reshape(-1, 3), 4, axis=0)
+    scene = RayScene(pos, faces)
+    eps = ray_epsilon(float(np.linalg.norm(np.ptp(pos, axis=0))))
+    for v in np.linspace(0, len(pos) - 1, 7).astype(int):
+        up = dirs @ nrm[v] > 0
+        o = np.repeat((pos[v] + eps * nrm[v])[None], int(up.sum()), 0).astype(np.float32)
+        seen = ~scene.occluded(o, dirs[up].astype(np.float32))
+        view = (eye - pos[v]) / np.linalg.norm(eye - pos[v])
+        r = 2 * np.dot(nrm[v], view) * nrm[v] - view
+        w = dirs[up][seen]
+        brdf = 0.3 / math.pi * (w @ nrm[v]) + 0.7 * 51 / (2 * math.pi) * np.maximum(w @ r, 0.0) ** 50
+        np.testing.assert_allclose(d["ref_50_0"][v], (brdf * omega[up][seen]) @ light[up][seen], rtol=1e-9)
+
+    def rel(b, ref, m):
+        return np.sqrt(np.sum((b[m] - ref[m]) ** 2) / np.sum(ref[m] ** 2))
+
+    rows = {(r["method"], str(r["terms"])): r["err"] for r in doc["rows"]}
+    for key, prefix in (
+        (("SH glossy order 6", "36"), "sh_6"),
+        (("separable wavelet K = 4", "200 x 4"), "wavelet_4_200"),
+    ):
+        for e in ("50", "200"):
+            hl, al = [], []
+            for i in range(3):
+                ref, b = d[f"ref_{e}_{i}"], d[f"{prefix}_{e}_{i}"]
+                lum = ref.mean(1)
+                hl.append(rel(b, ref, lum > 0.5 * lum.max()))
+                al.append(rel(b, ref, np.ones(len(ref), bool)))
+            got = rows[key][e]
+            np.testing.assert_allclose([got["highlight"], got["overall"]], [np.mean(hl), np.mean(al)], rtol=1e-9)
+    hl50 = [rows[(f"SH glossy order {o}", str(o * o))]["50"]["highlight"] for o in (5, 6, 7)]
+    assert hl50[0] > hl50[1] > hl50[2], hl50

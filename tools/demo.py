@@ -325,6 +325,13 @@ def main() -> int:
     run(prt + ["info", dyn / "fields_box_scene.fields.npz"])
     written.append(("a box rolling past the bunny, shadowed by its shadow field", out / "fields_box.gif"))
 
+    # 15. Glossy all-frequency PRT (issue 27): SH glossy, separable-BRDF wavelets and triple products, errors
+    # near a sun's highlight against a direct sum, Phong 50 and 200, and the highlight side by side.
+    gw = out / "glossy_wavelet"
+    run([py, "examples/glossy_wavelet_vs_sh.py", "--out", gw])
+    written.append(("glossy SH vs separable wavelets vs triple products: errors", gw / "glossy_wavelet_vs_sh.md"))
+    written.append(("the highlight: reference | best SH | best wavelet", gw / "glossy_wavelet_vs_sh_highlight.png"))
+
     print("\nprtkit demo finished. Outputs:")
     for what, p in written:
         print(f"  {what}: {p}")

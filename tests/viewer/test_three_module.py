@@ -1,18 +1,19 @@
 """The three.js module (issue 25; docs/runtime.md "three.js module"): a prtkit bake in a plain three.js page.
 
 ``viewer/lib`` is built here with Vite's library mode (``lib/vite.config.ts``, three.js external) into a
-temporary folder, and ``viewer/examples/three-prt.html`` (a plain three.js scene: renderer, camera, the mesh
-that ``loadPrtkitBake`` returns, ``setLight`` every frame) is served as it stands in the repository, its
-import map resolving ``three`` to viewer/node_modules and ``prtkit-three`` to that build.  Headless Chromium
-(SwiftShader, tests/browser.py) screenshots it for small bakes of a bumpy icosphere (order 3: dense diffuse
-shadowed, CPCA-compressed, glossy) under an environment's SH light and a sun, the light turned through the
-page's ``rot=`` (``setLight(light, [yaw, pitch, roll])`` each frame), and with the mesh itself turned in the
-scene (``mesh.rotation.y`` about its bounding centre, the light turned alike: the module must draw with the
-mesh's world matrix, turn the world light into the mesh's frame and put the glossy eye there), and each
-picture is compared with ``prtkit render`` of the same camera (30, 15, or turned back for the turned mesh),
-light and rotation, with the tolerances of the viewer's tests
-(tests/viewer/test_viewer.py, test_viewer_ldprt.py): over the object mean |d| < 3/255 and p99 < 20/255,
-the background (black) < 1/255.
+temporary folder, and ``viewer/examples/three-prt.html`` (a plain three.js scene: renderer, camera, the object
+that ``loadPrtkit`` returns, ``setLight`` every frame) is served as it stands in the repository, its import map
+resolving ``three`` to viewer/node_modules and ``prtkit-three`` to that build.  Headless Chromium (SwiftShader,
+tests/browser.py) screenshots it for every kind the module draws: small bakes of a bumpy icosphere (order 3:
+dense diffuse shadowed, CPCA-compressed, glossy, a texture-space bake drawn per texel; a cube-8 wavelet bake
+relit from the map with K terms) and LDPRT's bending tube (test_viewer_ldprt.py) posed at a time, under an
+environment and a sun, the light turned through the page's ``rot=`` (``setLight(light, [yaw, pitch, roll])``
+each frame), and with the object itself turned in the scene (``object.rotation.y`` about its bounding centre,
+the light turned alike: the module must draw with the world matrix, turn the world light into the mesh's frame
+and put the glossy eye there; LDPRT's joints carry the turn), and each picture is compared with ``prtkit
+render`` of the same camera (30, 15, or turned back for the turned object), light, rotation, time (``--time``)
+and K (``--terms``), with the tolerances of the viewer's tests (tests/viewer/test_viewer.py,
+test_viewer_ldprt.py): over the object mean |d| < 3/255 and p99 < 20/255, the background (black) < 1/255.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from __future__ import annotations
 import functools
 import http.server
 import re
+import shutil
 import subprocess
 import sys
 import threading
@@ -31,6 +33,22 @@ import trimesh
 
 from browser import CHROMIUM, NODE, VIEWER, read_png, run_page
 from hostile import run_prtkit
+from meshes import grid_plane
+from prtkit.geometry import finish_mesh
+from prtkit.geometry.mesh import combine
+from prtkit.kinds.ldprt.glb import save_ldprt_glb
+from prtkit.kinds.ldprt.model import fit_ldprt
+from prtkit.kinds.ldprt.skin_files import bending_tube
+from prtkit.kinds.probes import bake_probes, probe_irradiance, relight_probes
+from prtkit.kinds.probes.glb import load_probes_glb
+from prtkit.kinds.registry import save_bake
+from prtkit.kinds.sh.build import bake_mesh
+from prtkit.kinds.wavelet.build import bake_wavelet_mesh
+from prtkit.lights.analytic import constant, directional
+from prtkit.lights.io import load_light, save_light
+from prtkit.resources import hdri_dir
+from prtkit.sh import euler_yxz, rotate
+from prtkit.transfer import BakeOptions
 
 MEAN_TOL, P99_TOL, BG_TOL = 3.0, 20.0, 1.0
 SIZE = 256
@@ -42,10 +60,24 @@ SHOTS = [
     ("cpca_env_rot", "cpca.glb", "venice.json", (60, 20, 0)),
     ("glossy_sun", "glossy.glb", "sun.json", (0, 0, 0)),
     ("glossy_env_rot", "glossy.glb", "venice.json", (-70, 10, 0)),
+    ("texture_env_rot", "tex.glb", "venice.json", (60, 20, 0)),
 ]
 #: The mesh turned in the scene (three.js rotation.y, degrees, about its bounding centre) with the light turned
 #: alike: (shot, bake, light, turn); prtkit render sees the unturned scene from camera yaw 30 - turn.
-TURNED = [("diffuse_sun_turned", "ball.glb", "sun.json", 50), ("glossy_sun_turned", "glossy.glb", "sun.json", -40)]
+TURNED = [
+    ("diffuse_sun_turned", "ball.glb", "sun.json", 50),
+    ("glossy_sun_turned", "glossy.glb", "sun.json", -40),
+    ("texture_sun_turned", "tex.glb", "sun.json", 35),
+]
+#: LDPRT (the bending tube of test_viewer_ldprt.py, 4 joints, a 2 s loop) posed at a time (the page's time=, prtkit
+#: render --time): (shot, light, light rotation, time, turn of the group).
+LDPRT = [
+    ("ldprt_env_t10", "venice.json", (0, 0, 0), 1.0, 0),
+    ("ldprt_sun_t03_rot", "sun.json", (60, 20, 0), 0.3, 0),
+    ("ldprt_sun_t15_turned", "sun.json", (40, 0, 0), 1.5, 40),
+]
+#: Wavelet (the bumpy ball, cube 8, shadowed, relit on the CPU from the map): (shot, light rotation, K, turn).
+WAVELET = [("wavelet_k200_rot", (60, 20, 0), 200, 0), ("wavelet_k60_turned", (40, 0, 0), 60, 40)]
 #: A reference only: the sun shot's light not turned, which the page's turned picture must not match.
 UNTURNED = ("diffuse_sun", "ball.glb", "sun.json", (0, 0, 0))
 
@@ -80,11 +112,20 @@ def site(tmp_path_factory):
          "--seed", "0", "-q"],
         ["bake", t / "ball.ply", "-o", data / "glossy.glb", "--order", "3", "--rays", "32", "--mode", "shadowed",
          "--material", "glossy", "--lobe", "phong:8", "--diffuse", "0.3", "--specular", "0.6"],
+        ["bake", t / "ball.ply", "-o", data / "tex.glb", "--texture", "64", "--order", "3", "--rays", "32",
+         "--mode", "shadowed", "--channels", "3"],
         ["light", "venice_sunset", "--order", "3", "-o", data / "venice.json", "-q"],
         ["light", "--sun", "0.6,0.5,0.6", "--order", "3", "-o", data / "sun.json", "-q"],
     ):  # fmt: skip
         r = run_prtkit(args)
         assert r.returncode == 0, (args, r.stderr)
+    pos, faces, skin = bending_tube(rings=20, around=16, n_joints=4)
+    sh = bake_mesh(finish_mesh("tube", pos, faces), BakeOptions(mode="shadowed", order=3, rays=64, max_distance=0.3))
+    save_ldprt_glb(data / "tube.glb", fit_ldprt(sh, 2, iterations=10), skin)
+    ball = trimesh.load(t / "ball.ply", process=False)
+    wav = bake_wavelet_mesh(finish_mesh("ball", ball.vertices, ball.faces), BakeOptions(mode="shadowed"), cube_size=8)
+    save_bake(data / "wavelet.glb", wav)
+    shutil.copyfile(hdri_dir() / "venice_sunset_512.exr", data / "venice.exr")
     # The library as `npm run build:lib` builds it (its JavaScript; the declarations are checked by npm run lint).
     lib = t / "lib"
     r = subprocess.run(
@@ -142,7 +183,7 @@ PAGE = """
       // The mesh turned by Ry(turn) about its bounding centre (which the camera looks at) and the light by the
       // same yaw (rot=): the whole scene turned, as prtkit render's camera turned the other way.
       await page.evaluate((a) => {
-        const m = window.prt.mesh, c = window.prt.centre;
+        const m = window.prt.object, c = window.prt.centre;
         m.rotation.y = (a * Math.PI) / 180;
         m.position.copy(c).sub(c.clone().applyEuler(m.rotation));
       }, shot.turn);
@@ -155,7 +196,8 @@ PAGE = """
     }));
     await page.locator("canvas").screenshot({ path: join(cfg.out, `${shot.name}.png`) });
     res.states[shot.name] = await page.evaluate(() => ({
-      kind: window.prt.kind(), order: window.prt.order, channels: window.prt.channels, sets: window.prt.sets,
+      kind: window.prt.kind(), time: window.prt.mixer?.time, terms: window.prt.terms?.(), order: window.prt.order,
+      channels: window.prt.channels, sets: window.prt.sets,
       isMesh: window.prt.mesh.isMesh, material: window.prt.mesh.material.type,
       canvas: [document.querySelector("canvas").width, document.querySelector("canvas").height],
     }));
@@ -169,12 +211,22 @@ def test_example_page_is_about_ten_lines():
     script = re.search(r'<script type="module">(.*?)</script>', html, re.S).group(1)
     lines = [ln for ln in script.splitlines() if ln.strip() and not ln.strip().startswith("//")]
     assert 10 <= len(lines) <= 20, lines
-    assert 'from "prtkit-three"' in script and "loadPrtkitBake(" in script and "setLight(" in script
+    assert 'from "prtkit-three"' in script and "loadPrtkit(" in script and "setLight(" in script
 
 
 @needs_page
 def test_three_module_example_renders_like_prtkit_render(site, server):
     t, data, _ = site
+    # (reference, bake, light, light rotation, camera yaw, extra prtkit render arguments)
+    jobs = (
+        [(name, bake, light, rot, 30, []) for name, bake, light, rot in SHOTS + [UNTURNED]]
+        + [(name, bake, light, (0, 0, 0), 30 - turn, []) for name, bake, light, turn in TURNED]
+        + [(name, "tube.glb", light, (rot[0] - turn, *rot[1:]), 30 - turn, ["--time", str(time)])
+           for name, light, rot, time, turn in LDPRT]
+        + [("ldprt_sun_t10_rot", "tube.glb", "sun.json", (60, 20, 0), 30, ["--time", "1.0"])]
+        + [(name, "wavelet.glb", "venice.exr", (rot[0] - turn, *rot[1:]), 30 - turn,
+            ["--terms", str(k), "--weighting", "area"]) for name, rot, k, turn in WAVELET]
+    )  # fmt: skip
     renders = [
         subprocess.run(
             [
@@ -187,6 +239,7 @@ def test_three_module_example_renders_like_prtkit_render(site, server):
                 str(data / light),
                 f"--camera={yaw},15",
                 f"--rotate-light={','.join(map(str, rot))}",
+                *extra,
                 "--background",
                 "0,0,0",
                 "--size",
@@ -198,8 +251,7 @@ def test_three_module_example_renders_like_prtkit_render(site, server):
             capture_output=True,
             text=True,
         )  # fmt: skip
-        for name, bake, light, rot, yaw in [(*s, 30) for s in SHOTS + [UNTURNED]]
-        + [(name, bake, light, (0, 0, 0), 30 - turn) for name, bake, light, turn in TURNED]
+        for name, bake, light, rot, yaw, extra in jobs
     ]
     assert all(p.returncode == 0 for p in renders), [p.stderr for p in renders]
     shots = [
@@ -210,16 +262,29 @@ def test_three_module_example_renders_like_prtkit_render(site, server):
         {"name": name, "turn": turn,
          "url": f"{server}/viewer/examples/three-prt.html?model=/data/{bake}&light=/data/{light}&rot={turn},0,0"}
         for name, bake, light, turn in TURNED
+    ] + [
+        {"name": name, "turn": turn,
+         "url": f"{server}/viewer/examples/three-prt.html?model=/data/tube.glb&light=/data/{light}"
+         f"&rot={','.join(map(str, rot))}&time={time}"}
+        for name, light, rot, time, turn in LDPRT
+    ] + [
+        {"name": name, "turn": turn,
+         "url": f"{server}/viewer/examples/three-prt.html?model=/data/wavelet.glb&light=/data/venice.exr"
+         f"&rot={','.join(map(str, rot))}&terms={k}"}
+        for name, rot, k, turn in WAVELET
     ]  # fmt: skip
     res = run_page(PAGE, {"shots": shots, "size": SIZE}, t, "three_module", timeout=240)
     st = res["states"]
     assert st["diffuse_env"]["kind"] == "diffuse" and st["cpca_env_rot"]["kind"] == "cpca", st
-    assert st["glossy_sun"]["kind"] == "glossy", st
-    assert all(s["isMesh"] and s["material"] == "RawShaderMaterial" and s["order"] == 3 for s in st.values()), st
+    assert st["glossy_sun"]["kind"] == "glossy" and st["texture_env_rot"]["kind"] == "texture", st
+    assert all(s["isMesh"] and s["material"] == "RawShaderMaterial" for s in st.values()), st
+    assert all(s["order"] == 3 for n, s in st.items() if not n.startswith("wavelet")), st
+    assert st["wavelet_k60_turned"]["kind"] == "wavelet" and st["wavelet_k60_turned"]["terms"] == 60, st
     assert all(s["canvas"] == [SIZE, SIZE] for s in st.values()), st
+    assert st["ldprt_env_t10"]["kind"] == "ldprt" and st["ldprt_env_t10"]["time"] == 1.0, st
     assert st["diffuse_env"]["channels"] == 3 and st["glossy_sun"]["channels"] == 1, st
     stats = {}
-    for name, *_ in SHOTS + TURNED:
+    for name, *_ in SHOTS + TURNED + LDPRT + WAVELET:
         a, b = read_png(t / f"{name}.png"), read_png(t / f"ref_{name}.png")
         assert a.shape == b.shape, (a.shape, b.shape)
         d = np.abs(a - b).max(axis=2)
@@ -238,3 +303,73 @@ def test_three_module_example_renders_like_prtkit_render(site, server):
     # tolerance.
     a, b = read_png(t / "diffuse_sun_rot.png"), read_png(t / "ref_diffuse_sun.png")
     assert np.abs(a - b).max(axis=2).mean() > 3 * MEAN_TOL
+    # And the pose: the page's tube at 0.3 s differs in shape from prtkit render's at 1.0 s (the time is not ignored).
+    a, b = read_png(t / "ldprt_sun_t03_rot.png"), read_png(t / "ref_ldprt_sun_t10_rot.png")
+    assert ((a.max(axis=2) > 0) != (b.max(axis=2) > 0)).mean() > 0.02
+
+
+PROBE_PAGE = """
+  await page.setViewportSize({ width: 128, height: 128 });
+  await page.goto(cfg.url);
+  await page.waitForFunction(() => window.probes !== undefined, null, { timeout: 60000 });
+  await page.evaluate(() => new Promise((done) => requestAnimationFrame(() => requestAnimationFrame(done))));
+  res.ball = await page.evaluate(() => {
+    // After a frame: the ball where the example's loop moved it and drew it, re-shaded there (onBeforeRender).
+    return new Promise((done) => requestAnimationFrame(() => {
+      const g = window.ball.geometry;
+      done({
+        moved: window.ball.position.toArray(),
+        local: Array.from(g.getAttribute("position").array),
+        normals: Array.from(g.getAttribute("normal").array),
+        colours: Array.from(g.getAttribute("aColor").array),
+        material: window.ball.material.type,
+      });
+    }));
+  });
+  res.points = await page.evaluate((c) => Array.from(window.probes.irradianceOf(c.points, c.normals)), cfg);
+  res.one = await page.evaluate((c) => window.probes.irradianceAt(c.points.slice(0, 3), c.normals.slice(0, 3)), cfg);
+  res.kind = await page.evaluate(() => window.probes.kind());
+"""
+
+
+@needs_page
+def test_probe_grid_lights_a_users_mesh_as_python(site, server):
+    """PrtkitProbeGrid (three-probes.html): irradianceAt / irradianceOf and a moving mesh's shading against
+    prtkit.kinds.probes.probe_irradiance of the same light (turned by the page's rot=) relit in Python."""
+    t, data, _ = site
+    floor = grid_plane(8, 4.0)
+    box = trimesh.creation.box((0.8, 0.8, 0.8))
+    crate = finish_mesh("crate", np.asarray(box.vertices) + [0.5, 0.4, 0.0], np.asarray(box.faces))
+    pos, faces, _ = combine([floor, crate])
+    bake = bake_probes(finish_mesh("room", pos, faces), (4, 2, 4), bounds=((-2, 0.05, -2), (2, 1.5, 2)), order=3,
+                       rays=64)  # fmt: skip
+    save_bake(data / "probes.glb", bake)
+    save_light(data / "sky.json", constant(0.3, 3) + directional([0.5, 1.0, 0.2], 2.0, order=3))
+    rot = (70, 15, 0)
+    rng = np.random.default_rng(0)
+    points = rng.uniform((-1.9, 0.1, -1.9), (1.9, 1.45, 1.9), (40, 3))
+    normals = rng.normal(size=(40, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    cfg = {
+        "url": f"{server}/viewer/examples/three-probes.html?grid=/data/probes.glb&light=/data/sky.json"
+        f"&rot={','.join(map(str, rot))}",
+        "points": points.ravel().tolist(),
+        "normals": normals.ravel().tolist(),
+    }
+    res = run_page(PROBE_PAGE, cfg, t, "three_probes", timeout=120)
+    assert res["kind"] == "probes" and res["ball"]["material"] == "RawShaderMaterial", res
+    grid = load_probes_glb(data / "probes.glb")  # what the page reads: float32 positions and depth
+    incident = relight_probes(grid, rotate(load_light(data / "sky.json"), euler_yxz(*rot)))
+    ref = probe_irradiance(grid, incident, points, normals)
+    got = np.asarray(res["points"]).reshape(-1, 3)
+    scale = np.abs(ref).max()
+    assert scale > 0.1 and np.abs(got - ref).max() < 1e-4 * scale, np.abs(got - ref).max() / scale
+    assert np.abs(np.asarray(res["one"]) - ref[0]).max() < 1e-4 * scale
+    ball = res["ball"]
+    # The moving ball: albedo 0.8 x E / pi at its world vertices (a translation: normals unchanged), off the centre.
+    assert abs(ball["moved"][0]) > 1e-3, ball["moved"]
+    world = np.asarray(ball["local"]).reshape(-1, 3) + ball["moved"]
+    n = np.asarray(ball["normals"]).reshape(-1, 3)
+    want = 0.8 * probe_irradiance(grid, incident, world, n / np.linalg.norm(n, axis=1, keepdims=True)) / np.pi
+    colours = np.asarray(ball["colours"]).reshape(-1, 3)
+    assert np.abs(colours - want).max() < 1e-4 * np.abs(want).max(), np.abs(colours - want).max()

@@ -3,7 +3,9 @@
 The page relights per frame in a Web Worker (viewer/src/kinds/wavelet/wavelet.js: the map resampled on the cube,
 Haar, top K, sparse product); its screenshots are compared with ``prtkit render`` of the same bake,
 light, rotation, K and camera, as tests/viewer/test_viewer.py does for SH bakes.  A node check first runs
-the page's JavaScript chain against prtkit's Python (``relight_wavelet`` of ``project_wavelet``).
+the page's JavaScript chain against prtkit's Python (``relight_wavelet`` of ``project_wavelet``), and
+another the worker's fast chain (wavelet_fast.js, the WebAssembly product of wavelet_wasm.js) against
+numpy written here (issue 30).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from prtkit.lights.wavelet import project_wavelet
 from prtkit.relight.wavelet import relight_wavelet
 from prtkit.resources import hdri_dir
 from prtkit.transfer import BakeOptions
+from prtkit.wavelet.haar import support_solid_angles
 
 HDRI = hdri_dir() / "venice_sunset_512.exr"
 PRTKIT = [sys.executable, "-m", "prtkit"]
@@ -169,3 +172,83 @@ def test_viewer_wavelet_in_browser(tmp_path):
     # The two lights differ visibly, so the comparison above would catch a page that ignored the rotation.
     diff = np.abs(read_png(tmp_path / "ref_rotated.png") - read_png(tmp_path / "ref_turned.png")).max(axis=2)
     assert diff.mean() > 2 * MEAN_TOL, diff.mean()
+
+
+NODE_FAST = """
+import { readFileSync, writeFileSync } from "node:fs";
+import { readWaveletGlb } from "../src/kinds/wavelet/wavelet.js";
+import { waveletRelighter } from "../src/kinds/wavelet/wavelet_fast.js";
+import { eulerYXZ } from "../src/math/sh_rotation.js";
+const [glb, envf, w, h, outf, framesJson] = process.argv.slice(2);
+const b = readFileSync(glb), e = readFileSync(envf);
+const bake = readWaveletGlb(b.buffer.slice(b.byteOffset, b.byteOffset + b.byteLength), "b.glb");
+const rgba = new Float32Array(e.buffer.slice(e.byteOffset, e.byteOffset + e.byteLength));
+const out = { bake: { indptr: Array.from(bake.indptr), rows: Array.from(bake.rows), values: Array.from(bake.values),
+  step: Array.from(bake.step), channels: bake.channels } };
+// The same q as 16-bit and float32 values: the product's other two loads.
+for (const [name, V] of [["int8", null], ["int16", Int16Array], ["float32", Float32Array]]) {
+  for (const wasm of [true, false]) {
+    const r = waveletRelighter(V ? { ...bake, values: V.from(bake.values) } : bake, { wasm });
+    r.setEnvironment(rgba, +w, +h);
+    out[`${name} ${wasm}`] = { wasm: r.wasm, frames: JSON.parse(framesJson).map(([rot, k, weighting]) => {
+      const f = r.frame(eulerYXZ(...rot), k, weighting);
+      return { indices: Array.from(f.indices), values: Array.from(f.values), colours: Array.from(f.colours) };
+    }) };
+  }
+}
+writeFileSync(outf, JSON.stringify(out));
+"""
+
+
+def test_fast_relight_matches_numpy(tmp_path):
+    """The worker's chain (wavelet_fast.js: cached light, native-sort top K, WebAssembly product) vs numpy."""
+    if NODE is None:
+        pytest.skip("node is not installed")
+    bake_path = _scene_bake(tmp_path / "s.glb", cube=8)
+    n, m = 8, 6 * 8 * 8
+    env = load_environment(HDRI)
+    h, w = env.pixels.shape[:2]
+    rgba = np.concatenate([env.pixels.astype(np.float32), np.ones((h, w, 1), np.float32)], axis=2)
+    rgba.tofile(tmp_path / "env.f32")
+    # A K change at the same rotation (the light reused), a new rotation, all terms.
+    frames = [
+        ((60, 20, 0), 200, "area"),
+        ((60, 20, 0), 60, "none"),
+        ((-100, 35, 0), 60, "none"),
+        ((-100, 35, 0), m, "area"),
+    ]
+    script = VIEWER / "tests" / ".wavelet_fast_tmp.mjs"
+    try:
+        script.write_text(NODE_FAST)
+        args = [NODE, str(script), str(bake_path), str(tmp_path / "env.f32"), str(w), str(h), str(tmp_path / "js.json")]
+        r = subprocess.run(args + [json.dumps(frames)], capture_output=True, text=True, cwd=VIEWER, timeout=120)
+    finally:
+        script.unlink(missing_ok=True)
+    assert r.returncode == 0, r.stderr
+    js = json.loads((tmp_path / "js.json").read_text())
+    t = js.pop("bake")
+    assert t["channels"] == 1
+    indptr, rows = np.array(t["indptr"]), np.array(t["rows"])
+    q, step = np.array(t["values"], np.float64), np.array(t["step"], np.float64)
+    cols = np.repeat(np.arange(m), np.diff(indptr))
+    n_rows = len(step)
+    area = support_solid_angles(n).reshape(-1)  # (6 N^2,) the supports' solid angles, Mallat layout per face
+    for key, run in js.items():
+        assert run["wasm"] == key.endswith("true"), key  # node has WebAssembly SIMD
+        for (rot, k, weighting), f in zip(frames, run["frames"], strict=True):
+            coeffs = project_wavelet(env, n, rotate=rot).coeffs  # (3, M)
+            weight = np.ones(m) if weighting == "none" else area
+            score = np.linalg.norm(coeffs, axis=0) * weight
+            want = np.sort(np.lexsort((np.arange(m), -score))[:k])  # by score, ties to the lower index
+            assert f["indices"] == want.tolist(), (key, rot, k)
+            lv = np.array(f["values"]).reshape(-1, 3)
+            np.testing.assert_allclose(lv, coeffs[:, want].T, rtol=0, atol=1e-6 * np.abs(coeffs).max())
+            # B[r, c] = step[r] sum over the kept terms' entries q L[t, c], in float64.
+            slot = np.full(m, -1)
+            slot[want] = np.arange(len(want))
+            keep = slot[cols] >= 0
+            acc = np.zeros((n_rows, 3))
+            np.add.at(acc, rows[keep], q[keep, None] * lv[slot[cols[keep]]])
+            ref = acc * step[:, None]
+            got = np.array(f["colours"]).reshape(-1, 3)
+            np.testing.assert_allclose(got, ref, rtol=1e-6, atol=1e-7 * np.abs(ref).max(), err_msg=f"{key} {rot} {k}")

@@ -2,19 +2,29 @@
 // prtkit bake in an existing three.js scene.  A bundler resolves the module from viewer/lib/index.ts (or
 // the built src/prtkit/data/viewer/lib/prtkit-three.js with its types in lib/types/lib/index.d.ts).
 import * as THREE from "three";
-import { loadPrtkitBake, placeCamera, type PrtkitBake } from "../lib/index";
+import { isPrtkitLdprt, isPrtkitWavelet, loadPrtkit, placeCamera, type PrtkitObject } from "../lib/index";
 
 /** Add the bake at `modelUrl`, lit by the light JSON at `lightUrl` turning `spin` degrees a second, to `scene`. */
 export async function addPrtBake(
   renderer: THREE.WebGLRenderer, scene: THREE.Scene, camera: THREE.PerspectiveCamera,
   modelUrl: string, lightUrl: string, spin = 20,
-): Promise<PrtkitBake> {
-  const prt = await loadPrtkitBake(modelUrl, { renderer });
-  scene.add(prt.mesh);
-  const light = await prt.loadLight(lightUrl);
+): Promise<PrtkitObject> {
+  const prt = await loadPrtkit(modelUrl, { renderer });
+  scene.add(prt.object);
   placeCamera(camera, prt, 30, 15);
+  // A wavelet bake is lit by an environment map (.hdr / .exr), the others by an SH light JSON.
+  const turn = (ms: number): [number, number, number] => [(spin * ms) / 1000, 0, 0];
+  let draw: (ms: number) => void;
+  if (isPrtkitWavelet(prt)) {
+    const map = await prt.loadLight(lightUrl);
+    draw = (ms) => prt.setLight(map, turn(ms)); // relit on the CPU when the turn (or the mesh) changed
+  } else {
+    const light = await prt.loadLight(lightUrl);
+    draw = (ms) => prt.setLight(light, turn(ms));
+  }
   renderer.setAnimationLoop((ms) => {
-    prt.setLight(light, [(spin * ms) / 1000, 0, 0]);
+    draw(ms);
+    if (isPrtkitLdprt(prt)) prt.setTime((ms / 1000) % prt.duration); // an LDPRT bake plays its loop
     renderer.render(scene, camera);
   });
   return prt;

@@ -2,12 +2,34 @@
 // `npm run build:lib` bundles it (three.js left external) to src/prtkit/data/viewer/lib/prtkit-three.js,
 // with its type declarations under src/prtkit/data/viewer/lib/types/.
 export {
+  isPrtkitLdprt,
+  isPrtkitWavelet,
+  loadPrtkit,
   loadPrtkitBake,
   placeCamera,
   prtkitBakeFromBuffer,
+  prtkitFromBuffer,
   type Bake,
   type LightRotation,
   type PrtkitBake,
   type PrtkitBakeOptions,
+  type PrtkitObject,
   type ShLight,
+  type TextureBake,
 } from "./prtkit-three";
+export { prtkitLdprtFromBuffer, type PrtkitLdprt, type PrtkitLdprtOptions } from "./prtkit-three-ldprt";
+export {
+  prtkitWaveletFromBuffer,
+  type PrtkitWavelet,
+  type WaveletBake,
+  type WaveletMap,
+  type WaveletTerms,
+  type WaveletWeighting,
+} from "./prtkit-three-wavelet";
+export {
+  loadPrtkitProbeGrid,
+  prtkitProbeGridFromBuffer,
+  type PrtkitProbeGrid,
+  type PrtkitProbeShaded,
+  type ProbeGrid,
+} from "./prtkit-three-probes";

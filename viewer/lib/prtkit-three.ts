@@ -1,5 +1,8 @@
 // prtkit in a plain three.js scene (docs/runtime.md "three.js module"): a prtkit .glb bake becomes a
-// ready THREE.Mesh with its shader material, lit by an SH light that may change every frame.
+// ready THREE.Mesh with its shader material, lit by an SH light that may change every frame.  This file
+// draws the SH kinds and texture-space bakes (per texel: src/kinds/texture/, the SH page's texture drawing)
+// and hands LDPRT and wavelet bakes to prtkit-three-ldprt.ts and prtkit-three-wavelet.ts (loadPrtkit);
+// probe grids are read by prtkit-three-probes.ts.
 //
 // Nothing here is a second implementation: the bake is read by the viewer's reader
 // (src/kinds/sh/bake_glb.js, every check of prtkit.kinds.sh.load_glb), drawn by the viewer's materials
@@ -9,19 +12,21 @@
 // adds is the wiring to a user's scene: the mesh's onBeforeRender takes the camera three.js draws with
 // (projection x view x the mesh's world matrix, and the eye in the mesh's frame for glossy bakes) and
 // turns the world-space light into the mesh's frame when the mesh is rotated.
+//
+// The kind of a file's bytes is decided by the viewer's one sniffing place, src/kinds/sniff.ts (kindOf, DOM-free).
 import * as THREE from "three";
 import { lightSourceLoader } from "../src/core/loaders";
 import { readBake, type Bake } from "../src/kinds/sh/bake_glb.js";
 import { checkUniformBudget, createMaterials, prtMesh, type PrtMaterials } from "../src/kinds/sh/materials";
-import { eulerYXZ, rotateSH } from "../src/math/sh_rotation.js";
+import { kindOf } from "../src/kinds/sniff";
+import { readTextureBake } from "../src/kinds/texture/texture_bake.js";
+import { createTextureMaterials, textureMesh, type TextureBake } from "../src/kinds/texture/texture_materials";
+import { rotateSH } from "../src/math/sh_rotation.js";
+import { IDENTITY, flatLight, rotationOf, type LightRotation, type ShLight } from "./light";
+import { prtkitLdprtFromBuffer, type PrtkitLdprt } from "./prtkit-three-ldprt";
+import { prtkitWaveletFromBuffer, type PrtkitWavelet } from "./prtkit-three-wavelet";
 
-export type { Bake };
-
-/** The SH light: order^2 rows of RGB radiance in prtkit's basis, flat (row k at 3k..3k+2), as rows, or a prtkit light JSON. */
-export type ShLight = ArrayLike<number> | number[][] | { coefficients: number[][] };
-
-/** A light rotation as `prtkit render --rotate-light`: yaw, pitch, roll in degrees (R = Ry Rx Rz), or a row-major 3x3. */
-export type LightRotation = [number, number, number] | number[];
+export type { Bake, TextureBake, LightRotation, ShLight };
 
 export interface PrtkitBakeOptions {
   /** The renderer the mesh will be drawn by: its texture size and vertex uniform limits are checked (else WebGL2's minimum texture size, 2048). */
@@ -31,14 +36,16 @@ export interface PrtkitBakeOptions {
 }
 
 export interface PrtkitBake {
+  /** What to add to a scene: the mesh itself. */
+  object: THREE.Mesh;
   /** The mesh to add to a scene: attributes aPosition (and aNormal for glossy), a RawShaderMaterial on prtkit's GLSL. */
   mesh: THREE.Mesh;
   /** The bake as the viewer's reader returns it (order, channels, glossy material, compression, sets, ...). */
   bake: Bake;
   order: number;
   channels: number;
-  /** "diffuse", "glossy" or "cpca" (the set drawn now). */
-  kind(): "diffuse" | "glossy" | "cpca";
+  /** "diffuse", "glossy" or "cpca" (the set drawn now), or "texture" for a texture-space bake (per-texel lightmap). */
+  kind(): "diffuse" | "glossy" | "cpca" | "texture";
   /** The transfer sets the file holds (a compressed bake's mode among them). */
   sets: string[];
   /** The bounding sphere in the mesh's frame (prtkit.runtimes.gl.camera.bounding_sphere). */
@@ -58,44 +65,21 @@ export interface PrtkitBake {
   dispose(): void;
 }
 
-const IDENTITY = [1, 0, 0, 0, 1, 0, 0, 0, 1];
-
-/** The flat (order^2 x 3) light of `light`, truncated or zero padded to `order`. */
-function flatLight(light: ShLight, order: number): Float64Array {
-  const n2 = order * order;
-  const out = new Float64Array(n2 * 3);
-  const rows = Array.isArray(light) && Array.isArray(light[0]) ? (light as number[][])
-    : !Array.isArray(light) && typeof light === "object" && "coefficients" in light ? light.coefficients : null;
-  if (rows) {
-    for (let k = 0; k < Math.min(n2, rows.length); k++) for (let c = 0; c < 3; c++) out[3 * k + c] = Number(rows[k][c]);
-  } else {
-    const flat = light as ArrayLike<number>;
-    if (flat.length % 3 !== 0) throw new RangeError(`light: ${flat.length} values is not a multiple of 3 (rows of RGB)`);
-    for (let i = 0; i < Math.min(out.length, flat.length); i++) out[i] = flat[i];
-  }
-  if (out.some((x) => !Number.isFinite(x))) throw new RangeError("light: the coefficients must be finite numbers");
-  return out;
-}
-
-/** The row-major 3x3 of a rotation given as yaw, pitch, roll or as 9 numbers. */
-function rotationOf(rotation: LightRotation | undefined): number[] {
-  if (!rotation) return IDENTITY;
-  if (rotation.length === 9) return Array.from(rotation);
-  if (rotation.length === 3) return eulerYXZ(rotation[0], rotation[1], rotation[2]);
-  throw new RangeError("rotation: give [yaw, pitch, roll] in degrees or a row-major 3x3");
-}
-
-/** A bake already in memory (the bytes of a .glb) as a PrtkitBake. */
+/**
+ * A bake already in memory (the bytes of a .glb) as a PrtkitBake: an SH bake (dense, CPCA, glossy) drawn per
+ * vertex, or a texture-space bake (`prtkit bake --texture`) drawn per texel with prt_texture.vert/.frag.
+ */
 export async function prtkitBakeFromBuffer(buffer: ArrayBuffer, name = "model.glb", options: PrtkitBakeOptions = {}): Promise<PrtkitBake> {
-  const bake = await readBake(buffer, name);
+  const texture = kindOf(buffer) === "texture";
+  const bake: Bake = texture ? ((await readTextureBake(buffer, name)) as TextureBake) : await readBake(buffer, name);
   const gl = options.renderer?.getContext();
-  if (gl) checkUniformBudget(bake, gl.getParameter(gl.MAX_VERTEX_UNIFORM_VECTORS) as number);
+  if (gl && !texture) checkUniformBudget(bake, gl.getParameter(gl.MAX_VERTEX_UNIFORM_VECTORS) as number);
   const maxTex = gl ? (gl.getParameter(gl.MAX_TEXTURE_SIZE) as number) : 2048;
-  const materials: PrtMaterials = createMaterials(bake, maxTex);
+  const materials: PrtMaterials = texture ? createTextureMaterials(bake as TextureBake, maxTex) : createMaterials(bake, maxTex);
   const sets = [...(bake.compressed ? [bake.meta.mode] : []), ...Object.keys(bake.sets).filter((s) => !(bake.compressed && s === bake.meta.mode))];
   let set = options.set ?? bake.meta.mode;
   if (!sets.includes(set)) throw new RangeError(`set ${set}: ${name} holds ${sets.join(", ")}`);
-  const mesh = prtMesh(bake, materials.materialFor(set));
+  const mesh = texture ? textureMesh(bake as TextureBake, materials.materialFor(set)) : prtMesh(bake, materials.materialFor(set));
   mesh.name = name;
 
   // The light in world space; drawn turned into the mesh's frame (L_mesh(w) = L(R_mesh w): rotate by R_mesh^T).
@@ -125,9 +109,9 @@ export async function prtkitBakeFromBuffer(buffer: ArrayBuffer, name = "model.gl
 
   const loadSource = lightSourceLoader(bake.order);
   const handle: PrtkitBake = {
-    mesh, bake, sets, order: bake.order, channels: bake.channels,
+    object: mesh, mesh, bake, sets, order: bake.order, channels: bake.channels,
     centre: bake.centre.clone(), radius: bake.radius,
-    kind: () => (materials.isCompressedSet(set) ? "cpca" : bake.glossy ? "glossy" : "diffuse"),
+    kind: () => (texture ? "texture" : materials.isCompressedSet(set) ? "cpca" : bake.glossy ? "glossy" : "diffuse"),
     setLight(light, rotation) {
       const L = flatLight(light, bake.order);
       const R = rotationOf(rotation);
@@ -157,11 +141,50 @@ export async function prtkitBakeFromBuffer(buffer: ArrayBuffer, name = "model.gl
   return handle;
 }
 
-/** Fetch a prtkit .glb (`prtkit bake ... -o model.glb`, `prtkit compress ...`) and make it a ready mesh: the ten-line entry. */
-export async function loadPrtkitBake(url: string, options: PrtkitBakeOptions = {}): Promise<PrtkitBake> {
+/** What `loadPrtkit` returns: a per-vertex or per-texel SH bake, an LDPRT or a wavelet bake; `kind()` tells which. */
+export type PrtkitObject = PrtkitBake | PrtkitLdprt | PrtkitWavelet;
+
+/** Whether `prt` is an LDPRT bake (skinned: `setTime`, `mixer`, `clips`). */
+export function isPrtkitLdprt(prt: PrtkitObject): prt is PrtkitLdprt {
+  return prt.kind() === "ldprt";
+}
+
+/** Whether `prt` is a wavelet bake (lit by an environment map or its wavelet terms: `setLight`, `setTerms`, `update`). */
+export function isPrtkitWavelet(prt: PrtkitObject): prt is PrtkitWavelet {
+  return prt.kind() === "wavelet";
+}
+
+/**
+ * A prtkit .glb of any kind the module draws, in memory: texture-space, wavelet, LDPRT (skinned) or SH (dense,
+ * CPCA, glossy).  The kinds are asked in the viewer's registry order (src/kinds/index.ts: texture, wavelet,
+ * ldprt, dynamic, probes, sh); dynamic bakes are refused with a one-line error, and a probe grid, which lights
+ * the user's meshes rather than being drawn, is read by loadPrtkitProbeGrid.
+ */
+export async function prtkitFromBuffer(buffer: ArrayBuffer, name = "model.glb", options: PrtkitBakeOptions = {}): Promise<PrtkitObject> {
+  const kind = kindOf(buffer);
+  if (kind === "ldprt") return prtkitLdprtFromBuffer(buffer, name, options);
+  if (kind === "wavelet") return prtkitWaveletFromBuffer(buffer, name);
+  if (kind === "probes") throw new RangeError(`${name}: a probe grid lights other meshes: read it with loadPrtkitProbeGrid`);
+  if (kind !== "texture" && kind !== "sh") throw new RangeError(`${name}: a ${kind} bake, which the three.js module does not draw yet (prtkit view does)`);
+  return prtkitBakeFromBuffer(buffer, name, options);
+}
+
+async function fetchGlb(url: string): Promise<[ArrayBuffer, string]> {
   const r = await fetch(url);
   if (!r.ok) throw new Error(`${url}: HTTP ${r.status} ${r.statusText}`);
-  return prtkitBakeFromBuffer(await r.arrayBuffer(), decodeURIComponent(url.split("/").pop() || url), options);
+  return [await r.arrayBuffer(), decodeURIComponent(url.split("/").pop() || url)];
+}
+
+/** Fetch a prtkit .glb of any kind the module draws (prtkitFromBuffer) and make it ready to add: the ten-line entry. */
+export async function loadPrtkit(url: string, options: PrtkitBakeOptions = {}): Promise<PrtkitObject> {
+  const [buffer, name] = await fetchGlb(url);
+  return prtkitFromBuffer(buffer, name, options);
+}
+
+/** Fetch an SH or texture-space .glb (`prtkit bake ... -o model.glb`, `prtkit compress ...`) and make it a ready mesh. */
+export async function loadPrtkitBake(url: string, options: PrtkitBakeOptions = {}): Promise<PrtkitBake> {
+  const [buffer, name] = await fetchGlb(url);
+  return prtkitBakeFromBuffer(buffer, name, options);
 }
 
 /**
@@ -169,14 +192,14 @@ export async function loadPrtkitBake(url: string, options: PrtkitBakeOptions = {
  * viewer's core/camera.ts): on a sphere around the bake's bounding sphere, looking at its centre, +Y up; `dist` in
  * bounding radii, or fitting the sphere (x 1.08) in the camera's field of view and aspect; near and far around it.
  */
-export function placeCamera(camera: THREE.PerspectiveCamera, prt: PrtkitBake, yaw = 0, pitch = 15, dist?: number): void {
+export function placeCamera(camera: THREE.PerspectiveCamera, prt: PrtkitObject, yaw = 0, pitch = 15, dist?: number): void {
   const halfY = (camera.fov * Math.PI) / 360;
   const halfX = Math.atan(Math.tan(halfY) * camera.aspect);
   const d = dist ?? 1.08 / Math.sin(Math.min(halfX, halfY));
   const y = (yaw * Math.PI) / 180, p = (pitch * Math.PI) / 180;
-  prt.mesh.updateWorldMatrix(true, false);
-  const centre = prt.centre.clone().applyMatrix4(prt.mesh.matrixWorld);
-  const r = prt.radius * prt.mesh.matrixWorld.getMaxScaleOnAxis();
+  prt.object.updateWorldMatrix(true, false);
+  const centre = prt.centre.clone().applyMatrix4(prt.object.matrixWorld);
+  const r = prt.radius * prt.object.matrixWorld.getMaxScaleOnAxis();
   camera.position.copy(centre).addScaledVector(new THREE.Vector3(Math.sin(y) * Math.cos(p), Math.sin(p), Math.cos(y) * Math.cos(p)), d * r);
   camera.up.set(0, 1, 0);
   camera.lookAt(centre);

@@ -1,35 +1,31 @@
-// THE one place that decides which kind a loaded file is and which page shows it (viewer/src/README.md).
-// The kinds are asked in one order, the order of the Python registry (src/prtkit/kinds/registry.py,
-// KINDS): texture, wavelet, ldprt, dynamic, probes, sh (the registry's wavelet_glossy and fields, a glossy wavelet
-// .npz and a shadow-field cache, are not viewed).  The first whose sniffer claims the bytes reads them;
-// SH is last and takes what is left, its reader saying what is wrong with a file that is no bake.
-// Each kind's sniffer and reader sit in its folder (DOM-free, so node tests import them) and are
-// called from here only; nothing else in the viewer tests what kind a file or a read object is.
+// THE one place that decides which page shows a loaded file (viewer/src/README.md).  Which kind the bytes
+// are is decided by kinds/sniff.ts (kindOf, DOM-free: the three.js library asks it too), in the order of
+// the Python registry (src/prtkit/kinds/registry.py, KINDS); here each kind's reader and page are bound
+// to its name.  Each kind's sniffer and reader sit in its folder (DOM-free, so node tests import them);
+// nothing else in the viewer tests what kind a file or a read object is.
 //
-// A new kind: add viewer/src/kinds/<name>/ (reader with its sniffer, page, worker) and one entry in
-// KINDS below.
+// A new kind: add viewer/src/kinds/<name>/ (reader with its sniffer, page, worker), its sniffer in
+// sniff.ts, and one entry in PAGES below.
 import type { PageContext } from "../core/view_common";
-import { isDynamicGlb, readDynamicGlb } from "./dynamic/dynamic.js";
+import { readDynamicGlb } from "./dynamic/dynamic.js";
 import { startDynamicViewer } from "./dynamic/dynamic_view";
-import { isLdprtGlb, readLdprtGlb } from "./ldprt/ldprt.js";
+import { readLdprtGlb } from "./ldprt/ldprt.js";
 import { startLdprtViewer } from "./ldprt/ldprt_view";
-import { isProbesGlb, readProbesGlb } from "./probes/probes.js";
+import { readProbesGlb } from "./probes/probes.js";
 import { startProbesViewer } from "./probes/probes_view";
 import { readBake } from "./sh/bake_glb.js";
 import { startShViewer, VERTEX_DRAWING } from "./sh/sh_view";
-import { isTextureBake, readTextureBake } from "./texture/texture_bake.js";
+import { kindOf, type KindName } from "./sniff";
+import { readTextureBake } from "./texture/texture_bake.js";
 import { TEXTURE_DRAWING } from "./texture/texture_materials";
-import { isWaveletGlb, readWaveletGlb } from "./wavelet/wavelet.js";
+import { readWaveletGlb } from "./wavelet/wavelet.js";
 import { startWaveletViewer } from "./wavelet/wavelet_view";
 
-/** The kinds' names, as prtkit.kinds.registry names them. */
-export type KindName = "texture" | "wavelet" | "ldprt" | "dynamic" | "probes" | "sh";
+export type { KindName } from "./sniff";
 
-/** A kind as the viewer knows it: whether a file's bytes are of it, how they are read, the page that shows the result. */
+/** A kind as the viewer shows it: how its files are read, the page that shows the result. */
 interface Kind<F> {
   name: KindName;
-  /** Whether the file's bytes are of this kind (a look at the .glb's JSON chunk, no full read). */
-  sniff(buf: ArrayBuffer): boolean;
   /** The file read and checked (ViewerError, or Error, saying what is wrong). */
   read(buf: ArrayBuffer, name: string): F | Promise<F>;
   /** The page: builds the scene, the panel and window.prtkit, and starts drawing. */
@@ -42,37 +38,28 @@ export interface OpenedFile {
   show(page: PageContext): Promise<void>;
 }
 
-interface Entry {
-  name: KindName;
-  sniff(buf: ArrayBuffer): boolean;
-  open(buf: ArrayBuffer, name: string): Promise<OpenedFile>;
-}
+type Entry = (buf: ArrayBuffer, name: string) => Promise<OpenedFile>;
 
-/** A registry entry: the kind's reader and page typed together, its file type hidden behind `open`. */
+/** A registry entry: the kind's reader and page typed together, its file type hidden behind the call. */
 function entry<F>(k: Kind<F>): Entry {
-  return {
-    name: k.name,
-    sniff: k.sniff,
-    async open(buf, name) {
-      const file = await k.read(buf, name);
-      return { kind: k.name, show: (page) => k.show(page, file) };
-    },
+  return async (buf, name) => {
+    const file = await k.read(buf, name);
+    return { kind: k.name, show: (page) => k.show(page, file) };
   };
 }
 
-/** Every kind, in the order their sniffers are asked (prtkit.kinds.registry.KINDS; SH last: it takes what is left). */
-const KINDS: readonly Entry[] = [
+/** Every kind's reader and page, by name. */
+const PAGES: Readonly<Record<KindName, Entry>> = {
   // per texel, drawn by the SH page with the texture material (docs/texture-space.md)
-  entry({ name: "texture", sniff: isTextureBake, read: readTextureBake, show: (page, bake) => startShViewer(page, bake, TEXTURE_DRAWING) }),
-  entry({ name: "wavelet", sniff: isWaveletGlb, read: readWaveletGlb, show: startWaveletViewer }),
-  entry({ name: "ldprt", sniff: isLdprtGlb, read: readLdprtGlb, show: startLdprtViewer }),
-  entry({ name: "dynamic", sniff: isDynamicGlb, read: readDynamicGlb, show: startDynamicViewer }),
-  entry({ name: "probes", sniff: isProbesGlb, read: readProbesGlb, show: startProbesViewer }),
-  entry({ name: "sh", sniff: () => true, read: readBake, show: (page, bake) => startShViewer(page, bake, VERTEX_DRAWING) }),
-];
+  texture: entry({ name: "texture", read: readTextureBake, show: (page, bake) => startShViewer(page, bake, TEXTURE_DRAWING) }),
+  wavelet: entry({ name: "wavelet", read: readWaveletGlb, show: startWaveletViewer }),
+  ldprt: entry({ name: "ldprt", read: readLdprtGlb, show: startLdprtViewer }),
+  dynamic: entry({ name: "dynamic", read: readDynamicGlb, show: startDynamicViewer }),
+  probes: entry({ name: "probes", read: readProbesGlb, show: startProbesViewer }),
+  sh: entry({ name: "sh", read: readBake, show: (page, bake) => startShViewer(page, bake, VERTEX_DRAWING) }),
+};
 
-/** The file `name` (its bytes `buf`) read by the first kind that claims it. */
+/** The file `name` (its bytes `buf`) read by the kind that claims it (kindOf). */
 export function openFile(buf: ArrayBuffer, name: string): Promise<OpenedFile> {
-  const kind = KINDS.find((k) => k.sniff(buf)) ?? KINDS[KINDS.length - 1];
-  return kind.open(buf, name);
+  return PAGES[kindOf(buf)](buf, name);
 }

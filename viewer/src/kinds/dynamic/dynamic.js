@@ -53,7 +53,7 @@ export function dynamicInfo(buf) {
  * @param {ArrayBuffer} buf
  * @returns {boolean}
  */
-export const isDynamicGlb = (buf) => dynamicInfo(buf) !== null; // asked by kinds/index.ts only
+export const isDynamicGlb = (buf) => dynamicInfo(buf) !== null; // asked by kinds/sniff.ts only
 
 /**
  * The dynamic scene in `buf`, its block checked (ViewerError otherwise); dynamic_view.ts plays it.

@@ -47,7 +47,7 @@ function ldprtExtras(buf) {
 }
 
 /**
- * True when the .glb is an LDPRT bake (`extras.prtkit.basis` "ldprt"); asked by kinds/index.ts only.
+ * True when the .glb is an LDPRT bake (`extras.prtkit.basis` "ldprt"); asked by kinds/sniff.ts only.
  * @param {ArrayBuffer} buf
  */
 export function isLdprtGlb(buf) {

@@ -1,132 +1,37 @@
 // The page for an LDPRT bake (docs/viewer.md, "LDPRT bakes"; Sloan, Luna & Snyder 2005): the .glb's
-// skinned mesh and animation from three.js's GLTFLoader (SkinnedMesh, Skeleton, AnimationMixer), drawn
-// with the shared prt_ldprt.vert + prt.frag, which skin the normal and tangent, turn each zonal lobe with
-// the vertex's frame and dot it with the rotated SH light, fed as prtkit.render.ldprt_gl.LdprtGpuMesh
-// feeds them.  The joint matrices come from three's skeleton (bone.matrixWorld * boneInverse, the glTF
-// world(joint, t) * inverse bind of prtkit.render.ldprt_gl.joint_matrices) every frame.
+// skinned mesh and animation built by ldprt_scene.ts (three.js's GLTFLoader, prt_ldprt.vert + prt.frag;
+// shared with the three.js module, viewer/lib), posed and relit every frame here.
 import * as THREE from "three";
-import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
 import { orbitCamera } from "../../core/camera";
 import { ViewerError } from "../../core/errors.js";
 import type { ViewerApi } from "../../core/hooks";
 import { lightSourceLoader, lightSources, type LightData } from "../../core/loaders";
 import { frameScheduler } from "../../core/renderer";
-import { shaderSource } from "../../core/shaders";
-import { indexTexture } from "../../core/textures";
 import { fpsMeter } from "../../core/ui";
 import {
   backdrop, boundingSphere, frameDrawn, type PageContext, startTime, switchEnvironment, timeControls, updateBackdrop, wireInput,
 } from "../../core/view_common";
 import { eulerYXZ, rotateSH } from "../../math/sh_rotation.js";
-import { lobeTexels, packLight, type LdprtFile } from "./ldprt.js";
-
-/** Poses over one loop that the camera frames (prtkit render's default --frames: a still at --time T matches). */
-const FRAMING_POSES = 48;
-/** Joints prt_ldprt.vert takes (prtkit.render.ldprt_gl.MAX_JOINTS). */
-const MAX_JOINTS = 64;
+import { packLight, type LdprtFile } from "./ldprt.js";
+import { buildLdprtScene } from "./ldprt_scene";
 
 export async function startLdprtViewer({ params, panel, canvas, renderer, environments }: PageContext, file: LdprtFile): Promise<void> {
   const { info, name } = file;
   const { order, lobes, channels } = info;
-  const quads = Math.ceil((order * order) / 4);
-  const gltf = await new GLTFLoader().parseAsync(file.buf, "").catch((e: unknown) => {
-    throw new ViewerError(`${name} is not a readable glTF file`, e instanceof Error ? e.message : String(e));
-  });
-  let found: THREE.Mesh | null = null;
-  gltf.scene.traverse((o) => { if (!found && (o as THREE.Mesh).isMesh) found = o as THREE.Mesh; });
-  if (!found) throw new ViewerError("Unusable prtkit metadata", `${name}: no mesh`);
-  const mesh: THREE.Mesh = found;
-  const geometry = mesh.geometry;
-  const skinned = (mesh as THREE.SkinnedMesh).isSkinnedMesh ? (mesh as THREE.SkinnedMesh) : null;
-  const V = geometry.getAttribute("position").count;
-  for (const a of ["position", "normal", "tangent"]) {
-    if (!geometry.getAttribute(a)) throw new ViewerError("Unusable prtkit metadata", `${name}: the LDPRT mesh has no ${a.toUpperCase()}`);
-  }
-  if (!geometry.index) throw new ViewerError("Unusable prtkit metadata", `${name}: the mesh has no indices`);
-
-  // Attributes under prt_ldprt.vert's names (the static mesh: joint 0 = identity, weight 1, as LdprtGpuMesh).
-  const J = skinned ? skinned.skeleton.bones.length : 1;
-  if (J < 1 || J > MAX_JOINTS) throw new ViewerError("Unusable prtkit metadata", `${name}: ${J} joints (the shader takes 1..${MAX_JOINTS})`);
-  geometry.setAttribute("aPosition", geometry.getAttribute("position"));
-  geometry.setAttribute("aNormal", geometry.getAttribute("normal"));
-  geometry.setAttribute("aTangent", geometry.getAttribute("tangent"));
-  if (skinned) {
-    geometry.setAttribute("aJoints", geometry.getAttribute("skinIndex"));
-    geometry.setAttribute("aWeights", geometry.getAttribute("skinWeight"));
-  } else {
-    const w = new Float32Array(4 * V);
-    for (let v = 0; v < V; v++) w[4 * v] = 1;
-    geometry.setAttribute("aJoints", new THREE.BufferAttribute(new Float32Array(4 * V), 4));
-    geometry.setAttribute("aWeights", new THREE.BufferAttribute(w, 4));
-  }
   const maxTex = renderer.getContext().getParameter(renderer.getContext().MAX_TEXTURE_SIZE) as number;
-  const lobeTex = indexTexture(lobeTexels(info, V, (n) => geometry.getAttribute(n) as never, name), maxTex, `the lobes of ${V} vertices`);
-
-  const lightUniform = new Float32Array(3 * quads * 4);
-  const joints = new Float32Array(16 * J);
-  const defines = { PRT_ORDER: order, PRT_QUADS: quads, PRT_CHANNELS: channels, LDPRT_LOBES: lobes, LDPRT_CHUNKS: Math.ceil(order / 4), LDPRT_JOINTS: J };
-  const material = new THREE.RawShaderMaterial({
-    glslVersion: THREE.GLSL3,
-    vertexShader: shaderSource("prt_ldprt.vert", defines),
-    fragmentShader: shaderSource("prt.frag", defines),
-    uniforms: {
-      uViewProj: { value: new THREE.Matrix4() },
-      uJoints: { value: joints },
-      uLobes: { value: lobeTex.tex },
-      uTexWidth: { value: lobeTex.width },
-      uLight: { value: lightUniform },
-      uExposureScale: { value: 1 },
-      uOutputLinear: { value: 0 },
-    },
-    side: THREE.DoubleSide, // prtkit render draws without face culling
-  });
-  mesh.material = material;
-  mesh.frustumCulled = false; // the shader skins: three's bounds are the rest pose's
-
-  // The animation: the first clip, looped, driven by the page's clock (or set by the slider / API).
-  const mixer = new THREE.AnimationMixer(gltf.scene);
-  const clip = skinned ? gltf.animations[0] : undefined;
-  if (clip) mixer.clipAction(clip).play();
-  const duration = clip ? clip.duration : 0;
-  const pose = (t: number) => {
-    if (clip) mixer.setTime(t);
-    gltf.scene.updateMatrixWorld(true);
-    if (skinned) {
-      skinned.skeleton.update(); // boneMatrices[j] = bone.matrixWorld * boneInverse[j]
-      joints.set((skinned.skeleton.boneMatrices as Float32Array).subarray(0, 16 * J));
-    } else {
-      joints.set(new THREE.Matrix4().elements);
-    }
-  };
-
-  // Bounding sphere of every pose of the loop at once (prtkit render frames the same poses, so the camera
-  // holds still while the mesh moves): box centre and farthest vertex, as prtkit.render.camera.bounding_sphere.
-  const P = geometry.getAttribute("position"), JI = geometry.getAttribute("aJoints"), WT = geometry.getAttribute("aWeights");
-  const posed: Float32Array[] = [];
-  for (let f = 0; f < (clip ? FRAMING_POSES : 1); f++) {
-    pose((duration * f) / FRAMING_POSES);
-    const q = new Float32Array(3 * V);
-    for (let v = 0; v < V; v++) {
-      const x = P.getX(v), y = P.getY(v), z = P.getZ(v);
-      for (let k = 0; k < 4; k++) {
-        const w = WT.getComponent(v, k);
-        if (w === 0) continue;
-        const m = 16 * JI.getComponent(v, k);
-        q[3 * v] += w * (joints[m] * x + joints[m + 4] * y + joints[m + 8] * z + joints[m + 12]);
-        q[3 * v + 1] += w * (joints[m + 1] * x + joints[m + 5] * y + joints[m + 9] * z + joints[m + 13]);
-        q[3 * v + 2] += w * (joints[m + 2] * x + joints[m + 6] * y + joints[m + 10] * z + joints[m + 14]);
-      }
-    }
-    posed.push(q);
-  }
-  const sphere = boundingSphere((each) => { for (const q of posed) for (let i = 0; i < q.length; i += 3) each(q[i], q[i + 1], q[i + 2]); });
+  const ld = await buildLdprtScene(file, maxTex);
+  const { material, lightUniform, skinned, duration, pose } = ld;
+  const V = ld.vertices, J = ld.jointCount;
+  // Bounding sphere of every pose of the loop at once: box centre and farthest vertex, as
+  // prtkit.render.camera.bounding_sphere.
+  const sphere = boundingSphere(ld.framingPoints);
   const { centre } = sphere;
   const view = orbitCamera(canvas, sphere, params);
   const { camera, controls } = view;
 
   const bg = backdrop();
   const scene = new THREE.Scene();
-  scene.add(bg.mesh, gltf.scene);
+  scene.add(bg.mesh, ld.root);
 
   // Light sources as for SH bakes; the lobes meet the first order^2 coefficients.
   const { sources, initial } = lightSources(params, environments);

@@ -42,7 +42,7 @@ function extensionOf(buf) {
 }
 
 /**
- * True when the .glb's root has the PRTKIT_probe_transfer extension; asked by kinds/index.ts only.
+ * True when the .glb's root has the PRTKIT_probe_transfer extension; asked by kinds/sniff.ts only.
  * @param {ArrayBuffer} buf
  */
 export function isProbesGlb(buf) {

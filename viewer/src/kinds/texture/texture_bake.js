@@ -60,7 +60,7 @@ function textureInfo(json) {
   return null;
 }
 
-/** Whether a .glb's JSON declares a texture bake (asked by kinds/index.ts only). @param {ArrayBuffer} buffer */
+/** Whether a .glb's JSON declares a texture bake (asked by kinds/sniff.ts only). @param {ArrayBuffer} buffer */
 export function isTextureBake(buffer) {
   try {
     return textureInfo(glbChunks(buffer).json) !== null;

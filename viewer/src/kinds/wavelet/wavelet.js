@@ -6,8 +6,9 @@
 // * forwardHaar: prtkit.wavelet.haar.forward_haar (orthonormal non-standard 2D Haar, Mallat layout);
 // * selectionWeights + topK: prtkit.wavelet.approx (rank = |Lhat_i| x weight, ties to the lower index);
 // * sparseProduct: prtkit.wavelet.SparseTransfer.dot (B = step x sum_k q Lhat_k).
-// Pure functions on typed arrays, no DOM: the worker (wavelet_worker.js) and node tests use them;
-// isWaveletGlb is asked by kinds/index.ts only (the viewer's one sniffing place).
+// Pure functions on typed arrays, no DOM: the worker (through wavelet_fast.js, which keeps what does not
+// change between frames, and wavelet_wasm.js, the product in WebAssembly) and node tests use them;
+// isWaveletGlb is asked by kinds/sniff.ts only (the viewer's one sniffing place).
 export { isWaveletGlb, readWaveletGlb } from "./wavelet_glb.js";
 
 /**
@@ -123,14 +124,15 @@ export function environmentCube(rgba, w, h, R, sp) {
   const out = new Float64Array(3 * P);
   const { dirs, weights } = sp;
   const TWO_PI = 2 * Math.PI;
+  const r0 = R[0], r1 = R[1], r2 = R[2], r3 = R[3], r4 = R[4], r5 = R[5], r6 = R[6], r7 = R[7], r8 = R[8];
   for (let p = 0; p < P; p++) {
     let r = 0, g = 0, b = 0;
     for (let k = p * s2; k < (p + 1) * s2; k++) {
       const dx = dirs[3 * k], dy = dirs[3 * k + 1], dz = dirs[3 * k + 2];
       // R^T d (numpy: d @ R).
-      const x = dx * R[0] + dy * R[3] + dz * R[6];
-      const y = dx * R[1] + dy * R[4] + dz * R[7];
-      const z = dx * R[2] + dy * R[5] + dz * R[8];
+      const x = dx * r0 + dy * r3 + dz * r6;
+      const y = dx * r1 + dy * r4 + dz * r7;
+      const z = dx * r2 + dy * r5 + dz * r8;
       let u = Math.atan2(z, x) / TWO_PI + 0.5;
       u -= Math.floor(u);
       const v = Math.acos(Math.max(-1, Math.min(1, y))) / Math.PI;
@@ -236,9 +238,21 @@ export function topK(coeffs, k, weights) {
     const r = coeffs[i], g = coeffs[M + i], b = coeffs[2 * M + i];
     score[i] = Math.sqrt(r * r + g * g + b * b) * weights[i];
   }
-  const order = Array.from({ length: M }, (_, i) => i);
-  order.sort((a, b) => score[b] - score[a] || a - b);
-  const indices = Int32Array.from(order.slice(0, Math.min(k, M))).sort();
+  // Ranked by score, ties to the lower index: everything above the K-th largest score, then the
+  // indices at that score in ascending order (one native sort, no comparator calls).
+  const n = Math.max(0, Math.min(k, M));
+  const indices = new Int32Array(n);
+  if (n > 0) {
+    const thr = Float64Array.from(score).sort()[M - n];
+    let c = 0;
+    for (let i = 0; i < M; i++) if (score[i] > thr) c++;
+    let ties = n - c;
+    c = 0;
+    for (let i = 0; i < M && c < n; i++) {
+      if (score[i] > thr) indices[c++] = i;
+      else if (score[i] === thr && ties > 0) { indices[c++] = i; ties--; }
+    }
+  }
   const values = new Float64Array(indices.length * 3);
   indices.forEach((i, t) => {
     values[3 * t] = coeffs[i];

@@ -5,7 +5,7 @@
 // translation and scale) reads as prtkit reads it.  Draco and meshopt data is refused by name (the viewer
 // loads neither decoder).  Files of prtkit before the extension (the arrays in the BIN chunk after every
 // bufferView, extras.prtkit.wavelet) still read.  wavelet.js re-exports both functions; isWaveletGlb is
-// asked by kinds/index.ts only (the viewer's one sniffing place).
+// asked by kinds/sniff.ts only (the viewer's one sniffing place).
 import { glbChunks } from "../../core/glb.js";
 
 export const PRTKIT_WAVELET_TRANSFER = "PRTKIT_wavelet_transfer";

@@ -32,6 +32,7 @@ interface FrameResult {
   resampleMs: number;
   selectMs: number;
   productMs: number;
+  wasm?: boolean;
   message?: string;
 }
 
@@ -178,7 +179,7 @@ export async function startWaveletViewer({ params, panel, canvas, renderer, envi
       else relightWaiters.push(w);
     }
     fps(performance.now() - t0);
-    if (lastMs) panel.relight(`relight ${lastMs.ms.toFixed(1)} ms/frame (cube ${lastMs.resampleMs.toFixed(1)}, Haar + top K ${lastMs.selectMs.toFixed(1)}, product ${lastMs.productMs.toFixed(1)}) · ${(1000 / Math.max(lastMs.ms, 1e-3)).toFixed(0)} Hz`);
+    if (lastMs) panel.relight(`relight ${lastMs.ms.toFixed(1)} ms/frame (cube ${lastMs.resampleMs.toFixed(1)}, Haar + top K ${lastMs.selectMs.toFixed(1)}, product ${lastMs.productMs.toFixed(1)}${lastMs.wasm ? " wasm" : ""}) · ${(1000 / Math.max(lastMs.ms, 1e-3)).toFixed(0)} Hz`);
   }
 
   const syncUi = () => panel.sync(state.exposure, state.rot);
