@@ -90,8 +90,7 @@ def _material(args, kind):
             if getattr(args, flag) is not None:
                 raise PrtkitError(f"--{flag}: applies with --material glossy only")
         return None
-    if kind.name != "wavelet":
-        raise PrtkitError(f"{args.baked}: --material applies to shadowed wavelet bakes only, not to {kind.label}s")
+    kind.require("material", args.baked, "--material applies to shadowed wavelet bakes only")
     from ..kinds.wavelet.triple import triple_material
 
     return triple_material(args.material, args.lobe, specular=args.specular, diffuse=args.diffuse)

@@ -26,10 +26,11 @@ from ..errors import InputError, ParameterError
 #: ``view``: ``prtkit view``; ``compress``: CPCA (``prtkit compress``); ``ldprt``: fit zonal lobes to it;
 #: ``stream``/``resume``/``distributed``: ``prtkit bake --stream/--resume/--scheduler``; ``animate``:
 #: skinned or moving playback; ``texture``: transfer per texel; ``scene``: light in a volume, shown with the
-#: scene it was baked in (``prtkit view --scene``).
+#: scene it was baked in (``prtkit view --scene``); ``material``: a material chosen at relight time
+#: (``prtkit relight --material``, triple products).
 CAPABILITIES = frozenset(
     {"relight", "render", "view", "compress", "ldprt", "stream", "resume", "distributed", "animate", "texture",
-     "scene"}
+     "scene", "material"}
 )  # fmt: skip
 
 

@@ -145,6 +145,6 @@ KIND = BakeKind(
     save=save,
     describe=describe,
     relight=relight,
-    capabilities=frozenset({"relight", "render", "view"}),
+    capabilities=frozenset({"relight", "render", "view", "material"}),
     doc="docs/wavelet.md",
 )
