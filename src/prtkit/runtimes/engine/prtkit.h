@@ -379,15 +379,18 @@ PRTKIT_API int prtGlossyFactors(int order, float exponent, float *diffuse_factor
  *   out[c] = D[c] sum_k (A_l/pi) Lin[c]_k y_k(n) + S[c] sum_k a_l Lin[c]_k y_k(R),  R = 2 (n.v) n - v
  * matrix: channels * n*n * n*n floats; normal and view (from the vertex toward the eye) need not be
  * unit; diffuse_factors, lobe_factors: order floats (prtGlossyFactors); diffuse, specular: RGB. */
-PRTKIT_API int prtGlossy(int order, int channels, const float *matrix, const float *light, const float normal[3],
-                         const float view[3], const float *diffuse_factors, const float *lobe_factors,
-                         const float diffuse[3], const float specular[3], float out[3]) {
+/* The view-dependent half of glossy PRT (Sloan, Kautz & Snyder 2002, section 6), as prtkit.relight.glossy.shade:
+ * from the transferred incident radiance lin (3 * n*n, channel-major: lin[c * n*n + k] = (M L)_k of channel c),
+ * B = D sum_k f_l lin_k y_k(n) + S sum_k a_l lin_k y_k(R), R = 2(n.w)n - w.  prtGlossy and prtGlossyCPCA
+ * (prtkit_glossy_cpca.h) shade with it. */
+PRTKIT_API int prtGlossyShadeIncident(int order, const float *lin, const float normal[3], const float view[3],
+                                      const float *diffuse_factors, const float *lobe_factors,
+                                      const float diffuse[3], const float specular[3], float out[3]) {
     float yn[PRTKIT_MAX_N2], yr[PRTKIT_MAX_N2], r[3], n[3], v[3], nv = 0.0f, nn = 0.0f, vv = 0.0f, rr;
     float dif[3] = {0.0f, 0.0f, 0.0f}, spec[3] = {0.0f, 0.0f, 0.0f};
-    int n2 = order * order, i, j, c, l, rc;
+    int n2 = order * order, i, c, l, rc;
     if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
-    if (channels != 1 && channels != 3) return PRTKIT_ERR_CHANNELS;
-    if (!matrix || !light || !normal || !view || !diffuse_factors || !lobe_factors || !diffuse || !specular || !out)
+    if (!lin || !normal || !view || !diffuse_factors || !lobe_factors || !diffuse || !specular || !out)
         return PRTKIT_ERR_NULL;
     for (i = 0; i < 3; ++i) nn += normal[i] * normal[i], vv += view[i] * view[i];
     if (!(nn > 0.0f) || !(vv > 0.0f)) return PRTKIT_ERR_VALUE;
@@ -405,16 +408,32 @@ PRTKIT_API int prtGlossy(int order, int channels, const float *matrix, const flo
         for (i = l * l; i < (l + 1) * (l + 1); ++i) {
             float bd = diffuse_factors[l] * yn[i], bs = lobe_factors[l] * yr[i];
             for (c = 0; c < 3; ++c) {
-                const float *row = matrix + (size_t)(((channels == 3 ? c : 0) * n2 + i) * n2);
-                float lin = 0.0f;
-                for (j = 0; j < n2; ++j) lin += row[j] * light[j * 3 + c];
-                dif[c] += bd * lin;
-                spec[c] += bs * lin;
+                dif[c] += bd * lin[c * n2 + i];
+                spec[c] += bs * lin[c * n2 + i];
             }
         }
     }
     for (c = 0; c < 3; ++c) out[c] = diffuse[c] * dif[c] + specular[c] * spec[c];
     return PRTKIT_OK;
+}
+
+PRTKIT_API int prtGlossy(int order, int channels, const float *matrix, const float *light, const float normal[3],
+                         const float view[3], const float *diffuse_factors, const float *lobe_factors,
+                         const float diffuse[3], const float specular[3], float out[3]) {
+    float lin[3 * PRTKIT_MAX_N2];
+    int n2 = order * order, i, j, c;
+    if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
+    if (channels != 1 && channels != 3) return PRTKIT_ERR_CHANNELS;
+    if (!matrix || !light) return PRTKIT_ERR_NULL;
+    for (i = 0; i < n2; ++i) {
+        for (c = 0; c < 3; ++c) {
+            const float *row = matrix + (size_t)(((channels == 3 ? c : 0) * n2 + i) * n2);
+            float acc = 0.0f;
+            for (j = 0; j < n2; ++j) acc += row[j] * light[j * 3 + c];
+            lin[c * n2 + i] = acc;
+        }
+    }
+    return prtGlossyShadeIncident(order, lin, normal, view, diffuse_factors, lobe_factors, diffuse, specular, out);
 }
 
 /* prtGlossy for `vertices` vertices toward the eye point (prtkit.relight.relight_glossy): matrices

@@ -9,28 +9,13 @@
 // To build the kernel as main(): define PRT_COMPUTE and PRT_GLOSSY_CPCA_KERNEL (PRT_PCA must be defined).
 
 #ifdef PRT_PCA
-// The glossy shading of a transferred radiance Lin (n*n RGB), as prtGlossy's.
+// The glossy shading of a transferred radiance Lin (n*n RGB), as prtGlossy's: prtkit.glsl's prtGlossyShade
+// with the Phong exponent prtGlossyEye.w (one copy of the shading).
 vec3 prtGlossyShadeIncident(vec3 lin[PRT_N2], vec3 normal, vec3 view) {
-    const float diffuseFactor[8] = float[8](1.0, 2.0 / 3.0, 0.25, 0.0, -1.0 / 24.0, 0.0, 1.0 / 64.0, 0.0);
-    vec3 n = normalize(normal), w = normalize(view);
-    vec3 r = 2.0 * dot(n, w) * n - w;
-    float rr = length(r);
-    r = rr > 0.0 ? r / rr : vec3(0.0, 1.0, 0.0);
-    float yn[PRT_N2], yr[PRT_N2];
-    prtEvalSH(n, yn);
-    prtEvalSH(r, yr);
-    float e = prtGlossyEye.w, aPrev2 = 1.0, aPrev = 1.0;
-    vec3 dif = vec3(0.0), spec = vec3(0.0);
-    for (int l = 0; l < PRT_ORDER; ++l) {
-        float a = l == 0 ? 1.0 : (l == 1 ? (e + 1.0) / (e + 2.0) : aPrev2 * (e - float(l) + 2.0) / (e + float(l) + 1.0));
-        aPrev2 = aPrev;
-        aPrev = a;
-        for (int i = l * l; i < (l + 1) * (l + 1); ++i) {
-            dif += diffuseFactor[l] * yn[i] * lin[i];
-            spec += a * yr[i] * lin[i];
-        }
-    }
-    return prtGlossyDiffuse.rgb * dif + prtGlossySpecular.rgb * spec;
+    float f[PRT_ORDER], lobe[PRT_ORDER];
+    prtDiffuseFactors(f);
+    prtPhongLobe(prtGlossyEye.w, lobe);
+    return prtGlossyShade(lin, normal, view, f, lobe, prtGlossyDiffuse.rgb, prtGlossySpecular.rgb);
 }
 
 // Glossy PRT of vertex v from CPCA: Lin = M_q0 L + sum_j w_j M_qj L (q = prtLabels[v]), then the shading.

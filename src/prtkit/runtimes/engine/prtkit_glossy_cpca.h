@@ -50,19 +50,12 @@ PRTKIT_API int prtGlossyCPCA(int order, size_t clusters, size_t pca, uint32_t la
                              const float *cluster_mean, const float *cluster_basis, const float normal[3],
                              const float view[3], const float *diffuse_factors, const float *lobe_factors,
                              const float diffuse[3], const float specular[3], float out[3]) {
-    float yn[PRTKIT_MAX_N2], yr[PRTKIT_MAX_N2], lin[3 * PRTKIT_MAX_N2], r[3], n[3], v[3], nv = 0.0f, nn = 0.0f,
-        vv = 0.0f, rr;
-    float dif[3] = {0.0f, 0.0f, 0.0f}, spec[3] = {0.0f, 0.0f, 0.0f};
+    float lin[3 * PRTKIT_MAX_N2];
     size_t n2 = (size_t)order * (size_t)order, i, j;
-    int c, l, rc;
     if (order < 1 || order > PRTKIT_MAX_ORDER) return PRTKIT_ERR_ORDER;
     if (bits != 8 && bits != 16 && bits != 32) return PRTKIT_ERR_VALUE;
-    if (!cluster_mean || (pca && (!weights || !cluster_basis)) || !normal || !view || !diffuse_factors ||
-        !lobe_factors || !diffuse || !specular || !out)
-        return PRTKIT_ERR_NULL;
+    if (!cluster_mean || (pca && (!weights || !cluster_basis))) return PRTKIT_ERR_NULL;
     if (label >= clusters) return PRTKIT_ERR_VALUE;
-    for (i = 0; i < 3; ++i) nn += normal[i] * normal[i], vv += view[i] * view[i];
-    if (!(nn > 0.0f) || !(vv > 0.0f)) return PRTKIT_ERR_VALUE;
     for (i = 0; i < 3 * n2; ++i) lin[i] = cluster_mean[(size_t)label * 3 * n2 + i];
     for (j = 0; j < pca; ++j) {
         float w = bits == 32   ? ((const float *)weights)[j]
@@ -71,24 +64,7 @@ PRTKIT_API int prtGlossyCPCA(int order, size_t clusters, size_t pca, uint32_t la
         const float *e = cluster_basis + ((size_t)label * pca + j) * 3 * n2;
         for (i = 0; i < 3 * n2; ++i) lin[i] += w * e[i];
     }
-    for (i = 0; i < 3; ++i) {
-        n[i] = normal[i] / sqrtf(nn);
-        v[i] = view[i] / sqrtf(vv);
-        nv += n[i] * v[i];
-    }
-    for (i = 0; i < 3; ++i) r[i] = 2.0f * nv * n[i] - v[i];
-    rr = sqrtf(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
-    if (!(rr > 0.0f)) r[1] = 1.0f; /* degenerate only for non-unit input; any direction then */
-    if ((rc = prtEvalSH(order, n, yn, PRTKIT_MAX_N2)) != PRTKIT_OK) return rc;
-    if ((rc = prtEvalSH(order, r, yr, PRTKIT_MAX_N2)) != PRTKIT_OK) return rc;
-    for (l = 0; l < order; ++l)
-        for (i = (size_t)(l * l); i < (size_t)((l + 1) * (l + 1)); ++i)
-            for (c = 0; c < 3; ++c) {
-                dif[c] += diffuse_factors[l] * yn[i] * lin[(size_t)c * n2 + i];
-                spec[c] += lobe_factors[l] * yr[i] * lin[(size_t)c * n2 + i];
-            }
-    for (c = 0; c < 3; ++c) out[c] = diffuse[c] * dif[c] + specular[c] * spec[c];
-    return PRTKIT_OK;
+    return prtGlossyShadeIncident(order, lin, normal, view, diffuse_factors, lobe_factors, diffuse, specular, out);
 }
 
 #ifdef __cplusplus
