@@ -172,6 +172,7 @@ def test_the_commands(tmp_path, rng):
     for args, names in (
         (("render", out, "--light", light, "-o", tmp_path / "x.png"), "probe grid"),
         (("relight", out, "--light", light, "--view", "0,0,3", "-o", tmp_path / "x.npz"), "--view"),
+        (("relight", out, "--light", light, "--deform", mesh, "-o", tmp_path / "x.npz"), "--deform"),
         (("bake", mesh, "--probes", "2,2,2", "--texture", 32, "-o", tmp_path / "x.npz"), "--texture"),
         (("bake", mesh, "--probes", "2,2,2", "--mode", "unshadowed", "-o", tmp_path / "x.npz"), "--mode"),
         (("bake", mesh, "--spacing", 1, "-o", tmp_path / "x.npz"), "--spacing"),

@@ -104,6 +104,8 @@ def run(args) -> int:
     kind.require("relight", args.baked, "relight takes SH, wavelet, texture and LDPRT bakes")
     material = _material(args, kind)
     note(args, kind=kind.name)
+    if kind.name != "ldprt":  # --deform, --self-shadow, --raster-radius pose an LDPRT bake only
+        refuse_deform(args)
     if kind.name == "texture":  # radiance per texel or a lightmap
         bake = kind.load(Path(args.baked))
         note(args, texels=bake.n_texels, texture_size=[int(s) for s in bake.texture_size])
@@ -112,7 +114,6 @@ def run(args) -> int:
         return run_probe_relight(args, kind)
     if kind.name == "ldprt":  # its rest pose or the pose --deform MESH (docs/ldprt.md)
         return run_ldprt(args)
-    refuse_deform(args)
     return _run_per_vertex(args, kind, material)
 
 

@@ -10,7 +10,7 @@ if TYPE_CHECKING:
     import numpy as np
 
 from ..errors import InputError, PrtkitError
-from ._args import light_files
+from ._args import light_files, real
 from .relight_output import write_radiance
 
 
@@ -21,12 +21,30 @@ def add_args(p) -> None:
         metavar="MESH",
         help="LDPRT bake (prtkit ldprt): a deformed pose of its mesh (.obj/.ply/.glb, same vertices in order)",
     )
+    p.add_argument(
+        "--self-shadow",
+        choices=("lobes", "rasterize"),
+        default=None,
+        help="LDPRT bake: shadow the pose with the bake's rotated lobes (default) or rasterise the posed "
+        "triangles into each vertex's hemisphere (Kautz et al. 2004; docs/ldprt.md)",
+    )
+    p.add_argument(
+        "--raster-radius",
+        type=real("--raster-radius", above=0.0),
+        default=None,
+        metavar="R",
+        help="--self-shadow rasterize: only triangles within R shadow a vertex (default: the bake's max distance, "
+        "else all)",
+    )
 
 
 def refuse_deform(args) -> None:
     """``--deform`` given with a bake that is not an LDPRT bake: a one-line error."""
     if getattr(args, "deform", None) is not None:
         raise PrtkitError(f"--deform applies to LDPRT bakes only ({args.baked} is not one; fit one with prtkit ldprt)")
+    for flag, val in (("--self-shadow", "self_shadow"), ("--raster-radius", "raster_radius")):
+        if getattr(args, val, None) is not None:
+            raise PrtkitError(f"{flag} applies to LDPRT bakes only ({args.baked} is not one)")
 
 
 def run(args) -> int:
@@ -73,9 +91,20 @@ def run(args) -> int:
                 args.deform, "its triangles differ from the LDPRT bake's: the pose needs the same topology"
             )
         positions, normals = mesh.positions, mesh.normals
-    radiance = finite_radiance(
-        lambda: relight_ldprt_bake(ld, light, positions, normals, args.deform or args.baked), args.baked, args.light
-    )
+    rasterize = args.self_shadow == "rasterize"
+    if args.raster_radius is not None and not rasterize:
+        raise PrtkitError("--raster-radius applies to --self-shadow rasterize")
+    if rasterize:
+        from ..kinds.ldprt.raster_shadow import raster_radiance
+
+        def shade() -> np.ndarray:
+            return raster_radiance(ld, light, positions, normals, args.raster_radius)
+    else:
+
+        def shade() -> np.ndarray:
+            return relight_ldprt_bake(ld, light, positions, normals, args.deform or args.baked)
+
+    radiance = finite_radiance(shade, args.baked, args.light)
 
     def write_glb(colours: np.ndarray) -> None:
         save_colored_glb(out, positions, normals, faces, colours, ld.meta)
@@ -83,7 +112,8 @@ def run(args) -> int:
     write_radiance(out, radiance, positions, faces, normals, args.exposure, write_glb)
     if not getattr(args, "quiet", False):
         print(
-            f"wrote {out} ({ld.n_vertices} vertices, {'deformed pose' if args.deform else 'rest pose'}, "
+            f"wrote {out} ({ld.n_vertices} vertices, {'deformed pose' if args.deform else 'rest pose'}"
+            f"{', rasterised self-shadowing' if rasterize else ''}, "
             f"mean radiance {', '.join(f'{x:.3g}' for x in radiance.mean(0))})",
             file=sys.stderr,
         )
