@@ -16,8 +16,9 @@ Examples
 
 from __future__ import annotations
 
-from importlib import import_module
 from typing import TYPE_CHECKING
+
+from ..lazy import lazy_names
 
 if TYPE_CHECKING:  # the names as mypy and IDEs see them; at run time each loads on first use
     from .base import CAPABILITIES, BakeKind
@@ -53,30 +54,15 @@ __all__ = [
     "save_bake",
 ]
 
-#: public name -> the submodule defining it, imported when the name is first used (PEP 562): importing
-#: the package costs nothing numerical (``prtkit --help`` builds its parsers from such packages).
-_SOURCE = {
-    name: module
-    for module, names in {
-        "base": "CAPABILITIES BakeKind",
-        "registry": (
-            "KINDS describe kind_for kind_named kind_of kinds_that light_kind load_any load_any_bake "
-            "load_as load_bake save_bake"
-        ),
-    }.items()
-    for name in names.split()
-}
-
-
-if not TYPE_CHECKING:  # mypy sees the imports above and nothing else
-
-    def __getattr__(name: str) -> object:
-        if name not in _SOURCE:
-            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-        value = getattr(import_module(f"{__name__}.{_SOURCE[name]}"), name)
-        globals()[name] = value
-        return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+if not TYPE_CHECKING:  # mypy reads the imports above; at run time each name loads on first use
+    __getattr__, __dir__ = lazy_names(
+        __name__,
+        {
+            "base": "CAPABILITIES BakeKind",
+            "registry": (
+                "KINDS describe kind_for kind_named kind_of kinds_that light_kind load_any load_any_bake "
+                "load_as load_bake save_bake"
+            ),
+        },
+        __all__,
+    )

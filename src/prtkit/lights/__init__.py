@@ -20,8 +20,9 @@ mappings in docs/environment-maps.md; the file format in docs/format-light.md.
 
 from __future__ import annotations
 
-from importlib import import_module
 from typing import TYPE_CHECKING
+
+from ..lazy import lazy_names
 
 if TYPE_CHECKING:  # the names as mypy and IDEs see them; at run time each loads on first use
     from .analytic import cap_zonal, cone, constant, diffuse_facing_response, directional, hemisphere, sphere_light
@@ -101,39 +102,24 @@ __all__ = [
     "project_wavelet",
 ]
 
-#: public name -> the submodule defining it, imported when the name is first used (PEP 562): importing
-#: the package costs nothing numerical (``prtkit --help`` builds its parsers from such packages).
-_SOURCE = {
-    name: module
-    for module, names in {
-        "analytic": "cap_zonal cone constant diffuse_facing_response directional hemisphere sphere_light",
-        "checks": "check_light check_light_order",
-        "params": "DEFAULT_LIGHT_ORDER LAYOUTS MAX_LIGHT_ORDER",
-        "envmap": (
-            "FACE_NAMES Environment cube_directions cube_texel_solid_angles direction_to_cube "
-            "direction_to_equirect equirect_directions equirect_row_solid_angles load_environment "
-            "sample_cube sample_equirect to_cube to_equirect"
-        ),
-        "gradient": "basis_and_gradient extrapolate point_light sphere_light_local",
-        "io": "CONVENTION load_light save_light",
-        "ops": ("diffuse_exit_radiance expose irradiance parse_window rotate_light rotation_from window_light"),
-        "preview": "preview_image write_preview",
-        "projection": "project_cube project_environment project_equirect",
-        "wavelet": "SparseLight WaveletLight cube_light environment_cube project_wavelet",
-    }.items()
-    for name in names.split()
-}
-
-
-if not TYPE_CHECKING:  # mypy sees the imports above and nothing else
-
-    def __getattr__(name: str) -> object:
-        if name not in _SOURCE:
-            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-        value = getattr(import_module(f"{__name__}.{_SOURCE[name]}"), name)
-        globals()[name] = value
-        return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+if not TYPE_CHECKING:  # mypy reads the imports above; at run time each name loads on first use
+    __getattr__, __dir__ = lazy_names(
+        __name__,
+        {
+            "analytic": "cap_zonal cone constant diffuse_facing_response directional hemisphere sphere_light",
+            "checks": "check_light check_light_order",
+            "params": "DEFAULT_LIGHT_ORDER LAYOUTS MAX_LIGHT_ORDER",
+            "envmap": (
+                "FACE_NAMES Environment cube_directions cube_texel_solid_angles direction_to_cube "
+                "direction_to_equirect equirect_directions equirect_row_solid_angles load_environment "
+                "sample_cube sample_equirect to_cube to_equirect"
+            ),
+            "gradient": "basis_and_gradient extrapolate point_light sphere_light_local",
+            "io": "CONVENTION load_light save_light",
+            "ops": ("diffuse_exit_radiance expose irradiance parse_window rotate_light rotation_from window_light"),
+            "preview": "preview_image write_preview",
+            "projection": "project_cube project_environment project_equirect",
+            "wavelet": "SparseLight WaveletLight cube_light environment_cube project_wavelet",
+        },
+        __all__,
+    )

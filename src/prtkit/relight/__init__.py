@@ -13,8 +13,9 @@ the GPU twins are in :mod:`prtkit.runtimes.gl`.
 
 from __future__ import annotations
 
-from importlib import import_module
 from typing import TYPE_CHECKING
+
+from ..lazy import lazy_names
 
 if TYPE_CHECKING:  # the names as mypy and IDEs see them; at run time each loads on first use
     from .diffuse import relight
@@ -40,30 +41,15 @@ __all__ = [
     "world_axes",
 ]
 
-#: public name -> the submodule defining it, imported when the name is first used (PEP 562): importing
-#: the package costs nothing numerical (``prtkit --help`` builds its parsers from such packages).
-_SOURCE = {
-    name: module
-    for module, names in {
-        "diffuse": "relight",
-        "dynamic": "LocalLight shade_shadowed",
-        "glossy": "check_matrices incident_radiance reflect relight_glossy shade view_directions",
-        "ldprt": "ldprt_transfer relight_ldprt sh_rotation_relight world_axes",
-        "wavelet": "relight_wavelet",
-    }.items()
-    for name in names.split()
-}
-
-
-if not TYPE_CHECKING:  # mypy sees the imports above and nothing else
-
-    def __getattr__(name: str) -> object:
-        if name not in _SOURCE:
-            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-        value = getattr(import_module(f"{__name__}.{_SOURCE[name]}"), name)
-        globals()[name] = value
-        return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+if not TYPE_CHECKING:  # mypy reads the imports above; at run time each name loads on first use
+    __getattr__, __dir__ = lazy_names(
+        __name__,
+        {
+            "diffuse": "relight",
+            "dynamic": "LocalLight shade_shadowed",
+            "glossy": "check_matrices incident_radiance reflect relight_glossy shade view_directions",
+            "ldprt": "ldprt_transfer relight_ldprt sh_rotation_relight world_axes",
+            "wavelet": "relight_wavelet",
+        },
+        __all__,
+    )

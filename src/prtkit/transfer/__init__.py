@@ -8,8 +8,9 @@ assembles the :class:`prtkit.kinds.sh.Bake` that files hold.
 
 from __future__ import annotations
 
-from importlib import import_module
 from typing import TYPE_CHECKING
+
+from ..lazy import lazy_names
 
 if TYPE_CHECKING:  # the names as mypy and IDEs see them; at run time each loads on first use
     from .diffuse import bake_diffuse, interreflect, unshadowed_transfer
@@ -72,36 +73,21 @@ __all__ = [
     "unshadowed_cubes",
 ]
 
-#: public name -> the submodule defining it, imported when the name is first used (PEP 562): importing
-#: the package costs nothing numerical (``prtkit --help`` builds its parsers from such packages).
-_SOURCE = {
-    name: module
-    for module, names in {
-        "diffuse": "bake_diffuse interreflect unshadowed_transfer",
-        "glossy": "GLOSSY_MODES GLOSSY_ORDERS bake_glossy check_glossy_order hemisphere_matrix",
-        "material": "LOBES GlossyMaterial parse_lobe",
-        "options": (
-            "CHANNELS GLOSSY_ORDER MAX_BAKE_ORDER MODES ORDER RESULT_FIELDS BakeOptions Range "
-            "TransferResult result_fields"
-        ),
-        "sampling": "hemisphere_pattern uniform_hemisphere_pattern vertex_frames",
-        "subsurface": "PRESETS Dipole bake_subsurface scatter_transfer vertex_thickness",
-        "tracing": "Tracer run_blocks vertex_albedo vertex_blocks",
-        "wavelet": "WaveletTransferResult bake_wavelet transfer_cubes unshadowed_cubes",
-    }.items()
-    for name in names.split()
-}
-
-
-if not TYPE_CHECKING:  # mypy sees the imports above and nothing else
-
-    def __getattr__(name: str) -> object:
-        if name not in _SOURCE:
-            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-        value = getattr(import_module(f"{__name__}.{_SOURCE[name]}"), name)
-        globals()[name] = value
-        return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+if not TYPE_CHECKING:  # mypy reads the imports above; at run time each name loads on first use
+    __getattr__, __dir__ = lazy_names(
+        __name__,
+        {
+            "diffuse": "bake_diffuse interreflect unshadowed_transfer",
+            "glossy": "GLOSSY_MODES GLOSSY_ORDERS bake_glossy check_glossy_order hemisphere_matrix",
+            "material": "LOBES GlossyMaterial parse_lobe",
+            "options": (
+                "CHANNELS GLOSSY_ORDER MAX_BAKE_ORDER MODES ORDER RESULT_FIELDS BakeOptions Range "
+                "TransferResult result_fields"
+            ),
+            "sampling": "hemisphere_pattern uniform_hemisphere_pattern vertex_frames",
+            "subsurface": "PRESETS Dipole bake_subsurface scatter_transfer vertex_thickness",
+            "tracing": "Tracer run_blocks vertex_albedo vertex_blocks",
+            "wavelet": "WaveletTransferResult bake_wavelet transfer_cubes unshadowed_cubes",
+        },
+        __all__,
+    )

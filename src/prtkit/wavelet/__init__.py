@@ -11,8 +11,9 @@ the light :mod:`prtkit.lights.wavelet`, the shading :mod:`prtkit.relight.wavelet
 
 from __future__ import annotations
 
-from importlib import import_module
 from typing import TYPE_CHECKING
+
+from ..lazy import lazy_names
 
 if TYPE_CHECKING:  # the names as mypy and IDEs see them; at run time each loads on first use
     from .approx import WEIGHTINGS, check_terms, selection_weights, top_k, truncate
@@ -84,37 +85,22 @@ __all__ = [
     "value_dtype",
 ]
 
-#: public name -> the submodule defining it, imported when the name is first used (PEP 562): importing
-#: the package costs nothing numerical (``prtkit --help`` builds its parsers from such packages).
-_SOURCE = {
-    name: module
-    for module, names in {
-        "approx": "WEIGHTINGS check_terms selection_weights top_k truncate",
-        "cube": (
-            "FACE_NAMES MAX_CUBE_SIZE check_cube_size cube_directions direction_to_face "
-            "direction_to_texel face_directions face_gl_vectors face_solid_angles grid_solid_angles "
-            "n_coefficients supersample texel_centres texel_index texel_solid_angles"
-        ),
-        "haar": ("cube_to_wavelet forward_haar inverse_haar support_sizes support_solid_angles wavelet_to_cube"),
-        "params": "BITS",
-        "sparse": (
-            "RelightForm SparseTransfer check_bits check_terms_arrays quantize sparse_from_dense "
-            "sparse_from_rows value_dtype"
-        ),
-    }.items()
-    for name in names.split()
-}
-
-
-if not TYPE_CHECKING:  # mypy sees the imports above and nothing else
-
-    def __getattr__(name: str) -> object:
-        if name not in _SOURCE:
-            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-        value = getattr(import_module(f"{__name__}.{_SOURCE[name]}"), name)
-        globals()[name] = value
-        return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+if not TYPE_CHECKING:  # mypy reads the imports above; at run time each name loads on first use
+    __getattr__, __dir__ = lazy_names(
+        __name__,
+        {
+            "approx": "WEIGHTINGS check_terms selection_weights top_k truncate",
+            "cube": (
+                "FACE_NAMES MAX_CUBE_SIZE check_cube_size cube_directions direction_to_face "
+                "direction_to_texel face_directions face_gl_vectors face_solid_angles grid_solid_angles "
+                "n_coefficients supersample texel_centres texel_index texel_solid_angles"
+            ),
+            "haar": ("cube_to_wavelet forward_haar inverse_haar support_sizes support_solid_angles wavelet_to_cube"),
+            "params": "BITS",
+            "sparse": (
+                "RelightForm SparseTransfer check_bits check_terms_arrays quantize sparse_from_dense "
+                "sparse_from_rows value_dtype"
+            ),
+        },
+        __all__,
+    )

@@ -7,8 +7,9 @@ and ``.glb`` layouts (docs/format-bake.md), :func:`relight_bake`, :func:`relight
 
 from __future__ import annotations
 
-from importlib import import_module
 from typing import TYPE_CHECKING
+
+from ...lazy import lazy_names
 
 if TYPE_CHECKING:  # the names as mypy and IDEs see them; at run time each loads on first use
     from .adaptive import AdaptiveLevel, bake_adaptive
@@ -38,32 +39,17 @@ __all__ = [
     "validate",
 ]
 
-#: public name -> the submodule defining it, imported when the name is first used (PEP 562): importing
-#: the package costs nothing numerical (``prtkit --help`` builds its parsers from such packages).
-_SOURCE = {
-    name: module
-    for module, names in {
-        "adaptive": "AdaptiveLevel bake_adaptive",
-        "build": "bake_mesh",
-        "compressed": "compress_bake",
-        "glb": "load_glb save_glb",
-        "model": "Bake is_matrix_bake material_of validate",
-        "npz": "load_npz save_npz",
-        "relight": "check_sh_light relight_bake relight_glossy_bake resolve_light",
-    }.items()
-    for name in names.split()
-}
-
-
-if not TYPE_CHECKING:  # mypy sees the imports above and nothing else
-
-    def __getattr__(name: str) -> object:
-        if name not in _SOURCE:
-            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-        value = getattr(import_module(f"{__name__}.{_SOURCE[name]}"), name)
-        globals()[name] = value
-        return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+if not TYPE_CHECKING:  # mypy reads the imports above; at run time each name loads on first use
+    __getattr__, __dir__ = lazy_names(
+        __name__,
+        {
+            "adaptive": "AdaptiveLevel bake_adaptive",
+            "build": "bake_mesh",
+            "compressed": "compress_bake",
+            "glb": "load_glb save_glb",
+            "model": "Bake is_matrix_bake material_of validate",
+            "npz": "load_npz save_npz",
+            "relight": "check_sh_light relight_bake relight_glossy_bake resolve_light",
+        },
+        __all__,
+    )

@@ -4,8 +4,9 @@ docs/wavelet.md): :class:`WaveletBake`, :func:`bake_wavelet_mesh`, its files, :f
 
 from __future__ import annotations
 
-from importlib import import_module
 from typing import TYPE_CHECKING
+
+from ...lazy import lazy_names
 
 if TYPE_CHECKING:  # the names as mypy and IDEs see them; at run time each loads on first use
     from .build import bake_wavelet_mesh
@@ -31,31 +32,16 @@ __all__ = [
     "wavelet_summary",
 ]
 
-#: public name -> the submodule defining it, imported when the name is first used (PEP 562): importing
-#: the package costs nothing numerical (``prtkit --help`` builds its parsers from such packages).
-_SOURCE = {
-    name: module
-    for module, names in {
-        "build": "bake_wavelet_mesh",
-        "files": "load_wavelet_npz save_colored_glb save_wavelet_npz",
-        "glb": "is_wavelet_glb load_wavelet_glb save_wavelet_glb",
-        "model": "WaveletBake validate_wavelet wavelet_summary",
-        "params": "DEFAULT_TERMS",
-        "relight": "relight_wavelet_bake resolve_wavelet_light",
-    }.items()
-    for name in names.split()
-}
-
-
-if not TYPE_CHECKING:  # mypy sees the imports above and nothing else
-
-    def __getattr__(name: str) -> object:
-        if name not in _SOURCE:
-            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-        value = getattr(import_module(f"{__name__}.{_SOURCE[name]}"), name)
-        globals()[name] = value
-        return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+if not TYPE_CHECKING:  # mypy reads the imports above; at run time each name loads on first use
+    __getattr__, __dir__ = lazy_names(
+        __name__,
+        {
+            "build": "bake_wavelet_mesh",
+            "files": "load_wavelet_npz save_colored_glb save_wavelet_npz",
+            "glb": "is_wavelet_glb load_wavelet_glb save_wavelet_glb",
+            "model": "WaveletBake validate_wavelet wavelet_summary",
+            "params": "DEFAULT_TERMS",
+            "relight": "relight_wavelet_bake resolve_wavelet_light",
+        },
+        __all__,
+    )

@@ -3,8 +3,9 @@ three.js ``LightProbe`` JSON, Filament cmgen ``sh.txt``, Unity ``SphericalHarmon
 
 from __future__ import annotations
 
-from importlib import import_module
 from typing import TYPE_CHECKING
+
+from ...lazy import lazy_names
 
 if TYPE_CHECKING:  # the names as mypy and IDEs see them; at run time each loads on first use
     from .engine_bases import ENGINE_ORDER, engine_map
@@ -38,31 +39,16 @@ __all__ = [
     "unity_coefficients",
 ]
 
-#: public name -> the submodule defining it, imported when the name is first used (PEP 562): importing
-#: the package costs nothing numerical (``prtkit --help`` builds its parsers from such packages).
-_SOURCE = {
-    name: module
-    for module, names in {
-        "engine_bases": "ENGINE_ORDER engine_map",
-        "params": "EXPORT_FORMATS",
-        "exports": (
-            "dropped_bands export_text filament_coefficients three_coefficients to_engine_order "
-            "to_filament to_three to_unity to_unity_csharp unity_coefficients"
-        ),
-    }.items()
-    for name in names.split()
-}
-
-
-if not TYPE_CHECKING:  # mypy sees the imports above and nothing else
-
-    def __getattr__(name: str) -> object:
-        if name not in _SOURCE:
-            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-        value = getattr(import_module(f"{__name__}.{_SOURCE[name]}"), name)
-        globals()[name] = value
-        return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+if not TYPE_CHECKING:  # mypy reads the imports above; at run time each name loads on first use
+    __getattr__, __dir__ = lazy_names(
+        __name__,
+        {
+            "engine_bases": "ENGINE_ORDER engine_map",
+            "params": "EXPORT_FORMATS",
+            "exports": (
+                "dropped_bands export_text filament_coefficients three_coefficients to_engine_order "
+                "to_filament to_three to_unity to_unity_csharp unity_coefficients"
+            ),
+        },
+        __all__,
+    )

@@ -15,8 +15,9 @@ The CPU twins (the same numbers without a GPU) are in :mod:`prtkit.relight`; doc
 
 from __future__ import annotations
 
-from importlib import import_module
 from typing import TYPE_CHECKING
+
+from ...lazy import lazy_names
 
 if TYPE_CHECKING:  # the names as mypy and IDEs see them; at run time each loads on first use
     from .bake_gl import upload_bake
@@ -72,39 +73,24 @@ __all__ = [
     "tone_map",
 ]
 
-#: public name -> the submodule defining it, imported when the name is first used (PEP 562): importing
-#: the package costs nothing numerical (``prtkit --help`` builds its parsers from such packages).
-_SOURCE = {
-    name: module
-    for module, names in {
-        "bake_gl": "upload_bake",
-        "camera": (
-            "AUTO_PITCH AUTO_YAW DEFAULT_FOV Camera bounding_sphere look_at orbit_camera perspective turntable_yaws"
-        ),
-        "color_gl": "ColorMesh",
-        "cpca_gl": "CpcaPrtMesh",
-        "gl": "OffscreenRenderer PrtMesh create_context",
-        "glossy_gl": "GlossyPrtMesh",
-        "gpu_mesh": "GpuMesh",
-        "kinds": "UPLOADERS upload_any_bake",
-        "shaders": "resolve_includes shader_source",
-        "texture_gl": "TexturePrtMesh",
-        "textures": "TRANSFER_TEXTURE_WIDTH pack_light pack_transfer transfer_texture",
-        "tonemap": "tone_map",
-    }.items()
-    for name in names.split()
-}
-
-
-if not TYPE_CHECKING:  # mypy sees the imports above and nothing else
-
-    def __getattr__(name: str) -> object:
-        if name not in _SOURCE:
-            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-        value = getattr(import_module(f"{__name__}.{_SOURCE[name]}"), name)
-        globals()[name] = value
-        return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+if not TYPE_CHECKING:  # mypy reads the imports above; at run time each name loads on first use
+    __getattr__, __dir__ = lazy_names(
+        __name__,
+        {
+            "bake_gl": "upload_bake",
+            "camera": (
+                "AUTO_PITCH AUTO_YAW DEFAULT_FOV Camera bounding_sphere look_at orbit_camera perspective turntable_yaws"
+            ),
+            "color_gl": "ColorMesh",
+            "cpca_gl": "CpcaPrtMesh",
+            "gl": "OffscreenRenderer PrtMesh create_context",
+            "glossy_gl": "GlossyPrtMesh",
+            "gpu_mesh": "GpuMesh",
+            "kinds": "UPLOADERS upload_any_bake",
+            "shaders": "resolve_includes shader_source",
+            "texture_gl": "TexturePrtMesh",
+            "textures": "TRANSFER_TEXTURE_WIDTH pack_light pack_transfer transfer_texture",
+            "tonemap": "tone_map",
+        },
+        __all__,
+    )
