@@ -11,7 +11,7 @@ import importlib.util
 from pathlib import Path
 
 import pytest
-from test_engine_shaders import tool
+from engine_build import tool
 
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_shader_cost.py"
 

@@ -12,13 +12,12 @@ A missing tool skips its tests with the reason, except under ``CI`` (set in CI),
 
 from __future__ import annotations
 
-import os
-import shutil
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
+from engine_build import need, rel, spirv, tool  # noqa: F401 (test_engine_shaders_ldprt imports them from here)
 
 from meshes import icosphere
 from prtkit import sh
@@ -28,25 +27,6 @@ from prtkit.transfer import BakeOptions
 
 TOL = 1e-5
 GROUP = 64  # the kernels' workgroup size
-
-
-def need(what: str, reason: str):
-    """Skip for a missing tool, or fail under CI, where nothing may be skipped silently."""
-    if os.environ.get("CI", "").lower() not in ("", "0", "false", "no"):
-        pytest.fail(f"{what} is missing under CI: {reason}")
-    pytest.skip(f"{what} is missing: {reason}")
-
-
-def tool(name: str, package: str) -> str:
-    exe = shutil.which(name)
-    if exe is None:
-        need(name, f"install Debian's {package} (make sysdeps)")
-    return exe
-
-
-def rel(got, want) -> float:
-    want = np.asarray(want, np.float64)
-    return float(np.max(np.abs(np.asarray(got, np.float64) - want)) / np.max(np.abs(want)))
 
 
 # -- a CPU WebGPU device
@@ -265,25 +245,6 @@ VsOut vsMain(float3 position : POSITION, uint v : SV_VertexID) {
     return o;
 }
 """
-
-
-def spirv(tmp_path, text: str, stage: str, *, hlsl_entry: str | None = None, defines=()) -> bytes:
-    """glslangValidator (GLSL, or HLSL with an entry) -> SPIR-V checked by spirv-val; no warning from either."""
-    glslang = tool("glslangValidator", "glslang-tools")
-    val = tool("spirv-val", "spirv-tools")
-    src = tmp_path / (f"shader.{stage}" if hlsl_entry is None else "shader.hlsl")
-    src.write_text(text)
-    out = tmp_path / f"{stage}-{hlsl_entry or 'main'}.spv"
-    cmd = [glslang, "-V", "--target-env", "vulkan1.1", "-S", stage, *[f"-D{d}" for d in defines]]
-    if hlsl_entry is not None:
-        cmd += ["-D", "-e", hlsl_entry]
-    r = subprocess.run([*cmd, str(src), "-o", str(out)], capture_output=True, text=True)
-    log = (r.stdout + r.stderr).replace(str(src), "").strip()
-    assert r.returncode == 0, log
-    assert "warning" not in log.lower() and "error" not in log.lower(), log
-    v = subprocess.run([val, "--target-env", "vulkan1.1", str(out)], capture_output=True, text=True)
-    assert v.returncode == 0 and not (v.stdout + v.stderr).strip(), v.stdout + v.stderr
-    return out.read_bytes()
 
 
 @pytest.mark.parametrize("order,channels", [(3, 3), (5, 1), (8, 3)])

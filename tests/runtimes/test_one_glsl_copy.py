@@ -23,7 +23,7 @@ from importlib import resources
 from pathlib import Path
 
 import pytest
-from test_engine_shaders import spirv, tool
+from engine_build import spirv, tool
 
 from prtkit.runtimes.engine import source
 from prtkit.runtimes.gl.shaders import resolve_includes, shader_source
