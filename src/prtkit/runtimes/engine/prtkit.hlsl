@@ -147,7 +147,10 @@ float3 prtDiffuseCPCA(uint v) {
 // Lin = M[v, c'] L, B = D sum_k (A_l/pi) Lin_k y_k(n) + S sum_k a_l Lin_k y_k(R), R = 2(n.w)n - w.
 static const float prtDiffuseFactor[8] = {1.0, 2.0 / 3.0, 0.25, 0.0, -1.0 / 24.0, 0.0, 1.0 / 64.0, 0.0};
 
-float3 prtGlossy(uint v, float3 normal, float3 view) {
+// Glossy PRT's view-dependent half (Sloan, Kautz & Snyder 2002, section 6) of a transferred radiance
+// Lin = M L (n*n RGB): B = D sum_k (A_l/pi) Lin_k y_k(n) + S sum_k a_l Lin_k y_k(R), R = 2(n.w)n - w;
+// prtGlossy and prtGlossyCPCA (prtkit_glossy_cpca.hlsl) shade with it.
+float3 prtGlossyShadeIncident(float3 lin[PRT_N2], float3 normal, float3 view) {
     float3 n = normalize(normal), w = normalize(view);
     float3 r = 2.0 * dot(n, w) * n - w;
     float rr = length(r);
@@ -156,28 +159,37 @@ float3 prtGlossy(uint v, float3 normal, float3 view) {
     prtEvalSH(n, yn);
     prtEvalSH(r, yr);
     float e = prtGlossyEye.w, aPrev2 = 1.0, aPrev = 1.0;
-    uint base = v * (uint)(PRT_CHANNELS * PRT_N2 * PRT_N2);
-    float3 dif = float3(0.0, 0.0, 0.0), spec = float3(0.0, 0.0, 0.0);
+    float3 dif = 0.0, spec = 0.0;
     for (int l = 0; l < PRT_ORDER; ++l) {
         float a = l == 0 ? 1.0 : (l == 1 ? (e + 1.0) / (e + 2.0) : aPrev2 * (e - float(l) + 2.0) / (e + float(l) + 1.0));
         aPrev2 = aPrev;
         aPrev = a;
         for (int i = l * l; i < (l + 1) * (l + 1); ++i) {
-            uint row = base + (uint)(i * PRT_N2);
-            float3 lin = float3(0.0, 0.0, 0.0);
-            for (uint j = 0u; j < (uint)PRT_N2; ++j) {
-#if PRT_CHANNELS == 1
-                lin += prtTransfer[row + j] * prtLightCoeff(j);
-#else
-                lin += float3(prtTransfer[row + j], prtTransfer[row + (uint)(PRT_N2 * PRT_N2) + j],
-                              prtTransfer[row + (uint)(2 * PRT_N2 * PRT_N2) + j]) * prtLightCoeff(j);
-#endif
-            }
-            dif += prtDiffuseFactor[l] * yn[i] * lin;
-            spec += a * yr[i] * lin;
+            dif += prtDiffuseFactor[l] * yn[i] * lin[i];
+            spec += a * yr[i] * lin[i];
         }
     }
     return prtGlossyDiffuse.rgb * dif + prtGlossySpecular.rgb * spec;
+}
+
+// Glossy PRT of vertex v: Lin = M[v, c'] L, then prtGlossyShadeIncident.
+float3 prtGlossy(uint v, float3 normal, float3 view) {
+    uint base = v * (uint)(PRT_CHANNELS * PRT_N2 * PRT_N2);
+    float3 lin[PRT_N2];
+    for (int i = 0; i < PRT_N2; ++i) {
+        uint row = base + (uint)(i * PRT_N2);
+        float3 acc = float3(0.0, 0.0, 0.0);
+        for (uint j = 0u; j < (uint)PRT_N2; ++j) {
+#if PRT_CHANNELS == 1
+            acc += prtTransfer[row + j] * prtLightCoeff(j);
+#else
+            acc += float3(prtTransfer[row + j], prtTransfer[row + (uint)(PRT_N2 * PRT_N2) + j],
+                          prtTransfer[row + (uint)(2 * PRT_N2 * PRT_N2) + j]) * prtLightCoeff(j);
+#endif
+        }
+        lin[i] = acc;
+    }
+    return prtGlossyShadeIncident(lin, normal, view);
 }
 
 // A vertex's frame from its (skinned) normal and tangent, columns (t, n, t x n) so that mul(frame, a) is the

@@ -128,9 +128,10 @@ fn prtDiffuseCPCA(v: u32) -> vec3<f32> {
     return b;
 }
 
-// Glossy PRT of vertex v (Sloan, Kautz & Snyder 2002, section 6), as prtGlossy in prtkit.h / prtkit.glsl:
-// Lin = M[v, c'] L, B = D sum_k (A_l/pi) Lin_k y_k(n) + S sum_k a_l Lin_k y_k(R), R = 2(n.w)n - w.
-fn prtGlossy(v: u32, normal: vec3<f32>, view: vec3<f32>) -> vec3<f32> {
+// Glossy PRT's view-dependent half (Sloan, Kautz & Snyder 2002, section 6) of a transferred radiance
+// Lin = M L (n*n RGB): B = D sum_k (A_l/pi) Lin_k y_k(n) + S sum_k a_l Lin_k y_k(R), R = 2(n.w)n - w;
+// prtGlossy and prtGlossyCPCA (prtkit_glossy_cpca.wgsl) shade with it.
+fn prtGlossyShadeIncident(lin: array<vec3<f32>, PRT_N2>, normal: vec3<f32>, view: vec3<f32>) -> vec3<f32> {
     var diffuseFactor = array<f32, 8>(1.0, 2.0 / 3.0, 0.25, 0.0, -1.0 / 24.0, 0.0, 1.0 / 64.0, 0.0);
     let n = normalize(normal);
     let w = normalize(view);
@@ -146,7 +147,6 @@ fn prtGlossy(v: u32, normal: vec3<f32>, view: vec3<f32>) -> vec3<f32> {
     let e = prtGlossyParams.eye.w;
     var aPrev2 = 1.0;
     var aPrev = 1.0;
-    let base = v * PRT_CHANNELS * PRT_N2 * PRT_N2;
     var dif = vec3<f32>(0.0);
     var spec = vec3<f32>(0.0);
     for (var l = 0u; l < PRT_ORDER; l++) {
@@ -159,23 +159,33 @@ fn prtGlossy(v: u32, normal: vec3<f32>, view: vec3<f32>) -> vec3<f32> {
         aPrev2 = aPrev;
         aPrev = a;
         for (var i = l * l; i < (l + 1u) * (l + 1u); i++) {
-            let row = base + i * PRT_N2;
-            var lin = vec3<f32>(0.0);
-            for (var j = 0u; j < PRT_N2; j++) {
-                var t: vec3<f32>;
-                if (PRT_CHANNELS == 1u) {
-                    t = vec3<f32>(prtTransfer[row + j]);
-                } else {
-                    t = vec3<f32>(prtTransfer[row + j], prtTransfer[row + PRT_N2 * PRT_N2 + j],
-                                  prtTransfer[row + 2u * PRT_N2 * PRT_N2 + j]);
-                }
-                lin += t * prtLightCoeff(j);
-            }
-            dif += diffuseFactor[l] * yn[i] * lin;
-            spec += a * yr[i] * lin;
+            dif += diffuseFactor[l] * yn[i] * lin[i];
+            spec += a * yr[i] * lin[i];
         }
     }
     return prtGlossyParams.diffuse.rgb * dif + prtGlossyParams.specular.rgb * spec;
+}
+
+// Glossy PRT of vertex v, as prtGlossy in prtkit.h / prtkit.glsl: Lin = M[v, c'] L, then prtGlossyShadeIncident.
+fn prtGlossy(v: u32, normal: vec3<f32>, view: vec3<f32>) -> vec3<f32> {
+    let base = v * PRT_CHANNELS * PRT_N2 * PRT_N2;
+    var lin: array<vec3<f32>, PRT_N2>;
+    for (var i = 0u; i < PRT_N2; i++) {
+        let row = base + i * PRT_N2;
+        var acc = vec3<f32>(0.0);
+        for (var j = 0u; j < PRT_N2; j++) {
+            var t: vec3<f32>;
+            if (PRT_CHANNELS == 1u) {
+                t = vec3<f32>(prtTransfer[row + j]);
+            } else {
+                t = vec3<f32>(prtTransfer[row + j], prtTransfer[row + PRT_N2 * PRT_N2 + j],
+                              prtTransfer[row + 2u * PRT_N2 * PRT_N2 + j]);
+            }
+            acc += t * prtLightCoeff(j);
+        }
+        lin[i] = acc;
+    }
+    return prtGlossyShadeIncident(lin, normal, view);
 }
 
 // A vertex's frame from its (skinned) normal and tangent, columns (t, n, t x n), as prtLdprtFrame in prtkit.h

@@ -8,29 +8,6 @@
 //   t7, t8, b12  normals, positions, PrtGlossy (eye, Phong exponent, diffuse, specular); u6 out (PRT_COMPUTE)
 
 #ifdef PRT_PCA
-// The glossy shading of a transferred radiance Lin (n*n RGB), as prtGlossy's.
-float3 prtGlossyShadeIncident(float3 lin[PRT_N2], float3 normal, float3 view) {
-    float3 n = normalize(normal), w = normalize(view);
-    float3 r = 2.0 * dot(n, w) * n - w;
-    float rr = length(r);
-    r = rr > 0.0 ? r / rr : float3(0.0, 1.0, 0.0);
-    float yn[PRT_N2], yr[PRT_N2];
-    prtEvalSH(n, yn);
-    prtEvalSH(r, yr);
-    float e = prtGlossyEye.w, aPrev2 = 1.0, aPrev = 1.0;
-    float3 dif = 0.0, spec = 0.0;
-    for (int l = 0; l < PRT_ORDER; ++l) {
-        float a = l == 0 ? 1.0 : (l == 1 ? (e + 1.0) / (e + 2.0) : aPrev2 * (e - float(l) + 2.0) / (e + float(l) + 1.0));
-        aPrev2 = aPrev;
-        aPrev = a;
-        for (int i = l * l; i < (l + 1) * (l + 1); ++i) {
-            dif += prtDiffuseFactor[l] * yn[i] * lin[i];
-            spec += a * yr[i] * lin[i];
-        }
-    }
-    return prtGlossyDiffuse.rgb * dif + prtGlossySpecular.rgb * spec;
-}
-
 // Glossy PRT of vertex v from CPCA: Lin = M_q0 L + sum_j w_j M_qj L (q = prtLabels[v]), then the shading.
 float3 prtGlossyCPCA(uint v, float3 normal, float3 view) {
     uint q = prtLabels[v], n2 = (uint)PRT_N2;

@@ -7,42 +7,6 @@
 //   binding 5   prtClusterBasis[((q * M + j) * 3 + c) * n*n + i]  M_qj L, scales folded in
 //   binding 7, 8, 12  normals, positions, prtGlossyParams (eye, Phong exponent, diffuse, specular); binding 6 out
 
-// The glossy shading of a transferred radiance Lin (3 colours x n*n), as prtGlossy's.
-fn prtGlossyShadeIncident(lin: array<vec3<f32>, PRT_N2>, normal: vec3<f32>, view: vec3<f32>) -> vec3<f32> {
-    var diffuseFactor = array<f32, 8>(1.0, 2.0 / 3.0, 0.25, 0.0, -1.0 / 24.0, 0.0, 1.0 / 64.0, 0.0);
-    let n = normalize(normal);
-    let w = normalize(view);
-    var r = 2.0 * dot(n, w) * n - w;
-    let rr = length(r);
-    if (rr > 0.0) {
-        r = r / rr;
-    } else {
-        r = vec3<f32>(0.0, 1.0, 0.0);
-    }
-    var yn = prtEvalSH(n);
-    var yr = prtEvalSH(r);
-    let e = prtGlossyParams.eye.w;
-    var aPrev2 = 1.0;
-    var aPrev = 1.0;
-    var dif = vec3<f32>(0.0);
-    var spec = vec3<f32>(0.0);
-    for (var l = 0u; l < PRT_ORDER; l++) {
-        var a = 1.0;
-        if (l == 1u) {
-            a = (e + 1.0) / (e + 2.0);
-        } else if (l > 1u) {
-            a = aPrev2 * (e - f32(l) + 2.0) / (e + f32(l) + 1.0);
-        }
-        aPrev2 = aPrev;
-        aPrev = a;
-        for (var i = l * l; i < (l + 1u) * (l + 1u); i++) {
-            dif += diffuseFactor[l] * yn[i] * lin[i];
-            spec += a * yr[i] * lin[i];
-        }
-    }
-    return prtGlossyParams.diffuse.rgb * dif + prtGlossyParams.specular.rgb * spec;
-}
-
 // Glossy PRT of vertex v from CPCA: Lin = M_q0 L + sum_j w_j M_qj L (q = prtLabels[v]), then the shading.
 fn prtGlossyCPCA(v: u32, normal: vec3<f32>, view: vec3<f32>) -> vec3<f32> {
     let q = prtLabels[v];
