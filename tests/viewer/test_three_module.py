@@ -373,3 +373,116 @@ def test_probe_grid_lights_a_users_mesh_as_python(site, server):
     want = 0.8 * probe_irradiance(grid, incident, world, n / np.linalg.norm(n, axis=1, keepdims=True)) / np.pi
     colours = np.asarray(ball["colours"]).reshape(-1, 3)
     assert np.abs(colours - want).max() < 1e-4 * np.abs(want).max(), np.abs(colours - want).max()
+
+
+#: A dynamic scene (`prtkit animate SCENE.glb -o scene.glb`; test_viewer_dynamic.py's, smaller): a floor, a moving
+#: ball, a turning box and a point light, shaded with blocker spheres (OL) and with shadow fields.  ``prtkit render``
+#: does not draw dynamic scenes, so the module's per-vertex radiance (PrtkitDynamic.radiance(), after the example
+#: page drew the pose of its time=) is compared with ``prtkit animate ... -o OUT.npz`` (shade_frame) at that time.
+DYN_TIMES = [0.0, 0.5, 1.0]  # --frames 3 --fps 2
+DYN_ROT = (60, 20, 0)
+DYN_TURN = 40
+
+DYNAMIC_PAGE = """
+  await page.setViewportSize({ width: 128, height: 128 });
+  res.shots = {};
+  for (const shot of cfg.shots) {
+    await page.goto(shot.url);
+    await page.waitForFunction(() => window.prt !== undefined, null, { timeout: 60000 });
+    if (shot.turn) {
+      await page.evaluate((a) => {
+        const m = window.prt.object, c = window.prt.centre;
+        m.rotation.y = (a * Math.PI) / 180;
+        m.position.copy(c).sub(c.clone().applyEuler(m.rotation));
+      }, shot.turn);
+    }
+    await page.evaluate(() => new Promise((done) => {
+      let n = 0;
+      const tick = () => (++n >= 3 ? done() : requestAnimationFrame(tick));
+      requestAnimationFrame(tick);
+    }));
+    await page.locator("canvas").screenshot({ path: join(cfg.out, `${shot.name}.png`) });
+    res.shots[shot.name] = await page.evaluate(() => {
+      const r = window.prt.radiance();
+      return { kind: window.prt.kind(), method: window.prt.method, time: r.time, duration: window.prt.duration,
+               meshes: window.prt.meshes.length, material: window.prt.mesh.material.type,
+               radiance: Array.from(r.radiance), positions: Array.from(r.positions) };
+    });
+  }
+"""
+
+
+@pytest.fixture(scope="module")
+def dynamic_site(site):
+    from meshes import icosphere
+    from prtkit.io.gltf_scene import NodeSpec, scene_glb
+
+    t, data, _ = site
+    plane, ball = grid_plane(8, 4.0), icosphere(1, 0.5)
+    box = trimesh.creation.box((0.5, 0.8, 0.5))
+    q = [[0, np.sin(a / 2), 0, np.cos(a / 2)] for a in (0.0, 1.0, 2.0)]
+    lamp = {"type": "point", "color": [1.0, 0.8, 0.6], "intensity": 4.0}
+    specs = [
+        NodeSpec("floor", plane.positions, plane.faces, color=(1, 1, 1)),
+        NodeSpec("ball", ball.positions, ball.faces, color=(1, 0.6, 0.3), translation=(-1, 1.0, 0),
+                 times=np.array([0.0, 1.0]), translations=[[-1, 1.0, 0], [0.3, 1.0, 0.4]]),
+        NodeSpec("box", np.asarray(box.vertices), np.asarray(box.faces), color=(0.5, 0.8, 1),
+                 translation=(0.6, 0.45, 0), times=np.array([0.0, 0.5, 1.0]), rotations=q),
+        NodeSpec("lamp", light=lamp, translation=(0, 2.5, 0), times=np.array([0.0, 1.0]),
+                 translations=[[0.0, 2.5, 0.0], [2.0, 2.0, 1.0]]),
+    ]  # fmt: skip
+    (t / "scene.glb").write_bytes(scene_glb(specs))
+    sky = constant(0.3, 3) + directional([0.4, 1.0, 0.3], 2.0, order=3)
+    save_light(data / "sky.json", sky)
+    save_light(t / "sky_rot.json", rotate(sky, euler_yxz(*DYN_ROT)))
+    common = ["--order", "3", "--spheres", "1", "--rays", "32", "--mode", "unshadowed", "--frames", "3", "--fps", "2"]
+    for shadows in ("spheres", "fields"):
+        runs = ((data / f"dyn_{shadows}.glb", data / "sky.json"), (t / f"dyn_{shadows}.npz", data / "sky.json"),
+                (t / f"dyn_{shadows}_rot.npz", t / "sky_rot.json"))  # fmt: skip
+        for out, light in runs:
+            args = ["animate", t / "scene.glb", "--light", light, *common, "--shadows", shadows, "-o", out]
+            r = run_prtkit(args, timeout=600)
+            assert r.returncode == 0, (shadows, out, r.stderr)
+    return t, data, plane
+
+
+@needs_page
+def test_three_module_shades_a_dynamic_scene_as_prtkit_animate(dynamic_site, server):
+    """PrtkitDynamic through loadPrtkit and the example page: the radiance of every vertex at time= (and with the
+    light turned by rot=, and with the whole group and light turned in the scene) against prtkit animate's frames."""
+    t, data, plane = dynamic_site
+    shots = []
+    for shadows in ("spheres", "fields"):
+        url = f"{server}/viewer/examples/three-prt.html?model=/data/dyn_{shadows}.glb&light=/data/sky.json"
+        shots += [{"name": f"dyn_{shadows}_t{f}", "url": f"{url}&time={time}"} for f, time in enumerate(DYN_TIMES)]
+        shots.append({"name": f"dyn_{shadows}_rot", "url": f"{url}&time=1&rot={','.join(map(str, DYN_ROT))}"})
+        shots.append({"name": f"dyn_{shadows}_turned", "turn": DYN_TURN, "url": f"{url}&time=0.5&rot={DYN_TURN},0,0"})
+    res = run_page(DYNAMIC_PAGE, {"shots": shots}, t, "three_dynamic", timeout=300)["shots"]
+    errs = {}
+    for shadows, method in (("spheres", "ol"), ("fields", "fields")):
+        with np.load(t / f"dyn_{shadows}.npz") as z, np.load(t / f"dyn_{shadows}_rot.npz") as zr:
+            ref, ref_pos, times, ref_rot = z["radiance"], z["positions"], z["times"], zr["radiance"]
+        assert np.allclose(times, DYN_TIMES)
+        cases = [(f"dyn_{shadows}_t{f}", ref[f], ref_pos[f]) for f in range(len(DYN_TIMES))]
+        cases += [(f"dyn_{shadows}_rot", ref_rot[-1], ref_pos[-1]), (f"dyn_{shadows}_turned", ref[1], None)]
+        for name, want, want_pos in cases:
+            s = res[name]
+            assert s["kind"] == "dynamic" and s["method"] == method and s["meshes"] == 3, s
+            assert s["duration"] == 1.0 and s["material"] == "RawShaderMaterial", s
+            got = np.asarray(s["radiance"]).reshape(-1, 3)
+            assert got.shape == want.shape, (got.shape, want.shape)
+            pos = np.asarray(s["positions"]).reshape(-1, 3)
+            if want_pos is not None:
+                assert np.abs(pos - want_pos).max() < 1e-5, name
+            else:  # the group turned in the scene: its world positions turned with it, the radiance not
+                assert np.abs(pos - ref_pos[1]).max() > 0.5, name
+            errs[name] = float(np.abs(got - want).max() / np.abs(want).max())
+            png = read_png(t / f"{name}.png")
+            assert (png.max(axis=2) > 0).mean() > 0.1 and png.mean() > 5, f"{name}: the picture is dark or empty"
+        assert np.abs(ref[0] - ref[2]).max() > 0.05 * np.abs(ref).max(), "the animation changed nothing"
+        assert np.abs(ref[-1] - ref_rot[-1]).max() > 0.05 * np.abs(ref).max(), "the light's turn changed nothing"
+    print(f"\nthree.js module vs prtkit animate (max |dB| / max B): {errs}")
+    assert max(errs.values()) < 1e-4, errs
+    # The floor is shadowed by the ball under it (the pose, not only the light, reaches the shading).
+    floor = np.asarray(res["dyn_spheres_t0"]["radiance"]).reshape(-1, 3)[: plane.n_vertices, 0]
+    assert floor.min() < 0.9 * np.median(floor)

@@ -2,7 +2,7 @@
 // prtkit bake in an existing three.js scene.  A bundler resolves the module from viewer/lib/index.ts (or
 // the built src/prtkit/data/viewer/lib/prtkit-three.js with its types in lib/types/lib/index.d.ts).
 import * as THREE from "three";
-import { isPrtkitLdprt, isPrtkitWavelet, loadPrtkit, placeCamera, type PrtkitObject } from "../lib/index";
+import { isPrtkitDynamic, isPrtkitLdprt, isPrtkitWavelet, loadPrtkit, placeCamera, type PrtkitObject } from "../lib/index";
 
 /** Add the bake at `modelUrl`, lit by the light JSON at `lightUrl` turning `spin` degrees a second, to `scene`. */
 export async function addPrtBake(
@@ -24,7 +24,7 @@ export async function addPrtBake(
   }
   renderer.setAnimationLoop((ms) => {
     draw(ms);
-    if (isPrtkitLdprt(prt)) prt.setTime((ms / 1000) % prt.duration); // an LDPRT bake plays its loop
+    if (isPrtkitLdprt(prt) || isPrtkitDynamic(prt)) prt.setTime((ms / 1000) % prt.duration); // LDPRT, dynamic: the loop plays
     renderer.render(scene, camera);
   });
   return prt;

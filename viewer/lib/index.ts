@@ -2,6 +2,7 @@
 // `npm run build:lib` bundles it (three.js left external) to src/prtkit/data/viewer/lib/prtkit-three.js,
 // with its type declarations under src/prtkit/data/viewer/lib/types/.
 export {
+  isPrtkitDynamic,
   isPrtkitLdprt,
   isPrtkitWavelet,
   loadPrtkit,
@@ -17,6 +18,7 @@ export {
   type ShLight,
   type TextureBake,
 } from "./prtkit-three";
+export { loadPrtkitDynamic, prtkitDynamicFromBuffer, type DynamicInfo, type PrtkitDynamic } from "./prtkit-three-dynamic";
 export { prtkitLdprtFromBuffer, type PrtkitLdprt, type PrtkitLdprtOptions } from "./prtkit-three-ldprt";
 export {
   prtkitWaveletFromBuffer,

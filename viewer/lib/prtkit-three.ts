@@ -2,7 +2,7 @@
 // ready THREE.Mesh with its shader material, lit by an SH light that may change every frame.  This file
 // draws the SH kinds and texture-space bakes (per texel: src/kinds/texture/, the SH page's texture drawing)
 // and hands LDPRT and wavelet bakes to prtkit-three-ldprt.ts and prtkit-three-wavelet.ts (loadPrtkit);
-// probe grids are read by prtkit-three-probes.ts.
+// dynamic scenes (prtkit animate) are built by prtkit-three-dynamic.ts; probe grids are read by prtkit-three-probes.ts.
 //
 // Nothing here is a second implementation: the bake is read by the viewer's reader
 // (src/kinds/sh/bake_glb.js, every check of prtkit.kinds.sh.load_glb), drawn by the viewer's materials
@@ -23,6 +23,7 @@ import { readTextureBake } from "../src/kinds/texture/texture_bake.js";
 import { createTextureMaterials, textureMesh, type TextureBake } from "../src/kinds/texture/texture_materials";
 import { rotateSH } from "../src/math/sh_rotation.js";
 import { IDENTITY, flatLight, rotationOf, type LightRotation, type ShLight } from "./light";
+import { prtkitDynamicFromBuffer, type PrtkitDynamic } from "./prtkit-three-dynamic";
 import { prtkitLdprtFromBuffer, type PrtkitLdprt } from "./prtkit-three-ldprt";
 import { prtkitWaveletFromBuffer, type PrtkitWavelet } from "./prtkit-three-wavelet";
 
@@ -141,12 +142,17 @@ export async function prtkitBakeFromBuffer(buffer: ArrayBuffer, name = "model.gl
   return handle;
 }
 
-/** What `loadPrtkit` returns: a per-vertex or per-texel SH bake, an LDPRT or a wavelet bake; `kind()` tells which. */
-export type PrtkitObject = PrtkitBake | PrtkitLdprt | PrtkitWavelet;
+/** What `loadPrtkit` returns: a per-vertex or per-texel SH bake, an LDPRT or a wavelet bake, a dynamic scene; `kind()` tells which. */
+export type PrtkitObject = PrtkitBake | PrtkitLdprt | PrtkitWavelet | PrtkitDynamic;
 
 /** Whether `prt` is an LDPRT bake (skinned: `setTime`, `mixer`, `clips`). */
 export function isPrtkitLdprt(prt: PrtkitObject): prt is PrtkitLdprt {
   return prt.kind() === "ldprt";
+}
+
+/** Whether `prt` is a dynamic scene (`prtkit animate ... -o scene.glb`: `setTime`, `radiance`, `duration`). */
+export function isPrtkitDynamic(prt: PrtkitObject): prt is PrtkitDynamic {
+  return prt.kind() === "dynamic";
 }
 
 /** Whether `prt` is a wavelet bake (lit by an environment map or its wavelet terms: `setLight`, `setTerms`, `update`). */
@@ -156,14 +162,15 @@ export function isPrtkitWavelet(prt: PrtkitObject): prt is PrtkitWavelet {
 
 /**
  * A prtkit .glb of any kind the module draws, in memory: texture-space, wavelet, LDPRT (skinned) or SH (dense,
- * CPCA, glossy).  The kinds are asked in the viewer's registry order (src/kinds/index.ts: texture, wavelet,
- * ldprt, dynamic, probes, sh); dynamic bakes are refused with a one-line error, and a probe grid, which lights
+ * CPCA, glossy) or a dynamic scene (`prtkit animate`, shaded per vertex).  The kinds are asked in the viewer's
+ * registry order (src/kinds/index.ts: texture, wavelet, ldprt, dynamic, probes, sh); a probe grid, which lights
  * the user's meshes rather than being drawn, is read by loadPrtkitProbeGrid.
  */
 export async function prtkitFromBuffer(buffer: ArrayBuffer, name = "model.glb", options: PrtkitBakeOptions = {}): Promise<PrtkitObject> {
   const kind = kindOf(buffer);
   if (kind === "ldprt") return prtkitLdprtFromBuffer(buffer, name, options);
   if (kind === "wavelet") return prtkitWaveletFromBuffer(buffer, name);
+  if (kind === "dynamic") return prtkitDynamicFromBuffer(buffer, name);
   if (kind === "probes") throw new RangeError(`${name}: a probe grid lights other meshes: read it with loadPrtkitProbeGrid`);
   if (kind !== "texture" && kind !== "sh") throw new RangeError(`${name}: a ${kind} bake, which the three.js module does not draw yet (prtkit view does)`);
   return prtkitBakeFromBuffer(buffer, name, options);
