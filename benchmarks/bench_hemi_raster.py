@@ -8,6 +8,11 @@ by the same joints: the paper's near/far split.  Error: RMS of the transfer minu
 to the reference's RMS.
 Embree bakes of 16 .. 1024 rays give error(rays) and seconds(rays); the cheapest one with at most the
 rasteriser's error is the per-frame cost it replaces, reported as a ratio of seconds measured in this run.
+
+The animation part plays the skinned tube (121 x 48 = 5808 vertices; quick: 41 x 24) as an LDPRT .glb through
+``prtkit.kinds.ldprt.animate_raster.animate_ldprt`` (what ``prtkit animate LDPRT.glb`` runs): seconds per
+frame of CPU skinning plus rasterised self-shadow (R = 0.15, no far proxy), of the lobes on the CPU, and of
+re-baking each posed frame with Embree at 256 rays, side by side over the same frames.
 """
 
 from __future__ import annotations
@@ -94,7 +99,57 @@ def run(quick: bool = False) -> dict:
     )
     for r in rows:
         print(f"  Embree {r['rays']:5d} rays: error {r['error']:.4f}, {r['seconds']:.2f} s")
+    report["animation"] = animation(quick)
     return report
+
+
+def animation(quick: bool = False, frames: int = 4) -> dict:
+    """Seconds per frame of a skinned LDPRT animation: rasterised self-shadow, the lobes, an Embree re-bake."""
+    import tempfile
+    from pathlib import Path
+
+    from prtkit.geometry import finish_mesh
+    from prtkit.kinds.ldprt.animate_raster import animate_ldprt, skin_frames
+    from prtkit.kinds.ldprt.model import fit_ldprt
+    from prtkit.kinds.ldprt.skin import load_animated_ldprt
+    from prtkit.kinds.ldprt.skin_files import bending_tube
+    from prtkit.kinds.registry import save_bake
+    from prtkit.kinds.sh.build import bake_mesh
+    from prtkit.lights.analytic import directional
+    from prtkit.transfer import BakeOptions
+
+    rings, around = (40, 24) if quick else (120, 48)
+    pos, faces, skin = bending_tube(rings=rings, around=around)
+    sh = bake_mesh(finish_mesh("tube", pos, faces), BakeOptions(mode="shadowed", order=ORDER, rays=128, quiet=True))
+    with tempfile.TemporaryDirectory() as d:
+        save_bake(Path(d) / "tube.glb", fit_ldprt(sh, 2, iterations=4), skin=skin)
+        anim = load_animated_ldprt(Path(d) / "tube.glb")
+    light = directional([0.8, -0.3, 0.5], 1.0, order=ORDER)
+    times = np.linspace(0.0, anim.duration / 2, frames)  # rest to the full bend
+    animate_ldprt(anim, light, times[:1], radius=RADIUS)  # compile outside the timing
+    t0 = time.perf_counter()
+    animate_ldprt(anim, light, times, radius=RADIUS)
+    t_raster = (time.perf_counter() - t0) / frames
+    t0 = time.perf_counter()
+    animate_ldprt(anim, light, times, self_shadow="lobes")
+    t_lobes = (time.perf_counter() - t0) / frames
+    p, n, _ = skin_frames(anim, times)
+    t_embree = sum(_embree(p[f], n[f], anim.bake.faces.astype(np.int64), 256)[1] for f in range(frames)) / frames
+    out = {
+        "vertices": anim.bake.n_vertices,
+        "frames": frames,
+        "raster_seconds_per_frame": t_raster,
+        "lobes_seconds_per_frame": t_lobes,
+        "embree256_seconds_per_frame": t_embree,
+        "raster_over_lobes": t_raster / t_lobes,
+        "embree256_over_raster": t_embree / t_raster,
+    }
+    print(
+        f"skinned animation, {out['vertices']} vertices: raster {t_raster:.3f} s/frame, lobes {t_lobes:.4f} s/frame "
+        f"({out['raster_over_lobes']:.0f}x), Embree re-bake at 256 rays {t_embree:.3f} s/frame "
+        f"({out['embree256_over_raster']:.2f}x the raster's)"
+    )
+    return out
 
 
 if __name__ == "__main__":

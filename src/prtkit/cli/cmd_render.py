@@ -19,6 +19,7 @@ from ..errors import PrtkitError
 from ._args import add_wavelet_light_args, check_bake_and_light, integer, light_files, light_source, view_settings
 from .render_common import IMAGE_SUFFIXES, background_of
 from .render_ldprt import add_args as add_ldprt_args
+from .render_ldprt import refuse_self_shadow
 from .render_ldprt import run as run_ldprt
 from .render_probes import add_args as add_probe_args
 from .render_probes import run as run_probes
@@ -126,6 +127,7 @@ def run(args) -> int:
         k.require("render", path, "render draws SH, wavelet, glossy wavelet, texture and LDPRT bakes")
     if kinds and kinds[0].name == "ldprt" and args.baked:  # a still, or --animate its skin (docs/ldprt.md)
         return run_ldprt(args)
+    refuse_self_shadow(args, inputs[0] if inputs else "the bake")
     if args.animate or args.frames is not None or args.time is not None:
         raise PrtkitError(
             "--animate plays the skin animation of an LDPRT .glb and --time picks a pose of it "

@@ -1,5 +1,6 @@
 """``prtkit render`` for LDPRT bakes: a still of the rest pose, or ``--animate`` to play the .glb's skin animation
-with the lobes turned in the vertex shader (prt_ldprt.vert; docs/ldprt.md)."""
+with the lobes turned in the vertex shader (prt_ldprt.vert), or with ``--self-shadow rasterize`` each pose's own
+shadows rasterised on the CPU (Kautz et al. 2004) and drawn as vertex colours (docs/ldprt.md)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ..errors import PrtkitError
-from ._args import integer, light_files, number, view_settings
+from ._args import integer, light_files, number, real, view_settings
 
 
 def add_args(p) -> None:
@@ -23,6 +24,41 @@ def add_args(p) -> None:
         metavar="T",
         help="LDPRT .glb still: the pose T seconds into its animation (default 0; the frame --animate shows at T)",
     )
+    p.add_argument(
+        "--self-shadow",
+        choices=("lobes", "rasterize"),
+        default=None,
+        help="LDPRT bake: shade each pose with the bake's rotated lobes on the GPU (default) or rasterise the "
+        "posed triangles into each vertex's hemisphere on the CPU (Kautz et al. 2004; docs/ldprt.md)",
+    )
+    p.add_argument(
+        "--raster-radius",
+        type=real("--raster-radius", above=0.0),
+        default=None,
+        metavar="R",
+        help="--self-shadow rasterize: only triangles within R shadow a vertex (default: the bake's max distance, "
+        "else all)",
+    )
+
+
+def refuse_self_shadow(args, baked) -> None:
+    """``--self-shadow`` / ``--raster-radius`` given for a bake that is not an LDPRT bake: a one-line error."""
+    for flag, val in (("--self-shadow", "self_shadow"), ("--raster-radius", "raster_radius")):
+        if getattr(args, val, None) is not None:
+            raise PrtkitError(f"{flag} applies to LDPRT bakes only ({baked} is not one)")
+
+
+def check_raster_radius(args) -> bool:
+    """Whether ``--self-shadow rasterize`` was asked; refuses ``--raster-radius`` without it, or not > 0."""
+    import math
+
+    rasterize = getattr(args, "self_shadow", None) == "rasterize"
+    radius = getattr(args, "raster_radius", None)
+    if radius is not None and not rasterize:
+        raise PrtkitError("--raster-radius applies to --self-shadow rasterize")
+    if radius is not None and not (math.isfinite(radius) and radius > 0):
+        raise PrtkitError(f"--raster-radius: expected a distance > 0, got {radius!r}")
+    return rasterize
 
 
 def run(args) -> int:
@@ -49,6 +85,7 @@ def run(args) -> int:
     ):
         if val is not None:
             raise PrtkitError(f"{flag} does not apply to LDPRT bakes ({args.baked} is one)")
+    rasterize = check_raster_radius(args)
     check_output(out, [args.baked, *light_files(args.light)])
     if args.animate:
         check_animation_writer(out)
@@ -90,22 +127,37 @@ def run(args) -> int:
     linear = out.suffix.lower() in (".exr", ".hdr") and not args.animate
     frames = []
     from .. import progress  # a bar over the --animate frames on a terminal (a still draws one frame)
+    from ..relight.finite import check_finite_radiance, finite_radiance
 
-    bar = progress.progress(len(mats), "frames", unit="frame", quiet=args.quiet or not args.animate)
-    from ..relight.finite import check_finite_radiance
+    shaded = None
+    if rasterize:  # each pose's radiance on the CPU first (its own bar), then drawn as vertex colours
+        from ..kinds.ldprt.animate_raster import animate_ldprt
 
-    with bar, render.OffscreenRenderer(width, height, samples=samples) as r:
-        mesh = upload_animated(r, anim)
-        if not linear:  # tone mapping hides inf (white) and NaN: look at the first frame's radiance itself
-            mesh.set_joints(mats[0])
-            shot = r.render(mesh, light, cam, exposure=exposure, background=background, env_rotation=rot, linear=True)
-            check_finite_radiance(shot, args.baked, light_path)
-        for m in mats:
-            mesh.set_joints(m)
-            frames.append(
-                r.render(mesh, light, cam, exposure=exposure, background=background, env_rotation=rot, linear=linear)
+        with np.errstate(over="ignore", invalid="ignore"):  # radiance beyond float32 is refused below, in one line
+            shaded = animate_ldprt(
+                anim, light, times, self_shadow="rasterize", radius=args.raster_radius, quiet=args.quiet
             )
-            bar.update(1)
+        shaded.radiance = finite_radiance(lambda: shaded.radiance, args.baked, light_path)
+    bar = progress.progress(len(mats), "drawing" if rasterize else "frames", unit="frame",
+                            quiet=args.quiet or not args.animate)  # fmt: skip
+    settings = {"exposure": exposure, "background": background, "env_rotation": rot}
+    with bar, render.OffscreenRenderer(width, height, samples=samples) as r:
+        if shaded is not None:
+            for pos, rad in zip(shaded.positions, shaded.radiance):
+                colours = render.ColorMesh(r, pos, shaded.faces)
+                frames.append(r.render(colours, rad, cam, linear=linear, **settings))
+                colours.release()
+                bar.update(1)
+        else:
+            mesh = upload_animated(r, anim)
+            if not linear:  # tone mapping hides inf (white) and NaN: look at the first frame's radiance itself
+                mesh.set_joints(mats[0])
+                shot = r.render(mesh, light, cam, linear=True, **settings)
+                check_finite_radiance(shot, args.baked, light_path)
+            for m in mats:
+                mesh.set_joints(m)
+                frames.append(r.render(mesh, light, cam, linear=linear, **settings))
+                bar.update(1)
     if args.animate:
         write_animation(out, np.stack(frames), fps)
     else:
@@ -114,8 +166,32 @@ def run(args) -> int:
         write_image(out, frames[0] if linear else frames[0].astype(np.float32) / 255.0, encoded=not linear)
     if not args.quiet:
         what = f"{len(frames)} frames over {anim.duration:.3g} s" if args.animate else f"{width}x{height}"
-        print(f"wrote {out} ({what}, LDPRT {anim.bake.lobes} lobe(s), light {light_path.name})", file=sys.stderr)
+        how = "rasterised self-shadow" if rasterize else f"LDPRT {anim.bake.lobes} lobe(s)"
+        print(f"wrote {out} ({what}, {how}, light {light_path.name})", file=sys.stderr)
     return 0
+
+
+def draw_frames(frames, size: tuple[int, int], exposure: float, quiet: bool = False):
+    """uint8 images (F, H, W, 3) of shaded frames (``positions`` (F, V, 3), ``radiance`` (F, V, 3), ``faces``),
+    one camera framing every frame's positions (as ``prtkit animate`` draws its frames)."""
+    import numpy as np
+
+    from .. import progress
+    from ..runtimes.gl import ColorMesh, OffscreenRenderer, orbit_camera
+
+    w, h = size
+    camera = orbit_camera(frames.positions.reshape(-1, 3), w, h, yaw=30.0, pitch=25.0)
+    images = []
+    with (
+        progress.progress(len(frames.positions), "drawing", unit="frame", quiet=quiet) as bar,
+        OffscreenRenderer(w, h) as r,
+    ):
+        for pos, rad in zip(frames.positions, frames.radiance):
+            mesh = ColorMesh(r, pos, frames.faces)
+            images.append(r.render(mesh, rad, camera, exposure=exposure))
+            mesh.release()
+            bar.update(1)
+    return np.stack(images)
 
 
 def check_view(baked: Path, light: Path | None) -> None:
