@@ -58,7 +58,7 @@ ACCEPTS = {
     "info": set(FILES),
     "relight": set(FILES) - {"dynamic"},
     "render": set(FILES) - {"dynamic", "probes"},
-    "view": set(FILES) - {"wavelet_glossy"},
+    "view": set(FILES),
     "compress": {"sh", "glossy", "wavelet_glossy"},  # a CPCA bake: "is already compressed; compress the original bake"
     "ldprt": {"sh", "cpca"},  # a glossy bake: "a glossy bake (transfer matrices) cannot be fitted ..."
 }

@@ -163,9 +163,8 @@ def test_cli_bake_and_relight(tmp_path, capsys):
     capsys.readouterr()
     refusals = [
         (["relight", out, "--light", "venice_sunset", "-o", tmp_path / "x.npz"], "--view"),
-        (["view", out, "--no-open"], "glossy wavelet bake"),
         ([*base[:-2], "--brdf-terms", 3, "-o", tmp_path / "y.npz"], "--brdf-terms"),
-        ([*base, "-o", tmp_path / "y.glb"], ".npz"),
+        ([*base, "-o", tmp_path / "y.ply"], ".npz or .glb"),
         ([*base, "--channels", 3, "-o", tmp_path / "y.npz"], "--channels 3"),
     ]
     for args, word in refusals:

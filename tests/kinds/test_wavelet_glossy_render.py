@@ -189,8 +189,9 @@ def test_render_bad_input_is_one_line(bake_and_light, tmp_path, capsys):
         assert not out.exists()
 
 
-def test_view_is_refused_in_one_line(bake_and_light):
-    """The web viewer has no page for glossy wavelet bakes (docs/wavelet.md): one line naming the kind."""
+def test_view_refuses_a_wavelet_light_file_in_one_line(bake_and_light):
+    """The viewer turns the environment map itself (docs/viewer.md, "Glossy wavelet bakes"): a wavelet light file
+    is refused in one line naming it (the bake itself is viewed: tests/viewer/test_viewer_wavelet_glossy.py)."""
     import subprocess
 
     path, lpath, _ = bake_and_light
@@ -198,4 +199,4 @@ def test_view_is_refused_in_one_line(bake_and_light):
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)  # killed if it ever serves instead
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1, r.stderr
-    assert str(path) in lines[0] and "glossy wavelet bake" in lines[0], lines
+    assert str(lpath) in lines[0] and "pass the environment map itself" in lines[0], lines

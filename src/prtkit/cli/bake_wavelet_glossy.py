@@ -2,7 +2,7 @@
 docs/wavelet.md, "Glossy wavelet bakes").
 
 A thin layer over :func:`prtkit.kinds.wavelet_glossy.bake_wavelet_glossy_mesh`: the flags ``--brdf-terms K`` and
-``--brdf-resolution M``, their checks against the rest of ``prtkit bake`` (one mesh, -o OUT.npz, unshadowed or
+``--brdf-resolution M``, their checks against the rest of ``prtkit bake`` (one mesh, -o OUT.npz|glb, unshadowed or
 shadowed, one colourless channel) and a summary line.  ``cmd_bake`` hooks it in with one call,
 :func:`with_wavelet_glossy` (it adds the flags and hands ``--basis wavelet --material glossy`` here; every other
 bake goes on to ``cmd_bake.run``, which still refuses ``--material glossy`` for a diffuse wavelet bake).
@@ -85,7 +85,7 @@ def _refuse(args) -> None:
 
 
 def run_wavelet_glossy(args) -> int:
-    """Bake one mesh into -o OUT.npz as a glossy wavelet bake (module docstring)."""
+    """Bake one mesh into -o OUT.npz (or OUT.glb) as a glossy wavelet bake (module docstring)."""
     from ..geometry import load_mesh
     from ..io.atomic import check_output
     from ..kinds.registry import save_bake
@@ -99,10 +99,10 @@ def run_wavelet_glossy(args) -> int:
 
     _refuse(args)
     if args.output is None or len(args.mesh) != 1:
-        raise PrtkitError("a glossy wavelet bake takes one MESH and -o OUT.npz")
+        raise PrtkitError("a glossy wavelet bake takes one MESH and -o OUT.npz (or OUT.glb, for the viewer)")
     out = Path(args.output)
-    if out.suffix.lower() != ".npz":
-        raise PrtkitError(f"{out}: a glossy wavelet bake is written as .npz")
+    if out.suffix.lower() not in (".npz", ".glb"):  # the .glb: docs/format-bake.md, "Glossy wavelet bakes as .glb"
+        raise PrtkitError(f"{out}: a glossy wavelet bake is written as .npz or .glb")
     check_output(out, [args.mesh[0], *args.blocker])
     try:
         n = check_cube_size(DEFAULT_CUBE_SIZE if args.cube_size is None else args.cube_size, "cube-size")

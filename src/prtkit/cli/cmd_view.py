@@ -83,8 +83,10 @@ def _check_inputs(baked: Path, light: Path | None) -> None:
             f"write one with prtkit bake MESH -o {baked.stem}.glb"
         )
     kind = kind_of(baked)  # the registry decides; each kind's page has its own checks
-    kind.require("view", baked, "the viewer shows SH, wavelet, texture, LDPRT bakes, dynamic scenes, probe grids")
-    if kind.name == "wavelet":
+    kind.require(
+        "view", baked, "the viewer shows SH, wavelet, glossy wavelet, texture, LDPRT bakes, dynamic scenes, probe grids"
+    )
+    if kind.name in ("wavelet", "wavelet_glossy"):  # docs/viewer.md, "Wavelet bakes", "Glossy wavelet bakes"
         return _check_wavelet(baked, light)
     if kind.name == "dynamic":  # prtkit animate -o OUT.glb, shaded live (docs/viewer.md, "Dynamic scenes")
         return check_dynamic_view(baked, light)
@@ -129,13 +131,24 @@ def _check_inputs(baked: Path, light: Path | None) -> None:
 
 
 def _check_wavelet(baked: Path, light: Path | None) -> None:
-    """A wavelet bake is relit in the page from an environment map (docs/viewer.md, "Wavelet bakes")."""
-    from ..kinds.registry import load_any
+    """A wavelet or glossy wavelet bake is relit in the page from an environment map (docs/viewer.md, "Wavelet
+    bakes"); a compressed glossy wavelet .npz has no sparse rows for the page (its .glb cannot hold it)."""
+    from ..kinds.registry import light_kind, load_any
     from ..lights import load_environment
 
-    load_any(baked)  # a .npz is served as the wavelet .glb layout (viewer_server)
+    bake = load_any(baked)  # a .npz is served as its kind's .glb layout (viewer_server)
+    if getattr(bake, "compressed", None) is not None:
+        raise PrtkitError(
+            f"{baked}: a compressed glossy wavelet bake; the viewer draws the sparse rows: view the bake it was "
+            "compressed from (prtkit render and relight take this one)"
+        )
     if light is not None and light.suffix.lower() == ".json":
         raise PrtkitError(f"{light}: an SH light cannot light a wavelet bake; pass the environment map itself")
+    if light is not None and light_kind(light) == "wavelet":  # the page resamples the map itself as it turns
+        raise PrtkitError(
+            f"{light}: a wavelet light file cannot be turned in the viewer; pass the environment map itself "
+            "(prtkit relight and render take the light file)"
+        )
     if light is not None:
         load_environment(light)
 

@@ -20,6 +20,8 @@ import { readTextureBake } from "./texture/texture_bake.js";
 import { TEXTURE_DRAWING } from "./texture/texture_materials";
 import { readWaveletGlb } from "./wavelet/wavelet.js";
 import { startWaveletViewer } from "./wavelet/wavelet_view";
+import { readWaveletGlossyGlb } from "./wavelet_glossy/wavelet_glossy.js";
+import { startWaveletGlossyViewer } from "./wavelet_glossy/wavelet_glossy_view";
 
 export type { KindName } from "./sniff";
 
@@ -56,6 +58,8 @@ const PAGES: Readonly<Record<KindName, Entry>> = {
   ldprt: entry({ name: "ldprt", read: readLdprtGlb, show: startLdprtViewer }),
   dynamic: entry({ name: "dynamic", read: readDynamicGlb, show: startDynamicViewer }),
   probes: entry({ name: "probes", read: readProbesGlb, show: startProbesViewer }),
+  // the wavelet chain on K + 1 rows a vertex, turned toward the eye per camera move (docs/viewer.md)
+  wavelet_glossy: entry({ name: "wavelet_glossy", read: readWaveletGlossyGlb, show: startWaveletGlossyViewer }),
   sh: entry({ name: "sh", read: readBake, show: (page, bake) => startShViewer(page, bake, VERTEX_DRAWING) }),
 };
 

@@ -5,27 +5,34 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ...errors import InputError, PrtkitError
+from ...errors import PrtkitError
 from ..base import BakeKind
 from ..common.members import npz_basis
+from ..common.suffix import by_suffix
 from .files import load_wavelet_glossy_npz, save_wavelet_glossy_npz
+from .glb import is_wavelet_glossy_glb, load_wavelet_glossy_glb, save_wavelet_glossy_glb
 from .model import BASIS_WAVELET_GLOSSY, WaveletGlossyBake, wavelet_glossy_summary
 from .relight import relight
 
 
 def sniff(path: Path) -> bool:
-    """Whether ``path`` is an .npz declaring basis ``wavelet_glossy``; False if unreadable."""
+    """Whether ``path`` declares a glossy wavelet bake (an .npz's ``basis``, a .glb's extras); False if unreadable."""
     try:
-        return path.suffix.lower() == ".npz" and npz_basis(path) == BASIS_WAVELET_GLOSSY
+        if path.suffix.lower() == ".npz":
+            return npz_basis(path) == BASIS_WAVELET_GLOSSY
+        return path.suffix.lower() == ".glb" and is_wavelet_glossy_glb(path)
     except (PrtkitError, OSError, ValueError):
-        return False
+        return False  # unreadable: the SH reader, last in the order, says why
 
 
 def load(path) -> WaveletGlossyBake:
-    p = Path(path)
-    if p.suffix.lower() != ".npz":
-        raise InputError(p, "a glossy wavelet bake is an .npz")
-    return load_wavelet_glossy_npz(p)
+    """Read a glossy wavelet bake (.npz or .glb, by suffix); InputError naming the file otherwise."""
+    return by_suffix(path, load_wavelet_glossy_npz, load_wavelet_glossy_glb)(path)
+
+
+def save(path, bake: WaveletGlossyBake) -> None:
+    """Write a glossy wavelet bake as .npz or .glb (by suffix; a compressed bake as .npz only), atomically."""
+    by_suffix(path, save_wavelet_glossy_npz, save_wavelet_glossy_glb)(path, bake)
 
 
 def describe(path, bake: WaveletGlossyBake) -> dict:
@@ -45,10 +52,10 @@ KIND = BakeKind(
     model=WaveletGlossyBake,
     sniff=sniff,
     load=load,
-    save=save_wavelet_glossy_npz,
+    save=save,
     describe=describe,
     relight=relight,
-    capabilities=frozenset({"relight", "render", "compress"}),
+    capabilities=frozenset({"relight", "render", "view", "compress"}),
     derived_from="wavelet",
     doc="docs/wavelet.md",
 )

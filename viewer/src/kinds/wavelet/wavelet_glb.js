@@ -5,12 +5,14 @@
 // translation and scale) reads as prtkit reads it.  Draco and meshopt data is refused by name (the viewer
 // loads neither decoder).  Files of prtkit before the extension (the arrays in the BIN chunk after every
 // bufferView, extras.prtkit.wavelet) still read.  wavelet.js re-exports both functions; isWaveletGlb is
-// asked by kinds/sniff.ts only (the viewer's one sniffing place).
+// asked by kinds/sniff.ts only (the viewer's one sniffing place).  The accessor reader, the extension's arrays, the node
+// placement and followVertices are exported for the glossy wavelet reader (kinds/wavelet_glossy/), whose rows
+// are this extension with channels = R.
 import { glbChunks } from "../../core/glb.js";
 
 export const PRTKIT_WAVELET_TRANSFER = "PRTKIT_wavelet_transfer";
 /** The glTF extensions whose data the viewer does not decode. */
-const UNDECODED = ["KHR_draco_mesh_compression", "EXT_meshopt_compression"];
+export const UNDECODED = ["KHR_draco_mesh_compression", "EXT_meshopt_compression"];
 const TYPES = { uint32: Uint32Array, int8: Int8Array, int16: Int16Array, float32: Float32Array };
 /** componentType -> typed array. */
 const COMPONENTS = { 5120: Int8Array, 5121: Uint8Array, 5122: Int16Array, 5123: Uint16Array, 5125: Uint32Array, 5126: Float32Array };
@@ -101,7 +103,7 @@ export function readWaveletGlb(buf, name) {
  * normalised integers as floats (glTF 2.0 section 3.11).
  * @param {any} json @param {ArrayBuffer} bin @param {(m: string) => Error} bad
  */
-function accessorReader(json, bin, bad) {
+export function accessorReader(json, bin, bad) {
   /**
    * @param {unknown} i accessor index
    * @param {number} comps components expected per element
@@ -144,7 +146,7 @@ function accessorReader(json, bin, bad) {
  * @param {any} ext @param {ReturnType<typeof accessorReader>} reader
  * @param {{ M: number, V: number, C: number, nnz: number, vtype: string }} s @param {(m: string) => Error} bad
  */
-function extensionArrays(ext, reader, s, bad) {
+export function extensionArrays(ext, reader, s, bad) {
   const per = s.vtype === "int8" ? 4 : s.vtype === "int16" ? 2 : 1;
   const vctype = s.vtype === "int8" ? 5120 : s.vtype === "int16" ? 5122 : 5126;
   /** @type {Record<string, [number, number, number]>} */
@@ -191,7 +193,7 @@ function oldArrays(info, bin, s, bad) {
  * (quantize's); a rotation, shear or mirror is refused (wavelet transfer does not rotate).
  * @param {any} json @param {Float32Array} positions @param {(m: string) => Error} bad
  */
-function placeMesh(json, positions, bad) {
+export function placeMesh(json, positions, bad) {
   const nodes = json.nodes ?? [];
   const parent = new Map();
   nodes.forEach((/** @type {any} */ nd, /** @type {number} */ i) => (nd.children ?? []).forEach((/** @type {number} */ c) => parent.set(c, i)));
@@ -224,7 +226,7 @@ function placeMesh(json, positions, bad) {
  * @param {{ indptr: Uint32Array, rows: Uint32Array, values: Int8Array | Int16Array | Float32Array, step: Float32Array, nVertices: number }} t
  * @param {Uint32Array} ids @param {number} C @param {number} M
  */
-function followVertices(t, ids, C, M) {
+export function followVertices(t, ids, C, M) {
   const nv = ids.length;
   if (nv === t.nVertices && ids.every((id, j) => id === j)) return t;
   /** @type {number[][]} */
