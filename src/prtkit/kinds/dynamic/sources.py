@@ -1,0 +1,231 @@
+"""Dynamic scenes lit by shaped local lights: source radiance fields (Zhou et al. 2005, sections 3.2 and 4).
+
+Which objects are sources: every mesh node of a :class:`~prtkit.kinds.dynamic.scene.PreparedScene` with
+at least one emissive triangle (a material's ``emissiveFactor`` x ``KHR_materials_emissive_strength``,
+:mod:`prtkit.io.gltf_emissive`), open or closed; the rest of its triangles (a lampshade, a bulb's socket)
+block its own light inside its field.  :func:`prepare_sources` bakes each source's radiance field
+(:func:`prtkit.transfer.source_field.bake_source_field`) in its own frame, one per distinct mesh and
+emission, and caches them beside the scene in ``<scene>.sources.npz``: the layout of the shadow-field
+cache (:func:`~prtkit.kinds.dynamic.fields.fields_npz`, read back by the same checked reader), one entry
+per colour channel under ``<key>:<c>``, the key a hash of the mesh, its emission and the field options.
+
+:func:`shade_frame_sources` is the radiance the sources add to a frame: for each receiver and each
+source other than itself, the source's field looked up at the receiver's vertices in the source's frame
+and rotated into the receiver's (:func:`prtkit.relight.source_field.posed_radiance`), times the
+visibility of every *other* object (their occlusion fields, or their sphere sets when no fields are
+given), dotted with the receiver's own shadowed transfer: B = T . (S * V_1 * ... * V_m), times the
+albedo as the distant light's.  Not included: a source lighting itself (the inside of its own shade)
+and the glow of its own emissive surface.  docs/dynamic.md, "Source radiance fields".
+"""
+
+from __future__ import annotations
+
+import hashlib
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import InputError, OutputError, ParameterError
+from ...geometry.mesh import Mesh
+from ...io.atomic import atomic_write_bytes
+from ...io.gltf_emissive import mesh_emission
+from ...progress import progress
+from ...relight.dynamic import rigid_parts
+from ...relight.source_field import shade_source
+from ...sh import sphere_visibility_product
+from ...transfer.shadow_field import FieldOptions, OcclusionField
+from ...transfer.source_field import SourceField, bake_source_field
+from .fields import FIELDS_CACHE_VERSION, fields_npz, load_fields_cache
+from .scene import PreparedScene
+
+CHANNELS = "rgb"
+
+
+def sources_cache_path(path) -> Path:
+    """``<scene>.sources.npz`` beside the scene.
+
+    >>> sources_cache_path("/data/room.glb").as_posix()
+    '/data/room.sources.npz'
+    """
+    p = Path(path)
+    return p.with_name(p.stem + ".sources.npz")
+
+
+def source_key(mesh: Mesh, emission: np.ndarray, double_sided: np.ndarray, options: FieldOptions) -> str:
+    """The field's cache key: SHA-256 of the mesh's vertices and faces, its emission and sides, the options.
+
+    >>> tri = Mesh(np.eye(3), np.array([[0, 1, 2]]), np.eye(3))
+    >>> a = source_key(tri, np.ones((1, 3)), np.zeros(1, bool), FieldOptions())
+    >>> a == source_key(tri, 2 * np.ones((1, 3)), np.zeros(1, bool), FieldOptions()), len(a)
+    (False, 64)
+    """
+    h = hashlib.sha256(repr(("source", FIELDS_CACHE_VERSION, sorted(options.fields().items()))).encode())
+    h.update(np.ascontiguousarray(mesh.positions, dtype="<f8").tobytes())
+    h.update(np.ascontiguousarray(mesh.faces, dtype="<i8").tobytes())
+    h.update(np.ascontiguousarray(emission, dtype="<f8").tobytes())
+    h.update(np.ascontiguousarray(double_sided, dtype="u1").tobytes())
+    return h.hexdigest()
+
+
+def scene_emission(prepared: PreparedScene) -> list[tuple[np.ndarray, np.ndarray] | None]:
+    """Per object in node order, (emission (F, 3), double_sided (F,)) of its triangles, or None when none emits.
+
+    InputError naming the scene for a bad emissive material (:func:`prtkit.io.gltf_emissive.material_emission`).
+    """
+    out: list[tuple[np.ndarray, np.ndarray] | None] = []
+    for (_, mi), o in zip(prepared.scene.mesh_nodes, prepared.objects):
+        emission, two = mesh_emission(prepared.scene, mi)
+        if len(emission) != len(o.mesh.faces):
+            raise InputError(prepared.scene.path, f"mesh {mi}: {len(emission)} emissive rows for {len(o.mesh.faces)}")
+        out.append((emission, two) if (emission > 0).any() else None)
+    return out
+
+
+def _load(p: Path, opt: FieldOptions) -> dict[str, OcclusionField]:
+    """The cached channel fields by entry, or none (one line of warning when the file is there but not sound)."""
+    if not p.exists() and not p.is_symlink():
+        return {}
+    try:
+        return {k: f for k, (f, _) in load_fields_cache(p, opt).items()}
+    except InputError as exc:
+        line = " ".join(str(exc).splitlines())
+        print(f"prtkit: warning: {line}; baking the source fields again", file=sys.stderr)
+        return {}
+
+
+def prepare_sources(
+    prepared: PreparedScene,
+    options: FieldOptions | None = None,
+    cache: bool = True,
+    threads: int | None = None,
+    quiet: bool = True,
+) -> list[SourceField | None]:
+    """Each object's source radiance field in node order (None for an object that emits nothing).
+
+    options : the field's sampling (default ``FieldOptions(order=prepared.order)``; its order must be the
+    scene's, else ParameterError naming ``order``).  With ``cache`` the fields are read from and written to
+    :func:`sources_cache_path`; ``prepared.stats["sources"]`` says "hit", "miss", "not written" or "none"
+    (no source in the scene).  InputError naming the scene for a bad emissive material.
+    """
+    opt = (options or FieldOptions(order=prepared.order)).check()
+    if opt.order != prepared.order:
+        raise ParameterError("order", f"the source fields' order {opt.order} differs from the scene's {prepared.order}")
+    emitted = scene_emission(prepared)
+    keys: list[str | None] = []
+    wanted: dict[str, tuple[Mesh, np.ndarray, np.ndarray]] = {}
+    for o, e in zip(prepared.objects, emitted):
+        key = None
+        if e is not None:
+            key = source_key(o.mesh, e[0], e[1], opt)
+            wanted[key] = (o.mesh, e[0], e[1])
+        keys.append(key)
+    if not wanted:
+        prepared.stats["sources"] = "none"
+        return [None] * len(prepared.objects)
+    cp = sources_cache_path(prepared.scene.path)
+    stored = _load(cp, opt) if cache else {}
+    have: dict[str, SourceField] = {}
+    for k in wanted:
+        names = [f"{k}:{c}" for c in CHANNELS]
+        if all(e in stored for e in names):
+            have[k] = SourceField.from_channels([stored[e] for e in names])
+    todo = [k for k in wanted if k not in have]
+    with progress(len(todo), "bake source fields", unit="field", quiet=quiet or not todo) as bar:
+        for k in todo:
+            mesh, emission, two = wanted[k]
+            have[k] = bake_source_field(mesh.positions, mesh.faces, emission, opt, two, threads=threads)
+            bar.update(1)
+    prepared.stats["sources"] = "miss" if todo else "hit"
+    if cache and todo:
+        entries = dict(stored)
+        for k, f in have.items():
+            entries.update({f"{k}:{c}": ch for c, ch in zip(CHANNELS, f.channel_fields())})
+        try:
+            atomic_write_bytes(cp, fields_npz(entries))
+        except OutputError:
+            prepared.stats["sources"] = "not written"
+    return [have[k] if k is not None else None for k in keys]
+
+
+def shade_frame_sources(
+    prepared: PreparedScene,
+    fields: list[OcclusionField | None] | None,
+    sources: list[SourceField | None],
+    t: float,
+) -> np.ndarray:
+    """The radiance (V, 3) the scene's sources add at time ``t``, every vertex in node order.
+
+    fields : the objects' occlusion fields (:func:`~prtkit.kinds.dynamic.fields.prepare_fields`), or None to
+    shadow with their sphere sets (the exact product chain); sources : :func:`prepare_sources`' list.
+    """
+    n = len(prepared.objects)
+    if len(sources) != n or (fields is not None and len(fields) != n):
+        raise ValueError(f"sources, fields: expected one per object ({n})")
+    order = prepared.order
+    world = prepared.scene.world_matrices(t)
+    placed = []
+    for o in prepared.objects:
+        try:
+            placed.append(rigid_parts(world[o.node]))
+        except ValueError as exc:
+            raise InputError(prepared.scene.path, f"node {o.node}: {exc}") from None
+    spheres = [
+        o.spheres.transformed(world[o.node]) if o.spheres is not None and fields is None else None
+        for o in prepared.objects
+    ]
+    out = []
+    for i, (o, (rot, trans, scale)) in enumerate(zip(prepared.objects, placed)):
+        pts = o.mesh.positions
+        b = np.zeros((len(pts), 3))
+        # Object k in receiver i's frame: x_i = R_i^T (R_k s_k p + t_k - t_i) / s_i.
+        pose = [(rot.T @ r, (tk - trans) @ rot / scale, sk / scale) for r, tk, sk in placed]
+        for j, src in enumerate(sources):
+            if src is None or j == i:
+                continue
+            others = [k for k in range(n) if k not in (i, j)]
+            vis = None
+            if fields is not None:
+                blockers = [(fields[k], *pose[k]) for k in others if fields[k] is not None]
+                b += shade_source(o.transfer, pts, src, pose[j], blockers)
+                continue
+            posed = [sp for k in others if (sp := spheres[k]) is not None]
+            if posed:
+                centers = (np.vstack([sp.centers for sp in posed]) - trans) @ rot / scale
+                radii = np.concatenate([sp.radii for sp in posed]) / scale
+                vis = sphere_visibility_product(pts, centers, radii, order)
+            b += shade_source(o.transfer, pts, src, pose[j], visibility=vis)
+        out.append(b if o.albedo is None else b * o.albedo)
+    return np.vstack(out)
+
+
+def animate_sources(
+    prepared: PreparedScene,
+    fields: list[OcclusionField | None] | None,
+    sources: list[SourceField | None],
+    times,
+    quiet: bool = True,
+) -> np.ndarray:
+    """The radiance (F, V, 3) the sources add at every time of ``times`` (F,), to add to the frames of
+    :func:`~prtkit.kinds.dynamic.scene.animate_scene` or :func:`~prtkit.kinds.dynamic.fields.animate_fields`
+    (``fields`` as :func:`shade_frame_sources` takes them).  Zeros, at no cost, in a scene without sources.
+    """
+    ts = np.asarray(times, dtype=float).ravel()
+    out = np.zeros((len(ts), prepared.n_vertices, 3))
+    if all(s is None for s in sources):
+        return out
+    with progress(len(ts), "shade source fields", unit="frame", quiet=quiet) as bar:
+        for k, t in enumerate(ts):
+            out[k] = shade_frame_sources(prepared, fields, sources, float(t))
+            bar.update(1)
+    return out
+
+
+__all__ = [
+    "animate_sources",
+    "prepare_sources",
+    "scene_emission",
+    "shade_frame_sources",
+    "source_key",
+    "sources_cache_path",
+]
