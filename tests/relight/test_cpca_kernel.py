@@ -6,6 +6,8 @@ B[v, c] = A[l_v, c] + sum_j w[v, j] E[l_v, j, c] (Sloan 2003, eq. 4), summed in 
   from the stored integers and scales, within the float32 rounding of the kernel's M + 1 terms;
 * numba and numpy (``PRTKIT_NUMBA=0``) give the same bits, for 8/16/32-bit weights (int8, int16, float32,
   and float64 given by a caller), M = 0 (VQ) to 13, any label dtype;
+* the kernel alone, for every size around its groups of vertices and its blocks and M = 0 to 17, gives the
+  bits of a plain float32 loop written here and writes no float outside its output;
 * child processes with 1 or 2 numba threads, numba compiled for the generic x86-64 CPU (no AVX), numpy on
   its baseline SIMD, OpenBLAS forced to its narrowest kernel, and numba switched off all give the bytes of
   the default run (tests/transfer/test_cpu_kernels.py does the same for the bakes).
@@ -94,6 +96,39 @@ def test_numba_and_numpy_give_the_same_bits(weight_dtype, label_dtype, m):
     got = kernels.cpca(labels, w, A, E, "numba")
     assert got.tobytes() == kernels.cpca(labels, w, A, E, "numpy").tobytes()
     assert got.tobytes() == kernels.cpca_numpy(labels, w, A, E, chunk=4097).tobytes()
+
+
+def plain_loop(labels, w, A, E):
+    """Eq. 4 vertex-array-wise in float32, the mean first, then j = 0..M-1, each product and sum rounded."""
+    acc = A[labels].astype(np.float32)
+    for j in range(w.shape[1]):
+        acc = acc + w[:, j].astype(np.float32)[:, None] * E[labels, j].astype(np.float32)
+    return acc
+
+
+@pytest.mark.parametrize("weight_dtype", (np.int8, np.int16, np.float32))
+def test_every_size_around_groups_and_blocks_writes_its_rows_only(weight_dtype):
+    """The kernel works on groups of 2 * CPCA_PAIRS vertices and blocks of CPCA_BLOCK, and writes each row as
+    four floats while the next row follows in its block: for sizes around both, every row has the plain loop's
+    bits and the floats around the output (guards) are untouched."""
+    from prtkit.relight.cpca_kernel import CPCA_BLOCK
+
+    kernel = kernels._kernels()["cpca"]
+    rng = np.random.default_rng(5)
+    k = 11
+    for n in (1, 2, 3, 4, 5, 7, 9, CPCA_BLOCK - 1, CPCA_BLOCK, CPCA_BLOCK + 1, 2 * CPCA_BLOCK + 3):
+        for m in (0, 1, 7, 8, 9, 17):
+            labels = rng.integers(0, k, n).astype(np.uint16)
+            w = (rng.normal(size=(n, m)) * 50).astype(weight_dtype)
+            A = rng.normal(size=(k, 3)).astype(np.float32)
+            E = (rng.normal(size=(k, m, 3)) / 50).astype(np.float32)
+            table = np.zeros((k, m + 1, 4), np.float32)
+            table[:, 0, :3], table[:, 1:, :3] = A, E
+            buf = np.full(3 * n + 8, -7.5, np.float32)
+            out = buf[4 : 4 + 3 * n].reshape(n, 3)
+            kernel(labels, w.reshape(-1), m, table.reshape(-1), out)
+            assert out.tobytes() == plain_loop(labels, w, A, E).tobytes(), (n, m)
+            assert (buf[:4] == -7.5).all() and (buf[4 + 3 * n :] == -7.5).all(), (n, m)
 
 
 def test_uint8_labels_of_256_clusters_skip_the_range_check():

@@ -115,26 +115,6 @@ def _kernels() -> dict | None:
     return _KERNELS
 
 
-#: Kernels compiled with LLVM's SLP vectoriser (numba leaves it off by default): it turns the CPCA kernel's four
-#: colour lanes into one 4-wide multiply and add per weight.  It only packs independent, identical operations,
-#: so the results keep their bits; it acts when a kernel compiles (a cached kernel keeps what it was built with).
-_SLP = frozenset({"cpca"})
-
-
-def _call(fn, args, slp: bool) -> None:
-    if not slp:
-        fn(*args)
-        return
-    from numba.core import config
-
-    before = config.SLP_VECTORIZE  # type: ignore[attr-defined]
-    config.SLP_VECTORIZE = 1  # type: ignore[attr-defined]
-    try:
-        fn(*args)
-    finally:
-        config.SLP_VECTORIZE = before  # type: ignore[attr-defined]
-
-
 def _run(name: str, args, values: int) -> bool:
     """Call kernel ``name``; False (numpy should do it) when numba is unavailable or the call fails."""
     global _FAILED
@@ -150,11 +130,11 @@ def _run(name: str, args, values: int) -> bool:
             before = numba.get_num_threads()
             numba.set_num_threads(1)
             try:
-                _call(k[name], args, name in _SLP)
+                k[name](*args)
             finally:
                 numba.set_num_threads(before)
         else:
-            _call(k[name], args, name in _SLP)
+            k[name](*args)
     except Exception as exc:  # a compile error for these dtypes: numpy does it, and keeps doing it
         _FAILED = f"{type(exc).__name__}: {exc}"
         warnings.warn(f"prtkit: numba kernel failed ({_FAILED}); relighting in numpy", RuntimeWarning, stacklevel=3)
