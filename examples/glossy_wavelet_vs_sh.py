@@ -14,11 +14,12 @@ sub-texels of every cube texel of light x visibility (its own shadow rays throug
 channels) over every vertex ("overall") and over the highlight (the vertices where the reference's
 channel mean exceeds half its maximum, per lobe and view) of
 
-* SH glossy, orders 5..10: the shadowed transfer matrices M_ij = sum_w y_i(w) V(w) y_j(w) dw integrated
-  here over the reference's own directions and visibility (prtkit's glossy baker stops at order 6, so the
-  rows measure the SH truncation alone, as examples/wavelet_vs_sh.py does for diffuse), the light projected
-  to SH from the same cube, relit with prtkit's :func:`prtkit.relight.relight_glossy`; one more row is
-  prtkit's own Monte Carlo bake at order 6 (:func:`prtkit.transfer.bake_glossy`);
+* SH glossy, orders 5..10, twice: "SH glossy order N", the shadowed transfer matrices
+  M_ij = sum_w y_i(w) V(w) y_j(w) dw integrated here over the reference's own directions and visibility (the
+  SH truncation alone, as examples/wavelet_vs_sh.py measures it for diffuse), and "SH glossy bake (R rays)
+  order N", prtkit's own Monte Carlo bake at that order (:func:`prtkit.transfer.bake_glossy`, R rays a
+  vertex; the baker goes to order 10, docs/glossy.md), the truncation plus the bake's sampling; both with
+  the light projected to SH from the same cube and relit with prtkit's :func:`prtkit.relight.relight_glossy`;
 * separable wavelets: a glossy wavelet bake with K = 8 BRDF terms per lobe (``prtkit bake --basis wavelet
   --material glossy``), relit with its first K' = 1, 2, 4, 8 terms and the light's 50, 200 and 1000 largest
   wavelet terms (area weighting);
@@ -27,10 +28,11 @@ channel mean exceeds half its maximum, per lobe and view) of
   terms.
 
 Writes glossy_wavelet_vs_sh.md (the table), .json (the same numbers, the timings), .npz (the mesh, the
-light cube, every reference and relit radiance: ref_E_VIEW, sh_ORDER_E_VIEW, sh_bake_6_E_VIEW,
+light cube, every reference and relit radiance: ref_E_VIEW, sh_ORDER_E_VIEW, sh_bake_ORDER_E_VIEW,
 wavelet_K_TERMS_E_VIEW, triple_T_E_VIEW) and
 glossy_wavelet_vs_sh_highlight.png (per lobe: reference | best SH | best wavelet, drawn with
-prtkit.runtimes.gl from the per-vertex radiance toward the first eye); prints the table.
+prtkit.runtimes.gl from the per-vertex radiance toward the first eye); prints the table.  ``--quick`` (the
+tests' small mode: cube 8, 163 vertices, 512 rays a vertex) lists the same methods and orders.
 """
 
 from __future__ import annotations
@@ -156,7 +158,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     if args.quick:
-        n, grid, rings, sh_rays, orders, px, sky_h = 8, 7, 8, 512, (5, 6, 7), 160, 128
+        n, grid, rings, sh_rays, orders, px, sky_h = 8, 7, 8, 512, SH_ORDERS, 160, 128
     else:
         n, grid, rings, sh_rays, orders, px, sky_h = 32, 9, 14, 2048, SH_ORDERS, 320, 256
     terms = [t for t in WAVELET_TERMS if t <= 6 * n * n]
@@ -175,12 +177,14 @@ def main(argv=None) -> int:
     t = time.perf_counter()
     m_all = sh_matrices(vis, dirs, omega, max(orders))
     timings["sh_quadrature_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    m_bake = bake_glossy(
-        mesh, GlossyMaterial("phong", EXPONENTS[0], (D,) * 3, (S,) * 3),
-        BakeOptions(mode="shadowed", order=6, rays=sh_rays, quiet=True),
-    ).transfer  # fmt: skip
-    timings["sh_bake_s"] = time.perf_counter() - t
+    m_bake = {}
+    for o in orders:  # one bake per order, as `prtkit bake --material glossy --order N` makes it
+        t = time.perf_counter()
+        m_bake[o] = bake_glossy(
+            mesh, GlossyMaterial("phong", EXPONENTS[0], (D,) * 3, (S,) * 3),
+            BakeOptions(mode="shadowed", order=o, rays=sh_rays, quiet=True),
+        ).transfer  # fmt: skip
+        timings[f"sh_bake_{o}_s"] = time.perf_counter() - t
     lsh = sh.eval_basis(dirs, max(orders)).T @ (radiance * omega[:, None])
     t = time.perf_counter()
     light = cube_light(cube)
@@ -213,7 +217,7 @@ def main(argv=None) -> int:
         return {"method": method, "terms": nterms, "err": err}
 
     rows, relit_sh, relit_wav = [], {}, {}
-    for order, m in [(o, m_all[:, :, : o * o, : o * o]) for o in orders] + [(-6, m_bake)]:
+    for order, m in [(o, m_all[:, :, : o * o, : o * o]) for o in orders] + [(-o, m_bake[o]) for o in orders]:
 
         def sh_relit(e, i, m=m, order=order):
             mat = GlossyMaterial("phong", e, (D,) * 3, (S,) * 3)

@@ -15,7 +15,8 @@ name                   variable                    default
 ``json_bytes``         ``PRTKIT_MAX_JSON_BYTES``    2**26 (a light JSON or a glTF's JSON chunk)
 ``render_pixels``      ``PRTKIT_MAX_RENDER_PIXELS`` 2**24 (a 4096 x 4096 rendered image)
 ``bake_bytes``         ``PRTKIT_MAX_BAKE_BYTES``    2**32 (4 GiB: a bake's working memory, estimated
-                                                    from its options: texture size, refinement levels)
+                                                    from its options: texture size, refinement levels,
+                                                    a glossy bake's order)
 =====================  ==========================  ===============================================
 
 Sizes that follow from options (``render --size``, ``bake --texture SIZE``, each level of ``bake

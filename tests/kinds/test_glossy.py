@@ -464,11 +464,11 @@ def small_glossy(tmp_path_factory):
         (["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--lobe", "gauss:3"], "--lobe: expected"),
         (
             ["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--order", "2"],
-            "--order: a glossy bake needs 3..6",
+            "--order: a glossy bake needs 3..10",
         ),
         (
-            ["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--order", "7"],
-            "--order: a glossy bake needs 3..6",
+            ["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--order", "11"],
+            "--order: must be 1..10",
         ),
         (["bake", "{bunny}", "-o", "{t}/o.npz", "--material", "glossy", "--specular", "1.5"], "--specular"),
         (["bake", "{bunny}", "-o", "{t}/o.npz", "--lobe", "phong:8"], "--lobe applies to --material glossy"),

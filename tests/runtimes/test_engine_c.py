@@ -1,7 +1,7 @@
 """prtkit.h, the engine runtime's C header (docs/runtime.md), compiled as C99 and C++17 and run through ctypes.
 
 Against prtkit's own Python on real bakes of an icosphere (dense order 3 and 5, CPCA 32/16/8-bit, glossy)
-and against prtkit.sh for SH evaluation and rotation at orders 1..8.  "Relative" error is
+and against prtkit.sh for SH evaluation and rotation at orders 1..10.  "Relative" error is
 max |C - Python| / max |Python| over the whole array.
 """
 
@@ -80,15 +80,15 @@ def test_header_compiles_as_static_inline_without_warnings(lang, tmp_path):
 # -- SH evaluation and rotation against prtkit.sh
 
 
-@pytest.mark.parametrize("order", range(1, 9))
+@pytest.mark.parametrize("order", range(1, 11))
 def test_eval_sh_matches_prtkit_sh(lib, order, rng):
     dirs = rng.normal(size=(200, 3))
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     dirs = np.vstack([dirs, np.eye(3), -np.eye(3)])  # the poles and the axes too
     want = sh.eval_basis(dirs, order)
-    got = np.zeros((len(dirs), 64), np.float32)
+    got = np.zeros((len(dirs), 100), np.float32)
     for i, d in enumerate(f32(dirs)):
-        assert lib.prtEvalSH(order, fp(d), fp(got[i]), 64) == OK
+        assert lib.prtEvalSH(order, fp(d), fp(got[i]), 100) == OK
     assert rel(got[:, : order * order], want) < TOL
     # A direction need not be unit: it is normalised.
     d = f32(3.0 * dirs[0])
@@ -97,7 +97,7 @@ def test_eval_sh_matches_prtkit_sh(lib, order, rng):
     assert rel(y, want[0]) < TOL
 
 
-@pytest.mark.parametrize("order", range(1, 9))
+@pytest.mark.parametrize("order", range(1, 11))
 def test_rotation_matches_prtkit_sh(lib, order, rng):
     n2 = order * order
     for _ in range(5):
@@ -217,16 +217,17 @@ def test_cpca_vq_only(lib, diffuse5):
     assert rel(cpca_relight_c(lib, comp.compressed, L, 5, 3), relight_bake(comp, L)) < TOL
 
 
-@pytest.fixture(scope="module", params=[3, 1], ids=["ch3", "ch1"])
+@pytest.fixture(scope="module", params=[(4, 3), (4, 1), (10, 1)], ids=["ch3", "ch1", "order10-ch1"])
 def glossy(request, sphere):
     mat = GlossyMaterial(lobe="phong", exponent=12.0, diffuse=(0.4, 0.3, 0.2), specular=(0.5, 0.5, 0.6))
-    return bake_mesh(sphere, BakeOptions(mode="shadowed", order=4, rays=64, channels=request.param), material=mat)
+    order, channels = request.param  # order 10: the glossy baker's highest, the runtime's too
+    return bake_mesh(sphere, BakeOptions(mode="shadowed", order=order, rays=64, channels=channels), material=mat)
 
 
 @pytest.mark.parametrize("lobe", [("phong", 12.0), ("phong", 100.0), ("blinn", 40.0), ("phong", 0.0)])
 def test_glossy_factors_match_the_material(lib, lobe):
     mat = GlossyMaterial(lobe=lobe[0], exponent=lobe[1])
-    for order in (1, 4, 8):
+    for order in (1, 4, 8, 10):
         dif, lob = np.zeros(order, np.float32), np.zeros(order, np.float32)
         assert lib.prtGlossyFactors(order, mat.phong_exponent, fp(dif), fp(lob)) == OK
         assert rel(dif, mat.diffuse_factors(order)) < TOL
@@ -262,12 +263,12 @@ def test_glossy_relight_matches_python(lib, glossy):
 
 
 def test_bad_orders_channels_and_pointers_are_refused(lib):
-    y = np.full(81, 7.0, np.float32)
+    y = np.full(121, 7.0, np.float32)
     d = f32([0, 0, 1])
-    for order in (0, 9, -1):
-        assert lib.prtEvalSH(order, fp(d), fp(y), 81) == ERR_ORDER
+    for order in (0, 11, -1):
+        assert lib.prtEvalSH(order, fp(d), fp(y), 121) == ERR_ORDER
         assert lib.prtRotateSH(order, 3, fp(f32(np.eye(3))), fp(y), fp(y)) == ERR_ORDER
-        assert lib.prtRotationMatrixSH(order, fp(f32(np.eye(3))), fp(y), 81) == ERR_ORDER
+        assert lib.prtRotationMatrixSH(order, fp(f32(np.eye(3))), fp(y), 121) == ERR_ORDER
         assert lib.prtDiffuseDense(order, 3, fp(y), fp(y), fp(y)) == ERR_ORDER
         assert lib.prtRelightDense(order, 3, 1, fp(y), fp(y), fp(y)) == ERR_ORDER
         assert lib.prtGlossyFactors(order, 8.0, fp(y), fp(y)) == ERR_ORDER

@@ -92,7 +92,7 @@ def test_zonal_rotation_and_convolution_match_prtkit_sh(lib, order, rng):
 def test_zonal_bad_input(lib):
     out = np.full(64, 7.0, np.float32)
     z = f32(np.ones(8))
-    assert lib.prtRotateZH(9, fp(z), fp(f32([0, 1, 0])), fp(out), 64) == ERR_ORDER
+    assert lib.prtRotateZH(11, fp(z), fp(f32([0, 1, 0])), fp(out), 64) == ERR_ORDER  # runtime: orders 1..10
     assert lib.prtRotateZH(3, fp(z), fp(f32([0, 0, 0])), fp(out), 64) == ERR_VALUE
     assert lib.prtRotateZH(3, fp(z), fp(f32([0, 1, 0])), fp(out), 8) == ERR_SIZE
     assert lib.prtRotateZH(3, None, fp(f32([0, 1, 0])), fp(out), 64) == ERR_NULL
@@ -202,7 +202,7 @@ def test_ldprt_relight_of_a_skinned_pose(lib, ldprt, tube):
 def test_ldprt_bad_input(lib):
     fr, a, z = f32(np.eye(3)), f32([[0, 1, 0]] * 2), f32(np.ones((3, 2, 3)))
     L, out = f32(np.ones((9, 3))), np.full((2, 3), 7.0, np.float32)
-    assert lib.prtLdprt(9, 3, 2, fp(fr), fp(a), fp(z), fp(L), fp(out)) == ERR_ORDER
+    assert lib.prtLdprt(11, 3, 2, fp(fr), fp(a), fp(z), fp(L), fp(out)) == ERR_ORDER
     assert lib.prtLdprt(3, 2, 2, fp(fr), fp(a), fp(z), fp(L), fp(out)) == ERR_CHANNELS
     assert lib.prtLdprt(3, 3, 5, fp(fr), fp(a), fp(z), fp(L), fp(out)) == ERR_SIZE
     assert lib.prtLdprt(3, 3, 2, fp(fr), None, fp(z), fp(L), fp(out)) == ERR_NULL
@@ -287,6 +287,6 @@ def test_engine_sh_bad_input(lib):
     L, out = f32(np.ones((9, 3))), np.full(27, 7.0, np.float32)
     assert lib.prtToEngineSH(4, 3, fp(L), fp(out)) == ERR_VALUE
     assert lib.prtToEngineSH(-1, 3, fp(L), fp(out)) == ERR_VALUE
-    assert lib.prtToEngineSH(0, 9, fp(L), fp(out)) == ERR_ORDER
+    assert lib.prtToEngineSH(0, 11, fp(L), fp(out)) == ERR_ORDER
     assert lib.prtFromEngineSH(0, None, 3, fp(out)) == ERR_NULL
     assert np.all(out == 7.0)

@@ -224,7 +224,7 @@ def test_c_refuses_bad_input(lib, grid):
     assert lib.prtProbeWeights(*args, 1, fp(x), None, rows.ctypes.data_as(U32P), fp(w)) == ERR_NULL  # no validity
     assert lib.prtProbeWeights(*args, 7, fp(x), None, rows.ctypes.data_as(U32P), fp(w)) == ERR_VALUE
     assert lib.prtProbeWeights(*args, 0, fp(f32([np.nan, 0, 0])), None, rows.ctypes.data_as(U32P), fp(w)) == ERR_VALUE
-    assert lib.prtProbeIrradiance(9, fp(x), fp(x), fp(x), fp(out)) == ERR_ORDER
+    assert lib.prtProbeIrradiance(11, fp(x), fp(x), fp(x), fp(out)) == ERR_ORDER
     assert lib.prtProbeIrradiance(3, fp(f32(np.ones(27))), fp(x), fp(grid.factors), fp(out)) == ERR_VALUE  # n = 0
     assert np.all(out == 7.0) and np.all(w == 7.0)
 

@@ -85,7 +85,8 @@ def register(sub) -> None:
         type=positive_int("--order", ORDER.lo, ORDER.hi),
         default=None,  # the owner's default of the material: ORDER's, GLOSSY_ORDER's (sh_order)
         help=f"SH order {ORDER.lo}..{ORDER.hi} (default {ORDER.default}); "
-        f"glossy: {GLOSSY_ORDER.lo}..{GLOSSY_ORDER.hi} (default {GLOSSY_ORDER.default})",
+        f"glossy: {GLOSSY_ORDER.lo}..{GLOSSY_ORDER.hi} (default {GLOSSY_ORDER.default}), order**4 floats a vertex "
+        "a channel (40 KB at 10; the memory is checked first, docs/glossy.md)",
     )
     p.add_argument(
         "--material",

@@ -109,10 +109,13 @@ def pca(x, n_components: int | None = None, method: str = "svd") -> PCAResult:
         _, s, vt = np.linalg.svd(c, full_matrices=False)
         vals = s * s / n
         vecs = vt
-        if vecs.shape[0] < d:  # fewer samples than dimensions: pad with an orthonormal complement
-            q, _ = np.linalg.qr(np.vstack([vecs, np.eye(d)]).T)
-            vecs = np.vstack([vecs, q.T[vecs.shape[0] : d]])
-            vals = np.concatenate([vals, np.zeros(d - len(vals))])
+        if vecs.shape[0] < m:  # fewer samples than components: pad with an orthonormal complement, to m rows
+            # Only m columns (not an identity of d x d: 6.7 GiB for an order-10 RGB glossy matrix, d = 30,000);
+            # Householder QR's first m columns depend on the first m columns alone, so this is the old complement.
+            r = vecs.shape[0]
+            q, _ = np.linalg.qr(np.vstack([vecs, np.eye(m - r, d)]).T)
+            vecs = np.vstack([vecs, q.T[r:m]])
+            vals = np.concatenate([vals, np.zeros(m - len(vals))])
     else:
         raise ValueError(f"method: unknown PCA method {method!r} (expected 'eig' or 'svd')")
     vecs = vecs[:m]

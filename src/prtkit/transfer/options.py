@@ -69,8 +69,9 @@ MAX_SEED = 2**32 - 1
 #: The BakeOptions fields that change a bake's result (``threads`` and ``quiet`` do not): what a cache
 #: or a checkpoint of a bake must key on (:func:`result_fields`).
 RESULT_FIELDS = ("mode", "order", "rays", "bounces", "channels", "seed", "max_distance", "device")
-#: The SH order of a glossy bake: its default and range (order 5 = 625 floats per vertex per channel).
-GLOSSY_ORDER = Range("order", default=5, lo=3, hi=6)
+#: The SH order of a glossy bake: its default and range (order**4 floats per vertex per channel: 625 at
+#: order 5, 10,000 = 40 KB at order 10; the bake checks its memory first, docs/glossy.md).
+GLOSSY_ORDER = Range("order", default=5, lo=3, hi=10)
 #: The lobe of a glossy material when none is given (``GlossyMaterial.parse``, ``prtkit bake --lobe``).
 DEFAULT_LOBE = "phong:16"
 #: Cube face size N of a wavelet bake (and of the wavelet light it is relit by) when none is given.

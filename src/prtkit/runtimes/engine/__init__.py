@@ -1,6 +1,6 @@
 """The engine runtime: prtkit's real-time shading as source files for engines (docs/runtime.md).
 
-* ``prtkit.h`` -- C99 / C++ header-only: SH evaluation and rotation (order <= 8), zonal-harmonic
+* ``prtkit.h`` -- C99 / C++ header-only: SH evaluation and rotation (order <= 10), zonal-harmonic
   rotation and convolution, diffuse T.L for dense and CPCA transfer, glossy M.L toward an eye point,
   LDPRT lobes turned by a (skinned) frame, light conversion from and to engine SH bases.
 * ``prtkit.glsl``, ``prtkit.hlsl``, ``prtkit.wgsl`` -- shader includes with the same function names
@@ -47,7 +47,7 @@ def source(name: str, order: int, channels: int = 3, pca: int = 0, lobes: int = 
     """The text of shader ``name`` preceded by its constants PRT_ORDER, PRT_CHANNELS, PRT_PCA and PRT_LOBES.
 
     GLSL gets ``#version 450`` and ``#define`` lines, HLSL ``#define`` lines, WGSL ``const`` declarations
-    (WGSL has no preprocessor).  order 1..8, channels 1 or 3, pca >= 0 (CPCA components; 0 when unused),
+    (WGSL has no preprocessor).  order 1..10, channels 1 or 3, pca >= 0 (CPCA components; 0 when unused),
     lobes 0..4 (LDPRT lobes per vertex; 0 when unused).  A kind's shader (``prtkit_wavelet.wgsl``, ...)
     comes after its language's main file, which it builds on.
 
@@ -57,8 +57,8 @@ def source(name: str, order: int, channels: int = 3, pca: int = 0, lobes: int = 
     >>> text.startswith("const PRT_ORDER: u32 = 3u;"), "fn prtEvalSH" in text, "fn prtProbeShade" in text
     (True, True, True)
     """
-    if not isinstance(order, int) or not 1 <= order <= 8:
-        raise ValueError(f"order: must be an integer 1..8, got {order!r}")
+    if not isinstance(order, int) or not 1 <= order <= 10:
+        raise ValueError(f"order: must be an integer 1..10, got {order!r}")
     if channels not in (1, 3):
         raise ValueError(f"channels: must be 1 or 3, got {channels!r}")
     if not isinstance(pca, int) or pca < 0:

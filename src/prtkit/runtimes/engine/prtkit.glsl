@@ -11,7 +11,7 @@
 //     and the host does not define PRT_NO_BUFFERS.
 //
 // The host defines, before this file:
-//   PRT_ORDER     SH order n, 1..8 (n*n coefficients per channel)
+//   PRT_ORDER     SH order n, 1..10 (n*n coefficients per channel)
 //   PRT_CHANNELS  1 (grey transfer shared by the three colours) or 3 (RGB transfer)
 //   PRT_PCA       CPCA components per cluster (M >= 0); leave undefined to drop the CPCA functions
 //   PRT_LOBES     LDPRT lobes per vertex (1..4); leave undefined (or 0) to drop the LDPRT functions
@@ -47,7 +47,7 @@
 
 #ifdef PRT_BUFFERS
 #ifndef PRT_ORDER
-#error "prtkit.glsl: define PRT_ORDER (1..8) before including it"
+#error "prtkit.glsl: define PRT_ORDER (1..10) before including it"
 #endif
 #ifndef PRT_CHANNELS
 #error "prtkit.glsl: define PRT_CHANNELS (1 or 3) before including it"
@@ -186,9 +186,9 @@ vec3 prtCpcaDecode(vec3 meanLight, float w[PRT_PCA_SLOTS], vec3 basisLight[PRT_P
 #endif
 
 #ifdef PRT_ORDER
-// A_l / pi per band (the clamped cosine's factors over pi, Ramamoorthi & Hanrahan 2001), orders up to 8.
+// A_l / pi per band (the clamped cosine's factors over pi, Ramamoorthi & Hanrahan 2001), orders up to 10.
 void prtDiffuseFactors(out float f[PRT_ORDER]) {
-    const float table[8] = float[8](1.0, 2.0 / 3.0, 0.25, 0.0, -1.0 / 24.0, 0.0, 1.0 / 64.0, 0.0);
+    const float table[10] = float[10](1.0, 2.0 / 3.0, 0.25, 0.0, -1.0 / 24.0, 0.0, 1.0 / 64.0, 0.0, -1.0 / 128.0, 0.0);
     for (int l = 0; l < PRT_ORDER; ++l) {
         f[l] = table[l];
     }

@@ -5,7 +5,7 @@
  * beyond <math.h>, <stddef.h> and <stdint.h>.  Usable from C++ (extern "C").
  *
  * Conventions are prtkit's (docs/conventions.md): real orthonormal SH, flat index k = l(l+1)+m,
- * polar axis +Y, no Condon-Shortley phase; an SH of order n holds n*n coefficients; orders 1..8.
+ * polar axis +Y, no Condon-Shortley phase; an SH of order n holds n*n coefficients; orders 1..10.
  *
  * Data layouts (all tightly packed, row-major, float32 unless said):
  *   light           L[k * 3 + c]                       (n*n, 3): radiance per colour c
@@ -37,8 +37,10 @@
 extern "C" {
 #endif
 
-#define PRTKIT_MAX_ORDER 8
+#define PRTKIT_MAX_ORDER 10
 #define PRTKIT_MAX_N2 (PRTKIT_MAX_ORDER * PRTKIT_MAX_ORDER)
+/* The widest band of a rotation, 2 l + 1 for l = PRTKIT_MAX_ORDER - 1: the stride of its blocks. */
+#define PRTKIT_BAND_ (2 * PRTKIT_MAX_ORDER - 1)
 
 #define PRTKIT_OK 0
 #define PRTKIT_ERR_ORDER (-1)    /* order outside 1..PRTKIT_MAX_ORDER */
@@ -115,11 +117,11 @@ PRTKIT_API int prtCheckRotation(const float R[9]) {
 }
 
 /* One step of the Ivanic & Ruedenberg recurrence (1996, corrected 1998), as prtkit.sh.rotation:
- * band l's block cur[(m+l) * 15 + (n+l)] from band l-1's block prev (stride 15) and R. */
+ * band l's block cur[(m+l) * PRTKIT_BAND_ + (n+l)] from band l-1's block prev (stride PRTKIT_BAND_) and R. */
 static inline double prtkit_P_(const float R[9], const double *prev, int l, int i, int a, int b) {
-    /* R1(i, j) = R[(i+1)*3 + (j+1)]; M(a, b) = prev[(a+l-1)*15 + (b+l-1)] */
+    /* R1(i, j) = R[(i+1)*3 + (j+1)]; M(a, b) = prev[(a+l-1)*PRTKIT_BAND_ + (b+l-1)] */
 #define PRTKIT_R1(ii, jj) ((double)R[((ii) + 1) * 3 + ((jj) + 1)])
-#define PRTKIT_M(aa, bb) (prev[((aa) + l - 1) * 15 + ((bb) + l - 1)])
+#define PRTKIT_M(aa, bb) (prev[((aa) + l - 1) * PRTKIT_BAND_ + ((bb) + l - 1)])
     if (b == l) return PRTKIT_R1(i, 1) * PRTKIT_M(a, l - 1) - PRTKIT_R1(i, -1) * PRTKIT_M(a, -l + 1);
     if (b == -l) return PRTKIT_R1(i, 1) * PRTKIT_M(a, -l + 1) + PRTKIT_R1(i, -1) * PRTKIT_M(a, l - 1);
     return PRTKIT_R1(i, 0) * PRTKIT_M(a, b);
@@ -161,22 +163,22 @@ static inline void prtkit_band_(const float R[9], const double *prev, int l, dou
                                  : prtkit_P_(R, prev, l, 1, m - 1, n) - prtkit_P_(R, prev, l, -1, -m + 1, n);
                 val += w * W;
             }
-            cur[(m + l) * 15 + (n + l)] = val;
+            cur[(m + l) * PRTKIT_BAND_ + (n + l)] = val;
         }
     }
 }
 
 /* Walk the bands of the SH rotation of R: calls emit(ctx, l, block) with each band's block
- * (stride 15, row m+l, column n+l), l = 0..order-1. */
+ * (stride PRTKIT_BAND_, row m+l, column n+l), l = 0..order-1. */
 static inline void prtkit_bands_(const float R[9], int order, void (*emit)(void *, int, const double *), void *ctx) {
-    double a[15 * 15], b[15 * 15];
+    double a[PRTKIT_BAND_ * PRTKIT_BAND_], b[PRTKIT_BAND_ * PRTKIT_BAND_];
     double *prev = a, *cur = b, *t;
     int i, j, l;
     a[0] = 1.0;
     emit(ctx, 0, a);
     if (order < 2) return;
     for (i = 0; i < 3; ++i)
-        for (j = 0; j < 3; ++j) a[i * 15 + j] = R[3 * i + j]; /* band 1 is R itself */
+        for (j = 0; j < 3; ++j) a[i * PRTKIT_BAND_ + j] = R[3 * i + j]; /* band 1 is R itself */
     emit(ctx, 1, a);
     for (l = 2; l < order; ++l) {
         prtkit_band_(R, prev, l, cur);
@@ -194,7 +196,7 @@ static inline void prtkit_emit_matrix_(void *ctx, int l, const double *blk) {
     prtkit_matrix_ctx_ *c = (prtkit_matrix_ctx_ *)ctx;
     int s = l * l, i, j;
     for (i = 0; i < 2 * l + 1; ++i)
-        for (j = 0; j < 2 * l + 1; ++j) c->matrix[(s + i) * c->n2 + s + j] = (float)blk[i * 15 + j];
+        for (j = 0; j < 2 * l + 1; ++j) c->matrix[(s + i) * c->n2 + s + j] = (float)blk[i * PRTKIT_BAND_ + j];
 }
 
 typedef struct {
@@ -206,12 +208,12 @@ typedef struct {
 static inline void prtkit_emit_rotate_(void *ctx, int l, const double *blk) {
     prtkit_rotate_ctx_ *c = (prtkit_rotate_ctx_ *)ctx;
     int s = l * l, i, j, ch, w = 2 * l + 1;
-    double band[15 * 3];
+    double band[PRTKIT_BAND_ * 3];
     for (i = 0; i < w * c->channels; ++i) band[i] = c->in[s * c->channels + i]; /* in may equal out */
     for (i = 0; i < w; ++i)
         for (ch = 0; ch < c->channels; ++ch) {
             double acc = 0.0;
-            for (j = 0; j < w; ++j) acc += blk[i * 15 + j] * band[j * c->channels + ch];
+            for (j = 0; j < w; ++j) acc += blk[i * PRTKIT_BAND_ + j] * band[j * c->channels + ch];
             c->out[(s + i) * c->channels + ch] = (float)acc;
         }
 }

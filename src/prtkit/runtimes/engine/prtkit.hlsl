@@ -3,7 +3,7 @@
 // prtkit.wgsl and prtkit.h.
 //
 // The host defines, before this file:
-//   PRT_ORDER     SH order n, 1..8 (n*n coefficients per channel)
+//   PRT_ORDER     SH order n, 1..10 (n*n coefficients per channel)
 //   PRT_CHANNELS  1 (grey transfer shared by the three colours) or 3 (RGB transfer)
 //   PRT_PCA       CPCA components per cluster (M >= 0); leave undefined to drop the CPCA functions
 //   PRT_LOBES     LDPRT lobes per vertex (1..4); leave undefined (or 0) to drop the LDPRT functions
@@ -28,7 +28,7 @@
 // (glslang and DXC's -fvk-*-shift defaults map register N of each class to Vulkan binding N.)
 
 #ifndef PRT_ORDER
-#error "prtkit.hlsl: define PRT_ORDER (1..8) before including it"
+#error "prtkit.hlsl: define PRT_ORDER (1..10) before including it"
 #endif
 #ifndef PRT_CHANNELS
 #error "prtkit.hlsl: define PRT_CHANNELS (1 or 3) before including it"
@@ -145,7 +145,7 @@ float3 prtDiffuseCPCA(uint v) {
 
 // Glossy PRT of vertex v (Sloan, Kautz & Snyder 2002, section 6), as prtGlossy in prtkit.h / prtkit.glsl:
 // Lin = M[v, c'] L, B = D sum_k (A_l/pi) Lin_k y_k(n) + S sum_k a_l Lin_k y_k(R), R = 2(n.w)n - w.
-static const float prtDiffuseFactor[8] = {1.0, 2.0 / 3.0, 0.25, 0.0, -1.0 / 24.0, 0.0, 1.0 / 64.0, 0.0};
+static const float prtDiffuseFactor[10] = {1.0, 2.0 / 3.0, 0.25, 0.0, -1.0 / 24.0, 0.0, 1.0 / 64.0, 0.0, -1.0 / 128.0, 0.0};
 
 // Glossy PRT's view-dependent half (Sloan, Kautz & Snyder 2002, section 6) of a transferred radiance
 // Lin = M L (n*n RGB): B = D sum_k (A_l/pi) Lin_k y_k(n) + S sum_k a_l Lin_k y_k(R), R = 2(n.w)n - w;

@@ -3,7 +3,7 @@
 //
 // WGSL has no preprocessor: the host puts these in front of this file
 // (prtkit.runtimes.engine.source("prtkit.wgsl", order, channels, pca) does):
-//   const PRT_ORDER: u32 = 3u;     SH order n, 1..8 (n*n coefficients per channel)
+//   const PRT_ORDER: u32 = 3u;     SH order n, 1..10 (n*n coefficients per channel)
 //   const PRT_CHANNELS: u32 = 3u;  1 (grey transfer shared by the three colours) or 3 (RGB transfer)
 //   const PRT_PCA: u32 = 0u;       CPCA components per cluster (M >= 0; 0 when CPCA is unused)
 //   const PRT_LOBES: u32 = 0u;     LDPRT lobes per vertex (0..4; 0 when LDPRT is unused)
@@ -132,7 +132,7 @@ fn prtDiffuseCPCA(v: u32) -> vec3<f32> {
 // Lin = M L (n*n RGB): B = D sum_k (A_l/pi) Lin_k y_k(n) + S sum_k a_l Lin_k y_k(R), R = 2(n.w)n - w;
 // prtGlossy and prtGlossyCPCA (prtkit_glossy_cpca.wgsl) shade with it.
 fn prtGlossyShadeIncident(lin: array<vec3<f32>, PRT_N2>, normal: vec3<f32>, view: vec3<f32>) -> vec3<f32> {
-    var diffuseFactor = array<f32, 8>(1.0, 2.0 / 3.0, 0.25, 0.0, -1.0 / 24.0, 0.0, 1.0 / 64.0, 0.0);
+    var diffuseFactor = array<f32, 10>(1.0, 2.0 / 3.0, 0.25, 0.0, -1.0 / 24.0, 0.0, 1.0 / 64.0, 0.0, -1.0 / 128.0, 0.0);
     let n = normalize(normal);
     let w = normalize(view);
     var r = 2.0 * dot(n, w) * n - w;

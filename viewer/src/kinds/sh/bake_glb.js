@@ -21,6 +21,8 @@ import { dequantInPlace, dequantOf } from "../../math/glossy_quant.js";
 /** prtkit.io.bakefile.CONVENTION */
 export const CONVENTION_BAKE = "prtkit-sh-v1";
 export const BAKE_HINT = "Bake one with: prtkit bake MESH.ply -o model.glb";
+/** The highest glossy order the viewer shades: prtkit's glossy baker's (transfer.GLOSSY_ORDER.hi) and the engine's. */
+export const GLOSSY_MAX_ORDER = 10;
 
 /**
  * extras.prtkit of the bake's mesh.
@@ -133,8 +135,8 @@ export async function readBake(buffer, name) {
     } catch (e) {
       throw bad(`glossy material: ${why(e)}`);
     }
-    // prt_glossy.vert evaluates SH with prtkit.glsl's prtEvalSH (orders 1..8); prtkit bakes glossy at 3..6.
-    if (order > 8) throw bad(`a glossy bake of order ${order}: the shader evaluates SH up to order 8`);
+    // prt_glossy.vert evaluates SH with prtkit.glsl's prtEvalSH (orders 1..10), as high as prtkit bakes glossy.
+    if (order > GLOSSY_MAX_ORDER) throw bad(`a glossy bake of order ${order}: the viewer shades glossy orders up to ${GLOSSY_MAX_ORDER}`);
   }
   if (!mesh) throw bad("no mesh");
   const geom = mesh.geometry;
