@@ -14,6 +14,12 @@ receivers (quick: 4k):
 The error of each method is the rms of the floor's radiance under constant light against that Embree bake
 (its own Monte Carlo noise, about 0.5 / sqrt(rays) at the penumbrae, sits under both).  The field's own
 bake time (once per mesh) and its bytes are reported beside.  ``run(quick=True)`` is a smoke check.
+
+Then the **wavelet fields** (``--basis wavelet``, cube size 16, 200 light terms) under a sun (a 6 degree disc of
+radiance 60 in a sky of 0.2), k = 1 and 4 plates (1.2 x 0.06 x 1.2) over a floor of 4k receivers (quick: 1k):
+the per-frame look-up, resampling, product and triple product (:func:`prtkit.relight.wavelet_field.wavelet_visibility`
+and ``shade_visible``) against re-baking the floor with the wavelet baker and every plate as a blocker, and
+the rms of each against that re-bake at 4 x its rays.
 """
 
 from __future__ import annotations
@@ -118,6 +124,70 @@ def run(quick: bool = False) -> dict:
             "rms_spheres": e_s,
         }
         print(f"{k:4d} {1e3 * t_f:10.0f} {1e3 * t_s:11.0f} {1e3 * t_r:11.0f} {t_r / t_f:15.1f} {e_f:11.4f} {e_s:12.4f}")
+    out["wavelet"] = run_wavelet(quick)
+    return out
+
+
+def run_wavelet(quick: bool = False) -> dict:
+    """The wavelet fields' rows (module docstring): per-frame ms against re-baking, and their rms."""
+    import math
+
+    import trimesh
+
+    from prtkit import wavelet
+    from prtkit.geometry import finish_mesh
+    from prtkit.lights import Environment
+    from prtkit.lights.wavelet import project_wavelet
+    from prtkit.relight.wavelet import relight_wavelet
+    from prtkit.relight.wavelet_field import shade_visible, wavelet_visibility
+    from prtkit.transfer import BakeOptions
+    from prtkit.transfer.wavelet import bake_wavelet
+    from prtkit.transfer.wavelet_field import WaveletFieldOptions, bake_wavelet_field
+
+    size, terms = 16, 200
+    rng = np.random.default_rng(1)
+    d = wavelet.cube_directions(64)
+    sun = np.array([0.35, 1.0, 0.2]) / np.linalg.norm([0.35, 1.0, 0.2])
+    pix = np.full((6, 64, 64, 3), 0.2)
+    pix[(d @ sun) > math.cos(math.radians(6.0))] = 60.0
+    light = project_wavelet(Environment.from_array(pix), size).terms(terms, "area")
+    dense = light.dense()
+    plate = trimesh.creation.box((1.2, 0.06, 1.2))
+    mesh = finish_mesh("plate", np.asarray(plate.vertices), np.asarray(plate.faces))
+    t0 = time.perf_counter()
+    field = bake_wavelet_field(mesh.positions, mesh.faces, WaveletFieldOptions(size, 128))
+    field_s = time.perf_counter() - t0
+    floor = _floor(32 if quick else 64, 3.0)
+    own = bake_wavelet(floor, size, BakeOptions(mode="shadowed"), bits=16, albedo=1.0).transfer
+    rows = own.to_dense()[:, 0]
+    print(
+        f"wavelet plate field: {field.nbytes / 1e6:.2f} MB, baked in {field_s:.1f} s once; floor of "
+        f"{len(floor.positions)} receivers, cube {size}, {terms} light terms, a sun"
+    )
+    print("   k  fields ms  re-bake ms  re-bake/fields  rms fields  rms re-bake")
+    out: dict = {"receivers": int(len(floor.positions)), "field_bytes": field.nbytes, "field_bake_s": field_s}
+    for k in (1,) if quick else (1, 4):
+        poses = _poses(k, 3.0, rng)
+        poses = [(r, t * np.array([1.0, 0.7, 1.0])) for r, t in poses]
+        blockers = [(field, r, t, 1.0) for r, t in poses]
+        placed = [finish_mesh("b", mesh.positions @ r.T + t, mesh.faces) for r, t in poses]
+
+        def by_fields():
+            return shade_visible(dense, wavelet_visibility(floor.positions, blockers, size), rows, size)
+
+        def rebake(rays=None):
+            t = bake_wavelet(floor, size, BakeOptions(mode="shadowed"), rays=rays, bits=16, blockers=placed).transfer
+            return relight_wavelet(t, light)
+
+        t_f = best(by_fields, 2)
+        t0 = time.perf_counter()
+        again = rebake()
+        t_r = time.perf_counter() - t0
+        ref = rebake(48 * size * size)[:, 0]
+        e_f = float(np.sqrt(np.mean((by_fields()[:, 0] - ref) ** 2)))
+        e_r = float(np.sqrt(np.mean((again[:, 0] - ref) ** 2)))
+        out[k] = {"fields_ms": 1e3 * t_f, "rebake_ms": 1e3 * t_r, "rebake/fields": t_r / t_f, "rms_fields": e_f}
+        print(f"{k:4d} {1e3 * t_f:10.0f} {1e3 * t_r:11.0f} {t_r / t_f:15.1f} {e_f:11.4f} {e_r:12.4f}")
     return out
 
 

@@ -34,7 +34,7 @@ def _animate_takes_self_shadow() -> bool:
 
 
 wired = pytest.mark.skipif(
-    not _animate_takes_self_shadow(), reason="prtkit animate has no --self-shadow yet (/tmp/h/raster-wiring.patch)"
+    not _animate_takes_self_shadow(), reason="prtkit animate has no --self-shadow"
 )
 
 

@@ -313,3 +313,40 @@ def test_a_bad_emissive_factor_is_refused_in_one_line_naming_the_file(tmp_path, 
     text = str(e.value)
     assert text.startswith(f"{path}: material 2: emissiveFactor must be three numbers in [0, 1], got ")
     assert "\n" not in text
+
+
+def test_animate_lights_the_floor_by_the_lamps_field_from_the_cli(tmp_path):
+    """``prtkit animate`` adds the emissive meshes' light (under a black distant light, all there is) at both
+    frames, against ray casting; ``--no-local-lights`` leaves it out; a bad emissive strength is one line."""
+    import subprocess
+    import sys
+
+    import children
+
+    path = lamp_scene(tmp_path / "lamp.glb")
+
+    def prtkit(*args):
+        proc = children.start([sys.executable, "-m", "prtkit", *map(str, args)], stderr=subprocess.PIPE, text=True)
+        _, err = proc.communicate(timeout=300)
+        return proc.returncode, err
+
+    assert prtkit("light", "--constant", "0", "--order", "4", "-o", tmp_path / "l.json", "-q")[0] == 0
+    common = ["--light", tmp_path / "l.json", "--order", "4", "--mode", "unshadowed", "--frames", "2", "--fps", "1"]
+    for name, extra in (("lit", []), ("fields", ["--shadows", "fields"]), ("dark", ["--no-local-lights"])):
+        rc, err = prtkit("animate", path, *common, *extra, "-q", "-o", tmp_path / f"{name}.npz")
+        assert rc == 0, err
+    assert (tmp_path / "lamp.sources.npz").exists()
+    ps = prepare_scene(path, BakeOptions(mode="unshadowed", order=ORDER), spheres=4, cache=False)
+    n = ps.objects[0].mesh.n_vertices
+    rng = np.random.default_rng(2)
+    for k, t in enumerate((0.0, 1.0)):
+        exact = brute_force_floor(ps, t, 3000, rng)[0]
+        peak = exact[:, 0].max()
+        for name in ("lit", "fields"):
+            got = np.load(tmp_path / f"{name}.npz")["radiance"][k, :n]
+            assert rms(got, exact) / peak < 0.05, (name, t)
+        assert np.all(np.load(tmp_path / "dark.npz")["radiance"] == 0)
+    bad = lamp_scene(tmp_path / "bad.glb", strength=-1.0)
+    rc, err = prtkit("animate", bad, *common, "-q", "-o", tmp_path / "bad.npz")
+    assert rc == 2 and err.count("\n") == 1 and f"{bad}: material 2: emissiveStrength must be" in err
+    assert not (tmp_path / "bad.npz").exists()

@@ -11,6 +11,9 @@ if TYPE_CHECKING:
 
 from ..errors import PrtkitError
 from ._args import check_bake_and_light, light_files, light_source, parse_size, positive_int, real, seed
+from .animate_ldprt import add_args as add_ldprt_args
+from .animate_ldprt import run as run_ldprt
+from .animate_ldprt import takes as takes_ldprt
 from .summary import add_summary_args, note, reported
 
 OUT_SUFFIXES = (".gif", ".mp4", ".npz", ".glb")
@@ -75,7 +78,13 @@ def register(sub) -> None:
         help="moving blockers as sphere sets (SH exponentiation, Ren 2006; default) or precomputed shadow fields "
         "(Zhou et al. 2005: any shape, thin plates too; cached in SCENE.fields.npz)",
     )
-    p.add_argument("--no-local-lights", action="store_true", help="ignore the scene's KHR_lights_punctual lights")
+    add_wavelet_field_args(p)
+    p.add_argument(
+        "--no-local-lights",
+        action="store_true",
+        help="ignore the scene's local lights: KHR_lights_punctual lights and emissive meshes (source radiance "
+        "fields, Zhou et al. 2005; cached in SCENE.sources.npz)",
+    )
     p.add_argument(
         "--mode",
         choices=("unshadowed", "shadowed", "interreflected"),
@@ -115,8 +124,88 @@ def register(sub) -> None:
         metavar="OUT",
         help="OUT.gif, OUT.mp4, OUT.npz, or OUT.glb: the scene for prtkit view, shaded live in the page",
     )
+    add_ldprt_args(p)  # --self-shadow, --raster-radius: a skinned LDPRT .glb (cli/animate_ldprt.py)
     add_summary_args(p, "no progress bars, no summary line")
     p.set_defaults(func=reported("animate", run))
+
+
+def add_wavelet_field_args(p) -> None:
+    """``--basis``, ``--cube-size``, ``--terms``, ``--field-terms``: the wavelet shadow fields (docs/dynamic.md)."""
+    from ..kinds.dynamic.wavelet_params import (
+        BASES,
+        DEFAULT_FIELD_TERMS,
+        DEFAULT_LIGHT_TERMS,
+        DEFAULT_WAVELET_CUBE_SIZE,
+    )
+
+    p.add_argument(
+        "--basis",
+        choices=BASES,
+        default=BASES[0],
+        help="basis of --shadows fields: sh (default) or wavelet (Haar on the cube: a sun's sharp shadows; "
+        "the light an environment map or a wavelet light; cached in SCENE.wfields.npz)",
+    )
+    p.add_argument(
+        "--cube-size",
+        type=positive_int("--cube-size", 2, 64),
+        metavar="N",
+        help=f"--basis wavelet: cube face size, a power of two (default {DEFAULT_WAVELET_CUBE_SIZE})",
+    )
+    p.add_argument(
+        "--terms",
+        type=positive_int("--terms", 1, 6 * 64 * 64),
+        metavar="K",
+        help=f"--basis wavelet: light terms kept, 1..6 N^2 (default {DEFAULT_LIGHT_TERMS})",
+    )
+    p.add_argument(
+        "--field-terms",
+        type=positive_int("--field-terms", 1, 6 * 64 * 64),
+        metavar="K",
+        help=f"--basis wavelet: Haar terms kept per field sample, 1..6 N^2 (default {DEFAULT_FIELD_TERMS})",
+    )
+
+
+def check_wavelet_args(args, out: Path):
+    """None for ``--basis sh``; for ``--basis wavelet`` (the field options, the light terms), after one-line
+    refusals of what it cannot do; its flags without it are refused too."""
+    if args.basis != "wavelet":
+        for flag, value in (
+            ("--cube-size", args.cube_size),
+            ("--terms", args.terms),
+            ("--field-terms", args.field_terms),
+        ):
+            if value is not None:
+                raise PrtkitError(f"{flag}: applies to --basis wavelet")
+        return None
+    if args.shadows != "fields":
+        raise PrtkitError("--basis wavelet: applies to --shadows fields (sphere sets shadow in SH)")
+    if out.suffix.lower() == ".glb":
+        raise PrtkitError(
+            f"{out}: the viewer shades SH shadow fields only; write .npz, .gif or .mp4 with --basis wavelet"
+        )
+    from ..kinds.dynamic.wavelet_fields import default_options
+    from ..kinds.dynamic.wavelet_params import DEFAULT_LIGHT_TERMS
+
+    opt = default_options(args.cube_size, args.field_terms)
+    m = 6 * opt.cube_size**2
+    terms = min(DEFAULT_LIGHT_TERMS, m) if args.terms is None else args.terms
+    if terms > m:
+        raise PrtkitError(f"--terms: must be 1..{m} (6 N^2 at cube size {opt.cube_size}), got {terms}")
+    return opt, terms
+
+
+def wavelet_frames(args, prepared, times, wave, cube):
+    """The frames of ``--basis wavelet``: the scene's wavelet fields and transfers under the light ``cube``."""
+    from ..kinds.dynamic.wavelet_fields import animate_wavelet_fields, prepare_wavelet_fields
+
+    if prepared.scene.lights and not args.no_local_lights:
+        raise PrtkitError(
+            f"{args.scene}: has {len(prepared.scene.lights)} point or spot lights; --basis wavelet shades a distant "
+            "light only (add --no-local-lights)"
+        )
+    opt, terms = wave
+    ws = prepare_wavelet_fields(prepared, opt, args.mode, not args.no_cache, args.seed, quiet=args.quiet)
+    return animate_wavelet_fields(prepared, ws, cube, times, terms, lights=[], quiet=args.quiet)
 
 
 def frame_times(duration: float, frames: int | None, fps: float) -> np.ndarray:
@@ -139,6 +228,8 @@ def run(args) -> int:
     from ..relight.finite import finite_radiance
     from ..transfer import BakeOptions
 
+    if takes_ldprt(args):  # an LDPRT bake plays its own skin animation (docs/ldprt.md)
+        return run_ldprt(args)
     size = parse_size(args.size)
     out = Path(args.output)
     suffix = out.suffix.lower()
@@ -156,6 +247,7 @@ def run(args) -> int:
         ):
             if given:
                 raise PrtkitError(f"{flag}: applies to --shadows spheres (shadow fields combine by triple products)")
+    wave = check_wavelet_args(args, out)  # None, or --basis wavelet's (field options, light terms)
     if suffix == ".glb" and (args.exact or args.method != "ol"):
         raise PrtkitError(f"{out}: the viewer shades with --method ol only (no --exact, no hybrid)")
     if suffix == ".glb" and args.order > MAX_VIEW_ORDER:
@@ -167,20 +259,36 @@ def run(args) -> int:
     if Path(args.scene).suffix.lower() not in (".glb", ".gltf"):
         raise PrtkitError(f"{args.scene}: not a glTF scene (expected a .glb or .gltf with meshes and node animations)")
     check_bake_and_light(light=args.light)
-    light = resolve_light(args.light, args.order)
+    wavelets = wave is not None
+    if wavelets:
+        from ..kinds.dynamic.wavelet_fields import light_cube
+
+        light = light_cube(args.light, wave[0].cube_size)
+    else:
+        light = resolve_light(args.light, args.order)
     options = BakeOptions(mode=args.mode, order=args.order, rays=args.rays, seed=args.seed, quiet=args.quiet)
+    if wavelets:  # the objects' meshes and which casts: their SH bakes are not used
+        options = BakeOptions(mode="unshadowed", order=1, seed=args.seed, quiet=args.quiet)
     prepared = prepare_scene(
         args.scene, options, spheres=args.spheres, seed=args.seed, cache=not args.no_cache, quiet=args.quiet
     )
     if suffix == ".glb":
         from ..kinds.dynamic.animate_glb import dynamic_scene_glb
+        from ..kinds.dynamic.sources import prepare_sources, scene_emission
 
-        fields = None
+        fields = sources = None
         if args.shadows == "fields":  # the page shadows with the fields themselves (docs/dynamic.md)
             from ..kinds.dynamic.fields import prepare_fields
 
             fields = prepare_fields(prepared, cache=not args.no_cache, quiet=args.quiet)
-        atomic_write_bytes(out, dynamic_scene_glb(prepared, fields))
+            if not args.no_local_lights:  # the emissive meshes light the others in the page by their fields
+                sources = prepare_sources(prepared, cache=not args.no_cache, quiet=args.quiet)
+        elif not args.no_local_lights and any(e is not None for e in scene_emission(prepared)):
+            print(
+                f"prtkit: warning: {args.scene}: emissive meshes light the page with --shadows fields only",
+                file=sys.stderr,
+            )
+        atomic_write_bytes(out, dynamic_scene_glb(prepared, fields, sources))
         if args.draw_spheres is not None:
             atomic_write_bytes(args.draw_spheres, spheres_glb(prepared, 0.0))
         note(args, outputs=outputs, frames=0, vertices=prepared.n_vertices, objects=len(prepared.objects))
@@ -194,13 +302,21 @@ def run(args) -> int:
     drawn = spheres_glb(prepared, float(times[0])) if args.draw_spheres is not None else None
     local: list | None = [] if args.no_local_lights else None
     with np.errstate(over="ignore", invalid="ignore"):  # radiance beyond float32 is refused below, in one line
-        if args.shadows == "fields":
+        fields = None
+        if wavelets:
+            frames = wavelet_frames(args, prepared, times, wave, light)
+        elif args.shadows == "fields":
             from ..kinds.dynamic.fields import animate_fields, prepare_fields
 
             fields = prepare_fields(prepared, cache=not args.no_cache, quiet=args.quiet)
             frames = animate_fields(prepared, fields, light, times, lights=local, quiet=args.quiet)
         else:
             frames = animate_scene(prepared, light, times, args.method, args.exact, lights=local, quiet=args.quiet)
+        if not args.no_local_lights and not wavelets:  # emissive meshes light the others by their radiance fields
+            from ..kinds.dynamic.sources import animate_sources, prepare_sources
+
+            sources = prepare_sources(prepared, cache=not args.no_cache, quiet=args.quiet)
+            frames.radiance = frames.radiance + animate_sources(prepared, fields, sources, times, quiet=args.quiet)
     frames.radiance = finite_radiance(lambda: frames.radiance, args.scene, args.light)
     if suffix == ".npz":
         data = {
@@ -222,6 +338,7 @@ def run(args) -> int:
     if args.quiet:
         return 0
     how = "shadow fields" if args.shadows == "fields" else ("product chain" if args.exact else args.method)
+    how = "wavelet shadow fields" if wavelets else how
     print(
         f"{out}: {len(times)} frames, {prepared.n_vertices} vertices, {len(prepared.objects)} objects, "
         f"{n_blockers} spheres, {how} (cache {prepared.stats['cache']})",
