@@ -121,10 +121,10 @@ def test_khronos_validator(tmp_path):
     for bits in (7, 32):
         files.append(tmp_path / f"g{bits}.glb")
         save_bake(files[-1], _bake(bits))
-    # Two vendor extensions it does not know (infos) and the six accessors only they use; no error, no warning.
+    # Two vendor extensions it does not know (infos) and the seven accessors only they use; no error, no warning.
     for f, r in validate(files).items():
         assert r["errors"] == 0 and r["warnings"] == 0, (f, r)
-        assert sorted(r["codes"]) == ["UNSUPPORTED_EXTENSION"] * 2 + ["UNUSED_OBJECT"] * 6, (f, r)
+        assert sorted(r["codes"]) == ["UNSUPPORTED_EXTENSION"] * 2 + ["UNUSED_OBJECT"] * 7, (f, r)
 
 
 def _edited(src: Path, dst: Path, edit) -> Path:

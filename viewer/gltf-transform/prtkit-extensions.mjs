@@ -6,6 +6,9 @@
 //   (indptr, rows, values, step) and plain numbers (cubeSize, bits, channels, vertices, nnz,
 //   vertexAttribute).  The rows are numbered by the vertex attribute `_prtkit_vertex` (each vertex's
 //   number as prtkit wrote it), which the tools carry like any attribute: prtkit maps the rows back.
+// * PRTKIT_wavelet_glossy (on a mesh primitive, beside PRTKIT_wavelet_transfer): a glossy wavelet bake's
+//   factored BRDF, accessors (brdfView, brdfLight: the tables g_k and h_k; frameNormals) and plain JSON
+//   (rowsPerVertex, diffuseRow, brdfTerms, brdfResolution, diffuse, specular, brdfSigma), kept verbatim.
 // * PRTKIT_texture_transfer (on a material): {"textures": [textureInfo, ...], ...}: the textures are
 //   kept as textures of the material (prune keeps them and the TEXCOORD_n they use; dedup and resize may
 //   merge or rewrite them), each textureInfo's other keys and every other key are kept verbatim.
@@ -16,119 +19,150 @@ import { Extension, ExtensionProperty, PropertyType, RefMap, TextureChannel, Tex
 
 export const PRTKIT_WAVELET_TRANSFER = "PRTKIT_wavelet_transfer";
 export const PRTKIT_TEXTURE_TRANSFER = "PRTKIT_texture_transfer";
+export const PRTKIT_WAVELET_GLOSSY = "PRTKIT_wavelet_glossy";
 
-/** The accessors of PRTKIT_wavelet_transfer, in the order they are written. */
-const WAVELET_ARRAYS = ["indptr", "rows", "values", "step"];
-/** Its usage group: the accessors get buffer views of their own, with no target (not vertex data). */
-const WAVELET_USAGE = "PRTKIT_WAVELET_TRANSFER";
+/**
+ * A vendor extension on a mesh primitive whose keys are accessor indices (`arrays`, kept with the primitive:
+ * prune keeps them, dedup may share them) and plain JSON (every other key, kept verbatim).  Returns the
+ * property class (one per primitive) and the Extension class.
+ * @param {string} name the extension's name
+ * @param {string} propertyType the property's type name in glTF-Transform's graph
+ * @param {string[]} arrays the keys holding accessor indices, in the order they are written
+ * @param {string} usage the accessors' usage group: buffer views of their own, no target (not vertex data)
+ */
+function primitiveExtension(name, propertyType, arrays, usage) {
+  class Property extends ExtensionProperty {
+    static EXTENSION_NAME = name;
+
+    init() {
+      this.extensionName = name;
+      this.propertyType = propertyType;
+      this.parentTypes = [PropertyType.PRIMITIVE];
+    }
+
+    getDefaults() {
+      return Object.assign(super.getDefaults(), { arrays: new RefMap(), fields: {} });
+    }
+
+    /** @param {string} key @returns {import("@gltf-transform/core").Accessor | null} */
+    getArray(key) {
+      return this.getRefMap("arrays", key);
+    }
+
+    /** @param {string} key @param {import("@gltf-transform/core").Accessor | null} accessor */
+    setArray(key, accessor) {
+      return this.setRefMap("arrays", key, accessor, { usage });
+    }
+
+    listArrayNames() {
+      return this.listRefMapKeys("arrays");
+    }
+
+    /** The extension's keys other than the accessors (plain JSON). */
+    getFields() {
+      return clone(this.get("fields"));
+    }
+
+    /** @param {Record<string, unknown>} fields */
+    setFields(fields) {
+      return this.set("fields", clone(fields));
+    }
+  }
+
+  class PrimitiveExtension extends Extension {
+    static EXTENSION_NAME = name;
+    extensionName = name;
+    prewriteTypes = [PropertyType.ACCESSOR];
+
+    create() {
+      return new Property(this.document.getGraph());
+    }
+
+    /** @param {import("@gltf-transform/core").ReaderContext} context */
+    read(context) {
+      const meshDefs = context.jsonDoc.json.meshes || [];
+      meshDefs.forEach((meshDef, meshIndex) => {
+        const prims = context.meshes[meshIndex].listPrimitives();
+        (meshDef.primitives || []).forEach((primDef, primIndex) => {
+          const def = primDef.extensions?.[name];
+          if (!def || typeof def !== "object") return;
+          const ext = this.create();
+          /** @type {Record<string, unknown>} */
+          const fields = {};
+          for (const [key, value] of Object.entries(def)) {
+            const accessor = arrays.includes(key) && Number.isInteger(value) ? context.accessors[/** @type {number} */ (value)] : undefined;
+            if (accessor) ext.setArray(key, accessor);
+            else fields[key] = value;
+          }
+          ext.setFields(fields);
+          prims[primIndex].setExtension(name, ext);
+        });
+      });
+      return this;
+    }
+
+    /** @param {import("@gltf-transform/core").WriterContext} context */
+    prewrite(context) {
+      for (const prop of this.properties) {
+        const ext = /** @type {Property} */ (prop);
+        for (const key of ext.listArrayNames()) {
+          const accessor = ext.getArray(key);
+          if (accessor) context.addAccessorToUsageGroup(accessor, usage);
+        }
+      }
+      return this;
+    }
+
+    /** @param {import("@gltf-transform/core").WriterContext} context */
+    write(context) {
+      const json = context.jsonDoc.json;
+      for (const mesh of this.document.getRoot().listMeshes()) {
+        const meshIndex = context.meshIndexMap.get(mesh);
+        if (meshIndex === undefined) continue;
+        mesh.listPrimitives().forEach((prim, primIndex) => {
+          const ext = prim.getExtension(name);
+          if (!ext) return;
+          const t = /** @type {Property} */ (ext);
+          const def = t.getFields();
+          for (const key of arrays) {
+            const accessor = t.getArray(key);
+            if (accessor) def[key] = context.accessorIndexMap.get(accessor);
+          }
+          const primDef = json.meshes[meshIndex].primitives[primIndex];
+          primDef.extensions = primDef.extensions || {};
+          primDef.extensions[name] = def;
+        });
+      }
+      return this;
+    }
+  }
+
+  return { Property, PrimitiveExtension };
+}
 
 const clone = (/** @type {unknown} */ x) => (x === undefined ? undefined : JSON.parse(JSON.stringify(x)));
 
+const wavelet = primitiveExtension(PRTKIT_WAVELET_TRANSFER, "PrtkitWaveletTransfer", ["indptr", "rows", "values", "step"],
+  "PRTKIT_WAVELET_TRANSFER");
 /** The extension object of a primitive: the transfer's accessors (a map) and its other keys verbatim. */
-export class WaveletTransfer extends ExtensionProperty {
-  static EXTENSION_NAME = PRTKIT_WAVELET_TRANSFER;
-
-  init() {
-    this.extensionName = PRTKIT_WAVELET_TRANSFER;
-    this.propertyType = "PrtkitWaveletTransfer";
-    this.parentTypes = [PropertyType.PRIMITIVE];
-  }
-
-  getDefaults() {
-    return Object.assign(super.getDefaults(), { arrays: new RefMap(), fields: {} });
-  }
-
-  /** @param {string} name @returns {import("@gltf-transform/core").Accessor | null} */
-  getArray(name) {
-    return this.getRefMap("arrays", name);
-  }
-
-  /** @param {string} name @param {import("@gltf-transform/core").Accessor | null} accessor */
-  setArray(name, accessor) {
-    return this.setRefMap("arrays", name, accessor, { usage: WAVELET_USAGE });
-  }
-
-  listArrayNames() {
-    return this.listRefMapKeys("arrays");
-  }
-
-  /** The extension's keys other than the accessors (plain JSON). */
-  getFields() {
-    return clone(this.get("fields"));
-  }
-
-  /** @param {Record<string, unknown>} fields */
-  setFields(fields) {
-    return this.set("fields", clone(fields));
+export const WaveletTransfer = wavelet.Property;
+/** PRTKIT_wavelet_transfer for glTF-Transform: read, keep and write a wavelet bake's transfer. */
+export class PrtkitWaveletTransfer extends wavelet.PrimitiveExtension {
+  createWaveletTransfer() {
+    return this.create();
   }
 }
 
-/** PRTKIT_wavelet_transfer for glTF-Transform: read, keep and write a wavelet bake's transfer. */
-export class PrtkitWaveletTransfer extends Extension {
-  static EXTENSION_NAME = PRTKIT_WAVELET_TRANSFER;
-  extensionName = PRTKIT_WAVELET_TRANSFER;
-  prewriteTypes = [PropertyType.ACCESSOR];
-
-  createWaveletTransfer() {
-    return new WaveletTransfer(this.document.getGraph());
-  }
-
-  /** @param {import("@gltf-transform/core").ReaderContext} context */
-  read(context) {
-    const meshDefs = context.jsonDoc.json.meshes || [];
-    meshDefs.forEach((meshDef, meshIndex) => {
-      const prims = context.meshes[meshIndex].listPrimitives();
-      (meshDef.primitives || []).forEach((primDef, primIndex) => {
-        const def = primDef.extensions?.[PRTKIT_WAVELET_TRANSFER];
-        if (!def || typeof def !== "object") return;
-        const ext = this.createWaveletTransfer();
-        /** @type {Record<string, unknown>} */
-        const fields = {};
-        for (const [key, value] of Object.entries(def)) {
-          const accessor = WAVELET_ARRAYS.includes(key) && Number.isInteger(value) ? context.accessors[/** @type {number} */ (value)] : undefined;
-          if (accessor) ext.setArray(key, accessor);
-          else fields[key] = value;
-        }
-        ext.setFields(fields);
-        prims[primIndex].setExtension(PRTKIT_WAVELET_TRANSFER, ext);
-      });
-    });
-    return this;
-  }
-
-  /** @param {import("@gltf-transform/core").WriterContext} context */
-  prewrite(context) {
-    for (const prop of this.properties) {
-      const ext = /** @type {WaveletTransfer} */ (prop);
-      for (const name of ext.listArrayNames()) {
-        const accessor = ext.getArray(name);
-        if (accessor) context.addAccessorToUsageGroup(accessor, WAVELET_USAGE);
-      }
-    }
-    return this;
-  }
-
-  /** @param {import("@gltf-transform/core").WriterContext} context */
-  write(context) {
-    const json = context.jsonDoc.json;
-    for (const mesh of this.document.getRoot().listMeshes()) {
-      const meshIndex = context.meshIndexMap.get(mesh);
-      if (meshIndex === undefined) continue;
-      mesh.listPrimitives().forEach((prim, primIndex) => {
-        const ext = prim.getExtension(PRTKIT_WAVELET_TRANSFER);
-        if (!ext) return;
-        const t = /** @type {WaveletTransfer} */ (ext);
-        const def = t.getFields();
-        for (const name of WAVELET_ARRAYS) {
-          const accessor = t.getArray(name);
-          if (accessor) def[name] = context.accessorIndexMap.get(accessor);
-        }
-        const primDef = json.meshes[meshIndex].primitives[primIndex];
-        primDef.extensions = primDef.extensions || {};
-        primDef.extensions[PRTKIT_WAVELET_TRANSFER] = def;
-      });
-    }
-    return this;
+// frameNormals (optional: the normals the frames were built from, numbered like _prtkit_vertex) is an
+// accessor too: kept verbatim, its number would point at whatever accessor a tool renumbered into its place.
+const glossy = primitiveExtension(PRTKIT_WAVELET_GLOSSY, "PrtkitWaveletGlossy", ["brdfView", "brdfLight", "frameNormals"],
+  "PRTKIT_WAVELET_GLOSSY");
+/** The extension object of a glossy wavelet primitive: the BRDF tables' accessors and its other keys verbatim. */
+export const WaveletGlossy = glossy.Property;
+/** PRTKIT_wavelet_glossy for glTF-Transform: read, keep and write a glossy wavelet bake's factored BRDF. */
+export class PrtkitWaveletGlossy extends glossy.PrimitiveExtension {
+  createWaveletGlossy() {
+    return this.create();
   }
 }
 
@@ -274,5 +308,5 @@ export class PrtkitTextureTransfer extends Extension {
   }
 }
 
-/** Both of prtkit's extensions, for NodeIO.registerExtensions and gltf-transform.config.mjs. */
-export const PRTKIT_EXTENSIONS = [PrtkitWaveletTransfer, PrtkitTextureTransfer];
+/** prtkit's extensions, for NodeIO.registerExtensions and gltf-transform.config.mjs. */
+export const PRTKIT_EXTENSIONS = [PrtkitWaveletTransfer, PrtkitWaveletGlossy, PrtkitTextureTransfer];

@@ -29,6 +29,11 @@ export {
   type WaveletWeighting,
 } from "./prtkit-three-wavelet";
 export {
+  prtkitWaveletGlossyFromBuffer,
+  type PrtkitWaveletGlossy,
+  type WaveletGlossyBake,
+} from "./prtkit-three-wavelet-glossy";
+export {
   loadPrtkitProbeGrid,
   prtkitProbeGridFromBuffer,
   type PrtkitProbeGrid,

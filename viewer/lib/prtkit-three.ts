@@ -26,6 +26,7 @@ import { IDENTITY, flatLight, rotationOf, type LightRotation, type ShLight } fro
 import { prtkitDynamicFromBuffer, type PrtkitDynamic } from "./prtkit-three-dynamic";
 import { prtkitLdprtFromBuffer, type PrtkitLdprt } from "./prtkit-three-ldprt";
 import { prtkitWaveletFromBuffer, type PrtkitWavelet } from "./prtkit-three-wavelet";
+import { prtkitWaveletGlossyFromBuffer, type PrtkitWaveletGlossy } from "./prtkit-three-wavelet-glossy";
 
 export type { Bake, TextureBake, LightRotation, ShLight };
 
@@ -142,8 +143,8 @@ export async function prtkitBakeFromBuffer(buffer: ArrayBuffer, name = "model.gl
   return handle;
 }
 
-/** What `loadPrtkit` returns: a per-vertex or per-texel SH bake, an LDPRT or a wavelet bake, a dynamic scene; `kind()` tells which. */
-export type PrtkitObject = PrtkitBake | PrtkitLdprt | PrtkitWavelet | PrtkitDynamic;
+/** What `loadPrtkit` returns: a per-vertex or per-texel SH bake, an LDPRT or a wavelet bake (diffuse or glossy), a dynamic scene; `kind()` tells which. */
+export type PrtkitObject = PrtkitBake | PrtkitLdprt | PrtkitWavelet | PrtkitWaveletGlossy | PrtkitDynamic;
 
 /** Whether `prt` is an LDPRT bake (skinned: `setTime`, `mixer`, `clips`). */
 export function isPrtkitLdprt(prt: PrtkitObject): prt is PrtkitLdprt {
@@ -155,9 +156,10 @@ export function isPrtkitDynamic(prt: PrtkitObject): prt is PrtkitDynamic {
   return prt.kind() === "dynamic";
 }
 
-/** Whether `prt` is a wavelet bake (lit by an environment map or its wavelet terms: `setLight`, `setTerms`, `update`). */
-export function isPrtkitWavelet(prt: PrtkitObject): prt is PrtkitWavelet {
-  return prt.kind() === "wavelet";
+/** Whether `prt` is a wavelet bake, diffuse or glossy (lit by an environment map or its wavelet terms: `setLight`, `setTerms`, `update`). */
+export function isPrtkitWavelet(prt: PrtkitObject): prt is PrtkitWavelet | PrtkitWaveletGlossy {
+  const kind = prt.kind();
+  return kind === "wavelet" || kind === "wavelet_glossy";
 }
 
 /**
@@ -170,6 +172,7 @@ export async function prtkitFromBuffer(buffer: ArrayBuffer, name = "model.glb", 
   const kind = kindOf(buffer);
   if (kind === "ldprt") return prtkitLdprtFromBuffer(buffer, name, options);
   if (kind === "wavelet") return prtkitWaveletFromBuffer(buffer, name);
+  if (kind === "wavelet_glossy") return prtkitWaveletGlossyFromBuffer(buffer, name);
   if (kind === "dynamic") return prtkitDynamicFromBuffer(buffer, name);
   if (kind === "probes") throw new RangeError(`${name}: a probe grid lights other meshes: read it with loadPrtkitProbeGrid`);
   if (kind !== "texture" && kind !== "sh") throw new RangeError(`${name}: a ${kind} bake, which the three.js module does not draw yet (prtkit view does)`);

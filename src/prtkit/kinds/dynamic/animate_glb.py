@@ -34,6 +34,14 @@ for a receiver only) and ``fields`` lists each distinct occlusion field
 (:class:`prtkit.transfer.shadow_field.OcclusionField`) once: ``coeffs``, the accessor of its (S, T, P, n^2)
 float32 coefficients (flat, SCALAR), ``grid`` = [S, T, P, n^2], ``radii`` (S), ``center`` (3) and
 ``bound``.  The page looks them up as :func:`prtkit.kinds.dynamic.fields.shade_frame_fields` does.
+
+With source radiance fields as well (``dynamic_scene_glb(prepared, fields, sources)``, the emissive meshes of
+:func:`prtkit.kinds.dynamic.sources.prepare_sources`) each mesh names its ``source`` (an index into
+``sources``; -1 for one that emits nothing) and ``sources`` lists each distinct
+:class:`prtkit.transfer.source_field.SourceField` once, its channels stored as three occlusion-field tables:
+``coeffs`` = [r, g, b], the accessors of the (S, T, P, n^2) float32 coefficients of each channel (flat,
+SCALAR), and ``grid``, ``radii``, ``center``, ``bound`` as a field's.  The page adds what
+:func:`prtkit.kinds.dynamic.sources.shade_frame_sources` does to the distant light's radiance.
 """
 
 from __future__ import annotations
@@ -44,7 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import PrtkitError
+from ...errors import ParameterError, PrtkitError
 
 FORMAT = "prtkit-dynamic-scene"
 VERSION = 1
@@ -52,12 +60,14 @@ VERSION = 1
 MAX_VIEW_ORDER = 4
 
 
-def dynamic_scene_glb(prepared, fields: list | None = None) -> bytes:
+def dynamic_scene_glb(prepared, fields: list | None = None, sources: list | None = None) -> bytes:
     """The .glb bytes of a :class:`prtkit.kinds.dynamic.scene.PreparedScene` for ``prtkit view`` (module docstring).
 
     fields : the objects' occlusion fields (:func:`prtkit.kinds.dynamic.fields.prepare_fields`, one per
-    object, None for a receiver only) to shadow with instead of the sphere sets.  PrtkitError for an order
-    above :data:`MAX_VIEW_ORDER`.
+    object, None for a receiver only) to shadow with instead of the sphere sets.  sources : the objects'
+    source radiance fields (:func:`prtkit.kinds.dynamic.sources.prepare_sources`, None for one that emits
+    nothing); the page shadows them by the fields, so a source needs ``fields`` (ParameterError naming
+    ``shadows`` otherwise).  PrtkitError for an order above :data:`MAX_VIEW_ORDER`.
 
     >>> import tempfile, trimesh
     >>> from prtkit.io.gltf_scene import NodeSpec, scene_glb
@@ -92,6 +102,14 @@ def dynamic_scene_glb(prepared, fields: list | None = None) -> bytes:
         raise ValueError(f"fields: expected one per object ({len(prepared.objects)}), got {len(fields)}")
     field_of: dict[int, int] = {}  # id(field) -> its index: instances share one field
     field_extras: list[dict] = []
+    if sources is not None and len(sources) != len(prepared.objects):
+        raise ValueError(f"sources: expected one per object ({len(prepared.objects)}), got {len(sources)}")
+    if sources is not None and all(s is None for s in sources):
+        sources = None  # nothing emits: the file of a scene without sources
+    if sources is not None and fields is None:
+        raise ParameterError("shadows", "the viewer shades emissive meshes (source fields) with shadow fields only")
+    source_of: dict[int, int] = {}
+    source_extras: list[dict] = []
     for k, o in enumerate(prepared.objects):
         mi = mesh_at[o.node]
         if mi not in mesh_of:
@@ -139,6 +157,8 @@ def dynamic_scene_glb(prepared, fields: list | None = None) -> bytes:
                         }
                     )
                 mesh_extras[-1]["field"] = field_of[id(f)] if f is not None else -1
+            if sources is not None:
+                mesh_extras[-1]["source"] = _add_source(b, sources[k], source_of, source_extras)
         objects.append({"node": int(o.node), "mesh": mesh_of[mi]})
     nodes = []
     for i, src in enumerate(scene.gltf.nodes):
@@ -193,6 +213,7 @@ def dynamic_scene_glb(prepared, fields: list | None = None) -> bytes:
                 },
                 "gaunt": {"ijk": nz.ravel().tolist(), "values": gt[tuple(nz.T)].tolist()},
                 **({"fields": field_extras} if fields is not None else {}),
+                **({"sources": source_extras} if sources is not None else {}),
                 "lights": [
                     {
                         "node": int(sl.node),
@@ -211,6 +232,25 @@ def dynamic_scene_glb(prepared, fields: list | None = None) -> bytes:
         gltf.extensionsUsed = ["KHR_lights_punctual"]
         gltf.extensions = {"KHR_lights_punctual": ext["KHR_lights_punctual"]}
     return b.finish(gltf)
+
+
+def _add_source(b, src, index: dict[int, int], extras: list[dict]) -> int:
+    """The index of ``src`` (a SourceField or None: -1) in ``extras``, its three channel tables added once."""
+    if src is None:
+        return -1
+    if id(src) not in index:
+        index[id(src)] = len(extras)
+        coeffs = np.asarray(src.coeffs, dtype=np.float32)
+        extras.append(
+            {
+                "coeffs": [b.add(np.ascontiguousarray(coeffs[..., c]).ravel(), "SCALAR", 5126, None) for c in range(3)],
+                "grid": [int(n) for n in coeffs.shape[:4]],
+                "radii": np.asarray(src.radii, float).tolist(),
+                "center": np.asarray(src.center, float).tolist(),
+                "bound": float(src.bound),
+            }
+        )
+    return index[id(src)]
 
 
 def dynamic_info(path) -> dict | None:

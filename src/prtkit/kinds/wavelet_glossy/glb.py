@@ -13,7 +13,8 @@ carries two vendor extensions (in ``extensionsUsed``, not required: to any other
   ``diffuse`` and ``specular`` (3 linear values each), ``brdfSigma`` (every singular value, a JSON list) and the
   accessors ``brdfView`` and ``brdfLight`` (SCALAR FLOAT, K M M: the tables g_k and h_k of
   :class:`prtkit.transfer.separable_brdf.SeparableBRDF` on its paraboloid map, term-major, then rows t, then
-  columns s).
+  columns s); ``frameNormals`` (VEC3 FLOAT, V, numbered like ``_prtkit_vertex``): the normals the bake's frames
+  were built from, exactly, so that a tool that quantises NORMAL (Draco, meshopt, quantize) does not turn them.
 
 A compressed (CPCA) bake has no sparse rows: it is refused here in one line (view or relight its .npz).
 """
@@ -109,6 +110,9 @@ def save_wavelet_glossy_glb(path, bake: WaveletGlossyBake) -> None:
         "brdfView": add(b.view_table.astype("<f4").reshape(-1, 1), "SCALAR", g.FLOAT, None),
         "brdfLight": add(b.light_table.astype("<f4").reshape(-1, 1), "SCALAR", g.FLOAT, None),
         "brdfSigma": [float(x) for x in b.sigma],
+        # The frames (local_frames) have a seam at n.z = 0: a quantised NORMAL may cross it and turn the frame
+        # half a turn about the normal, so the frames' own normals go where no tool quantises them.
+        "frameNormals": add(bake.normals.astype(np.float32), "VEC3", g.FLOAT, None),
     }
     meta = {**bake.meta, "basis": BASIS_WAVELET_GLOSSY, "cube_size": t.size, "bits": t.bits}
     info = {
@@ -220,6 +224,16 @@ def _brdf(gltf, p: Path, ge: dict, cache: dict) -> SeparableBRDF:
         raise InputError(p, f"{GLOSSY_EXTENSION}: {exc}") from None
 
 
+def _frame_normals(gltf, p: Path, index: int, v: int, cache: dict) -> np.ndarray:
+    """The V normals (V, 3) the bake's frames were built from, numbered like ``_prtkit_vertex``."""
+    acc = gltf.accessors[index] if 0 <= index < len(gltf.accessors or []) else None
+    if acc is None or acc.count != v or acc.type != "VEC3" or acc.componentType != _FLOAT:
+        got = "none" if acc is None else f"{acc.count} {acc.type} of componentType {acc.componentType}"
+        raise InputError(p, f"{GLOSSY_EXTENSION}.frameNormals: accessor {index} holds {got}, expected {v} VEC3 "
+                            f"of componentType {_FLOAT}")  # fmt: skip
+    return read_accessor(gltf, p, index, cache)
+
+
 def _read(gltf, p: Path, info: dict) -> WaveletGlossyBake:
     prim, ext, ge = _extensions(gltf, p)
     n, bits, rows_per = ext["cubeSize"], _int(ext["bits"]), _int(ext["channels"])
@@ -264,6 +278,8 @@ def _read(gltf, p: Path, info: dict) -> WaveletGlossyBake:
     ids = vertex_numbers(gltf, p, raw_attrs, name, len(pos), v, cache)
     t = follow_vertices(t, (ids[:, None] * r + np.arange(r)[None, :]).reshape(-1), p)
     pos, nrm = (pos, nrm) if sim is None else sim.apply(pos, nrm)
+    if "frameNormals" in ge:  # files before it: the frames from NORMAL
+        nrm = _frame_normals(gltf, p, _int(ge["frameNormals"]), v, cache)[ids]
     meta = {**meta, "basis": BASIS_WAVELET_GLOSSY, "cube_size": n, "bits": bits}
     bake = WaveletGlossyBake(
         pos.astype(np.float64), nrm.astype(np.float64), idx.astype(np.int64).reshape(-1, 3), t, brdf, diffuse,

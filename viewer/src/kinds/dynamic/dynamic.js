@@ -14,6 +14,7 @@ import { ViewerError } from "../../core/errors.js";
 import { glbChunks } from "../../core/glb.js";
 import { rotateSH } from "../../math/sh_rotation.js";
 import { fieldVisibility, posedBlockers } from "./dynamic_fields.js";
+import { checkSources } from "./dynamic_sources.js";
 
 export const DYNAMIC_FORMAT = "prtkit-dynamic-scene";
 export const DYNAMIC_VERSION = 1;
@@ -22,10 +23,10 @@ const SQRT_4PI = Math.sqrt(4 * Math.PI);
 /**
  * @typedef {{ format: string, version: number, order: number, channels: number, method: string,
  *   objects: { node: number, mesh: number }[],
- *   meshes: { vertices: number, albedo: boolean, centers: number[], radii: number[], center?: number[], field?: number }[],
+ *   meshes: { vertices: number, albedo: boolean, centers: number[], radii: number[], center?: number[], field?: number, source?: number }[],
  *   log_visibility: { alpha_max: number, size: number, zonal: number[] },
  *   gaunt: { ijk: number[], values: number[] }, lights?: LightDef[],
- *   fields?: import("./dynamic_fields.js").FieldDef[] }} DynamicInfo
+ *   fields?: import("./dynamic_fields.js").FieldDef[], sources?: import("./dynamic_sources.js").SourceDef[] }} DynamicInfo
  */
 
 /**
@@ -101,6 +102,7 @@ export function checkDynamicInfo(info, name) {
     m.field = m.field ?? -1;
     if (info.method === "fields" && !(m.field >= -1 && m.field < (info.fields?.length ?? 0))) throw bad(`mesh ${o.mesh}: field ${m.field}`);
   }
+  checkSources(info, bad); // emissive meshes' source radiance fields (dynamic_sources.js)
   info.lights = info.lights ?? [];
   for (const l of info.lights) {
     if (l.kind !== "point" && l.kind !== "spot") throw bad(`light of node ${l.node}: kind ${l.kind}`);

@@ -20,6 +20,7 @@ import { eulerYXZ, rotateSH } from "../../math/sh_rotation.js";
 import { rigidParts, type DynamicFile, type ShadeObject } from "./dynamic.js";
 import { attachObjectDrag } from "./dynamic_drag";
 import { fieldCoefficients } from "./dynamic_fields.js";
+import { sourceCoefficients } from "./dynamic_sources.js";
 import { lightMarkers } from "./dynamic_lights";
 
 const FRAMING_POSES = 24;
@@ -75,7 +76,7 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
     d.setIndex(g.index);
     drawn.push(d);
     nodes.push(node);
-    if (m.radii.length) draggable.push(node); // blockers; receivers only (a floor) keep the drag for the camera
+    if (m.radii.length || (m.source ?? -1) >= 0) draggable.push(node); // blockers and lamps; a floor keeps the drag for the camera
     vertices += V;
     spheres += m.radii.length;
   }
@@ -127,7 +128,8 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
   const { sources, initial } = lightSources(params, environments);
   panel.fill(panel.envSelect, sources, initial);
   const withFields = info.method === "fields";
-  const blockers = withFields ? `${info.fields?.length ?? 0} shadow fields` : `${spheres} spheres (OL)`;
+  const lampCount = info.objects.filter((o) => (info.meshes[o.mesh].source ?? -1) >= 0).length;
+  const blockers = (withFields ? `${info.fields?.length ?? 0} shadow fields` : `${spheres} spheres (OL)`) + (lampCount ? ` · ${lampCount} lamp${lampCount > 1 ? "s" : ""}` : "");
   panel.fill(panel.setSelect, [{ value: "dynamic", label: `dynamic · ${blockers}` }], "dynamic");
   const loadSource = lightSourceLoader(order);
   const state = { rot: [...params.rot] as [number, number, number], exposure: params.exposure, source: initial, showBackground: true, ...startTime(duration) };
@@ -140,14 +142,14 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
 
   // The worker: the objects once, a frame per state change (at most one in flight).
   const worker = new Worker(new URL("./dynamic_worker.js", import.meta.url), { type: "module" });
-  const fieldCoeffs = (() => {
+  const [fieldCoeffs, sourceCoeffs] = (() => {
     try {
-      return withFields ? fieldCoefficients(file.buf, info.fields ?? []) : [];
+      return [withFields ? fieldCoefficients(file.buf, info.fields ?? []) : [], sourceCoefficients(file.buf, info.sources ?? [])];
     } catch (e) {
       throw new ViewerError("Unusable prtkit metadata", `${name}: ${e instanceof Error ? e.message : String(e)}`);
     }
   })();
-  worker.postMessage({ type: "scene", objects: shade, info, vertices, fieldCoeffs });
+  worker.postMessage({ type: "scene", objects: shade, info, vertices, fieldCoeffs, sourceCoeffs });
   let version = 0, applied = -1, inFlight = false;
   let last: FrameResult | null = null;
   const waiters: { v: number; resolve: () => void }[] = [];

@@ -33,6 +33,7 @@ interface FrameResult {
   selectMs: number;
   productMs: number;
   wasm?: boolean;
+  wasmCube?: boolean;
   message?: string;
 }
 
@@ -179,7 +180,7 @@ export async function startWaveletViewer({ params, panel, canvas, renderer, envi
       else relightWaiters.push(w);
     }
     fps(performance.now() - t0);
-    if (lastMs) panel.relight(`relight ${lastMs.ms.toFixed(1)} ms/frame (cube ${lastMs.resampleMs.toFixed(1)}, Haar + top K ${lastMs.selectMs.toFixed(1)}, product ${lastMs.productMs.toFixed(1)}${lastMs.wasm ? " wasm" : ""}) · ${(1000 / Math.max(lastMs.ms, 1e-3)).toFixed(0)} Hz`);
+    if (lastMs) panel.relight(`relight ${lastMs.ms.toFixed(1)} ms/frame (cube ${lastMs.resampleMs.toFixed(1)}${lastMs.wasmCube ? " wasm" : ""}, Haar + top K ${lastMs.selectMs.toFixed(1)}, product ${lastMs.productMs.toFixed(1)}${lastMs.wasm ? " wasm" : ""}) · ${(1000 / Math.max(lastMs.ms, 1e-3)).toFixed(0)} Hz`);
   }
 
   const syncUi = () => panel.sync(state.exposure, state.rot);
@@ -224,6 +225,7 @@ export async function startWaveletViewer({ params, panel, canvas, renderer, envi
       ready: window.prtkitReady, frame: window.prtkitFrame, rot: [...state.rot], exposure: state.exposure,
       set: bake.mode, sets: [bake.mode], source, basis: "wavelet", cubeSize: bake.size, bits: bake.bits,
       channels: bake.channels, terms, weighting, relightMs: lastMs?.ms ?? null, vertices: bake.nVertices,
+      relightStages: lastMs ? { cube: lastMs.resampleMs, select: lastMs.selectMs, product: lastMs.productMs, wasm: !!lastMs.wasm, wasmCube: !!lastMs.wasmCube } : null,
       camera: camera.position.toArray(), target: centre.toArray(), canvas: [canvas.width, canvas.height], error: window.prtkitError,
     }),
   };

@@ -1,7 +1,8 @@
 // The per-frame wavelet relighting off the page's thread (docs/viewer.md, "Wavelet bakes"):
 // resample the rotated environment on the cube, Haar-transform it, keep the K best terms,
 // sparse product with the bake's transfer (wavelet_fast.js: the light's coefficients are reused
-// while the map and its rotation stay); the vertex colours go back (transferred, not copied).
+// while the map and its rotation stay; the resampling and the product in WebAssembly SIMD where it
+// runs); the vertex colours go back (transferred, not copied).
 import { waveletRelighter } from "./wavelet_fast.js";
 
 /** @type {ReturnType<typeof waveletRelighter> | null} */
@@ -21,6 +22,7 @@ self.onmessage = (/** @type {MessageEvent} */ e) => {
       const { colours } = f;
       self.postMessage({
         type: "frame", id: m.id, colours, ms: f.ms, resampleMs: f.resampleMs, selectMs: f.haarMs + f.topMs, productMs: f.productMs, wasm: relighter.wasm,
+        wasmCube: relighter.wasmCube,
       }, { transfer: [colours.buffer] });
     }
   } catch (err) {

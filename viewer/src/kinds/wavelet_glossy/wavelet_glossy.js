@@ -119,6 +119,12 @@ export function readWaveletGlossyGlb(buf, name) {
     if (!Number.isInteger(id) || id < 0 || id >= V) throw bad(`attribute ${attr} must hold vertex numbers in 0..${V - 1}`);
     ids[j] = id;
   }
+  if (ge.frameNormals !== undefined) {
+    // The normals the frames were built from (NORMAL may be quantised across the frames' seam n.z = 0).
+    const f = reader(ge.frameNormals, 3);
+    if (f.count !== V || f.componentType !== 5126) throw bad(`${PRTKIT_WAVELET_GLOSSY}.frameNormals: expected ${V} FLOAT VEC3`);
+    for (let j = 0; j < nv; j++) for (let c = 0; c < 3; c++) normals[3 * j + c] = f.values[3 * ids[j] + c];
+  }
   const rows = followVertices({ ...t, nVertices: V }, ids, R, M); // file vertex j: rows ids[j] R + 0..R-1
   return {
     basis: "wavelet_glossy", name, size: n, bits, nVertices: nv, rowsPerVertex: R, diffuseRow: d0, brdfTerms: K,
