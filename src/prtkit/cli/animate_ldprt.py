@@ -61,7 +61,7 @@ def takes(args) -> bool:
 
 
 def frame_times(duration: float, frames: int | None, fps: float):
-    """Times (F,) in seconds: ``frames`` at ``fps`` or, by default, the whole animation (as cmd_animate's)."""
+    """Times (F,) in seconds: ``frames`` at ``fps`` or, by default, the whole animation (one frame if static)."""
     import numpy as np
 
     n = frames if frames is not None else max(1, int(np.floor(duration * fps + 1e-9)) + 1)

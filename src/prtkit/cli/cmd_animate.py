@@ -4,16 +4,14 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    import numpy as np
 
 from ..errors import PrtkitError
 from ._args import check_bake_and_light, light_files, light_source, parse_size, positive_int, real, seed
 from .animate_ldprt import add_args as add_ldprt_args
+from .animate_ldprt import frame_times
 from .animate_ldprt import run as run_ldprt
 from .animate_ldprt import takes as takes_ldprt
+from .render_ldprt import draw_frames
 from .summary import add_summary_args, note, reported
 
 OUT_SUFFIXES = (".gif", ".mp4", ".npz", ".glb")
@@ -208,14 +206,6 @@ def wavelet_frames(args, prepared, times, wave, cube):
     return animate_wavelet_fields(prepared, ws, cube, times, terms, lights=[], quiet=args.quiet)
 
 
-def frame_times(duration: float, frames: int | None, fps: float) -> np.ndarray:
-    """Times (F,) in seconds: ``frames`` at ``fps`` or, by default, the whole animation (one frame if static)."""
-    import numpy as np
-
-    n = frames if frames is not None else max(1, int(np.floor(duration * fps + 1e-9)) + 1)
-    return np.arange(n) / fps
-
-
 def run(args) -> int:
     import numpy as np
 
@@ -327,7 +317,7 @@ def run(args) -> int:
         }
         atomic_write_bytes(out, deterministic_npz(data))
     else:
-        write_animation(out, render_frames(frames, size, args.exposure, args.quiet), fps=args.fps)
+        write_animation(out, draw_frames(frames, size, args.exposure, args.quiet), fps=args.fps)
     if drawn is not None:
         atomic_write_bytes(args.draw_spheres, drawn)
     n_blockers = sum(len(o.spheres) for o in prepared.objects if o.spheres is not None)
@@ -345,26 +335,3 @@ def run(args) -> int:
         file=sys.stderr,
     )
     return 0
-
-
-def render_frames(frames, size: tuple[int, int], exposure: float, quiet: bool = False) -> np.ndarray:
-    """uint8 images (F, H, W, 3) of the shaded frames, one camera framing every frame's positions."""
-    import numpy as np
-
-    from ..runtimes.gl import ColorMesh, OffscreenRenderer, orbit_camera
-
-    w, h = size
-    camera = orbit_camera(frames.positions.reshape(-1, 3), w, h, yaw=30.0, pitch=25.0)
-    from .. import progress  # a bar over the frames on a terminal
-
-    images = []
-    with (
-        progress.progress(len(frames.positions), "drawing", unit="frame", quiet=quiet) as bar,
-        OffscreenRenderer(w, h) as r,
-    ):
-        for pos, rad in zip(frames.positions, frames.radiance):
-            mesh = ColorMesh(r, pos, frames.faces)
-            images.append(r.render(mesh, rad, camera, exposure=exposure))
-            mesh.release()
-            bar.update(1)
-    return np.stack(images)
