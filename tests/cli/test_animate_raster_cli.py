@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from hostile import assert_refused, run_prtkit
-from prtkit.cli import build_parser, main
+from prtkit.cli import main
 from prtkit.geometry import Mesh, finish_mesh
 from prtkit.io.images import read_image
 from prtkit.kinds.ldprt.animate_raster import skin_frames
@@ -26,29 +26,6 @@ from prtkit.lights.io import save_light
 from prtkit.transfer import BakeOptions
 
 LIGHT_DIR = [0.8, -0.3, 0.5]
-
-
-def _animate_takes_self_shadow() -> bool:
-    sub = build_parser("animate").get_default("_subparsers")["animate"]
-    return any("--self-shadow" in a.option_strings for a in sub._actions)
-
-
-wired = pytest.mark.skipif(
-    not _animate_takes_self_shadow(), reason="prtkit animate has no --self-shadow"
-)
-
-
-def _render_refuses_self_shadow() -> bool:
-    import inspect
-
-    from prtkit.cli import cmd_render
-
-    return "refuse_self_shadow(" in inspect.getsource(cmd_render)
-
-
-render_wired = pytest.mark.skipif(
-    not _render_refuses_self_shadow(), reason="cmd_render.py does not refuse --self-shadow for other kinds yet"
-)
 
 
 def _rms(a, b) -> float:
@@ -74,7 +51,6 @@ def _embree_radiance(t, positions, time):
     return transfer @ directional(LIGHT_DIR, 1.0, order=3)
 
 
-@wired
 def test_animate_rasterize_against_embree(tube):
     t = tube
     base = ["animate", t / "tube.glb", "--light", t / "l.json", "--frames", "3", "--fps", "1", "--quiet"]
@@ -90,7 +66,6 @@ def test_animate_rasterize_against_embree(tube):
     assert err_r < 0.01 * scale and err_r < 0.2 * err_l
 
 
-@wired
 def test_animate_rasterize_gif(tube):
     from PIL import Image
 
@@ -101,7 +76,6 @@ def test_animate_rasterize_gif(tube):
         assert im.n_frames == 2 and im.size == (64, 48)
 
 
-@wired
 @pytest.mark.parametrize(
     "scene, extra, message",
     [
@@ -109,6 +83,12 @@ def test_animate_rasterize_gif(tube):
         ("static.glb", ["--self-shadow", "rasterize"], "has no skin animation to play"),
         ("tube.glb", ["--self-shadow", "rasterize", "--raster-radius", "-1"], "--raster-radius"),
         ("tube.glb", ["--raster-radius", "0.5"], "--raster-radius applies to --self-shadow rasterize"),
+        # dynamic-scene flags that would have no effect on one skinned bake
+        ("tube.glb", ["--order", "6"], "--order: applies to dynamic scenes, not to LDPRT bakes"),
+        ("tube.glb", ["--rays", "64"], "--rays: applies to dynamic scenes"),
+        ("tube.glb", ["--basis", "wavelet"], "--basis wavelet: applies to dynamic scenes"),
+        ("tube.glb", ["--cube-size", "8"], "--cube-size: applies to dynamic scenes"),
+        ("tube.glb", ["--no-cache"], "--no-cache: applies to dynamic scenes"),
     ],
 )
 def test_animate_refusals(tube, scene, extra, message):
@@ -158,7 +138,6 @@ def test_render_refusals(tube, extra, message):
     assert_refused(r, t, [t / "bad.gif"], message)
 
 
-@render_wired
 def test_render_refuses_self_shadow_for_other_kinds(tube):
     t = tube
     r = run_prtkit(["render", t / "sh.glb", "--light", t / "l.json", "--self-shadow", "rasterize", "-o", t / "b.png"])

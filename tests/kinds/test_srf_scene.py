@@ -290,6 +290,13 @@ def test_sources_are_cached_beside_the_scene(tmp_path, capsys):
     third = prepare_sources(ps, opt)
     assert ps.stats["sources"] == "miss" and np.array_equal(third[1].coeffs, first[1].coeffs)
     assert "baking the source fields again" in capsys.readouterr().err
+    # A second grid's fields join the first's in the cache: alternating the two re-bakes neither.
+    other = FieldOptions(order=2, shells=2, n_theta=3, n_phi=4, rays=16)
+    prepare_sources(ps, other)
+    assert ps.stats["sources"] == "miss"
+    for o in (opt, other):
+        prepare_sources(ps, o)
+        assert ps.stats["sources"] == "hit", o
 
 
 @pytest.mark.parametrize("strength, shown", [(float("nan"), "nan"), (-2.0, "-2.0"), ("bright", "'bright'")])

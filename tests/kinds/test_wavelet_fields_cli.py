@@ -88,6 +88,8 @@ def test_animate_basis_wavelet_end_to_end_against_an_embree_bake(scene):
         (["--shadows", "fields", "--basis", "wavelet", "--mode", "interreflected"], "--mode: the wavelet shadow"),
         (["--shadows", "fields", "--basis", "wavelet", "LIGHT_JSON"], "is an SH light"),
         (["--shadows", "fields", "--basis", "wavelet", "GLB"], "the viewer shades SH shadow fields only"),
+        (["--shadows", "fields", "--basis", "wavelet", "--order", "6"], "--order: applies to --basis sh"),
+        (["--shadows", "fields", "--basis", "wavelet", "--rays", "4096"], "--rays: applies to --basis sh"),
     ],
 )
 def test_what_the_wavelet_basis_cannot_do_is_refused_in_one_line(scene, tmp_path, extra, message):

@@ -69,12 +69,28 @@ def frame_times(duration: float, frames: int | None, fps: float):
 
 
 def _refuse_scene_flags(args) -> None:
-    """The dynamic-scene flags that mean nothing for one skinned bake."""
+    """The dynamic-scene flags that mean nothing for one skinned bake (its own order, lobes and transfer are used);
+    a flag left at its default cannot be told from one not given and passes."""
+    from ..kinds.dynamic.params import DEFAULT_SPHERES
+    from ..transfer import BakeOptions
+
+    d = BakeOptions()
     for flag, given in (
         ("--draw-spheres", getattr(args, "draw_spheres", None) is not None),
         ("--exact", getattr(args, "exact", False)),
         ("--method hybrid", getattr(args, "method", "ol") != "ol"),
         ("--shadows fields", getattr(args, "shadows", "spheres") != "spheres"),
+        ("--basis wavelet", getattr(args, "basis", "sh") != "sh"),
+        ("--cube-size", getattr(args, "cube_size", None) is not None),
+        ("--terms", getattr(args, "terms", None) is not None),
+        ("--field-terms", getattr(args, "field_terms", None) is not None),
+        ("--no-local-lights", getattr(args, "no_local_lights", False)),
+        ("--no-cache", getattr(args, "no_cache", False)),
+        ("--order", getattr(args, "order", d.order) != d.order),
+        ("--mode", getattr(args, "mode", d.mode) != d.mode),
+        ("--rays", getattr(args, "rays", d.rays) != d.rays),
+        ("--seed", getattr(args, "seed", d.seed) != d.seed),
+        ("--spheres", getattr(args, "spheres", DEFAULT_SPHERES) != DEFAULT_SPHERES),
     ):
         if given:
             raise PrtkitError(f"{flag}: applies to dynamic scenes, not to LDPRT bakes ({args.scene} is one)")

@@ -177,6 +177,14 @@ def check_wavelet_args(args, out: Path):
         return None
     if args.shadows != "fields":
         raise PrtkitError("--basis wavelet: applies to --shadows fields (sphere sets shadow in SH)")
+    from ..transfer import BakeOptions
+
+    defaults = BakeOptions()  # SH-only flags given with --basis wavelet would have no effect: refused
+    for flag, given in (("--order", args.order != defaults.order), ("--rays", args.rays != defaults.rays)):
+        if given:
+            raise PrtkitError(
+                f"{flag}: applies to --basis sh (the wavelet receivers are baked on the cube, 12 N^2 rays a vertex)"
+            )
     if out.suffix.lower() == ".glb":
         raise PrtkitError(
             f"{out}: the viewer shades SH shadow fields only; write .npz, .gif or .mp4 with --basis wavelet"
@@ -259,9 +267,11 @@ def run(args) -> int:
     options = BakeOptions(mode=args.mode, order=args.order, rays=args.rays, seed=args.seed, quiet=args.quiet)
     if wavelets:  # the objects' meshes and which casts: their SH bakes are not used
         options = BakeOptions(mode="unshadowed", order=1, seed=args.seed, quiet=args.quiet)
+    # With wavelets the scene's cheap order-1 bake is not cached: SCENE.dynamic.npz keeps the SH bakes.
     prepared = prepare_scene(
-        args.scene, options, spheres=args.spheres, seed=args.seed, cache=not args.no_cache, quiet=args.quiet
-    )
+        args.scene, options, spheres=args.spheres, seed=args.seed, cache=not (args.no_cache or wavelets),
+        quiet=args.quiet,
+    )  # fmt: skip
     if suffix == ".glb":
         from ..kinds.dynamic.animate_glb import dynamic_scene_glb
         from ..kinds.dynamic.sources import prepare_sources, scene_emission

@@ -82,12 +82,15 @@ def scene_emission(prepared: PreparedScene) -> list[tuple[np.ndarray, np.ndarray
     return out
 
 
-def _load(p: Path, opt: FieldOptions) -> dict[str, OcclusionField]:
-    """The cached channel fields by entry, or none (one line of warning when the file is there but not sound)."""
+def _load(p: Path) -> dict[str, OcclusionField]:
+    """The cached channel fields by entry, or none (one line of warning when the file is there but not sound).
+
+    Every grid's entries are read, not only those of the options asked for: each key names its options, so a
+    look-up by key finds only its own, and a rewrite keeps the other options' fields."""
     if not p.exists() and not p.is_symlink():
         return {}
     try:
-        return {k: f for k, (f, _) in load_fields_cache(p, opt).items()}
+        return {k: f for k, (f, _) in load_fields_cache(p).items()}
     except InputError as exc:
         line = " ".join(str(exc).splitlines())
         print(f"prtkit: warning: {line}; baking the source fields again", file=sys.stderr)
@@ -124,7 +127,7 @@ def prepare_sources(
         prepared.stats["sources"] = "none"
         return [None] * len(prepared.objects)
     cp = sources_cache_path(prepared.scene.path)
-    stored = _load(cp, opt) if cache else {}
+    stored = _load(cp) if cache else {}
     have: dict[str, SourceField] = {}
     for k in wanted:
         names = [f"{k}:{c}" for c in CHANNELS]
