@@ -1,7 +1,7 @@
 """Bake benchmark (issue 4): the whole shadowed bake against Embree's own time for the same rays.
 
 Stanford bunny (28k vertices), shadowed, order 4, 1024 rays per vertex, 2 threads.  Both timings are
-taken in this run, side by side; the target is bake time <= 1.25 x Embree's time.  Also: how the error
+taken in this run, side by side; the target is bake time <= 1.05 x Embree's time (issue 30).  Also: how the error
 against a 16k-ray reference bake falls with rays per vertex.
 """
 
@@ -108,7 +108,7 @@ def run() -> dict:
         f"{max(b['peak_rss_mb'] for b in bakes):.0f} MB"
     )
     print(f"  Embree only  {emb:6.2f} s  {n_rays / emb / 1e6:6.2f} Mrays/s")
-    print(f"  ratio bake / Embree = {ratio:.3f}  (target <= 1.25: {'met' if ratio <= 1.25 else 'NOT met'})")
+    print(f"  ratio bake / Embree = {ratio:.3f}  (target <= 1.05: {'met' if ratio <= 1.05 else 'NOT met'})")
     conv = _convergence()
     print(f"  error against a 16384-ray bake (relit under {conv['light']}):")
     for r, row in conv["rows"].items():

@@ -38,7 +38,8 @@ def _embree_same_rays(mesh, size: int, seed: int, threads: int = 2) -> tuple[flo
     for lo in range(0, mesh.n_vertices, step):
         hi = min(lo + step, mesh.n_vertices)
         d = strata.directions(lo, hi)
-        cos = np.einsum("vfijk,vk->vfij", d, mesh.normals[lo:hi])
+        nb = mesh.normals[lo:hi, None, None, None, :].astype(np.float64)  # the bake's fixed-order n.w
+        cos = (d[..., 0] * nb[..., 0] + d[..., 1] * nb[..., 1]) + d[..., 2] * nb[..., 2]
         owner, fi, ii, jj = np.nonzero(cos > 0)
         dirs = np.ascontiguousarray(d[owner, fi, ii, jj], dtype=np.float32)
         o = np.ascontiguousarray(origins[lo + owner])

@@ -251,6 +251,15 @@ class SeparableBRDF:
         g = np.ascontiguousarray(self.view_table.reshape(k, m * m).T, dtype=np.float64)
         return g, np.ascontiguousarray(self.light_table.reshape(k, m * m).T, dtype=np.float64)
 
+    @property
+    def light_texels(self) -> np.ndarray:
+        """The light table h as (M^2, K) float64, row y M + x: what :meth:`light` interpolates (built once).
+
+        >>> SeparableBRDF(np.ones((2, 4, 4)), np.full((2, 4, 4), 2.0), np.array([1.0, 0.5])).light_texels.shape
+        (16, 2)
+        """
+        return self._texels[1]
+
     def view(self, wo) -> np.ndarray:
         """g_k(wo) (A, K) float64 at local directions (A, 3); below the horizon the rim's value.
 

@@ -10,6 +10,7 @@ releases the GIL), in order, stopping promptly on Ctrl-C.
 from __future__ import annotations
 
 import math
+import threading
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 
@@ -17,6 +18,7 @@ import numpy as np
 
 from ..geometry.mesh import Mesh
 from ..geometry.raycast import RayScene
+from . import trace_kernels
 
 #: Rays per work block of the diffuse baker (one Embree call).
 BLOCK_RAYS = 1 << 17
@@ -98,6 +100,9 @@ class Tracer:
         self.pattern = pattern.astype(np.float32)  # (R, 3)
         self.tfar = np.float32(np.inf if tfar is None else tfar)
         self.R = pattern.shape[0]
+        # Compiled ray making for a large bake (loaded here, on the calling thread, not in the workers).
+        self._kernels = trace_kernels.kernels(len(self.origins) * self.R, trace_kernels.MIN_TRACER_RAYS)
+        self._local = threading.local()
 
     def rays(self, lo, hi):
         """Origins and directions (vb R, 3) float32 of vertices lo..hi: each vertex's frame applied to the pattern.
@@ -113,10 +118,33 @@ class Tracer:
         # correctly rounded float32 operation, so the directions (and the hits' barycentrics, which bounces
         # interpolate with) are the same bits on every CPU.  A BLAS product is not: its kernels fuse
         # multiply-adds (FMA) or not and sum in their own order (OPENBLAS_CORETYPE changes the bytes).
-        f, p = self.frames[lo:hi, None, :, :], self.pattern[None, :, None, :]
-        d = (f[..., 0] * p[..., 0] + f[..., 1] * p[..., 1]) + f[..., 2] * p[..., 2]
-        o = np.repeat(self.origins[lo:hi], self.R, axis=0)
-        return o, d.reshape(-1, 3)
+        n = (hi - lo) * self.R
+        return self._fill(lo, hi, np.empty((n, 3), np.float32), np.empty((n, 3), np.float32))
+
+    def _fill(self, lo, hi, o, d, tmp=None):
+        if self._kernels is not None:
+            trace_kernels.frame_rays(self._kernels, self.frames, self.pattern, self.origins, lo, hi, o, d)
+            return o, d
+        f, p, vb = self.frames[lo:hi], self.pattern, hi - lo
+        d3, o3 = d.reshape(vb, self.R, 3), o.reshape(vb, self.R, 3)
+        if tmp is None:
+            tmp = np.empty((2, vb * self.R), np.float32)
+        t1, t2 = tmp[0, : vb * self.R].reshape(vb, self.R), tmp[1, : vb * self.R].reshape(vb, self.R)
+        for i in range(3):  # outer products of contiguous vectors: no (vb, R, 3, 3) temporaries
+            np.multiply(f[:, i, 0, None], p[None, :, 0], out=t1)
+            np.add(t1, np.multiply(f[:, i, 1, None], p[None, :, 1], out=t2), out=t1)
+            np.add(t1, np.multiply(f[:, i, 2, None], p[None, :, 2], out=t2), out=d3[:, :, i])
+        o3[:] = self.origins[lo:hi, None, :]
+        return o, d
+
+    def _block_rays(self, lo, hi):
+        """:meth:`rays` into this thread's reused buffers (valid until its next call): fresh arrays of a
+        block's size cost a page fault per 4 kB on every call, five times the compiled loop's own time."""
+        n = (hi - lo) * self.R
+        buf = getattr(self._local, "buf", None)
+        if buf is None or buf[0].shape[0] < n:
+            buf = self._local.buf = tuple(np.empty(s, np.float32) for s in ((n, 3), (n, 3), (2, n)))
+        return self._fill(lo, hi, buf[0][:n], buf[1][:n], buf[2])
 
     def visibility(self, lo, hi):
         """(vb, R) bool: whether each ray of vertices lo..hi escapes (reaches ``tfar`` without a hit).
@@ -131,7 +159,7 @@ class Tracer:
         >>> Tracer(scene, np.zeros((1, 3)), up, np.eye(3)[None], up, 1e-4, 0.5).visibility(0, 1).tolist()
         [[True]]
         """
-        o, d = self.rays(lo, hi)
+        o, d = self._block_rays(lo, hi)
         occ = self.scene.occluded(o, d, self.tfar)
         return (~occ).reshape(hi - lo, self.R)
 
@@ -151,7 +179,7 @@ class Tracer:
         [[False]] [0] [[0.0, 1.0, 0.0]]
         [[False]] [] []
         """
-        o, d = self.rays(lo, hi)
+        o, d = self._block_rays(lo, hi)
         prim, u, v, _ = self.scene.intersect(o, d, self.tfar)
         hit = prim >= 0
         vis = (~hit).reshape(hi - lo, self.R)

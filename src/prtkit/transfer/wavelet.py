@@ -29,11 +29,15 @@ coefficient (:class:`prtkit.wavelet.SparseTransfer`).
   pixel domain before the transform).  Dense in memory: V x C x 6 N^2 floats.
 
 Hits on the back of a triangle occlude but carry no light, as in the SH baker.
+
+Dot products and texel sums are written out in a fixed order (not BLAS, einsum or ``sum``, whose order
+varies by CPU and shape): large bakes run them compiled (:mod:`.wavelet_kernels`), to the same bytes.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -46,7 +50,9 @@ from ..geometry.raycast import default_threads, ray_epsilon
 from ..geometry.warp_raycast import make_ray_scene
 from ..progress import progress
 from .options import DEFAULT_BITS, DEFAULT_CUBE_SIZE, BakeOptions
+from .trace_kernels import kernels
 from .tracing import run_blocks, vertex_albedo, vertex_blocks
+from .wavelet_kernels import encode_rows, sparse_rows, trace_block
 
 WAVELET_MODES = ("unshadowed", "shadowed", "interreflected")
 #: Sub-texels per texel side of the unshadowed closed form.
@@ -130,10 +136,21 @@ def unshadowed_cubes(normals, size: int, sub: int = SUB_UNSHADOWED) -> np.ndarra
     w = omega.reshape(-1)
     s2 = sub * sub
     out = np.empty((nrm.shape[0], 6 * n * n))
+    kern = kernels(nrm.shape[0] * d.shape[0])
+    if kern is not None:
+        kern["unshadowed"](nrm, d.reshape(6 * n * n, s2, 3), w.reshape(6 * n * n, s2), out)
+        return out
     step = max(1, (1 << 22) // d.shape[0])
     for lo in range(0, nrm.shape[0], step):
-        cos = np.maximum(nrm[lo : lo + step] @ d.T, 0.0) * w
-        out[lo : lo + step] = cos.reshape(-1, 6 * n * n, s2).sum(axis=2)
+        # n.d written out (not a BLAS product, whose FMAs and order vary by CPU), the S terms added in order:
+        # the bits of the compiled loop (wavelet_kernels._unshadowed) on any CPU.
+        nb = nrm[lo : lo + step]
+        cos = (nb[:, 0:1] * d[None, :, 0] + nb[:, 1:2] * d[None, :, 1]) + nb[:, 2:3] * d[None, :, 2]
+        c = (np.maximum(cos, 0.0) * w).reshape(-1, 6 * n * n, s2)
+        acc = np.zeros(c.shape[:2])
+        for k in range(s2):
+            acc += c[:, :, k]
+        out[lo : lo + step] = acc
     return out
 
 
@@ -149,10 +166,14 @@ class _Strata:
         self.omega = wavelet.grid_solid_angles(self.m)
         self.seed = seed
 
+    def uniforms(self, lo: int, hi: int) -> np.ndarray:
+        """(2, vb, 6, M, M) the jitter's uniforms of the strata of vertices lo..hi, seeded by (seed, lo)."""
+        return np.random.default_rng([self.seed, 0x5741_5645, lo]).random((2, hi - lo, 6, self.m, self.m))
+
     def directions(self, lo: int, hi: int) -> np.ndarray:
         """(vb, 6, M, M, 3) unit directions of the strata of vertices lo..hi (jitter seeded by (seed, lo))."""
         m = self.m
-        j = (np.random.default_rng([self.seed, 0x5741_5645, lo]).random((2, hi - lo, 6, m, m)) - 0.5) * (2.0 / m)
+        j = (self.uniforms(lo, hi) - 0.5) * (2.0 / m)
         a = self.centres[None, None, None, :] + j[0]
         b = self.centres[None, None, :, None] + j[1]
         return np.stack([wavelet.face_directions(f, a[:, f], b[:, f]) for f in range(6)], axis=1)
@@ -160,7 +181,12 @@ class _Strata:
     def pool(self, x: np.ndarray) -> np.ndarray:
         """(vb, 6, M, M) stratum values -> (vb, 6 N^2) texel sums."""
         n, s = self.n, self.sub
-        return x.reshape(x.shape[0], 6, n, s, n, s).sum(axis=(3, 5)).reshape(x.shape[0], 6 * n * n)
+        y = x.reshape(x.shape[0], 6, n, s, n, s)
+        acc = np.zeros((x.shape[0], 6, n, n))
+        for a in range(s):  # in a fixed order (wavelet_kernels._wavelet_geo's): numpy's own varies with the shape
+            for b in range(s):
+                acc += y[:, :, :, a, :, b]
+        return acc.reshape(x.shape[0], 6 * n * n)
 
 
 def _trace_block(scene, origins, normals, strata, lo, hi, tfar, keep_hits):
@@ -171,7 +197,8 @@ def _trace_block(scene, origins, normals, strata, lo, hi, tfar, keep_hits):
     none of whose rays leaves the surface counts as visible.  Unoccluded, this is exactly U.
     """
     d = strata.directions(lo, hi)  # (vb, 6, M, M, 3)
-    cos = np.einsum("vfijk,vk->vfij", d, normals[lo:hi])
+    nb = normals[lo:hi, None, None, None, :]
+    cos = (d[..., 0] * nb[..., 0] + d[..., 1] * nb[..., 1]) + d[..., 2] * nb[..., 2]  # fixed order, not einsum's
     lit = cos > 0
     owner, fi, ii, jj = np.nonzero(lit)
     dirs = d[owner, fi, ii, jj]
@@ -200,10 +227,12 @@ def _trace_block(scene, origins, normals, strata, lo, hi, tfar, keep_hits):
     return geo, hits, int(owner.shape[0])
 
 
-def _encode(geo_rows, rho_rows, size, bits, row0):
+def _encode(geo_rows, rho_rows, size, bits, row0, kern=None):
     """Pixel-domain geometric rows (vb, 6N^2) x rho/pi (vb, C) -> Haar, quantise -> COO part and steps."""
     vb, c = rho_rows.shape
     t = (rho_rows[:, :, None] / math.pi) * geo_rows[:, None, :]  # (vb, C, 6N^2)
+    if kern is not None:
+        return encode_rows(kern, t.reshape(vb * c, 6 * size * size), size, bits, row0 * c)
     w = wavelet.cube_to_wavelet(t.reshape(vb * c, 6, size, size))
     q, step = wavelet.quantize(w, bits)
     r, col = np.nonzero(q)
@@ -338,12 +367,18 @@ def _bake(mesh, size, options, rays, bits, blockers, albedo, sub_unshadowed):
     blocks = vertex_blocks(n_trace, 6 * m * m, 1 << 18)
     stats.update(strata_per_side=sub, ray_epsilon=eps, traced_vertices=n_trace)
     dense_out = bits is None or bouncing
+    kern = None if bouncing else kernels(n_trace * 6 * m * m)
+    bufs = threading.local()
 
     def block(lo, hi):
-        geo, hits, cast = _trace_block(scene, origins, nrm, strata, lo, hi, tfar, bouncing)
+        if kern is not None:
+            unsh = unshadowed_cubes(nrm[lo:hi], n, sub_unshadowed)
+            (geo, cast), hits = trace_block(kern, scene, origins, nrm, strata, lo, hi, tfar, bufs, unsh), None
+        else:
+            geo, hits, cast = _trace_block(scene, origins, nrm, strata, lo, hi, tfar, bouncing)
         if dense_out:
             return (rho_all[lo:hi, :, None] / math.pi) * geo[:, None, :], hits, cast
-        part, st = _encode(geo, rho_all[lo:hi], n, bits, lo)
+        part, st = _encode(geo, rho_all[lo:hi], n, bits, lo, kern)
         return (part, st), None, cast
 
     with progress(n_trace * est_rays, "shadow rays", unit="ray", quiet=opt.quiet) as bar:
@@ -351,7 +386,7 @@ def _bake(mesh, size, options, rays, bits, blockers, albedo, sub_unshadowed):
     cast = sum(o[2] for o in out)
     stats["rays_per_vertex"] = cast / max(1, n_trace)
     if not dense_out:
-        return _result(n, v_main, C, bits, [o[0][0] for o in out], [o[0][1] for o in out], opt, stats)
+        return _result(n, v_main, C, bits, [o[0][0] for o in out], [o[0][1] for o in out], opt, stats, kern)
     direct = np.concatenate([o[0] for o in out]).astype(np.float32)  # (n_trace, C, 6N^2)
     if bouncing:
         hits = [o[1] for o in out]
@@ -394,22 +429,13 @@ def _bounces(direct, hits, faces, rho, bounces, quiet):
     return total
 
 
-def _result(n, v, c, bits, parts, steps, opt, stats):
+def _result(n, v, c, bits, parts, steps, opt, stats, kern=None):
     st = np.concatenate(steps) if steps else np.zeros(0)
-    sparse = wavelet.sparse_from_rows(n, v, c, bits, parts, st)
+    make = wavelet.sparse_from_rows if kern is None else lambda *a: sparse_rows(kern, *a)
+    sparse = make(n, v, c, bits, parts, st)
     stats.update(bits=bits, nnz=sparse.nnz, nonzero_fraction=sparse.nonzero_fraction, nbytes=sparse.nbytes)
     return WaveletTransferResult(sparse, opt, stats)
 
 
-__all__ = [
-    "DEFAULT_BITS",
-    "DEFAULT_CUBE_SIZE",
-    "WAVELET_MODES",
-    "SUB_UNSHADOWED",
-    "WaveletTransferResult",
-    "default_rays",
-    "strata_per_side",
-    "unshadowed_cubes",
-    "bake_wavelet",
-    "transfer_cubes",
-]
+__all__ = ["DEFAULT_BITS", "DEFAULT_CUBE_SIZE", "WAVELET_MODES", "SUB_UNSHADOWED", "WaveletTransferResult"]
+__all__ += ["default_rays", "strata_per_side", "unshadowed_cubes", "bake_wavelet", "transfer_cubes"]

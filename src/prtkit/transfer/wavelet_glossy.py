@@ -24,6 +24,7 @@ axis, so the bake does not depend on the thread count or the block size.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -37,8 +38,10 @@ from ..geometry.warp_raycast import make_ray_scene
 from ..progress import progress
 from .options import BakeOptions
 from .separable_brdf import SeparableBRDF, local_frames, to_local
+from .trace_kernels import kernels
 from .tracing import run_blocks
 from .wavelet import DEFAULT_BITS, DEFAULT_CUBE_SIZE, strata_per_side
+from .wavelet_kernels import encode_rows, seed_key, sparse_rows
 
 WAVELET_GLOSSY_MODES = ("unshadowed", "shadowed")
 #: Strata (ray directions) per work block (one Embree call).
@@ -154,10 +157,46 @@ def _bake(mesh, brdf, size, options, rays, bits, blockers, diffuse_row, block_ve
         eps = ray_epsilon(float(np.linalg.norm(positions.max(0) - positions.min(0))))
         origins = (mesh.positions + eps * mesh.normals).astype(np.float32)
     per = 6 * strata.m * strata.m
+    bins = 6 * n * n
     step = block_vertices if block_vertices is not None else max(1, BLOCK_STRATA // per)
     if isinstance(step, bool) or not isinstance(step, (int, np.integer)) or step < 1:
         raise ValueError(f"block_vertices: expected a positive integer, got {block_vertices!r}")
     blocks = [(lo, min(lo + int(step), v_main)) for lo in range(0, v_main, int(step))]
+    kern = kernels(v_main * per)  # compiled loops for a large bake: the same bits, a fraction of the time
+    bufs = threading.local()
+    if kern is not None:
+        s0, texels = seed_key(opt.seed), brdf.light_texels
+        src = origins if shadowed else np.zeros((v_main, 3), np.float32)
+
+    def encode(rows, lo, vb, cast):
+        rows = rows.reshape(vb, r_rows, bins)
+        if dense:
+            return rows, None, cast
+        if kern is not None:
+            part, st = encode_rows(kern, rows.reshape(vb * r_rows, bins), n, bits, lo * r_rows)
+            return part, st, cast
+        coeffs = wavelet.cube_to_wavelet(rows.reshape(vb * r_rows, 6, n, n))
+        q, st = wavelet.quantize(coeffs, bits)
+        rr, col = np.nonzero(q)
+        return (rr + lo * r_rows, col, q[rr, col]), st, cast
+
+    def fast_block(lo, hi):
+        vb = hi - lo
+        cap = vb * per
+        buf = getattr(bufs, "arrays", None)
+        if buf is None or buf[0].shape[0] < cap:  # reused: fresh arrays cost a page fault per 4 kB each block
+            buf = bufs.arrays = (
+                np.empty((cap, 3), np.float32), np.empty((cap, 3), np.float32),
+                np.empty((cap, 3)), np.empty(cap, np.int64),
+            )  # fmt: skip
+        o, d, loc, index = buf
+        cnt = kern["glossy_rays"](s0, lo, hi, strata.m, strata.centres, frames, src, o, d, loc, index)
+        occ = scene.occluded(o[:cnt], d[:cnt], tfar) if shadowed else np.zeros(cnt, bool)
+        rows = np.zeros(vb * r_rows * bins)
+        kern["glossy_rows"](
+            cnt, index, loc, occ, strata.omega, texels, brdf.resolution, strata.m, strata.sub, n, d0, k, rows
+        )
+        return encode(rows, lo, vb, cnt if shadowed else 0)
 
     def block(lo, hi):
         d = strata.directions(lo, hi)  # (vb, 6, M, M, 3) global
@@ -176,7 +215,6 @@ def _bake(mesh, brdf, size, options, rays, bits, blockers, diffuse_row, block_ve
         # Each stratum's texel, numbered per vertex and row; bincount adds in input order, one vertex's strata
         # after another's: a texel's sum depends on that vertex's own strata only.
         texel = (sel[1] * n + sel[2] // strata.sub) * n + sel[3] // strata.sub
-        bins = 6 * n * n
         base = sel[0] * (r_rows * bins) + texel
         rows = np.zeros(vb * r_rows * bins)
         if d0:
@@ -184,23 +222,21 @@ def _bake(mesh, brdf, size, options, rays, bits, blockers, diffuse_row, block_ve
         h = brdf.light(loc[sel])  # (n_lit, K)
         for j in range(k):
             rows += np.bincount(base + (d0 + j) * bins, weights=h[:, j] * wl, minlength=rows.size)
-        rows = rows.reshape(vb, r_rows, bins)
-        if dense:
-            return rows, None, cast
-        coeffs = wavelet.cube_to_wavelet(rows.reshape(vb * r_rows, 6, n, n))
-        q, st = wavelet.quantize(coeffs, bits)
-        rr, col = np.nonzero(q)
-        return (rr + lo * r_rows, col, q[rr, col]), st, cast
+        return encode(rows, lo, vb, cast)
 
     with progress(v_main * per, "glossy wavelet rays", unit="ray", quiet=opt.quiet) as bar:
-        out = run_blocks(block, blocks, threads, bar, per)
+        out = run_blocks(block if kern is None else fast_block, blocks, threads, bar, per)
     stats: dict = {"vertices": v_main, "faces": mesh.n_faces, "cube_size": n, "threads": threads}
     stats.update(strata_per_side=sub, brdf_terms=k, rows_per_vertex=r_rows, block_vertices=int(step))
     stats["rays_per_vertex"] = sum(o[2] for o in out) / max(1, v_main)
     if dense:
         return np.concatenate([o[0] for o in out]) if out else np.zeros((0, r_rows, 6 * n * n))
     steps = np.concatenate([o[1] for o in out]) if out else np.zeros(0)
-    t = wavelet.sparse_from_rows(n, v_main * r_rows, 1, bits, [o[0] for o in out], steps)
+    parts = [o[0] for o in out]
+    if kern is not None:
+        t = sparse_rows(kern, n, v_main * r_rows, 1, bits, parts, steps)
+    else:
+        t = wavelet.sparse_from_rows(n, v_main * r_rows, 1, bits, parts, steps)
     stats.update(bits=bits, nnz=t.nnz, nonzero_fraction=t.nonzero_fraction, nbytes=t.nbytes)
     return WaveletGlossyTransferResult(t, r_rows, bool(d0), opt, stats)
 

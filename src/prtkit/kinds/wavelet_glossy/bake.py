@@ -13,6 +13,7 @@ from ...transfer import BakeOptions
 from ...transfer.merl import MerlLobe
 from ...transfer.options import DEFAULT_LOBE
 from ...transfer.separable_brdf import DEFAULT_BRDF_TERMS, DEFAULT_RESOLUTION, Lobe, factor_brdf, parse_separable_lobe
+from ...transfer.trace_kernels import preload
 from ...transfer.wavelet import DEFAULT_BITS, DEFAULT_CUBE_SIZE, default_rays
 from ...transfer.wavelet_glossy import bake_wavelet_glossy
 from .model import WaveletGlossyBake
@@ -67,6 +68,8 @@ def bake_wavelet_glossy_mesh(
     (3, 12, 'phong')
     """
     opt = (options or BakeOptions()).check()
+    if isinstance(cube_size, int):  # a lower bound of the bake's strata: numba's import then overlaps the SVD
+        preload(mesh.n_vertices * 6 * cube_size * cube_size)
     lb = parse_separable_lobe(lobe) if isinstance(lobe, str) else lobe
     d, s = colour(diffuse, "diffuse"), colour(specular, "specular")
     brdf = factor_brdf(lb, brdf_terms, brdf_resolution)

@@ -1,0 +1,342 @@
+"""Compiled loops of the wavelet bakes (numba, GIL released; loaded by :mod:`.trace_kernels`).
+
+The same bits as the numpy code of :mod:`prtkit.transfer.wavelet_glossy` and :mod:`prtkit.transfer.wavelet`
+(the tests compare the two):
+
+* :func:`_glossy_rays` -- a block's hashed strata (splitmix64 of (seed, vertex, index), as
+  ``_hash_uniform``), their global directions (:func:`prtkit.wavelet.face_directions`), the local ones
+  (:func:`prtkit.transfer.separable_brdf.to_local`), and the rays of those above the tangent plane, in the
+  numpy path's order (vertex, face, row, column);
+* :func:`_glossy_rows` -- the R = K (+1) texel sums of a block, each stratum's solid angle times
+  cos / pi (the diffuse row) or h_k (the bilinear :func:`prtkit.transfer.separable_brdf.lookup`), added in
+  the strata's order as ``np.bincount`` adds them.  Occluded strata add nothing: bincount adds their 0.0
+  (or -0.0), which leaves every partial sum's bits as they are;
+* :func:`_wavelet_rays`, :func:`_wavelet_geo`, :func:`_unshadowed` -- the diffuse bake's strata, rays and
+  per-texel visible fractions, and the unshadowed texel integrals, in the fixed orders of
+  :mod:`prtkit.transfer.wavelet`'s numpy code;
+* :func:`_encode` -- a row's Haar transform, quantisation and non-zeros (``cube_to_wavelet``,
+  ``quantize``, ``np.nonzero``).
+
+Each is written as plain Python over scalars for :func:`compile_kernels` to jit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_VERTEX = np.uint64(0xD1B54A32D192ED03)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_SALT = np.uint64(0x5741_5647)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
+_UNIT = 1.0 / (1 << 53)
+
+
+def seed_key(seed: int) -> np.uint64:
+    """The seed's part of the strata hash, seed * 0x9E3779B97F4A7C15 mod 2**64 (``_glossy_rays``' ``s0``).
+
+    >>> int(seed_key(1)) == 0x9E3779B97F4A7C15
+    True
+    """
+    with np.errstate(over="ignore"):
+        return np.uint64(seed) * _GOLDEN
+
+
+def _glossy_rays(s0, lo, hi, m, centres, frames, origins, o_out, d_out, loc_out, index_out):
+    """Fill the rays of the lit strata of vertices lo..hi; returns how many.  index_out: the stratum's
+    (vertex - lo) 6 M^2 + (face M + row) M + column; s0: :func:`seed_key`."""
+    per = 6 * m * m
+    scale = 2.0 / m
+    count = 0
+    for v in range(lo, hi):
+        z0 = s0 + np.uint64(v) * _VERTEX
+        f00, f01, f02 = frames[v, 0, 0], frames[v, 0, 1], frames[v, 0, 2]
+        f10, f11, f12 = frames[v, 1, 0], frames[v, 1, 1], frames[v, 1, 2]
+        f20, f21, f22 = frames[v, 2, 0], frames[v, 2, 1], frames[v, 2, 2]
+        for f in range(6):
+            for i in range(m):
+                for j in range(m):
+                    s = (f * m + i) * m + j
+                    a = b = 0.0
+                    for h in range(2):  # wavelet_glossy._hash_uniform at indices s (a) and 6 M^2 + s (b)
+                        z = (z0 + np.uint64(s + h * per) * _MIX2) + _SALT
+                        z = (z ^ (z >> _S30)) * _MIX1
+                        z = (z ^ (z >> _S27)) * _MIX2
+                        z = z ^ (z >> _S31)
+                        jit = (np.float64(np.int64(z >> _S11)) * _UNIT - 0.5) * scale  # < 2**53: exact
+                        if h == 0:
+                            a = centres[j] + jit
+                        else:
+                            b = centres[i] + jit
+                    x, y, z = _face_vector(f, a, b)
+                    if (f20 * x + f21 * y) + f22 * z < _SURELY_BELOW:
+                        continue
+                    norm = math.sqrt((x * x + y * y) + z * z)  # face_directions' np.linalg.norm
+                    x, y, z = x / norm, y / norm, z / norm
+                    lz = (f20 * x + f21 * y) + f22 * z
+                    if lz > 0:
+                        loc_out[count, 0] = (f00 * x + f01 * y) + f02 * z
+                        loc_out[count, 1] = (f10 * x + f11 * y) + f12 * z
+                        loc_out[count, 2] = lz
+                        d_out[count, 0] = x
+                        d_out[count, 1] = y
+                        d_out[count, 2] = z
+                        o_out[count, 0] = origins[v, 0]
+                        o_out[count, 1] = origins[v, 1]
+                        o_out[count, 2] = origins[v, 2]
+                        index_out[count] = (v - lo) * per + s
+                        count += 1
+    return count
+
+
+def _glossy_rows(count, index, loc, occluded, omega, texels, res, m, sub, n, d0, terms, rows):
+    """Add the lit strata 0..count into rows (vb R 6 N^2) float64, zeroed by the caller."""
+    per = 6 * m * m
+    bins = 6 * n * n
+    r_rows = terms + d0
+    half = 0.5 * res
+    top = res - 1.0
+    inv_pi = 1.0 / math.pi
+    for t in range(count):
+        if occluded[t]:
+            continue
+        s = index[t]
+        v = s // per
+        rem = s - v * per
+        f = rem // (m * m)
+        i = (rem // m) % m
+        j = rem % m
+        w = omega[i, j]
+        base = v * (r_rows * bins) + (f * n + i // sub) * n + j // sub
+        lx, ly, lz = loc[t, 0], loc[t, 1], loc[t, 2]
+        if d0:
+            rows[base] += w * (lz * inv_pi)
+        # lookup(): the paraboloid texel and its bilinear weights
+        zz = max(lz, 0.0)
+        u, vv = lx / (1.0 + zz), ly / (1.0 + zz)
+        r = math.sqrt(u * u + vv * vv)
+        sc = 1.0 / max(r, 1e-300) if r > 1.0 else 1.0
+        x = min(max(((u * sc) + 1.0) * half - 0.5, 0.0), top)
+        y = min(max(((vv * sc) + 1.0) * half - 0.5, 0.0), top)
+        x0 = min(int(math.floor(x)), res - 2) if res > 1 else 0
+        y0 = min(int(math.floor(y)), res - 2) if res > 1 else 0
+        fx, fy = x - x0, y - y0
+        x1, y1 = min(x0 + 1, res - 1), min(y0 + 1, res - 1)
+        ta, tb, tc, te = y0 * res + x0, y0 * res + x1, y1 * res + x0, y1 * res + x1
+        for k in range(terms):
+            h = (texels[ta, k] * (1.0 - fx) + texels[tb, k] * fx) * (1.0 - fy) + (
+                texels[tc, k] * (1.0 - fx) + texels[te, k] * fx
+            ) * fy
+            rows[base + (d0 + k) * bins] += h * w
+
+
+def _face_vector(f, a, b):
+    # face_gl_vectors, then the x flip (GL lookup vector -> glTF direction): |g| >= 1, its largest entry is +-1
+    if f == 0:
+        return -1.0, -b, -a
+    if f == 1:
+        return 1.0, -b, a
+    if f == 2:
+        return -a, 1.0, b
+    if f == 3:
+        return -a, -1.0, -b
+    if f == 4:
+        return -a, -b, 1.0
+    return a, -b, -1.0
+
+
+#: n.g below this (g unnormalised, |g| >= 1) is below the horizon whatever the rounding (~1e-15) of the
+#: normalised n.w: such strata skip the square root and divisions of face_directions' normalisation.
+_SURELY_BELOW = -1e-9
+
+
+def _wavelet_rays(uniforms, lo, hi, m, centres, normals, origins, cos_out, o_out, d_out, index_out):
+    """The diffuse wavelet bake's strata of vertices lo..hi (jitter uniforms (2, vb, 6, M, M)): every
+    stratum's cosine into cos_out (vb, 6, M, M), the rays of the lit ones (cos > 0); returns how many."""
+    scale = 2.0 / m
+    count = 0
+    for v in range(lo, hi):
+        w = v - lo
+        n0, n1, n2 = normals[v, 0], normals[v, 1], normals[v, 2]
+        for f in range(6):
+            for i in range(m):
+                for j in range(m):
+                    a = centres[j] + (uniforms[0, w, f, i, j] - 0.5) * scale
+                    b = centres[i] + (uniforms[1, w, f, i, j] - 0.5) * scale
+                    x, y, z = _face_vector(f, a, b)
+                    c = (x * n0 + y * n1) + z * n2
+                    if c < _SURELY_BELOW:
+                        cos_out[w, f, i, j] = c  # only its sign is used
+                        continue
+                    norm = math.sqrt((x * x + y * y) + z * z)
+                    x, y, z = x / norm, y / norm, z / norm
+                    c = (x * n0 + y * n1) + z * n2
+                    cos_out[w, f, i, j] = c
+                    if c > 0:
+                        d_out[count, 0], d_out[count, 1], d_out[count, 2] = x, y, z
+                        o_out[count, 0], o_out[count, 1], o_out[count, 2] = origins[v, 0], origins[v, 1], origins[v, 2]
+                        index_out[count] = ((w * 6 + f) * m + i) * m + j
+                        count += 1
+    return count
+
+
+def _wavelet_geo(cos, count, index, occluded, omega, unsh, n, sub, geo):
+    """Per texel of each vertex: U_p times the cosine-weighted visible fraction of its strata (wavelet.py's
+    _trace_block, sums in the order of its fixed-order pooling); geo (vb, 6 N^2) out."""
+    vb = cos.shape[0]
+    vis = np.zeros(cos.shape)
+    flat = vis.reshape(-1)
+    for t in range(count):
+        if not occluded[t]:
+            flat[index[t]] = 1.0
+    for w in range(vb):
+        for f in range(6):
+            for ti in range(n):
+                for tj in range(n):
+                    den = 0.0
+                    num = 0.0
+                    for a in range(sub):
+                        for b in range(sub):
+                            i, j = ti * sub + a, tj * sub + b
+                            c = cos[w, f, i, j]
+                            cw = (c if c > 0 else 0.0) * omega[i, j]
+                            den += cw
+                            num += vis[w, f, i, j] * cw
+                    k = (f * n + ti) * n + tj
+                    u = unsh[w, k]
+                    geo[w, k] = (u / den) * num if den > 0 else u
+
+
+def _unshadowed(normals, dirs, weights, out):
+    """out (V, T): sum over each texel's S sub-directions dirs (T, S, 3) of max(n.d, 0) w, in order."""
+    for v in range(normals.shape[0]):
+        n0, n1, n2 = normals[v, 0], normals[v, 1], normals[v, 2]
+        for t in range(dirs.shape[0]):
+            acc = 0.0
+            for k in range(dirs.shape[1]):
+                c = (n0 * dirs[t, k, 0] + n1 * dirs[t, k, 1]) + n2 * dirs[t, k, 2]
+                acc += max(c, 0.0) * weights[t, k]
+            out[v, t] = acc
+
+
+def _encode(x, n, qmax, rows_out, cols_out, vals_out, steps_out):
+    """Haar-transform each row of x (R, 6 N^2) per face in place (forward_haar's operations), quantise it
+    (quantize: qmax 0 for float32) and write its non-zeros in np.nonzero's order; returns how many."""
+    nn = n * n
+    tmp = np.empty(nn)
+    count = 0
+    for r in range(x.shape[0]):
+        for f in range(6):
+            o = f * nn
+            m = n
+            while m > 1:
+                h = m // 2
+                for p in range(m):
+                    for q in range(m):
+                        tmp[p * m + q] = x[r, o + p * n + q]
+                for p in range(h):
+                    for q in range(h):
+                        k = 2 * p * m + 2 * q
+                        a, b, c, d = tmp[k], tmp[k + 1], tmp[k + m], tmp[k + m + 1]
+                        s, t = a + b, a - b
+                        u, v = c + d, c - d
+                        x[r, o + p * n + q] = 0.5 * (s + u)
+                        x[r, o + p * n + h + q] = 0.5 * (t + v)
+                        x[r, o + (h + p) * n + q] = 0.5 * (s - u)
+                        x[r, o + (h + p) * n + h + q] = 0.5 * (t - v)
+                m = h
+        if qmax == 0:  # 32 bits: float32 values, step 1
+            steps_out[r] = 1.0
+            for c in range(6 * nn):
+                val = np.float32(x[r, c])
+                if val != 0:
+                    rows_out[count], cols_out[count], vals_out[count] = r, c, val
+                    count += 1
+            continue
+        peak = 0.0
+        for c in range(6 * nn):
+            peak = max(peak, abs(x[r, c]))
+        step = peak / qmax
+        safe = step if step > 0 else 1.0
+        steps_out[r] = step
+        for c in range(6 * nn):
+            qv = min(max(np.rint(x[r, c] / safe), -qmax), qmax)
+            if qv != 0:
+                rows_out[count], cols_out[count], vals_out[count] = r, c, qv
+                count += 1
+    return count
+
+
+def trace_block(kern: dict, scene, origins, normals, strata, lo: int, hi: int, tfar, bufs, unsh):
+    """The shadowed diffuse wavelet block of vertices lo..hi by the compiled loops: (geo (vb, 6 N^2), rays
+    cast), the bits of ``wavelet._trace_block`` without hits.  strata: its ``_Strata``; unsh: the block's
+    :func:`prtkit.transfer.wavelet.unshadowed_cubes`; bufs: a ``threading.local`` whose arrays are reused."""
+    vb, m, n = hi - lo, strata.m, strata.n
+    cap = vb * 6 * m * m
+    buf = getattr(bufs, "arrays", None)
+    if buf is None or buf[0].shape[0] < cap:  # reused: fresh arrays cost a page fault per 4 kB each block
+        buf = bufs.arrays = (np.empty(cap), np.empty((cap, 3), np.float32), np.empty((cap, 3), np.float32))
+        bufs.index = np.empty(cap, np.int64)
+    cos = buf[0][:cap].reshape(vb, 6, m, m)
+    o, d = buf[1], buf[2]
+    cnt = kern["wavelet_rays"](
+        strata.uniforms(lo, hi), lo, hi, m, strata.centres, normals, origins, cos, o, d, bufs.index
+    )
+    hit = scene.occluded(o[:cnt], d[:cnt], tfar)
+    geo = np.empty((vb, 6 * n * n))
+    kern["wavelet_geo"](cos, cnt, bufs.index, hit, strata.omega, unsh, n, strata.sub, geo)
+    return geo, cnt
+
+
+def encode_rows(kern: dict, x: np.ndarray, size: int, bits: int, row0: int):
+    """Pixel-domain rows x (R, 6 N^2) float64 (overwritten) -> ((rows + row0, cols, q), steps): the bits of
+    ``cube_to_wavelet``, ``quantize`` and ``np.nonzero`` one after the other."""
+    from ..wavelet import value_dtype
+
+    r, width = x.shape
+    cap = r * width
+    rows, cols = np.empty(cap, np.int64), np.empty(cap, np.int64)
+    vals, steps = np.empty(cap, value_dtype(bits)), np.empty(r)
+    cnt = kern["encode"](x, size, 0 if bits == 32 else 2 ** (bits - 1) - 1, rows, cols, vals, steps)
+    # Row numbers as int32 (sparse_from_rows' type, a SparseTransfer's row index), converted here in the workers.
+    return ((rows[:cnt] + row0).astype(np.int32), cols[:cnt].copy(), vals[:cnt].copy()), steps
+
+
+def _by_column(cols, rows, vals, indptr, rows_out, vals_out):
+    # A counting sort: stable, as sparse_from_rows' argsort(kind="stable"), in one pass.
+    pos = indptr[:-1].copy()
+    for t in range(cols.shape[0]):
+        c = cols[t]
+        rows_out[pos[c]] = rows[t]
+        vals_out[pos[c]] = vals[t]
+        pos[c] += 1
+
+
+def sparse_rows(kern: dict, size: int, n_vertices: int, channels: int, bits: int, parts, step):
+    """:func:`prtkit.wavelet.sparse_from_rows` (the same arrays) with the regrouping by coefficient as one
+    counting pass: its stable argsort of every entry's column was the bake's longest serial step."""
+    from ..wavelet import SparseTransfer, check_bits, value_dtype
+
+    m = 6 * size * size
+    dt = value_dtype(bits)
+    # No copies beyond the concatenation: encode_rows' parts have these types already.
+    rows = np.concatenate([p[0] for p in parts]).astype(np.int32, copy=False) if parts else np.zeros(0, np.int32)
+    cols = np.concatenate([p[1] for p in parts]).astype(np.int64, copy=False) if parts else np.zeros(0, np.int64)
+    vals = np.concatenate([p[2] for p in parts]).astype(dt, copy=False) if parts else np.zeros(0, dt)
+    indptr = np.zeros(m + 1, np.int64)
+    indptr[1:] = np.cumsum(np.bincount(cols, minlength=m))
+    rows_out, vals_out = np.empty_like(rows), np.empty_like(vals)
+    kern["by_column"](cols, rows, vals, indptr, rows_out, vals_out)
+    st = np.asarray(step, dtype=np.float32)
+    return SparseTransfer(size, int(n_vertices), int(channels), check_bits(bits), indptr, rows_out, vals_out, st)
+
+
+def compile_kernels(jit) -> dict:
+    """The loops above compiled by ``jit`` (numba.njit with the GIL released), by name."""
+    face = jit(_face_vector)
+    globals()["_face_vector"] = face  # the kernels below call it natively
+    names = ("_glossy_rays", "_glossy_rows", "_encode", "_wavelet_rays", "_wavelet_geo", "_unshadowed", "_by_column")
+    return {"face_vector": face} | {k[1:]: jit(globals()[k]) for k in names}
