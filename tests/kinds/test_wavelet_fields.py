@@ -124,3 +124,15 @@ def test_wavelet_fields_refuse_local_lights_and_other_modes(tmp_path):
         shade_frame_wavelet(ps, ws, np.ones((3, 96)), 0.0, 16, lights=[object()])
     with pytest.raises(ValueError, match="terms"):
         shade_frame_wavelet(ps, ws, np.ones((3, 96)), 0.0, 97)
+
+
+def test_the_cache_keeps_every_option_sets_fields(tmp_path):
+    """Two option sets share SCENE.wfields.npz: after both are baked, alternating them re-bakes neither."""
+    plate_scene(tmp_path / "p.glb", floor_cells=2)
+    ps = prepare_scene(tmp_path / "p.glb", BakeOptions(mode="unshadowed", order=1), spheres=4, cache=False)
+    a = WaveletFieldOptions(4, 16, shells=2, n_theta=3, n_phi=4)
+    b = WaveletFieldOptions(4, 8, shells=2, n_theta=3, n_phi=4)
+    assert prepare_wavelet_fields(ps, a, cache=True).stats["fields"] == "miss"
+    assert prepare_wavelet_fields(ps, b, cache=True).stats["fields"] == "miss"
+    for o in (a, b, a):
+        assert prepare_wavelet_fields(ps, o, cache=True).stats["fields"] == "hit", o

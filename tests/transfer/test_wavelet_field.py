@@ -4,6 +4,8 @@ against the texel sum written here, bit-identical bakes."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import scipy.sparse
@@ -214,3 +216,63 @@ def test_resampling_kernel_and_numpy_give_the_same_bits():
     c = rng.random((1, 6 * 8 * 8))
     there = resample_cubes(resample_cubes(c, quarter[None], 8), quarter.T[None], 8)
     assert np.allclose(there, c)
+
+
+def _unfused(field, pts, rot, t):
+    """O by the unfused path (the interpolated Haar cubes inverse-transformed, then resampled), nothing culled."""
+    from prtkit.relight.wavelet_field import field_cubes
+
+    local = (pts - t) @ rot
+    shells, frames = field_cubes(field, local)
+    m = np.einsum("ij,njk->nik", rot, frames)
+    return sum(w[:, None] * resample_cubes(c, m, field.size, 2, k) for w, c, k in shells)
+
+
+def test_blockers_below_the_horizon_or_far_are_culled_and_the_radiance_is_unchanged():
+    """A ball under a floor's receivers (normal +Y) or far away is skipped per receiver (its O row all 0); the
+    floor's radiance under a random light, with its cosine transfer written here, equals the unculled one; a ball
+    above is not skipped and its fused look-up equals the unfused one; numba and numpy give the same bits."""
+    v, f = _ball(2)
+    n = 8
+    field = bake_wavelet_field(v, f, WaveletFieldOptions(n, 6 * n * n, shells=3, inner=1.5, outer=4.0))
+    rng = np.random.default_rng(5)
+    pts = np.stack([rng.uniform(-1, 1, 12), np.zeros(12), rng.uniform(-1, 1, 12)], axis=1)
+    up = np.tile([0.0, 1.0, 0.0], (12, 1))
+    dirs, omega = wavelet.supersample(n, 4)
+    cosine = (np.maximum(dirs[..., 1], 0.0) * omega).sum(-1).reshape(1, -1) / np.pi  # int max(0, n.w) dw / pi
+    transfer = wavelet.cube_to_wavelet(np.repeat(cosine, 12, axis=0).reshape(12, 6, n, n))
+    light = wavelet.cube_to_wavelet(rng.uniform(0.5, 60.0, (3, 6, n, n)))
+    rot = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    rot = rot * np.sign(np.linalg.det(rot))
+    far = 5.0 * np.array([0.3, 1.0, 0.2]) / np.linalg.norm([0.3, 1.0, 0.2])  # beyond the last shell (2)
+    zeroed = dataclasses.replace(field, values=field.values * np.array([1, 1, 0], np.float32)[:, None, None, None])
+    for t, fld in ((np.array([0.0, -6.0, 0.0]), field), (far, zeroed)):
+        culled = posed_cubes(fld, pts, rot, t, normals=up, tiny=False)
+        assert not culled.any()  # every receiver skipped
+        full = posed_cubes(fld, pts, rot, t, cull=False)
+        got = shade_visible(light, 1.0 - culled, transfer, n)
+        want = shade_visible(light, 1.0 - full, transfer, n)
+        assert np.abs(got - want).max() < 1e-6
+    # The approximate cull: the ball subtends under half a texel 40 away (its cap 5e-4 sr, a texel 0.02 sr)
+    tiny = 40.0 * np.array([0.3, 1.0, 0.2]) / np.linalg.norm([0.3, 1.0, 0.2])
+    assert not posed_cubes(field, pts, rot, tiny).any() and posed_cubes(field, pts, rot, tiny, tiny=False).any()
+    above = np.array([0.2, 1.2, -0.1])
+    near = posed_cubes(field, pts, rot, above, normals=up)
+    assert (near.sum(axis=1) > 0).all()
+    assert np.abs(posed_cubes(field, pts, rot, above, cull=False) - _unfused(field, pts, rot, above)).max() < 1e-12
+    # Grazing: its cone dips below the horizon, where texels are not read; the shading does not see them.
+    for t in (above, np.array([2.5, -0.6, 0.3])):
+        horizon = posed_cubes(field, pts, rot, t, normals=up, tiny=False)
+        plain = posed_cubes(field, pts, rot, t, tiny=False)
+        assert (
+            np.abs(
+                shade_visible(light, 1.0 - horizon, transfer, n) - shade_visible(light, 1.0 - plain, transfer, n)
+            ).max()
+            < 1e-6
+        )
+    assert (plain != horizon).any()
+    pytest.importorskip("numba")
+    for t in (above, np.array([0.0, -6.0, 0.0]), np.array([2.5, -0.6, 0.3])):
+        a = posed_cubes(field, pts, rot, t, normals=up, backend="numba")
+        b = posed_cubes(field, pts, rot, t, normals=up, backend="numpy")
+        assert a.tobytes() == b.tobytes()

@@ -48,6 +48,7 @@ from scipy import sparse
 from .. import wavelet
 from ..transfer.wavelet_field import WaveletOcclusionField, direction_frames
 from ..wavelet.triple import shared_triple_product
+from .wavelet_lookup import blocker_culls, horizon_planes, lookup_plan, posed_lookup
 
 #: Sub-texels per texel side when a cube is resampled (rotation): 2 x 2 reads per texel.
 RESAMPLE_SUB = 2
@@ -260,12 +261,21 @@ def posed_cubes(
     scale: float = 1.0,
     sub: int = RESAMPLE_SUB,
     cull: bool = True,
+    normals=None,
+    tiny: bool = True,
+    backend: str = "auto",
 ):
     """O (N, 6 N^2) pixel domain: the blocked fraction per texel of the receiver's frame at ``points`` (N, 3) of
     it, for a blocker whose point p sits at s R p + t there (R (3, 3) proper orthogonal, t (3,), s > 0).
     ``cull``: texels outside the blocker's support cone (:func:`support_cone`) are 0 without being resampled;
     what that drops is the top-K cut's faint residue far from the object (at most 0.003 of a texel for the
-    plate, tested), and a far blocker costs a fraction of the resampling.
+    plate, tested), and a far blocker costs a fraction of the resampling; and whole receivers are skipped
+    (:func:`prtkit.relight.wavelet_lookup.blocker_culls`: the blocker below the horizon of ``normals`` (N, 3)
+    when given, where texels wholly below it are not read either, or beyond a last shell of zeros: exact for
+    the shading; with ``tiny`` also one subtending under half a texel: approximate).  Computed by the fused
+    look-up of :mod:`prtkit.relight.wavelet_lookup` (the samples' pixel cubes interpolated at the texels read:
+    :func:`field_cubes`' values up to float rounding); backend ``"numba"``, ``"numpy"`` or ``"auto"``, the
+    same bits.
 
     >>> import trimesh
     >>> from prtkit.transfer.wavelet_field import WaveletFieldOptions, bake_wavelet_field
@@ -276,9 +286,11 @@ def posed_cubes(
     >>> float(o[0, d[:, 1] > 0.97].min()), float(o[0, d[:, 1] < 0.75].max())  # inside and outside the 30 degree cap
     (1.0, 0.0)
     """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     r = np.asarray(rotation, dtype=np.float64)
-    local = (np.asarray(points, dtype=np.float64) - np.asarray(translation, dtype=np.float64)) @ r / float(scale)
-    shells, frames = field_cubes(field, local)
+    local = (pts - np.asarray(translation, dtype=np.float64)) @ r / float(scale)
+    plan = lookup_plan(field, local)
+    frames = plan[4]
     # R F(u), each entry a sum of three products in written order (not einsum's: the same bits on any CPU)
     m = np.stack(
         [
@@ -290,11 +302,17 @@ def posed_cubes(
         ],
         axis=1,
     )
-    (w0, c0, s0), (w1, c1, s1) = shells
-    cone = support_cone(field, local, r @ np.asarray(field.center, dtype=np.float64) * float(scale) + translation,
-                        np.asarray(points, dtype=np.float64), s0, s1) if cull else None  # fmt: skip
-    out: np.ndarray = w0[:, None] * resample_cubes(c0, m, field.size, sub, s0, cone=cone)
-    return out + w1[:, None] * resample_cubes(c1, m, field.size, sub, s1, cone=cone)
+    centre = r @ np.asarray(field.center, dtype=np.float64) * float(scale) + translation
+    skip = np.zeros(len(pts), bool)
+    if cull:
+        cone = support_cone(field, local, centre, pts, plan[3][:, 0], plan[3][:, 1])
+        radius = float(scale) * field.bound * (1.0 + 1e-3)
+        skip = blocker_culls(field, local, centre, radius, pts, normals, cone, field.size, tiny)
+    else:
+        cone = np.zeros((len(pts), 4))
+        cone[:, 3] = -2.0  # nothing culled
+    hz = horizon_planes(normals if cull else None, len(pts), field.size)
+    return posed_lookup(field, plan, m, cone, skip, sub, backend, hz)
 
 
 #: Extra angle of the culling cone: four texels at the cube's finest (90 degrees / N each), for the nearest-texel
@@ -329,17 +347,19 @@ def support_cone(field: WaveletOcclusionField, local, centre, points, shrink0, s
 
 
 def wavelet_visibility(
-    points, blockers, size: int, sub: int = RESAMPLE_SUB, chunk: int = 512, cull: bool = True
+    points, blockers, size: int, sub: int = RESAMPLE_SUB, chunk: int = 512, cull: bool = True, normals=None
 ) -> np.ndarray:
     """The visibility V (N, 6 N^2), pixel domain, at ``points`` (N, 3) of the receiver's frame: prod_b (1 - O_b).
 
     blockers : [(field, R, t, s), ...] posed as in :func:`posed_cubes`, all of cube size ``size``.  With no
-    blockers V = 1.
+    blockers V = 1.  ``normals`` (N, 3) (optional): the receivers' unit normals, for the exact horizon cull of
+    :func:`posed_cubes` (V is then 1 in texels wholly below the horizon: no cosine transfer there).
 
     >>> float(wavelet_visibility(np.zeros((2, 3)), [], 2).min())
     1.0
     """
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    nrm = None if normals is None else np.asarray(normals, dtype=np.float64).reshape(-1, 3)
     n = wavelet.check_cube_size(size)
     for f, *_ in blockers:
         if f.size != n:
@@ -348,7 +368,8 @@ def wavelet_visibility(
     for s in range(0, len(pts), chunk):
         e = min(s + chunk, len(pts))
         for f, rot, trans, scale in blockers:
-            vis[s:e] = vis[s:e] * (1.0 - posed_cubes(f, pts[s:e], rot, trans, scale, sub, cull))
+            o = posed_cubes(f, pts[s:e], rot, trans, scale, sub, cull, None if nrm is None else nrm[s:e])
+            vis[s:e] = vis[s:e] * (1.0 - o)
     return vis
 
 

@@ -10,10 +10,11 @@ white, :func:`prtkit.transfer.wavelet.bake_wavelet`, in its own frame; baked eac
 :func:`shade_frame_wavelet` / :func:`animate_wavelet_fields` return what
 :func:`~prtkit.kinds.dynamic.fields.shade_frame_fields` / ``animate_fields`` do.  Per receiver, in its own
 frame: every other blocker's field is looked up at its vertices, rotated by resampling and multiplied
-(:mod:`prtkit.relight.wavelet_field`); the light's cube is turned into the receiver's frame (resampled,
-L_i(w) = L(R_i w)) and cut to its K best terms (area weighting, as ``prtkit relight`` of wavelet bakes); the
-exit radiance is the triple product int L V T dw, times the vertex albedo.  docs/dynamic.md, "Wavelet shadow
-fields".  Distant light only: local (point, spot) lights are refused.
+(:mod:`prtkit.relight.wavelet_field`; a blocker below a vertex's horizon is skipped there); the light's cube
+is turned into the receiver's frame (resampled, L_i(w) = L(R_i w)) and cut to its K best terms (area
+weighting, as ``prtkit relight`` of wavelet bakes); the exit radiance is the triple product int L V T dw,
+times the vertex albedo.  docs/dynamic.md, "Wavelet shadow fields".  Distant light only: local (point, spot)
+lights are refused.
 
 Example
 -------
@@ -95,11 +96,13 @@ def _transfer_rows(t: wavelet.SparseTransfer) -> sparse.csr_matrix:
     return csc.tocsr()
 
 
-def _load_cache(p: Path, options: WaveletFieldOptions) -> dict:
+def _load_cache(p: Path) -> dict:
+    # Every option set's fields are read: each key names its options, so a look-up finds only its own and a
+    # rewrite keeps the others (alternating --cube-size 8 and 16 re-bakes neither).
     if not p.exists() and not p.is_symlink():
         return {}
     try:
-        return load_wavelet_fields_cache(p, options)
+        return load_wavelet_fields_cache(p)
     except OtherVersion:
         return {}
     except InputError as exc:
@@ -128,7 +131,7 @@ def prepare_wavelet_fields(
     if mode not in WAVELET_MODES:
         raise ParameterError("mode", f"the wavelet shadow fields take {' or '.join(WAVELET_MODES)}, got {mode!r}")
     cp = wavelet_fields_cache_path(prepared.scene.path)
-    stored = _load_cache(cp, opt) if cache else {}
+    stored = _load_cache(cp) if cache else {}
     keys = [wavelet_field_key(o.mesh, opt) if o.spheres is not None else None for o in prepared.objects]
     wanted = {k: o.mesh for k, o in zip(keys, prepared.objects) if k is not None}
     have = {k: stored[k][0] for k in wanted if k in stored}
@@ -245,7 +248,9 @@ def shade_frame_wavelet(
         for j, (f, (rj, tj, sj)) in enumerate(zip(ws.fields, placed)):
             if j != i and f is not None:  # blocker j in receiver i's frame: x_i = R_i^T (R_j s_j p + t_j - t_i) / s_i
                 blockers.append((f, rot.T @ rj, (tj - trans) @ rot / scale, sj / scale))
-        vis = wavelet_visibility(pts, blockers, n) if blockers else np.ones((len(pts), 6 * n * n))
+        vis = np.ones((len(pts), 6 * n * n))
+        if blockers:  # the vertex normals: a blocker below a vertex's horizon is skipped there (exact)
+            vis = wavelet_visibility(pts, blockers, n, normals=o.mesh.normals)
         light = receiver_light(cube, rot, n, terms)
         b = shade_visible(light, vis, ws.transfers[i], n)
         if o.albedo is not None:
