@@ -9,7 +9,8 @@ import sys
 from pathlib import Path
 
 from ..errors import PrtkitError
-from ._args import light_files, parse_size, real
+from ._args import light_files, parse_size
+from .render_ldprt import add_self_shadow_args
 from .summary import note
 
 #: What ``prtkit animate`` writes for an LDPRT scene (the viewer plays the .glb itself: prtkit view).
@@ -18,20 +19,10 @@ OUT_SUFFIXES = (".gif", ".mp4", ".npz")
 
 def add_args(p) -> None:
     """``--self-shadow`` and ``--raster-radius`` of ``prtkit animate``."""
-    p.add_argument(
-        "--self-shadow",
-        choices=("lobes", "rasterize"),
-        default=None,
-        help="skinned LDPRT .glb: shade each frame with the bake's rotated lobes (default) or rasterise the "
+    add_self_shadow_args(
+        p,
+        "skinned LDPRT .glb: shade each frame with the bake's rotated lobes (default) or rasterise the "
         "posed triangles into each vertex's hemisphere (Kautz et al. 2004; docs/ldprt.md)",
-    )
-    p.add_argument(
-        "--raster-radius",
-        type=real("--raster-radius", above=0.0),
-        default=None,
-        metavar="R",
-        help="--self-shadow rasterize: only triangles within R shadow a vertex (default: the bake's max distance, "
-        "else all)",
     )
 
 
@@ -68,6 +59,28 @@ def frame_times(duration: float, frames: int | None, fps: float):
     return np.arange(n) / fps
 
 
+def write_frames(out: Path, frames, size, exposure: float, quiet: bool, fps: float) -> None:
+    """Write animated ``frames`` to ``out``: a .npz of ``radiance``, ``positions`` (float32), ``times`` and
+    ``faces`` (int32), else the frames drawn at ``size`` and ``exposure`` as a .gif/.mp4 at ``fps``."""
+    import numpy as np
+
+    from ..io.animation import write_animation
+    from ..io.atomic import atomic_write_bytes
+    from ..io.npz import deterministic_npz
+    from .render_ldprt import draw_frames
+
+    if out.suffix.lower() == ".npz":
+        data = {
+            "radiance": frames.radiance,
+            "positions": frames.positions.astype(np.float32),
+            "times": frames.times,
+            "faces": frames.faces.astype(np.int32),
+        }
+        atomic_write_bytes(out, deterministic_npz(data))
+    else:
+        write_animation(out, draw_frames(frames, size, exposure, quiet), fps=fps)
+
+
 def _refuse_scene_flags(args) -> None:
     """The dynamic-scene flags that mean nothing for one skinned bake (its own order, lobes and transfer are used);
     a flag left at its default cannot be told from one not given and passes."""
@@ -100,15 +113,14 @@ def run(args) -> int:
     """Play the skin animation of the LDPRT bake ``args.scene`` under ``args.light`` into ``args.output``."""
     import numpy as np
 
-    from ..io.animation import check_animation_writer, write_animation
-    from ..io.atomic import atomic_write_bytes, check_outputs
-    from ..io.npz import deterministic_npz
+    from ..io.animation import check_animation_writer
+    from ..io.atomic import check_outputs
     from ..kinds.ldprt.animate_raster import animate_ldprt
     from ..kinds.ldprt.skin import load_animated_ldprt
     from ..kinds.sh.relight import resolve_light
     from ..relight.finite import finite_radiance
     from ._args import check_bake_and_light
-    from .render_ldprt import check_raster_radius, draw_frames
+    from .render_ldprt import check_raster_radius
 
     out = Path(args.output)
     suffix = out.suffix.lower()
@@ -138,16 +150,7 @@ def run(args) -> int:
             quiet=quiet,
         )  # fmt: skip
     frames.radiance = finite_radiance(lambda: frames.radiance, args.scene, args.light)
-    if suffix == ".npz":
-        data = {
-            "radiance": frames.radiance,
-            "positions": frames.positions.astype(np.float32),
-            "times": frames.times,
-            "faces": frames.faces.astype(np.int32),
-        }
-        atomic_write_bytes(out, deterministic_npz(data))
-    else:
-        write_animation(out, draw_frames(frames, size, float(getattr(args, "exposure", 0.0)), quiet), fps=fps)
+    write_frames(out, frames, size, float(getattr(args, "exposure", 0.0)), quiet, fps)
     v = anim.bake.n_vertices
     note(args, outputs=[out], frames=len(times), vertices=v, objects=1)
     if not quiet:

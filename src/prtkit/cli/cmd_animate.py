@@ -8,10 +8,9 @@ from pathlib import Path
 from ..errors import PrtkitError
 from ._args import check_bake_and_light, light_files, light_source, parse_size, positive_int, real, seed
 from .animate_ldprt import add_args as add_ldprt_args
-from .animate_ldprt import frame_times
+from .animate_ldprt import frame_times, write_frames
 from .animate_ldprt import run as run_ldprt
 from .animate_ldprt import takes as takes_ldprt
-from .render_ldprt import draw_frames
 from .summary import add_summary_args, note, reported
 
 OUT_SUFFIXES = (".gif", ".mp4", ".npz", ".glb")
@@ -217,9 +216,8 @@ def wavelet_frames(args, prepared, times, wave, cube):
 def run(args) -> int:
     import numpy as np
 
-    from ..io.animation import check_animation_writer, write_animation
+    from ..io.animation import check_animation_writer
     from ..io.atomic import atomic_write_bytes, check_outputs
-    from ..io.npz import deterministic_npz
     from ..kinds.dynamic.animate_glb import MAX_VIEW_ORDER
     from ..kinds.dynamic.scene import animate_scene, prepare_scene, spheres_glb
     from ..kinds.sh.relight import resolve_light
@@ -318,16 +316,7 @@ def run(args) -> int:
             sources = prepare_sources(prepared, cache=not args.no_cache, quiet=args.quiet)
             frames.radiance = frames.radiance + animate_sources(prepared, fields, sources, times, quiet=args.quiet)
     frames.radiance = finite_radiance(lambda: frames.radiance, args.scene, args.light)
-    if suffix == ".npz":
-        data = {
-            "radiance": frames.radiance,
-            "positions": frames.positions.astype(np.float32),
-            "times": frames.times,
-            "faces": frames.faces.astype(np.int32),
-        }
-        atomic_write_bytes(out, deterministic_npz(data))
-    else:
-        write_animation(out, draw_frames(frames, size, args.exposure, args.quiet), fps=args.fps)
+    write_frames(out, frames, size, args.exposure, args.quiet, args.fps)
     if drawn is not None:
         atomic_write_bytes(args.draw_spheres, drawn)
     n_blockers = sum(len(o.spheres) for o in prepared.objects if o.spheres is not None)

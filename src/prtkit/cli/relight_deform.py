@@ -10,8 +10,9 @@ if TYPE_CHECKING:
     import numpy as np
 
 from ..errors import InputError, PrtkitError
-from ._args import light_files, real
+from ._args import light_files
 from .relight_output import write_radiance
+from .render_ldprt import add_self_shadow_args, refuse_self_shadow
 
 
 def add_args(p) -> None:
@@ -21,20 +22,10 @@ def add_args(p) -> None:
         metavar="MESH",
         help="LDPRT bake (prtkit ldprt): a deformed pose of its mesh (.obj/.ply/.glb, same vertices in order)",
     )
-    p.add_argument(
-        "--self-shadow",
-        choices=("lobes", "rasterize"),
-        default=None,
-        help="LDPRT bake: shadow the pose with the bake's rotated lobes (default) or rasterise the posed "
+    add_self_shadow_args(
+        p,
+        "LDPRT bake: shadow the pose with the bake's rotated lobes (default) or rasterise the posed "
         "triangles into each vertex's hemisphere (Kautz et al. 2004; docs/ldprt.md)",
-    )
-    p.add_argument(
-        "--raster-radius",
-        type=real("--raster-radius", above=0.0),
-        default=None,
-        metavar="R",
-        help="--self-shadow rasterize: only triangles within R shadow a vertex (default: the bake's max distance, "
-        "else all)",
     )
 
 
@@ -42,9 +33,7 @@ def refuse_deform(args) -> None:
     """``--deform`` given with a bake that is not an LDPRT bake: a one-line error."""
     if getattr(args, "deform", None) is not None:
         raise PrtkitError(f"--deform applies to LDPRT bakes only ({args.baked} is not one; fit one with prtkit ldprt)")
-    for flag, val in (("--self-shadow", "self_shadow"), ("--raster-radius", "raster_radius")):
-        if getattr(args, val, None) is not None:
-            raise PrtkitError(f"{flag} applies to LDPRT bakes only ({args.baked} is not one)")
+    refuse_self_shadow(args, args.baked)
 
 
 def run(args) -> int:

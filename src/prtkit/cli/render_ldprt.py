@@ -24,13 +24,17 @@ def add_args(p) -> None:
         metavar="T",
         help="LDPRT .glb still: the pose T seconds into its animation (default 0; the frame --animate shows at T)",
     )
-    p.add_argument(
-        "--self-shadow",
-        choices=("lobes", "rasterize"),
-        default=None,
-        help="LDPRT bake: shade each pose with the bake's rotated lobes on the GPU (default) or rasterise the "
+    add_self_shadow_args(
+        p,
+        "LDPRT bake: shade each pose with the bake's rotated lobes on the GPU (default) or rasterise the "
         "posed triangles into each vertex's hemisphere on the CPU (Kautz et al. 2004; docs/ldprt.md)",
     )
+
+
+def add_self_shadow_args(p, self_shadow_help: str) -> None:
+    """``--self-shadow`` (lobes or rasterize, help ``self_shadow_help``) and ``--raster-radius``, the flags
+    ``prtkit render``, ``relight`` and ``animate`` share for LDPRT bakes (checked by :func:`check_raster_radius`)."""
+    p.add_argument("--self-shadow", choices=("lobes", "rasterize"), default=None, help=self_shadow_help)
     p.add_argument(
         "--raster-radius",
         type=real("--raster-radius", above=0.0),

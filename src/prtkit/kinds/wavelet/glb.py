@@ -72,19 +72,10 @@ def save_wavelet_glb(path, bake: WaveletBake) -> None:
     ...     is_wavelet_glb(Path(d) / "w.glb")
     True
     """
-    import pygltflib as g
 
     validate_wavelet(bake, path)
     t = bake.transfer
-    if t.nnz >= 2**32 or t.n_vertices >= 2**32:
-        raise InputError(path, f"{t.nnz:,} stored coefficients do not fit a .glb's uint32 indices (use .npz)")
-    builder = GlbBuilder()
-    add = builder.add
-    attrs = {
-        "POSITION": add(bake.positions.astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER, minmax=True),
-        "NORMAL": add(bake.normals.astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER),
-    }
-    indices = add(bake.faces.astype(np.uint32).reshape(-1, 1), "SCALAR", g.UNSIGNED_INT, g.ELEMENT_ARRAY_BUFFER)
+    builder, attrs, indices = start_bake_glb(path, bake, t)
     attrs[VERTEX_ATTRIBUTE], ext = add_transfer(builder, t)
     meta = {**bake.meta, "basis": BASIS_WAVELET, "cube_size": t.size, "bits": t.bits}
     extras = {
@@ -97,21 +88,47 @@ def save_wavelet_glb(path, bake: WaveletBake) -> None:
             "transfer": EXTENSION,
         }
     }
+    write_bake_glb(path, builder, attrs, indices, {EXTENSION: ext}, extras["prtkit"])
+
+
+def start_bake_glb(path, bake, t: SparseTransfer) -> tuple[GlbBuilder, dict, int]:
+    """A builder holding ``bake``'s POSITION and NORMAL (float32 VEC3) and indices (uint32), first in the buffer.
+
+    Returns ``(builder, attrs, indices)`` (attribute name to accessor, the index accessor) for
+    :func:`write_bake_glb`; a transfer ``t`` whose counts overflow a .glb's uint32 indices is refused (InputError
+    naming ``path``).  The wavelet kinds' writers share it.
+    """
+    import pygltflib as g
+
+    if t.nnz >= 2**32 or t.n_vertices >= 2**32:
+        raise InputError(path, f"{t.nnz:,} stored coefficients do not fit a .glb's uint32 indices (use .npz)")
+    builder = GlbBuilder()
+    add = builder.add
+    attrs = {
+        "POSITION": add(bake.positions.astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER, minmax=True),
+        "NORMAL": add(bake.normals.astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER),
+    }
+    indices = add(bake.faces.astype(np.uint32).reshape(-1, 1), "SCALAR", g.UNSIGNED_INT, g.ELEMENT_ARRAY_BUFFER)
+    return builder, attrs, indices
+
+
+def write_bake_glb(path, builder: GlbBuilder, attrs: dict, indices: int, extensions: dict, info: dict) -> None:
+    """Finish a one-node, one-mesh, one-primitive bake .glb and write it to ``path`` atomically.
+
+    ``attrs`` maps attribute names (custom ones included) to accessor indices of ``builder``, ``indices`` is the
+    index accessor, ``extensions`` the primitive's vendor extensions (listed in ``extensionsUsed`` in this order,
+    not required) and ``info`` goes to ``meshes[0].extras.prtkit``.  The wavelet kinds' writers share it.
+    """
+    import pygltflib as g
+
+    prim = g.Primitive(attributes=g.Attributes(), indices=indices, mode=4, extensions=extensions)
     gltf = g.GLTF2(
         asset=g.Asset(version="2.0", generator="prtkit"),
         scene=0,
         scenes=[g.Scene(nodes=[0])],
         nodes=[g.Node(mesh=0, name="prtkit")],
-        meshes=[
-            g.Mesh(
-                name="prtkit",
-                primitives=[
-                    g.Primitive(attributes=g.Attributes(), indices=indices, mode=4, extensions={EXTENSION: ext})
-                ],
-                extras=extras,
-            )
-        ],
-        extensionsUsed=[EXTENSION],
+        meshes=[g.Mesh(name="prtkit", primitives=[prim], extras={"prtkit": info})],
+        extensionsUsed=list(extensions),
     )
     for key, accessor in attrs.items():  # custom attributes are not dataclass fields of pygltflib
         setattr(gltf.meshes[0].primitives[0].attributes, key, accessor)
@@ -178,21 +195,67 @@ def load_wavelet_glb(path) -> WaveletBake:
     >>> np.array_equal(back.transfer.indptr, b.transfer.indptr), back.bits, back.faces.tolist()
     (True, 8, [[0, 2, 1], [0, 3, 2]])
     """
+    return load_bake_glb(path, wavelet_glb_info, _read, "wavelet", BASIS_WAVELET)
+
+
+def load_bake_glb(path, info_of, read, what: str, basis: str):
+    """Parse ``path``, take its ``extras.prtkit`` by ``info_of(gltf)`` and return ``read(gltf, p, info)``.
+
+    A file ``info_of`` does not claim is refused as not a prtkit ``what`` bake (naming ``basis``); a missing or
+    mistyped field (TypeError, KeyError, ... out of ``read``) as a malformed one: one-line InputErrors naming the
+    file.  The wavelet kinds' readers share it.
+    """
     p = Path(path)
     gltf = load_gltf(p)
-    info = wavelet_glb_info(gltf)
+    info = info_of(gltf)
     if info is None:
-        raise InputError(p, "not a prtkit wavelet bake (meshes[0].extras.prtkit.basis is not wavelet)")
+        raise InputError(p, f"not a prtkit {what} bake (meshes[0].extras.prtkit.basis is not {basis})")
     try:
-        return _read(gltf, p, info)
+        return read(gltf, p, info)
     except (TypeError, AttributeError, KeyError, IndexError, ValueError, OverflowError):
-        raise InputError(p, "malformed wavelet bake glTF (a field is missing or has the wrong type)") from None
+        raise InputError(p, f"malformed {what} bake glTF (a field is missing or has the wrong type)") from None
 
 
-def _int(x) -> int:
+def json_int(x) -> int:
+    """``x`` when it is a JSON integer (not a bool), else TypeError (which the readers report as malformed).
+
+    >>> json_int(3)
+    3
+    """
     if isinstance(x, bool) or not isinstance(x, int):
         raise TypeError(x)
     return x
+
+
+def read_bake_mesh(gltf, p: Path, prim, what: str, cache: dict) -> tuple:
+    """``(positions, normals, indices, similarity)`` of a bake primitive, as stored, each checked.
+
+    ``similarity`` is the node's translation and uniform scale (:func:`prtkit.io.gltf_nodes.mesh_similarity`, or
+    None): quantize (KHR_mesh_quantization) moves the mesh into [-1, 1] and puts it back with them, which leave
+    directions, and so the transfer, alone; a rotation would turn them and is refused.  ``what`` names the bake in
+    the error when an attribute is missing.
+    """
+    sim = mesh_similarity(gltf, p, 0)
+    if sim is not None and sim.rotation is not None:
+        raise InputError(p, "the bake's node has a rotation: wavelet transfer does not rotate (bake it in place)")
+    if prim.attributes.POSITION is None or prim.attributes.NORMAL is None or prim.indices is None:
+        raise InputError(p, f"the {what} bake's mesh needs POSITION, NORMAL and indices")
+    pos = read_accessor(gltf, p, prim.attributes.POSITION, cache)
+    nrm = read_accessor(gltf, p, prim.attributes.NORMAL, cache)
+    idx = read_accessor(gltf, p, prim.indices, cache)
+    if pos.ndim != 2 or pos.shape[1] != 3 or nrm.shape != pos.shape:
+        raise InputError(p, "POSITION and NORMAL must be VEC3, one NORMAL per POSITION")
+    if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer) or idx.size % 3:
+        raise InputError(p, "indices must be integer SCALARs, 3 per triangle")
+    return pos, nrm, idx, sim
+
+
+def vertex_attribute(prim, ext: dict) -> tuple[dict, str]:
+    """The primitive's attributes that are set (name to accessor) and the name of the vertex-number attribute."""
+    name = ext.get("vertexAttribute", VERTEX_ATTRIBUTE)
+    if not isinstance(name, str):
+        raise TypeError(name)
+    return {k: a for k, a in vars(prim.attributes).items() if a is not None}, name
 
 
 def _read(gltf, p: Path, info: dict) -> WaveletBake:
@@ -206,35 +269,23 @@ def _read(gltf, p: Path, info: dict) -> WaveletBake:
         )
     where = EXTENSION if ext is not None else "extras.prtkit"
     src = ext if ext is not None else info
-    n, bits, channels = src["cubeSize" if ext is not None else "cube_size"], _int(src["bits"]), _int(src["channels"])
+    n, bits, channels = (
+        src["cubeSize" if ext is not None else "cube_size"],
+        json_int(src["bits"]),
+        json_int(src["channels"]),
+    )
     mode, meta = info["mode"], info.get("meta") or {}
     try:
-        n = check_cube_size(_int(n))
+        n = check_cube_size(json_int(n))
     except ValueError as exc:
         raise InputError(p, f"{where}.{exc}") from None
     if bits not in BITS or channels not in (1, 3) or not isinstance(mode, str) or not isinstance(meta, dict):
         raise InputError(p, f"{where}: bits {bits} (one of {BITS}), channels {channels} (1 or 3), mode {mode!r}")
-    # quantize (KHR_mesh_quantization) moves the mesh into [-1, 1] and puts it back with a node translation and
-    # uniform scale, which leave directions, and so the transfer, alone; a rotation would turn them.
-    sim = mesh_similarity(gltf, p, 0)
-    if sim is not None and sim.rotation is not None:
-        raise InputError(p, "the bake's node has a rotation: wavelet transfer does not rotate (bake it in place)")
     cache: dict = {}
-    if prim.attributes.POSITION is None or prim.attributes.NORMAL is None or prim.indices is None:
-        raise InputError(p, "the wavelet bake's mesh needs POSITION, NORMAL and indices")
-    pos = read_accessor(gltf, p, prim.attributes.POSITION, cache)
-    nrm = read_accessor(gltf, p, prim.attributes.NORMAL, cache)
-    idx = read_accessor(gltf, p, prim.indices, cache)
-    if pos.ndim != 2 or pos.shape[1] != 3 or nrm.shape != pos.shape:
-        raise InputError(p, "POSITION and NORMAL must be VEC3, one NORMAL per POSITION")
-    if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer) or idx.size % 3:
-        raise InputError(p, "indices must be integer SCALARs, 3 per triangle")
+    pos, nrm, idx, sim = read_bake_mesh(gltf, p, prim, "wavelet", cache)
     if ext is not None:
         t = read_transfer(gltf, p, ext, n, bits, channels, cache)
-        raw_attrs = {k: a for k, a in vars(prim.attributes).items() if a is not None}
-        name = ext.get("vertexAttribute", VERTEX_ATTRIBUTE)
-        if not isinstance(name, str):
-            raise TypeError(name)
+        raw_attrs, name = vertex_attribute(prim, ext)
         t = follow_vertices(t, vertex_numbers(gltf, p, raw_attrs, name, len(pos), t.n_vertices, cache), p)
     else:
         t = _read_old(gltf, p, info, n, bits, channels, cache)
@@ -249,7 +300,7 @@ def _read(gltf, p: Path, info: dict) -> WaveletBake:
 
 def _read_old(gltf, p: Path, info: dict, n: int, bits: int, channels: int, cache: dict) -> SparseTransfer:
     """The transfer of the layout before the extension: arrays in the BIN chunk named by extras.prtkit.wavelet."""
-    v, nnz, blocks = _int(info["vertices"]), _int(info["nnz"]), info["wavelet"]
+    v, nnz, blocks = json_int(info["vertices"]), json_int(info["nnz"]), info["wavelet"]
     check_limit("mesh_elements", v, "vertices", p)
     m = 6 * n * n
     if not 0 <= nnz <= v * channels * m:
@@ -264,7 +315,7 @@ def _read_old(gltf, p: Path, info: dict, n: int, bits: int, channels: int, cache
     arrays = {}
     for name, (count, types) in want.items():
         b = blocks[name]
-        off, got, ctype = _int(b["byteOffset"]), _int(b["count"]), b["componentType"]
+        off, got, ctype = json_int(b["byteOffset"]), json_int(b["count"]), b["componentType"]
         if got != count or ctype not in types:
             raise InputError(p, f"wavelet {name}: {got} of {ctype}, expected {count} of {types[0]}")
         size = count * _TYPES[ctype].itemsize
@@ -285,4 +336,15 @@ def _read_old(gltf, p: Path, info: dict, n: int, bits: int, channels: int, cache
     return SparseTransfer(n, v, channels, bits, indptr, rows.astype(np.int32), values, step)
 
 
-__all__ = ["save_wavelet_glb", "load_wavelet_glb", "is_wavelet_glb", "wavelet_glb_info"]
+__all__ = [
+    "save_wavelet_glb",
+    "load_wavelet_glb",
+    "is_wavelet_glb",
+    "wavelet_glb_info",
+    "start_bake_glb",
+    "write_bake_glb",
+    "load_bake_glb",
+    "json_int",
+    "read_bake_mesh",
+    "vertex_attribute",
+]

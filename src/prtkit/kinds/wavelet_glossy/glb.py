@@ -29,12 +29,10 @@ from typing import cast
 import numpy as np
 
 from ...errors import InputError
-from ...io.atomic import atomic_path
-from ...io.glb_builder import GlbBuilder
 from ...io.gltf import load_gltf, read_accessor
-from ...io.gltf_nodes import mesh_similarity
 from ...transfer.separable_brdf import MAX_BRDF_TERMS, MAX_RESOLUTION, SeparableBRDF
 from ...wavelet import BITS, SparseTransfer, check_cube_size
+from ..wavelet.glb import json_int, load_bake_glb, read_bake_mesh, start_bake_glb, vertex_attribute, write_bake_glb
 from ..wavelet.glb_transfer import (
     CONFIG_HINT,
     EXTENSION,
@@ -83,15 +81,8 @@ def save_wavelet_glossy_glb(path, bake: WaveletGlossyBake) -> None:
     if bake.compressed is not None:
         raise InputError(path, "a compressed glossy wavelet bake has no sparse rows for a .glb: write it as .npz")
     t, b, r = bake.transfer, bake.brdf, bake.rows_per_vertex
-    if t.nnz >= 2**32 or t.n_vertices >= 2**32:
-        raise InputError(path, f"{t.nnz:,} stored coefficients do not fit a .glb's uint32 indices (use .npz)")
-    builder = GlbBuilder()
+    builder, attrs, indices = start_bake_glb(path, bake, t)
     add = builder.add
-    attrs = {
-        "POSITION": add(bake.positions.astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER, minmax=True),
-        "NORMAL": add(bake.normals.astype(np.float32), "VEC3", g.FLOAT, g.ARRAY_BUFFER),
-    }
-    indices = add(bake.faces.astype(np.uint32).reshape(-1, 1), "SCALAR", g.UNSIGNED_INT, g.ELEMENT_ARRAY_BUFFER)
     # The V R rows as V vertices of R "channels": row = vertex * C + channel is exactly row v R + r, so the
     # wavelet kind's writer (and _prtkit_vertex, one number per mesh vertex) serves unchanged.
     as_channels = SimpleNamespace(
@@ -124,22 +115,7 @@ def save_wavelet_glossy_glb(path, bake: WaveletGlossyBake) -> None:
         "transfer": EXTENSION,
         "brdf": GLOSSY_EXTENSION,
     }
-    prim = g.Primitive(
-        attributes=g.Attributes(), indices=indices, mode=4, extensions={EXTENSION: ext, GLOSSY_EXTENSION: glossy}
-    )
-    gltf = g.GLTF2(
-        asset=g.Asset(version="2.0", generator="prtkit"),
-        scene=0,
-        scenes=[g.Scene(nodes=[0])],
-        nodes=[g.Node(mesh=0, name="prtkit")],
-        meshes=[g.Mesh(name="prtkit", primitives=[prim], extras={"prtkit": info})],
-        extensionsUsed=[EXTENSION, GLOSSY_EXTENSION],
-    )
-    for key, accessor in attrs.items():  # custom attributes are not dataclass fields of pygltflib
-        setattr(gltf.meshes[0].primitives[0].attributes, key, accessor)
-    data = builder.finish(gltf)
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(data)
+    write_bake_glb(path, builder, attrs, indices, {EXTENSION: ext, GLOSSY_EXTENSION: glossy}, info)
 
 
 def wavelet_glossy_glb_info(gltf) -> dict | None:
@@ -161,21 +137,7 @@ def is_wavelet_glossy_glb(path) -> bool:
 
 def load_wavelet_glossy_glb(path) -> WaveletGlossyBake:
     """Read a glossy wavelet .glb of :func:`save_wavelet_glossy_glb`; one-line InputError naming the file otherwise."""
-    p = Path(path)
-    gltf = load_gltf(p)
-    info = wavelet_glossy_glb_info(gltf)
-    if info is None:
-        raise InputError(p, "not a prtkit glossy wavelet bake (meshes[0].extras.prtkit.basis is not wavelet_glossy)")
-    try:
-        return _read(gltf, p, info)
-    except (TypeError, AttributeError, KeyError, IndexError, ValueError, OverflowError):
-        raise InputError(p, "malformed glossy wavelet bake glTF (a field is missing or has the wrong type)") from None
-
-
-def _int(x) -> int:
-    if isinstance(x, bool) or not isinstance(x, int):
-        raise TypeError(x)
-    return x
+    return load_bake_glb(path, wavelet_glossy_glb_info, _read, "glossy wavelet", BASIS_WAVELET_GLOSSY)
 
 
 def _colour(x, p: Path, name: str) -> tuple:
@@ -200,13 +162,13 @@ def _extensions(gltf, p: Path) -> tuple:
 
 def _brdf(gltf, p: Path, ge: dict, cache: dict) -> SeparableBRDF:
     """The factored BRDF of extension ``ge``, each accessor checked before it is read."""
-    k, m = _int(ge["brdfTerms"]), _int(ge["brdfResolution"])
+    k, m = json_int(ge["brdfTerms"]), json_int(ge["brdfResolution"])
     if not 1 <= k <= MAX_BRDF_TERMS or not 4 <= m <= MAX_RESOLUTION:
         raise InputError(p, f"{GLOSSY_EXTENSION}: brdfTerms {k} (1..{MAX_BRDF_TERMS}), brdfResolution {m} "
                             f"(4..{MAX_RESOLUTION})")  # fmt: skip
     tables = []
     for name in ("brdfView", "brdfLight"):
-        index = _int(ge[name])
+        index = json_int(ge[name])
         acc = gltf.accessors[index] if 0 <= index < len(gltf.accessors or []) else None
         if acc is None or acc.count != k * m * m or acc.type != "SCALAR" or acc.componentType != _FLOAT:
             got = "none" if acc is None else f"{acc.count} {acc.type} of componentType {acc.componentType}"
@@ -236,15 +198,15 @@ def _frame_normals(gltf, p: Path, index: int, v: int, cache: dict) -> np.ndarray
 
 def _read(gltf, p: Path, info: dict) -> WaveletGlossyBake:
     prim, ext, ge = _extensions(gltf, p)
-    n, bits, rows_per = ext["cubeSize"], _int(ext["bits"]), _int(ext["channels"])
+    n, bits, rows_per = ext["cubeSize"], json_int(ext["bits"]), json_int(ext["channels"])
     mode, meta = info["mode"], info.get("meta") or {}
     try:
-        n = check_cube_size(_int(n))
+        n = check_cube_size(json_int(n))
     except ValueError as exc:
         raise InputError(p, f"{EXTENSION}.{exc}") from None
     if bits not in BITS or not isinstance(mode, str) or not mode or not isinstance(meta, dict):
         raise InputError(p, f"{EXTENSION}: bits {bits} (one of {BITS}), mode {mode!r}")
-    d0, r = ge["diffuseRow"], _int(ge["rowsPerVertex"])
+    d0, r = ge["diffuseRow"], json_int(ge["rowsPerVertex"])
     if not isinstance(d0, bool):
         raise TypeError(d0)
     brdf = _brdf(gltf, p, ge, {})
@@ -254,32 +216,18 @@ def _read(gltf, p: Path, info: dict) -> WaveletGlossyBake:
             f"{brdf.terms} + diffuseRow {int(d0)}",
         )  # fmt: skip
     diffuse, specular = _colour(ge["diffuse"], p, "diffuse"), _colour(ge["specular"], p, "specular")
-    sim = mesh_similarity(gltf, p, 0)
-    if sim is not None and sim.rotation is not None:
-        raise InputError(p, "the bake's node has a rotation: wavelet transfer does not rotate (bake it in place)")
-    if prim.attributes.POSITION is None or prim.attributes.NORMAL is None or prim.indices is None:
-        raise InputError(p, "the glossy wavelet bake's mesh needs POSITION, NORMAL and indices")
     cache: dict = {}
-    pos = read_accessor(gltf, p, prim.attributes.POSITION, cache)
-    nrm = read_accessor(gltf, p, prim.attributes.NORMAL, cache)
-    idx = read_accessor(gltf, p, prim.indices, cache)
-    if pos.ndim != 2 or pos.shape[1] != 3 or nrm.shape != pos.shape:
-        raise InputError(p, "POSITION and NORMAL must be VEC3, one NORMAL per POSITION")
-    if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer) or idx.size % 3:
-        raise InputError(p, "indices must be integer SCALARs, 3 per triangle")
-    v = _int(ext["vertices"])
+    pos, nrm, idx, sim = read_bake_mesh(gltf, p, prim, "glossy wavelet", cache)
+    v = json_int(ext["vertices"])
     # Read as V R rows of one channel (the reader's checks: counts, row indices, values), then matched to the
     # file's vertices: file vertex j gets rows ids[j] R + 0..R-1.
     t = read_transfer(gltf, p, {**ext, "vertices": v * r}, n, bits, 1, cache)
-    raw_attrs = {key: a for key, a in vars(prim.attributes).items() if a is not None}
-    name = ext.get("vertexAttribute", VERTEX_ATTRIBUTE)
-    if not isinstance(name, str):
-        raise TypeError(name)
+    raw_attrs, name = vertex_attribute(prim, ext)
     ids = vertex_numbers(gltf, p, raw_attrs, name, len(pos), v, cache)
     t = follow_vertices(t, (ids[:, None] * r + np.arange(r)[None, :]).reshape(-1), p)
     pos, nrm = (pos, nrm) if sim is None else sim.apply(pos, nrm)
     if "frameNormals" in ge:  # files before it: the frames from NORMAL
-        nrm = _frame_normals(gltf, p, _int(ge["frameNormals"]), v, cache)[ids]
+        nrm = _frame_normals(gltf, p, json_int(ge["frameNormals"]), v, cache)[ids]
     meta = {**meta, "basis": BASIS_WAVELET_GLOSSY, "cube_size": n, "bits": bits}
     bake = WaveletGlossyBake(
         pos.astype(np.float64), nrm.astype(np.float64), idx.astype(np.int64).reshape(-1, 3), t, brdf, diffuse,

@@ -6,7 +6,7 @@
 // loads neither decoder).  Files of prtkit before the extension (the arrays in the BIN chunk after every
 // bufferView, extras.prtkit.wavelet) still read.  wavelet.js re-exports both functions; isWaveletGlb is
 // asked by kinds/sniff.ts only (the viewer's one sniffing place).  The accessor reader, the extension's arrays, the node
-// placement and followVertices are exported for the glossy wavelet reader (kinds/wavelet_glossy/), whose rows
+// placement, followVertices and openBakeGlb are exported for the glossy wavelet reader (kinds/wavelet_glossy/), whose rows
 // are this extension with channels = R.
 import { glbChunks } from "../../core/glb.js";
 
@@ -29,22 +29,37 @@ export function isWaveletGlb(buf) {
 }
 
 /**
+ * The parts of a prtkit bake .glb both wavelet readers start from: its JSON and BIN chunk, extras.prtkit (whose
+ * basis must be `basis`), the first primitive and `bad`, which makes an Error naming the file.  A file that is
+ * no binary glTF, not of `basis` (named `what` in the error), compressed by an extension the viewer does not
+ * decode, or without a primitive throws.
+ * @param {ArrayBuffer} buf
+ * @param {string} name
+ * @param {string} basis
+ * @param {string} what
+ */
+export function openBakeGlb(buf, name, basis, what) {
+  const c = glbChunks(buf);
+  if (!c || !c.bin) throw new Error(`${name} is not a binary glTF with a BIN chunk`);
+  const { json, bin } = c;
+  const info = json.meshes?.[0]?.extras?.prtkit;
+  const bad = (/** @type {string} */ m) => new Error(`${name}: ${m}`);
+  if (!info || info.basis !== basis) throw bad(`not a prtkit ${what} bake`);
+  const packed = UNDECODED.find((e) => (json.extensionsUsed ?? []).includes(e));
+  if (packed) throw bad(`compressed with ${packed}, which the viewer does not decode (prtkit relight and render read it)`);
+  const prim = json.meshes[0].primitives?.[0];
+  if (!prim) throw bad("the bake's mesh has no primitive");
+  return { json, bin, info, prim, bad };
+}
+
+/**
  * Read a wavelet .glb written by prtkit (prtkit.kinds.wavelet.glb.save_wavelet_glb); Error with the reason otherwise.
  * @param {ArrayBuffer} buf
  * @param {string} name
  * @returns {import("./wavelet.js").WaveletBake}
  */
 export function readWaveletGlb(buf, name) {
-  const c = glbChunks(buf);
-  if (!c || !c.bin) throw new Error(`${name} is not a binary glTF with a BIN chunk`);
-  const { json, bin } = c;
-  const info = json.meshes?.[0]?.extras?.prtkit;
-  const bad = (/** @type {string} */ m) => new Error(`${name}: ${m}`);
-  if (!info || info.basis !== "wavelet") throw bad("not a prtkit wavelet bake");
-  const packed = UNDECODED.find((e) => (json.extensionsUsed ?? []).includes(e));
-  if (packed) throw bad(`compressed with ${packed}, which the viewer does not decode (prtkit relight and render read it)`);
-  const prim = json.meshes[0].primitives?.[0];
-  if (!prim) throw bad("the bake's mesh has no primitive");
+  const { json, bin, info, prim, bad } = openBakeGlb(buf, name, "wavelet", "wavelet");
   const ext = prim.extensions?.[PRTKIT_WAVELET_TRANSFER];
   if (!ext && !info.wavelet) {
     throw bad(`wavelet data missing: the primitive has no ${PRTKIT_WAVELET_TRANSFER} extension: a glTF tool without prtkit's extension dropped it (glTF-Transform keeps it with --config viewer/gltf-transform/gltf-transform.config.mjs); re-bake`);
@@ -62,13 +77,7 @@ export function readWaveletGlb(buf, name) {
   const t = ext ? extensionArrays(ext, reader, { M, V, C, nnz, vtype }, bad) : oldArrays(info, bin, { M, V, C, nnz, vtype }, bad);
   if (t.indptr[0] !== 0 || t.indptr[M] !== nnz) throw bad("wavelet indptr must rise from 0 to nnz");
   for (let j = 0; j < nnz; j++) if (t.rows[j] >= V * C) throw bad(`wavelet rows: a row index lies outside 0..${V * C - 1}`);
-  const positions = Float32Array.from(reader(prim.attributes?.POSITION, 3).values);
-  const normals = Float32Array.from(reader(prim.attributes?.NORMAL, 3).values);
-  const index = Uint32Array.from(reader(prim.indices, 1).values);
-  const nv = positions.length / 3;
-  if (normals.length !== positions.length) throw bad("POSITION and NORMAL must be VEC3, one NORMAL per POSITION");
-  for (let i = 0; i < index.length; i++) if (index[i] >= nv) throw bad("an index lies outside the vertices");
-  placeMesh(json, positions, bad);
+  const { positions, normals, index, nv } = readBakeMesh(json, prim, reader, bad);
   if (reader(prim.attributes?.NORMAL, 3).normalized) { // quantised normals (quantize, meshopt) back to unit length
     for (let i = 0; i < normals.length; i += 3) {
       const l = Math.hypot(normals[i], normals[i + 1], normals[i + 2]) || 1;
@@ -77,17 +86,7 @@ export function readWaveletGlb(buf, name) {
   }
   let bake = { indptr: t.indptr, rows: t.rows, values: t.values, step: t.step, nVertices: V };
   if (ext) {
-    const attr = String(ext.vertexAttribute ?? "_prtkit_vertex");
-    const key = Object.keys(prim.attributes ?? {}).find((k) => k.toLowerCase() === attr.toLowerCase());
-    if (key === undefined) throw bad(`wavelet data cannot be matched to the vertices: attribute ${attr} is missing (a tool dropped it); re-bake`);
-    const a = reader(prim.attributes[key], 2);
-    if (a.normalized || a.values.length !== 2 * nv) throw bad(`attribute ${attr} must hold one vertex number per vertex (two UNSIGNED_SHORTs)`);
-    const ids = new Uint32Array(nv);
-    for (let j = 0; j < nv; j++) {
-      const id = a.values[2 * j] + 65536 * a.values[2 * j + 1];
-      if (!Number.isInteger(id) || id < 0 || id >= V) throw bad(`attribute ${attr} must hold vertex numbers in 0..${V - 1}`);
-      ids[j] = id;
-    }
+    const ids = vertexIds(prim, ext, reader, nv, V, bad);
     bake = followVertices(bake, ids, C, M);
   } else if (nv !== V) {
     throw bad(`POSITION has ${nv} vertices, extras say ${V}`);
@@ -96,6 +95,43 @@ export function readWaveletGlb(buf, name) {
     basis: "wavelet", name, size: n, bits, channels: C, nVertices: bake.nVertices, mode: String(info.mode), meta: info.meta ?? {},
     positions, normals, index, indptr: bake.indptr, rows: bake.rows, values: bake.values, step: bake.step,
   };
+}
+
+/**
+ * The bake primitive's POSITION, NORMAL (VEC3, as stored) and indices, checked, the node's placement applied
+ * to the positions (placeMesh); `nv` the vertex count.
+ * @param {any} json @param {any} prim @param {ReturnType<typeof accessorReader>} reader @param {(m: string) => Error} bad
+ */
+export function readBakeMesh(json, prim, reader, bad) {
+  const positions = Float32Array.from(reader(prim.attributes?.POSITION, 3).values);
+  const normals = Float32Array.from(reader(prim.attributes?.NORMAL, 3).values);
+  const index = Uint32Array.from(reader(prim.indices, 1).values);
+  const nv = positions.length / 3;
+  if (normals.length !== positions.length) throw bad("POSITION and NORMAL must be VEC3, one NORMAL per POSITION");
+  for (let i = 0; i < index.length; i++) if (index[i] >= nv) throw bad("an index lies outside the vertices");
+  placeMesh(json, positions, bad);
+  return { positions, normals, index, nv };
+}
+
+/**
+ * The vertex numbers (nv, in 0..V-1) of the attribute the extension names (_prtkit_vertex by default, two
+ * UNSIGNED_SHORTs a vertex): file vertex j is the bake's vertex ids[j].
+ * @param {any} prim @param {any} ext @param {ReturnType<typeof accessorReader>} reader @param {number} nv
+ * @param {number} V @param {(m: string) => Error} bad
+ */
+export function vertexIds(prim, ext, reader, nv, V, bad) {
+  const attr = String(ext.vertexAttribute ?? "_prtkit_vertex");
+  const key = Object.keys(prim.attributes ?? {}).find((k) => k.toLowerCase() === attr.toLowerCase());
+  if (key === undefined) throw bad(`wavelet data cannot be matched to the vertices: attribute ${attr} is missing (a tool dropped it); re-bake`);
+  const a = reader(prim.attributes[key], 2);
+  if (a.normalized || a.values.length !== 2 * nv) throw bad(`attribute ${attr} must hold one vertex number per vertex (two UNSIGNED_SHORTs)`);
+  const ids = new Uint32Array(nv);
+  for (let j = 0; j < nv; j++) {
+    const id = a.values[2 * j] + 65536 * a.values[2 * j + 1];
+    if (!Number.isInteger(id) || id < 0 || id >= V) throw bad(`attribute ${attr} must hold vertex numbers in 0..${V - 1}`);
+    ids[j] = id;
+  }
+  return ids;
 }
 
 /**

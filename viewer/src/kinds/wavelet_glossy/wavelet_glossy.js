@@ -11,7 +11,7 @@
 // isWaveletGlossyGlb is asked by kinds/sniff.ts only (the viewer's one sniffing place).
 import { glbChunks } from "../../core/glb.js";
 import {
-  accessorReader, extensionArrays, followVertices, placeMesh, PRTKIT_WAVELET_TRANSFER, UNDECODED,
+  accessorReader, extensionArrays, followVertices, openBakeGlb, PRTKIT_WAVELET_TRANSFER, readBakeMesh, vertexIds,
 } from "../wavelet/wavelet_glb.js";
 
 export const PRTKIT_WAVELET_GLOSSY = "PRTKIT_wavelet_glossy";
@@ -66,16 +66,7 @@ function colour(c, what, bad) {
  * @returns {WaveletGlossyBake}
  */
 export function readWaveletGlossyGlb(buf, name) {
-  const c = glbChunks(buf);
-  if (!c || !c.bin) throw new Error(`${name} is not a binary glTF with a BIN chunk`);
-  const { json, bin } = c;
-  const info = json.meshes?.[0]?.extras?.prtkit;
-  const bad = (/** @type {string} */ m) => new Error(`${name}: ${m}`);
-  if (!info || info.basis !== "wavelet_glossy") throw bad("not a prtkit glossy wavelet bake");
-  const packed = UNDECODED.find((e) => (json.extensionsUsed ?? []).includes(e));
-  if (packed) throw bad(`compressed with ${packed}, which the viewer does not decode (prtkit relight and render read it)`);
-  const prim = json.meshes[0].primitives?.[0];
-  if (!prim) throw bad("the bake's mesh has no primitive");
+  const { json, bin, info, prim, bad } = openBakeGlb(buf, name, "wavelet_glossy", "glossy wavelet");
   const ext = prim.extensions?.[PRTKIT_WAVELET_TRANSFER], ge = prim.extensions?.[PRTKIT_WAVELET_GLOSSY];
   for (const [key, e] of [[PRTKIT_WAVELET_TRANSFER, ext], [PRTKIT_WAVELET_GLOSSY, ge]]) {
     if (!e || typeof e !== "object") {
@@ -101,24 +92,8 @@ export function readWaveletGlossyGlb(buf, name) {
   if (g.count !== K * Mb * Mb || g.componentType !== 5126) throw bad(`${PRTKIT_WAVELET_GLOSSY}.brdfView: expected ${K * Mb * Mb} FLOAT (K M M)`);
   const brdfView = Float32Array.from(g.values);
   if (!brdfView.every(Number.isFinite)) throw bad(`${PRTKIT_WAVELET_GLOSSY}.brdfView: NaN or Inf`);
-  const positions = Float32Array.from(reader(prim.attributes?.POSITION, 3).values);
-  const normals = Float32Array.from(reader(prim.attributes?.NORMAL, 3).values);
-  const index = Uint32Array.from(reader(prim.indices, 1).values);
-  const nv = positions.length / 3;
-  if (normals.length !== positions.length) throw bad("POSITION and NORMAL must be VEC3, one NORMAL per POSITION");
-  for (let i = 0; i < index.length; i++) if (index[i] >= nv) throw bad("an index lies outside the vertices");
-  placeMesh(json, positions, bad);
-  const attr = String(ext.vertexAttribute ?? "_prtkit_vertex");
-  const key = Object.keys(prim.attributes ?? {}).find((k) => k.toLowerCase() === attr.toLowerCase());
-  if (key === undefined) throw bad(`wavelet data cannot be matched to the vertices: attribute ${attr} is missing (a tool dropped it); re-bake`);
-  const a = reader(prim.attributes[key], 2);
-  if (a.normalized || a.values.length !== 2 * nv) throw bad(`attribute ${attr} must hold one vertex number per vertex (two UNSIGNED_SHORTs)`);
-  const ids = new Uint32Array(nv);
-  for (let j = 0; j < nv; j++) {
-    const id = a.values[2 * j] + 65536 * a.values[2 * j + 1];
-    if (!Number.isInteger(id) || id < 0 || id >= V) throw bad(`attribute ${attr} must hold vertex numbers in 0..${V - 1}`);
-    ids[j] = id;
-  }
+  const { positions, normals, index, nv } = readBakeMesh(json, prim, reader, bad);
+  const ids = vertexIds(prim, ext, reader, nv, V, bad);
   if (ge.frameNormals !== undefined) {
     // The normals the frames were built from (NORMAL may be quantised across the frames' seam n.z = 0).
     const f = reader(ge.frameNormals, 3);
