@@ -38,7 +38,6 @@ from ... import wavelet
 from ...errors import InputError
 from ...geometry.mesh import Mesh
 from ...io.npz import NpzReader, deterministic_npz
-from ...relight.wavelet_field import posed_cubes, resample_cubes
 from ...transfer.shadow_field import FieldOptions, sample_points
 from ...transfer.wavelet_field import WaveletFieldOptions, WaveletOcclusionField, bake_wavelet_field, sample_frames
 from .field_error import ERROR_DIGITS, probe_options
@@ -182,6 +181,9 @@ def wavelet_field_error(
 ) -> float:
     """Relative rms (solid-angle weighted) of ``field``'s look-up against an untruncated probe between its
     samples (module docstring); 0.0 when the probe sees nothing; :data:`ERROR_DIGITS` significant digits."""
+    # Imported here: the look-up pulls in scipy, and ``prtkit info`` / the kind registry read this module.
+    from ...relight.wavelet_field import posed_cubes, resample_cubes
+
     opt = probe_wavelet_options(options)
     probe = bake_wavelet_field(positions, faces, opt, threads=threads)
     pts = sample_points(probe.center, probe.radii, opt.n_theta, opt.n_phi).reshape(-1, 3)
