@@ -315,21 +315,34 @@ def _bake_texels(mesh, texels, opt, blockers, albedo, tolerance) -> TexelTransfe
     cache_ok = bouncing and n_trace * opt.rays * 16 <= HIT_CACHE_BYTES
     R = opt.rays
 
+    face_normal = scene.face_normal
+
     def shadow_block(lo, hi):
-        vis, idx, prim, u, v, _ = tracer.front_hit_rays(lo, hi)
-        back = (~vis).sum(1) - np.bincount(idx // R, minlength=hi - lo)
-        s_local = ray_sums(vis, y_local)
-        hits = ((idx // R).astype(np.int32) + lo, prim.astype(np.int32), u, v) if cache_ok else None
-        return s_local, back, hits
+        # The block's transfer is finished here, in the worker (rows are independent: the same bytes as one
+        # whole-array rotation), so the serial tail after the trace is only the refill.
+        if cache_ok:
+            vis, idx, prim, u, v, _ = tracer.front_hit_rays(lo, hi)
+            back = (~vis).sum(1) - np.bincount(idx // R, minlength=hi - lo)
+            hits = ((idx // R).astype(np.int32) + lo, prim.astype(np.int32), u, v)
+        else:  # shadows only: count the back hits, gather nothing for bounces
+            o, d = tracer._block_rays(lo, hi)
+            prim = tracer.scene.intersect(o, d, tracer.tfar)[0]
+            vis = (prim < 0).reshape(hi - lo, R)
+            idx = np.flatnonzero(prim >= 0)
+            n, dd = face_normal[prim[idx]], d[idx]
+            front = (n[:, 0] * dd[:, 0] + n[:, 1] * dd[:, 1]) + n[:, 2] * dd[:, 2] < 0  # as Tracer.front_hit_rays
+            back = np.bincount(idx[~front] // R, minlength=hi - lo)
+            hits = None
+        t_sh = sh.rotate_euler_yxy(ray_sums(vis, y_local), alpha[lo:hi], beta[lo:hi], gamma[lo:hi]) / R
+        return (rho_all[lo:hi, :, None] * t_sh[:, None, :]).astype(np.float32), back, hits
 
     with progress(n_trace * R, "texel shadow rays", unit="ray", quiet=opt.quiet) as bar:
         out = run_blocks(shadow_block, blocks, threads, bar, R)
-    s_local = np.vstack([o[0] for o in out])
+    direct = np.concatenate([o[0] for o in out])
     back = np.concatenate([o[1] for o in out])
     hit_cache = [o[2] for o in out] if cache_ok else None
+    del out
     buried = back[:n_tex] > tolerance * R
-    t_sh = sh.rotate_euler_yxy(s_local, alpha, beta, gamma) / R
-    direct = (rho_all[:, :, None] * t_sh[:, None, :]).astype(np.float32)
     direct[:n_tex] = refill_buried(texels, direct[:n_tex], buried)
     sets["shadowed"] = direct[:n_tex]
     stats.update(rays_per_texel=R, ray_epsilon=eps, traced=n_trace, buried=int(buried.sum()))
