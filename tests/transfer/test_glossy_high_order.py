@@ -376,8 +376,7 @@ def test_cpca_of_order_10_matrices_relights_without_decompressing(bake10):
     pca(np.random.default_rng(0).normal(size=(2, 1000)), 3)
     _, probe = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    if probe > 2 << 20:
-        pytest.skip("prtkit.compress.pca pads to a d x d identity (fixed by /tmp/h/glossy-order10-wiring.patch)")
+    assert probe <= 2 << 20, f"prtkit.compress.pca padded its components to a d x d identity ({probe} bytes)"
     L = _light10()
     want = relight_glossy_bake(bake10, L, EYE)
     full = compress_bake(bake10, clusters=1, pca=bake10.n_vertices - 1)
