@@ -85,6 +85,38 @@ def local_table(field: OcclusionField) -> np.ndarray:
     return field.local
 
 
+def grid_coordinates(points, center, radii, n_theta: int, n_phi: int):
+    """Where ``points`` (N, 3) fall in a field's sample grid (the look-up of every field kind: occlusion, wavelet,
+    source): distances d (N,) from ``center`` and directions u (N, 3) (+Y at the centre), the radii (S,) float64,
+    the shell cell (i0, fx) linear in log r (clamped inside the first shell), the polar cell (j0, fy) and the
+    azimuth cell (k0, k1, fz) wrapping around.
+
+    >>> d, u, r, (i0, fx), (j0, fy), (k0, k1, fz) = grid_coordinates([[0.0, 2.0, 0.0]], np.zeros(3), [1.0, 4.0], 3, 4)
+    >>> d.tolist(), i0.tolist(), fx.tolist(), j0.tolist(), fy.tolist()  # log 2 is half way to log 4; the pole
+    ([2.0], [0], [0.5], [0], [0.0])
+    """
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    t_count, p_count = n_theta, n_phi
+    radii = np.asarray(radii, dtype=np.float64)
+    s_count = len(radii)
+    q = p - center
+    d = np.sqrt((q[:, 0] * q[:, 0] + q[:, 1] * q[:, 1]) + q[:, 2] * q[:, 2])
+    safe = d > 0.0
+    u = np.where(safe[:, None], q / np.where(safe, d, 1.0)[:, None], np.array([0.0, 1.0, 0.0]))
+    x = np.interp(np.log(np.maximum(d, radii[0])), np.log(radii), np.arange(s_count, dtype=np.float64))
+    i0 = np.minimum(np.floor(x).astype(np.int64), s_count - 2)
+    fx = x - i0
+    y = np.arccos(np.clip(u[:, 1], -1.0, 1.0)) / np.pi * (t_count - 1)
+    j0 = np.minimum(np.floor(y).astype(np.int64), t_count - 2)
+    fy = y - j0
+    z = np.mod(np.arctan2(u[:, 2], u[:, 0]), 2.0 * np.pi) / (2.0 * np.pi) * p_count
+    k0f = np.floor(z)
+    fz = z - k0f
+    k0 = k0f.astype(np.int64) % p_count
+    k1 = (k0 + 1) % p_count
+    return d, u, radii, (i0, fx), (j0, fy), (k0, k1, fz)
+
+
 def field_occlusion(field: OcclusionField, points) -> np.ndarray:
     """O (N, n^2) float64: the SH of the directions ``field``'s object blocks, at ``points`` (N, 3) of its frame.
 
@@ -100,22 +132,7 @@ def field_occlusion(field: OcclusionField, points) -> np.ndarray:
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     coeffs = local_table(field)
     s_count, t_count, p_count, n2 = coeffs.shape
-    q = p - field.center
-    d = np.sqrt((q[:, 0] * q[:, 0] + q[:, 1] * q[:, 1]) + q[:, 2] * q[:, 2])
-    safe = d > 0.0
-    u = np.where(safe[:, None], q / np.where(safe, d, 1.0)[:, None], np.array([0.0, 1.0, 0.0]))
-    radii = np.asarray(field.radii, dtype=np.float64)
-    x = np.interp(np.log(np.maximum(d, radii[0])), np.log(radii), np.arange(s_count, dtype=np.float64))
-    i0 = np.minimum(np.floor(x).astype(np.int64), s_count - 2)
-    fx = x - i0
-    y = np.arccos(np.clip(u[:, 1], -1.0, 1.0)) / np.pi * (t_count - 1)
-    j0 = np.minimum(np.floor(y).astype(np.int64), t_count - 2)
-    fy = y - j0
-    z = np.mod(np.arctan2(u[:, 2], u[:, 0]), 2.0 * np.pi) / (2.0 * np.pi) * p_count
-    k0f = np.floor(z)
-    fz = z - k0f
-    k0 = k0f.astype(np.int64) % p_count
-    k1 = (k0 + 1) % p_count
+    d, u, radii, (i0, fx), (j0, fy), (k0, k1, fz) = grid_coordinates(p, field.center, field.radii, t_count, p_count)
     out = np.zeros((len(p), n2))
     for di, wi in ((0, 1.0 - fx), (1, fx)):
         for dj, wj in ((0, 1.0 - fy), (1, fy)):
@@ -192,4 +209,4 @@ def field_visibility(points, blockers, order: int, chunk: int = 8192) -> np.ndar
     return vis
 
 
-__all__ = ["field_occlusion", "field_visibility", "posed_occlusion", "product_rows"]
+__all__ = ["field_occlusion", "field_visibility", "grid_coordinates", "posed_occlusion", "product_rows"]

@@ -34,6 +34,7 @@ import numpy as np
 
 from .. import wavelet
 from ..transfer.wavelet_field import WaveletOcclusionField, direction_frames
+from .shadow_field import grid_coordinates
 
 _PIXELS: dict[int, tuple[weakref.ref, np.ndarray]] = {}
 #: Floats per work chunk of the numpy fallback (bounds its memory).
@@ -69,22 +70,7 @@ def lookup_plan(field: WaveletOcclusionField, local):
     the frames F(u) (N, 3, 3): the interpolation of :func:`~prtkit.relight.wavelet_field.field_cubes`."""
     p = np.asarray(local, dtype=np.float64).reshape(-1, 3)
     s_count, t_count, p_count, _ = field.indices.shape
-    q = p - field.center
-    d = np.sqrt((q[:, 0] * q[:, 0] + q[:, 1] * q[:, 1]) + q[:, 2] * q[:, 2])
-    safe = d > 0.0
-    u = np.where(safe[:, None], q / np.where(safe, d, 1.0)[:, None], np.array([0.0, 1.0, 0.0]))
-    radii = np.asarray(field.radii, dtype=np.float64)
-    x = np.interp(np.log(np.maximum(d, radii[0])), np.log(radii), np.arange(s_count, dtype=np.float64))
-    i0 = np.minimum(np.floor(x).astype(np.int64), s_count - 2)
-    fx = x - i0
-    y = np.arccos(np.clip(u[:, 1], -1.0, 1.0)) / np.pi * (t_count - 1)
-    j0 = np.minimum(np.floor(y).astype(np.int64), t_count - 2)
-    fy = y - j0
-    z = np.mod(np.arctan2(u[:, 2], u[:, 0]), 2.0 * np.pi) / (2.0 * np.pi) * p_count
-    k0f = np.floor(z)
-    fz = z - k0f
-    k0 = k0f.astype(np.int64) % p_count
-    k1 = (k0 + 1) % p_count
+    d, u, radii, (i0, fx), (j0, fy), (k0, k1, fz) = grid_coordinates(p, field.center, field.radii, t_count, p_count)
     ids = np.empty((len(p), 2, 4), np.int64)
     sw = np.empty((len(p), 2, 4))
     shrink = np.empty((len(p), 2))
