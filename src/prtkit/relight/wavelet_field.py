@@ -47,6 +47,7 @@ from scipy import sparse
 
 from .. import wavelet
 from ..transfer.wavelet_field import WaveletOcclusionField, direction_frames
+from ..wavelet.texel_kernel import texel_kernel
 from ..wavelet.triple import shared_triple_product
 from .shadow_field import grid_coordinates
 from .wavelet_lookup import blocker_culls, horizon_planes, lookup_plan, posed_lookup
@@ -142,6 +143,8 @@ def _kernel():
     except ImportError:  # pragma: no cover - numba is in the lock file
         return None
 
+    texel = texel_kernel()
+
     @nb.njit(parallel=True, cache=True, nogil=True)
     def resample(c, frames, shrink, d, w, n, cone, centres, out):  # pragma: no cover - compiled
         rows, m = out.shape
@@ -160,39 +163,11 @@ def _kernel():
                     for j in range(s2):
                         q = p * s2 + j
                         dx, dy, dz = d[q, 0], d[q, 1], d[q, 2]
-                        # M^T d, then the perspective scale; then prtkit.wavelet.cube.direction_to_texel, written out
+                        # M^T d, then the perspective scale
                         gx = -(((dx * m00 + dy * m10) + dz * m20) * k)
                         gy = (dx * m01 + dy * m11) + dz * m21
                         gz = ((dx * m02 + dy * m12) + dz * m22) * k
-                        ax, ay, az = abs(gx), abs(gy), abs(gz)
-                        if ax >= ay and ax >= az:
-                            face = 0 if gx > 0 else 1
-                        elif ay >= az:
-                            face = 2 if gy > 0 else 3
-                        else:
-                            face = 4 if gz > 0 else 5
-                        if face == 0:
-                            sc = -gz
-                        elif face == 1:
-                            sc = gz
-                        elif face == 4:
-                            sc = gx
-                        elif face == 5:
-                            sc = -gx
-                        else:
-                            sc = gx
-                        if face == 2:
-                            tc = gz
-                        elif face == 3:
-                            tc = -gz
-                        else:
-                            tc = -gy
-                        ma = ax if face < 2 else (ay if face < 4 else az)
-                        if ma == 0.0:
-                            ma = 1.0
-                        col = min(max(int(np.floor(0.5 * (sc / ma + 1.0) * n)), 0), n - 1)
-                        row = min(max(int(np.floor(0.5 * (tc / ma + 1.0) * n)), 0), n - 1)
-                        acc = acc + c[b, (face * n + row) * n + col] * w[p, j]
+                        acc = acc + c[b, texel(gx, gy, gz, n)] * w[p, j]
                     out[b, p] = acc
 
     return resample

@@ -34,6 +34,7 @@ import numpy as np
 
 from .. import wavelet
 from ..transfer.wavelet_field import WaveletOcclusionField, direction_frames
+from ..wavelet.texel_kernel import texel_kernel
 from .shadow_field import grid_coordinates
 
 _PIXELS: dict[int, tuple[weakref.ref, np.ndarray]] = {}
@@ -197,35 +198,7 @@ def _kernel():
     except ImportError:  # pragma: no cover - numba is in the lock file
         return None
 
-    @nb.njit(cache=True, nogil=True)
-    def texel(gx, gy, gz, n):  # pragma: no cover - compiled; prtkit.wavelet.cube.direction_to_texel, written out
-        ax, ay, az = abs(gx), abs(gy), abs(gz)
-        if ax >= ay and ax >= az:
-            face = 0 if gx > 0 else 1
-        elif ay >= az:
-            face = 2 if gy > 0 else 3
-        else:
-            face = 4 if gz > 0 else 5
-        if face == 0:
-            sc = -gz
-        elif face == 1:
-            sc = gz
-        elif face == 5:
-            sc = -gx
-        else:
-            sc = gx
-        if face == 2:
-            tc = gz
-        elif face == 3:
-            tc = -gz
-        else:
-            tc = -gy
-        ma = ax if face < 2 else (ay if face < 4 else az)
-        if ma == 0.0:
-            ma = 1.0
-        col = min(max(int(np.floor(0.5 * (sc / ma + 1.0) * n)), 0), n - 1)
-        row = min(max(int(np.floor(0.5 * (tc / ma + 1.0) * n)), 0), n - 1)
-        return (face * n + row) * n + col
+    texel = texel_kernel()
 
     @nb.njit(parallel=True, cache=True, nogil=True)
     def lookup(pix, ids, sw, ws, shrink, frames, d, w, n, cone, hz, centres, skip, out):  # pragma: no cover - compiled
