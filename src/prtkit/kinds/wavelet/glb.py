@@ -42,6 +42,7 @@ from .glb_transfer import (
     VERTEX_ATTRIBUTE,
     add_transfer,
     follow_vertices,
+    json_int,
     read_transfer,
     vertex_numbers,
 )
@@ -214,17 +215,6 @@ def load_bake_glb(path, info_of, read, what: str, basis: str):
         return read(gltf, p, info)
     except (TypeError, AttributeError, KeyError, IndexError, ValueError, OverflowError):
         raise InputError(p, f"malformed {what} bake glTF (a field is missing or has the wrong type)") from None
-
-
-def json_int(x) -> int:
-    """``x`` when it is a JSON integer (not a bool), else TypeError (which the readers report as malformed).
-
-    >>> json_int(3)
-    3
-    """
-    if isinstance(x, bool) or not isinstance(x, int):
-        raise TypeError(x)
-    return x
 
 
 def read_bake_mesh(gltf, p: Path, prim, what: str, cache: dict) -> tuple:

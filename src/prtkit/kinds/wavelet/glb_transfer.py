@@ -85,7 +85,12 @@ def add_transfer(builder: GlbBuilder, t: SparseTransfer) -> tuple[int, dict]:
     return vertex, ext
 
 
-def _int(x) -> int:
+def json_int(x) -> int:
+    """``x`` when it is a JSON integer (not a bool), else TypeError (which the readers report as malformed).
+
+    >>> json_int(3)
+    3
+    """
     if isinstance(x, bool) or not isinstance(x, int):
         raise TypeError(x)
     return x
@@ -112,7 +117,7 @@ def read_transfer(gltf, p: Path, ext: dict, n: int, bits: int, channels: int, ca
     >>> bool(np.array_equal(back.to_dense(), t.to_dense()))
     True
     """
-    v, nnz = _int(ext["vertices"]), _int(ext["nnz"])
+    v, nnz = json_int(ext["vertices"]), json_int(ext["nnz"])
     check_limit("mesh_elements", v, "vertices", p)
     m = 6 * n * n
     if not 0 <= nnz <= v * channels * m:
@@ -123,7 +128,7 @@ def read_transfer(gltf, p: Path, ext: dict, n: int, bits: int, channels: int, ca
         want |= {"rows": (nnz, "SCALAR", _UINT), "values": (-(-nnz // per), kind, ctype)}
     arrays = {}
     for name, (count, typ, comp) in want.items():
-        index = _int(ext[name])
+        index = json_int(ext[name])
         acc = gltf.accessors[index] if 0 <= index < len(gltf.accessors or []) else None
         if acc is None or acc.count != count or acc.type != typ or acc.componentType != comp or acc.normalized:
             got = "none" if acc is None else f"{acc.count} {acc.type} of componentType {acc.componentType}"
@@ -215,5 +220,5 @@ def follow_vertices(t: SparseTransfer, ids: np.ndarray, p: Path) -> SparseTransf
     return SparseTransfer(t.size, ids.size, c, t.bits, indptr, new_rows[sort].astype(np.int32), values, step)
 
 
-__all__ = ["EXTENSION", "VERTEX_ATTRIBUTE", "CONFIG_HINT", "add_transfer", "read_transfer", "vertex_numbers",
-           "follow_vertices"]  # fmt: skip
+__all__ = ["EXTENSION", "VERTEX_ATTRIBUTE", "CONFIG_HINT", "add_transfer", "json_int", "read_transfer",
+           "vertex_numbers", "follow_vertices"]  # fmt: skip
