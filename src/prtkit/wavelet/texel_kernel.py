@@ -18,13 +18,14 @@ True
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import cache
 
 import numpy as np
 
 
 @cache
-def texel_kernel():
+def texel_kernel() -> Callable[[float, float, float, int], int]:
     """``texel(gx, gy, gz, n) -> int``: the flat index (face N + row) N + column of direction g on an N cube.
 
     g is in OpenGL's cube-map frame, g = (-x, y, z) of a prtkit direction (``direction_to_face``), so a
@@ -34,8 +35,7 @@ def texel_kernel():
     """
     import numba as nb
 
-    @nb.njit(cache=True, nogil=True)
-    def texel(gx, gy, gz, n):  # pragma: no cover - compiled; direction_to_texel, written out
+    def texel(gx: float, gy: float, gz: float, n: int) -> int:  # pragma: no cover - compiled; direction_to_texel
         ax, ay, az = abs(gx), abs(gy), abs(gz)
         if ax >= ay and ax >= az:
             face = 0 if gx > 0 else 1
@@ -64,4 +64,5 @@ def texel_kernel():
         row = min(max(int(np.floor(0.5 * (tc / ma + 1.0) * n)), 0), n - 1)
         return (face * n + row) * n + col
 
-    return texel
+    compiled: Callable[[float, float, float, int], int] = nb.njit(cache=True, nogil=True)(texel)
+    return compiled

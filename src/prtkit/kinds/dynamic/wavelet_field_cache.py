@@ -44,6 +44,8 @@ from .field_error import ERROR_DIGITS, probe_options
 
 WAVELET_FIELDS_CACHE_VERSION = 1
 SUFFIX = ".wfields.npz"
+#: The wavelet source fields' cache (:mod:`.wavelet_sources`), in this layout: one entry per colour channel.
+SOURCES_SUFFIX = ".wsources.npz"
 #: The members of field J (the cache's only other member is ``version``).
 MEMBER = re.compile(r"(key|center|bound|radii|indices|values|size|error)_(\d+)")
 _NEEDED = {"key", "center", "bound", "radii", "indices", "values", "size"}

@@ -1,7 +1,8 @@
 """The shadow-field cache kind, described by ``prtkit info``: ``SCENE.fields.npz`` (SH occlusion fields,
 :mod:`prtkit.kinds.dynamic.fields`), ``SCENE.wfields.npz`` (Haar wavelet fields, ``dynamic.wavelet_field_cache``)
 and ``SCENE.sources.npz`` (the emissive meshes' source radiance fields, :mod:`prtkit.kinds.dynamic.sources`: the
-SH layout, one entry per colour channel).
+SH layout, one entry per colour channel), and ``SCENE.wsources.npz`` (their wavelet twins,
+:mod:`prtkit.kinds.dynamic.wavelet_sources`: the wavelet layout, one entry per channel).
 
 Its capabilities are empty: it is the cache of ``prtkit animate --shadows fields``, not a bake, so
 relight, render, view, compress and the rest refuse it in one line that names it.
@@ -23,6 +24,7 @@ from ..base import BakeKind
 from ..dynamic.fields import FIELDS_CACHE_VERSION, load_fields_cache
 from ..dynamic.sources import CHANNELS, sources_cache_path
 from ..dynamic.wavelet_field_cache import MEMBER as WAVELET_MEMBER
+from ..dynamic.wavelet_field_cache import SOURCES_SUFFIX as WAVELET_SOURCES_SUFFIX
 from ..dynamic.wavelet_field_cache import SUFFIX as WAVELET_SUFFIX
 from ..dynamic.wavelet_field_cache import WAVELET_FIELDS_CACHE_VERSION, load_wavelet_fields_cache
 
@@ -43,8 +45,8 @@ def sniff(path: Path) -> bool:
     """
     p = Path(path)
     name = p.name.lower()
-    member = WAVELET_MEMBER if name.endswith(WAVELET_SUFFIX) else MEMBER
-    if not any(name.endswith(s) for s in (SUFFIX, WAVELET_SUFFIX, SOURCES_SUFFIX)) or not p.is_file():
+    member = WAVELET_MEMBER if name.endswith((WAVELET_SUFFIX, WAVELET_SOURCES_SUFFIX)) else MEMBER
+    if not name.endswith((SUFFIX, WAVELET_SUFFIX, SOURCES_SUFFIX, WAVELET_SOURCES_SUFFIX)) or not p.is_file():
         return False
     try:
         with NpzReader(p) as z:
@@ -70,7 +72,7 @@ def load(path) -> dict:
     True
     """
     p = Path(path)
-    if p.name.lower().endswith(WAVELET_SUFFIX):
+    if p.name.lower().endswith((WAVELET_SUFFIX, WAVELET_SOURCES_SUFFIX)):
         return load_wavelet_fields_cache(p)
     return load_fields_cache(p)
 
@@ -124,7 +126,7 @@ def describe(path, fields: dict) -> dict:
     """
     if Path(path).name.lower().endswith(WAVELET_SUFFIX):
         return describe_wavelet(path, fields)
-    if Path(path).name.lower().endswith(SOURCES_SUFFIX):
+    if Path(path).name.lower().endswith((SOURCES_SUFFIX, WAVELET_SOURCES_SUFFIX)):
         return describe_sources(path, fields)
     items = sorted(fields.items())
     return {
@@ -146,8 +148,9 @@ def describe(path, fields: dict) -> dict:
 def describe_sources(path, fields: dict) -> dict:
     """What ``prtkit info`` prints for a source-field cache (``SCENE.sources.npz``): per source (its entries
     ``<key>:r``, ``:g``, ``:b``) its order, grid (shells, polar and azimuth samples, n^2), shell radii, bound, bytes
-    (three float32 channel tables) and key.  InputError naming the file for an entry that is no source's channel
-    or a source without all three.
+    (three float32 channel tables) and key; for ``SCENE.wsources.npz`` the cube size and kept terms instead of
+    the order, the grid ending in the terms (int32 indices and float32 values per channel).  InputError naming
+    the file for an entry that is no source's channel or a source without all three.
 
     Examples
     --------
@@ -169,15 +172,19 @@ def describe_sources(path, fields: dict) -> dict:
         if len(chans) != len(CHANNELS):
             raise InputError(path, f"source {key[:12]} has channels {''.join(sorted(chans))}, not {CHANNELS}")
     firsts = [chans[CHANNELS[0]] for _, chans in items]
+    wavelets = Path(path).name.lower().endswith(WAVELET_SOURCES_SUFFIX)
+    if wavelets:
+        head = {"basis": "wavelet", "version": WAVELET_FIELDS_CACHE_VERSION, "sources": len(items)}
+        head.update(cube_size=sorted({f.size for f in firsts}), terms=sorted({f.terms for f in firsts}))
+    else:
+        head = {"basis": "sh", "version": FIELDS_CACHE_VERSION, "sources": len(items)}
+        head.update(order=sorted({f.order for f in firsts}))
     return {
         "file": str(path),
         "kind": "source-field cache",
-        "basis": "sh",
-        "version": FIELDS_CACHE_VERSION,
-        "sources": len(items),
-        "order": sorted({f.order for f in firsts}),
+        **head,
         "channels": CHANNELS,
-        "grids": [list(f.coeffs.shape) for f in firsts],
+        "grids": [list(f.indices.shape if wavelets else f.coeffs.shape) for f in firsts],
         "radii": [[round(float(f.radii[0]), 6), round(float(f.radii[-1]), 6)] for f in firsts],
         "source_bytes": [sum(c.nbytes for c in chans.values()) for _, chans in items],
         "bytes": sum(c.nbytes for _, chans in items for c in chans.values()),

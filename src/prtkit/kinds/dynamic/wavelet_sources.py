@@ -1,0 +1,169 @@
+"""Dynamic scenes with wavelet shadow fields lit by shaped local lights: wavelet source radiance fields
+(Zhou et al. 2005, sections 3.2, 4 and 5, in Haar wavelets).
+
+The ``--basis wavelet`` twin of :mod:`prtkit.kinds.dynamic.sources`: the same sources (every mesh node with an
+emissive triangle, :func:`~prtkit.kinds.dynamic.sources.scene_emission`), each source's radiance field baked
+once in its own frame on the wavelet occlusion fields' grid
+(:func:`prtkit.transfer.wavelet_source_field.bake_wavelet_source_field`), one per distinct mesh and emission,
+cached beside the scene in ``<scene>.wsources.npz``: the layout of the wavelet-field cache
+(:mod:`.wavelet_field_cache`, read back by its checked reader), one entry per colour channel under
+``<key>:<c>``, the key a hash of the mesh, its emission and sides, and the options.
+
+:func:`shade_frame_wavelet_sources` is what the sources add to a frame of
+:func:`~prtkit.kinds.dynamic.wavelet_fields.shade_frame_wavelet`: for each receiver and each source other than
+itself, the source's radiance cube looked up at the receiver's vertices and resampled into its frame, times
+the visibility of every *other* object's wavelet field, summed with the receiver's own wavelet transfer over
+the texels (:func:`prtkit.relight.wavelet_source_field.shade_wavelet_source`), times the albedo.  Not included,
+as for SH sources: a source lighting itself and the glow of its own surface.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import InputError, OutputError
+from ...geometry.mesh import Mesh
+from ...io.atomic import atomic_write_bytes
+from ...progress import progress
+from ...relight.dynamic import rigid_parts
+from ...relight.wavelet_source_field import shade_wavelet_source
+from ...transfer.wavelet_field import WaveletFieldOptions
+from ...transfer.wavelet_source_field import WaveletSourceField, bake_wavelet_source_field
+from .scene import PreparedScene
+from .sources import CHANNELS, scene_emission, source_key
+from .wavelet_field_cache import SOURCES_SUFFIX, OtherVersion, load_wavelet_fields_cache, wavelet_fields_npz
+from .wavelet_fields import WaveletScene
+
+
+def wavelet_sources_cache_path(path) -> Path:
+    """``<scene>.wsources.npz`` beside the scene.
+
+    >>> wavelet_sources_cache_path("/data/room.glb").as_posix()
+    '/data/room.wsources.npz'
+    """
+    p = Path(path)
+    return p.with_name(p.stem + SOURCES_SUFFIX)
+
+
+def _load(p: Path) -> dict:
+    if not p.exists() and not p.is_symlink():
+        return {}
+    try:
+        return {k: f for k, (f, _) in load_wavelet_fields_cache(p).items()}
+    except OtherVersion:
+        return {}
+    except InputError as exc:
+        line = " ".join(str(exc).splitlines())
+        print(f"prtkit: warning: {line}; baking the wavelet source fields again", file=sys.stderr)
+        return {}
+
+
+def prepare_wavelet_sources(
+    prepared: PreparedScene,
+    options: WaveletFieldOptions,
+    cache: bool = True,
+    threads: int | None = None,
+    quiet: bool = True,
+) -> list[WaveletSourceField | None]:
+    """Each object's wavelet source radiance field in node order (None for an object that emits nothing).
+
+    options : the sampling, as the scene's wavelet occlusion fields take it (the same cube size).  With ``cache``
+    the fields are read from and written to :func:`wavelet_sources_cache_path`; ``prepared.stats["sources"]``
+    says "hit", "miss", "not written" or "none".  InputError naming the scene for a bad emissive material.
+    """
+    opt = options.check()
+    keys: list[str | None] = []
+    wanted: dict[str, tuple[Mesh, np.ndarray, np.ndarray]] = {}
+    for o, e in zip(prepared.objects, scene_emission(prepared)):
+        key = None
+        if e is not None:
+            key = "wavelet:" + source_key(o.mesh, e[0], e[1], opt)  # type: ignore[arg-type]  # options.fields()
+            wanted[key] = (o.mesh, e[0], e[1])
+        keys.append(key)
+    if not wanted:
+        prepared.stats["sources"] = "none"
+        return [None] * len(prepared.objects)
+    cp = wavelet_sources_cache_path(prepared.scene.path)
+    stored = _load(cp) if cache else {}
+    have: dict[str, WaveletSourceField] = {}
+    for k in wanted:
+        names = [f"{k}:{c}" for c in CHANNELS]
+        if all(e in stored for e in names):
+            have[k] = WaveletSourceField([stored[e] for e in names])
+    todo = [k for k in wanted if k not in have]
+    with progress(len(todo), "bake wavelet source fields", unit="field", quiet=quiet or not todo) as bar:
+        for k in todo:
+            mesh, emission, two = wanted[k]
+            have[k] = bake_wavelet_source_field(mesh.positions, mesh.faces, emission, opt, two, threads=threads)
+            bar.update(1)
+    prepared.stats["sources"] = "miss" if todo else "hit"
+    if cache and todo:
+        entries = dict(stored)
+        for k, f in have.items():
+            entries.update({f"{k}:{c}": ch for c, ch in zip(CHANNELS, f.channels)})
+        try:
+            atomic_write_bytes(cp, wavelet_fields_npz(entries))
+        except OutputError:
+            prepared.stats["sources"] = "not written"
+    return [have[k] if k is not None else None for k in keys]
+
+
+def shade_frame_wavelet_sources(
+    prepared: PreparedScene, ws: WaveletScene, sources: list[WaveletSourceField | None], t: float
+) -> np.ndarray:
+    """The radiance (V, 3) the scene's sources add at time ``t``, every vertex in node order, shadowed by the
+    other objects' wavelet fields ``ws.fields``; ValueError when a list's length is not one per object or a
+    source's cube size is not ``ws.size``."""
+    n = len(prepared.objects)
+    if len(sources) != n or len(ws.fields) != n:
+        raise ValueError(f"sources, ws.fields: expected one per object ({n})")
+    for src in sources:
+        if src is not None and src.size != ws.size:
+            raise ValueError(f"sources: a field of cube size {src.size} in a scene of cube size {ws.size}")
+    world = prepared.scene.world_matrices(t)
+    placed = []
+    for o in prepared.objects:
+        try:
+            placed.append(rigid_parts(world[o.node]))
+        except ValueError as exc:
+            raise InputError(prepared.scene.path, f"node {o.node}: {exc}") from None
+    out = []
+    for i, (o, (rot, trans, scale)) in enumerate(zip(prepared.objects, placed)):
+        pts = o.mesh.positions
+        b = np.zeros((len(pts), 3))
+        # Object k in receiver i's frame: x_i = R_i^T (R_k s_k p + t_k - t_i) / s_i.
+        pose = [(rot.T @ r, (tk - trans) @ rot / scale, sk / scale) for r, tk, sk in placed]
+        for j, src in enumerate(sources):
+            if src is None or j == i:
+                continue
+            blockers = [(f, *pose[k]) for k, f in enumerate(ws.fields) if k not in (i, j) and f is not None]
+            b += shade_wavelet_source(ws.transfers[i], pts, o.mesh.normals, src, pose[j], blockers)
+        out.append(b if o.albedo is None else b * o.albedo)
+    return np.vstack(out)
+
+
+def animate_wavelet_sources(
+    prepared: PreparedScene, ws: WaveletScene, sources: list[WaveletSourceField | None], times, quiet: bool = True
+) -> np.ndarray:
+    """The radiance (F, V, 3) the sources add at every time of ``times`` (F,), to add to the frames of
+    :func:`~prtkit.kinds.dynamic.wavelet_fields.animate_wavelet_fields`.  Zeros, at no cost, without sources."""
+    ts = np.asarray(times, dtype=float).ravel()
+    out = np.zeros((len(ts), prepared.n_vertices, 3))
+    if all(s is None for s in sources):
+        return out
+    with progress(len(ts), "shade wavelet source fields", unit="frame", quiet=quiet) as bar:
+        for k, t in enumerate(ts):
+            out[k] = shade_frame_wavelet_sources(prepared, ws, sources, float(t))
+            bar.update(1)
+    return out
+
+
+__all__ = [
+    "animate_wavelet_sources",
+    "prepare_wavelet_sources",
+    "shade_frame_wavelet_sources",
+    "wavelet_sources_cache_path",
+]
