@@ -42,7 +42,6 @@ from __future__ import annotations
 import hashlib
 import math
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -52,11 +51,12 @@ from ...geometry.mesh import Mesh
 from ...io.atomic import atomic_write_bytes
 from ...io.npz import NpzReader, deterministic_npz
 from ...progress import progress
-from ...relight.dynamic import LocalLight, rigid_parts
+from ...relight.dynamic import LocalLight
 from ...relight.shadow_field import field_visibility
 from ...transfer.shadow_field import FieldOptions, OcclusionField, bake_occlusion_field
+from .clip import Frames, object_poses, read_cache, scene_faces, shade_frames
 from .field_error import field_error
-from .scene import Frames, PreparedScene, scene_lights, shade_object
+from .scene import PreparedScene, scene_lights, shade_object
 
 FIELDS_CACHE_VERSION = 2
 _MEMBER = re.compile(r"(key|center|bound|radii|coeffs|error)_(\d+)")
@@ -184,16 +184,7 @@ def read_fields_cache(p: Path, options: FieldOptions) -> dict[str, OcclusionFiel
 def _load_cache(p: Path, options: FieldOptions) -> dict[str, tuple[OcclusionField, float | None]]:
     """The cached fields, or none: silently for another version's cache (its keys differ anyway), with one
     line of warning when the file is there but not sound."""
-    if not p.exists() and not p.is_symlink():
-        return {}
-    try:
-        return load_fields_cache(p, options)
-    except _OtherVersion:
-        return {}
-    except InputError as exc:
-        line = " ".join(str(exc).splitlines())
-        print(f"prtkit: warning: {line}; baking the shadow fields again", file=sys.stderr)
-        return {}
+    return read_cache(p, lambda q: load_fields_cache(q, options), _OtherVersion, "shadow fields")
 
 
 def fields_npz(fields: dict[str, OcclusionField], errors: dict[str, float] | None = None) -> bytes:
@@ -307,12 +298,7 @@ def shade_frame_fields(
     world = prepared.scene.world_matrices(t)
     local = scene_lights(prepared.scene, world) if lights is None else lights
     order = prepared.order
-    placed = []
-    for o in prepared.objects:
-        try:
-            placed.append(rigid_parts(world[o.node]))
-        except ValueError as exc:
-            raise InputError(prepared.scene.path, f"node {o.node}: {exc}") from None
+    placed = object_poses(prepared, t)
     rad, pos = [], []
     for i, (o, (rot, trans, scale)) in enumerate(zip(prepared.objects, placed)):
         pts = o.mesh.positions
@@ -351,19 +337,8 @@ def animate_fields(
     >>> fr.radiance.shape, fr.times.tolist()
     ((2, 12, 3), [0.0, 1.0])
     """
-    ts = np.asarray(times, dtype=float).ravel()
-    rad, pos = [], []
-    with progress(len(ts), "shade frames", unit="frame", quiet=quiet) as bar:
-        for t in ts:
-            r, q = shade_frame_fields(prepared, fields, light, float(t), lights)
-            rad.append(r)
-            pos.append(q)
-            bar.update(1)
-    faces, base = [], 0
-    for o in prepared.objects:
-        faces.append(o.mesh.faces + base)
-        base += o.mesh.n_vertices
-    return Frames(np.stack(rad), np.stack(pos), ts, np.vstack(faces))
+    shade = lambda t: shade_frame_fields(prepared, fields, light, t, lights)  # noqa: E731
+    return shade_frames(times, shade, scene_faces(prepared), quiet)
 
 
 def describe_fields(fields: list[OcclusionField | None]) -> dict:

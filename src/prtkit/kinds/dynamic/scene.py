@@ -32,11 +32,12 @@ from ...io.atomic import atomic_write_bytes
 from ...io.gltf_scene import GltfScene, read_mesh_local, read_scene
 from ...io.npz import NpzReader, deterministic_npz
 from ...progress import progress
-from ...relight.dynamic import LocalLight, local_light_field, rigid_parts, shade_shadowed
+from ...relight.dynamic import LocalLight, local_light_field, shade_shadowed
 from ...sh import rotate, sphere_visibility, sphere_visibility_product
 from ...sh.exponentiation import METHODS
 from ...transfer import BakeOptions, result_fields
 from ..sh.build import bake_mesh
+from .clip import Frames, object_poses, scene_faces, shade_frames
 from .params import DEFAULT_SPHERES
 
 CACHE_VERSION = 3
@@ -87,16 +88,6 @@ class PreparedScene:
     @property
     def n_vertices(self) -> int:
         return sum(o.mesh.n_vertices for o in self.objects)
-
-
-@dataclass
-class Frames:
-    """radiance (F, V, 3) and world positions (F, V, 3) of all vertices in node order, times (F,) seconds."""
-
-    radiance: np.ndarray
-    positions: np.ndarray
-    times: np.ndarray
-    faces: np.ndarray
 
 
 def cache_path(path) -> Path:
@@ -309,12 +300,7 @@ def shade_frame(
     world = prepared.scene.world_matrices(t)
     local = scene_lights(prepared.scene, world) if lights is None else lights
     order = prepared.order
-    placed = []
-    for o in prepared.objects:
-        try:
-            placed.append(rigid_parts(world[o.node]))
-        except ValueError as exc:
-            raise InputError(prepared.scene.path, f"node {o.node}: {exc}") from None
+    placed = object_poses(prepared, t)
     world_spheres = [o.spheres.transformed(world[o.node]) if o.spheres is not None else None for o in prepared.objects]
     # Every object's spheres in one array, once per frame; object i's own are rows start[i]:start[i + 1].
     counts = np.array([0 if s is None else len(s.radii) for s in world_spheres], dtype=np.int64)
@@ -387,19 +373,9 @@ def animate_scene(
     """
     if method not in METHODS:
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
-    ts = np.asarray(times, dtype=float).ravel()
-    rad, pos = [], []
-    with progress(len(ts), "shade frames", unit="frame", quiet=quiet) as bar:
-        for t in ts:
-            r, q = shade_frame(prepared, light, float(t), method, exact, lights)
-            rad.append(r)
-            pos.append(q)
-            bar.update(1)
-    faces, base = [], 0
-    for o in prepared.objects:
-        faces.append(o.mesh.faces + base)
-        base += o.mesh.n_vertices
-    return Frames(np.stack(rad), np.stack(pos), ts, np.vstack(faces))
+    return shade_frames(
+        times, lambda t: shade_frame(prepared, light, t, method, exact, lights), scene_faces(prepared), quiet
+    )
 
 
 def spheres_glb(prepared: PreparedScene, t: float = 0.0, subdivisions: int = 2) -> bytes:

@@ -19,19 +19,18 @@ as for SH sources: a source lighting itself and the glow of its own surface.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from ...errors import InputError, OutputError
+from ...errors import OutputError
 from ...geometry.mesh import Mesh
 from ...io.atomic import atomic_write_bytes
 from ...progress import progress
-from ...relight.dynamic import rigid_parts
 from ...relight.wavelet_source_field import shade_wavelet_source
 from ...transfer.wavelet_field import WaveletFieldOptions
 from ...transfer.wavelet_source_field import WaveletSourceField, bake_wavelet_source_field
+from .clip import added_radiance, object_poses, read_cache
 from .scene import PreparedScene
 from .sources import CHANNELS, scene_emission, source_key
 from .wavelet_field_cache import SOURCES_SUFFIX, OtherVersion, load_wavelet_fields_cache, wavelet_fields_npz
@@ -49,16 +48,8 @@ def wavelet_sources_cache_path(path) -> Path:
 
 
 def _load(p: Path) -> dict:
-    if not p.exists() and not p.is_symlink():
-        return {}
-    try:
-        return {k: f for k, (f, _) in load_wavelet_fields_cache(p).items()}
-    except OtherVersion:
-        return {}
-    except InputError as exc:
-        line = " ".join(str(exc).splitlines())
-        print(f"prtkit: warning: {line}; baking the wavelet source fields again", file=sys.stderr)
-        return {}
+    read = read_cache(p, load_wavelet_fields_cache, OtherVersion, "wavelet source fields")
+    return {k: f for k, (f, _) in read.items()}
 
 
 def prepare_wavelet_sources(
@@ -123,13 +114,7 @@ def shade_frame_wavelet_sources(
     for src in sources:
         if src is not None and src.size != ws.size:
             raise ValueError(f"sources: a field of cube size {src.size} in a scene of cube size {ws.size}")
-    world = prepared.scene.world_matrices(t)
-    placed = []
-    for o in prepared.objects:
-        try:
-            placed.append(rigid_parts(world[o.node]))
-        except ValueError as exc:
-            raise InputError(prepared.scene.path, f"node {o.node}: {exc}") from None
+    placed = object_poses(prepared, t)
     out = []
     for i, (o, (rot, trans, scale)) in enumerate(zip(prepared.objects, placed)):
         pts = o.mesh.positions
@@ -150,15 +135,10 @@ def animate_wavelet_sources(
 ) -> np.ndarray:
     """The radiance (F, V, 3) the sources add at every time of ``times`` (F,), to add to the frames of
     :func:`~prtkit.kinds.dynamic.wavelet_fields.animate_wavelet_fields`.  Zeros, at no cost, without sources."""
-    ts = np.asarray(times, dtype=float).ravel()
-    out = np.zeros((len(ts), prepared.n_vertices, 3))
     if all(s is None for s in sources):
-        return out
-    with progress(len(ts), "shade wavelet source fields", unit="frame", quiet=quiet) as bar:
-        for k, t in enumerate(ts):
-            out[k] = shade_frame_wavelet_sources(prepared, ws, sources, float(t))
-            bar.update(1)
-    return out
+        return np.zeros((np.size(times), prepared.n_vertices, 3))
+    shade = lambda t: shade_frame_wavelet_sources(prepared, ws, sources, t)  # noqa: E731
+    return added_radiance(times, prepared.n_vertices, shade, "shade wavelet source fields", quiet)
 
 
 __all__ = [
