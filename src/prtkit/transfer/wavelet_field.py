@@ -214,12 +214,14 @@ def top_terms(coeffs: np.ndarray, terms: int) -> tuple[np.ndarray, np.ndarray]:
     return idx.astype(np.int32), np.take_along_axis(coeffs, idx, axis=1).astype(np.float32)
 
 
-def _trace_shell_block(scene, pts, frames, rays_local, cand, sub2):
-    """Blocked-fraction cubes (B, 6 N^2) float64 at points ``pts`` (B, 3) with frames (B, 3, 3): only the
-    candidate texels ``cand`` (those whose rays can reach the bounding sphere) are traced."""
-    d = rays_local[cand]  # (C, s2, 3)
-    # F d, each component a sum of three products in written order (the same bits on any CPU)
-    world = np.stack(
+def frame_rays(frames: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """(B, C, s2, 3): F_b d for frames (B, 3, 3) and local directions d (C, s2, 3), each component a sum of three
+    products in written order (not einsum's: the same bits on any CPU).
+
+    >>> frame_rays(np.eye(3)[None], np.array([[[0.0, 0.0, 1.0]]])).tolist()
+    [[[[0.0, 0.0, 1.0]]]]
+    """
+    return np.stack(
         [
             (frames[:, None, None, i, 0] * d[None, ..., 0] + frames[:, None, None, i, 1] * d[None, ..., 1])
             + frames[:, None, None, i, 2] * d[None, ..., 2]
@@ -227,6 +229,12 @@ def _trace_shell_block(scene, pts, frames, rays_local, cand, sub2):
         ],
         axis=-1,
     )
+
+
+def _trace_shell_block(scene, pts, frames, rays_local, cand, sub2):
+    """Blocked-fraction cubes (B, 6 N^2) float64 at points ``pts`` (B, 3) with frames (B, 3, 3): only the
+    candidate texels ``cand`` (those whose rays can reach the bounding sphere) are traced."""
+    world = frame_rays(frames, rays_local[cand])
     origins = np.broadcast_to(pts[:, None, None, :], world.shape)
     hit = scene.occluded(origins.reshape(-1, 3), world.reshape(-1, 3)).reshape(world.shape[:3])
     out = np.zeros((len(pts), rays_local.shape[0]))
@@ -299,6 +307,7 @@ __all__ = [
     "WaveletOcclusionField",
     "bake_wavelet_field",
     "direction_frames",
+    "frame_rays",
     "sample_frames",
     "texel_rays",
     "top_terms",

@@ -54,6 +54,7 @@ from .wavelet_field import (
     WAVELET_FIELD_BLOCK_RAYS,
     WaveletFieldOptions,
     WaveletOcclusionField,
+    frame_rays,
     sample_frames,
     texel_rays,
     top_terms,
@@ -96,16 +97,7 @@ def _trace_block(scene: RayScene, pts, frames, rays_local, cand, groups, sub2: i
     """Mean-radiance cubes (B, 6 N^2, 3) float64 at ``pts`` (B, 3) with frames (B, 3, 3): only the candidate
     texels ``cand`` (those whose rays can reach the bounding sphere) are traced."""
     rad, face_group, two_sided = groups
-    d = rays_local[cand]  # (C, s2, 3)
-    # F d, each component a sum of three products in written order (the same bits on any CPU)
-    world = np.stack(
-        [
-            (frames[:, None, None, i, 0] * d[None, ..., 0] + frames[:, None, None, i, 1] * d[None, ..., 1])
-            + frames[:, None, None, i, 2] * d[None, ..., 2]
-            for i in range(3)
-        ],
-        axis=-1,
-    )
+    world = frame_rays(frames, rays_local[cand])
     flat = world.reshape(-1, 3)
     origins = np.broadcast_to(pts[:, None, None, :], world.shape).reshape(-1, 3)
     prim = scene.intersect(origins, flat)[0].astype(np.int64)
