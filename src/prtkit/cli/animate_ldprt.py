@@ -10,6 +10,7 @@ from pathlib import Path
 
 from ..errors import PrtkitError
 from ._args import light_files, parse_size
+from .ldprt_proxy import PROXY_FLAGS, add_raster_proxy_args, raster_proxy_of
 from .render_ldprt import add_self_shadow_args
 from .summary import note
 
@@ -18,12 +19,13 @@ OUT_SUFFIXES = (".gif", ".mp4", ".npz")
 
 
 def add_args(p) -> None:
-    """``--self-shadow`` and ``--raster-radius`` of ``prtkit animate``."""
+    """``--self-shadow``, ``--raster-radius``, ``--raster-proxy`` and ``--proxy-faces`` of ``prtkit animate``."""
     add_self_shadow_args(
         p,
         "skinned LDPRT .glb: shade each frame with the bake's rotated lobes (default) or rasterise the "
         "posed triangles into each vertex's hemisphere (Kautz et al. 2004; docs/ldprt.md)",
     )
+    add_raster_proxy_args(p)
 
 
 def takes(args) -> bool:
@@ -42,7 +44,7 @@ def takes(args) -> bool:
             kind = None
     if kind is not None and kind.name == "ldprt" and kind.can("animate"):
         return True
-    for flag, val in (("--self-shadow", "self_shadow"), ("--raster-radius", "raster_radius")):
+    for flag, val in (("--self-shadow", "self_shadow"), ("--raster-radius", "raster_radius"), *PROXY_FLAGS):
         if getattr(args, val, None) is not None:
             raise PrtkitError(
                 f"{flag} applies to skinned LDPRT .glb scenes only ({scene} is not one; fit one with "
@@ -130,6 +132,7 @@ def run(args) -> int:
         raise PrtkitError(f"{out}: unknown output format {out.suffix!r} (use {', '.join(OUT_SUFFIXES)})")
     _refuse_scene_flags(args)
     rasterize = check_raster_radius(args)
+    proxy, proxy_faces = raster_proxy_of(args, rasterize)
     size = parse_size(getattr(args, "size", "320x240"))
     check_outputs([out], [args.scene, *light_files(args.light)])
     if suffix != ".npz":
@@ -147,7 +150,7 @@ def run(args) -> int:
     with np.errstate(over="ignore", invalid="ignore"):  # radiance beyond float32 is refused below, in one line
         frames = animate_ldprt(
             anim, light, times, self_shadow="rasterize" if rasterize else "lobes", radius=args.raster_radius,
-            quiet=quiet,
+            raster_proxy=proxy, proxy_faces=proxy_faces, quiet=quiet,
         )  # fmt: skip
     frames.radiance = finite_radiance(lambda: frames.radiance, args.scene, args.light)
     write_frames(out, frames, size, float(getattr(args, "exposure", 0.0)), quiet, fps)
@@ -155,5 +158,6 @@ def run(args) -> int:
     note(args, outputs=[out], frames=len(times), vertices=v, objects=1)
     if not quiet:
         how = "rasterised self-shadow" if rasterize else f"LDPRT {anim.bake.lobes} lobe(s)"
+        how += ", far proxy mesh" if proxy == "mesh" else ""
         print(f"{out}: {len(times)} frames, {v} vertices, skinned LDPRT bake, {how}", file=sys.stderr)
     return 0

@@ -11,6 +11,7 @@ if TYPE_CHECKING:
 
 from ..errors import InputError, PrtkitError
 from ._args import light_files
+from .ldprt_proxy import PROXY_FLAGS, add_raster_proxy_args, raster_proxy_of
 from .relight_output import write_radiance
 from .render_ldprt import add_self_shadow_args, refuse_self_shadow
 
@@ -27,6 +28,7 @@ def add_args(p) -> None:
         "LDPRT bake: shadow the pose with the bake's rotated lobes (default) or rasterise the posed "
         "triangles into each vertex's hemisphere (Kautz et al. 2004; docs/ldprt.md)",
     )
+    add_raster_proxy_args(p)
 
 
 def refuse_deform(args) -> None:
@@ -34,6 +36,9 @@ def refuse_deform(args) -> None:
     if getattr(args, "deform", None) is not None:
         raise PrtkitError(f"--deform applies to LDPRT bakes only ({args.baked} is not one; fit one with prtkit ldprt)")
     refuse_self_shadow(args, args.baked)
+    for flag, attr in PROXY_FLAGS:
+        if getattr(args, attr, None) is not None:
+            raise PrtkitError(f"{flag} applies to LDPRT bakes only ({args.baked} is not one)")
 
 
 def run(args) -> int:
@@ -83,11 +88,14 @@ def run(args) -> int:
     rasterize = args.self_shadow == "rasterize"
     if args.raster_radius is not None and not rasterize:
         raise PrtkitError("--raster-radius applies to --self-shadow rasterize")
+    proxy, proxy_faces = raster_proxy_of(args, rasterize)
     if rasterize:
         from ..kinds.ldprt.raster_shadow import raster_radiance
 
         def shade() -> np.ndarray:
-            return raster_radiance(ld, light, positions, normals, args.raster_radius)
+            return raster_radiance(
+                ld, light, positions, normals, args.raster_radius, raster_proxy=proxy, proxy_faces=proxy_faces
+            )
     else:
 
         def shade() -> np.ndarray:
@@ -102,7 +110,7 @@ def run(args) -> int:
     if not getattr(args, "quiet", False):
         print(
             f"wrote {out} ({ld.n_vertices} vertices, {'deformed pose' if args.deform else 'rest pose'}"
-            f"{', rasterised self-shadowing' if rasterize else ''}, "
+            f"{', rasterised self-shadowing' if rasterize else ''}{', far proxy mesh' if proxy == 'mesh' else ''}, "
             f"mean radiance {', '.join(f'{x:.3g}' for x in radiance.mean(0))})",
             file=sys.stderr,
         )

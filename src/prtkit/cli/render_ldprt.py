@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ..errors import PrtkitError
 from ._args import integer, light_files, number, real, view_settings
+from .ldprt_proxy import PROXY_FLAGS, add_raster_proxy_args, raster_proxy_of
 
 
 def add_args(p) -> None:
@@ -29,6 +30,7 @@ def add_args(p) -> None:
         "LDPRT bake: shade each pose with the bake's rotated lobes on the GPU (default) or rasterise the "
         "posed triangles into each vertex's hemisphere on the CPU (Kautz et al. 2004; docs/ldprt.md)",
     )
+    add_raster_proxy_args(p)
 
 
 def add_self_shadow_args(p, self_shadow_help: str) -> None:
@@ -47,7 +49,7 @@ def add_self_shadow_args(p, self_shadow_help: str) -> None:
 
 def refuse_self_shadow(args, baked) -> None:
     """``--self-shadow`` / ``--raster-radius`` given for a bake that is not an LDPRT bake: a one-line error."""
-    for flag, val in (("--self-shadow", "self_shadow"), ("--raster-radius", "raster_radius")):
+    for flag, val in (("--self-shadow", "self_shadow"), ("--raster-radius", "raster_radius"), *PROXY_FLAGS):
         if getattr(args, val, None) is not None:
             raise PrtkitError(f"{flag} applies to LDPRT bakes only ({baked} is not one)")
 
@@ -90,6 +92,7 @@ def run(args) -> int:
         if val is not None:
             raise PrtkitError(f"{flag} does not apply to LDPRT bakes ({args.baked} is one)")
     rasterize = check_raster_radius(args)
+    proxy, proxy_faces = raster_proxy_of(args, rasterize)
     check_output(out, [args.baked, *light_files(args.light)])
     if args.animate:
         check_animation_writer(out)
@@ -139,8 +142,9 @@ def run(args) -> int:
 
         with np.errstate(over="ignore", invalid="ignore"):  # radiance beyond float32 is refused below, in one line
             shaded = animate_ldprt(
-                anim, light, times, self_shadow="rasterize", radius=args.raster_radius, quiet=args.quiet
-            )
+                anim, light, times, self_shadow="rasterize", radius=args.raster_radius, raster_proxy=proxy,
+                proxy_faces=proxy_faces, quiet=args.quiet,
+            )  # fmt: skip
         shaded.radiance = finite_radiance(lambda: shaded.radiance, args.baked, light_path)
     bar = progress.progress(len(mats), "drawing" if rasterize else "frames", unit="frame",
                             quiet=args.quiet or not args.animate)  # fmt: skip

@@ -3,9 +3,11 @@
 glTF 2.0 (section 3.9.5): a material's ``emissiveFactor`` (linear RGB, each in [0, 1], default 0),
 scaled by ``KHR_materials_emissive_strength``'s ``emissiveStrength`` (>= 0, default 1), is the radiance
 its surface emits; ``doubleSided`` (default false) says whether the back of a triangle shows (and emits)
-too.  ``emissiveTexture`` is not read: the factor alone stands for the material (the texture would
-multiply it).  The triangles are those :func:`prtkit.io.gltf_scene.read_mesh_local` returns, in its
-order (triangle primitives only), so row f here is its face f.
+too.  An ``emissiveTexture`` multiplies the factor: it is sampled at each vertex's texture coordinates
+(its ``texCoord`` set, sRGB decoded to linear, the sampler's wrap and filter: :mod:`.emissive_texture`),
+and the emission is then per corner, linear across each triangle.  The triangles are those
+:func:`prtkit.io.gltf_scene.read_mesh_local` returns, in its order (triangle primitives only), so row f
+here is its face f.
 
 Errors are InputError naming the file, one line each.
 
@@ -35,9 +37,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pygltflib as g
 
 from ..errors import InputError
-from .gltf import gltf_index
+from .emissive_texture import sample_texture, texture_image
+from .gltf import gltf_index, read_accessor
 from .gltf_scene import GltfScene
 
 STRENGTH = "KHR_materials_emissive_strength"
@@ -97,25 +101,78 @@ def _triangles(path, gltf, prim, mesh_index: int) -> int:
     return count // 3
 
 
+def _texcoords(path, gltf, prim, mesh_index: int, set_index: int, n: int, cache: dict) -> np.ndarray:
+    """TEXCOORD_<set_index> (n, 2) float64 of a primitive (float, or normalized unsigned integers)."""
+    index = getattr(prim.attributes, f"TEXCOORD_{set_index}", None)
+    if index is None:
+        raise InputError(path, f"mesh {mesh_index}: its emissiveTexture reads TEXCOORD_{set_index}, which is missing")
+    uv = read_accessor(gltf, path, index, cache)
+    if uv.shape != (n, 2):
+        raise InputError(path, f"mesh {mesh_index}: TEXCOORD_{set_index} must be VEC2, one per vertex")
+    if uv.dtype.kind in "ui":  # normalized UNSIGNED_BYTE / UNSIGNED_SHORT (glTF 2.0, 3.7.2.1)
+        uv = uv / float(np.iinfo(uv.dtype).max)
+    uv = np.asarray(uv, np.float64)
+    if not np.all(np.isfinite(uv)):
+        raise InputError(path, f"mesh {mesh_index}: TEXCOORD_{set_index} is not finite")
+    return uv
+
+
+def _corner_emission(path, gltf, prim, mesh_index: int, material: int, radiance, cache: dict):
+    """(F, 3, 3) emission at each corner of a primitive with an emissiveTexture, or None without one."""
+    info = gltf.materials[material].emissiveTexture
+    if info is None or not radiance.any():
+        return None
+    what = f"material {material}: emissiveTexture"
+    if isinstance(info, dict):  # pygltflib leaves an object it could not type as a dict
+        info = g.TextureInfo(**{k: v for k, v in info.items() if k in ("index", "texCoord", "extensions")})
+    if not isinstance(info, g.TextureInfo):
+        raise InputError(path, f"{what} must be a JSON object, got {info!r}"[:200])
+    if isinstance(info.extensions, dict) and info.extensions.get("KHR_texture_transform") is not None:
+        raise InputError(path, f"{what}: KHR_texture_transform is not read")
+    set_index = info.texCoord if info.texCoord is not None else 0
+    if isinstance(set_index, bool) or not isinstance(set_index, int) or set_index < 0:
+        raise InputError(path, f"{what}: texCoord must be an integer >= 0, got {set_index!r}")
+    image, wrap, nearest = texture_image(path, gltf, info.index, cache, what)
+    n = gltf.accessors[gltf_index(path, prim.attributes.POSITION, gltf.accessors, "accessor")].count
+    uv = _texcoords(path, gltf, prim, mesh_index, set_index, n, cache)
+    per_vertex = radiance[None, :] * sample_texture(image, uv, wrap, nearest)
+    if prim.indices is not None:
+        faces = read_accessor(gltf, path, prim.indices, cache).astype(np.int64).reshape(-1, 3)
+    else:
+        faces = np.arange(n - n % 3).reshape(-1, 3)
+    if faces.size and (faces.min() < 0 or faces.max() >= n):
+        raise InputError(path, f"mesh {mesh_index}: face index out of range")
+    out: np.ndarray = per_vertex[faces]
+    return out
+
+
 def mesh_emission(scene: GltfScene, mesh_index: int) -> tuple[np.ndarray, np.ndarray]:
-    """(emission (F, 3) float64, double_sided (F,) bool) per triangle of mesh ``mesh_index``, in the order of
+    """(emission, double_sided (F,) bool) per triangle of mesh ``mesh_index``, in the order of
     :func:`~prtkit.io.gltf_scene.read_mesh_local`'s faces; zero rows for triangles without an emissive
-    material (or without a material).  InputError naming the file as :func:`material_emission` says.
+    material (or without a material).  The emission is (F, 3) float64, one linear RGB radiance per triangle,
+    unless a material has an ``emissiveTexture``: then (F, 3, 3), the radiance at each triangle's three
+    corners (face, corner, channel), to be interpolated linearly across it.  InputError naming the file as
+    :func:`material_emission` says, or for a texture that cannot be read.
     """
     p, gltf = scene.path, scene.gltf
     rows, sides = [], []
+    cache: dict = {}
     for prim in gltf.meshes[mesh_index].primitives or []:
         if (prim.mode if prim.mode is not None else 4) != 4:
             continue
         n = _triangles(p, gltf, prim, mesh_index)
-        radiance, two = np.zeros(3), False
+        radiance, two, corners = np.zeros(3), False, None
         if prim.material is not None:
-            radiance, two = material_emission(p, gltf, gltf_index(p, prim.material, gltf.materials, "material"))
-        rows.append(np.tile(radiance, (n, 1)))
+            m = gltf_index(p, prim.material, gltf.materials, "material")
+            radiance, two = material_emission(p, gltf, m)
+            corners = _corner_emission(p, gltf, prim, mesh_index, m, radiance, cache)
+        rows.append(np.broadcast_to(radiance, (n, 3, 3)).copy() if corners is None else corners)
         sides.append(np.full(n, two))
     if not rows:
         return np.zeros((0, 3)), np.zeros(0, bool)
-    return np.vstack(rows), np.concatenate(sides)
+    emission = np.concatenate(rows)
+    flat = bool(np.all(emission == emission[:, :1]))  # no texture varies it: one radiance per triangle
+    return (emission[:, 0].copy() if flat else emission), np.concatenate(sides)
 
 
 __all__ = ["STRENGTH", "material_emission", "mesh_emission"]

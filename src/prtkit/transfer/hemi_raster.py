@@ -18,7 +18,8 @@ to the world, as in the ray-traced bake.
 Only triangles with a corner within ``radius`` of the vertex are rasterised;
 farther geometry is dropped, or stood in for by blocker spheres (``proxy``:
 each sphere whose surface is farther than ``radius`` blocks the cells inside
-its cap).  Origins are offset along the normal by 1e-4 of the mesh's
+its cap) or by a coarse mesh (``proxy_mesh``: its triangles wholly beyond
+:data:`FAR_FRACTION` of ``radius``).  Origins are offset along the normal by 1e-4 of the mesh's
 bounding-box diagonal, as the ray-traced bake offsets its rays
 (:func:`prtkit.geometry.raycast.ray_epsilon`).
 
@@ -37,7 +38,15 @@ import numpy as np
 from ..errors import ParameterError
 from ..geometry.raycast import ray_epsilon
 from ..sh import euler_yxy_matrix, rotate_euler_yxy
+from .hemi_distance import point_triangle_d2
 from .hemi_grid import DEFAULT_GRID, DEFAULT_LUT, HemiGrid, hemi_grid
+
+#: A proxy triangle shadows a vertex only where its nearest point is beyond this fraction of the radius: a
+#: coarse triangle spanning the vertex with its corners beyond R would stand over the fine surface and block
+#: half its sky.  Measured on the bent tube (61 x 32, R = 0.1 and 0.15; a clustered proxy of 250 and 1000
+#: triangles and a hand-made coarse tube): fractions 0.75 and 1 give the same error within 0.0003, 0.5 up
+#: to 0.003 more (the proxy's error near R/2 outweighs the gap it closes).
+FAR_FRACTION = 1.0
 
 _KERNEL: dict = {}
 
@@ -51,6 +60,7 @@ def _raster(
     n_cells = cells.shape[0]
     n_k = table.shape[1]
     r2 = radius * radius
+    rf2 = (FAR_FRACTION * radius) ** 2
     side = int(np.sqrt(n_cells) + 0.5)
     cos_small = np.cos(7.5 / side)  # about three cells across
     for v in _PRANGE(n_v):
@@ -97,6 +107,11 @@ def _raster(
                     loc[q, a] = f[0, a] * d0 + f[1, a] * d1 + f[2, a] * d2
                 if loc[q, 1] > 0.0:
                     up = True
+            if far and up:  # a proxy triangle counts only where all of it is beyond FAR_FRACTION of the radius
+                near = rf2 >= _DIST2(
+                    o0, o1, o2, tris[t, 0, 0], tris[t, 0, 1], tris[t, 0, 2], tris[t, 1, 0], tris[t, 1, 1],
+                    tris[t, 1, 2], tris[t, 2, 0], tris[t, 2, 1], tris[t, 2, 2],
+                )  # fmt: skip
             if not up or near == far:  # the main pass takes the near triangles, a proxy pass the far ones
                 continue
             det = (
@@ -204,6 +219,7 @@ def _square_uv(x, y, z):
 
 _PRANGE = range
 _SQUARE = _square_uv
+_DIST2 = point_triangle_d2
 
 
 def _kernel():
@@ -216,6 +232,7 @@ def _kernel():
 
             globals()["_PRANGE"] = numba.prange
             globals()["_SQUARE"] = numba.njit(cache=True)(_square_uv)
+            globals()["_DIST2"] = numba.njit(cache=True)(point_triangle_d2)
             try:
                 fn = numba.njit(parallel=True, cache=True)(_raster)
             except Exception:  # no writable cache location: compile in memory
@@ -322,8 +339,9 @@ def raster_masks(
 
     positions (V, 3), normals (V, 3) (normalised here), faces (F, 3) int; radius: only triangles with a corner
     within it (None: all); proxy: (centres (S, 3), radii (S,)) blocker spheres for geometry beyond radius;
-    proxy_mesh: (positions (P, 3), faces (Q, 3)) a coarse mesh whose triangles with no corner within radius
-    stand in for the far geometry (e.g. a decimated copy of the pose).
+    proxy_mesh: (positions (P, 3), faces (Q, 3)) a coarse mesh whose triangles wholly beyond
+    :data:`FAR_FRACTION` x radius stand in for the far geometry (e.g. a decimated copy of the pose,
+    :func:`prtkit.geometry.cluster.cluster_faces`, with triangles about radius across).
 
     Examples
     --------
@@ -405,4 +423,4 @@ def raster_transfer(
     return (rho[:, :, None] * world[:, None, :]).astype(np.float32)
 
 
-__all__ = ["local_frames", "raster_masks", "raster_transfer"]
+__all__ = ["FAR_FRACTION", "local_frames", "raster_masks", "raster_transfer"]

@@ -25,6 +25,8 @@ every sum of up to ``rays`` values is exact.  The rays of one point are grouped 
 radiance they hit (one group per emissive material, as a rule); each group's sum of the basis is exact,
 so any summation order gives its bits, and the groups are weighted by their radiance and added in one
 fixed order, elementwise.  So the field's bytes depend on the mesh, the emission and the options alone.
+Emission per corner (a texture) varies across each face: there each ray's radiance is interpolated at its
+hit point and the sums run in the rays' fixed order (``np.bincount``), which gives the same bits too.
 
 Example
 -------
@@ -128,8 +130,11 @@ class SourceField:
         return cls(np.asarray(first.center, float), float(first.bound), np.asarray(first.radii, float), coeffs)
 
 
-def check_emission(emission, n_faces: int, double_sided=None) -> tuple[np.ndarray, np.ndarray]:
-    """(emission (F, 3) float64, double_sided (F,) bool), checked: ParameterError naming the parameter.
+def check_emission(emission, n_faces: int, double_sided=None, corners: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(emission (F, 3) or (F, 3, 3) float64, double_sided (F,) bool), checked: ParameterError naming the
+    parameter.  Per-corner emission (F, 3, 3) (face, corner, channel) that is the same at the three corners
+    of every face comes back as (F, 3); other per-corner emission comes back as it is with ``corners``, else
+    as each face's mean over its corners (the face's emitted power, for a baker of one radiance per face).
 
     >>> e, two = check_emission([[1.0, 0, 0]], 1)
     >>> e.tolist(), two.tolist()
@@ -140,13 +145,20 @@ def check_emission(emission, n_faces: int, double_sided=None) -> tuple[np.ndarra
     prtkit.errors.ParameterError: emission: expected finite radiances >= 0 of shape (1, 3), got a value -1.0
     """
     e = np.asarray(emission, dtype=np.float64)
-    if e.shape != (n_faces, 3):
-        raise ParameterError("emission", f"expected finite radiances >= 0 of shape ({n_faces}, 3), got shape {e.shape}")
+    if e.shape not in ((n_faces, 3), (n_faces, 3, 3)):
+        raise ParameterError(
+            "emission",
+            f"expected finite radiances >= 0 of shape ({n_faces}, 3) or ({n_faces}, 3, 3), got shape {e.shape}",
+        )
     bad = ~(np.isfinite(e) & (e >= 0))
     if bad.any():
         raise ParameterError(
             "emission", f"expected finite radiances >= 0 of shape ({n_faces}, 3), got a value {float(e[bad][0])!r}"
         )
+    if e.ndim == 3 and np.all(e == e[:, :1]):  # the same at every corner: one radiance per face
+        e = e[:, 0].copy()
+    elif e.ndim == 3 and not corners:
+        e = (e[:, 0] + e[:, 1] + e[:, 2]) / 3.0
     if not (e > 0).any():
         raise ParameterError("emission", "no face emits (every radiance is 0): not a light source")
     two = np.zeros(n_faces, bool) if double_sided is None else np.asarray(double_sided)
@@ -227,6 +239,49 @@ def _trace_block(scene: RayScene, pts, cone, pattern, groups, order: int) -> np.
     return result
 
 
+def _barycentric(pts, dirs, tri):
+    """(u, v) of rays pts + t dirs (N, 3) on their hit triangles' corners tri (N, 3, 3), float64 with + - * /
+    only (Moller-Trumbore), clipped into the triangle: Embree's float32 hit says which triangle, not where."""
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    pv = np.cross(dirs, e2)
+    det = np.einsum("ni,ni->n", e1, pv)
+    det = np.where(det == 0.0, 1.0, det)
+    tv = pts - tri[:, 0]
+    u = np.clip(np.einsum("ni,ni->n", tv, pv) / det, 0.0, 1.0)
+    v = np.clip(np.einsum("ni,ni->n", dirs, np.cross(tv, e1)) / det, 0.0, 1.0)
+    over = u + v > 1.0
+    s = np.where(over, u + v, 1.0)
+    return u / s, v / s
+
+
+def _trace_block_corners(scene: RayScene, pts, cone, pattern, emission, two_sided, corners, order: int):
+    """:func:`_trace_block` for per-corner emission (F, 3, 3): each lit ray carries its hit point's
+    radiance, the corners' interpolated by its barycentrics, summed per point in the rays' fixed order."""
+    dirs, weight = cone_rays(pts, cone[0], cone[1], pattern)
+    b_count, m = dirs.shape[:2]
+    flat = dirs.reshape(-1, 3)
+    origin = np.repeat(pts, m, axis=0)
+    prim = scene.intersect(origin, flat)[0].astype(np.int64)
+    hit = np.flatnonzero(prim >= 0)
+    ph = prim[hit]
+    nrm, d = scene.face_normal[ph], flat[hit]
+    facing = (nrm[:, 0] * d[:, 0] + nrm[:, 1] * d[:, 1]) + nrm[:, 2] * d[:, 2] < 0.0
+    lit = hit[facing | two_sided[ph]]
+    u, v = _barycentric(origin[lit], flat[lit], corners[prim[lit]])
+    e = emission[prim[lit]]
+    rad = (1.0 - u - v)[:, None] * e[:, 0] + u[:, None] * e[:, 1] + v[:, None] * e[:, 2]
+    shift = _fixed_point_shift(m)
+    y = eval_basis(flat[lit], order)
+    y = np.ldexp(np.rint(np.ldexp(y, shift)), -shift)
+    point = lit // m
+    out = np.zeros((b_count, y.shape[1], 3))
+    for k in range(y.shape[1]):  # bincount adds in the rays' order: the same bits on any CPU
+        for c in range(3):
+            out[:, k, c] = np.bincount(point, y[:, k] * rad[:, c], b_count)
+    result: np.ndarray = out * weight[:, None, None]
+    return result
+
+
 def bake_source_field(
     positions,
     faces,
@@ -240,7 +295,11 @@ def bake_source_field(
 
     emission : (F, 3) linear RGB radiance each face emits from its front (counter-clockwise) side, >= 0, at
     most :data:`MAX_EMISSION_GROUPS` distinct non-zero rows; 0 for the non-emissive parts (a shade), which
-    block; double_sided : (F,) bool, faces that emit from both sides (glTF ``doubleSided``; default none).
+    block; or (F, 3, 3) the radiance at each face's three corners (an ``emissiveTexture`` sampled at the
+    vertices, :func:`prtkit.io.gltf_emissive.mesh_emission`), linear across the face: each ray carries
+    the radiance at its hit point (its barycentrics recomputed in float64 from the hit triangle), summed
+    per point in the rays' fixed order.  double_sided : (F,) bool, faces that emit from both sides (glTF
+    ``doubleSided``; default none).
     options : :class:`~prtkit.transfer.shadow_field.FieldOptions`, the occlusion fields' sampling;
     threads, block_points : as :func:`~prtkit.transfer.shadow_field.bake_occlusion_field`, neither changes a
     bit.  ParameterError naming ``emission`` / ``double_sided`` for bad values; ValueError for an empty mesh.
@@ -262,9 +321,10 @@ def bake_source_field(
     tri = np.asarray(faces, dtype=np.int64)
     if pos.ndim != 2 or pos.shape[1] != 3 or len(pos) == 0 or tri.ndim != 2 or tri.shape[1] != 3 or len(tri) == 0:
         raise ValueError(f"positions, faces: expected (V, 3) and (F, 3) with V, F > 0, got {pos.shape}, {tri.shape}")
-    e, two = check_emission(emission, len(tri), double_sided)
-    rad, face_group = emission_groups(e)
-    if len(rad) > MAX_EMISSION_GROUPS:
+    e, two = check_emission(emission, len(tri), double_sided, corners=True)
+    per_corner = e.ndim == 3
+    rad, face_group = emission_groups(e.max(axis=1) if per_corner else e)  # per corner: the lit faces
+    if len(rad) > MAX_EMISSION_GROUPS and not per_corner:
         raise ParameterError("emission", f"{len(rad)} distinct radiances, at most {MAX_EMISSION_GROUPS}")
     center, bound = bounding_sphere(pos)
     bound = max(bound, 1e-12)
@@ -275,10 +335,14 @@ def bake_source_field(
     scene = RayScene(pos, tri)
     _ = scene.face_normal  # computed once here, not by the first blocks at the same time
     pattern = cone_pattern(opt.rays)
-    per = max(1, int(block_points) if block_points else min(FIELD_BLOCK_RAYS // opt.rays, GROUP_BLOCK // len(rad)))
+    groups = 1 if per_corner else len(rad)
+    per = max(1, int(block_points) if block_points else min(FIELD_BLOCK_RAYS // opt.rays, GROUP_BLOCK // groups))
     blocks = [(lo, min(lo + per, len(pts))) for lo in range(0, len(pts), per)]
+    corners = pos[tri]
 
     def run(lo: int, hi: int) -> np.ndarray:
+        if per_corner:
+            return _trace_block_corners(scene, pts[lo:hi], cone, pattern, e, two, corners, opt.order)
         return _trace_block(scene, pts[lo:hi], cone, pattern, (rad, face_group, two), opt.order)
 
     parts = list(map_window(run, blocks, threads or default_threads()))

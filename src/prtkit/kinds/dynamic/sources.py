@@ -2,12 +2,13 @@
 
 Which objects are sources: every mesh node of a :class:`~prtkit.kinds.dynamic.scene.PreparedScene` with
 at least one emissive triangle (a material's ``emissiveFactor`` x ``KHR_materials_emissive_strength``,
-:mod:`prtkit.io.gltf_emissive`), open or closed; the rest of its triangles (a lampshade, a bulb's socket)
-block its own light inside its field.  :func:`prepare_sources` bakes each source's radiance field
-(:func:`prtkit.transfer.source_field.bake_source_field`) in its own frame, one per distinct mesh and
-emission, and caches them beside the scene in ``<scene>.sources.npz``: the layout of the shadow-field
-cache (:func:`~prtkit.kinds.dynamic.fields.fields_npz`, read back by the same checked reader), one entry
-per colour channel under ``<key>:<c>``, the key a hash of the mesh, its emission and the field options.
+times its ``emissiveTexture`` at the vertices, :mod:`prtkit.io.gltf_emissive`), open or closed; the rest of
+its triangles (a lampshade, a bulb's socket) block its own light inside its field.  :func:`prepare_sources`
+bakes each source's radiance field (:func:`prtkit.transfer.source_field.bake_source_field`) in its own
+frame, one per distinct mesh and emission, and caches them beside the scene in ``<scene>.sources.npz``:
+the layout of the shadow-field cache (:func:`~prtkit.kinds.dynamic.fields.fields_npz`, read back by the
+same checked reader), one entry per colour channel under ``<key>:<c>``, the key a hash of the mesh, its
+emission and the field options.
 
 :func:`shade_frame_sources` is the radiance the sources add to a frame: for each receiver and each
 source other than itself, the source's field looked up at the receiver's vertices in the source's frame
@@ -69,7 +70,9 @@ def source_key(mesh: Mesh, emission: np.ndarray, double_sided: np.ndarray, optio
 
 
 def scene_emission(prepared: PreparedScene) -> list[tuple[np.ndarray, np.ndarray] | None]:
-    """Per object in node order, (emission (F, 3), double_sided (F,)) of its triangles, or None when none emits.
+    """Per object in node order, (emission, double_sided (F,)) of its triangles, or None when none emits: the
+    emission (F, 3) per triangle, or (F, 3, 3) per corner for a material with an ``emissiveTexture``
+    (:func:`prtkit.io.gltf_emissive.mesh_emission`).
 
     InputError naming the scene for a bad emissive material (:func:`prtkit.io.gltf_emissive.material_emission`).
     """

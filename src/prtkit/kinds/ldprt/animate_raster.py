@@ -18,7 +18,7 @@ from ...geometry.tangents import frames_from_tangents
 from ...relight.ldprt import relight_ldprt
 from ...relight.self_shadow import self_shadow_frames
 from .model import pose_frames
-from .raster_shadow import bake_albedo, raster_radius
+from .raster_shadow import DEFAULT_PROXY_FACES, bake_albedo, check_proxy, proxy_faces_of, proxy_radius
 from .skin import AnimatedLdprt, joint_matrices
 from .skin_files import skinned_pose
 
@@ -76,6 +76,8 @@ def animate_ldprt(
     *,
     self_shadow: str = "rasterize",
     radius: float | None = None,
+    raster_proxy: str = "none",
+    proxy_faces: int = DEFAULT_PROXY_FACES,
     quiet: bool = True,
 ) -> LdprtFrames:
     """Exit radiance of each frame of a skinned LDPRT animation under a distant SH light (order**2, 3).
@@ -83,7 +85,10 @@ def animate_ldprt(
     ``self_shadow="rasterize"``: each pose's transfer rebuilt from its posed triangles within ``radius`` (default:
     the source bake's ``max_distance``, else every triangle; Kautz et al. 2004), so a bent elbow shadows the
     forearm; ``"lobes"``: the bake's lobes turned with the skinned frames, as ``prtkit render --animate`` shows
-    them on the GPU (shadows of the rest pose only).  The light's order must be the bake's.  A progress bar
+    them on the GPU (shadows of the rest pose only).  ``raster_proxy="mesh"`` (rasterize only): beyond the radius
+    a coarse copy of the mesh (vertex clustering of the rest pose to at most ``proxy_faces`` triangles, whose
+    vertices are mesh vertices and so are skinned with their own weights) shadows instead, posed each frame
+    (:func:`prtkit.kinds.ldprt.raster_shadow.raster_radiance`).  The light's order must be the bake's.  A progress bar
     counts the frames unless ``quiet``; Ctrl-C stops between frames.
 
     Examples
@@ -114,15 +119,20 @@ def animate_ldprt(
     if len(t) == 0 or not np.all(np.isfinite(t)):
         raise ParameterError("times", "expected one or more finite times in seconds")
     rasterize = self_shadow == "rasterize"
-    r = raster_radius(b, radius) if rasterize else None
-    albedo = bake_albedo(b, r) if rasterize else None
+    check_proxy(raster_proxy, proxy_faces)
+    if raster_proxy != "none" and not rasterize:
+        raise ParameterError("raster_proxy", "a far proxy applies to self_shadow='rasterize' only")
+    coarse = proxy_faces_of(b, raster_proxy, proxy_faces) if rasterize else None
+    r = proxy_radius(b, radius, coarse) if rasterize else None
+    albedo = bake_albedo(b, r, coarse) if rasterize else None
     positions, normals, tangents = skin_frames(anim, t)
     radiance = np.empty(positions.shape, np.float32)
     with progress.progress(len(t), "frames", unit="frame", quiet=quiet) as bar:
         for f in range(len(t)):
             if rasterize:
+                mesh = None if coarse is None else (positions[f], coarse)
                 radiance[f] = self_shadow_frames(
-                    positions[f : f + 1], normals[f : f + 1], b.faces, L, radius=r, albedo=albedo
+                    positions[f : f + 1], normals[f : f + 1], b.faces, L, radius=r, proxy_mesh=mesh, albedo=albedo
                 )[0]
             else:  # the frame prt_ldprt.vert builds from the skinned normal and tangent
                 radiance[f] = relight_ldprt(frames_from_tangents(normals[f], tangents[f]), b.axes, b.coeffs, L)
