@@ -87,7 +87,6 @@ def test_animate_basis_wavelet_end_to_end_against_an_embree_bake(scene):
         (["--shadows", "fields", "--basis", "wavelet", "--terms", "5000"], "--terms: must be 1..1536"),
         (["--shadows", "fields", "--basis", "wavelet", "--mode", "interreflected"], "--mode: the wavelet shadow"),
         (["--shadows", "fields", "--basis", "wavelet", "LIGHT_JSON"], "is an SH light"),
-        (["--shadows", "fields", "--basis", "wavelet", "GLB"], "the viewer shades SH shadow fields only"),
         (["--shadows", "fields", "--basis", "wavelet", "--order", "6"], "--order: applies to --basis sh"),
         (["--shadows", "fields", "--basis", "wavelet", "--rays", "4096"], "--rays: applies to --basis sh"),
     ],

@@ -184,10 +184,6 @@ def check_wavelet_args(args, out: Path):
             raise PrtkitError(
                 f"{flag}: applies to --basis sh (the wavelet receivers are baked on the cube, 12 N^2 rays a vertex)"
             )
-    if out.suffix.lower() == ".glb":
-        raise PrtkitError(
-            f"{out}: the viewer shades SH shadow fields only; write .npz, .gif or .mp4 with --basis wavelet"
-        )
     from ..kinds.dynamic.wavelet_fields import default_options
     from ..kinds.dynamic.wavelet_params import DEFAULT_LIGHT_TERMS
 
@@ -199,15 +195,20 @@ def check_wavelet_args(args, out: Path):
     return opt, terms
 
 
-def wavelet_frames(args, prepared, times, wave, cube):
-    """The frames of ``--basis wavelet``: the scene's wavelet fields and transfers under the light ``cube``."""
-    from ..kinds.dynamic.wavelet_fields import animate_wavelet_fields, prepare_wavelet_fields
-
+def refuse_local_lights(args, prepared) -> None:
+    """``--basis wavelet`` shades a distant light only: a scene with point or spot lights needs --no-local-lights."""
     if prepared.scene.lights and not args.no_local_lights:
         raise PrtkitError(
             f"{args.scene}: has {len(prepared.scene.lights)} point or spot lights; --basis wavelet shades a distant "
             "light only (add --no-local-lights)"
         )
+
+
+def wavelet_frames(args, prepared, times, wave, cube):
+    """The frames of ``--basis wavelet``: the scene's wavelet fields and transfers under the light ``cube``."""
+    from ..kinds.dynamic.wavelet_fields import animate_wavelet_fields, prepare_wavelet_fields
+
+    refuse_local_lights(args, prepared)
     opt, terms = wave
     ws = prepare_wavelet_fields(prepared, opt, args.mode, not args.no_cache, args.seed, quiet=args.quiet)
     return animate_wavelet_fields(prepared, ws, cube, times, terms, lights=[], quiet=args.quiet)
@@ -270,6 +271,15 @@ def run(args) -> int:
         args.scene, options, spheres=args.spheres, seed=args.seed, cache=not (args.no_cache or wavelets),
         quiet=args.quiet,
     )  # fmt: skip
+    if suffix == ".glb" and wavelets:  # the page shades the wavelet fields on the GPU (docs/dynamic.md)
+        from ..kinds.dynamic.wavelet_fields import prepare_wavelet_fields
+        from ..kinds.dynamic.wavelet_fields_glb import wavelet_scene_glb
+
+        refuse_local_lights(args, prepared)
+        ws = prepare_wavelet_fields(prepared, wave[0], args.mode, not args.no_cache, args.seed, quiet=args.quiet)
+        atomic_write_bytes(out, wavelet_scene_glb(prepared, ws, wave[1]))
+        note(args, outputs=outputs, frames=0, vertices=prepared.n_vertices, objects=len(prepared.objects))
+        return 0
     if suffix == ".glb":
         from ..kinds.dynamic.animate_glb import dynamic_scene_glb
         from ..kinds.dynamic.sources import prepare_sources, scene_emission

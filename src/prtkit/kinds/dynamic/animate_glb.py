@@ -60,14 +60,17 @@ VERSION = 1
 MAX_VIEW_ORDER = 4
 
 
-def dynamic_scene_glb(prepared, fields: list | None = None, sources: list | None = None) -> bytes:
+def dynamic_scene_glb(prepared, fields: list | None = None, sources: list | None = None, extend=None) -> bytes:
     """The .glb bytes of a :class:`prtkit.kinds.dynamic.scene.PreparedScene` for ``prtkit view`` (module docstring).
 
     fields : the objects' occlusion fields (:func:`prtkit.kinds.dynamic.fields.prepare_fields`, one per
     object, None for a receiver only) to shadow with instead of the sphere sets.  sources : the objects'
     source radiance fields (:func:`prtkit.kinds.dynamic.sources.prepare_sources`, None for one that emits
     nothing); the page shadows them by the fields, so a source needs ``fields`` (ParameterError naming
-    ``shadows`` otherwise).  PrtkitError for an order above :data:`MAX_VIEW_ORDER`.
+    ``shadows`` otherwise).  extend : ``extend(builder, first)`` (``first[m]`` the first object of mesh m) adds
+    another shading's data and returns its ``method``, one dict per mesh (``meshes``, merged into each mesh's
+    entry) and the rest of its block (:mod:`.wavelet_fields_glb`).  PrtkitError for an order above
+    :data:`MAX_VIEW_ORDER`.
 
     >>> import tempfile, trimesh
     >>> from prtkit.io.gltf_scene import NodeSpec, scene_glb
@@ -110,10 +113,12 @@ def dynamic_scene_glb(prepared, fields: list | None = None, sources: list | None
         raise ParameterError("shadows", "the viewer shades emissive meshes (source fields) with shadow fields only")
     source_of: dict[int, int] = {}
     source_extras: list[dict] = []
+    first: list[int] = []
     for k, o in enumerate(prepared.objects):
         mi = mesh_at[o.node]
         if mi not in mesh_of:
             mesh_of[mi] = len(meshes)
+            first.append(k)
             t = np.asarray(o.transfer, np.float32)
             channels = t.shape[1]
             flat = t.reshape(len(t), -1)
@@ -183,6 +188,12 @@ def dynamic_scene_glb(prepared, fields: list | None = None, sources: list | None
         samplers.append(g.AnimationSampler(input=tin, output=out, interpolation=c.interpolation))
         target = g.AnimationChannelTarget(node=int(c.node), path=c.path)
         chans.append(g.AnimationChannel(sampler=len(samplers) - 1, target=target))
+    method, more = "ol" if fields is None else "fields", {}
+    if extend is not None:
+        more = dict(extend(b, first))
+        method = more.pop("method")
+        for entry, extra in zip(mesh_extras, more.pop("meshes"), strict=True):
+            entry.update(extra)
     table = log_visibility_table(order, "ol")
     gt = gaunt_tensor(order, order, order)
     nz = np.argwhere(np.abs(gt) > 1e-12)
@@ -203,7 +214,7 @@ def dynamic_scene_glb(prepared, fields: list | None = None, sources: list | None
                 "version": VERSION,
                 "order": order,
                 "channels": int(channels),
-                "method": "ol" if fields is None else "fields",
+                "method": method,
                 "objects": objects,
                 "meshes": mesh_extras,
                 "log_visibility": {
@@ -214,6 +225,7 @@ def dynamic_scene_glb(prepared, fields: list | None = None, sources: list | None
                 "gaunt": {"ijk": nz.ravel().tolist(), "values": gt[tuple(nz.T)].tolist()},
                 **({"fields": field_extras} if fields is not None else {}),
                 **({"sources": source_extras} if sources is not None else {}),
+                **more,
                 "lights": [
                     {
                         "node": int(sl.node),
@@ -310,6 +322,12 @@ def check_dynamic_view(baked: Path, light: Path | None) -> None:
     assert info is not None
     if info.get("version") != VERSION:
         raise PrtkitError(f"{baked}: dynamic scene version {info.get('version')!r}, this prtkit reads {VERSION}")
+    if info.get("method") == "wavelet_fields":  # its block checked; lit by a map (no SH light)
+        from .wavelet_glb_read import read_wavelet_scene
+
+        read_wavelet_scene(baked)
+        if light is not None and light.suffix.lower() == ".json":
+            raise PrtkitError(f"{light}: an SH light; a scene of wavelet shadow fields is lit by an environment map")
     if light is None:
         return
     if light.suffix.lower() == ".json":

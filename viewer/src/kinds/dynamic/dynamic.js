@@ -78,7 +78,7 @@ export function checkDynamicInfo(info, name) {
   if (info.version !== DYNAMIC_VERSION) throw bad(`dynamic scene version ${info.version}, this viewer reads ${DYNAMIC_VERSION}`);
   if (!Number.isInteger(info.order) || info.order < 1 || info.order > 4) throw bad(`order ${info.order} (the viewer shades 1..4)`);
   if (info.channels !== 1 && info.channels !== 3) throw bad(`channels ${info.channels}`);
-  if (info.method !== "ol" && info.method !== "fields") throw bad(`method ${info.method} (the viewer shades ol and fields)`);
+  if (!["ol", "fields", "wavelet_fields"].includes(info.method)) throw bad(`method ${info.method} (the viewer shades ol, fields and wavelet_fields)`);
   if (info.method === "fields") {
     if (!Array.isArray(info.fields)) throw bad("method fields but no fields");
     for (const f of info.fields) {

@@ -22,10 +22,11 @@ import { attachObjectDrag } from "./dynamic_drag";
 import { fieldCoefficients } from "./dynamic_fields.js";
 import { sourceCoefficients } from "./dynamic_sources.js";
 import { lightMarkers } from "./dynamic_lights";
+import { waveletPage, type WaveletFrame } from "./dynamic_wavelet_page";
 
 const FRAMING_POSES = 24;
 
-interface FrameResult { type: string; id: number; ms: number; radiance: Float32Array; positions: Float32Array; message?: string }
+interface FrameResult extends Partial<WaveletFrame> { type: string; id: number; ms: number; radiance: Float32Array; positions: Float32Array; message?: string; gpuMs?: number }
 
 export async function startDynamicViewer({ params, panel, canvas, renderer, environments }: PageContext, file: DynamicFile): Promise<void> {
   const { info, name } = file;
@@ -38,7 +39,9 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
     const a = gltf.parser.associations.get(o);
     if ((o as THREE.Mesh).isMesh && a?.nodes !== undefined) byNode.set(a.nodes, o as THREE.Mesh);
   });
-  // The scene's point / spot lights, posed by their (animated) nodes and shaded in the worker (dynamic.js).
+  // The scene's point / spot lights, posed by their (animated) nodes and shaded in the worker (dynamic.js);
+  // the wavelet shadow fields shade a distant light only (prtkit animate refuses lights without --no-local-lights).
+  if ((info as { method: string }).method === "wavelet_fields") info.lights = [];
   const lightNodes = (info.lights ?? []).map((l) => {
     let found: THREE.Object3D | null = null;
     gltf.scene.traverse((o) => { if (!found && gltf.parser.associations.get(o)?.nodes === l.node) found = o; });
@@ -48,6 +51,7 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
 
   // Per object: the bake's data for the worker, a drawn copy (world positions and radiance per frame).
   const shade: ShadeObject[] = [], nodes: THREE.Mesh[] = [], drawn: THREE.BufferGeometry[] = [], draggable: THREE.Object3D[] = [];
+  const normals: Float32Array[] = []; // the wavelet fields' horizon culls (method wavelet_fields)
   let vertices = 0, spheres = 0;
   for (const o of info.objects) {
     const node = byNode.get(o.node);
@@ -63,6 +67,7 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
       if (!a) throw new ViewerError("Unusable prtkit metadata", `${name}: node ${o.node}: no _PRT${j} attribute`);
       for (let v = 0; v < V; v++) for (let c = 0; c < 4; c++) T[v * stride + 4 * j + c] = a.getComponent(v, c);
     }
+    normals.push(new Float32Array((g.getAttribute("normal")?.array as Float32Array | undefined) ?? new Float32Array(3 * V)));
     const alb = m.albedo ? (g.getAttribute("_albedo") ?? g.getAttribute("_ALBEDO")) : null;
     if (m.albedo && !alb) throw new ViewerError("Unusable prtkit metadata", `${name}: node ${o.node}: no _ALBEDO attribute`);
     shade.push({
@@ -76,7 +81,7 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
     d.setIndex(g.index);
     drawn.push(d);
     nodes.push(node);
-    if (m.radii.length || (m.source ?? -1) >= 0) draggable.push(node); // blockers and lamps; a floor keeps the drag for the camera
+    if (m.radii.length || (m.source ?? -1) >= 0 || (m.field ?? -1) >= 0) draggable.push(node); // blockers and lamps; a floor keeps the drag for the camera
     vertices += V;
     spheres += m.radii.length;
   }
@@ -127,11 +132,12 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
 
   const { sources, initial } = lightSources(params, environments);
   panel.fill(panel.envSelect, sources, initial);
-  const withFields = info.method === "fields";
+  const withFields = info.method === "fields" || info.method === "wavelet_fields";
   const lampCount = info.objects.filter((o) => (info.meshes[o.mesh].source ?? -1) >= 0).length;
-  const blockers = (withFields ? `${info.fields?.length ?? 0} shadow fields` : `${spheres} spheres (OL)`) + (lampCount ? ` · ${lampCount} lamp${lampCount > 1 ? "s" : ""}` : "");
+  const waveInfo = info as unknown as { method: string; wavelet?: { fields: unknown[] } };
+  const blockers = (waveInfo.wavelet ? `${waveInfo.wavelet.fields.length} wavelet shadow fields` : withFields ? `${info.fields?.length ?? 0} shadow fields` : `${spheres} spheres (OL)`) + (lampCount ? ` · ${lampCount} lamp${lampCount > 1 ? "s" : ""}` : "");
   panel.fill(panel.setSelect, [{ value: "dynamic", label: `dynamic · ${blockers}` }], "dynamic");
-  const loadSource = lightSourceLoader(order);
+  let loadSource = lightSourceLoader(order);
   const state = { rot: [...params.rot] as [number, number, number], exposure: params.exposure, source: initial, showBackground: true, ...startTime(duration) };
   let light: LightData | null = null;
   const updateInfo = () => panel.info(
@@ -149,7 +155,12 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
       throw new ViewerError("Unusable prtkit metadata", `${name}: ${e instanceof Error ? e.message : String(e)}`);
     }
   })();
-  worker.postMessage({ type: "scene", objects: shade, info, vertices, fieldCoeffs, sourceCoeffs });
+  // Wavelet shadow fields: the worker makes each frame's plan, the GPU the texel loop (dynamic_wavelet_page.ts).
+  const wave = waveInfo.method === "wavelet_fields"
+    ? waveletPage(renderer, worker, file.buf, info, shade.map((o, i) => ({ positions: o.positions, normals: normals[i], albedo: o.albedo })), name)
+    : null;
+  if (wave) loadSource = wave.loadLight;
+  else worker.postMessage({ type: "scene", objects: shade, info, vertices, fieldCoeffs, sourceCoeffs });
   let version = 0, applied = -1, inFlight = false;
   let last: FrameResult | null = null;
   const waiters: { v: number; resolve: () => void }[] = [];
@@ -158,13 +169,23 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
     if (inFlight || !light) return;
     inFlight = true;
     lamps.follow();
-    worker.postMessage({ type: "frame", id: version, poses: poses(), lightMatrices: lightNodes.map((o) => Array.from(o.matrixWorld.elements)), light: rotateSH(light.coeffs, 3, eulerYXZ(state.rot[0], state.rot[1], state.rot[2])) });
+    const R = eulerYXZ(state.rot[0], state.rot[1], state.rot[2]);
+    if (wave) worker.postMessage({ type: "frame", id: version, poses: poses(), lightR: R });
+    else worker.postMessage({ type: "frame", id: version, poses: poses(), lightMatrices: lightNodes.map((o) => Array.from(o.matrixWorld.elements)), light: rotateSH(light.coeffs, 3, R) });
   };
   const relight = () => { version++; send(); };
   worker.onmessage = (e: MessageEvent<FrameResult>) => {
     const m = e.data;
     inFlight = false;
     if (m.type === "error") { reportError(new ViewerError("Dynamic shading failed", m.message ?? "")); return; }
+    if (wave) {
+      try {
+        Object.assign(m, wave.shade(m as FrameResult & WaveletFrame));
+      } catch (err) {
+        reportError(new ViewerError("Dynamic shading failed", err instanceof Error ? err.message : String(err)));
+        return;
+      }
+    }
     let base = 0;
     for (const d of drawn) {
       const pa = d.getAttribute("aPosition") as THREE.BufferAttribute, ca = d.getAttribute("aColor") as THREE.BufferAttribute;
@@ -211,7 +232,10 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
       else waiters.push(w);
     }
     fps(drawMs);
-    if (last) panel.relight(`shade ${last.ms.toFixed(1)} ms/frame (worker, ${vertices} vertices × ${withFields ? blockers : `${spheres} spheres`}) · ${(1000 / Math.max(last.ms, drawMs, 1e-3)).toFixed(0)} Hz`);
+    if (last && wave) {
+      const total = last.ms + (last.gpuMs ?? 0);
+      panel.relight(`shade ${total.toFixed(1)} ms/frame: light cube ${last.cubeMs?.toFixed(1)} + plan ${last.planMs?.toFixed(1)} (worker) + GPU ${last.gpuMs?.toFixed(1)} ms (${vertices} vertices × ${blockers}) · ${(1000 / Math.max(total, drawMs, 1e-3)).toFixed(0)} Hz`);
+    } else if (last) panel.relight(`shade ${last.ms.toFixed(1)} ms/frame (worker, ${vertices} vertices × ${withFields ? blockers : `${spheres} spheres`}) · ${(1000 / Math.max(last.ms, drawMs, 1e-3)).toFixed(0)} Hz`);
     if (state.playing && !params.loop) frames.request(); // on demand: keep playing
   }
 
@@ -219,7 +243,7 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
   const resize = wireInput({
     params, panel, canvas, renderer, view, frames, state, onLight: relight, setEnvironment: (v) => api.setEnvironment(v),
     help: [
-      `Dynamic scene: ${info.objects.length} objects shaded live every frame (${withFields ? `${blockers}: looked up, rotated and multiplied as SH` : `SH exponentiation of ${spheres} blocker spheres`}, in a worker), so shadows follow whatever moves.`,
+      `Dynamic scene: ${info.objects.length} objects shaded live every frame (${wave ? `${blockers}: looked up, resampled and multiplied texel by texel on the GPU, the plan in a worker` : withFields ? `${blockers}: looked up, rotated and multiplied as SH, in a worker` : `SH exponentiation of ${spheres} blocker spheres, in a worker`}), so shadows follow whatever moves.`,
       `Drag a ball or object that casts shadows to move it on the floor plane${lamps.markers.length ? `; drag a lamp — the small dot in its light's colour (yellow for a warm lamp) — to move that light` : ""}; ` +
       "alt+drag moves it up and down. Objects stay above the floor; a drag pauses the animation.",
       "Drag elsewhere: orbit · wheel: zoom · shift+drag or right-drag: turn the light and the map · double-click: reset the view.",
@@ -319,6 +343,7 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
       ready: window.prtkitReady, frame: window.prtkitFrame, rot: [...state.rot], exposure: state.exposure, set: "dynamic",
       sets: ["dynamic"], source: state.source, basis: "dynamic", order, channels: info.channels, objects: info.objects.length,
       spheres, vertices, lights: lamps.markers.map((m) => m.position.toArray()), time: state.time, duration, playing: state.playing, shadeMs: last?.ms ?? null,
+      stages: last && wave ? { cube: last.cubeMs, plan: last.planMs, gpu: last.gpuMs } : null,
       camera: camera.position.toArray(), target: centre.toArray(), canvas: [canvas.width, canvas.height], error: window.prtkitError,
     }),
   };

@@ -1,0 +1,121 @@
+"""Reading back the viewer's file of a wavelet-shadow-fields scene (:mod:`.wavelet_fields_glb` writes it): the
+``extras.prtkit_dynamic`` block with method ``"wavelet_fields"``, its fields and the meshes' transfer rows, each
+checked, so that ``prtkit view`` refuses a malformed file in one line naming it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from scipy import sparse
+
+from ...errors import InputError
+from ...transfer.wavelet_field import WaveletOcclusionField
+
+METHOD = "wavelet_fields"
+
+
+def _int(p: Path, value, what: str, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise InputError(p, f"wavelet fields: {what} {value!r} is not an integer in {lo}..{hi}")
+    return value
+
+
+def _floats(p: Path, value, what: str, count: int | None = None) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        a = np.array([np.nan])
+    if a.ndim != 1 or (count is not None and a.size != count) or not np.all(np.isfinite(a)):
+        raise InputError(p, f"wavelet fields: {what} is not {count or 'a list of'} finite numbers")
+    return a
+
+
+def _accessor(gltf, p: Path, value, what: str, count: int, cache: dict) -> np.ndarray:
+    from ...io.gltf import read_accessor
+
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < len(gltf.accessors or []):
+        raise InputError(p, f"wavelet fields: {what}: accessor {value!r} is not in the file")
+    acc = gltf.accessors[value]
+    if acc.type != "SCALAR" or acc.count != count:
+        raise InputError(
+            p, f"wavelet fields: {what}: accessor {value} holds {acc.count} {acc.type}, not {count} SCALAR"
+        )
+    a = read_accessor(gltf, p, value, cache)
+    if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
+        raise InputError(p, f"wavelet fields: {what}: accessor {value} holds values that are not finite")
+    return a
+
+
+def read_wavelet_scene(path) -> tuple[dict, list[WaveletOcclusionField], list[sparse.csr_matrix]]:
+    """The ``extras.prtkit_dynamic`` block of a wavelet-fields scene, its distinct fields and each mesh's transfer
+    rows (V, 6 N^2) (float64 of the stored float32), checked: InputError naming the file, in one line, for a
+    malformed block (a size that is not a power of two, terms out of 1..6 N^2, a grid, radii or accessor that
+    does not fit, indices out of range or not ascending, a transfer of other vertices or columns)."""
+    from ...io.gltf import load_gltf
+
+    p = Path(path)
+    gltf = load_gltf(p)
+    info = (gltf.extras or {}).get("prtkit_dynamic") if isinstance(gltf.extras, dict) else None
+    if not isinstance(info, dict) or info.get("method") != METHOD:
+        raise InputError(p, f"not a dynamic scene with method {METHOD}")
+    w = info.get("wavelet")
+    if not isinstance(w, dict) or not isinstance(w.get("fields"), list) or not isinstance(info.get("meshes"), list):
+        raise InputError(p, "wavelet fields: the block has no wavelet fields or meshes")
+    n = _int(p, w.get("size"), "size", 1, 64)
+    if n & (n - 1):
+        raise InputError(p, f"wavelet fields: size {n} is not a power of two")
+    m = 6 * n * n
+    _int(p, w.get("terms"), "terms", 1, m)
+    _int(p, w.get("sub"), "sub", 1, 8)
+    if w.get("weighting") != "area":
+        raise InputError(p, f"wavelet fields: weighting {w.get('weighting')!r} is not area")
+    cache: dict = {}
+    fields = []
+    for j, d in enumerate(w["fields"]):
+        if not isinstance(d, dict) or not isinstance(d.get("grid"), list) or len(d["grid"]) != 4:
+            raise InputError(p, f"wavelet fields: field {j} has no grid of 4 counts")
+        s, t, q, k = (_int(p, x, f"field {j} grid", 1, 1 << 16) for x in d["grid"])
+        if s < 2 or t < 2 or k > m:
+            raise InputError(
+                p, f"wavelet fields: field {j} grid {d['grid']} (at least 2 shells and 2 polar rows, K <= {m})"
+            )
+        radii = _floats(p, d.get("radii"), f"field {j} radii", s)
+        if radii[0] <= 0 or np.any(np.diff(radii) <= 0):
+            raise InputError(p, f"wavelet fields: field {j} radii are not positive and increasing")
+        center = _floats(p, d.get("center"), f"field {j} center", 3)
+        bound = d.get("bound")
+        if isinstance(bound, bool) or not isinstance(bound, (int, float)) or not np.isfinite(bound) or bound <= 0:
+            raise InputError(p, f"wavelet fields: field {j} bound {bound!r} is not a positive number")
+        count = s * t * q * k
+        idx = _accessor(gltf, p, d.get("indices"), f"field {j} indices", count, cache)
+        val = _accessor(gltf, p, d.get("values"), f"field {j} values", count, cache)
+        if idx.dtype.kind not in "iu" or val.dtype.kind != "f":
+            raise InputError(p, f"wavelet fields: field {j}: indices must be integers and values floats")
+        rows = idx.reshape(-1, k).astype(np.int64)
+        if rows.size and (rows.min() < 0 or rows.max() >= m or (k > 1 and np.any(np.diff(rows, axis=1) <= 0))):
+            raise InputError(p, f"wavelet fields: field {j} indices are not ascending in 0..{m - 1} per sample")
+        ind = rows.reshape(s, t, q, k).astype(np.int32)
+        fields.append(
+            WaveletOcclusionField(center, float(bound), radii, ind, val.reshape(s, t, q, k).astype(np.float32), n)
+        )
+    transfers = []
+    for i, me in enumerate(info["meshes"]):
+        if not isinstance(me, dict) or not isinstance(me.get("transfer"), dict):
+            raise InputError(p, f"wavelet fields: mesh {i} has no transfer")
+        v = _int(p, me.get("vertices"), f"mesh {i} vertices", 1, 1 << 26)
+        _int(p, me.get("field", -1), f"mesh {i} field", -1, len(fields) - 1)
+        tr = me["transfer"]
+        ptr = _accessor(gltf, p, tr.get("indptr"), f"mesh {i} transfer indptr", v + 1, cache).astype(np.int64)
+        nnz = int(ptr[-1]) if ptr.size else 0
+        if ptr[0] != 0 or np.any(np.diff(ptr) < 0) or np.any(np.diff(ptr) > m):
+            raise InputError(p, f"wavelet fields: mesh {i} transfer indptr does not rise from 0 by at most {m}")
+        cols = _accessor(gltf, p, tr.get("columns"), f"mesh {i} transfer columns", nnz, cache).astype(np.int64)
+        vals = _accessor(gltf, p, tr.get("values"), f"mesh {i} transfer values", nnz, cache)
+        if cols.size and (cols.min() < 0 or cols.max() >= m):
+            raise InputError(p, f"wavelet fields: mesh {i} transfer columns are not in 0..{m - 1}")
+        transfers.append(sparse.csr_matrix((vals.astype(np.float64), cols, ptr), shape=(v, m)))
+    return info, fields, transfers
+
+
+__all__ = ["METHOD", "read_wavelet_scene"]
