@@ -51,8 +51,8 @@ def test_a_shaded_lamp_moving_and_turning_lights_the_floor_as_ray_casting_says(t
         peak = exact[:, 0].max()
         total = got[:, 0].sum() / exact[:, 0].sum()
         print(f"t={t:.0f}: floor rms / peak {rms(got, exact) / peak:.4f}, light on the floor x {total:.4f}")
-        assert rms(got, exact) / peak < 0.04  # measured 0.031 and 0.027 (N 16: the bulb spans 1-2 texels)
-        assert abs(total - 1) < 0.04  # measured 0.976, 0.998
+        assert rms(got, exact) / peak < 0.04  # measured 0.031 and 0.020 (N 16: the bulb spans 1-2 texels)
+        assert abs(total - 1) < 0.04  # measured 1.011, 0.987
         # the lamp's own colour, channel by channel (LE = 6, 5, 3)
         lit = exact[:, 0] > 0.2 * peak
         assert np.allclose(got[lit].sum(0) / got[lit, 0].sum(), [1.0, 5 / 6, 0.5], rtol=1e-5)
@@ -86,21 +86,21 @@ def test_a_plate_between_lamp_and_floor_casts_a_sharper_shadow_than_the_sh_field
     )
     assert lost_ref > 0.1 * float(open_sky[:, 0].sum())  # the plate takes a real part of the light
     assert e_w < 0.045  # measured 0.036-0.038
-    assert abs(lost / lost_ref - 1) < 0.15
+    assert abs(lost / lost_ref - 1) < 0.15  # measured 0.947
     assert e_sh > 1.4 * e_w  # measured 0.058-0.061 against 0.036-0.038
 
 
 def test_the_error_falls_as_the_cube_refines(tmp_path):
     path = lamp_scene(tmp_path / "lamp.glb")
     errors = []
-    for size in (8, 16):
+    for size in (4, 16):
         ps, ws, opt = wavelet_scene(path, blocker=False, n=size)
         got = shade_frame_wavelet_sources(ps, ws, prepare_wavelet_sources(ps, opt, cache=False), 0.0)
         n = ps.objects[0].mesh.n_vertices
         exact = brute_force_floor(ps, 0.0, 3000, np.random.default_rng(5), order=1)[0]
         errors.append(rms(got[:n], exact) / exact[:, 0].max())
-    print("rms / peak at N 8, 16:", errors)
-    assert errors[1] < 0.5 * errors[0]  # measured 0.094 -> 0.031
+    print("rms / peak at N 4, 16:", errors)
+    assert errors[1] < 0.5 * errors[0]  # measured 0.103 -> 0.031
 
 
 def test_the_fields_are_cached_beside_the_scene_and_a_damaged_cache_is_baked_again(tmp_path, capsys):

@@ -239,19 +239,46 @@ def _trace_block(scene: RayScene, pts, cone, pattern, groups, order: int) -> np.
     return result
 
 
-def _barycentric(pts, dirs, tri):
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return (a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]) + a[:, 2] * b[:, 2]  # written order, not einsum's
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    x = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    y = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    return np.stack([x, y, a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+
+
+def hit_barycentrics(pts, dirs, tri) -> tuple[np.ndarray, np.ndarray]:
     """(u, v) of rays pts + t dirs (N, 3) on their hit triangles' corners tri (N, 3, 3), float64 with + - * /
-    only (Moller-Trumbore), clipped into the triangle: Embree's float32 hit says which triangle, not where."""
+    only (Moller-Trumbore), clipped into the triangle: Embree's float32 hit says which triangle, not where.
+
+    >>> tri = np.array([[[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]])
+    >>> u, v = hit_barycentrics(np.array([[0.25, 0.5, 2.0]]), np.array([[0.0, 0, -1]]), tri)
+    >>> float(u[0]), float(v[0])
+    (0.25, 0.5)
+    """
     e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-    pv = np.cross(dirs, e2)
-    det = np.einsum("ni,ni->n", e1, pv)
+    pv = _cross(dirs, e2)
+    det = _dot(e1, pv)
     det = np.where(det == 0.0, 1.0, det)
     tv = pts - tri[:, 0]
-    u = np.clip(np.einsum("ni,ni->n", tv, pv) / det, 0.0, 1.0)
-    v = np.clip(np.einsum("ni,ni->n", dirs, np.cross(tv, e1)) / det, 0.0, 1.0)
+    u = np.clip(_dot(tv, pv) / det, 0.0, 1.0)
+    v = np.clip(_dot(dirs, _cross(tv, e1)) / det, 0.0, 1.0)
     over = u + v > 1.0
     s = np.where(over, u + v, 1.0)
     return u / s, v / s
+
+
+def corner_radiance(emission: np.ndarray, prim: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(N, 3): per-corner ``emission`` (F, 3, 3) of the hit faces ``prim`` (N,) interpolated at barycentrics (u, v).
+
+    >>> e = np.array([[[0.0, 0, 0], [3.0, 0, 0], [0, 0, 6.0]]])
+    >>> corner_radiance(e, np.array([0]), np.array([0.5]), np.array([0.25])).tolist()
+    [[1.5, 0.0, 1.5]]
+    """
+    e = emission[prim]
+    return ((1.0 - u - v)[:, None] * e[:, 0] + u[:, None] * e[:, 1]) + v[:, None] * e[:, 2]
 
 
 def _trace_block_corners(scene: RayScene, pts, cone, pattern, emission, two_sided, corners, order: int):
@@ -267,9 +294,8 @@ def _trace_block_corners(scene: RayScene, pts, cone, pattern, emission, two_side
     nrm, d = scene.face_normal[ph], flat[hit]
     facing = (nrm[:, 0] * d[:, 0] + nrm[:, 1] * d[:, 1]) + nrm[:, 2] * d[:, 2] < 0.0
     lit = hit[facing | two_sided[ph]]
-    u, v = _barycentric(origin[lit], flat[lit], corners[prim[lit]])
-    e = emission[prim[lit]]
-    rad = (1.0 - u - v)[:, None] * e[:, 0] + u[:, None] * e[:, 1] + v[:, None] * e[:, 2]
+    u, v = hit_barycentrics(origin[lit], flat[lit], corners[prim[lit]])
+    rad = corner_radiance(emission, prim[lit], u, v)
     shift = _fixed_point_shift(m)
     y = eval_basis(flat[lit], order)
     y = np.ldexp(np.rint(np.ldexp(y, shift)), -shift)
@@ -356,6 +382,8 @@ __all__ = [
     "SourceField",
     "bake_source_field",
     "check_emission",
+    "corner_radiance",
     "cone_rays",
     "emission_groups",
+    "hit_barycentrics",
 ]

@@ -48,7 +48,7 @@ from .. import wavelet
 from ..errors import ParameterError
 from ..geometry.raycast import RayScene, default_threads
 from .shadow_field import BOUND_MARGIN, bounding_sphere, sample_points, shell_radii
-from .source_field import MAX_EMISSION_GROUPS, check_emission, emission_groups
+from .source_field import MAX_EMISSION_GROUPS, check_emission, corner_radiance, emission_groups, hit_barycentrics
 from .tracing import map_window
 from .wavelet_field import (
     WAVELET_FIELD_BLOCK_RAYS,
@@ -93,13 +93,13 @@ class WaveletSourceField:
         return int(sum(c.nbytes for c in self.channels))
 
 
-def _trace_block(scene: RayScene, pts, frames, rays_local, cand, groups, sub2: int) -> np.ndarray:
+def _trace_block(scene: RayScene, pts, frames, rays_local, cand, groups, sub2: int, corners=None) -> np.ndarray:
     """Mean-radiance cubes (B, 6 N^2, 3) float64 at ``pts`` (B, 3) with frames (B, 3, 3): only the candidate
     texels ``cand`` (those whose rays can reach the bounding sphere) are traced."""
     rad, face_group, two_sided = groups
     world = frame_rays(frames, rays_local[cand])
     flat = world.reshape(-1, 3)
-    origins = np.broadcast_to(pts[:, None, None, :], world.shape).reshape(-1, 3)
+    origins = np.ascontiguousarray(np.broadcast_to(pts[:, None, None, :], world.shape).reshape(-1, 3))
     prim = scene.intersect(origins, flat)[0].astype(np.int64)
     hit = prim >= 0
     g = np.full(len(prim), -1, dtype=np.int64)
@@ -111,9 +111,17 @@ def _trace_block(scene: RayScene, pts, frames, rays_local, cand, groups, sub2: i
     b_count, c_count = len(pts), len(cand)
     n_groups = len(rad)
     texel = np.repeat(np.arange(b_count * c_count, dtype=np.int64), sub2)  # (point, candidate texel) of each ray
+    out = np.zeros((b_count, rays_local.shape[0], 3))
+    if corners is not None:  # per-corner emission (a texture): each ray its hit point's radiance, in the rays' order
+        emission, tri = corners
+        at = np.flatnonzero(lit)
+        u, v = hit_barycentrics(origins[at], flat[at], tri[prim[at]])
+        radiance = corner_radiance(emission, prim[at], u, v)
+        sums = np.stack([np.bincount(texel[at], radiance[:, c], b_count * c_count) for c in range(3)], axis=-1)
+        out[:, cand] = sums.reshape(b_count, c_count, 3) / sub2
+        return out
     counts = np.bincount(texel[lit] * n_groups + g[lit], minlength=b_count * c_count * n_groups)  # exact integers
     counts = counts.reshape(b_count, c_count, n_groups).astype(np.float64)
-    out = np.zeros((b_count, rays_local.shape[0], 3))
     acc = np.zeros((b_count, c_count, 3))
     for j in range(n_groups):  # one fixed order, elementwise
         acc += counts[:, :, j, None] * rad[j][None, None, :]
@@ -128,8 +136,10 @@ def bake_wavelet_source_field(
 
     emission : (F, 3) linear RGB radiance each face emits from its front (counter-clockwise) side, >= 0, at most
     :data:`~prtkit.transfer.source_field.MAX_EMISSION_GROUPS` distinct non-zero rows; 0 for the parts that only
-    block (a shade); double_sided : (F,) bool, faces that emit from both sides.  options : the wavelet occlusion
-    fields' sampling (:class:`~prtkit.transfer.wavelet_field.WaveletFieldOptions`).  ``threads`` changes no bit.
+    block (a shade); or (F, 3, 3) per corner (an ``emissiveTexture`` at the vertices), linear across each face:
+    each ray then carries its hit point's radiance, summed per texel in the rays' fixed order.  double_sided :
+    (F,) bool, faces that emit from both sides.  options : the wavelet occlusion fields' sampling
+    (:class:`~prtkit.transfer.wavelet_field.WaveletFieldOptions`).  ``threads`` changes no bit.
     ParameterError naming ``emission`` / ``double_sided`` for bad values; ValueError for an empty mesh.
 
     A one-sided panel facing down lights the points below it and none above:
@@ -146,9 +156,10 @@ def bake_wavelet_source_field(
     tri = np.asarray(faces, dtype=np.int64)
     if pos.ndim != 2 or pos.shape[1] != 3 or len(pos) == 0 or tri.ndim != 2 or tri.shape[1] != 3 or len(tri) == 0:
         raise ValueError(f"positions, faces: expected (V, 3) and (F, 3) with V, F > 0, got {pos.shape}, {tri.shape}")
-    e, two = check_emission(emission, len(tri), double_sided)
-    rad, face_group = emission_groups(e)
-    if len(rad) > MAX_EMISSION_GROUPS:
+    e, two = check_emission(emission, len(tri), double_sided, corners=True)
+    per_corner = e.ndim == 3
+    rad, face_group = emission_groups(e.max(axis=1) if per_corner else e)  # per corner: which faces are lit
+    if len(rad) > MAX_EMISSION_GROUPS and not per_corner:
         raise ParameterError("emission", f"{len(rad)} distinct radiances, at most {MAX_EMISSION_GROUPS}")
     center, bound = bounding_sphere(pos)
     bound = max(bound, 1e-12)
@@ -161,7 +172,8 @@ def bake_wavelet_source_field(
     _ = scene.face_normal  # computed once here, not by the first blocks at the same time
     cone_bound = bound * (1.0 + BOUND_MARGIN)
     # A block holds its rays and its (point, texel, group) counts: bound both.
-    per_texel = max(sub * sub, len(rad))
+    per_texel = max(sub * sub, 1 if per_corner else len(rad))
+    corners = (e, pos[tri]) if per_corner else None
     blocks = []
     for s in range(opt.shells):
         if radii[s] <= cone_bound:
@@ -176,7 +188,7 @@ def bake_wavelet_source_field(
             blocks.append((flat_pts[lo:hi], flat_frames[lo:hi], cand))
 
     def run(p, f, cand) -> list[tuple[np.ndarray, np.ndarray]]:
-        cube = _trace_block(scene, p, f, rays_local, cand, (rad, face_group, two), sub * sub)
+        cube = _trace_block(scene, p, f, rays_local, cand, (rad, face_group, two), sub * sub, corners)
         return [top_terms(wavelet.cube_to_wavelet(cube[..., c].reshape(-1, 6, n, n)), opt.terms) for c in range(3)]
 
     parts = list(map_window(run, blocks, threads or default_threads()))

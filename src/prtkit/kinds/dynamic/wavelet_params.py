@@ -18,3 +18,6 @@ DEFAULT_FIELD_TERMS = 128
 DEFAULT_LIGHT_TERMS = 200
 #: Bake modes of the receivers' own wavelet transfer (their self-shadowing); interreflection is not offered.
 WAVELET_MODES = ("unshadowed", "shadowed")
+#: Rays per texel side of a wavelet *source* field (at least; the occlusion fields take 2): a small lamp's power
+#: is a sum over its few texels, and 2 x 2 rays leave it 5-18 % off at 5 radii (4 x 4: within 2 %; tested).
+SOURCE_SUB = 4

@@ -19,6 +19,7 @@ as for SH sources: a source lighting itself and the glow of its own surface.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,7 @@ from .scene import PreparedScene
 from .sources import CHANNELS, scene_emission, source_key
 from .wavelet_field_cache import SOURCES_SUFFIX, OtherVersion, load_wavelet_fields_cache, wavelet_fields_npz
 from .wavelet_fields import WaveletScene
+from .wavelet_params import SOURCE_SUB
 
 
 def wavelet_sources_cache_path(path) -> Path:
@@ -61,11 +63,13 @@ def prepare_wavelet_sources(
 ) -> list[WaveletSourceField | None]:
     """Each object's wavelet source radiance field in node order (None for an object that emits nothing).
 
-    options : the sampling, as the scene's wavelet occlusion fields take it (the same cube size).  With ``cache``
+    options : the sampling, as the scene's wavelet occlusion fields take it (the same cube size), with at least
+    :data:`~prtkit.kinds.dynamic.wavelet_params.SOURCE_SUB` rays per texel side.  With ``cache``
     the fields are read from and written to :func:`wavelet_sources_cache_path`; ``prepared.stats["sources"]``
     says "hit", "miss", "not written" or "none".  InputError naming the scene for a bad emissive material.
     """
     opt = options.check()
+    opt = dataclasses.replace(opt, sub=max(opt.sub, SOURCE_SUB))
     keys: list[str | None] = []
     wanted: dict[str, tuple[Mesh, np.ndarray, np.ndarray]] = {}
     for o, e in zip(prepared.objects, scene_emission(prepared)):
