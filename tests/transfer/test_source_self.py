@@ -104,3 +104,23 @@ def test_bad_rays_name_the_parameter(rays):
     v, f, emission, _ = reflector_lamp()
     with pytest.raises(ParameterError, match="rays"):
         self_lighting(v, f, emission, v[:1], [[0.0, 1, 0]], rays=rays)
+
+
+def test_per_corner_emission_glows_by_corner_and_lights_by_the_hit_point():
+    # the panel of the form-factor test with its emission per corner: 3 at x = -0.5, 0 at x = +0.5 (linear in x)
+    panel = np.array([[-0.5, 0.7, -0.8], [0.5, 0.7, -0.8], [0.5, 0.7, 0.8], [-0.5, 0.7, 0.8]])
+    f = np.array([[0, 1, 2], [0, 2, 3]])
+    at = {0: 3.0, 1: 0.0, 2: 0.0, 3: 3.0}
+    emission = np.array([[[at[int(i)]] * 3 for i in tri] for tri in f])
+    glow = vertex_glow(panel, f, emission)
+    assert np.allclose(glow[:, 0], [3.0, 0.0, 0.0, 3.0])
+    p, up = np.array([[0.0, 0, 0]]), np.array([[0.0, 1, 0]])
+    got = self_lighting(panel, f, emission, p, up, rays=16384)[0, 0]
+    # reference: midpoint rule over the panel of L(x) = 3 (0.5 - x) times cos cos / r^2 / pi
+    xs = np.linspace(-0.5, 0.5, 401)[:-1] + 1.25e-3
+    zs = np.linspace(-0.8, 0.8, 641)[:-1] + 1.25e-3
+    x, z = np.meshgrid(xs, zs, indexing="ij")
+    r2 = x * x + z * z + 0.49
+    ref = float((3 * (0.5 - x) * 0.49 / r2**2).sum() * 2.5e-3 * 2.5e-3 / np.pi)
+    print("per-corner panel:", got, ref)
+    assert abs(got / ref - 1) < 0.01

@@ -12,7 +12,8 @@ objects.  A rigid source also shows two things of its own, both fixed in its fra
   about the vertex normal (a fixed spherical-Fibonacci pattern, no seed): L_self is the emission where the
   first hit is the front of an emissive triangle (either side of a double-sided one) and 0 elsewhere, so the
   source's own shade blocks it.  E / pi = (1 / M) sum_j L(w_j); the hits are counted per distinct emission
-  (exact integers), so the bytes depend on the mesh, the emission and ``rays`` alone.
+  (exact integers; per-corner emission, a texture: each ray its hit point's radiance, summed in the rays'
+  order), so the bytes depend on the mesh, the emission and ``rays`` alone.
 
 Neither is shadowed by other objects (a blocker inside the shade does not darken its inside): said in
 docs/dynamic.md.
@@ -37,7 +38,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..geometry.raycast import RayScene
-from .source_field import check_emission, emission_groups
+from .source_field import check_emission, corner_radiance, emission_groups, hit_barycentrics
 
 #: Rays per vertex of :func:`self_lighting` (the CLI's default).
 SELF_LIGHT_RAYS = 256
@@ -46,7 +47,8 @@ OFFSET = 1e-5
 
 
 def vertex_glow(positions, faces, emission) -> np.ndarray:
-    """(V, 3): each vertex's area-weighted mean emission over its triangles (non-emissive triangles count 0).
+    """(V, 3): each vertex's area-weighted mean emission over its triangles (non-emissive triangles count 0);
+    ``emission`` (F, 3) per face or (F, 3, 3) per corner (a texture: each triangle gives the vertex its corner's).
 
     >>> vertex_glow(np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]]), [[0, 1, 2], [1, 3, 2]],
     ...             [[4.0, 2, 0], [0, 0, 0]]).tolist()
@@ -55,12 +57,13 @@ def vertex_glow(positions, faces, emission) -> np.ndarray:
     pos = np.asarray(positions, dtype=np.float64)
     tri = np.asarray(faces, dtype=np.int64)
     e = np.asarray(emission, dtype=np.float64)
+    corner = e if e.ndim == 3 else np.broadcast_to(e[:, None, :], (len(e), 3, 3))
     area = 0.5 * np.linalg.norm(np.cross(pos[tri[:, 1]] - pos[tri[:, 0]], pos[tri[:, 2]] - pos[tri[:, 0]]), axis=1)
     weight = np.zeros(len(pos))
     glow = np.zeros((len(pos), 3))
     for k in range(3):  # corners in order, each a bincount (one fixed order)
         weight += np.bincount(tri[:, k], area, len(pos))
-        glow += np.stack([np.bincount(tri[:, k], area * e[:, c], len(pos)) for c in range(3)], axis=1)
+        glow += np.stack([np.bincount(tri[:, k], area * corner[:, k, c], len(pos)) for c in range(3)], axis=1)
     return np.where(weight[:, None] > 0, glow / np.where(weight > 0, weight, 1.0)[:, None], 0.0)
 
 
@@ -91,8 +94,9 @@ def self_lighting(
         raise ParameterError("rays", f"must be an integer 1..65536, got {rays!r}")
     pos = np.asarray(positions, dtype=np.float64)
     tri = np.asarray(faces, dtype=np.int64)
-    e, two = check_emission(emission, len(tri), double_sided)
-    rad, group = emission_groups(e)
+    e, two = check_emission(emission, len(tri), double_sided, corners=True)
+    per_corner = e.ndim == 3
+    rad, group = emission_groups(e.max(axis=1) if per_corner else e)
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     nrm = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
     scene = RayScene(pos, tri)
@@ -118,6 +122,13 @@ def self_lighting(
         g[hit] = np.where(front | two[ph], group[ph], -1)
         lit = g >= 0
         row = np.repeat(np.arange(hi - lo, dtype=np.int64), rays)
+        if per_corner:  # a texture: each ray its hit point's radiance, summed in the rays' order
+            at = np.flatnonzero(lit)
+            u, v = hit_barycentrics(origin[at], flat[at], pos[tri[prim[at]]])
+            radiance = corner_radiance(e, prim[at], u, v)
+            sums = [np.bincount(row[at], radiance[:, c], hi - lo) for c in range(3)]
+            out[lo:hi] = np.stack(sums, axis=1) / rays
+            continue
         counts = np.bincount(row[lit] * len(rad) + g[lit], minlength=(hi - lo) * len(rad)).reshape(hi - lo, len(rad))
         acc = np.zeros((hi - lo, 3))
         for j in range(len(rad)):  # one fixed order, elementwise
