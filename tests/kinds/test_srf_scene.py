@@ -352,6 +352,9 @@ def test_animate_lights_the_floor_by_the_lamps_field_from_the_cli(tmp_path):
         for name in ("lit", "fields"):
             got = np.load(tmp_path / f"{name}.npz")["radiance"][k, :n]
             assert rms(got, exact) / peak < 0.05, (name, t)
+            # the bulb's 8 corners (the lamp's first vertices) glow with its emission, lit by nothing else here
+            bulb = np.load(tmp_path / f"{name}.npz")["radiance"][k, n : n + 8]
+            assert np.allclose(bulb, LE, rtol=1e-6), (name, bulb[:2])
         assert np.all(np.load(tmp_path / "dark.npz")["radiance"] == 0)
     bad = lamp_scene(tmp_path / "bad.glb", strength=-1.0)
     rc, err = prtkit("animate", bad, *common, "-q", "-o", tmp_path / "bad.npz")

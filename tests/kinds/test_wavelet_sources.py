@@ -150,3 +150,39 @@ def test_a_scene_without_emitters_has_no_sources_and_adds_nothing(tmp_path):
     assert not animate_wavelet_sources(ps, ws, sources, [0.0]).any()
     with pytest.raises(ValueError, match="one per object"):
         shade_frame_wavelet_sources(ps, ws, [], 0.0)
+
+
+def test_animate_with_wavelet_fields_lights_the_floor_by_the_lamp_from_the_cli(tmp_path):
+    """``prtkit animate --shadows fields --basis wavelet`` under a black map: the lamp's light on the floor against
+    ray casting, the bulb's glow; ``--no-local-lights`` leaves both out; ``-o X.glb`` warns that the page does
+    not shade the lamp."""
+    from prtkit.io.images import write_image
+    from prtkit.wavelet.cube import FACE_NAMES
+
+    path = lamp_scene(tmp_path / "lamp.glb")
+    sky = tmp_path / "black"
+    sky.mkdir()
+    for name in FACE_NAMES:
+        write_image(sky / f"{name}.exr", np.zeros((16, 16, 3), np.float32))
+    common = ["animate", path, "--shadows", "fields", "--basis", "wavelet", "--cube-size", "16", "--light", sky]
+    common += ["--mode", "unshadowed", "--frames", "1", "--fps", "1", "-q"]
+
+    def prtkit(*args):
+        proc = children.start([sys.executable, "-m", "prtkit", *map(str, args)], stderr=subprocess.PIPE, text=True)
+        _, err = proc.communicate(timeout=600)
+        return proc.returncode, err
+
+    for name, extra in (("lit", []), ("dark", ["--no-local-lights"])):
+        rc, err = prtkit(*common, *extra, "-o", tmp_path / f"{name}.npz")
+        assert rc == 0, err
+    assert (tmp_path / "lamp.wsources.npz").is_file()
+    ps = prepare_scene(path, BakeOptions(mode="unshadowed", order=1), spheres=1, cache=False)
+    n = ps.objects[0].mesh.n_vertices
+    exact = brute_force_floor(ps, 0.0, 3000, np.random.default_rng(4), order=1)[0]
+    got = np.load(tmp_path / "lit.npz")["radiance"][0]
+    print("CLI floor rms / peak", rms(got[:n], exact) / exact[:, 0].max())
+    assert rms(got[:n], exact) / exact[:, 0].max() < 0.05
+    assert np.allclose(got[n : n + 8], [6.0, 5.0, 3.0], rtol=1e-6)  # the bulb glows
+    assert not np.load(tmp_path / "dark.npz")["radiance"].any()
+    rc, err = prtkit(*common, "-o", tmp_path / "page.glb")
+    assert rc == 0 and "emissive meshes light the page with --basis sh" in err, err

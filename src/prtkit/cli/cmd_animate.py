@@ -204,6 +204,14 @@ def refuse_local_lights(args, prepared) -> None:
         )
 
 
+def warn_unlit_sources(args, prepared, how: str) -> None:
+    """One line of warning when the page will not shade the scene's emissive meshes' light (``how`` it would)."""
+    from ..kinds.dynamic.sources import scene_emission
+
+    if not args.no_local_lights and any(e is not None for e in scene_emission(prepared)):
+        print(f"prtkit: warning: {args.scene}: emissive meshes light the page {how}", file=sys.stderr)
+
+
 def wavelet_frames(args, prepared, times, wave, cube):
     """The frames of ``--basis wavelet``: the scene's wavelet fields and transfers under the light ``cube``."""
     from ..kinds.dynamic.wavelet_fields import animate_wavelet_fields, prepare_wavelet_fields
@@ -211,7 +219,13 @@ def wavelet_frames(args, prepared, times, wave, cube):
     refuse_local_lights(args, prepared)
     opt, terms = wave
     ws = prepare_wavelet_fields(prepared, opt, args.mode, not args.no_cache, args.seed, quiet=args.quiet)
-    return animate_wavelet_fields(prepared, ws, cube, times, terms, lights=[], quiet=args.quiet)
+    frames = animate_wavelet_fields(prepared, ws, cube, times, terms, lights=[], quiet=args.quiet)
+    if not args.no_local_lights:  # emissive meshes light the others by their wavelet radiance fields
+        from ..kinds.dynamic.wavelet_sources import animate_wavelet_sources, prepare_wavelet_sources
+
+        sources = prepare_wavelet_sources(prepared, opt, cache=not args.no_cache, quiet=args.quiet)
+        frames.radiance = frames.radiance + animate_wavelet_sources(prepared, ws, sources, times, quiet=args.quiet)
+    return frames
 
 
 def run(args) -> int:
@@ -276,13 +290,14 @@ def run(args) -> int:
         from ..kinds.dynamic.wavelet_fields_glb import wavelet_scene_glb
 
         refuse_local_lights(args, prepared)
+        warn_unlit_sources(args, prepared, "with --basis sh")
         ws = prepare_wavelet_fields(prepared, wave[0], args.mode, not args.no_cache, args.seed, quiet=args.quiet)
         atomic_write_bytes(out, wavelet_scene_glb(prepared, ws, wave[1]))
         note(args, outputs=outputs, frames=0, vertices=prepared.n_vertices, objects=len(prepared.objects))
         return 0
     if suffix == ".glb":
         from ..kinds.dynamic.animate_glb import dynamic_scene_glb
-        from ..kinds.dynamic.sources import prepare_sources, scene_emission
+        from ..kinds.dynamic.sources import prepare_sources
 
         fields = sources = None
         if args.shadows == "fields":  # the page shadows with the fields themselves (docs/dynamic.md)
@@ -291,11 +306,8 @@ def run(args) -> int:
             fields = prepare_fields(prepared, cache=not args.no_cache, quiet=args.quiet)
             if not args.no_local_lights:  # the emissive meshes light the others in the page by their fields
                 sources = prepare_sources(prepared, cache=not args.no_cache, quiet=args.quiet)
-        elif not args.no_local_lights and any(e is not None for e in scene_emission(prepared)):
-            print(
-                f"prtkit: warning: {args.scene}: emissive meshes light the page with --shadows fields only",
-                file=sys.stderr,
-            )
+        else:
+            warn_unlit_sources(args, prepared, "with --shadows fields only")
         atomic_write_bytes(out, dynamic_scene_glb(prepared, fields, sources))
         if args.draw_spheres is not None:
             atomic_write_bytes(args.draw_spheres, spheres_glb(prepared, 0.0))
@@ -325,6 +337,10 @@ def run(args) -> int:
 
             sources = prepare_sources(prepared, cache=not args.no_cache, quiet=args.quiet)
             frames.radiance = frames.radiance + animate_sources(prepared, fields, sources, times, quiet=args.quiet)
+        if not args.no_local_lights:  # each source's glow and its own emitters' light on the rest of it
+            from ..kinds.dynamic.self_light import scene_self_light
+
+            frames.radiance = frames.radiance + scene_self_light(prepared)[None]
     frames.radiance = finite_radiance(lambda: frames.radiance, args.scene, args.light)
     write_frames(out, frames, size, args.exposure, args.quiet, args.fps)
     if drawn is not None:
