@@ -31,6 +31,7 @@ from prtkit.io.gltf_scene import NodeSpec, scene_glb
 from prtkit.kinds.dynamic.animate_glb import dynamic_scene_glb
 from prtkit.kinds.dynamic.fields import prepare_fields, shade_frame_fields
 from prtkit.kinds.dynamic.scene import prepare_scene
+from prtkit.kinds.dynamic.self_light import scene_self_light
 from prtkit.kinds.dynamic.sources import prepare_sources, shade_frame_sources
 from prtkit.lights.analytic import constant, directional
 from prtkit.lights.io import load_light, save_light
@@ -92,7 +93,8 @@ def scene(tmp_path_factory):
     ps = prepare_scene(t / "scene.glb", BakeOptions(mode="unshadowed", order=ORDER, rays=RAYS), spheres=1, cache=False)
     fields = prepare_fields(ps, FIELD, cache=False)
     sources = prepare_sources(ps, FIELD, cache=False)
-    (t / "lit.glb").write_bytes(dynamic_scene_glb(ps, fields, sources))
+    # with each lamp's glow and own light, as prtkit animate -o X.glb writes it (the page adds it every frame)
+    (t / "lit.glb").write_bytes(dynamic_scene_glb(ps, fields, sources, self_light=scene_self_light(ps)))
     (t / "off.glb").write_bytes(dynamic_scene_glb(ps, fields))
     return t, ps, fields, sources
 
@@ -170,7 +172,7 @@ def test_viewer_adds_the_lamps_light_as_shade_frame_sources_and_it_follows_the_l
     errs, off_errs, shares = [], [], []
     for k, time in enumerate(TIMES):
         distant, pos = shade_frame_fields(ps, fields, light, time, lights=[])
-        lamp = shade_frame_sources(ps, fields, sources, time)
+        lamp = shade_frame_sources(ps, fields, sources, time) + scene_self_light(ps)
         assert np.abs(np.asarray(res["lit"][k]["positions"]).reshape(-1, 3) - pos).max() < 1e-5
         errs.append(_err(res["lit"][k], distant + lamp))
         off_errs.append(_err(res["off"][k], distant))
@@ -178,6 +180,9 @@ def test_viewer_adds_the_lamps_light_as_shade_frame_sources_and_it_follows_the_l
     print(f"\nviewer vs shade_frame_fields + shade_frame_sources (max |dB| / max B) at t = {TIMES}: {errs}")
     print(f"lamp off: vs shade_frame_fields {off_errs}; the lamp's share of the largest radiance {shares}")
     assert max(errs) < 1e-4, errs
+    bulb = np.asarray(res["lit"][0]["radiance"]).reshape(-1, 3)[ps.objects[0].mesh.n_vertices :][:8]
+    glow = np.array(EMISSION) * 6.0
+    assert np.all(bulb >= glow - 1e-5), bulb[:2]  # the page draws the bulb's glow (plus the sky's light on it)
     assert max(off_errs) < 1e-4, off_errs
     assert min(shares) > 0.2, shares  # a page that ignored the lamp would be far outside the bound
 
@@ -186,7 +191,7 @@ def test_viewer_adds_the_lamps_light_as_shade_frame_sources_and_it_follows_the_l
     opt = BakeOptions(mode="unshadowed", order=ORDER, rays=RAYS)
     moved_ps = prepare_scene(t / "moved.glb", opt, spheres=1, cache=False)
     ref = shade_frame_fields(moved_ps, fields, light, 0.0, lights=[])[0]
-    ref += shade_frame_sources(moved_ps, fields, sources, 0.0)
+    ref += shade_frame_sources(moved_ps, fields, sources, 0.0) + scene_self_light(moved_ps)
     err_moved = _err(res["moved"], ref)
     v = ps.objects[0].mesh.n_vertices
     before = np.asarray(res["lit"][0]["radiance"]).reshape(-1, 3)[:v, 0]

@@ -308,7 +308,12 @@ def run(args) -> int:
                 sources = prepare_sources(prepared, cache=not args.no_cache, quiet=args.quiet)
         else:
             warn_unlit_sources(args, prepared, "with --shadows fields only")
-        atomic_write_bytes(out, dynamic_scene_glb(prepared, fields, sources))
+        own = None
+        if not args.no_local_lights:  # each source's glow and its own emitters' light, added by the page
+            from ..kinds.dynamic.self_light import scene_self_light
+
+            own = scene_self_light(prepared)
+        atomic_write_bytes(out, dynamic_scene_glb(prepared, fields, sources, self_light=own))
         if args.draw_spheres is not None:
             atomic_write_bytes(args.draw_spheres, spheres_glb(prepared, 0.0))
         note(args, outputs=outputs, frames=0, vertices=prepared.n_vertices, objects=len(prepared.objects))

@@ -60,7 +60,9 @@ VERSION = 1
 MAX_VIEW_ORDER = 4
 
 
-def dynamic_scene_glb(prepared, fields: list | None = None, sources: list | None = None, extend=None) -> bytes:
+def dynamic_scene_glb(
+    prepared, fields: list | None = None, sources: list | None = None, extend=None, self_light=None
+) -> bytes:
     """The .glb bytes of a :class:`prtkit.kinds.dynamic.scene.PreparedScene` for ``prtkit view`` (module docstring).
 
     fields : the objects' occlusion fields (:func:`prtkit.kinds.dynamic.fields.prepare_fields`, one per
@@ -69,8 +71,10 @@ def dynamic_scene_glb(prepared, fields: list | None = None, sources: list | None
     nothing); the page shadows them by the fields, so a source needs ``fields`` (ParameterError naming
     ``shadows`` otherwise).  extend : ``extend(builder, first)`` (``first[m]`` the first object of mesh m) adds
     another shading's data and returns its ``method``, one dict per mesh (``meshes``, merged into each mesh's
-    entry) and the rest of its block (:mod:`.wavelet_fields_glb`).  PrtkitError for an order above
-    :data:`MAX_VIEW_ORDER`.
+    entry) and the rest of its block (:mod:`.wavelet_fields_glb`).  self_light : (V, 3) in node order, the
+    sources' glow and own light (:func:`prtkit.kinds.dynamic.self_light.scene_self_light`), stored per mesh as the
+    attribute ``_selfLight`` (VEC3 float; the mesh entry's ``selfLight`` true) for meshes where it is not zero,
+    which the page adds to every frame.  PrtkitError for an order above :data:`MAX_VIEW_ORDER`.
 
     >>> import tempfile, trimesh
     >>> from prtkit.io.gltf_scene import NodeSpec, scene_glb
@@ -114,6 +118,9 @@ def dynamic_scene_glb(prepared, fields: list | None = None, sources: list | None
     source_of: dict[int, int] = {}
     source_extras: list[dict] = []
     first: list[int] = []
+    starts = np.cumsum([0] + [o.mesh.n_vertices for o in prepared.objects])
+    if self_light is not None and np.shape(self_light) != (int(starts[-1]), 3):
+        raise ValueError(f"self_light: expected shape ({int(starts[-1])}, 3), got {np.shape(self_light)}")
     for k, o in enumerate(prepared.objects):
         mi = mesh_at[o.node]
         if mi not in mesh_of:
@@ -132,6 +139,9 @@ def dynamic_scene_glb(prepared, fields: list | None = None, sources: list | None
                 attrs[f"_prt{j}"] = b.add(np.ascontiguousarray(flat[:, 4 * j : 4 * j + 4]), "VEC4", 5126, 34962)
             if o.albedo is not None:
                 attrs["_albedo"] = b.add(np.asarray(o.albedo, np.float32), "VEC3", 5126, 34962)
+            own = None if self_light is None else np.asarray(self_light, np.float32)[starts[k] : starts[k + 1]]
+            if own is not None and own.any():
+                attrs["_selfLight"] = b.add(np.ascontiguousarray(own), "VEC3", 5126, 34962)
             idx = b.add(np.asarray(o.mesh.faces, np.uint32).ravel(), "SCALAR", 5125, 34963)
             prim = g.Primitive(attributes=g.Attributes(), indices=idx, mode=4)
             for key, acc in attrs.items():  # custom attributes are not dataclass fields of pygltflib
@@ -142,6 +152,7 @@ def dynamic_scene_glb(prepared, fields: list | None = None, sources: list | None
                 {
                     "vertices": int(o.mesh.n_vertices),
                     "albedo": o.albedo is not None,
+                    "selfLight": "_selfLight" in attrs,
                     "centers": [] if s is None else np.asarray(s.centers, float).ravel().tolist(),
                     "radii": [] if s is None else np.asarray(s.radii, float).tolist(),
                     "center": np.asarray(o.center, float).tolist(),

@@ -23,7 +23,7 @@ const SQRT_4PI = Math.sqrt(4 * Math.PI);
 /**
  * @typedef {{ format: string, version: number, order: number, channels: number, method: string,
  *   objects: { node: number, mesh: number }[],
- *   meshes: { vertices: number, albedo: boolean, centers: number[], radii: number[], center?: number[], field?: number, source?: number }[],
+ *   meshes: { vertices: number, albedo: boolean, centers: number[], radii: number[], center?: number[], field?: number, source?: number, selfLight?: boolean }[],
  *   log_visibility: { alpha_max: number, size: number, zonal: number[] },
  *   gaunt: { ijk: number[], values: number[] }, lights?: LightDef[],
  *   fields?: import("./dynamic_fields.js").FieldDef[], sources?: import("./dynamic_sources.js").SourceDef[] }} DynamicInfo
@@ -99,6 +99,7 @@ export function checkDynamicInfo(info, name) {
     m.centers = m.centers ?? [];
     m.radii = m.radii ?? [];
     if (m.centers.length !== 3 * m.radii.length) throw bad(`mesh ${o.mesh}: ${m.radii.length} radii, ${m.centers.length} centre values`);
+    if (m.selfLight !== undefined && typeof m.selfLight !== "boolean") throw bad(`mesh ${o.mesh}: selfLight ${m.selfLight}`);
     m.field = m.field ?? -1;
     if (info.method === "fields" && !(m.field >= -1 && m.field < (info.fields?.length ?? 0))) throw bad(`mesh ${o.mesh}: field ${m.field}`);
   }
@@ -303,9 +304,10 @@ export function lightProducts(light, gaunt, n2) {
 
 /**
  * @typedef {{ positions: Float32Array, transfer: Float32Array, stride: number, albedo: Float32Array | null,
- *   centers: Float64Array, radii: Float64Array, center?: number[] }} ShadeObject
+ *   centers: Float64Array, radii: Float64Array, center?: number[], selfLight?: Float32Array | null }} ShadeObject
  *   positions V x 3 and transfer V x stride (channel-major C n^2, padded) in the object's frame; blocker spheres
- *   in the object's frame (K x 3, K); center: where local lights are expanded (the bounding-box centre, object frame)
+ *   in the object's frame (K x 3, K); center: where local lights are expanded (the bounding-box centre, object frame);
+ *   selfLight: a lamp's glow and own light (V x 3), added to every frame (prtkit.kinds.dynamic.self_light)
  * @typedef {{ R: number[], t: number[], s: number }} Pose  row-major rotation, translation, uniform scale
  */
 

@@ -102,3 +102,18 @@ export function addSources(objects, poses, info, out, fields, sources) {
     base += V;
   });
 }
+
+/**
+ * Add each lamp's glow and its own emitters' light on it (the .glb's `_selfLight`, fixed in its frame) to
+ * `out.radiance`: prtkit.kinds.dynamic.self_light.scene_self_light, which prtkit animate adds to every frame.
+ * @param {import("./dynamic.js").ShadeObject[]} objects
+ * @param {{ radiance: Float32Array }} out
+ */
+export function addSelfLight(objects, out) {
+  let base = 0;
+  for (const obj of objects) {
+    const own = obj.selfLight;
+    if (own) for (let i = 0; i < own.length; i++) out.radiance[3 * base + i] += own[i];
+    base += obj.positions.length / 3;
+  }
+}

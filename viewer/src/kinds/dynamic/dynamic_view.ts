@@ -70,10 +70,14 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
     normals.push(new Float32Array((g.getAttribute("normal")?.array as Float32Array | undefined) ?? new Float32Array(3 * V)));
     const alb = m.albedo ? (g.getAttribute("_albedo") ?? g.getAttribute("_ALBEDO")) : null;
     if (m.albedo && !alb) throw new ViewerError("Unusable prtkit metadata", `${name}: node ${o.node}: no _ALBEDO attribute`);
+    // A lamp's glow and own light (three.js lower-cases custom attribute names).
+    const own = m.selfLight ? (g.getAttribute("_selflight") ?? g.getAttribute("_selfLight") ?? g.getAttribute("_SELFLIGHT")) : null;
+    if (m.selfLight && !own) throw new ViewerError("Unusable prtkit metadata", `${name}: node ${o.node}: no _selfLight attribute`);
     shade.push({
       positions: new Float32Array(P.array as Float32Array), transfer: T, stride,
       albedo: alb ? new Float32Array(alb.array as Float32Array) : null,
       centers: new Float64Array(m.centers), radii: new Float64Array(m.radii),
+      selfLight: own ? new Float32Array(own.array as Float32Array) : null,
     });
     const d = new THREE.BufferGeometry();
     d.setAttribute("aPosition", new THREE.BufferAttribute(new Float32Array(3 * V), 3).setUsage(THREE.DynamicDrawUsage));

@@ -10,7 +10,7 @@ import { placeLights, shadeScene } from "./dynamic.js";
 import { areaWeights, cubeGrid, framePlan } from "./dynamic_wavelet.js";
 import { cubeSampler, defaultSupersample, environmentCube } from "../wavelet/wavelet.js";
 import { prepareField } from "./dynamic_fields.js";
-import { addSources, prepareSources } from "./dynamic_sources.js";
+import { addSelfLight, addSources, prepareSources } from "./dynamic_sources.js";
 
 /** @type {{ objects: import("./dynamic.js").ShadeObject[], info: import("./dynamic.js").DynamicInfo, vertices: number,
  *   fields: (import("./dynamic_fields.js").Field | null)[] | null, sources: (import("./dynamic_sources.js").Source | null)[] | null } | null} */
@@ -65,6 +65,7 @@ self.onmessage = (/** @type {MessageEvent} */ e) => {
       const lights = placeLights(scene.info.lights ?? [], m.lightMatrices ?? []);
       shadeScene(scene.objects, m.poses, m.light, scene.info, out, lights, scene.fields);
       if (scene.sources && scene.fields) addSources(scene.objects, m.poses, scene.info, out, scene.fields, scene.sources);
+      addSelfLight(scene.objects, out); // the lamps' glow (prtkit animate adds it to every frame too)
       const ms = performance.now() - t0;
       self.postMessage({ type: "frame", id: m.id, ms, ...out }, { transfer: [out.radiance.buffer, out.positions.buffer] });
     }
