@@ -103,7 +103,7 @@ def _float_member(z: NpzReader, p: Path, name: str, shape: tuple) -> np.ndarray:
     return a
 
 
-class _OtherVersion(InputError):
+class OtherVersion(InputError):
     """A cache another prtkit wrote (no ``version`` member, or another one)."""
 
 
@@ -131,7 +131,7 @@ def load_fields_cache(p: Path, options: FieldOptions | None = None) -> dict[str,
     with NpzReader(p) as z:
         version = z.read_scalar("version", "iu", "an integer") if "version" in z else None
         if version != FIELDS_CACHE_VERSION:
-            raise _OtherVersion(p, f"shadow-field cache version {version}, this prtkit reads {FIELDS_CACHE_VERSION}")
+            raise OtherVersion(p, f"shadow-field cache version {version}, this prtkit reads {FIELDS_CACHE_VERSION}")
         groups: dict[int, set] = {}
         for name in z.names:
             m = _MEMBER.fullmatch(name)
@@ -184,7 +184,7 @@ def read_fields_cache(p: Path, options: FieldOptions) -> dict[str, OcclusionFiel
 def _load_cache(p: Path, options: FieldOptions) -> dict[str, tuple[OcclusionField, float | None]]:
     """The cached fields, or none: silently for another version's cache (its keys differ anyway), with one
     line of warning when the file is there but not sound."""
-    return read_cache(p, lambda q: load_fields_cache(q, options), _OtherVersion, "shadow fields")
+    return read_cache(p, lambda q: load_fields_cache(q, options), OtherVersion, "shadow fields")
 
 
 def fields_npz(fields: dict[str, OcclusionField], errors: dict[str, float] | None = None) -> bytes:
@@ -367,6 +367,7 @@ def describe_fields(fields: list[OcclusionField | None]) -> dict:
 
 __all__ = [
     "FIELDS_CACHE_VERSION",
+    "OtherVersion",
     "animate_fields",
     "describe_fields",
     "field_key",

@@ -22,7 +22,6 @@ and the glow of its own emissive surface.  docs/dynamic.md, "Source radiance fie
 from __future__ import annotations
 
 import hashlib
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -32,12 +31,12 @@ from ...geometry.mesh import Mesh
 from ...io.atomic import atomic_write_bytes
 from ...io.gltf_emissive import mesh_emission
 from ...progress import progress
-from ...relight.dynamic import rigid_parts
 from ...relight.source_field import shade_source
 from ...sh import sphere_visibility_product
 from ...transfer.shadow_field import FieldOptions, OcclusionField
 from ...transfer.source_field import SourceField, bake_source_field
-from .fields import FIELDS_CACHE_VERSION, fields_npz, load_fields_cache
+from .clip import added_radiance, object_poses, read_cache
+from .fields import FIELDS_CACHE_VERSION, OtherVersion, fields_npz, load_fields_cache
 from .scene import PreparedScene
 
 CHANNELS = "rgb"
@@ -90,14 +89,7 @@ def _load(p: Path) -> dict[str, OcclusionField]:
 
     Every grid's entries are read, not only those of the options asked for: each key names its options, so a
     look-up by key finds only its own, and a rewrite keeps the other options' fields."""
-    if not p.exists() and not p.is_symlink():
-        return {}
-    try:
-        return {k: f for k, (f, _) in load_fields_cache(p).items()}
-    except InputError as exc:
-        line = " ".join(str(exc).splitlines())
-        print(f"prtkit: warning: {line}; baking the source fields again", file=sys.stderr)
-        return {}
+    return {k: f for k, (f, _) in read_cache(p, load_fields_cache, OtherVersion, "source fields").items()}
 
 
 def prepare_sources(
@@ -170,12 +162,7 @@ def shade_frame_sources(
         raise ValueError(f"sources, fields: expected one per object ({n})")
     order = prepared.order
     world = prepared.scene.world_matrices(t)
-    placed = []
-    for o in prepared.objects:
-        try:
-            placed.append(rigid_parts(world[o.node]))
-        except ValueError as exc:
-            raise InputError(prepared.scene.path, f"node {o.node}: {exc}") from None
+    placed = object_poses(prepared, t)
     spheres = [
         o.spheres.transformed(world[o.node]) if o.spheres is not None and fields is None else None
         for o in prepared.objects
@@ -216,15 +203,10 @@ def animate_sources(
     :func:`~prtkit.kinds.dynamic.scene.animate_scene` or :func:`~prtkit.kinds.dynamic.fields.animate_fields`
     (``fields`` as :func:`shade_frame_sources` takes them).  Zeros, at no cost, in a scene without sources.
     """
-    ts = np.asarray(times, dtype=float).ravel()
-    out = np.zeros((len(ts), prepared.n_vertices, 3))
     if all(s is None for s in sources):
-        return out
-    with progress(len(ts), "shade source fields", unit="frame", quiet=quiet) as bar:
-        for k, t in enumerate(ts):
-            out[k] = shade_frame_sources(prepared, fields, sources, float(t))
-            bar.update(1)
-    return out
+        return np.zeros((np.size(times), prepared.n_vertices, 3))
+    shade = lambda t: shade_frame_sources(prepared, fields, sources, t)  # noqa: E731
+    return added_radiance(times, prepared.n_vertices, shade, "shade source fields", quiet)
 
 
 __all__ = [

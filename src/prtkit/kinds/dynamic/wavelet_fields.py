@@ -34,7 +34,6 @@ True
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -47,12 +46,12 @@ from ...io.atomic import atomic_write_bytes
 from ...lights import load_environment
 from ...lights.wavelet import is_wavelet_light, load_wavelet_light, project_wavelet
 from ...progress import progress
-from ...relight.dynamic import rigid_parts
 from ...relight.wavelet_field import resample_cubes, shade_visible, wavelet_visibility
 from ...transfer import BakeOptions
 from ...transfer.wavelet import bake_wavelet
 from ...transfer.wavelet_field import WaveletFieldOptions, WaveletOcclusionField, bake_wavelet_field
-from .scene import Frames, PreparedScene
+from .clip import Frames, object_poses, read_cache, scene_faces, shade_frames
+from .scene import PreparedScene
 from .wavelet_field_cache import (
     OtherVersion,
     load_wavelet_fields_cache,
@@ -99,16 +98,7 @@ def _transfer_rows(t: wavelet.SparseTransfer) -> sparse.csr_matrix:
 def _load_cache(p: Path) -> dict:
     # Every option set's fields are read: each key names its options, so a look-up finds only its own and a
     # rewrite keeps the others (alternating --cube-size 8 and 16 re-bakes neither).
-    if not p.exists() and not p.is_symlink():
-        return {}
-    try:
-        return load_wavelet_fields_cache(p)
-    except OtherVersion:
-        return {}
-    except InputError as exc:
-        line = " ".join(str(exc).splitlines())
-        print(f"prtkit: warning: {line}; baking the wavelet shadow fields again", file=sys.stderr)
-        return {}
+    return read_cache(p, load_wavelet_fields_cache, OtherVersion, "wavelet shadow fields")
 
 
 def prepare_wavelet_fields(
@@ -234,13 +224,7 @@ def shade_frame_wavelet(
         raise ParameterError(
             "lights", f"the wavelet shadow fields shade a distant light only, not {count} point or spot lights"
         )
-    world = prepared.scene.world_matrices(t)
-    placed = []
-    for o in prepared.objects:
-        try:
-            placed.append(rigid_parts(world[o.node]))
-        except ValueError as exc:
-            raise InputError(prepared.scene.path, f"node {o.node}: {exc}") from None
+    placed = object_poses(prepared, t)
     rad, pos = [], []
     for i, (o, (rot, trans, scale)) in enumerate(zip(prepared.objects, placed)):
         pts = o.mesh.positions
@@ -270,19 +254,8 @@ def animate_wavelet_fields(
     quiet: bool = True,
 ) -> Frames:
     """Shade every time in ``times`` (F,) with wavelet shadow fields: :class:`~prtkit.kinds.dynamic.scene.Frames`."""
-    ts = np.asarray(times, dtype=float).ravel()
-    rad, pos = [], []
-    with progress(len(ts), "shade frames", unit="frame", quiet=quiet) as bar:
-        for t in ts:
-            r, q = shade_frame_wavelet(prepared, ws, cube, float(t), terms, lights)
-            rad.append(r)
-            pos.append(q)
-            bar.update(1)
-    faces, base = [], 0
-    for o in prepared.objects:
-        faces.append(o.mesh.faces + base)
-        base += o.mesh.n_vertices
-    return Frames(np.stack(rad), np.stack(pos), ts, np.vstack(faces))
+    shade = lambda t: shade_frame_wavelet(prepared, ws, cube, t, terms, lights)  # noqa: E731
+    return shade_frames(times, shade, scene_faces(prepared), quiet)
 
 
 __all__ = [
