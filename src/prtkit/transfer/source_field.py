@@ -210,19 +210,34 @@ def cone_rays(pts: np.ndarray, center: np.ndarray, bound: float, pattern) -> tup
     return dirs, (2.0 * np.pi) * (1.0 - cos_a) / u.size
 
 
+def emitting_group(scene: RayScene, origins, dirs, face_group: np.ndarray, two_sided: np.ndarray):
+    """(prim (N,) int64, group (N,) int64) of rays origins + t dirs (N, 3): the first hit's triangle (-1: a miss)
+    and its emission group where the ray meets the front of an emissive triangle (or either side of a
+    double-sided one), else -1.  The front test is one dot product in written order (the same bits anywhere).
+
+    >>> quad = RayScene(np.array([[-1.0, 0, -1], [1, 0, -1], [1, 0, 1], [-1, 0, 1]]), np.array([[0, 1, 2], [0, 2, 3]]))
+    >>> o, d = np.array([[0.2, -1, 0.1], [0.2, 1, 0.1]]), np.array([[0.0, 1, 0], [0.0, -1, 0]])
+    >>> [a.tolist() for a in emitting_group(quad, o, d, np.array([0, 0]), np.zeros(2, bool))]  # faces -Y
+    [[0, 0], [0, -1]]
+    """
+    flat = np.asarray(dirs, dtype=np.float64)
+    prim = scene.intersect(origins, flat)[0].astype(np.int64)
+    g = np.full(len(prim), -1, dtype=np.int64)
+    hit = prim >= 0
+    ph, dh = prim[hit], flat[hit]
+    nrm = scene.face_normal[ph]
+    front = (nrm[:, 0] * dh[:, 0] + nrm[:, 1] * dh[:, 1]) + nrm[:, 2] * dh[:, 2] < 0.0
+    g[hit] = np.where(front | two_sided[ph], face_group[ph], -1)
+    return prim, g
+
+
 def _trace_block(scene: RayScene, pts, cone, pattern, groups, order: int) -> np.ndarray:
     """The SH (B, n^2, 3) float64 of the radiance arriving at ``pts`` (B, 3) from the source."""
     rad, face_group, two_sided = groups
     dirs, weight = cone_rays(pts, cone[0], cone[1], pattern)
     b_count, m = dirs.shape[:2]
     flat = dirs.reshape(-1, 3)
-    prim = scene.intersect(np.repeat(pts, m, axis=0), flat)[0].astype(np.int64)
-    hit = prim >= 0
-    g = np.full(len(prim), -1, dtype=np.int64)
-    ph = prim[hit]
-    nrm, d = scene.face_normal[ph], flat[hit]
-    facing = (nrm[:, 0] * d[:, 0] + nrm[:, 1] * d[:, 1]) + nrm[:, 2] * d[:, 2] < 0.0  # the front: one fixed order
-    g[hit] = np.where(facing | two_sided[ph], face_group[ph], -1)
+    _, g = emitting_group(scene, np.repeat(pts, m, axis=0), flat, face_group, two_sided)
     lit = g >= 0
     shift = _fixed_point_shift(m)
     y = eval_basis(flat[lit], order)
@@ -288,12 +303,8 @@ def _trace_block_corners(scene: RayScene, pts, cone, pattern, emission, two_side
     b_count, m = dirs.shape[:2]
     flat = dirs.reshape(-1, 3)
     origin = np.repeat(pts, m, axis=0)
-    prim = scene.intersect(origin, flat)[0].astype(np.int64)
-    hit = np.flatnonzero(prim >= 0)
-    ph = prim[hit]
-    nrm, d = scene.face_normal[ph], flat[hit]
-    facing = (nrm[:, 0] * d[:, 0] + nrm[:, 1] * d[:, 1]) + nrm[:, 2] * d[:, 2] < 0.0
-    lit = hit[facing | two_sided[ph]]
+    prim, g = emitting_group(scene, origin, flat, np.zeros(len(emission), np.int64), two_sided)
+    lit = np.flatnonzero(g >= 0)
     u, v = hit_barycentrics(origin[lit], flat[lit], corners[prim[lit]])
     rad = corner_radiance(emission, prim[lit], u, v)
     shift = _fixed_point_shift(m)
@@ -385,5 +396,6 @@ __all__ = [
     "corner_radiance",
     "cone_rays",
     "emission_groups",
+    "emitting_group",
     "hit_barycentrics",
 ]

@@ -38,7 +38,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..geometry.raycast import RayScene
-from .source_field import check_emission, corner_radiance, emission_groups, hit_barycentrics
+from .source_field import check_emission, corner_radiance, emission_groups, emitting_group, hit_barycentrics
 
 #: Rays per vertex of :func:`self_lighting` (the CLI's default).
 SELF_LIGHT_RAYS = 256
@@ -100,7 +100,7 @@ def self_lighting(
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     nrm = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
     scene = RayScene(pos, tri)
-    face_n = scene.face_normal
+    _ = scene.face_normal  # computed once here, not per block
     pattern = _cosine_pattern(int(rays))
     lift = OFFSET * float(np.linalg.norm(pos.max(0) - pos.min(0)))
     out = np.zeros((len(pts), 3))
@@ -114,12 +114,7 @@ def self_lighting(
         )  # each component three products in written order
         flat = d.reshape(-1, 3)
         origin = np.repeat(pts[lo:hi] + lift * n, rays, axis=0)
-        prim = scene.intersect(origin, flat)[0].astype(np.int64)
-        g = np.full(len(prim), -1, dtype=np.int64)
-        hit = prim >= 0
-        ph, dh = prim[hit], flat[hit]
-        front = (face_n[ph, 0] * dh[:, 0] + face_n[ph, 1] * dh[:, 1]) + face_n[ph, 2] * dh[:, 2] < 0.0
-        g[hit] = np.where(front | two[ph], group[ph], -1)
+        prim, g = emitting_group(scene, origin, flat, group, two)
         lit = g >= 0
         row = np.repeat(np.arange(hi - lo, dtype=np.int64), rays)
         if per_corner:  # a texture: each ray its hit point's radiance, summed in the rays' order

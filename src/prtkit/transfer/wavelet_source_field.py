@@ -48,7 +48,14 @@ from .. import wavelet
 from ..errors import ParameterError
 from ..geometry.raycast import RayScene, default_threads
 from .shadow_field import BOUND_MARGIN, bounding_sphere, sample_points, shell_radii
-from .source_field import MAX_EMISSION_GROUPS, check_emission, corner_radiance, emission_groups, hit_barycentrics
+from .source_field import (
+    MAX_EMISSION_GROUPS,
+    check_emission,
+    corner_radiance,
+    emission_groups,
+    emitting_group,
+    hit_barycentrics,
+)
 from .tracing import map_window
 from .wavelet_field import (
     WAVELET_FIELD_BLOCK_RAYS,
@@ -100,13 +107,7 @@ def _trace_block(scene: RayScene, pts, frames, rays_local, cand, groups, sub2: i
     world = frame_rays(frames, rays_local[cand])
     flat = world.reshape(-1, 3)
     origins = np.ascontiguousarray(np.broadcast_to(pts[:, None, None, :], world.shape).reshape(-1, 3))
-    prim = scene.intersect(origins, flat)[0].astype(np.int64)
-    hit = prim >= 0
-    g = np.full(len(prim), -1, dtype=np.int64)
-    ph = prim[hit]
-    nrm, dh = scene.face_normal[ph], flat[hit]
-    facing = (nrm[:, 0] * dh[:, 0] + nrm[:, 1] * dh[:, 1]) + nrm[:, 2] * dh[:, 2] < 0.0  # the front: one fixed order
-    g[hit] = np.where(facing | two_sided[ph], face_group[ph], -1)
+    prim, g = emitting_group(scene, origins, flat, face_group, two_sided)
     lit = g >= 0
     b_count, c_count = len(pts), len(cand)
     n_groups = len(rad)
