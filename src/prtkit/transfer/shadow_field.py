@@ -256,9 +256,14 @@ def cone_pattern(rays: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return u, np.cos(phi), np.sin(phi)
 
 
-def _frame(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def complete_frame(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors (B, 3) completing each unit axis a (B, 3) to an orthonormal frame (Duff et al. 2017),
-    written out in + - * / only."""
+    written out in + - * / only (the same bits on any CPU).
+
+    >>> e1, e2 = complete_frame(np.array([[0.0, 0.0, 1.0]]))
+    >>> e1.tolist(), e2.tolist()
+    ([[1.0, -0.0, -0.0]], [[-0.0, 1.0, -0.0]])
+    """
     x, y, z = a[:, 0], a[:, 1], a[:, 2]
     sign = np.where(z >= 0.0, 1.0, -1.0)
     s = -1.0 / (sign + z)
@@ -268,8 +273,12 @@ def _frame(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return e1, e2
 
 
-def _fixed_point_shift(rays: int) -> int:
-    """s with every sum of up to ``rays`` values that are multiples of 2**-s below 2 in size exact in float64."""
+def fixed_point_shift(rays: int) -> int:
+    """s with every sum of up to ``rays`` values that are multiples of 2**-s below 2 in size exact in float64.
+
+    >>> fixed_point_shift(1024)
+    41
+    """
     return 52 - max(1, rays - 1).bit_length() - 1
 
 
@@ -284,7 +293,7 @@ def _trace_block(scene: RayScene, pts: np.ndarray, center, bound: float, pattern
     inside = d <= bound
     sin_a = np.where(inside, 1.0, bound / np.where(safe, d, 1.0))
     cos_a = np.where(inside, -1.0, np.sqrt(np.maximum(0.0, 1.0 - sin_a * sin_a)))
-    e1, e2 = _frame(axis)
+    e1, e2 = complete_frame(axis)
     ct = 1.0 - u[None, :] * (1.0 - cos_a[:, None])  # (B, M)
     st = np.sqrt(np.maximum(0.0, 1.0 - ct * ct))
     c1, c2 = st * cph[None, :], st * sph[None, :]
@@ -293,7 +302,7 @@ def _trace_block(scene: RayScene, pts: np.ndarray, center, bound: float, pattern
     ).reshape(-1, 3)
     origins = np.repeat(pts, m, axis=0)
     blocked = scene.occluded(origins, dirs).reshape(len(pts), m)
-    shift = _fixed_point_shift(m)
+    shift = fixed_point_shift(m)
     y = eval_basis(dirs, order)
     y = np.ldexp(np.rint(np.ldexp(y, shift)), -shift).reshape(len(pts), m, -1)
     sums = np.einsum("bm,bmk->bk", blocked.astype(np.float64), y)  # exact: integers times 2**-shift
@@ -353,6 +362,8 @@ def bake_occlusion_field(
 
 
 __all__ = [
+    "complete_frame",
+    "fixed_point_shift",
     "FIELD_BLOCK_RAYS",
     "MAX_FIELD_ORDER",
     "FieldOptions",

@@ -60,10 +60,10 @@ from .shadow_field import (
     FIELD_BLOCK_RAYS,
     FieldOptions,
     OcclusionField,
-    _fixed_point_shift,
-    _frame,
     bounding_sphere,
+    complete_frame,
     cone_pattern,
+    fixed_point_shift,
     sample_points,
     shell_radii,
 )
@@ -202,7 +202,7 @@ def cone_rays(pts: np.ndarray, center: np.ndarray, bound: float, pattern) -> tup
     inside = d <= bound
     sin_a = np.where(inside, 1.0, bound / np.where(safe, d, 1.0))
     cos_a = np.where(inside, -1.0, np.sqrt(np.maximum(0.0, 1.0 - sin_a * sin_a)))
-    e1, e2 = _frame(axis)
+    e1, e2 = complete_frame(axis)
     ct = 1.0 - u[None, :] * (1.0 - cos_a[:, None])
     st = np.sqrt(np.maximum(0.0, 1.0 - ct * ct))
     c1, c2 = st * cph[None, :], st * sph[None, :]
@@ -239,7 +239,7 @@ def _trace_block(scene: RayScene, pts, cone, pattern, groups, order: int) -> np.
     flat = dirs.reshape(-1, 3)
     _, g = emitting_group(scene, np.repeat(pts, m, axis=0), flat, face_group, two_sided)
     lit = g >= 0
-    shift = _fixed_point_shift(m)
+    shift = fixed_point_shift(m)
     y = eval_basis(flat[lit], order)
     y = np.ldexp(np.rint(np.ldexp(y, shift)), -shift)
     n_groups = len(rad)
@@ -307,7 +307,7 @@ def _trace_block_corners(scene: RayScene, pts, cone, pattern, emission, two_side
     lit = np.flatnonzero(g >= 0)
     u, v = hit_barycentrics(origin[lit], flat[lit], corners[prim[lit]])
     rad = corner_radiance(emission, prim[lit], u, v)
-    shift = _fixed_point_shift(m)
+    shift = fixed_point_shift(m)
     y = eval_basis(flat[lit], order)
     y = np.ldexp(np.rint(np.ldexp(y, shift)), -shift)
     point = lit // m

@@ -38,6 +38,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..geometry.raycast import RayScene
+from .shadow_field import complete_frame
 from .source_field import check_emission, corner_radiance, emission_groups, emitting_group, hit_barycentrics
 
 #: Rays per vertex of :func:`self_lighting` (the CLI's default).
@@ -76,15 +77,6 @@ def _cosine_pattern(rays: int) -> np.ndarray:
     return np.stack([r * np.cos(phi), r * np.sin(phi), np.sqrt(1.0 - u)], axis=1)
 
 
-def _frames(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit vectors (B, 3) completing unit normals (B, 3) (Duff et al. 2017), in + - * / only."""
-    x, y, z = n[:, 0], n[:, 1], n[:, 2]
-    sign = np.where(z >= 0.0, 1.0, -1.0)
-    s = -1.0 / (sign + z)
-    b = x * y * s
-    return np.stack([1.0 + sign * x * x * s, sign * b, -sign * x], 1), np.stack([b, sign + y * y * s, -y], 1)
-
-
 def self_lighting(
     positions, faces, emission, points, normals, rays: int = SELF_LIGHT_RAYS, double_sided=None, block: int = 4096
 ) -> np.ndarray:
@@ -107,7 +99,7 @@ def self_lighting(
     for lo in range(0, len(pts), block):
         hi = min(lo + block, len(pts))
         n = nrm[lo:hi]
-        t1, t2 = _frames(n)
+        t1, t2 = complete_frame(n)
         px, py, pz = pattern[None, :, 0], pattern[None, :, 1], pattern[None, :, 2]
         d = np.stack(
             [(px * t1[:, None, k] + py * t2[:, None, k]) + pz * n[:, None, k] for k in range(3)], axis=-1
