@@ -3,6 +3,7 @@
     prtkit view BAKED.glb [--light ENVMAP|light.json] [--port P] [--no-open]
     prtkit view [--light ...]                          (no bake: the page waits for one dropped or picked)
     prtkit view PROBES.glb|npz [--scene MESH] ...     (a probe grid, the scene drawn lit by the probes)
+    prtkit view LOBES.glb --self-shadow rasterize [--raster-radius R]   (each pose's own shadows, on the GPU)
 
 Serves the built viewer (package data, see prtkit.resources) and exactly the given files on
 127.0.0.1 (:mod:`prtkit.cli.viewer_server`), prints the page URL, opens a
@@ -18,6 +19,7 @@ from pathlib import Path
 
 from ..errors import PrtkitError
 from ._args import check_bake_and_light, light_source
+from .render_ldprt import add_self_shadow_args
 from .summary import add_quiet_arg
 
 
@@ -54,6 +56,12 @@ def register(sub) -> None:
         "--port", default="8765", metavar="P", help="TCP port on 127.0.0.1 (default 8765; 0 picks a free one)"
     )
     p.add_argument("--no-open", action="store_true", help="do not open a web browser, just print the URL")
+    add_self_shadow_args(
+        p,
+        "skinned LDPRT .glb: the page opens shading each frame with the bake's rotated lobes (default) or with "
+        "each pose's own triangles rasterised into every vertex's hemisphere on the GPU (?selfShadow=; "
+        "docs/viewer.md)",
+    )
     add_quiet_arg(p, "print only the page URL (on stdout): no serving/stopped lines on stderr")
     p.set_defaults(func=run)
 
@@ -196,18 +204,41 @@ def run(args) -> int:
             raise PrtkitError("--scene: applies to a probe grid given as BAKED")
         check_bake_and_light(None, light)
         _check_light_alone(light)
-        return _serve(args, vs.ViewerServer(None, light, port=port, dist=dist))
+        extra = _self_shadow_params(args, None)
+        return _serve(args, vs.ViewerServer(None, light, port=port, dist=dist), extra)
     baked = Path(args.baked)
     check_bake_and_light(baked, light)
     _check_inputs(baked, light)
+    extra = _self_shadow_params(args, baked)
     with tempfile.TemporaryDirectory(prefix="prtkit-view-") as scratch:
-        return _serve(args, vs.ViewerServer(_with_scene(baked, args.scene, Path(scratch)), light, port=port, dist=dist))
+        server = vs.ViewerServer(_with_scene(baked, args.scene, Path(scratch)), light, port=port, dist=dist)
+        return _serve(args, server, extra)
 
 
-def _serve(args, server) -> int:
+def _self_shadow_params(args, baked: Path | None) -> dict:
+    """The page's ``selfShadow`` and ``rasterRadius`` URL parameters of --self-shadow and --raster-radius (LDPRT
+    bakes only; docs/viewer.md, "LDPRT bakes"), or a one-line refusal."""
+    from .render_ldprt import check_raster_radius, refuse_self_shadow
+
+    if getattr(args, "self_shadow", None) is None and getattr(args, "raster_radius", None) is None:
+        return {}
+    if baked is None:
+        refuse_self_shadow(args, "the empty page")
+    from ..kinds.registry import kind_of
+
+    if kind_of(baked).name != "ldprt":
+        refuse_self_shadow(args, baked)
+    rasterize = check_raster_radius(args)
+    out = {"selfShadow": args.self_shadow}
+    if rasterize and args.raster_radius is not None:
+        out["rasterRadius"] = repr(float(args.raster_radius))
+    return out
+
+
+def _serve(args, server, extra: dict | None = None) -> int:
     what = Path(args.baked).name if args.baked else "the viewer (no bake: drop or pick one in the page)"
     light = Path(args.light) if args.light else None
-    url = server.page_url()
+    url = server.page_url(**(extra or {}))
 
     def _terminate(signum, frame):  # SIGTERM stops as cleanly as Ctrl-C: a server's normal end, exit 0
         raise KeyboardInterrupt

@@ -113,7 +113,9 @@ export async function buildLdprtScene(file: LdprtFile, maxTex: number): Promise<
     }
   };
   const pose = (t: number) => {
-    if (clip) mixer.setTime(t);
+    // t = duration is the last key, as prtkit render --time and animate_raster.skin_frames pose it: the looping
+    // action would wrap it to the first (the page loops the time itself).
+    if (clip) mixer.setTime(Math.min(t, duration * (1 - 1e-9)));
     gltf.scene.updateMatrixWorld(true);
     uploadJoints();
   };
