@@ -64,7 +64,8 @@ def bake_albedo(b: LdprtBake, radius: float | None, proxy_faces=None) -> np.ndar
     rest = ldprt_as_bake(b).transfer[:, :, 0].astype(np.float64)
     coarse = None if proxy_faces is None else (b.positions, proxy_faces)
     raster = raster_transfer(b.positions, b.normals, b.faces, 1, radius=radius, proxy_mesh=coarse)
-    raster = raster[:, :, 0].astype(np.float64)  # (V, 1): against the lobes' (V, C), not (V,) (which broadcast to V x V)
+    # (V, 1), against the lobes' (V, C); a (V,) would broadcast to V x V
+    raster = raster[:, :, 0].astype(np.float64)
     return np.clip(rest / np.maximum(raster, 1e-6), 0.0, 1.0)
 
 
