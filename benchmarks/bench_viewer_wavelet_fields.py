@@ -6,6 +6,8 @@ map; the page in headless Chromium (as tests/browser.py launches it: SwiftShader
 its GPU ms are an upper bound of a real GPU's and a lower bound of nothing) re-shades ``PAGE_FRAMES`` light rotations
 and reports its stages (window.prtkit.state().stages: the worker's light cube and plan, the GPU passes with the
 upload and the read-back); in the same run the Python frame (``shade_frame_wavelet``, numba, the machine's threads).
+Then the same with a lamp added (``lamp``: an emissive 0.12 ball moving above the plate, its wavelet source field
+looked up per receiver on the GPU beside the plate's field; Python adds ``shade_frame_wavelet_sources``).
 """
 
 from __future__ import annotations
@@ -53,7 +55,25 @@ writeFileSync(cfg.out, JSON.stringify(res));
 """
 
 
+def _emissive(glb: bytes, mesh: int, strength: float) -> bytes:
+    """``glb`` with mesh ``mesh``'s material emitting (1, 0.9, 0.7) x ``strength`` (KHR_materials_emissive_strength)."""
+    import pygltflib
+
+    g = pygltflib.GLTF2.load_from_bytes(glb)
+    m = g.materials[g.meshes[mesh].primitives[0].material]
+    m.emissiveFactor = [1.0, 0.9, 0.7]
+    m.extensions = {"KHR_materials_emissive_strength": {"emissiveStrength": strength}}
+    g.extensionsUsed = [*(g.extensionsUsed or []), "KHR_materials_emissive_strength"]
+    return b"".join(g.save_to_bytes())
+
+
 def run(quick: bool = False) -> dict:
+    out = _measure(quick, lamp=False)
+    out["lamp"] = _measure(quick, lamp=True)
+    return out
+
+
+def _measure(quick: bool, lamp: bool) -> dict:
     import trimesh
 
     from prtkit.geometry import finish_mesh
@@ -66,6 +86,7 @@ def run(quick: bool = False) -> dict:
         prepare_wavelet_fields,
         shade_frame_wavelet,
     )
+    from prtkit.kinds.dynamic.wavelet_sources import prepare_wavelet_sources, shade_frame_wavelet_sources
     from prtkit.transfer import BakeOptions
 
     cells = 31 if quick else 63
@@ -80,11 +101,17 @@ def run(quick: bool = False) -> dict:
     floor = finish_mesh("floor", pos, faces.reshape(-1, 3))
     b = trimesh.creation.box(extents=(1.2, 0.06, 1.2))
     q = [[0, 0, 0, 1], [math.sin(0.4), 0, 0, math.cos(0.4)]]
-    (d / "scene.glb").write_bytes(scene_glb([
+    specs = [
         NodeSpec("floor", floor.positions, floor.faces),
         NodeSpec("plate", np.asarray(b.vertices), np.asarray(b.faces), times=np.array([0.0, 1.0]),
                  translations=[[0.2, 0.55, -0.1], [-0.3, 0.7, 0.2]], rotations=q),
-    ]))  # fmt: skip
+    ]  # fmt: skip
+    if lamp:
+        ball = trimesh.creation.icosphere(2, radius=0.12)
+        specs.append(NodeSpec("lamp", np.asarray(ball.vertices), np.asarray(ball.faces), times=np.array([0.0, 1.0]),
+                              translations=[[0.6, 1.5, 0.5], [0.3, 1.4, -0.4]]))  # fmt: skip
+    glb = scene_glb(specs)
+    (d / "scene.glb").write_bytes(_emissive(glb, 2, 20.0) if lamp else glb)
     h, w = 128, 256
     th, ph = np.meshgrid((np.arange(h) + 0.5) / h * np.pi, ((np.arange(w) + 0.5) / w - 0.5) * 2 * np.pi, indexing="ij")
     dirs = np.stack([np.sin(th) * np.cos(ph), np.cos(th), np.sin(th) * np.sin(ph)], axis=-1)
@@ -100,11 +127,17 @@ def run(quick: bool = False) -> dict:
     ps = prepare_scene(d / "scene.glb", BakeOptions(mode="unshadowed", order=1), cache=False)
     ws = prepare_wavelet_fields(ps, default_options(16), cache=True)
     cube = light_cube(d / "sun.exr", 16)
-    shade_frame_wavelet(ps, ws, cube, 0.0)  # numba compiles
+    lamps = prepare_wavelet_sources(ps, default_options(16), cache=True) if lamp else None
+
+    def frame(t):
+        b, _ = shade_frame_wavelet(ps, ws, cube, t)
+        return b if lamps is None else b + shade_frame_wavelet_sources(ps, ws, lamps, t)
+
+    frame(0.0)  # numba compiles
     py = []
     for t in (0.0, 0.5, 1.0):
         t1 = time.perf_counter()
-        shade_frame_wavelet(ps, ws, cube, t)
+        frame(t)
         py.append(1000 * (time.perf_counter() - t1))
     out = {"receivers": int(ps.n_vertices), "cube": 16, "prepare_s": prep_s, "python_ms": float(np.median(py))}
     node = shutil.which("node")
@@ -129,7 +162,7 @@ def run(quick: bool = False) -> dict:
             out[f"page_{key}_ms"] = float(np.median([s[key] for s in st]))
         out["page_frame_ms"] = out["page_worker_ms"] + out["page_gpu_ms"]
     print(
-        f"wavelet fields, {out['receivers']} receivers, N 16, one plate: Python {out['python_ms']:.0f} ms/frame; page "
+        f"wavelet fields, {out['receivers']} receivers, N 16, one plate{' and a lamp' if lamp else ''}: Python {out['python_ms']:.0f} ms/frame; page "
         + (
             f"{out['page_frame_ms']:.0f} ms/frame (worker: light cube {out['page_cube_ms']:.1f} + plan "
             f"{out['page_plan_ms']:.1f}; GPU passes {out['page_gpu_ms']:.0f} on SwiftShader)"

@@ -154,8 +154,8 @@ def test_a_scene_without_emitters_has_no_sources_and_adds_nothing(tmp_path):
 
 def test_animate_with_wavelet_fields_lights_the_floor_by_the_lamp_from_the_cli(tmp_path):
     """``prtkit animate --shadows fields --basis wavelet`` under a black map: the lamp's light on the floor against
-    ray casting, the bulb's glow; ``--no-local-lights`` leaves both out; ``-o X.glb`` warns that the page does
-    not shade the lamp."""
+    ray casting, the bulb's glow; ``--no-local-lights`` leaves both out; ``-o X.glb`` writes the lamp for the page
+    (tests/viewer/test_viewer_wavelet_lamps.py) without a warning."""
     from prtkit.io.images import write_image
     from prtkit.wavelet.cube import FACE_NAMES
 
@@ -185,4 +185,4 @@ def test_animate_with_wavelet_fields_lights_the_floor_by_the_lamp_from_the_cli(t
     assert np.allclose(got[n : n + 8], [6.0, 5.0, 3.0], rtol=1e-6)  # the bulb glows
     assert not np.load(tmp_path / "dark.npz")["radiance"].any()
     rc, err = prtkit(*common, "-o", tmp_path / "page.glb")
-    assert rc == 0 and "emissive meshes light the page with --basis sh" in err, err
+    assert rc == 0 and "warning" not in err, err

@@ -290,9 +290,15 @@ def run(args) -> int:
         from ..kinds.dynamic.wavelet_fields_glb import wavelet_scene_glb
 
         refuse_local_lights(args, prepared)
-        warn_unlit_sources(args, prepared, "with --basis sh")
         ws = prepare_wavelet_fields(prepared, wave[0], args.mode, not args.no_cache, args.seed, quiet=args.quiet)
-        atomic_write_bytes(out, wavelet_scene_glb(prepared, ws, wave[1]))
+        lamps = own = None
+        if not args.no_local_lights:  # the page shades the lamps' wavelet source fields and adds their glow
+            from ..kinds.dynamic.self_light import scene_self_light
+            from ..kinds.dynamic.wavelet_sources import prepare_wavelet_sources
+
+            lamps = prepare_wavelet_sources(prepared, wave[0], cache=not args.no_cache, quiet=args.quiet)
+            own = scene_self_light(prepared)
+        atomic_write_bytes(out, wavelet_scene_glb(prepared, ws, wave[1], lamps, self_light=own))
         note(args, outputs=outputs, frames=0, vertices=prepared.n_vertices, objects=len(prepared.objects))
         return 0
     if suffix == ".glb":

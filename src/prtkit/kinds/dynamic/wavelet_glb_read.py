@@ -1,6 +1,6 @@
 """Reading back the viewer's file of a wavelet-shadow-fields scene (:mod:`.wavelet_fields_glb` writes it): the
-``extras.prtkit_dynamic`` block with method ``"wavelet_fields"``, its fields and the meshes' transfer rows, each
-checked, so that ``prtkit view`` refuses a malformed file in one line naming it."""
+``extras.prtkit_dynamic`` block with method ``"wavelet_fields"``, its fields, its sources (the lamps) and the meshes'
+transfer rows, each checked, so that ``prtkit view`` refuses a malformed file in one line naming it."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from scipy import sparse
 
 from ...errors import InputError
 from ...transfer.wavelet_field import WaveletOcclusionField
+from ...transfer.wavelet_source_field import WaveletSourceField
 
 METHOD = "wavelet_fields"
 
@@ -47,11 +48,56 @@ def _accessor(gltf, p: Path, value, what: str, count: int, cache: dict) -> np.nd
     return a
 
 
-def read_wavelet_scene(path) -> tuple[dict, list[WaveletOcclusionField], list[sparse.csr_matrix]]:
-    """The ``extras.prtkit_dynamic`` block of a wavelet-fields scene, its distinct fields and each mesh's transfer
-    rows (V, 6 N^2) (float64 of the stored float32), checked: InputError naming the file, in one line, for a
-    malformed block (a size that is not a power of two, terms out of 1..6 N^2, a grid, radii or accessor that
-    does not fit, indices out of range or not ascending, a transfer of other vertices or columns)."""
+def _field(gltf, p: Path, d, what: str, n: int, cache: dict) -> WaveletOcclusionField:
+    """One field entry (``what`` names it in errors: "field 2", "source 0 channel 1"), checked."""
+    m = 6 * n * n
+    if not isinstance(d, dict) or not isinstance(d.get("grid"), list) or len(d["grid"]) != 4:
+        raise InputError(p, f"wavelet fields: {what} has no grid of 4 counts")
+    s, t, q, k = (_int(p, x, f"{what} grid", 1, 1 << 16) for x in d["grid"])
+    if s < 2 or t < 2 or k > m:
+        raise InputError(p, f"wavelet fields: {what} grid {d['grid']} (at least 2 shells and 2 polar rows, K <= {m})")
+    radii = _floats(p, d.get("radii"), f"{what} radii", s)
+    if radii[0] <= 0 or np.any(np.diff(radii) <= 0):
+        raise InputError(p, f"wavelet fields: {what} radii are not positive and increasing")
+    center = _floats(p, d.get("center"), f"{what} center", 3)
+    bound = d.get("bound")
+    if isinstance(bound, bool) or not isinstance(bound, (int, float)) or not np.isfinite(bound) or bound <= 0:
+        raise InputError(p, f"wavelet fields: {what} bound {bound!r} is not a positive number")
+    count = s * t * q * k
+    idx = _accessor(gltf, p, d.get("indices"), f"{what} indices", count, cache)
+    val = _accessor(gltf, p, d.get("values"), f"{what} values", count, cache)
+    if idx.dtype.kind not in "iu" or val.dtype.kind != "f":
+        raise InputError(p, f"wavelet fields: {what}: indices must be integers and values floats")
+    rows = idx.reshape(-1, k).astype(np.int64)
+    if rows.size and (rows.min() < 0 or rows.max() >= m or (k > 1 and np.any(np.diff(rows, axis=1) <= 0))):
+        raise InputError(p, f"wavelet fields: {what} indices are not ascending in 0..{m - 1} per sample")
+    ind = rows.reshape(s, t, q, k).astype(np.int32)
+    return WaveletOcclusionField(center, float(bound), radii, ind, val.reshape(s, t, q, k).astype(np.float32), n)
+
+
+def _source(gltf, p: Path, d, j: int, n: int, cache: dict) -> WaveletSourceField:
+    """Source ``j``: three channel fields of one grid, radii, centre and bound (the page poses them by one plan)."""
+    chans = d.get("channels") if isinstance(d, dict) else None
+    if not isinstance(chans, list) or len(chans) != 3:
+        raise InputError(p, f"wavelet fields: source {j} has no 3 channels")
+    got = [_field(gltf, p, c, f"source {j} channel {i}", n, cache) for i, c in enumerate(chans)]
+    a = got[0]
+    for c in got[1:]:
+        same = c.indices.shape == a.indices.shape and np.array_equal(c.radii, a.radii)
+        if not same or not np.array_equal(c.center, a.center) or c.bound != a.bound:
+            raise InputError(p, f"wavelet fields: source {j}'s channels differ in grid, radii, centre or bound")
+    return WaveletSourceField(got)
+
+
+def read_wavelet_scene(
+    path,
+) -> tuple[dict, list[WaveletOcclusionField], list[sparse.csr_matrix], list[WaveletSourceField]]:
+    """The ``extras.prtkit_dynamic`` block of a wavelet-fields scene, its distinct fields, each mesh's transfer
+    rows (V, 6 N^2) (float64 of the stored float32) and its distinct sources (the lamps; [] for none), checked:
+    InputError naming the file, in one line, for a malformed block (a size that is not a power of two, terms out
+    of 1..6 N^2, a grid, radii or accessor that does not fit, indices out of range or not ascending, a source
+    without 3 channels of one grid, a mesh's field or lamp out of range, a transfer of other vertices or
+    columns)."""
     from ...io.gltf import load_gltf
 
     p = Path(path)
@@ -62,6 +108,8 @@ def read_wavelet_scene(path) -> tuple[dict, list[WaveletOcclusionField], list[sp
     w = info.get("wavelet")
     if not isinstance(w, dict) or not isinstance(w.get("fields"), list) or not isinstance(info.get("meshes"), list):
         raise InputError(p, "wavelet fields: the block has no wavelet fields or meshes")
+    if not isinstance(w.get("sources", []), list):
+        raise InputError(p, "wavelet fields: sources is not a list")
     n = _int(p, w.get("size"), "size", 1, 64)
     if n & (n - 1):
         raise InputError(p, f"wavelet fields: size {n} is not a power of two")
@@ -71,40 +119,15 @@ def read_wavelet_scene(path) -> tuple[dict, list[WaveletOcclusionField], list[sp
     if w.get("weighting") != "area":
         raise InputError(p, f"wavelet fields: weighting {w.get('weighting')!r} is not area")
     cache: dict = {}
-    fields = []
-    for j, d in enumerate(w["fields"]):
-        if not isinstance(d, dict) or not isinstance(d.get("grid"), list) or len(d["grid"]) != 4:
-            raise InputError(p, f"wavelet fields: field {j} has no grid of 4 counts")
-        s, t, q, k = (_int(p, x, f"field {j} grid", 1, 1 << 16) for x in d["grid"])
-        if s < 2 or t < 2 or k > m:
-            raise InputError(
-                p, f"wavelet fields: field {j} grid {d['grid']} (at least 2 shells and 2 polar rows, K <= {m})"
-            )
-        radii = _floats(p, d.get("radii"), f"field {j} radii", s)
-        if radii[0] <= 0 or np.any(np.diff(radii) <= 0):
-            raise InputError(p, f"wavelet fields: field {j} radii are not positive and increasing")
-        center = _floats(p, d.get("center"), f"field {j} center", 3)
-        bound = d.get("bound")
-        if isinstance(bound, bool) or not isinstance(bound, (int, float)) or not np.isfinite(bound) or bound <= 0:
-            raise InputError(p, f"wavelet fields: field {j} bound {bound!r} is not a positive number")
-        count = s * t * q * k
-        idx = _accessor(gltf, p, d.get("indices"), f"field {j} indices", count, cache)
-        val = _accessor(gltf, p, d.get("values"), f"field {j} values", count, cache)
-        if idx.dtype.kind not in "iu" or val.dtype.kind != "f":
-            raise InputError(p, f"wavelet fields: field {j}: indices must be integers and values floats")
-        rows = idx.reshape(-1, k).astype(np.int64)
-        if rows.size and (rows.min() < 0 or rows.max() >= m or (k > 1 and np.any(np.diff(rows, axis=1) <= 0))):
-            raise InputError(p, f"wavelet fields: field {j} indices are not ascending in 0..{m - 1} per sample")
-        ind = rows.reshape(s, t, q, k).astype(np.int32)
-        fields.append(
-            WaveletOcclusionField(center, float(bound), radii, ind, val.reshape(s, t, q, k).astype(np.float32), n)
-        )
+    fields = [_field(gltf, p, d, f"field {j}", n, cache) for j, d in enumerate(w["fields"])]
+    sources = [_source(gltf, p, d, j, n, cache) for j, d in enumerate(w.get("sources", []))]
     transfers = []
     for i, me in enumerate(info["meshes"]):
         if not isinstance(me, dict) or not isinstance(me.get("transfer"), dict):
             raise InputError(p, f"wavelet fields: mesh {i} has no transfer")
         v = _int(p, me.get("vertices"), f"mesh {i} vertices", 1, 1 << 26)
         _int(p, me.get("field", -1), f"mesh {i} field", -1, len(fields) - 1)
+        _int(p, me.get("lamp", -1), f"mesh {i} lamp", -1, len(sources) - 1)
         tr = me["transfer"]
         ptr = _accessor(gltf, p, tr.get("indptr"), f"mesh {i} transfer indptr", v + 1, cache).astype(np.int64)
         nnz = int(ptr[-1]) if ptr.size else 0
@@ -115,7 +138,7 @@ def read_wavelet_scene(path) -> tuple[dict, list[WaveletOcclusionField], list[sp
         if cols.size and (cols.min() < 0 or cols.max() >= m):
             raise InputError(p, f"wavelet fields: mesh {i} transfer columns are not in 0..{m - 1}")
         transfers.append(sparse.csr_matrix((vals.astype(np.float64), cols, ptr), shape=(v, m)))
-    return info, fields, transfers
+    return info, fields, transfers, sources
 
 
 __all__ = ["METHOD", "read_wavelet_scene"]

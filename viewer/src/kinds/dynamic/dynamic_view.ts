@@ -85,7 +85,7 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
     d.setIndex(g.index);
     drawn.push(d);
     nodes.push(node);
-    if (m.radii.length || (m.source ?? -1) >= 0 || (m.field ?? -1) >= 0) draggable.push(node); // blockers and lamps; a floor keeps the drag for the camera
+    if (m.radii.length || Math.max(m.source ?? -1, (m as { lamp?: number }).lamp ?? -1) >= 0 || (m.field ?? -1) >= 0) draggable.push(node); // blockers and lamps; a floor keeps the drag for the camera
     vertices += V;
     spheres += m.radii.length;
   }
@@ -137,7 +137,8 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
   const { sources, initial } = lightSources(params, environments);
   panel.fill(panel.envSelect, sources, initial);
   const withFields = info.method === "fields" || info.method === "wavelet_fields";
-  const lampCount = info.objects.filter((o) => (info.meshes[o.mesh].source ?? -1) >= 0).length;
+  // A lamp: an SH source field (`source`) or a wavelet one (`lamp`, method wavelet_fields).
+  const lampCount = info.objects.filter((o) => { const m = info.meshes[o.mesh]; return Math.max(m.source ?? -1, (m as { lamp?: number }).lamp ?? -1) >= 0; }).length;
   const waveInfo = info as unknown as { method: string; wavelet?: { fields: unknown[] } };
   const blockers = (waveInfo.wavelet ? `${waveInfo.wavelet.fields.length} wavelet shadow fields` : withFields ? `${info.fields?.length ?? 0} shadow fields` : `${spheres} spheres (OL)`) + (lampCount ? ` · ${lampCount} lamp${lampCount > 1 ? "s" : ""}` : "");
   panel.fill(panel.setSelect, [{ value: "dynamic", label: `dynamic · ${blockers}` }], "dynamic");
@@ -161,7 +162,7 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
   })();
   // Wavelet shadow fields: the worker makes each frame's plan, the GPU the texel loop (dynamic_wavelet_page.ts).
   const wave = waveInfo.method === "wavelet_fields"
-    ? waveletPage(renderer, worker, file.buf, info, shade.map((o, i) => ({ positions: o.positions, normals: normals[i], albedo: o.albedo })), name)
+    ? waveletPage(renderer, worker, file.buf, info, shade.map((o, i) => ({ positions: o.positions, normals: normals[i], albedo: o.albedo, selfLight: o.selfLight })), name)
     : null;
   if (wave) loadSource = wave.loadLight;
   else worker.postMessage({ type: "scene", objects: shade, info, vertices, fieldCoeffs, sourceCoeffs });

@@ -2,14 +2,16 @@
 // "Dynamic scenes"): what prtkit.kinds.dynamic.wavelet_fields.shade_frame_wavelet computes per receiver and per
 // (receiver vertex, blocker) before the texel loop, in float64 as there; the texel loop itself (the resampling reads,
 // the product of the blockers, the texel sum with light and transfer) runs on the GPU (dynamic_wavelet_gpu.js).
-// * waveletData: the fields' sparse Haar samples and the meshes' transfer rows inverse-transformed once
+// * waveletData: the fields' and lamps' sparse Haar samples and the meshes' transfer rows inverse-transformed once
 //   (prtkit.relight.wavelet_lookup.pixel_samples; inverseHaar is prtkit.wavelet.haar.inverse_haar);
 // * receiverLight: the world light cube turned into a receiver's frame by the same 2 x 2 nearest-texel
 //   resampling, cut to its K best terms (area weighting) and back to pixels (wavelet_fields.receiver_light);
 // * framePlan: per (receiver vertex, blocker) the look-up plan (wavelet_lookup.lookup_plan: shells' weights, the
 //   4 samples per shell and their weights, perspective scales, the frame M = R F(u)), the support cone
 //   (wavelet_field.support_cone) and the whole-blocker culls (wavelet_lookup.blocker_culls: below the horizon,
-//   beyond a last shell of zeros, under half a texel), packed PLAN_VEC4 vec4s each for the shader.
+//   beyond a last shell of zeros, under half a texel), packed PLAN_VEC4 vec4s each for the shader; and per
+//   (receiver vertex, lamp) the same plan for the lamp's wavelet source field, whose three channels are fields of
+//   radiance (prtkit.relight.wavelet_source_field: posed_cubes with tiny=False, no half-texel cull).
 // Pure functions on typed arrays (no DOM): the worker runs framePlan and receiverLight, node tests can too.
 import { glbChunks } from "../../core/glb.js";
 import { faceDirection, forwardHaar, gridSolidAngles, selectionWeights, topK } from "../wavelet/wavelet.js";
@@ -108,8 +110,35 @@ function scalars(json, bin, index, count) {
 }
 
 /**
+ * One field entry's sample cubes in pixels (S T P x 6 N^2, float32 of the float64 inverse) and whether its last
+ * shell is all zeros; `what` names it in errors.
+ * @param {any} json @param {ArrayBuffer} bin @param {any} d @param {string} what @param {number} n
+ * @returns {WaveletField}
+ */
+function fieldPixels(json, bin, d, what, n) {
+  const M = 6 * n * n;
+  const [S, T, P, K] = d.grid;
+  const idx = scalars(json, bin, d.indices, S * T * P * K), val = scalars(json, bin, d.values, S * T * P * K);
+  const pix = new Float32Array(S * T * P * M), row = new Float64Array(M);
+  let lastZero = true;
+  for (let r = 0; r < S * T * P; r++) {
+    row.fill(0);
+    for (let k = 0; k < K; k++) {
+      const c = idx[r * K + k];
+      if (c >= M) throw new Error(`wavelet fields: ${what} index ${c} is not below ${M}`);
+      row[c] = val[r * K + k];
+    }
+    inverseHaar(row, n);
+    pix.set(row, r * M);
+    if (r >= (S - 1) * T * P) for (let p = 0; p < M; p++) if (row[p] !== 0) lastZero = false;
+  }
+  return { grid: d.grid, radii: d.radii, logRadii: d.radii.map(Math.log), center: d.center, bound: d.bound, lastZero, pix };
+}
+
+/**
  * The wavelet block's arrays, once: each field's sample cubes in pixels (S T P x 6 N^2, float32 of the float64
- * inverse), whether its last shell is all zeros, and each mesh's transfer rows in pixels (V x 6 N^2).
+ * inverse), whether its last shell is all zeros, each source's three channels so (the grid of channel 0, lastZero
+ * of all three), and each mesh's transfer rows in pixels (V x 6 N^2).
  * @param {ArrayBuffer} buf the .glb
  * @param {any} info its extras.prtkit_dynamic (method wavelet_fields)
  */
@@ -119,23 +148,11 @@ export function waveletData(buf, info) {
   const { json, bin } = chunks;
   const w = info.wavelet, n = w.size, M = 6 * n * n;
   /** @type {WaveletField[]} */
-  const fields = w.fields.map((/** @type {any} */ d, /** @type {number} */ j) => {
-    const [S, T, P, K] = d.grid;
-    const idx = scalars(json, bin, d.indices, S * T * P * K), val = scalars(json, bin, d.values, S * T * P * K);
-    const pix = new Float32Array(S * T * P * M), row = new Float64Array(M);
-    let lastZero = true;
-    for (let r = 0; r < S * T * P; r++) {
-      row.fill(0);
-      for (let k = 0; k < K; k++) {
-        const c = idx[r * K + k];
-        if (c >= M) throw new Error(`wavelet fields: field ${j} index ${c} is not below ${M}`);
-        row[c] = val[r * K + k];
-      }
-      inverseHaar(row, n);
-      pix.set(row, r * M);
-      if (r >= (S - 1) * T * P) for (let p = 0; p < M; p++) if (row[p] !== 0) lastZero = false;
-    }
-    return { grid: d.grid, radii: d.radii, logRadii: d.radii.map(Math.log), center: d.center, bound: d.bound, lastZero, pix };
+  const fields = w.fields.map((/** @type {any} */ d, /** @type {number} */ j) => fieldPixels(json, bin, d, `field ${j}`, n));
+  // A lamp's three channels are fields of radiance on one grid: one plan poses them (its cull: all three zero).
+  const sources = (w.sources ?? []).map((/** @type {any} */ d, /** @type {number} */ j) => {
+    const channels = d.channels.map((/** @type {any} */ c, /** @type {number} */ k) => fieldPixels(json, bin, c, `source ${j} channel ${k}`, n));
+    return { ...channels[0], lastZero: channels.every((/** @type {WaveletField} */ c) => c.lastZero), channels };
   });
   const transfers = info.meshes.map((/** @type {any} */ me) => {
     const V = me.vertices, t = me.transfer;
@@ -153,7 +170,7 @@ export function waveletData(buf, info) {
     }
     return pix;
   });
-  return { n, M, fields, transfers };
+  return { n, M, fields, sources, transfers };
 }
 
 /**
@@ -209,8 +226,9 @@ export const areaWeights = (n) => selectionWeights(n, "area");
  * @param {number} sc the blocker in the receiver's frame: x = sc R p + tr
  * @param {number} px @param {number} py @param {number} pz the vertex @param {number} nx @param {number} ny @param {number} nz its normal
  * @param {number} n @param {number} omegaMin @param {Float32Array} out @param {number} at
+ * @param {boolean} [tiny] cull a blocker under half a texel (not a source: a small far lamp must not go dark)
  */
-export function vertexPlan(f, fi, R, tr, sc, px, py, pz, nx, ny, nz, n, omegaMin, out, at) {
+export function vertexPlan(f, fi, R, tr, sc, px, py, pz, nx, ny, nz, n, omegaMin, out, at, tiny = true) {
   const [S, T, P] = f.grid, radii = f.radii, lr = f.logRadii, c = f.center;
   // local = (x - t) @ R / s
   const ax = px - tr[0], ay = py - tr[1], az = pz - tr[2];
@@ -255,7 +273,7 @@ export function vertexPlan(f, fi, R, tr, sc, px, py, pz, nx, ny, nz, n, omegaMin
   const radius = sc * f.bound * (1 + 1e-3);
   const sinR = Math.min(1, radius / Math.max(dist, 1e-300));
   const solid = 2 * Math.PI * (1 - Math.sqrt(Math.max(0, 1 - sinR * sinR)));
-  if (dist > radius && solid < 0.5 * omegaMin) skip = true;
+  if (tiny && dist > radius && solid < 0.5 * omegaMin) skip = true;
   out.fill(0, at, at + 4 * PLAN_VEC4);
   if (skip) return;
   const wy = [1 - fy, fy], wz = [1 - fz, fz], kk = [k0, k1];
@@ -281,32 +299,43 @@ export function vertexPlan(f, fi, R, tr, sc, px, py, pz, nx, ny, nz, n, omegaMin
 }
 
 /**
- * A frame's plan (Vtot x NB x PLAN_VEC4 vec4s; NB = the casting objects, slot b blocker b, zero for itself) and
- * each object's light (objects x 6 N^2 vec4s, rgb), world positions (Vtot x 3).
- * @param {{ positions: Float32Array, normals: Float32Array, field: number }[]} objects
+ * A frame's plan (Vtot x NB x PLAN_VEC4 vec4s; NB = the casting objects, slot b blocker b, zero for itself), the
+ * lamps' plan (Vtot x NS x PLAN_VEC4; NS = the emitting objects, slot s lamp s, zero for itself: the look-up of
+ * the blockers without the half-texel cull, the plan's index that of the lamp's first channel among the GPU's
+ * fields, after the `fields.length` blockers' fields), each object's light (objects x 6 N^2 vec4s, rgb), world
+ * positions (Vtot x 3).
+ * @param {{ positions: Float32Array, normals: Float32Array, field: number, lamp?: number }[]} objects
  * @param {{ R: number[], t: number[], s: number }[]} poses
  * @param {any[]} fields @param {Float64Array} cube the world light @param {number} terms
  * @param {ReturnType<typeof cubeGrid>} grid @param {Float64Array} weights
+ * @param {any[]} [sources] the lamps' fields (waveletData's sources: grid and lastZero of the three channels)
  */
-export function framePlan(objects, poses, fields, cube, terms, grid, weights) {
+export function framePlan(objects, poses, fields, cube, terms, grid, weights, sources = []) {
   const n = grid.n, M = 6 * n * n;
   const casters = objects.map((o, i) => (o.field >= 0 ? i : -1)).filter((i) => i >= 0), NB = Math.max(1, casters.length);
+  const lamps = objects.map((o, i) => ((o.lamp ?? -1) >= 0 ? i : -1)).filter((i) => i >= 0), NS = lamps.length;
   const total = objects.reduce((a, o) => a + o.positions.length / 3, 0);
   const plan = new Float32Array(total * NB * 4 * PLAN_VEC4), light = new Float32Array(objects.length * M * 4);
+  const srcPlan = new Float32Array(total * NS * 4 * PLAN_VEC4);
   const positions = new Float32Array(3 * total);
   let base = 0;
   objects.forEach((o, i) => {
     const { R: Ri, t: ti, s: si } = poses[i];
     const L = receiverLight(cube, Ri, terms, grid, weights);
     for (let p = 0; p < M; p++) for (let ch = 0; ch < 3; ch++) light[4 * (i * M + p) + ch] = L[ch * M + p];
-    const posed = casters.map((j) => {
-      if (j === i) return null;
+    // Object j in receiver i's frame: x_i = R_i^T (R_j s_j p + t_j - t_i) / s_i.
+    const place = (/** @type {number} */ j) => {
       const { R: Rj, t: tj, s: sj } = poses[j];
       const R = new Array(9).fill(0), tr = [0, 0, 0];
       for (let a = 0; a < 3; a++) for (let b = 0; b < 3; b++) R[3 * a + b] = (Ri[a] * Rj[b] + Ri[3 + a] * Rj[3 + b]) + Ri[6 + a] * Rj[6 + b];
       const dx = tj[0] - ti[0], dy = tj[1] - ti[1], dz = tj[2] - ti[2];
       for (let a = 0; a < 3; a++) tr[a] = ((dx * Ri[a] + dy * Ri[3 + a]) + dz * Ri[6 + a]) / si;
-      return { f: fields[objects[j].field], fi: objects[j].field, R, tr, s: sj / si };
+      return { R, tr, s: sj / si };
+    };
+    const posed = casters.map((j) => (j === i ? null : { f: fields[objects[j].field], fi: objects[j].field, ...place(j) }));
+    const lit = lamps.map((j) => {
+      const k = /** @type {number} */ (objects[j].lamp);
+      return j === i ? null : { f: sources[k], fi: fields.length + 3 * k, ...place(j) };
     });
     const P = o.positions, N = o.normals, V = P.length / 3;
     for (let v = 0; v < V; v++) {
@@ -315,9 +344,13 @@ export function framePlan(objects, poses, fields, cube, terms, grid, weights) {
         const at = ((base + v) * NB + k) * 4 * PLAN_VEC4;
         if (b) vertexPlan(b.f, b.fi, b.R, b.tr, b.s, x, y, z, N[3 * v], N[3 * v + 1], N[3 * v + 2], n, grid.omegaMin, plan, at);
       });
+      lit.forEach((b, k) => {
+        const at = ((base + v) * NS + k) * 4 * PLAN_VEC4;
+        if (b) vertexPlan(b.f, b.fi, b.R, b.tr, b.s, x, y, z, N[3 * v], N[3 * v + 1], N[3 * v + 2], n, grid.omegaMin, srcPlan, at, false);
+      });
       for (let a = 0; a < 3; a++) positions[3 * (base + v) + a] = si * ((Ri[3 * a] * x + Ri[3 * a + 1] * y) + Ri[3 * a + 2] * z) + ti[a];
     }
     base += V;
   });
-  return { plan, light, positions, NB };
+  return { plan, light, positions, NB, srcPlan, NS };
 }

@@ -6,8 +6,11 @@
 // kernel, texel by texel, with its cone, horizon and whole-blocker culls from the CPU plan of dynamic_wavelet.js);
 // then the partial sum of L_p T_p V_p over the block.  Pass 2 adds each vertex's blocks in order; the result is
 // read back (float32: the page's sums are float32 where Python's are float64, bounded in
-// tests/viewer/test_viewer_wavelet_fields.py).  Every array is a float32 texture read by texelFetch (no filtering,
-// no half floats): linear index i at (i % W, i / W).
+// tests/viewer/test_viewer_wavelet_fields.py).  The lamps (wavelet source fields) add, per lamp other than the
+// receiver, sum_q S_qc(q) V_q T_q to the same block sums: S the same kernel on the lamp's three radiance channels
+// (no 1 - O), V the product of the blockers other than the lamp, kept per lamp in the same texel loop
+// (prtkit.relight.wavelet_source_field; tests/viewer/test_viewer_wavelet_lamps.py).  Every array is a float32
+// texture read by texelFetch (no filtering, no half floats): linear index i at (i % W, i / W).
 import * as THREE from "three";
 import { PLAN_VEC4 } from "./dynamic_wavelet.js";
 
@@ -15,13 +18,14 @@ import { PLAN_VEC4 } from "./dynamic_wavelet.js";
 export interface WaveletGpuScene {
   n: number;
   sub: number;
-  fieldPixels: Float32Array[];
+  fieldPixels: Float32Array[]; // the blockers' fields, then each lamp's three channels
   transfers: Float32Array[]; // per mesh, V x 6 N^2
   objects: { mesh: number; normals: Float32Array; vertices: number }[];
   dirs: Float64Array; // sub-texel directions (6 N^2 sub^2 x 3)
   weights: Float64Array; // their normalised weights
   centres: Float64Array; // texel centres (6 N^2 x 3)
   blockers: number; // NB: plan slots per vertex
+  lampSkip: number[]; // per lamp slot (NS of them): the blocker slot of the lamp itself (not its own shadow), or -1
 }
 
 const texture = (data: Float32Array, w: number, h: number, format: THREE.PixelFormat) => {
@@ -41,7 +45,7 @@ function linearTexture(values: ArrayLike<number>, per: 1 | 4, W: number) {
   return texture(data, W, h, per === 1 ? THREE.RedFormat : THREE.RGBAFormat);
 }
 
-const fragment1 = (d: Record<string, number>) => `
+const fragment1 = (d: Record<string, number | string>) => `
 precision highp float; precision highp int; precision highp sampler2D;
 #define W ${d.W}
 #define M ${d.M}
@@ -53,12 +57,18 @@ precision highp float; precision highp int; precision highp sampler2D;
 #define NB ${d.NB}
 #define NF ${d.NF}
 #define PV ${PLAN_VEC4}
-uniform sampler2D uPix, uPlan, uVert, uTrans, uLight, uDirs, uCent;
+#define NS ${d.NS}
+uniform sampler2D uPix, uPlan, uVert, uTrans, uLight, uDirs, uCent, uSrcPlan;
+#if NS > 0
+const int LAMP_SKIP[NS] = int[NS](${d.lampSkip});
+#endif
 uniform int uBase[NF];
 uniform int uV;
 out vec4 frag;
 vec4 at4(sampler2D s, int i) { return texelFetch(s, ivec2(i % W, i / W), 0); }
 float at1(sampler2D s, int i) { return texelFetch(s, ivec2(i % W, i / W), 0).r; }
+// The 4-sample interpolation of one read: samples' pixels at q, weights w (the order of the blockers' reads).
+float read4(ivec4 q, vec4 w) { return ((w.x * at1(uPix, q.x) + w.y * at1(uPix, q.y)) + w.z * at1(uPix, q.z)) + w.w * at1(uPix, q.w); }
 int texelOf(float gx, float gy, float gz) {
   float ax = abs(gx), ay = abs(gy), az = abs(gz);
   int face = (ax >= ay && ax >= az) ? (gx > 0.0 ? 0 : 1) : (ay >= az ? (gy > 0.0 ? 2 : 3) : (gz > 0.0 ? 4 : 5));
@@ -78,6 +88,10 @@ void main() {
   int p0 = blk * BS;
   float vis[BS];
   for (int k = 0; k < BS; k++) vis[k] = 1.0;
+#if NS > 0
+  float visS[NS * BS]; // per lamp: the blockers but the lamp itself
+  for (int k = 0; k < NS * BS; k++) visS[k] = 1.0;
+#endif
   for (int b = 0; b < NB; b++) {
     int pb = (v * NB + b) * PV;
     vec4 e = at4(uPlan, pb + 4);
@@ -115,6 +129,9 @@ void main() {
         o = o + wsh * acc;
       }
       vis[k] = vis[k] * (1.0 - o);
+#if NS > 0
+      for (int s = 0; s < NS; s++) if (LAMP_SKIP[s] != b) visS[s * BS + k] = visS[s * BS + k] * (1.0 - o);
+#endif
     }
   }
   int obj = int(iv.x), row = int(iv.y);
@@ -123,6 +140,47 @@ void main() {
     int p = p0 + k;
     sum = sum + (vis[k] * at1(uTrans, row * M + p)) * at4(uLight, obj * M + p).rgb;
   }
+#if NS > 0
+  // The lamps (prtkit.relight.wavelet_source_field): B_c += sum_q S_qc (T_q V_q), S the blockers' kernel on the
+  // lamp's three radiance channels (no 1 - O), V the blockers but the receiver and the lamp.
+  for (int sl = 0; sl < NS; sl++) {
+    int pb = (v * NS + sl) * PV;
+    vec4 e = at4(uSrcPlan, pb + 4);
+    if (e.x == 0.0 && e.y == 0.0) continue; // the receiver itself, or the lamp culled whole
+    ivec4 id0 = ivec4(at4(uSrcPlan, pb)), id1 = ivec4(at4(uSrcPlan, pb + 1));
+    vec4 sw0 = at4(uSrcPlan, pb + 2), sw1 = at4(uSrcPlan, pb + 3);
+    vec4 m0 = at4(uSrcPlan, pb + 5), m1 = at4(uSrcPlan, pb + 6), m2 = at4(uSrcPlan, pb + 7), ax = at4(uSrcPlan, pb + 8);
+    float m00 = m0.x, m01 = m0.y, m02 = m0.z, m10 = m0.w, m11 = m1.x, m12 = m1.y, m20 = m1.z, m21 = m1.w, m22 = m2.x;
+    float lim = m2.y;
+    int fi = int(ax.w);
+    ivec3 base = ivec3(uBase[fi], uBase[fi + 1], uBase[fi + 2]);
+    for (int k = 0; k < BS; k++) {
+      int p = p0 + k;
+      vec3 c = at4(uCent, p).xyz;
+      if ((c.x * ax.x + c.y * ax.y) + c.z * ax.z < lim) continue;
+      if ((c.x * nv.x + c.y * nv.y) + c.z * nv.z < nv.w) continue;
+      vec3 r3 = vec3(0.0);
+      for (int s = 0; s < 2; s++) {
+        float wsh = s == 0 ? e.x : e.y;
+        if (wsh == 0.0) continue;
+        float kk = s == 0 ? e.z : e.w;
+        ivec4 a = (s == 0 ? id0 : id1) * M;
+        vec4 w = s == 0 ? sw0 : sw1;
+        vec3 acc = vec3(0.0);
+        for (int j = 0; j < S2; j++) {
+          vec4 dw = at4(uDirs, p * S2 + j);
+          float gx = -(((dw.x * m00 + dw.y * m10) + dw.z * m20) * kk);
+          float gy = (dw.x * m01 + dw.y * m11) + dw.z * m21;
+          float gz = ((dw.x * m02 + dw.y * m12) + dw.z * m22) * kk;
+          ivec4 q = a + texelOf(gx, gy, gz);
+          acc = acc + vec3(read4(base.x + q, w), read4(base.y + q, w), read4(base.z + q, w)) * dw.w;
+        }
+        r3 = r3 + wsh * acc;
+      }
+      sum = sum + (at1(uTrans, row * M + p) * visS[sl * BS + k]) * r3;
+    }
+  }
+#endif
   frag = vec4(sum, 1.0);
 }`;
 
@@ -170,13 +228,15 @@ export function waveletGpu(renderer: THREE.WebGLRenderer, sc: WaveletGpuScene) {
   for (let q = 0; q < M * S2; q++) dirs.set([sc.dirs[3 * q], sc.dirs[3 * q + 1], sc.dirs[3 * q + 2], sc.weights[q]], 4 * q);
   for (let p = 0; p < M; p++) cent.set([sc.centres[3 * p], sc.centres[3 * p + 1], sc.centres[3 * p + 2], 0], 4 * p);
   const plan = linearTexture(new Float32Array(4 * PLAN_VEC4 * V * sc.blockers), 4, W);
+  const NS = sc.lampSkip.length;
+  const srcPlan = linearTexture(new Float32Array(4 * PLAN_VEC4 * V * NS), 4, W);
   const light = linearTexture(new Float32Array(4 * M * sc.objects.length), 4, W);
   const uniforms = {
     uPix: { value: linearTexture(pix, 1, W) }, uPlan: { value: plan }, uVert: { value: linearTexture(vert, 4, W) },
     uTrans: { value: linearTexture(trans, 1, W) }, uLight: { value: light }, uDirs: { value: linearTexture(dirs, 4, W) },
-    uCent: { value: linearTexture(cent, 4, W) }, uBase: { value: bases.length ? bases : [0] }, uV: { value: V },
+    uCent: { value: linearTexture(cent, 4, W) }, uSrcPlan: { value: srcPlan }, uBase: { value: bases.length ? bases : [0] }, uV: { value: V },
   };
-  const defs = { W, M, n, S2, BS, BLOCKS, VPR, NB: sc.blockers, NF: Math.max(1, bases.length) };
+  const defs = { W, M, n, S2, BS, BLOCKS, VPR, NB: sc.blockers, NF: Math.max(1, bases.length), NS };
   const pass = (fragmentShader: string, u: Record<string, THREE.IUniform>) => {
     const m = new THREE.RawShaderMaterial({ vertexShader: VERTEX, fragmentShader, uniforms: u, glslVersion: THREE.GLSL3, depthTest: false, depthWrite: false });
     const mesh = new THREE.Mesh(new THREE.PlaneGeometry(2, 2), m);
@@ -189,7 +249,7 @@ export function waveletGpu(renderer: THREE.WebGLRenderer, sc: WaveletGpuScene) {
     type: THREE.FloatType, format: THREE.RGBAFormat, minFilter: THREE.NearestFilter, magFilter: THREE.NearestFilter, depthBuffer: false, generateMipmaps: false,
   });
   const part = target(VPR * BLOCKS, rows), sums = target(VPR, rows);
-  const scene1 = pass(fragment1(defs), uniforms), scene2 = pass(fragment2(defs), { uPart: { value: part.texture }, uV: { value: V } });
+  const scene1 = pass(fragment1({ ...defs, lampSkip: sc.lampSkip.join(", ") }), uniforms), scene2 = pass(fragment2(defs), { uPart: { value: part.texture }, uV: { value: V } });
   const camera = new THREE.OrthographicCamera(-1, 1, 1, -1, 0, 1);
   const read = new Float32Array(4 * VPR * rows);
   const upload = (tex: THREE.DataTexture, values: Float32Array) => {
@@ -198,10 +258,11 @@ export function waveletGpu(renderer: THREE.WebGLRenderer, sc: WaveletGpuScene) {
   };
   return {
     blocks: BLOCKS,
-    /** Radiance (Vtot x 3, before albedo) of a frame's plan (framePlan) and lights; the GPU's ms with it. */
-    shade(planValues: Float32Array, lightValues: Float32Array): { radiance: Float32Array; gpuMs: number } {
+    /** Radiance (Vtot x 3, before albedo) of a frame's plans (framePlan) and lights; the GPU's ms with it. */
+    shade(planValues: Float32Array, lightValues: Float32Array, srcPlanValues: Float32Array): { radiance: Float32Array; gpuMs: number } {
       const t0 = performance.now();
       upload(plan, planValues);
+      if (NS) upload(srcPlan, srcPlanValues);
       upload(light, lightValues);
       const before = renderer.getRenderTarget();
       renderer.setRenderTarget(part);

@@ -4,7 +4,7 @@
 // (transferred, not copied).  With shadow fields, their coefficients come with the scene and their tables in
 // per-direction frames are made here once (dynamic_fields.js); so are the lamps' source radiance fields'
 // (dynamic_sources.js), whose light is added to every frame's.  With wavelet shadow fields (method
-// wavelet_fields) the worker makes each frame's plan and lights (dynamic_wavelet.js) from the node poses, the map
+// wavelet_fields) the worker makes each frame's plans (blockers and lamps) and lights (dynamic_wavelet.js) from the node poses, the map
 // (an "env" message) and its rotation, and the page runs the texel loop on the GPU (dynamic_wavelet_gpu.ts).
 import { placeLights, shadeScene } from "./dynamic.js";
 import { areaWeights, cubeGrid, framePlan } from "./dynamic_wavelet.js";
@@ -38,10 +38,10 @@ self.onmessage = (/** @type {MessageEvent} */ e) => {
         wave.cubeKey = key;
       }
       const t1 = performance.now();
-      const out = framePlan(wave.objects, m.poses, wave.fields, wave.cube, wave.terms, wave.grid, wave.weights);
+      const out = framePlan(wave.objects, m.poses, wave.fields, wave.cube, wave.terms, wave.grid, wave.weights, wave.sources ?? []);
       const t2 = performance.now();
       self.postMessage({ type: "frame", id: m.id, ms: t2 - t0, cubeMs: t1 - t0, planMs: t2 - t1, ...out },
-        { transfer: [out.plan.buffer, out.light.buffer, out.positions.buffer] });
+        { transfer: [out.plan.buffer, out.srcPlan.buffer, out.light.buffer, out.positions.buffer] });
     } else if (m.type === "scene") {
       const info = /** @type {import("./dynamic.js").DynamicInfo} */ (m.info);
       // Where each object's local lights are expanded: its mesh's centre, as prtkit wrote it.
