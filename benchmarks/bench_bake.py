@@ -1,13 +1,18 @@
 """Bake benchmark (issue 4): the whole shadowed bake against Embree's own time for the same rays.
 
 Stanford bunny (28k vertices), shadowed, order 4, 1024 rays per vertex, 2 threads.  Both timings are
-taken in this run, side by side; the target is bake time <= 1.05 x Embree's time (issue 30).  Also: how the error
-against a 16k-ray reference bake falls with rays per vertex.
+taken in this run, side by side, in alternating child processes (5 rounds): the ratio of the best wall times,
+the median of the per-round wall ratios, and the median ratio of the CPU times (user + system of all threads
+in the timed window: on a machine shared with other jobs the least noisy of the three, and what the bake
+costs beyond Embree's own work).  The target is bake time <= 1.05 x Embree's time (issue 30).  The CPU's
+vector extensions are printed (AVX2 or AVX-512): the bytes must not depend on them, the speed may.  Also:
+how the error against a 16k-ray reference bake falls with rays per vertex.
 """
 
 from __future__ import annotations
 
 import json
+import statistics
 import subprocess
 import sys
 import time
@@ -25,15 +30,51 @@ import json, resource, sys, time
 from prtkit.geometry import load_mesh
 from prtkit.transfer import BakeOptions, bake_diffuse
 m = load_mesh(sys.argv[1])
-t = time.perf_counter()
+t, c = time.perf_counter(), time.process_time()
 bake_diffuse(m, BakeOptions(mode="shadowed", order=4, rays=int(sys.argv[2]), threads=2))
-dt = time.perf_counter() - t
-print(json.dumps({"seconds": dt, "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+dt, dc = time.perf_counter() - t, time.process_time() - c
+print(json.dumps({"seconds": dt, "cpu_seconds": dc, "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+_EMBREE_CHILD = r"""
+import json, sys
+sys.path.insert(0, sys.argv[2])
+from benchmarks.bench_bake import _embree_only
+print(json.dumps(_embree_only(int(sys.argv[1]))))
 """
 
 
-def _embree_only(rays: int, threads: int = 2) -> float:
-    """Seconds Embree needs for exactly the bake's rays, generated beforehand (no SH work at all)."""
+def cpu_vector_extensions() -> str:
+    """The widest x86 vector extension /proc/cpuinfo lists (Linux): "AVX-512", "AVX2" or "neither"."""
+    try:
+        flags = next((ln for ln in Path("/proc/cpuinfo").read_text().splitlines() if ln.startswith("flags")), "")
+    except OSError:
+        return "unknown"
+    words = set(flags.split())
+    return "AVX-512" if "avx512f" in words else "AVX2" if "avx2" in words else "neither"
+
+
+def side_by_side(first, second, rounds: int) -> dict:
+    """Alternate ``first()`` and ``second()`` (each returning {"seconds", "cpu_seconds"}) ``rounds`` times:
+    the ratios second / first of the best wall times, the median per-round wall ratio, the median CPU ratio."""
+    a, b = [], []
+    for _ in range(rounds):
+        a.append(first())
+        b.append(second())
+    wall = [y["seconds"] / x["seconds"] for x, y in zip(a, b)]
+    cpu = [y["cpu_seconds"] / x["cpu_seconds"] for x, y in zip(a, b)]
+    return {
+        "first": a,
+        "second": b,
+        "ratio_best": min(y["seconds"] for y in b) / min(x["seconds"] for x in a),
+        "ratio_median": statistics.median(wall),
+        "ratio_range": (min(wall), max(wall)),
+        "cpu_ratio_median": statistics.median(cpu),
+    }
+
+
+def _embree_only(rays: int, threads: int = 2) -> dict:
+    """Wall and CPU seconds Embree needs for exactly the bake's rays, generated beforehand (no SH work at all)."""
     from concurrent.futures import ThreadPoolExecutor
 
     from threadpoolctl import threadpool_limits
@@ -57,10 +98,21 @@ def _embree_only(rays: int, threads: int = 2) -> float:
     with threadpool_limits(1, user_api="blas"):
         batches = [tracer.rays(lo, hi) for lo, hi in vertex_blocks(m.n_vertices, rays)]
     tf = [np.full(len(o), np.inf, np.float32) for o, _ in batches]
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     with ThreadPoolExecutor(threads) as ex:
         list(ex.map(lambda i: scene._occluded(batches[i][0], batches[i][1], tf[i]), range(len(batches))))
-    return time.perf_counter() - t
+    return {"seconds": time.perf_counter() - t, "cpu_seconds": time.process_time() - c}
+
+
+def _embree_child(rays: int) -> dict:
+    out = subprocess.run(
+        [sys.executable, "-c", _EMBREE_CHILD, str(rays), str(ROOT)],
+        check=True,
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def _bake_child(rays: int) -> dict:
@@ -91,24 +143,28 @@ def _convergence() -> dict:
     return {"light": hdri.name, "rows": rows}
 
 
-def run() -> dict:
+def run(rounds: int = 5) -> dict:
     rays = 1024
     n_rays = 28088 * rays
-    # Interleaved, best of 3 each, so a noisy neighbour affects both sides alike.
-    embs, bakes = [], []
-    for _ in range(3):
-        embs.append(_embree_only(rays))
-        bakes.append(_bake_child(rays))
-    emb = min(embs)
-    bake = min(b["seconds"] for b in bakes)
-    ratio = bake / emb
-    print(f"bunny shadowed order 4, {rays} rays/vertex, 2 threads ({n_rays / 1e6:.1f} M rays), best of 3:")
+    # Interleaved child processes, so a noisy neighbour affects both sides alike.
+    sb = side_by_side(lambda: _embree_child(rays), lambda: _bake_child(rays), rounds)
+    emb = min(e["seconds"] for e in sb["first"])
+    bake = min(b["seconds"] for b in sb["second"])
+    ratio = sb["ratio_best"]
+    lo, hi = sb["ratio_range"]
+    print(
+        f"bunny shadowed order 4, {rays} rays/vertex, 2 threads ({n_rays / 1e6:.1f} M rays), {rounds} rounds, "
+        f"{cpu_vector_extensions()}:"
+    )
     print(
         f"  whole bake   {bake:6.2f} s  {n_rays / bake / 1e6:6.2f} Mrays/s   peak RSS "
-        f"{max(b['peak_rss_mb'] for b in bakes):.0f} MB"
+        f"{max(b['peak_rss_mb'] for b in sb['second']):.0f} MB"
     )
     print(f"  Embree only  {emb:6.2f} s  {n_rays / emb / 1e6:6.2f} Mrays/s")
-    print(f"  ratio bake / Embree = {ratio:.3f}  (target <= 1.05: {'met' if ratio <= 1.05 else 'NOT met'})")
+    print(
+        f"  ratio bake / Embree = {ratio:.3f} best, {sb['ratio_median']:.3f} median ({lo:.2f}-{hi:.2f} per round), "
+        f"CPU time {sb['cpu_ratio_median']:.3f}  (target <= 1.05: {'met' if ratio <= 1.05 else 'NOT met'})"
+    )
     conv = _convergence()
     print(f"  error against a 16384-ray bake (relit under {conv['light']}):")
     for r, row in conv["rows"].items():
@@ -119,7 +175,10 @@ def run() -> dict:
         "bake_seconds": bake,
         "embree_seconds": emb,
         "ratio": ratio,
+        "ratio_median": sb["ratio_median"],
+        "cpu_ratio_median": sb["cpu_ratio_median"],
+        "cpu": cpu_vector_extensions(),
         "mrays_per_s": n_rays / bake / 1e6,
-        "peak_rss_mb": max(b["peak_rss_mb"] for b in bakes),
+        "peak_rss_mb": max(b["peak_rss_mb"] for b in sb["second"]),
         "convergence": conv,
     }

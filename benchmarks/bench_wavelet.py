@@ -1,7 +1,9 @@
 """Wavelet PRT benchmark (issue 14): bake, storage and relight cost on the Stanford bunny.
 
 Side by side in one run: the shadowed wavelet bake's seconds per vertex against Embree's own time for
-the same rays (regenerated from the bake's seeded strata, only the occlusion calls timed, 2 threads);
+the same rays (regenerated from the bake's seeded strata, only the occlusion calls timed, 2 threads), the two
+alternated ``rounds`` times (3): the ratio of the best wall times, the median per-round ratio and the median
+ratio of CPU times (user + system, all threads: the least noisy on a shared machine);
 storage bytes and non-zero fraction at 6/7/8 bits against dense float32; relight ms/frame at
 K = 100/200/1000 with mono (1-channel) and colour (3-channel) transfer, best of several repeats, the
 fused numba kernel against the numpy product, on the bunny (28k vertices) and on a 160k-vertex
@@ -11,6 +13,7 @@ refinement of it (Ng 2003's scene size; target >= 140 Hz mono, >= 62 Hz colour a
 
 from __future__ import annotations
 
+import statistics
 import time
 from pathlib import Path
 
@@ -18,12 +21,15 @@ import numpy as np
 
 from prtkit.resources import hdri_dir
 
+from .bench_bake import cpu_vector_extensions
+
 ROOT = Path(__file__).resolve().parent.parent
 BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"
 
 
-def _embree_same_rays(mesh, size: int, seed: int, threads: int = 2) -> tuple[float, int]:
-    """Seconds of Embree occlusion for exactly the bake's shadow rays (generated outside the timer)."""
+def _embree_same_rays(mesh, size: int, seed: int, threads: int = 2, cpu: list | None = None) -> tuple[float, int]:
+    """Seconds of Embree occlusion for exactly the bake's shadow rays (generated outside the timer), and how many;
+    ``cpu``, a list, gets the CPU seconds (all threads) of those calls appended."""
     from prtkit.geometry import RayScene, ray_epsilon
     from prtkit.transfer.wavelet import SUB_UNSHADOWED, _Strata, strata_per_side
 
@@ -34,7 +40,7 @@ def _embree_same_rays(mesh, size: int, seed: int, threads: int = 2) -> tuple[flo
     origins = (mesh.positions + eps * mesh.normals).astype(np.float32)
     m = size * sub
     step = max(1, (1 << 18) // (6 * m * m))
-    total, n_rays = 0.0, 0
+    total, cpu_s, n_rays = 0.0, 0.0, 0
     for lo in range(0, mesh.n_vertices, step):
         hi = min(lo + step, mesh.n_vertices)
         d = strata.directions(lo, hi)
@@ -43,10 +49,13 @@ def _embree_same_rays(mesh, size: int, seed: int, threads: int = 2) -> tuple[flo
         owner, fi, ii, jj = np.nonzero(cos > 0)
         dirs = np.ascontiguousarray(d[owner, fi, ii, jj], dtype=np.float32)
         o = np.ascontiguousarray(origins[lo + owner])
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         scene.occluded(o, dirs, None, threads=threads)
         total += time.perf_counter() - t
+        cpu_s += time.process_time() - c
         n_rays += len(dirs)
+    if cpu is not None:
+        cpu.append(cpu_s)
     return total, n_rays
 
 
@@ -128,7 +137,7 @@ def _best(fn, repeats=7, clock=time.perf_counter):
     return best
 
 
-def run(quick: bool = False) -> dict:
+def run(quick: bool = False, rounds: int = 3) -> dict:
     from prtkit.geometry import load_mesh
     from prtkit.kinds.wavelet.build import bake_wavelet_mesh
     from prtkit.lights import load_environment
@@ -141,10 +150,17 @@ def run(quick: bool = False) -> dict:
     mesh = load_mesh(BUNNY)
     v = mesh.n_vertices
     opt = BakeOptions(mode="shadowed", threads=2, quiet=True)
-    t = time.perf_counter()
-    bake = bake_wavelet_mesh(mesh, opt, cube_size=size, bits=32)
-    bake_s = time.perf_counter() - t
-    emb_s, n_rays = _embree_same_rays(mesh, size, opt.seed)
+    walls, cpus, embs, emb_cpus = [], [], [], []
+    for _ in range(1 if quick else rounds):  # alternated: a noisy neighbour slows both alike
+        t, c = time.perf_counter(), time.process_time()
+        bake = bake_wavelet_mesh(mesh, opt, cube_size=size, bits=32)
+        walls.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
+        emb, n_rays = _embree_same_rays(mesh, size, opt.seed, cpu=emb_cpus)
+        embs.append(emb)
+    bake_s, emb_s = min(walls), min(embs)
+    per_round = [w / e for w, e in zip(walls, embs)]
+    cpu_ratio = statistics.median(c / e for c, e in zip(cpus, emb_cpus))
     out: dict = {
         "bake": {
             "cube_size": size,
@@ -154,11 +170,15 @@ def run(quick: bool = False) -> dict:
             "seconds_per_vertex": bake_s / v,
             "embree_seconds": emb_s,
             "ratio_bake_over_embree": bake_s / emb_s,
+            "ratio_per_round_median": statistics.median(per_round),
+            "ratio_cpu_median": cpu_ratio,
+            "cpu": cpu_vector_extensions(),
         }
     }
     print(
         f"  bake N={size}: {bake_s:6.2f} s ({1e3 * bake_s / v:.3f} ms/vertex, {n_rays / v:.0f} shadow rays/vertex); "
-        f"Embree alone {emb_s:6.2f} s; ratio {bake_s / emb_s:.2f}",
+        f"Embree alone {emb_s:6.2f} s; ratio {bake_s / emb_s:.2f} best of {len(walls)}, "
+        f"{statistics.median(per_round):.2f} median, CPU time {cpu_ratio:.2f} ({cpu_vector_extensions()})",
         flush=True,
     )
     dense = bake.transfer.to_dense()

@@ -58,8 +58,9 @@ def _head_bake(bake, n: int):
     )
 
 
-def _embree_same_rays(mesh, size: int, seed: int, threads: int = 2) -> tuple[float, int]:
-    """Seconds of Embree occlusion for exactly the glossy bake's shadow rays (generated outside the timer)."""
+def _embree_same_rays(mesh, size: int, seed: int, threads: int = 2, cpu: list | None = None) -> tuple[float, int]:
+    """Seconds of Embree occlusion for exactly the glossy bake's shadow rays (generated outside the timer), and
+    how many; ``cpu``, a list, gets the CPU seconds (all threads) of those calls appended."""
     from prtkit.geometry import RayScene, ray_epsilon
     from prtkit.transfer.separable_brdf import local_frames, to_local
     from prtkit.transfer.wavelet import strata_per_side
@@ -71,17 +72,20 @@ def _embree_same_rays(mesh, size: int, seed: int, threads: int = 2) -> tuple[flo
     eps = ray_epsilon(float(np.linalg.norm(mesh.positions.max(0) - mesh.positions.min(0))))
     origins = (mesh.positions + eps * mesh.normals).astype(np.float32)
     step = max(1, BLOCK_STRATA // (6 * strata.m * strata.m))
-    total, n_rays = 0.0, 0
+    total, cpu_s, n_rays = 0.0, 0.0, 0
     for lo in range(0, mesh.n_vertices, step):
         hi = min(lo + step, mesh.n_vertices)
         d = strata.directions(lo, hi)
         owner, fi, ii, jj = np.nonzero(to_local(frames[lo:hi], d)[..., 2] > 0)
         dirs = np.ascontiguousarray(d[owner, fi, ii, jj], dtype=np.float32)
         o = np.ascontiguousarray(origins[lo + owner])
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         scene.occluded(o, dirs, None, threads=threads)
         total += time.perf_counter() - t
+        cpu_s += time.process_time() - c
         n_rays += len(dirs)
+    if cpu is not None:
+        cpu.append(cpu_s)
     return total, n_rays
 
 
@@ -130,10 +134,11 @@ def run(quick: bool = False) -> dict:
         mesh = _head(mesh, 2000)
     v = mesh.n_vertices
     opt = BakeOptions(mode="shadowed", threads=2, quiet=True)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     bake = bake_wavelet_glossy_mesh(mesh, opt, lobe=LOBE, diffuse=D, specular=S, brdf_terms=K, cube_size=size)
-    bake_s = time.perf_counter() - t
-    emb_s, n_rays = _embree_same_rays(mesh, size, opt.seed)
+    bake_s, bake_cpu = time.perf_counter() - t, time.process_time() - c
+    emb_cpu: list = []
+    emb_s, n_rays = _embree_same_rays(mesh, size, opt.seed, cpu=emb_cpu)
     r_rows = bake.transfer.n_vertices // v
     out: dict = {
         "bake": {
@@ -145,11 +150,12 @@ def run(quick: bool = False) -> dict:
             "bake_seconds": bake_s,
             "embree_seconds": emb_s,
             "ratio_bake_over_embree": bake_s / emb_s,
+            "ratio_cpu_time": bake_cpu / emb_cpu[0],
         }
     }
     print(
         f"  bake N={size}, K={K}: {bake_s:6.2f} s ({1e3 * bake_s / v:.3f} ms/vertex, {n_rays / v:.0f} shadow "
-        f"rays/vertex); Embree alone {emb_s:6.2f} s; ratio {bake_s / emb_s:.2f}",
+        f"rays/vertex); Embree alone {emb_s:6.2f} s; ratio {bake_s / emb_s:.2f}, CPU time {bake_cpu / emb_cpu[0]:.2f}",
         flush=True,
     )
     dense_b = r_rows * 6 * size * size * 4

@@ -213,16 +213,68 @@ def _q_matrix(order: int) -> FloatArray:
     return m
 
 
-def _rotate_y_batch(c: FloatArray, angle: FloatArray, order: int) -> FloatArray:
-    out = c.copy()
+_Terms = tuple[tuple[tuple[int, float], ...], ...]
+
+
+@lru_cache(maxsize=32)
+def _q_terms(order: int) -> tuple[_Terms, _Terms] | None:
+    """The non-zero terms (j, q) of each output row of Q^T c and of Q c, or None if a row has more than two.
+
+    With at most two non-zero products per output the sum is one rounding, fl(t1 + t2), in whatever order
+    and with however many zero products an implementation adds (every accumulator starts at +0, so the only
+    difference a zero term can make is -0 to +0, which the final ``+ 0.0`` of :func:`_mix_rows` makes too):
+    the bytes of the dense ``einsum`` of the general path (checked against it for every order up to 8, with
+    zeros and signed zeros, in tests/sh/test_sh_rotation_batch.py).  True up to order 4 (Q is a quarter
+    turn); above it a row mixes three or more terms and their order would matter.
+    """
+    q = _q_matrix(order)
+    qt = tuple(tuple((int(j), float(q[j, i])) for j in np.flatnonzero(q[:, i])) for i in range(q.shape[0]))
+    qq = tuple(tuple((int(j), float(q[i, j])) for j in np.flatnonzero(q[i, :])) for i in range(q.shape[0]))
+    if max(len(t) for t in qt + qq) > 2:
+        return None
+    return qt, qq
+
+
+def _turns(angle: FloatArray, order: int) -> list[tuple[FloatArray, FloatArray]]:
+    """cos(m angle), sin(m angle) for m = 1..order-1, each (N, 1): computed once, shared by every band."""
+    out = []
+    for m in range(1, order):
+        ma = m * angle
+        out.append((np.cos(ma)[:, None], np.sin(ma)[:, None]))
+    return out
+
+
+def _rotate_y_rows(x: FloatArray, turns: list[tuple[FloatArray, FloatArray]], order: int) -> FloatArray:
+    """Rotation about +Y of x (order**2, N, C), row k the coefficient k: only the (m, -m) pairs of a band mix.
+
+    Per element the IEEE operations of :func:`rotate_about_up` (a cos - b sin, a sin + b cos, with
+    cos(m angle)), so the bytes do not depend on the layout; on contiguous rows each is one pass."""
+    out = np.empty_like(x)
+    out[0] = x[0]
+    tmp = np.empty_like(x[0])
     for l in range(1, order):
         base = l * (l + 1)
+        out[base] = x[base]
         for m in range(1, l + 1):
-            cs = np.cos(m * angle)[:, None]
-            sn = np.sin(m * angle)[:, None]
-            a, b = c[:, base + m], c[:, base - m]
-            out[:, base + m] = a * cs - b * sn
-            out[:, base - m] = a * sn + b * cs
+            cs, sn = turns[m - 1]
+            a, b = x[base + m], x[base - m]  # cos(m phi) and sin(m phi) parts
+            np.multiply(a, cs, out=out[base + m])
+            np.subtract(out[base + m], np.multiply(b, sn, out=tmp), out=out[base + m])
+            np.multiply(a, sn, out=out[base - m])
+            np.add(out[base - m], np.multiply(b, cs, out=tmp), out=out[base - m])
+    return out
+
+
+def _mix_rows(x: FloatArray, terms: _Terms) -> FloatArray:
+    """Row i of the result: the sum of q * x[j] over the terms (j, q) of row i (at most two), plus +0."""
+    out = np.empty_like(x)
+    tmp = np.empty_like(x[0])
+    for i, row in enumerate(terms):
+        (j0, q0), *rest = row
+        np.multiply(x[j0], q0, out=out[i])
+        for j, q in rest:
+            np.add(out[i], np.multiply(x[j], q, out=tmp), out=out[i])
+        np.add(out[i], 0.0, out=out[i])  # -0 to +0, as the zero-started sum of the dense product
     return out
 
 
@@ -264,12 +316,29 @@ def rotate_euler_yxy(
         angles.append(a)
     alpha, beta, gamma = angles
     flat = c.reshape(n, order * order, -1)
+    turns_a, turns_b, turns_g = (_turns(x, order) for x in (alpha, beta, gamma))
+    sparse = _q_terms(order)
+    if sparse is not None:
+        # Rows first (order**2, N, C): every step below is elementwise on contiguous rows, with Q's few
+        # non-zero terms written out: the same bytes as the dense path below (see _q_terms), in fewer passes.
+        qt, qq = sparse
+        x = np.ascontiguousarray(flat.transpose(1, 0, 2))
+        x = _rotate_y_rows(x, turns_g, order)
+        x = _mix_rows(x, qt)  # Q^T
+        x = _rotate_y_rows(x, turns_b, order)
+        x = _mix_rows(x, qq)  # Q
+        x = _rotate_y_rows(x, turns_a, order)
+        return np.ascontiguousarray(x.transpose(1, 0, 2)).reshape(c.shape)
     q = _q_matrix(order)
-    out = _rotate_y_batch(flat, gamma, order)
+
+    def turn(v: FloatArray, turns: list[tuple[FloatArray, FloatArray]]) -> FloatArray:
+        return np.ascontiguousarray(_rotate_y_rows(v.transpose(1, 0, 2), turns, order).transpose(1, 0, 2))
+
+    out = turn(flat, turns_g)
     out = np.einsum("ji,njc->nic", q, out)  # Q^T
-    out = _rotate_y_batch(out, beta, order)
+    out = turn(out, turns_b)
     out = np.einsum("ij,njc->nic", q, out)  # Q
-    out = _rotate_y_batch(out, alpha, order)
+    out = turn(out, turns_a)
     return out.reshape(c.shape)
 
 

@@ -315,8 +315,6 @@ def _bake_texels(mesh, texels, opt, blockers, albedo, tolerance) -> TexelTransfe
     cache_ok = bouncing and n_trace * opt.rays * 16 <= HIT_CACHE_BYTES
     R = opt.rays
 
-    face_normal = scene.face_normal
-
     def shadow_block(lo, hi):
         # The block's transfer is finished here, in the worker (rows are independent: the same bytes as one
         # whole-array rotation), so the serial tail after the trace is only the refill.
@@ -329,8 +327,7 @@ def _bake_texels(mesh, texels, opt, blockers, albedo, tolerance) -> TexelTransfe
             prim = tracer.scene.intersect(o, d, tracer.tfar)[0]
             vis = (prim < 0).reshape(hi - lo, R)
             idx = np.flatnonzero(prim >= 0)
-            n, dd = face_normal[prim[idx]], d[idx]
-            front = (n[:, 0] * dd[:, 0] + n[:, 1] * dd[:, 1]) + n[:, 2] * dd[:, 2] < 0  # as Tracer.front_hit_rays
+            front = tracer.front_facing(prim[idx], d[idx])  # as Tracer.front_hit_rays
             back = np.bincount(idx[~front] // R, minlength=hi - lo)
             hits = None
         t_sh = sh.rotate_euler_yxy(ray_sums(vis, y_local), alpha[lo:hi], beta[lo:hi], gamma[lo:hi]) / R

@@ -98,6 +98,7 @@ class Tracer:
         self.origins = (positions + eps * normals).astype(np.float32)
         self.frames = frames.astype(np.float32)  # (V, 3, 3)
         self.pattern = pattern.astype(np.float32)  # (R, 3)
+        self._columns = np.ascontiguousarray(self.pattern.T)  # (3, R): what the numpy ray making reads
         self.tfar = np.float32(np.inf if tfar is None else tfar)
         self.R = pattern.shape[0]
         # Compiled ray making for a large bake (loaded here, on the calling thread, not in the workers).
@@ -125,16 +126,20 @@ class Tracer:
         if self._kernels is not None:
             trace_kernels.frame_rays(self._kernels, self.frames, self.pattern, self.origins, lo, hi, o, d)
             return o, d
-        f, p, vb = self.frames[lo:hi], self.pattern, hi - lo
+        f, p, vb = self.frames[lo:hi], self._columns, hi - lo
         d3, o3 = d.reshape(vb, self.R, 3), o.reshape(vb, self.R, 3)
         if tmp is None:
             tmp = np.empty((2, vb * self.R), np.float32)
         t1, t2 = tmp[0, : vb * self.R].reshape(vb, self.R), tmp[1, : vb * self.R].reshape(vb, self.R)
-        for i in range(3):  # outer products of contiguous vectors: no (vb, R, 3, 3) temporaries
-            np.multiply(f[:, i, 0, None], p[None, :, 0], out=t1)
-            np.add(t1, np.multiply(f[:, i, 1, None], p[None, :, 1], out=t2), out=t1)
-            np.add(t1, np.multiply(f[:, i, 2, None], p[None, :, 2], out=t2), out=d3[:, :, i])
-        o3[:] = self.origins[lo:hi, None, :]
+        # Outer products of contiguous vectors (the pattern's columns, not its strided ones: SIMD loops): no
+        # (vb, R, 3, 3) temporaries.  Only the last add of each component writes the interleaved rays.
+        for i in range(3):
+            np.multiply(f[:, i, 0, None], p[0], out=t1)
+            np.add(t1, np.multiply(f[:, i, 1, None], p[1], out=t2), out=t1)
+            np.add(t1, np.multiply(f[:, i, 2, None], p[2], out=t2), out=d3[:, :, i])
+        org = self.origins[lo:hi]
+        for i in range(3):  # one component at a time: a broadcast of whole (vb, 3) rows copies 3 floats a call
+            o3[:, :, i] = org[:, i, None]
         return o, d
 
     def _block_rays(self, lo, hi):
@@ -185,10 +190,25 @@ class Tracer:
         vis = (~hit).reshape(hi - lo, self.R)
         idx = np.flatnonzero(hit)
         p = prim[idx]
-        n, dd = self.scene.face_normal[p], d[idx]
-        front = (n[:, 0] * dd[:, 0] + n[:, 1] * dd[:, 1]) + n[:, 2] * dd[:, 2] < 0  # fixed order, as rays()
+        front = self.front_facing(p, d[idx])
         idx, p = idx[front], p[front]
         return vis, idx, p, u[idx], v[idx], d[idx]
+
+    def front_facing(self, prim, dirs):
+        """(N,) bool: whether each ray (dirs (N, 3)) meets the front of its hit triangle prim (N,): n.d < 0,
+        summed in a fixed order as :meth:`rays` (the bits do not depend on the CPU).
+
+        >>> from prtkit.geometry.warp_raycast import make_ray_scene
+        >>> scene = make_ray_scene(np.array([[-5.0, 1, -5], [-5, 1, 5], [5, 1, 0]]), np.array([[0, 2, 1]]), "cpu")
+        >>> t = Tracer(scene, np.zeros((1, 3)), np.array([[0.0, 1, 0]]), np.eye(3)[None], np.eye(3), 1e-4, None)
+        >>> t.front_facing(np.array([0, 0]), np.array([[0.0, 1, 0], [0, -1, 0]], np.float32)).tolist()
+        [True, False]
+        """
+        cols = getattr(self, "_normal_columns", None)
+        if cols is None:  # the face normals by component: three 1-D gathers instead of one of (N, 3) rows
+            fn = self.scene.face_normal
+            cols = self._normal_columns = tuple(np.ascontiguousarray(fn[:, k]) for k in range(3))
+        return (cols[0][prim] * dirs[:, 0] + cols[1][prim] * dirs[:, 1]) + cols[2][prim] * dirs[:, 2] < 0
 
     def hits(self, lo, hi):
         """Visibility (vb, R) and front hits (owner vertex, prim, u, v), owners ascending.
@@ -249,6 +269,11 @@ def exact_terms(basis: np.ndarray, terms: int) -> np.ndarray:
         return b
     # |entry| < 2**e and a sum of `terms` entries < 2**(t + e): s = 52 - t - e keeps 2**52 units.
     s = 52 - max(1, int(terms) - 1).bit_length() - math.frexp(top)[1]
+    if -1022 <= s <= 1022:
+        # Scaling by a power of two that is itself a normal float: each product is the exact value
+        # b 2**s correctly rounded (exact unless it falls below the normal range), as ldexp's is: the same
+        # bits without np.ldexp's slow loop (this runs once per traced block, for every block).
+        return np.rint(b * math.ldexp(1.0, s)) * math.ldexp(1.0, -s)
     return np.ldexp(np.rint(np.ldexp(b, s)), -s)
 
 

@@ -431,7 +431,8 @@ def _bounces(direct, hits, faces, rho, bounces, quiet):
 
 def _result(n, v, c, bits, parts, steps, opt, stats, kern=None):
     st = np.concatenate(steps) if steps else np.zeros(0)
-    make = wavelet.sparse_from_rows if kern is None else lambda *a: sparse_rows(kern, *a)
+    threads = stats.get("threads", 1)  # the counting sort's parts are spread over the bake's threads
+    make = wavelet.sparse_from_rows if kern is None else lambda *a: sparse_rows(kern, *a, threads=threads)
     sparse = make(n, v, c, bits, parts, st)
     stats.update(bits=bits, nnz=sparse.nnz, nonzero_fraction=sparse.nonzero_fraction, nbytes=sparse.nbytes)
     return WaveletTransferResult(sparse, opt, stats)

@@ -234,7 +234,7 @@ def _bake(mesh, brdf, size, options, rays, bits, blockers, diffuse_row, block_ve
     steps = np.concatenate([o[1] for o in out]) if out else np.zeros(0)
     parts = [o[0] for o in out]
     if kern is not None:
-        t = sparse_rows(kern, n, v_main * r_rows, 1, bits, parts, steps)
+        t = sparse_rows(kern, n, v_main * r_rows, 1, bits, parts, steps, threads)
     else:
         t = wavelet.sparse_from_rows(n, v_main * r_rows, 1, bits, parts, steps)
     stats.update(bits=bits, nnz=t.nnz, nonzero_fraction=t.nonzero_fraction, nbytes=t.nbytes)

@@ -23,6 +23,7 @@ Each is written as plain Python over scalars for :func:`compile_kernels` to jit.
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -57,7 +58,16 @@ def _glossy_rays(s0, lo, hi, m, centres, frames, origins, o_out, d_out, loc_out,
         f10, f11, f12 = frames[v, 1, 0], frames[v, 1, 1], frames[v, 1, 2]
         f20, f21, f22 = frames[v, 2, 0], frames[v, 2, 1], frames[v, 2, 2]
         for f in range(6):
+            # n.g is linear in the face coordinates: c0 + ca a + cb b (face_vector's entries are +-1, +-a, +-b)
+            x0, y0, z0_ = _face_vector(f, 0.0, 0.0)
+            xa, ya, za = _face_vector(f, 1.0, 0.0)
+            xb, yb, zb = _face_vector(f, 0.0, 1.0)
+            c0 = (f20 * x0 + f21 * y0) + f22 * z0_
+            ca = abs(((f20 * xa + f21 * ya) + f22 * za) - c0)
+            cb = ((f20 * xb + f21 * yb) + f22 * zb) - c0
             for i in range(m):
+                if c0 + cb * centres[i] + abs(cb) * _ROW_HALF * scale + ca * _FACE_HALF < _ROW_BELOW:
+                    continue  # every stratum of the row fails the test below: none is written, none hashed
                 for j in range(m):
                     s = (f * m + i) * m + j
                     a = b = 0.0
@@ -100,17 +110,27 @@ def _glossy_rows(count, index, loc, occluded, omega, texels, res, m, sub, n, d0,
     half = 0.5 * res
     top = res - 1.0
     inv_pi = 1.0 / math.pi
+    # Per stratum of a vertex: its texel and solid angle, so the loop below divides no integers (a 64-bit
+    # division costs more than the rest of a stratum's index arithmetic); the vertex is found again only
+    # when the index leaves the current one's range.
+    texel_of = np.empty(per, np.int64)
+    omega_of = np.empty(per)
+    for f in range(6):
+        for i in range(m):
+            for j in range(m):
+                texel_of[(f * m + i) * m + j] = (f * n + i // sub) * n + j // sub
+                omega_of[(f * m + i) * m + j] = omega[i, j]
+    first, end, row0 = 0, 0, 0
     for t in range(count):
         if occluded[t]:
             continue
         s = index[t]
-        v = s // per
-        rem = s - v * per
-        f = rem // (m * m)
-        i = (rem // m) % m
-        j = rem % m
-        w = omega[i, j]
-        base = v * (r_rows * bins) + (f * n + i // sub) * n + j // sub
+        if s < first or s >= end:
+            v = s // per
+            first, end, row0 = v * per, v * per + per, v * (r_rows * bins)
+        rem = s - first
+        w = omega_of[rem]
+        base = row0 + texel_of[rem]
         lx, ly, lz = loc[t, 0], loc[t, 1], loc[t, 2]
         if d0:
             rows[base] += w * (lz * inv_pi)
@@ -151,6 +171,13 @@ def _face_vector(f, a, b):
 #: n.g below this (g unnormalised, |g| >= 1) is below the horizon whatever the rounding (~1e-15) of the
 #: normalised n.w: such strata skip the square root and divisions of face_directions' normalisation.
 _SURELY_BELOW = -1e-9
+#: A row of strata is skipped when a bound of n.g over it is below this: far enough under _SURELY_BELOW that
+#: the bound's own rounding (~1e-15) and that of each stratum's n.g cannot bring one of them back above it.
+_ROW_BELOW = _SURELY_BELOW - 1e-6
+#: Half the row's extent in b, in jitter steps (2 / M), and half a face's extent in a, both with a margin
+#: (a = centre + jitter lies in [-1, 1] and b within half a step of the row's centre, up to rounding).
+_ROW_HALF = 0.5 + 1e-9
+_FACE_HALF = 1.0 + 1e-9
 
 
 def _wavelet_rays(uniforms, lo, hi, m, centres, normals, origins, cos_out, o_out, d_out, index_out):
@@ -227,6 +254,7 @@ def _encode(x, n, qmax, rows_out, cols_out, vals_out, steps_out):
     (quantize: qmax 0 for float32) and write its non-zeros in np.nonzero's order; returns how many."""
     nn = n * n
     tmp = np.empty(nn)
+    qrow = np.empty(6 * nn)
     count = 0
     for r in range(x.shape[0]):
         for f in range(6):
@@ -262,10 +290,12 @@ def _encode(x, n, qmax, rows_out, cols_out, vals_out, steps_out):
         step = peak / qmax
         safe = step if step > 0 else 1.0
         steps_out[r] = step
+        # Two passes: the quantisation alone is a loop LLVM can vectorise (the same operations, lane by lane).
         for c in range(6 * nn):
-            qv = min(max(np.rint(x[r, c] / safe), -qmax), qmax)
-            if qv != 0:
-                rows_out[count], cols_out[count], vals_out[count] = r, c, qv
+            qrow[c] = min(max(np.rint(x[r, c] / safe), -qmax), qmax)
+        for c in range(6 * nn):
+            if qrow[c] != 0:
+                rows_out[count], cols_out[count], vals_out[count] = r, c, qrow[c]
                 count += 1
     return count
 
@@ -305,9 +335,14 @@ def encode_rows(kern: dict, x: np.ndarray, size: int, bits: int, row0: int):
     return ((rows[:cnt] + row0).astype(np.int32), cols[:cnt].copy(), vals[:cnt].copy()), steps
 
 
-def _by_column(cols, rows, vals, indptr, rows_out, vals_out):
-    # A counting sort: stable, as sparse_from_rows' argsort(kind="stable"), in one pass.
-    pos = indptr[:-1].copy()
+def _count_columns(cols, counts):
+    for t in range(cols.shape[0]):
+        counts[cols[t]] += 1
+
+
+def _scatter_columns(cols, rows, vals, pos, rows_out, vals_out):
+    # One part of a counting sort: each entry goes to the next free place of its column (pos, this part's
+    # own start of every column), so a part's entries keep their order and follow those of earlier parts.
     for t in range(cols.shape[0]):
         c = cols[t]
         rows_out[pos[c]] = rows[t]
@@ -315,21 +350,38 @@ def _by_column(cols, rows, vals, indptr, rows_out, vals_out):
         pos[c] += 1
 
 
-def sparse_rows(kern: dict, size: int, n_vertices: int, channels: int, bits: int, parts, step):
-    """:func:`prtkit.wavelet.sparse_from_rows` (the same arrays) with the regrouping by coefficient as one
-    counting pass: its stable argsort of every entry's column was the bake's longest serial step."""
+def sparse_rows(kern: dict, size: int, n_vertices: int, channels: int, bits: int, parts, step, threads: int = 1):
+    """:func:`prtkit.wavelet.sparse_from_rows` (the same arrays) with the regrouping by coefficient as a
+    counting sort: its stable argsort of every entry's column was the bake's longest serial step.
+
+    The parts are counted and scattered each on its own, on ``threads`` threads (the loops release the GIL):
+    part p's entries of column c land after those of parts 0..p-1, in their order, which is where the stable
+    sort of the concatenation puts them, so the arrays do not depend on the threads."""
     from ..wavelet import SparseTransfer, check_bits, value_dtype
 
     m = 6 * size * size
     dt = value_dtype(bits)
-    # No copies beyond the concatenation: encode_rows' parts have these types already.
-    rows = np.concatenate([p[0] for p in parts]).astype(np.int32, copy=False) if parts else np.zeros(0, np.int32)
-    cols = np.concatenate([p[1] for p in parts]).astype(np.int64, copy=False) if parts else np.zeros(0, np.int64)
-    vals = np.concatenate([p[2] for p in parts]).astype(dt, copy=False) if parts else np.zeros(0, dt)
+    parts = [p for p in parts if len(p[1])]
+    # No copies: encode_rows' parts have these types already.
+    parts = [(p[0].astype(np.int32, copy=False), p[1].astype(np.int64, copy=False), p[2].astype(dt, copy=False))
+             for p in parts]  # fmt: skip
+    counts = np.zeros((len(parts), m), np.int64)
     indptr = np.zeros(m + 1, np.int64)
-    indptr[1:] = np.cumsum(np.bincount(cols, minlength=m))
-    rows_out, vals_out = np.empty_like(rows), np.empty_like(vals)
-    kern["by_column"](cols, rows, vals, indptr, rows_out, vals_out)
+
+    def count(i: int) -> None:
+        kern["count_columns"](parts[i][1], counts[i])
+
+    def scatter(i: int) -> None:
+        rows, cols, vals = parts[i]
+        kern["scatter_columns"](cols, rows, vals, starts[i], rows_out, vals_out)
+
+    with ThreadPoolExecutor(max(1, int(threads))) as ex:
+        list(ex.map(count, range(len(parts))))
+        np.cumsum(counts.sum(axis=0), out=indptr[1:])
+        # Part p's start in column c: the column's start plus the entries of c in the parts before it.
+        starts = indptr[:-1] + (np.cumsum(counts, axis=0) - counts)
+        rows_out, vals_out = np.empty(int(indptr[-1]), np.int32), np.empty(int(indptr[-1]), dt)
+        list(ex.map(scatter, range(len(parts))))
     st = np.asarray(step, dtype=np.float32)
     return SparseTransfer(size, int(n_vertices), int(channels), check_bits(bits), indptr, rows_out, vals_out, st)
 
@@ -338,5 +390,8 @@ def compile_kernels(jit) -> dict:
     """The loops above compiled by ``jit`` (numba.njit with the GIL released), by name."""
     face = jit(_face_vector)
     globals()["_face_vector"] = face  # the kernels below call it natively
-    names = ("_glossy_rays", "_glossy_rows", "_encode", "_wavelet_rays", "_wavelet_geo", "_unshadowed", "_by_column")
+    names = (
+        "_glossy_rays", "_glossy_rows", "_encode", "_wavelet_rays", "_wavelet_geo", "_unshadowed",
+        "_count_columns", "_scatter_columns",
+    )  # fmt: skip
     return {"face_vector": face} | {k[1:]: jit(globals()[k]) for k in names}
