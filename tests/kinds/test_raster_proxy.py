@@ -72,6 +72,28 @@ def test_point_triangle_distance_against_edges_and_face():
         assert abs(point_triangle_d2(*p, *tri[0], *tri[1], *tri[2]) - min(cands)) < 1e-12
 
 
+def test_point_triangle_distance_of_slivers_kept_by_finish_mesh():
+    # two corners at one point, or three in a line: the distance to the segment, no division by zero
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        p, a, b = rng.normal(size=(3, 3))
+        for tri in ((a, a, b), (a, b, a), (b, a, a), (a, 0.5 * (a + b), b), (a, a, a)):
+            ab = b - a
+            s_ = np.clip(np.dot(p - a, ab) / max(np.dot(ab, ab), 1e-300), 0, 1) if tri[0] is not tri[2] else 0.0
+            ref = min(np.sum((a + t * ab - p) ** 2) for t in np.linspace(0, 1, 2001))
+            if all(c is a for c in tri):
+                ref = float(np.sum((a - p) ** 2))
+            got = point_triangle_d2(*p, *tri[0], *tri[1], *tri[2])
+            assert np.isfinite(got) and abs(got - ref) < 1e-5 * (1 + ref), (tri, got, ref, s_)
+    # and the compiled kernel rasterises a proxy with a sliver without an error
+    from prtkit.transfer.hemi_raster import raster_masks
+
+    pos = np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, 1]])
+    ppos = np.vstack([pos, [[0.0, 2, 0], [0.0, 2, 0], [1.0, 2, 1]]])
+    masks, _ = raster_masks(pos, np.tile([0.0, 1, 0], (3, 1)), [[0, 2, 1]], radius=0.5, proxy_mesh=(ppos, [[3, 4, 5]]))
+    assert not np.any(masks)  # a zero-area proxy triangle blocks nothing
+
+
 def test_clustering_contract(tube):
     _, anim, *_ = tube
     b = anim.bake

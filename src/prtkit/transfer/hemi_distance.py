@@ -16,6 +16,24 @@ def point_triangle_d2(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz) -> float:
     """|p - q|^2 for q the point of triangle (a, b, c) nearest p (scalars, so that numba compiles it)."""
     abx, aby, abz = bx - ax, by - ay, bz - az
     acx, acy, acz = cx - ax, cy - ay, cz - az
+    nx, ny, nz = aby * acz - abz * acy, abz * acx - abx * acz, abx * acy - aby * acx
+    if nx * nx + ny * ny + nz * nz == 0.0:  # no area (a sliver finish_mesh keeps): the nearest of its edges
+        best = -1.0
+        for e in range(3):
+            if e == 0:
+                ox, oy, oz, ex, ey, ez = ax, ay, az, abx, aby, abz
+            elif e == 1:
+                ox, oy, oz, ex, ey, ez = ax, ay, az, acx, acy, acz
+            else:
+                ox, oy, oz, ex, ey, ez = bx, by, bz, cx - bx, cy - by, cz - bz
+            ee = ex * ex + ey * ey + ez * ez
+            t = ((px - ox) * ex + (py - oy) * ey + (pz - oz) * ez) / ee if ee > 0.0 else 0.0
+            t = min(max(t, 0.0), 1.0)
+            fx, fy, fz = px - (ox + t * ex), py - (oy + t * ey), pz - (oz + t * ez)
+            d = fx * fx + fy * fy + fz * fz
+            if best < 0.0 or d < best:
+                best = d
+        return best
     apx, apy, apz = px - ax, py - ay, pz - az
     d1 = abx * apx + aby * apy + abz * apz
     d2 = acx * apx + acy * apy + acz * apz
@@ -36,13 +54,16 @@ def point_triangle_d2(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz) -> float:
         elif d6 >= 0.0 and d5 <= d6:  # corner c
             qx, qy, qz = cx, cy, cz
         elif vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:  # edge ab
-            t = d1 / (d1 - d3)
+            den = d1 - d3  # |ab|^2: 0 when a and b coincide (a sliver kept by finish_mesh)
+            t = d1 / den if den > 0.0 else 0.0
             qx, qy, qz = ax + t * abx, ay + t * aby, az + t * abz
         elif vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:  # edge ac
-            t = d2 / (d2 - d6)
+            den = d2 - d6  # |ac|^2
+            t = d2 / den if den > 0.0 else 0.0
             qx, qy, qz = ax + t * acx, ay + t * acy, az + t * acz
         elif va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:  # edge bc
-            t = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+            den = (d4 - d3) + (d5 - d6)  # |bc|^2
+            t = (d4 - d3) / den if den > 0.0 else 0.0
             qx, qy, qz = bx + t * (cx - bx), by + t * (cy - by), bz + t * (cz - bz)
         else:  # the face (a degenerate triangle has no inside: its corners were nearest)
             s = va + vb + vc
