@@ -47,6 +47,14 @@ def _quad():
     return pos, uv, faces
 
 
+def _png_header(width: int, height: int) -> bytes:
+    """A PNG signature and IHDR claiming ``width`` x ``height`` RGB pixels, and nothing else."""
+    import zlib
+
+    ihdr = b"IHDR" + struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    return bytes.fromhex("89504e470d0a1a0a") + struct.pack(">I", 13) + ihdr + struct.pack(">I", zlib.crc32(ihdr))
+
+
 def _png() -> bytes:
     img = np.zeros((N, N, 3), np.uint8)
     img[:, : N // 2] = LIT_SRGB  # columns (u) left of the middle
@@ -237,6 +245,8 @@ def test_an_untextured_material_keeps_one_radiance_per_face(tmp_path):
         (dict(texcoord=False), "TEXCOORD_0, which is missing"),
         (dict(transform=True), "KHR_texture_transform is not read"),
         (dict(png=b"not a png at all"), "cannot decode the image"),
+        (dict(png=_png_header(20000, 20000)), "20000 x 20000"),  # a decompression bomb's claim, refused unread
+        (dict(png=_png_header(16, 16)), "truncated or corrupt"),  # the header alone, no pixel data
     ],
 )
 def test_refusals(tmp_path, kw, message):
@@ -265,3 +275,25 @@ def test_sampler_wrap_filter_and_16_bit():
     ok, data = cv2.imencode(".png", grey)
     assert ok
     np.testing.assert_allclose(decode_srgb(data.tobytes(), "t.png", "image"), _srgb(32768 / 65535), rtol=1e-12)
+
+
+@pytest.mark.parametrize("component", [5121, 5123, 5125])
+def test_integer_texcoords_must_be_normalized(tmp_path, component):
+    # glTF 2.0, 3.7.2.1: TEXCOORD is FLOAT or normalized UNSIGNED_BYTE / UNSIGNED_SHORT; 0..255 read as UVs would
+    # sample the texture at the wrong place with exit 0
+    import json
+
+    path = tmp_path / "lamp.glb"
+    write_lamp(path)
+    glb = path.read_bytes()
+    n = struct.unpack_from("<I", glb, 12)[0]
+    doc = json.loads(glb[20 : 20 + n])
+    doc["accessors"][1]["componentType"] = component
+    doc["accessors"][1].pop("normalized", None)
+    text = json.dumps(doc).encode()
+    text += b" " * (-len(text) % 4)
+    rest = glb[20 + n :]
+    path.write_bytes(b"glTF" + struct.pack("<III", 2, 20 + len(text) + len(rest), len(text)) + b"JSON" + text + rest)
+    with pytest.raises(InputError, match="TEXCOORD_0 must be FLOAT or normalized") as exc:
+        mesh_emission(read_scene(path), 0)
+    assert "\n" not in str(exc.value) and str(path) in str(exc.value)

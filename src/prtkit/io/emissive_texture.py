@@ -23,6 +23,7 @@ import numpy as np
 from ..errors import InputError
 from ..limits import check_limit
 from .gltf import _data_uri, _read_uri_file, gltf_index, view_bytes
+from .image_headers import check_png_bytes
 from .images import srgb_to_linear
 
 REPEAT, CLAMP_TO_EDGE, MIRRORED_REPEAT, NEAREST = 10497, 33071, 33648, 9728
@@ -68,11 +69,17 @@ def decode_srgb(data: bytes, path, what: str) -> np.ndarray:
     import cv2
     from PIL import Image, UnidentifiedImageError
 
-    try:
-        with Image.open(io.BytesIO(data)) as im:  # the header only: the size before any pixel is decoded
-            check_limit("image_pixels", im.size[0] * im.size[1], what, path)
-    except (UnidentifiedImageError, OSError, ValueError):
-        raise InputError(path, f"{what}: cannot decode the image (not a PNG or JPEG?)") from None
+    if bytes(data[:8]) == b"\x89PNG\r\n\x1a\n":  # the IHDR's claims checked before a pixel is decoded
+        hd = check_png_bytes(data, path)
+        width, height = hd.width, hd.height
+    else:
+        try:
+            with Image.open(io.BytesIO(data)) as im:  # the header only: the size before any pixel is decoded
+                width, height = im.size
+        except (UnidentifiedImageError, Image.DecompressionBombError, OSError, ValueError):
+            raise InputError(path, f"{what}: cannot decode the image (not a PNG or JPEG?)") from None
+    check_limit("image_pixels", width * height, what, path)
+    check_limit("array_bytes", width * height * 3 * 8, f"{what}: decoding the image of {width} x {height}", path)
     img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
     if img is None or img.dtype not in (np.uint8, np.uint16):
         raise InputError(path, f"{what}: cannot decode the image")

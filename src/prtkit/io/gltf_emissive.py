@@ -106,11 +106,15 @@ def _texcoords(path, gltf, prim, mesh_index: int, set_index: int, n: int, cache:
     index = getattr(prim.attributes, f"TEXCOORD_{set_index}", None)
     if index is None:
         raise InputError(path, f"mesh {mesh_index}: its emissiveTexture reads TEXCOORD_{set_index}, which is missing")
+    acc = gltf.accessors[gltf_index(path, index, gltf.accessors, "accessor")]
+    # glTF 2.0, 3.7.2.1: FLOAT, or UNSIGNED_BYTE / UNSIGNED_SHORT with normalized (read_accessor scales those)
+    if not (acc.componentType == 5126 or (acc.componentType in (5121, 5123) and acc.normalized)):
+        raise InputError(
+            path, f"mesh {mesh_index}: TEXCOORD_{set_index} must be FLOAT or normalized UNSIGNED_BYTE/SHORT"
+        )
     uv = read_accessor(gltf, path, index, cache)
     if uv.shape != (n, 2):
         raise InputError(path, f"mesh {mesh_index}: TEXCOORD_{set_index} must be VEC2, one per vertex")
-    if uv.dtype.kind in "ui":  # normalized UNSIGNED_BYTE / UNSIGNED_SHORT (glTF 2.0, 3.7.2.1)
-        uv = uv / float(np.iinfo(uv.dtype).max)
     uv = np.asarray(uv, np.float64)
     if not np.all(np.isfinite(uv)):
         raise InputError(path, f"mesh {mesh_index}: TEXCOORD_{set_index} is not finite")
