@@ -130,6 +130,8 @@ HOSTILE = {
     "radii": (_field("radii", [1.0, 0.5, 2.0]), "radii are not positive and increasing"),
     "radii count": (_field("radii", [1.0, 2.0]), "radii is not 3 finite numbers"),
     "bound": (_field("bound", -1.0), "bound -1.0"),
+    "huge bound": (_field("bound", 10**400), "bound 100000"),  # beyond float64: not an OverflowError traceback
+    "huge radius": (_field("radii", [1.0, 10**400, 2.0]), "radii is not 3 finite numbers"),
     "accessor": (_field("values", 10**6), "accessor 1000000 is not in the file"),
     "indices as values": (_field("indices", "x"), "accessor 'x'"),
     "mesh field": (lambda info, g: info["meshes"][1].update(field=3), "mesh 1 field 3"),

@@ -4,6 +4,7 @@ transfer rows, each checked, so that ``prtkit view`` refuses a malformed file in
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -25,10 +26,18 @@ def _int(p: Path, value, what: str, lo: int, hi: int) -> int:
 def _floats(p: Path, value, what: str, count: int | None = None) -> np.ndarray:
     try:
         a = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: a JSON integer beyond float64
         a = np.array([np.nan])
     if a.ndim != 1 or (count is not None and a.size != count) or not np.all(np.isfinite(a)):
         raise InputError(p, f"wavelet fields: {what} is not {count or 'a list of'} finite numbers")
+    return a
+
+
+def _integers(gltf, p: Path, value, what: str, count: int, cache: dict) -> np.ndarray:
+    """:func:`_accessor` holding integers (a FLOAT accessor would be truncated into indices with exit 0)."""
+    a = _accessor(gltf, p, value, what, count, cache)
+    if a.dtype.kind not in "iu":
+        raise InputError(p, f"wavelet fields: {what}: accessor {value} holds {a.dtype.name}, not integers")
     return a
 
 
@@ -61,8 +70,12 @@ def _field(gltf, p: Path, d, what: str, n: int, cache: dict) -> WaveletOcclusion
         raise InputError(p, f"wavelet fields: {what} radii are not positive and increasing")
     center = _floats(p, d.get("center"), f"{what} center", 3)
     bound = d.get("bound")
-    if isinstance(bound, bool) or not isinstance(bound, (int, float)) or not np.isfinite(bound) or bound <= 0:
-        raise InputError(p, f"wavelet fields: {what} bound {bound!r} is not a positive number")
+    try:
+        ok = not isinstance(bound, bool) and isinstance(bound, (int, float)) and math.isfinite(float(bound))
+    except OverflowError:  # a JSON integer beyond float64
+        ok = False
+    if not ok or bound <= 0:
+        raise InputError(p, f"wavelet fields: {what} bound {str(bound)[:32]} is not a positive number")
     count = s * t * q * k
     idx = _accessor(gltf, p, d.get("indices"), f"{what} indices", count, cache)
     val = _accessor(gltf, p, d.get("values"), f"{what} values", count, cache)
@@ -129,11 +142,11 @@ def read_wavelet_scene(
         _int(p, me.get("field", -1), f"mesh {i} field", -1, len(fields) - 1)
         _int(p, me.get("lamp", -1), f"mesh {i} lamp", -1, len(sources) - 1)
         tr = me["transfer"]
-        ptr = _accessor(gltf, p, tr.get("indptr"), f"mesh {i} transfer indptr", v + 1, cache).astype(np.int64)
+        ptr = _integers(gltf, p, tr.get("indptr"), f"mesh {i} transfer indptr", v + 1, cache).astype(np.int64)
         nnz = int(ptr[-1]) if ptr.size else 0
         if ptr[0] != 0 or np.any(np.diff(ptr) < 0) or np.any(np.diff(ptr) > m):
             raise InputError(p, f"wavelet fields: mesh {i} transfer indptr does not rise from 0 by at most {m}")
-        cols = _accessor(gltf, p, tr.get("columns"), f"mesh {i} transfer columns", nnz, cache).astype(np.int64)
+        cols = _integers(gltf, p, tr.get("columns"), f"mesh {i} transfer columns", nnz, cache).astype(np.int64)
         vals = _accessor(gltf, p, tr.get("values"), f"mesh {i} transfer values", nnz, cache)
         if cols.size and (cols.min() < 0 or cols.max() >= m):
             raise InputError(p, f"wavelet fields: mesh {i} transfer columns are not in 0..{m - 1}")
