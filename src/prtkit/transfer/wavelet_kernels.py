@@ -354,9 +354,10 @@ def sparse_rows(kern: dict, size: int, n_vertices: int, channels: int, bits: int
     """:func:`prtkit.wavelet.sparse_from_rows` (the same arrays) with the regrouping by coefficient as a
     counting sort: its stable argsort of every entry's column was the bake's longest serial step.
 
-    The parts are counted and scattered each on its own, on ``threads`` threads (the loops release the GIL):
+    The parts are counted and scattered in one contiguous run of parts per thread (the loops release the GIL):
     part p's entries of column c land after those of parts 0..p-1, in their order, which is where the stable
-    sort of the concatenation puts them, so the arrays do not depend on the threads."""
+    sort of the concatenation puts them, so the arrays do not depend on the threads.  Memory: one (m,) count
+    table per run beside the output."""
     from ..wavelet import SparseTransfer, check_bits, value_dtype
 
     m = 6 * size * size
@@ -365,23 +366,29 @@ def sparse_rows(kern: dict, size: int, n_vertices: int, channels: int, bits: int
     # No copies: encode_rows' parts have these types already.
     parts = [(p[0].astype(np.int32, copy=False), p[1].astype(np.int64, copy=False), p[2].astype(dt, copy=False))
              for p in parts]  # fmt: skip
-    counts = np.zeros((len(parts), m), np.int64)
+    # Parts in one contiguous run per thread: a run's count table is (m,), not one per part (10k parts of a
+    # big bake at N 64 would be (10k, 24576) int64), and a run scatters its parts in order with one cursor.
+    n_runs = max(1, min(int(threads), len(parts)))
+    bounds = [len(parts) * r // n_runs for r in range(n_runs + 1)]
+    counts = np.zeros((n_runs, m), np.int64)
     indptr = np.zeros(m + 1, np.int64)
 
-    def count(i: int) -> None:
-        kern["count_columns"](parts[i][1], counts[i])
+    def count(r: int) -> None:
+        for i in range(bounds[r], bounds[r + 1]):
+            kern["count_columns"](parts[i][1], counts[r])
 
-    def scatter(i: int) -> None:
-        rows, cols, vals = parts[i]
-        kern["scatter_columns"](cols, rows, vals, starts[i], rows_out, vals_out)
+    def scatter(r: int) -> None:
+        for i in range(bounds[r], bounds[r + 1]):  # each part after those before it, column by column
+            rows, cols, vals = parts[i]
+            kern["scatter_columns"](cols, rows, vals, starts[r], rows_out, vals_out)
 
-    with ThreadPoolExecutor(max(1, int(threads))) as ex:
-        list(ex.map(count, range(len(parts))))
+    with ThreadPoolExecutor(n_runs) as ex:
+        list(ex.map(count, range(n_runs)))
         np.cumsum(counts.sum(axis=0), out=indptr[1:])
-        # Part p's start in column c: the column's start plus the entries of c in the parts before it.
+        # Run r's start in column c: the column's start plus the entries of c in the runs before it.
         starts = indptr[:-1] + (np.cumsum(counts, axis=0) - counts)
         rows_out, vals_out = np.empty(int(indptr[-1]), np.int32), np.empty(int(indptr[-1]), dt)
-        list(ex.map(scatter, range(len(parts))))
+        list(ex.map(scatter, range(n_runs)))
     st = np.asarray(step, dtype=np.float32)
     return SparseTransfer(size, int(n_vertices), int(channels), check_bits(bits), indptr, rows_out, vals_out, st)
 
