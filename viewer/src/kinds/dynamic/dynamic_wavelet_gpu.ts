@@ -37,9 +37,16 @@ const texture = (data: Float32Array, w: number, h: number, format: THREE.PixelFo
   return t;
 };
 
+/** Rows beyond the GPU's texture size: a RangeError the page reports as "too large" (a texture past it would
+ * read back zeros: shadows and lamps gone without a word). */
+function checkRows(h: number, max: number, what: string) {
+  if (h > max) throw new RangeError(`${what} needs ${h} rows of texels, more than this GPU's ${max}`);
+}
+
 /** A W-wide float texture of `count` values of `per` components (1: R32F, 4: RGBA32F), zero-padded. */
-function linearTexture(values: ArrayLike<number>, per: 1 | 4, W: number) {
+function linearTexture(values: ArrayLike<number>, per: 1 | 4, W: number, max = Infinity, what = "a table") {
   const texels = Math.max(1, Math.ceil(values.length / per)), h = Math.ceil(texels / W);
+  checkRows(h, max, what);
   const data = new Float32Array(W * h * per);
   data.set(values);
   return texture(data, W, h, per === 1 ? THREE.RedFormat : THREE.RGBAFormat);
@@ -202,10 +209,11 @@ const VERTEX = "in vec3 position;\nvoid main() { gl_Position = vec4(position.xy,
 /** The two passes, built once for a scene; `shade` runs a frame's plan and lights and returns radiance (Vtot x 3). */
 export function waveletGpu(renderer: THREE.WebGLRenderer, sc: WaveletGpuScene) {
   if (!renderer.extensions.has("EXT_color_buffer_float")) throw new Error("this WebGL2 cannot render to float textures (EXT_color_buffer_float)");
-  const W = Math.min(4096, renderer.capabilities.maxTextureSize);
+  const MAX = renderer.capabilities.maxTextureSize, W = Math.min(4096, MAX);
   const n = sc.n, M = 6 * n * n, S2 = sc.sub * sc.sub;
   const BS = Math.min(64, n * n), BLOCKS = M / BS, VPR = Math.max(1, Math.floor(W / BLOCKS));
   const V = sc.objects.reduce((a, o) => a + o.vertices, 0), rows = Math.ceil(V / VPR);
+  checkRows(rows, MAX, `${V} receivers`);
   // Static data: the fields' pixels back to back, per vertex (normal, horizon cosine) and (object, transfer row).
   const bases: number[] = [];
   let total = 0;
@@ -227,14 +235,16 @@ export function waveletGpu(renderer: THREE.WebGLRenderer, sc: WaveletGpuScene) {
   const dirs = new Float32Array(4 * M * S2), cent = new Float32Array(4 * M);
   for (let q = 0; q < M * S2; q++) dirs.set([sc.dirs[3 * q], sc.dirs[3 * q + 1], sc.dirs[3 * q + 2], sc.weights[q]], 4 * q);
   for (let p = 0; p < M; p++) cent.set([sc.centres[3 * p], sc.centres[3 * p + 1], sc.centres[3 * p + 2], 0], 4 * p);
-  const plan = linearTexture(new Float32Array(4 * PLAN_VEC4 * V * sc.blockers), 4, W);
+  const plan = linearTexture(new Float32Array(4 * PLAN_VEC4 * V * sc.blockers), 4, W, MAX, "the blockers' plan");
   const NS = sc.lampSkip.length;
-  const srcPlan = linearTexture(new Float32Array(4 * PLAN_VEC4 * V * NS), 4, W);
-  const light = linearTexture(new Float32Array(4 * M * sc.objects.length), 4, W);
+  const srcPlan = linearTexture(new Float32Array(4 * PLAN_VEC4 * V * NS), 4, W, MAX, "the lamps' plan");
+  const light = linearTexture(new Float32Array(4 * M * sc.objects.length), 4, W, MAX, "the objects' lights");
   const uniforms = {
-    uPix: { value: linearTexture(pix, 1, W) }, uPlan: { value: plan }, uVert: { value: linearTexture(vert, 4, W) },
-    uTrans: { value: linearTexture(trans, 1, W) }, uLight: { value: light }, uDirs: { value: linearTexture(dirs, 4, W) },
-    uCent: { value: linearTexture(cent, 4, W) }, uSrcPlan: { value: srcPlan }, uBase: { value: bases.length ? bases : [0] }, uV: { value: V },
+    uPix: { value: linearTexture(pix, 1, W, MAX, "the fields' pixels") }, uPlan: { value: plan },
+    uVert: { value: linearTexture(vert, 4, W, MAX, "the receivers") },
+    uTrans: { value: linearTexture(trans, 1, W, MAX, "the transfer") }, uLight: { value: light },
+    uDirs: { value: linearTexture(dirs, 4, W, MAX, "the sub-texel directions") },
+    uCent: { value: linearTexture(cent, 4, W, MAX, "the texel centres") }, uSrcPlan: { value: srcPlan }, uBase: { value: bases.length ? bases : [0] }, uV: { value: V },
   };
   const defs = { W, M, n, S2, BS, BLOCKS, VPR, NB: sc.blockers, NF: Math.max(1, bases.length), NS };
   const pass = (fragmentShader: string, u: Record<string, THREE.IUniform>) => {

@@ -46,6 +46,7 @@ export function waveletPage(renderer: THREE.WebGLRenderer, worker: Worker, buf: 
       dirs: grid.dirs, weights: grid.weights, centres: grid.centres,
     });
   } catch (e) {
+    if (e instanceof RangeError) throw new ViewerError("The scene is too large for this GPU", `${name}: ${e.message}; bake fewer or smaller fields (--cube-size, --field-terms) or fewer receivers`);
     throw new ViewerError("The wavelet shadow fields need WebGL2 float render targets", e instanceof Error ? e.message : String(e));
   }
   worker.postMessage({
