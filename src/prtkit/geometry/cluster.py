@@ -56,7 +56,8 @@ def cluster_vertices(positions, cells: int, normals=None) -> np.ndarray:
     bin_of = bin_of.ravel()
     count = np.bincount(bin_of).astype(np.float64)
     mean = np.stack([np.bincount(bin_of, p[:, a]) for a in range(3)], 1) / count[:, None]
-    dist = np.einsum("vi,vi->v", p - mean[bin_of], p - mean[bin_of])
+    d = p - mean[bin_of]
+    dist = (d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) + d[:, 2] * d[:, 2]  # written order: ties break alike on any CPU
     # the nearest vertex of each bin, lowest index first among equals: sort by (bin, distance, index)
     order = np.lexsort((np.arange(len(p)), dist, bin_of))
     first = np.ones(len(p), bool)
@@ -95,7 +96,9 @@ def cluster_faces(positions, faces, max_faces: int, normals=None) -> np.ndarray:
         mid = (lo + hi) // 2
         got = collapse_faces(f, cluster_vertices(positions, mid, normals))
         if len(got) <= max_faces:
-            best, lo = got, mid + 1
+            if len(got) > len(best):  # the face count is not monotone in the cells at small budgets: keep the most
+                best = got
+            lo = mid + 1
         else:
             hi = mid - 1
     return best

@@ -93,7 +93,8 @@ def shade_wavelet_source(
         tv = wavelet.wavelet_to_cube(t, n).reshape(hi - lo, m)
         if len(blockers):
             tv = tv * wavelet_visibility(pts[lo:hi], list(blockers), n, normals=part)
-        out[lo:hi] = np.add.reduce((s * tv[:, :, None]).transpose(1, 0, 2), axis=0)  # over the texels in order
+        # over the texels: numpy's pairwise sum along the leading axis, the same on any CPU
+        out[lo:hi] = np.add.reduce((s * tv[:, :, None]).transpose(1, 0, 2), axis=0)
     return out
 
 

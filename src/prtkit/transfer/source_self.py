@@ -78,7 +78,14 @@ def _cosine_pattern(rays: int) -> np.ndarray:
 
 
 def self_lighting(
-    positions, faces, emission, points, normals, rays: int = SELF_LIGHT_RAYS, double_sided=None, block: int = 4096
+    positions,
+    faces,
+    emission,
+    points,
+    normals,
+    rays: int = SELF_LIGHT_RAYS,
+    double_sided=None,
+    block: int | None = None,
 ) -> np.ndarray:
     """(N, 3): exit radiance per unit albedo at ``points`` (N, 3) with unit ``normals`` (N, 3) from the mesh's own
     emitters (module docstring).  ParameterError naming ``rays`` (1..65536) or ``emission``."""
@@ -96,6 +103,7 @@ def self_lighting(
     pattern = _cosine_pattern(int(rays))
     lift = OFFSET * float(np.linalg.norm(pos.max(0) - pos.min(0)))
     out = np.zeros((len(pts), 3))
+    block = block or max(1, (1 << 20) // int(rays))  # about a million rays a block, whatever ``rays``
     for lo in range(0, len(pts), block):
         hi = min(lo + block, len(pts))
         n = nrm[lo:hi]

@@ -323,7 +323,7 @@ def animate_fields(
     lights: list[LocalLight] | None = None,
     quiet: bool = True,
 ) -> Frames:
-    """Shade every time in ``times`` (F,) with shadow fields: :class:`~prtkit.kinds.dynamic.scene.Frames`.
+    """Shade every time in ``times`` (F,) with shadow fields: :class:`~prtkit.kinds.dynamic.clip.Frames`.
 
     >>> import tempfile, trimesh
     >>> from prtkit.io.gltf_scene import NodeSpec, scene_glb

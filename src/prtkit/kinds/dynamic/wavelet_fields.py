@@ -253,7 +253,7 @@ def animate_wavelet_fields(
     lights: list | None = None,
     quiet: bool = True,
 ) -> Frames:
-    """Shade every time in ``times`` (F,) with wavelet shadow fields: :class:`~prtkit.kinds.dynamic.scene.Frames`."""
+    """Shade every time in ``times`` (F,) with wavelet shadow fields: :class:`~prtkit.kinds.dynamic.clip.Frames`."""
     shade = lambda t: shade_frame_wavelet(prepared, ws, cube, t, terms, lights)  # noqa: E731
     return shade_frames(times, shade, scene_faces(prepared), quiet)
 

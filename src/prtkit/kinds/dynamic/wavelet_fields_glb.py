@@ -1,7 +1,7 @@
 """The viewer's file of a scene shadowed by wavelet shadow fields: ``prtkit animate SCENE --shadows fields --basis
 wavelet -o OUT.glb`` (docs/dynamic.md, "Wavelet shadow fields"; docs/viewer.md, "Dynamic scenes").
 
-The page (viewer/src/kinds/dynamic/dynamic_wavelet_gpu.js) shades every frame on the GPU what
+The page (viewer/src/kinds/dynamic/dynamic_wavelet_gpu.ts) shades every frame on the GPU what
 :func:`prtkit.kinds.dynamic.wavelet_fields.shade_frame_wavelet` computes, plus what the scene's lamps add
 (:func:`prtkit.kinds.dynamic.wavelet_sources.shade_frame_wavelet_sources`) and their glow, so the file holds the
 scene of :func:`prtkit.kinds.dynamic.animate_glb.dynamic_scene_glb` (nodes, meshes, animation, albedo, the lamps'

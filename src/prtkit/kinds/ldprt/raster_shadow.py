@@ -105,7 +105,8 @@ def raster_radiance(
 
     ``raster_proxy="mesh"``: the triangles beyond the radius are stood in for by a coarse copy of the mesh
     (:func:`proxy_faces_of`, at most ``proxy_faces`` triangles) in the same pose, the paper's near/far split;
-    without a radius from either place the radius is then :data:`PROXY_RADIUS_OF_EDGE` of the diagonal.
+    without a radius from either place the radius is then :data:`PROXY_RADIUS_OF_EDGE` times the proxy's median
+    longest edge.
 
     Examples
     --------
