@@ -2,7 +2,8 @@
 
 numpy's OpenBLAS picks its kernels by CPU (DYNAMIC_ARCH); they sum in different orders and fuse multiply-adds
 or not, so a BLAS product over a block's rays gave other bytes on an AVX2 EPYC than on an AVX-512 Xeon.  The
-same small bakes (diffuse shadowed and interreflected, streamed in ragged blocks, glossy) run here in child
+same small bakes (diffuse shadowed and interreflected, streamed in ragged blocks, glossy, a lamp's SH and
+wavelet source fields with per-corner emission and its self-lighting) run here in child
 processes with OpenBLAS forced to each kernel this CPU can execute (``OPENBLAS_CORETYPE``), with numpy on its
 baseline SIMD only, and with 1 or 2 BLAS threads; every run must give the bytes of the default run.  Kernels
 the CPU lacks are skipped (a forced kernel it cannot run would crash): a machine narrows what it checks.
@@ -48,6 +49,21 @@ for mode in ("shadowed", "interreflected"):
 gopt = BakeOptions(mode="shadowed", order=3, rays=16, seed=1, quiet=True)
 g = bake_mesh(plane, gopt, material=GlossyMaterial.parse("phong:8"))
 h.update(np.ascontiguousarray(g.transfer).tobytes())
+# the lamps' bakes: SH and wavelet source fields (per-corner emission, as a texture gives) and the self-lighting
+from prtkit.transfer.shadow_field import FieldOptions
+from prtkit.transfer.source_field import bake_source_field
+from prtkit.transfer.source_self import self_lighting
+from prtkit.transfer.wavelet_field import WaveletFieldOptions
+from prtkit.transfer.wavelet_source_field import bake_wavelet_source_field
+
+corners = np.random.default_rng(2).uniform(0, 3, (len(ball.faces), 3, 3))
+pos, tri = ball.positions, ball.faces
+sf = bake_source_field(pos, tri, corners, FieldOptions(order=2, shells=2, n_theta=3, n_phi=4, rays=32))
+h.update(sf.coeffs.tobytes())
+wf = bake_wavelet_source_field(pos, tri, corners, WaveletFieldOptions(4, 24, shells=2, n_theta=3, n_phi=4))
+for c in wf.channels:
+    h.update(c.indices.tobytes() + c.values.tobytes())
+h.update(self_lighting(pos, tri[:, ::-1], corners, pos[:8], -ball.normals[:8], rays=64).tobytes())
 print(h.hexdigest())
 """
 
