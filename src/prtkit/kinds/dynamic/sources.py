@@ -109,38 +109,60 @@ def prepare_sources(
     opt = (options or FieldOptions(order=prepared.order)).check()
     if opt.order != prepared.order:
         raise ParameterError("order", f"the source fields' order {opt.order} differs from the scene's {prepared.order}")
-    emitted = scene_emission(prepared)
+    return cached_sources(
+        prepared,
+        key_of=lambda mesh, emission, sides: source_key(mesh, emission, sides, opt),
+        bake=lambda mesh, emission, sides: bake_source_field(
+            mesh.positions, mesh.faces, emission, opt, sides, threads=threads
+        ),
+        layout=(sources_cache_path(prepared.scene.path), _load, fields_npz),
+        channels=(lambda f: f.channel_fields(), SourceField.from_channels),
+        cache=cache,
+        label="bake source fields",
+        quiet=quiet,
+    )
+
+
+def cached_sources(prepared: PreparedScene, key_of, bake, layout, channels, cache: bool, label: str, quiet: bool):
+    """Each object's source field in node order (None where nothing emits), one per distinct key: read from the
+    cache or baked and written back (the SH and wavelet sources' shared logic).
+
+    key_of(mesh, emission, sides) -> str and bake(mesh, emission, sides) -> field; layout = (cache path,
+    read(path) -> {entry: channel field}, npz(entries) -> bytes); channels = (field -> [r, g, b] channel fields,
+    [r, g, b] -> field): a field is stored as entries ``<key>:r``, ``:g``, ``:b``.  ``prepared.stats["sources"]``
+    says "hit", "miss", "not written" or "none".
+    """
     keys: list[str | None] = []
     wanted: dict[str, tuple[Mesh, np.ndarray, np.ndarray]] = {}
-    for o, e in zip(prepared.objects, emitted):
+    for o, e in zip(prepared.objects, scene_emission(prepared)):
         key = None
         if e is not None:
-            key = source_key(o.mesh, e[0], e[1], opt)
+            key = key_of(o.mesh, e[0], e[1])
             wanted[key] = (o.mesh, e[0], e[1])
         keys.append(key)
     if not wanted:
         prepared.stats["sources"] = "none"
         return [None] * len(prepared.objects)
-    cp = sources_cache_path(prepared.scene.path)
-    stored = _load(cp) if cache else {}
-    have: dict[str, SourceField] = {}
+    cp, read, npz = layout
+    split, join = channels
+    stored = read(cp) if cache else {}
+    have: dict = {}
     for k in wanted:
         names = [f"{k}:{c}" for c in CHANNELS]
         if all(e in stored for e in names):
-            have[k] = SourceField.from_channels([stored[e] for e in names])
+            have[k] = join([stored[e] for e in names])
     todo = [k for k in wanted if k not in have]
-    with progress(len(todo), "bake source fields", unit="field", quiet=quiet or not todo) as bar:
+    with progress(len(todo), label, unit="field", quiet=quiet or not todo) as bar:
         for k in todo:
-            mesh, emission, two = wanted[k]
-            have[k] = bake_source_field(mesh.positions, mesh.faces, emission, opt, two, threads=threads)
+            have[k] = bake(*wanted[k])
             bar.update(1)
     prepared.stats["sources"] = "miss" if todo else "hit"
     if cache and todo:
         entries = dict(stored)
         for k, f in have.items():
-            entries.update({f"{k}:{c}": ch for c, ch in zip(CHANNELS, f.channel_fields())})
+            entries.update({f"{k}:{c}": ch for c, ch in zip(CHANNELS, split(f))})
         try:
-            atomic_write_bytes(cp, fields_npz(entries))
+            atomic_write_bytes(cp, npz(entries))
         except OutputError:
             prepared.stats["sources"] = "not written"
     return [have[k] if k is not None else None for k in keys]
@@ -211,6 +233,7 @@ def animate_sources(
 
 __all__ = [
     "animate_sources",
+    "cached_sources",
     "prepare_sources",
     "scene_emission",
     "shade_frame_sources",

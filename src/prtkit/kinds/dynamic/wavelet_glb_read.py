@@ -71,10 +71,10 @@ def _field(gltf, p: Path, d, what: str, n: int, cache: dict) -> WaveletOcclusion
     center = _floats(p, d.get("center"), f"{what} center", 3)
     bound = d.get("bound")
     try:
-        ok = not isinstance(bound, bool) and isinstance(bound, (int, float)) and math.isfinite(float(bound))
+        bad = isinstance(bound, bool) or not isinstance(bound, (int, float)) or not 0 < float(bound) < math.inf
     except OverflowError:  # a JSON integer beyond float64
-        ok = False
-    if not ok or bound <= 0:
+        bad = True
+    if bad or not isinstance(bound, (int, float)):  # (the second test for the type checker)
         raise InputError(p, f"wavelet fields: {what} bound {str(bound)[:32]} is not a positive number")
     count = s * t * q * k
     idx = _accessor(gltf, p, d.get("indices"), f"{what} indices", count, cache)

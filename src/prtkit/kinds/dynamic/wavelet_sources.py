@@ -24,16 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import OutputError
-from ...geometry.mesh import Mesh
-from ...io.atomic import atomic_write_bytes
-from ...progress import progress
 from ...relight.wavelet_source_field import shade_wavelet_source
 from ...transfer.wavelet_field import WaveletFieldOptions
 from ...transfer.wavelet_source_field import WaveletSourceField, bake_wavelet_source_field
 from .clip import added_radiance, object_poses, read_cache
 from .scene import PreparedScene
-from .sources import CHANNELS, scene_emission, source_key
+from .sources import cached_sources, source_key
 from .wavelet_field_cache import SOURCES_SUFFIX, OtherVersion, load_wavelet_fields_cache, wavelet_fields_npz
 from .wavelet_fields import WaveletScene
 from .wavelet_params import SOURCE_SUB
@@ -70,40 +66,18 @@ def prepare_wavelet_sources(
     """
     opt = options.check()
     opt = dataclasses.replace(opt, sub=max(opt.sub, SOURCE_SUB))
-    keys: list[str | None] = []
-    wanted: dict[str, tuple[Mesh, np.ndarray, np.ndarray]] = {}
-    for o, e in zip(prepared.objects, scene_emission(prepared)):
-        key = None
-        if e is not None:
-            key = "wavelet:" + source_key(o.mesh, e[0], e[1], opt)  # type: ignore[arg-type]  # options.fields()
-            wanted[key] = (o.mesh, e[0], e[1])
-        keys.append(key)
-    if not wanted:
-        prepared.stats["sources"] = "none"
-        return [None] * len(prepared.objects)
-    cp = wavelet_sources_cache_path(prepared.scene.path)
-    stored = _load(cp) if cache else {}
-    have: dict[str, WaveletSourceField] = {}
-    for k in wanted:
-        names = [f"{k}:{c}" for c in CHANNELS]
-        if all(e in stored for e in names):
-            have[k] = WaveletSourceField([stored[e] for e in names])
-    todo = [k for k in wanted if k not in have]
-    with progress(len(todo), "bake wavelet source fields", unit="field", quiet=quiet or not todo) as bar:
-        for k in todo:
-            mesh, emission, two = wanted[k]
-            have[k] = bake_wavelet_source_field(mesh.positions, mesh.faces, emission, opt, two, threads=threads)
-            bar.update(1)
-    prepared.stats["sources"] = "miss" if todo else "hit"
-    if cache and todo:
-        entries = dict(stored)
-        for k, f in have.items():
-            entries.update({f"{k}:{c}": ch for c, ch in zip(CHANNELS, f.channels)})
-        try:
-            atomic_write_bytes(cp, wavelet_fields_npz(entries))
-        except OutputError:
-            prepared.stats["sources"] = "not written"
-    return [have[k] if k is not None else None for k in keys]
+    return cached_sources(
+        prepared,
+        key_of=lambda mesh, emission, sides: "wavelet:" + source_key(mesh, emission, sides, opt),  # type: ignore[arg-type]
+        bake=lambda mesh, emission, sides: bake_wavelet_source_field(
+            mesh.positions, mesh.faces, emission, opt, sides, threads=threads
+        ),
+        layout=(wavelet_sources_cache_path(prepared.scene.path), _load, wavelet_fields_npz),
+        channels=(lambda f: f.channels, WaveletSourceField),
+        cache=cache,
+        label="bake wavelet source fields",
+        quiet=quiet,
+    )
 
 
 def shade_frame_wavelet_sources(
