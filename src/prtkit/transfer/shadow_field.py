@@ -58,6 +58,20 @@ FIELD_BLOCK_RAYS = 1 << 16
 BOUND_MARGIN = 1e-4
 
 
+def check_shells(inner, outer) -> None:
+    """The shells' span, in bounding-sphere radii, as every field's options take it: ParameterError naming
+    ``inner`` unless 0 < inner < outer <= 64.
+
+    >>> check_shells(0.5, 8.0)
+    >>> check_shells(2.0, 1.0)
+    Traceback (most recent call last):
+    ...
+    prtkit.errors.ParameterError: inner: shell radii must satisfy 0 < inner < outer <= 64, got 2.0, 1.0
+    """
+    if not (0.0 < float(inner) < float(outer) <= 64.0):
+        raise ParameterError("inner", f"shell radii must satisfy 0 < inner < outer <= 64, got {inner}, {outer}")
+
+
 @dataclass(frozen=True)
 class FieldOptions:
     """How an occlusion field is sampled; each option owns its range here.
@@ -105,10 +119,7 @@ class FieldOptions:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
                 raise ParameterError(name, f"must be an integer {lo}..{hi}, got {v!r}")
-        if not (0.0 < float(self.inner) < float(self.outer) <= 64.0):
-            raise ParameterError(
-                "inner", f"shell radii must satisfy 0 < inner < outer <= 64, got {self.inner}, {self.outer}"
-            )
+        check_shells(self.inner, self.outer)
         return self
 
     def fields(self) -> dict:
@@ -362,6 +373,7 @@ def bake_occlusion_field(
 
 
 __all__ = [
+    "check_shells",
     "complete_frame",
     "fixed_point_shift",
     "FIELD_BLOCK_RAYS",

@@ -43,7 +43,7 @@ import numpy as np
 from .. import wavelet
 from ..errors import ParameterError
 from ..geometry.raycast import RayScene, default_threads
-from .shadow_field import BOUND_MARGIN, bounding_sphere, grid_directions, sample_points, shell_radii
+from .shadow_field import BOUND_MARGIN, bounding_sphere, check_shells, grid_directions, sample_points, shell_radii
 from .tracing import map_window
 
 #: Rays per work block (one Embree call) of the wavelet field baker.
@@ -91,10 +91,7 @@ class WaveletFieldOptions:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
                 raise ParameterError(name, f"must be an integer {lo}..{hi}, got {v!r}")
-        if not (0.0 < float(self.inner) < float(self.outer) <= 64.0):
-            raise ParameterError(
-                "inner", f"shell radii must satisfy 0 < inner < outer <= 64, got {self.inner}, {self.outer}"
-            )
+        check_shells(self.inner, self.outer)
         return self
 
     def fields(self) -> dict:

@@ -38,10 +38,11 @@ class Frames:
     faces: np.ndarray
 
 
-def object_poses(prepared, t: float) -> list[tuple[np.ndarray, np.ndarray, float]]:
+def object_poses(prepared, t: float, world=None) -> list[tuple[np.ndarray, np.ndarray, float]]:
     """Each object's (R (3, 3), t (3,), s) at time ``t`` in node order: its node's world matrix as rotation, translation
-    and uniform scale; InputError naming the scene for a node whose matrix is not such a similarity."""
-    world = prepared.scene.world_matrices(t)
+    and uniform scale; InputError naming the scene for a node whose matrix is not such a similarity.  ``world``:
+    the frame's world matrices when the caller has them already (``prepared.scene.world_matrices(t)``)."""
+    world = prepared.scene.world_matrices(t) if world is None else world
     placed = []
     for o in prepared.objects:
         try:

@@ -201,16 +201,29 @@ def fields_npz(fields: dict[str, OcclusionField], errors: dict[str, float] | Non
     >>> fields_npz({"a": f, "b": f}) == fields_npz({"b": f, "a": f})
     True
     """
-    data: dict[str, np.ndarray] = {"version": np.array(FIELDS_CACHE_VERSION, dtype=np.int64)}
+    data = cache_members(FIELDS_CACHE_VERSION, fields, errors)
+    for j, (_, f) in enumerate(sorted(fields.items())):
+        data[f"coeffs_{j}"] = np.asarray(f.coeffs, dtype=np.float32)
+    return deterministic_npz(data)
+
+
+def cache_members(version: int, fields: dict, errors: dict | None = None) -> dict[str, np.ndarray]:
+    """The members every field cache holds (the SH and wavelet ones): ``version``, then per field J by sorted key
+    ``key_J``, ``center_J``, ``bound_J``, ``radii_J`` and, where ``errors`` has it, ``error_J``; each cache adds
+    its own tables under the same J.
+
+    >>> sorted(cache_members(1, {}))
+    ['version']
+    """
+    data: dict[str, np.ndarray] = {"version": np.array(version, dtype=np.int64)}
     for j, (key, f) in enumerate(sorted(fields.items())):
         data[f"key_{j}"] = np.array(key)
         data[f"center_{j}"] = np.asarray(f.center, dtype=np.float64)
         data[f"bound_{j}"] = np.array(f.bound, dtype=np.float64)
         data[f"radii_{j}"] = np.asarray(f.radii, dtype=np.float64)
-        data[f"coeffs_{j}"] = np.asarray(f.coeffs, dtype=np.float32)
         if errors is not None and key in errors:
             data[f"error_{j}"] = np.array(errors[key], dtype=np.float64)
-    return deterministic_npz(data)
+    return data
 
 
 def prepare_fields(
@@ -298,7 +311,7 @@ def shade_frame_fields(
     world = prepared.scene.world_matrices(t)
     local = scene_lights(prepared.scene, world) if lights is None else lights
     order = prepared.order
-    placed = object_poses(prepared, t)
+    placed = object_poses(prepared, t, world)
     rad, pos = [], []
     for i, (o, (rot, trans, scale)) in enumerate(zip(prepared.objects, placed)):
         pts = o.mesh.positions
@@ -368,6 +381,7 @@ def describe_fields(fields: list[OcclusionField | None]) -> dict:
 __all__ = [
     "FIELDS_CACHE_VERSION",
     "OtherVersion",
+    "cache_members",
     "animate_fields",
     "describe_fields",
     "field_key",

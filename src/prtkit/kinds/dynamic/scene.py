@@ -300,7 +300,7 @@ def shade_frame(
     world = prepared.scene.world_matrices(t)
     local = scene_lights(prepared.scene, world) if lights is None else lights
     order = prepared.order
-    placed = object_poses(prepared, t)
+    placed = object_poses(prepared, t, world)
     world_spheres = [o.spheres.transformed(world[o.node]) if o.spheres is not None else None for o in prepared.objects]
     # Every object's spheres in one array, once per frame; object i's own are rows start[i]:start[i + 1].
     counts = np.array([0 if s is None else len(s.radii) for s in world_spheres], dtype=np.int64)

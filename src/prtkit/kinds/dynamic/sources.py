@@ -184,7 +184,7 @@ def shade_frame_sources(
         raise ValueError(f"sources, fields: expected one per object ({n})")
     order = prepared.order
     world = prepared.scene.world_matrices(t)
-    placed = object_poses(prepared, t)
+    placed = object_poses(prepared, t, world)
     spheres = [
         o.spheres.transformed(world[o.node]) if o.spheres is not None and fields is None else None
         for o in prepared.objects

@@ -41,6 +41,7 @@ from ...io.npz import NpzReader, deterministic_npz
 from ...transfer.shadow_field import FieldOptions, sample_points
 from ...transfer.wavelet_field import WaveletFieldOptions, WaveletOcclusionField, bake_wavelet_field, sample_frames
 from .field_error import ERROR_DIGITS, probe_options
+from .fields import cache_members
 
 WAVELET_FIELDS_CACHE_VERSION = 1
 SUFFIX = ".wfields.npz"
@@ -77,17 +78,11 @@ def wavelet_field_key(mesh: Mesh, options: WaveletFieldOptions) -> str:
 
 def wavelet_fields_npz(fields: dict[str, WaveletOcclusionField], errors: dict[str, float] | None = None) -> bytes:
     """Deterministic .npz bytes of ``fields`` by key (sorted), with each error where ``errors`` has it."""
-    data: dict[str, np.ndarray] = {"version": np.array(WAVELET_FIELDS_CACHE_VERSION, dtype=np.int64)}
-    for j, (key, f) in enumerate(sorted(fields.items())):
-        data[f"key_{j}"] = np.array(key)
-        data[f"center_{j}"] = np.asarray(f.center, dtype=np.float64)
-        data[f"bound_{j}"] = np.array(f.bound, dtype=np.float64)
-        data[f"radii_{j}"] = np.asarray(f.radii, dtype=np.float64)
+    data = cache_members(WAVELET_FIELDS_CACHE_VERSION, fields, errors)
+    for j, (_, f) in enumerate(sorted(fields.items())):
         data[f"indices_{j}"] = np.asarray(f.indices, dtype=np.int32)
         data[f"values_{j}"] = np.asarray(f.values, dtype=np.float32)
         data[f"size_{j}"] = np.array(f.size, dtype=np.int64)
-        if errors is not None and key in errors:
-            data[f"error_{j}"] = np.array(errors[key], dtype=np.float64)
     return deterministic_npz(data)
 
 
