@@ -204,26 +204,27 @@ def refuse_local_lights(args, prepared) -> None:
         )
 
 
-def warn_unlit_sources(args, prepared, how: str) -> None:
-    """One line of warning when the page will not shade the scene's emissive meshes' light (``how`` it would)."""
-    from ..kinds.dynamic.sources import scene_emission
+def warn_unlit_sources(args, emission) -> None:
+    """One line of warning when the page will not shade the scene's emissive meshes' light (with --shadows
+    fields only); ``emission`` the run's (:func:`~prtkit.kinds.dynamic.sources.scene_emission`, None without
+    local lights)."""
+    if emission is not None and any(e is not None for e in emission):
+        warning = "emissive meshes light the page with --shadows fields only"
+        print(f"prtkit: warning: {args.scene}: {warning}", file=sys.stderr)
 
-    if not args.no_local_lights and any(e is not None for e in scene_emission(prepared)):
-        print(f"prtkit: warning: {args.scene}: emissive meshes light the page {how}", file=sys.stderr)
 
-
-def wavelet_frames(args, prepared, times, wave, cube):
-    """The frames of ``--basis wavelet``: the scene's wavelet fields and transfers under the light ``cube``."""
+def wavelet_frames(args, prepared, times, wave, cube, emission):
+    """The frames of ``--basis wavelet``: the scene's wavelet fields and transfers under the light ``cube``, plus
+    the lamps' light when ``emission`` (the run's) is given."""
     from ..kinds.dynamic.wavelet_fields import animate_wavelet_fields, prepare_wavelet_fields
 
-    refuse_local_lights(args, prepared)
     opt, terms = wave
     ws = prepare_wavelet_fields(prepared, opt, args.mode, not args.no_cache, args.seed, quiet=args.quiet)
     frames = animate_wavelet_fields(prepared, ws, cube, times, terms, lights=[], quiet=args.quiet)
-    if not args.no_local_lights:  # emissive meshes light the others by their wavelet radiance fields
+    if emission is not None:  # emissive meshes light the others by their wavelet radiance fields
         from ..kinds.dynamic.wavelet_sources import animate_wavelet_sources, prepare_wavelet_sources
 
-        sources = prepare_wavelet_sources(prepared, opt, cache=not args.no_cache, quiet=args.quiet)
+        sources = prepare_wavelet_sources(prepared, opt, cache=not args.no_cache, quiet=args.quiet, emission=emission)
         frames.radiance = frames.radiance + animate_wavelet_sources(prepared, ws, sources, times, quiet=args.quiet)
     return frames
 
@@ -235,6 +236,7 @@ def run(args) -> int:
     from ..io.atomic import atomic_write_bytes, check_outputs
     from ..kinds.dynamic.animate_glb import MAX_VIEW_ORDER
     from ..kinds.dynamic.scene import animate_scene, prepare_scene, spheres_glb
+    from ..kinds.dynamic.sources import scene_emission
     from ..kinds.sh.relight import resolve_light
     from ..relight.finite import finite_radiance
     from ..transfer import BakeOptions
@@ -285,19 +287,25 @@ def run(args) -> int:
         args.scene, options, spheres=args.spheres, seed=args.seed, cache=not (args.no_cache or wavelets),
         quiet=args.quiet,
     )  # fmt: skip
+    if wavelets:
+        refuse_local_lights(args, prepared)
+    # The emissive meshes' light, read once a run (an emissive texture decoded once) for the sources, the
+    # warning and the self-light; None without local lights (nothing reads it then).
+    emission = None if args.no_local_lights else scene_emission(prepared)
     if suffix == ".glb" and wavelets:  # the page shades the wavelet fields on the GPU (docs/dynamic.md)
         from ..kinds.dynamic.wavelet_fields import prepare_wavelet_fields
         from ..kinds.dynamic.wavelet_fields_glb import wavelet_scene_glb
 
-        refuse_local_lights(args, prepared)
         ws = prepare_wavelet_fields(prepared, wave[0], args.mode, not args.no_cache, args.seed, quiet=args.quiet)
         lamps = own = None
-        if not args.no_local_lights:  # the page shades the lamps' wavelet source fields and adds their glow
+        if emission is not None:  # the page shades the lamps' wavelet source fields and adds their glow
             from ..kinds.dynamic.self_light import scene_self_light
             from ..kinds.dynamic.wavelet_sources import prepare_wavelet_sources
 
-            lamps = prepare_wavelet_sources(prepared, wave[0], cache=not args.no_cache, quiet=args.quiet)
-            own = scene_self_light(prepared)
+            lamps = prepare_wavelet_sources(
+                prepared, wave[0], cache=not args.no_cache, quiet=args.quiet, emission=emission
+            )
+            own = scene_self_light(prepared, emission=emission)
         atomic_write_bytes(out, wavelet_scene_glb(prepared, ws, wave[1], lamps, self_light=own))
         note(args, outputs=outputs, frames=0, vertices=prepared.n_vertices, objects=len(prepared.objects))
         return 0
@@ -310,15 +318,15 @@ def run(args) -> int:
             from ..kinds.dynamic.fields import prepare_fields
 
             fields = prepare_fields(prepared, cache=not args.no_cache, quiet=args.quiet)
-            if not args.no_local_lights:  # the emissive meshes light the others in the page by their fields
-                sources = prepare_sources(prepared, cache=not args.no_cache, quiet=args.quiet)
+            if emission is not None:  # the emissive meshes light the others in the page by their fields
+                sources = prepare_sources(prepared, cache=not args.no_cache, quiet=args.quiet, emission=emission)
         else:
-            warn_unlit_sources(args, prepared, "with --shadows fields only")
+            warn_unlit_sources(args, emission)
         own = None
-        if not args.no_local_lights:  # each source's glow and its own emitters' light, added by the page
+        if emission is not None:  # each source's glow and its own emitters' light, added by the page
             from ..kinds.dynamic.self_light import scene_self_light
 
-            own = scene_self_light(prepared)
+            own = scene_self_light(prepared, emission=emission)
         atomic_write_bytes(out, dynamic_scene_glb(prepared, fields, sources, self_light=own))
         if args.draw_spheres is not None:
             atomic_write_bytes(args.draw_spheres, spheres_glb(prepared, 0.0))
@@ -335,7 +343,7 @@ def run(args) -> int:
     with np.errstate(over="ignore", invalid="ignore"):  # radiance beyond float32 is refused below, in one line
         fields = None
         if wavelets:
-            frames = wavelet_frames(args, prepared, times, wave, light)
+            frames = wavelet_frames(args, prepared, times, wave, light, emission)
         elif args.shadows == "fields":
             from ..kinds.dynamic.fields import animate_fields, prepare_fields
 
@@ -343,15 +351,15 @@ def run(args) -> int:
             frames = animate_fields(prepared, fields, light, times, lights=local, quiet=args.quiet)
         else:
             frames = animate_scene(prepared, light, times, args.method, args.exact, lights=local, quiet=args.quiet)
-        if not args.no_local_lights and not wavelets:  # emissive meshes light the others by their radiance fields
+        if emission is not None and not wavelets:  # emissive meshes light the others by their radiance fields
             from ..kinds.dynamic.sources import animate_sources, prepare_sources
 
-            sources = prepare_sources(prepared, cache=not args.no_cache, quiet=args.quiet)
+            sources = prepare_sources(prepared, cache=not args.no_cache, quiet=args.quiet, emission=emission)
             frames.radiance = frames.radiance + animate_sources(prepared, fields, sources, times, quiet=args.quiet)
-        if not args.no_local_lights:  # each source's glow and its own emitters' light on the rest of it
+        if emission is not None:  # each source's glow and its own emitters' light on the rest of it
             from ..kinds.dynamic.self_light import scene_self_light
 
-            frames.radiance = frames.radiance + scene_self_light(prepared)[None]
+            frames.radiance = frames.radiance + scene_self_light(prepared, emission=emission)[None]
     frames.radiance = finite_radiance(lambda: frames.radiance, args.scene, args.light)
     write_frames(out, frames, size, args.exposure, args.quiet, args.fps)
     if drawn is not None:

@@ -42,6 +42,8 @@ from __future__ import annotations
 import hashlib
 import math
 import re
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -59,7 +61,22 @@ from .field_error import field_error
 from .scene import PreparedScene, scene_lights, shade_object
 
 FIELDS_CACHE_VERSION = 2
-_MEMBER = re.compile(r"(key|center|bound|radii|coeffs|error)_(\d+)")
+#: The members of field J that every field cache holds (:func:`cache_members`), besides the optional ``error_J``.
+COMMON_MEMBERS = ("key", "center", "bound", "radii")
+
+
+def member_pattern(tables) -> re.Pattern:
+    """The names of field J's members in a cache whose own tables are ``tables``: ``<member>_<J>``.
+
+    >>> bool(member_pattern(["coeffs"]).fullmatch("coeffs_12")), member_pattern(["coeffs"]).fullmatch("size_0")
+    (True, None)
+    """
+    return re.compile(rf"({'|'.join((*COMMON_MEMBERS, *tables, 'error'))})_(\d+)")
+
+
+#: This cache's own table per field: ``coeffs_J`` (shells, theta, phi, n^2) float32.
+TABLES = ("coeffs",)
+_MEMBER = member_pattern(TABLES)
 
 
 def fields_cache_path(path) -> Path:
@@ -93,7 +110,8 @@ def field_key(mesh: Mesh, options: FieldOptions) -> str:
     return h.hexdigest()
 
 
-def _float_member(z: NpzReader, p: Path, name: str, shape: tuple) -> np.ndarray:
+def float_member(z: NpzReader, p: Path, name: str, shape: tuple) -> np.ndarray:
+    """Member ``name`` of the open .npz ``z``: floats of ``shape``, all finite (InputError naming ``p``)."""
     got, dtype = z.header(name)
     if dtype.kind != "f" or got != shape:
         raise InputError(p, f"{name!r} has shape {got} of type {dtype}, expected floats of shape {shape}")
@@ -105,6 +123,54 @@ def _float_member(z: NpzReader, p: Path, name: str, shape: tuple) -> np.ndarray:
 
 class OtherVersion(InputError):
     """A cache another prtkit wrote (no ``version`` member, or another one)."""
+
+
+@contextmanager
+def field_cache(
+    p: Path, version: int, other: type[InputError], what: str, member: re.Pattern, tables
+) -> Iterator[tuple[NpzReader, dict[int, tuple[str, set[str]]]]]:
+    """The field cache ``p`` open, with {J: (key, names of its members)} in order of J, after the checks of what
+    every field cache holds (the SH and wavelet ones, :func:`cache_members`): not a link; its ``version``
+    (``other``, naming ``what``, for another or none); no member but ``version`` and per field J those ``member``
+    matches; each field with its :data:`COMMON_MEMBERS` and ``tables``; its key a short text.  The caller then
+    checks its tables and reads the rest of the common members with :func:`common_members`."""
+    if p.is_symlink():
+        raise InputError(p, "is a symbolic link, not a cache prtkit wrote")
+    with NpzReader(p) as z:
+        got = z.read_scalar("version", "iu", "an integer") if "version" in z else None
+        if got != version:
+            raise other(p, f"{what} version {got}, this prtkit reads {version}")
+        groups: dict[int, set[str]] = {}
+        for name in z.names:
+            m = member.fullmatch(name)
+            if m is None and name != "version":
+                raise InputError(p, f"holds arrays prtkit never writes ({name!r}): not a {what}")
+            if m is not None:
+                groups.setdefault(int(m.group(2)), set()).add(m.group(1))
+        needed = {*COMMON_MEMBERS, *tables}
+        fields: dict[int, tuple[str, set[str]]] = {}
+        for j, have in sorted(groups.items()):
+            if not needed <= have:
+                raise InputError(p, f"field {j} lacks {', '.join(sorted(needed - have))}")
+            shape, dtype = z.header(f"key_{j}")
+            if shape != () or dtype.kind != "U" or dtype.itemsize > 4 * 256:
+                raise InputError(p, f"'key_{j}' has shape {shape} of type {dtype}, expected a short text (a hash)")
+            fields[j] = (str(z.read(f"key_{j}").item()), have)
+        yield z, fields
+
+
+def common_members(
+    z: NpzReader, p: Path, j: int, shells: int, have: set[str]
+) -> tuple[np.ndarray, float, np.ndarray, float | None]:
+    """Field J's radii (``shells``,) float64, positive and increasing, bound, centre (3,) float64, and error (None
+    where ``have`` has none), each checked (InputError naming ``p``)."""
+    radii = float_member(z, p, f"radii_{j}", (shells,))
+    if not (radii[0] > 0 and np.all(np.diff(radii) > 0)):
+        raise InputError(p, f"'radii_{j}' must be positive and increasing")
+    bound = float(float_member(z, p, f"bound_{j}", ()))
+    center = float_member(z, p, f"center_{j}", (3,)).astype(float)
+    error = float(float_member(z, p, f"error_{j}", ())) if "error" in have else None
+    return radii.astype(float), bound, center, error
 
 
 def load_fields_cache(p: Path, options: FieldOptions | None = None) -> dict[str, tuple[OcclusionField, float | None]]:
@@ -125,42 +191,17 @@ def load_fields_cache(p: Path, options: FieldOptions | None = None) -> dict[str,
     >>> list(back), bool(np.array_equal(back["k"][0].coeffs, field.coeffs)), back["k"][1]
     (['k'], True, 0.25)
     """
-    if p.is_symlink():
-        raise InputError(p, "is a symbolic link, not a cache prtkit wrote")
     out: dict[str, tuple[OcclusionField, float | None]] = {}
-    with NpzReader(p) as z:
-        version = z.read_scalar("version", "iu", "an integer") if "version" in z else None
-        if version != FIELDS_CACHE_VERSION:
-            raise OtherVersion(p, f"shadow-field cache version {version}, this prtkit reads {FIELDS_CACHE_VERSION}")
-        groups: dict[int, set] = {}
-        for name in z.names:
-            m = _MEMBER.fullmatch(name)
-            if m is None and name != "version":
-                raise InputError(p, f"holds arrays prtkit never writes ({name!r}): not a shadow-field cache")
-            if m is not None:
-                groups.setdefault(int(m.group(2)), set()).add(m.group(1))
-        for j, have in sorted(groups.items()):
-            if not {"key", "center", "bound", "radii", "coeffs"} <= have:
-                raise InputError(
-                    p, f"field {j} lacks {', '.join(sorted({'key', 'center', 'bound', 'radii', 'coeffs'} - have))}"
-                )
-            shape, dtype = z.header(f"key_{j}")
-            if shape != () or dtype.kind != "U" or dtype.itemsize > 4 * 256:
-                raise InputError(p, f"'key_{j}' has shape {shape} of type {dtype}, expected a short text (a hash)")
-            key = str(z.read(f"key_{j}").item())
+    with field_cache(p, FIELDS_CACHE_VERSION, OtherVersion, "shadow-field cache", _MEMBER, TABLES) as (z, fields):
+        for j, (key, have) in fields.items():
             grid = z.header(f"coeffs_{j}")[0]
             if len(grid) != 4 or math.isqrt(grid[3]) ** 2 != grid[3] or min(grid) < 1:
                 raise InputError(p, f"'coeffs_{j}' has shape {grid}, expected (shells, theta, phi, n^2)")
             if options is not None and grid != (options.shells, options.n_theta, options.n_phi, options.order**2):
                 continue  # a field of other options (its key differs too): not ours to read
-            radii = _float_member(z, p, f"radii_{j}", grid[:1])
-            if not (radii[0] > 0 and np.all(np.diff(radii) > 0)):
-                raise InputError(p, f"'radii_{j}' must be positive and increasing")
-            bound = float(_float_member(z, p, f"bound_{j}", ()))
-            center = _float_member(z, p, f"center_{j}", (3,))
-            coeffs = _float_member(z, p, f"coeffs_{j}", grid).astype(np.float32, copy=False)
-            error = float(_float_member(z, p, f"error_{j}", ())) if "error" in have else None
-            out[key] = (OcclusionField(center.astype(float), bound, radii.astype(float), coeffs), error)
+            radii, bound, center, error = common_members(z, p, j, grid[0], have)
+            coeffs = float_member(z, p, f"coeffs_{j}", grid).astype(np.float32, copy=False)
+            out[key] = (OcclusionField(center, bound, radii, coeffs), error)
     return out
 
 
@@ -379,9 +420,15 @@ def describe_fields(fields: list[OcclusionField | None]) -> dict:
 
 
 __all__ = [
+    "COMMON_MEMBERS",
     "FIELDS_CACHE_VERSION",
     "OtherVersion",
+    "TABLES",
     "cache_members",
+    "common_members",
+    "field_cache",
+    "float_member",
+    "member_pattern",
     "animate_fields",
     "describe_fields",
     "field_key",

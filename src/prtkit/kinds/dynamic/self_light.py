@@ -25,22 +25,23 @@ import numpy as np
 
 from ...transfer.source_self import SELF_LIGHT_RAYS, self_lighting, vertex_glow
 from .scene import PreparedScene
-from .sources import scene_emission
+from .sources import given_emission
 
 
-def scene_self_light(prepared: PreparedScene, rays: int = SELF_LIGHT_RAYS) -> np.ndarray:
+def scene_self_light(prepared: PreparedScene, rays: int = SELF_LIGHT_RAYS, emission: list | None = None) -> np.ndarray:
     """(V, 3), every vertex in node order: for the vertices of each source, its glow plus its albedo times its
-    own emitters' light (``rays`` per vertex); zero elsewhere.  InputError naming the scene for a bad emissive
-    material; ParameterError naming ``rays``."""
+    own emitters' light (``rays`` per vertex); zero elsewhere.  emission : the scene's
+    (:func:`~prtkit.kinds.dynamic.sources.scene_emission`) when the caller has read it, else read here.
+    InputError naming the scene for a bad emissive material; ParameterError naming ``rays``."""
     out = []
-    for o, e in zip(prepared.objects, scene_emission(prepared)):
+    for o, e in zip(prepared.objects, given_emission(prepared, emission)):
         b = np.zeros((o.mesh.n_vertices, 3))
         if e is not None:
-            emission, two = e
+            emitted, two = e
             m = o.mesh
-            lit = self_lighting(m.positions, m.faces, emission, m.positions, m.normals, rays, double_sided=two)
+            lit = self_lighting(m.positions, m.faces, emitted, m.positions, m.normals, rays, double_sided=two)
             albedo = m.albedo if m.albedo is not None else 1.0  # the material's colour, whatever the bake holds
-            b = vertex_glow(m.positions, m.faces, emission) + lit * albedo
+            b = vertex_glow(m.positions, m.faces, emitted) + lit * albedo
         out.append(b)
     return np.vstack(out) if out else np.zeros((0, 3))
 

@@ -74,6 +74,9 @@ def scene_emission(prepared: PreparedScene) -> list[tuple[np.ndarray, np.ndarray
     (:func:`prtkit.io.gltf_emissive.mesh_emission`).
 
     InputError naming the scene for a bad emissive material (:func:`prtkit.io.gltf_emissive.material_emission`).
+    Each call reads the materials and decodes their emissive textures again: a run reads it once and hands it to
+    :func:`prepare_sources`, :func:`cached_sources` and
+    :func:`~prtkit.kinds.dynamic.self_light.scene_self_light` (their ``emission``).
     """
     out: list[tuple[np.ndarray, np.ndarray] | None] = []
     for (_, mi), o in zip(prepared.scene.mesh_nodes, prepared.objects):
@@ -82,6 +85,16 @@ def scene_emission(prepared: PreparedScene) -> list[tuple[np.ndarray, np.ndarray
             raise InputError(prepared.scene.path, f"mesh {mi}: {len(emission)} emissive rows for {len(o.mesh.faces)}")
         out.append((emission, two) if (emission > 0).any() else None)
     return out
+
+
+def given_emission(prepared: PreparedScene, emission) -> list[tuple[np.ndarray, np.ndarray] | None]:
+    """``emission`` (:func:`scene_emission`'s list, read once by the caller) checked to be one per object, or read
+    now when it is None.  ValueError for a list of another length."""
+    if emission is None:
+        return scene_emission(prepared)
+    if len(emission) != len(prepared.objects):
+        raise ValueError(f"emission: expected one per object ({len(prepared.objects)}), got {len(emission)}")
+    return list(emission)
 
 
 def _load(p: Path) -> dict[str, OcclusionField]:
@@ -98,13 +111,15 @@ def prepare_sources(
     cache: bool = True,
     threads: int | None = None,
     quiet: bool = True,
+    emission: list | None = None,
 ) -> list[SourceField | None]:
     """Each object's source radiance field in node order (None for an object that emits nothing).
 
     options : the field's sampling (default ``FieldOptions(order=prepared.order)``; its order must be the
     scene's, else ParameterError naming ``order``).  With ``cache`` the fields are read from and written to
     :func:`sources_cache_path`; ``prepared.stats["sources"]`` says "hit", "miss", "not written" or "none"
-    (no source in the scene).  InputError naming the scene for a bad emissive material.
+    (no source in the scene).  emission : :func:`scene_emission`'s list when the caller has read it (None: read
+    here).  InputError naming the scene for a bad emissive material.
     """
     opt = (options or FieldOptions(order=prepared.order)).check()
     if opt.order != prepared.order:
@@ -120,21 +135,32 @@ def prepare_sources(
         cache=cache,
         label="bake source fields",
         quiet=quiet,
+        emission=emission,
     )
 
 
-def cached_sources(prepared: PreparedScene, key_of, bake, layout, channels, cache: bool, label: str, quiet: bool):
+def cached_sources(
+    prepared: PreparedScene,
+    key_of,
+    bake,
+    layout,
+    channels,
+    cache: bool,
+    label: str,
+    quiet: bool,
+    emission: list | None = None,
+):
     """Each object's source field in node order (None where nothing emits), one per distinct key: read from the
     cache or baked and written back (the SH and wavelet sources' shared logic).
 
     key_of(mesh, emission, sides) -> str and bake(mesh, emission, sides) -> field; layout = (cache path,
     read(path) -> {entry: channel field}, npz(entries) -> bytes); channels = (field -> [r, g, b] channel fields,
     [r, g, b] -> field): a field is stored as entries ``<key>:r``, ``:g``, ``:b``.  ``prepared.stats["sources"]``
-    says "hit", "miss", "not written" or "none".
+    says "hit", "miss", "not written" or "none".  emission : :func:`scene_emission`'s list, or None to read it.
     """
     keys: list[str | None] = []
     wanted: dict[str, tuple[Mesh, np.ndarray, np.ndarray]] = {}
-    for o, e in zip(prepared.objects, scene_emission(prepared)):
+    for o, e in zip(prepared.objects, given_emission(prepared, emission)):
         key = None
         if e is not None:
             key = key_of(o.mesh, e[0], e[1])
@@ -234,6 +260,7 @@ def animate_sources(
 __all__ = [
     "animate_sources",
     "cached_sources",
+    "given_emission",
     "prepare_sources",
     "scene_emission",
     "shade_frame_sources",

@@ -29,7 +29,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
-import re
 from pathlib import Path
 
 import numpy as np
@@ -37,19 +36,20 @@ import numpy as np
 from ... import wavelet
 from ...errors import InputError
 from ...geometry.mesh import Mesh
-from ...io.npz import NpzReader, deterministic_npz
+from ...io.npz import deterministic_npz
 from ...transfer.shadow_field import FieldOptions, sample_points
 from ...transfer.wavelet_field import WaveletFieldOptions, WaveletOcclusionField, bake_wavelet_field, sample_frames
 from .field_error import ERROR_DIGITS, probe_options
-from .fields import cache_members
+from .fields import cache_members, common_members, field_cache, float_member, member_pattern
 
 WAVELET_FIELDS_CACHE_VERSION = 1
 SUFFIX = ".wfields.npz"
 #: The wavelet source fields' cache (:mod:`.wavelet_sources`), in this layout: one entry per colour channel.
 SOURCES_SUFFIX = ".wsources.npz"
+#: This cache's own tables per field J, beside the members every field cache holds (fields.COMMON_MEMBERS).
+TABLES = ("indices", "values", "size")
 #: The members of field J (the cache's only other member is ``version``).
-MEMBER = re.compile(r"(key|center|bound|radii|indices|values|size|error)_(\d+)")
-_NEEDED = {"key", "center", "bound", "radii", "indices", "values", "size"}
+MEMBER = member_pattern(TABLES)
 
 
 def wavelet_fields_cache_path(path) -> Path:
@@ -86,16 +86,6 @@ def wavelet_fields_npz(fields: dict[str, WaveletOcclusionField], errors: dict[st
     return deterministic_npz(data)
 
 
-def _floats(z: NpzReader, p: Path, name: str, shape: tuple) -> np.ndarray:
-    got, dtype = z.header(name)
-    if dtype.kind != "f" or got != shape:
-        raise InputError(p, f"{name!r} has shape {got} of type {dtype}, expected floats of shape {shape}")
-    a = z.read(name)
-    if not np.isfinite(a).all():
-        raise InputError(p, f"{name!r} contains NaN or Inf")
-    return a
-
-
 class OtherVersion(InputError):
     """A wavelet-field cache another prtkit wrote (no ``version`` member, or another one)."""
 
@@ -105,28 +95,10 @@ def load_wavelet_fields_cache(p: Path, options: WaveletFieldOptions | None = Non
     terms only.  Each member checked: InputError naming ``p`` for a link, members prtkit never writes, bad
     shapes or types, indices outside 0..6 N^2 - 1, NaN; :class:`OtherVersion` for another version."""
     p = Path(p)
-    if p.is_symlink():
-        raise InputError(p, "is a symbolic link, not a cache prtkit wrote")
     out: dict[str, tuple[WaveletOcclusionField, float | None]] = {}
-    with NpzReader(p) as z:
-        version = z.read_scalar("version", "iu", "an integer") if "version" in z else None
-        if version != WAVELET_FIELDS_CACHE_VERSION:
-            raise OtherVersion(
-                p, f"wavelet shadow-field cache version {version}, this prtkit reads {WAVELET_FIELDS_CACHE_VERSION}"
-            )
-        groups: dict[int, set] = {}
-        for name in z.names:
-            m = MEMBER.fullmatch(name)
-            if m is None and name != "version":
-                raise InputError(p, f"holds arrays prtkit never writes ({name!r}): not a wavelet shadow-field cache")
-            if m is not None:
-                groups.setdefault(int(m.group(2)), set()).add(m.group(1))
-        for j, have in sorted(groups.items()):
-            if not _NEEDED <= have:
-                raise InputError(p, f"field {j} lacks {', '.join(sorted(_NEEDED - have))}")
-            shape, dtype = z.header(f"key_{j}")
-            if shape != () or dtype.kind != "U" or dtype.itemsize > 4 * 256:
-                raise InputError(p, f"'key_{j}' has shape {shape} of type {dtype}, expected a short text (a hash)")
+    what = "wavelet shadow-field cache"
+    with field_cache(p, WAVELET_FIELDS_CACHE_VERSION, OtherVersion, what, MEMBER, TABLES) as (z, fields):
+        for j, (key, have) in fields.items():
             size = z.read_scalar(f"size_{j}", "iu", "an integer")
             try:
                 n = wavelet.check_cube_size(int(size))
@@ -144,15 +116,9 @@ def load_wavelet_fields_cache(p: Path, options: WaveletFieldOptions | None = Non
             idx = z.read(f"indices_{j}")
             if idx.min() < 0 or idx.max() >= 6 * n * n:
                 raise InputError(p, f"'indices_{j}' must lie in 0..{6 * n * n - 1}")
-            radii = _floats(z, p, f"radii_{j}", grid[:1])
-            if not (radii[0] > 0 and np.all(np.diff(radii) > 0)):
-                raise InputError(p, f"'radii_{j}' must be positive and increasing")
-            bound = float(_floats(z, p, f"bound_{j}", ()))
-            center = _floats(z, p, f"center_{j}", (3,)).astype(float)
-            values = _floats(z, p, f"values_{j}", grid).astype(np.float32, copy=False)
-            error = float(_floats(z, p, f"error_{j}", ())) if "error" in have else None
-            key = str(z.read(f"key_{j}").item())
-            out[key] = (WaveletOcclusionField(center, bound, radii.astype(float), idx, values, n), error)
+            radii, bound, center, error = common_members(z, p, j, grid[0], have)
+            values = float_member(z, p, f"values_{j}", grid).astype(np.float32, copy=False)
+            out[key] = (WaveletOcclusionField(center, bound, radii, idx, values, n), error)
     return out
 
 
@@ -200,6 +166,7 @@ __all__ = [
     "MEMBER",
     "OtherVersion",
     "SUFFIX",
+    "TABLES",
     "WAVELET_FIELDS_CACHE_VERSION",
     "load_wavelet_fields_cache",
     "probe_wavelet_options",

@@ -19,6 +19,10 @@ transfer (white, Haar, 6 N^2 columns per vertex) as CSR accessors ``indptr`` (V 
 the transfer rows once at load, as :func:`prtkit.relight.wavelet_lookup.pixel_samples` does (float32 on the GPU: no
 half floats, no 8-bit, so no storage error beyond float32 rounding).
 
+An empty ``fields`` (nothing casts: lamps and a floor, open sheets) or ``sources`` (nothing emits) is written as
+``[]`` but not relied on: pygltflib and glTF-Transform drop empty lists, and the readers (this one and the page's)
+take a missing list as an empty one.
+
 :func:`~.wavelet_glb_read.read_wavelet_scene` reads the block back (what ``prtkit view`` checks), refusing a
 malformed one in one line naming the file.
 """

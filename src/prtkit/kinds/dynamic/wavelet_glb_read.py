@@ -23,6 +23,15 @@ def _int(p: Path, value, what: str, lo: int, hi: int) -> int:
     return value
 
 
+def _index(p: Path, value, what: str, count: int, name: str) -> int:
+    """An index into the block's ``name`` list of ``count`` entries, or -1 (none)."""
+    if isinstance(value, bool) or not isinstance(value, int) or not -1 <= value < count:
+        raise InputError(
+            p, f"wavelet fields: {what} {repr(value)[:32]} is not -1 or an index into the file's {count} {name}"
+        )
+    return value
+
+
 def _floats(p: Path, value, what: str, count: int | None = None) -> np.ndarray:
     try:
         a = np.asarray(value, dtype=np.float64)
@@ -110,7 +119,8 @@ def read_wavelet_scene(
     InputError naming the file, in one line, for a malformed block (a size that is not a power of two, terms out
     of 1..6 N^2, a grid, radii or accessor that does not fit, indices out of range or not ascending, a source
     without 3 channels of one grid, a mesh's field or lamp out of range, a transfer of other vertices or
-    columns)."""
+    columns).  A missing ``fields`` or ``sources`` list is an empty one (glTF writers drop empty lists: a scene
+    where nothing casts or nothing emits), so a mesh naming a field or lamp of it is refused."""
     from ...io.gltf import load_gltf
 
     p = Path(path)
@@ -119,10 +129,13 @@ def read_wavelet_scene(
     if not isinstance(info, dict) or info.get("method") != METHOD:
         raise InputError(p, f"not a dynamic scene with method {METHOD}")
     w = info.get("wavelet")
-    if not isinstance(w, dict) or not isinstance(w.get("fields"), list) or not isinstance(info.get("meshes"), list):
-        raise InputError(p, "wavelet fields: the block has no wavelet fields or meshes")
-    if not isinstance(w.get("sources", []), list):
-        raise InputError(p, "wavelet fields: sources is not a list")
+    if not isinstance(w, dict) or not isinstance(info.get("meshes"), list):
+        raise InputError(p, "wavelet fields: the block has no wavelet block or meshes")
+    # glTF writers (pygltflib, glTF-Transform) drop empty lists: no ``fields`` is a scene where nothing casts, no
+    # ``sources`` one where nothing emits; a mesh that names a field or lamp is then refused below.
+    for name in ("fields", "sources"):
+        if not isinstance(w.get(name, []), list):
+            raise InputError(p, f"wavelet fields: {name} is not a list")
     n = _int(p, w.get("size"), "size", 1, 64)
     if n & (n - 1):
         raise InputError(p, f"wavelet fields: size {n} is not a power of two")
@@ -132,15 +145,15 @@ def read_wavelet_scene(
     if w.get("weighting") != "area":
         raise InputError(p, f"wavelet fields: weighting {w.get('weighting')!r} is not area")
     cache: dict = {}
-    fields = [_field(gltf, p, d, f"field {j}", n, cache) for j, d in enumerate(w["fields"])]
+    fields = [_field(gltf, p, d, f"field {j}", n, cache) for j, d in enumerate(w.get("fields", []))]
     sources = [_source(gltf, p, d, j, n, cache) for j, d in enumerate(w.get("sources", []))]
     transfers = []
     for i, me in enumerate(info["meshes"]):
         if not isinstance(me, dict) or not isinstance(me.get("transfer"), dict):
             raise InputError(p, f"wavelet fields: mesh {i} has no transfer")
         v = _int(p, me.get("vertices"), f"mesh {i} vertices", 1, 1 << 26)
-        _int(p, me.get("field", -1), f"mesh {i} field", -1, len(fields) - 1)
-        _int(p, me.get("lamp", -1), f"mesh {i} lamp", -1, len(sources) - 1)
+        _index(p, me.get("field", -1), f"mesh {i} field", len(fields), "fields")
+        _index(p, me.get("lamp", -1), f"mesh {i} lamp", len(sources), "sources")
         tr = me["transfer"]
         ptr = _integers(gltf, p, tr.get("indptr"), f"mesh {i} transfer indptr", v + 1, cache).astype(np.int64)
         nnz = int(ptr[-1]) if ptr.size else 0

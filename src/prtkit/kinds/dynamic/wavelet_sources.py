@@ -56,13 +56,15 @@ def prepare_wavelet_sources(
     cache: bool = True,
     threads: int | None = None,
     quiet: bool = True,
+    emission: list | None = None,
 ) -> list[WaveletSourceField | None]:
     """Each object's wavelet source radiance field in node order (None for an object that emits nothing).
 
     options : the sampling, as the scene's wavelet occlusion fields take it (the same cube size), with at least
     :data:`~prtkit.kinds.dynamic.wavelet_params.SOURCE_SUB` rays per texel side.  With ``cache``
     the fields are read from and written to :func:`wavelet_sources_cache_path`; ``prepared.stats["sources"]``
-    says "hit", "miss", "not written" or "none".  InputError naming the scene for a bad emissive material.
+    says "hit", "miss", "not written" or "none".  emission : :func:`~prtkit.kinds.dynamic.sources.scene_emission`'s
+    list when the caller has read it (None: read here).  InputError naming the scene for a bad emissive material.
     """
     opt = options.check()
     opt = dataclasses.replace(opt, sub=max(opt.sub, SOURCE_SUB))
@@ -77,6 +79,7 @@ def prepare_wavelet_sources(
         cache=cache,
         label="bake wavelet source fields",
         quiet=quiet,
+        emission=emission,
     )
 
 

@@ -80,6 +80,8 @@ export function checkDynamicInfo(info, name) {
   if (info.channels !== 1 && info.channels !== 3) throw bad(`channels ${info.channels}`);
   if (!["ol", "fields", "wavelet_fields"].includes(info.method)) throw bad(`method ${info.method} (the viewer shades ol, fields and wavelet_fields)`);
   if (info.method === "fields") {
+    // glTF writers (pygltflib, glTF-Transform) drop empty lists: no `fields` is a scene where nothing casts.
+    info.fields = info.fields ?? [];
     if (!Array.isArray(info.fields)) throw bad("method fields but no fields");
     for (const f of info.fields) {
       const g = f.grid;

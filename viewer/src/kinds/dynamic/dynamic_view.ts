@@ -26,6 +26,14 @@ import { waveletPage, type WaveletFrame } from "./dynamic_wavelet_page";
 
 const FRAMING_POSES = 24;
 
+/** A vertex attribute's values item after item: `.array` is the whole buffer view where the file interleaves its
+ * attributes (glTF-Transform writes them so), which read as positions would shade the wrong points. */
+function attributeValues(a: THREE.BufferAttribute | THREE.InterleavedBufferAttribute, size: number): Float32Array {
+  const out = new Float32Array(a.count * size);
+  for (let v = 0; v < a.count; v++) for (let c = 0; c < size; c++) out[size * v + c] = a.getComponent(v, c);
+  return out;
+}
+
 interface FrameResult extends Partial<WaveletFrame> { type: string; id: number; ms: number; radiance: Float32Array; positions: Float32Array; message?: string; gpuMs?: number }
 
 export async function startDynamicViewer({ params, panel, canvas, renderer, environments }: PageContext, file: DynamicFile): Promise<void> {
@@ -67,17 +75,18 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
       if (!a) throw new ViewerError("Unusable prtkit metadata", `${name}: node ${o.node}: no _PRT${j} attribute`);
       for (let v = 0; v < V; v++) for (let c = 0; c < 4; c++) T[v * stride + 4 * j + c] = a.getComponent(v, c);
     }
-    normals.push(new Float32Array((g.getAttribute("normal")?.array as Float32Array | undefined) ?? new Float32Array(3 * V)));
+    const nrm = g.getAttribute("normal");
+    normals.push(nrm ? attributeValues(nrm, 3) : new Float32Array(3 * V));
     const alb = m.albedo ? (g.getAttribute("_albedo") ?? g.getAttribute("_ALBEDO")) : null;
     if (m.albedo && !alb) throw new ViewerError("Unusable prtkit metadata", `${name}: node ${o.node}: no _ALBEDO attribute`);
     // A lamp's glow and own light (three.js lower-cases custom attribute names).
     const own = m.selfLight ? (g.getAttribute("_selflight") ?? g.getAttribute("_selfLight") ?? g.getAttribute("_SELFLIGHT")) : null;
     if (m.selfLight && !own) throw new ViewerError("Unusable prtkit metadata", `${name}: node ${o.node}: no _selfLight attribute`);
     shade.push({
-      positions: new Float32Array(P.array as Float32Array), transfer: T, stride,
-      albedo: alb ? new Float32Array(alb.array as Float32Array) : null,
+      positions: attributeValues(P, 3), transfer: T, stride,
+      albedo: alb ? attributeValues(alb, 3) : null,
       centers: new Float64Array(m.centers), radii: new Float64Array(m.radii),
-      selfLight: own ? new Float32Array(own.array as Float32Array) : null,
+      selfLight: own ? attributeValues(own, 3) : null,
     });
     const d = new THREE.BufferGeometry();
     d.setAttribute("aPosition", new THREE.BufferAttribute(new Float32Array(3 * V), 3).setUsage(THREE.DynamicDrawUsage));
@@ -139,8 +148,9 @@ export async function startDynamicViewer({ params, panel, canvas, renderer, envi
   const withFields = info.method === "fields" || info.method === "wavelet_fields";
   // A lamp: an SH source field (`source`) or a wavelet one (`lamp`, method wavelet_fields).
   const lampCount = info.objects.filter((o) => { const m = info.meshes[o.mesh]; return Math.max(m.source ?? -1, (m as { lamp?: number }).lamp ?? -1) >= 0; }).length;
-  const waveInfo = info as unknown as { method: string; wavelet?: { fields: unknown[] } };
-  const blockers = (waveInfo.wavelet ? `${waveInfo.wavelet.fields.length} wavelet shadow fields` : withFields ? `${info.fields?.length ?? 0} shadow fields` : `${spheres} spheres (OL)`) + (lampCount ? ` · ${lampCount} lamp${lampCount > 1 ? "s" : ""}` : "");
+  // (glTF writers drop an empty list: a wavelet scene where nothing casts has no `fields`)
+  const waveInfo = info as unknown as { method: string; wavelet?: { fields?: unknown[] } };
+  const blockers = (waveInfo.wavelet ? `${waveInfo.wavelet.fields?.length ?? 0} wavelet shadow fields` : withFields ? `${info.fields?.length ?? 0} shadow fields` : `${spheres} spheres (OL)`) + (lampCount ? ` · ${lampCount} lamp${lampCount > 1 ? "s" : ""}` : "");
   panel.fill(panel.setSelect, [{ value: "dynamic", label: `dynamic · ${blockers}` }], "dynamic");
   let loadSource = lightSourceLoader(order);
   const state = { rot: [...params.rot] as [number, number, number], exposure: params.exposure, source: initial, showBackground: true, ...startTime(duration) };

@@ -148,7 +148,9 @@ export function waveletData(buf, info) {
   const { json, bin } = chunks;
   const w = info.wavelet, n = w.size, M = 6 * n * n;
   /** @type {WaveletField[]} */
-  const fields = w.fields.map((/** @type {any} */ d, /** @type {number} */ j) => fieldPixels(json, bin, d, `field ${j}`, n));
+  // glTF writers drop empty lists: no `fields` is a scene where nothing casts (lamps and a floor), no `sources` one
+  // where nothing emits; a mesh naming either is refused by prtkit view's check (wavelet_glb_read.py).
+  const fields = (w.fields ?? []).map((/** @type {any} */ d, /** @type {number} */ j) => fieldPixels(json, bin, d, `field ${j}`, n));
   // A lamp's three channels are fields of radiance on one grid: one plan poses them (its cull: all three zero).
   const sources = (w.sources ?? []).map((/** @type {any} */ d, /** @type {number} */ j) => {
     const channels = d.channels.map((/** @type {any} */ c, /** @type {number} */ k) => fieldPixels(json, bin, c, `source ${j} channel ${k}`, n));

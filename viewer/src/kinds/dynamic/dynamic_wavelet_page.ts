@@ -61,7 +61,7 @@ export function waveletPage(renderer: THREE.WebGLRenderer, worker: Worker, buf: 
   const cache = new Map<string, LightData>();
   const lamps = lampSkip.length;
   return {
-    label: `${w.fields.length} wavelet shadow field${w.fields.length === 1 ? "" : "s"}${lamps ? ` · ${lamps} lamp${lamps === 1 ? "" : "s"}` : ""} (N ${w.size}, K ${w.terms}, GPU)`,
+    label: `${data.fields.length} wavelet shadow field${data.fields.length === 1 ? "" : "s"}${lamps ? ` · ${lamps} lamp${lamps === 1 ? "" : "s"}` : ""} (N ${w.size}, K ${w.terms}, GPU)`,
     blocks: gpu.blocks,
     /** The map `value` as the page's light; its pixels go to the worker (each time it is chosen). */
     async loadLight(value: string): Promise<LightData> {
