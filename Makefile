@@ -67,7 +67,7 @@ blender-addon: $(STAMP)
 	$(BIN)/python tools/blender_addon.py --out $(OUT)
 
 test: $(STAMP) sysdeps $(VIEWER) lint blender-venv
-	$(BIN)/python -m pytest -n $(JOBS) -q
+	$(BIN)/python -m pytest -n $(JOBS) -q --durations=25
 
 docs: $(STAMP)
 	$(BIN)/python tools/api_docs.py --out $(OUT)/api
