@@ -3,7 +3,8 @@
 Side by side in one run: the shadowed wavelet bake's seconds per vertex against Embree's own time for
 the same rays (regenerated from the bake's seeded strata, only the occlusion calls timed, 2 threads), the two
 alternated ``rounds`` times (3): the ratio of the best wall times, the median per-round ratio and the median
-ratio of CPU times (user + system, all threads: the least noisy on a shared machine);
+ratio of CPU times (user + system, all threads: the least noisy on a shared machine), and the first round's
+(numba's import and first calls included when no earlier benchmark of the process loaded them);
 storage bytes and non-zero fraction at 6/7/8 bits against dense float32; relight ms/frame at
 K = 100/200/1000 with mono (1-channel) and colour (3-channel) transfer, best of several repeats, the
 fused numba kernel against the numpy product, on the bunny (28k vertices) and on a 160k-vertex
@@ -172,13 +173,15 @@ def run(quick: bool = False, rounds: int = 3) -> dict:
             "ratio_bake_over_embree": bake_s / emb_s,
             "ratio_per_round_median": statistics.median(per_round),
             "ratio_cpu_median": cpu_ratio,
+            "ratio_cpu_first_round": cpus[0] / emb_cpus[0],
             "cpu": cpu_vector_extensions(),
         }
     }
     print(
         f"  bake N={size}: {bake_s:6.2f} s ({1e3 * bake_s / v:.3f} ms/vertex, {n_rays / v:.0f} shadow rays/vertex); "
         f"Embree alone {emb_s:6.2f} s; ratio {bake_s / emb_s:.2f} best of {len(walls)}, "
-        f"{statistics.median(per_round):.2f} median, CPU time {cpu_ratio:.2f} ({cpu_vector_extensions()})",
+        f"{statistics.median(per_round):.2f} median, CPU time {cpu_ratio:.2f} median ({cpus[0] / emb_cpus[0]:.2f} "
+        f"first round; {cpu_vector_extensions()})",
         flush=True,
     )
     dense = bake.transfer.to_dense()

@@ -5,7 +5,10 @@ diffuse row, R = 5 rows per vertex), cube 8 x 8 x 6:
 
 * the shadowed bake's seconds against Embree's own time for the same rays (the bake's seeded strata
   regenerated, the rays below each vertex's tangent plane dropped as the bake drops them, only the occlusion
-  calls timed, 2 threads);
+  calls timed, 2 threads), the two alternated ``rounds`` times (3; each round factors its BRDF afresh, as a
+  first bake of the material does): the ratio of the best wall times, the median ratio of CPU times (user +
+  system, all threads: the least noisy on a shared machine) and the first round's (numba's import and
+  first calls included when no earlier benchmark of the process loaded them);
 * storage per vertex: dense float32 rows, the sparse quantised rows, and after CPCA per row set
   (``prtkit compress``);
 * relight ms/frame with 3 colour channels, K = 4 and the light's 100 largest wavelet terms (area weighting):
@@ -18,6 +21,7 @@ diffuse row, R = 5 rows per vertex), cube 8 x 8 x 6:
 
 from __future__ import annotations
 
+import statistics
 import time
 from pathlib import Path
 
@@ -25,6 +29,7 @@ import numpy as np
 
 from prtkit.resources import hdri_dir
 
+from .bench_bake import cpu_vector_extensions
 from .bench_wavelet import _best, _interpolated, _subdivided
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -112,7 +117,7 @@ def _frame_report(out: dict, name: str, v: int, frame, rows, shade) -> None:
     )
 
 
-def run(quick: bool = False) -> dict:
+def run(quick: bool = False, rounds: int = 3) -> dict:
     from scipy import sparse as sp
 
     from prtkit.geometry import load_mesh
@@ -133,12 +138,20 @@ def run(quick: bool = False) -> dict:
     if quick:
         mesh = _head(mesh, 2000)
     v = mesh.n_vertices
+    from prtkit.transfer import separable_brdf
+
     opt = BakeOptions(mode="shadowed", threads=2, quiet=True)
-    t, c = time.perf_counter(), time.process_time()
-    bake = bake_wavelet_glossy_mesh(mesh, opt, lobe=LOBE, diffuse=D, specular=S, brdf_terms=K, cube_size=size)
-    bake_s, bake_cpu = time.perf_counter() - t, time.process_time() - c
-    emb_cpu: list = []
-    emb_s, n_rays = _embree_same_rays(mesh, size, opt.seed, cpu=emb_cpu)
+    walls, cpus, embs, emb_cpus = [], [], [], []
+    for _ in range(1 if quick else rounds):  # alternated: a noisy neighbour slows both alike
+        separable_brdf._FACTORED.clear()  # the SVD in every round: the cost of a material's first bake
+        t, c = time.perf_counter(), time.process_time()
+        bake = bake_wavelet_glossy_mesh(mesh, opt, lobe=LOBE, diffuse=D, specular=S, brdf_terms=K, cube_size=size)
+        walls.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
+        emb, n_rays = _embree_same_rays(mesh, size, opt.seed, cpu=emb_cpus)
+        embs.append(emb)
+    bake_s, emb_s = min(walls), min(embs)
+    cpu_ratio = statistics.median(c / e for c, e in zip(cpus, emb_cpus))
     r_rows = bake.transfer.n_vertices // v
     out: dict = {
         "bake": {
@@ -150,12 +163,16 @@ def run(quick: bool = False) -> dict:
             "bake_seconds": bake_s,
             "embree_seconds": emb_s,
             "ratio_bake_over_embree": bake_s / emb_s,
-            "ratio_cpu_time": bake_cpu / emb_cpu[0],
+            "ratio_cpu_time": cpu_ratio,
+            "ratio_cpu_first_round": cpus[0] / emb_cpus[0],
+            "rounds": len(cpus),
+            "cpu": cpu_vector_extensions(),
         }
     }
     print(
         f"  bake N={size}, K={K}: {bake_s:6.2f} s ({1e3 * bake_s / v:.3f} ms/vertex, {n_rays / v:.0f} shadow "
-        f"rays/vertex); Embree alone {emb_s:6.2f} s; ratio {bake_s / emb_s:.2f}, CPU time {bake_cpu / emb_cpu[0]:.2f}",
+        f"rays/vertex); Embree alone {emb_s:6.2f} s; ratio {bake_s / emb_s:.2f} best of {len(walls)}, CPU time "
+        f"{cpu_ratio:.2f} median ({cpus[0] / emb_cpus[0]:.2f} first round; {cpu_vector_extensions()})",
         flush=True,
     )
     dense_b = r_rows * 6 * size * size * 4

@@ -302,8 +302,25 @@ def factor_brdf(
     >>> b = factor_brdf(Lobe("phong", 8.0), terms=4, resolution=16)
     >>> b.view_table.shape, [round(b.frobenius_error(k), 3) for k in (1, 2, 4)]
     ((4, 16, 16), [0.897, 0.817, 0.667])
+
+    An analytic lobe's factors are kept for the process (a material's SVD runs once, whatever the bakes);
+    each call gets its own copy of the tables.
     """
     k = _check_terms(terms)
+    key = (lobe, k, resolution) if isinstance(lobe, Lobe) else None
+    b = _FACTORED.get(key) if key is not None else None
+    if b is None:
+        b = _factor(lobe, k, resolution)
+        if key is not None and len(_FACTORED) < 64:
+            _FACTORED[key] = b
+    return SeparableBRDF(b.view_table.copy(), b.light_table.copy(), b.sigma.copy())
+
+
+#: (lobe, K, M) -> the factors of an analytic lobe (a few tens of kB each), filled by :func:`factor_brdf`.
+_FACTORED: dict = {}
+
+
+def _factor(lobe: Lobe | MerlLobe, k: int, resolution: int) -> SeparableBRDF:
     d, w, inside = paraboloid_grid(resolution)
     s_dir, s_w = d[inside], w[inside]
     sw = np.sqrt(s_w)
@@ -426,19 +443,6 @@ def _check_resolution(resolution) -> int:
     return int(r)
 
 
-__all__ = [
-    "DEFAULT_BRDF_TERMS",
-    "DEFAULT_RESOLUTION",
-    "MAX_BRDF_TERMS",
-    "MAX_RESOLUTION",
-    "SEPARABLE_LOBES",
-    "Lobe",
-    "SeparableBRDF",
-    "factor_brdf",
-    "local_frames",
-    "lookup",
-    "paraboloid_grid",
-    "parse_separable_lobe",
-    "sample_matrix",
-    "to_local",
-]
+__all__ = ["DEFAULT_BRDF_TERMS", "DEFAULT_RESOLUTION", "MAX_BRDF_TERMS", "MAX_RESOLUTION", "SEPARABLE_LOBES", "Lobe"]
+__all__ += ["SeparableBRDF", "factor_brdf", "local_frames", "lookup", "paraboloid_grid", "parse_separable_lobe"]
+__all__ += ["sample_matrix", "to_local"]

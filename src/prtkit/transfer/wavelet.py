@@ -36,6 +36,7 @@ varies by CPU and shape): large bakes run them compiled (:mod:`.wavelet_kernels`
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 from collections.abc import Sequence
@@ -131,14 +132,12 @@ def unshadowed_cubes(normals, size: int, sub: int = SUB_UNSHADOWED) -> np.ndarra
     if nrm.ndim != 2 or nrm.shape[1] != 3:
         raise ValueError(f"normals: expected shape (V, 3), got {nrm.shape}")
     n = wavelet.check_cube_size(size)
-    dirs, omega = wavelet.supersample(n, sub)
-    d = dirs.reshape(-1, 3)
-    w = omega.reshape(-1)
-    s2 = sub * sub
+    dirs, omega = _supersampled(n, sub)
+    d, w, s2 = dirs.reshape(-1, 3), omega.reshape(-1), sub * sub
     out = np.empty((nrm.shape[0], 6 * n * n))
     kern = kernels(nrm.shape[0] * d.shape[0])
     if kern is not None:
-        kern["unshadowed"](nrm, d.reshape(6 * n * n, s2, 3), w.reshape(6 * n * n, s2), out)
+        kern["unshadowed"](nrm, dirs.reshape(6 * n * n, s2, 3), omega.reshape(6 * n * n, s2), n, out)
         return out
     step = max(1, (1 << 22) // d.shape[0])
     for lo in range(0, nrm.shape[0], step):
@@ -154,6 +153,14 @@ def unshadowed_cubes(normals, size: int, sub: int = SUB_UNSHADOWED) -> np.ndarra
     return out
 
 
+@functools.lru_cache(maxsize=8)
+def _supersampled(n: int, sub: int) -> tuple[np.ndarray, np.ndarray]:
+    """wavelet.supersample(n, sub), read-only: built once, not per block (at N 16 twice the compiled sum's cost)."""
+    d, w = wavelet.supersample(n, sub)
+    d.flags.writeable = w.flags.writeable = False
+    return d, w
+
+
 class _Strata:
     """The stratified directions of a vertex block: strata centres with a seeded jitter each, weights, pooling."""
 
@@ -166,9 +173,12 @@ class _Strata:
         self.omega = wavelet.grid_solid_angles(self.m)
         self.seed = seed
 
+    def generator(self, lo: int) -> np.random.Generator:
+        return np.random.default_rng([self.seed, 0x5741_5645, lo])  # the block of vertices from lo's jitter
+
     def uniforms(self, lo: int, hi: int) -> np.ndarray:
-        """(2, vb, 6, M, M) the jitter's uniforms of the strata of vertices lo..hi, seeded by (seed, lo)."""
-        return np.random.default_rng([self.seed, 0x5741_5645, lo]).random((2, hi - lo, 6, self.m, self.m))
+        """(2, vb, 6, M, M) the jitter's uniforms of the strata of vertices lo..hi: :meth:`generator` (lo)'s."""
+        return self.generator(lo).random((2, hi - lo, 6, self.m, self.m))
 
     def directions(self, lo: int, hi: int) -> np.ndarray:
         """(vb, 6, M, M, 3) unit directions of the strata of vertices lo..hi (jitter seeded by (seed, lo))."""
@@ -192,10 +202,9 @@ class _Strata:
 def _trace_block(scene, origins, normals, strata, lo, hi, tfar, keep_hits):
     """Geometric cubes (vb, 6 N^2) and (optionally) the front hits with their weights.
 
-    Per texel: U_p (the closed form of :func:`unshadowed_cubes`) times the cosine-weighted visible
-    fraction of its strata, sum_j V_j c_j Omega_j / sum_j c_j Omega_j (c_j = n.w_j > 0); a texel
-    none of whose rays leaves the surface counts as visible.  Unoccluded, this is exactly U.
-    """
+    Per texel: U_p (the closed form of :func:`unshadowed_cubes`) times the cosine-weighted visible fraction of
+    its strata, sum_j V_j c_j Omega_j / sum_j c_j Omega_j (c_j = n.w_j > 0); a texel none of whose rays
+    leaves the surface counts as visible.  Unoccluded, this is exactly U."""
     d = strata.directions(lo, hi)  # (vb, 6, M, M, 3)
     nb = normals[lo:hi, None, None, None, :]
     cos = (d[..., 0] * nb[..., 0] + d[..., 1] * nb[..., 1]) + d[..., 2] * nb[..., 2]  # fixed order, not einsum's
@@ -227,25 +236,26 @@ def _trace_block(scene, origins, normals, strata, lo, hi, tfar, keep_hits):
     return geo, hits, int(owner.shape[0])
 
 
-def _encode(geo_rows, rho_rows, size, bits, row0, kern=None):
-    """Pixel-domain geometric rows (vb, 6N^2) x rho/pi (vb, C) -> Haar, quantise -> COO part and steps."""
-    vb, c = rho_rows.shape
-    t = (rho_rows[:, :, None] / math.pi) * geo_rows[:, None, :]  # (vb, C, 6N^2)
+def _encode(geo_rows, rho_rows, size, bits, row0, bufs, kern=None):
+    """Pixel-domain geometric rows (vb, 6N^2) x rho/pi (vb, C) -> Haar, quantise -> COO part and steps
+    (bufs: a ``threading.local``, the per-thread scratch, :func:`.wavelet_kernels.encode_rows`)."""
+    (vb, c), size_t = rho_rows.shape, rho_rows.size * 6 * size * size
+    x = getattr(bufs, "pixels", np.empty(0))
+    if x.size < size_t:
+        x = bufs.pixels = np.empty(size_t)
+    t = np.multiply(rho_rows[:, :, None] / math.pi, geo_rows[:, None, :], out=x[:size_t].reshape(vb, c, -1))
     if kern is not None:
-        return encode_rows(kern, t.reshape(vb * c, 6 * size * size), size, bits, row0 * c)
-    w = wavelet.cube_to_wavelet(t.reshape(vb * c, 6, size, size))
-    q, step = wavelet.quantize(w, bits)
-    r, col = np.nonzero(q)
-    return (r + row0 * c, col, q[r, col]), step
+        return encode_rows(kern, t.reshape(vb * c, -1), size, bits, row0 * c, bufs, compact=True)
+    return _encode_dense(t, size, bits, row0)
 
 
-def _encode_dense(t, size, bits):
-    """Dense pixel-domain transfer (V, C, 6N^2) -> (COO part, steps)."""
+def _encode_dense(t, size, bits, row0=0):
+    """Dense pixel-domain transfer (V, C, 6N^2) of vertices row0.. -> (COO part, steps)."""
     v, c, _ = t.shape
     w = wavelet.cube_to_wavelet(t.reshape(v * c, 6, size, size))
     q, step = wavelet.quantize(w, bits)
     r, col = np.nonzero(q)
-    return (r, col, q[r, col]), step
+    return (r + row0 * c, col, q[r, col]), step
 
 
 def bake_wavelet(
@@ -324,8 +334,7 @@ def _bake(mesh, size, options, rays, bits, blockers, albedo, sub_unshadowed):
     if opt.mode not in WAVELET_MODES:
         raise ValueError(f"mode: the wavelet baker has modes {', '.join(WAVELET_MODES)}, got {opt.mode!r}")
     n = wavelet.check_cube_size(size)
-    if bits is not None:
-        bits = wavelet.check_bits(bits)
+    bits = None if bits is None else wavelet.check_bits(bits)
     sub = strata_per_side(n, rays)
     C, threads = opt.channels, opt.threads or default_threads()
     rho = vertex_albedo(mesh, C, albedo)
@@ -333,7 +342,7 @@ def _bake(mesh, size, options, rays, bits, blockers, albedo, sub_unshadowed):
     stats: dict = {"vertices": v_main, "faces": mesh.n_faces, "cube_size": n, "threads": threads}
 
     if opt.mode == "unshadowed":
-        parts, steps = [], []
+        parts, steps, scratch = [], [], threading.local()
         step = max(1, (1 << 20) // (6 * n * n * sub_unshadowed**2))
         dense = np.empty((v_main, C, 6 * n * n)) if bits is None else None
         for lo in range(0, v_main, step):
@@ -342,7 +351,7 @@ def _bake(mesh, size, options, rays, bits, blockers, albedo, sub_unshadowed):
             if dense is not None:
                 dense[lo:hi] = (rho[lo:hi, :, None] / math.pi) * geo[:, None, :]
             else:
-                part, st = _encode(geo, rho[lo:hi], n, bits, lo)
+                part, st = _encode(geo, rho[lo:hi], n, bits, lo, scratch)
                 parts.append(part)
                 steps.append(st)
         if dense is not None:
@@ -378,7 +387,7 @@ def _bake(mesh, size, options, rays, bits, blockers, albedo, sub_unshadowed):
             geo, hits, cast = _trace_block(scene, origins, nrm, strata, lo, hi, tfar, bouncing)
         if dense_out:
             return (rho_all[lo:hi, :, None] / math.pi) * geo[:, None, :], hits, cast
-        part, st = _encode(geo, rho_all[lo:hi], n, bits, lo, kern)
+        part, st = _encode(geo, rho_all[lo:hi], n, bits, lo, bufs, kern)
         return (part, st), None, cast
 
     with progress(n_trace * est_rays, "shadow rays", unit="ray", quiet=opt.quiet) as bar:
@@ -389,8 +398,7 @@ def _bake(mesh, size, options, rays, bits, blockers, albedo, sub_unshadowed):
         return _result(n, v_main, C, bits, [o[0][0] for o in out], [o[0][1] for o in out], opt, stats, kern)
     direct = np.concatenate([o[0] for o in out]).astype(np.float32)  # (n_trace, C, 6N^2)
     if bouncing:
-        hits = [o[1] for o in out]
-        direct = _bounces(direct, hits, faces, rho_all, opt.bounces, opt.quiet)
+        direct = _bounces(direct, [o[1] for o in out], faces, rho_all, opt.bounces, opt.quiet)
     direct = direct[:v_main].astype(np.float64)
     if bits is None:
         return direct
@@ -432,7 +440,7 @@ def _bounces(direct, hits, faces, rho, bounces, quiet):
 def _result(n, v, c, bits, parts, steps, opt, stats, kern=None):
     st = np.concatenate(steps) if steps else np.zeros(0)
     threads = stats.get("threads", 1)  # the counting sort's parts are spread over the bake's threads
-    make = wavelet.sparse_from_rows if kern is None else lambda *a: sparse_rows(kern, *a, threads=threads)
+    make = (lambda *a: sparse_rows(kern, *a, threads=threads)) if kern else wavelet.sparse_from_rows
     sparse = make(n, v, c, bits, parts, st)
     stats.update(bits=bits, nnz=sparse.nnz, nonzero_fraction=sparse.nonzero_fraction, nbytes=sparse.nbytes)
     return WaveletTransferResult(sparse, opt, stats)

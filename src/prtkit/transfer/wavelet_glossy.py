@@ -171,9 +171,9 @@ def _bake(mesh, brdf, size, options, rays, bits, blockers, diffuse_row, block_ve
     def encode(rows, lo, vb, cast):
         rows = rows.reshape(vb, r_rows, bins)
         if dense:
-            return rows, None, cast
+            return rows.copy(), None, cast  # fast_block's rows are a per-thread buffer
         if kern is not None:
-            part, st = encode_rows(kern, rows.reshape(vb * r_rows, bins), n, bits, lo * r_rows)
+            part, st = encode_rows(kern, rows.reshape(vb * r_rows, bins), n, bits, lo * r_rows, bufs, True)
             return part, st, cast
         coeffs = wavelet.cube_to_wavelet(rows.reshape(vb * r_rows, 6, n, n))
         q, st = wavelet.quantize(coeffs, bits)
@@ -187,12 +187,13 @@ def _bake(mesh, brdf, size, options, rays, bits, blockers, diffuse_row, block_ve
         if buf is None or buf[0].shape[0] < cap:  # reused: fresh arrays cost a page fault per 4 kB each block
             buf = bufs.arrays = (
                 np.empty((cap, 3), np.float32), np.empty((cap, 3), np.float32),
-                np.empty((cap, 3)), np.empty(cap, np.int64),
+                np.empty((cap, 3)), np.empty(cap, np.int64), np.empty(vb * r_rows * bins),
             )  # fmt: skip
-        o, d, loc, index = buf
+        o, d, loc, index = buf[:4]
         cnt = kern["glossy_rays"](s0, lo, hi, strata.m, strata.centres, frames, src, o, d, loc, index)
         occ = scene.occluded(o[:cnt], d[:cnt], tfar) if shadowed else np.zeros(cnt, bool)
-        rows = np.zeros(vb * r_rows * bins)
+        rows = buf[4][: vb * r_rows * bins]
+        rows.fill(0.0)  # the texel sums start from +0.0, as np.zeros
         kern["glossy_rows"](
             cnt, index, loc, occ, strata.omega, texels, brdf.resolution, strata.m, strata.sub, n, d0, k, rows
         )

@@ -178,80 +178,101 @@ _ROW_BELOW = _SURELY_BELOW - 1e-6
 #: (a = centre + jitter lies in [-1, 1] and b within half a step of the row's centre, up to rounding).
 _ROW_HALF = 0.5 + 1e-9
 _FACE_HALF = 1.0 + 1e-9
+#: Vertices whose jitter uniforms the diffuse bake draws at once (trace_block): 2 x 6 M^2 doubles each.
+_CHUNK = 4
 
 
-def _wavelet_rays(uniforms, lo, hi, m, centres, normals, origins, cos_out, o_out, d_out, index_out):
-    """The diffuse wavelet bake's strata of vertices lo..hi (jitter uniforms (2, vb, 6, M, M)): every
-    stratum's cosine into cos_out (vb, 6, M, M), the rays of the lit ones (cos > 0); returns how many."""
+def _wavelet_rays(
+    uniforms, lo, hi, m, centres, normals, origins, omega, n, sub, den, cw_out, texel_out, o_out, d_out, t0
+):
+    """The diffuse wavelet bake's strata of vertices lo..hi (jitter uniforms (2, vb, 6, M, M)): the rays of
+    the lit ones (cos > 0) in stratum order, each with its c Omega and texel (t0 + w 6 N^2 + texel); the c
+    Omega added into den (vb 6 N^2,; zeroed by the caller) row by row, column by column: _trace_block's
+    pooling order, whose other terms (cos <= 0) are +0.0.  A row of strata that a bound of n.g puts wholly
+    below the plane (as in ``_glossy_rays``) is skipped whole.  Returns how many rays."""
     scale = 2.0 / m
     count = 0
     for v in range(lo, hi):
         w = v - lo
         n0, n1, n2 = normals[v, 0], normals[v, 1], normals[v, 2]
         for f in range(6):
+            x0, y0, z0 = _face_vector(f, 0.0, 0.0)
+            xa, ya, za = _face_vector(f, 1.0, 0.0)
+            xb, yb, zb = _face_vector(f, 0.0, 1.0)
+            c0 = (x0 * n0 + y0 * n1) + z0 * n2
+            ca = abs(((xa * n0 + ya * n1) + za * n2) - c0)
+            cb = ((xb * n0 + yb * n1) + zb * n2) - c0
             for i in range(m):
+                if c0 + cb * centres[i] + abs(cb) * _ROW_HALF * scale + ca * _FACE_HALF < _ROW_BELOW:
+                    continue  # every stratum's n.g is below _SURELY_BELOW: the test below would skip it
+                row = ((w * 6 + f) * n + i // sub) * n
                 for j in range(m):
                     a = centres[j] + (uniforms[0, w, f, i, j] - 0.5) * scale
                     b = centres[i] + (uniforms[1, w, f, i, j] - 0.5) * scale
                     x, y, z = _face_vector(f, a, b)
-                    c = (x * n0 + y * n1) + z * n2
-                    if c < _SURELY_BELOW:
-                        cos_out[w, f, i, j] = c  # only its sign is used
+                    if (x * n0 + y * n1) + z * n2 < _SURELY_BELOW:
                         continue
                     norm = math.sqrt((x * x + y * y) + z * z)
                     x, y, z = x / norm, y / norm, z / norm
                     c = (x * n0 + y * n1) + z * n2
-                    cos_out[w, f, i, j] = c
                     if c > 0:
+                        cw = c * omega[i, j]
+                        t = row + j // sub
+                        den[t] += cw
+                        cw_out[count], texel_out[count] = cw, t0 + t
                         d_out[count, 0], d_out[count, 1], d_out[count, 2] = x, y, z
                         o_out[count, 0], o_out[count, 1], o_out[count, 2] = origins[v, 0], origins[v, 1], origins[v, 2]
-                        index_out[count] = ((w * 6 + f) * m + i) * m + j
                         count += 1
     return count
 
 
-def _wavelet_geo(cos, count, index, occluded, omega, unsh, n, sub, geo):
-    """Per texel of each vertex: U_p times the cosine-weighted visible fraction of its strata (wavelet.py's
-    _trace_block, sums in the order of its fixed-order pooling); geo (vb, 6 N^2) out."""
-    vb = cos.shape[0]
-    vis = np.zeros(cos.shape)
-    flat = vis.reshape(-1)
-    for t in range(count):
-        if not occluded[t]:
-            flat[index[t]] = 1.0
-    for w in range(vb):
-        for f in range(6):
-            for ti in range(n):
-                for tj in range(n):
-                    den = 0.0
-                    num = 0.0
-                    for a in range(sub):
-                        for b in range(sub):
-                            i, j = ti * sub + a, tj * sub + b
-                            c = cos[w, f, i, j]
-                            cw = (c if c > 0 else 0.0) * omega[i, j]
-                            den += cw
-                            num += vis[w, f, i, j] * cw
-                    k = (f * n + ti) * n + tj
-                    u = unsh[w, k]
-                    geo[w, k] = (u / den) * num if den > 0 else u
+def _wavelet_geo(count, texel, cw, occluded, den, unsh, num, geo):
+    """Per texel of a block (all (vb 6 N^2,)): (U_p / den) num, U_p where no stratum is lit (_trace_block's);
+    num (zeroed by the caller) the unoccluded rays' c Omega added in ray order, the strata's."""
+    for p in range(count):
+        if not occluded[p]:
+            num[texel[p]] += cw[p]
+    for k in range(num.shape[0]):
+        u, d = unsh[k], den[k]
+        geo[k] = (u / d) * num[k] if d > 0 else u
 
 
-def _unshadowed(normals, dirs, weights, out):
-    """out (V, T): sum over each texel's S sub-directions dirs (T, S, 3) of max(n.d, 0) w, in order."""
+def _unshadowed(normals, dirs, weights, n, out):
+    """out (V, 6 N^2): sum over each texel's S sub-directions dirs (6 N^2, S, 3) of max(n.d, 0) w, in order.
+
+    A texel wholly below the tangent plane adds only +0.0 terms: it is set to 0.0 without them when a bound of
+    n.g over its face rectangle (n.g linear in the face coordinates, as in ``_glossy_rays``) is below
+    :data:`_ROW_BELOW` -- about half the texels, the same bits."""
+    step = 2.0 / n
     for v in range(normals.shape[0]):
         n0, n1, n2 = normals[v, 0], normals[v, 1], normals[v, 2]
-        for t in range(dirs.shape[0]):
-            acc = 0.0
-            for k in range(dirs.shape[1]):
-                c = (n0 * dirs[t, k, 0] + n1 * dirs[t, k, 1]) + n2 * dirs[t, k, 2]
-                acc += max(c, 0.0) * weights[t, k]
-            out[v, t] = acc
+        for f in range(6):
+            x0, y0, z0 = _face_vector(f, 0.0, 0.0)
+            xa, ya, za = _face_vector(f, 1.0, 0.0)
+            xb, yb, zb = _face_vector(f, 0.0, 1.0)
+            c0 = (n0 * x0 + n1 * y0) + n2 * z0
+            ca = ((n0 * xa + n1 * ya) + n2 * za) - c0
+            cb = ((n0 * xb + n1 * yb) + n2 * zb) - c0
+            for ti in range(n):
+                b0 = ti * step - 1.0
+                top_b = max(cb * b0, cb * (b0 + step))
+                for tj in range(n):
+                    a0 = tj * step - 1.0
+                    t = (f * n + ti) * n + tj
+                    if c0 + max(ca * a0, ca * (a0 + step)) + top_b < _ROW_BELOW:
+                        out[v, t] = 0.0
+                        continue
+                    acc = 0.0
+                    for k in range(dirs.shape[1]):
+                        c = (n0 * dirs[t, k, 0] + n1 * dirs[t, k, 1]) + n2 * dirs[t, k, 2]
+                        acc += max(c, 0.0) * weights[t, k]
+                    out[v, t] = acc
 
 
-def _encode(x, n, qmax, rows_out, cols_out, vals_out, steps_out):
+def _encode(x, n, qmax, row0, rows_out, cols_out, vals_out, steps_out):
     """Haar-transform each row of x (R, 6 N^2) per face in place (forward_haar's operations), quantise it
-    (quantize: qmax 0 for float32) and write its non-zeros in np.nonzero's order; returns how many."""
+    (quantize: qmax 0 for float32) and write its non-zeros in np.nonzero's order, row numbers from row0
+    (int32, as a SparseTransfer keeps them); returns how many."""
     nn = n * n
     tmp = np.empty(nn)
     qrow = np.empty(6 * nn)
@@ -276,12 +297,13 @@ def _encode(x, n, qmax, rows_out, cols_out, vals_out, steps_out):
                         x[r, o + (h + p) * n + q] = 0.5 * (s - u)
                         x[r, o + (h + p) * n + h + q] = 0.5 * (t - v)
                 m = h
+        row = r + row0
         if qmax == 0:  # 32 bits: float32 values, step 1
             steps_out[r] = 1.0
             for c in range(6 * nn):
                 val = np.float32(x[r, c])
                 if val != 0:
-                    rows_out[count], cols_out[count], vals_out[count] = r, c, val
+                    rows_out[count], cols_out[count], vals_out[count] = row, c, val
                     count += 1
             continue
         peak = 0.0
@@ -295,7 +317,7 @@ def _encode(x, n, qmax, rows_out, cols_out, vals_out, steps_out):
             qrow[c] = min(max(np.rint(x[r, c] / safe), -qmax), qmax)
         for c in range(6 * nn):
             if qrow[c] != 0:
-                rows_out[count], cols_out[count], vals_out[count] = r, c, qrow[c]
+                rows_out[count], cols_out[count], vals_out[count] = row, c, qrow[c]
                 count += 1
     return count
 
@@ -303,36 +325,60 @@ def _encode(x, n, qmax, rows_out, cols_out, vals_out, steps_out):
 def trace_block(kern: dict, scene, origins, normals, strata, lo: int, hi: int, tfar, bufs, unsh):
     """The shadowed diffuse wavelet block of vertices lo..hi by the compiled loops: (geo (vb, 6 N^2), rays
     cast), the bits of ``wavelet._trace_block`` without hits.  strata: its ``_Strata``; unsh: the block's
-    :func:`prtkit.transfer.wavelet.unshadowed_cubes`; bufs: a ``threading.local`` whose arrays are reused."""
+    :func:`prtkit.transfer.wavelet.unshadowed_cubes`; bufs: a ``threading.local`` whose arrays are reused.
+    The uniforms (2, vb, 6, M, M) are drawn :data:`_CHUNK` vertices at a time from two copies of the block's
+    generator, the second advanced to the second half: the same numbers, in a chunk the core's cache keeps."""
     vb, m, n = hi - lo, strata.m, strata.n
-    cap = vb * 6 * m * m
+    cap, t, ck = vb * 6 * m * m, vb * 6 * n * n, min(vb, _CHUNK)
     buf = getattr(bufs, "arrays", None)
-    if buf is None or buf[0].shape[0] < cap:  # reused: fresh arrays cost a page fault per 4 kB each block
-        buf = bufs.arrays = (np.empty(cap), np.empty((cap, 3), np.float32), np.empty((cap, 3), np.float32))
-        bufs.index = np.empty(cap, np.int64)
-    cos = buf[0][:cap].reshape(vb, 6, m, m)
-    o, d = buf[1], buf[2]
-    cnt = kern["wavelet_rays"](
-        strata.uniforms(lo, hi), lo, hi, m, strata.centres, normals, origins, cos, o, d, bufs.index
-    )
+    if buf is None or buf[0].shape[0] < cap or buf[3].shape[1] < ck:  # reused: fresh arrays fault every 4 kB
+        buf = bufs.arrays = (
+            np.empty(cap), np.empty((cap, 3), np.float32), np.empty((cap, 3), np.float32),
+            np.empty((2, ck, 6, m, m)), np.empty(cap, np.int32), np.empty(t), np.empty(t),
+        )  # fmt: skip
+    cw, o, d, uni, texel, den, num = buf
+    den[:t], num[:t] = 0.0, 0.0
+    first = strata.generator(lo)
+    pcg = np.random.PCG64()  # default_rng's bit generator: one 64-bit draw per double, so advance(cap) skips cap
+    pcg.state = first.bit_generator.state
+    second = np.random.Generator(pcg.advance(cap))
+    cnt = 0
+    for c0 in range(lo, hi, ck):
+        c1 = min(c0 + ck, hi)
+        u = uni[:, : c1 - c0]
+        first.random(out=u[0])
+        second.random(out=u[1])
+        nn6 = (c0 - lo) * 6 * n * n
+        cnt += kern["wavelet_rays"](
+            u, c0, c1, m, strata.centres, normals, origins, strata.omega, n, strata.sub,
+            den[nn6 : nn6 + (c1 - c0) * 6 * n * n], cw[cnt:], texel[cnt:], o[cnt:], d[cnt:], nn6,
+        )  # fmt: skip
     hit = scene.occluded(o[:cnt], d[:cnt], tfar)
     geo = np.empty((vb, 6 * n * n))
-    kern["wavelet_geo"](cos, cnt, bufs.index, hit, strata.omega, unsh, n, strata.sub, geo)
+    kern["wavelet_geo"](cnt, texel, cw, hit, den[:t], unsh.reshape(-1), num[:t], geo.reshape(-1))
     return geo, cnt
 
 
-def encode_rows(kern: dict, x: np.ndarray, size: int, bits: int, row0: int):
+def encode_rows(kern: dict, x: np.ndarray, size: int, bits: int, row0: int, bufs=None, compact: bool = False):
     """Pixel-domain rows x (R, 6 N^2) float64 (overwritten) -> ((rows + row0, cols, q), steps): the bits of
-    ``cube_to_wavelet``, ``quantize`` and ``np.nonzero`` one after the other."""
+    ``cube_to_wavelet``, ``quantize`` and ``np.nonzero`` one after the other; rows int32 (a SparseTransfer's
+    row index), cols int64 (``compact``: the narrowest of int16 / int32 that holds 6 N^2, what the bakes keep
+    until :func:`sparse_rows`: their parts' new pages cost more than the loop).  bufs: a ``threading.local``
+    whose scratch arrays are reused (fresh ones cost a page fault per 4 kB each block); parts are copies."""
     from ..wavelet import value_dtype
 
     r, width = x.shape
-    cap = r * width
-    rows, cols = np.empty(cap, np.int64), np.empty(cap, np.int64)
-    vals, steps = np.empty(cap, value_dtype(bits)), np.empty(r)
-    cnt = kern["encode"](x, size, 0 if bits == 32 else 2 ** (bits - 1) - 1, rows, cols, vals, steps)
-    # Row numbers as int32 (sparse_from_rows' type, a SparseTransfer's row index), converted here in the workers.
-    return ((rows[:cnt] + row0).astype(np.int32), cols[:cnt].copy(), vals[:cnt].copy()), steps
+    cap, dt = r * width, value_dtype(bits)
+    ct = np.dtype(np.int64 if not compact else np.int16 if width <= 1 << 15 else np.int32)
+    scratch = None if bufs is None else getattr(bufs, "encode", None)
+    if scratch is None or scratch[0].shape[0] < cap or scratch[1].dtype != ct or scratch[2].dtype != dt:
+        scratch = (np.empty(cap, np.int32), np.empty(cap, ct), np.empty(cap, dt))
+        if bufs is not None:
+            bufs.encode = scratch
+    rows, cols, vals = scratch
+    steps = np.empty(r)
+    cnt = kern["encode"](x, size, 0 if bits == 32 else 2 ** (bits - 1) - 1, row0, rows, cols, vals, steps)
+    return (rows[:cnt].copy(), cols[:cnt].copy(), vals[:cnt].copy()), steps
 
 
 def _count_columns(cols, counts):
@@ -363,9 +409,9 @@ def sparse_rows(kern: dict, size: int, n_vertices: int, channels: int, bits: int
     m = 6 * size * size
     dt = value_dtype(bits)
     parts = [p for p in parts if len(p[1])]
-    # No copies: encode_rows' parts have these types already.
-    parts = [(p[0].astype(np.int32, copy=False), p[1].astype(np.int64, copy=False), p[2].astype(dt, copy=False))
-             for p in parts]  # fmt: skip
+    # No copies: encode_rows' parts have these types already (columns of any integer type).
+    parts = [(p[0].astype(np.int32, copy=False), p[1] if p[1].dtype.kind == "i" else p[1].astype(np.int64),
+              p[2].astype(dt, copy=False)) for p in parts]  # fmt: skip
     # Parts in one contiguous run per thread: a run's count table is (m,), not one per part (10k parts of a
     # big bake at N 64 would be (10k, 24576) int64), and a run scatters its parts in order with one cursor.
     n_runs = max(1, min(int(threads), len(parts)))
