@@ -6,7 +6,8 @@ the median of the per-round wall ratios, and the median ratio of the CPU times (
 in the timed window: on a machine shared with other jobs the least noisy of the three, and what the bake
 costs beyond Embree's own work).  The target is bake time <= 1.05 x Embree's time (issue 30).  The CPU's
 vector extensions are printed (AVX2 or AVX-512): the bytes must not depend on them, the speed may.  Also:
-how the error against a 16k-ray reference bake falls with rays per vertex.
+one thread's CPU per stage of the bake's blocks (ray making, Embree, exact sums; :func:`stages`), and how
+the error against a 16k-ray reference bake falls with rays per vertex.
 """
 
 from __future__ import annotations
@@ -104,6 +105,44 @@ def _embree_only(rays: int, threads: int = 2) -> dict:
     return {"seconds": time.perf_counter() - t, "cpu_seconds": time.process_time() - c}
 
 
+def stages(rays: int = 1024) -> dict:
+    """One thread's CPU seconds per stage of the shadowed bunny bake's blocks, as the baker runs them: the ray
+    making (``Tracer._block_rays``: planar buffers where the scene reads strided rays), Embree's occluded calls,
+    the exact ray sums; each also as a fraction of Embree's time (what the bake adds per ray beyond Embree)."""
+    from threadpoolctl import threadpool_limits
+
+    from prtkit import sh
+    from prtkit.geometry import RayScene, load_mesh, ray_epsilon
+    from prtkit.transfer import Tracer, hemisphere_pattern, vertex_blocks, vertex_frames
+    from prtkit.transfer.tracing import SHADOW_BLOCK_RAYS, exact_terms, ray_sums
+
+    m = load_mesh(BUNNY)
+    scene = RayScene(m.positions, m.faces)
+    a, b, g = vertex_frames(m.normals, 0)
+    pattern = hemisphere_pattern(rays)
+    eps = ray_epsilon(m.bounds_diagonal())
+    tracer = Tracer(scene, m.positions, m.normals, sh.euler_yxy_matrix(a, b, g), pattern, eps, None)
+    grid = exact_terms(sh.eval_basis(pattern, 4), rays)
+    cpu = dict.fromkeys(("rays", "embree", "sums"), 0.0)
+    with threadpool_limits(1, user_api="blas"):
+        for lo, hi in vertex_blocks(m.n_vertices, rays, SHADOW_BLOCK_RAYS):  # the baker's blocks
+            c0 = time.thread_time()
+            o, d = tracer._block_rays(lo, hi)
+            c1 = time.thread_time()
+            vis = ~scene.occluded(o, d, tracer.tfar).reshape(hi - lo, rays)
+            c2 = time.thread_time()
+            ray_sums(vis, grid, on_grid=True)
+            c3 = time.thread_time()
+            cpu["rays"] += c1 - c0
+            cpu["embree"] += c2 - c1
+            cpu["sums"] += c3 - c2
+    out = {k: {"cpu_s": round(v, 3), "of_embree": round(v / cpu["embree"], 4)} for k, v in cpu.items()}
+    print(f"  one thread's block stages, CPU s (fraction of Embree's): planar rays {bool(tracer._planar)}")
+    for k, v in out.items():
+        print(f"    {k:>7}: {v['cpu_s']:6.3f} s  ({v['of_embree']:.3f})")
+    return out
+
+
 def _embree_child(rays: int) -> dict:
     out = subprocess.run(
         [sys.executable, "-c", _EMBREE_CHILD, str(rays), str(ROOT)],
@@ -165,6 +204,7 @@ def run(rounds: int = 5) -> dict:
         f"  ratio bake / Embree = {ratio:.3f} best, {sb['ratio_median']:.3f} median ({lo:.2f}-{hi:.2f} per round), "
         f"CPU time {sb['cpu_ratio_median']:.3f}  (target <= 1.05: {'met' if ratio <= 1.05 else 'NOT met'})"
     )
+    split = stages(rays)
     conv = _convergence()
     print(f"  error against a 16384-ray bake (relit under {conv['light']}):")
     for r, row in conv["rows"].items():
@@ -180,5 +220,6 @@ def run(rounds: int = 5) -> dict:
         "cpu": cpu_vector_extensions(),
         "mrays_per_s": n_rays / bake / 1e6,
         "peak_rss_mb": max(b["peak_rss_mb"] for b in sb["second"]),
+        "stages": split,
         "convergence": conv,
     }

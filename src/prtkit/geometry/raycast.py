@@ -100,6 +100,17 @@ class RayScene:
             self._face_normal = np.concatenate(parts) if parts else np.zeros((0, 3))
         return self._face_normal
 
+    @property
+    def strided_rays(self) -> bool:
+        """Whether :meth:`occluded` and :meth:`intersect` take writable float32 (N, 3) rays of any strides as
+        they are (embreex reads each ray through the strides; the compact scene's compiled loop is built for
+        contiguous arrays): a tracer may then hand them views of planar (3, N) buffers, with no copy.
+
+        >>> RayScene(np.array([[0.0, 0, 0], [0, 1, 0], [1, 0, 0]]), np.array([[0, 1, 2]])).strided_rays
+        True
+        """
+        return not self.compact
+
     # Single-threaded primitives (the GIL is released inside embreex).
     def _occluded(self, o, d, tfar):
         if self.compact:
@@ -119,7 +130,7 @@ class RayScene:
         >>> s.occluded([[0.0, 0, 1]] * 3, [[0.0, 0, -1]] * 3, tfar=[2.0, 0.5, 2.0], threads=2).tolist()
         [True, False, True]
         """
-        o, d, t = _prep(origins, dirs, tfar)
+        o, d, t = _prep(origins, dirs, tfar, self.strided_rays)
         return _split(lambda s: self._occluded(o[s], d[s], t[s]), len(o), threads, np.concatenate)
 
     def intersect(self, origins, dirs, tfar=None, threads: int = 1):
@@ -130,22 +141,28 @@ class RayScene:
         >>> prim.tolist(), [round(float(x), 5) for x in (u[0], v[0], t[0])]  # the point 0.25 e1 + 0.5 e2, 3 below
         ([0], [0.25, 0.5, 3.0])
         """
-        o, d, t = _prep(origins, dirs, tfar)
+        o, d, t = _prep(origins, dirs, tfar, self.strided_rays)
         parts = _split(lambda s: self._intersect(o[s], d[s], t[s]), len(o), threads, list)
         if isinstance(parts, tuple):
             return parts
         return tuple(np.concatenate([p[i] for p in parts]) for i in range(4))
 
 
-def _prep(origins, dirs, tfar):
-    o = np.ascontiguousarray(origins, dtype=np.float32)
-    d = np.ascontiguousarray(dirs, dtype=np.float32)
+def _prep(origins, dirs, tfar, strided=False):
+    o, d = (_ray_array(a, strided) for a in (origins, dirs))
     if tfar is None:
         t = np.full(len(o), np.inf, dtype=np.float32)
     else:
         # A copy: a full-length tfar comes back from broadcast_to as a read-only view, which embreex refuses.
         t = np.array(np.broadcast_to(np.asarray(tfar, dtype=np.float32), (len(o),)))
     return o, d, t
+
+
+def _ray_array(a, strided: bool) -> np.ndarray:
+    # Writable strided float32 rays pass as they are (no transposing copy of planar buffers); anything
+    # else is made contiguous, as embreex and the compact scene's loop always got it (read-only refused).
+    a = np.asarray(a, dtype=np.float32)
+    return a if strided and a.flags.writeable else np.ascontiguousarray(a)
 
 
 def _split(fn, n: int, threads: int, join):

@@ -42,7 +42,7 @@ from ..geometry.warp_raycast import make_ray_scene
 from ..progress import progress
 from .options import BakeOptions, TransferResult
 from .sampling import hemisphere_pattern, vertex_frames
-from .tracing import Tracer, ray_sums, run_blocks, vertex_albedo, vertex_blocks
+from .tracing import SHADOW_BLOCK_RAYS, Tracer, exact_terms, ray_sums, run_blocks, vertex_albedo, vertex_blocks
 
 #: Memory allowed for caching shadow-ray hits between bounces; beyond it rays are traced again.
 HIT_CACHE_BYTES = 2 << 30
@@ -283,10 +283,11 @@ def _bake_diffuse(
         w = _pattern_weights(ray_weight, pattern[:, 1], C)  # (R, K): the weighted basis, K blocks of n2
         y_local = (w[:, :, None] * y_local[:, None, :]).reshape(len(pattern), -1)
     tracer = Tracer(scene, positions[:n_trace], normals[:n_trace], frames, pattern, eps, opt.max_distance)
-    blocks = vertex_blocks(n_trace, opt.rays)
+    blocks = vertex_blocks(n_trace, opt.rays, SHADOW_BLOCK_RAYS)
     stats.update(rays_per_vertex=opt.rays, ray_epsilon=eps, traced_vertices=n_trace)
 
     cache_ok = bouncing and n_trace * opt.rays * 16 <= HIT_CACHE_BYTES
+    y_grid = exact_terms(y_local, len(y_local))  # ray_sums' rounding, once for every block
 
     def shadow_block(lo, hi):
         if bouncing:
@@ -294,7 +295,7 @@ def _bake_diffuse(
         else:
             vis, hits = tracer.visibility(lo, hi), None
         # Exact sums (not a float32 product, whose rounding follows the block's shape): DiffuseBlocks' bytes.
-        return ray_sums(vis, y_local), (hits if cache_ok else None)
+        return ray_sums(vis, y_grid, on_grid=True), (hits if cache_ok else None)
 
     with progress(n_trace * opt.rays, "shadow rays", unit="ray", quiet=opt.quiet) as bar:
         out = run_blocks(shadow_block, blocks, threads, bar, opt.rays)

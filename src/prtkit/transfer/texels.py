@@ -47,7 +47,7 @@ from ..progress import progress
 from .diffuse import HIT_CACHE_BYTES, unshadowed_transfer
 from .options import BakeOptions, TransferResult
 from .sampling import hemisphere_pattern, vertex_frames
-from .tracing import Tracer, ray_sums, run_blocks, vertex_albedo, vertex_blocks
+from .tracing import SHADOW_BLOCK_RAYS, Tracer, exact_terms, ray_sums, run_blocks, vertex_albedo, vertex_blocks
 
 #: Fraction of a texel's rays that may hit back faces before it counts as buried (Unity's "backface tolerance").
 BACKFACE_TOLERANCE = 0.1
@@ -184,11 +184,23 @@ def texel_origins(mesh: Mesh, texels: Texels, eps: float) -> np.ndarray:
     n = mesh.normals[f]
     p = texels.positions
     dots = np.minimum(0.0, np.einsum("nkj,nkj->nk", p[:, None, :] - v, n))
-    p = p - np.einsum("nk,nk,nkj->nj", texels.bary, dots, n)
-    to_centre = v.mean(1) - texels.positions
+    # sum_k (b_k dots_k) n_k, the terms added in k order and the sum's -0 made +0, then the centroid
+    # ((v0 + v1) + v2) / 3: the bits of the einsum and mean these stand for, in half the time.
+    w = texels.bary * dots
+    lift = w[:, 0, None] * n[:, 0]
+    lift += w[:, 1, None] * n[:, 1]
+    lift += w[:, 2, None] * n[:, 2]
+    lift += 0.0
+    p = p - lift
+    to_centre = (v[:, 0] + v[:, 1]) + v[:, 2]
+    to_centre /= 3
+    to_centre -= texels.positions
     length = np.linalg.norm(to_centre, axis=1)
     ok = length > 0
-    p[ok] += eps * to_centre[ok] / length[ok, None]
+    if ok.all():  # no boolean gathers for the usual case
+        p += eps * to_centre / length[:, None]
+    else:
+        p[ok] += eps * to_centre[ok] / length[ok, None]
     return p
 
 
@@ -310,8 +322,9 @@ def _bake_texels(mesh, texels, opt, blockers, albedo, tolerance) -> TexelTransfe
     pattern = hemisphere_pattern(opt.rays, opt.seed)
     # Exact per-texel sums over rays (tracing.ray_sums): the bytes do not depend on the block or the CPU.
     y_local = sh.eval_basis(pattern, order)
+    y_grid = exact_terms(y_local, len(y_local))  # ray_sums' rounding, once for every block
     tracer = Tracer(scene, org, nrm, sh.euler_yxy_matrix(alpha, beta, gamma), pattern, eps, opt.max_distance)
-    blocks = vertex_blocks(n_trace, opt.rays)
+    blocks = vertex_blocks(n_trace, opt.rays, SHADOW_BLOCK_RAYS)
     cache_ok = bouncing and n_trace * opt.rays * 16 <= HIT_CACHE_BYTES
     R = opt.rays
 
@@ -327,10 +340,11 @@ def _bake_texels(mesh, texels, opt, blockers, albedo, tolerance) -> TexelTransfe
             prim = tracer.scene.intersect(o, d, tracer.tfar)[0]
             vis = (prim < 0).reshape(hi - lo, R)
             idx = np.flatnonzero(prim >= 0)
-            front = tracer.front_facing(prim[idx], d[idx])  # as Tracer.front_hit_rays
+            front = tracer.front_facing(prim[idx], d, rows=idx)  # as Tracer.front_hit_rays
             back = np.bincount(idx[~front] // R, minlength=hi - lo)
             hits = None
-        t_sh = sh.rotate_euler_yxy(ray_sums(vis, y_local), alpha[lo:hi], beta[lo:hi], gamma[lo:hi]) / R
+        s_local = ray_sums(vis, y_grid, on_grid=True)
+        t_sh = sh.rotate_euler_yxy(s_local, alpha[lo:hi], beta[lo:hi], gamma[lo:hi]) / R
         return (rho_all[lo:hi, :, None] * t_sh[:, None, :]).astype(np.float32), back, hits
 
     with progress(n_trace * R, "texel shadow rays", unit="ray", quiet=opt.quiet) as bar:

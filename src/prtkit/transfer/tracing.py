@@ -22,6 +22,10 @@ from . import trace_kernels
 
 #: Rays per work block of the diffuse baker (one Embree call).
 BLOCK_RAYS = 1 << 17
+#: Rays per block of the in-memory vertex and texel bakes' passes: each block's fixed costs (the thread pool's
+#: hand-off, some fifty numpy calls) over twice the rays; measured on the bunny (one thread, 1024 rays), the
+#: CPU beyond Embree's own fell from about 0.50 to 0.42 s (4.8 s of Embree).  Memory: about 40 bytes a ray.
+SHADOW_BLOCK_RAYS = 1 << 18
 
 
 def vertex_albedo(mesh: Mesh, channels: int, override=None) -> np.ndarray:
@@ -103,6 +107,10 @@ class Tracer:
         self.R = pattern.shape[0]
         # Compiled ray making for a large bake (loaded here, on the calling thread, not in the workers).
         self._kernels = trace_kernels.kernels(len(self.origins) * self.R, trace_kernels.MIN_TRACER_RAYS)
+        # A scene that reads strided rays (embreex builds each ray from the arrays it is given) takes the
+        # block's rays as (n, 3) views of planar (3, n) buffers: every pass of the numpy ray making is then
+        # contiguous (writing the interleaved (n, 3) arrays component by component was a third of its time).
+        self._planar = self._kernels is None and bool(getattr(scene, "strided_rays", False))
         self._local = threading.local()
 
     def rays(self, lo, hi):
@@ -142,10 +150,30 @@ class Tracer:
             o3[:, :, i] = org[:, i, None]
         return o, d
 
+    def _fill_planes(self, lo, hi, planes, tmp):
+        # Tracer.rays' arithmetic, each component written to its own contiguous plane: the same bits.
+        f, p, vb, n = self.frames[lo:hi], self._columns, hi - lo, (hi - lo) * self.R
+        o, d, t = planes[0, :, :n], planes[1, :, :n], tmp[:n].reshape(vb, self.R)
+        for i in range(3):
+            di = d[i].reshape(vb, self.R)
+            np.multiply(f[:, i, 0, None], p[0], out=di)
+            np.add(di, np.multiply(f[:, i, 1, None], p[1], out=t), out=di)
+            np.add(di, np.multiply(f[:, i, 2, None], p[2], out=t), out=di)
+        org = self.origins[lo:hi]
+        for i in range(3):
+            np.copyto(o[i].reshape(vb, self.R), org[:, i, None])
+        return o.T, d.T
+
     def _block_rays(self, lo, hi):
         """:meth:`rays` into this thread's reused buffers (valid until its next call): fresh arrays of a
-        block's size cost a page fault per 4 kB on every call, five times the compiled loop's own time."""
+        block's size cost a page fault per 4 kB on every call, five times the compiled loop's own time.
+        For a scene that takes strided rays (``scene.strided_rays``) they are views of planar buffers."""
         n = (hi - lo) * self.R
+        if self._planar:
+            planes = getattr(self._local, "planes", None)
+            if planes is None or planes[0].shape[2] < n:
+                planes = self._local.planes = (np.empty((2, 3, n), np.float32), np.empty(n, np.float32))
+            return self._fill_planes(lo, hi, *planes)
         buf = getattr(self._local, "buf", None)
         if buf is None or buf[0].shape[0] < n:
             buf = self._local.buf = tuple(np.empty(s, np.float32) for s in ((n, 3), (n, 3), (2, n)))
@@ -190,25 +218,33 @@ class Tracer:
         vis = (~hit).reshape(hi - lo, self.R)
         idx = np.flatnonzero(hit)
         p = prim[idx]
-        front = self.front_facing(p, d[idx])
+        dirs = d.T.take(idx, axis=1)  # (3, hits): contiguous rows whether the rays are planar or not
+        front = self._facing(p, dirs)
         idx, p = idx[front], p[front]
-        return vis, idx, p, u[idx], v[idx], d[idx]
+        return vis, idx, p, u[idx], v[idx], dirs.T[front]
 
-    def front_facing(self, prim, dirs):
-        """(N,) bool: whether each ray (dirs (N, 3)) meets the front of its hit triangle prim (N,): n.d < 0,
-        summed in a fixed order as :meth:`rays` (the bits do not depend on the CPU).
+    def front_facing(self, prim, dirs, rows=None):
+        """(N,) bool: whether each ray (dirs (N, 3); with ``rows`` (N,), the rows ``rows`` of dirs) meets the
+        front of its hit triangle prim (N,): n.d < 0 in float64, summed in a fixed order as :meth:`rays`
+        (the bits do not depend on the CPU).
 
         >>> from prtkit.geometry.warp_raycast import make_ray_scene
         >>> scene = make_ray_scene(np.array([[-5.0, 1, -5], [-5, 1, 5], [5, 1, 0]]), np.array([[0, 2, 1]]), "cpu")
         >>> t = Tracer(scene, np.zeros((1, 3)), np.array([[0.0, 1, 0]]), np.eye(3)[None], np.eye(3), 1e-4, None)
-        >>> t.front_facing(np.array([0, 0]), np.array([[0.0, 1, 0], [0, -1, 0]], np.float32)).tolist()
-        [True, False]
+        >>> d = np.array([[0.0, 1, 0], [0, -1, 0]], np.float32)
+        >>> t.front_facing(np.array([0, 0]), d).tolist(), t.front_facing(np.array([0]), d, rows=np.array([1])).tolist()
+        ([True, False], [False])
         """
+        d = np.asarray(dirs).T
+        return self._facing(prim, d if rows is None else d.take(rows, axis=1))
+
+    def _facing(self, prim, dirs):
+        # dirs (3, N): the gathers and products on contiguous rows (a block's rays are often planar).
         cols = getattr(self, "_normal_columns", None)
         if cols is None:  # the face normals by component: three 1-D gathers instead of one of (N, 3) rows
             fn = self.scene.face_normal
             cols = self._normal_columns = tuple(np.ascontiguousarray(fn[:, k]) for k in range(3))
-        return (cols[0][prim] * dirs[:, 0] + cols[1][prim] * dirs[:, 1]) + cols[2][prim] * dirs[:, 2] < 0
+        return (cols[0].take(prim) * dirs[0] + cols[1].take(prim) * dirs[1]) + cols[2].take(prim) * dirs[2] < 0
 
     def hits(self, lo, hi):
         """Visibility (vb, R) and front hits (owner vertex, prim, u, v), owners ascending.
@@ -277,7 +313,7 @@ def exact_terms(basis: np.ndarray, terms: int) -> np.ndarray:
     return np.ldexp(np.rint(np.ldexp(b, s)), -s)
 
 
-def ray_sums(vis: np.ndarray, basis: np.ndarray) -> np.ndarray:
+def ray_sums(vis: np.ndarray, basis: np.ndarray, *, on_grid: bool = False) -> np.ndarray:
     """Each vertex's sum of the ``basis`` rows (R, K) of its visible rays, ``vis`` (V, R): (V, K) float64.
 
     The sum is exact: the basis is first rounded to a fixed-point grid (:func:`exact_terms`) on which
@@ -290,19 +326,25 @@ def ray_sums(vis: np.ndarray, basis: np.ndarray) -> np.ndarray:
     changed with the block it was traced in.  Every diffuse baker (in memory, streamed, distributed)
     sums with this.
 
+    ``on_grid=True``: ``basis`` is ``exact_terms(basis, R)`` already, used as it is (a baker rounds its
+    basis once, not once per block; rounding a rounded basis again need not leave it unchanged).
+
     Examples
     --------
     >>> import numpy as np
-    >>> from prtkit.transfer.tracing import ray_sums
+    >>> from prtkit.transfer.tracing import exact_terms, ray_sums
     >>> vis = np.array([[True, False, True], [False, False, False]])
-    >>> ray_sums(vis, np.array([[1.0, 2.0], [10.0, 20.0], [100.0, 200.0]])).tolist()
+    >>> b = np.array([[1.0, 2.0], [10.0, 20.0], [100.0, 200.0]])
+    >>> ray_sums(vis, b).tolist()
     [[101.0, 202.0], [0.0, 0.0]]
+    >>> bool(np.array_equal(ray_sums(vis, exact_terms(b, 3), on_grid=True), ray_sums(vis, b)))
+    True
     """
     v = np.asarray(vis, dtype=bool)
     b = np.asarray(basis, dtype=np.float64)
     if v.ndim != 2 or b.ndim != 2 or v.shape[1] != b.shape[0]:
         raise ValueError(f"ray_sums: expected vis (V, R) and basis (R, K), got {v.shape} and {b.shape}")
-    return v.astype(np.float64) @ exact_terms(b, b.shape[0])
+    return v.astype(np.float64) @ (b if on_grid else exact_terms(b, b.shape[0]))
 
 
 def vertex_blocks(n_vertices: int, rays: int, block_rays: int = BLOCK_RAYS) -> list[tuple[int, int]]:
