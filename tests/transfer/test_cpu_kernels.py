@@ -37,6 +37,9 @@ from prtkit.transfer import GlossyMaterial
 plane = grid_plane(6)
 ball = icosphere(1, radius=0.4, center=(0, 0.5, 0))
 h = hashlib.sha256()
+# the vertex frames in float64 (a stacked 3 x 3 matmul here fused multiply-adds by OpenBLAS kernel)
+from prtkit import sh
+h.update(sh.euler_yxy_matrix(*np.random.default_rng(5).uniform(-4, 4, (3, 100000))).tobytes())
 for mode in ("shadowed", "interreflected"):
     opt = BakeOptions(mode=mode, order=4, rays=37, bounces=1, channels=3, seed=3, quiet=True)
     bake = bake_mesh(plane, opt, blockers=[ball])
