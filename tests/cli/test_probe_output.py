@@ -198,7 +198,7 @@ def test_a_runtime_warning_is_dropped_after_a_failure_and_shown_after_a_success(
 
 # ----------------------------------------------------------------------- 2. interrupted writes
 
-RUNS = 20
+RUNS = 8  # each moment (0, 4, 8, 12 ms after the temporary file) twice: a whole prtkit process (2-3 s) a run
 
 
 @pytest.fixture(scope="module")
@@ -448,7 +448,7 @@ def test_a_streamed_bake_signalled_as_it_writes_keeps_its_checkpoint_or_exits_0(
     assert r.returncode == 0, r.stderr
     ref = (tmp_path / "ref.npz").read_bytes()
     seen = {0: 0, 143: 0}
-    for run in range(RUNS // 2):
+    for run in range(10):  # the first stop is also resumed
         folder = tmp_path / f"run{run}"
         folder.mkdir()
         out = folder / "out.npz"

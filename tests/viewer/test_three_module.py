@@ -18,12 +18,13 @@ test_viewer_ldprt.py): over the object mean |d| < 3/255 and p99 < 20/255, the ba
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import http.server
+import io
 import re
 import shutil
 import subprocess
-import sys
 import threading
 from pathlib import Path
 
@@ -32,8 +33,8 @@ import pytest
 import trimesh
 
 from browser import CHROMIUM, NODE, VIEWER, read_png, run_page
-from hostile import run_prtkit
 from meshes import grid_plane
+from prtkit.cli import main as prtkit_main
 from prtkit.geometry import finish_mesh
 from prtkit.geometry.mesh import combine
 from prtkit.kinds.ldprt.glb import save_ldprt_glb
@@ -88,6 +89,13 @@ needs_page = pytest.mark.skipif(
 )
 
 
+def _prtkit(args) -> None:
+    """``prtkit ARGS`` run by its entry point in this process (the same parse and code, no 2 s of start-up)."""
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert prtkit_main([str(a) for a in args]) == 0, (args, err.getvalue())
+
+
 def _bumpy_ball(path: Path) -> None:
     """An icosphere stretched and with a bump, so that the camera, the light and the shadows all show."""
     m = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
@@ -117,8 +125,7 @@ def site(tmp_path_factory):
         ["light", "venice_sunset", "--order", "3", "-o", data / "venice.json", "-q"],
         ["light", "--sun", "0.6,0.5,0.6", "--order", "3", "-o", data / "sun.json", "-q"],
     ):  # fmt: skip
-        r = run_prtkit(args)
-        assert r.returncode == 0, (args, r.stderr)
+        _prtkit(args)
     pos, faces, skin = bending_tube(rings=20, around=16, n_joints=4)
     sh = bake_mesh(finish_mesh("tube", pos, faces), BakeOptions(mode="shadowed", order=3, rays=64, max_distance=0.3))
     save_ldprt_glb(data / "tube.glb", fit_ldprt(sh, 2, iterations=10), skin)
@@ -227,33 +234,10 @@ def test_three_module_example_renders_like_prtkit_render(site, server):
         + [(name, "wavelet.glb", "venice.exr", (rot[0] - turn, *rot[1:]), 30 - turn,
             ["--terms", str(k), "--weighting", "area"]) for name, rot, k, turn in WAVELET]
     )  # fmt: skip
-    renders = [
-        subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "prtkit",
-                "render",
-                str(data / bake),
-                "--light",
-                str(data / light),
-                f"--camera={yaw},15",
-                f"--rotate-light={','.join(map(str, rot))}",
-                *extra,
-                "--background",
-                "0,0,0",
-                "--size",
-                f"{SIZE}x{SIZE}",
-                "-q",
-                "-o",
-                str(t / f"ref_{name}.png"),
-            ],
-            capture_output=True,
-            text=True,
-        )  # fmt: skip
-        for name, bake, light, rot, yaw, extra in jobs
-    ]
-    assert all(p.returncode == 0 for p in renders), [p.stderr for p in renders]
+    for name, bake, light, rot, yaw, extra in jobs:
+        _prtkit(["render", data / bake, "--light", data / light, f"--camera={yaw},15",
+                 f"--rotate-light={','.join(map(str, rot))}", *extra, "--background", "0,0,0",
+                 "--size", f"{SIZE}x{SIZE}", "-q", "-o", t / f"ref_{name}.png"])  # fmt: skip
     shots = [
         {"name": name, "url": f"{server}/viewer/examples/three-prt.html?model=/data/{bake}&light=/data/{light}"
          f"&rot={','.join(map(str, rot))}"}
@@ -441,8 +425,7 @@ def dynamic_site(site):
                 (t / f"dyn_{shadows}_rot.npz", t / "sky_rot.json"))  # fmt: skip
         for out, light in runs:
             args = ["animate", t / "scene.glb", "--light", light, *common, "--shadows", shadows, "-o", out]
-            r = run_prtkit(args, timeout=600)
-            assert r.returncode == 0, (shadows, out, r.stderr)
+            _prtkit(args)
     return t, data, plane
 
 

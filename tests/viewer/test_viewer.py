@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import functools
 import http.client
 import json
 import os
@@ -24,6 +25,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -400,29 +402,32 @@ def write_glossy_vectors(path: Path) -> None:
     """
     from prtkit.transfer import GlossyMaterial
 
+    # sh.phong rebuilds its 2048-node rule per non-integer exponent (~1 s, 48 times): once here, the same bits.
+    nodes = functools.cache(np.polynomial.legendre.leggauss)
     cases = []
-    for lobe in ("phong", "blinn"):
-        for e in (0, 0.5, 1, 2.5, 4, 8, 16, 33.3, 64, 65, 100, 256.5, 1000, 4000, 1e6):
-            for order in (1, 3, 4, 5, 6, 8):
-                meta = {
-                    "type": "glossy",
-                    "lobe": lobe,
-                    "exponent": e,
-                    "diffuse": 0.25 if order % 2 else [0.1, 0.2, 0.3],
-                    "specular": [0.5, 0.4, 0.3],
-                }
-                m = GlossyMaterial.from_meta(meta)
-                cases.append(
-                    {
-                        "meta": meta,
-                        "order": order,
-                        "phong_exponent": m.phong_exponent,
-                        "lobe_factors": m.lobe_factors(order).tolist(),
-                        "diffuse_factors": m.diffuse_factors(order).tolist(),
-                        "diffuse": list(m.diffuse),
-                        "specular": list(m.specular),
+    with mock.patch.object(np.polynomial.legendre, "leggauss", lambda n: tuple(a.copy() for a in nodes(n))):
+        for lobe in ("phong", "blinn"):
+            for e in (0, 0.5, 1, 2.5, 4, 8, 16, 33.3, 64, 65, 100, 256.5, 1000, 4000, 1e6):
+                for order in (1, 3, 4, 5, 6, 8):
+                    meta = {
+                        "type": "glossy",
+                        "lobe": lobe,
+                        "exponent": e,
+                        "diffuse": 0.25 if order % 2 else [0.1, 0.2, 0.3],
+                        "specular": [0.5, 0.4, 0.3],
                     }
-                )
+                    m = GlossyMaterial.from_meta(meta)
+                    cases.append(
+                        {
+                            "meta": meta,
+                            "order": order,
+                            "phong_exponent": m.phong_exponent,
+                            "lobe_factors": m.lobe_factors(order).tolist(),
+                            "diffuse_factors": m.diffuse_factors(order).tolist(),
+                            "diffuse": list(m.diffuse),
+                            "specular": list(m.specular),
+                        }
+                    )
     good = {"type": "glossy", "lobe": "phong", "exponent": 8, "diffuse": 0.5, "specular": 0.5}
     refused = [
         {**good, "type": "diffuse"},
@@ -465,6 +470,11 @@ def test_js_sh_rotation_glossy_factors_and_cpca_match_python(tmp_path):
 
 
 # ------------------------------------------------------------------ in the browser
+
+
+def _flags(options: dict) -> list[str]:
+    """``{"rays": "16"}`` -> ``["--rays", "16"]``."""
+    return [w for k, v in options.items() for w in (f"--{k}", v)]
 
 
 def _object_depth(bake_path, camera_arg: str, size: int):
@@ -542,84 +552,23 @@ def test_viewer_in_browser(tmp_path):
     t_start = time.monotonic()
     size = 256
     bake = tmp_path / "bunny.glb"
-    subprocess.run(
-        PRTKIT
-        + [
-            "bake",
-            str(BUNNY),
-            "-o",
-            str(bake),
-            "--mode",
-            "interreflected",
-            "--order",
-            "4",
-            "--rays",
-            "16",
-            "--channels",
-            "3",
-            "--store-all",
-        ],
-        check=True,
-        capture_output=True,
-    )
-    # CPCA-compressed copies of the diffuse bake (its interreflected mode), drawn from the compressed form
-    # (compressed while the glossy bake runs).
+    # Every prtkit command runs by its entry point in this process (the same parse and code as python -m prtkit,
+    # without a process start-up and its imports, 1-3 s each, 19 times).
+    diffuse = {"mode": "interreflected", "order": "4", "rays": "16", "channels": "3"}
+    assert cli_main(["bake", str(BUNNY), "-o", str(bake), *_flags(diffuse), "--store-all", "-q"]) == 0
+    # CPCA-compressed copies of the diffuse bake (its interreflected mode), drawn from the compressed form.
     compressed = {name: tmp_path / f"{name}{suffix}" for name, (_, suffix) in COMPRESSED.items()}
-    compressing = [
-        children.start(
-            PRTKIT
-            + [
-                "compress",
-                str(bake),
-                "-o",
-                str(compressed[name]),
-                "--clusters",
-                str(CPCA_CLUSTERS),
-                "--pca",
-                str(CPCA_PCA),
-                "--bits",
-                str(bits),
-                "--quiet",
-            ],
-            stderr=subprocess.PIPE,
-        )
-        for name, (bits, _) in COMPRESSED.items()
-    ]
+    for name, (bits, _) in COMPRESSED.items():
+        cpca = {"clusters": str(CPCA_CLUSTERS), "pca": str(CPCA_PCA), "bits": str(bits)}
+        assert cli_main(["compress", str(bake), "-o", str(compressed[name]), *_flags(cpca), "--quiet"]) == 0
     # A glossy bake (transfer matrices, docs/glossy.md) as .npz, which the server converts to .glb in memory.
     glossy = tmp_path / "glossy.npz"
-    subprocess.run(
-        PRTKIT
-        + [
-            "bake",
-            str(BUNNY),
-            "-o",
-            str(glossy),
-            "--material",
-            "glossy",
-            "--mode",
-            "shadowed",
-            "--order",
-            "4",
-            "--rays",
-            "16",
-            "--lobe",
-            GLOSSY_LOBE,
-            "--diffuse",
-            "0.3",
-            "--specular",
-            "0.6",
-            "--quiet",
-        ],
-        check=True,
-        capture_output=True,
-    )
+    lobe = {"material": "glossy", "mode": "shadowed", "order": "4", "rays": "16", "lobe": GLOSSY_LOBE}
+    lobe.update(diffuse="0.3", specular="0.6")
+    assert cli_main(["bake", str(BUNNY), "-o", str(glossy), *_flags(lobe), "--quiet"]) == 0
     sun, glossy_sun = tmp_path / "sun.json", tmp_path / "glossy_sun.json"
     for path, direction in ((sun, "1,0,0"), (glossy_sun, GLOSSY_SUN)):
-        subprocess.run(
-            PRTKIT + ["light", "--sun", direction, "--intensity", "0.8", "--order", "4", "-o", str(path), "-q"],
-            check=True,
-            capture_output=True,
-        )
+        assert cli_main(["light", "--sun", direction, "--intensity", "0.8", "--order", "4", "-o", str(path), "-q"]) == 0
     broken = {
         "garbage": tmp_path / "garbage.glb",
         "truncated": tmp_path / "truncated.glb",
@@ -654,7 +603,7 @@ def test_viewer_in_browser(tmp_path):
     }
     out = tmp_path / "shots"
     out.mkdir()
-    # References from prtkit render, started now to run alongside the browser.
+    # References from prtkit render.
     refs = {
         "env_default": ["--light", str(HDRI), "--camera=30,15", "--exposure=-1"],
         "env_rotated": [
@@ -690,28 +639,12 @@ def test_viewer_in_browser(tmp_path):
                 "0,0,0",
                 f"--exposure={GLOSSY_EXPOSURE[light_name]}",
             ]
-    for p in compressing:
-        assert p.wait(timeout=60) == 0, f"prtkit compress: {p.stderr.read().decode()}"
     for name, path in compressed.items():
         refs[f"{name}_default"] = [str(path), "--light", str(HDRI), "--camera=30,15", "--exposure=-1"]
         refs[f"{name}_rotated"] = refs[f"{name}_default"] + ["--rotate-light=60,20,0"]
-    renders = {
-        k: children.start(
-            PRTKIT
-            + [
-                "render",
-                *([] if k.startswith(("glossy", "cpca")) else [str(bake)]),
-                *a,
-                "--size",
-                f"{size}x{size}",
-                "-q",
-                "-o",
-                str(out / f"ref_{k}.png"),
-            ],
-            stderr=subprocess.PIPE,
-        )
-        for k, a in refs.items()
-    }
+    for k, a in refs.items():
+        on = [] if k.startswith(("glossy", "cpca")) else [str(bake)]
+        assert cli_main(["render", *on, *a, "--size", f"{size}x{size}", "-q", "-o", str(out / f"ref_{k}.png")]) == 0, k
 
     main_proc, main_url = start_view([str(bake), "--light", str(HDRI)])
     servers = [vs.ViewerServer(bake, sun, port=0).start(), vs.ViewerServer(glossy, glossy_sun, port=0).start()]
@@ -746,8 +679,6 @@ def test_viewer_in_browser(tmp_path):
     assert r.returncode == 0, f"e2e.mjs failed:\n{r.stdout[-3000:]}\n{r.stderr[-4000:]}"
     assert rc == 0, err
     results = json.loads((out / "results.json").read_text())
-    for k, p in renders.items():
-        assert p.wait(timeout=60) == 0, f"prtkit render {k}: {p.stderr.read().decode()}"
 
     # (1) Screenshots against prtkit render, over the object's pixels.
     # (The glossy bake has the same mesh, so the diffuse bake gives its masks too.)
