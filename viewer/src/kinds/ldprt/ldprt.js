@@ -3,6 +3,8 @@
 // attributes that three.js's GLTFLoader exposes into the lobe texture of prt_ldprt.vert,
 // exactly as prtkit.render.ldprt_gl.LdprtGpuMesh packs it.
 import { ViewerError } from "../../core/errors.js";
+import { glbChunks } from "../../core/glb.js";
+import { UNDECODED } from "../wavelet/wavelet_glb.js";
 
 /** Highest SH order prt_ldprt.vert takes (its PRT_ORDER range). */
 export const LDPRT_MAX_ORDER = 8;
@@ -65,6 +67,8 @@ export function readLdprtGlb(buf, name) {
   const x = ldprtExtras(buf);
   const bad = (/** @type {string} */ msg) => new ViewerError("Unusable prtkit metadata", `${name}: ${msg}`);
   if (!x) throw bad("not an LDPRT .glb (no extras.prtkit with basis ldprt)");
+  const packed = UNDECODED.find((e) => (glbChunks(buf)?.json?.extensionsUsed ?? []).includes(e));
+  if (packed) throw bad(`compressed with ${packed}, which the viewer does not decode (prtkit relight and render read it)`);
   const order = Number(x.order), lobes = Number(x.lobes), channels = Number(x.channels);
   if (!Number.isInteger(order) || order < 1 || order > LDPRT_MAX_ORDER) throw bad(`order ${JSON.stringify(x.order)}: the viewer draws LDPRT orders 1..${LDPRT_MAX_ORDER}`);
   if (!Number.isInteger(lobes) || lobes < 1 || lobes > LDPRT_MAX_LOBES) throw bad(`lobes ${JSON.stringify(x.lobes)}: expected 1..${LDPRT_MAX_LOBES}`);

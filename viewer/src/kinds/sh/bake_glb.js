@@ -14,6 +14,8 @@
 import * as THREE from "three";
 import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
 import { ViewerError } from "../../core/errors.js";
+import { glbChunks } from "../../core/glb.js";
+import { UNDECODED } from "../wavelet/wavelet_glb.js";
 import { clusterTables, vertexTexels } from "../../math/cpca.js";
 import { materialFromMeta } from "../../math/glossy.js";
 import { dequantInPlace, dequantOf } from "../../math/glossy_quant.js";
@@ -96,6 +98,9 @@ function findObject(root, pred) {
  * @returns {Promise<Bake>}
  */
 export async function readBake(buffer, name) {
+  // GLTFLoader's own error for these names no extension ("No DRACOLoader instance provided").
+  const packed = UNDECODED.find((e) => (glbChunks(buffer)?.json?.extensionsUsed ?? []).includes(e));
+  if (packed) throw new ViewerError(`${name} is compressed with ${packed}`, `The viewer does not decode ${packed} (prtkit relight and render read it).`);
   let gltf;
   try {
     gltf = await new GLTFLoader().parseAsync(buffer, "");

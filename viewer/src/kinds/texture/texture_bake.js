@@ -14,8 +14,12 @@
 // layer c * Q + q holding coefficients 4q..4q+3 of channel c as half floats
 // (rounded to nearest even from the float32 value, as numpy's astype(float16)),
 // rows top first (glTF's v down = GL's t).
+// The mesh's accessors are read by ../wavelet/wavelet_glb.js's accessorReader (any byteStride and component
+// type, normalised integers) and placed by the node (quantize's translation and scale), so a file that
+// glTF-Transform rewrote reads as prtkit reads it; Draco and meshopt data is refused by name.
 import * as THREE from "three";
 import { ViewerError } from "../../core/errors.js";
+import { UNDECODED, accessorReader, placeMesh } from "../wavelet/wavelet_glb.js";
 
 export const TEXTURE_FORMAT = "prtkit-texture-bake";
 /** The material extension of the texture layout (prtkit.kinds.texture.glb.EXTENSION). */
@@ -131,25 +135,6 @@ function fromBase64(text) {
   return out;
 }
 
-/**
- * Copy of accessor `i` (the layouts prtkit writes: tightly packed, FLOAT or UNSIGNED_INT).
- * @param {any} json @param {Uint8Array | null} bin @param {number} i @param {number} comps
- * @param {boolean} integer whether the accessor must be UNSIGNED_INT (else FLOAT)
- * @returns {Float32Array | Uint32Array}
- */
-function accessor(json, bin, i, comps, integer) {
-  const a = json.accessors?.[i];
-  const v = a && json.bufferViews?.[a.bufferView];
-  if (!a || !v || !bin) throw new ViewerError("Unusable texture bake", `accessor ${i} is missing`);
-  const off = bin.byteOffset + (v.byteOffset || 0) + (a.byteOffset || 0);
-  const n = a.count * comps;
-  if (a.componentType === (integer ? 5125 : 5126)) {
-    const bytes = bin.buffer.slice(off, off + 4 * n);
-    return integer ? new Uint32Array(bytes) : new Float32Array(bytes);
-  }
-  throw new ViewerError("Unusable texture bake", `accessor ${i}: component type ${a.componentType} is not read`);
-}
-
 /** @param {unknown} v @param {number} n @returns {v is number[]} */
 const numbers = (v, n) => Array.isArray(v) && v.length === n && v.every((x) => typeof x === "number" && Number.isFinite(x));
 
@@ -226,6 +211,8 @@ export async function readTextureBake(buffer, name) {
   const found = textureInfo(json);
   if (!found) throw new ViewerError("Not a texture bake", `${name}: materials[0].extensions.${TEXTURE_EXTENSION}.format`);
   const info = found.info;
+  const packed = UNDECODED.find((e) => (json.extensionsUsed ?? []).includes(e));
+  if (packed) throw new ViewerError("Unusable texture bake", `${name}: compressed with ${packed}, which the viewer does not decode (prtkit relight and render read it)`);
   const order = info.order, channels = info.channels, quads = Math.ceil((order * order) / 4);
   if (!Number.isInteger(order) || order < 1 || order > 16 || (channels !== 1 && channels !== 3)) throw new ViewerError("Unusable texture bake", `${name}: order ${order}, channels ${channels}`);
   const [width, height] = Array.isArray(info.texture_size) ? info.texture_size : [0, 0];
@@ -235,10 +222,17 @@ export async function readTextureBake(buffer, name) {
     ? await legacyLayers(info, name, layers, width, height)
     : await extensionLayers(json, bin, info, name, channels, order * order, width, height);
   const prim = json.meshes?.[0]?.primitives?.[0];
-  const positions = /** @type {Float32Array} */ (accessor(json, bin, prim.attributes.POSITION, 3, false));
-  const uvs = /** @type {Float32Array} */ (accessor(json, bin, prim.attributes.TEXCOORD_0, 2, false));
-  const indices = /** @type {Uint32Array} */ (accessor(json, bin, prim.indices, 1, true));
+  const bad = (/** @type {string} */ m) => new ViewerError("Unusable texture bake", `${name}: ${m}`);
+  if (!prim || !bin) throw bad("no mesh primitive or no BIN chunk");
+  // A glTF tool may interleave (byteStride), quantise (normalised integers, a node scale) or renumber the mesh.
+  const read = accessorReader(json, buffer.slice(bin.byteOffset, bin.byteOffset + bin.byteLength), bad);
+  const positions = Float32Array.from(read(prim.attributes?.POSITION, 3).values);
+  const uvs = Float32Array.from(read(prim.attributes?.TEXCOORD_0, 2).values);
+  const indices = Uint32Array.from(read(prim.indices, 1).values);
   const nVertices = positions.length / 3;
+  if (uvs.length !== 2 * nVertices) throw bad("TEXCOORD_0 must hold one uv per POSITION");
+  if (indices.some((i) => i >= nVertices)) throw bad("an index lies outside the vertices");
+  placeMesh(json, positions, bad);
   // Bounding sphere as prtkit.render.gl.bounding_sphere: box centre, farthest vertex.
   const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
   for (let v = 0; v < nVertices; v++) for (let k = 0; k < 3; k++) {
