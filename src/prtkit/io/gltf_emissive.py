@@ -42,6 +42,7 @@ import pygltflib as g
 from ..errors import InputError
 from .emissive_texture import sample_texture, texture_image
 from .gltf import gltf_index, read_accessor
+from .gltf_indices import read_faces
 from .gltf_scene import GltfScene
 
 STRENGTH = "KHR_materials_emissive_strength"
@@ -141,7 +142,7 @@ def _corner_emission(path, gltf, prim, mesh_index: int, material: int, radiance,
     uv = _texcoords(path, gltf, prim, mesh_index, set_index, n, cache)
     per_vertex = radiance[None, :] * sample_texture(image, uv, wrap, nearest)
     if prim.indices is not None:
-        faces = read_accessor(gltf, path, prim.indices, cache).astype(np.int64).reshape(-1, 3)
+        faces = read_faces(gltf, path, prim.indices, cache)
     else:
         faces = np.arange(n - n % 3).reshape(-1, 3)
     if faces.size and (faces.min() < 0 or faces.max() >= n):

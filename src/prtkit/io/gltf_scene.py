@@ -28,6 +28,7 @@ import numpy as np
 
 from ..errors import InputError
 from .gltf import gltf_index, load_gltf, read_accessor
+from .gltf_indices import read_faces
 from .gltf_nodes import node_matrix
 
 PATHS = ("translation", "rotation", "scale")
@@ -325,10 +326,7 @@ def read_mesh_local(scene: GltfScene, mesh_index: int) -> tuple[np.ndarray, np.n
         if pos.ndim != 2 or pos.shape[1] != 3 or not np.all(np.isfinite(pos)):
             raise InputError(p, f"mesh {mesh_index}: POSITION must be finite VEC3")
         if prim.indices is not None:
-            idx = read_accessor(gltf, p, prim.indices, cache)
-            if idx.ndim != 1 or idx.size % 3 or not np.issubdtype(idx.dtype, np.integer):
-                raise InputError(p, f"mesh {mesh_index}: indices must be integer SCALARs, a multiple of 3")
-            faces = idx.astype(np.int64).reshape(-1, 3)
+            faces = read_faces(gltf, p, prim.indices, cache, f"mesh {mesh_index}: indices")
         else:
             faces = np.arange(len(pos) - len(pos) % 3).reshape(-1, 3)
         if faces.size and (faces.min() < 0 or faces.max() >= len(pos)):

@@ -22,6 +22,7 @@ from ...errors import InputError
 from ...io.atomic import atomic_path
 from ...io.glb_builder import GlbBuilder
 from ...io.gltf import load_gltf, read_accessor
+from ...io.gltf_indices import read_faces
 from ...io.gltf_nodes import mesh_similarity
 from ...limits import check_limit
 from ...sh import MAX_LOBES, MAX_ORDER
@@ -205,7 +206,7 @@ def load_ldprt_glb(path) -> LdprtBake:
     uvs = get("TEXCOORD_0", 2, v) if meta.get("frame") == "uv" else None
     if prim.indices is None:
         raise InputError(p, "the LDPRT mesh has no indices")
-    faces = read_accessor(gltf, p, prim.indices, cache).astype(np.int64).reshape(-1, 3)
+    faces = read_faces(gltf, p, prim.indices, cache)
     b = LdprtBake(
         pos,
         nrm,

@@ -15,6 +15,7 @@ from ...geometry.mesh import angle_weighted_normals, check_mesh
 from ...io.atomic import atomic_path
 from ...io.glb_builder import GlbBuilder
 from ...io.gltf import load_gltf, read_accessor
+from ...io.gltf_indices import read_faces
 from ...io.gltf_nodes import mesh_similarity
 from ...io.vec4 import pack_vec4
 from ...limits import check_limit
@@ -178,12 +179,9 @@ def _read_bake(gltf, p: Path) -> Bake:
         raise InputError(p, "mesh primitive needs POSITION and indices")
     pos = read_accessor(gltf, p, attrs.POSITION, cache)
     nrm = read_accessor(gltf, p, attrs.NORMAL, cache) if attrs.NORMAL is not None else None
-    idx = read_accessor(gltf, p, prim.indices, cache)
+    faces = read_faces(gltf, p, prim.indices, cache)
     if pos.ndim != 2 or pos.shape[1] != 3 or (nrm is not None and nrm.shape != pos.shape):
         raise InputError(p, "POSITION and NORMAL must be VEC3 of one count")
-    if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer) or idx.size % 3:
-        raise InputError(p, "indices must be integer SCALARs, 3 per triangle")
-    faces = idx.astype(np.int64).reshape(-1, 3)
     n2 = order * order
     meta = dict(meta)
     per = n2 * n2 if isinstance(meta.get("material"), dict) and meta["material"].get("type") == "glossy" else n2

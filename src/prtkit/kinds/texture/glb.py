@@ -45,6 +45,7 @@ from ...errors import InputError
 from ...io.atomic import atomic_path
 from ...io.glb_builder import GlbBuilder
 from ...io.gltf import gltf_index, load_gltf, read_accessor, view_bytes
+from ...io.gltf_indices import read_faces
 from ...io.gltf_nodes import mesh_similarity
 from ...limits import check_limit
 from ...transfer import ORDER
@@ -350,7 +351,7 @@ def load_texture_glb(path) -> TextureBake:
     pos = read_accessor(gltf, p, prim.attributes.POSITION, cache).astype(np.float64)
     nrm = read_accessor(gltf, p, prim.attributes.NORMAL, cache).astype(np.float64)
     uvs = read_accessor(gltf, p, prim.attributes.TEXCOORD_0, cache).astype(np.float64)
-    faces = read_accessor(gltf, p, prim.indices, cache).astype(np.int64).reshape(-1, 3)
+    faces = read_faces(gltf, p, prim.indices, cache)
     sim = mesh_similarity(gltf, p, 0)  # as the SH reader: the node's similarity, or one line refusing it
     if sim is not None:
         pos, nrm = sim.apply(pos, nrm)

@@ -32,6 +32,7 @@ from ...errors import InputError
 from ...io.atomic import atomic_path
 from ...io.glb_builder import GlbBuilder
 from ...io.gltf import buffer_bytes, load_gltf, read_accessor
+from ...io.gltf_indices import read_faces
 from ...io.gltf_nodes import mesh_similarity
 from ...limits import check_limit
 from ...wavelet import BITS, SparseTransfer, check_cube_size, value_dtype
@@ -232,11 +233,9 @@ def read_bake_mesh(gltf, p: Path, prim, what: str, cache: dict) -> tuple:
         raise InputError(p, f"the {what} bake's mesh needs POSITION, NORMAL and indices")
     pos = read_accessor(gltf, p, prim.attributes.POSITION, cache)
     nrm = read_accessor(gltf, p, prim.attributes.NORMAL, cache)
-    idx = read_accessor(gltf, p, prim.indices, cache)
+    idx = read_faces(gltf, p, prim.indices, cache).ravel()
     if pos.ndim != 2 or pos.shape[1] != 3 or nrm.shape != pos.shape:
         raise InputError(p, "POSITION and NORMAL must be VEC3, one NORMAL per POSITION")
-    if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer) or idx.size % 3:
-        raise InputError(p, "indices must be integer SCALARs, 3 per triangle")
     return pos, nrm, idx, sim
 
 

@@ -19,7 +19,7 @@
 // glTF-Transform rewrote reads as prtkit reads it; Draco and meshopt data is refused by name.
 import * as THREE from "three";
 import { ViewerError } from "../../core/errors.js";
-import { UNDECODED, accessorReader, placeMesh } from "../wavelet/wavelet_glb.js";
+import { UNDECODED, accessorReader, placeMesh, readIndices } from "../wavelet/wavelet_glb.js";
 
 export const TEXTURE_FORMAT = "prtkit-texture-bake";
 /** The material extension of the texture layout (prtkit.kinds.texture.glb.EXTENSION). */
@@ -228,7 +228,7 @@ export async function readTextureBake(buffer, name) {
   const read = accessorReader(json, buffer.slice(bin.byteOffset, bin.byteOffset + bin.byteLength), bad);
   const positions = Float32Array.from(read(prim.attributes?.POSITION, 3).values);
   const uvs = Float32Array.from(read(prim.attributes?.TEXCOORD_0, 2).values);
-  const indices = Uint32Array.from(read(prim.indices, 1).values);
+  const indices = readIndices(prim.indices, read, bad);
   const nVertices = positions.length / 3;
   if (uvs.length !== 2 * nVertices) throw bad("TEXCOORD_0 must hold one uv per POSITION");
   if (indices.some((i) => i >= nVertices)) throw bad("an index lies outside the vertices");

@@ -98,6 +98,18 @@ export function readWaveletGlb(buf, name) {
 }
 
 /**
+ * A primitive's indices as glTF 2.0 (3.7.2.1) allows them: SCALAR UNSIGNED_BYTE/SHORT/INT, not normalised (read
+ * as normalised they would all be 0, a wrong mesh with no error); as prtkit.io.gltf_indices.read_faces.
+ * @param {unknown} i accessor index @param {ReturnType<typeof accessorReader>} reader @param {(m: string) => Error} bad
+ */
+export function readIndices(i, reader, bad) {
+  const r = reader(i, 1);
+  if (r.normalized || ![5121, 5123, 5125].includes(r.componentType)) throw bad(`indices: accessor ${String(i)} is not unsigned integers`);
+  if (r.count % 3) throw bad(`indices: ${r.count} indices are not 3 per triangle`);
+  return Uint32Array.from(r.values);
+}
+
+/**
  * The bake primitive's POSITION, NORMAL (VEC3, as stored) and indices, checked, the node's placement applied
  * to the positions (placeMesh); `nv` the vertex count.
  * @param {any} json @param {any} prim @param {ReturnType<typeof accessorReader>} reader @param {(m: string) => Error} bad
@@ -105,7 +117,7 @@ export function readWaveletGlb(buf, name) {
 export function readBakeMesh(json, prim, reader, bad) {
   const positions = Float32Array.from(reader(prim.attributes?.POSITION, 3).values);
   const normals = Float32Array.from(reader(prim.attributes?.NORMAL, 3).values);
-  const index = Uint32Array.from(reader(prim.indices, 1).values);
+  const index = readIndices(prim.indices, reader, bad);
   const nv = positions.length / 3;
   if (normals.length !== positions.length) throw bad("POSITION and NORMAL must be VEC3, one NORMAL per POSITION");
   for (let i = 0; i < index.length; i++) if (index[i] >= nv) throw bad("an index lies outside the vertices");
@@ -245,7 +257,7 @@ export function placeMesh(json, positions, bad) {
     const offDiagonal = m ? [m[1], m[2], m[3], m[4], m[6], m[7], m[8], m[9], m[11]].some((x) => Math.abs(x) > 1e-6 * Math.abs(sc[0])) : false;
     const rotated = offDiagonal || Math.abs(Math.abs(r[3]) - 1) > 1e-6;
     if (rotated || Math.abs(sc[1] - sc[0]) > 1e-6 * sc[0] || Math.abs(sc[2] - sc[0]) > 1e-6 * sc[0] || !(sc[0] > 0)) {
-      throw bad("the bake's node has a rotation, shear, mirror or non-uniform scale: wavelet transfer does not rotate (bake it in place)");
+      throw bad("the bake's node has a rotation, shear, mirror or non-uniform scale: the transfer does not rotate (bake it in place)");
     }
     // world = this node's (s_n, t_n) after the child's (s, t): s_n (s p + t) + t_n
     for (let k = 0; k < 3; k++) t[k] = sc[0] * t[k] + tr[k];
