@@ -143,7 +143,7 @@ def run(quick: bool = False, rounds: int = 3) -> dict:
     opt = BakeOptions(mode="shadowed", threads=2, quiet=True)
     walls, cpus, embs, emb_cpus = [], [], [], []
     for _ in range(1 if quick else rounds):  # alternated: a noisy neighbour slows both alike
-        separable_brdf._FACTORED.clear()  # the SVD in every round: the cost of a material's first bake
+        separable_brdf.clear_factor_cache()  # the SVD in every round: the cost of a material's first bake
         t, c = time.perf_counter(), time.process_time()
         bake = bake_wavelet_glossy_mesh(mesh, opt, lobe=LOBE, diffuse=D, specular=S, brdf_terms=K, cube_size=size)
         walls.append(time.perf_counter() - t)

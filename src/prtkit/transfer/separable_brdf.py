@@ -303,21 +303,24 @@ def factor_brdf(
     >>> b.view_table.shape, [round(b.frobenius_error(k), 3) for k in (1, 2, 4)]
     ((4, 16, 16), [0.897, 0.817, 0.667])
 
-    An analytic lobe's factors are kept for the process (a material's SVD runs once, whatever the bakes);
-    each call gets its own copy of the tables.
+    An analytic lobe's factors are kept for the process (its SVD runs once); each call gets its own copy.
     """
-    k = _check_terms(terms)
-    key = (lobe, k, resolution) if isinstance(lobe, Lobe) else None
+    k, m = _check_terms(terms), _check_resolution(resolution)  # checked before the look-up: 16.0 is not 16
+    key = (lobe, k, m) if isinstance(lobe, Lobe) else None
     b = _FACTORED.get(key) if key is not None else None
     if b is None:
-        b = _factor(lobe, k, resolution)
+        b = _factor(lobe, k, m)
         if key is not None and len(_FACTORED) < 64:
             _FACTORED[key] = b
     return SeparableBRDF(b.view_table.copy(), b.light_table.copy(), b.sigma.copy())
 
 
-#: (lobe, K, M) -> the factors of an analytic lobe (a few tens of kB each), filled by :func:`factor_brdf`.
-_FACTORED: dict = {}
+_FACTORED: dict = {}  # (lobe, K, M) -> an analytic lobe's factors (a few tens of kB each), by factor_brdf
+
+
+def clear_factor_cache() -> None:
+    """Forget the analytic lobes' factors :func:`factor_brdf` keeps (the next call runs the SVD again)."""
+    _FACTORED.clear()
 
 
 def _factor(lobe: Lobe | MerlLobe, k: int, resolution: int) -> SeparableBRDF:
@@ -436,13 +439,12 @@ def _check_terms(terms) -> int:
     return int(terms)
 
 
-def _check_resolution(resolution) -> int:
-    r = resolution
+def _check_resolution(r) -> int:
     if isinstance(r, bool) or not isinstance(r, (int, np.integer)) or not 4 <= r <= MAX_RESOLUTION:
-        raise ParameterError("brdf_resolution", f"expected an integer in 4..{MAX_RESOLUTION}, got {resolution!r}")
+        raise ParameterError("brdf_resolution", f"expected an integer in 4..{MAX_RESOLUTION}, got {r!r}")
     return int(r)
 
 
 __all__ = ["DEFAULT_BRDF_TERMS", "DEFAULT_RESOLUTION", "MAX_BRDF_TERMS", "MAX_RESOLUTION", "SEPARABLE_LOBES", "Lobe"]
-__all__ += ["SeparableBRDF", "factor_brdf", "local_frames", "lookup", "paraboloid_grid", "parse_separable_lobe"]
-__all__ += ["sample_matrix", "to_local"]
+__all__ += ["SeparableBRDF", "clear_factor_cache", "factor_brdf", "local_frames", "lookup", "paraboloid_grid"]
+__all__ += ["parse_separable_lobe", "sample_matrix", "to_local"]

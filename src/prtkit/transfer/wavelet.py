@@ -132,7 +132,7 @@ def unshadowed_cubes(normals, size: int, sub: int = SUB_UNSHADOWED) -> np.ndarra
     if nrm.ndim != 2 or nrm.shape[1] != 3:
         raise ValueError(f"normals: expected shape (V, 3), got {nrm.shape}")
     n = wavelet.check_cube_size(size)
-    dirs, omega = _supersampled(n, sub)
+    dirs, omega = _supersampled(n, wavelet.check_sub(sub))  # checked before the cache: 4.0 is not 4
     d, w, s2 = dirs.reshape(-1, 3), omega.reshape(-1), sub * sub
     out = np.empty((nrm.shape[0], 6 * n * n))
     kern = kernels(nrm.shape[0] * d.shape[0])

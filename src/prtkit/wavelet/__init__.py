@@ -21,6 +21,7 @@ if TYPE_CHECKING:  # the names as mypy and IDEs see them; at run time each loads
         FACE_NAMES,
         MAX_CUBE_SIZE,
         check_cube_size,
+        check_sub,
         cube_directions,
         direction_to_face,
         direction_to_texel,
@@ -56,6 +57,7 @@ __all__ = [
     "FACE_NAMES",
     "MAX_CUBE_SIZE",
     "check_cube_size",
+    "check_sub",
     "cube_directions",
     "direction_to_face",
     "direction_to_texel",
@@ -91,7 +93,7 @@ if not TYPE_CHECKING:  # mypy reads the imports above; at run time each name loa
         {
             "approx": "WEIGHTINGS check_terms selection_weights top_k truncate",
             "cube": (
-                "FACE_NAMES MAX_CUBE_SIZE check_cube_size cube_directions direction_to_face "
+                "FACE_NAMES MAX_CUBE_SIZE check_cube_size check_sub cube_directions direction_to_face "
                 "direction_to_texel face_directions face_gl_vectors face_solid_angles grid_solid_angles "
                 "n_coefficients supersample texel_centres texel_index texel_solid_angles"
             ),

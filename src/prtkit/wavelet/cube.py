@@ -60,6 +60,19 @@ def check_cube_size(size: object, name: str = "cube size") -> int:
     return n
 
 
+def check_sub(sub: object) -> int:
+    """``sub`` (sub-texels per texel side of :func:`supersample`) as an int if it is a positive integer, else
+    ValueError.
+
+    >>> from prtkit.wavelet import check_sub
+    >>> check_sub(4)
+    4
+    """
+    if isinstance(sub, bool) or not isinstance(sub, (int, np.integer)) or sub < 1:
+        raise ValueError(f"sub: expected a positive integer, got {sub!r}")
+    return int(sub)
+
+
 def n_coefficients(size: int) -> int:
     """Number of texels (= Haar coefficients) of a cube: 6 N^2.
 
@@ -296,9 +309,7 @@ def supersample(size: int, sub: int) -> tuple[FloatArray, FloatArray]:
     True
     """
     n = check_cube_size(size)
-    if isinstance(sub, bool) or not isinstance(sub, (int, np.integer)) or sub < 1:
-        raise ValueError(f"sub: expected a positive integer, got {sub!r}")
-    m = n * int(sub)
+    m = n * check_sub(sub)
     c = (np.arange(m) + 0.5) / m * 2.0 - 1.0
     a, b = np.meshgrid(c, c, indexing="xy")
     d = np.stack([face_directions(f, a, b) for f in range(6)])  # (6, m, m, 3)
@@ -315,6 +326,7 @@ __all__ = [
     "FACE_NAMES",
     "MAX_CUBE_SIZE",
     "check_cube_size",
+    "check_sub",
     "n_coefficients",
     "face_gl_vectors",
     "face_directions",

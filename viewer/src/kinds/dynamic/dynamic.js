@@ -104,6 +104,9 @@ export function checkDynamicInfo(info, name) {
     if (m.selfLight !== undefined && typeof m.selfLight !== "boolean") throw bad(`mesh ${o.mesh}: selfLight ${m.selfLight}`);
     m.field = m.field ?? -1;
     if (info.method === "fields" && !(m.field >= -1 && m.field < (info.fields?.length ?? 0))) throw bad(`mesh ${o.mesh}: field ${m.field}`);
+    // wavelet_fields: a file opened in the page directly (prtkit view's Python check is not run)
+    const w = /** @type {any} */ (info).wavelet, mw = /** @type {any} */ (m), ok = (/** @type {unknown} */ x, /** @type {number} */ n) => x === undefined || (Number.isInteger(x) && /** @type {number} */ (x) >= -1 && /** @type {number} */ (x) < n);
+    if (w && !(ok(mw.field, w.fields?.length ?? 0) && ok(mw.lamp, w.sources?.length ?? 0))) throw bad(`mesh ${o.mesh}: field ${mw.field} or lamp ${mw.lamp} is not in the file's wavelet fields or sources`);
   }
   checkSources(info, bad); // emissive meshes' source radiance fields (dynamic_sources.js)
   info.lights = info.lights ?? [];
