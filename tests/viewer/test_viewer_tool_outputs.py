@@ -116,6 +116,8 @@ def read(tmp_path_factory):
     out = {(k, t): d / f"{k}_{t}.glb" for k in kinds for t in tools.TOOLS}
     tools._run_many([[t, files[k], out[k, t]] for (k, t) in out], d)
     out.update({(k, "-"): files[k] for k in kinds})
+    for k in ("texture", "sh_dense"):  # indices marked normalised (glTF 2.0 3.7.2.1 forbids it): refused, not zeros
+        out[k, "normalised indices"] = _normalised_indices(files[k], d / f"{k}_normidx.glb")
     (d / "files.json").write_text(json.dumps([[kinds[k], str(f)] for (k, _), f in out.items()]))
     script = tools.VIEWER / "tests" / f".tool_outputs_{abs(hash(str(d)))}.mjs"
     try:
@@ -126,6 +128,21 @@ def read(tmp_path_factory):
     assert rc == 0, err[-3000:]
     res = json.loads((d / "read.json").read_text())
     return {key: (files[key[0]], f, res[str(f)]) for key, f in out.items()}
+
+
+def _normalised_indices(src: Path, dst: Path) -> Path:
+    """``src`` with its mesh's index accessor marked ``normalized``."""
+    import struct
+
+    data = src.read_bytes()
+    n = struct.unpack_from("<I", data, 12)[0]
+    doc = json.loads(data[20 : 20 + n])
+    doc["accessors"][doc["meshes"][0]["primitives"][0]["indices"]]["normalized"] = True
+    js = json.dumps(doc).encode()
+    js += b" " * ((-len(js)) % 4)
+    body = struct.pack("<II", len(js), 0x4E4F534A) + js + data[20 + n :]
+    dst.write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
+    return dst
 
 
 def _placed(f: Path, positions) -> np.ndarray:
@@ -261,3 +278,14 @@ def test_the_texture_page_reads_interleaved_attributes(read):
     view = doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"]]["bufferView"]
     assert doc["bufferViews"][view].get("byteStride", 0) > 12  # the case this file is about
     np.testing.assert_allclose(np.reshape(r["positions"], (-1, 3)), load_any(f).positions, rtol=0, atol=1e-6)
+
+
+def test_the_pages_refuse_normalised_indices(read):
+    """Read as normalised, every index is 0: the texture page took that mesh with no error; prtkit refuses it."""
+    r = read["texture", "normalised indices"][2]
+    assert "not unsigned integers" in r.get("error", ""), r.keys()
+    with pytest.raises(InputError, match="not unsigned integers"):
+        load_any(read["texture", "normalised indices"][1])
+    # the SH page reads through three's loader, which refuses or keeps integer indices: never all zeros
+    sh = read["sh_dense", "normalised indices"][2]
+    assert "error" in sh or len(set(sh["index"])) > 3, sh.keys()
