@@ -14,7 +14,9 @@
 
 from __future__ import annotations
 
+import sys
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,22 +33,10 @@ from prtkit.transfer.wavelet_kernels import encode_rows
 pytest.importorskip("numba")
 
 
-@pytest.fixture
-def compiled(monkeypatch):
-    """Bakes of any size use the compiled loops."""
-    for name in ("MIN_KERNEL_RAYS", "MIN_TRACER_RAYS", "MIN_LOADED_RAYS"):
-        monkeypatch.setattr(trace_kernels, name, 0)
-    monkeypatch.setenv("PRTKIT_NUMBA", "1")
-    assert trace_kernels.kernels(1) is not None
-    return monkeypatch
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the compiled-loop fixture, shared
+import test_trace_kernels as shared  # noqa: E402
 
-
-def _numpy(monkeypatch, fn):
-    monkeypatch.setenv("PRTKIT_NUMBA", "0")
-    try:
-        return fn()
-    finally:
-        monkeypatch.setenv("PRTKIT_NUMBA", "1")
+compiled, _numpy = shared.compiled, shared._numpy  # the fixture (bakes of any size use the compiled loops)
 
 
 def _sparse_bytes(t):

@@ -32,6 +32,7 @@ from prtkit.kinds.probes import bake_probes
 from prtkit.kinds.registry import load_any, save_bake
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "io"))  # the tool runs and bakes, shared
+import test_gltf_indices as index_edits  # noqa: E402
 import test_gltf_tools_glossy as glossy_tools  # noqa: E402
 import test_gltf_tools_matrix as tools  # noqa: E402
 
@@ -132,17 +133,7 @@ def read(tmp_path_factory):
 
 def _normalised_indices(src: Path, dst: Path) -> Path:
     """``src`` with its mesh's index accessor marked ``normalized``."""
-    import struct
-
-    data = src.read_bytes()
-    n = struct.unpack_from("<I", data, 12)[0]
-    doc = json.loads(data[20 : 20 + n])
-    doc["accessors"][doc["meshes"][0]["primitives"][0]["indices"]]["normalized"] = True
-    js = json.dumps(doc).encode()
-    js += b" " * ((-len(js)) % 4)
-    body = struct.pack("<II", len(js), 0x4E4F534A) + js + data[20 + n :]
-    dst.write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
-    return dst
+    return index_edits._edited(src, dst, lambda a: a.__setitem__("normalized", True))
 
 
 def _placed(f: Path, positions) -> np.ndarray:
