@@ -36,7 +36,7 @@ help:
 	@echo "make bench  - run the benchmarks (not part of make test)"
 	@echo "make lock   - re-resolve requirements.in into requirements.lock"
 
-$(STAMP): requirements.lock pyproject.toml
+$(STAMP): requirements.lock pyproject.toml setup.py src/prtkit/geometry/embree_rays.c
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "prtkit needs Python >= 3.11 (found " + sys.version.split()[0] + ")")'
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.lock

@@ -78,6 +78,8 @@ def _embree_only(rays: int, threads: int = 2) -> dict:
     """Wall and CPU seconds Embree needs for exactly the bake's rays, generated beforehand (no SH work at all)."""
     from concurrent.futures import ThreadPoolExecutor
 
+    from embreex import rtcore_scene
+    from embreex.mesh_construction import TriangleMesh
     from threadpoolctl import threadpool_limits
 
     from prtkit import sh
@@ -86,6 +88,9 @@ def _embree_only(rays: int, threads: int = 2) -> dict:
 
     m = load_mesh(BUNNY)
     scene = RayScene(m.positions, m.faces)
+    # The reference is embreex itself (a plain script's EmbreeScene), whatever backend RayScene picked.
+    plain = rtcore_scene.EmbreeScene()
+    TriangleMesh(plain, np.ascontiguousarray(m.positions, np.float32), np.ascontiguousarray(m.faces, np.int32))
     a, b, g = vertex_frames(m.normals, 0)
     tracer = Tracer(
         scene,
@@ -101,7 +106,11 @@ def _embree_only(rays: int, threads: int = 2) -> dict:
     tf = [np.full(len(o), np.inf, np.float32) for o, _ in batches]
     t, c = time.perf_counter(), time.process_time()
     with ThreadPoolExecutor(threads) as ex:
-        list(ex.map(lambda i: scene._occluded(batches[i][0], batches[i][1], tf[i]), range(len(batches))))
+        list(
+            ex.map(
+                lambda i: plain.run(batches[i][0], batches[i][1], dists=tf[i], query="OCCLUDED"), range(len(batches))
+            )
+        )
     return {"seconds": time.perf_counter() - t, "cpu_seconds": time.process_time() - c}
 
 
@@ -114,7 +123,8 @@ def stages(rays: int = 1024) -> dict:
     from prtkit import sh
     from prtkit.geometry import RayScene, load_mesh, ray_epsilon
     from prtkit.transfer import Tracer, hemisphere_pattern, vertex_blocks, vertex_frames
-    from prtkit.transfer.tracing import SHADOW_BLOCK_RAYS, exact_terms, ray_sums
+    from prtkit.transfer.exact_sums import exact_terms, ray_sums
+    from prtkit.transfer.tracing import SHADOW_BLOCK_RAYS
 
     m = load_mesh(BUNNY)
     scene = RayScene(m.positions, m.faces)
@@ -127,9 +137,13 @@ def stages(rays: int = 1024) -> dict:
     with threadpool_limits(1, user_api="blas"):
         for lo, hi in vertex_blocks(m.n_vertices, rays, SHADOW_BLOCK_RAYS):  # the baker's blocks
             c0 = time.thread_time()
-            o, d = tracer._block_rays(lo, hi)
-            c1 = time.thread_time()
-            vis = ~scene.occluded(o, d, tracer.tfar).reshape(hi - lo, rays)
+            if tracer._loops is None:
+                o, d = tracer._block_rays(lo, hi)
+                c1 = time.thread_time()
+                vis = ~scene.occluded(o, d, tracer.tfar).reshape(hi - lo, rays)
+            else:  # prtkit's compiled loop makes each ray as it casts it: no separate ray making
+                c1 = time.thread_time()
+                vis = tracer.visibility(lo, hi)
             c2 = time.thread_time()
             ray_sums(vis, grid, on_grid=True)
             c3 = time.thread_time()
@@ -137,7 +151,8 @@ def stages(rays: int = 1024) -> dict:
             cpu["embree"] += c2 - c1
             cpu["sums"] += c3 - c2
     out = {k: {"cpu_s": round(v, 3), "of_embree": round(v / cpu["embree"], 4)} for k, v in cpu.items()}
-    print(f"  one thread's block stages, CPU s (fraction of Embree's): planar rays {bool(tracer._planar)}")
+    how = "compiled loops (rays made as cast)" if tracer._loops is not None else f"planar rays {bool(tracer._planar)}"
+    print(f"  one thread's block stages, CPU s (fraction of Embree's): {how}")
     for k, v in out.items():
         print(f"    {k:>7}: {v['cpu_s']:6.3f} s  ({v['of_embree']:.3f})")
     return out

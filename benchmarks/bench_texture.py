@@ -2,7 +2,7 @@
 
 Side by side in one run on the Stanford bunny: xatlas's atlas (seconds, charts), the conservative
 rasterisation of the texels, and the shadowed texel bake's texels per second against Embree's own
-time for exactly the same rays (the bake's Tracer regenerates them outside the timer; only the
+time for exactly the same rays (regenerated outside the timer and cast by embreex itself; only the
 ``intersect`` calls the baker makes are timed, 2 threads), plus a plain ``occluded`` pass over the
 same rays for reference (what a bake without the buried-texel test would need).
 ``run(quick=True)`` is a smoke check on an icosphere.
@@ -25,12 +25,24 @@ BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"
 def _embree_same_rays(mesh, texels, opt, threads: int = 2) -> dict:
     """Seconds (wall, and CPU of all threads) of Embree intersect and occluded for the bake's rays (generated
     outside the timer)."""
+    import os
+
     from prtkit import sh
     from prtkit.geometry import RayScene, ray_epsilon
     from prtkit.transfer import Tracer, hemisphere_pattern, vertex_blocks, vertex_frames
     from prtkit.transfer.texels import texel_origins
 
-    scene = RayScene(mesh.positions, mesh.faces)
+    # The reference is embreex's own scene and run (PRTKIT_NATIVE=0 while it is built), whatever the bake uses.
+    before = os.environ.get("PRTKIT_NATIVE")
+    os.environ["PRTKIT_NATIVE"] = "0"
+    try:
+        scene = RayScene(mesh.positions, mesh.faces)
+    finally:
+        if before is None:
+            del os.environ["PRTKIT_NATIVE"]
+        else:
+            os.environ["PRTKIT_NATIVE"] = before
+    assert scene.loops is None
     eps = ray_epsilon(mesh.bounds_diagonal())
     a, b, g = vertex_frames(texels.normals, opt.seed)
     tracer = Tracer(

@@ -1,7 +1,7 @@
 """The compact Embree scene (prtkit.geometry.embree_compact) against embreex and brute force.
 
 RayScene uses it by itself from COMPACT_FACES faces (large meshes, a third of the
-memory); here it is forced on small scenes.  Ray by ray: visibility, closest prim,
+memory); here it is forced on small scenes, traced by prtkit's compiled loops and by numba's.  Ray by ray: visibility, closest prim,
 barycentrics and distance agree with embreex (the same library, another BVH) and
 with Möller–Trumbore written in the test helpers; a bake traced through it equals
 the embreex bake up to the rare edge-case ray.
@@ -13,13 +13,23 @@ import numpy as np
 import pytest
 
 from meshes import assert_hits_agree, grid_plane, icosphere, random_rays, ray_triangle_hits, two_spheres_over_a_plane
-from prtkit.geometry import RayScene, combine, embree_compact, finish_mesh, raycast
+from prtkit.geometry import RayScene, combine, embree_compact, embree_loops, finish_mesh, raycast
 from prtkit.transfer import BakeOptions, bake_diffuse
 
 
 @pytest.fixture(scope="module")
 def scene():
     return two_spheres_over_a_plane()
+
+
+@pytest.fixture(autouse=True, params=("compiled loops", "numba loops"))
+def loops(request, monkeypatch):
+    """Every test twice: the compact scene traced by prtkit's compiled loops, and by numba's (no loops built)."""
+    if request.param == "numba loops":
+        monkeypatch.setattr(embree_loops, "loops", lambda: None)
+    elif embree_loops.loops() is None:
+        pytest.fail("prtkit's compiled ray loops are not built (setup.py; make test installs them)")
+    return request.param
 
 
 def test_visibility_agrees_with_embreex_and_brute_force(scene):
@@ -84,10 +94,12 @@ def test_bake_through_the_compact_scene_agrees_with_embreex(monkeypatch, mode):
     ref = bake_diffuse(mesh, opts).transfer
     monkeypatch.setattr(raycast, "COMPACT_FACES", 0)
     built = []
-    init = embree_compact.CompactScene.__init__
-    monkeypatch.setattr(embree_compact.CompactScene, "__init__", lambda self, *a: built.append(1) or init(self, *a))
+    init = embree_compact.CapiScene.__init__
+    monkeypatch.setattr(
+        embree_compact.CapiScene, "__init__", lambda self, *a, **k: built.append(k["compact"]) or init(self, *a, **k)
+    )
     got = bake_diffuse(mesh, opts).transfer
-    assert built  # the bake traced through the compact scene
+    assert built == [True]  # the bake traced through the compact scene
     rms = np.sqrt(np.mean((got - ref) ** 2)) / np.sqrt(np.mean(ref**2))
     assert rms < 1e-3, rms
     # Another seed is another estimate: the two scenes agree far better than two seeds do.

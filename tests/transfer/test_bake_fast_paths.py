@@ -15,7 +15,8 @@ import pytest
 
 from prtkit import wavelet
 from prtkit.geometry.raycast import RayScene
-from prtkit.transfer.tracing import Tracer, exact_terms
+from prtkit.transfer.exact_sums import exact_terms
+from prtkit.transfer.tracing import Tracer
 
 
 def _ldexp_reference(b, terms):

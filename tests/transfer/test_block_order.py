@@ -3,7 +3,7 @@
 A vertex's local SH sum over its rays used to be a float32 BLAS product of the block (``vis @ y``),
 whose summation order BLAS picks by the matrix shape and the CPU's kernels: on some CPUs (AVX2 EPYC)
 a vertex's bytes changed with the block it was traced in, so a streamed bake differed from the
-in-memory one.  :func:`prtkit.transfer.tracing.ray_sums` makes every vertex's sum exact (a fixed-point
+in-memory one.  :func:`prtkit.transfer.exact_sums.ray_sums` makes every vertex's sum exact (a fixed-point
 basis on which float64 adds never round), so its bytes are the same in any order.  These tests check
 that in an order-independent way (so they fail on every CPU if a rounding, shape-dependent reduction
 comes back), against an exactly rounded float64 reference, and on whole bakes cut into awkward blocks.
@@ -22,7 +22,8 @@ from prtkit.kinds.sh.build import bake_mesh
 from prtkit.scale.stream import bake_streamed
 from prtkit.transfer import BakeOptions, bake_diffuse
 from prtkit.transfer.blockwise import DiffuseBlocks
-from prtkit.transfer.tracing import exact_terms, ray_sums, vertex_blocks
+from prtkit.transfer.exact_sums import exact_terms, ray_sums
+from prtkit.transfer.tracing import vertex_blocks
 
 
 def _in_order(vis, basis, rays):

@@ -18,8 +18,9 @@ from meshes import grid_plane, icosphere
 from prtkit.geometry import Mesh, combine
 from prtkit.geometry.raycast import RayScene
 from prtkit.geometry.texels import rasterize_texels
+from prtkit.transfer.exact_sums import exact_terms, ray_sums
 from prtkit.transfer.texels import texel_origins
-from prtkit.transfer.tracing import Tracer, exact_terms, ray_sums
+from prtkit.transfer.tracing import Tracer
 
 
 class _StridedScene:

@@ -1,29 +1,26 @@
-"""A compact Embree 4 scene through Embree's C API, for meshes whose ray scene would not fit in memory.
+"""Embree 4 scenes built through Embree's C API: the compact BVH for meshes whose ray scene would not fit in
+memory, and embreex's own build for prtkit's compiled ray loops.
 
-embreex (the default CPU tracer, :class:`prtkit.geometry.raycast.RayScene`)
-copies the mesh into Embree's own buffers and builds Embree's default BVH;
-on this machine that is about 86 bytes a triangle after the build and 115 at
-its peak.  This scene calls the same Embree library (the one bundled with
-embreex) directly:
+embreex (:class:`prtkit.geometry.raycast.RayScene`'s fallback) copies the mesh into Embree's own buffers and
+builds Embree's default BVH; on this machine that is about 86 bytes a triangle after the build and 115 at
+its peak.  :class:`CapiScene` calls the same Embree library (the one bundled with embreex) directly:
 
-* the vertex and index buffers are *shared* (``rtcSetSharedGeometryBuffer``):
-  the float32/uint32 arrays this class holds are the ones Embree reads, no
-  second copy;
-* the scene is built with ``RTC_SCENE_FLAG_COMPACT`` ("uses compact
-  acceleration structures and avoids algorithms that consume much memory",
-  Embree's ``rtcSetSceneFlags``) at ``RTC_BUILD_QUALITY_MEDIUM``: 34 bytes a
-  triangle after the build, with no higher peak (14.4M triangles, measured);
-* rays are traced one at a time by ``rtcOccluded1`` / ``rtcIntersect1`` from a
-  numba loop that releases the GIL, so slices of a batch run on threads as
-  with embreex.
+* the vertex and index buffers are *shared* (``rtcSetSharedGeometryBuffer``): the float32/uint32 arrays
+  this class holds are the ones Embree reads, no second copy;
+* ``compact=True``: the scene is built with ``RTC_SCENE_FLAG_COMPACT`` ("uses compact acceleration
+  structures and avoids algorithms that consume much memory", Embree's ``rtcSetSceneFlags``) at
+  ``RTC_BUILD_QUALITY_MEDIUM``: 34 bytes a triangle after the build, with no higher peak (14.4M triangles,
+  measured).  Surface (ambient-occlusion) rays trace at 0.74-0.81x embreex's rate on 3.6M and 14.4M
+  triangles (side by side), so :class:`prtkit.geometry.raycast.RayScene` picks it only for large meshes;
+* ``compact=False``: embreex's build exactly (``RTC_SCENE_FLAG_ROBUST``, the default build quality), so
+  every hit is the one embreex returns, bit for bit; :class:`RayScene` uses it with prtkit's compiled
+  loops (:mod:`prtkit.geometry.embree_loops`), which make the rays and call Embree without arrays between.
 
-The price is speed: surface (ambient-occlusion) rays trace at 0.74-0.81x
-embreex's rate on 3.6M and 14.4M triangles (measured side by side), so
-:class:`prtkit.geometry.raycast.RayScene` picks this scene only for large meshes.
-
-Results are Embree's: the same hits as embreex up to the last bits of
-precision (2 of 2M random occlusion rays differed in the test run).  Rays are
-float32 with ``tnear`` 0; origins are offset by the caller.
+Rays are traced one at a time by ``rtcOccluded1`` / ``rtcIntersect1``, from the compiled loops when they are
+built, else (the compact scene only) from a numba loop; both release the GIL, so slices of a batch run on
+threads as with embreex.  The compact BVH's results are Embree's too: the same hits as embreex up to the
+last bits of precision (2 of 2M random occlusion rays differed in the test run).  Rays are float32 with
+``tnear`` 0; origins are offset by the caller.
 
 The layouts passed to Embree are those of ``embree4/rtcore_ray.h`` (Embree 4,
 ``RTC_MAX_INSTANCE_LEVEL_COUNT`` 1, as embreex's ``rtcore_ray.pxd`` declares):
@@ -47,7 +44,7 @@ from ..errors import PrtkitError
 _FORMAT_UINT3, _FORMAT_FLOAT3 = 0x5003, 0x9003
 _BUFFER_INDEX, _BUFFER_VERTEX = 0, 1
 _GEOMETRY_TRIANGLE = 0
-_SCENE_FLAG_COMPACT = 1 << 1
+_SCENE_FLAG_COMPACT, _SCENE_FLAG_ROBUST = 1 << 1, 1 << 2
 _BUILD_QUALITY_MEDIUM = 1
 _ERRORS = {1: "unknown error", 2: "invalid argument", 3: "invalid operation", 4: "out of memory", 5: "unsupported CPU"}
 
@@ -91,7 +88,7 @@ def library_path() -> Path:
 
 
 def _state() -> dict:
-    """The library (argument types set), one device per process, and the compiled kernels; made once.
+    """The library (argument types set) and one device per process; made once (numba's loops: :func:`_numba`).
 
     A forked child (a Dask worker) makes its own device: the parent's build threads are not in it.
     """
@@ -105,8 +102,17 @@ def _state() -> dict:
             device = lib.rtcNewDevice(None)
             if not device:
                 raise PrtkitError("Embree could not create a device")
-            _STATE.update(lib=lib, device=device, kernels=_compile(lib), pid=os.getpid())
+            _STATE.update(lib=lib, device=device, pid=os.getpid())
         return _STATE
+
+
+def _numba() -> tuple:
+    """numba's tracing loops (compiled on first use: only a compact scene without prtkit's loops needs them)."""
+    st = _state()
+    with _LOCK:
+        if "kernels" not in st:
+            st["kernels"] = _compile(st["lib"])
+        return st["kernels"]
 
 
 def _compile(lib):
@@ -155,16 +161,27 @@ def _compile(lib):
     return occluded, intersect
 
 
-class CompactScene:
-    """Embree's compact BVH over one triangle soup, sharing the float32/uint32 buffers it holds.
+class CapiScene:
+    """An Embree BVH over one triangle soup, sharing the float32/uint32 buffers it holds: compact (a third
+    of the memory, slower) or embreex's own build (``compact=False``: embreex's hits, bit for bit).
 
     positions (V, 3) and faces (F, 3) with indices in [0, V); copied once into
     ``positions`` (float32, a view of the padded vertex buffer Embree reads) and
     ``faces`` (int32, a view of the uint32 index buffer).  Single-threaded
-    primitives :meth:`occluded` and :meth:`intersect` release the GIL.
+    primitives :meth:`occluded` and :meth:`intersect` release the GIL; ``loops`` is prtkit's compiled
+    loops on this scene (:class:`prtkit.geometry.embree_loops.Loops`), None where they are not built.
+
+    >>> import numpy as np
+    >>> from prtkit.geometry.embree_compact import CapiScene
+    >>> s = CapiScene(np.array([[-1.0, -1, 0], [1, -1, 0], [0, 1, 0]]), np.array([[0, 1, 2]]), compact=False)
+    >>> o, d = np.array([[0.0, 0, 2], [5, 5, 2]], np.float32), np.array([[0.0, 0, -1]] * 2, np.float32)
+    >>> s.occluded(o, d, np.full(2, np.inf, np.float32)).tolist()
+    [True, False]
     """
 
-    def __init__(self, positions: np.ndarray, faces: np.ndarray):
+    def __init__(self, positions: np.ndarray, faces: np.ndarray, compact: bool = True):
+        from .embree_loops import Loops, loops
+
         st = _state()
         lib, n_v, n_f = st["lib"], len(positions), len(faces)
         # Embree reads vertices with 16-byte loads: one float of padding after the last one.
@@ -174,13 +191,16 @@ class CompactScene:
         self._index[:] = faces  # in place: no int64 -> uint32 temporary of the whole array
         self.positions = self._vertex[: 3 * n_v].reshape(n_v, 3)
         self.faces = self._index.view(np.int32)
-        self._kernels = st["kernels"]
         self._lib = lib
+        self.compact = bool(compact)
         self._scene = lib.rtcNewScene(st["device"])
-        lib.rtcSetSceneFlags(self._scene, _SCENE_FLAG_COMPACT)
-        lib.rtcSetSceneBuildQuality(self._scene, _BUILD_QUALITY_MEDIUM)
         geom = lib.rtcNewGeometry(st["device"], _GEOMETRY_TRIANGLE)
-        lib.rtcSetGeometryBuildQuality(geom, _BUILD_QUALITY_MEDIUM)
+        if self.compact:
+            lib.rtcSetSceneFlags(self._scene, _SCENE_FLAG_COMPACT)
+            lib.rtcSetSceneBuildQuality(self._scene, _BUILD_QUALITY_MEDIUM)
+            lib.rtcSetGeometryBuildQuality(geom, _BUILD_QUALITY_MEDIUM)
+        else:  # embreex's EmbreeScene(robust=True) with a TriangleMesh: the same BVH, so the same hits
+            lib.rtcSetSceneFlags(self._scene, _SCENE_FLAG_ROBUST)
         lib.rtcSetSharedGeometryBuffer(geom, _BUFFER_VERTEX, 0, _FORMAT_FLOAT3, self._vertex.ctypes.data, 0, 12, n_v)
         lib.rtcSetSharedGeometryBuffer(geom, _BUFFER_INDEX, 0, _FORMAT_UINT3, self._index.ctypes.data, 0, 12, n_f)
         lib.rtcCommitGeometry(geom)
@@ -191,15 +211,22 @@ class CompactScene:
         if err:
             self.close()
             raise PrtkitError(f"Embree could not build the ray scene: {_ERRORS.get(err, f'error {err}')}")
+        native = loops()
+        self.loops = Loops(native, lib, self._scene) if native is not None else None
+        self._kernels: tuple = () if self.loops is not None else _numba()
 
     def occluded(self, o: np.ndarray, d: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Bool (N,) for float32 origins (N, 3), unit directions (N, 3) and tfar (N,)."""
+        if self.loops is not None:
+            return self.loops.occluded(o, d, t)
         out = np.empty(len(o), dtype=np.bool_)
         self._kernels[0](self._scene, o, d, t, out)
         return out
 
     def intersect(self, o: np.ndarray, d: np.ndarray, t: np.ndarray):
         """Closest hits: prim (N,) int32 (-1 for a miss), u, v barycentrics, t (the ray's tfar on a miss)."""
+        if self.loops is not None:
+            return self.loops.intersect(o, d, t)
         n = len(o)
         prim, u, v, tout = (
             np.empty(n, np.int32),
@@ -218,3 +245,10 @@ class CompactScene:
 
     def __del__(self) -> None:
         self.close()
+
+
+class CompactScene(CapiScene):
+    """Embree's compact BVH (:class:`CapiScene` with ``compact=True``)."""
+
+    def __init__(self, positions: np.ndarray, faces: np.ndarray):
+        super().__init__(positions, faces, compact=True)

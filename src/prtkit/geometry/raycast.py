@@ -1,6 +1,6 @@
-"""Ray casting on Embree 4 (through embreex, or its C API for large meshes), spread over threads.
+"""Ray casting on Embree 4 (through prtkit's compiled loops on Embree's C API, or embreex), spread over threads.
 
-One embreex call runs on one core but releases the GIL, so batches are split
+One call runs on one core but releases the GIL, so batches are split
 across a thread pool.  Rays are float32 (Embree's precision).  Origins should
 already be offset off the surface by the caller (see :func:`ray_epsilon`).
 """
@@ -64,15 +64,21 @@ class RayScene:
 
     def __init__(self, positions: np.ndarray, faces: np.ndarray, compact: bool | None = None):
         """``compact``: Embree's compact BVH through its C API (:mod:`prtkit.geometry.embree_compact`, a
-        third of the memory); None picks it for meshes of :data:`COMPACT_FACES` faces or more."""
+        third of the memory); None picks it for meshes of :data:`COMPACT_FACES` faces or more.  Otherwise
+        embreex's BVH: built through the C API where prtkit's compiled loops are (``loops``, not None:
+        :mod:`prtkit.geometry.embree_loops`, the same hits, bit for bit), else by embreex itself."""
+        from .embree_loops import loops
+
         if compact is None:
             compact = len(faces) >= COMPACT_FACES
         self.compact = bool(compact)
-        if self.compact:
-            from .embree_compact import CompactScene
+        self.loops = None
+        if self.compact or loops() is not None:
+            from .embree_compact import CapiScene
 
-            self._scene = CompactScene(positions, faces)
+            self._scene = CapiScene(positions, faces, compact=self.compact)
             self.positions, self.faces = self._scene.positions, self._scene.faces
+            self.loops = self._scene.loops
         else:
             from embreex import rtcore_scene
             from embreex.mesh_construction import TriangleMesh
@@ -103,22 +109,22 @@ class RayScene:
     @property
     def strided_rays(self) -> bool:
         """Whether :meth:`occluded` and :meth:`intersect` take writable float32 (N, 3) rays of any strides as
-        they are (embreex reads each ray through the strides; the compact scene's compiled loop is built for
-        contiguous arrays): a tracer may then hand them views of planar (3, N) buffers, with no copy.
+        they are (embreex and prtkit's loops read each ray through the strides; the compact scene's numba
+        loop is built for contiguous arrays): a tracer may then hand them views of planar (3, N) buffers.
 
         >>> RayScene(np.array([[0.0, 0, 0], [0, 1, 0], [1, 0, 0]]), np.array([[0, 1, 2]])).strided_rays
         True
         """
-        return not self.compact
+        return self.loops is not None or not self.compact
 
-    # Single-threaded primitives (the GIL is released inside embreex).
+    # Single-threaded primitives (the GIL is released inside embreex and the compiled loops).
     def _occluded(self, o, d, tfar):
-        if self.compact:
+        if self.compact or self.loops is not None:
             return self._scene.occluded(o, d, tfar)
         return self._scene.run(o, d, dists=tfar, query="OCCLUDED") >= 0
 
     def _intersect(self, o, d, tfar):
-        if self.compact:
+        if self.compact or self.loops is not None:
             return self._scene.intersect(o, d, tfar)
         r = self._scene.run(o, d, dists=tfar, query="INTERSECT", output=1)
         return r["primID"], r["u"], r["v"], r["tfar"]

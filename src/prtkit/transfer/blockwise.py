@@ -30,9 +30,10 @@ from ..geometry.mesh import Mesh, combine
 from ..geometry.raycast import RayScene, ray_epsilon
 from ..geometry.warp_raycast import make_ray_scene
 from .diffuse import unshadowed_transfer
+from .exact_sums import ray_sums
 from .options import BakeOptions
 from .sampling import hemisphere_pattern, vertex_frames
-from .tracing import Tracer, ray_sums, vertex_albedo
+from .tracing import Tracer, vertex_albedo
 
 #: The modes a block bake computes (glossy and subsurface bakes need every vertex at once).
 BLOCK_MODES = ("unshadowed", "shadowed", "interreflected")

@@ -19,7 +19,7 @@ mapped by Shirley & Chiu's concentric disk and Malley's method) is used for
 every vertex in its local frame, and each vertex's frame gets its own random
 rotation about the normal, so banding becomes noise.  Because the pattern is
 shared, the local-frame SH sums are one matrix product (V x R) @ (R x n^2),
-made exact (:func:`.tracing.ray_sums`: a fixed-point basis, float64 sums that never
+made exact (:func:`.exact_sums.ray_sums`: a fixed-point basis, float64 sums that never
 round) so that no summation order, which BLAS picks by the block's shape and the CPU,
 can change the bytes; the rotation to the global frame is :func:`prtkit.sh.rotate_euler_yxy`.
 
@@ -40,9 +40,10 @@ from ..geometry.mesh import Mesh, combine
 from ..geometry.raycast import default_threads, ray_epsilon
 from ..geometry.warp_raycast import make_ray_scene
 from ..progress import progress
+from .exact_sums import exact_terms, ray_sums
 from .options import BakeOptions, TransferResult
 from .sampling import hemisphere_pattern, vertex_frames
-from .tracing import SHADOW_BLOCK_RAYS, Tracer, exact_terms, ray_sums, run_blocks, vertex_albedo, vertex_blocks
+from .tracing import SHADOW_BLOCK_RAYS, Tracer, run_blocks, vertex_albedo, vertex_blocks
 
 #: Memory allowed for caching shadow-ray hits between bounces; beyond it rays are traced again.
 HIT_CACHE_BYTES = 2 << 30

@@ -51,10 +51,11 @@ from ..geometry.raycast import default_threads, ray_epsilon
 from ..geometry.warp_raycast import make_ray_scene
 from ..limits import memory_problem
 from ..progress import progress
+from .exact_sums import ray_sums
 from .material import GlossyMaterial
 from .options import GLOSSY_ORDER, BakeOptions, TransferResult
 from .sampling import uniform_hemisphere_pattern, vertex_frames
-from .tracing import Tracer, ray_sums, run_blocks, vertex_albedo, vertex_blocks
+from .tracing import Tracer, run_blocks, vertex_albedo, vertex_blocks
 
 #: The SH orders a glossy bake accepts.
 GLOSSY_ORDERS = tuple(range(GLOSSY_ORDER.lo, GLOSSY_ORDER.hi + 1))

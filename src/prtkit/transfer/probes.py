@@ -14,7 +14,7 @@ Gauss-Legendre rings in cos(theta) about +Y, each with at least 2n - 1 equally s
 seeded random turn per ring against banding): exact for every product y_i y_j of order n, so an
 unoccluded probe gets M = I up to float rounding.  The pattern is shared, so a block of probes' M is one
 product of the visibility (P, R) with the pair basis (R, n^2 (n^2 + 1) / 2), summed exactly
-(:func:`.tracing.ray_sums`): a probe's bytes do not depend on the block it was traced in, the number of
+(:func:`.exact_sums.ray_sums`): a probe's bytes do not depend on the block it was traced in, the number of
 threads or the BLAS library.
 
 Inside geometry: a probe whose rays hit back faces more than :data:`INSIDE_FRACTION` of the time sits
@@ -41,9 +41,10 @@ from ..errors import ParameterError
 from ..geometry.raycast import default_threads
 from ..limits import check_limit
 from ..progress import progress
+from .exact_sums import ray_sums
 from .options import ORDER, Range
 from .probes_bounce import BounceGather, SurfaceLight
-from .tracing import BLOCK_RAYS, ray_sums, run_blocks, vertex_blocks
+from .tracing import BLOCK_RAYS, run_blocks, vertex_blocks
 
 #: What a probe bake holds: visibility ("shadowed"), or also the light the surfaces send ("interreflected").
 PROBE_MODES = ("shadowed", "interreflected")

@@ -8,7 +8,7 @@ surface bake's own bounces gather it.  Projected onto the probe's SH:
 
     M_ij = sum_r w_r y_i(w_r) [V_r y_j(w_r) + F_r T_j(y_r)]        (F_r = 1 on a front hit)
 
-The second sum is made exact like the first (:func:`.tracing.ray_sums`): both factors are rounded to
+The second sum is made exact like the first (:func:`.exact_sums.ray_sums`): both factors are rounded to
 fixed-point integers of A and B bits with R * 2**(A + B) <= 2**52, so every partial sum of the float64
 product is an integer below 2**53, exact in any order: a probe's bytes depend on its own rays only.
 At 1024 rays A = B = 21 bits (a step of 5e-7 of the largest entry), at 2**20 rays 16 bits.

@@ -22,7 +22,7 @@ Bit-identical bakes: the directions come from elementwise + - * / and sqrt only 
 the same bits in any block or SIMD path), Embree answers each ray alone, and each point's sum of
 the basis over its blocked rays is exact: the basis is rounded to a fixed-point grid (2**-s with s
 fixed by the ray count, not by the data) on which every partial sum is representable, as
-:func:`prtkit.transfer.tracing.ray_sums` does for transfer.  So the field's bytes depend on the mesh
+:func:`prtkit.transfer.exact_sums.ray_sums` does for transfer.  So the field's bytes depend on the mesh
 and the options alone, not on ``threads`` or ``block_points``.
 
 Example

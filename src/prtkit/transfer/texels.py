@@ -45,9 +45,10 @@ from ..geometry.warp_raycast import make_ray_scene
 from ..limits import check_limit, memory_problem
 from ..progress import progress
 from .diffuse import HIT_CACHE_BYTES, unshadowed_transfer
+from .exact_sums import exact_terms, ray_sums
 from .options import BakeOptions, TransferResult
 from .sampling import hemisphere_pattern, vertex_frames
-from .tracing import SHADOW_BLOCK_RAYS, Tracer, exact_terms, ray_sums, run_blocks, vertex_albedo, vertex_blocks
+from .tracing import SHADOW_BLOCK_RAYS, Tracer, run_blocks, vertex_albedo, vertex_blocks
 
 #: Fraction of a texel's rays that may hit back faces before it counts as buried (Unity's "backface tolerance").
 BACKFACE_TOLERANCE = 0.1
@@ -320,7 +321,7 @@ def _bake_texels(mesh, texels, opt, blockers, albedo, tolerance) -> TexelTransfe
     n_trace = len(org)
     alpha, beta, gamma = vertex_frames(nrm, opt.seed)
     pattern = hemisphere_pattern(opt.rays, opt.seed)
-    # Exact per-texel sums over rays (tracing.ray_sums): the bytes do not depend on the block or the CPU.
+    # Exact per-texel sums over rays (exact_sums.ray_sums): the bytes do not depend on the block or the CPU.
     y_local = sh.eval_basis(pattern, order)
     y_grid = exact_terms(y_local, len(y_local))  # ray_sums' rounding, once for every block
     tracer = Tracer(scene, org, nrm, sh.euler_yxy_matrix(alpha, beta, gamma), pattern, eps, opt.max_distance)
@@ -336,12 +337,9 @@ def _bake_texels(mesh, texels, opt, blockers, albedo, tolerance) -> TexelTransfe
             back = (~vis).sum(1) - np.bincount(idx // R, minlength=hi - lo)
             hits = ((idx // R).astype(np.int32) + lo, prim.astype(np.int32), u, v)
         else:  # shadows only: count the back hits, gather nothing for bounces
-            o, d = tracer._block_rays(lo, hi)
-            prim = tracer.scene.intersect(o, d, tracer.tfar)[0]
-            vis = (prim < 0).reshape(hi - lo, R)
-            idx = np.flatnonzero(prim >= 0)
-            front = tracer.front_facing(prim[idx], d, rows=idx)  # as Tracer.front_hit_rays
-            back = np.bincount(idx[~front] // R, minlength=hi - lo)
+            code = tracer.facing(lo, hi)
+            vis = code == 0
+            back = np.count_nonzero(code == 2, axis=1)
             hits = None
         s_local = ray_sums(vis, y_grid, on_grid=True)
         t_sh = sh.rotate_euler_yxy(s_local, alpha[lo:hi], beta[lo:hi], gamma[lo:hi]) / R

@@ -9,7 +9,6 @@ releases the GIL), in order, stopping promptly on Ctrl-C.
 
 from __future__ import annotations
 
-import math
 import threading
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
@@ -111,6 +110,12 @@ class Tracer:
         # block's rays as (n, 3) views of planar (3, n) buffers: every pass of the numpy ray making is then
         # contiguous (writing the interleaved (n, 3) arrays component by component was a third of its time).
         self._planar = self._kernels is None and bool(getattr(scene, "strided_rays", False))
+        # prtkit's compiled loops on the scene (prtkit.geometry.embree_loops): shadow rays made and cast in one
+        # pass, no ray arrays at all (the same rays, so the same bits as the numpy path).
+        self._loops = getattr(scene, "loops", None)
+        if self._loops is not None:
+            self.frames = np.ascontiguousarray(self.frames)
+            self.pattern = np.ascontiguousarray(self.pattern)
         self._local = threading.local()
 
     def rays(self, lo, hi):
@@ -131,38 +136,43 @@ class Tracer:
         return self._fill(lo, hi, np.empty((n, 3), np.float32), np.empty((n, 3), np.float32))
 
     def _fill(self, lo, hi, o, d, tmp=None):
+        if self._loops is not None and o.flags.c_contiguous and d.flags.c_contiguous:
+            self._loops.frame_rays(self.origins, self.frames, self.pattern, lo, hi, o, d)
+            return o, d
         if self._kernels is not None:
             trace_kernels.frame_rays(self._kernels, self.frames, self.pattern, self.origins, lo, hi, o, d)
             return o, d
-        f, p, vb = self.frames[lo:hi], self._columns, hi - lo
+        vb, n = hi - lo, (hi - lo) * self.R
         d3, o3 = d.reshape(vb, self.R, 3), o.reshape(vb, self.R, 3)
         if tmp is None:
-            tmp = np.empty((2, vb * self.R), np.float32)
-        t1, t2 = tmp[0, : vb * self.R].reshape(vb, self.R), tmp[1, : vb * self.R].reshape(vb, self.R)
-        # Outer products of contiguous vectors (the pattern's columns, not its strided ones: SIMD loops): no
-        # (vb, R, 3, 3) temporaries.  Only the last add of each component writes the interleaved rays.
-        for i in range(3):
-            np.multiply(f[:, i, 0, None], p[0], out=t1)
-            np.add(t1, np.multiply(f[:, i, 1, None], p[1], out=t2), out=t1)
-            np.add(t1, np.multiply(f[:, i, 2, None], p[2], out=t2), out=d3[:, :, i])
-        org = self.origins[lo:hi]
-        for i in range(3):  # one component at a time: a broadcast of whole (vb, 3) rows copies 3 floats a call
-            o3[:, :, i] = org[:, i, None]
+            tmp = np.empty((2, n), np.float32)
+        t1, t2 = (tmp[k, :n].reshape(vb, self.R) for k in range(2))
+        # Only the last add of each component writes the interleaved rays.
+        self._apply(lo, hi, [d3[:, :, i] for i in range(3)], [o3[:, :, i] for i in range(3)], t1, t2)
         return o, d
 
     def _fill_planes(self, lo, hi, planes, tmp):
         # Tracer.rays' arithmetic, each component written to its own contiguous plane: the same bits.
-        f, p, vb, n = self.frames[lo:hi], self._columns, hi - lo, (hi - lo) * self.R
+        vb, n = hi - lo, (hi - lo) * self.R
         o, d, t = planes[0, :, :n], planes[1, :, :n], tmp[:n].reshape(vb, self.R)
-        for i in range(3):
-            di = d[i].reshape(vb, self.R)
-            np.multiply(f[:, i, 0, None], p[0], out=di)
-            np.add(di, np.multiply(f[:, i, 1, None], p[1], out=t), out=di)
-            np.add(di, np.multiply(f[:, i, 2, None], p[2], out=t), out=di)
-        org = self.origins[lo:hi]
-        for i in range(3):
-            np.copyto(o[i].reshape(vb, self.R), org[:, i, None])
+        self._apply(
+            lo, hi, [d[i].reshape(vb, self.R) for i in range(3)], [o[i].reshape(vb, self.R) for i in range(3)], None, t
+        )
         return o.T, d.T
+
+    def _apply(self, lo, hi, d_out, o_out, t1, t2):
+        # d_out[i] (vb, R) = (f[:, i, 0] p0 + f[:, i, 1] p1) + f[:, i, 2] p2: outer products of contiguous
+        # vectors (the pattern's columns: SIMD loops), no (vb, R, 3, 3) temporaries; summed in t1, or in
+        # d_out[i] itself where t1 is None (contiguous planes).  o_out[i] = each vertex's origin component.
+        f, p = self.frames[lo:hi], self._columns
+        for i in range(3):
+            acc = d_out[i] if t1 is None else t1
+            np.multiply(f[:, i, 0, None], p[0], out=acc)
+            np.add(acc, np.multiply(f[:, i, 1, None], p[1], out=t2), out=acc)
+            np.add(acc, np.multiply(f[:, i, 2, None], p[2], out=t2), out=d_out[i])
+        org = self.origins[lo:hi]
+        for i in range(3):  # one component at a time: a broadcast of whole (vb, 3) rows copies 3 floats a call
+            np.copyto(o_out[i], org[:, i, None])
 
     def _block_rays(self, lo, hi):
         """:meth:`rays` into this thread's reused buffers (valid until its next call): fresh arrays of a
@@ -192,9 +202,34 @@ class Tracer:
         >>> Tracer(scene, np.zeros((1, 3)), up, np.eye(3)[None], up, 1e-4, 0.5).visibility(0, 1).tolist()
         [[True]]
         """
+        if self._loops is not None:
+            return self._loops.frame_occluded(self.origins, self.frames, self.pattern, lo, hi, self.tfar)
         o, d = self._block_rays(lo, hi)
         occ = self.scene.occluded(o, d, self.tfar)
         return (~occ).reshape(hi - lo, self.R)
+
+    def facing(self, lo, hi):
+        """(vb, R) uint8 for the rays of vertices lo..hi: 0 escapes, 1 hits the front of a triangle, 2 a back
+        (:meth:`front_facing`'s test), without keeping the hits.
+
+        >>> from prtkit.geometry.warp_raycast import make_ray_scene
+        >>> roof, ups = np.array([[-5.0, 1, -5], [-5, 1, 5], [5, 1, 0]]), np.array([[0.0, -1, 0], [0, 1, 0]])
+        >>> n = np.array([[0.0, 1, 0]])
+        >>> [Tracer(make_ray_scene(roof, np.array([f]), "cpu"), np.zeros((1, 3)), n, np.eye(3)[None], ups,
+        ...         1e-4, None).facing(0, 1).tolist() for f in ([0, 2, 1], [0, 1, 2])]
+        [[[0, 1]], [[0, 2]]]
+        """
+        if self._loops is not None:
+            normals = getattr(self, "_normals64", None)
+            if normals is None:
+                normals = self._normals64 = np.ascontiguousarray(self.scene.face_normal, np.float64)
+            return self._loops.frame_facing(self.origins, self.frames, self.pattern, normals, lo, hi, self.tfar)
+        o, d = self._block_rays(lo, hi)
+        prim = self.scene.intersect(o, d, self.tfar)[0]
+        code = np.zeros(len(prim), np.uint8)
+        idx = np.flatnonzero(prim >= 0)
+        code[idx] = np.where(self.front_facing(prim[idx], d, rows=idx), 1, 2)
+        return code.reshape(hi - lo, self.R)
 
     def front_hit_rays(self, lo, hi):
         """Visibility (vb, R), and for the rays that hit the front of a triangle: their index in the
@@ -277,74 +312,6 @@ class Tracer:
         """
         vis, idx, p, u, v, d = self.front_hit_rays(lo, hi)
         return vis, (idx // self.R + lo, idx % self.R, p, u, v, d.astype(np.float64))
-
-
-def exact_terms(basis: np.ndarray, terms: int) -> np.ndarray:
-    """``basis`` (float64) rounded to multiples of one power of two, 2**-s with the largest s for which
-    every sum of up to ``terms`` of its entries is an integer multiple of 2**-s below 2**52 * 2**-s:
-    exactly representable in float64, so every such sum is exact, in any order.
-
-    The rounding moves an entry by at most 2**-(s+1) < max|basis| * terms * 2**-51 (1e-13 of the largest
-    for 256 rays): far below float32's resolution, where the transfer is stored.
-
-    Examples
-    --------
-    On the fixed-point grid sums are exact, so their order does not matter.
-
-    >>> import numpy as np
-    >>> from prtkit.transfer.tracing import exact_terms
-    >>> b = exact_terms(np.array([0.1, 0.2, 0.3, 1e-20]), 4)
-    >>> bool(np.all(np.abs(b - [0.1, 0.2, 0.3, 0.0]) < 1e-15)), bool((b[0] + b[1]) + b[2] == b[0] + (b[1] + b[2]))
-    (True, True)
-    >>> 0.1 + 0.2 + 0.3 == 0.1 + (0.2 + 0.3)  # unlike plain floats
-    False
-    """
-    b = np.asarray(basis, dtype=np.float64)
-    top = float(np.max(np.abs(b))) if b.size else 0.0
-    if top == 0.0 or not math.isfinite(top):
-        return b
-    # |entry| < 2**e and a sum of `terms` entries < 2**(t + e): s = 52 - t - e keeps 2**52 units.
-    s = 52 - max(1, int(terms) - 1).bit_length() - math.frexp(top)[1]
-    if -1022 <= s <= 1022:
-        # Scaling by a power of two that is itself a normal float: each product is the exact value
-        # b 2**s correctly rounded (exact unless it falls below the normal range), as ldexp's is: the same
-        # bits without np.ldexp's slow loop (this runs once per traced block, for every block).
-        return np.rint(b * math.ldexp(1.0, s)) * math.ldexp(1.0, -s)
-    return np.ldexp(np.rint(np.ldexp(b, s)), -s)
-
-
-def ray_sums(vis: np.ndarray, basis: np.ndarray, *, on_grid: bool = False) -> np.ndarray:
-    """Each vertex's sum of the ``basis`` rows (R, K) of its visible rays, ``vis`` (V, R): (V, K) float64.
-
-    The sum is exact: the basis is first rounded to a fixed-point grid (:func:`exact_terms`) on which
-    every partial sum of up to R terms is representable in float64, so each addition is exact and the
-    result is the same whatever the summation order.  A vertex's sum is thus a function of its own
-    rays alone: not of the other vertices of the call (how the vertices were cut into blocks, how many
-    workers traced them), nor of the CPU, the BLAS library or its threads, though a BLAS product does
-    the work.  The plain product ``vis @ basis`` in float32 (what the bakers did before) is not: BLAS
-    picks its summation order by the matrix shape and the CPU's kernels, so a vertex's float32 sum
-    changed with the block it was traced in.  Every diffuse baker (in memory, streamed, distributed)
-    sums with this.
-
-    ``on_grid=True``: ``basis`` is ``exact_terms(basis, R)`` already, used as it is (a baker rounds its
-    basis once, not once per block; rounding a rounded basis again need not leave it unchanged).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from prtkit.transfer.tracing import exact_terms, ray_sums
-    >>> vis = np.array([[True, False, True], [False, False, False]])
-    >>> b = np.array([[1.0, 2.0], [10.0, 20.0], [100.0, 200.0]])
-    >>> ray_sums(vis, b).tolist()
-    [[101.0, 202.0], [0.0, 0.0]]
-    >>> bool(np.array_equal(ray_sums(vis, exact_terms(b, 3), on_grid=True), ray_sums(vis, b)))
-    True
-    """
-    v = np.asarray(vis, dtype=bool)
-    b = np.asarray(basis, dtype=np.float64)
-    if v.ndim != 2 or b.ndim != 2 or v.shape[1] != b.shape[0]:
-        raise ValueError(f"ray_sums: expected vis (V, R) and basis (R, K), got {v.shape} and {b.shape}")
-    return v.astype(np.float64) @ (b if on_grid else exact_terms(b, b.shape[0]))
 
 
 def vertex_blocks(n_vertices: int, rays: int, block_rays: int = BLOCK_RAYS) -> list[tuple[int, int]]:

@@ -1,0 +1,134 @@
+/* prtkit's per-ray loops around Embree 4's rtcOccluded1 / rtcIntersect1 (prtkit.geometry.embree_loops).
+ *
+ * Embree's functions are passed in as pointers (taken from the library embreex bundles), so this file
+ * needs neither Embree's headers nor a link to it.  The ray layouts are those of embree4/rtcore_ray.h
+ * (RTC_MAX_INSTANCE_LEVEL_COUNT 1); the hit is followed by spare room, so a library built with more
+ * instance levels or instance arrays writes into padding, never past the struct.
+ *
+ * Arithmetic: each direction is (f0 px + f1 py) + f2 pz in float32 and each facing test
+ * (n0 dx + n1 dy) + n2 dz in float64, one correctly rounded operation at a time, in that order: the
+ * numpy formulas of prtkit.transfer.tracing.Tracer, bit for bit.  The build must not contract a multiply
+ * and an add into an FMA (setup.py passes -ffp-contract=off; no -ffast-math, no -march).
+ */
+#include <stdint.h>
+
+typedef struct __attribute__((aligned(16))) {
+  float org_x, org_y, org_z, tnear;
+  float dir_x, dir_y, dir_z, time;
+  float tfar;
+  uint32_t mask, id, flags;
+} Ray;
+
+typedef struct __attribute__((aligned(16))) {
+  Ray ray;
+  float ng_x, ng_y, ng_z, u, v;
+  uint32_t prim_id, geom_id, inst_id;
+  uint32_t spare[16];
+} RayHit;
+
+typedef void (*occluded1_fn)(void *scene, Ray *ray, void *args);
+typedef void (*intersect1_fn)(void *scene, RayHit *rayhit, void *args);
+
+#define INVALID 0xFFFFFFFFu
+
+static inline void set_ray(Ray *r, float ox, float oy, float oz, float dx, float dy, float dz, float tfar) {
+  r->org_x = ox; r->org_y = oy; r->org_z = oz; r->tnear = 0.0f;
+  r->dir_x = dx; r->dir_y = dy; r->dir_z = dz; r->time = 0.0f;
+  r->tfar = tfar; r->mask = INVALID; r->id = 0; r->flags = 0;
+}
+
+/* The direction of pattern row p in the frame f (row major 3x3): (f0 px + f1 py) + f2 pz per component. */
+static inline void direction(const float *f, const float *p, float *dx, float *dy, float *dz) {
+  *dx = (f[0] * p[0] + f[1] * p[1]) + f[2] * p[2];
+  *dy = (f[3] * p[0] + f[4] * p[1]) + f[5] * p[2];
+  *dz = (f[6] * p[0] + f[7] * p[1]) + f[8] * p[2];
+}
+
+/* The rays of vertices lo..hi written out: o_out, d_out ((hi - lo) R, 3) float32, vertex-major. */
+void prtkit_frame_rays(const float *origins, const float *frames, const float *pattern, int64_t lo, int64_t hi,
+                       int64_t R, float *o_out, float *d_out) {
+  for (int64_t w = lo; w < hi; w++) {
+    const float *f = frames + 9 * w, *o = origins + 3 * w;
+    for (int64_t k = 0; k < R; k++) {
+      const int64_t i = 3 * ((w - lo) * R + k);
+      direction(f, pattern + 3 * k, d_out + i, d_out + i + 1, d_out + i + 2);
+      o_out[i] = o[0]; o_out[i + 1] = o[1]; o_out[i + 2] = o[2];
+    }
+  }
+}
+
+/* Rays i < n with origins o[i*os0 + k*os1] and directions d[i*ds0 + k*ds1] (float32 element strides),
+ * tfar t[i]: out[i] = 1 where something lies along the ray. */
+void prtkit_occluded(occluded1_fn occluded1, void *scene, const float *o, int64_t os0, int64_t os1,
+                     const float *d, int64_t ds0, int64_t ds1, const float *t, int64_t n, uint8_t *out) {
+  Ray r;
+  for (int64_t i = 0; i < n; i++) {
+    const float *a = o + i * os0, *b = d + i * ds0;
+    set_ray(&r, a[0], a[os1], a[2 * os1], b[0], b[ds1], b[2 * ds1], t[i]);
+    occluded1(scene, &r, 0);
+    out[i] = r.tfar < 0.0f; /* Embree sets tfar to -inf for an occluded ray */
+  }
+}
+
+/* Closest hits of the same rays: prim (-1 for a miss, then u = v = 0), barycentrics, the ray's tfar. */
+void prtkit_intersect(intersect1_fn intersect1, void *scene, const float *o, int64_t os0, int64_t os1,
+                      const float *d, int64_t ds0, int64_t ds1, const float *t, int64_t n, int32_t *prim,
+                      float *u, float *v, float *tout) {
+  RayHit h;
+  for (int64_t i = 0; i < n; i++) {
+    const float *a = o + i * os0, *b = d + i * ds0;
+    set_ray(&h.ray, a[0], a[os1], a[2 * os1], b[0], b[ds1], b[2 * ds1], t[i]);
+    h.prim_id = h.geom_id = h.inst_id = INVALID;
+    intersect1(scene, &h, 0);
+    if (h.geom_id == INVALID) {
+      prim[i] = -1; u[i] = 0.0f; v[i] = 0.0f;
+    } else {
+      prim[i] = (int32_t)h.prim_id; u[i] = h.u; v[i] = h.v;
+    }
+    tout[i] = h.ray.tfar;
+  }
+}
+
+/* The rays of vertices lo..hi, made here: vertex w's origin origins[3w..], direction frames[9w..] (row
+ * major 3x3) applied to pattern[3r..] for r < R.  escaped[(w - lo) R + r] = 1 where the ray reaches tfar. */
+void prtkit_frame_occluded(occluded1_fn occluded1, void *scene, const float *origins, const float *frames,
+                           const float *pattern, int64_t lo, int64_t hi, int64_t R, float tfar,
+                           uint8_t *escaped) {
+  Ray r;
+  for (int64_t w = lo; w < hi; w++) {
+    const float *f = frames + 9 * w, *o = origins + 3 * w;
+    uint8_t *out = escaped + (w - lo) * R;
+    for (int64_t k = 0; k < R; k++) {
+      float dx, dy, dz;
+      direction(f, pattern + 3 * k, &dx, &dy, &dz);
+      set_ray(&r, o[0], o[1], o[2], dx, dy, dz, tfar);
+      occluded1(scene, &r, 0);
+      out[k] = !(r.tfar < 0.0f);
+    }
+  }
+}
+
+/* The same rays' closest hits, classified: code[(w - lo) R + r] = 0 for a ray that escapes, 1 for a hit on
+ * the front of triangle p (n.d < 0 with the unit face normals normals[3p..], float64), 2 for a back hit. */
+void prtkit_frame_facing(intersect1_fn intersect1, void *scene, const float *origins, const float *frames,
+                         const float *pattern, const double *normals, int64_t lo, int64_t hi, int64_t R,
+                         float tfar, uint8_t *code) {
+  RayHit h;
+  for (int64_t w = lo; w < hi; w++) {
+    const float *f = frames + 9 * w, *o = origins + 3 * w;
+    uint8_t *out = code + (w - lo) * R;
+    for (int64_t k = 0; k < R; k++) {
+      float dx, dy, dz;
+      direction(f, pattern + 3 * k, &dx, &dy, &dz);
+      set_ray(&h.ray, o[0], o[1], o[2], dx, dy, dz, tfar);
+      h.prim_id = h.geom_id = h.inst_id = INVALID;
+      intersect1(scene, &h, 0);
+      if (h.geom_id == INVALID) {
+        out[k] = 0;
+      } else {
+        const double *n = normals + 3 * (int64_t)h.prim_id;
+        out[k] = ((n[0] * (double)dx + n[1] * (double)dy) + n[2] * (double)dz < 0.0) ? 1 : 2;
+      }
+    }
+  }
+}

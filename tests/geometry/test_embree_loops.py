@@ -1,0 +1,144 @@
+"""prtkit's compiled per-ray loops (prtkit.geometry.embree_loops) against embreex, brute force and numpy.
+
+The loops cast through Embree's C API on embreex's own scene build, so every answer must be embreex's bit
+for bit: visibility, closest prim, barycentrics and distance, ray by ray, for contiguous and strided rays.
+The rays they make from vertex frames must be the numpy formula's bits (:meth:`Tracer.rays` without the
+loops), and every bake traced through them must have the bytes of the same bake through embreex
+(``PRTKIT_NATIVE=0``).  Independent references: embreex itself, Möller–Trumbore in the test helpers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from meshes import grid_plane, icosphere, random_rays, ray_triangle_hits, two_spheres_over_a_plane
+from prtkit import sh
+from prtkit.geometry import RayScene, combine, embree_loops, finish_mesh, ray_epsilon
+from prtkit.geometry.texels import rasterize_texels
+from prtkit.transfer import BakeOptions, GlossyMaterial, Tracer, bake_diffuse, bake_glossy, hemisphere_pattern
+from prtkit.transfer import vertex_frames
+from prtkit.transfer.texels import bake_texels
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return two_spheres_over_a_plane()
+
+
+def _embreex(monkeypatch, positions, faces):
+    monkeypatch.setenv("PRTKIT_NATIVE", "0")
+    s = RayScene(positions, faces)
+    monkeypatch.delenv("PRTKIT_NATIVE")
+    assert s.loops is None
+    return s
+
+
+def test_the_loops_are_built_and_chosen(scene, monkeypatch):
+    # make test installs the package with setup.py's extension: a silent fallback would hide a 10-25 % loss.
+    assert embree_loops.library_file() is not None, "prtkit's compiled ray loops were not built (setup.py)"
+    assert RayScene(*scene).loops is not None and RayScene(*scene).strided_rays
+    monkeypatch.setenv("PRTKIT_NATIVE", "0")
+    assert embree_loops.loops() is None and RayScene(*scene).loops is None
+
+
+def test_hits_are_embreex_bit_for_bit(scene, monkeypatch):
+    positions, faces = scene
+    native, plain = RayScene(positions, faces), _embreex(monkeypatch, positions, faces)
+    o, d = random_rays(30000, 7)
+    occ = native.occluded(o, d)
+    assert 0.2 < occ.mean() < 0.8
+    assert np.array_equal(occ, plain.occluded(o, d))
+    brute = ray_triangle_hits(o.astype(float), d.astype(float), positions[faces[:-1]])
+    assert np.sum(occ != brute) <= 3  # edge-grazing rays only
+    t = np.random.default_rng(1).uniform(0.05, 2.0, len(o)).astype(np.float32)
+    assert np.array_equal(native.occluded(o, d, t), plain.occluded(o, d, t))
+    prim, u, v, dist = native.intersect(o, d, t)
+    ep, eu, ev, et = plain.intersect(o, d, t)
+    hit = ep >= 0
+    assert np.array_equal(prim, ep) and hit.any() and not hit.all()
+    for a, b in ((u, eu), (v, ev), (dist, et)):
+        assert np.array_equal(a[hit], b[hit])  # the same floats
+    assert np.array_equal(dist[~hit], t[~hit]) and np.all(u[~hit] == 0)
+    # Strided views of planar buffers (what the tracer hands over) and two threads: the same answers.
+    planes = np.ascontiguousarray(np.stack([o.T, d.T]))
+    assert np.array_equal(native.occluded(planes[0].T, planes[1].T, threads=2), occ)
+    assert np.array_equal(native.intersect(planes[0].T, planes[1].T, t, threads=2)[0], prim)
+
+
+def _tracer(scene_obj, n=300, rays=64, seed=3, tfar=None):
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(-1.5, 1.5, (n, 3)) + [0, 0.8, 0]  # random_rays' box, around the scene
+    normals = rng.normal(size=(n, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    a, b, g = vertex_frames(normals, seed)
+    frames = sh.euler_yxy_matrix(a, b, g)
+    return Tracer(scene_obj, points, normals, frames, hemisphere_pattern(rays, seed), 1e-3, tfar)
+
+
+@pytest.mark.parametrize("tfar", (None, 0.4))
+def test_rays_made_in_the_loops_are_the_numpy_rays(scene, monkeypatch, tfar):
+    native, plain = RayScene(*scene), _embreex(monkeypatch, *scene)
+    fused, ref = _tracer(native, tfar=tfar), _tracer(plain, tfar=tfar)
+    assert fused._loops is not None and ref._loops is None
+    o, d = fused.rays(20, 260)  # written by the C loop
+    ro, rd = ref.rays(20, 260)  # numpy's three products and two adds
+    assert o.tobytes() == ro.tobytes() and d.tobytes() == rd.tobytes()
+    vis = fused.visibility(20, 260)
+    assert vis.dtype == bool and vis.shape == (240, 64) and 0.05 < vis.mean() < 0.95
+    assert np.array_equal(vis, ref.visibility(20, 260))
+    code = fused.facing(20, 260)
+    assert set(np.unique(code)) <= {0, 1, 2} and (code == 1).any() and (code == 2).any()
+    assert np.array_equal(code, ref.facing(20, 260))
+    # The independent reading of the codes: embreex's closest prim and the face normal's sign.
+    prim = plain.intersect(ro, rd, tfar)[0]
+    n = plain.face_normal[np.maximum(prim, 0)]
+    front = np.einsum("ij,ij->i", n, rd.astype(float)) < 0
+    assert np.array_equal(code.reshape(-1), np.where(prim < 0, 0, np.where(front, 1, 2)))
+
+
+def test_bad_arguments_name_the_parameter(scene):
+    loops = RayScene(*scene).loops
+    o, d = random_rays(10, 1)
+    t = np.full(10, np.inf, np.float32)
+    with pytest.raises(ValueError, match="float32"):
+        loops.occluded(o.astype(float), d, t)
+    with pytest.raises(ValueError, match="tfar"):
+        loops.occluded(o, d, t[:5])
+    tr = _tracer(RayScene(*scene))
+    with pytest.raises(ValueError, match="origins/frames"):
+        loops.frame_occluded(tr.origins, tr.frames, tr.pattern, 0, 10**6, np.inf)
+    with pytest.raises(ValueError, match="normals"):
+        loops.frame_facing(tr.origins, tr.frames, tr.pattern, np.zeros((3, 3), np.float32), 0, 1, np.inf)
+    with pytest.raises(ValueError, match="rays"):
+        loops.frame_rays(tr.origins, tr.frames, tr.pattern, 0, 2, np.empty((3, 3), np.float32), np.empty((3, 3)))
+
+
+def _scene_mesh():
+    positions, faces, _ = combine([icosphere(2, 0.5, (0, 0.5, 0)), grid_plane(6, 3.0)])
+    return finish_mesh("scene", positions, faces)
+
+
+@pytest.mark.parametrize(
+    "bake",
+    (
+        lambda m: bake_diffuse(m, BakeOptions(mode="shadowed", order=3, rays=64, seed=2, threads=2)).transfer,
+        lambda m: bake_diffuse(m, BakeOptions(mode="interreflected", order=3, rays=32, bounces=1)).transfer,
+        lambda m: bake_glossy(m, GlossyMaterial(), BakeOptions(order=3, rays=32, threads=2)).transfer,
+        lambda m: bake_texels(
+            m, rasterize_texels(m.positions, m.normals, m.faces, m.uvs, (32, 32)), BakeOptions(order=3, rays=32)
+        ).transfer,
+    ),
+    ids=("shadowed", "interreflected", "glossy", "texels"),
+)
+def test_bakes_have_embreex_bytes(monkeypatch, bake):
+    mesh = _scene_mesh()
+    p = mesh.positions
+    uvs = (p[:, [0, 2]] - p[:, [0, 2]].min(0)) / np.ptp(p[:, [0, 2]], axis=0).max()
+    mesh = finish_mesh("scene", p, mesh.faces, uvs=uvs)
+    assert RayScene(mesh.positions, mesh.faces).loops is not None
+    got = np.asarray(bake(mesh))
+    monkeypatch.setenv("PRTKIT_NATIVE", "0")
+    ref = np.asarray(bake(mesh))
+    assert got.tobytes() == ref.tobytes()
+    assert np.ptp(ref) > 0 and ray_epsilon(1.0) > 0
