@@ -9,8 +9,9 @@ tool outputs (built by that file's helpers) go through the readers of the other 
 the viewer bundles: the SH page (kinds/sh/bake_glb.js: dense, glossy and CPCA bakes), the texture page
 (kinds/texture/texture_bake.js), the LDPRT page (kinds/ldprt/ldprt.js with three's GLTFLoader, as
 ldprt_scene.ts reads it), the glossy wavelet page (kinds/wavelet_glossy/wavelet_glossy.js, the bake of
-tests/io/test_gltf_tools_glossy.py) and the probe page (kinds/probes/probes.js; glTF-Transform drops its root
-extension, so every tool output is refused).  What each page reads, vertex by vertex (texel by texel), is compared with
+tests/io/test_gltf_tools_glossy.py) and the probe page (kinds/probes/probes.js; prtkit's config keeps its root
+extension, the page reads the scene mesh in prtkit's own layout only and refuses a rewritten one in one line).
+What each page reads, vertex by vertex (texel by texel), is compared with
 prtkit's Python reader of the same file (an independent reader), or, for Draco and meshopt (the viewer loads
 neither decoder), the error must name the extension.
 """
@@ -242,12 +243,17 @@ def test_page_reads_the_tool_output(read, kind, tool):
     """The page's reading of the file equals prtkit's, or (Draco, meshopt) its error names the extension."""
     src, f, r = read[kind, tool]
     if kind == "probes" and tool != "-":
-        # glTF-Transform drops the root extension it does not know (the config registers none for probes): the
-        # page refuses the file, as prtkit does (the viewer's sniffer then hands it to the SH page, which refuses
-        # it too: no extras.prtkit).
-        assert "no PRTKIT_probe_transfer extension" in r.get("error", ""), (tool, r.get("error", "read"))
-        with pytest.raises(InputError):
-            load_any(f)
+        # prtkit's config keeps the root extension (PrtkitProbeTransfer): prtkit reads the grid exactly, every tool
+        # (tests/io/test_gltf_tools_probes.py).  The page reads the scene mesh only as prtkit writes it (tight
+        # float32 / uint32 views): interleaved, quantised or compressed by the tool, it is refused in one line
+        # naming the file, never drawn as another grid.
+        a, b = load_any(src), load_any(f)
+        for name in ("positions", "valid", "transfer", "depth"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), (tool, name)
+        if "error" in r:
+            assert "\n" not in r["error"] and str(f) in r["error"], (tool, r["error"])
+            return
+        COMPARE["probes"](f, r, b, tool)
         return
     if tool in UNDECODED:
         assert UNDECODED[tool] in r.get("error", ""), (kind, tool, r.get("error", "read without error"))

@@ -12,6 +12,9 @@
 // * PRTKIT_texture_transfer (on a material): {"textures": [textureInfo, ...], ...}: the textures are
 //   kept as textures of the material (prune keeps them and the TEXCOORD_n they use; dedup and resize may
 //   merge or rewrite them), each textureInfo's other keys and every other key are kept verbatim.
+// * PRTKIT_probe_transfer (on the root): a probe grid's per-probe arrays as accessors (positions,
+//   requested, valid, moved, backFraction, meanDistance, transfer, depth; docs/probes.md, "Files"), kept
+//   as the root's (prune keeps them, no tool treats them as vertex data), every other key verbatim.
 //
 // Use: gltf-transform <command> in.glb out.glb --config viewer/gltf-transform/gltf-transform.config.mjs
 // or, in a script: new NodeIO().registerExtensions([...ALL_EXTENSIONS, ...PRTKIT_EXTENSIONS]).
@@ -20,24 +23,25 @@ import { Extension, ExtensionProperty, PropertyType, RefMap, TextureChannel, Tex
 export const PRTKIT_WAVELET_TRANSFER = "PRTKIT_wavelet_transfer";
 export const PRTKIT_TEXTURE_TRANSFER = "PRTKIT_texture_transfer";
 export const PRTKIT_WAVELET_GLOSSY = "PRTKIT_wavelet_glossy";
+export const PRTKIT_PROBE_TRANSFER = "PRTKIT_probe_transfer";
 
 /**
- * A vendor extension on a mesh primitive whose keys are accessor indices (`arrays`, kept with the primitive:
- * prune keeps them, dedup may share them) and plain JSON (every other key, kept verbatim).  Returns the
- * property class (one per primitive) and the Extension class.
+ * The property class of a vendor extension whose keys are accessor indices (`arrays`, a RefMap: the accessors
+ * stay referenced, so prune keeps them, and carry `usage` on their edges) and plain JSON (every other key,
+ * kept verbatim).
  * @param {string} name the extension's name
  * @param {string} propertyType the property's type name in glTF-Transform's graph
- * @param {string[]} arrays the keys holding accessor indices, in the order they are written
+ * @param {string} parentType what it hangs on (PropertyType.PRIMITIVE, PropertyType.ROOT)
  * @param {string} usage the accessors' usage group: buffer views of their own, no target (not vertex data)
  */
-function primitiveExtension(name, propertyType, arrays, usage) {
-  class Property extends ExtensionProperty {
+function arrayProperty(name, propertyType, parentType, usage) {
+  return class Property extends ExtensionProperty {
     static EXTENSION_NAME = name;
 
     init() {
       this.extensionName = name;
       this.propertyType = propertyType;
-      this.parentTypes = [PropertyType.PRIMITIVE];
+      this.parentTypes = [parentType];
     }
 
     getDefaults() {
@@ -67,7 +71,69 @@ function primitiveExtension(name, propertyType, arrays, usage) {
     setFields(fields) {
       return this.set("fields", clone(fields));
     }
+  };
+}
+
+/**
+ * An extension property of `arrayProperty` from its JSON `def`: each key of `arrays` holding the index of an
+ * existing accessor becomes that accessor, every other key (a bad index included: prtkit refuses it) a field.
+ * @param {InstanceType<ReturnType<typeof arrayProperty>>} ext
+ * @param {Record<string, unknown>} def
+ * @param {string[]} arrays
+ * @param {import("@gltf-transform/core").ReaderContext} context
+ */
+function readArrays(ext, def, arrays, context) {
+  /** @type {Record<string, unknown>} */
+  const fields = {};
+  for (const [key, value] of Object.entries(def)) {
+    const accessor = arrays.includes(key) && Number.isInteger(value) ? context.accessors[/** @type {number} */ (value)] : undefined;
+    if (accessor) ext.setArray(key, accessor);
+    else fields[key] = value;
   }
+  return ext.setFields(fields);
+}
+
+/**
+ * The JSON of an `arrayProperty`: its fields, then each accessor of `arrays` by its index in the written file.
+ * @param {InstanceType<ReturnType<typeof arrayProperty>>} ext
+ * @param {string[]} arrays
+ * @param {import("@gltf-transform/core").WriterContext} context
+ */
+function writeArrays(ext, arrays, context) {
+  const def = ext.getFields();
+  for (const key of arrays) {
+    const accessor = ext.getArray(key);
+    if (accessor) def[key] = context.accessorIndexMap.get(accessor);
+  }
+  return def;
+}
+
+/**
+ * Put an `arrayProperty`'s accessors in their usage group before the writer groups the rest.
+ * @param {Iterable<InstanceType<ReturnType<typeof arrayProperty>>>} exts
+ * @param {string} usage
+ * @param {import("@gltf-transform/core").WriterContext} context
+ */
+function groupArrays(exts, usage, context) {
+  for (const ext of exts) {
+    for (const key of ext.listArrayNames()) {
+      const accessor = ext.getArray(key);
+      if (accessor) context.addAccessorToUsageGroup(accessor, usage);
+    }
+  }
+}
+
+/**
+ * A vendor extension on a mesh primitive whose keys are accessor indices (`arrays`, kept with the primitive:
+ * prune keeps them, dedup may share them) and plain JSON (every other key, kept verbatim).  Returns the
+ * property class (one per primitive) and the Extension class.
+ * @param {string} name the extension's name
+ * @param {string} propertyType the property's type name in glTF-Transform's graph
+ * @param {string[]} arrays the keys holding accessor indices, in the order they are written
+ * @param {string} usage the accessors' usage group: buffer views of their own, no target (not vertex data)
+ */
+function primitiveExtension(name, propertyType, arrays, usage) {
+  const Property = arrayProperty(name, propertyType, PropertyType.PRIMITIVE, usage);
 
   class PrimitiveExtension extends Extension {
     static EXTENSION_NAME = name;
@@ -86,15 +152,7 @@ function primitiveExtension(name, propertyType, arrays, usage) {
         (meshDef.primitives || []).forEach((primDef, primIndex) => {
           const def = primDef.extensions?.[name];
           if (!def || typeof def !== "object") return;
-          const ext = this.create();
-          /** @type {Record<string, unknown>} */
-          const fields = {};
-          for (const [key, value] of Object.entries(def)) {
-            const accessor = arrays.includes(key) && Number.isInteger(value) ? context.accessors[/** @type {number} */ (value)] : undefined;
-            if (accessor) ext.setArray(key, accessor);
-            else fields[key] = value;
-          }
-          ext.setFields(fields);
+          const ext = readArrays(this.create(), /** @type {Record<string, unknown>} */ (def), arrays, context);
           prims[primIndex].setExtension(name, ext);
         });
       });
@@ -103,13 +161,7 @@ function primitiveExtension(name, propertyType, arrays, usage) {
 
     /** @param {import("@gltf-transform/core").WriterContext} context */
     prewrite(context) {
-      for (const prop of this.properties) {
-        const ext = /** @type {Property} */ (prop);
-        for (const key of ext.listArrayNames()) {
-          const accessor = ext.getArray(key);
-          if (accessor) context.addAccessorToUsageGroup(accessor, usage);
-        }
-      }
+      groupArrays(/** @type {Set<InstanceType<typeof Property>>} */ (this.properties), usage, context);
       return this;
     }
 
@@ -122,12 +174,7 @@ function primitiveExtension(name, propertyType, arrays, usage) {
         mesh.listPrimitives().forEach((prim, primIndex) => {
           const ext = prim.getExtension(name);
           if (!ext) return;
-          const t = /** @type {Property} */ (ext);
-          const def = t.getFields();
-          for (const key of arrays) {
-            const accessor = t.getArray(key);
-            if (accessor) def[key] = context.accessorIndexMap.get(accessor);
-          }
+          const def = writeArrays(/** @type {InstanceType<typeof Property>} */ (ext), arrays, context);
           const primDef = json.meshes[meshIndex].primitives[primIndex];
           primDef.extensions = primDef.extensions || {};
           primDef.extensions[name] = def;
@@ -164,6 +211,86 @@ export class PrtkitWaveletGlossy extends glossy.PrimitiveExtension {
   createWaveletGlossy() {
     return this.create();
   }
+}
+
+const PROBE_ARRAYS = ["positions", "requested", "valid", "moved", "backFraction", "meanDistance", "transfer", "depth"];
+/**
+ * The extension object of the root: a probe grid's per-probe accessors (src/prtkit/kinds/probes/glb.py's
+ * `_ARRAYS`, written in that order) and its other keys (format, version, counts, bounds, order, ..., meta)
+ * verbatim.
+ */
+export const ProbeTransfer = arrayProperty(PRTKIT_PROBE_TRANSFER, "PrtkitProbeTransfer", PropertyType.ROOT,
+  "PRTKIT_PROBE_TRANSFER");
+
+/**
+ * PRTKIT_probe_transfer for glTF-Transform: keep a probe grid's arrays, which hang on the document's root.
+ * They are referenced by no mesh: prune, dedup, weld, reorder, quantize and Draco (all of which work on
+ * primitives) leave them alone, meshopt compresses their buffer view losslessly (no filter: not vertex data).
+ */
+export class PrtkitProbeTransfer extends Extension {
+  static EXTENSION_NAME = PRTKIT_PROBE_TRANSFER;
+  extensionName = PRTKIT_PROBE_TRANSFER;
+  prewriteTypes = [PropertyType.ACCESSOR];
+
+  createProbeTransfer() {
+    return new ProbeTransfer(this.document.getGraph());
+  }
+
+  /** @param {import("@gltf-transform/core").ReaderContext} context */
+  read(context) {
+    const def = context.jsonDoc.json.extensions?.[PRTKIT_PROBE_TRANSFER];
+    if (!def || typeof def !== "object" || Array.isArray(def)) return this;
+    const ext = readArrays(this.createProbeTransfer(), /** @type {Record<string, unknown>} */ (def), PROBE_ARRAYS, context);
+    this.document.getRoot().setExtension(PRTKIT_PROBE_TRANSFER, ext);
+    return this;
+  }
+
+  /** The root's property, or null (a detached one is not written). */
+  rootProperty() {
+    return /** @type {InstanceType<typeof ProbeTransfer> | null} */ (this.document.getRoot().getExtension(PRTKIT_PROBE_TRANSFER));
+  }
+
+  /** @param {import("@gltf-transform/core").WriterContext} context */
+  prewrite(context) {
+    const ext = this.rootProperty();
+    if (ext) groupArrays([ext], "PRTKIT_PROBE_TRANSFER", context);
+    return this;
+  }
+
+  /** @param {import("@gltf-transform/core").WriterContext} context */
+  write(context) {
+    const ext = this.rootProperty();
+    if (!ext) return this;
+    const json = context.jsonDoc.json;
+    const def = writeArrays(ext, PROBE_ARRAYS, context);
+    for (const key of PROBE_ARRAYS) if (Number.isInteger(def[key])) declarePaddedStride(json, def[key]);
+    json.extensions = json.extensions || {};
+    json.extensions[PRTKIT_PROBE_TRANSFER] = def;
+    return this;
+  }
+}
+
+const COMPONENT_BYTES = { 5120: 1, 5121: 1, 5122: 2, 5123: 2, 5125: 4, 5126: 4 };
+const COMPONENTS = { SCALAR: 1, VEC2: 2, VEC3: 3, VEC4: 4, MAT2: 4, MAT3: 9, MAT4: 16 };
+
+/**
+ * EXT_meshopt_compression (ATTRIBUTES mode) pads every element to a multiple of 4 bytes (valid and moved:
+ * one byte each, decoded as 4), but writes the padded stride into its own extension only, not into a view
+ * that holds no vertex data: read as tightly packed, valid would be [v0, 0, 0, 0, v1, ...] with no error.
+ * Declare it on the view (the extension's byteStride must then equal the view's: it does); meshopt groups
+ * accessors by stride, so it holds for every accessor of the view, and readers that follow a view's
+ * byteStride (prtkit's, glTF-Transform's own) read the padded elements.  A no-op without meshopt or for
+ * 4-byte elements (the wavelet layouts use only those, src/prtkit/kinds/wavelet/glb_transfer.py).
+ * @param {any} json the glTF JSON being written
+ * @param {number} index an accessor's index
+ */
+function declarePaddedStride(json, index) {
+  const a = json.accessors?.[index];
+  const view = json.bufferViews?.[a?.bufferView];
+  const stride = view?.extensions?.EXT_meshopt_compression?.byteStride;
+  const size = COMPONENT_BYTES[/** @type {keyof typeof COMPONENT_BYTES} */ (a?.componentType)] *
+    COMPONENTS[/** @type {keyof typeof COMPONENTS} */ (a?.type)];
+  if (view && view.byteStride === undefined && Number.isInteger(stride) && size && stride !== size) view.byteStride = stride;
 }
 
 /** The extension object of a material: its textures (with their textureInfos) and its other keys verbatim. */
@@ -309,4 +436,4 @@ export class PrtkitTextureTransfer extends Extension {
 }
 
 /** prtkit's extensions, for NodeIO.registerExtensions and gltf-transform.config.mjs. */
-export const PRTKIT_EXTENSIONS = [PrtkitWaveletTransfer, PrtkitWaveletGlossy, PrtkitTextureTransfer];
+export const PRTKIT_EXTENSIONS = [PrtkitWaveletTransfer, PrtkitWaveletGlossy, PrtkitTextureTransfer, PrtkitProbeTransfer];
