@@ -74,6 +74,26 @@ def side_by_side(first, second, rounds: int) -> dict:
     }
 
 
+def embreex_scene(positions, faces):
+    """A :class:`prtkit.geometry.RayScene` that casts through embreex itself (built with ``PRTKIT_NATIVE=0``):
+    the benchmarks' reference, "Embree alone", whatever backend the bakes use."""
+    import os
+
+    from prtkit.geometry import RayScene
+
+    before = os.environ.get("PRTKIT_NATIVE")
+    os.environ["PRTKIT_NATIVE"] = "0"
+    try:
+        scene = RayScene(positions, faces)
+    finally:
+        if before is None:
+            del os.environ["PRTKIT_NATIVE"]
+        else:
+            os.environ["PRTKIT_NATIVE"] = before
+    assert scene.loops is None and not scene.compact
+    return scene
+
+
 def _embree_only(rays: int, threads: int = 2) -> dict:
     """Wall and CPU seconds Embree needs for exactly the bake's rays, generated beforehand (no SH work at all)."""
     from concurrent.futures import ThreadPoolExecutor

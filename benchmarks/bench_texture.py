@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .bench_bake import cpu_vector_extensions
+from .bench_bake import cpu_vector_extensions, embreex_scene
 
 ROOT = Path(__file__).resolve().parent.parent
 BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"
@@ -25,24 +25,12 @@ BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"
 def _embree_same_rays(mesh, texels, opt, threads: int = 2) -> dict:
     """Seconds (wall, and CPU of all threads) of Embree intersect and occluded for the bake's rays (generated
     outside the timer)."""
-    import os
-
     from prtkit import sh
-    from prtkit.geometry import RayScene, ray_epsilon
+    from prtkit.geometry import ray_epsilon
     from prtkit.transfer import Tracer, hemisphere_pattern, vertex_blocks, vertex_frames
     from prtkit.transfer.texels import texel_origins
 
-    # The reference is embreex's own scene and run (PRTKIT_NATIVE=0 while it is built), whatever the bake uses.
-    before = os.environ.get("PRTKIT_NATIVE")
-    os.environ["PRTKIT_NATIVE"] = "0"
-    try:
-        scene = RayScene(mesh.positions, mesh.faces)
-    finally:
-        if before is None:
-            del os.environ["PRTKIT_NATIVE"]
-        else:
-            os.environ["PRTKIT_NATIVE"] = before
-    assert scene.loops is None
+    scene = embreex_scene(mesh.positions, mesh.faces)  # the reference: embreex itself
     eps = ray_epsilon(mesh.bounds_diagonal())
     a, b, g = vertex_frames(texels.normals, opt.seed)
     tracer = Tracer(

@@ -22,7 +22,7 @@ import numpy as np
 
 from prtkit.resources import hdri_dir
 
-from .bench_bake import cpu_vector_extensions
+from .bench_bake import cpu_vector_extensions, embreex_scene
 
 ROOT = Path(__file__).resolve().parent.parent
 BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"
@@ -31,12 +31,12 @@ BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"
 def _embree_same_rays(mesh, size: int, seed: int, threads: int = 2, cpu: list | None = None) -> tuple[float, int]:
     """Seconds of Embree occlusion for exactly the bake's shadow rays (generated outside the timer), and how many;
     ``cpu``, a list, gets the CPU seconds (all threads) of those calls appended."""
-    from prtkit.geometry import RayScene, ray_epsilon
+    from prtkit.geometry import ray_epsilon
     from prtkit.transfer.wavelet import SUB_UNSHADOWED, _Strata, strata_per_side
 
     sub = strata_per_side(size, None)
     strata = _Strata(size, sub, seed, SUB_UNSHADOWED)
-    scene = RayScene(mesh.positions, mesh.faces)
+    scene = embreex_scene(mesh.positions, mesh.faces)  # the reference: embreex itself
     eps = ray_epsilon(float(np.linalg.norm(mesh.positions.max(0) - mesh.positions.min(0))))
     origins = (mesh.positions + eps * mesh.normals).astype(np.float32)
     m = size * sub

@@ -29,7 +29,7 @@ import numpy as np
 
 from prtkit.resources import hdri_dir
 
-from .bench_bake import cpu_vector_extensions
+from .bench_bake import cpu_vector_extensions, embreex_scene
 from .bench_wavelet import _best, _interpolated, _subdivided
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -66,14 +66,14 @@ def _head_bake(bake, n: int):
 def _embree_same_rays(mesh, size: int, seed: int, threads: int = 2, cpu: list | None = None) -> tuple[float, int]:
     """Seconds of Embree occlusion for exactly the glossy bake's shadow rays (generated outside the timer), and
     how many; ``cpu``, a list, gets the CPU seconds (all threads) of those calls appended."""
-    from prtkit.geometry import RayScene, ray_epsilon
+    from prtkit.geometry import ray_epsilon
     from prtkit.transfer.separable_brdf import local_frames, to_local
     from prtkit.transfer.wavelet import strata_per_side
     from prtkit.transfer.wavelet_glossy import BLOCK_STRATA, _Strata
 
     strata = _Strata(size, strata_per_side(size, None), seed)
     frames = local_frames(mesh.normals.astype(np.float32).astype(np.float64))
-    scene = RayScene(mesh.positions, mesh.faces)
+    scene = embreex_scene(mesh.positions, mesh.faces)  # the reference: embreex itself
     eps = ray_epsilon(float(np.linalg.norm(mesh.positions.max(0) - mesh.positions.min(0))))
     origins = (mesh.positions + eps * mesh.normals).astype(np.float32)
     step = max(1, BLOCK_STRATA // (6 * strata.m * strata.m))
