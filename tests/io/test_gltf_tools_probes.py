@@ -166,9 +166,9 @@ writeFileSync(process.argv[2], JSON.stringify(out));
 
 def test_viewer_reads_the_grid_or_refuses_it(grids, tmp_path):
     """The viewer's reader of probe grids on the originals and every tool output: the grid exactly as prtkit reads
-    it and the page's irradiance the original's, bit for bit, or a one-line refusal naming the file (never
-    another grid).  Without a scene mesh every tool output but meshopt's (whose decoder the viewer does not load)
-    must read."""
+    it and the page's irradiance the original's, bit for bit, or a one-line refusal naming the file and the
+    extension whose decoder the viewer does not load (never another grid): Draco's with a scene mesh, meshopt's
+    (which packs the grid's arrays too) always.  Every other output must read."""
     node = tools._node()
     src, bare, out = grids
     files = [src, bare, *out.values()]
@@ -205,7 +205,9 @@ def test_viewer_reads_the_grid_or_refuses_it(grids, tmp_path):
         r = res[str(f)]
         if "error" in r:
             assert "\n" not in r["error"] and str(f) in r["error"], (source, tool, r["error"])
-            assert source == "probes" or tool == "meshopt", (source, tool, r["error"])
+            assert tool == "meshopt" or (source, tool) == ("probes", "draco"), (source, tool, r["error"])
+            ext = "EXT_meshopt_compression" if tool == "meshopt" else "KHR_draco_mesh_compression"
+            assert ext in r["error"], (source, tool, r["error"])
             continue
         read[source, tool] = r
         b = load_probes(f)
@@ -215,7 +217,7 @@ def test_viewer_reads_the_grid_or_refuses_it(grids, tmp_path):
         np.testing.assert_array_equal(np.reshape(r["depth"], b.depth.shape), b.depth)
         assert r["irradiance"] == res[str(src if source == "probes" else bare)]["irradiance"], (source, tool)
         assert r["scene"] == (source == "probes"), (source, tool)
-    assert len(read) >= len(tools.TOOLS) - 1  # the bare grid's outputs at least: the test compared something
+    assert len(read) == 2 * len(tools.TOOLS) - 3  # all but meshopt's two and Draco's with the scene mesh
 
 
 def test_without_the_extension_the_grid_is_refused(grids, tmp_path):

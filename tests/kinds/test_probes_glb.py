@@ -133,7 +133,7 @@ def test_a_broken_file_is_one_line_naming_it(grid, tmp_path, change, words):
     [
         (lambda g: setattr(g.meshes[0], "primitives", []), "no primitives"),
         (lambda g: setattr(g.meshes[0].primitives[0].attributes, "NORMAL", None), "NORMAL"),
-        (lambda g: setattr(g.accessors[g.meshes[0].primitives[0].indices], "count", 4), "not triangles"),
+        (lambda g: setattr(g.accessors[g.meshes[0].primitives[0].indices], "count", 4), "not 3 per triangle"),
     ],
 )
 def test_a_broken_scene_mesh_is_one_line_naming_it(grid, tmp_path, change, words):

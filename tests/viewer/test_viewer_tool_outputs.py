@@ -10,7 +10,8 @@ the viewer bundles: the SH page (kinds/sh/bake_glb.js: dense, glossy and CPCA ba
 (kinds/texture/texture_bake.js), the LDPRT page (kinds/ldprt/ldprt.js with three's GLTFLoader, as
 ldprt_scene.ts reads it), the glossy wavelet page (kinds/wavelet_glossy/wavelet_glossy.js, the bake of
 tests/io/test_gltf_tools_glossy.py) and the probe page (kinds/probes/probes.js; prtkit's config keeps its root
-extension, the page reads the scene mesh in prtkit's own layout only and refuses a rewritten one in one line).
+extension, the page reads the scene mesh as the other pages read theirs; tests/kinds/probes/test_probe_scene_tools.py
+checks that scene against prtkit's).
 What each page reads, vertex by vertex (texel by texel), is compared with
 prtkit's Python reader of the same file (an independent reader), or, for Draco and meshopt (the viewer loads
 neither decoder), the error must name the extension.
@@ -244,15 +245,16 @@ def test_page_reads_the_tool_output(read, kind, tool):
     src, f, r = read[kind, tool]
     if kind == "probes" and tool != "-":
         # prtkit's config keeps the root extension (PrtkitProbeTransfer): prtkit reads the grid exactly, every tool
-        # (tests/io/test_gltf_tools_probes.py).  The page reads the scene mesh only as prtkit writes it (tight
-        # float32 / uint32 views): interleaved, quantised or compressed by the tool, it is refused in one line
-        # naming the file, never drawn as another grid.
+        # (tests/io/test_gltf_tools_probes.py).  The page reads the scene mesh as the other pages read theirs
+        # (interleaved, normalised, placed by its node); Draco and meshopt it refuses by name, in one line.
         a, b = load_any(src), load_any(f)
         for name in ("positions", "valid", "transfer", "depth"):
             assert np.array_equal(getattr(a, name), getattr(b, name)), (tool, name)
-        if "error" in r:
+        if tool in UNDECODED:
+            assert UNDECODED[tool] in r.get("error", ""), (tool, r.get("error", "read without error"))
             assert "\n" not in r["error"] and str(f) in r["error"], (tool, r["error"])
             return
+        assert "error" not in r, (tool, r["error"])
         COMPARE["probes"](f, r, b, tool)
         return
     if tool in UNDECODED:

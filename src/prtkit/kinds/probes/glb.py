@@ -33,6 +33,8 @@ from ...errors import InputError
 from ...io.atomic import atomic_path
 from ...io.glb_builder import GlbBuilder
 from ...io.gltf import load_gltf, read_accessor
+from ...io.gltf_indices import read_faces
+from ...io.gltf_nodes import mesh_similarity
 from ...limits import check_limit
 from ...transfer import ORDER
 from ..common.meta import CONVENTION
@@ -218,7 +220,36 @@ def load_probes_glb(path) -> ProbeBake:
 
 
 def load_probes_scene(path) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """The scene mesh a probe ``.glb`` carries: (positions (V, 3), normals (V, 3), faces (F, 3)), or None."""
+    """The scene mesh a probe ``.glb`` carries, in world space (the frame of the grid's ``bounds``): (positions
+    (V, 3) float64, unit normals (V, 3) float64, faces (F, 3) int64), or None for a file without a mesh.
+
+    Read as glTF allows it, so that a file a glTF tool rewrote (tests/kinds/probes/test_probe_scene_tools.py)
+    gives the original's scene: any accessor layout :func:`prtkit.io.gltf.read_accessor` reads (interleaved,
+    normalised integers, Draco, meshopt), indices through :func:`prtkit.io.gltf_indices.read_faces`, and the
+    transform of the node holding mesh 0 (:func:`prtkit.io.gltf_nodes.mesh_similarity`: quantize's translation
+    and uniform scale, any rotation) applied, normals turned with it and back to unit length (quantised normals
+    are not quite unit).  A non-uniform scale, shear or mirror, a missing attribute or an index past the
+    vertices: one-line InputError naming the file.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import pygltflib as g
+    >>> from prtkit.geometry import Mesh
+    >>> from prtkit.kinds.probes.model import ProbeBake
+    >>> b = ProbeBake(np.array([[0, 0, 0], [1, 1, 1.0]]), (1, 1, 1), 1, 1, "shadowed", np.ones((1, 1, 1), np.float32),
+    ...               np.full((1, 3), 0.5), np.full((1, 3), 0.5), np.ones(1, bool), np.zeros(1, bool),
+    ...               np.zeros(1, np.float32), np.ones(1, np.float32), np.ones((1, 1, 2), np.float32), 3.0)
+    >>> tri = Mesh(np.eye(3), np.array([[0, 1, 2]]), np.tile([0.0, 0.0, 1.0], (3, 1)))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save_probes_glb(Path(d) / "s.glb", b, scene=tri)
+    ...     gl = g.GLTF2().load(str(Path(d) / "s.glb"))
+    ...     gl.nodes[0].translation, gl.nodes[0].scale = [1.0, 0.0, 0.0], [2.0, 2.0, 2.0]
+    ...     _ = gl.save(str(Path(d) / "moved.glb"))
+    ...     pos, nrm, faces = load_probes_scene(Path(d) / "moved.glb")
+    >>> pos.tolist(), nrm[0].tolist(), faces.tolist()
+    ([[3.0, 0.0, 0.0], [1.0, 2.0, 0.0], [1.0, 0.0, 2.0]], [0.0, 0.0, 1.0], [[0, 1, 2]])
+    """
     p = Path(path)
     gltf = load_gltf(p)
     if not gltf.meshes:
@@ -231,9 +262,14 @@ def load_probes_scene(path) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     cache: dict = {}
     pos = np.asarray(read_accessor(gltf, p, prim.attributes.POSITION, cache), dtype=np.float64)
     nrm = np.asarray(read_accessor(gltf, p, prim.attributes.NORMAL, cache), dtype=np.float64)
-    idx = np.asarray(read_accessor(gltf, p, prim.indices, cache, integers_as=np.int64)).ravel()
+    faces = read_faces(gltf, p, prim.indices, cache, "the scene mesh's indices")
     if pos.ndim != 2 or pos.shape[1] != 3 or nrm.shape != pos.shape:
         raise InputError(p, f"the scene mesh: POSITION {pos.shape} and NORMAL {nrm.shape} must be (V, 3) alike")
-    if idx.size % 3 or (idx.size and (idx.min() < 0 or idx.max() >= len(pos))):
-        raise InputError(p, f"the scene mesh: {idx.size} indices, not triangles of its {len(pos)} vertices")
-    return pos, nrm, idx.reshape(-1, 3)
+    if faces.size and (faces.min() < 0 or faces.max() >= len(pos)):
+        raise InputError(p, f"the scene mesh: {faces.size} indices, not triangles of its {len(pos)} vertices")
+    sim = mesh_similarity(gltf, p, 0)
+    if sim is not None:
+        pos, nrm = sim.apply(pos, nrm)
+    elif gltf.accessors[prim.attributes.NORMAL].normalized:
+        nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-30)
+    return pos, nrm, faces

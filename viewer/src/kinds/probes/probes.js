@@ -4,9 +4,14 @@
 // of prtkit.kinds.probes.shade: leak-aware trilinear weights (validity, DDGI's Chebyshev test on the
 // octahedral depth maps, the wrap term), then irradiance E = sum h_l A_l L_lm(x) y_lm(n) (Ramamoorthi &
 // Hanrahan 2001), a diffuse vertex reflecting albedo E / pi.  Plain ES module, no DOM: node tests import it.
+// The scene mesh is read as the other pages read theirs (kinds/wavelet/wavelet_glb.js's readBakeMesh), so that
+// a file glTF-Transform rewrote reads as prtkit.kinds.probes.glb.load_probes_scene reads it: interleaved
+// attributes, normalised BYTE / SHORT ones (quantize) with the node's translation and uniform scale, 8- or
+// 16-bit indices; Draco and meshopt data is refused by name (the viewer loads neither decoder).
 import { glbChunks } from "../../core/glb.js";
 import { ViewerError } from "../../core/errors.js";
 import { clampedCosineFactors } from "../../math/glossy.js";
+import { UNDECODED, accessorReader, readBakeMesh } from "../wavelet/wavelet_glb.js";
 
 export const PROBES_EXTENSION = "PRTKIT_probe_transfer";
 /** The albedo of the ball and the probe spheres (prtkit.kinds.probes.DEFAULT_ALBEDO). */
@@ -68,6 +73,8 @@ export function readProbesGlb(buf, name) {
   const got = extensionOf(buf);
   if (!got) throw bad(`not a probe grid (the root has no ${PROBES_EXTENSION} extension)`);
   const { json, bin, ext } = got;
+  const packed = UNDECODED.find((e) => (json.extensionsUsed ?? []).includes(e));
+  if (packed) throw bad(`compressed with ${packed}, which the viewer does not decode (prtkit relight and render read it)`);
   if (ext.format !== "prtkit-probe-bake" || ext.version !== 1) throw bad(`format ${JSON.stringify(ext.format)} version ${JSON.stringify(ext.version)}: expected "prtkit-probe-bake" 1`);
   const int = (/** @type {unknown} */ v, /** @type {string} */ what, lo = 0) => {
     if (!Number.isInteger(v) || /** @type {number} */ (v) < lo) throw bad(`${what}: expected an integer >= ${lo}, got ${JSON.stringify(v)}`);
@@ -107,17 +114,18 @@ export function readProbesGlb(buf, name) {
   }
   if (valid.some((x) => x > 1)) throw bad("valid: values must be 0 or 1");
   let scene = null;
-  const prim = json.meshes?.[0]?.primitives?.[0];
-  if (prim) {
-    const V = json.accessors?.[prim.attributes?.POSITION]?.count;
-    const F = json.accessors?.[prim.indices]?.count;
-    if (!Number.isInteger(V) || !Number.isInteger(F) || F % 3) throw bad("the scene mesh: expected indexed triangles");
-    scene = {
-      positions: /** @type {Float32Array} */ (accessorAt("the scene's POSITION", prim.attributes.POSITION, "VEC3", 5126, V)),
-      normals: /** @type {Float32Array} */ (accessorAt("the scene's NORMAL", prim.attributes.NORMAL, "VEC3", 5126, V)),
-      indices: /** @type {Uint32Array} */ (accessorAt("the scene's indices", prim.indices, "SCALAR", 5125, F)),
-    };
-    if (scene.indices.some((i) => i >= V)) throw bad("the scene mesh: an index past its vertices");
+  if (json.meshes?.length) {
+    const prim = json.meshes[0].primitives?.[0];
+    if (!prim) throw bad("the scene mesh has no primitives");
+    const reader = accessorReader(json, bin, bad);
+    const { positions, normals, index } = readBakeMesh(json, prim, reader, bad);
+    if (reader(prim.attributes.NORMAL, 3).normalized) { // quantised normals (quantize) back to unit length
+      for (let i = 0; i < normals.length; i += 3) {
+        const l = Math.hypot(normals[i], normals[i + 1], normals[i + 2]) || 1;
+        for (let k = 0; k < 3; k++) normals[i + k] /= l;
+      }
+    }
+    scene = { positions, normals, indices: index };
   }
   const meta = ext.meta && typeof ext.meta === "object" ? ext.meta : {};
   const far = Number(ext.far);
