@@ -14,6 +14,9 @@ setup(
             "prtkit.geometry._embree_rays",
             ["src/prtkit/geometry/embree_rays.c"],
             extra_compile_args=["-O2", "-ffp-contract=off", "-fno-fast-math"],
+            # A CFLAGS with -ffast-math also reaches the link line, where GCC adds crtfastmath.o: flush-to-zero
+            # set for the whole process when the library loads (numpy's subnormals then change).  Undo it.
+            extra_link_args=["-fno-fast-math"],
             optional=True,
         )
     ]

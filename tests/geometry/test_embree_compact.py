@@ -1,10 +1,10 @@
 """The compact Embree scene (prtkit.geometry.embree_compact) against embreex and brute force.
 
 RayScene uses it by itself from COMPACT_FACES faces (large meshes, a third of the
-memory); here it is forced on small scenes, traced by prtkit's compiled loops and by numba's.  Ray by ray: visibility, closest prim,
-barycentrics and distance agree with embreex (the same library, another BVH) and
-with Möller–Trumbore written in the test helpers; a bake traced through it equals
-the embreex bake up to the rare edge-case ray.
+memory); here it is forced on small scenes, traced by prtkit's compiled loops and by
+numba's.  Ray by ray: visibility, closest prim, barycentrics and distance agree with
+embreex (the same library, another BVH) and with Möller–Trumbore written in the test
+helpers; a bake traced through it equals the embreex bake up to the rare edge-case ray.
 """
 
 from __future__ import annotations

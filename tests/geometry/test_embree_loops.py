@@ -9,6 +9,8 @@ loops), and every bake traced through them must have the bytes of the same bake 
 
 from __future__ import annotations
 
+import gc
+
 import numpy as np
 import pytest
 
@@ -16,8 +18,15 @@ from meshes import grid_plane, icosphere, random_rays, ray_triangle_hits, two_sp
 from prtkit import sh
 from prtkit.geometry import RayScene, combine, embree_loops, finish_mesh, ray_epsilon
 from prtkit.geometry.texels import rasterize_texels
-from prtkit.transfer import BakeOptions, GlossyMaterial, Tracer, bake_diffuse, bake_glossy, hemisphere_pattern
-from prtkit.transfer import vertex_frames
+from prtkit.transfer import (
+    BakeOptions,
+    GlossyMaterial,
+    Tracer,
+    bake_diffuse,
+    bake_glossy,
+    hemisphere_pattern,
+    vertex_frames,
+)
 from prtkit.transfer.texels import bake_texels
 
 
@@ -114,6 +123,46 @@ def test_bad_arguments_name_the_parameter(scene):
         loops.frame_rays(tr.origins, tr.frames, tr.pattern, 0, 2, np.empty((3, 3), np.float32), np.empty((3, 3)))
 
 
+def test_loops_keep_their_scene_and_refuse_a_closed_one(scene):
+    # The loops hold the Embree scene: a RayScene dropped while its loops are kept must not free it (they
+    # traced a freed BVH: wrong answers, then a crash), and a closed scene is refused, not traced.
+    o, d = random_rays(20000, 4)
+    t = np.full(len(o), np.inf, np.float32)
+    ref = _embreex_plain(scene).occluded(o, d)
+    loops = RayScene(*scene).loops
+    gc.collect()
+    others = [RayScene(scene[0] * 3 + 7, scene[1]) for _ in range(3)]  # memory a freed scene would reuse
+    assert np.array_equal(loops.occluded(o, d, t), ref) and others
+    s = RayScene(*scene)
+    kept = s.loops
+    s._scene.close()
+    with pytest.raises(ValueError, match="closed"):
+        kept.occluded(o, d, t)
+
+
+def _embreex_plain(scene):
+    mp = pytest.MonkeyPatch()
+    try:
+        return _embreex(mp, *scene)
+    finally:
+        mp.undo()
+
+
+def test_fortran_order_inputs_and_no_tfar(scene, monkeypatch):
+    # A mesh's arrays may come in Fortran order (finish_mesh keeps them): the loops get C-order copies, and
+    # trace what embreex traces.  tfar None is no limit, as in Tracer (np.float32(None) would be NaN).
+    plain = _embreex(monkeypatch, *scene)
+    rng = np.random.default_rng(5)
+    p, n = rng.uniform(-1.5, 1.5, (40, 3)) + [0, 0.8, 0], np.tile([0.0, 1, 0], (40, 1))
+    frames, pattern = np.tile(np.eye(3), (40, 1, 1)), hemisphere_pattern(32, 5)
+    fused = Tracer(RayScene(*scene), np.asfortranarray(p), np.asfortranarray(n), frames, pattern, 1e-3, None)
+    ref = Tracer(plain, p, n, frames, pattern, 1e-3, None)
+    vis = fused.visibility(0, 40)
+    assert np.array_equal(vis, ref.visibility(0, 40)) and 0 < vis.mean() < 1
+    got = fused._loops.frame_occluded(fused.origins, fused.frames, fused.pattern, 0, 40, None)
+    assert np.array_equal(got, vis)
+
+
 def _scene_mesh():
     positions, faces, _ = combine([icosphere(2, 0.5, (0, 0.5, 0)), grid_plane(6, 3.0)])
     return finish_mesh("scene", positions, faces)
@@ -125,9 +174,11 @@ def _scene_mesh():
         lambda m: bake_diffuse(m, BakeOptions(mode="shadowed", order=3, rays=64, seed=2, threads=2)).transfer,
         lambda m: bake_diffuse(m, BakeOptions(mode="interreflected", order=3, rays=32, bounces=1)).transfer,
         lambda m: bake_glossy(m, GlossyMaterial(), BakeOptions(order=3, rays=32, threads=2)).transfer,
-        lambda m: bake_texels(
-            m, rasterize_texels(m.positions, m.normals, m.faces, m.uvs, (32, 32)), BakeOptions(order=3, rays=32)
-        ).transfer,
+        lambda m: (
+            bake_texels(
+                m, rasterize_texels(m.positions, m.normals, m.faces, m.uvs, (32, 32)), BakeOptions(order=3, rays=32)
+            ).transfer
+        ),
     ),
     ids=("shadowed", "interreflected", "glossy", "texels"),
 )

@@ -25,8 +25,9 @@ last bits of precision (2 of 2M random occlusion rays differed in the test run).
 The layouts passed to Embree are those of ``embree4/rtcore_ray.h`` (Embree 4,
 ``RTC_MAX_INSTANCE_LEVEL_COUNT`` 1, as embreex's ``rtcore_ray.pxd`` declares):
 ``RTCRay`` is 12 four-byte fields (org, tnear, dir, time, tfar, mask, id,
-flags; 48 bytes, 16-byte aligned) and ``RTCHit`` 8 (Ng, u, v, primID, geomID,
-instID[1]), so ``RTCRayHit`` is 80 bytes.
+flags; 48 bytes, 16-byte aligned) and ``RTCHit`` 9 (Ng, u, v, primID, geomID,
+instID[1], instPrimID[1]: Embree 4.3+ builds with ``RTC_GEOMETRY_INSTANCE_ARRAY``),
+16-byte aligned, so ``RTCRayHit`` is 96 bytes (Embree writes instPrimID at byte 80).
 """
 
 from __future__ import annotations
@@ -80,11 +81,24 @@ def library_path() -> Path:
     import embreex
 
     here = Path(embreex.__file__).resolve().parent
-    for folder in (here.parent / "embreex.libs", here, here.parent / "embreex.dylibs"):
+    for folder in (here.parent / "embreex.libs", here, here / ".dylibs", here.parent / "embreex.dylibs"):
         found = sorted(folder.glob("libembree4*")) + sorted(folder.glob("embree4*.dll"))
         if found:
             return found[0]
     raise PrtkitError("the compact ray scene needs Embree 4's library, which was not found beside embreex")
+
+
+def _embree_library() -> ctypes.CDLL:
+    """Embree 4 as embreex loads it: the bundled file, else (POSIX) through embreex's own extension, whose
+    handle resolves Embree's symbols from the library it links (conda's or a system Embree)."""
+    try:
+        return ctypes.CDLL(str(library_path()))
+    except PrtkitError:
+        if os.name == "nt":
+            raise
+        from embreex import rtcore_scene
+
+        return ctypes.CDLL(rtcore_scene.__file__)
 
 
 def _state() -> dict:
@@ -95,7 +109,7 @@ def _state() -> dict:
     with _LOCK:
         if _STATE.get("pid") != os.getpid():
             _STATE.clear()
-            lib = ctypes.CDLL(str(library_path()))
+            lib = _embree_library()
             for name, (args, res) in _SIGNATURES.items():
                 fn = getattr(lib, name)
                 fn.argtypes, fn.restype = args, res
@@ -146,7 +160,7 @@ def _compile(lib):
 
     @numba.njit(nogil=True)
     def intersect(scene, o, d, t, prim, u, v, tout):  # pragma: no cover - compiled
-        r = aligned(20)
+        r = aligned(24)  # RTCRayHit: 96 bytes in Embree 4.4 (instPrimID after instID), written in full
         ru = r.view(np.uint32)
         for i in range(o.shape[0]):
             set_ray(r, ru, o, d, t, i)
@@ -193,7 +207,9 @@ class CapiScene:
         self.faces = self._index.view(np.int32)
         self._lib = lib
         self.compact = bool(compact)
-        self._scene = lib.rtcNewScene(st["device"])
+        # The scene and the buffers it reads go together, when the last of this object and its loops goes.
+        self._handle = _Handle(lib, self._vertex, self._index)
+        self._handle.scene = lib.rtcNewScene(st["device"])
         geom = lib.rtcNewGeometry(st["device"], _GEOMETRY_TRIANGLE)
         if self.compact:
             lib.rtcSetSceneFlags(self._scene, _SCENE_FLAG_COMPACT)
@@ -212,7 +228,7 @@ class CapiScene:
             self.close()
             raise PrtkitError(f"Embree could not build the ray scene: {_ERRORS.get(err, f'error {err}')}")
         native = loops()
-        self.loops = Loops(native, lib, self._scene) if native is not None else None
+        self.loops = Loops(native, lib, self._handle) if native is not None else None
         self._kernels: tuple = () if self.loops is not None else _numba()
 
     def occluded(self, o: np.ndarray, d: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -237,14 +253,29 @@ class CapiScene:
         self._kernels[1](self._scene, o, d, t, prim, u, v, tout)
         return prim, u, v, tout
 
+    @property
+    def _scene(self) -> int:
+        return self._handle.scene
+
     def close(self) -> None:
-        """Release Embree's scene (the buffers go with this object)."""
-        if getattr(self, "_scene", 0):
-            self._lib.rtcReleaseScene(self._scene)
-            self._scene = 0
+        """Release Embree's scene now (its loops then refuse to trace; the buffers go with the last holder)."""
+        if getattr(self, "_handle", None) is not None:
+            self._handle.release()
+
+
+class _Handle:
+    """An ``RTCScene`` and the vertex/index buffers Embree reads, released with the last of its holders."""
+
+    def __init__(self, lib, vertex: np.ndarray, index: np.ndarray):
+        self.lib, self.vertex, self.index, self.scene = lib, vertex, index, 0
+
+    def release(self) -> None:
+        if self.scene:
+            self.lib.rtcReleaseScene(self.scene)
+            self.scene = 0
 
     def __del__(self) -> None:
-        self.close()
+        self.release()
 
 
 class CompactScene(CapiScene):

@@ -99,13 +99,22 @@ def _rays(o: np.ndarray, d: np.ndarray, t: np.ndarray) -> tuple:
 
 
 class Loops:
-    """The loops bound to one Embree scene handle (``scene``: an ``RTCScene``) of library ``embree``
-    (the ctypes CDLL whose ``rtcOccluded1`` and ``rtcIntersect1`` they call)."""
+    """The loops bound to one Embree scene of library ``embree`` (the ctypes CDLL whose ``rtcOccluded1`` and
+    ``rtcIntersect1`` they call).  ``handle``: the object that owns the ``RTCScene`` (its ``scene``
+    attribute, 0 once released) and the buffers Embree reads; the loops hold it, so the scene lives as long
+    as they do (a bare handle integer would dangle once its owner is collected)."""
 
-    def __init__(self, lib: ctypes.CDLL, embree: ctypes.CDLL, scene: int):
-        self._lib, self._scene = lib, scene
+    def __init__(self, lib: ctypes.CDLL, embree: ctypes.CDLL, handle):
+        self._lib, self._handle = lib, handle
         self._occluded1 = ctypes.cast(embree.rtcOccluded1, _P).value
         self._intersect1 = ctypes.cast(embree.rtcIntersect1, _P).value
+
+    @property
+    def _scene(self) -> int:
+        scene = self._handle.scene
+        if not scene:
+            raise ValueError("scene: the Embree scene was closed")
+        return scene
 
     def occluded(self, o: np.ndarray, d: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Bool (N,): something lies along each ray (o, d (N, 3) float32 of any strides, tfar t (N,))."""
@@ -143,10 +152,12 @@ class Loops:
         origins, frames, pattern = _framed(origins, frames, pattern, lo, hi)
         r = len(pattern)
         n = (hi - lo) * r
+        if out is not None and (out.dtype not in (np.uint8, np.bool_) or not out.flags.c_contiguous):
+            raise ValueError(f"out: expected a contiguous uint8 buffer, got {out.dtype}")
         buf = np.empty(n, np.uint8) if out is None or out.size < n else out.reshape(-1)[:n]
         self._lib.prtkit_frame_occluded(
             self._occluded1, self._scene, origins.ctypes.data, frames.ctypes.data, pattern.ctypes.data,
-            lo, hi, r, np.float32(tfar), buf.ctypes.data,
+            lo, hi, r, _tfar(tfar), buf.ctypes.data,
         )  # fmt: skip
         return buf.view(np.bool_).reshape(hi - lo, r)
 
@@ -160,9 +171,17 @@ class Loops:
         code = np.empty((hi - lo, r), np.uint8)
         self._lib.prtkit_frame_facing(
             self._intersect1, self._scene, origins.ctypes.data, frames.ctypes.data, pattern.ctypes.data,
-            normals.ctypes.data, lo, hi, r, np.float32(tfar), code.ctypes.data,
+            normals.ctypes.data, lo, hi, r, _tfar(tfar), code.ctypes.data,
         )  # fmt: skip
         return code
+
+
+def _tfar(tfar) -> np.float32:
+    # None is no limit (Tracer's convention); np.float32(None) would be NaN, a ray Embree never answers.
+    t = np.float32(np.inf if tfar is None else tfar)
+    if np.isnan(t):
+        raise ValueError("tfar: expected a number or inf, got NaN")
+    return t
 
 
 def _framed(origins, frames, pattern, lo, hi):

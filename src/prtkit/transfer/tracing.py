@@ -113,7 +113,8 @@ class Tracer:
         # prtkit's compiled loops on the scene (prtkit.geometry.embree_loops): shadow rays made and cast in one
         # pass, no ray arrays at all (the same rays, so the same bits as the numpy path).
         self._loops = getattr(scene, "loops", None)
-        if self._loops is not None:
+        if self._loops is not None:  # the C loops index rows: C order (a caller's arrays may be Fortran order)
+            self.origins = np.ascontiguousarray(self.origins)
             self.frames = np.ascontiguousarray(self.frames)
             self.pattern = np.ascontiguousarray(self.pattern)
         self._local = threading.local()
