@@ -198,6 +198,7 @@ class CapiScene:
 
         st = _state()
         lib, n_v, n_f = st["lib"], len(positions), len(faces)
+        lib.rtcGetDeviceError(st["device"])  # clears this thread's last code: the check below is this build's
         # Embree reads vertices with 16-byte loads: one float of padding after the last one.
         self._vertex = np.zeros(3 * n_v + 1, dtype=np.float32)
         self._vertex[: 3 * n_v] = np.asarray(positions, dtype=np.float32).reshape(-1)

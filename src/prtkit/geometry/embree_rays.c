@@ -12,14 +12,20 @@
  */
 #include <stdint.h>
 
-typedef struct __attribute__((aligned(16))) {
+#if defined(_MSC_VER)
+#define ALIGN16 __declspec(align(16))
+#else
+#define ALIGN16 __attribute__((aligned(16)))
+#endif
+
+typedef struct ALIGN16 {
   float org_x, org_y, org_z, tnear;
   float dir_x, dir_y, dir_z, time;
   float tfar;
   uint32_t mask, id, flags;
 } Ray;
 
-typedef struct __attribute__((aligned(16))) {
+typedef struct ALIGN16 {
   Ray ray;
   float ng_x, ng_y, ng_z, u, v;
   uint32_t prim_id, geom_id, inst_id;
