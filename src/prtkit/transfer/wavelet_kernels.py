@@ -46,6 +46,16 @@ def seed_key(seed: int) -> np.uint64:
         return np.uint64(seed) * _GOLDEN
 
 
+def _face_plane(f, n0, n1, n2):
+    """n.g over face f as c0 + ca a + cb b (g = _face_vector(f, a, b) is linear in a and b), each dot product
+    summed (n0 x + n1 y) + n2 z: the bounds the ray makers skip rows and texels below the plane with."""
+    x0, y0, z0 = _face_vector(f, 0.0, 0.0)
+    xa, ya, za = _face_vector(f, 1.0, 0.0)
+    xb, yb, zb = _face_vector(f, 0.0, 1.0)
+    c0 = (n0 * x0 + n1 * y0) + n2 * z0
+    return c0, ((n0 * xa + n1 * ya) + n2 * za) - c0, ((n0 * xb + n1 * yb) + n2 * zb) - c0
+
+
 def _glossy_rays(s0, lo, hi, m, centres, frames, origins, o_out, d_out, loc_out, index_out):
     """Fill the rays of the lit strata of vertices lo..hi; returns how many.  index_out: the stratum's
     (vertex - lo) 6 M^2 + (face M + row) M + column; s0: :func:`seed_key`."""
@@ -59,12 +69,8 @@ def _glossy_rays(s0, lo, hi, m, centres, frames, origins, o_out, d_out, loc_out,
         f20, f21, f22 = frames[v, 2, 0], frames[v, 2, 1], frames[v, 2, 2]
         for f in range(6):
             # n.g is linear in the face coordinates: c0 + ca a + cb b (face_vector's entries are +-1, +-a, +-b)
-            x0, y0, z0_ = _face_vector(f, 0.0, 0.0)
-            xa, ya, za = _face_vector(f, 1.0, 0.0)
-            xb, yb, zb = _face_vector(f, 0.0, 1.0)
-            c0 = (f20 * x0 + f21 * y0) + f22 * z0_
-            ca = abs(((f20 * xa + f21 * ya) + f22 * za) - c0)
-            cb = ((f20 * xb + f21 * yb) + f22 * zb) - c0
+            c0, ca, cb = _face_plane(f, f20, f21, f22)
+            ca = abs(ca)
             for i in range(m):
                 if c0 + cb * centres[i] + abs(cb) * _ROW_HALF * scale + ca * _FACE_HALF < _ROW_BELOW:
                     continue  # every stratum of the row fails the test below: none is written, none hashed
@@ -196,12 +202,8 @@ def _wavelet_rays(
         w = v - lo
         n0, n1, n2 = normals[v, 0], normals[v, 1], normals[v, 2]
         for f in range(6):
-            x0, y0, z0 = _face_vector(f, 0.0, 0.0)
-            xa, ya, za = _face_vector(f, 1.0, 0.0)
-            xb, yb, zb = _face_vector(f, 0.0, 1.0)
-            c0 = (x0 * n0 + y0 * n1) + z0 * n2
-            ca = abs(((xa * n0 + ya * n1) + za * n2) - c0)
-            cb = ((xb * n0 + yb * n1) + zb * n2) - c0
+            c0, ca, cb = _face_plane(f, n0, n1, n2)
+            ca = abs(ca)
             for i in range(m):
                 if c0 + cb * centres[i] + abs(cb) * _ROW_HALF * scale + ca * _FACE_HALF < _ROW_BELOW:
                     continue  # every stratum's n.g is below _SURELY_BELOW: the test below would skip it
@@ -247,12 +249,7 @@ def _unshadowed(normals, dirs, weights, n, out):
     for v in range(normals.shape[0]):
         n0, n1, n2 = normals[v, 0], normals[v, 1], normals[v, 2]
         for f in range(6):
-            x0, y0, z0 = _face_vector(f, 0.0, 0.0)
-            xa, ya, za = _face_vector(f, 1.0, 0.0)
-            xb, yb, zb = _face_vector(f, 0.0, 1.0)
-            c0 = (n0 * x0 + n1 * y0) + n2 * z0
-            ca = ((n0 * xa + n1 * ya) + n2 * za) - c0
-            cb = ((n0 * xb + n1 * yb) + n2 * zb) - c0
+            c0, ca, cb = _face_plane(f, n0, n1, n2)
             for ti in range(n):
                 b0 = ti * step - 1.0
                 top_b = max(cb * b0, cb * (b0 + step))
@@ -442,7 +439,8 @@ def sparse_rows(kern: dict, size: int, n_vertices: int, channels: int, bits: int
 def compile_kernels(jit) -> dict:
     """The loops above compiled by ``jit`` (numba.njit with the GIL released), by name."""
     face = jit(_face_vector)
-    globals()["_face_vector"] = face  # the kernels below call it natively
+    globals()["_face_vector"] = face  # the kernels below call it (and _face_plane) natively
+    globals()["_face_plane"] = jit(_face_plane)
     names = (
         "_glossy_rays", "_glossy_rows", "_encode", "_wavelet_rays", "_wavelet_geo", "_unshadowed",
         "_count_columns", "_scatter_columns",
