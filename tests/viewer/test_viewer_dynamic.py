@@ -31,10 +31,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from browser import needs_browser, run_page
+from browser import frame_arrays, needs_browser, run_page, served, view_page
 from hostile import assert_refused, run_prtkit
 from meshes import grid_plane, icosphere
-from prtkit.cli import viewer_server as vs
 from prtkit.io.gltf_scene import NodeSpec, scene_glb
 from prtkit.kinds.dynamic.scene import prepare_scene, shade_frame
 from prtkit.lights.analytic import constant, directional
@@ -99,41 +98,23 @@ def test_glb_holds_the_scene_and_bad_requests_are_refused(scene):
 
 
 PAGE = """
-  res.frames = [];
-  await page.goto(cfg.sky);
-  await ready(page);
-  res.error = await page.evaluate(() => window.prtkitError);
-  if (!res.error) {
-    for (const t of cfg.times) {
-      await page.evaluate((t) => window.prtkit.setTime(t), t);
-      res.frames.push(await page.evaluate(() => window.prtkit.radiance()));
-    }
+  if (await opened(page, cfg.sky)) {
+    res.frames = await framesAt(page, cfg.times);
     await page.evaluate((r) => window.prtkit.setLightRotation(...r), cfg.rot);
-    res.rotated = await page.evaluate(() => window.prtkit.radiance());
+    res.rotated = await shaded(page);
+    const drawn = await page.evaluate(() => window.prtkitFrame);
     await page.evaluate(() => window.prtkit.play(true));
-    await page.waitForTimeout(800);
+    await page.waitForFunction((n) => window.prtkitFrame >= n + 3, drawn);  // frames drawn while playing
     res.playing = await page.evaluate(() => window.prtkit.state());
     res.readout = await page.evaluate(() => document.getElementById("fps").textContent);
-    await page.goto(cfg.constant);
-    await ready(page);
+    await opened(page, cfg.constant);
     await page.evaluate(() => window.prtkit.setTime(0));
     await page.evaluate(() => window.prtkit.moveObject(2, [100, 0.45, 100])); // the box out of the way
-    res.before = await page.evaluate(() => window.prtkit.radiance());
+    res.before = await shaded(page);
     await page.evaluate((c) => window.prtkit.moveObject(1, c), cfg.centre);
-    res.moved = await page.evaluate(() => window.prtkit.radiance());
+    res.moved = await shaded(page);
     res.movedState = await page.evaluate(() => window.prtkit.state());
-    // A real drag of the ball with the mouse (DragControls), 50 px to the right.
-    const [x, y] = await page.evaluate(() => window.prtkit.screenOf(1));
-    await page.mouse.move(x, y);
-    await page.mouse.move(x + 1, y);
-    await page.mouse.down();
-    await page.mouse.move(x + 50, y, { steps: 5 });
-    await page.mouse.up();
-    await page.evaluate(() => window.prtkit.setExposure(0)); // a frame after the drag's shading
-    await page.waitForFunction(() => window.prtkit.state().shadeMs !== null);
-    await page.waitForTimeout(500);
-    await page.evaluate(() => window.prtkit.setLightRotation(0, 0, 0)); // waits for the shading of this state
-    res.dragged = await page.evaluate(() => window.prtkit.radiance());
+    res.dragged = await dragged(page, 1, 50);  // a real drag of the ball with the mouse, 50 px to the right
   }
 """
 
@@ -142,13 +123,8 @@ PAGE = """
 def test_viewer_shades_the_animation_live_and_shadows_follow_a_moved_object(scene):
     t, plane = scene
     glb = t / "scene_dyn.glb"
-    with (
-        vs.ViewerServer(glb, t / "sky.json", port=0).start() as sky,
-        vs.ViewerServer(glb, t / "const.json", port=0).start() as const,
-    ):
-        q = dict(size="256x256", camera="30,25", ui=0, loop=0, time=0)
-        cfg = {"sky": sky.page_url(**q), "constant": const.page_url(**q),
-               "times": TIMES, "rot": list(ROT), "centre": list(NEW_CENTRE)}  # fmt: skip
+    with served((glb, t / "sky.json"), (glb, t / "const.json")) as (sky, const):
+        cfg = {"sky": sky, "constant": const, "times": TIMES, "rot": list(ROT), "centre": list(NEW_CENTRE)}
         res = run_page(PAGE, cfg, t, "dynamic", timeout=240)
 
     # 1. The page's frames against prtkit animate's .npz at the same times, and the turned light.
@@ -159,8 +135,7 @@ def test_viewer_shades_the_animation_live_and_shadows_follow_a_moved_object(scen
     for f, time in enumerate(TIMES):
         got = res["frames"][f]
         assert got["time"] == time
-        rad = np.asarray(got["radiance"]).reshape(-1, 3)
-        pos = np.asarray(got["positions"]).reshape(-1, 3)
+        rad, pos = frame_arrays(got)
         assert rad.shape == ref_rad[f].shape
         assert np.abs(pos - ref_pos[f]).max() < 1e-5
         errs.append(float(np.abs(rad - ref_rad[f]).max() / ref_rad[f].max()))
@@ -172,7 +147,7 @@ def test_viewer_shades_the_animation_live_and_shadows_follow_a_moved_object(scen
 
     light = rotate(load_light(t / "sky.json"), euler_yxz(*ROT))
     ref_rot, _ = shade_frame(prepared, light, TIMES[-1], lights=[])
-    rot = np.asarray(res["rotated"]["radiance"]).reshape(-1, 3)
+    rot = frame_arrays(res["rotated"])[0]
     errs.append(float(np.abs(rot - ref_rot).max() / ref_rot.max()))
     print(f"\nviewer vs prtkit animate (max |dB| / max B) at t = {TIMES} and turned: {errs}")
     assert max(errs) < 1e-5, errs
@@ -181,9 +156,9 @@ def test_viewer_shades_the_animation_live_and_shadows_follow_a_moved_object(scen
 
     # 2. The moved ball's shadow on the floor against the form factor at the new centre.
     v = plane.n_vertices
-    before = np.asarray(res["before"]["radiance"]).reshape(-1, 3)[:v, 0]
-    moved = np.asarray(res["moved"]["radiance"]).reshape(-1, 3)[:v, 0]
-    p = np.asarray(res["moved"]["positions"]).reshape(-1, 3)[:v]
+    before = frame_arrays(res["before"])[0][:v, 0]
+    moved_rad, moved_pos = frame_arrays(res["moved"])
+    moved, p = moved_rad[:v, 0], moved_pos[:v]
     cx, h, cz = NEW_CENTRE
     ref = 1.0 - R_BALL**2 * h / np.sqrt((p[:, 0] - cx) ** 2 + (p[:, 2] - cz) ** 2 + h * h) ** 3
     err = float(np.abs(moved - ref).max())
@@ -197,8 +172,8 @@ def test_viewer_shades_the_animation_live_and_shadows_follow_a_moved_object(scen
     assert not res["movedState"]["playing"]
 
     # 3. The mouse drag moved the ball (DragControls, in the camera-facing plane) and its shadow followed.
-    dragged = np.asarray(res["dragged"]["radiance"]).reshape(-1, 3)[:v, 0]
-    ball = np.asarray(res["dragged"]["positions"]).reshape(-1, 3)[v : v + 162]
+    dragged, dragged_pos = frame_arrays(res["dragged"])
+    dragged, ball = dragged[:v, 0], dragged_pos[v : v + 162]
     c = ball.mean(axis=0)  # the icosphere's vertices are symmetric about its centre
     assert np.linalg.norm(c - NEW_CENTRE) > 0.5, c  # 50 px at this camera: about 1.3 units
     ref = 1.0 - R_BALL**2 * c[1] / np.sqrt((p[:, 0] - c[0]) ** 2 + (p[:, 2] - c[2]) ** 2 + c[1] ** 2) ** 3
@@ -248,29 +223,13 @@ def lit_scene(tmp_path_factory):
 
 
 LIT_PAGE = """
-  res.frames = [];
-  await page.goto(cfg.url);
-  await ready(page);
-  res.error = await page.evaluate(() => window.prtkitError);
-  if (!res.error) {
-    for (const t of cfg.times) {
-      await page.evaluate((t) => window.prtkit.setTime(t), t);
-      res.frames.push(await page.evaluate(() => window.prtkit.radiance()));
-    }
+  if (await opened(page, cfg.url)) {
+    res.frames = await framesAt(page, cfg.times);
     res.info = await page.evaluate(() => document.getElementById("info").textContent);
     await page.evaluate((xyz) => window.prtkit.moveLight(0, xyz), cfg.lamp);
-    res.movedLamp = await page.evaluate(() => window.prtkit.radiance());
+    res.movedLamp = await shaded(page);
     res.movedState = await page.evaluate(() => window.prtkit.state());
-    // A real mouse drag of the spot's marker (DragControls), 30 px to the left.
-    const [x, y] = await page.evaluate(() => window.prtkit.screenOf(3));
-    await page.mouse.move(x, y);
-    await page.mouse.move(x + 1, y);
-    await page.mouse.down();
-    await page.mouse.move(x - 30, y, { steps: 5 });
-    await page.mouse.up();
-    await page.waitForTimeout(500);
-    await page.evaluate(() => window.prtkit.setLightRotation(0, 0, 0)); // waits for the shading of this state
-    res.dragged = await page.evaluate(() => window.prtkit.radiance());
+    res.dragged = await dragged(page, 3, -30);  // a real mouse drag of the spot's marker, 30 px to the left
     res.draggedState = await page.evaluate(() => window.prtkit.state());
   }
 """
@@ -284,10 +243,8 @@ def test_viewer_shades_the_scenes_moving_point_and_spot_lights(lit_scene):
     info = pygltflib.GLTF2().load(str(t / "lit_dyn.glb")).extras["prtkit_dynamic"]
     assert [(lt["node"], lt["kind"]) for lt in info["lights"]] == [(2, "point"), (3, "spot")]
     assert info["lights"][0]["color"] == pytest.approx([6.0, 4.8, 3.6])  # colour x intensity
-    with vs.ViewerServer(t / "lit_dyn.glb", t / "dim.json", port=0).start() as srv:
-        url = srv.page_url(size="256x256", camera="30,25", ui=0, loop=0, time=0)
-        cfg = {"url": url, "times": LIT_TIMES, "lamp": list(MOVED_LAMP)}
-        res = run_page(LIT_PAGE, cfg, t, "dynamic_lights", timeout=240)
+    res = view_page(t / "lit_dyn.glb", t / "dim.json", LIT_PAGE, t, "dynamic_lights", times=LIT_TIMES,
+                    lamp=list(MOVED_LAMP))  # fmt: skip
     assert not res.get("error"), res
     assert "2 local lights" in res["info"], res["info"]
     with np.load(t / "lit.npz") as z, np.load(t / "unlit.npz") as u:
@@ -295,8 +252,7 @@ def test_viewer_shades_the_scenes_moving_point_and_spot_lights(lit_scene):
     assert np.allclose(times, LIT_TIMES)
     errs = []
     for f in range(len(LIT_TIMES)):
-        rad = np.asarray(res["frames"][f]["radiance"]).reshape(-1, 3)
-        pos = np.asarray(res["frames"][f]["positions"]).reshape(-1, 3)
+        rad, pos = frame_arrays(res["frames"][f])
         assert np.abs(pos - ref_pos[f]).max() < 1e-5
         errs.append(float(np.abs(rad - ref[f]).max() / ref[f].max()))
     # The local lights must carry most of the light, and the moving lamp must change the frame.
@@ -321,7 +277,7 @@ def test_viewer_shades_the_scenes_moving_point_and_spot_lights(lit_scene):
         assert not st["playing"]
         lights = [replace(lt, position=np.asarray(p, float)) for lt, p in zip(posed, st["lights"])]
         want, _ = shade_frame(prepared, dim, LIT_TIMES[-1], lights=lights)
-        got = np.asarray(res["movedLamp" if key == "movedState" else "dragged"]["radiance"]).reshape(-1, 3)
+        got = frame_arrays(res["movedLamp" if key == "movedState" else "dragged"])[0]
         moved.append(float(np.abs(got - want).max() / want.max()))
     np.testing.assert_allclose(res["movedState"]["lights"][0], MOVED_LAMP, atol=1e-6)
     drag = float(np.linalg.norm(np.asarray(res["draggedState"]["lights"][1]) - spot0))

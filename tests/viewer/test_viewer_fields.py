@@ -18,9 +18,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from browser import needs_browser, run_page
+from browser import frame_arrays, needs_browser, view_page
 from meshes import grid_plane
-from prtkit.cli import viewer_server as vs
 from prtkit.io.gltf_scene import NodeSpec, scene_glb
 from prtkit.kinds.dynamic.animate_glb import dynamic_scene_glb
 from prtkit.kinds.dynamic.fields import prepare_fields, shade_frame_fields
@@ -76,28 +75,12 @@ def test_glb_carries_each_distinct_field(scene):
 
 
 PAGE = """
-  res.frames = [];
-  await page.goto(cfg.url);
-  await ready(page);
-  res.error = await page.evaluate(() => window.prtkitError);
-  if (!res.error) {
-    for (const t of cfg.times) {
-      await page.evaluate((t) => window.prtkit.setTime(t), t);
-      res.frames.push(await page.evaluate(() => window.prtkit.radiance()));
-    }
-    res.state = await page.evaluate(() => window.prtkit.state());
+  if (await opened(page, cfg.url)) {
+    res.frames = await framesAt(page, cfg.times);
     await page.evaluate(() => window.prtkit.setTime(0));
     await page.evaluate((c) => window.prtkit.moveObject(1, c), cfg.moved);
-    res.moved = await page.evaluate(() => window.prtkit.radiance());
-    const [x, y] = await page.evaluate(() => window.prtkit.screenOf(1));
-    await page.mouse.move(x, y);
-    await page.mouse.move(x + 1, y);
-    await page.mouse.down();
-    await page.mouse.move(x + 60, y, { steps: 5 });
-    await page.mouse.up();
-    await page.waitForTimeout(300);
-    await page.evaluate(() => window.prtkit.setLightRotation(0, 0, 0)); // waits for the shading of this state
-    res.dragged = await page.evaluate(() => window.prtkit.radiance());
+    res.moved = await shaded(page);
+    res.dragged = await dragged(page, 1, 60);
   }
 """
 
@@ -105,17 +88,14 @@ PAGE = """
 @needs_browser
 def test_viewer_shades_shadow_fields_and_the_shadow_follows_a_drag(scene):
     t, ps, fields = scene
-    with vs.ViewerServer(t / "scene_fields.glb", t / "sky.json", port=0).start() as srv:
-        url = srv.page_url(size="256x256", camera="30,25", ui=0, loop=0, time=0)
-        res = run_page(PAGE, {"url": url, "times": TIMES, "moved": list(MOVED)}, t, "fields", timeout=240)
+    res = view_page(t / "scene_fields.glb", t / "sky.json", PAGE, t, "fields", times=TIMES, moved=list(MOVED))
     light = load_light(t / "sky.json")
     errs = []
     for k, time in enumerate(TIMES):
-        got = res["frames"][k]
-        rad = np.asarray(got["radiance"]).reshape(-1, 3)
+        rad, got_pos = frame_arrays(res["frames"][k])
         ref, pos = shade_frame_fields(ps, fields, light, time, lights=[])
         assert rad.shape == ref.shape
-        assert np.abs(np.asarray(got["positions"]).reshape(-1, 3) - pos).max() < 1e-5
+        assert np.abs(got_pos - pos).max() < 1e-5
         errs.append(float(np.abs(rad - ref).max() / np.abs(ref).max()))
     print(f"\nviewer vs shade_frame_fields (max |dB| / max B) at t = {TIMES}: {errs}")
     assert max(errs) < 1e-4, errs
@@ -124,11 +104,11 @@ def test_viewer_shades_shadow_fields_and_the_shadow_follows_a_drag(scene):
     (t / "moved.glb").write_bytes(scene_glb(_specs(MOVED)))
     moved_ps = prepare_scene(t / "moved.glb", BakeOptions(mode="unshadowed", order=ORDER, rays=RAYS), spheres=1)
     ref_moved, _ = shade_frame_fields(moved_ps, fields, light, 0.0, lights=[])
-    moved = np.asarray(res["moved"]["radiance"]).reshape(-1, 3)
+    moved = frame_arrays(res["moved"])[0]
     err_moved = float(np.abs(moved - ref_moved).max() / np.abs(ref_moved).max())
     v = ps.objects[0].mesh.n_vertices
-    before = np.asarray(res["frames"][0]["radiance"]).reshape(-1, 3)[:v, 0]
-    dragged = np.asarray(res["dragged"]["radiance"]).reshape(-1, 3)[:v, 0]
+    before = frame_arrays(res["frames"][0])[0][:v, 0]
+    dragged = frame_arrays(res["dragged"])[0][:v, 0]
     change = float(np.abs(dragged - moved[:v, 0]).max() / np.abs(moved[:v, 0]).max())
     print(f"moved box: vs shade_frame_fields {err_moved:.2e}; the drag changed the floor by {change:.3f} (relative)")
     assert err_moved < 1e-4, err_moved

@@ -24,11 +24,10 @@ import numpy as np
 import pytest
 import trimesh
 
-from browser import needs_browser, run_page
+from browser import frame_arrays, needs_browser, view_page
 from hostile import run_prtkit
 from meshes import grid_plane
 from prtkit import wavelet
-from prtkit.cli import viewer_server as vs
 from prtkit.io.gltf_scene import NodeSpec, scene_glb
 from prtkit.io.images import write_image
 from prtkit.kinds.dynamic.scene import prepare_scene
@@ -96,37 +95,22 @@ def scene(tmp_path_factory):
 
 
 PAGE = """
-  res.frames = [];
-  await page.goto(cfg.url);
-  await ready(page);
-  res.error = await page.evaluate(() => window.prtkitError);
-  if (!res.error) {
-    for (const t of cfg.times) {
-      await page.evaluate((t) => window.prtkit.setTime(t), t);
-      res.frames.push(await page.evaluate(() => window.prtkit.radiance()));
-      res.stages = await page.evaluate(() => window.prtkit.state().stages);
-    }
+  if (await opened(page, cfg.url)) {
+    res.frames = await framesAt(page, cfg.times);
+    res.stages = await page.evaluate(() => window.prtkit.state().stages);
     await page.evaluate(() => window.prtkit.setTime(0));
     await page.evaluate((c) => window.prtkit.moveObject(1, c), cfg.moved);
-    res.moved = await page.evaluate(() => window.prtkit.radiance());
+    res.moved = await shaded(page);
     await page.evaluate((r) => window.prtkit.setLightRotation(...r), cfg.turn);
-    res.turned = await page.evaluate(() => window.prtkit.radiance());
+    res.turned = await shaded(page);
     res.timing = [];
     for (let k = 0; k < 3; k++) {  // re-shades of the same pose, for the ms per frame
       await page.evaluate((k) => window.prtkit.setLightRotation(40 + k, 15, 0), k);
       res.timing.push(await page.evaluate(() => window.prtkit.state().stages));
     }
     await page.evaluate(() => window.prtkit.setLightRotation(0, 0, 0));
-    res.before = await page.evaluate(() => window.prtkit.radiance());
-    const [x, y] = await page.evaluate(() => window.prtkit.screenOf(1));
-    await page.mouse.move(x, y);
-    await page.mouse.move(x + 1, y);
-    await page.mouse.down();
-    await page.mouse.move(x + 60, y, { steps: 5 });
-    await page.mouse.up();
-    await page.waitForTimeout(300);
-    await page.evaluate(() => window.prtkit.setLightRotation(0, 0, 0)); // waits for the shading of this state
-    res.dragged = await page.evaluate(() => window.prtkit.radiance());
+    res.before = await shaded(page);
+    res.dragged = await dragged(page, 1, 60);
   }
 """
 
@@ -138,19 +122,17 @@ def _rel(a, b) -> float:
 @needs_browser
 def test_viewer_shades_wavelet_fields_on_the_gpu_and_the_shadow_follows(scene):
     t = scene
-    with vs.ViewerServer(t / "view.glb", t / "sun.exr", port=0).start() as srv:
-        url = srv.page_url(size="256x256", camera="30,25", ui=0, loop=0, time=0)
-        cfg = {"url": url, "times": TIMES, "moved": list(MOVED), "turn": list(TURN)}
-        res = run_page(PAGE, cfg, t, "wfields", timeout=240)
+    cfg = {"times": TIMES, "moved": list(MOVED), "turn": list(TURN)}
+    res = view_page(t / "view.glb", t / "sun.exr", PAGE, t, "wfields", **cfg)
     ref = np.load(t / "ref.npz")
     assert np.allclose(ref["times"], TIMES)
     v = 625
     errs = []
     for k in range(len(TIMES)):
-        got = np.asarray(res["frames"][k]["radiance"]).reshape(-1, 3)
+        got, pos = frame_arrays(res["frames"][k])
         want = ref["radiance"][k].astype(np.float64)
         assert got.shape == want.shape
-        assert np.abs(np.asarray(res["frames"][k]["positions"]).reshape(-1, 3) - ref["positions"][k]).max() < 1e-5
+        assert np.abs(pos - ref["positions"][k]).max() < 1e-5
         errs.append(_rel(got, want))
     moves = _rel(ref["radiance"][1][:v], ref["radiance"][0][:v])
     print(
@@ -169,10 +151,9 @@ def test_viewer_shades_wavelet_fields_on_the_gpu_and_the_shadow_follows(scene):
     want_moved, _ = shade_frame_wavelet(moved_ps, ws, light_cube(t / "sun.exr", N), 0.0, TERMS)
     turned = wavelet.wavelet_to_cube(project_wavelet(load_environment(t / "sun.exr"), N, rotate=TURN).coeffs, N)
     want_turned, _ = shade_frame_wavelet(moved_ps, ws, turned.reshape(3, -1), 0.0, TERMS)
-    got_moved = np.asarray(res["moved"]["radiance"]).reshape(-1, 3)
-    got_turned = np.asarray(res["turned"]["radiance"]).reshape(-1, 3)
+    got_moved, got_turned = (frame_arrays(res[k])[0] for k in ("moved", "turned"))
     e_moved, e_turned = _rel(got_moved, want_moved), _rel(got_turned, want_turned)
-    before, dragged = (np.asarray(res[k]["radiance"]).reshape(-1, 3)[:v, 0] for k in ("before", "dragged"))
+    before, dragged = (frame_arrays(res[k])[0][:v, 0] for k in ("before", "dragged"))
     change = _rel(dragged, before)
     print(f"moved plate {e_moved:.2e}, light turned {e_turned:.2e}; the drag changed the floor by {change:.3f}")
     assert e_moved < TOL and e_turned < TOL, (e_moved, e_turned)

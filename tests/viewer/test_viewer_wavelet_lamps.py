@@ -27,10 +27,9 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from browser import needs_browser, run_page
+from browser import frame_arrays, needs_browser, view_page
 from hostile import run_prtkit
 from meshes import grid_plane
-from prtkit.cli import viewer_server as vs
 from prtkit.io.gltf_scene import NodeSpec, scene_glb
 from prtkit.io.images import write_image
 from prtkit.kinds.dynamic.scene import prepare_scene
@@ -88,19 +87,12 @@ def _scene(path, lamp_at=None):
 FLAGS = ["--shadows", "fields", "--basis", "wavelet", "--cube-size", N, "--terms", TERMS, "--field-terms", FIELD_TERMS]
 
 PAGE = """
-  res.frames = [];
-  await page.goto(cfg.url);
-  await ready(page);
-  res.error = await page.evaluate(() => window.prtkitError);
-  if (!res.error) {
-    for (const t of cfg.times) {
-      await page.evaluate((t) => window.prtkit.setTime(t), t);
-      res.frames.push(await page.evaluate(() => window.prtkit.radiance()));
-      res.stages = await page.evaluate(() => window.prtkit.state().stages);
-    }
+  if (await opened(page, cfg.url)) {
+    res.frames = await framesAt(page, cfg.times);
+    res.stages = await page.evaluate(() => window.prtkit.state().stages);
     await page.evaluate(() => window.prtkit.setTime(0));
     await page.evaluate((c) => window.prtkit.moveObject(1, c), cfg.moved);
-    res.moved = await page.evaluate(() => window.prtkit.radiance());
+    res.moved = await shaded(page);
   }
 """
 
@@ -137,9 +129,7 @@ def test_viewer_shades_the_lamps_wavelet_source_fields_as_prtkit_animate(tmp_pat
         )
         assert r.returncode == 0, r.stderr
         assert "warning" not in r.stderr, r.stderr  # the page shades the lamp: nothing to warn of
-    with vs.ViewerServer(t / "view.glb", t / "sky.exr", port=0).start() as srv:
-        url = srv.page_url(size="128x128", camera="30,25", ui=0, loop=0, time=0)
-        res = run_page(PAGE, {"url": url, "times": TIMES, "moved": list(MOVED)}, t, "wlamps", timeout=240)
+    res = view_page(t / "view.glb", t / "sky.exr", PAGE, t, "wlamps", size="128x128", times=TIMES, moved=list(MOVED))
     ref = np.load(t / "ref.npz")
     assert np.allclose(ref["times"], TIMES)
     ps = prepare_scene(t / "scene.glb", BakeOptions(mode="unshadowed", order=1), cache=False)
@@ -147,7 +137,7 @@ def test_viewer_shades_the_lamps_wavelet_source_fields_as_prtkit_animate(tmp_pat
     lamp_v = slice(n, n + ps.objects[1].mesh.n_vertices)
     errs = []
     for k in range(len(TIMES)):
-        got = np.asarray(res["frames"][k]["radiance"]).reshape(-1, 3)
+        got = frame_arrays(res["frames"][k])[0]
         want = ref["radiance"][k].astype(np.float64)
         assert got.shape == want.shape
         errs.append(_errors(got, want, n))
@@ -170,7 +160,7 @@ def test_viewer_shades_the_lamps_wavelet_source_fields_as_prtkit_animate(tmp_pat
     moved_ps = prepare_scene(_scene(t / "moved.glb", MOVED), BakeOptions(mode="unshadowed", order=1), cache=False)
     sun, _ = shade_frame_wavelet(moved_ps, ws, light_cube(t / "sky.exr", N), 0.0, TERMS)
     want_moved = sun + shade_frame_wavelet_sources(moved_ps, ws, lamps, 0.0) + scene_self_light(moved_ps)
-    got_moved = np.asarray(res["moved"]["radiance"]).reshape(-1, 3)
+    got_moved = frame_arrays(res["moved"])[0]
     e = _errors(got_moved, want_moved, n)
     shift = _rel(want_moved[:n], ref["radiance"][0][:n])
     print(f"moved lamp: {e}; the move changed the floor by {shift:.3f}")

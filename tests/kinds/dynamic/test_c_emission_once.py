@@ -135,3 +135,31 @@ def test_the_frames_equal_the_functions_called_alone(room, tmp_path, shadows):
     want = want + scene_self_light(ps)[None]
     assert np.abs(want).max() > 1.0  # the lamp's glow is in it
     np.testing.assert_allclose(got["radiance"], want, rtol=1e-6, atol=1e-6 * np.abs(want).max())
+
+
+def test_an_emission_list_of_another_length_is_a_parameter_error(room):
+    """Each function that takes ``emission`` refuses a list that is not one per object, naming the parameter
+    (prtkit.errors.ParameterError, also a ValueError), before it bakes anything."""
+    from prtkit.errors import ParameterError
+    from prtkit.kinds.dynamic.scene import prepare_scene
+    from prtkit.kinds.dynamic.self_light import scene_self_light
+    from prtkit.kinds.dynamic.sources import prepare_sources
+    from prtkit.kinds.dynamic.wavelet_fields import default_options
+    from prtkit.kinds.dynamic.wavelet_sources import prepare_wavelet_sources
+    from prtkit.transfer import BakeOptions
+
+    ps = prepare_scene(room / "room.glb", BakeOptions(mode="unshadowed", order=2), spheres=1, cache=False)
+    assert len(ps.objects) == 2  # the lamp and the floor
+    wavelet = default_options(4, 24)
+    calls = {
+        "prepare_sources": lambda e: prepare_sources(ps, cache=False, emission=e),
+        "prepare_wavelet_sources": lambda e: prepare_wavelet_sources(ps, wavelet, cache=False, emission=e),
+        "scene_self_light": lambda e: scene_self_light(ps, emission=e),
+    }
+    for name, call in calls.items():
+        for wrong in ([None], [None] * 3):
+            with pytest.raises(ParameterError) as exc:
+                call(wrong)
+            e = exc.value
+            assert e.parameter == "emission" and isinstance(e, ValueError), name
+            assert str(e) == f"emission: expected one per object (2), got {len(wrong)}", name

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from test_c_wavelet_no_casters import PAGE, TIMES, gltf_transform_copy, no_caster_scene, sky_map
 
-from browser import needs_browser, run_page
+from browser import frame_arrays, needs_browser, view_page
 from hostile import run_prtkit
 from prtkit.kinds.dynamic.animate_glb import check_dynamic_view, dynamic_info
 
@@ -41,17 +41,12 @@ def test_the_block_has_no_fields_and_view_takes_it(made):
 
 @needs_browser
 def test_the_page_shades_an_sh_fields_scene_without_casters(made):
-    from prtkit.cli import viewer_server as vs
-
-    with vs.ViewerServer(made / "v.gt.glb", made / "sky.exr", port=0).start() as srv:
-        url = srv.page_url(size="128x128", camera="30,25", ui=0, loop=0, time=0)
-        res = run_page(PAGE, {"url": url, "times": TIMES}, made, "c_shnocast", timeout=240)
+    res = view_page(made / "v.gt.glb", made / "sky.exr", PAGE, made, "c_shnocast", size="128x128", times=TIMES)
     ref = np.load(made / "ref.npz")
     for k, t in enumerate(TIMES):
-        got = np.asarray(res["frames"][k]["radiance"]).reshape(-1, 3)
+        got, pos = frame_arrays(res["frames"][k])
         want = ref["radiance"][k].astype(np.float64)
         assert got.shape == want.shape
-        pos = np.asarray(res["frames"][k]["positions"]).reshape(-1, 3)
         np.testing.assert_allclose(pos, ref["positions"][k], rtol=0, atol=1e-5)
         err = float(np.abs(got - want).max() / np.abs(want).max())
         print(f"\npage vs prtkit animate -o OUT.npz (SH fields, v.gt.glb, t {t}): {err:.2e}")

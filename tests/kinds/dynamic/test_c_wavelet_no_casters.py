@@ -18,7 +18,7 @@ import numpy as np
 import pygltflib
 import pytest
 
-from browser import needs_browser, run_page
+from browser import frame_arrays, needs_browser, view_page
 from hostile import assert_refused, run_prtkit
 from meshes import grid_plane
 from prtkit.errors import InputError
@@ -219,17 +219,7 @@ def test_view_refuses_a_missing_field_in_one_line(made, tmp_path):
 
 
 PAGE = """
-  res.frames = [];
-  await page.goto(cfg.url);
-  await ready(page);
-  res.error = await page.evaluate(() => window.prtkitError);
-  if (!res.error) {
-    res.label = await page.evaluate(() => document.body.innerText);
-    for (const t of cfg.times) {
-      await page.evaluate((t) => window.prtkit.setTime(t), t);
-      res.frames.push(await page.evaluate(() => window.prtkit.radiance()));
-    }
-  }
+  if (await opened(page, cfg.url)) res.frames = await framesAt(page, cfg.times);
 """
 
 
@@ -243,19 +233,14 @@ def test_the_page_shades_a_scene_without_casters(made, name):
     Bound: float32 sums on the GPU, 1e-5 of the peak as tests/viewer/test_viewer_wavelet_lamps.py's (measured
     2e-7); the lamp is off the floor's grid, so no floor vertex sits on its field's pole, where that test allows
     3 % for a nearest-texel read whose float32 direction falls in the neighbouring texel."""
-    from prtkit.cli import viewer_server as vs
-
     d = made
-    with vs.ViewerServer(d / f"{name}.gt.glb", d / "sky.exr", port=0).start() as srv:
-        url = srv.page_url(size="128x128", camera="30,25", ui=0, loop=0, time=0)
-        res = run_page(PAGE, {"url": url, "times": TIMES}, d, f"c_nocast_{name}", timeout=240)
+    res = view_page(d / f"{name}.gt.glb", d / "sky.exr", PAGE, d, f"c_nocast_{name}", size="128x128", times=TIMES)
     ref = np.load(d / f"{name}.npz")
     floor = 81
     for k, t in enumerate(TIMES):
-        got = np.asarray(res["frames"][k]["radiance"]).reshape(-1, 3)
+        got, pos = frame_arrays(res["frames"][k])
         want = ref["radiance"][k].astype(np.float64)
         assert got.shape == want.shape
-        pos = np.asarray(res["frames"][k]["positions"]).reshape(-1, 3)
         np.testing.assert_allclose(pos, ref["positions"][k], rtol=0, atol=1e-5)
         e = {
             "floor": float(np.abs(got - want)[:floor].max() / np.abs(want[:floor]).max()),

@@ -89,11 +89,11 @@ def scene_emission(prepared: PreparedScene) -> list[tuple[np.ndarray, np.ndarray
 
 def given_emission(prepared: PreparedScene, emission) -> list[tuple[np.ndarray, np.ndarray] | None]:
     """``emission`` (:func:`scene_emission`'s list, read once by the caller) checked to be one per object, or read
-    now when it is None.  ValueError for a list of another length."""
+    now when it is None.  ParameterError naming ``emission`` for a list of another length (also a ValueError)."""
     if emission is None:
         return scene_emission(prepared)
     if len(emission) != len(prepared.objects):
-        raise ValueError(f"emission: expected one per object ({len(prepared.objects)}), got {len(emission)}")
+        raise ParameterError("emission", f"expected one per object ({len(prepared.objects)}), got {len(emission)}")
     return list(emission)
 
 
