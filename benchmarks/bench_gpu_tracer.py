@@ -11,9 +11,9 @@ share neither origin nor direction), unbounded ``tfar``.
   Embree on all of the machine's cores traces the same rays.
 * Without CUDA: Warp's CPU backend (one core) against Embree (one core and all cores), 2e6 rays.
 
-Embree runs twice: through embreex (``RayScene(compact=False)``) and through its C API with the
-compact BVH (``compact=True``, :mod:`prtkit.geometry.embree_compact`, what RayScene picks from 2^22
-faces), each with its build time and its agreement with the other.
+Embree runs twice: through embreex itself (:func:`benchmarks.bench_bake.embreex_scene`) and through its
+C API with the compact BVH (``compact=True``, :mod:`prtkit.geometry.embree_compact`, what RayScene picks
+from 2^22 faces), each with its build time and its agreement with the other.
 
 The first Warp launch compiles the kernels (a few seconds, then cached by Warp on disk); it is
 timed apart.  Results go to out/bench/results.json under ``bench_gpu_tracer`` (``python -m
@@ -27,6 +27,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from .bench_bake import embreex_scene
 
 ROOT = Path(__file__).resolve().parent.parent
 BUNNY = ROOT / "assets" / "meshes" / "bunny.ply"
@@ -96,7 +98,7 @@ def run(rays: int | None = None, triangles: int = 1_000_000) -> dict:
     threads = default_threads()
     out: dict = {"triangles": int(len(faces)), "rays": n_rays, "cuda": bool(cuda), "cpu_threads": threads}
     t_build = time.perf_counter()
-    embree = RayScene(positions, faces, compact=False)  # embreex
+    embree = embreex_scene(positions, faces)  # embreex
     out["embree_build_s"] = time.perf_counter() - t_build
     t_build = time.perf_counter()
     compact = RayScene(positions, faces, compact=True)  # Embree's compact BVH through its C API
@@ -165,7 +167,7 @@ def cpu_scenes(triangles: int = 3_600_000, n_rays: int = 1 << 21) -> dict:
 
     positions, faces = scene_of(triangles)
     o, d = occlusion_rays(positions, faces, n_rays, 1)
-    a, b = RayScene(positions, faces, compact=False), RayScene(positions, faces, compact=True)
+    a, b = embreex_scene(positions, faces), RayScene(positions, faces, compact=True)
     b.occluded(o[:1024], d[:1024])  # numba compiles the loop once per process
     threads = default_threads()
     best = {"embreex": float("inf"), "compact": float("inf")}
