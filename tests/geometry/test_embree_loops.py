@@ -17,7 +17,9 @@ import pytest
 from meshes import grid_plane, icosphere, random_rays, ray_triangle_hits, two_spheres_over_a_plane
 from prtkit import sh
 from prtkit.geometry import RayScene, combine, embree_loops, finish_mesh, ray_epsilon
+from prtkit.geometry.raycast import point_hits
 from prtkit.geometry.texels import rasterize_texels
+from prtkit.kinds.probes import bake_probes
 from prtkit.transfer import (
     BakeOptions,
     GlossyMaterial,
@@ -163,6 +165,28 @@ def test_fortran_order_inputs_and_no_tfar(scene, monkeypatch):
     assert np.array_equal(got, vis)
 
 
+def _probe_arrays(bake):
+    parts = (bake.transfer, bake.positions, bake.valid, bake.moved, bake.back_fraction, bake.mean_distance, bake.depth)
+    return np.concatenate([np.asarray(a, np.float64).ravel() for a in parts])
+
+
+def test_point_hits_are_the_numpy_hits(scene, monkeypatch):
+    """Rays from points along shared directions (the probe tracer's): made and cast in the C loop, against the
+    rays repeated and tiled in numpy and cast by embreex, and the back test against the face normal's sign."""
+    native, plain = RayScene(*scene), _embreex(monkeypatch, *scene)
+    points, _ = random_rays(40, 4)
+    _, dirs = random_rays(300, 5)
+    got = point_hits(native, points, dirs, 0.9)
+    ref = point_hits(plain, points, dirs, 0.9)
+    for a, b in zip(got, ref):
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+    prim, back = ref[0], ref[4]
+    o, d = np.repeat(points, len(dirs), axis=0), np.tile(dirs, (len(points), 1))
+    assert np.array_equal(prim, plain.intersect(o, d, 0.9)[0]) and 0.05 < (prim >= 0).mean() < 0.95
+    n = plain.face_normal[np.maximum(prim, 0)]
+    assert np.array_equal(back, (prim >= 0) & (np.einsum("ij,ij->i", n, d.astype(float)) > 0)) and back.any()
+
+
 def _scene_mesh():
     positions, faces, _ = combine([icosphere(2, 0.5, (0, 0.5, 0)), grid_plane(6, 3.0)])
     return finish_mesh("scene", positions, faces)
@@ -179,8 +203,10 @@ def _scene_mesh():
                 m, rasterize_texels(m.positions, m.normals, m.faces, m.uvs, (32, 32)), BakeOptions(order=3, rays=32)
             ).transfer
         ),
+        lambda m: _probe_arrays(bake_probes(m, (3, 2, 3), order=3, rays=64)),
+        lambda m: _probe_arrays(bake_probes(m, (2, 2, 2), order=2, rays=32, mode="interreflected", surface_rays=16)),
     ),
-    ids=("shadowed", "interreflected", "glossy", "texels"),
+    ids=("shadowed", "interreflected", "glossy", "texels", "probes", "probes-interreflected"),
 )
 def test_bakes_have_embreex_bytes(monkeypatch, bake):
     mesh = _scene_mesh()

@@ -77,6 +77,7 @@ def loops() -> ctypes.CDLL | None:
                 lib.prtkit_frame_occluded.argtypes = [*framed, _I, _I, _I, ctypes.c_float, _P]
                 lib.prtkit_frame_facing.argtypes = [*framed, _P, _I, _I, _I, ctypes.c_float, _P]
                 lib.prtkit_frame_rays.argtypes = [_P, _P, _P, _I, _I, _I, _P, _P]
+                lib.prtkit_point_hits.argtypes = [_P, _P, _P, _P, _I, _I, _I, ctypes.c_float, _P, _P, _P, _P, _P, _P]
                 for name in _FUNCTIONS:
                     getattr(lib, name).restype = None
             _STATE["lib"] = lib
@@ -174,6 +175,25 @@ class Loops:
             normals.ctypes.data, lo, hi, r, _tfar(tfar), code.ctypes.data,
         )  # fmt: skip
         return code
+
+    def point_hits(self, points, dirs, normals, tfar) -> tuple:
+        """Closest hits of the rays from each point (P, 3) along each shared direction (R, 3), float32,
+        point-major: prim (P R,) int32 (-1: a miss), u, v, t (float32), back (bool: n.d > 0 in float64 with
+        ``normals`` (F, 3) float64 unit face normals)."""
+        for name, a in (("points", points), ("dirs", dirs)):
+            if a.dtype != np.float32 or a.ndim != 2 or a.shape[1] != 3 or not a.flags.c_contiguous:
+                raise ValueError(f"{name}: expected contiguous float32 (N, 3)")
+        if normals.dtype != np.float64 or normals.ndim != 2 or normals.shape[1] != 3 or not normals.flags.c_contiguous:
+            raise ValueError("normals: expected contiguous float64 (F, 3)")
+        n = len(points) * len(dirs)
+        prim, u, v, t = np.empty(n, np.int32), np.empty(n, np.float32), np.empty(n, np.float32), np.empty(n, np.float32)
+        back = np.empty(n, np.uint8)
+        self._lib.prtkit_point_hits(
+            self._intersect1, self._scene, points.ctypes.data, dirs.ctypes.data, 0, len(points), len(dirs),
+            _tfar(tfar), normals.ctypes.data, prim.ctypes.data, u.ctypes.data, v.ctypes.data, t.ctypes.data,
+            back.ctypes.data,
+        )  # fmt: skip
+        return prim, u, v, t, back.view(np.bool_)
 
 
 def _tfar(tfar) -> np.float32:

@@ -138,3 +138,30 @@ void prtkit_frame_facing(intersect1_fn intersect1, void *scene, const float *ori
     }
   }
 }
+
+/* The closest hits of the rays from each point lo..hi along each of the R shared directions (point-major):
+ * prim (-1 for a miss, then u = v = 0), u, v, the ray's tfar, and back[i] = 1 where the hit is on the back
+ * of its triangle (n.d > 0 in float64 with the unit face normals normals[3p..]). */
+void prtkit_point_hits(intersect1_fn intersect1, void *scene, const float *points, const float *dirs, int64_t lo,
+                       int64_t hi, int64_t R, float tfar, const double *normals, int32_t *prim, float *u, float *v,
+                       float *tout, uint8_t *back) {
+  RayHit h;
+  for (int64_t w = lo; w < hi; w++) {
+    const float *o = points + 3 * w;
+    for (int64_t k = 0; k < R; k++) {
+      const int64_t i = (w - lo) * R + k;
+      const float *d = dirs + 3 * k;
+      set_ray(&h.ray, o[0], o[1], o[2], d[0], d[1], d[2], tfar);
+      h.prim_id = h.geom_id = h.inst_id = INVALID;
+      intersect1(scene, &h, 0);
+      if (h.geom_id == INVALID) {
+        prim[i] = -1; u[i] = 0.0f; v[i] = 0.0f; back[i] = 0;
+      } else {
+        const double *n = normals + 3 * (int64_t)h.prim_id;
+        prim[i] = (int32_t)h.prim_id; u[i] = h.u; v[i] = h.v;
+        back[i] = ((n[0] * (double)d[0] + n[1] * (double)d[1]) + n[2] * (double)d[2]) > 0.0;
+      }
+      tout[i] = h.ray.tfar;
+    }
+  }
+}

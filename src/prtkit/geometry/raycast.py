@@ -154,6 +154,30 @@ class RayScene:
         return tuple(np.concatenate([p[i] for p in parts]) for i in range(4))
 
 
+def point_hits(scene, points, dirs, tfar=None):
+    """Closest hits of the rays from each point (P, 3) along each of the shared directions (R, 3), point-major
+    (P R rays): prim, u, v, t as :meth:`RayScene.intersect`, and back (bool): the hit lies on its triangle's
+    back, n.d > 0 with the unit face normal n, in float64 summed (n0 d0 + n1 d1) + n2 d2 (the same bits on
+    every CPU).  Made and cast in prtkit's compiled loop where the scene has it (no (P R, 3) ray arrays).
+
+    >>> s = RayScene(np.array([[-1.0, -1, 0], [1, -1, 0], [0, 1, 0]]), np.array([[0, 1, 2]]))  # faces +z
+    >>> prim, u, v, t, back = point_hits(s, [[0.0, 0, 1], [0, 0, -1]], [[0.0, 0, -1], [0, 0, 1]])
+    >>> prim.tolist(), back.tolist()
+    ([0, -1, -1, 0], [False, False, False, True])
+    """
+    pts, d = (np.ascontiguousarray(a, np.float32) for a in (points, dirs))
+    loops = getattr(scene, "loops", None)
+    if loops is not None:  # face_normal is contiguous float64 already: no copy
+        return loops.point_hits(pts, d, np.ascontiguousarray(scene.face_normal, np.float64), tfar)
+    o, dd = np.repeat(pts, len(d), axis=0), np.tile(d, (len(pts), 1))
+    prim, u, v, t = scene.intersect(o, dd, tfar)
+    idx = np.flatnonzero(prim >= 0)
+    n, dh = scene.face_normal[prim[idx]], dd[idx].astype(np.float64)
+    back = np.zeros(len(prim), bool)
+    back[idx] = (n[:, 0] * dh[:, 0] + n[:, 1] * dh[:, 1]) + n[:, 2] * dh[:, 2] > 0
+    return prim, u, v, t, back
+
+
 def _prep(origins, dirs, tfar, strided=False):
     o, d = (_ray_array(a, strided) for a in (origins, dirs))
     if tfar is None:

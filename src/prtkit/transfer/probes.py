@@ -38,10 +38,10 @@ from threadpoolctl import threadpool_limits
 
 from .. import sh
 from ..errors import ParameterError
-from ..geometry.raycast import default_threads
+from ..geometry.raycast import default_threads, point_hits
 from ..limits import check_limit
 from ..progress import progress
-from .exact_sums import ray_sums
+from .exact_sums import exact_terms, ray_sums
 from .options import ORDER, Range
 from .probes_bounce import BounceGather, SurfaceLight
 from .tracing import BLOCK_RAYS, run_blocks, vertex_blocks
@@ -228,7 +228,7 @@ class _ProbeTracer:
         self.R = len(dirs)
         y = sh.eval_basis(dirs, order)
         self.iu = np.triu_indices(order * order)
-        self.pairs = weights[:, None] * y[:, self.iu[0]] * y[:, self.iu[1]]
+        self.pairs = exact_terms(weights[:, None] * y[:, self.iu[0]] * y[:, self.iu[1]], self.R)  # ray_sums' grid, once
         self.bounce = None if surface is None else BounceGather(surface, weights[:, None] * y)
         self.footprint = depth_footprint(dirs, size)
         self.counts = self.footprint.sum(0)
@@ -238,17 +238,11 @@ class _ProbeTracer:
 
     def trace(self, points: np.ndarray) -> dict:
         p = len(points)
-        o = np.repeat(np.asarray(points, np.float32), self.R, axis=0)
-        d = np.tile(self.dirs, (p, 1))
-        prim, u, v, t = self.scene.intersect(o, d, self.tfar)
+        prim, u, v, t, back = point_hits(self.scene, points, self.dirs, self.tfar)
         hit = prim >= 0
-        idx = np.flatnonzero(hit)
-        n, dd = self.scene.face_normal[prim[idx]], d[idx].astype(np.float64)
-        back = np.zeros(len(hit), bool)
-        back[idx] = (n[:, 0] * dd[:, 0] + n[:, 1] * dd[:, 1]) + n[:, 2] * dd[:, 2] > 0  # fixed order
         dist = np.where(hit, np.minimum(t.astype(np.float64), self.far), self.far).reshape(p, self.R)
         q = np.rint(dist * (DEPTH_LEVELS / self.far))  # integers: every sum below is exact
-        flat = ray_sums(~hit.reshape(p, self.R), self.pairs)
+        flat = ray_sums(~hit.reshape(p, self.R), self.pairs, on_grid=True)
         m = np.zeros((p, self.n2, self.n2))
         m[:, self.iu[0], self.iu[1]] = flat
         m[:, self.iu[1], self.iu[0]] = flat
