@@ -130,3 +130,50 @@ def test_factored_brdf_is_kept_per_material_as_copies():
 
     assert again.sigma.tobytes() == settled(np.linalg.svd(sample_matrix(lobe, 12), compute_uv=False)).tobytes()
     assert factor_brdf(lobe, 2, 12).terms == 2  # another K: its own entry
+
+
+def test_glossy_strata_of_the_c_loop_are_numbas(compiled):
+    """prtkit's C loop makes the glossy strata and casts them at once: the same kept strata (local directions,
+    indices: bit for bit) as numba's ``glossy_rays``, and embreex's occlusion of numba's rays."""
+    from prtkit.geometry import RayScene
+    from prtkit.transfer.separable_brdf import local_frames
+    from prtkit.transfer.wavelet_kernels import STRATA_BOUNDS, seed_key
+
+    mesh = _ball_over_plane(3)
+    native = RayScene(mesh.positions, mesh.faces)
+    compiled.setenv("PRTKIT_NATIVE", "0")
+    plain = RayScene(mesh.positions, mesh.faces)
+    compiled.delenv("PRTKIT_NATIVE")
+    assert native.loops is not None and plain.loops is None
+    kern = trace_kernels.kernels(1)
+    m, lo, hi = 12, 30, 90
+    centres = (np.arange(m) + 0.5) / m * 2.0 - 1.0
+    frames = local_frames(mesh.normals.astype(np.float32).astype(np.float64))
+    origins = (mesh.positions + 1e-4 * mesh.normals).astype(np.float32)
+    cap = (hi - lo) * 6 * m * m
+    loc, index, occ = np.empty((cap, 3)), np.empty(cap, np.int64), np.empty(cap, np.uint8)
+    args = (seed_key(3), lo, hi, m, centres, frames, origins)
+    cnt = native.loops.glossy_strata(*args, np.inf, np.array(STRATA_BOUNDS), loc, index, occ)
+    o, d, loc2, index2 = (
+        np.empty((cap, 3), np.float32),
+        np.empty((cap, 3), np.float32),
+        np.empty((cap, 3)),
+        np.empty(cap, np.int64),
+    )
+    cnt2 = kern["glossy_rays"](*args, o, d, loc2, index2)
+    assert cnt == cnt2 and 0 < cnt < cap
+    assert loc[:cnt].tobytes() == loc2[:cnt].tobytes() and index[:cnt].tobytes() == index2[:cnt].tobytes()
+    ref = plain.occluded(o[:cnt], d[:cnt])
+    assert np.array_equal(occ[:cnt].view(bool), ref) and 0.05 < ref.mean() < 0.95
+
+
+def test_glossy_bake_through_the_c_loop_has_the_bytes_without_it(compiled):
+    from prtkit.transfer.wavelet_glossy import bake_wavelet_glossy
+
+    mesh = _ball_over_plane(3)
+    brdf = factor_brdf(Lobe("phong", 20.0), 2, 16)
+    opt = BakeOptions(mode="shadowed", quiet=True, seed=1, threads=2)
+    fast = bake_wavelet_glossy(mesh, brdf, 4, opt)
+    compiled.setenv("PRTKIT_NATIVE", "0")
+    slow = bake_wavelet_glossy(mesh, brdf, 4, opt)
+    assert _sparse_bytes(fast.transfer) == _sparse_bytes(slow.transfer) and fast.transfer.nnz > 0

@@ -77,6 +77,9 @@ def loops() -> ctypes.CDLL | None:
                 lib.prtkit_frame_occluded.argtypes = [*framed, _I, _I, _I, ctypes.c_float, _P]
                 lib.prtkit_frame_facing.argtypes = [*framed, _P, _I, _I, _I, ctypes.c_float, _P]
                 lib.prtkit_frame_rays.argtypes = [_P, _P, _P, _I, _I, _I, _P, _P]
+                lib.prtkit_glossy_strata.argtypes = [_P, _P, ctypes.c_uint64, _I, _I, _I, *[_P] * 3, ctypes.c_float]
+                lib.prtkit_glossy_strata.argtypes += [_P] * 4
+                lib.prtkit_glossy_strata.restype = _I
                 lib.prtkit_point_hits.argtypes = [_P, _P, _P, _P, _I, _I, _I, ctypes.c_float, _P, _P, _P, _P, _P, _P]
                 for name in _FUNCTIONS:
                     getattr(lib, name).restype = None
@@ -194,6 +197,33 @@ class Loops:
             back.ctypes.data,
         )  # fmt: skip
         return prim, u, v, t, back.view(np.bool_)
+
+    def glossy_strata(self, s0, lo, hi, m, centres, frames, origins, tfar, bounds, loc_out, index_out, occ_out):
+        """The glossy wavelet bake's strata of vertices lo..hi made and cast at once: the kept strata's local
+        directions into loc_out (cap, 3) float64, their indices into index_out (cap,) int64 and whether each
+        ray is occluded into occ_out (cap,) uint8, as ``wavelet_kernels._glossy_rays`` and an occlusion call
+        would (the same bits); returns how many.  cap >= (hi - lo) 6 m^2; bounds: the four row/stratum bounds."""
+        cap = (hi - lo) * 6 * m * m
+        arrays = (("centres", centres, np.float64, (m,)), ("frames", frames, np.float64, None),
+                  ("origins", origins, np.float32, None), ("bounds", bounds, np.float64, (4,)),
+                  ("loc_out", loc_out, np.float64, None), ("index_out", index_out, np.int64, None),
+                  ("occ_out", occ_out, np.uint8, None))  # fmt: skip
+        for name, a, dtype, shape in arrays:
+            if a.dtype != dtype or not a.flags.c_contiguous or (shape is not None and a.shape != shape):
+                raise ValueError(f"{name}: expected contiguous {np.dtype(dtype).name}, got {a.dtype} {a.shape}")
+        if (
+            frames.shape[1:] != (3, 3)
+            or origins.shape[1:] != (3,)
+            or not 0 <= lo <= hi <= min(len(frames), len(origins))
+        ):
+            raise ValueError(f"frames/origins: expected (V, 3, 3) and (V, 3) covering vertices {lo}..{hi}")
+        if len(loc_out) < cap or len(index_out) < cap or len(occ_out) < cap or loc_out.shape[1:] != (3,):
+            raise ValueError(f"loc_out/index_out/occ_out: room for {cap} strata needed")
+        return self._lib.prtkit_glossy_strata(
+            self._occluded1, self._scene, int(s0), lo, hi, m, centres.ctypes.data, frames.ctypes.data,
+            origins.ctypes.data, _tfar(tfar), bounds.ctypes.data, loc_out.ctypes.data, index_out.ctypes.data,
+            occ_out.ctypes.data,
+        )  # fmt: skip
 
 
 def _tfar(tfar) -> np.float32:

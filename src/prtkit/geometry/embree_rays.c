@@ -10,6 +10,7 @@
  * numpy formulas of prtkit.transfer.tracing.Tracer, bit for bit.  The build must not contract a multiply
  * and an add into an FMA (setup.py passes -ffp-contract=off; no -ffast-math, no -march).
  */
+#include <math.h>
 #include <stdint.h>
 
 #if defined(_MSC_VER)
@@ -164,4 +165,83 @@ void prtkit_point_hits(intersect1_fn intersect1, void *scene, const float *point
       tout[i] = h.ray.tfar;
     }
   }
+}
+
+/* The glossy wavelet bake's strata rays (prtkit.transfer.wavelet_kernels._glossy_rays, operation for
+ * operation), each cast as it is made.  Vertex v's stratum s = (face M + row) M + column of the M x M grid on
+ * each cube face is jittered by a hash of (s0, v, s); its direction g / |g| (float64) is kept when it lies
+ * above the tangent plane (lz > 0 in the frame frames[9v..], row major, float64): loc_out[3c..] its local
+ * direction, index_out[c] = (v - lo) 6 M^2 + s, occluded_out[c] = 1 where a triangle lies along the float32
+ * ray from origins[3v..] within tfar.  bounds: _SURELY_BELOW, _ROW_BELOW, _ROW_HALF, _FACE_HALF.  Returns
+ * how many strata were kept. */
+static inline void face_vector(int f, double a, double b, double *x, double *y, double *z) {
+  switch (f) {
+    case 0: *x = -1.0; *y = -b; *z = -a; break;
+    case 1: *x = 1.0; *y = -b; *z = a; break;
+    case 2: *x = -a; *y = 1.0; *z = b; break;
+    case 3: *x = -a; *y = -1.0; *z = -b; break;
+    case 4: *x = -a; *y = -b; *z = 1.0; break;
+    default: *x = a; *y = -b; *z = -1.0; break;
+  }
+}
+
+int64_t prtkit_glossy_strata(occluded1_fn occluded1, void *scene, uint64_t s0, int64_t lo, int64_t hi, int64_t m,
+                             const double *centres, const double *frames, const float *origins, float tfar,
+                             const double *bounds, double *loc_out, int64_t *index_out, uint8_t *occluded_out) {
+  const uint64_t VERTEX = 0xD1B54A32D192ED03ull, MIX2 = 0x94D049BB133111EBull, SALT = 0x57415647ull,
+                 MIX1 = 0xBF58476D1CE4E5B9ull;
+  const double UNIT = 1.0 / 9007199254740992.0; /* 2**-53 */
+  const double surely_below = bounds[0], row_below = bounds[1], row_half = bounds[2], face_half = bounds[3];
+  const int64_t per = 6 * m * m;
+  const double scale = 2.0 / (double)m;
+  int64_t count = 0;
+  Ray r;
+  for (int64_t v = lo; v < hi; v++) {
+    const uint64_t z0 = s0 + (uint64_t)v * VERTEX;
+    const double *fr = frames + 9 * v;
+    const double f00 = fr[0], f01 = fr[1], f02 = fr[2], f10 = fr[3], f11 = fr[4], f12 = fr[5];
+    const double f20 = fr[6], f21 = fr[7], f22 = fr[8];
+    for (int f = 0; f < 6; f++) {
+      double x0, y0, w0, xa, ya, za, xb, yb, zb;
+      face_vector(f, 0.0, 0.0, &x0, &y0, &w0);
+      face_vector(f, 1.0, 0.0, &xa, &ya, &za);
+      face_vector(f, 0.0, 1.0, &xb, &yb, &zb);
+      const double c0 = (f20 * x0 + f21 * y0) + f22 * w0;
+      const double ca = fabs(((f20 * xa + f21 * ya) + f22 * za) - c0);
+      const double cb = ((f20 * xb + f21 * yb) + f22 * zb) - c0;
+      for (int64_t i = 0; i < m; i++) {
+        if (c0 + cb * centres[i] + fabs(cb) * row_half * scale + ca * face_half < row_below) continue;
+        for (int64_t j = 0; j < m; j++) {
+          const int64_t s = ((int64_t)f * m + i) * m + j;
+          double ab[2];
+          for (int h = 0; h < 2; h++) {
+            uint64_t z = (z0 + (uint64_t)(s + h * per) * MIX2) + SALT;
+            z = (z ^ (z >> 30)) * MIX1;
+            z = (z ^ (z >> 27)) * MIX2;
+            z = z ^ (z >> 31);
+            const double jit = ((double)(int64_t)(z >> 11) * UNIT - 0.5) * scale;
+            ab[h] = (h == 0 ? centres[j] : centres[i]) + jit;
+          }
+          double x, y, z;
+          face_vector(f, ab[0], ab[1], &x, &y, &z);
+          if ((f20 * x + f21 * y) + f22 * z < surely_below) continue;
+          const double norm = sqrt((x * x + y * y) + z * z);
+          x = x / norm; y = y / norm; z = z / norm;
+          const double lz = (f20 * x + f21 * y) + f22 * z;
+          if (lz > 0) {
+            loc_out[3 * count] = (f00 * x + f01 * y) + f02 * z;
+            loc_out[3 * count + 1] = (f10 * x + f11 * y) + f12 * z;
+            loc_out[3 * count + 2] = lz;
+            index_out[count] = (v - lo) * per + s;
+            const float *o = origins + 3 * v;
+            set_ray(&r, o[0], o[1], o[2], (float)x, (float)y, (float)z, tfar);
+            occluded1(scene, &r, 0);
+            occluded_out[count] = r.tfar < 0.0f;
+            count++;
+          }
+        }
+      }
+    }
+  }
+  return count;
 }

@@ -41,7 +41,7 @@ from .separable_brdf import SeparableBRDF, local_frames, to_local
 from .trace_kernels import kernels
 from .tracing import run_blocks
 from .wavelet import DEFAULT_BITS, DEFAULT_CUBE_SIZE, strata_per_side
-from .wavelet_kernels import encode_rows, seed_key, sparse_rows
+from .wavelet_kernels import STRATA_BOUNDS, encode_rows, seed_key, sparse_rows
 
 WAVELET_GLOSSY_MODES = ("unshadowed", "shadowed")
 #: Strata (ray directions) per work block (one Embree call).
@@ -164,9 +164,11 @@ def _bake(mesh, brdf, size, options, rays, bits, blockers, diffuse_row, block_ve
     blocks = [(lo, min(lo + int(step), v_main)) for lo in range(0, v_main, int(step))]
     kern = kernels(v_main * per)  # compiled loops for a large bake: the same bits, a fraction of the time
     bufs = threading.local()
+    fused = getattr(scene, "loops", None) if kern is not None and shadowed else None
     if kern is not None:
         s0, texels = seed_key(opt.seed), brdf.light_texels
         src = origins if shadowed else np.zeros((v_main, 3), np.float32)
+        bounds = np.array(STRATA_BOUNDS)
 
     def encode(rows, lo, vb, cast):
         rows = rows.reshape(vb, r_rows, bins)
@@ -187,11 +189,17 @@ def _bake(mesh, brdf, size, options, rays, bits, blockers, diffuse_row, block_ve
         if buf is None or buf[0].shape[0] < cap:  # reused: fresh arrays cost a page fault per 4 kB each block
             buf = bufs.arrays = (
                 np.empty((cap, 3), np.float32), np.empty((cap, 3), np.float32),
-                np.empty((cap, 3)), np.empty(cap, np.int64), np.empty(vb * r_rows * bins),
+                np.empty((cap, 3)), np.empty(cap, np.int64), np.empty(vb * r_rows * bins), np.empty(cap, np.uint8),
             )  # fmt: skip
         o, d, loc, index = buf[:4]
-        cnt = kern["glossy_rays"](s0, lo, hi, strata.m, strata.centres, frames, src, o, d, loc, index)
-        occ = scene.occluded(o[:cnt], d[:cnt], tfar) if shadowed else np.zeros(cnt, bool)
+        if fused is not None:  # prtkit's compiled loop makes each stratum's ray and casts it (the same bits)
+            cnt = fused.glossy_strata(
+                s0, lo, hi, strata.m, strata.centres, frames, src, tfar, bounds, loc, index, buf[5]
+            )
+            occ = buf[5][:cnt].view(np.bool_)
+        else:
+            cnt = kern["glossy_rays"](s0, lo, hi, strata.m, strata.centres, frames, src, o, d, loc, index)
+            occ = scene.occluded(o[:cnt], d[:cnt], tfar) if shadowed else np.zeros(cnt, bool)
         rows = buf[4][: vb * r_rows * bins]
         rows.fill(0.0)  # the texel sums start from +0.0, as np.zeros
         kern["glossy_rows"](

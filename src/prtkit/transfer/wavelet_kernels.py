@@ -182,8 +182,9 @@ _SURELY_BELOW = -1e-9
 _ROW_BELOW = _SURELY_BELOW - 1e-6
 #: Half the row's extent in b, in jitter steps (2 / M), and half a face's extent in a, both with a margin
 #: (a = centre + jitter lies in [-1, 1] and b within half a step of the row's centre, up to rounding).
-_ROW_HALF = 0.5 + 1e-9
-_FACE_HALF = 1.0 + 1e-9
+_ROW_HALF, _FACE_HALF = 0.5 + 1e-9, 1.0 + 1e-9
+#: The four bounds, for the C loop that makes the glossy strata too (geometry/embree_rays.c).
+STRATA_BOUNDS = (_SURELY_BELOW, _ROW_BELOW, _ROW_HALF, _FACE_HALF)
 #: Vertices whose jitter uniforms the diffuse bake draws at once (trace_block): 2 x 6 M^2 doubles each.
 _CHUNK = 4
 
