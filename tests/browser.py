@@ -118,16 +118,20 @@ def run_page(steps: str, cfg: dict, out: Path, name: str, timeout: float) -> dic
     ``res.problems``.
     """
     assert (VIEWER / "node_modules" / "playwright-core").is_dir(), "viewer/node_modules is missing: cd viewer && npm ci"
-    script = VIEWER / "tests" / f".{name}.{os.getpid()}_page_tmp.mjs"  # one per run: pytest runs in parallel
-    profile = tempfile.mkdtemp(prefix="prtkit-page-")
     wait_ms = int(timeout * 900)  # the page's waits fail (with their message) before the test's deadline
-    (out / "cfg.json").write_text(
-        json.dumps({"chromium": str(CHROMIUM), "out": str(out), "profile": profile, "waitMs": wait_ms, **cfg})
-    )
-    (out / "page.json").unlink(missing_ok=True)
-    proc = None
+    proc = script = profile = None
     try:
-        script.write_text(_HEAD + steps + _TAIL)
+        # Created with O_EXCL (mkstemp): a name of its own for every run, whatever else shares viewer/tests
+        # (another checkout's pytest, another pid namespace reusing this pid); in viewer/ for node_modules.
+        fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix="_page_tmp.mjs", dir=VIEWER / "tests")
+        script = Path(tmp)
+        with os.fdopen(fd, "w") as f:
+            f.write(_HEAD + steps + _TAIL)
+        profile = tempfile.mkdtemp(prefix="prtkit-page-")
+        (out / "cfg.json").write_text(
+            json.dumps({"chromium": str(CHROMIUM), "out": str(out), "profile": profile, "waitMs": wait_ms, **cfg})
+        )
+        (out / "page.json").unlink(missing_ok=True)
         proc = children.start(
             [NODE or "node", script, out / "cfg.json"],
             stdout=subprocess.PIPE,
@@ -145,8 +149,10 @@ def run_page(steps: str, cfg: dict, out: Path, name: str, timeout: float) -> dic
         if proc is not None and proc.poll() is None:  # an error or an interrupt in this process
             _kill_tree(proc)
             children.kill(proc)
-        script.unlink(missing_ok=True)
-        shutil.rmtree(profile, ignore_errors=True)
+        if script is not None:
+            script.unlink(missing_ok=True)
+        if profile is not None:
+            shutil.rmtree(profile, ignore_errors=True)
     assert proc.returncode == 0, f"{stdout[-2000:]}\n{stderr[-3000:]}"
     res = json.loads((out / "page.json").read_text())
     assert not res.get("error") and not res["problems"], res

@@ -70,17 +70,32 @@ def started() -> int:
 
 
 def kill(proc: subprocess.Popen) -> None:
-    """SIGKILL to ``proc``'s process group (the child and its own children), then reap it and close its pipes."""
-    try:
-        os.killpg(proc.pid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):
-        pass  # the group is gone: the child ended and left nothing behind
+    """SIGKILL to ``proc``'s process group (the child and its own children), then reap it and close its pipes.
+
+    Once the child has been reaped its pid is free again (pid_max is 32768 here): a live process with that pid
+    is another one (Linux keeps a pid reserved while any process still has it as its group, so the child's own
+    orphans cannot coexist with it), perhaps the leader of another test's group, which must not be killed."""
+    if proc.returncode is None or not _exists(proc.pid):
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass  # the group is gone: the child ended and left nothing behind
     if proc.poll() is None:
         proc.kill()
     try:
         proc.communicate(timeout=30)
     except (ValueError, OSError, subprocess.TimeoutExpired):
         pass  # pipes already read and closed by the test
+
+
+def _exists(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # another user's
+    return True
 
 
 def kill_since(mark: int) -> None:

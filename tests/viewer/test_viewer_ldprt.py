@@ -113,8 +113,9 @@ PAGE = """
       res.states[name] = await page.evaluate(() => window.prtkit.state());
     }
     if (i > 0) continue;
+    const drawn = await page.evaluate(() => window.prtkitFrame);
     await page.evaluate(() => window.prtkit.play(true));
-    await page.waitForTimeout(700);
+    await page.waitForFunction((n) => window.prtkitFrame >= n + 3, drawn);  // frames drawn while playing
     res.playing = await page.evaluate(() => window.prtkit.state());
     res.readout = await page.evaluate(() => document.getElementById("fps").textContent);
   }

@@ -137,16 +137,8 @@ PAGE = """
     if (key === "lit") {
       await page.evaluate(() => window.prtkit.setTime(0));
       await page.evaluate((c) => window.prtkit.moveObject(1, c), cfg.moved);
-      res.moved = await page.evaluate(() => window.prtkit.radiance());
-      const [x, y] = await page.evaluate(() => window.prtkit.screenOf(1));
-      await page.mouse.move(x, y);
-      await page.mouse.move(x + 1, y);
-      await page.mouse.down();
-      await page.mouse.move(x + 40, y, { steps: 5 });
-      await page.mouse.up();
-      await page.waitForTimeout(300);
-      await page.evaluate(() => window.prtkit.setLightRotation(0, 0, 0)); // waits for the shading of this state
-      res.dragged = await page.evaluate(() => window.prtkit.radiance());
+      res.moved = await shaded(page);
+      res.dragged = await dragged(page, 1, 40);  // a real mouse drag, then the shading of that state
     }
   }
 """

@@ -373,9 +373,8 @@ DYNAMIC_PAGE = """
     await page.mouse.move(x, y);
     await page.mouse.down();
     await page.mouse.move(x + dx, y + dy, { steps: 5 });
-    await page.mouse.up();
-    await page.waitForTimeout(300);
-    await page.evaluate(() => window.prtkit.setLightRotation(0, 0, 0)); // waits for the shading of this state
+    await page.mouse.up();  // applied on pointerup (dynamic_drag.ts); setLightRotation waits for its shading
+    await page.evaluate(() => window.prtkit.setLightRotation(0, 0, 0));
   };
   await drag(40, 50); // toward the camera and down the screen: stays at its height on the floor plane
   res.dragged = await ball();
@@ -386,8 +385,7 @@ DYNAMIC_PAGE = """
   await page.mouse.move(x2, y2 + 150, { steps: 5 });
   await page.mouse.up();
   await page.keyboard.up("Alt");
-  await page.waitForTimeout(300);
-  await page.evaluate(() => window.prtkit.setLightRotation(0, 0, 0));
+  await page.evaluate(() => window.prtkit.setLightRotation(0, 0, 0));  // waits for the shading of this state
   res.lowered = await ball();
 """
 

@@ -185,9 +185,9 @@ def _with_node(src: Path, dst: Path, **fields) -> Path:
 
 
 def test_a_rotated_node_places_the_scene_or_is_refused(files, tmp_path):
-    """A quarter turn about +Y and a translation on the scene's node: prtkit turns the scene (x, y, z) ->
-    (z, y, -x), then moves it; the page, which places meshes by translation and uniform scale only, refuses it
-    in one line rather than drawing the scene unturned.  A non-uniform scale is refused by both."""
+    """A quarter turn about +Y and a translation on the scene's node: prtkit and the page turn the scene
+    (x, y, z) -> (z, y, -x), then move it (the scene is plain geometry in the grid's frame; nothing baked
+    into it has a direction).  A non-uniform scale is refused by both, in one line."""
     src, _, _ = files
     s = np.sqrt(0.5)
     turned = _with_node(src, tmp_path / "turned.glb", rotation=[0.0, s, 0.0, s], translation=[1.0, 0.0, 2.0])
@@ -202,6 +202,12 @@ def test_a_rotated_node_places_the_scene_or_is_refused(files, tmp_path):
         load_probes_scene(stretched)
     assert "\n" not in str(e.value) and str(stretched) in str(e.value)
     read = _page_read([turned, stretched], tmp_path)
-    for f in (turned, stretched):
-        err = read[str(f)].get("error", "read without error")
-        assert "rotation" in err and "\n" not in err and str(f) in err, err
+    r = read[str(turned)]
+    assert "error" not in r, r["error"]
+    page = r["scene"]  # float32, against the same closed form
+    want = quarter(pos0) + [1.0, 0.0, 2.0]
+    np.testing.assert_allclose(np.reshape(page["positions"], (-1, 3)), want, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(np.reshape(page["normals"], (-1, 3)), quarter(nrm0), rtol=0, atol=1e-6)
+    assert np.array_equal(np.reshape(page["index"], (-1, 3)), faces0)
+    err = read[str(stretched)].get("error", "read without error")
+    assert "non-uniform scale" in err and "\n" not in err and str(stretched) in err, err

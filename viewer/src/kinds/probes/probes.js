@@ -6,8 +6,9 @@
 // Hanrahan 2001), a diffuse vertex reflecting albedo E / pi.  Plain ES module, no DOM: node tests import it.
 // The scene mesh is read as the other pages read theirs (kinds/wavelet/wavelet_glb.js's readBakeMesh), so that
 // a file glTF-Transform rewrote reads as prtkit.kinds.probes.glb.load_probes_scene reads it: interleaved
-// attributes, normalised BYTE / SHORT ones (quantize) with the node's translation and uniform scale, 8- or
-// 16-bit indices; Draco and meshopt data is refused by name (the viewer loads neither decoder).
+// attributes, normalised BYTE / SHORT ones (quantize) placed by the node's transform (placeScene: turned,
+// moved and scaled uniformly, as load_probes_scene), 8- or 16-bit indices; Draco and meshopt data is refused by
+// name (the viewer loads neither decoder).
 import { glbChunks } from "../../core/glb.js";
 import { ViewerError } from "../../core/errors.js";
 import { clampedCosineFactors } from "../../math/glossy.js";
@@ -118,8 +119,11 @@ export function readProbesGlb(buf, name) {
     const prim = json.meshes[0].primitives?.[0];
     if (!prim) throw bad("the scene mesh has no primitives");
     const reader = accessorReader(json, bin, bad);
-    const { positions, normals, index } = readBakeMesh(json, prim, reader, bad);
-    if (reader(prim.attributes.NORMAL, 3).normalized) { // quantised normals (quantize) back to unit length
+    // No nodes for readBakeMesh's placeMesh (translation and scale only, for transfer that cannot turn): a
+    // probe grid's scene is plain geometry in the grid's world frame, placed here as prtkit places it.
+    const { positions, normals, index } = readBakeMesh({ ...json, nodes: [] }, prim, reader, bad);
+    const placed = placeScene(json, positions, normals, bad); // renormalises the normals it turns
+    if (!placed && reader(prim.attributes.NORMAL, 3).normalized) { // quantised normals (quantize) back to unit length
       for (let i = 0; i < normals.length; i += 3) {
         const l = Math.hypot(normals[i], normals[i + 1], normals[i + 2]) || 1;
         for (let k = 0; k < 3; k++) normals[i + k] /= l;
@@ -131,6 +135,82 @@ export function readProbesGlb(buf, name) {
   const far = Number(ext.far);
   if (!Number.isFinite(far) || far <= 0) throw bad(`far ${ext.far}: must be a positive number`); // as load_probes_glb
   return { name, order, counts, bounds, probes: P, depthSize: S, far, positions, valid, transfer, depth, scene, meta };
+}
+
+/**
+ * The world transform of the node holding mesh 0 (its matrix or T R S, times its parents'; glTF 2.0 3.5.3)
+ * applied in place: positions p -> A p + t, normals n -> A n renormalised (A = s R: the inverse-transpose's
+ * direction), as prtkit.kinds.probes.glb.load_probes_scene (prtkit.io.gltf_nodes.mesh_similarity).  False,
+ * nothing changed, for no node or the identity (to 1e-9); a non-uniform scale, shear or mirror is refused.
+ * @param {any} json @param {Float32Array} positions @param {Float32Array} normals @param {(m: string) => Error} bad
+ */
+export function placeScene(json, positions, normals, bad) {
+  const nodes = Array.isArray(json.nodes) ? json.nodes : [];
+  /** @type {Map<number, number>} */
+  const parent = new Map();
+  nodes.forEach((/** @type {any} */ nd, /** @type {number} */ i) => (nd.children ?? []).forEach((/** @type {number} */ c) => parent.set(c, i)));
+  let at = nodes.findIndex((/** @type {any} */ nd) => nd.mesh === 0);
+  if (at < 0) return false;
+  const node = at;
+  let w = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]; // column-major, as glTF's matrix
+  for (let hops = 0; at >= 0; hops++, at = parent.get(at) ?? -1) {
+    if (hops > nodes.length) throw bad("the node hierarchy has a cycle");
+    const l = localMatrix(nodes[at], at, bad), m = new Array(16).fill(0);
+    for (let c = 0; c < 4; c++) for (let r = 0; r < 4; r++) for (let k = 0; k < 4; k++) m[c * 4 + r] += l[k * 4 + r] * w[c * 4 + k];
+    w = m;
+  }
+  if (w.every((x, i) => Math.abs(x - (i % 5 === 0 ? 1 : 0)) <= 1e-9)) return false;
+  const a = (/** @type {number} */ r, /** @type {number} */ c) => w[c * 4 + r];
+  const det = a(0, 0) * (a(1, 1) * a(2, 2) - a(1, 2) * a(2, 1)) - a(0, 1) * (a(1, 0) * a(2, 2) - a(1, 2) * a(2, 0)) +
+    a(0, 2) * (a(1, 0) * a(2, 1) - a(1, 1) * a(2, 0));
+  const s2 = det > 0 ? Math.cbrt(det) ** 2 : 0;
+  let similar = s2 > 0;
+  for (let i = 0; similar && i < 3; i++) {
+    for (let j = 0; j < 3; j++) {
+      const dot = a(0, i) * a(0, j) + a(1, i) * a(1, j) + a(2, i) * a(2, j);
+      if (Math.abs(dot - (i === j ? s2 : 0)) > 1e-5 * s2) similar = false;
+    }
+  }
+  if (!similar) throw bad(`node ${node} (${nodes[node].name ?? "unnamed"}) has a non-uniform scale, shear or mirror, which the probe page does not follow`);
+  for (let v = 0; v < positions.length; v += 3) {
+    const [x, y, z] = [positions[v], positions[v + 1], positions[v + 2]];
+    const [nx, ny, nz] = [normals[v], normals[v + 1], normals[v + 2]];
+    const n = [0, 1, 2].map((r) => a(r, 0) * nx + a(r, 1) * ny + a(r, 2) * nz);
+    const len = Math.hypot(n[0], n[1], n[2]) || 1;
+    for (let r = 0; r < 3; r++) {
+      positions[v + r] = a(r, 0) * x + a(r, 1) * y + a(r, 2) * z + w[12 + r];
+      normals[v + r] = n[r] / len;
+    }
+  }
+  return true;
+}
+
+/**
+ * Node `i`'s local matrix, column-major: its `matrix` or T * R * S (prtkit.io.gltf_nodes.node_matrix).
+ * @param {any} nd @param {number} i @param {(m: string) => Error} bad
+ */
+function localMatrix(nd, i, bad) {
+  const nums = (/** @type {unknown} */ v, /** @type {number} */ n, /** @type {string} */ what) => {
+    if (!Array.isArray(v) || v.length !== n || !v.every(Number.isFinite)) throw bad(`node ${i} ${what} must be ${n} finite numbers`);
+    return /** @type {number[]} */ (v);
+  };
+  if (nd.matrix !== undefined) {
+    const m = nums(nd.matrix, 16, "matrix");
+    if (Math.abs(m[3]) + Math.abs(m[7]) + Math.abs(m[11]) + Math.abs(m[15] - 1) > 1e-8) throw bad(`node ${i} matrix is not affine (its last row is not 0 0 0 1)`);
+    return m;
+  }
+  const [tx, ty, tz] = nd.translation !== undefined ? nums(nd.translation, 3, "translation") : [0, 0, 0];
+  const [sx, sy, sz] = nd.scale !== undefined ? nums(nd.scale, 3, "scale") : [1, 1, 1];
+  const q = nd.rotation !== undefined ? nums(nd.rotation, 4, "rotation") : [0, 0, 0, 1];
+  const qn = Math.hypot(...q);
+  if (!(qn > 0.5 && qn < 2)) throw bad(`node ${i} rotation is not a unit quaternion (norm ${qn.toPrecision(3)})`);
+  const [x, y, z, w] = q.map((c) => c / qn);
+  return [
+    (1 - 2 * (y * y + z * z)) * sx, 2 * (x * y + z * w) * sx, 2 * (x * z - y * w) * sx, 0,
+    2 * (x * y - z * w) * sy, (1 - 2 * (x * x + z * z)) * sy, 2 * (y * z + x * w) * sy, 0,
+    2 * (x * z + y * w) * sz, 2 * (y * z - x * w) * sz, (1 - 2 * (x * x + y * y)) * sz, 0,
+    tx, ty, tz, 1,
+  ];
 }
 
 /**
