@@ -14,9 +14,11 @@ the command line), since every start of bin/cli.js spends about a second on node
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -63,6 +65,20 @@ def _run(args, timeout=300, cwd=None):
     finally:
         children.kill(proc)
     return proc.returncode, out, err
+
+
+def _node_script(source: str, *args, tag: str, timeout=300):
+    """Run ``source``, an ES module importing the viewer's sources by relative path, with node from a temporary
+    file in viewer/tests/ (where those imports resolve; a name no other run can take), removed afterwards.
+    Returns (returncode, stdout, stderr)."""
+    fd, name = tempfile.mkstemp(prefix=f".{tag}_", suffix=".mjs", dir=VIEWER / "tests")
+    script = Path(name)
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(source)
+        return _run([_node(), script, *args], timeout=timeout, cwd=VIEWER)
+    finally:
+        script.unlink(missing_ok=True)
 
 
 def _run_many(jobs, d: Path, config=True):
@@ -400,15 +416,9 @@ def test_viewer_reads_the_tool_outputs(matrix, tmp_path):
     """The web viewer's reader (viewer/src/kinds/wavelet/wavelet.js) on the wavelet bakes through the tools: the
     transfer of each vertex as prtkit reads it, or, for Draco and meshopt (whose decoders the viewer does not
     load), an error naming the extension."""
-    node = _node()
     files, out = matrix
     paths = {t: out["wavelet16", t] for t in TOOLS}
-    script = VIEWER / "tests" / f".wavelet_tools_{abs(hash(str(tmp_path)))}.mjs"
-    try:
-        script.write_text(VIEWER_READ)
-        rc, _, err = _run([node, script, tmp_path / "v.json", *paths.values()], cwd=VIEWER)
-    finally:
-        script.unlink(missing_ok=True)
+    rc, _, err = _node_script(VIEWER_READ, tmp_path / "v.json", *paths.values(), tag="wavelet_tools")
     assert rc == 0, err
     res = json.loads((tmp_path / "v.json").read_text())
     for tool, f in paths.items():

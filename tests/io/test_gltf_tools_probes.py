@@ -169,7 +169,7 @@ def test_viewer_reads_the_grid_or_refuses_it(grids, tmp_path):
     it and the page's irradiance the original's, bit for bit, or a one-line refusal naming the file and the
     extension whose decoder the viewer does not load (never another grid): Draco's with a scene mesh, meshopt's
     (which packs the grid's arrays too) always.  Every other output must read."""
-    node = tools._node()
+    tools._node()  # skips here, before any work, where node or the CLI is missing
     src, bare, out = grids
     files = [src, bare, *out.values()]
     rng = np.random.default_rng(3)
@@ -183,12 +183,7 @@ def test_viewer_reads_the_grid_or_refuses_it(grids, tmp_path):
         "files": list(map(str, files)),
     }
     (tmp_path / "job.json").write_text(json.dumps(job))
-    script = tools.VIEWER / "tests" / f".probe_tools_{abs(hash(str(tmp_path)))}.mjs"
-    try:
-        script.write_text(VIEWER_READ)
-        rc, _, err = tools._run([node, script, tmp_path / "v.json", tmp_path / "job.json"], cwd=tools.VIEWER)
-    finally:
-        script.unlink(missing_ok=True)
+    rc, _, err = tools._node_script(VIEWER_READ, tmp_path / "v.json", tmp_path / "job.json", tag="probe_tools")
     assert rc == 0, err[-3000:]
     res = json.loads((tmp_path / "v.json").read_text())
     from prtkit.kinds.probes import probe_irradiance

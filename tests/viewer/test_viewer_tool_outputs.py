@@ -122,12 +122,7 @@ def read(tmp_path_factory):
     for k in ("texture", "sh_dense"):  # indices marked normalised (glTF 2.0 3.7.2.1 forbids it): refused, not zeros
         out[k, "normalised indices"] = _normalised_indices(files[k], d / f"{k}_normidx.glb")
     (d / "files.json").write_text(json.dumps([[kinds[k], str(f)] for (k, _), f in out.items()]))
-    script = tools.VIEWER / "tests" / f".tool_outputs_{abs(hash(str(d)))}.mjs"
-    try:
-        script.write_text(READ)
-        rc, _, err = tools._run([node, script, d / "read.json", d / "files.json"], cwd=tools.VIEWER)
-    finally:
-        script.unlink(missing_ok=True)
+    rc, _, err = tools._node_script(READ, d / "read.json", d / "files.json", tag="tool_outputs")
     assert rc == 0, err[-3000:]
     res = json.loads((d / "read.json").read_text())
     return {key: (files[key[0]], f, res[str(f)]) for key, f in out.items()}

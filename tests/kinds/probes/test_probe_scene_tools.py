@@ -66,14 +66,8 @@ def files(tmp_path_factory):
 
 def _page_read(paths: list[Path], d: Path) -> dict:
     """The probe page's reading of each file (test_viewer_tool_outputs.READ's ``probes``), in node."""
-    node = tools._node()
     (d / "files.json").write_text(json.dumps([["probes", str(f)] for f in paths]))
-    script = tools.VIEWER / "tests" / f".probe_scene_{abs(hash(str(d)))}.mjs"
-    try:
-        script.write_text(pages.READ)
-        rc, _, err = tools._run([node, script, d / "read.json", d / "files.json"], cwd=tools.VIEWER)
-    finally:
-        script.unlink(missing_ok=True)
+    rc, _, err = tools._node_script(pages.READ, d / "read.json", d / "files.json", tag="probe_scene")
     assert rc == 0, err[-3000:]
     return json.loads((d / "read.json").read_text())
 
