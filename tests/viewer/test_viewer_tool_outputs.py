@@ -106,7 +106,7 @@ writeFileSync(process.argv[2], JSON.stringify(out));
 @pytest.fixture(scope="module")
 def read(tmp_path_factory):
     """{(kind, tool): (original, tool output, what the page's reader made of the output)}; tool "-" is the original."""
-    node = tools._node()
+    tools._node()  # skips here, before the bakes, where node or the CLI is missing
     d = tmp_path_factory.mktemp("viewer_tools")
     files = tools._bakes(d)
     files["wavelet_glossy"] = d / "wavelet_glossy.glb"
