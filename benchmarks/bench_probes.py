@@ -51,7 +51,7 @@ def trace(lo):
     r = scene.run(o, d, dists=np.full(len(o), np.inf, np.float32), query="INTERSECT", output=1)
     return int((r["primID"] >= 0).sum())
 best = float("inf")
-for _ in range(3):
+for _ in range(5):
     t = time.perf_counter()
     with ThreadPoolExecutor(threads) as ex:
         hits = sum(ex.map(trace, range(0, len(points), block)))
@@ -97,7 +97,7 @@ def run(size: str | None = None) -> dict:
     setup = probe_setup(mesh, (k, k, k), **grid)
     job = ProbeJob(make_ray_scene(setup.positions, setup.faces), setup.points, **setup.job_args)
     block = max(1, job.block_rays // job.rays)  # probes a block (vertex_blocks' rule)
-    trace_s, _ = _best(job.trace_all)
+    trace_s, _ = _best(job.trace_all, 5)  # best of 5, as the embreex script: 0.1 s runs swing with the load
     embree = _embree_seconds(mesh, setup.points, job.tracer.dirs, block)
     n = len(setup.points)
     bake_s, bake = _best(lambda: bake_probes(mesh, (k, k, k), **grid), 2)
