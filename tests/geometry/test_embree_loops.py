@@ -219,3 +219,50 @@ def test_bakes_have_embreex_bytes(monkeypatch, bake):
     ref = np.asarray(bake(mesh))
     assert got.tobytes() == ref.tobytes()
     assert np.ptp(ref) > 0 and ray_epsilon(1.0) > 0
+
+
+def test_point_hits_back_test_is_the_ordered_float64_sum(monkeypatch):
+    """The back test is (n0 d0 + n1 d1) + n2 d2 > 0 in float64, that order, in the C loop and in numpy: face
+    normals made so that only that order and type decide.  n = (d1, -d0, c): n0 d0 + n1 d1 is exactly 0 (two
+    equal exact products of float32 values), so the sum is c d2 in the written order, but 0 summed
+    n0 d0 + (n1 d1 + n2 d2) for a tiny c d2, and 0 in float32; c = 0 tells > 0 from >= 0."""
+    plane = grid_plane(6, 3.0)
+    tri = plane.positions[plane.faces]
+    d = np.array([[0.3, -0.8, 0.52]], np.float32)
+    points = (tri.mean(1) - d.astype(float)).astype(np.float32)  # ray k hits face k at its centroid
+    d0, d1, d2 = (float(x) for x in d[0])
+    kinds = np.arange(len(plane.faces)) % 4
+    c = np.choose(kinds, [1e-300 / d2, 0.0, -1e-300 / d2, 0.0])
+    normals = np.stack([np.full(len(c), d1), np.full(len(c), -d0), c], 1)
+    normals[kinds == 3] = np.random.default_rng(2).normal(size=((kinds == 3).sum(), 3))  # any sign
+    want = [(n0 * d0 + n1 * d1) + n2 * d2 > 0 for n0, n1, n2 in normals.tolist()]  # Python floats: IEEE doubles
+    monkeypatch.setattr(RayScene, "face_normal", normals)
+    native, plain = RayScene(plane.positions, plane.faces), _embreex(monkeypatch, plane.positions, plane.faces)
+    for s in (native, plain):
+        prim, _, _, _, back = point_hits(s, points, d)
+        assert np.array_equal(prim, np.arange(len(plane.faces)))
+        assert back.tolist() == want and back[kinds == 0].all() and not back[kinds == 1].any()
+
+
+def test_a_library_built_from_an_older_c_file_is_not_used(scene, monkeypatch):
+    """An editable install not rebuilt since embree_rays.c gained a function: the library lacks it, so the
+    loops are not used (a warning; embreex casts, the same answers) instead of every RayScene failing."""
+    import ctypes.util
+
+    libm = ctypes.util.find_library("m")
+    if libm is None:
+        pytest.skip("no C math library to stand in for an old build")
+    monkeypatch.setattr(embree_loops, "library_file", lambda: libm)
+    monkeypatch.setattr(embree_loops, "_STATE", {})
+    with pytest.warns(RuntimeWarning, match="prtkit_occluded"):
+        assert embree_loops.loops() is None
+    s = RayScene(*scene)
+    o, d = random_rays(2000, 3)
+    assert s.loops is None and np.array_equal(s.occluded(o, d), _embreex(monkeypatch, *scene).occluded(o, d))
+
+
+def test_the_loops_refuse_normals_shorter_than_the_faces(scene):
+    s = RayScene(*scene)
+    o, d = random_rays(10, 3)
+    with pytest.raises(ValueError, match="normals"):
+        s.loops.point_hits(o, d, np.ascontiguousarray(s.face_normal[:-1]), None)

@@ -132,9 +132,11 @@ def test_factored_brdf_is_kept_per_material_as_copies():
     assert factor_brdf(lobe, 2, 12).terms == 2  # another K: its own entry
 
 
-def test_glossy_strata_of_the_c_loop_are_numbas(compiled):
+@pytest.mark.parametrize("tfar", [np.inf, 0.25])
+def test_glossy_strata_of_the_c_loop_are_numbas(compiled, tfar):
     """prtkit's C loop makes the glossy strata and casts them at once: the same kept strata (local directions,
-    indices: bit for bit) as numba's ``glossy_rays``, and embreex's occlusion of numba's rays."""
+    indices: bit for bit) as numba's ``glossy_rays``, and embreex's occlusion of numba's rays, to infinity
+    and to a distance that cuts some of them short (the rays' length and tfar both count)."""
     from prtkit.geometry import RayScene
     from prtkit.transfer.separable_brdf import local_frames
     from prtkit.transfer.wavelet_kernels import STRATA_BOUNDS, seed_key
@@ -153,7 +155,7 @@ def test_glossy_strata_of_the_c_loop_are_numbas(compiled):
     cap = (hi - lo) * 6 * m * m
     loc, index, occ = np.empty((cap, 3)), np.empty(cap, np.int64), np.empty(cap, np.uint8)
     args = (seed_key(3), lo, hi, m, centres, frames, origins)
-    cnt = native.loops.glossy_strata(*args, np.inf, np.array(STRATA_BOUNDS), loc, index, occ)
+    cnt = native.loops.glossy_strata(*args, tfar, np.array(STRATA_BOUNDS), loc, index, occ)
     o, d, loc2, index2 = (
         np.empty((cap, 3), np.float32),
         np.empty((cap, 3), np.float32),
@@ -163,17 +165,24 @@ def test_glossy_strata_of_the_c_loop_are_numbas(compiled):
     cnt2 = kern["glossy_rays"](*args, o, d, loc2, index2)
     assert cnt == cnt2 and 0 < cnt < cap
     assert loc[:cnt].tobytes() == loc2[:cnt].tobytes() and index[:cnt].tobytes() == index2[:cnt].tobytes()
-    ref = plain.occluded(o[:cnt], d[:cnt])
+    ref = plain.occluded(o[:cnt], d[:cnt], tfar)
     assert np.array_equal(occ[:cnt].view(bool), ref) and 0.05 < ref.mean() < 0.95
+    if np.isfinite(tfar):  # the distance matters: some rays reach something beyond it
+        assert ref.sum() < plain.occluded(o[:cnt], d[:cnt]).sum()
 
 
-def test_glossy_bake_through_the_c_loop_has_the_bytes_without_it(compiled):
+@pytest.mark.parametrize("max_distance", [None, 0.4])
+def test_glossy_bake_through_the_c_loop_has_the_bytes_without_it(compiled, max_distance):
+    from prtkit.geometry.embree_loops import Loops
     from prtkit.transfer.wavelet_glossy import bake_wavelet_glossy
 
     mesh = _ball_over_plane(3)
     brdf = factor_brdf(Lobe("phong", 20.0), 2, 16)
-    opt = BakeOptions(mode="shadowed", quiet=True, seed=1, threads=2)
+    opt = BakeOptions(mode="shadowed", quiet=True, seed=1, threads=2, max_distance=max_distance)
+    blocks, strata = [], Loops.glossy_strata
+    compiled.setattr(Loops, "glossy_strata", lambda self, *a: blocks.append(a[1:3]) or strata(self, *a))
     fast = bake_wavelet_glossy(mesh, brdf, 4, opt)
+    assert sorted(blocks)[0][0] == 0 and sum(hi - lo for lo, hi in blocks) == mesh.n_vertices  # the C loop
     compiled.setenv("PRTKIT_NATIVE", "0")
     slow = bake_wavelet_glossy(mesh, brdf, 4, opt)
     assert _sparse_bytes(fast.transfer) == _sparse_bytes(slow.transfer) and fast.transfer.nnz > 0

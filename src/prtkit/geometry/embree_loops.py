@@ -24,6 +24,7 @@ import ctypes
 import importlib.util
 import os
 import threading
+import warnings
 
 import numpy as np
 
@@ -37,6 +38,8 @@ _FUNCTIONS = (
     "prtkit_frame_rays",
     "prtkit_frame_occluded",
     "prtkit_frame_facing",
+    "prtkit_point_hits",
+    "prtkit_glossy_strata",
 )
 
 
@@ -52,7 +55,8 @@ def library_file() -> str | None:
 
 
 def loops() -> ctypes.CDLL | None:
-    """The loaded loops library (argument types set), or None: not built, or ``PRTKIT_NATIVE=0``.
+    """The loaded loops library (argument types set), or None: not built, built from an older
+    ``embree_rays.c`` (a function missing: a warning, once), or ``PRTKIT_NATIVE=0``.
 
     >>> from prtkit.geometry.embree_loops import loops
     >>> loops() is None or hasattr(loops(), "prtkit_frame_occluded")
@@ -69,6 +73,12 @@ def loops() -> ctypes.CDLL | None:
                     lib = ctypes.CDLL(path)
                 except OSError:  # pragma: no cover - a build for another platform: embreex does the work
                     lib = None
+            missing = [name for name in _FUNCTIONS if lib is not None and not hasattr(lib, name)]
+            if missing:  # an editable install not rebuilt since the C file grew: embreex, the same bytes
+                warnings.warn(f"{path}: prtkit's compiled ray loops lack {', '.join(missing)} (built from an "
+                              "older embree_rays.c; rebuild with setup.py build_ext); embreex casts the rays",
+                              RuntimeWarning, stacklevel=2)  # fmt: skip
+                lib = None
             if lib is not None:
                 strided: list = [_P, _I, _I, _P, _I, _I, _P, _I]
                 lib.prtkit_occluded.argtypes = [_P, _P, *strided, _P]
@@ -79,10 +89,10 @@ def loops() -> ctypes.CDLL | None:
                 lib.prtkit_frame_rays.argtypes = [_P, _P, _P, _I, _I, _I, _P, _P]
                 lib.prtkit_glossy_strata.argtypes = [_P, _P, ctypes.c_uint64, _I, _I, _I, *[_P] * 3, ctypes.c_float]
                 lib.prtkit_glossy_strata.argtypes += [_P] * 4
-                lib.prtkit_glossy_strata.restype = _I
                 lib.prtkit_point_hits.argtypes = [_P, _P, _P, _P, _I, _I, _I, ctypes.c_float, _P, _P, _P, _P, _P, _P]
                 for name in _FUNCTIONS:
                     getattr(lib, name).restype = None
+                lib.prtkit_glossy_strata.restype = _I  # how many strata were kept
             _STATE["lib"] = lib
         return _STATE["lib"]
 
@@ -169,8 +179,7 @@ class Loops:
         """(hi - lo, R) uint8 for the same rays: 0 escapes, 1 hits the front of its triangle (n.d < 0 in
         float64 with ``normals`` (F, 3) float64 unit face normals), 2 hits a back."""
         origins, frames, pattern = _framed(origins, frames, pattern, lo, hi)
-        if normals.dtype != np.float64 or normals.ndim != 2 or normals.shape[1] != 3 or not normals.flags.c_contiguous:
-            raise ValueError("normals: expected contiguous float64 (F, 3)")
+        _check_normals(normals, self._handle)
         r = len(pattern)
         code = np.empty((hi - lo, r), np.uint8)
         self._lib.prtkit_frame_facing(
@@ -186,8 +195,7 @@ class Loops:
         for name, a in (("points", points), ("dirs", dirs)):
             if a.dtype != np.float32 or a.ndim != 2 or a.shape[1] != 3 or not a.flags.c_contiguous:
                 raise ValueError(f"{name}: expected contiguous float32 (N, 3)")
-        if normals.dtype != np.float64 or normals.ndim != 2 or normals.shape[1] != 3 or not normals.flags.c_contiguous:
-            raise ValueError("normals: expected contiguous float64 (F, 3)")
+        _check_normals(normals, self._handle)
         n = len(points) * len(dirs)
         prim, u, v, t = np.empty(n, np.int32), np.empty(n, np.float32), np.empty(n, np.float32), np.empty(n, np.float32)
         back = np.empty(n, np.uint8)
@@ -232,6 +240,15 @@ def _tfar(tfar) -> np.float32:
     if np.isnan(t):
         raise ValueError("tfar: expected a number or inf, got NaN")
     return t
+
+
+def _check_normals(normals, handle) -> None:
+    # The loops index normals by Embree's prim id: one row per face of the scene, or they read past the end.
+    faces = len(handle.index)
+    if normals.dtype != np.float64 or normals.ndim != 2 or normals.shape[1] != 3 or not normals.flags.c_contiguous:
+        raise ValueError(f"normals: expected contiguous float64 ({faces}, 3), got {normals.dtype} {normals.shape}")
+    if len(normals) < faces:
+        raise ValueError(f"normals: {len(normals)} rows for a scene of {faces} faces")
 
 
 def _framed(origins, frames, pattern, lo, hi):

@@ -7,7 +7,9 @@
  *
  * Arithmetic: each direction is (f0 px + f1 py) + f2 pz in float32 and each facing test
  * (n0 dx + n1 dy) + n2 dz in float64, one correctly rounded operation at a time, in that order: the
- * numpy formulas of prtkit.transfer.tracing.Tracer, bit for bit.  The build must not contract a multiply
+ * numpy formulas of prtkit.transfer.tracing.Tracer, bit for bit; the probe rays (points x shared
+ * directions) those of prtkit.geometry.raycast.point_hits' numpy path, the glossy strata those of numba's
+ * prtkit.transfer.wavelet_kernels._glossy_rays (float64, uint64 hashing).  The build must not contract a multiply
  * and an add into an FMA (setup.py passes -ffp-contract=off; no -ffast-math, no -march).
  */
 #include <math.h>
