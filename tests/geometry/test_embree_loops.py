@@ -266,3 +266,19 @@ def test_the_loops_refuse_normals_shorter_than_the_faces(scene):
     o, d = random_rays(10, 3)
     with pytest.raises(ValueError, match="normals"):
         s.loops.point_hits(o, d, np.ascontiguousarray(s.face_normal[:-1]), None)
+
+
+@pytest.mark.parametrize("native", ("1", "0"))
+def test_bake_json_names_what_cast_the_rays(tmp_path, monkeypatch, capsys, native):
+    from prtkit.cli import main
+
+    monkeypatch.setenv("PRTKIT_NATIVE", native)
+    mesh = _scene_mesh()
+    src = tmp_path / "scene.ply"
+    import trimesh
+
+    trimesh.Trimesh(mesh.positions, mesh.faces, process=False).export(src)
+    capsys.readouterr()
+    assert main(["bake", str(src), "-o", str(tmp_path / "b.npz"), "--rays", "8", "--order", "2", "--json", "-q"]) == 0
+    report = __import__("json").loads(capsys.readouterr().out)
+    assert report["tracer"] == ("embree/prtkit-loops" if native == "1" else "embree/embreex")

@@ -34,6 +34,15 @@ def add_device_args(p) -> None:
 
 
 def apply_device(args, opt):
-    """``opt`` (BakeOptions) with the tracer ``--device`` chose."""
+    """``opt`` (BakeOptions) with the tracer ``--device`` chose; ``--json`` gets ``tracer``: ``embree/prtkit-loops``
+    (prtkit's compiled ray loops), ``embree/embreex`` (without them: the same bytes, slower) or ``warp/DEVICE``."""
+    from .summary import note
+
     opt.device = args.device
+    if args.device in (None, "cpu"):
+        from ..geometry.embree_loops import backend
+
+        note(args, tracer=f"embree/{backend()}")
+    else:
+        note(args, tracer=f"warp/{args.device}")
     return opt

@@ -2,7 +2,8 @@
 
 The JSON object of every bake: ``outputs``, ``meshes``, ``baked``, ``skipped``, ``failed``, ``errors`` (the
 failed meshes' one-line errors), ``vertices`` (baked, summed over a batch), ``seconds``, ``kind`` (``sh``,
-``wavelet``, ``texture``); a texture bake also ``texels`` and ``texture_size``.
+``wavelet``, ``texture``), ``tracer`` (``embree/prtkit-loops``, ``embree/embreex`` or ``warp/DEVICE``: what cast the
+rays); a texture bake also ``texels`` and ``texture_size``.
 """
 
 from __future__ import annotations

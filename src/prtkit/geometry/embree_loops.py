@@ -97,6 +97,16 @@ def loops() -> ctypes.CDLL | None:
         return _STATE["lib"]
 
 
+def backend() -> str:
+    """What casts the CPU's rays: ``"prtkit-loops"`` (this module's compiled loops) or ``"embreex"`` (not built,
+    built from an older file, or ``PRTKIT_NATIVE=0``); ``prtkit bake --json`` reports it as ``tracer``.
+
+    >>> backend() in ("prtkit-loops", "embreex")
+    True
+    """
+    return "prtkit-loops" if loops() is not None else "embreex"
+
+
 def _strided(a: np.ndarray) -> tuple[int, int, int]:
     # (N, 3) float32 of any strides: the data pointer and the two strides in elements.
     s = a.itemsize
@@ -260,4 +270,4 @@ def _framed(origins, frames, pattern, lo, hi):
     return origins, frames, pattern
 
 
-__all__ = ["Loops", "library_file", "loops"]
+__all__ = ["Loops", "backend", "library_file", "loops"]
