@@ -38,6 +38,7 @@ help:
 
 $(STAMP): requirements.lock pyproject.toml setup.py src/prtkit/geometry/embree_rays.c
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "prtkit needs Python >= 3.11 (found " + sys.version.split()[0] + ")")'
+	@bash tools/ensure-apt.sh gcc libc6-dev  # setup.py compiles prtkit's ray loops (geometry/embree_rays.c)
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.lock
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
