@@ -245,12 +245,7 @@ class CapiScene:
         if self.loops is not None:
             return self.loops.intersect(o, d, t)
         n = len(o)
-        prim, u, v, tout = (
-            np.empty(n, np.int32),
-            np.empty(n, np.float32),
-            np.empty(n, np.float32),
-            np.empty(n, np.float32),
-        )
+        prim, (u, v, tout) = np.empty(n, np.int32), (np.empty(n, np.float32) for _ in range(3))
         self._kernels[1](self._scene, o, d, t, prim, u, v, tout)
         return prim, u, v, tout
 

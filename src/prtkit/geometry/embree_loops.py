@@ -149,12 +149,7 @@ class Loops:
     def intersect(self, o: np.ndarray, d: np.ndarray, t: np.ndarray) -> tuple:
         """Closest hits: prim (N,) int32 (-1 for a miss, then u = v = 0), u, v, the ray's tfar (float32)."""
         n = len(o)
-        prim, u, v, tout = (
-            np.empty(n, np.int32),
-            np.empty(n, np.float32),
-            np.empty(n, np.float32),
-            np.empty(n, np.float32),
-        )
+        prim, (u, v, tout) = np.empty(n, np.int32), (np.empty(n, np.float32) for _ in range(3))
         args = (*_rays(o, d, t), prim.ctypes.data, u.ctypes.data, v.ctypes.data, tout.ctypes.data)
         self._lib.prtkit_intersect(self._intersect1, self._scene, *args)
         return prim, u, v, tout
