@@ -11,6 +11,7 @@
 // name (the viewer loads neither decoder).
 import { glbChunks } from "../../core/glb.js";
 import { ViewerError } from "../../core/errors.js";
+import { meshPlacement } from "../../core/node_placement.js";
 import { clampedCosineFactors } from "../../math/glossy.js";
 import { UNDECODED, accessorReader, readBakeMesh } from "../wavelet/wavelet_glb.js";
 
@@ -138,79 +139,29 @@ export function readProbesGlb(buf, name) {
 }
 
 /**
- * The world transform of the node holding mesh 0 (its matrix or T R S, times its parents'; glTF 2.0 3.5.3)
- * applied in place: positions p -> A p + t, normals n -> A n renormalised (A = s R: the inverse-transpose's
- * direction), as prtkit.kinds.probes.glb.load_probes_scene (prtkit.io.gltf_nodes.mesh_similarity).  False,
- * nothing changed, for no node or the identity (to 1e-9); a non-uniform scale, shear or mirror is refused.
+ * The node's world transform applied in place (core/node_placement.js): positions p -> A p + t, normals
+ * n -> A n renormalised (A = s R: the inverse-transpose's direction), as prtkit.kinds.probes.glb.load_probes_scene
+ * (prtkit.io.gltf_nodes.mesh_similarity).  False, nothing changed, for no node or the identity; a non-uniform
+ * scale, shear or mirror is refused.
  * @param {any} json @param {Float32Array} positions @param {Float32Array} normals @param {(m: string) => Error} bad
  */
 export function placeScene(json, positions, normals, bad) {
-  const nodes = Array.isArray(json.nodes) ? json.nodes : [];
-  /** @type {Map<number, number>} */
-  const parent = new Map();
-  nodes.forEach((/** @type {any} */ nd, /** @type {number} */ i) => (nd.children ?? []).forEach((/** @type {number} */ c) => parent.set(c, i)));
-  let at = nodes.findIndex((/** @type {any} */ nd) => nd.mesh === 0);
-  if (at < 0) return false;
-  const node = at;
-  let w = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]; // column-major, as glTF's matrix
-  for (let hops = 0; at >= 0; hops++, at = parent.get(at) ?? -1) {
-    if (hops > nodes.length) throw bad("the node hierarchy has a cycle");
-    const l = localMatrix(nodes[at], at, bad), m = new Array(16).fill(0);
-    for (let c = 0; c < 4; c++) for (let r = 0; r < 4; r++) for (let k = 0; k < 4; k++) m[c * 4 + r] += l[k * 4 + r] * w[c * 4 + k];
-    w = m;
-  }
-  if (w.every((x, i) => Math.abs(x - (i % 5 === 0 ? 1 : 0)) <= 1e-9)) return false;
-  const a = (/** @type {number} */ r, /** @type {number} */ c) => w[c * 4 + r];
-  const det = a(0, 0) * (a(1, 1) * a(2, 2) - a(1, 2) * a(2, 1)) - a(0, 1) * (a(1, 0) * a(2, 2) - a(1, 2) * a(2, 0)) +
-    a(0, 2) * (a(1, 0) * a(2, 1) - a(1, 1) * a(2, 0));
-  const s2 = det > 0 ? Math.cbrt(det) ** 2 : 0;
-  let similar = s2 > 0;
-  for (let i = 0; similar && i < 3; i++) {
-    for (let j = 0; j < 3; j++) {
-      const dot = a(0, i) * a(0, j) + a(1, i) * a(1, j) + a(2, i) * a(2, j);
-      if (Math.abs(dot - (i === j ? s2 : 0)) > 1e-5 * s2) similar = false;
-    }
-  }
-  if (!similar) throw bad(`node ${node} (${nodes[node].name ?? "unnamed"}) has a non-uniform scale, shear or mirror, which the probe page does not follow`);
+  const refusal = (/** @type {number} */ node) =>
+    `node ${node} (${json.nodes[node].name ?? "unnamed"}) has a non-uniform scale, shear or mirror, which the probe page does not follow`;
+  const p = meshPlacement(json, bad, refusal);
+  if (!p) return false;
+  const { a, t } = p;
   for (let v = 0; v < positions.length; v += 3) {
     const [x, y, z] = [positions[v], positions[v + 1], positions[v + 2]];
     const [nx, ny, nz] = [normals[v], normals[v + 1], normals[v + 2]];
     const n = [0, 1, 2].map((r) => a(r, 0) * nx + a(r, 1) * ny + a(r, 2) * nz);
     const len = Math.hypot(n[0], n[1], n[2]) || 1;
     for (let r = 0; r < 3; r++) {
-      positions[v + r] = a(r, 0) * x + a(r, 1) * y + a(r, 2) * z + w[12 + r];
+      positions[v + r] = a(r, 0) * x + a(r, 1) * y + a(r, 2) * z + t[r];
       normals[v + r] = n[r] / len;
     }
   }
   return true;
-}
-
-/**
- * Node `i`'s local matrix, column-major: its `matrix` or T * R * S (prtkit.io.gltf_nodes.node_matrix).
- * @param {any} nd @param {number} i @param {(m: string) => Error} bad
- */
-function localMatrix(nd, i, bad) {
-  const nums = (/** @type {unknown} */ v, /** @type {number} */ n, /** @type {string} */ what) => {
-    if (!Array.isArray(v) || v.length !== n || !v.every(Number.isFinite)) throw bad(`node ${i} ${what} must be ${n} finite numbers`);
-    return /** @type {number[]} */ (v);
-  };
-  if (nd.matrix !== undefined) {
-    const m = nums(nd.matrix, 16, "matrix");
-    if (Math.abs(m[3]) + Math.abs(m[7]) + Math.abs(m[11]) + Math.abs(m[15] - 1) > 1e-8) throw bad(`node ${i} matrix is not affine (its last row is not 0 0 0 1)`);
-    return m;
-  }
-  const [tx, ty, tz] = nd.translation !== undefined ? nums(nd.translation, 3, "translation") : [0, 0, 0];
-  const [sx, sy, sz] = nd.scale !== undefined ? nums(nd.scale, 3, "scale") : [1, 1, 1];
-  const q = nd.rotation !== undefined ? nums(nd.rotation, 4, "rotation") : [0, 0, 0, 1];
-  const qn = Math.hypot(...q);
-  if (!(qn > 0.5 && qn < 2)) throw bad(`node ${i} rotation is not a unit quaternion (norm ${qn.toPrecision(3)})`);
-  const [x, y, z, w] = q.map((c) => c / qn);
-  return [
-    (1 - 2 * (y * y + z * z)) * sx, 2 * (x * y + z * w) * sx, 2 * (x * z - y * w) * sx, 0,
-    2 * (x * y - z * w) * sy, (1 - 2 * (x * x + z * z)) * sy, 2 * (y * z + x * w) * sy, 0,
-    2 * (x * z + y * w) * sz, 2 * (y * z - x * w) * sz, (1 - 2 * (x * x + y * y)) * sz, 0,
-    tx, ty, tz, 1,
-  ];
 }
 
 /**

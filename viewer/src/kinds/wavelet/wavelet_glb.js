@@ -9,6 +9,7 @@
 // placement, followVertices and openBakeGlb are exported for the glossy wavelet reader (kinds/wavelet_glossy/), whose rows
 // are this extension with channels = R.
 import { glbChunks } from "../../core/glb.js";
+import { meshPlacement } from "../../core/node_placement.js";
 
 export const PRTKIT_WAVELET_TRANSFER = "PRTKIT_wavelet_transfer";
 /** The glTF extensions whose data the viewer does not decode. */
@@ -242,30 +243,12 @@ function oldArrays(info, bin, s, bad) {
  * @param {any} json @param {Float32Array} positions @param {(m: string) => Error} bad
  */
 export function placeMesh(json, positions, bad) {
-  const nodes = json.nodes ?? [];
-  const parent = new Map();
-  nodes.forEach((/** @type {any} */ nd, /** @type {number} */ i) => (nd.children ?? []).forEach((/** @type {number} */ c) => parent.set(c, i)));
-  let at = nodes.findIndex((/** @type {any} */ nd) => nd.mesh === 0);
-  let s = 1;
-  const t = [0, 0, 0];
-  for (let hops = 0; at >= 0 && hops <= nodes.length; hops++, at = parent.has(at) ? parent.get(at) : -1) {
-    const nd = nodes[at];
-    const m = nd.matrix;
-    const r = nd.rotation ?? [0, 0, 0, 1];
-    const sc = m ? [m[0], m[5], m[10]] : (nd.scale ?? [1, 1, 1]);
-    const tr = m ? [m[12], m[13], m[14]] : (nd.translation ?? [0, 0, 0]);
-    const offDiagonal = m ? [m[1], m[2], m[3], m[4], m[6], m[7], m[8], m[9], m[11]].some((x) => Math.abs(x) > 1e-6 * Math.abs(sc[0])) : false;
-    const rotated = offDiagonal || Math.abs(Math.abs(r[3]) - 1) > 1e-6;
-    if (rotated || Math.abs(sc[1] - sc[0]) > 1e-6 * sc[0] || Math.abs(sc[2] - sc[0]) > 1e-6 * sc[0] || !(sc[0] > 0)) {
-      throw bad("the bake's node has a rotation, shear, mirror or non-uniform scale: the transfer does not rotate (bake it in place)");
-    }
-    // world = this node's (s_n, t_n) after the child's (s, t): s_n (s p + t) + t_n
-    for (let k = 0; k < 3; k++) t[k] = sc[0] * t[k] + tr[k];
-    s *= sc[0];
-  }
-  if (s !== 1 || t.some((x) => x !== 0)) {
-    for (let i = 0; i < positions.length; i += 3) for (let k = 0; k < 3; k++) positions[i + k] = s * positions[i + k] + t[k];
-  }
+  const refusal = () => "the bake's node has a rotation, shear, mirror or non-uniform scale: the transfer does not rotate (bake it in place)";
+  const p = meshPlacement(json, bad, refusal);
+  if (!p) return;
+  if (p.turned) throw bad(refusal());
+  const { s, t } = p;
+  for (let i = 0; i < positions.length; i += 3) for (let k = 0; k < 3; k++) positions[i + k] = s * positions[i + k] + t[k];
 }
 
 /**
