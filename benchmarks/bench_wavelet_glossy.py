@@ -67,7 +67,7 @@ def _embree_same_rays(mesh, size: int, seed: int, threads: int = 2, cpu: list | 
     """Seconds of Embree occlusion for exactly the glossy bake's shadow rays (generated outside the timer), and
     how many; ``cpu``, a list, gets the CPU seconds (all threads) of those calls appended."""
     from prtkit.geometry import ray_epsilon
-    from prtkit.transfer.separable_brdf import local_frames, to_local
+    from prtkit.transfer.tangent_frames import local_frames, to_local
     from prtkit.transfer.wavelet import strata_per_side
     from prtkit.transfer.wavelet_glossy import BLOCK_STRATA, _Strata
 

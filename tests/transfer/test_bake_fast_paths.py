@@ -72,7 +72,7 @@ def _normals():
 def test_glossy_rays_kernel_is_the_numpy_strata(size, sub):
     pytest.importorskip("numba")
     from prtkit.transfer import trace_kernels
-    from prtkit.transfer.separable_brdf import local_frames, to_local
+    from prtkit.transfer.tangent_frames import local_frames, to_local
     from prtkit.transfer.wavelet_glossy import _Strata
     from prtkit.transfer.wavelet_kernels import seed_key
 

@@ -9,15 +9,8 @@ import pytest
 
 from prtkit.errors import ParameterError
 from prtkit.transfer.material import GlossyMaterial
-from prtkit.transfer.separable_brdf import (
-    Lobe,
-    factor_brdf,
-    local_frames,
-    paraboloid_grid,
-    parse_separable_lobe,
-    sample_matrix,
-    to_local,
-)
+from prtkit.transfer.separable_brdf import Lobe, factor_brdf, paraboloid_grid, parse_separable_lobe, sample_matrix
+from prtkit.transfer.tangent_frames import local_frames, to_local
 
 LOBES = [Lobe("phong", 50.0), Lobe("blinn", 64.0), Lobe("halfway", 50.0), Lobe("ward", 0.2)]
 

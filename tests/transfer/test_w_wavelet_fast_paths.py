@@ -138,7 +138,7 @@ def test_glossy_strata_of_the_c_loop_are_numbas(compiled, tfar):
     indices: bit for bit) as numba's ``glossy_rays``, and embreex's occlusion of numba's rays, to infinity
     and to a distance that cuts some of them short (the rays' length and tfar both count)."""
     from prtkit.geometry import RayScene
-    from prtkit.transfer.separable_brdf import local_frames
+    from prtkit.transfer.tangent_frames import local_frames
     from prtkit.transfer.wavelet_kernels import STRATA_BOUNDS, seed_key
 
     mesh = _ball_over_plane(3)

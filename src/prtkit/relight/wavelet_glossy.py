@@ -16,7 +16,8 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..lights.wavelet import SparseLight, WaveletLight
-from ..transfer.separable_brdf import SeparableBRDF, local_frames, to_local
+from ..transfer.separable_brdf import SeparableBRDF
+from ..transfer.tangent_frames import local_frames, to_local
 from ..wavelet import SparseTransfer
 from .glossy import view_directions
 from .wavelet import relight_wavelet

@@ -29,7 +29,8 @@ from scipy import sparse
 
 from ..lights.wavelet import SparseLight
 from ..transfer.merl import MerlLobe
-from ..transfer.separable_brdf import Lobe, local_frames, to_local
+from ..transfer.separable_brdf import Lobe
+from ..transfer.tangent_frames import local_frames, to_local
 from ..transfer.wavelet import SUB_UNSHADOWED, unshadowed_cubes
 from ..wavelet import SparseTransfer, check_cube_size, cube_to_wavelet, supersample, wavelet_to_cube
 from ..wavelet.triple import shared_triple_product

@@ -37,7 +37,8 @@ from ..geometry.raycast import default_threads, ray_epsilon
 from ..geometry.warp_raycast import make_ray_scene
 from ..progress import progress
 from .options import BakeOptions
-from .separable_brdf import SeparableBRDF, local_frames, to_local
+from .separable_brdf import SeparableBRDF
+from .tangent_frames import local_frames, to_local
 from .trace_kernels import kernels
 from .tracing import run_blocks
 from .wavelet import DEFAULT_BITS, DEFAULT_CUBE_SIZE, strata_per_side

@@ -5,7 +5,7 @@ The same bits as the numpy code of :mod:`prtkit.transfer.wavelet_glossy` and :mo
 
 * :func:`_glossy_rays` -- a block's hashed strata (splitmix64 of (seed, vertex, index), as
   ``_hash_uniform``), their global directions (:func:`prtkit.wavelet.face_directions`), the local ones
-  (:func:`prtkit.transfer.separable_brdf.to_local`), and the rays of those above the tangent plane, in the
+  (:func:`prtkit.transfer.tangent_frames.to_local`), and the rays of those above the tangent plane, in the
   numpy path's order (vertex, face, row, column);
 * :func:`_glossy_rows` -- the R = K (+1) texel sums of a block, each stratum's solid angle times
   cos / pi (the diffuse row) or h_k (the bilinear :func:`prtkit.transfer.separable_brdf.lookup`), added in
