@@ -220,10 +220,8 @@ class Tracer:
         ...         1e-4, None).facing(0, 1).tolist() for f in ([0, 2, 1], [0, 1, 2])]
         [[[0, 1]], [[0, 2]]]
         """
-        if self._loops is not None:
-            normals = getattr(self, "_normals64", None)
-            if normals is None:
-                normals = self._normals64 = np.ascontiguousarray(self.scene.face_normal, np.float64)
+        if self._loops is not None:  # face_normal is contiguous float64 already (no copy; computed once)
+            normals = np.ascontiguousarray(self.scene.face_normal, np.float64)
             return self._loops.frame_facing(self.origins, self.frames, self.pattern, normals, lo, hi, self.tfar)
         o, d = self._block_rays(lo, hi)
         prim = self.scene.intersect(o, d, self.tfar)[0]
